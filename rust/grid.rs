@@ -1,0 +1,273 @@
+//! Elevation map storage and geometry: cells <-> metres.
+//!
+//! A grid is row-major: row r runs along y, column c along x, and cell (r, c) has its
+//! centre at `origin + ((c + 0.5)·ρ, (r + 0.5)·ρ)` with ρ the resolution.
+
+use crate::error::{finite, positive, Error, Result};
+
+/// Largest number of rows or columns; keeps every flat index and run bound in `u32`.
+pub const MAX_SIDE: usize = 1 << 30;
+
+/// Shape and placement of a grid, without its data.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Geometry {
+    pub rows: usize,
+    pub cols: usize,
+    /// Cell side ρ, metres.
+    pub resolution: f64,
+    /// Corner of cell (0, 0) (its lower-left edge, not its centre), metres.
+    pub origin: [f64; 2],
+}
+
+impl Geometry {
+    pub fn new(rows: usize, cols: usize, resolution: f64, origin: [f64; 2]) -> Result<Self> {
+        if rows == 0 || cols == 0 {
+            return Err(Error::EmptyMap { rows, cols });
+        }
+        if rows > MAX_SIDE || cols > MAX_SIDE {
+            return Err(Error::MapTooLarge { rows, cols, max: MAX_SIDE });
+        }
+        positive("resolution", resolution)?;
+        finite("origin x", origin[0])?;
+        finite("origin y", origin[1])?;
+        Ok(Self { rows, cols, resolution, origin })
+    }
+
+    pub fn len(&self) -> usize {
+        self.rows * self.cols
+    }
+
+    pub fn index(&self, row: usize, col: usize) -> usize {
+        debug_assert!(row < self.rows && col < self.cols);
+        row * self.cols + col
+    }
+
+    pub fn cell_area(&self) -> f64 {
+        self.resolution * self.resolution
+    }
+
+    pub fn cell_center(&self, row: usize, col: usize) -> [f64; 2] {
+        [
+            self.origin[0] + (col as f64 + 0.5) * self.resolution,
+            self.origin[1] + (row as f64 + 0.5) * self.resolution,
+        ]
+    }
+
+    /// The cell containing point (x, y), if it lies on the map.
+    pub fn cell_at(&self, x: f64, y: f64) -> Option<(usize, usize)> {
+        let c = ((x - self.origin[0]) / self.resolution).floor();
+        let r = ((y - self.origin[1]) / self.resolution).floor();
+        (c >= 0.0 && r >= 0.0 && (c as usize) < self.cols && (r as usize) < self.rows)
+            .then(|| (r as usize, c as usize))
+    }
+
+    /// (x0, y0, x1, y1) of the area the cells cover.
+    pub fn extent(&self) -> [f64; 4] {
+        [
+            self.origin[0],
+            self.origin[1],
+            self.origin[0] + self.cols as f64 * self.resolution,
+            self.origin[1] + self.rows as f64 * self.resolution,
+        ]
+    }
+
+    /// First cell index whose centre is at or above coordinate `v` along an axis whose
+    /// first cell starts at `o` (may be negative or beyond the grid: callers clip).
+    pub(crate) fn first_center_at_or_above(&self, v: f64, o: f64) -> f64 {
+        ((v - o) / self.resolution - 0.5).ceil()
+    }
+}
+
+/// A half-open block of cells `[r0, r1) × [c0, c1)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CellRect {
+    pub r0: usize,
+    pub r1: usize,
+    pub c0: usize,
+    pub c1: usize,
+}
+
+impl CellRect {
+    pub fn count(&self) -> usize {
+        (self.r1 - self.r0) * (self.c1 - self.c0)
+    }
+
+    pub fn contains(&self, row: usize, col: usize) -> bool {
+        (self.r0..self.r1).contains(&row) && (self.c0..self.c1).contains(&col)
+    }
+}
+
+/// The work area: the rectangle the metrics and the planners care about, in metres, and
+/// the cells whose centres lie in it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WorkArea {
+    /// (x0, y0, x1, y1), metres, map frame.
+    pub bounds: [f64; 4],
+    pub cells: CellRect,
+}
+
+impl WorkArea {
+    /// Validates `bounds` against the map: finite, x0 < x1, y0 < y1, inside the map's
+    /// extent (to a millionth of a cell) and holding at least one cell centre.
+    pub fn new(geometry: &Geometry, bounds: [f64; 4]) -> Result<Self> {
+        let extent = geometry.extent();
+        let bad = |reason| Error::InvalidWorkArea { area: bounds, extent, reason };
+        if bounds.iter().any(|v| !v.is_finite()) {
+            return Err(bad("must be finite"));
+        }
+        let [x0, y0, x1, y1] = bounds;
+        if !(x0 < x1 && y0 < y1) {
+            return Err(bad("must have x0 < x1 and y0 < y1"));
+        }
+        let tol = 1e-6 * geometry.resolution;
+        if x0 < extent[0] - tol || y0 < extent[1] - tol || x1 > extent[2] + tol || y1 > extent[3] + tol {
+            return Err(bad("must lie inside the map"));
+        }
+        let clip = |v: f64, n: usize| v.clamp(0.0, n as f64) as usize;
+        let [ox, oy] = geometry.origin;
+        let cells = CellRect {
+            c0: clip(geometry.first_center_at_or_above(x0, ox), geometry.cols),
+            c1: clip(geometry.first_center_at_or_above(x1, ox), geometry.cols),
+            r0: clip(geometry.first_center_at_or_above(y0, oy), geometry.rows),
+            r1: clip(geometry.first_center_at_or_above(y1, oy), geometry.rows),
+        };
+        if cells.r0 >= cells.r1 || cells.c0 >= cells.c1 {
+            return Err(bad("contains no cell centre"));
+        }
+        Ok(Self { bounds, cells })
+    }
+
+    /// The whole map as work area.
+    pub fn whole(geometry: &Geometry) -> Self {
+        Self {
+            bounds: geometry.extent(),
+            cells: CellRect { r0: 0, r1: geometry.rows, c0: 0, c1: geometry.cols },
+        }
+    }
+
+    /// Area A of the work area's cells, m².
+    pub fn area(&self, geometry: &Geometry) -> f64 {
+        self.cells.count() as f64 * geometry.cell_area()
+    }
+}
+
+/// Plaster thickness above the bare surface (metres) on a regular grid.
+///
+/// Negative thickness is allowed (a measured map can dip below the surface fit); NaN and
+/// infinities are not.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ElevationMap {
+    geometry: Geometry,
+    data: Vec<f64>,
+}
+
+impl ElevationMap {
+    /// A map from row-major `data` of `rows × cols` values.
+    pub fn new(rows: usize, cols: usize, data: Vec<f64>, resolution: f64, origin: [f64; 2]) -> Result<Self> {
+        let geometry = Geometry::new(rows, cols, resolution, origin)?;
+        if data.len() != geometry.len() {
+            return Err(Error::ShapeMismatch { rows, cols, len: data.len() });
+        }
+        if let Some(i) = data.iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFiniteElevation { row: i / cols, col: i % cols, value: data[i] });
+        }
+        Ok(Self { geometry, data })
+    }
+
+    /// A bare surface.
+    pub fn zeros(rows: usize, cols: usize, resolution: f64, origin: [f64; 2]) -> Result<Self> {
+        let geometry = Geometry::new(rows, cols, resolution, origin)?;
+        Ok(Self { data: vec![0.0; geometry.len()], geometry })
+    }
+
+    pub fn geometry(&self) -> &Geometry {
+        &self.geometry
+    }
+
+    pub fn rows(&self) -> usize {
+        self.geometry.rows
+    }
+
+    pub fn cols(&self) -> usize {
+        self.geometry.cols
+    }
+
+    pub fn resolution(&self) -> f64 {
+        self.geometry.resolution
+    }
+
+    pub fn origin(&self) -> [f64; 2] {
+        self.geometry.origin
+    }
+
+    /// Row-major thickness values, metres.
+    pub fn data(&self) -> &[f64] {
+        &self.data
+    }
+
+    /// Mutable access for the simulator; callers keep every value finite.
+    pub(crate) fn data_mut(&mut self) -> &mut [f64] {
+        &mut self.data
+    }
+
+    pub fn get(&self, row: usize, col: usize) -> Option<f64> {
+        (row < self.rows() && col < self.cols()).then(|| self.data[self.geometry.index(row, col)])
+    }
+
+    /// Plaster volume over the whole map, m³.
+    pub fn volume(&self) -> f64 {
+        self.data.iter().sum::<f64>() * self.geometry.cell_area()
+    }
+
+    /// Plaster volume over a block of cells, m³.
+    pub fn volume_in(&self, cells: &CellRect) -> f64 {
+        let cols = self.cols();
+        let sum: f64 = (cells.r0..cells.r1)
+            .map(|r| self.data[r * cols + cells.c0..r * cols + cells.c1].iter().sum::<f64>())
+            .sum();
+        sum * self.geometry.cell_area()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cell_centres_follow_the_design_convention() {
+        let g = Geometry::new(3, 4, 0.5, [1.0, 2.0]).unwrap();
+        assert_eq!(g.cell_center(0, 0), [1.25, 2.25]);
+        assert_eq!(g.cell_center(2, 3), [2.75, 3.25]);
+        assert_eq!(g.cell_at(2.74, 3.26), Some((2, 3)));
+        assert_eq!(g.cell_at(0.99, 2.5), None);
+        assert_eq!(g.extent(), [1.0, 2.0, 3.0, 3.5]);
+    }
+
+    #[test]
+    fn bad_maps_are_refused_with_the_value() {
+        assert_eq!(ElevationMap::zeros(0, 3, 0.003, [0.0; 2]).unwrap_err(), Error::EmptyMap { rows: 0, cols: 3 });
+        let e = ElevationMap::new(2, 2, vec![0.0, 0.0, f64::NAN, 0.0], 0.003, [0.0; 2]).unwrap_err();
+        assert!(matches!(e, Error::NonFiniteElevation { row: 1, col: 0, .. }), "{e}");
+        assert!(ElevationMap::zeros(2, 2, -1.0, [0.0; 2]).unwrap_err().to_string().contains("-1"));
+        assert!(ElevationMap::zeros(2, 2, f64::INFINITY, [0.0; 2]).is_err());
+        assert!(matches!(ElevationMap::new(2, 2, vec![0.0; 3], 0.003, [0.0; 2]), Err(Error::ShapeMismatch { .. })));
+    }
+
+    #[test]
+    fn work_area_cells_are_those_with_centres_inside() {
+        // the default scene: 1.3 m x 0.9 m at 3 mm, work area inside a 0.15 m margin
+        let g = Geometry::new(300, 433, 0.003, [0.0, 0.0]).unwrap();
+        let w = WorkArea::new(&g, [0.15, 0.15, 1.15, 0.75]).unwrap();
+        assert_eq!(w.cells, CellRect { r0: 50, r1: 250, c0: 50, c1: 383 });
+        for (r, c) in [(50, 50), (249, 382)] {
+            let [x, y] = g.cell_center(r, c);
+            assert!((0.15..1.15).contains(&x) && (0.15..0.75).contains(&y));
+        }
+        let [x, _] = g.cell_center(50, 49);
+        assert!(x < 0.15);
+        assert!(WorkArea::new(&g, [0.15, 0.15, 1.35, 0.75]).unwrap_err().to_string().contains("inside the map"));
+        assert!(WorkArea::new(&g, [0.5, 0.15, 0.4, 0.75]).is_err());
+        assert!(WorkArea::new(&g, [0.1, 0.1, 0.1005, 0.2]).unwrap_err().to_string().contains("no cell"));
+        assert!(WorkArea::new(&g, [f64::NAN, 0.1, 0.2, 0.2]).is_err());
+    }
+}

@@ -1,0 +1,41 @@
+//! The paper's metrics (eqs. 6, 7 and completed area) over the work area.
+
+use crate::grid::{ElevationMap, WorkArea};
+
+/// A cell is complete when it lies within this distance of the target, metres (±2 mm).
+pub const COMPLETED_TOLERANCE: f64 = 0.002;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Metrics {
+    /// Fraction of work-area cells with |G − T| ≤ 2 mm.
+    pub completed_area: f64,
+    /// Σ G_t / Σ G_0 over the work area (eq. 6); NaN when the initial map holds no plaster.
+    pub v_norm: f64,
+    /// sqrt(mean (G − T)²) over the work area (eq. 7), metres.
+    pub rmse: f64,
+    /// Sum of the lengths of all sweeps so far, metres.
+    pub trowel_distance: f64,
+}
+
+/// Evaluates `map` against the target plane `target`; `initial_volume` is Σ G_0 · ρ².
+pub fn evaluate(map: &ElevationMap, work: &WorkArea, target: f64, initial_volume: f64, trowel_distance: f64) -> Metrics {
+    let c = &work.cells;
+    let cols = map.cols();
+    let data = map.data();
+    let (mut sq, mut done) = (0.0, 0usize);
+    for r in c.r0..c.r1 {
+        for &g in &data[r * cols + c.c0..r * cols + c.c1] {
+            let e = g - target;
+            sq += e * e;
+            done += usize::from(e.abs() <= COMPLETED_TOLERANCE);
+        }
+    }
+    let n = c.count() as f64;
+    let volume = map.volume_in(c);
+    Metrics {
+        completed_area: done as f64 / n,
+        v_norm: if initial_volume != 0.0 { volume / initial_volume } else { f64::NAN },
+        rmse: (sq / n).sqrt(),
+        trowel_distance,
+    }
+}

@@ -1,0 +1,492 @@
+//! Swept-rectangle rasterisation: which cells a sweep touches, in which step and bin.
+//!
+//! The trailing edge (width w) moves its centre from `start` to `goal` in steps of ds.
+//! A cell whose centre lies in the swept rectangle belongs to exactly one step (by its
+//! projection s on the path: s ∈ [k·ds, (k+1)·ds)) and to one bin (by its lateral offset
+//! t across the edge). The walk hands cells to a [`RunVisitor`] in step order, as *runs*
+//! of consecutive cells along one grid line, so the cost is proportional to the swept
+//! area and never to the size of the map.
+//!
+//! Lines are grid columns when the sweep runs mostly along x and rows otherwise; along
+//! such a line s changes by at most ρ/√2 per cell, so a step's cells on a line form a
+//! run of at least √2 cells and the step boundaries are found in O(1) per line. Each
+//! line keeps a cursor that only moves forward, which makes "every cell exactly once"
+//! structural: no geometry round-off can visit a cell twice or drop it.
+
+use crate::grid::Geometry;
+
+/// Below this, a direction component is treated as zero (s constant along a line).
+const AXIS_EPS: f64 = 1e-12;
+
+/// The rectangle swept by a trowel edge moving from `start` to `goal`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweptRect {
+    start: [f64; 2],
+    /// Unit direction of motion u.
+    u: [f64; 2],
+    /// Unit normal n = (−u_y, u_x); t is measured along it.
+    n: [f64; 2],
+    length: f64,
+    half_width: f64,
+    step: f64,
+    n_steps: u64,
+    bins: usize,
+    bin_width: f64,
+}
+
+impl SweptRect {
+    /// The rectangle, or `None` for a zero-length sweep. `width`, `step` > 0, `bins` ≥ 1.
+    pub fn new(start: [f64; 2], goal: [f64; 2], width: f64, bins: usize, step: f64) -> Option<Self> {
+        let d = [goal[0] - start[0], goal[1] - start[1]];
+        let length = d[0].hypot(d[1]);
+        if !(length > 0.0) {
+            return None;
+        }
+        let u = [d[0] / length, d[1] / length];
+        Some(Self {
+            start,
+            u,
+            n: [-u[1], u[0]],
+            length,
+            half_width: width / 2.0,
+            step,
+            n_steps: ((length / step).ceil() as u64).max(1),
+            bins,
+            bin_width: width / bins as f64,
+        })
+    }
+
+    pub fn length(&self) -> f64 {
+        self.length
+    }
+
+    pub fn n_steps(&self) -> u64 {
+        self.n_steps
+    }
+
+    /// Path coordinate s and lateral coordinate t of a point.
+    pub fn local(&self, p: [f64; 2]) -> (f64, f64) {
+        let d = [p[0] - self.start[0], p[1] - self.start[1]];
+        (d[0] * self.u[0] + d[1] * self.u[1], d[0] * self.n[0] + d[1] * self.n[1])
+    }
+}
+
+/// Consecutive cells of one grid line that all belong to one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Run {
+    pub step: u64,
+    /// Flat index of the first cell and the flat-index stride between cells.
+    pub first: usize,
+    pub stride: usize,
+    pub len: usize,
+    /// Bin of the i-th cell: `floor(bin_start + i·bin_step)`, clamped to the bins.
+    pub bin_start: f64,
+    pub bin_step: f64,
+}
+
+impl Run {
+    /// Bin of the `i`-th cell of the run.
+    #[inline(always)]
+    pub fn bin(&self, i: usize, bins: usize) -> usize {
+        // `as isize` truncates toward zero; the clamp makes that the floor we want
+        ((self.bin_start + i as f64 * self.bin_step) as isize).clamp(0, bins as isize - 1) as usize
+    }
+}
+
+/// Receives a sweep's cells in step order.
+pub trait RunVisitor {
+    fn run(&mut self, run: &Run);
+    /// `count` consecutive steps have been completed (steps off the map come in batches).
+    /// Over one walk the counts add up to the sweep's number of steps.
+    fn end_steps(&mut self, count: u64);
+}
+
+/// The part of one grid line inside the rectangle, and how far the walk has got.
+#[derive(Debug, Clone, Copy)]
+struct Span {
+    ja: usize,
+    jb: usize,
+    /// Next unvisited cell: moves up from `ja` (ascending) or down from `jb`.
+    cursor: usize,
+    /// Cell coordinate of the cut at step k is `k·alpha + cut0`.
+    cut0: f64,
+    /// Step of every cell when s is constant along the line.
+    fixed: Option<u64>,
+    /// Bin position at j = 0.
+    bin0: f64,
+}
+
+/// The sweep in the frame of its lines: λ across lines, μ along them.
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    columns: bool,
+    cols: usize,
+    n_lines: usize,
+    n_along: usize,
+    o_l: f64,
+    o_m: f64,
+    p_l: f64,
+    p_m: f64,
+    u_l: f64,
+    u_m: f64,
+    n_l: f64,
+    n_m: f64,
+}
+
+impl Frame {
+    fn new(rect: &SweptRect, g: &Geometry) -> Self {
+        let columns = rect.u[0].abs() >= rect.u[1].abs();
+        let (l, m) = if columns { (0, 1) } else { (1, 0) };
+        Self {
+            columns,
+            cols: g.cols,
+            n_lines: if columns { g.cols } else { g.rows },
+            n_along: if columns { g.rows } else { g.cols },
+            o_l: g.origin[l],
+            o_m: g.origin[m],
+            p_l: rect.start[l],
+            p_m: rect.start[m],
+            u_l: rect.u[l],
+            u_m: rect.u[m],
+            n_l: rect.n[l],
+            n_m: rect.n[m],
+        }
+    }
+
+    #[inline]
+    fn index(&self, line: usize, j: usize) -> usize {
+        if self.columns {
+            j * self.cols + line
+        } else {
+            line * self.cols + j
+        }
+    }
+
+    fn stride(&self) -> usize {
+        if self.columns {
+            self.cols
+        } else {
+            1
+        }
+    }
+}
+
+/// Reusable buffers for rasterising many sweeps without allocating.
+#[derive(Debug, Clone, Default)]
+pub struct Rasterizer {
+    spans: Vec<Span>,
+}
+
+/// A sweep rasterised onto one grid, ready to be walked once.
+pub struct Raster<'a> {
+    rect: SweptRect,
+    frame: Frame,
+    resolution: f64,
+    /// Line index of `spans[0]`.
+    line0: usize,
+    spans: &'a mut [Span],
+    /// Steps that may hold cells; outside them the sweep is off the map.
+    k_lo: u64,
+    k_hi: u64,
+    cells: usize,
+}
+
+/// Clamp a float cell coordinate into [0, n] before converting (it may be huge).
+fn clip(v: f64, n: usize) -> usize {
+    v.clamp(0.0, n as f64) as usize
+}
+
+impl Rasterizer {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn prepare<'a>(&'a mut self, rect: &SweptRect, g: &Geometry) -> Raster<'a> {
+        let f = Frame::new(rect, g);
+        let rho = g.resolution;
+        let hw = rect.half_width;
+        let len = rect.length;
+        let at_or_above = |v: f64, o: f64| g.first_center_at_or_above(v, o);
+
+        // lines that can meet the rectangle: its λ-extent, one line of slack each side
+        let lam_lo = f.p_l + (len * f.u_l).min(0.0) - hw * f.n_l.abs();
+        let lam_hi = f.p_l + (len * f.u_l).max(0.0) + hw * f.n_l.abs();
+        let line0 = clip(at_or_above(lam_lo, f.o_l) - 1.0, f.n_lines);
+        let line1 = clip(at_or_above(lam_hi, f.o_l) + 1.0, f.n_lines).max(line0);
+
+        let bin_scale = 1.0 / rect.bin_width;
+        let step_of = |s: f64| (s / rect.step).floor().clamp(0.0, (rect.n_steps - 1) as f64) as u64;
+        let (mut k_lo, mut k_hi, mut cells) = (u64::MAX, 0u64, 0usize);
+
+        self.spans.clear();
+        for line in line0..line1 {
+            let dl = f.o_l + (line as f64 + 0.5) * rho - f.p_l;
+            let (sl, tl) = (dl * f.u_l, dl * f.n_l);
+            // |n_m| >= 1/sqrt(2): the lateral limits always bound the line
+            let (a, b) = ((-hw - tl) / f.n_m, (hw - tl) / f.n_m);
+            let (mut m_lo, mut m_hi) = (a.min(b), a.max(b));
+            let mut fixed = None;
+            let mut cut0 = 0.0;
+            if f.u_m.abs() > AXIS_EPS {
+                let (a, b) = (-sl / f.u_m, (len - sl) / f.u_m);
+                m_lo = m_lo.max(a.min(b));
+                m_hi = m_hi.min(a.max(b));
+                cut0 = ((-sl / f.u_m) + f.p_m - f.o_m) / rho - 0.5;
+            } else if (0.0..len).contains(&sl) {
+                fixed = Some(step_of(sl));
+            } else {
+                m_hi = m_lo; // s is outside [0, L) along the whole line
+            }
+            let ja = clip(at_or_above(m_lo + f.p_m, f.o_m), f.n_along);
+            let jb = clip(at_or_above(m_hi + f.p_m, f.o_m), f.n_along).max(ja);
+            let ascending = f.u_m > 0.0;
+            let bin0 = (tl + (f.o_m + 0.5 * rho - f.p_m) * f.n_m + hw) * bin_scale;
+            self.spans.push(Span { ja, jb, cursor: if ascending { ja } else { jb }, cut0, fixed, bin0 });
+            if jb > ja {
+                cells += jb - ja;
+                let s_at = |j: usize| sl + (f.o_m + (j as f64 + 0.5) * rho - f.p_m) * f.u_m;
+                let (k0, k1) = match fixed {
+                    Some(k) => (k, k),
+                    None => (step_of(s_at(ja)), step_of(s_at(jb - 1))),
+                };
+                k_lo = k_lo.min(k0.min(k1));
+                k_hi = k_hi.max(k0.max(k1));
+            }
+        }
+        if cells > 0 {
+            // round-off in the end-cell steps is at most one step: widen by one
+            k_lo = k_lo.saturating_sub(1);
+            k_hi = (k_hi + 1).min(rect.n_steps - 1);
+        }
+        Raster { rect: *rect, frame: f, resolution: rho, line0, spans: &mut self.spans, k_lo, k_hi, cells }
+    }
+}
+
+impl Raster<'_> {
+    /// Number of cells the sweep touches on the map.
+    pub fn cell_count(&self) -> usize {
+        self.cells
+    }
+
+    /// Highest value of `data` (the map's cells) in the footprint, if any cell is on it.
+    pub fn footprint_max(&self, data: &[f64]) -> Option<f64> {
+        let stride = self.frame.stride();
+        let mut best = f64::NEG_INFINITY;
+        for (k, s) in self.spans.iter().enumerate() {
+            if s.jb > s.ja {
+                let first = self.frame.index(self.line0 + k, s.ja);
+                best = data[first..].iter().step_by(stride).take(s.jb - s.ja).fold(best, |m, &v| m.max(v));
+            }
+        }
+        (self.cells > 0).then_some(best)
+    }
+
+    /// Hands every cell to `v` once, in step order; see the module docs.
+    pub fn walk<V: RunVisitor>(&mut self, v: &mut V) {
+        let n = self.rect.n_steps;
+        if self.cells == 0 {
+            v.end_steps(n);
+            return;
+        }
+        let f = self.frame;
+        let rho = self.resolution;
+        let r = &self.rect;
+        let alpha = r.step / (f.u_m * rho);
+        let ascending = f.u_m > 0.0;
+        let bin_step = rho * f.n_m / r.bin_width;
+        let stride = f.stride();
+        let at_or_above = |v: f64, o: f64| ((v - o) / rho - 0.5).ceil();
+        let hw_l = r.half_width * f.n_l.abs();
+        let line0 = self.line0;
+        let line1 = line0 + self.spans.len();
+
+        if self.k_lo > 0 {
+            v.end_steps(self.k_lo);
+        }
+        for k in self.k_lo..=self.k_hi {
+            // lines the band of step k can reach, one line of slack each side
+            let (s0, s1) = (k as f64 * r.step * f.u_l, (k + 1) as f64 * r.step * f.u_l);
+            let lo = f.p_l + s0.min(s1) - hw_l;
+            let hi = f.p_l + s0.max(s1) + hw_l;
+            let a = clip(at_or_above(lo, f.o_l) - 1.0, f.n_lines).clamp(line0, line1);
+            let b = clip(at_or_above(hi, f.o_l) + 1.0, f.n_lines).clamp(a, line1);
+            let last = k == self.k_hi;
+            for line in a..b {
+                let s = &mut self.spans[line - line0];
+                let (j0, j1) = match s.fixed {
+                    // s is constant along this line: all of it belongs to step kf
+                    Some(kf) if kf > k && !last => continue,
+                    Some(_) if ascending => (s.cursor, s.jb),
+                    Some(_) => (s.ja, s.cursor),
+                    None if ascending => {
+                        let cut = if last { s.jb } else { clip(((k + 1) as f64 * alpha + s.cut0).ceil(), s.jb) };
+                        (s.cursor, cut.max(s.cursor))
+                    }
+                    None => {
+                        let cut = if last { s.ja } else { clip(((k + 1) as f64 * alpha + s.cut0).floor() + 1.0, s.jb) };
+                        (cut.clamp(s.ja, s.cursor), s.cursor)
+                    }
+                };
+                if j1 > j0 {
+                    s.cursor = if ascending { j1 } else { j0 };
+                    v.run(&Run {
+                        step: k,
+                        first: f.index(line, j0),
+                        stride,
+                        len: j1 - j0,
+                        bin_start: s.bin0 + j0 as f64 * bin_step,
+                        bin_step,
+                    });
+                }
+            }
+            if !last {
+                v.end_steps(1);
+            }
+        }
+        // Cells the band test missed (only possible through round-off) still get their
+        // one visit, in the last step that has cells.
+        for (off, s) in self.spans.iter_mut().enumerate() {
+            let (j0, j1) = if ascending { (s.cursor, s.jb) } else { (s.ja, s.cursor) };
+            if j1 > j0 {
+                s.cursor = if ascending { j1 } else { j0 };
+                v.run(&Run {
+                    step: self.k_hi,
+                    first: f.index(line0 + off, j0),
+                    stride,
+                    len: j1 - j0,
+                    bin_start: s.bin0 + j0 as f64 * bin_step,
+                    bin_step,
+                });
+            }
+        }
+        v.end_steps(1);
+        if self.k_hi + 1 < n {
+            v.end_steps(n - 1 - self.k_hi);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// Records what a walk hands out.
+    #[derive(Default)]
+    struct Collect {
+        cells: Vec<(u64, usize, usize)>,
+        steps_done: u64,
+    }
+
+    impl RunVisitor for Collect {
+        fn run(&mut self, run: &Run) {
+            for i in 0..run.len {
+                self.cells.push((run.step, run.first + i * run.stride, run.bin(i, 5)));
+            }
+        }
+        fn end_steps(&mut self, count: u64) {
+            self.steps_done += count;
+        }
+    }
+
+    const W: f64 = 0.23;
+    const BINS: usize = 5;
+
+    fn check(g: &Geometry, start: [f64; 2], goal: [f64; 2], ds: f64) {
+        let rect = SweptRect::new(start, goal, W, BINS, ds).unwrap();
+        let mut rz = Rasterizer::new();
+        let mut raster = rz.prepare(&rect, g);
+        let count = raster.cell_count();
+        let mut c = Collect::default();
+        raster.walk(&mut c);
+        let ctx = format!("sweep {start:?} -> {goal:?}, ds {ds}");
+        assert_eq!(c.steps_done, rect.n_steps(), "{ctx}");
+        assert_eq!(c.cells.len(), count, "{ctx}");
+        let mut seen = vec![false; g.len()];
+        let eps = 1e-9;
+        let (hw, bw) = (W / 2.0, W / BINS as f64);
+        let mut last_step = 0;
+        for &(k, idx, bin) in &c.cells {
+            assert!(!seen[idx], "{ctx}: cell {idx} visited twice");
+            seen[idx] = true;
+            assert!(k >= last_step, "{ctx}: step {k} after step {last_step}");
+            last_step = k;
+            let (s, t) = rect.local(g.cell_center(idx / g.cols, idx % g.cols));
+            assert!(s >= -eps && s < rect.length() + eps && t.abs() <= hw + eps, "{ctx}: cell outside, s {s} t {t}");
+            let (kk, bb) = (k as f64, bin as f64);
+            let last = k + 1 == rect.n_steps();
+            assert!(s >= kk * ds - eps && (last || s < (kk + 1.0) * ds + eps), "{ctx}: s {s} in step {k}");
+            assert!(t + hw >= bb * bw - eps && t + hw < (bb + 1.0) * bw + eps, "{ctx}: t {t} in bin {bin}");
+        }
+        // completeness: every cell clearly inside is visited
+        for r in 0..g.rows {
+            for col in 0..g.cols {
+                let (s, t) = rect.local(g.cell_center(r, col));
+                if s > eps && s < rect.length() - eps && t.abs() < hw - eps {
+                    assert!(seen[g.index(r, col)], "{ctx}: cell ({r}, {col}) inside but not visited, s {s} t {t}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_swept_cell_once_in_step_order() {
+        let g = Geometry::new(70, 90, 0.01, [-0.2, 0.3]).unwrap();
+        let mut rng = Rng::new(11);
+        let [x0, y0, x1, y1] = g.extent();
+        for n in 0..400 {
+            // inside, partly off the map, and exactly along the axes and diagonals
+            let p = |rng: &mut Rng| [rng.range(x0 - 0.2, x1 + 0.2), rng.range(y0 - 0.2, y1 + 0.2)];
+            let start = p(&mut rng);
+            let goal = match n % 5 {
+                0 => [start[0] + rng.range(-0.5, 0.5), start[1]],
+                1 => [start[0], start[1] + rng.range(-0.5, 0.5)],
+                2 => {
+                    let d = rng.range(-0.5, 0.5);
+                    [start[0] + d, start[1] + d]
+                }
+                3 => [start[0] + rng.range(-0.02, 0.02), start[1] + rng.range(-0.02, 0.02)],
+                _ => p(&mut rng),
+            };
+            if goal == start {
+                continue;
+            }
+            let ds = [0.01, 0.004, 0.023][n % 3];
+            check(&g, start, goal, ds);
+        }
+    }
+
+    #[test]
+    fn axis_aligned_sweep_visits_the_expected_block() {
+        // edge 0.23 m wide centred on y = 0.503 moving +x from x = 0.1 to 0.4 on 1 cm cells
+        let g = Geometry::new(100, 100, 0.01, [0.0, 0.0]).unwrap();
+        let rect = SweptRect::new([0.1, 0.503], [0.4, 0.503], W, BINS, 0.01).unwrap();
+        let mut rz = Rasterizer::new();
+        let mut raster = rz.prepare(&rect, &g);
+        let mut c = Collect::default();
+        raster.walk(&mut c);
+        // columns 10..40 (centres 0.105..0.395), rows 39..62 (centres 0.395..0.615)
+        assert_eq!(c.cells.len(), 30 * 23);
+        for &(k, idx, bin) in &c.cells {
+            let (r, col) = (idx / 100, idx % 100);
+            assert!((10..40).contains(&col) && (39..62).contains(&r), "({r}, {col})");
+            assert_eq!(k as usize, col - 10);
+            // t = y - 0.503 (normal is +y for motion along +x)
+            let t = g.cell_center(r, col)[1] - 0.503;
+            assert_eq!(bin, ((t + W / 2.0) / (W / 5.0)).floor() as usize);
+        }
+    }
+
+    #[test]
+    fn a_sweep_off_the_map_visits_nothing_but_counts_its_steps() {
+        let g = Geometry::new(10, 10, 0.01, [0.0, 0.0]).unwrap();
+        let rect = SweptRect::new([5.0, 5.0], [6.0, 5.5], W, BINS, 0.01).unwrap();
+        let mut rz = Rasterizer::new();
+        let mut raster = rz.prepare(&rect, &g);
+        let mut c = Collect::default();
+        raster.walk(&mut c);
+        assert!(c.cells.is_empty());
+        assert_eq!(c.steps_done, rect.n_steps());
+        assert!(SweptRect::new([1.0, 1.0], [1.0, 1.0], W, BINS, 0.01).is_none());
+    }
+}

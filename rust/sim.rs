@@ -1,0 +1,513 @@
+//! The trowelling simulator (paper section II, Algorithm 1) and its volume ledger.
+//!
+//! State: the elevation grid, the trowel's accumulation buffer (one volume per bin, m³,
+//! kept from sweep to sweep) and the volume spilled so far. A sweep moves the trailing
+//! edge in the target plane (the tool height) from start to goal; per cell, in step
+//! order (see [`crate::raster`]), with d = elevation − tool height:
+//!
+//! * d > 0: the cell is scraped to the tool height; the volume goes into the cell's bin
+//!   while the buffer total is below τ_acc, else it is spilled (lost).
+//! * d < 0: if the cell's bin holds at least τ_dep + |d|·ρ², the cell is filled to the
+//!   tool height from that bin; otherwise nothing happens.
+//!
+//! After every step the bins are smoothed with 0.25·[1 2 1], ends reflected, which
+//! conserves volume. Grid + buffer + spilled volume is therefore constant.
+
+use crate::error::{finite, positive, Error, Result};
+use crate::grid::{ElevationMap, WorkArea};
+use crate::metrics::{self, Metrics};
+use crate::raster::{Rasterizer, Run, RunVisitor, SweptRect};
+use crate::scene::Scene;
+use crate::trowel::Trowel;
+
+/// Longer sweeps are refused: they can only be unit mistakes.
+pub const MAX_SWEEP_LENGTH: f64 = 1e6;
+
+/// What one sweep did. Volumes in m³.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepResult {
+    pub start: [f64; 2],
+    pub goal: [f64; 2],
+    /// Path length, metres (the whole path, also where it runs off the map).
+    pub length: f64,
+    /// Pitch α for the whole sweep, radians.
+    pub pitch: f64,
+    pub tau_acc: f64,
+    pub tau_dep: f64,
+    /// Edge steps of length ds (ceil(length / ds); 0 for a zero-length sweep).
+    pub steps: u64,
+    /// Map cells in the swept rectangle.
+    pub cells: usize,
+    /// Volume taken off the grid (including what was then spilled).
+    pub scraped: f64,
+    /// Volume laid onto the grid from the buffer.
+    pub deposited: f64,
+    /// Part of `scraped` that did not fit in the buffer and is lost.
+    pub spilled: f64,
+}
+
+/// Where the volume is: grid + buffer + spilled = total, conserved by every sweep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ledger {
+    pub grid: f64,
+    pub buffer: f64,
+    pub spilled: f64,
+    pub total: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    map: ElevationMap,
+    work: WorkArea,
+    trowel: Trowel,
+    tool_height: f64,
+    step: f64,
+    /// Σ G_0 · ρ² over the work area, for V_norm.
+    initial_volume: f64,
+    buffer: Vec<f64>,
+    spilled: f64,
+    distance: f64,
+    sweeps: u64,
+    /// After this many smoothing steps in a row the buffer is uniform to 1e-18.
+    uniform_after: u64,
+    raster: Rasterizer,
+}
+
+impl Simulator {
+    /// A simulator at the scene's initial state, edge steps of one cell (ds = ρ).
+    pub fn new(scene: &Scene) -> Self {
+        Self::with_step(scene, scene.map.resolution()).expect("ds = resolution is always valid")
+    }
+
+    /// As [`Simulator::new`] with edge steps of `step` metres, within [ρ/16, 16·ρ]
+    /// (finer steps only multiply the work, coarser ones skip the per-step smoothing).
+    pub fn with_step(scene: &Scene, step: f64) -> Result<Self> {
+        let rho = scene.map.resolution();
+        positive("step", step)?;
+        if step < rho / 16.0 || step > 16.0 * rho {
+            return Err(Error::OutOfRange { name: "step", value: step, min: rho / 16.0, max: 16.0 * rho });
+        }
+        let bins = scene.trowel.bins;
+        let slowest = (std::f64::consts::PI / (2.0 * bins as f64)).cos().powi(2);
+        let uniform_after = if bins < 2 { 0 } else { (1e-18f64.ln() / slowest.ln()).ceil() as u64 };
+        Ok(Self {
+            map: scene.map.clone(),
+            work: scene.work_area,
+            trowel: scene.trowel,
+            tool_height: scene.target_height(),
+            step,
+            initial_volume: scene.map.volume_in(&scene.work_area.cells),
+            buffer: vec![0.0; bins],
+            spilled: 0.0,
+            distance: 0.0,
+            sweeps: 0,
+            uniform_after,
+            raster: Rasterizer::new(),
+        })
+    }
+
+    pub fn map(&self) -> &ElevationMap {
+        &self.map
+    }
+
+    pub fn work_area(&self) -> &WorkArea {
+        &self.work
+    }
+
+    pub fn trowel(&self) -> &Trowel {
+        &self.trowel
+    }
+
+    /// The target plane the trowel edge moves in, metres.
+    pub fn tool_height(&self) -> f64 {
+        self.tool_height
+    }
+
+    pub fn step(&self) -> f64 {
+        self.step
+    }
+
+    /// Bin volumes, m³.
+    pub fn buffer(&self) -> &[f64] {
+        &self.buffer
+    }
+
+    pub fn spilled(&self) -> f64 {
+        self.spilled
+    }
+
+    pub fn trowel_distance(&self) -> f64 {
+        self.distance
+    }
+
+    pub fn sweep_count(&self) -> u64 {
+        self.sweeps
+    }
+
+    pub fn ledger(&self) -> Ledger {
+        let grid = self.map.volume();
+        let buffer: f64 = self.buffer.iter().sum();
+        Ledger { grid, buffer, spilled: self.spilled, total: grid + buffer + self.spilled }
+    }
+
+    pub fn metrics(&self) -> Metrics {
+        metrics::evaluate(&self.map, &self.work, self.tool_height, self.initial_volume, self.distance)
+    }
+
+    /// Checks a sweep's end points without running it.
+    pub fn check_sweep(start: [f64; 2], goal: [f64; 2]) -> Result<()> {
+        for (name, p) in [("start", start), ("goal", goal)] {
+            if !(p[0].is_finite() && p[1].is_finite()) {
+                return Err(Error::NonFinitePoint { name, point: p });
+            }
+        }
+        let length = (goal[0] - start[0]).hypot(goal[1] - start[1]);
+        finite("sweep length", length)?;
+        if length > MAX_SWEEP_LENGTH {
+            return Err(Error::SweepTooLong { length, limit: MAX_SWEEP_LENGTH });
+        }
+        Ok(())
+    }
+
+    /// Sweeps the trailing edge's centre from `start` to `goal` (map frame, metres).
+    ///
+    /// Parts of the rectangle off the map touch no cells, but their steps still smooth
+    /// the buffer. A zero-length sweep (start == goal) changes nothing.
+    pub fn sweep(&mut self, start: [f64; 2], goal: [f64; 2]) -> Result<SweepResult> {
+        Self::check_sweep(start, goal)?;
+        let t = self.trowel;
+        let h = self.tool_height;
+        let Some(rect) = SweptRect::new(start, goal, t.width, t.bins, self.step) else {
+            self.sweeps += 1;
+            let pitch = t.pitch_min;
+            return Ok(SweepResult {
+                start,
+                goal,
+                length: 0.0,
+                pitch,
+                tau_acc: t.tau_acc(pitch),
+                tau_dep: t.tau_dep(pitch),
+                steps: 0,
+                cells: 0,
+                scraped: 0.0,
+                deposited: 0.0,
+                spilled: 0.0,
+            });
+        };
+        let geometry = *self.map.geometry();
+        let mut raster = self.raster.prepare(&rect, &geometry);
+        let excess = raster.footprint_max(self.map.data()).map_or(f64::NEG_INFINITY, |m| m - h);
+        let pitch = t.pitch_for(excess);
+        let (tau_acc, tau_dep) = (t.tau_acc(pitch), t.tau_dep(pitch));
+        let mut apply = Apply {
+            grid: self.map.data_mut(),
+            total: self.buffer.iter().sum(),
+            buffer: &mut self.buffer,
+            h,
+            cell_area: geometry.cell_area(),
+            tau_acc,
+            tau_dep,
+            uniform_after: self.uniform_after,
+            scraped: 0.0,
+            deposited: 0.0,
+            spilled: 0.0,
+        };
+        raster.walk(&mut apply);
+        let (scraped, deposited, spilled) = (apply.scraped, apply.deposited, apply.spilled);
+        let cells = raster.cell_count();
+        self.spilled += spilled;
+        self.distance += rect.length();
+        self.sweeps += 1;
+        Ok(SweepResult {
+            start,
+            goal,
+            length: rect.length(),
+            pitch,
+            tau_acc,
+            tau_dep,
+            steps: rect.n_steps(),
+            cells,
+            scraped,
+            deposited,
+            spilled,
+        })
+    }
+}
+
+/// Algorithm 1 applied to the cells of one sweep.
+struct Apply<'a> {
+    grid: &'a mut [f64],
+    buffer: &'a mut [f64],
+    /// Σ buffer, kept up to date cell by cell (the accumulation test needs it).
+    total: f64,
+    h: f64,
+    cell_area: f64,
+    tau_acc: f64,
+    tau_dep: f64,
+    uniform_after: u64,
+    scraped: f64,
+    deposited: f64,
+    spilled: f64,
+}
+
+impl RunVisitor for Apply<'_> {
+    #[inline]
+    fn run(&mut self, run: &Run) {
+        let (h, area, bins) = (self.h, self.cell_area, self.buffer.len());
+        let mut idx = run.first;
+        for i in 0..run.len {
+            let e = self.grid[idx];
+            if e > h {
+                let v = (e - h) * area;
+                self.grid[idx] = h;
+                self.scraped += v;
+                if self.total < self.tau_acc {
+                    self.buffer[run.bin(i, bins)] += v;
+                    self.total += v;
+                } else {
+                    self.spilled += v;
+                }
+            } else if e < h {
+                let need = (h - e) * area;
+                let b = run.bin(i, bins);
+                if self.buffer[b] >= self.tau_dep + need {
+                    self.grid[idx] = h;
+                    self.buffer[b] -= need;
+                    self.total -= need;
+                    self.deposited += need;
+                }
+            }
+            idx += run.stride;
+        }
+    }
+
+    fn end_steps(&mut self, count: u64) {
+        smooth(self.buffer, count, self.uniform_after);
+        self.total = self.buffer.iter().sum();
+    }
+}
+
+/// Applies the bin smoothing 0.25·[1 2 1] `count` times. The ends reflect (b₋₁ = b₀,
+/// b_n = b_{n−1}), so the total is conserved. Once `count` reaches `uniform_after` the
+/// result is the uniform buffer to 1e-18 relative, which is set directly: a long
+/// stretch off the map costs O(bins), not O(bins · steps).
+pub fn smooth(buffer: &mut [f64], count: u64, uniform_after: u64) {
+    let n = buffer.len();
+    if n < 2 || count == 0 {
+        return;
+    }
+    if count >= uniform_after {
+        let mean = buffer.iter().sum::<f64>() / n as f64;
+        buffer.fill(mean);
+        return;
+    }
+    for _ in 0..count {
+        let mut prev = buffer[0];
+        for i in 0..n {
+            let cur = buffer[i];
+            let next = if i + 1 < n { buffer[i + 1] } else { cur };
+            buffer[i] = 0.25 * (prev + 2.0 * cur + next);
+            prev = cur;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+    use crate::scenario;
+    use crate::scene::DEFAULT_NU;
+
+    fn scene_from(rows: usize, cols: usize, f: impl Fn(f64, f64) -> f64, nu: f64) -> Scene {
+        let mut data = Vec::with_capacity(rows * cols);
+        for r in 0..rows {
+            for c in 0..cols {
+                data.push(f((c as f64 + 0.5) * 0.003, (r as f64 + 0.5) * 0.003));
+            }
+        }
+        Scene::new(ElevationMap::new(rows, cols, data, 0.003, [0.0, 0.0]).unwrap(), None, Trowel::default(), nu).unwrap()
+    }
+
+    #[test]
+    fn smoothing_conserves_volume_with_reflecting_ends() {
+        let mut b = vec![1.0, 0.0, 0.0];
+        smooth(&mut b, 1, u64::MAX);
+        assert_eq!(b, vec![0.75, 0.25, 0.0]);
+        smooth(&mut b, 1, u64::MAX);
+        assert_eq!(b, vec![0.625, 0.3125, 0.0625]);
+        let mut rng = Rng::new(3);
+        let start: Vec<f64> = (0..16).map(|_| rng.uniform()).collect();
+        let total: f64 = start.iter().sum();
+        let mut a = start.clone();
+        smooth(&mut a, 5000, u64::MAX);
+        let mut u = start.clone();
+        smooth(&mut u, 5000, 4294);
+        for (x, y) in a.iter().zip(&u) {
+            assert!((x - y).abs() < 1e-14, "{x} vs {y}");
+            assert!((x - total / 16.0).abs() < 1e-14);
+        }
+        assert!((a.iter().sum::<f64>() - total).abs() < 1e-14);
+    }
+
+    #[test]
+    fn uniform_shortcut_matches_the_slowest_mode() {
+        let sim = Simulator::new(&scene_from(10, 10, |_, _| 0.0, 0.0));
+        // the slowest mode of 16 bins decays by cos²(π/32) a step: below 1e-18 first at m
+        let (m, slowest) = (sim.uniform_after as i32, (std::f64::consts::PI / 32.0).cos().powi(2));
+        assert!(slowest.powi(m) < 1e-18 && slowest.powi(m - 1) >= 1e-18 && (4000..4500).contains(&m));
+    }
+
+    #[test]
+    fn scraping_a_mound_takes_it_to_the_tool_height() {
+        // 1 cm mound on a 4 mm layer; nu = 0 puts the target at the mean thickness
+        let scene = scene_from(200, 200, |x, y| if (x - 0.3).hypot(y - 0.3) < 0.05 { 0.014 } else { 0.004 }, 0.0);
+        let mut sim = Simulator::new(&scene);
+        let h = sim.tool_height();
+        assert!(h > 0.004 && h < 0.005);
+        let before = sim.map().clone();
+        let r = sim.sweep([0.3, 0.05], [0.3, 0.55]).unwrap();
+        // blade top clears the 1 cm mound above the plane
+        let excess = 0.014 - h;
+        assert!((r.pitch - ((excess + 0.001) / 0.12).asin()).abs() < 1e-12);
+        assert!(r.scraped > 0.0 && r.spilled == 0.0);
+        let g = *sim.map().geometry();
+        let rect = SweptRect::new([0.3, 0.05], [0.3, 0.55], 0.28, 16, 0.003).unwrap();
+        let mut scraped = 0.0;
+        for row in 0..g.rows {
+            for col in 0..g.cols {
+                let (s, t) = rect.local(g.cell_center(row, col));
+                let (b, a) = (before.get(row, col).unwrap(), sim.map().get(row, col).unwrap());
+                if s > 1e-9 && s < 0.5 - 1e-9 && t.abs() < 0.14 - 1e-9 && b > h {
+                    assert_eq!(a, h, "cell ({row}, {col}) not scraped to the tool height");
+                    scraped += (b - h) * g.cell_area();
+                }
+                if !(s > -1e-9 && s < 0.5 + 1e-9 && t.abs() < 0.14 + 1e-9) {
+                    assert_eq!(a, b, "cell ({row}, {col}) outside the sweep changed");
+                }
+            }
+        }
+        assert!((scraped - r.scraped).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_loaded_trowel_deposits_behind_the_mound() {
+        // a ridge of plaster across the path, then bare surface; thick plaster away from
+        // the path (y > 0.45) lifts the target plane so the load runs out part-way
+        let scene = scene_from(200, 300, |x, y| match (x, y) {
+            (_, y) if y > 0.45 => 0.012,
+            (x, _) if (0.2..0.26).contains(&x) => 0.02,
+            _ => 0.0,
+        }, 0.0);
+        let mut sim = Simulator::new(&scene);
+        let h = sim.tool_height();
+        let r = sim.sweep([0.1, 0.3], [0.8, 0.3]).unwrap();
+        assert!(r.scraped > 0.0 && r.deposited > 0.0, "{r:?}");
+        // the first cells after the ridge are filled to the plane, far ones are not
+        let g = *sim.map().geometry();
+        let (row, near, far) = (100, g.cell_at(0.27, 0.3).unwrap().1, g.cell_at(0.79, 0.3).unwrap().1);
+        assert_eq!(sim.map().get(row, near).unwrap(), h);
+        assert_eq!(sim.map().get(row, far).unwrap(), 0.0);
+        let buffered: f64 = sim.buffer().iter().sum();
+        assert!((buffered - (r.scraped - r.spilled - r.deposited)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_full_buffer_spills() {
+        // a 3 cm slab is far more than tau_acc of a shallow pitch can hold
+        let scene = scene_from(200, 300, |x, _| if x < 0.6 { 0.03 } else { 0.0 }, 0.0);
+        let mut sim = Simulator::new(&scene);
+        let r = sim.sweep([0.05, 0.3], [0.55, 0.3]).unwrap();
+        assert!(r.spilled > 0.0);
+        let held: f64 = sim.buffer().iter().sum();
+        // accumulation stops once the total reaches tau_acc, give or take one cell
+        assert!(held >= r.tau_acc && held <= r.tau_acc + 0.03 * 0.003 * 0.003 + 1e-15, "{held} vs {}", r.tau_acc);
+        assert!((sim.spilled() - r.spilled).abs() == 0.0);
+    }
+
+    #[test]
+    fn zero_length_and_off_map_sweeps() {
+        let mut sim = Simulator::new(&scenario_scene(0));
+        sim.sweep([0.3, 0.3], [0.7, 0.5]).unwrap();
+        let (map, buffer) = (sim.map().clone(), sim.buffer().to_vec());
+        let r = sim.sweep([0.5, 0.5], [0.5, 0.5]).unwrap();
+        assert_eq!((r.length, r.steps, r.cells, r.scraped), (0.0, 0, 0, 0.0));
+        assert_eq!((sim.map(), sim.buffer()), (&map, &buffer[..]));
+        // entirely off the map: grid untouched, buffer smoothed, nothing lost
+        let total = sim.ledger().total;
+        let r = sim.sweep([10.0, 10.0], [12.0, 10.0]).unwrap();
+        assert_eq!(r.cells, 0);
+        assert_eq!(sim.map(), &map);
+        assert_ne!(sim.buffer(), &buffer[..]);
+        assert!((sim.ledger().total - total).abs() < 1e-12 * total);
+        assert!(matches!(sim.sweep([f64::NAN, 0.0], [0.0, 0.0]), Err(Error::NonFinitePoint { name: "start", .. })));
+        assert!(matches!(sim.sweep([0.0, 0.0], [1e7, 0.0]), Err(Error::SweepTooLong { .. })));
+        assert!(sim.sweep([0.0, 0.0], [f64::MAX, f64::MAX]).is_err());
+    }
+
+    fn scenario_scene(i: usize) -> Scene {
+        let s = scenario::builtin(i).unwrap();
+        Scene::new(s.map, Some(s.work_area), Trowel::default(), DEFAULT_NU).unwrap()
+    }
+
+    #[test]
+    fn volume_is_conserved_over_random_sweeps() {
+        let scene = scenario_scene(1);
+        let mut sim = Simulator::new(&scene);
+        let total = sim.ledger().total;
+        let mut rng = Rng::new(5);
+        let [x0, y0, x1, y1] = scene.work_area.bounds;
+        for _ in 0..300 {
+            let p = |rng: &mut Rng| [rng.range(x0 - 0.3, x1 + 0.3), rng.range(y0 - 0.3, y1 + 0.3)];
+            let (a, b) = (p(&mut rng), p(&mut rng));
+            let r = sim.sweep(a, b).unwrap();
+            assert!(r.scraped >= r.spilled && r.spilled >= 0.0 && r.deposited >= 0.0);
+        }
+        let l = sim.ledger();
+        assert!((l.total - total).abs() <= 1e-9 * total, "{} vs {total}", l.total);
+        assert!(l.spilled > 0.0);
+        let m = sim.metrics();
+        assert!(m.completed_area > 0.0 && m.v_norm < 1.0 && m.trowel_distance > 0.0);
+    }
+
+    #[test]
+    fn step_must_be_sensible() {
+        let scene = scenario_scene(0);
+        assert!(Simulator::with_step(&scene, 0.0).is_err());
+        assert!(Simulator::with_step(&scene, 1e-6).unwrap_err().to_string().contains("step"));
+        assert!(Simulator::with_step(&scene, 0.006).is_ok());
+    }
+
+    mod props {
+        use super::*;
+        use proptest::prelude::{any, prop_assert, proptest, ProptestConfig};
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(200))]
+            #[test]
+            fn any_sweeps_on_any_map_conserve_volume(
+                rows in 1usize..40, cols in 1usize..40,
+                seed in any::<u64>(),
+                res in 0.002f64..0.02,
+                width in 0.01f64..0.4, length in 0.02f64..0.3, bins in 1usize..24, b in 0.001f64..0.05,
+                nu in -1e-5f64..1e-4,
+                sweeps in proptest::collection::vec((-0.5f64..1.0, -0.5f64..1.0, -0.5f64..1.0, -0.5f64..1.0), 1..12),
+            ) {
+                let mut rng = Rng::new(seed);
+                let data: Vec<f64> = (0..rows * cols).map(|_| rng.range(-0.005, 0.04)).collect();
+                let map = ElevationMap::new(rows, cols, data, res, [rng.range(-0.2, 0.2), rng.range(-0.2, 0.2)]).unwrap();
+                let trowel = Trowel { width, length, bins, b, ..Trowel::default() };
+                let scene = Scene::new(map, None, trowel, nu).unwrap();
+                let mut sim = Simulator::new(&scene);
+                let l0 = sim.ledger();
+                let scale = sim.map().data().iter().map(|v| v.abs()).sum::<f64>() * res * res;
+                for (a, b, c, d) in sweeps {
+                    sim.sweep([a, b], [c, d]).unwrap();
+                }
+                let l = sim.ledger();
+                prop_assert!((l.total - l0.total).abs() <= 1e-9 * scale.max(1e-12), "{} vs {}", l.total, l0.total);
+                prop_assert!(l.spilled >= 0.0 && sim.buffer().iter().all(|v| *v >= -1e-18));
+            }
+        }
+    }
+}
