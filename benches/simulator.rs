@@ -1,1 +1,61 @@
-fn main(){}
+//! Simulator speed in time per trowelled metre (the paper's unit: 2.44 ms/m).
+//!
+//! Each criterion iteration is one metre of trowelling: random sweeps with start and
+//! goal uniform in the work area, on realistic plaster (a built-in scenario), restarted
+//! from the initial plaster every 20 sweeps, as in one episode. Only the sweeps are
+//! timed. Reported per iteration, so criterion's "time" reads directly as time/metre.
+//!
+//!     cargo bench --bench simulator
+
+use std::time::{Duration, Instant};
+
+use _core::scenario::{self, ScenarioSpec};
+use _core::{Rng, Scene, Simulator, Trowel, DEFAULT_NU};
+use criterion::{criterion_group, criterion_main, Criterion};
+
+const EPISODE: usize = 20;
+
+fn scene(spec: &ScenarioSpec, seed: u64) -> Scene {
+    let s = scenario::generate(spec, seed).unwrap();
+    Scene::new(s.map, Some(s.work_area), Trowel::default(), DEFAULT_NU).unwrap()
+}
+
+fn random_sweeps(scene: &Scene, n: usize) -> Vec<([f64; 2], [f64; 2])> {
+    let mut rng = Rng::new(2024);
+    let [x0, y0, x1, y1] = scene.work_area.bounds;
+    let mut p = move || [rng.range(x0, x1), rng.range(y0, y1)];
+    (0..n).map(|_| (p(), p())).collect()
+}
+
+/// Time for `metres` of random sweeps, only the sweeps timed.
+fn per_metre(scene: &Scene, sweeps: &[([f64; 2], [f64; 2])], iters: u64) -> Duration {
+    let target = iters as f64;
+    let (mut elapsed, mut metres, mut i) = (Duration::ZERO, 0.0, 0usize);
+    while metres < target {
+        let mut sim = Simulator::new(scene);
+        for _ in 0..EPISODE {
+            let (a, b) = sweeps[i % sweeps.len()];
+            i += 1;
+            let t = Instant::now();
+            let r = sim.sweep(a, b).unwrap();
+            elapsed += t.elapsed();
+            metres += r.length;
+        }
+    }
+    elapsed.mul_f64(target / metres)
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("simulator per trowelled metre");
+    let default = scene(&ScenarioSpec::default(), 0xB017_0000);
+    let sweeps = random_sweeps(&default, 4000);
+    g.bench_function("default scene 1.3 m x 0.9 m", |b| b.iter_custom(|n| per_metre(&default, &sweeps, n)));
+    let large_spec = ScenarioSpec { work_width: 2.7, work_height: 2.2, ..ScenarioSpec::default() };
+    let large = scene(&large_spec, 7);
+    let sweeps = random_sweeps(&large, 4000);
+    g.bench_function("large wall 3.0 m x 2.5 m", |b| b.iter_custom(|n| per_metre(&large, &sweeps, n)));
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -191,6 +191,28 @@ pub struct Raster<'a> {
     cells: usize,
 }
 
+/// floor and ceil without a libm call (x86-64's baseline has no rounding instruction);
+/// exact for |x| < 2⁶³, and saturating beyond, which the clip below makes harmless.
+#[inline(always)]
+fn floor(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x {
+        t - 1.0
+    } else {
+        t
+    }
+}
+
+#[inline(always)]
+fn ceil(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t < x {
+        t + 1.0
+    } else {
+        t
+    }
+}
+
 /// Clamp a float cell coordinate into [0, n] before converting (it may be huge).
 fn clip(v: f64, n: usize) -> usize {
     v.clamp(0.0, n as f64) as usize
@@ -206,7 +228,7 @@ impl Rasterizer {
         let rho = g.resolution;
         let hw = rect.half_width;
         let len = rect.length;
-        let at_or_above = |v: f64, o: f64| g.first_center_at_or_above(v, o);
+        let at_or_above = |v: f64, o: f64| ceil((v - o) / rho - 0.5);
 
         // lines that can meet the rectangle: its λ-extent, one line of slack each side
         let lam_lo = f.p_l + (len * f.u_l).min(0.0) - hw * f.n_l.abs();
@@ -215,7 +237,7 @@ impl Rasterizer {
         let line1 = clip(at_or_above(lam_hi, f.o_l) + 1.0, f.n_lines).max(line0);
 
         let bin_scale = 1.0 / rect.bin_width;
-        let step_of = |s: f64| (s / rect.step).floor().clamp(0.0, (rect.n_steps - 1) as f64) as u64;
+        let step_of = |s: f64| floor(s / rect.step).clamp(0.0, (rect.n_steps - 1) as f64) as u64;
         let (mut k_lo, mut k_hi, mut cells) = (u64::MAX, 0u64, 0usize);
 
         self.spans.clear();
@@ -271,14 +293,27 @@ impl Raster<'_> {
     /// Highest value of `data` (the map's cells) in the footprint, if any cell is on it.
     pub fn footprint_max(&self, data: &[f64]) -> Option<f64> {
         let stride = self.frame.stride();
-        let mut best = f64::NEG_INFINITY;
+        // four running maxima: one would make this a chain of dependent max latencies
+        let mut best = [f64::NEG_INFINITY; 4];
         for (k, s) in self.spans.iter().enumerate() {
             if s.jb > s.ja {
-                let first = self.frame.index(self.line0 + k, s.ja);
-                best = data[first..].iter().step_by(stride).take(s.jb - s.ja).fold(best, |m, &v| m.max(v));
+                let line = &data[self.frame.index(self.line0 + k, s.ja)..];
+                let n = s.jb - s.ja;
+                let mut j = 0;
+                while j + 4 <= n {
+                    for (q, b) in best.iter_mut().enumerate() {
+                        let v = line[(j + q) * stride];
+                        *b = if v > *b { v } else { *b };
+                    }
+                    j += 4;
+                }
+                for j in j..n {
+                    let v = line[j * stride];
+                    best[0] = if v > best[0] { v } else { best[0] };
+                }
             }
         }
-        (self.cells > 0).then_some(best)
+        (self.cells > 0).then(|| best.iter().fold(f64::NEG_INFINITY, |m, &v| if v > m { v } else { m }))
     }
 
     /// Hands every cell to `v` once, in step order; see the module docs.
@@ -295,7 +330,7 @@ impl Raster<'_> {
         let ascending = f.u_m > 0.0;
         let bin_step = rho * f.n_m / r.bin_width;
         let stride = f.stride();
-        let at_or_above = |v: f64, o: f64| ((v - o) / rho - 0.5).ceil();
+        let at_or_above = |v: f64, o: f64| ceil((v - o) / rho - 0.5);
         let hw_l = r.half_width * f.n_l.abs();
         let line0 = self.line0;
         let line1 = line0 + self.spans.len();
@@ -319,11 +354,11 @@ impl Raster<'_> {
                     Some(_) if ascending => (s.cursor, s.jb),
                     Some(_) => (s.ja, s.cursor),
                     None if ascending => {
-                        let cut = if last { s.jb } else { clip(((k + 1) as f64 * alpha + s.cut0).ceil(), s.jb) };
+                        let cut = if last { s.jb } else { clip(ceil((k + 1) as f64 * alpha + s.cut0), s.jb) };
                         (s.cursor, cut.max(s.cursor))
                     }
                     None => {
-                        let cut = if last { s.ja } else { clip(((k + 1) as f64 * alpha + s.cut0).floor() + 1.0, s.jb) };
+                        let cut = if last { s.ja } else { clip(floor((k + 1) as f64 * alpha + s.cut0) + 1.0, s.jb) };
                         (cut.clamp(s.ja, s.cursor), s.cursor)
                     }
                 };

@@ -207,11 +207,13 @@ impl Simulator {
             cell_area: geometry.cell_area(),
             tau_acc,
             tau_dep,
+            deposit_floor: h,
             uniform_after: self.uniform_after,
             scraped: 0.0,
             deposited: 0.0,
             spilled: 0.0,
         };
+        apply.update_deposit_floor();
         raster.walk(&mut apply);
         let (scraped, deposited, spilled) = (apply.scraped, apply.deposited, apply.spilled);
         let cells = raster.cell_count();
@@ -234,6 +236,10 @@ impl Simulator {
     }
 }
 
+/// The deposit floor errs low by 1 nm, so round-off in it never skips a cell that the
+/// exact test would fill.
+const FLOOR_SLACK: f64 = 1e-9;
+
 /// Algorithm 1 applied to the cells of one sweep.
 struct Apply<'a> {
     grid: &'a mut [f64],
@@ -244,14 +250,24 @@ struct Apply<'a> {
     cell_area: f64,
     tau_acc: f64,
     tau_dep: f64,
+    /// No cell below this elevation can be filled in the current step: even the fullest
+    /// bin cannot pay τ_dep plus its deficit. Skips the bin lookup for most bare cells.
+    deposit_floor: f64,
     uniform_after: u64,
     scraped: f64,
     deposited: f64,
     spilled: f64,
 }
 
+impl Apply<'_> {
+    fn update_deposit_floor(&mut self) {
+        let fullest = self.buffer.iter().fold(0.0f64, |m, &v| m.max(v));
+        self.deposit_floor = self.h - (fullest - self.tau_dep).max(0.0) / self.cell_area - FLOOR_SLACK;
+    }
+}
+
 impl RunVisitor for Apply<'_> {
-    #[inline]
+    #[inline(always)]
     fn run(&mut self, run: &Run) {
         let (h, area, bins) = (self.h, self.cell_area, self.buffer.len());
         let mut idx = run.first;
@@ -262,12 +278,15 @@ impl RunVisitor for Apply<'_> {
                 self.grid[idx] = h;
                 self.scraped += v;
                 if self.total < self.tau_acc {
-                    self.buffer[run.bin(i, bins)] += v;
+                    let b = run.bin(i, bins);
+                    self.buffer[b] += v;
                     self.total += v;
+                    let floor = h - (self.buffer[b] - self.tau_dep).max(0.0) / area - FLOOR_SLACK;
+                    self.deposit_floor = self.deposit_floor.min(floor);
                 } else {
                     self.spilled += v;
                 }
-            } else if e < h {
+            } else if e < h && e >= self.deposit_floor {
                 let need = (h - e) * area;
                 let b = run.bin(i, bins);
                 if self.buffer[b] >= self.tau_dep + need {
@@ -284,6 +303,7 @@ impl RunVisitor for Apply<'_> {
     fn end_steps(&mut self, count: u64) {
         smooth(self.buffer, count, self.uniform_after);
         self.total = self.buffer.iter().sum();
+        self.update_deposit_floor();
     }
 }
 
