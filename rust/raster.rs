@@ -50,7 +50,8 @@ impl SweptRect {
             length,
             half_width: width / 2.0,
             step,
-            n_steps: ((length / step).ceil() as u64).max(1),
+            // a length that is a multiple of ds up to round-off gets no sliver step
+            n_steps: ((length / step - 1e-9).ceil() as u64).max(1),
             bins,
             bin_width: width / bins as f64,
         })

@@ -9,6 +9,9 @@ use crate::error::{positive, Error, Result};
 use crate::grid::ElevationMap;
 use crate::rng::Rng;
 
+/// Plaster heights saturate smoothly towards this, metres.
+const MAX_HEIGHT: f64 = 0.045;
+
 /// Size of the built-in suite (`builtin(0)` … `builtin(51)`), as the paper's 52 runs.
 pub const BUILTIN_COUNT: usize = 52;
 
@@ -81,9 +84,9 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
     let mut rng = Rng::keyed(&[0x5CE4_A810, seed]);
     let coarse = ValueNoise::new(&mut rng, width, height, 0.025);
     let fine = ValueNoise::new(&mut rng, width, height, 0.008);
-    // as many dollops per square metre as the paper's 0.6 m² work area shows (5 to 9)
+    // as many dollops per square metre as the paper's 0.6 m² work area shows (6 to 10)
     let area = spec.work_width * spec.work_height;
-    let count = ((rng.range(5.0, 9.999) * area / 0.6).round() as usize).max(1);
+    let count = ((rng.range(6.0, 10.999) * area / 0.6).round() as usize).max(1);
     let inset = 0.06f64.min(spec.work_width / 4.0).min(spec.work_height / 4.0);
 
     let g = *map.geometry();
@@ -91,11 +94,11 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
     for _ in 0..count {
         let cx = rng.range(x0 + inset, x1 - inset);
         let cy = rng.range(y0 + inset, y1 - inset);
-        let rx = rng.range(0.04, 0.10);
+        let rx = rng.range(0.06, 0.13);
         let ry = rx * rng.range(0.6, 1.5);
         let theta = rng.range(0.0, std::f64::consts::PI);
-        let peak = rng.range(0.005, 0.030);
-        let power = rng.range(0.7, 1.6);
+        let peak = rng.range(0.008, 0.026);
+        let power = rng.range(0.5, 1.2);
         let (sin, cos) = theta.sin_cos();
         let reach = rx.max(ry);
         let Some((r_lo, c_lo)) = g.cell_at((cx - reach).max(x0), (cy - reach).max(y0)) else { continue };
@@ -123,7 +126,9 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
             let inside = (x0..x1).contains(&x) && (y0..y1).contains(&y);
             let z = data[i];
             data[i] = if inside && z > 0.0 {
-                (z * (1.0 + 0.25 * coarse.at(x, y)) + 0.0008 * fine.at(x, y) * (z / 0.002).min(1.0)).max(0.0)
+                let rough = z * (1.0 + 0.25 * coarse.at(x, y)) + 0.0008 * fine.at(x, y) * (z / 0.002).min(1.0);
+                // overlapping dollops slump rather than tower: soft cap at 4.5 cm
+                (MAX_HEIGHT * (rough / MAX_HEIGHT).tanh()).max(0.0)
             } else {
                 0.0
             };

@@ -520,7 +520,9 @@ mod tests {
                 let scene = Scene::new(map, None, trowel, nu).unwrap();
                 let mut sim = Simulator::new(&scene);
                 let l0 = sim.ledger();
-                let scale = sim.map().data().iter().map(|v| v.abs()).sum::<f64>() * res * res;
+                // the volumes in play: the plaster, and what filling or cutting to the plane moves
+                let plane = sim.tool_height().abs() * (rows * cols) as f64;
+                let scale = (sim.map().data().iter().map(|v| v.abs()).sum::<f64>() + plane) * res * res;
                 for (a, b, c, d) in sweeps {
                     sim.sweep([a, b], [c, d]).unwrap();
                 }

@@ -1,0 +1,50 @@
+"""plastr: planning for autonomous sampling-based plaster trowelling.
+
+A fast 2.5-D trowelling simulator (the PLASTR paper's Algorithm 1) in Rust, driven from
+Python::
+
+    import plastr
+    scene = plastr.scenarios.builtin(0)
+    sim = plastr.Simulator(scene)
+    result = sim.sweep((0.3, 0.2), (0.3, 0.7))
+    print(result.scraped, sim.metrics())
+
+Units are SI throughout: metres, m³, radians. Points are (x, y) in the map frame.
+"""
+
+from __future__ import annotations
+
+from . import scenarios
+from ._core import (
+    BUILTIN_COUNT,
+    COMPLETED_TOLERANCE,
+    MAX_SWEEP_LENGTH,
+    ElevationMap,
+    Ledger,
+    Metrics,
+    Simulator,
+    SweepResult,
+    Trowel,
+)
+from .errors import InvalidTypeError, InvalidValueError, PlastrError, ScenarioFileError
+from .scene import Scene
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BUILTIN_COUNT",
+    "COMPLETED_TOLERANCE",
+    "MAX_SWEEP_LENGTH",
+    "ElevationMap",
+    "InvalidTypeError",
+    "InvalidValueError",
+    "Ledger",
+    "Metrics",
+    "PlastrError",
+    "Scene",
+    "ScenarioFileError",
+    "Simulator",
+    "SweepResult",
+    "Trowel",
+    "scenarios",
+]

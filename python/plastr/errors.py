@@ -1,0 +1,35 @@
+"""plastr's exceptions.
+
+Every error plastr raises on purpose is a :class:`PlastrError`. Errors caused by what
+the caller passed in also derive from the matching builtin, so ``except ValueError``
+keeps working:
+
+- :class:`InvalidValueError` (``PlastrError``, ``ValueError``): a value of the right
+  type that is not allowed (NaN elevation, negative resolution, work area off the map,
+  a sweep end point that is not finite, ...). The message names the value.
+- :class:`InvalidTypeError` (``PlastrError``, ``TypeError``): an argument of a type
+  plastr cannot use (text where numbers are needed, ...).
+- :class:`ScenarioFileError` (``PlastrError``, ``ValueError``): a scenario file that
+  exists but is not a valid scenario (missing keys, wrong shapes, not an ``.npz``).
+  A file that cannot be opened at all raises the usual ``OSError``.
+"""
+
+from __future__ import annotations
+
+__all__ = ["PlastrError", "InvalidValueError", "InvalidTypeError", "ScenarioFileError"]
+
+
+class PlastrError(Exception):
+    """Base class of plastr's exceptions."""
+
+
+class InvalidValueError(PlastrError, ValueError):
+    """A value the caller passed is not allowed; the message names it."""
+
+
+class InvalidTypeError(PlastrError, TypeError):
+    """An argument has a type plastr cannot use; the message names it."""
+
+
+class ScenarioFileError(PlastrError, ValueError):
+    """A scenario file is readable but not a valid scenario."""

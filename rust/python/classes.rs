@@ -1,0 +1,552 @@
+//! The Python classes of `plastr._core`, each a thin shell over a core type.
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+use super::convert;
+use super::errors::value_error;
+use crate::scenario::{self, ScenarioSpec};
+use crate::{ElevationMap, Ledger, Metrics, Scene, Simulator, SweepResult, Trowel, DEFAULT_NU};
+
+/// Sweeps run between two checks for Ctrl-C in a batch.
+const SIGNAL_CHECK_EVERY: usize = 64;
+
+fn fmt4(a: [f64; 4]) -> String {
+    format!("({}, {}, {}, {})", a[0], a[1], a[2], a[3])
+}
+
+// ---------------------------------------------------------------- ElevationMap
+
+/// Plaster thickness above the bare surface, metres, on a regular grid.
+///
+/// ``data`` is 2-D with rows along y; cell (r, c) has its centre at
+/// ``origin + ((c + 0.5) * resolution, (r + 0.5) * resolution)``.
+#[pyclass(name = "ElevationMap", module = "plastr", frozen)]
+#[derive(Clone)]
+pub struct PyElevationMap {
+    pub inner: ElevationMap,
+}
+
+fn map_to_numpy<'py>(py: Python<'py>, map: &ElevationMap) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    PyArray1::from_slice(py, map.data()).reshape([map.rows(), map.cols()])
+}
+
+#[pymethods]
+impl PyElevationMap {
+    #[new]
+    #[pyo3(signature = (data, resolution = 0.003, origin = (0.0, 0.0)))]
+    fn new(data: &Bound<'_, PyAny>, resolution: f64, origin: (f64, f64)) -> PyResult<Self> {
+        let arr = convert::array2(data, "data")?;
+        let view = arr.as_array();
+        let (rows, cols) = view.dim();
+        let values: Vec<f64> = view.iter().copied().collect();
+        Ok(Self { inner: ElevationMap::new(rows, cols, values, resolution, [origin.0, origin.1])? })
+    }
+
+    /// A copy of the thickness values, shape (rows, cols), metres.
+    #[getter]
+    fn data<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        map_to_numpy(py, &self.inner)
+    }
+
+    #[getter]
+    fn shape(&self) -> (usize, usize) {
+        (self.inner.rows(), self.inner.cols())
+    }
+
+    #[getter]
+    fn resolution(&self) -> f64 {
+        self.inner.resolution()
+    }
+
+    #[getter]
+    fn origin(&self) -> (f64, f64) {
+        let [x, y] = self.inner.origin();
+        (x, y)
+    }
+
+    /// (x0, y0, x1, y1) covered by the cells, metres.
+    #[getter]
+    fn extent(&self) -> (f64, f64, f64, f64) {
+        let [a, b, c, d] = self.inner.geometry().extent();
+        (a, b, c, d)
+    }
+
+    /// Plaster volume over the whole map, m³.
+    fn volume(&self) -> f64 {
+        self.inner.volume()
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<Self>().is_ok_and(|o| o.get().inner == self.inner)
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let py = slf.py();
+        let me = slf.get();
+        let args = (me.data(py)?, me.resolution(), me.origin()).into_pyobject(py)?;
+        Ok((slf.get_type().into_any(), args))
+    }
+
+    fn __repr__(&self) -> String {
+        let [x, y] = self.inner.origin();
+        format!(
+            "ElevationMap(shape=({}, {}), resolution={}, origin=({x}, {y}))",
+            self.inner.rows(),
+            self.inner.cols(),
+            self.inner.resolution()
+        )
+    }
+}
+
+// ---------------------------------------------------------------- Trowel
+
+/// A plastering trowel; lengths in metres, angles in radians.
+///
+/// Defaults: 0.28 m trailing edge, 0.12 m blade, 16 bins, b = 0.02 m, pitch in
+/// [2°, 45°], 1 mm clearance.
+#[pyclass(name = "Trowel", module = "plastr", frozen)]
+#[derive(Clone)]
+pub struct PyTrowel {
+    pub inner: Trowel,
+}
+
+#[pymethods]
+impl PyTrowel {
+    #[new]
+    #[pyo3(signature = (width = 0.28, length = 0.12, bins = 16, b = 0.02,
+                        pitch_min = 0.03490658503988659, pitch_max = 0.7853981633974483, clearance = 0.001))]
+    fn new(width: f64, length: f64, bins: i64, b: f64, pitch_min: f64, pitch_max: f64, clearance: f64) -> PyResult<Self> {
+        if bins < 1 {
+            return Err(value_error(format!("trowel bins must be at least 1, got {bins}")));
+        }
+        let inner = Trowel { width, length, bins: bins as usize, b, pitch_min, pitch_max, clearance };
+        inner.validate()?;
+        Ok(Self { inner })
+    }
+
+    #[getter]
+    fn width(&self) -> f64 {
+        self.inner.width
+    }
+    #[getter]
+    fn length(&self) -> f64 {
+        self.inner.length
+    }
+    #[getter]
+    fn bins(&self) -> usize {
+        self.inner.bins
+    }
+    #[getter]
+    fn b(&self) -> f64 {
+        self.inner.b
+    }
+    #[getter]
+    fn pitch_min(&self) -> f64 {
+        self.inner.pitch_min
+    }
+    #[getter]
+    fn pitch_max(&self) -> f64 {
+        self.inner.pitch_max
+    }
+    #[getter]
+    fn clearance(&self) -> f64 {
+        self.inner.clearance
+    }
+    /// w / n_bins, metres.
+    #[getter]
+    fn bin_width(&self) -> f64 {
+        self.inner.bin_width()
+    }
+
+    /// Smallest pitch whose blade top clears ``excess`` (metres above the edge) plus
+    /// the clearance, clamped to [pitch_min, pitch_max].
+    fn pitch_for(&self, excess: f64) -> PyResult<f64> {
+        crate::error::finite("excess", excess)?;
+        Ok(self.inner.pitch_for(excess))
+    }
+
+    /// τ_acc of eq. 1 at ``pitch`` (radians), m³.
+    fn tau_acc(&self, pitch: f64) -> PyResult<f64> {
+        crate::error::finite("pitch", pitch)?;
+        Ok(self.inner.tau_acc(pitch))
+    }
+
+    /// τ_dep of eq. 2 at ``pitch`` (radians), m³ per bin.
+    fn tau_dep(&self, pitch: f64) -> PyResult<f64> {
+        crate::error::finite("pitch", pitch)?;
+        Ok(self.inner.tau_dep(pitch))
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<Self>().is_ok_and(|o| o.get().inner == self.inner)
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let t = slf.get().inner;
+        let args = (t.width, t.length, t.bins, t.b, t.pitch_min, t.pitch_max, t.clearance).into_pyobject(slf.py())?;
+        Ok((slf.get_type().into_any(), args))
+    }
+
+    fn __repr__(&self) -> String {
+        let t = &self.inner;
+        format!(
+            "Trowel(width={}, length={}, bins={}, b={}, pitch_min={}, pitch_max={}, clearance={})",
+            t.width, t.length, t.bins, t.b, t.pitch_min, t.pitch_max, t.clearance
+        )
+    }
+}
+
+// ---------------------------------------------------------------- Scene
+
+/// A scene: initial elevation map, work area (x0, y0, x1, y1) in the map frame (the
+/// whole map when None), trowel, and ν of eq. 3 in m³.
+#[pyclass(name = "Scene", module = "plastr", frozen, subclass)]
+pub struct PyScene {
+    pub inner: Scene,
+    map: Py<PyElevationMap>,
+    trowel: Py<PyTrowel>,
+}
+
+#[pymethods]
+impl PyScene {
+    #[new]
+    #[pyo3(signature = (elevation_map, work_area = None, trowel = None, nu = DEFAULT_NU))]
+    fn new(
+        py: Python<'_>,
+        elevation_map: Bound<'_, PyElevationMap>,
+        work_area: Option<(f64, f64, f64, f64)>,
+        trowel: Option<Bound<'_, PyTrowel>>,
+        nu: f64,
+    ) -> PyResult<Self> {
+        let trowel = match trowel {
+            Some(t) => t.unbind(),
+            None => Py::new(py, PyTrowel { inner: Trowel::default() })?,
+        };
+        let area = work_area.map(|(a, b, c, d)| [a, b, c, d]);
+        let inner = Scene::new(elevation_map.get().inner.clone(), area, trowel.get().inner, nu)?;
+        Ok(Self { inner, map: elevation_map.unbind(), trowel })
+    }
+
+    #[getter]
+    fn elevation_map(&self, py: Python<'_>) -> Py<PyElevationMap> {
+        self.map.clone_ref(py)
+    }
+
+    /// (x0, y0, x1, y1), metres, map frame.
+    #[getter]
+    fn work_area(&self) -> (f64, f64, f64, f64) {
+        let [a, b, c, d] = self.inner.work_area.bounds;
+        (a, b, c, d)
+    }
+
+    #[getter]
+    fn trowel(&self, py: Python<'_>) -> Py<PyTrowel> {
+        self.trowel.clone_ref(py)
+    }
+
+    #[getter]
+    fn nu(&self) -> f64 {
+        self.inner.nu
+    }
+
+    /// z_target = mean elevation over the work area − ν / A (eq. 3), metres.
+    #[getter]
+    fn target_height(&self) -> f64 {
+        self.inner.target_height()
+    }
+
+    /// Number of cells in the work area (those whose centres lie inside it).
+    #[getter]
+    fn work_cells(&self) -> usize {
+        self.inner.work_area.cells.count()
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let py = slf.py();
+        let me = slf.get();
+        let args = (me.map.clone_ref(py), me.work_area(), me.trowel.clone_ref(py), me.inner.nu).into_pyobject(py)?;
+        Ok((slf.get_type().into_any(), args))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Scene({}, work_area={}, nu={})", self.map.get().__repr__(), fmt4(self.inner.work_area.bounds), self.inner.nu)
+    }
+}
+
+// ---------------------------------------------------------------- results
+
+/// What one sweep did. Lengths in metres, angles in radians, volumes in m³.
+#[pyclass(name = "SweepResult", module = "plastr", frozen, get_all)]
+pub struct PySweepResult {
+    start: (f64, f64),
+    goal: (f64, f64),
+    length: f64,
+    pitch: f64,
+    tau_acc: f64,
+    tau_dep: f64,
+    steps: u64,
+    cells: usize,
+    scraped: f64,
+    deposited: f64,
+    spilled: f64,
+}
+
+impl From<SweepResult> for PySweepResult {
+    fn from(r: SweepResult) -> Self {
+        Self {
+            start: (r.start[0], r.start[1]),
+            goal: (r.goal[0], r.goal[1]),
+            length: r.length,
+            pitch: r.pitch,
+            tau_acc: r.tau_acc,
+            tau_dep: r.tau_dep,
+            steps: r.steps,
+            cells: r.cells,
+            scraped: r.scraped,
+            deposited: r.deposited,
+            spilled: r.spilled,
+        }
+    }
+}
+
+#[pymethods]
+impl PySweepResult {
+    fn __repr__(&self) -> String {
+        format!(
+            "SweepResult(start={:?}, goal={:?}, length={:.4}, pitch={:.4}, scraped={:.3e}, deposited={:.3e}, spilled={:.3e})",
+            self.start, self.goal, self.length, self.pitch, self.scraped, self.deposited, self.spilled
+        )
+    }
+}
+
+/// The paper's metrics over the work area (RMSE in metres).
+#[pyclass(name = "Metrics", module = "plastr", frozen, get_all)]
+pub struct PyMetrics {
+    completed_area: f64,
+    v_norm: f64,
+    rmse: f64,
+    trowel_distance: f64,
+}
+
+impl From<Metrics> for PyMetrics {
+    fn from(m: Metrics) -> Self {
+        Self { completed_area: m.completed_area, v_norm: m.v_norm, rmse: m.rmse, trowel_distance: m.trowel_distance }
+    }
+}
+
+#[pymethods]
+impl PyMetrics {
+    /// The metrics as a dict (RMSE in metres).
+    fn as_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("completed_area", self.completed_area)?;
+        d.set_item("v_norm", self.v_norm)?;
+        d.set_item("rmse", self.rmse)?;
+        d.set_item("trowel_distance", self.trowel_distance)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Metrics(completed_area={:.4}, v_norm={:.4}, rmse={:.3} mm, trowel_distance={:.3} m)",
+            self.completed_area,
+            self.v_norm,
+            self.rmse * 1e3,
+            self.trowel_distance
+        )
+    }
+}
+
+/// Where the plaster is, m³: grid + buffer + spilled = total, conserved by every sweep.
+#[pyclass(name = "Ledger", module = "plastr", frozen, get_all)]
+pub struct PyLedger {
+    grid: f64,
+    buffer: f64,
+    spilled: f64,
+    total: f64,
+}
+
+impl From<Ledger> for PyLedger {
+    fn from(l: Ledger) -> Self {
+        Self { grid: l.grid, buffer: l.buffer, spilled: l.spilled, total: l.total }
+    }
+}
+
+#[pymethods]
+impl PyLedger {
+    fn __repr__(&self) -> String {
+        format!("Ledger(grid={:.6e}, buffer={:.6e}, spilled={:.6e}, total={:.6e})", self.grid, self.buffer, self.spilled, self.total)
+    }
+}
+
+// ---------------------------------------------------------------- Simulator
+
+/// The trowelling simulator (Algorithm 1) at a scene's initial state.
+///
+/// ``step`` is the edge step ds in metres (default: the map resolution).
+#[pyclass(name = "Simulator", module = "plastr")]
+pub struct PySimulator {
+    inner: Simulator,
+    scene: Py<PyScene>,
+}
+
+#[pymethods]
+impl PySimulator {
+    #[new]
+    #[pyo3(signature = (scene, step = None))]
+    fn new(scene: Bound<'_, PyScene>, step: Option<f64>) -> PyResult<Self> {
+        let core = &scene.get().inner;
+        let inner = match step {
+            Some(s) => Simulator::with_step(core, s)?,
+            None => Simulator::new(core),
+        };
+        Ok(Self { inner, scene: scene.unbind() })
+    }
+
+    /// Sweeps the trailing edge's centre from ``start`` to ``goal`` ((x, y), metres,
+    /// map frame). Cells off the map are skipped; a zero-length sweep changes nothing.
+    fn sweep(&mut self, py: Python<'_>, start: [f64; 2], goal: [f64; 2]) -> PyResult<PySweepResult> {
+        let sim = &mut self.inner;
+        Ok(py.detach(|| sim.sweep(start, goal))?.into())
+    }
+
+    /// Runs many sweeps, rows (x_start, y_start, x_goal, y_goal) of an (n, 4) array,
+    /// without the GIL. All rows are checked before the first runs; Ctrl-C stops
+    /// between sweeps, leaving the sweeps done so far applied (see ``sweep_count``).
+    fn sweeps(&mut self, py: Python<'_>, sweeps: &Bound<'_, PyAny>) -> PyResult<Vec<PySweepResult>> {
+        let todo = convert::sweeps(sweeps)?;
+        for (i, (a, b)) in todo.iter().enumerate() {
+            Simulator::check_sweep(*a, *b).map_err(|e| value_error(format!("sweep {i}: {e}")))?;
+        }
+        let mut out = Vec::with_capacity(todo.len());
+        for chunk in todo.chunks(SIGNAL_CHECK_EVERY) {
+            let sim = &mut self.inner;
+            let done = py.detach(|| chunk.iter().map(|(a, b)| sim.sweep(*a, *b)).collect::<Result<Vec<_>, _>>())?;
+            out.extend(done.into_iter().map(PySweepResult::from));
+            py.check_signals()?;
+        }
+        Ok(out)
+    }
+
+    /// A copy of the current elevation grid, shape (rows, cols), metres.
+    #[getter]
+    fn elevation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        map_to_numpy(py, self.inner.map())
+    }
+
+    /// The current elevation as an ElevationMap (a copy).
+    fn elevation_map(&self) -> PyElevationMap {
+        PyElevationMap { inner: self.inner.map().clone() }
+    }
+
+    /// Bin volumes of the trowel's accumulation buffer, m³ (a copy).
+    #[getter]
+    fn buffer<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.inner.buffer())
+    }
+
+    /// Volume spilled (lost off the trowel) so far, m³.
+    #[getter]
+    fn spilled(&self) -> f64 {
+        self.inner.spilled()
+    }
+
+    /// Height of the target plane the trowel moves in, metres.
+    #[getter]
+    fn target_height(&self) -> f64 {
+        self.inner.tool_height()
+    }
+
+    #[getter]
+    fn work_area(&self) -> (f64, f64, f64, f64) {
+        let [a, b, c, d] = self.inner.work_area().bounds;
+        (a, b, c, d)
+    }
+
+    #[getter]
+    fn scene(&self, py: Python<'_>) -> Py<PyScene> {
+        self.scene.clone_ref(py)
+    }
+
+    #[getter]
+    fn step(&self) -> f64 {
+        self.inner.step()
+    }
+
+    /// Sum of all sweep lengths so far, metres.
+    #[getter]
+    fn trowel_distance(&self) -> f64 {
+        self.inner.trowel_distance()
+    }
+
+    #[getter]
+    fn sweep_count(&self) -> u64 {
+        self.inner.sweep_count()
+    }
+
+    /// Completed area, V_norm, RMSE (metres) and trowel distance, over the work area.
+    fn metrics(&self) -> PyMetrics {
+        self.inner.metrics().into()
+    }
+
+    /// Volume on the grid, in the buffer and spilled, m³.
+    fn ledger(&self) -> PyLedger {
+        self.inner.ledger().into()
+    }
+
+    /// An independent copy of the simulator's full state.
+    fn copy(&self, py: Python<'_>) -> Self {
+        Self { inner: self.inner.clone(), scene: self.scene.clone_ref(py) }
+    }
+
+    fn __copy__(&self, py: Python<'_>) -> Self {
+        self.copy(py)
+    }
+
+    fn __deepcopy__(&self, py: Python<'_>, _memo: &Bound<'_, PyAny>) -> Self {
+        self.copy(py)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Simulator(sweeps={}, trowel_distance={:.3} m, work_area={})",
+            self.inner.sweep_count(),
+            self.inner.trowel_distance(),
+            fmt4(self.inner.work_area().bounds)
+        )
+    }
+}
+
+// ---------------------------------------------------------------- scenarios
+
+type ScenarioParts = (PyElevationMap, (f64, f64, f64, f64));
+
+fn parts(s: scenario::Scenario) -> ScenarioParts {
+    let [a, b, c, d] = s.work_area;
+    (PyElevationMap { inner: s.map }, (a, b, c, d))
+}
+
+/// A generated pre-applied-plaster map and its work area.
+#[pyfunction]
+#[pyo3(signature = (seed, work_width = 1.0, work_height = 0.6, margin = 0.15, resolution = 0.003))]
+pub fn generate_scenario(
+    seed: &Bound<'_, PyAny>,
+    work_width: f64,
+    work_height: f64,
+    margin: f64,
+    resolution: f64,
+) -> PyResult<ScenarioParts> {
+    let seed = convert::index(seed, "seed")?;
+    let spec = ScenarioSpec { work_width, work_height, margin, resolution };
+    Ok(parts(scenario::generate(&spec, seed)?))
+}
+
+/// Built-in scenario ``index`` (0 ≤ index < BUILTIN_COUNT).
+#[pyfunction]
+pub fn builtin_scenario(index: &Bound<'_, PyAny>) -> PyResult<ScenarioParts> {
+    let i = convert::index(index, "index")?;
+    let i = usize::try_from(i).unwrap_or(usize::MAX);
+    Ok(parts(scenario::builtin(i)?))
+}

@@ -1,0 +1,26 @@
+//! Python bindings (`plastr._core`), behind the `python` cargo feature: conversions,
+//! error mapping and GIL handling only. All computation lives in the core modules.
+
+mod classes;
+mod convert;
+mod errors;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<classes::PyElevationMap>()?;
+    m.add_class::<classes::PyTrowel>()?;
+    m.add_class::<classes::PyScene>()?;
+    m.add_class::<classes::PySimulator>()?;
+    m.add_class::<classes::PySweepResult>()?;
+    m.add_class::<classes::PyMetrics>()?;
+    m.add_class::<classes::PyLedger>()?;
+    m.add_function(wrap_pyfunction!(classes::generate_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(classes::builtin_scenario, m)?)?;
+    m.add("BUILTIN_COUNT", crate::scenario::BUILTIN_COUNT)?;
+    m.add("COMPLETED_TOLERANCE", crate::COMPLETED_TOLERANCE)?;
+    m.add("MAX_SWEEP_LENGTH", crate::MAX_SWEEP_LENGTH)?;
+    m.add("DEFAULT_NU", crate::DEFAULT_NU)?;
+    Ok(())
+}

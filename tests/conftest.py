@@ -1,0 +1,33 @@
+import numpy as np
+import pytest
+
+import plastr
+
+
+@pytest.fixture(scope="session")
+def scene0() -> plastr.Scene:
+    return plastr.scenarios.builtin(0)
+
+
+def work_mask(emap: plastr.ElevationMap, work_area) -> np.ndarray:
+    """Cells whose centres lie in the work area, computed independently of plastr."""
+    rows, cols = emap.shape
+    ox, oy = emap.origin
+    x = ox + (np.arange(cols) + 0.5) * emap.resolution
+    y = oy + (np.arange(rows) + 0.5) * emap.resolution
+    x0, y0, x1, y1 = work_area
+    return ((y >= y0) & (y < y1))[:, None] & ((x >= x0) & (x < x1))[None, :]
+
+
+def local_coords(emap: plastr.ElevationMap, start, goal):
+    """(s, t) of every cell centre in the frame of a sweep: s along it, t across."""
+    rows, cols = emap.shape
+    ox, oy = emap.origin
+    x = ox + (np.arange(cols) + 0.5) * emap.resolution
+    y = oy + (np.arange(rows) + 0.5) * emap.resolution
+    X, Y = np.meshgrid(x, y)
+    d = np.subtract(goal, start)
+    length = np.hypot(*d)
+    u = d / length
+    dx, dy = X - start[0], Y - start[1]
+    return dx * u[0] + dy * u[1], -dx * u[1] + dy * u[0], length
