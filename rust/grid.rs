@@ -33,7 +33,8 @@ impl Geometry {
         Ok(Self { rows, cols, resolution, origin })
     }
 
-    pub fn len(&self) -> usize {
+    /// Number of cells.
+    pub fn cell_count(&self) -> usize {
         self.rows * self.cols
     }
 
@@ -58,7 +59,7 @@ impl Geometry {
         let c = ((x - self.origin[0]) / self.resolution).floor();
         let r = ((y - self.origin[1]) / self.resolution).floor();
         (c >= 0.0 && r >= 0.0 && (c as usize) < self.cols && (r as usize) < self.rows)
-            .then(|| (r as usize, c as usize))
+            .then_some((r as usize, c as usize))
     }
 
     /// (x0, y0, x1, y1) of the area the cells cover.
@@ -165,7 +166,7 @@ impl ElevationMap {
     /// A map from row-major `data` of `rows × cols` values.
     pub fn new(rows: usize, cols: usize, data: Vec<f64>, resolution: f64, origin: [f64; 2]) -> Result<Self> {
         let geometry = Geometry::new(rows, cols, resolution, origin)?;
-        if data.len() != geometry.len() {
+        if data.len() != geometry.cell_count() {
             return Err(Error::ShapeMismatch { rows, cols, len: data.len() });
         }
         if let Some(i) = data.iter().position(|v| !v.is_finite()) {
@@ -177,7 +178,7 @@ impl ElevationMap {
     /// A bare surface.
     pub fn zeros(rows: usize, cols: usize, resolution: f64, origin: [f64; 2]) -> Result<Self> {
         let geometry = Geometry::new(rows, cols, resolution, origin)?;
-        Ok(Self { data: vec![0.0; geometry.len()], geometry })
+        Ok(Self { data: vec![0.0; geometry.cell_count()], geometry })
     }
 
     pub fn geometry(&self) -> &Geometry {

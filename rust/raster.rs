@@ -9,9 +9,11 @@
 //!
 //! Lines are grid columns when the sweep runs mostly along x and rows otherwise; along
 //! such a line s changes by at most ρ/√2 per cell, so a step's cells on a line form a
-//! run of at least √2 cells and the step boundaries are found in O(1) per line. Each
-//! line keeps a cursor that only moves forward, which makes "every cell exactly once"
-//! structural: no geometry round-off can visit a cell twice or drop it.
+//! run, whose ends are found in O(1) per line. Each line keeps a cursor that only moves
+//! forward, and the last step takes whatever is left on every line, which makes "every
+//! cell exactly once" structural: no geometry round-off can visit a cell twice or drop
+//! it.
+
 
 use crate::grid::Geometry;
 
@@ -39,7 +41,7 @@ impl SweptRect {
     pub fn new(start: [f64; 2], goal: [f64; 2], width: f64, bins: usize, step: f64) -> Option<Self> {
         let d = [goal[0] - start[0], goal[1] - start[1]];
         let length = d[0].hypot(d[1]);
-        if !(length > 0.0) {
+        if length.is_nan() || length <= 0.0 {
             return None;
         }
         let u = [d[0] / length, d[1] / length];
@@ -107,7 +109,8 @@ pub trait RunVisitor {
 struct Span {
     ja: usize,
     jb: usize,
-    /// Next unvisited cell: moves up from `ja` (ascending) or down from `jb`.
+    /// Cursor: cells below it are visited (moving up from `ja`), or, when s falls along
+    /// the line, cells from it up (moving down from `jb`).
     cursor: usize,
     /// Cell coordinate of the cut at step k is `k·alpha + cut0`.
     cut0: f64,
@@ -192,31 +195,39 @@ pub struct Raster<'a> {
     cells: usize,
 }
 
-/// floor and ceil without a libm call (x86-64's baseline has no rounding instruction);
-/// exact for |x| < 2⁶³, and saturating beyond, which the clip below makes harmless.
+/// ⌈x⌉ and ⌊x⌋ clamped into [lo, hi], in integer arithmetic: x86-64's baseline has no
+/// rounding instruction, so `f64::ceil` is a libm call, and a float clamp plus a
+/// saturating cast sits on the walk's critical path. `as i64` saturates for huge or
+/// infinite x, which the clamp then makes harmless.
 #[inline(always)]
-fn floor(x: f64) -> f64 {
-    let t = x as i64 as f64;
-    if t > x {
-        t - 1.0
-    } else {
-        t
-    }
+fn ceil_i(x: f64) -> i64 {
+    let t = x as i64;
+    t + i64::from((t as f64) < x)
 }
 
 #[inline(always)]
-fn ceil(x: f64) -> f64 {
-    let t = x as i64 as f64;
-    if t < x {
-        t + 1.0
-    } else {
-        t
-    }
+fn floor_i(x: f64) -> i64 {
+    let t = x as i64;
+    t - i64::from((t as f64) > x)
 }
 
-/// Clamp a float cell coordinate into [0, n] before converting (it may be huge).
-fn clip(v: f64, n: usize) -> usize {
-    v.clamp(0.0, n as f64) as usize
+/// ⌈x⌉ clamped into [lo, hi] (lo ≤ hi).
+#[inline(always)]
+fn ceil_in(x: f64, lo: usize, hi: usize) -> usize {
+    ceil_i(x).clamp(lo as i64, hi as i64) as usize
+}
+
+/// ⌊x⌋ clamped into [lo, hi] (lo ≤ hi).
+#[inline(always)]
+fn floor_in(x: f64, lo: usize, hi: usize) -> usize {
+    floor_i(x).clamp(lo as i64, hi as i64) as usize
+}
+
+/// First cell whose centre lies at or above `v` on an axis of `n` cells starting at `o`,
+/// plus `shift` cells, clamped to [0, n].
+#[inline(always)]
+fn first_at_or_above(v: f64, o: f64, inv_rho: f64, shift: f64, n: usize) -> usize {
+    ceil_in((v - o) * inv_rho - 0.5 + shift, 0, n)
 }
 
 impl Rasterizer {
@@ -227,44 +238,50 @@ impl Rasterizer {
     pub fn prepare<'a>(&'a mut self, rect: &SweptRect, g: &Geometry) -> Raster<'a> {
         let f = Frame::new(rect, g);
         let rho = g.resolution;
+        let inv_rho = 1.0 / rho;
         let hw = rect.half_width;
         let len = rect.length;
-        let at_or_above = |v: f64, o: f64| ceil((v - o) / rho - 0.5);
 
         // lines that can meet the rectangle: its λ-extent, one line of slack each side
         let lam_lo = f.p_l + (len * f.u_l).min(0.0) - hw * f.n_l.abs();
         let lam_hi = f.p_l + (len * f.u_l).max(0.0) + hw * f.n_l.abs();
-        let line0 = clip(at_or_above(lam_lo, f.o_l) - 1.0, f.n_lines);
-        let line1 = clip(at_or_above(lam_hi, f.o_l) + 1.0, f.n_lines).max(line0);
+        let line0 = first_at_or_above(lam_lo, f.o_l, inv_rho, -1.0, f.n_lines);
+        let line1 = first_at_or_above(lam_hi, f.o_l, inv_rho, 1.0, f.n_lines).max(line0);
 
+        let last_step = (rect.n_steps - 1) as usize;
+        let inv_step = 1.0 / rect.step;
+        let step_of = |s: f64| floor_in(s * inv_step, 0, last_step) as u64;
         let bin_scale = 1.0 / rect.bin_width;
-        let step_of = |s: f64| floor(s / rect.step).clamp(0.0, (rect.n_steps - 1) as f64) as u64;
+        // |n_m| >= 1/sqrt(2): the lateral limits always bound the line
+        let inv_n_m = 1.0 / f.n_m;
+        let along_s = f.u_m.abs() > AXIS_EPS;
+        let inv_u_m = if along_s { 1.0 / f.u_m } else { 0.0 };
+        // the walk moves a line's cursor the way s grows: down the line when u_m < 0
+        let descending = along_s && f.u_m < 0.0;
         let (mut k_lo, mut k_hi, mut cells) = (u64::MAX, 0u64, 0usize);
 
         self.spans.clear();
         for line in line0..line1 {
             let dl = f.o_l + (line as f64 + 0.5) * rho - f.p_l;
             let (sl, tl) = (dl * f.u_l, dl * f.n_l);
-            // |n_m| >= 1/sqrt(2): the lateral limits always bound the line
-            let (a, b) = ((-hw - tl) / f.n_m, (hw - tl) / f.n_m);
+            let (a, b) = ((-hw - tl) * inv_n_m, (hw - tl) * inv_n_m);
             let (mut m_lo, mut m_hi) = (a.min(b), a.max(b));
             let mut fixed = None;
             let mut cut0 = 0.0;
-            if f.u_m.abs() > AXIS_EPS {
-                let (a, b) = (-sl / f.u_m, (len - sl) / f.u_m);
+            if along_s {
+                let (a, b) = (-sl * inv_u_m, (len - sl) * inv_u_m);
                 m_lo = m_lo.max(a.min(b));
                 m_hi = m_hi.min(a.max(b));
-                cut0 = ((-sl / f.u_m) + f.p_m - f.o_m) / rho - 0.5;
+                cut0 = ((-sl * inv_u_m) + f.p_m - f.o_m) * inv_rho - 0.5;
             } else if (0.0..len).contains(&sl) {
                 fixed = Some(step_of(sl));
             } else {
                 m_hi = m_lo; // s is outside [0, L) along the whole line
             }
-            let ja = clip(at_or_above(m_lo + f.p_m, f.o_m), f.n_along);
-            let jb = clip(at_or_above(m_hi + f.p_m, f.o_m), f.n_along).max(ja);
-            let ascending = f.u_m > 0.0;
+            let ja = first_at_or_above(m_lo + f.p_m, f.o_m, inv_rho, 0.0, f.n_along);
+            let jb = first_at_or_above(m_hi + f.p_m, f.o_m, inv_rho, 0.0, f.n_along).max(ja);
             let bin0 = (tl + (f.o_m + 0.5 * rho - f.p_m) * f.n_m + hw) * bin_scale;
-            self.spans.push(Span { ja, jb, cursor: if ascending { ja } else { jb }, cut0, fixed, bin0 });
+            self.spans.push(Span { ja, jb, cursor: if descending { jb } else { ja }, cut0, fixed, bin0 });
             if jb > ja {
                 cells += jb - ja;
                 let s_at = |j: usize| sl + (f.o_m + (j as f64 + 0.5) * rho - f.p_m) * f.u_m;
@@ -319,19 +336,27 @@ impl Raster<'_> {
 
     /// Hands every cell to `v` once, in step order; see the module docs.
     pub fn walk<V: RunVisitor>(&mut self, v: &mut V) {
-        let n = self.rect.n_steps;
         if self.cells == 0 {
-            v.end_steps(n);
+            v.end_steps(self.rect.n_steps);
             return;
         }
+        // one loop per kind of line, so the per-line work has no direction branches
+        match (self.frame.u_m.abs() > AXIS_EPS, self.frame.u_m > 0.0) {
+            (true, true) => self.walk_lines::<V, ASCENDING>(v),
+            (true, false) => self.walk_lines::<V, DESCENDING>(v),
+            (false, _) => self.walk_lines::<V, FIXED>(v),
+        }
+    }
+
+    fn walk_lines<V: RunVisitor, const KIND: u8>(&mut self, v: &mut V) {
+        let n = self.rect.n_steps;
         let f = self.frame;
         let rho = self.resolution;
-        let r = &self.rect;
-        let alpha = r.step / (f.u_m * rho);
-        let ascending = f.u_m > 0.0;
+        let inv_rho = 1.0 / rho;
+        let r = self.rect;
+        let alpha = if KIND == FIXED { 0.0 } else { r.step / (f.u_m * rho) };
         let bin_step = rho * f.n_m / r.bin_width;
         let stride = f.stride();
-        let at_or_above = |v: f64, o: f64| ceil((v - o) / rho - 0.5);
         let hw_l = r.half_width * f.n_l.abs();
         let line0 = self.line0;
         let line1 = line0 + self.spans.len();
@@ -340,31 +365,40 @@ impl Raster<'_> {
             v.end_steps(self.k_lo);
         }
         for k in self.k_lo..=self.k_hi {
-            // lines the band of step k can reach, one line of slack each side
-            let (s0, s1) = (k as f64 * r.step * f.u_l, (k + 1) as f64 * r.step * f.u_l);
-            let lo = f.p_l + s0.min(s1) - hw_l;
-            let hi = f.p_l + s0.max(s1) + hw_l;
-            let a = clip(at_or_above(lo, f.o_l) - 1.0, f.n_lines).clamp(line0, line1);
-            let b = clip(at_or_above(hi, f.o_l) + 1.0, f.n_lines).clamp(a, line1);
             let last = k == self.k_hi;
+            // lines the band of step k can reach, one line of slack each side; the last
+            // step takes every line's remainder
+            let (a, b) = if last {
+                (line0, line1)
+            } else {
+                let (s0, s1) = (k as f64 * r.step * f.u_l, (k + 1) as f64 * r.step * f.u_l);
+                let lo = f.p_l + s0.min(s1) - hw_l;
+                let hi = f.p_l + s0.max(s1) + hw_l;
+                let a = first_at_or_above(lo, f.o_l, inv_rho, -1.0, f.n_lines).clamp(line0, line1);
+                (a, first_at_or_above(hi, f.o_l, inv_rho, 1.0, f.n_lines).clamp(a, line1))
+            };
+            let cut = (k + 1) as f64 * alpha;
             for line in a..b {
                 let s = &mut self.spans[line - line0];
-                let (j0, j1) = match s.fixed {
-                    // s is constant along this line: all of it belongs to step kf
-                    Some(kf) if kf > k && !last => continue,
-                    Some(_) if ascending => (s.cursor, s.jb),
-                    Some(_) => (s.ja, s.cursor),
-                    None if ascending => {
-                        let cut = if last { s.jb } else { clip(ceil((k + 1) as f64 * alpha + s.cut0), s.jb) };
-                        (s.cursor, cut.max(s.cursor))
+                let (j0, j1) = match KIND {
+                    ASCENDING => {
+                        let end = if last { s.jb } else { ceil_in(cut + s.cut0, s.cursor, s.jb) };
+                        (std::mem::replace(&mut s.cursor, end), end)
                     }
-                    None => {
-                        let cut = if last { s.ja } else { clip(floor((k + 1) as f64 * alpha + s.cut0) + 1.0, s.jb) };
-                        (cut.clamp(s.ja, s.cursor), s.cursor)
+                    DESCENDING => {
+                        // cells with s < (k+1)·ds lie above the cut
+                        let start = if last {
+                            s.ja
+                        } else {
+                            (floor_i(cut + s.cut0) + 1).clamp(s.ja as i64, s.cursor as i64) as usize
+                        };
+                        (start, std::mem::replace(&mut s.cursor, start))
                     }
+                    // s is constant along the line: all of it belongs to one step
+                    _ if s.fixed.is_some_and(|kf| kf <= k) || last => (std::mem::replace(&mut s.cursor, s.jb), s.jb),
+                    _ => continue,
                 };
                 if j1 > j0 {
-                    s.cursor = if ascending { j1 } else { j0 };
                     v.run(&Run {
                         step: k,
                         first: f.index(line, j0),
@@ -375,32 +409,17 @@ impl Raster<'_> {
                     });
                 }
             }
-            if !last {
-                v.end_steps(1);
-            }
+            v.end_steps(1);
         }
-        // Cells the band test missed (only possible through round-off) still get their
-        // one visit, in the last step that has cells.
-        for (off, s) in self.spans.iter_mut().enumerate() {
-            let (j0, j1) = if ascending { (s.cursor, s.jb) } else { (s.ja, s.cursor) };
-            if j1 > j0 {
-                s.cursor = if ascending { j1 } else { j0 };
-                v.run(&Run {
-                    step: self.k_hi,
-                    first: f.index(line0 + off, j0),
-                    stride,
-                    len: j1 - j0,
-                    bin_start: s.bin0 + j0 as f64 * bin_step,
-                    bin_step,
-                });
-            }
-        }
-        v.end_steps(1);
         if self.k_hi + 1 < n {
             v.end_steps(n - 1 - self.k_hi);
         }
     }
 }
+
+const ASCENDING: u8 = 0;
+const DESCENDING: u8 = 1;
+const FIXED: u8 = 2;
 
 #[cfg(test)]
 mod tests {
@@ -417,7 +436,7 @@ mod tests {
     impl RunVisitor for Collect {
         fn run(&mut self, run: &Run) {
             for i in 0..run.len {
-                self.cells.push((run.step, run.first + i * run.stride, run.bin(i, 5)));
+                self.cells.push((run.step, run.first + i * run.stride, run.bin(i, BINS)));
             }
         }
         fn end_steps(&mut self, count: u64) {
@@ -438,7 +457,7 @@ mod tests {
         let ctx = format!("sweep {start:?} -> {goal:?}, ds {ds}");
         assert_eq!(c.steps_done, rect.n_steps(), "{ctx}");
         assert_eq!(c.cells.len(), count, "{ctx}");
-        let mut seen = vec![false; g.len()];
+        let mut seen = vec![false; g.cell_count()];
         let eps = 1e-9;
         let (hw, bw) = (W / 2.0, W / BINS as f64);
         let mut last_step = 0;

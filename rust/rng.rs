@@ -27,7 +27,7 @@ impl Rng {
 
     /// The stream for a tuple of keys; different tuples give unrelated streams.
     pub fn keyed(keys: &[u64]) -> Self {
-        let mut state = 0x5EED_0F_91A5_7E55;
+        let mut state = 0x005E_ED0F_91A5_7E55;
         for &k in keys {
             state = mix(state ^ mix(k.wrapping_add(GOLDEN)));
         }

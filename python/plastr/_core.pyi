@@ -40,8 +40,8 @@ class Trowel:
         length: float = 0.12,
         bins: int = 16,
         b: float = 0.02,
-        pitch_min: float = 0.03490658503988659,
-        pitch_max: float = 0.7853981633974483,
+        pitch_min: float = ...,
+        pitch_max: float = ...,
         clearance: float = 0.001,
     ) -> Trowel: ...
     @property

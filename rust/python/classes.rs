@@ -116,7 +116,7 @@ pub struct PyTrowel {
 impl PyTrowel {
     #[new]
     #[pyo3(signature = (width = 0.28, length = 0.12, bins = 16, b = 0.02,
-                        pitch_min = 0.03490658503988659, pitch_max = 0.7853981633974483, clearance = 0.001))]
+                        pitch_min = 2f64.to_radians(), pitch_max = std::f64::consts::FRAC_PI_4, clearance = 0.001))]
     fn new(width: f64, length: f64, bins: i64, b: f64, pitch_min: f64, pitch_max: f64, clearance: f64) -> PyResult<Self> {
         if bins < 1 {
             return Err(value_error(format!("trowel bins must be at least 1, got {bins}")));

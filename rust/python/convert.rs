@@ -27,7 +27,7 @@ pub fn array2<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyAr
         let shape = arr.getattr("shape")?.repr()?.to_string();
         return Err(value_error(format!("{name} must be a 2-D array, got shape {shape}")));
     }
-    Ok(arr.extract::<PyReadonlyArray2<'py, f64>>()?)
+    arr.extract::<PyReadonlyArray2<'py, f64>>()
 }
 
 /// The rows of an (n, 4) array of sweeps (x_start, y_start, x_goal, y_goal).
