@@ -20,6 +20,27 @@ use crate::raster::{Rasterizer, Run, RunVisitor, SweptRect};
 use crate::scene::Scene;
 use crate::trowel::Trowel;
 
+/// Told of every cell a sweep changes. A changed cell always ends at the tool height,
+/// so the old value says everything: the planner keeps undo logs and incremental costs
+/// this way instead of copying or rescanning the grid.
+pub trait CellObserver {
+    fn changed(&mut self, index: usize, old: f64);
+}
+
+impl CellObserver for () {
+    #[inline(always)]
+    fn changed(&mut self, _: usize, _: f64) {}
+}
+
+/// The small part of the state (everything but the grid), to undo a rollout with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checkpoint {
+    buffer: Vec<f64>,
+    spilled: f64,
+    distance: f64,
+    sweeps: u64,
+}
+
 /// Longer sweeps are refused: they can only be unit mistakes.
 pub const MAX_SWEEP_LENGTH: f64 = 1e6;
 
@@ -174,6 +195,29 @@ impl Simulator {
     /// Parts of the rectangle off the map touch no cells, but their steps still smooth
     /// the buffer. A zero-length sweep (start == goal) changes nothing.
     pub fn sweep(&mut self, start: [f64; 2], goal: [f64; 2]) -> Result<SweepResult> {
+        self.sweep_observed(start, goal, &mut ())
+    }
+
+    /// Everything but the grid, to come back to with [`Simulator::restore`].
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint { buffer: self.buffer.clone(), spilled: self.spilled, distance: self.distance, sweeps: self.sweeps }
+    }
+
+    /// Undoes sweeps: `changes` are the (index, old value) pairs an observer saw since
+    /// `checkpoint` was taken, in the order it saw them.
+    pub fn restore(&mut self, checkpoint: &Checkpoint, changes: &[(usize, f64)]) {
+        let grid = self.map.data_mut();
+        for &(i, old) in changes.iter().rev() {
+            grid[i] = old;
+        }
+        self.buffer.copy_from_slice(&checkpoint.buffer);
+        self.spilled = checkpoint.spilled;
+        self.distance = checkpoint.distance;
+        self.sweeps = checkpoint.sweeps;
+    }
+
+    /// [`Simulator::sweep`], telling `observer` of every cell it changes.
+    pub fn sweep_observed<O: CellObserver>(&mut self, start: [f64; 2], goal: [f64; 2], observer: &mut O) -> Result<SweepResult> {
         Self::check_sweep(start, goal)?;
         let t = self.trowel;
         let h = self.tool_height;
@@ -201,6 +245,7 @@ impl Simulator {
         let (tau_acc, tau_dep) = (t.tau_acc(pitch), t.tau_dep(pitch));
         let mut apply = Apply {
             grid: self.map.data_mut(),
+            observer,
             total: self.buffer.iter().sum(),
             buffer: &mut self.buffer,
             h,
@@ -241,8 +286,9 @@ impl Simulator {
 const FLOOR_SLACK: f64 = 1e-9;
 
 /// Algorithm 1 applied to the cells of one sweep.
-struct Apply<'a> {
+struct Apply<'a, O> {
     grid: &'a mut [f64],
+    observer: &'a mut O,
     buffer: &'a mut [f64],
     /// Σ buffer, kept up to date cell by cell (the accumulation test needs it).
     total: f64,
@@ -259,14 +305,14 @@ struct Apply<'a> {
     spilled: f64,
 }
 
-impl Apply<'_> {
+impl<O: CellObserver> Apply<'_, O> {
     fn update_deposit_floor(&mut self) {
         let fullest = self.buffer.iter().fold(0.0f64, |m, &v| m.max(v));
         self.deposit_floor = self.h - (fullest - self.tau_dep).max(0.0) / self.cell_area - FLOOR_SLACK;
     }
 }
 
-impl RunVisitor for Apply<'_> {
+impl<O: CellObserver> RunVisitor for Apply<'_, O> {
     #[inline(always)]
     fn run(&mut self, run: &Run) {
         let (h, area, bins) = (self.h, self.cell_area, self.buffer.len());
@@ -276,6 +322,7 @@ impl RunVisitor for Apply<'_> {
             if e > h {
                 let v = (e - h) * area;
                 self.grid[idx] = h;
+                self.observer.changed(idx, e);
                 self.scraped += v;
                 if self.total < self.tau_acc {
                     let b = run.bin(i, bins);
@@ -291,6 +338,7 @@ impl RunVisitor for Apply<'_> {
                 let b = run.bin(i, bins);
                 if self.buffer[b] >= self.tau_dep + need {
                     self.grid[idx] = h;
+                    self.observer.changed(idx, e);
                     self.buffer[b] -= need;
                     self.total -= need;
                     self.deposited += need;
@@ -488,6 +536,34 @@ mod tests {
         assert!(l.spilled > 0.0);
         let m = sim.metrics();
         assert!(m.completed_area > 0.0 && m.v_norm < 1.0 && m.trowel_distance > 0.0);
+    }
+
+    #[test]
+    fn observed_sweeps_undo_exactly() {
+        struct Log(Vec<(usize, f64)>);
+        impl CellObserver for Log {
+            fn changed(&mut self, index: usize, old: f64) {
+                self.0.push((index, old));
+            }
+        }
+        let mut sim = Simulator::new(&scenario_scene(2));
+        sim.sweep([0.2, 0.2], [0.9, 0.7]).unwrap();
+        let (before, cp) = (sim.clone(), sim.checkpoint());
+        let mut log = Log(vec![]);
+        let mut rng = Rng::new(8);
+        for _ in 0..10 {
+            let (a, b) = ([rng.range(0.1, 1.2), rng.range(0.1, 0.8)], [rng.range(0.1, 1.2), rng.range(0.1, 0.8)]);
+            let mut plain = sim.clone();
+            let r = sim.sweep_observed(a, b, &mut log).unwrap();
+            assert_eq!(plain.sweep(a, b).unwrap(), r); // observing changes nothing
+        }
+        // a cell that reaches the plane stays there: each is logged once, from off the plane
+        let h = sim.tool_height();
+        let mut seen = std::collections::HashSet::new();
+        assert!(log.0.iter().all(|&(i, old)| seen.insert(i) && old != h && sim.map().data()[i] == h));
+        sim.restore(&cp, &log.0);
+        assert_eq!(sim.map(), before.map());
+        assert_eq!((sim.buffer(), sim.spilled(), sim.sweep_count()), (before.buffer(), before.spilled(), before.sweep_count()));
     }
 
     #[test]
