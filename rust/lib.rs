@@ -8,6 +8,7 @@
 mod error;
 mod grid;
 mod metrics;
+pub mod plan;
 pub mod raster;
 mod rng;
 pub mod scenario;

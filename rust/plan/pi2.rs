@@ -1,0 +1,574 @@
+//! PLASTR (paper Algorithm 2): receding-horizon PI²/STOMP over simulator rollouts.
+//!
+//! Each iteration perturbs the N-sweep plan θ into K noisy copies θ + ε_k, rolls each
+//! out from the current state (grid and buffer) on rayon, and moves θ by the
+//! cost-weighted average of the noise, per sweep index. Rollouts never copy the grid:
+//! every worker owns one scratch simulator, and a rollout undoes its changes from the
+//! cells the simulator reports (see [`CellObserver`]); the terminal cost is kept
+//! incrementally from the same reports, so a rollout costs what its sweeps touch.
+//!
+//! Determinism: every random draw comes from a stream keyed by (seed, replan,
+//! iteration, k), and rollouts are independent of the worker that runs them, so a plan
+//! is bit-identical for any thread count.
+
+use rayon::prelude::*;
+
+use super::{heuristics, Sweep};
+use crate::error::{finite, positive, Error, Result};
+use crate::rng::Rng;
+use crate::sim::{CellObserver, Simulator};
+
+/// Key of the initialisation streams, apart from the iterations' (seed, replan, t, k).
+const INIT_STREAM: u64 = u64::MAX;
+
+/// How a horizon's sweeps are first chosen (Table II).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Init {
+    /// Uniform in the work area.
+    Random,
+    /// The Strips heuristic, applied to the state predicted at that sweep.
+    Strips,
+}
+
+/// PLASTR's parameters. Costs are in cm³ (volumes) and metres (lengths), as in the paper.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pi2Config {
+    pub init: Init,
+    /// Horizon N: sweeps planned ahead.
+    pub horizon: usize,
+    /// Noisy samples K per iteration.
+    pub samples: usize,
+    /// Exploration noise σ on each coordinate, metres.
+    pub sigma: f64,
+    /// Weight of the volume a sweep removes from work area + buffer, per cm³.
+    pub beta_v: f64,
+    /// Weight of a sweep's length, per metre.
+    pub beta_d: f64,
+    /// STOMP's sensitivity h on min–max normalised costs.
+    pub h: f64,
+    /// The noiseless cost has converged when its relative change stays below this...
+    pub tolerance: f64,
+    /// ...for this many iterations in a row.
+    pub patience: usize,
+    pub max_iterations: usize,
+    /// Sections of the Strips initialisation.
+    pub sections: usize,
+    pub seed: u64,
+}
+
+impl Default for Pi2Config {
+    /// PLASTR 'random' of Table II: random init, N = 5, K = 25, σ = 0.1 m, β_V = β_d = 2.
+    fn default() -> Self {
+        Self {
+            init: Init::Random,
+            horizon: 5,
+            samples: 25,
+            sigma: 0.1,
+            beta_v: 2.0,
+            beta_d: 2.0,
+            h: 10.0,
+            tolerance: 1e-3,
+            patience: 3,
+            max_iterations: 30,
+            sections: 20,
+            seed: 0,
+        }
+    }
+}
+
+impl Pi2Config {
+    /// Table II: 'greedy' (strips init, N = 1), 'strips' (strips init, N = 5),
+    /// 'random' (random init, N = 5).
+    pub fn preset(name: &str) -> Option<Self> {
+        let d = Self::default();
+        match name {
+            "greedy" => Some(Self { init: Init::Strips, horizon: 1, ..d }),
+            "strips" => Some(Self { init: Init::Strips, ..d }),
+            "random" => Some(d),
+            _ => None,
+        }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        let at_least_one = |name, v: usize| {
+            if v == 0 {
+                Err(Error::OutOfRange { name, value: 0.0, min: 1.0, max: f64::INFINITY })
+            } else {
+                Ok(())
+            }
+        };
+        at_least_one("horizon", self.horizon)?;
+        at_least_one("samples", self.samples)?;
+        at_least_one("max_iterations", self.max_iterations)?;
+        at_least_one("patience", self.patience)?;
+        at_least_one("sections", self.sections)?;
+        let non_negative = |name, v: f64| {
+            finite(name, v)?;
+            if v < 0.0 {
+                Err(Error::OutOfRange { name, value: v, min: 0.0, max: f64::INFINITY })
+            } else {
+                Ok(())
+            }
+        };
+        non_negative("sigma", self.sigma)?;
+        non_negative("beta_v", self.beta_v)?;
+        non_negative("beta_d", self.beta_d)?;
+        non_negative("tolerance", self.tolerance)?;
+        positive("h", self.h)?;
+        Ok(())
+    }
+}
+
+/// What the last plan did, to draw the paper's Fig. 4.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanReport {
+    /// The optimised horizon (the best plan seen); its first sweep is executed.
+    pub horizon: Vec<Sweep>,
+    /// Iterations run (noiseless evaluations of θ).
+    pub iterations: usize,
+    /// The noiseless cost Q(θ) at each iteration.
+    pub costs: Vec<f64>,
+    /// Q of the returned horizon: the lowest in `costs`.
+    pub best_cost: f64,
+}
+
+/// Watches a rollout: keeps the undo log and the changes of work-area volume and of
+/// the terminal cost φ = Σ |G − T|·ρ² (m³; every changed cell ends at T).
+struct Watch<'m> {
+    work: &'m [bool],
+    target: f64,
+    cell_area: f64,
+    log: Vec<(usize, f64)>,
+    work_volume: f64,
+    phi: f64,
+}
+
+impl<'m> Watch<'m> {
+    fn new(work: &'m [bool], sim: &Simulator) -> Self {
+        let cell_area = sim.map().geometry().cell_area();
+        Self { work, target: sim.tool_height(), cell_area, log: vec![], work_volume: 0.0, phi: 0.0 }
+    }
+}
+
+impl CellObserver for Watch<'_> {
+    #[inline(always)]
+    fn changed(&mut self, index: usize, old: f64) {
+        self.log.push((index, old));
+        if self.work[index] {
+            self.work_volume += (self.target - old) * self.cell_area;
+            self.phi -= (old - self.target).abs() * self.cell_area;
+        }
+    }
+}
+
+/// Costs of one rollout: stage costs q_i and terminal cost φ.
+#[derive(Debug, Clone)]
+struct Eval {
+    stage: Vec<f64>,
+    phi: f64,
+}
+
+impl Eval {
+    fn total(&self) -> f64 {
+        self.phi + self.stage.iter().sum::<f64>()
+    }
+}
+
+/// One planning problem: a state to plan from, set up once for all its iterations.
+pub struct Optimizer<'p> {
+    config: &'p Pi2Config,
+    pool: &'p rayon::ThreadPool,
+    workers: Vec<Simulator>,
+    work: Vec<bool>,
+    /// φ of the current state, m³.
+    phi0: f64,
+    /// Which plan of the episode this is: the simulator's sweep count.
+    replan: u64,
+}
+
+impl<'p> Optimizer<'p> {
+    pub fn new(config: &'p Pi2Config, pool: &'p rayon::ThreadPool, sim: &Simulator) -> Self {
+        let g = *sim.map().geometry();
+        let c = sim.work_area().cells;
+        let mut work = vec![false; g.cell_count()];
+        let mut phi0 = 0.0;
+        for r in c.r0..c.r1 {
+            for col in c.c0..c.c1 {
+                let i = g.index(r, col);
+                work[i] = true;
+                phi0 += (sim.map().data()[i] - sim.tool_height()).abs();
+            }
+        }
+        Self {
+            config,
+            pool,
+            workers: (0..pool.current_num_threads()).map(|_| sim.clone()).collect(),
+            work,
+            phi0: phi0 * g.cell_area(),
+            replan: sim.sweep_count(),
+        }
+    }
+
+    /// Rolls `plan` out on `sim` and undoes it.
+    fn rollout(config: &Pi2Config, phi0: f64, sim: &mut Simulator, watch: &mut Watch<'_>, plan: &[Sweep]) -> Eval {
+        let checkpoint = sim.checkpoint();
+        (watch.log.clear(), watch.work_volume = 0.0, watch.phi = 0.0);
+        let stage = plan
+            .iter()
+            .map(|s| {
+                let (w0, b0) = (watch.work_volume, sim.buffer().iter().sum::<f64>());
+                match sim.sweep_observed(s.start, s.goal, watch) {
+                    Ok(_) => {
+                        let removed = -((watch.work_volume - w0) + (sim.buffer().iter().sum::<f64>() - b0));
+                        config.beta_v * removed * 1e6 + config.beta_d * s.length()
+                    }
+                    Err(_) => f64::INFINITY, // a sweep the simulator refuses is never chosen
+                }
+            })
+            .collect();
+        let phi = (phi0 + watch.phi) * 1e6;
+        sim.restore(&checkpoint, &watch.log);
+        Eval { stage, phi }
+    }
+
+    /// Rolls out every plan, in parallel; the result does not depend on the workers.
+    fn evaluate(&mut self, plans: &[Vec<Sweep>]) -> Vec<Eval> {
+        let n = self.workers.len();
+        let (config, phi0, work) = (self.config, self.phi0, &self.work);
+        let mut done: Vec<(usize, Eval)> = self.pool.install(|| {
+            self.workers
+                .par_iter_mut()
+                .enumerate()
+                .flat_map_iter(|(w, sim)| {
+                    let mut watch = Watch::new(work, sim);
+                    (w..plans.len())
+                        .step_by(n)
+                        .map(|k| (k, Self::rollout(config, phi0, sim, &mut watch, &plans[k])))
+                        .collect::<Vec<_>>()
+                })
+                .collect()
+        });
+        done.sort_by_key(|(k, _)| *k);
+        done.into_iter().map(|(_, e)| e).collect()
+    }
+
+    /// The sweep `index` of a fresh horizon, given the sweeps before it.
+    fn init_sweep(&mut self, before: &[Sweep], index: usize) -> Sweep {
+        let c = self.config;
+        match c.init {
+            Init::Random => heuristics::random_sweep(&self.workers[0], &[c.seed, self.replan, INIT_STREAM, index as u64]),
+            Init::Strips => {
+                // strips on the state predicted after the sweeps before it
+                let sim = &mut self.workers[0];
+                let mut watch = Watch::new(&self.work, sim);
+                let checkpoint = sim.checkpoint();
+                for s in before {
+                    let _ = sim.sweep_observed(s.start, s.goal, &mut watch);
+                }
+                let s = heuristics::strips(sim, c.sections, Some(self.replan + index as u64));
+                let log = std::mem::take(&mut watch.log);
+                drop(watch);
+                sim.restore(&checkpoint, &log);
+                s
+            }
+        }
+    }
+
+    /// A fresh horizon of N sweeps.
+    pub fn initial(&mut self) -> Vec<Sweep> {
+        let mut plan = Vec::with_capacity(self.config.horizon);
+        for i in 0..self.config.horizon {
+            let s = self.init_sweep(&plan, i);
+            plan.push(s);
+        }
+        plan
+    }
+
+    /// The previous horizon shifted by one sweep, with a new last sweep.
+    pub fn shifted(&mut self, previous: &[Sweep]) -> Vec<Sweep> {
+        let mut plan: Vec<Sweep> = previous[1..].to_vec();
+        let last = self.init_sweep(&plan, plan.len());
+        plan.push(last);
+        plan
+    }
+
+    /// One iteration of Algorithm 2 at iteration number `t`: evaluates θ (noiseless)
+    /// and K noisy copies, then moves θ. Returns Q(θ) before the move.
+    pub fn iterate(&mut self, theta: &mut [Sweep], t: u64, update: bool) -> f64 {
+        let c = self.config;
+        let area = *self.workers[0].work_area();
+        let n = theta.len();
+        let mut noise: Vec<Vec<[f64; 4]>> = Vec::with_capacity(c.samples);
+        let mut plans: Vec<Vec<Sweep>> = Vec::with_capacity(c.samples + 1);
+        for k in 0..c.samples {
+            let mut rng = Rng::keyed(&[c.seed, self.replan, t, k as u64]);
+            let mut eps = Vec::with_capacity(n);
+            let mut plan = Vec::with_capacity(n);
+            for s in theta.iter() {
+                let p = s.params();
+                let e: [f64; 4] = std::array::from_fn(|_| c.sigma * rng.normal());
+                let noisy = Sweep::from_params(std::array::from_fn(|j| p[j] + e[j])).clamped(&area);
+                let q = noisy.params();
+                // the noise actually applied, after projection into the work area
+                eps.push(std::array::from_fn(|j| q[j] - p[j]));
+                plan.push(noisy);
+            }
+            noise.push(eps);
+            plans.push(plan);
+        }
+        plans.push(theta.to_vec());
+        let evals = self.evaluate(&plans);
+        let q = evals[c.samples].total();
+        if update {
+            let weights = sweep_weights(&evals[..c.samples], c.h);
+            for (i, s) in theta.iter_mut().enumerate() {
+                let p = s.params();
+                let delta: [f64; 4] = std::array::from_fn(|j| (0..c.samples).map(|k| weights[i][k] * noise[k][i][j]).sum());
+                *s = Sweep::from_params(std::array::from_fn(|j| p[j] + delta[j])).clamped(&area);
+            }
+        }
+        q
+    }
+}
+
+/// STOMP weights P_{k,i} ∝ exp(−h·(S_{k,i} − min_k S)/(max_k S − min_k S)) of the
+/// cost-to-go S_{k,i} = φ_k + Σ_{n≥i} q_{k,n}, per sweep index i; uniform where all
+/// samples cost the same.
+fn sweep_weights(evals: &[Eval], h: f64) -> Vec<Vec<f64>> {
+    let n = evals.first().map_or(0, |e| e.stage.len());
+    (0..n)
+        .map(|i| {
+            let s: Vec<f64> = evals.iter().map(|e| e.phi + e.stage[i..].iter().sum::<f64>()).collect();
+            weights(&s, h)
+        })
+        .collect()
+}
+
+/// exp(−h·(s − min)/(max − min)) over the finite costs, normalised; a sample that
+/// could not be simulated (infinite cost) gets no weight; equal costs share it evenly.
+fn weights(s: &[f64], h: f64) -> Vec<f64> {
+    let finite = s.iter().filter(|v| v.is_finite());
+    let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let span = hi - lo;
+    let w: Vec<f64> = if lo > hi {
+        vec![1.0; s.len()] // nothing finite: no preference
+    } else if span > 0.0 {
+        s.iter().map(|&v| if v.is_finite() { (-h * (v - lo) / span).exp() } else { 0.0 }).collect()
+    } else {
+        s.iter().map(|v| f64::from(u8::from(v.is_finite()))).collect()
+    };
+    let total: f64 = w.iter().sum();
+    w.iter().map(|v| v / total).collect()
+}
+
+/// The PLASTR planner: keeps its thread pool and the previous horizon (the warm start).
+pub struct Plastr {
+    config: Pi2Config,
+    pool: rayon::ThreadPool,
+    /// The last optimised horizon and the sweep count it was planned at.
+    warm: Option<(u64, Vec<Sweep>)>,
+    report: Option<PlanReport>,
+}
+
+impl Plastr {
+    /// `threads` ≥ 1 rayon workers; results do not depend on it.
+    pub fn new(config: Pi2Config, threads: usize) -> Result<Self> {
+        config.validate()?;
+        if threads == 0 {
+            return Err(Error::OutOfRange { name: "threads", value: 0.0, min: 1.0, max: f64::INFINITY });
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("plastr-{i}"))
+            .build()
+            .map_err(|_| Error::OutOfRange { name: "threads", value: threads as f64, min: 1.0, max: f64::INFINITY })?;
+        Ok(Self { config, pool, warm: None, report: None })
+    }
+
+    pub fn config(&self) -> &Pi2Config {
+        &self.config
+    }
+
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    pub fn report(&self) -> Option<&PlanReport> {
+        self.report.as_ref()
+    }
+
+    /// Forgets the warm start (a new episode).
+    pub fn reset(&mut self) {
+        self.warm = None;
+        self.report = None;
+    }
+
+    /// The next sweep for `sim`'s state. The horizon is warm-started from the previous
+    /// plan when `sim` is one sweep further than it was then (shifted, new last sweep
+    /// initialised) or at the same sweep (the same horizon again); otherwise it starts
+    /// fresh. `stop` is asked between iterations; when it says yes, planning ends and
+    /// `None` is returned.
+    pub fn plan_with(&mut self, sim: &Simulator, stop: &mut dyn FnMut() -> bool) -> Option<Sweep> {
+        let c = &self.config;
+        let replan = sim.sweep_count();
+        let mut opt = Optimizer::new(c, &self.pool, sim);
+        let mut theta = match &self.warm {
+            Some((at, prev)) if *at + 1 == replan && prev.len() == c.horizon => opt.shifted(prev),
+            Some((at, prev)) if *at == replan && prev.len() == c.horizon => prev.clone(),
+            _ => opt.initial(),
+        };
+        let (mut best, mut best_q) = (theta.clone(), f64::INFINITY);
+        let mut costs = Vec::new();
+        let mut calm = 0;
+        for t in 0..c.max_iterations as u64 {
+            if stop() {
+                return None;
+            }
+            let last_iteration = t + 1 == c.max_iterations as u64;
+            let before = theta.clone();
+            let q = opt.iterate(&mut theta, t, !last_iteration);
+            if q < best_q {
+                (best, best_q) = (before, q);
+            }
+            if let Some(&prev) = costs.last() {
+                let change: f64 = (prev - q) / f64::max(f64::abs(prev), 1e-12);
+                calm = if change.abs() < c.tolerance { calm + 1 } else { 0 };
+            }
+            costs.push(q);
+            if calm >= c.patience {
+                break;
+            }
+        }
+        let area = sim.work_area();
+        let first = best[0].at_least(sim.map().resolution(), area);
+        self.warm = Some((replan, best.clone()));
+        self.report = Some(PlanReport { horizon: best, iterations: costs.len(), costs, best_cost: best_q });
+        Some(first)
+    }
+
+    /// [`Plastr::plan_with`] without interruption.
+    pub fn plan(&mut self, sim: &Simulator) -> Sweep {
+        self.plan_with(sim, &mut || false).expect("never stopped")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario;
+    use crate::scene::{Scene, DEFAULT_NU};
+    use crate::trowel::Trowel;
+
+    fn sim(i: usize) -> Simulator {
+        let s = scenario::builtin(i).unwrap();
+        Simulator::new(&Scene::new(s.map, Some(s.work_area), Trowel::default(), DEFAULT_NU).unwrap())
+    }
+
+    fn eval(phi: f64, stage: &[f64]) -> Eval {
+        Eval { phi, stage: stage.to_vec() }
+    }
+
+    #[test]
+    fn weights_match_a_hand_worked_example() {
+        // S = 1, 2, 3 -> normalised 0, 0.5, 1 -> exp(0), exp(-5), exp(-10), normalised
+        let w = weights(&[1.0, 2.0, 3.0], 10.0);
+        let z = 1.0 + (-5f64).exp() + (-10f64).exp();
+        let want = [1.0 / z, (-5f64).exp() / z, (-10f64).exp() / z];
+        for (a, b) in w.iter().zip(want) {
+            assert!((a - b).abs() < 1e-15, "{w:?}");
+        }
+        assert_eq!(weights(&[4.0, 4.0], 10.0), vec![0.5, 0.5]);
+        assert_eq!(weights(&[1.0, f64::INFINITY], 10.0), vec![1.0, 0.0]);
+        // cost-to-go per sweep index: S_{k,0} = phi + q0 + q1, S_{k,1} = phi + q1
+        let e = [eval(10.0, &[1.0, 5.0]), eval(12.0, &[3.0, 0.0])];
+        let w = sweep_weights(&e, 10.0);
+        // index 0: S = 16, 15 -> sample 1 best; index 1: S = 15, 12 -> sample 1 best
+        assert!(w[0][1] > 0.99 && w[1][1] > 0.99);
+        assert!((w[0][0] - (-10f64).exp() / (1.0 + (-10f64).exp())).abs() < 1e-15);
+    }
+
+    #[test]
+    fn plans_are_identical_for_any_thread_count() {
+        let s = sim(4);
+        let cfg = Pi2Config { max_iterations: 4, ..Pi2Config::default() };
+        let mut a = Plastr::new(cfg.clone(), 1).unwrap();
+        let mut b = Plastr::new(cfg, 3).unwrap();
+        let (pa, pb) = (a.plan(&s), b.plan(&s));
+        assert_eq!(pa, pb);
+        assert_eq!(a.report(), b.report());
+    }
+
+    #[test]
+    fn a_plan_never_changes_the_simulator_and_stays_in_the_work_area() {
+        let s = sim(5);
+        let before = s.clone();
+        for preset in ["greedy", "strips", "random"] {
+            let mut p = Plastr::new(Pi2Config { max_iterations: 3, ..Pi2Config::preset(preset).unwrap() }, 2).unwrap();
+            let sw = p.plan(&s);
+            assert_eq!(s.map(), before.map());
+            assert_eq!(s.buffer(), before.buffer());
+            let r = p.report().unwrap();
+            for h in &r.horizon {
+                assert_eq!(*h, h.clamped(s.work_area()));
+            }
+            assert!(sw.length() >= s.map().resolution());
+            assert_eq!(r.best_cost, r.costs.iter().cloned().fold(f64::INFINITY, f64::min));
+        }
+    }
+
+    #[test]
+    fn the_horizon_is_shifted_after_a_sweep() {
+        let mut s = sim(6);
+        let mut p = Plastr::new(Pi2Config { init: Init::Strips, max_iterations: 2, ..Pi2Config::default() }, 2).unwrap();
+        let first = p.plan(&s);
+        let prev = p.report().unwrap().horizon.clone();
+        s.sweep(first.start, first.goal).unwrap();
+        let mut opt = Optimizer::new(&p.config, &p.pool, &s);
+        let shifted = opt.shifted(&prev);
+        assert_eq!(&shifted[..4], &prev[1..]);
+        // the new last sweep is the strips sweep on the state predicted after the others
+        let mut predicted = s.clone();
+        for w in &shifted[..4] {
+            predicted.sweep(w.start, w.goal).unwrap();
+        }
+        assert_eq!(shifted[4], heuristics::strips(&predicted, 20, Some(s.sweep_count() + 4)));
+    }
+
+    #[test]
+    fn on_a_finished_wall_the_optimum_is_the_shortest_sweep() {
+        // flat at the target (nu = 0): sweeps change nothing, so Q = beta_d * sum of
+        // lengths, whose optimum is zero length; PI² must shrink the horizon towards it
+        let map = crate::ElevationMap::new(150, 200, vec![0.004; 150 * 200], 0.005, [0.0, 0.0]).unwrap();
+        let s = Simulator::new(&Scene::new(map, None, Trowel::default(), 0.0).unwrap());
+        let mut p = Plastr::new(Pi2Config { max_iterations: 40, patience: 40, ..Pi2Config::default() }, 2).unwrap();
+        p.plan(&s);
+        let r = p.report().unwrap();
+        let length: f64 = r.horizon.iter().map(Sweep::length).sum();
+        assert!((r.best_cost - 2.0 * length).abs() < 1e-9, "Q is the length cost alone");
+        assert!(r.best_cost < 0.2 * r.costs[0], "{:?}", r.costs);
+    }
+
+    #[test]
+    fn optimising_lowers_the_noiseless_cost() {
+        let s = sim(7);
+        let mut p = Plastr::new(Pi2Config { horizon: 1, max_iterations: 25, patience: 25, ..Pi2Config::default() }, 2).unwrap();
+        p.plan(&s);
+        let r = p.report().unwrap();
+        assert!(r.best_cost < r.costs[0] * 0.99, "{:?}", r.costs);
+        assert!(r.costs.windows(2).filter(|w| w[1] < w[0]).count() >= 3);
+    }
+
+    #[test]
+    fn bad_configs_are_refused() {
+        for bad in [
+            Pi2Config { samples: 0, ..Pi2Config::default() },
+            Pi2Config { horizon: 0, ..Pi2Config::default() },
+            Pi2Config { sigma: -0.1, ..Pi2Config::default() },
+            Pi2Config { beta_v: f64::NAN, ..Pi2Config::default() },
+        ] {
+            assert!(Plastr::new(bad, 1).is_err());
+        }
+        assert!(Plastr::new(Pi2Config::default(), 0).is_err());
+        assert!(Pi2Config::preset("fast").is_none());
+    }
+}
