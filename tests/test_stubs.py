@@ -11,7 +11,7 @@ pytest.importorskip("mypy")
 
 def test_stubtest_passes():
     r = subprocess.run(
-        [sys.executable, "-m", "mypy.stubtest", "plastr._core", "--ignore-missing-stub"],
+        [sys.executable, "-m", "mypy.stubtest", "plastr._core", "--concise"],
         capture_output=True,
         text=True,
     )

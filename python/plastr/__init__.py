@@ -16,6 +16,9 @@ from __future__ import annotations
 
 from . import scenarios
 from ._core import (
+    PlanReport,
+    Plastr,
+    Sweep,
     BUILTIN_COUNT,
     COMPLETED_TOLERANCE,
     MAX_SWEEP_LENGTH,
@@ -26,12 +29,24 @@ from ._core import (
     SweepResult,
     Trowel,
 )
+from .episode import Episode, run_episode
 from .errors import InvalidTypeError, InvalidValueError, PlastrError, ScenarioFileError
+from .planners import PLANNERS, HighToLow, Random, Strips, planner
 from .scene import Scene
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "PLANNERS",
+    "Episode",
+    "HighToLow",
+    "PlanReport",
+    "Plastr",
+    "Random",
+    "Strips",
+    "Sweep",
+    "planner",
+    "run_episode",
     "BUILTIN_COUNT",
     "COMPLETED_TOLERANCE",
     "MAX_SWEEP_LENGTH",

@@ -7,6 +7,28 @@ from typing_extensions import disjoint_base, final
 import numpy as np
 import numpy.typing as npt
 
+__all__ = [
+    "BUILTIN_COUNT",
+    "COMPLETED_TOLERANCE",
+    "DEFAULT_NU",
+    "ElevationMap",
+    "Ledger",
+    "MAX_SWEEP_LENGTH",
+    "Metrics",
+    "PlanReport",
+    "Plastr",
+    "Scene",
+    "Simulator",
+    "Sweep",
+    "SweepResult",
+    "Trowel",
+    "builtin_scenario",
+    "generate_scenario",
+    "high_to_low",
+    "random_sweep",
+    "strips",
+]
+
 BUILTIN_COUNT: int
 COMPLETED_TOLERANCE: float
 MAX_SWEEP_LENGTH: float
@@ -171,3 +193,72 @@ def generate_scenario(
     seed: int, work_width: float = 1.0, work_height: float = 0.6, margin: float = 0.15, resolution: float = 0.003
 ) -> Tuple[ElevationMap, _Area]: ...
 def builtin_scenario(index: int) -> Tuple[ElevationMap, _Area]: ...
+
+@final
+class Sweep:
+    def __new__(cls, start: npt.ArrayLike, goal: npt.ArrayLike) -> Sweep: ...
+    @property
+    def start(self) -> _Point: ...
+    @property
+    def goal(self) -> _Point: ...
+    @property
+    def length(self) -> float: ...
+    def as_tuple(self) -> _Area: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]: ...
+
+@final
+class PlanReport:
+    @property
+    def horizon(self) -> list[Sweep]: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def costs(self) -> list[float]: ...
+    @property
+    def best_cost(self) -> float: ...
+
+@final
+class Plastr:
+    def __new__(
+        cls,
+        init: str = "random",
+        horizon: int = 5,
+        samples: int = 25,
+        sigma: float = 0.1,
+        beta_v: float = 2.0,
+        beta_d: float = 2.0,
+        seed: Optional[int] = None,
+        threads: Optional[int] = None,
+        tolerance: float = 0.001,
+        patience: int = 3,
+        max_iterations: int = 30,
+        h: float = 10.0,
+        sections: int = 20,
+    ) -> Plastr: ...
+    def plan(self, sim: Simulator) -> Sweep: ...
+    def reset(self) -> None: ...
+    @property
+    def last_plan(self) -> Optional[PlanReport]: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def init(self) -> str: ...
+    @property
+    def horizon(self) -> int: ...
+    @property
+    def samples(self) -> int: ...
+    @property
+    def sigma(self) -> float: ...
+    @property
+    def beta_v(self) -> float: ...
+    @property
+    def beta_d(self) -> float: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def threads(self) -> int: ...
+
+def random_sweep(sim: Simulator, seed: int) -> Sweep: ...
+def high_to_low(sim: Simulator, extension: float) -> Sweep: ...
+def strips(sim: Simulator, sections: int) -> Sweep: ...

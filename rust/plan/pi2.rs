@@ -212,7 +212,9 @@ impl<'p> Optimizer<'p> {
     /// Rolls `plan` out on `sim` and undoes it.
     fn rollout(config: &Pi2Config, phi0: f64, sim: &mut Simulator, watch: &mut Watch<'_>, plan: &[Sweep]) -> Eval {
         let checkpoint = sim.checkpoint();
-        (watch.log.clear(), watch.work_volume = 0.0, watch.phi = 0.0);
+        watch.log.clear();
+        watch.work_volume = 0.0;
+        watch.phi = 0.0;
         let stage = plan
             .iter()
             .map(|s| {

@@ -392,6 +392,12 @@ pub struct PySimulator {
     scene: Py<PyScene>,
 }
 
+impl PySimulator {
+    pub fn core(&self) -> &Simulator {
+        &self.inner
+    }
+}
+
 #[pymethods]
 impl PySimulator {
     #[new]

@@ -4,6 +4,7 @@
 mod classes;
 mod convert;
 mod errors;
+mod planners;
 
 use pyo3::prelude::*;
 
@@ -16,6 +17,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<classes::PySweepResult>()?;
     m.add_class::<classes::PyMetrics>()?;
     m.add_class::<classes::PyLedger>()?;
+    m.add_class::<planners::PySweep>()?;
+    m.add_class::<planners::PyPlastr>()?;
+    m.add_class::<planners::PyPlanReport>()?;
+    m.add_function(wrap_pyfunction!(planners::random_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(planners::high_to_low, m)?)?;
+    m.add_function(wrap_pyfunction!(planners::strips, m)?)?;
     m.add_function(wrap_pyfunction!(classes::generate_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(classes::builtin_scenario, m)?)?;
     m.add("BUILTIN_COUNT", crate::scenario::BUILTIN_COUNT)?;

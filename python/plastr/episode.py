@@ -1,0 +1,75 @@
+"""Episodes: a planner trowelling a scene for a number of actions, in simulation."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, List, Optional
+
+from ._core import Metrics, Simulator, Sweep, SweepResult
+from .errors import InvalidTypeError, InvalidValueError
+from .scene import Scene
+
+__all__ = ["Episode", "run_episode"]
+
+
+@dataclass(frozen=True)
+class Episode:
+    """What happened: the executed sweeps, the metrics of the initial state and after
+    every action, and how long planning took."""
+
+    planner: str
+    sweeps: List[Sweep]
+    results: List[SweepResult]
+    #: ``metrics[0]`` is the initial state, ``metrics[i]`` the state after action i.
+    metrics: List[Metrics]
+    trowel_distance: float
+    plan_seconds: float
+    simulator: Simulator = field(repr=False)
+
+    @property
+    def final(self) -> Metrics:
+        return self.metrics[-1]
+
+
+def run_episode(
+    scene: Scene,
+    planner: Any,
+    actions: int = 20,
+    progress: Optional[Callable[[int, Metrics], None]] = None,
+) -> Episode:
+    """Runs ``planner`` on ``scene`` for ``actions`` sweeps: plan, execute in the
+    simulator, measure, repeat. A planner with ``reset()`` (PLASTR) is reset first, so
+    episodes do not share warm starts. ``progress(i, metrics)`` is called after each
+    action."""
+    if isinstance(actions, bool) or not isinstance(actions, int):
+        raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
+    if actions < 0:
+        raise InvalidValueError(f"actions must be >= 0, got {actions}")
+    if not callable(getattr(planner, "plan", None)):
+        raise InvalidTypeError(f"planner must have a plan(sim) method, got {type(planner).__name__}")
+    if hasattr(planner, "reset"):
+        planner.reset()
+    sim = Simulator(scene)
+    metrics = [sim.metrics()]
+    sweeps: List[Sweep] = []
+    results: List[SweepResult] = []
+    planning = 0.0
+    for i in range(actions):
+        t = time.perf_counter()
+        sweep = planner.plan(sim)
+        planning += time.perf_counter() - t
+        results.append(sim.sweep(sweep.start, sweep.goal))
+        sweeps.append(sweep)
+        metrics.append(sim.metrics())
+        if progress is not None:
+            progress(i + 1, metrics[-1])
+    return Episode(
+        planner=getattr(planner, "name", type(planner).__name__),
+        sweeps=sweeps,
+        results=results,
+        metrics=metrics,
+        trowel_distance=sim.trowel_distance,
+        plan_seconds=planning,
+        simulator=sim,
+    )
