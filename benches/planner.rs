@@ -31,7 +31,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 let mut th = theta.clone();
                 t += 1;
-                opt.iterate(&mut th, t, true)
+                opt.iterate(&mut th, t, true).cost
             })
         });
     }

@@ -7,7 +7,7 @@ mod heuristics;
 mod pi2;
 
 pub use heuristics::{high_to_low, random_sweep, strips};
-pub use pi2::{Init, Optimizer, Pi2Config, PlanReport, Plastr};
+pub use pi2::{Init, Iteration, Optimizer, Pi2Config, PlanReport, Plastr};
 
 use crate::grid::WorkArea;
 

@@ -122,13 +122,14 @@ impl Pi2Config {
 /// What the last plan did, to draw the paper's Fig. 4.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanReport {
-    /// The optimised horizon (the best plan seen); its first sweep is executed.
+    /// The optimised horizon (the cheapest plan seen); its first sweep is executed.
     pub horizon: Vec<Sweep>,
-    /// Iterations run (noiseless evaluations of θ).
+    /// Iterations run.
     pub iterations: usize,
-    /// The noiseless cost Q(θ) at each iteration.
+    /// The noiseless cost Q(θ) of the plan each iteration started from.
     pub costs: Vec<f64>,
-    /// Q of the returned horizon: the lowest in `costs`.
+    /// The cost of the returned horizon: the cheapest plan evaluated (the noiseless
+    /// plans and the noisy samples alike), never above any entry of `costs`.
     pub best_cost: f64,
 }
 
@@ -295,8 +296,9 @@ impl<'p> Optimizer<'p> {
     }
 
     /// One iteration of Algorithm 2 at iteration number `t`: evaluates θ (noiseless)
-    /// and K noisy copies, then moves θ. Returns Q(θ) before the move.
-    pub fn iterate(&mut self, theta: &mut [Sweep], t: u64, update: bool) -> f64 {
+    /// and K noisy copies, then moves θ (when `update`). Returns Q(θ) before the move
+    /// and the cheapest plan evaluated (θ itself or a sample) with its cost.
+    pub fn iterate(&mut self, theta: &mut [Sweep], t: u64, update: bool) -> Iteration {
         let c = self.config;
         let area = *self.workers[0].work_area();
         let n = theta.len();
@@ -321,6 +323,9 @@ impl<'p> Optimizer<'p> {
         plans.push(theta.to_vec());
         let evals = self.evaluate(&plans);
         let q = evals[c.samples].total();
+        // ties go to θ itself (last), then to the lowest k
+        let cheapest = (0..=c.samples).rev().min_by(|&a, &b| evals[a].total().total_cmp(&evals[b].total())).unwrap_or(c.samples);
+        let best = (evals[cheapest].total(), plans.swap_remove(cheapest));
         if update {
             let weights = sweep_weights(&evals[..c.samples], c.h);
             for (i, s) in theta.iter_mut().enumerate() {
@@ -329,8 +334,16 @@ impl<'p> Optimizer<'p> {
                 *s = Sweep::from_params(std::array::from_fn(|j| p[j] + delta[j])).clamped(&area);
             }
         }
-        q
+        Iteration { cost: q, best }
     }
+}
+
+/// What one iteration found.
+pub struct Iteration {
+    /// Q(θ): the noiseless cost of the plan the iteration started from.
+    pub cost: f64,
+    /// The cheapest plan evaluated in the iteration (θ or a sample) and its cost.
+    pub best: (f64, Vec<Sweep>),
 }
 
 /// STOMP weights P_{k,i} ∝ exp(−h·(S_{k,i} − min_k S)/(max_k S − min_k S)) of the
@@ -427,10 +440,10 @@ impl Plastr {
                 return None;
             }
             let last_iteration = t + 1 == c.max_iterations as u64;
-            let before = theta.clone();
-            let q = opt.iterate(&mut theta, t, !last_iteration);
-            if q < best_q {
-                (best, best_q) = (before, q);
+            let Iteration { cost: q, best: (cheapest_q, cheapest) } = opt.iterate(&mut theta, t, !last_iteration);
+            // every sample is a fully evaluated plan: keep the cheapest one seen
+            if cheapest_q < best_q {
+                (best, best_q) = (cheapest, cheapest_q);
             }
             if let Some(&prev) = costs.last() {
                 let change: f64 = (prev - q) / f64::max(f64::abs(prev), 1e-12);
@@ -514,7 +527,7 @@ mod tests {
                 assert_eq!(*h, h.clamped(s.work_area()));
             }
             assert!(sw.length() >= s.map().resolution());
-            assert_eq!(r.best_cost, r.costs.iter().cloned().fold(f64::INFINITY, f64::min));
+            assert!(r.best_cost <= r.costs.iter().cloned().fold(f64::INFINITY, f64::min));
         }
     }
 
@@ -547,6 +560,7 @@ mod tests {
         let r = p.report().unwrap();
         let length: f64 = r.horizon.iter().map(Sweep::length).sum();
         assert!((r.best_cost - 2.0 * length).abs() < 1e-9, "Q is the length cost alone");
+        assert!(r.costs.iter().all(|&q| r.best_cost <= q));
         assert!(r.best_cost < 0.2 * r.costs[0], "{:?}", r.costs);
     }
 
