@@ -1,0 +1,191 @@
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import plastr
+from plastr import InvalidTypeError, InvalidValueError
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return plastr.Simulator(plastr.scenarios.builtin(3))
+
+
+def inside(sweep, work_area):
+    x0, y0, x1, y1 = work_area
+    return all(x0 <= x <= x1 and y0 <= y <= y1 for x, y in (sweep.start, sweep.goal))
+
+
+FAST = dict(max_iterations=3)
+
+
+@pytest.mark.parametrize("name", list(plastr.PLANNERS))
+def test_every_planner_plans_inside_without_touching_the_simulator(sim, name):
+    p = plastr.planner(name, **(FAST if name.startswith("plastr") else {}))
+    assert p.name == name
+    before, buf, count = sim.elevation, sim.buffer, sim.sweep_count
+    s = p.plan(sim)
+    assert isinstance(s, plastr.Sweep)
+    assert inside(s, sim.work_area) and s.length >= 0.003
+    np.testing.assert_array_equal(sim.elevation, before)
+    np.testing.assert_array_equal(sim.buffer, buf)
+    assert sim.sweep_count == count
+
+
+def test_table_ii_presets():
+    g, s, r = (plastr.planner(n) for n in ("plastr-greedy", "plastr-strips", "plastr-random"))
+    assert (g.init, g.horizon, s.init, s.horizon, r.init, r.horizon) == ("strips", 1, "strips", 5, "random", 5)
+    for p in (g, s, r):
+        assert (p.samples, p.sigma, p.beta_v, p.beta_d) == (25, 0.1, 2.0, 2.0)
+    assert plastr.Plastr().name == "plastr-random"
+
+
+def test_same_seed_same_plan_for_any_thread_count(sim):
+    plans = []
+    for threads in (1, 2, 3):
+        p = plastr.Plastr(seed=5, threads=threads, **FAST)
+        plans.append((p.plan(sim), p.last_plan.costs, [h.as_tuple() for h in p.last_plan.horizon]))
+    assert plans[0] == plans[1] == plans[2]
+    other = plastr.Plastr(seed=6, threads=2, **FAST).plan(sim)
+    assert other != plans[0][0]
+
+
+def test_threads_from_the_environment(sim):
+    code = (
+        "import plastr; p = plastr.Plastr(max_iterations=2);"
+        "print(p.threads, p.plan(plastr.Simulator(plastr.scenarios.builtin(3))).as_tuple())"
+    )
+    env = dict(os.environ)
+    outs = []
+    for n in ("1", "2"):
+        env["PLASTR_THREADS"] = n
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+        assert r.returncode == 0, r.stderr
+        threads, plan = r.stdout.split(" ", 1)
+        assert threads == n
+        outs.append(plan)
+    assert outs[0] == outs[1]
+    env["PLASTR_THREADS"] = "many"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert r.returncode != 0 and "PLASTR_THREADS must be a positive integer" in r.stderr
+
+
+def test_last_plan_reports_horizon_iterations_and_costs(sim):
+    p = plastr.Plastr(max_iterations=6)
+    assert p.last_plan is None
+    p.plan(sim)
+    r = p.last_plan
+    assert len(r.horizon) == 5 and r.iterations == len(r.costs) <= 6
+    assert r.best_cost <= min(r.costs)
+    assert all(inside(h, sim.work_area) for h in r.horizon)
+
+
+def test_warm_start_shifts_the_horizon(sim):
+    s = sim.copy()
+    p = plastr.Plastr(init="strips", max_iterations=1)  # one iteration: no update, plan = init or a sample
+    p.plan(s)
+    first = p.last_plan.horizon
+    # planning the same state again starts from the same horizon
+    p2 = plastr.Plastr(init="strips", max_iterations=1)
+    p2.plan(s)
+    assert [h.as_tuple() for h in p2.last_plan.horizon] == [h.as_tuple() for h in first]
+    assert p.last_plan.iterations == 1
+    p.reset()
+    assert p.last_plan is None
+
+
+def test_baselines_follow_their_definitions():
+    emap = plastr.ElevationMap(np.full((100, 200), 0.004), 0.005)
+    data = emap.data
+    data[40, 60] = 0.03  # peak at (0.3025, 0.2025)
+    data[40, 120] = 0.0  # pit at (0.6025, 0.2025)
+    sim = plastr.Simulator(plastr.Scene(plastr.ElevationMap(data, 0.005), (0.1, 0.1, 0.9, 0.4), nu=0.0))
+    s = plastr.HighToLow().plan(sim)
+    assert s.start == pytest.approx((0.2025, 0.2025)) and s.goal == pytest.approx((0.7025, 0.2025))
+    s = plastr.HighToLow(extension=5.0).plan(sim)
+    assert s.start == pytest.approx((0.1, 0.2025)) and s.goal == pytest.approx((0.9, 0.2025))
+    # collect: the 4 cm section holding the peak (x in [0.30, 0.34)), upwards
+    st = plastr.Strips().plan(sim)
+    assert st.start == pytest.approx((0.32, 0.1)) and st.goal == pytest.approx((0.32, 0.4))
+    r = plastr.Random(seed=3)
+    assert r.plan(sim) == r.plan(sim) != plastr.Random(seed=4).plan(sim)
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: plastr.Plastr(samples=0), "samples must be at least 1, got 0"),
+        (lambda: plastr.Plastr(horizon=0), "horizon must be at least 1, got 0"),
+        (lambda: plastr.Plastr(sigma=-0.1), "sigma must lie in"),
+        (lambda: plastr.Plastr(beta_v=float("nan")), "beta_v must be finite"),
+        (lambda: plastr.Plastr(init="greedy"), "init must be 'random' or 'strips'"),
+        (lambda: plastr.Plastr(threads=0), "threads must be at least 1, got 0"),
+        (lambda: plastr.Plastr(seed=-1), r"seed must be an integer in \[0, 2\*\*64\)"),
+        (lambda: plastr.planner("plastr-fast"), "unknown planner 'plastr-fast'"),
+        (lambda: plastr.Strips(sections=0), "sections must be at least 1, got 0"),
+        (lambda: plastr.HighToLow(extension=-1), "extension must be a finite length >= 0"),
+        (lambda: plastr.Random(seed=-2), "seed must be an integer"),
+    ],
+)
+def test_bad_planner_parameters(make, match):
+    with pytest.raises(InvalidValueError, match=match):
+        make()
+
+
+def test_bad_planner_types():
+    with pytest.raises(InvalidTypeError):
+        plastr.Random(seed=1.5)
+    with pytest.raises(InvalidTypeError):
+        plastr.Strips(sections="20")
+
+
+def test_run_episode(sim):
+    scene = plastr.scenarios.builtin(3)
+    seen = []
+    ep = plastr.run_episode(scene, plastr.Strips(), actions=6, progress=lambda i, m: seen.append(i))
+    assert seen == [1, 2, 3, 4, 5, 6]
+    assert len(ep.sweeps) == 6 and len(ep.metrics) == 7 and len(ep.results) == 6
+    assert ep.metrics[0].trowel_distance == 0 and ep.trowel_distance == pytest.approx(6 * 0.6)
+    assert ep.final.completed_area > ep.metrics[0].completed_area
+    assert ep.planner == "strips" and ep.plan_seconds >= 0
+    again = plastr.run_episode(scene, plastr.Strips(), actions=6)
+    assert [s.as_tuple() for s in again.sweeps] == [s.as_tuple() for s in ep.sweeps]
+    with pytest.raises(InvalidValueError):
+        plastr.run_episode(scene, plastr.Strips(), actions=-1)
+    with pytest.raises(InvalidTypeError):
+        plastr.run_episode(scene, object())
+
+
+def test_episodes_are_reproducible_with_plastr():
+    scene = plastr.scenarios.builtin(8)
+    a = plastr.run_episode(scene, plastr.Plastr(seed=1, threads=1, max_iterations=3), actions=3)
+    b = plastr.run_episode(scene, plastr.Plastr(seed=1, threads=2, max_iterations=3), actions=3)
+    assert [s.as_tuple() for s in a.sweeps] == [s.as_tuple() for s in b.sweeps]
+    assert a.final.rmse == b.final.rmse
+
+
+def test_ctrl_c_stops_a_long_plan(sim):
+    p = plastr.Plastr(max_iterations=100000, patience=100000, samples=50, threads=2)
+    timer = threading.Timer(0.3, lambda: signal.raise_signal(signal.SIGINT))
+    timer.start()
+    t = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        p.plan(sim)
+    assert time.perf_counter() - t < 5.0
+    timer.join()
+
+
+def test_sweep_class():
+    s = plastr.Sweep((0.1, 0.2), (0.4, 0.6))
+    assert s.length == pytest.approx(0.5) and s.as_tuple() == (0.1, 0.2, 0.4, 0.6)
+    import pickle
+
+    assert pickle.loads(pickle.dumps(s)) == s
+    with pytest.raises(InvalidValueError):
+        plastr.Sweep((np.nan, 0.0), (0.0, 0.0))
