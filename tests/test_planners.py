@@ -86,12 +86,12 @@ def test_last_plan_reports_horizon_iterations_and_costs(sim):
     assert all(inside(h, sim.work_area) for h in r.horizon)
 
 
-def test_warm_start_shifts_the_horizon(sim):
+def test_the_same_state_gets_the_same_horizon_and_reset_forgets_it(sim):
+    # (the shift after an executed sweep is tested in the Rust core)
     s = sim.copy()
-    p = plastr.Plastr(init="strips", max_iterations=1)  # one iteration: no update, plan = init or a sample
+    p = plastr.Plastr(init="strips", max_iterations=1)  # one iteration: no update
     p.plan(s)
     first = p.last_plan.horizon
-    # planning the same state again starts from the same horizon
     p2 = plastr.Plastr(init="strips", max_iterations=1)
     p2.plan(s)
     assert [h.as_tuple() for h in p2.last_plan.horizon] == [h.as_tuple() for h in first]
