@@ -72,11 +72,36 @@ impl Geometry {
         ]
     }
 
-    /// First cell index whose centre is at or above coordinate `v` along an axis whose
-    /// first cell starts at `o` (may be negative or beyond the grid: callers clip).
-    pub(crate) fn first_center_at_or_above(&self, v: f64, o: f64) -> f64 {
-        ((v - o) / self.resolution - 0.5).ceil()
-    }
+}
+
+// ⌈x⌉ and ⌊x⌋ in integer arithmetic, clamped: x86-64's baseline has no rounding
+// instruction, so `f64::ceil` is a libm call, and a float clamp plus a saturating cast
+// sat on the rasteriser's critical path. `as i64` saturates for huge or infinite x,
+// which the clamps make harmless.
+
+#[inline(always)]
+pub(crate) fn ceil_i(x: f64) -> i64 {
+    let t = x as i64;
+    t + i64::from((t as f64) < x)
+}
+
+#[inline(always)]
+pub(crate) fn floor_i(x: f64) -> i64 {
+    let t = x as i64;
+    t - i64::from((t as f64) > x)
+}
+
+/// ⌈x⌉ clamped into [lo, hi] (lo ≤ hi).
+#[inline(always)]
+pub(crate) fn ceil_in(x: f64, lo: usize, hi: usize) -> usize {
+    ceil_i(x).clamp(lo as i64, hi as i64) as usize
+}
+
+/// The first cell whose centre lies at or above coordinate `v`, on an axis of `n` cells
+/// of size 1 / `inv_rho` starting at `o`, plus `shift` cells, clamped to [0, n].
+#[inline(always)]
+pub(crate) fn first_at_or_above(v: f64, o: f64, inv_rho: f64, shift: f64, n: usize) -> usize {
+    ceil_in((v - o) * inv_rho - 0.5 + shift, 0, n)
 }
 
 /// A half-open block of cells `[r0, r1) × [c0, c1)`.
@@ -124,13 +149,13 @@ impl WorkArea {
         if x0 < extent[0] - tol || y0 < extent[1] - tol || x1 > extent[2] + tol || y1 > extent[3] + tol {
             return Err(bad("must lie inside the map"));
         }
-        let clip = |v: f64, n: usize| v.clamp(0.0, n as f64) as usize;
         let [ox, oy] = geometry.origin;
+        let inv = 1.0 / geometry.resolution;
         let cells = CellRect {
-            c0: clip(geometry.first_center_at_or_above(x0, ox), geometry.cols),
-            c1: clip(geometry.first_center_at_or_above(x1, ox), geometry.cols),
-            r0: clip(geometry.first_center_at_or_above(y0, oy), geometry.rows),
-            r1: clip(geometry.first_center_at_or_above(y1, oy), geometry.rows),
+            c0: first_at_or_above(x0, ox, inv, 0.0, geometry.cols),
+            c1: first_at_or_above(x1, ox, inv, 0.0, geometry.cols),
+            r0: first_at_or_above(y0, oy, inv, 0.0, geometry.rows),
+            r1: first_at_or_above(y1, oy, inv, 0.0, geometry.rows),
         };
         if cells.r0 >= cells.r1 || cells.c0 >= cells.c1 {
             return Err(bad("contains no cell centre"));

@@ -15,7 +15,7 @@
 //! it.
 
 
-use crate::grid::Geometry;
+use crate::grid::{ceil_in, first_at_or_above, floor_i, Geometry};
 
 /// Below this, a direction component is treated as zero (s constant along a line).
 const AXIS_EPS: f64 = 1e-12;
@@ -195,41 +195,6 @@ pub struct Raster<'a> {
     cells: usize,
 }
 
-/// ⌈x⌉ and ⌊x⌋ clamped into [lo, hi], in integer arithmetic: x86-64's baseline has no
-/// rounding instruction, so `f64::ceil` is a libm call, and a float clamp plus a
-/// saturating cast sits on the walk's critical path. `as i64` saturates for huge or
-/// infinite x, which the clamp then makes harmless.
-#[inline(always)]
-fn ceil_i(x: f64) -> i64 {
-    let t = x as i64;
-    t + i64::from((t as f64) < x)
-}
-
-#[inline(always)]
-fn floor_i(x: f64) -> i64 {
-    let t = x as i64;
-    t - i64::from((t as f64) > x)
-}
-
-/// ⌈x⌉ clamped into [lo, hi] (lo ≤ hi).
-#[inline(always)]
-fn ceil_in(x: f64, lo: usize, hi: usize) -> usize {
-    ceil_i(x).clamp(lo as i64, hi as i64) as usize
-}
-
-/// ⌊x⌋ clamped into [lo, hi] (lo ≤ hi).
-#[inline(always)]
-fn floor_in(x: f64, lo: usize, hi: usize) -> usize {
-    floor_i(x).clamp(lo as i64, hi as i64) as usize
-}
-
-/// First cell whose centre lies at or above `v` on an axis of `n` cells starting at `o`,
-/// plus `shift` cells, clamped to [0, n].
-#[inline(always)]
-fn first_at_or_above(v: f64, o: f64, inv_rho: f64, shift: f64, n: usize) -> usize {
-    ceil_in((v - o) * inv_rho - 0.5 + shift, 0, n)
-}
-
 impl Rasterizer {
     pub fn new() -> Self {
         Self::default()
@@ -250,7 +215,7 @@ impl Rasterizer {
 
         let last_step = (rect.n_steps - 1) as usize;
         let inv_step = 1.0 / rect.step;
-        let step_of = |s: f64| floor_in(s * inv_step, 0, last_step) as u64;
+        let step_of = |s: f64| floor_i(s * inv_step).clamp(0, last_step as i64) as u64;
         let bin_scale = 1.0 / rect.bin_width;
         // |n_m| >= 1/sqrt(2): the lateral limits always bound the line
         let inv_n_m = 1.0 / f.n_m;
