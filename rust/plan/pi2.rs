@@ -11,6 +11,8 @@
 //! iteration, k), and rollouts are independent of the worker that runs them, so a plan
 //! is bit-identical for any thread count.
 
+use std::sync::Mutex;
+
 use rayon::prelude::*;
 
 use super::{heuristics, Sweep};
@@ -175,11 +177,20 @@ impl Eval {
     }
 }
 
+/// A pool thread's scratch state.
+struct Worker {
+    sim: Simulator,
+    log: Vec<(usize, f64)>,
+}
+
 /// One planning problem: a state to plan from, set up once for all its iterations.
 pub struct Optimizer<'p> {
     config: &'p Pi2Config,
     pool: &'p rayon::ThreadPool,
-    workers: Vec<Simulator>,
+    /// One scratch simulator and undo log per pool thread (by
+    /// `current_thread_index`); the locks are never contended, they only let rayon's
+    /// work stealing hand any rollout to any thread.
+    workers: Vec<Mutex<Worker>>,
     work: Vec<bool>,
     /// φ of the current state, m³.
     phi0: f64,
@@ -203,7 +214,7 @@ impl<'p> Optimizer<'p> {
         Self {
             config,
             pool,
-            workers: (0..pool.current_num_threads()).map(|_| sim.clone()).collect(),
+            workers: (0..pool.current_num_threads()).map(|_| Mutex::new(Worker { sim: sim.clone(), log: vec![] })).collect(),
             work,
             phi0: phi0 * g.cell_area(),
             replan: sim.sweep_count(),
@@ -234,35 +245,43 @@ impl<'p> Optimizer<'p> {
         Eval { stage, phi }
     }
 
-    /// Rolls out every plan, in parallel; the result does not depend on the workers.
+    fn worker0(&mut self) -> &Worker {
+        self.workers[0].get_mut().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Rolls out every plan, in parallel, in whatever order the pool's threads pick
+    /// them up; a rollout does not depend on the thread, so neither does the result.
     fn evaluate(&mut self, plans: &[Vec<Sweep>]) -> Vec<Eval> {
-        let n = self.workers.len();
-        let (config, phi0, work) = (self.config, self.phi0, &self.work);
-        let mut done: Vec<(usize, Eval)> = self.pool.install(|| {
-            self.workers
-                .par_iter_mut()
-                .enumerate()
-                .flat_map_iter(|(w, sim)| {
+        let (config, phi0, work, workers) = (self.config, self.phi0, &self.work, &self.workers);
+        self.pool.install(|| {
+            plans
+                .par_iter()
+                .with_max_len(1)
+                .map(|plan| {
+                    let w = rayon::current_thread_index().unwrap_or(0);
+                    let mut worker = workers[w].lock().unwrap_or_else(|e| e.into_inner());
+                    let Worker { sim, log } = &mut *worker;
                     let mut watch = Watch::new(work, sim);
-                    (w..plans.len())
-                        .step_by(n)
-                        .map(|k| (k, Self::rollout(config, phi0, sim, &mut watch, &plans[k])))
-                        .collect::<Vec<_>>()
+                    watch.log = std::mem::take(log);
+                    let eval = Self::rollout(config, phi0, sim, &mut watch, plan);
+                    *log = watch.log;
+                    eval
                 })
                 .collect()
-        });
-        done.sort_by_key(|(k, _)| *k);
-        done.into_iter().map(|(_, e)| e).collect()
+        })
     }
 
     /// The sweep `index` of a fresh horizon, given the sweeps before it.
     fn init_sweep(&mut self, before: &[Sweep], index: usize) -> Sweep {
         let c = self.config;
         match c.init {
-            Init::Random => heuristics::random_sweep(&self.workers[0], &[c.seed, self.replan, INIT_STREAM, index as u64]),
+            Init::Random => {
+                let keys = [c.seed, self.replan, INIT_STREAM, index as u64];
+                heuristics::random_sweep(&self.worker0().sim, &keys)
+            }
             Init::Strips => {
                 // strips on the state predicted after the sweeps before it
-                let sim = &mut self.workers[0];
+                let sim = &mut self.workers[0].get_mut().unwrap_or_else(|e| e.into_inner()).sim;
                 let mut watch = Watch::new(&self.work, sim);
                 let checkpoint = sim.checkpoint();
                 for s in before {
@@ -300,7 +319,7 @@ impl<'p> Optimizer<'p> {
     /// and the cheapest plan evaluated (θ itself or a sample) with its cost.
     pub fn iterate(&mut self, theta: &mut [Sweep], t: u64, update: bool) -> Iteration {
         let c = self.config;
-        let area = *self.workers[0].work_area();
+        let area = *self.worker0().sim.work_area();
         let n = theta.len();
         let mut noise: Vec<Vec<[f64; 4]>> = Vec::with_capacity(c.samples);
         let mut plans: Vec<Vec<Sweep>> = Vec::with_capacity(c.samples + 1);
