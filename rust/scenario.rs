@@ -87,7 +87,7 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
     let mut grain = Rng::keyed(&[0x6AA1_0000, seed]);
     // as many dollops per square metre as the paper's 0.6 m² work area shows (6 to 10)
     let area = spec.work_width * spec.work_height;
-    let count = ((rng.range(10.0, 15.999) * area / 0.6).round() as usize).max(1);
+    let count = ((rng.range(8.0, 12.999) * area / 0.6).round() as usize).max(1);
     let inset = 0.06f64.min(spec.work_width / 4.0).min(spec.work_height / 4.0);
 
     let g = *map.geometry();
@@ -95,11 +95,11 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
     for _ in 0..count {
         let cx = rng.range(x0 + inset, x1 - inset);
         let cy = rng.range(y0 + inset, y1 - inset);
-        let rx = rng.range(0.07, 0.15);
+        let rx = rng.range(0.05, 0.12);
         let ry = rx * rng.range(0.6, 1.5);
         let theta = rng.range(0.0, std::f64::consts::PI);
-        let peak = rng.range(0.004, 0.016);
-        let power = rng.range(0.3, 0.9);
+        let peak = rng.range(0.005, 0.020);
+        let power = rng.range(0.5, 1.2);
         let (sin, cos) = theta.sin_cos();
         let reach = rx.max(ry);
         let Some((r_lo, c_lo)) = g.cell_at((cx - reach).max(x0), (cy - reach).max(y0)) else { continue };

@@ -20,7 +20,7 @@ def test_builtin_suite_is_fixed_and_plausible():
         assert np.all(data[~mask] == 0)  # plaster only in the work area
         assert np.all(data >= -0.0006)  # bare wall: sub-millimetre relief, as measured
         assert 0.004 < data.max() < 0.046  # a few mm to a few cm
-        assert 0.002 < scene.target_height < 0.008
+        assert 0.001 < scene.target_height < 0.006
         assert 0.15 < (data[mask] > 0.001).mean() < 0.95  # dollops, not a sheet
 
 
