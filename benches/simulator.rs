@@ -1,9 +1,12 @@
 //! Simulator speed in time per trowelled metre (the paper's unit: 2.44 ms/m).
 //!
 //! Each criterion iteration is one metre of trowelling: random sweeps with start and
-//! goal uniform in the work area, on realistic plaster (a built-in scenario), restarted
-//! from the initial plaster every 20 sweeps, as in one episode. Only the sweeps are
-//! timed. Reported per iteration, so criterion's "time" reads directly as time/metre.
+//! goal uniform in the default work area, on realistic plaster (a built-in scenario),
+//! restarted from the initial plaster every 20 sweeps, as in one episode. Only the
+//! sweeps are timed. Reported per iteration, so criterion's "time" reads directly as
+//! time/metre. The 3.0 m × 2.5 m wall replays the same sweeps (they lie in its work
+//! area too) on its own plaster: uniform sweeps over its near-square work area would
+//! be more often diagonal, which costs more per metre whatever the wall's size.
 //!
 //!     cargo bench --bench simulator
 
@@ -52,7 +55,6 @@ fn bench(c: &mut Criterion) {
     g.bench_function("default scene 1.3 m x 0.9 m", |b| b.iter_custom(|n| per_metre(&default, &sweeps, n)));
     let large_spec = ScenarioSpec { work_width: 2.7, work_height: 2.2, ..ScenarioSpec::default() };
     let large = scene(&large_spec, 7);
-    let sweeps = random_sweeps(&large, 4000);
     g.bench_function("large wall 3.0 m x 2.5 m", |b| b.iter_custom(|n| per_metre(&large, &sweeps, n)));
     g.finish();
 }

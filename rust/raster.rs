@@ -274,14 +274,33 @@ impl Raster<'_> {
     }
 
     /// Highest value of `data` (the map's cells) in the footprint, if any cell is on it.
-    pub fn footprint_max(&self, data: &[f64]) -> Option<f64> {
-        let stride = self.frame.stride();
+    ///
+    /// As it reads the cells anyway, it also drops from the walk each line's leading and
+    /// trailing cells that lie exactly at `plane`, the tool height: Algorithm 1 does
+    /// nothing to them (d = 0), and on a trowelled wall they are most of the footprint.
+    /// [`Raster::cell_count`] still counts them.
+    pub fn scan_footprint(&mut self, data: &[f64], plane: f64) -> Option<f64> {
+        let f = self.frame;
+        let stride = f.stride();
+        let descending = f.u_m.abs() > AXIS_EPS && f.u_m < 0.0;
         // four running maxima: one would make this a chain of dependent max latencies
         let mut best = [f64::NEG_INFINITY; 4];
-        for (k, s) in self.spans.iter().enumerate() {
-            if s.jb > s.ja {
-                let line = &data[self.frame.index(self.line0 + k, s.ja)..];
-                let n = s.jb - s.ja;
+        let mut flat = false;
+        for (k, s) in self.spans.iter_mut().enumerate() {
+            let at = |j: usize| data[f.index(self.line0 + k, j)];
+            let (mut ja, mut jb) = (s.ja, s.jb);
+            while ja < jb && at(ja) == plane {
+                ja += 1;
+            }
+            while jb > ja && at(jb - 1) == plane {
+                jb -= 1;
+            }
+            flat |= (ja, jb) != (s.ja, s.jb);
+            (s.ja, s.jb) = (ja, jb);
+            s.cursor = if descending { jb } else { ja };
+            if jb > ja {
+                let line = &data[f.index(self.line0 + k, ja)..];
+                let n = jb - ja;
                 let mut j = 0;
                 while j + 4 <= n {
                     for (q, b) in best.iter_mut().enumerate() {
@@ -295,6 +314,9 @@ impl Raster<'_> {
                     best[0] = if v > best[0] { v } else { best[0] };
                 }
             }
+        }
+        if flat {
+            best[0] = best[0].max(plane);
         }
         (self.cells > 0).then(|| best.iter().fold(f64::NEG_INFINITY, |m, &v| if v > m { v } else { m }))
     }

@@ -240,7 +240,7 @@ impl Simulator {
         };
         let geometry = *self.map.geometry();
         let mut raster = self.raster.prepare(&rect, &geometry);
-        let excess = raster.footprint_max(self.map.data()).map_or(f64::NEG_INFINITY, |m| m - h);
+        let excess = raster.scan_footprint(self.map.data(), h).map_or(f64::NEG_INFINITY, |m| m - h);
         let pitch = t.pitch_for(excess);
         let (tau_acc, tau_dep) = (t.tau_acc(pitch), t.tau_dep(pitch));
         let mut apply = Apply {
