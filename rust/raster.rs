@@ -189,6 +189,9 @@ pub struct Raster<'a> {
     /// Line index of `spans[0]`.
     line0: usize,
     spans: &'a mut [Span],
+    /// Lines [live0, live1) hold every non-empty span (all of them until
+    /// [`Raster::scan_footprint`] trims the flat ends).
+    live: (usize, usize),
     /// Steps that may hold cells; outside them the sweep is off the map.
     k_lo: u64,
     k_hi: u64,
@@ -263,7 +266,8 @@ impl Rasterizer {
             k_lo = k_lo.saturating_sub(1);
             k_hi = (k_hi + 1).min(rect.n_steps - 1);
         }
-        Raster { rect: *rect, frame: f, resolution: rho, line0, spans: &mut self.spans, k_lo, k_hi, cells }
+        let live = (line0, line1);
+        Raster { rect: *rect, frame: f, resolution: rho, line0, spans: &mut self.spans, live, k_lo, k_hi, cells }
     }
 }
 
@@ -318,6 +322,10 @@ impl Raster<'_> {
         if flat {
             best[0] = best[0].max(plane);
         }
+        let live = |s: &Span| s.jb > s.ja;
+        let first = self.spans.iter().position(live).unwrap_or(self.spans.len());
+        let last = self.spans.iter().rposition(live).map_or(first, |i| i + 1);
+        self.live = (self.line0 + first, self.line0 + last);
         (self.cells > 0).then(|| best.iter().fold(f64::NEG_INFINITY, |m, &v| if v > m { v } else { m }))
     }
 
@@ -346,7 +354,7 @@ impl Raster<'_> {
         let stride = f.stride();
         let hw_l = r.half_width * f.n_l.abs();
         let line0 = self.line0;
-        let line1 = line0 + self.spans.len();
+        let (live0, live1) = self.live;
 
         if self.k_lo > 0 {
             v.end_steps(self.k_lo);
@@ -356,13 +364,13 @@ impl Raster<'_> {
             // lines the band of step k can reach, one line of slack each side; the last
             // step takes every line's remainder
             let (a, b) = if last {
-                (line0, line1)
+                (live0, live1)
             } else {
                 let (s0, s1) = (k as f64 * r.step * f.u_l, (k + 1) as f64 * r.step * f.u_l);
                 let lo = f.p_l + s0.min(s1) - hw_l;
                 let hi = f.p_l + s0.max(s1) + hw_l;
-                let a = first_at_or_above(lo, f.o_l, inv_rho, -1.0, f.n_lines).clamp(line0, line1);
-                (a, first_at_or_above(hi, f.o_l, inv_rho, 1.0, f.n_lines).clamp(a, line1))
+                let a = first_at_or_above(lo, f.o_l, inv_rho, -1.0, f.n_lines).clamp(live0, live1);
+                (a, first_at_or_above(hi, f.o_l, inv_rho, 1.0, f.n_lines).clamp(a, live1))
             };
             let cut = (k + 1) as f64 * alpha;
             for line in a..b {
