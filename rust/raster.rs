@@ -78,12 +78,15 @@ impl SweptRect {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Run {
     pub step: u64,
+    /// Index along its grid line of the run's first cell.
+    pub j0: usize,
     /// Flat index of the first cell and the flat-index stride between cells.
     pub first: usize,
     pub stride: usize,
     pub len: usize,
-    /// Bin of the i-th cell: `floor(bin_start + i·bin_step)`, clamped to the bins.
-    pub bin_start: f64,
+    /// The bin of cell j of the line is `floor(bin_origin + j·bin_step)`, clamped to
+    /// the bins: a function of the cell alone, however the line is cut into runs.
+    pub bin_origin: f64,
     pub bin_step: f64,
 }
 
@@ -91,8 +94,9 @@ impl Run {
     /// Bin of the `i`-th cell of the run.
     #[inline(always)]
     pub fn bin(&self, i: usize, bins: usize) -> usize {
+        let j = (self.j0 + i) as f64;
         // `as isize` truncates toward zero; the clamp makes that the floor we want
-        ((self.bin_start + i as f64 * self.bin_step) as isize).clamp(0, bins as isize - 1) as usize
+        ((self.bin_origin + j * self.bin_step) as isize).clamp(0, bins as isize - 1) as usize
     }
 }
 
@@ -396,10 +400,11 @@ impl Raster<'_> {
                 if j1 > j0 {
                     v.run(&Run {
                         step: k,
+                        j0,
                         first: f.index(line, j0),
                         stride,
                         len: j1 - j0,
-                        bin_start: s.bin0 + j0 as f64 * bin_step,
+                        bin_origin: s.bin0,
                         bin_step,
                     });
                 }
@@ -422,16 +427,22 @@ mod tests {
     use crate::rng::Rng;
 
     /// Records what a walk hands out.
-    #[derive(Default)]
     struct Collect {
+        bins: usize,
         cells: Vec<(u64, usize, usize)>,
         steps_done: u64,
+    }
+
+    impl Default for Collect {
+        fn default() -> Self {
+            Self { bins: BINS, cells: vec![], steps_done: 0 }
+        }
     }
 
     impl RunVisitor for Collect {
         fn run(&mut self, run: &Run) {
             for i in 0..run.len {
-                self.cells.push((run.step, run.first + i * run.stride, run.bin(i, BINS)));
+                self.cells.push((run.step, run.first + i * run.stride, run.bin(i, self.bins)));
             }
         }
         fn end_steps(&mut self, count: u64) {
@@ -524,6 +535,43 @@ mod tests {
             // t = y - 0.503 (normal is +y for motion along +x)
             let t = g.cell_center(r, col)[1] - 0.503;
             assert_eq!(bin, ((t + W / 2.0) / (W / 5.0)).floor() as usize);
+        }
+    }
+
+    #[test]
+    fn trimming_flat_ends_keeps_every_other_cell_in_its_step_and_bin() {
+        // the default scene's grid and trowel, many cells exactly on the plane, and
+        // sweeps along round coordinates (work-area edges, as PLASTR's projection makes
+        // them), where a cell can sit on a bin boundary to the last bit
+        let g = Geometry::new(300, 433, 0.003, [0.0, 0.0]).unwrap();
+        let (w, bins) = (0.28, 16);
+        let mut rng = Rng::new(21);
+        let plane = 0.5;
+        let data: Vec<f64> = (0..g.cell_count()).map(|_| if rng.uniform() < 0.6 { plane } else { rng.uniform() }).collect();
+        let mut rz = Rasterizer::new();
+        let round = |v: f64| (v * 20.0).round() / 20.0;
+        for n in 0..400 {
+            let start = [rng.range(0.1, 1.2), rng.range(0.1, 0.8)];
+            let goal = match n % 4 {
+                0 => [round(start[0]), 0.75],
+                1 => [1.15, round(start[1])],
+                2 => [start[0], rng.range(0.1, 0.8)],
+                _ => [rng.range(0.1, 1.2), start[1]],
+            };
+            let start = if n % 4 == 0 { [goal[0], start[1]] } else if n % 4 == 1 { [start[0], goal[1]] } else { start };
+            let Some(rect) = SweptRect::new(start, goal, w, bins, 0.003) else { continue };
+            let mut whole = Collect { bins, ..Collect::default() };
+            rz.prepare(&rect, &g).walk(&mut whole);
+            let mut trimmed = Collect { bins, ..Collect::default() };
+            let mut r = rz.prepare(&rect, &g);
+            let max = r.scan_footprint(&data, plane);
+            r.walk(&mut trimmed);
+            let want: Vec<_> = whole.cells.iter().filter(|c| data[c.1] != plane).cloned().collect();
+            let got: Vec<_> = trimmed.cells.iter().filter(|c| data[c.1] != plane).cloned().collect();
+            assert_eq!(got, want, "sweep {start:?} -> {goal:?}");
+            assert_eq!(trimmed.steps_done, rect.n_steps());
+            let true_max = whole.cells.iter().map(|c| data[c.1]).fold(f64::NEG_INFINITY, f64::max);
+            assert_eq!(max, (!whole.cells.is_empty()).then_some(true_max));
         }
     }
 

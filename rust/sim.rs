@@ -308,6 +308,10 @@ struct Apply<'a, O> {
 impl<O: CellObserver> Apply<'_, O> {
     fn update_deposit_floor(&mut self) {
         let fullest = self.buffer.iter().fold(0.0f64, |m, &v| m.max(v));
+        self.set_deposit_floor(fullest);
+    }
+
+    fn set_deposit_floor(&mut self, fullest: f64) {
         self.deposit_floor = self.h - (fullest - self.tau_dep).max(0.0) / self.cell_area - FLOOR_SLACK;
     }
 }
@@ -349,6 +353,14 @@ impl<O: CellObserver> RunVisitor for Apply<'_, O> {
     }
 
     fn end_steps(&mut self, count: u64) {
+        if count == 1 {
+            // the common case, once per step: one pass for the smoothing, the total
+            // and the fullest bin
+            let (total, fullest) = smooth_once(self.buffer);
+            self.total = total;
+            self.set_deposit_floor(fullest);
+            return;
+        }
         smooth(self.buffer, count, self.uniform_after);
         self.total = self.buffer.iter().sum();
         self.update_deposit_floor();
@@ -370,14 +382,30 @@ pub fn smooth(buffer: &mut [f64], count: u64, uniform_after: u64) {
         return;
     }
     for _ in 0..count {
-        let mut prev = buffer[0];
-        for i in 0..n {
-            let cur = buffer[i];
-            let next = if i + 1 < n { buffer[i + 1] } else { cur };
-            buffer[i] = 0.25 * (prev + 2.0 * cur + next);
-            prev = cur;
-        }
+        smooth_once(buffer);
     }
+}
+
+/// One smoothing step (see [`smooth`]); returns the new total and largest bin.
+#[inline]
+fn smooth_once(buffer: &mut [f64]) -> (f64, f64) {
+    let n = buffer.len();
+    let (mut total, mut fullest) = (0.0, 0.0f64);
+    if n < 2 {
+        // one bin: nothing to smooth (and 0.25·4·b would not round back to b exactly)
+        return (buffer.iter().sum(), buffer.iter().fold(0.0f64, |m, &v| m.max(v)));
+    }
+    let mut prev = buffer[0];
+    for i in 0..n {
+        let cur = buffer[i];
+        let next = if i + 1 < n { buffer[i + 1] } else { cur };
+        let v = 0.25 * (prev + 2.0 * cur + next);
+        buffer[i] = v;
+        total += v;
+        fullest = fullest.max(v);
+        prev = cur;
+    }
+    (total, fullest)
 }
 
 #[cfg(test)]
