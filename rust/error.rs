@@ -1,5 +1,6 @@
 //! The one error type of the core. Every variant is a caller mistake (bad input), so the
-//! Python layer maps all of them to `plastr.InvalidValueError`; each message names the value.
+//! Python layer maps all of them to `plastr.InvalidValueError`; each message names the value
+//! (numbers in Rust's `Debug` form, which keeps 1e-300 short and writes NaN and inf).
 
 /// Result with the core's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
@@ -8,13 +9,13 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 #[non_exhaustive]
 pub enum Error {
     /// A scalar parameter is NaN or infinite.
-    #[error("{name} must be finite, got {value}")]
+    #[error("{name} must be finite, got {value:?}")]
     NotFinite { name: &'static str, value: f64 },
     /// A size, length or count that must be strictly positive is not.
-    #[error("{name} must be positive, got {value}")]
+    #[error("{name} must be positive, got {value:?}")]
     NotPositive { name: &'static str, value: f64 },
     /// A parameter lies outside its allowed interval.
-    #[error("{name} must lie in [{min}, {max}], got {value}")]
+    #[error("{name} must lie in [{min:?}, {max:?}], got {value:?}")]
     OutOfRange { name: &'static str, value: f64, min: f64, max: f64 },
     /// An elevation map needs at least one row and one column.
     #[error("elevation map must not be empty, got shape ({rows}, {cols})")]
@@ -23,20 +24,20 @@ pub enum Error {
     #[error("elevation data has {len} values but shape ({rows}, {cols}) needs {}", rows * cols)]
     ShapeMismatch { rows: usize, cols: usize, len: usize },
     /// The map is larger than the core can index.
-    #[error("elevation map shape ({rows}, {cols}) is too large (at most {max} cells per side)")]
+    #[error("elevation map shape ({rows}, {cols}) is too large (at most {max:?} cells per side)")]
     MapTooLarge { rows: usize, cols: usize, max: usize },
     /// A NaN or infinite elevation; the position helps find it in the caller's array.
-    #[error("elevation at row {row}, column {col} is {value}; elevations must be finite")]
+    #[error("elevation at row {row}, column {col} is {value:?}; elevations must be finite")]
     NonFiniteElevation { row: usize, col: usize, value: f64 },
     /// The work area is malformed or does not lie inside the map.
-    #[error("work area ({}, {}, {}, {}) {reason}; the map covers ({}, {}, {}, {})",
+    #[error("work area ({:?}, {:?}, {:?}, {:?}) {reason}; the map covers ({:?}, {:?}, {:?}, {:?})",
         area[0], area[1], area[2], area[3], extent[0], extent[1], extent[2], extent[3])]
     InvalidWorkArea { area: [f64; 4], extent: [f64; 4], reason: &'static str },
     /// A sweep end point is NaN or infinite.
-    #[error("sweep {name} ({}, {}) must be finite", point[0], point[1])]
+    #[error("sweep {name} ({:?}, {:?}) must be finite", point[0], point[1])]
     NonFinitePoint { name: &'static str, point: [f64; 2] },
     /// A sweep so long it can only be a unit mistake (and would take forever to simulate).
-    #[error("sweep length {length} m exceeds the limit of {limit} m")]
+    #[error("sweep length {length:?} m exceeds the limit of {limit:?} m")]
     SweepTooLong { length: f64, limit: f64 },
     /// Index of a built-in scenario outside the suite.
     #[error("built-in scenario index {index} is outside 0..{count}")]

@@ -8,6 +8,10 @@ use crate::error::{finite, positive, Error, Result};
 /// Largest number of rows or columns; keeps every flat index and run bound in `u32`.
 pub const MAX_SIDE: usize = 1 << 30;
 
+/// Allowed cell sizes, metres: a micrometre to a kilometre. Outside them cell areas and
+/// step counts leave floating-point range; no depth camera comes near either end.
+pub const RESOLUTION_RANGE: (f64, f64) = (1e-6, 1e3);
+
 /// Shape and placement of a grid, without its data.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Geometry {
@@ -28,6 +32,10 @@ impl Geometry {
             return Err(Error::MapTooLarge { rows, cols, max: MAX_SIDE });
         }
         positive("resolution", resolution)?;
+        let (lo, hi) = RESOLUTION_RANGE;
+        if !(lo..=hi).contains(&resolution) {
+            return Err(Error::OutOfRange { name: "resolution", value: resolution, min: lo, max: hi });
+        }
         finite("origin x", origin[0])?;
         finite("origin y", origin[1])?;
         Ok(Self { rows, cols, resolution, origin })
@@ -276,6 +284,8 @@ mod tests {
         assert!(matches!(e, Error::NonFiniteElevation { row: 1, col: 0, .. }), "{e}");
         assert!(ElevationMap::zeros(2, 2, -1.0, [0.0; 2]).unwrap_err().to_string().contains("-1"));
         assert!(ElevationMap::zeros(2, 2, f64::INFINITY, [0.0; 2]).is_err());
+        assert!(ElevationMap::zeros(2, 2, 1e-300, [0.0; 2]).unwrap_err().to_string().contains("1e-300"));
+        assert!(ElevationMap::zeros(2, 2, 1e4, [0.0; 2]).is_err());
         assert!(matches!(ElevationMap::new(2, 2, vec![0.0; 3], 0.003, [0.0; 2]), Err(Error::ShapeMismatch { .. })));
     }
 

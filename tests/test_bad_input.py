@@ -38,6 +38,12 @@ def test_bad_resolution(resolution, match):
         plastr.ElevationMap(np.zeros((3, 3)), resolution=resolution)
 
 
+@pytest.mark.parametrize("resolution", [1e-300, 1e-7, 1e4])
+def test_resolution_outside_the_physical_range(resolution):
+    with pytest.raises(InvalidValueError, match=r"resolution must lie in \[1e-6, 1000.0\], got "):
+        plastr.ElevationMap(np.zeros((3, 3)), resolution=resolution)
+
+
 def test_bad_origin():
     with pytest.raises(InvalidValueError, match="origin y must be finite, got NaN"):
         plastr.ElevationMap(np.zeros((3, 3)), origin=(0.0, math.nan))

@@ -80,7 +80,7 @@ pub fn random_sweep(sim: PyRef<'_, PySimulator>, seed: &Bound<'_, PyAny>) -> PyR
 #[pyfunction]
 pub fn high_to_low(sim: PyRef<'_, PySimulator>, extension: f64) -> PyResult<PySweep> {
     if !(extension.is_finite() && extension >= 0.0) {
-        return Err(value_error(format!("extension must be a finite length >= 0, got {extension}")));
+        return Err(value_error(format!("extension must be a finite length >= 0, got {extension:?}")));
     }
     Ok(wrap(plan::high_to_low(sim.core(), extension)))
 }
