@@ -49,11 +49,6 @@ impl Rng {
         lo + (hi - lo) * self.uniform()
     }
 
-    /// Uniform integer in [lo, hi] (inclusive).
-    pub fn int_range(&mut self, lo: u64, hi: u64) -> u64 {
-        lo + self.next_u64() % (hi - lo + 1)
-    }
-
     /// Standard normal (Box–Muller; one draw per call keeps streams simple to key).
     pub fn normal(&mut self) -> f64 {
         let u1 = 1.0 - self.uniform(); // (0, 1], so ln is finite
