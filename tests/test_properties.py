@@ -46,3 +46,34 @@ def test_changed_cells_end_at_the_tool_height(data, sweep):
     sim.sweep(*sweep)
     changed = sim.elevation != before
     assert np.all(sim.elevation[changed] == sim.target_height)
+
+
+@st.composite
+def scenes(draw):
+    rows, cols = draw(st.integers(4, 40)), draw(st.integers(4, 40))
+    data = draw(hnp.arrays(np.float64, (rows, cols), elements=st.floats(-0.002, 0.04, allow_nan=False)))
+    res = draw(st.floats(0.002, 0.01))
+    # a work area of at least 2 x 2 cells anywhere on the map
+    c0 = draw(st.integers(0, cols - 2))
+    c1 = draw(st.integers(c0 + 2, cols))
+    r0 = draw(st.integers(0, rows - 2))
+    r1 = draw(st.integers(r0 + 2, rows))
+    area = (c0 * res, r0 * res, c1 * res, r1 * res)
+    return plastr.Scene(plastr.ElevationMap(data, res), area)
+
+
+@settings(max_examples=60, deadline=None)
+@given(scene=scenes(), name=st.sampled_from(list(plastr.PLANNERS)), sweeps=st.integers(0, 3), seed=st.integers(0, 2**64 - 1))
+def test_every_planner_plans_inside_the_work_area_and_at_least_a_cell_long(scene, name, sweeps, seed):
+    small = dict(samples=3, max_iterations=2, threads=1, seed=seed) if name.startswith("plastr") else {}
+    p = plastr.planner(name, **small)
+    sim = plastr.Simulator(scene)
+    x0, y0, x1, y1 = scene.work_area
+    for _ in range(sweeps + 1):
+        before = sim.elevation
+        s = p.plan(sim)
+        np.testing.assert_array_equal(sim.elevation, before)
+        for x, y in (s.start, s.goal):
+            assert x0 <= x <= x1 and y0 <= y <= y1
+        assert s.length >= scene.elevation_map.resolution * (1 - 1e-9)
+        sim.sweep(s.start, s.goal)
