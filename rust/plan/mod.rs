@@ -43,33 +43,42 @@ impl Sweep {
         Self { start: c(self.start), goal: c(self.goal) }
     }
 
-    /// The sweep, lengthened about its middle to at least `min_len` where it is
-    /// shorter (along x if it has no direction), kept inside the work area. Only a work
-    /// area narrower than `min_len` in every direction can leave it shorter.
+    /// The sweep, lengthened to `min_len` about its middle where it is shorter, moved
+    /// (not cut) to lie inside the work area. If it cannot fit in its own direction
+    /// (along x if it has none), it turns along the work area's longer side; only a
+    /// work area shorter than `min_len` both ways gets its diagonal instead.
     fn at_least(&self, min_len: f64, area: &WorkArea) -> Self {
         let len = self.length();
         if len >= min_len {
             return *self;
         }
+        let [x0, y0, x1, y1] = area.bounds;
         let u = if len > 0.0 {
             [(self.goal[0] - self.start[0]) / len, (self.goal[1] - self.start[1]) / len]
         } else {
             [1.0, 0.0]
         };
         let m = [(self.start[0] + self.goal[0]) / 2.0, (self.start[1] + self.goal[1]) / 2.0];
-        let half = min_len / 2.0;
-        let s = Self::new([m[0] - u[0] * half, m[1] - u[1] * half], [m[0] + u[0] * half, m[1] + u[1] * half]).clamped(area);
-        if s.length() >= min_len * (1.0 - 1e-9) {
-            return s;
-        }
-        // against an edge: slide the sweep back inside from whichever end was cut
-        let from_start = Self::new(s.start, [s.start[0] + u[0] * min_len, s.start[1] + u[1] * min_len]).clamped(area);
-        let from_goal = Self::new([s.goal[0] - u[0] * min_len, s.goal[1] - u[1] * min_len], s.goal).clamped(area);
-        if from_start.length() >= from_goal.length() {
-            from_start
-        } else {
-            from_goal
-        }
+        // a segment of length min_len along d about m, shifted into the area if it fits
+        let fitted = |d: [f64; 2]| {
+            let half = [d[0] * min_len / 2.0, d[1] * min_len / 2.0];
+            let mut c = m;
+            for (k, (lo, hi)) in [(x0, x1), (y0, y1)].into_iter().enumerate() {
+                let reach = half[k].abs();
+                if 2.0 * reach > hi - lo {
+                    return None;
+                }
+                c[k] = c[k].clamp(lo + reach, hi - reach);
+            }
+            let s = Self::new([c[0] - half[0], c[1] - half[1]], [c[0] + half[0], c[1] + half[1]]);
+            Some(s.clamped(area)) // only round-off can reach past an edge
+        };
+        // along the longer side, keeping the sweep's sense of travel on that axis
+        let sense = |v: f64| if v < 0.0 { -1.0 } else { 1.0 };
+        let side = if x1 - x0 >= y1 - y0 { [sense(u[0]), 0.0] } else { [0.0, sense(u[1])] };
+        fitted(u)
+            .or_else(|| fitted(side))
+            .unwrap_or_else(|| Self::new([x0, y0], [x1, y1]))
     }
 }
 
@@ -87,11 +96,21 @@ mod tests {
             Sweep::new([0.2, 0.2], [0.2, 0.2]),
             Sweep::new([0.8, 0.5], [0.801, 0.5]),
             Sweep::new([0.3, 0.8], [0.3, 0.8 + 1e-4]),
+            // into a corner, steeply: cannot be slid along its own direction
+            Sweep::new([0.2, 0.795], [0.2007, 0.8]),
         ] {
             let t = s.at_least(0.01, &area);
             assert!(t.length() >= 0.01 - 1e-12, "{s:?} -> {t:?}");
             assert_eq!(t, t.clamped(&area));
         }
+        // a work area two cells wide: steep short sweeps turn along it when they must
+        let narrow = WorkArea::new(&g, [0.0, 0.1, 0.02, 0.4]).unwrap();
+        let t = Sweep::new([0.0, 0.3], [0.0199, 0.3001]).at_least(0.025, &narrow);
+        assert!(t.length() >= 0.025 - 1e-12 && t == t.clamped(&narrow), "{t:?}");
+        // smaller than min_len both ways: the diagonal
+        let tiny = WorkArea::new(&g, [0.0, 0.0, 0.02, 0.02]).unwrap();
+        let t = Sweep::new([0.01, 0.01], [0.01, 0.01]).at_least(0.05, &tiny);
+        assert_eq!(t, Sweep::new([0.0, 0.0], [0.02, 0.02]));
         let long = Sweep::new([0.3, 0.3], [0.6, 0.7]);
         assert_eq!(long.at_least(0.01, &area), long);
     }
