@@ -31,3 +31,8 @@ def test_package_type_checks(tmp_path):
     )
     r = subprocess.run([sys.executable, "-m", "mypy", "--strict", str(code)], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_the_package_itself_passes_mypy_strict():
+    r = subprocess.run([sys.executable, "-m", "mypy", "--strict", "-p", "plastr"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import zipfile
-from typing import Union
+from typing import Optional, Tuple, Union, cast
 
 import numpy as np
 
@@ -30,7 +30,7 @@ def _scalar(npz: "np.lib.npyio.NpzFile", key: str, path: PathLike) -> float:
     return float(value)
 
 
-def _vector(npz: "np.lib.npyio.NpzFile", key: str, n: int, path: PathLike) -> tuple:
+def _vector(npz: "np.lib.npyio.NpzFile", key: str, n: int, path: PathLike) -> Tuple[float, ...]:
     value = np.asarray(npz[key])
     if value.shape != (n,) or not np.issubdtype(value.dtype, np.number):
         raise ScenarioFileError(f"{path}: '{key}' must hold {n} numbers, got {value.dtype} array of shape {value.shape}")
@@ -62,8 +62,10 @@ class Scene(_core.Scene):
                     f"{path}: 'elevation' must be a 2-D numeric array, got {elevation.dtype} of shape {elevation.shape}"
                 )
             resolution = _scalar(npz, "resolution", path)
-            origin = _vector(npz, "origin", 2, path) if "origin" in npz.files else (0.0, 0.0)
-            work_area = _vector(npz, "work_area", 4, path) if "work_area" in npz.files else None
+            origin = cast(Tuple[float, float], _vector(npz, "origin", 2, path)) if "origin" in npz.files else (0.0, 0.0)
+            work_area: Optional[Tuple[float, float, float, float]] = None
+            if "work_area" in npz.files:
+                work_area = cast(Tuple[float, float, float, float], _vector(npz, "work_area", 4, path))
             nu = _scalar(npz, "nu", path) if "nu" in npz.files else _core.DEFAULT_NU
         try:
             emap = _core.ElevationMap(elevation.astype(np.float64), resolution, origin)
