@@ -170,6 +170,18 @@ impl Frame {
         }
     }
 
+    /// How the walk moves along this sweep's lines: up them while s grows along them,
+    /// down them while it falls, or not at all when s is constant along each line.
+    fn kind(&self) -> u8 {
+        if self.u_m.abs() <= AXIS_EPS {
+            FIXED
+        } else if self.u_m > 0.0 {
+            ASCENDING
+        } else {
+            DESCENDING
+        }
+    }
+
     fn stride(&self) -> usize {
         if self.columns {
             self.cols
@@ -226,10 +238,9 @@ impl Rasterizer {
         let bin_scale = 1.0 / rect.bin_width;
         // |n_m| >= 1/sqrt(2): the lateral limits always bound the line
         let inv_n_m = 1.0 / f.n_m;
-        let along_s = f.u_m.abs() > AXIS_EPS;
+        let along_s = f.kind() != FIXED;
         let inv_u_m = if along_s { 1.0 / f.u_m } else { 0.0 };
-        // the walk moves a line's cursor the way s grows: down the line when u_m < 0
-        let descending = along_s && f.u_m < 0.0;
+        let descending = f.kind() == DESCENDING;
         let (mut k_lo, mut k_hi, mut cells) = (u64::MAX, 0u64, 0usize);
 
         self.spans.clear();
@@ -290,7 +301,7 @@ impl Raster<'_> {
     pub fn scan_footprint(&mut self, data: &[f64], plane: f64) -> Option<f64> {
         let f = self.frame;
         let stride = f.stride();
-        let descending = f.u_m.abs() > AXIS_EPS && f.u_m < 0.0;
+        let descending = f.kind() == DESCENDING;
         // four running maxima: one would make this a chain of dependent max latencies
         let mut best = [f64::NEG_INFINITY; 4];
         let mut flat = false;
@@ -340,10 +351,10 @@ impl Raster<'_> {
             return;
         }
         // one loop per kind of line, so the per-line work has no direction branches
-        match (self.frame.u_m.abs() > AXIS_EPS, self.frame.u_m > 0.0) {
-            (true, true) => self.walk_lines::<V, ASCENDING>(v),
-            (true, false) => self.walk_lines::<V, DESCENDING>(v),
-            (false, _) => self.walk_lines::<V, FIXED>(v),
+        match self.frame.kind() {
+            ASCENDING => self.walk_lines::<V, ASCENDING>(v),
+            DESCENDING => self.walk_lines::<V, DESCENDING>(v),
+            _ => self.walk_lines::<V, FIXED>(v),
         }
     }
 

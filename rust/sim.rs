@@ -312,7 +312,13 @@ impl<O: CellObserver> Apply<'_, O> {
     }
 
     fn set_deposit_floor(&mut self, fullest: f64) {
-        self.deposit_floor = self.h - (fullest - self.tau_dep).max(0.0) / self.cell_area - FLOOR_SLACK;
+        self.deposit_floor = self.floor_for(fullest);
+    }
+
+    /// The lowest elevation a bin holding `held` can still fill.
+    #[inline(always)]
+    fn floor_for(&self, held: f64) -> f64 {
+        self.h - (held - self.tau_dep).max(0.0) / self.cell_area - FLOOR_SLACK
     }
 }
 
@@ -332,8 +338,7 @@ impl<O: CellObserver> RunVisitor for Apply<'_, O> {
                     let b = run.bin(i, bins);
                     self.buffer[b] += v;
                     self.total += v;
-                    let floor = h - (self.buffer[b] - self.tau_dep).max(0.0) / area - FLOOR_SLACK;
-                    self.deposit_floor = self.deposit_floor.min(floor);
+                    self.deposit_floor = self.deposit_floor.min(self.floor_for(self.buffer[b]));
                 } else {
                     self.spilled += v;
                 }
