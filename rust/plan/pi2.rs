@@ -227,13 +227,15 @@ impl<'p> Optimizer<'p> {
         watch.log.clear();
         watch.work_volume = 0.0;
         watch.phi = 0.0;
+        let mut held = sim.buffer().iter().sum::<f64>();
         let stage = plan
             .iter()
             .map(|s| {
-                let (w0, b0) = (watch.work_volume, sim.buffer().iter().sum::<f64>());
+                let w0 = watch.work_volume;
                 match sim.sweep_observed(s.start, s.goal, watch) {
                     Ok(_) => {
-                        let removed = -((watch.work_volume - w0) + (sim.buffer().iter().sum::<f64>() - b0));
+                        let b0 = std::mem::replace(&mut held, sim.buffer().iter().sum::<f64>());
+                        let removed = -((watch.work_volume - w0) + (held - b0));
                         config.beta_v * removed * 1e6 + config.beta_d * s.length()
                     }
                     Err(_) => f64::INFINITY, // a sweep the simulator refuses is never chosen
