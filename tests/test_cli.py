@@ -10,10 +10,18 @@ def rows(out):
     return [line.split("|") for line in out.splitlines() if line.strip()[:1].isdigit() and "|" in line]
 
 
-def test_demo_compares_strips_and_plastr(capsys):
-    assert main(["demo", "--actions", "4"]) == 0
+def test_demo_compares_strips_and_plastr_and_writes_a_report(capsys, tmp_path):
+    report = tmp_path / "report"
+    assert main(["demo", "--actions", "4", "--out", str(report)]) == 0
     out = capsys.readouterr().out
-    assert "strips" in out and "plastr-random" in out and "volume ledger" in out
+    assert "strips" in out and "plastr-random" in out and "| Method |" in out
+    assert sorted(p.name for p in report.iterdir()) == [
+        "convergence.png", "episodes.jsonl", "experiment.json", "progress-plastr-random.png", "progress-strips.png",
+        "results.csv", "table.md"]
+    # a second demo in the same folder starts afresh, with other settings too
+    assert main(["demo", "--actions", "2", "--planners", "random", "--out", str(report), "--no-pictures"]) == 0
+    assert not list(report.glob("*.png"))
+    assert (report / "episodes.jsonl").read_text().count("\n") == 1
     table = rows(out)
     assert [int(r[0]) for r in table] == [0, 1, 2, 3, 4]
     first, last = table[0], table[-1]
@@ -23,16 +31,20 @@ def test_demo_compares_strips_and_plastr(capsys):
         assert c1 > c0 and e1 < e0
 
 
-def test_demo_bad_arguments(capsys):
-    assert main(["demo", "--scenario", "99", "--actions", "1"]) == 2
-    assert "index 99 is outside" in capsys.readouterr().err
-    for bad in (["demo", "--actions", "0"], ["demo", "--planners", "strips,fast"], ["demo", "--planners", ","]):
+def test_demo_bad_arguments(capsys, tmp_path):
+    out = ["--out", str(tmp_path / "x")]
+    assert main(["demo", "--planners", "strips,fast", *out]) == 2
+    assert main(["demo", "--planners", ",", *out]) == 2
+    for bad in (["demo", "--actions", "0"], ["demo", "--scenario", "99"]):
         with pytest.raises(SystemExit) as e:
-            main(bad)
+            main(bad + out)
         assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 4 and "unknown planner 'fast'" in err[0] and "outside 0..51" in err[3], err
+    assert not (tmp_path / "x").exists()
 
 
-def test_console_script_runs():
-    r = subprocess.run([sys.executable, "-m", "plastr.cli", "demo", "--actions", "2", "--planners", "random,strips"],
-                       capture_output=True, text=True)
+def test_console_script_runs(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "plastr.cli", "demo", "--actions", "2", "--planners", "random,strips",
+                        "--out", str(tmp_path / "demo")], capture_output=True, text=True)
     assert r.returncode == 0 and "random" in r.stdout and "strips" in r.stdout

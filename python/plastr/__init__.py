@@ -16,6 +16,8 @@ Units are SI throughout: metres, m³, radians. Points are (x, y) in the map fram
 
 from __future__ import annotations
 
+__version__ = "0.1.0"  # before the imports: plastr.experiment records it
+
 from . import scenarios
 from ._core import (
     BUILTIN_COUNT,
@@ -32,15 +34,17 @@ from ._core import (
     Trowel,
 )
 from .episode import Episode, run_episode
-from .errors import InvalidTypeError, InvalidValueError, PlastrError, ScenarioFileError
+from .errors import ExperimentError, InvalidTypeError, InvalidValueError, PlastrError, ScenarioFileError
+from .experiment import Experiment, run_experiment
 from .planners import PLANNERS, HighToLow, Random, Strips, planner
 from .scene import Scene
 
-__version__ = "0.1.0"
 
 __all__ = [
     "PLANNERS",
     "Episode",
+    "Experiment",
+    "ExperimentError",
     "HighToLow",
     "PlanReport",
     "Plastr",
@@ -49,6 +53,7 @@ __all__ = [
     "Sweep",
     "planner",
     "run_episode",
+    "run_experiment",
     "BUILTIN_COUNT",
     "COMPLETED_TOLERANCE",
     "MAX_SWEEP_LENGTH",

@@ -12,11 +12,14 @@ keeps working:
 - :class:`ScenarioFileError` (``PlastrError``, ``ValueError``): a scenario file that
   exists but is not a valid scenario (missing keys, wrong shapes, not an ``.npz``).
   A file that cannot be opened at all raises the usual ``OSError``.
+- :class:`ExperimentError` (``PlastrError``, ``ValueError``): an experiment that
+  cannot run as asked (unknown planner, no scenario files, an unreadable scenario, an
+  output folder that holds a different experiment). Raised before anything is written.
 """
 
 from __future__ import annotations
 
-__all__ = ["PlastrError", "InvalidValueError", "InvalidTypeError", "ScenarioFileError"]
+__all__ = ["PlastrError", "InvalidValueError", "InvalidTypeError", "ScenarioFileError", "ExperimentError"]
 
 
 class PlastrError(Exception):
@@ -33,3 +36,7 @@ class InvalidTypeError(PlastrError, TypeError):
 
 class ScenarioFileError(PlastrError, ValueError):
     """A scenario file is readable but not a valid scenario."""
+
+
+class ExperimentError(PlastrError, ValueError):
+    """An experiment cannot run as asked; nothing was written."""

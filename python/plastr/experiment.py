@@ -1,0 +1,412 @@
+"""Experiments: every (scenario, planner, seed) episode of a study, resumable, run on
+local worker processes or a Ray cluster, and reported like the paper's Table III and
+Fig. 7.
+
+An experiment lives in one output folder:
+
+- ``experiment.json``: the settings every episode shares (the number of actions).
+- ``episodes.jsonl``: one JSON line per finished episode, appended and synced as soon
+  as the episode ends, so a crash loses nothing finished. A re-run with the same
+  folder skips the episodes it holds and runs the rest.
+- ``results.csv``, ``table.md``, ``convergence.png`` and ``progress-<planner>.png``:
+  derived from ``episodes.jsonl`` once every episode is done (see :mod:`plastr.report`),
+  each written to a temporary file and renamed, so none is ever half-written.
+
+An episode depends only on its scenario, planner, seed and number of actions, never on
+the executor, the worker or the thread count, so results do not depend on how they
+were run. The random streams of an episode's planner are seeded from the episode's
+seed and its scenario's name together (:func:`planner_seed`), so the random baseline
+does not draw the same sweeps on every wall; the deterministic baselines (high-to-low,
+strips) ignore the seed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequence, Tuple, Union
+
+from . import __version__, scenarios
+from .episode import run_episode
+from .errors import ExperimentError, InvalidTypeError, PlastrError
+from .planners import PLANNERS, planner
+from .scene import Scene
+
+__all__ = ["Job", "Experiment", "planner_seed", "run_experiment", "run_job", "resolve_scenarios", "parse_seeds", "load_records",
+           "EPISODES", "SETTINGS", "DEFAULT_PLANNERS"]
+
+EPISODES = "episodes.jsonl"
+SETTINGS = "experiment.json"
+DEFAULT_PLANNERS: Tuple[str, ...] = tuple(PLANNERS)
+EXECUTORS = ("local", "ray")
+
+PathLike = Union[str, "os.PathLike[str]"]
+Record = Dict[str, Any]
+Key = Tuple[str, str, int]
+
+
+@dataclass(frozen=True)
+class Job:
+    """One episode to run: ``planner`` on the scenario ``source`` for ``actions`` sweeps.
+    ``scenario`` is its name in the results: ``builtin-07`` or the file's stem."""
+
+    scenario: str
+    source: str
+    planner: str
+    seed: int
+    actions: int
+
+    @property
+    def key(self) -> Key:
+        return (self.scenario, self.planner, self.seed)
+
+
+def load_scene(source: str) -> Scene:
+    """The scene of a job's ``source``: ``builtin:<index>`` or a scenario file."""
+    if source.startswith("builtin:"):
+        return scenarios.builtin(int(source[len("builtin:"):]))
+    return Scene.load(source)
+
+
+def planner_seed(scenario: str, seed: int) -> int:
+    """The planner seed of an episode: a stable 64-bit hash of (scenario name, seed)."""
+    digest = hashlib.blake2b(f"{scenario}\0{seed}".encode(), digest_size=8).digest()
+    return int.from_bytes(digest, "little")
+
+
+def _make_planner(name: str, seed: int, threads: int) -> Any:
+    kwargs: Dict[str, Any] = {}
+    if name == "random" or name.startswith("plastr-"):
+        kwargs["seed"] = seed
+    if name.startswith("plastr-"):
+        kwargs["threads"] = threads
+    return planner(name, **kwargs)
+
+
+def run_job(job: Job, threads: int = 1) -> Record:
+    """Runs one episode and returns its record (what ``episodes.jsonl`` holds)."""
+    seed = planner_seed(job.scenario, job.seed)
+    ep = run_episode(load_scene(job.source), _make_planner(job.planner, seed, threads), actions=job.actions)
+    return {
+        "scenario": job.scenario,
+        "source": job.source,
+        "planner": job.planner,
+        "seed": job.seed,
+        "planner_seed": seed,
+        "actions": job.actions,
+        "metrics": [m.as_dict() for m in ep.metrics],
+        "sweeps": [list(s.as_tuple()) for s in ep.sweeps],
+        "trowel_distance": ep.trowel_distance,
+        "plan_seconds": ep.plan_seconds,
+        "threads": threads,
+        "plastr": __version__,
+    }
+
+
+def resolve_scenarios(spec: Union[str, PathLike, Sequence[str]] = "builtin",
+                      count: Optional[int] = None) -> List[Tuple[str, str]]:
+    """(name, source) of every scenario of ``spec``, checked: ``"builtin"`` (the 52
+    built-in walls), a folder of scenario ``.npz`` files (sorted by name), or a list of
+    ``builtin-<i>`` names and ``.npz`` paths. ``count`` keeps the first ``count``."""
+    if count is not None:
+        if isinstance(count, bool) or not isinstance(count, int):
+            raise InvalidTypeError(f"count must be an int, got {type(count).__name__}")
+        if count < 1:
+            raise ExperimentError(f"count must be at least 1, got {count}")
+    found: List[Tuple[str, str]]
+    if isinstance(spec, str) and spec == "builtin":
+        n = scenarios.COUNT if count is None else count
+        if n > scenarios.COUNT:
+            raise ExperimentError(f"count {n} exceeds the {scenarios.COUNT} built-in scenarios")
+        return [(f"builtin-{i:02d}", f"builtin:{i}") for i in range(n)]
+    if isinstance(spec, (str, os.PathLike)):
+        folder = Path(spec)
+        if not folder.is_dir():
+            raise ExperimentError(f"scenarios must be 'builtin' or a folder of .npz files; {str(folder)!r} is not a folder")
+        files = sorted(p for p in folder.glob("*.npz") if p.is_file())
+        if not files:
+            raise ExperimentError(f"no scenario .npz files in {str(folder)!r}")
+        found = [(p.stem, str(p.resolve())) for p in files]
+    else:
+        found = []
+        for item in spec:
+            if not isinstance(item, str):
+                raise InvalidTypeError(f"a scenario must be a name or a path, got {type(item).__name__}")
+            if item.startswith("builtin-") and item[len("builtin-"):].isdigit():
+                i = int(item[len("builtin-"):])
+                if i >= scenarios.COUNT:
+                    raise ExperimentError(f"scenario {item!r}: there are {scenarios.COUNT} built-in scenarios (0..{scenarios.COUNT - 1})")
+                found.append((f"builtin-{i:02d}", f"builtin:{i}"))
+            else:
+                found.append((Path(item).stem, str(Path(item).resolve())))
+        if not found:
+            raise ExperimentError("no scenarios given")
+        names = [n for n, _ in found]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ExperimentError(f"scenario names must be unique, got {dup[0]!r} more than once")
+    found = found[:count] if count is not None else found
+    for _, source in found:  # every file is readable and valid before anything is written
+        if not source.startswith("builtin:"):
+            try:
+                Scene.load(source)
+            except OSError as e:
+                raise ExperimentError(f"cannot read scenario {source!r}: {e.strerror or e}") from None
+            except PlastrError as e:
+                raise ExperimentError(f"bad scenario {source!r}: {e}") from None
+    return found
+
+
+def parse_seeds(spec: Union[str, int, Iterable[int]]) -> List[int]:
+    """Seeds from ``"0,1,2"``, a range ``"0-4"`` (both ends included), a mix of both,
+    an int, or a list of ints; duplicates are dropped, order kept."""
+    items: List[Any]
+    if isinstance(spec, bool):
+        raise InvalidTypeError("seeds must be ints or text such as '0,1,5-9', got bool")
+    if isinstance(spec, int):
+        items = [spec]
+    elif isinstance(spec, str):
+        items = []
+        for part in (p.strip() for p in spec.split(",")):
+            lo, dash, hi = part.partition("-")
+            if not (lo.isdigit() and (not dash or hi.isdigit())):
+                raise ExperimentError(f"seeds must look like '0,1,5-9', got {spec!r}")
+            items.extend(range(int(lo), int(hi) + 1) if dash else [int(lo)])
+    else:
+        items = list(spec)
+    seeds: List[int] = []
+    for s in items:
+        if isinstance(s, bool) or not isinstance(s, int):
+            raise InvalidTypeError(f"a seed must be an int, got {type(s).__name__}")
+        if not 0 <= s < 2**64:
+            raise ExperimentError(f"a seed must be in [0, 2**64), got {s}")
+        if s not in seeds:
+            seeds.append(s)
+    if not seeds:
+        raise ExperimentError(f"no seeds in {spec!r}")
+    return seeds
+
+
+def load_records(out: PathLike) -> List[Record]:
+    """The finished episodes of the experiment in ``out`` (empty when there is none).
+    A last line cut short by a crash is not an episode and is dropped from the file."""
+    path = Path(out) / EPISODES
+    if not path.exists():
+        return []
+    raw = path.read_bytes()
+    lines = raw.split(b"\n")
+    records: List[Record] = []
+    good = 0  # bytes of complete, valid lines
+    for n, line in enumerate(lines):
+        last = n == len(lines) - 1
+        if not line.strip():
+            good += len(line) + (0 if last else 1)
+            continue
+        try:
+            rec = json.loads(line)
+            if last or not isinstance(rec, dict):
+                raise ValueError  # a line without its newline was cut short
+            _ = (rec["scenario"], rec["planner"], rec["seed"], rec["metrics"])
+        except (ValueError, KeyError, TypeError):
+            if last:
+                break
+            raise ExperimentError(f"{path}: line {n + 1} is not an episode record; the file was changed by hand?") from None
+        records.append(rec)
+        good += len(line) + 1
+    if good < len(raw):  # drop the torn tail so appends start on a fresh line
+        _atomic_write(path, raw[:good])
+    return records
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _check_settings(out: Path, actions: int) -> None:
+    path = out / SETTINGS
+    if path.exists():
+        try:
+            settings = json.loads(path.read_text())
+            held = settings["actions"]
+        except (ValueError, KeyError, TypeError):
+            raise ExperimentError(f"{path} is not a plastr experiment's settings file") from None
+        if held != actions:
+            raise ExperimentError(f"{out} holds an experiment with {held} actions per episode, not {actions}; "
+                                  "use another output folder")
+    else:
+        _atomic_write(path, (json.dumps({"actions": actions, "plastr": __version__}, indent=1) + "\n").encode())
+
+
+class _Progress:
+    """Episodes done and time left, on stderr: one redrawn line on a terminal, a line
+    every 10 s otherwise."""
+
+    def __init__(self, total: int, done: int, enabled: bool) -> None:
+        self.total, self.done, self.start_done = total, done, done
+        self.enabled = enabled
+        self.tty = sys.stderr.isatty()
+        self.start = self.last = time.monotonic()
+        self.show(force=True)
+
+    def step(self) -> None:
+        self.done += 1
+        self.show(force=self.done == self.total)
+
+    def show(self, force: bool = False) -> None:
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if not (force or self.tty or now - self.last >= 10):
+            return
+        self.last = now
+        ran, elapsed = self.done - self.start_done, now - self.start
+        left = "?" if ran == 0 else _hms(elapsed / ran * (self.total - self.done))
+        width = 30
+        fill = width * self.done // max(self.total, 1)
+        line = (f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} episodes, "
+                f"{_hms(elapsed)} elapsed, {left} left")
+        end = "\n" if not self.tty or self.done == self.total else ""
+        print(("\r" if self.tty else "") + line, end=end, file=sys.stderr, flush=True)
+
+
+def _hms(seconds: float) -> str:
+    s = int(round(seconds))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
+
+
+def _run_local(jobs: List[Job], workers: int) -> Iterator[Record]:
+    cores = os.cpu_count() or 1
+    if workers == 1:
+        for job in jobs:
+            yield run_job(job, threads=cores)
+        return
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    # spawn, not fork: the parent may hold rayon threads, which a forked child would lack
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+    try:
+        futures = [pool.submit(run_job, job, max(1, cores // workers)) for job in jobs]
+        for f in cf.as_completed(futures):
+            yield f.result()
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)  # what is finished is saved already
+        raise
+    pool.shutdown()
+
+
+def _run_ray(jobs: List[Job], address: Optional[str]) -> Iterator[Record]:
+    try:
+        import ray  # type: ignore[import-not-found, unused-ignore]
+    except ImportError:
+        raise ExperimentError("--executor ray needs Ray: pip install 'plastr[ray]'") from None
+    if not ray.is_initialized():
+        ray.init(address=address, log_to_driver=False)
+    remote: Any = ray.remote(num_cpus=1)(run_job)
+    pending = [remote.remote(job, 1) for job in jobs]
+    try:
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            yield ray.get(ready[0])
+    finally:
+        for ref in pending:
+            ray.cancel(ref)
+
+
+@dataclass
+class Experiment:
+    """A finished experiment: its folder, its jobs and their records in job order."""
+
+    out: Path
+    jobs: List[Job]
+    records: List[Record]
+    #: episodes this call ran (the others were already in the folder)
+    ran: int
+    seconds: float
+
+    def table(self) -> str:
+        from .report import table_markdown
+
+        return table_markdown(self.records, [j.planner for j in self.jobs])
+
+
+def run_experiment(
+    out: PathLike,
+    scenarios: Union[str, PathLike, Sequence[str]] = "builtin",
+    count: Optional[int] = None,
+    planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
+    actions: int = 20,
+    seeds: Union[str, int, Iterable[int]] = (0,),
+    workers: Optional[int] = None,
+    executor: str = "local",
+    address: Optional[str] = None,
+    progress: bool = True,
+    pictures: bool = True,
+    on_record: Optional[Callable[[Record], None]] = None,
+) -> Experiment:
+    """Runs every (scenario, planner, seed) episode not yet in ``out`` and writes the
+    results (see the module's description). Everything is checked before anything is
+    written. ``workers`` local processes (default: one per core; 1 runs in this
+    process), or ``executor="ray"`` on the Ray cluster at ``address`` (default: the
+    one Ray finds, or a local one). ``on_record`` sees each newly finished record."""
+    if isinstance(actions, bool) or not isinstance(actions, int):
+        raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
+    if actions < 1:
+        raise ExperimentError(f"actions must be at least 1, got {actions}")
+    names = [n.strip() for n in planners.split(",")] if isinstance(planners, str) else list(planners)
+    names = [n for n in names if n]
+    if not names:
+        raise ExperimentError("no planners given")
+    for n in names:
+        if n not in PLANNERS:
+            raise ExperimentError(f"unknown planner {n!r}; known: {', '.join(PLANNERS)}")
+    names = list(dict.fromkeys(names))
+    if executor not in EXECUTORS:
+        raise ExperimentError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int):
+        raise InvalidTypeError(f"workers must be an int, got {type(workers).__name__}")
+    if workers < 1:
+        raise ExperimentError(f"workers must be at least 1, got {workers}")
+    seed_list = parse_seeds(seeds)
+    found = resolve_scenarios(scenarios, count)
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ExperimentError(f"output folder {str(out)!r} is a file")
+
+    jobs = [Job(name, source, p, s, actions) for name, source in found for p in names for s in seed_list]
+    out.mkdir(parents=True, exist_ok=True)
+    _check_settings(out, actions)
+    held: Dict[Key, Record] = {}
+    for rec in load_records(out):
+        held.setdefault((rec["scenario"], rec["planner"], rec["seed"]), rec)
+    todo = [j for j in jobs if j.key not in held]
+    bar = _Progress(len(jobs), len(jobs) - len(todo), progress)
+    start = time.perf_counter()
+    if todo:
+        stream = _run_ray(todo, address) if executor == "ray" else _run_local(todo, min(workers, len(todo)))
+        with open(out / EPISODES, "ab") as log:
+            for rec in stream:
+                log.write((json.dumps(rec) + "\n").encode())
+                log.flush()
+                os.fsync(log.fileno())
+                held[(rec["scenario"], rec["planner"], rec["seed"])] = rec
+                bar.step()
+                if on_record is not None:
+                    on_record(rec)
+    records = [held[j.key] for j in jobs]
+    from . import report
+
+    report.write_all(out, records, names, pictures=pictures)
+    return Experiment(out, jobs, records, ran=len(todo), seconds=time.perf_counter() - start)

@@ -1,0 +1,197 @@
+"""Reports of an experiment, all derived from its episode records (``episodes.jsonl``):
+
+- ``results.csv``: one row per episode, final metrics.
+- ``table.md``: mean ± std (population std over the episodes) per planner, in the form
+  of the paper's Table III.
+- ``convergence.png``: RMSE against trowelled distance per planner, log scale (Fig. 7).
+  Per action index, the mean trowelled distance of the planner's episodes against
+  their mean RMSE; the band is the 25–75 % range of the RMSE.
+- ``progress-<planner>.png``: one episode per planner (the first scenario and seed),
+  the elevation minus the target over the work area after a few actions, with the
+  sweeps drawn (Figs. 4 and 6). The states are replayed in the simulator from the
+  recorded sweeps, which reproduces them exactly.
+
+Every file is written to a temporary name and renamed, so none is ever half-written.
+Pictures use matplotlib's Agg canvas directly: no pyplot, no global backend change.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from pathlib import Path
+from typing import Any, Dict, List, Sequence
+
+import numpy as np
+
+__all__ = ["CSV_COLUMNS", "results_csv", "table_markdown", "convergence_figure", "progress_figure", "write_all",
+           "RESULTS", "TABLE", "CONVERGENCE", "progress_name"]
+
+RESULTS = "results.csv"
+TABLE = "table.md"
+CONVERGENCE = "convergence.png"
+CSV_COLUMNS = ("scenario", "planner", "seed", "actions", "completed_area", "v_norm", "rmse_mm", "trowel_distance_m",
+               "plan_seconds")
+#: colour limits of the progress pictures, mm from the target
+ERROR_RANGE_MM = 5.0
+
+Record = Dict[str, Any]
+
+
+def progress_name(planner: str) -> str:
+    return f"progress-{planner}.png"
+
+
+def _write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _final(rec: Record) -> Dict[str, float]:
+    final: Dict[str, float] = rec["metrics"][-1]
+    return final
+
+
+def results_csv(records: Sequence[Record]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    for r in records:
+        m = _final(r)
+        w.writerow([r["scenario"], r["planner"], r["seed"], r["actions"], repr(m["completed_area"]), repr(m["v_norm"]),
+                    repr(m["rmse"] * 1e3), repr(r["trowel_distance"]), f"{r['plan_seconds']:.4f}"])
+    return buf.getvalue()
+
+
+def _by_planner(records: Sequence[Record], planners: Sequence[str]) -> Dict[str, List[Record]]:
+    groups: Dict[str, List[Record]] = {p: [] for p in dict.fromkeys(planners)}
+    for r in records:
+        groups.setdefault(r["planner"], []).append(r)
+    return {p: rs for p, rs in groups.items() if rs}
+
+
+def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> str:
+    """Mean ± std per planner of the final completed area, V_norm, RMSE (mm) and trowel
+    distance (m), with the episode count and the mean planning time per episode."""
+    lines = ["| Method | Completed area | V_norm | RMSE [mm] | Trowel distance [m] | Episodes | Plan time [s/episode] |",
+             "|---|---|---|---|---|---|---|"]
+    for p, rs in _by_planner(records, planners).items():
+        a = np.array([[_final(r)["completed_area"], _final(r)["v_norm"], _final(r)["rmse"] * 1e3, r["trowel_distance"]]
+                      for r in rs])
+        mu, sd = a.mean(0), a.std(0)
+        cells = " | ".join(f"{mu[j]:.3f} ± {sd[j]:.3f}" for j in range(4))
+        plan = float(np.mean([r["plan_seconds"] for r in rs]))
+        lines.append(f"| {p} | {cells} | {len(rs)} | {plan:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def _png(fig: Any) -> bytes:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
+
+
+def convergence_figure(records: Sequence[Record], planners: Sequence[str] = ()) -> bytes:
+    """The paper's Fig. 7 as PNG bytes."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    for p, rs in _by_planner(records, planners).items():
+        n = min(len(r["metrics"]) for r in rs)
+        dist = np.array([[m["trowel_distance"] for m in r["metrics"][:n]] for r in rs])
+        rmse = np.array([[m["rmse"] * 1e3 for m in r["metrics"][:n]] for r in rs])
+        x = dist.mean(0)
+        ax.plot(x, rmse.mean(0), marker=".", label=f"{p} ({len(rs)})")
+        lo, hi = np.percentile(rmse, [25, 75], axis=0)
+        ax.fill_between(x, lo, hi, alpha=0.15)
+    ax.set_yscale("log")
+    ax.set_xlabel("trowelled distance [m]")
+    ax.set_ylabel("RMSE [mm]")
+    ax.set_title("Convergence: mean RMSE per action (band: 25–75 %)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize="small")
+    return _png(fig)
+
+
+def _panels(actions: int) -> List[int]:
+    return sorted({0, math.ceil(actions / 4), math.ceil(actions / 2), math.ceil(3 * actions / 4), actions})
+
+
+def progress_figure(record: Record) -> bytes:
+    """Progress pictures of one episode (Figs. 4 and 6) as PNG bytes."""
+    from matplotlib.figure import Figure
+
+    from ._core import Simulator
+    from .experiment import load_scene
+
+    scene = load_scene(record["source"])
+    sim = Simulator(scene)
+    sweeps = record["sweeps"]
+    panels = [a for a in _panels(len(sweeps))]
+    x0, y0, x1, y1 = scene.work_area
+    ex0, ey0, ex1, ey1 = scene.elevation_map.extent
+    pad = 0.03
+    fig = Figure(figsize=(3.1 * len(panels) + 0.8, 3.1 * (y1 - y0 + 2 * pad) / (x1 - x0 + 2 * pad) + 0.9),
+                 layout="constrained")
+    axes = fig.subplots(1, len(panels), sharey=True, squeeze=False)[0]
+    done = 0
+    image = None
+    for ax, upto in zip(axes, panels):
+        while done < upto:
+            s = sweeps[done]
+            sim.sweep((s[0], s[1]), (s[2], s[3]))
+            done += 1
+        m = sim.metrics()
+        error = (sim.elevation - sim.target_height) * 1e3
+        image = ax.imshow(error, origin="lower", extent=(ex0, ex1, ey0, ey1), cmap="RdBu_r",
+                          vmin=-ERROR_RANGE_MM, vmax=ERROR_RANGE_MM, interpolation="nearest")
+        ax.add_patch(_rectangle(x0, y0, x1, y1))
+        previous = panels[panels.index(upto) - 1] if upto else 0
+        for i in range(upto):
+            s = sweeps[i]
+            recent = i >= previous
+            ax.annotate("", xy=(s[2], s[3]), xytext=(s[0], s[1]),
+                        arrowprops=dict(arrowstyle="-|>", lw=1.4 if recent else 0.6,
+                                        color="magenta" if recent else "0.45", shrinkA=0, shrinkB=0))
+            if recent:
+                ax.text(s[0], s[1], str(i + 1), fontsize=6, color="magenta")
+        ax.set_xlim(x0 - pad, x1 + pad)
+        ax.set_ylim(y0 - pad, y1 + pad)
+        ax.set_aspect("equal")
+        ax.set_title(f"after {upto} actions\n{m.completed_area:.1%} done, RMSE {m.rmse * 1e3:.2f} mm", fontsize=8)
+        ax.set_xlabel("x [m]", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[0].set_ylabel("y [m]", fontsize=8)
+    if image is not None:
+        fig.colorbar(image, ax=list(axes), shrink=0.8, label="elevation − target [mm]")
+    fig.suptitle(f"{record['planner']} on {record['scenario']} (seed {record['seed']})", fontsize=9)
+    return _png(fig)
+
+
+def _rectangle(x0: float, y0: float, x1: float, y1: float) -> Any:
+    from matplotlib.patches import Rectangle
+
+    return Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=0.8, ls="--", color="k")
+
+
+def write_all(out: Path, records: Sequence[Record], planners: Sequence[str], pictures: bool = True) -> None:
+    """Writes results.csv and table.md, and with ``pictures`` convergence.png and a
+    progress picture per planner (its first record)."""
+    out = Path(out)
+    _write(out / RESULTS, results_csv(records).encode())
+    _write(out / TABLE, table_markdown(records, planners).encode())
+    if not pictures or not records:
+        return
+    _write(out / CONVERGENCE, convergence_figure(records, planners))
+    for p, rs in _by_planner(records, planners).items():
+        _write(out / progress_name(p), progress_figure(rs[0]))

@@ -1,0 +1,223 @@
+"""plastr experiment: end to end, resume after a kill, executors, reports, bad arguments."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import plastr
+from plastr.cli import main
+from plastr.experiment import load_records, parse_seeds, run_experiment
+
+SMALL = ["--count", "2", "--planners", "random,strips,plastr-greedy", "--actions", "3", "--quiet"]
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def deterministic(records):
+    """A record without what depends on the machine (timing, threads)."""
+    return [{k: v for k, v in r.items() if k not in ("plan_seconds", "threads")} for r in records]
+
+
+def jsonl(out):
+    return [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    out = tmp_path_factory.mktemp("small")
+    assert main(["experiment", *SMALL, "--workers", "1", "--out", str(out)]) == 0
+    return out
+
+
+def test_cli_writes_every_file(small, capsys):
+    names = sorted(p.name for p in small.iterdir())
+    assert names == ["convergence.png", "episodes.jsonl", "experiment.json", "progress-plastr-greedy.png",
+                     "progress-random.png", "progress-strips.png", "results.csv", "table.md"]
+    for png in small.glob("*.png"):
+        assert png.read_bytes()[:8] == PNG and png.stat().st_size > 10_000
+    recs = jsonl(small)
+    assert len(recs) == 6
+    assert {(r["scenario"], r["planner"]) for r in recs} == {
+        (s, p) for s in ("builtin-00", "builtin-01") for p in ("random", "strips", "plastr-greedy")}
+    for r in recs:
+        assert len(r["metrics"]) == 4 and len(r["sweeps"]) == 3 and r["seed"] == 0
+        assert r["metrics"][-1]["trowel_distance"] == pytest.approx(r["trowel_distance"])
+
+
+def test_table_and_csv_agree_with_the_episodes(small):
+    recs = jsonl(small)
+    with open(small / "results.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert set(rows[0]) >= {"scenario", "planner", "seed", "completed_area", "v_norm", "rmse_mm",
+                            "trowel_distance_m", "plan_seconds"}
+    by_key = {(r["scenario"], r["planner"], r["seed"]): r for r in recs}
+    assert len(rows) == len(by_key) == 6
+    for row in rows:
+        r = by_key[(row["scenario"], row["planner"], int(row["seed"]))]
+        final = r["metrics"][-1]
+        assert float(row["completed_area"]) == final["completed_area"]
+        assert float(row["v_norm"]) == final["v_norm"]
+        assert float(row["rmse_mm"]) == pytest.approx(final["rmse"] * 1e3, rel=1e-15)
+        assert float(row["trowel_distance_m"]) == r["trowel_distance"]
+    table = {line.split("|")[1].strip(): line.split("|")[2:-1]
+             for line in (small / "table.md").read_text().splitlines()[2:]}
+    assert list(table) == ["random", "strips", "plastr-greedy"]
+    for planner, cells in table.items():
+        finals = np.array([[r["metrics"][-1]["completed_area"], r["metrics"][-1]["v_norm"],
+                            r["metrics"][-1]["rmse"] * 1e3, r["trowel_distance"]]
+                           for r in recs if r["planner"] == planner])
+        for j, cell in enumerate(cells[:4]):
+            mean, std = (float(v) for v in cell.split("±"))
+            assert mean == pytest.approx(finals[:, j].mean(), abs=5e-4)
+            assert std == pytest.approx(finals[:, j].std(), abs=5e-4)
+        assert int(cells[4]) == 2
+
+
+def test_a_record_replays_exactly_in_the_simulator(small):
+    for r in jsonl(small):
+        sim = plastr.Simulator(plastr.scenarios.builtin(int(r["scenario"].split("-")[1])))
+        assert sim.metrics().as_dict() == r["metrics"][0]
+        for s, m in zip(r["sweeps"], r["metrics"][1:]):
+            sim.sweep(s[:2], s[2:])
+            assert sim.metrics().as_dict() == m
+
+
+def test_rerun_skips_finished_episodes_and_extends(small, tmp_path):
+    before = jsonl(small)
+    exp = run_experiment(small, count=2, planners="random,strips,plastr-greedy", actions=3, progress=False,
+                         pictures=False)
+    assert exp.ran == 0 and jsonl(small) == before
+    # more seeds: only the new episodes run, appended
+    out = tmp_path / "grow"
+    run_experiment(out, count=1, planners="random", actions=2, seeds="0", progress=False, pictures=False)
+    exp = run_experiment(out, count=1, planners="random", actions=2, seeds="0-2", progress=False, pictures=False)
+    assert exp.ran == 2 and [r["seed"] for r in jsonl(out)] == [0, 1, 2]
+    assert len({tuple(map(tuple, r["sweeps"])) for r in jsonl(out)}) == 3, "seeds give different episodes"
+
+
+def test_resume_after_sigkill_loses_and_duplicates_nothing(tmp_path):
+    args = ["experiment", "--count", "3", "--planners", "plastr-greedy,strips", "--actions", "4", "--workers", "1",
+            "--quiet", "--no-pictures"]
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "plastr.cli", *args, "--out", str(killed)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    log = killed / "episodes.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (not log.exists() or log.read_text().count("\n") < 2):
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done = log.read_text().count("\n")
+    assert 2 <= done < 6, "killed mid-run"
+    with open(log, "a") as f:  # as if killed in the middle of writing a line
+        f.write('{"scenario": "builtin-02", "planner": "str')
+    assert not (killed / "results.csv").exists()
+    assert main([*args, "--out", str(killed)]) == 0
+    resumed = jsonl(killed)
+    keys = [(r["scenario"], r["planner"], r["seed"]) for r in resumed]
+    assert len(keys) == len(set(keys)) == 6
+    clean = tmp_path / "clean"
+    assert main([*args, "--out", str(clean)]) == 0
+    order = sorted
+    assert order(deterministic(resumed), key=str) == order(deterministic(jsonl(clean)), key=str)
+    assert (killed / "results.csv").read_text().count("\n") == 7
+
+
+def test_a_torn_last_line_is_dropped(tmp_path):
+    (tmp_path / "episodes.jsonl").write_text('{"scenario": "a", "planner": "p", "seed": 0, "metrics": []}\n{"sce')
+    assert len(load_records(tmp_path)) == 1
+    assert (tmp_path / "episodes.jsonl").read_text().endswith("}\n")
+    (tmp_path / "episodes.jsonl").write_text('garbage\n{"scenario": "a", "planner": "p", "seed": 0, "metrics": []}\n')
+    with pytest.raises(plastr.ExperimentError, match="line 1"):
+        load_records(tmp_path)
+
+
+def test_results_do_not_depend_on_the_worker_count(small, tmp_path):
+    out = tmp_path / "two"
+    run_experiment(out, count=2, planners="random,strips,plastr-greedy", actions=3, workers=2, progress=False,
+                   pictures=False)
+    key = lambda r: (r["scenario"], r["planner"], r["seed"])  # noqa: E731 - completion order differs
+    assert sorted(deterministic(jsonl(out)), key=key) == sorted(deterministic(jsonl(small)), key=key)
+    assert (out / "results.csv").read_text().splitlines()[1:] != []
+
+
+def test_ray_executor_gives_the_same_results(small, tmp_path):
+    if os.environ.get("PLASTR_REQUIRE_RAY") == "1":
+        import ray
+    else:
+        ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        out = tmp_path / "ray"
+        run_experiment(out, count=2, planners="random,strips,plastr-greedy", actions=3, executor="ray",
+                       progress=False, pictures=False)
+    finally:
+        ray.shutdown()
+    key = lambda r: (r["scenario"], r["planner"], r["seed"])  # noqa: E731
+    assert sorted(deterministic(jsonl(out)), key=key) == sorted(deterministic(jsonl(small)), key=key)
+
+
+def test_scenario_folders(tmp_path):
+    folder = tmp_path / "walls"
+    folder.mkdir()
+    for i in (3, 1):
+        plastr.scenarios.builtin(i).save(folder / f"wall{i}.npz")
+    exp = run_experiment(tmp_path / "out", folder, planners="strips", actions=2, progress=False, pictures=True)
+    assert [r["scenario"] for r in exp.records] == ["wall1", "wall3"]
+    ref = run_experiment(tmp_path / "ref", ["builtin-1"], planners="strips", actions=2, progress=False, pictures=False)
+    assert exp.records[0]["metrics"] == ref.records[0]["metrics"]
+    assert (tmp_path / "out" / "progress-strips.png").read_bytes()[:8] == PNG
+
+
+@pytest.mark.parametrize("setup, extra, message", [
+    (None, ["--planners", "strips,fast"], "unknown planner 'fast'"),
+    ("empty", [], "no scenario .npz files"),
+    ("corrupt", [], "bad scenario"),
+    (None, ["--scenarios", "/no/such/folder"], "not a folder"),
+    (None, ["--seeds", "1,x"], "seeds must look like"),
+    (None, ["--count", "99"], "exceeds the 52 built-in"),
+    (None, ["--actions", "0"], "must be at least 1"),
+    (None, ["--workers", "two"], "expected a whole number"),
+])
+def test_bad_arguments_give_one_line_and_write_nothing(tmp_path, capsys, setup, extra, message):
+    folder = tmp_path / "walls"
+    if setup:
+        folder.mkdir()
+        if setup == "corrupt":
+            plastr.scenarios.builtin(0).save(folder / "good.npz")
+            (folder / "bad.npz").write_bytes(b"not a zip file")
+        extra = ["--scenarios", str(folder)]
+    out = tmp_path / "out"
+    try:
+        code = main(["experiment", "--actions", "1", *extra, "--out", str(out), "--quiet"])
+    except SystemExit as e:
+        code = e.code
+    err = capsys.readouterr().err
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and message in err, err
+    assert not out.exists()
+
+
+def test_a_folder_of_another_experiment_is_refused(small, capsys):
+    before = (small / "episodes.jsonl").read_bytes()
+    assert main(["experiment", *SMALL[:-3], "--actions", "5", "--out", str(small), "--quiet"]) == 2
+    assert "3 actions per episode, not 5" in capsys.readouterr().err
+    assert (small / "episodes.jsonl").read_bytes() == before
+
+
+def test_parse_seeds():
+    assert parse_seeds("0") == [0]
+    assert parse_seeds("3,0-2,1") == [3, 0, 1, 2]
+    assert parse_seeds(7) == [7]
+    assert parse_seeds([2, 5]) == [2, 5]
+    for bad in ("", "a", "1-", "-1", "1,,2"):
+        with pytest.raises(plastr.ExperimentError):
+            parse_seeds(bad)
+    with pytest.raises(TypeError):
+        parse_seeds([1.5])
