@@ -102,7 +102,8 @@ def test_rerun_skips_finished_episodes_and_extends(small, tmp_path):
 
 
 def test_resume_after_sigkill_loses_and_duplicates_nothing(tmp_path):
-    args = ["experiment", "--count", "3", "--planners", "plastr-greedy,strips", "--actions", "4", "--workers", "1",
+    # PLASTR 'random' episodes take a fraction of a second each: time to kill mid-run
+    args = ["experiment", "--count", "3", "--planners", "plastr-random,strips", "--actions", "4", "--workers", "1",
             "--quiet", "--no-pictures"]
     killed = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-m", "plastr.cli", *args, "--out", str(killed)],
