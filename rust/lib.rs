@@ -11,6 +11,7 @@ mod metrics;
 pub mod plan;
 pub mod raster;
 mod rng;
+pub mod robot;
 pub mod scenario;
 mod scene;
 mod sim;

@@ -37,6 +37,7 @@ from .episode import Episode, run_episode
 from .errors import ExperimentError, InvalidTypeError, InvalidValueError, PlastrError, ScenarioFileError
 from .experiment import Experiment, run_experiment
 from .planners import PLANNERS, HighToLow, Random, Strips, planner
+from .robot import Robot
 from .scene import Scene
 
 
@@ -49,6 +50,7 @@ __all__ = [
     "PlanReport",
     "Plastr",
     "Random",
+    "Robot",
     "Strips",
     "Sweep",
     "planner",

@@ -5,6 +5,7 @@ mod classes;
 mod convert;
 mod errors;
 mod planners;
+mod robot;
 
 use pyo3::prelude::*;
 
@@ -20,6 +21,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<planners::PySweep>()?;
     m.add_class::<planners::PyPlastr>()?;
     m.add_class::<planners::PyPlanReport>()?;
+    m.add_class::<robot::PyRobot>()?;
     m.add_function(wrap_pyfunction!(planners::random_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(planners::high_to_low, m)?)?;
     m.add_function(wrap_pyfunction!(planners::strips, m)?)?;

@@ -1,0 +1,487 @@
+"""The robot side: UR10 kinematics, the trowel's tool frame, and sweeps turned into
+motion the arm can execute.
+
+Frames (all right-handed, metres, radians):
+
+- **Robot base**: the URDF's base link. For the shipped UR10 it is the controller's base
+  frame, so poses here are URScript poses. (In ROS's ``ur_description`` that frame is
+  the link ``base``, not ``base_link``: pass ``base="base"`` there.)
+- **Surface frame**: the map frame of plastr's elevation maps (x, y on the surface, as
+  in scenario files) with z the surface normal pointing out of the wall towards the
+  robot; plaster thickness is measured along +z. Its pose in the robot base is the
+  4×4 ``surface`` argument; :func:`wall_pose` and :func:`table_pose` place the default
+  work area in front of a UR10 on a vertical wall and on a horizontal table.
+- **Trowel TCP** (:func:`trowel_tool`): origin at the middle of the trailing edge, y along
+  the blade from the trailing edge towards its front, x along the edge, z the blade's
+  normal pointing away from the surface.
+
+A sweep becomes, in the surface frame: approach (``approach`` m above the start along
+the normal), contact at the start, the stroke to the goal at ``stroke_speed`` (0.1 m/s
+as in the paper) with the edge perpendicular to the motion and the blade pitched up by
+the sweep's α, and retract above the goal. The edge runs at the simulator's tool height
+(the target plane). :func:`plan_motion` samples that path in time, solves IK at every
+sample on one continuous branch (each sample takes the solution nearest the previous
+one) and checks reach, joint limits, joint speeds and jumps.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from importlib import resources
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _core
+from ._core import Simulator, Sweep
+from .errors import InvalidTypeError, InvalidValueError, PlastrError
+
+__all__ = ["Robot", "UR10_HOME", "trowel_tool", "wall_pose", "table_pose", "contact_pose", "Motion", "plan_motion",
+           "urscript", "Reachability", "reachability", "Executable", "execute", "MotionError"]
+
+PathLike = Union[str, "os.PathLike[str]"]
+Array = npt.NDArray[np.float64]
+
+#: A UR10 posture facing +x with the elbow up and the flange pointing forward: the
+#: default start of the first IK branch.
+UR10_HOME: Tuple[float, ...] = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
+#: Largest joint step (rad) between consecutive samples before it counts as a jump.
+MAX_JUMP = 0.2
+
+
+class MotionError(PlastrError, ValueError):
+    """A sweep cannot be executed (unreachable, limits, speeds), or no part of it can."""
+
+
+def trowel_tool(handle: float = 0.15, blade_length: float = 0.12) -> Array:
+    """tool0-from-TCP for a trowel whose blade, perpendicular to the flange axis at
+    ``handle`` m from the flange and centred on it, has its trailing edge at the
+    flange's −y side (see the module's frames)."""
+    for name, v in (("handle", handle), ("blade_length", blade_length)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            raise InvalidValueError(f"{name} must be a finite length >= 0, got {v!r}")
+    t = np.diag([-1.0, 1.0, -1.0, 1.0])  # Ry(π): TCP z back towards the flange
+    t[:3, 3] = (0.0, -blade_length / 2, handle)
+    return t
+
+
+class Robot(_core.Robot):
+    """A serial arm from a URDF. ``fk(q)`` → 4×4, ``jacobian(q)`` → 6×n,
+    ``ik(pose, q_near=None)`` → joint vectors within the limits, nearest first;
+    ``joint_names``, ``limits`` (n×2), ``velocity_limits``, ``tool`` (4×4 after the tip),
+    ``closed_form`` (UR geometry recognised). ``home`` is the default IK start."""
+
+    home: Tuple[float, ...] = ()
+
+    @classmethod
+    def ur10(cls, tool: Optional[npt.ArrayLike] = None) -> "Robot":
+        """The shipped UR10 (base_link … tool0), with ``tool`` (default
+        :func:`trowel_tool`) after tool0; ``np.eye(4)`` for the bare flange."""
+        text = resources.files("plastr").joinpath("data/ur10.urdf").read_text()
+        robot = cls(text, "base_link", "tool0", trowel_tool() if tool is None else tool)
+        robot.home = UR10_HOME
+        return robot
+
+    @classmethod
+    def from_urdf(cls, path: PathLike, base: str = "base_link", tip: str = "tool0",
+                  tool: Optional[npt.ArrayLike] = None) -> "Robot":
+        """The chain from link ``base`` to link ``tip`` of the URDF file ``path``. A file
+        that cannot be read raises ``OSError``; one that is not a usable URDF,
+        :class:`plastr.InvalidValueError`."""
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+        return cls(text, base, tip, tool)
+
+    def start(self) -> Array:
+        return np.asarray(self.home if len(self.home) == self.dof else np.zeros(self.dof), dtype=float)
+
+
+def _surface_pose(x: Array, y: Array, origin: Array) -> Array:
+    t = np.eye(4)
+    t[:3, 0], t[:3, 1] = x, y
+    t[:3, 2] = np.cross(x, y)
+    t[:3, 3] = origin
+    return t
+
+
+def _placed(x: Sequence[float], y: Sequence[float], point: Sequence[float], centre: Sequence[float]) -> Array:
+    ax, ay = np.asarray(x, float), np.asarray(y, float)
+    origin = np.asarray(point, float) - centre[0] * ax - centre[1] * ay
+    return _surface_pose(ax, ay, origin)
+
+
+def wall_pose(distance: float = 0.75, height: float = 0.2, centre: Tuple[float, float] = (0.65, 0.45)) -> Array:
+    """Surface pose of a vertical wall ``distance`` m in front of the base (along +x),
+    with the map point ``centre`` (default: the built-in work area's centre) straight
+    ahead at ``height`` m above the base; map x runs to the robot's right (−y), map y
+    up, the normal towards the robot."""
+    return _placed((0.0, -1.0, 0.0), (0.0, 0.0, 1.0), (distance, 0.0, height), centre)
+
+
+def table_pose(distance: float = 0.65, height: float = -0.1, centre: Tuple[float, float] = (0.65, 0.45)) -> Array:
+    """Surface pose of a horizontal table whose map point ``centre`` lies ``distance`` m
+    in front of the base at ``height`` m (below the base when negative); map y points
+    away from the robot, the normal up."""
+    return _placed((0.0, -1.0, 0.0), (1.0, 0.0, 0.0), (distance, 0.0, height), centre)
+
+
+def _pose(a: npt.ArrayLike, name: str) -> Array:
+    m = np.asarray(a, dtype=float)
+    if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+        raise InvalidValueError(f"{name} must be a finite 4x4 transform, got shape {m.shape}")
+    return m
+
+
+def contact_pose(surface: npt.ArrayLike, point: Sequence[float], direction: Sequence[float], pitch: float,
+                 lift: float = 0.0) -> Array:
+    """Base-from-TCP pose with the trailing edge's middle at ``point`` (x, y, z in the
+    surface frame), moving along ``direction`` (x, y), the blade pitched by ``pitch``
+    rad, ``lift`` m further out along the normal."""
+    s = _pose(surface, "surface")
+    u = np.array([direction[0], direction[1], 0.0], dtype=float)
+    norm = float(np.hypot(u[0], u[1]))
+    if not (math.isfinite(norm) and norm > 0):
+        raise InvalidValueError(f"direction must be a non-zero finite vector, got {tuple(direction)}")
+    if not math.isfinite(pitch):
+        raise InvalidValueError(f"pitch must be finite, got {pitch}")
+    u /= norm
+    n = np.array([0.0, 0.0, 1.0])
+    y = math.cos(pitch) * u + math.sin(pitch) * n
+    z = -math.sin(pitch) * u + math.cos(pitch) * n
+    local = np.eye(4)
+    local[:3, 0], local[:3, 1], local[:3, 2] = np.cross(y, z), y, z
+    local[:3, 3] = np.asarray(point, dtype=float) + lift * n
+    out: Array = s @ local
+    return out
+
+
+def _rotvec(r: Array) -> Array:
+    """Axis × angle of a rotation matrix (URScript's pose orientation)."""
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(r) - 1) / 2)))
+    skew = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    if angle < 1e-12:
+        return np.zeros(3)
+    if math.pi - angle < 1e-6:
+        # near π the antisymmetric part vanishes; R + I = 2·a·aᵀ there, so its largest
+        # column gives the axis, and the antisymmetric part still gives its sign
+        b = r + np.eye(3)
+        axis = b[:, int(np.argmax(np.linalg.norm(b, axis=0)))]
+        axis = axis / np.linalg.norm(axis)
+        if skew @ axis < 0:
+            axis = -axis
+    else:
+        axis = skew / (2 * math.sin(angle))
+    out: Array = axis * angle
+    return out
+
+
+def _ur_pose(t: Array) -> str:
+    v = [*t[:3, 3], *_rotvec(t[:3, :3])]
+    return "p[" + ", ".join(f"{x:.6f}" for x in v) + "]"
+
+
+def _ur_joints(q: Array) -> str:
+    return "[" + ", ".join(f"{x:.6f}" for x in q) + "]"
+
+
+@dataclass
+class Motion:
+    """A sweep as executable motion: the waypoints (base-from-TCP), the time-sampled
+    joint trajectory on one IK branch, and what stands in the way of executing it
+    (``problems``; empty when ``ok``)."""
+
+    sweep: Sweep
+    pitch: float
+    joint_names: List[str]
+    tool: Array
+    waypoints: Dict[str, Array]
+    speeds: Dict[str, float]
+    times: Array
+    q: Array
+    segments: List[str]
+    problems: List[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1]) if len(self.times) else 0.0
+
+    def check(self) -> "Motion":
+        """Raises :class:`MotionError` listing the problems, if any."""
+        if self.problems:
+            raise MotionError(f"sweep {self.sweep.as_tuple()} cannot be executed: " + "; ".join(self.problems))
+        return self
+
+    def to_urscript(self, name: str = "plastr_sweep") -> str:
+        return urscript([self], name=name)
+
+    def to_json(self) -> str:
+        return json.dumps({
+            "sweep": list(self.sweep.as_tuple()),
+            "pitch": self.pitch,
+            "joint_names": self.joint_names,
+            "tool": self.tool.tolist(),
+            "waypoints": {k: v.tolist() for k, v in self.waypoints.items()},
+            "speeds": self.speeds,
+            "trajectory": [{"t": float(t), "q": q.tolist(), "segment": s}
+                           for t, q, s in zip(self.times, self.q, self.segments)],
+            "ok": self.ok,
+            "problems": self.problems,
+        }, indent=1)
+
+
+def plan_motion(robot: Robot, surface: npt.ArrayLike, sweep: Sweep, pitch: float, plane: float,
+                q_start: Optional[npt.ArrayLike] = None, stroke_speed: float = 0.1, approach: float = 0.05,
+                approach_speed: float = 0.05, dt: float = 0.02) -> Motion:
+    """``sweep`` (surface frame) with blade pitch ``pitch`` and the edge at height
+    ``plane`` (the simulator's tool height) as a :class:`Motion` of ``robot``. The first
+    sample takes the IK solution nearest ``q_start`` (default: the robot's home)."""
+    if not isinstance(sweep, Sweep):
+        raise InvalidTypeError(f"sweep must be a plastr.Sweep, got {type(sweep).__name__}")
+    for name, v in (("stroke_speed", stroke_speed), ("approach_speed", approach_speed), ("dt", dt)):
+        if not (math.isfinite(v) and v > 0):
+            raise InvalidValueError(f"{name} must be finite and > 0, got {v}")
+    if not (math.isfinite(approach) and approach >= 0):
+        raise InvalidValueError(f"approach must be a finite length >= 0, got {approach}")
+    if not math.isfinite(plane):
+        raise InvalidValueError(f"plane must be finite, got {plane}")
+    s = _pose(surface, "surface")
+    start = np.array([*sweep.start, plane])
+    goal = np.array([*sweep.goal, plane])
+    direction = goal[:2] - start[:2]
+    if np.hypot(*direction) == 0:
+        direction = np.array([0.0, 1.0])
+
+    def pose(p: Array, lift: float = 0.0) -> Array:
+        return contact_pose(s, tuple(p), tuple(direction), pitch, lift)
+
+    waypoints = {"approach": pose(start, approach), "contact": pose(start), "goal": pose(goal),
+                 "retract": pose(goal, approach)}
+    plan = [("approach", waypoints["approach"], waypoints["contact"], approach_speed),
+            ("stroke", waypoints["contact"], waypoints["goal"], stroke_speed),
+            ("retract", waypoints["goal"], waypoints["retract"], approach_speed)]
+    times, poses, labels = [0.0], [waypoints["approach"]], ["approach"]
+    for label, a, b, v in plan:
+        length = float(np.linalg.norm(b[:3, 3] - a[:3, 3]))
+        steps = max(1, math.ceil(length / (v * dt) - 1e-9))
+        for k in range(1, steps + 1):
+            p = a.copy()
+            p[:3, 3] = a[:3, 3] + (b[:3, 3] - a[:3, 3]) * (k / steps)
+            times.append(times[-1] + length / v / steps)
+            poses.append(p)
+            labels.append(label)
+    near = robot.start() if q_start is None else np.asarray(q_start, dtype=float)
+    # one IK branch per start solution, nearest first: the first that runs through
+    # without a problem wins (a branch can meet a wrist singularity another avoids)
+    starts = robot.ik(poses[0], q_near=near)
+    if not starts:
+        qs: List[Array] = []
+        problems = [f"approach unreachable (TCP at {np.round(poses[0][:3, 3], 4).tolist()} m)"]
+    else:
+        first = None
+        for q0 in starts:
+            qs, problems = _follow(robot, times, poses, labels, q0)
+            if not problems:
+                break
+            first = first or (qs, problems)
+        else:
+            qs, problems = first or ([], [])
+    n = len(qs)
+    return Motion(sweep=sweep, pitch=float(pitch), joint_names=list(robot.joint_names), tool=np.asarray(robot.tool),
+                  waypoints=waypoints, speeds={"approach": approach_speed, "stroke": stroke_speed,
+                                               "retract": approach_speed},
+                  times=np.asarray(times[:n]), q=np.asarray(qs).reshape(n, robot.dof), segments=labels[:n],
+                  problems=problems)
+
+
+def _follow(robot: Robot, times: List[float], poses: List[Array], labels: List[str],
+            q0: Array) -> Tuple[List[Array], List[str]]:
+    """The joint path through ``poses`` from ``q0``, each sample nearest the one before,
+    and the problems met (reach, jumps, speeds); it stops at the first unreachable
+    sample or jump."""
+    qs, problems = [q0], []
+    vmax = robot.velocity_limits
+    for i in range(1, len(poses)):
+        sols = robot.ik(poses[i], q_near=qs[-1])
+        if not sols:
+            problems.append(f"{labels[i]} unreachable at t = {times[i]:.2f} s "
+                            f"(TCP at {np.round(poses[i][:3, 3], 4).tolist()} m)")
+            break
+        q = sols[0]
+        step = np.abs(q - qs[-1])
+        if step.max() > MAX_JUMP:
+            problems.append(f"IK branch jump of {step.max():.3f} rad in {robot.joint_names[int(np.argmax(step))]} "
+                            f"at t = {times[i]:.2f} s")
+            break
+        speed = step / (times[i] - times[i - 1])
+        j = int(np.argmax(speed / vmax))
+        if speed[j] > vmax[j]:
+            problems.append(f"{robot.joint_names[j]} at {speed[j]:.3f} rad/s exceeds its {vmax[j]:.3f} rad/s "
+                            f"at t = {times[i]:.2f} s")
+        qs.append(q)
+    return qs, problems
+
+
+def urscript(motions: Sequence[Motion], name: str = "plastr_sweeps", blend: float = 0.02, joint_speed: float = 0.5,
+             joint_acceleration: float = 1.0, acceleration: float = 0.5) -> str:
+    """A URScript program running ``motions`` in order: ``set_tcp`` to the trowel,
+    ``movej`` to each approach on the planned IK branch (blended by ``blend`` m between
+    sweeps), then ``movel`` down to contact, the stroke at its speed and the retract,
+    each ending exactly (r = 0) so the blade touches where the plan says."""
+    if not motions:
+        raise InvalidValueError("urscript needs at least one motion")
+    for m in motions:
+        m.check()
+    lines = [f"def {name}():", f"  # plastr: {len(motions)} sweep(s); poses are TCP poses in the robot base frame",
+             f"  set_tcp({_ur_pose(motions[0].tool)})"]
+    for i, m in enumerate(motions):
+        r = blend if i else 0.0
+        lines += [f"  # sweep {i + 1}: {tuple(round(v, 4) for v in m.sweep.as_tuple())} m, pitch {m.pitch:.4f} rad",
+                  f"  movej({_ur_joints(m.q[0])}, a={joint_acceleration}, v={joint_speed}, r={r})",
+                  f"  movel({_ur_pose(m.waypoints['contact'])}, a={acceleration}, v={m.speeds['approach']}, r=0.0)",
+                  f"  movel({_ur_pose(m.waypoints['goal'])}, a={acceleration}, v={m.speeds['stroke']}, r=0.0)",
+                  f"  movel({_ur_pose(m.waypoints['retract'])}, a={acceleration}, v={m.speeds['retract']}, r=0.0)"]
+    lines += ["end", f"{name}()", ""]
+    return "\n".join(lines)
+
+
+@dataclass
+class Reachability:
+    """Which points of a work area the arm can trowel: ``fraction[r, c]`` of the stroke
+    directions at the point (``xs[c]``, ``ys[r]``) whose contact pose has an IK
+    solution; ``reachable`` where all of them do."""
+
+    xs: Array
+    ys: Array
+    fraction: Array
+
+    @property
+    def reachable(self) -> npt.NDArray[np.bool_]:
+        out: npt.NDArray[np.bool_] = self.fraction >= 1.0
+        return out
+
+
+def reachability(robot: Robot, surface: npt.ArrayLike, work_area: Tuple[float, float, float, float], plane: float = 0.0,
+                 spacing: float = 0.05, directions: int = 8, pitch: float = math.radians(10)) -> Reachability:
+    """A reachability map of ``work_area`` (x0, y0, x1, y1) for the arm at the given
+    surface placement, on a grid of ``spacing`` m, for ``directions`` stroke directions."""
+    x0, y0, x1, y1 = (float(v) for v in work_area)
+    if not (spacing > 0 and math.isfinite(spacing)) or directions < 1:
+        raise InvalidValueError(f"spacing must be > 0 and directions >= 1, got {spacing}, {directions}")
+    xs = np.linspace(x0, x1, max(2, round((x1 - x0) / spacing) + 1))
+    ys = np.linspace(y0, y1, max(2, round((y1 - y0) / spacing) + 1))
+    angles = [2 * math.pi * k / directions for k in range(directions)]
+    frac = np.zeros((len(ys), len(xs)))
+    near = robot.start()
+    for r, y in enumerate(ys):
+        for c, x in enumerate(xs):
+            ok = sum(bool(robot.ik(contact_pose(surface, (x, y, plane), (math.cos(a), math.sin(a)), pitch), near))
+                     for a in angles)
+            frac[r, c] = ok / directions
+    return Reachability(xs, ys, frac)
+
+
+class Executable:
+    """Wraps a planner so that it plans only sweeps the arm can execute: a planned
+    sweep whose motion fails is cut to its longest executable stretch (sampled every
+    ``step`` m along it); :class:`MotionError` if none is at least a cell long."""
+
+    def __init__(self, planner: Any, robot: Robot, surface: npt.ArrayLike, step: float = 0.02) -> None:
+        if not callable(getattr(planner, "plan", None)):
+            raise InvalidTypeError(f"planner must have a plan(sim) method, got {type(planner).__name__}")
+        self.planner, self.robot, self.surface, self.step = planner, robot, _pose(surface, "surface"), step
+        self.name = f"{getattr(planner, 'name', type(planner).__name__)}+executable"
+        self.last_motion: Optional[Motion] = None
+
+    def reset(self) -> None:
+        if hasattr(self.planner, "reset"):
+            self.planner.reset()
+
+    def motion(self, sim: Simulator, sweep: Sweep) -> Motion:
+        pitch = sim.copy().sweep(sweep.start, sweep.goal).pitch
+        return plan_motion(self.robot, self.surface, sweep, pitch, sim.target_height)
+
+    def plan(self, sim: Simulator) -> Sweep:
+        sweep: Sweep = self.planner.plan(sim)
+        m = self.motion(sim, sweep)
+        if not m.ok:
+            sweep = self._cut(sim, sweep)
+            m = self.motion(sim, sweep)
+        for _ in range(12):  # halve towards the end that moves well until it does
+            if m.ok:
+                break
+            a, b = np.asarray(sweep.start), np.asarray(sweep.goal)
+            stroke = [t for t, lab in zip(m.times, m.segments) if lab == "stroke"]
+            keep_start = bool(stroke)  # it failed during the stroke: keep its start
+            mid = (a + b) / 2
+            sweep = Sweep(tuple(a), tuple(mid)) if keep_start else Sweep(tuple(mid), tuple(b))
+            if sweep.length < sim.elevation_map().resolution:
+                break
+            m = self.motion(sim, sweep)
+        self.last_motion = m.check()
+        return sweep
+
+    def _cut(self, sim: Simulator, sweep: Sweep) -> Sweep:
+        """The longest stretch of ``sweep`` whose contact poses all have IK solutions."""
+        a, b = np.asarray(sweep.start), np.asarray(sweep.goal)
+        n = max(2, math.ceil(sweep.length / self.step) + 1)
+        pts = [a + (b - a) * k / (n - 1) for k in range(n)]
+        pitch = sim.copy().sweep(sweep.start, sweep.goal).pitch
+        ok = [bool(self.robot.ik(contact_pose(self.surface, (*p, sim.target_height), b - a, pitch),
+                                 self.robot.start())) for p in pts]
+        best, run = (0, 0), 0
+        for i, good in enumerate(ok):
+            run = run + 1 if good else 0
+            if run > best[1] - best[0]:
+                best = (i - run + 1, i + 1)
+        if best[1] - best[0] < 2:
+            raise MotionError(f"no part of sweep {sweep.as_tuple()} is reachable")
+        return Sweep(tuple(pts[best[0]]), tuple(pts[best[1] - 1]))
+
+
+def execute(motions: Sequence[Motion], host: Optional[str] = None, dry_run: bool = True,
+            joint_speed: float = 0.5, joint_acceleration: float = 1.0, acceleration: float = 0.5) -> List[str]:
+    """Runs ``motions`` on a real UR arm at ``host`` through ``ur_rtde``
+    (``pip install 'plastr[ur]'``): setTcp, then per sweep moveJ to the approach and
+    moveL down, along the stroke and up. With ``dry_run`` (the default) nothing is
+    sent: the calls are printed and returned."""
+    if not motions:
+        raise InvalidValueError("execute needs at least one motion")
+    for m in motions:
+        m.check()
+    tcp = [*motions[0].tool[:3, 3], *_rotvec(motions[0].tool[:3, :3])]
+    steps: List[Tuple[str, Any]] = [("setTcp", (tcp,))]
+    for m in motions:
+        steps.append(("moveJ", (m.q[0].tolist(), joint_speed, joint_acceleration)))
+        for w, s in (("contact", "approach"), ("goal", "stroke"), ("retract", "retract")):
+            pose = m.waypoints[w]
+            steps.append(("moveL", ([*pose[:3, 3], *_rotvec(pose[:3, :3])], m.speeds[s], acceleration)))
+    def show(v: Any) -> str:
+        return "[" + ", ".join(f"{x:.6f}" for x in v) + "]" if isinstance(v, list) else repr(v)
+
+    calls = [f"{name}({', '.join(show(a) for a in args)})" for name, args in steps]
+    if dry_run:
+        for c in calls:
+            print(f"[dry run] rtde_control.{c}")
+        return calls
+    if not host:
+        raise InvalidValueError("execute needs the robot's host unless dry_run=True")
+    try:
+        import rtde_control  # type: ignore[import-not-found, unused-ignore]
+    except ImportError:
+        raise PlastrError("executing on a robot needs ur_rtde: pip install 'plastr[ur]'") from None
+    rtde = rtde_control.RTDEControlInterface(host)
+    try:
+        for name, args in steps:
+            if getattr(rtde, name)(*args) is False:
+                raise MotionError(f"the robot refused {name}{args}")
+    finally:
+        rtde.stopScript()
+    return calls
