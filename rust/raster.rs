@@ -14,6 +14,7 @@
 //! cell exactly once" structural: no geometry round-off can visit a cell twice or drop
 //! it.
 
+
 use crate::grid::{ceil_in, first_at_or_above, floor_i, Geometry};
 
 /// Below this, a direction component is treated as zero (s constant along a line).
@@ -37,13 +38,7 @@ pub struct SweptRect {
 
 impl SweptRect {
     /// The rectangle, or `None` for a zero-length sweep. `width`, `step` > 0, `bins` ≥ 1.
-    pub fn new(
-        start: [f64; 2],
-        goal: [f64; 2],
-        width: f64,
-        bins: usize,
-        step: f64,
-    ) -> Option<Self> {
+    pub fn new(start: [f64; 2], goal: [f64; 2], width: f64, bins: usize, step: f64) -> Option<Self> {
         let d = [goal[0] - start[0], goal[1] - start[1]];
         let length = d[0].hypot(d[1]);
         if length.is_nan() || length <= 0.0 {
@@ -75,10 +70,7 @@ impl SweptRect {
     /// Path coordinate s and lateral coordinate t of a point.
     pub fn local(&self, p: [f64; 2]) -> (f64, f64) {
         let d = [p[0] - self.start[0], p[1] - self.start[1]];
-        (
-            d[0] * self.u[0] + d[1] * self.u[1],
-            d[0] * self.n[0] + d[1] * self.n[1],
-        )
+        (d[0] * self.u[0] + d[1] * self.u[1], d[0] * self.n[0] + d[1] * self.n[1])
     }
 }
 
@@ -272,14 +264,7 @@ impl Rasterizer {
             let ja = first_at_or_above(m_lo + f.p_m, f.o_m, inv_rho, 0.0, f.n_along);
             let jb = first_at_or_above(m_hi + f.p_m, f.o_m, inv_rho, 0.0, f.n_along).max(ja);
             let bin0 = (tl + (f.o_m + 0.5 * rho - f.p_m) * f.n_m + hw) * bin_scale;
-            self.spans.push(Span {
-                ja,
-                jb,
-                cursor: if descending { jb } else { ja },
-                cut0,
-                fixed,
-                bin0,
-            });
+            self.spans.push(Span { ja, jb, cursor: if descending { jb } else { ja }, cut0, fixed, bin0 });
             if jb > ja {
                 cells += jb - ja;
                 let s_at = |j: usize| sl + (f.o_m + (j as f64 + 0.5) * rho - f.p_m) * f.u_m;
@@ -297,17 +282,7 @@ impl Rasterizer {
             k_hi = (k_hi + 1).min(rect.n_steps - 1);
         }
         let live = (line0, line1);
-        Raster {
-            rect: *rect,
-            frame: f,
-            resolution: rho,
-            line0,
-            spans: &mut self.spans,
-            live,
-            k_lo,
-            k_hi,
-            cells,
-        }
+        Raster { rect: *rect, frame: f, resolution: rho, line0, spans: &mut self.spans, live, k_lo, k_hi, cells }
     }
 }
 
@@ -366,10 +341,7 @@ impl Raster<'_> {
         let first = self.spans.iter().position(live).unwrap_or(self.spans.len());
         let last = self.spans.iter().rposition(live).map_or(first, |i| i + 1);
         self.live = (self.line0 + first, self.line0 + last);
-        (self.cells > 0).then(|| {
-            best.iter()
-                .fold(f64::NEG_INFINITY, |m, &v| if v > m { v } else { m })
-        })
+        (self.cells > 0).then(|| best.iter().fold(f64::NEG_INFINITY, |m, &v| if v > m { v } else { m }))
     }
 
     /// Hands every cell to `v` once, in step order; see the module docs.
@@ -392,11 +364,7 @@ impl Raster<'_> {
         let rho = self.resolution;
         let inv_rho = 1.0 / rho;
         let r = self.rect;
-        let alpha = if KIND == FIXED {
-            0.0
-        } else {
-            r.step / (f.u_m * rho)
-        };
+        let alpha = if KIND == FIXED { 0.0 } else { r.step / (f.u_m * rho) };
         let bin_step = rho * f.n_m / r.bin_width;
         let stride = f.stride();
         let hw_l = r.half_width * f.n_l.abs();
@@ -417,21 +385,14 @@ impl Raster<'_> {
                 let lo = f.p_l + s0.min(s1) - hw_l;
                 let hi = f.p_l + s0.max(s1) + hw_l;
                 let a = first_at_or_above(lo, f.o_l, inv_rho, -1.0, f.n_lines).clamp(live0, live1);
-                (
-                    a,
-                    first_at_or_above(hi, f.o_l, inv_rho, 1.0, f.n_lines).clamp(a, live1),
-                )
+                (a, first_at_or_above(hi, f.o_l, inv_rho, 1.0, f.n_lines).clamp(a, live1))
             };
             let cut = (k + 1) as f64 * alpha;
             for line in a..b {
                 let s = &mut self.spans[line - line0];
                 let (j0, j1) = match KIND {
                     ASCENDING => {
-                        let end = if last {
-                            s.jb
-                        } else {
-                            ceil_in(cut + s.cut0, s.cursor, s.jb)
-                        };
+                        let end = if last { s.jb } else { ceil_in(cut + s.cut0, s.cursor, s.jb) };
                         (std::mem::replace(&mut s.cursor, end), end)
                     }
                     DESCENDING => {
@@ -444,9 +405,7 @@ impl Raster<'_> {
                         (start, std::mem::replace(&mut s.cursor, start))
                     }
                     // s is constant along the line: all of it belongs to one step
-                    _ if s.fixed.is_some_and(|kf| kf <= k) || last => {
-                        (std::mem::replace(&mut s.cursor, s.jb), s.jb)
-                    }
+                    _ if s.fixed.is_some_and(|kf| kf <= k) || last => (std::mem::replace(&mut s.cursor, s.jb), s.jb),
                     _ => continue,
                 };
                 if j1 > j0 {
@@ -487,19 +446,14 @@ mod tests {
 
     impl Default for Collect {
         fn default() -> Self {
-            Self {
-                bins: BINS,
-                cells: vec![],
-                steps_done: 0,
-            }
+            Self { bins: BINS, cells: vec![], steps_done: 0 }
         }
     }
 
     impl RunVisitor for Collect {
         fn run(&mut self, run: &Run) {
             for i in 0..run.len {
-                self.cells
-                    .push((run.step, run.first + i * run.stride, run.bin(i, self.bins)));
+                self.cells.push((run.step, run.first + i * run.stride, run.bin(i, self.bins)));
             }
         }
         fn end_steps(&mut self, count: u64) {
@@ -530,30 +484,18 @@ mod tests {
             assert!(k >= last_step, "{ctx}: step {k} after step {last_step}");
             last_step = k;
             let (s, t) = rect.local(g.cell_center(idx / g.cols, idx % g.cols));
-            assert!(
-                s >= -eps && s < rect.length() + eps && t.abs() <= hw + eps,
-                "{ctx}: cell outside, s {s} t {t}"
-            );
+            assert!(s >= -eps && s < rect.length() + eps && t.abs() <= hw + eps, "{ctx}: cell outside, s {s} t {t}");
             let (kk, bb) = (k as f64, bin as f64);
             let last = k + 1 == rect.n_steps();
-            assert!(
-                s >= kk * ds - eps && (last || s < (kk + 1.0) * ds + eps),
-                "{ctx}: s {s} in step {k}"
-            );
-            assert!(
-                t + hw >= bb * bw - eps && t + hw < (bb + 1.0) * bw + eps,
-                "{ctx}: t {t} in bin {bin}"
-            );
+            assert!(s >= kk * ds - eps && (last || s < (kk + 1.0) * ds + eps), "{ctx}: s {s} in step {k}");
+            assert!(t + hw >= bb * bw - eps && t + hw < (bb + 1.0) * bw + eps, "{ctx}: t {t} in bin {bin}");
         }
         // completeness: every cell clearly inside is visited
         for r in 0..g.rows {
             for col in 0..g.cols {
                 let (s, t) = rect.local(g.cell_center(r, col));
                 if s > eps && s < rect.length() - eps && t.abs() < hw - eps {
-                    assert!(
-                        seen[g.index(r, col)],
-                        "{ctx}: cell ({r}, {col}) inside but not visited, s {s} t {t}"
-                    );
+                    assert!(seen[g.index(r, col)], "{ctx}: cell ({r}, {col}) inside but not visited, s {s} t {t}");
                 }
             }
         }
@@ -575,10 +517,7 @@ mod tests {
                     let d = rng.range(-0.5, 0.5);
                     [start[0] + d, start[1] + d]
                 }
-                3 => [
-                    start[0] + rng.range(-0.02, 0.02),
-                    start[1] + rng.range(-0.02, 0.02),
-                ],
+                3 => [start[0] + rng.range(-0.02, 0.02), start[1] + rng.range(-0.02, 0.02)],
                 _ => p(&mut rng),
             };
             if goal == start {
@@ -602,10 +541,7 @@ mod tests {
         assert_eq!(c.cells.len(), 30 * 23);
         for &(k, idx, bin) in &c.cells {
             let (r, col) = (idx / 100, idx % 100);
-            assert!(
-                (10..40).contains(&col) && (39..62).contains(&r),
-                "({r}, {col})"
-            );
+            assert!((10..40).contains(&col) && (39..62).contains(&r), "({r}, {col})");
             assert_eq!(k as usize, col - 10);
             // t = y - 0.503 (normal is +y for motion along +x)
             let t = g.cell_center(r, col)[1] - 0.503;
@@ -622,15 +558,7 @@ mod tests {
         let (w, bins) = (0.28, 16);
         let mut rng = Rng::new(21);
         let plane = 0.5;
-        let data: Vec<f64> = (0..g.cell_count())
-            .map(|_| {
-                if rng.uniform() < 0.6 {
-                    plane
-                } else {
-                    rng.uniform()
-                }
-            })
-            .collect();
+        let data: Vec<f64> = (0..g.cell_count()).map(|_| if rng.uniform() < 0.6 { plane } else { rng.uniform() }).collect();
         let mut rz = Rasterizer::new();
         let round = |v: f64| (v * 20.0).round() / 20.0;
         for n in 0..400 {
@@ -641,47 +569,19 @@ mod tests {
                 2 => [start[0], rng.range(0.1, 0.8)],
                 _ => [rng.range(0.1, 1.2), start[1]],
             };
-            let start = if n % 4 == 0 {
-                [goal[0], start[1]]
-            } else if n % 4 == 1 {
-                [start[0], goal[1]]
-            } else {
-                start
-            };
-            let Some(rect) = SweptRect::new(start, goal, w, bins, 0.003) else {
-                continue;
-            };
-            let mut whole = Collect {
-                bins,
-                ..Collect::default()
-            };
+            let start = if n % 4 == 0 { [goal[0], start[1]] } else if n % 4 == 1 { [start[0], goal[1]] } else { start };
+            let Some(rect) = SweptRect::new(start, goal, w, bins, 0.003) else { continue };
+            let mut whole = Collect { bins, ..Collect::default() };
             rz.prepare(&rect, &g).walk(&mut whole);
-            let mut trimmed = Collect {
-                bins,
-                ..Collect::default()
-            };
+            let mut trimmed = Collect { bins, ..Collect::default() };
             let mut r = rz.prepare(&rect, &g);
             let max = r.scan_footprint(&data, plane);
             r.walk(&mut trimmed);
-            let want: Vec<_> = whole
-                .cells
-                .iter()
-                .filter(|c| data[c.1] != plane)
-                .cloned()
-                .collect();
-            let got: Vec<_> = trimmed
-                .cells
-                .iter()
-                .filter(|c| data[c.1] != plane)
-                .cloned()
-                .collect();
+            let want: Vec<_> = whole.cells.iter().filter(|c| data[c.1] != plane).cloned().collect();
+            let got: Vec<_> = trimmed.cells.iter().filter(|c| data[c.1] != plane).cloned().collect();
             assert_eq!(got, want, "sweep {start:?} -> {goal:?}");
             assert_eq!(trimmed.steps_done, rect.n_steps());
-            let true_max = whole
-                .cells
-                .iter()
-                .map(|c| data[c.1])
-                .fold(f64::NEG_INFINITY, f64::max);
+            let true_max = whole.cells.iter().map(|c| data[c.1]).fold(f64::NEG_INFINITY, f64::max);
             assert_eq!(max, (!whole.cells.is_empty()).then_some(true_max));
         }
     }

@@ -65,10 +65,7 @@ mod tests {
     fn streams_are_reproducible_and_keyed() {
         let a: Vec<u64> = (0..4).map(|_| Rng::keyed(&[1, 2]).next_u64()).collect();
         assert!(a.windows(2).all(|w| w[0] == w[1]));
-        assert_ne!(
-            Rng::keyed(&[1, 2]).next_u64(),
-            Rng::keyed(&[2, 1]).next_u64()
-        );
+        assert_ne!(Rng::keyed(&[1, 2]).next_u64(), Rng::keyed(&[2, 1]).next_u64());
         assert_ne!(Rng::keyed(&[1]).next_u64(), Rng::keyed(&[1, 0]).next_u64());
     }
 

@@ -27,12 +27,7 @@ pub struct ScenarioSpec {
 
 impl Default for ScenarioSpec {
     fn default() -> Self {
-        Self {
-            work_width: 1.0,
-            work_height: 0.6,
-            margin: 0.15,
-            resolution: 0.003,
-        }
+        Self { work_width: 1.0, work_height: 0.6, margin: 0.15, resolution: 0.003 }
     }
 }
 
@@ -54,11 +49,7 @@ impl ValueNoise {
     fn new(rng: &mut Rng, width: f64, height: f64, spacing: f64) -> Self {
         let nx = (width / spacing).ceil() as usize + 2;
         let ny = (height / spacing).ceil() as usize + 2;
-        Self {
-            spacing,
-            nx,
-            values: (0..nx * ny).map(|_| rng.range(-1.0, 1.0)).collect(),
-        }
+        Self { spacing, nx, values: (0..nx * ny).map(|_| rng.range(-1.0, 1.0)).collect() }
     }
 
     fn at(&self, x: f64, y: f64) -> f64 {
@@ -79,12 +70,7 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
     positive("work_height", spec.work_height)?;
     positive("resolution", spec.resolution)?;
     if !(spec.margin.is_finite() && spec.margin >= 0.0) {
-        return Err(Error::OutOfRange {
-            name: "margin",
-            value: spec.margin,
-            min: 0.0,
-            max: f64::INFINITY,
-        });
+        return Err(Error::OutOfRange { name: "margin", value: spec.margin, min: 0.0, max: f64::INFINITY });
     }
     let rho = spec.resolution;
     let width = spec.work_width + 2.0 * spec.margin;
@@ -102,9 +88,7 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
     // as many dollops per square metre as the paper's 0.6 m² work area shows (6 to 10)
     let area = spec.work_width * spec.work_height;
     let count = ((rng.range(8.0, 12.999) * area / 0.6).round() as usize).max(1);
-    let inset = 0.06f64
-        .min(spec.work_width / 4.0)
-        .min(spec.work_height / 4.0);
+    let inset = 0.06f64.min(spec.work_width / 4.0).min(spec.work_height / 4.0);
 
     let g = *map.geometry();
     let data = map.data_mut();
@@ -118,12 +102,8 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
         let power = rng.range(0.5, 1.2);
         let (sin, cos) = theta.sin_cos();
         let reach = rx.max(ry);
-        let Some((r_lo, c_lo)) = g.cell_at((cx - reach).max(x0), (cy - reach).max(y0)) else {
-            continue;
-        };
-        let Some((r_hi, c_hi)) =
-            g.cell_at((cx + reach).min(x1 - 1e-9), (cy + reach).min(y1 - 1e-9))
-        else {
+        let Some((r_lo, c_lo)) = g.cell_at((cx - reach).max(x0), (cy - reach).max(y0)) else { continue };
+        let Some((r_hi, c_hi)) = g.cell_at((cx + reach).min(x1 - 1e-9), (cy + reach).min(y1 - 1e-9)) else {
             continue;
         };
         for r in r_lo..=r_hi {
@@ -149,8 +129,7 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
             data[i] = if !inside {
                 0.0
             } else if z > 0.0 {
-                let rough = z * (1.0 + 0.25 * coarse.at(x, y))
-                    + 0.0008 * fine.at(x, y) * (z / 0.002).min(1.0);
+                let rough = z * (1.0 + 0.25 * coarse.at(x, y)) + 0.0008 * fine.at(x, y) * (z / 0.002).min(1.0);
                 // overlapping dollops slump rather than tower: soft cap at 4.5 cm
                 (MAX_HEIGHT * (rough / MAX_HEIGHT).tanh()).max(0.0)
             } else {
@@ -160,19 +139,13 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
             };
         }
     }
-    Ok(Scenario {
-        map,
-        work_area: [x0, y0, x1, y1],
-    })
+    Ok(Scenario { map, work_area: [x0, y0, x1, y1] })
 }
 
 /// Built-in scenario `index` of the fixed suite (0 ≤ index < 52), default spec.
 pub fn builtin(index: usize) -> Result<Scenario> {
     if index >= BUILTIN_COUNT {
-        return Err(Error::NoSuchScenario {
-            index,
-            count: BUILTIN_COUNT,
-        });
+        return Err(Error::NoSuchScenario { index, count: BUILTIN_COUNT });
     }
     generate(&ScenarioSpec::default(), 0xB017_0000 + index as u64)
 }
@@ -192,15 +165,10 @@ mod tests {
             let total = m.volume();
             // all plaster inside the work area: the margin is bare
             assert!((m.volume_in(&w.cells) - total).abs() < 1e-12 * total.max(1.0));
-            assert!(
-                (0..m.rows())
-                    .all(|r| (0..m.cols())
-                        .all(|c| w.cells.contains(r, c) || m.get(r, c) == Some(0.0)))
-            );
+            assert!((0..m.rows()).all(|r| (0..m.cols()).all(|c| w.cells.contains(r, c) || m.get(r, c) == Some(0.0))));
             let peak = m.data().iter().cloned().fold(0.0, f64::max);
             assert!((0.004..0.045).contains(&peak), "peak {peak}");
-            let covered =
-                m.data().iter().filter(|&&z| z > 0.001).count() as f64 / w.cells.count() as f64;
+            let covered = m.data().iter().filter(|&&z| z > 0.001).count() as f64 / w.cells.count() as f64;
             assert!((0.15..0.95).contains(&covered), "covered {covered}");
             // bare wall carries at most 0.6 mm of relief and noise, as a measured map would
             assert!(m.data().iter().all(|z| z.is_finite() && *z >= -0.0006));

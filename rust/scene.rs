@@ -19,24 +19,14 @@ pub struct Scene {
 
 impl Scene {
     /// Validates everything; `work_area` `None` means the whole map.
-    pub fn new(
-        map: ElevationMap,
-        work_area: Option<[f64; 4]>,
-        trowel: Trowel,
-        nu: f64,
-    ) -> Result<Self> {
+    pub fn new(map: ElevationMap, work_area: Option<[f64; 4]>, trowel: Trowel, nu: f64) -> Result<Self> {
         trowel.validate()?;
         finite("nu", nu)?;
         let work_area = match work_area {
             Some(b) => WorkArea::new(map.geometry(), b)?,
             None => WorkArea::whole(map.geometry()),
         };
-        Ok(Self {
-            map,
-            work_area,
-            trowel,
-            nu,
-        })
+        Ok(Self { map, work_area, trowel, nu })
     }
 
     /// z_target = mean elevation over the work area − ν / A (eq. 3), metres.

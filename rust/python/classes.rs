@@ -41,9 +41,7 @@ impl PyElevationMap {
         let view = arr.as_array();
         let (rows, cols) = view.dim();
         let values: Vec<f64> = view.iter().copied().collect();
-        Ok(Self {
-            inner: ElevationMap::new(rows, cols, values, resolution, [origin.0, origin.1])?,
-        })
+        Ok(Self { inner: ElevationMap::new(rows, cols, values, resolution, [origin.0, origin.1])? })
     }
 
     /// A copy of the thickness values, shape (rows, cols), metres.
@@ -81,14 +79,10 @@ impl PyElevationMap {
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
-        other
-            .cast::<Self>()
-            .is_ok_and(|o| o.get().inner == self.inner)
+        other.cast::<Self>().is_ok_and(|o| o.get().inner == self.inner)
     }
 
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
         let py = slf.py();
         let me = slf.get();
         let args = (me.data(py)?, me.resolution(), me.origin()).into_pyobject(py)?;
@@ -123,29 +117,11 @@ impl PyTrowel {
     #[new]
     #[pyo3(signature = (width = 0.28, length = 0.12, bins = 16, b = 0.02,
                         pitch_min = 2f64.to_radians(), pitch_max = std::f64::consts::FRAC_PI_4, clearance = 0.001))]
-    fn new(
-        width: f64,
-        length: f64,
-        bins: i64,
-        b: f64,
-        pitch_min: f64,
-        pitch_max: f64,
-        clearance: f64,
-    ) -> PyResult<Self> {
+    fn new(width: f64, length: f64, bins: i64, b: f64, pitch_min: f64, pitch_max: f64, clearance: f64) -> PyResult<Self> {
         if bins < 1 {
-            return Err(value_error(format!(
-                "trowel bins must be at least 1, got {bins}"
-            )));
+            return Err(value_error(format!("trowel bins must be at least 1, got {bins}")));
         }
-        let inner = Trowel {
-            width,
-            length,
-            bins: bins as usize,
-            b,
-            pitch_min,
-            pitch_max,
-            clearance,
-        };
+        let inner = Trowel { width, length, bins: bins as usize, b, pitch_min, pitch_max, clearance };
         inner.validate()?;
         Ok(Self { inner })
     }
@@ -204,25 +180,12 @@ impl PyTrowel {
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
-        other
-            .cast::<Self>()
-            .is_ok_and(|o| o.get().inner == self.inner)
+        other.cast::<Self>().is_ok_and(|o| o.get().inner == self.inner)
     }
 
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
         let t = slf.get().inner;
-        let args = (
-            t.width,
-            t.length,
-            t.bins,
-            t.b,
-            t.pitch_min,
-            t.pitch_max,
-            t.clearance,
-        )
-            .into_pyobject(slf.py())?;
+        let args = (t.width, t.length, t.bins, t.b, t.pitch_min, t.pitch_max, t.clearance).into_pyobject(slf.py())?;
         Ok((slf.get_type().into_any(), args))
     }
 
@@ -259,25 +222,11 @@ impl PyScene {
     ) -> PyResult<Self> {
         let trowel = match trowel {
             Some(t) => t.unbind(),
-            None => Py::new(
-                py,
-                PyTrowel {
-                    inner: Trowel::default(),
-                },
-            )?,
+            None => Py::new(py, PyTrowel { inner: Trowel::default() })?,
         };
         let area = work_area.map(|(a, b, c, d)| [a, b, c, d]);
-        let inner = Scene::new(
-            elevation_map.get().inner.clone(),
-            area,
-            trowel.get().inner,
-            nu,
-        )?;
-        Ok(Self {
-            inner,
-            map: elevation_map.unbind(),
-            trowel,
-        })
+        let inner = Scene::new(elevation_map.get().inner.clone(), area, trowel.get().inner, nu)?;
+        Ok(Self { inner, map: elevation_map.unbind(), trowel })
     }
 
     #[getter]
@@ -314,28 +263,15 @@ impl PyScene {
         self.inner.work_area.cells.count()
     }
 
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
         let py = slf.py();
         let me = slf.get();
-        let args = (
-            me.map.clone_ref(py),
-            me.work_area(),
-            me.trowel.clone_ref(py),
-            me.inner.nu,
-        )
-            .into_pyobject(py)?;
+        let args = (me.map.clone_ref(py), me.work_area(), me.trowel.clone_ref(py), me.inner.nu).into_pyobject(py)?;
         Ok((slf.get_type().into_any(), args))
     }
 
     fn __repr__(&self) -> String {
-        format!(
-            "Scene({}, work_area={}, nu={})",
-            self.map.get().__repr__(),
-            fmt4(self.inner.work_area.bounds),
-            self.inner.nu
-        )
+        format!("Scene({}, work_area={}, nu={})", self.map.get().__repr__(), fmt4(self.inner.work_area.bounds), self.inner.nu)
     }
 }
 
@@ -396,12 +332,7 @@ pub struct PyMetrics {
 
 impl From<Metrics> for PyMetrics {
     fn from(m: Metrics) -> Self {
-        Self {
-            completed_area: m.completed_area,
-            v_norm: m.v_norm,
-            rmse: m.rmse,
-            trowel_distance: m.trowel_distance,
-        }
+        Self { completed_area: m.completed_area, v_norm: m.v_norm, rmse: m.rmse, trowel_distance: m.trowel_distance }
     }
 }
 
@@ -439,22 +370,14 @@ pub struct PyLedger {
 
 impl From<Ledger> for PyLedger {
     fn from(l: Ledger) -> Self {
-        Self {
-            grid: l.grid,
-            buffer: l.buffer,
-            spilled: l.spilled,
-            total: l.total,
-        }
+        Self { grid: l.grid, buffer: l.buffer, spilled: l.spilled, total: l.total }
     }
 }
 
 #[pymethods]
 impl PyLedger {
     fn __repr__(&self) -> String {
-        format!(
-            "Ledger(grid={:.6e}, buffer={:.6e}, spilled={:.6e}, total={:.6e})",
-            self.grid, self.buffer, self.spilled, self.total
-        )
+        format!("Ledger(grid={:.6e}, buffer={:.6e}, spilled={:.6e}, total={:.6e})", self.grid, self.buffer, self.spilled, self.total)
     }
 }
 
@@ -485,20 +408,12 @@ impl PySimulator {
             Some(s) => Simulator::with_step(core, s)?,
             None => Simulator::new(core),
         };
-        Ok(Self {
-            inner,
-            scene: scene.unbind(),
-        })
+        Ok(Self { inner, scene: scene.unbind() })
     }
 
     /// Sweeps the trailing edge's centre from ``start`` to ``goal`` ((x, y), metres,
     /// map frame). Cells off the map are skipped; a zero-length sweep changes nothing.
-    fn sweep(
-        &mut self,
-        py: Python<'_>,
-        start: [f64; 2],
-        goal: [f64; 2],
-    ) -> PyResult<PySweepResult> {
+    fn sweep(&mut self, py: Python<'_>, start: [f64; 2], goal: [f64; 2]) -> PyResult<PySweepResult> {
         let sim = &mut self.inner;
         Ok(py.detach(|| sim.sweep(start, goal))?.into())
     }
@@ -506,11 +421,7 @@ impl PySimulator {
     /// Runs many sweeps, rows (x_start, y_start, x_goal, y_goal) of an (n, 4) array,
     /// without the GIL. All rows are checked before the first runs; Ctrl-C stops
     /// between sweeps, leaving the sweeps done so far applied (see ``sweep_count``).
-    fn sweeps(
-        &mut self,
-        py: Python<'_>,
-        sweeps: &Bound<'_, PyAny>,
-    ) -> PyResult<Vec<PySweepResult>> {
+    fn sweeps(&mut self, py: Python<'_>, sweeps: &Bound<'_, PyAny>) -> PyResult<Vec<PySweepResult>> {
         let todo = convert::sweeps(sweeps)?;
         for (i, (a, b)) in todo.iter().enumerate() {
             Simulator::check_sweep(*a, *b).map_err(|e| value_error(format!("sweep {i}: {e}")))?;
@@ -518,12 +429,7 @@ impl PySimulator {
         let mut out = Vec::with_capacity(todo.len());
         for chunk in todo.chunks(SIGNAL_CHECK_EVERY) {
             let sim = &mut self.inner;
-            let done = py.detach(|| {
-                chunk
-                    .iter()
-                    .map(|(a, b)| sim.sweep(*a, *b))
-                    .collect::<Result<Vec<_>, _>>()
-            })?;
+            let done = py.detach(|| chunk.iter().map(|(a, b)| sim.sweep(*a, *b)).collect::<Result<Vec<_>, _>>())?;
             out.extend(done.into_iter().map(PySweepResult::from));
             py.check_signals()?;
         }
@@ -538,9 +444,7 @@ impl PySimulator {
 
     /// The current elevation as an ElevationMap (a copy).
     fn elevation_map(&self) -> PyElevationMap {
-        PyElevationMap {
-            inner: self.inner.map().clone(),
-        }
+        PyElevationMap { inner: self.inner.map().clone() }
     }
 
     /// Bin volumes of the trowel's accumulation buffer, m³ (a copy).
@@ -600,10 +504,7 @@ impl PySimulator {
 
     /// An independent copy of the simulator's full state.
     fn copy(&self, py: Python<'_>) -> Self {
-        Self {
-            inner: self.inner.clone(),
-            scene: self.scene.clone_ref(py),
-        }
+        Self { inner: self.inner.clone(), scene: self.scene.clone_ref(py) }
     }
 
     fn __copy__(&self, py: Python<'_>) -> Self {
@@ -644,12 +545,7 @@ pub fn generate_scenario(
     resolution: f64,
 ) -> PyResult<ScenarioParts> {
     let seed = convert::index(seed, "seed")?;
-    let spec = ScenarioSpec {
-        work_width,
-        work_height,
-        margin,
-        resolution,
-    };
+    let spec = ScenarioSpec { work_width, work_height, margin, resolution };
     Ok(parts(scenario::generate(&spec, seed)?))
 }
 

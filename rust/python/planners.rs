@@ -21,9 +21,7 @@ impl PySweep {
     #[new]
     fn new(start: [f64; 2], goal: [f64; 2]) -> PyResult<Self> {
         crate::Simulator::check_sweep(start, goal)?;
-        Ok(Self {
-            inner: Sweep::new(start, goal),
-        })
+        Ok(Self { inner: Sweep::new(start, goal) })
     }
 
     #[getter]
@@ -49,14 +47,10 @@ impl PySweep {
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
-        other
-            .cast::<Self>()
-            .is_ok_and(|o| o.get().inner == self.inner)
+        other.cast::<Self>().is_ok_and(|o| o.get().inner == self.inner)
     }
 
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
         let me = slf.get();
         let args = (me.start(), me.goal()).into_pyobject(slf.py())?;
         Ok((slf.get_type().into_any(), args))
@@ -64,10 +58,7 @@ impl PySweep {
 
     fn __repr__(&self) -> String {
         let s = &self.inner;
-        format!(
-            "Sweep(start=({:.4}, {:.4}), goal=({:.4}, {:.4}))",
-            s.start[0], s.start[1], s.goal[0], s.goal[1]
-        )
+        format!("Sweep(start=({:.4}, {:.4}), goal=({:.4}, {:.4}))", s.start[0], s.start[1], s.goal[0], s.goal[1])
     }
 }
 
@@ -89,9 +80,7 @@ pub fn random_sweep(sim: PyRef<'_, PySimulator>, seed: &Bound<'_, PyAny>) -> PyR
 #[pyfunction]
 pub fn high_to_low(sim: PyRef<'_, PySimulator>, extension: f64) -> PyResult<PySweep> {
     if !(extension.is_finite() && extension >= 0.0) {
-        return Err(value_error(format!(
-            "extension must be a finite length >= 0, got {extension:?}"
-        )));
+        return Err(value_error(format!("extension must be a finite length >= 0, got {extension:?}")));
     }
     Ok(wrap(plan::high_to_low(sim.core(), extension)))
 }
@@ -100,9 +89,7 @@ pub fn high_to_low(sim: PyRef<'_, PySimulator>, extension: f64) -> PyResult<PySw
 #[pyfunction]
 pub fn strips(sim: PyRef<'_, PySimulator>, sections: i64) -> PyResult<PySweep> {
     if sections < 1 {
-        return Err(value_error(format!(
-            "sections must be at least 1, got {sections}"
-        )));
+        return Err(value_error(format!("sections must be at least 1, got {sections}")));
     }
     Ok(wrap(plan::strips(sim.core(), sections as usize, None)))
 }
@@ -118,24 +105,14 @@ pub struct PyPlanReport {
 
 impl From<&PlanReport> for PyPlanReport {
     fn from(r: &PlanReport) -> Self {
-        Self {
-            horizon: r.horizon.iter().map(|s| wrap(*s)).collect(),
-            iterations: r.iterations,
-            costs: r.costs.clone(),
-            best_cost: r.best_cost,
-        }
+        Self { horizon: r.horizon.iter().map(|s| wrap(*s)).collect(), iterations: r.iterations, costs: r.costs.clone(), best_cost: r.best_cost }
     }
 }
 
 #[pymethods]
 impl PyPlanReport {
     fn __repr__(&self) -> String {
-        format!(
-            "PlanReport(horizon={} sweeps, iterations={}, best_cost={:.3})",
-            self.horizon.len(),
-            self.iterations,
-            self.best_cost
-        )
+        format!("PlanReport(horizon={} sweeps, iterations={}, best_cost={:.3})", self.horizon.len(), self.iterations, self.best_cost)
     }
 }
 
@@ -143,11 +120,7 @@ fn threads_from(threads: Option<i64>) -> PyResult<usize> {
     let n = match threads {
         Some(n) => n,
         None => match std::env::var("PLASTR_THREADS") {
-            Ok(v) => v.trim().parse::<i64>().map_err(|_| {
-                value_error(format!(
-                    "PLASTR_THREADS must be a positive integer, got {v:?}"
-                ))
-            })?,
+            Ok(v) => v.trim().parse::<i64>().map_err(|_| value_error(format!("PLASTR_THREADS must be a positive integer, got {v:?}")))?,
             Err(_) => std::thread::available_parallelism().map_or(1, |n| n.get() as i64),
         },
     };
@@ -195,17 +168,10 @@ impl PyPlastr {
         let init = match init {
             "random" => Init::Random,
             "strips" => Init::Strips,
-            other => {
-                return Err(value_error(format!(
-                    "init must be 'random' or 'strips', got {other:?}"
-                )))
-            }
+            other => return Err(value_error(format!("init must be 'random' or 'strips', got {other:?}"))),
         };
         let count = |name: &str, v: i64| {
-            usize::try_from(v)
-                .ok()
-                .filter(|&v| v >= 1)
-                .ok_or_else(|| value_error(format!("{name} must be at least 1, got {v}")))
+            usize::try_from(v).ok().filter(|&v| v >= 1).ok_or_else(|| value_error(format!("{name} must be at least 1, got {v}")))
         };
         let config = Pi2Config {
             init,
@@ -224,9 +190,7 @@ impl PyPlastr {
                 None => 0,
             },
         };
-        Ok(Self {
-            inner: plan::Plastr::new(config, threads_from(threads)?)?,
-        })
+        Ok(Self { inner: plan::Plastr::new(config, threads_from(threads)?)? })
     }
 
     /// The next sweep for the simulator's state; ``sim`` is not changed. Releases the
