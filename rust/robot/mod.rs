@@ -58,6 +58,9 @@ impl Joint {
     }
 }
 
+/// A joint axis in the base frame: (unit direction, a point on it).
+type AxisLine = (Vector3<f64>, Vector3<f64>);
+
 /// One URDF joint on the path from base to tip: its fixed origin, then its motion.
 #[derive(Debug, Clone, PartialEq)]
 struct Segment {
@@ -276,8 +279,8 @@ impl Chain {
         t * self.tool
     }
 
-    /// Each movable joint's axis and origin in the base frame at `q`.
-    fn axes(&self, q: &[f64]) -> (Vec<(Vector3<f64>, Vector3<f64>)>, Isometry3<f64>) {
+    /// Each movable joint's axis and origin in the base frame at `q`, and the tool pose.
+    fn axes(&self, q: &[f64]) -> (Vec<AxisLine>, Isometry3<f64>) {
         let mut t = Isometry3::identity();
         let mut axes = Vec::with_capacity(self.dof());
         for s in &self.segments {

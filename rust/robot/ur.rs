@@ -213,7 +213,7 @@ impl UrGeometry {
         let mut out = Vec::new();
         // θ1: the shoulder plane is offset by d4 from axis 1
         let r = p05.x.hypot(p05.y);
-        if r < self.d4.abs() * (1.0 - 1e-12) || r == 0.0 {
+        if r < self.d4.abs() * (1.0 - 1e-9) || r == 0.0 {
             return out;
         }
         let psi = p05.y.atan2(p05.x);
@@ -242,7 +242,9 @@ impl UrGeometry {
                 let (px, py) = (p14.x, p14.y);
                 let c3 = (px * px + py * py - self.a2 * self.a2 - self.a3 * self.a3)
                     / (2.0 * self.a2 * self.a3);
-                if c3.abs() > 1.0 + 1e-9 {
+                // beyond reach; a little past ±1 is rounding at the straight elbow (the
+                // forward check after unwrapping rejects what is really out of reach)
+                if c3.abs() > 1.0 + 1e-6 {
                     continue;
                 }
                 let c3 = c3.clamp(-1.0, 1.0);
