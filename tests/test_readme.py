@@ -6,10 +6,20 @@ import re
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
+def blocks():
+    return re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+
+
 def test_readme_example_runs(tmp_path, monkeypatch, capsys):
-    text = (ROOT / "README.md").read_text()
-    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
     monkeypatch.chdir(tmp_path)
-    exec(compile(code, "README.md", "exec"), {})
+    exec(compile(blocks()[0], "README.md", "exec"), {})
     assert (tmp_path / "wall.npz").exists()
     assert "Metrics(" in capsys.readouterr().out
+
+
+def test_readme_robot_example_runs(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    code = next(b for b in blocks() if "plan_motion" in b)
+    exec(compile(code, "README.md", "exec"), {})
+    assert capsys.readouterr().out.split()[:2] == ["True", "True"]
+    assert (tmp_path / "sweep.script").read_text().count("movel(") == 3
