@@ -97,7 +97,7 @@ def test_rerun_skips_finished_episodes_and_extends(small, tmp_path):
     out = tmp_path / "grow"
     run_experiment(out, count=1, planners="random", actions=2, seeds="0", progress=False, pictures=False)
     exp = run_experiment(out, count=1, planners="random", actions=2, seeds="0-2", progress=False, pictures=False)
-    assert exp.ran == 2 and [r["seed"] for r in jsonl(out)] == [0, 1, 2]
+    assert exp.ran == 2 and sorted(r["seed"] for r in jsonl(out)) == [0, 1, 2]  # completion order
     assert len({tuple(map(tuple, r["sweeps"])) for r in jsonl(out)}) == 3, "seeds give different episodes"
 
 
