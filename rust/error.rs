@@ -42,6 +42,9 @@ pub enum Error {
     /// A robot description that cannot be used, or a joint vector that does not fit it.
     #[error("{0}")]
     Robot(String),
+    /// A camera, depth image or point set that cannot be used.
+    #[error("{0}")]
+    Sensing(String),
     /// Index of a built-in scenario outside the suite.
     #[error("built-in scenario index {index} is outside 0..{count}")]
     NoSuchScenario { index: usize, count: usize },

@@ -13,6 +13,8 @@ pub mod raster;
 mod rng;
 pub mod robot;
 pub mod scenario;
+pub mod sensing;
+pub mod world;
 mod scene;
 mod sim;
 mod trowel;

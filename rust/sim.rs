@@ -127,6 +127,27 @@ impl Simulator {
         })
     }
 
+    /// Replaces the grid with a measurement of the same geometry (closing the loop
+    /// with a camera): the buffer, target, counters and initial volume stay. The
+    /// ledger's total moves by what the world did that the model did not predict.
+    pub fn observe(&mut self, measured: &ElevationMap) -> Result<()> {
+        if measured.geometry() != self.map.geometry() {
+            let (g, m) = (self.map.geometry(), measured.geometry());
+            return Err(Error::Sensing(format!(
+                "a measured map of shape ({}, {}), resolution {:?}, origin {:?} does not fit the simulator's ({}, {}), {:?}, {:?}",
+                m.rows, m.cols, m.resolution, m.origin, g.rows, g.cols, g.resolution, g.origin
+            )));
+        }
+        self.map = measured.clone();
+        Ok(())
+    }
+
+    /// The grid and the buffer, for the world's effects beyond Algorithm 1
+    /// ([`crate::world`]); callers keep every value finite.
+    pub(crate) fn state_mut(&mut self) -> (&mut ElevationMap, &mut [f64]) {
+        (&mut self.map, &mut self.buffer)
+    }
+
     pub fn map(&self) -> &ElevationMap {
         &self.map
     }

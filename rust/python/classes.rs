@@ -411,6 +411,14 @@ impl PySimulator {
         Ok(Self { inner, scene: scene.unbind() })
     }
 
+    /// Replaces the grid with a measured ``ElevationMap`` of the same shape,
+    /// resolution and origin (closing the loop with a camera); the trowel buffer, the
+    /// target and the counters stay, so the ledger's total moves by what the world did
+    /// that the model did not predict.
+    fn observe(&mut self, elevation_map: PyRef<'_, PyElevationMap>) -> PyResult<()> {
+        Ok(self.inner.observe(&elevation_map.inner)?)
+    }
+
     /// Sweeps the trailing edge's centre from ``start`` to ``goal`` ((x, y), metres,
     /// map frame). Cells off the map are skipped; a zero-length sweep changes nothing.
     fn sweep(&mut self, py: Python<'_>, start: [f64; 2], goal: [f64; 2]) -> PyResult<PySweepResult> {

@@ -6,6 +6,7 @@ mod convert;
 mod errors;
 mod planners;
 mod robot;
+mod sensing;
 
 use pyo3::prelude::*;
 
@@ -22,6 +23,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<planners::PyPlastr>()?;
     m.add_class::<planners::PyPlanReport>()?;
     m.add_class::<robot::PyRobot>()?;
+    m.add_class::<sensing::PyCameraModel>()?;
+    m.add_class::<sensing::PyWorld>()?;
+    m.add_function(wrap_pyfunction!(sensing::depth_to_points, m)?)?;
+    m.add_function(wrap_pyfunction!(sensing::depth_to_elevation, m)?)?;
+    m.add_function(wrap_pyfunction!(sensing::render_depth, m)?)?;
     m.add_function(wrap_pyfunction!(planners::random_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(planners::high_to_low, m)?)?;
     m.add_function(wrap_pyfunction!(planners::strips, m)?)?;

@@ -1,0 +1,243 @@
+//! `plastr._core` sensing and world: the camera model, depth ↔ elevation, and the
+//! simulated real world of [`crate::world`].
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use super::classes::{PyElevationMap, PyLedger, PyMetrics, PyScene, PySweepResult};
+use super::convert;
+use super::errors::value_error;
+use crate::sensing::{self, CameraModel, DepthNoise, Grid};
+use crate::world::{World, WorldParams};
+use crate::ElevationMap;
+
+/// A pinhole camera with OpenCV's distortion model: focal lengths and principal point
+/// in pixels, image size, and 0, 4, 5 or 8 distortion coefficients (k1, k2, p1, p2,
+/// k3, k4, k5, k6).
+#[pyclass(name = "CameraModel", module = "plastr.sensing", frozen, subclass)]
+pub struct PyCameraModel {
+    pub inner: CameraModel,
+}
+
+#[pymethods]
+impl PyCameraModel {
+    #[new]
+    #[pyo3(signature = (fx, fy, cx, cy, width, height, distortion = Vec::new()))]
+    fn new(fx: f64, fy: f64, cx: f64, cy: f64, width: i64, height: i64, distortion: Vec<f64>) -> PyResult<Self> {
+        let size = |name: &str, v: i64| usize::try_from(v).map_err(|_| value_error(format!("{name} must be a positive pixel count, got {v}")));
+        Ok(Self { inner: CameraModel::new(fx, fy, cx, cy, size("width", width)?, size("height", height)?, &distortion)? })
+    }
+
+    #[getter]
+    fn fx(&self) -> f64 {
+        self.inner.fx
+    }
+    #[getter]
+    fn fy(&self) -> f64 {
+        self.inner.fy
+    }
+    #[getter]
+    fn cx(&self) -> f64 {
+        self.inner.cx
+    }
+    #[getter]
+    fn cy(&self) -> f64 {
+        self.inner.cy
+    }
+    #[getter]
+    fn width(&self) -> usize {
+        self.inner.width
+    }
+    #[getter]
+    fn height(&self) -> usize {
+        self.inner.height
+    }
+    /// The 8 coefficients k1, k2, p1, p2, k3, k4, k5, k6 (zeros where not given).
+    #[getter]
+    fn distortion(&self) -> Vec<f64> {
+        self.inner.distortion.to_vec()
+    }
+
+    /// Pixels (n, 2) of camera-frame points (n, 3); NaN for points behind the camera.
+    fn project<'py>(&self, py: Python<'py>, points: &Bound<'_, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let pts = convert::array2(points, "points")?;
+        if pts.shape()[1] != 3 {
+            return Err(value_error(format!("points must have shape (n, 3), got {:?}", pts.shape())));
+        }
+        let a = pts.as_array();
+        let mut out = Vec::with_capacity(a.nrows() * 2);
+        for r in a.rows() {
+            let (u, v) = self.inner.project(&nalgebra::Vector3::new(r[0], r[1], r[2])).unwrap_or((f64::NAN, f64::NAN));
+            out.extend([u, v]);
+        }
+        PyArray1::from_vec(py, out).reshape([a.nrows(), 2])
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<Self>().is_ok_and(|o| o.get().inner == self.inner)
+    }
+
+    fn __repr__(&self) -> String {
+        let c = &self.inner;
+        format!("CameraModel(fx={}, fy={}, cx={}, cy={}, width={}, height={}, distortion={:?})", c.fx, c.fy, c.cx, c.cy, c.width, c.height, c.distortion)
+    }
+}
+
+fn depth_array<'py>(depth: &Bound<'py, PyAny>, camera: &CameraModel) -> PyResult<PyReadonlyArray2<'py, f64>> {
+    let d = convert::array2(depth, "depth")?;
+    if d.shape() != [camera.height, camera.width] {
+        return Err(value_error(format!(
+            "depth has shape {:?} but the camera is {} x {} (height, width = {}, {})",
+            d.shape(), camera.width, camera.height, camera.height, camera.width
+        )));
+    }
+    Ok(d)
+}
+
+/// Valid pixels of a float depth image (metres, NaN invalid) as (n, 3) points in the
+/// surface frame.
+#[pyfunction]
+pub fn depth_to_points<'py>(py: Python<'py>, depth: &Bound<'py, PyAny>, camera: PyRef<'_, PyCameraModel>, surface_from_camera: &Bound<'_, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let d = depth_array(depth, &camera.inner)?;
+    let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
+    let flat: Vec<f64> = d.as_array().iter().cloned().collect();
+    let cam = &camera.inner;
+    let pts = py.detach(|| sensing::depth_to_points(&flat, cam, &pose))?;
+    let n = pts.len();
+    PyArray1::from_vec(py, pts.into_iter().flatten().collect()).reshape([n, 3])
+}
+
+/// (ElevationMap, measured mask) from a float depth image (metres, NaN invalid): the
+/// median height of the points in each cell, holes filled from their neighbours.
+#[pyfunction]
+#[pyo3(signature = (depth, camera, surface_from_camera, resolution, origin, shape))]
+pub fn depth_to_elevation<'py>(
+    py: Python<'py>,
+    depth: &Bound<'py, PyAny>,
+    camera: PyRef<'_, PyCameraModel>,
+    surface_from_camera: &Bound<'_, PyAny>,
+    resolution: f64,
+    origin: (f64, f64),
+    shape: (i64, i64),
+) -> PyResult<(PyElevationMap, Bound<'py, PyArray2<bool>>)> {
+    let d = depth_array(depth, &camera.inner)?;
+    let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
+    let (rows, cols) = match (usize::try_from(shape.0), usize::try_from(shape.1)) {
+        (Ok(r), Ok(c)) if r > 0 && c > 0 => (r, c),
+        _ => return Err(value_error(format!("shape must be two positive cell counts, got {shape:?}"))),
+    };
+    // validates resolution, origin and size before the work
+    let geometry_check = ElevationMap::zeros(rows, cols, resolution, [origin.0, origin.1])?;
+    drop(geometry_check);
+    let flat: Vec<f64> = d.as_array().iter().cloned().collect();
+    let cam = &camera.inner;
+    let grid = Grid { rows, cols, resolution, origin: [origin.0, origin.1] };
+    let (elev, measured) = py.detach(|| -> crate::Result<_> {
+        let pts = sensing::depth_to_points(&flat, cam, &pose)?;
+        sensing::bin_median(&pts, grid)
+    })?;
+    let map = ElevationMap::new(rows, cols, elev, resolution, [origin.0, origin.1])?;
+    let mask = PyArray1::from_vec(py, measured).reshape([rows, cols])?;
+    Ok((PyElevationMap { inner: map }, mask))
+}
+
+/// The depth image (height × width, metres, NaN invalid) a camera at
+/// ``surface_from_camera`` sees of ``elevation_map``, with Gaussian noise ``sigma``,
+/// quantised to ``quantum``, pixels dropped with probability ``dropout`` and where the
+/// surface is seen more obliquely than ``max_incidence`` rad.
+#[pyfunction]
+#[pyo3(signature = (camera, surface_from_camera, elevation_map, sigma = 0.0, quantum = 0.0, dropout = 0.0, max_incidence = std::f64::consts::FRAC_PI_2, seed = 0))]
+#[allow(clippy::too_many_arguments)]
+pub fn render_depth<'py>(
+    py: Python<'py>,
+    camera: PyRef<'_, PyCameraModel>,
+    surface_from_camera: &Bound<'_, PyAny>,
+    elevation_map: PyRef<'_, PyElevationMap>,
+    sigma: f64,
+    quantum: f64,
+    dropout: f64,
+    max_incidence: f64,
+    seed: u64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
+    for (name, v) in [("sigma", sigma), ("quantum", quantum)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(value_error(format!("{name} must be finite and >= 0, got {v:?}")));
+        }
+    }
+    if !(0.0..=1.0).contains(&dropout) {
+        return Err(value_error(format!("dropout must lie in [0, 1], got {dropout:?}")));
+    }
+    let noise = DepthNoise { sigma, quantum, dropout, max_incidence, seed };
+    let cam = &camera.inner;
+    let map = &elevation_map.inner;
+    let depth = py.detach(|| sensing::render_depth(cam, &pose, map, &noise));
+    PyArray1::from_vec(py, depth).reshape([cam.height, cam.width])
+}
+
+/// The simulated real world: Algorithm 1 on the scene (with its own trowel) plus
+/// lateral spill at the trowel's edges and deposits that fail to adhere.
+#[pyclass(name = "World", module = "plastr", subclass)]
+pub struct PyWorld {
+    inner: World,
+}
+
+#[pymethods]
+impl PyWorld {
+    #[new]
+    #[pyo3(signature = (scene, edge_spill = 0.15, adhesion_failure = 0.1, seed = 0))]
+    fn new(scene: PyRef<'_, PyScene>, edge_spill: f64, adhesion_failure: f64, seed: u64) -> PyResult<Self> {
+        Ok(Self { inner: World::new(&scene.inner, WorldParams { edge_spill, adhesion_failure, seed })? })
+    }
+
+    /// Executes a sweep in the world.
+    fn sweep(&mut self, py: Python<'_>, start: [f64; 2], goal: [f64; 2]) -> PyResult<PySweepResult> {
+        let w = &mut self.inner;
+        Ok(py.detach(|| w.sweep(start, goal))?.into())
+    }
+
+    /// The true state's metrics (against the target of the true initial state).
+    fn metrics(&self) -> PyMetrics {
+        self.inner.simulator().metrics().into()
+    }
+
+    fn ledger(&self) -> PyLedger {
+        self.inner.simulator().ledger().into()
+    }
+
+    /// The true elevation map (a copy).
+    fn elevation_map(&self) -> PyElevationMap {
+        PyElevationMap { inner: self.inner.simulator().map().clone() }
+    }
+
+    /// Volume that fell off the wall (failed adhesion), m³.
+    #[getter]
+    fn lost(&self) -> f64 {
+        self.inner.lost()
+    }
+
+    #[getter]
+    fn spilled(&self) -> f64 {
+        self.inner.simulator().spilled()
+    }
+
+    #[getter]
+    fn target_height(&self) -> f64 {
+        self.inner.simulator().tool_height()
+    }
+
+    #[getter]
+    fn sweep_count(&self) -> u64 {
+        self.inner.simulator().sweep_count()
+    }
+
+    #[getter]
+    fn edge_spill(&self) -> f64 {
+        self.inner.params().edge_spill
+    }
+
+    #[getter]
+    fn adhesion_failure(&self) -> f64 {
+        self.inner.params().adhesion_failure
+    }
+}

@@ -1,0 +1,396 @@
+//! Sensing: a pinhole camera with OpenCV's distortion model, depth images turned into
+//! elevation maps (and back: a depth camera rendered over an elevation map).
+//!
+//! Conventions (OpenCV's): pixel (u, v) has its centre at column u, row v; normalised
+//! coordinates x = (u − cx)/fx, y = (v − cy)/fy; depth is the point's z in the camera
+//! frame (as a Kinect reports it), not the range. Distortion coefficients in OpenCV's
+//! order k1, k2, p1, p2, k3, k4, k5, k6: radial (1 + k1r² + k2r⁴ + k3r⁶)/(1 + k4r² +
+//! k5r⁴ + k6r⁶) plus tangential p1, p2 (plumb-bob with 5, rational with 8).
+//! `surface_from_camera` poses put camera points in the surface (map) frame, where z
+//! is the height above the surface.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::grid::ElevationMap;
+use crate::rng::Rng;
+
+fn sensing_error(msg: impl Into<String>) -> Error {
+    Error::Sensing(msg.into())
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraModel {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub width: usize,
+    pub height: usize,
+    /// k1, k2, p1, p2, k3, k4, k5, k6 (missing ones are zero).
+    pub distortion: [f64; 8],
+}
+
+impl CameraModel {
+    /// `distortion` holds 0, 4, 5 or 8 coefficients in OpenCV's order.
+    pub fn new(fx: f64, fy: f64, cx: f64, cy: f64, width: usize, height: usize, distortion: &[f64]) -> Result<Self> {
+        for (name, v) in [("fx", fx), ("fy", fy)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(sensing_error(format!("{name} must be a finite focal length > 0 (pixels), got {v:?}")));
+            }
+        }
+        for (name, v) in [("cx", cx), ("cy", cy)] {
+            if !v.is_finite() {
+                return Err(sensing_error(format!("{name} must be finite, got {v:?}")));
+            }
+        }
+        if width == 0 || height == 0 || width > 1 << 15 || height > 1 << 15 {
+            return Err(sensing_error(format!("image size must be 1..32768 pixels per side, got {width} x {height}")));
+        }
+        if ![0, 4, 5, 8].contains(&distortion.len()) {
+            return Err(sensing_error(format!(
+                "distortion must hold 0, 4, 5 or 8 coefficients (k1, k2, p1, p2[, k3[, k4, k5, k6]]), got {}",
+                distortion.len()
+            )));
+        }
+        if let Some(v) = distortion.iter().find(|v| !v.is_finite()) {
+            return Err(sensing_error(format!("distortion coefficients must be finite, got {v:?}")));
+        }
+        let mut d = [0.0; 8];
+        d[..distortion.len()].copy_from_slice(distortion);
+        Ok(Self { fx, fy, cx, cy, width, height, distortion: d })
+    }
+
+    /// Normalised ideal coordinates to distorted ones.
+    pub fn distort(&self, x: f64, y: f64) -> (f64, f64) {
+        let [k1, k2, p1, p2, k3, k4, k5, k6] = self.distortion;
+        let r2 = x * x + y * y;
+        let radial = (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)));
+        (x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x), y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y)
+    }
+
+    /// Distorted normalised coordinates back to ideal ones: Newton's method on
+    /// `distort` (converges in a few steps over any sensible field of view).
+    pub fn undistort(&self, xd: f64, yd: f64) -> (f64, f64) {
+        if self.distortion.iter().all(|&k| k == 0.0) {
+            return (xd, yd);
+        }
+        let (mut x, mut y) = (xd, yd);
+        for _ in 0..30 {
+            let (fx, fy) = self.distort(x, y);
+            let (ex, ey) = (fx - xd, fy - yd);
+            if ex.abs() < 1e-15 && ey.abs() < 1e-15 {
+                break;
+            }
+            // numerical Jacobian of the distortion
+            let h = 1e-7;
+            let (ax, ay) = self.distort(x + h, y);
+            let (bx, by) = self.distort(x, y + h);
+            let (j11, j21, j12, j22) = ((ax - fx) / h, (ay - fy) / h, (bx - fx) / h, (by - fy) / h);
+            let det = j11 * j22 - j12 * j21;
+            if det.abs() < 1e-12 {
+                break;
+            }
+            x -= (j22 * ex - j12 * ey) / det;
+            y -= (-j21 * ex + j11 * ey) / det;
+        }
+        (x, y)
+    }
+
+    /// Pixel of a camera-frame point in front of the camera.
+    pub fn project(&self, p: &Vector3<f64>) -> Option<(f64, f64)> {
+        if p.z <= 0.0 {
+            return None;
+        }
+        let (xd, yd) = self.distort(p.x / p.z, p.y / p.z);
+        Some((self.fx * xd + self.cx, self.fy * yd + self.cy))
+    }
+
+    /// The ideal normalised coordinates (x, y) of every pixel's centre, row-major.
+    pub fn rays(&self) -> Vec<[f64; 2]> {
+        (0..self.height)
+            .into_par_iter()
+            .flat_map_iter(|v| {
+                (0..self.width).map(move |u| {
+                    let (x, y) = self.undistort((u as f64 - self.cx) / self.fx, (v as f64 - self.cy) / self.fy);
+                    [x, y]
+                })
+            })
+            .collect()
+    }
+
+    fn check_image(&self, len: usize, what: &str) -> Result<()> {
+        if len != self.width * self.height {
+            return Err(sensing_error(format!(
+                "{what} has {len} pixels but the camera is {} x {} ({} pixels)",
+                self.width,
+                self.height,
+                self.width * self.height
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The valid pixels of `depth` (metres; NaN, infinite or ≤ 0 is invalid) as points in
+/// the surface frame.
+pub fn depth_to_points(depth: &[f64], camera: &CameraModel, surface_from_camera: &Isometry3<f64>) -> Result<Vec<[f64; 3]>> {
+    camera.check_image(depth.len(), "depth image")?;
+    let rays = camera.rays();
+    Ok(depth
+        .par_iter()
+        .zip(rays.par_iter())
+        .filter(|(z, _)| z.is_finite() && **z > 0.0)
+        .map(|(&z, r)| {
+            let p = surface_from_camera * Point3::new(r[0] * z, r[1] * z, z);
+            [p.x, p.y, p.z]
+        })
+        .collect())
+}
+
+/// A grid for binning: rows × cols cells of `resolution` from `origin` (the corner).
+#[derive(Debug, Clone, Copy)]
+pub struct Grid {
+    pub rows: usize,
+    pub cols: usize,
+    pub resolution: f64,
+    pub origin: [f64; 2],
+}
+
+/// Per cell the median height of the points that fall in it, and whether any did;
+/// cells without points are filled from their neighbours (nearest measured cells
+/// first, each the mean of its already known 8-neighbours).
+pub fn bin_median(points: &[[f64; 3]], grid: Grid) -> Result<(Vec<f64>, Vec<bool>)> {
+    let Grid { rows, cols, resolution, origin } = grid;
+    let n = rows * cols;
+    let cell = |p: &[f64; 3]| -> Option<usize> {
+        let c = ((p[0] - origin[0]) / resolution).floor();
+        let r = ((p[1] - origin[1]) / resolution).floor();
+        (c >= 0.0 && r >= 0.0 && c < cols as f64 && r < rows as f64 && p[2].is_finite()).then(|| r as usize * cols + c as usize)
+    };
+    // counting sort of the heights by cell
+    let mut start = vec![0usize; n + 1];
+    let cells: Vec<Option<usize>> = points.iter().map(cell).collect();
+    for c in cells.iter().flatten() {
+        start[c + 1] += 1;
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut z = vec![0.0; start[n]];
+    for (p, c) in points.iter().zip(&cells) {
+        if let Some(c) = c {
+            z[fill[*c]] = p[2];
+            fill[*c] += 1;
+        }
+    }
+    if start[n] == 0 {
+        return Err(sensing_error("no valid depth point falls inside the elevation grid"));
+    }
+    let mut elevation = vec![0.0; n];
+    let mut measured = vec![false; n];
+    for i in 0..n {
+        let s = &mut z[start[i]..start[i + 1]];
+        if s.is_empty() {
+            continue;
+        }
+        let m = s.len() / 2;
+        let (_, hi, _) = s.select_nth_unstable_by(m, f64::total_cmp);
+        let hi = *hi;
+        elevation[i] = if s.len() % 2 == 1 { hi } else { (s[..m].iter().cloned().fold(f64::NEG_INFINITY, f64::max) + hi) / 2.0 };
+        measured[i] = true;
+    }
+    fill_holes(&mut elevation, &measured, rows, cols);
+    Ok((elevation, measured))
+}
+
+/// Fills the cells not in `known` in layers outwards from the known ones.
+fn fill_holes(values: &mut [f64], known: &[bool], rows: usize, cols: usize) {
+    let mut done = known.to_vec();
+    let mut frontier: Vec<usize> = (0..rows * cols).filter(|&i| !done[i]).collect();
+    while !frontier.is_empty() {
+        let mut next = Vec::with_capacity(frontier.len());
+        let mut layer = Vec::new();
+        for &i in &frontier {
+            let (r, c) = (i / cols, i % cols);
+            let (mut sum, mut count) = (0.0, 0usize);
+            for dr in -1i64..=1 {
+                for dc in -1i64..=1 {
+                    let (rr, cc) = (r as i64 + dr, c as i64 + dc);
+                    if (dr, dc) != (0, 0) && rr >= 0 && cc >= 0 && rr < rows as i64 && cc < cols as i64 {
+                        let j = rr as usize * cols + cc as usize;
+                        if done[j] {
+                            sum += values[j];
+                            count += 1;
+                        }
+                    }
+                }
+            }
+            if count > 0 {
+                layer.push((i, sum / count as f64));
+            } else {
+                next.push(i);
+            }
+        }
+        if layer.is_empty() {
+            break; // nothing known at all (the caller refuses that case)
+        }
+        for (i, v) in layer {
+            values[i] = v;
+            done[i] = true;
+        }
+        frontier = next;
+    }
+}
+
+/// What a simulated depth camera gets wrong.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DepthNoise {
+    /// Standard deviation of the depth error, metres.
+    pub sigma: f64,
+    /// Depth quantum (0: none), metres; a Kinect reports whole millimetres.
+    pub quantum: f64,
+    /// Probability that a pixel is invalid.
+    pub dropout: f64,
+    /// Pixels seeing the surface more obliquely than this (rad from the normal) are invalid.
+    pub max_incidence: f64,
+    pub seed: u64,
+}
+
+impl DepthNoise {
+    pub const NONE: Self = Self { sigma: 0.0, quantum: 0.0, dropout: 0.0, max_incidence: std::f64::consts::FRAC_PI_2, seed: 0 };
+}
+
+/// Height of `map` at (x, y): bilinear between cell centres, edges extended.
+fn height(map: &ElevationMap, x: f64, y: f64) -> f64 {
+    let g = map.geometry();
+    let rho = map.resolution();
+    let [ox, oy] = map.origin();
+    let fx = ((x - ox) / rho - 0.5).clamp(0.0, (g.cols - 1) as f64);
+    let fy = ((y - oy) / rho - 0.5).clamp(0.0, (g.rows - 1) as f64);
+    let (c0, r0) = (fx.floor() as usize, fy.floor() as usize);
+    let (c1, r1) = ((c0 + 1).min(g.cols - 1), (r0 + 1).min(g.rows - 1));
+    let (tx, ty) = (fx - c0 as f64, fy - r0 as f64);
+    let d = map.data();
+    let at = |r: usize, c: usize| d[r * g.cols + c];
+    (1.0 - ty) * ((1.0 - tx) * at(r0, c0) + tx * at(r0, c1)) + ty * ((1.0 - tx) * at(r1, c0) + tx * at(r1, c1))
+}
+
+/// The depth image (metres, NaN where invalid) of a camera at `surface_from_camera`
+/// looking at the surface `map`: each pixel's ray is marched over the height field in
+/// half-cell steps and the crossing refined by bisection. Deterministic for a seed.
+pub fn render_depth(camera: &CameraModel, surface_from_camera: &Isometry3<f64>, map: &ElevationMap, noise: &DepthNoise) -> Vec<f64> {
+    let rays = camera.rays();
+    let (lo, hi) = map.data().iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let o = surface_from_camera.translation.vector;
+    let rho = map.resolution();
+    rays.par_iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let d = surface_from_camera.rotation * Vector3::new(r[0], r[1], 1.0); // z_cam = 1 per unit t
+            if d.z >= 0.0 || o.z <= hi {
+                return f64::NAN; // looking away from the surface, or the camera is inside the plaster
+            }
+            let f = |t: f64| o.z + t * d.z - height(map, o.x + t * d.x, o.y + t * d.y);
+            let (t0, t1) = ((o.z - hi - 1e-6) / -d.z, (o.z - lo + 1e-6) / -d.z);
+            let dt = (0.5 * rho / d.xy().norm().max(1e-12)).min(t1 - t0).max(1e-9);
+            let (mut a, mut fa) = (t0, f(t0));
+            let mut hit = None;
+            while a < t1 {
+                let b = (a + dt).min(t1);
+                let fb = f(b);
+                if fb <= 0.0 {
+                    hit = Some((a, b, fa));
+                    break;
+                }
+                (a, fa) = (b, fb);
+            }
+            let Some((mut a, mut b, _)) = hit else { return f64::NAN };
+            for _ in 0..40 {
+                let m = 0.5 * (a + b);
+                if f(m) > 0.0 {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            let t = 0.5 * (a + b);
+            let mut rng = Rng::keyed(&[noise.seed, i as u64]);
+            // incidence: the ray against the surface normal (from the height gradient)
+            let (px, py) = (o.x + t * d.x, o.y + t * d.y);
+            let gx = (height(map, px + 0.5 * rho, py) - height(map, px - 0.5 * rho, py)) / rho;
+            let gy = (height(map, px, py + 0.5 * rho) - height(map, px, py - 0.5 * rho)) / rho;
+            let n = Vector3::new(-gx, -gy, 1.0).normalize();
+            let incidence = (-d.normalize()).dot(&n).clamp(-1.0, 1.0).acos();
+            if incidence > noise.max_incidence || rng.uniform() < noise.dropout {
+                return f64::NAN;
+            }
+            let mut z = t + noise.sigma * rng.normal();
+            if noise.quantum > 0.0 {
+                z = (z / noise.quantum).round() * noise.quantum;
+            }
+            if z > 0.0 {
+                z
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    fn camera(distortion: &[f64]) -> CameraModel {
+        CameraModel::new(500.0, 505.0, 319.5, 241.0, 640, 480, distortion).unwrap()
+    }
+
+    #[test]
+    fn undistort_inverts_distort() {
+        let c = camera(&[0.12, -0.25, 0.001, -0.0015, 0.08, 0.02, -0.01, 0.005]);
+        for &(x, y) in &[(0.0, 0.0), (0.3, -0.2), (-0.6, 0.45), (0.5, 0.5)] {
+            let (xd, yd) = c.distort(x, y);
+            let (xu, yu) = c.undistort(xd, yd);
+            assert!((xu - x).abs() < 1e-12 && (yu - y).abs() < 1e-12, "{x} {y} -> {xu} {yu}");
+        }
+    }
+
+    #[test]
+    fn a_flat_surface_is_rendered_and_ingested_back() {
+        let c = camera(&[0.1, -0.2, 0.0, 0.0, 0.05]);
+        let map = ElevationMap::new(100, 150, vec![0.004; 100 * 150], 0.003, [0.0, 0.0]).unwrap();
+        // camera 0.8 m above the map's middle, looking straight down (z_cam = -z_surface)
+        let pose = Isometry3::from_parts(Translation3::new(0.225, 0.15, 0.8), UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0));
+        let depth = render_depth(&c, &pose, &map, &DepthNoise::NONE);
+        let valid: Vec<f64> = depth.iter().cloned().filter(|v| v.is_finite()).collect();
+        assert!(valid.len() > 100_000);
+        assert!(valid.iter().all(|z| (z - 0.796).abs() < 1e-9));
+        let pts = depth_to_points(&depth, &c, &pose).unwrap();
+        let (elev, measured) = bin_median(&pts, Grid { rows: 100, cols: 150, resolution: 0.003, origin: [0.0, 0.0] }).unwrap();
+        assert!(measured.iter().all(|&m| m));
+        assert!(elev.iter().all(|z| (z - 0.004).abs() < 1e-9));
+    }
+
+    #[test]
+    fn holes_are_filled_from_neighbours_and_bad_input_refused() {
+        let pts = [[0.5, 0.5, 1.0], [2.5, 0.5, 3.0]];
+        let (elev, measured) = bin_median(&pts, Grid { rows: 1, cols: 3, resolution: 1.0, origin: [0.0, 0.0] }).unwrap();
+        assert_eq!(measured, vec![true, false, true]);
+        assert_eq!(elev, vec![1.0, 2.0, 3.0]);
+        assert!(bin_median(&[[9.0, 9.0, 0.0]], Grid { rows: 1, cols: 3, resolution: 1.0, origin: [0.0, 0.0] }).is_err());
+        assert!(CameraModel::new(0.0, 1.0, 0.0, 0.0, 10, 10, &[]).is_err());
+        assert!(CameraModel::new(1.0, 1.0, 0.0, 0.0, 10, 10, &[0.1, 0.2, 0.3]).is_err());
+        assert!(depth_to_points(&[1.0; 5], &camera(&[]), &Isometry3::identity()).is_err());
+    }
+
+    #[test]
+    fn the_median_ignores_outliers() {
+        let pts = [[0.5, 0.5, 1.0], [0.5, 0.5, 1.1], [0.5, 0.5, 50.0], [0.5, 0.5, 0.9], [0.5, 0.5, 1.05]];
+        let (elev, _) = bin_median(&pts, Grid { rows: 1, cols: 1, resolution: 1.0, origin: [0.0, 0.0] }).unwrap();
+        assert_eq!(elev, vec![1.05]);
+    }
+}
