@@ -308,7 +308,8 @@ pub fn render_depth(camera: &CameraModel, surface_from_camera: &Isometry3<f64>, 
                 (a, fa) = (b, fb);
             }
             let Some((mut a, mut b, _)) = hit else { return f64::NAN };
-            for _ in 0..40 {
+            while b - a > 1e-8 {
+                // 10 nm along the ray: far below any depth camera's resolution
                 let m = 0.5 * (a + b);
                 if f(m) > 0.0 {
                     a = m;

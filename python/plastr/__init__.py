@@ -18,7 +18,7 @@ from __future__ import annotations
 
 __version__ = "0.1.0"  # before the imports: plastr.experiment records it
 
-from . import scenarios
+from . import scenarios, sensing
 from ._core import (
     BUILTIN_COUNT,
     COMPLETED_TOLERANCE,
@@ -38,6 +38,7 @@ from .errors import ExperimentError, InvalidTypeError, InvalidValueError, Plastr
 from .experiment import Experiment, run_experiment
 from .planners import PLANNERS, HighToLow, Random, Strips, planner
 from .robot import Robot
+from .world import World, run_closed_loop
 from .scene import Scene
 
 
@@ -51,6 +52,9 @@ __all__ = [
     "Plastr",
     "Random",
     "Robot",
+    "World",
+    "run_closed_loop",
+    "sensing",
     "Strips",
     "Sweep",
     "planner",

@@ -63,7 +63,7 @@ def experiment(args: argparse.Namespace) -> int:
     source: Any = args.scenarios
     exp = run_experiment(args.out, source, count=args.count, planners=args.planners, actions=args.actions,
                          seeds=args.seeds, workers=args.workers, executor=args.executor, address=args.address,
-                         progress=not args.quiet, pictures=not args.no_pictures)
+                         progress=not args.quiet, pictures=not args.no_pictures, world=args.world)
     print(exp.table())
     print(f"{len(exp.records)} episodes ({exp.ran} run now, {len(exp.records) - exp.ran} already done) "
           f"in {exp.seconds:.0f} s; results in {exp.out}/")
@@ -103,6 +103,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     e.add_argument("--workers", type=_positive, default=None, help="local worker processes (default: one per core)")
     e.add_argument("--executor", choices=("local", "ray"), default="local", help="where episodes run")
     e.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
+    e.add_argument("--world", choices=("sim", "real"), default="sim",
+                   help="'sim': the planner's simulator; 'real': the closed loop against the simulated real world, "
+                        "sensed through a simulated depth camera")
     e.add_argument("--no-pictures", action="store_true", help="skip convergence.png and the progress pictures")
     e.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)

@@ -44,6 +44,7 @@ EPISODES = "episodes.jsonl"
 SETTINGS = "experiment.json"
 DEFAULT_PLANNERS: Tuple[str, ...] = tuple(PLANNERS)
 EXECUTORS = ("local", "ray")
+WORLDS = ("sim", "real")
 
 PathLike = Union[str, "os.PathLike[str]"]
 Record = Dict[str, Any]
@@ -60,6 +61,9 @@ class Job:
     planner: str
     seed: int
     actions: int
+    #: "sim" (the planner's own simulator) or "real" (the simulated real world, sensed
+    #: through a simulated depth camera: :func:`plastr.world.run_closed_loop`)
+    world: str = "sim"
 
     @property
     def key(self) -> Key:
@@ -99,6 +103,7 @@ def run_job(job: Job, threads: int = 1) -> Record:
         "seed": job.seed,
         "planner_seed": seed,
         "actions": job.actions,
+        "world": job.world,
         "metrics": [m.as_dict() for m in ep.metrics],
         "sweeps": [list(s.as_tuple()) for s in ep.sweeps],
         "trowel_distance": ep.trowel_distance,
@@ -106,6 +111,20 @@ def run_job(job: Job, threads: int = 1) -> Record:
         "threads": threads,
         "plastr": __version__,
     }
+
+
+def replay(record: Record, scene: Optional[Scene] = None) -> Any:
+    """A fresh state to replay ``record``'s sweeps on (``sweep``, ``metrics``,
+    ``elevation``, ``target_height``): the simulator, or for a real-world record the
+    world with its seed, which reproduces the recorded true states exactly."""
+    scene = scene or load_scene(record["source"])
+    if record.get("world", "sim") == "real":
+        from .world import World
+
+        return World(scene, seed=record["planner_seed"])
+    from ._core import Simulator
+
+    return Simulator(scene)
 
 
 def resolve_scenarios(spec: Union[str, PathLike, Sequence[str]] = "builtin",
@@ -232,19 +251,23 @@ def _atomic_write(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def _check_settings(out: Path, actions: int) -> None:
+def _check_settings(out: Path, actions: int, world: str) -> None:
     path = out / SETTINGS
     if path.exists():
         try:
             settings = json.loads(path.read_text())
-            held = settings["actions"]
-        except (ValueError, KeyError, TypeError):
+            held = (settings["actions"], settings.get("world", "sim"))
+        except (ValueError, KeyError, TypeError, AttributeError):
             raise ExperimentError(f"{path} is not a plastr experiment's settings file") from None
-        if held != actions:
-            raise ExperimentError(f"{out} holds an experiment with {held} actions per episode, not {actions}; "
+        if held[0] != actions:
+            raise ExperimentError(f"{out} holds an experiment with {held[0]} actions per episode, not {actions}; "
+                                  "use another output folder")
+        if held[1] != world:
+            raise ExperimentError(f"{out} holds an experiment in the {held[1]!r} world, not {world!r}; "
                                   "use another output folder")
     else:
-        _atomic_write(path, (json.dumps({"actions": actions, "plastr": __version__}, indent=1) + "\n").encode())
+        settings = {"actions": actions, "world": world, "plastr": __version__}
+        _atomic_write(path, (json.dumps(settings, indent=1) + "\n").encode())
 
 
 class _Progress:
@@ -352,13 +375,16 @@ def run_experiment(
     address: Optional[str] = None,
     progress: bool = True,
     pictures: bool = True,
+    world: str = "sim",
     on_record: Optional[Callable[[Record], None]] = None,
 ) -> Experiment:
     """Runs every (scenario, planner, seed) episode not yet in ``out`` and writes the
     results (see the module's description). Everything is checked before anything is
     written. ``workers`` local processes (default: one per core; 1 runs in this
     process), or ``executor="ray"`` on the Ray cluster at ``address`` (default: the
-    one Ray finds, or a local one). ``on_record`` sees each newly finished record."""
+    one Ray finds, or a local one). ``world="real"`` runs each episode in the closed
+    loop against the simulated real world (:mod:`plastr.world`) instead of in the
+    planner's own simulator. ``on_record`` sees each newly finished record."""
     if isinstance(actions, bool) or not isinstance(actions, int):
         raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
     if actions < 1:
@@ -371,6 +397,8 @@ def run_experiment(
         if n not in PLANNERS:
             raise ExperimentError(f"unknown planner {n!r}; known: {', '.join(PLANNERS)}")
     names = list(dict.fromkeys(names))
+    if world not in WORLDS:
+        raise ExperimentError(f"world must be one of {', '.join(WORLDS)}, got {world!r}")
     if executor not in EXECUTORS:
         raise ExperimentError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     if workers is None:
@@ -385,9 +413,9 @@ def run_experiment(
     if out.exists() and not out.is_dir():
         raise ExperimentError(f"output folder {str(out)!r} is a file")
 
-    jobs = [Job(name, source, p, s, actions) for name, source in found for p in names for s in seed_list]
+    jobs = [Job(name, source, p, s, actions, world) for name, source in found for p in names for s in seed_list]
     out.mkdir(parents=True, exist_ok=True)
-    _check_settings(out, actions)
+    _check_settings(out, actions, world)
     held: Dict[Key, Record] = {}
     for rec in load_records(out):
         held.setdefault((rec["scenario"], rec["planner"], rec["seed"]), rec)

@@ -131,11 +131,10 @@ def progress_figure(record: Record) -> bytes:
     """Progress pictures of one episode (Figs. 4 and 6) as PNG bytes."""
     from matplotlib.figure import Figure
 
-    from ._core import Simulator
-    from .experiment import load_scene
+    from .experiment import load_scene, replay
 
     scene = load_scene(record["source"])
-    sim = Simulator(scene)
+    sim = replay(record, scene)
     sweeps = record["sweeps"]
     panels = [a for a in _panels(len(sweeps))]
     x0, y0, x1, y1 = scene.work_area
@@ -174,7 +173,8 @@ def progress_figure(record: Record) -> bytes:
     axes[0].set_ylabel("y [m]", fontsize=8)
     if image is not None:
         fig.colorbar(image, ax=list(axes), shrink=0.8, label="elevation − target [mm]")
-    fig.suptitle(f"{record['planner']} on {record['scenario']} (seed {record['seed']})", fontsize=9)
+    where = " in the simulated real world" if record.get("world") == "real" else ""
+    fig.suptitle(f"{record['planner']} on {record['scenario']} (seed {record['seed']}){where}", fontsize=9)
     return _png(fig)
 
 

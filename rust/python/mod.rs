@@ -28,6 +28,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sensing::depth_to_points, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::depth_to_elevation, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::render_depth, m)?)?;
+    m.add_function(wrap_pyfunction!(sensing::points_to_elevation, m)?)?;
     m.add_function(wrap_pyfunction!(planners::random_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(planners::high_to_low, m)?)?;
     m.add_function(wrap_pyfunction!(planners::strips, m)?)?;

@@ -127,8 +127,7 @@ pub fn depth_to_elevation<'py>(
         _ => return Err(value_error(format!("shape must be two positive cell counts, got {shape:?}"))),
     };
     // validates resolution, origin and size before the work
-    let geometry_check = ElevationMap::zeros(rows, cols, resolution, [origin.0, origin.1])?;
-    drop(geometry_check);
+    drop(ElevationMap::zeros(rows, cols, resolution, [origin.0, origin.1])?);
     let flat: Vec<f64> = d.as_array().iter().cloned().collect();
     let cam = &camera.inner;
     let grid = Grid { rows, cols, resolution, origin: [origin.0, origin.1] };
@@ -136,6 +135,33 @@ pub fn depth_to_elevation<'py>(
         let pts = sensing::depth_to_points(&flat, cam, &pose)?;
         sensing::bin_median(&pts, grid)
     })?;
+    let map = ElevationMap::new(rows, cols, elev, resolution, [origin.0, origin.1])?;
+    let mask = PyArray1::from_vec(py, measured).reshape([rows, cols])?;
+    Ok((PyElevationMap { inner: map }, mask))
+}
+
+/// (ElevationMap, measured mask) from (n, 3) points in the surface frame, binned as
+/// ``depth_to_elevation`` does.
+#[pyfunction]
+pub fn points_to_elevation<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    resolution: f64,
+    origin: (f64, f64),
+    shape: (i64, i64),
+) -> PyResult<(PyElevationMap, Bound<'py, PyArray2<bool>>)> {
+    let pts = convert::array2(points, "points")?;
+    if pts.shape()[1] != 3 {
+        return Err(value_error(format!("points must have shape (n, 3), got {:?}", pts.shape())));
+    }
+    let (rows, cols) = match (usize::try_from(shape.0), usize::try_from(shape.1)) {
+        (Ok(r), Ok(c)) if r > 0 && c > 0 => (r, c),
+        _ => return Err(value_error(format!("shape must be two positive cell counts, got {shape:?}"))),
+    };
+    drop(ElevationMap::zeros(rows, cols, resolution, [origin.0, origin.1])?);
+    let p: Vec<[f64; 3]> = pts.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+    let grid = Grid { rows, cols, resolution, origin: [origin.0, origin.1] };
+    let (elev, measured) = py.detach(|| sensing::bin_median(&p, grid))?;
     let map = ElevationMap::new(rows, cols, elev, resolution, [origin.0, origin.1])?;
     let mask = PyArray1::from_vec(py, measured).reshape([rows, cols])?;
     Ok((PyElevationMap { inner: map }, mask))

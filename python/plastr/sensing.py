@@ -1,0 +1,374 @@
+"""Sensing: depth cameras to elevation maps.
+
+- :class:`CameraModel`: pinhole + OpenCV distortion (k1, k2, p1, p2[, k3[, k4, k5, k6]]),
+  from explicit values, an Azure Kinect raw calibration JSON (:meth:`from_k4a_json`)
+  or a ROS CameraInfo (:meth:`from_camera_info`).
+- :func:`depth_to_elevation`: a depth image (uint16 mm with 0 invalid, or float32/64
+  metres with NaN invalid) and the camera's pose in the surface frame to an
+  :class:`~plastr.ElevationMap` (per cell the median height of its points, holes filled
+  from their neighbours) and the mask of measured cells. The per-pixel work is Rust.
+- :func:`median_depth` (several frames against sensor noise), :func:`fit_surface_pose`
+  (the camera's pose from a scan of the bare surface), :func:`points_to_elevation`.
+- Readers: :func:`read_depth` (.npy, .npz, 16-bit PNG), :func:`read_ply`,
+  :func:`read_bag` (ROS 1 / ROS 2 bags through ``rosbags``: depth images with their
+  CameraInfo, or PointCloud2).
+
+Frames: the surface frame is the map frame of plastr (x, y on the surface, z the
+height above it, pointing out towards the camera); ``surface_from_camera`` is the 4×4
+pose of the camera (OpenCV axes: x right, y down, z along the optical axis) in it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _core
+from ._core import ElevationMap
+from .errors import InvalidTypeError, InvalidValueError, PlastrError
+
+__all__ = ["CameraModel", "K4A_DEPTH_MODES", "SensingError", "as_metres", "median_depth", "depth_to_elevation",
+           "points_to_elevation", "fit_surface_pose", "read_depth", "read_ply", "read_bag", "BagData",
+           "looking_at"]
+
+PathLike = Union[str, "os.PathLike[str]"]
+Array = npt.NDArray[np.float64]
+
+#: Azure Kinect depth modes: (calibration image resolution, crop offset, output
+#: resolution) in pixels, as the Sensor SDK derives a mode's intrinsics from the raw
+#: 1024 × 1024 calibration.
+K4A_DEPTH_MODES: Dict[str, Tuple[Tuple[int, int], Tuple[int, int], Tuple[int, int]]] = {
+    "NFOV_2X2BINNED": ((512, 512), (96, 90), (320, 288)),
+    "NFOV_UNBINNED": ((1024, 1024), (192, 180), (640, 576)),
+    "WFOV_2X2BINNED": ((512, 512), (0, 0), (512, 512)),
+    "WFOV_UNBINNED": ((1024, 1024), (0, 0), (1024, 1024)),
+    "PASSIVE_IR": ((1024, 1024), (0, 0), (1024, 1024)),
+}
+
+
+class SensingError(PlastrError, ValueError):
+    """A depth image, calibration, point cloud or bag that cannot be used."""
+
+
+class CameraModel(_core.CameraModel):
+    """``CameraModel(fx, fy, cx, cy, width, height, distortion=())`` in OpenCV's
+    conventions (pixels; distortion k1, k2, p1, p2[, k3[, k4, k5, k6]])."""
+
+    @property
+    def K(self) -> Array:  # noqa: N802 - OpenCV's name
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @classmethod
+    def from_k4a_json(cls, path: PathLike, mode: str = "NFOV_UNBINNED") -> "CameraModel":
+        """The depth camera of an Azure Kinect raw calibration (the JSON of
+        ``k4a_device_get_raw_calibration``), for depth ``mode`` (see
+        :data:`K4A_DEPTH_MODES`). Its Brown–Conrady parameters are stored normalised to
+        the sensor; they are scaled to the mode, shifted by its crop and by half a
+        pixel (pixel centres at integers), as the SDK does."""
+        if mode not in K4A_DEPTH_MODES:
+            raise SensingError(f"unknown Azure Kinect depth mode {mode!r}; known: {', '.join(K4A_DEPTH_MODES)}")
+        with open(path, encoding="utf-8") as f:
+            try:
+                data = json.load(f)
+            except json.JSONDecodeError as e:
+                raise SensingError(f"{path}: not JSON ({e})") from None
+        try:
+            cameras = data["CalibrationInformation"]["Cameras"]
+            depth = next(c for c in cameras if c.get("Location") == "CALIBRATION_CameraLocationD0")
+            p = [float(v) for v in depth["Intrinsics"]["ModelParameters"]]
+        except (KeyError, TypeError, ValueError, StopIteration):
+            raise SensingError(f"{path}: no depth camera (CALIBRATION_CameraLocationD0) with ModelParameters in "
+                               "CalibrationInformation.Cameras") from None
+        if len(p) < 14:
+            raise SensingError(f"{path}: the depth camera has {len(p)} model parameters, expected 14")
+        cx, cy, fx, fy, k1, k2, k3, k4, k5, k6, _codx, _cody, p2, p1 = p[:14]
+        (rw, rh), (ox, oy), (w, h) = K4A_DEPTH_MODES[mode]
+        return cls(fx * rw, fy * rh, cx * rw - ox - 0.5, cy * rh - oy - 0.5, w, h, [k1, k2, p1, p2, k3, k4, k5, k6])
+
+    @classmethod
+    def from_camera_info(cls, msg: Any) -> "CameraModel":
+        """From a ROS ``sensor_msgs/CameraInfo`` (ROS 1 ``K``/``D`` or ROS 2 ``k``/``d``;
+        a message object or a dict). Models ``plumb_bob`` and ``rational_polynomial``."""
+        def get(*names: str) -> Any:
+            for n in names:
+                if isinstance(msg, dict) and n in msg:
+                    return msg[n]
+                if hasattr(msg, n):
+                    return getattr(msg, n)
+            raise SensingError(f"CameraInfo has no {names[0]!r}")
+
+        k = np.asarray(get("k", "K"), dtype=float).ravel()
+        if k.shape != (9,):
+            raise SensingError(f"CameraInfo K must hold 9 numbers, got {k.size}")
+        model = str(get("distortion_model"))
+        d = [float(v) for v in np.asarray(get("d", "D"), dtype=float).ravel()]
+        if model not in ("plumb_bob", "rational_polynomial", ""):
+            raise SensingError(f"CameraInfo distortion model {model!r} is not supported (plumb_bob, rational_polynomial)")
+        return cls(k[0], k[4], k[2], k[5], int(get("width")), int(get("height")), d)
+
+
+def looking_at(point: Sequence[float], distance: float) -> Array:
+    """surface_from_camera of a camera ``distance`` m out along the normal from the
+    surface point ``point`` (x, y), looking straight at it, image x along the map's x
+    (image rows run down the map's y)."""
+    t = np.diag([1.0, -1.0, -1.0, 1.0])
+    t[:3, 3] = (point[0], point[1], distance)
+    return t
+
+
+def as_metres(depth: npt.ArrayLike) -> Array:
+    """A depth image as float64 metres with NaN where invalid: uint16 millimetres (0
+    invalid) or float32/float64 metres (NaN, infinite or ≤ 0 invalid)."""
+    a = np.asarray(depth)
+    if a.dtype == np.uint16:
+        out = a.astype(np.float64) / 1000.0
+        out[a == 0] = np.nan
+        return out
+    if a.dtype in (np.float32, np.float64):
+        out = a.astype(np.float64)
+        out[~np.isfinite(out) | (out <= 0)] = np.nan
+        return out
+    raise InvalidTypeError(f"depth must be uint16 millimetres or float32/float64 metres, got dtype {a.dtype}")
+
+
+def median_depth(frames: Sequence[npt.ArrayLike]) -> Array:
+    """The per-pixel median of several depth frames, ignoring invalid pixels (NaN
+    where no frame is valid)."""
+    if len(frames) == 0:
+        raise SensingError("median_depth needs at least one frame")
+    stack = np.stack([as_metres(f) for f in frames])
+    if stack.ndim != 3:
+        raise SensingError(f"depth frames must be 2-D images of one shape, got {stack.shape[1:]}")
+    out = np.full(stack.shape[1:], np.nan)
+    valid = np.isfinite(stack).any(axis=0)
+    if valid.any():
+        out[valid] = np.nanmedian(stack[:, valid], axis=0)
+    return out
+
+
+def _grid(resolution: float, origin: Optional[Sequence[float]], shape: Optional[Sequence[int]]) -> Tuple[float, Tuple[float, float], Tuple[int, int]]:
+    if origin is None or shape is None:
+        raise InvalidValueError("origin=(x0, y0) and shape=(rows, cols) of the elevation grid are required")
+    if len(origin) != 2 or len(shape) != 2:
+        raise InvalidValueError(f"origin and shape must be pairs, got {tuple(origin)} and {tuple(shape)}")
+    return float(resolution), (float(origin[0]), float(origin[1])), (int(shape[0]), int(shape[1]))
+
+
+def depth_to_elevation(depth: npt.ArrayLike, camera: _core.CameraModel, surface_from_camera: npt.ArrayLike,
+                       resolution: float = 0.003, origin: Optional[Sequence[float]] = None,
+                       shape: Optional[Sequence[int]] = None) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]:
+    """An elevation map of ``shape`` cells of ``resolution`` m from ``origin`` (the
+    grid's corner, surface frame) and the mask of cells that got a depth point."""
+    d = as_metres(depth)
+    if not np.isfinite(d).any():
+        raise SensingError("the depth image has no valid pixel")
+    res, org, shp = _grid(resolution, origin, shape)
+    emap, mask = _core.depth_to_elevation(d, camera, np.asarray(surface_from_camera, dtype=float), res, org, shp)
+    return emap, mask
+
+
+def points_to_elevation(points: npt.ArrayLike, resolution: float = 0.003, origin: Optional[Sequence[float]] = None,
+                        shape: Optional[Sequence[int]] = None) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]:
+    """As :func:`depth_to_elevation` for (n, 3) points already in the surface frame."""
+    p = np.asarray(points, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise SensingError(f"points must have shape (n, 3), got {p.shape}")
+    res, org, shp = _grid(resolution, origin, shape)
+    return _core.points_to_elevation(p, res, org, shp)
+
+
+def fit_surface_pose(depth: npt.ArrayLike, camera: _core.CameraModel, trim: float = 3.0) -> Array:
+    """surface_from_camera from a scan of the bare surface: a least-squares plane
+    through the valid points, refitted twice without points more than ``trim`` standard
+    deviations off it. The surface frame's z is the plane's normal towards the camera,
+    its origin where the optical axis meets the plane, its x the camera's x laid on the
+    plane (a plane fixes neither; give the map's own origin and axes to place it)."""
+    d = as_metres(depth)
+    if np.isfinite(d).sum() < 3:
+        raise SensingError("fitting the surface needs at least 3 valid depth pixels")
+    pts = _core.depth_to_points(d, camera, np.eye(4))
+    keep = np.ones(len(pts), dtype=bool)
+    for _ in range(3):
+        c = pts[keep].mean(axis=0)
+        _, _, vt = np.linalg.svd(pts[keep] - c, full_matrices=False)
+        n = vt[2]
+        dist = (pts - c) @ n
+        sd = dist[keep].std()
+        keep = np.abs(dist) <= trim * max(sd, 1e-12)
+    if n @ -c < 0:  # the normal points towards the camera (at the origin)
+        n = -n
+    axis = np.array([0.0, 0.0, 1.0])
+    origin = axis * ((c @ n) / (axis @ n))  # optical axis ∩ plane
+    x = np.array([1.0, 0.0, 0.0]) - n * n[0]
+    x /= np.linalg.norm(x)
+    camera_from_surface = np.eye(4)
+    camera_from_surface[:3, 0], camera_from_surface[:3, 1], camera_from_surface[:3, 2] = x, np.cross(n, x), n
+    camera_from_surface[:3, 3] = origin
+    out = np.linalg.inv(camera_from_surface).astype(np.float64)
+    return out
+
+
+def read_depth(path: PathLike, key: Optional[str] = None) -> npt.NDArray[Any]:
+    """A depth image from ``.npy``, ``.npz`` (``key``, else ``depth``, else its only
+    array) or a 16-bit PNG (millimetres, as a Kinect records them)."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix == ".npy":
+        return np.asarray(np.load(p, allow_pickle=False))
+    if suffix == ".npz":
+        with np.load(p, allow_pickle=False) as z:
+            names = list(z.keys())
+            name = key or ("depth" if "depth" in names else names[0] if len(names) == 1 else None)
+            if name is None or name not in names:
+                raise SensingError(f"{p}: say which array is the depth (key=...); it holds {names}")
+            return np.asarray(z[name])
+    if suffix == ".png":
+        from PIL import Image
+
+        with Image.open(p) as im:
+            if im.mode not in ("I;16", "I;16B", "I;16L", "I"):
+                raise SensingError(f"{p}: a depth PNG must be 16-bit greyscale, got mode {im.mode}")
+            return np.asarray(im, dtype=np.uint16) if im.mode != "I" else np.asarray(im).astype(np.uint16)
+    raise SensingError(f"{p}: unknown depth format {suffix!r} (.npy, .npz, .png)")
+
+
+_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+              "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+              "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
+
+
+def read_ply(path: PathLike) -> Array:
+    """The vertices' (x, y, z) of a PLY point cloud (ascii or binary, either byte
+    order), as an (n, 3) float64 array."""
+    p = Path(path)
+    with open(p, "rb") as f:
+        if f.readline().strip() != b"ply":
+            raise SensingError(f"{p}: not a PLY file")
+        fmt, count, props, in_vertex, other_before = None, 0, [], False, []
+        while True:
+            line = f.readline()
+            if not line:
+                raise SensingError(f"{p}: the PLY header has no end_header")
+            words = line.decode("ascii", "replace").split()
+            if not words or words[0] in ("comment", "obj_info"):
+                continue
+            if words[0] == "format":
+                fmt = words[1]
+            elif words[0] == "element":
+                in_vertex = words[1] == "vertex"
+                if in_vertex:
+                    count = int(words[2])
+                elif count == 0:
+                    other_before.append(words[1])
+            elif words[0] == "property" and in_vertex:
+                if words[1] == "list":
+                    raise SensingError(f"{p}: list properties on vertices are not supported")
+                if words[1] not in _PLY_TYPES:
+                    raise SensingError(f"{p}: unknown PLY type {words[1]!r}")
+                props.append((words[2], _PLY_TYPES[words[1]]))
+            elif words[0] == "end_header":
+                break
+        if other_before:
+            raise SensingError(f"{p}: elements before the vertices ({other_before}) are not supported")
+        names = [n for n, _ in props]
+        if not {"x", "y", "z"} <= set(names):
+            raise SensingError(f"{p}: the vertices have no x, y, z properties (they have {names})")
+        if fmt == "ascii":
+            rows = [f.readline().split() for _ in range(count)]
+            if any(len(r) < len(props) for r in rows):
+                raise SensingError(f"{p}: truncated ascii vertex data")
+            data = np.array([[float(r[names.index(k)]) for k in "xyz"] for r in rows], dtype=float).reshape(count, 3)
+            return data
+        if fmt not in ("binary_little_endian", "binary_big_endian"):
+            raise SensingError(f"{p}: unknown PLY format {fmt!r}")
+        order = "<" if fmt == "binary_little_endian" else ">"
+        dtype = np.dtype([(n, order + t) for n, t in props])
+        raw = f.read(dtype.itemsize * count)
+        if len(raw) < dtype.itemsize * count:
+            raise SensingError(f"{p}: truncated binary vertex data ({len(raw)} of {dtype.itemsize * count} bytes)")
+        v = np.frombuffer(raw, dtype=dtype, count=count)
+        return np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64)
+
+
+@dataclass
+class BagData:
+    """What :func:`read_bag` found: depth frames (with the camera from their
+    CameraInfo) or point clouds (each (n, 3), in the cloud's own frame)."""
+
+    frames: List[npt.NDArray[Any]]
+    camera: Optional[CameraModel]
+    clouds: List[Array]
+
+
+def _image(msg: Any) -> npt.NDArray[Any]:
+    enc = str(msg.encoding)
+    dtypes = {"16UC1": "u2", "mono16": "u2", "32FC1": "f4", "64FC1": "f8"}
+    if enc not in dtypes:
+        raise SensingError(f"depth image encoding {enc!r} is not supported ({', '.join(dtypes)})")
+    dt = np.dtype(dtypes[enc]).newbyteorder(">" if msg.is_bigendian else "<")
+    data = np.frombuffer(bytes(msg.data), dtype=dt)
+    row = int(msg.step) // dt.itemsize
+    img = data.reshape(int(msg.height), row)[:, : int(msg.width)]
+    return img.astype(dt.newbyteorder("="))
+
+
+def _cloud(msg: Any) -> Array:
+    fields = {f.name: f for f in msg.fields}
+    if not {"x", "y", "z"} <= set(fields):
+        raise SensingError(f"PointCloud2 has no x, y, z fields (it has {sorted(fields)})")
+    kinds = {7: "f4", 8: "f8"}
+    order = ">" if msg.is_bigendian else "<"
+    for k in "xyz":
+        if fields[k].datatype not in kinds:
+            raise SensingError(f"PointCloud2 field {k} has datatype {fields[k].datatype}; float32/float64 are supported")
+    dtype = np.dtype({"names": list("xyz"), "formats": [order + kinds[fields[k].datatype] for k in "xyz"],
+                      "offsets": [fields[k].offset for k in "xyz"], "itemsize": int(msg.point_step)})
+    n = int(msg.width) * int(msg.height)
+    v = np.frombuffer(bytes(msg.data), dtype=dtype, count=n)
+    pts = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64)
+    return pts[np.isfinite(pts).all(axis=1)]
+
+
+def read_bag(path: PathLike, topic: str, info_topic: Optional[str] = None) -> BagData:
+    """Messages of ``topic`` in a ROS 1 (``.bag``) or ROS 2 (folder) bag: depth
+    ``sensor_msgs/Image`` (with the camera of the first CameraInfo on ``info_topic``,
+    default ``<topic's namespace>/camera_info``) or ``sensor_msgs/PointCloud2``.
+    Needs ``rosbags`` (``pip install 'plastr[ros]'``)."""
+    try:
+        from rosbags.highlevel import AnyReader
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError:
+        raise PlastrError("reading bags needs rosbags: pip install 'plastr[ros]'") from None
+    p = Path(path)
+    if not p.exists():
+        raise FileNotFoundError(f"no bag at {p}")
+    info_topic = info_topic or topic.rsplit("/", 1)[0] + "/camera_info"
+    frames: List[npt.NDArray[Any]] = []
+    clouds: List[Array] = []
+    camera: Optional[CameraModel] = None
+    with AnyReader([p], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+        topics = sorted({c.topic for c in reader.connections})
+        conns = [c for c in reader.connections if c.topic == topic]
+        if not conns:
+            raise SensingError(f"{p}: no topic {topic!r}; it has {topics}")
+        kinds = {c.msgtype.split("/")[-1] for c in conns}
+        if not kinds <= {"Image", "PointCloud2"}:
+            raise SensingError(f"{p}: topic {topic!r} carries {sorted(kinds)}, not Image or PointCloud2")
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            if conn.msgtype.endswith("PointCloud2"):
+                clouds.append(_cloud(msg))
+            else:
+                frames.append(_image(msg))
+        if frames:
+            infos = [c for c in reader.connections if c.topic == info_topic]
+            for conn, _, raw in reader.messages(connections=infos):
+                camera = CameraModel.from_camera_info(reader.deserialize(raw, conn.msgtype))
+                break
+    return BagData(frames, camera, clouds)

@@ -1,0 +1,152 @@
+"""A simulated real world, and the closed loop that senses it, plans and executes.
+
+The paper's real-world runs lose performance to the gap between its simulator and the
+plaster. :class:`World` plays that gap out in simulation: the planner's model is
+Algorithm 1 with the scene's trowel, while the world runs Algorithm 1 with a trowel the
+planner does not know (``b`` 1.5 × larger by default, so other accumulation and
+deposition thresholds), spills plaster sideways at the trowel's edges, and lets some
+deposits fall off (see ``rust/world.rs``). The planner never sees the world's state:
+it sees depth images from a simulated Azure Kinect (NFOV unbinned, about 1 mm of depth
+noise, millimetre quantisation, dropped pixels) looking at the wall from 0.9 m,
+ingested by :func:`plastr.sensing.depth_to_elevation`.
+
+:func:`run_closed_loop` is the loop of the paper: sense, ingest, plan on the measured
+map (the trowel buffer is the model's own prediction, it cannot be measured), execute
+in the world, sense again. Metrics are the world's true state against the true target.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable, List, Optional, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _core
+from ._core import ElevationMap, Ledger, Metrics, Simulator, Sweep, SweepResult, Trowel
+from .episode import Episode
+from .errors import InvalidTypeError, InvalidValueError
+from .scene import Scene
+from .sensing import CameraModel, depth_to_elevation, looking_at, median_depth
+
+__all__ = ["World", "KINECT_NFOV", "run_closed_loop"]
+
+#: A nominal Azure Kinect depth camera in NFOV unbinned mode (640 × 576, 75° × 65°),
+#: with mild Brown–Conrady distortion of the size a device's calibration shows.
+KINECT_NFOV = CameraModel(504.0, 504.2, 321.3, 288.9, 640, 576, [0.05, -0.02, 0.0005, -0.0003, 0.001])
+
+
+class World:
+    """The real wall, simulated: ``sweep`` executes, ``sense`` returns depth frames as
+    a Kinect would (uint16 millimetres, 0 invalid). ``edge_spill``: fraction of the
+    plaster scraped within a bin of the trowel's edges that escapes sideways;
+    ``adhesion_failure``: probability that a filled cell does not hold; ``trowel``: the
+    world's own trowel (default: the scene's with ``b`` × 1.5)."""
+
+    def __init__(self, scene: Scene, edge_spill: float = 0.15, adhesion_failure: float = 0.1,
+                 trowel: Optional[Trowel] = None, camera: Optional[_core.CameraModel] = None,
+                 camera_pose: Optional[npt.ArrayLike] = None, noise: float = 0.001, quantum: float = 0.001,
+                 dropout: float = 0.005, seed: int = 0) -> None:
+        if not isinstance(scene, _core.Scene):
+            raise InvalidTypeError(f"scene must be a plastr.Scene, got {type(scene).__name__}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
+            raise InvalidValueError(f"seed must be an integer in [0, 2**64), got {seed!r}")
+        t = scene.trowel
+        hidden = trowel or Trowel(width=t.width, length=t.length, bins=t.bins, b=t.b * 1.5, pitch_min=t.pitch_min,
+                                  pitch_max=t.pitch_max, clearance=t.clearance)
+        self.scene = scene
+        self._world = _core.World(Scene(scene.elevation_map, scene.work_area, hidden, scene.nu), edge_spill,
+                                  adhesion_failure, seed)
+        x0, y0, x1, y1 = scene.work_area
+        self.camera = camera or KINECT_NFOV
+        self.camera_pose = np.asarray(camera_pose if camera_pose is not None
+                                      else looking_at(((x0 + x1) / 2, (y0 + y1) / 2), 0.9), dtype=float)
+        self.noise, self.quantum, self.dropout, self.seed = noise, quantum, dropout, seed
+        self._frames = 0
+
+    def sweep(self, start: Sequence[float], goal: Sequence[float]) -> SweepResult:
+        return self._world.sweep((float(start[0]), float(start[1])), (float(goal[0]), float(goal[1])))
+
+    def sense(self, frames: int = 1) -> List[npt.NDArray[np.uint16]]:
+        """``frames`` depth images of the wall as it is now (each with fresh noise)."""
+        if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
+            raise InvalidValueError(f"frames must be an int >= 1, got {frames!r}")
+        out = []
+        truth = self._world.elevation_map()
+        for _ in range(frames):
+            d = _core.render_depth(self.camera, self.camera_pose, truth, sigma=self.noise, quantum=self.quantum,
+                                   dropout=self.dropout, max_incidence=np.radians(80), seed=self.seed * 1_000_003 + self._frames)
+            self._frames += 1
+            out.append(np.where(np.isfinite(d), np.round(d * 1000), 0).astype(np.uint16))
+        return out
+
+    def measure(self, frames: int = 1) -> ElevationMap:
+        """The wall as the planner sees it: sensed (median over ``frames``), ingested
+        onto the scene's grid."""
+        em = self.scene.elevation_map
+        emap, _ = depth_to_elevation(median_depth(self.sense(frames)), self.camera, self.camera_pose,
+                                     em.resolution, em.origin, em.shape)
+        return emap
+
+    def metrics(self) -> Metrics:
+        return self._world.metrics()
+
+    def ledger(self) -> Ledger:
+        return self._world.ledger()
+
+    def elevation_map(self) -> ElevationMap:
+        return self._world.elevation_map()
+
+    @property
+    def elevation(self) -> npt.NDArray[np.float64]:
+        """The true elevation grid (a copy), as ``Simulator.elevation``."""
+        out: npt.NDArray[np.float64] = self._world.elevation_map().data
+        return out
+
+    @property
+    def target_height(self) -> float:
+        return float(self._world.target_height)
+
+    @property
+    def lost(self) -> float:
+        """Plaster that fell off the wall (failed adhesion), m³."""
+        return float(self._world.lost)
+
+    @property
+    def sweep_count(self) -> int:
+        return int(self._world.sweep_count)
+
+
+def run_closed_loop(scene: Scene, planner: Any, actions: int = 20, world: Optional[World] = None, frames: int = 1,
+                    progress: Optional[Callable[[int, Metrics], None]] = None, **world_args: Any) -> Episode:
+    """``planner`` trowels the simulated real world of ``scene`` for ``actions``
+    sweeps, planning each on the wall as measured after the last one. The episode's
+    metrics are the world's true ones; its ``simulator`` is the planner's belief."""
+    if isinstance(actions, bool) or not isinstance(actions, int) or actions < 0:
+        raise InvalidValueError(f"actions must be an int >= 0, got {actions!r}")
+    if not callable(getattr(planner, "plan", None)):
+        raise InvalidTypeError(f"planner must have a plan(sim) method, got {type(planner).__name__}")
+    if hasattr(planner, "reset"):
+        planner.reset()
+    world = world or World(scene, **world_args)
+    # the target is fixed by the first measurement, as on the robot
+    belief = Simulator(Scene(world.measure(frames), scene.work_area, scene.trowel, scene.nu))
+    metrics = [world.metrics()]
+    sweeps: List[Sweep] = []
+    results: List[SweepResult] = []
+    planning = 0.0
+    for i in range(actions):
+        t = time.perf_counter()
+        sweep = planner.plan(belief)
+        planning += time.perf_counter() - t
+        results.append(world.sweep(sweep.start, sweep.goal))
+        belief.sweep(sweep.start, sweep.goal)  # the buffer as the model predicts it
+        belief.observe(world.measure(frames))
+        sweeps.append(sweep)
+        metrics.append(world.metrics())
+        if progress is not None:
+            progress(i + 1, metrics[-1])
+    return Episode(planner=getattr(planner, "name", type(planner).__name__), sweeps=sweeps, results=results,
+                   metrics=metrics, trowel_distance=metrics[-1].trowel_distance, plan_seconds=planning,
+                   simulator=belief)
