@@ -4,6 +4,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --locked
-bash scripts/setup.sh test,ray
-export PLASTR_REQUIRE_RAY=1  # the Ray executor test must run, not skip
+bash scripts/setup.sh test,ray,ros
+export PLASTR_REQUIRE_RAY=1 PLASTR_REQUIRE_ROSBAGS=1  # the Ray and bag tests must run, not skip
 .venv/bin/python -m pytest

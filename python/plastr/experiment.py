@@ -95,7 +95,13 @@ def _make_planner(name: str, seed: int, threads: int) -> Any:
 def run_job(job: Job, threads: int = 1) -> Record:
     """Runs one episode and returns its record (what ``episodes.jsonl`` holds)."""
     seed = planner_seed(job.scenario, job.seed)
-    ep = run_episode(load_scene(job.source), _make_planner(job.planner, seed, threads), actions=job.actions)
+    planner = _make_planner(job.planner, seed, threads)
+    if job.world == "real":
+        from .world import run_closed_loop
+
+        ep = run_closed_loop(load_scene(job.source), planner, actions=job.actions, seed=seed)
+    else:
+        ep = run_episode(load_scene(job.source), planner, actions=job.actions)
     return {
         "scenario": job.scenario,
         "source": job.source,

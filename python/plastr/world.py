@@ -76,7 +76,8 @@ class World:
         truth = self._world.elevation_map()
         for _ in range(frames):
             d = _core.render_depth(self.camera, self.camera_pose, truth, sigma=self.noise, quantum=self.quantum,
-                                   dropout=self.dropout, max_incidence=np.radians(80), seed=self.seed * 1_000_003 + self._frames)
+                                   dropout=self.dropout, max_incidence=np.radians(80),
+                                   seed=(self.seed ^ (self._frames * 0x9E3779B97F4A7C15)) % 2**64)
             self._frames += 1
             out.append(np.where(np.isfinite(d), np.round(d * 1000), 0).astype(np.uint16))
         return out

@@ -87,8 +87,8 @@ fn depth_array<'py>(depth: &Bound<'py, PyAny>, camera: &CameraModel) -> PyResult
     let d = convert::array2(depth, "depth")?;
     if d.shape() != [camera.height, camera.width] {
         return Err(value_error(format!(
-            "depth has shape {:?} but the camera is {} x {} (height, width = {}, {})",
-            d.shape(), camera.width, camera.height, camera.height, camera.width
+            "depth has shape ({}, {}) but the camera is {} x {} (it needs shape ({}, {}))",
+            d.shape()[0], d.shape()[1], camera.width, camera.height, camera.height, camera.width
         )));
     }
     Ok(d)
