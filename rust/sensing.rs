@@ -369,11 +369,11 @@ mod tests {
         let depth = render_depth(&c, &pose, &map, &DepthNoise::NONE);
         let valid: Vec<f64> = depth.iter().cloned().filter(|v| v.is_finite()).collect();
         assert!(valid.len() > 100_000);
-        assert!(valid.iter().all(|z| (z - 0.796).abs() < 1e-9));
+        assert!(valid.iter().all(|z| (z - 0.796).abs() < 1e-7)); // the bisection stops at 10 nm
         let pts = depth_to_points(&depth, &c, &pose).unwrap();
         let (elev, measured) = bin_median(&pts, Grid { rows: 100, cols: 150, resolution: 0.003, origin: [0.0, 0.0] }).unwrap();
         assert!(measured.iter().all(|&m| m));
-        assert!(elev.iter().all(|z| (z - 0.004).abs() < 1e-9));
+        assert!(elev.iter().all(|z| (z - 0.004).abs() < 1e-7));
     }
 
     #[test]
