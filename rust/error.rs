@@ -24,11 +24,14 @@ pub enum Error {
     #[error("elevation data has {len} values but shape ({rows}, {cols}) needs {}", rows * cols)]
     ShapeMismatch { rows: usize, cols: usize, len: usize },
     /// The map is larger than the core can index.
-    #[error("elevation map shape ({rows}, {cols}) is too large (at most {max:?} cells per side)")]
+    #[error("elevation map shape ({rows}, {cols}) is too large (at most {max:?} cells per side and {} cells in all)", crate::grid::MAX_CELLS)]
     MapTooLarge { rows: usize, cols: usize, max: usize },
     /// A NaN or infinite elevation; the position helps find it in the caller's array.
     #[error("elevation at row {row}, column {col} is {value:?}; elevations must be finite")]
     NonFiniteElevation { row: usize, col: usize, value: f64 },
+    /// An elevation beyond any physical wall (a unit mistake).
+    #[error("elevation at row {row}, column {col} is {value:?}; elevations must lie within ±{max:?} m")]
+    ElevationTooLarge { row: usize, col: usize, value: f64, max: f64 },
     /// The work area is malformed or does not lie inside the map.
     #[error("work area ({:?}, {:?}, {:?}, {:?}) {reason}; the map covers ({:?}, {:?}, {:?}, {:?})",
         area[0], area[1], area[2], area[3], extent[0], extent[1], extent[2], extent[3])]

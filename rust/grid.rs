@@ -7,6 +7,9 @@ use crate::error::{finite, positive, Error, Result};
 
 /// Largest number of rows or columns; keeps every flat index and run bound in `u32`.
 pub const MAX_SIDE: usize = 1 << 30;
+/// Cells a map may hold: 2²⁸ (2 GiB of elevations), far beyond any wall at mm cells,
+/// and refused before anything is allocated.
+pub const MAX_CELLS: usize = 1 << 28;
 
 /// Allowed cell sizes, metres: a micrometre to a kilometre. Outside them cell areas and
 /// step counts leave floating-point range; no depth camera comes near either end.
@@ -28,7 +31,7 @@ impl Geometry {
         if rows == 0 || cols == 0 {
             return Err(Error::EmptyMap { rows, cols });
         }
-        if rows > MAX_SIDE || cols > MAX_SIDE {
+        if rows > MAX_SIDE || cols > MAX_SIDE || rows.saturating_mul(cols) > MAX_CELLS {
             return Err(Error::MapTooLarge { rows, cols, max: MAX_SIDE });
         }
         positive("resolution", resolution)?;
@@ -195,6 +198,9 @@ pub struct ElevationMap {
     data: Vec<f64>,
 }
 
+/// Largest elevation magnitude a map accepts, metres.
+pub const MAX_ELEVATION: f64 = 1e3;
+
 impl ElevationMap {
     /// A map from row-major `data` of `rows × cols` values.
     pub fn new(rows: usize, cols: usize, data: Vec<f64>, resolution: f64, origin: [f64; 2]) -> Result<Self> {
@@ -204,6 +210,11 @@ impl ElevationMap {
         }
         if let Some(i) = data.iter().position(|v| !v.is_finite()) {
             return Err(Error::NonFiniteElevation { row: i / cols, col: i % cols, value: data[i] });
+        }
+        // plaster is mm to cm thick; beyond a kilometre it is a unit mistake, and sums of
+        // such values would overflow the volume ledger
+        if let Some(i) = data.iter().position(|v| v.abs() > MAX_ELEVATION) {
+            return Err(Error::ElevationTooLarge { row: i / cols, col: i % cols, value: data[i], max: MAX_ELEVATION });
         }
         Ok(Self { geometry, data })
     }

@@ -125,7 +125,7 @@ def test_baselines_follow_their_definitions():
         (lambda: plastr.Plastr(sigma=-0.1), "sigma must lie in"),
         (lambda: plastr.Plastr(beta_v=float("nan")), "beta_v must be finite"),
         (lambda: plastr.Plastr(init="greedy"), "init must be 'random' or 'strips'"),
-        (lambda: plastr.Plastr(threads=0), "threads must be at least 1, got 0"),
+        (lambda: plastr.Plastr(threads=0), "threads must lie in 1..=1024, got 0"),
         (lambda: plastr.Plastr(seed=-1), r"seed must be an integer in \[0, 2\*\*64\)"),
         (lambda: plastr.planner("plastr-fast"), "unknown planner 'plastr-fast'"),
         (lambda: plastr.Strips(sections=0), "sections must be at least 1, got 0"),

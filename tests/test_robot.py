@@ -195,7 +195,7 @@ def test_a_sweep_becomes_a_checked_trajectory_on_one_branch(ur10, sweep_motion):
 
 def test_too_fast_a_stroke_is_reported(ur10):
     sweep = plastr.Sweep((0.3, 0.3), (1.0, 0.3))
-    m = plan_motion(ur10, wall_pose(), sweep, 0.1, 0.003, stroke_speed=20.0, dt=0.002)
+    m = plan_motion(ur10, wall_pose(), sweep, 0.1, 0.003, stroke_speed=10.0, dt=0.002)
     assert not m.ok and any("exceeds" in p for p in m.problems)
     with pytest.raises(MotionError, match="cannot be executed"):
         m.check()

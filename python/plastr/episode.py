@@ -10,7 +10,10 @@ from ._core import Metrics, Simulator, Sweep, SweepResult
 from .errors import InvalidTypeError, InvalidValueError
 from .scene import Scene
 
-__all__ = ["Episode", "run_episode"]
+__all__ = ["Episode", "run_episode", "MAX_ACTIONS"]
+
+#: More sweeps than this in one episode is a mistake (a million sweeps is hours).
+MAX_ACTIONS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -44,8 +47,8 @@ def run_episode(
     action."""
     if isinstance(actions, bool) or not isinstance(actions, int):
         raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
-    if actions < 0:
-        raise InvalidValueError(f"actions must be >= 0, got {actions}")
+    if not 0 <= actions <= MAX_ACTIONS:
+        raise InvalidValueError(f"actions must lie in 0..{MAX_ACTIONS}, got {actions}")
     if not callable(getattr(planner, "plan", None)):
         raise InvalidTypeError(f"planner must have a plan(sim) method, got {type(planner).__name__}")
     if hasattr(planner, "reset"):

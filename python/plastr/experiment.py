@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequence, Tuple, Union
 
 from . import __version__, scenarios
-from .episode import run_episode
+from .episode import MAX_ACTIONS, run_episode
 from .errors import ExperimentError, InvalidTypeError, PlastrError
 from .planners import PLANNERS, planner
 from .scene import Scene
@@ -393,8 +393,8 @@ def run_experiment(
     planner's own simulator. ``on_record`` sees each newly finished record."""
     if isinstance(actions, bool) or not isinstance(actions, int):
         raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
-    if actions < 1:
-        raise ExperimentError(f"actions must be at least 1, got {actions}")
+    if not 1 <= actions <= MAX_ACTIONS:
+        raise ExperimentError(f"actions must lie in 1..{MAX_ACTIONS}, got {actions}")
     names = [n.strip() for n in planners.split(",")] if isinstance(planners, str) else list(planners)
     names = [n for n in names if n]
     if not names:

@@ -68,6 +68,8 @@ class HighToLow:
     name = "high-to-low"
 
     def __init__(self, extension: float = 0.1) -> None:
+        if isinstance(extension, bool) or not isinstance(extension, (int, float)):
+            raise InvalidTypeError(f"extension must be a length in metres, got {type(extension).__name__}")
         extension = float(extension)
         if not (math.isfinite(extension) and extension >= 0):
             raise InvalidValueError(f"extension must be a finite length >= 0, got {extension}")

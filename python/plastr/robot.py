@@ -38,6 +38,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._core import Simulator, Sweep
+from . import _args
 from .errors import InvalidTypeError, InvalidValueError, PlastrError
 
 __all__ = ["Robot", "UR10_HOME", "trowel_tool", "wall_pose", "table_pose", "contact_pose", "Motion", "plan_motion",
@@ -51,6 +52,8 @@ Array = npt.NDArray[np.float64]
 UR10_HOME: Tuple[float, ...] = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
 #: Largest joint step (rad) between consecutive samples before it counts as a jump.
 MAX_JUMP = 0.2
+#: Fastest TCP speed a motion may ask for, m/s.
+MAX_TCP_SPEED = 10.0
 
 
 class MotionError(PlastrError, ValueError):
@@ -61,9 +64,8 @@ def trowel_tool(handle: float = 0.15, blade_length: float = 0.12) -> Array:
     """tool0-from-TCP for a trowel whose blade, perpendicular to the flange axis at
     ``handle`` m from the flange and centred on it, has its trailing edge at the
     flange's −y side (see the module's frames)."""
-    for name, v in (("handle", handle), ("blade_length", blade_length)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-            raise InvalidValueError(f"{name} must be a finite length >= 0, got {v!r}")
+    handle = _args.real(handle, "handle", minimum=0.0)
+    blade_length = _args.real(blade_length, "blade_length", minimum=0.0)
     t = np.diag([-1.0, 1.0, -1.0, 1.0])  # Ry(π): TCP z back towards the flange
     t[:3, 3] = (0.0, -blade_length / 2, handle)
     return t
@@ -130,10 +132,7 @@ def table_pose(distance: float = 0.65, height: float = -0.1, centre: Tuple[float
 
 
 def _pose(a: npt.ArrayLike, name: str) -> Array:
-    m = np.asarray(a, dtype=float)
-    if m.shape != (4, 4) or not np.all(np.isfinite(m)):
-        raise InvalidValueError(f"{name} must be a finite 4x4 transform, got shape {m.shape}")
-    return m
+    return _args.pose(a, name)
 
 
 def contact_pose(surface: npt.ArrayLike, point: Sequence[float], direction: Sequence[float], pitch: float,
@@ -142,12 +141,14 @@ def contact_pose(surface: npt.ArrayLike, point: Sequence[float], direction: Sequ
     surface frame), moving along ``direction`` (x, y), the blade pitched by ``pitch``
     rad, ``lift`` m further out along the normal."""
     s = _pose(surface, "surface")
-    u = np.array([direction[0], direction[1], 0.0], dtype=float)
-    norm = float(np.hypot(u[0], u[1]))
+    dx, dy = _args.reals(direction, "direction", 2)
+    u = np.array([dx, dy, 0.0])
+    norm = float(np.hypot(dx, dy))
     if not (math.isfinite(norm) and norm > 0):
-        raise InvalidValueError(f"direction must be a non-zero finite vector, got {tuple(direction)}")
-    if not math.isfinite(pitch):
-        raise InvalidValueError(f"pitch must be finite, got {pitch}")
+        raise InvalidValueError(f"direction must be a non-zero finite vector, got {(dx, dy)}")
+    pitch = _args.real(pitch, "pitch")
+    point = _args.reals(point, "point", 3)
+    lift = _args.real(lift, "lift")
     u /= norm
     n = np.array([0.0, 0.0, 1.0])
     y = math.cos(pitch) * u + math.sin(pitch) * n
@@ -245,13 +246,16 @@ def plan_motion(robot: Robot, surface: npt.ArrayLike, sweep: Sweep, pitch: float
     sample takes the IK solution nearest ``q_start`` (default: the robot's home)."""
     if not isinstance(sweep, Sweep):
         raise InvalidTypeError(f"sweep must be a plastr.Sweep, got {type(sweep).__name__}")
-    for name, v in (("stroke_speed", stroke_speed), ("approach_speed", approach_speed), ("dt", dt)):
-        if not (math.isfinite(v) and v > 0):
-            raise InvalidValueError(f"{name} must be finite and > 0, got {v}")
-    if not (math.isfinite(approach) and approach >= 0):
-        raise InvalidValueError(f"approach must be a finite length >= 0, got {approach}")
-    if not math.isfinite(plane):
-        raise InvalidValueError(f"plane must be finite, got {plane}")
+    # no arm moves a tool faster than this; beyond it the sampling degenerates
+    stroke_speed = _args.real(stroke_speed, "stroke_speed", positive=True, maximum=MAX_TCP_SPEED)
+    approach_speed = _args.real(approach_speed, "approach_speed", positive=True, maximum=MAX_TCP_SPEED)
+    dt = _args.real(dt, "dt", positive=True)
+    approach = _args.real(approach, "approach", minimum=0.0)
+    plane = _args.real(plane, "plane")
+    pitch = _args.real(pitch, "pitch")
+    for name, v in (("stroke", sweep.length / stroke_speed), ("approach", approach / approach_speed)):
+        if v / dt > 1e6:
+            raise InvalidValueError(f"the {name} would take {v / dt:.3g} samples of dt = {dt} s; at most 1e6")
     s = _pose(surface, "surface")
     start = np.array([*sweep.start, plane])
     goal = np.array([*sweep.goal, plane])
@@ -372,9 +376,12 @@ def reachability(robot: Robot, surface: npt.ArrayLike, work_area: Tuple[float, f
                  spacing: float = 0.05, directions: int = 8, pitch: float = math.radians(10)) -> Reachability:
     """A reachability map of ``work_area`` (x0, y0, x1, y1) for the arm at the given
     surface placement, on a grid of ``spacing`` m, for ``directions`` stroke directions."""
-    x0, y0, x1, y1 = (float(v) for v in work_area)
-    if not (spacing > 0 and math.isfinite(spacing)) or directions < 1:
-        raise InvalidValueError(f"spacing must be > 0 and directions >= 1, got {spacing}, {directions}")
+    x0, y0, x1, y1 = _args.reals(work_area, "work_area", 4)
+    spacing = _args.real(spacing, "spacing", positive=True)
+    if isinstance(directions, bool) or not isinstance(directions, int) or not 1 <= directions <= 360:
+        raise InvalidValueError(f"directions must be an int in 1..360, got {directions!r}")
+    if (x1 - x0) / spacing * (y1 - y0) / spacing > 1e6:
+        raise InvalidValueError(f"spacing {spacing} m gives more than a million points over {work_area}")
     xs = np.linspace(x0, x1, max(2, round((x1 - x0) / spacing) + 1))
     ys = np.linspace(y0, y1, max(2, round((y1 - y0) / spacing) + 1))
     angles = [2 * math.pi * k / directions for k in range(directions)]

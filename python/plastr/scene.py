@@ -16,7 +16,7 @@ from typing import Optional, Tuple, Union, cast
 import numpy as np
 
 from . import _core
-from .errors import ScenarioFileError
+from .errors import InvalidTypeError, ScenarioFileError
 
 __all__ = ["Scene"]
 
@@ -46,6 +46,8 @@ class Scene(_core.Scene):
     def load(cls, path: PathLike, trowel: "_core.Trowel | None" = None) -> "Scene":
         """Reads a scenario ``.npz`` (format in the module docs); ``trowel`` defaults
         to :class:`Trowel` ``()``."""
+        if not isinstance(path, (str, os.PathLike)):
+            raise InvalidTypeError(f"path must be a path, got {type(path).__name__}")
         try:
             npz = np.load(path, allow_pickle=False)
         except (zipfile.BadZipFile, ValueError, EOFError) as e:

@@ -31,6 +31,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._core import ElevationMap
+from . import _args
 from .errors import InvalidTypeError, InvalidValueError, PlastrError
 
 __all__ = ["CameraModel", "K4A_DEPTH_MODES", "SensingError", "as_metres", "median_depth", "depth_to_elevation",
@@ -125,7 +126,10 @@ def looking_at(point: Sequence[float], distance: float) -> Array:
 def as_metres(depth: npt.ArrayLike) -> Array:
     """A depth image as float64 metres with NaN where invalid: uint16 millimetres (0
     invalid) or float32/float64 metres (NaN, infinite or ≤ 0 invalid)."""
-    a = np.asarray(depth)
+    try:
+        a = np.asarray(depth)
+    except ValueError as e:
+        raise InvalidValueError(f"depth must be a rectangular image: {e}") from None
     if a.dtype == np.uint16:
         out = a.astype(np.float64) / 1000.0
         out[a == 0] = np.nan
@@ -140,9 +144,14 @@ def as_metres(depth: npt.ArrayLike) -> Array:
 def median_depth(frames: Sequence[npt.ArrayLike]) -> Array:
     """The per-pixel median of several depth frames, ignoring invalid pixels (NaN
     where no frame is valid)."""
+    if isinstance(frames, (str, bytes)) or not hasattr(frames, "__len__"):
+        raise InvalidTypeError(f"frames must be a sequence of depth images, got {type(frames).__name__}")
     if len(frames) == 0:
         raise SensingError("median_depth needs at least one frame")
-    stack = np.stack([as_metres(f) for f in frames])
+    images = [as_metres(f) for f in frames]
+    if len({im.shape for im in images}) != 1:
+        raise SensingError(f"depth frames must share one shape, got {sorted({im.shape for im in images})}")
+    stack = np.stack(images)
     if stack.ndim != 3:
         raise SensingError(f"depth frames must be 2-D images of one shape, got {stack.shape[1:]}")
     out = np.full(stack.shape[1:], np.nan)
@@ -155,9 +164,11 @@ def median_depth(frames: Sequence[npt.ArrayLike]) -> Array:
 def _grid(resolution: float, origin: Optional[Sequence[float]], shape: Optional[Sequence[int]]) -> Tuple[float, Tuple[float, float], Tuple[int, int]]:
     if origin is None or shape is None:
         raise InvalidValueError("origin=(x0, y0) and shape=(rows, cols) of the elevation grid are required")
-    if len(origin) != 2 or len(shape) != 2:
-        raise InvalidValueError(f"origin and shape must be pairs, got {tuple(origin)} and {tuple(shape)}")
-    return float(resolution), (float(origin[0]), float(origin[1])), (int(shape[0]), int(shape[1]))
+    x0, y0 = _args.reals(origin, "origin", 2)
+    if isinstance(shape, (str, bytes)) or not hasattr(shape, "__len__") or len(shape) != 2 or not all(
+            isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in shape):
+        raise InvalidValueError(f"shape must be two cell counts (rows, cols), got {shape!r}")
+    return _args.real(resolution, "resolution", positive=True), (x0, y0), (int(shape[0]), int(shape[1]))
 
 
 def depth_to_elevation(depth: npt.ArrayLike, camera: _core.CameraModel, surface_from_camera: npt.ArrayLike,
@@ -169,14 +180,15 @@ def depth_to_elevation(depth: npt.ArrayLike, camera: _core.CameraModel, surface_
     if not np.isfinite(d).any():
         raise SensingError("the depth image has no valid pixel")
     res, org, shp = _grid(resolution, origin, shape)
-    emap, mask = _core.depth_to_elevation(d, camera, np.asarray(surface_from_camera, dtype=float), res, org, shp)
+    emap, mask = _core.depth_to_elevation(d, camera, _args.pose(surface_from_camera, "surface_from_camera"), res, org,
+                                          shp)
     return emap, mask
 
 
 def points_to_elevation(points: npt.ArrayLike, resolution: float = 0.003, origin: Optional[Sequence[float]] = None,
                         shape: Optional[Sequence[int]] = None) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]:
     """As :func:`depth_to_elevation` for (n, 3) points already in the surface frame."""
-    p = np.asarray(points, dtype=float)
+    p = _args.array(points, "points")
     if p.ndim != 2 or p.shape[1] != 3:
         raise SensingError(f"points must have shape (n, 3), got {p.shape}")
     res, org, shp = _grid(resolution, origin, shape)

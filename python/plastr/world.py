@@ -25,7 +25,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._core import ElevationMap, Ledger, Metrics, Simulator, Sweep, SweepResult, Trowel
-from .episode import Episode
+from .episode import MAX_ACTIONS, Episode
 from .errors import InvalidTypeError, InvalidValueError
 from .scene import Scene
 from .sensing import CameraModel, depth_to_elevation, looking_at, median_depth
@@ -70,8 +70,10 @@ class World:
 
     def sense(self, frames: int = 1) -> List[npt.NDArray[np.uint16]]:
         """``frames`` depth images of the wall as it is now (each with fresh noise)."""
-        if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
-            raise InvalidValueError(f"frames must be an int >= 1, got {frames!r}")
+        if isinstance(frames, bool) or not isinstance(frames, int):
+            raise InvalidTypeError(f"frames must be an int, got {type(frames).__name__}")
+        if not 1 <= frames <= 1000:
+            raise InvalidValueError(f"frames must lie in 1..1000, got {frames}")
         out = []
         truth = self._world.elevation_map()
         for _ in range(frames):
@@ -124,8 +126,10 @@ def run_closed_loop(scene: Scene, planner: Any, actions: int = 20, world: Option
     """``planner`` trowels the simulated real world of ``scene`` for ``actions``
     sweeps, planning each on the wall as measured after the last one. The episode's
     metrics are the world's true ones; its ``simulator`` is the planner's belief."""
-    if isinstance(actions, bool) or not isinstance(actions, int) or actions < 0:
-        raise InvalidValueError(f"actions must be an int >= 0, got {actions!r}")
+    if isinstance(actions, bool) or not isinstance(actions, int):
+        raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
+    if not 0 <= actions <= MAX_ACTIONS:
+        raise InvalidValueError(f"actions must lie in 0..{MAX_ACTIONS}, got {actions}")
     if not callable(getattr(planner, "plan", None)):
         raise InvalidTypeError(f"planner must have a plan(sim) method, got {type(planner).__name__}")
     if hasattr(planner, "reset"):

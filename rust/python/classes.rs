@@ -36,7 +36,7 @@ fn map_to_numpy<'py>(py: Python<'py>, map: &ElevationMap) -> PyResult<Bound<'py,
 impl PyElevationMap {
     #[new]
     #[pyo3(signature = (data, resolution = 0.003, origin = (0.0, 0.0)))]
-    fn new(data: &Bound<'_, PyAny>, resolution: f64, origin: (f64, f64)) -> PyResult<Self> {
+    fn new(data: &Bound<'_, PyAny>, #[pyo3(from_py_with = convert::resolution)] resolution: f64, #[pyo3(from_py_with = convert::origin)] origin: (f64, f64)) -> PyResult<Self> {
         let arr = convert::array2(data, "data")?;
         let view = arr.as_array();
         let (rows, cols) = view.dim();
@@ -117,7 +117,7 @@ impl PyTrowel {
     #[new]
     #[pyo3(signature = (width = 0.28, length = 0.12, bins = 16, b = 0.02,
                         pitch_min = 2f64.to_radians(), pitch_max = std::f64::consts::FRAC_PI_4, clearance = 0.001))]
-    fn new(width: f64, length: f64, bins: i64, b: f64, pitch_min: f64, pitch_max: f64, clearance: f64) -> PyResult<Self> {
+    fn new(#[pyo3(from_py_with = convert::width)] width: f64, #[pyo3(from_py_with = convert::length)] length: f64, #[pyo3(from_py_with = convert::bins)] bins: i64, #[pyo3(from_py_with = convert::b)] b: f64, #[pyo3(from_py_with = convert::pitch_min)] pitch_min: f64, #[pyo3(from_py_with = convert::pitch_max)] pitch_max: f64, #[pyo3(from_py_with = convert::clearance)] clearance: f64) -> PyResult<Self> {
         if bins < 1 {
             return Err(value_error(format!("trowel bins must be at least 1, got {bins}")));
         }
@@ -162,19 +162,19 @@ impl PyTrowel {
 
     /// Smallest pitch whose blade top clears ``excess`` (metres above the edge) plus
     /// the clearance, clamped to [pitch_min, pitch_max].
-    fn pitch_for(&self, excess: f64) -> PyResult<f64> {
+    fn pitch_for(&self, #[pyo3(from_py_with = convert::excess)] excess: f64) -> PyResult<f64> {
         crate::error::finite("excess", excess)?;
         Ok(self.inner.pitch_for(excess))
     }
 
     /// τ_acc of eq. 1 at ``pitch`` (radians), m³.
-    fn tau_acc(&self, pitch: f64) -> PyResult<f64> {
+    fn tau_acc(&self, #[pyo3(from_py_with = convert::pitch)] pitch: f64) -> PyResult<f64> {
         crate::error::finite("pitch", pitch)?;
         Ok(self.inner.tau_acc(pitch))
     }
 
     /// τ_dep of eq. 2 at ``pitch`` (radians), m³ per bin.
-    fn tau_dep(&self, pitch: f64) -> PyResult<f64> {
+    fn tau_dep(&self, #[pyo3(from_py_with = convert::pitch)] pitch: f64) -> PyResult<f64> {
         crate::error::finite("pitch", pitch)?;
         Ok(self.inner.tau_dep(pitch))
     }
@@ -216,15 +216,15 @@ impl PyScene {
     fn new(
         py: Python<'_>,
         elevation_map: Bound<'_, PyElevationMap>,
-        work_area: Option<(f64, f64, f64, f64)>,
+        #[pyo3(from_py_with = convert::work_area)] work_area: Option<[f64; 4]>,
         trowel: Option<Bound<'_, PyTrowel>>,
-        nu: f64,
+        #[pyo3(from_py_with = convert::nu)] nu: f64,
     ) -> PyResult<Self> {
         let trowel = match trowel {
             Some(t) => t.unbind(),
             None => Py::new(py, PyTrowel { inner: Trowel::default() })?,
         };
-        let area = work_area.map(|(a, b, c, d)| [a, b, c, d]);
+        let area = work_area;
         let inner = Scene::new(elevation_map.get().inner.clone(), area, trowel.get().inner, nu)?;
         Ok(Self { inner, map: elevation_map.unbind(), trowel })
     }
@@ -402,7 +402,7 @@ impl PySimulator {
 impl PySimulator {
     #[new]
     #[pyo3(signature = (scene, step = None))]
-    fn new(scene: Bound<'_, PyScene>, step: Option<f64>) -> PyResult<Self> {
+    fn new(#[pyo3(from_py_with = convert::scene_bound)] scene: Bound<'_, PyScene>, #[pyo3(from_py_with = convert::step)] step: Option<f64>) -> PyResult<Self> {
         let core = &scene.get().inner;
         let inner = match step {
             Some(s) => Simulator::with_step(core, s)?,
@@ -415,13 +415,13 @@ impl PySimulator {
     /// resolution and origin (closing the loop with a camera); the trowel buffer, the
     /// target and the counters stay, so the ledger's total moves by what the world did
     /// that the model did not predict.
-    fn observe(&mut self, elevation_map: PyRef<'_, PyElevationMap>) -> PyResult<()> {
+    fn observe(&mut self, #[pyo3(from_py_with = convert::elevation_map)] elevation_map: PyRef<'_, PyElevationMap>) -> PyResult<()> {
         Ok(self.inner.observe(&elevation_map.inner)?)
     }
 
     /// Sweeps the trailing edge's centre from ``start`` to ``goal`` ((x, y), metres,
     /// map frame). Cells off the map are skipped; a zero-length sweep changes nothing.
-    fn sweep(&mut self, py: Python<'_>, start: [f64; 2], goal: [f64; 2]) -> PyResult<PySweepResult> {
+    fn sweep(&mut self, py: Python<'_>, #[pyo3(from_py_with = convert::start)] start: [f64; 2], #[pyo3(from_py_with = convert::goal)] goal: [f64; 2]) -> PyResult<PySweepResult> {
         let sim = &mut self.inner;
         Ok(py.detach(|| sim.sweep(start, goal))?.into())
     }
@@ -547,10 +547,10 @@ fn parts(s: scenario::Scenario) -> ScenarioParts {
 #[pyo3(signature = (seed, work_width = 1.0, work_height = 0.6, margin = 0.15, resolution = 0.003))]
 pub fn generate_scenario(
     seed: &Bound<'_, PyAny>,
-    work_width: f64,
-    work_height: f64,
-    margin: f64,
-    resolution: f64,
+    #[pyo3(from_py_with = convert::work_width)] work_width: f64,
+    #[pyo3(from_py_with = convert::work_height)] work_height: f64,
+    #[pyo3(from_py_with = convert::margin)] margin: f64,
+    #[pyo3(from_py_with = convert::resolution)] resolution: f64,
 ) -> PyResult<ScenarioParts> {
     let seed = convert::index(seed, "seed")?;
     let spec = ScenarioSpec { work_width, work_height, margin, resolution };

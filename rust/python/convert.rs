@@ -13,23 +13,29 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
         .unwrap_or_else(|_| "?".into())
 }
 
+/// `obj` as a float64 numpy array, refusing what does not hold real numbers (text,
+/// objects, complex numbers, bools) instead of letting numpy cast it.
+fn real_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+    let np = obj.py().import("numpy")?;
+    let raw = np
+        .call_method1("asarray", (obj,))
+        .map_err(|e| type_error(format!("{name} must be an array of real numbers, got {}: {e}", type_name(obj))))?;
+    let kind: String = raw.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "i" | "u" | "f") {
+        let dtype = raw.getattr("dtype")?.str()?.to_string();
+        return Err(type_error(format!("{name} must be an array of real numbers, got {} of dtype {dtype}", type_name(obj))));
+    }
+    let kwargs = PyDict::new(obj.py());
+    kwargs.set_item("dtype", "float64")?;
+    np.call_method("asarray", (raw,), Some(&kwargs))
+}
+
 /// Any array-like of real numbers as a 2-D float64 array (copied only if it must be).
 pub fn array2<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyArray2<'py, f64>> {
     if let Ok(a) = obj.extract::<PyReadonlyArray2<'py, f64>>() {
         return Ok(a);
     }
-    let py = obj.py();
-    let kwargs = PyDict::new(py);
-    kwargs.set_item("dtype", "float64")?;
-    let arr = py
-        .import("numpy")?
-        .call_method("asarray", (obj,), Some(&kwargs))
-        .map_err(|e| {
-            type_error(format!(
-                "{name} must be an array of real numbers, got {}: {e}",
-                type_name(obj)
-            ))
-        })?;
+    let arr = real_array(obj, name)?;
     let ndim: usize = arr.getattr("ndim")?.extract()?;
     if ndim != 2 {
         let shape = arr.getattr("shape")?.repr()?.to_string();
@@ -77,18 +83,7 @@ pub fn index(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<u64> {
 
 /// Any array-like of real numbers as a 1-D float64 vector.
 pub fn vector(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
-    let py = obj.py();
-    let kwargs = PyDict::new(py);
-    kwargs.set_item("dtype", "float64")?;
-    let arr = py
-        .import("numpy")?
-        .call_method("asarray", (obj,), Some(&kwargs))
-        .map_err(|e| {
-            type_error(format!(
-                "{name} must be an array of real numbers, got {}: {e}",
-                type_name(obj)
-            ))
-        })?;
+    let arr = real_array(obj, name)?;
     let ndim: usize = arr.getattr("ndim")?.extract()?;
     if ndim != 1 {
         let shape = arr.getattr("shape")?.repr()?.to_string();
@@ -140,4 +135,183 @@ pub fn pose(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<nalgebra::Isometry3<
         nalgebra::Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
         rot,
     ))
+}
+
+/// A real number (int, float or numpy scalar; not bool, not text).
+pub fn real(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+    if obj.is_instance_of::<pyo3::types::PyBool>() || obj.is_instance_of::<pyo3::types::PyString>() {
+        return Err(type_error(format!("{name} must be a real number, got {}", type_name(obj))));
+    }
+    obj.extract::<f64>().map_err(|_| type_error(format!("{name} must be a real number, got {}", type_name(obj))))
+}
+
+/// A whole number (int or numpy integer; not bool, not float).
+pub fn int(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<i64> {
+    let refuse = || type_error(format!("{name} must be an int, got {}", type_name(obj)));
+    if obj.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(refuse());
+    }
+    let int = if obj.is_instance_of::<pyo3::types::PyInt>() { obj.clone() } else { obj.call_method0("__index__").map_err(|_| refuse())? };
+    int.extract::<i64>().map_err(|_| value_error(format!("{name} is out of range, got {}", int.repr().map(|r| r.to_string()).unwrap_or_default())))
+}
+
+/// `n` real numbers from any sequence or array of them.
+pub fn reals<const N: usize>(obj: &Bound<'_, PyAny>, name: &str, what: &str) -> PyResult<[f64; N]> {
+    let refuse = || type_error(format!("{name} must be {what}, got {}", type_name(obj)));
+    if obj.is_instance_of::<pyo3::types::PyString>() {
+        return Err(refuse());
+    }
+    let len = obj.len().map_err(|_| refuse())?;
+    if len != N {
+        return Err(value_error(format!("{name} must be {what}, got {len} values")));
+    }
+    let mut out = [0.0; N];
+    for (i, v) in out.iter_mut().enumerate() {
+        *v = real(&obj.get_item(i).map_err(|_| refuse())?, name)?;
+    }
+    Ok(out)
+}
+
+/// Named argument converters for `#[pyo3(from_py_with = ...)]`, so that a bad argument
+/// raises plastr's InvalidTypeError / InvalidValueError naming it (pyo3's own
+/// extraction raises a bare TypeError).
+macro_rules! args {
+    ($($f:ident: $t:ty = $conv:ident($($extra:expr),*) as $name:literal;)*) => {
+        $(pub fn $f(obj: &Bound<'_, PyAny>) -> PyResult<$t> { $conv(obj, $name $(, $extra)*) })*
+    };
+}
+
+fn opt_real(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<f64>> {
+    if obj.is_none() { Ok(None) } else { real(obj, name).map(Some) }
+}
+
+fn opt_int(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<i64>> {
+    if obj.is_none() { Ok(None) } else { int(obj, name).map(Some) }
+}
+
+fn opt_rect(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<[f64; 4]>> {
+    if obj.is_none() { Ok(None) } else { reals::<4>(obj, name, "(x0, y0, x1, y1)").map(Some) }
+}
+
+fn point(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; 2]> {
+    reals::<2>(obj, name, "a point (x, y)")
+}
+
+fn pair(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(f64, f64)> {
+    reals::<2>(obj, name, "a pair (x, y)").map(|[a, b]| (a, b))
+}
+
+fn int_pair(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(i64, i64)> {
+    let refuse = || type_error(format!("{name} must be a pair of ints (rows, cols), got {}", type_name(obj)));
+    let len = obj.len().map_err(|_| refuse())?;
+    if len != 2 || obj.is_instance_of::<pyo3::types::PyString>() {
+        return Err(refuse());
+    }
+    Ok((int(&obj.get_item(0)?, name)?, int(&obj.get_item(1)?, name)?))
+}
+
+fn real_list(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    let refuse = || type_error(format!("{name} must be a sequence of real numbers, got {}", type_name(obj)));
+    if obj.is_instance_of::<pyo3::types::PyString>() {
+        return Err(refuse());
+    }
+    let len = obj.len().map_err(|_| refuse())?;
+    (0..len).map(|i| real(&obj.get_item(i).map_err(|_| refuse())?, name)).collect()
+}
+
+args! {
+    start: [f64; 2] = point() as "start";
+    goal: [f64; 2] = point() as "goal";
+    resolution: f64 = real() as "resolution";
+    origin: (f64, f64) = pair() as "origin";
+    shape: (i64, i64) = int_pair() as "shape";
+    work_area: Option<[f64; 4]> = opt_rect() as "work_area";
+    nu: f64 = real() as "nu";
+    step: Option<f64> = opt_real() as "step";
+    width: f64 = real() as "width";
+    length: f64 = real() as "length";
+    bins: i64 = int() as "bins";
+    b: f64 = real() as "b";
+    pitch_min: f64 = real() as "pitch_min";
+    pitch_max: f64 = real() as "pitch_max";
+    clearance: f64 = real() as "clearance";
+    excess: f64 = real() as "excess";
+    pitch: f64 = real() as "pitch";
+    extension: f64 = real() as "extension";
+    sections: i64 = int() as "sections";
+    horizon: i64 = int() as "horizon";
+    samples: i64 = int() as "samples";
+    sigma: f64 = real() as "sigma";
+    beta_v: f64 = real() as "beta_v";
+    beta_d: f64 = real() as "beta_d";
+    threads: Option<i64> = opt_int() as "threads";
+    tolerance: f64 = real() as "tolerance";
+    patience: i64 = int() as "patience";
+    max_iterations: i64 = int() as "max_iterations";
+    h: f64 = real() as "h";
+    fx: f64 = real() as "fx";
+    fy: f64 = real() as "fy";
+    cx: f64 = real() as "cx";
+    cy: f64 = real() as "cy";
+    image_width: i64 = int() as "width";
+    image_height: i64 = int() as "height";
+    distortion: Vec<f64> = real_list() as "distortion";
+    quantum: f64 = real() as "quantum";
+    dropout: f64 = real() as "dropout";
+    max_incidence: f64 = real() as "max_incidence";
+    edge_spill: f64 = real() as "edge_spill";
+    adhesion_failure: f64 = real() as "adhesion_failure";
+    work_width: f64 = real() as "work_width";
+    work_height: f64 = real() as "work_height";
+    margin: f64 = real() as "margin";
+    seed: u64 = index() as "seed";
+}
+
+/// An instance of a plastr class, borrowed.
+fn instance<'py, T: pyo3::PyClass>(obj: &Bound<'py, PyAny>, name: &str, class: &str) -> PyResult<PyRef<'py, T>> {
+    let b = obj.cast::<T>().map_err(|_| type_error(format!("{name} must be a plastr.{class}, got {}", type_name(obj))))?;
+    b.try_borrow().map_err(|_| {
+        pyo3::exceptions::PyRuntimeError::new_err(format!("{name}: this {class} is in use by another thread (already borrowed)"))
+    })
+}
+
+pub fn simulator<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, super::classes::PySimulator>> {
+    instance(obj, "sim", "Simulator")
+}
+
+pub fn elevation_map<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, super::classes::PyElevationMap>> {
+    instance(obj, "elevation_map", "ElevationMap")
+}
+
+pub fn scene<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, super::classes::PyScene>> {
+    instance(obj, "scene", "Scene")
+}
+
+pub fn camera<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, super::sensing::PyCameraModel>> {
+    instance(obj, "camera", "sensing.CameraModel")
+}
+
+/// Text (not bytes, not None).
+pub fn init(obj: &Bound<'_, PyAny>) -> PyResult<String> {
+    obj.extract::<String>().map_err(|_| type_error(format!("init must be 'random' or 'strips', got {}", type_name(obj))))
+}
+
+pub fn scene_bound<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, super::classes::PyScene>> {
+    obj.cast::<super::classes::PyScene>().cloned().map_err(|_| type_error(format!("scene must be a plastr.Scene, got {}", type_name(obj))))
+}
+
+fn text(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<String> {
+    obj.extract::<String>().map_err(|_| type_error(format!("{name} must be text, got {}", type_name(obj))))
+}
+
+pub fn urdf(obj: &Bound<'_, PyAny>) -> PyResult<String> {
+    text(obj, "urdf")
+}
+
+pub fn base(obj: &Bound<'_, PyAny>) -> PyResult<String> {
+    text(obj, "base")
+}
+
+pub fn tip(obj: &Bound<'_, PyAny>) -> PyResult<String> {
+    text(obj, "tip")
 }

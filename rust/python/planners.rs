@@ -19,7 +19,7 @@ pub struct PySweep {
 #[pymethods]
 impl PySweep {
     #[new]
-    fn new(start: [f64; 2], goal: [f64; 2]) -> PyResult<Self> {
+    fn new(#[pyo3(from_py_with = convert::start)] start: [f64; 2], #[pyo3(from_py_with = convert::goal)] goal: [f64; 2]) -> PyResult<Self> {
         crate::Simulator::check_sweep(start, goal)?;
         Ok(Self { inner: Sweep::new(start, goal) })
     }
@@ -69,7 +69,7 @@ fn wrap(s: Sweep) -> PySweep {
 /// Random baseline: start and goal uniform in the work area, from the stream of
 /// (seed, the simulator's sweep count).
 #[pyfunction]
-pub fn random_sweep(sim: PyRef<'_, PySimulator>, seed: &Bound<'_, PyAny>) -> PyResult<PySweep> {
+pub fn random_sweep(#[pyo3(from_py_with = convert::simulator)] sim: PyRef<'_, PySimulator>, seed: &Bound<'_, PyAny>) -> PyResult<PySweep> {
     let seed = convert::index(seed, "seed")?;
     let sim = sim.core();
     Ok(wrap(plan::random_sweep(sim, &[seed, sim.sweep_count()])))
@@ -78,7 +78,7 @@ pub fn random_sweep(sim: PyRef<'_, PySimulator>, seed: &Bound<'_, PyAny>) -> PyR
 /// High-to-low baseline: highest to lowest cell, ``extension`` metres added at each
 /// end, clipped to the work area.
 #[pyfunction]
-pub fn high_to_low(sim: PyRef<'_, PySimulator>, extension: f64) -> PyResult<PySweep> {
+pub fn high_to_low(#[pyo3(from_py_with = convert::simulator)] sim: PyRef<'_, PySimulator>, #[pyo3(from_py_with = convert::extension)] extension: f64) -> PyResult<PySweep> {
     if !(extension.is_finite() && extension >= 0.0) {
         return Err(value_error(format!("extension must be a finite length >= 0, got {extension:?}")));
     }
@@ -87,7 +87,7 @@ pub fn high_to_low(sim: PyRef<'_, PySimulator>, extension: f64) -> PyResult<PySw
 
 /// Strips baseline over ``sections`` vertical sections (phase from the sweep count).
 #[pyfunction]
-pub fn strips(sim: PyRef<'_, PySimulator>, sections: i64) -> PyResult<PySweep> {
+pub fn strips(#[pyo3(from_py_with = convert::simulator)] sim: PyRef<'_, PySimulator>, #[pyo3(from_py_with = convert::sections)] sections: i64) -> PyResult<PySweep> {
     if sections < 1 {
         return Err(value_error(format!("sections must be at least 1, got {sections}")));
     }
@@ -116,6 +116,9 @@ impl PyPlanReport {
     }
 }
 
+/// More worker threads than this is a mistake (each has a scratch simulator).
+const MAX_THREADS: i64 = 1024;
+
 fn threads_from(threads: Option<i64>) -> PyResult<usize> {
     let n = match threads {
         Some(n) => n,
@@ -124,8 +127,8 @@ fn threads_from(threads: Option<i64>) -> PyResult<usize> {
             Err(_) => std::thread::available_parallelism().map_or(1, |n| n.get() as i64),
         },
     };
-    if n < 1 {
-        return Err(value_error(format!("threads must be at least 1, got {n}")));
+    if !(1..=MAX_THREADS).contains(&n) {
+        return Err(value_error(format!("threads must lie in 1..={MAX_THREADS}, got {n}")));
     }
     Ok(n as usize)
 }
@@ -146,26 +149,27 @@ pub struct PyPlastr {
 #[pymethods]
 impl PyPlastr {
     #[new]
-    #[pyo3(signature = (init = "random", horizon = 5, samples = 25, sigma = 0.1, beta_v = 2.0, beta_d = 2.0,
+    #[pyo3(signature = (init = "random".to_string(), horizon = 5, samples = 25, sigma = 0.1, beta_v = 2.0, beta_d = 2.0,
                         seed = None, threads = None, tolerance = 1e-3, patience = 3, max_iterations = 30,
-                        h = 10.0, sections = 20))]
+                        h = 10.0, sections = 20),
+            text_signature = "(init='random', horizon=5, samples=25, sigma=0.1, beta_v=2.0, beta_d=2.0, seed=None, threads=None, tolerance=0.001, patience=3, max_iterations=30, h=10.0, sections=20)")]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        init: &str,
-        horizon: i64,
-        samples: i64,
-        sigma: f64,
-        beta_v: f64,
-        beta_d: f64,
+        #[pyo3(from_py_with = convert::init)] init: String,
+        #[pyo3(from_py_with = convert::horizon)] horizon: i64,
+        #[pyo3(from_py_with = convert::samples)] samples: i64,
+        #[pyo3(from_py_with = convert::sigma)] sigma: f64,
+        #[pyo3(from_py_with = convert::beta_v)] beta_v: f64,
+        #[pyo3(from_py_with = convert::beta_d)] beta_d: f64,
         seed: Option<&Bound<'_, PyAny>>,
-        threads: Option<i64>,
-        tolerance: f64,
-        patience: i64,
-        max_iterations: i64,
-        h: f64,
-        sections: i64,
+        #[pyo3(from_py_with = convert::threads)] threads: Option<i64>,
+        #[pyo3(from_py_with = convert::tolerance)] tolerance: f64,
+        #[pyo3(from_py_with = convert::patience)] patience: i64,
+        #[pyo3(from_py_with = convert::max_iterations)] max_iterations: i64,
+        #[pyo3(from_py_with = convert::h)] h: f64,
+        #[pyo3(from_py_with = convert::sections)] sections: i64,
     ) -> PyResult<Self> {
-        let init = match init {
+        let init = match init.as_str() {
             "random" => Init::Random,
             "strips" => Init::Strips,
             other => return Err(value_error(format!("init must be 'random' or 'strips', got {other:?}"))),
@@ -195,7 +199,7 @@ impl PyPlastr {
 
     /// The next sweep for the simulator's state; ``sim`` is not changed. Releases the
     /// GIL; Ctrl-C stops it between iterations.
-    fn plan(&mut self, py: Python<'_>, sim: PyRef<'_, PySimulator>) -> PyResult<PySweep> {
+    fn plan(&mut self, py: Python<'_>, #[pyo3(from_py_with = convert::simulator)] sim: PyRef<'_, PySimulator>) -> PyResult<PySweep> {
         let core = sim.core();
         let mut interrupt: Option<PyErr> = None;
         let planner = &mut self.inner;

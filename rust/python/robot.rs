@@ -32,9 +32,15 @@ pub struct PyRobot {
 #[pymethods]
 impl PyRobot {
     #[new]
-    #[pyo3(signature = (urdf, base = "base_link", tip = "tool0", tool = None))]
-    fn new(urdf: &str, base: &str, tip: &str, tool: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
-        let chain = Chain::from_urdf(urdf, base, tip)?;
+    #[pyo3(signature = (urdf, base = "base_link".to_string(), tip = "tool0".to_string(), tool = None),
+            text_signature = "(urdf, base='base_link', tip='tool0', tool=None)")]
+    fn new(
+        #[pyo3(from_py_with = convert::urdf)] urdf: String,
+        #[pyo3(from_py_with = convert::base)] base: String,
+        #[pyo3(from_py_with = convert::tip)] tip: String,
+        tool: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let chain = Chain::from_urdf(&urdf, &base, &tip)?;
         let chain = match tool {
             Some(t) => chain.with_tool(convert::pose(t, "tool")?),
             None => chain,

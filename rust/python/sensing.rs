@@ -23,7 +23,7 @@ pub struct PyCameraModel {
 impl PyCameraModel {
     #[new]
     #[pyo3(signature = (fx, fy, cx, cy, width, height, distortion = Vec::new()))]
-    fn new(fx: f64, fy: f64, cx: f64, cy: f64, width: i64, height: i64, distortion: Vec<f64>) -> PyResult<Self> {
+    fn new(#[pyo3(from_py_with = convert::fx)] fx: f64, #[pyo3(from_py_with = convert::fy)] fy: f64, #[pyo3(from_py_with = convert::cx)] cx: f64, #[pyo3(from_py_with = convert::cy)] cy: f64, #[pyo3(from_py_with = convert::image_width)] width: i64, #[pyo3(from_py_with = convert::image_height)] height: i64, #[pyo3(from_py_with = convert::distortion)] distortion: Vec<f64>) -> PyResult<Self> {
         let size = |name: &str, v: i64| usize::try_from(v).map_err(|_| value_error(format!("{name} must be a positive pixel count, got {v}")));
         Ok(Self { inner: CameraModel::new(fx, fy, cx, cy, size("width", width)?, size("height", height)?, &distortion)? })
     }
@@ -97,7 +97,7 @@ fn depth_array<'py>(depth: &Bound<'py, PyAny>, camera: &CameraModel) -> PyResult
 /// Valid pixels of a float depth image (metres, NaN invalid) as (n, 3) points in the
 /// surface frame.
 #[pyfunction]
-pub fn depth_to_points<'py>(py: Python<'py>, depth: &Bound<'py, PyAny>, camera: PyRef<'_, PyCameraModel>, surface_from_camera: &Bound<'_, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+pub fn depth_to_points<'py>(py: Python<'py>, depth: &Bound<'py, PyAny>, #[pyo3(from_py_with = convert::camera)] camera: PyRef<'_, PyCameraModel>, surface_from_camera: &Bound<'_, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let d = depth_array(depth, &camera.inner)?;
     let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
     let flat: Vec<f64> = d.as_array().iter().cloned().collect();
@@ -114,11 +114,11 @@ pub fn depth_to_points<'py>(py: Python<'py>, depth: &Bound<'py, PyAny>, camera: 
 pub fn depth_to_elevation<'py>(
     py: Python<'py>,
     depth: &Bound<'py, PyAny>,
-    camera: PyRef<'_, PyCameraModel>,
+    #[pyo3(from_py_with = convert::camera)] camera: PyRef<'_, PyCameraModel>,
     surface_from_camera: &Bound<'_, PyAny>,
-    resolution: f64,
-    origin: (f64, f64),
-    shape: (i64, i64),
+    #[pyo3(from_py_with = convert::resolution)] resolution: f64,
+    #[pyo3(from_py_with = convert::origin)] origin: (f64, f64),
+    #[pyo3(from_py_with = convert::shape)] shape: (i64, i64),
 ) -> PyResult<(PyElevationMap, Bound<'py, PyArray2<bool>>)> {
     let d = depth_array(depth, &camera.inner)?;
     let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
@@ -146,9 +146,9 @@ pub fn depth_to_elevation<'py>(
 pub fn points_to_elevation<'py>(
     py: Python<'py>,
     points: &Bound<'py, PyAny>,
-    resolution: f64,
-    origin: (f64, f64),
-    shape: (i64, i64),
+    #[pyo3(from_py_with = convert::resolution)] resolution: f64,
+    #[pyo3(from_py_with = convert::origin)] origin: (f64, f64),
+    #[pyo3(from_py_with = convert::shape)] shape: (i64, i64),
 ) -> PyResult<(PyElevationMap, Bound<'py, PyArray2<bool>>)> {
     let pts = convert::array2(points, "points")?;
     if pts.shape()[1] != 3 {
@@ -176,14 +176,14 @@ pub fn points_to_elevation<'py>(
 #[allow(clippy::too_many_arguments)]
 pub fn render_depth<'py>(
     py: Python<'py>,
-    camera: PyRef<'_, PyCameraModel>,
+    #[pyo3(from_py_with = convert::camera)] camera: PyRef<'_, PyCameraModel>,
     surface_from_camera: &Bound<'_, PyAny>,
-    elevation_map: PyRef<'_, PyElevationMap>,
-    sigma: f64,
-    quantum: f64,
-    dropout: f64,
-    max_incidence: f64,
-    seed: u64,
+    #[pyo3(from_py_with = convert::elevation_map)] elevation_map: PyRef<'_, PyElevationMap>,
+    #[pyo3(from_py_with = convert::sigma)] sigma: f64,
+    #[pyo3(from_py_with = convert::quantum)] quantum: f64,
+    #[pyo3(from_py_with = convert::dropout)] dropout: f64,
+    #[pyo3(from_py_with = convert::max_incidence)] max_incidence: f64,
+    #[pyo3(from_py_with = convert::seed)] seed: u64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
     for (name, v) in [("sigma", sigma), ("quantum", quantum)] {
@@ -212,12 +212,12 @@ pub struct PyWorld {
 impl PyWorld {
     #[new]
     #[pyo3(signature = (scene, edge_spill = 0.15, adhesion_failure = 0.1, seed = 0))]
-    fn new(scene: PyRef<'_, PyScene>, edge_spill: f64, adhesion_failure: f64, seed: u64) -> PyResult<Self> {
+    fn new(#[pyo3(from_py_with = convert::scene)] scene: PyRef<'_, PyScene>, #[pyo3(from_py_with = convert::edge_spill)] edge_spill: f64, #[pyo3(from_py_with = convert::adhesion_failure)] adhesion_failure: f64, #[pyo3(from_py_with = convert::seed)] seed: u64) -> PyResult<Self> {
         Ok(Self { inner: World::new(&scene.inner, WorldParams { edge_spill, adhesion_failure, seed })? })
     }
 
     /// Executes a sweep in the world.
-    fn sweep(&mut self, py: Python<'_>, start: [f64; 2], goal: [f64; 2]) -> PyResult<PySweepResult> {
+    fn sweep(&mut self, py: Python<'_>, #[pyo3(from_py_with = convert::start)] start: [f64; 2], #[pyo3(from_py_with = convert::goal)] goal: [f64; 2]) -> PyResult<PySweepResult> {
         let w = &mut self.inner;
         Ok(py.detach(|| w.sweep(start, goal))?.into())
     }
