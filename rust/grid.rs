@@ -93,13 +93,13 @@ impl Geometry {
 #[inline(always)]
 pub(crate) fn ceil_i(x: f64) -> i64 {
     let t = x as i64;
-    t + i64::from((t as f64) < x)
+    t.saturating_add(i64::from((t as f64) < x))
 }
 
 #[inline(always)]
 pub(crate) fn floor_i(x: f64) -> i64 {
     let t = x as i64;
-    t - i64::from((t as f64) > x)
+    t.saturating_sub(i64::from((t as f64) > x))
 }
 
 /// ⌈x⌉ clamped into [lo, hi] (lo ≤ hi).

@@ -15,6 +15,8 @@ pub mod robot;
 pub mod scenario;
 pub mod sensing;
 pub mod world;
+#[cfg(test)]
+mod fuzz;
 mod scene;
 mod sim;
 mod trowel;

@@ -38,12 +38,21 @@ impl Default for Trowel {
     }
 }
 
+/// Largest trowel dimension accepted, metres.
+pub const MAX_SIZE: f64 = 100.0;
+
 impl Trowel {
     /// Checks every field; the error names the first bad one.
     pub fn validate(&self) -> Result<()> {
         positive("trowel width", self.width)?;
         positive("trowel length", self.length)?;
         positive("trowel b", self.b)?;
+        // a trowel is centimetres to a metre; beyond 100 m it is a unit mistake
+        for (name, v) in [("trowel width", self.width), ("trowel length", self.length), ("trowel b", self.b)] {
+            if v > MAX_SIZE {
+                return Err(Error::OutOfRange { name, value: v, min: 0.0, max: MAX_SIZE });
+            }
+        }
         if self.bins == 0 || self.bins > 4096 {
             return Err(Error::OutOfRange { name: "trowel bins", value: self.bins as f64, min: 1.0, max: 4096.0 });
         }
