@@ -192,3 +192,37 @@ def test_memory_stays_flat_over_100_000_sweeps():
     grown = rss_bytes() - before
     assert sim.sweep_count == 100_000
     assert grown < 20 * 2**20, f"resident memory grew by {grown / 2**20:.1f} MiB over 90 000 sweeps"
+
+
+def test_ctrl_c_stops_a_long_experiment_quickly_and_keeps_what_is_done(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "exp"
+    proc = subprocess.Popen([sys.executable, "-m", "plastr.cli", "experiment", "--count", "52", "--planners",
+                             "plastr-random", "--workers", "1", "--quiet", "--no-pictures", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log = out / "episodes.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (log.exists() and log.read_text().count("\n") >= 1):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    sent = time.monotonic()
+    _, err = proc.communicate(timeout=30)
+    assert time.monotonic() - sent < 2.0, "Ctrl-C took more than 2 s"
+    assert proc.returncode == 130 and "interrupted" in err and "resume" in err
+    assert log.read_text().count("\n") >= 1 and not (out / "results.csv").exists()
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="needs /proc")
+def test_memory_stays_flat_over_a_1000_episode_experiment(tmp_path):
+    plastr.run_experiment(tmp_path / "warm", count=2, planners="strips", actions=2, workers=1, progress=False,
+                          pictures=False)
+    before = rss_bytes()
+    exp = plastr.run_experiment(tmp_path / "big", count=50, planners="strips", actions=2, seeds="0-19", workers=1,
+                                progress=False, pictures=False)
+    grown = rss_bytes() - before
+    assert len(exp.records) == 1000
+    # what is kept is the records themselves (a few kB each, for the reports)
+    assert grown < 64 * 2**20, f"resident memory grew by {grown / 2**20:.1f} MiB over 1000 episodes"

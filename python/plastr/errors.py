@@ -12,9 +12,18 @@ keeps working:
 - :class:`ScenarioFileError` (``PlastrError``, ``ValueError``): a scenario file that
   exists but is not a valid scenario (missing keys, wrong shapes, not an ``.npz``).
   A file that cannot be opened at all raises the usual ``OSError``.
+- :class:`plastr.sensing.SensingError` (``PlastrError``, ``ValueError``): a depth image,
+  calibration, point cloud or bag that cannot be used.
+- :class:`plastr.robot.MotionError` (``PlastrError``, ``ValueError``): a sweep the arm
+  cannot execute (unreachable, limits, speeds).
 - :class:`ExperimentError` (``PlastrError``, ``ValueError``): an experiment that
   cannot run as asked (unknown planner, no scenario files, an unreadable scenario, an
   output folder that holds a different experiment). Raised before anything is written.
+
+Files that cannot be opened raise the builtin ``OSError`` (``FileNotFoundError``, ...).
+A plastr object used by two threads at once (one is inside a call that released the
+GIL) refuses the second caller with ``RuntimeError`` ("already borrowed"); give each
+thread its own simulator and planner.
 """
 
 from __future__ import annotations
