@@ -80,7 +80,7 @@ ENTRY_POINTS = {
     "plan_motion sweep": ([None, (0, 0, 1, 1), "s"], lambda v: plan_motion(ROBOT, wall_pose(), v, 0.1, 0.0)),
     "plan_motion speed": (REALS, lambda v: plan_motion(ROBOT, wall_pose(), plastr.Sweep((0.3, 0.3), (0.4, 0.3)), 0.1,
                                                        0.0, stroke_speed=v)),
-    "reachability spacing": (REALS, lambda v: reachability(ROBOT, wall_pose(), (0.2, 0.2, 0.3, 0.3), spacing=v)),
+    "reachability spacing": (REALS + [1e-9], lambda v: reachability(ROBOT, wall_pose(), (0.2, 0.2, 0.3, 0.3), spacing=v)),
     "CameraModel fx": (REALS, lambda v: S.CameraModel(v, 100, 32, 24, 64, 48)),
     "CameraModel width": (INTS + [10**9], lambda v: S.CameraModel(100, 100, 32, 24, v, 48)),
     "CameraModel distortion": ([[0.1] * 3, [math.nan] * 5, "k1", None, [[0.1] * 5]],
