@@ -33,6 +33,7 @@ from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequ
 
 from . import __version__, scenarios
 from .episode import MAX_ACTIONS, run_episode
+from ._files import atomic_write
 from .errors import ExperimentError, InvalidTypeError, PlastrError
 from .planners import PLANNERS, planner
 from .scene import Scene
@@ -244,17 +245,8 @@ def load_records(out: PathLike) -> List[Record]:
         records.append(rec)
         good += len(line) + 1
     if good < len(raw):  # drop the torn tail so appends start on a fresh line
-        _atomic_write(path, raw[:good])
+        atomic_write(path, raw[:good])
     return records
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def _check_settings(out: Path, actions: int, world: str) -> None:
@@ -273,7 +265,7 @@ def _check_settings(out: Path, actions: int, world: str) -> None:
                                   "use another output folder")
     else:
         settings = {"actions": actions, "world": world, "plastr": __version__}
-        _atomic_write(path, (json.dumps(settings, indent=1) + "\n").encode())
+        atomic_write(path, (json.dumps(settings, indent=1) + "\n").encode())
 
 
 class _Progress:

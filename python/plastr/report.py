@@ -20,11 +20,12 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 from pathlib import Path
 from typing import Any, Dict, List, Sequence
 
 import numpy as np
+
+from ._files import atomic_write
 
 __all__ = ["CSV_COLUMNS", "results_csv", "table_markdown", "convergence_figure", "progress_figure", "write_all",
            "RESULTS", "TABLE", "CONVERGENCE", "progress_name"]
@@ -42,15 +43,6 @@ Record = Dict[str, Any]
 
 def progress_name(planner: str) -> str:
     return f"progress-{planner}.png"
-
-
-def _write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def _final(rec: Record) -> Dict[str, float]:
@@ -188,10 +180,10 @@ def write_all(out: Path, records: Sequence[Record], planners: Sequence[str], pic
     """Writes results.csv and table.md, and with ``pictures`` convergence.png and a
     progress picture per planner (its first record)."""
     out = Path(out)
-    _write(out / RESULTS, results_csv(records).encode())
-    _write(out / TABLE, table_markdown(records, planners).encode())
+    atomic_write(out / RESULTS, results_csv(records).encode())
+    atomic_write(out / TABLE, table_markdown(records, planners).encode())
     if not pictures or not records:
         return
-    _write(out / CONVERGENCE, convergence_figure(records, planners))
+    atomic_write(out / CONVERGENCE, convergence_figure(records, planners))
     for p, rs in _by_planner(records, planners).items():
-        _write(out / progress_name(p), progress_figure(rs[0]))
+        atomic_write(out / progress_name(p), progress_figure(rs[0]))
