@@ -76,6 +76,26 @@ impl CameraModel {
         if self.distortion.iter().all(|&k| k == 0.0) {
             return (xd, yd);
         }
+        let (x, y) = self.newton(xd, yd);
+        // beyond where the model folds over there is no inverse: Newton wanders off or
+        // lands on the mirrored branch (radial factor < 0, or a fold: Jacobian ≤ 0);
+        // such a pixel has no ray
+        let (fx, fy) = self.distort(x, y);
+        let h = 1e-7;
+        let (ax, ay) = self.distort(x + h, y);
+        let (bx, by) = self.distort(x, y + h);
+        let det = ((ax - fx) * (by - fy) - (bx - fx) * (ay - fy)) / (h * h);
+        let [k1, k2, _, _, k3, k4, k5, k6] = self.distortion;
+        let r2 = x * x + y * y;
+        let radial = (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)));
+        if (fx - xd).hypot(fy - yd) < 1e-9 && x.is_finite() && y.is_finite() && radial > 0.0 && det > 0.0 {
+            (x, y)
+        } else {
+            (f64::NAN, f64::NAN)
+        }
+    }
+
+    fn newton(&self, xd: f64, yd: f64) -> (f64, f64) {
         let (mut x, mut y) = (xd, yd);
         for _ in 0..30 {
             let (fx, fy) = self.distort(x, y);
@@ -206,42 +226,50 @@ pub fn bin_median(points: &[[f64; 3]], grid: Grid) -> Result<(Vec<f64>, Vec<bool
     Ok((elevation, measured))
 }
 
-/// Fills the cells not in `known` in layers outwards from the known ones.
+/// Fills the cells not in `known` in layers outwards from the known ones, breadth
+/// first: each layer is the unknown neighbours of the cells filled just before, each
+/// cell the mean of its 8-neighbours known before its layer. Linear in the grid.
 fn fill_holes(values: &mut [f64], known: &[bool], rows: usize, cols: usize) {
+    let neighbours = |i: usize| {
+        let (r, c) = ((i / cols) as i64, (i % cols) as i64);
+        (-1i64..=1)
+            .flat_map(move |dr| (-1i64..=1).map(move |dc| (r + dr, c + dc)))
+            .filter(move |&(rr, cc)| (rr, cc) != (r, c) && rr >= 0 && cc >= 0 && rr < rows as i64 && cc < cols as i64)
+            .map(move |(rr, cc)| rr as usize * cols + cc as usize)
+    };
     let mut done = known.to_vec();
-    let mut frontier: Vec<usize> = (0..rows * cols).filter(|&i| !done[i]).collect();
-    while !frontier.is_empty() {
-        let mut next = Vec::with_capacity(frontier.len());
-        let mut layer = Vec::new();
-        for &i in &frontier {
-            let (r, c) = (i / cols, i % cols);
-            let (mut sum, mut count) = (0.0, 0usize);
-            for dr in -1i64..=1 {
-                for dc in -1i64..=1 {
-                    let (rr, cc) = (r as i64 + dr, c as i64 + dc);
-                    if (dr, dc) != (0, 0) && rr >= 0 && cc >= 0 && rr < rows as i64 && cc < cols as i64 {
-                        let j = rr as usize * cols + cc as usize;
-                        if done[j] {
-                            sum += values[j];
-                            count += 1;
-                        }
-                    }
-                }
-            }
-            if count > 0 {
-                layer.push((i, sum / count as f64));
-            } else {
-                next.push(i);
+    let mut queued = known.to_vec();
+    let mut layer: Vec<usize> = Vec::new();
+    for i in (0..rows * cols).filter(|&i| known[i]) {
+        for j in neighbours(i) {
+            if !queued[j] {
+                queued[j] = true;
+                layer.push(j);
             }
         }
-        if layer.is_empty() {
-            break; // nothing known at all (the caller refuses that case)
-        }
-        for (i, v) in layer {
+    }
+    while !layer.is_empty() {
+        let filled: Vec<(usize, f64)> = layer
+            .iter()
+            .map(|&i| {
+                let (sum, n) = neighbours(i).filter(|&j| done[j]).fold((0.0, 0usize), |(s, n), j| (s + values[j], n + 1));
+                (i, sum / n.max(1) as f64)
+            })
+            .collect();
+        let mut next = Vec::new();
+        for &(i, v) in &filled {
             values[i] = v;
             done[i] = true;
         }
-        frontier = next;
+        for &(i, _) in &filled {
+            for j in neighbours(i) {
+                if !queued[j] {
+                    queued[j] = true;
+                    next.push(j);
+                }
+            }
+        }
+        layer = next;
     }
 }
 
@@ -278,6 +306,9 @@ fn height(map: &ElevationMap, x: f64, y: f64) -> f64 {
     (1.0 - ty) * ((1.0 - tx) * at(r0, c0) + tx * at(r0, c1)) + ty * ((1.0 - tx) * at(r1, c0) + tx * at(r1, c1))
 }
 
+/// Half-cell steps a ray may take over the map before it counts as grazing.
+const MAX_MARCH_STEPS: f64 = 1e5;
+
 /// The depth image (metres, NaN where invalid) of a camera at `surface_from_camera`
 /// looking at the surface `map`: each pixel's ray is marched over the height field in
 /// half-cell steps and the crossing refined by bisection. Deterministic for a seed.
@@ -286,6 +317,7 @@ pub fn render_depth(camera: &CameraModel, surface_from_camera: &Isometry3<f64>, 
     let (lo, hi) = map.data().iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
     let o = surface_from_camera.translation.vector;
     let rho = map.resolution();
+    let [ex0, ey0, ex1, ey1] = map.geometry().extent();
     rays.par_iter()
         .enumerate()
         .map(|(i, r)| {
@@ -294,8 +326,26 @@ pub fn render_depth(camera: &CameraModel, surface_from_camera: &Isometry3<f64>, 
                 return f64::NAN; // looking away from the surface, or the camera is inside the plaster
             }
             let f = |t: f64| o.z + t * d.z - height(map, o.x + t * d.x, o.y + t * d.y);
-            let (t0, t1) = ((o.z - hi - 1e-6) / -d.z, (o.z - lo + 1e-6) / -d.z);
+            let (mut t0, mut t1) = ((o.z - hi - 1e-6) / -d.z, (o.z - lo + 1e-6) / -d.z);
+            // only over the map: beyond it there is no surface (slab test per axis)
+            for (p, v, lo_x, hi_x) in [(o.x, d.x, ex0, ex1), (o.y, d.y, ey0, ey1)] {
+                if v.abs() < 1e-300 {
+                    if p < lo_x || p > hi_x {
+                        return f64::NAN;
+                    }
+                } else {
+                    let (a, b) = ((lo_x - p) / v, (hi_x - p) / v);
+                    t0 = t0.max(a.min(b));
+                    t1 = t1.min(a.max(b));
+                }
+            }
+            if !(t0 < t1) {
+                return f64::NAN;
+            }
             let dt = (0.5 * rho / d.xy().norm().max(1e-12)).min(t1 - t0).max(1e-9);
+            if (t1 - t0) / dt > MAX_MARCH_STEPS {
+                return f64::NAN; // a grazing ray: no depth camera measures these either
+            }
             let (mut a, mut fa) = (t0, f(t0));
             let mut hit = None;
             while a < t1 {
@@ -368,7 +418,7 @@ mod tests {
         let pose = Isometry3::from_parts(Translation3::new(0.225, 0.15, 0.8), UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0));
         let depth = render_depth(&c, &pose, &map, &DepthNoise::NONE);
         let valid: Vec<f64> = depth.iter().cloned().filter(|v| v.is_finite()).collect();
-        assert!(valid.len() > 100_000);
+        assert!(valid.len() > 30_000, "{}", valid.len()); // the map covers part of the image; beyond it is no surface
         assert!(valid.iter().all(|z| (z - 0.796).abs() < 1e-7)); // the bisection stops at 10 nm
         let pts = depth_to_points(&depth, &c, &pose).unwrap();
         let (elev, measured) = bin_median(&pts, Grid { rows: 100, cols: 150, resolution: 0.003, origin: [0.0, 0.0] }).unwrap();
@@ -386,6 +436,29 @@ mod tests {
         assert!(CameraModel::new(0.0, 1.0, 0.0, 0.0, 10, 10, &[]).is_err());
         assert!(CameraModel::new(1.0, 1.0, 0.0, 0.0, 10, 10, &[0.1, 0.2, 0.3]).is_err());
         assert!(depth_to_points(&[1.0; 5], &camera(&[]), &Isometry3::identity()).is_err());
+    }
+
+    #[test]
+    fn grazing_rays_sparse_grids_and_folding_lenses_finish_quickly() {
+        let start = std::time::Instant::now();
+        // a camera looking along the surface: every ray grazes it
+        let c = CameraModel::new(500.0, 500.0, 319.5, 240.0 - 5e-8, 640, 480, &[]).unwrap();
+        let map = ElevationMap::new(100, 100, vec![0.001; 100 * 100], 0.003, [0.0, 0.0]).unwrap();
+        let sideways = Isometry3::from_parts(Translation3::new(-1.0, 0.15, 0.002), UnitQuaternion::from_euler_angles(-std::f64::consts::FRAC_PI_2, 0.0, -std::f64::consts::FRAC_PI_2));
+        let depth = render_depth(&c, &sideways, &map, &DepthNoise::NONE);
+        assert_eq!(depth.len(), 640 * 480);
+        // one point on a 1000 x 1000 grid: the holes fill in linear time
+        let (elev, measured) = bin_median(&[[0.5, 0.5, 2.0]], Grid { rows: 1000, cols: 1000, resolution: 1.0, origin: [0.0, 0.0] }).unwrap();
+        assert!(elev.iter().all(|&z| z == 2.0) && measured.iter().filter(|&&m| m).count() == 1);
+        assert!(start.elapsed().as_secs_f64() < 10.0, "{:?}", start.elapsed());
+        // a strongly barrel-distorted lens folds over at the image corners: no ray there
+        let folding = CameraModel::new(500.0, 500.0, 319.5, 239.5, 640, 480, &[-0.6, 0.0, 0.0, 0.0, 0.0]).unwrap();
+        let rays = folding.rays();
+        assert!(rays[0][0].is_nan(), "{:?}", rays[0]);
+        for r in rays.iter().filter(|r| r[0].is_finite()) {
+            let (u, v) = folding.project(&Vector3::new(r[0], r[1], 1.0)).unwrap();
+            assert!(u > -1.0 && u < 641.0 && v > -1.0 && v < 481.0);
+        }
     }
 
     #[test]

@@ -222,3 +222,15 @@ def test_parse_seeds():
             parse_seeds(bad)
     with pytest.raises(TypeError):
         parse_seeds([1.5])
+
+
+def test_a_namesake_scenario_is_not_taken_for_a_finished_one(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    plastr.scenarios.builtin(1).save(a / "wall.npz")
+    plastr.scenarios.builtin(3).save(b / "wall.npz")
+    out = tmp_path / "out"
+    run_experiment(out, a, planners="strips", actions=1, progress=False, pictures=False)
+    with pytest.raises(plastr.ExperimentError, match="holds an episode"):
+        run_experiment(out, b, planners="strips", actions=1, progress=False, pictures=False)

@@ -234,7 +234,19 @@ def test_urscript_sets_the_tcp_and_moves_as_planned(ur10, sweep_motion):
     assert np.allclose(ur10.fk(qj), m.waypoints["approach"], atol=1e-5)
     assert script.count("(") == script.count(")") and script.count("[") == script.count("]")
     two = urscript([m, m], blend=0.03)
-    assert two.count("movej(") == 2 and "r=0.03)" in two
+    assert two.count("movej(") == 2
+    retracts = [x for x in two.splitlines() if x.strip().startswith("movel(")][2::3]
+    assert retracts[0].endswith("r=0.03)") and retracts[1].endswith("r=0.0)"), "only between sweeps"
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 0.3, math.pi / 2, math.pi - 1e-3, math.pi - 1e-5, math.pi - 1.1e-6,
+                                   math.pi - 1e-9, math.pi])
+def test_rotation_vectors_are_accurate_at_every_angle(angle):
+    from plastr.robot import _rotvec
+
+    for axis in (np.array([0.0, 0.0, 1.0]), np.array([1.0, -2.0, 0.5]) / np.linalg.norm([1.0, -2.0, 0.5])):
+        r = rodrigues(axis * angle)
+        assert np.allclose(rodrigues(_rotvec(r)), r, atol=1e-12)
 
 
 def test_json_export_round_trips(sweep_motion):

@@ -45,7 +45,7 @@ def test_a_known_surface_comes_back_through_a_distorted_camera(wall, camera):
     em = wall.elevation_map
     pose = tilted((0.65, 0.45), 0.9, math.radians(12))
     depth = render_depth(camera, pose, em).astype(np.float32)  # float metres, NaN invalid
-    assert np.isnan(depth).any() or np.isfinite(depth).all()
+    assert np.isfinite(depth).mean() > 0.6, "the wall fills most of the tilted camera's view"
     emap, mask = S.depth_to_elevation(depth, camera, pose, em.resolution, em.origin, em.shape)
     x0, y0, x1, y1 = wall.work_area
     r0, r1 = int(y0 / em.resolution), int(y1 / em.resolution)

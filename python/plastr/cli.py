@@ -207,12 +207,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     except PlastrError as err:
         print(f"plastr {args.command}: error: {err}", file=sys.stderr)
         return 2
-    except OSError as err:
+    except (OSError, ValueError) as err:  # unreadable or corrupt input files
         print(f"plastr {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"\nplastr {args.command}: interrupted; finished episodes are saved, run the same command to resume",
-              file=sys.stderr)
+        saved = "; finished episodes are saved, run the same command to resume" if args.command == "experiment" else ""
+        print(f"\nplastr {args.command}: interrupted{saved}", file=sys.stderr)
         return 130
 
 

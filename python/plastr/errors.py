@@ -12,9 +12,9 @@ keeps working:
 - :class:`ScenarioFileError` (``PlastrError``, ``ValueError``): a scenario file that
   exists but is not a valid scenario (missing keys, wrong shapes, not an ``.npz``).
   A file that cannot be opened at all raises the usual ``OSError``.
-- :class:`plastr.sensing.SensingError` (``PlastrError``, ``ValueError``): a depth image,
+- :class:`SensingError` (``PlastrError``, ``ValueError``): a depth image,
   calibration, point cloud or bag that cannot be used.
-- :class:`plastr.robot.MotionError` (``PlastrError``, ``ValueError``): a sweep the arm
+- :class:`MotionError` (``PlastrError``, ``ValueError``): a sweep the arm
   cannot execute (unreachable, limits, speeds).
 - :class:`ExperimentError` (``PlastrError``, ``ValueError``): an experiment that
   cannot run as asked (unknown planner, no scenario files, an unreadable scenario, an
@@ -28,7 +28,8 @@ thread its own simulator and planner.
 
 from __future__ import annotations
 
-__all__ = ["PlastrError", "InvalidValueError", "InvalidTypeError", "ScenarioFileError", "ExperimentError"]
+__all__ = ["PlastrError", "InvalidValueError", "InvalidTypeError", "ScenarioFileError", "ExperimentError",
+           "SensingError", "MotionError"]
 
 
 class PlastrError(Exception):
@@ -49,3 +50,13 @@ class ScenarioFileError(PlastrError, ValueError):
 
 class ExperimentError(PlastrError, ValueError):
     """An experiment cannot run as asked; nothing was written."""
+
+
+class SensingError(PlastrError, ValueError):
+    """A depth image, calibration, point cloud or bag that cannot be used (also
+    ``plastr.sensing.SensingError``)."""
+
+
+class MotionError(PlastrError, ValueError):
+    """A sweep the arm cannot execute, or no part of it can (also
+    ``plastr.robot.MotionError``)."""

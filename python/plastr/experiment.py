@@ -22,14 +22,16 @@ strips) ignore the seed.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import itertools
 import json
 import os
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Generator, Iterable, Iterator, List, Optional, Sequence, Tuple, Union
 
 from . import __version__, scenarios
 from .episode import MAX_ACTIONS, run_episode
@@ -46,6 +48,8 @@ SETTINGS = "experiment.json"
 DEFAULT_PLANNERS: Tuple[str, ...] = tuple(PLANNERS)
 EXECUTORS = ("local", "ray")
 WORLDS = ("sim", "real")
+#: More seeds than this per experiment is a mistake (a million episodes per planner).
+MAX_SEEDS = 1_000_000
 
 PathLike = Union[str, "os.PathLike[str]"]
 Record = Dict[str, Any]
@@ -202,16 +206,22 @@ def parse_seeds(spec: Union[str, int, Iterable[int]]) -> List[int]:
             lo, dash, hi = part.partition("-")
             if not (lo.isdigit() and (not dash or hi.isdigit())):
                 raise ExperimentError(f"seeds must look like '0,1,5-9', got {spec!r}")
+            if dash and int(hi) - int(lo) >= MAX_SEEDS:
+                raise ExperimentError(f"seeds {part!r}: at most {MAX_SEEDS} seeds")
             items.extend(range(int(lo), int(hi) + 1) if dash else [int(lo)])
     else:
-        items = list(spec)
+        items = list(itertools.islice(spec, MAX_SEEDS + 1))
     seeds: List[int] = []
+    seen = set()
+    if len(items) > MAX_SEEDS:
+        raise ExperimentError(f"at most {MAX_SEEDS} seeds, got {len(items)}")
     for s in items:
         if isinstance(s, bool) or not isinstance(s, int):
             raise InvalidTypeError(f"a seed must be an int, got {type(s).__name__}")
         if not 0 <= s < 2**64:
             raise ExperimentError(f"a seed must be in [0, 2**64), got {s}")
-        if s not in seeds:
+        if s not in seen:
+            seen.add(s)
             seeds.append(s)
     if not seeds:
         raise ExperimentError(f"no seeds in {spec!r}")
@@ -305,7 +315,7 @@ def _hms(seconds: float) -> str:
     return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
 
 
-def _run_local(jobs: List[Job], workers: int) -> Iterator[Record]:
+def _run_local(jobs: List[Job], workers: int) -> Generator[Record, None, None]:
     cores = os.cpu_count() or 1
     if workers == 1:
         for job in jobs:
@@ -326,7 +336,7 @@ def _run_local(jobs: List[Job], workers: int) -> Iterator[Record]:
     pool.shutdown()
 
 
-def _run_ray(jobs: List[Job], address: Optional[str]) -> Iterator[Record]:
+def _run_ray(jobs: List[Job], address: Optional[str]) -> Generator[Record, None, None]:
     try:
         import ray  # type: ignore[import-not-found, unused-ignore]
     except ImportError:
@@ -417,12 +427,17 @@ def run_experiment(
     held: Dict[Key, Record] = {}
     for rec in load_records(out):
         held.setdefault((rec["scenario"], rec["planner"], rec["seed"]), rec)
+    for j in jobs:  # a held record must be this very episode, not a namesake
+        old = held.get(j.key)
+        if old is not None and (old.get("source"), old.get("actions"), old.get("world", "sim")) != (j.source, j.actions, j.world):
+            raise ExperimentError(f"{out} holds an episode {j.key} of {old.get('source')!r} ({old.get('actions')} actions, "
+                                  f"{old.get('world', 'sim')!r} world), not of {j.source!r}; use another output folder")
     todo = [j for j in jobs if j.key not in held]
     bar = _Progress(len(jobs), len(jobs) - len(todo), progress)
     start = time.perf_counter()
     if todo:
         stream = _run_ray(todo, address) if executor == "ray" else _run_local(todo, min(workers, len(todo)))
-        with open(out / EPISODES, "ab") as log:
+        with contextlib.closing(stream), open(out / EPISODES, "ab") as log:
             for rec in stream:
                 log.write((json.dumps(rec) + "\n").encode())
                 log.flush()

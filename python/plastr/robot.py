@@ -39,7 +39,7 @@ import numpy.typing as npt
 from . import _core
 from ._core import Simulator, Sweep
 from . import _args
-from .errors import InvalidTypeError, InvalidValueError, PlastrError
+from .errors import InvalidTypeError, InvalidValueError, MotionError, PlastrError
 
 __all__ = ["Robot", "UR10_HOME", "trowel_tool", "wall_pose", "table_pose", "contact_pose", "Motion", "plan_motion",
            "urscript", "Reachability", "reachability", "Executable", "execute", "MotionError"]
@@ -54,10 +54,6 @@ UR10_HOME: Tuple[float, ...] = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -m
 MAX_JUMP = 0.2
 #: Fastest TCP speed a motion may ask for, m/s.
 MAX_TCP_SPEED = 10.0
-
-
-class MotionError(PlastrError, ValueError):
-    """A sweep cannot be executed (unreachable, limits, speeds), or no part of it can."""
 
 
 def trowel_tool(handle: float = 0.15, blade_length: float = 0.12) -> Array:
@@ -161,22 +157,29 @@ def contact_pose(surface: npt.ArrayLike, point: Sequence[float], direction: Sequ
 
 
 def _rotvec(r: Array) -> Array:
-    """Axis × angle of a rotation matrix (URScript's pose orientation)."""
-    angle = math.acos(max(-1.0, min(1.0, (np.trace(r) - 1) / 2)))
-    skew = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    if angle < 1e-12:
-        return np.zeros(3)
-    if math.pi - angle < 1e-6:
-        # near π the antisymmetric part vanishes; R + I = 2·a·aᵀ there, so its largest
-        # column gives the axis, and the antisymmetric part still gives its sign
-        b = r + np.eye(3)
-        axis = b[:, int(np.argmax(np.linalg.norm(b, axis=0)))]
-        axis = axis / np.linalg.norm(axis)
-        if skew @ axis < 0:
-            axis = -axis
+    """Axis × angle of a rotation matrix (URScript's pose orientation), through the
+    unit quaternion (Shepperd's method: the largest of w, x, y, z first), which stays
+    accurate at every angle, π included."""
+    t = np.trace(r)
+    d = np.array([t, r[0, 0], r[1, 1], r[2, 2]])
+    k = int(np.argmax(d))
+    if k == 0:
+        w = math.sqrt(1 + t) / 2
+        q = np.array([w, (r[2, 1] - r[1, 2]) / (4 * w), (r[0, 2] - r[2, 0]) / (4 * w), (r[1, 0] - r[0, 1]) / (4 * w)])
     else:
-        axis = skew / (2 * math.sin(angle))
-    out: Array = axis * angle
+        i, j, l = k - 1, k % 3, (k + 1) % 3
+        v = np.zeros(3)
+        v[i] = math.sqrt(max(1 + 2 * r[i, i] - t, 0.0)) / 2
+        v[j] = (r[j, i] + r[i, j]) / (4 * v[i])
+        v[l] = (r[l, i] + r[i, l]) / (4 * v[i])
+        w = (r[l, j] - r[j, l]) / (4 * v[i])
+        q = np.array([w, *v])
+    if q[0] < 0:
+        q = -q
+    s = float(np.linalg.norm(q[1:]))
+    if s < 1e-15:
+        return np.zeros(3)
+    out: Array = q[1:] / s * (2 * math.atan2(s, q[0]))
     return out
 
 
@@ -336,9 +339,10 @@ def _follow(robot: Robot, times: List[float], poses: List[Array], labels: List[s
 def urscript(motions: Sequence[Motion], name: str = "plastr_sweeps", blend: float = 0.02, joint_speed: float = 0.5,
              joint_acceleration: float = 1.0, acceleration: float = 0.5) -> str:
     """A URScript program running ``motions`` in order: ``set_tcp`` to the trowel,
-    ``movej`` to each approach on the planned IK branch (blended by ``blend`` m between
-    sweeps), then ``movel`` down to contact, the stroke at its speed and the retract,
-    each ending exactly (r = 0) so the blade touches where the plan says."""
+    ``movej`` to each approach on the planned IK branch, then ``movel`` down to contact
+    and along the stroke at its speed, each ending exactly (r = 0) so the blade touches
+    where the plan says, and the retract, blended by ``blend`` m into the next sweep's
+    approach."""
     if not motions:
         raise InvalidValueError("urscript needs at least one motion")
     for m in motions:
@@ -346,12 +350,12 @@ def urscript(motions: Sequence[Motion], name: str = "plastr_sweeps", blend: floa
     lines = [f"def {name}():", f"  # plastr: {len(motions)} sweep(s); poses are TCP poses in the robot base frame",
              f"  set_tcp({_ur_pose(motions[0].tool)})"]
     for i, m in enumerate(motions):
-        r = blend if i else 0.0
+        r = blend if i + 1 < len(motions) else 0.0  # the retract blends into the next sweep's approach
         lines += [f"  # sweep {i + 1}: {tuple(round(v, 4) for v in m.sweep.as_tuple())} m, pitch {m.pitch:.4f} rad",
-                  f"  movej({_ur_joints(m.q[0])}, a={joint_acceleration}, v={joint_speed}, r={r})",
+                  f"  movej({_ur_joints(m.q[0])}, a={joint_acceleration}, v={joint_speed}, r=0.0)",
                   f"  movel({_ur_pose(m.waypoints['contact'])}, a={acceleration}, v={m.speeds['approach']}, r=0.0)",
                   f"  movel({_ur_pose(m.waypoints['goal'])}, a={acceleration}, v={m.speeds['stroke']}, r=0.0)",
-                  f"  movel({_ur_pose(m.waypoints['retract'])}, a={acceleration}, v={m.speeds['retract']}, r=0.0)"]
+                  f"  movel({_ur_pose(m.waypoints['retract'])}, a={acceleration}, v={m.speeds['retract']}, r={r})"]
     lines += ["end", f"{name}()", ""]
     return "\n".join(lines)
 
@@ -403,6 +407,7 @@ class Executable:
     def __init__(self, planner: Any, robot: Robot, surface: npt.ArrayLike, step: float = 0.02) -> None:
         if not callable(getattr(planner, "plan", None)):
             raise InvalidTypeError(f"planner must have a plan(sim) method, got {type(planner).__name__}")
+        step = _args.real(step, "step", positive=True)
         self.planner, self.robot, self.surface, self.step = planner, robot, _pose(surface, "surface"), step
         self.name = f"{getattr(planner, 'name', type(planner).__name__)}+executable"
         self.last_motion: Optional[Motion] = None

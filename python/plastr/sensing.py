@@ -32,7 +32,7 @@ import numpy.typing as npt
 from . import _core
 from ._core import ElevationMap
 from . import _args
-from .errors import InvalidTypeError, InvalidValueError, PlastrError
+from .errors import InvalidTypeError, InvalidValueError, PlastrError, SensingError
 
 __all__ = ["CameraModel", "K4A_DEPTH_MODES", "SensingError", "as_metres", "median_depth", "depth_to_elevation",
            "points_to_elevation", "fit_surface_pose", "read_depth", "read_ply", "read_bag", "BagData",
@@ -51,10 +51,6 @@ K4A_DEPTH_MODES: Dict[str, Tuple[Tuple[int, int], Tuple[int, int], Tuple[int, in
     "WFOV_UNBINNED": ((1024, 1024), (0, 0), (1024, 1024)),
     "PASSIVE_IR": ((1024, 1024), (0, 0), (1024, 1024)),
 }
-
-
-class SensingError(PlastrError, ValueError):
-    """A depth image, calibration, point cloud or bag that cannot be used."""
 
 
 class CameraModel(_core.CameraModel):
@@ -88,6 +84,9 @@ class CameraModel(_core.CameraModel):
                                "CalibrationInformation.Cameras") from None
         if len(p) < 14:
             raise SensingError(f"{path}: the depth camera has {len(p)} model parameters, expected 14")
+        model = depth["Intrinsics"].get("ModelType", "CALIBRATION_LensDistortionModelBrownConrady")
+        if model != "CALIBRATION_LensDistortionModelBrownConrady":
+            raise SensingError(f"{path}: lens model {model!r} is not supported (only Brown-Conrady, OpenCV's model)")
         cx, cy, fx, fy, k1, k2, k3, k4, k5, k6, _codx, _cody, p2, p1 = p[:14]
         (rw, rh), (ox, oy), (w, h) = K4A_DEPTH_MODES[mode]
         return cls(fx * rw, fy * rh, cx * rw - ox - 0.5, cy * rh - oy - 0.5, w, h, [k1, k2, p1, p2, k3, k4, k5, k6])
@@ -130,6 +129,7 @@ def as_metres(depth: npt.ArrayLike) -> Array:
         a = np.asarray(depth)
     except ValueError as e:
         raise InvalidValueError(f"depth must be a rectangular image: {e}") from None
+    a = a.astype(a.dtype.newbyteorder("="), copy=False)  # big-endian files are fine
     if a.dtype == np.uint16:
         out = a.astype(np.float64) / 1000.0
         out[a == 0] = np.nan
@@ -201,14 +201,17 @@ def fit_surface_pose(depth: npt.ArrayLike, camera: _core.CameraModel, trim: floa
     deviations off it. The surface frame's z is the plane's normal towards the camera,
     its origin where the optical axis meets the plane, its x the camera's x laid on the
     plane (a plane fixes neither; give the map's own origin and axes to place it)."""
+    trim = _args.real(trim, "trim", positive=True)
     d = as_metres(depth)
-    if np.isfinite(d).sum() < 3:
-        raise SensingError("fitting the surface needs at least 3 valid depth pixels")
     pts = _core.depth_to_points(d, camera, np.eye(4))
     keep = np.ones(len(pts), dtype=bool)
     for _ in range(3):
+        if keep.sum() < 3:
+            raise SensingError(f"fitting the surface needs at least 3 valid points, got {int(keep.sum())}")
         c = pts[keep].mean(axis=0)
-        _, _, vt = np.linalg.svd(pts[keep] - c, full_matrices=False)
+        _, sv, vt = np.linalg.svd(pts[keep] - c, full_matrices=False)
+        if len(sv) < 2 or sv[1] <= 1e-9 * max(sv[0], 1e-300):
+            raise SensingError("the bare-surface points lie on a line (or a point): no plane to fit")
         n = vt[2]
         dist = (pts - c) @ n
         sd = dist[keep].std()

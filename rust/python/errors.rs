@@ -5,11 +5,16 @@ use pyo3::PyErr;
 
 pyo3::import_exception!(plastr.errors, InvalidValueError);
 pyo3::import_exception!(plastr.errors, InvalidTypeError);
+pyo3::import_exception!(plastr.errors, SensingError);
 
 impl From<crate::Error> for PyErr {
-    /// Every core error is a bad value passed in by the caller.
+    /// Every core error is a bad value passed in by the caller; sensing's are
+    /// SensingError (also a ValueError).
     fn from(e: crate::Error) -> Self {
-        InvalidValueError::new_err(e.to_string())
+        match e {
+            crate::Error::Sensing(msg) => SensingError::new_err(msg),
+            other => InvalidValueError::new_err(other.to_string()),
+        }
     }
 }
 

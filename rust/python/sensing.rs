@@ -194,6 +194,9 @@ pub fn render_depth<'py>(
     if !(0.0..=1.0).contains(&dropout) {
         return Err(value_error(format!("dropout must lie in [0, 1], got {dropout:?}")));
     }
+    if !(0.0..=std::f64::consts::FRAC_PI_2).contains(&max_incidence) {
+        return Err(value_error(format!("max_incidence must lie in [0, pi/2] rad, got {max_incidence:?}")));
+    }
     let noise = DepthNoise { sigma, quantum, dropout, max_incidence, seed };
     let cam = &camera.inner;
     let map = &elevation_map.inner;
