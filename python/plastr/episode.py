@@ -35,6 +35,50 @@ class Episode:
         return self.metrics[-1]
 
 
+def play(
+    planner: Any,
+    belief: Simulator,
+    actions: int,
+    execute: Callable[[Sweep], SweepResult],
+    truth: Callable[[], Metrics],
+    progress: Optional[Callable[[int, Metrics], None]] = None,
+) -> Episode:
+    """The loop every episode runs: ``planner`` plans on ``belief``, ``execute`` carries
+    the sweep out (and brings ``belief`` up to date), ``truth()`` measures the result;
+    ``actions`` times. Checks the planner and the count, and resets the planner first
+    (PLASTR's warm start belongs to one episode)."""
+    if isinstance(actions, bool) or not isinstance(actions, int):
+        raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
+    if not 0 <= actions <= MAX_ACTIONS:
+        raise InvalidValueError(f"actions must lie in 0..{MAX_ACTIONS}, got {actions}")
+    if not callable(getattr(planner, "plan", None)):
+        raise InvalidTypeError(f"planner must have a plan(sim) method, got {type(planner).__name__}")
+    if hasattr(planner, "reset"):
+        planner.reset()
+    metrics = [truth()]
+    sweeps: List[Sweep] = []
+    results: List[SweepResult] = []
+    planning = 0.0
+    for i in range(actions):
+        t = time.perf_counter()
+        sweep = planner.plan(belief)
+        planning += time.perf_counter() - t
+        results.append(execute(sweep))
+        sweeps.append(sweep)
+        metrics.append(truth())
+        if progress is not None:
+            progress(i + 1, metrics[-1])
+    return Episode(
+        planner=getattr(planner, "name", type(planner).__name__),
+        sweeps=sweeps,
+        results=results,
+        metrics=metrics,
+        trowel_distance=metrics[-1].trowel_distance,
+        plan_seconds=planning,
+        simulator=belief,
+    )
+
+
 def run_episode(
     scene: Scene,
     planner: Any,
@@ -45,34 +89,5 @@ def run_episode(
     simulator, measure, repeat. A planner with ``reset()`` (PLASTR) is reset first, so
     episodes do not share warm starts. ``progress(i, metrics)`` is called after each
     action."""
-    if isinstance(actions, bool) or not isinstance(actions, int):
-        raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
-    if not 0 <= actions <= MAX_ACTIONS:
-        raise InvalidValueError(f"actions must lie in 0..{MAX_ACTIONS}, got {actions}")
-    if not callable(getattr(planner, "plan", None)):
-        raise InvalidTypeError(f"planner must have a plan(sim) method, got {type(planner).__name__}")
-    if hasattr(planner, "reset"):
-        planner.reset()
     sim = Simulator(scene)
-    metrics = [sim.metrics()]
-    sweeps: List[Sweep] = []
-    results: List[SweepResult] = []
-    planning = 0.0
-    for i in range(actions):
-        t = time.perf_counter()
-        sweep = planner.plan(sim)
-        planning += time.perf_counter() - t
-        results.append(sim.sweep(sweep.start, sweep.goal))
-        sweeps.append(sweep)
-        metrics.append(sim.metrics())
-        if progress is not None:
-            progress(i + 1, metrics[-1])
-    return Episode(
-        planner=getattr(planner, "name", type(planner).__name__),
-        sweeps=sweeps,
-        results=results,
-        metrics=metrics,
-        trowel_distance=sim.trowel_distance,
-        plan_seconds=planning,
-        simulator=sim,
-    )
+    return play(planner, sim, actions, lambda s: sim.sweep(s.start, s.goal), sim.metrics, progress)

@@ -17,7 +17,6 @@ in the world, sense again. Metrics are the world's true state against the true t
 
 from __future__ import annotations
 
-import time
 from typing import Any, Callable, List, Optional, Sequence
 
 import numpy as np
@@ -25,7 +24,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._core import ElevationMap, Ledger, Metrics, Simulator, Sweep, SweepResult, Trowel
-from .episode import MAX_ACTIONS, Episode
+from .episode import Episode, play
 from .errors import InvalidTypeError, InvalidValueError
 from .scene import Scene
 from .sensing import CameraModel, depth_to_elevation, looking_at, median_depth
@@ -126,32 +125,14 @@ def run_closed_loop(scene: Scene, planner: Any, actions: int = 20, world: Option
     """``planner`` trowels the simulated real world of ``scene`` for ``actions``
     sweeps, planning each on the wall as measured after the last one. The episode's
     metrics are the world's true ones; its ``simulator`` is the planner's belief."""
-    if isinstance(actions, bool) or not isinstance(actions, int):
-        raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
-    if not 0 <= actions <= MAX_ACTIONS:
-        raise InvalidValueError(f"actions must lie in 0..{MAX_ACTIONS}, got {actions}")
-    if not callable(getattr(planner, "plan", None)):
-        raise InvalidTypeError(f"planner must have a plan(sim) method, got {type(planner).__name__}")
-    if hasattr(planner, "reset"):
-        planner.reset()
     world = world or World(scene, **world_args)
     # the target is fixed by the first measurement, as on the robot
     belief = Simulator(Scene(world.measure(frames), scene.work_area, scene.trowel, scene.nu))
-    metrics = [world.metrics()]
-    sweeps: List[Sweep] = []
-    results: List[SweepResult] = []
-    planning = 0.0
-    for i in range(actions):
-        t = time.perf_counter()
-        sweep = planner.plan(belief)
-        planning += time.perf_counter() - t
-        results.append(world.sweep(sweep.start, sweep.goal))
+
+    def execute(sweep: Sweep) -> SweepResult:
+        result = world.sweep(sweep.start, sweep.goal)
         belief.sweep(sweep.start, sweep.goal)  # the buffer as the model predicts it
         belief.observe(world.measure(frames))
-        sweeps.append(sweep)
-        metrics.append(world.metrics())
-        if progress is not None:
-            progress(i + 1, metrics[-1])
-    return Episode(planner=getattr(planner, "name", type(planner).__name__), sweeps=sweeps, results=results,
-                   metrics=metrics, trowel_distance=metrics[-1].trowel_distance, plan_seconds=planning,
-                   simulator=belief)
+        return result
+
+    return play(planner, belief, actions, execute, world.metrics, progress)
