@@ -65,6 +65,11 @@ impl Geometry {
         ]
     }
 
+    /// The centre of the cell at flat (row-major) `index`.
+    pub fn centre_of(&self, index: usize) -> [f64; 2] {
+        self.cell_center(index / self.cols, index % self.cols)
+    }
+
     /// The cell containing point (x, y), if it lies on the map.
     pub fn cell_at(&self, x: f64, y: f64) -> Option<(usize, usize)> {
         let c = ((x - self.origin[0]) / self.resolution).floor();

@@ -5,8 +5,8 @@
 //! Everything is drawn from [`crate::rng::Rng`] streams keyed by the seed, so a seed
 //! (and each of the 52 built-in scenarios) is the same map on every machine and release.
 
-use crate::error::{positive, Error, Result};
-use crate::grid::ElevationMap;
+use crate::error::{finite, positive, Error, Result};
+use crate::grid::{ElevationMap, Geometry};
 use crate::rng::Rng;
 
 /// Plaster heights saturate smoothly towards this, metres.
@@ -142,12 +142,378 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
     Ok(Scenario { map, work_area: [x0, y0, x1, y1] })
 }
 
-/// Built-in scenario `index` of the fixed suite (0 ≤ index < 52), default spec.
-pub fn builtin(index: usize) -> Result<Scenario> {
-    if index >= BUILTIN_COUNT {
-        return Err(Error::NoSuchScenario { index, count: BUILTIN_COUNT });
+/// Built-in wall `index` of `suite` (0 ≤ index < 52): the same map on every machine.
+pub fn builtin(suite: Suite, index: usize) -> Result<Scenario> {
+    let seed = suite.seed(index)?;
+    match suite {
+        Suite::Margin => generate(&ScenarioSpec::default(), seed),
+        Suite::Paper => generate_family(&Family::default(), PAPER_WIDTH, PAPER_HEIGHT, PAPER_RESOLUTION, seed),
     }
-    generate(&ScenarioSpec::default(), 0xB017_0000 + index as u64)
+}
+
+// ------------------------------------------------------------------ the paper suite
+
+/// The paper suite's geometry: the map *is* the work area, 0.875 m × 0.686 m = 0.600 m²
+/// (the paper's 0.6 m²; its strips travel 13.72 m in 20 full-height sweeps, 0.686 m
+/// each), 3 mm cells.
+pub const PAPER_WIDTH: f64 = 0.875;
+pub const PAPER_HEIGHT: f64 = 0.686;
+pub const PAPER_RESOLUTION: f64 = 0.003;
+
+/// The two built-in suites, [`BUILTIN_COUNT`] walls each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Suite {
+    /// The paper's simulation setting: map = work area, plaster drawn from
+    /// [`Family::default`], whose ranges `scripts/calibrate_paper_suite.py` chose so
+    /// that the three baselines land on the paper's simulated Table III rows.
+    Paper,
+    /// A 1.0 m × 0.6 m work area inside a bare 0.15 m margin, as the wall continues on
+    /// the robot: sweeps near an edge lay plaster outside the work area, lost to the
+    /// metrics. [`generate`] with the default [`ScenarioSpec`].
+    Margin,
+}
+
+impl Suite {
+    pub const ALL: [Suite; 2] = [Suite::Paper, Suite::Margin];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Suite::Paper => "paper",
+            Suite::Margin => "margin",
+        }
+    }
+
+    /// The generator seed of wall `index`: `builtin(suite, i)` is [`generate`] (margin)
+    /// or [`generate_family`] (paper) from this seed.
+    pub fn seed(self, index: usize) -> Result<u64> {
+        if index >= BUILTIN_COUNT {
+            return Err(Error::NoSuchScenario { index, count: BUILTIN_COUNT });
+        }
+        let base = match self {
+            Suite::Paper => 0xBA9E_0000,
+            Suite::Margin => 0xB017_0000,
+        };
+        Ok(base + index as u64)
+    }
+
+    pub fn from_name(name: &str) -> Option<Suite> {
+        Suite::ALL.into_iter().find(|s| s.name() == name)
+    }
+}
+
+/// A family of hand-applied plaster: what one wall holds. Every field is a range
+/// `[lo, hi]`; each wall draws its own value from each range (uniformly, counts
+/// rounded), so a suite mixes sparse and dense, thin and thick walls. Lengths in metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Family {
+    /// Mean plaster thickness over the wall: how much plaster was applied. All the
+    /// elements below are drawn as their ranges say, then scaled together by one factor
+    /// so that their mean is this; their heights set the proportions.
+    pub thickness: [f64; 2],
+    /// Mean thickness of the rough base coat.
+    pub base: [f64; 2],
+    /// Fraction of the wall the base coat covers, in irregular patches.
+    pub coverage: [f64; 2],
+    /// Relative thickness variation of the base coat (lumps about 4 cm across).
+    pub lumps: [f64; 2],
+    /// Number of dollops (thrown blobs, elliptical, peaked).
+    pub dollops: [f64; 2],
+    pub dollop_radius: [f64; 2],
+    pub dollop_height: [f64; 2],
+    /// Number of trowel strokes: straight bands laid by a loaded trowel, thinning
+    /// along the stroke, with ridges along both sides.
+    pub strokes: [f64; 2],
+    pub stroke_length: [f64; 2],
+    pub stroke_width: [f64; 2],
+    pub stroke_height: [f64; 2],
+    /// Number of sprayed bands: roughly horizontal or vertical, Gaussian across,
+    /// uneven along, crossing the wall.
+    pub bands: [f64; 2],
+    pub band_width: [f64; 2],
+    pub band_height: [f64; 2],
+    /// Amplitude of the fine grain on every plastered cell.
+    pub grain: [f64; 2],
+    /// Standard deviation of the depth camera's per-cell noise on the whole map (the
+    /// paper's starting conditions are measured maps).
+    pub noise: [f64; 2],
+    /// Fraction of cells the camera got badly wrong (flying pixels, filled dropouts),
+    /// and how far off they are, up or down.
+    pub outliers: [f64; 2],
+    pub outlier_size: [f64; 2],
+}
+
+impl Default for Family {
+    /// The calibrated paper family (`scripts/calibrate_paper_suite.py`).
+    fn default() -> Self {
+        Self {
+            thickness: [0.0029, 0.0035],
+            base: [0.001, 0.0023],
+            coverage: [0.47, 0.87],
+            lumps: [0.2, 0.6],
+            dollops: [14.0, 23.0],
+            dollop_radius: [0.052, 0.082],
+            dollop_height: [0.012, 0.032],
+            strokes: [0.0, 4.2],
+            stroke_length: [0.15, 0.45],
+            stroke_width: [0.06, 0.14],
+            stroke_height: [0.002, 0.008],
+            bands: [0.0, 2.2],
+            band_width: [0.05, 0.15],
+            band_height: [0.002, 0.008],
+            grain: [0.0002, 0.0008],
+            noise: [0.0003, 0.0009],
+            outliers: [0.0, 0.002],
+            outlier_size: [0.002, 0.008],
+        }
+    }
+}
+
+/// Largest accepted value of a family's count ranges (a typo guard, not physics).
+const MAX_ELEMENTS: f64 = 1000.0;
+/// Largest generated wall side, metres (the noise lattices grow with the wall).
+const MAX_WALL: f64 = 100.0;
+
+impl Family {
+    /// Every field by name, in declaration order.
+    pub fn fields(&self) -> [(&'static str, [f64; 2]); 18] {
+        [
+            ("thickness", self.thickness),
+            ("base", self.base),
+            ("coverage", self.coverage),
+            ("lumps", self.lumps),
+            ("dollops", self.dollops),
+            ("dollop_radius", self.dollop_radius),
+            ("dollop_height", self.dollop_height),
+            ("strokes", self.strokes),
+            ("stroke_length", self.stroke_length),
+            ("stroke_width", self.stroke_width),
+            ("stroke_height", self.stroke_height),
+            ("bands", self.bands),
+            ("band_width", self.band_width),
+            ("band_height", self.band_height),
+            ("grain", self.grain),
+            ("noise", self.noise),
+            ("outliers", self.outliers),
+            ("outlier_size", self.outlier_size),
+        ]
+    }
+
+    /// Sets the field `name`; `None` when there is no such field (checked by [`Family::validate`]).
+    pub fn set(&mut self, name: &str, range: [f64; 2]) -> Option<()> {
+        let slot = match name {
+            "thickness" => &mut self.thickness,
+            "base" => &mut self.base,
+            "coverage" => &mut self.coverage,
+            "lumps" => &mut self.lumps,
+            "dollops" => &mut self.dollops,
+            "dollop_radius" => &mut self.dollop_radius,
+            "dollop_height" => &mut self.dollop_height,
+            "strokes" => &mut self.strokes,
+            "stroke_length" => &mut self.stroke_length,
+            "stroke_width" => &mut self.stroke_width,
+            "stroke_height" => &mut self.stroke_height,
+            "bands" => &mut self.bands,
+            "band_width" => &mut self.band_width,
+            "band_height" => &mut self.band_height,
+            "grain" => &mut self.grain,
+            "noise" => &mut self.noise,
+            "outliers" => &mut self.outliers,
+            "outlier_size" => &mut self.outlier_size,
+            _ => return None,
+        };
+        *slot = range;
+        Some(())
+    }
+
+    /// Each range finite with 0 ≤ lo ≤ hi; fractions at most 1, counts at most 1000,
+    /// lengths and heights at most 1 m; the error names the first bad field.
+    pub fn validate(&self) -> Result<()> {
+        for (name, [lo, hi]) in self.fields() {
+            let max = match name {
+                "coverage" | "lumps" | "outliers" => 1.0,
+                "dollops" | "strokes" | "bands" => MAX_ELEMENTS,
+                _ => 1.0,
+            };
+            for v in [lo, hi] {
+                finite(name, v)?;
+                if !(0.0..=max).contains(&v) {
+                    return Err(Error::OutOfRange { name, value: v, min: 0.0, max });
+                }
+            }
+            if lo > hi {
+                return Err(Error::OutOfRange { name, value: lo, min: 0.0, max: hi });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One wall's draws: a uniform variate mapped into a family range.
+fn draw(rng: &mut Rng, [lo, hi]: [f64; 2]) -> f64 {
+    rng.range(lo, hi)
+}
+
+fn count(rng: &mut Rng, range: [f64; 2]) -> usize {
+    draw(rng, range).round() as usize
+}
+
+fn smoothstep(t: f64) -> f64 {
+    let t = t.clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// Adds `f(x, y)` to every cell of `data` whose centre lies in the box
+/// `[x0, x1] × [y0, y1]` (cut to the map).
+fn splat(g: &Geometry, data: &mut [f64], [x0, y0, x1, y1]: [f64; 4], f: impl Fn(f64, f64) -> f64) {
+    let rho = g.resolution;
+    let c_lo = ((x0 / rho - 0.5).ceil().max(0.0)) as usize;
+    let r_lo = ((y0 / rho - 0.5).ceil().max(0.0)) as usize;
+    let c_hi = ((x1 / rho - 0.5).floor()).min(g.cols as f64 - 1.0);
+    let r_hi = ((y1 / rho - 0.5).floor()).min(g.rows as f64 - 1.0);
+    if c_hi < 0.0 || r_hi < 0.0 {
+        return;
+    }
+    for r in r_lo..=r_hi as usize {
+        for c in c_lo..=c_hi as usize {
+            let [x, y] = g.cell_center(r, c);
+            data[g.index(r, c)] += f(x, y);
+        }
+    }
+}
+
+/// A hand-applied wall of `family` from `seed`: a `width` × `height` map that is the
+/// work area (no cell outside it), cells of `resolution`. Each kind of element draws
+/// from its own stream keyed by the seed, so changing one range leaves the others'
+/// draws as they were.
+pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64, seed: u64) -> Result<Scenario> {
+    family.validate()?;
+    positive("work_width", width)?;
+    positive("work_height", height)?;
+    positive("resolution", resolution)?;
+    for (name, v) in [("work_width", width), ("work_height", height)] {
+        if v > MAX_WALL {
+            return Err(Error::OutOfRange { name, value: v, min: 0.0, max: MAX_WALL });
+        }
+    }
+    // as many cells as cover the work area; every centre lies inside it
+    let cols = (width / resolution).ceil() as usize;
+    let rows = (height / resolution).ceil() as usize;
+    let mut map = ElevationMap::zeros(rows, cols, resolution, [0.0, 0.0])?;
+    let g = *map.geometry();
+    let stream = |kind: u64| Rng::keyed(&[0x9A9E_5000, seed, kind]);
+    let data = map.data_mut();
+
+    // base coat: patches where a 12 cm-scale noise exceeds the quantile that leaves
+    // `coverage` of the wall covered, soft-edged, lumpy inside
+    let mut rng = stream(0);
+    let (thickness, coverage, lumps) = (draw(&mut rng, family.base), draw(&mut rng, family.coverage), draw(&mut rng, family.lumps));
+    let patches = ValueNoise::new(&mut rng, width, height, 0.12);
+    let lumpy = ValueNoise::new(&mut rng, width, height, 0.04);
+    let field: Vec<f64> = (0..data.len()).map(|i| {
+        let [x, y] = g.centre_of(i);
+        patches.at(x, y)
+    }).collect();
+    let mut sorted = field.clone();
+    sorted.sort_by(f64::total_cmp);
+    let k = ((1.0 - coverage) * sorted.len() as f64).floor() as usize;
+    let threshold = if coverage <= 0.0 { f64::INFINITY } else { sorted[k.min(sorted.len() - 1)] };
+    for (i, z) in data.iter_mut().enumerate() {
+        let [x, y] = g.centre_of(i);
+        let edge = smoothstep((field[i] - threshold) / 0.15 + 0.5);
+        *z += thickness * edge * (1.0 + lumps * lumpy.at(x, y)).max(0.0);
+    }
+
+    // dollops: elliptical, peaked, centres anywhere on the wall
+    let mut rng = stream(1);
+    for _ in 0..count(&mut rng, family.dollops) {
+        let (cx, cy) = (rng.range(0.0, width), rng.range(0.0, height));
+        let rx = draw(&mut rng, family.dollop_radius);
+        let ry = rx * rng.range(0.6, 1.5);
+        let peak = draw(&mut rng, family.dollop_height);
+        let power = rng.range(0.5, 1.2);
+        let (sin, cos) = rng.range(0.0, std::f64::consts::PI).sin_cos();
+        let reach = rx.max(ry);
+        splat(&g, data, [cx - reach, cy - reach, cx + reach, cy + reach], |x, y| {
+            let (dx, dy) = (x - cx, y - cy);
+            let (a, b) = ((dx * cos + dy * sin) / rx, (-dx * sin + dy * cos) / ry);
+            let q = a * a + b * b;
+            if q < 1.0 { peak * (1.0 - q).powf(power) } else { 0.0 }
+        });
+    }
+
+    // trowel strokes: thick where the loaded trowel set down, thinning along the
+    // stroke, ridges along both sides, soft ends
+    let mut rng = stream(2);
+    for _ in 0..count(&mut rng, family.strokes) {
+        let (sx, sy) = (rng.range(0.0, width), rng.range(0.0, height));
+        let (length, w, h) = (draw(&mut rng, family.stroke_length), draw(&mut rng, family.stroke_width), draw(&mut rng, family.stroke_height));
+        let (sin, cos) = rng.range(0.0, std::f64::consts::TAU).sin_cos();
+        let reach = length + w;
+        splat(&g, data, [sx - reach, sy - reach, sx + reach, sy + reach], |x, y| {
+            let (dx, dy) = (x - sx, y - sy);
+            let (s, t) = (dx * cos + dy * sin, (-dx * sin + dy * cos).abs());
+            if !(0.0..=length).contains(&s) || t > w / 2.0 {
+                return 0.0;
+            }
+            let across = 0.7 + 0.8 * (2.0 * t / w).powi(6);
+            let ends = smoothstep(s / 0.02) * smoothstep((length - s) / 0.02) * smoothstep((w / 2.0 - t) / 0.006);
+            h * (1.0 - 0.6 * s / length) * across * ends
+        });
+    }
+
+    // sprayed bands: a straight band across the wall, within 20° of horizontal or
+    // vertical, Gaussian across (σ = width / 4), uneven along
+    let mut rng = stream(3);
+    for _ in 0..count(&mut rng, family.bands) {
+        let (px, py) = (rng.range(0.0, width), rng.range(0.0, height));
+        let (w, h) = (draw(&mut rng, family.band_width), draw(&mut rng, family.band_height));
+        let tilt = rng.range(-20f64, 20.0).to_radians() + if rng.uniform() < 0.5 { 0.0 } else { std::f64::consts::FRAC_PI_2 };
+        let (sin, cos) = tilt.sin_cos();
+        let uneven = ValueNoise::new(&mut rng, width, height, 0.05);
+        let sigma = w / 4.0;
+        splat(&g, data, [0.0, 0.0, width, height], |x, y| {
+            let t = -(x - px) * sin + (y - py) * cos;
+            if t.abs() > 3.0 * sigma {
+                return 0.0;
+            }
+            h * (-0.5 * (t / sigma).powi(2)).exp() * (1.0 + 0.4 * uneven.at(x, y))
+        });
+    }
+
+    // as much plaster as was applied
+    let mut rng = stream(7);
+    let thickness = draw(&mut rng, family.thickness);
+    let applied = data.iter().sum::<f64>() / data.len() as f64;
+    if applied > 0.0 {
+        data.iter_mut().for_each(|z| *z *= thickness / applied);
+    }
+
+    // rough surfaces, as in the margin suite: lumpy at 2.5 cm, grainy at 8 mm, only
+    // where there is plaster; then the whole map as a depth camera measures it
+    let mut rng = stream(4);
+    let (grain, noise) = (draw(&mut rng, family.grain), draw(&mut rng, family.noise));
+    let coarse = ValueNoise::new(&mut rng, width, height, 0.025);
+    let fine = ValueNoise::new(&mut rng, width, height, 0.008);
+    let mut camera = stream(5);
+    for (i, z) in data.iter_mut().enumerate() {
+        let [x, y] = g.centre_of(i);
+        let surface = if *z > 0.0 {
+            let rough = *z * (1.0 + 0.25 * coarse.at(x, y)) + grain * fine.at(x, y) * (*z / 0.002).min(1.0);
+            (MAX_HEIGHT * (rough / MAX_HEIGHT).tanh()).max(0.0)
+        } else {
+            0.0004 * fine.at(x, y)
+        };
+        *z = surface + noise * camera.normal();
+    }
+    let mut rng = stream(6);
+    let spikes = (draw(&mut rng, family.outliers) * data.len() as f64).round() as usize;
+    let [lo, hi] = family.outlier_size;
+    for _ in 0..spikes {
+        let i = ((rng.uniform() * data.len() as f64) as usize).min(data.len() - 1);
+        let sign = if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
+        data[i] = (data[i] + sign * rng.range(lo, hi)).max(-MAX_HEIGHT);
+    }
+    Ok(Scenario { map, work_area: [0.0, 0.0, width, height] })
 }
 
 #[cfg(test)]
@@ -158,7 +524,7 @@ mod tests {
     #[test]
     fn builtin_scenarios_look_like_pre_applied_plaster() {
         for i in [0, 17, 51] {
-            let s = builtin(i).unwrap();
+            let s = builtin(Suite::Margin, i).unwrap();
             let m = &s.map;
             assert_eq!((m.rows(), m.cols()), (300, 433));
             let w = WorkArea::new(m.geometry(), s.work_area).unwrap();
@@ -173,8 +539,81 @@ mod tests {
             // bare wall carries at most 0.6 mm of relief and noise, as a measured map would
             assert!(m.data().iter().all(|z| z.is_finite() && *z >= -0.0006));
         }
-        assert_eq!(builtin(3).unwrap(), builtin(3).unwrap());
-        assert_ne!(builtin(3).unwrap().map, builtin(4).unwrap().map);
-        assert!(builtin(52).is_err());
+        assert_eq!(builtin(Suite::Margin, 3).unwrap(), builtin(Suite::Margin, 3).unwrap());
+        assert_ne!(builtin(Suite::Margin, 3).unwrap().map, builtin(Suite::Margin, 4).unwrap().map);
+        assert!(builtin(Suite::Margin, 52).is_err());
+    }
+
+    #[test]
+    fn paper_walls_are_the_work_area() {
+        assert_eq!(Suite::ALL.map(Suite::name), ["paper", "margin"]);
+        for i in [0, 25, 51] {
+            let s = builtin(Suite::Paper, i).unwrap();
+            let m = &s.map;
+            assert_eq!((m.rows(), m.cols()), (229, 292));
+            assert_eq!(s.work_area, [0.0, 0.0, PAPER_WIDTH, PAPER_HEIGHT]);
+            let w = WorkArea::new(m.geometry(), s.work_area).unwrap();
+            assert_eq!(w.cells.count(), m.rows() * m.cols(), "every cell is in the work area");
+            assert!((PAPER_WIDTH * PAPER_HEIGHT - 0.6).abs() < 3e-4);
+            assert!(m.data().iter().all(|z| z.is_finite() && z.abs() <= MAX_HEIGHT));
+            assert!(m.volume() > 0.0);
+        }
+        assert_eq!(builtin(Suite::Paper, 9).unwrap(), builtin(Suite::Paper, 9).unwrap());
+        assert_ne!(builtin(Suite::Paper, 9).unwrap().map, builtin(Suite::Margin, 9).unwrap().map);
+        assert!(matches!(builtin(Suite::Paper, 52), Err(Error::NoSuchScenario { index: 52, count: 52 })));
+        assert_eq!(Suite::from_name("margin"), Some(Suite::Margin));
+        assert_eq!(Suite::from_name("builtin"), None);
+    }
+
+    #[test]
+    fn each_element_kind_draws_from_its_own_stream() {
+        // no plaster but the dollops: a wall of dollops alone, noise-free
+        let none = [0.0, 0.0];
+        let dollops_only = Family {
+            thickness: [0.002, 0.002], base: none, strokes: none, bands: none, grain: none, noise: none, outliers: none,
+            ..Family::default()
+        };
+        let a = generate_family(&dollops_only, 0.5, 0.4, 0.004, 7).unwrap();
+        // more bands leaves every dollop where it was: the difference is the bands alone
+        let b = generate_family(&Family { bands: [2.0, 2.0], ..dollops_only }, 0.5, 0.4, 0.004, 7).unwrap();
+        // (scaled to the same thickness: b's dollops are a's, all by one factor < 1)
+        let ratios: Vec<f64> = a.map.data().iter().zip(b.map.data()).filter(|(x, y)| **x > 0.001 && **y == 0.0).map(|(x, y)| y / x).collect();
+        assert!(ratios.is_empty());
+        let grew = a.map.data().iter().zip(b.map.data()).filter(|(x, y)| **x <= 0.0 && **y > 0.0).count();
+        assert!(grew > 100, "the bands add plaster where there was none ({grew} cells)");
+        for m in [&a.map, &b.map] {
+            let mean = m.volume() / (m.rows() * m.cols()) as f64 / m.geometry().cell_area();
+            assert!((mean - 0.002).abs() < 2e-4, "mean thickness {mean}");
+        }
+        // an empty family is a bare wall seen by the camera: sub-millimetre relief
+        let bare = Family { dollops: none, dollop_height: none, ..dollops_only };
+        let c = generate_family(&bare, 0.5, 0.4, 0.004, 7).unwrap();
+        assert!(c.map.data().iter().all(|z| z.abs() <= 0.0004 + 1e-12));
+        assert_eq!((c.map.rows(), c.map.cols()), (100, 125));
+    }
+
+    #[test]
+    fn bad_families_and_sizes_name_the_value() {
+        let cases: [(Family, &str); 4] = [
+            (Family { base: [0.002, 0.001], ..Family::default() }, "base"),
+            (Family { coverage: [0.5, 1.5], ..Family::default() }, "coverage"),
+            (Family { dollops: [-1.0, 3.0], ..Family::default() }, "dollops"),
+            (Family { noise: [0.0, f64::NAN], ..Family::default() }, "noise"),
+        ];
+        for (family, name) in cases {
+            let msg = generate_family(&family, 0.5, 0.5, 0.003, 1).unwrap_err().to_string();
+            assert!(msg.contains(name), "{msg}");
+        }
+        let d = Family::default();
+        for (w, h, r, name) in [(0.0, 0.5, 0.003, "work_width"), (0.5, 1e3, 0.003, "work_height"), (0.5, 0.5, -1.0, "resolution")] {
+            let msg = generate_family(&d, w, h, r, 1).unwrap_err().to_string();
+            assert!(msg.contains(name), "{msg}");
+        }
+        assert!(generate_family(&d, 50.0, 50.0, 1e-5, 1).is_err(), "2.5e13 cells are refused before allocating");
+        let mut f = Family::default();
+        assert_eq!(f.set("bands", [1.0, 2.0]), Some(()));
+        assert_eq!(f.bands, [1.0, 2.0]);
+        assert_eq!(f.set("band", [1.0, 2.0]), None);
+        assert_eq!(f.fields().len(), 18);
     }
 }

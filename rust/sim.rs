@@ -568,7 +568,7 @@ mod tests {
     }
 
     fn scenario_scene(i: usize) -> Scene {
-        let s = scenario::builtin(i).unwrap();
+        let s = scenario::builtin(scenario::Suite::Margin, i).unwrap();
         Scene::new(s.map, Some(s.work_area), Trowel::default(), DEFAULT_NU).unwrap()
     }
 

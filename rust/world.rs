@@ -119,7 +119,7 @@ mod tests {
     use crate::trowel::Trowel;
 
     fn world(edge_spill: f64, adhesion_failure: f64) -> World {
-        let s = scenario::builtin(3).unwrap();
+        let s = scenario::builtin(scenario::Suite::Margin, 3).unwrap();
         let scene = Scene::new(s.map, Some(s.work_area), Trowel::default(), crate::DEFAULT_NU).unwrap();
         World::new(&scene, WorldParams { edge_spill, adhesion_failure, seed: 9 }).unwrap()
     }
@@ -147,7 +147,7 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_refused() {
-        let s = scenario::builtin(0).unwrap();
+        let s = scenario::builtin(scenario::Suite::Margin, 0).unwrap();
         let scene = Scene::new(s.map, Some(s.work_area), Trowel::default(), crate::DEFAULT_NU).unwrap();
         assert!(World::new(&scene, WorldParams { edge_spill: 1.5, adhesion_failure: 0.0, seed: 0 }).is_err());
         assert!(World::new(&scene, WorldParams { edge_spill: 0.0, adhesion_failure: f64::NAN, seed: 0 }).is_err());

@@ -28,7 +28,7 @@ poses = [robot.fk(q) for q in qs]
 count = sum(len(robot.ik(p, q)) for p, q in zip(poses, qs))
 ik = best(lambda: [robot.ik(p, q) for p, q in zip(poses, qs)])
 print(f"closed-form IK: {ik / len(qs) * 1e6:.1f} us per call, {count / len(qs):.1f} solutions on average")
-scene = plastr.scenarios.builtin(0)
+scene = plastr.scenarios.builtin(0, "margin")
 print(f"reachability map of the work area (0.05 m, 8 directions): "
       f"{best(lambda: reachability(robot, wall_pose(), scene.work_area, spacing=0.05)):.2f} s")
 sweep = plastr.Sweep((0.3, 0.2), (0.9, 0.6))

@@ -11,7 +11,7 @@ import numpy as np
 
 import plastr
 
-SCENE = plastr.scenarios.builtin(0)
+SCENE = plastr.scenarios.builtin(0, "margin")
 RNG = np.random.default_rng(0)
 BATCH = np.column_stack([RNG.uniform(0.15, 1.15, 4000), RNG.uniform(0.15, 0.75, 4000),
                          RNG.uniform(0.15, 1.15, 4000), RNG.uniform(0.15, 0.75, 4000)])

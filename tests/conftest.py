@@ -6,7 +6,7 @@ import plastr
 
 @pytest.fixture(scope="session")
 def scene0() -> plastr.Scene:
-    return plastr.scenarios.builtin(0)
+    return plastr.scenarios.builtin(0, "margin")
 
 
 def work_mask(emap: plastr.ElevationMap, work_area) -> np.ndarray:

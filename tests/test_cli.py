@@ -31,6 +31,18 @@ def test_demo_compares_strips_and_plastr_and_writes_a_report(capsys, tmp_path):
         assert c1 > c0 and e1 < e0
 
 
+def test_demo_runs_on_either_suite(capsys, tmp_path):
+    for suite, wall in (("margin", "margin-00"), ("paper", "paper-00")):
+        out = tmp_path / suite
+        assert main(["demo", "--suite", suite, "--actions", "1", "--planners", "strips", "--out", str(out),
+                     "--no-pictures"]) == 0
+        assert f"{suite} wall 0" in capsys.readouterr().out
+        assert f'"scenario": "{wall}"' in (out / "episodes.jsonl").read_text()
+    with pytest.raises(SystemExit) as e:
+        main(["demo", "--suite", "builtin", "--out", str(tmp_path / "x")])
+    assert e.value.code == 2 and "invalid choice: 'builtin'" in capsys.readouterr().err
+
+
 def test_demo_bad_arguments(capsys, tmp_path):
     out = ["--out", str(tmp_path / "x")]
     assert main(["demo", "--planners", "strips,fast", *out]) == 2

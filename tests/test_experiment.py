@@ -13,7 +13,7 @@ import pytest
 
 import plastr
 from plastr.cli import main
-from plastr.experiment import load_records, parse_seeds, run_experiment
+from plastr.experiment import load_records, load_scene, parse_seeds, resolve_scenarios, run_experiment
 
 SMALL = ["--count", "2", "--planners", "random,strips,plastr-greedy", "--actions", "3", "--quiet"]
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -44,7 +44,7 @@ def test_cli_writes_every_file(small, capsys):
     recs = jsonl(small)
     assert len(recs) == 6
     assert {(r["scenario"], r["planner"]) for r in recs} == {
-        (s, p) for s in ("builtin-00", "builtin-01") for p in ("random", "strips", "plastr-greedy")}
+        (s, p) for s in ("paper-00", "paper-01") for p in ("random", "strips", "plastr-greedy")}
     for r in recs:
         assert len(r["metrics"]) == 4 and len(r["sweeps"]) == 3 and r["seed"] == 0
         assert r["metrics"][-1]["trowel_distance"] == pytest.approx(r["trowel_distance"])
@@ -81,7 +81,7 @@ def test_table_and_csv_agree_with_the_episodes(small):
 
 def test_a_record_replays_exactly_in_the_simulator(small):
     for r in jsonl(small):
-        sim = plastr.Simulator(plastr.scenarios.builtin(int(r["scenario"].split("-")[1])))
+        sim = plastr.Simulator(plastr.scenarios.builtin(int(r["scenario"].split("-")[1]), "paper"))
         assert sim.metrics().as_dict() == r["metrics"][0]
         for s, m in zip(r["sweeps"], r["metrics"][1:]):
             sim.sweep(s[:2], s[2:])
@@ -117,7 +117,7 @@ def test_resume_after_sigkill_loses_and_duplicates_nothing(tmp_path):
     done = log.read_text().count("\n")
     assert 2 <= done < 6, "killed mid-run"
     with open(log, "a") as f:  # as if killed in the middle of writing a line
-        f.write('{"scenario": "builtin-02", "planner": "str')
+        f.write('{"scenario": "paper-02", "planner": "str')
     assert not (killed / "results.csv").exists()
     assert main([*args, "--out", str(killed)]) == 0
     resumed = jsonl(killed)
@@ -168,10 +168,10 @@ def test_scenario_folders(tmp_path):
     folder = tmp_path / "walls"
     folder.mkdir()
     for i in (3, 1):
-        plastr.scenarios.builtin(i).save(folder / f"wall{i}.npz")
+        plastr.scenarios.builtin(i, "margin").save(folder / f"wall{i}.npz")
     exp = run_experiment(tmp_path / "out", folder, planners="strips", actions=2, progress=False, pictures=True)
     assert [r["scenario"] for r in exp.records] == ["wall1", "wall3"]
-    ref = run_experiment(tmp_path / "ref", ["builtin-1"], planners="strips", actions=2, progress=False, pictures=False)
+    ref = run_experiment(tmp_path / "ref", ["margin-1"], planners="strips", actions=2, progress=False, pictures=False)
     assert exp.records[0]["metrics"] == ref.records[0]["metrics"]
     assert (tmp_path / "out" / "progress-strips.png").read_bytes()[:8] == PNG
 
@@ -180,9 +180,9 @@ def test_scenario_folders(tmp_path):
     (None, ["--planners", "strips,fast"], "unknown planner 'fast'"),
     ("empty", [], "no scenario .npz files"),
     ("corrupt", [], "bad scenario"),
-    (None, ["--scenarios", "/no/such/folder"], "not a folder"),
+    (None, ["--scenarios", "/no/such/folder"], "is neither"),
     (None, ["--seeds", "1,x"], "seeds must look like"),
-    (None, ["--count", "99"], "exceeds the 52 built-in"),
+    (None, ["--count", "99"], "exceeds the 52 walls of the paper suite"),
     (None, ["--actions", "0"], "must be at least 1"),
     (None, ["--workers", "two"], "expected a whole number"),
 ])
@@ -191,7 +191,7 @@ def test_bad_arguments_give_one_line_and_write_nothing(tmp_path, capsys, setup, 
     if setup:
         folder.mkdir()
         if setup == "corrupt":
-            plastr.scenarios.builtin(0).save(folder / "good.npz")
+            plastr.scenarios.builtin(0, "margin").save(folder / "good.npz")
             (folder / "bad.npz").write_bytes(b"not a zip file")
         extra = ["--scenarios", str(folder)]
     out = tmp_path / "out"
@@ -212,6 +212,28 @@ def test_a_folder_of_another_experiment_is_refused(small, capsys):
     assert (small / "episodes.jsonl").read_bytes() == before
 
 
+def test_suites_name_their_walls_and_do_not_mix(tmp_path):
+    out = tmp_path / "margin"
+    exp = run_experiment(out, "margin", count=1, planners="strips", actions=1, progress=False, pictures=False)
+    assert [(r["scenario"], r["source"]) for r in exp.records] == [("margin-00", "margin:0")]
+    before = (out / "episodes.jsonl").read_bytes()
+    with pytest.raises(plastr.ExperimentError, match="would mix the margin and paper suites"):
+        run_experiment(out, "paper", count=1, planners="strips", actions=1, progress=False, pictures=False)
+    with pytest.raises(plastr.ExperimentError, match="would mix"):
+        run_experiment(out, ["margin-1", "paper-1"], planners="strips", actions=1, progress=False, pictures=False)
+    assert (out / "episodes.jsonl").read_bytes() == before
+    # 'builtin' is the default suite, the paper's; names may say either suite
+    assert resolve_scenarios("builtin", count=2) == resolve_scenarios(count=2) == [("paper-00", "paper:0"),
+                                                                                 ("paper-01", "paper:1")]
+    assert resolve_scenarios(["margin-3", "paper-07", "builtin-2"]) == [
+        ("margin-03", "margin:3"), ("paper-07", "paper:7"), ("paper-02", "paper:2")]
+    with pytest.raises(plastr.ExperimentError, match="the margin suite has 52 walls"):
+        resolve_scenarios(["margin-52"])
+    # records written before the suites were split name 'builtin:<i>': margin walls
+    np.testing.assert_array_equal(load_scene("builtin:3").elevation_map.data,
+                                  plastr.scenarios.builtin(3, "margin").elevation_map.data)
+
+
 def test_parse_seeds():
     assert parse_seeds("0") == [0]
     assert parse_seeds("3,0-2,1") == [3, 0, 1, 2]
@@ -228,8 +250,8 @@ def test_a_namesake_scenario_is_not_taken_for_a_finished_one(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     a.mkdir()
     b.mkdir()
-    plastr.scenarios.builtin(1).save(a / "wall.npz")
-    plastr.scenarios.builtin(3).save(b / "wall.npz")
+    plastr.scenarios.builtin(1, "margin").save(a / "wall.npz")
+    plastr.scenarios.builtin(3, "margin").save(b / "wall.npz")
     out = tmp_path / "out"
     run_experiment(out, a, planners="strips", actions=1, progress=False, pictures=False)
     with pytest.raises(plastr.ExperimentError, match="holds an episode"):

@@ -17,7 +17,7 @@ import plastr
 from plastr import sensing as S
 from plastr.robot import Robot, contact_pose, plan_motion, reachability, trowel_tool, wall_pose
 
-SCENE = plastr.scenarios.builtin(0)
+SCENE = plastr.scenarios.builtin(0, "margin")
 ROBOT = Robot.ur10()
 CAMERA = S.CameraModel(100.0, 100.0, 31.5, 23.5, 64, 48)
 READONLY = np.zeros((3, 3))
@@ -139,7 +139,7 @@ def test_bad_input_raises_a_plastr_error_naming_it(name, i):
 
 def test_threads_each_with_their_own_objects_agree_with_one_thread():
     def episode(i, out):
-        out[i] = plastr.run_episode(plastr.scenarios.builtin(i), plastr.planner("plastr-greedy", threads=1),
+        out[i] = plastr.run_episode(plastr.scenarios.builtin(i, "margin"), plastr.planner("plastr-greedy", threads=1),
                                     actions=3)
 
     seq = {}

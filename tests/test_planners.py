@@ -14,7 +14,7 @@ from plastr import InvalidTypeError, InvalidValueError
 
 @pytest.fixture(scope="module")
 def sim():
-    return plastr.Simulator(plastr.scenarios.builtin(3))
+    return plastr.Simulator(plastr.scenarios.builtin(3, "margin"))
 
 
 def inside(sweep, work_area):
@@ -59,7 +59,7 @@ def test_same_seed_same_plan_for_any_thread_count(sim):
 def test_threads_from_the_environment(sim):
     code = (
         "import plastr; p = plastr.Plastr(max_iterations=2);"
-        "print(p.threads, p.plan(plastr.Simulator(plastr.scenarios.builtin(3))).as_tuple())"
+        "print(p.threads, p.plan(plastr.Simulator(plastr.scenarios.builtin(3, 'margin'))).as_tuple())"
     )
     env = dict(os.environ)
     outs = []
@@ -146,7 +146,7 @@ def test_bad_planner_types():
 
 
 def test_run_episode(sim):
-    scene = plastr.scenarios.builtin(3)
+    scene = plastr.scenarios.builtin(3, "margin")
     seen = []
     ep = plastr.run_episode(scene, plastr.Strips(), actions=6, progress=lambda i, m: seen.append(i))
     assert seen == [1, 2, 3, 4, 5, 6]
@@ -163,7 +163,7 @@ def test_run_episode(sim):
 
 
 def test_episodes_are_reproducible_with_plastr():
-    scene = plastr.scenarios.builtin(8)
+    scene = plastr.scenarios.builtin(8, "margin")
     a = plastr.run_episode(scene, plastr.Plastr(seed=1, threads=1, max_iterations=3), actions=3)
     b = plastr.run_episode(scene, plastr.Plastr(seed=1, threads=2, max_iterations=3), actions=3)
     assert [s.as_tuple() for s in a.sweeps] == [s.as_tuple() for s in b.sweeps]

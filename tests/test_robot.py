@@ -166,7 +166,7 @@ def test_a_far_placement_is_reported_unreachable(ur10):
 
 @pytest.fixture(scope="module")
 def sweep_motion(ur10):
-    sim = plastr.Simulator(plastr.scenarios.builtin(0))
+    sim = plastr.Simulator(plastr.scenarios.builtin(0, "margin"))
     sweep = plastr.Sweep((0.4, 0.2), (0.7, 0.6))
     pitch = sim.copy().sweep(sweep.start, sweep.goal).pitch
     return plan_motion(ur10, wall_pose(), sweep, pitch, sim.target_height), sim
@@ -272,7 +272,7 @@ def test_execute_dry_run_prints_and_real_run_needs_ur_rtde(sweep_motion, capsys)
 
 
 def test_planners_can_be_told_to_plan_only_executable_sweeps(ur10):
-    scene = plastr.scenarios.builtin(2)
+    scene = plastr.scenarios.builtin(2, "margin")
     ex = Executable(plastr.planner("strips"), ur10, table_pose(distance=0.85, height=-0.3))
     ep = plastr.run_episode(scene, ex, actions=4)
     assert ep.final.completed_area > ep.metrics[0].completed_area

@@ -29,7 +29,7 @@ def tilted(point, distance, tilt):
 
 @pytest.fixture(scope="module")
 def wall():
-    return plastr.scenarios.builtin(4)
+    return plastr.scenarios.builtin(4, "margin")
 
 
 @pytest.fixture(scope="module")

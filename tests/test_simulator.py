@@ -45,7 +45,7 @@ def test_trowel_thresholds_by_hand():
 
 
 def test_target_height_is_eq3():
-    scene = plastr.scenarios.builtin(3)
+    scene = plastr.scenarios.builtin(3, "margin")
     g = scene.elevation_map.data
     mask = work_mask(scene.elevation_map, scene.work_area)
     area = mask.sum() * scene.elevation_map.resolution**2

@@ -1,6 +1,6 @@
 """Type stubs for the Rust extension ``plastr._core`` (kept honest by mypy.stubtest)."""
 
-from typing import Any, Optional, Sequence, Tuple
+from typing import Any, Dict, Optional, Sequence, Tuple
 
 from typing_extensions import disjoint_base, final
 
@@ -29,14 +29,19 @@ __all__ = [
     "Sweep",
     "SweepResult",
     "Trowel",
+    "SUITES",
     "builtin_scenario",
+    "family_scenario",
     "generate_scenario",
+    "paper_family",
+    "suite_seed",
     "high_to_low",
     "random_sweep",
     "strips",
 ]
 
 BUILTIN_COUNT: int
+SUITES: Tuple[str, str]
 COMPLETED_TOLERANCE: float
 MAX_SWEEP_LENGTH: float
 DEFAULT_NU: float
@@ -200,7 +205,12 @@ class Simulator:
 def generate_scenario(
     seed: int, work_width: float = 1.0, work_height: float = 0.6, margin: float = 0.15, resolution: float = 0.003
 ) -> Tuple[ElevationMap, _Area]: ...
-def builtin_scenario(index: int) -> Tuple[ElevationMap, _Area]: ...
+def builtin_scenario(index: int, suite: str) -> Tuple[ElevationMap, _Area]: ...
+def suite_seed(index: int, suite: str) -> int: ...
+def family_scenario(
+    seed: int, work_width: float = ..., work_height: float = ..., resolution: float = ..., **family: Tuple[float, float]
+) -> Tuple[ElevationMap, _Area]: ...
+def paper_family() -> Dict[str, Tuple[float, float]]: ...
 
 @final
 class Sweep:

@@ -35,9 +35,10 @@ def _print_side_by_side(records: List[Record]) -> None:
         print(f"{i:>6}" + "".join(f" | {_cells(r['metrics'][i])}" for r in records))
 
 
-def demo(scenario: int, actions: int, names: List[str], out: Path, pictures: bool) -> int:
-    scene = scenarios.builtin(scenario)
-    print(f"plastr demo: built-in scenario {scenario}, work area {scene.work_area} m, "
+def demo(scenario: int, actions: int, names: List[str], out: Path, pictures: bool,
+         suite: str = scenarios.DEFAULT_SUITE) -> int:
+    scene = scenarios.builtin(scenario, suite)
+    print(f"plastr demo: {suite} wall {scenario}, work area {scene.work_area} m, "
           f"target height {scene.target_height * 1e3:.2f} mm, {actions} actions per planner")
     unknown = [n for n in names if n not in PLANNERS]
     if unknown or not names:
@@ -48,7 +49,7 @@ def demo(scenario: int, actions: int, names: List[str], out: Path, pictures: boo
         (out / name).unlink(missing_ok=True)
     for stale in out.glob("progress-*.png") if out.is_dir() else []:
         stale.unlink()
-    exp = run_experiment(out, [f"builtin-{scenario}"], planners=names, actions=actions, workers=1, progress=False,
+    exp = run_experiment(out, [f"{suite}-{scenario}"], planners=names, actions=actions, workers=1, progress=False,
                          pictures=pictures)
     _print_side_by_side(exp.records)
     print()
@@ -149,7 +150,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     d = sub.add_parser("demo", help="trowel a built-in simulated wall with strips and PLASTR, print the metrics "
                                     "and write a small report")
-    d.add_argument("--scenario", type=int, default=0, help=f"built-in scenario, 0..{scenarios.COUNT - 1}")
+    d.add_argument("--scenario", type=int, default=0, help=f"built-in wall, 0..{scenarios.COUNT - 1}")
+    d.add_argument("--suite", choices=scenarios.SUITES, default=scenarios.DEFAULT_SUITE,
+                   help=f"built-in suite (default {scenarios.DEFAULT_SUITE}: the paper's setting, map = work area; "
+                        "margin: the work area inside a bare margin, as on the robot)")
     d.add_argument("--actions", type=_positive, default=20, help="sweeps per planner (default 20)")
     d.add_argument("--planners", default=DEMO_PLANNERS,
                    help=f"comma-separated, from: {', '.join(PLANNERS)} (default {DEMO_PLANNERS})")
@@ -158,7 +162,9 @@ def main(argv: Optional[List[str]] = None) -> int:
 
     e = sub.add_parser("experiment", help="run scenarios × planners × seeds episodes (resumable) and report them "
                                           "like the paper's Table III and Fig. 7")
-    e.add_argument("--scenarios", default="builtin", help="'builtin' or a folder of scenario .npz files")
+    e.add_argument("--scenarios", default=scenarios.DEFAULT_SUITE,
+                   help=f"a built-in suite ({', '.join(scenarios.SUITES)}; 'builtin' is the default, "
+                        f"{scenarios.DEFAULT_SUITE}) or a folder of scenario .npz files")
     e.add_argument("--count", type=_positive, default=None, help="use only the first COUNT scenarios")
     e.add_argument("--planners", default=",".join(DEFAULT_PLANNERS), help="comma-separated (default: all six)")
     e.add_argument("--actions", type=_positive, default=20, help="sweeps per episode (default 20)")
@@ -202,7 +208,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             names = [n.strip() for n in args.planners.split(",") if n.strip()]
             if not 0 <= args.scenario < scenarios.COUNT:
                 d.error(f"--scenario {args.scenario} is outside 0..{scenarios.COUNT - 1}")
-            return demo(args.scenario, args.actions, names, args.out, not args.no_pictures)
+            return demo(args.scenario, args.actions, names, args.out, not args.no_pictures, args.suite)
         return experiment(args)
     except PlastrError as err:
         print(f"plastr {args.command}: error: {err}", file=sys.stderr)

@@ -59,7 +59,8 @@ Key = Tuple[str, str, int]
 @dataclass(frozen=True)
 class Job:
     """One episode to run: ``planner`` on the scenario ``source`` for ``actions`` sweeps.
-    ``scenario`` is its name in the results: ``builtin-07`` or the file's stem."""
+    ``scenario`` is its name in the results: ``paper-07``, ``margin-07`` (the built-in
+    suites) or the file's stem; ``source`` is ``paper:7``, ``margin:7`` or the file."""
 
     scenario: str
     source: str
@@ -75,10 +76,27 @@ class Job:
         return (self.scenario, self.planner, self.seed)
 
 
+#: The source prefix of records written before there were two suites: those walls are
+#: today's margin suite.
+LEGACY_SOURCE = "builtin"
+
+
+def source_suite(source: str) -> Optional[str]:
+    """The built-in suite of a job's ``source`` (``paper:7`` -> ``paper``), None for a file."""
+    prefix, colon, index = source.partition(":")
+    if colon and index.isdigit():
+        if prefix == LEGACY_SOURCE:
+            return "margin"
+        if prefix in scenarios.SUITES:
+            return prefix
+    return None
+
+
 def load_scene(source: str) -> Scene:
-    """The scene of a job's ``source``: ``builtin:<index>`` or a scenario file."""
-    if source.startswith("builtin:"):
-        return scenarios.builtin(int(source[len("builtin:"):]))
+    """The scene of a job's ``source``: ``<suite>:<index>`` or a scenario file."""
+    suite = source_suite(source)
+    if suite is not None:
+        return scenarios.builtin(int(source.partition(":")[2]), suite)
     return Scene.load(source)
 
 
@@ -138,26 +156,40 @@ def replay(record: Record, scene: Optional[Scene] = None) -> Any:
     return Simulator(scene)
 
 
-def resolve_scenarios(spec: Union[str, PathLike, Sequence[str]] = "builtin",
+def _builtin_name(item: str) -> Optional[Tuple[str, int]]:
+    """(suite, index) of a built-in wall's name: ``paper-07``, ``margin-7``, or
+    ``builtin-07`` for the default suite; None for anything else."""
+    prefix, dash, index = item.partition("-")
+    if not (dash and index.isdigit()):
+        return None
+    if prefix == LEGACY_SOURCE:
+        return scenarios.DEFAULT_SUITE, int(index)
+    return (prefix, int(index)) if prefix in scenarios.SUITES else None
+
+
+def resolve_scenarios(spec: Union[str, PathLike, Sequence[str]] = scenarios.DEFAULT_SUITE,
                       count: Optional[int] = None) -> List[Tuple[str, str]]:
-    """(name, source) of every scenario of ``spec``, checked: ``"builtin"`` (the 52
-    built-in walls), a folder of scenario ``.npz`` files (sorted by name), or a list of
-    ``builtin-<i>`` names and ``.npz`` paths. ``count`` keeps the first ``count``."""
+    """(name, source) of every scenario of ``spec``, checked: a built-in suite
+    (``"paper"``, ``"margin"``; ``"builtin"`` is the default suite, paper), a folder of
+    scenario ``.npz`` files (sorted by name), or a list of built-in names (``paper-07``,
+    ``margin-07``) and ``.npz`` paths. ``count`` keeps the first ``count``."""
     if count is not None:
         if isinstance(count, bool) or not isinstance(count, int):
             raise InvalidTypeError(f"count must be an int, got {type(count).__name__}")
         if count < 1:
             raise ExperimentError(f"count must be at least 1, got {count}")
     found: List[Tuple[str, str]]
-    if isinstance(spec, str) and spec == "builtin":
+    if isinstance(spec, str) and (spec in scenarios.SUITES or spec == LEGACY_SOURCE):
+        suite = scenarios.DEFAULT_SUITE if spec == LEGACY_SOURCE else spec
         n = scenarios.COUNT if count is None else count
         if n > scenarios.COUNT:
-            raise ExperimentError(f"count {n} exceeds the {scenarios.COUNT} built-in scenarios")
-        return [(f"builtin-{i:02d}", f"builtin:{i}") for i in range(n)]
+            raise ExperimentError(f"count {n} exceeds the {scenarios.COUNT} walls of the {suite} suite")
+        return [(f"{suite}-{i:02d}", f"{suite}:{i}") for i in range(n)]
     if isinstance(spec, (str, os.PathLike)):
         folder = Path(spec)
         if not folder.is_dir():
-            raise ExperimentError(f"scenarios must be 'builtin' or a folder of .npz files; {str(folder)!r} is not a folder")
+            raise ExperimentError(f"scenarios must be a suite ({', '.join(scenarios.SUITES)}) or a folder of .npz files; "
+                                  f"{str(folder)!r} is neither")
         files = sorted(p for p in folder.glob("*.npz") if p.is_file())
         if not files:
             raise ExperimentError(f"no scenario .npz files in {str(folder)!r}")
@@ -167,11 +199,13 @@ def resolve_scenarios(spec: Union[str, PathLike, Sequence[str]] = "builtin",
         for item in spec:
             if not isinstance(item, str):
                 raise InvalidTypeError(f"a scenario must be a name or a path, got {type(item).__name__}")
-            if item.startswith("builtin-") and item[len("builtin-"):].isdigit():
-                i = int(item[len("builtin-"):])
+            named = _builtin_name(item)
+            if named is not None:
+                suite, i = named
                 if i >= scenarios.COUNT:
-                    raise ExperimentError(f"scenario {item!r}: there are {scenarios.COUNT} built-in scenarios (0..{scenarios.COUNT - 1})")
-                found.append((f"builtin-{i:02d}", f"builtin:{i}"))
+                    raise ExperimentError(f"scenario {item!r}: the {suite} suite has {scenarios.COUNT} walls "
+                                          f"(0..{scenarios.COUNT - 1})")
+                found.append((f"{suite}-{i:02d}", f"{suite}:{i}"))
             else:
                 found.append((Path(item).stem, str(Path(item).resolve())))
         if not found:
@@ -182,7 +216,7 @@ def resolve_scenarios(spec: Union[str, PathLike, Sequence[str]] = "builtin",
             raise ExperimentError(f"scenario names must be unique, got {dup[0]!r} more than once")
     found = found[:count] if count is not None else found
     for _, source in found:  # every file is readable and valid before anything is written
-        if not source.startswith("builtin:"):
+        if source_suite(source) is None:
             try:
                 Scene.load(source)
             except OSError as e:
@@ -373,7 +407,7 @@ class Experiment:
 
 def run_experiment(
     out: PathLike,
-    scenarios: Union[str, PathLike, Sequence[str]] = "builtin",
+    scenarios: Union[str, PathLike, Sequence[str]] = scenarios.DEFAULT_SUITE,
     count: Optional[int] = None,
     planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
     actions: int = 20,
@@ -427,6 +461,11 @@ def run_experiment(
     held: Dict[Key, Record] = {}
     for rec in load_records(out):
         held.setdefault((rec["scenario"], rec["planner"], rec["seed"]), rec)
+    suites = {source_suite(j.source) for j in jobs} | {source_suite(r.get("source", "")) for r in held.values()}
+    suites.discard(None)
+    if len(suites) > 1:
+        raise ExperimentError(f"{out} would mix the {' and '.join(sorted(str(s) for s in suites))} suites; "
+                              "run each suite in its own output folder")
     for j in jobs:  # a held record must be this very episode, not a namesake
         old = held.get(j.key)
         if old is not None and (old.get("source"), old.get("actions"), old.get("world", "sim")) != (j.source, j.actions, j.world):

@@ -1,27 +1,43 @@
-"""Built-in scenarios: pre-applied plaster like the paper's starting conditions.
+"""Built-in scenarios: two suites of 52 walls of pre-applied plaster, and generators
+for walls of other kinds.
 
-Several dollops of plaster, a few mm to a few cm high, with rough surfaces, all inside
-a 1.0 m × 0.6 m work area with a 0.15 m bare margin around it, on 3 mm cells. The
-generator is in the Rust core and seeded, so ``builtin(i)`` is the same wall on every
-machine; the fixed suite has :data:`COUNT` = 52 walls, as the paper's 52 starting
-conditions.
+- ``"paper"`` (the default): the paper's simulation setting. The map *is* the work
+  area, 0.875 m × 0.686 m = 0.600 m², 3 mm cells, holding hand-applied plaster of the
+  family :data:`FAMILY` (a rough base coat in patches, dollops, trowel strokes,
+  sprayed bands, grain). The paper's own starting conditions are not public; the
+  family's ranges were chosen by ``scripts/calibrate_paper_suite.py`` so that the
+  three baselines, which have nothing to tune, land on the paper's simulated Table III
+  rows (the README gives the residuals).
+- ``"margin"``: a 1.0 m × 0.6 m work area inside a bare 0.15 m margin, as the wall
+  continues on the robot; sweeps near an edge lay plaster outside the work area, where
+  it is lost to the metrics, so it is the harder suite.
+
+The generators are in the Rust core and seeded, so ``builtin(i, suite)`` is the same
+wall on every machine and release.
 """
 
 from __future__ import annotations
 
-from typing import Iterator, Optional
+from typing import Any, Dict, Iterator, Optional, Tuple
 
 from . import _core
 from .scene import Scene
 
-__all__ = ["COUNT", "builtin", "generate", "suite"]
+__all__ = ["COUNT", "SUITES", "DEFAULT_SUITE", "FAMILY", "builtin", "generate", "hand_applied", "seed", "suite"]
 
 COUNT: int = _core.BUILTIN_COUNT
+#: The built-in suites; the first is the default.
+SUITES: Tuple[str, ...] = tuple(_core.SUITES)
+DEFAULT_SUITE: str = SUITES[0]
+#: The paper suite's plaster family, ``{range name: (lo, hi)}``: each wall draws its own
+#: value from every range (see :func:`hand_applied`).
+FAMILY: Dict[str, Tuple[float, float]] = dict(_core.paper_family())
 
 
-def builtin(index: int, trowel: Optional[_core.Trowel] = None, nu: float = _core.DEFAULT_NU) -> Scene:
-    """Built-in scenario ``index`` (0 ≤ index < 52) as a :class:`Scene`."""
-    emap, work_area = _core.builtin_scenario(index)
+def builtin(index: int, suite: str = DEFAULT_SUITE, trowel: Optional[_core.Trowel] = None,
+            nu: float = _core.DEFAULT_NU) -> Scene:
+    """Built-in wall ``index`` (0 ≤ index < 52) of ``suite`` as a :class:`Scene`."""
+    emap, work_area = _core.builtin_scenario(index, suite)
     return Scene(emap, work_area, trowel, nu)
 
 
@@ -34,12 +50,32 @@ def generate(
     trowel: Optional[_core.Trowel] = None,
     nu: float = _core.DEFAULT_NU,
 ) -> Scene:
-    """A new wall from ``seed``: ``work_width`` × ``work_height`` metres of work area
-    inside a bare ``margin``, with as many dollops per square metre as the built-ins."""
+    """A new wall of the margin suite's kind from ``seed``: ``work_width`` ×
+    ``work_height`` metres of work area inside a bare ``margin``, with as many dollops
+    per square metre as the margin walls."""
     emap, work_area = _core.generate_scenario(seed, work_width, work_height, margin, resolution)
     return Scene(emap, work_area, trowel, nu)
 
 
-def suite() -> Iterator[Scene]:
-    """All built-in scenarios in order."""
-    return (builtin(i) for i in range(COUNT))
+def hand_applied(seed: int, trowel: Optional[_core.Trowel] = None, nu: float = _core.DEFAULT_NU,
+                 **options: Any) -> Scene:
+    """A new wall of the paper suite's kind from ``seed``, whose map is the work area.
+    ``options``: ``work_width``, ``work_height``, ``resolution`` (default the paper
+    suite's 0.875 m × 0.686 m at 3 mm) and any range of :data:`FAMILY` as ``(lo, hi)``,
+    e.g. ``hand_applied(3, dollops=(20, 30), bands=(0, 0))`` for a wall of many dollops
+    and no sprayed bands."""
+    emap, work_area = _core.family_scenario(seed, **options)
+    return Scene(emap, work_area, trowel, nu)
+
+
+def seed(index: int, suite: str = DEFAULT_SUITE) -> int:
+    """The generator seed of built-in wall ``index`` of ``suite``: ``builtin(i)`` is
+    ``hand_applied(seed(i))`` for the paper suite and ``generate(seed(i, "margin"))``
+    for the margin suite."""
+    return _core.suite_seed(index, suite)
+
+
+def suite(name: str = DEFAULT_SUITE) -> Iterator[Scene]:
+    """All walls of the built-in suite ``name``, in order."""
+    builtin(0, name)  # an unknown name fails here, not at the first next()
+    return (builtin(i, name) for i in range(COUNT))

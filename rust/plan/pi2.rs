@@ -496,7 +496,7 @@ mod tests {
     use crate::trowel::Trowel;
 
     fn sim(i: usize) -> Simulator {
-        let s = scenario::builtin(i).unwrap();
+        let s = scenario::builtin(scenario::Suite::Margin, i).unwrap();
         Simulator::new(&Scene::new(s.map, Some(s.work_area), Trowel::default(), DEFAULT_NU).unwrap())
     }
 

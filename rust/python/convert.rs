@@ -172,6 +172,29 @@ pub fn reals<const N: usize>(obj: &Bound<'_, PyAny>, name: &str, what: &str) -> 
     Ok(out)
 }
 
+/// The built-in suite named by `obj` (a str).
+pub fn suite(obj: &Bound<'_, PyAny>) -> PyResult<crate::scenario::Suite> {
+    let names = crate::scenario::Suite::ALL.map(|s| s.name()).join(", ");
+    let name: String = obj.extract().map_err(|_| type_error(format!("suite must be a str ({names}), got {}", type_name(obj))))?;
+    crate::scenario::Suite::from_name(&name)
+        .ok_or_else(|| value_error(format!("unknown suite '{name}'; the suites are {names}")))
+}
+
+/// A plaster family: the paper's, with the ranges named in `overrides` replaced.
+pub fn family(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<crate::scenario::Family> {
+    let mut family = crate::scenario::Family::default();
+    for (key, value) in overrides.into_iter().flatten() {
+        let name: String = key.extract()?;
+        let [lo, hi] = reals::<2>(&value, &name, "a range (lo, hi)")?;
+        if family.set(&name, [lo, hi]).is_none() {
+            let known: Vec<&str> = family.fields().iter().map(|(n, _)| *n).collect();
+            return Err(value_error(format!("unknown plaster family range '{name}'; the ranges are {}", known.join(", "))));
+        }
+    }
+    family.validate()?;
+    Ok(family)
+}
+
 /// Named argument converters for `#[pyo3(from_py_with = ...)]`, so that a bad argument
 /// raises plastr's InvalidTypeError / InvalidValueError naming it (pyo3's own
 /// extraction raises a bare TypeError).

@@ -34,7 +34,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(planners::strips, m)?)?;
     m.add_function(wrap_pyfunction!(classes::generate_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(classes::builtin_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(classes::family_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(classes::paper_family, m)?)?;
+    m.add_function(wrap_pyfunction!(classes::suite_seed, m)?)?;
     m.add("BUILTIN_COUNT", crate::scenario::BUILTIN_COUNT)?;
+    let [paper, margin] = crate::scenario::Suite::ALL.map(|s| s.name());
+    m.add("SUITES", (paper, margin))?;
     m.add("COMPLETED_TOLERANCE", crate::COMPLETED_TOLERANCE)?;
     m.add("MAX_SWEEP_LENGTH", crate::MAX_SWEEP_LENGTH)?;
     m.add("DEFAULT_NU", crate::DEFAULT_NU)?;
