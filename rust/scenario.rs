@@ -1,9 +1,12 @@
 //! Built-in scenarios: coarsely pre-applied plaster like the paper's starting
-//! conditions — several dollops, a few mm to a few cm high, with rough surfaces, all
-//! inside the work area, on a bare surface with a margin around it.
+//! conditions, in two suites of 52 walls ([`Suite`]). 'margin' ([`generate`]): several
+//! dollops, a few mm to a few cm high, with rough surfaces, all inside the work area, on
+//! a bare surface with a margin around it. 'paper' ([`generate_family`] with
+//! [`Family::default`]): hand-applied plaster on a map that is the paper's 0.6 m² work
+//! area, its family calibrated to the paper's baseline rows.
 //!
 //! Everything is drawn from [`crate::rng::Rng`] streams keyed by the seed, so a seed
-//! (and each of the 52 built-in scenarios) is the same map on every machine and release.
+//! (and each built-in wall) is the same map on every machine and release.
 
 use crate::error::{finite, positive, Error, Result};
 use crate::grid::{ElevationMap, Geometry};
@@ -151,7 +154,7 @@ pub fn builtin(suite: Suite, index: usize) -> Result<Scenario> {
     }
 }
 
-// ------------------------------------------------------------------ the paper suite
+// ------------------------------------------------------------------ the suites
 
 /// The paper suite's geometry: the map *is* the work area, 0.875 m × 0.686 m = 0.600 m²
 /// (the paper's 0.6 m²; its strips travel 13.72 m in 20 full-height sweeps, 0.686 m
@@ -200,6 +203,8 @@ impl Suite {
         Suite::ALL.into_iter().find(|s| s.name() == name)
     }
 }
+
+// ------------------------------------------------------------------ hand-applied plaster
 
 /// A family of hand-applied plaster: what one wall holds. Every field is a range
 /// `[lo, hi]`; each wall draws its own value from each range (uniformly, counts
