@@ -18,12 +18,23 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("PI2 iteration K=25 N=5");
     let config = Pi2Config::default();
     let default = simulator(&ScenarioSpec::default(), 0xB017_0000);
-    let large = simulator(&ScenarioSpec { work_width: 2.7, work_height: 2.2, ..ScenarioSpec::default() }, 7);
+    let large = simulator(
+        &ScenarioSpec {
+            work_width: 2.7,
+            work_height: 2.2,
+            ..ScenarioSpec::default()
+        },
+        7,
+    );
     // the same horizon on both walls (it lies in both work areas), so the large wall
     // measures what the wall's size costs, not longer random sweeps
     let pool1 = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let theta = Optimizer::new(&config, &pool1, &default).initial();
-    for (name, sim, threads) in [("default scene", &default, 1), ("default scene", &default, 2), ("large wall", &large, 2)] {
+    for (name, sim, threads) in [
+        ("default scene", &default, 1),
+        ("default scene", &default, 2),
+        ("large wall", &large, 2),
+    ] {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         let mut opt = Optimizer::new(&config, &pool, sim);
         let mut t = 0;

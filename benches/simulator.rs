@@ -52,10 +52,18 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("simulator per trowelled metre");
     let default = scene(&ScenarioSpec::default(), 0xB017_0000);
     let sweeps = random_sweeps(&default, 4000);
-    g.bench_function("default scene 1.3 m x 0.9 m", |b| b.iter_custom(|n| per_metre(&default, &sweeps, n)));
-    let large_spec = ScenarioSpec { work_width: 2.7, work_height: 2.2, ..ScenarioSpec::default() };
+    g.bench_function("default scene 1.3 m x 0.9 m", |b| {
+        b.iter_custom(|n| per_metre(&default, &sweeps, n))
+    });
+    let large_spec = ScenarioSpec {
+        work_width: 2.7,
+        work_height: 2.2,
+        ..ScenarioSpec::default()
+    };
     let large = scene(&large_spec, 7);
-    g.bench_function("large wall 3.0 m x 2.5 m", |b| b.iter_custom(|n| per_metre(&large, &sweeps, n)));
+    g.bench_function("large wall 3.0 m x 2.5 m", |b| {
+        b.iter_custom(|n| per_metre(&large, &sweeps, n))
+    });
     g.finish();
 }
 

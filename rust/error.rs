@@ -16,7 +16,12 @@ pub enum Error {
     NotPositive { name: &'static str, value: f64 },
     /// A parameter lies outside its allowed interval.
     #[error("{name} must lie in [{min:?}, {max:?}], got {value:?}")]
-    OutOfRange { name: &'static str, value: f64, min: f64, max: f64 },
+    OutOfRange {
+        name: &'static str,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
     /// An elevation map needs at least one row and one column.
     #[error("elevation map must not be empty, got shape ({rows}, {cols})")]
     EmptyMap { rows: usize, cols: usize },
@@ -24,18 +29,30 @@ pub enum Error {
     #[error("elevation data has {len} values but shape ({rows}, {cols}) needs {}", rows * cols)]
     ShapeMismatch { rows: usize, cols: usize, len: usize },
     /// The map is larger than the core can index.
-    #[error("elevation map shape ({rows}, {cols}) is too large (at most {max:?} cells per side and {} cells in all)", crate::grid::MAX_CELLS)]
+    #[error(
+        "elevation map shape ({rows}, {cols}) is too large (at most {max:?} cells per side and {} cells in all)",
+        crate::grid::MAX_CELLS
+    )]
     MapTooLarge { rows: usize, cols: usize, max: usize },
     /// A NaN or infinite elevation; the position helps find it in the caller's array.
     #[error("elevation at row {row}, column {col} is {value:?}; elevations must be finite")]
     NonFiniteElevation { row: usize, col: usize, value: f64 },
     /// An elevation beyond any physical wall (a unit mistake).
     #[error("elevation at row {row}, column {col} is {value:?}; elevations must lie within ±{max:?} m")]
-    ElevationTooLarge { row: usize, col: usize, value: f64, max: f64 },
+    ElevationTooLarge {
+        row: usize,
+        col: usize,
+        value: f64,
+        max: f64,
+    },
     /// The work area is malformed or does not lie inside the map.
     #[error("work area ({:?}, {:?}, {:?}, {:?}) {reason}; the map covers ({:?}, {:?}, {:?}, {:?})",
         area[0], area[1], area[2], area[3], extent[0], extent[1], extent[2], extent[3])]
-    InvalidWorkArea { area: [f64; 4], extent: [f64; 4], reason: &'static str },
+    InvalidWorkArea {
+        area: [f64; 4],
+        extent: [f64; 4],
+        reason: &'static str,
+    },
     /// A sweep end point is NaN or infinite.
     #[error("sweep {name} ({:?}, {:?}) must be finite", point[0], point[1])]
     NonFinitePoint { name: &'static str, point: [f64; 2] },

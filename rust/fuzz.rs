@@ -12,7 +12,10 @@ use proptest::test_runner::FileFailurePersistence;
 use crate::{ElevationMap, Rng, Scene, Simulator, Trowel};
 
 fn cases() -> u32 {
-    std::env::var("PLASTR_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(20_000)
+    std::env::var("PLASTR_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20_000)
 }
 
 /// A coordinate: mostly on or near the map, sometimes far away, huge or not finite.

@@ -32,16 +32,30 @@ impl Geometry {
             return Err(Error::EmptyMap { rows, cols });
         }
         if rows > MAX_SIDE || cols > MAX_SIDE || rows.saturating_mul(cols) > MAX_CELLS {
-            return Err(Error::MapTooLarge { rows, cols, max: MAX_SIDE });
+            return Err(Error::MapTooLarge {
+                rows,
+                cols,
+                max: MAX_SIDE,
+            });
         }
         positive("resolution", resolution)?;
         let (lo, hi) = RESOLUTION_RANGE;
         if !(lo..=hi).contains(&resolution) {
-            return Err(Error::OutOfRange { name: "resolution", value: resolution, min: lo, max: hi });
+            return Err(Error::OutOfRange {
+                name: "resolution",
+                value: resolution,
+                min: lo,
+                max: hi,
+            });
         }
         finite("origin x", origin[0])?;
         finite("origin y", origin[1])?;
-        Ok(Self { rows, cols, resolution, origin })
+        Ok(Self {
+            rows,
+            cols,
+            resolution,
+            origin,
+        })
     }
 
     /// Number of cells.
@@ -87,7 +101,6 @@ impl Geometry {
             self.origin[1] + self.rows as f64 * self.resolution,
         ]
     }
-
 }
 
 // ⌈x⌉ and ⌊x⌋ in integer arithmetic, clamped: x86-64's baseline has no rounding
@@ -153,7 +166,11 @@ impl WorkArea {
     /// extent (to a millionth of a cell) and holding at least one cell centre.
     pub fn new(geometry: &Geometry, bounds: [f64; 4]) -> Result<Self> {
         let extent = geometry.extent();
-        let bad = |reason| Error::InvalidWorkArea { area: bounds, extent, reason };
+        let bad = |reason| Error::InvalidWorkArea {
+            area: bounds,
+            extent,
+            reason,
+        };
         if bounds.iter().any(|v| !v.is_finite()) {
             return Err(bad("must be finite"));
         }
@@ -183,7 +200,12 @@ impl WorkArea {
     pub fn whole(geometry: &Geometry) -> Self {
         Self {
             bounds: geometry.extent(),
-            cells: CellRect { r0: 0, r1: geometry.rows, c0: 0, c1: geometry.cols },
+            cells: CellRect {
+                r0: 0,
+                r1: geometry.rows,
+                c0: 0,
+                c1: geometry.cols,
+            },
         }
     }
 
@@ -211,15 +233,28 @@ impl ElevationMap {
     pub fn new(rows: usize, cols: usize, data: Vec<f64>, resolution: f64, origin: [f64; 2]) -> Result<Self> {
         let geometry = Geometry::new(rows, cols, resolution, origin)?;
         if data.len() != geometry.cell_count() {
-            return Err(Error::ShapeMismatch { rows, cols, len: data.len() });
+            return Err(Error::ShapeMismatch {
+                rows,
+                cols,
+                len: data.len(),
+            });
         }
         if let Some(i) = data.iter().position(|v| !v.is_finite()) {
-            return Err(Error::NonFiniteElevation { row: i / cols, col: i % cols, value: data[i] });
+            return Err(Error::NonFiniteElevation {
+                row: i / cols,
+                col: i % cols,
+                value: data[i],
+            });
         }
         // plaster is mm to cm thick; beyond a kilometre it is a unit mistake, and sums of
         // such values would overflow the volume ledger
         if let Some(i) = data.iter().position(|v| v.abs() > MAX_ELEVATION) {
-            return Err(Error::ElevationTooLarge { row: i / cols, col: i % cols, value: data[i], max: MAX_ELEVATION });
+            return Err(Error::ElevationTooLarge {
+                row: i / cols,
+                col: i % cols,
+                value: data[i],
+                max: MAX_ELEVATION,
+            });
         }
         Ok(Self { geometry, data })
     }
@@ -227,7 +262,10 @@ impl ElevationMap {
     /// A bare surface.
     pub fn zeros(rows: usize, cols: usize, resolution: f64, origin: [f64; 2]) -> Result<Self> {
         let geometry = Geometry::new(rows, cols, resolution, origin)?;
-        Ok(Self { data: vec![0.0; geometry.cell_count()], geometry })
+        Ok(Self {
+            data: vec![0.0; geometry.cell_count()],
+            geometry,
+        })
     }
 
     pub fn geometry(&self) -> &Geometry {
@@ -295,14 +333,26 @@ mod tests {
 
     #[test]
     fn bad_maps_are_refused_with_the_value() {
-        assert_eq!(ElevationMap::zeros(0, 3, 0.003, [0.0; 2]).unwrap_err(), Error::EmptyMap { rows: 0, cols: 3 });
+        assert_eq!(
+            ElevationMap::zeros(0, 3, 0.003, [0.0; 2]).unwrap_err(),
+            Error::EmptyMap { rows: 0, cols: 3 }
+        );
         let e = ElevationMap::new(2, 2, vec![0.0, 0.0, f64::NAN, 0.0], 0.003, [0.0; 2]).unwrap_err();
         assert!(matches!(e, Error::NonFiniteElevation { row: 1, col: 0, .. }), "{e}");
-        assert!(ElevationMap::zeros(2, 2, -1.0, [0.0; 2]).unwrap_err().to_string().contains("-1"));
+        assert!(ElevationMap::zeros(2, 2, -1.0, [0.0; 2])
+            .unwrap_err()
+            .to_string()
+            .contains("-1"));
         assert!(ElevationMap::zeros(2, 2, f64::INFINITY, [0.0; 2]).is_err());
-        assert!(ElevationMap::zeros(2, 2, 1e-300, [0.0; 2]).unwrap_err().to_string().contains("1e-300"));
+        assert!(ElevationMap::zeros(2, 2, 1e-300, [0.0; 2])
+            .unwrap_err()
+            .to_string()
+            .contains("1e-300"));
         assert!(ElevationMap::zeros(2, 2, 1e4, [0.0; 2]).is_err());
-        assert!(matches!(ElevationMap::new(2, 2, vec![0.0; 3], 0.003, [0.0; 2]), Err(Error::ShapeMismatch { .. })));
+        assert!(matches!(
+            ElevationMap::new(2, 2, vec![0.0; 3], 0.003, [0.0; 2]),
+            Err(Error::ShapeMismatch { .. })
+        ));
     }
 
     #[test]
@@ -310,16 +360,30 @@ mod tests {
         // the default scene: 1.3 m x 0.9 m at 3 mm, work area inside a 0.15 m margin
         let g = Geometry::new(300, 433, 0.003, [0.0, 0.0]).unwrap();
         let w = WorkArea::new(&g, [0.15, 0.15, 1.15, 0.75]).unwrap();
-        assert_eq!(w.cells, CellRect { r0: 50, r1: 250, c0: 50, c1: 383 });
+        assert_eq!(
+            w.cells,
+            CellRect {
+                r0: 50,
+                r1: 250,
+                c0: 50,
+                c1: 383
+            }
+        );
         for (r, c) in [(50, 50), (249, 382)] {
             let [x, y] = g.cell_center(r, c);
             assert!((0.15..1.15).contains(&x) && (0.15..0.75).contains(&y));
         }
         let [x, _] = g.cell_center(50, 49);
         assert!(x < 0.15);
-        assert!(WorkArea::new(&g, [0.15, 0.15, 1.35, 0.75]).unwrap_err().to_string().contains("inside the map"));
+        assert!(WorkArea::new(&g, [0.15, 0.15, 1.35, 0.75])
+            .unwrap_err()
+            .to_string()
+            .contains("inside the map"));
         assert!(WorkArea::new(&g, [0.5, 0.15, 0.4, 0.75]).is_err());
-        assert!(WorkArea::new(&g, [0.1, 0.1, 0.1005, 0.2]).unwrap_err().to_string().contains("no cell"));
+        assert!(WorkArea::new(&g, [0.1, 0.1, 0.1005, 0.2])
+            .unwrap_err()
+            .to_string()
+            .contains("no cell"));
         assert!(WorkArea::new(&g, [f64::NAN, 0.1, 0.2, 0.2]).is_err());
     }
 }

@@ -6,6 +6,8 @@
 //! bindings live in `python/` behind the `python` cargo feature.
 
 mod error;
+#[cfg(test)]
+mod fuzz;
 mod grid;
 mod metrics;
 pub mod plan;
@@ -13,13 +15,11 @@ pub mod raster;
 mod rng;
 pub mod robot;
 pub mod scenario;
-pub mod sensing;
-pub mod world;
-#[cfg(test)]
-mod fuzz;
 mod scene;
+pub mod sensing;
 mod sim;
 mod trowel;
+pub mod world;
 
 #[cfg(feature = "python")]
 mod python;

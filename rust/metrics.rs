@@ -18,7 +18,13 @@ pub struct Metrics {
 }
 
 /// Evaluates `map` against the target plane `target`; `initial_volume` is Σ G_0 · ρ².
-pub fn evaluate(map: &ElevationMap, work: &WorkArea, target: f64, initial_volume: f64, trowel_distance: f64) -> Metrics {
+pub fn evaluate(
+    map: &ElevationMap,
+    work: &WorkArea,
+    target: f64,
+    initial_volume: f64,
+    trowel_distance: f64,
+) -> Metrics {
     let c = &work.cells;
     let cols = map.cols();
     let data = map.data();
@@ -34,7 +40,11 @@ pub fn evaluate(map: &ElevationMap, work: &WorkArea, target: f64, initial_volume
     let volume = map.volume_in(c);
     Metrics {
         completed_area: done as f64 / n,
-        v_norm: if initial_volume != 0.0 { volume / initial_volume } else { f64::NAN },
+        v_norm: if initial_volume != 0.0 {
+            volume / initial_volume
+        } else {
+            f64::NAN
+        },
         rmse: (sq / n).sqrt(),
         trowel_distance,
     }

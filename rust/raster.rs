@@ -14,7 +14,6 @@
 //! cell exactly once" structural: no geometry round-off can visit a cell twice or drop
 //! it.
 
-
 use crate::grid::{ceil_in, first_at_or_above, floor_i, Geometry};
 
 /// Below this, a direction component is treated as zero (s constant along a line).
@@ -264,7 +263,14 @@ impl Rasterizer {
             let ja = first_at_or_above(m_lo + f.p_m, f.o_m, inv_rho, 0.0, f.n_along);
             let jb = first_at_or_above(m_hi + f.p_m, f.o_m, inv_rho, 0.0, f.n_along).max(ja);
             let bin0 = (tl + (f.o_m + 0.5 * rho - f.p_m) * f.n_m + hw) * bin_scale;
-            self.spans.push(Span { ja, jb, cursor: if descending { jb } else { ja }, cut0, fixed, bin0 });
+            self.spans.push(Span {
+                ja,
+                jb,
+                cursor: if descending { jb } else { ja },
+                cut0,
+                fixed,
+                bin0,
+            });
             if jb > ja {
                 cells += jb - ja;
                 let s_at = |j: usize| sl + (f.o_m + (j as f64 + 0.5) * rho - f.p_m) * f.u_m;
@@ -282,7 +288,17 @@ impl Rasterizer {
             k_hi = (k_hi + 1).min(rect.n_steps - 1);
         }
         let live = (line0, line1);
-        Raster { rect: *rect, frame: f, resolution: rho, line0, spans: &mut self.spans, live, k_lo, k_hi, cells }
+        Raster {
+            rect: *rect,
+            frame: f,
+            resolution: rho,
+            line0,
+            spans: &mut self.spans,
+            live,
+            k_lo,
+            k_hi,
+            cells,
+        }
     }
 }
 
@@ -392,7 +408,11 @@ impl Raster<'_> {
                 let s = &mut self.spans[line - line0];
                 let (j0, j1) = match KIND {
                     ASCENDING => {
-                        let end = if last { s.jb } else { ceil_in(cut + s.cut0, s.cursor, s.jb) };
+                        let end = if last {
+                            s.jb
+                        } else {
+                            ceil_in(cut + s.cut0, s.cursor, s.jb)
+                        };
                         (std::mem::replace(&mut s.cursor, end), end)
                     }
                     DESCENDING => {
@@ -446,14 +466,19 @@ mod tests {
 
     impl Default for Collect {
         fn default() -> Self {
-            Self { bins: BINS, cells: vec![], steps_done: 0 }
+            Self {
+                bins: BINS,
+                cells: vec![],
+                steps_done: 0,
+            }
         }
     }
 
     impl RunVisitor for Collect {
         fn run(&mut self, run: &Run) {
             for i in 0..run.len {
-                self.cells.push((run.step, run.first + i * run.stride, run.bin(i, self.bins)));
+                self.cells
+                    .push((run.step, run.first + i * run.stride, run.bin(i, self.bins)));
             }
         }
         fn end_steps(&mut self, count: u64) {
@@ -484,18 +509,30 @@ mod tests {
             assert!(k >= last_step, "{ctx}: step {k} after step {last_step}");
             last_step = k;
             let (s, t) = rect.local(g.cell_center(idx / g.cols, idx % g.cols));
-            assert!(s >= -eps && s < rect.length() + eps && t.abs() <= hw + eps, "{ctx}: cell outside, s {s} t {t}");
+            assert!(
+                s >= -eps && s < rect.length() + eps && t.abs() <= hw + eps,
+                "{ctx}: cell outside, s {s} t {t}"
+            );
             let (kk, bb) = (k as f64, bin as f64);
             let last = k + 1 == rect.n_steps();
-            assert!(s >= kk * ds - eps && (last || s < (kk + 1.0) * ds + eps), "{ctx}: s {s} in step {k}");
-            assert!(t + hw >= bb * bw - eps && t + hw < (bb + 1.0) * bw + eps, "{ctx}: t {t} in bin {bin}");
+            assert!(
+                s >= kk * ds - eps && (last || s < (kk + 1.0) * ds + eps),
+                "{ctx}: s {s} in step {k}"
+            );
+            assert!(
+                t + hw >= bb * bw - eps && t + hw < (bb + 1.0) * bw + eps,
+                "{ctx}: t {t} in bin {bin}"
+            );
         }
         // completeness: every cell clearly inside is visited
         for r in 0..g.rows {
             for col in 0..g.cols {
                 let (s, t) = rect.local(g.cell_center(r, col));
                 if s > eps && s < rect.length() - eps && t.abs() < hw - eps {
-                    assert!(seen[g.index(r, col)], "{ctx}: cell ({r}, {col}) inside but not visited, s {s} t {t}");
+                    assert!(
+                        seen[g.index(r, col)],
+                        "{ctx}: cell ({r}, {col}) inside but not visited, s {s} t {t}"
+                    );
                 }
             }
         }
@@ -558,7 +595,9 @@ mod tests {
         let (w, bins) = (0.28, 16);
         let mut rng = Rng::new(21);
         let plane = 0.5;
-        let data: Vec<f64> = (0..g.cell_count()).map(|_| if rng.uniform() < 0.6 { plane } else { rng.uniform() }).collect();
+        let data: Vec<f64> = (0..g.cell_count())
+            .map(|_| if rng.uniform() < 0.6 { plane } else { rng.uniform() })
+            .collect();
         let mut rz = Rasterizer::new();
         let round = |v: f64| (v * 20.0).round() / 20.0;
         for n in 0..400 {
@@ -569,11 +608,25 @@ mod tests {
                 2 => [start[0], rng.range(0.1, 0.8)],
                 _ => [rng.range(0.1, 1.2), start[1]],
             };
-            let start = if n % 4 == 0 { [goal[0], start[1]] } else if n % 4 == 1 { [start[0], goal[1]] } else { start };
-            let Some(rect) = SweptRect::new(start, goal, w, bins, 0.003) else { continue };
-            let mut whole = Collect { bins, ..Collect::default() };
+            let start = if n % 4 == 0 {
+                [goal[0], start[1]]
+            } else if n % 4 == 1 {
+                [start[0], goal[1]]
+            } else {
+                start
+            };
+            let Some(rect) = SweptRect::new(start, goal, w, bins, 0.003) else {
+                continue;
+            };
+            let mut whole = Collect {
+                bins,
+                ..Collect::default()
+            };
             rz.prepare(&rect, &g).walk(&mut whole);
-            let mut trimmed = Collect { bins, ..Collect::default() };
+            let mut trimmed = Collect {
+                bins,
+                ..Collect::default()
+            };
             let mut r = rz.prepare(&rect, &g);
             let max = r.scan_footprint(&data, plane);
             r.walk(&mut trimmed);

@@ -30,7 +30,12 @@ pub struct ScenarioSpec {
 
 impl Default for ScenarioSpec {
     fn default() -> Self {
-        Self { work_width: 1.0, work_height: 0.6, margin: 0.15, resolution: 0.003 }
+        Self {
+            work_width: 1.0,
+            work_height: 0.6,
+            margin: 0.15,
+            resolution: 0.003,
+        }
     }
 }
 
@@ -52,7 +57,11 @@ impl ValueNoise {
     fn new(rng: &mut Rng, width: f64, height: f64, spacing: f64) -> Self {
         let nx = (width / spacing).ceil() as usize + 2;
         let ny = (height / spacing).ceil() as usize + 2;
-        Self { spacing, nx, values: (0..nx * ny).map(|_| rng.range(-1.0, 1.0)).collect() }
+        Self {
+            spacing,
+            nx,
+            values: (0..nx * ny).map(|_| rng.range(-1.0, 1.0)).collect(),
+        }
     }
 
     fn at(&self, x: f64, y: f64) -> f64 {
@@ -73,7 +82,12 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
     positive("work_height", spec.work_height)?;
     positive("resolution", spec.resolution)?;
     if !(spec.margin.is_finite() && spec.margin >= 0.0) {
-        return Err(Error::OutOfRange { name: "margin", value: spec.margin, min: 0.0, max: f64::INFINITY });
+        return Err(Error::OutOfRange {
+            name: "margin",
+            value: spec.margin,
+            min: 0.0,
+            max: f64::INFINITY,
+        });
     }
     let rho = spec.resolution;
     let width = spec.work_width + 2.0 * spec.margin;
@@ -105,7 +119,9 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
         let power = rng.range(0.5, 1.2);
         let (sin, cos) = theta.sin_cos();
         let reach = rx.max(ry);
-        let Some((r_lo, c_lo)) = g.cell_at((cx - reach).max(x0), (cy - reach).max(y0)) else { continue };
+        let Some((r_lo, c_lo)) = g.cell_at((cx - reach).max(x0), (cy - reach).max(y0)) else {
+            continue;
+        };
         let Some((r_hi, c_hi)) = g.cell_at((cx + reach).min(x1 - 1e-9), (cy + reach).min(y1 - 1e-9)) else {
             continue;
         };
@@ -142,7 +158,10 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
             };
         }
     }
-    Ok(Scenario { map, work_area: [x0, y0, x1, y1] })
+    Ok(Scenario {
+        map,
+        work_area: [x0, y0, x1, y1],
+    })
 }
 
 /// Built-in wall `index` of `suite` (0 ≤ index < 52): the same map on every machine.
@@ -190,7 +209,10 @@ impl Suite {
     /// or [`generate_family`] (paper) from this seed.
     pub fn seed(self, index: usize) -> Result<u64> {
         if index >= BUILTIN_COUNT {
-            return Err(Error::NoSuchScenario { index, count: BUILTIN_COUNT });
+            return Err(Error::NoSuchScenario {
+                index,
+                count: BUILTIN_COUNT,
+            });
         }
         let base = match self {
             Suite::Paper => 0xBA9E_0000,
@@ -342,11 +364,21 @@ impl Family {
             for v in [lo, hi] {
                 finite(name, v)?;
                 if !(0.0..=max).contains(&v) {
-                    return Err(Error::OutOfRange { name, value: v, min: 0.0, max });
+                    return Err(Error::OutOfRange {
+                        name,
+                        value: v,
+                        min: 0.0,
+                        max,
+                    });
                 }
             }
             if lo > hi {
-                return Err(Error::OutOfRange { name, value: lo, min: 0.0, max: hi });
+                return Err(Error::OutOfRange {
+                    name,
+                    value: lo,
+                    min: 0.0,
+                    max: hi,
+                });
             }
         }
         Ok(())
@@ -397,7 +429,12 @@ pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64
     positive("resolution", resolution)?;
     for (name, v) in [("work_width", width), ("work_height", height)] {
         if v > MAX_WALL {
-            return Err(Error::OutOfRange { name, value: v, min: 0.0, max: MAX_WALL });
+            return Err(Error::OutOfRange {
+                name,
+                value: v,
+                min: 0.0,
+                max: MAX_WALL,
+            });
         }
     }
     // as many cells as cover the work area; every centre lies inside it
@@ -411,17 +448,27 @@ pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64
     // base coat: patches where a 12 cm-scale noise exceeds the quantile that leaves
     // `coverage` of the wall covered, soft-edged, lumpy inside
     let mut rng = stream(0);
-    let (thickness, coverage, lumps) = (draw(&mut rng, family.base), draw(&mut rng, family.coverage), draw(&mut rng, family.lumps));
+    let (thickness, coverage, lumps) = (
+        draw(&mut rng, family.base),
+        draw(&mut rng, family.coverage),
+        draw(&mut rng, family.lumps),
+    );
     let patches = ValueNoise::new(&mut rng, width, height, 0.12);
     let lumpy = ValueNoise::new(&mut rng, width, height, 0.04);
-    let field: Vec<f64> = (0..data.len()).map(|i| {
-        let [x, y] = g.centre_of(i);
-        patches.at(x, y)
-    }).collect();
+    let field: Vec<f64> = (0..data.len())
+        .map(|i| {
+            let [x, y] = g.centre_of(i);
+            patches.at(x, y)
+        })
+        .collect();
     let mut sorted = field.clone();
     sorted.sort_by(f64::total_cmp);
     let k = ((1.0 - coverage) * sorted.len() as f64).floor() as usize;
-    let threshold = if coverage <= 0.0 { f64::INFINITY } else { sorted[k.min(sorted.len() - 1)] };
+    let threshold = if coverage <= 0.0 {
+        f64::INFINITY
+    } else {
+        sorted[k.min(sorted.len() - 1)]
+    };
     for (i, z) in data.iter_mut().enumerate() {
         let [x, y] = g.centre_of(i);
         let edge = smoothstep((field[i] - threshold) / 0.15 + 0.5);
@@ -442,7 +489,11 @@ pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64
             let (dx, dy) = (x - cx, y - cy);
             let (a, b) = ((dx * cos + dy * sin) / rx, (-dx * sin + dy * cos) / ry);
             let q = a * a + b * b;
-            if q < 1.0 { peak * (1.0 - q).powf(power) } else { 0.0 }
+            if q < 1.0 {
+                peak * (1.0 - q).powf(power)
+            } else {
+                0.0
+            }
         });
     }
 
@@ -451,7 +502,11 @@ pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64
     let mut rng = stream(2);
     for _ in 0..count(&mut rng, family.strokes) {
         let (sx, sy) = (rng.range(0.0, width), rng.range(0.0, height));
-        let (length, w, h) = (draw(&mut rng, family.stroke_length), draw(&mut rng, family.stroke_width), draw(&mut rng, family.stroke_height));
+        let (length, w, h) = (
+            draw(&mut rng, family.stroke_length),
+            draw(&mut rng, family.stroke_width),
+            draw(&mut rng, family.stroke_height),
+        );
         let (sin, cos) = rng.range(0.0, std::f64::consts::TAU).sin_cos();
         let reach = length + w;
         splat(&g, data, [sx - reach, sy - reach, sx + reach, sy + reach], |x, y| {
@@ -472,7 +527,12 @@ pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64
     for _ in 0..count(&mut rng, family.bands) {
         let (px, py) = (rng.range(0.0, width), rng.range(0.0, height));
         let (w, h) = (draw(&mut rng, family.band_width), draw(&mut rng, family.band_height));
-        let tilt = rng.range(-20f64, 20.0).to_radians() + if rng.uniform() < 0.5 { 0.0 } else { std::f64::consts::FRAC_PI_2 };
+        let tilt = rng.range(-20f64, 20.0).to_radians()
+            + if rng.uniform() < 0.5 {
+                0.0
+            } else {
+                std::f64::consts::FRAC_PI_2
+            };
         let (sin, cos) = tilt.sin_cos();
         let uneven = ValueNoise::new(&mut rng, width, height, 0.05);
         let sigma = w / 4.0;
@@ -518,7 +578,10 @@ pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64
         let sign = if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
         data[i] = (data[i] + sign * rng.range(lo, hi)).max(-MAX_HEIGHT);
     }
-    Ok(Scenario { map, work_area: [0.0, 0.0, width, height] })
+    Ok(Scenario {
+        map,
+        work_area: [0.0, 0.0, width, height],
+    })
 }
 
 #[cfg(test)]
@@ -545,7 +608,10 @@ mod tests {
             assert!(m.data().iter().all(|z| z.is_finite() && *z >= -0.0006));
         }
         assert_eq!(builtin(Suite::Margin, 3).unwrap(), builtin(Suite::Margin, 3).unwrap());
-        assert_ne!(builtin(Suite::Margin, 3).unwrap().map, builtin(Suite::Margin, 4).unwrap().map);
+        assert_ne!(
+            builtin(Suite::Margin, 3).unwrap().map,
+            builtin(Suite::Margin, 4).unwrap().map
+        );
         assert!(builtin(Suite::Margin, 52).is_err());
     }
 
@@ -564,8 +630,14 @@ mod tests {
             assert!(m.volume() > 0.0);
         }
         assert_eq!(builtin(Suite::Paper, 9).unwrap(), builtin(Suite::Paper, 9).unwrap());
-        assert_ne!(builtin(Suite::Paper, 9).unwrap().map, builtin(Suite::Margin, 9).unwrap().map);
-        assert!(matches!(builtin(Suite::Paper, 52), Err(Error::NoSuchScenario { index: 52, count: 52 })));
+        assert_ne!(
+            builtin(Suite::Paper, 9).unwrap().map,
+            builtin(Suite::Margin, 9).unwrap().map
+        );
+        assert!(matches!(
+            builtin(Suite::Paper, 52),
+            Err(Error::NoSuchScenario { index: 52, count: 52 })
+        ));
         assert_eq!(Suite::from_name("margin"), Some(Suite::Margin));
         assert_eq!(Suite::from_name("builtin"), None);
     }
@@ -575,23 +647,56 @@ mod tests {
         // no plaster but the dollops: a wall of dollops alone, noise-free
         let none = [0.0, 0.0];
         let dollops_only = Family {
-            thickness: [0.002, 0.002], base: none, strokes: none, bands: none, grain: none, noise: none, outliers: none,
+            thickness: [0.002, 0.002],
+            base: none,
+            strokes: none,
+            bands: none,
+            grain: none,
+            noise: none,
+            outliers: none,
             ..Family::default()
         };
         let a = generate_family(&dollops_only, 0.5, 0.4, 0.004, 7).unwrap();
         // more bands leaves every dollop where it was: the difference is the bands alone
-        let b = generate_family(&Family { bands: [2.0, 2.0], ..dollops_only }, 0.5, 0.4, 0.004, 7).unwrap();
+        let b = generate_family(
+            &Family {
+                bands: [2.0, 2.0],
+                ..dollops_only
+            },
+            0.5,
+            0.4,
+            0.004,
+            7,
+        )
+        .unwrap();
         // (scaled to the same thickness: b's dollops are a's, all by one factor < 1)
-        let ratios: Vec<f64> = a.map.data().iter().zip(b.map.data()).filter(|(x, y)| **x > 0.001 && **y == 0.0).map(|(x, y)| y / x).collect();
+        let ratios: Vec<f64> = a
+            .map
+            .data()
+            .iter()
+            .zip(b.map.data())
+            .filter(|(x, y)| **x > 0.001 && **y == 0.0)
+            .map(|(x, y)| y / x)
+            .collect();
         assert!(ratios.is_empty());
-        let grew = a.map.data().iter().zip(b.map.data()).filter(|(x, y)| **x <= 0.0 && **y > 0.0).count();
+        let grew = a
+            .map
+            .data()
+            .iter()
+            .zip(b.map.data())
+            .filter(|(x, y)| **x <= 0.0 && **y > 0.0)
+            .count();
         assert!(grew > 100, "the bands add plaster where there was none ({grew} cells)");
         for m in [&a.map, &b.map] {
             let mean = m.volume() / (m.rows() * m.cols()) as f64 / m.geometry().cell_area();
             assert!((mean - 0.002).abs() < 2e-4, "mean thickness {mean}");
         }
         // an empty family is a bare wall seen by the camera: sub-millimetre relief
-        let bare = Family { dollops: none, dollop_height: none, ..dollops_only };
+        let bare = Family {
+            dollops: none,
+            dollop_height: none,
+            ..dollops_only
+        };
         let c = generate_family(&bare, 0.5, 0.4, 0.004, 7).unwrap();
         assert!(c.map.data().iter().all(|z| z.abs() <= 0.0004 + 1e-12));
         assert_eq!((c.map.rows(), c.map.cols()), (100, 125));
@@ -600,21 +705,52 @@ mod tests {
     #[test]
     fn bad_families_and_sizes_name_the_value() {
         let cases: [(Family, &str); 4] = [
-            (Family { base: [0.002, 0.001], ..Family::default() }, "base"),
-            (Family { coverage: [0.5, 1.5], ..Family::default() }, "coverage"),
-            (Family { dollops: [-1.0, 3.0], ..Family::default() }, "dollops"),
-            (Family { noise: [0.0, f64::NAN], ..Family::default() }, "noise"),
+            (
+                Family {
+                    base: [0.002, 0.001],
+                    ..Family::default()
+                },
+                "base",
+            ),
+            (
+                Family {
+                    coverage: [0.5, 1.5],
+                    ..Family::default()
+                },
+                "coverage",
+            ),
+            (
+                Family {
+                    dollops: [-1.0, 3.0],
+                    ..Family::default()
+                },
+                "dollops",
+            ),
+            (
+                Family {
+                    noise: [0.0, f64::NAN],
+                    ..Family::default()
+                },
+                "noise",
+            ),
         ];
         for (family, name) in cases {
             let msg = generate_family(&family, 0.5, 0.5, 0.003, 1).unwrap_err().to_string();
             assert!(msg.contains(name), "{msg}");
         }
         let d = Family::default();
-        for (w, h, r, name) in [(0.0, 0.5, 0.003, "work_width"), (0.5, 1e3, 0.003, "work_height"), (0.5, 0.5, -1.0, "resolution")] {
+        for (w, h, r, name) in [
+            (0.0, 0.5, 0.003, "work_width"),
+            (0.5, 1e3, 0.003, "work_height"),
+            (0.5, 0.5, -1.0, "resolution"),
+        ] {
             let msg = generate_family(&d, w, h, r, 1).unwrap_err().to_string();
             assert!(msg.contains(name), "{msg}");
         }
-        assert!(generate_family(&d, 50.0, 50.0, 1e-5, 1).is_err(), "2.5e13 cells are refused before allocating");
+        assert!(
+            generate_family(&d, 50.0, 50.0, 1e-5, 1).is_err(),
+            "2.5e13 cells are refused before allocating"
+        );
         let mut f = Family::default();
         assert_eq!(f.set("bands", [1.0, 2.0]), Some(()));
         assert_eq!(f.bands, [1.0, 2.0]);

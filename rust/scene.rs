@@ -26,7 +26,12 @@ impl Scene {
             Some(b) => WorkArea::new(map.geometry(), b)?,
             None => WorkArea::whole(map.geometry()),
         };
-        Ok(Self { map, work_area, trowel, nu })
+        Ok(Self {
+            map,
+            work_area,
+            trowel,
+            nu,
+        })
     }
 
     /// z_target = mean elevation over the work area − ν / A (eq. 3), metres.

@@ -37,7 +37,9 @@ impl CameraModel {
     pub fn new(fx: f64, fy: f64, cx: f64, cy: f64, width: usize, height: usize, distortion: &[f64]) -> Result<Self> {
         for (name, v) in [("fx", fx), ("fy", fy)] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(sensing_error(format!("{name} must be a finite focal length > 0 (pixels), got {v:?}")));
+                return Err(sensing_error(format!(
+                    "{name} must be a finite focal length > 0 (pixels), got {v:?}"
+                )));
             }
         }
         for (name, v) in [("cx", cx), ("cy", cy)] {
@@ -46,7 +48,9 @@ impl CameraModel {
             }
         }
         if width == 0 || height == 0 || width > 1 << 15 || height > 1 << 15 {
-            return Err(sensing_error(format!("image size must be 1..32768 pixels per side, got {width} x {height}")));
+            return Err(sensing_error(format!(
+                "image size must be 1..32768 pixels per side, got {width} x {height}"
+            )));
         }
         if ![0, 4, 5, 8].contains(&distortion.len()) {
             return Err(sensing_error(format!(
@@ -55,11 +59,21 @@ impl CameraModel {
             )));
         }
         if let Some(v) = distortion.iter().find(|v| !v.is_finite()) {
-            return Err(sensing_error(format!("distortion coefficients must be finite, got {v:?}")));
+            return Err(sensing_error(format!(
+                "distortion coefficients must be finite, got {v:?}"
+            )));
         }
         let mut d = [0.0; 8];
         d[..distortion.len()].copy_from_slice(distortion);
-        Ok(Self { fx, fy, cx, cy, width, height, distortion: d })
+        Ok(Self {
+            fx,
+            fy,
+            cx,
+            cy,
+            width,
+            height,
+            distortion: d,
+        })
     }
 
     /// Normalised ideal coordinates to distorted ones.
@@ -67,7 +81,10 @@ impl CameraModel {
         let [k1, k2, p1, p2, k3, k4, k5, k6] = self.distortion;
         let r2 = x * x + y * y;
         let radial = (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)));
-        (x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x), y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y)
+        (
+            x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
+            y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y,
+        )
     }
 
     /// Distorted normalised coordinates back to ideal ones: Newton's method on
@@ -155,7 +172,11 @@ impl CameraModel {
 
 /// The valid pixels of `depth` (metres; NaN, infinite or ≤ 0 is invalid) as points in
 /// the surface frame.
-pub fn depth_to_points(depth: &[f64], camera: &CameraModel, surface_from_camera: &Isometry3<f64>) -> Result<Vec<[f64; 3]>> {
+pub fn depth_to_points(
+    depth: &[f64],
+    camera: &CameraModel,
+    surface_from_camera: &Isometry3<f64>,
+) -> Result<Vec<[f64; 3]>> {
     camera.check_image(depth.len(), "depth image")?;
     let rays = camera.rays();
     Ok(depth
@@ -182,12 +203,18 @@ pub struct Grid {
 /// cells without points are filled from their neighbours (nearest measured cells
 /// first, each the mean of its already known 8-neighbours).
 pub fn bin_median(points: &[[f64; 3]], grid: Grid) -> Result<(Vec<f64>, Vec<bool>)> {
-    let Grid { rows, cols, resolution, origin } = grid;
+    let Grid {
+        rows,
+        cols,
+        resolution,
+        origin,
+    } = grid;
     let n = rows * cols;
     let cell = |p: &[f64; 3]| -> Option<usize> {
         let c = ((p[0] - origin[0]) / resolution).floor();
         let r = ((p[1] - origin[1]) / resolution).floor();
-        (c >= 0.0 && r >= 0.0 && c < cols as f64 && r < rows as f64 && p[2].is_finite()).then(|| r as usize * cols + c as usize)
+        (c >= 0.0 && r >= 0.0 && c < cols as f64 && r < rows as f64 && p[2].is_finite())
+            .then(|| r as usize * cols + c as usize)
     };
     // counting sort of the heights by cell
     let mut start = vec![0usize; n + 1];
@@ -219,7 +246,11 @@ pub fn bin_median(points: &[[f64; 3]], grid: Grid) -> Result<(Vec<f64>, Vec<bool
         let m = s.len() / 2;
         let (_, hi, _) = s.select_nth_unstable_by(m, f64::total_cmp);
         let hi = *hi;
-        elevation[i] = if s.len() % 2 == 1 { hi } else { (s[..m].iter().cloned().fold(f64::NEG_INFINITY, f64::max) + hi) / 2.0 };
+        elevation[i] = if s.len() % 2 == 1 {
+            hi
+        } else {
+            (s[..m].iter().cloned().fold(f64::NEG_INFINITY, f64::max) + hi) / 2.0
+        };
         measured[i] = true;
     }
     fill_holes(&mut elevation, &measured, rows, cols);
@@ -252,7 +283,9 @@ fn fill_holes(values: &mut [f64], known: &[bool], rows: usize, cols: usize) {
         let filled: Vec<(usize, f64)> = layer
             .iter()
             .map(|&i| {
-                let (sum, n) = neighbours(i).filter(|&j| done[j]).fold((0.0, 0usize), |(s, n), j| (s + values[j], n + 1));
+                let (sum, n) = neighbours(i)
+                    .filter(|&j| done[j])
+                    .fold((0.0, 0usize), |(s, n), j| (s + values[j], n + 1));
                 (i, sum / n.max(1) as f64)
             })
             .collect();
@@ -288,7 +321,13 @@ pub struct DepthNoise {
 }
 
 impl DepthNoise {
-    pub const NONE: Self = Self { sigma: 0.0, quantum: 0.0, dropout: 0.0, max_incidence: std::f64::consts::FRAC_PI_2, seed: 0 };
+    pub const NONE: Self = Self {
+        sigma: 0.0,
+        quantum: 0.0,
+        dropout: 0.0,
+        max_incidence: std::f64::consts::FRAC_PI_2,
+        seed: 0,
+    };
 }
 
 /// Height of `map` at (x, y): bilinear between cell centres, edges extended.
@@ -312,9 +351,17 @@ const MAX_MARCH_STEPS: f64 = 1e5;
 /// The depth image (metres, NaN where invalid) of a camera at `surface_from_camera`
 /// looking at the surface `map`: each pixel's ray is marched over the height field in
 /// half-cell steps and the crossing refined by bisection. Deterministic for a seed.
-pub fn render_depth(camera: &CameraModel, surface_from_camera: &Isometry3<f64>, map: &ElevationMap, noise: &DepthNoise) -> Vec<f64> {
+pub fn render_depth(
+    camera: &CameraModel,
+    surface_from_camera: &Isometry3<f64>,
+    map: &ElevationMap,
+    noise: &DepthNoise,
+) -> Vec<f64> {
     let rays = camera.rays();
-    let (lo, hi) = map.data().iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let (lo, hi) = map
+        .data()
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
     let o = surface_from_camera.translation.vector;
     let rho = map.resolution();
     let [ex0, ey0, ex1, ey1] = map.geometry().extent();
@@ -415,13 +462,25 @@ mod tests {
         let c = camera(&[0.1, -0.2, 0.0, 0.0, 0.05]);
         let map = ElevationMap::new(100, 150, vec![0.004; 100 * 150], 0.003, [0.0, 0.0]).unwrap();
         // camera 0.8 m above the map's middle, looking straight down (z_cam = -z_surface)
-        let pose = Isometry3::from_parts(Translation3::new(0.225, 0.15, 0.8), UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0));
+        let pose = Isometry3::from_parts(
+            Translation3::new(0.225, 0.15, 0.8),
+            UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
+        );
         let depth = render_depth(&c, &pose, &map, &DepthNoise::NONE);
         let valid: Vec<f64> = depth.iter().cloned().filter(|v| v.is_finite()).collect();
         assert!(valid.len() > 30_000, "{}", valid.len()); // the map covers part of the image; beyond it is no surface
         assert!(valid.iter().all(|z| (z - 0.796).abs() < 1e-7)); // the bisection stops at 10 nm
         let pts = depth_to_points(&depth, &c, &pose).unwrap();
-        let (elev, measured) = bin_median(&pts, Grid { rows: 100, cols: 150, resolution: 0.003, origin: [0.0, 0.0] }).unwrap();
+        let (elev, measured) = bin_median(
+            &pts,
+            Grid {
+                rows: 100,
+                cols: 150,
+                resolution: 0.003,
+                origin: [0.0, 0.0],
+            },
+        )
+        .unwrap();
         assert!(measured.iter().all(|&m| m));
         assert!(elev.iter().all(|z| (z - 0.004).abs() < 1e-7));
     }
@@ -429,10 +488,28 @@ mod tests {
     #[test]
     fn holes_are_filled_from_neighbours_and_bad_input_refused() {
         let pts = [[0.5, 0.5, 1.0], [2.5, 0.5, 3.0]];
-        let (elev, measured) = bin_median(&pts, Grid { rows: 1, cols: 3, resolution: 1.0, origin: [0.0, 0.0] }).unwrap();
+        let (elev, measured) = bin_median(
+            &pts,
+            Grid {
+                rows: 1,
+                cols: 3,
+                resolution: 1.0,
+                origin: [0.0, 0.0],
+            },
+        )
+        .unwrap();
         assert_eq!(measured, vec![true, false, true]);
         assert_eq!(elev, vec![1.0, 2.0, 3.0]);
-        assert!(bin_median(&[[9.0, 9.0, 0.0]], Grid { rows: 1, cols: 3, resolution: 1.0, origin: [0.0, 0.0] }).is_err());
+        assert!(bin_median(
+            &[[9.0, 9.0, 0.0]],
+            Grid {
+                rows: 1,
+                cols: 3,
+                resolution: 1.0,
+                origin: [0.0, 0.0]
+            }
+        )
+        .is_err());
         assert!(CameraModel::new(0.0, 1.0, 0.0, 0.0, 10, 10, &[]).is_err());
         assert!(CameraModel::new(1.0, 1.0, 0.0, 0.0, 10, 10, &[0.1, 0.2, 0.3]).is_err());
         assert!(depth_to_points(&[1.0; 5], &camera(&[]), &Isometry3::identity()).is_err());
@@ -444,11 +521,23 @@ mod tests {
         // a camera looking along the surface: every ray grazes it
         let c = CameraModel::new(500.0, 500.0, 319.5, 240.0 - 5e-8, 640, 480, &[]).unwrap();
         let map = ElevationMap::new(100, 100, vec![0.001; 100 * 100], 0.003, [0.0, 0.0]).unwrap();
-        let sideways = Isometry3::from_parts(Translation3::new(-1.0, 0.15, 0.002), UnitQuaternion::from_euler_angles(-std::f64::consts::FRAC_PI_2, 0.0, -std::f64::consts::FRAC_PI_2));
+        let sideways = Isometry3::from_parts(
+            Translation3::new(-1.0, 0.15, 0.002),
+            UnitQuaternion::from_euler_angles(-std::f64::consts::FRAC_PI_2, 0.0, -std::f64::consts::FRAC_PI_2),
+        );
         let depth = render_depth(&c, &sideways, &map, &DepthNoise::NONE);
         assert_eq!(depth.len(), 640 * 480);
         // one point on a 1000 x 1000 grid: the holes fill in linear time
-        let (elev, measured) = bin_median(&[[0.5, 0.5, 2.0]], Grid { rows: 1000, cols: 1000, resolution: 1.0, origin: [0.0, 0.0] }).unwrap();
+        let (elev, measured) = bin_median(
+            &[[0.5, 0.5, 2.0]],
+            Grid {
+                rows: 1000,
+                cols: 1000,
+                resolution: 1.0,
+                origin: [0.0, 0.0],
+            },
+        )
+        .unwrap();
         assert!(elev.iter().all(|&z| z == 2.0) && measured.iter().filter(|&&m| m).count() == 1);
         assert!(start.elapsed().as_secs_f64() < 10.0, "{:?}", start.elapsed());
         // a strongly barrel-distorted lens folds over at the image corners: no ray there
@@ -463,8 +552,23 @@ mod tests {
 
     #[test]
     fn the_median_ignores_outliers() {
-        let pts = [[0.5, 0.5, 1.0], [0.5, 0.5, 1.1], [0.5, 0.5, 50.0], [0.5, 0.5, 0.9], [0.5, 0.5, 1.05]];
-        let (elev, _) = bin_median(&pts, Grid { rows: 1, cols: 1, resolution: 1.0, origin: [0.0, 0.0] }).unwrap();
+        let pts = [
+            [0.5, 0.5, 1.0],
+            [0.5, 0.5, 1.1],
+            [0.5, 0.5, 50.0],
+            [0.5, 0.5, 0.9],
+            [0.5, 0.5, 1.05],
+        ];
+        let (elev, _) = bin_median(
+            &pts,
+            Grid {
+                rows: 1,
+                cols: 1,
+                resolution: 1.0,
+                origin: [0.0, 0.0],
+            },
+        )
+        .unwrap();
         assert_eq!(elev, vec![1.05]);
     }
 }

@@ -106,11 +106,20 @@ impl Simulator {
         let rho = scene.map.resolution();
         positive("step", step)?;
         if step < rho / 16.0 || step > 16.0 * rho {
-            return Err(Error::OutOfRange { name: "step", value: step, min: rho / 16.0, max: 16.0 * rho });
+            return Err(Error::OutOfRange {
+                name: "step",
+                value: step,
+                min: rho / 16.0,
+                max: 16.0 * rho,
+            });
         }
         let bins = scene.trowel.bins;
         let slowest = (std::f64::consts::PI / (2.0 * bins as f64)).cos().powi(2);
-        let uniform_after = if bins < 2 { 0 } else { (1e-18f64.ln() / slowest.ln()).ceil() as u64 };
+        let uniform_after = if bins < 2 {
+            0
+        } else {
+            (1e-18f64.ln() / slowest.ln()).ceil() as u64
+        };
         Ok(Self {
             map: scene.map.clone(),
             work: scene.work_area,
@@ -189,11 +198,22 @@ impl Simulator {
     pub fn ledger(&self) -> Ledger {
         let grid = self.map.volume();
         let buffer: f64 = self.buffer.iter().sum();
-        Ledger { grid, buffer, spilled: self.spilled, total: grid + buffer + self.spilled }
+        Ledger {
+            grid,
+            buffer,
+            spilled: self.spilled,
+            total: grid + buffer + self.spilled,
+        }
     }
 
     pub fn metrics(&self) -> Metrics {
-        metrics::evaluate(&self.map, &self.work, self.tool_height, self.initial_volume, self.distance)
+        metrics::evaluate(
+            &self.map,
+            &self.work,
+            self.tool_height,
+            self.initial_volume,
+            self.distance,
+        )
     }
 
     /// Checks a sweep's end points without running it.
@@ -206,7 +226,10 @@ impl Simulator {
         let length = (goal[0] - start[0]).hypot(goal[1] - start[1]);
         finite("sweep length", length)?;
         if length > MAX_SWEEP_LENGTH {
-            return Err(Error::SweepTooLong { length, limit: MAX_SWEEP_LENGTH });
+            return Err(Error::SweepTooLong {
+                length,
+                limit: MAX_SWEEP_LENGTH,
+            });
         }
         Ok(())
     }
@@ -221,7 +244,12 @@ impl Simulator {
 
     /// Everything but the grid, to come back to with [`Simulator::restore`].
     pub fn checkpoint(&self) -> Checkpoint {
-        Checkpoint { buffer: self.buffer.clone(), spilled: self.spilled, distance: self.distance, sweeps: self.sweeps }
+        Checkpoint {
+            buffer: self.buffer.clone(),
+            spilled: self.spilled,
+            distance: self.distance,
+            sweeps: self.sweeps,
+        }
     }
 
     /// Undoes sweeps: `changes` are the (index, old value) pairs an observer saw since
@@ -238,7 +266,12 @@ impl Simulator {
     }
 
     /// [`Simulator::sweep`], telling `observer` of every cell it changes.
-    pub fn sweep_observed<O: CellObserver>(&mut self, start: [f64; 2], goal: [f64; 2], observer: &mut O) -> Result<SweepResult> {
+    pub fn sweep_observed<O: CellObserver>(
+        &mut self,
+        start: [f64; 2],
+        goal: [f64; 2],
+        observer: &mut O,
+    ) -> Result<SweepResult> {
         Self::check_sweep(start, goal)?;
         let t = self.trowel;
         let h = self.tool_height;
@@ -261,7 +294,9 @@ impl Simulator {
         };
         let geometry = *self.map.geometry();
         let mut raster = self.raster.prepare(&rect, &geometry);
-        let excess = raster.scan_footprint(self.map.data(), h).map_or(f64::NEG_INFINITY, |m| m - h);
+        let excess = raster
+            .scan_footprint(self.map.data(), h)
+            .map_or(f64::NEG_INFINITY, |m| m - h);
         let pitch = t.pitch_for(excess);
         let (tau_acc, tau_dep) = (t.tau_acc(pitch), t.tau_dep(pitch));
         let mut apply = Apply {
@@ -448,7 +483,13 @@ mod tests {
                 data.push(f((c as f64 + 0.5) * 0.003, (r as f64 + 0.5) * 0.003));
             }
         }
-        Scene::new(ElevationMap::new(rows, cols, data, 0.003, [0.0, 0.0]).unwrap(), None, Trowel::default(), nu).unwrap()
+        Scene::new(
+            ElevationMap::new(rows, cols, data, 0.003, [0.0, 0.0]).unwrap(),
+            None,
+            Trowel::default(),
+            nu,
+        )
+        .unwrap()
     }
 
     #[test]
@@ -483,7 +524,12 @@ mod tests {
     #[test]
     fn scraping_a_mound_takes_it_to_the_tool_height() {
         // 1 cm mound on a 4 mm layer; nu = 0 puts the target at the mean thickness
-        let scene = scene_from(200, 200, |x, y| if (x - 0.3).hypot(y - 0.3) < 0.05 { 0.014 } else { 0.004 }, 0.0);
+        let scene = scene_from(
+            200,
+            200,
+            |x, y| if (x - 0.3).hypot(y - 0.3) < 0.05 { 0.014 } else { 0.004 },
+            0.0,
+        );
         let mut sim = Simulator::new(&scene);
         let h = sim.tool_height();
         assert!(h > 0.004 && h < 0.005);
@@ -516,11 +562,16 @@ mod tests {
     fn a_loaded_trowel_deposits_behind_the_mound() {
         // a ridge of plaster across the path, then bare surface; thick plaster away from
         // the path (y > 0.45) lifts the target plane so the load runs out part-way
-        let scene = scene_from(200, 300, |x, y| match (x, y) {
-            (_, y) if y > 0.45 => 0.012,
-            (x, _) if (0.2..0.26).contains(&x) => 0.02,
-            _ => 0.0,
-        }, 0.0);
+        let scene = scene_from(
+            200,
+            300,
+            |x, y| match (x, y) {
+                (_, y) if y > 0.45 => 0.012,
+                (x, _) if (0.2..0.26).contains(&x) => 0.02,
+                _ => 0.0,
+            },
+            0.0,
+        );
         let mut sim = Simulator::new(&scene);
         let h = sim.tool_height();
         let r = sim.sweep([0.1, 0.3], [0.8, 0.3]).unwrap();
@@ -543,7 +594,11 @@ mod tests {
         assert!(r.spilled > 0.0);
         let held: f64 = sim.buffer().iter().sum();
         // accumulation stops once the total reaches tau_acc, give or take one cell
-        assert!(held >= r.tau_acc && held <= r.tau_acc + 0.03 * 0.003 * 0.003 + 1e-15, "{held} vs {}", r.tau_acc);
+        assert!(
+            held >= r.tau_acc && held <= r.tau_acc + 0.03 * 0.003 * 0.003 + 1e-15,
+            "{held} vs {}",
+            r.tau_acc
+        );
         assert!((sim.spilled() - r.spilled).abs() == 0.0);
     }
 
@@ -562,8 +617,14 @@ mod tests {
         assert_eq!(sim.map(), &map);
         assert_ne!(sim.buffer(), &buffer[..]);
         assert!((sim.ledger().total - total).abs() < 1e-12 * total);
-        assert!(matches!(sim.sweep([f64::NAN, 0.0], [0.0, 0.0]), Err(Error::NonFinitePoint { name: "start", .. })));
-        assert!(matches!(sim.sweep([0.0, 0.0], [1e7, 0.0]), Err(Error::SweepTooLong { .. })));
+        assert!(matches!(
+            sim.sweep([f64::NAN, 0.0], [0.0, 0.0]),
+            Err(Error::NonFinitePoint { name: "start", .. })
+        ));
+        assert!(matches!(
+            sim.sweep([0.0, 0.0], [1e7, 0.0]),
+            Err(Error::SweepTooLong { .. })
+        ));
         assert!(sim.sweep([0.0, 0.0], [f64::MAX, f64::MAX]).is_err());
     }
 
@@ -606,7 +667,10 @@ mod tests {
         let mut log = Log(vec![]);
         let mut rng = Rng::new(8);
         for _ in 0..10 {
-            let (a, b) = ([rng.range(0.1, 1.2), rng.range(0.1, 0.8)], [rng.range(0.1, 1.2), rng.range(0.1, 0.8)]);
+            let (a, b) = (
+                [rng.range(0.1, 1.2), rng.range(0.1, 0.8)],
+                [rng.range(0.1, 1.2), rng.range(0.1, 0.8)],
+            );
             let mut plain = sim.clone();
             let r = sim.sweep_observed(a, b, &mut log).unwrap();
             assert_eq!(plain.sweep(a, b).unwrap(), r); // observing changes nothing
@@ -614,17 +678,26 @@ mod tests {
         // a cell that reaches the plane stays there: each is logged once, from off the plane
         let h = sim.tool_height();
         let mut seen = std::collections::HashSet::new();
-        assert!(log.0.iter().all(|&(i, old)| seen.insert(i) && old != h && sim.map().data()[i] == h));
+        assert!(log
+            .0
+            .iter()
+            .all(|&(i, old)| seen.insert(i) && old != h && sim.map().data()[i] == h));
         sim.restore(&cp, &log.0);
         assert_eq!(sim.map(), before.map());
-        assert_eq!((sim.buffer(), sim.spilled(), sim.sweep_count()), (before.buffer(), before.spilled(), before.sweep_count()));
+        assert_eq!(
+            (sim.buffer(), sim.spilled(), sim.sweep_count()),
+            (before.buffer(), before.spilled(), before.sweep_count())
+        );
     }
 
     #[test]
     fn step_must_be_sensible() {
         let scene = scenario_scene(0);
         assert!(Simulator::with_step(&scene, 0.0).is_err());
-        assert!(Simulator::with_step(&scene, 1e-6).unwrap_err().to_string().contains("step"));
+        assert!(Simulator::with_step(&scene, 1e-6)
+            .unwrap_err()
+            .to_string()
+            .contains("step"));
         assert!(Simulator::with_step(&scene, 0.006).is_ok());
     }
 

@@ -48,19 +48,38 @@ impl Trowel {
         positive("trowel length", self.length)?;
         positive("trowel b", self.b)?;
         // a trowel is centimetres to a metre; beyond 100 m it is a unit mistake
-        for (name, v) in [("trowel width", self.width), ("trowel length", self.length), ("trowel b", self.b)] {
+        for (name, v) in [
+            ("trowel width", self.width),
+            ("trowel length", self.length),
+            ("trowel b", self.b),
+        ] {
             if v > MAX_SIZE {
-                return Err(Error::OutOfRange { name, value: v, min: 0.0, max: MAX_SIZE });
+                return Err(Error::OutOfRange {
+                    name,
+                    value: v,
+                    min: 0.0,
+                    max: MAX_SIZE,
+                });
             }
         }
         if self.bins == 0 || self.bins > 4096 {
-            return Err(Error::OutOfRange { name: "trowel bins", value: self.bins as f64, min: 1.0, max: 4096.0 });
+            return Err(Error::OutOfRange {
+                name: "trowel bins",
+                value: self.bins as f64,
+                min: 1.0,
+                max: 4096.0,
+            });
         }
         let right = std::f64::consts::FRAC_PI_2;
         positive("trowel pitch_min", self.pitch_min)?;
         positive("trowel pitch_max", self.pitch_max)?;
         if self.pitch_max >= right {
-            return Err(Error::OutOfRange { name: "trowel pitch_max", value: self.pitch_max, min: 0.0, max: right });
+            return Err(Error::OutOfRange {
+                name: "trowel pitch_max",
+                value: self.pitch_max,
+                min: 0.0,
+                max: right,
+            });
         }
         if self.pitch_min > self.pitch_max {
             return Err(Error::OutOfRange {
@@ -71,7 +90,12 @@ impl Trowel {
             });
         }
         if !(self.clearance.is_finite() && self.clearance >= 0.0) {
-            return Err(Error::OutOfRange { name: "trowel clearance", value: self.clearance, min: 0.0, max: f64::INFINITY });
+            return Err(Error::OutOfRange {
+                name: "trowel clearance",
+                value: self.clearance,
+                min: 0.0,
+                max: f64::INFINITY,
+            });
         }
         Ok(())
     }
@@ -125,7 +149,7 @@ mod tests {
         assert_eq!(t.pitch_for(-0.01), t.pitch_min); // nothing above the plane
         assert_eq!(t.pitch_for(0.0), t.pitch_min); // 1 mm clearance needs only 0.48 deg
         assert_eq!(t.pitch_for(0.5), t.pitch_max); // taller than the blade
-        // the blade top clears the mound exactly at the chosen pitch
+                                                   // the blade top clears the mound exactly at the chosen pitch
         let a = t.pitch_for(0.03);
         assert!((t.length * a.sin() - 0.031).abs() < 1e-12);
     }
@@ -133,13 +157,34 @@ mod tests {
     #[test]
     fn invalid_trowels_name_the_field() {
         let bad = [
-            Trowel { width: 0.0, ..Trowel::default() },
-            Trowel { length: -0.1, ..Trowel::default() },
-            Trowel { bins: 0, ..Trowel::default() },
-            Trowel { b: f64::NAN, ..Trowel::default() },
-            Trowel { pitch_max: 2.0, ..Trowel::default() },
-            Trowel { pitch_min: 0.9, ..Trowel::default() },
-            Trowel { clearance: -1.0, ..Trowel::default() },
+            Trowel {
+                width: 0.0,
+                ..Trowel::default()
+            },
+            Trowel {
+                length: -0.1,
+                ..Trowel::default()
+            },
+            Trowel {
+                bins: 0,
+                ..Trowel::default()
+            },
+            Trowel {
+                b: f64::NAN,
+                ..Trowel::default()
+            },
+            Trowel {
+                pitch_max: 2.0,
+                ..Trowel::default()
+            },
+            Trowel {
+                pitch_min: 0.9,
+                ..Trowel::default()
+            },
+            Trowel {
+                clearance: -1.0,
+                ..Trowel::default()
+            },
         ];
         let names = ["width", "length", "bins", "b", "pitch_max", "pitch_min", "clearance"];
         for (t, name) in bad.iter().zip(names) {

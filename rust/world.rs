@@ -24,9 +24,17 @@ pub struct WorldParams {
 
 impl WorldParams {
     pub fn validate(&self) -> Result<()> {
-        for (name, v) in [("edge_spill", self.edge_spill), ("adhesion_failure", self.adhesion_failure)] {
+        for (name, v) in [
+            ("edge_spill", self.edge_spill),
+            ("adhesion_failure", self.adhesion_failure),
+        ] {
             if !(0.0..=1.0).contains(&v) {
-                return Err(Error::OutOfRange { name, value: v, min: 0.0, max: 1.0 });
+                return Err(Error::OutOfRange {
+                    name,
+                    value: v,
+                    min: 0.0,
+                    max: 1.0,
+                });
             }
         }
         Ok(())
@@ -54,7 +62,11 @@ impl World {
     /// `scene` carries the world's own trowel.
     pub fn new(scene: &Scene, params: WorldParams) -> Result<Self> {
         params.validate()?;
-        Ok(Self { sim: Simulator::new(scene), params, lost: 0.0 })
+        Ok(Self {
+            sim: Simulator::new(scene),
+            params,
+            lost: 0.0,
+        })
     }
 
     pub fn simulator(&self) -> &Simulator {
@@ -78,7 +90,11 @@ impl World {
         let g = *map.geometry();
         let area = g.cell_area();
         let length = result.length;
-        let (ux, uy) = if length > 0.0 { ((goal[0] - start[0]) / length, (goal[1] - start[1]) / length) } else { (0.0, 1.0) };
+        let (ux, uy) = if length > 0.0 {
+            ((goal[0] - start[0]) / length, (goal[1] - start[1]) / length)
+        } else {
+            (0.0, 1.0)
+        };
         let half = trowel.width / 2.0;
         let edge = half - trowel.bin_width();
         let mut rng = Rng::keyed(&[self.params.seed, count]);
@@ -121,7 +137,15 @@ mod tests {
     fn world(edge_spill: f64, adhesion_failure: f64) -> World {
         let s = scenario::builtin(scenario::Suite::Margin, 3).unwrap();
         let scene = Scene::new(s.map, Some(s.work_area), Trowel::default(), crate::DEFAULT_NU).unwrap();
-        World::new(&scene, WorldParams { edge_spill, adhesion_failure, seed: 9 }).unwrap()
+        World::new(
+            &scene,
+            WorldParams {
+                edge_spill,
+                adhesion_failure,
+                seed: 9,
+            },
+        )
+        .unwrap()
     }
 
     fn total(w: &World) -> f64 {
@@ -149,7 +173,23 @@ mod tests {
     fn bad_parameters_are_refused() {
         let s = scenario::builtin(scenario::Suite::Margin, 0).unwrap();
         let scene = Scene::new(s.map, Some(s.work_area), Trowel::default(), crate::DEFAULT_NU).unwrap();
-        assert!(World::new(&scene, WorldParams { edge_spill: 1.5, adhesion_failure: 0.0, seed: 0 }).is_err());
-        assert!(World::new(&scene, WorldParams { edge_spill: 0.0, adhesion_failure: f64::NAN, seed: 0 }).is_err());
+        assert!(World::new(
+            &scene,
+            WorldParams {
+                edge_spill: 1.5,
+                adhesion_failure: 0.0,
+                seed: 0
+            }
+        )
+        .is_err());
+        assert!(World::new(
+            &scene,
+            WorldParams {
+                edge_spill: 0.0,
+                adhesion_failure: f64::NAN,
+                seed: 0
+            }
+        )
+        .is_err());
     }
 }

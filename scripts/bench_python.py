@@ -1,6 +1,6 @@
 """Timings of the robot and sensing calls the README quotes (best of 3, this machine).
 
-    .venv/bin/python scripts/bench_python.py
+.venv/bin/python scripts/bench_python.py
 """
 
 import time
@@ -29,15 +29,21 @@ count = sum(len(robot.ik(p, q)) for p, q in zip(poses, qs))
 ik = best(lambda: [robot.ik(p, q) for p, q in zip(poses, qs)])
 print(f"closed-form IK: {ik / len(qs) * 1e6:.1f} us per call, {count / len(qs):.1f} solutions on average")
 scene = plastr.scenarios.builtin(0, "margin")
-print(f"reachability map of the work area (0.05 m, 8 directions): "
-      f"{best(lambda: reachability(robot, wall_pose(), scene.work_area, spacing=0.05)):.2f} s")
+print(
+    f"reachability map of the work area (0.05 m, 8 directions): "
+    f"{best(lambda: reachability(robot, wall_pose(), scene.work_area, spacing=0.05)):.2f} s"
+)
 sweep = plastr.Sweep((0.3, 0.2), (0.9, 0.6))
 motion = plan_motion(robot, wall_pose(), sweep, 0.2, 0.003)
-print(f"plan_motion of a 0.72 m sweep ({len(motion.times)} samples): "
-      f"{best(lambda: plan_motion(robot, wall_pose(), sweep, 0.2, 0.003)) * 1e3:.1f} ms")
+print(
+    f"plan_motion of a 0.72 m sweep ({len(motion.times)} samples): "
+    f"{best(lambda: plan_motion(robot, wall_pose(), sweep, 0.2, 0.003)) * 1e3:.1f} ms"
+)
 em = scene.elevation_map
 pose = sensing.looking_at((0.65, 0.45), 0.9)
 depth = plastr._core.render_depth(KINECT_NFOV, pose, em)
 print(f"render one 640 x 576 Kinect frame: {best(lambda: plastr._core.render_depth(KINECT_NFOV, pose, em)):.3f} s")
-print(f"depth_to_elevation of that frame: "
-      f"{best(lambda: sensing.depth_to_elevation(depth, KINECT_NFOV, pose, em.resolution, em.origin, em.shape)):.3f} s")
+print(
+    f"depth_to_elevation of that frame: "
+    f"{best(lambda: sensing.depth_to_elevation(depth, KINECT_NFOV, pose, em.resolution, em.origin, em.shape)):.3f} s"
+)

@@ -126,12 +126,17 @@ def score(stats) -> float:
 
 
 def report(stats) -> str:
-    lines = [f"{'':12} {'completed':>16} {'paper':>14} {'V_norm':>7} {'paper':>6} {'RMSE mm':>8} {'paper':>6} {'dist m':>7} {'paper':>7}"]
+    lines = [
+        f"{'':12} {'completed':>16} {'paper':>14} {'V_norm':>7} {'paper':>6} "
+        f"{'RMSE mm':>8} {'paper':>6} {'dist m':>7} {'paper':>7}"
+    ]
     for b in BASELINES:
         (c, v, e, d), (cs, *_rest) = stats[b]
         pc, pv, pe, pd = PAPER[b]
-        lines.append(f"{b:12} {c:>9.3f} ± {cs:.3f} {pc:>7.3f} ± {PAPER_STD[b]:.3f} {v:>7.3f} {pv:>6.3f} "
-                     f"{e * 1e3:>8.3f} {pe * 1e3:>6.3f} {d:>7.2f} {pd:>7.2f}")
+        lines.append(
+            f"{b:12} {c:>9.3f} ± {cs:.3f} {pc:>7.3f} ± {PAPER_STD[b]:.3f} {v:>7.3f} {pv:>6.3f} "
+            f"{e * 1e3:>8.3f} {pe * 1e3:>6.3f} {d:>7.2f} {pd:>7.2f}"
+        )
     return "\n".join(lines)
 
 
@@ -192,8 +197,11 @@ def main(argv: Sequence[str] = ()) -> int:
             s = score(evaluate(family(x), pool, args.walls))
             if s < best[0]:
                 best[0] = s
-                print(f"{time.perf_counter() - start:7.0f} s  score {s:8.2f}  x {json.dumps([round(float(v), 6) for v in x])}",
-                      flush=True)
+                print(
+                    f"{time.perf_counter() - start:7.0f} s  score {s:8.2f}  "
+                    f"x {json.dumps([round(float(v), 6) for v in x])}",
+                    flush=True,
+                )
             return s
 
         x, s = nelder_mead(f, x0, lo, hi, args.iterations)

@@ -13,8 +13,14 @@ import plastr
 
 SCENE = plastr.scenarios.builtin(0, "margin")
 RNG = np.random.default_rng(0)
-BATCH = np.column_stack([RNG.uniform(0.15, 1.15, 4000), RNG.uniform(0.15, 0.75, 4000),
-                         RNG.uniform(0.15, 1.15, 4000), RNG.uniform(0.15, 0.75, 4000)])
+BATCH = np.column_stack(
+    [
+        RNG.uniform(0.15, 1.15, 4000),
+        RNG.uniform(0.15, 0.75, 4000),
+        RNG.uniform(0.15, 1.15, 4000),
+        RNG.uniform(0.15, 0.75, 4000),
+    ]
+)
 
 
 def sweeps() -> None:

@@ -31,7 +31,12 @@ def test_bad_elevation_types():
 
 @pytest.mark.parametrize(
     "resolution, match",
-    [(0.0, "positive, got 0"), (-0.003, "positive, got -0.003"), (math.nan, "finite, got NaN"), (math.inf, "finite, got inf")],
+    [
+        (0.0, "positive, got 0"),
+        (-0.003, "positive, got -0.003"),
+        (math.nan, "finite, got NaN"),
+        (math.inf, "finite, got inf"),
+    ],
 )
 def test_bad_resolution(resolution, match):
     with pytest.raises(InvalidValueError, match=f"resolution must be {match}"):

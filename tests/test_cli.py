@@ -16,8 +16,14 @@ def test_demo_compares_strips_and_plastr_and_writes_a_report(capsys, tmp_path):
     out = capsys.readouterr().out
     assert "strips" in out and "plastr-random" in out and "| Method |" in out
     assert sorted(p.name for p in report.iterdir()) == [
-        "convergence.png", "episodes.jsonl", "experiment.json", "progress-plastr-random.png", "progress-strips.png",
-        "results.csv", "table.md"]
+        "convergence.png",
+        "episodes.jsonl",
+        "experiment.json",
+        "progress-plastr-random.png",
+        "progress-strips.png",
+        "results.csv",
+        "table.md",
+    ]
     # a second demo in the same folder starts afresh, with other settings too
     assert main(["demo", "--actions", "2", "--planners", "random", "--out", str(report), "--no-pictures"]) == 0
     assert not list(report.glob("*.png"))
@@ -34,8 +40,12 @@ def test_demo_compares_strips_and_plastr_and_writes_a_report(capsys, tmp_path):
 def test_demo_runs_on_either_suite(capsys, tmp_path):
     for suite, wall in (("margin", "margin-00"), ("paper", "paper-00")):
         out = tmp_path / suite
-        assert main(["demo", "--suite", suite, "--actions", "1", "--planners", "strips", "--out", str(out),
-                     "--no-pictures"]) == 0
+        assert (
+            main(
+                ["demo", "--suite", suite, "--actions", "1", "--planners", "strips", "--out", str(out), "--no-pictures"]
+            )
+            == 0
+        )
         assert f"{suite} wall 0" in capsys.readouterr().out
         assert f'"scenario": "{wall}"' in (out / "episodes.jsonl").read_text()
     with pytest.raises(SystemExit) as e:
@@ -57,6 +67,20 @@ def test_demo_bad_arguments(capsys, tmp_path):
 
 
 def test_console_script_runs(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "plastr.cli", "demo", "--actions", "2", "--planners", "random,strips",
-                        "--out", str(tmp_path / "demo")], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "plastr.cli",
+            "demo",
+            "--actions",
+            "2",
+            "--planners",
+            "random,strips",
+            "--out",
+            str(tmp_path / "demo"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0 and "random" in r.stdout and "strips" in r.stdout

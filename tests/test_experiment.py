@@ -37,14 +37,23 @@ def small(tmp_path_factory):
 
 def test_cli_writes_every_file(small, capsys):
     names = sorted(p.name for p in small.iterdir())
-    assert names == ["convergence.png", "episodes.jsonl", "experiment.json", "progress-plastr-greedy.png",
-                     "progress-random.png", "progress-strips.png", "results.csv", "table.md"]
+    assert names == [
+        "convergence.png",
+        "episodes.jsonl",
+        "experiment.json",
+        "progress-plastr-greedy.png",
+        "progress-random.png",
+        "progress-strips.png",
+        "results.csv",
+        "table.md",
+    ]
     for png in small.glob("*.png"):
         assert png.read_bytes()[:8] == PNG and png.stat().st_size > 10_000
     recs = jsonl(small)
     assert len(recs) == 6
     assert {(r["scenario"], r["planner"]) for r in recs} == {
-        (s, p) for s in ("paper-00", "paper-01") for p in ("random", "strips", "plastr-greedy")}
+        (s, p) for s in ("paper-00", "paper-01") for p in ("random", "strips", "plastr-greedy")
+    }
     for r in recs:
         assert len(r["metrics"]) == 4 and len(r["sweeps"]) == 3 and r["seed"] == 0
         assert r["metrics"][-1]["trowel_distance"] == pytest.approx(r["trowel_distance"])
@@ -54,8 +63,16 @@ def test_table_and_csv_agree_with_the_episodes(small):
     recs = jsonl(small)
     with open(small / "results.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert set(rows[0]) >= {"scenario", "planner", "seed", "completed_area", "v_norm", "rmse_mm",
-                            "trowel_distance_m", "plan_seconds"}
+    assert set(rows[0]) >= {
+        "scenario",
+        "planner",
+        "seed",
+        "completed_area",
+        "v_norm",
+        "rmse_mm",
+        "trowel_distance_m",
+        "plan_seconds",
+    }
     by_key = {(r["scenario"], r["planner"], r["seed"]): r for r in recs}
     assert len(rows) == len(by_key) == 6
     for row in rows:
@@ -65,13 +82,23 @@ def test_table_and_csv_agree_with_the_episodes(small):
         assert float(row["v_norm"]) == final["v_norm"]
         assert float(row["rmse_mm"]) == pytest.approx(final["rmse"] * 1e3, rel=1e-15)
         assert float(row["trowel_distance_m"]) == r["trowel_distance"]
-    table = {line.split("|")[1].strip(): line.split("|")[2:-1]
-             for line in (small / "table.md").read_text().splitlines()[2:]}
+    table = {
+        line.split("|")[1].strip(): line.split("|")[2:-1] for line in (small / "table.md").read_text().splitlines()[2:]
+    }
     assert list(table) == ["random", "strips", "plastr-greedy"]
     for planner, cells in table.items():
-        finals = np.array([[r["metrics"][-1]["completed_area"], r["metrics"][-1]["v_norm"],
-                            r["metrics"][-1]["rmse"] * 1e3, r["trowel_distance"]]
-                           for r in recs if r["planner"] == planner])
+        finals = np.array(
+            [
+                [
+                    r["metrics"][-1]["completed_area"],
+                    r["metrics"][-1]["v_norm"],
+                    r["metrics"][-1]["rmse"] * 1e3,
+                    r["trowel_distance"],
+                ]
+                for r in recs
+                if r["planner"] == planner
+            ]
+        )
         for j, cell in enumerate(cells[:4]):
             mean, std = (float(v) for v in cell.split("±"))
             assert mean == pytest.approx(finals[:, j].mean(), abs=5e-4)
@@ -90,8 +117,9 @@ def test_a_record_replays_exactly_in_the_simulator(small):
 
 def test_rerun_skips_finished_episodes_and_extends(small, tmp_path):
     before = jsonl(small)
-    exp = run_experiment(small, count=2, planners="random,strips,plastr-greedy", actions=3, progress=False,
-                         pictures=False)
+    exp = run_experiment(
+        small, count=2, planners="random,strips,plastr-greedy", actions=3, progress=False, pictures=False
+    )
     assert exp.ran == 0 and jsonl(small) == before
     # more seeds: only the new episodes run, appended
     out = tmp_path / "grow"
@@ -103,11 +131,25 @@ def test_rerun_skips_finished_episodes_and_extends(small, tmp_path):
 
 def test_resume_after_sigkill_loses_and_duplicates_nothing(tmp_path):
     # PLASTR 'random' episodes take a fraction of a second each: time to kill mid-run
-    args = ["experiment", "--count", "3", "--planners", "plastr-random,strips", "--actions", "4", "--workers", "1",
-            "--quiet", "--no-pictures"]
+    args = [
+        "experiment",
+        "--count",
+        "3",
+        "--planners",
+        "plastr-random,strips",
+        "--actions",
+        "4",
+        "--workers",
+        "1",
+        "--quiet",
+        "--no-pictures",
+    ]
     killed = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "plastr.cli", *args, "--out", str(killed)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "plastr.cli", *args, "--out", str(killed)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     log = killed / "episodes.jsonl"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and (not log.exists() or log.read_text().count("\n") < 2):
@@ -141,8 +183,9 @@ def test_a_torn_last_line_is_dropped(tmp_path):
 
 def test_results_do_not_depend_on_the_worker_count(small, tmp_path):
     out = tmp_path / "two"
-    run_experiment(out, count=2, planners="random,strips,plastr-greedy", actions=3, workers=2, progress=False,
-                   pictures=False)
+    run_experiment(
+        out, count=2, planners="random,strips,plastr-greedy", actions=3, workers=2, progress=False, pictures=False
+    )
     key = lambda r: (r["scenario"], r["planner"], r["seed"])  # noqa: E731 - completion order differs
     assert sorted(deterministic(jsonl(out)), key=key) == sorted(deterministic(jsonl(small)), key=key)
     assert (out / "results.csv").read_text().splitlines()[1:] != []
@@ -156,8 +199,15 @@ def test_ray_executor_gives_the_same_results(small, tmp_path):
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         out = tmp_path / "ray"
-        run_experiment(out, count=2, planners="random,strips,plastr-greedy", actions=3, executor="ray",
-                       progress=False, pictures=False)
+        run_experiment(
+            out,
+            count=2,
+            planners="random,strips,plastr-greedy",
+            actions=3,
+            executor="ray",
+            progress=False,
+            pictures=False,
+        )
     finally:
         ray.shutdown()
     key = lambda r: (r["scenario"], r["planner"], r["seed"])  # noqa: E731
@@ -176,16 +226,19 @@ def test_scenario_folders(tmp_path):
     assert (tmp_path / "out" / "progress-strips.png").read_bytes()[:8] == PNG
 
 
-@pytest.mark.parametrize("setup, extra, message", [
-    (None, ["--planners", "strips,fast"], "unknown planner 'fast'"),
-    ("empty", [], "no scenario .npz files"),
-    ("corrupt", [], "bad scenario"),
-    (None, ["--scenarios", "/no/such/folder"], "is neither"),
-    (None, ["--seeds", "1,x"], "seeds must look like"),
-    (None, ["--count", "99"], "exceeds the 52 walls of the paper suite"),
-    (None, ["--actions", "0"], "must be at least 1"),
-    (None, ["--workers", "two"], "expected a whole number"),
-])
+@pytest.mark.parametrize(
+    "setup, extra, message",
+    [
+        (None, ["--planners", "strips,fast"], "unknown planner 'fast'"),
+        ("empty", [], "no scenario .npz files"),
+        ("corrupt", [], "bad scenario"),
+        (None, ["--scenarios", "/no/such/folder"], "is neither"),
+        (None, ["--seeds", "1,x"], "seeds must look like"),
+        (None, ["--count", "99"], "exceeds the 52 walls of the paper suite"),
+        (None, ["--actions", "0"], "must be at least 1"),
+        (None, ["--workers", "two"], "expected a whole number"),
+    ],
+)
 def test_bad_arguments_give_one_line_and_write_nothing(tmp_path, capsys, setup, extra, message):
     folder = tmp_path / "walls"
     if setup:
@@ -223,15 +276,22 @@ def test_suites_name_their_walls_and_do_not_mix(tmp_path):
         run_experiment(out, ["margin-1", "paper-1"], planners="strips", actions=1, progress=False, pictures=False)
     assert (out / "episodes.jsonl").read_bytes() == before
     # 'builtin' is the default suite, the paper's; names may say either suite
-    assert resolve_scenarios("builtin", count=2) == resolve_scenarios(count=2) == [("paper-00", "paper:0"),
-                                                                                 ("paper-01", "paper:1")]
+    assert (
+        resolve_scenarios("builtin", count=2)
+        == resolve_scenarios(count=2)
+        == [("paper-00", "paper:0"), ("paper-01", "paper:1")]
+    )
     assert resolve_scenarios(["margin-3", "paper-07", "builtin-2"]) == [
-        ("margin-03", "margin:3"), ("paper-07", "paper:7"), ("paper-02", "paper:2")]
+        ("margin-03", "margin:3"),
+        ("paper-07", "paper:7"),
+        ("paper-02", "paper:2"),
+    ]
     with pytest.raises(plastr.ExperimentError, match="the margin suite has 52 walls"):
         resolve_scenarios(["margin-52"])
     # records written before the suites were split name 'builtin:<i>': margin walls
-    np.testing.assert_array_equal(load_scene("builtin:3").elevation_map.data,
-                                  plastr.scenarios.builtin(3, "margin").elevation_map.data)
+    np.testing.assert_array_equal(
+        load_scene("builtin:3").elevation_map.data, plastr.scenarios.builtin(3, "margin").elevation_map.data
+    )
 
 
 def test_parse_seeds():

@@ -25,13 +25,44 @@ READONLY.setflags(write=False)
 
 REALS = [math.nan, math.inf, -math.inf, -1.0, 0.0, 1e308, -1e308, "1.0", None, [1.0], True, object()]
 INTS = [-1, 0, 2**70, -(2**70), 1.5, "3", None, True, [1]]
-POINTS = [(math.nan, 0.5), (0.5, math.inf), (1e308, 0.5), (0.5,), (0.5, 0.5, 0.5), "ab", None, 3.0, [[0.5, 0.5]],
-          np.array([0.5, 0.5], dtype=complex), (True, False)]
-ARRAYS = [np.zeros(0), np.zeros((0, 3)), np.zeros(5), np.zeros((2, 2, 2)), np.array([["a", "b"]]),
-          np.zeros((2, 2), complex), np.array([[object()]]), np.full((2, 2), np.nan), np.full((2, 2), 1e308),
-          np.zeros((2, 2), bool), "text", None, 3.0, [[1.0, 2.0], [3.0]]]
-POSES = [np.full((4, 4), np.nan), np.eye(3), np.zeros((4, 4)), np.diag([1.0, 1.0, 2.0, 1.0]), "pose", None,
-         np.eye(4)[::-1]]
+POINTS = [
+    (math.nan, 0.5),
+    (0.5, math.inf),
+    (1e308, 0.5),
+    (0.5,),
+    (0.5, 0.5, 0.5),
+    "ab",
+    None,
+    3.0,
+    [[0.5, 0.5]],
+    np.array([0.5, 0.5], dtype=complex),
+    (True, False),
+]
+ARRAYS = [
+    np.zeros(0),
+    np.zeros((0, 3)),
+    np.zeros(5),
+    np.zeros((2, 2, 2)),
+    np.array([["a", "b"]]),
+    np.zeros((2, 2), complex),
+    np.array([[object()]]),
+    np.full((2, 2), np.nan),
+    np.full((2, 2), 1e308),
+    np.zeros((2, 2), bool),
+    "text",
+    None,
+    3.0,
+    [[1.0, 2.0], [3.0]],
+]
+POSES = [
+    np.full((4, 4), np.nan),
+    np.eye(3),
+    np.zeros((4, 4)),
+    np.diag([1.0, 1.0, 2.0, 1.0]),
+    "pose",
+    None,
+    np.eye(4)[::-1],
+]
 
 
 def fresh_sim():
@@ -46,8 +77,10 @@ ENTRY_POINTS = {
     "Trowel width": (REALS, lambda v: plastr.Trowel(width=v)),
     "Trowel bins": (INTS, lambda v: plastr.Trowel(bins=v)),
     "Trowel pitch_for": (REALS, lambda v: plastr.Trowel().pitch_for(v)),
-    "Scene work_area": ([(0, 0, 1), (0.5, 0.5, 0.2, 0.2), (math.nan,) * 4, "abcd", 5.0, (0, 0, 1e308, 1e308)],
-                        lambda v: plastr.Scene(SCENE.elevation_map, work_area=v)),
+    "Scene work_area": (
+        [(0, 0, 1), (0.5, 0.5, 0.2, 0.2), (math.nan,) * 4, "abcd", 5.0, (0, 0, 1e308, 1e308)],
+        lambda v: plastr.Scene(SCENE.elevation_map, work_area=v),
+    ),
     "Scene nu": (REALS, lambda v: plastr.Scene(SCENE.elevation_map, nu=v)),
     "Simulator step": (REALS, lambda v: plastr.Simulator(SCENE, step=v)),
     "Simulator.sweep start": (POINTS, lambda v: fresh_sim().sweep(v, (0.5, 0.5))),
@@ -78,33 +111,55 @@ ENTRY_POINTS = {
     "contact_pose direction": (POINTS + [(0.0, 0.0)], lambda v: contact_pose(np.eye(4), (0, 0, 0), v, 0.1)),
     "contact_pose pitch": (REALS, lambda v: contact_pose(np.eye(4), (0, 0, 0), (1, 0), v)),
     "plan_motion sweep": ([None, (0, 0, 1, 1), "s"], lambda v: plan_motion(ROBOT, wall_pose(), v, 0.1, 0.0)),
-    "plan_motion speed": (REALS, lambda v: plan_motion(ROBOT, wall_pose(), plastr.Sweep((0.3, 0.3), (0.4, 0.3)), 0.1,
-                                                       0.0, stroke_speed=v)),
-    "reachability spacing": (REALS + [1e-9], lambda v: reachability(ROBOT, wall_pose(), (0.2, 0.2, 0.3, 0.3), spacing=v)),
+    "plan_motion speed": (
+        REALS,
+        lambda v: plan_motion(ROBOT, wall_pose(), plastr.Sweep((0.3, 0.3), (0.4, 0.3)), 0.1, 0.0, stroke_speed=v),
+    ),
+    "reachability spacing": (
+        REALS + [1e-9],
+        lambda v: reachability(ROBOT, wall_pose(), (0.2, 0.2, 0.3, 0.3), spacing=v),
+    ),
     "CameraModel fx": (REALS, lambda v: S.CameraModel(v, 100, 32, 24, 64, 48)),
     "CameraModel width": (INTS + [10**9], lambda v: S.CameraModel(100, 100, 32, 24, v, 48)),
-    "CameraModel distortion": ([[0.1] * 3, [math.nan] * 5, "k1", None, [[0.1] * 5]],
-                               lambda v: S.CameraModel(100, 100, 32, 24, 64, 48, v)),
-    "depth_to_elevation depth": (ARRAYS + [np.zeros((48, 64), np.int32), np.zeros((48, 64), np.uint16)],
-                                 lambda v: S.depth_to_elevation(v, CAMERA, np.eye(4), 0.01, (0, 0), (10, 10))),
-    "depth_to_elevation pose": (POSES, lambda v: S.depth_to_elevation(np.ones((48, 64), np.float32), CAMERA, v, 0.01,
-                                                                      (0, 0), (10, 10))),
-    "depth_to_elevation shape": ([(0, 10), (-1, 5), (10**7, 10**7), "ab", None, (1.5, 2)],
-                                 lambda v: S.depth_to_elevation(np.ones((48, 64), np.float32), CAMERA, np.eye(4),
-                                                                0.01, (0, 0), v)),
-    "depth_to_elevation resolution": (REALS, lambda v: S.depth_to_elevation(np.ones((48, 64), np.float32), CAMERA,
-                                                                            np.eye(4), v, (0, 0), (10, 10))),
+    "CameraModel distortion": (
+        [[0.1] * 3, [math.nan] * 5, "k1", None, [[0.1] * 5]],
+        lambda v: S.CameraModel(100, 100, 32, 24, 64, 48, v),
+    ),
+    "depth_to_elevation depth": (
+        ARRAYS + [np.zeros((48, 64), np.int32), np.zeros((48, 64), np.uint16)],
+        lambda v: S.depth_to_elevation(v, CAMERA, np.eye(4), 0.01, (0, 0), (10, 10)),
+    ),
+    "depth_to_elevation pose": (
+        POSES,
+        lambda v: S.depth_to_elevation(np.ones((48, 64), np.float32), CAMERA, v, 0.01, (0, 0), (10, 10)),
+    ),
+    "depth_to_elevation shape": (
+        [(0, 10), (-1, 5), (10**7, 10**7), "ab", None, (1.5, 2)],
+        lambda v: S.depth_to_elevation(np.ones((48, 64), np.float32), CAMERA, np.eye(4), 0.01, (0, 0), v),
+    ),
+    "depth_to_elevation resolution": (
+        REALS,
+        lambda v: S.depth_to_elevation(np.ones((48, 64), np.float32), CAMERA, np.eye(4), v, (0, 0), (10, 10)),
+    ),
     "points_to_elevation": (ARRAYS + [np.zeros((5, 2))], lambda v: S.points_to_elevation(v, 0.01, (0, 0), (5, 5))),
     "median_depth": ([[], [np.zeros((2, 2)), np.zeros((3, 3))], "x", None], lambda v: S.median_depth(v)),
-    "render_depth max_incidence": (REALS, lambda v: plastr._core.render_depth(CAMERA, S.looking_at((0.6, 0.4), 0.9),
-                                                                              SCENE.elevation_map, max_incidence=v)),
+    "render_depth max_incidence": (
+        REALS,
+        lambda v: plastr._core.render_depth(
+            CAMERA, S.looking_at((0.6, 0.4), 0.9), SCENE.elevation_map, max_incidence=v
+        ),
+    ),
     "fit_surface_pose trim": (REALS, lambda v: S.fit_surface_pose(np.full((48, 64), 0.9, np.float32), CAMERA, trim=v)),
-    "fit_surface_pose points": ([np.zeros((48, 64), np.float32), np.pad(np.full((1, 64), 0.9, np.float32), ((0, 47), (0, 0)))],
-                                lambda v: S.fit_surface_pose(v, CAMERA)),
+    "fit_surface_pose points": (
+        [np.zeros((48, 64), np.float32), np.pad(np.full((1, 64), 0.9, np.float32), ((0, 47), (0, 0)))],
+        lambda v: S.fit_surface_pose(v, CAMERA),
+    ),
     "parse_seeds": (["0-99999999999", "0-2000000", 2**70, "x"], lambda v: plastr.experiment.parse_seeds(v)),
     "Executable step": (REALS, lambda v: plastr.robot.Executable(plastr.Strips(), ROBOT, wall_pose(), step=v)),
-    "render_depth sigma": (REALS, lambda v: plastr._core.render_depth(CAMERA, S.looking_at((0.6, 0.4), 0.9),
-                                                                      SCENE.elevation_map, sigma=v)),
+    "render_depth sigma": (
+        REALS,
+        lambda v: plastr._core.render_depth(CAMERA, S.looking_at((0.6, 0.4), 0.9), SCENE.elevation_map, sigma=v),
+    ),
     "World edge_spill": (REALS, lambda v: plastr.World(SCENE, edge_spill=v)),
     "World seed": (INTS, lambda v: plastr.World(SCENE, seed=v)),
     "World.sense frames": (INTS, lambda v: plastr.World(SCENE).sense(v)),
@@ -131,16 +186,18 @@ def test_bad_input_raises_a_plastr_error_naming_it(name, i):
     except BaseException as e:  # noqa: B036 - a PanicException is a BaseException
         assert type(e).__name__ != "PanicException", f"{name}({value!r}) panicked: {e}"
         assert isinstance(e, (ValueError, TypeError, OSError)), f"{name}({value!r}): {type(e).__name__}: {e}"
-        assert isinstance(e, plastr.PlastrError) or isinstance(e, OSError), \
+        assert isinstance(e, plastr.PlastrError) or isinstance(e, OSError), (
             f"{name}({value!r}) raised a bare {type(e).__name__}: {e}"
+        )
         assert str(e), f"{name}({value!r}) raised {type(e).__name__} without a message"
     assert time.monotonic() - start < 30, f"{name}({value!r}) took too long"
 
 
 def test_threads_each_with_their_own_objects_agree_with_one_thread():
     def episode(i, out):
-        out[i] = plastr.run_episode(plastr.scenarios.builtin(i, "margin"), plastr.planner("plastr-greedy", threads=1),
-                                    actions=3)
+        out[i] = plastr.run_episode(
+            plastr.scenarios.builtin(i, "margin"), plastr.planner("plastr-greedy", threads=1), actions=3
+        )
 
     seq = {}
     for i in range(4):
@@ -189,8 +246,14 @@ def rss_bytes():
 def test_memory_stays_flat_over_100_000_sweeps():
     sim = fresh_sim()
     rng = np.random.default_rng(0)
-    batch = np.column_stack([rng.uniform(0.15, 1.15, 10_000), rng.uniform(0.15, 0.75, 10_000),
-                             rng.uniform(0.15, 1.15, 10_000), rng.uniform(0.15, 0.75, 10_000)])
+    batch = np.column_stack(
+        [
+            rng.uniform(0.15, 1.15, 10_000),
+            rng.uniform(0.15, 0.75, 10_000),
+            rng.uniform(0.15, 1.15, 10_000),
+            rng.uniform(0.15, 0.75, 10_000),
+        ]
+    )
     batch[:, 2:] = batch[:, :2] + (batch[:, 2:] - batch[:, :2]) * 0.2  # short sweeps: 100 000 in seconds
     sim.sweeps(batch)
     before = rss_bytes()
@@ -207,9 +270,27 @@ def test_ctrl_c_stops_a_long_experiment_quickly_and_keeps_what_is_done(tmp_path)
     import sys
 
     out = tmp_path / "exp"
-    proc = subprocess.Popen([sys.executable, "-m", "plastr.cli", "experiment", "--count", "52", "--planners",
-                             "plastr-random", "--workers", "1", "--quiet", "--no-pictures", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "plastr.cli",
+            "experiment",
+            "--count",
+            "52",
+            "--planners",
+            "plastr-random",
+            "--workers",
+            "1",
+            "--quiet",
+            "--no-pictures",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     log = out / "episodes.jsonl"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not (log.exists() and log.read_text().count("\n") >= 1):
@@ -224,11 +305,20 @@ def test_ctrl_c_stops_a_long_experiment_quickly_and_keeps_what_is_done(tmp_path)
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="needs /proc")
 def test_memory_stays_flat_over_a_1000_episode_experiment(tmp_path):
-    plastr.run_experiment(tmp_path / "warm", count=2, planners="strips", actions=2, workers=1, progress=False,
-                          pictures=False)
+    plastr.run_experiment(
+        tmp_path / "warm", count=2, planners="strips", actions=2, workers=1, progress=False, pictures=False
+    )
     before = rss_bytes()
-    exp = plastr.run_experiment(tmp_path / "big", count=50, planners="strips", actions=2, seeds="0-19", workers=1,
-                                progress=False, pictures=False)
+    exp = plastr.run_experiment(
+        tmp_path / "big",
+        count=50,
+        planners="strips",
+        actions=2,
+        seeds="0-19",
+        workers=1,
+        progress=False,
+        pictures=False,
+    )
     grown = rss_bytes() - before
     assert len(exp.records) == 1000
     # what is kept is the records themselves (a few kB each, for the reports)

@@ -23,8 +23,13 @@ trowels = st.builds(
 
 
 @settings(max_examples=150, deadline=None)
-@given(data=maps, resolution=st.floats(0.002, 0.02), trowel=trowels, nu=st.floats(-1e-5, 1e-4),
-       sweeps=st.lists(st.tuples(points, points), min_size=1, max_size=10))
+@given(
+    data=maps,
+    resolution=st.floats(0.002, 0.02),
+    trowel=trowels,
+    nu=st.floats(-1e-5, 1e-4),
+    sweeps=st.lists(st.tuples(points, points), min_size=1, max_size=10),
+)
 def test_volume_is_conserved(data, resolution, trowel, nu, sweeps):
     sim = plastr.Simulator(plastr.Scene(plastr.ElevationMap(data, resolution), trowel=trowel, nu=nu))
     total = sim.ledger().total
@@ -63,7 +68,12 @@ def scenes(draw):
 
 
 @settings(max_examples=60, deadline=None)
-@given(scene=scenes(), name=st.sampled_from(list(plastr.PLANNERS)), sweeps=st.integers(0, 3), seed=st.integers(0, 2**64 - 1))
+@given(
+    scene=scenes(),
+    name=st.sampled_from(list(plastr.PLANNERS)),
+    sweeps=st.integers(0, 3),
+    seed=st.integers(0, 2**64 - 1),
+)
 def test_every_planner_plans_inside_the_work_area_and_at_least_a_cell_long(scene, name, sweeps, seed):
     small = dict(samples=3, max_iterations=2, threads=1, seed=seed) if name.startswith("plastr") else {}
     p = plastr.planner(name, **small)

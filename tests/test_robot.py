@@ -13,8 +13,20 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import plastr
-from plastr.robot import (MotionError, Robot, UR10_HOME, contact_pose, execute, plan_motion, reachability, table_pose,
-                          trowel_tool, urscript, wall_pose, Executable)
+from plastr.robot import (
+    UR10_HOME,
+    Executable,
+    MotionError,
+    Robot,
+    contact_pose,
+    execute,
+    plan_motion,
+    reachability,
+    table_pose,
+    trowel_tool,
+    urscript,
+    wall_pose,
+)
 
 # Universal Robots' published DH parameters of the UR10 (CB3)
 D = [0.1273, 0, 0, 0.163941, 0.1157, 0.0922]
@@ -28,8 +40,9 @@ def dh_fk(q):
     t = np.eye(4)
     for th, d, a, al in zip(q, D, A, ALPHA):
         ct, st_, ca, sa = math.cos(th), math.sin(th), math.cos(al), math.sin(al)
-        t = t @ np.array([[ct, -st_ * ca, st_ * sa, a * ct], [st_, ct * ca, -ct * sa, a * st_], [0, sa, ca, d],
-                          [0, 0, 0, 1]])
+        t = t @ np.array(
+            [[ct, -st_ * ca, st_ * sa, a * ct], [st_, ct * ca, -ct * sa, a * st_], [0, sa, ca, d], [0, 0, 0, 1]]
+        )
     return t
 
 
@@ -117,8 +130,14 @@ def test_the_shipped_urdf_is_the_dh_table_with_ur_names_and_limits(flange):
     text = resources.files("plastr").joinpath("data/ur10.urdf").read_text()
     root = ET.fromstring(text)
     names = [j.get("name") for j in root.iter("joint") if j.get("type") == "revolute"]
-    assert names == ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",
-                     "wrist_3_joint"]
+    assert names == [
+        "shoulder_pan_joint",
+        "shoulder_lift_joint",
+        "elbow_joint",
+        "wrist_1_joint",
+        "wrist_2_joint",
+        "wrist_3_joint",
+    ]
     assert flange.joint_names == names
     assert {link.get("name") for link in root.iter("link")} >= {"base_link", "tool0"}
     assert np.allclose(flange.velocity_limits, np.radians([120, 120, 180, 180, 180, 180]))
@@ -139,7 +158,8 @@ def test_the_trowel_tcp_sits_at_the_trailing_edge(ur10, flange):
 def test_a_chain_that_is_not_a_ur_arm_uses_damped_least_squares(tmp_path):
     urdf = tmp_path / "arm.urdf"
     urdf.write_text("""<robot name="arm"><link name="a"/><link name="b"/><link name="c"/><link name="d"/>
-      <joint name="j1" type="continuous"><parent link="a"/><child link="b"/><origin xyz="0 0 0.3"/><axis xyz="0 0 1"/></joint>
+      <joint name="j1" type="continuous"><parent link="a"/><child link="b"/><origin xyz="0 0 0.3"/>
+        <axis xyz="0 0 1"/></joint>
       <joint name="j2" type="revolute"><parent link="b"/><child link="c"/><origin xyz="0 0 0.2"/><axis xyz="0 1 0"/>
         <limit lower="-2" upper="2" velocity="1"/></joint>
       <joint name="j3" type="prismatic"><parent link="c"/><child link="d"/><origin xyz="0.1 0 0"/><axis xyz="1 0 0"/>
@@ -223,8 +243,9 @@ def test_urscript_sets_the_tcp_and_moves_as_planned(ur10, sweep_motion):
     number = r"-?\d+\.\d+"
     pose_re = re.compile(rf"p\[({number}(?:, {number}){{5}})\]")
     tcp = [float(v) for v in pose_re.search(next(x for x in lines if x.startswith("set_tcp"))).group(1).split(", ")]
-    assert np.allclose(tcp[:3], ur10.tool[:3, 3]) and np.allclose(rodrigues(np.array(tcp[3:])), ur10.tool[:3, :3],
-                                                                  atol=1e-5)
+    assert np.allclose(tcp[:3], ur10.tool[:3, 3]) and np.allclose(
+        rodrigues(np.array(tcp[3:])), ur10.tool[:3, :3], atol=1e-5
+    )
     for line, name in zip(moves, ["contact", "goal", "retract"]):
         v = np.array([float(x) for x in pose_re.search(line).group(1).split(", ")])
         want = m.waypoints[name]
@@ -239,8 +260,9 @@ def test_urscript_sets_the_tcp_and_moves_as_planned(ur10, sweep_motion):
     assert retracts[0].endswith("r=0.03)") and retracts[1].endswith("r=0.0)"), "only between sweeps"
 
 
-@pytest.mark.parametrize("angle", [0.0, 1e-9, 0.3, math.pi / 2, math.pi - 1e-3, math.pi - 1e-5, math.pi - 1.1e-6,
-                                   math.pi - 1e-9, math.pi])
+@pytest.mark.parametrize(
+    "angle", [0.0, 1e-9, 0.3, math.pi / 2, math.pi - 1e-3, math.pi - 1e-5, math.pi - 1.1e-6, math.pi - 1e-9, math.pi]
+)
 def test_rotation_vectors_are_accurate_at_every_angle(angle):
     from plastr.robot import _rotvec
 
@@ -287,17 +309,20 @@ def test_contact_pose_geometry():
     assert np.allclose(t[:3, :3], [[0, 1, 0], [-1, 0, 0], [0, 0, 1]])
 
 
-@pytest.mark.parametrize("call, exc, match", [
-    (lambda r: r.fk([0.0] * 5), ValueError, "has 5 values; the chain has 6"),
-    (lambda r: r.fk([0, 0, 0, 0, 0, float("nan")]), ValueError, "wrist_3_joint.*NaN"),
-    (lambda r: r.fk([[0.0] * 6]), ValueError, "1-D"),
-    (lambda r: r.fk("abc"), TypeError, "q must be an array of real numbers"),
-    (lambda r: r.jacobian([0.0] * 7), ValueError, "has 7 values"),
-    (lambda r: r.ik(np.full((4, 4), np.inf)), ValueError, "pose must be finite"),
-    (lambda r: r.ik(np.eye(3)), ValueError, "4x4"),
-    (lambda r: r.ik(np.diag([1.0, 1.0, 2.0, 1.0])), ValueError, "not a rotation"),
-    (lambda r: r.ik(np.eye(4), q_near=[0.0] * 2), ValueError, "has 2 values"),
-])
+@pytest.mark.parametrize(
+    "call, exc, match",
+    [
+        (lambda r: r.fk([0.0] * 5), ValueError, "has 5 values; the chain has 6"),
+        (lambda r: r.fk([0, 0, 0, 0, 0, float("nan")]), ValueError, "wrist_3_joint.*NaN"),
+        (lambda r: r.fk([[0.0] * 6]), ValueError, "1-D"),
+        (lambda r: r.fk("abc"), TypeError, "q must be an array of real numbers"),
+        (lambda r: r.jacobian([0.0] * 7), ValueError, "has 7 values"),
+        (lambda r: r.ik(np.full((4, 4), np.inf)), ValueError, "pose must be finite"),
+        (lambda r: r.ik(np.eye(3)), ValueError, "4x4"),
+        (lambda r: r.ik(np.diag([1.0, 1.0, 2.0, 1.0])), ValueError, "not a rotation"),
+        (lambda r: r.ik(np.eye(4), q_near=[0.0] * 2), ValueError, "has 2 values"),
+    ],
+)
 def test_bad_input_gives_clear_errors(ur10, call, exc, match):
     with pytest.raises(exc, match=match) as e:
         call(ur10)
@@ -316,7 +341,11 @@ def test_bad_urdfs(tmp_path):
         Robot(text, "base_link", "flange2")
     with pytest.raises(plastr.InvalidValueError, match="is not below"):
         Robot(text, "tool0", "base_link")
-    mimic = text.replace('<axis xyz="0 0 1"/>\n    <limit lower="-3.14', '<axis xyz="0 0 1"/>\n    <mimic joint="shoulder_lift_joint"/>\n    <limit lower="-3.14', 1)
+    mimic = text.replace(
+        '<axis xyz="0 0 1"/>\n    <limit lower="-3.14',
+        '<axis xyz="0 0 1"/>\n    <mimic joint="shoulder_lift_joint"/>\n    <limit lower="-3.14',
+        1,
+    )
     assert mimic != text
     with pytest.raises(plastr.InvalidValueError, match="mimic joints are not supported"):
         Robot(mimic)

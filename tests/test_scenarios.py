@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 import plastr
+from conftest import work_mask
 from plastr import InvalidTypeError, InvalidValueError, ScenarioFileError
 from plastr.episode import run_episode
 from plastr.experiment import planner_seed
-from conftest import work_mask
 
 # blake2b-64 of every wall's float64 array, in order: a change to either generator
 # (or to the paper family's calibrated ranges) cannot slip in unnoticed. The margin
@@ -102,7 +102,9 @@ def test_calibration_holds_on_a_subset_of_the_paper_suite():
         finals = []
         for i in range(0, plastr.scenarios.COUNT, 2):
             kwargs = {"seed": planner_seed(f"paper-{i:02d}", 0)} if name == "random" else {}
-            finals.append(run_episode(plastr.scenarios.builtin(i), plastr.planner(name, **kwargs), 20).final.completed_area)
+            finals.append(
+                run_episode(plastr.scenarios.builtin(i), plastr.planner(name, **kwargs), 20).final.completed_area
+            )
         means[name] = float(np.mean(finals))
         assert abs(means[name] - target) <= std, (name, means[name])
     assert means["random"] < means["high-to-low"] < means["strips"], means
@@ -130,7 +132,9 @@ def test_bad_suites_and_families():
         plastr.scenarios.builtin(52, "margin")
     with pytest.raises(InvalidValueError, match="index 99 is outside"):
         plastr.scenarios.seed(99)
-    with pytest.raises(InvalidValueError, match="unknown plaster family range 'dolops'; the ranges are thickness, base"):
+    with pytest.raises(
+        InvalidValueError, match="unknown plaster family range 'dolops'; the ranges are thickness, base"
+    ):
         plastr.scenarios.hand_applied(1, dolops=(1, 2))
     with pytest.raises(InvalidValueError, match=r"dollops must lie in \[0.0, 1000.0\], got -1.0"):
         plastr.scenarios.hand_applied(1, dollops=(-1, 2))

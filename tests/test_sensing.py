@@ -12,7 +12,7 @@ import plastr
 from plastr import sensing as S
 from plastr._core import render_depth
 from plastr.cli import main
-from plastr.world import KINECT_NFOV, World, run_closed_loop
+from plastr.world import World, run_closed_loop
 
 RATIONAL = [0.35, 0.12, 0.0008, -0.0006, 0.004, 0.7, 0.2, 0.02]  # k1 k2 p1 p2 k3 k4 k5 k6
 
@@ -71,14 +71,29 @@ def test_uint16_depth_with_noise_is_beaten_by_the_median_of_frames(wall, camera)
 def k4a_json(path):
     """A raw calibration in the Sensor SDK's layout (values normalised to the sensor)."""
     params = [0.5021, 0.5103, 0.4921, 0.4923, 0.45, 0.11, 0.003, 0.78, 0.19, 0.016, 0.0, 0.0, -0.0001, 0.0002]
-    data = {"CalibrationInformation": {"Cameras": [
-        {"Intrinsics": {"ModelParameterCount": 14, "ModelParameters": params,
-                        "ModelType": "CALIBRATION_LensDistortionModelBrownConrady"},
-         "Location": "CALIBRATION_CameraLocationD0", "Purpose": "CALIBRATION_CameraPurposeDepth",
-         "SensorHeight": 1024, "SensorWidth": 1024, "Rt": {"Rotation": [1, 0, 0, 0, 1, 0, 0, 0, 1],
-                                                           "Translation": [0, 0, 0]}},
-        {"Intrinsics": {"ModelParameterCount": 14, "ModelParameters": [0.5] * 14},
-         "Location": "CALIBRATION_CameraLocationPV0", "Purpose": "CALIBRATION_CameraPurposePhotoVideo"}]}}
+    data = {
+        "CalibrationInformation": {
+            "Cameras": [
+                {
+                    "Intrinsics": {
+                        "ModelParameterCount": 14,
+                        "ModelParameters": params,
+                        "ModelType": "CALIBRATION_LensDistortionModelBrownConrady",
+                    },
+                    "Location": "CALIBRATION_CameraLocationD0",
+                    "Purpose": "CALIBRATION_CameraPurposeDepth",
+                    "SensorHeight": 1024,
+                    "SensorWidth": 1024,
+                    "Rt": {"Rotation": [1, 0, 0, 0, 1, 0, 0, 0, 1], "Translation": [0, 0, 0]},
+                },
+                {
+                    "Intrinsics": {"ModelParameterCount": 14, "ModelParameters": [0.5] * 14},
+                    "Location": "CALIBRATION_CameraLocationPV0",
+                    "Purpose": "CALIBRATION_CameraPurposePhotoVideo",
+                },
+            ]
+        }
+    }
     path.write_text(json.dumps(data))
     return params
 
@@ -101,8 +116,13 @@ def test_k4a_calibration_json_gives_the_mode_intrinsics(tmp_path):
 
 
 def test_camera_info_in_ros1_and_ros2_spelling():
-    ros1 = {"K": [500, 0, 320, 0, 501, 240, 0, 0, 1], "D": [0.1, -0.2, 0.001, 0.002, 0.05],
-            "distortion_model": "plumb_bob", "width": 640, "height": 480}
+    ros1 = {
+        "K": [500, 0, 320, 0, 501, 240, 0, 0, 1],
+        "D": [0.1, -0.2, 0.001, 0.002, 0.05],
+        "distortion_model": "plumb_bob",
+        "width": 640,
+        "height": 480,
+    }
     ros2 = {k.lower() if len(k) == 1 else k: v for k, v in ros1.items()}
     for msg in (ros1, ros2):
         c = S.CameraModel.from_camera_info(msg)
@@ -151,7 +171,10 @@ def test_readers(tmp_path, wall, camera):
     with pytest.raises(S.SensingError, match="16-bit"):
         S.read_depth(tmp_path / "rgb.png")
     pts = np.random.default_rng(0).normal(size=(50, 3))
-    header = "ply\nformat {}\nelement vertex 50\nproperty float x\nproperty float y\nproperty float z\nproperty uchar r\nend_header\n"
+    header = (
+        "ply\nformat {}\nelement vertex 50\nproperty float x\nproperty float y\nproperty float z\n"
+        "property uchar r\nend_header\n"
+    )
     (tmp_path / "a.ply").write_text(header.format("ascii 1.0") + "".join(f"{a} {b} {c} 7\n" for a, b, c in pts))
     assert np.allclose(S.read_ply(tmp_path / "a.ply"), pts, atol=1e-6)
     rec = np.zeros(50, dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("r", "u1")])
@@ -182,24 +205,48 @@ def test_a_bag_written_with_rosbags_is_read_back(tmp_path, camera, wall):
     header = T["std_msgs/msg/Header"](stamp=stamp, frame_id="depth_camera_link")
     depth = render_depth(camera, S.looking_at((0.65, 0.45), 0.9), wall.elevation_map, quantum=0.001)
     mm = np.where(np.isfinite(depth), np.round(depth * 1000), 0).astype(np.uint16)
-    img = T["sensor_msgs/msg/Image"](header=header, height=576, width=640, encoding="16UC1", is_bigendian=0,
-                                     step=1280, data=np.frombuffer(mm.tobytes(), dtype=np.uint8))
+    img = T["sensor_msgs/msg/Image"](
+        header=header,
+        height=576,
+        width=640,
+        encoding="16UC1",
+        is_bigendian=0,
+        step=1280,
+        data=np.frombuffer(mm.tobytes(), dtype=np.uint8),
+    )
     roi = T["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
     info = T["sensor_msgs/msg/CameraInfo"](
-        header=header, height=576, width=640, distortion_model="rational_polynomial",
-        d=np.array(camera.distortion), k=np.array([camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1.0]),
-        r=np.eye(3).ravel(), p=np.zeros(12), binning_x=0, binning_y=0, roi=roi)
+        header=header,
+        height=576,
+        width=640,
+        distortion_model="rational_polynomial",
+        d=np.array(camera.distortion),
+        k=np.array([camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1.0]),
+        r=np.eye(3).ravel(),
+        p=np.zeros(12),
+        binning_x=0,
+        binning_y=0,
+        roi=roi,
+    )
     pts = np.random.default_rng(1).normal(size=(20, 3)).astype(np.float32)
     field = T["sensor_msgs/msg/PointField"]
     cloud = T["sensor_msgs/msg/PointCloud2"](
-        header=header, height=1, width=20, fields=[field(name=n, offset=4 * i, datatype=7, count=1)
-                                                   for i, n in enumerate("xyz")],
-        is_bigendian=False, point_step=12, row_step=240, data=np.frombuffer(pts.tobytes(), dtype=np.uint8),
-        is_dense=True)
+        header=header,
+        height=1,
+        width=20,
+        fields=[field(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate("xyz")],
+        is_bigendian=False,
+        point_step=12,
+        row_step=240,
+        data=np.frombuffer(pts.tobytes(), dtype=np.uint8),
+        is_dense=True,
+    )
     with Writer(tmp_path / "bag", version=9) as w:
-        for topic, msg, typ in [("/depth/image_raw", img, "sensor_msgs/msg/Image"),
-                                ("/depth/camera_info", info, "sensor_msgs/msg/CameraInfo"),
-                                ("/points", cloud, "sensor_msgs/msg/PointCloud2")]:
+        for topic, msg, typ in [
+            ("/depth/image_raw", img, "sensor_msgs/msg/Image"),
+            ("/depth/camera_info", info, "sensor_msgs/msg/CameraInfo"),
+            ("/points", cloud, "sensor_msgs/msg/PointCloud2"),
+        ]:
             conn = w.add_connection(topic, typ, typestore=ts)
             w.write(conn, 1_000_000_000, ts.serialize_cdr(msg, typ))
     data = S.read_bag(tmp_path / "bag", "/depth/image_raw")
@@ -212,24 +259,39 @@ def test_a_bag_written_with_rosbags_is_read_back(tmp_path, camera, wall):
         S.read_bag(tmp_path / "bag", "/depth/camera_info")
 
 
-@pytest.mark.parametrize("call, match", [
-    (lambda c: S.depth_to_elevation(np.zeros((10, 10), np.float32), c, np.eye(4), 0.003, (0, 0), (5, 5)),
-     "no valid pixel"),
-    (lambda c: S.depth_to_elevation(np.ones((10, 10), np.float32), c, np.eye(4), 0.003, (0, 0), (5, 5)),
-     r"depth has shape \(10, 10\) but the camera is 640 x 576"),
-    (lambda c: S.depth_to_elevation(np.ones((576, 640), np.int32), c, np.eye(4), 0.003, (0, 0), (5, 5)),
-     "uint16 millimetres or float32/float64 metres"),
-    (lambda c: S.depth_to_elevation(np.ones((576, 640), np.float32), c, np.eye(4), 0.003, (0, 0), (0, 5)),
-     "shape must be two positive"),
-    (lambda c: S.depth_to_elevation(np.ones((576, 640), np.float32), c, np.eye(4) * 2, 0.003, (0, 0), (5, 5)),
-     "surface_from_camera"),
-    (lambda c: S.depth_to_elevation(np.ones((576, 640), np.float32), c, np.eye(4), 0.003),
-     "origin=.*shape=.*required"),
-    (lambda c: S.CameraModel(500, 500, 320, 240, 640, 480, [0.1, 0.2, 0.3]), "0, 4, 5 or 8 coefficients"),
-    (lambda c: S.CameraModel(-5, 500, 320, 240, 640, 480), "fx must be a finite focal length"),
-    (lambda c: S.CameraModel(500, 500, 320, 240, 0, 480), "image size"),
-    (lambda c: S.median_depth([]), "at least one frame"),
-])
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (
+            lambda c: S.depth_to_elevation(np.zeros((10, 10), np.float32), c, np.eye(4), 0.003, (0, 0), (5, 5)),
+            "no valid pixel",
+        ),
+        (
+            lambda c: S.depth_to_elevation(np.ones((10, 10), np.float32), c, np.eye(4), 0.003, (0, 0), (5, 5)),
+            r"depth has shape \(10, 10\) but the camera is 640 x 576",
+        ),
+        (
+            lambda c: S.depth_to_elevation(np.ones((576, 640), np.int32), c, np.eye(4), 0.003, (0, 0), (5, 5)),
+            "uint16 millimetres or float32/float64 metres",
+        ),
+        (
+            lambda c: S.depth_to_elevation(np.ones((576, 640), np.float32), c, np.eye(4), 0.003, (0, 0), (0, 5)),
+            "shape must be two positive",
+        ),
+        (
+            lambda c: S.depth_to_elevation(np.ones((576, 640), np.float32), c, np.eye(4) * 2, 0.003, (0, 0), (5, 5)),
+            "surface_from_camera",
+        ),
+        (
+            lambda c: S.depth_to_elevation(np.ones((576, 640), np.float32), c, np.eye(4), 0.003),
+            "origin=.*shape=.*required",
+        ),
+        (lambda c: S.CameraModel(500, 500, 320, 240, 640, 480, [0.1, 0.2, 0.3]), "0, 4, 5 or 8 coefficients"),
+        (lambda c: S.CameraModel(-5, 500, 320, 240, 640, 480), "fx must be a finite focal length"),
+        (lambda c: S.CameraModel(500, 500, 320, 240, 0, 480), "image size"),
+        (lambda c: S.median_depth([]), "at least one frame"),
+    ],
+)
 def test_bad_sensing_input(camera, call, match):
     with pytest.raises((ValueError, TypeError), match=match) as e:
         call(camera)
@@ -266,8 +328,9 @@ def test_the_closed_loop_trowels_the_measured_wall(wall):
 
 def test_experiment_in_the_real_world_replays_exactly(tmp_path):
     out = tmp_path / "real"
-    exp = plastr.run_experiment(out, count=1, planners="strips,plastr-greedy", actions=2, workers=1, world="real",
-                                progress=False)
+    exp = plastr.run_experiment(
+        out, count=1, planners="strips,plastr-greedy", actions=2, workers=1, world="real", progress=False
+    )
     assert all(r["world"] == "real" for r in exp.records)
     from plastr.experiment import replay
 
@@ -290,9 +353,24 @@ def test_ingest_cli_writes_a_scenario(tmp_path, wall, capsys):
         d = render_depth(cam, pose, em, sigma=0.001, quantum=0.001, seed=i)
         np.save(tmp_path / f"d{i}.npy", np.where(np.isfinite(d), np.round(d * 1000), 0).astype(np.uint16))
     np.save(tmp_path / "pose.npy", pose)
-    args = ["ingest", "--depth", *[str(tmp_path / f"d{i}.npy") for i in range(3)], "--camera", str(tmp_path / "calib.json"),
-            "--pose", str(tmp_path / "pose.npy"), "--origin", "0", "0", "--shape", *map(str, em.shape),
-            "--work-area", *map(str, wall.work_area), "--out", str(tmp_path / "wall.npz")]
+    args = [
+        "ingest",
+        "--depth",
+        *[str(tmp_path / f"d{i}.npy") for i in range(3)],
+        "--camera",
+        str(tmp_path / "calib.json"),
+        "--pose",
+        str(tmp_path / "pose.npy"),
+        "--origin",
+        "0",
+        "0",
+        "--shape",
+        *map(str, em.shape),
+        "--work-area",
+        *map(str, wall.work_area),
+        "--out",
+        str(tmp_path / "wall.npz"),
+    ]
     assert main(args) == 0
     assert "measured" in capsys.readouterr().out
     back = plastr.Scene.load(tmp_path / "wall.npz")

@@ -11,7 +11,7 @@ from conftest import local_coords, work_mask
 
 def mound_scene(height=0.014, base=0.004, nu=0.0):
     y, x = np.mgrid[0:200, 0:200]
-    centre = (np.hypot((x + 0.5) * 0.003 - 0.3, (y + 0.5) * 0.003 - 0.3) < 0.05)
+    centre = np.hypot((x + 0.5) * 0.003 - 0.3, (y + 0.5) * 0.003 - 0.3) < 0.05
     data = np.where(centre, height, base)
     return plastr.Scene(plastr.ElevationMap(data), nu=nu)
 
@@ -102,8 +102,12 @@ def test_metrics_match_a_direct_computation(scene0):
     assert m.rmse == pytest.approx(np.sqrt(np.mean((g - target) ** 2)), rel=1e-10)
     assert m.v_norm == pytest.approx(g.sum() / g0.sum(), rel=1e-10)
     assert m.trowel_distance == pytest.approx(np.hypot(pts[:, 2] - pts[:, 0], pts[:, 3] - pts[:, 1]).sum(), rel=1e-12)
-    assert m.as_dict() == {"completed_area": m.completed_area, "v_norm": m.v_norm, "rmse": m.rmse,
-                           "trowel_distance": m.trowel_distance}
+    assert m.as_dict() == {
+        "completed_area": m.completed_area,
+        "v_norm": m.v_norm,
+        "rmse": m.rmse,
+        "trowel_distance": m.trowel_distance,
+    }
 
 
 def test_batch_equals_single_sweeps_and_copies_are_independent(scene0):

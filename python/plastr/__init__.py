@@ -38,9 +38,8 @@ from .errors import ExperimentError, InvalidTypeError, InvalidValueError, Plastr
 from .experiment import Experiment, run_experiment
 from .planners import PLANNERS, HighToLow, Random, Strips, planner
 from .robot import Robot
-from .world import World, run_closed_loop
 from .scene import Scene
-
+from .world import World, run_closed_loop
 
 __all__ = [
     "PLANNERS",

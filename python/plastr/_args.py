@@ -13,8 +13,7 @@ import numpy.typing as npt
 from .errors import InvalidTypeError, InvalidValueError
 
 
-def real(value: Any, name: str, minimum: float = -math.inf, positive: bool = False,
-         maximum: float = math.inf) -> float:
+def real(value: Any, name: str, minimum: float = -math.inf, positive: bool = False, maximum: float = math.inf) -> float:
     """A finite real number (not bool, not text), ≥ ``minimum`` (> 0 with ``positive``),
     ≤ ``maximum``."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
@@ -45,7 +44,9 @@ def array(value: Any, name: str) -> npt.NDArray[np.float64]:
     except ValueError as e:
         raise InvalidValueError(f"{name} must be a rectangular array of real numbers: {e}") from None
     if a.dtype.kind not in "iuf":
-        raise InvalidTypeError(f"{name} must be an array of real numbers, got {type(value).__name__} of dtype {a.dtype}")
+        raise InvalidTypeError(
+            f"{name} must be an array of real numbers, got {type(value).__name__} of dtype {a.dtype}"
+        )
     return a.astype(np.float64, copy=False)
 
 

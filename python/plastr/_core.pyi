@@ -2,10 +2,9 @@
 
 from typing import Any, Dict, Optional, Sequence, Tuple
 
-from typing_extensions import disjoint_base, final
-
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import disjoint_base, final
 
 __all__ = [
     "BUILTIN_COUNT",
@@ -283,7 +282,9 @@ def strips(sim: Simulator, sections: int) -> Sweep: ...
 
 @disjoint_base
 class Robot:
-    def __new__(cls, urdf: str, base: str = "base_link", tip: str = "tool0", tool: Optional[npt.ArrayLike] = None) -> Robot: ...
+    def __new__(
+        cls, urdf: str, base: str = "base_link", tip: str = "tool0", tool: Optional[npt.ArrayLike] = None
+    ) -> Robot: ...
     def fk(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
     def jacobian(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
     def ik(self, pose: npt.ArrayLike, q_near: Optional[npt.ArrayLike] = None) -> list[npt.NDArray[np.float64]]: ...
@@ -308,7 +309,9 @@ class Robot:
 
 @disjoint_base
 class CameraModel:
-    def __new__(cls, fx: float, fy: float, cx: float, cy: float, width: int, height: int, distortion: Sequence[float] = ...) -> CameraModel: ...
+    def __new__(
+        cls, fx: float, fy: float, cx: float, cy: float, width: int, height: int, distortion: Sequence[float] = ...
+    ) -> CameraModel: ...
     @property
     def fx(self) -> float: ...
     @property
@@ -326,11 +329,20 @@ class CameraModel:
     def project(self, points: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
     def __eq__(self, value: object, /) -> bool: ...
 
-def depth_to_points(depth: npt.ArrayLike, camera: CameraModel, surface_from_camera: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
+def depth_to_points(
+    depth: npt.ArrayLike, camera: CameraModel, surface_from_camera: npt.ArrayLike
+) -> npt.NDArray[np.float64]: ...
 def depth_to_elevation(
-    depth: npt.ArrayLike, camera: CameraModel, surface_from_camera: npt.ArrayLike, resolution: float, origin: _Point, shape: Tuple[int, int]
+    depth: npt.ArrayLike,
+    camera: CameraModel,
+    surface_from_camera: npt.ArrayLike,
+    resolution: float,
+    origin: _Point,
+    shape: Tuple[int, int],
 ) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]: ...
-def points_to_elevation(points: npt.ArrayLike, resolution: float, origin: _Point, shape: Tuple[int, int]) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]: ...
+def points_to_elevation(
+    points: npt.ArrayLike, resolution: float, origin: _Point, shape: Tuple[int, int]
+) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]: ...
 def render_depth(
     camera: CameraModel,
     surface_from_camera: npt.ArrayLike,

@@ -35,22 +35,29 @@ def _print_side_by_side(records: List[Record]) -> None:
         print(f"{i:>6}" + "".join(f" | {_cells(r['metrics'][i])}" for r in records))
 
 
-def demo(scenario: int, actions: int, names: List[str], out: Path, pictures: bool,
-         suite: str = scenarios.DEFAULT_SUITE) -> int:
+def demo(
+    scenario: int, actions: int, names: List[str], out: Path, pictures: bool, suite: str = scenarios.DEFAULT_SUITE
+) -> int:
     scene = scenarios.builtin(scenario, suite)
-    print(f"plastr demo: {suite} wall {scenario}, work area {scene.work_area} m, "
-          f"target height {scene.target_height * 1e3:.2f} mm, {actions} actions per planner")
+    print(
+        f"plastr demo: {suite} wall {scenario}, work area {scene.work_area} m, "
+        f"target height {scene.target_height * 1e3:.2f} mm, {actions} actions per planner"
+    )
     unknown = [n for n in names if n not in PLANNERS]
     if unknown or not names:
-        raise ExperimentError(f"unknown planner {unknown[0]!r}; known: {', '.join(PLANNERS)}" if unknown
-                              else "--planners names no planner")
+        raise ExperimentError(
+            f"unknown planner {unknown[0]!r}; known: {', '.join(PLANNERS)}"
+            if unknown
+            else "--planners names no planner"
+        )
     # the demo always starts afresh: drop the files of an earlier demo in this folder
     for name in [EPISODES, SETTINGS, report.RESULTS, report.TABLE, report.CONVERGENCE]:
         (out / name).unlink(missing_ok=True)
     for stale in out.glob("progress-*.png") if out.is_dir() else []:
         stale.unlink()
-    exp = run_experiment(out, [f"{suite}-{scenario}"], planners=names, actions=actions, workers=1, progress=False,
-                         pictures=pictures)
+    exp = run_experiment(
+        out, [f"{suite}-{scenario}"], planners=names, actions=actions, workers=1, progress=False, pictures=pictures
+    )
     _print_side_by_side(exp.records)
     print()
     for r in exp.records:
@@ -62,12 +69,25 @@ def demo(scenario: int, actions: int, names: List[str], out: Path, pictures: boo
 
 def experiment(args: argparse.Namespace) -> int:
     source: Any = args.scenarios
-    exp = run_experiment(args.out, source, count=args.count, planners=args.planners, actions=args.actions,
-                         seeds=args.seeds, workers=args.workers, executor=args.executor, address=args.address,
-                         progress=not args.quiet, pictures=not args.no_pictures, world=args.world)
+    exp = run_experiment(
+        args.out,
+        source,
+        count=args.count,
+        planners=args.planners,
+        actions=args.actions,
+        seeds=args.seeds,
+        workers=args.workers,
+        executor=args.executor,
+        address=args.address,
+        progress=not args.quiet,
+        pictures=not args.no_pictures,
+        world=args.world,
+    )
     print(exp.table())
-    print(f"{len(exp.records)} episodes ({exp.ran} run now, {len(exp.records) - exp.ran} already done) "
-          f"in {exp.seconds:.0f} s; results in {exp.out}/")
+    print(
+        f"{len(exp.records)} episodes ({exp.ran} run now, {len(exp.records) - exp.ran} already done) "
+        f"in {exp.seconds:.0f} s; results in {exp.out}/"
+    )
     return 0
 
 
@@ -129,9 +149,11 @@ def ingest(args: argparse.Namespace) -> int:
         emap, mask = sensing.points_to_elevation(surface, **grid)
     scene = Scene(emap, tuple(args.work_area) if args.work_area else None, None, args.nu)
     scene.save(args.out)
-    print(f"wrote {args.out}: {emap.shape[0]} x {emap.shape[1]} cells of {emap.resolution * 1e3:g} mm, "
-          f"{mask.mean():.1%} measured (the rest filled from neighbours), target height "
-          f"{scene.target_height * 1e3:.2f} mm")
+    print(
+        f"wrote {args.out}: {emap.shape[0]} x {emap.shape[1]} cells of {emap.resolution * 1e3:g} mm, "
+        f"{mask.mean():.1%} measured (the rest filled from neighbours), target height "
+        f"{scene.target_height * 1e3:.2f} mm"
+    )
     return 0
 
 
@@ -148,23 +170,38 @@ def _positive(text: str) -> int:
 def main(argv: Optional[List[str]] = None) -> int:
     parser = _Parser(prog="plastr", description="Planning for robotic plaster trowelling.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    d = sub.add_parser("demo", help="trowel a built-in simulated wall with strips and PLASTR, print the metrics "
-                                    "and write a small report")
+    d = sub.add_parser(
+        "demo",
+        help="trowel a built-in simulated wall with strips and PLASTR, print the metrics and write a small report",
+    )
     d.add_argument("--scenario", type=int, default=0, help=f"built-in wall, 0..{scenarios.COUNT - 1}")
-    d.add_argument("--suite", choices=scenarios.SUITES, default=scenarios.DEFAULT_SUITE,
-                   help=f"built-in suite (default {scenarios.DEFAULT_SUITE}: the paper's setting, map = work area; "
-                        "margin: the work area inside a bare margin, as on the robot)")
+    d.add_argument(
+        "--suite",
+        choices=scenarios.SUITES,
+        default=scenarios.DEFAULT_SUITE,
+        help=f"built-in suite (default {scenarios.DEFAULT_SUITE}: the paper's setting, map = work area; "
+        "margin: the work area inside a bare margin, as on the robot)",
+    )
     d.add_argument("--actions", type=_positive, default=20, help="sweeps per planner (default 20)")
-    d.add_argument("--planners", default=DEMO_PLANNERS,
-                   help=f"comma-separated, from: {', '.join(PLANNERS)} (default {DEMO_PLANNERS})")
+    d.add_argument(
+        "--planners",
+        default=DEMO_PLANNERS,
+        help=f"comma-separated, from: {', '.join(PLANNERS)} (default {DEMO_PLANNERS})",
+    )
     d.add_argument("--out", type=Path, default=Path(DEMO_OUT), help=f"report folder (default {DEMO_OUT})")
     d.add_argument("--no-pictures", action="store_true", help="skip the PNG pictures")
 
-    e = sub.add_parser("experiment", help="run scenarios × planners × seeds episodes (resumable) and report them "
-                                          "like the paper's Table III and Fig. 7")
-    e.add_argument("--scenarios", default=scenarios.DEFAULT_SUITE,
-                   help=f"a built-in suite ({', '.join(scenarios.SUITES)}; 'builtin' is the default, "
-                        f"{scenarios.DEFAULT_SUITE}) or a folder of scenario .npz files")
+    e = sub.add_parser(
+        "experiment",
+        help="run scenarios × planners × seeds episodes (resumable) and report them "
+        "like the paper's Table III and Fig. 7",
+    )
+    e.add_argument(
+        "--scenarios",
+        default=scenarios.DEFAULT_SUITE,
+        help=f"a built-in suite ({', '.join(scenarios.SUITES)}; 'builtin' is the default, "
+        f"{scenarios.DEFAULT_SUITE}) or a folder of scenario .npz files",
+    )
     e.add_argument("--count", type=_positive, default=None, help="use only the first COUNT scenarios")
     e.add_argument("--planners", default=",".join(DEFAULT_PLANNERS), help="comma-separated (default: all six)")
     e.add_argument("--actions", type=_positive, default=20, help="sweeps per episode (default 20)")
@@ -173,9 +210,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     e.add_argument("--workers", type=_positive, default=None, help="local worker processes (default: one per core)")
     e.add_argument("--executor", choices=("local", "ray"), default="local", help="where episodes run")
     e.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
-    e.add_argument("--world", choices=("sim", "real"), default="sim",
-                   help="'sim': the planner's simulator; 'real': the closed loop against the simulated real world, "
-                        "sensed through a simulated depth camera")
+    e.add_argument(
+        "--world",
+        choices=("sim", "real"),
+        default="sim",
+        help="'sim': the planner's simulator; 'real': the closed loop against the simulated real world, "
+        "sensed through a simulated depth camera",
+    )
     e.add_argument("--no-pictures", action="store_true", help="skip convergence.png and the progress pictures")
     e.add_argument("--quiet", action="store_true", help="no progress bar")
     g = sub.add_parser("ingest", help="depth images, a bag or point clouds -> a scenario .npz")

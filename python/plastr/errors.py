@@ -28,8 +28,15 @@ thread its own simulator and planner.
 
 from __future__ import annotations
 
-__all__ = ["PlastrError", "InvalidValueError", "InvalidTypeError", "ScenarioFileError", "ExperimentError",
-           "SensingError", "MotionError"]
+__all__ = [
+    "PlastrError",
+    "InvalidValueError",
+    "InvalidTypeError",
+    "ScenarioFileError",
+    "ExperimentError",
+    "SensingError",
+    "MotionError",
+]
 
 
 class PlastrError(Exception):

@@ -31,17 +31,28 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Dict, Generator, Iterable, Iterator, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Generator, Iterable, List, Optional, Sequence, Tuple, Union
 
 from . import __version__, scenarios
-from .episode import MAX_ACTIONS, run_episode
 from ._files import atomic_write
+from .episode import MAX_ACTIONS, run_episode
 from .errors import ExperimentError, InvalidTypeError, PlastrError
 from .planners import PLANNERS, planner
 from .scene import Scene
 
-__all__ = ["Job", "Experiment", "planner_seed", "run_experiment", "run_job", "resolve_scenarios", "parse_seeds", "load_records",
-           "EPISODES", "SETTINGS", "DEFAULT_PLANNERS"]
+__all__ = [
+    "Job",
+    "Experiment",
+    "planner_seed",
+    "run_experiment",
+    "run_job",
+    "resolve_scenarios",
+    "parse_seeds",
+    "load_records",
+    "EPISODES",
+    "SETTINGS",
+    "DEFAULT_PLANNERS",
+]
 
 EPISODES = "episodes.jsonl"
 SETTINGS = "experiment.json"
@@ -167,8 +178,9 @@ def _builtin_name(item: str) -> Optional[Tuple[str, int]]:
     return (prefix, int(index)) if prefix in scenarios.SUITES else None
 
 
-def resolve_scenarios(spec: Union[str, PathLike, Sequence[str]] = scenarios.DEFAULT_SUITE,
-                      count: Optional[int] = None) -> List[Tuple[str, str]]:
+def resolve_scenarios(
+    spec: Union[str, PathLike, Sequence[str]] = scenarios.DEFAULT_SUITE, count: Optional[int] = None
+) -> List[Tuple[str, str]]:
     """(name, source) of every scenario of ``spec``, checked: a built-in suite
     (``"paper"``, ``"margin"``; ``"builtin"`` is the default suite, paper), a folder of
     scenario ``.npz`` files (sorted by name), or a list of built-in names (``paper-07``,
@@ -188,8 +200,10 @@ def resolve_scenarios(spec: Union[str, PathLike, Sequence[str]] = scenarios.DEFA
     if isinstance(spec, (str, os.PathLike)):
         folder = Path(spec)
         if not folder.is_dir():
-            raise ExperimentError(f"scenarios must be a suite ({', '.join(scenarios.SUITES)}) or a folder of .npz files; "
-                                  f"{str(folder)!r} is neither")
+            raise ExperimentError(
+                f"scenarios must be a suite ({', '.join(scenarios.SUITES)}) or a folder of .npz files; "
+                f"{str(folder)!r} is neither"
+            )
         files = sorted(p for p in folder.glob("*.npz") if p.is_file())
         if not files:
             raise ExperimentError(f"no scenario .npz files in {str(folder)!r}")
@@ -203,8 +217,9 @@ def resolve_scenarios(spec: Union[str, PathLike, Sequence[str]] = scenarios.DEFA
             if named is not None:
                 suite, i = named
                 if i >= scenarios.COUNT:
-                    raise ExperimentError(f"scenario {item!r}: the {suite} suite has {scenarios.COUNT} walls "
-                                          f"(0..{scenarios.COUNT - 1})")
+                    raise ExperimentError(
+                        f"scenario {item!r}: the {suite} suite has {scenarios.COUNT} walls (0..{scenarios.COUNT - 1})"
+                    )
                 found.append((f"{suite}-{i:02d}", f"{suite}:{i}"))
             else:
                 found.append((Path(item).stem, str(Path(item).resolve())))
@@ -285,7 +300,9 @@ def load_records(out: PathLike) -> List[Record]:
         except (ValueError, KeyError, TypeError):
             if last:
                 break
-            raise ExperimentError(f"{path}: line {n + 1} is not an episode record; the file was changed by hand?") from None
+            raise ExperimentError(
+                f"{path}: line {n + 1} is not an episode record; the file was changed by hand?"
+            ) from None
         records.append(rec)
         good += len(line) + 1
     if good < len(raw):  # drop the torn tail so appends start on a fresh line
@@ -302,11 +319,14 @@ def _check_settings(out: Path, actions: int, world: str) -> None:
         except (ValueError, KeyError, TypeError, AttributeError):
             raise ExperimentError(f"{path} is not a plastr experiment's settings file") from None
         if held[0] != actions:
-            raise ExperimentError(f"{out} holds an experiment with {held[0]} actions per episode, not {actions}; "
-                                  "use another output folder")
+            raise ExperimentError(
+                f"{out} holds an experiment with {held[0]} actions per episode, not {actions}; "
+                "use another output folder"
+            )
         if held[1] != world:
-            raise ExperimentError(f"{out} holds an experiment in the {held[1]!r} world, not {world!r}; "
-                                  "use another output folder")
+            raise ExperimentError(
+                f"{out} holds an experiment in the {held[1]!r} world, not {world!r}; use another output folder"
+            )
     else:
         settings = {"actions": actions, "world": world, "plastr": __version__}
         atomic_write(path, (json.dumps(settings, indent=1) + "\n").encode())
@@ -338,8 +358,10 @@ class _Progress:
         left = "?" if ran == 0 else _hms(elapsed / ran * (self.total - self.done))
         width = 30
         fill = width * self.done // max(self.total, 1)
-        line = (f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} episodes, "
-                f"{_hms(elapsed)} elapsed, {left} left")
+        line = (
+            f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} episodes, "
+            f"{_hms(elapsed)} elapsed, {left} left"
+        )
         end = "\n" if not self.tty or self.done == self.total else ""
         print(("\r" if self.tty else "") + line, end=end, file=sys.stderr, flush=True)
 
@@ -464,13 +486,21 @@ def run_experiment(
     suites = {source_suite(j.source) for j in jobs} | {source_suite(r.get("source", "")) for r in held.values()}
     suites.discard(None)
     if len(suites) > 1:
-        raise ExperimentError(f"{out} would mix the {' and '.join(sorted(str(s) for s in suites))} suites; "
-                              "run each suite in its own output folder")
+        raise ExperimentError(
+            f"{out} would mix the {' and '.join(sorted(str(s) for s in suites))} suites; "
+            "run each suite in its own output folder"
+        )
     for j in jobs:  # a held record must be this very episode, not a namesake
         old = held.get(j.key)
-        if old is not None and (old.get("source"), old.get("actions"), old.get("world", "sim")) != (j.source, j.actions, j.world):
-            raise ExperimentError(f"{out} holds an episode {j.key} of {old.get('source')!r} ({old.get('actions')} actions, "
-                                  f"{old.get('world', 'sim')!r} world), not of {j.source!r}; use another output folder")
+        if old is not None and (old.get("source"), old.get("actions"), old.get("world", "sim")) != (
+            j.source,
+            j.actions,
+            j.world,
+        ):
+            raise ExperimentError(
+                f"{out} holds an episode {j.key} of {old.get('source')!r} ({old.get('actions')} actions, "
+                f"{old.get('world', 'sim')!r} world), not of {j.source!r}; use another output folder"
+            )
     todo = [j for j in jobs if j.key not in held]
     bar = _Progress(len(jobs), len(jobs) - len(todo), progress)
     start = time.perf_counter()

@@ -27,14 +27,33 @@ import numpy as np
 
 from ._files import atomic_write
 
-__all__ = ["CSV_COLUMNS", "results_csv", "table_markdown", "convergence_figure", "progress_figure", "write_all",
-           "RESULTS", "TABLE", "CONVERGENCE", "progress_name"]
+__all__ = [
+    "CSV_COLUMNS",
+    "results_csv",
+    "table_markdown",
+    "convergence_figure",
+    "progress_figure",
+    "write_all",
+    "RESULTS",
+    "TABLE",
+    "CONVERGENCE",
+    "progress_name",
+]
 
 RESULTS = "results.csv"
 TABLE = "table.md"
 CONVERGENCE = "convergence.png"
-CSV_COLUMNS = ("scenario", "planner", "seed", "actions", "completed_area", "v_norm", "rmse_mm", "trowel_distance_m",
-               "plan_seconds")
+CSV_COLUMNS = (
+    "scenario",
+    "planner",
+    "seed",
+    "actions",
+    "completed_area",
+    "v_norm",
+    "rmse_mm",
+    "trowel_distance_m",
+    "plan_seconds",
+)
 #: colour limits of the progress pictures, mm from the target
 ERROR_RANGE_MM = 5.0
 
@@ -56,8 +75,19 @@ def results_csv(records: Sequence[Record]) -> str:
     w.writerow(CSV_COLUMNS)
     for r in records:
         m = _final(r)
-        w.writerow([r["scenario"], r["planner"], r["seed"], r["actions"], repr(m["completed_area"]), repr(m["v_norm"]),
-                    repr(m["rmse"] * 1e3), repr(r["trowel_distance"]), f"{r['plan_seconds']:.4f}"])
+        w.writerow(
+            [
+                r["scenario"],
+                r["planner"],
+                r["seed"],
+                r["actions"],
+                repr(m["completed_area"]),
+                repr(m["v_norm"]),
+                repr(m["rmse"] * 1e3),
+                repr(r["trowel_distance"]),
+                f"{r['plan_seconds']:.4f}",
+            ]
+        )
     return buf.getvalue()
 
 
@@ -71,11 +101,17 @@ def _by_planner(records: Sequence[Record], planners: Sequence[str]) -> Dict[str,
 def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> str:
     """Mean ± std per planner of the final completed area, V_norm, RMSE (mm) and trowel
     distance (m), with the episode count and the mean planning time per episode."""
-    lines = ["| Method | Completed area | V_norm | RMSE [mm] | Trowel distance [m] | Episodes | Plan time [s/episode] |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| Method | Completed area | V_norm | RMSE [mm] | Trowel distance [m] | Episodes | Plan time [s/episode] |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for p, rs in _by_planner(records, planners).items():
-        a = np.array([[_final(r)["completed_area"], _final(r)["v_norm"], _final(r)["rmse"] * 1e3, r["trowel_distance"]]
-                      for r in rs])
+        a = np.array(
+            [
+                [_final(r)["completed_area"], _final(r)["v_norm"], _final(r)["rmse"] * 1e3, r["trowel_distance"]]
+                for r in rs
+            ]
+        )
         mu, sd = a.mean(0), a.std(0)
         cells = " | ".join(f"{mu[j]:.3f} ± {sd[j]:.3f}" for j in range(4))
         plan = float(np.mean([r["plan_seconds"] for r in rs]))
@@ -132,8 +168,9 @@ def progress_figure(record: Record) -> bytes:
     x0, y0, x1, y1 = scene.work_area
     ex0, ey0, ex1, ey1 = scene.elevation_map.extent
     pad = 0.03
-    fig = Figure(figsize=(3.1 * len(panels) + 0.8, 3.1 * (y1 - y0 + 2 * pad) / (x1 - x0 + 2 * pad) + 0.9),
-                 layout="constrained")
+    fig = Figure(
+        figsize=(3.1 * len(panels) + 0.8, 3.1 * (y1 - y0 + 2 * pad) / (x1 - x0 + 2 * pad) + 0.9), layout="constrained"
+    )
     axes = fig.subplots(1, len(panels), sharey=True, squeeze=False)[0]
     done = 0
     image = None
@@ -144,16 +181,32 @@ def progress_figure(record: Record) -> bytes:
             done += 1
         m = sim.metrics()
         error = (sim.elevation - sim.target_height) * 1e3
-        image = ax.imshow(error, origin="lower", extent=(ex0, ex1, ey0, ey1), cmap="RdBu_r",
-                          vmin=-ERROR_RANGE_MM, vmax=ERROR_RANGE_MM, interpolation="nearest")
+        image = ax.imshow(
+            error,
+            origin="lower",
+            extent=(ex0, ex1, ey0, ey1),
+            cmap="RdBu_r",
+            vmin=-ERROR_RANGE_MM,
+            vmax=ERROR_RANGE_MM,
+            interpolation="nearest",
+        )
         ax.add_patch(_rectangle(x0, y0, x1, y1))
         previous = panels[panels.index(upto) - 1] if upto else 0
         for i in range(upto):
             s = sweeps[i]
             recent = i >= previous
-            ax.annotate("", xy=(s[2], s[3]), xytext=(s[0], s[1]),
-                        arrowprops=dict(arrowstyle="-|>", lw=1.4 if recent else 0.6,
-                                        color="magenta" if recent else "0.45", shrinkA=0, shrinkB=0))
+            ax.annotate(
+                "",
+                xy=(s[2], s[3]),
+                xytext=(s[0], s[1]),
+                arrowprops=dict(
+                    arrowstyle="-|>",
+                    lw=1.4 if recent else 0.6,
+                    color="magenta" if recent else "0.45",
+                    shrinkA=0,
+                    shrinkB=0,
+                ),
+            )
             if recent:
                 ax.text(s[0], s[1], str(i + 1), fontsize=6, color="magenta")
         ax.set_xlim(x0 - pad, x1 + pad)

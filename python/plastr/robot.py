@@ -36,13 +36,26 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-from . import _core
+from . import _args, _core
 from ._core import Simulator, Sweep
-from . import _args
 from .errors import InvalidTypeError, InvalidValueError, MotionError, PlastrError
 
-__all__ = ["Robot", "UR10_HOME", "trowel_tool", "wall_pose", "table_pose", "contact_pose", "Motion", "plan_motion",
-           "urscript", "Reachability", "reachability", "Executable", "execute", "MotionError"]
+__all__ = [
+    "Robot",
+    "UR10_HOME",
+    "trowel_tool",
+    "wall_pose",
+    "table_pose",
+    "contact_pose",
+    "Motion",
+    "plan_motion",
+    "urscript",
+    "Reachability",
+    "reachability",
+    "Executable",
+    "execute",
+    "MotionError",
+]
 
 PathLike = Union[str, "os.PathLike[str]"]
 Array = npt.NDArray[np.float64]
@@ -85,8 +98,9 @@ class Robot(_core.Robot):
         return robot
 
     @classmethod
-    def from_urdf(cls, path: PathLike, base: str = "base_link", tip: str = "tool0",
-                  tool: Optional[npt.ArrayLike] = None) -> "Robot":
+    def from_urdf(
+        cls, path: PathLike, base: str = "base_link", tip: str = "tool0", tool: Optional[npt.ArrayLike] = None
+    ) -> "Robot":
         """The chain from link ``base`` to link ``tip`` of the URDF file ``path``. A file
         that cannot be read raises ``OSError``; one that is not a usable URDF,
         :class:`plastr.InvalidValueError`."""
@@ -131,8 +145,9 @@ def _pose(a: npt.ArrayLike, name: str) -> Array:
     return _args.pose(a, name)
 
 
-def contact_pose(surface: npt.ArrayLike, point: Sequence[float], direction: Sequence[float], pitch: float,
-                 lift: float = 0.0) -> Array:
+def contact_pose(
+    surface: npt.ArrayLike, point: Sequence[float], direction: Sequence[float], pitch: float, lift: float = 0.0
+) -> Array:
     """Base-from-TCP pose with the trailing edge's middle at ``point`` (x, y, z in the
     surface frame), moving along ``direction`` (x, y), the blade pitched by ``pitch``
     rad, ``lift`` m further out along the normal."""
@@ -167,12 +182,12 @@ def _rotvec(r: Array) -> Array:
         w = math.sqrt(1 + t) / 2
         q = np.array([w, (r[2, 1] - r[1, 2]) / (4 * w), (r[0, 2] - r[2, 0]) / (4 * w), (r[1, 0] - r[0, 1]) / (4 * w)])
     else:
-        i, j, l = k - 1, k % 3, (k + 1) % 3
+        i, j, m = k - 1, k % 3, (k + 1) % 3
         v = np.zeros(3)
         v[i] = math.sqrt(max(1 + 2 * r[i, i] - t, 0.0)) / 2
         v[j] = (r[j, i] + r[i, j]) / (4 * v[i])
-        v[l] = (r[l, i] + r[i, l]) / (4 * v[i])
-        w = (r[l, j] - r[j, l]) / (4 * v[i])
+        v[m] = (r[m, i] + r[i, m]) / (4 * v[i])
+        w = (r[m, j] - r[j, m]) / (4 * v[i])
         q = np.array([w, *v])
     if q[0] < 0:
         q = -q
@@ -227,23 +242,36 @@ class Motion:
         return urscript([self], name=name)
 
     def to_json(self) -> str:
-        return json.dumps({
-            "sweep": list(self.sweep.as_tuple()),
-            "pitch": self.pitch,
-            "joint_names": self.joint_names,
-            "tool": self.tool.tolist(),
-            "waypoints": {k: v.tolist() for k, v in self.waypoints.items()},
-            "speeds": self.speeds,
-            "trajectory": [{"t": float(t), "q": q.tolist(), "segment": s}
-                           for t, q, s in zip(self.times, self.q, self.segments)],
-            "ok": self.ok,
-            "problems": self.problems,
-        }, indent=1)
+        return json.dumps(
+            {
+                "sweep": list(self.sweep.as_tuple()),
+                "pitch": self.pitch,
+                "joint_names": self.joint_names,
+                "tool": self.tool.tolist(),
+                "waypoints": {k: v.tolist() for k, v in self.waypoints.items()},
+                "speeds": self.speeds,
+                "trajectory": [
+                    {"t": float(t), "q": q.tolist(), "segment": s} for t, q, s in zip(self.times, self.q, self.segments)
+                ],
+                "ok": self.ok,
+                "problems": self.problems,
+            },
+            indent=1,
+        )
 
 
-def plan_motion(robot: Robot, surface: npt.ArrayLike, sweep: Sweep, pitch: float, plane: float,
-                q_start: Optional[npt.ArrayLike] = None, stroke_speed: float = 0.1, approach: float = 0.05,
-                approach_speed: float = 0.05, dt: float = 0.02) -> Motion:
+def plan_motion(
+    robot: Robot,
+    surface: npt.ArrayLike,
+    sweep: Sweep,
+    pitch: float,
+    plane: float,
+    q_start: Optional[npt.ArrayLike] = None,
+    stroke_speed: float = 0.1,
+    approach: float = 0.05,
+    approach_speed: float = 0.05,
+    dt: float = 0.02,
+) -> Motion:
     """``sweep`` (surface frame) with blade pitch ``pitch`` and the edge at height
     ``plane`` (the simulator's tool height) as a :class:`Motion` of ``robot``. The first
     sample takes the IK solution nearest ``q_start`` (default: the robot's home)."""
@@ -269,11 +297,17 @@ def plan_motion(robot: Robot, surface: npt.ArrayLike, sweep: Sweep, pitch: float
     def pose(p: Array, lift: float = 0.0) -> Array:
         return contact_pose(s, tuple(p), tuple(direction), pitch, lift)
 
-    waypoints = {"approach": pose(start, approach), "contact": pose(start), "goal": pose(goal),
-                 "retract": pose(goal, approach)}
-    plan = [("approach", waypoints["approach"], waypoints["contact"], approach_speed),
-            ("stroke", waypoints["contact"], waypoints["goal"], stroke_speed),
-            ("retract", waypoints["goal"], waypoints["retract"], approach_speed)]
+    waypoints = {
+        "approach": pose(start, approach),
+        "contact": pose(start),
+        "goal": pose(goal),
+        "retract": pose(goal, approach),
+    }
+    plan = [
+        ("approach", waypoints["approach"], waypoints["contact"], approach_speed),
+        ("stroke", waypoints["contact"], waypoints["goal"], stroke_speed),
+        ("retract", waypoints["goal"], waypoints["retract"], approach_speed),
+    ]
     times, poses, labels = [0.0], [waypoints["approach"]], ["approach"]
     for label, a, b, v in plan:
         length = float(np.linalg.norm(b[:3, 3] - a[:3, 3]))
@@ -301,15 +335,23 @@ def plan_motion(robot: Robot, surface: npt.ArrayLike, sweep: Sweep, pitch: float
         else:
             qs, problems = first or ([], [])
     n = len(qs)
-    return Motion(sweep=sweep, pitch=float(pitch), joint_names=list(robot.joint_names), tool=np.asarray(robot.tool),
-                  waypoints=waypoints, speeds={"approach": approach_speed, "stroke": stroke_speed,
-                                               "retract": approach_speed},
-                  times=np.asarray(times[:n]), q=np.asarray(qs).reshape(n, robot.dof), segments=labels[:n],
-                  problems=problems)
+    return Motion(
+        sweep=sweep,
+        pitch=float(pitch),
+        joint_names=list(robot.joint_names),
+        tool=np.asarray(robot.tool),
+        waypoints=waypoints,
+        speeds={"approach": approach_speed, "stroke": stroke_speed, "retract": approach_speed},
+        times=np.asarray(times[:n]),
+        q=np.asarray(qs).reshape(n, robot.dof),
+        segments=labels[:n],
+        problems=problems,
+    )
 
 
-def _follow(robot: Robot, times: List[float], poses: List[Array], labels: List[str],
-            q0: Array) -> Tuple[List[Array], List[str]]:
+def _follow(
+    robot: Robot, times: List[float], poses: List[Array], labels: List[str], q0: Array
+) -> Tuple[List[Array], List[str]]:
     """The joint path through ``poses`` from ``q0``, each sample nearest the one before,
     and the problems met (reach, jumps, speeds); it stops at the first unreachable
     sample or jump."""
@@ -318,26 +360,37 @@ def _follow(robot: Robot, times: List[float], poses: List[Array], labels: List[s
     for i in range(1, len(poses)):
         sols = robot.ik(poses[i], q_near=qs[-1])
         if not sols:
-            problems.append(f"{labels[i]} unreachable at t = {times[i]:.2f} s "
-                            f"(TCP at {np.round(poses[i][:3, 3], 4).tolist()} m)")
+            problems.append(
+                f"{labels[i]} unreachable at t = {times[i]:.2f} s (TCP at {np.round(poses[i][:3, 3], 4).tolist()} m)"
+            )
             break
         q = sols[0]
         step = np.abs(q - qs[-1])
         if step.max() > MAX_JUMP:
-            problems.append(f"IK branch jump of {step.max():.3f} rad in {robot.joint_names[int(np.argmax(step))]} "
-                            f"at t = {times[i]:.2f} s")
+            problems.append(
+                f"IK branch jump of {step.max():.3f} rad in {robot.joint_names[int(np.argmax(step))]} "
+                f"at t = {times[i]:.2f} s"
+            )
             break
         speed = step / (times[i] - times[i - 1])
         j = int(np.argmax(speed / vmax))
         if speed[j] > vmax[j]:
-            problems.append(f"{robot.joint_names[j]} at {speed[j]:.3f} rad/s exceeds its {vmax[j]:.3f} rad/s "
-                            f"at t = {times[i]:.2f} s")
+            problems.append(
+                f"{robot.joint_names[j]} at {speed[j]:.3f} rad/s exceeds its {vmax[j]:.3f} rad/s "
+                f"at t = {times[i]:.2f} s"
+            )
         qs.append(q)
     return qs, problems
 
 
-def urscript(motions: Sequence[Motion], name: str = "plastr_sweeps", blend: float = 0.02, joint_speed: float = 0.5,
-             joint_acceleration: float = 1.0, acceleration: float = 0.5) -> str:
+def urscript(
+    motions: Sequence[Motion],
+    name: str = "plastr_sweeps",
+    blend: float = 0.02,
+    joint_speed: float = 0.5,
+    joint_acceleration: float = 1.0,
+    acceleration: float = 0.5,
+) -> str:
     """A URScript program running ``motions`` in order: ``set_tcp`` to the trowel,
     ``movej`` to each approach on the planned IK branch, then ``movel`` down to contact
     and along the stroke at its speed, each ending exactly (r = 0) so the blade touches
@@ -347,15 +400,20 @@ def urscript(motions: Sequence[Motion], name: str = "plastr_sweeps", blend: floa
         raise InvalidValueError("urscript needs at least one motion")
     for m in motions:
         m.check()
-    lines = [f"def {name}():", f"  # plastr: {len(motions)} sweep(s); poses are TCP poses in the robot base frame",
-             f"  set_tcp({_ur_pose(motions[0].tool)})"]
+    lines = [
+        f"def {name}():",
+        f"  # plastr: {len(motions)} sweep(s); poses are TCP poses in the robot base frame",
+        f"  set_tcp({_ur_pose(motions[0].tool)})",
+    ]
     for i, m in enumerate(motions):
         r = blend if i + 1 < len(motions) else 0.0  # the retract blends into the next sweep's approach
-        lines += [f"  # sweep {i + 1}: {tuple(round(v, 4) for v in m.sweep.as_tuple())} m, pitch {m.pitch:.4f} rad",
-                  f"  movej({_ur_joints(m.q[0])}, a={joint_acceleration}, v={joint_speed}, r=0.0)",
-                  f"  movel({_ur_pose(m.waypoints['contact'])}, a={acceleration}, v={m.speeds['approach']}, r=0.0)",
-                  f"  movel({_ur_pose(m.waypoints['goal'])}, a={acceleration}, v={m.speeds['stroke']}, r=0.0)",
-                  f"  movel({_ur_pose(m.waypoints['retract'])}, a={acceleration}, v={m.speeds['retract']}, r={r})"]
+        lines += [
+            f"  # sweep {i + 1}: {tuple(round(v, 4) for v in m.sweep.as_tuple())} m, pitch {m.pitch:.4f} rad",
+            f"  movej({_ur_joints(m.q[0])}, a={joint_acceleration}, v={joint_speed}, r=0.0)",
+            f"  movel({_ur_pose(m.waypoints['contact'])}, a={acceleration}, v={m.speeds['approach']}, r=0.0)",
+            f"  movel({_ur_pose(m.waypoints['goal'])}, a={acceleration}, v={m.speeds['stroke']}, r=0.0)",
+            f"  movel({_ur_pose(m.waypoints['retract'])}, a={acceleration}, v={m.speeds['retract']}, r={r})",
+        ]
     lines += ["end", f"{name}()", ""]
     return "\n".join(lines)
 
@@ -376,8 +434,15 @@ class Reachability:
         return out
 
 
-def reachability(robot: Robot, surface: npt.ArrayLike, work_area: Tuple[float, float, float, float], plane: float = 0.0,
-                 spacing: float = 0.05, directions: int = 8, pitch: float = math.radians(10)) -> Reachability:
+def reachability(
+    robot: Robot,
+    surface: npt.ArrayLike,
+    work_area: Tuple[float, float, float, float],
+    plane: float = 0.0,
+    spacing: float = 0.05,
+    directions: int = 8,
+    pitch: float = math.radians(10),
+) -> Reachability:
     """A reachability map of ``work_area`` (x0, y0, x1, y1) for the arm at the given
     surface placement, on a grid of ``spacing`` m, for ``directions`` stroke directions."""
     x0, y0, x1, y1 = _args.reals(work_area, "work_area", 4)
@@ -393,8 +458,10 @@ def reachability(robot: Robot, surface: npt.ArrayLike, work_area: Tuple[float, f
     near = robot.start()
     for r, y in enumerate(ys):
         for c, x in enumerate(xs):
-            ok = sum(bool(robot.ik(contact_pose(surface, (x, y, plane), (math.cos(a), math.sin(a)), pitch), near))
-                     for a in angles)
+            ok = sum(
+                bool(robot.ik(contact_pose(surface, (x, y, plane), (math.cos(a), math.sin(a)), pitch), near))
+                for a in angles
+            )
             frac[r, c] = ok / directions
     return Reachability(xs, ys, frac)
 
@@ -446,8 +513,10 @@ class Executable:
         n = max(2, math.ceil(sweep.length / self.step) + 1)
         pts = [a + (b - a) * k / (n - 1) for k in range(n)]
         pitch = sim.copy().sweep(sweep.start, sweep.goal).pitch
-        ok = [bool(self.robot.ik(contact_pose(self.surface, (*p, sim.target_height), b - a, pitch),
-                                 self.robot.start())) for p in pts]
+        ok = [
+            bool(self.robot.ik(contact_pose(self.surface, (*p, sim.target_height), b - a, pitch), self.robot.start()))
+            for p in pts
+        ]
         best, run = (0, 0), 0
         for i, good in enumerate(ok):
             run = run + 1 if good else 0
@@ -458,8 +527,14 @@ class Executable:
         return Sweep(tuple(pts[best[0]]), tuple(pts[best[1] - 1]))
 
 
-def execute(motions: Sequence[Motion], host: Optional[str] = None, dry_run: bool = True,
-            joint_speed: float = 0.5, joint_acceleration: float = 1.0, acceleration: float = 0.5) -> List[str]:
+def execute(
+    motions: Sequence[Motion],
+    host: Optional[str] = None,
+    dry_run: bool = True,
+    joint_speed: float = 0.5,
+    joint_acceleration: float = 1.0,
+    acceleration: float = 0.5,
+) -> List[str]:
     """Runs ``motions`` on a real UR arm at ``host`` through ``ur_rtde``
     (``pip install 'plastr[ur]'``): setTcp, then per sweep moveJ to the approach and
     moveL down, along the stroke and up. With ``dry_run`` (the default) nothing is
@@ -475,6 +550,7 @@ def execute(motions: Sequence[Motion], host: Optional[str] = None, dry_run: bool
         for w, s in (("contact", "approach"), ("goal", "stroke"), ("retract", "retract")):
             pose = m.waypoints[w]
             steps.append(("moveL", ([*pose[:3, 3], *_rotvec(pose[:3, :3])], m.speeds[s], acceleration)))
+
     def show(v: Any) -> str:
         return "[" + ", ".join(f"{x:.6f}" for x in v) + "]" if isinstance(v, list) else repr(v)
 

@@ -34,8 +34,9 @@ DEFAULT_SUITE: str = SUITES[0]
 FAMILY: Dict[str, Tuple[float, float]] = dict(_core.paper_family())
 
 
-def builtin(index: int, suite: str = DEFAULT_SUITE, trowel: Optional[_core.Trowel] = None,
-            nu: float = _core.DEFAULT_NU) -> Scene:
+def builtin(
+    index: int, suite: str = DEFAULT_SUITE, trowel: Optional[_core.Trowel] = None, nu: float = _core.DEFAULT_NU
+) -> Scene:
     """Built-in wall ``index`` (0 ≤ index < 52) of ``suite`` as a :class:`Scene`."""
     emap, work_area = _core.builtin_scenario(index, suite)
     return Scene(emap, work_area, trowel, nu)
@@ -57,8 +58,9 @@ def generate(
     return Scene(emap, work_area, trowel, nu)
 
 
-def hand_applied(seed: int, trowel: Optional[_core.Trowel] = None, nu: float = _core.DEFAULT_NU,
-                 **options: Any) -> Scene:
+def hand_applied(
+    seed: int, trowel: Optional[_core.Trowel] = None, nu: float = _core.DEFAULT_NU, **options: Any
+) -> Scene:
     """A new wall of the paper suite's kind from ``seed``, whose map is the work area.
     ``options``: ``work_width``, ``work_height``, ``resolution`` (default the paper
     suite's 0.875 m × 0.686 m at 3 mm) and any range of :data:`FAMILY` as ``(lo, hi)``,

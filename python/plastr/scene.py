@@ -33,7 +33,9 @@ def _scalar(npz: "np.lib.npyio.NpzFile", key: str, path: PathLike) -> float:
 def _vector(npz: "np.lib.npyio.NpzFile", key: str, n: int, path: PathLike) -> Tuple[float, ...]:
     value = np.asarray(npz[key])
     if value.shape != (n,) or not np.issubdtype(value.dtype, np.number):
-        raise ScenarioFileError(f"{path}: '{key}' must hold {n} numbers, got {value.dtype} array of shape {value.shape}")
+        raise ScenarioFileError(
+            f"{path}: '{key}' must hold {n} numbers, got {value.dtype} array of shape {value.shape}"
+        )
     return tuple(float(v) for v in value)
 
 

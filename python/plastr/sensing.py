@@ -29,14 +29,25 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-from . import _core
+from . import _args, _core
 from ._core import ElevationMap
-from . import _args
 from .errors import InvalidTypeError, InvalidValueError, PlastrError, SensingError
 
-__all__ = ["CameraModel", "K4A_DEPTH_MODES", "SensingError", "as_metres", "median_depth", "depth_to_elevation",
-           "points_to_elevation", "fit_surface_pose", "read_depth", "read_ply", "read_bag", "BagData",
-           "looking_at"]
+__all__ = [
+    "CameraModel",
+    "K4A_DEPTH_MODES",
+    "SensingError",
+    "as_metres",
+    "median_depth",
+    "depth_to_elevation",
+    "points_to_elevation",
+    "fit_surface_pose",
+    "read_depth",
+    "read_ply",
+    "read_bag",
+    "BagData",
+    "looking_at",
+]
 
 PathLike = Union[str, "os.PathLike[str]"]
 Array = npt.NDArray[np.float64]
@@ -80,8 +91,10 @@ class CameraModel(_core.CameraModel):
             depth = next(c for c in cameras if c.get("Location") == "CALIBRATION_CameraLocationD0")
             p = [float(v) for v in depth["Intrinsics"]["ModelParameters"]]
         except (KeyError, TypeError, ValueError, StopIteration):
-            raise SensingError(f"{path}: no depth camera (CALIBRATION_CameraLocationD0) with ModelParameters in "
-                               "CalibrationInformation.Cameras") from None
+            raise SensingError(
+                f"{path}: no depth camera (CALIBRATION_CameraLocationD0) with ModelParameters in "
+                "CalibrationInformation.Cameras"
+            ) from None
         if len(p) < 14:
             raise SensingError(f"{path}: the depth camera has {len(p)} model parameters, expected 14")
         model = depth["Intrinsics"].get("ModelType", "CALIBRATION_LensDistortionModelBrownConrady")
@@ -95,6 +108,7 @@ class CameraModel(_core.CameraModel):
     def from_camera_info(cls, msg: Any) -> "CameraModel":
         """From a ROS ``sensor_msgs/CameraInfo`` (ROS 1 ``K``/``D`` or ROS 2 ``k``/``d``;
         a message object or a dict). Models ``plumb_bob`` and ``rational_polynomial``."""
+
         def get(*names: str) -> Any:
             for n in names:
                 if isinstance(msg, dict) and n in msg:
@@ -109,7 +123,9 @@ class CameraModel(_core.CameraModel):
         model = str(get("distortion_model"))
         d = [float(v) for v in np.asarray(get("d", "D"), dtype=float).ravel()]
         if model not in ("plumb_bob", "rational_polynomial", ""):
-            raise SensingError(f"CameraInfo distortion model {model!r} is not supported (plumb_bob, rational_polynomial)")
+            raise SensingError(
+                f"CameraInfo distortion model {model!r} is not supported (plumb_bob, rational_polynomial)"
+            )
         return cls(k[0], k[4], k[2], k[5], int(get("width")), int(get("height")), d)
 
 
@@ -161,32 +177,48 @@ def median_depth(frames: Sequence[npt.ArrayLike]) -> Array:
     return out
 
 
-def _grid(resolution: float, origin: Optional[Sequence[float]], shape: Optional[Sequence[int]]) -> Tuple[float, Tuple[float, float], Tuple[int, int]]:
+def _grid(
+    resolution: float, origin: Optional[Sequence[float]], shape: Optional[Sequence[int]]
+) -> Tuple[float, Tuple[float, float], Tuple[int, int]]:
     if origin is None or shape is None:
         raise InvalidValueError("origin=(x0, y0) and shape=(rows, cols) of the elevation grid are required")
     x0, y0 = _args.reals(origin, "origin", 2)
-    if isinstance(shape, (str, bytes)) or not hasattr(shape, "__len__") or len(shape) != 2 or not all(
-            isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in shape):
+    if (
+        isinstance(shape, (str, bytes))
+        or not hasattr(shape, "__len__")
+        or len(shape) != 2
+        or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in shape)
+    ):
         raise InvalidValueError(f"shape must be two cell counts (rows, cols), got {shape!r}")
     return _args.real(resolution, "resolution", positive=True), (x0, y0), (int(shape[0]), int(shape[1]))
 
 
-def depth_to_elevation(depth: npt.ArrayLike, camera: _core.CameraModel, surface_from_camera: npt.ArrayLike,
-                       resolution: float = 0.003, origin: Optional[Sequence[float]] = None,
-                       shape: Optional[Sequence[int]] = None) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]:
+def depth_to_elevation(
+    depth: npt.ArrayLike,
+    camera: _core.CameraModel,
+    surface_from_camera: npt.ArrayLike,
+    resolution: float = 0.003,
+    origin: Optional[Sequence[float]] = None,
+    shape: Optional[Sequence[int]] = None,
+) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]:
     """An elevation map of ``shape`` cells of ``resolution`` m from ``origin`` (the
     grid's corner, surface frame) and the mask of cells that got a depth point."""
     d = as_metres(depth)
     if not np.isfinite(d).any():
         raise SensingError("the depth image has no valid pixel")
     res, org, shp = _grid(resolution, origin, shape)
-    emap, mask = _core.depth_to_elevation(d, camera, _args.pose(surface_from_camera, "surface_from_camera"), res, org,
-                                          shp)
+    emap, mask = _core.depth_to_elevation(
+        d, camera, _args.pose(surface_from_camera, "surface_from_camera"), res, org, shp
+    )
     return emap, mask
 
 
-def points_to_elevation(points: npt.ArrayLike, resolution: float = 0.003, origin: Optional[Sequence[float]] = None,
-                        shape: Optional[Sequence[int]] = None) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]:
+def points_to_elevation(
+    points: npt.ArrayLike,
+    resolution: float = 0.003,
+    origin: Optional[Sequence[float]] = None,
+    shape: Optional[Sequence[int]] = None,
+) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]:
     """As :func:`depth_to_elevation` for (n, 3) points already in the surface frame."""
     p = _args.array(points, "points")
     if p.ndim != 2 or p.shape[1] != 3:
@@ -253,9 +285,24 @@ def read_depth(path: PathLike, key: Optional[str] = None) -> npt.NDArray[Any]:
     raise SensingError(f"{p}: unknown depth format {suffix!r} (.npy, .npz, .png)")
 
 
-_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
-              "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
-              "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
+_PLY_TYPES = {
+    "char": "i1",
+    "int8": "i1",
+    "uchar": "u1",
+    "uint8": "u1",
+    "short": "i2",
+    "int16": "i2",
+    "ushort": "u2",
+    "uint16": "u2",
+    "int": "i4",
+    "int32": "i4",
+    "uint": "u4",
+    "uint32": "u4",
+    "float": "f4",
+    "float32": "f4",
+    "double": "f8",
+    "float64": "f8",
+}
 
 
 def read_ply(path: PathLike) -> Array:
@@ -341,9 +388,17 @@ def _cloud(msg: Any) -> Array:
     order = ">" if msg.is_bigendian else "<"
     for k in "xyz":
         if fields[k].datatype not in kinds:
-            raise SensingError(f"PointCloud2 field {k} has datatype {fields[k].datatype}; float32/float64 are supported")
-    dtype = np.dtype({"names": list("xyz"), "formats": [order + kinds[fields[k].datatype] for k in "xyz"],
-                      "offsets": [fields[k].offset for k in "xyz"], "itemsize": int(msg.point_step)})
+            raise SensingError(
+                f"PointCloud2 field {k} has datatype {fields[k].datatype}; float32/float64 are supported"
+            )
+    dtype = np.dtype(
+        {
+            "names": list("xyz"),
+            "formats": [order + kinds[fields[k].datatype] for k in "xyz"],
+            "offsets": [fields[k].offset for k in "xyz"],
+            "itemsize": int(msg.point_step),
+        }
+    )
     n = int(msg.width) * int(msg.height)
     v = np.frombuffer(bytes(msg.data), dtype=dtype, count=n)
     pts = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64)

@@ -43,24 +43,42 @@ class World:
     ``adhesion_failure``: probability that a filled cell does not hold; ``trowel``: the
     world's own trowel (default: the scene's with ``b`` × 1.5)."""
 
-    def __init__(self, scene: Scene, edge_spill: float = 0.15, adhesion_failure: float = 0.1,
-                 trowel: Optional[Trowel] = None, camera: Optional[_core.CameraModel] = None,
-                 camera_pose: Optional[npt.ArrayLike] = None, noise: float = 0.001, quantum: float = 0.001,
-                 dropout: float = 0.005, seed: int = 0) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        edge_spill: float = 0.15,
+        adhesion_failure: float = 0.1,
+        trowel: Optional[Trowel] = None,
+        camera: Optional[_core.CameraModel] = None,
+        camera_pose: Optional[npt.ArrayLike] = None,
+        noise: float = 0.001,
+        quantum: float = 0.001,
+        dropout: float = 0.005,
+        seed: int = 0,
+    ) -> None:
         if not isinstance(scene, _core.Scene):
             raise InvalidTypeError(f"scene must be a plastr.Scene, got {type(scene).__name__}")
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
             raise InvalidValueError(f"seed must be an integer in [0, 2**64), got {seed!r}")
         t = scene.trowel
-        hidden = trowel or Trowel(width=t.width, length=t.length, bins=t.bins, b=t.b * 1.5, pitch_min=t.pitch_min,
-                                  pitch_max=t.pitch_max, clearance=t.clearance)
+        hidden = trowel or Trowel(
+            width=t.width,
+            length=t.length,
+            bins=t.bins,
+            b=t.b * 1.5,
+            pitch_min=t.pitch_min,
+            pitch_max=t.pitch_max,
+            clearance=t.clearance,
+        )
         self.scene = scene
-        self._world = _core.World(Scene(scene.elevation_map, scene.work_area, hidden, scene.nu), edge_spill,
-                                  adhesion_failure, seed)
+        self._world = _core.World(
+            Scene(scene.elevation_map, scene.work_area, hidden, scene.nu), edge_spill, adhesion_failure, seed
+        )
         x0, y0, x1, y1 = scene.work_area
         self.camera = camera or KINECT_NFOV
-        self.camera_pose = np.asarray(camera_pose if camera_pose is not None
-                                      else looking_at(((x0 + x1) / 2, (y0 + y1) / 2), 0.9), dtype=float)
+        self.camera_pose = np.asarray(
+            camera_pose if camera_pose is not None else looking_at(((x0 + x1) / 2, (y0 + y1) / 2), 0.9), dtype=float
+        )
         self.noise, self.quantum, self.dropout, self.seed = noise, quantum, dropout, seed
         self._frames = 0
 
@@ -76,9 +94,16 @@ class World:
         out = []
         truth = self._world.elevation_map()
         for _ in range(frames):
-            d = _core.render_depth(self.camera, self.camera_pose, truth, sigma=self.noise, quantum=self.quantum,
-                                   dropout=self.dropout, max_incidence=np.radians(80),
-                                   seed=(self.seed ^ (self._frames * 0x9E3779B97F4A7C15)) % 2**64)
+            d = _core.render_depth(
+                self.camera,
+                self.camera_pose,
+                truth,
+                sigma=self.noise,
+                quantum=self.quantum,
+                dropout=self.dropout,
+                max_incidence=np.radians(80),
+                seed=(self.seed ^ (self._frames * 0x9E3779B97F4A7C15)) % 2**64,
+            )
             self._frames += 1
             out.append(np.where(np.isfinite(d), np.round(d * 1000), 0).astype(np.uint16))
         return out
@@ -87,8 +112,9 @@ class World:
         """The wall as the planner sees it: sensed (median over ``frames``), ingested
         onto the scene's grid."""
         em = self.scene.elevation_map
-        emap, _ = depth_to_elevation(median_depth(self.sense(frames)), self.camera, self.camera_pose,
-                                     em.resolution, em.origin, em.shape)
+        emap, _ = depth_to_elevation(
+            median_depth(self.sense(frames)), self.camera, self.camera_pose, em.resolution, em.origin, em.shape
+        )
         return emap
 
     def metrics(self) -> Metrics:
@@ -120,8 +146,15 @@ class World:
         return int(self._world.sweep_count)
 
 
-def run_closed_loop(scene: Scene, planner: Any, actions: int = 20, world: Optional[World] = None, frames: int = 1,
-                    progress: Optional[Callable[[int, Metrics], None]] = None, **world_args: Any) -> Episode:
+def run_closed_loop(
+    scene: Scene,
+    planner: Any,
+    actions: int = 20,
+    world: Optional[World] = None,
+    frames: int = 1,
+    progress: Optional[Callable[[int, Metrics], None]] = None,
+    **world_args: Any,
+) -> Episode:
     """``planner`` trowels the simulated real world of ``scene`` for ``actions``
     sweeps, planning each on the wall as measured after the last one. The episode's
     metrics are the world's true ones; its ``simulator`` is the planner's belief."""

@@ -14,7 +14,12 @@ pub fn random_sweep(sim: &Simulator, keys: &[u64]) -> Sweep {
     let [x0, y0, x1, y1] = area.bounds;
     let min_len = sim.map().resolution();
     let mut rng = Rng::keyed(keys);
-    let mut draw = || Sweep::new([rng.range(x0, x1), rng.range(y0, y1)], [rng.range(x0, x1), rng.range(y0, y1)]);
+    let mut draw = || {
+        Sweep::new(
+            [rng.range(x0, x1), rng.range(y0, y1)],
+            [rng.range(x0, x1), rng.range(y0, y1)],
+        )
+    };
     let mut s = draw();
     for _ in 0..64 {
         if s.length() >= min_len {
@@ -51,7 +56,10 @@ pub fn high_to_low(sim: &Simulator, extension: f64) -> Sweep {
     let len = (b[0] - a[0]).hypot(b[1] - a[1]);
     let u = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
     // the extended segment a - e·u .. b + e·u, clipped (Liang–Barsky) to the area
-    let (p, q) = ([a[0] - extension * u[0], a[1] - extension * u[1]], [b[0] + extension * u[0], b[1] + extension * u[1]]);
+    let (p, q) = (
+        [a[0] - extension * u[0], a[1] - extension * u[1]],
+        [b[0] + extension * u[0], b[1] + extension * u[1]],
+    );
     let d = [q[0] - p[0], q[1] - p[1]];
     let (mut t0, mut t1) = (0.0f64, 1.0f64);
     for (dk, lo, hi, pk) in [(d[0], x0, x1, p[0]), (d[1], y0, y1, p[1])] {
@@ -91,7 +99,10 @@ pub fn strips(sim: &Simulator, sections: usize, phase: Option<u64>) -> Sweep {
         }
         score[s] += sum;
     }
-    let best = score.iter().enumerate().fold(0, |b, (i, &v)| if v > score[b] { i } else { b });
+    let best = score
+        .iter()
+        .enumerate()
+        .fold(0, |b, (i, &v)| if v > score[b] { i } else { b });
     let x = x0 + (best as f64 + 0.5) * width;
     if collect {
         Sweep::new([x, y0], [x, y1])
@@ -123,7 +134,10 @@ mod tests {
         });
         let sim = Simulator::new(&s);
         let sw = high_to_low(&sim, 0.1);
-        assert!((sw.start[0] - 0.2025).abs() < 1e-12 && (sw.goal[0] - 0.7025).abs() < 1e-12, "{sw:?}");
+        assert!(
+            (sw.start[0] - 0.2025).abs() < 1e-12 && (sw.goal[0] - 0.7025).abs() < 1e-12,
+            "{sw:?}"
+        );
         assert!((sw.start[1] - 0.2025).abs() < 1e-12 && (sw.goal[1] - 0.2025).abs() < 1e-12);
         // extension past the work area is clipped to its edge
         let sw = high_to_low(&sim, 1.0);
@@ -152,7 +166,10 @@ mod tests {
         assert!((collect.start[0] - 0.24).abs() < 1e-12 && collect.start[1] == 0.1 && collect.goal[1] == 0.4);
         sim.sweep([5.0, 5.0], [5.0, 5.0]).unwrap(); // one (empty) sweep flips the phase
         let lay = strips(&sim, 20, None);
-        assert!((lay.start[0] - 0.72).abs() < 1e-12 && lay.start[1] == 0.4 && lay.goal[1] == 0.1, "{lay:?}");
+        assert!(
+            (lay.start[0] - 0.72).abs() < 1e-12 && lay.start[1] == 0.4 && lay.goal[1] == 0.1,
+            "{lay:?}"
+        );
         assert_eq!(strips(&sim, 20, Some(0)), collect);
     }
 

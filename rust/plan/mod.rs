@@ -33,14 +33,20 @@ impl Sweep {
     }
 
     fn from_params(p: [f64; 4]) -> Self {
-        Self { start: [p[0], p[1]], goal: [p[2], p[3]] }
+        Self {
+            start: [p[0], p[1]],
+            goal: [p[2], p[3]],
+        }
     }
 
     /// Both ends moved into the work area.
     fn clamped(&self, area: &WorkArea) -> Self {
         let [x0, y0, x1, y1] = area.bounds;
         let c = |p: [f64; 2]| [p[0].clamp(x0, x1), p[1].clamp(y0, y1)];
-        Self { start: c(self.start), goal: c(self.goal) }
+        Self {
+            start: c(self.start),
+            goal: c(self.goal),
+        }
     }
 
     /// The sweep, lengthened to `min_len` about its middle where it is shorter, moved
@@ -54,11 +60,17 @@ impl Sweep {
         }
         let [x0, y0, x1, y1] = area.bounds;
         let u = if len > 0.0 {
-            [(self.goal[0] - self.start[0]) / len, (self.goal[1] - self.start[1]) / len]
+            [
+                (self.goal[0] - self.start[0]) / len,
+                (self.goal[1] - self.start[1]) / len,
+            ]
         } else {
             [1.0, 0.0]
         };
-        let m = [(self.start[0] + self.goal[0]) / 2.0, (self.start[1] + self.goal[1]) / 2.0];
+        let m = [
+            (self.start[0] + self.goal[0]) / 2.0,
+            (self.start[1] + self.goal[1]) / 2.0,
+        ];
         // a segment of length min_len along d about m, shifted into the area if it fits
         let fitted = |d: [f64; 2]| {
             let half = [d[0] * min_len / 2.0, d[1] * min_len / 2.0];
@@ -75,7 +87,11 @@ impl Sweep {
         };
         // along the longer side, keeping the sweep's sense of travel on that axis
         let sense = |v: f64| if v < 0.0 { -1.0 } else { 1.0 };
-        let side = if x1 - x0 >= y1 - y0 { [sense(u[0]), 0.0] } else { [0.0, sense(u[1])] };
+        let side = if x1 - x0 >= y1 - y0 {
+            [sense(u[0]), 0.0]
+        } else {
+            [0.0, sense(u[1])]
+        };
         fitted(u)
             .or_else(|| fitted(side))
             .unwrap_or_else(|| Self::new([x0, y0], [x1, y1]))

@@ -84,8 +84,15 @@ impl Pi2Config {
     pub fn preset(name: &str) -> Option<Self> {
         let d = Self::default();
         match name {
-            "greedy" => Some(Self { init: Init::Strips, horizon: 1, ..d }),
-            "strips" => Some(Self { init: Init::Strips, ..d }),
+            "greedy" => Some(Self {
+                init: Init::Strips,
+                horizon: 1,
+                ..d
+            }),
+            "strips" => Some(Self {
+                init: Init::Strips,
+                ..d
+            }),
             "random" => Some(d),
             _ => None,
         }
@@ -94,7 +101,12 @@ impl Pi2Config {
     pub fn validate(&self) -> Result<()> {
         let at_least_one = |name, v: usize| {
             if v == 0 {
-                Err(Error::OutOfRange { name, value: 0.0, min: 1.0, max: f64::INFINITY })
+                Err(Error::OutOfRange {
+                    name,
+                    value: 0.0,
+                    min: 1.0,
+                    max: f64::INFINITY,
+                })
             } else {
                 Ok(())
             }
@@ -107,7 +119,12 @@ impl Pi2Config {
         let non_negative = |name, v: f64| {
             finite(name, v)?;
             if v < 0.0 {
-                Err(Error::OutOfRange { name, value: v, min: 0.0, max: f64::INFINITY })
+                Err(Error::OutOfRange {
+                    name,
+                    value: v,
+                    min: 0.0,
+                    max: f64::INFINITY,
+                })
             } else {
                 Ok(())
             }
@@ -149,7 +166,14 @@ struct Watch<'m> {
 impl<'m> Watch<'m> {
     fn new(work: &'m [bool], sim: &Simulator) -> Self {
         let cell_area = sim.map().geometry().cell_area();
-        Self { work, target: sim.tool_height(), cell_area, log: vec![], work_volume: 0.0, phi: 0.0 }
+        Self {
+            work,
+            target: sim.tool_height(),
+            cell_area,
+            log: vec![],
+            work_volume: 0.0,
+            phi: 0.0,
+        }
     }
 }
 
@@ -214,7 +238,14 @@ impl<'p> Optimizer<'p> {
         Self {
             config,
             pool,
-            workers: (0..pool.current_num_threads()).map(|_| Mutex::new(Worker { sim: sim.clone(), log: vec![] })).collect(),
+            workers: (0..pool.current_num_threads())
+                .map(|_| {
+                    Mutex::new(Worker {
+                        sim: sim.clone(),
+                        log: vec![],
+                    })
+                })
+                .collect(),
             work,
             phi0: phi0 * g.cell_area(),
             replan: sim.sweep_count(),
@@ -345,13 +376,17 @@ impl<'p> Optimizer<'p> {
         let evals = self.evaluate(&plans);
         let q = evals[c.samples].total();
         // ties go to θ itself (last), then to the lowest k
-        let cheapest = (0..=c.samples).rev().min_by(|&a, &b| evals[a].total().total_cmp(&evals[b].total())).unwrap_or(c.samples);
+        let cheapest = (0..=c.samples)
+            .rev()
+            .min_by(|&a, &b| evals[a].total().total_cmp(&evals[b].total()))
+            .unwrap_or(c.samples);
         let best = (evals[cheapest].total(), plans.swap_remove(cheapest));
         if update {
             let weights = sweep_weights(&evals[..c.samples], c.h);
             for (i, s) in theta.iter_mut().enumerate() {
                 let p = s.params();
-                let delta: [f64; 4] = std::array::from_fn(|j| (0..c.samples).map(|k| weights[i][k] * noise[k][i][j]).sum());
+                let delta: [f64; 4] =
+                    std::array::from_fn(|j| (0..c.samples).map(|k| weights[i][k] * noise[k][i][j]).sum());
                 *s = Sweep::from_params(std::array::from_fn(|j| p[j] + delta[j])).clamped(&area);
             }
         }
@@ -389,7 +424,15 @@ fn weights(s: &[f64], h: f64) -> Vec<f64> {
     let w: Vec<f64> = if lo > hi {
         vec![1.0; s.len()] // nothing finite: no preference
     } else if span > 0.0 {
-        s.iter().map(|&v| if v.is_finite() { (-h * (v - lo) / span).exp() } else { 0.0 }).collect()
+        s.iter()
+            .map(|&v| {
+                if v.is_finite() {
+                    (-h * (v - lo) / span).exp()
+                } else {
+                    0.0
+                }
+            })
+            .collect()
     } else {
         s.iter().map(|v| f64::from(u8::from(v.is_finite()))).collect()
     };
@@ -411,14 +454,29 @@ impl Plastr {
     pub fn new(config: Pi2Config, threads: usize) -> Result<Self> {
         config.validate()?;
         if threads == 0 {
-            return Err(Error::OutOfRange { name: "threads", value: 0.0, min: 1.0, max: f64::INFINITY });
+            return Err(Error::OutOfRange {
+                name: "threads",
+                value: 0.0,
+                min: 1.0,
+                max: f64::INFINITY,
+            });
         }
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .thread_name(|i| format!("plastr-{i}"))
             .build()
-            .map_err(|_| Error::OutOfRange { name: "threads", value: threads as f64, min: 1.0, max: f64::INFINITY })?;
-        Ok(Self { config, pool, warm: None, report: None })
+            .map_err(|_| Error::OutOfRange {
+                name: "threads",
+                value: threads as f64,
+                min: 1.0,
+                max: f64::INFINITY,
+            })?;
+        Ok(Self {
+            config,
+            pool,
+            warm: None,
+            report: None,
+        })
     }
 
     pub fn config(&self) -> &Pi2Config {
@@ -461,7 +519,10 @@ impl Plastr {
                 return None;
             }
             let last_iteration = t + 1 == c.max_iterations as u64;
-            let Iteration { cost: q, best: (cheapest_q, cheapest) } = opt.iterate(&mut theta, t, !last_iteration);
+            let Iteration {
+                cost: q,
+                best: (cheapest_q, cheapest),
+            } = opt.iterate(&mut theta, t, !last_iteration);
             // every sample is a fully evaluated plan: keep the cheapest one seen
             if cheapest_q < best_q {
                 (best, best_q) = (cheapest, cheapest_q);
@@ -478,7 +539,12 @@ impl Plastr {
         let area = sim.work_area();
         let first = best[0].at_least(sim.map().resolution(), area);
         self.warm = Some((replan, best.clone()));
-        self.report = Some(PlanReport { horizon: best, iterations: costs.len(), costs, best_cost: best_q });
+        self.report = Some(PlanReport {
+            horizon: best,
+            iterations: costs.len(),
+            costs,
+            best_cost: best_q,
+        });
         Some(first)
     }
 
@@ -501,7 +567,10 @@ mod tests {
     }
 
     fn eval(phi: f64, stage: &[f64]) -> Eval {
-        Eval { phi, stage: stage.to_vec() }
+        Eval {
+            phi,
+            stage: stage.to_vec(),
+        }
     }
 
     #[test]
@@ -526,7 +595,10 @@ mod tests {
     #[test]
     fn plans_are_identical_for_any_thread_count() {
         let s = sim(4);
-        let cfg = Pi2Config { max_iterations: 4, ..Pi2Config::default() };
+        let cfg = Pi2Config {
+            max_iterations: 4,
+            ..Pi2Config::default()
+        };
         let mut a = Plastr::new(cfg.clone(), 1).unwrap();
         let mut b = Plastr::new(cfg, 3).unwrap();
         let (pa, pb) = (a.plan(&s), b.plan(&s));
@@ -539,7 +611,14 @@ mod tests {
         let s = sim(5);
         let before = s.clone();
         for preset in ["greedy", "strips", "random"] {
-            let mut p = Plastr::new(Pi2Config { max_iterations: 3, ..Pi2Config::preset(preset).unwrap() }, 2).unwrap();
+            let mut p = Plastr::new(
+                Pi2Config {
+                    max_iterations: 3,
+                    ..Pi2Config::preset(preset).unwrap()
+                },
+                2,
+            )
+            .unwrap();
             let sw = p.plan(&s);
             assert_eq!(s.map(), before.map());
             assert_eq!(s.buffer(), before.buffer());
@@ -555,7 +634,15 @@ mod tests {
     #[test]
     fn the_horizon_is_shifted_after_a_sweep() {
         let mut s = sim(6);
-        let mut p = Plastr::new(Pi2Config { init: Init::Strips, max_iterations: 2, ..Pi2Config::default() }, 2).unwrap();
+        let mut p = Plastr::new(
+            Pi2Config {
+                init: Init::Strips,
+                max_iterations: 2,
+                ..Pi2Config::default()
+            },
+            2,
+        )
+        .unwrap();
         let first = p.plan(&s);
         let prev = p.report().unwrap().horizon.clone();
         s.sweep(first.start, first.goal).unwrap();
@@ -567,7 +654,10 @@ mod tests {
         for w in &shifted[..4] {
             predicted.sweep(w.start, w.goal).unwrap();
         }
-        assert_eq!(shifted[4], heuristics::strips(&predicted, 20, Some(s.sweep_count() + 4)));
+        assert_eq!(
+            shifted[4],
+            heuristics::strips(&predicted, 20, Some(s.sweep_count() + 4))
+        );
     }
 
     #[test]
@@ -576,7 +666,15 @@ mod tests {
         // lengths, whose optimum is zero length; PI² must shrink the horizon towards it
         let map = crate::ElevationMap::new(150, 200, vec![0.004; 150 * 200], 0.005, [0.0, 0.0]).unwrap();
         let s = Simulator::new(&Scene::new(map, None, Trowel::default(), 0.0).unwrap());
-        let mut p = Plastr::new(Pi2Config { max_iterations: 40, patience: 40, ..Pi2Config::default() }, 2).unwrap();
+        let mut p = Plastr::new(
+            Pi2Config {
+                max_iterations: 40,
+                patience: 40,
+                ..Pi2Config::default()
+            },
+            2,
+        )
+        .unwrap();
         p.plan(&s);
         let r = p.report().unwrap();
         let length: f64 = r.horizon.iter().map(Sweep::length).sum();
@@ -588,7 +686,16 @@ mod tests {
     #[test]
     fn optimising_lowers_the_noiseless_cost() {
         let s = sim(7);
-        let mut p = Plastr::new(Pi2Config { horizon: 1, max_iterations: 25, patience: 25, ..Pi2Config::default() }, 2).unwrap();
+        let mut p = Plastr::new(
+            Pi2Config {
+                horizon: 1,
+                max_iterations: 25,
+                patience: 25,
+                ..Pi2Config::default()
+            },
+            2,
+        )
+        .unwrap();
         p.plan(&s);
         let r = p.report().unwrap();
         assert!(r.best_cost < r.costs[0] * 0.99, "{:?}", r.costs);
@@ -598,10 +705,22 @@ mod tests {
     #[test]
     fn bad_configs_are_refused() {
         for bad in [
-            Pi2Config { samples: 0, ..Pi2Config::default() },
-            Pi2Config { horizon: 0, ..Pi2Config::default() },
-            Pi2Config { sigma: -0.1, ..Pi2Config::default() },
-            Pi2Config { beta_v: f64::NAN, ..Pi2Config::default() },
+            Pi2Config {
+                samples: 0,
+                ..Pi2Config::default()
+            },
+            Pi2Config {
+                horizon: 0,
+                ..Pi2Config::default()
+            },
+            Pi2Config {
+                sigma: -0.1,
+                ..Pi2Config::default()
+            },
+            Pi2Config {
+                beta_v: f64::NAN,
+                ..Pi2Config::default()
+            },
         ] {
             assert!(Plastr::new(bad, 1).is_err());
         }

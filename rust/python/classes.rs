@@ -36,12 +36,18 @@ fn map_to_numpy<'py>(py: Python<'py>, map: &ElevationMap) -> PyResult<Bound<'py,
 impl PyElevationMap {
     #[new]
     #[pyo3(signature = (data, resolution = 0.003, origin = (0.0, 0.0)))]
-    fn new(data: &Bound<'_, PyAny>, #[pyo3(from_py_with = convert::resolution)] resolution: f64, #[pyo3(from_py_with = convert::origin)] origin: (f64, f64)) -> PyResult<Self> {
+    fn new(
+        data: &Bound<'_, PyAny>,
+        #[pyo3(from_py_with = convert::resolution)] resolution: f64,
+        #[pyo3(from_py_with = convert::origin)] origin: (f64, f64),
+    ) -> PyResult<Self> {
         let arr = convert::array2(data, "data")?;
         let view = arr.as_array();
         let (rows, cols) = view.dim();
         let values: Vec<f64> = view.iter().copied().collect();
-        Ok(Self { inner: ElevationMap::new(rows, cols, values, resolution, [origin.0, origin.1])? })
+        Ok(Self {
+            inner: ElevationMap::new(rows, cols, values, resolution, [origin.0, origin.1])?,
+        })
     }
 
     /// A copy of the thickness values, shape (rows, cols), metres.
@@ -117,11 +123,27 @@ impl PyTrowel {
     #[new]
     #[pyo3(signature = (width = 0.28, length = 0.12, bins = 16, b = 0.02,
                         pitch_min = 2f64.to_radians(), pitch_max = std::f64::consts::FRAC_PI_4, clearance = 0.001))]
-    fn new(#[pyo3(from_py_with = convert::width)] width: f64, #[pyo3(from_py_with = convert::length)] length: f64, #[pyo3(from_py_with = convert::bins)] bins: i64, #[pyo3(from_py_with = convert::b)] b: f64, #[pyo3(from_py_with = convert::pitch_min)] pitch_min: f64, #[pyo3(from_py_with = convert::pitch_max)] pitch_max: f64, #[pyo3(from_py_with = convert::clearance)] clearance: f64) -> PyResult<Self> {
+    fn new(
+        #[pyo3(from_py_with = convert::width)] width: f64,
+        #[pyo3(from_py_with = convert::length)] length: f64,
+        #[pyo3(from_py_with = convert::bins)] bins: i64,
+        #[pyo3(from_py_with = convert::b)] b: f64,
+        #[pyo3(from_py_with = convert::pitch_min)] pitch_min: f64,
+        #[pyo3(from_py_with = convert::pitch_max)] pitch_max: f64,
+        #[pyo3(from_py_with = convert::clearance)] clearance: f64,
+    ) -> PyResult<Self> {
         if bins < 1 {
             return Err(value_error(format!("trowel bins must be at least 1, got {bins}")));
         }
-        let inner = Trowel { width, length, bins: bins as usize, b, pitch_min, pitch_max, clearance };
+        let inner = Trowel {
+            width,
+            length,
+            bins: bins as usize,
+            b,
+            pitch_min,
+            pitch_max,
+            clearance,
+        };
         inner.validate()?;
         Ok(Self { inner })
     }
@@ -222,11 +244,20 @@ impl PyScene {
     ) -> PyResult<Self> {
         let trowel = match trowel {
             Some(t) => t.unbind(),
-            None => Py::new(py, PyTrowel { inner: Trowel::default() })?,
+            None => Py::new(
+                py,
+                PyTrowel {
+                    inner: Trowel::default(),
+                },
+            )?,
         };
         let area = work_area;
         let inner = Scene::new(elevation_map.get().inner.clone(), area, trowel.get().inner, nu)?;
-        Ok(Self { inner, map: elevation_map.unbind(), trowel })
+        Ok(Self {
+            inner,
+            map: elevation_map.unbind(),
+            trowel,
+        })
     }
 
     #[getter]
@@ -266,12 +297,23 @@ impl PyScene {
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
         let py = slf.py();
         let me = slf.get();
-        let args = (me.map.clone_ref(py), me.work_area(), me.trowel.clone_ref(py), me.inner.nu).into_pyobject(py)?;
+        let args = (
+            me.map.clone_ref(py),
+            me.work_area(),
+            me.trowel.clone_ref(py),
+            me.inner.nu,
+        )
+            .into_pyobject(py)?;
         Ok((slf.get_type().into_any(), args))
     }
 
     fn __repr__(&self) -> String {
-        format!("Scene({}, work_area={}, nu={})", self.map.get().__repr__(), fmt4(self.inner.work_area.bounds), self.inner.nu)
+        format!(
+            "Scene({}, work_area={}, nu={})",
+            self.map.get().__repr__(),
+            fmt4(self.inner.work_area.bounds),
+            self.inner.nu
+        )
     }
 }
 
@@ -332,7 +374,12 @@ pub struct PyMetrics {
 
 impl From<Metrics> for PyMetrics {
     fn from(m: Metrics) -> Self {
-        Self { completed_area: m.completed_area, v_norm: m.v_norm, rmse: m.rmse, trowel_distance: m.trowel_distance }
+        Self {
+            completed_area: m.completed_area,
+            v_norm: m.v_norm,
+            rmse: m.rmse,
+            trowel_distance: m.trowel_distance,
+        }
     }
 }
 
@@ -370,14 +417,22 @@ pub struct PyLedger {
 
 impl From<Ledger> for PyLedger {
     fn from(l: Ledger) -> Self {
-        Self { grid: l.grid, buffer: l.buffer, spilled: l.spilled, total: l.total }
+        Self {
+            grid: l.grid,
+            buffer: l.buffer,
+            spilled: l.spilled,
+            total: l.total,
+        }
     }
 }
 
 #[pymethods]
 impl PyLedger {
     fn __repr__(&self) -> String {
-        format!("Ledger(grid={:.6e}, buffer={:.6e}, spilled={:.6e}, total={:.6e})", self.grid, self.buffer, self.spilled, self.total)
+        format!(
+            "Ledger(grid={:.6e}, buffer={:.6e}, spilled={:.6e}, total={:.6e})",
+            self.grid, self.buffer, self.spilled, self.total
+        )
     }
 }
 
@@ -402,26 +457,40 @@ impl PySimulator {
 impl PySimulator {
     #[new]
     #[pyo3(signature = (scene, step = None))]
-    fn new(#[pyo3(from_py_with = convert::scene_bound)] scene: Bound<'_, PyScene>, #[pyo3(from_py_with = convert::step)] step: Option<f64>) -> PyResult<Self> {
+    fn new(
+        #[pyo3(from_py_with = convert::scene_bound)] scene: Bound<'_, PyScene>,
+        #[pyo3(from_py_with = convert::step)] step: Option<f64>,
+    ) -> PyResult<Self> {
         let core = &scene.get().inner;
         let inner = match step {
             Some(s) => Simulator::with_step(core, s)?,
             None => Simulator::new(core),
         };
-        Ok(Self { inner, scene: scene.unbind() })
+        Ok(Self {
+            inner,
+            scene: scene.unbind(),
+        })
     }
 
     /// Replaces the grid with a measured ``ElevationMap`` of the same shape,
     /// resolution and origin (closing the loop with a camera); the trowel buffer, the
     /// target and the counters stay, so the ledger's total moves by what the world did
     /// that the model did not predict.
-    fn observe(&mut self, #[pyo3(from_py_with = convert::elevation_map)] elevation_map: PyRef<'_, PyElevationMap>) -> PyResult<()> {
+    fn observe(
+        &mut self,
+        #[pyo3(from_py_with = convert::elevation_map)] elevation_map: PyRef<'_, PyElevationMap>,
+    ) -> PyResult<()> {
         Ok(self.inner.observe(&elevation_map.inner)?)
     }
 
     /// Sweeps the trailing edge's centre from ``start`` to ``goal`` ((x, y), metres,
     /// map frame). Cells off the map are skipped; a zero-length sweep changes nothing.
-    fn sweep(&mut self, py: Python<'_>, #[pyo3(from_py_with = convert::start)] start: [f64; 2], #[pyo3(from_py_with = convert::goal)] goal: [f64; 2]) -> PyResult<PySweepResult> {
+    fn sweep(
+        &mut self,
+        py: Python<'_>,
+        #[pyo3(from_py_with = convert::start)] start: [f64; 2],
+        #[pyo3(from_py_with = convert::goal)] goal: [f64; 2],
+    ) -> PyResult<PySweepResult> {
         let sim = &mut self.inner;
         Ok(py.detach(|| sim.sweep(start, goal))?.into())
     }
@@ -437,7 +506,12 @@ impl PySimulator {
         let mut out = Vec::with_capacity(todo.len());
         for chunk in todo.chunks(SIGNAL_CHECK_EVERY) {
             let sim = &mut self.inner;
-            let done = py.detach(|| chunk.iter().map(|(a, b)| sim.sweep(*a, *b)).collect::<Result<Vec<_>, _>>())?;
+            let done = py.detach(|| {
+                chunk
+                    .iter()
+                    .map(|(a, b)| sim.sweep(*a, *b))
+                    .collect::<Result<Vec<_>, _>>()
+            })?;
             out.extend(done.into_iter().map(PySweepResult::from));
             py.check_signals()?;
         }
@@ -452,7 +526,9 @@ impl PySimulator {
 
     /// The current elevation as an ElevationMap (a copy).
     fn elevation_map(&self) -> PyElevationMap {
-        PyElevationMap { inner: self.inner.map().clone() }
+        PyElevationMap {
+            inner: self.inner.map().clone(),
+        }
     }
 
     /// Bin volumes of the trowel's accumulation buffer, m³ (a copy).
@@ -512,7 +588,10 @@ impl PySimulator {
 
     /// An independent copy of the simulator's full state.
     fn copy(&self, py: Python<'_>) -> Self {
-        Self { inner: self.inner.clone(), scene: self.scene.clone_ref(py) }
+        Self {
+            inner: self.inner.clone(),
+            scene: self.scene.clone_ref(py),
+        }
     }
 
     fn __copy__(&self, py: Python<'_>) -> Self {
@@ -553,7 +632,12 @@ pub fn generate_scenario(
     #[pyo3(from_py_with = convert::resolution)] resolution: f64,
 ) -> PyResult<ScenarioParts> {
     let seed = convert::index(seed, "seed")?;
-    let spec = ScenarioSpec { work_width, work_height, margin, resolution };
+    let spec = ScenarioSpec {
+        work_width,
+        work_height,
+        margin,
+        resolution,
+    };
     Ok(parts(scenario::generate(&spec, seed)?))
 }
 
@@ -585,7 +669,13 @@ pub fn family_scenario(
 ) -> PyResult<ScenarioParts> {
     let seed = convert::index(seed, "seed")?;
     let family = convert::family(family)?;
-    Ok(parts(scenario::generate_family(&family, work_width, work_height, resolution, seed)?))
+    Ok(parts(scenario::generate_family(
+        &family,
+        work_width,
+        work_height,
+        resolution,
+        seed,
+    )?))
 }
 
 /// The paper suite's family: every range by name, ``{name: (lo, hi)}``.

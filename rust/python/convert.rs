@@ -17,13 +17,19 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
 /// objects, complex numbers, bools) instead of letting numpy cast it.
 fn real_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
     let np = obj.py().import("numpy")?;
-    let raw = np
-        .call_method1("asarray", (obj,))
-        .map_err(|e| type_error(format!("{name} must be an array of real numbers, got {}: {e}", type_name(obj))))?;
+    let raw = np.call_method1("asarray", (obj,)).map_err(|e| {
+        type_error(format!(
+            "{name} must be an array of real numbers, got {}: {e}",
+            type_name(obj)
+        ))
+    })?;
     let kind: String = raw.getattr("dtype")?.getattr("kind")?.extract()?;
     if !matches!(kind.as_str(), "i" | "u" | "f") {
         let dtype = raw.getattr("dtype")?.str()?.to_string();
-        return Err(type_error(format!("{name} must be an array of real numbers, got {} of dtype {dtype}", type_name(obj))));
+        return Err(type_error(format!(
+            "{name} must be an array of real numbers, got {} of dtype {dtype}",
+            type_name(obj)
+        )));
     }
     let kwargs = PyDict::new(obj.py());
     kwargs.set_item("dtype", "float64")?;
@@ -39,9 +45,7 @@ pub fn array2<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyAr
     let ndim: usize = arr.getattr("ndim")?.extract()?;
     if ndim != 2 {
         let shape = arr.getattr("shape")?.repr()?.to_string();
-        return Err(value_error(format!(
-            "{name} must be a 2-D array, got shape {shape}"
-        )));
+        return Err(value_error(format!("{name} must be a 2-D array, got shape {shape}")));
     }
     arr.extract::<PyReadonlyArray2<'py, f64>>()
 }
@@ -56,10 +60,7 @@ pub fn sweeps(obj: &Bound<'_, PyAny>) -> PyResult<Vec<([f64; 2], [f64; 2])>> {
         )));
     }
     let a = arr.as_array();
-    Ok(a.rows()
-        .into_iter()
-        .map(|r| ([r[0], r[1]], [r[2], r[3]]))
-        .collect())
+    Ok(a.rows().into_iter().map(|r| ([r[0], r[1]], [r[2], r[3]])).collect())
 }
 
 /// A non-negative integer below 2⁶⁴ (seeds, indices), refusing bools and floats.
@@ -75,9 +76,7 @@ pub fn index(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<u64> {
     };
     int.extract::<u64>().map_err(|_| {
         let repr = int.repr().map(|r| r.to_string()).unwrap_or_default();
-        value_error(format!(
-            "{name} must be an integer in [0, 2**64), got {repr}"
-        ))
+        value_error(format!("{name} must be an integer in [0, 2**64), got {repr}"))
     })
 }
 
@@ -87,9 +86,7 @@ pub fn vector(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
     let ndim: usize = arr.getattr("ndim")?.extract()?;
     if ndim != 1 {
         let shape = arr.getattr("shape")?.repr()?.to_string();
-        return Err(value_error(format!(
-            "{name} must be a 1-D array, got shape {shape}"
-        )));
+        return Err(value_error(format!("{name} must be a 1-D array, got shape {shape}")));
     }
     arr.call_method0("tolist")?.extract()
 }
@@ -128,9 +125,7 @@ pub fn pose(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<nalgebra::Isometry3<
         )));
     }
     // closed form (Shepperd); nalgebra's iterative from_matrix stalls at half turns
-    let rot = nalgebra::UnitQuaternion::from_rotation_matrix(
-        &nalgebra::Rotation3::from_matrix_unchecked(r),
-    );
+    let rot = nalgebra::UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(r));
     Ok(nalgebra::Isometry3::from_parts(
         nalgebra::Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
         rot,
@@ -140,9 +135,13 @@ pub fn pose(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<nalgebra::Isometry3<
 /// A real number (int, float or numpy scalar; not bool, not text).
 pub fn real(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
     if obj.is_instance_of::<pyo3::types::PyBool>() || obj.is_instance_of::<pyo3::types::PyString>() {
-        return Err(type_error(format!("{name} must be a real number, got {}", type_name(obj))));
+        return Err(type_error(format!(
+            "{name} must be a real number, got {}",
+            type_name(obj)
+        )));
     }
-    obj.extract::<f64>().map_err(|_| type_error(format!("{name} must be a real number, got {}", type_name(obj))))
+    obj.extract::<f64>()
+        .map_err(|_| type_error(format!("{name} must be a real number, got {}", type_name(obj))))
 }
 
 /// A whole number (int or numpy integer; not bool, not float).
@@ -151,8 +150,17 @@ pub fn int(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<i64> {
     if obj.is_instance_of::<pyo3::types::PyBool>() {
         return Err(refuse());
     }
-    let int = if obj.is_instance_of::<pyo3::types::PyInt>() { obj.clone() } else { obj.call_method0("__index__").map_err(|_| refuse())? };
-    int.extract::<i64>().map_err(|_| value_error(format!("{name} is out of range, got {}", int.repr().map(|r| r.to_string()).unwrap_or_default())))
+    let int = if obj.is_instance_of::<pyo3::types::PyInt>() {
+        obj.clone()
+    } else {
+        obj.call_method0("__index__").map_err(|_| refuse())?
+    };
+    int.extract::<i64>().map_err(|_| {
+        value_error(format!(
+            "{name} is out of range, got {}",
+            int.repr().map(|r| r.to_string()).unwrap_or_default()
+        ))
+    })
 }
 
 /// `n` real numbers from any sequence or array of them.
@@ -175,7 +183,9 @@ pub fn reals<const N: usize>(obj: &Bound<'_, PyAny>, name: &str, what: &str) -> 
 /// The built-in suite named by `obj` (a str).
 pub fn suite(obj: &Bound<'_, PyAny>) -> PyResult<crate::scenario::Suite> {
     let names = crate::scenario::Suite::ALL.map(|s| s.name()).join(", ");
-    let name: String = obj.extract().map_err(|_| type_error(format!("suite must be a str ({names}), got {}", type_name(obj))))?;
+    let name: String = obj
+        .extract()
+        .map_err(|_| type_error(format!("suite must be a str ({names}), got {}", type_name(obj))))?;
     crate::scenario::Suite::from_name(&name)
         .ok_or_else(|| value_error(format!("unknown suite '{name}'; the suites are {names}")))
 }
@@ -188,7 +198,10 @@ pub fn family(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<crate::scenario
         let [lo, hi] = reals::<2>(&value, &name, "a range (lo, hi)")?;
         if family.set(&name, [lo, hi]).is_none() {
             let known: Vec<&str> = family.fields().iter().map(|(n, _)| *n).collect();
-            return Err(value_error(format!("unknown plaster family range '{name}'; the ranges are {}", known.join(", "))));
+            return Err(value_error(format!(
+                "unknown plaster family range '{name}'; the ranges are {}",
+                known.join(", ")
+            )));
         }
     }
     family.validate()?;
@@ -205,15 +218,27 @@ macro_rules! args {
 }
 
 fn opt_real(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<f64>> {
-    if obj.is_none() { Ok(None) } else { real(obj, name).map(Some) }
+    if obj.is_none() {
+        Ok(None)
+    } else {
+        real(obj, name).map(Some)
+    }
 }
 
 fn opt_int(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<i64>> {
-    if obj.is_none() { Ok(None) } else { int(obj, name).map(Some) }
+    if obj.is_none() {
+        Ok(None)
+    } else {
+        int(obj, name).map(Some)
+    }
 }
 
 fn opt_rect(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<[f64; 4]>> {
-    if obj.is_none() { Ok(None) } else { reals::<4>(obj, name, "(x0, y0, x1, y1)").map(Some) }
+    if obj.is_none() {
+        Ok(None)
+    } else {
+        reals::<4>(obj, name, "(x0, y0, x1, y1)").map(Some)
+    }
 }
 
 fn point(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; 2]> {
@@ -225,7 +250,12 @@ fn pair(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(f64, f64)> {
 }
 
 fn int_pair(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(i64, i64)> {
-    let refuse = || type_error(format!("{name} must be a pair of ints (rows, cols), got {}", type_name(obj)));
+    let refuse = || {
+        type_error(format!(
+            "{name} must be a pair of ints (rows, cols), got {}",
+            type_name(obj)
+        ))
+    };
     let len = obj.len().map_err(|_| refuse())?;
     if len != 2 || obj.is_instance_of::<pyo3::types::PyString>() {
         return Err(refuse());
@@ -234,12 +264,19 @@ fn int_pair(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(i64, i64)> {
 }
 
 fn real_list(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
-    let refuse = || type_error(format!("{name} must be a sequence of real numbers, got {}", type_name(obj)));
+    let refuse = || {
+        type_error(format!(
+            "{name} must be a sequence of real numbers, got {}",
+            type_name(obj)
+        ))
+    };
     if obj.is_instance_of::<pyo3::types::PyString>() {
         return Err(refuse());
     }
     let len = obj.len().map_err(|_| refuse())?;
-    (0..len).map(|i| real(&obj.get_item(i).map_err(|_| refuse())?, name)).collect()
+    (0..len)
+        .map(|i| real(&obj.get_item(i).map_err(|_| refuse())?, name))
+        .collect()
 }
 
 args! {
@@ -292,9 +329,13 @@ args! {
 
 /// An instance of a plastr class, borrowed.
 fn instance<'py, T: pyo3::PyClass>(obj: &Bound<'py, PyAny>, name: &str, class: &str) -> PyResult<PyRef<'py, T>> {
-    let b = obj.cast::<T>().map_err(|_| type_error(format!("{name} must be a plastr.{class}, got {}", type_name(obj))))?;
+    let b = obj
+        .cast::<T>()
+        .map_err(|_| type_error(format!("{name} must be a plastr.{class}, got {}", type_name(obj))))?;
     b.try_borrow().map_err(|_| {
-        pyo3::exceptions::PyRuntimeError::new_err(format!("{name}: this {class} is in use by another thread (already borrowed)"))
+        pyo3::exceptions::PyRuntimeError::new_err(format!(
+            "{name}: this {class} is in use by another thread (already borrowed)"
+        ))
     })
 }
 
@@ -316,15 +357,19 @@ pub fn camera<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, super::sensin
 
 /// Text (not bytes, not None).
 pub fn init(obj: &Bound<'_, PyAny>) -> PyResult<String> {
-    obj.extract::<String>().map_err(|_| type_error(format!("init must be 'random' or 'strips', got {}", type_name(obj))))
+    obj.extract::<String>()
+        .map_err(|_| type_error(format!("init must be 'random' or 'strips', got {}", type_name(obj))))
 }
 
 pub fn scene_bound<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, super::classes::PyScene>> {
-    obj.cast::<super::classes::PyScene>().cloned().map_err(|_| type_error(format!("scene must be a plastr.Scene, got {}", type_name(obj))))
+    obj.cast::<super::classes::PyScene>()
+        .cloned()
+        .map_err(|_| type_error(format!("scene must be a plastr.Scene, got {}", type_name(obj))))
 }
 
 fn text(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<String> {
-    obj.extract::<String>().map_err(|_| type_error(format!("{name} must be text, got {}", type_name(obj))))
+    obj.extract::<String>()
+        .map_err(|_| type_error(format!("{name} must be text, got {}", type_name(obj))))
 }
 
 pub fn urdf(obj: &Bound<'_, PyAny>) -> PyResult<String> {

@@ -19,9 +19,14 @@ pub struct PySweep {
 #[pymethods]
 impl PySweep {
     #[new]
-    fn new(#[pyo3(from_py_with = convert::start)] start: [f64; 2], #[pyo3(from_py_with = convert::goal)] goal: [f64; 2]) -> PyResult<Self> {
+    fn new(
+        #[pyo3(from_py_with = convert::start)] start: [f64; 2],
+        #[pyo3(from_py_with = convert::goal)] goal: [f64; 2],
+    ) -> PyResult<Self> {
         crate::Simulator::check_sweep(start, goal)?;
-        Ok(Self { inner: Sweep::new(start, goal) })
+        Ok(Self {
+            inner: Sweep::new(start, goal),
+        })
     }
 
     #[getter]
@@ -58,7 +63,10 @@ impl PySweep {
 
     fn __repr__(&self) -> String {
         let s = &self.inner;
-        format!("Sweep(start=({:.4}, {:.4}), goal=({:.4}, {:.4}))", s.start[0], s.start[1], s.goal[0], s.goal[1])
+        format!(
+            "Sweep(start=({:.4}, {:.4}), goal=({:.4}, {:.4}))",
+            s.start[0], s.start[1], s.goal[0], s.goal[1]
+        )
     }
 }
 
@@ -69,7 +77,10 @@ fn wrap(s: Sweep) -> PySweep {
 /// Random baseline: start and goal uniform in the work area, from the stream of
 /// (seed, the simulator's sweep count).
 #[pyfunction]
-pub fn random_sweep(#[pyo3(from_py_with = convert::simulator)] sim: PyRef<'_, PySimulator>, seed: &Bound<'_, PyAny>) -> PyResult<PySweep> {
+pub fn random_sweep(
+    #[pyo3(from_py_with = convert::simulator)] sim: PyRef<'_, PySimulator>,
+    seed: &Bound<'_, PyAny>,
+) -> PyResult<PySweep> {
     let seed = convert::index(seed, "seed")?;
     let sim = sim.core();
     Ok(wrap(plan::random_sweep(sim, &[seed, sim.sweep_count()])))
@@ -78,16 +89,24 @@ pub fn random_sweep(#[pyo3(from_py_with = convert::simulator)] sim: PyRef<'_, Py
 /// High-to-low baseline: highest to lowest cell, ``extension`` metres added at each
 /// end, clipped to the work area.
 #[pyfunction]
-pub fn high_to_low(#[pyo3(from_py_with = convert::simulator)] sim: PyRef<'_, PySimulator>, #[pyo3(from_py_with = convert::extension)] extension: f64) -> PyResult<PySweep> {
+pub fn high_to_low(
+    #[pyo3(from_py_with = convert::simulator)] sim: PyRef<'_, PySimulator>,
+    #[pyo3(from_py_with = convert::extension)] extension: f64,
+) -> PyResult<PySweep> {
     if !(extension.is_finite() && extension >= 0.0) {
-        return Err(value_error(format!("extension must be a finite length >= 0, got {extension:?}")));
+        return Err(value_error(format!(
+            "extension must be a finite length >= 0, got {extension:?}"
+        )));
     }
     Ok(wrap(plan::high_to_low(sim.core(), extension)))
 }
 
 /// Strips baseline over ``sections`` vertical sections (phase from the sweep count).
 #[pyfunction]
-pub fn strips(#[pyo3(from_py_with = convert::simulator)] sim: PyRef<'_, PySimulator>, #[pyo3(from_py_with = convert::sections)] sections: i64) -> PyResult<PySweep> {
+pub fn strips(
+    #[pyo3(from_py_with = convert::simulator)] sim: PyRef<'_, PySimulator>,
+    #[pyo3(from_py_with = convert::sections)] sections: i64,
+) -> PyResult<PySweep> {
     if sections < 1 {
         return Err(value_error(format!("sections must be at least 1, got {sections}")));
     }
@@ -105,14 +124,24 @@ pub struct PyPlanReport {
 
 impl From<&PlanReport> for PyPlanReport {
     fn from(r: &PlanReport) -> Self {
-        Self { horizon: r.horizon.iter().map(|s| wrap(*s)).collect(), iterations: r.iterations, costs: r.costs.clone(), best_cost: r.best_cost }
+        Self {
+            horizon: r.horizon.iter().map(|s| wrap(*s)).collect(),
+            iterations: r.iterations,
+            costs: r.costs.clone(),
+            best_cost: r.best_cost,
+        }
     }
 }
 
 #[pymethods]
 impl PyPlanReport {
     fn __repr__(&self) -> String {
-        format!("PlanReport(horizon={} sweeps, iterations={}, best_cost={:.3})", self.horizon.len(), self.iterations, self.best_cost)
+        format!(
+            "PlanReport(horizon={} sweeps, iterations={}, best_cost={:.3})",
+            self.horizon.len(),
+            self.iterations,
+            self.best_cost
+        )
     }
 }
 
@@ -123,7 +152,10 @@ fn threads_from(threads: Option<i64>) -> PyResult<usize> {
     let n = match threads {
         Some(n) => n,
         None => match std::env::var("PLASTR_THREADS") {
-            Ok(v) => v.trim().parse::<i64>().map_err(|_| value_error(format!("PLASTR_THREADS must be a positive integer, got {v:?}")))?,
+            Ok(v) => v
+                .trim()
+                .parse::<i64>()
+                .map_err(|_| value_error(format!("PLASTR_THREADS must be a positive integer, got {v:?}")))?,
             Err(_) => std::thread::available_parallelism().map_or(1, |n| n.get() as i64),
         },
     };
@@ -175,7 +207,10 @@ impl PyPlastr {
             other => return Err(value_error(format!("init must be 'random' or 'strips', got {other:?}"))),
         };
         let count = |name: &str, v: i64| {
-            usize::try_from(v).ok().filter(|&v| v >= 1).ok_or_else(|| value_error(format!("{name} must be at least 1, got {v}")))
+            usize::try_from(v)
+                .ok()
+                .filter(|&v| v >= 1)
+                .ok_or_else(|| value_error(format!("{name} must be at least 1, got {v}")))
         };
         let config = Pi2Config {
             init,
@@ -194,12 +229,18 @@ impl PyPlastr {
                 None => 0,
             },
         };
-        Ok(Self { inner: plan::Plastr::new(config, threads_from(threads)?)? })
+        Ok(Self {
+            inner: plan::Plastr::new(config, threads_from(threads)?)?,
+        })
     }
 
     /// The next sweep for the simulator's state; ``sim`` is not changed. Releases the
     /// GIL; Ctrl-C stops it between iterations.
-    fn plan(&mut self, py: Python<'_>, #[pyo3(from_py_with = convert::simulator)] sim: PyRef<'_, PySimulator>) -> PyResult<PySweep> {
+    fn plan(
+        &mut self,
+        py: Python<'_>,
+        #[pyo3(from_py_with = convert::simulator)] sim: PyRef<'_, PySimulator>,
+    ) -> PyResult<PySweep> {
         let core = sim.core();
         let mut interrupt: Option<PyErr> = None;
         let planner = &mut self.inner;

@@ -49,22 +49,14 @@ impl PyRobot {
     }
 
     /// Base-from-tool pose (4×4) at joint values ``q``.
-    fn fk<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'_, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn fk<'py>(&self, py: Python<'py>, q: &Bound<'_, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let q = convert::vector(q, "q")?;
         pose_array(py, &self.chain.fk(&q)?)
     }
 
     /// The 6×n geometric Jacobian: rows linear (m/s) then angular (rad/s) velocity of
     /// the tool frame's origin, in the base frame.
-    fn jacobian<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'_, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn jacobian<'py>(&self, py: Python<'py>, q: &Bound<'_, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let q = convert::vector(q, "q")?;
         let j = self.chain.jacobian(&q)?;
         matrix(py, 6, self.chain.dof(), |r, c| j[(r, c)])
@@ -82,10 +74,7 @@ impl PyRobot {
         let target = convert::pose(pose, "pose")?;
         let near = q_near.map(|q| convert::vector(q, "q_near")).transpose()?;
         let sols = py.detach(|| self.chain.ik(&target, near.as_deref()))?;
-        Ok(sols
-            .into_iter()
-            .map(|q| PyArray1::from_vec(py, q))
-            .collect())
+        Ok(sols.into_iter().map(|q| PyArray1::from_vec(py, q)).collect())
     }
 
     #[getter]
@@ -97,13 +86,7 @@ impl PyRobot {
     #[getter]
     fn limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let js = self.chain.joints();
-        matrix(py, js.len(), 2, |r, c| {
-            if c == 0 {
-                js[r].lower
-            } else {
-                js[r].upper
-            }
-        })
+        matrix(py, js.len(), 2, |r, c| if c == 0 { js[r].lower } else { js[r].upper })
     }
 
     /// (n,) speed limits (rad/s or m/s; inf where the URDF gives none).

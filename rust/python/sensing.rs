@@ -23,9 +23,29 @@ pub struct PyCameraModel {
 impl PyCameraModel {
     #[new]
     #[pyo3(signature = (fx, fy, cx, cy, width, height, distortion = Vec::new()))]
-    fn new(#[pyo3(from_py_with = convert::fx)] fx: f64, #[pyo3(from_py_with = convert::fy)] fy: f64, #[pyo3(from_py_with = convert::cx)] cx: f64, #[pyo3(from_py_with = convert::cy)] cy: f64, #[pyo3(from_py_with = convert::image_width)] width: i64, #[pyo3(from_py_with = convert::image_height)] height: i64, #[pyo3(from_py_with = convert::distortion)] distortion: Vec<f64>) -> PyResult<Self> {
-        let size = |name: &str, v: i64| usize::try_from(v).map_err(|_| value_error(format!("{name} must be a positive pixel count, got {v}")));
-        Ok(Self { inner: CameraModel::new(fx, fy, cx, cy, size("width", width)?, size("height", height)?, &distortion)? })
+    fn new(
+        #[pyo3(from_py_with = convert::fx)] fx: f64,
+        #[pyo3(from_py_with = convert::fy)] fy: f64,
+        #[pyo3(from_py_with = convert::cx)] cx: f64,
+        #[pyo3(from_py_with = convert::cy)] cy: f64,
+        #[pyo3(from_py_with = convert::image_width)] width: i64,
+        #[pyo3(from_py_with = convert::image_height)] height: i64,
+        #[pyo3(from_py_with = convert::distortion)] distortion: Vec<f64>,
+    ) -> PyResult<Self> {
+        let size = |name: &str, v: i64| {
+            usize::try_from(v).map_err(|_| value_error(format!("{name} must be a positive pixel count, got {v}")))
+        };
+        Ok(Self {
+            inner: CameraModel::new(
+                fx,
+                fy,
+                cx,
+                cy,
+                size("width", width)?,
+                size("height", height)?,
+                &distortion,
+            )?,
+        })
     }
 
     #[getter]
@@ -62,12 +82,18 @@ impl PyCameraModel {
     fn project<'py>(&self, py: Python<'py>, points: &Bound<'_, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let pts = convert::array2(points, "points")?;
         if pts.shape()[1] != 3 {
-            return Err(value_error(format!("points must have shape (n, 3), got {:?}", pts.shape())));
+            return Err(value_error(format!(
+                "points must have shape (n, 3), got {:?}",
+                pts.shape()
+            )));
         }
         let a = pts.as_array();
         let mut out = Vec::with_capacity(a.nrows() * 2);
         for r in a.rows() {
-            let (u, v) = self.inner.project(&nalgebra::Vector3::new(r[0], r[1], r[2])).unwrap_or((f64::NAN, f64::NAN));
+            let (u, v) = self
+                .inner
+                .project(&nalgebra::Vector3::new(r[0], r[1], r[2]))
+                .unwrap_or((f64::NAN, f64::NAN));
             out.extend([u, v]);
         }
         PyArray1::from_vec(py, out).reshape([a.nrows(), 2])
@@ -79,7 +105,10 @@ impl PyCameraModel {
 
     fn __repr__(&self) -> String {
         let c = &self.inner;
-        format!("CameraModel(fx={}, fy={}, cx={}, cy={}, width={}, height={}, distortion={:?})", c.fx, c.fy, c.cx, c.cy, c.width, c.height, c.distortion)
+        format!(
+            "CameraModel(fx={}, fy={}, cx={}, cy={}, width={}, height={}, distortion={:?})",
+            c.fx, c.fy, c.cx, c.cy, c.width, c.height, c.distortion
+        )
     }
 }
 
@@ -88,7 +117,12 @@ fn depth_array<'py>(depth: &Bound<'py, PyAny>, camera: &CameraModel) -> PyResult
     if d.shape() != [camera.height, camera.width] {
         return Err(value_error(format!(
             "depth has shape ({}, {}) but the camera is {} x {} (it needs shape ({}, {}))",
-            d.shape()[0], d.shape()[1], camera.width, camera.height, camera.height, camera.width
+            d.shape()[0],
+            d.shape()[1],
+            camera.width,
+            camera.height,
+            camera.height,
+            camera.width
         )));
     }
     Ok(d)
@@ -97,7 +131,12 @@ fn depth_array<'py>(depth: &Bound<'py, PyAny>, camera: &CameraModel) -> PyResult
 /// Valid pixels of a float depth image (metres, NaN invalid) as (n, 3) points in the
 /// surface frame.
 #[pyfunction]
-pub fn depth_to_points<'py>(py: Python<'py>, depth: &Bound<'py, PyAny>, #[pyo3(from_py_with = convert::camera)] camera: PyRef<'_, PyCameraModel>, surface_from_camera: &Bound<'_, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+pub fn depth_to_points<'py>(
+    py: Python<'py>,
+    depth: &Bound<'py, PyAny>,
+    #[pyo3(from_py_with = convert::camera)] camera: PyRef<'_, PyCameraModel>,
+    surface_from_camera: &Bound<'_, PyAny>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let d = depth_array(depth, &camera.inner)?;
     let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
     let flat: Vec<f64> = d.as_array().iter().cloned().collect();
@@ -124,13 +163,22 @@ pub fn depth_to_elevation<'py>(
     let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
     let (rows, cols) = match (usize::try_from(shape.0), usize::try_from(shape.1)) {
         (Ok(r), Ok(c)) if r > 0 && c > 0 => (r, c),
-        _ => return Err(value_error(format!("shape must be two positive cell counts, got {shape:?}"))),
+        _ => {
+            return Err(value_error(format!(
+                "shape must be two positive cell counts, got {shape:?}"
+            )))
+        }
     };
     // validates resolution, origin and size before the work
     drop(ElevationMap::zeros(rows, cols, resolution, [origin.0, origin.1])?);
     let flat: Vec<f64> = d.as_array().iter().cloned().collect();
     let cam = &camera.inner;
-    let grid = Grid { rows, cols, resolution, origin: [origin.0, origin.1] };
+    let grid = Grid {
+        rows,
+        cols,
+        resolution,
+        origin: [origin.0, origin.1],
+    };
     let (elev, measured) = py.detach(|| -> crate::Result<_> {
         let pts = sensing::depth_to_points(&flat, cam, &pose)?;
         sensing::bin_median(&pts, grid)
@@ -152,15 +200,27 @@ pub fn points_to_elevation<'py>(
 ) -> PyResult<(PyElevationMap, Bound<'py, PyArray2<bool>>)> {
     let pts = convert::array2(points, "points")?;
     if pts.shape()[1] != 3 {
-        return Err(value_error(format!("points must have shape (n, 3), got {:?}", pts.shape())));
+        return Err(value_error(format!(
+            "points must have shape (n, 3), got {:?}",
+            pts.shape()
+        )));
     }
     let (rows, cols) = match (usize::try_from(shape.0), usize::try_from(shape.1)) {
         (Ok(r), Ok(c)) if r > 0 && c > 0 => (r, c),
-        _ => return Err(value_error(format!("shape must be two positive cell counts, got {shape:?}"))),
+        _ => {
+            return Err(value_error(format!(
+                "shape must be two positive cell counts, got {shape:?}"
+            )))
+        }
     };
     drop(ElevationMap::zeros(rows, cols, resolution, [origin.0, origin.1])?);
     let p: Vec<[f64; 3]> = pts.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
-    let grid = Grid { rows, cols, resolution, origin: [origin.0, origin.1] };
+    let grid = Grid {
+        rows,
+        cols,
+        resolution,
+        origin: [origin.0, origin.1],
+    };
     let (elev, measured) = py.detach(|| sensing::bin_median(&p, grid))?;
     let map = ElevationMap::new(rows, cols, elev, resolution, [origin.0, origin.1])?;
     let mask = PyArray1::from_vec(py, measured).reshape([rows, cols])?;
@@ -195,9 +255,17 @@ pub fn render_depth<'py>(
         return Err(value_error(format!("dropout must lie in [0, 1], got {dropout:?}")));
     }
     if !(0.0..=std::f64::consts::FRAC_PI_2).contains(&max_incidence) {
-        return Err(value_error(format!("max_incidence must lie in [0, pi/2] rad, got {max_incidence:?}")));
+        return Err(value_error(format!(
+            "max_incidence must lie in [0, pi/2] rad, got {max_incidence:?}"
+        )));
     }
-    let noise = DepthNoise { sigma, quantum, dropout, max_incidence, seed };
+    let noise = DepthNoise {
+        sigma,
+        quantum,
+        dropout,
+        max_incidence,
+        seed,
+    };
     let cam = &camera.inner;
     let map = &elevation_map.inner;
     let depth = py.detach(|| sensing::render_depth(cam, &pose, map, &noise));
@@ -215,12 +283,31 @@ pub struct PyWorld {
 impl PyWorld {
     #[new]
     #[pyo3(signature = (scene, edge_spill = 0.15, adhesion_failure = 0.1, seed = 0))]
-    fn new(#[pyo3(from_py_with = convert::scene)] scene: PyRef<'_, PyScene>, #[pyo3(from_py_with = convert::edge_spill)] edge_spill: f64, #[pyo3(from_py_with = convert::adhesion_failure)] adhesion_failure: f64, #[pyo3(from_py_with = convert::seed)] seed: u64) -> PyResult<Self> {
-        Ok(Self { inner: World::new(&scene.inner, WorldParams { edge_spill, adhesion_failure, seed })? })
+    fn new(
+        #[pyo3(from_py_with = convert::scene)] scene: PyRef<'_, PyScene>,
+        #[pyo3(from_py_with = convert::edge_spill)] edge_spill: f64,
+        #[pyo3(from_py_with = convert::adhesion_failure)] adhesion_failure: f64,
+        #[pyo3(from_py_with = convert::seed)] seed: u64,
+    ) -> PyResult<Self> {
+        Ok(Self {
+            inner: World::new(
+                &scene.inner,
+                WorldParams {
+                    edge_spill,
+                    adhesion_failure,
+                    seed,
+                },
+            )?,
+        })
     }
 
     /// Executes a sweep in the world.
-    fn sweep(&mut self, py: Python<'_>, #[pyo3(from_py_with = convert::start)] start: [f64; 2], #[pyo3(from_py_with = convert::goal)] goal: [f64; 2]) -> PyResult<PySweepResult> {
+    fn sweep(
+        &mut self,
+        py: Python<'_>,
+        #[pyo3(from_py_with = convert::start)] start: [f64; 2],
+        #[pyo3(from_py_with = convert::goal)] goal: [f64; 2],
+    ) -> PyResult<PySweepResult> {
         let w = &mut self.inner;
         Ok(py.detach(|| w.sweep(start, goal))?.into())
     }
@@ -236,7 +323,9 @@ impl PyWorld {
 
     /// The true elevation map (a copy).
     fn elevation_map(&self) -> PyElevationMap {
-        PyElevationMap { inner: self.inner.simulator().map().clone() }
+        PyElevationMap {
+            inner: self.inner.simulator().map().clone(),
+        }
     }
 
     /// Volume that fell off the wall (failed adhesion), m³.

@@ -46,10 +46,7 @@ impl Joint {
                 Translation3::from(self.axis.into_inner() * q),
                 UnitQuaternion::identity(),
             ),
-            _ => Isometry3::from_parts(
-                Translation3::identity(),
-                UnitQuaternion::from_axis_angle(&self.axis, q),
-            ),
+            _ => Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&self.axis, q)),
         }
     }
 
@@ -97,8 +94,7 @@ fn pose(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
 impl Chain {
     /// The chain from link `base` to link `tip` of the URDF text `urdf`.
     pub fn from_urdf(urdf: &str, base: &str, tip: &str) -> Result<Self> {
-        let robot = urdf_rs::read_from_string(urdf)
-            .map_err(|e| robot_error(format!("not a valid URDF: {e}")))?;
+        let robot = urdf_rs::read_from_string(urdf).map_err(|e| robot_error(format!("not a valid URDF: {e}")))?;
         let links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
         for (what, name) in [("base", base), ("tip", tip)] {
             if !links.contains(&name) {
@@ -109,11 +105,8 @@ impl Chain {
                 )));
             }
         }
-        let by_child: HashMap<&str, &urdf_rs::Joint> = robot
-            .joints
-            .iter()
-            .map(|j| (j.child.link.as_str(), j))
-            .collect();
+        let by_child: HashMap<&str, &urdf_rs::Joint> =
+            robot.joints.iter().map(|j| (j.child.link.as_str(), j)).collect();
         let mut path = Vec::new();
         let mut link = tip;
         while link != base {
@@ -134,10 +127,7 @@ impl Chain {
         for j in path {
             let o = &j.origin;
             if o.xyz.0.iter().chain(o.rpy.0.iter()).any(|v| !v.is_finite()) {
-                return Err(robot_error(format!(
-                    "joint {:?} has a non-finite origin",
-                    j.name
-                )));
+                return Err(robot_error(format!("joint {:?} has a non-finite origin", j.name)));
             }
             let origin = pose(o.xyz.0, o.rpy.0);
             if let Some(m) = &j.mimic {
@@ -155,7 +145,10 @@ impl Chain {
                 urdf_rs::JointType::Continuous => JointKind::Continuous,
                 urdf_rs::JointType::Prismatic => JointKind::Prismatic,
                 ref other => {
-                    return Err(robot_error(format!("joint {:?} is {other:?}: only fixed, revolute, continuous and prismatic joints are supported", j.name)))
+                    return Err(robot_error(format!(
+                        "joint {:?} is {other:?}: only fixed, revolute, continuous and prismatic joints are supported",
+                        j.name
+                    )))
                 }
             };
             let axis = Vector3::from(j.axis.xyz.0);
@@ -193,9 +186,7 @@ impl Chain {
             });
         }
         if joints.is_empty() {
-            return Err(robot_error(format!(
-                "no movable joint between {base:?} and {tip:?}"
-            )));
+            return Err(robot_error(format!("no movable joint between {base:?} and {tip:?}")));
         }
         let mut chain = Self {
             base: base.into(),
@@ -286,10 +277,7 @@ impl Chain {
         for s in &self.segments {
             t *= s.origin;
             if let Some(j) = s.joint {
-                axes.push((
-                    t.rotation * self.joints[j].axis.into_inner(),
-                    t.translation.vector,
-                ));
+                axes.push((t.rotation * self.joints[j].axis.into_inner(), t.translation.vector));
                 t *= self.joints[j].motion(q[j]);
             }
         }
@@ -332,11 +320,7 @@ impl Chain {
                 self.check(q)?;
                 q.to_vec()
             }
-            None => self
-                .joints
-                .iter()
-                .map(|j| 0f64.clamp(j.lower, j.upper))
-                .collect(),
+            None => self.joints.iter().map(|j| 0f64.clamp(j.lower, j.upper)).collect(),
         };
         let mut found: Vec<Vec<f64>> = Vec::new();
         let candidates = match &self.ur {
@@ -357,12 +341,7 @@ impl Chain {
                 found.push(q);
             }
         }
-        let dist = |q: &[f64]| {
-            q.iter()
-                .zip(&near)
-                .map(|(a, b)| (a - b).powi(2))
-                .sum::<f64>()
-        };
+        let dist = |q: &[f64]| q.iter().zip(&near).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
         found.sort_by(|a, b| dist(a).total_cmp(&dist(b)));
         Ok(found)
     }
@@ -385,23 +364,17 @@ impl Chain {
                 }
                 let best = v + ((n - v) / TAU).round() * TAU;
                 // the nearest representative, or the nearest one inside the limits
-                [
-                    best,
-                    best - TAU,
-                    best + TAU,
-                    best - 2.0 * TAU,
-                    best + 2.0 * TAU,
-                ]
-                .into_iter()
-                .filter(|c| (j.lower - 1e-12..=j.upper + 1e-12).contains(c))
-                .min_by(|a, b| (a - n).abs().total_cmp(&(b - n).abs()))
-                .map(|c| c.clamp(j.lower, j.upper))
-                .or_else(|| {
-                    // limits wider than 2 turns are rare; search by turns from the lower limit
-                    let k = ((j.lower - v) / TAU).ceil();
-                    let c = v + k * TAU;
-                    (c <= j.upper).then_some(c)
-                })
+                [best, best - TAU, best + TAU, best - 2.0 * TAU, best + 2.0 * TAU]
+                    .into_iter()
+                    .filter(|c| (j.lower - 1e-12..=j.upper + 1e-12).contains(c))
+                    .min_by(|a, b| (a - n).abs().total_cmp(&(b - n).abs()))
+                    .map(|c| c.clamp(j.lower, j.upper))
+                    .or_else(|| {
+                        // limits wider than 2 turns are rare; search by turns from the lower limit
+                        let k = ((j.lower - v) / TAU).ceil();
+                        let c = v + k * TAU;
+                        (c <= j.upper).then_some(c)
+                    })
             })
             .collect()
     }
@@ -413,10 +386,7 @@ impl Chain {
             self.joints
                 .iter()
                 .map(|j| {
-                    let (lo, hi) = (
-                        j.lower.max(-std::f64::consts::PI),
-                        j.upper.min(std::f64::consts::PI),
-                    );
+                    let (lo, hi) = (j.lower.max(-std::f64::consts::PI), j.upper.min(std::f64::consts::PI));
                     lo + (hi - lo) * rng.uniform()
                 })
                 .collect()
@@ -478,27 +448,21 @@ mod tests {
         let t = c.fk(&[std::f64::consts::FRAC_PI_2, 0.2]).unwrap();
         // j2 slides along x of b (its z after the pitch), rotated by j1 to +y
         let p = t.translation.vector;
-        assert!(
-            (p - Vector3::new(0.0, 0.3 + 0.2 + 0.1, 0.5)).norm() < 1e-12,
-            "{p}"
-        );
+        assert!((p - Vector3::new(0.0, 0.3 + 0.2 + 0.1, 0.5)).norm() < 1e-12, "{p}");
         let q = [0.4, 0.1];
         let jac = c.jacobian(&q).unwrap();
         for i in 0..2 {
             let h = 1e-7;
             let mut qp = q;
             qp[i] += h;
-            let d =
-                (c.fk(&qp).unwrap().translation.vector - c.fk(&q).unwrap().translation.vector) / h;
+            let d = (c.fk(&qp).unwrap().translation.vector - c.fk(&q).unwrap().translation.vector) / h;
             assert!((d - jac.fixed_view::<3, 1>(0, i)).norm() < 1e-6);
         }
     }
 
     #[test]
     fn bad_urdfs_and_vectors_are_refused() {
-        let err = |text: &str, base: &str, tip: &str| {
-            Chain::from_urdf(text, base, tip).unwrap_err().to_string()
-        };
+        let err = |text: &str, base: &str, tip: &str| Chain::from_urdf(text, base, tip).unwrap_err().to_string();
         assert!(err("<robot", "a", "b").contains("not a valid URDF"));
         assert!(err(TWO_LINK, "a", "zz").contains("tip link \"zz\" is not in the URDF"));
         assert!(err(TWO_LINK, "d", "a").contains("is not below"));

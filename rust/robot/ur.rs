@@ -47,12 +47,7 @@ fn dh(theta: f64, d: f64, a: f64, alpha: f64) -> Isometry3<f64> {
 }
 
 /// Closest points of two lines (p + s·u, q + t·v) and their distance; `None` when parallel.
-fn closest(
-    p: &Vector3<f64>,
-    u: &Vector3<f64>,
-    q: &Vector3<f64>,
-    v: &Vector3<f64>,
-) -> Option<(Vector3<f64>, f64)> {
+fn closest(p: &Vector3<f64>, u: &Vector3<f64>, q: &Vector3<f64>, v: &Vector3<f64>) -> Option<(Vector3<f64>, f64)> {
     let w = p - q;
     let (b, d, e) = (u.dot(v), u.dot(&w), v.dot(&w));
     let den = 1.0 - b * b;
@@ -72,10 +67,7 @@ fn angle(a: &Vector3<f64>, b: &Vector3<f64>, z: &Vector3<f64>) -> f64 {
 
 fn frame(x: &Vector3<f64>, z: &Vector3<f64>, origin: &Vector3<f64>) -> Isometry3<f64> {
     let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[*x, z.cross(x), *z]));
-    Isometry3::from_parts(
-        Translation3::from(*origin),
-        UnitQuaternion::from_rotation_matrix(&rot),
-    )
+    Isometry3::from_parts(Translation3::from(*origin), UnitQuaternion::from_rotation_matrix(&rot))
 }
 
 impl UrGeometry {
@@ -93,9 +85,7 @@ impl UrGeometry {
     /// DH frame 6 in DH frame 0 for DH angles `theta`.
     fn dh_fk(&self, theta: &[f64; 6]) -> Isometry3<f64> {
         let p = self.params();
-        (0..6).fold(Isometry3::identity(), |t, i| {
-            t * dh(theta[i], p[i].0, p[i].1, ALPHA[i])
-        })
+        (0..6).fold(Isometry3::identity(), |t, i| t * dh(theta[i], p[i].0, p[i].1, ALPHA[i]))
     }
 
     fn to_dh(&self, q: &[f64]) -> [f64; 6] {
@@ -109,12 +99,10 @@ impl UrGeometry {
         }
         let zero = [0.0; 6];
         let (axes, tip) = chain.axes(&zero);
-        let scale =
-            1.0 + axes.iter().map(|(_, o)| o.norm()).sum::<f64>() + tip.translation.vector.norm();
+        let scale = 1.0 + axes.iter().map(|(_, o)| o.norm()).sum::<f64>() + tip.translation.vector.norm();
         let tol = GEOMETRY_TOLERANCE * scale;
         let mut sign = [1.0; 6];
-        let (p, mut z): (Vec<Vector3<f64>>, Vec<Vector3<f64>>) =
-            axes.iter().map(|(z, o)| (*o, z.normalize())).unzip();
+        let (p, mut z): (Vec<Vector3<f64>>, Vec<Vector3<f64>>) = axes.iter().map(|(z, o)| (*o, z.normalize())).unzip();
         for i in [2, 3] {
             // the parallel axes must point the same way as axis 2
             if z[i].dot(&z[1]) < 0.0 {
@@ -124,12 +112,7 @@ impl UrGeometry {
         }
         let perpendicular = |a: usize, b: usize| z[a].dot(&z[b]).abs() < GEOMETRY_TOLERANCE;
         let parallel = |a: usize, b: usize| z[a].cross(&z[b]).norm() < GEOMETRY_TOLERANCE;
-        if !(perpendicular(0, 1)
-            && parallel(1, 2)
-            && parallel(1, 3)
-            && perpendicular(3, 4)
-            && perpendicular(4, 5))
-        {
+        if !(perpendicular(0, 1) && parallel(1, 2) && parallel(1, 3) && perpendicular(3, 4) && perpendicular(4, 5)) {
             return None;
         }
         let meet = |a: usize, b: usize| {
@@ -240,8 +223,7 @@ impl UrGeometry {
                 let p14 = t14.translation.vector;
                 // the planar elbow: frame 3's origin is d4 below frame 4's along the axes
                 let (px, py) = (p14.x, p14.y);
-                let c3 = (px * px + py * py - self.a2 * self.a2 - self.a3 * self.a3)
-                    / (2.0 * self.a2 * self.a3);
+                let c3 = (px * px + py * py - self.a2 * self.a2 - self.a3 * self.a3) / (2.0 * self.a2 * self.a3);
                 // beyond reach; a little past ±1 is rounding at the straight elbow (the
                 // forward check after unwrapping rejects what is really out of reach)
                 if c3.abs() > 1.0 + 1e-6 {
@@ -251,15 +233,10 @@ impl UrGeometry {
                 let r14 = t14.rotation.to_rotation_matrix();
                 let phi = r14[(1, 0)].atan2(r14[(0, 0)]);
                 for theta3 in [c3.acos(), -c3.acos()] {
-                    let theta2 = py.atan2(px)
-                        - (self.a3 * theta3.sin()).atan2(self.a2 + self.a3 * theta3.cos());
+                    let theta2 = py.atan2(px) - (self.a3 * theta3.sin()).atan2(self.a2 + self.a3 * theta3.cos());
                     let theta4 = phi - theta2 - theta3;
                     let theta = [theta1, theta2, theta3, theta4, theta5, theta6];
-                    out.push(
-                        (0..6)
-                            .map(|i| (theta[i] - self.offset[i]) * self.sign[i])
-                            .collect(),
-                    );
+                    out.push((0..6).map(|i| (theta[i] - self.offset[i]) * self.sign[i]).collect());
                 }
             }
         }
@@ -302,11 +279,7 @@ mod tests {
             let sols = c.ik(&target, Some(&q)).unwrap();
             assert!(!sols.is_empty());
             // the nearest solution is the joint vector itself
-            let err: f64 = sols[0]
-                .iter()
-                .zip(&q)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
+            let err: f64 = sols[0].iter().zip(&q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
             assert!(err < 1e-6, "{q:?} -> {:?}", sols[0]);
             for s in &sols {
                 let (dp, dr) = crate::robot::pose_error(&target, &c.fk(s).unwrap());
@@ -363,9 +336,6 @@ mod tests {
     #[test]
     fn unreachable_poses_have_no_solution() {
         let c = ur10();
-        assert!(c
-            .ik(&Isometry3::translation(3.0, 0.0, 0.0), None)
-            .unwrap()
-            .is_empty());
+        assert!(c.ik(&Isometry3::translation(3.0, 0.0, 0.0), None).unwrap().is_empty());
     }
 }
