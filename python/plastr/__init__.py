@@ -16,8 +16,6 @@ Units are SI throughout: metres, m³, radians. Points are (x, y) in the map fram
 
 from __future__ import annotations
 
-__version__ = "0.1.0"  # before the imports: plastr.experiment records it
-
 from . import scenarios, sensing
 from ._core import (
     BUILTIN_COUNT,
@@ -32,6 +30,7 @@ from ._core import (
     Sweep,
     SweepResult,
     Trowel,
+    __version__,
 )
 from .episode import Episode, run_episode
 from .errors import ExperimentError, InvalidTypeError, InvalidValueError, PlastrError, ScenarioFileError
@@ -42,6 +41,7 @@ from .scene import Scene
 from .world import World, run_closed_loop
 
 __all__ = [
+    "__version__",
     "PLANNERS",
     "Episode",
     "Experiment",

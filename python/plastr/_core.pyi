@@ -7,6 +7,7 @@ import numpy.typing as npt
 from typing_extensions import disjoint_base, final
 
 __all__ = [
+    "__version__",
     "BUILTIN_COUNT",
     "COMPLETED_TOLERANCE",
     "DEFAULT_NU",
@@ -39,6 +40,7 @@ __all__ = [
     "strips",
 ]
 
+__version__: str
 BUILTIN_COUNT: int
 SUITES: Tuple[str, str]
 COMPLETED_TOLERANCE: float

@@ -9,8 +9,9 @@ from typing import Any, Dict, List, NoReturn, Optional
 
 from . import report, scenarios
 from .errors import ExperimentError, PlastrError
-from .experiment import DEFAULT_PLANNERS, EPISODES, SETTINGS, Record, run_experiment
+from .experiment import DEFAULT_PLANNERS, SETTINGS, run_experiment
 from .planners import PLANNERS
+from .records import EPISODES, Record
 
 DEMO_PLANNERS = "strips,plastr-random"
 DEMO_OUT = "plastr-demo"

@@ -33,11 +33,23 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Dict, Generator, Iterable, List, Optional, Sequence, Tuple, Union
 
-from . import __version__, scenarios
+from . import scenarios
+from ._core import __version__
 from ._files import atomic_write
 from .episode import MAX_ACTIONS, run_episode
 from .errors import ExperimentError, InvalidTypeError, PlastrError
 from .planners import PLANNERS, planner
+from .records import (
+    EPISODES,
+    LEGACY_SOURCE,
+    Key,
+    Record,
+    episode_record,
+    load_records,
+    load_scene,
+    replay,
+    source_suite,
+)
 from .scene import Scene
 
 __all__ = [
@@ -49,12 +61,13 @@ __all__ = [
     "resolve_scenarios",
     "parse_seeds",
     "load_records",
+    "load_scene",
+    "replay",
     "EPISODES",
     "SETTINGS",
     "DEFAULT_PLANNERS",
 ]
 
-EPISODES = "episodes.jsonl"
 SETTINGS = "experiment.json"
 DEFAULT_PLANNERS: Tuple[str, ...] = tuple(PLANNERS)
 EXECUTORS = ("local", "ray")
@@ -63,8 +76,6 @@ WORLDS = ("sim", "real")
 MAX_SEEDS = 1_000_000
 
 PathLike = Union[str, "os.PathLike[str]"]
-Record = Dict[str, Any]
-Key = Tuple[str, str, int]
 
 
 @dataclass(frozen=True)
@@ -85,30 +96,6 @@ class Job:
     @property
     def key(self) -> Key:
         return (self.scenario, self.planner, self.seed)
-
-
-#: The source prefix of records written before there were two suites: those walls are
-#: today's margin suite.
-LEGACY_SOURCE = "builtin"
-
-
-def source_suite(source: str) -> Optional[str]:
-    """The built-in suite of a job's ``source`` (``paper:7`` -> ``paper``), None for a file."""
-    prefix, colon, index = source.partition(":")
-    if colon and index.isdigit():
-        if prefix == LEGACY_SOURCE:
-            return "margin"
-        if prefix in scenarios.SUITES:
-            return prefix
-    return None
-
-
-def load_scene(source: str) -> Scene:
-    """The scene of a job's ``source``: ``<suite>:<index>`` or a scenario file."""
-    suite = source_suite(source)
-    if suite is not None:
-        return scenarios.builtin(int(source.partition(":")[2]), suite)
-    return Scene.load(source)
 
 
 def planner_seed(scenario: str, seed: int) -> int:
@@ -136,35 +123,7 @@ def run_job(job: Job, threads: int = 1) -> Record:
         ep = run_closed_loop(load_scene(job.source), planner, actions=job.actions, seed=seed)
     else:
         ep = run_episode(load_scene(job.source), planner, actions=job.actions)
-    return {
-        "scenario": job.scenario,
-        "source": job.source,
-        "planner": job.planner,
-        "seed": job.seed,
-        "planner_seed": seed,
-        "actions": job.actions,
-        "world": job.world,
-        "metrics": [m.as_dict() for m in ep.metrics],
-        "sweeps": [list(s.as_tuple()) for s in ep.sweeps],
-        "trowel_distance": ep.trowel_distance,
-        "plan_seconds": ep.plan_seconds,
-        "threads": threads,
-        "plastr": __version__,
-    }
-
-
-def replay(record: Record, scene: Optional[Scene] = None) -> Any:
-    """A fresh state to replay ``record``'s sweeps on (``sweep``, ``metrics``,
-    ``elevation``, ``target_height``): the simulator, or for a real-world record the
-    world with its seed, which reproduces the recorded true states exactly."""
-    scene = scene or load_scene(record["source"])
-    if record.get("world", "sim") == "real":
-        from .world import World
-
-        return World(scene, seed=record["planner_seed"])
-    from ._core import Simulator
-
-    return Simulator(scene)
+    return episode_record(job.scenario, job.source, job.planner, job.seed, seed, job.actions, job.world, ep, threads)
 
 
 def _builtin_name(item: str) -> Optional[Tuple[str, int]]:
@@ -275,39 +234,6 @@ def parse_seeds(spec: Union[str, int, Iterable[int]]) -> List[int]:
     if not seeds:
         raise ExperimentError(f"no seeds in {spec!r}")
     return seeds
-
-
-def load_records(out: PathLike) -> List[Record]:
-    """The finished episodes of the experiment in ``out`` (empty when there is none).
-    A last line cut short by a crash is not an episode and is dropped from the file."""
-    path = Path(out) / EPISODES
-    if not path.exists():
-        return []
-    raw = path.read_bytes()
-    lines = raw.split(b"\n")
-    records: List[Record] = []
-    good = 0  # bytes of complete, valid lines
-    for n, line in enumerate(lines):
-        last = n == len(lines) - 1
-        if not line.strip():
-            good += len(line) + (0 if last else 1)
-            continue
-        try:
-            rec = json.loads(line)
-            if last or not isinstance(rec, dict):
-                raise ValueError  # a line without its newline was cut short
-            _ = (rec["scenario"], rec["planner"], rec["seed"], rec["metrics"])
-        except (ValueError, KeyError, TypeError):
-            if last:
-                break
-            raise ExperimentError(
-                f"{path}: line {n + 1} is not an episode record; the file was changed by hand?"
-            ) from None
-        records.append(rec)
-        good += len(line) + 1
-    if good < len(raw):  # drop the torn tail so appends start on a fresh line
-        atomic_write(path, raw[:good])
-    return records
 
 
 def _check_settings(out: Path, actions: int, world: str) -> None:

@@ -26,6 +26,7 @@ from typing import Any, Dict, List, Sequence
 import numpy as np
 
 from ._files import atomic_write
+from .records import load_scene, replay
 
 __all__ = [
     "CSV_COLUMNS",
@@ -158,8 +159,6 @@ def _panels(actions: int) -> List[int]:
 def progress_figure(record: Record) -> bytes:
     """Progress pictures of one episode (Figs. 4 and 6) as PNG bytes."""
     from matplotlib.figure import Figure
-
-    from .experiment import load_scene, replay
 
     scene = load_scene(record["source"])
     sim = replay(record, scene)

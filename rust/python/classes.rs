@@ -16,6 +16,25 @@ fn fmt4(a: [f64; 4]) -> String {
     format!("({}, {}, {}, {})", a[0], a[1], a[2], a[3])
 }
 
+/// `from_py_with` converters for this module's classes, each naming the argument.
+pub fn simulator<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, PySimulator>> {
+    convert::instance(obj, "sim", "Simulator")
+}
+
+pub fn elevation_map<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, PyElevationMap>> {
+    convert::instance(obj, "elevation_map", "ElevationMap")
+}
+
+pub fn scene<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, PyScene>> {
+    convert::instance(obj, "scene", "Scene")
+}
+
+pub fn scene_bound<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyScene>> {
+    obj.cast::<PyScene>().cloned().map_err(|_| {
+        super::errors::type_error(format!("scene must be a plastr.Scene, got {}", convert::type_name(obj)))
+    })
+}
+
 // ---------------------------------------------------------------- ElevationMap
 
 /// Plaster thickness above the bare surface, metres, on a regular grid.
@@ -458,7 +477,7 @@ impl PySimulator {
     #[new]
     #[pyo3(signature = (scene, step = None))]
     fn new(
-        #[pyo3(from_py_with = convert::scene_bound)] scene: Bound<'_, PyScene>,
+        #[pyo3(from_py_with = scene_bound)] scene: Bound<'_, PyScene>,
         #[pyo3(from_py_with = convert::step)] step: Option<f64>,
     ) -> PyResult<Self> {
         let core = &scene.get().inner;
@@ -478,7 +497,7 @@ impl PySimulator {
     /// that the model did not predict.
     fn observe(
         &mut self,
-        #[pyo3(from_py_with = convert::elevation_map)] elevation_map: PyRef<'_, PyElevationMap>,
+        #[pyo3(from_py_with = elevation_map)] elevation_map: PyRef<'_, PyElevationMap>,
     ) -> PyResult<()> {
         Ok(self.inner.observe(&elevation_map.inner)?)
     }

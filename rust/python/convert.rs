@@ -6,7 +6,7 @@ use pyo3::types::PyDict;
 
 use super::errors::{type_error, value_error};
 
-fn type_name(obj: &Bound<'_, PyAny>) -> String {
+pub fn type_name(obj: &Bound<'_, PyAny>) -> String {
     obj.get_type()
         .name()
         .map(|n| n.to_string())
@@ -327,8 +327,8 @@ args! {
     seed: u64 = index() as "seed";
 }
 
-/// An instance of a plastr class, borrowed.
-fn instance<'py, T: pyo3::PyClass>(obj: &Bound<'py, PyAny>, name: &str, class: &str) -> PyResult<PyRef<'py, T>> {
+/// An instance of a plastr class, borrowed; the classes' own modules name them.
+pub fn instance<'py, T: pyo3::PyClass>(obj: &Bound<'py, PyAny>, name: &str, class: &str) -> PyResult<PyRef<'py, T>> {
     let b = obj
         .cast::<T>()
         .map_err(|_| type_error(format!("{name} must be a plastr.{class}, got {}", type_name(obj))))?;
@@ -339,32 +339,10 @@ fn instance<'py, T: pyo3::PyClass>(obj: &Bound<'py, PyAny>, name: &str, class: &
     })
 }
 
-pub fn simulator<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, super::classes::PySimulator>> {
-    instance(obj, "sim", "Simulator")
-}
-
-pub fn elevation_map<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, super::classes::PyElevationMap>> {
-    instance(obj, "elevation_map", "ElevationMap")
-}
-
-pub fn scene<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, super::classes::PyScene>> {
-    instance(obj, "scene", "Scene")
-}
-
-pub fn camera<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, super::sensing::PyCameraModel>> {
-    instance(obj, "camera", "sensing.CameraModel")
-}
-
 /// Text (not bytes, not None).
 pub fn init(obj: &Bound<'_, PyAny>) -> PyResult<String> {
     obj.extract::<String>()
         .map_err(|_| type_error(format!("init must be 'random' or 'strips', got {}", type_name(obj))))
-}
-
-pub fn scene_bound<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, super::classes::PyScene>> {
-    obj.cast::<super::classes::PyScene>()
-        .cloned()
-        .map_err(|_| type_error(format!("scene must be a plastr.Scene, got {}", type_name(obj))))
 }
 
 fn text(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<String> {

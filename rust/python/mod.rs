@@ -37,6 +37,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(classes::family_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(classes::paper_family, m)?)?;
     m.add_function(wrap_pyfunction!(classes::suite_seed, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("BUILTIN_COUNT", crate::scenario::BUILTIN_COUNT)?;
     let [paper, margin] = crate::scenario::Suite::ALL.map(|s| s.name());
     m.add("SUITES", (paper, margin))?;

@@ -4,12 +4,17 @@
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
-use super::classes::{PyElevationMap, PyLedger, PyMetrics, PyScene, PySweepResult};
+use super::classes::{self, PyElevationMap, PyLedger, PyMetrics, PyScene, PySweepResult};
 use super::convert;
 use super::errors::value_error;
 use crate::sensing::{self, CameraModel, DepthNoise, Grid};
 use crate::world::{World, WorldParams};
 use crate::ElevationMap;
+
+/// `from_py_with` converter for this module's camera, naming the argument.
+pub fn camera<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, PyCameraModel>> {
+    convert::instance(obj, "camera", "sensing.CameraModel")
+}
 
 /// A pinhole camera with OpenCV's distortion model: focal lengths and principal point
 /// in pixels, image size, and 0, 4, 5 or 8 distortion coefficients (k1, k2, p1, p2,
@@ -134,7 +139,7 @@ fn depth_array<'py>(depth: &Bound<'py, PyAny>, camera: &CameraModel) -> PyResult
 pub fn depth_to_points<'py>(
     py: Python<'py>,
     depth: &Bound<'py, PyAny>,
-    #[pyo3(from_py_with = convert::camera)] camera: PyRef<'_, PyCameraModel>,
+    #[pyo3(from_py_with = camera)] camera: PyRef<'_, PyCameraModel>,
     surface_from_camera: &Bound<'_, PyAny>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let d = depth_array(depth, &camera.inner)?;
@@ -153,7 +158,7 @@ pub fn depth_to_points<'py>(
 pub fn depth_to_elevation<'py>(
     py: Python<'py>,
     depth: &Bound<'py, PyAny>,
-    #[pyo3(from_py_with = convert::camera)] camera: PyRef<'_, PyCameraModel>,
+    #[pyo3(from_py_with = camera)] camera: PyRef<'_, PyCameraModel>,
     surface_from_camera: &Bound<'_, PyAny>,
     #[pyo3(from_py_with = convert::resolution)] resolution: f64,
     #[pyo3(from_py_with = convert::origin)] origin: (f64, f64),
@@ -236,9 +241,9 @@ pub fn points_to_elevation<'py>(
 #[allow(clippy::too_many_arguments)]
 pub fn render_depth<'py>(
     py: Python<'py>,
-    #[pyo3(from_py_with = convert::camera)] camera: PyRef<'_, PyCameraModel>,
+    #[pyo3(from_py_with = camera)] camera: PyRef<'_, PyCameraModel>,
     surface_from_camera: &Bound<'_, PyAny>,
-    #[pyo3(from_py_with = convert::elevation_map)] elevation_map: PyRef<'_, PyElevationMap>,
+    #[pyo3(from_py_with = classes::elevation_map)] elevation_map: PyRef<'_, PyElevationMap>,
     #[pyo3(from_py_with = convert::sigma)] sigma: f64,
     #[pyo3(from_py_with = convert::quantum)] quantum: f64,
     #[pyo3(from_py_with = convert::dropout)] dropout: f64,
@@ -284,7 +289,7 @@ impl PyWorld {
     #[new]
     #[pyo3(signature = (scene, edge_spill = 0.15, adhesion_failure = 0.1, seed = 0))]
     fn new(
-        #[pyo3(from_py_with = convert::scene)] scene: PyRef<'_, PyScene>,
+        #[pyo3(from_py_with = classes::scene)] scene: PyRef<'_, PyScene>,
         #[pyo3(from_py_with = convert::edge_spill)] edge_spill: f64,
         #[pyo3(from_py_with = convert::adhesion_failure)] adhesion_failure: f64,
         #[pyo3(from_py_with = convert::seed)] seed: u64,
