@@ -196,6 +196,7 @@ pub enum Suite {
 }
 
 impl Suite {
+    /// Every suite; the first is the default (`plastr.scenarios.DEFAULT_SUITE`).
     pub const ALL: [Suite; 2] = [Suite::Paper, Suite::Margin];
 
     pub fn name(self) -> &'static str {

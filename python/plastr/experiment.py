@@ -41,7 +41,6 @@ from .errors import ExperimentError, InvalidTypeError, PlastrError
 from .planners import PLANNERS, planner
 from .records import (
     EPISODES,
-    LEGACY_SOURCE,
     Key,
     Record,
     episode_record,
@@ -72,6 +71,10 @@ SETTINGS = "experiment.json"
 DEFAULT_PLANNERS: Tuple[str, ...] = tuple(PLANNERS)
 EXECUTORS = ("local", "ray")
 WORLDS = ("sim", "real")
+#: ``--scenarios builtin`` and ``builtin-07`` name the default suite (the paper's), as
+#: before there were two suites. (A record's *source* ``builtin:7`` is older than the
+#: split and names a margin wall: :data:`plastr.records.LEGACY_SOURCE`.)
+DEFAULT_WORD = "builtin"
 #: More seeds than this per experiment is a mistake (a million episodes per planner).
 MAX_SEEDS = 1_000_000
 
@@ -132,7 +135,7 @@ def _builtin_name(item: str) -> Optional[Tuple[str, int]]:
     prefix, dash, index = item.partition("-")
     if not (dash and index.isdigit()):
         return None
-    if prefix == LEGACY_SOURCE:
+    if prefix == DEFAULT_WORD:
         return scenarios.DEFAULT_SUITE, int(index)
     return (prefix, int(index)) if prefix in scenarios.SUITES else None
 
@@ -150,8 +153,8 @@ def resolve_scenarios(
         if count < 1:
             raise ExperimentError(f"count must be at least 1, got {count}")
     found: List[Tuple[str, str]]
-    if isinstance(spec, str) and (spec in scenarios.SUITES or spec == LEGACY_SOURCE):
-        suite = scenarios.DEFAULT_SUITE if spec == LEGACY_SOURCE else spec
+    if isinstance(spec, str) and (spec in scenarios.SUITES or spec == DEFAULT_WORD):
+        suite = scenarios.DEFAULT_SUITE if spec == DEFAULT_WORD else spec
         n = scenarios.COUNT if count is None else count
         if n > scenarios.COUNT:
             raise ExperimentError(f"count {n} exceeds the {scenarios.COUNT} walls of the {suite} suite")

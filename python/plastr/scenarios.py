@@ -79,5 +79,5 @@ def seed(index: int, suite: str = DEFAULT_SUITE) -> int:
 
 def suite(name: str = DEFAULT_SUITE) -> Iterator[Scene]:
     """All walls of the built-in suite ``name``, in order."""
-    builtin(0, name)  # an unknown name fails here, not at the first next()
+    seed(0, name)  # an unknown name fails here, not at the first next()
     return (builtin(i, name) for i in range(COUNT))
