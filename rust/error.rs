@@ -88,3 +88,12 @@ pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64> {
         Err(Error::NotPositive { name, value })
     }
 }
+
+/// `value` if it lies in [`min`, `max`], else [`Error::OutOfRange`] (NaN lies nowhere).
+pub(crate) fn within(name: &'static str, value: f64, min: f64, max: f64) -> Result<f64> {
+    if (min..=max).contains(&value) {
+        Ok(value)
+    } else {
+        Err(Error::OutOfRange { name, value, min, max })
+    }
+}

@@ -8,7 +8,7 @@
 //! Everything is drawn from [`crate::rng::Rng`] streams keyed by the seed, so a seed
 //! (and each built-in wall) is the same map on every machine and release.
 
-use crate::error::{finite, positive, Error, Result};
+use crate::error::{finite, positive, within, Error, Result};
 use crate::grid::{ElevationMap, Geometry};
 use crate::rng::Rng;
 
@@ -304,83 +304,55 @@ const MAX_WALL: f64 = 100.0;
 impl Family {
     /// Every field by name, in declaration order.
     pub fn fields(&self) -> [(&'static str, [f64; 2]); 18] {
+        let mut copy = *self;
+        copy.fields_mut().map(|(name, range)| (name, *range))
+    }
+
+    /// Every field by name, in declaration order, to write: the one list of the fields.
+    fn fields_mut(&mut self) -> [(&'static str, &mut [f64; 2]); 18] {
         [
-            ("thickness", self.thickness),
-            ("base", self.base),
-            ("coverage", self.coverage),
-            ("lumps", self.lumps),
-            ("dollops", self.dollops),
-            ("dollop_radius", self.dollop_radius),
-            ("dollop_height", self.dollop_height),
-            ("strokes", self.strokes),
-            ("stroke_length", self.stroke_length),
-            ("stroke_width", self.stroke_width),
-            ("stroke_height", self.stroke_height),
-            ("bands", self.bands),
-            ("band_width", self.band_width),
-            ("band_height", self.band_height),
-            ("grain", self.grain),
-            ("noise", self.noise),
-            ("outliers", self.outliers),
-            ("outlier_size", self.outlier_size),
+            ("thickness", &mut self.thickness),
+            ("base", &mut self.base),
+            ("coverage", &mut self.coverage),
+            ("lumps", &mut self.lumps),
+            ("dollops", &mut self.dollops),
+            ("dollop_radius", &mut self.dollop_radius),
+            ("dollop_height", &mut self.dollop_height),
+            ("strokes", &mut self.strokes),
+            ("stroke_length", &mut self.stroke_length),
+            ("stroke_width", &mut self.stroke_width),
+            ("stroke_height", &mut self.stroke_height),
+            ("bands", &mut self.bands),
+            ("band_width", &mut self.band_width),
+            ("band_height", &mut self.band_height),
+            ("grain", &mut self.grain),
+            ("noise", &mut self.noise),
+            ("outliers", &mut self.outliers),
+            ("outlier_size", &mut self.outlier_size),
         ]
     }
 
     /// Sets the field `name`; `None` when there is no such field (checked by [`Family::validate`]).
     pub fn set(&mut self, name: &str, range: [f64; 2]) -> Option<()> {
-        let slot = match name {
-            "thickness" => &mut self.thickness,
-            "base" => &mut self.base,
-            "coverage" => &mut self.coverage,
-            "lumps" => &mut self.lumps,
-            "dollops" => &mut self.dollops,
-            "dollop_radius" => &mut self.dollop_radius,
-            "dollop_height" => &mut self.dollop_height,
-            "strokes" => &mut self.strokes,
-            "stroke_length" => &mut self.stroke_length,
-            "stroke_width" => &mut self.stroke_width,
-            "stroke_height" => &mut self.stroke_height,
-            "bands" => &mut self.bands,
-            "band_width" => &mut self.band_width,
-            "band_height" => &mut self.band_height,
-            "grain" => &mut self.grain,
-            "noise" => &mut self.noise,
-            "outliers" => &mut self.outliers,
-            "outlier_size" => &mut self.outlier_size,
-            _ => return None,
-        };
+        let (_, slot) = self.fields_mut().into_iter().find(|(n, _)| *n == name)?;
         *slot = range;
         Some(())
     }
 
-    /// Each range finite with 0 ≤ lo ≤ hi; fractions at most 1, counts at most 1000,
-    /// lengths and heights at most 1 m; the error names the first bad field.
+    /// Each range finite with 0 ≤ lo ≤ hi; counts at most 1000, fractions, lengths and
+    /// heights at most 1 (m); the error names the first bad field.
     pub fn validate(&self) -> Result<()> {
         for (name, [lo, hi]) in self.fields() {
-            let max = match name {
-                "coverage" | "lumps" | "outliers" => 1.0,
-                "dollops" | "strokes" | "bands" => MAX_ELEMENTS,
-                _ => 1.0,
+            let max = if matches!(name, "dollops" | "strokes" | "bands") {
+                MAX_ELEMENTS
+            } else {
+                1.0
             };
             for v in [lo, hi] {
                 finite(name, v)?;
-                if !(0.0..=max).contains(&v) {
-                    return Err(Error::OutOfRange {
-                        name,
-                        value: v,
-                        min: 0.0,
-                        max,
-                    });
-                }
+                within(name, v, 0.0, max)?;
             }
-            if lo > hi {
-                return Err(Error::OutOfRange {
-                    name,
-                    value: lo,
-                    min: 0.0,
-                    max: hi,
-                });
-            }
+            within(name, lo, 0.0, hi)?;
         }
         Ok(())
     }
@@ -428,16 +400,8 @@ pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64
     positive("work_width", width)?;
     positive("work_height", height)?;
     positive("resolution", resolution)?;
-    for (name, v) in [("work_width", width), ("work_height", height)] {
-        if v > MAX_WALL {
-            return Err(Error::OutOfRange {
-                name,
-                value: v,
-                min: 0.0,
-                max: MAX_WALL,
-            });
-        }
-    }
+    within("work_width", width, 0.0, MAX_WALL)?;
+    within("work_height", height, 0.0, MAX_WALL)?;
     // as many cells as cover the work area; every centre lies inside it
     let cols = (width / resolution).ceil() as usize;
     let rows = (height / resolution).ceil() as usize;

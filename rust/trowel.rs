@@ -1,7 +1,7 @@
 //! Trowel geometry (paper section II): pitch choice, thresholds τ_acc (eq. 1) and
 //! τ_dep (eq. 2), and the accumulation bins across the trailing edge.
 
-use crate::error::{positive, Error, Result};
+use crate::error::{positive, within, Error, Result};
 
 /// A plastering trowel. Lengths in metres, angles in radians.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,14 +53,7 @@ impl Trowel {
             ("trowel length", self.length),
             ("trowel b", self.b),
         ] {
-            if v > MAX_SIZE {
-                return Err(Error::OutOfRange {
-                    name,
-                    value: v,
-                    min: 0.0,
-                    max: MAX_SIZE,
-                });
-            }
+            within(name, v, 0.0, MAX_SIZE)?;
         }
         if self.bins == 0 || self.bins > 4096 {
             return Err(Error::OutOfRange {
