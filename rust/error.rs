@@ -31,7 +31,7 @@ pub enum Error {
     /// The map is larger than the core can index.
     #[error(
         "elevation map shape ({rows}, {cols}) is too large (at most {max:?} cells per side and {} cells in all)",
-        crate::grid::MAX_CELLS
+        crate::sim::grid::MAX_CELLS
     )]
     MapTooLarge { rows: usize, cols: usize, max: usize },
     /// A NaN or infinite elevation; the position helps find it in the caller's array.

@@ -1,33 +1,26 @@
 //! plastr: planning for autonomous sampling-based plaster trowelling.
 //!
-//! The pure-Rust core: the elevation grid ([`ElevationMap`]), the trowel ([`Trowel`]),
-//! the swept-rectangle rasteriser ([`raster`]), the simulator of the paper's
-//! Algorithm 1 ([`Simulator`]), the metrics and the built-in scenarios. The Python
-//! bindings live in `python/` behind the `python` cargo feature.
+//! The pure-Rust core: the simulator of the paper's section II ([`sim`]: grid, trowel,
+//! rasteriser, Algorithm 1, scene, metrics), the planners ([`plan`]), the built-in
+//! scenarios ([`scenario`]), the UR10 ([`robot`]), the depth camera ([`sensing`]) and
+//! the simulated real world ([`world`]). The Python bindings live in `python/` behind
+//! the `python` cargo feature.
 
 mod error;
-#[cfg(test)]
-mod fuzz;
-mod grid;
-mod metrics;
 pub mod plan;
-pub mod raster;
 mod rng;
 pub mod robot;
 pub mod scenario;
-mod scene;
 pub mod sensing;
-mod sim;
-mod trowel;
+pub mod sim;
 pub mod world;
 
 #[cfg(feature = "python")]
 mod python;
 
 pub use error::{Error, Result};
-pub use grid::{CellRect, ElevationMap, Geometry, WorkArea};
-pub use metrics::{evaluate as evaluate_metrics, Metrics, COMPLETED_TOLERANCE};
 pub use rng::Rng;
-pub use scene::{Scene, DEFAULT_NU};
-pub use sim::{smooth, Ledger, Simulator, SweepResult, MAX_SWEEP_LENGTH};
-pub use trowel::Trowel;
+pub use sim::{
+    smooth, CellRect, ElevationMap, Geometry, Ledger, Metrics, Scene, Simulator, SweepResult, Trowel, WorkArea,
+    COMPLETED_TOLERANCE, DEFAULT_NU, MAX_SWEEP_LENGTH,
+};

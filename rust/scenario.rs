@@ -9,8 +9,8 @@
 //! (and each built-in wall) is the same map on every machine and release.
 
 use crate::error::{finite, positive, within, Error, Result};
-use crate::grid::{ElevationMap, Geometry};
 use crate::rng::Rng;
+use crate::sim::grid::{ElevationMap, Geometry};
 
 /// Plaster heights saturate smoothly towards this, metres.
 const MAX_HEIGHT: f64 = 0.045;
@@ -552,7 +552,7 @@ pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::WorkArea;
+    use crate::sim::grid::WorkArea;
 
     #[test]
     fn builtin_scenarios_look_like_pre_applied_plaster() {

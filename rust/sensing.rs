@@ -13,8 +13,8 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::grid::ElevationMap;
 use crate::rng::Rng;
+use crate::sim::grid::ElevationMap;
 
 fn sensing_error(msg: impl Into<String>) -> Error {
     Error::Sensing(msg.into())

@@ -12,7 +12,7 @@
 
 use crate::error::{Error, Result};
 use crate::rng::Rng;
-use crate::scene::Scene;
+use crate::sim::scene::Scene;
 use crate::sim::{CellObserver, Simulator, SweepResult};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -132,7 +132,7 @@ impl World {
 mod tests {
     use super::*;
     use crate::scenario;
-    use crate::trowel::Trowel;
+    use crate::sim::trowel::Trowel;
 
     fn world(edge_spill: f64, adhesion_failure: f64) -> World {
         let s = scenario::builtin(scenario::Suite::Margin, 3).unwrap();

@@ -114,9 +114,9 @@ pub fn strips(sim: &Simulator, sections: usize, phase: Option<u64>) -> Sweep {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::ElevationMap;
-    use crate::scene::Scene;
-    use crate::trowel::Trowel;
+    use crate::sim::grid::ElevationMap;
+    use crate::sim::scene::Scene;
+    use crate::sim::trowel::Trowel;
 
     fn scene(f: impl Fn(usize, usize) -> f64) -> Scene {
         let data = (0..100 * 200).map(|i| f(i / 200, i % 200)).collect();

@@ -9,7 +9,7 @@ mod pi2;
 pub use heuristics::{high_to_low, random_sweep, strips};
 pub use pi2::{Init, Iteration, Optimizer, Pi2Config, PlanReport, Plastr};
 
-use crate::grid::WorkArea;
+use crate::sim::grid::WorkArea;
 
 /// An action θ = (x_start, y_start, x_goal, y_goal): a straight sweep of the trailing
 /// edge's centre, metres, map frame.
@@ -101,7 +101,7 @@ impl Sweep {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::Geometry;
+    use crate::sim::grid::Geometry;
 
     #[test]
     fn short_sweeps_are_lengthened_inside_the_area() {

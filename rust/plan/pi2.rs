@@ -558,8 +558,8 @@ impl Plastr {
 mod tests {
     use super::*;
     use crate::scenario;
-    use crate::scene::{Scene, DEFAULT_NU};
-    use crate::trowel::Trowel;
+    use crate::sim::scene::{Scene, DEFAULT_NU};
+    use crate::sim::trowel::Trowel;
 
     fn sim(i: usize) -> Simulator {
         let s = scenario::builtin(scenario::Suite::Margin, i).unwrap();

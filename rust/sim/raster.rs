@@ -14,7 +14,7 @@
 //! cell exactly once" structural: no geometry round-off can visit a cell twice or drop
 //! it.
 
-use crate::grid::{ceil_in, first_at_or_above, floor_i, Geometry};
+use crate::sim::grid::{ceil_in, first_at_or_above, floor_i, Geometry};
 
 /// Below this, a direction component is treated as zero (s constant along a line).
 const AXIS_EPS: f64 = 1e-12;

@@ -1,4 +1,5 @@
-//! The Python classes of `plastr._core`, each a thin shell over a core type.
+//! The simulator's Python classes (`ElevationMap`, `Trowel`, `Scene`, `Simulator` and its
+//! results), each a thin shell over a [`crate::sim`] type, and their argument converters.
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
@@ -6,7 +7,6 @@ use pyo3::types::{PyDict, PyTuple};
 
 use super::convert;
 use super::errors::value_error;
-use crate::scenario::{self, ScenarioSpec};
 use crate::{ElevationMap, Ledger, Metrics, Scene, Simulator, SweepResult, Trowel, DEFAULT_NU};
 
 /// Sweeps run between two checks for Ctrl-C in a batch.
@@ -629,80 +629,4 @@ impl PySimulator {
             fmt4(self.inner.work_area().bounds)
         )
     }
-}
-
-// ---------------------------------------------------------------- scenarios
-
-type ScenarioParts = (PyElevationMap, (f64, f64, f64, f64));
-
-fn parts(s: scenario::Scenario) -> ScenarioParts {
-    let [a, b, c, d] = s.work_area;
-    (PyElevationMap { inner: s.map }, (a, b, c, d))
-}
-
-/// A generated pre-applied-plaster map and its work area.
-#[pyfunction]
-#[pyo3(signature = (seed, work_width = 1.0, work_height = 0.6, margin = 0.15, resolution = 0.003))]
-pub fn generate_scenario(
-    seed: &Bound<'_, PyAny>,
-    #[pyo3(from_py_with = convert::work_width)] work_width: f64,
-    #[pyo3(from_py_with = convert::work_height)] work_height: f64,
-    #[pyo3(from_py_with = convert::margin)] margin: f64,
-    #[pyo3(from_py_with = convert::resolution)] resolution: f64,
-) -> PyResult<ScenarioParts> {
-    let seed = convert::index(seed, "seed")?;
-    let spec = ScenarioSpec {
-        work_width,
-        work_height,
-        margin,
-        resolution,
-    };
-    Ok(parts(scenario::generate(&spec, seed)?))
-}
-
-/// Built-in wall ``index`` (0 ≤ index < BUILTIN_COUNT) of the suite named ``suite``.
-#[pyfunction]
-pub fn builtin_scenario(index: &Bound<'_, PyAny>, suite: &Bound<'_, PyAny>) -> PyResult<ScenarioParts> {
-    let i = convert::index(index, "index")?;
-    let i = usize::try_from(i).unwrap_or(usize::MAX);
-    Ok(parts(scenario::builtin(convert::suite(suite)?, i)?))
-}
-
-/// The generator seed of built-in wall ``index`` of ``suite``.
-#[pyfunction]
-pub fn suite_seed(index: &Bound<'_, PyAny>, suite: &Bound<'_, PyAny>) -> PyResult<u64> {
-    let i = convert::index(index, "index")?;
-    Ok(convert::suite(suite)?.seed(usize::try_from(i).unwrap_or(usize::MAX))?)
-}
-
-/// A hand-applied wall whose map is the work area: the paper suite's family with the
-/// ranges named in ``family`` replaced (each a pair ``(lo, hi)``).
-#[pyfunction]
-#[pyo3(signature = (seed, work_width = scenario::PAPER_WIDTH, work_height = scenario::PAPER_HEIGHT, resolution = scenario::PAPER_RESOLUTION, **family))]
-pub fn family_scenario(
-    seed: &Bound<'_, PyAny>,
-    #[pyo3(from_py_with = convert::work_width)] work_width: f64,
-    #[pyo3(from_py_with = convert::work_height)] work_height: f64,
-    #[pyo3(from_py_with = convert::resolution)] resolution: f64,
-    family: Option<&Bound<'_, PyDict>>,
-) -> PyResult<ScenarioParts> {
-    let seed = convert::index(seed, "seed")?;
-    let family = convert::family(family)?;
-    Ok(parts(scenario::generate_family(
-        &family,
-        work_width,
-        work_height,
-        resolution,
-        seed,
-    )?))
-}
-
-/// The paper suite's family: every range by name, ``{name: (lo, hi)}``.
-#[pyfunction]
-pub fn paper_family(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
-    let d = PyDict::new(py);
-    for (name, [lo, hi]) in scenario::Family::default().fields() {
-        d.set_item(name, (lo, hi))?;
-    }
-    Ok(d)
 }

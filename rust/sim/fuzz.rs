@@ -4,10 +4,9 @@
 //! error or a result, never panic, and every accepted sweep must conserve volume.
 //!
 //! Budget: `PLASTR_FUZZ_CASES` cases (default 20 000; CI runs the default, about 10 s). Failing
-//! inputs are kept in `rust/fuzz.proptest-regressions` (the corpus) and replayed first.
+//! inputs are kept in `rust/sim/corpus.proptest-regressions` (the corpus) and replayed first.
 
 use proptest::prelude::*;
-use proptest::test_runner::FileFailurePersistence;
 
 use crate::{ElevationMap, Rng, Scene, Simulator, Trowel};
 
@@ -37,7 +36,7 @@ fn positive_or_bad() -> impl Strategy<Value = f64> {
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: cases(),
-        failure_persistence: Some(Box::new(FileFailurePersistence::Direct("rust/fuzz.proptest-regressions"))),
+        failure_persistence: crate::sim::proptest_corpus(),
         ..ProptestConfig::default()
     })]
     #[test]

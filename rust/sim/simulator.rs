@@ -3,7 +3,7 @@
 //! State: the elevation grid, the trowel's accumulation buffer (one volume per bin, m³,
 //! kept from sweep to sweep) and the volume spilled so far. A sweep moves the trailing
 //! edge in the target plane (the tool height) from start to goal; per cell, in step
-//! order (see [`crate::raster`]), with d = elevation − tool height:
+//! order (see [`crate::sim::raster`]), with d = elevation − tool height:
 //!
 //! * d > 0: the cell is scraped to the tool height; the volume goes into the cell's bin
 //!   while the buffer total is below τ_acc, else it is spilled (lost).
@@ -14,11 +14,11 @@
 //! conserves volume. Grid + buffer + spilled volume is therefore constant.
 
 use crate::error::{finite, positive, Error, Result};
-use crate::grid::{ElevationMap, WorkArea};
-use crate::metrics::{self, Metrics};
-use crate::raster::{Rasterizer, Run, RunVisitor, SweptRect};
-use crate::scene::Scene;
-use crate::trowel::Trowel;
+use crate::sim::grid::{ElevationMap, WorkArea};
+use crate::sim::metrics::{self, Metrics};
+use crate::sim::raster::{Rasterizer, Run, RunVisitor, SweptRect};
+use crate::sim::scene::Scene;
+use crate::sim::trowel::Trowel;
 
 /// Told of every cell a sweep changes. A changed cell always ends at the tool height,
 /// so the old value says everything: the planner keeps undo logs and incremental costs
@@ -474,7 +474,7 @@ mod tests {
     use super::*;
     use crate::rng::Rng;
     use crate::scenario;
-    use crate::scene::DEFAULT_NU;
+    use crate::sim::scene::DEFAULT_NU;
 
     fn scene_from(rows: usize, cols: usize, f: impl Fn(f64, f64) -> f64, nu: f64) -> Scene {
         let mut data = Vec::with_capacity(rows * cols);
@@ -706,7 +706,11 @@ mod tests {
         use proptest::prelude::{any, prop_assert, proptest, ProptestConfig};
 
         proptest! {
-            #![proptest_config(ProptestConfig::with_cases(200))]
+            #![proptest_config(ProptestConfig {
+                cases: 200,
+                failure_persistence: crate::sim::proptest_corpus(),
+                ..ProptestConfig::default()
+            })]
             #[test]
             fn any_sweeps_on_any_map_conserve_volume(
                 rows in 1usize..40, cols in 1usize..40,

@@ -3,9 +3,9 @@
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
-use super::classes::{self, PySimulator};
 use super::convert;
 use super::errors::value_error;
+use super::sim::{self, PySimulator};
 use crate::plan::{self, Init, Pi2Config, PlanReport, Sweep};
 
 /// A planned sweep: the trailing edge's centre from ``start`` to ``goal`` ((x, y),
@@ -78,7 +78,7 @@ fn wrap(s: Sweep) -> PySweep {
 /// (seed, the simulator's sweep count).
 #[pyfunction]
 pub fn random_sweep(
-    #[pyo3(from_py_with = classes::simulator)] sim: PyRef<'_, PySimulator>,
+    #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>,
     seed: &Bound<'_, PyAny>,
 ) -> PyResult<PySweep> {
     let seed = convert::index(seed, "seed")?;
@@ -90,7 +90,7 @@ pub fn random_sweep(
 /// end, clipped to the work area.
 #[pyfunction]
 pub fn high_to_low(
-    #[pyo3(from_py_with = classes::simulator)] sim: PyRef<'_, PySimulator>,
+    #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>,
     #[pyo3(from_py_with = convert::extension)] extension: f64,
 ) -> PyResult<PySweep> {
     if !(extension.is_finite() && extension >= 0.0) {
@@ -104,7 +104,7 @@ pub fn high_to_low(
 /// Strips baseline over ``sections`` vertical sections (phase from the sweep count).
 #[pyfunction]
 pub fn strips(
-    #[pyo3(from_py_with = classes::simulator)] sim: PyRef<'_, PySimulator>,
+    #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>,
     #[pyo3(from_py_with = convert::sections)] sections: i64,
 ) -> PyResult<PySweep> {
     if sections < 1 {
@@ -239,7 +239,7 @@ impl PyPlastr {
     fn plan(
         &mut self,
         py: Python<'_>,
-        #[pyo3(from_py_with = classes::simulator)] sim: PyRef<'_, PySimulator>,
+        #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>,
     ) -> PyResult<PySweep> {
         let core = sim.core();
         let mut interrupt: Option<PyErr> = None;

@@ -2,8 +2,8 @@
 //! height they imply (eq. 3).
 
 use crate::error::{finite, Result};
-use crate::grid::{ElevationMap, WorkArea};
-use crate::trowel::Trowel;
+use crate::sim::grid::{ElevationMap, WorkArea};
+use crate::sim::trowel::Trowel;
 
 /// ν of eq. 3 by default: 100 cm³ of plaster kept in reserve above the target plane.
 pub const DEFAULT_NU: f64 = 100e-6;

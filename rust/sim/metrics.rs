@@ -1,6 +1,6 @@
 //! The paper's metrics (eqs. 6, 7 and completed area) over the work area.
 
-use crate::grid::{ElevationMap, WorkArea};
+use crate::sim::grid::{ElevationMap, WorkArea};
 
 /// A cell is complete when it lies within this distance of the target, metres (±2 mm).
 pub const COMPLETED_TOLERANCE: f64 = 0.002;

@@ -1,0 +1,30 @@
+//! The simulator of the paper's section II, in one folder: the elevation grid and its
+//! traversal ([`grid`]), the trowel (eqs. 1–2, [`trowel`]), the swept-rectangle
+//! rasteriser that orders a sweep's cells ([`raster`]), Algorithm 1 with its volume
+//! ledger ([`simulator`]), the scene it runs on ([`scene`]) and the paper's metrics
+//! ([`metrics`]). Planners, the simulated world and the bindings use it through the
+//! re-exports below.
+
+#[cfg(test)]
+mod fuzz;
+pub mod grid;
+pub mod metrics;
+pub mod raster;
+pub mod scene;
+pub mod simulator;
+pub mod trowel;
+
+/// The one proptest corpus: failing inputs of every proptest in the core are kept here
+/// and replayed first (a seed is a random-number state, so each test replays them all).
+#[cfg(test)]
+pub(crate) fn proptest_corpus() -> Option<Box<dyn proptest::test_runner::FailurePersistence>> {
+    Some(Box::new(proptest::test_runner::FileFailurePersistence::Direct(
+        "rust/sim/corpus.proptest-regressions",
+    )))
+}
+
+pub use grid::{CellRect, ElevationMap, Geometry, WorkArea};
+pub use metrics::{Metrics, COMPLETED_TOLERANCE};
+pub use scene::{Scene, DEFAULT_NU};
+pub use simulator::{smooth, CellObserver, Ledger, Simulator, SweepResult, MAX_SWEEP_LENGTH};
+pub use trowel::Trowel;
