@@ -22,6 +22,24 @@ pub enum Error {
         min: f64,
         max: f64,
     },
+    /// A count (sections, samples, iterations, threads…) below its least value.
+    #[error("{name} must be at least {min}, got {value}")]
+    TooFew {
+        name: &'static str,
+        value: usize,
+        min: usize,
+    },
+    /// A count outside its allowed range.
+    #[error("{name} must lie in {min}..={max}, got {value}")]
+    CountOutOfRange {
+        name: &'static str,
+        value: usize,
+        min: usize,
+        max: usize,
+    },
+    /// A length that must be finite and not negative (an extension, a margin).
+    #[error("{name} must be a finite length >= 0, got {value:?}")]
+    NegativeLength { name: &'static str, value: f64 },
     /// An elevation map needs at least one row and one column.
     #[error("elevation map must not be empty, got shape ({rows}, {cols})")]
     EmptyMap { rows: usize, cols: usize },
@@ -65,6 +83,27 @@ pub enum Error {
     /// A camera, depth image or point set that cannot be used.
     #[error("{0}")]
     Sensing(String),
+    /// A text parameter that is none of its choices.
+    #[error("{name} must be {choices}, got {value:?}")]
+    NotOneOf {
+        name: &'static str,
+        value: String,
+        choices: &'static str,
+    },
+    /// A name that names nothing (a preset, a suite, a range).
+    #[error("unknown {what} '{name}'; known: {known}")]
+    Unknown {
+        what: &'static str,
+        name: String,
+        known: String,
+    },
+    /// An environment variable that does not hold what it must.
+    #[error("{name} must be {expected}, got {value:?}")]
+    BadEnvironment {
+        name: &'static str,
+        value: String,
+        expected: &'static str,
+    },
     /// Index of a built-in scenario outside the suite.
     #[error("built-in scenario index {index} is outside 0..{count}")]
     NoSuchScenario { index: usize, count: usize },
@@ -86,6 +125,33 @@ pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64> {
         Ok(value)
     } else {
         Err(Error::NotPositive { name, value })
+    }
+}
+
+/// `value` if it is at least `min`, else [`Error::TooFew`].
+pub(crate) fn at_least(name: &'static str, value: usize, min: usize) -> Result<usize> {
+    if value >= min {
+        Ok(value)
+    } else {
+        Err(Error::TooFew { name, value, min })
+    }
+}
+
+/// `value` if it lies in `min..=max`, else [`Error::CountOutOfRange`].
+pub(crate) fn count_within(name: &'static str, value: usize, min: usize, max: usize) -> Result<usize> {
+    if (min..=max).contains(&value) {
+        Ok(value)
+    } else {
+        Err(Error::CountOutOfRange { name, value, min, max })
+    }
+}
+
+/// `value` if it is a finite length ≥ 0, else [`Error::NegativeLength`].
+pub(crate) fn length(name: &'static str, value: f64) -> Result<f64> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::NegativeLength { name, value })
     }
 }
 

@@ -12,9 +12,10 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 
+use crate::error::{finite, within};
 use crate::error::{Error, Result};
 use crate::rng::Rng;
-use crate::sim::grid::ElevationMap;
+use crate::sim::grid::{ElevationMap, Geometry};
 
 fn sensing_error(msg: impl Into<String>) -> Error {
     Error::Sensing(msg.into())
@@ -190,31 +191,15 @@ pub fn depth_to_points(
         .collect())
 }
 
-/// A grid for binning: rows × cols cells of `resolution` from `origin` (the corner).
-#[derive(Debug, Clone, Copy)]
-pub struct Grid {
-    pub rows: usize,
-    pub cols: usize,
-    pub resolution: f64,
-    pub origin: [f64; 2],
-}
-
-/// Per cell the median height of the points that fall in it, and whether any did;
-/// cells without points are filled from their neighbours (nearest measured cells
+/// Per cell of `grid` the median height of the points that fall in it, and whether any
+/// did; cells without points are filled from their neighbours (nearest measured cells
 /// first, each the mean of its already known 8-neighbours).
-pub fn bin_median(points: &[[f64; 3]], grid: Grid) -> Result<(Vec<f64>, Vec<bool>)> {
-    let Grid {
-        rows,
-        cols,
-        resolution,
-        origin,
-    } = grid;
+pub fn bin_median(points: &[[f64; 3]], grid: &Geometry) -> Result<(Vec<f64>, Vec<bool>)> {
+    let (rows, cols) = (grid.rows, grid.cols);
     let n = rows * cols;
     let cell = |p: &[f64; 3]| -> Option<usize> {
-        let c = ((p[0] - origin[0]) / resolution).floor();
-        let r = ((p[1] - origin[1]) / resolution).floor();
-        (c >= 0.0 && r >= 0.0 && c < cols as f64 && r < rows as f64 && p[2].is_finite())
-            .then(|| r as usize * cols + c as usize)
+        let (r, c) = grid.cell_at(p[0], p[1]).filter(|_| p[2].is_finite())?;
+        Some(grid.index(r, c))
     };
     // counting sort of the heights by cell
     let mut start = vec![0usize; n + 1];
@@ -328,6 +313,46 @@ impl DepthNoise {
         max_incidence: std::f64::consts::FRAC_PI_2,
         seed: 0,
     };
+
+    /// sigma and quantum finite and ≥ 0, dropout in [0, 1], max_incidence in [0, π/2].
+    pub fn validate(&self) -> Result<()> {
+        within("sigma", finite("sigma", self.sigma)?, 0.0, f64::INFINITY)?;
+        within("quantum", finite("quantum", self.quantum)?, 0.0, f64::INFINITY)?;
+        within("dropout", self.dropout, 0.0, 1.0)?;
+        within("max_incidence", self.max_incidence, 0.0, std::f64::consts::FRAC_PI_2)?;
+        Ok(())
+    }
+}
+
+impl Default for DepthNoise {
+    fn default() -> Self {
+        Self::NONE
+    }
+}
+
+/// The elevation map on `grid` (and the mask of measured cells) of `points` in the
+/// camera frame seen from `surface_from_camera` (None: already in the surface frame),
+/// binned by [`bin_median`].
+pub fn points_to_elevation(
+    points: &[[f64; 3]],
+    surface_from_camera: Option<&Isometry3<f64>>,
+    grid: &Geometry,
+) -> Result<(ElevationMap, Vec<bool>)> {
+    let (elevation, measured) = match surface_from_camera {
+        None => bin_median(points, grid)?,
+        Some(pose) => {
+            let moved: Vec<[f64; 3]> = points
+                .iter()
+                .map(|p| {
+                    let q = pose * Point3::new(p[0], p[1], p[2]);
+                    [q.x, q.y, q.z]
+                })
+                .collect();
+            bin_median(&moved, grid)?
+        }
+    };
+    let map = ElevationMap::new(grid.rows, grid.cols, elevation, grid.resolution, grid.origin)?;
+    Ok((map, measured))
 }
 
 /// Height of `map` at (x, y): bilinear between cell centres, edges extended.
@@ -356,7 +381,8 @@ pub fn render_depth(
     surface_from_camera: &Isometry3<f64>,
     map: &ElevationMap,
     noise: &DepthNoise,
-) -> Vec<f64> {
+) -> Result<Vec<f64>> {
+    noise.validate()?;
     let rays = camera.rays();
     let (lo, hi) = map
         .data()
@@ -365,7 +391,8 @@ pub fn render_depth(
     let o = surface_from_camera.translation.vector;
     let rho = map.resolution();
     let [ex0, ey0, ex1, ey1] = map.geometry().extent();
-    rays.par_iter()
+    Ok(rays
+        .par_iter()
         .enumerate()
         .map(|(i, r)| {
             let d = surface_from_camera.rotation * Vector3::new(r[0], r[1], 1.0); // z_cam = 1 per unit t
@@ -435,7 +462,7 @@ pub fn render_depth(
                 f64::NAN
             }
         })
-        .collect()
+        .collect())
 }
 
 #[cfg(test)]
@@ -466,21 +493,12 @@ mod tests {
             Translation3::new(0.225, 0.15, 0.8),
             UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
         );
-        let depth = render_depth(&c, &pose, &map, &DepthNoise::NONE);
+        let depth = render_depth(&c, &pose, &map, &DepthNoise::NONE).unwrap();
         let valid: Vec<f64> = depth.iter().cloned().filter(|v| v.is_finite()).collect();
         assert!(valid.len() > 30_000, "{}", valid.len()); // the map covers part of the image; beyond it is no surface
         assert!(valid.iter().all(|z| (z - 0.796).abs() < 1e-7)); // the bisection stops at 10 nm
         let pts = depth_to_points(&depth, &c, &pose).unwrap();
-        let (elev, measured) = bin_median(
-            &pts,
-            Grid {
-                rows: 100,
-                cols: 150,
-                resolution: 0.003,
-                origin: [0.0, 0.0],
-            },
-        )
-        .unwrap();
+        let (elev, measured) = bin_median(&pts, &Geometry::new(100, 150, 0.003, [0.0, 0.0]).unwrap()).unwrap();
         assert!(measured.iter().all(|&m| m));
         assert!(elev.iter().all(|z| (z - 0.004).abs() < 1e-7));
     }
@@ -488,28 +506,10 @@ mod tests {
     #[test]
     fn holes_are_filled_from_neighbours_and_bad_input_refused() {
         let pts = [[0.5, 0.5, 1.0], [2.5, 0.5, 3.0]];
-        let (elev, measured) = bin_median(
-            &pts,
-            Grid {
-                rows: 1,
-                cols: 3,
-                resolution: 1.0,
-                origin: [0.0, 0.0],
-            },
-        )
-        .unwrap();
+        let (elev, measured) = bin_median(&pts, &Geometry::new(1, 3, 1.0, [0.0, 0.0]).unwrap()).unwrap();
         assert_eq!(measured, vec![true, false, true]);
         assert_eq!(elev, vec![1.0, 2.0, 3.0]);
-        assert!(bin_median(
-            &[[9.0, 9.0, 0.0]],
-            Grid {
-                rows: 1,
-                cols: 3,
-                resolution: 1.0,
-                origin: [0.0, 0.0]
-            }
-        )
-        .is_err());
+        assert!(bin_median(&[[9.0, 9.0, 0.0]], &Geometry::new(1, 3, 1.0, [0.0, 0.0]).unwrap(),).is_err());
         assert!(CameraModel::new(0.0, 1.0, 0.0, 0.0, 10, 10, &[]).is_err());
         assert!(CameraModel::new(1.0, 1.0, 0.0, 0.0, 10, 10, &[0.1, 0.2, 0.3]).is_err());
         assert!(depth_to_points(&[1.0; 5], &camera(&[]), &Isometry3::identity()).is_err());
@@ -525,19 +525,11 @@ mod tests {
             Translation3::new(-1.0, 0.15, 0.002),
             UnitQuaternion::from_euler_angles(-std::f64::consts::FRAC_PI_2, 0.0, -std::f64::consts::FRAC_PI_2),
         );
-        let depth = render_depth(&c, &sideways, &map, &DepthNoise::NONE);
+        let depth = render_depth(&c, &sideways, &map, &DepthNoise::NONE).unwrap();
         assert_eq!(depth.len(), 640 * 480);
         // one point on a 1000 x 1000 grid: the holes fill in linear time
-        let (elev, measured) = bin_median(
-            &[[0.5, 0.5, 2.0]],
-            Grid {
-                rows: 1000,
-                cols: 1000,
-                resolution: 1.0,
-                origin: [0.0, 0.0],
-            },
-        )
-        .unwrap();
+        let (elev, measured) =
+            bin_median(&[[0.5, 0.5, 2.0]], &Geometry::new(1000, 1000, 1.0, [0.0, 0.0]).unwrap()).unwrap();
         assert!(elev.iter().all(|&z| z == 2.0) && measured.iter().filter(|&&m| m).count() == 1);
         assert!(start.elapsed().as_secs_f64() < 10.0, "{:?}", start.elapsed());
         // a strongly barrel-distorted lens folds over at the image corners: no ray there
@@ -559,16 +551,7 @@ mod tests {
             [0.5, 0.5, 0.9],
             [0.5, 0.5, 1.05],
         ];
-        let (elev, _) = bin_median(
-            &pts,
-            Grid {
-                rows: 1,
-                cols: 1,
-                resolution: 1.0,
-                origin: [0.0, 0.0],
-            },
-        )
-        .unwrap();
+        let (elev, _) = bin_median(&pts, &Geometry::new(1, 1, 1.0, [0.0, 0.0]).unwrap()).unwrap();
         assert_eq!(elev, vec![1.05]);
     }
 }

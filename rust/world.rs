@@ -12,8 +12,10 @@
 
 use crate::error::{Error, Result};
 use crate::rng::Rng;
+use crate::sensing::{self, CameraModel, DepthNoise};
 use crate::sim::scene::Scene;
 use crate::sim::{CellObserver, Simulator, SweepResult};
+use nalgebra::Isometry3;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorldParams {
@@ -21,6 +23,19 @@ pub struct WorldParams {
     pub adhesion_failure: f64,
     pub seed: u64,
 }
+
+impl Default for WorldParams {
+    fn default() -> Self {
+        Self {
+            edge_spill: 0.15,
+            adhesion_failure: 0.1,
+            seed: 0,
+        }
+    }
+}
+
+/// Key of the camera's noise streams, apart from the sweeps' (seed, sweep count).
+const SENSE_STREAM: u64 = u64::MAX;
 
 impl WorldParams {
     pub fn validate(&self) -> Result<()> {
@@ -56,6 +71,8 @@ pub struct World {
     params: WorldParams,
     /// Volume that fell off the wall (failed adhesion), m³.
     lost: f64,
+    /// Depth frames rendered so far: each gets its own noise stream.
+    frames: u64,
 }
 
 impl World {
@@ -66,6 +83,7 @@ impl World {
             sim: Simulator::new(scene),
             params,
             lost: 0.0,
+            frames: 0,
         })
     }
 
@@ -79,6 +97,26 @@ impl World {
 
     pub fn params(&self) -> &WorldParams {
         &self.params
+    }
+
+    /// A depth frame of the wall as it is now (metres, NaN invalid), as
+    /// [`sensing::render_depth`] with `noise`, its seed drawn from the stream of
+    /// (seed, frame number): every frame has fresh noise, the same for the same seed.
+    pub fn render_depth(
+        &mut self,
+        camera: &CameraModel,
+        surface_from_camera: &Isometry3<f64>,
+        noise: DepthNoise,
+    ) -> Result<Vec<f64>> {
+        let seed = Rng::keyed(&[self.params.seed, SENSE_STREAM, self.frames]).next_u64();
+        let depth = sensing::render_depth(
+            camera,
+            surface_from_camera,
+            self.sim.map(),
+            &DepthNoise { seed, ..noise },
+        )?;
+        self.frames += 1;
+        Ok(depth)
     }
 
     pub fn sweep(&mut self, start: [f64; 2], goal: [f64; 2]) -> Result<SweepResult> {
@@ -100,7 +138,7 @@ impl World {
         let mut rng = Rng::keyed(&[self.params.seed, count]);
         for &(i, old) in &changes.0 {
             let new = map.data()[i];
-            let [x, y] = g.cell_center(i / g.cols, i % g.cols);
+            let [x, y] = g.centre_of(i);
             if new < old && self.params.edge_spill > 0.0 {
                 let s = ux * (y - start[1]) - uy * (x - start[0]); // left of the motion is +
                 if s.abs() > edge {

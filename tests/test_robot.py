@@ -174,7 +174,7 @@ def test_a_chain_that_is_not_a_ur_arm_uses_damped_least_squares(tmp_path):
 
 @pytest.mark.parametrize("surface", [wall_pose(), table_pose()], ids=["wall", "table"])
 def test_the_default_placements_reach_the_whole_work_area(ur10, surface):
-    m = reachability(ur10, surface, WORK_AREA, plane=0.003, spacing=0.1)
+    m = reachability(ur10, surface, WORK_AREA, target_height=0.003, spacing=0.1)
     assert m.fraction.shape == (len(m.ys), len(m.xs)) == (7, 11)
     assert m.reachable.all(), m.fraction
 
@@ -264,11 +264,11 @@ def test_urscript_sets_the_tcp_and_moves_as_planned(ur10, sweep_motion):
     "angle", [0.0, 1e-9, 0.3, math.pi / 2, math.pi - 1e-3, math.pi - 1e-5, math.pi - 1.1e-6, math.pi - 1e-9, math.pi]
 )
 def test_rotation_vectors_are_accurate_at_every_angle(angle):
-    from plastr.robot import _rotvec
+    from plastr._core import rotation_vector
 
     for axis in (np.array([0.0, 0.0, 1.0]), np.array([1.0, -2.0, 0.5]) / np.linalg.norm([1.0, -2.0, 0.5])):
         r = rodrigues(axis * angle)
-        assert np.allclose(rodrigues(_rotvec(r)), r, atol=1e-12)
+        assert np.allclose(rodrigues(rotation_vector(r)), r, atol=1e-12)
 
 
 def test_json_export_round_trips(sweep_motion):

@@ -35,14 +35,17 @@ __all__ = [
     "generate_scenario",
     "paper_family",
     "suite_seed",
-    "high_to_low",
-    "random_sweep",
-    "strips",
+    "Random",
+    "HighToLow",
+    "Strips",
+    "PLASTR_PRESETS",
+    "rotation_vector",
 ]
 
 __version__: str
 BUILTIN_COUNT: int
 SUITES: Tuple[str, str]
+PLASTR_PRESETS: list[str]
 COMPLETED_TOLERANCE: float
 MAX_SWEEP_LENGTH: float
 DEFAULT_NU: float
@@ -71,13 +74,13 @@ class ElevationMap:
 class Trowel:
     def __new__(
         cls,
-        width: float = 0.28,
-        length: float = 0.12,
-        bins: int = 16,
-        b: float = 0.02,
+        width: float = ...,
+        length: float = ...,
+        bins: int = ...,
+        b: float = ...,
         pitch_min: float = ...,
         pitch_max: float = ...,
-        clearance: float = 0.001,
+        clearance: float = ...,
     ) -> Trowel: ...
     @property
     def width(self) -> float: ...
@@ -177,6 +180,7 @@ class Simulator:
     def __new__(cls, scene: Scene, step: Optional[float] = None) -> Simulator: ...
     def sweep(self, start: npt.ArrayLike, goal: npt.ArrayLike) -> SweepResult: ...
     def observe(self, elevation_map: ElevationMap) -> None: ...
+    def pitch_for(self, start: npt.ArrayLike, goal: npt.ArrayLike) -> float: ...
     def sweeps(self, sweeps: npt.ArrayLike) -> list[SweepResult]: ...
     @property
     def elevation(self) -> npt.NDArray[np.float64]: ...
@@ -237,23 +241,52 @@ class PlanReport:
     @property
     def best_cost(self) -> float: ...
 
+# Defaults are the core's (rust/plan, rust/sim/trowel.rs), hence `...` here.
+@disjoint_base
+class Random:
+    name: str
+    def __new__(cls, seed: int = ...) -> Random: ...
+    @property
+    def seed(self) -> int: ...
+    def plan(self, sim: Simulator) -> Sweep: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]: ...
+
+@disjoint_base
+class HighToLow:
+    name: str
+    def __new__(cls, extension: float = ...) -> HighToLow: ...
+    @property
+    def extension(self) -> float: ...
+    def plan(self, sim: Simulator) -> Sweep: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]: ...
+
+@disjoint_base
+class Strips:
+    name: str
+    def __new__(cls, sections: int = ...) -> Strips: ...
+    @property
+    def sections(self) -> int: ...
+    def plan(self, sim: Simulator) -> Sweep: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]: ...
+
 @final
 class Plastr:
     def __new__(
         cls,
-        init: str = "random",
-        horizon: int = 5,
-        samples: int = 25,
-        sigma: float = 0.1,
-        beta_v: float = 2.0,
-        beta_d: float = 2.0,
-        seed: Optional[int] = None,
+        init: Optional[str] = None,
+        horizon: Optional[int] = None,
+        samples: int = ...,
+        sigma: float = ...,
+        beta_v: float = ...,
+        beta_d: float = ...,
+        seed: int = ...,
         threads: Optional[int] = None,
-        tolerance: float = 0.001,
-        patience: int = 3,
-        max_iterations: int = 30,
-        h: float = 10.0,
-        sections: int = 20,
+        tolerance: float = ...,
+        patience: int = ...,
+        max_iterations: int = ...,
+        sensitivity: float = ...,
+        sections: int = ...,
+        preset: Optional[str] = None,
     ) -> Plastr: ...
     def plan(self, sim: Simulator) -> Sweep: ...
     def reset(self) -> None: ...
@@ -278,9 +311,7 @@ class Plastr:
     @property
     def threads(self) -> int: ...
 
-def random_sweep(sim: Simulator, seed: int) -> Sweep: ...
-def high_to_low(sim: Simulator, extension: float) -> Sweep: ...
-def strips(sim: Simulator, sections: int) -> Sweep: ...
+def rotation_vector(matrix: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
 
 @disjoint_base
 class Robot:
@@ -343,22 +374,37 @@ def depth_to_elevation(
     shape: Tuple[int, int],
 ) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]: ...
 def points_to_elevation(
-    points: npt.ArrayLike, resolution: float, origin: _Point, shape: Tuple[int, int]
+    points: npt.ArrayLike,
+    resolution: float,
+    origin: _Point,
+    shape: Tuple[int, int],
+    surface_from_camera: Optional[npt.ArrayLike] = None,
 ) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]: ...
 def render_depth(
     camera: CameraModel,
     surface_from_camera: npt.ArrayLike,
     elevation_map: ElevationMap,
-    sigma: float = 0.0,
-    quantum: float = 0.0,
-    dropout: float = 0.0,
+    sigma: float = ...,
+    quantum: float = ...,
+    dropout: float = ...,
     max_incidence: float = ...,
-    seed: int = 0,
+    seed: int = ...,
 ) -> npt.NDArray[np.float64]: ...
 
 @disjoint_base
 class World:
-    def __new__(cls, scene: Scene, edge_spill: float = 0.15, adhesion_failure: float = 0.1, seed: int = 0) -> World: ...
+    def __new__(
+        cls, scene: Scene, edge_spill: float = ..., adhesion_failure: float = ..., seed: int = ...
+    ) -> World: ...
+    def render_depth(
+        self,
+        camera: CameraModel,
+        surface_from_camera: npt.ArrayLike,
+        sigma: float = ...,
+        quantum: float = ...,
+        dropout: float = ...,
+        max_incidence: float = ...,
+    ) -> npt.NDArray[np.float64]: ...
     def sweep(self, start: npt.ArrayLike, goal: npt.ArrayLike) -> SweepResult: ...
     def metrics(self) -> Metrics: ...
     def ledger(self) -> Ledger: ...
@@ -369,6 +415,8 @@ class World:
     def spilled(self) -> float: ...
     @property
     def target_height(self) -> float: ...
+    @property
+    def seed(self) -> int: ...
     @property
     def sweep_count(self) -> int: ...
     @property

@@ -146,8 +146,7 @@ def ingest(args: argparse.Namespace) -> int:
         pts = np.concatenate(clouds) if clouds else np.zeros((0, 3))
         if len(pts) == 0:
             raise sensing.SensingError("no points to ingest")
-        surface = (pose[:3, :3] @ pts.T).T + pose[:3, 3]
-        emap, mask = sensing.points_to_elevation(surface, **grid)
+        emap, mask = sensing.points_to_elevation(pts, surface_from_camera=pose, **grid)
     scene = Scene(emap, tuple(args.work_area) if args.work_area else None, None, args.nu)
     scene.save(args.out)
     print(

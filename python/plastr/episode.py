@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, List, Optional
+from typing import Callable, List, Optional
 
 from ._core import Metrics, Simulator, Sweep, SweepResult
 from .errors import InvalidTypeError, InvalidValueError
+from .planners import Planner
 from .scene import Scene
 
 __all__ = ["Episode", "run_episode", "MAX_ACTIONS"]
@@ -36,7 +37,7 @@ class Episode:
 
 
 def play(
-    planner: Any,
+    planner: Planner,
     belief: Simulator,
     actions: int,
     execute: Callable[[Sweep], SweepResult],
@@ -81,7 +82,7 @@ def play(
 
 def run_episode(
     scene: Scene,
-    planner: Any,
+    planner: Planner,
     actions: int = 20,
     progress: Optional[Callable[[int, Metrics], None]] = None,
 ) -> Episode:

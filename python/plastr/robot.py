@@ -18,7 +18,7 @@ Frames (all right-handed, metres, radians):
 A sweep becomes, in the surface frame: approach (``approach`` m above the start along
 the normal), contact at the start, the stroke to the goal at ``stroke_speed`` (0.1 m/s
 as in the paper) with the edge perpendicular to the motion and the blade pitched up by
-the sweep's α, and retract above the goal. The edge runs at the simulator's tool height
+the sweep's α, and retract above the goal. The edge runs at the simulator's target height
 (the target plane). :func:`plan_motion` samples that path in time, solves IK at every
 sample on one continuous branch (each sample takes the solution nearest the previous
 one) and checks reach, joint limits, joint speeds and jumps.
@@ -39,6 +39,7 @@ import numpy.typing as npt
 from . import _args, _core
 from ._core import Simulator, Sweep
 from .errors import InvalidTypeError, InvalidValueError, MotionError, PlastrError
+from .planners import Planner
 
 __all__ = [
     "Robot",
@@ -69,12 +70,15 @@ MAX_JUMP = 0.2
 MAX_TCP_SPEED = 10.0
 
 
-def trowel_tool(handle: float = 0.15, blade_length: float = 0.12) -> Array:
+def trowel_tool(handle: float = 0.15, blade_length: Optional[float] = None) -> Array:
     """tool0-from-TCP for a trowel whose blade, perpendicular to the flange axis at
     ``handle`` m from the flange and centred on it, has its trailing edge at the
-    flange's −y side (see the module's frames)."""
+    flange's −y side (see the module's frames). ``blade_length`` defaults to the
+    default :class:`plastr.Trowel`'s."""
     handle = _args.real(handle, "handle", minimum=0.0)
-    blade_length = _args.real(blade_length, "blade_length", minimum=0.0)
+    blade_length = _args.real(
+        _core.Trowel().length if blade_length is None else blade_length, "blade_length", minimum=0.0
+    )
     t = np.diag([-1.0, 1.0, -1.0, 1.0])  # Ry(π): TCP z back towards the flange
     t[:3, 3] = (0.0, -blade_length / 2, handle)
     return t
@@ -141,17 +145,13 @@ def table_pose(distance: float = 0.65, height: float = -0.1, centre: Tuple[float
     return _placed((0.0, -1.0, 0.0), (1.0, 0.0, 0.0), (distance, 0.0, height), centre)
 
 
-def _pose(a: npt.ArrayLike, name: str) -> Array:
-    return _args.pose(a, name)
-
-
 def contact_pose(
     surface: npt.ArrayLike, point: Sequence[float], direction: Sequence[float], pitch: float, lift: float = 0.0
 ) -> Array:
     """Base-from-TCP pose with the trailing edge's middle at ``point`` (x, y, z in the
     surface frame), moving along ``direction`` (x, y), the blade pitched by ``pitch``
     rad, ``lift`` m further out along the normal."""
-    s = _pose(surface, "surface")
+    s = _args.pose(surface, "surface")
     dx, dy = _args.reals(direction, "direction", 2)
     u = np.array([dx, dy, 0.0])
     norm = float(np.hypot(dx, dy))
@@ -171,35 +171,8 @@ def contact_pose(
     return out
 
 
-def _rotvec(r: Array) -> Array:
-    """Axis × angle of a rotation matrix (URScript's pose orientation), through the
-    unit quaternion (Shepperd's method: the largest of w, x, y, z first), which stays
-    accurate at every angle, π included."""
-    t = np.trace(r)
-    d = np.array([t, r[0, 0], r[1, 1], r[2, 2]])
-    k = int(np.argmax(d))
-    if k == 0:
-        w = math.sqrt(1 + t) / 2
-        q = np.array([w, (r[2, 1] - r[1, 2]) / (4 * w), (r[0, 2] - r[2, 0]) / (4 * w), (r[1, 0] - r[0, 1]) / (4 * w)])
-    else:
-        i, j, m = k - 1, k % 3, (k + 1) % 3
-        v = np.zeros(3)
-        v[i] = math.sqrt(max(1 + 2 * r[i, i] - t, 0.0)) / 2
-        v[j] = (r[j, i] + r[i, j]) / (4 * v[i])
-        v[m] = (r[m, i] + r[i, m]) / (4 * v[i])
-        w = (r[m, j] - r[j, m]) / (4 * v[i])
-        q = np.array([w, *v])
-    if q[0] < 0:
-        q = -q
-    s = float(np.linalg.norm(q[1:]))
-    if s < 1e-15:
-        return np.zeros(3)
-    out: Array = q[1:] / s * (2 * math.atan2(s, q[0]))
-    return out
-
-
 def _ur_pose(t: Array) -> str:
-    v = [*t[:3, 3], *_rotvec(t[:3, :3])]
+    v = [*t[:3, 3], *_core.rotation_vector(t[:3, :3])]
     return "p[" + ", ".join(f"{x:.6f}" for x in v) + "]"
 
 
@@ -265,7 +238,7 @@ def plan_motion(
     surface: npt.ArrayLike,
     sweep: Sweep,
     pitch: float,
-    plane: float,
+    target_height: float,
     q_start: Optional[npt.ArrayLike] = None,
     stroke_speed: float = 0.1,
     approach: float = 0.05,
@@ -273,7 +246,7 @@ def plan_motion(
     dt: float = 0.02,
 ) -> Motion:
     """``sweep`` (surface frame) with blade pitch ``pitch`` and the edge at height
-    ``plane`` (the simulator's tool height) as a :class:`Motion` of ``robot``. The first
+    ``target_height`` (the simulator's) as a :class:`Motion` of ``robot``. The first
     sample takes the IK solution nearest ``q_start`` (default: the robot's home)."""
     if not isinstance(sweep, Sweep):
         raise InvalidTypeError(f"sweep must be a plastr.Sweep, got {type(sweep).__name__}")
@@ -282,14 +255,14 @@ def plan_motion(
     approach_speed = _args.real(approach_speed, "approach_speed", positive=True, maximum=MAX_TCP_SPEED)
     dt = _args.real(dt, "dt", positive=True)
     approach = _args.real(approach, "approach", minimum=0.0)
-    plane = _args.real(plane, "plane")
+    target_height = _args.real(target_height, "target_height")
     pitch = _args.real(pitch, "pitch")
     for name, v in (("stroke", sweep.length / stroke_speed), ("approach", approach / approach_speed)):
         if v / dt > 1e6:
             raise InvalidValueError(f"the {name} would take {v / dt:.3g} samples of dt = {dt} s; at most 1e6")
-    s = _pose(surface, "surface")
-    start = np.array([*sweep.start, plane])
-    goal = np.array([*sweep.goal, plane])
+    s = _args.pose(surface, "surface")
+    start = np.array([*sweep.start, target_height])
+    goal = np.array([*sweep.goal, target_height])
     direction = goal[:2] - start[:2]
     if np.hypot(*direction) == 0:
         direction = np.array([0.0, 1.0])
@@ -438,7 +411,7 @@ def reachability(
     robot: Robot,
     surface: npt.ArrayLike,
     work_area: Tuple[float, float, float, float],
-    plane: float = 0.0,
+    target_height: float = 0.0,
     spacing: float = 0.05,
     directions: int = 8,
     pitch: float = math.radians(10),
@@ -459,7 +432,7 @@ def reachability(
     for r, y in enumerate(ys):
         for c, x in enumerate(xs):
             ok = sum(
-                bool(robot.ik(contact_pose(surface, (x, y, plane), (math.cos(a), math.sin(a)), pitch), near))
+                bool(robot.ik(contact_pose(surface, (x, y, target_height), (math.cos(a), math.sin(a)), pitch), near))
                 for a in angles
             )
             frac[r, c] = ok / directions
@@ -471,11 +444,11 @@ class Executable:
     sweep whose motion fails is cut to its longest executable stretch (sampled every
     ``step`` m along it); :class:`MotionError` if none is at least a cell long."""
 
-    def __init__(self, planner: Any, robot: Robot, surface: npt.ArrayLike, step: float = 0.02) -> None:
+    def __init__(self, planner: Planner, robot: Robot, surface: npt.ArrayLike, step: float = 0.02) -> None:
         if not callable(getattr(planner, "plan", None)):
             raise InvalidTypeError(f"planner must have a plan(sim) method, got {type(planner).__name__}")
         step = _args.real(step, "step", positive=True)
-        self.planner, self.robot, self.surface, self.step = planner, robot, _pose(surface, "surface"), step
+        self.planner, self.robot, self.surface, self.step = planner, robot, _args.pose(surface, "surface"), step
         self.name = f"{getattr(planner, 'name', type(planner).__name__)}+executable"
         self.last_motion: Optional[Motion] = None
 
@@ -484,7 +457,7 @@ class Executable:
             self.planner.reset()
 
     def motion(self, sim: Simulator, sweep: Sweep) -> Motion:
-        pitch = sim.copy().sweep(sweep.start, sweep.goal).pitch
+        pitch = sim.pitch_for(sweep.start, sweep.goal)
         return plan_motion(self.robot, self.surface, sweep, pitch, sim.target_height)
 
     def plan(self, sim: Simulator) -> Sweep:
@@ -512,7 +485,7 @@ class Executable:
         a, b = np.asarray(sweep.start), np.asarray(sweep.goal)
         n = max(2, math.ceil(sweep.length / self.step) + 1)
         pts = [a + (b - a) * k / (n - 1) for k in range(n)]
-        pitch = sim.copy().sweep(sweep.start, sweep.goal).pitch
+        pitch = sim.pitch_for(sweep.start, sweep.goal)
         ok = [
             bool(self.robot.ik(contact_pose(self.surface, (*p, sim.target_height), b - a, pitch), self.robot.start()))
             for p in pts
@@ -543,13 +516,13 @@ def execute(
         raise InvalidValueError("execute needs at least one motion")
     for m in motions:
         m.check()
-    tcp = [*motions[0].tool[:3, 3], *_rotvec(motions[0].tool[:3, :3])]
+    tcp = [*motions[0].tool[:3, 3], *_core.rotation_vector(motions[0].tool[:3, :3])]
     steps: List[Tuple[str, Any]] = [("setTcp", (tcp,))]
     for m in motions:
         steps.append(("moveJ", (m.q[0].tolist(), joint_speed, joint_acceleration)))
         for w, s in (("contact", "approach"), ("goal", "stroke"), ("retract", "retract")):
             pose = m.waypoints[w]
-            steps.append(("moveL", ([*pose[:3, 3], *_rotvec(pose[:3, :3])], m.speeds[s], acceleration)))
+            steps.append(("moveL", ([*pose[:3, 3], *_core.rotation_vector(pose[:3, :3])], m.speeds[s], acceleration)))
 
     def show(v: Any) -> str:
         return "[" + ", ".join(f"{x:.6f}" for x in v) + "]" if isinstance(v, list) else repr(v)

@@ -177,20 +177,9 @@ def median_depth(frames: Sequence[npt.ArrayLike]) -> Array:
     return out
 
 
-def _grid(
-    resolution: float, origin: Optional[Sequence[float]], shape: Optional[Sequence[int]]
-) -> Tuple[float, Tuple[float, float], Tuple[int, int]]:
+def _required(origin: Optional[Sequence[float]], shape: Optional[Sequence[int]]) -> None:
     if origin is None or shape is None:
         raise InvalidValueError("origin=(x0, y0) and shape=(rows, cols) of the elevation grid are required")
-    x0, y0 = _args.reals(origin, "origin", 2)
-    if (
-        isinstance(shape, (str, bytes))
-        or not hasattr(shape, "__len__")
-        or len(shape) != 2
-        or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in shape)
-    ):
-        raise InvalidValueError(f"shape must be two cell counts (rows, cols), got {shape!r}")
-    return _args.real(resolution, "resolution", positive=True), (x0, y0), (int(shape[0]), int(shape[1]))
 
 
 def depth_to_elevation(
@@ -206,11 +195,8 @@ def depth_to_elevation(
     d = as_metres(depth)
     if not np.isfinite(d).any():
         raise SensingError("the depth image has no valid pixel")
-    res, org, shp = _grid(resolution, origin, shape)
-    emap, mask = _core.depth_to_elevation(
-        d, camera, _args.pose(surface_from_camera, "surface_from_camera"), res, org, shp
-    )
-    return emap, mask
+    _required(origin, shape)
+    return _core.depth_to_elevation(d, camera, surface_from_camera, resolution, origin, shape)  # type: ignore[arg-type]
 
 
 def points_to_elevation(
@@ -218,13 +204,12 @@ def points_to_elevation(
     resolution: float = 0.003,
     origin: Optional[Sequence[float]] = None,
     shape: Optional[Sequence[int]] = None,
+    surface_from_camera: Optional[npt.ArrayLike] = None,
 ) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]:
-    """As :func:`depth_to_elevation` for (n, 3) points already in the surface frame."""
-    p = _args.array(points, "points")
-    if p.ndim != 2 or p.shape[1] != 3:
-        raise SensingError(f"points must have shape (n, 3), got {p.shape}")
-    res, org, shp = _grid(resolution, origin, shape)
-    return _core.points_to_elevation(p, res, org, shp)
+    """As :func:`depth_to_elevation` for (n, 3) points: in the surface frame, or in the
+    camera frame of ``surface_from_camera`` when it is given."""
+    _required(origin, shape)
+    return _core.points_to_elevation(points, resolution, origin, shape, surface_from_camera)  # type: ignore[arg-type]
 
 
 def fit_surface_pose(depth: npt.ArrayLike, camera: _core.CameraModel, trim: float = 3.0) -> Array:

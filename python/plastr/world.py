@@ -17,7 +17,7 @@ in the world, sense again. Metrics are the world's true state against the true t
 
 from __future__ import annotations
 
-from typing import Any, Callable, List, Optional, Sequence
+from typing import Any, Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -26,6 +26,7 @@ from . import _core
 from ._core import ElevationMap, Ledger, Metrics, Simulator, Sweep, SweepResult, Trowel
 from .episode import Episode, play
 from .errors import InvalidTypeError, InvalidValueError
+from .planners import Planner
 from .scene import Scene
 from .sensing import CameraModel, depth_to_elevation, looking_at, median_depth
 
@@ -46,20 +47,21 @@ class World:
     def __init__(
         self,
         scene: Scene,
-        edge_spill: float = 0.15,
-        adhesion_failure: float = 0.1,
+        edge_spill: Optional[float] = None,
+        adhesion_failure: Optional[float] = None,
         trowel: Optional[Trowel] = None,
         camera: Optional[_core.CameraModel] = None,
         camera_pose: Optional[npt.ArrayLike] = None,
         noise: float = 0.001,
         quantum: float = 0.001,
         dropout: float = 0.005,
-        seed: int = 0,
+        seed: Optional[int] = None,
     ) -> None:
         if not isinstance(scene, _core.Scene):
             raise InvalidTypeError(f"scene must be a plastr.Scene, got {type(scene).__name__}")
-        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
-            raise InvalidValueError(f"seed must be an integer in [0, 2**64), got {seed!r}")
+        # None: the core's default (rust/world.rs), which also checks what is given
+        given = {"edge_spill": edge_spill, "adhesion_failure": adhesion_failure, "seed": seed}
+        effects: Dict[str, Any] = {k: v for k, v in given.items() if v is not None}
         t = scene.trowel
         hidden = trowel or Trowel(
             width=t.width,
@@ -71,16 +73,13 @@ class World:
             clearance=t.clearance,
         )
         self.scene = scene
-        self._world = _core.World(
-            Scene(scene.elevation_map, scene.work_area, hidden, scene.nu), edge_spill, adhesion_failure, seed
-        )
+        self._world = _core.World(Scene(scene.elevation_map, scene.work_area, hidden, scene.nu), **effects)
         x0, y0, x1, y1 = scene.work_area
         self.camera = camera or KINECT_NFOV
         self.camera_pose = np.asarray(
             camera_pose if camera_pose is not None else looking_at(((x0 + x1) / 2, (y0 + y1) / 2), 0.9), dtype=float
         )
-        self.noise, self.quantum, self.dropout, self.seed = noise, quantum, dropout, seed
-        self._frames = 0
+        self.noise, self.quantum, self.dropout = noise, quantum, dropout
 
     def sweep(self, start: Sequence[float], goal: Sequence[float]) -> SweepResult:
         return self._world.sweep((float(start[0]), float(start[1])), (float(goal[0]), float(goal[1])))
@@ -92,19 +91,15 @@ class World:
         if not 1 <= frames <= 1000:
             raise InvalidValueError(f"frames must lie in 1..1000, got {frames}")
         out = []
-        truth = self._world.elevation_map()
         for _ in range(frames):
-            d = _core.render_depth(
+            d = self._world.render_depth(
                 self.camera,
                 self.camera_pose,
-                truth,
                 sigma=self.noise,
                 quantum=self.quantum,
                 dropout=self.dropout,
                 max_incidence=np.radians(80),
-                seed=(self.seed ^ (self._frames * 0x9E3779B97F4A7C15)) % 2**64,
             )
-            self._frames += 1
             out.append(np.where(np.isfinite(d), np.round(d * 1000), 0).astype(np.uint16))
         return out
 
@@ -142,13 +137,17 @@ class World:
         return float(self._world.lost)
 
     @property
+    def seed(self) -> int:
+        return int(self._world.seed)
+
+    @property
     def sweep_count(self) -> int:
         return int(self._world.sweep_count)
 
 
 def run_closed_loop(
     scene: Scene,
-    planner: Any,
+    planner: Planner,
     actions: int = 20,
     world: Optional[World] = None,
     frames: int = 1,

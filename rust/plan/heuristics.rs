@@ -1,15 +1,95 @@
 //! The heuristic baselines of Table II: Random, High-to-low and Strips.
 //!
-//! Each is a pure function of the simulator's state (and a seed), so it plans the same
-//! sweep for the same state and can also initialise PLASTR's horizon.
+//! Each is a pure function of the simulator's state and its parameters (checked once,
+//! when the planner is made), so it plans the same sweep for the same state and can
+//! also initialise PLASTR's horizon.
 
 use super::Sweep;
+use crate::error::{at_least, length, Result};
 use crate::rng::Rng;
 use crate::sim::Simulator;
 
+/// Random baseline: start and goal uniform in the work area, from the stream of
+/// (seed, the simulator's sweep count).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Random {
+    pub seed: u64,
+}
+
+impl Random {
+    pub fn plan(&self, sim: &Simulator) -> Sweep {
+        random_sweep(sim, &[self.seed, sim.sweep_count()])
+    }
+}
+
+/// High-to-low baseline: highest to lowest cell, `extension` metres added at each end,
+/// clipped to the work area.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HighToLow {
+    extension: f64,
+}
+
+impl Default for HighToLow {
+    fn default() -> Self {
+        Self { extension: 0.1 }
+    }
+}
+
+impl HighToLow {
+    /// `extension`: a finite length ≥ 0, metres.
+    pub fn new(extension: f64) -> Result<Self> {
+        Ok(Self {
+            extension: length("extension", extension)?,
+        })
+    }
+
+    pub fn extension(&self) -> f64 {
+        self.extension
+    }
+
+    pub fn plan(&self, sim: &Simulator) -> Sweep {
+        high_to_low(sim, self.extension)
+    }
+}
+
+/// Strips baseline over `sections` ≥ 1 vertical sections, the phase from the
+/// simulator's sweep count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Strips {
+    sections: usize,
+}
+
+impl Default for Strips {
+    fn default() -> Self {
+        Self { sections: 20 }
+    }
+}
+
+impl Strips {
+    pub fn new(sections: usize) -> Result<Self> {
+        Ok(Self {
+            sections: at_least("sections", sections, 1)?,
+        })
+    }
+
+    pub fn sections(&self) -> usize {
+        self.sections
+    }
+
+    pub fn plan(&self, sim: &Simulator) -> Sweep {
+        strips(sim, self.sections, None)
+    }
+
+    /// The sweep of phase `phase` (its parity: even collects, odd lays) instead of the
+    /// simulator's sweep count's (PLASTR's initialisation of later horizon sweeps).
+    pub fn plan_phase(&self, sim: &Simulator, phase: u64) -> Sweep {
+        strips(sim, self.sections, Some(phase))
+    }
+}
+
 /// Random: start and goal uniform in the work area, drawn from the stream keyed by
 /// `keys` (planners key it by seed and sweep count). Redrawn while shorter than a cell.
-pub fn random_sweep(sim: &Simulator, keys: &[u64]) -> Sweep {
+pub(super) fn random_sweep(sim: &Simulator, keys: &[u64]) -> Sweep {
     let area = sim.work_area();
     let [x0, y0, x1, y1] = area.bounds;
     let min_len = sim.map().resolution();
@@ -33,15 +113,15 @@ pub fn random_sweep(sim: &Simulator, keys: &[u64]) -> Sweep {
 /// High-to-low: from the highest to the lowest cell of the work area (first in
 /// row-major order on ties), extended by `extension` at each end, then clipped to the
 /// work area. On a flat work area (highest = lowest) it sweeps along x through it.
-pub fn high_to_low(sim: &Simulator, extension: f64) -> Sweep {
+fn high_to_low(sim: &Simulator, extension: f64) -> Sweep {
     let map = sim.map();
     let area = sim.work_area();
     let c = &area.cells;
     let g = map.geometry();
     let (mut hi, mut lo) = ((c.r0, c.c0), (c.r0, c.c0));
     let (mut vhi, mut vlo) = (f64::NEG_INFINITY, f64::INFINITY);
-    for r in c.r0..c.r1 {
-        for (k, &v) in map.data()[r * g.cols + c.c0..r * g.cols + c.c1].iter().enumerate() {
+    for (r, row) in c.rows(g) {
+        for (k, &v) in map.data()[row].iter().enumerate() {
             if v > vhi {
                 (vhi, hi) = (v, (r, c.c0 + k));
             }
@@ -79,24 +159,27 @@ pub fn high_to_low(sim: &Simulator, extension: f64) -> Sweep {
 /// (Σ max(G − T, 0)) and sweep upwards (+y) to collect it, odd counts take the section
 /// with the most missing plaster (Σ max(T − G, 0)) and sweep downwards to lay it.
 /// Ties go to the leftmost section. `phase` overrides the sweep count's parity.
-pub fn strips(sim: &Simulator, sections: usize, phase: Option<u64>) -> Sweep {
+fn strips(sim: &Simulator, sections: usize, phase: Option<u64>) -> Sweep {
     let map = sim.map();
     let area = sim.work_area();
     let c = &area.cells;
     let g = map.geometry();
-    let h = sim.tool_height();
+    let h = sim.target_height();
     let [x0, y0, x1, y1] = area.bounds;
     let width = (x1 - x0) / sections as f64;
     let collect = phase.unwrap_or(sim.sweep_count()) % 2 == 0;
+    // per column the sum over its rows, top to bottom, then per section over its columns
+    let mut column = vec![0.0; c.c1 - c.c0];
+    for (_, row) in c.rows(g) {
+        for (sum, &v) in column.iter_mut().zip(&map.data()[row]) {
+            let d = v - h;
+            *sum += if collect { d.max(0.0) } else { (-d).max(0.0) };
+        }
+    }
     let mut score = vec![0.0; sections];
-    for col in c.c0..c.c1 {
+    for (col, sum) in (c.c0..c.c1).zip(column) {
         let x = g.cell_center(0, col)[0];
         let s = (((x - x0) / width) as usize).min(sections - 1);
-        let mut sum = 0.0;
-        for r in c.r0..c.r1 {
-            let d = map.data()[r * g.cols + col] - h;
-            sum += if collect { d.max(0.0) } else { (-d).max(0.0) };
-        }
         score[s] += sum;
     }
     let best = score
@@ -171,6 +254,25 @@ mod tests {
             "{lay:?}"
         );
         assert_eq!(strips(&sim, 20, Some(0)), collect);
+    }
+
+    #[test]
+    fn bad_parameters_are_errors_not_panics() {
+        assert_eq!(
+            Strips::new(0).unwrap_err().to_string(),
+            "sections must be at least 1, got 0"
+        );
+        for e in [-1.0, f64::NAN, f64::INFINITY] {
+            assert!(HighToLow::new(e)
+                .unwrap_err()
+                .to_string()
+                .contains("extension must be a finite length >= 0"));
+        }
+        let sim = Simulator::new(&scene(|_, _| 0.004));
+        assert_eq!(Strips::new(1).unwrap().plan(&sim), strips(&sim, 1, None));
+        assert_eq!(HighToLow::new(0.0).unwrap().plan(&sim), high_to_low(&sim, 0.0));
+        assert_eq!(Strips::default().sections(), 20);
+        assert_eq!(HighToLow::default().extension(), 0.1);
     }
 
     #[test]

@@ -6,8 +6,8 @@
 mod heuristics;
 mod pi2;
 
-pub use heuristics::{high_to_low, random_sweep, strips};
-pub use pi2::{Init, Iteration, Optimizer, Pi2Config, PlanReport, Plastr};
+pub use heuristics::{HighToLow, Random, Strips};
+pub use pi2::{threads, Init, Iteration, Optimizer, Pi2Config, PlanReport, Plastr, MAX_THREADS, PRESETS};
 
 use crate::sim::grid::WorkArea;
 

@@ -15,8 +15,8 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use super::{heuristics, Sweep};
-use crate::error::{finite, positive, Error, Result};
+use super::{heuristics, Strips, Sweep};
+use crate::error::{at_least, count_within, finite, positive, within, Error, Result};
 use crate::rng::Rng;
 use crate::sim::{CellObserver, Simulator};
 
@@ -30,6 +30,45 @@ pub enum Init {
     Random,
     /// The Strips heuristic, applied to the state predicted at that sweep.
     Strips,
+}
+
+impl Init {
+    pub const ALL: [Init; 2] = [Init::Random, Init::Strips];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Init::Random => "random",
+            Init::Strips => "strips",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|i| i.name() == name)
+            .ok_or_else(|| Error::NotOneOf {
+                name: "init",
+                value: name.to_string(),
+                choices: "'random' or 'strips'",
+            })
+    }
+}
+
+/// The worker threads to plan with: `requested`, else the `PLASTR_THREADS` environment
+/// variable, else the number of cores; checked against 1..=[`MAX_THREADS`].
+pub fn threads(requested: Option<usize>) -> Result<usize> {
+    let n = match requested {
+        Some(n) => n,
+        None => match std::env::var("PLASTR_THREADS") {
+            Ok(v) => v.trim().parse::<usize>().map_err(|_| Error::BadEnvironment {
+                name: "PLASTR_THREADS",
+                value: v,
+                expected: "a positive integer",
+            })?,
+            Err(_) => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        },
+    };
+    count_within("threads", n, 1, MAX_THREADS)
 }
 
 /// PLASTR's parameters. Costs are in cm³ (volumes) and metres (lengths), as in the paper.
@@ -46,17 +85,28 @@ pub struct Pi2Config {
     pub beta_v: f64,
     /// Weight of a sweep's length, per metre.
     pub beta_d: f64,
-    /// STOMP's sensitivity h on min–max normalised costs.
-    pub h: f64,
+    /// STOMP's sensitivity (its h) on min–max normalised costs.
+    pub sensitivity: f64,
     /// The noiseless cost has converged when its relative change stays below this...
     pub tolerance: f64,
     /// ...for this many iterations in a row.
     pub patience: usize,
     pub max_iterations: usize,
-    /// Sections of the Strips initialisation.
-    pub sections: usize,
+    /// The Strips heuristic of the Strips initialisation.
+    pub strips: Strips,
     pub seed: u64,
 }
+
+/// Table II's PLASTR configurations by name, in the table's order: (name,
+/// initialisation, horizon N); the rest as in [`Pi2Config::default`], which is 'random'.
+pub const PRESETS: [(&str, Init, usize); 3] = [
+    ("greedy", Init::Strips, 1),
+    ("strips", Init::Strips, 5),
+    ("random", Init::Random, 5),
+];
+
+/// More worker threads than this is a mistake (each holds a scratch simulator).
+pub const MAX_THREADS: usize = 1024;
 
 impl Default for Pi2Config {
     /// PLASTR 'random' of Table II: random init, N = 5, K = 25, σ = 0.1 m, β_V = β_d = 2.
@@ -68,72 +118,55 @@ impl Default for Pi2Config {
             sigma: 0.1,
             beta_v: 2.0,
             beta_d: 2.0,
-            h: 10.0,
+            sensitivity: 10.0,
             tolerance: 1e-3,
             patience: 3,
             max_iterations: 30,
-            sections: 20,
+            strips: Strips::default(),
             seed: 0,
         }
     }
 }
 
 impl Pi2Config {
-    /// Table II: 'greedy' (strips init, N = 1), 'strips' (strips init, N = 5),
-    /// 'random' (random init, N = 5).
-    pub fn preset(name: &str) -> Option<Self> {
-        let d = Self::default();
-        match name {
-            "greedy" => Some(Self {
-                init: Init::Strips,
-                horizon: 1,
-                ..d
-            }),
-            "strips" => Some(Self {
-                init: Init::Strips,
-                ..d
-            }),
-            "random" => Some(d),
-            _ => None,
+    /// The Table II configuration `name` (see [`PRESETS`]).
+    pub fn preset(name: &str) -> Result<Self> {
+        let (_, init, horizon) = PRESETS
+            .iter()
+            .find(|(n, _, _)| *n == name)
+            .ok_or_else(|| Error::Unknown {
+                what: "PLASTR preset",
+                name: name.to_string(),
+                known: PRESETS.map(|(n, _, _)| n).join(", "),
+            })?;
+        Ok(Self {
+            init: *init,
+            horizon: *horizon,
+            ..Self::default()
+        })
+    }
+
+    /// The name of the preset this configuration's initialisation and horizon make:
+    /// N = 1 with the Strips initialisation is 'greedy'.
+    pub fn preset_name(&self) -> &'static str {
+        match (self.init, self.horizon) {
+            (Init::Strips, 1) => "greedy",
+            (Init::Strips, _) => "strips",
+            (Init::Random, _) => "random",
         }
     }
 
     pub fn validate(&self) -> Result<()> {
-        let at_least_one = |name, v: usize| {
-            if v == 0 {
-                Err(Error::OutOfRange {
-                    name,
-                    value: 0.0,
-                    min: 1.0,
-                    max: f64::INFINITY,
-                })
-            } else {
-                Ok(())
-            }
-        };
-        at_least_one("horizon", self.horizon)?;
-        at_least_one("samples", self.samples)?;
-        at_least_one("max_iterations", self.max_iterations)?;
-        at_least_one("patience", self.patience)?;
-        at_least_one("sections", self.sections)?;
-        let non_negative = |name, v: f64| {
-            finite(name, v)?;
-            if v < 0.0 {
-                Err(Error::OutOfRange {
-                    name,
-                    value: v,
-                    min: 0.0,
-                    max: f64::INFINITY,
-                })
-            } else {
-                Ok(())
-            }
-        };
+        at_least("horizon", self.horizon, 1)?;
+        at_least("samples", self.samples, 1)?;
+        at_least("max_iterations", self.max_iterations, 1)?;
+        at_least("patience", self.patience, 1)?;
+        let non_negative = |name, v: f64| within(name, finite(name, v)?, 0.0, f64::INFINITY);
         non_negative("sigma", self.sigma)?;
         non_negative("beta_v", self.beta_v)?;
         non_negative("beta_d", self.beta_d)?;
         non_negative("tolerance", self.tolerance)?;
-        positive("h", self.h)?;
+        positive("sensitivity", self.sensitivity)?;
         Ok(())
     }
 }
@@ -168,7 +201,7 @@ impl<'m> Watch<'m> {
         let cell_area = sim.map().geometry().cell_area();
         Self {
             work,
-            target: sim.tool_height(),
+            target: sim.target_height(),
             cell_area,
             log: vec![],
             work_volume: 0.0,
@@ -228,11 +261,10 @@ impl<'p> Optimizer<'p> {
         let c = sim.work_area().cells;
         let mut work = vec![false; g.cell_count()];
         let mut phi0 = 0.0;
-        for r in c.r0..c.r1 {
-            for col in c.c0..c.c1 {
-                let i = g.index(r, col);
+        for (_, row) in c.rows(&g) {
+            for i in row {
                 work[i] = true;
-                phi0 += (sim.map().data()[i] - sim.tool_height()).abs();
+                phi0 += (sim.map().data()[i] - sim.target_height()).abs();
             }
         }
         Self {
@@ -320,7 +352,7 @@ impl<'p> Optimizer<'p> {
                 for s in before {
                     let _ = sim.sweep_observed(s.start, s.goal, &mut watch);
                 }
-                let s = heuristics::strips(sim, c.sections, Some(self.replan + index as u64));
+                let s = c.strips.plan_phase(sim, self.replan + index as u64);
                 let log = std::mem::take(&mut watch.log);
                 drop(watch);
                 sim.restore(&checkpoint, &log);
@@ -382,7 +414,7 @@ impl<'p> Optimizer<'p> {
             .unwrap_or(c.samples);
         let best = (evals[cheapest].total(), plans.swap_remove(cheapest));
         if update {
-            let weights = sweep_weights(&evals[..c.samples], c.h);
+            let weights = sweep_weights(&evals[..c.samples], c.sensitivity);
             for (i, s) in theta.iter_mut().enumerate() {
                 let p = s.params();
                 let delta: [f64; 4] =
@@ -402,22 +434,23 @@ pub struct Iteration {
     pub best: (f64, Vec<Sweep>),
 }
 
-/// STOMP weights P_{k,i} ∝ exp(−h·(S_{k,i} − min_k S)/(max_k S − min_k S)) of the
+/// STOMP weights P_{k,i} ∝ exp(−h·(S_{k,i} − min_k S)/(max_k S − min_k S)), h the
+/// sensitivity, of the
 /// cost-to-go S_{k,i} = φ_k + Σ_{n≥i} q_{k,n}, per sweep index i; uniform where all
 /// samples cost the same.
-fn sweep_weights(evals: &[Eval], h: f64) -> Vec<Vec<f64>> {
+fn sweep_weights(evals: &[Eval], sensitivity: f64) -> Vec<Vec<f64>> {
     let n = evals.first().map_or(0, |e| e.stage.len());
     (0..n)
         .map(|i| {
             let s: Vec<f64> = evals.iter().map(|e| e.phi + e.stage[i..].iter().sum::<f64>()).collect();
-            weights(&s, h)
+            weights(&s, sensitivity)
         })
         .collect()
 }
 
-/// exp(−h·(s − min)/(max − min)) over the finite costs, normalised; a sample that
+/// exp(−h·(s − min)/(max − min)), h the sensitivity, over the finite costs, normalised; a sample that
 /// could not be simulated (infinite cost) gets no weight; equal costs share it evenly.
-fn weights(s: &[f64], h: f64) -> Vec<f64> {
+fn weights(s: &[f64], sensitivity: f64) -> Vec<f64> {
     let finite = s.iter().filter(|v| v.is_finite());
     let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
     let span = hi - lo;
@@ -427,7 +460,7 @@ fn weights(s: &[f64], h: f64) -> Vec<f64> {
         s.iter()
             .map(|&v| {
                 if v.is_finite() {
-                    (-h * (v - lo) / span).exp()
+                    (-sensitivity * (v - lo) / span).exp()
                 } else {
                     0.0
                 }
@@ -450,26 +483,20 @@ pub struct Plastr {
 }
 
 impl Plastr {
-    /// `threads` ≥ 1 rayon workers; results do not depend on it.
+    /// `threads` in 1..=[`MAX_THREADS`] rayon workers; results do not depend on it.
     pub fn new(config: Pi2Config, threads: usize) -> Result<Self> {
         config.validate()?;
-        if threads == 0 {
-            return Err(Error::OutOfRange {
-                name: "threads",
-                value: 0.0,
-                min: 1.0,
-                max: f64::INFINITY,
-            });
-        }
+        count_within("threads", threads, 1, MAX_THREADS)?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .thread_name(|i| format!("plastr-{i}"))
             .build()
-            .map_err(|_| Error::OutOfRange {
+            // the system refused that many threads: as a bad count, which it is here
+            .map_err(|_| Error::CountOutOfRange {
                 name: "threads",
-                value: threads as f64,
-                min: 1.0,
-                max: f64::INFINITY,
+                value: threads,
+                min: 1,
+                max: MAX_THREADS,
             })?;
         Ok(Self {
             config,
@@ -656,7 +683,7 @@ mod tests {
         }
         assert_eq!(
             shifted[4],
-            heuristics::strips(&predicted, 20, Some(s.sweep_count() + 4))
+            Strips::default().plan_phase(&predicted, s.sweep_count() + 4)
         );
     }
 
@@ -725,6 +752,17 @@ mod tests {
             assert!(Plastr::new(bad, 1).is_err());
         }
         assert!(Plastr::new(Pi2Config::default(), 0).is_err());
-        assert!(Pi2Config::preset("fast").is_none());
+        assert!(Pi2Config::preset("fast")
+            .unwrap_err()
+            .to_string()
+            .contains("unknown PLASTR preset 'fast'"));
+        assert_eq!(Pi2Config::preset("random").unwrap(), Pi2Config::default());
+        for (name, _, _) in PRESETS {
+            assert_eq!(Pi2Config::preset(name).unwrap().preset_name(), name);
+        }
+        assert_eq!(
+            threads(Some(0)).unwrap_err().to_string(),
+            "threads must lie in 1..=1024, got 0"
+        );
     }
 }

@@ -225,11 +225,25 @@ fn opt_real(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<f64>> {
     }
 }
 
-fn opt_int(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<i64>> {
+/// A count: an int ≥ 0 (the core checks its least value).
+fn count(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
+    let v = int(obj, name)?;
+    usize::try_from(v).map_err(|_| value_error(format!("{name} must be a non-negative int, got {v}")))
+}
+
+fn opt_count(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<usize>> {
     if obj.is_none() {
         Ok(None)
     } else {
-        int(obj, name).map(Some)
+        count(obj, name).map(Some)
+    }
+}
+
+fn opt_text(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<String>> {
+    if obj.is_none() {
+        Ok(None)
+    } else {
+        text(obj, name).map(Some)
     }
 }
 
@@ -290,7 +304,7 @@ args! {
     step: Option<f64> = opt_real() as "step";
     width: f64 = real() as "width";
     length: f64 = real() as "length";
-    bins: i64 = int() as "bins";
+    bins: usize = count() as "bins";
     b: f64 = real() as "b";
     pitch_min: f64 = real() as "pitch_min";
     pitch_max: f64 = real() as "pitch_max";
@@ -298,17 +312,19 @@ args! {
     excess: f64 = real() as "excess";
     pitch: f64 = real() as "pitch";
     extension: f64 = real() as "extension";
-    sections: i64 = int() as "sections";
-    horizon: i64 = int() as "horizon";
-    samples: i64 = int() as "samples";
+    sections: usize = count() as "sections";
+    horizon: Option<usize> = opt_count() as "horizon";
+    samples: usize = count() as "samples";
     sigma: f64 = real() as "sigma";
     beta_v: f64 = real() as "beta_v";
     beta_d: f64 = real() as "beta_d";
-    threads: Option<i64> = opt_int() as "threads";
+    threads: Option<usize> = opt_count() as "threads";
     tolerance: f64 = real() as "tolerance";
-    patience: i64 = int() as "patience";
-    max_iterations: i64 = int() as "max_iterations";
-    h: f64 = real() as "h";
+    patience: usize = count() as "patience";
+    max_iterations: usize = count() as "max_iterations";
+    sensitivity: f64 = real() as "sensitivity";
+    init: Option<String> = opt_text() as "init";
+    preset: Option<String> = opt_text() as "preset";
     fx: f64 = real() as "fx";
     fy: f64 = real() as "fy";
     cx: f64 = real() as "cx";
@@ -337,12 +353,6 @@ pub fn instance<'py, T: pyo3::PyClass>(obj: &Bound<'py, PyAny>, name: &str, clas
             "{name}: this {class} is in use by another thread (already borrowed)"
         ))
     })
-}
-
-/// Text (not bytes, not None).
-pub fn init(obj: &Bound<'_, PyAny>) -> PyResult<String> {
-    obj.extract::<String>()
-        .map_err(|_| type_error(format!("init must be 'random' or 'strips', got {}", type_name(obj))))
 }
 
 fn text(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<String> {

@@ -22,6 +22,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::PyMetrics>()?;
     m.add_class::<sim::PyLedger>()?;
     m.add_class::<plan::PySweep>()?;
+    m.add_class::<plan::PyRandom>()?;
+    m.add_class::<plan::PyHighToLow>()?;
+    m.add_class::<plan::PyStrips>()?;
     m.add_class::<plan::PyPlastr>()?;
     m.add_class::<plan::PyPlanReport>()?;
     m.add_class::<robot::PyRobot>()?;
@@ -31,9 +34,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sensing::depth_to_elevation, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::render_depth, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::points_to_elevation, m)?)?;
-    m.add_function(wrap_pyfunction!(plan::random_sweep, m)?)?;
-    m.add_function(wrap_pyfunction!(plan::high_to_low, m)?)?;
-    m.add_function(wrap_pyfunction!(plan::strips, m)?)?;
+    m.add_function(wrap_pyfunction!(robot::rotation_vector, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::generate_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::builtin_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::family_scenario, m)?)?;
@@ -43,6 +44,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("BUILTIN_COUNT", crate::scenario::BUILTIN_COUNT)?;
     let [paper, margin] = crate::scenario::Suite::ALL.map(|s| s.name());
     m.add("SUITES", (paper, margin))?;
+    m.add("PLASTR_PRESETS", crate::plan::PRESETS.map(|(name, _, _)| name).to_vec())?;
     m.add("COMPLETED_TOLERANCE", crate::COMPLETED_TOLERANCE)?;
     m.add("MAX_SWEEP_LENGTH", crate::MAX_SWEEP_LENGTH)?;
     m.add("DEFAULT_NU", crate::DEFAULT_NU)?;

@@ -1,4 +1,5 @@
-//! Planner bindings: `Sweep`, the heuristic functions and `Plastr`.
+//! The planners of [`crate::plan`]: `Sweep`, the baselines and `Plastr`, with their
+//! parameters' defaults and checks taken from the core.
 
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
@@ -76,41 +77,125 @@ fn wrap(s: Sweep) -> PySweep {
 
 /// Random baseline: start and goal uniform in the work area, from the stream of
 /// (seed, the simulator's sweep count).
-#[pyfunction]
-pub fn random_sweep(
-    #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>,
-    seed: &Bound<'_, PyAny>,
-) -> PyResult<PySweep> {
-    let seed = convert::index(seed, "seed")?;
-    let sim = sim.core();
-    Ok(wrap(plan::random_sweep(sim, &[seed, sim.sweep_count()])))
+#[pyclass(name = "Random", module = "plastr", frozen, subclass)]
+pub struct PyRandom {
+    inner: plan::Random,
+}
+
+#[pymethods]
+impl PyRandom {
+    #[new]
+    #[pyo3(signature = (seed = plan::Random::default().seed))]
+    fn new(#[pyo3(from_py_with = convert::seed)] seed: u64) -> Self {
+        Self {
+            inner: plan::Random { seed },
+        }
+    }
+
+    #[classattr]
+    fn name() -> &'static str {
+        "random"
+    }
+
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.inner.seed
+    }
+
+    /// The next sweep for the simulator's state; ``sim`` is not changed.
+    fn plan(&self, #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>) -> PySweep {
+        wrap(self.inner.plan(sim.core()))
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (u64,))> {
+        Ok((slf.get_type().into_any(), (slf.get().inner.seed,)))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Random(seed={})", self.inner.seed)
+    }
 }
 
 /// High-to-low baseline: highest to lowest cell, ``extension`` metres added at each
 /// end, clipped to the work area.
-#[pyfunction]
-pub fn high_to_low(
-    #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>,
-    #[pyo3(from_py_with = convert::extension)] extension: f64,
-) -> PyResult<PySweep> {
-    if !(extension.is_finite() && extension >= 0.0) {
-        return Err(value_error(format!(
-            "extension must be a finite length >= 0, got {extension:?}"
-        )));
-    }
-    Ok(wrap(plan::high_to_low(sim.core(), extension)))
+#[pyclass(name = "HighToLow", module = "plastr", frozen, subclass)]
+pub struct PyHighToLow {
+    inner: plan::HighToLow,
 }
 
-/// Strips baseline over ``sections`` vertical sections (phase from the sweep count).
-#[pyfunction]
-pub fn strips(
-    #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>,
-    #[pyo3(from_py_with = convert::sections)] sections: i64,
-) -> PyResult<PySweep> {
-    if sections < 1 {
-        return Err(value_error(format!("sections must be at least 1, got {sections}")));
+#[pymethods]
+impl PyHighToLow {
+    #[new]
+    #[pyo3(signature = (extension = plan::HighToLow::default().extension()))]
+    fn new(#[pyo3(from_py_with = convert::extension)] extension: f64) -> PyResult<Self> {
+        Ok(Self {
+            inner: plan::HighToLow::new(extension)?,
+        })
     }
-    Ok(wrap(plan::strips(sim.core(), sections as usize, None)))
+
+    #[classattr]
+    fn name() -> &'static str {
+        "high-to-low"
+    }
+
+    #[getter]
+    fn extension(&self) -> f64 {
+        self.inner.extension()
+    }
+
+    /// The next sweep for the simulator's state; ``sim`` is not changed.
+    fn plan(&self, #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>) -> PySweep {
+        wrap(self.inner.plan(sim.core()))
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (f64,))> {
+        Ok((slf.get_type().into_any(), (slf.get().inner.extension(),)))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("HighToLow(extension={:?})", self.inner.extension())
+    }
+}
+
+/// Strips baseline: alternate collect / lay sweeps along ``sections`` vertical
+/// sections, the phase from the simulator's sweep count.
+#[pyclass(name = "Strips", module = "plastr", frozen, subclass)]
+pub struct PyStrips {
+    inner: plan::Strips,
+}
+
+#[pymethods]
+impl PyStrips {
+    #[new]
+    #[pyo3(signature = (sections = plan::Strips::default().sections()))]
+    fn new(#[pyo3(from_py_with = convert::sections)] sections: usize) -> PyResult<Self> {
+        Ok(Self {
+            inner: plan::Strips::new(sections)?,
+        })
+    }
+
+    #[classattr]
+    fn name() -> &'static str {
+        "strips"
+    }
+
+    #[getter]
+    fn sections(&self) -> usize {
+        self.inner.sections()
+    }
+
+    /// The next sweep for the simulator's state; ``sim`` is not changed.
+    fn plan(&self, #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>) -> PySweep {
+        wrap(self.inner.plan(sim.core()))
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (usize,))> {
+        Ok((slf.get_type().into_any(), (slf.get().inner.sections(),)))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Strips(sections={})", self.inner.sections())
+    }
 }
 
 /// What PLASTR's last plan did: the optimised horizon, iterations and cost history.
@@ -145,34 +230,17 @@ impl PyPlanReport {
     }
 }
 
-/// More worker threads than this is a mistake (each has a scratch simulator).
-const MAX_THREADS: i64 = 1024;
-
-fn threads_from(threads: Option<i64>) -> PyResult<usize> {
-    let n = match threads {
-        Some(n) => n,
-        None => match std::env::var("PLASTR_THREADS") {
-            Ok(v) => v
-                .trim()
-                .parse::<i64>()
-                .map_err(|_| value_error(format!("PLASTR_THREADS must be a positive integer, got {v:?}")))?,
-            Err(_) => std::thread::available_parallelism().map_or(1, |n| n.get() as i64),
-        },
-    };
-    if !(1..=MAX_THREADS).contains(&n) {
-        return Err(value_error(format!("threads must lie in 1..={MAX_THREADS}, got {n}")));
-    }
-    Ok(n as usize)
-}
-
 /// PLASTR (Algorithm 2): receding-horizon PI² over simulator rollouts.
 ///
-/// ``init`` is "random" or "strips"; ``horizon`` N, ``samples`` K, ``sigma`` (metres),
-/// ``beta_v`` (per cm³), ``beta_d`` (per metre) as in Table II. ``threads`` defaults to
-/// the ``PLASTR_THREADS`` environment variable, else the number of cores; the plan is
-/// the same for any thread count. The optimisation stops when the noiseless cost
-/// changes by less than ``tolerance`` (relative) ``patience`` times in a row, or after
-/// ``max_iterations``.
+/// ``preset`` is a Table II configuration ('random', the default; 'greedy'; 'strips')
+/// that sets ``init`` ("random" or "strips") and ``horizon`` N unless they are given;
+/// ``samples`` K, ``sigma`` (metres), ``beta_v`` (per cm³), ``beta_d`` (per metre) as in
+/// Table II, ``sensitivity`` STOMP's h, ``sections`` those of the Strips
+/// initialisation. ``threads`` defaults to the ``PLASTR_THREADS`` environment variable,
+/// else the number of cores; the plan is the same for any thread count. The
+/// optimisation stops when the noiseless cost changes by less than ``tolerance``
+/// (relative) ``patience`` times in a row, or after ``max_iterations``. The defaults
+/// are the core's (``repr(Plastr())`` shows them).
 #[pyclass(name = "Plastr", module = "plastr")]
 pub struct PyPlastr {
     inner: plan::Plastr,
@@ -181,56 +249,53 @@ pub struct PyPlastr {
 #[pymethods]
 impl PyPlastr {
     #[new]
-    #[pyo3(signature = (init = "random".to_string(), horizon = 5, samples = 25, sigma = 0.1, beta_v = 2.0, beta_d = 2.0,
-                        seed = None, threads = None, tolerance = 1e-3, patience = 3, max_iterations = 30,
-                        h = 10.0, sections = 20),
-            text_signature = "(init='random', horizon=5, samples=25, sigma=0.1, beta_v=2.0, beta_d=2.0, seed=None, threads=None, tolerance=0.001, patience=3, max_iterations=30, h=10.0, sections=20)")]
+    #[pyo3(signature = (init = None, horizon = None, samples = Pi2Config::default().samples,
+                        sigma = Pi2Config::default().sigma, beta_v = Pi2Config::default().beta_v,
+                        beta_d = Pi2Config::default().beta_d, seed = Pi2Config::default().seed, threads = None,
+                        tolerance = Pi2Config::default().tolerance, patience = Pi2Config::default().patience,
+                        max_iterations = Pi2Config::default().max_iterations,
+                        sensitivity = Pi2Config::default().sensitivity,
+                        sections = Pi2Config::default().strips.sections(), preset = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        #[pyo3(from_py_with = convert::init)] init: String,
-        #[pyo3(from_py_with = convert::horizon)] horizon: i64,
-        #[pyo3(from_py_with = convert::samples)] samples: i64,
+        #[pyo3(from_py_with = convert::init)] init: Option<String>,
+        #[pyo3(from_py_with = convert::horizon)] horizon: Option<usize>,
+        #[pyo3(from_py_with = convert::samples)] samples: usize,
         #[pyo3(from_py_with = convert::sigma)] sigma: f64,
         #[pyo3(from_py_with = convert::beta_v)] beta_v: f64,
         #[pyo3(from_py_with = convert::beta_d)] beta_d: f64,
-        seed: Option<&Bound<'_, PyAny>>,
-        #[pyo3(from_py_with = convert::threads)] threads: Option<i64>,
+        #[pyo3(from_py_with = convert::seed)] seed: u64,
+        #[pyo3(from_py_with = convert::threads)] threads: Option<usize>,
         #[pyo3(from_py_with = convert::tolerance)] tolerance: f64,
-        #[pyo3(from_py_with = convert::patience)] patience: i64,
-        #[pyo3(from_py_with = convert::max_iterations)] max_iterations: i64,
-        #[pyo3(from_py_with = convert::h)] h: f64,
-        #[pyo3(from_py_with = convert::sections)] sections: i64,
+        #[pyo3(from_py_with = convert::patience)] patience: usize,
+        #[pyo3(from_py_with = convert::max_iterations)] max_iterations: usize,
+        #[pyo3(from_py_with = convert::sensitivity)] sensitivity: f64,
+        #[pyo3(from_py_with = convert::sections)] sections: usize,
+        #[pyo3(from_py_with = convert::preset)] preset: Option<String>,
     ) -> PyResult<Self> {
-        let init = match init.as_str() {
-            "random" => Init::Random,
-            "strips" => Init::Strips,
-            other => return Err(value_error(format!("init must be 'random' or 'strips', got {other:?}"))),
-        };
-        let count = |name: &str, v: i64| {
-            usize::try_from(v)
-                .ok()
-                .filter(|&v| v >= 1)
-                .ok_or_else(|| value_error(format!("{name} must be at least 1, got {v}")))
+        let base = match preset {
+            Some(name) => Pi2Config::preset(&name)?,
+            None => Pi2Config::default(),
         };
         let config = Pi2Config {
-            init,
-            horizon: count("horizon", horizon)?,
-            samples: count("samples", samples)?,
+            init: match init {
+                Some(name) => Init::from_name(&name)?,
+                None => base.init,
+            },
+            horizon: horizon.unwrap_or(base.horizon),
+            samples,
             sigma,
             beta_v,
             beta_d,
-            h,
+            sensitivity,
             tolerance,
-            patience: count("patience", patience)?,
-            max_iterations: count("max_iterations", max_iterations)?,
-            sections: count("sections", sections)?,
-            seed: match seed {
-                Some(s) => convert::index(s, "seed")?,
-                None => 0,
-            },
+            patience,
+            max_iterations,
+            strips: plan::Strips::new(sections)?,
+            seed,
         };
         Ok(Self {
-            inner: plan::Plastr::new(config, threads_from(threads)?)?,
+            inner: plan::Plastr::new(config, plan::threads(threads)?)?,
         })
     }
 
@@ -276,21 +341,13 @@ impl PyPlastr {
 
     /// The Table II name: plastr-greedy (strips init, N = 1), plastr-strips, plastr-random.
     #[getter]
-    fn name(&self) -> &'static str {
-        let c = self.inner.config();
-        match (c.init, c.horizon) {
-            (Init::Strips, 1) => "plastr-greedy",
-            (Init::Strips, _) => "plastr-strips",
-            (Init::Random, _) => "plastr-random",
-        }
+    fn name(&self) -> String {
+        format!("plastr-{}", self.inner.config().preset_name())
     }
 
     #[getter]
     fn init(&self) -> &'static str {
-        match self.inner.config().init {
-            Init::Random => "random",
-            Init::Strips => "strips",
-        }
+        self.inner.config().init.name()
     }
     #[getter]
     fn horizon(&self) -> usize {

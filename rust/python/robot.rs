@@ -1,7 +1,7 @@
 //! `plastr._core.Robot`: the kinematic chain of [`crate::robot`] for Python.
 
 use nalgebra::Isometry3;
-use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use super::convert;
@@ -150,4 +150,21 @@ impl PyRobot {
             }
         )
     }
+}
+
+/// The rotation vector (axis × angle, rad) of a 3×3 rotation matrix, as URScript's
+/// poses take it.
+#[pyfunction]
+pub fn rotation_vector<'py>(py: Python<'py>, matrix: &Bound<'_, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let a = convert::array2(matrix, "matrix")?;
+    if a.shape() != [3, 3] {
+        return Err(super::errors::value_error(format!(
+            "matrix must be 3x3, got shape {:?}",
+            a.shape()
+        )));
+    }
+    let a = a.as_array();
+    let m = nalgebra::Matrix3::from_fn(|r, c| a[(r, c)]);
+    let v = crate::robot::rotation_vector(&m)?;
+    Ok(PyArray1::from_vec(py, vec![v.x, v.y, v.z]))
 }

@@ -7,8 +7,8 @@ use pyo3::prelude::*;
 use super::convert;
 use super::errors::value_error;
 use super::sim::{self, PyElevationMap};
-use crate::sensing::{self, CameraModel, DepthNoise, Grid};
-use crate::ElevationMap;
+use crate::sensing::{self, CameraModel, DepthNoise};
+use crate::Geometry;
 
 /// `from_py_with` converter for this module's camera, naming the argument.
 pub fn camera<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, PyCameraModel>> {
@@ -165,42 +165,28 @@ pub fn depth_to_elevation<'py>(
 ) -> PyResult<(PyElevationMap, Bound<'py, PyArray2<bool>>)> {
     let d = depth_array(depth, &camera.inner)?;
     let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
-    let (rows, cols) = match (usize::try_from(shape.0), usize::try_from(shape.1)) {
-        (Ok(r), Ok(c)) if r > 0 && c > 0 => (r, c),
-        _ => {
-            return Err(value_error(format!(
-                "shape must be two positive cell counts, got {shape:?}"
-            )))
-        }
-    };
-    // validates resolution, origin and size before the work
-    drop(ElevationMap::zeros(rows, cols, resolution, [origin.0, origin.1])?);
+    let grid = geometry(resolution, origin, shape)?;
     let flat: Vec<f64> = d.as_array().iter().cloned().collect();
     let cam = &camera.inner;
-    let grid = Grid {
-        rows,
-        cols,
-        resolution,
-        origin: [origin.0, origin.1],
-    };
-    let (elev, measured) = py.detach(|| -> crate::Result<_> {
+    let (map, measured) = py.detach(|| -> crate::Result<_> {
         let pts = sensing::depth_to_points(&flat, cam, &pose)?;
-        sensing::bin_median(&pts, grid)
+        sensing::points_to_elevation(&pts, None, &grid)
     })?;
-    let map = ElevationMap::new(rows, cols, elev, resolution, [origin.0, origin.1])?;
-    let mask = PyArray1::from_vec(py, measured).reshape([rows, cols])?;
+    let mask = PyArray1::from_vec(py, measured).reshape([grid.rows, grid.cols])?;
     Ok((PyElevationMap { inner: map }, mask))
 }
 
-/// (ElevationMap, measured mask) from (n, 3) points in the surface frame, binned as
-/// ``depth_to_elevation`` does.
+/// (ElevationMap, measured mask) from (n, 3) points, binned as ``depth_to_elevation``
+/// does: in the surface frame, or in the camera's if ``surface_from_camera`` is given.
 #[pyfunction]
+#[pyo3(signature = (points, resolution, origin, shape, surface_from_camera = None))]
 pub fn points_to_elevation<'py>(
     py: Python<'py>,
     points: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = convert::resolution)] resolution: f64,
     #[pyo3(from_py_with = convert::origin)] origin: (f64, f64),
     #[pyo3(from_py_with = convert::shape)] shape: (i64, i64),
+    surface_from_camera: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<(PyElevationMap, Bound<'py, PyArray2<bool>>)> {
     let pts = convert::array2(points, "points")?;
     if pts.shape()[1] != 3 {
@@ -209,26 +195,28 @@ pub fn points_to_elevation<'py>(
             pts.shape()
         )));
     }
+    let pose = surface_from_camera
+        .filter(|p| !p.is_none())
+        .map(|p| convert::pose(p, "surface_from_camera"))
+        .transpose()?;
+    let grid = geometry(resolution, origin, shape)?;
+    let p: Vec<[f64; 3]> = pts.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+    let (map, measured) = py.detach(|| sensing::points_to_elevation(&p, pose.as_ref(), &grid))?;
+    let mask = PyArray1::from_vec(py, measured).reshape([grid.rows, grid.cols])?;
+    Ok((PyElevationMap { inner: map }, mask))
+}
+
+/// The grid of ``shape`` cells, checked by the core without allocating it.
+fn geometry(resolution: f64, origin: (f64, f64), shape: (i64, i64)) -> PyResult<Geometry> {
     let (rows, cols) = match (usize::try_from(shape.0), usize::try_from(shape.1)) {
-        (Ok(r), Ok(c)) if r > 0 && c > 0 => (r, c),
+        (Ok(r), Ok(c)) => (r, c),
         _ => {
             return Err(value_error(format!(
                 "shape must be two positive cell counts, got {shape:?}"
             )))
         }
     };
-    drop(ElevationMap::zeros(rows, cols, resolution, [origin.0, origin.1])?);
-    let p: Vec<[f64; 3]> = pts.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
-    let grid = Grid {
-        rows,
-        cols,
-        resolution,
-        origin: [origin.0, origin.1],
-    };
-    let (elev, measured) = py.detach(|| sensing::bin_median(&p, grid))?;
-    let map = ElevationMap::new(rows, cols, elev, resolution, [origin.0, origin.1])?;
-    let mask = PyArray1::from_vec(py, measured).reshape([rows, cols])?;
-    Ok((PyElevationMap { inner: map }, mask))
+    Ok(Geometry::new(rows, cols, resolution, [origin.0, origin.1])?)
 }
 
 /// The depth image (height × width, metres, NaN invalid) a camera at
@@ -236,7 +224,8 @@ pub fn points_to_elevation<'py>(
 /// quantised to ``quantum``, pixels dropped with probability ``dropout`` and where the
 /// surface is seen more obliquely than ``max_incidence`` rad.
 #[pyfunction]
-#[pyo3(signature = (camera, surface_from_camera, elevation_map, sigma = 0.0, quantum = 0.0, dropout = 0.0, max_incidence = std::f64::consts::FRAC_PI_2, seed = 0))]
+#[pyo3(signature = (camera, surface_from_camera, elevation_map, sigma = DepthNoise::NONE.sigma, quantum = DepthNoise::NONE.quantum,
+                    dropout = DepthNoise::NONE.dropout, max_incidence = DepthNoise::NONE.max_incidence, seed = DepthNoise::NONE.seed))]
 #[allow(clippy::too_many_arguments)]
 pub fn render_depth<'py>(
     py: Python<'py>,
@@ -250,19 +239,6 @@ pub fn render_depth<'py>(
     #[pyo3(from_py_with = convert::seed)] seed: u64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
-    for (name, v) in [("sigma", sigma), ("quantum", quantum)] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(value_error(format!("{name} must be finite and >= 0, got {v:?}")));
-        }
-    }
-    if !(0.0..=1.0).contains(&dropout) {
-        return Err(value_error(format!("dropout must lie in [0, 1], got {dropout:?}")));
-    }
-    if !(0.0..=std::f64::consts::FRAC_PI_2).contains(&max_incidence) {
-        return Err(value_error(format!(
-            "max_incidence must lie in [0, pi/2] rad, got {max_incidence:?}"
-        )));
-    }
     let noise = DepthNoise {
         sigma,
         quantum,
@@ -272,6 +248,6 @@ pub fn render_depth<'py>(
     };
     let cam = &camera.inner;
     let map = &elevation_map.inner;
-    let depth = py.detach(|| sensing::render_depth(cam, &pose, map, &noise));
+    let depth = py.detach(|| sensing::render_depth(cam, &pose, map, &noise))?;
     PyArray1::from_vec(py, depth).reshape([cam.height, cam.width])
 }

@@ -140,24 +140,23 @@ pub struct PyTrowel {
 #[pymethods]
 impl PyTrowel {
     #[new]
-    #[pyo3(signature = (width = 0.28, length = 0.12, bins = 16, b = 0.02,
-                        pitch_min = 2f64.to_radians(), pitch_max = std::f64::consts::FRAC_PI_4, clearance = 0.001))]
+    #[pyo3(signature = (width = Trowel::default().width, length = Trowel::default().length,
+                        bins = Trowel::default().bins, b = Trowel::default().b,
+                        pitch_min = Trowel::default().pitch_min, pitch_max = Trowel::default().pitch_max,
+                        clearance = Trowel::default().clearance))]
     fn new(
         #[pyo3(from_py_with = convert::width)] width: f64,
         #[pyo3(from_py_with = convert::length)] length: f64,
-        #[pyo3(from_py_with = convert::bins)] bins: i64,
+        #[pyo3(from_py_with = convert::bins)] bins: usize,
         #[pyo3(from_py_with = convert::b)] b: f64,
         #[pyo3(from_py_with = convert::pitch_min)] pitch_min: f64,
         #[pyo3(from_py_with = convert::pitch_max)] pitch_max: f64,
         #[pyo3(from_py_with = convert::clearance)] clearance: f64,
     ) -> PyResult<Self> {
-        if bins < 1 {
-            return Err(value_error(format!("trowel bins must be at least 1, got {bins}")));
-        }
         let inner = Trowel {
             width,
             length,
-            bins: bins as usize,
+            bins,
             b,
             pitch_min,
             pitch_max,
@@ -270,8 +269,7 @@ impl PyScene {
                 },
             )?,
         };
-        let area = work_area;
-        let inner = Scene::new(elevation_map.get().inner.clone(), area, trowel.get().inner, nu)?;
+        let inner = Scene::new(elevation_map.get().inner.clone(), work_area, trowel.get().inner, nu)?;
         Ok(Self {
             inner,
             map: elevation_map.unbind(),
@@ -514,6 +512,16 @@ impl PySimulator {
         Ok(py.detach(|| sim.sweep(start, goal))?.into())
     }
 
+    /// The pitch (rad) the sweep from ``start`` to ``goal`` would take now, without
+    /// running it.
+    fn pitch_for(
+        &self,
+        #[pyo3(from_py_with = convert::start)] start: [f64; 2],
+        #[pyo3(from_py_with = convert::goal)] goal: [f64; 2],
+    ) -> PyResult<f64> {
+        Ok(self.inner.pitch_for(start, goal)?)
+    }
+
     /// Runs many sweeps, rows (x_start, y_start, x_goal, y_goal) of an (n, 4) array,
     /// without the GIL. All rows are checked before the first runs; Ctrl-C stops
     /// between sweeps, leaving the sweeps done so far applied (see ``sweep_count``).
@@ -565,7 +573,7 @@ impl PySimulator {
     /// Height of the target plane the trowel moves in, metres.
     #[getter]
     fn target_height(&self) -> f64 {
-        self.inner.tool_height()
+        self.inner.target_height()
     }
 
     #[getter]

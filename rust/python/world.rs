@@ -1,9 +1,12 @@
 //! The simulated real world of [`crate::world`].
 
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 
 use super::convert;
+use super::sensing;
 use super::sim::{self, PyElevationMap, PyLedger, PyMetrics, PyScene, PySweepResult};
+use crate::sensing::DepthNoise;
 use crate::world::{World, WorldParams};
 
 /// The simulated real world: Algorithm 1 on the scene (with its own trowel) plus
@@ -16,7 +19,8 @@ pub struct PyWorld {
 #[pymethods]
 impl PyWorld {
     #[new]
-    #[pyo3(signature = (scene, edge_spill = 0.15, adhesion_failure = 0.1, seed = 0))]
+    #[pyo3(signature = (scene, edge_spill = WorldParams::default().edge_spill,
+                        adhesion_failure = WorldParams::default().adhesion_failure, seed = WorldParams::default().seed))]
     fn new(
         #[pyo3(from_py_with = sim::scene)] scene: PyRef<'_, PyScene>,
         #[pyo3(from_py_with = convert::edge_spill)] edge_spill: f64,
@@ -33,6 +37,35 @@ impl PyWorld {
                 },
             )?,
         })
+    }
+
+    /// A depth frame (height × width, metres, NaN invalid) of the wall as it is now, as
+    /// ``render_depth`` with fresh noise per frame from the world's seed.
+    #[pyo3(signature = (camera, surface_from_camera, sigma = DepthNoise::NONE.sigma, quantum = DepthNoise::NONE.quantum,
+                        dropout = DepthNoise::NONE.dropout, max_incidence = DepthNoise::NONE.max_incidence))]
+    #[allow(clippy::too_many_arguments)]
+    fn render_depth<'py>(
+        &mut self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = sensing::camera)] camera: PyRef<'_, sensing::PyCameraModel>,
+        surface_from_camera: &Bound<'_, PyAny>,
+        #[pyo3(from_py_with = convert::sigma)] sigma: f64,
+        #[pyo3(from_py_with = convert::quantum)] quantum: f64,
+        #[pyo3(from_py_with = convert::dropout)] dropout: f64,
+        #[pyo3(from_py_with = convert::max_incidence)] max_incidence: f64,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
+        let noise = DepthNoise {
+            sigma,
+            quantum,
+            dropout,
+            max_incidence,
+            seed: 0, // drawn by the world
+        };
+        let cam = &camera.inner;
+        let w = &mut self.inner;
+        let depth = py.detach(|| w.render_depth(cam, &pose, noise))?;
+        PyArray1::from_vec(py, depth).reshape([cam.height, cam.width])
     }
 
     /// Executes a sweep in the world.
@@ -75,7 +108,12 @@ impl PyWorld {
 
     #[getter]
     fn target_height(&self) -> f64 {
-        self.inner.simulator().tool_height()
+        self.inner.simulator().target_height()
+    }
+
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.inner.params().seed
     }
 
     #[getter]

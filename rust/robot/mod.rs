@@ -427,6 +427,25 @@ fn pose_error(target: &Isometry3<f64>, actual: &Isometry3<f64>) -> (Vector3<f64>
     (dp, dr)
 }
 
+/// The rotation vector (axis × angle, rad; URScript's pose orientation) of a rotation
+/// matrix: through nalgebra's unit quaternion (Shepperd's method), the angle from
+/// atan2 of its vector and scalar parts, which stays accurate at every angle, 0 and π
+/// included. `m` must be a rotation (orthonormal to 1e-6, determinant +1).
+pub fn rotation_vector(m: &nalgebra::Matrix3<f64>) -> Result<Vector3<f64>> {
+    let orthonormal = (m.transpose() * m - nalgebra::Matrix3::identity()).amax() < 1e-6;
+    if !(m.iter().all(|v| v.is_finite()) && orthonormal && m.determinant() > 0.0) {
+        return Err(Error::Robot(format!("not a rotation matrix: {m:?}")));
+    }
+    let q = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(*m));
+    let (w, v) = (q.w, q.imag());
+    let (w, v) = if w < 0.0 { (-w, -v) } else { (w, v) };
+    let s = v.norm();
+    if s < 1e-15 {
+        return Ok(Vector3::zeros());
+    }
+    Ok(v / s * (2.0 * s.atan2(w)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

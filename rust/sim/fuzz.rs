@@ -64,10 +64,10 @@ proptest! {
         };
         let Ok(mut sim) = sim else { return Ok(()) };
         let total = sim.ledger().total;
-        // relative to the volumes that can move (cells and the gap to the tool height),
+        // relative to the volumes that can move (cells and the gap to the target height),
         // with a floor of 1e-15 m³ (a cube of 0.1 mm) for rounding on near-empty walls
         let g = sim.map().geometry();
-        let moved = sim.map().data().iter().map(|v| v.abs() + sim.tool_height().abs()).sum::<f64>() * g.cell_area();
+        let moved = sim.map().data().iter().map(|v| v.abs() + sim.target_height().abs()).sum::<f64>() * g.cell_area();
         let tolerance = 1e-9 * (total.abs() + moved) + 1e-15;
         for (x0, y0, x1, y1) in sweeps {
             match sim.sweep([x0, y0], [x1, y1]) {

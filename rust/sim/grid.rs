@@ -79,9 +79,15 @@ impl Geometry {
         ]
     }
 
+    /// (row, col) of the cell at flat (row-major) `index`.
+    pub fn cell_of(&self, index: usize) -> (usize, usize) {
+        (index / self.cols, index % self.cols)
+    }
+
     /// The centre of the cell at flat (row-major) `index`.
     pub fn centre_of(&self, index: usize) -> [f64; 2] {
-        self.cell_center(index / self.cols, index % self.cols)
+        let (row, col) = self.cell_of(index);
+        self.cell_center(row, col)
     }
 
     /// The cell containing point (x, y), if it lies on the map.
@@ -149,6 +155,13 @@ impl CellRect {
 
     pub fn contains(&self, row: usize, col: usize) -> bool {
         (self.r0..self.r1).contains(&row) && (self.c0..self.c1).contains(&col)
+    }
+
+    /// The block row by row, top to bottom: each row's number and the flat (row-major)
+    /// indices of its cells on `grid`, a contiguous range of the data.
+    pub fn rows(&self, grid: &Geometry) -> impl Iterator<Item = (usize, std::ops::Range<usize>)> {
+        let (c0, c1, cols) = (self.c0, self.c1, grid.cols);
+        (self.r0..self.r1).map(move |r| (r, r * cols + c0..r * cols + c1))
     }
 }
 
@@ -240,18 +253,20 @@ impl ElevationMap {
             });
         }
         if let Some(i) = data.iter().position(|v| !v.is_finite()) {
+            let (row, col) = geometry.cell_of(i);
             return Err(Error::NonFiniteElevation {
-                row: i / cols,
-                col: i % cols,
+                row,
+                col,
                 value: data[i],
             });
         }
         // plaster is mm to cm thick; beyond a kilometre it is a unit mistake, and sums of
         // such values would overflow the volume ledger
         if let Some(i) = data.iter().position(|v| v.abs() > MAX_ELEVATION) {
+            let (row, col) = geometry.cell_of(i);
             return Err(Error::ElevationTooLarge {
-                row: i / cols,
-                col: i % cols,
+                row,
+                col,
                 value: data[i],
                 max: MAX_ELEVATION,
             });
@@ -309,9 +324,9 @@ impl ElevationMap {
 
     /// Plaster volume over a block of cells, m³.
     pub fn volume_in(&self, cells: &CellRect) -> f64 {
-        let cols = self.cols();
-        let sum: f64 = (cells.r0..cells.r1)
-            .map(|r| self.data[r * cols + cells.c0..r * cols + cells.c1].iter().sum::<f64>())
+        let sum: f64 = cells
+            .rows(&self.geometry)
+            .map(|(_, row)| self.data[row].iter().sum::<f64>())
             .sum();
         sum * self.geometry.cell_area()
     }

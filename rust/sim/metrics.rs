@@ -26,11 +26,10 @@ pub fn evaluate(
     trowel_distance: f64,
 ) -> Metrics {
     let c = &work.cells;
-    let cols = map.cols();
     let data = map.data();
     let (mut sq, mut done) = (0.0, 0usize);
-    for r in c.r0..c.r1 {
-        for &g in &data[r * cols + c.c0..r * cols + c.c1] {
+    for (_, row) in c.rows(map.geometry()) {
+        for &g in &data[row] {
             let e = g - target;
             sq += e * e;
             done += usize::from(e.abs() <= COMPLETED_TOLERANCE);

@@ -311,7 +311,7 @@ impl Raster<'_> {
     /// Highest value of `data` (the map's cells) in the footprint, if any cell is on it.
     ///
     /// As it reads the cells anyway, it also drops from the walk each line's leading and
-    /// trailing cells that lie exactly at `plane`, the tool height: Algorithm 1 does
+    /// trailing cells that lie exactly at `plane`, the target height: Algorithm 1 does
     /// nothing to them (d = 0), and on a trowelled wall they are most of the footprint.
     /// [`Raster::cell_count`] still counts them.
     pub fn scan_footprint(&mut self, data: &[f64], plane: f64) -> Option<f64> {
@@ -508,7 +508,7 @@ mod tests {
             seen[idx] = true;
             assert!(k >= last_step, "{ctx}: step {k} after step {last_step}");
             last_step = k;
-            let (s, t) = rect.local(g.cell_center(idx / g.cols, idx % g.cols));
+            let (s, t) = rect.local(g.centre_of(idx));
             assert!(
                 s >= -eps && s < rect.length() + eps && t.abs() <= hw + eps,
                 "{ctx}: cell outside, s {s} t {t}"

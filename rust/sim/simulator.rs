@@ -2,13 +2,13 @@
 //!
 //! State: the elevation grid, the trowel's accumulation buffer (one volume per bin, m³,
 //! kept from sweep to sweep) and the volume spilled so far. A sweep moves the trailing
-//! edge in the target plane (the tool height) from start to goal; per cell, in step
-//! order (see [`crate::sim::raster`]), with d = elevation − tool height:
+//! edge in the target plane (the target height) from start to goal; per cell, in step
+//! order (see [`crate::sim::raster`]), with d = elevation − target height:
 //!
-//! * d > 0: the cell is scraped to the tool height; the volume goes into the cell's bin
+//! * d > 0: the cell is scraped to the target height; the volume goes into the cell's bin
 //!   while the buffer total is below τ_acc, else it is spilled (lost).
 //! * d < 0: if the cell's bin holds at least τ_dep + |d|·ρ², the cell is filled to the
-//!   tool height from that bin; otherwise nothing happens.
+//!   target height from that bin; otherwise nothing happens.
 //!
 //! After every step the bins are smoothed with 0.25·[1 2 1], ends reflected, which
 //! conserves volume. Grid + buffer + spilled volume is therefore constant.
@@ -20,7 +20,7 @@ use crate::sim::raster::{Rasterizer, Run, RunVisitor, SweptRect};
 use crate::sim::scene::Scene;
 use crate::sim::trowel::Trowel;
 
-/// Told of every cell a sweep changes. A changed cell always ends at the tool height,
+/// Told of every cell a sweep changes. A changed cell always ends at the target height,
 /// so the old value says everything: the planner keeps undo logs and incremental costs
 /// this way instead of copying or rescanning the grid.
 pub trait CellObserver {
@@ -81,7 +81,7 @@ pub struct Simulator {
     map: ElevationMap,
     work: WorkArea,
     trowel: Trowel,
-    tool_height: f64,
+    target_height: f64,
     step: f64,
     /// Σ G_0 · ρ² over the work area, for V_norm.
     initial_volume: f64,
@@ -124,7 +124,7 @@ impl Simulator {
             map: scene.map.clone(),
             work: scene.work_area,
             trowel: scene.trowel,
-            tool_height: scene.target_height(),
+            target_height: scene.target_height(),
             step,
             initial_volume: scene.map.volume_in(&scene.work_area.cells),
             buffer: vec![0.0; bins],
@@ -170,8 +170,8 @@ impl Simulator {
     }
 
     /// The target plane the trowel edge moves in, metres.
-    pub fn tool_height(&self) -> f64 {
-        self.tool_height
+    pub fn target_height(&self) -> f64 {
+        self.target_height
     }
 
     pub fn step(&self) -> f64 {
@@ -210,7 +210,7 @@ impl Simulator {
         metrics::evaluate(
             &self.map,
             &self.work,
-            self.tool_height,
+            self.target_height,
             self.initial_volume,
             self.distance,
         )
@@ -240,6 +240,23 @@ impl Simulator {
     /// the buffer. A zero-length sweep (start == goal) changes nothing.
     pub fn sweep(&mut self, start: [f64; 2], goal: [f64; 2]) -> Result<SweepResult> {
         self.sweep_observed(start, goal, &mut ())
+    }
+
+    /// The pitch a sweep from `start` to `goal` would take now (as in its
+    /// [`SweepResult`]), without running it: what a robot needs to know in advance.
+    pub fn pitch_for(&self, start: [f64; 2], goal: [f64; 2]) -> Result<f64> {
+        Self::check_sweep(start, goal)?;
+        let t = &self.trowel;
+        let Some(rect) = SweptRect::new(start, goal, t.width, t.bins, self.step) else {
+            return Ok(t.pitch_min);
+        };
+        let mut raster = Rasterizer::new();
+        let h = self.target_height;
+        let excess = raster
+            .prepare(&rect, self.map.geometry())
+            .scan_footprint(self.map.data(), h)
+            .map_or(f64::NEG_INFINITY, |m| m - h);
+        Ok(t.pitch_for(excess))
     }
 
     /// Everything but the grid, to come back to with [`Simulator::restore`].
@@ -274,7 +291,7 @@ impl Simulator {
     ) -> Result<SweepResult> {
         Self::check_sweep(start, goal)?;
         let t = self.trowel;
-        let h = self.tool_height;
+        let h = self.target_height;
         let Some(rect) = SweptRect::new(start, goal, t.width, t.bins, self.step) else {
             self.sweeps += 1;
             let pitch = t.pitch_min;
@@ -522,7 +539,7 @@ mod tests {
     }
 
     #[test]
-    fn scraping_a_mound_takes_it_to_the_tool_height() {
+    fn scraping_a_mound_takes_it_to_the_target_height() {
         // 1 cm mound on a 4 mm layer; nu = 0 puts the target at the mean thickness
         let scene = scene_from(
             200,
@@ -531,7 +548,7 @@ mod tests {
             0.0,
         );
         let mut sim = Simulator::new(&scene);
-        let h = sim.tool_height();
+        let h = sim.target_height();
         assert!(h > 0.004 && h < 0.005);
         let before = sim.map().clone();
         let r = sim.sweep([0.3, 0.05], [0.3, 0.55]).unwrap();
@@ -547,7 +564,7 @@ mod tests {
                 let (s, t) = rect.local(g.cell_center(row, col));
                 let (b, a) = (before.get(row, col).unwrap(), sim.map().get(row, col).unwrap());
                 if s > 1e-9 && s < 0.5 - 1e-9 && t.abs() < 0.14 - 1e-9 && b > h {
-                    assert_eq!(a, h, "cell ({row}, {col}) not scraped to the tool height");
+                    assert_eq!(a, h, "cell ({row}, {col}) not scraped to the target height");
                     scraped += (b - h) * g.cell_area();
                 }
                 if !(s > -1e-9 && s < 0.5 + 1e-9 && t.abs() < 0.14 + 1e-9) {
@@ -573,7 +590,7 @@ mod tests {
             0.0,
         );
         let mut sim = Simulator::new(&scene);
-        let h = sim.tool_height();
+        let h = sim.target_height();
         let r = sim.sweep([0.1, 0.3], [0.8, 0.3]).unwrap();
         assert!(r.scraped > 0.0 && r.deposited > 0.0, "{r:?}");
         // the first cells after the ridge are filled to the plane, far ones are not
@@ -676,7 +693,7 @@ mod tests {
             assert_eq!(plain.sweep(a, b).unwrap(), r); // observing changes nothing
         }
         // a cell that reaches the plane stays there: each is logged once, from off the plane
-        let h = sim.tool_height();
+        let h = sim.target_height();
         let mut seen = std::collections::HashSet::new();
         assert!(log
             .0
@@ -699,6 +716,21 @@ mod tests {
             .to_string()
             .contains("step"));
         assert!(Simulator::with_step(&scene, 0.006).is_ok());
+    }
+
+    #[test]
+    fn the_pitch_is_known_before_the_sweep() {
+        let s = scene_from(120, 320, |x, y| 0.004 + 0.01 * (x * 9.0).sin() * (y * 7.0).cos(), 0.0);
+        for (a, b) in [
+            ([0.1, 0.1], [0.5, 0.3]),
+            ([0.2, 0.2], [0.2, 0.2]),
+            ([0.0, 0.3], [0.9, 0.3]),
+        ] {
+            let mut sim = Simulator::new(&s);
+            let pitch = sim.pitch_for(a, b).unwrap();
+            assert_eq!(pitch, sim.sweep(a, b).unwrap().pitch);
+        }
+        assert!(Simulator::new(&s).pitch_for([f64::NAN, 0.0], [0.1, 0.1]).is_err());
     }
 
     mod props {
@@ -728,7 +760,7 @@ mod tests {
                 let mut sim = Simulator::new(&scene);
                 let l0 = sim.ledger();
                 // the volumes in play: the plaster, and what filling or cutting to the plane moves
-                let plane = sim.tool_height().abs() * (rows * cols) as f64;
+                let plane = sim.target_height().abs() * (rows * cols) as f64;
                 let scale = (sim.map().data().iter().map(|v| v.abs()).sum::<f64>() + plane) * res * res;
                 for (a, b, c, d) in sweeps {
                     sim.sweep([a, b], [c, d]).unwrap();

@@ -1,7 +1,7 @@
 //! Trowel geometry (paper section II): pitch choice, thresholds τ_acc (eq. 1) and
 //! τ_dep (eq. 2), and the accumulation bins across the trailing edge.
 
-use crate::error::{positive, within, Error, Result};
+use crate::error::{at_least, count_within, positive, within, Error, Result};
 
 /// A plastering trowel. Lengths in metres, angles in radians.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,6 +38,9 @@ impl Default for Trowel {
     }
 }
 
+/// Most accumulation bins accepted.
+pub const MAX_BINS: usize = 4096;
+
 /// Largest trowel dimension accepted, metres.
 pub const MAX_SIZE: f64 = 100.0;
 
@@ -55,14 +58,8 @@ impl Trowel {
         ] {
             within(name, v, 0.0, MAX_SIZE)?;
         }
-        if self.bins == 0 || self.bins > 4096 {
-            return Err(Error::OutOfRange {
-                name: "trowel bins",
-                value: self.bins as f64,
-                min: 1.0,
-                max: 4096.0,
-            });
-        }
+        at_least("trowel bins", self.bins, 1)?;
+        count_within("trowel bins", self.bins, 1, MAX_BINS)?;
         let right = std::f64::consts::FRAC_PI_2;
         positive("trowel pitch_min", self.pitch_min)?;
         positive("trowel pitch_max", self.pitch_max)?;
