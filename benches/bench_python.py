@@ -1,6 +1,6 @@
-"""Timings of the robot and sensing calls the README quotes (best of 3, this machine).
+"""Timings of the robot and sensing calls docs/results.md quotes (best of 3, this machine).
 
-.venv/bin/python scripts/bench_python.py
+.venv/bin/python benches/bench_python.py
 """
 
 import time

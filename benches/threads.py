@@ -1,7 +1,7 @@
 """Throughput of independent simulators and planners in 1 vs 2 Python threads (the GIL is
 released in every long call).
 
-    .venv/bin/python scripts/threads.py
+    .venv/bin/python benches/threads.py
 """
 
 import threading
