@@ -1,13 +1,17 @@
-"""The README's Python example runs as written."""
+"""The README's Python examples run as written, the docs' relative links resolve, and the
+suite statistics in docs/results.md are what their command prints."""
 
 import pathlib
 import re
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 
 
-def blocks():
-    return re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+def blocks(path=ROOT / "README.md", lang="python"):
+    return re.findall(rf"```{lang}\n(.*?)```", path.read_text(), re.S)
 
 
 def test_readme_example_runs(tmp_path, monkeypatch, capsys):
@@ -31,3 +35,34 @@ def test_readme_sensing_example_runs(tmp_path, monkeypatch, capsys):
     exec(compile(code, "README.md", "exec"), {})
     out = capsys.readouterr().out
     assert "of the cells measured" in out and "Metrics(" in out
+
+
+def anchors(path):
+    """GitHub's heading anchors: lower case, punctuation dropped, spaces to hyphens."""
+    text = re.sub(r"```.*?```", "", path.read_text(), flags=re.S)
+    heads = re.findall(r"^#+ (.*)$", text, re.M)
+    return {re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-") for h in heads}
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=[p.name for p in DOCS])
+def test_relative_links_resolve(doc):
+    text = re.sub(r"```.*?```", "", doc.read_text(), flags=re.S)
+    links = re.findall(r"\]\(([^)\s]+)\)", text)
+    assert links
+    for link in links:
+        if re.match(r"[a-z]+:", link):
+            continue
+        target, _, anchor = link.partition("#")
+        path = (doc.parent / target).resolve() if target else doc
+        assert path.exists(), f"{doc.name}: {link}"
+        if anchor:
+            assert anchor in anchors(path), f"{doc.name}: {link}"
+
+
+def test_the_suite_statistics_in_results_md_are_what_the_command_prints(capsys):
+    results = ROOT / "docs" / "results.md"
+    code = next(b for b in blocks(results) if "scenarios.suite" in b)
+    text = results.read_text()
+    printed = re.search(r"```python\n" + re.escape(code) + r"```.*?```text\n(.*?)```", text, re.S).group(1)
+    exec(compile(code, "docs/results.md", "exec"), {})
+    assert capsys.readouterr().out == printed

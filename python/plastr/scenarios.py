@@ -7,7 +7,7 @@ for walls of other kinds.
   sprayed bands, grain). The paper's own starting conditions are not public; the
   family's ranges were chosen by ``scripts/calibrate_paper_suite.py`` so that the
   three baselines, which have nothing to tune, land on the paper's simulated Table III
-  rows (the README gives the residuals).
+  rows (docs/results.md gives the residuals).
 - ``"margin"``: a 1.0 m × 0.6 m work area inside a bare 0.15 m margin, as the wall
   continues on the robot; sweeps near an edge lay plaster outside the work area, where
   it is lost to the metrics, so it is the harder suite.
