@@ -35,7 +35,7 @@ from ._core import (
 from .episode import Episode, run_episode
 from .errors import ExperimentError, InvalidTypeError, InvalidValueError, PlastrError, ScenarioFileError
 from .experiment import Experiment, run_experiment
-from .planners import PLANNERS, HighToLow, Random, Strips, planner
+from .planners import PLANNERS, PLASTR_PRESETS, HighToLow, Random, Strips, planner
 from .robot import Robot
 from .scene import Scene
 from .world import World, run_closed_loop
@@ -43,6 +43,7 @@ from .world import World, run_closed_loop
 __all__ = [
     "__version__",
     "PLANNERS",
+    "PLASTR_PRESETS",
     "Episode",
     "Experiment",
     "ExperimentError",

@@ -25,7 +25,18 @@ from typing import Any, Callable, Dict, Protocol
 from ._core import PLASTR_PRESETS, HighToLow, PlanReport, Plastr, Random, Simulator, Strips, Sweep
 from .errors import InvalidValueError
 
-__all__ = ["Planner", "Random", "HighToLow", "Strips", "Plastr", "PlanReport", "Sweep", "planner", "PLANNERS"]
+__all__ = [
+    "Planner",
+    "Random",
+    "HighToLow",
+    "Strips",
+    "Plastr",
+    "PlanReport",
+    "Sweep",
+    "planner",
+    "PLANNERS",
+    "PLASTR_PRESETS",
+]
 
 
 class Planner(Protocol):

@@ -209,7 +209,7 @@ pub fn points_to_elevation<'py>(
 /// The grid of ``shape`` cells, checked by the core without allocating it.
 fn geometry(resolution: f64, origin: (f64, f64), shape: (i64, i64)) -> PyResult<Geometry> {
     let (rows, cols) = match (usize::try_from(shape.0), usize::try_from(shape.1)) {
-        (Ok(r), Ok(c)) => (r, c),
+        (Ok(r), Ok(c)) if r > 0 && c > 0 => (r, c),
         _ => {
             return Err(value_error(format!(
                 "shape must be two positive cell counts, got {shape:?}"
