@@ -543,6 +543,37 @@ mod tests {
     }
 
     #[test]
+    fn bad_noise_is_an_error_and_poses_move_points() {
+        let c = camera(&[]);
+        let map = ElevationMap::zeros(10, 10, 0.01, [0.0, 0.0]).unwrap();
+        let pose = Isometry3::translation(0.05, 0.05, 0.5);
+        for bad in [
+            DepthNoise {
+                sigma: -1.0,
+                ..DepthNoise::NONE
+            },
+            DepthNoise {
+                quantum: f64::NAN,
+                ..DepthNoise::NONE
+            },
+            DepthNoise {
+                dropout: 1.5,
+                ..DepthNoise::NONE
+            },
+            DepthNoise {
+                max_incidence: 2.0,
+                ..DepthNoise::NONE
+            },
+        ] {
+            assert!(render_depth(&c, &pose, &map, &bad).is_err(), "{bad:?}");
+        }
+        let g = Geometry::new(1, 2, 1.0, [0.0, 0.0]).unwrap();
+        let shift = Isometry3::translation(1.0, 0.0, 0.5);
+        let (m, measured) = points_to_elevation(&[[0.5, 0.5, 1.0]], Some(&shift), &g).unwrap();
+        assert_eq!((m.data(), measured), (&[1.5, 1.5][..], vec![false, true]));
+    }
+
+    #[test]
     fn the_median_ignores_outliers() {
         let pts = [
             [0.5, 0.5, 1.0],

@@ -189,3 +189,27 @@ def test_sweep_class():
     assert pickle.loads(pickle.dumps(s)) == s
     with pytest.raises(InvalidValueError):
         plastr.Sweep((np.nan, 0.0), (0.0, 0.0))
+
+
+def test_presets_and_defaults_come_from_the_core():
+    assert plastr.PLASTR_PRESETS == ["greedy", "strips", "random"]
+    for preset in plastr.PLASTR_PRESETS:
+        p = plastr.planner(f"plastr-{preset}", threads=1)
+        assert p.name == f"plastr-{preset}" == plastr.Plastr(preset=preset, threads=1).name
+    default = plastr.Plastr(threads=1)
+    assert (default.name, default.init, default.horizon, default.samples) == ("plastr-random", "random", 5, 25)
+    # a preset sets init and horizon unless they are given
+    p = plastr.Plastr(preset="greedy", horizon=3, threads=1)
+    assert (p.init, p.horizon, p.name) == ("strips", 3, "plastr-strips")
+    with pytest.raises(InvalidValueError, match="unknown PLASTR preset 'fast'"):
+        plastr.Plastr(preset="fast")
+    assert (plastr.Strips().sections, plastr.HighToLow().extension, plastr.Random().seed) == (20, 0.1, 0)
+
+
+def test_baselines_pickle_and_keep_their_parameters(sim):
+    import pickle
+
+    for p in (plastr.Random(seed=5), plastr.HighToLow(extension=0.2), plastr.Strips(sections=7)):
+        q = pickle.loads(pickle.dumps(p))
+        assert type(q) is type(p) and repr(q) == repr(p) and q.name == p.name
+        assert q.plan(sim) == p.plan(sim)

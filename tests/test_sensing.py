@@ -379,3 +379,22 @@ def test_ingest_cli_writes_a_scenario(tmp_path, wall, capsys):
     assert main(args[:-2] + ["--mode", "NFOV", "--out", str(tmp_path / "x.npz")]) == 2
     assert "unknown Azure Kinect depth mode" in capsys.readouterr().err
     assert not (tmp_path / "x.npz").exists()
+
+
+def test_the_worlds_frames_are_seeded_in_the_core(wall):
+    a, b = World(wall, seed=4), World(wall, seed=4)
+    assert a.seed == 4 and World(wall).seed == 0
+    fa, fb = a.sense(2), b.sense(1) + b.sense(1)
+    assert all(np.array_equal(x, y) for x, y in zip(fa, fb)), "frame n's noise depends on (seed, n) only"
+    assert not np.array_equal(fa[0], World(wall, seed=5).sense(1)[0])
+    with pytest.raises(plastr.InvalidValueError, match="dropout"):
+        a._world.render_depth(a.camera, a.camera_pose, dropout=2.0)
+
+
+def test_points_in_the_camera_frame_are_moved_to_the_surface_in_the_core():
+    pose = S.looking_at((0.05, 0.05), 0.5)
+    surface = np.array([[0.01, 0.02, 0.003], [0.07, 0.04, 0.004]])
+    camera = (surface - pose[:3, 3]) @ pose[:3, :3]  # the inverse transform, row by row
+    ref, m1 = S.points_to_elevation(surface, 0.03, (0.0, 0.0), (3, 3))
+    got, m2 = S.points_to_elevation(camera, 0.03, (0.0, 0.0), (3, 3), surface_from_camera=pose)
+    assert np.array_equal(m1, m2) and np.allclose(got.data, ref.data, atol=1e-12)

@@ -182,3 +182,14 @@ def test_step_option(scene0):
     sim = plastr.Simulator(scene0, step=0.006)
     assert sim.step == 0.006
     assert sim.sweep((0.2, 0.2), (0.8, 0.2)).steps == 100
+
+
+def test_the_pitch_is_known_before_the_sweep(scene0):
+    sim = plastr.Simulator(scene0)
+    before = sim.elevation
+    for a, b in [((0.2, 0.2), (0.9, 0.5)), ((0.4, 0.4), (0.4, 0.4)), ((0.3, 0.6), (0.3, 0.2))]:
+        pitch = sim.pitch_for(a, b)
+        assert (sim.elevation == before).all() and sim.sweep_count == 0  # untouched
+        assert pitch == sim.copy().sweep(a, b).pitch
+    with pytest.raises(plastr.InvalidValueError, match="sweep start"):
+        sim.pitch_for((float("nan"), 0.0), (0.1, 0.1))

@@ -337,6 +337,29 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_block_is_walked_row_by_row_over_contiguous_indices() {
+        let g = Geometry::new(5, 7, 0.1, [0.0, 0.0]).unwrap();
+        let block = CellRect {
+            r0: 1,
+            r1: 4,
+            c0: 2,
+            c1: 5,
+        };
+        let mut seen = vec![];
+        for (r, row) in block.rows(&g) {
+            for i in row {
+                let (rr, c) = g.cell_of(i);
+                assert_eq!((rr, g.index(rr, c)), (r, i));
+                seen.push((rr, c));
+            }
+        }
+        let expected: Vec<_> = (1..4).flat_map(|r| (2..5).map(move |c| (r, c))).collect();
+        assert_eq!(seen, expected);
+        assert_eq!(seen.len(), block.count());
+        assert_eq!(g.centre_of(g.index(3, 4)), g.cell_center(3, 4));
+    }
+
+    #[test]
     fn cell_centres_follow_the_design_convention() {
         let g = Geometry::new(3, 4, 0.5, [1.0, 2.0]).unwrap();
         assert_eq!(g.cell_center(0, 0), [1.25, 2.25]);
