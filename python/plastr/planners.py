@@ -2,8 +2,9 @@
 
 Every planner has ``name`` and ``plan(sim) -> Sweep``: the next sweep for the
 simulator's state, with start and goal in the work area and at least one cell long.
-``plan`` never changes ``sim``. The computation is in the Rust core; these classes
-hold the parameters.
+``plan`` never changes ``sim``. The planners are the Rust core's (``rust/plan``), with
+their defaults and checks; this module names them (Table II) and types them
+(:class:`Planner`).
 
 - :class:`Random`: start and goal uniform in the work area. The draw is keyed by the
   seed and the simulator's sweep count, so the same state gives the same sweep.
