@@ -35,7 +35,7 @@ from ._core import (
 from .episode import Episode, run_episode
 from .errors import ExperimentError, InvalidTypeError, InvalidValueError, PlastrError, ScenarioFileError
 from .experiment import Experiment, run_experiment
-from .planners import PLANNERS, PLASTR_PRESETS, HighToLow, Random, Strips, planner
+from .planners import ELITE_MECHANISMS, PLANNERS, PLASTR_PRESETS, Elites, HighToLow, Random, Strips, planner
 from .robot import Robot
 from .scene import Scene
 from .world import World, run_closed_loop
@@ -44,6 +44,8 @@ __all__ = [
     "__version__",
     "PLANNERS",
     "PLASTR_PRESETS",
+    "ELITE_MECHANISMS",
+    "Elites",
     "Episode",
     "Experiment",
     "ExperimentError",

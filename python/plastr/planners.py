@@ -23,7 +23,7 @@ from __future__ import annotations
 import functools
 from typing import Any, Callable, Dict, Protocol
 
-from ._core import PLASTR_PRESETS, HighToLow, PlanReport, Plastr, Random, Simulator, Strips, Sweep
+from ._core import ELITE_MECHANISMS, PLASTR_PRESETS, Elites, HighToLow, PlanReport, Plastr, Random, Simulator, Strips, Sweep
 from .errors import InvalidValueError
 
 __all__ = [
@@ -32,6 +32,8 @@ __all__ = [
     "HighToLow",
     "Strips",
     "Plastr",
+    "Elites",
+    "ELITE_MECHANISMS",
     "PlanReport",
     "Sweep",
     "planner",

@@ -3,9 +3,12 @@
 //! area and that are at least one cell long, and never changes the simulator it is
 //! given.
 
+mod elites;
 mod heuristics;
 mod pi2;
+mod rollout;
 
+pub use elites::{Elites, ElitesConfig, Mechanisms};
 pub use heuristics::{HighToLow, Random, Strips};
 pub use pi2::{threads, Init, Iteration, Optimizer, Pi2Config, PlanReport, Plastr, MAX_THREADS, PRESETS};
 

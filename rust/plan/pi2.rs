@@ -11,14 +11,11 @@
 //! iteration, k), and rollouts are independent of the worker that runs them, so a plan
 //! is bit-identical for any thread count.
 
-use std::sync::Mutex;
-
-use rayon::prelude::*;
-
+use super::rollout::{Cost, Eval, Rollouts};
 use super::{heuristics, Strips, Sweep};
 use crate::error::{at_least, count_within, finite, positive, within, Error, Result};
 use crate::rng::Rng;
-use crate::sim::{CellObserver, Simulator};
+use crate::sim::Simulator;
 
 /// Key of the initialisation streams, apart from the iterations' (seed, replan, t, k).
 const INIT_STREAM: u64 = u64::MAX;
@@ -156,6 +153,14 @@ impl Pi2Config {
         }
     }
 
+    /// The cost's weights.
+    pub fn cost(&self) -> Cost {
+        Cost {
+            beta_v: self.beta_v,
+            beta_d: self.beta_d,
+        }
+    }
+
     pub fn validate(&self) -> Result<()> {
         at_least("horizon", self.horizon, 1)?;
         at_least("samples", self.samples, 1)?;
@@ -185,155 +190,21 @@ pub struct PlanReport {
     pub best_cost: f64,
 }
 
-/// Watches a rollout: keeps the undo log and the changes of work-area volume and of
-/// the terminal cost φ = Σ |G − T|·ρ² (m³; every changed cell ends at T).
-struct Watch<'m> {
-    work: &'m [bool],
-    target: f64,
-    cell_area: f64,
-    log: Vec<(usize, f64)>,
-    work_volume: f64,
-    phi: f64,
-}
-
-impl<'m> Watch<'m> {
-    fn new(work: &'m [bool], sim: &Simulator) -> Self {
-        let cell_area = sim.map().geometry().cell_area();
-        Self {
-            work,
-            target: sim.target_height(),
-            cell_area,
-            log: vec![],
-            work_volume: 0.0,
-            phi: 0.0,
-        }
-    }
-}
-
-impl CellObserver for Watch<'_> {
-    #[inline(always)]
-    fn changed(&mut self, index: usize, old: f64) {
-        self.log.push((index, old));
-        if self.work[index] {
-            self.work_volume += (self.target - old) * self.cell_area;
-            self.phi -= (old - self.target).abs() * self.cell_area;
-        }
-    }
-}
-
-/// Costs of one rollout: stage costs q_i and terminal cost φ.
-#[derive(Debug, Clone)]
-struct Eval {
-    stage: Vec<f64>,
-    phi: f64,
-}
-
-impl Eval {
-    fn total(&self) -> f64 {
-        self.phi + self.stage.iter().sum::<f64>()
-    }
-}
-
-/// A pool thread's scratch state.
-struct Worker {
-    sim: Simulator,
-    log: Vec<(usize, f64)>,
-}
-
 /// One planning problem: a state to plan from, set up once for all its iterations.
 pub struct Optimizer<'p> {
     config: &'p Pi2Config,
-    pool: &'p rayon::ThreadPool,
-    /// One scratch simulator and undo log per pool thread (by
-    /// `current_thread_index`); the locks are never contended, they only let rayon's
-    /// work stealing hand any rollout to any thread.
-    workers: Vec<Mutex<Worker>>,
-    work: Vec<bool>,
-    /// φ of the current state, m³.
-    phi0: f64,
+    rollouts: Rollouts<'p>,
     /// Which plan of the episode this is: the simulator's sweep count.
     replan: u64,
 }
 
 impl<'p> Optimizer<'p> {
     pub fn new(config: &'p Pi2Config, pool: &'p rayon::ThreadPool, sim: &Simulator) -> Self {
-        let g = *sim.map().geometry();
-        let c = sim.work_area().cells;
-        let mut work = vec![false; g.cell_count()];
-        let mut phi0 = 0.0;
-        for (_, row) in c.rows(&g) {
-            for i in row {
-                work[i] = true;
-                phi0 += (sim.map().data()[i] - sim.target_height()).abs();
-            }
-        }
         Self {
             config,
-            pool,
-            workers: (0..pool.current_num_threads())
-                .map(|_| {
-                    Mutex::new(Worker {
-                        sim: sim.clone(),
-                        log: vec![],
-                    })
-                })
-                .collect(),
-            work,
-            phi0: phi0 * g.cell_area(),
+            rollouts: Rollouts::new(config.cost(), pool, sim),
             replan: sim.sweep_count(),
         }
-    }
-
-    /// Rolls `plan` out on `sim` and undoes it.
-    fn rollout(config: &Pi2Config, phi0: f64, sim: &mut Simulator, watch: &mut Watch<'_>, plan: &[Sweep]) -> Eval {
-        let checkpoint = sim.checkpoint();
-        watch.log.clear();
-        watch.work_volume = 0.0;
-        watch.phi = 0.0;
-        let mut held = sim.buffer().iter().sum::<f64>();
-        let stage = plan
-            .iter()
-            .map(|s| {
-                let w0 = watch.work_volume;
-                match sim.sweep_observed(s.start, s.goal, watch) {
-                    Ok(_) => {
-                        let b0 = std::mem::replace(&mut held, sim.buffer().iter().sum::<f64>());
-                        let removed = -((watch.work_volume - w0) + (held - b0));
-                        config.beta_v * removed * 1e6 + config.beta_d * s.length()
-                    }
-                    Err(_) => f64::INFINITY, // a sweep the simulator refuses is never chosen
-                }
-            })
-            .collect();
-        let phi = (phi0 + watch.phi) * 1e6;
-        sim.restore(&checkpoint, &watch.log);
-        Eval { stage, phi }
-    }
-
-    fn worker0(&mut self) -> &Worker {
-        self.workers[0].get_mut().unwrap_or_else(|e| e.into_inner())
-    }
-
-    /// Rolls out every plan, in parallel, in whatever order the pool's threads pick
-    /// them up; a rollout does not depend on the thread, so neither does the result.
-    fn evaluate(&mut self, plans: &[Vec<Sweep>]) -> Vec<Eval> {
-        let (config, phi0, work, workers) = (self.config, self.phi0, &self.work, &self.workers);
-        self.pool.install(|| {
-            plans
-                .par_iter()
-                .with_max_len(1)
-                .map(|plan| {
-                    let w = rayon::current_thread_index().unwrap_or(0);
-                    let mut worker = workers[w].lock().unwrap_or_else(|e| e.into_inner());
-                    let Worker { sim, log } = &mut *worker;
-                    let mut watch = Watch::new(work, sim);
-                    watch.log = std::mem::take(log);
-                    let eval = Self::rollout(config, phi0, sim, &mut watch, plan);
-                    *log = watch.log;
-                    eval
-                })
-                .collect()
-        })
     }
 
     /// The sweep `index` of a fresh horizon, given the sweeps before it.
@@ -342,21 +213,12 @@ impl<'p> Optimizer<'p> {
         match c.init {
             Init::Random => {
                 let keys = [c.seed, self.replan, INIT_STREAM, index as u64];
-                heuristics::random_sweep(&self.worker0().sim, &keys)
+                heuristics::random_sweep(self.rollouts.state(), &keys)
             }
+            // strips on the state predicted after the sweeps before it
             Init::Strips => {
-                // strips on the state predicted after the sweeps before it
-                let sim = &mut self.workers[0].get_mut().unwrap_or_else(|e| e.into_inner()).sim;
-                let mut watch = Watch::new(&self.work, sim);
-                let checkpoint = sim.checkpoint();
-                for s in before {
-                    let _ = sim.sweep_observed(s.start, s.goal, &mut watch);
-                }
-                let s = c.strips.plan_phase(sim, self.replan + index as u64);
-                let log = std::mem::take(&mut watch.log);
-                drop(watch);
-                sim.restore(&checkpoint, &log);
-                s
+                let phase = self.replan + index as u64;
+                self.rollouts.predicted(before, |sim| c.strips.plan_phase(sim, phase))
             }
         }
     }
@@ -384,7 +246,7 @@ impl<'p> Optimizer<'p> {
     /// and the cheapest plan evaluated (θ itself or a sample) with its cost.
     pub fn iterate(&mut self, theta: &mut [Sweep], t: u64, update: bool) -> Iteration {
         let c = self.config;
-        let area = *self.worker0().sim.work_area();
+        let area = *self.rollouts.state().work_area();
         let n = theta.len();
         let mut noise: Vec<Vec<[f64; 4]>> = Vec::with_capacity(c.samples);
         let mut plans: Vec<Vec<Sweep>> = Vec::with_capacity(c.samples + 1);
@@ -405,7 +267,7 @@ impl<'p> Optimizer<'p> {
             plans.push(plan);
         }
         plans.push(theta.to_vec());
-        let evals = self.evaluate(&plans);
+        let evals = self.rollouts.evaluate(&plans);
         let q = evals[c.samples].total();
         // ties go to θ itself (last), then to the lowest k
         let cheapest = (0..=c.samples)

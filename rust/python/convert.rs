@@ -293,6 +293,17 @@ fn real_list(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
         .collect()
 }
 
+fn text_list(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<String>> {
+    let refuse = || type_error(format!("{name} must be a sequence of names, got {}", type_name(obj)));
+    if obj.is_instance_of::<pyo3::types::PyString>() {
+        return Err(refuse());
+    }
+    let len = obj.len().map_err(|_| refuse())?;
+    (0..len)
+        .map(|i| text(&obj.get_item(i).map_err(|_| refuse())?, name))
+        .collect()
+}
+
 args! {
     start: [f64; 2] = point() as "start";
     goal: [f64; 2] = point() as "goal";
@@ -315,6 +326,12 @@ args! {
     sections: usize = count() as "sections";
     horizon: Option<usize> = opt_count() as "horizon";
     samples: usize = count() as "samples";
+    count_horizon: usize = count() as "horizon";
+    children: usize = count() as "children";
+    elites: usize = count() as "elites";
+    iterations: usize = count() as "iterations";
+    anneal: f64 = real() as "anneal";
+    off: Vec<String> = text_list() as "off";
     sigma: f64 = real() as "sigma";
     beta_v: f64 = real() as "beta_v";
     beta_d: f64 = real() as "beta_d";

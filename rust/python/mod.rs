@@ -26,6 +26,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<plan::PyHighToLow>()?;
     m.add_class::<plan::PyStrips>()?;
     m.add_class::<plan::PyPlastr>()?;
+    m.add_class::<plan::PyElites>()?;
     m.add_class::<plan::PyPlanReport>()?;
     m.add_class::<robot::PyRobot>()?;
     m.add_class::<sensing::PyCameraModel>()?;
@@ -45,6 +46,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let [paper, margin] = crate::scenario::Suite::ALL.map(|s| s.name());
     m.add("SUITES", (paper, margin))?;
     m.add("PLASTR_PRESETS", crate::plan::PRESETS.map(|(name, _, _)| name).to_vec())?;
+    m.add("ELITE_MECHANISMS", crate::plan::Mechanisms::NAMES.to_vec())?;
     m.add("COMPLETED_TOLERANCE", crate::COMPLETED_TOLERANCE)?;
     m.add("MAX_SWEEP_LENGTH", crate::MAX_SWEEP_LENGTH)?;
     m.add("DEFAULT_NU", crate::DEFAULT_NU)?;

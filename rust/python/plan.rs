@@ -7,7 +7,7 @@ use pyo3::types::PyTuple;
 use super::convert;
 use super::errors::value_error;
 use super::sim::{self, PySimulator};
-use crate::plan::{self, Init, Pi2Config, PlanReport, Sweep};
+use crate::plan::{self, ElitesConfig, Init, Pi2Config, PlanReport, Sweep};
 
 /// A planned sweep: the trailing edge's centre from ``start`` to ``goal`` ((x, y),
 /// metres, map frame).
@@ -230,6 +230,31 @@ impl PyPlanReport {
     }
 }
 
+/// Runs `plan` without the GIL, asking Python for signals between iterations: Ctrl-C
+/// stops it and raises KeyboardInterrupt.
+fn interruptible(
+    py: Python<'_>,
+    plan: impl Send + FnOnce(&mut dyn FnMut() -> bool) -> Option<Sweep>,
+) -> PyResult<PySweep> {
+    let mut interrupt: Option<PyErr> = None;
+    let result = py.detach(|| {
+        plan(&mut || {
+            Python::attach(|py| match py.check_signals() {
+                Ok(()) => false,
+                Err(e) => {
+                    interrupt = Some(e);
+                    true
+                }
+            })
+        })
+    });
+    match (result, interrupt) {
+        (Some(s), _) => Ok(wrap(s)),
+        (None, Some(e)) => Err(e),
+        (None, None) => Err(value_error("planning stopped")),
+    }
+}
+
 /// PLASTR (Algorithm 2): receding-horizon PI² over simulator rollouts.
 ///
 /// ``preset`` is a Table II configuration ('random', the default; 'greedy'; 'strips')
@@ -306,25 +331,8 @@ impl PyPlastr {
         py: Python<'_>,
         #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>,
     ) -> PyResult<PySweep> {
-        let core = sim.core();
-        let mut interrupt: Option<PyErr> = None;
-        let planner = &mut self.inner;
-        let result = py.detach(|| {
-            planner.plan_with(core, &mut || {
-                Python::attach(|py| match py.check_signals() {
-                    Ok(()) => false,
-                    Err(e) => {
-                        interrupt = Some(e);
-                        true
-                    }
-                })
-            })
-        });
-        match (result, interrupt) {
-            (Some(s), _) => Ok(wrap(s)),
-            (None, Some(e)) => Err(e),
-            (None, None) => Err(value_error("planning stopped")),
-        }
+        let (planner, core) = (&mut self.inner, sim.core());
+        interruptible(py, |stop| planner.plan_with(core, stop))
     }
 
     /// Forgets the warm start, as at the start of a new episode.
@@ -390,6 +398,139 @@ impl PyPlastr {
             c.beta_d,
             c.seed,
             self.inner.threads()
+        )
+    }
+}
+
+/// The project's own planner, ``plastr``: an elite search over the same simulator and
+/// the same cost as PLASTR (terminal Σ|G − T| plus β_V·ΔV + β_d·d), the planner to pick.
+///
+/// Each plan evaluates a first population of ``samples`` plans (the last plan's
+/// elites, sweeps the state suggests, random sweeps), keeps the ``elites`` cheapest,
+/// and for ``iterations`` samples ``children`` around them with noise ``sigma``
+/// (metres) that shrinks by ``anneal`` each iteration, then refines the best by a
+/// pattern search. ``horizon`` sweeps are planned ahead; the first is executed.
+/// ``off`` names mechanisms to switch off for an ablation (``ELITE_MECHANISMS``).
+/// ``threads`` as for :class:`Plastr`; the plan is the same for any thread count.
+#[pyclass(name = "Elites", module = "plastr")]
+pub struct PyElites {
+    inner: plan::Elites,
+}
+
+#[pymethods]
+impl PyElites {
+    #[new]
+    #[pyo3(signature = (horizon = ElitesConfig::default().horizon, samples = ElitesConfig::default().samples,
+                        children = ElitesConfig::default().children, elites = ElitesConfig::default().elites,
+                        iterations = ElitesConfig::default().iterations, sigma = ElitesConfig::default().sigma,
+                        anneal = ElitesConfig::default().anneal, beta_v = ElitesConfig::default().beta_v,
+                        beta_d = ElitesConfig::default().beta_d, seed = ElitesConfig::default().seed,
+                        threads = None, off = Vec::new()))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        #[pyo3(from_py_with = convert::count_horizon)] horizon: usize,
+        #[pyo3(from_py_with = convert::samples)] samples: usize,
+        #[pyo3(from_py_with = convert::children)] children: usize,
+        #[pyo3(from_py_with = convert::elites)] elites: usize,
+        #[pyo3(from_py_with = convert::iterations)] iterations: usize,
+        #[pyo3(from_py_with = convert::sigma)] sigma: f64,
+        #[pyo3(from_py_with = convert::anneal)] anneal: f64,
+        #[pyo3(from_py_with = convert::beta_v)] beta_v: f64,
+        #[pyo3(from_py_with = convert::beta_d)] beta_d: f64,
+        #[pyo3(from_py_with = convert::seed)] seed: u64,
+        #[pyo3(from_py_with = convert::threads)] threads: Option<usize>,
+        #[pyo3(from_py_with = convert::off)] off: Vec<String>,
+    ) -> PyResult<Self> {
+        let mut mechanisms = plan::Mechanisms::default();
+        for name in &off {
+            mechanisms.set(name, false)?;
+        }
+        let config = ElitesConfig {
+            horizon,
+            samples,
+            children,
+            elites,
+            iterations,
+            sigma,
+            anneal,
+            beta_v,
+            beta_d,
+            mechanisms,
+            seed,
+        };
+        Ok(Self {
+            inner: plan::Elites::new(config, plan::threads(threads)?)?,
+        })
+    }
+
+    /// The next sweep for the simulator's state; ``sim`` is not changed. Releases the
+    /// GIL; Ctrl-C stops it between iterations.
+    fn plan(
+        &mut self,
+        py: Python<'_>,
+        #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>,
+    ) -> PyResult<PySweep> {
+        let (planner, core) = (&mut self.inner, sim.core());
+        interruptible(py, |stop| planner.plan_with(core, stop))
+    }
+
+    /// Forgets the warm start, as at the start of a new episode.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// The last plan's best horizon, iterations and best cost after each (None before
+    /// the first plan).
+    #[getter]
+    fn last_plan(&self) -> Option<PyPlanReport> {
+        self.inner.report().map(PyPlanReport::from)
+    }
+
+    /// 'plastr', with the mechanisms switched off after it ('plastr-no-refine').
+    #[getter]
+    fn name(&self) -> String {
+        let off = self.inner.config().mechanisms.off();
+        std::iter::once("plastr".to_string())
+            .chain(off.iter().map(|m| format!("no-{}", m.replace('_', "-"))))
+            .collect::<Vec<_>>()
+            .join("-")
+    }
+
+    #[getter]
+    fn horizon(&self) -> usize {
+        self.inner.config().horizon
+    }
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.inner.config().seed
+    }
+    #[getter]
+    fn threads(&self) -> usize {
+        self.inner.threads()
+    }
+    /// The mechanisms switched off.
+    #[getter]
+    fn off(&self) -> Vec<&'static str> {
+        self.inner.config().mechanisms.off()
+    }
+
+    fn __repr__(&self) -> String {
+        let c = self.inner.config();
+        format!(
+            "Elites(horizon={}, samples={}, children={}, elites={}, iterations={}, sigma={}, anneal={}, \
+             beta_v={}, beta_d={}, seed={}, threads={}, off={:?})",
+            c.horizon,
+            c.samples,
+            c.children,
+            c.elites,
+            c.iterations,
+            c.sigma,
+            c.anneal,
+            c.beta_v,
+            c.beta_d,
+            c.seed,
+            self.inner.threads(),
+            c.mechanisms.off()
         )
     }
 }

@@ -1,0 +1,459 @@
+//! Elite search: the project's own planner (`plastr`), over the same simulator and the
+//! same cost as PLASTR (terminal Σ |G − T| plus β_V·ΔV + β_d·d per sweep).
+//!
+//! Where PI² moves one plan by a cost-weighted average of noise, this keeps a set of
+//! elites, the cheapest plans found so far, and samples around each of them with noise
+//! that shrinks every iteration (an evolution strategy with several parents, after iCEM,
+//! Pinneri et al. 2020, which keeps elites across iterations and replans). It starts
+//! from a population that mixes random sweeps with sweeps that the state suggests
+//! (from piles to hollows, the baselines' sweeps, a one-cell "idle" sweep that changes
+//! nothing) and the last plan's elites, and ends with a pattern search on the best.
+//! Sweeps are perturbed as centre and half-vector, so short corrective sweeps are as
+//! easy to reach as long ones. [`Mechanisms`] switches each part for the ablation.
+//!
+//! Determinism: every random draw comes from a stream keyed by (seed, replan,
+//! iteration, k), every ranking breaks ties by the candidate's position, and rollouts
+//! do not depend on the thread, so a plan is bit-identical for any thread count.
+
+use super::heuristics::{HighToLow, Strips};
+use super::pi2::{PlanReport, MAX_THREADS};
+use super::rollout::{Cost, Rollouts};
+use super::Sweep;
+use crate::error::{at_least, count_within, finite, positive, within, Error, Result};
+use crate::rng::Rng;
+use crate::sim::Simulator;
+
+/// Key of the initial population's random stream, apart from the iterations'.
+const INIT_STREAM: u64 = u64::MAX;
+
+/// The parts of the search, each switchable for the ablation (all on by default).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Mechanisms {
+    /// Seed the first population with sweeps the state suggests (else random only).
+    pub suggested: bool,
+    /// Keep the elites across iterations (else each iteration's elites are its children).
+    pub keep_elites: bool,
+    /// Start each replan from the last plan's elites.
+    pub warm_start: bool,
+    /// Perturb centre and half-vector (else start and goal).
+    pub centred: bool,
+    /// A pattern search on the best plan at the end.
+    pub refine: bool,
+}
+
+impl Default for Mechanisms {
+    fn default() -> Self {
+        Self {
+            suggested: true,
+            keep_elites: true,
+            warm_start: true,
+            centred: true,
+            refine: true,
+        }
+    }
+}
+
+impl Mechanisms {
+    /// Each mechanism by name, in declaration order.
+    pub const NAMES: [&'static str; 5] = ["suggested", "keep_elites", "warm_start", "centred", "refine"];
+
+    fn slots(&mut self) -> [&mut bool; 5] {
+        [
+            &mut self.suggested,
+            &mut self.keep_elites,
+            &mut self.warm_start,
+            &mut self.centred,
+            &mut self.refine,
+        ]
+    }
+
+    /// Switches mechanism `name` (one of [`Mechanisms::NAMES`]).
+    pub fn set(&mut self, name: &str, on: bool) -> Result<()> {
+        let i = Self::NAMES
+            .iter()
+            .position(|n| *n == name)
+            .ok_or_else(|| Error::Unknown {
+                what: "mechanism",
+                name: name.to_string(),
+                known: Self::NAMES.join(", "),
+            })?;
+        *self.slots()[i] = on;
+        Ok(())
+    }
+
+    /// The mechanisms that are off, by name.
+    pub fn off(&self) -> Vec<&'static str> {
+        let mut copy = *self;
+        Self::NAMES
+            .into_iter()
+            .zip(copy.slots())
+            .filter(|(_, on)| !**on)
+            .map(|(n, _)| n)
+            .collect()
+    }
+}
+
+/// The elite search's parameters. Costs as PLASTR's: cm³ and metres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ElitesConfig {
+    /// Sweeps planned ahead; the first is executed.
+    pub horizon: usize,
+    /// Size of the first population.
+    pub samples: usize,
+    /// Children sampled per iteration, spread over the elites.
+    pub children: usize,
+    /// Elites kept.
+    pub elites: usize,
+    pub iterations: usize,
+    /// Noise σ of the first iteration on each coordinate, metres...
+    pub sigma: f64,
+    /// ...multiplied by this after each iteration.
+    pub anneal: f64,
+    pub beta_v: f64,
+    pub beta_d: f64,
+    pub mechanisms: Mechanisms,
+    pub seed: u64,
+}
+
+impl Default for ElitesConfig {
+    fn default() -> Self {
+        Self {
+            horizon: 1,
+            samples: 64,
+            children: 32,
+            elites: 4,
+            iterations: 12,
+            sigma: 0.05,
+            anneal: 0.75,
+            beta_v: 2.0,
+            beta_d: 2.0,
+            mechanisms: Mechanisms::default(),
+            seed: 0,
+        }
+    }
+}
+
+impl ElitesConfig {
+    pub fn cost(&self) -> Cost {
+        Cost {
+            beta_v: self.beta_v,
+            beta_d: self.beta_d,
+        }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        at_least("horizon", self.horizon, 1)?;
+        at_least("samples", self.samples, 1)?;
+        at_least("elites", self.elites, 1)?;
+        let non_negative = |name, v: f64| within(name, finite(name, v)?, 0.0, f64::INFINITY);
+        non_negative("sigma", self.sigma)?;
+        non_negative("beta_v", self.beta_v)?;
+        non_negative("beta_d", self.beta_d)?;
+        positive("anneal", self.anneal)?;
+        within("anneal", self.anneal, 0.0, 1.0)?;
+        Ok(())
+    }
+}
+
+/// A plan and its cost; `order` is the position it was evaluated at, for ties.
+#[derive(Debug, Clone)]
+struct Candidate {
+    plan: Vec<Sweep>,
+    cost: f64,
+    order: usize,
+}
+
+/// The cheapest `n` of `pool`, distinct plans only, cheapest first (ties: earlier first).
+fn cheapest(mut pool: Vec<Candidate>, n: usize) -> Vec<Candidate> {
+    pool.sort_by(|a, b| a.cost.total_cmp(&b.cost).then(a.order.cmp(&b.order)));
+    let mut out: Vec<Candidate> = Vec::with_capacity(n);
+    for c in pool {
+        if out.len() == n {
+            break;
+        }
+        if c.cost.is_finite() && !out.iter().any(|o| o.plan == c.plan) {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// The sweeps the state suggests: from each of the most loaded blocks towards each of
+/// the emptiest ones and along both axes, the Strips sweeps of both phases, the
+/// High-to-low sweep, and an idle one-cell sweep on the most finished block.
+fn suggested(sim: &Simulator) -> Vec<Sweep> {
+    let map = sim.map();
+    let area = sim.work_area();
+    let g = map.geometry();
+    let c = &area.cells;
+    let h = sim.target_height();
+    let rho = g.resolution;
+    // blocks half a trowel wide
+    let side = ((sim.trowel().width / 2.0 / rho).round() as usize).max(1);
+    let (br, bc) = ((c.r1 - c.r0).div_ceil(side), (c.c1 - c.c0).div_ceil(side));
+    let (mut excess, mut missing, mut error) = (vec![0.0; br * bc], vec![0.0; br * bc], vec![0.0; br * bc]);
+    for (r, row) in c.rows(g) {
+        let b0 = (r - c.r0) / side * bc;
+        for (k, &v) in map.data()[row].iter().enumerate() {
+            let b = b0 + k / side;
+            let d = v - h;
+            excess[b] += d.max(0.0);
+            missing[b] += (-d).max(0.0);
+            error[b] += d.abs();
+        }
+    }
+    let centre = |b: usize| {
+        let (r, col) = (b / bc, b % bc);
+        let cell = |lo: usize, hi: usize, i: usize| (lo + i * side + (lo + ((i + 1) * side)).min(hi)) as f64 / 2.0;
+        let x = g.origin[0] + cell(c.c0, c.c1, col) * rho;
+        let y = g.origin[1] + cell(c.r0, c.r1, r) * rho;
+        [x, y]
+    };
+    let ranked = |score: &[f64], n: usize| {
+        let mut idx: Vec<usize> = (0..score.len()).filter(|&b| score[b] > 0.0).collect();
+        idx.sort_by(|&a, &b| score[b].total_cmp(&score[a]).then(a.cmp(&b)));
+        idx.truncate(n);
+        idx
+    };
+    let step = side as f64 * rho;
+    let mut out = vec![];
+    for &e in &ranked(&excess, 3) {
+        let a = centre(e);
+        for &m in &ranked(&missing, 3) {
+            out.push(Sweep::new(a, centre(m)));
+        }
+        for d in [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]] {
+            out.push(Sweep::new(
+                [a[0] - d[0] * step / 2.0, a[1] - d[1] * step / 2.0],
+                [a[0] + d[0] * step, a[1] + d[1] * step],
+            ));
+        }
+    }
+    let strips = Strips::default();
+    out.push(strips.plan_phase(sim, 0));
+    out.push(strips.plan_phase(sim, 1));
+    out.push(HighToLow::default().plan(sim));
+    let done = (0..error.len())
+        .min_by(|&a, &b| error[a].total_cmp(&error[b]).then(a.cmp(&b)))
+        .unwrap_or(0);
+    let p = centre(done);
+    out.push(Sweep::new(p, [p[0] + rho, p[1]]));
+    out.into_iter()
+        .map(|s| s.clamped(area).at_least(rho, area))
+        .collect()
+}
+
+/// A sweep of random place, direction and length (a cell to half the area's
+/// diagonal), from `rng`.
+fn random_sweep(sim: &Simulator, rng: &mut Rng) -> Sweep {
+    let area = sim.work_area();
+    let [x0, y0, x1, y1] = area.bounds;
+    let rho = sim.map().resolution();
+    let c = [rng.range(x0, x1), rng.range(y0, y1)];
+    let angle = rng.range(0.0, std::f64::consts::TAU);
+    let half = rng.range(rho, (x1 - x0).hypot(y1 - y0) / 2.0) / 2.0;
+    let d = [half * angle.cos(), half * angle.sin()];
+    Sweep::new([c[0] - d[0], c[1] - d[1]], [c[0] + d[0], c[1] + d[1]]).clamped(area)
+}
+
+/// `s` moved by `e` (σ-scaled normal draws): on centre and half-vector, or on start
+/// and goal.
+fn perturbed(s: &Sweep, e: [f64; 4], centred: bool) -> Sweep {
+    let [x0, y0, x1, y1] = s.params();
+    if centred {
+        let (cx, cy, hx, hy) = ((x0 + x1) / 2.0 + e[0], (y0 + y1) / 2.0 + e[1], (x1 - x0) / 2.0 + e[2], (y1 - y0) / 2.0 + e[3]);
+        Sweep::new([cx - hx, cy - hy], [cx + hx, cy + hy])
+    } else {
+        Sweep::new([x0 + e[0], y0 + e[1]], [x1 + e[2], y1 + e[3]])
+    }
+}
+
+/// The elite-search planner: keeps its thread pool and the last plan's elites.
+pub struct Elites {
+    config: ElitesConfig,
+    pool: rayon::ThreadPool,
+    /// The last plan's elites and the sweep count they were planned at.
+    warm: Option<(u64, Vec<Vec<Sweep>>)>,
+    report: Option<PlanReport>,
+}
+
+impl Elites {
+    /// `threads` in 1..=[`MAX_THREADS`] rayon workers; results do not depend on it.
+    pub fn new(config: ElitesConfig, threads: usize) -> Result<Self> {
+        config.validate()?;
+        count_within("threads", threads, 1, MAX_THREADS)?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("plastr-{i}"))
+            .build()
+            .map_err(|_| Error::CountOutOfRange {
+                name: "threads",
+                value: threads,
+                min: 1,
+                max: MAX_THREADS,
+            })?;
+        Ok(Self {
+            config,
+            pool,
+            warm: None,
+            report: None,
+        })
+    }
+
+    pub fn config(&self) -> &ElitesConfig {
+        &self.config
+    }
+
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    pub fn report(&self) -> Option<&PlanReport> {
+        self.report.as_ref()
+    }
+
+    /// Forgets the warm start (a new episode).
+    pub fn reset(&mut self) {
+        self.warm = None;
+        self.report = None;
+    }
+
+    /// The next sweep for `sim`'s state; `stop` is asked between iterations, and when
+    /// it says yes planning ends and `None` is returned.
+    pub fn plan_with(&mut self, sim: &Simulator, stop: &mut dyn FnMut() -> bool) -> Option<Sweep> {
+        let c = &self.config;
+        let m = c.mechanisms;
+        let n = c.horizon;
+        let replan = sim.sweep_count();
+        let area = *sim.work_area();
+        let rho = sim.map().resolution();
+        let rollouts = Rollouts::new(c.cost(), &self.pool, sim);
+        let mut order = 0;
+        let mut evaluate = |plans: Vec<Vec<Sweep>>| -> Vec<Candidate> {
+            let evals = rollouts.evaluate(&plans);
+            plans
+                .into_iter()
+                .zip(evals)
+                .map(|(plan, e)| {
+                    order += 1;
+                    Candidate {
+                        plan,
+                        cost: e.total(),
+                        order,
+                    }
+                })
+                .collect()
+        };
+        // the idle tail of a plan that is shorter than the horizon: one-cell sweeps
+        // where its last sweep ended
+        let pad = |mut plan: Vec<Sweep>| {
+            while plan.len() < n {
+                let p = plan.last().map_or([area.bounds[0], area.bounds[1]], |s| s.goal);
+                plan.push(Sweep::new(p, [p[0] + rho, p[1]]).clamped(&area).at_least(rho, &area));
+            }
+            plan.truncate(n);
+            plan
+        };
+
+        // the first population: the last plan's elites, suggested sweeps, random ones
+        let mut first: Vec<Vec<Sweep>> = vec![];
+        if m.warm_start {
+            if let Some((at, prev)) = &self.warm {
+                if *at + 1 == replan {
+                    first.extend(prev.iter().filter(|p| p.len() > 1).map(|p| pad(p[1..].to_vec())));
+                    first.extend(prev.iter().map(|p| pad(p.clone())));
+                } else if *at == replan {
+                    first.extend(prev.iter().cloned());
+                }
+            }
+        }
+        if m.suggested {
+            first.extend(suggested(sim).into_iter().map(|s| pad(vec![s])));
+        }
+        let mut rng = Rng::keyed(&[c.seed, replan, INIT_STREAM]);
+        while first.len() < c.samples.max(1) {
+            first.push(pad((0..n).map(|_| random_sweep(sim, &mut rng)).collect()));
+        }
+        let mut elites = cheapest(evaluate(first), c.elites);
+        let mut costs = vec![elites.first().map_or(f64::INFINITY, |e| e.cost)];
+        let mut best = elites.first().cloned();
+
+        let mut sigma = c.sigma;
+        for t in 0..c.iterations as u64 {
+            if stop() {
+                return None;
+            }
+            if elites.is_empty() {
+                break;
+            }
+            let mut rng = Rng::keyed(&[c.seed, replan, t]);
+            let children: Vec<Vec<Sweep>> = (0..c.children)
+                .map(|k| {
+                    let parent = &elites[k % elites.len()].plan;
+                    parent
+                        .iter()
+                        .map(|s| {
+                            let e = std::array::from_fn(|_| sigma * rng.normal());
+                            perturbed(s, e, m.centred).clamped(&area)
+                        })
+                        .collect()
+                })
+                .collect();
+            let mut pool = evaluate(children);
+            if m.keep_elites {
+                pool.extend(elites.iter().cloned());
+            }
+            elites = cheapest(pool, c.elites);
+            if let Some(e) = elites.first() {
+                if best.as_ref().is_none_or(|b| e.cost < b.cost) {
+                    best = Some(e.clone());
+                }
+            }
+            costs.push(best.as_ref().map_or(f64::INFINITY, |b| b.cost));
+            sigma *= c.anneal;
+        }
+
+        let mut best = best?;
+        if m.refine {
+            // pattern search on the first sweep's centre and half-vector, steps halving
+            let mut delta = sigma.max(rho);
+            for _ in 0..3 {
+                if stop() {
+                    return None;
+                }
+                let moves: Vec<Vec<Sweep>> = (0..8)
+                    .map(|j| {
+                        let mut e = [0.0; 4];
+                        e[j / 2] = if j % 2 == 0 { delta } else { -delta };
+                        let mut plan = best.plan.clone();
+                        plan[0] = perturbed(&plan[0], e, true).clamped(&area);
+                        plan
+                    })
+                    .collect();
+                let mut pool = evaluate(moves);
+                pool.push(best.clone());
+                best = cheapest(pool, 1).remove(0);
+                costs.push(best.cost);
+                delta /= 2.0;
+            }
+        }
+
+        let first_sweep = best.plan[0].at_least(rho, &area);
+        let mut kept: Vec<Vec<Sweep>> = vec![best.plan.clone()];
+        kept.extend(elites.into_iter().map(|e| e.plan).filter(|p| *p != best.plan));
+        self.warm = Some((replan, kept));
+        self.report = Some(PlanReport {
+            horizon: best.plan,
+            iterations: costs.len(),
+            costs,
+            best_cost: best.cost,
+        });
+        Some(first_sweep)
+    }
+
+    /// [`Elites::plan_with`] without interruption.
+    pub fn plan(&mut self, sim: &Simulator) -> Sweep {
+        self.plan_with(sim, &mut || false).expect("never stopped")
+    }
+}
+

@@ -1,0 +1,188 @@
+//! Rollouts: a batch of plans simulated from one state, in parallel, each scored with
+//! the paper's cost (terminal Σ |G − T| plus β_V·ΔV + β_d·d per sweep).
+//!
+//! Rollouts never copy the grid: every worker owns one scratch simulator, and a rollout
+//! undoes its changes from the cells the simulator reports (see [`CellObserver`]); the
+//! terminal cost is kept incrementally from the same reports, so a rollout costs what
+//! its sweeps touch. A rollout does not depend on the worker that runs it, so the
+//! costs are the same for any thread count.
+
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+
+use super::Sweep;
+use crate::sim::{CellObserver, Simulator};
+
+/// The cost's weights: β_V per cm³ of plaster lost from work area + buffer, β_d per
+/// metre of sweep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cost {
+    pub beta_v: f64,
+    pub beta_d: f64,
+}
+
+/// Watches a rollout: keeps the undo log and the changes of work-area volume and of
+/// the terminal cost φ = Σ |G − T|·ρ² (m³; every changed cell ends at T).
+struct Watch<'m> {
+    work: &'m [bool],
+    target: f64,
+    cell_area: f64,
+    log: Vec<(usize, f64)>,
+    work_volume: f64,
+    phi: f64,
+}
+
+impl<'m> Watch<'m> {
+    fn new(work: &'m [bool], sim: &Simulator, log: Vec<(usize, f64)>) -> Self {
+        Self {
+            work,
+            target: sim.target_height(),
+            cell_area: sim.map().geometry().cell_area(),
+            log,
+            work_volume: 0.0,
+            phi: 0.0,
+        }
+    }
+}
+
+impl CellObserver for Watch<'_> {
+    #[inline(always)]
+    fn changed(&mut self, index: usize, old: f64) {
+        self.log.push((index, old));
+        if self.work[index] {
+            self.work_volume += (self.target - old) * self.cell_area;
+            self.phi -= (old - self.target).abs() * self.cell_area;
+        }
+    }
+}
+
+/// Costs of one rollout: stage costs q_i and terminal cost φ (cm³).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Eval {
+    pub stage: Vec<f64>,
+    pub phi: f64,
+}
+
+impl Eval {
+    pub fn total(&self) -> f64 {
+        self.phi + self.stage.iter().sum::<f64>()
+    }
+}
+
+/// A pool thread's scratch state.
+struct Worker {
+    sim: Simulator,
+    log: Vec<(usize, f64)>,
+}
+
+/// Rollouts from one state (grid and buffer), set up once for all its batches.
+pub struct Rollouts<'p> {
+    cost: Cost,
+    pool: &'p rayon::ThreadPool,
+    /// One scratch simulator and undo log per pool thread (by
+    /// `current_thread_index`); the locks are never contended, they only let rayon's
+    /// work stealing hand any rollout to any thread.
+    workers: Vec<Mutex<Worker>>,
+    work: Vec<bool>,
+    /// φ of the state, m³.
+    phi0: f64,
+}
+
+impl<'p> Rollouts<'p> {
+    pub fn new(cost: Cost, pool: &'p rayon::ThreadPool, sim: &Simulator) -> Self {
+        let g = *sim.map().geometry();
+        let mut work = vec![false; g.cell_count()];
+        let mut phi0 = 0.0;
+        for (_, row) in sim.work_area().cells.rows(&g) {
+            for i in row {
+                work[i] = true;
+                phi0 += (sim.map().data()[i] - sim.target_height()).abs();
+            }
+        }
+        Self {
+            cost,
+            pool,
+            workers: (0..pool.current_num_threads())
+                .map(|_| {
+                    Mutex::new(Worker {
+                        sim: sim.clone(),
+                        log: vec![],
+                    })
+                })
+                .collect(),
+            work,
+            phi0: phi0 * g.cell_area(),
+        }
+    }
+
+    /// φ of the state itself, cm³: the cost of a plan that changes nothing.
+    pub fn phi0(&self) -> f64 {
+        self.phi0 * 1e6
+    }
+
+    /// The state the rollouts start from (a worker's scratch simulator, at rest).
+    pub fn state(&mut self) -> &Simulator {
+        &self.workers[0].get_mut().unwrap_or_else(|e| e.into_inner()).sim
+    }
+
+    /// `f` of the state predicted after `before`, which is then undone.
+    pub fn predicted<T>(&mut self, before: &[Sweep], f: impl FnOnce(&Simulator) -> T) -> T {
+        let Worker { sim, log } = self.workers[0].get_mut().unwrap_or_else(|e| e.into_inner());
+        let mut watch = Watch::new(&self.work, sim, std::mem::take(log));
+        watch.log.clear();
+        let checkpoint = sim.checkpoint();
+        for s in before {
+            let _ = sim.sweep_observed(s.start, s.goal, &mut watch);
+        }
+        let out = f(sim);
+        sim.restore(&checkpoint, &watch.log);
+        *log = watch.log;
+        out
+    }
+
+    /// Rolls `plan` out on `sim` and undoes it.
+    fn rollout(cost: Cost, phi0: f64, sim: &mut Simulator, watch: &mut Watch<'_>, plan: &[Sweep]) -> Eval {
+        let checkpoint = sim.checkpoint();
+        watch.log.clear();
+        let mut held = sim.buffer().iter().sum::<f64>();
+        let stage = plan
+            .iter()
+            .map(|s| {
+                let w0 = watch.work_volume;
+                match sim.sweep_observed(s.start, s.goal, watch) {
+                    Ok(_) => {
+                        let b0 = std::mem::replace(&mut held, sim.buffer().iter().sum::<f64>());
+                        let removed = -((watch.work_volume - w0) + (held - b0));
+                        cost.beta_v * removed * 1e6 + cost.beta_d * s.length()
+                    }
+                    Err(_) => f64::INFINITY, // a sweep the simulator refuses is never chosen
+                }
+            })
+            .collect();
+        let phi = (phi0 + watch.phi) * 1e6;
+        sim.restore(&checkpoint, &watch.log);
+        Eval { stage, phi }
+    }
+
+    /// Rolls out every plan, in parallel, in whatever order the pool's threads pick
+    /// them up; a rollout does not depend on the thread, so neither does the result.
+    pub fn evaluate(&self, plans: &[Vec<Sweep>]) -> Vec<Eval> {
+        let (cost, phi0, work, workers) = (self.cost, self.phi0, &self.work, &self.workers);
+        self.pool.install(|| {
+            plans
+                .par_iter()
+                .with_max_len(1)
+                .map(|plan| {
+                    let w = rayon::current_thread_index().unwrap_or(0);
+                    let mut worker = workers[w].lock().unwrap_or_else(|e| e.into_inner());
+                    let Worker { sim, log } = &mut *worker;
+                    let mut watch = Watch::new(work, sim, std::mem::take(log));
+                    let eval = Self::rollout(cost, phi0, sim, &mut watch, plan);
+                    *log = watch.log;
+                    eval
+                })
+                .collect()
+        })
+    }
+}
