@@ -4,7 +4,7 @@ not developed on: writes scenario .npz files (the format of ``plastr.Scene.load`
     .venv/bin/python scripts/other_walls.py OUT [--per-kind 2] [--seed 0]
 
 Each kind is drawn with and without a bare margin around the work area (``-margin`` /
-``-flush`` in the file name), on work areas of varied size (0.7–1.2 m × 0.45–0.7 m,
+``-flush`` in the file name), on work areas of varied size (0.4–1.4 m × 0.4–0.9 m,
 3 mm cells), with camera-like noise. Kinds:
 
 - ``pile``: one big pile of all the plaster on a bare wall;
@@ -14,7 +14,11 @@ Each kind is drawn with and without a bare margin around the work area (``-margi
 - ``spatter``: many small splashes;
 - ``ridges``: parallel ridges left by a notched trowel, at a random angle;
 - ``border``: plaster along the work area's edges, little in the middle;
-- ``heap-and-hole``: a heap beside a hollow in a thin coat.
+- ``heap-and-hole``: a heap beside a hollow in a thin coat;
+- ``heavy``: far more plaster than the suites, in big overlapping dollops;
+- ``steps``: two plateaus of different thickness meeting along a line;
+- ``grooves``: an even coat cut by narrow bare grooves;
+- ``outliers``: an even coat with a bump, and 0.5–2 % of cells badly measured.
 """
 
 from __future__ import annotations
@@ -90,6 +94,34 @@ def heap_and_hole(rng, x, y, w, h):
     return z * np.clip(((x - hx) / 0.15) ** 2 + ((y - hy) / 0.12) ** 2, 0.0, 1.0)
 
 
+def heavy(rng, x, y, w, h):
+    z = np.full_like(x, rng.uniform(0.002, 0.004))
+    for _ in range(rng.integers(15, 30)):
+        z += _blob(x, y, rng.uniform(0, w), rng.uniform(0, h), *rng.uniform(0.04, 0.09, 2), rng.uniform(0.01, 0.03))
+    return z
+
+
+def steps(rng, x, y, w, h):
+    a = rng.uniform(0, 2 * np.pi)
+    u = (x - w / 2) * np.cos(a) + (y - h / 2) * np.sin(a)
+    return np.where(u > rng.uniform(-0.1, 0.1), rng.uniform(0.006, 0.01), rng.uniform(0.0, 0.002))
+
+
+def grooves(rng, x, y, w, h):
+    z = np.full_like(x, rng.uniform(0.004, 0.007))
+    for _ in range(rng.integers(3, 7)):
+        a = rng.uniform(0, np.pi)
+        d = np.abs((x - rng.uniform(0, w)) * np.sin(a) - (y - rng.uniform(0, h)) * np.cos(a))
+        z *= np.clip(d / rng.uniform(0.01, 0.03), 0.0, 1.0)
+    return z
+
+
+def outliers(rng, x, y, w, h):
+    z = np.full_like(x, rng.uniform(0.003, 0.005)) + _blob(x, y, w / 2, h / 2, 0.2, 0.15, 0.01)
+    bad = rng.random(x.shape) < rng.uniform(0.005, 0.02)
+    return np.where(bad, z + rng.choice([-1.0, 1.0], x.shape) * rng.uniform(0.005, 0.02, x.shape), z)
+
+
 KINDS: Dict[str, Callable] = {
     "pile": pile,
     "corners": corners,
@@ -99,6 +131,10 @@ KINDS: Dict[str, Callable] = {
     "ridges": ridges,
     "border": border,
     "heap-and-hole": heap_and_hole,
+    "heavy": heavy,
+    "steps": steps,
+    "grooves": grooves,
+    "outliers": outliers,
 }
 
 
@@ -106,8 +142,8 @@ def wall(kind: str, seed: int, margin: float) -> plastr.Scene:
     """One wall of ``kind``: its plaster on a work area of random size, inside a bare
     ``margin`` (metres; 0: the map is the work area), with camera-like noise."""
     rng = np.random.default_rng([seed, list(KINDS).index(kind), int(margin * 1000)])
-    w, h = rng.uniform(0.7, 1.2), rng.uniform(0.45, 0.7)
-    cols, rows = int(round((w + 2 * margin) / RES)), int(round((h + 2 * margin) / RES))
+    w, h = (round(rng.uniform(*r) / RES) * RES for r in ((0.4, 1.4), (0.4, 0.9)))
+    cols, rows = round((w + 2 * margin) / RES), round((h + 2 * margin) / RES)
     x = (np.arange(cols) + 0.5) * RES - margin
     y = (np.arange(rows) + 0.5) * RES - margin
     x, y = np.meshgrid(x, y)

@@ -14,12 +14,12 @@ def test_demo_compares_strips_and_plastr_and_writes_a_report(capsys, tmp_path):
     report = tmp_path / "report"
     assert main(["demo", "--actions", "4", "--out", str(report)]) == 0
     out = capsys.readouterr().out
-    assert "strips" in out and "plastr-random" in out and "| Method |" in out
+    assert "strips" in out and "| plastr |" in out and "| Method |" in out
     assert sorted(p.name for p in report.iterdir()) == [
         "convergence.png",
         "episodes.jsonl",
         "experiment.json",
-        "progress-plastr-random.png",
+        "progress-plastr.png",
         "progress-strips.png",
         "results.csv",
         "table.md",

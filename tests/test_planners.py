@@ -23,11 +23,20 @@ def inside(sweep, work_area):
 
 
 FAST = dict(max_iterations=3)
+#: a short elite search ('plastr')
+QUICK = dict(samples=16, children=8, iterations=2)
 
 
-@pytest.mark.parametrize("name", list(plastr.PLANNERS))
+def fast(name):
+    """Short settings for a planner by name: the elite search's or PI²'s."""
+    if name == "plastr" or name.startswith("plastr-no-"):
+        return QUICK
+    return FAST if name.startswith("plastr-") else {}
+
+
+@pytest.mark.parametrize("name", list(plastr.PLANNERS) + ["plastr-no-suggested-no-refine"])
 def test_every_planner_plans_inside_without_touching_the_simulator(sim, name):
-    p = plastr.planner(name, **(FAST if name.startswith("plastr") else {}))
+    p = plastr.planner(name, **fast(name))
     assert p.name == name
     before, buf, count = sim.elevation, sim.buffer, sim.sweep_count
     s = p.plan(sim)
@@ -213,3 +222,86 @@ def test_baselines_pickle_and_keep_their_parameters(sim):
         q = pickle.loads(pickle.dumps(p))
         assert type(q) is type(p) and repr(q) == repr(p) and q.name == p.name
         assert q.plan(sim) == p.plan(sim)
+
+
+def test_plastr_is_the_elite_search_and_names_its_ablations():
+    p = plastr.planner("plastr")
+    assert isinstance(p, plastr.Elites) and p.name == "plastr" and p.off == [] and p.horizon == 1
+    assert plastr.ELITE_MECHANISMS == ["suggested", "keep_elites", "warm_start", "centred", "refine"]
+    q = plastr.planner("plastr-no-keep-elites-no-refine", threads=1)
+    assert q.off == ["keep_elites", "refine"] and q.name == "plastr-no-keep-elites-no-refine"
+    assert plastr.Elites(off=["refine", "keep_elites"]).name == q.name
+    assert plastr.is_planner("plastr-no-warm-start") and not plastr.is_planner("plastr-no-magic")
+    assert "Elites(horizon=1" in repr(p) and "plastr" in plastr.PLANNERS
+
+
+def test_plastr_same_seed_same_plan_for_any_thread_count_over_an_episode():
+    scene = plastr.scenarios.builtin(5, "margin")
+    runs = [plastr.run_episode(scene, plastr.Elites(seed=3, threads=t, **QUICK), actions=4) for t in (1, 2, 3)]
+    plans = [[s.as_tuple() for s in r.sweeps] for r in runs]
+    assert plans[0] == plans[1] == plans[2]
+    other = plastr.run_episode(scene, plastr.Elites(seed=4, threads=2, **QUICK), actions=4)
+    assert [s.as_tuple() for s in other.sweeps] != plans[0]
+
+
+def test_plastr_threads_from_the_environment(sim):
+    code = (
+        "import plastr; p = plastr.planner('plastr', iterations=2);"
+        "print(p.threads, p.plan(plastr.Simulator(plastr.scenarios.builtin(3, 'margin'))).as_tuple())"
+    )
+    env = dict(os.environ)
+    outs = []
+    for n in ("1", "3"):
+        env["PLASTR_THREADS"] = n
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+        assert r.returncode == 0, r.stderr
+        threads, plan = r.stdout.split(" ", 1)
+        assert threads == n
+        outs.append(plan)
+    assert outs[0] == outs[1]
+
+
+def test_plastr_reports_its_search_and_beats_greedy_on_the_same_cost(sim):
+    p = plastr.planner("plastr", threads=2)
+    assert p.last_plan is None
+    p.plan(sim)
+    r = p.last_plan
+    assert len(r.horizon) == 1 and r.iterations == len(r.costs)
+    assert all(b <= a for a, b in zip(r.costs, r.costs[1:])) and r.best_cost == r.costs[-1]
+    g = plastr.planner("plastr-greedy", threads=2)
+    g.plan(sim)
+    assert r.best_cost < g.last_plan.best_cost  # one sweep ahead, the same cost
+    p.reset()
+    assert p.last_plan is None
+
+
+def test_ctrl_c_stops_a_long_plastr_plan(sim):
+    p = plastr.Elites(iterations=10**6, children=64, threads=2)
+    timer = threading.Timer(0.3, lambda: signal.raise_signal(signal.SIGINT))
+    timer.start()
+    t = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        p.plan(sim)
+    assert time.perf_counter() - t < 5.0
+    timer.join()
+
+
+@pytest.mark.parametrize(
+    "make, error, match",
+    [
+        (lambda: plastr.Elites(samples=0), InvalidValueError, "samples must be at least 1, got 0"),
+        (lambda: plastr.Elites(elites=0), InvalidValueError, "elites must be at least 1, got 0"),
+        (lambda: plastr.Elites(horizon=0), InvalidValueError, "horizon must be at least 1, got 0"),
+        (lambda: plastr.Elites(anneal=1.5), InvalidValueError, "anneal must lie in"),
+        (lambda: plastr.Elites(sigma=float("inf")), InvalidValueError, "sigma must be finite"),
+        (lambda: plastr.Elites(iterations=-1), InvalidValueError, "iterations must be a non-negative int"),
+        (lambda: plastr.Elites(threads=0), InvalidValueError, "threads must lie in 1..=1024, got 0"),
+        (lambda: plastr.Elites(off=["magic"]), InvalidValueError, "unknown mechanism 'magic'"),
+        (lambda: plastr.planner("plastr-no-magic"), InvalidValueError, "unknown mechanism 'magic'"),
+        (lambda: plastr.Elites(off="refine"), InvalidTypeError, "off must be a sequence of names"),
+        (lambda: plastr.Elites(samples=2.5), InvalidTypeError, "samples"),
+    ],
+)
+def test_bad_plastr_parameters(make, error, match):
+    with pytest.raises(error, match=match):
+        make()

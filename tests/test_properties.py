@@ -75,7 +75,10 @@ def scenes(draw):
     seed=st.integers(0, 2**64 - 1),
 )
 def test_every_planner_plans_inside_the_work_area_and_at_least_a_cell_long(scene, name, sweeps, seed):
-    small = dict(samples=3, max_iterations=2, threads=1, seed=seed) if name.startswith("plastr") else {}
+    if name == "plastr":
+        small = dict(samples=3, children=3, iterations=2, threads=1, seed=seed)
+    else:
+        small = dict(samples=3, max_iterations=2, threads=1, seed=seed) if name.startswith("plastr") else {}
     p = plastr.planner(name, **small)
     sim = plastr.Simulator(scene)
     x0, y0, x1, y1 = scene.work_area

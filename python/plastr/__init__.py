@@ -35,7 +35,7 @@ from ._core import (
 from .episode import Episode, run_episode
 from .errors import ExperimentError, InvalidTypeError, InvalidValueError, PlastrError, ScenarioFileError
 from .experiment import Experiment, run_experiment
-from .planners import ELITE_MECHANISMS, PLANNERS, PLASTR_PRESETS, Elites, HighToLow, Random, Strips, planner
+from .planners import ELITE_MECHANISMS, PLANNERS, PLASTR_PRESETS, Elites, HighToLow, Random, Strips, is_planner, planner
 from .robot import Robot
 from .scene import Scene
 from .world import World, run_closed_loop
@@ -60,6 +60,7 @@ __all__ = [
     "Strips",
     "Sweep",
     "planner",
+    "is_planner",
     "run_episode",
     "run_experiment",
     "BUILTIN_COUNT",

@@ -10,10 +10,10 @@ from typing import Any, Dict, List, NoReturn, Optional
 from . import report, scenarios
 from .errors import ExperimentError, PlastrError
 from .experiment import DEFAULT_PLANNERS, SETTINGS, run_experiment
-from .planners import PLANNERS
+from .planners import PLANNERS, is_planner
 from .records import EPISODES, Record
 
-DEMO_PLANNERS = "strips,plastr-random"
+DEMO_PLANNERS = "strips,plastr"
 DEMO_OUT = "plastr-demo"
 
 
@@ -44,7 +44,7 @@ def demo(
         f"plastr demo: {suite} wall {scenario}, work area {scene.work_area} m, "
         f"target height {scene.target_height * 1e3:.2f} mm, {actions} actions per planner"
     )
-    unknown = [n for n in names if n not in PLANNERS]
+    unknown = [n for n in names if not is_planner(n)]
     if unknown or not names:
         raise ExperimentError(
             f"unknown planner {unknown[0]!r}; known: {', '.join(PLANNERS)}"
@@ -203,7 +203,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         f"{scenarios.DEFAULT_SUITE}) or a folder of scenario .npz files",
     )
     e.add_argument("--count", type=_positive, default=None, help="use only the first COUNT scenarios")
-    e.add_argument("--planners", default=",".join(DEFAULT_PLANNERS), help="comma-separated (default: all six)")
+    e.add_argument("--planners", default=",".join(DEFAULT_PLANNERS), help="comma-separated (default: all seven)")
     e.add_argument("--actions", type=_positive, default=20, help="sweeps per episode (default 20)")
     e.add_argument("--seeds", default="0", help="planner seeds, e.g. '0', '0,1,2' or '0-4' (default 0)")
     e.add_argument("--out", type=Path, required=True, help="output folder; re-running with it resumes")

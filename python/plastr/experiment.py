@@ -38,7 +38,7 @@ from ._core import __version__
 from ._files import atomic_write
 from .episode import MAX_ACTIONS, run_episode
 from .errors import ExperimentError, InvalidTypeError, PlastrError
-from .planners import PLANNERS, planner
+from .planners import PLANNERS, is_planner, planner
 from .records import (
     EPISODES,
     Key,
@@ -109,9 +109,11 @@ def planner_seed(scenario: str, seed: int) -> int:
 
 def _make_planner(name: str, seed: int, threads: int) -> Any:
     kwargs: Dict[str, Any] = {}
-    if name == "random" or name.startswith("plastr-"):
+    # the PLASTR presets and the project's planner ('plastr', 'plastr-...') plan on threads
+    sampled = name.split("-")[0] == "plastr"
+    if name == "random" or sampled:
         kwargs["seed"] = seed
-    if name.startswith("plastr-"):
+    if sampled:
         kwargs["threads"] = threads
     return planner(name, **kwargs)
 
@@ -387,7 +389,7 @@ def run_experiment(
     if not names:
         raise ExperimentError("no planners given")
     for n in names:
-        if n not in PLANNERS:
+        if not is_planner(n):
             raise ExperimentError(f"unknown planner {n!r}; known: {', '.join(PLANNERS)}")
     names = list(dict.fromkeys(names))
     if world not in WORLDS:

@@ -26,6 +26,9 @@ use crate::sim::Simulator;
 /// Key of the initial population's random stream, apart from the iterations'.
 const INIT_STREAM: u64 = u64::MAX;
 
+/// The planner's name, `plastr.planner("plastr")`.
+pub const NAME: &str = "plastr";
+
 /// The parts of the search, each switchable for the ablation (all on by default).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Mechanisms {
@@ -79,6 +82,32 @@ impl Mechanisms {
             })?;
         *self.slots()[i] = on;
         Ok(())
+    }
+
+    /// The planner's name: 'plastr', then '-no-<mechanism>' (hyphens for underscores)
+    /// for each mechanism switched off, in declaration order.
+    pub fn planner_name(&self) -> String {
+        let mut name = NAME.to_string();
+        for m in self.off() {
+            name += &format!("-no-{}", m.replace('_', "-"));
+        }
+        name
+    }
+
+    /// The mechanisms of a name [`Mechanisms::planner_name`] makes; `None` for names
+    /// of other planners (neither 'plastr' nor 'plastr-no-...').
+    pub fn from_planner_name(name: &str) -> Option<Result<Self>> {
+        let rest = name.strip_prefix(NAME)?;
+        if !(rest.is_empty() || rest.starts_with("-no-")) {
+            return None;
+        }
+        let mut m = Self::default();
+        for part in rest.split("-no-").skip(1) {
+            if let Err(e) = m.set(&part.replace('-', "_"), false) {
+                return Some(Err(e));
+            }
+        }
+        Some(Ok(m))
     }
 
     /// The mechanisms that are off, by name.
@@ -457,3 +486,136 @@ impl Elites {
     }
 }
 
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario;
+    use crate::sim::scene::{Scene, DEFAULT_NU};
+    use crate::sim::trowel::Trowel;
+
+    fn sim(suite: scenario::Suite, i: usize) -> Simulator {
+        let s = scenario::builtin(suite, i).unwrap();
+        Simulator::new(&Scene::new(s.map, Some(s.work_area), Trowel::default(), DEFAULT_NU).unwrap())
+    }
+
+    fn quick() -> ElitesConfig {
+        ElitesConfig {
+            samples: 24,
+            children: 12,
+            iterations: 4,
+            ..ElitesConfig::default()
+        }
+    }
+
+    #[test]
+    fn plans_are_identical_for_any_thread_count_and_warm_start() {
+        let mut s = sim(scenario::Suite::Margin, 3);
+        for config in [
+            quick(),
+            ElitesConfig {
+                horizon: 2,
+                ..quick()
+            },
+        ] {
+            let mut a = Elites::new(config.clone(), 1).unwrap();
+            let mut b = Elites::new(config, 3).unwrap();
+            for _ in 0..3 {
+                let (pa, pb) = (a.plan(&s), b.plan(&s));
+                assert_eq!(pa, pb);
+                assert_eq!(a.report(), b.report());
+                s.sweep(pa.start, pa.goal).unwrap();
+            }
+        }
+    }
+
+    #[test]
+    fn a_plan_never_changes_the_simulator_and_stays_in_the_work_area() {
+        for (suite, i) in [(scenario::Suite::Margin, 5), (scenario::Suite::Paper, 2)] {
+            let s = sim(suite, i);
+            let before = s.clone();
+            for off in [vec![], Mechanisms::NAMES.to_vec()] {
+                let mut config = quick();
+                for m in off {
+                    config.mechanisms.set(m, false).unwrap();
+                }
+                let mut p = Elites::new(config, 2).unwrap();
+                let sw = p.plan(&s);
+                assert_eq!(s.map(), before.map());
+                assert_eq!(s.buffer(), before.buffer());
+                assert_eq!(sw, sw.clamped(s.work_area()));
+                assert!(sw.length() >= s.map().resolution());
+                let r = p.report().unwrap();
+                assert!(r.horizon.iter().all(|h| *h == h.clamped(s.work_area())));
+                // the best cost never rises and is the last one reported
+                assert!(r.costs.windows(2).all(|w| w[1] <= w[0]), "{:?}", r.costs);
+                assert_eq!(r.best_cost, *r.costs.last().unwrap());
+            }
+        }
+    }
+
+    #[test]
+    fn it_finds_cheaper_sweeps_than_the_suggested_ones_and_idles_on_a_finished_wall() {
+        let s = sim(scenario::Suite::Margin, 7);
+        let mut p = Elites::new(ElitesConfig::default(), 2).unwrap();
+        p.plan(&s);
+        let r = p.report().unwrap();
+        assert!(r.best_cost < r.costs[0], "{:?}", r.costs);
+        // flat at the target (nu = 0): nothing to gain, so the one-cell idle sweep wins
+        let map = crate::ElevationMap::new(150, 200, vec![0.004; 150 * 200], 0.005, [0.0, 0.0]).unwrap();
+        let flat = Simulator::new(&Scene::new(map, None, Trowel::default(), 0.0).unwrap());
+        let sw = p.plan(&flat);
+        assert!(sw.length() < 0.01, "{sw:?}");
+    }
+
+    #[test]
+    fn stop_ends_planning_between_iterations() {
+        let s = sim(scenario::Suite::Margin, 1);
+        let mut p = Elites::new(quick(), 1).unwrap();
+        let mut asked = 0;
+        assert_eq!(
+            p.plan_with(&s, &mut || {
+                asked += 1;
+                asked > 2
+            }),
+            None
+        );
+        assert_eq!(asked, 3);
+        assert!(p.report().is_none());
+    }
+
+    #[test]
+    fn names_round_trip_and_bad_configs_are_refused() {
+        let mut m = Mechanisms::default();
+        assert_eq!(m.planner_name(), "plastr");
+        m.set("keep_elites", false).unwrap();
+        m.set("refine", false).unwrap();
+        assert_eq!(m.planner_name(), "plastr-no-keep-elites-no-refine");
+        assert_eq!(Mechanisms::from_planner_name(&m.planner_name()).unwrap().unwrap(), m);
+        assert!(Mechanisms::from_planner_name("plastr-greedy").is_none());
+        assert!(Mechanisms::from_planner_name("random").is_none());
+        let e = Mechanisms::from_planner_name("plastr-no-magic").unwrap().unwrap_err();
+        assert!(e.to_string().contains("unknown mechanism 'magic'"), "{e}");
+        for bad in [
+            ElitesConfig {
+                samples: 0,
+                ..ElitesConfig::default()
+            },
+            ElitesConfig {
+                elites: 0,
+                ..ElitesConfig::default()
+            },
+            ElitesConfig {
+                anneal: 1.5,
+                ..ElitesConfig::default()
+            },
+            ElitesConfig {
+                sigma: f64::NAN,
+                ..ElitesConfig::default()
+            },
+        ] {
+            assert!(Elites::new(bad, 1).is_err());
+        }
+        assert!(Elites::new(ElitesConfig::default(), 0).is_err());
+    }
+}

@@ -116,11 +116,6 @@ impl<'p> Rollouts<'p> {
         }
     }
 
-    /// φ of the state itself, cm³: the cost of a plan that changes nothing.
-    pub fn phi0(&self) -> f64 {
-        self.phi0 * 1e6
-    }
-
     /// The state the rollouts start from (a worker's scratch simulator, at rest).
     pub fn state(&mut self) -> &Simulator {
         &self.workers[0].get_mut().unwrap_or_else(|e| e.into_inner()).sim

@@ -332,6 +332,7 @@ args! {
     iterations: usize = count() as "iterations";
     anneal: f64 = real() as "anneal";
     off: Vec<String> = text_list() as "off";
+    name: String = text() as "name";
     sigma: f64 = real() as "sigma";
     beta_v: f64 = real() as "beta_v";
     beta_d: f64 = real() as "beta_d";

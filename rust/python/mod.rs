@@ -27,6 +27,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<plan::PyStrips>()?;
     m.add_class::<plan::PyPlastr>()?;
     m.add_class::<plan::PyElites>()?;
+    m.add_function(wrap_pyfunction!(plan::elites_off, m)?)?;
     m.add_class::<plan::PyPlanReport>()?;
     m.add_class::<robot::PyRobot>()?;
     m.add_class::<sensing::PyCameraModel>()?;

@@ -489,11 +489,7 @@ impl PyElites {
     /// 'plastr', with the mechanisms switched off after it ('plastr-no-refine').
     #[getter]
     fn name(&self) -> String {
-        let off = self.inner.config().mechanisms.off();
-        std::iter::once("plastr".to_string())
-            .chain(off.iter().map(|m| format!("no-{}", m.replace('_', "-"))))
-            .collect::<Vec<_>>()
-            .join("-")
+        self.inner.config().mechanisms.planner_name()
     }
 
     #[getter]
@@ -533,4 +529,14 @@ impl PyElites {
             c.mechanisms.off()
         )
     }
+}
+
+/// The mechanisms a planner name switches off: ``[]`` for 'plastr', ``["refine"]``
+/// for 'plastr-no-refine'; ``None`` for the names of other planners.
+#[pyfunction]
+pub fn elites_off(#[pyo3(from_py_with = convert::name)] name: String) -> PyResult<Option<Vec<&'static str>>> {
+    plan::Mechanisms::from_planner_name(&name)
+        .transpose()
+        .map(|m| m.map(|m| m.off()))
+        .map_err(Into::into)
 }
