@@ -42,6 +42,10 @@ pub struct Mechanisms {
     pub centred: bool,
     /// A pattern search on the best plan at the end.
     pub refine: bool,
+    /// Rank plans that lose plaster the wall cannot spare (see `Eval::shortfall`) as
+    /// if that loss were charged once more: the hole it leaves can never be filled, but
+    /// a one-sweep φ cannot see that.
+    pub conserve: bool,
 }
 
 impl Default for Mechanisms {
@@ -52,21 +56,23 @@ impl Default for Mechanisms {
             warm_start: true,
             centred: true,
             refine: true,
+            conserve: true,
         }
     }
 }
 
 impl Mechanisms {
     /// Each mechanism by name, in declaration order.
-    pub const NAMES: [&'static str; 5] = ["suggested", "keep_elites", "warm_start", "centred", "refine"];
+    pub const NAMES: [&'static str; 6] = ["suggested", "keep_elites", "warm_start", "centred", "refine", "conserve"];
 
-    fn slots(&mut self) -> [&mut bool; 5] {
+    fn slots(&mut self) -> [&mut bool; 6] {
         [
             &mut self.suggested,
             &mut self.keep_elites,
             &mut self.warm_start,
             &mut self.centred,
             &mut self.refine,
+            &mut self.conserve,
         ]
     }
 
@@ -365,9 +371,10 @@ impl Elites {
                 .zip(evals)
                 .map(|(plan, e)| {
                     order += 1;
+                    let extra = if m.conserve { c.beta_v * e.shortfall } else { 0.0 };
                     Candidate {
                         plan,
-                        cost: e.total(),
+                        cost: e.total() + extra,
                         order,
                     }
                 })

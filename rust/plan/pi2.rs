@@ -459,6 +459,7 @@ mod tests {
         Eval {
             phi,
             stage: stage.to_vec(),
+            shortfall: 0.0,
         }
     }
 

@@ -57,11 +57,14 @@ impl CellObserver for Watch<'_> {
     }
 }
 
-/// Costs of one rollout: stage costs q_i and terminal cost φ (cm³).
+/// Costs of one rollout: stage costs q_i and terminal cost φ (cm³), and the
+/// plaster the work area and buffer then lack to fill the work area to the target, cm³
+/// (beyond what they lacked before: lost plaster the wall could not spare).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Eval {
     pub stage: Vec<f64>,
     pub phi: f64,
+    pub shortfall: f64,
 }
 
 impl Eval {
@@ -87,17 +90,22 @@ pub struct Rollouts<'p> {
     work: Vec<bool>,
     /// φ of the state, m³.
     phi0: f64,
+    /// Plaster in work area and buffer beyond what fills the work area to the target,
+    /// m³ (negative when it lacks plaster).
+    spare0: f64,
 }
 
 impl<'p> Rollouts<'p> {
     pub fn new(cost: Cost, pool: &'p rayon::ThreadPool, sim: &Simulator) -> Self {
         let g = *sim.map().geometry();
         let mut work = vec![false; g.cell_count()];
-        let mut phi0 = 0.0;
+        let (mut phi0, mut spare0) = (0.0, sim.buffer().iter().sum::<f64>() / g.cell_area());
         for (_, row) in sim.work_area().cells.rows(&g) {
             for i in row {
                 work[i] = true;
-                phi0 += (sim.map().data()[i] - sim.target_height()).abs();
+                let e = sim.map().data()[i] - sim.target_height();
+                phi0 += e.abs();
+                spare0 += e;
             }
         }
         Self {
@@ -113,6 +121,7 @@ impl<'p> Rollouts<'p> {
                 .collect(),
             work,
             phi0: phi0 * g.cell_area(),
+            spare0: spare0 * g.cell_area(),
         }
     }
 
@@ -137,10 +146,12 @@ impl<'p> Rollouts<'p> {
     }
 
     /// Rolls `plan` out on `sim` and undoes it.
-    fn rollout(cost: Cost, phi0: f64, sim: &mut Simulator, watch: &mut Watch<'_>, plan: &[Sweep]) -> Eval {
+    fn rollout(&self, sim: &mut Simulator, watch: &mut Watch<'_>, plan: &[Sweep]) -> Eval {
+        let cost = self.cost;
         let checkpoint = sim.checkpoint();
         watch.log.clear();
-        let mut held = sim.buffer().iter().sum::<f64>();
+        let held0 = sim.buffer().iter().sum::<f64>();
+        let mut held = held0;
         let stage = plan
             .iter()
             .map(|s| {
@@ -155,15 +166,17 @@ impl<'p> Rollouts<'p> {
                 }
             })
             .collect();
-        let phi = (phi0 + watch.phi) * 1e6;
+        let phi = (self.phi0 + watch.phi) * 1e6;
+        let spare = self.spare0 + watch.work_volume + (held - held0);
+        let shortfall = (self.spare0.min(0.0) - spare.min(0.0)).max(0.0) * 1e6;
         sim.restore(&checkpoint, &watch.log);
-        Eval { stage, phi }
+        Eval { stage, phi, shortfall }
     }
 
     /// Rolls out every plan, in parallel, in whatever order the pool's threads pick
     /// them up; a rollout does not depend on the thread, so neither does the result.
     pub fn evaluate(&self, plans: &[Vec<Sweep>]) -> Vec<Eval> {
-        let (cost, phi0, work, workers) = (self.cost, self.phi0, &self.work, &self.workers);
+        let (work, workers) = (&self.work, &self.workers);
         self.pool.install(|| {
             plans
                 .par_iter()
@@ -173,7 +186,7 @@ impl<'p> Rollouts<'p> {
                     let mut worker = workers[w].lock().unwrap_or_else(|e| e.into_inner());
                     let Worker { sim, log } = &mut *worker;
                     let mut watch = Watch::new(work, sim, std::mem::take(log));
-                    let eval = Self::rollout(cost, phi0, sim, &mut watch, plan);
+                    let eval = self.rollout(sim, &mut watch, plan);
                     *log = watch.log;
                     eval
                 })
