@@ -40,6 +40,8 @@ pub struct Mechanisms {
     pub warm_start: bool,
     /// Perturb centre and half-vector (else start and goal).
     pub centred: bool,
+    /// Shrink the noise by `anneal` after each iteration (else it stays at `sigma`).
+    pub anneal: bool,
     /// A pattern search on the best plan at the end.
     pub refine: bool,
     /// Rank plans that lose plaster the wall cannot spare (see `Eval::shortfall`) as
@@ -55,6 +57,7 @@ impl Default for Mechanisms {
             keep_elites: true,
             warm_start: true,
             centred: true,
+            anneal: true,
             refine: true,
             conserve: true,
         }
@@ -63,14 +66,23 @@ impl Default for Mechanisms {
 
 impl Mechanisms {
     /// Each mechanism by name, in declaration order.
-    pub const NAMES: [&'static str; 6] = ["suggested", "keep_elites", "warm_start", "centred", "refine", "conserve"];
+    pub const NAMES: [&'static str; 7] = [
+        "suggested",
+        "keep_elites",
+        "warm_start",
+        "centred",
+        "anneal",
+        "refine",
+        "conserve",
+    ];
 
-    fn slots(&mut self) -> [&mut bool; 6] {
+    fn slots(&mut self) -> [&mut bool; 7] {
         [
             &mut self.suggested,
             &mut self.keep_elites,
             &mut self.warm_start,
             &mut self.centred,
+            &mut self.anneal,
             &mut self.refine,
             &mut self.conserve,
         ]
@@ -446,7 +458,9 @@ impl Elites {
                 }
             }
             costs.push(best.as_ref().map_or(f64::INFINITY, |b| b.cost));
-            sigma *= c.anneal;
+            if m.anneal {
+                sigma *= c.anneal;
+            }
         }
 
         let mut best = best?;
