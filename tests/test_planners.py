@@ -228,12 +228,12 @@ def test_plastr_is_the_elite_search_and_names_its_ablations():
     p = plastr.planner("plastr")
     assert isinstance(p, plastr.Elites) and p.name == "plastr" and p.off == [] and p.horizon == 1
     assert plastr.ELITE_MECHANISMS == [
-        "suggested", "keep_elites", "warm_start", "centred", "anneal", "refine", "conserve"
+        "suggested", "keep_elites", "centred", "anneal", "refine", "conserve"
     ]
     q = plastr.planner("plastr-no-keep-elites-no-refine", threads=1)
     assert q.off == ["keep_elites", "refine"] and q.name == "plastr-no-keep-elites-no-refine"
     assert plastr.Elites(off=["refine", "keep_elites"]).name == q.name
-    assert plastr.is_planner("plastr-no-warm-start") and not plastr.is_planner("plastr-no-magic")
+    assert plastr.is_planner("plastr-no-anneal") and not plastr.is_planner("plastr-no-magic")
     assert "Elites(horizon=1" in repr(p) and "plastr" in plastr.PLANNERS
 
 

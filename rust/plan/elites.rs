@@ -4,18 +4,18 @@
 //! Where PI² moves one plan by a cost-weighted average of noise, this keeps a set of
 //! elites, the cheapest plans found so far, and samples around each of them with noise
 //! that shrinks every iteration (an evolution strategy with several parents, after iCEM,
-//! Pinneri et al. 2020, which keeps elites across iterations and replans). It starts
-//! from a population that mixes random sweeps with sweeps that the state suggests
-//! (from piles to hollows, the baselines' sweeps, a one-cell "idle" sweep that changes
-//! nothing) and the last plan's elites, and ends with a pattern search on the best.
-//! Sweeps are perturbed as centre and half-vector, so short corrective sweeps are as
-//! easy to reach as long ones. [`Mechanisms`] switches each part for the ablation.
+//! Pinneri et al. 2020, which keeps elites across iterations). It starts from a
+//! population that mixes random sweeps with sweeps that the state suggests (from piles
+//! to hollows, a one-cell "idle" sweep that changes nothing), and ends with a pattern
+//! search on the best. Sweeps are perturbed as centre and half-vector, so short
+//! corrective sweeps are as easy to reach as long ones. Plaster lost beyond what the
+//! wall can spare is charged once more (`conserve`). [`Mechanisms`] switches each part
+//! for the ablation; docs/results.md has it, and what was tried and dropped.
 //!
 //! Determinism: every random draw comes from a stream keyed by (seed, replan,
 //! iteration, k), every ranking breaks ties by the candidate's position, and rollouts
 //! do not depend on the thread, so a plan is bit-identical for any thread count.
 
-use super::heuristics::{HighToLow, Strips};
 use super::pi2::{PlanReport, MAX_THREADS};
 use super::rollout::{Cost, Rollouts};
 use super::Sweep;
@@ -36,8 +36,6 @@ pub struct Mechanisms {
     pub suggested: bool,
     /// Keep the elites across iterations (else each iteration's elites are its children).
     pub keep_elites: bool,
-    /// Start each replan from the last plan's elites.
-    pub warm_start: bool,
     /// Perturb centre and half-vector (else start and goal).
     pub centred: bool,
     /// Shrink the noise by `anneal` after each iteration (else it stays at `sigma`).
@@ -55,7 +53,6 @@ impl Default for Mechanisms {
         Self {
             suggested: true,
             keep_elites: true,
-            warm_start: true,
             centred: true,
             anneal: true,
             refine: true,
@@ -66,21 +63,12 @@ impl Default for Mechanisms {
 
 impl Mechanisms {
     /// Each mechanism by name, in declaration order.
-    pub const NAMES: [&'static str; 7] = [
-        "suggested",
-        "keep_elites",
-        "warm_start",
-        "centred",
-        "anneal",
-        "refine",
-        "conserve",
-    ];
+    pub const NAMES: [&'static str; 6] = ["suggested", "keep_elites", "centred", "anneal", "refine", "conserve"];
 
-    fn slots(&mut self) -> [&mut bool; 7] {
+    fn slots(&mut self) -> [&mut bool; 6] {
         [
             &mut self.suggested,
             &mut self.keep_elites,
-            &mut self.warm_start,
             &mut self.centred,
             &mut self.anneal,
             &mut self.refine,
@@ -145,7 +133,7 @@ impl Mechanisms {
 pub struct ElitesConfig {
     /// Sweeps planned ahead; the first is executed.
     pub horizon: usize,
-    /// Size of the first population.
+    /// Random plans in the first population, beside the suggested ones (at least 1).
     pub samples: usize,
     /// Children sampled per iteration, spread over the elites.
     pub children: usize,
@@ -226,8 +214,8 @@ fn cheapest(mut pool: Vec<Candidate>, n: usize) -> Vec<Candidate> {
 }
 
 /// The sweeps the state suggests: from each of the most loaded blocks towards each of
-/// the emptiest ones and along both axes, the Strips sweeps of both phases, the
-/// High-to-low sweep, and an idle one-cell sweep on the most finished block.
+/// the emptiest ones and along both axes, lanes across the whole area, and an idle
+/// one-cell sweep on the most finished block.
 fn suggested(sim: &Simulator) -> Vec<Sweep> {
     let map = sim.map();
     let area = sim.work_area();
@@ -276,10 +264,20 @@ fn suggested(sim: &Simulator) -> Vec<Sweep> {
             ));
         }
     }
-    let strips = Strips::default();
-    out.push(strips.plan_phase(sim, 0));
-    out.push(strips.plan_phase(sim, 1));
-    out.push(HighToLow::default().plan(sim));
+    // lanes across the whole area, half a trowel apart, both ways along both axes
+    let [x0, y0, x1, y1] = area.bounds;
+    let lanes = |lo: f64, hi: f64| {
+        let n = ((hi - lo) / step).ceil().max(1.0) as usize;
+        (0..n).map(move |k| lo + (k as f64 + 0.5) * (hi - lo) / n as f64)
+    };
+    for y in lanes(y0, y1) {
+        out.push(Sweep::new([x0, y], [x1, y]));
+        out.push(Sweep::new([x1, y], [x0, y]));
+    }
+    for x in lanes(x0, x1) {
+        out.push(Sweep::new([x, y0], [x, y1]));
+        out.push(Sweep::new([x, y1], [x, y0]));
+    }
     let done = (0..error.len())
         .min_by(|&a, &b| error[a].total_cmp(&error[b]).then(a.cmp(&b)))
         .unwrap_or(0);
@@ -290,15 +288,15 @@ fn suggested(sim: &Simulator) -> Vec<Sweep> {
         .collect()
 }
 
-/// A sweep of random place, direction and length (a cell to half the area's
-/// diagonal), from `rng`.
+/// A sweep of random centre, direction and length (a cell to the area's diagonal), cut
+/// to the area, from `rng`.
 fn random_sweep(sim: &Simulator, rng: &mut Rng) -> Sweep {
     let area = sim.work_area();
     let [x0, y0, x1, y1] = area.bounds;
     let rho = sim.map().resolution();
     let c = [rng.range(x0, x1), rng.range(y0, y1)];
     let angle = rng.range(0.0, std::f64::consts::TAU);
-    let half = rng.range(rho, (x1 - x0).hypot(y1 - y0) / 2.0) / 2.0;
+    let half = rng.range(rho, (x1 - x0).hypot(y1 - y0)) / 2.0;
     let d = [half * angle.cos(), half * angle.sin()];
     Sweep::new([c[0] - d[0], c[1] - d[1]], [c[0] + d[0], c[1] + d[1]]).clamped(area)
 }
@@ -315,12 +313,11 @@ fn perturbed(s: &Sweep, e: [f64; 4], centred: bool) -> Sweep {
     }
 }
 
-/// The elite-search planner: keeps its thread pool and the last plan's elites.
+/// The elite-search planner: keeps its thread pool and the last plan's report; each
+/// plan starts afresh from the state.
 pub struct Elites {
     config: ElitesConfig,
     pool: rayon::ThreadPool,
-    /// The last plan's elites and the sweep count they were planned at.
-    warm: Option<(u64, Vec<Vec<Sweep>>)>,
     report: Option<PlanReport>,
 }
 
@@ -342,7 +339,6 @@ impl Elites {
         Ok(Self {
             config,
             pool,
-            warm: None,
             report: None,
         })
     }
@@ -359,9 +355,8 @@ impl Elites {
         self.report.as_ref()
     }
 
-    /// Forgets the warm start (a new episode).
+    /// Forgets the last plan's report (a new episode).
     pub fn reset(&mut self) {
-        self.warm = None;
         self.report = None;
     }
 
@@ -403,23 +398,13 @@ impl Elites {
             plan
         };
 
-        // the first population: the last plan's elites, suggested sweeps, random ones
+        // the first population: suggested sweeps, then random ones
         let mut first: Vec<Vec<Sweep>> = vec![];
-        if m.warm_start {
-            if let Some((at, prev)) = &self.warm {
-                if *at + 1 == replan {
-                    first.extend(prev.iter().filter(|p| p.len() > 1).map(|p| pad(p[1..].to_vec())));
-                    first.extend(prev.iter().map(|p| pad(p.clone())));
-                } else if *at == replan {
-                    first.extend(prev.iter().cloned());
-                }
-            }
-        }
         if m.suggested {
             first.extend(suggested(sim).into_iter().map(|s| pad(vec![s])));
         }
         let mut rng = Rng::keyed(&[c.seed, replan, INIT_STREAM]);
-        while first.len() < c.samples.max(1) {
+        for _ in 0..c.samples {
             first.push(pad((0..n).map(|_| random_sweep(sim, &mut rng)).collect()));
         }
         let mut elites = cheapest(evaluate(first), c.elites);
@@ -489,9 +474,6 @@ impl Elites {
         }
 
         let first_sweep = best.plan[0].at_least(rho, &area);
-        let mut kept: Vec<Vec<Sweep>> = vec![best.plan.clone()];
-        kept.extend(elites.into_iter().map(|e| e.plan).filter(|p| *p != best.plan));
-        self.warm = Some((replan, kept));
         self.report = Some(PlanReport {
             horizon: best.plan,
             iterations: costs.len(),
@@ -530,7 +512,7 @@ mod tests {
     }
 
     #[test]
-    fn plans_are_identical_for_any_thread_count_and_warm_start() {
+    fn plans_are_identical_for_any_thread_count() {
         let mut s = sim(scenario::Suite::Margin, 3);
         for config in [
             quick(),

@@ -405,8 +405,8 @@ impl PyPlastr {
 /// The project's own planner, ``plastr``: an elite search over the same simulator and
 /// the same cost as PLASTR (terminal Σ|G − T| plus β_V·ΔV + β_d·d), the planner to pick.
 ///
-/// Each plan evaluates a first population of ``samples`` plans (the last plan's
-/// elites, sweeps the state suggests, random sweeps), keeps the ``elites`` cheapest,
+/// Each plan evaluates a first population of ``samples`` plans (sweeps the state
+/// suggests, then random sweeps), keeps the ``elites`` cheapest,
 /// and for ``iterations`` samples ``children`` around them with noise ``sigma``
 /// (metres) that shrinks by ``anneal`` each iteration, then refines the best by a
 /// pattern search. ``horizon`` sweeps are planned ahead; the first is executed.
@@ -474,7 +474,7 @@ impl PyElites {
         interruptible(py, |stop| planner.plan_with(core, stop))
     }
 
-    /// Forgets the warm start, as at the start of a new episode.
+    /// Forgets the last plan's report, as at the start of a new episode.
     fn reset(&mut self) {
         self.inner.reset();
     }
