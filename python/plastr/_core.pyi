@@ -39,6 +39,9 @@ __all__ = [
     "HighToLow",
     "Strips",
     "PLASTR_PRESETS",
+    "ELITE_MECHANISMS",
+    "Elites",
+    "elites_off",
     "rotation_vector",
 ]
 
@@ -46,6 +49,7 @@ __version__: str
 BUILTIN_COUNT: int
 SUITES: Tuple[str, str]
 PLASTR_PRESETS: list[str]
+ELITE_MECHANISMS: list[str]
 COMPLETED_TOLERANCE: float
 MAX_SWEEP_LENGTH: float
 DEFAULT_NU: float
@@ -311,6 +315,38 @@ class Plastr:
     @property
     def threads(self) -> int: ...
 
+class Elites:
+    def __new__(
+        cls,
+        horizon: int = ...,
+        samples: int = ...,
+        children: int = ...,
+        elites: int = ...,
+        iterations: int = ...,
+        sigma: float = ...,
+        anneal: float = ...,
+        beta_v: float = ...,
+        beta_d: float = ...,
+        seed: int = ...,
+        threads: Optional[int] = None,
+        off: Sequence[str] = ...,
+    ) -> Elites: ...
+    def plan(self, sim: Simulator) -> Sweep: ...
+    def reset(self) -> None: ...
+    @property
+    def last_plan(self) -> Optional[PlanReport]: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def horizon(self) -> int: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def threads(self) -> int: ...
+    @property
+    def off(self) -> list[str]: ...
+
+def elites_off(name: str) -> Optional[list[str]]: ...
 def rotation_vector(matrix: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
 
 @disjoint_base

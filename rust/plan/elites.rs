@@ -6,9 +6,9 @@
 //! that shrinks every iteration (an evolution strategy with several parents, after iCEM,
 //! Pinneri et al. 2020, which keeps elites across iterations). It starts from a
 //! population that mixes random sweeps with sweeps that the state suggests (from piles
-//! to hollows, a one-cell "idle" sweep that changes nothing), and ends with a pattern
-//! search on the best. Sweeps are perturbed as centre and half-vector, so short
-//! corrective sweeps are as easy to reach as long ones. Plaster lost beyond what the
+//! to hollows, lanes across the area, a one-cell "idle" sweep that changes nothing),
+//! and ends with a pattern
+//! search on the best sweep's centre and half-vector. Plaster lost beyond what the
 //! wall can spare is charged once more (`conserve`). [`Mechanisms`] switches each part
 //! for the ablation; docs/results.md has it, and what was tried and dropped.
 //!
@@ -36,8 +36,6 @@ pub struct Mechanisms {
     pub suggested: bool,
     /// Keep the elites across iterations (else each iteration's elites are its children).
     pub keep_elites: bool,
-    /// Perturb centre and half-vector (else start and goal).
-    pub centred: bool,
     /// Shrink the noise by `anneal` after each iteration (else it stays at `sigma`).
     pub anneal: bool,
     /// A pattern search on the best plan at the end.
@@ -53,7 +51,6 @@ impl Default for Mechanisms {
         Self {
             suggested: true,
             keep_elites: true,
-            centred: true,
             anneal: true,
             refine: true,
             conserve: true,
@@ -63,13 +60,12 @@ impl Default for Mechanisms {
 
 impl Mechanisms {
     /// Each mechanism by name, in declaration order.
-    pub const NAMES: [&'static str; 6] = ["suggested", "keep_elites", "centred", "anneal", "refine", "conserve"];
+    pub const NAMES: [&'static str; 5] = ["suggested", "keep_elites", "anneal", "refine", "conserve"];
 
-    fn slots(&mut self) -> [&mut bool; 6] {
+    fn slots(&mut self) -> [&mut bool; 5] {
         [
             &mut self.suggested,
             &mut self.keep_elites,
-            &mut self.centred,
             &mut self.anneal,
             &mut self.refine,
             &mut self.conserve,
@@ -213,6 +209,10 @@ fn cheapest(mut pool: Vec<Candidate>, n: usize) -> Vec<Candidate> {
     out
 }
 
+/// Most lanes suggested along each axis: on walls wider than this many half-trowels
+/// they spread out, so the first population stays small.
+const MAX_LANES: f64 = 32.0;
+
 /// The sweeps the state suggests: from each of the most loaded blocks towards each of
 /// the emptiest ones and along both axes, lanes across the whole area, and an idle
 /// one-cell sweep on the most finished block.
@@ -264,10 +264,11 @@ fn suggested(sim: &Simulator) -> Vec<Sweep> {
             ));
         }
     }
-    // lanes across the whole area, half a trowel apart, both ways along both axes
+    // lanes across the whole area, half a trowel apart (at most MAX_LANES), both ways
+    // along both axes
     let [x0, y0, x1, y1] = area.bounds;
     let lanes = |lo: f64, hi: f64| {
-        let n = ((hi - lo) / step).ceil().max(1.0) as usize;
+        let n = ((hi - lo) / step).ceil().clamp(1.0, MAX_LANES) as usize;
         (0..n).map(move |k| lo + (k as f64 + 0.5) * (hi - lo) / n as f64)
     };
     for y in lanes(y0, y1) {
@@ -301,16 +302,19 @@ fn random_sweep(sim: &Simulator, rng: &mut Rng) -> Sweep {
     Sweep::new([c[0] - d[0], c[1] - d[1]], [c[0] + d[0], c[1] + d[1]]).clamped(area)
 }
 
-/// `s` moved by `e` (σ-scaled normal draws): on centre and half-vector, or on start
-/// and goal.
-fn perturbed(s: &Sweep, e: [f64; 4], centred: bool) -> Sweep {
+/// `s` moved by `e` on start and goal.
+fn perturbed(s: &Sweep, e: [f64; 4]) -> Sweep {
+    let p = s.params();
+    Sweep::from_params(std::array::from_fn(|j| p[j] + e[j]))
+}
+
+/// `s` moved by `e` on its centre (x, y) and half-vector (x, y): the pattern search's
+/// axes, along which a sweep shifts, turns and changes length.
+fn moved(s: &Sweep, e: [f64; 4]) -> Sweep {
     let [x0, y0, x1, y1] = s.params();
-    if centred {
-        let (cx, cy, hx, hy) = ((x0 + x1) / 2.0 + e[0], (y0 + y1) / 2.0 + e[1], (x1 - x0) / 2.0 + e[2], (y1 - y0) / 2.0 + e[3]);
-        Sweep::new([cx - hx, cy - hy], [cx + hx, cy + hy])
-    } else {
-        Sweep::new([x0 + e[0], y0 + e[1]], [x1 + e[2], y1 + e[3]])
-    }
+    let (cx, cy) = ((x0 + x1) / 2.0 + e[0], (y0 + y1) / 2.0 + e[1]);
+    let (hx, hy) = ((x1 - x0) / 2.0 + e[2], (y1 - y0) / 2.0 + e[3]);
+    Sweep::new([cx - hx, cy - hy], [cx + hx, cy + hy])
 }
 
 /// The elite-search planner: keeps its thread pool and the last plan's report; each
@@ -427,7 +431,7 @@ impl Elites {
                         .iter()
                         .map(|s| {
                             let e = std::array::from_fn(|_| sigma * rng.normal());
-                            perturbed(s, e, m.centred).clamped(&area)
+                            perturbed(s, e).clamped(&area)
                         })
                         .collect()
                 })
@@ -461,7 +465,7 @@ impl Elites {
                         let mut e = [0.0; 4];
                         e[j / 2] = if j % 2 == 0 { delta } else { -delta };
                         let mut plan = best.plan.clone();
-                        plan[0] = perturbed(&plan[0], e, true).clamped(&area);
+                        plan[0] = moved(&plan[0], e).clamped(&area);
                         plan
                     })
                     .collect();
