@@ -27,7 +27,19 @@ from __future__ import annotations
 import functools
 from typing import Any, Callable, Dict, Protocol
 
-from ._core import ELITE_MECHANISMS, elites_off, PLASTR_PRESETS, Elites, HighToLow, PlanReport, Plastr, Random, Simulator, Strips, Sweep
+from ._core import (
+    ELITE_MECHANISMS,
+    PLASTR_PRESETS,
+    Elites,
+    HighToLow,
+    PlanReport,
+    Plastr,
+    Random,
+    Simulator,
+    Strips,
+    Sweep,
+    elites_off,
+)
 from .errors import InvalidValueError
 
 __all__ = [

@@ -7,10 +7,10 @@
 //! Pinneri et al. 2020, which keeps elites across iterations). It starts from a
 //! population that mixes random sweeps with sweeps that the state suggests (from piles
 //! to hollows, lanes across the area, a one-cell "idle" sweep that changes nothing),
-//! and ends with a pattern
-//! search on the best sweep's centre and half-vector. Plaster lost beyond what the
-//! wall can spare is charged once more (`conserve`). [`Mechanisms`] switches each part
-//! for the ablation; docs/results.md has it, and what was tried and dropped.
+//! and ends with a pattern search on the best sweep's centre and half-vector. Plaster
+//! lost beyond what the wall can spare is charged once more (`conserve`).
+//! [`Mechanisms`] switches each part for the ablation; docs/results.md has it, and
+//! what was tried and dropped.
 //!
 //! Determinism: every random draw comes from a stream keyed by (seed, replan,
 //! iteration, k), every ranking breaks ties by the candidate's position, and rollouts
@@ -284,9 +284,7 @@ fn suggested(sim: &Simulator) -> Vec<Sweep> {
         .unwrap_or(0);
     let p = centre(done);
     out.push(Sweep::new(p, [p[0] + rho, p[1]]));
-    out.into_iter()
-        .map(|s| s.clamped(area).at_least(rho, area))
-        .collect()
+    out.into_iter().map(|s| s.clamped(area).at_least(rho, area)).collect()
 }
 
 /// A sweep of random centre, direction and length (a cell to the area's diagonal), cut
@@ -493,7 +491,6 @@ impl Elites {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -518,13 +515,7 @@ mod tests {
     #[test]
     fn plans_are_identical_for_any_thread_count() {
         let mut s = sim(scenario::Suite::Margin, 3);
-        for config in [
-            quick(),
-            ElitesConfig {
-                horizon: 2,
-                ..quick()
-            },
-        ] {
+        for config in [quick(), ElitesConfig { horizon: 2, ..quick() }] {
             let mut a = Elites::new(config.clone(), 1).unwrap();
             let mut b = Elites::new(config, 3).unwrap();
             for _ in 0..3 {
