@@ -315,6 +315,7 @@ class Plastr:
     @property
     def threads(self) -> int: ...
 
+@final
 class Elites:
     def __new__(
         cls,
