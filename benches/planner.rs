@@ -1,10 +1,12 @@
 //! One PLASTR (PI²) iteration: K = 25 noisy copies of an N = 5 sweep horizon rolled
 //! out from the current state, plus the noiseless one, and the update. On 1 and 2
-//! threads on the default scene, and on 2 threads on a 3.0 m × 2.5 m wall.
+//! threads on the default scene, and on 2 threads on a 3.0 m × 2.5 m wall. Then one
+//! whole plan of `plastr` (the elite search, defaults) on the first state of the
+//! default scene, on 2 threads, beside one whole plan of PLASTR 'random'.
 //!
 //!     cargo bench --bench planner
 
-use _core::plan::{Optimizer, Pi2Config};
+use _core::plan::{Elites, ElitesConfig, Optimizer, Pi2Config, Plastr};
 use _core::scenario::{self, ScenarioSpec};
 use _core::{Scene, Simulator, Trowel, DEFAULT_NU};
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -46,6 +48,19 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    g.finish();
+
+    let mut g = c.benchmark_group("one plan, first state, 2 threads");
+    g.sample_size(10);
+    let mut elites = Elites::new(ElitesConfig::default(), 2).unwrap();
+    g.bench_function("plastr", |b| b.iter(|| elites.plan(&default)));
+    let mut random = Plastr::new(Pi2Config::default(), 2).unwrap();
+    g.bench_function("plastr-random", |b| {
+        b.iter(|| {
+            random.reset(); // no warm start: the same plan every time
+            random.plan(&default)
+        })
+    });
     g.finish();
 }
 

@@ -450,8 +450,14 @@ impl Elites {
             }
         }
 
-        let mut best = best?;
-        if m.refine {
+        // nothing the simulator could run (sweeps longer than it allows on a huge
+        // area): a one-cell sweep in the corner, which it can
+        let mut best = best.unwrap_or_else(|| Candidate {
+            plan: pad(vec![]),
+            cost: f64::INFINITY,
+            order: 0,
+        });
+        if m.refine && best.cost.is_finite() {
             // pattern search on the first sweep's centre and half-vector, steps halving
             let mut delta = sigma.max(rho);
             for _ in 0..3 {
