@@ -232,6 +232,7 @@ def test_plastr_is_the_elite_search_and_names_its_ablations():
     assert q.off == ["keep_elites", "refine"] and q.name == "plastr-no-keep-elites-no-refine"
     assert plastr.Elites(off=["refine", "keep_elites"]).name == q.name
     assert plastr.is_planner("plastr-no-anneal") and not plastr.is_planner("plastr-no-magic")
+    assert not plastr.is_planner(["plastr"]) and not plastr.is_planner(None)
     assert "Elites(horizon=1" in repr(p) and "plastr" in plastr.PLANNERS
 
 

@@ -1,14 +1,15 @@
 """plastr: planning for autonomous sampling-based plaster trowelling.
 
-A fast 2.5-D trowelling simulator (the PLASTR paper's Algorithm 1) and the PLASTR
-planner (Algorithm 2) with its baselines, in Rust, driven from Python::
+A fast 2.5-D trowelling simulator (the PLASTR paper's Algorithm 1), the PLASTR
+planner (Algorithm 2) with its baselines, and the project's own planner ``plastr``
+(the one to use), in Rust, driven from Python::
 
     import plastr
     scene = plastr.scenarios.builtin(0)
     sim = plastr.Simulator(scene)
     result = sim.sweep((0.3, 0.2), (0.3, 0.7))
     print(result.scraped, sim.metrics())
-    episode = plastr.run_episode(scene, plastr.planner("plastr-random"), actions=20)
+    episode = plastr.run_episode(scene, plastr.planner("plastr"), actions=20)
     print(episode.final, episode.trowel_distance)
 
 Units are SI throughout: metres, m³, radians. Points are (x, y) in the map frame.

@@ -1,4 +1,4 @@
-"""Planners: the paper's baselines (Table II) and PLASTR.
+"""Planners: the paper's baselines (Table II), PLASTR and the project's own planner.
 
 Every planner has ``name`` and ``plan(sim) -> Sweep``: the next sweep for the
 simulator's state, with start and goal in the work area and at least one cell long.
@@ -81,6 +81,8 @@ PLANNERS: Dict[str, Callable[..., Planner]] = {
 
 def is_planner(name: str) -> bool:
     """Whether :func:`planner` knows ``name``."""
+    if not isinstance(name, str):
+        return False
     if name in PLANNERS:
         return True
     try:
