@@ -17,7 +17,7 @@ Units are SI throughout: metres, m³, radians. Points are (x, y) in the map fram
 
 from __future__ import annotations
 
-from . import scenarios, sensing
+from . import calibration, scenarios, sensing
 from ._core import (
     BUILTIN_COUNT,
     COMPLETED_TOLERANCE,
@@ -58,6 +58,7 @@ __all__ = [
     "World",
     "run_closed_loop",
     "sensing",
+    "calibration",
     "Strips",
     "Sweep",
     "planner",

@@ -239,6 +239,14 @@ fn opt_count(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<usize>> {
     }
 }
 
+fn opt_reals(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<Vec<f64>>> {
+    if obj.is_none() {
+        Ok(None)
+    } else {
+        real_list(obj, name).map(Some)
+    }
+}
+
 fn opt_text(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<String>> {
     if obj.is_none() {
         Ok(None)
@@ -333,6 +341,7 @@ args! {
     anneal: f64 = real() as "anneal";
     off: Vec<String> = text_list() as "off";
     name: String = text() as "name";
+    opt_buffer: Option<Vec<f64>> = opt_reals() as "buffer";
     sigma: f64 = real() as "sigma";
     beta_v: f64 = real() as "beta_v";
     beta_d: f64 = real() as "beta_d";

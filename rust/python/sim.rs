@@ -490,14 +490,17 @@ impl PySimulator {
     }
 
     /// Replaces the grid with a measured ``ElevationMap`` of the same shape,
-    /// resolution and origin (closing the loop with a camera); the trowel buffer, the
-    /// target and the counters stay, so the ledger's total moves by what the world did
-    /// that the model did not predict.
+    /// resolution and origin (closing the loop with a camera); the trowel buffer (unless
+    /// ``buffer`` gives its bins, m³, which no camera sees), the target and the counters
+    /// stay, so the ledger's total moves by what the world did that the model did not
+    /// predict.
+    #[pyo3(signature = (elevation_map, buffer = None))]
     fn observe(
         &mut self,
         #[pyo3(from_py_with = elevation_map)] elevation_map: PyRef<'_, PyElevationMap>,
+        #[pyo3(from_py_with = convert::opt_buffer)] buffer: Option<Vec<f64>>,
     ) -> PyResult<()> {
-        Ok(self.inner.observe(&elevation_map.inner)?)
+        Ok(self.inner.observe(&elevation_map.inner, buffer.as_deref())?)
     }
 
     /// Sweeps the trailing edge's centre from ``start`` to ``goal`` ((x, y), metres,
@@ -520,6 +523,20 @@ impl PySimulator {
         #[pyo3(from_py_with = convert::goal)] goal: [f64; 2],
     ) -> PyResult<f64> {
         Ok(self.inner.pitch_for(start, goal)?)
+    }
+
+    /// The cells the sweep from ``start`` to ``goal`` would sweep over, as a boolean
+    /// grid the shape of ``elevation``, without running it (the swept cells of the
+    /// paper's Table I).
+    fn footprint<'py>(
+        &self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = convert::start)] start: [f64; 2],
+        #[pyo3(from_py_with = convert::goal)] goal: [f64; 2],
+    ) -> PyResult<Bound<'py, PyArray2<bool>>> {
+        let mask = self.inner.footprint(start, goal)?;
+        let map = self.inner.map();
+        PyArray1::from_vec(py, mask).reshape([map.rows(), map.cols()])
     }
 
     /// Runs many sweeps, rows (x_start, y_start, x_goal, y_goal) of an (n, 4) array,

@@ -13,7 +13,7 @@
 //! After every step the bins are smoothed with 0.25·[1 2 1], ends reflected, which
 //! conserves volume. Grid + buffer + spilled volume is therefore constant.
 
-use crate::error::{finite, positive, Error, Result};
+use crate::error::{count_within, finite, positive, within, Error, Result};
 use crate::sim::grid::{ElevationMap, WorkArea};
 use crate::sim::metrics::{self, Metrics};
 use crate::sim::raster::{Rasterizer, Run, RunVisitor, SweptRect};
@@ -139,7 +139,14 @@ impl Simulator {
     /// Replaces the grid with a measurement of the same geometry (closing the loop
     /// with a camera): the buffer, target, counters and initial volume stay. The
     /// ledger's total moves by what the world did that the model did not predict.
-    pub fn observe(&mut self, measured: &ElevationMap) -> Result<()> {
+    pub fn observe(&mut self, measured: &ElevationMap, buffer: Option<&[f64]>) -> Result<()> {
+        if let Some(b) = buffer {
+            let bins = self.buffer.len();
+            count_within("buffer bins", b.len(), bins, bins)?;
+            for &v in b {
+                within("buffer", finite("buffer", v)?, 0.0, f64::INFINITY)?;
+            }
+        }
         if measured.geometry() != self.map.geometry() {
             let (g, m) = (self.map.geometry(), measured.geometry());
             return Err(Error::Sensing(format!(
@@ -148,6 +155,9 @@ impl Simulator {
             )));
         }
         self.map = measured.clone();
+        if let Some(b) = buffer {
+            self.buffer.copy_from_slice(b);
+        }
         Ok(())
     }
 
@@ -257,6 +267,31 @@ impl Simulator {
             .scan_footprint(self.map.data(), h)
             .map_or(f64::NEG_INFINITY, |m| m - h);
         Ok(t.pitch_for(excess))
+    }
+
+    /// The cells a sweep from `start` to `goal` would sweep over (its rectangle's, each
+    /// once), as a row-major mask of the grid, without running it: the swept cells of
+    /// the paper's Table I.
+    pub fn footprint(&self, start: [f64; 2], goal: [f64; 2]) -> Result<Vec<bool>> {
+        Self::check_sweep(start, goal)?;
+        let mut mask = vec![false; self.map.data().len()];
+        let t = &self.trowel;
+        if let Some(rect) = SweptRect::new(start, goal, t.width, t.bins, self.step) {
+            struct Mark<'m>(&'m mut [bool]);
+            impl RunVisitor for Mark<'_> {
+                fn run(&mut self, run: &Run) {
+                    for i in 0..run.len {
+                        self.0[run.first + i * run.stride] = true;
+                    }
+                }
+                fn end_steps(&mut self, _: u64) {}
+            }
+            let mut raster = Rasterizer::new();
+            let mut walk = raster.prepare(&rect, self.map.geometry());
+            walk.scan_footprint(self.map.data(), self.target_height);
+            walk.walk(&mut Mark(&mut mask));
+        }
+        Ok(mask)
     }
 
     /// Everything but the grid, to come back to with [`Simulator::restore`].

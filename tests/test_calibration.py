@@ -1,0 +1,142 @@
+"""plastr.calibration: pairs from the closed loop, their files, and Table I."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import plastr
+from plastr import InvalidTypeError, InvalidValueError, ScenarioFileError
+from plastr import calibration as cal
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    scene = plastr.scenarios.builtin(2, "margin")
+    world = plastr.World(scene, seed=3)
+    return scene, world, cal.record(world, plastr.Strips(), actions=4)
+
+
+def test_record_gives_one_pair_per_sweep_with_the_models_buffer(recorded):
+    scene, world, pairs = recorded
+    assert len(pairs) == 4 and world.sweep_count == 4
+    assert all(p.before.shape == scene.elevation_map.shape for p in pairs)
+    # each pair's after is the next one's before: one measurement per sweep
+    for a, b in zip(pairs, pairs[1:]):
+        np.testing.assert_array_equal(a.after.data, b.before.data)
+    assert pairs[0].buffer.sum() == 0 and pairs[-1].buffer.sum() > 0
+    # the sweeps are the planner's on the measured wall: strips' full-height sweeps
+    x0, y0, x1, y1 = scene.work_area
+    assert all(p.sweep.length == pytest.approx(y1 - y0) for p in pairs)
+
+
+def test_pairs_round_trip_through_their_files(recorded, tmp_path):
+    scene, _, pairs = recorded
+    paths = cal.save_pairs(pairs, tmp_path / "pairs")
+    assert [p.name for p in paths] == [f"pair-{i:05d}.npz" for i in range(4)]
+    back = cal.load_pairs(tmp_path / "pairs")
+    for a, b in zip(pairs, back):
+        np.testing.assert_array_equal(a.before.data, b.before.data)
+        np.testing.assert_array_equal(a.after.data, b.after.data)
+        np.testing.assert_array_equal(a.buffer, b.buffer)
+        assert a.sweep == b.sweep
+    assert cal.accuracy(back, scene) == cal.accuracy(pairs, scene)
+    # a pair without a buffer (as from a robot bag) loads with buffer None
+    z = dict(np.load(paths[0]))
+    del z["buffer"]
+    np.savez(tmp_path / "pairs" / "pair-99999.npz", **z)
+    assert cal.load_pairs(tmp_path / "pairs")[-1].buffer is None
+
+
+def test_table_i_separates_model_error_from_camera_noise(recorded):
+    scene, _, pairs = recorded
+    t = cal.accuracy(pairs, scene)
+    # unswept cells differ by the camera's noise alone (the world's is 1 mm)
+    assert 0.85e-3 < t.noise.rmse < 1.15e-3 and abs(t.noise.mean) < 1e-4
+    assert t.swept.cells > 0 and t.noise.cells > t.swept.cells
+    assert t.swept.rmse > 0 and 0 < t.swept.within_2mm < 1
+    assert t.swept.rmse == pytest.approx(np.hypot(t.swept.mean, t.swept.std))
+    assert "within ±2 mm" in str(t)
+    # a quieter camera: a smaller noise row
+    quiet = plastr.World(scene, seed=3, noise=0.0003)
+    q = cal.accuracy(cal.record(quiet, plastr.Strips(), actions=2), scene)
+    assert q.noise.rmse < 0.6 * t.noise.rmse
+
+
+def test_a_perfect_world_is_predicted_exactly():
+    """With the model's own world and a perfect camera, the prediction is the truth."""
+    scene = plastr.scenarios.builtin(4, "margin")
+    sim = plastr.Simulator(scene)
+    pairs = []
+    for _ in range(3):
+        s = plastr.Strips().plan(sim)
+        before, buffer = sim.elevation_map(), sim.buffer
+        sim.sweep(s.start, s.goal)
+        pairs.append(cal.Pair(before, s, sim.elevation_map(), buffer))
+    t = cal.accuracy(pairs, scene)
+    assert t.swept.rmse < 1e-12 and t.noise.rmse == 0 and t.swept.within_2mm == 1
+
+
+def test_bad_pairs_and_files(recorded, tmp_path):
+    scene, _, pairs = recorded
+    p = pairs[0]
+    small = plastr.ElevationMap(np.zeros((3, 3)), 0.003)
+    with pytest.raises(InvalidValueError, match="before and after must share one grid"):
+        cal.Pair(p.before, p.sweep, small)
+    with pytest.raises(InvalidTypeError, match="sweep must be a plastr.Sweep"):
+        cal.Pair(p.before, (0, 0, 1, 1), p.after)
+    with pytest.raises(InvalidValueError, match="at least one pair"):
+        cal.accuracy([], scene)
+    with pytest.raises(InvalidTypeError, match="world must be a plastr.World"):
+        cal.record(scene, plastr.Strips())
+    with pytest.raises(ScenarioFileError, match="no pair .npz files"):
+        cal.load_pairs(tmp_path)
+    (tmp_path / "pair-00000.npz").write_bytes(b"not a zip")
+    with pytest.raises(ScenarioFileError, match="not a pair .npz file"):
+        cal.load_pairs(tmp_path)
+    np.savez(tmp_path / "pair-00000.npz", before=np.zeros((2, 2)))
+    with pytest.raises(ScenarioFileError, match="missing 'after'"):
+        cal.load_pairs(tmp_path)
+
+
+def test_observe_takes_the_predicted_buffer():
+    sim = plastr.Simulator(plastr.scenarios.builtin(0, "margin"))
+    c = sim.copy()
+    c.sweep((0.3, 0.2), (0.3, 0.7))
+    sim.observe(c.elevation_map(), buffer=c.buffer)
+    np.testing.assert_array_equal(sim.buffer, c.buffer)
+    np.testing.assert_array_equal(sim.elevation, c.elevation)
+    for bad, match in (([1.0], "buffer bins must lie in 16..=16, got 1"), ([-1.0] * 16, "buffer must lie in")):
+        with pytest.raises(InvalidValueError, match=match):
+            sim.observe(c.elevation_map(), buffer=bad)
+    with pytest.raises(InvalidTypeError, match="buffer must be a sequence of real numbers"):
+        sim.observe(c.elevation_map(), buffer="x")
+
+
+points = st.tuples(st.floats(-0.1, 0.5), st.floats(-0.1, 0.4))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    data=st.integers(0, 2**32 - 1),
+    start=points,
+    goal=points,
+)
+def test_a_sweep_changes_only_cells_of_its_footprint(data, start, goal):
+    rng = np.random.default_rng(data)
+    emap = plastr.ElevationMap(rng.uniform(0.0, 0.01, (80, 100)), 0.004)
+    sim = plastr.Simulator(plastr.Scene(emap, trowel=plastr.Trowel(width=0.1)))
+    mask = sim.footprint(start, goal)
+    assert mask.shape == emap.shape and mask.dtype == bool
+    before = sim.elevation
+    sim.sweep(start, goal)
+    assert not np.any((sim.elevation != before) & ~mask)
+
+
+def test_footprint_is_the_swept_rectangle():
+    sim = plastr.Simulator(plastr.scenarios.builtin(0, "margin"))
+    m = sim.footprint((0.3, 0.2), (0.3, 0.7))
+    assert m.sum() * 0.003**2 == pytest.approx(0.28 * 0.5, rel=0.01)
+    assert not sim.footprint((0.3, 0.2), (0.3, 0.2)).any()
+    with pytest.raises(InvalidValueError):
+        sim.footprint((np.nan, 0.0), (0.0, 0.0))
