@@ -87,6 +87,9 @@ def test_bad_pairs_and_files(recorded, tmp_path):
         cal.Pair(p.before, (0, 0, 1, 1), p.after)
     with pytest.raises(InvalidValueError, match="at least one pair"):
         cal.accuracy([], scene)
+    with pytest.raises(InvalidValueError, match="one scene or one per pair, got 1 for 4 pairs"):
+        cal.accuracy(pairs, [scene])
+    assert cal.accuracy(pairs, [scene] * 4) == cal.accuracy(pairs, scene)
     with pytest.raises(InvalidTypeError, match="world must be a plastr.World"):
         cal.record(scene, plastr.Strips())
     with pytest.raises(ScenarioFileError, match="no pair .npz files"):

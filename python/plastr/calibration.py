@@ -118,26 +118,29 @@ def _row(errors: npt.NDArray[np.float64]) -> Row:
     )
 
 
-def accuracy(pairs: Sequence[Pair], scene: Scene) -> TableI:
+def accuracy(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]]) -> TableI:
     """Table I of ``pairs`` for the simulator of ``scene``: the scene the pairs'
     sweeps were planned on (its grid, work area, trowel and target height, which stays
-    fixed over an episode; on a robot, the scene ingested from the first measurement).
-    Only cells in the work area count."""
+    fixed over an episode; on a robot, the scene ingested from the first measurement),
+    or one scene per pair, to pool pairs of several walls. Only cells in the work area
+    count."""
     pairs = list(pairs)
     if not pairs:
         raise InvalidValueError("pairs must hold at least one pair")
-    if not isinstance(scene, Scene):
-        raise InvalidTypeError(f"scene must be a plastr.Scene, got {type(scene).__name__}")
+    scenes = [scene] * len(pairs) if isinstance(scene, Scene) else list(scene)
+    if len(scenes) != len(pairs):
+        raise InvalidValueError(f"scene must be one scene or one per pair, got {len(scenes)} for {len(pairs)} pairs")
+    for i, sc in enumerate(scenes):
+        if not isinstance(sc, Scene):
+            raise InvalidTypeError(f"scene[{i}] must be a plastr.Scene, got {type(sc).__name__}")
     swept: List[npt.NDArray[np.float64]] = []
     noise: List[npt.NDArray[np.float64]] = []
-    work: Optional[npt.NDArray[np.bool_]] = None
-    for i, p in enumerate(pairs):
+    for i, (p, scene) in enumerate(zip(pairs, scenes)):
         if not isinstance(p, Pair):
             raise InvalidTypeError(f"pairs[{i}] must be a plastr.calibration.Pair, got {type(p).__name__}")
         sim = Simulator(scene)
         sim.observe(p.before, buffer=p.buffer if p.buffer is not None else np.zeros_like(sim.buffer))
-        if work is None or work.shape != p.before.shape:
-            work = _work_cells(p.before, scene.work_area)
+        work = _work_cells(p.before, scene.work_area)
         footprint = sim.footprint(p.sweep.start, p.sweep.goal)
         sim.sweep(p.sweep.start, p.sweep.goal)
         error = sim.elevation - p.after.data
