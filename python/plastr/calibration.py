@@ -33,13 +33,12 @@ from typing import List, Optional, Sequence, Union
 import numpy as np
 import numpy.typing as npt
 
-from ._core import ElevationMap, Simulator, Sweep, SweepResult
+from ._core import ElevationMap, Simulator, Sweep
 from ._files import atomic_write
-from .episode import play
 from .errors import InvalidTypeError, InvalidValueError, ScenarioFileError
 from .planners import Planner
 from .scene import Scene
-from .world import World
+from .world import World, closed_loop
 
 __all__ = ["Pair", "Row", "TableI", "record", "save_pairs", "load_pairs", "accuracy"]
 
@@ -140,7 +139,7 @@ def accuracy(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]]) -> Tab
             raise InvalidTypeError(f"pairs[{i}] must be a plastr.calibration.Pair, got {type(p).__name__}")
         sim = Simulator(scene)
         sim.observe(p.before, buffer=p.buffer if p.buffer is not None else np.zeros_like(sim.buffer))
-        work = _work_cells(p.before, scene.work_area)
+        work = sim.work_cells
         footprint = sim.footprint(p.sweep.start, p.sweep.goal)
         sim.sweep(p.sweep.start, p.sweep.goal)
         error = sim.elevation - p.after.data
@@ -151,15 +150,6 @@ def accuracy(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]]) -> Tab
     return TableI(swept=_row(np.concatenate(swept)), noise=_row(np.concatenate(noise)))
 
 
-def _work_cells(emap: ElevationMap, work_area: Sequence[float]) -> npt.NDArray[np.bool_]:
-    """The cells whose centres lie in the work area (as the metrics count them)."""
-    rows, cols = emap.shape
-    x = emap.origin[0] + (np.arange(cols) + 0.5) * emap.resolution
-    y = emap.origin[1] + (np.arange(rows) + 0.5) * emap.resolution
-    x0, y0, x1, y1 = work_area
-    return ((y >= y0) & (y <= y1))[:, None] & ((x >= x0) & (x <= x1))[None, :]
-
-
 def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -> List[Pair]:
     """``planner`` trowels ``world`` in the closed loop (as :func:`plastr.run_closed_loop`)
     for ``actions`` sweeps; every executed sweep becomes a :class:`Pair` of the wall
@@ -167,22 +157,12 @@ def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -
     the model predicted before it."""
     if not isinstance(world, World):
         raise InvalidTypeError(f"world must be a plastr.World, got {type(world).__name__}")
-    scene = world.scene
-    measured = [world.measure(frames)]
-    belief = Simulator(Scene(measured[0], scene.work_area, scene.trowel, scene.nu))
     pairs: List[Pair] = []
 
-    def execute(sweep: Sweep) -> SweepResult:
-        before, buffer = measured[-1], belief.buffer
-        result = world.sweep(sweep.start, sweep.goal)
-        belief.sweep(sweep.start, sweep.goal)
-        after = world.measure(frames)
-        belief.observe(after)
-        measured.append(after)
+    def keep(before: ElevationMap, sweep: Sweep, after: ElevationMap, buffer: npt.NDArray[np.float64]) -> None:
         pairs.append(Pair(before, sweep, after, buffer))
-        return result
 
-    play(planner, belief, actions, execute, world.metrics)
+    closed_loop(world, planner, actions, frames, on_sweep=keep)
     return pairs
 
 

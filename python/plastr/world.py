@@ -157,14 +157,37 @@ def run_closed_loop(
     """``planner`` trowels the simulated real world of ``scene`` for ``actions``
     sweeps, planning each on the wall as measured after the last one. The episode's
     metrics are the world's true ones; its ``simulator`` is the planner's belief."""
-    world = world or World(scene, **world_args)
+    return closed_loop(world or World(scene, **world_args), planner, actions, frames, progress)
+
+
+#: Told of every executed sweep: the measured map before it, the sweep, the measured
+#: map after it, and the trowel buffer the model predicted before it.
+OnSweep = Callable[[ElevationMap, Sweep, ElevationMap, npt.NDArray[np.float64]], None]
+
+
+def closed_loop(
+    world: World,
+    planner: Planner,
+    actions: int,
+    frames: int = 1,
+    progress: Optional[Callable[[int, Metrics], None]] = None,
+    on_sweep: Optional[OnSweep] = None,
+) -> Episode:
+    """The loop of :func:`run_closed_loop` on ``world``; ``on_sweep`` is told of every
+    executed sweep (how :func:`plastr.calibration.record` collects its pairs)."""
+    scene = world.scene
     # the target is fixed by the first measurement, as on the robot
-    belief = Simulator(Scene(world.measure(frames), scene.work_area, scene.trowel, scene.nu))
+    measured = [world.measure(frames)]
+    belief = Simulator(Scene(measured[0], scene.work_area, scene.trowel, scene.nu))
 
     def execute(sweep: Sweep) -> SweepResult:
+        buffer = belief.buffer
         result = world.sweep(sweep.start, sweep.goal)
         belief.sweep(sweep.start, sweep.goal)  # the buffer as the model predicts it
-        belief.observe(world.measure(frames))
+        measured.append(world.measure(frames))
+        belief.observe(measured[-1])
+        if on_sweep is not None:
+            on_sweep(measured[-2], sweep, measured[-1], buffer)
         return result
 
     return play(planner, belief, actions, execute, world.metrics, progress)

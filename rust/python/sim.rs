@@ -525,6 +525,18 @@ impl PySimulator {
         Ok(self.inner.pitch_for(start, goal)?)
     }
 
+    /// The cells of the work area (their centres inside it), as a boolean grid the
+    /// shape of ``elevation``: the cells the metrics count.
+    #[getter]
+    fn work_cells<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<bool>>> {
+        let map = self.inner.map();
+        let mut mask = vec![false; map.data().len()];
+        for (_, row) in self.inner.work_area().cells.rows(map.geometry()) {
+            mask[row].fill(true);
+        }
+        PyArray1::from_vec(py, mask).reshape([map.rows(), map.cols()])
+    }
+
     /// The cells the sweep from ``start`` to ``goal`` would sweep over, as a boolean
     /// grid the shape of ``elevation``, without running it (the swept cells of the
     /// paper's Table I).
