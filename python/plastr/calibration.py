@@ -218,8 +218,8 @@ def load_pairs(folder: PathLike) -> List[Pair]:
                         np.asarray(z["buffer"], dtype=np.float64) if "buffer" in z.files and z["buffer"].size else None,
                     )
                 )
+        except ScenarioFileError:
+            raise
         except (zipfile.BadZipFile, ValueError, EOFError, TypeError) as e:
-            if isinstance(e, ScenarioFileError):
-                raise
             raise ScenarioFileError(f"{path}: not a pair .npz file ({e})") from e
     return pairs

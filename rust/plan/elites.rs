@@ -16,10 +16,10 @@
 //! iteration, k), every ranking breaks ties by the candidate's position, and rollouts
 //! do not depend on the thread, so a plan is bit-identical for any thread count.
 
-use super::pi2::{PlanReport, MAX_THREADS};
+use super::pi2::{pool, PlanReport};
 use super::rollout::{Cost, Rollouts};
 use super::Sweep;
-use crate::error::{at_least, count_within, finite, positive, within, Error, Result};
+use crate::error::{at_least, finite, positive, within, Error, Result};
 use crate::rng::Rng;
 use crate::sim::Simulator;
 
@@ -324,20 +324,10 @@ pub struct Elites {
 }
 
 impl Elites {
-    /// `threads` in 1..=[`MAX_THREADS`] rayon workers; results do not depend on it.
+    /// `threads` in 1..=[`super::MAX_THREADS`] rayon workers; results do not depend on it.
     pub fn new(config: ElitesConfig, threads: usize) -> Result<Self> {
         config.validate()?;
-        count_within("threads", threads, 1, MAX_THREADS)?;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .thread_name(|i| format!("plastr-{i}"))
-            .build()
-            .map_err(|_| Error::CountOutOfRange {
-                name: "threads",
-                value: threads,
-                min: 1,
-                max: MAX_THREADS,
-            })?;
+        let pool = pool(threads)?;
         Ok(Self {
             config,
             pool,

@@ -68,6 +68,22 @@ pub fn threads(requested: Option<usize>) -> Result<usize> {
     count_within("threads", n, 1, MAX_THREADS)
 }
 
+/// A planner's pool of `threads` rayon workers, checked against 1..=[`MAX_THREADS`].
+pub(super) fn pool(threads: usize) -> Result<rayon::ThreadPool> {
+    count_within("threads", threads, 1, MAX_THREADS)?;
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("plastr-{i}"))
+        .build()
+        // the system refused that many threads: as a bad count, which it is here
+        .map_err(|_| Error::CountOutOfRange {
+            name: "threads",
+            value: threads,
+            min: 1,
+            max: MAX_THREADS,
+        })
+}
+
 /// PLASTR's parameters. Costs are in cm³ (volumes) and metres (lengths), as in the paper.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pi2Config {
@@ -348,18 +364,7 @@ impl Plastr {
     /// `threads` in 1..=[`MAX_THREADS`] rayon workers; results do not depend on it.
     pub fn new(config: Pi2Config, threads: usize) -> Result<Self> {
         config.validate()?;
-        count_within("threads", threads, 1, MAX_THREADS)?;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .thread_name(|i| format!("plastr-{i}"))
-            .build()
-            // the system refused that many threads: as a bad count, which it is here
-            .map_err(|_| Error::CountOutOfRange {
-                name: "threads",
-                value: threads,
-                min: 1,
-                max: MAX_THREADS,
-            })?;
+        let pool = pool(threads)?;
         Ok(Self {
             config,
             pool,
