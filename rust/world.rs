@@ -1,26 +1,29 @@
-//! A simulated real world: Algorithm 1 with parameters the planner does not know (its
-//! own trowel: other b and so other thresholds) plus two effects the planner's model
-//! lacks, applied to what each sweep changed:
+//! A simulated real world: the simulator with parameters the planner does not know (its
+//! own trowel, so other thresholds; lateral edge spill, the [`Model`]'s) plus effects no
+//! model of the planner's holds, applied to the cells each sweep changed:
 //!
-//! - **lateral spill**: of the plaster scraped within one bin of the trowel's edges, a
-//!   fraction `edge_spill` escapes sideways off the buffer and lands just outside the
-//!   edge (one cell beyond it, at the same place along the sweep), leaving a ridge;
 //! - **failed adhesion**: each cell filled from the buffer fails to hold with
-//!   probability `adhesion_failure`; its fill falls off the wall and is lost.
+//!   probability `adhesion_failure`; its fill falls off the wall and is lost;
+//! - **finish**: a cell the blade worked (scraped or filled) is not left exactly flat:
+//!   it ends `roughness`·N(0, 1) metres off the blade's plane, the plaster going to or
+//!   coming from the buffer (no more than it holds), as trowel marks and plaster that
+//!   tears or drags under the blade.
 //!
 //! Volume is still accounted for: grid + buffer + spilled + lost is constant.
 
-use crate::error::{Error, Result};
+use crate::error::{within, Error, Result};
 use crate::rng::Rng;
 use crate::sensing::{self, CameraModel, DepthNoise};
 use crate::sim::scene::Scene;
-use crate::sim::{CellObserver, Simulator, SweepResult};
+use crate::sim::{CellObserver, Model, Simulator, SweepResult};
 use nalgebra::Isometry3;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorldParams {
     pub edge_spill: f64,
     pub adhesion_failure: f64,
+    /// Standard deviation of the finish a worked cell is left with, metres.
+    pub roughness: f64,
     pub seed: u64,
 }
 
@@ -29,10 +32,14 @@ impl Default for WorldParams {
         Self {
             edge_spill: 0.15,
             adhesion_failure: 0.1,
+            roughness: 0.0,
             seed: 0,
         }
     }
 }
+
+/// Largest finish roughness accepted, metres: beyond it the "wall" is gravel.
+pub const MAX_ROUGHNESS: f64 = 0.05;
 
 /// Key of the camera's noise streams, apart from the sweeps' (seed, sweep count).
 const SENSE_STREAM: u64 = u64::MAX;
@@ -52,16 +59,17 @@ impl WorldParams {
                 });
             }
         }
+        within("roughness", self.roughness, 0.0, MAX_ROUGHNESS)?;
         Ok(())
     }
 }
 
 #[derive(Default)]
-struct Changes(Vec<(usize, f64)>);
+struct Changes(Vec<(usize, f64, f64)>);
 
 impl CellObserver for Changes {
-    fn changed(&mut self, index: usize, old: f64) {
-        self.0.push((index, old));
+    fn changed(&mut self, index: usize, old: f64, new: f64) {
+        self.0.push((index, old, new));
     }
 }
 
@@ -79,8 +87,12 @@ impl World {
     /// `scene` carries the world's own trowel.
     pub fn new(scene: &Scene, params: WorldParams) -> Result<Self> {
         params.validate()?;
+        let model = Model {
+            edge_spill: params.edge_spill,
+            ..Model::default()
+        };
         Ok(Self {
-            sim: Simulator::new(scene),
+            sim: Simulator::with_model(scene, scene.map.resolution(), model)?,
             params,
             lost: 0.0,
             frames: 0,
@@ -120,46 +132,40 @@ impl World {
     }
 
     pub fn sweep(&mut self, start: [f64; 2], goal: [f64; 2]) -> Result<SweepResult> {
+        // the blade's cells: the edge spill lands outside them
+        let footprint = self.sim.footprint(start, goal)?;
         let mut changes = Changes::default();
         let result = self.sim.sweep_observed(start, goal, &mut changes)?;
         let count = self.sim.sweep_count();
-        let trowel = *self.sim.trowel();
+        let p = self.params;
         let (map, buffer) = self.sim.state_mut();
-        let g = *map.geometry();
-        let area = g.cell_area();
-        let length = result.length;
-        let (ux, uy) = if length > 0.0 {
-            ((goal[0] - start[0]) / length, (goal[1] - start[1]) / length)
-        } else {
-            (0.0, 1.0)
-        };
-        let half = trowel.width / 2.0;
-        let edge = half - trowel.bin_width();
-        let mut rng = Rng::keyed(&[self.params.seed, count]);
-        for &(i, old) in &changes.0 {
-            let new = map.data()[i];
-            let [x, y] = g.centre_of(i);
-            if new < old && self.params.edge_spill > 0.0 {
-                let s = ux * (y - start[1]) - uy * (x - start[0]); // left of the motion is +
-                if s.abs() > edge {
-                    let held: f64 = buffer.iter().sum();
-                    let take = (self.params.edge_spill * (old - new) * area).min(held);
-                    if take > 0.0 {
-                        for b in buffer.iter_mut() {
-                            *b -= *b / held * take;
-                        }
-                        // just outside the edge: move sideways to one cell beyond it
-                        let out = s.signum() * (half + g.resolution) - s;
-                        let (tx, ty) = (x - uy * out, y + ux * out);
-                        match g.cell_at(tx, ty) {
-                            Some((r, c)) => map.data_mut()[g.index(r, c)] += take / area,
-                            None => self.lost += take,
-                        }
-                    }
-                }
-            } else if new > old && self.params.adhesion_failure > 0.0 && rng.uniform() < self.params.adhesion_failure {
+        let area = map.geometry().cell_area();
+        let mut rng = Rng::keyed(&[p.seed, count]);
+        for &(i, old, new) in &changes.0 {
+            if !footprint[i] {
+                continue;
+            }
+            if new > old && p.adhesion_failure > 0.0 && rng.uniform() < p.adhesion_failure {
                 self.lost += (new - old) * area;
                 map.data_mut()[i] = old;
+            } else if p.roughness > 0.0 {
+                // a cell left high takes plaster from the buffer, one left low gives it;
+                // no more than the buffer holds, no lower than the bare wall
+                let held: f64 = buffer.iter().sum();
+                let e = map.data()[i];
+                let dz = (p.roughness * rng.normal()).min(held / area).max(-e.max(0.0));
+                let v = dz * area;
+                if held > 0.0 {
+                    for b in buffer.iter_mut() {
+                        *b -= *b / held * v;
+                    }
+                } else {
+                    let n = buffer.len() as f64;
+                    for b in buffer.iter_mut() {
+                        *b -= v / n;
+                    }
+                }
+                map.data_mut()[i] = e + dz;
             }
         }
         Ok(result)
@@ -180,6 +186,7 @@ mod tests {
             WorldParams {
                 edge_spill,
                 adhesion_failure,
+                roughness: 0.0,
                 seed: 9,
             },
         )
@@ -216,6 +223,7 @@ mod tests {
             WorldParams {
                 edge_spill: 1.5,
                 adhesion_failure: 0.0,
+                roughness: 0.0,
                 seed: 0
             }
         )
@@ -225,6 +233,7 @@ mod tests {
             WorldParams {
                 edge_spill: 0.0,
                 adhesion_failure: f64::NAN,
+                roughness: 0.0,
                 seed: 0
             }
         )

@@ -23,7 +23,7 @@ pub struct Cost {
 }
 
 /// Watches a rollout: keeps the undo log and the changes of work-area volume and of
-/// the terminal cost φ = Σ |G − T|·ρ² (m³; every changed cell ends at T).
+/// the terminal cost φ = Σ |G − T|·ρ² (m³).
 struct Watch<'m> {
     work: &'m [bool],
     target: f64,
@@ -48,11 +48,11 @@ impl<'m> Watch<'m> {
 
 impl CellObserver for Watch<'_> {
     #[inline(always)]
-    fn changed(&mut self, index: usize, old: f64) {
+    fn changed(&mut self, index: usize, old: f64, new: f64) {
         self.log.push((index, old));
         if self.work[index] {
-            self.work_volume += (self.target - old) * self.cell_area;
-            self.phi -= (old - self.target).abs() * self.cell_area;
+            self.work_volume += (new - old) * self.cell_area;
+            self.phi += ((new - self.target).abs() - (old - self.target).abs()) * self.cell_area;
         }
     }
 }

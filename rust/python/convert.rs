@@ -364,6 +364,10 @@ args! {
     max_incidence: f64 = real() as "max_incidence";
     edge_spill: f64 = real() as "edge_spill";
     adhesion_failure: f64 = real() as "adhesion_failure";
+    roughness: f64 = real() as "roughness";
+    model_b: Option<f64> = opt_real() as "b";
+    capacity: f64 = real() as "capacity";
+    deposition: f64 = real() as "deposition";
     work_width: f64 = real() as "work_width";
     work_height: f64 = real() as "work_height";
     margin: f64 = real() as "margin";

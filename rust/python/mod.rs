@@ -17,6 +17,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::PyElevationMap>()?;
     m.add_class::<sim::PyTrowel>()?;
     m.add_class::<sim::PyScene>()?;
+    m.add_class::<sim::PyModel>()?;
     m.add_class::<sim::PySimulator>()?;
     m.add_class::<sim::PySweepResult>()?;
     m.add_class::<sim::PyMetrics>()?;

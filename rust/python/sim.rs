@@ -7,7 +7,7 @@ use pyo3::types::{PyDict, PyTuple};
 
 use super::convert;
 use super::errors::value_error;
-use crate::{ElevationMap, Ledger, Metrics, Scene, Simulator, SweepResult, Trowel, DEFAULT_NU};
+use crate::{ElevationMap, Ledger, Metrics, Model, Scene, Simulator, SweepResult, Trowel, DEFAULT_NU};
 
 /// Sweeps run between two checks for Ctrl-C in a batch.
 const SIGNAL_CHECK_EVERY: usize = 64;
@@ -27,6 +27,13 @@ pub fn elevation_map<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, PyElev
 
 pub fn scene<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, PyScene>> {
     convert::instance(obj, "scene", "Scene")
+}
+
+pub fn model<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Option<PyRef<'py, PyModel>>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    convert::instance(obj, "model", "Model").map(Some)
 }
 
 pub fn scene_bound<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyScene>> {
@@ -121,6 +128,98 @@ impl PyElevationMap {
             self.inner.rows(),
             self.inner.cols(),
             self.inner.resolution()
+        )
+    }
+}
+
+// ---------------------------------------------------------------- Model
+
+/// What the simulator assumes about trowel and plaster beyond the scene's trowel, the
+/// parameters ``plastr.calibration.fit`` fits. The defaults are Algorithm 1 exactly.
+///
+/// ``b``: design distance of eq. 2 (m) in place of the trowel's, None: the trowel's;
+/// ``capacity``: scale on τ_acc (eq. 1); ``edge_spill``: fraction of the plaster
+/// scraped within one bin of the trowel's side edges that escapes sideways and lands
+/// one cell beyond the edge; ``deposition``: fraction of a fill that holds (the rest
+/// falls off and counts as spilled).
+#[pyclass(name = "Model", module = "plastr", frozen)]
+#[derive(Clone)]
+pub struct PyModel {
+    pub inner: Model,
+}
+
+#[pymethods]
+impl PyModel {
+    #[new]
+    #[pyo3(signature = (b = None, capacity = Model::default().capacity,
+                        edge_spill = Model::default().edge_spill, deposition = Model::default().deposition))]
+    fn new(
+        #[pyo3(from_py_with = convert::model_b)] b: Option<f64>,
+        #[pyo3(from_py_with = convert::capacity)] capacity: f64,
+        #[pyo3(from_py_with = convert::edge_spill)] edge_spill: f64,
+        #[pyo3(from_py_with = convert::deposition)] deposition: f64,
+    ) -> PyResult<Self> {
+        let inner = Model {
+            b,
+            capacity,
+            edge_spill,
+            deposition,
+        };
+        inner.validate()?;
+        Ok(Self { inner })
+    }
+
+    #[getter]
+    fn b(&self) -> Option<f64> {
+        self.inner.b
+    }
+
+    #[getter]
+    fn capacity(&self) -> f64 {
+        self.inner.capacity
+    }
+
+    #[getter]
+    fn edge_spill(&self) -> f64 {
+        self.inner.edge_spill
+    }
+
+    #[getter]
+    fn deposition(&self) -> f64 {
+        self.inner.deposition
+    }
+
+    /// True for the default: Algorithm 1 with the scene's trowel.
+    #[getter]
+    fn is_nominal(&self) -> bool {
+        self.inner == Model::default()
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<Self>().is_ok_and(|o| o.get().inner == self.inner)
+    }
+
+    fn __hash__(&self) -> u64 {
+        let m = &self.inner;
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        for v in [m.b.unwrap_or(-1.0), m.capacity, m.edge_spill, m.deposition] {
+            h = (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
+        }
+        h
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let m = slf.get().inner;
+        let args = (m.b, m.capacity, m.edge_spill, m.deposition).into_pyobject(slf.py())?;
+        Ok((slf.get_type().into_any(), args))
+    }
+
+    fn __repr__(&self) -> String {
+        let m = &self.inner;
+        let b = m.b.map_or("None".to_string(), |b| format!("{b}"));
+        format!(
+            "Model(b={b}, capacity={}, edge_spill={}, deposition={})",
+            m.capacity, m.edge_spill, m.deposition
         )
     }
 }
@@ -473,16 +572,15 @@ impl PySimulator {
 #[pymethods]
 impl PySimulator {
     #[new]
-    #[pyo3(signature = (scene, step = None))]
+    #[pyo3(signature = (scene, step = None, model = None))]
     fn new(
         #[pyo3(from_py_with = scene_bound)] scene: Bound<'_, PyScene>,
         #[pyo3(from_py_with = convert::step)] step: Option<f64>,
+        #[pyo3(from_py_with = self::model)] model: Option<PyRef<'_, PyModel>>,
     ) -> PyResult<Self> {
         let core = &scene.get().inner;
-        let inner = match step {
-            Some(s) => Simulator::with_step(core, s)?,
-            None => Simulator::new(core),
-        };
+        let model = model.map_or_else(Model::default, |m| m.inner);
+        let inner = Simulator::with_model(core, step.unwrap_or(core.map.resolution()), model)?;
         Ok(Self {
             inner,
             scene: scene.unbind(),
@@ -614,6 +712,14 @@ impl PySimulator {
     #[getter]
     fn scene(&self, py: Python<'_>) -> Py<PyScene> {
         self.scene.clone_ref(py)
+    }
+
+    /// The model the simulator runs under (``Model()``: Algorithm 1).
+    #[getter]
+    fn model(&self) -> PyModel {
+        PyModel {
+            inner: *self.inner.model(),
+        }
     }
 
     #[getter]

@@ -9,8 +9,9 @@ use super::sim::{self, PyElevationMap, PyLedger, PyMetrics, PyScene, PySweepResu
 use crate::sensing::DepthNoise;
 use crate::world::{World, WorldParams};
 
-/// The simulated real world: Algorithm 1 on the scene (with its own trowel) plus
-/// lateral spill at the trowel's edges and deposits that fail to adhere.
+/// The simulated real world: the simulator on the scene (with its own trowel) with
+/// lateral spill at the trowel's edges, plus deposits that fail to adhere and a rough
+/// finish.
 #[pyclass(name = "World", module = "plastr", subclass)]
 pub struct PyWorld {
     inner: World,
@@ -20,11 +21,13 @@ pub struct PyWorld {
 impl PyWorld {
     #[new]
     #[pyo3(signature = (scene, edge_spill = WorldParams::default().edge_spill,
-                        adhesion_failure = WorldParams::default().adhesion_failure, seed = WorldParams::default().seed))]
+                        adhesion_failure = WorldParams::default().adhesion_failure,
+                        roughness = WorldParams::default().roughness, seed = WorldParams::default().seed))]
     fn new(
         #[pyo3(from_py_with = sim::scene)] scene: PyRef<'_, PyScene>,
         #[pyo3(from_py_with = convert::edge_spill)] edge_spill: f64,
         #[pyo3(from_py_with = convert::adhesion_failure)] adhesion_failure: f64,
+        #[pyo3(from_py_with = convert::roughness)] roughness: f64,
         #[pyo3(from_py_with = convert::seed)] seed: u64,
     ) -> PyResult<Self> {
         Ok(Self {
@@ -33,6 +36,7 @@ impl PyWorld {
                 WorldParams {
                     edge_spill,
                     adhesion_failure,
+                    roughness,
                     seed,
                 },
             )?,
@@ -129,5 +133,10 @@ impl PyWorld {
     #[getter]
     fn adhesion_failure(&self) -> f64 {
         self.inner.params().adhesion_failure
+    }
+
+    #[getter]
+    fn roughness(&self) -> f64 {
+        self.inner.params().roughness
     }
 }

@@ -1,7 +1,7 @@
 //! The simulator of the paper's section II, in one folder: the elevation grid and its
 //! traversal ([`grid`]), the trowel (eqs. 1–2, [`trowel`]), the swept-rectangle
 //! rasteriser that orders a sweep's cells ([`raster`]), Algorithm 1 with its volume
-//! ledger ([`simulator`]), the scene it runs on ([`scene`]) and the paper's metrics
+//! ledger ([`simulator`]) and the model's effects beyond it ([`model`]), the scene it runs on ([`scene`]) and the paper's metrics
 //! ([`metrics`]). Planners, the simulated world and the bindings use it through the
 //! re-exports below.
 
@@ -9,6 +9,7 @@
 mod fuzz;
 pub mod grid;
 pub mod metrics;
+pub mod model;
 pub mod raster;
 pub mod scene;
 pub mod simulator;
@@ -25,6 +26,7 @@ pub(crate) fn proptest_corpus() -> Option<Box<dyn proptest::test_runner::Failure
 
 pub use grid::{CellRect, ElevationMap, Geometry, WorkArea};
 pub use metrics::{Metrics, COMPLETED_TOLERANCE};
+pub use model::Model;
 pub use scene::{Scene, DEFAULT_NU};
 pub use simulator::{smooth, CellObserver, Ledger, Simulator, SweepResult, MAX_SWEEP_LENGTH};
 pub use trowel::Trowel;

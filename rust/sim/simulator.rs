@@ -12,24 +12,46 @@
 //!
 //! After every step the bins are smoothed with 0.25·[1 2 1], ends reflected, which
 //! conserves volume. Grid + buffer + spilled volume is therefore constant.
+//!
+//! A [`Model`] other than the default adds the effects of its fields (a scale on τ_acc,
+//! imperfect deposition, lateral edge spill after the sweep); what falls off the wall or
+//! the map counts as spilled, so the ledger still balances.
 
 use crate::error::{count_within, finite, positive, within, Error, Result};
 use crate::sim::grid::{ElevationMap, WorkArea};
 use crate::sim::metrics::{self, Metrics};
+use crate::sim::model::Model;
 use crate::sim::raster::{Rasterizer, Run, RunVisitor, SweptRect};
 use crate::sim::scene::Scene;
 use crate::sim::trowel::Trowel;
 
-/// Told of every cell a sweep changes. A changed cell always ends at the target height,
-/// so the old value says everything: the planner keeps undo logs and incremental costs
-/// this way instead of copying or rescanning the grid.
+/// Told of every cell a sweep changes, in order, with its old and new elevation: the
+/// planner keeps undo logs and incremental costs this way instead of copying or
+/// rescanning the grid. (Under the default model a changed cell always ends at the
+/// target height; under others a cell may change twice in one sweep.)
 pub trait CellObserver {
-    fn changed(&mut self, index: usize, old: f64);
+    fn changed(&mut self, index: usize, old: f64, new: f64);
 }
 
 impl CellObserver for () {
     #[inline(always)]
-    fn changed(&mut self, _: usize, _: f64) {}
+    fn changed(&mut self, _: usize, _: f64, _: f64) {}
+}
+
+/// Passes changes on and keeps the scraped ones, for the edge spill after the sweep.
+struct KeepScraped<'o, O> {
+    inner: &'o mut O,
+    scraped: &'o mut Vec<(usize, f64, f64)>,
+}
+
+impl<O: CellObserver> CellObserver for KeepScraped<'_, O> {
+    #[inline(always)]
+    fn changed(&mut self, index: usize, old: f64, new: f64) {
+        if new < old {
+            self.scraped.push((index, old, new));
+        }
+        self.inner.changed(index, old, new);
+    }
 }
 
 /// The small part of the state (everything but the grid), to undo a rollout with.
@@ -61,9 +83,11 @@ pub struct SweepResult {
     pub cells: usize,
     /// Volume taken off the grid (including what was then spilled).
     pub scraped: f64,
-    /// Volume laid onto the grid from the buffer.
+    /// Volume laid onto the grid from the buffer (what holds of it, under a model with
+    /// imperfect deposition).
     pub deposited: f64,
-    /// Part of `scraped` that did not fit in the buffer and is lost.
+    /// Volume lost: the part of `scraped` that did not fit in the buffer, and under a
+    /// model other than the default, fill that fell off and edge spill off the map.
     pub spilled: f64,
 }
 
@@ -80,7 +104,9 @@ pub struct Ledger {
 pub struct Simulator {
     map: ElevationMap,
     work: WorkArea,
+    /// The scene's trowel with the model's b.
     trowel: Trowel,
+    model: Model,
     target_height: f64,
     step: f64,
     /// Σ G_0 · ρ² over the work area, for V_norm.
@@ -92,6 +118,8 @@ pub struct Simulator {
     /// After this many smoothing steps in a row the buffer is uniform to 1e-18.
     uniform_after: u64,
     raster: Rasterizer,
+    /// Scratch: the cells a sweep scraped, for the model's edge spill.
+    scraped: Vec<(usize, f64, f64)>,
 }
 
 impl Simulator {
@@ -103,6 +131,12 @@ impl Simulator {
     /// As [`Simulator::new`] with edge steps of `step` metres, within [ρ/16, 16·ρ]
     /// (finer steps only multiply the work, coarser ones skip the per-step smoothing).
     pub fn with_step(scene: &Scene, step: f64) -> Result<Self> {
+        Self::with_model(scene, step, Model::default())
+    }
+
+    /// As [`Simulator::with_step`] under `model` instead of Algorithm 1 alone.
+    pub fn with_model(scene: &Scene, step: f64, model: Model) -> Result<Self> {
+        model.validate()?;
         let rho = scene.map.resolution();
         positive("step", step)?;
         if step < rho / 16.0 || step > 16.0 * rho {
@@ -120,10 +154,16 @@ impl Simulator {
         } else {
             (1e-18f64.ln() / slowest.ln()).ceil() as u64
         };
+        let trowel = Trowel {
+            b: model.b.unwrap_or(scene.trowel.b),
+            ..scene.trowel
+        };
+        trowel.validate()?;
         Ok(Self {
             map: scene.map.clone(),
             work: scene.work_area,
-            trowel: scene.trowel,
+            trowel,
+            model,
             target_height: scene.target_height(),
             step,
             initial_volume: scene.map.volume_in(&scene.work_area.cells),
@@ -133,6 +173,7 @@ impl Simulator {
             sweeps: 0,
             uniform_after,
             raster: Rasterizer::new(),
+            scraped: Vec::new(),
         })
     }
 
@@ -175,8 +216,13 @@ impl Simulator {
         &self.work
     }
 
+    /// The scene's trowel, with the model's b.
     pub fn trowel(&self) -> &Trowel {
         &self.trowel
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
     }
 
     /// The target plane the trowel edge moves in, metres.
@@ -350,26 +396,47 @@ impl Simulator {
             .scan_footprint(self.map.data(), h)
             .map_or(f64::NEG_INFINITY, |m| m - h);
         let pitch = t.pitch_for(excess);
-        let (tau_acc, tau_dep) = (t.tau_acc(pitch), t.tau_dep(pitch));
-        let mut apply = Apply {
-            grid: self.map.data_mut(),
-            observer,
-            total: self.buffer.iter().sum(),
-            buffer: &mut self.buffer,
-            h,
-            cell_area: geometry.cell_area(),
-            tau_acc,
-            tau_dep,
-            deposit_floor: h,
-            uniform_after: self.uniform_after,
-            scraped: 0.0,
-            deposited: 0.0,
-            spilled: 0.0,
+        let (tau_acc, tau_dep) = (t.tau_acc(pitch) * self.model.capacity, t.tau_dep(pitch));
+        let total = self.buffer.iter().sum();
+        let mut scraped_cells = std::mem::take(&mut self.scraped);
+        scraped_cells.clear();
+        let spill = self.model.edge_spill > 0.0;
+        macro_rules! apply_with {
+            ($observer:expr) => {{
+                let mut apply = Apply {
+                    grid: self.map.data_mut(),
+                    observer: $observer,
+                    total,
+                    buffer: &mut self.buffer,
+                    h,
+                    cell_area: geometry.cell_area(),
+                    tau_acc,
+                    tau_dep,
+                    deposition: self.model.deposition,
+                    deposit_floor: h,
+                    uniform_after: self.uniform_after,
+                    scraped: 0.0,
+                    deposited: 0.0,
+                    spilled: 0.0,
+                };
+                apply.update_deposit_floor();
+                raster.walk(&mut apply);
+                (apply.scraped, apply.deposited, apply.spilled)
+            }};
+        }
+        let (scraped, deposited, mut spilled) = if spill {
+            apply_with!(&mut KeepScraped {
+                inner: &mut *observer,
+                scraped: &mut scraped_cells,
+            })
+        } else {
+            apply_with!(&mut *observer)
         };
-        apply.update_deposit_floor();
-        raster.walk(&mut apply);
-        let (scraped, deposited, spilled) = (apply.scraped, apply.deposited, apply.spilled);
         let cells = raster.cell_count();
+        if spill {
+            spilled += self.spill_edges(start, goal, rect.length(), &scraped_cells, observer);
+        }
+        self.scraped = scraped_cells;
         self.spilled += spilled;
         self.distance += rect.length();
         self.sweeps += 1;
@@ -389,6 +456,60 @@ impl Simulator {
     }
 }
 
+impl Simulator {
+    /// The model's lateral edge spill after a sweep that scraped `scraped` (index, old,
+    /// new): a fraction of what each cell within one bin of a side edge gave is taken
+    /// from the buffer (from each bin in proportion) and laid one cell beyond that edge.
+    /// Returns what fell off the map, m³.
+    fn spill_edges<O: CellObserver>(
+        &mut self,
+        start: [f64; 2],
+        goal: [f64; 2],
+        length: f64,
+        scraped: &[(usize, f64, f64)],
+        observer: &mut O,
+    ) -> f64 {
+        let g = *self.map.geometry();
+        let area = g.cell_area();
+        let (ux, uy) = if length > 0.0 {
+            ((goal[0] - start[0]) / length, (goal[1] - start[1]) / length)
+        } else {
+            (0.0, 1.0)
+        };
+        let half = self.trowel.width / 2.0;
+        let edge = half - self.trowel.bin_width();
+        let mut off_map = 0.0;
+        for &(i, old, new) in scraped {
+            let [x, y] = g.centre_of(i);
+            let s = ux * (y - start[1]) - uy * (x - start[0]); // left of the motion is +
+            if s.abs() <= edge {
+                continue;
+            }
+            let held: f64 = self.buffer.iter().sum();
+            let take = (self.model.edge_spill * (old - new) * area).min(held);
+            if take <= 0.0 {
+                continue;
+            }
+            for b in self.buffer.iter_mut() {
+                *b -= *b / held * take;
+            }
+            // just outside the edge: move sideways to one cell beyond it
+            let out = s.signum() * (half + g.resolution) - s;
+            match g.cell_at(x - uy * out, y + ux * out) {
+                Some((r, c)) => {
+                    let j = g.index(r, c);
+                    let before = self.map.data()[j];
+                    let after = before + take / area;
+                    self.map.data_mut()[j] = after;
+                    observer.changed(j, before, after);
+                }
+                None => off_map += take,
+            }
+        }
+        off_map
+    }
+}
+
 /// The deposit floor errs low by 1 nm, so round-off in it never skips a cell that the
 /// exact test would fill.
 const FLOOR_SLACK: f64 = 1e-9;
@@ -404,6 +525,8 @@ struct Apply<'a, O> {
     cell_area: f64,
     tau_acc: f64,
     tau_dep: f64,
+    /// The model's fraction of a fill that holds.
+    deposition: f64,
     /// No cell below this elevation can be filled in the current step: even the fullest
     /// bin cannot pay τ_dep plus its deficit. Skips the bin lookup for most bare cells.
     deposit_floor: f64,
@@ -440,7 +563,7 @@ impl<O: CellObserver> RunVisitor for Apply<'_, O> {
             if e > h {
                 let v = (e - h) * area;
                 self.grid[idx] = h;
-                self.observer.changed(idx, e);
+                self.observer.changed(idx, e, h);
                 self.scraped += v;
                 if self.total < self.tau_acc {
                     let b = run.bin(i, bins);
@@ -454,11 +577,21 @@ impl<O: CellObserver> RunVisitor for Apply<'_, O> {
                 let need = (h - e) * area;
                 let b = run.bin(i, bins);
                 if self.buffer[b] >= self.tau_dep + need {
-                    self.grid[idx] = h;
-                    self.observer.changed(idx, e);
                     self.buffer[b] -= need;
                     self.total -= need;
-                    self.deposited += need;
+                    if self.deposition < 1.0 {
+                        // the bin pays the whole fill; the part that does not hold is lost
+                        let held = self.deposition * need;
+                        let new = e + held / area;
+                        self.grid[idx] = new;
+                        self.observer.changed(idx, e, new);
+                        self.deposited += held;
+                        self.spilled += need - held;
+                    } else {
+                        self.grid[idx] = h;
+                        self.observer.changed(idx, e, h);
+                        self.deposited += need;
+                    }
                 }
             }
             idx += run.stride;
@@ -709,7 +842,7 @@ mod tests {
     fn observed_sweeps_undo_exactly() {
         struct Log(Vec<(usize, f64)>);
         impl CellObserver for Log {
-            fn changed(&mut self, index: usize, old: f64) {
+            fn changed(&mut self, index: usize, old: f64, _: f64) {
                 self.0.push((index, old));
             }
         }
@@ -742,10 +875,139 @@ mod tests {
         );
     }
 
+    /// A model's sweeps undo exactly too, though cells then change twice or end off the
+    /// plane; and every reported change is the cell's real old and new value.
+    #[test]
+    fn a_models_sweeps_undo_exactly() {
+        struct Log(Vec<(usize, f64)>, Vec<f64>);
+        impl CellObserver for Log {
+            fn changed(&mut self, index: usize, old: f64, new: f64) {
+                assert_eq!(self.1[index], old);
+                self.1[index] = new;
+                self.0.push((index, old));
+            }
+        }
+        let model = Model {
+            b: Some(0.03),
+            capacity: 0.7,
+            edge_spill: 0.3,
+            deposition: 0.8,
+        };
+        let scene = scenario_scene(2);
+        let mut sim = Simulator::with_model(&scene, scene.map.resolution(), model).unwrap();
+        sim.sweep([0.2, 0.2], [0.9, 0.7]).unwrap();
+        let (before, cp) = (sim.clone(), sim.checkpoint());
+        let mut log = Log(vec![], sim.map().data().to_vec());
+        let mut rng = Rng::new(8);
+        for _ in 0..10 {
+            let (a, b) = (
+                [rng.range(0.1, 1.2), rng.range(0.1, 0.8)],
+                [rng.range(0.1, 1.2), rng.range(0.1, 0.8)],
+            );
+            let mut plain = sim.clone();
+            let r = sim.sweep_observed(a, b, &mut log).unwrap();
+            assert_eq!(plain.sweep(a, b).unwrap(), r);
+            assert_eq!(plain.map(), sim.map());
+        }
+        assert_eq!(log.1, sim.map().data());
+        sim.restore(&cp, &log.0);
+        assert_eq!(sim.map(), before.map());
+        assert_eq!(sim.buffer(), before.buffer());
+    }
+
+    /// Each of the model's parameters does what it says, and the default is Algorithm 1.
+    #[test]
+    fn the_models_effects() {
+        let scene = scenario_scene(3);
+        let (a, b) = ([0.3, 0.25], [0.3, 0.75]);
+        let run = |model: Model| {
+            let mut sim = Simulator::with_model(&scene, scene.map.resolution(), model).unwrap();
+            let r: Vec<SweepResult> = (0..4)
+                .map(|i| {
+                    sim.sweep([a[0] + 0.1 * i as f64, a[1]], [b[0] + 0.1 * i as f64, b[1]])
+                        .unwrap()
+                })
+                .collect();
+            (sim, r)
+        };
+        let (nominal, rn) = run(Model::default());
+        let (plain, rp) = {
+            let mut sim = Simulator::new(&scene);
+            let r: Vec<SweepResult> = (0..4)
+                .map(|i| {
+                    sim.sweep([a[0] + 0.1 * i as f64, a[1]], [b[0] + 0.1 * i as f64, b[1]])
+                        .unwrap()
+                })
+                .collect();
+            (sim, r)
+        };
+        assert_eq!((nominal.map(), &rn), (plain.map(), &rp));
+        // capacity scales τ_acc
+        let (_, rc) = run(Model {
+            capacity: 0.5,
+            ..Model::default()
+        });
+        assert_eq!(rc[0].tau_acc, rn[0].tau_acc * 0.5);
+        // b replaces the trowel's: τ_dep goes with b²
+        let (sb, rb) = run(Model {
+            b: Some(0.04),
+            ..Model::default()
+        });
+        assert_eq!(sb.trowel().b, 0.04);
+        assert!((rb[0].tau_dep / rn[0].tau_dep - 4.0).abs() < 1e-12);
+        // imperfect deposition: fills end below the plane, what falls off is spilled
+        let (sd, rd) = run(Model {
+            deposition: 0.5,
+            ..Model::default()
+        });
+        let h = sd.target_height();
+        let deposited: f64 = rd.iter().map(|r| r.deposited).sum();
+        assert!(deposited > 0.0 && sd.spilled() > nominal.spilled());
+        let filled_part = sd
+            .map()
+            .data()
+            .iter()
+            .zip(scene.map.data())
+            .any(|(&now, &was)| was < now && now < h);
+        assert!(filled_part);
+        // edge spill: plaster lands just outside the swept strip's sides
+        let (ss, _) = run(Model {
+            edge_spill: 0.5,
+            ..Model::default()
+        });
+        let mut swept = vec![false; scene.map.data().len()];
+        for i in 0..4 {
+            let f = nominal
+                .footprint([a[0] + 0.1 * i as f64, a[1]], [b[0] + 0.1 * i as f64, b[1]])
+                .unwrap();
+            swept.iter_mut().zip(f).for_each(|(s, f)| *s |= f);
+        }
+        let outside = |sim: &Simulator| -> f64 {
+            sim.map()
+                .data()
+                .iter()
+                .zip(&swept)
+                .filter(|(_, &s)| !s)
+                .map(|(v, _)| v)
+                .sum()
+        };
+        assert_eq!(outside(&nominal), outside(&plain));
+        // more than 1 cm³ landed outside
+        assert!(outside(&ss) > outside(&nominal) + 1e-6 / scene.map.geometry().cell_area());
+    }
+
     #[test]
     fn step_must_be_sensible() {
         let scene = scenario_scene(0);
         assert!(Simulator::with_step(&scene, 0.0).is_err());
+        let bad = Model {
+            deposition: 2.0,
+            ..Model::default()
+        };
+        assert!(Simulator::with_model(&scene, scene.map.resolution(), bad)
+            .unwrap_err()
+            .to_string()
+            .contains("deposition"));
         assert!(Simulator::with_step(&scene, 1e-6)
             .unwrap_err()
             .to_string()
@@ -786,13 +1048,16 @@ mod tests {
                 width in 0.01f64..0.4, length in 0.02f64..0.3, bins in 1usize..24, b in 0.001f64..0.05,
                 nu in -1e-5f64..1e-4,
                 sweeps in proptest::collection::vec((-0.5f64..1.0, -0.5f64..1.0, -0.5f64..1.0, -0.5f64..1.0), 1..12),
+                capacity in 0.1f64..4.0, edge_spill in 0.0f64..1.0, deposition in 0.0f64..1.0, nominal in any::<bool>(),
             ) {
                 let mut rng = Rng::new(seed);
                 let data: Vec<f64> = (0..rows * cols).map(|_| rng.range(-0.005, 0.04)).collect();
                 let map = ElevationMap::new(rows, cols, data, res, [rng.range(-0.2, 0.2), rng.range(-0.2, 0.2)]).unwrap();
                 let trowel = Trowel { width, length, bins, b, ..Trowel::default() };
                 let scene = Scene::new(map, None, trowel, nu).unwrap();
-                let mut sim = Simulator::new(&scene);
+                // Algorithm 1, or any model: volume is accounted for either way
+                let model = if nominal { Model::default() } else { Model { b: Some(b * 1.5), capacity, edge_spill, deposition } };
+                let mut sim = Simulator::with_model(&scene, res, model).unwrap();
                 let l0 = sim.ledger();
                 // the volumes in play: the plaster, and what filling or cutting to the plane moves
                 let plane = sim.target_height().abs() * (rows * cols) as f64;
