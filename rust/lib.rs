@@ -2,10 +2,11 @@
 //!
 //! The pure-Rust core: the simulator of the paper's section II ([`sim`]: grid, trowel,
 //! rasteriser, Algorithm 1, scene, metrics), the planners ([`plan`]), the built-in
-//! scenarios ([`scenario`]), the UR10 ([`robot`]), the depth camera ([`sensing`]) and
-//! the simulated real world ([`world`]). The Python bindings live in `python/` behind
+//! scenarios ([`scenario`]), the UR10 ([`robot`]), the depth camera ([`sensing`]), the
+//! simulated real world ([`world`]) and the one-step accuracy of Table I ([`calibration`]). The Python bindings live in `python/` behind
 //! the `python` cargo feature.
 
+pub mod calibration;
 mod error;
 pub mod plan;
 mod rng;

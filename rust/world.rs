@@ -4,6 +4,11 @@
 //!
 //! - **failed adhesion**: each cell filled from the buffer fails to hold with
 //!   probability `adhesion_failure`; its fill falls off the wall and is lost;
+//! - **residue**: the blade rides up on thick plaster: a scraped cell keeps `residue`
+//!   of its excess over the plane (taken back from the buffer, no more than it holds);
+//! - **smear**: deposition is gradual, not the model's all-or-nothing threshold: a
+//!   cell under the blade that stayed below its plane gets `smear` of its deficit from
+//!   the buffer (from each bin in proportion, no more than it holds);
 //! - **finish**: a cell the blade worked (scraped or filled) is not left exactly flat:
 //!   it ends `roughness`·N(0, 1) metres off the blade's plane, the plaster going to or
 //!   coming from the buffer (no more than it holds), as trowel marks and plaster that
@@ -22,19 +27,52 @@ use nalgebra::Isometry3;
 pub struct WorldParams {
     pub edge_spill: f64,
     pub adhesion_failure: f64,
+    /// Fraction of a scraped cell's excess the blade leaves on the wall.
+    pub residue: f64,
+    /// Fraction of a swept cell's deficit smeared into it when the model would not fill it.
+    pub smear: f64,
     /// Standard deviation of the finish a worked cell is left with, metres.
     pub roughness: f64,
     pub seed: u64,
 }
 
-impl Default for WorldParams {
-    fn default() -> Self {
-        Self {
-            edge_spill: 0.15,
-            adhesion_failure: 0.1,
-            roughness: 0.0,
+/// The surfaces the world is set up for, each with effects whose one-step gap
+/// (`plastr.calibration.accuracy` with the nominal model, 6 margin walls × 10 strips
+/// sweeps, docs/results.md) matches its row of the paper's Table I.
+pub const SURFACES: [&str; 2] = ["vertical", "horizontal"];
+
+impl WorldParams {
+    /// The effects of a `surface` of [`SURFACES`], set so that the gap matches the
+    /// paper's row for it (not derived from physics): on the vertical wall the blade
+    /// leaves more residue and smears more (errors both ways, mean +0.08 mm); on the
+    /// horizontal one more fills fail to hold (the paper's +0.37 mm mean).
+    pub fn for_surface(surface: &str) -> Result<Self> {
+        let (residue, smear, adhesion_failure, roughness) = match surface {
+            "vertical" => (0.35, 0.25, 0.35, 0.0009),
+            "horizontal" => (0.15, 0.0, 0.45, 0.0008),
+            _ => {
+                return Err(Error::Unknown {
+                    what: "surface",
+                    name: surface.to_string(),
+                    known: SURFACES.join(", "),
+                })
+            }
+        };
+        Ok(Self {
+            edge_spill: 0.25,
+            adhesion_failure,
+            residue,
+            smear,
+            roughness,
             seed: 0,
-        }
+        })
+    }
+}
+
+impl Default for WorldParams {
+    /// A vertical wall.
+    fn default() -> Self {
+        Self::for_surface("vertical").expect("a known surface")
     }
 }
 
@@ -49,6 +87,8 @@ impl WorldParams {
         for (name, v) in [
             ("edge_spill", self.edge_spill),
             ("adhesion_failure", self.adhesion_failure),
+            ("smear", self.smear),
+            ("residue", self.residue),
         ] {
             if !(0.0..=1.0).contains(&v) {
                 return Err(Error::OutOfRange {
@@ -138,12 +178,41 @@ impl World {
         let result = self.sim.sweep_observed(start, goal, &mut changes)?;
         let count = self.sim.sweep_count();
         let p = self.params;
-        let (map, buffer) = self.sim.state_mut();
-        let area = map.geometry().cell_area();
+        let area = self.sim.map().geometry().cell_area();
         let mut rng = Rng::keyed(&[p.seed, count]);
+        if p.smear > 0.0 {
+            let h = self.sim.target_height();
+            let mut changed = vec![false; footprint.len()];
+            for &(i, _, _) in &changes.0 {
+                changed[i] = true;
+            }
+            let (map, buffer) = self.sim.state_mut();
+            for (i, _) in footprint.iter().enumerate().filter(|(i, &f)| f && !changed[*i]) {
+                let held: f64 = buffer.iter().sum();
+                let e = map.data()[i];
+                let v = (p.smear * (h - e) * area).min(held);
+                if v > 0.0 {
+                    for b in buffer.iter_mut() {
+                        *b -= *b / held * v;
+                    }
+                    map.data_mut()[i] = e + v / area;
+                }
+            }
+        }
+        let (map, buffer) = self.sim.state_mut();
         for &(i, old, new) in &changes.0 {
             if !footprint[i] {
                 continue;
+            }
+            if new < old && p.residue > 0.0 {
+                let held: f64 = buffer.iter().sum();
+                let v = (p.residue * (old - new) * area).min(held);
+                if v > 0.0 {
+                    for b in buffer.iter_mut() {
+                        *b -= *b / held * v;
+                    }
+                    map.data_mut()[i] = new + v / area;
+                }
             }
             if new > old && p.adhesion_failure > 0.0 && rng.uniform() < p.adhesion_failure {
                 self.lost += (new - old) * area;
@@ -178,40 +247,78 @@ mod tests {
     use crate::scenario;
     use crate::sim::trowel::Trowel;
 
-    fn world(edge_spill: f64, adhesion_failure: f64) -> World {
+    fn world(params: WorldParams) -> World {
         let s = scenario::builtin(scenario::Suite::Margin, 3).unwrap();
         let scene = Scene::new(s.map, Some(s.work_area), Trowel::default(), crate::DEFAULT_NU).unwrap();
-        World::new(
-            &scene,
-            WorldParams {
-                edge_spill,
-                adhesion_failure,
-                roughness: 0.0,
-                seed: 9,
-            },
-        )
-        .unwrap()
+        World::new(&scene, WorldParams { seed: 9, ..params }).unwrap()
     }
+
+    const IDEAL: WorldParams = WorldParams {
+        edge_spill: 0.0,
+        adhesion_failure: 0.0,
+        residue: 0.0,
+        smear: 0.0,
+        roughness: 0.0,
+        seed: 0,
+    };
 
     fn total(w: &World) -> f64 {
         w.simulator().ledger().total + w.lost()
     }
 
-    #[test]
-    fn the_world_conserves_volume_and_differs_from_the_model() {
-        let mut ideal = world(0.0, 0.0);
-        let mut real = world(0.3, 0.3);
-        let before = total(&real);
+    fn sweeps(w: &mut World) {
         let mut rng = Rng::keyed(&[5]);
         for _ in 0..40 {
             let p: [f64; 4] = std::array::from_fn(|_| rng.range(0.2, 1.0));
-            ideal.sweep([p[0], p[1] * 0.7], [p[2], p[3] * 0.7]).unwrap();
-            real.sweep([p[0], p[1] * 0.7], [p[2], p[3] * 0.7]).unwrap();
+            w.sweep([p[0], p[1] * 0.7], [p[2], p[3] * 0.7]).unwrap();
         }
-        assert!((total(&real) - before).abs() < 1e-9 * before);
-        assert!(real.lost() > 0.0 && ideal.lost() == 0.0);
-        assert_ne!(real.simulator().map(), ideal.simulator().map());
-        assert!(real.simulator().metrics().completed_area < ideal.simulator().metrics().completed_area + 0.05);
+    }
+
+    #[test]
+    fn each_effect_conserves_volume_and_differs_from_the_model() {
+        let mut ideal = world(IDEAL);
+        sweeps(&mut ideal);
+        let surfaces = SURFACES.map(|s| WorldParams::for_surface(s).unwrap());
+        let single = [
+            WorldParams {
+                edge_spill: 0.3,
+                ..IDEAL
+            },
+            WorldParams {
+                adhesion_failure: 0.3,
+                ..IDEAL
+            },
+            WorldParams { residue: 0.3, ..IDEAL },
+            WorldParams { smear: 0.3, ..IDEAL },
+            WorldParams {
+                roughness: 0.001,
+                ..IDEAL
+            },
+        ];
+        for params in single.into_iter().chain(surfaces) {
+            let mut real = world(params);
+            let before = total(&real);
+            sweeps(&mut real);
+            assert!((total(&real) - before).abs() < 1e-9 * before, "{params:?}");
+            assert_ne!(real.simulator().map(), ideal.simulator().map(), "{params:?}");
+            assert!(real.simulator().buffer().iter().all(|&b| b >= 0.0), "{params:?}");
+            assert!(
+                real.simulator().metrics().completed_area < ideal.simulator().metrics().completed_area + 0.05,
+                "{params:?}"
+            );
+        }
+        assert_eq!(ideal.lost(), 0.0);
+        let mut failing = world(WorldParams {
+            adhesion_failure: 0.3,
+            ..IDEAL
+        });
+        sweeps(&mut failing);
+        assert!(failing.lost() > 0.0);
+        assert_eq!(WorldParams::default(), WorldParams::for_surface("vertical").unwrap());
+        assert!(WorldParams::for_surface("ceiling")
+            .unwrap_err()
+            .to_string()
+            .contains("surface"));
     }
 
     #[test]
@@ -222,21 +329,30 @@ mod tests {
             &scene,
             WorldParams {
                 edge_spill: 1.5,
-                adhesion_failure: 0.0,
-                roughness: 0.0,
-                seed: 0
+                ..IDEAL
             }
         )
         .is_err());
-        assert!(World::new(
-            &scene,
-            WorldParams {
-                edge_spill: 0.0,
-                adhesion_failure: f64::NAN,
-                roughness: 0.0,
-                seed: 0
-            }
-        )
-        .is_err());
+        for (params, name) in [
+            (
+                WorldParams {
+                    adhesion_failure: f64::NAN,
+                    ..IDEAL
+                },
+                "adhesion_failure",
+            ),
+            (WorldParams { residue: -0.1, ..IDEAL }, "residue"),
+            (WorldParams { smear: 2.0, ..IDEAL }, "smear"),
+            (
+                WorldParams {
+                    roughness: 1.0,
+                    ..IDEAL
+                },
+                "roughness",
+            ),
+        ] {
+            let msg = World::new(&scene, params).unwrap_err().to_string();
+            assert!(msg.contains(name), "{msg}");
+        }
     }
 }

@@ -1,5 +1,8 @@
 """plastr.calibration: pairs from the closed loop, their files, and Table I."""
 
+import json
+import pickle
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -51,14 +54,16 @@ def test_pairs_round_trip_through_their_files(recorded, tmp_path):
 def test_table_i_separates_model_error_from_camera_noise(recorded):
     scene, _, pairs = recorded
     t = cal.accuracy(pairs, scene)
-    # unswept cells differ by the camera's noise alone (the world's is 1 mm)
-    assert 0.85e-3 < t.noise.rmse < 1.15e-3 and abs(t.noise.mean) < 1e-4
+    # unswept cells differ by the camera's noise (and the spill beyond the blade): the
+    # paper's noise row is 0.78 mm, 99 % within ±2 mm
+    assert 0.66e-3 < t.noise.rmse < 0.9e-3 and abs(t.noise.mean) < 1e-4 and t.noise.within_2mm > 0.95
     assert t.swept.cells > 0 and t.noise.cells > t.swept.cells
-    assert t.swept.rmse > 0 and 0 < t.swept.within_2mm < 1
+    # the swept cells add the world's effects: well above the noise
+    assert t.swept.rmse > 1.5 * t.noise.rmse and 0 < t.swept.within_2mm < t.noise.within_2mm
     assert t.swept.rmse == pytest.approx(np.hypot(t.swept.mean, t.swept.std))
     assert "within ±2 mm" in str(t)
     # a quieter camera: a smaller noise row
-    quiet = plastr.World(scene, seed=3, noise=0.0003)
+    quiet = plastr.World(scene, seed=3, noise=0.0002)
     q = cal.accuracy(cal.record(quiet, plastr.Strips(), actions=2), scene)
     assert q.noise.rmse < 0.6 * t.noise.rmse
 
@@ -143,3 +148,118 @@ def test_footprint_is_the_swept_rectangle():
     assert not sim.footprint((0.3, 0.2), (0.3, 0.2)).any()
     with pytest.raises(InvalidValueError):
         sim.footprint((np.nan, 0.0), (0.0, 0.0))
+
+
+def _model_pairs(scene, truth, sweeps=6):
+    """Pairs from the simulator under ``truth`` seen by a perfect camera."""
+    sim = plastr.Simulator(scene, model=truth)
+    pairs = []
+    for _ in range(sweeps):
+        s = plastr.Strips().plan(sim)
+        before, buffer = sim.elevation_map(), sim.buffer
+        sim.sweep(s.start, s.goal)
+        pairs.append(cal.Pair(before, s, sim.elevation_map(), buffer))
+    return pairs
+
+
+TRUTH = plastr.Model(b=0.035, capacity=0.6, edge_spill=0.3, deposition=0.75)
+
+
+def test_accuracy_under_a_model_is_that_simulators_prediction():
+    scene = plastr.scenarios.builtin(5, "margin")
+    pairs = _model_pairs(scene, TRUTH, sweeps=3)
+    exact = cal.accuracy(pairs, scene, TRUTH)
+    assert exact.swept.rmse < 1e-12 and exact.noise.rmse < 1e-12
+    nominal = cal.accuracy(pairs, scene)
+    assert nominal.swept.rmse > 1e-4 and nominal == cal.accuracy(pairs, scene, plastr.Model())
+    # the same number by hand, from Simulator(scene, model=...)
+    p = pairs[1]
+    sim = plastr.Simulator(scene, model=plastr.Model(edge_spill=0.1))
+    sim.observe(p.before, buffer=p.buffer)
+    fp = sim.footprint(p.sweep.start, p.sweep.goal)
+    sim.sweep(p.sweep.start, p.sweep.goal)
+    err = (sim.elevation - p.after.data)[sim.work_cells & fp]
+    t = cal.accuracy([p], scene, plastr.Model(edge_spill=0.1))
+    assert t.swept.cells == err.size
+    assert t.swept.rmse == pytest.approx(np.sqrt(np.mean(err**2)), rel=1e-9)
+    assert t.swept.within_2mm == pytest.approx(np.mean(np.abs(err) <= 0.002))
+
+
+def test_fit_recovers_what_a_model_world_does():
+    scene = plastr.scenarios.builtin(5, "margin")
+    pairs = _model_pairs(scene, TRUTH)
+    f = cal.fit(pairs, scene)
+    assert f.before == cal.accuracy(pairs, scene)
+    assert f.after == cal.accuracy(pairs, scene, f.model)
+    assert f.after.swept.rmse < 0.3 * f.before.swept.rmse
+    assert 1 <= f.evaluations <= 200 and "before:" in str(f) and "after:" in str(f)
+    # deterministic, and a bound on the work
+    assert cal.fit(pairs, scene) == f
+    assert cal.fit(pairs, scene, evaluations=5).evaluations == 5
+    # from the truth there is nothing to gain
+    assert cal.fit(pairs, scene, start=TRUTH).model == TRUTH
+
+
+def test_fit_never_does_worse_than_its_start(recorded):
+    scene, _, pairs = recorded
+    f = cal.fit(pairs, scene, evaluations=40)
+    squares = lambda t: t.swept.rmse**2 * t.swept.cells + t.noise.rmse**2 * t.noise.cells  # noqa: E731
+    assert squares(f.after) <= squares(f.before)
+    with pytest.raises(InvalidValueError, match="evaluations must lie in 1..100000, got 0"):
+        cal.fit(pairs, scene, evaluations=0)
+    with pytest.raises(InvalidTypeError, match="start must be a plastr.Model"):
+        cal.fit(pairs, scene, start={"b": 0.02})
+
+
+def test_models_round_trip_through_json(recorded, tmp_path):
+    scene, _, pairs = recorded
+    f = cal.fit(pairs[:2], scene, evaluations=10)
+    path = cal.save_model(f.model, tmp_path / "model.json", report=f)
+    assert cal.load_model(path) == f.model
+    doc = json.loads(path.read_text())
+    assert doc["format"] == "plastr-model" and doc["fit"]["after"]["swept"]["rmse"] == f.after.swept.rmse
+    assert cal.load_model(cal.save_model(plastr.Model(), tmp_path / "m.json")).is_nominal
+    for text, match in (
+        ("{", "not a plastr model JSON file"),
+        ('{"format": "other"}', "not a plastr model file"),
+        ('{"format": "plastr-model", "version": 2, "model": {}}', "version 2"),
+        ('{"format": "plastr-model", "version": 1, "model": {"bee": 1}}', "unknown model parameter"),
+        ('{"format": "plastr-model", "version": 1, "model": {"deposition": 3}}', "model deposition must lie in"),
+        ('{"format": "plastr-model", "version": 1, "model": {"b": "x"}}', "b must be"),
+    ):
+        (tmp_path / "bad.json").write_text(text)
+        with pytest.raises(ScenarioFileError, match=match):
+            cal.load_model(tmp_path / "bad.json")
+    with pytest.raises(InvalidTypeError, match="model must be a plastr.Model"):
+        cal.save_model("model", tmp_path / "x.json")
+
+
+def test_the_simulator_runs_under_a_model():
+    scene = plastr.scenarios.builtin(0, "margin")
+    sim = plastr.Simulator(scene, model=TRUTH)
+    assert sim.model == TRUTH and plastr.Simulator(scene).model.is_nominal
+    assert sim.copy().model == TRUTH
+    total = sim.ledger().total
+    for s in ((0.3, 0.2), (0.3, 0.7)), ((0.6, 0.7), (0.6, 0.2)), ((0.2, 0.4), (1.0, 0.45)):
+        sim.sweep(*s)
+    assert sim.ledger().total == pytest.approx(total, rel=1e-9)
+    # planners plan on the model they are given
+    a = plastr.planner("plastr", seed=1).plan(plastr.Simulator(scene))
+    b = plastr.planner("plastr", seed=1).plan(plastr.Simulator(scene, model=TRUTH))
+    assert a != b
+    with pytest.raises(InvalidTypeError, match="model must be a plastr.Model"):
+        plastr.Simulator(scene, model="nominal")
+    with pytest.raises(InvalidValueError, match="model capacity must be positive"):
+        plastr.Model(capacity=0)
+    assert pickle.loads(pickle.dumps(TRUTH)) == TRUTH and hash(TRUTH) == hash(pickle.loads(pickle.dumps(TRUTH)))
+
+
+def test_world_surfaces():
+    scene = plastr.scenarios.builtin(0, "margin")
+    v, h = plastr.World(scene), plastr.World(scene, surface="horizontal")
+    assert v.surface == "vertical" and h.surface == "horizontal" and v.effects != h.effects
+    assert plastr.World(scene, surface="horizontal", smear=0.5).effects == {**h.effects, "smear": 0.5}
+    with pytest.raises(InvalidValueError, match="unknown surface 'ceiling'; known: vertical, horizontal"):
+        plastr.World(scene, surface="ceiling")
+    with pytest.raises(InvalidValueError, match="residue must lie in"):
+        plastr.World(scene, residue=1.5)

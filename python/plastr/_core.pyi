@@ -44,6 +44,8 @@ __all__ = [
     "Elites",
     "elites_off",
     "rotation_vector",
+    "table_i",
+    "TABLE_I_WITHIN",
 ]
 
 __version__: str
@@ -54,6 +56,7 @@ ELITE_MECHANISMS: list[str]
 COMPLETED_TOLERANCE: float
 MAX_SWEEP_LENGTH: float
 DEFAULT_NU: float
+TABLE_I_WITHIN: float
 
 _Point = Tuple[float, float]
 _Area = Tuple[float, float, float, float]
@@ -462,10 +465,13 @@ class World:
     def __new__(
         cls,
         scene: Scene,
-        edge_spill: float = ...,
-        adhesion_failure: float = ...,
-        roughness: float = ...,
-        seed: int = ...,
+        surface: str = ...,
+        edge_spill: Optional[float] = None,
+        adhesion_failure: Optional[float] = None,
+        residue: Optional[float] = None,
+        smear: Optional[float] = None,
+        roughness: Optional[float] = None,
+        seed: int = 0,
     ) -> World: ...
     def render_depth(
         self,
@@ -495,4 +501,17 @@ class World:
     @property
     def adhesion_failure(self) -> float: ...
     @property
+    def residue(self) -> float: ...
+    @property
+    def smear(self) -> float: ...
+    @property
     def roughness(self) -> float: ...
+    @property
+    def surface(self) -> str: ...
+
+_Sums = Tuple[int, float, float, int]
+
+def table_i(
+    pairs: Sequence[Tuple[Scene, ElevationMap, npt.ArrayLike, npt.ArrayLike, ElevationMap, Optional[npt.ArrayLike]]],
+    model: Optional[Model] = None,
+) -> Tuple[_Sums, _Sums]: ...

@@ -8,11 +8,24 @@ collects pairs from the simulated real world (:class:`plastr.World`) in the clos
 loop; pairs from a robot (a bag of depth frames ingested with ``plastr ingest`` and
 the sweeps executed) are saved the same way and load with :func:`load_pairs`.
 
-:func:`accuracy` is the paper's Table I protocol: the nominal simulator is set to the
-measured map before each sweep (and the recorded buffer), predicts the sweep, and is
-compared with the measured map after it. ``swept`` is over the cells of the swept
-rectangle (``Simulator.footprint``), ``noise`` over the cells no sweep of the pair
-touched, where the difference is the camera's alone.
+:func:`accuracy` is the paper's Table I protocol (computed in ``rust/calibration.rs``):
+the simulator (nominal, or under a :class:`plastr.Model`) is set to the measured map
+before each sweep (and the recorded buffer), predicts the sweep, and is compared with
+the measured map after it. ``swept`` is over the cells of the swept rectangle
+(``Simulator.footprint``), ``noise`` over the cells no sweep of the pair touched,
+where the difference is the camera's (and whatever the world did beyond the blade).
+
+:func:`fit` finds the :class:`plastr.Model` that predicts a set of pairs best (least
+squared one-step error over the work area), by a bounded pattern search from the
+nominal model; :func:`save_model` / :func:`load_model` keep it as JSON, and
+``plastr.Simulator(scene, model=...)``, ``plastr experiment --model`` run under it.
+
+The pairs need the scene they were planned on: its target height (fixed per episode
+by the first measurement, eq. 3), work area and trowel are not in the measurements.
+
+The model file format (JSON): ``{"format": "plastr-model", "version": 1, "model":
+{"b": metres or null, "capacity": ..., "edge_spill": ..., "deposition": ...}}``, and
+optionally ``"fit"``: the fit's report (pairs, Table I before and after), for people.
 
 The pair file format (one ``.npz`` per pair, ``pair-00000.npz``, ... in a folder):
 ``before`` and ``after`` (2-D float64, metres, rows along y, the same grid),
@@ -24,28 +37,40 @@ empty: none).
 from __future__ import annotations
 
 import io
+import json
+import math
 import os
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import List, Optional, Sequence, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
-from ._core import ElevationMap, Simulator, Sweep
+from . import _core
+from ._core import ElevationMap, Model, Sweep
 from ._files import atomic_write
 from .errors import InvalidTypeError, InvalidValueError, ScenarioFileError
 from .planners import Planner
 from .scene import Scene
 from .world import World, closed_loop
 
-__all__ = ["Pair", "Row", "TableI", "record", "save_pairs", "load_pairs", "accuracy"]
+__all__ = [
+    "Pair",
+    "Row",
+    "TableI",
+    "Fit",
+    "record",
+    "save_pairs",
+    "load_pairs",
+    "accuracy",
+    "fit",
+    "save_model",
+    "load_model",
+]
 
 PathLike = Union[str, "os.PathLike[str]"]
-
-#: The paper's Table I tolerance: a cell's prediction is within ±2 mm of the measurement.
-WITHIN = 0.002
 
 
 @dataclass(frozen=True)
@@ -77,7 +102,7 @@ class Pair:
 class Row:
     """One row of Table I: the prediction error (predicted − measured) over some cells:
     ``mean``, ``std`` and ``rmse`` in metres, ``within_2mm`` the fraction of cells
-    within ±2 mm, ``cells`` how many cells."""
+    within ±2 mm (``plastr._core.TABLE_I_WITHIN``), ``cells`` how many cells."""
 
     mean: float
     std: float
@@ -88,7 +113,7 @@ class Row:
     def __str__(self) -> str:
         return (
             f"RMSE {self.rmse * 1e3:.2f} mm, {self.mean * 1e3:+.2f} ± {self.std * 1e3:.2f} mm, "
-            f"{self.within_2mm:.0%} within ±2 mm ({self.cells} cells)"
+            f"{self.within_2mm:.0%} within ±{_core.TABLE_I_WITHIN * 1e3:g} mm ({self.cells} cells)"
         )
 
 
@@ -104,50 +129,201 @@ class TableI:
         return f"swept: {self.swept}\nnoise: {self.noise}"
 
 
-def _row(errors: npt.NDArray[np.float64]) -> Row:
-    if errors.size == 0:
+def _row(sums: Tuple[int, float, float, int]) -> Row:
+    cells, total, total_sq, within = sums
+    if cells == 0:
         nan = float("nan")
         return Row(nan, nan, nan, nan, 0)
+    mean, mean_sq = total / cells, total_sq / cells
     return Row(
-        mean=float(errors.mean()),
-        std=float(errors.std()),
-        rmse=float(np.sqrt(np.mean(errors**2))),
-        within_2mm=float(np.mean(np.abs(errors) <= WITHIN)),
-        cells=int(errors.size),
+        mean=mean,
+        std=math.sqrt(max(mean_sq - mean * mean, 0.0)),
+        rmse=math.sqrt(mean_sq),
+        within_2mm=within / cells,
+        cells=cells,
     )
 
 
-def accuracy(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]]) -> TableI:
-    """Table I of ``pairs`` for the simulator of ``scene``: the scene the pairs'
-    sweeps were planned on (its grid, work area, trowel and target height, which stays
-    fixed over an episode; on a robot, the scene ingested from the first measurement),
-    or one scene per pair, to pool pairs of several walls. Only cells in the work area
-    count."""
-    pairs = list(pairs)
+def _scenes(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]]) -> List[Scene]:
     if not pairs:
         raise InvalidValueError("pairs must hold at least one pair")
     scenes = [scene] * len(pairs) if isinstance(scene, Scene) else list(scene)
     if len(scenes) != len(pairs):
         raise InvalidValueError(f"scene must be one scene or one per pair, got {len(scenes)} for {len(pairs)} pairs")
-    for i, sc in enumerate(scenes):
+    for i, (p, sc) in enumerate(zip(pairs, scenes)):
         if not isinstance(sc, Scene):
             raise InvalidTypeError(f"scene[{i}] must be a plastr.Scene, got {type(sc).__name__}")
-    swept: List[npt.NDArray[np.float64]] = []
-    noise: List[npt.NDArray[np.float64]] = []
-    for i, (p, scene) in enumerate(zip(pairs, scenes)):
         if not isinstance(p, Pair):
             raise InvalidTypeError(f"pairs[{i}] must be a plastr.calibration.Pair, got {type(p).__name__}")
-        sim = Simulator(scene)
-        sim.observe(p.before, buffer=p.buffer if p.buffer is not None else np.zeros_like(sim.buffer))
-        work = sim.work_cells
-        footprint = sim.footprint(p.sweep.start, p.sweep.goal)
-        sim.sweep(p.sweep.start, p.sweep.goal)
-        error = sim.elevation - p.after.data
-        # unmeasured cells (NaN in an ingested map) are left out
-        valid = work & np.isfinite(error)
-        swept.append(error[valid & footprint])
-        noise.append(error[valid & ~footprint])
-    return TableI(swept=_row(np.concatenate(swept)), noise=_row(np.concatenate(noise)))
+    return scenes
+
+
+_Sums = Tuple[Tuple[int, float, float, int], Tuple[int, float, float, int]]
+
+
+def _sums(pairs: Sequence[Pair], scenes: Sequence[Scene], model: Optional[Model]) -> _Sums:
+    args = [(sc, p.before, p.sweep.start, p.sweep.goal, p.after, p.buffer) for p, sc in zip(pairs, scenes)]
+    return _core.table_i(args, model)
+
+
+def accuracy(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]], model: Optional[Model] = None) -> TableI:
+    """Table I of ``pairs`` for the simulator of ``scene`` under ``model`` (None:
+    Algorithm 1): ``scene`` is the one the pairs' sweeps were planned on (its grid,
+    work area, trowel and target height, which stays fixed over an episode; on a robot,
+    the scene ingested from the first measurement), or one scene per pair, to pool
+    pairs of several walls. Only measured cells in the work area count."""
+    pairs = list(pairs)
+    swept, noise = _sums(pairs, _scenes(pairs, scene), model)
+    return TableI(swept=_row(swept), noise=_row(noise))
+
+
+@dataclass(frozen=True)
+class Fit:
+    """What :func:`fit` found: the ``model``, Table I of the pairs under the starting
+    model (``before``) and under it (``after``), and the models it scored."""
+
+    model: Model
+    before: TableI
+    after: TableI
+    evaluations: int
+
+    def __str__(self) -> str:
+        return f"{self.model}\nbefore:\n{self.before}\nafter:\n{self.after}"
+
+
+#: The ranges :func:`fit` searches: b and capacity as factors on the nominal value, on a
+#: log scale (a quarter to four times), edge spill and deposition as fractions.
+FIT_RANGES: Dict[str, Tuple[float, float]] = {
+    "b": (0.25, 4.0),
+    "capacity": (0.25, 4.0),
+    "edge_spill": (0.0, 0.8),
+    "deposition": (0.2, 1.0),
+}
+_LOG = ("b", "capacity")
+
+
+def fit(
+    pairs: Sequence[Pair],
+    scene: Union[Scene, Sequence[Scene]],
+    start: Optional[Model] = None,
+    evaluations: int = 200,
+) -> Fit:
+    """The :class:`plastr.Model` under which the simulator predicts ``pairs`` best: the
+    least mean squared one-step error over the work area's measured cells (as
+    :func:`accuracy`), found by a pattern search over the parameters of
+    :data:`FIT_RANGES` from ``start`` (None: the nominal model), halving its step when
+    no move helps, with at most ``evaluations`` models scored. Deterministic; the
+    pairs are scored in parallel in the core."""
+    if isinstance(evaluations, bool) or not isinstance(evaluations, int):
+        raise InvalidTypeError(f"evaluations must be an int, got {type(evaluations).__name__}")
+    if not 1 <= evaluations <= 100_000:
+        raise InvalidValueError(f"evaluations must lie in 1..100000, got {evaluations}")
+    if start is not None and not isinstance(start, Model):
+        raise InvalidTypeError(f"start must be a plastr.Model, got {type(start).__name__}")
+    pairs = list(pairs)
+    scenes = _scenes(pairs, scene)
+    start = start or Model()
+    b0 = scenes[0].trowel.b
+    nominal = {"b": b0, "capacity": 1.0}
+
+    def to_unit(m: Model) -> List[float]:
+        out = []
+        for k, (lo, hi) in FIT_RANGES.items():
+            v = getattr(m, k)
+            if k == "b" and v is None:
+                v = b0
+            if k in _LOG:
+                u = math.log(v / nominal[k] / lo) / math.log(hi / lo)
+            else:
+                u = (v - lo) / (hi - lo)
+            out.append(min(max(u, 0.0), 1.0))
+        return out
+
+    def to_model(u: Sequence[float]) -> Model:
+        kw: Dict[str, Any] = {}
+        for x, (k, (lo, hi)) in zip(u, FIT_RANGES.items()):
+            kw[k] = nominal[k] * lo * (hi / lo) ** x if k in _LOG else lo + x * (hi - lo)
+        return Model(**kw)
+
+    count = 0
+
+    def score(u: Sequence[float]) -> float:
+        nonlocal count
+        count += 1
+        swept, noise = _sums(pairs, scenes, to_model(u))
+        return (swept[2] + noise[2]) / max(swept[0] + noise[0], 1)
+
+    before = accuracy(pairs, scenes, start)
+    best_u = to_unit(start)
+    best_model = start
+    best = score(best_u)
+    step = 0.25
+    while step >= 1 / 256 and count < evaluations:
+        moved = False
+        for k in range(len(best_u)):
+            for sign in (1.0, -1.0):
+                if count >= evaluations:
+                    break
+                u = list(best_u)
+                u[k] = min(max(u[k] + sign * step, 0.0), 1.0)
+                if u == best_u:
+                    continue
+                s = score(u)
+                if s < best:
+                    best, best_u, best_model, moved = s, u, to_model(u), True
+                    break
+        if not moved:
+            step /= 2
+    return Fit(model=best_model, before=before, after=accuracy(pairs, scenes, best_model), evaluations=count)
+
+
+MODEL_FORMAT = "plastr-model"
+_MODEL_KEYS = ("b", "capacity", "edge_spill", "deposition")
+
+
+def save_model(model: Model, path: PathLike, report: Optional[Fit] = None) -> Path:
+    """Writes ``model`` as JSON (format in the module docs), whole or not at all, with
+    ``report``'s Table I before and after for people; returns the path."""
+    if not isinstance(model, Model):
+        raise InvalidTypeError(f"model must be a plastr.Model, got {type(model).__name__}")
+    doc: Dict[str, Any] = {
+        "format": MODEL_FORMAT,
+        "version": 1,
+        "model": {k: getattr(model, k) for k in _MODEL_KEYS},
+    }
+    if report is not None:
+        doc["fit"] = {
+            "evaluations": report.evaluations,
+            **{
+                when: {row: vars(getattr(table, row)) for row in ("swept", "noise")}
+                for when, table in (("before", report.before), ("after", report.after))
+            },
+        }
+    out = Path(path)
+    atomic_write(out, (json.dumps(doc, indent=2) + "\n").encode())
+    return out
+
+
+def load_model(path: PathLike) -> Model:
+    """The model of a JSON file written by :func:`save_model`; a file that is not one
+    raises ScenarioFileError naming it and the problem."""
+    p = Path(path)
+    try:
+        doc = json.loads(p.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ScenarioFileError(f"{p}: not a plastr model JSON file ({e})") from e
+    if not isinstance(doc, dict) or doc.get("format") != MODEL_FORMAT or not isinstance(doc.get("model"), dict):
+        raise ScenarioFileError(f"{p}: not a plastr model file (no format {MODEL_FORMAT!r} with a 'model' object)")
+    if doc.get("version") != 1:
+        raise ScenarioFileError(f"{p}: model file version {doc.get('version')!r}, this plastr reads version 1")
+    fields = doc["model"]
+    unknown = sorted(set(fields) - set(_MODEL_KEYS))
+    if unknown:
+        raise ScenarioFileError(f"{p}: unknown model parameter(s) {', '.join(map(repr, unknown))}")
+    try:
+        return Model(**fields)
+    except (InvalidValueError, InvalidTypeError) as e:
+        raise ScenarioFileError(f"{p}: {e}") from e
 
 
 def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -> List[Pair]:

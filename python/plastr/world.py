@@ -39,28 +39,48 @@ KINECT_NFOV = CameraModel(504.0, 504.2, 321.3, 288.9, 640, 576, [0.05, -0.02, 0.
 
 class World:
     """The real wall, simulated: ``sweep`` executes, ``sense`` returns depth frames as
-    a Kinect would (uint16 millimetres, 0 invalid). ``edge_spill``: fraction of the
-    plaster scraped within a bin of the trowel's edges that escapes sideways;
-    ``adhesion_failure``: probability that a filled cell does not hold; ``trowel``: the
-    world's own trowel (default: the scene's with ``b`` × 1.5)."""
+    a Kinect would (uint16 millimetres, 0 invalid).
+
+    ``surface``: "vertical" (default) or "horizontal", which sets the effects below to
+    that surface's preset (``rust/world.rs``; each preset's one-step gap matches its row
+    of the paper's Table I); any effect given replaces its preset value.
+    ``edge_spill``: fraction of the plaster scraped within a bin of the trowel's edges
+    that escapes sideways; ``adhesion_failure``: probability that a filled cell does not
+    hold; ``residue``: fraction of a scraped cell's excess the blade rides over and
+    leaves; ``smear``: fraction of a swept cell's deficit smeared into it where the
+    model's threshold would leave it; ``roughness``: standard deviation of the finish a
+    worked cell is left with (m). ``trowel``: the world's own trowel (default: the
+    scene's with ``b`` × 1.5). ``noise``, ``quantum``, ``dropout``: the camera's depth
+    noise (m), quantisation (m) and fraction of dropped pixels."""
 
     def __init__(
         self,
         scene: Scene,
+        surface: str = "vertical",
         edge_spill: Optional[float] = None,
         adhesion_failure: Optional[float] = None,
+        residue: Optional[float] = None,
+        smear: Optional[float] = None,
+        roughness: Optional[float] = None,
         trowel: Optional[Trowel] = None,
         camera: Optional[_core.CameraModel] = None,
         camera_pose: Optional[npt.ArrayLike] = None,
-        noise: float = 0.001,
+        noise: float = 0.00065,
         quantum: float = 0.001,
         dropout: float = 0.005,
         seed: Optional[int] = None,
     ) -> None:
         if not isinstance(scene, _core.Scene):
             raise InvalidTypeError(f"scene must be a plastr.Scene, got {type(scene).__name__}")
-        # None: the core's default (rust/world.rs), which also checks what is given
-        given = {"edge_spill": edge_spill, "adhesion_failure": adhesion_failure, "seed": seed}
+        # None: the surface's preset (rust/world.rs), which also checks what is given
+        given = {
+            "edge_spill": edge_spill,
+            "adhesion_failure": adhesion_failure,
+            "residue": residue,
+            "smear": smear,
+            "roughness": roughness,
+            "seed": seed,
+        }
         effects: Dict[str, Any] = {k: v for k, v in given.items() if v is not None}
         t = scene.trowel
         hidden = trowel or Trowel(
@@ -73,7 +93,7 @@ class World:
             clearance=t.clearance,
         )
         self.scene = scene
-        self._world = _core.World(Scene(scene.elevation_map, scene.work_area, hidden, scene.nu), **effects)
+        self._world = _core.World(Scene(scene.elevation_map, scene.work_area, hidden, scene.nu), surface, **effects)
         x0, y0, x1, y1 = scene.work_area
         self.camera = camera or KINECT_NFOV
         self.camera_pose = np.asarray(
@@ -139,6 +159,16 @@ class World:
     @property
     def seed(self) -> int:
         return int(self._world.seed)
+
+    @property
+    def surface(self) -> str:
+        return str(self._world.surface)
+
+    @property
+    def effects(self) -> Dict[str, float]:
+        """The world's effects beyond Algorithm 1, as set."""
+        w = self._world
+        return {k: float(getattr(w, k)) for k in ("edge_spill", "adhesion_failure", "residue", "smear", "roughness")}
 
     @property
     def sweep_count(self) -> int:

@@ -1,6 +1,7 @@
 //! Python bindings (`plastr._core`), behind the `python` cargo feature: conversions,
 //! error mapping and GIL handling only. All computation lives in the core modules.
 
+mod calibration;
 mod convert;
 mod errors;
 mod plan;
@@ -29,6 +30,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<plan::PyPlastr>()?;
     m.add_class::<plan::PyElites>()?;
     m.add_function(wrap_pyfunction!(plan::elites_off, m)?)?;
+    m.add_function(wrap_pyfunction!(calibration::table_i, m)?)?;
+    m.add("TABLE_I_WITHIN", crate::calibration::WITHIN)?;
     m.add_class::<plan::PyPlanReport>()?;
     m.add_class::<robot::PyRobot>()?;
     m.add_class::<sensing::PyCameraModel>()?;

@@ -156,7 +156,7 @@ impl PyModel {
     fn new(
         #[pyo3(from_py_with = convert::model_b)] b: Option<f64>,
         #[pyo3(from_py_with = convert::capacity)] capacity: f64,
-        #[pyo3(from_py_with = convert::edge_spill)] edge_spill: f64,
+        #[pyo3(from_py_with = convert::model_edge_spill)] edge_spill: f64,
         #[pyo3(from_py_with = convert::deposition)] deposition: f64,
     ) -> PyResult<Self> {
         let inner = Model {

@@ -15,32 +15,45 @@ use crate::world::{World, WorldParams};
 #[pyclass(name = "World", module = "plastr", subclass)]
 pub struct PyWorld {
     inner: World,
+    surface: String,
 }
 
 #[pymethods]
 impl PyWorld {
+    /// The effects default to those of ``surface`` ("vertical" or "horizontal"); any
+    /// given one replaces its preset value.
     #[new]
-    #[pyo3(signature = (scene, edge_spill = WorldParams::default().edge_spill,
-                        adhesion_failure = WorldParams::default().adhesion_failure,
-                        roughness = WorldParams::default().roughness, seed = WorldParams::default().seed))]
+    #[pyo3(signature = (scene, surface = "vertical".to_string(), edge_spill = None, adhesion_failure = None,
+                        residue = None, smear = None, roughness = None, seed = 0))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         #[pyo3(from_py_with = sim::scene)] scene: PyRef<'_, PyScene>,
-        #[pyo3(from_py_with = convert::edge_spill)] edge_spill: f64,
-        #[pyo3(from_py_with = convert::adhesion_failure)] adhesion_failure: f64,
-        #[pyo3(from_py_with = convert::roughness)] roughness: f64,
+        #[pyo3(from_py_with = convert::surface)] surface: String,
+        #[pyo3(from_py_with = convert::edge_spill)] edge_spill: Option<f64>,
+        #[pyo3(from_py_with = convert::adhesion_failure)] adhesion_failure: Option<f64>,
+        #[pyo3(from_py_with = convert::residue)] residue: Option<f64>,
+        #[pyo3(from_py_with = convert::smear)] smear: Option<f64>,
+        #[pyo3(from_py_with = convert::roughness)] roughness: Option<f64>,
         #[pyo3(from_py_with = convert::seed)] seed: u64,
     ) -> PyResult<Self> {
+        let p = WorldParams::for_surface(&surface)?;
+        let params = WorldParams {
+            edge_spill: edge_spill.unwrap_or(p.edge_spill),
+            adhesion_failure: adhesion_failure.unwrap_or(p.adhesion_failure),
+            residue: residue.unwrap_or(p.residue),
+            smear: smear.unwrap_or(p.smear),
+            roughness: roughness.unwrap_or(p.roughness),
+            seed,
+        };
         Ok(Self {
-            inner: World::new(
-                &scene.inner,
-                WorldParams {
-                    edge_spill,
-                    adhesion_failure,
-                    roughness,
-                    seed,
-                },
-            )?,
+            inner: World::new(&scene.inner, params)?,
+            surface,
         })
+    }
+
+    #[getter]
+    fn surface(&self) -> &str {
+        &self.surface
     }
 
     /// A depth frame (height × width, metres, NaN invalid) of the wall as it is now, as
@@ -133,6 +146,16 @@ impl PyWorld {
     #[getter]
     fn adhesion_failure(&self) -> f64 {
         self.inner.params().adhesion_failure
+    }
+
+    #[getter]
+    fn residue(&self) -> f64 {
+        self.inner.params().residue
+    }
+
+    #[getter]
+    fn smear(&self) -> f64 {
+        self.inner.params().smear
     }
 
     #[getter]
