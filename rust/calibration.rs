@@ -133,6 +133,8 @@ mod tests {
             capacity: 0.6,
             edge_spill: 0.2,
             deposition: 0.8,
+            residue: 0.2,
+            smear: 0.2,
         };
         let mut world = Simulator::with_model(&scene, scene.map.resolution(), truth).unwrap();
         let mut maps = vec![world.map().clone()];

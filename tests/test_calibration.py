@@ -263,3 +263,44 @@ def test_world_surfaces():
         plastr.World(scene, surface="ceiling")
     with pytest.raises(InvalidValueError, match="residue must lie in"):
         plastr.World(scene, residue=1.5)
+
+
+def test_record_and_calibrate_from_the_command_line(tmp_path, capsys):
+    from plastr.cli import main
+
+    rec = tmp_path / "rec"
+    assert main(["record", "--out", str(rec), "--count", "2", "--actions", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "Table I of 4 pairs from 2 walls (vertical world, nominal model)" in out and "swept: RMSE" in out
+    assert sorted(p.name for p in (rec / "margin-00").iterdir()) == ["pair-00000.npz", "pair-00001.npz", "scene.npz"]
+    pairs, scenes = cal.load_recordings([rec])
+    assert len(pairs) == len(scenes) == 4
+    # the scene is the one the sweeps were planned on: the first measurement
+    np.testing.assert_array_equal(scenes[0].elevation_map.data, pairs[0].before.data)
+    # resumed: nothing recorded again
+    assert main(["record", "--out", str(rec), "--count", "2", "--actions", "2"]) == 0
+    assert "already recorded" in capsys.readouterr().err
+    model = tmp_path / "model.json"
+    args = ["calibrate", str(rec / "margin-00"), "--check", str(rec / "margin-01"), "--out", str(model)]
+    assert main([*args, "--evaluations", "8"]) == 0
+    out = capsys.readouterr().out
+    assert "Table I, nominal model:" in out and "held-out, fitted model:" in out
+    fitted = cal.load_model(model)
+    # an experiment under the model, resumable only with it
+    exp = tmp_path / "exp"
+    base = ["experiment", "--out", str(exp), "--scenarios", "margin", "--count", "1", "--planners", "strips"]
+    assert main([*base, "--actions", "2", "--model", str(model), "--quiet", "--no-pictures"]) == 0
+    rec0 = plastr.records.load_records(exp)[0]
+    assert rec0["model"] == fitted.as_dict()
+    # the replay runs under the model and gives the recorded metrics back
+    sim = plastr.records.replay(rec0)
+    assert sim.model == fitted
+    for s in rec0["sweeps"]:
+        sim.sweep(s[:2], s[2:])
+    assert sim.metrics().as_dict() == rec0["metrics"][-1]
+    assert main([*base, "--actions", "2", "--quiet", "--no-pictures"]) == 2
+    assert "holds an experiment with the model" in capsys.readouterr().err
+    assert main(["calibrate", str(tmp_path / "nothing"), "--out", str(model)]) == 2
+    assert main(["record", "--out", str(rec), "--planner", "nope"]) == 2
+    assert main(["record", "--out", str(tmp_path / "r2"), "--count", "1", "--surface", "ceiling"]) == 2
+    assert "unknown surface 'ceiling'" in capsys.readouterr().err

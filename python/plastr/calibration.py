@@ -24,8 +24,13 @@ The pairs need the scene they were planned on: its target height (fixed per epis
 by the first measurement, eq. 3), work area and trowel are not in the measurements.
 
 The model file format (JSON): ``{"format": "plastr-model", "version": 1, "model":
-{"b": metres or null, "capacity": ..., "edge_spill": ..., "deposition": ...}}``, and
+{"b": metres or null, "capacity": ..., "edge_spill": ..., "deposition": ..., "residue": ...,
+"smear": ...}}``, and
 optionally ``"fit"``: the fit's report (pairs, Table I before and after), for people.
+
+A recording (what ``plastr record`` writes, one folder per wall) is a pair folder with
+``scene.npz``, the scene the sweeps were planned on (:func:`belief_scene`), beside
+the pairs: :func:`save_recording`, :func:`load_recordings`.
 
 The pair file format (one ``.npz`` per pair, ``pair-00000.npz``, ... in a folder):
 ``before`` and ``after`` (2-D float64, metres, rows along y, the same grid),
@@ -68,6 +73,9 @@ __all__ = [
     "fit",
     "save_model",
     "load_model",
+    "belief_scene",
+    "save_recording",
+    "load_recordings",
 ]
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -198,6 +206,8 @@ FIT_RANGES: Dict[str, Tuple[float, float]] = {
     "capacity": (0.25, 4.0),
     "edge_spill": (0.0, 0.8),
     "deposition": (0.2, 1.0),
+    "residue": (0.0, 0.6),
+    "smear": (0.0, 0.6),
 }
 _LOG = ("b", "capacity")
 
@@ -278,7 +288,6 @@ def fit(
 
 
 MODEL_FORMAT = "plastr-model"
-_MODEL_KEYS = ("b", "capacity", "edge_spill", "deposition")
 
 
 def save_model(model: Model, path: PathLike, report: Optional[Fit] = None) -> Path:
@@ -289,7 +298,7 @@ def save_model(model: Model, path: PathLike, report: Optional[Fit] = None) -> Pa
     doc: Dict[str, Any] = {
         "format": MODEL_FORMAT,
         "version": 1,
-        "model": {k: getattr(model, k) for k in _MODEL_KEYS},
+        "model": model.as_dict(),
     }
     if report is not None:
         doc["fit"] = {
@@ -317,7 +326,7 @@ def load_model(path: PathLike) -> Model:
     if doc.get("version") != 1:
         raise ScenarioFileError(f"{p}: model file version {doc.get('version')!r}, this plastr reads version 1")
     fields = doc["model"]
-    unknown = sorted(set(fields) - set(_MODEL_KEYS))
+    unknown = sorted(set(fields) - set(Model().as_dict()))
     if unknown:
         raise ScenarioFileError(f"{p}: unknown model parameter(s) {', '.join(map(repr, unknown))}")
     try:
@@ -340,6 +349,48 @@ def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -
 
     closed_loop(world, planner, actions, frames, on_sweep=keep)
     return pairs
+
+
+def belief_scene(world: World, pairs: Sequence[Pair]) -> Scene:
+    """The scene ``pairs`` recorded from ``world`` were planned on, as the closed loop
+    builds it: the first measurement (``pairs[0].before``) with the world's work area,
+    trowel and ν; so its target height is the one the sweeps ran at."""
+    s = world.scene
+    return Scene(pairs[0].before, s.work_area, s.trowel, s.nu)
+
+
+SCENE_FILE = "scene.npz"
+
+
+def save_recording(pairs: Sequence[Pair], scene: Scene, folder: PathLike) -> Path:
+    """Writes ``pairs`` (:func:`save_pairs`) and then ``scene`` as ``scene.npz`` in
+    ``folder``: a folder with its scene file is a whole recording. Returns the folder."""
+    out = Path(folder)
+    save_pairs(pairs, out)
+    buf = io.BytesIO()
+    scene.save(buf)
+    atomic_write(out / SCENE_FILE, buf.getvalue())
+    return out
+
+
+def load_recordings(folders: Sequence[PathLike]) -> Tuple[List[Pair], List[Scene]]:
+    """The pairs of every recording in ``folders`` (each a recording, or a folder of
+    recordings, searched one level down, in name order) and one scene per pair; the
+    scenes' trowel is the default :class:`plastr.Trowel` (the scene file does not hold
+    it)."""
+    pairs: List[Pair] = []
+    scenes: List[Scene] = []
+    for f in folders:
+        f = Path(f)
+        found = [f] if (f / SCENE_FILE).exists() else sorted(d for d in f.iterdir() if (d / SCENE_FILE).exists())
+        if not found:
+            raise ScenarioFileError(f"{str(f)!r} holds no recording (a folder with {SCENE_FILE} and pair files)")
+        for d in found:
+            scene = Scene.load(d / SCENE_FILE)
+            got = load_pairs(d)
+            pairs += got
+            scenes += [scene] * len(got)
+    return pairs, scenes
 
 
 def save_pairs(pairs: Sequence[Pair], folder: PathLike) -> List[Path]:
@@ -370,9 +421,9 @@ def save_pairs(pairs: Sequence[Pair], folder: PathLike) -> List[Path]:
 
 
 def load_pairs(folder: PathLike) -> List[Pair]:
-    """The pairs of ``folder``'s ``*.npz`` files, sorted by name (format in the module
-    docs); a bad file raises ScenarioFileError naming it."""
-    files = sorted(Path(folder).glob("*.npz"))
+    """The pairs of ``folder``'s ``*.npz`` files but ``scene.npz``, sorted by name
+    (format in the module docs); a bad file raises ScenarioFileError naming it."""
+    files = sorted(f for f in Path(folder).glob("*.npz") if f.name != SCENE_FILE)
     if not files:
         raise ScenarioFileError(f"no pair .npz files in {str(folder)!r}")
     pairs = []

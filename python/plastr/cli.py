@@ -1,4 +1,5 @@
-"""The ``plastr`` command line: ``plastr demo``, ``plastr experiment`` and ``plastr ingest``."""
+"""The ``plastr`` command line: ``plastr demo``, ``plastr experiment``, ``plastr ingest``,
+``plastr record`` and ``plastr calibrate``."""
 
 from __future__ import annotations
 
@@ -68,6 +69,14 @@ def demo(
     return 0
 
 
+def _load_model(path: Optional[str]) -> Any:
+    if path is None:
+        return None
+    from .calibration import load_model
+
+    return load_model(path)
+
+
 def experiment(args: argparse.Namespace) -> int:
     source: Any = args.scenarios
     exp = run_experiment(
@@ -83,12 +92,67 @@ def experiment(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         pictures=not args.no_pictures,
         world=args.world,
+        model=_load_model(args.model),
     )
     print(exp.table())
     print(
         f"{len(exp.records)} episodes ({exp.ran} run now, {len(exp.records) - exp.ran} already done) "
         f"in {exp.seconds:.0f} s; results in {exp.out}/"
     )
+    return 0
+
+
+def record(args: argparse.Namespace) -> int:
+    """Pairs from the simulated real world, one recording folder per wall."""
+    from . import calibration
+    from .experiment import make_planner, planner_seed, resolve_scenarios
+    from .records import load_scene
+    from .world import World
+
+    if not is_planner(args.planner):
+        raise ExperimentError(f"unknown planner {args.planner!r}; known: {', '.join(PLANNERS)}")
+    walls = resolve_scenarios(args.scenarios, args.count)
+    args.out.mkdir(parents=True, exist_ok=True)
+    pairs: List[Any] = []
+    scenes: List[Any] = []
+    for i, (name, source) in enumerate(walls):
+        folder = args.out / name
+        if (folder / calibration.SCENE_FILE).exists():  # recorded before: resume
+            got, sc = calibration.load_recordings([folder])
+            scene = sc[0]
+            print(f"[{i + 1}/{len(walls)}] {name}: {len(got)} pairs already recorded", file=sys.stderr)
+        else:
+            seed = planner_seed(name, args.seed)
+            world = World(load_scene(source), surface=args.surface, seed=seed)
+            planner = make_planner(args.planner, seed)
+            got = calibration.record(world, planner, actions=args.actions, frames=args.frames)
+            scene = calibration.belief_scene(world, got)
+            calibration.save_recording(got, scene, folder)
+            print(f"[{i + 1}/{len(walls)}] {name}: {len(got)} pairs", file=sys.stderr)
+        pairs += got
+        scenes += [scene] * len(got)
+    print(f"Table I of {len(pairs)} pairs from {len(walls)} walls ({args.surface} world, nominal model):")
+    print(calibration.accuracy(pairs, scenes))
+    print(f"recordings in {args.out}/")
+    return 0
+
+
+def calibrate(args: argparse.Namespace) -> int:
+    """Fits a model to recordings and writes it as JSON."""
+    from . import calibration
+
+    pairs, scenes = calibration.load_recordings(args.pairs)
+    f = calibration.fit(pairs, scenes, evaluations=args.evaluations)
+    print(f"fitted on {len(pairs)} pairs ({f.evaluations} models scored): {f.model}")
+    print(f"Table I, nominal model:\n{f.before}\nTable I, fitted model:\n{f.after}")
+    if args.check:
+        held, held_scenes = calibration.load_recordings(args.check)
+        print(f"Table I of the {len(held)} held-out pairs, nominal model:")
+        print(calibration.accuracy(held, held_scenes))
+        print("held-out, fitted model:")
+        print(calibration.accuracy(held, held_scenes, f.model))
+    calibration.save_model(f.model, args.out, report=f)
+    print(f"wrote {args.out}")
     return 0
 
 
@@ -217,6 +281,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         help="'sim': the planner's simulator; 'real': the closed loop against the simulated real world, "
         "sensed through a simulated depth camera",
     )
+    e.add_argument(
+        "--model", default=None, help="a model JSON from 'plastr calibrate': the planner's simulator runs under it"
+    )
     e.add_argument("--no-pictures", action="store_true", help="skip convergence.png and the progress pictures")
     e.add_argument("--quiet", action="store_true", help="no progress bar")
     g = sub.add_parser("ingest", help="depth images, a bag or point clouds -> a scenario .npz")
@@ -239,8 +306,26 @@ def main(argv: Optional[List[str]] = None) -> int:
     g.add_argument("--work-area", type=float, nargs=4, metavar=("X0", "Y0", "X1", "Y1"))
     g.add_argument("--nu", type=float, default=100e-6, help="excess volume of eq. 3, m^3 (default 100e-6)")
     g.add_argument("--out", required=True, help="scenario .npz to write")
+    r = sub.add_parser("record", help="trowel simulated real walls and keep each sweep's measured pair")
+    r.add_argument("--out", type=Path, required=True, help="folder of recordings, one per wall; re-running resumes")
+    r.add_argument("--scenarios", default="margin", help="a suite (margin, paper) or a folder of .npz (default margin)")
+    r.add_argument("--count", type=_positive, default=6, help="the first COUNT walls (default 6)")
+    r.add_argument("--planner", default="strips", help="the planner whose sweeps are recorded (default strips)")
+    r.add_argument("--actions", type=_positive, default=10, help="sweeps per wall (default 10)")
+    r.add_argument("--surface", default="vertical", help="the world's surface: vertical or horizontal")
+    r.add_argument("--frames", type=_positive, default=1, help="depth frames per measurement (default 1)")
+    r.add_argument("--seed", type=int, default=0, help="seed of the worlds and planners (default 0)")
+    c = sub.add_parser("calibrate", help="fit the simulator's model to recordings; print Table I before and after")
+    c.add_argument("pairs", nargs="+", help="recording folders (from 'plastr record', or a robot's)")
+    c.add_argument("--out", required=True, help="model JSON to write")
+    c.add_argument("--evaluations", type=_positive, default=200, help="most models to score (default 200)")
+    c.add_argument("--check", nargs="+", default=None, help="held-out recordings to report Table I on")
     args = parser.parse_args(argv)
     try:
+        if args.command == "record":
+            return record(args)
+        if args.command == "calibrate":
+            return calibrate(args)
         if args.command == "ingest":
             if args.bag and not args.topic:
                 g.error("--bag needs --topic")

@@ -6,7 +6,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, List, Optional
 
-from ._core import Metrics, Simulator, Sweep, SweepResult
+from ._core import Metrics, Model, Simulator, Sweep, SweepResult
 from .errors import InvalidTypeError, InvalidValueError
 from .planners import Planner
 from .scene import Scene
@@ -85,10 +85,11 @@ def run_episode(
     planner: Planner,
     actions: int = 20,
     progress: Optional[Callable[[int, Metrics], None]] = None,
+    model: Optional[Model] = None,
 ) -> Episode:
     """Runs ``planner`` on ``scene`` for ``actions`` sweeps: plan, execute in the
-    simulator, measure, repeat. A planner with ``reset()`` (PLASTR) is reset first, so
-    episodes do not share warm starts. ``progress(i, metrics)`` is called after each
-    action."""
-    sim = Simulator(scene)
+    simulator (under ``model``, None: Algorithm 1), measure, repeat. A planner with
+    ``reset()`` (PLASTR) is reset first, so episodes do not share warm starts.
+    ``progress(i, metrics)`` is called after each action."""
+    sim = Simulator(scene, model=model)
     return play(planner, sim, actions, lambda s: sim.sweep(s.start, s.goal), sim.metrics, progress)

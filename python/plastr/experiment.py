@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any, Callable, Dict, Generator, Iterable, List, Optional, Sequence, Tuple, Union
 
 from . import scenarios
-from ._core import __version__
+from ._core import Model, __version__
 from ._files import atomic_write
 from .episode import MAX_ACTIONS, run_episode
 from .errors import ExperimentError, InvalidTypeError, PlastrError
@@ -95,6 +95,9 @@ class Job:
     #: "sim" (the planner's own simulator) or "real" (the simulated real world, sensed
     #: through a simulated depth camera: :func:`plastr.world.run_closed_loop`)
     world: str = "sim"
+    #: the planner's simulator runs under this model (None: Algorithm 1); in the "sim"
+    #: world the episode's simulator is that simulator
+    model: Optional[Model] = None
 
     @property
     def key(self) -> Key:
@@ -107,7 +110,10 @@ def planner_seed(scenario: str, seed: int) -> int:
     return int.from_bytes(digest, "little")
 
 
-def _make_planner(name: str, seed: int, threads: int) -> Any:
+def make_planner(name: str, seed: int, threads: Optional[int] = None) -> Any:
+    """The planner ``name`` of an episode with planner seed ``seed``, as experiments make
+    it (the seed for those that take one, ``threads`` for those that plan on threads;
+    None: their default)."""
     kwargs: Dict[str, Any] = {}
     # the PLASTR presets and the project's planner ('plastr', 'plastr-...') plan on threads
     sampled = name.split("-")[0] == "plastr"
@@ -121,14 +127,16 @@ def _make_planner(name: str, seed: int, threads: int) -> Any:
 def run_job(job: Job, threads: int = 1) -> Record:
     """Runs one episode and returns its record (what ``episodes.jsonl`` holds)."""
     seed = planner_seed(job.scenario, job.seed)
-    planner = _make_planner(job.planner, seed, threads)
+    planner = make_planner(job.planner, seed, threads)
     if job.world == "real":
         from .world import run_closed_loop
 
-        ep = run_closed_loop(load_scene(job.source), planner, actions=job.actions, seed=seed)
+        ep = run_closed_loop(load_scene(job.source), planner, actions=job.actions, seed=seed, model=job.model)
     else:
-        ep = run_episode(load_scene(job.source), planner, actions=job.actions)
-    return episode_record(job.scenario, job.source, job.planner, job.seed, seed, job.actions, job.world, ep, threads)
+        ep = run_episode(load_scene(job.source), planner, actions=job.actions, model=job.model)
+    return episode_record(
+        job.scenario, job.source, job.planner, job.seed, seed, job.actions, job.world, ep, threads, job.model
+    )
 
 
 def _builtin_name(item: str) -> Optional[Tuple[str, int]]:
@@ -241,12 +249,13 @@ def parse_seeds(spec: Union[str, int, Iterable[int]]) -> List[int]:
     return seeds
 
 
-def _check_settings(out: Path, actions: int, world: str) -> None:
+def _check_settings(out: Path, actions: int, world: str, model: Optional[Model]) -> None:
     path = out / SETTINGS
+    wanted = model.as_dict() if model is not None else None
     if path.exists():
         try:
             settings = json.loads(path.read_text())
-            held = (settings["actions"], settings.get("world", "sim"))
+            held = (settings["actions"], settings.get("world", "sim"), settings.get("model"))
         except (ValueError, KeyError, TypeError, AttributeError):
             raise ExperimentError(f"{path} is not a plastr experiment's settings file") from None
         if held[0] != actions:
@@ -258,8 +267,12 @@ def _check_settings(out: Path, actions: int, world: str) -> None:
             raise ExperimentError(
                 f"{out} holds an experiment in the {held[1]!r} world, not {world!r}; use another output folder"
             )
+        if held[2] != wanted:
+            raise ExperimentError(
+                f"{out} holds an experiment with the model {held[2]!r}, not {wanted!r}; use another output folder"
+            )
     else:
-        settings = {"actions": actions, "world": world, "plastr": __version__}
+        settings = {"actions": actions, "world": world, "model": wanted, "plastr": __version__}
         atomic_write(path, (json.dumps(settings, indent=1) + "\n").encode())
 
 
@@ -372,6 +385,7 @@ def run_experiment(
     pictures: bool = True,
     world: str = "sim",
     on_record: Optional[Callable[[Record], None]] = None,
+    model: Optional[Model] = None,
 ) -> Experiment:
     """Runs every (scenario, planner, seed) episode not yet in ``out`` and writes the
     results (see the module's description). Everything is checked before anything is
@@ -379,7 +393,10 @@ def run_experiment(
     process), or ``executor="ray"`` on the Ray cluster at ``address`` (default: the
     one Ray finds, or a local one). ``world="real"`` runs each episode in the closed
     loop against the simulated real world (:mod:`plastr.world`) instead of in the
-    planner's own simulator. ``on_record`` sees each newly finished record."""
+    planner's own simulator. ``model`` (a :class:`plastr.Model`, e.g. from
+    :func:`plastr.calibration.load_model`): the planner's simulator runs under it (in
+    the "sim" world the episodes' simulator too). ``on_record`` sees each newly finished
+    record."""
     if isinstance(actions, bool) or not isinstance(actions, int):
         raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
     if not 1 <= actions <= MAX_ACTIONS:
@@ -394,6 +411,8 @@ def run_experiment(
     names = list(dict.fromkeys(names))
     if world not in WORLDS:
         raise ExperimentError(f"world must be one of {', '.join(WORLDS)}, got {world!r}")
+    if model is not None and not isinstance(model, Model):
+        raise InvalidTypeError(f"model must be a plastr.Model, got {type(model).__name__}")
     if executor not in EXECUTORS:
         raise ExperimentError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     if workers is None:
@@ -408,9 +427,9 @@ def run_experiment(
     if out.exists() and not out.is_dir():
         raise ExperimentError(f"output folder {str(out)!r} is a file")
 
-    jobs = [Job(name, source, p, s, actions, world) for name, source in found for p in names for s in seed_list]
+    jobs = [Job(name, source, p, s, actions, world, model) for name, source in found for p in names for s in seed_list]
     out.mkdir(parents=True, exist_ok=True)
-    _check_settings(out, actions, world)
+    _check_settings(out, actions, world, model)
     held: Dict[Key, Record] = {}
     for rec in load_records(out):
         held.setdefault((rec["scenario"], rec["planner"], rec["seed"]), rec)

@@ -60,8 +60,10 @@ def episode_record(
     world: str,
     ep: Any,
     threads: int,
+    model: Any = None,
 ) -> Record:
-    """The record of episode ``ep`` (a :class:`plastr.Episode`)."""
+    """The record of episode ``ep`` (a :class:`plastr.Episode`); ``model``: the
+    :class:`plastr.Model` the planner's simulator ran under (None: Algorithm 1)."""
     return {
         "scenario": scenario,
         "source": source,
@@ -70,6 +72,7 @@ def episode_record(
         "planner_seed": planner_seed,
         "actions": actions,
         "world": world,
+        "model": model.as_dict() if model is not None else None,
         "metrics": [m.as_dict() for m in ep.metrics],
         "sweeps": [list(s.as_tuple()) for s in ep.sweeps],
         "trowel_distance": ep.trowel_distance,
@@ -88,9 +91,10 @@ def replay(record: Record, scene: Optional[Scene] = None) -> Any:
         from .world import World
 
         return World(scene, seed=record["planner_seed"])
-    from ._core import Simulator
+    from ._core import Model, Simulator
 
-    return Simulator(scene)
+    model = record.get("model")
+    return Simulator(scene, model=Model(**model) if model else None)
 
 
 def load_records(out: PathLike) -> List[Record]:

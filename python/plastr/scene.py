@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import zipfile
-from typing import Optional, Tuple, Union, cast
+from typing import IO, Optional, Tuple, Union, cast
 
 import numpy as np
 
@@ -77,9 +77,10 @@ class Scene(_core.Scene):
         except ValueError as e:
             raise ScenarioFileError(f"{path}: {e}") from e
 
-    def save(self, path: PathLike) -> None:
-        """Writes the scene as a scenario ``.npz``. The trowel is not part of the
-        format; pass it again when loading if it is not the default."""
+    def save(self, path: Union[PathLike, IO[bytes]]) -> None:
+        """Writes the scene as a scenario ``.npz`` (to a path or a binary file). The
+        trowel is not part of the format; pass it again when loading if it is not the
+        default."""
         emap = self.elevation_map
         np.savez(
             path,

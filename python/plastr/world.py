@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._core import ElevationMap, Ledger, Metrics, Simulator, Sweep, SweepResult, Trowel
+from ._core import ElevationMap, Ledger, Metrics, Model, Simulator, Sweep, SweepResult, Trowel
 from .episode import Episode, play
 from .errors import InvalidTypeError, InvalidValueError
 from .planners import Planner
@@ -182,12 +182,15 @@ def run_closed_loop(
     world: Optional[World] = None,
     frames: int = 1,
     progress: Optional[Callable[[int, Metrics], None]] = None,
+    model: Optional[Model] = None,
     **world_args: Any,
 ) -> Episode:
     """``planner`` trowels the simulated real world of ``scene`` for ``actions``
-    sweeps, planning each on the wall as measured after the last one. The episode's
-    metrics are the world's true ones; its ``simulator`` is the planner's belief."""
-    return closed_loop(world or World(scene, **world_args), planner, actions, frames, progress)
+    sweeps, planning each on the wall as measured after the last one with the simulator
+    under ``model`` (None: Algorithm 1; e.g. one from :func:`plastr.calibration.fit`).
+    The episode's metrics are the world's true ones; its ``simulator`` is the planner's
+    belief."""
+    return closed_loop(world or World(scene, **world_args), planner, actions, frames, progress, model=model)
 
 
 #: Told of every executed sweep: the measured map before it, the sweep, the measured
@@ -202,13 +205,14 @@ def closed_loop(
     frames: int = 1,
     progress: Optional[Callable[[int, Metrics], None]] = None,
     on_sweep: Optional[OnSweep] = None,
+    model: Optional[Model] = None,
 ) -> Episode:
     """The loop of :func:`run_closed_loop` on ``world``; ``on_sweep`` is told of every
     executed sweep (how :func:`plastr.calibration.record` collects its pairs)."""
     scene = world.scene
     # the target is fixed by the first measurement, as on the robot
     measured = [world.measure(frames)]
-    belief = Simulator(Scene(measured[0], scene.work_area, scene.trowel, scene.nu))
+    belief = Simulator(Scene(measured[0], scene.work_area, scene.trowel, scene.nu), model=model)
 
     def execute(sweep: Sweep) -> SweepResult:
         buffer = belief.buffer

@@ -371,6 +371,8 @@ args! {
     model_b: Option<f64> = opt_real() as "b";
     capacity: f64 = real() as "capacity";
     model_edge_spill: f64 = real() as "edge_spill";
+    model_residue: f64 = real() as "residue";
+    model_smear: f64 = real() as "smear";
     deposition: f64 = real() as "deposition";
     work_width: f64 = real() as "work_width";
     work_height: f64 = real() as "work_height";

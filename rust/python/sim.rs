@@ -141,7 +141,9 @@ impl PyElevationMap {
 /// ``capacity``: scale on τ_acc (eq. 1); ``edge_spill``: fraction of the plaster
 /// scraped within one bin of the trowel's side edges that escapes sideways and lands
 /// one cell beyond the edge; ``deposition``: fraction of a fill that holds (the rest
-/// falls off and counts as spilled).
+/// falls off and counts as spilled); ``residue``: fraction of a cell's excess the blade
+/// rides over and leaves; ``smear``: fraction of a deficit the blade smears in from the
+/// bin where eq. 2's threshold would fill nothing.
 #[pyclass(name = "Model", module = "plastr", frozen)]
 #[derive(Clone)]
 pub struct PyModel {
@@ -152,18 +154,23 @@ pub struct PyModel {
 impl PyModel {
     #[new]
     #[pyo3(signature = (b = None, capacity = Model::default().capacity,
-                        edge_spill = Model::default().edge_spill, deposition = Model::default().deposition))]
+                        edge_spill = Model::default().edge_spill, deposition = Model::default().deposition,
+                        residue = Model::default().residue, smear = Model::default().smear))]
     fn new(
         #[pyo3(from_py_with = convert::model_b)] b: Option<f64>,
         #[pyo3(from_py_with = convert::capacity)] capacity: f64,
         #[pyo3(from_py_with = convert::model_edge_spill)] edge_spill: f64,
         #[pyo3(from_py_with = convert::deposition)] deposition: f64,
+        #[pyo3(from_py_with = convert::model_residue)] residue: f64,
+        #[pyo3(from_py_with = convert::model_smear)] smear: f64,
     ) -> PyResult<Self> {
         let inner = Model {
             b,
             capacity,
             edge_spill,
             deposition,
+            residue,
+            smear,
         };
         inner.validate()?;
         Ok(Self { inner })
@@ -189,6 +196,29 @@ impl PyModel {
         self.inner.deposition
     }
 
+    #[getter]
+    fn residue(&self) -> f64 {
+        self.inner.residue
+    }
+
+    #[getter]
+    fn smear(&self) -> f64 {
+        self.inner.smear
+    }
+
+    /// The parameters as a dict (``Model(**d)`` makes it again).
+    fn as_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let m = &self.inner;
+        let d = PyDict::new(py);
+        d.set_item("b", m.b)?;
+        d.set_item("capacity", m.capacity)?;
+        d.set_item("edge_spill", m.edge_spill)?;
+        d.set_item("deposition", m.deposition)?;
+        d.set_item("residue", m.residue)?;
+        d.set_item("smear", m.smear)?;
+        Ok(d)
+    }
+
     /// True for the default: Algorithm 1 with the scene's trowel.
     #[getter]
     fn is_nominal(&self) -> bool {
@@ -202,7 +232,14 @@ impl PyModel {
     fn __hash__(&self) -> u64 {
         let m = &self.inner;
         let mut h = 0xcbf2_9ce4_8422_2325u64;
-        for v in [m.b.unwrap_or(-1.0), m.capacity, m.edge_spill, m.deposition] {
+        for v in [
+            m.b.unwrap_or(-1.0),
+            m.capacity,
+            m.edge_spill,
+            m.deposition,
+            m.residue,
+            m.smear,
+        ] {
             h = (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
         }
         h
@@ -210,7 +247,7 @@ impl PyModel {
 
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
         let m = slf.get().inner;
-        let args = (m.b, m.capacity, m.edge_spill, m.deposition).into_pyobject(slf.py())?;
+        let args = (m.b, m.capacity, m.edge_spill, m.deposition, m.residue, m.smear).into_pyobject(slf.py())?;
         Ok((slf.get_type().into_any(), args))
     }
 
@@ -218,8 +255,8 @@ impl PyModel {
         let m = &self.inner;
         let b = m.b.map_or("None".to_string(), |b| format!("{b}"));
         format!(
-            "Model(b={b}, capacity={}, edge_spill={}, deposition={})",
-            m.capacity, m.edge_spill, m.deposition
+            "Model(b={b}, capacity={}, edge_spill={}, deposition={}, residue={}, smear={})",
+            m.capacity, m.edge_spill, m.deposition, m.residue, m.smear
         )
     }
 }

@@ -22,6 +22,13 @@ pub struct Model {
     /// Imperfect deposition: a cell filled from the buffer keeps this fraction of its
     /// fill; the rest falls off the wall and is lost (1: all holds).
     pub deposition: f64,
+    /// Residue: the blade rides over this fraction of a cell's excess and leaves it
+    /// (0: scraped to the plane).
+    pub residue: f64,
+    /// Gradual deposition: a cell below the plane that its bin cannot fill (eq. 2)
+    /// gets this fraction of its deficit from the bin, as far as the bin holds it (0:
+    /// the threshold is all-or-nothing).
+    pub smear: f64,
 }
 
 impl Default for Model {
@@ -32,6 +39,8 @@ impl Default for Model {
             capacity: 1.0,
             edge_spill: 0.0,
             deposition: 1.0,
+            residue: 0.0,
+            smear: 0.0,
         }
     }
 }
@@ -47,6 +56,8 @@ impl Model {
         within("model capacity", self.capacity, 0.0, MAX_CAPACITY)?;
         within("model edge_spill", self.edge_spill, 0.0, 1.0)?;
         within("model deposition", self.deposition, 0.0, 1.0)?;
+        within("model residue", self.residue, 0.0, 1.0)?;
+        within("model smear", self.smear, 0.0, 1.0)?;
         Ok(())
     }
 }
@@ -92,6 +103,20 @@ mod tests {
                     ..Model::default()
                 },
                 "model deposition",
+            ),
+            (
+                Model {
+                    residue: 1.1,
+                    ..Model::default()
+                },
+                "model residue",
+            ),
+            (
+                Model {
+                    smear: f64::NAN,
+                    ..Model::default()
+                },
+                "model smear",
             ),
         ];
         for (m, name) in bad {

@@ -14,7 +14,7 @@
 //! conserves volume. Grid + buffer + spilled volume is therefore constant.
 //!
 //! A [`Model`] other than the default adds the effects of its fields (a scale on τ_acc,
-//! imperfect deposition, lateral edge spill after the sweep); what falls off the wall or
+//! residue, imperfect and gradual deposition, lateral edge spill after the sweep); what falls off the wall or
 //! the map counts as spilled, so the ledger still balances.
 
 use crate::error::{count_within, finite, positive, within, Error, Result};
@@ -413,6 +413,8 @@ impl Simulator {
                     tau_acc,
                     tau_dep,
                     deposition: self.model.deposition,
+                    residue: self.model.residue,
+                    smear: self.model.smear,
                     deposit_floor: h,
                     uniform_after: self.uniform_after,
                     scraped: 0.0,
@@ -525,8 +527,11 @@ struct Apply<'a, O> {
     cell_area: f64,
     tau_acc: f64,
     tau_dep: f64,
-    /// The model's fraction of a fill that holds.
+    /// The model's fraction of a fill that holds, of an excess the blade rides over,
+    /// and of a deficit it smears.
     deposition: f64,
+    residue: f64,
+    smear: f64,
     /// No cell below this elevation can be filled in the current step: even the fullest
     /// bin cannot pay τ_dep plus its deficit. Skips the bin lookup for most bare cells.
     deposit_floor: f64,
@@ -546,9 +551,12 @@ impl<O: CellObserver> Apply<'_, O> {
         self.deposit_floor = self.floor_for(fullest);
     }
 
-    /// The lowest elevation a bin holding `held` can still fill.
+    /// The lowest elevation a bin holding `held` can still fill (any, when it smears).
     #[inline(always)]
     fn floor_for(&self, held: f64) -> f64 {
+        if self.smear > 0.0 {
+            return f64::NEG_INFINITY;
+        }
         self.h - (held - self.tau_dep).max(0.0) / self.cell_area - FLOOR_SLACK
     }
 }
@@ -561,9 +569,15 @@ impl<O: CellObserver> RunVisitor for Apply<'_, O> {
         for i in 0..run.len {
             let e = self.grid[idx];
             if e > h {
-                let v = (e - h) * area;
-                self.grid[idx] = h;
-                self.observer.changed(idx, e, h);
+                // the blade may ride over part of the excess (the model's residue)
+                let new = if self.residue > 0.0 {
+                    h + self.residue * (e - h)
+                } else {
+                    h
+                };
+                let v = (e - new) * area;
+                self.grid[idx] = new;
+                self.observer.changed(idx, e, new);
                 self.scraped += v;
                 if self.total < self.tau_acc {
                     let b = run.bin(i, bins);
@@ -591,6 +605,17 @@ impl<O: CellObserver> RunVisitor for Apply<'_, O> {
                         self.grid[idx] = h;
                         self.observer.changed(idx, e, h);
                         self.deposited += need;
+                    }
+                } else if self.smear > 0.0 {
+                    // gradual deposition: the blade smears some plaster in all the same
+                    let v = (self.smear * need).min(self.buffer[b]);
+                    if v > 0.0 {
+                        let new = e + v / area;
+                        self.buffer[b] -= v;
+                        self.total -= v;
+                        self.grid[idx] = new;
+                        self.observer.changed(idx, e, new);
+                        self.deposited += v;
                     }
                 }
             }
@@ -892,6 +917,8 @@ mod tests {
             capacity: 0.7,
             edge_spill: 0.3,
             deposition: 0.8,
+            residue: 0.2,
+            smear: 0.3,
         };
         let scene = scenario_scene(2);
         let mut sim = Simulator::with_model(&scene, scene.map.resolution(), model).unwrap();
@@ -970,6 +997,27 @@ mod tests {
             .zip(scene.map.data())
             .any(|(&now, &was)| was < now && now < h);
         assert!(filled_part);
+        // residue: scraped cells end above the plane; smear: deficits partly filled
+        let (sr, _) = run(Model {
+            residue: 0.3,
+            ..Model::default()
+        });
+        let (sm, _) = run(Model {
+            smear: 0.3,
+            ..Model::default()
+        });
+        let above = |sim: &Simulator| sim.map().data().iter().filter(|&&v| v > h).count();
+        let h = nominal.target_height();
+        assert!(above(&sr) > above(&nominal));
+        let raised = |sim: &Simulator| {
+            sim.map()
+                .data()
+                .iter()
+                .zip(scene.map.data())
+                .filter(|(&now, &was)| was < now && now < h)
+                .count()
+        };
+        assert!(raised(&sm) > raised(&nominal));
         // edge spill: plaster lands just outside the swept strip's sides
         let (ss, _) = run(Model {
             edge_spill: 0.5,
@@ -1056,7 +1104,11 @@ mod tests {
                 let trowel = Trowel { width, length, bins, b, ..Trowel::default() };
                 let scene = Scene::new(map, None, trowel, nu).unwrap();
                 // Algorithm 1, or any model: volume is accounted for either way
-                let model = if nominal { Model::default() } else { Model { b: Some(b * 1.5), capacity, edge_spill, deposition } };
+                let model = if nominal {
+                    Model::default()
+                } else {
+                    Model { b: Some(b * 1.5), capacity, edge_spill, deposition, residue: deposition / 3.0, smear: capacity / 8.0 }
+                };
                 let mut sim = Simulator::with_model(&scene, res, model).unwrap();
                 let l0 = sim.ledger();
                 // the volumes in play: the plaster, and what filling or cutting to the plane moves
