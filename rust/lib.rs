@@ -3,11 +3,13 @@
 //! The pure-Rust core: the simulator of the paper's section II ([`sim`]: grid, trowel,
 //! rasteriser, Algorithm 1, scene, metrics), the planners ([`plan`]), the built-in
 //! scenarios ([`scenario`]), the UR10 ([`robot`]), the depth camera ([`sensing`]), the
-//! simulated real world ([`world`]) and the one-step accuracy of Table I ([`calibration`]). The Python bindings live in `python/` behind
+//! simulated real world ([`world`]), the one-step accuracy of Table I ([`calibration`])
+//! and the closed loop's measurement fusion ([`fusion`]). The Python bindings live in `python/` behind
 //! the `python` cargo feature.
 
 pub mod calibration;
 mod error;
+pub mod fusion;
 pub mod plan;
 mod rng;
 pub mod robot;

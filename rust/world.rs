@@ -192,9 +192,7 @@ impl World {
                 let e = map.data()[i];
                 let v = (p.smear * (h - e) * area).min(held);
                 if v > 0.0 {
-                    for b in buffer.iter_mut() {
-                        *b -= *b / held * v;
-                    }
+                    crate::sim::simulator::take_from(buffer, held, v);
                     map.data_mut()[i] = e + v / area;
                 }
             }
@@ -208,9 +206,7 @@ impl World {
                 let held: f64 = buffer.iter().sum();
                 let v = (p.residue * (old - new) * area).min(held);
                 if v > 0.0 {
-                    for b in buffer.iter_mut() {
-                        *b -= *b / held * v;
-                    }
+                    crate::sim::simulator::take_from(buffer, held, v);
                     map.data_mut()[i] = new + v / area;
                 }
             }
@@ -225,9 +221,7 @@ impl World {
                 let dz = (p.roughness * rng.normal()).min(held / area).max(-e.max(0.0));
                 let v = dz * area;
                 if held > 0.0 {
-                    for b in buffer.iter_mut() {
-                        *b -= *b / held * v;
-                    }
+                    crate::sim::simulator::take_from(buffer, held, v);
                 } else {
                     let n = buffer.len() as f64;
                     for b in buffer.iter_mut() {

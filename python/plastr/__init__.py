@@ -40,7 +40,7 @@ from .experiment import Experiment, run_experiment
 from .planners import ELITE_MECHANISMS, PLANNERS, PLASTR_PRESETS, Elites, HighToLow, Random, Strips, is_planner, planner
 from .robot import Robot
 from .scene import Scene
-from .world import World, run_closed_loop
+from .world import Loop, World, run_closed_loop
 
 __all__ = [
     "__version__",
@@ -57,6 +57,7 @@ __all__ = [
     "Random",
     "Robot",
     "World",
+    "Loop",
     "run_closed_loop",
     "sensing",
     "calibration",

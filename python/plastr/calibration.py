@@ -59,7 +59,7 @@ from ._files import atomic_write
 from .errors import InvalidTypeError, InvalidValueError, ScenarioFileError
 from .planners import Planner
 from .scene import Scene
-from .world import World, closed_loop
+from .world import Loop, World, closed_loop
 
 __all__ = [
     "Pair",
@@ -336,8 +336,8 @@ def load_model(path: PathLike) -> Model:
 
 
 def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -> List[Pair]:
-    """``planner`` trowels ``world`` in the closed loop (as :func:`plastr.run_closed_loop`)
-    for ``actions`` sweeps; every executed sweep becomes a :class:`Pair` of the wall
+    """``planner`` trowels ``world`` in the paper's closed loop (``Loop.plain()``: each
+    sweep planned on the raw measurement) for ``actions`` sweeps; every executed sweep becomes a :class:`Pair` of the wall
     measured before and after it (median of ``frames`` depth images), with the buffer
     the model predicted before it."""
     if not isinstance(world, World):
@@ -347,7 +347,7 @@ def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -
     def keep(before: ElevationMap, sweep: Sweep, after: ElevationMap, buffer: npt.NDArray[np.float64]) -> None:
         pairs.append(Pair(before, sweep, after, buffer))
 
-    closed_loop(world, planner, actions, frames, on_sweep=keep)
+    closed_loop(world, planner, actions, frames, on_sweep=keep, loop=Loop.plain())
     return pairs
 
 

@@ -30,6 +30,13 @@ class Episode:
     trowel_distance: float
     plan_seconds: float
     simulator: Simulator = field(repr=False)
+    #: Sweeps executed: fewer than asked for when a stop rule ended the episode (the
+    #: metrics then repeat the final state up to the actions asked for).
+    actions_used: int = -1
+
+    def __post_init__(self) -> None:
+        if self.actions_used < 0:
+            object.__setattr__(self, "actions_used", len(self.sweeps))
 
     @property
     def final(self) -> Metrics:
@@ -43,11 +50,13 @@ def play(
     execute: Callable[[Sweep], SweepResult],
     truth: Callable[[], Metrics],
     progress: Optional[Callable[[int, Metrics], None]] = None,
+    stop: Optional[Callable[[Sweep], bool]] = None,
 ) -> Episode:
     """The loop every episode runs: ``planner`` plans on ``belief``, ``execute`` carries
     the sweep out (and brings ``belief`` up to date), ``truth()`` measures the result;
-    ``actions`` times. Checks the planner and the count, and resets the planner first
-    (PLASTR's warm start belongs to one episode)."""
+    ``actions`` times, or until ``stop(sweep)`` says the planned sweep is not worth
+    executing. Checks the planner and the count, and resets the planner first (PLASTR's
+    warm start belongs to one episode)."""
     if isinstance(actions, bool) or not isinstance(actions, int):
         raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
     if not 0 <= actions <= MAX_ACTIONS:
@@ -64,11 +73,15 @@ def play(
         t = time.perf_counter()
         sweep = planner.plan(belief)
         planning += time.perf_counter() - t
+        if stop is not None and stop(sweep):
+            break
         results.append(execute(sweep))
         sweeps.append(sweep)
         metrics.append(truth())
         if progress is not None:
             progress(i + 1, metrics[-1])
+    used = len(sweeps)
+    metrics += [metrics[-1]] * (actions - used)  # stopped: the wall stays as it is
     return Episode(
         planner=getattr(planner, "name", type(planner).__name__),
         sweeps=sweeps,
@@ -77,6 +90,7 @@ def play(
         trowel_distance=metrics[-1].trowel_distance,
         plan_seconds=planning,
         simulator=belief,
+        actions_used=used,
     )
 
 

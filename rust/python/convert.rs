@@ -50,6 +50,14 @@ pub fn array2<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyAr
     arr.extract::<PyReadonlyArray2<'py, f64>>()
 }
 
+/// A 2-D mask (booleans, or numbers: nonzero is true), row-major.
+pub fn bool_grid(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<bool>> {
+    if let Ok(a) = obj.extract::<numpy::PyReadonlyArray2<'_, bool>>() {
+        return Ok(a.as_array().iter().copied().collect());
+    }
+    Ok(array2(obj, name)?.as_array().iter().map(|&v| v != 0.0).collect())
+}
+
 /// The rows of an (n, 4) array of sweeps (x_start, y_start, x_goal, y_goal).
 pub fn sweeps(obj: &Bound<'_, PyAny>) -> PyResult<Vec<([f64; 2], [f64; 2])>> {
     let arr = array2(obj, "sweeps")?;
@@ -368,6 +376,9 @@ args! {
     smear: Option<f64> = opt_real() as "smear";
     residue: Option<f64> = opt_real() as "residue";
     surface: String = text() as "surface";
+    camera_sigma: f64 = real() as "camera_sigma";
+    model_sigma: f64 = real() as "model_sigma";
+    drift_sigma: f64 = real() as "drift_sigma";
     model_b: Option<f64> = opt_real() as "b";
     capacity: f64 = real() as "capacity";
     model_edge_spill: f64 = real() as "edge_spill";

@@ -36,6 +36,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<robot::PyRobot>()?;
     m.add_class::<sensing::PyCameraModel>()?;
     m.add_class::<world::PyWorld>()?;
+    m.add_class::<world::PyFusion>()?;
     m.add_function(wrap_pyfunction!(sensing::depth_to_points, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::depth_to_elevation, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::render_depth, m)?)?;

@@ -751,12 +751,24 @@ impl PySimulator {
         self.scene.clone_ref(py)
     }
 
-    /// The model the simulator runs under (``Model()``: Algorithm 1).
+    /// The model the simulator runs under (``Model()``: Algorithm 1); settable, for a
+    /// closed loop that recalibrates.
     #[getter]
     fn model(&self) -> PyModel {
         PyModel {
             inner: *self.inner.model(),
         }
+    }
+
+    #[setter(model)]
+    fn set_model(&mut self, #[pyo3(from_py_with = self::model)] model: Option<PyRef<'_, PyModel>>) -> PyResult<()> {
+        let model = model.map_or_else(Model::default, |m| m.inner);
+        Ok(self.inner.set_model(model)?)
+    }
+
+    /// The paper's terminal cost φ = Σ |G − T|·ρ² over the work area, m³.
+    fn deviation(&self) -> f64 {
+        self.inner.deviation()
     }
 
     #[getter]

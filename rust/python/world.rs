@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 use super::convert;
 use super::sensing;
 use super::sim::{self, PyElevationMap, PyLedger, PyMetrics, PyScene, PySweepResult};
+use crate::fusion::Estimate;
 use crate::sensing::DepthNoise;
 use crate::world::{World, WorldParams};
 
@@ -161,5 +162,59 @@ impl PyWorld {
     #[getter]
     fn roughness(&self) -> f64 {
         self.inner.params().roughness
+    }
+}
+
+/// Measurement fusion for the closed loop (see ``rust/fusion.rs``): the planner's map as
+/// a per-cell estimate with a variance. ``predict`` after each executed sweep (the
+/// model's predicted map and the sweep's footprint), ``correct`` with each measurement.
+#[pyclass(name = "Fusion", module = "plastr")]
+pub struct PyFusion {
+    inner: Estimate,
+}
+
+#[pymethods]
+impl PyFusion {
+    #[new]
+    #[pyo3(signature = (first, camera_sigma, model_sigma, drift_sigma = 0.0))]
+    fn new(
+        #[pyo3(from_py_with = sim::elevation_map)] first: PyRef<'_, PyElevationMap>,
+        #[pyo3(from_py_with = convert::camera_sigma)] camera_sigma: f64,
+        #[pyo3(from_py_with = convert::model_sigma)] model_sigma: f64,
+        #[pyo3(from_py_with = convert::drift_sigma)] drift_sigma: f64,
+    ) -> PyResult<Self> {
+        Ok(Self {
+            inner: Estimate::new(&first.inner, camera_sigma, model_sigma, drift_sigma)?,
+        })
+    }
+
+    fn predict(
+        &mut self,
+        #[pyo3(from_py_with = sim::elevation_map)] predicted: PyRef<'_, PyElevationMap>,
+        footprint: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let mask: Vec<bool> = convert::bool_grid(footprint, "footprint")?;
+        Ok(self.inner.predict(&predicted.inner, &mask)?)
+    }
+
+    fn correct(
+        &mut self,
+        #[pyo3(from_py_with = sim::elevation_map)] measured: PyRef<'_, PyElevationMap>,
+    ) -> PyResult<()> {
+        Ok(self.inner.correct(&measured.inner)?)
+    }
+
+    /// The estimated map.
+    fn estimate(&self) -> PyElevationMap {
+        PyElevationMap {
+            inner: self.inner.map().clone(),
+        }
+    }
+
+    /// Per-cell variance, m², the map's shape.
+    #[getter]
+    fn variance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let m = self.inner.map();
+        PyArray1::from_slice(py, self.inner.variance()).reshape([m.rows(), m.cols()])
     }
 }

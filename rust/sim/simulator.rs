@@ -106,6 +106,8 @@ pub struct Simulator {
     work: WorkArea,
     /// The scene's trowel with the model's b.
     trowel: Trowel,
+    /// The scene trowel's b, for a model without one.
+    scene_b: f64,
     model: Model,
     target_height: f64,
     step: f64,
@@ -163,6 +165,7 @@ impl Simulator {
             map: scene.map.clone(),
             work: scene.work_area,
             trowel,
+            scene_b: scene.trowel.b,
             model,
             target_height: scene.target_height(),
             step,
@@ -223,6 +226,31 @@ impl Simulator {
 
     pub fn model(&self) -> &Model {
         &self.model
+    }
+
+    /// Runs on under `model` from now on (a closed loop that recalibrates).
+    pub fn set_model(&mut self, model: Model) -> Result<()> {
+        model.validate()?;
+        let trowel = Trowel {
+            b: model.b.unwrap_or(self.scene_b),
+            ..self.trowel
+        };
+        trowel.validate()?;
+        self.trowel = trowel;
+        self.model = model;
+        Ok(())
+    }
+
+    /// The paper's terminal cost φ: Σ |G − T|·ρ² over the work area, m³.
+    pub fn deviation(&self) -> f64 {
+        let g = self.map.geometry();
+        let h = self.target_height;
+        let data = self.map.data();
+        let mut sum = 0.0;
+        for (_, row) in self.work.cells.rows(g) {
+            sum += data[row].iter().map(|e| (e - h).abs()).sum::<f64>();
+        }
+        sum * g.cell_area()
     }
 
     /// The target plane the trowel edge moves in, metres.
@@ -492,9 +520,7 @@ impl Simulator {
             if take <= 0.0 {
                 continue;
             }
-            for b in self.buffer.iter_mut() {
-                *b -= *b / held * take;
-            }
+            take_from(&mut self.buffer, held, take);
             // just outside the edge: move sideways to one cell beyond it
             let out = s.signum() * (half + g.resolution) - s;
             match g.cell_at(x - uy * out, y + ux * out) {
@@ -509,6 +535,16 @@ impl Simulator {
             }
         }
         off_map
+    }
+}
+
+/// Takes `v` (m³, at most `held`; negative: gives) from the bins holding `held` in all,
+/// each in proportion; a scale, not a subtraction, so no bin goes below zero by
+/// round-off.
+pub(crate) fn take_from(buffer: &mut [f64], held: f64, v: f64) {
+    let scale = (1.0 - v / held).max(0.0);
+    for b in buffer.iter_mut() {
+        *b *= scale;
     }
 }
 
