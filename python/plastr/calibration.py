@@ -337,9 +337,9 @@ def load_model(path: PathLike) -> Model:
 
 def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -> List[Pair]:
     """``planner`` trowels ``world`` in the paper's closed loop (``Loop.plain()``: each
-    sweep planned on the raw measurement) for ``actions`` sweeps; every executed sweep becomes a :class:`Pair` of the wall
-    measured before and after it (median of ``frames`` depth images), with the buffer
-    the model predicted before it."""
+    sweep planned on the raw measurement) for ``actions`` sweeps; every executed sweep
+    becomes a :class:`Pair` of the wall measured before and after it (median of
+    ``frames`` depth images), with the buffer the model predicted before it."""
     if not isinstance(world, World):
         raise InvalidTypeError(f"world must be a plastr.World, got {type(world).__name__}")
     pairs: List[Pair] = []

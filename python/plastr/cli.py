@@ -93,6 +93,7 @@ def experiment(args: argparse.Namespace) -> int:
         pictures=not args.no_pictures,
         world=args.world,
         model=_load_model(args.model),
+        loop=args.loop,
     )
     print(exp.table())
     print(
@@ -280,6 +281,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         default="sim",
         help="'sim': the planner's simulator; 'real': the closed loop against the simulated real world, "
         "sensed through a simulated depth camera",
+    )
+    e.add_argument(
+        "--loop",
+        default="fusion+calibrate+stop",
+        help="with --world real: the closed loop's parts, 'plain' or some of fusion+calibrate+stop (default all)",
     )
     e.add_argument(
         "--model", default=None, help="a model JSON from 'plastr calibrate': the planner's simulator runs under it"

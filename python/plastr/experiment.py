@@ -98,6 +98,8 @@ class Job:
     #: the planner's simulator runs under this model (None: Algorithm 1); in the "sim"
     #: world the episode's simulator is that simulator
     model: Optional[Model] = None
+    #: the closed loop's parts in the "real" world (``plastr.Loop.of``)
+    loop: str = "fusion+calibrate+stop"
 
     @property
     def key(self) -> Key:
@@ -129,14 +131,19 @@ def run_job(job: Job, threads: int = 1) -> Record:
     seed = planner_seed(job.scenario, job.seed)
     planner = make_planner(job.planner, seed, threads)
     if job.world == "real":
-        from .world import run_closed_loop
+        from .world import Loop, run_closed_loop
 
-        ep = run_closed_loop(load_scene(job.source), planner, actions=job.actions, seed=seed, model=job.model)
+        loop = Loop.of(job.loop)
+        ep = run_closed_loop(
+            load_scene(job.source), planner, actions=job.actions, seed=seed, model=job.model, loop=loop
+        )
     else:
         ep = run_episode(load_scene(job.source), planner, actions=job.actions, model=job.model)
-    return episode_record(
+    rec = episode_record(
         job.scenario, job.source, job.planner, job.seed, seed, job.actions, job.world, ep, threads, job.model
     )
+    rec["loop"], rec["actions_used"] = job.loop, ep.actions_used
+    return rec
 
 
 def _builtin_name(item: str) -> Optional[Tuple[str, int]]:
@@ -249,13 +256,18 @@ def parse_seeds(spec: Union[str, int, Iterable[int]]) -> List[int]:
     return seeds
 
 
-def _check_settings(out: Path, actions: int, world: str, model: Optional[Model]) -> None:
+def _check_settings(out: Path, actions: int, world: str, model: Optional[Model], loop: str) -> None:
     path = out / SETTINGS
     wanted = model.as_dict() if model is not None else None
     if path.exists():
         try:
             settings = json.loads(path.read_text())
-            held = (settings["actions"], settings.get("world", "sim"), settings.get("model"))
+            held = (
+                settings["actions"],
+                settings.get("world", "sim"),
+                settings.get("model"),
+                settings.get("loop", "plain"),
+            )
         except (ValueError, KeyError, TypeError, AttributeError):
             raise ExperimentError(f"{path} is not a plastr experiment's settings file") from None
         if held[0] != actions:
@@ -271,8 +283,12 @@ def _check_settings(out: Path, actions: int, world: str, model: Optional[Model])
             raise ExperimentError(
                 f"{out} holds an experiment with the model {held[2]!r}, not {wanted!r}; use another output folder"
             )
+        if held[3] != loop:
+            raise ExperimentError(
+                f"{out} holds an experiment with the loop {held[3]!r}, not {loop!r}; use another output folder"
+            )
     else:
-        settings = {"actions": actions, "world": world, "model": wanted, "plastr": __version__}
+        settings = {"actions": actions, "world": world, "model": wanted, "loop": loop, "plastr": __version__}
         atomic_write(path, (json.dumps(settings, indent=1) + "\n").encode())
 
 
@@ -386,6 +402,7 @@ def run_experiment(
     world: str = "sim",
     on_record: Optional[Callable[[Record], None]] = None,
     model: Optional[Model] = None,
+    loop: str = "fusion+calibrate+stop",
 ) -> Experiment:
     """Runs every (scenario, planner, seed) episode not yet in ``out`` and writes the
     results (see the module's description). Everything is checked before anything is
@@ -395,8 +412,9 @@ def run_experiment(
     loop against the simulated real world (:mod:`plastr.world`) instead of in the
     planner's own simulator. ``model`` (a :class:`plastr.Model`, e.g. from
     :func:`plastr.calibration.load_model`): the planner's simulator runs under it (in
-    the "sim" world the episodes' simulator too). ``on_record`` sees each newly finished
-    record."""
+    the "sim" world the episodes' simulator too). ``loop``: the closed loop's parts in
+    the "real" world, "plain" or some of "fusion+calibrate+stop" (:class:`plastr.Loop`).
+    ``on_record`` sees each newly finished record."""
     if isinstance(actions, bool) or not isinstance(actions, int):
         raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
     if not 1 <= actions <= MAX_ACTIONS:
@@ -413,6 +431,12 @@ def run_experiment(
         raise ExperimentError(f"world must be one of {', '.join(WORLDS)}, got {world!r}")
     if model is not None and not isinstance(model, Model):
         raise InvalidTypeError(f"model must be a plastr.Model, got {type(model).__name__}")
+    if world == "real":
+        from .world import Loop
+
+        loop = Loop.of(loop).parts  # checked, in its one spelling
+    else:
+        loop = "plain"  # no measurements to use
     if executor not in EXECUTORS:
         raise ExperimentError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     if workers is None:
@@ -427,9 +451,11 @@ def run_experiment(
     if out.exists() and not out.is_dir():
         raise ExperimentError(f"output folder {str(out)!r} is a file")
 
-    jobs = [Job(name, source, p, s, actions, world, model) for name, source in found for p in names for s in seed_list]
+    jobs = [
+        Job(name, source, p, s, actions, world, model, loop) for name, source in found for p in names for s in seed_list
+    ]
     out.mkdir(parents=True, exist_ok=True)
-    _check_settings(out, actions, world, model)
+    _check_settings(out, actions, world, model, loop)
     held: Dict[Key, Record] = {}
     for rec in load_records(out):
         held.setdefault((rec["scenario"], rec["planner"], rec["seed"]), rec)

@@ -227,6 +227,16 @@ class Loop:
             raise InvalidValueError(f"stop_gain must lie in [0, 100), got {self.stop_gain!r}")
         # the sigmas are checked where they are used (Fusion), once
 
+    @classmethod
+    def of(cls, parts: str) -> "Loop":
+        """The loop with the parts named, e.g. "fusion+stop" ("plain": none), the other
+        settings their defaults."""
+        names = [] if parts == "plain" else [p.strip() for p in parts.split("+")]
+        unknown = [n for n in names if n not in ("fusion", "calibrate", "stop")]
+        if unknown or not names and parts != "plain":
+            raise InvalidValueError(f"loop parts must be 'plain' or of fusion+calibrate+stop, got {parts!r}")
+        return cls(**{n: n in names for n in ("fusion", "calibrate", "stop")})
+
     @property
     def parts(self) -> str:
         """The parts switched on, e.g. "fusion+calibrate+stop" ("plain": none)."""

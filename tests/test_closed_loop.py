@@ -1,0 +1,90 @@
+"""The closed loop for the real world: fusion, online calibration, the stop rule."""
+
+import numpy as np
+import pytest
+
+import plastr
+from plastr import InvalidTypeError, InvalidValueError, Loop
+
+SCENE = plastr.scenarios.builtin(1, "margin")
+
+
+def test_loop_parts_and_checks():
+    assert Loop().parts == "fusion+calibrate+stop" and Loop.plain().parts == "plain"
+    assert Loop.of("stop+fusion") == Loop(calibrate=False) and Loop.of("plain") == Loop.plain()
+    for bad in ("", "fusion+dance", "all"):
+        with pytest.raises(InvalidValueError, match="loop parts must be"):
+            Loop.of(bad)
+    with pytest.raises(InvalidTypeError, match="fusion must be a bool"):
+        Loop(fusion=1)
+    with pytest.raises(InvalidValueError, match="calibration_window must be at least 1, got 0"):
+        Loop(calibration_window=0)
+    with pytest.raises(InvalidValueError, match="stop_gain must lie in"):
+        Loop(stop_gain=-1)
+    with pytest.raises(InvalidValueError, match="camera_sigma must be positive"):
+        plastr.run_closed_loop(SCENE, plastr.Strips(), actions=1, loop=Loop(camera_sigma=0.0))
+    with pytest.raises(InvalidTypeError, match="loop must be a plastr.Loop"):
+        plastr.run_closed_loop(SCENE, plastr.Strips(), actions=1, loop="plain")
+
+
+def test_fusion_averages_the_noise_of_untouched_cells_down():
+    world = plastr.World(SCENE, seed=4)
+    ep = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=4, world=world, loop=Loop.of("fusion"))
+    untouched = ep.simulator.work_cells.copy()
+    for s in ep.sweeps:
+        untouched &= ~ep.simulator.footprint(s.start, s.goal)
+    # grow by the fusion's margin: the cells next to a sweep count as touched
+    assert untouched.sum() > 1000
+    fused = (ep.simulator.elevation - world.elevation)[untouched]
+    raw = (world.measure().data - world.elevation)[untouched]
+    # five measurements averaged: about 1/√5 of one measurement's error
+    assert np.sqrt(np.mean(fused**2)) < 0.6 * np.sqrt(np.mean(raw**2))
+
+
+def test_fusion_objects_check_their_input():
+    f = plastr._core.Fusion(SCENE.elevation_map, 0.0005, 0.002)
+    np.testing.assert_array_equal(f.estimate().data, SCENE.elevation_map.data)
+    assert f.variance.shape == SCENE.elevation_map.shape and np.all(f.variance == 0.0005**2)
+    small = plastr.ElevationMap(np.zeros((3, 3)), 0.003)
+    with pytest.raises(plastr.sensing.SensingError, match="does not fit the estimate"):
+        f.correct(small)
+    with pytest.raises(plastr.sensing.SensingError, match="footprint of 9 cells"):
+        f.predict(SCENE.elevation_map, np.zeros((3, 3), bool))
+    with pytest.raises(InvalidValueError, match="model_sigma must be positive"):
+        plastr._core.Fusion(SCENE.elevation_map, 0.0005, -1.0)
+
+
+def test_the_stop_rule_ends_an_episode_and_says_when():
+    plain = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=2, loop=Loop.plain())
+    assert plain.actions_used == 3 and len(plain.metrics) == 4
+    # a gain nothing reaches: no sweep is worth it, the wall stays as it was
+    never = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=2, loop=Loop(stop_gain=99.0))
+    assert never.actions_used == 0 and never.sweeps == [] and len(never.metrics) == 4
+    assert never.metrics[-1].as_dict() == never.metrics[0].as_dict()
+    # no bar at all: every action is used
+    always = plastr.run_closed_loop(
+        SCENE, plastr.Strips(), actions=3, seed=2, loop=Loop(stop_gain=0.0, calibrate=False)
+    )
+    assert always.actions_used == 3
+
+
+def test_online_calibration_moves_the_model_and_is_deterministic():
+    loop = Loop(calibration_min_pairs=2, calibration_evaluations=6, stop=False)
+    a = plastr.run_closed_loop(SCENE, plastr.planner("plastr", seed=1), actions=3, seed=5, loop=loop)
+    assert not a.simulator.model.is_nominal
+    b = plastr.run_closed_loop(SCENE, plastr.planner("plastr", seed=1), actions=3, seed=5, loop=loop)
+    assert a.sweeps == b.sweeps and a.simulator.model == b.simulator.model
+    assert [m.as_dict() for m in a.metrics] == [m.as_dict() for m in b.metrics]
+    fixed = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=5, loop=Loop(calibrate=False, stop=False))
+    assert fixed.simulator.model.is_nominal
+
+
+def test_the_real_world_experiment_records_its_loop(tmp_path):
+    out = tmp_path / "real"
+    common = dict(scenarios="margin", count=1, planners="strips", actions=2, workers=1, progress=False)
+    exp = plastr.run_experiment(out, world="real", loop="stop+fusion", pictures=False, **common)
+    assert exp.records[0]["loop"] == "fusion+stop" and exp.records[0]["actions_used"] <= 2
+    with pytest.raises(plastr.ExperimentError, match="holds an experiment with the loop 'fusion\\+stop'"):
+        plastr.run_experiment(out, world="real", loop="plain", pictures=False, **common)
+    with pytest.raises(InvalidValueError, match="loop parts must be"):
+        plastr.run_experiment(tmp_path / "x", world="real", loop="nope", pictures=False, **common)
