@@ -36,6 +36,7 @@ def test_the_simulator_lives_in_one_folder_and_the_bindings_mirror_the_core():
         "simulator",
         "scene",
         "metrics",
+        "model",
         "fuzz",
     }
     core_areas = {p.stem for p in rust.glob("*.rs")} | {p.name for p in rust.iterdir() if p.is_dir()}

@@ -1,0 +1,60 @@
+"""The closed loop in the simulated real world, part by part.
+
+Runs each planner on the first COUNT walls of a suite in the default world (vertical
+surface), 20 actions, once per loop setting, and prints completed area, RMSE, trowel
+distance, V_norm, the actions the stop rule left used and the planning time per
+action (2 threads here). World seeds are 200 + wall, planner seeds the wall index.
+
+    python scripts/closed_loop_ablation.py --planners strips,plastr \
+        --loops plain,fusion,fusion+stop,fusion+calibrate+stop
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import plastr
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--planners", default="strips,plastr")
+    p.add_argument("--loops", default="plain,fusion+calibrate+stop")
+    p.add_argument("--count", type=int, default=6)
+    p.add_argument("--suite", default="margin")
+    p.add_argument("--surface", default="vertical")
+    p.add_argument("--stop-gain", type=float, default=None, help="Loop.stop_gain (default: the Loop's)")
+    a = p.parse_args()
+    for name in a.planners.split(","):
+        for parts in a.loops.split(","):
+            loop = plastr.Loop.of(parts)
+            if a.stop_gain is not None:
+                loop = plastr.Loop(loop.fusion, loop.calibrate, loop.stop, stop_gain=a.stop_gain)
+            rows, plan, t = [], 0.0, time.perf_counter()
+            for i in range(a.count):
+                scene = plastr.scenarios.builtin(i, a.suite)
+                world = plastr.World(scene, surface=a.surface, seed=200 + i)
+                planner = (
+                    plastr.planner(name, seed=i)
+                    if name.startswith("plastr") or name == "random"
+                    else plastr.planner(name)
+                )
+                ep = plastr.run_closed_loop(scene, planner, actions=20, world=world, loop=loop)
+                m = world.metrics()
+                rows.append((m.completed_area, m.rmse, m.trowel_distance, m.v_norm, ep.actions_used))
+                plan += ep.plan_seconds
+            r = np.array(rows)
+            print(
+                f"{name:14s} {loop.parts:22s} completed {r[:, 0].mean():.3f} ± {r[:, 0].std():.3f}  "
+                f"RMSE {r[:, 1].mean() * 1e3:.2f} mm  distance {r[:, 2].mean():5.2f} m  V_norm {r[:, 3].mean():.3f}  "
+                f"actions {r[:, 4].mean():4.1f}  plan {plan / max(r[:, 4].sum(), 1):.2f} s/action "
+                f"({time.perf_counter() - t:.0f} s)",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
