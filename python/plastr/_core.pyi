@@ -527,6 +527,7 @@ def table_i(
     model: Optional[Model] = None,
 ) -> Tuple[_Sums, _Sums]: ...
 
+@final
 class Fusion:
     def __new__(
         cls, first: ElevationMap, camera_sigma: float, model_sigma: float, drift_sigma: float = 0.0
