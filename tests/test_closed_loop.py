@@ -15,6 +15,8 @@ def test_loop_parts_and_checks():
     for bad in ("", "fusion+dance", "all"):
         with pytest.raises(InvalidValueError, match="loop parts must be"):
             Loop.of(bad)
+    with pytest.raises(InvalidTypeError, match="loop parts must be text"):
+        Loop.of(Loop())
     with pytest.raises(InvalidTypeError, match="fusion must be a bool"):
         Loop(fusion=1)
     with pytest.raises(InvalidValueError, match="calibration_window must be at least 1, got 0"):

@@ -231,6 +231,8 @@ class Loop:
     def of(cls, parts: str) -> "Loop":
         """The loop with the parts named, e.g. "fusion+stop" ("plain": none), the other
         settings their defaults."""
+        if not isinstance(parts, str):
+            raise InvalidTypeError(f"loop parts must be text, got {type(parts).__name__}")
         names = [] if parts == "plain" else [p.strip() for p in parts.split("+")]
         unknown = [n for n in names if n not in ("fusion", "calibrate", "stop")]
         if unknown or not names and parts != "plain":
