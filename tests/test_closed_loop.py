@@ -21,6 +21,8 @@ def test_loop_parts_and_checks():
         Loop(fusion=1)
     with pytest.raises(InvalidValueError, match="calibration_window must be at least 1, got 0"):
         Loop(calibration_window=0)
+    with pytest.raises(InvalidValueError, match="would never calibrate"):
+        Loop(calibration_min_pairs=20)
     with pytest.raises(InvalidValueError, match="stop_gain must lie in"):
         Loop(stop_gain=-1)
     with pytest.raises(InvalidValueError, match="camera_sigma must be positive"):

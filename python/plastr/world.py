@@ -223,6 +223,11 @@ class Loop:
                 raise InvalidTypeError(f"{name} must be an int, got {type(v).__name__}")
             if v < 1:
                 raise InvalidValueError(f"{name} must be at least 1, got {v}")
+        if self.calibration_min_pairs > self.calibration_window:
+            raise InvalidValueError(
+                f"calibration_min_pairs ({self.calibration_min_pairs}) must not exceed "
+                f"calibration_window ({self.calibration_window}): it would never calibrate"
+            )
         if not (isinstance(self.stop_gain, (int, float)) and 0 <= self.stop_gain < 100):
             raise InvalidValueError(f"stop_gain must lie in [0, 100), got {self.stop_gain!r}")
         # the sigmas are checked where they are used (Fusion), once
@@ -292,7 +297,7 @@ def closed_loop(
         raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
     scene = world.scene
     # the target is fixed by the first measurement, as on the robot
-    measured = [world.measure(frames)]
+    measured = [world.measure(frames)]  # the last two are used
     planned_on = Scene(measured[0], scene.work_area, scene.trowel, scene.nu)
     belief = Simulator(planned_on, model=model)
     fusion = _core.Fusion(measured[0], loop.camera_sigma, loop.model_sigma, loop.drift_sigma) if loop.fusion else None
@@ -304,6 +309,7 @@ def closed_loop(
         result = world.sweep(sweep.start, sweep.goal)
         belief.sweep(sweep.start, sweep.goal)  # the buffer (and map) as the model predicts them
         measured.append(world.measure(frames))
+        del measured[:-2]
         if fusion is not None:
             fusion.predict(belief.elevation_map(), footprint)
             fusion.correct(measured[-1])
@@ -313,10 +319,11 @@ def closed_loop(
         if on_sweep is not None:
             on_sweep(measured[-2], sweep, measured[-1], buffer)
         if loop.calibrate:
+            # the map planned on (the fused estimate, with fusion) and the raw measurement after
             pairs.append(calibration.Pair(before, sweep, measured[-1], buffer))
+            del pairs[: -loop.calibration_window]  # only the window is ever fitted
         if loop.calibrate and len(pairs) >= loop.calibration_min_pairs:
-            window = pairs[-loop.calibration_window :]
-            fit = calibration.fit(window, planned_on, start=belief.model, evaluations=loop.calibration_evaluations)
+            fit = calibration.fit(pairs, planned_on, start=belief.model, evaluations=loop.calibration_evaluations)
             belief.model = fit.model
         return result
 
