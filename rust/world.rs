@@ -90,14 +90,7 @@ impl WorldParams {
             ("smear", self.smear),
             ("residue", self.residue),
         ] {
-            if !(0.0..=1.0).contains(&v) {
-                return Err(Error::OutOfRange {
-                    name,
-                    value: v,
-                    min: 0.0,
-                    max: 1.0,
-                });
-            }
+            within(name, v, 0.0, 1.0)?;
         }
         within("roughness", self.roughness, 0.0, MAX_ROUGHNESS)?;
         Ok(())
