@@ -1,11 +1,14 @@
-//! Sensing: a pinhole camera with OpenCV's distortion model, depth images turned into
-//! elevation maps (and back: a depth camera rendered over an elevation map).
+//! Sensing: a pinhole camera with OpenCV's distortion model (and the Azure Kinect SDK's
+//! two lens models), depth images turned into elevation maps (and back: a depth camera
+//! rendered over an elevation map).
 //!
 //! Conventions (OpenCV's): pixel (u, v) has its centre at column u, row v; normalised
 //! coordinates x = (u − cx)/fx, y = (v − cy)/fy; depth is the point's z in the camera
 //! frame (as a Kinect reports it), not the range. Distortion coefficients in OpenCV's
 //! order k1, k2, p1, p2, k3, k4, k5, k6: radial (1 + k1r² + k2r⁴ + k3r⁶)/(1 + k4r² +
-//! k5r⁴ + k6r⁶) plus tangential p1, p2 (plumb-bob with 5, rational with 8).
+//! k5r⁴ + k6r⁶) plus tangential p1, p2 (plumb-bob with 5, rational with 8), taken about
+//! the centre of distortion (codx, cody; zero in OpenCV) as the Azure Kinect SDK's
+//! `transformation_project_internal` does.
 //! `surface_from_camera` poses put camera points in the surface (map) frame, where z
 //! is the height above the surface.
 
@@ -21,6 +24,45 @@ fn sensing_error(msg: impl Into<String>) -> Error {
     Error::Sensing(msg.into())
 }
 
+/// The lens models the Azure Kinect SDK projects with. They differ only in the
+/// tangential cross term: Brown–Conrady (OpenCV's model) has 2·p1·x·y, Rational 6KT
+/// (early devices) p1·x·y.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lens {
+    BrownConrady,
+    Rational6KT,
+}
+
+impl Lens {
+    pub const NAMES: [&'static str; 2] = ["brown_conrady", "rational_6kt"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Lens::BrownConrady => Self::NAMES[0],
+            Lens::Rational6KT => Self::NAMES[1],
+        }
+    }
+
+    pub fn parse(name: &str) -> Result<Self> {
+        match name {
+            "brown_conrady" => Ok(Lens::BrownConrady),
+            "rational_6kt" => Ok(Lens::Rational6KT),
+            _ => Err(sensing_error(format!(
+                "unknown lens model {name:?}; known: {}",
+                Self::NAMES.join(", ")
+            ))),
+        }
+    }
+
+    /// The factor of the tangential cross terms p1·x·y and p2·x·y.
+    fn cross(self) -> f64 {
+        match self {
+            Lens::BrownConrady => 2.0,
+            Lens::Rational6KT => 1.0,
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct CameraModel {
     pub fx: f64,
@@ -31,10 +73,17 @@ pub struct CameraModel {
     pub height: usize,
     /// k1, k2, p1, p2, k3, k4, k5, k6 (missing ones are zero).
     pub distortion: [f64; 8],
+    pub lens: Lens,
+    /// The centre of distortion (codx, cody), normalised coordinates.
+    pub centre: [f64; 2],
+    /// Points farther than this from the centre of distortion (normalised) have no
+    /// pixel and pixels whose ray lies beyond it no ray; ∞ for none.
+    pub metric_radius: f64,
 }
 
 impl CameraModel {
-    /// `distortion` holds 0, 4, 5 or 8 coefficients in OpenCV's order.
+    /// `distortion` holds 0, 4, 5 or 8 coefficients in OpenCV's order; Brown–Conrady
+    /// about the optical axis, no radius bound (OpenCV's model; see [`Self::with_lens`]).
     pub fn new(fx: f64, fy: f64, cx: f64, cy: f64, width: usize, height: usize, distortion: &[f64]) -> Result<Self> {
         for (name, v) in [("fx", fx), ("fy", fy)] {
             if !(v.is_finite() && v > 0.0) {
@@ -74,25 +123,71 @@ impl CameraModel {
             width,
             height,
             distortion: d,
+            lens: Lens::BrownConrady,
+            centre: [0.0, 0.0],
+            metric_radius: f64::INFINITY,
         })
     }
 
-    /// Normalised ideal coordinates to distorted ones.
+    /// This camera with the Azure Kinect SDK's lens model, centre of distortion
+    /// (finite) and metric radius (> 0, ∞ for none).
+    pub fn with_lens(self, lens: Lens, centre: [f64; 2], metric_radius: f64) -> Result<Self> {
+        for (name, v) in [("codx", centre[0]), ("cody", centre[1])] {
+            finite(name, v)?;
+        }
+        if !(metric_radius > 0.0) {
+            return Err(sensing_error(format!(
+                "metric_radius must be > 0 (normalised; inf for no bound), got {metric_radius:?}"
+            )));
+        }
+        Ok(Self {
+            lens,
+            centre,
+            metric_radius,
+            ..self
+        })
+    }
+
+    /// The radial factor at squared radius `r2` about the centre of distortion.
+    fn radial(&self, r2: f64) -> f64 {
+        let [k1, k2, _, _, k3, k4, k5, k6] = self.distortion;
+        (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+    }
+
+    /// (x, y) relative to the centre of distortion and its squared radius.
+    fn about_centre(&self, x: f64, y: f64) -> (f64, f64, f64) {
+        let (xp, yp) = (x - self.centre[0], y - self.centre[1]);
+        (xp, yp, xp * xp + yp * yp)
+    }
+
+    fn within_radius(&self, r2: f64) -> bool {
+        r2 <= self.metric_radius * self.metric_radius
+    }
+
+    /// Normalised ideal coordinates to distorted ones (the SDK's formula: distortion
+    /// about the centre of distortion, which is then added back).
     pub fn distort(&self, x: f64, y: f64) -> (f64, f64) {
-        let [k1, k2, p1, p2, k3, k4, k5, k6] = self.distortion;
-        let r2 = x * x + y * y;
-        let radial = (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)));
+        let [_, _, p1, p2, ..] = self.distortion;
+        let (xp, yp, r2) = self.about_centre(x, y);
+        let radial = self.radial(r2);
+        let t = self.lens.cross();
         (
-            x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
-            y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y,
+            xp * radial + t * p1 * xp * yp + p2 * (r2 + 2.0 * xp * xp) + self.centre[0],
+            yp * radial + p1 * (r2 + 2.0 * yp * yp) + t * p2 * xp * yp + self.centre[1],
         )
     }
 
     /// Distorted normalised coordinates back to ideal ones: Newton's method on
-    /// `distort` (converges in a few steps over any sensible field of view).
+    /// `distort` (converges in a few steps over any sensible field of view). NaN where
+    /// there is no inverse or it lies beyond the metric radius.
     pub fn undistort(&self, xd: f64, yd: f64) -> (f64, f64) {
         if self.distortion.iter().all(|&k| k == 0.0) {
-            return (xd, yd);
+            let (_, _, r2) = self.about_centre(xd, yd);
+            return if self.within_radius(r2) {
+                (xd, yd)
+            } else {
+                (f64::NAN, f64::NAN)
+            };
         }
         let (x, y) = self.newton(xd, yd);
         // beyond where the model folds over there is no inverse: Newton wanders off or
@@ -103,10 +198,14 @@ impl CameraModel {
         let (ax, ay) = self.distort(x + h, y);
         let (bx, by) = self.distort(x, y + h);
         let det = ((ax - fx) * (by - fy) - (bx - fx) * (ay - fy)) / (h * h);
-        let [k1, k2, _, _, k3, k4, k5, k6] = self.distortion;
-        let r2 = x * x + y * y;
-        let radial = (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)));
-        if (fx - xd).hypot(fy - yd) < 1e-9 && x.is_finite() && y.is_finite() && radial > 0.0 && det > 0.0 {
+        let (_, _, r2) = self.about_centre(x, y);
+        if (fx - xd).hypot(fy - yd) < 1e-9
+            && x.is_finite()
+            && y.is_finite()
+            && self.radial(r2) > 0.0
+            && det > 0.0
+            && self.within_radius(r2)
+        {
             (x, y)
         } else {
             (f64::NAN, f64::NAN)
@@ -136,25 +235,39 @@ impl CameraModel {
         (x, y)
     }
 
-    /// Pixel of a camera-frame point in front of the camera.
+    /// Pixel of a camera-frame point in front of the camera and within the metric
+    /// radius.
     pub fn project(&self, p: &Vector3<f64>) -> Option<(f64, f64)> {
         if p.z <= 0.0 {
             return None;
         }
-        let (xd, yd) = self.distort(p.x / p.z, p.y / p.z);
+        let (x, y) = (p.x / p.z, p.y / p.z);
+        if !self.within_radius(self.about_centre(x, y).2) {
+            return None;
+        }
+        let (xd, yd) = self.distort(x, y);
         Some((self.fx * xd + self.cx, self.fy * yd + self.cy))
     }
 
-    /// The ideal normalised coordinates (x, y) of every pixel's centre, row-major.
+    /// The ideal normalised coordinates (x, y) of the ray through pixel (u, v); NaN
+    /// where the pixel has none.
+    pub fn ray(&self, u: f64, v: f64) -> [f64; 2] {
+        let (x, y) = self.undistort((u - self.cx) / self.fx, (v - self.cy) / self.fy);
+        [x, y]
+    }
+
+    /// The camera-frame point at depth `z` (> 0) seen at pixel (u, v), if the pixel
+    /// has a ray.
+    pub fn unproject(&self, u: f64, v: f64, z: f64) -> Option<Vector3<f64>> {
+        let [x, y] = self.ray(u, v);
+        (z > 0.0 && x.is_finite()).then(|| Vector3::new(x * z, y * z, z))
+    }
+
+    /// The ray of every pixel's centre, row-major.
     pub fn rays(&self) -> Vec<[f64; 2]> {
         (0..self.height)
             .into_par_iter()
-            .flat_map_iter(|v| {
-                (0..self.width).map(move |u| {
-                    let (x, y) = self.undistort((u as f64 - self.cx) / self.fx, (v as f64 - self.cy) / self.fy);
-                    [x, y]
-                })
-            })
+            .flat_map_iter(|v| (0..self.width).map(move |u| self.ray(u as f64, v as f64)))
             .collect()
     }
 
@@ -171,8 +284,8 @@ impl CameraModel {
     }
 }
 
-/// The valid pixels of `depth` (metres; NaN, infinite or ≤ 0 is invalid) as points in
-/// the surface frame.
+/// The valid pixels of `depth` (metres; NaN, infinite or ≤ 0 is invalid) that have a
+/// ray as points in the surface frame.
 pub fn depth_to_points(
     depth: &[f64],
     camera: &CameraModel,
@@ -183,7 +296,7 @@ pub fn depth_to_points(
     Ok(depth
         .par_iter()
         .zip(rays.par_iter())
-        .filter(|(z, _)| z.is_finite() && **z > 0.0)
+        .filter(|(z, r)| z.is_finite() && **z > 0.0 && r[0].is_finite())
         .map(|(&z, r)| {
             let p = surface_from_camera * Point3::new(r[0] * z, r[1] * z, z);
             [p.x, p.y, p.z]
@@ -482,6 +595,49 @@ mod tests {
             let (xu, yu) = c.undistort(xd, yd);
             assert!((xu - x).abs() < 1e-12 && (yu - y).abs() < 1e-12, "{x} {y} -> {xu} {yu}");
         }
+    }
+
+    #[test]
+    fn the_centre_of_distortion_and_the_lens_models_follow_the_sdk() {
+        let d = [0.43, 0.07, -9e-5, 6.4e-5, 0.004, 0.77, 0.15, 0.02];
+        let centre = [-4.8e-4, -5.5e-5];
+        for lens in [Lens::BrownConrady, Lens::Rational6KT] {
+            let c = camera(&d).with_lens(lens, centre, 1.2).unwrap();
+            let (x, y) = (0.31, -0.22);
+            // the SDK's formula, with Rational 6KT's cross term lacking the factor 2
+            let (xp, yp) = (x - centre[0], y - centre[1]);
+            let rs = xp * xp + yp * yp;
+            let radial = (1.0 + d[0] * rs + d[1] * rs * rs + d[4] * rs * rs * rs)
+                / (1.0 + d[5] * rs + d[6] * rs * rs + d[7] * rs * rs * rs);
+            let t = if lens == Lens::Rational6KT { 1.0 } else { 2.0 };
+            let xd = xp * radial + (rs + 2.0 * xp * xp) * d[3] + t * xp * yp * d[2] + centre[0];
+            let yd = yp * radial + (rs + 2.0 * yp * yp) * d[2] + t * xp * yp * d[3] + centre[1];
+            let (u, v) = c.project(&Vector3::new(x, y, 1.0)).unwrap();
+            assert!((u - (xd * c.fx + c.cx)).abs() < 1e-9 && (v - (yd * c.fy + c.cy)).abs() < 1e-9);
+            let p = c.unproject(u, v, 0.9).unwrap();
+            assert!((p - Vector3::new(x * 0.9, y * 0.9, 0.9)).norm() < 1e-12, "{p:?}");
+            // beyond the metric radius (about the centre) nothing projects or unprojects
+            assert!(c.project(&Vector3::new(centre[0] + 1.21, centre[1], 1.0)).is_none());
+            assert!(c.project(&Vector3::new(centre[0] + 1.19, centre[1], 1.0)).is_some());
+            let (xf, yf) = c.distort(centre[0] + 1.25, centre[1]);
+            assert!(c.ray(xf * c.fx + c.cx, yf * c.fy + c.cy)[0].is_nan());
+        }
+        // OpenCV's model is Brown–Conrady about the axis, without a bound
+        let plain = camera(&d);
+        assert_eq!(
+            plain
+                .clone()
+                .with_lens(Lens::BrownConrady, [0.0, 0.0], f64::INFINITY)
+                .unwrap(),
+            plain
+        );
+        assert!(plain
+            .clone()
+            .with_lens(Lens::BrownConrady, [f64::NAN, 0.0], 1.0)
+            .is_err());
+        assert!(plain.clone().with_lens(Lens::BrownConrady, [0.0, 0.0], 0.0).is_err());
+        assert!(Lens::parse("theta").is_err());
+        assert!(Lens::NAMES.iter().all(|n| Lens::parse(n).unwrap().name() == *n));
     }
 
     #[test]

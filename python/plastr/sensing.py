@@ -1,8 +1,9 @@
 """Sensing: depth cameras to elevation maps.
 
 - :class:`CameraModel`: pinhole + OpenCV distortion (k1, k2, p1, p2[, k3[, k4, k5, k6]]),
-  from explicit values, an Azure Kinect raw calibration JSON (:meth:`from_k4a_json`)
-  or a ROS CameraInfo (:meth:`from_camera_info`).
+  or the Azure Kinect SDK's Brown–Conrady and Rational 6KT about a centre of
+  distortion, from explicit values, an Azure Kinect raw calibration JSON
+  (:meth:`from_k4a_json`) or a ROS CameraInfo (:meth:`from_camera_info`).
 - :func:`depth_to_elevation`: a depth image (uint16 mm with 0 invalid, or float32/64
   metres with NaN invalid) and the camera's pose in the surface frame to an
   :class:`~plastr.ElevationMap` (per cell the median height of its points, holes filled
@@ -36,6 +37,7 @@ from .errors import InvalidTypeError, InvalidValueError, PlastrError, SensingErr
 __all__ = [
     "CameraModel",
     "K4A_DEPTH_MODES",
+    "K4A_LENS_MODELS",
     "SensingError",
     "as_metres",
     "median_depth",
@@ -63,10 +65,20 @@ K4A_DEPTH_MODES: Dict[str, Tuple[Tuple[int, int], Tuple[int, int], Tuple[int, in
     "PASSIVE_IR": ((1024, 1024), (0, 0), (1024, 1024)),
 }
 
+#: The Sensor SDK's lens models it projects with, by the calibration's ``ModelType``
+#: (Theta and Polynomial3K it does not project either).
+K4A_LENS_MODELS: Dict[str, str] = {
+    "CALIBRATION_LensDistortionModelBrownConrady": "brown_conrady",
+    "CALIBRATION_LensDistortionModelRational6KT": "rational_6kt",
+}
+
 
 class CameraModel(_core.CameraModel):
-    """``CameraModel(fx, fy, cx, cy, width, height, distortion=())`` in OpenCV's
-    conventions (pixels; distortion k1, k2, p1, p2[, k3[, k4, k5, k6]])."""
+    """``CameraModel(fx, fy, cx, cy, width, height, distortion=(), *, lens="brown_conrady",
+    codx=0.0, cody=0.0, metric_radius=None)`` in OpenCV's conventions (pixels; distortion
+    k1, k2, p1, p2[, k3[, k4, k5, k6]]); the keywords are the Azure Kinect SDK's: lens
+    "brown_conrady" (OpenCV's model) or "rational_6kt", the centre of distortion and the
+    radius (normalised) beyond which nothing projects."""
 
     @property
     def K(self) -> Array:  # noqa: N802 - OpenCV's name
@@ -76,9 +88,11 @@ class CameraModel(_core.CameraModel):
     def from_k4a_json(cls, path: PathLike, mode: str = "NFOV_UNBINNED") -> "CameraModel":
         """The depth camera of an Azure Kinect raw calibration (the JSON of
         ``k4a_device_get_raw_calibration``), for depth ``mode`` (see
-        :data:`K4A_DEPTH_MODES`). Its Brown–Conrady parameters are stored normalised to
-        the sensor; they are scaled to the mode, shifted by its crop and by half a
-        pixel (pixel centres at integers), as the SDK does."""
+        :data:`K4A_DEPTH_MODES`), as the Sensor SDK computes it: lens model Brown–Conrady
+        or Rational 6KT (:data:`K4A_LENS_MODELS`), its centre of distortion (codx, cody)
+        and its ``MetricRadius``, which bounds valid projections. The parameters are
+        stored normalised to the sensor; they are scaled to the mode, shifted by its
+        crop and by half a pixel (pixel centres at integers)."""
         if mode not in K4A_DEPTH_MODES:
             raise SensingError(f"unknown Azure Kinect depth mode {mode!r}; known: {', '.join(K4A_DEPTH_MODES)}")
         with open(path, encoding="utf-8") as f:
@@ -90,7 +104,7 @@ class CameraModel(_core.CameraModel):
             cameras = data["CalibrationInformation"]["Cameras"]
             depth = next(c for c in cameras if c.get("Location") == "CALIBRATION_CameraLocationD0")
             p = [float(v) for v in depth["Intrinsics"]["ModelParameters"]]
-        except (KeyError, TypeError, ValueError, StopIteration):
+        except (KeyError, TypeError, ValueError, StopIteration, AttributeError):
             raise SensingError(
                 f"{path}: no depth camera (CALIBRATION_CameraLocationD0) with ModelParameters in "
                 "CalibrationInformation.Cameras"
@@ -98,11 +112,34 @@ class CameraModel(_core.CameraModel):
         if len(p) < 14:
             raise SensingError(f"{path}: the depth camera has {len(p)} model parameters, expected 14")
         model = depth["Intrinsics"].get("ModelType", "CALIBRATION_LensDistortionModelBrownConrady")
-        if model != "CALIBRATION_LensDistortionModelBrownConrady":
-            raise SensingError(f"{path}: lens model {model!r} is not supported (only Brown-Conrady, OpenCV's model)")
-        cx, cy, fx, fy, k1, k2, k3, k4, k5, k6, _codx, _cody, p2, p1 = p[:14]
+        if model not in K4A_LENS_MODELS:
+            raise SensingError(
+                f"{path}: lens model {model!r} is not supported (the Sensor SDK projects only "
+                f"{' and '.join(K4A_LENS_MODELS)})"
+            )
+        radius = depth.get("MetricRadius")
+        if radius is not None:
+            try:
+                radius = float(radius)
+            except (TypeError, ValueError):
+                raise SensingError(f"{path}: MetricRadius must be a number, got {radius!r}") from None
+            if not radius > 0:
+                raise SensingError(f"{path}: MetricRadius must be > 0, got {radius!r}")
+        cx, cy, fx, fy, k1, k2, k3, k4, k5, k6, codx, cody, p2, p1 = p[:14]
         (rw, rh), (ox, oy), (w, h) = K4A_DEPTH_MODES[mode]
-        return cls(fx * rw, fy * rh, cx * rw - ox - 0.5, cy * rh - oy - 0.5, w, h, [k1, k2, p1, p2, k3, k4, k5, k6])
+        return cls(
+            fx * rw,
+            fy * rh,
+            cx * rw - ox - 0.5,
+            cy * rh - oy - 0.5,
+            w,
+            h,
+            [k1, k2, p1, p2, k3, k4, k5, k6],
+            lens=K4A_LENS_MODELS[model],
+            codx=codx,
+            cody=cody,
+            metric_radius=radius,
+        )
 
     @classmethod
     def from_camera_info(cls, msg: Any) -> "CameraModel":

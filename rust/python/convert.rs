@@ -367,6 +367,10 @@ args! {
     image_width: i64 = int() as "width";
     image_height: i64 = int() as "height";
     distortion: Vec<f64> = real_list() as "distortion";
+    lens: String = text() as "lens";
+    codx: f64 = real() as "codx";
+    cody: f64 = real() as "cody";
+    metric_radius: Option<f64> = opt_real() as "metric_radius";
     quantum: f64 = real() as "quantum";
     dropout: f64 = real() as "dropout";
     max_incidence: f64 = real() as "max_incidence";

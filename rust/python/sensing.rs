@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use super::convert;
 use super::errors::value_error;
 use super::sim::{self, PyElevationMap};
-use crate::sensing::{self, CameraModel, DepthNoise};
+use crate::sensing::{self, CameraModel, DepthNoise, Lens};
 use crate::Geometry;
 
 /// `from_py_with` converter for this module's camera, naming the argument.
@@ -17,7 +17,9 @@ pub fn camera<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, PyCameraModel
 
 /// A pinhole camera with OpenCV's distortion model: focal lengths and principal point
 /// in pixels, image size, and 0, 4, 5 or 8 distortion coefficients (k1, k2, p1, p2,
-/// k3, k4, k5, k6).
+/// k3, k4, k5, k6); keywords for the Azure Kinect SDK's models: `lens`
+/// ("brown_conrady", OpenCV's, or "rational_6kt"), the centre of distortion `codx`,
+/// `cody` and the `metric_radius` (normalised; None: no bound).
 #[pyclass(name = "CameraModel", module = "plastr.sensing", frozen, subclass)]
 pub struct PyCameraModel {
     pub inner: CameraModel,
@@ -26,7 +28,8 @@ pub struct PyCameraModel {
 #[pymethods]
 impl PyCameraModel {
     #[new]
-    #[pyo3(signature = (fx, fy, cx, cy, width, height, distortion = Vec::new()))]
+    #[pyo3(signature = (fx, fy, cx, cy, width, height, distortion = Vec::new(), *, lens = "brown_conrady".to_string(), codx = 0.0, cody = 0.0, metric_radius = None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         #[pyo3(from_py_with = convert::fx)] fx: f64,
         #[pyo3(from_py_with = convert::fy)] fy: f64,
@@ -35,6 +38,10 @@ impl PyCameraModel {
         #[pyo3(from_py_with = convert::image_width)] width: i64,
         #[pyo3(from_py_with = convert::image_height)] height: i64,
         #[pyo3(from_py_with = convert::distortion)] distortion: Vec<f64>,
+        #[pyo3(from_py_with = convert::lens)] lens: String,
+        #[pyo3(from_py_with = convert::codx)] codx: f64,
+        #[pyo3(from_py_with = convert::cody)] cody: f64,
+        #[pyo3(from_py_with = convert::metric_radius)] metric_radius: Option<f64>,
     ) -> PyResult<Self> {
         let size = |name: &str, v: i64| {
             usize::try_from(v).map_err(|_| value_error(format!("{name} must be a positive pixel count, got {v}")))
@@ -48,6 +55,11 @@ impl PyCameraModel {
                 size("width", width)?,
                 size("height", height)?,
                 &distortion,
+            )?
+            .with_lens(
+                Lens::parse(&lens)?,
+                [codx, cody],
+                metric_radius.unwrap_or(f64::INFINITY),
             )?,
         })
     }
@@ -82,16 +94,30 @@ impl PyCameraModel {
         self.inner.distortion.to_vec()
     }
 
-    /// Pixels (n, 2) of camera-frame points (n, 3); NaN for points behind the camera.
+    /// "brown_conrady" or "rational_6kt".
+    #[getter]
+    fn lens(&self) -> &'static str {
+        self.inner.lens.name()
+    }
+    #[getter]
+    fn codx(&self) -> f64 {
+        self.inner.centre[0]
+    }
+    #[getter]
+    fn cody(&self) -> f64 {
+        self.inner.centre[1]
+    }
+    /// inf where there is no bound.
+    #[getter]
+    fn metric_radius(&self) -> f64 {
+        self.inner.metric_radius
+    }
+
+    /// Pixels (n, 2) of camera-frame points (n, 3); NaN for points behind the camera
+    /// or beyond the metric radius.
     fn project<'py>(&self, py: Python<'py>, points: &Bound<'_, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let pts = convert::array2(points, "points")?;
-        if pts.shape()[1] != 3 {
-            return Err(value_error(format!(
-                "points must have shape (n, 3), got {:?}",
-                pts.shape()
-            )));
-        }
-        let a = pts.as_array();
+        let a = columns(points, "points", 3)?;
+        let a = a.as_array();
         let mut out = Vec::with_capacity(a.nrows() * 2);
         for r in a.rows() {
             let (u, v) = self
@@ -103,6 +129,32 @@ impl PyCameraModel {
         PyArray1::from_vec(py, out).reshape([a.nrows(), 2])
     }
 
+    /// Camera-frame points (n, 3) seen at pixels (n, 2) at depths (n,) (z, metres);
+    /// NaN rows where a pixel has no ray or a depth is not > 0.
+    fn unproject<'py>(
+        &self,
+        py: Python<'py>,
+        pixels: &Bound<'_, PyAny>,
+        depth: &Bound<'_, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let px = columns(pixels, "pixels", 2)?;
+        let px = px.as_array();
+        let z = convert::vector(depth, "depth")?;
+        if z.len() != px.nrows() {
+            return Err(value_error(format!(
+                "depth holds {} values for {} pixels",
+                z.len(),
+                px.nrows()
+            )));
+        }
+        let mut out = Vec::with_capacity(px.nrows() * 3);
+        for (r, &z) in px.rows().into_iter().zip(&z) {
+            let p = self.inner.unproject(r[0], r[1], z);
+            out.extend(p.map_or([f64::NAN; 3], |p| [p.x, p.y, p.z]));
+        }
+        PyArray1::from_vec(py, out).reshape([px.nrows(), 3])
+    }
+
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
         other.cast::<Self>().is_ok_and(|o| o.get().inner == self.inner)
     }
@@ -110,10 +162,23 @@ impl PyCameraModel {
     fn __repr__(&self) -> String {
         let c = &self.inner;
         format!(
-            "CameraModel(fx={}, fy={}, cx={}, cy={}, width={}, height={}, distortion={:?})",
-            c.fx, c.fy, c.cx, c.cy, c.width, c.height, c.distortion
+            "CameraModel(fx={}, fy={}, cx={}, cy={}, width={}, height={}, distortion={:?}, lens={:?}, codx={}, cody={}, metric_radius={})",
+            c.fx, c.fy, c.cx, c.cy, c.width, c.height, c.distortion, c.lens.name(), c.centre[0], c.centre[1],
+            if c.metric_radius.is_finite() { c.metric_radius.to_string() } else { "None".to_string() }
         )
     }
+}
+
+/// A float array of shape (n, `width`).
+fn columns<'py>(obj: &Bound<'py, PyAny>, name: &str, width: usize) -> PyResult<PyReadonlyArray2<'py, f64>> {
+    let a = convert::array2(obj, name)?;
+    if a.shape()[1] != width {
+        return Err(value_error(format!(
+            "{name} must have shape (n, {width}), got {:?}",
+            a.shape()
+        )));
+    }
+    Ok(a)
 }
 
 fn depth_array<'py>(depth: &Bound<'py, PyAny>, camera: &CameraModel) -> PyResult<PyReadonlyArray2<'py, f64>> {
