@@ -1,0 +1,66 @@
+"""The real-world half of Table III from `plastr experiment --world real` folders.
+
+Each folder is one loop setting (its experiment.json says which); rows are planner ×
+loop, beside the paper's real rows (Table III, bottom: its robot, vertical and
+horizontal surfaces, 5 runs each). Optionally writes the convergence picture (Fig. 7)
+of all rows together.
+
+    python scripts/real_table_iii.py realP_plain realP_fusion realP_loop \
+        --figure docs/figures/real-convergence-paper.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from plastr import report
+from plastr.records import load_records
+
+#: Table III, real world: completed area, V_norm, RMSE [mm], trowel distance [m].
+PAPER_REAL = {
+    "random": (0.573, 0.766, 2.626, 8.108),
+    "strips": (0.693, 0.734, 2.148, 10.049),
+    "plastr-greedy": (0.657, 0.792, 1.973, 14.546),
+    "plastr-strips": (0.682, 0.824, 1.997, 10.807),
+    "plastr-random": (0.702, 0.781, 2.008, 11.475),
+}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("folders", nargs="+", type=Path)
+    p.add_argument("--figure", type=Path, help="write the convergence picture of all rows here")
+    a = p.parse_args()
+    rows = []
+    for folder in a.folders:
+        loop = json.loads((folder / "experiment.json").read_text()).get("loop", "plain")
+        for r in load_records(folder):
+            rows.append(dict(r, planner=f"{r['planner']} [{loop}]"))
+    print(
+        "| Method [loop] | Completed area | V_norm | RMSE [mm] | Trowel distance [m] | actions used "
+        "| plan time [s/action] | walls | paper (real): completed, V_norm, RMSE, distance |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for label, rs in report._by_planner(rows, []).items():
+        final = [r["metrics"][-1] for r in rs]  # padded with the last state where the loop stopped
+        a4 = np.array(
+            [[m["completed_area"], m["v_norm"], m["rmse"] * 1e3, r["trowel_distance"]] for m, r in zip(final, rs)]
+        )
+        mu, sd = a4.mean(0), a4.std(0)
+        cells = " | ".join(f"{mu[j]:.3f} ± {sd[j]:.3f}" for j in range(4))
+        used = np.mean([r["actions_used"] for r in rs])
+        plan = np.sum([r["plan_seconds"] for r in rs]) / max(1, np.sum([r["actions_used"] for r in rs]))
+        paper = PAPER_REAL.get(label.split(" [")[0])
+        ref = ", ".join(f"{v:.3f}" for v in paper) if paper else "—"
+        print(f"| {label} | {cells} | {used:.1f} | {plan:.2f} | {len(rs)} | {ref} |")
+    if a.figure:
+        a.figure.write_bytes(report.convergence_figure(rows))
+        print(f"wrote {a.figure}")
+
+
+if __name__ == "__main__":
+    main()
