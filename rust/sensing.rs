@@ -687,7 +687,10 @@ mod tests {
         let (elev, measured) =
             bin_median(&[[0.5, 0.5, 2.0]], &Geometry::new(1000, 1000, 1.0, [0.0, 0.0]).unwrap()).unwrap();
         assert!(elev.iter().all(|&z| z == 2.0) && measured.iter().filter(|&&m| m).count() == 1);
-        assert!(start.elapsed().as_secs_f64() < 10.0, "{:?}", start.elapsed());
+        // a guard against the unbounded march and the quadratic fill, not a speed target:
+        // both finish in seconds unoptimised, however loaded the machine; either one
+        // unbounded would take hours
+        assert!(start.elapsed().as_secs_f64() < 60.0, "{:?}", start.elapsed());
         // a strongly barrel-distorted lens folds over at the image corners: no ray there
         let folding = CameraModel::new(500.0, 500.0, 319.5, 239.5, 640, 480, &[-0.6, 0.0, 0.0, 0.0, 0.0]).unwrap();
         let rays = folding.rays();
