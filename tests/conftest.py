@@ -1,7 +1,16 @@
+import signal
+
 import numpy as np
 import pytest
 
 import plastr
+
+# A shell that starts the tests in the background (nohup, `&`, some CI runners) leaves
+# SIGINT ignored, and Python then keeps it ignored: the Ctrl-C tests would wait for an
+# interrupt that never comes. Take Python's own handler back (children inherit it as
+# the default action, so the CLI under test gets its KeyboardInterrupt too).
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")
