@@ -360,10 +360,10 @@ impl Simulator {
                 }
                 fn end_steps(&mut self, _: u64) {}
             }
+            // no scan_footprint: it would drop the cells already at the target height,
+            // which a sweep leaves alone but still sweeps over
             let mut raster = Rasterizer::new();
-            let mut walk = raster.prepare(&rect, self.map.geometry());
-            walk.scan_footprint(self.map.data(), self.target_height);
-            walk.walk(&mut Mark(&mut mask));
+            raster.prepare(&rect, self.map.geometry()).walk(&mut Mark(&mut mask));
         }
         Ok(mask)
     }
@@ -736,6 +736,30 @@ mod tests {
             nu,
         )
         .unwrap()
+    }
+
+    #[test]
+    fn the_footprint_keeps_the_cells_already_at_the_target_height() {
+        let scene = scene_from(
+            100,
+            150,
+            |x, y| 0.004 + 0.003 * (40.0 * x).sin() * (30.0 * y).cos(),
+            DEFAULT_NU,
+        );
+        let mut sim = Simulator::new(&scene);
+        let (a, b) = ([0.05, 0.15], [0.4, 0.17]);
+        let fresh = sim.footprint(a, b).unwrap();
+        sim.sweep(a, b).unwrap();
+        let h = sim.target_height();
+        let at_plane = sim
+            .map()
+            .data()
+            .iter()
+            .zip(&fresh)
+            .filter(|(&v, &f)| f && v == h)
+            .count();
+        assert!(at_plane > 100, "{at_plane}");
+        assert_eq!(sim.footprint(a, b).unwrap(), fresh);
     }
 
     #[test]
