@@ -284,7 +284,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     )
     e.add_argument(
         "--loop",
-        default="fusion+calibrate+stop",
+        default=None,
         help="with --world real: the closed loop's parts, 'plain' or some of fusion+calibrate+stop (default all)",
     )
     e.add_argument(

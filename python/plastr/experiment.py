@@ -98,8 +98,9 @@ class Job:
     #: the planner's simulator runs under this model (None: Algorithm 1); in the "sim"
     #: world the episode's simulator is that simulator
     model: Optional[Model] = None
-    #: the closed loop's parts in the "real" world (``plastr.Loop.of``)
-    loop: str = "fusion+calibrate+stop"
+    #: the closed loop's parts in the "real" world (``plastr.Loop.of``); the "sim"
+    #: world has no measurements to use
+    loop: str = "plain"
 
     @property
     def key(self) -> Key:
@@ -402,7 +403,7 @@ def run_experiment(
     world: str = "sim",
     on_record: Optional[Callable[[Record], None]] = None,
     model: Optional[Model] = None,
-    loop: str = "fusion+calibrate+stop",
+    loop: Optional[str] = None,
 ) -> Experiment:
     """Runs every (scenario, planner, seed) episode not yet in ``out`` and writes the
     results (see the module's description). Everything is checked before anything is
@@ -413,7 +414,8 @@ def run_experiment(
     planner's own simulator. ``model`` (a :class:`plastr.Model`, e.g. from
     :func:`plastr.calibration.load_model`): the planner's simulator runs under it (in
     the "sim" world the episodes' simulator too). ``loop``: the closed loop's parts in
-    the "real" world, "plain" or some of "fusion+calibrate+stop" (:class:`plastr.Loop`).
+    the "real" world, "plain" or some of "fusion+calibrate+stop" (:class:`plastr.Loop`;
+    None: the default ``Loop()``'s).
     ``on_record`` sees each newly finished record."""
     if isinstance(actions, bool) or not isinstance(actions, int):
         raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
@@ -434,7 +436,7 @@ def run_experiment(
     if world == "real":
         from .world import Loop
 
-        loop = Loop.of(loop).parts  # checked, in its one spelling
+        loop = (Loop() if loop is None else Loop.of(loop)).parts  # checked, in its one spelling
     else:
         loop = "plain"  # no measurements to use
     if executor not in EXECUTORS:
