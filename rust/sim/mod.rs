@@ -5,6 +5,7 @@
 //! ([`metrics`]). Planners, the simulated world and the bindings use it through the
 //! re-exports below.
 
+mod active;
 #[cfg(test)]
 mod fuzz;
 pub mod grid;

@@ -46,6 +46,12 @@ impl Default for Model {
 }
 
 impl Model {
+    /// Whether a swept cell is updated as in Algorithm 1 (no residue, deposition that
+    /// holds, no smear); b, capacity and edge spill act around that update.
+    pub fn updates_cells_as_algorithm_1(&self) -> bool {
+        self.residue == 0.0 && self.deposition == 1.0 && self.smear == 0.0
+    }
+
     /// Checks every field; the error names the first bad one.
     pub fn validate(&self) -> Result<()> {
         if let Some(b) = self.b {

@@ -14,7 +14,8 @@
 //! cell exactly once" structural: no geometry round-off can visit a cell twice or drop
 //! it.
 
-use crate::sim::grid::{ceil_in, first_at_or_above, floor_i, Geometry};
+use crate::sim::active::ActiveCells;
+use crate::sim::grid::{ceil_i, first_at_or_above, floor_i, Geometry};
 
 /// Below this, a direction component is treated as zero (s constant along a line).
 const AXIS_EPS: f64 = 1e-12;
@@ -93,10 +94,39 @@ impl Run {
     /// Bin of the `i`-th cell of the run.
     #[inline(always)]
     pub fn bin(&self, i: usize, bins: usize) -> usize {
-        let j = (self.j0 + i) as f64;
-        // `as isize` truncates toward zero; the clamp makes that the floor we want
-        ((self.bin_origin + j * self.bin_step) as isize).clamp(0, bins as isize - 1) as usize
+        bin_of(self.bin_origin, self.bin_step, self.j0 + i, bins)
     }
+}
+
+/// Bin of cell j of a line whose bin position at j = 0 is `origin`.
+#[inline(always)]
+fn bin_of(origin: f64, step: f64, j: usize, bins: usize) -> usize {
+    // `as isize` truncates toward zero; the clamp makes that the floor we want
+    // (j < 2³⁰: through i64, the conversion is one instruction and the value the same)
+    ((origin + j as i64 as f64 * step) as isize).clamp(0, bins as isize - 1) as usize
+}
+
+// Where step k's cells end on a line, before clamping to what is left of it. Both walks
+// use these, so they cut every line at the same cells to the last bit.
+
+/// Ascending line: the cells below this one have s < (k+1)·ds.
+#[inline(always)]
+fn ascending_end(k: u64, alpha: f64, cut0: f64) -> i64 {
+    ceil_i((k + 1) as f64 * alpha + cut0)
+}
+
+/// Descending line: the cells from this one up have s < (k+1)·ds.
+#[inline(always)]
+fn descending_start(k: u64, alpha: f64, cut0: f64) -> i64 {
+    floor_i((k + 1) as f64 * alpha + cut0).saturating_add(1)
+}
+
+/// Receives a sweep's cells off the plane, in the order of [`Raster::walk`].
+pub trait CellVisitor {
+    /// Cell `index`, in bin `bin`; returns whether the cell is now at the plane.
+    fn cell(&mut self, index: usize, bin: usize) -> bool;
+    /// As [`RunVisitor::end_steps`].
+    fn end_steps(&mut self, count: u64);
 }
 
 /// Receives a sweep's cells in step order.
@@ -121,13 +151,20 @@ struct Span {
     fixed: Option<u64>,
     /// Bin position at j = 0.
     bin0: f64,
+    /// For [`Raster::walk_active`]: the line's next cell off the plane (the lowest at or
+    /// above the cursor when ascending, the highest below it when descending) and its
+    /// step; `next_step` is `u64::MAX` when none is left.
+    next: usize,
+    next_step: u64,
 }
 
 /// The sweep in the frame of its lines: λ across lines, μ along them.
 #[derive(Debug, Clone, Copy)]
 struct Frame {
     columns: bool,
-    cols: usize,
+    /// Flat-index strides from one line to the next and along a line.
+    line_stride: usize,
+    stride: usize,
     n_lines: usize,
     n_along: usize,
     o_l: f64,
@@ -146,7 +183,8 @@ impl Frame {
         let (l, m) = if columns { (0, 1) } else { (1, 0) };
         Self {
             columns,
-            cols: g.cols,
+            line_stride: if columns { 1 } else { g.cols },
+            stride: if columns { g.cols } else { 1 },
             n_lines: if columns { g.cols } else { g.rows },
             n_along: if columns { g.rows } else { g.cols },
             o_l: g.origin[l],
@@ -160,13 +198,9 @@ impl Frame {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn index(&self, line: usize, j: usize) -> usize {
-        if self.columns {
-            j * self.cols + line
-        } else {
-            line * self.cols + j
-        }
+        line * self.line_stride + j * self.stride
     }
 
     /// How the walk moves along this sweep's lines: up them while s grows along them,
@@ -182,11 +216,7 @@ impl Frame {
     }
 
     fn stride(&self) -> usize {
-        if self.columns {
-            self.cols
-        } else {
-            1
-        }
+        self.stride
     }
 }
 
@@ -270,6 +300,8 @@ impl Rasterizer {
                 cut0,
                 fixed,
                 bin0,
+                next: 0,
+                next_step: u64::MAX,
             });
             if jb > ja {
                 cells += jb - ja;
@@ -377,33 +409,16 @@ impl Raster<'_> {
     fn walk_lines<V: RunVisitor, const KIND: u8>(&mut self, v: &mut V) {
         let n = self.rect.n_steps;
         let f = self.frame;
-        let rho = self.resolution;
-        let inv_rho = 1.0 / rho;
-        let r = self.rect;
-        let alpha = if KIND == FIXED { 0.0 } else { r.step / (f.u_m * rho) };
-        let bin_step = rho * f.n_m / r.bin_width;
+        let (alpha, _, bin_step) = self.line_steps();
         let stride = f.stride();
-        let hw_l = r.half_width * f.n_l.abs();
         let line0 = self.line0;
-        let (live0, live1) = self.live;
 
         if self.k_lo > 0 {
             v.end_steps(self.k_lo);
         }
         for k in self.k_lo..=self.k_hi {
             let last = k == self.k_hi;
-            // lines the band of step k can reach, one line of slack each side; the last
-            // step takes every line's remainder
-            let (a, b) = if last {
-                (live0, live1)
-            } else {
-                let (s0, s1) = (k as f64 * r.step * f.u_l, (k + 1) as f64 * r.step * f.u_l);
-                let lo = f.p_l + s0.min(s1) - hw_l;
-                let hi = f.p_l + s0.max(s1) + hw_l;
-                let a = first_at_or_above(lo, f.o_l, inv_rho, -1.0, f.n_lines).clamp(live0, live1);
-                (a, first_at_or_above(hi, f.o_l, inv_rho, 1.0, f.n_lines).clamp(a, live1))
-            };
-            let cut = (k + 1) as f64 * alpha;
+            let (a, b) = self.band(k);
             for line in a..b {
                 let s = &mut self.spans[line - line0];
                 let (j0, j1) = match KIND {
@@ -411,7 +426,7 @@ impl Raster<'_> {
                         let end = if last {
                             s.jb
                         } else {
-                            ceil_in(cut + s.cut0, s.cursor, s.jb)
+                            ascending_end(k, alpha, s.cut0).clamp(s.cursor as i64, s.jb as i64) as usize
                         };
                         (std::mem::replace(&mut s.cursor, end), end)
                     }
@@ -420,7 +435,7 @@ impl Raster<'_> {
                         let start = if last {
                             s.ja
                         } else {
-                            (floor_i(cut + s.cut0) + 1).clamp(s.ja as i64, s.cursor as i64) as usize
+                            descending_start(k, alpha, s.cut0).clamp(s.ja as i64, s.cursor as i64) as usize
                         };
                         (start, std::mem::replace(&mut s.cursor, start))
                     }
@@ -446,6 +461,207 @@ impl Raster<'_> {
             v.end_steps(n - 1 - self.k_hi);
         }
     }
+
+    /// The lines the band of step k can reach, one line of slack each side; the last
+    /// step takes every line's remainder.
+    #[inline(always)]
+    fn band(&self, k: u64) -> (usize, usize) {
+        let (f, r) = (self.frame, self.rect);
+        let (live0, live1) = self.live;
+        if k == self.k_hi {
+            return (live0, live1);
+        }
+        let inv_rho = 1.0 / self.resolution;
+        let hw_l = r.half_width * f.n_l.abs();
+        let (s0, s1) = (k as f64 * r.step * f.u_l, (k + 1) as f64 * r.step * f.u_l);
+        let lo = f.p_l + s0.min(s1) - hw_l;
+        let hi = f.p_l + s0.max(s1) + hw_l;
+        let a = first_at_or_above(lo, f.o_l, inv_rho, -1.0, f.n_lines).clamp(live0, live1);
+        (a, first_at_or_above(hi, f.o_l, inv_rho, 1.0, f.n_lines).clamp(a, live1))
+    }
+
+    /// Cells per step along a line (`alpha`, 0 when s is constant along it) and its
+    /// inverse, and the bin step per cell along a line.
+    fn line_steps(&self) -> (f64, f64, f64) {
+        let (f, r, rho) = (self.frame, self.rect, self.resolution);
+        let alpha = if f.kind() == FIXED { 0.0 } else { r.step / (f.u_m * rho) };
+        let inv_alpha = if alpha == 0.0 { 0.0 } else { 1.0 / alpha };
+        (alpha, inv_alpha, rho * f.n_m / r.bin_width)
+    }
+
+    /// [`Raster::scan_footprint`] for [`Raster::walk_active`]: the highest value of
+    /// `data` in the footprint, if any cell is on it, read from the cells off `plane`
+    /// alone (`active`). Trims each line to its first and last of them and finds the
+    /// step of the first one the walk will meet.
+    pub(crate) fn scan_active(&mut self, active: &ActiveCells, data: &[f64], plane: f64) -> Option<f64> {
+        let f = self.frame;
+        let kind = f.kind();
+        let (alpha, inv_alpha, _) = self.line_steps();
+        let (k_lo, k_hi) = (self.k_lo, self.k_hi);
+        // two running maxima, so consecutive cells do not wait on each other
+        let (mut best0, mut best1) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+        let mut flat = false;
+        for (n, s) in self.spans.iter_mut().enumerate() {
+            let line = self.line0 + n;
+            s.next_step = u64::MAX;
+            if s.jb <= s.ja {
+                continue;
+            }
+            let (mut count, mut first, mut last) = (0, usize::MAX, 0);
+            for w in s.ja / 64..=(s.jb - 1) / 64 {
+                let mut bits = active.line(f.columns, line)[w];
+                if w == s.ja / 64 {
+                    bits &= !0u64 << (s.ja % 64);
+                }
+                if w == (s.jb - 1) / 64 {
+                    bits &= !0u64 >> (63 - (s.jb - 1) % 64);
+                }
+                while bits != 0 {
+                    let j = w * 64 + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    let v = data[f.index(line, j)];
+                    count += 1;
+                    first = first.min(j);
+                    last = j;
+                    if count % 2 == 0 {
+                        best0 = if v > best0 { v } else { best0 };
+                    } else {
+                        best1 = if v > best1 { v } else { best1 };
+                    }
+                }
+            }
+            flat |= count < s.jb - s.ja;
+            if count == 0 {
+                s.jb = s.ja;
+                continue;
+            }
+            (s.ja, s.jb) = (first, last + 1);
+            (s.cursor, s.next, s.next_step) = match kind {
+                ASCENDING => (
+                    first,
+                    first,
+                    step_of_cell::<ASCENDING>(first, k_lo, k_hi, alpha, inv_alpha, s.cut0),
+                ),
+                DESCENDING => (
+                    last + 1,
+                    last,
+                    step_of_cell::<DESCENDING>(last, k_lo, k_hi, alpha, inv_alpha, s.cut0),
+                ),
+                _ => (first, first, s.fixed.map_or(k_hi, |kf| kf.clamp(k_lo, k_hi))),
+            };
+        }
+        if flat {
+            best0 = best0.max(plane);
+        }
+        let live = |s: &Span| s.jb > s.ja;
+        let first = self.spans.iter().position(live).unwrap_or(self.spans.len());
+        let last = self.spans.iter().rposition(live).map_or(first, |i| i + 1);
+        self.live = (self.line0 + first, self.line0 + last);
+        (self.cells > 0).then(|| if best1 > best0 { best1 } else { best0 })
+    }
+
+    /// [`Raster::walk`] after [`Raster::scan_active`]: hands `v` the cells off the
+    /// plane alone, in the same order, and clears in `active` those `v` leaves on the
+    /// plane. A line is looked at only in the steps that hold one of its cells off it.
+    pub(crate) fn walk_active<V: CellVisitor>(&mut self, active: &mut ActiveCells, v: &mut V) {
+        if self.cells == 0 {
+            v.end_steps(self.rect.n_steps);
+            return;
+        }
+        match self.frame.kind() {
+            ASCENDING => self.walk_active_lines::<V, ASCENDING>(active, v),
+            DESCENDING => self.walk_active_lines::<V, DESCENDING>(active, v),
+            _ => self.walk_active_lines::<V, FIXED>(active, v),
+        }
+    }
+
+    fn walk_active_lines<V: CellVisitor, const KIND: u8>(&mut self, active: &mut ActiveCells, v: &mut V) {
+        let n = self.rect.n_steps;
+        let f = self.frame;
+        let bins = self.rect.bins;
+        let (alpha, inv_alpha, bin_step) = self.line_steps();
+        let (k_lo, k_hi) = (self.k_lo, self.k_hi);
+        let mut lines = active.lines_mut(f.columns);
+
+        if k_lo > 0 {
+            v.end_steps(k_lo);
+        }
+        for k in k_lo..=k_hi {
+            let last = k == k_hi;
+            let (a, b) = self.band(k);
+            for (line, s) in (a..b).zip(&mut self.spans[a - self.line0..b - self.line0]) {
+                if s.next_step > k {
+                    continue;
+                }
+                let (base, bin0) = (f.index(line, 0), s.bin0);
+                let cell = |j: usize| v.cell(base + j * f.stride, bin_of(bin0, bin_step, j, bins));
+                let next = match KIND {
+                    ASCENDING => {
+                        let end = if last {
+                            s.jb
+                        } else {
+                            ascending_end(k, alpha, s.cut0).clamp(s.cursor as i64, s.jb as i64) as usize
+                        };
+                        s.cursor = end;
+                        lines.visit(line, s.next, end, s.jb, cell)
+                    }
+                    DESCENDING => {
+                        let start = if last {
+                            s.ja
+                        } else {
+                            descending_start(k, alpha, s.cut0).clamp(s.ja as i64, s.cursor as i64) as usize
+                        };
+                        lines.visit(line, start, s.cursor, s.cursor, cell);
+                        s.cursor = start;
+                        lines.last_in(line, s.ja, start)
+                    }
+                    _ => lines.visit(line, s.next, s.jb, s.jb, cell),
+                };
+                s.next_step = match next {
+                    Some(j) => {
+                        s.next = j;
+                        step_of_cell::<KIND>(j, k + 1, k_hi, alpha, inv_alpha, s.cut0)
+                    }
+                    None => u64::MAX,
+                };
+            }
+            v.end_steps(1);
+        }
+        if k_hi + 1 < n {
+            v.end_steps(n - 1 - k_hi);
+        }
+    }
+}
+
+/// The step in which cell j of an ascending or descending line is walked: the first step
+/// from `from` whose cut passes it (the last step takes the rest), found from an
+/// estimate by the same cut arithmetic as the walk, so exactly.
+#[inline(always)]
+fn step_of_cell<const KIND: u8>(j: usize, from: u64, k_hi: u64, alpha: f64, inv_alpha: f64, cut0: f64) -> u64 {
+    let passed = |k: u64| {
+        k >= k_hi
+            || if KIND == ASCENDING {
+                ascending_end(k, alpha, cut0) > j as i64
+            } else {
+                descending_start(k, alpha, cut0) <= j as i64
+            }
+    };
+    if passed(from) {
+        return from; // the common case: the next cell lies in the next step
+    }
+    // the cut passes cell j near k = (j − cut0)/alpha; `passed` is monotone in k
+    let estimate = floor_i((j as f64 - cut0) * inv_alpha);
+    let mut k = estimate.clamp(from as i64 + 1, k_hi as i64) as u64;
+    if passed(k) {
+        while k > from + 1 && passed(k - 1) {
+            k -= 1;
+        }
+    } else {
+        while !passed(k) {
+            k += 1;
+        }
+    }
+    k
 }
 
 const ASCENDING: u8 = 0;

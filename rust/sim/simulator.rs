@@ -18,10 +18,11 @@
 //! the map counts as spilled, so the ledger still balances.
 
 use crate::error::{count_within, finite, positive, within, Error, Result};
+use crate::sim::active::ActiveCells;
 use crate::sim::grid::{ElevationMap, WorkArea};
 use crate::sim::metrics::{self, Metrics};
 use crate::sim::model::Model;
-use crate::sim::raster::{Rasterizer, Run, RunVisitor, SweptRect};
+use crate::sim::raster::{CellVisitor, Rasterizer, Run, RunVisitor, SweptRect};
 use crate::sim::scene::Scene;
 use crate::sim::trowel::Trowel;
 
@@ -122,6 +123,26 @@ pub struct Simulator {
     raster: Rasterizer,
     /// Scratch: the cells a sweep scraped, for the model's edge spill.
     scraped: Vec<(usize, f64, f64)>,
+    /// The cells off the target height: the only ones a sweep can change.
+    active: ActiveCells,
+    /// Every sweep through the reference walk (see [`Simulator::use_reference_walk`]).
+    reference: bool,
+}
+
+/// Passes changes on and keeps [`ActiveCells`] up to date, for the reference walk and
+/// the model's edge spill.
+struct Track<'o, O> {
+    inner: &'o mut O,
+    active: &'o mut ActiveCells,
+    plane: f64,
+}
+
+impl<O: CellObserver> CellObserver for Track<'_, O> {
+    #[inline(always)]
+    fn changed(&mut self, index: usize, old: f64, new: f64) {
+        self.active.set(index, new != self.plane);
+        self.inner.changed(index, old, new);
+    }
 }
 
 impl Simulator {
@@ -177,6 +198,8 @@ impl Simulator {
             uniform_after,
             raster: Rasterizer::new(),
             scraped: Vec::new(),
+            active: ActiveCells::new(scene.map.geometry(), scene.map.data(), scene.target_height()),
+            reference: false,
         })
     }
 
@@ -199,6 +222,7 @@ impl Simulator {
             )));
         }
         self.map = measured.clone();
+        self.active.rebuild(self.map.data(), self.target_height);
         if let Some(b) = buffer {
             self.buffer.copy_from_slice(b);
         }
@@ -208,7 +232,16 @@ impl Simulator {
     /// The grid and the buffer, for the world's effects beyond Algorithm 1
     /// ([`crate::world`]); callers keep every value finite.
     pub(crate) fn state_mut(&mut self) -> (&mut ElevationMap, &mut [f64]) {
+        self.active.mark_stale();
         (&mut self.map, &mut self.buffer)
+    }
+
+    /// Runs every sweep through the reference walk, which visits each swept cell
+    /// (Algorithm 1 as written), instead of only the cells off the target height. The
+    /// results are the same to the last bit; the tests and benches compare the two.
+    #[doc(hidden)]
+    pub fn use_reference_walk(&mut self, on: bool) {
+        self.reference = on;
     }
 
     pub fn map(&self) -> &ElevationMap {
@@ -384,6 +417,7 @@ impl Simulator {
         let grid = self.map.data_mut();
         for &(i, old) in changes.iter().rev() {
             grid[i] = old;
+            self.active.set(i, old != self.target_height);
         }
         self.buffer.copy_from_slice(&checkpoint.buffer);
         self.spilled = checkpoint.spilled;
@@ -418,22 +452,59 @@ impl Simulator {
                 spilled: 0.0,
             });
         };
+        if self.active.is_stale() {
+            self.active.rebuild(self.map.data(), h);
+        }
         let geometry = *self.map.geometry();
+        // the walk of the active cells gives the reference walk's results to the last
+        // bit, for the models whose cell update is Algorithm 1's
+        let fast = !self.reference && self.model.updates_cells_as_algorithm_1();
         let mut raster = self.raster.prepare(&rect, &geometry);
-        let excess = raster
-            .scan_footprint(self.map.data(), h)
-            .map_or(f64::NEG_INFINITY, |m| m - h);
+        let highest = if fast {
+            raster.scan_active(&self.active, self.map.data(), h)
+        } else {
+            raster.scan_footprint(self.map.data(), h)
+        };
+        let excess = highest.map_or(f64::NEG_INFINITY, |m| m - h);
         let pitch = t.pitch_for(excess);
         let (tau_acc, tau_dep) = (t.tau_acc(pitch) * self.model.capacity, t.tau_dep(pitch));
         let total = self.buffer.iter().sum();
         let mut scraped_cells = std::mem::take(&mut self.scraped);
         scraped_cells.clear();
         let spill = self.model.edge_spill > 0.0;
+        macro_rules! plain_with {
+            ($spill:literal) => {{
+                let mut plain = Plain::<_, $spill> {
+                    grid: self.map.data_mut(),
+                    observer: &mut *observer,
+                    scraped_cells: &mut scraped_cells,
+                    total,
+                    buffer: &mut self.buffer,
+                    h,
+                    cell_area: geometry.cell_area(),
+                    tau_acc,
+                    tau_dep,
+                    uniform_after: self.uniform_after,
+                    bin: 0,
+                    held: 0.0,
+                    scraped: 0.0,
+                    deposited: 0.0,
+                    spilled: 0.0,
+                };
+                plain.held = plain.buffer[0];
+                raster.walk_active(&mut self.active, &mut plain);
+                (plain.scraped, plain.deposited, plain.spilled)
+            }};
+        }
         macro_rules! apply_with {
             ($observer:expr) => {{
                 let mut apply = Apply {
                     grid: self.map.data_mut(),
-                    observer: $observer,
+                    observer: &mut Track {
+                        inner: $observer,
+                        active: &mut self.active,
+                        plane: h,
+                    },
                     total,
                     buffer: &mut self.buffer,
                     h,
@@ -454,13 +525,14 @@ impl Simulator {
                 (apply.scraped, apply.deposited, apply.spilled)
             }};
         }
-        let (scraped, deposited, mut spilled) = if spill {
-            apply_with!(&mut KeepScraped {
+        let (scraped, deposited, mut spilled) = match (fast, spill) {
+            (true, true) => plain_with!(true),
+            (true, false) => plain_with!(false),
+            (false, true) => apply_with!(&mut KeepScraped {
                 inner: &mut *observer,
                 scraped: &mut scraped_cells,
-            })
-        } else {
-            apply_with!(&mut *observer)
+            }),
+            (false, false) => apply_with!(&mut *observer),
         };
         let cells = raster.cell_count();
         if spill {
@@ -529,6 +601,7 @@ impl Simulator {
                     let before = self.map.data()[j];
                     let after = before + take / area;
                     self.map.data_mut()[j] = after;
+                    self.active.set(j, after != self.target_height);
                     observer.changed(j, before, after);
                 }
                 None => off_map += take,
@@ -660,18 +733,91 @@ impl<O: CellObserver> RunVisitor for Apply<'_, O> {
     }
 
     fn end_steps(&mut self, count: u64) {
-        if count == 1 {
-            // the common case, once per step: one pass for the smoothing, the total
-            // and the fullest bin
-            let (total, fullest) = smooth_once(self.buffer);
-            self.total = total;
-            self.set_deposit_floor(fullest);
-            return;
-        }
-        smooth(self.buffer, count, self.uniform_after);
-        self.total = self.buffer.iter().sum();
-        self.update_deposit_floor();
+        let (total, fullest) = smooth_steps(self.buffer, count, self.uniform_after);
+        self.total = total;
+        self.set_deposit_floor(fullest);
     }
+}
+
+/// [`Apply`] for the cells off the plane when the model updates cells as Algorithm 1
+/// does: the same arithmetic in the same order, so the same results to the last bit,
+/// with selects where `Apply` branches on the cell's side of the plane (which a rough
+/// wall makes unpredictable), without the deposit floor (a filter only), and with the
+/// current bin's volume held in a register while the cells stay in that bin. `SPILL`:
+/// keep the scraped cells for the model's edge spill, as `KeepScraped` does.
+struct Plain<'a, O, const SPILL: bool> {
+    grid: &'a mut [f64],
+    observer: &'a mut O,
+    scraped_cells: &'a mut Vec<(usize, f64, f64)>,
+    buffer: &'a mut [f64],
+    total: f64,
+    h: f64,
+    cell_area: f64,
+    tau_acc: f64,
+    tau_dep: f64,
+    uniform_after: u64,
+    /// The bin the last cell fell in and its volume (`buffer[bin]` is stale meanwhile).
+    bin: usize,
+    held: f64,
+    scraped: f64,
+    deposited: f64,
+    spilled: f64,
+}
+
+impl<O: CellObserver, const SPILL: bool> CellVisitor for Plain<'_, O, SPILL> {
+    #[inline(always)]
+    fn cell(&mut self, i: usize, b: usize) -> bool {
+        if b != self.bin {
+            self.buffer[self.bin] = self.held;
+            self.bin = b;
+            self.held = self.buffer[b];
+        }
+        let (e, h) = (self.grid[i], self.h);
+        // (e − h)·ρ²: what a scrape takes, and minus the `need` of a fill, exactly
+        let v = (e - h) * self.cell_area;
+        if e > h {
+            self.grid[i] = h;
+            self.observer.changed(i, e, h);
+            self.scraped += v;
+            if self.total < self.tau_acc {
+                self.held += v;
+                self.total += v;
+            } else {
+                self.spilled += v;
+            }
+            if SPILL {
+                self.scraped_cells.push((i, e, h));
+            }
+            true
+        } else if self.held >= self.tau_dep - v {
+            self.held += v;
+            self.total += v;
+            self.grid[i] = h;
+            self.observer.changed(i, e, h);
+            self.deposited -= v;
+            true
+        } else {
+            false
+        }
+    }
+
+    fn end_steps(&mut self, count: u64) {
+        self.buffer[self.bin] = self.held;
+        self.total = smooth_steps(self.buffer, count, self.uniform_after).0;
+        self.held = self.buffer[self.bin];
+    }
+}
+
+/// The smoothing after `count` steps; returns the new total and fullest bin.
+#[inline]
+fn smooth_steps(buffer: &mut [f64], count: u64, uniform_after: u64) -> (f64, f64) {
+    if count == 1 {
+        // the common case, once per step: one pass for the smoothing, the total and
+        // the fullest bin
+        return smooth_once(buffer);
+    }
+    smooth(buffer, count, uniform_after);
+    (buffer.iter().sum(), buffer.iter().fold(0.0f64, |m, &v| m.max(v)))
 }
 
 /// Applies the bin smoothing 0.25·[1 2 1] `count` times. The ends reflect (b₋₁ = b₀,
@@ -760,6 +906,158 @@ mod tests {
             .count();
         assert!(at_plane > 100, "{at_plane}");
         assert_eq!(sim.footprint(a, b).unwrap(), fresh);
+    }
+
+    /// Everything a sweep leaves, as bits: its result, the changes it reported, the grid,
+    /// the buffer and the ledger.
+    fn trace(sim: &mut Simulator, a: [f64; 2], b: [f64; 2]) -> Vec<u64> {
+        struct Log(Vec<u64>);
+        impl CellObserver for Log {
+            fn changed(&mut self, index: usize, old: f64, new: f64) {
+                self.0.extend([index as u64, old.to_bits(), new.to_bits()]);
+            }
+        }
+        let mut log = Log(vec![]);
+        let r = sim.sweep_observed(a, b, &mut log).unwrap();
+        let mut t = log.0;
+        t.extend(
+            [
+                r.pitch,
+                r.tau_acc,
+                r.tau_dep,
+                r.scraped,
+                r.deposited,
+                r.spilled,
+                sim.spilled(),
+            ]
+            .map(f64::to_bits),
+        );
+        t.extend([r.steps, r.cells as u64]);
+        t.extend(sim.map().data().iter().chain(sim.buffer()).map(|v| v.to_bits()));
+        t
+    }
+
+    /// Sweeps of every kind over `scene`: random, along the axes and diagonals, from round
+    /// coordinates (work-area edges, as the planners make them), short, and partly or
+    /// wholly off the map.
+    fn varied_sweeps(scene: &Scene, n: usize, rng: &mut Rng) -> Vec<([f64; 2], [f64; 2])> {
+        let [x0, y0, x1, y1] = scene.map.geometry().extent();
+        let (w, h) = (x1 - x0, y1 - y0);
+        let round = |v: f64| (v * 20.0).round() / 20.0;
+        (0..n)
+            .map(|i| {
+                let a = [
+                    rng.range(x0 - 0.1 * w, x1 + 0.1 * w),
+                    rng.range(y0 - 0.1 * h, y1 + 0.1 * h),
+                ];
+                let d = rng.range(-0.6, 0.6);
+                match i % 7 {
+                    0 => ([round(a[0]), round(a[1])], [round(a[0] + d), round(a[1])]),
+                    1 => ([round(a[0]), round(a[1])], [round(a[0]), round(a[1] + d)]),
+                    2 => (a, [a[0] + d, a[1] + d]),
+                    3 => (a, [a[0] + d, a[1] - d]),
+                    4 => (a, [a[0] + rng.range(-0.01, 0.01), a[1] + rng.range(-0.01, 0.01)]),
+                    _ => (a, [rng.range(x0, x1), rng.range(y0, y1)]),
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_walk_of_the_cells_off_the_plane_gives_the_reference_walks_results_to_the_bit() {
+        let mut rng = Rng::new(17);
+        let models = [
+            Model::default(),
+            Model {
+                capacity: 0.3,
+                b: Some(0.035),
+                ..Model::default()
+            },
+            Model {
+                edge_spill: 0.4,
+                ..Model::default()
+            },
+        ];
+        for n in 0..4 {
+            let scene = scenario_scene(n);
+            let rho = scene.map.resolution();
+            for (m, model) in models.iter().enumerate() {
+                let step = [rho, rho / 3.0, 2.5 * rho][(n + m) % 3];
+                let mut fast = Simulator::with_model(&scene, step, *model).unwrap();
+                let mut reference = fast.clone();
+                reference.use_reference_walk(true);
+                // from the fresh wall to one mostly at the target height
+                for (i, (a, b)) in varied_sweeps(&scene, 60, &mut rng).into_iter().enumerate() {
+                    assert_eq!(
+                        trace(&mut fast, a, b),
+                        trace(&mut reference, a, b),
+                        "scene {n}, model {m}, sweep {i}: {a:?} -> {b:?}"
+                    );
+                    if i == 30 {
+                        // measured again, as the closed loop does
+                        let map = fast.map().clone();
+                        fast.observe(&map, None).unwrap();
+                    }
+                }
+                let h = fast.target_height();
+                let work: Vec<usize> = fast
+                    .work_area()
+                    .cells
+                    .rows(fast.map().geometry())
+                    .flat_map(|(_, r)| r)
+                    .collect();
+                let flat = work.iter().filter(|&&i| fast.map().data()[i] == h).count();
+                assert!(
+                    flat > work.len() / 3,
+                    "scene {n}, model {m}: {flat} of {} at the plane",
+                    work.len()
+                );
+                assert_eq!(
+                    fast.active,
+                    ActiveCells::new(fast.map().geometry(), fast.map().data(), h)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn undoing_sweeps_keeps_the_cells_off_the_plane_known() {
+        struct Log(Vec<(usize, f64)>);
+        impl CellObserver for Log {
+            fn changed(&mut self, index: usize, old: f64, _: f64) {
+                self.0.push((index, old));
+            }
+        }
+        let scene = scenario_scene(1);
+        let mut rng = Rng::new(4);
+        for model in [
+            Model::default(),
+            Model {
+                edge_spill: 0.5,
+                residue: 0.2,
+                ..Model::default()
+            },
+        ] {
+            let mut sim = Simulator::with_model(&scene, scene.map.resolution(), model).unwrap();
+            let mut reference = sim.clone();
+            reference.use_reference_walk(true);
+            for round in 0..4 {
+                let (cp, mut log) = (sim.checkpoint(), Log(vec![]));
+                for (a, b) in varied_sweeps(&scene, 8, &mut rng) {
+                    sim.sweep_observed(a, b, &mut log).unwrap();
+                }
+                sim.restore(&cp, &log.0);
+                let h = sim.target_height();
+                assert_eq!(
+                    sim.active,
+                    ActiveCells::new(sim.map().geometry(), sim.map().data(), h),
+                    "round {round}"
+                );
+                for (a, b) in varied_sweeps(&scene, 3, &mut rng) {
+                    assert_eq!(trace(&mut sim, a, b), trace(&mut reference, a, b));
+                }
+            }
+        }
     }
 
     #[test]
@@ -1140,7 +1438,7 @@ mod tests {
 
     mod props {
         use super::*;
-        use proptest::prelude::{any, prop_assert, proptest, ProptestConfig};
+        use proptest::prelude::{any, prop_assert, prop_assert_eq, proptest, ProptestConfig};
 
         proptest! {
             #![proptest_config(ProptestConfig {
@@ -1180,6 +1478,30 @@ mod tests {
                 let l = sim.ledger();
                 prop_assert!((l.total - l0.total).abs() <= 1e-9 * scale.max(1e-12), "{} vs {}", l.total, l0.total);
                 prop_assert!(l.spilled >= 0.0 && sim.buffer().iter().all(|v| *v >= -1e-18));
+            }
+
+            #[test]
+            fn any_sweeps_on_any_map_give_the_reference_walks_results(
+                rows in 1usize..40, cols in 1usize..40,
+                seed in any::<u64>(),
+                res in 0.002f64..0.02,
+                width in 0.01f64..0.4, bins in 1usize..24,
+                step in 0.1f64..4.0,
+                sweeps in proptest::collection::vec((-0.5f64..1.0, -0.5f64..1.0, -0.5f64..1.0, -0.5f64..1.0), 1..16),
+                capacity in 0.1f64..4.0, edge_spill in 0.0f64..1.0,
+            ) {
+                let mut rng = Rng::new(seed);
+                let data: Vec<f64> = (0..rows * cols).map(|_| rng.range(-0.005, 0.04)).collect();
+                let map = ElevationMap::new(rows, cols, data, res, [rng.range(-0.2, 0.2), rng.range(-0.2, 0.2)]).unwrap();
+                let trowel = Trowel { width, bins, ..Trowel::default() };
+                let scene = Scene::new(map, None, trowel, 0.0).unwrap();
+                let model = Model { capacity, edge_spill, ..Model::default() };
+                let mut fast = Simulator::with_model(&scene, step * res, model).unwrap();
+                let mut reference = fast.clone();
+                reference.use_reference_walk(true);
+                for (a, b, c, d) in sweeps {
+                    prop_assert_eq!(trace(&mut fast, [a, b], [c, d]), trace(&mut reference, [a, b], [c, d]));
+                }
             }
         }
     }
