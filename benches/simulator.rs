@@ -8,6 +8,12 @@
 //! area too) on its own plaster: uniform sweeps over its near-square work area would
 //! be more often diagonal, which costs more per metre whatever the wall's size.
 //!
+//! "late in an episode" starts every 20 sweeps from the default scene after 40 other
+//! random sweeps (most of its cells at the target height, the rest mostly hollows the
+//! buffer cannot fill). The "reference walk" cases run the same sweeps through the walk
+//! that visits every swept cell (`Simulator::use_reference_walk`), whose results the
+//! default walk gives to the last bit: their ratio is the speed-up, measured in one run.
+//!
 //!     cargo bench --bench simulator
 
 use std::time::{Duration, Instant};
@@ -30,12 +36,12 @@ fn random_sweeps(scene: &Scene, n: usize) -> Vec<([f64; 2], [f64; 2])> {
     (0..n).map(|_| (p(), p())).collect()
 }
 
-/// Time for `metres` of random sweeps, only the sweeps timed.
-fn per_metre(scene: &Scene, sweeps: &[([f64; 2], [f64; 2])], iters: u64) -> Duration {
+/// Time for `metres` of random sweeps from `start`, only the sweeps timed.
+fn per_metre(start: &Simulator, sweeps: &[([f64; 2], [f64; 2])], iters: u64) -> Duration {
     let target = iters as f64;
     let (mut elapsed, mut metres, mut i) = (Duration::ZERO, 0.0, 0usize);
     while metres < target {
-        let mut sim = Simulator::new(scene);
+        let mut sim = start.clone();
         for _ in 0..EPISODE {
             let (a, b) = sweeps[i % sweeps.len()];
             i += 1;
@@ -52,15 +58,30 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("simulator per trowelled metre");
     let default = scene(&ScenarioSpec::default(), 0xB017_0000);
     let sweeps = random_sweeps(&default, 4000);
-    g.bench_function("default scene 1.3 m x 0.9 m", |b| {
-        b.iter_custom(|n| per_metre(&default, &sweeps, n))
-    });
+    let fresh = Simulator::new(&default);
+    let mut late = fresh.clone();
+    for &(a, b) in &random_sweeps(&default, 4040)[4000..] {
+        late.sweep(a, b).unwrap();
+    }
+    let reference = |sim: &Simulator| {
+        let mut sim = sim.clone();
+        sim.use_reference_walk(true);
+        sim
+    };
+    for (name, start) in [
+        ("default scene 1.3 m x 0.9 m", fresh.clone()),
+        ("default scene, reference walk", reference(&fresh)),
+        ("late in an episode", late.clone()),
+        ("late in an episode, reference walk", reference(&late)),
+    ] {
+        g.bench_function(name, |b| b.iter_custom(|n| per_metre(&start, &sweeps, n)));
+    }
     let large_spec = ScenarioSpec {
         work_width: 2.7,
         work_height: 2.2,
         ..ScenarioSpec::default()
     };
-    let large = scene(&large_spec, 7);
+    let large = Simulator::new(&scene(&large_spec, 7));
     g.bench_function("large wall 3.0 m x 2.5 m", |b| {
         b.iter_custom(|n| per_metre(&large, &sweeps, n))
     });

@@ -113,10 +113,11 @@ impl<'p> Rollouts<'p> {
             pool,
             workers: (0..pool.current_num_threads())
                 .map(|_| {
-                    Mutex::new(Worker {
-                        sim: sim.clone(),
-                        log: vec![],
-                    })
+                    let mut sim = sim.clone();
+                    // rollouts undo every change, which would cost the walk of the cells
+                    // off the plane more to keep than it saves here (docs/results.md)
+                    sim.use_reference_walk(true);
+                    Mutex::new(Worker { sim, log: vec![] })
                 })
                 .collect(),
             work,

@@ -29,10 +29,11 @@ pub(crate) struct ActiveCells {
 }
 
 impl ActiveCells {
-    /// The active cells of `data` (a grid of `g`) against `plane`.
-    pub fn new(g: &Geometry, data: &[f64], plane: f64) -> Self {
+    /// Bits for a grid of `g`, not yet known: [`ActiveCells::rebuild`] computes them
+    /// when a walk first needs them.
+    pub fn new(g: &Geometry) -> Self {
         let (row_words, col_words) = (g.cols.div_ceil(64), g.rows.div_ceil(64));
-        let mut cells = Self {
+        Self {
             rows: g.rows,
             cols: g.cols,
             row_words,
@@ -40,25 +41,36 @@ impl ActiveCells {
             by_row: vec![0; g.rows * row_words],
             by_col: vec![0; g.cols * col_words],
             inv_cols: reciprocal(g.cols),
-            stale: false,
-        };
-        cells.rebuild(data, plane);
-        cells
+            stale: true,
+        }
     }
 
-    /// Recomputes every bit from `data`.
+    /// Computes every bit from `data` (the cells off `plane`).
     pub fn rebuild(&mut self, data: &[f64], plane: f64) {
-        self.by_row.fill(0);
         self.by_col.fill(0);
-        for r in 0..self.rows {
-            for c in 0..self.cols {
-                if data[r * self.cols + c] != plane {
-                    self.by_row[r * self.row_words + c / 64] |= 1 << (c % 64);
+        for (r, row) in data.chunks_exact(self.cols).enumerate() {
+            for (w, cells) in row.chunks(64).enumerate() {
+                let mut bits = 0u64;
+                for (b, &v) in cells.iter().enumerate() {
+                    bits |= u64::from(v != plane) << b;
+                }
+                self.by_row[r * self.row_words + w] = bits;
+                while bits != 0 {
+                    let c = w * 64 + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
                     self.by_col[c * self.col_words + r / 64] |= 1 << (r % 64);
                 }
             }
         }
         self.stale = false;
+    }
+
+    /// The bits of `data` against `plane`, computed now.
+    #[cfg(test)]
+    pub fn of(g: &Geometry, data: &[f64], plane: f64) -> Self {
+        let mut cells = Self::new(g);
+        cells.rebuild(data, plane);
+        cells
     }
 
     pub fn mark_stale(&mut self) {
@@ -75,11 +87,14 @@ impl ActiveCells {
         cell_of(index, self.cols, self.inv_cols)
     }
 
-    /// Sets the bits of the cell at flat `index` to `active`.
+    /// Sets the bits of the cell at flat `index` to `active` (nothing while the bits
+    /// are stale: they are rebuilt before use).
     #[inline]
     pub fn set(&mut self, index: usize, active: bool) {
-        let (r, c) = self.cell_of(index);
-        self.set_at(r, c, active);
+        if !self.stale {
+            let (r, c) = self.cell_of(index);
+            self.set_at(r, c, active);
+        }
     }
 
     #[inline(always)]
@@ -250,7 +265,7 @@ mod tests {
         let mut data: Vec<f64> = (0..g.cell_count())
             .map(|_| if rng.uniform() < 0.5 { 1.0 } else { rng.uniform() })
             .collect();
-        let mut a = ActiveCells::new(&g, &data, 1.0);
+        let mut a = ActiveCells::of(&g, &data, 1.0);
         for _ in 0..3000 {
             let i = (rng.uniform() * g.cell_count() as f64) as usize;
             data[i] = if rng.uniform() < 0.5 { 1.0 } else { 2.0 };
@@ -263,7 +278,7 @@ mod tests {
                 (true, _) => a.set(i, true),
             }
         }
-        assert_eq!(a, ActiveCells::new(&g, &data, 1.0));
+        assert_eq!(a, ActiveCells::of(&g, &data, 1.0));
         for r in 0..g.rows {
             for c in 0..g.cols {
                 let on = data[g.index(r, c)] != 1.0;

@@ -98,12 +98,19 @@ impl Run {
     }
 }
 
-/// Bin of cell j of a line whose bin position at j = 0 is `origin`.
+/// Bin of cell j of a line whose bin position at j = 0 is `origin`: the bin position's
+/// floor, clamped to the bins (NaN: bin 0).
 #[inline(always)]
 fn bin_of(origin: f64, step: f64, j: usize, bins: usize) -> usize {
-    // `as isize` truncates toward zero; the clamp makes that the floor we want
-    // (j < 2³⁰: through i64, the conversion is one instruction and the value the same)
-    ((origin + j as i64 as f64 * step) as isize).clamp(0, bins as isize - 1) as usize
+    // j < 2³⁰: through i64 the conversion is one instruction, and the value the same
+    let x = origin + j as i64 as f64 * step;
+    // clamped as floats first (no NaN survives `x > 0.0`), the truncation toward zero
+    // is the floor, and the conversion needs no saturation
+    let top = (bins - 1) as f64;
+    let x = if x > 0.0 { x } else { 0.0 };
+    let x = if x < top { x } else { top };
+    // SAFETY: x is finite and within [0, bins − 1] ⊂ [0, MAX_BINS), so it fits an i32
+    unsafe { x.to_int_unchecked::<i32>() as usize }
 }
 
 // Where step k's cells end on a line, before clamping to what is left of it. Both walks
@@ -152,10 +159,9 @@ struct Span {
     /// Bin position at j = 0.
     bin0: f64,
     /// For [`Raster::walk_active`]: the line's next cell off the plane (the lowest at or
-    /// above the cursor when ascending, the highest below it when descending) and its
-    /// step; `next_step` is `u64::MAX` when none is left.
+    /// above the cursor when ascending, the highest below it when descending), `NONE`
+    /// when none is left.
     next: usize,
-    next_step: u64,
 }
 
 /// The sweep in the frame of its lines: λ across lines, μ along them.
@@ -241,6 +247,8 @@ pub struct Raster<'a> {
     k_lo: u64,
     k_hi: u64,
     cells: usize,
+    /// Cells off the plane, as [`Raster::scan_active`] counted them.
+    active: usize,
 }
 
 impl Rasterizer {
@@ -300,8 +308,7 @@ impl Rasterizer {
                 cut0,
                 fixed,
                 bin0,
-                next: 0,
-                next_step: u64::MAX,
+                next: NONE,
             });
             if jb > ja {
                 cells += jb - ja;
@@ -330,6 +337,7 @@ impl Rasterizer {
             k_lo,
             k_hi,
             cells,
+            active: cells,
         }
     }
 }
@@ -338,6 +346,11 @@ impl Raster<'_> {
     /// Number of cells the sweep touches on the map.
     pub fn cell_count(&self) -> usize {
         self.cells
+    }
+
+    /// How many of them lie off the plane, once [`Raster::scan_active`] has counted.
+    pub fn active_count(&self) -> usize {
+        self.active
     }
 
     /// Highest value of `data` (the map's cells) in the footprint, if any cell is on it.
@@ -409,7 +422,7 @@ impl Raster<'_> {
     fn walk_lines<V: RunVisitor, const KIND: u8>(&mut self, v: &mut V) {
         let n = self.rect.n_steps;
         let f = self.frame;
-        let (alpha, _, bin_step) = self.line_steps();
+        let (alpha, bin_step) = self.line_steps();
         let stride = f.stride();
         let line0 = self.line0;
 
@@ -480,74 +493,71 @@ impl Raster<'_> {
         (a, first_at_or_above(hi, f.o_l, inv_rho, 1.0, f.n_lines).clamp(a, live1))
     }
 
-    /// Cells per step along a line (`alpha`, 0 when s is constant along it) and its
-    /// inverse, and the bin step per cell along a line.
-    fn line_steps(&self) -> (f64, f64, f64) {
+    /// Cells per step along a line (`alpha`, 0 when s is constant along it) and the
+    /// bin step per cell along a line.
+    fn line_steps(&self) -> (f64, f64) {
         let (f, r, rho) = (self.frame, self.rect, self.resolution);
         let alpha = if f.kind() == FIXED { 0.0 } else { r.step / (f.u_m * rho) };
-        let inv_alpha = if alpha == 0.0 { 0.0 } else { 1.0 / alpha };
-        (alpha, inv_alpha, rho * f.n_m / r.bin_width)
+        (alpha, rho * f.n_m / r.bin_width)
     }
 
     /// [`Raster::scan_footprint`] for [`Raster::walk_active`]: the highest value of
     /// `data` in the footprint, if any cell is on it, read from the cells off `plane`
-    /// alone (`active`). Trims each line to its first and last of them and finds the
-    /// step of the first one the walk will meet.
+    /// alone (`active`). Trims each line to its first and last of them, the first one
+    /// the walk will meet.
     pub(crate) fn scan_active(&mut self, active: &ActiveCells, data: &[f64], plane: f64) -> Option<f64> {
         let f = self.frame;
         let kind = f.kind();
-        let (alpha, inv_alpha, _) = self.line_steps();
-        let (k_lo, k_hi) = (self.k_lo, self.k_hi);
         // two running maxima, so consecutive cells do not wait on each other
         let (mut best0, mut best1) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
         let mut flat = false;
+        self.active = 0;
         for (n, s) in self.spans.iter_mut().enumerate() {
             let line = self.line0 + n;
-            s.next_step = u64::MAX;
+            s.next = NONE;
             if s.jb <= s.ja {
                 continue;
             }
             let (mut count, mut first, mut last) = (0, usize::MAX, 0);
+            let words = active.line(f.columns, line);
             for w in s.ja / 64..=(s.jb - 1) / 64 {
-                let mut bits = active.line(f.columns, line)[w];
+                let mut bits = words[w];
                 if w == s.ja / 64 {
                     bits &= !0u64 << (s.ja % 64);
                 }
                 if w == (s.jb - 1) / 64 {
                     bits &= !0u64 >> (63 - (s.jb - 1) % 64);
                 }
+                if bits == 0 {
+                    continue;
+                }
+                count += bits.count_ones() as usize;
+                first = first.min(w * 64 + bits.trailing_zeros() as usize);
+                last = w * 64 + 63 - bits.leading_zeros() as usize;
+                let at = f.index(line, w * 64);
                 while bits != 0 {
-                    let j = w * 64 + bits.trailing_zeros() as usize;
+                    let v = data[at + bits.trailing_zeros() as usize * f.stride];
                     bits &= bits - 1;
-                    let v = data[f.index(line, j)];
-                    count += 1;
-                    first = first.min(j);
-                    last = j;
-                    if count % 2 == 0 {
-                        best0 = if v > best0 { v } else { best0 };
-                    } else {
-                        best1 = if v > best1 { v } else { best1 };
+                    best0 = if v > best0 { v } else { best0 };
+                    if bits == 0 {
+                        break;
                     }
+                    let v = data[at + bits.trailing_zeros() as usize * f.stride];
+                    bits &= bits - 1;
+                    best1 = if v > best1 { v } else { best1 };
                 }
             }
             flat |= count < s.jb - s.ja;
+            self.active += count;
             if count == 0 {
                 s.jb = s.ja;
                 continue;
             }
             (s.ja, s.jb) = (first, last + 1);
-            (s.cursor, s.next, s.next_step) = match kind {
-                ASCENDING => (
-                    first,
-                    first,
-                    step_of_cell::<ASCENDING>(first, k_lo, k_hi, alpha, inv_alpha, s.cut0),
-                ),
-                DESCENDING => (
-                    last + 1,
-                    last,
-                    step_of_cell::<DESCENDING>(last, k_lo, k_hi, alpha, inv_alpha, s.cut0),
-                ),
-                _ => (first, first, s.fixed.map_or(k_hi, |kf| kf.clamp(k_lo, k_hi))),
+            (s.cursor, s.next) = if kind == DESCENDING {
+                (last + 1, last)
+            } else {
+                (first, first)
             };
         }
         if flat {
@@ -579,7 +589,7 @@ impl Raster<'_> {
         let n = self.rect.n_steps;
         let f = self.frame;
         let bins = self.rect.bins;
-        let (alpha, inv_alpha, bin_step) = self.line_steps();
+        let (alpha, bin_step) = self.line_steps();
         let (k_lo, k_hi) = (self.k_lo, self.k_hi);
         let mut lines = active.lines_mut(f.columns);
 
@@ -589,21 +599,24 @@ impl Raster<'_> {
         for k in k_lo..=k_hi {
             let last = k == k_hi;
             let (a, b) = self.band(k);
-            for (line, s) in (a..b).zip(&mut self.spans[a - self.line0..b - self.line0]) {
-                if s.next_step > k {
+            for line in a..b {
+                let s = &mut self.spans[line - self.line0];
+                if s.next == NONE {
                     continue;
                 }
-                let (base, bin0) = (f.index(line, 0), s.bin0);
-                let cell = |j: usize| v.cell(base + j * f.stride, bin_of(bin0, bin_step, j, bins));
-                let next = match KIND {
+                // the run `walk_lines` takes in this step; it reaches the next cell off
+                // the plane or the line waits for a later step
+                let (lo, hi) = match KIND {
                     ASCENDING => {
                         let end = if last {
                             s.jb
                         } else {
                             ascending_end(k, alpha, s.cut0).clamp(s.cursor as i64, s.jb as i64) as usize
                         };
-                        s.cursor = end;
-                        lines.visit(line, s.next, end, s.jb, cell)
+                        if end <= s.next {
+                            continue;
+                        }
+                        (s.next, end)
                     }
                     DESCENDING => {
                         let start = if last {
@@ -611,19 +624,29 @@ impl Raster<'_> {
                         } else {
                             descending_start(k, alpha, s.cut0).clamp(s.ja as i64, s.cursor as i64) as usize
                         };
-                        lines.visit(line, start, s.cursor, s.cursor, cell);
-                        s.cursor = start;
-                        lines.last_in(line, s.ja, start)
+                        if start > s.next {
+                            continue;
+                        }
+                        (start, s.cursor)
                     }
-                    _ => lines.visit(line, s.next, s.jb, s.jb, cell),
-                };
-                s.next_step = match next {
-                    Some(j) => {
-                        s.next = j;
-                        step_of_cell::<KIND>(j, k + 1, k_hi, alpha, inv_alpha, s.cut0)
+                    _ => {
+                        if !(last || s.fixed.is_some_and(|kf| kf <= k)) {
+                            continue;
+                        }
+                        (s.next, s.jb)
                     }
-                    None => u64::MAX,
                 };
+                let (base, bin0) = (f.index(line, 0), s.bin0);
+                let cell = |j: usize| v.cell(base + j * f.stride, bin_of(bin0, bin_step, j, bins));
+                let next = if KIND == DESCENDING {
+                    lines.visit(line, lo, hi, hi, cell);
+                    s.cursor = lo;
+                    lines.last_in(line, s.ja, lo)
+                } else {
+                    s.cursor = hi;
+                    lines.visit(line, lo, hi, s.jb, cell)
+                };
+                s.next = next.unwrap_or(NONE);
             }
             v.end_steps(1);
         }
@@ -633,36 +656,8 @@ impl Raster<'_> {
     }
 }
 
-/// The step in which cell j of an ascending or descending line is walked: the first step
-/// from `from` whose cut passes it (the last step takes the rest), found from an
-/// estimate by the same cut arithmetic as the walk, so exactly.
-#[inline(always)]
-fn step_of_cell<const KIND: u8>(j: usize, from: u64, k_hi: u64, alpha: f64, inv_alpha: f64, cut0: f64) -> u64 {
-    let passed = |k: u64| {
-        k >= k_hi
-            || if KIND == ASCENDING {
-                ascending_end(k, alpha, cut0) > j as i64
-            } else {
-                descending_start(k, alpha, cut0) <= j as i64
-            }
-    };
-    if passed(from) {
-        return from; // the common case: the next cell lies in the next step
-    }
-    // the cut passes cell j near k = (j − cut0)/alpha; `passed` is monotone in k
-    let estimate = floor_i((j as f64 - cut0) * inv_alpha);
-    let mut k = estimate.clamp(from as i64 + 1, k_hi as i64) as u64;
-    if passed(k) {
-        while k > from + 1 && passed(k - 1) {
-            k -= 1;
-        }
-    } else {
-        while !passed(k) {
-            k += 1;
-        }
-    }
-    k
-}
+/// [`Span::next`] when a line has no cell left off the plane.
+const NONE: usize = usize::MAX;
 
 const ASCENDING: u8 = 0;
 const DESCENDING: u8 = 1;

@@ -145,6 +145,11 @@ impl<O: CellObserver> CellObserver for Track<'_, O> {
     }
 }
 
+/// A sweep that touches fewer than this share of its cells off the plane goes through
+/// the walk of those cells ([`Raster::walk_active`]); denser ones through the walk of
+/// every cell, which costs less per cell where nearly all of them need the update.
+const SPARSE_SHARE: f64 = 0.5;
+
 impl Simulator {
     /// A simulator at the scene's initial state, edge steps of one cell (ds = ρ).
     pub fn new(scene: &Scene) -> Self {
@@ -198,7 +203,7 @@ impl Simulator {
             uniform_after,
             raster: Rasterizer::new(),
             scraped: Vec::new(),
-            active: ActiveCells::new(scene.map.geometry(), scene.map.data(), scene.target_height()),
+            active: ActiveCells::new(scene.map.geometry()),
             reference: false,
         })
     }
@@ -222,7 +227,7 @@ impl Simulator {
             )));
         }
         self.map = measured.clone();
-        self.active.rebuild(self.map.data(), self.target_height);
+        self.active.mark_stale();
         if let Some(b) = buffer {
             self.buffer.copy_from_slice(b);
         }
@@ -452,19 +457,23 @@ impl Simulator {
                 spilled: 0.0,
             });
         };
-        if self.active.is_stale() {
+        // the cells off the plane are kept for the models whose cell update is
+        // Algorithm 1's: for them the walk of those cells alone gives the reference
+        // walk's results to the last bit
+        let keep = !self.reference && self.model.updates_cells_as_algorithm_1();
+        if !keep {
+            self.active.mark_stale();
+        } else if self.active.is_stale() {
             self.active.rebuild(self.map.data(), h);
         }
         let geometry = *self.map.geometry();
-        // the walk of the active cells gives the reference walk's results to the last
-        // bit, for the models whose cell update is Algorithm 1's
-        let fast = !self.reference && self.model.updates_cells_as_algorithm_1();
         let mut raster = self.raster.prepare(&rect, &geometry);
-        let highest = if fast {
+        let highest = if keep {
             raster.scan_active(&self.active, self.map.data(), h)
         } else {
             raster.scan_footprint(self.map.data(), h)
         };
+        let fast = keep && (raster.active_count() as f64) < SPARSE_SHARE * raster.cell_count() as f64;
         let excess = highest.map_or(f64::NEG_INFINITY, |m| m - h);
         let pitch = t.pitch_for(excess);
         let (tau_acc, tau_dep) = (t.tau_acc(pitch) * self.model.capacity, t.tau_dep(pitch));
@@ -1014,7 +1023,7 @@ mod tests {
                 );
                 assert_eq!(
                     fast.active,
-                    ActiveCells::new(fast.map().geometry(), fast.map().data(), h)
+                    ActiveCells::of(fast.map().geometry(), fast.map().data(), h)
                 );
             }
         }
@@ -1048,11 +1057,15 @@ mod tests {
                 }
                 sim.restore(&cp, &log.0);
                 let h = sim.target_height();
-                assert_eq!(
-                    sim.active,
-                    ActiveCells::new(sim.map().geometry(), sim.map().data(), h),
-                    "round {round}"
-                );
+                if model.updates_cells_as_algorithm_1() {
+                    assert_eq!(
+                        sim.active,
+                        ActiveCells::of(sim.map().geometry(), sim.map().data(), h),
+                        "round {round}"
+                    );
+                } else {
+                    assert!(sim.active.is_stale()); // not kept: rebuilt if ever needed
+                }
                 for (a, b) in varied_sweeps(&scene, 3, &mut rng) {
                     assert_eq!(trace(&mut sim, a, b), trace(&mut reference, a, b));
                 }
