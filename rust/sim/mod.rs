@@ -1,6 +1,7 @@
 //! The simulator of the paper's section II, in one folder: the elevation grid and its
 //! traversal ([`grid`]), the trowel (eqs. 1–2, [`trowel`]), the swept-rectangle
-//! rasteriser that orders a sweep's cells ([`raster`]), Algorithm 1 with its volume
+//! rasteriser that orders a sweep's cells ([`raster`]) and the cells off the target
+//! height its default walk visits (`active`), Algorithm 1 with its volume
 //! ledger ([`simulator`]) and the model's effects beyond it ([`model`]), the scene it runs on ([`scene`]) and the paper's metrics
 //! ([`metrics`]). Planners, the simulated world and the bindings use it through the
 //! re-exports below.
