@@ -13,6 +13,11 @@
 //! forward, and the last step takes whatever is left on every line, which makes "every
 //! cell exactly once" structural: no geometry round-off can visit a cell twice or drop
 //! it.
+//!
+//! [`Raster::walk_active`] is the same walk for the cells off the target height alone
+//! (kept by [`ActiveCells`]): a line is cut with the same arithmetic, and looked at in a
+//! step only if that step's run reaches its next such cell, which it then hands to a
+//! [`CellVisitor`]; so the cells come in the same order, each in the same step and bin.
 
 use crate::sim::active::ActiveCells;
 use crate::sim::grid::{ceil_i, first_at_or_above, floor_i, Geometry};

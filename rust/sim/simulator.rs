@@ -129,8 +129,8 @@ pub struct Simulator {
     reference: bool,
 }
 
-/// Passes changes on and keeps [`ActiveCells`] up to date, for the reference walk and
-/// the model's edge spill.
+/// Passes changes on and keeps [`ActiveCells`] up to date, for a dense sweep through
+/// the reference walk while the bits are kept.
 struct Track<'o, O> {
     inner: &'o mut O,
     active: &'o mut ActiveCells,
@@ -750,10 +750,9 @@ impl<O: CellObserver> RunVisitor for Apply<'_, O> {
 
 /// [`Apply`] for the cells off the plane when the model updates cells as Algorithm 1
 /// does: the same arithmetic in the same order, so the same results to the last bit,
-/// with selects where `Apply` branches on the cell's side of the plane (which a rough
-/// wall makes unpredictable), without the deposit floor (a filter only), and with the
-/// current bin's volume held in a register while the cells stay in that bin. `SPILL`:
-/// keep the scraped cells for the model's edge spill, as `KeepScraped` does.
+/// without the model's other branches and the deposit floor (a filter only), and with
+/// the current bin's volume held in a register while the cells stay in that bin.
+/// `SPILL`: keep the scraped cells for the model's edge spill, as `KeepScraped` does.
 struct Plain<'a, O, const SPILL: bool> {
     grid: &'a mut [f64],
     observer: &'a mut O,
