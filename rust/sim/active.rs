@@ -188,6 +188,13 @@ impl LinesMut<'_> {
         }
     }
 
+    /// Clears the bits of cell `j` of `line`, now on the plane.
+    #[inline(always)]
+    pub fn clear(&mut self, line: usize, j: usize) {
+        self.words[line * self.per_line + j / 64] &= !(1u64 << (j % 64));
+        self.cross[j * self.per_cross + line / 64] &= !(1u64 << (line % 64));
+    }
+
     /// The last cell off the plane in [lo, hi) of `line`.
     #[inline(always)]
     pub fn last_in(&self, line: usize, lo: usize, hi: usize) -> Option<usize> {

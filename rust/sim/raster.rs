@@ -83,7 +83,9 @@ impl SweptRect {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Run {
     pub step: u64,
-    /// Index along its grid line of the run's first cell.
+    /// The grid line (a column when the sweep runs mostly along x, else a row) and the
+    /// index along it of the run's first cell.
+    pub line: usize,
     pub j0: usize,
     /// Flat index of the first cell and the flat-index stride between cells.
     pub first: usize,
@@ -358,6 +360,11 @@ impl Raster<'_> {
         self.active
     }
 
+    /// Whether the walk's lines are grid columns (else rows), as in [`Run::line`].
+    pub fn columns(&self) -> bool {
+        self.frame.columns
+    }
+
     /// Highest value of `data` (the map's cells) in the footprint, if any cell is on it.
     ///
     /// As it reads the cells anyway, it also drops from the walk each line's leading and
@@ -464,6 +471,7 @@ impl Raster<'_> {
                 if j1 > j0 {
                     v.run(&Run {
                         step: k,
+                        line,
                         j0,
                         first: f.index(line, j0),
                         stride,

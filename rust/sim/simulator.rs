@@ -18,7 +18,7 @@
 //! the map counts as spilled, so the ledger still balances.
 
 use crate::error::{count_within, finite, positive, within, Error, Result};
-use crate::sim::active::ActiveCells;
+use crate::sim::active::{ActiveCells, LinesMut};
 use crate::sim::grid::{ElevationMap, WorkArea};
 use crate::sim::metrics::{self, Metrics};
 use crate::sim::model::Model;
@@ -127,22 +127,6 @@ pub struct Simulator {
     active: ActiveCells,
     /// Every sweep through the reference walk (see [`Simulator::use_reference_walk`]).
     reference: bool,
-}
-
-/// Passes changes on and keeps [`ActiveCells`] up to date, for a dense sweep through
-/// the reference walk while the bits are kept.
-struct Track<'o, O> {
-    inner: &'o mut O,
-    active: &'o mut ActiveCells,
-    plane: f64,
-}
-
-impl<O: CellObserver> CellObserver for Track<'_, O> {
-    #[inline(always)]
-    fn changed(&mut self, index: usize, old: f64, new: f64) {
-        self.active.set(index, new != self.plane);
-        self.inner.changed(index, old, new);
-    }
 }
 
 /// A sweep that touches fewer than this share of its cells off the plane goes through
@@ -509,11 +493,8 @@ impl Simulator {
             ($observer:expr) => {{
                 let mut apply = Apply {
                     grid: self.map.data_mut(),
-                    observer: &mut Track {
-                        inner: $observer,
-                        active: &mut self.active,
-                        plane: h,
-                    },
+                    observer: $observer,
+                    bits: (keep && !self.active.is_stale()).then(|| self.active.lines_mut(raster.columns())),
                     total,
                     buffer: &mut self.buffer,
                     h,
@@ -638,6 +619,10 @@ const FLOOR_SLACK: f64 = 1e-9;
 struct Apply<'a, O> {
     grid: &'a mut [f64],
     observer: &'a mut O,
+    /// The kept bits of the cells off the plane, cleared for each cell brought onto it
+    /// (only a model that updates cells as Algorithm 1 keeps them: its changed cells
+    /// end on the plane).
+    bits: Option<LinesMut<'a>>,
     buffer: &'a mut [f64],
     /// Σ buffer, kept up to date cell by cell (the accumulation test needs it).
     total: f64,
@@ -696,6 +681,9 @@ impl<O: CellObserver> RunVisitor for Apply<'_, O> {
                 let v = (e - new) * area;
                 self.grid[idx] = new;
                 self.observer.changed(idx, e, new);
+                if let Some(bits) = &mut self.bits {
+                    bits.clear(run.line, run.j0 + i);
+                }
                 self.scraped += v;
                 if self.total < self.tau_acc {
                     let b = run.bin(i, bins);
@@ -723,6 +711,9 @@ impl<O: CellObserver> RunVisitor for Apply<'_, O> {
                         self.grid[idx] = h;
                         self.observer.changed(idx, e, h);
                         self.deposited += need;
+                        if let Some(bits) = &mut self.bits {
+                            bits.clear(run.line, run.j0 + i);
+                        }
                     }
                 } else if self.smear > 0.0 {
                     // gradual deposition: the blade smears some plaster in all the same
