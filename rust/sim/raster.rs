@@ -120,21 +120,6 @@ fn bin_of(origin: f64, step: f64, j: usize, bins: usize) -> usize {
     unsafe { x.to_int_unchecked::<i32>() as usize }
 }
 
-// Where step k's cells end on a line, before clamping to what is left of it. Both walks
-// use these, so they cut every line at the same cells to the last bit.
-
-/// Ascending line: the cells below this one have s < (k+1)·ds.
-#[inline(always)]
-fn ascending_end(k: u64, alpha: f64, cut0: f64) -> i64 {
-    ceil_i((k + 1) as f64 * alpha + cut0)
-}
-
-/// Descending line: the cells from this one up have s < (k+1)·ds.
-#[inline(always)]
-fn descending_start(k: u64, alpha: f64, cut0: f64) -> i64 {
-    floor_i((k + 1) as f64 * alpha + cut0).saturating_add(1)
-}
-
 /// Receives a sweep's cells off the plane, in the order of [`Raster::walk`].
 pub trait CellVisitor {
     /// Cell `index`, in bin `bin`; returns whether the cell is now at the plane.
@@ -169,6 +154,37 @@ struct Span {
     /// above the cursor when ascending, the highest below it when descending), `NONE`
     /// when none is left.
     next: usize,
+}
+
+// Where step k's run ends on a line (the last step takes the rest). Both walks cut with
+// these, so every line is cut at the same cells to the last bit.
+impl Span {
+    /// Ascending line: the run ends below the first cell with s ≥ (k+1)·ds.
+    #[inline(always)]
+    fn ascending_end(&self, k: u64, last: bool, alpha: f64) -> usize {
+        if last {
+            return self.jb;
+        }
+        ceil_i((k + 1) as f64 * alpha + self.cut0).clamp(self.cursor as i64, self.jb as i64) as usize
+    }
+
+    /// Descending line: the run starts at the lowest cell with s < (k+1)·ds, which lies
+    /// above the cut.
+    #[inline(always)]
+    fn descending_start(&self, k: u64, last: bool, alpha: f64) -> usize {
+        if last {
+            return self.ja;
+        }
+        floor_i((k + 1) as f64 * alpha + self.cut0)
+            .saturating_add(1)
+            .clamp(self.ja as i64, self.cursor as i64) as usize
+    }
+
+    /// Line with s constant along it: all of it belongs to one step, taken in step k.
+    #[inline(always)]
+    fn fixed_due(&self, k: u64, last: bool) -> bool {
+        last || self.fixed.is_some_and(|kf| kf <= k)
+    }
 }
 
 /// The sweep in the frame of its lines: λ across lines, μ along them.
@@ -448,24 +464,14 @@ impl Raster<'_> {
                 let s = &mut self.spans[line - line0];
                 let (j0, j1) = match KIND {
                     ASCENDING => {
-                        let end = if last {
-                            s.jb
-                        } else {
-                            ascending_end(k, alpha, s.cut0).clamp(s.cursor as i64, s.jb as i64) as usize
-                        };
+                        let end = s.ascending_end(k, last, alpha);
                         (std::mem::replace(&mut s.cursor, end), end)
                     }
                     DESCENDING => {
-                        // cells with s < (k+1)·ds lie above the cut
-                        let start = if last {
-                            s.ja
-                        } else {
-                            descending_start(k, alpha, s.cut0).clamp(s.ja as i64, s.cursor as i64) as usize
-                        };
+                        let start = s.descending_start(k, last, alpha);
                         (start, std::mem::replace(&mut s.cursor, start))
                     }
-                    // s is constant along the line: all of it belongs to one step
-                    _ if s.fixed.is_some_and(|kf| kf <= k) || last => (std::mem::replace(&mut s.cursor, s.jb), s.jb),
+                    _ if s.fixed_due(k, last) => (std::mem::replace(&mut s.cursor, s.jb), s.jb),
                     _ => continue,
                 };
                 if j1 > j0 {
@@ -621,29 +627,21 @@ impl Raster<'_> {
                 // the plane or the line waits for a later step
                 let (lo, hi) = match KIND {
                     ASCENDING => {
-                        let end = if last {
-                            s.jb
-                        } else {
-                            ascending_end(k, alpha, s.cut0).clamp(s.cursor as i64, s.jb as i64) as usize
-                        };
+                        let end = s.ascending_end(k, last, alpha);
                         if end <= s.next {
                             continue;
                         }
                         (s.next, end)
                     }
                     DESCENDING => {
-                        let start = if last {
-                            s.ja
-                        } else {
-                            descending_start(k, alpha, s.cut0).clamp(s.ja as i64, s.cursor as i64) as usize
-                        };
+                        let start = s.descending_start(k, last, alpha);
                         if start > s.next {
                             continue;
                         }
                         (start, s.cursor)
                     }
                     _ => {
-                        if !(last || s.fixed.is_some_and(|kf| kf <= k)) {
+                        if !s.fixed_due(k, last) {
                             continue;
                         }
                         (s.next, s.jb)
