@@ -46,12 +46,19 @@ pub enum Error {
     /// The flat data does not fill the stated shape.
     #[error("elevation data has {len} values but shape ({rows}, {cols}) needs {}", rows * cols)]
     ShapeMismatch { rows: usize, cols: usize, len: usize },
-    /// The map is larger than the core can index.
+    /// The map is larger than the core can index. The limits travel in the variant so
+    /// this module names nothing of the simulator (`sim::grid` imports it).
     #[error(
-        "elevation map shape ({rows}, {cols}) is too large (at most {max:?} cells per side and {} cells in all)",
-        crate::sim::grid::MAX_CELLS
+        "elevation map shape ({rows}, {cols}) is too large (at most {max:?} cells per side and {max_cells} cells in all)"
     )]
-    MapTooLarge { rows: usize, cols: usize, max: usize },
+    MapTooLarge {
+        rows: usize,
+        cols: usize,
+        /// Most rows or columns (`sim::grid::MAX_SIDE`).
+        max: usize,
+        /// Most cells in all (`sim::grid::MAX_CELLS`).
+        max_cells: usize,
+    },
     /// A NaN or infinite elevation; the position helps find it in the caller's array.
     #[error("elevation at row {row}, column {col} is {value:?}; elevations must be finite")]
     NonFiniteElevation { row: usize, col: usize, value: f64 },

@@ -36,6 +36,7 @@ impl Geometry {
                 rows,
                 cols,
                 max: MAX_SIDE,
+                max_cells: MAX_CELLS,
             });
         }
         positive("resolution", resolution)?;
@@ -335,6 +336,17 @@ impl ElevationMap {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_map_too_large_error_names_both_limits() {
+        let e = Geometry::new(1 << 15, 1 << 14, 0.003, [0.0, 0.0]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "elevation map shape (32768, 16384) is too large (at most {MAX_SIDE} cells per side and {MAX_CELLS} cells in all)"
+            )
+        );
+    }
 
     #[test]
     fn a_block_is_walked_row_by_row_over_contiguous_indices() {
