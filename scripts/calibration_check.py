@@ -16,6 +16,7 @@ import time
 
 import plastr
 from plastr import calibration as cal
+from plastr import loop
 from plastr.experiment import planner_seed
 
 #: The far world: b 2.5 × the model's, a 0.09 m blade (the model's 0.12 m), twice the
@@ -50,9 +51,9 @@ def pairs_of(walls: range, actions: int, surface: str, suite: str):
         name = f"{suite}-{i:02d}"
         seed = planner_seed(name, 0)
         world = far_world(plastr.scenarios.builtin(i, suite), surface, seed)
-        got = cal.record(world, plastr.Strips(), actions=actions)
+        got = loop.record(world, plastr.Strips(), actions=actions)
         pairs += got
-        scenes += [cal.belief_scene(world, got)] * len(got)
+        scenes += [loop.belief_scene(world, got)] * len(got)
     return pairs, scenes
 
 

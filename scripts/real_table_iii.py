@@ -12,13 +12,14 @@ of all rows together.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 
 from plastr import report
-from plastr.records import load_records
+from plastr.records import Settings, load_records
 
 #: Table III, real world: completed area, V_norm, RMSE [mm], trowel distance [m].
 PAPER_REAL = {
@@ -37,23 +38,21 @@ def main() -> None:
     a = p.parse_args()
     rows = []
     for folder in a.folders:
-        loop = json.loads((folder / "experiment.json").read_text()).get("loop", "plain")
+        loop = Settings.from_json(json.loads((folder / "experiment.json").read_text())).loop
         for r in load_records(folder):
-            rows.append(dict(r, planner=f"{r['planner']} [{loop}]"))
+            rows.append(dataclasses.replace(r, planner=f"{r.planner} [{loop}]"))
     print(
         "| Method [loop] | Completed area | V_norm | RMSE [mm] | Trowel distance [m] | actions used "
         "| plan time [s/action] | walls | paper (real): completed, V_norm, RMSE, distance |"
     )
     print("|---|---|---|---|---|---|---|---|---|")
     for label, rs in report._by_planner(rows, []).items():
-        final = [r["metrics"][-1] for r in rs]  # padded with the last state where the loop stopped
-        a4 = np.array(
-            [[m["completed_area"], m["v_norm"], m["rmse"] * 1e3, r["trowel_distance"]] for m, r in zip(final, rs)]
-        )
+        final = [r.final for r in rs]  # padded with the last state where the loop stopped
+        a4 = np.array([[m.completed_area, m.v_norm, m.rmse * 1e3, r.trowel_distance] for m, r in zip(final, rs)])
         mu, sd = a4.mean(0), a4.std(0)
         cells = " | ".join(f"{mu[j]:.3f} ± {sd[j]:.3f}" for j in range(4))
-        used = np.mean([r["actions_used"] for r in rs])
-        plan = np.sum([r["plan_seconds"] for r in rs]) / max(1, np.sum([r["actions_used"] for r in rs]))
+        used = np.mean([r.actions_used for r in rs])
+        plan = np.sum([r.plan_seconds for r in rs]) / max(1, np.sum([r.actions_used for r in rs]))
         paper = PAPER_REAL.get(label.split(" [")[0])
         ref = ", ".join(f"{v:.3f}" for v in paper) if paper else "—"
         print(f"| {label} | {cells} | {used:.1f} | {plan:.2f} | {len(rs)} | {ref} |")

@@ -87,7 +87,7 @@ def test_the_real_world_experiment_records_its_loop(tmp_path):
     out = tmp_path / "real"
     common = dict(scenarios="margin", count=1, planners="strips", actions=2, workers=1, progress=False)
     exp = plastr.run_experiment(out, world="real", loop="stop+fusion", pictures=False, **common)
-    assert exp.records[0]["loop"] == "fusion+stop" and exp.records[0]["actions_used"] <= 2
+    assert exp.records[0].loop == "fusion+stop" and exp.records[0].actions_used <= 2
     with pytest.raises(plastr.ExperimentError, match="holds an experiment with the loop 'fusion\\+stop'"):
         plastr.run_experiment(out, world="real", loop="plain", pictures=False, **common)
     with pytest.raises(InvalidValueError, match="loop parts must be"):

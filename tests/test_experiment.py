@@ -172,11 +172,30 @@ def test_resume_after_sigkill_loses_and_duplicates_nothing(tmp_path):
     assert (killed / "results.csv").read_text().count("\n") == 7
 
 
+#: a record line as the first experiment driver wrote it (no world, model, loop, actions_used)
+A_RECORD = json.dumps(
+    {
+        "scenario": "a",
+        "source": "paper:0",
+        "planner": "p",
+        "seed": 0,
+        "planner_seed": 1,
+        "actions": 1,
+        "metrics": [{"completed_area": 0.0, "v_norm": 1.0, "rmse": 0.001, "trowel_distance": 0.0}],
+        "sweeps": [],
+        "trowel_distance": 0.0,
+        "plan_seconds": 0.0,
+        "threads": 1,
+        "plastr": "0.1.0",
+    }
+)
+
+
 def test_a_torn_last_line_is_dropped(tmp_path):
-    (tmp_path / "episodes.jsonl").write_text('{"scenario": "a", "planner": "p", "seed": 0, "metrics": []}\n{"sce')
+    (tmp_path / "episodes.jsonl").write_text(A_RECORD + '\n{"sce')
     assert len(load_records(tmp_path)) == 1
     assert (tmp_path / "episodes.jsonl").read_text().endswith("}\n")
-    (tmp_path / "episodes.jsonl").write_text('garbage\n{"scenario": "a", "planner": "p", "seed": 0, "metrics": []}\n')
+    (tmp_path / "episodes.jsonl").write_text("garbage\n" + A_RECORD + "\n")
     with pytest.raises(plastr.ExperimentError, match="line 1"):
         load_records(tmp_path)
 
@@ -220,9 +239,9 @@ def test_scenario_folders(tmp_path):
     for i in (3, 1):
         plastr.scenarios.builtin(i, "margin").save(folder / f"wall{i}.npz")
     exp = run_experiment(tmp_path / "out", folder, planners="strips", actions=2, progress=False, pictures=True)
-    assert [r["scenario"] for r in exp.records] == ["wall1", "wall3"]
+    assert [r.scenario for r in exp.records] == ["wall1", "wall3"]
     ref = run_experiment(tmp_path / "ref", ["margin-1"], planners="strips", actions=2, progress=False, pictures=False)
-    assert exp.records[0]["metrics"] == ref.records[0]["metrics"]
+    assert exp.records[0].metrics == ref.records[0].metrics
     assert (tmp_path / "out" / "progress-strips.png").read_bytes()[:8] == PNG
 
 
@@ -268,7 +287,7 @@ def test_a_folder_of_another_experiment_is_refused(small, capsys):
 def test_suites_name_their_walls_and_do_not_mix(tmp_path):
     out = tmp_path / "margin"
     exp = run_experiment(out, "margin", count=1, planners="strips", actions=1, progress=False, pictures=False)
-    assert [(r["scenario"], r["source"]) for r in exp.records] == [("margin-00", "margin:0")]
+    assert [(r.scenario, r.source) for r in exp.records] == [("margin-00", "margin:0")]
     before = (out / "episodes.jsonl").read_bytes()
     with pytest.raises(plastr.ExperimentError, match="would mix the margin and paper suites"):
         run_experiment(out, "paper", count=1, planners="strips", actions=1, progress=False, pictures=False)

@@ -12,7 +12,8 @@ import plastr
 from plastr import sensing as S
 from plastr._core import render_depth
 from plastr.cli import main
-from plastr.world import World, run_closed_loop
+from plastr.loop import run_closed_loop
+from plastr.world import World
 
 RATIONAL = [0.35, 0.12, 0.0008, -0.0006, 0.004, 0.7, 0.2, 0.02]  # k1 k2 p1 p2 k3 k4 k5 k6
 
@@ -331,14 +332,14 @@ def test_experiment_in_the_real_world_replays_exactly(tmp_path):
     exp = plastr.run_experiment(
         out, count=1, planners="strips,plastr-greedy", actions=2, workers=1, world="real", progress=False
     )
-    assert all(r["world"] == "real" for r in exp.records)
+    assert all(r.world == "real" for r in exp.records)
     from plastr.experiment import replay
 
     for r in exp.records:
         state = replay(r)
-        for s, m in zip(r["sweeps"], r["metrics"][1:]):
-            state.sweep(s[:2], s[2:])
-            assert state.metrics().as_dict() == m
+        for s, m in zip(r.sweeps, r.metrics[1:]):
+            state.sweep(s.start, s.goal)
+            assert state.metrics().as_dict() == m.as_dict()
     assert (out / "progress-strips.png").exists()
     with pytest.raises(plastr.ExperimentError, match="'real' world, not 'sim'"):
         plastr.run_experiment(out, count=1, planners="strips", actions=2, progress=False)

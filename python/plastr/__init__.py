@@ -17,7 +17,7 @@ Units are SI throughout: metres, m³, radians. Points are (x, y) in the map fram
 
 from __future__ import annotations
 
-from . import calibration, scenarios, sensing
+from . import calibration, loop, scenarios, sensing
 from ._core import (
     BUILTIN_COUNT,
     COMPLETED_TOLERANCE,
@@ -37,10 +37,11 @@ from ._core import (
 from .episode import Episode, run_episode
 from .errors import ExperimentError, InvalidTypeError, InvalidValueError, PlastrError, ScenarioFileError
 from .experiment import Experiment, run_experiment
+from .loop import Loop, run_closed_loop
 from .planners import ELITE_MECHANISMS, PLANNERS, PLASTR_PRESETS, Elites, HighToLow, Random, Strips, is_planner, planner
 from .robot import Robot
 from .scene import Scene
-from .world import Loop, World, run_closed_loop
+from .world import World
 
 __all__ = [
     "__version__",
@@ -59,6 +60,7 @@ __all__ = [
     "World",
     "Loop",
     "run_closed_loop",
+    "loop",
     "sensing",
     "calibration",
     "Strips",

@@ -3,10 +3,10 @@ simulator predicts one sweep on the wall as measured.
 
 A :class:`Pair` is one executed sweep between two measurements of the wall: the
 measured map before it, the sweep, the measured map after it, and (optionally) the
-trowel buffer the model predicted before it, which no camera sees. :func:`record`
-collects pairs from the simulated real world (:class:`plastr.World`) in the closed
-loop; pairs from a robot (a bag of depth frames ingested with ``plastr ingest`` and
-the sweeps executed) are saved the same way and load with :func:`load_pairs`.
+trowel buffer the model predicted before it, which no camera sees.
+:func:`plastr.loop.record` collects pairs from the simulated real world
+(:class:`plastr.World`) in the closed loop; pairs from a robot (a bag of depth frames
+ingested with ``plastr ingest`` and the sweeps executed) are saved the same way and load with :func:`load_pairs`.
 
 :func:`accuracy` is the paper's Table I protocol (computed in ``rust/calibration.rs``):
 the simulator (nominal, or under a :class:`plastr.Model`) is set to the measured map
@@ -29,7 +29,7 @@ The model file format (JSON): ``{"format": "plastr-model", "version": 1, "model"
 optionally ``"fit"``: the fit's report (pairs, Table I before and after), for people.
 
 A recording (what ``plastr record`` writes, one folder per wall) is a pair folder with
-``scene.npz``, the scene the sweeps were planned on (:func:`belief_scene`), beside
+``scene.npz``, the scene the sweeps were planned on (:func:`plastr.loop.belief_scene`), beside
 the pairs: :func:`save_recording`, :func:`load_recordings`.
 
 The pair file format (one ``.npz`` per pair, ``pair-00000.npz``, ... in a folder):
@@ -45,6 +45,7 @@ import io
 import json
 import math
 import os
+import warnings
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,23 +58,19 @@ from . import _core
 from ._core import ElevationMap, Model, Sweep
 from ._files import atomic_write
 from .errors import InvalidTypeError, InvalidValueError, ScenarioFileError
-from .planners import Planner
 from .scene import Scene
-from .world import Loop, World, closed_loop
 
 __all__ = [
     "Pair",
     "Row",
     "TableI",
     "Fit",
-    "record",
     "save_pairs",
     "load_pairs",
     "accuracy",
     "fit",
     "save_model",
     "load_model",
-    "belief_scene",
     "save_recording",
     "load_recordings",
 ]
@@ -335,30 +332,6 @@ def load_model(path: PathLike) -> Model:
         raise ScenarioFileError(f"{p}: {e}") from e
 
 
-def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -> List[Pair]:
-    """``planner`` trowels ``world`` in the paper's closed loop (``Loop.plain()``: each
-    sweep planned on the raw measurement) for ``actions`` sweeps; every executed sweep
-    becomes a :class:`Pair` of the wall measured before and after it (median of
-    ``frames`` depth images), with the buffer the model predicted before it."""
-    if not isinstance(world, World):
-        raise InvalidTypeError(f"world must be a plastr.World, got {type(world).__name__}")
-    pairs: List[Pair] = []
-
-    def keep(before: ElevationMap, sweep: Sweep, after: ElevationMap, buffer: npt.NDArray[np.float64]) -> None:
-        pairs.append(Pair(before, sweep, after, buffer))
-
-    closed_loop(world, planner, actions, frames, on_sweep=keep, loop=Loop.plain())
-    return pairs
-
-
-def belief_scene(world: World, pairs: Sequence[Pair]) -> Scene:
-    """The scene ``pairs`` recorded from ``world`` were planned on, as the closed loop
-    builds it: the first measurement (``pairs[0].before``) with the world's work area,
-    trowel and ν; so its target height is the one the sweeps ran at."""
-    s = world.scene
-    return Scene(pairs[0].before, s.work_area, s.trowel, s.nu)
-
-
 SCENE_FILE = "scene.npz"
 
 
@@ -450,3 +423,22 @@ def load_pairs(folder: PathLike) -> List[Pair]:
         except (zipfile.BadZipFile, ValueError, EOFError, TypeError) as e:
             raise ScenarioFileError(f"{path}: not a pair .npz file ({e})") from e
     return pairs
+
+
+#: Names that moved to :mod:`plastr.loop` (they run the closed loop, which this module
+#: must not import); they resolve there for one release.
+_MOVED_TO_LOOP = ("record", "belief_scene")
+
+
+def __getattr__(name: str) -> Any:
+    # Imported on first use, not at import time: plastr.loop imports this module.
+    if name in _MOVED_TO_LOOP:
+        warnings.warn(
+            f"plastr.calibration.{name} moved to plastr.loop.{name}; the old name goes in the next release",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        from . import loop
+
+        return getattr(loop, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -6,13 +6,13 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any, Dict, List, NoReturn, Optional
+from typing import Any, List, NoReturn, Optional
 
 from . import report, scenarios
 from .errors import ExperimentError, PlastrError
 from .experiment import DEFAULT_PLANNERS, SETTINGS, run_experiment
 from .planners import PLANNERS, is_planner
-from .records import EPISODES, Record
+from .records import EPISODES, Record, StateMetrics
 
 DEMO_PLANNERS = "strips,plastr"
 DEMO_OUT = "plastr-demo"
@@ -25,16 +25,16 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def _cells(m: Dict[str, float]) -> str:
-    return f"{m['completed_area']:>9.3f} {m['v_norm']:>7.3f} {m['rmse'] * 1e3:>8.3f} {m['trowel_distance']:>7.2f}"
+def _cells(m: StateMetrics) -> str:
+    return f"{m.completed_area:>9.3f} {m.v_norm:>7.3f} {m.rmse * 1e3:>8.3f} {m.trowel_distance:>7.2f}"
 
 
 def _print_side_by_side(records: List[Record]) -> None:
-    head = "".join(f" | {r['planner']:^34}" for r in records)
+    head = "".join(f" | {r.planner:^34}" for r in records)
     sub = "".join(f" | {'completed':>9} {'V_norm':>7} {'RMSE mm':>8} {'dist m':>7}" for _ in records)
     print(f"\n{'action':>6}{head}\n{'':>6}{sub}")
-    for i in range(len(records[0]["metrics"])):
-        print(f"{i:>6}" + "".join(f" | {_cells(r['metrics'][i])}" for r in records))
+    for i in range(len(records[0].metrics)):
+        print(f"{i:>6}" + "".join(f" | {_cells(r.metrics[i])}" for r in records))
 
 
 def demo(
@@ -63,7 +63,7 @@ def demo(
     _print_side_by_side(exp.records)
     print()
     for r in exp.records:
-        print(f"{r['planner']}: planned in {r['plan_seconds']:.2f} s")
+        print(f"{r.planner}: planned in {r.plan_seconds:.2f} s")
     print(f"\n{exp.table()}")
     print(f"report written to {out}/: {', '.join(sorted(p.name for p in out.iterdir() if not p.name.startswith('.')))}")
     return 0
@@ -107,6 +107,8 @@ def record(args: argparse.Namespace) -> int:
     """Pairs from the simulated real world, one recording folder per wall."""
     from . import calibration
     from .experiment import make_planner, planner_seed, resolve_scenarios
+    from .loop import belief_scene
+    from .loop import record as record_pairs
     from .records import load_scene
     from .world import World
 
@@ -126,8 +128,8 @@ def record(args: argparse.Namespace) -> int:
             seed = planner_seed(name, args.seed)
             world = World(load_scene(source), surface=args.surface, seed=seed)
             planner = make_planner(args.planner, seed)
-            got = calibration.record(world, planner, actions=args.actions, frames=args.frames)
-            scene = calibration.belief_scene(world, got)
+            got = record_pairs(world, planner, actions=args.actions, frames=args.frames)
+            scene = belief_scene(world, got)
             calibration.save_recording(got, scene, folder)
             print(f"[{i + 1}/{len(walls)}] {name}: {len(got)} pairs", file=sys.stderr)
         pairs += got

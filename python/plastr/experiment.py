@@ -4,7 +4,8 @@ Fig. 7.
 
 An experiment lives in one output folder:
 
-- ``experiment.json``: the settings every episode shares (the number of actions).
+- ``experiment.json``: the settings every episode shares, those that decide its
+  results (:class:`plastr.records.Settings`: actions, world, model, loop).
 - ``episodes.jsonl``: one JSON line per finished episode, appended and synced as soon
   as the episode ends, so a crash loses nothing finished. A re-run with the same
   folder skips the episodes it holds and runs the rest.
@@ -12,7 +13,7 @@ An experiment lives in one output folder:
   derived from ``episodes.jsonl`` once every episode is done (see :mod:`plastr.report`),
   each written to a temporary file and renamed, so none is ever half-written.
 
-An episode depends only on its scenario, planner, seed and number of actions, never on
+An episode depends only on its scenario, planner, seed and settings, never on
 the executor, the worker or the thread count, so results do not depend on how they
 were run. The random streams of an episode's planner are seeded from the episode's
 seed and its scenario's name together (:func:`planner_seed`), so the random baseline
@@ -34,16 +35,17 @@ from pathlib import Path
 from typing import Any, Callable, Dict, Generator, Iterable, List, Optional, Sequence, Tuple, Union
 
 from . import scenarios
-from ._core import Model, __version__
+from ._core import Model
 from ._files import atomic_write
-from .episode import MAX_ACTIONS, run_episode
+from .episode import run_episode
 from .errors import ExperimentError, InvalidTypeError, PlastrError
+from .loop import Loop, run_closed_loop
 from .planners import PLANNERS, is_planner, planner
 from .records import (
     EPISODES,
     Key,
     Record,
-    episode_record,
+    Settings,
     load_records,
     load_scene,
     replay,
@@ -54,6 +56,7 @@ from .scene import Scene
 __all__ = [
     "Job",
     "Experiment",
+    "Settings",
     "planner_seed",
     "run_experiment",
     "run_job",
@@ -70,7 +73,6 @@ __all__ = [
 SETTINGS = "experiment.json"
 DEFAULT_PLANNERS: Tuple[str, ...] = tuple(PLANNERS)
 EXECUTORS = ("local", "ray")
-WORLDS = ("sim", "real")
 #: ``--scenarios builtin`` and ``builtin-07`` name the default suite (the paper's), as
 #: before there were two suites. (A record's *source* ``builtin:7`` is older than the
 #: split and names a margin wall: :data:`plastr.records.LEGACY_SOURCE`.)
@@ -83,7 +85,8 @@ PathLike = Union[str, "os.PathLike[str]"]
 
 @dataclass(frozen=True)
 class Job:
-    """One episode to run: ``planner`` on the scenario ``source`` for ``actions`` sweeps.
+    """One episode to run: ``planner`` on the scenario ``source`` under the
+    experiment's ``settings`` (:class:`Settings`: actions, world, model, loop).
     ``scenario`` is its name in the results: ``paper-07``, ``margin-07`` (the built-in
     suites) or the file's stem; ``source`` is ``paper:7``, ``margin:7`` or the file."""
 
@@ -91,20 +94,32 @@ class Job:
     source: str
     planner: str
     seed: int
-    actions: int
-    #: "sim" (the planner's own simulator) or "real" (the simulated real world, sensed
-    #: through a simulated depth camera: :func:`plastr.world.run_closed_loop`)
-    world: str = "sim"
-    #: the planner's simulator runs under this model (None: Algorithm 1); in the "sim"
-    #: world the episode's simulator is that simulator
-    model: Optional[Model] = None
-    #: the closed loop's parts in the "real" world (``plastr.Loop.of``); the "sim"
-    #: world has no measurements to use
-    loop: str = "plain"
+    settings: Settings = Settings()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.settings, Settings):
+            raise InvalidTypeError(f"settings must be a plastr.experiment.Settings, got {type(self.settings).__name__}")
 
     @property
     def key(self) -> Key:
         return (self.scenario, self.planner, self.seed)
+
+    # the settings' parts, as a Job had them before they were one Settings
+    @property
+    def actions(self) -> int:
+        return self.settings.actions
+
+    @property
+    def world(self) -> str:
+        return self.settings.world
+
+    @property
+    def model(self) -> Optional[Model]:
+        return self.settings.model
+
+    @property
+    def loop(self) -> str:
+        return self.settings.loop or "plain"
 
 
 def planner_seed(scenario: str, seed: int) -> int:
@@ -131,20 +146,14 @@ def run_job(job: Job, threads: int = 1) -> Record:
     """Runs one episode and returns its record (what ``episodes.jsonl`` holds)."""
     seed = planner_seed(job.scenario, job.seed)
     planner = make_planner(job.planner, seed, threads)
-    if job.world == "real":
-        from .world import Loop, run_closed_loop
-
-        loop = Loop.of(job.loop)
+    s = job.settings
+    if s.world == "real":
         ep = run_closed_loop(
-            load_scene(job.source), planner, actions=job.actions, seed=seed, model=job.model, loop=loop
+            load_scene(job.source), planner, actions=s.actions, seed=seed, model=s.model, loop=Loop.of(job.loop)
         )
     else:
-        ep = run_episode(load_scene(job.source), planner, actions=job.actions, model=job.model)
-    rec = episode_record(
-        job.scenario, job.source, job.planner, job.seed, seed, job.actions, job.world, ep, threads, job.model
-    )
-    rec["loop"], rec["actions_used"] = job.loop, ep.actions_used
-    return rec
+        ep = run_episode(load_scene(job.source), planner, actions=s.actions, model=s.model)
+    return Record.of(ep, job.scenario, job.source, job.planner, job.seed, seed, s, threads)
 
 
 def _builtin_name(item: str) -> Optional[Tuple[str, int]]:
@@ -257,40 +266,21 @@ def parse_seeds(spec: Union[str, int, Iterable[int]]) -> List[int]:
     return seeds
 
 
-def _check_settings(out: Path, actions: int, world: str, model: Optional[Model], loop: str) -> None:
+def _check_settings(out: Path, settings: Settings) -> None:
+    """Writes ``settings`` into a new experiment folder, or checks that they are the
+    held ones (all that decide results, compared as one; the version is not)."""
     path = out / SETTINGS
-    wanted = model.as_dict() if model is not None else None
     if path.exists():
         try:
-            settings = json.loads(path.read_text())
-            held = (
-                settings["actions"],
-                settings.get("world", "sim"),
-                settings.get("model"),
-                settings.get("loop", "plain"),
-            )
-        except (ValueError, KeyError, TypeError, AttributeError):
-            raise ExperimentError(f"{path} is not a plastr experiment's settings file") from None
-        if held[0] != actions:
+            held = Settings.from_json(json.loads(path.read_text()))
+        except (ValueError, ExperimentError) as e:
+            raise ExperimentError(f"{path} is not a plastr experiment's settings file ({e})") from None
+        if held != settings:
             raise ExperimentError(
-                f"{out} holds an experiment with {held[0]} actions per episode, not {actions}; "
-                "use another output folder"
-            )
-        if held[1] != world:
-            raise ExperimentError(
-                f"{out} holds an experiment in the {held[1]!r} world, not {world!r}; use another output folder"
-            )
-        if held[2] != wanted:
-            raise ExperimentError(
-                f"{out} holds an experiment with the model {held[2]!r}, not {wanted!r}; use another output folder"
-            )
-        if held[3] != loop:
-            raise ExperimentError(
-                f"{out} holds an experiment with the loop {held[3]!r}, not {loop!r}; use another output folder"
+                f"{out} holds an experiment with {'; '.join(held.differences(settings))}; use another output folder"
             )
     else:
-        settings = {"actions": actions, "world": world, "model": wanted, "loop": loop, "plastr": __version__}
-        atomic_write(path, (json.dumps(settings, indent=1) + "\n").encode())
+        atomic_write(path, (json.dumps(settings.to_json(), indent=1) + "\n").encode())
 
 
 class _Progress:
@@ -381,6 +371,8 @@ class Experiment:
     #: episodes this call ran (the others were already in the folder)
     ran: int
     seconds: float
+    #: what decided the results, as ``experiment.json`` holds it
+    settings: Settings = Settings()
 
     def table(self) -> str:
         from .report import table_markdown
@@ -404,6 +396,7 @@ def run_experiment(
     on_record: Optional[Callable[[Record], None]] = None,
     model: Optional[Model] = None,
     loop: Optional[str] = None,
+    settings: Optional[Settings] = None,
 ) -> Experiment:
     """Runs every (scenario, planner, seed) episode not yet in ``out`` and writes the
     results (see the module's description). Everything is checked before anything is
@@ -415,12 +408,15 @@ def run_experiment(
     :func:`plastr.calibration.load_model`): the planner's simulator runs under it (in
     the "sim" world the episodes' simulator too). ``loop``: the closed loop's parts in
     the "real" world, "plain" or some of "fusion+calibrate+stop" (:class:`plastr.Loop`;
-    None: the default ``Loop()``'s).
+    None: the default ``Loop()``'s). ``settings``: those four as one :class:`Settings`
+    instead (then give none of them).
     ``on_record`` sees each newly finished record."""
-    if isinstance(actions, bool) or not isinstance(actions, int):
-        raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
-    if not 1 <= actions <= MAX_ACTIONS:
-        raise ExperimentError(f"actions must lie in 1..{MAX_ACTIONS}, got {actions}")
+    if settings is None:
+        settings = Settings(actions, world, model, loop)  # checks them
+    elif not isinstance(settings, Settings):
+        raise InvalidTypeError(f"settings must be a plastr.experiment.Settings, got {type(settings).__name__}")
+    elif (actions, world, model, loop) != (20, "sim", None, None):
+        raise ExperimentError("give the settings as settings= or as actions/world/model/loop, not both")
     names = [n.strip() for n in planners.split(",")] if isinstance(planners, str) else list(planners)
     names = [n for n in names if n]
     if not names:
@@ -429,16 +425,6 @@ def run_experiment(
         if not is_planner(n):
             raise ExperimentError(f"unknown planner {n!r}; known: {', '.join(PLANNERS)}")
     names = list(dict.fromkeys(names))
-    if world not in WORLDS:
-        raise ExperimentError(f"world must be one of {', '.join(WORLDS)}, got {world!r}")
-    if model is not None and not isinstance(model, Model):
-        raise InvalidTypeError(f"model must be a plastr.Model, got {type(model).__name__}")
-    if world == "real":
-        from .world import Loop
-
-        loop = (Loop() if loop is None else Loop.of(loop)).parts  # checked, in its one spelling
-    else:
-        loop = "plain"  # no measurements to use
     if executor not in EXECUTORS:
         raise ExperimentError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     if workers is None:
@@ -453,15 +439,13 @@ def run_experiment(
     if out.exists() and not out.is_dir():
         raise ExperimentError(f"output folder {str(out)!r} is a file")
 
-    jobs = [
-        Job(name, source, p, s, actions, world, model, loop) for name, source in found for p in names for s in seed_list
-    ]
+    jobs = [Job(name, source, p, s, settings) for name, source in found for p in names for s in seed_list]
     out.mkdir(parents=True, exist_ok=True)
-    _check_settings(out, actions, world, model, loop)
+    _check_settings(out, settings)
     held: Dict[Key, Record] = {}
     for rec in load_records(out):
-        held.setdefault((rec["scenario"], rec["planner"], rec["seed"]), rec)
-    suites = {source_suite(j.source) for j in jobs} | {source_suite(r.get("source", "")) for r in held.values()}
+        held.setdefault(rec.key, rec)
+    suites = {source_suite(j.source) for j in jobs} | {source_suite(r.source) for r in held.values()}
     suites.discard(None)
     if len(suites) > 1:
         raise ExperimentError(
@@ -470,14 +454,11 @@ def run_experiment(
         )
     for j in jobs:  # a held record must be this very episode, not a namesake
         old = held.get(j.key)
-        if old is not None and (old.get("source"), old.get("actions"), old.get("world", "sim")) != (
-            j.source,
-            j.actions,
-            j.world,
-        ):
+        if old is not None and (old.source != j.source or old.settings != settings):
             raise ExperimentError(
-                f"{out} holds an episode {j.key} of {old.get('source')!r} ({old.get('actions')} actions, "
-                f"{old.get('world', 'sim')!r} world), not of {j.source!r}; use another output folder"
+                f"{out} holds an episode {j.key} of {old.source!r} ({old.actions} actions, "
+                f"{old.world!r} world, loop {old.loop!r}), not of {j.source!r} under these settings; "
+                "use another output folder"
             )
     todo = [j for j in jobs if j.key not in held]
     bar = _Progress(len(jobs), len(jobs) - len(todo), progress)
@@ -486,10 +467,10 @@ def run_experiment(
         stream = _run_ray(todo, address) if executor == "ray" else _run_local(todo, min(workers, len(todo)))
         with contextlib.closing(stream), open(out / EPISODES, "ab") as log:
             for rec in stream:
-                log.write((json.dumps(rec) + "\n").encode())
+                log.write((json.dumps(rec.to_json()) + "\n").encode())
                 log.flush()
                 os.fsync(log.fileno())
-                held[(rec["scenario"], rec["planner"], rec["seed"])] = rec
+                held[rec.key] = rec
                 bar.step()
                 if on_record is not None:
                     on_record(rec)
@@ -497,4 +478,4 @@ def run_experiment(
     from . import report
 
     report.write_all(out, records, names, pictures=pictures)
-    return Experiment(out, jobs, records, ran=len(todo), seconds=time.perf_counter() - start)
+    return Experiment(out, jobs, records, ran=len(todo), seconds=time.perf_counter() - start, settings=settings)

@@ -1,27 +1,50 @@
-"""Episode records: what ``episodes.jsonl`` holds, one JSON object per finished
-episode, and the scenes and states they replay on. Shared by the experiment driver
-(which writes them) and the reports (which draw them), so neither imports the other.
+"""What an experiment's folder holds, typed: its :class:`Settings` (``experiment.json``)
+and one :class:`Record` per finished episode (a JSON line of ``episodes.jsonl``), and
+the scenes and states they replay on. Shared by the experiment driver (which writes
+them) and the reports (which draw them), so neither imports the other.
+
+Both read every file earlier plastr versions wrote: keys added since (``world``,
+``model``, ``loop``, ``actions_used``) take the value those versions ran with.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
+import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Tuple, Union
+from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
 
 from . import scenarios
-from ._core import __version__
+from ._core import Model, Sweep, __version__
 from ._files import atomic_write
-from .errors import ExperimentError
+from .episode import MAX_ACTIONS, Episode
+from .errors import ExperimentError, InvalidTypeError, PlastrError
+from .loop import Loop
 from .scene import Scene
 
-__all__ = ["EPISODES", "Record", "Key", "episode_record", "load_records", "load_scene", "replay", "source_suite"]
+__all__ = [
+    "EPISODES",
+    "Settings",
+    "Record",
+    "StateMetrics",
+    "Key",
+    "WORLDS",
+    "episode_record",
+    "load_records",
+    "load_scene",
+    "replay",
+    "source_suite",
+]
 
 EPISODES = "episodes.jsonl"
+#: "sim": the planner's own simulator; "real": the closed loop against the simulated
+#: real world (:func:`plastr.loop.run_closed_loop`)
+WORLDS = ("sim", "real")
 
 PathLike = Union[str, "os.PathLike[str]"]
-Record = Dict[str, Any]
 #: (scenario, planner, seed): what identifies an episode in an experiment
 Key = Tuple[str, str, int]
 
@@ -29,6 +52,228 @@ Key = Tuple[str, str, int]
 #: The source prefix of records written before there were two suites: those walls are
 #: today's margin suite.
 LEGACY_SOURCE = "builtin"
+
+
+def _model_json(model: Optional[Model]) -> Optional[Dict[str, Any]]:
+    return model.as_dict() if model is not None else None
+
+
+def _model_of(doc: Any) -> Optional[Model]:
+    # older files wrote the nominal model as null or left it out
+    return Model(**doc) if doc else None
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The settings that decide every episode's results in an experiment, checked once
+    here: sweeps per episode (``actions``), the ``world`` ("sim" or "real"), the
+    ``model`` the planner's simulator runs under (None: Algorithm 1) and the closed
+    loop's parts (``loop``, as :meth:`plastr.Loop.of` reads them; None: the default
+    ``Loop()``'s; always "plain" in the "sim" world, which has no measurements).
+
+    Resuming an experiment needs equal settings (``==``); ``plastr``, the version that
+    wrote them, is kept for people and not compared, so an upgrade resumes a study when
+    nothing that decides its results changed."""
+
+    # "says": how a message names the held value
+    actions: int = field(default=20, metadata={"says": "{} actions per episode"})
+    world: str = field(default="sim", metadata={"says": "the {} world"})
+    model: Optional[Model] = field(default=None, metadata={"says": "the model {}"})
+    loop: Optional[str] = field(default=None, metadata={"says": "the loop {}"})
+    plastr: str = field(default=__version__, compare=False)
+
+    def __post_init__(self) -> None:
+        a = self.actions
+        if isinstance(a, bool) or not isinstance(a, int):
+            raise InvalidTypeError(f"actions must be an int, got {type(a).__name__}")
+        if not 1 <= a <= MAX_ACTIONS:
+            raise ExperimentError(f"actions must lie in 1..{MAX_ACTIONS}, got {a}")
+        if self.world not in WORLDS:
+            raise ExperimentError(f"world must be one of {', '.join(WORLDS)}, got {self.world!r}")
+        if self.model is not None and not isinstance(self.model, Model):
+            raise InvalidTypeError(f"model must be a plastr.Model, got {type(self.model).__name__}")
+        if self.world == "real":
+            loop = (Loop() if self.loop is None else Loop.of(self.loop)).parts  # checked, in its one spelling
+        else:
+            loop = "plain"
+        object.__setattr__(self, "loop", loop)
+        if not isinstance(self.plastr, str):
+            raise InvalidTypeError(f"plastr (the version) must be text, got {type(self.plastr).__name__}")
+
+    def to_json(self) -> Dict[str, Any]:
+        """The settings as ``experiment.json`` holds them."""
+        return {
+            "actions": self.actions,
+            "world": self.world,
+            "model": _model_json(self.model),
+            "loop": self.loop,
+            "plastr": self.plastr,
+        }
+
+    @classmethod
+    def from_json(cls, doc: Mapping[str, Any]) -> "Settings":
+        """The settings of an ``experiment.json`` object; a file older than a setting
+        gets the value it ran with. Raises ExperimentError if ``doc`` is not one."""
+        try:
+            return cls(
+                actions=doc["actions"],
+                world=doc.get("world", "sim"),
+                model=_model_of(doc.get("model")),
+                loop=doc.get("loop", "plain"),
+                plastr=doc.get("plastr", "unknown"),
+            )
+        except (KeyError, TypeError, AttributeError, PlastrError) as e:
+            raise ExperimentError(f"not a plastr experiment's settings ({type(e).__name__}: {e})") from None
+
+    def differences(self, other: "Settings") -> List[str]:
+        """What differs from ``other``, for a message: "the loop 'plain', not 'stop'"."""
+        return [
+            f"{f.metadata['says'].format(repr(getattr(self, f.name)))}, not {getattr(other, f.name)!r}"
+            for f in dataclasses.fields(self)
+            if f.compare and getattr(self, f.name) != getattr(other, f.name)
+        ]
+
+
+@dataclass(frozen=True)
+class StateMetrics:
+    """The metrics of one recorded state, as :class:`plastr.Metrics` has them."""
+
+    completed_area: float
+    v_norm: float
+    rmse: float
+    trowel_distance: float
+
+    def as_dict(self) -> Dict[str, float]:
+        """As :meth:`plastr.Metrics.as_dict`, and as the record's JSON holds it."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def of(cls, m: Any) -> "StateMetrics":
+        """The metrics of a :class:`plastr.Metrics` or of their dict."""
+        d = m if isinstance(m, Mapping) else m.as_dict()
+        return cls(**{f.name: float(d[f.name]) for f in dataclasses.fields(cls)})
+
+
+@dataclass(frozen=True)
+class Record:
+    """One finished episode, what a line of ``episodes.jsonl`` holds: ``metrics[0]`` is
+    the initial state and ``metrics[i]`` the state after action i (repeating the final
+    state after a stop rule ended the episode at ``actions_used`` sweeps)."""
+
+    scenario: str
+    source: str
+    planner: str
+    seed: int
+    planner_seed: int
+    actions: int
+    world: str
+    model: Optional[Model]
+    metrics: Tuple[StateMetrics, ...]
+    sweeps: Tuple[Sweep, ...]
+    trowel_distance: float
+    plan_seconds: float
+    threads: int
+    #: the plastr version that ran the episode
+    plastr: str
+    loop: str = "plain"
+    actions_used: int = -1
+
+    def __post_init__(self) -> None:
+        if self.actions_used < 0:
+            object.__setattr__(self, "actions_used", len(self.sweeps))
+
+    @property
+    def key(self) -> Key:
+        return (self.scenario, self.planner, self.seed)
+
+    @property
+    def final(self) -> StateMetrics:
+        return self.metrics[-1]
+
+    @property
+    def settings(self) -> Settings:
+        """The experiment's settings the episode ran under (its version: ``plastr``)."""
+        return Settings(self.actions, self.world, self.model, self.loop, self.plastr)
+
+    @classmethod
+    def of(
+        cls,
+        ep: Episode,
+        scenario: str,
+        source: str,
+        planner: str,
+        seed: int,
+        planner_seed: int,
+        settings: Settings,
+        threads: int,
+    ) -> "Record":
+        """The record of episode ``ep``, run under ``settings``."""
+        return cls(
+            scenario=scenario,
+            source=source,
+            planner=planner,
+            seed=seed,
+            planner_seed=planner_seed,
+            actions=settings.actions,
+            world=settings.world,
+            model=settings.model,
+            metrics=tuple(StateMetrics.of(m) for m in ep.metrics),
+            sweeps=tuple(ep.sweeps),
+            trowel_distance=ep.trowel_distance,
+            plan_seconds=ep.plan_seconds,
+            threads=threads,
+            plastr=__version__,
+            loop=settings.loop or "plain",
+            actions_used=ep.actions_used,
+        )
+
+    def to_json(self) -> Dict[str, Any]:
+        """The record as its JSON line holds it (the keys in the order plastr always
+        wrote them)."""
+        return {
+            "scenario": self.scenario,
+            "source": self.source,
+            "planner": self.planner,
+            "seed": self.seed,
+            "planner_seed": self.planner_seed,
+            "actions": self.actions,
+            "world": self.world,
+            "model": _model_json(self.model),
+            "metrics": [m.as_dict() for m in self.metrics],
+            "sweeps": [list(s.as_tuple()) for s in self.sweeps],
+            "trowel_distance": self.trowel_distance,
+            "plan_seconds": self.plan_seconds,
+            "threads": self.threads,
+            "plastr": self.plastr,
+            "loop": self.loop,
+            "actions_used": self.actions_used,
+        }
+
+    @classmethod
+    def from_json(cls, doc: Mapping[str, Any]) -> "Record":
+        """The record of a JSON object written by any plastr version; raises ValueError,
+        KeyError or TypeError if ``doc`` is not one."""
+        if not isinstance(doc, Mapping):
+            raise TypeError(f"a record is a JSON object, got {type(doc).__name__}")
+        sweeps = tuple(Sweep((s[0], s[1]), (s[2], s[3])) for s in doc["sweeps"])
+        return cls(
+            scenario=str(doc["scenario"]),
+            source=str(doc["source"]),
+            planner=str(doc["planner"]),
+            seed=int(doc["seed"]),
+            planner_seed=int(doc["planner_seed"]),
+            actions=int(doc["actions"]),
+            world=str(doc.get("world", "sim")),
+            model=_model_of(doc.get("model")),
+            metrics=tuple(StateMetrics.of(m) for m in doc["metrics"]),
+            sweeps=sweeps,
+            trowel_distance=float(doc["trowel_distance"]),
+            plan_seconds=float(doc["plan_seconds"]),
+            threads=int(doc["threads"]),
+            plastr=str(doc["plastr"]),
+            loop=str(doc.get("loop", "plain")),
+            actions_used=int(doc.get("actions_used", len(sweeps))),
+        )
 
 
 def source_suite(source: str) -> Optional[str]:
@@ -62,39 +307,30 @@ def episode_record(
     threads: int,
     model: Any = None,
 ) -> Record:
-    """The record of episode ``ep`` (a :class:`plastr.Episode`); ``model``: the
-    :class:`plastr.Model` the planner's simulator ran under (None: Algorithm 1)."""
-    return {
-        "scenario": scenario,
-        "source": source,
-        "planner": planner,
-        "seed": seed,
-        "planner_seed": planner_seed,
-        "actions": actions,
-        "world": world,
-        "model": model.as_dict() if model is not None else None,
-        "metrics": [m.as_dict() for m in ep.metrics],
-        "sweeps": [list(s.as_tuple()) for s in ep.sweeps],
-        "trowel_distance": ep.trowel_distance,
-        "plan_seconds": ep.plan_seconds,
-        "threads": threads,
-        "plastr": __version__,
-    }
+    """Deprecated (goes in the next release): :meth:`Record.of` with the settings as one
+    :class:`Settings`."""
+    warnings.warn(
+        "plastr.records.episode_record is deprecated; use plastr.records.Record.of(ep, ..., settings, threads)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return Record.of(
+        ep, scenario, source, planner, seed, planner_seed, Settings(actions, world, model, "plain"), threads
+    )
 
 
 def replay(record: Record, scene: Optional[Scene] = None) -> Any:
     """A fresh state to replay ``record``'s sweeps on (``sweep``, ``metrics``,
     ``elevation``, ``target_height``): the simulator, or for a real-world record the
     world with its seed, which reproduces the recorded true states exactly."""
-    scene = scene or load_scene(record["source"])
-    if record.get("world", "sim") == "real":
+    scene = scene or load_scene(record.source)
+    if record.world == "real":
         from .world import World
 
-        return World(scene, seed=record["planner_seed"])
-    from ._core import Model, Simulator
+        return World(scene, seed=record.planner_seed)
+    from ._core import Simulator
 
-    model = record.get("model")
-    return Simulator(scene, model=Model(**model) if model else None)
+    return Simulator(scene, model=record.model)
 
 
 def load_records(out: PathLike) -> List[Record]:
@@ -113,11 +349,10 @@ def load_records(out: PathLike) -> List[Record]:
             good += len(line) + (0 if last else 1)
             continue
         try:
-            rec = json.loads(line)
-            if last or not isinstance(rec, dict):
+            if last:
                 raise ValueError  # a line without its newline was cut short
-            _ = (rec["scenario"], rec["planner"], rec["seed"], rec["metrics"])
-        except (ValueError, KeyError, TypeError):
+            rec = Record.from_json(json.loads(line))
+        except (ValueError, KeyError, TypeError, IndexError, PlastrError):
             if last:
                 break
             raise ExperimentError(

@@ -26,7 +26,7 @@ from typing import Any, Dict, List, Sequence
 import numpy as np
 
 from ._files import atomic_write
-from .records import load_scene, replay
+from .records import Record, StateMetrics, load_scene, replay
 
 __all__ = [
     "CSV_COLUMNS",
@@ -58,16 +58,13 @@ CSV_COLUMNS = (
 #: colour limits of the progress pictures, mm from the target
 ERROR_RANGE_MM = 5.0
 
-Record = Dict[str, Any]
-
 
 def progress_name(planner: str) -> str:
     return f"progress-{planner}.png"
 
 
-def _final(rec: Record) -> Dict[str, float]:
-    final: Dict[str, float] = rec["metrics"][-1]
-    return final
+def _final(rec: Record) -> StateMetrics:
+    return rec.metrics[-1]
 
 
 def results_csv(records: Sequence[Record]) -> str:
@@ -78,15 +75,15 @@ def results_csv(records: Sequence[Record]) -> str:
         m = _final(r)
         w.writerow(
             [
-                r["scenario"],
-                r["planner"],
-                r["seed"],
-                r["actions"],
-                repr(m["completed_area"]),
-                repr(m["v_norm"]),
-                repr(m["rmse"] * 1e3),
-                repr(r["trowel_distance"]),
-                f"{r['plan_seconds']:.4f}",
+                r.scenario,
+                r.planner,
+                r.seed,
+                r.actions,
+                repr(m.completed_area),
+                repr(m.v_norm),
+                repr(m.rmse * 1e3),
+                repr(r.trowel_distance),
+                f"{r.plan_seconds:.4f}",
             ]
         )
     return buf.getvalue()
@@ -95,7 +92,7 @@ def results_csv(records: Sequence[Record]) -> str:
 def _by_planner(records: Sequence[Record], planners: Sequence[str]) -> Dict[str, List[Record]]:
     groups: Dict[str, List[Record]] = {p: [] for p in dict.fromkeys(planners)}
     for r in records:
-        groups.setdefault(r["planner"], []).append(r)
+        groups.setdefault(r.planner, []).append(r)
     return {p: rs for p, rs in groups.items() if rs}
 
 
@@ -108,14 +105,11 @@ def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> s
     ]
     for p, rs in _by_planner(records, planners).items():
         a = np.array(
-            [
-                [_final(r)["completed_area"], _final(r)["v_norm"], _final(r)["rmse"] * 1e3, r["trowel_distance"]]
-                for r in rs
-            ]
+            [[_final(r).completed_area, _final(r).v_norm, _final(r).rmse * 1e3, r.trowel_distance] for r in rs]
         )
         mu, sd = a.mean(0), a.std(0)
         cells = " | ".join(f"{mu[j]:.3f} ± {sd[j]:.3f}" for j in range(4))
-        plan = float(np.mean([r["plan_seconds"] for r in rs]))
+        plan = float(np.mean([r.plan_seconds for r in rs]))
         lines.append(f"| {p} | {cells} | {len(rs)} | {plan:.2f} |")
     return "\n".join(lines) + "\n"
 
@@ -136,9 +130,9 @@ def convergence_figure(records: Sequence[Record], planners: Sequence[str] = ()) 
     fig = Figure(figsize=(6.4, 4.2), layout="constrained")
     ax = fig.add_subplot()
     for p, rs in _by_planner(records, planners).items():
-        n = min(len(r["metrics"]) for r in rs)
-        dist = np.array([[m["trowel_distance"] for m in r["metrics"][:n]] for r in rs])
-        rmse = np.array([[m["rmse"] * 1e3 for m in r["metrics"][:n]] for r in rs])
+        n = min(len(r.metrics) for r in rs)
+        dist = np.array([[m.trowel_distance for m in r.metrics[:n]] for r in rs])
+        rmse = np.array([[m.rmse * 1e3 for m in r.metrics[:n]] for r in rs])
         x = dist.mean(0)
         ax.plot(x, rmse.mean(0), marker=".", label=f"{p} ({len(rs)})")
         lo, hi = np.percentile(rmse, [25, 75], axis=0)
@@ -160,9 +154,9 @@ def progress_figure(record: Record) -> bytes:
     """Progress pictures of one episode (Figs. 4 and 6) as PNG bytes."""
     from matplotlib.figure import Figure
 
-    scene = load_scene(record["source"])
+    scene = load_scene(record.source)
     sim = replay(record, scene)
-    sweeps = record["sweeps"]
+    sweeps = record.sweeps
     panels = [a for a in _panels(len(sweeps))]
     x0, y0, x1, y1 = scene.work_area
     ex0, ey0, ex1, ey1 = scene.elevation_map.extent
@@ -176,7 +170,7 @@ def progress_figure(record: Record) -> bytes:
     for ax, upto in zip(axes, panels):
         while done < upto:
             s = sweeps[done]
-            sim.sweep((s[0], s[1]), (s[2], s[3]))
+            sim.sweep(s.start, s.goal)
             done += 1
         m = sim.metrics()
         error = (sim.elevation - sim.target_height) * 1e3
@@ -196,8 +190,8 @@ def progress_figure(record: Record) -> bytes:
             recent = i >= previous
             ax.annotate(
                 "",
-                xy=(s[2], s[3]),
-                xytext=(s[0], s[1]),
+                xy=s.goal,
+                xytext=s.start,
                 arrowprops=dict(
                     arrowstyle="-|>",
                     lw=1.4 if recent else 0.6,
@@ -207,7 +201,7 @@ def progress_figure(record: Record) -> bytes:
                 ),
             )
             if recent:
-                ax.text(s[0], s[1], str(i + 1), fontsize=6, color="magenta")
+                ax.text(s.start[0], s.start[1], str(i + 1), fontsize=6, color="magenta")
         ax.set_xlim(x0 - pad, x1 + pad)
         ax.set_ylim(y0 - pad, y1 + pad)
         ax.set_aspect("equal")
@@ -217,8 +211,8 @@ def progress_figure(record: Record) -> bytes:
     axes[0].set_ylabel("y [m]", fontsize=8)
     if image is not None:
         fig.colorbar(image, ax=list(axes), shrink=0.8, label="elevation − target [mm]")
-    where = " in the simulated real world" if record.get("world") == "real" else ""
-    fig.suptitle(f"{record['planner']} on {record['scenario']} (seed {record['seed']}){where}", fontsize=9)
+    where = " in the simulated real world" if record.world == "real" else ""
+    fig.suptitle(f"{record.planner} on {record.scenario} (seed {record.seed}){where}", fontsize=9)
     return _png(fig)
 
 

@@ -1,4 +1,4 @@
-"""A simulated real world, and the closed loop that senses it, plans and executes.
+"""A simulated real world.
 
 The paper's real-world runs lose performance to the gap between its simulator and the
 plaster. :class:`World` plays that gap out in simulation: the planner's model is
@@ -10,28 +10,26 @@ it sees depth images from a simulated Azure Kinect (NFOV unbinned, about 1 mm of
 noise, millimetre quantisation, dropped pixels) looking at the wall from 0.9 m,
 ingested by :func:`plastr.sensing.depth_to_elevation`.
 
-:func:`run_closed_loop` is the loop of the paper: sense, ingest, plan on the measured
-map (the trowel buffer is the model's own prediction, it cannot be measured), execute
-in the world, sense again. Metrics are the world's true state against the true target.
+The closed loop that senses, plans and executes in it is :mod:`plastr.loop`
+(``Loop``, ``closed_loop`` and ``run_closed_loop`` were here before; the old names
+still work for one release, with a DeprecationWarning).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Callable, Dict, List, Optional, Sequence
+import warnings
+from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._core import ElevationMap, Ledger, Metrics, Model, Simulator, Sweep, SweepResult, Trowel
-from .episode import Episode, play
+from ._core import ElevationMap, Ledger, Metrics, SweepResult, Trowel
 from .errors import InvalidTypeError, InvalidValueError
-from .planners import Planner
 from .scene import Scene
 from .sensing import CameraModel, depth_to_elevation, looking_at, median_depth
 
-__all__ = ["World", "Loop", "KINECT_NFOV", "run_closed_loop"]
+__all__ = ["World", "KINECT_NFOV"]
 
 #: A nominal Azure Kinect depth camera in NFOV unbinned mode (640 × 576, 75° × 65°),
 #: with mild Brown–Conrady distortion of the size a device's calibration shows.
@@ -176,163 +174,19 @@ class World:
         return int(self._world.sweep_count)
 
 
-@dataclass(frozen=True)
-class Loop:
-    """How the closed loop uses its measurements; each part can be switched off for the
-    ablation (``Loop.plain()``: the paper's loop, plan on each raw measurement).
-
-    - ``fusion``: the planner's map is a per-cell estimate (:class:`plastr._core.Fusion`)
-      fusing the model's prediction with each measurement by their variances:
-      ``camera_sigma`` the camera's per-cell noise (m; the paper's Table I noise row,
-      0.78 mm, is the difference of two measurements, so 0.78/√2), ``model_sigma`` the
-      model's one-step error on swept cells (its swept RMSE), ``drift_sigma`` what an
-      untouched cell may change per sweep.
-    - ``calibrate``: after each executed sweep, once ``calibration_min_pairs`` pairs
-      are in (fewer let a fit explain one sweep's noise), the model is refitted
-      (:func:`plastr.calibration.fit`, from the current one) to the last
-      ``calibration_window`` pairs, scoring at most ``calibration_evaluations`` models.
-    - ``stop``: the episode ends when the planned sweep's predicted gain (the fall of
-      Σ |G − T|·ρ² over the work area) per cell it sweeps is below ``stop_gain`` ×
-      ``camera_sigma``: a change the camera sees in a cell only at that signal-to-noise
-      ratio is not worth a sweep (docs/results.md has the measured trade-off).
-    """
-
-    fusion: bool = True
-    calibrate: bool = True
-    stop: bool = True
-    camera_sigma: float = 0.00055
-    model_sigma: float = 0.002
-    drift_sigma: float = 0.0001
-    calibration_window: int = 12
-    calibration_evaluations: int = 24
-    calibration_min_pairs: int = 6
-    stop_gain: float = 0.25
-
-    @classmethod
-    def plain(cls) -> "Loop":
-        """The paper's loop: plan on each raw measurement, the model fixed, all actions."""
-        return cls(fusion=False, calibrate=False, stop=False)
-
-    def __post_init__(self) -> None:
-        for name in ("fusion", "calibrate", "stop"):
-            if not isinstance(getattr(self, name), bool):
-                raise InvalidTypeError(f"{name} must be a bool, got {type(getattr(self, name)).__name__}")
-        for name in ("calibration_window", "calibration_evaluations", "calibration_min_pairs"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise InvalidTypeError(f"{name} must be an int, got {type(v).__name__}")
-            if v < 1:
-                raise InvalidValueError(f"{name} must be at least 1, got {v}")
-        if self.calibration_min_pairs > self.calibration_window:
-            raise InvalidValueError(
-                f"calibration_min_pairs ({self.calibration_min_pairs}) must not exceed "
-                f"calibration_window ({self.calibration_window}): it would never calibrate"
-            )
-        if not (isinstance(self.stop_gain, (int, float)) and 0 <= self.stop_gain < 100):
-            raise InvalidValueError(f"stop_gain must lie in [0, 100), got {self.stop_gain!r}")
-        # the sigmas are checked where they are used (Fusion), once
-
-    @classmethod
-    def of(cls, parts: str) -> "Loop":
-        """The loop with the parts named, e.g. "fusion+stop" ("plain": none), the other
-        settings their defaults."""
-        if not isinstance(parts, str):
-            raise InvalidTypeError(f"loop parts must be text, got {type(parts).__name__}")
-        names = [] if parts == "plain" else [p.strip() for p in parts.split("+")]
-        unknown = [n for n in names if n not in ("fusion", "calibrate", "stop")]
-        if unknown or not names and parts != "plain":
-            raise InvalidValueError(f"loop parts must be 'plain' or of fusion+calibrate+stop, got {parts!r}")
-        return cls(**{n: n in names for n in ("fusion", "calibrate", "stop")})
-
-    @property
-    def parts(self) -> str:
-        """The parts switched on, e.g. "fusion+calibrate+stop" ("plain": none)."""
-        on = [n for n in ("fusion", "calibrate", "stop") if getattr(self, n)]
-        return "+".join(on) or "plain"
+#: Names that moved to :mod:`plastr.loop`; they resolve there for one release.
+_MOVED_TO_LOOP = ("Loop", "OnSweep", "closed_loop", "run_closed_loop")
 
 
-def run_closed_loop(
-    scene: Scene,
-    planner: Planner,
-    actions: int = 20,
-    world: Optional[World] = None,
-    frames: int = 1,
-    progress: Optional[Callable[[int, Metrics], None]] = None,
-    model: Optional[Model] = None,
-    loop: Optional[Loop] = None,
-    **world_args: Any,
-) -> Episode:
-    """``planner`` trowels the simulated real world of ``scene`` for ``actions``
-    sweeps, planning each on the wall as measured after the last one with the simulator
-    under ``model`` (None: Algorithm 1; e.g. one from :func:`plastr.calibration.fit`),
-    the measurements used as ``loop`` says (default :class:`Loop` ``()``: fusion,
-    online calibration and the stop rule). The episode's metrics are the world's true
-    ones; its ``simulator`` is the planner's belief."""
-    w = world or World(scene, **world_args)
-    return closed_loop(w, planner, actions, frames, progress, model=model, loop=loop or Loop())
+def __getattr__(name: str) -> Any:
+    # Imported on first use, not at import time: plastr.loop imports this module.
+    if name in _MOVED_TO_LOOP:
+        warnings.warn(
+            f"plastr.world.{name} moved to plastr.loop.{name}; the old name goes in the next release",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        from . import loop
 
-
-#: Told of every executed sweep: the measured map before it, the sweep, the measured
-#: map after it, and the trowel buffer the model predicted before it.
-OnSweep = Callable[[ElevationMap, Sweep, ElevationMap, npt.NDArray[np.float64]], None]
-
-
-def closed_loop(
-    world: World,
-    planner: Planner,
-    actions: int,
-    frames: int = 1,
-    progress: Optional[Callable[[int, Metrics], None]] = None,
-    on_sweep: Optional[OnSweep] = None,
-    model: Optional[Model] = None,
-    loop: Optional[Loop] = None,
-) -> Episode:
-    """The loop of :func:`run_closed_loop` on ``world`` (``loop`` None: ``Loop.plain()``);
-    ``on_sweep`` is told of every executed sweep (how :func:`plastr.calibration.record`
-    collects its pairs)."""
-    from . import calibration
-
-    loop = loop or Loop.plain()
-    if not isinstance(loop, Loop):
-        raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
-    scene = world.scene
-    # the target is fixed by the first measurement, as on the robot
-    measured = [world.measure(frames)]  # the last two are used
-    planned_on = Scene(measured[0], scene.work_area, scene.trowel, scene.nu)
-    belief = Simulator(planned_on, model=model)
-    fusion = _core.Fusion(measured[0], loop.camera_sigma, loop.model_sigma, loop.drift_sigma) if loop.fusion else None
-    pairs: List[calibration.Pair] = []
-
-    def execute(sweep: Sweep) -> SweepResult:
-        buffer, before = belief.buffer, belief.elevation_map()
-        footprint = belief.footprint(sweep.start, sweep.goal)
-        result = world.sweep(sweep.start, sweep.goal)
-        belief.sweep(sweep.start, sweep.goal)  # the buffer (and map) as the model predicts them
-        measured.append(world.measure(frames))
-        del measured[:-2]
-        if fusion is not None:
-            fusion.predict(belief.elevation_map(), footprint)
-            fusion.correct(measured[-1])
-            belief.observe(fusion.estimate())
-        else:
-            belief.observe(measured[-1])
-        if on_sweep is not None:
-            on_sweep(measured[-2], sweep, measured[-1], buffer)
-        if loop.calibrate:
-            # the map planned on (the fused estimate, with fusion) and the raw measurement after
-            pairs.append(calibration.Pair(before, sweep, measured[-1], buffer))
-            del pairs[: -loop.calibration_window]  # only the window is ever fitted
-        if loop.calibrate and len(pairs) >= loop.calibration_min_pairs:
-            fit = calibration.fit(pairs, planned_on, start=belief.model, evaluations=loop.calibration_evaluations)
-            belief.model = fit.model
-        return result
-
-    def stop(sweep: Sweep) -> bool:
-        trial = belief.copy()
-        before = trial.deviation()
-        cells = int(trial.footprint(sweep.start, sweep.goal).sum())
-        trial.sweep(sweep.start, sweep.goal)
-        resolvable = loop.stop_gain * loop.camera_sigma * cells * planned_on.elevation_map.resolution**2
-        return bool(before - trial.deviation() < resolvable)
-
-    return play(planner, belief, actions, execute, world.metrics, progress, stop=stop if loop.stop else None)
+        return getattr(loop, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

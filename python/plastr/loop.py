@@ -1,0 +1,216 @@
+"""The closed loop of the paper: sense the wall, ingest the measurement, plan on the
+measured map (the trowel buffer is the model's own prediction, it cannot be measured),
+execute in the world, sense again.
+
+:func:`run_closed_loop` runs it against the simulated real world
+(:class:`plastr.World`); :class:`Loop` says how it uses its measurements (fusion,
+online calibration with :func:`plastr.calibration.fit`, the stop rule);
+:func:`record` keeps each executed sweep as a :class:`plastr.calibration.Pair`, what
+``plastr record`` writes. Metrics are the world's true state against the true target.
+
+The loop is the one module that knows both the world and the calibration, so neither of
+those imports the other.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, List, Optional, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _core, calibration
+from ._core import ElevationMap, Metrics, Model, Simulator, Sweep, SweepResult
+from .calibration import Pair
+from .episode import Episode, play
+from .errors import InvalidTypeError, InvalidValueError
+from .planners import Planner
+from .scene import Scene
+from .world import World
+
+__all__ = ["Loop", "OnSweep", "closed_loop", "run_closed_loop", "record", "belief_scene"]
+
+
+@dataclass(frozen=True)
+class Loop:
+    """How the closed loop uses its measurements; each part can be switched off for the
+    ablation (``Loop.plain()``: the paper's loop, plan on each raw measurement).
+
+    - ``fusion``: the planner's map is a per-cell estimate (:class:`plastr._core.Fusion`)
+      fusing the model's prediction with each measurement by their variances:
+      ``camera_sigma`` the camera's per-cell noise (m; the paper's Table I noise row,
+      0.78 mm, is the difference of two measurements, so 0.78/√2), ``model_sigma`` the
+      model's one-step error on swept cells (its swept RMSE), ``drift_sigma`` what an
+      untouched cell may change per sweep.
+    - ``calibrate``: after each executed sweep, once ``calibration_min_pairs`` pairs
+      are in (fewer let a fit explain one sweep's noise), the model is refitted
+      (:func:`plastr.calibration.fit`, from the current one) to the last
+      ``calibration_window`` pairs, scoring at most ``calibration_evaluations`` models.
+    - ``stop``: the episode ends when the planned sweep's predicted gain (the fall of
+      Σ |G − T|·ρ² over the work area) per cell it sweeps is below ``stop_gain`` ×
+      ``camera_sigma``: a change the camera sees in a cell only at that signal-to-noise
+      ratio is not worth a sweep (docs/results.md has the measured trade-off).
+    """
+
+    fusion: bool = True
+    calibrate: bool = True
+    stop: bool = True
+    camera_sigma: float = 0.00055
+    model_sigma: float = 0.002
+    drift_sigma: float = 0.0001
+    calibration_window: int = 12
+    calibration_evaluations: int = 24
+    calibration_min_pairs: int = 6
+    stop_gain: float = 0.25
+
+    @classmethod
+    def plain(cls) -> "Loop":
+        """The paper's loop: plan on each raw measurement, the model fixed, all actions."""
+        return cls(fusion=False, calibrate=False, stop=False)
+
+    def __post_init__(self) -> None:
+        for name in ("fusion", "calibrate", "stop"):
+            if not isinstance(getattr(self, name), bool):
+                raise InvalidTypeError(f"{name} must be a bool, got {type(getattr(self, name)).__name__}")
+        for name in ("calibration_window", "calibration_evaluations", "calibration_min_pairs"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise InvalidTypeError(f"{name} must be an int, got {type(v).__name__}")
+            if v < 1:
+                raise InvalidValueError(f"{name} must be at least 1, got {v}")
+        if self.calibration_min_pairs > self.calibration_window:
+            raise InvalidValueError(
+                f"calibration_min_pairs ({self.calibration_min_pairs}) must not exceed "
+                f"calibration_window ({self.calibration_window}): it would never calibrate"
+            )
+        if not (isinstance(self.stop_gain, (int, float)) and 0 <= self.stop_gain < 100):
+            raise InvalidValueError(f"stop_gain must lie in [0, 100), got {self.stop_gain!r}")
+        # the sigmas are checked where they are used (Fusion), once
+
+    @classmethod
+    def of(cls, parts: str) -> "Loop":
+        """The loop with the parts named, e.g. "fusion+stop" ("plain": none), the other
+        settings their defaults."""
+        if not isinstance(parts, str):
+            raise InvalidTypeError(f"loop parts must be text, got {type(parts).__name__}")
+        names = [] if parts == "plain" else [p.strip() for p in parts.split("+")]
+        unknown = [n for n in names if n not in ("fusion", "calibrate", "stop")]
+        if unknown or not names and parts != "plain":
+            raise InvalidValueError(f"loop parts must be 'plain' or of fusion+calibrate+stop, got {parts!r}")
+        return cls(**{n: n in names for n in ("fusion", "calibrate", "stop")})
+
+    @property
+    def parts(self) -> str:
+        """The parts switched on, e.g. "fusion+calibrate+stop" ("plain": none)."""
+        on = [n for n in ("fusion", "calibrate", "stop") if getattr(self, n)]
+        return "+".join(on) or "plain"
+
+
+def run_closed_loop(
+    scene: Scene,
+    planner: Planner,
+    actions: int = 20,
+    world: Optional[World] = None,
+    frames: int = 1,
+    progress: Optional[Callable[[int, Metrics], None]] = None,
+    model: Optional[Model] = None,
+    loop: Optional[Loop] = None,
+    **world_args: Any,
+) -> Episode:
+    """``planner`` trowels the simulated real world of ``scene`` for ``actions``
+    sweeps, planning each on the wall as measured after the last one with the simulator
+    under ``model`` (None: Algorithm 1; e.g. one from :func:`plastr.calibration.fit`),
+    the measurements used as ``loop`` says (default :class:`Loop` ``()``: fusion,
+    online calibration and the stop rule). The episode's metrics are the world's true
+    ones; its ``simulator`` is the planner's belief."""
+    w = world or World(scene, **world_args)
+    return closed_loop(w, planner, actions, frames, progress, model=model, loop=loop or Loop())
+
+
+#: Told of every executed sweep: the measured map before it, the sweep, the measured
+#: map after it, and the trowel buffer the model predicted before it.
+OnSweep = Callable[[ElevationMap, Sweep, ElevationMap, npt.NDArray[np.float64]], None]
+
+
+def closed_loop(
+    world: World,
+    planner: Planner,
+    actions: int,
+    frames: int = 1,
+    progress: Optional[Callable[[int, Metrics], None]] = None,
+    on_sweep: Optional[OnSweep] = None,
+    model: Optional[Model] = None,
+    loop: Optional[Loop] = None,
+) -> Episode:
+    """The loop of :func:`run_closed_loop` on ``world`` (``loop`` None: ``Loop.plain()``);
+    ``on_sweep`` is told of every executed sweep (how :func:`record`
+    collects its pairs)."""
+    loop = loop or Loop.plain()
+    if not isinstance(loop, Loop):
+        raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
+    scene = world.scene
+    # the target is fixed by the first measurement, as on the robot
+    measured = [world.measure(frames)]  # the last two are used
+    planned_on = Scene(measured[0], scene.work_area, scene.trowel, scene.nu)
+    belief = Simulator(planned_on, model=model)
+    fusion = _core.Fusion(measured[0], loop.camera_sigma, loop.model_sigma, loop.drift_sigma) if loop.fusion else None
+    pairs: List[calibration.Pair] = []
+
+    def execute(sweep: Sweep) -> SweepResult:
+        buffer, before = belief.buffer, belief.elevation_map()
+        footprint = belief.footprint(sweep.start, sweep.goal)
+        result = world.sweep(sweep.start, sweep.goal)
+        belief.sweep(sweep.start, sweep.goal)  # the buffer (and map) as the model predicts them
+        measured.append(world.measure(frames))
+        del measured[:-2]
+        if fusion is not None:
+            fusion.predict(belief.elevation_map(), footprint)
+            fusion.correct(measured[-1])
+            belief.observe(fusion.estimate())
+        else:
+            belief.observe(measured[-1])
+        if on_sweep is not None:
+            on_sweep(measured[-2], sweep, measured[-1], buffer)
+        if loop.calibrate:
+            # the map planned on (the fused estimate, with fusion) and the raw measurement after
+            pairs.append(calibration.Pair(before, sweep, measured[-1], buffer))
+            del pairs[: -loop.calibration_window]  # only the window is ever fitted
+        if loop.calibrate and len(pairs) >= loop.calibration_min_pairs:
+            fit = calibration.fit(pairs, planned_on, start=belief.model, evaluations=loop.calibration_evaluations)
+            belief.model = fit.model
+        return result
+
+    def stop(sweep: Sweep) -> bool:
+        trial = belief.copy()
+        before = trial.deviation()
+        cells = int(trial.footprint(sweep.start, sweep.goal).sum())
+        trial.sweep(sweep.start, sweep.goal)
+        resolvable = loop.stop_gain * loop.camera_sigma * cells * planned_on.elevation_map.resolution**2
+        return bool(before - trial.deviation() < resolvable)
+
+    return play(planner, belief, actions, execute, world.metrics, progress, stop=stop if loop.stop else None)
+
+
+def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -> List[Pair]:
+    """``planner`` trowels ``world`` in the paper's closed loop (``Loop.plain()``: each
+    sweep planned on the raw measurement) for ``actions`` sweeps; every executed sweep
+    becomes a :class:`plastr.calibration.Pair` of the wall measured before and after it (median of
+    ``frames`` depth images), with the buffer the model predicted before it."""
+    if not isinstance(world, World):
+        raise InvalidTypeError(f"world must be a plastr.World, got {type(world).__name__}")
+    pairs: List[Pair] = []
+
+    def keep(before: ElevationMap, sweep: Sweep, after: ElevationMap, buffer: npt.NDArray[np.float64]) -> None:
+        pairs.append(Pair(before, sweep, after, buffer))
+
+    closed_loop(world, planner, actions, frames, on_sweep=keep, loop=Loop.plain())
+    return pairs
+
+
+def belief_scene(world: World, pairs: Sequence[Pair]) -> Scene:
+    """The scene ``pairs`` recorded from ``world`` were planned on, as the closed loop
+    builds it: the first measurement (``pairs[0].before``) with the world's work area,
+    trowel and ν; so its target height is the one the sweeps ran at."""
+    s = world.scene
+    return Scene(pairs[0].before, s.work_area, s.trowel, s.nu)

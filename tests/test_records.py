@@ -1,0 +1,156 @@
+"""Typed experiment settings and episode records: JSON round trips, files of older
+versions, and what a resume compares."""
+
+import dataclasses
+import json
+
+import pytest
+
+import plastr
+from plastr.experiment import SETTINGS, Job, run_experiment
+from plastr.records import EPISODES, Record, Settings, StateMetrics, load_records
+
+ONE = dict(scenarios="margin", count=1, planners="strips", actions=2, workers=1, progress=False, pictures=False)
+#: the keys the first experiment driver wrote; world, model, loop and actions_used came later
+FIRST_KEYS = (
+    "scenario",
+    "source",
+    "planner",
+    "seed",
+    "planner_seed",
+    "actions",
+    "metrics",
+    "sweeps",
+    "trowel_distance",
+    "plan_seconds",
+    "threads",
+    "plastr",
+)
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    out = tmp_path_factory.mktemp("one")
+    run_experiment(out, **ONE)
+    return out
+
+
+def lines(out):
+    return [json.loads(x) for x in (out / EPISODES).read_text().splitlines()]
+
+
+def test_settings_check_once_and_round_trip():
+    s = Settings(actions=3, world="real", model=plastr.Model(capacity=0.5), loop="stop+fusion")
+    assert s.loop == "fusion+stop", "the loop is kept in its one spelling"
+    assert Settings.from_json(json.loads(json.dumps(s.to_json()))) == s
+    assert Settings(world="real").loop == "fusion+calibrate+stop" and Settings(loop="fusion").loop == "plain"
+    assert Settings().to_json() == {
+        "actions": 20,
+        "world": "sim",
+        "model": None,
+        "loop": "plain",
+        "plastr": plastr.__version__,
+    }
+    with pytest.raises(plastr.ExperimentError, match="actions must lie in"):
+        Settings(actions=0)
+    with pytest.raises(plastr.InvalidTypeError, match="actions must be an int"):
+        Settings(actions=True)
+    with pytest.raises(plastr.ExperimentError, match="world must be one of"):
+        Settings(world="moon")
+    with pytest.raises(plastr.InvalidTypeError, match="model must be a plastr.Model"):
+        Settings(model={"b": None})
+    with pytest.raises(plastr.InvalidValueError, match="loop parts must be"):
+        Settings(world="real", loop="nope")
+    with pytest.raises(plastr.ExperimentError, match="not a plastr experiment's settings"):
+        Settings.from_json({"world": "sim"})
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.actions = 4  # type: ignore[misc]
+
+
+def test_the_version_does_not_decide_equality_but_every_setting_does():
+    base = Settings(actions=2)
+    assert Settings(actions=2, plastr="0.0.1") == base
+    for changed in (Settings(actions=3), Settings(actions=2, world="real"), Settings(2, model=plastr.Model(b=0.01))):
+        assert changed != base
+        assert len(base.differences(changed)) >= 1
+    assert base.differences(Settings(actions=3)) == ["2 actions per episode, not 3"]
+
+
+def test_a_record_round_trips_its_json_line_exactly(folder):
+    for raw in (folder / EPISODES).read_text().splitlines():
+        rec = Record.from_json(json.loads(raw))
+        assert json.dumps(rec.to_json()) == raw, "the line plastr writes, byte for byte"
+        assert rec.key == (rec.scenario, rec.planner, rec.seed)
+        assert rec.settings == Settings(actions=2) and rec.final == rec.metrics[-1]
+        assert isinstance(rec.metrics[0], StateMetrics) and isinstance(rec.sweeps[0], plastr.Sweep)
+    assert load_records(folder) == [Record.from_json(d) for d in lines(folder)]
+
+
+def test_state_metrics_are_the_metrics_of_the_simulator():
+    sim = plastr.Simulator(plastr.scenarios.builtin(0, "margin"))
+    m = sim.metrics()
+    assert StateMetrics.of(m).as_dict() == m.as_dict() == StateMetrics.of(m.as_dict()).as_dict()
+    assert list(StateMetrics.of(m).as_dict()) == list(m.as_dict())
+
+
+def test_records_and_settings_of_the_first_format_load_and_resume(folder, tmp_path):
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / SETTINGS).write_text(json.dumps({"actions": 2, "plastr": "0.0.1"}))
+    first = [{k: d[k] for k in FIRST_KEYS} for d in lines(folder)]
+    (old / EPISODES).write_text("".join(json.dumps(d) + "\n" for d in first))
+    (rec,) = load_records(old)
+    assert (rec.world, rec.model, rec.loop, rec.actions_used) == ("sim", None, "plain", len(rec.sweeps))
+    assert rec.metrics == load_records(folder)[0].metrics
+    exp = run_experiment(old, **ONE)
+    assert exp.ran == 0 and exp.records == [rec], "the old episode is this very one"
+    assert (old / "results.csv").exists()
+    with pytest.raises(plastr.ExperimentError, match="line 1 is not an episode record"):
+        (tmp_path / "bad").mkdir()
+        (tmp_path / "bad" / EPISODES).write_text(json.dumps({k: first[0][k] for k in FIRST_KEYS[:4]}) + "\n")
+        load_records(tmp_path / "bad")
+
+
+def test_a_study_resumes_across_a_version_change_but_not_a_changed_setting(folder, tmp_path):
+    out = tmp_path / "study"
+    run_experiment(out, **ONE)
+    # as if an older plastr had written the folder: every version stamp says 0.0.1
+    doc = json.loads((out / SETTINGS).read_text())
+    assert doc["plastr"] == plastr.__version__
+    (out / SETTINGS).write_text(json.dumps({**doc, "plastr": "0.0.1"}))
+    (out / EPISODES).write_text("".join(json.dumps({**d, "plastr": "0.0.1"}) + "\n" for d in lines(out)))
+    exp = run_experiment(out, **{**ONE, "planners": "strips,high-to-low"})
+    assert exp.ran == 1 and [r.plastr for r in exp.records] == ["0.0.1", plastr.__version__]
+    before = (out / EPISODES).read_bytes()
+    for changed, says in [
+        (dict(actions=3), "2 actions per episode, not 3"),
+        (dict(model=plastr.Model(capacity=0.5)), "the model None, not"),
+        (dict(world="real"), "the 'sim' world, not 'real'"),
+    ]:
+        with pytest.raises(plastr.ExperimentError, match=says):
+            run_experiment(out, **{**ONE, **changed})
+        assert (out / EPISODES).read_bytes() == before
+    with pytest.raises(plastr.ExperimentError, match="holds an episode"):
+        # a record whose own settings are not the folder's is not taken for this episode
+        doc = lines(out)
+        doc[0]["actions"] = 5
+        (out / EPISODES).write_text("".join(json.dumps(d) + "\n" for d in doc))
+        run_experiment(out, **ONE)
+
+
+def test_run_experiment_takes_the_settings_whole(tmp_path):
+    s = Settings(actions=1)
+    exp = run_experiment(tmp_path / "a", settings=s, **{k: v for k, v in ONE.items() if k != "actions"})
+    assert exp.settings == s and exp.jobs[0].settings == s and exp.jobs[0].actions == 1
+    with pytest.raises(plastr.ExperimentError, match="not both"):
+        run_experiment(tmp_path / "b", settings=s, **ONE)
+    with pytest.raises(plastr.InvalidTypeError, match="settings must be"):
+        Job("a", "margin:0", "strips", 0, 3)  # type: ignore[arg-type]
+
+
+def test_episode_record_still_works_with_a_warning(folder):
+    rec = load_records(folder)[0]
+    ep = plastr.run_episode(plastr.scenarios.builtin(0, "margin"), plastr.Strips(), actions=2)
+    with pytest.warns(DeprecationWarning, match="Record.of"):
+        old = plastr.records.episode_record(rec.scenario, rec.source, "strips", 0, rec.planner_seed, 2, "sim", ep, 1)
+    assert old.metrics == rec.metrics and old.sweeps == rec.sweeps
