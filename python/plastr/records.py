@@ -186,6 +186,23 @@ class Record:
     def key(self) -> Key:
         return (self.scenario, self.planner, self.seed)
 
+    # Records were dicts before they were typed: reading one by key still works for one
+    # release, with the JSON's values.
+    def __getitem__(self, key: str) -> Any:
+        warnings.warn(
+            f"records are typed: read record.{key} instead of record[{key!r}] (goes in the next release)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.to_json()[key]
+
+    def get(self, key: str, default: Any = None) -> Any:
+        """Deprecated, as ``record[key]``."""
+        warnings.warn(
+            f"records are typed: read record.{key} instead of record.get({key!r})", DeprecationWarning, stacklevel=2
+        )
+        return self.to_json().get(key, default)
+
     @property
     def final(self) -> StateMetrics:
         return self.metrics[-1]
