@@ -128,6 +128,8 @@ def test_the_package_imports_form_no_cycle():
     for a, b in [("world", "calibration"), ("calibration", "world"), ("world", "loop"), ("calibration", "loop")]:
         assert f"plastr.{b}" not in graph[f"plastr.{a}"], f"plastr.{a} imports plastr.{b}"
     assert "plastr.experiment" not in graph["plastr.records"] | graph["plastr.report"]
+    # the calibration's files apart from its maths, which uses them
+    assert "plastr.recordings" in graph["plastr.calibration"] and "plastr.calibration" not in graph["plastr.recordings"]
     cycle = find_cycle(graph)
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
     # the shims only point to where the names moved

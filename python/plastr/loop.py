@@ -22,10 +22,10 @@ import numpy.typing as npt
 
 from . import _core, calibration
 from ._core import ElevationMap, Metrics, Model, Simulator, Sweep, SweepResult
-from .calibration import Pair
 from .episode import Episode, play
 from .errors import InvalidTypeError, InvalidValueError
 from .planners import Planner
+from .recordings import Pair
 from .scene import Scene
 from .world import World
 
