@@ -41,8 +41,9 @@ from .episode import run_episode
 from .errors import ExperimentError, InvalidTypeError, PlastrError
 from .loop import Loop, run_closed_loop
 from .planners import PLANNERS, is_planner, planner
-from .records import (
+from .records import (  # WORLDS: kept where it was defined before records.Settings
     EPISODES,
+    WORLDS,  # noqa: F401
     Key,
     Record,
     Settings,
@@ -403,7 +404,7 @@ def run_experiment(
     written. ``workers`` local processes (default: one per core; 1 runs in this
     process), or ``executor="ray"`` on the Ray cluster at ``address`` (default: the
     one Ray finds, or a local one). ``world="real"`` runs each episode in the closed
-    loop against the simulated real world (:mod:`plastr.world`) instead of in the
+    loop against the simulated real world (:mod:`plastr.loop`) instead of in the
     planner's own simulator. ``model`` (a :class:`plastr.Model`, e.g. from
     :func:`plastr.calibration.load_model`): the planner's simulator runs under it (in
     the "sim" world the episodes' simulator too). ``loop``: the closed loop's parts in
