@@ -9,6 +9,7 @@
 
 pub mod calibration;
 mod error;
+pub mod fields;
 pub mod fusion;
 pub mod plan;
 mod rng;

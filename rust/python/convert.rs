@@ -234,7 +234,7 @@ fn opt_real(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<f64>> {
 }
 
 /// A count: an int ≥ 0 (the core checks its least value).
-fn count(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
+pub fn count(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
     let v = int(obj, name)?;
     usize::try_from(v).map_err(|_| value_error(format!("{name} must be a non-negative int, got {v}")))
 }

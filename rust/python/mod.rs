@@ -4,6 +4,7 @@
 mod calibration;
 mod convert;
 mod errors;
+pub(crate) mod fields;
 mod plan;
 mod robot;
 mod scenario;
