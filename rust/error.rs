@@ -107,6 +107,15 @@ pub enum Error {
     /// Index of a built-in scenario outside the suite.
     #[error("built-in scenario index {index} is outside 0..{count}")]
     NoSuchScenario { index: usize, count: usize },
+    /// A count that must not exceed another setting's.
+    #[error("{name} ({value}) must not exceed {limit_name} ({limit}): {why}")]
+    Exceeds {
+        name: &'static str,
+        value: usize,
+        limit_name: &'static str,
+        limit: usize,
+        why: &'static str,
+    },
 }
 
 /// `value` if it is finite, else [`Error::NotFinite`].

@@ -8,6 +8,7 @@
 //! the `python` cargo feature.
 
 pub mod calibration;
+pub mod closed_loop;
 mod error;
 pub mod fields;
 pub mod fusion;

@@ -8,7 +8,8 @@
 //! Everything is drawn from [`crate::rng::Rng`] streams keyed by the seed, so a seed
 //! (and each built-in wall) is the same map on every machine and release.
 
-use crate::error::{finite, positive, within, Error, Result};
+use crate::error::{positive, within, Error, Result};
+use crate::fields::Check;
 use crate::rng::Rng;
 use crate::sim::grid::{ElevationMap, Geometry};
 
@@ -18,24 +19,19 @@ const MAX_HEIGHT: f64 = 0.045;
 /// Size of the built-in suite (`builtin(0)` … `builtin(51)`), as the paper's 52 runs.
 pub const BUILTIN_COUNT: usize = 52;
 
-/// Shape of a generated scene. Defaults: the paper's 1.0 m × 0.6 m work area, a 0.15 m
-/// margin, 3 mm cells.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ScenarioSpec {
-    pub work_width: f64,
-    pub work_height: f64,
-    pub margin: f64,
-    pub resolution: f64,
-}
-
-impl Default for ScenarioSpec {
-    fn default() -> Self {
-        Self {
-            work_width: 1.0,
-            work_height: 0.6,
-            margin: 0.15,
-            resolution: 0.003,
-        }
+crate::fields! {
+    /// Shape of a generated scene. Defaults: the paper's 1.0 m × 0.6 m work area, a
+    /// 0.15 m margin, 3 mm cells.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct ScenarioSpec("") {
+        /// Width of the work area, metres.
+        work_width: f64 = 1.0, Check::POSITIVE;
+        /// Height of the work area, metres.
+        work_height: f64 = 0.6, Check::POSITIVE;
+        /// Bare margin around the work area, metres.
+        margin: f64 = 0.15, Check::NON_NEGATIVE;
+        /// Cell size, metres.
+        resolution: f64 = 0.003, Check::POSITIVE;
     }
 }
 
@@ -78,17 +74,7 @@ impl ValueNoise {
 
 /// Generates one scene from `seed`.
 pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
-    positive("work_width", spec.work_width)?;
-    positive("work_height", spec.work_height)?;
-    positive("resolution", spec.resolution)?;
-    if !(spec.margin.is_finite() && spec.margin >= 0.0) {
-        return Err(Error::OutOfRange {
-            name: "margin",
-            value: spec.margin,
-            min: 0.0,
-            max: f64::INFINITY,
-        });
-    }
+    spec.validate()?;
     let rho = spec.resolution;
     let width = spec.work_width + 2.0 * spec.margin;
     let height = spec.work_height + 2.0 * spec.margin;
@@ -229,134 +215,67 @@ impl Suite {
 
 // ------------------------------------------------------------------ hand-applied plaster
 
-/// A family of hand-applied plaster: what one wall holds. Every field is a range
-/// `[lo, hi]`; each wall draws its own value from each range (uniformly, counts
-/// rounded), so a suite mixes sparse and dense, thin and thick walls. Lengths in metres.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Family {
-    /// Mean plaster thickness over the wall: how much plaster was applied. All the
-    /// elements below are drawn as their ranges say, then scaled together by one factor
-    /// so that their mean is this; their heights set the proportions.
-    pub thickness: [f64; 2],
-    /// Mean thickness of the rough base coat.
-    pub base: [f64; 2],
-    /// Fraction of the wall the base coat covers, in irregular patches.
-    pub coverage: [f64; 2],
-    /// Relative thickness variation of the base coat (lumps about 4 cm across).
-    pub lumps: [f64; 2],
-    /// Number of dollops (thrown blobs, elliptical, peaked).
-    pub dollops: [f64; 2],
-    pub dollop_radius: [f64; 2],
-    pub dollop_height: [f64; 2],
-    /// Number of trowel strokes: straight bands laid by a loaded trowel, thinning
-    /// along the stroke, with ridges along both sides.
-    pub strokes: [f64; 2],
-    pub stroke_length: [f64; 2],
-    pub stroke_width: [f64; 2],
-    pub stroke_height: [f64; 2],
-    /// Number of sprayed bands: roughly horizontal or vertical, Gaussian across,
-    /// uneven along, crossing the wall.
-    pub bands: [f64; 2],
-    pub band_width: [f64; 2],
-    pub band_height: [f64; 2],
-    /// Amplitude of the fine grain on every plastered cell.
-    pub grain: [f64; 2],
-    /// Standard deviation of the depth camera's per-cell noise on the whole map (the
-    /// paper's starting conditions are measured maps).
-    pub noise: [f64; 2],
-    /// Fraction of cells the camera got badly wrong (flying pixels, filled dropouts),
-    /// and how far off they are, up or down.
-    pub outliers: [f64; 2],
-    pub outlier_size: [f64; 2],
-}
-
-impl Default for Family {
-    /// The calibrated paper family (`scripts/calibrate_paper_suite.py`).
-    fn default() -> Self {
-        Self {
-            thickness: [0.0029, 0.0035],
-            base: [0.001, 0.0023],
-            coverage: [0.47, 0.87],
-            lumps: [0.2, 0.6],
-            dollops: [14.0, 23.0],
-            dollop_radius: [0.052, 0.082],
-            dollop_height: [0.012, 0.032],
-            strokes: [0.0, 4.2],
-            stroke_length: [0.15, 0.45],
-            stroke_width: [0.06, 0.14],
-            stroke_height: [0.002, 0.008],
-            bands: [0.0, 2.2],
-            band_width: [0.05, 0.15],
-            band_height: [0.002, 0.008],
-            grain: [0.0002, 0.0008],
-            noise: [0.0003, 0.0009],
-            outliers: [0.0, 0.002],
-            outlier_size: [0.002, 0.008],
-        }
+crate::fields! {
+    /// A family of hand-applied plaster: what one wall holds. Every field is a range
+    /// `[lo, hi]`, 0 ≤ lo ≤ hi (counts at most [`MAX_ELEMENTS`], fractions, lengths and
+    /// heights at most 1 m); each wall draws its own value from each range (uniformly,
+    /// counts rounded), so a suite mixes sparse and dense, thin and thick walls. Lengths
+    /// in metres. The default is the calibrated paper family
+    /// (`scripts/calibrate_paper_suite.py`).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Family("") {
+        /// Mean plaster thickness over the wall: how much plaster was applied. All the
+        /// elements below are drawn as their ranges say, then scaled together by one factor
+        /// so that their mean is this; their heights set the proportions.
+        thickness: [f64; 2] = [0.0029, 0.0035], UNIT;
+        /// Mean thickness of the rough base coat.
+        base: [f64; 2] = [0.001, 0.0023], UNIT;
+        /// Fraction of the wall the base coat covers, in irregular patches.
+        coverage: [f64; 2] = [0.47, 0.87], UNIT;
+        /// Relative thickness variation of the base coat (lumps about 4 cm across).
+        lumps: [f64; 2] = [0.2, 0.6], UNIT;
+        /// Number of dollops (thrown blobs, elliptical, peaked).
+        dollops: [f64; 2] = [14.0, 23.0], COUNT;
+        /// Dollop radius.
+        dollop_radius: [f64; 2] = [0.052, 0.082], UNIT;
+        /// Dollop peak height.
+        dollop_height: [f64; 2] = [0.012, 0.032], UNIT;
+        /// Number of trowel strokes: straight bands laid by a loaded trowel, thinning
+        /// along the stroke, with ridges along both sides.
+        strokes: [f64; 2] = [0.0, 4.2], COUNT;
+        /// Stroke length.
+        stroke_length: [f64; 2] = [0.15, 0.45], UNIT;
+        /// Stroke width.
+        stroke_width: [f64; 2] = [0.06, 0.14], UNIT;
+        /// Stroke height.
+        stroke_height: [f64; 2] = [0.002, 0.008], UNIT;
+        /// Number of sprayed bands: roughly horizontal or vertical, Gaussian across,
+        /// uneven along, crossing the wall.
+        bands: [f64; 2] = [0.0, 2.2], COUNT;
+        /// Band width.
+        band_width: [f64; 2] = [0.05, 0.15], UNIT;
+        /// Band height.
+        band_height: [f64; 2] = [0.002, 0.008], UNIT;
+        /// Amplitude of the fine grain on every plastered cell.
+        grain: [f64; 2] = [0.0002, 0.0008], UNIT;
+        /// Standard deviation of the depth camera's per-cell noise on the whole map (the
+        /// paper's starting conditions are measured maps).
+        noise: [f64; 2] = [0.0003, 0.0009], UNIT;
+        /// Fraction of cells the camera got badly wrong (flying pixels, filled dropouts).
+        outliers: [f64; 2] = [0.0, 0.002], UNIT;
+        /// How far off the outliers are, up or down.
+        outlier_size: [f64; 2] = [0.002, 0.008], UNIT;
     }
 }
+
+/// The check of a family's count ranges and of its other ranges.
+const COUNT: Check = Check::Range { max: MAX_ELEMENTS };
+const UNIT: Check = Check::Range { max: 1.0 };
 
 /// Largest accepted value of a family's count ranges (a typo guard, not physics).
 const MAX_ELEMENTS: f64 = 1000.0;
 /// Largest generated wall side, metres (the noise lattices grow with the wall).
 const MAX_WALL: f64 = 100.0;
-
-impl Family {
-    /// Every field by name, in declaration order.
-    pub fn fields(&self) -> [(&'static str, [f64; 2]); 18] {
-        let mut copy = *self;
-        copy.fields_mut().map(|(name, range)| (name, *range))
-    }
-
-    /// Every field by name, in declaration order, to write: the one list of the fields.
-    fn fields_mut(&mut self) -> [(&'static str, &mut [f64; 2]); 18] {
-        [
-            ("thickness", &mut self.thickness),
-            ("base", &mut self.base),
-            ("coverage", &mut self.coverage),
-            ("lumps", &mut self.lumps),
-            ("dollops", &mut self.dollops),
-            ("dollop_radius", &mut self.dollop_radius),
-            ("dollop_height", &mut self.dollop_height),
-            ("strokes", &mut self.strokes),
-            ("stroke_length", &mut self.stroke_length),
-            ("stroke_width", &mut self.stroke_width),
-            ("stroke_height", &mut self.stroke_height),
-            ("bands", &mut self.bands),
-            ("band_width", &mut self.band_width),
-            ("band_height", &mut self.band_height),
-            ("grain", &mut self.grain),
-            ("noise", &mut self.noise),
-            ("outliers", &mut self.outliers),
-            ("outlier_size", &mut self.outlier_size),
-        ]
-    }
-
-    /// Sets the field `name`; `None` when there is no such field (checked by [`Family::validate`]).
-    pub fn set(&mut self, name: &str, range: [f64; 2]) -> Option<()> {
-        let (_, slot) = self.fields_mut().into_iter().find(|(n, _)| *n == name)?;
-        *slot = range;
-        Some(())
-    }
-
-    /// Each range finite with 0 ≤ lo ≤ hi; counts at most 1000, fractions, lengths and
-    /// heights at most 1 (m); the error names the first bad field.
-    pub fn validate(&self) -> Result<()> {
-        for (name, [lo, hi]) in self.fields() {
-            let max = if matches!(name, "dollops" | "strokes" | "bands") {
-                MAX_ELEMENTS
-            } else {
-                1.0
-            };
-            for v in [lo, hi] {
-                finite(name, v)?;
-                within(name, v, 0.0, max)?;
-            }
-            within(name, lo, 0.0, hi)?;
-        }
-        Ok(())
-    }
-}
 
 /// One wall's draws: a uniform variate mapped into a family range.
 fn draw(rng: &mut Rng, [lo, hi]: [f64; 2]) -> f64 {
@@ -552,6 +471,7 @@ pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fields::{Table, Value};
     use crate::sim::grid::WorkArea;
 
     #[test]
@@ -717,9 +637,9 @@ mod tests {
             "2.5e13 cells are refused before allocating"
         );
         let mut f = Family::default();
-        assert_eq!(f.set("bands", [1.0, 2.0]), Some(()));
+        assert_eq!(f.set("bands", Value::Range([1.0, 2.0])), Ok(()));
         assert_eq!(f.bands, [1.0, 2.0]);
-        assert_eq!(f.set("band", [1.0, 2.0]), None);
-        assert_eq!(f.fields().len(), 18);
+        assert_eq!(f.set("band", Value::Range([1.0, 2.0])), Err(false));
+        assert_eq!(Family::FIELDS.len(), 18);
     }
 }

@@ -16,24 +16,33 @@
 //!
 //! Volume is still accounted for: grid + buffer + spilled + lost is constant.
 
-use crate::error::{within, Error, Result};
+use crate::error::{Error, Result};
+use crate::fields::Check;
 use crate::rng::Rng;
 use crate::sensing::{self, CameraModel, DepthNoise};
 use crate::sim::scene::Scene;
 use crate::sim::{CellObserver, Model, Simulator, SweepResult};
 use nalgebra::Isometry3;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WorldParams {
-    pub edge_spill: f64,
-    pub adhesion_failure: f64,
-    /// Fraction of a scraped cell's excess the blade leaves on the wall.
-    pub residue: f64,
-    /// Fraction of a swept cell's deficit smeared into it when the model would not fill it.
-    pub smear: f64,
-    /// Standard deviation of the finish a worked cell is left with, metres.
-    pub roughness: f64,
-    pub seed: u64,
+crate::fields! {
+    /// The world's effects beyond the planner's model (the module docs say what each
+    /// does); the default is the vertical wall of [`WorldParams::for_surface`].
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct WorldParams("") {
+        /// Fraction of the plaster scraped within a bin of the trowel's edges that escapes
+        /// sideways.
+        edge_spill: f64 = 0.25, Check::FRACTION;
+        /// Probability that a cell filled from the buffer does not hold.
+        adhesion_failure: f64 = 0.35, Check::FRACTION;
+        /// Fraction of a scraped cell's excess the blade leaves on the wall.
+        residue: f64 = 0.35, Check::FRACTION;
+        /// Fraction of a swept cell's deficit smeared into it when the model would not fill it.
+        smear: f64 = 0.25, Check::FRACTION;
+        /// Standard deviation of the finish a worked cell is left with, metres.
+        roughness: f64 = 0.0009, Check::Within { min: 0.0, max: MAX_ROUGHNESS };
+        /// Seed of the world's random effects and camera noise.
+        seed: u64 = 0, Check::Any;
+    }
 }
 
 /// The surfaces the world is set up for, each with effects whose one-step gap
@@ -43,36 +52,26 @@ pub const SURFACES: [&str; 2] = ["vertical", "horizontal"];
 
 impl WorldParams {
     /// The effects of a `surface` of [`SURFACES`], set so that the gap matches the
-    /// paper's row for it (not derived from physics): on the vertical wall the blade
-    /// leaves more residue and smears more (errors both ways, mean +0.08 mm); on the
-    /// horizontal one more fills fail to hold (the paper's +0.37 mm mean).
+    /// paper's row for it (not derived from physics): on the vertical wall (the
+    /// default) the blade leaves more residue and smears more (errors both ways, mean
+    /// +0.08 mm); on the horizontal one more fills fail to hold (the paper's +0.37 mm
+    /// mean).
     pub fn for_surface(surface: &str) -> Result<Self> {
-        let (residue, smear, adhesion_failure, roughness) = match surface {
-            "vertical" => (0.35, 0.25, 0.35, 0.0009),
-            "horizontal" => (0.15, 0.0, 0.45, 0.0008),
-            _ => {
-                return Err(Error::Unknown {
-                    what: "surface",
-                    name: surface.to_string(),
-                    known: SURFACES.join(", "),
-                })
-            }
-        };
-        Ok(Self {
-            edge_spill: 0.25,
-            adhesion_failure,
-            residue,
-            smear,
-            roughness,
-            seed: 0,
-        })
-    }
-}
-
-impl Default for WorldParams {
-    /// A vertical wall.
-    fn default() -> Self {
-        Self::for_surface("vertical").expect("a known surface")
+        match surface {
+            "vertical" => Ok(Self::default()),
+            "horizontal" => Ok(Self {
+                residue: 0.15,
+                smear: 0.0,
+                adhesion_failure: 0.45,
+                roughness: 0.0008,
+                ..Self::default()
+            }),
+            _ => Err(Error::Unknown {
+                what: "surface",
+                name: surface.to_string(),
+                known: SURFACES.join(", "),
+            }),
+        }
     }
 }
 
@@ -81,21 +80,6 @@ pub const MAX_ROUGHNESS: f64 = 0.05;
 
 /// Key of the camera's noise streams, apart from the sweeps' (seed, sweep count).
 const SENSE_STREAM: u64 = u64::MAX;
-
-impl WorldParams {
-    pub fn validate(&self) -> Result<()> {
-        for (name, v) in [
-            ("edge_spill", self.edge_spill),
-            ("adhesion_failure", self.adhesion_failure),
-            ("smear", self.smear),
-            ("residue", self.residue),
-        ] {
-            within(name, v, 0.0, 1.0)?;
-        }
-        within("roughness", self.roughness, 0.0, MAX_ROUGHNESS)?;
-        Ok(())
-    }
-}
 
 #[derive(Default)]
 struct Changes(Vec<(usize, f64, f64)>);

@@ -1,10 +1,11 @@
 """Type stubs for the Rust extension ``plastr._core`` (kept honest by mypy.stubtest)."""
 
-from typing import Any, Dict, Optional, Sequence, Tuple
+import inspect
+from typing import Any, ClassVar, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
-from typing_extensions import disjoint_base, final
+from typing_extensions import Self, disjoint_base, final
 
 __all__ = [
     "__version__",
@@ -21,6 +22,8 @@ __all__ = [
     "Robot",
     "CameraModel",
     "World",
+    "Loop",
+    "field_tables",
     "Fusion",
     "depth_to_points",
     "depth_to_elevation",
@@ -81,14 +84,16 @@ class ElevationMap:
 
 @final
 class Model:
+    # <fields Model>
+    __signature__: ClassVar[inspect.Signature]
     def __new__(
         cls,
         b: Optional[float] = None,
-        capacity: float = ...,
-        edge_spill: float = ...,
-        deposition: float = ...,
-        residue: float = ...,
-        smear: float = ...,
+        capacity: float = 1.0,
+        edge_spill: float = 0.0,
+        deposition: float = 1.0,
+        residue: float = 0.0,
+        smear: float = 0.0,
     ) -> Model: ...
     @property
     def b(self) -> Optional[float]: ...
@@ -102,24 +107,28 @@ class Model:
     def residue(self) -> float: ...
     @property
     def smear(self) -> float: ...
-    def as_dict(self) -> Dict[str, Optional[float]]: ...
-    @property
-    def is_nominal(self) -> bool: ...
+    def as_dict(self) -> Dict[str, Any]: ...
+    def replace(self, **changes: Any) -> Model: ...
     def __eq__(self, value: object, /) -> bool: ...
     def __hash__(self) -> int: ...
     def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]: ...
+    # </fields Model>
+    @property
+    def is_nominal(self) -> bool: ...
 
 @final
 class Trowel:
+    # <fields Trowel>
+    __signature__: ClassVar[inspect.Signature]
     def __new__(
         cls,
-        width: float = ...,
-        length: float = ...,
-        bins: int = ...,
-        b: float = ...,
-        pitch_min: float = ...,
-        pitch_max: float = ...,
-        clearance: float = ...,
+        width: float = 0.28,
+        length: float = 0.12,
+        bins: int = 16,
+        b: float = 0.02,
+        pitch_min: float = 0.03490658503988659,
+        pitch_max: float = 0.7853981633974483,
+        clearance: float = 0.001,
     ) -> Trowel: ...
     @property
     def width(self) -> float: ...
@@ -135,13 +144,17 @@ class Trowel:
     def pitch_max(self) -> float: ...
     @property
     def clearance(self) -> float: ...
+    def as_dict(self) -> Dict[str, Any]: ...
+    def replace(self, **changes: Any) -> Trowel: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]: ...
+    # </fields Trowel>
     @property
     def bin_width(self) -> float: ...
     def pitch_for(self, excess: float) -> float: ...
     def tau_acc(self, pitch: float) -> float: ...
     def tau_dep(self, pitch: float) -> float: ...
-    def __eq__(self, value: object, /) -> bool: ...
-    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]: ...
 
 @disjoint_base
 class Scene:
@@ -254,15 +267,23 @@ class Simulator:
     def __copy__(self) -> Simulator: ...
     def __deepcopy__(self, _memo: Any) -> Simulator: ...
 
+# <fields generate_scenario>
 def generate_scenario(
-    seed: int, work_width: float = 1.0, work_height: float = 0.6, margin: float = 0.15, resolution: float = 0.003
+    seed: int,
+    work_width: float = 1.0,
+    work_height: float = 0.6,
+    margin: float = 0.15,
+    resolution: float = 0.003,
 ) -> Tuple[ElevationMap, _Area]: ...
+
+# </fields generate_scenario>
 def builtin_scenario(index: int, suite: str) -> Tuple[ElevationMap, _Area]: ...
 def suite_seed(index: int, suite: str) -> int: ...
 def family_scenario(
     seed: int, work_width: float = ..., work_height: float = ..., resolution: float = ..., **family: Tuple[float, float]
 ) -> Tuple[ElevationMap, _Area]: ...
 def paper_family() -> Dict[str, Tuple[float, float]]: ...
+def field_tables() -> Dict[str, list[Dict[str, Any]]]: ...
 
 @final
 class Sweep:
@@ -493,18 +514,65 @@ def render_depth(
 ) -> npt.NDArray[np.float64]: ...
 
 @disjoint_base
+class Loop:
+    # <fields Loop>
+    __signature__: ClassVar[inspect.Signature]
+    def __new__(
+        cls,
+        fusion: bool = True,
+        calibrate: bool = True,
+        stop: bool = True,
+        camera_sigma: float = 0.00055,
+        model_sigma: float = 0.002,
+        drift_sigma: float = 0.0001,
+        calibration_window: int = 12,
+        calibration_evaluations: int = 24,
+        calibration_min_pairs: int = 6,
+        stop_gain: float = 0.25,
+    ) -> Self: ...
+    @property
+    def fusion(self) -> bool: ...
+    @property
+    def calibrate(self) -> bool: ...
+    @property
+    def stop(self) -> bool: ...
+    @property
+    def camera_sigma(self) -> float: ...
+    @property
+    def model_sigma(self) -> float: ...
+    @property
+    def drift_sigma(self) -> float: ...
+    @property
+    def calibration_window(self) -> int: ...
+    @property
+    def calibration_evaluations(self) -> int: ...
+    @property
+    def calibration_min_pairs(self) -> int: ...
+    @property
+    def stop_gain(self) -> float: ...
+    def as_dict(self) -> Dict[str, Any]: ...
+    def replace(self, **changes: Any) -> Self: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]: ...
+    # </fields Loop>
+
+@disjoint_base
 class World:
+    # <fields World.__new__>
     def __new__(
         cls,
         scene: Scene,
         surface: str = ...,
+        *,
         edge_spill: Optional[float] = None,
         adhesion_failure: Optional[float] = None,
         residue: Optional[float] = None,
         smear: Optional[float] = None,
         roughness: Optional[float] = None,
-        seed: int = 0,
+        seed: Optional[int] = None,
     ) -> World: ...
+    # </fields World.__new__>
     def render_depth(
         self,
         camera: CameraModel,
@@ -525,9 +593,8 @@ class World:
     @property
     def target_height(self) -> float: ...
     @property
-    def seed(self) -> int: ...
-    @property
     def sweep_count(self) -> int: ...
+    # <fields World.effects>
     @property
     def edge_spill(self) -> float: ...
     @property
@@ -538,6 +605,9 @@ class World:
     def smear(self) -> float: ...
     @property
     def roughness(self) -> float: ...
+    @property
+    def seed(self) -> int: ...
+    # </fields World.effects>
     @property
     def surface(self) -> str: ...
 

@@ -24,9 +24,9 @@ The pairs need the scene they were planned on: its target height (fixed per epis
 by the first measurement, eq. 3), work area and trowel are not in the measurements.
 
 The model file format (JSON): ``{"format": "plastr-model", "version": 1, "model":
-{"b": metres or null, "capacity": ..., "edge_spill": ..., "deposition": ..., "residue": ...,
-"smear": ...}}``, and
-optionally ``"fit"``: the fit's report (pairs, Table I before and after), for people.
+{...}}``, the model's fields by name (``Model.as_dict()``; ``b`` in metres or null; a
+field left out is its default), and optionally ``"fit"``: the fit's report (pairs,
+Table I before and after), for people.
 
 A recording (what ``plastr record`` writes, one folder per wall) is a pair folder with
 ``scene.npz``, the scene the sweeps were planned on (:func:`belief_scene`), beside
@@ -199,17 +199,13 @@ class Fit:
         return f"{self.model}\nbefore:\n{self.before}\nafter:\n{self.after}"
 
 
-#: The ranges :func:`fit` searches: b and capacity as factors on the nominal value, on a
-#: log scale (a quarter to four times), edge spill and deposition as fractions.
+#: The ranges :func:`fit` searches, each field's ``search`` in the core's table
+#: (``rust/sim/model.rs``): a factor on the nominal value on a log scale (b, capacity:
+#: a quarter to four times), or the fraction itself.
 FIT_RANGES: Dict[str, Tuple[float, float]] = {
-    "b": (0.25, 4.0),
-    "capacity": (0.25, 4.0),
-    "edge_spill": (0.0, 0.8),
-    "deposition": (0.2, 1.0),
-    "residue": (0.0, 0.6),
-    "smear": (0.0, 0.6),
+    f["name"]: (f["search"][0], f["search"][1]) for f in _core.field_tables()["Model"] if f["search"] is not None
 }
-_LOG = ("b", "capacity")
+_LOG = tuple(f["name"] for f in _core.field_tables()["Model"] if f["search"] is not None and f["search"][2])
 
 
 def fit(
@@ -234,7 +230,8 @@ def fit(
     scenes = _scenes(pairs, scene)
     start = start or Model()
     b0 = scenes[0].trowel.b
-    nominal = {"b": b0, "capacity": 1.0}
+    # a factor's nominal value is the default, or for b (default None) the trowel's
+    nominal = {k: b0 if k == "b" else float(getattr(Model(), k)) for k in _LOG}
 
     def to_unit(m: Model) -> List[float]:
         out = []

@@ -17,7 +17,6 @@ in the world, sense again. Metrics are the world's true state against the true t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, Callable, Dict, List, Optional, Sequence
 
 import numpy as np
@@ -83,16 +82,7 @@ class World:
             "seed": seed,
         }
         effects: Dict[str, Any] = {k: v for k, v in given.items() if v is not None}
-        t = scene.trowel
-        hidden = trowel or Trowel(
-            width=t.width,
-            length=t.length,
-            bins=t.bins,
-            b=t.b * 1.5,
-            pitch_min=t.pitch_min,
-            pitch_max=t.pitch_max,
-            clearance=t.clearance,
-        )
+        hidden = trowel or scene.trowel.replace(b=scene.trowel.b * 1.5)
         self.scene = scene
         self._world = _core.World(Scene(scene.elevation_map, scene.work_area, hidden, scene.nu), surface, **effects)
         x0, y0, x1, y1 = scene.work_area
@@ -168,69 +158,40 @@ class World:
     @property
     def effects(self) -> Dict[str, float]:
         """The world's effects beyond Algorithm 1, as set."""
-        w = self._world
-        return {k: float(getattr(w, k)) for k in ("edge_spill", "adhesion_failure", "residue", "smear", "roughness")}
+        names = [f["name"] for f in _core.field_tables()["WorldParams"] if f["name"] != "seed"]
+        return {k: float(getattr(self._world, k)) for k in names}
 
     @property
     def sweep_count(self) -> int:
         return int(self._world.sweep_count)
 
 
-@dataclass(frozen=True)
-class Loop:
+class Loop(_core.Loop):
     """How the closed loop uses its measurements; each part can be switched off for the
-    ablation (``Loop.plain()``: the paper's loop, plan on each raw measurement).
+    ablation (``Loop.plain()``: the paper's loop, plan on each raw measurement). The
+    settings, their defaults and checks are the core's (``rust/closed_loop.rs``; each
+    attribute's doc says what it does); frozen, compared and pickled by value.
 
     - ``fusion``: the planner's map is a per-cell estimate (:class:`plastr._core.Fusion`)
-      fusing the model's prediction with each measurement by their variances:
-      ``camera_sigma`` the camera's per-cell noise (m; the paper's Table I noise row,
-      0.78 mm, is the difference of two measurements, so 0.78/√2), ``model_sigma`` the
-      model's one-step error on swept cells (its swept RMSE), ``drift_sigma`` what an
-      untouched cell may change per sweep.
+      fusing the model's prediction with each measurement by their variances
+      (``camera_sigma``, ``model_sigma``, ``drift_sigma``).
     - ``calibrate``: after each executed sweep, once ``calibration_min_pairs`` pairs
-      are in (fewer let a fit explain one sweep's noise), the model is refitted
-      (:func:`plastr.calibration.fit`, from the current one) to the last
-      ``calibration_window`` pairs, scoring at most ``calibration_evaluations`` models.
+      are in, the model is refitted (:func:`plastr.calibration.fit`, from the current
+      one) to the last ``calibration_window`` pairs, scoring at most
+      ``calibration_evaluations`` models.
     - ``stop``: the episode ends when the planned sweep's predicted gain (the fall of
       Σ |G − T|·ρ² over the work area) per cell it sweeps is below ``stop_gain`` ×
       ``camera_sigma``: a change the camera sees in a cell only at that signal-to-noise
       ratio is not worth a sweep (docs/results.md has the measured trade-off).
     """
 
-    fusion: bool = True
-    calibrate: bool = True
-    stop: bool = True
-    camera_sigma: float = 0.00055
-    model_sigma: float = 0.002
-    drift_sigma: float = 0.0001
-    calibration_window: int = 12
-    calibration_evaluations: int = 24
-    calibration_min_pairs: int = 6
-    stop_gain: float = 0.25
+    __slots__ = ()
+    PARTS = ("fusion", "calibrate", "stop")
 
     @classmethod
     def plain(cls) -> "Loop":
         """The paper's loop: plan on each raw measurement, the model fixed, all actions."""
         return cls(fusion=False, calibrate=False, stop=False)
-
-    def __post_init__(self) -> None:
-        for name in ("fusion", "calibrate", "stop"):
-            if not isinstance(getattr(self, name), bool):
-                raise InvalidTypeError(f"{name} must be a bool, got {type(getattr(self, name)).__name__}")
-        for name in ("calibration_window", "calibration_evaluations", "calibration_min_pairs"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise InvalidTypeError(f"{name} must be an int, got {type(v).__name__}")
-            if v < 1:
-                raise InvalidValueError(f"{name} must be at least 1, got {v}")
-        if self.calibration_min_pairs > self.calibration_window:
-            raise InvalidValueError(
-                f"calibration_min_pairs ({self.calibration_min_pairs}) must not exceed "
-                f"calibration_window ({self.calibration_window}): it would never calibrate"
-            )
-        if not (isinstance(self.stop_gain, (int, float)) and 0 <= self.stop_gain < 100):
-            raise InvalidValueError(f"stop_gain must lie in [0, 100), got {self.stop_gain!r}")
-        # the sigmas are checked where they are used (Fusion), once
 
     @classmethod
     def of(cls, parts: str) -> "Loop":
@@ -239,15 +200,15 @@ class Loop:
         if not isinstance(parts, str):
             raise InvalidTypeError(f"loop parts must be text, got {type(parts).__name__}")
         names = [] if parts == "plain" else [p.strip() for p in parts.split("+")]
-        unknown = [n for n in names if n not in ("fusion", "calibrate", "stop")]
+        unknown = [n for n in names if n not in cls.PARTS]
         if unknown or not names and parts != "plain":
             raise InvalidValueError(f"loop parts must be 'plain' or of fusion+calibrate+stop, got {parts!r}")
-        return cls(**{n: n in names for n in ("fusion", "calibrate", "stop")})
+        return cls(**{n: n in names for n in cls.PARTS})
 
     @property
     def parts(self) -> str:
         """The parts switched on, e.g. "fusion+calibrate+stop" ("plain": none)."""
-        on = [n for n in ("fusion", "calibrate", "stop") if getattr(self, n)]
+        on = [n for n in self.PARTS if getattr(self, n)]
         return "+".join(on) or "plain"
 
 

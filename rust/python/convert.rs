@@ -201,16 +201,17 @@ pub fn suite(obj: &Bound<'_, PyAny>) -> PyResult<crate::scenario::Suite> {
 /// A plaster family: the paper's, with the ranges named in `overrides` replaced.
 pub fn family(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<crate::scenario::Family> {
     let mut family = crate::scenario::Family::default();
+    let fields = crate::scenario::Family::FIELDS;
     for (key, value) in overrides.into_iter().flatten() {
         let name: String = key.extract()?;
-        let [lo, hi] = reals::<2>(&value, &name, "a range (lo, hi)")?;
-        if family.set(&name, [lo, hi]).is_none() {
-            let known: Vec<&str> = family.fields().iter().map(|(n, _)| *n).collect();
+        let Some(field) = fields.iter().find(|f| f.name == name) else {
+            let known: Vec<&str> = fields.iter().map(|f| f.name).collect();
             return Err(value_error(format!(
                 "unknown plaster family range '{name}'; the ranges are {}",
                 known.join(", ")
             )));
-        }
+        };
+        super::fields::set(&mut family, field, &value)?;
     }
     family.validate()?;
     Ok(family)
@@ -329,13 +330,6 @@ args! {
     work_area: Option<[f64; 4]> = opt_rect() as "work_area";
     nu: f64 = real() as "nu";
     step: Option<f64> = opt_real() as "step";
-    width: f64 = real() as "width";
-    length: f64 = real() as "length";
-    bins: usize = count() as "bins";
-    b: f64 = real() as "b";
-    pitch_min: f64 = real() as "pitch_min";
-    pitch_max: f64 = real() as "pitch_max";
-    clearance: f64 = real() as "clearance";
     excess: f64 = real() as "excess";
     pitch: f64 = real() as "pitch";
     extension: f64 = real() as "extension";
@@ -374,24 +368,12 @@ args! {
     quantum: f64 = real() as "quantum";
     dropout: f64 = real() as "dropout";
     max_incidence: f64 = real() as "max_incidence";
-    edge_spill: Option<f64> = opt_real() as "edge_spill";
-    adhesion_failure: Option<f64> = opt_real() as "adhesion_failure";
-    roughness: Option<f64> = opt_real() as "roughness";
-    smear: Option<f64> = opt_real() as "smear";
-    residue: Option<f64> = opt_real() as "residue";
     surface: String = text() as "surface";
     camera_sigma: f64 = real() as "camera_sigma";
     model_sigma: f64 = real() as "model_sigma";
     drift_sigma: f64 = real() as "drift_sigma";
-    model_b: Option<f64> = opt_real() as "b";
-    capacity: f64 = real() as "capacity";
-    model_edge_spill: f64 = real() as "edge_spill";
-    model_residue: f64 = real() as "residue";
-    model_smear: f64 = real() as "smear";
-    deposition: f64 = real() as "deposition";
     work_width: f64 = real() as "work_width";
     work_height: f64 = real() as "work_height";
-    margin: f64 = real() as "margin";
     seed: u64 = index() as "seed";
 }
 

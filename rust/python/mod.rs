@@ -2,6 +2,7 @@
 //! error mapping and GIL handling only. All computation lives in the core modules.
 
 mod calibration;
+mod closed_loop;
 mod convert;
 mod errors;
 pub(crate) mod fields;
@@ -17,9 +18,11 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::PyElevationMap>()?;
-    m.add_class::<sim::PyTrowel>()?;
+    fields::add_class::<sim::PyTrowel>(m)?;
     m.add_class::<sim::PyScene>()?;
-    m.add_class::<sim::PyModel>()?;
+    fields::add_class::<sim::PyModel>(m)?;
+    fields::add_class::<closed_loop::PyLoop>(m)?;
+    m.add_function(wrap_pyfunction!(field_tables, m)?)?;
     m.add_class::<sim::PySimulator>()?;
     m.add_class::<sim::PySweepResult>()?;
     m.add_class::<sim::PyMetrics>()?;
@@ -36,7 +39,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<plan::PyPlanReport>()?;
     m.add_class::<robot::PyRobot>()?;
     m.add_class::<sensing::PyCameraModel>()?;
-    m.add_class::<world::PyWorld>()?;
+    world::add_world(m)?;
     m.add_class::<world::PyFusion>()?;
     m.add_function(wrap_pyfunction!(sensing::depth_to_points, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::depth_to_elevation, m)?)?;
@@ -58,4 +61,19 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MAX_SWEEP_LENGTH", crate::MAX_SWEEP_LENGTH)?;
     m.add("DEFAULT_NU", crate::DEFAULT_NU)?;
     Ok(())
+}
+
+/// `field_tables()`: every field table of the core by its Python name, each a list of
+/// `{name, kind, default, min, max, error_name, doc, search}` (the tests check the
+/// classes and the stub against them).
+#[pyfunction]
+fn field_tables(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
+    let d = pyo3::types::PyDict::new(py);
+    d.set_item("Trowel", fields::table::<crate::Trowel>(py)?)?;
+    d.set_item("Model", fields::table::<crate::Model>(py)?)?;
+    d.set_item("WorldParams", fields::table::<crate::world::WorldParams>(py)?)?;
+    d.set_item("ScenarioSpec", fields::table::<crate::scenario::ScenarioSpec>(py)?)?;
+    d.set_item("Family", fields::table::<crate::scenario::Family>(py)?)?;
+    d.set_item("Loop", fields::table::<crate::closed_loop::LoopSettings>(py)?)?;
+    Ok(d)
 }

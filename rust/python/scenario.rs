@@ -2,9 +2,10 @@
 //! hand-applied family.
 
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 
 use super::convert;
+use super::fields;
 use super::sim::PyElevationMap;
 use crate::scenario::{self, ScenarioSpec};
 
@@ -15,23 +16,17 @@ fn parts(s: scenario::Scenario) -> ScenarioParts {
     (PyElevationMap { inner: s.map }, (a, b, c, d))
 }
 
-/// A generated pre-applied-plaster map and its work area.
+/// A generated pre-applied-plaster map and its work area; ``spec`` are the fields of
+/// ``ScenarioSpec`` (``rust/scenario.rs``), by position or name.
 #[pyfunction]
-#[pyo3(signature = (seed, work_width = 1.0, work_height = 0.6, margin = 0.15, resolution = 0.003))]
+#[pyo3(signature = (seed, *args, **spec))]
 pub fn generate_scenario(
     seed: &Bound<'_, PyAny>,
-    #[pyo3(from_py_with = convert::work_width)] work_width: f64,
-    #[pyo3(from_py_with = convert::work_height)] work_height: f64,
-    #[pyo3(from_py_with = convert::margin)] margin: f64,
-    #[pyo3(from_py_with = convert::resolution)] resolution: f64,
+    args: &Bound<'_, PyTuple>,
+    spec: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<ScenarioParts> {
     let seed = convert::index(seed, "seed")?;
-    let spec = ScenarioSpec {
-        work_width,
-        work_height,
-        margin,
-        resolution,
-    };
+    let spec = fields::with::<ScenarioSpec>("generate_scenario", ScenarioSpec::default(), args, spec)?;
     Ok(parts(scenario::generate(&spec, seed)?))
 }
 
@@ -75,9 +70,5 @@ pub fn family_scenario(
 /// The paper suite's family: every range by name, ``{name: (lo, hi)}``.
 #[pyfunction]
 pub fn paper_family(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
-    let d = PyDict::new(py);
-    for (name, [lo, hi]) in scenario::Family::default().fields() {
-        d.set_item(name, (lo, hi))?;
-    }
-    Ok(d)
+    fields::as_dict(py, &scenario::Family::default())
 }

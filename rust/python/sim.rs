@@ -7,6 +7,7 @@ use pyo3::types::{PyDict, PyTuple};
 
 use super::convert;
 use super::errors::value_error;
+use super::fields::field_methods;
 use crate::{ElevationMap, Ledger, Metrics, Model, Scene, Simulator, SweepResult, Trowel, DEFAULT_NU};
 
 /// Sweeps run between two checks for Ctrl-C in a batch.
@@ -135,131 +136,21 @@ impl PyElevationMap {
 // ---------------------------------------------------------------- Model
 
 /// What the simulator assumes about trowel and plaster beyond the scene's trowel, the
-/// parameters ``plastr.calibration.fit`` fits. The defaults are Algorithm 1 exactly.
-///
-/// ``b``: design distance of eq. 2 (m) in place of the trowel's, None: the trowel's;
-/// ``capacity``: scale on τ_acc (eq. 1); ``edge_spill``: fraction of the plaster
-/// scraped within one bin of the trowel's side edges that escapes sideways and lands
-/// one cell beyond the edge; ``deposition``: fraction of a fill that holds (the rest
-/// falls off and counts as spilled); ``residue``: fraction of a cell's excess the blade
-/// rides over and leaves; ``smear``: fraction of a deficit the blade smears in from the
-/// bin where eq. 2's threshold would fill nothing.
+/// parameters ``plastr.calibration.fit`` fits. The defaults are Algorithm 1 exactly;
+/// each field's attribute says what it does (``rust/sim/model.rs`` declares them).
 #[pyclass(name = "Model", module = "plastr", frozen)]
 #[derive(Clone)]
 pub struct PyModel {
     pub inner: Model,
 }
 
-#[pymethods]
-impl PyModel {
-    #[new]
-    #[pyo3(signature = (b = None, capacity = Model::default().capacity,
-                        edge_spill = Model::default().edge_spill, deposition = Model::default().deposition,
-                        residue = Model::default().residue, smear = Model::default().smear))]
-    fn new(
-        #[pyo3(from_py_with = convert::model_b)] b: Option<f64>,
-        #[pyo3(from_py_with = convert::capacity)] capacity: f64,
-        #[pyo3(from_py_with = convert::model_edge_spill)] edge_spill: f64,
-        #[pyo3(from_py_with = convert::deposition)] deposition: f64,
-        #[pyo3(from_py_with = convert::model_residue)] residue: f64,
-        #[pyo3(from_py_with = convert::model_smear)] smear: f64,
-    ) -> PyResult<Self> {
-        let inner = Model {
-            b,
-            capacity,
-            edge_spill,
-            deposition,
-            residue,
-            smear,
-        };
-        inner.validate()?;
-        Ok(Self { inner })
-    }
-
-    #[getter]
-    fn b(&self) -> Option<f64> {
-        self.inner.b
-    }
-
-    #[getter]
-    fn capacity(&self) -> f64 {
-        self.inner.capacity
-    }
-
-    #[getter]
-    fn edge_spill(&self) -> f64 {
-        self.inner.edge_spill
-    }
-
-    #[getter]
-    fn deposition(&self) -> f64 {
-        self.inner.deposition
-    }
-
-    #[getter]
-    fn residue(&self) -> f64 {
-        self.inner.residue
-    }
-
-    #[getter]
-    fn smear(&self) -> f64 {
-        self.inner.smear
-    }
-
-    /// The parameters as a dict (``Model(**d)`` makes it again).
-    fn as_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let m = &self.inner;
-        let d = PyDict::new(py);
-        d.set_item("b", m.b)?;
-        d.set_item("capacity", m.capacity)?;
-        d.set_item("edge_spill", m.edge_spill)?;
-        d.set_item("deposition", m.deposition)?;
-        d.set_item("residue", m.residue)?;
-        d.set_item("smear", m.smear)?;
-        Ok(d)
-    }
-
+field_methods!(PyModel(Model) as "Model" {
     /// True for the default: Algorithm 1 with the scene's trowel.
     #[getter]
     fn is_nominal(&self) -> bool {
         self.inner == Model::default()
     }
-
-    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
-        other.cast::<Self>().is_ok_and(|o| o.get().inner == self.inner)
-    }
-
-    fn __hash__(&self) -> u64 {
-        let m = &self.inner;
-        let mut h = 0xcbf2_9ce4_8422_2325u64;
-        for v in [
-            m.b.unwrap_or(-1.0),
-            m.capacity,
-            m.edge_spill,
-            m.deposition,
-            m.residue,
-            m.smear,
-        ] {
-            h = (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
-        }
-        h
-    }
-
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
-        let m = slf.get().inner;
-        let args = (m.b, m.capacity, m.edge_spill, m.deposition, m.residue, m.smear).into_pyobject(slf.py())?;
-        Ok((slf.get_type().into_any(), args))
-    }
-
-    fn __repr__(&self) -> String {
-        let m = &self.inner;
-        let b = m.b.map_or("None".to_string(), |b| format!("{b}"));
-        format!(
-            "Model(b={b}, capacity={}, edge_spill={}, deposition={}, residue={}, smear={})",
-            m.capacity, m.edge_spill, m.deposition, m.residue, m.smear
-        )
-    }
-}
+});
 
 // ---------------------------------------------------------------- Trowel
 
@@ -273,63 +164,7 @@ pub struct PyTrowel {
     pub inner: Trowel,
 }
 
-#[pymethods]
-impl PyTrowel {
-    #[new]
-    #[pyo3(signature = (width = Trowel::default().width, length = Trowel::default().length,
-                        bins = Trowel::default().bins, b = Trowel::default().b,
-                        pitch_min = Trowel::default().pitch_min, pitch_max = Trowel::default().pitch_max,
-                        clearance = Trowel::default().clearance))]
-    fn new(
-        #[pyo3(from_py_with = convert::width)] width: f64,
-        #[pyo3(from_py_with = convert::length)] length: f64,
-        #[pyo3(from_py_with = convert::bins)] bins: usize,
-        #[pyo3(from_py_with = convert::b)] b: f64,
-        #[pyo3(from_py_with = convert::pitch_min)] pitch_min: f64,
-        #[pyo3(from_py_with = convert::pitch_max)] pitch_max: f64,
-        #[pyo3(from_py_with = convert::clearance)] clearance: f64,
-    ) -> PyResult<Self> {
-        let inner = Trowel {
-            width,
-            length,
-            bins,
-            b,
-            pitch_min,
-            pitch_max,
-            clearance,
-        };
-        inner.validate()?;
-        Ok(Self { inner })
-    }
-
-    #[getter]
-    fn width(&self) -> f64 {
-        self.inner.width
-    }
-    #[getter]
-    fn length(&self) -> f64 {
-        self.inner.length
-    }
-    #[getter]
-    fn bins(&self) -> usize {
-        self.inner.bins
-    }
-    #[getter]
-    fn b(&self) -> f64 {
-        self.inner.b
-    }
-    #[getter]
-    fn pitch_min(&self) -> f64 {
-        self.inner.pitch_min
-    }
-    #[getter]
-    fn pitch_max(&self) -> f64 {
-        self.inner.pitch_max
-    }
-    #[getter]
-    fn clearance(&self) -> f64 {
-        self.inner.clearance
-    }
+field_methods!(PyTrowel(Trowel) as "Trowel" {
     /// w / n_bins, metres.
     #[getter]
     fn bin_width(&self) -> f64 {
@@ -354,25 +189,7 @@ impl PyTrowel {
         crate::error::finite("pitch", pitch)?;
         Ok(self.inner.tau_dep(pitch))
     }
-
-    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
-        other.cast::<Self>().is_ok_and(|o| o.get().inner == self.inner)
-    }
-
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
-        let t = slf.get().inner;
-        let args = (t.width, t.length, t.bins, t.b, t.pitch_min, t.pitch_max, t.clearance).into_pyobject(slf.py())?;
-        Ok((slf.get_type().into_any(), args))
-    }
-
-    fn __repr__(&self) -> String {
-        let t = &self.inner;
-        format!(
-            "Trowel(width={}, length={}, bins={}, b={}, pitch_min={}, pitch_max={}, clearance={})",
-            t.width, t.length, t.bins, t.b, t.pitch_min, t.pitch_max, t.clearance
-        )
-    }
-}
+});
 
 // ---------------------------------------------------------------- Scene
 

@@ -2,8 +2,10 @@
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
 
 use super::convert;
+use super::fields;
 use super::sensing;
 use super::sim::{self, PyElevationMap, PyLedger, PyMetrics, PyScene, PySweepResult};
 use crate::fusion::Estimate;
@@ -22,30 +24,25 @@ pub struct PyWorld {
 #[pymethods]
 impl PyWorld {
     /// The effects default to those of ``surface`` ("vertical" or "horizontal"); any
-    /// given one replaces its preset value.
+    /// given one (not None) replaces its preset value. The effects are the fields of
+    /// ``WorldParams`` (``rust/world.rs``).
     #[new]
-    #[pyo3(signature = (scene, surface = "vertical".to_string(), edge_spill = None, adhesion_failure = None,
-                        residue = None, smear = None, roughness = None, seed = 0))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (scene, surface = "vertical".to_string(), **effects))]
     fn new(
         #[pyo3(from_py_with = sim::scene)] scene: PyRef<'_, PyScene>,
         #[pyo3(from_py_with = convert::surface)] surface: String,
-        #[pyo3(from_py_with = convert::edge_spill)] edge_spill: Option<f64>,
-        #[pyo3(from_py_with = convert::adhesion_failure)] adhesion_failure: Option<f64>,
-        #[pyo3(from_py_with = convert::residue)] residue: Option<f64>,
-        #[pyo3(from_py_with = convert::smear)] smear: Option<f64>,
-        #[pyo3(from_py_with = convert::roughness)] roughness: Option<f64>,
-        #[pyo3(from_py_with = convert::seed)] seed: u64,
+        effects: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let p = WorldParams::for_surface(&surface)?;
-        let params = WorldParams {
-            edge_spill: edge_spill.unwrap_or(p.edge_spill),
-            adhesion_failure: adhesion_failure.unwrap_or(p.adhesion_failure),
-            residue: residue.unwrap_or(p.residue),
-            smear: smear.unwrap_or(p.smear),
-            roughness: roughness.unwrap_or(p.roughness),
-            seed,
-        };
+        let py = scene.py();
+        // None: the preset's value
+        let given = PyDict::new(py);
+        for (key, value) in effects.into_iter().flatten() {
+            if !value.is_none() {
+                given.set_item(key, value)?;
+            }
+        }
+        let preset = WorldParams::for_surface(&surface)?;
+        let params = fields::with("World", preset, &PyTuple::empty(py), Some(&given))?;
         Ok(Self {
             inner: World::new(&scene.inner, params)?,
             surface,
@@ -130,39 +127,17 @@ impl PyWorld {
     }
 
     #[getter]
-    fn seed(&self) -> u64 {
-        self.inner.params().seed
-    }
-
-    #[getter]
     fn sweep_count(&self) -> u64 {
         self.inner.simulator().sweep_count()
     }
+}
 
-    #[getter]
-    fn edge_spill(&self) -> f64 {
-        self.inner.params().edge_spill
-    }
-
-    #[getter]
-    fn adhesion_failure(&self) -> f64 {
-        self.inner.params().adhesion_failure
-    }
-
-    #[getter]
-    fn residue(&self) -> f64 {
-        self.inner.params().residue
-    }
-
-    #[getter]
-    fn smear(&self) -> f64 {
-        self.inner.params().smear
-    }
-
-    #[getter]
-    fn roughness(&self) -> f64 {
-        self.inner.params().roughness
-    }
+/// Adds `World` with one attribute per field of `WorldParams`.
+pub fn add_world(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyWorld>()?;
+    fields::add_properties::<WorldParams>(&m.py().get_type::<PyWorld>(), |obj| {
+        Ok(*obj.cast::<PyWorld>()?.try_borrow()?.inner.params())
+    })
 }
 
 /// Measurement fusion for the closed loop (see ``rust/fusion.rs``): the planner's map as

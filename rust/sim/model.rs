@@ -1,47 +1,38 @@
 //! What the simulator assumes about trowel and plaster beyond the scene's trowel: the
-//! parameters a calibration fits (`plastr.calibration.fit`). The default is Algorithm 1
-//! exactly; each parameter adds one effect the paper names as future work.
+//! parameters a calibration fits (`plastr.calibration.fit`, in the range each field's
+//! `search` names). The default is Algorithm 1 exactly; each parameter adds one effect
+//! the paper names as future work.
 
-use crate::error::{positive, within, Result};
+use super::trowel::MAX_SIZE;
+use crate::fields::{Check, Search};
 
 /// Largest accumulation-capacity scale accepted: beyond it τ_acc is no limit at all.
 pub const MAX_CAPACITY: f64 = 100.0;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Model {
-    /// Design distance b of eq. 2, metres, in place of the scene trowel's; `None`: the
-    /// trowel's.
-    pub b: Option<f64>,
-    /// Scale on the accumulation threshold τ_acc of eq. 1 (1: eq. 1): what a blade of
-    /// another length or a stiffer plaster holds before it spills.
-    pub capacity: f64,
-    /// Lateral edge spill: of the plaster scraped within one bin of the trowel's side
-    /// edges, this fraction escapes sideways off the buffer and lands one cell beyond
-    /// the edge, at the same place along the sweep (0: none).
-    pub edge_spill: f64,
-    /// Imperfect deposition: a cell filled from the buffer keeps this fraction of its
-    /// fill; the rest falls off the wall and is lost (1: all holds).
-    pub deposition: f64,
-    /// Residue: the blade rides over this fraction of a cell's excess and leaves it
-    /// (0: scraped to the plane).
-    pub residue: f64,
-    /// Gradual deposition: a cell below the plane that its bin cannot fill (eq. 2)
-    /// gets this fraction of its deficit from the bin, as far as the bin holds it (0:
-    /// the threshold is all-or-nothing).
-    pub smear: f64,
-}
-
-impl Default for Model {
-    /// Algorithm 1 as the paper gives it.
-    fn default() -> Self {
-        Self {
-            b: None,
-            capacity: 1.0,
-            edge_spill: 0.0,
-            deposition: 1.0,
-            residue: 0.0,
-            smear: 0.0,
-        }
+crate::fields! {
+    /// What the simulator assumes beyond the scene's trowel; the default is Algorithm 1.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Model("model ") {
+        /// Design distance b of eq. 2, metres, in place of the scene trowel's; `None`: the
+        /// trowel's.
+        b: Option<f64> = None, Check::Positive { max: MAX_SIZE }, search Search::factor(0.25, 4.0);
+        /// Scale on the accumulation threshold τ_acc of eq. 1 (1: eq. 1): what a blade of
+        /// another length or a stiffer plaster holds before it spills.
+        capacity: f64 = 1.0, Check::Positive { max: MAX_CAPACITY }, search Search::factor(0.25, 4.0);
+        /// Lateral edge spill: of the plaster scraped within one bin of the trowel's side
+        /// edges, this fraction escapes sideways off the buffer and lands one cell beyond
+        /// the edge, at the same place along the sweep (0: none).
+        edge_spill: f64 = 0.0, Check::FRACTION, search Search::linear(0.0, 0.8);
+        /// Imperfect deposition: a cell filled from the buffer keeps this fraction of its
+        /// fill; the rest falls off the wall and is lost (1: all holds).
+        deposition: f64 = 1.0, Check::FRACTION, search Search::linear(0.2, 1.0);
+        /// Residue: the blade rides over this fraction of a cell's excess and leaves it
+        /// (0: scraped to the plane).
+        residue: f64 = 0.0, Check::FRACTION, search Search::linear(0.0, 0.6);
+        /// Gradual deposition: a cell below the plane that its bin cannot fill (eq. 2)
+        /// gets this fraction of its deficit from the bin, as far as the bin holds it (0:
+        /// the threshold is all-or-nothing).
+        smear: f64 = 0.0, Check::FRACTION, search Search::linear(0.0, 0.6);
     }
 }
 
@@ -50,21 +41,6 @@ impl Model {
     /// holds, no smear); b, capacity and edge spill act around that update.
     pub fn updates_cells_as_algorithm_1(&self) -> bool {
         self.residue == 0.0 && self.deposition == 1.0 && self.smear == 0.0
-    }
-
-    /// Checks every field; the error names the first bad one.
-    pub fn validate(&self) -> Result<()> {
-        if let Some(b) = self.b {
-            positive("model b", b)?;
-            within("model b", b, 0.0, super::trowel::MAX_SIZE)?;
-        }
-        positive("model capacity", self.capacity)?;
-        within("model capacity", self.capacity, 0.0, MAX_CAPACITY)?;
-        within("model edge_spill", self.edge_spill, 0.0, 1.0)?;
-        within("model deposition", self.deposition, 0.0, 1.0)?;
-        within("model residue", self.residue, 0.0, 1.0)?;
-        within("model smear", self.smear, 0.0, 1.0)?;
-        Ok(())
     }
 }
 

@@ -1,41 +1,33 @@
 //! Trowel geometry (paper section II): pitch choice, thresholds τ_acc (eq. 1) and
 //! τ_dep (eq. 2), and the accumulation bins across the trailing edge.
 
-use crate::error::{at_least, count_within, positive, within, Error, Result};
+use crate::error::{Error, Result};
+use crate::fields::Check;
 
-/// A plastering trowel. Lengths in metres, angles in radians.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Trowel {
-    /// Trailing-edge width w.
-    pub width: f64,
-    /// Blade length l, from the trailing edge to the blade top.
-    pub length: f64,
-    /// Number of accumulation bins across the edge.
-    pub bins: usize,
-    /// Design distance b of eq. 2: how far from the edge the buffer must be filled
-    /// before the trowel deposits.
-    pub b: f64,
-    /// Pitch clamp [pitch_min, pitch_max].
-    pub pitch_min: f64,
-    pub pitch_max: f64,
-    /// Extra height the blade top keeps above the highest plaster it sweeps over.
-    pub clearance: f64,
-}
-
-impl Default for Trowel {
-    /// The defaults of DESIGN.md: 0.28 m × 0.12 m blade, 16 bins of 1.75 cm as in the
-    /// paper, b = 2 cm, pitch in [2°, 45°], 1 mm clearance.
-    fn default() -> Self {
-        Self {
-            width: 0.28,
-            length: 0.12,
-            bins: 16,
-            b: 0.02,
-            pitch_min: 2f64.to_radians(),
-            pitch_max: 45f64.to_radians(),
-            clearance: 0.001,
-        }
+crate::fields! {
+    /// A plastering trowel. Lengths in metres, angles in radians. The defaults are
+    /// DESIGN.md's: 0.28 m × 0.12 m blade, 16 bins of 1.75 cm as in the paper, b = 2 cm,
+    /// pitch in [2°, 45°], 1 mm clearance; a trowel is centimetres to a metre, so beyond
+    /// [`MAX_SIZE`] a length is a unit mistake.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Trowel("trowel ") {
+        /// Trailing-edge width w.
+        width: f64 = 0.28, Check::Positive { max: MAX_SIZE };
+        /// Blade length l, from the trailing edge to the blade top.
+        length: f64 = 0.12, Check::Positive { max: MAX_SIZE };
+        /// Number of accumulation bins across the edge.
+        bins: usize = 16, Check::Count { min: 1, max: MAX_BINS };
+        /// Design distance b of eq. 2: how far from the edge the buffer must be filled
+        /// before the trowel deposits.
+        b: f64 = 0.02, Check::Positive { max: MAX_SIZE };
+        /// Least pitch, radians.
+        pitch_min: f64 = 2f64.to_radians(), Check::POSITIVE;
+        /// Greatest pitch, radians, below a right angle.
+        pitch_max: f64 = 45f64.to_radians(), Check::POSITIVE;
+        /// Extra height the blade top keeps above the highest plaster it sweeps over.
+        clearance: f64 = 0.001, Check::NON_NEGATIVE;
     }
+    also pitches_in_order;
 }
 
 /// Most accumulation bins accepted.
@@ -44,52 +36,29 @@ pub const MAX_BINS: usize = 4096;
 /// Largest trowel dimension accepted, metres.
 pub const MAX_SIZE: f64 = 100.0;
 
-impl Trowel {
-    /// Checks every field; the error names the first bad one.
-    pub fn validate(&self) -> Result<()> {
-        positive("trowel width", self.width)?;
-        positive("trowel length", self.length)?;
-        positive("trowel b", self.b)?;
-        // a trowel is centimetres to a metre; beyond 100 m it is a unit mistake
-        for (name, v) in [
-            ("trowel width", self.width),
-            ("trowel length", self.length),
-            ("trowel b", self.b),
-        ] {
-            within(name, v, 0.0, MAX_SIZE)?;
-        }
-        at_least("trowel bins", self.bins, 1)?;
-        count_within("trowel bins", self.bins, 1, MAX_BINS)?;
-        let right = std::f64::consts::FRAC_PI_2;
-        positive("trowel pitch_min", self.pitch_min)?;
-        positive("trowel pitch_max", self.pitch_max)?;
-        if self.pitch_max >= right {
-            return Err(Error::OutOfRange {
-                name: "trowel pitch_max",
-                value: self.pitch_max,
-                min: 0.0,
-                max: right,
-            });
-        }
-        if self.pitch_min > self.pitch_max {
-            return Err(Error::OutOfRange {
-                name: "trowel pitch_min",
-                value: self.pitch_min,
-                min: 0.0,
-                max: self.pitch_max,
-            });
-        }
-        if !(self.clearance.is_finite() && self.clearance >= 0.0) {
-            return Err(Error::OutOfRange {
-                name: "trowel clearance",
-                value: self.clearance,
-                min: 0.0,
-                max: f64::INFINITY,
-            });
-        }
-        Ok(())
+/// The pitch clamp is below a right angle and in order.
+fn pitches_in_order(t: &Trowel) -> Result<()> {
+    let right = std::f64::consts::FRAC_PI_2;
+    if t.pitch_max >= right {
+        return Err(Error::OutOfRange {
+            name: "trowel pitch_max",
+            value: t.pitch_max,
+            min: 0.0,
+            max: right,
+        });
     }
+    if t.pitch_min > t.pitch_max {
+        return Err(Error::OutOfRange {
+            name: "trowel pitch_min",
+            value: t.pitch_min,
+            min: 0.0,
+            max: t.pitch_max,
+        });
+    }
+    Ok(())
+}
 
+impl Trowel {
     /// Width of one accumulation bin, w / n_bins.
     pub fn bin_width(&self) -> f64 {
         self.width / self.bins as f64

@@ -1,0 +1,16 @@
+//! The closed loop's settings of [`crate::closed_loop`], the base of `plastr.Loop`.
+
+use pyo3::prelude::*;
+
+use super::fields::field_methods;
+use crate::closed_loop::LoopSettings;
+
+/// How the closed loop uses its measurements (``plastr.Loop`` adds the parts' names);
+/// each field's attribute says what it does (``rust/closed_loop.rs`` declares them).
+#[pyclass(name = "Loop", module = "plastr", frozen, subclass)]
+#[derive(Clone)]
+pub struct PyLoop {
+    pub inner: LoopSettings,
+}
+
+field_methods!(PyLoop(LoopSettings) as "Loop" {});
