@@ -154,10 +154,9 @@ field_methods!(PyModel(Model) as "Model" {
 
 // ---------------------------------------------------------------- Trowel
 
-/// A plastering trowel; lengths in metres, angles in radians.
-///
-/// Defaults: 0.28 m trailing edge, 0.12 m blade, 16 bins, b = 0.02 m, pitch in
-/// [2°, 45°], 1 mm clearance.
+/// A plastering trowel; lengths in metres, angles in radians. Each field's attribute
+/// says what it is (``rust/sim/trowel.rs`` declares them with their defaults: the
+/// paper's 0.28 m × 0.12 m blade with 16 bins).
 #[pyclass(name = "Trowel", module = "plastr", frozen)]
 #[derive(Clone)]
 pub struct PyTrowel {
