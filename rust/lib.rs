@@ -8,7 +8,9 @@
 //! the `python` cargo feature.
 
 pub mod calibration;
+pub mod closed_loop;
 mod error;
+pub mod fields;
 pub mod fusion;
 pub mod plan;
 mod rng;

@@ -6,8 +6,9 @@ sees); pairs are kept one ``.npz`` each, a recording is a folder of them with th
 they were planned on, and a fitted :class:`plastr.Model` is kept as JSON.
 
 The model file format (JSON): ``{"format": "plastr-model", "version": 1, "model":
-{"b": metres or null, "capacity": ..., "edge_spill": ..., "deposition": ..., "residue": ...,
-"smear": ...}}``, and optionally ``"fit"``: the fit's report (pairs, Table I before and after), for people.
+{...}}``, the model's fields by name (``Model.as_dict()``; ``b`` in metres or null; a
+field left out is its default), and optionally ``"fit"``: the fit's report (pairs,
+Table I before and after), for people.
 
 A recording (what ``plastr record`` writes, one folder per wall) is a pair folder with
 ``scene.npz``, the scene the sweeps were planned on (:func:`plastr.loop.belief_scene`),

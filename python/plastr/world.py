@@ -81,16 +81,7 @@ class World:
             "seed": seed,
         }
         effects: Dict[str, Any] = {k: v for k, v in given.items() if v is not None}
-        t = scene.trowel
-        hidden = trowel or Trowel(
-            width=t.width,
-            length=t.length,
-            bins=t.bins,
-            b=t.b * 1.5,
-            pitch_min=t.pitch_min,
-            pitch_max=t.pitch_max,
-            clearance=t.clearance,
-        )
+        hidden = trowel or scene.trowel.replace(b=scene.trowel.b * 1.5)
         self.scene = scene
         self._world = _core.World(Scene(scene.elevation_map, scene.work_area, hidden, scene.nu), surface, **effects)
         x0, y0, x1, y1 = scene.work_area
@@ -166,8 +157,8 @@ class World:
     @property
     def effects(self) -> Dict[str, float]:
         """The world's effects beyond Algorithm 1, as set."""
-        w = self._world
-        return {k: float(getattr(w, k)) for k in ("edge_spill", "adhesion_failure", "residue", "smear", "roughness")}
+        names = [f["name"] for f in _core.field_tables()["WorldParams"] if f["name"] != "seed"]
+        return {k: float(getattr(self._world, k)) for k in names}
 
     @property
     def sweep_count(self) -> int:
