@@ -6,7 +6,7 @@
 //!
 //!     cargo bench --bench planner
 
-use _core::plan::{Elites, ElitesConfig, Optimizer, Pi2Config, Plastr};
+use _core::plan::{Elites, ElitesConfig, Optimizer, Pi2, Pi2Config};
 use _core::scenario::{self, ScenarioSpec};
 use _core::{Scene, Simulator, Trowel, DEFAULT_NU};
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -54,7 +54,7 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     let mut elites = Elites::new(ElitesConfig::default(), 2).unwrap();
     g.bench_function("plastr", |b| b.iter(|| elites.plan(&default)));
-    let mut random = Plastr::new(Pi2Config::default(), 2).unwrap();
+    let mut random = Pi2::new(Pi2Config::default(), 2).unwrap();
     g.bench_function("plastr-random", |b| {
         b.iter(|| {
             random.reset(); // no warm start: the same plan every time

@@ -52,22 +52,22 @@ def test_table_ii_presets():
     assert (g.init, g.horizon, s.init, s.horizon, r.init, r.horizon) == ("strips", 1, "strips", 5, "random", 5)
     for p in (g, s, r):
         assert (p.samples, p.sigma, p.beta_v, p.beta_d) == (25, 0.1, 2.0, 2.0)
-    assert plastr.Plastr().name == "plastr-random"
+    assert plastr.Pi2().name == "plastr-random"
 
 
 def test_same_seed_same_plan_for_any_thread_count(sim):
     plans = []
     for threads in (1, 2, 3):
-        p = plastr.Plastr(seed=5, threads=threads, **FAST)
+        p = plastr.Pi2(seed=5, threads=threads, **FAST)
         plans.append((p.plan(sim), p.last_plan.costs, [h.as_tuple() for h in p.last_plan.horizon]))
     assert plans[0] == plans[1] == plans[2]
-    other = plastr.Plastr(seed=6, threads=2, **FAST).plan(sim)
+    other = plastr.Pi2(seed=6, threads=2, **FAST).plan(sim)
     assert other != plans[0][0]
 
 
 def test_threads_from_the_environment(sim):
     code = (
-        "import plastr; p = plastr.Plastr(max_iterations=2);"
+        "import plastr; p = plastr.Pi2(max_iterations=2);"
         "print(p.threads, p.plan(plastr.Simulator(plastr.scenarios.builtin(3, 'margin'))).as_tuple())"
     )
     env = dict(os.environ)
@@ -86,7 +86,7 @@ def test_threads_from_the_environment(sim):
 
 
 def test_last_plan_reports_horizon_iterations_and_costs(sim):
-    p = plastr.Plastr(max_iterations=6)
+    p = plastr.Pi2(max_iterations=6)
     assert p.last_plan is None
     p.plan(sim)
     r = p.last_plan
@@ -98,10 +98,10 @@ def test_last_plan_reports_horizon_iterations_and_costs(sim):
 def test_the_same_state_gets_the_same_horizon_and_reset_forgets_it(sim):
     # (the shift after an executed sweep is tested in the Rust core)
     s = sim.copy()
-    p = plastr.Plastr(init="strips", max_iterations=1)  # one iteration: no update
+    p = plastr.Pi2(init="strips", max_iterations=1)  # one iteration: no update
     p.plan(s)
     first = p.last_plan.horizon
-    p2 = plastr.Plastr(init="strips", max_iterations=1)
+    p2 = plastr.Pi2(init="strips", max_iterations=1)
     p2.plan(s)
     assert [h.as_tuple() for h in p2.last_plan.horizon] == [h.as_tuple() for h in first]
     assert p.last_plan.iterations == 1
@@ -129,13 +129,13 @@ def test_baselines_follow_their_definitions():
 @pytest.mark.parametrize(
     "make, match",
     [
-        (lambda: plastr.Plastr(samples=0), "samples must be at least 1, got 0"),
-        (lambda: plastr.Plastr(horizon=0), "horizon must be at least 1, got 0"),
-        (lambda: plastr.Plastr(sigma=-0.1), "sigma must lie in"),
-        (lambda: plastr.Plastr(beta_v=float("nan")), "beta_v must be finite"),
-        (lambda: plastr.Plastr(init="greedy"), "init must be 'random' or 'strips'"),
-        (lambda: plastr.Plastr(threads=0), "threads must lie in 1..=1024, got 0"),
-        (lambda: plastr.Plastr(seed=-1), r"seed must be an integer in \[0, 2\*\*64\)"),
+        (lambda: plastr.Pi2(samples=0), "samples must be at least 1, got 0"),
+        (lambda: plastr.Pi2(horizon=0), "horizon must be at least 1, got 0"),
+        (lambda: plastr.Pi2(sigma=-0.1), "sigma must lie in"),
+        (lambda: plastr.Pi2(beta_v=float("nan")), "beta_v must be finite"),
+        (lambda: plastr.Pi2(init="greedy"), "init must be 'random' or 'strips'"),
+        (lambda: plastr.Pi2(threads=0), "threads must lie in 1..=1024, got 0"),
+        (lambda: plastr.Pi2(seed=-1), r"seed must be an integer in \[0, 2\*\*64\)"),
         (lambda: plastr.planner("plastr-fast"), "unknown planner 'plastr-fast'"),
         (lambda: plastr.Strips(sections=0), "sections must be at least 1, got 0"),
         (lambda: plastr.HighToLow(extension=-1), "extension must be a finite length >= 0"),
@@ -173,14 +173,14 @@ def test_run_episode(sim):
 
 def test_episodes_are_reproducible_with_plastr():
     scene = plastr.scenarios.builtin(8, "margin")
-    a = plastr.run_episode(scene, plastr.Plastr(seed=1, threads=1, max_iterations=3), actions=3)
-    b = plastr.run_episode(scene, plastr.Plastr(seed=1, threads=2, max_iterations=3), actions=3)
+    a = plastr.run_episode(scene, plastr.Pi2(seed=1, threads=1, max_iterations=3), actions=3)
+    b = plastr.run_episode(scene, plastr.Pi2(seed=1, threads=2, max_iterations=3), actions=3)
     assert [s.as_tuple() for s in a.sweeps] == [s.as_tuple() for s in b.sweeps]
     assert a.final.rmse == b.final.rmse
 
 
 def test_ctrl_c_stops_a_long_plan(sim):
-    p = plastr.Plastr(max_iterations=100000, patience=100000, samples=50, threads=2)
+    p = plastr.Pi2(max_iterations=100000, patience=100000, samples=50, threads=2)
     timer = threading.Timer(0.3, lambda: signal.raise_signal(signal.SIGINT))
     timer.start()
     t = time.perf_counter()
@@ -204,14 +204,14 @@ def test_presets_and_defaults_come_from_the_core():
     assert plastr.PLASTR_PRESETS == ["greedy", "strips", "random"]
     for preset in plastr.PLASTR_PRESETS:
         p = plastr.planner(f"plastr-{preset}", threads=1)
-        assert p.name == f"plastr-{preset}" == plastr.Plastr(preset=preset, threads=1).name
-    default = plastr.Plastr(threads=1)
+        assert p.name == f"plastr-{preset}" == plastr.Pi2(preset=preset, threads=1).name
+    default = plastr.Pi2(threads=1)
     assert (default.name, default.init, default.horizon, default.samples) == ("plastr-random", "random", 5, 25)
     # a preset sets init and horizon unless they are given
-    p = plastr.Plastr(preset="greedy", horizon=3, threads=1)
+    p = plastr.Pi2(preset="greedy", horizon=3, threads=1)
     assert (p.init, p.horizon, p.name) == ("strips", 3, "plastr-strips")
     with pytest.raises(InvalidValueError, match="unknown PLASTR preset 'fast'"):
-        plastr.Plastr(preset="fast")
+        plastr.Pi2(preset="fast")
     assert (plastr.Strips().sections, plastr.HighToLow().extension, plastr.Random().seed) == (20, 0.1, 0)
 
 
@@ -306,3 +306,96 @@ def test_ctrl_c_stops_a_long_plastr_plan(sim):
 def test_bad_plastr_parameters(make, error, match):
     with pytest.raises(error, match=match):
         make()
+
+
+def test_pi2_and_elites_show_and_expose_every_setting():
+    p = plastr.Pi2(threads=1, tolerance=0.01, patience=4, max_iterations=7, sensitivity=5.0, sections=9)
+    assert repr(p) == (
+        "Pi2(init='random', horizon=5, samples=25, sigma=0.1, beta_v=2.0, beta_d=2.0, seed=0, threads=1, "
+        "tolerance=0.01, patience=4, max_iterations=7, sensitivity=5.0, sections=9)"
+    )
+    assert (p.tolerance, p.patience, p.max_iterations, p.sensitivity, p.sections) == (0.01, 4, 7, 5.0, 9)
+    e = plastr.Elites(threads=1, off=["refine"], children=5)
+    assert repr(e) == (
+        "Elites(horizon=1, samples=64, children=5, elites=4, iterations=12, sigma=0.05, anneal=0.75, "
+        "beta_v=2.0, beta_d=2.0, seed=0, threads=1, off=['refine'])"
+    )
+    assert (e.samples, e.children, e.elites, e.iterations, e.sigma, e.anneal) == (64, 5, 4, 12, 0.05, 0.75)
+    # the repr is the constructor call that makes the same planner
+    assert repr(eval(repr(e), {"Elites": plastr.Elites})) == repr(e)
+    assert repr(eval(repr(p), {"Pi2": plastr.Pi2})) == repr(p)
+    assert isinstance(p, plastr.planners.SamplingPlanner) and isinstance(e, plastr.planners.SamplingPlanner)
+
+
+def test_plastr_is_the_deprecated_name_of_pi2(sim):
+    with pytest.warns(DeprecationWarning, match="renamed plastr.Pi2"):
+        old = plastr.Plastr(seed=2, threads=1, **FAST)
+    assert isinstance(old, plastr.Pi2) and old.name == "plastr-random" and repr(old).startswith("Plastr(init=")
+    assert old.plan(sim) == plastr.Pi2(seed=2, threads=1, **FAST).plan(sim)
+
+
+def test_the_core_parses_planner_names_once():
+    PlannerName = plastr.planners.PlannerName
+    assert list(plastr.PLANNERS) == plastr._core.PLANNER_NAMES
+    assert list(plastr.PLANNERS)[-1] == "plastr" and len(plastr.PLANNERS) == 7
+    kinds = {
+        n: (PlannerName(n).is_plastr, PlannerName(n).takes_seed, PlannerName(n).takes_threads) for n in plastr.PLANNERS
+    }
+    assert kinds["random"] == (False, True, False) and kinds["strips"] == (False, False, False)
+    assert kinds["plastr-greedy"] == kinds["plastr"] == (True, True, True)
+    assert PlannerName("plastr-no-refine") == PlannerName("plastr-no-refine") != PlannerName("plastr")
+    with pytest.raises(InvalidValueError, match="unknown planner 'plastr-fast'; known: random, high-to-low"):
+        PlannerName("plastr-fast")
+    # seed and threads go where they are taken; the experiment driver makes its planners so
+    from plastr.experiment import make_planner
+
+    assert make_planner("strips", 5, 2).name == "strips"
+    p = make_planner("plastr-greedy", 5, 2)
+    assert (p.seed, p.threads, p.horizon) == (5, 2, 1)
+    assert plastr.planner("random", seed=9).seed == 9
+    assert plastr.planner("strips", sections=4).sections == 4
+    with pytest.raises(InvalidValueError, match="preset is set by the planner name 'plastr-greedy'"):
+        plastr.planner("plastr-greedy", preset="random")
+    with pytest.raises(InvalidTypeError, match="name must be text"):
+        plastr.planner(3)
+
+
+class _Unaware:
+    """A planner that never says the wall is finished (as before item 7)."""
+
+    def __init__(self, inner):
+        self.inner, self.name = inner, inner.name
+
+    def plan(self, sim):
+        return self.inner.plan(sim)
+
+    def reset(self):
+        self.inner.reset()
+
+
+#: paper wall 0 (the demo's) is finished by plastr in 5 sweeps
+FINISHED_ACTIONS = 8
+
+
+def test_plastr_ends_the_episode_on_a_finished_wall():
+    scene = plastr.scenarios.builtin(0, "paper")
+    ep = plastr.run_episode(scene, plastr.planner("plastr", threads=2), actions=FINISHED_ACTIONS)
+    assert ep.actions_used < FINISHED_ACTIONS and len(ep.sweeps) == ep.actions_used
+    assert ep.final.rmse == 0.0 and len(ep.metrics) == FINISHED_ACTIONS + 1
+    done = ep.metrics[ep.actions_used].as_dict()
+    assert [m.as_dict() for m in ep.metrics[ep.actions_used :]] == [done] * (FINISHED_ACTIONS + 1 - ep.actions_used)
+    # the same planner that cannot say so: the same sweeps up to there, then idle ones
+    old = plastr.run_episode(scene, _Unaware(plastr.planner("plastr", threads=2)), actions=FINISHED_ACTIONS)
+    assert old.actions_used == FINISHED_ACTIONS
+    assert old.sweeps[: ep.actions_used] == ep.sweeps
+    assert [m.as_dict() for m in old.metrics[: ep.actions_used + 1]] == [
+        m.as_dict() for m in ep.metrics[: ep.actions_used + 1]
+    ]
+    assert old.trowel_distance > ep.trowel_distance
+    assert all(s.length < 0.01 for s in old.sweeps[ep.actions_used :])
+    # the paper's planner and the baselines keep to the fixed number of actions
+    sim = plastr.Simulator(scene)
+    for s in ep.sweeps:
+        sim.sweep(s.start, s.goal)
+    assert plastr.planner("plastr").finished(sim) and not plastr.planner("plastr-greedy").finished(sim)
+    assert not plastr.planner("plastr").finished(plastr.Simulator(scene))

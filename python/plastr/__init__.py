@@ -1,8 +1,8 @@
 """plastr: planning for autonomous sampling-based plaster trowelling.
 
-A fast 2.5-D trowelling simulator (the PLASTR paper's Algorithm 1), the PLASTR
-planner (Algorithm 2) with its baselines, and the project's own planner ``plastr``
-(the one to use), in Rust, driven from Python::
+A fast 2.5-D trowelling simulator (the PLASTR paper's Algorithm 1), the paper's PLASTR
+planner (Algorithm 2, ``Pi2``) with its baselines, and the project's own planner
+``plastr`` (``Elites``, the one to use), in Rust, driven from Python::
 
     import plastr
     scene = plastr.scenarios.builtin(0)
@@ -27,7 +27,6 @@ from ._core import (
     Metrics,
     Model,
     PlanReport,
-    Plastr,
     Simulator,
     Sweep,
     SweepResult,
@@ -37,7 +36,19 @@ from ._core import (
 from .episode import Episode, run_episode
 from .errors import ExperimentError, InvalidTypeError, InvalidValueError, PlastrError, ScenarioFileError
 from .experiment import Experiment, run_experiment
-from .planners import ELITE_MECHANISMS, PLANNERS, PLASTR_PRESETS, Elites, HighToLow, Random, Strips, is_planner, planner
+from .planners import (
+    ELITE_MECHANISMS,
+    PLANNERS,
+    PLASTR_PRESETS,
+    Elites,
+    HighToLow,
+    Pi2,
+    Plastr,
+    Random,
+    Strips,
+    is_planner,
+    planner,
+)
 from .robot import Robot
 from .scene import Scene
 from .world import Loop, World, run_closed_loop
@@ -53,6 +64,7 @@ __all__ = [
     "ExperimentError",
     "HighToLow",
     "PlanReport",
+    "Pi2",
     "Plastr",
     "Random",
     "Robot",

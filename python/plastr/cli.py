@@ -237,7 +237,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     d = sub.add_parser(
         "demo",
-        help="trowel a built-in simulated wall with strips and PLASTR, print the metrics and write a small report",
+        help=f"trowel a built-in simulated wall with the planners {DEMO_PLANNERS.replace(',', ' and ')}, "
+        "print the metrics and write a small report",
     )
     d.add_argument("--scenario", type=int, default=0, help=f"built-in wall, 0..{scenarios.COUNT - 1}")
     d.add_argument(

@@ -30,8 +30,9 @@ class Episode:
     trowel_distance: float
     plan_seconds: float
     simulator: Simulator = field(repr=False)
-    #: Sweeps executed: fewer than asked for when a stop rule ended the episode (the
-    #: metrics then repeat the final state up to the actions asked for).
+    #: Sweeps executed: fewer than asked for when a stop rule ended the episode, or the
+    #: planner said the wall was finished (the metrics then repeat the final state up
+    #: to the actions asked for).
     actions_used: int = -1
 
     def __post_init__(self) -> None:
@@ -55,8 +56,9 @@ def play(
     """The loop every episode runs: ``planner`` plans on ``belief``, ``execute`` carries
     the sweep out (and brings ``belief`` up to date), ``truth()`` measures the result;
     ``actions`` times, or until ``stop(sweep)`` says the planned sweep is not worth
-    executing. Checks the planner and the count, and resets the planner first (PLASTR's
-    warm start belongs to one episode)."""
+    executing, or until the planner's ``finished(belief)`` (where it has one) says there
+    is nothing left to do. Checks the planner and the count, and resets the planner
+    first (PLASTR's warm start belongs to one episode)."""
     if isinstance(actions, bool) or not isinstance(actions, int):
         raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
     if not 0 <= actions <= MAX_ACTIONS:
@@ -69,7 +71,10 @@ def play(
     sweeps: List[Sweep] = []
     results: List[SweepResult] = []
     planning = 0.0
+    finished = getattr(planner, "finished", None)
     for i in range(actions):
+        if finished is not None and finished(belief):
+            break
         t = time.perf_counter()
         sweep = planner.plan(belief)
         planning += time.perf_counter() - t
@@ -103,7 +108,9 @@ def run_episode(
 ) -> Episode:
     """Runs ``planner`` on ``scene`` for ``actions`` sweeps: plan, execute in the
     simulator (under ``model``, None: Algorithm 1), measure, repeat. A planner with
-    ``reset()`` (PLASTR) is reset first, so episodes do not share warm starts.
+    ``reset()`` (PLASTR) is reset first, so episodes do not share warm starts. The
+    episode ends early when the planner says the wall is finished (``plastr``: every
+    cell of the work area at the target); ``actions_used`` says how many ran.
     ``progress(i, metrics)`` is called after each action."""
     sim = Simulator(scene, model=model)
     return play(planner, sim, actions, lambda s: sim.sweep(s.start, s.goal), sim.metrics, progress)

@@ -115,16 +115,9 @@ def planner_seed(scenario: str, seed: int) -> int:
 
 def make_planner(name: str, seed: int, threads: Optional[int] = None) -> Any:
     """The planner ``name`` of an episode with planner seed ``seed``, as experiments make
-    it (the seed for those that take one, ``threads`` for those that plan on threads;
-    None: their default)."""
-    kwargs: Dict[str, Any] = {}
-    # the PLASTR presets and the project's planner ('plastr', 'plastr-...') plan on threads
-    sampled = name.split("-")[0] == "plastr"
-    if name == "random" or sampled:
-        kwargs["seed"] = seed
-    if sampled:
-        kwargs["threads"] = threads
-    return planner(name, **kwargs)
+    it: the core's registry gives the seed to those that take one and ``threads`` to
+    those that plan on threads (None: their default)."""
+    return planner(name, seed=seed, threads=threads)
 
 
 def run_job(job: Job, threads: int = 1) -> Record:

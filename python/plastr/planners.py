@@ -15,40 +15,53 @@ their defaults and checks; this module names them (Table II) and types them
   simulator's sweep count: even counts take the section with the most excess plaster
   and sweep upwards (+y) to collect it; odd counts take the section with the most
   missing plaster and sweep downwards to lay it.
-- :class:`Plastr`: Algorithm 2, receding-horizon PI² over simulator rollouts.
+- :class:`Pi2`: the paper's PLASTR (Algorithm 2), receding-horizon PI² over simulator
+  rollouts; ``planner("plastr-greedy")``, ``"plastr-strips"`` and ``"plastr-random"`` are
+  its Table II configurations. (:class:`Plastr` is its old name, deprecated.)
 - :class:`Elites`: the project's own planner, ``planner("plastr")``, the one to pick:
   an elite search over the same simulator and cost as PLASTR. ``"plastr-no-<mechanism>"``
   names it with a mechanism of :data:`ELITE_MECHANISMS` switched off (hyphens for
-  underscores, e.g. ``"plastr-no-keep-elites"``), for ablations.
+  underscores, e.g. ``"plastr-no-keep-elites"``), for ablations. It says when the wall
+  is finished (``finished(sim)``: every cell of the work area at the target), and an
+  episode then ends early.
+
+The names are parsed once, in the core (:class:`PlannerName`), and :func:`planner`
+makes the planner a name names.
 """
 
 from __future__ import annotations
 
 import functools
-from typing import Any, Callable, Dict, Protocol
+import warnings
+from typing import Any, Callable, Dict, Optional, Protocol, cast
 
 from ._core import (
     ELITE_MECHANISMS,
+    PLANNER_NAMES,
     PLASTR_PRESETS,
     Elites,
     HighToLow,
+    Pi2,
+    PlannerName,
     PlanReport,
-    Plastr,
     Random,
+    SamplingPlanner,
     Simulator,
     Strips,
     Sweep,
-    elites_off,
+    by_name,
 )
-from .errors import InvalidValueError
 
 __all__ = [
     "Planner",
     "Random",
     "HighToLow",
     "Strips",
+    "Pi2",
     "Plastr",
     "Elites",
+    "SamplingPlanner",
+    "PlannerName",
     "ELITE_MECHANISMS",
     "PlanReport",
     "Sweep",
@@ -66,39 +79,41 @@ class Planner(Protocol):
     def plan(self, sim: Simulator) -> Sweep: ...
 
 
-#: Table II by name, then the project's own planner. PLASTR presets (the core's
-#: ``PLASTR_PRESETS``): 'greedy' (strips init, N = 1), 'strips' (strips init, N = 5),
-#: 'random' (random init, N = 5); all K = 25, σ = 0.1 m, β_V = β_d = 2. 'plastr':
-#: :class:`Elites` with its defaults.
-PLANNERS: Dict[str, Callable[..., Planner]] = {
-    "random": Random,
-    "high-to-low": HighToLow,
-    "strips": Strips,
-    **{f"plastr-{p}": functools.partial(Plastr, preset=p) for p in PLASTR_PRESETS},
-    "plastr": Elites,
-}
+class Plastr(Pi2):
+    """Deprecated name of :class:`Pi2` (the paper's PI² planner; the project's own
+    planner, ``planner("plastr")``, is :class:`Elites`). Kept for one release."""
+
+    def __new__(cls, *args: Any, **kwargs: Any) -> "Plastr":
+        warnings.warn(
+            "plastr.Plastr is renamed plastr.Pi2 (the paper's PI² planner); planner('plastr') is plastr.Elites",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return cast("Plastr", super().__new__(cls, *args, **kwargs))
+
+
+#: Table II by name, then the project's own planner (the core's ``PLANNER_NAMES``).
+#: PLASTR presets (the core's ``PLASTR_PRESETS``): 'greedy' (strips init, N = 1),
+#: 'strips' (strips init, N = 5), 'random' (random init, N = 5); all K = 25,
+#: σ = 0.1 m, β_V = β_d = 2, as :class:`Pi2`. 'plastr': :class:`Elites` with its
+#: defaults.
+PLANNERS: Dict[str, Callable[..., Planner]] = {name: functools.partial(by_name, name) for name in PLANNER_NAMES}
 
 
 def is_planner(name: str) -> bool:
     """Whether :func:`planner` knows ``name``."""
     if not isinstance(name, str):
         return False
-    if name in PLANNERS:
-        return True
     try:
-        return elites_off(name) is not None
-    except (ValueError, TypeError):
+        PlannerName(name)
+    except ValueError:
         return False
+    return True
 
 
-def planner(name: str, **kwargs: Any) -> Planner:
+def planner(name: str, seed: Optional[int] = None, threads: Optional[int] = None, **kwargs: Any) -> Planner:
     """A planner by name (see :data:`PLANNERS`, and ``"plastr-no-<mechanism>"`` for
-    :class:`Elites` with mechanisms off); ``kwargs`` go to its constructor (e.g.
-    ``seed``, ``threads``)."""
-    make = PLANNERS.get(name) if isinstance(name, str) else None
-    if make is not None:
-        return make(**kwargs)
-    off = elites_off(name) if isinstance(name, str) else None
-    if off is None:
-        raise InvalidValueError(f"unknown planner {name!r}; known: {', '.join(PLANNERS)}")
-    return Elites(off=off, **kwargs)
+    :class:`Elites` with mechanisms off): ``seed`` and ``threads`` go to the planners
+    that take them (None: their default), ``kwargs`` to its constructor (e.g.
+    ``sections``, ``max_iterations``)."""
+    return cast(Planner, by_name(name, seed, threads, **kwargs))

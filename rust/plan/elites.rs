@@ -16,10 +16,10 @@
 //! iteration, k), every ranking breaks ties by the candidate's position, and rollouts
 //! do not depend on the thread, so a plan is bit-identical for any thread count.
 
-use super::pi2::{pool, PlanReport};
-use super::rollout::{Cost, Rollouts};
+use super::rollout::{non_negative, CostWeights, Rollouts};
+use super::sampler::{PlanReport, Previous, Sampler, Search};
 use super::Sweep;
-use crate::error::{at_least, finite, positive, within, Error, Result};
+use crate::error::{at_least, positive, within, Error, Result};
 use crate::rng::Rng;
 use crate::sim::Simulator;
 
@@ -140,8 +140,8 @@ pub struct ElitesConfig {
     pub sigma: f64,
     /// ...multiplied by this after each iteration.
     pub anneal: f64,
-    pub beta_v: f64,
-    pub beta_d: f64,
+    /// β_V and β_d, as PLASTR's.
+    pub cost: CostWeights,
     pub mechanisms: Mechanisms,
     pub seed: u64,
 }
@@ -156,8 +156,7 @@ impl Default for ElitesConfig {
             iterations: 12,
             sigma: 0.05,
             anneal: 0.75,
-            beta_v: 2.0,
-            beta_d: 2.0,
+            cost: CostWeights::default(),
             mechanisms: Mechanisms::default(),
             seed: 0,
         }
@@ -165,21 +164,12 @@ impl Default for ElitesConfig {
 }
 
 impl ElitesConfig {
-    pub fn cost(&self) -> Cost {
-        Cost {
-            beta_v: self.beta_v,
-            beta_d: self.beta_d,
-        }
-    }
-
     pub fn validate(&self) -> Result<()> {
         at_least("horizon", self.horizon, 1)?;
         at_least("samples", self.samples, 1)?;
         at_least("elites", self.elites, 1)?;
-        let non_negative = |name, v: f64| within(name, finite(name, v)?, 0.0, f64::INFINITY);
         non_negative("sigma", self.sigma)?;
-        non_negative("beta_v", self.beta_v)?;
-        non_negative("beta_d", self.beta_d)?;
+        self.cost.validate()?;
         positive("anneal", self.anneal)?;
         within("anneal", self.anneal, 0.0, 1.0)?;
         Ok(())
@@ -315,53 +305,33 @@ fn moved(s: &Sweep, e: [f64; 4]) -> Sweep {
     Sweep::new([cx - hx, cy - hy], [cx + hx, cy + hy])
 }
 
-/// The elite-search planner: keeps its thread pool and the last plan's report; each
-/// plan starts afresh from the state.
-pub struct Elites {
-    config: ElitesConfig,
-    pool: rayon::ThreadPool,
-    report: Option<PlanReport>,
-}
+/// The elite-search planner, `plastr`: each plan starts afresh from the state.
+pub type Elites = Sampler<ElitesConfig>;
 
-impl Elites {
-    /// `threads` in 1..=[`super::MAX_THREADS`] rayon workers; results do not depend on it.
-    pub fn new(config: ElitesConfig, threads: usize) -> Result<Self> {
-        config.validate()?;
-        let pool = pool(threads)?;
-        Ok(Self {
-            config,
-            pool,
-            report: None,
-        })
+impl Search for ElitesConfig {
+    fn validate(&self) -> Result<()> {
+        ElitesConfig::validate(self)
     }
 
-    pub fn config(&self) -> &ElitesConfig {
-        &self.config
+    /// 'plastr', with the mechanisms switched off after it ('plastr-no-refine').
+    fn name(&self) -> String {
+        self.mechanisms.planner_name()
     }
 
-    pub fn threads(&self) -> usize {
-        self.pool.current_num_threads()
-    }
-
-    pub fn report(&self) -> Option<&PlanReport> {
-        self.report.as_ref()
-    }
-
-    /// Forgets the last plan's report (a new episode).
-    pub fn reset(&mut self) {
-        self.report = None;
-    }
-
-    /// The next sweep for `sim`'s state; `stop` is asked between iterations, and when
-    /// it says yes planning ends and `None` is returned.
-    pub fn plan_with(&mut self, sim: &Simulator, stop: &mut dyn FnMut() -> bool) -> Option<Sweep> {
-        let c = &self.config;
+    fn search(
+        &self,
+        pool: &rayon::ThreadPool,
+        sim: &Simulator,
+        _previous: Option<&Previous>,
+        stop: &mut dyn FnMut() -> bool,
+    ) -> Option<PlanReport> {
+        let c = self;
         let m = c.mechanisms;
         let n = c.horizon;
         let replan = sim.sweep_count();
         let area = *sim.work_area();
         let rho = sim.map().resolution();
-        let rollouts = Rollouts::new(c.cost(), &self.pool, sim);
+        let rollouts = Rollouts::new(c.cost, pool, sim);
         let mut order = 0;
         let mut evaluate = |plans: Vec<Vec<Sweep>>| -> Vec<Candidate> {
             let evals = rollouts.evaluate(&plans);
@@ -370,7 +340,7 @@ impl Elites {
                 .zip(evals)
                 .map(|(plan, e)| {
                     order += 1;
-                    let extra = if m.conserve { c.beta_v * e.shortfall } else { 0.0 };
+                    let extra = if m.conserve { c.cost.beta_v * e.shortfall } else { 0.0 };
                     Candidate {
                         plan,
                         cost: e.total() + extra,
@@ -471,19 +441,25 @@ impl Elites {
             }
         }
 
-        let first_sweep = best.plan[0].at_least(rho, &area);
-        self.report = Some(PlanReport {
+        Some(PlanReport {
             horizon: best.plan,
             iterations: costs.len(),
             costs,
             best_cost: best.cost,
-        });
-        Some(first_sweep)
+        })
     }
 
-    /// [`Elites::plan_with`] without interruption.
-    pub fn plan(&mut self, sim: &Simulator) -> Sweep {
-        self.plan_with(sim, &mut || false).expect("never stopped")
+    /// Every cell of the work area is exactly at the target: the terminal cost
+    /// Σ |G − T| is 0, its least, so no sweep can lower it, and what a sweep could
+    /// still change (plaster carried, distance) is of no use to the wall. The search
+    /// would only idle (its one-cell sweep), so the episode can end.
+    fn finished(&self, sim: &Simulator) -> bool {
+        let g = sim.map().geometry();
+        let (data, target) = (sim.map().data(), sim.target_height());
+        sim.work_area()
+            .cells
+            .rows(g)
+            .all(|(_, row)| data[row].iter().all(|&v| v == target))
     }
 }
 
@@ -560,6 +536,22 @@ mod tests {
         let flat = Simulator::new(&Scene::new(map, None, Trowel::default(), 0.0).unwrap());
         let sw = p.plan(&flat);
         assert!(sw.length() < 0.01, "{sw:?}");
+        // which is why a wall at the target everywhere is finished, and only then (at
+        // 2⁻⁸ m the mean, hence the target, is exact; at 4 mm it is not)
+        use crate::plan::{Pi2, Pi2Config, Planner};
+        assert!(!p.finished(&flat) && !p.finished(&s));
+        let map = crate::ElevationMap::new(150, 200, vec![0.00390625; 150 * 200], 0.005, [0.0, 0.0]).unwrap();
+        let flat = Simulator::new(&Scene::new(map, None, Trowel::default(), 0.0).unwrap());
+        assert!(p.finished(&flat));
+        let mut bumped = flat.clone();
+        bumped.sweep([0.2, 0.2], [0.21, 0.2]).unwrap();
+        assert_eq!(bumped.map(), flat.map(), "a sweep on a finished wall changes nothing");
+        let mut off = flat.map().clone();
+        off.data_mut()[75 * 200 + 100] += 1e-9;
+        let nearly = Simulator::new(&Scene::new(off, None, Trowel::default(), 0.0).unwrap());
+        assert!(!p.finished(&nearly), "one cell a nanometre high is not finished");
+        // the paper's planner keeps to its fixed number of actions
+        assert!(!Pi2::new(Pi2Config::default(), 1).unwrap().finished(&flat));
     }
 
     #[test]
@@ -605,6 +597,13 @@ mod tests {
             },
             ElitesConfig {
                 sigma: f64::NAN,
+                ..ElitesConfig::default()
+            },
+            ElitesConfig {
+                cost: CostWeights {
+                    beta_v: 2.0,
+                    beta_d: -1.0,
+                },
                 ..ElitesConfig::default()
             },
         ] {

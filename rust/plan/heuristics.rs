@@ -4,7 +4,7 @@
 //! when the planner is made), so it plans the same sweep for the same state and can
 //! also initialise PLASTR's horizon.
 
-use super::Sweep;
+use super::{Planner, PlannerName, Sweep};
 use crate::error::{at_least, length, Result};
 use crate::rng::Rng;
 use crate::sim::Simulator;
@@ -86,6 +86,23 @@ impl Strips {
         strips(sim, self.sections, Some(phase))
     }
 }
+
+/// The baselines plan in one step, on the calling thread, and keep nothing between plans.
+macro_rules! baseline_planner {
+    ($($t:ty => $name:expr),*) => {$(
+        impl Planner for $t {
+            fn name(&self) -> String {
+                $name.name()
+            }
+
+            fn plan_with(&mut self, sim: &Simulator, _stop: &mut dyn FnMut() -> bool) -> Option<Sweep> {
+                Some(<$t>::plan(self, sim))
+            }
+        }
+    )*};
+}
+
+baseline_planner!(Random => PlannerName::Random, HighToLow => PlannerName::HighToLow, Strips => PlannerName::Strips);
 
 /// Random: start and goal uniform in the work area, drawn from the stream keyed by
 /// `keys` (planners key it by seed and sweep count). Redrawn while shorter than a cell.

@@ -1,18 +1,65 @@
-//! Planners (paper section III): the heuristic baselines of Table II and PLASTR
-//! (Algorithm 2). Every planner returns sweeps whose start and goal lie in the work
-//! area and that are at least one cell long, and never changes the simulator it is
-//! given.
+//! Planners (paper section III): the heuristic baselines of Table II, the paper's
+//! PLASTR ([`Pi2`], Algorithm 2) and the project's own planner `plastr` ([`Elites`]).
+//! Every planner is a [`Planner`]; [`by_name`] makes one from the name users type.
+//! Every planner returns sweeps whose start and goal lie in the work area and that are
+//! at least one cell long, and never changes the simulator it is given.
 
 mod elites;
 mod heuristics;
 mod pi2;
+mod pool;
+mod registry;
 mod rollout;
+mod sampler;
 
 pub use elites::{Elites, ElitesConfig, Mechanisms};
 pub use heuristics::{HighToLow, Random, Strips};
-pub use pi2::{threads, Init, Iteration, Optimizer, Pi2Config, PlanReport, Plastr, MAX_THREADS, PRESETS};
+#[allow(deprecated)]
+pub use pi2::Plastr;
+pub use pi2::{Init, Iteration, Optimizer, Pi2, Pi2Config, PRESETS};
+pub use pool::{threads, MAX_THREADS};
+pub use registry::{by_name, names, PlannerName};
+pub use rollout::CostWeights;
+pub use sampler::{PlanReport, Previous, Sampler, Search};
 
 use crate::sim::grid::WorkArea;
+use crate::sim::Simulator;
+
+/// A planner: the next sweep for a simulator's state.
+pub trait Planner: Send + Sync {
+    /// The name users type for it (`"strips"`, `"plastr-greedy"`, `"plastr-no-refine"`).
+    fn name(&self) -> String;
+
+    /// The next sweep for `sim`'s state; `sim` is not changed. `stop` is asked between
+    /// iterations of a long plan; when it says yes, planning ends and `None` is returned.
+    fn plan_with(&mut self, sim: &Simulator, stop: &mut dyn FnMut() -> bool) -> Option<Sweep>;
+
+    /// [`Planner::plan_with`] without interruption.
+    fn plan(&mut self, sim: &Simulator) -> Sweep {
+        self.plan_with(sim, &mut || false).expect("never stopped")
+    }
+
+    /// Forgets what earlier plans left (a new episode).
+    fn reset(&mut self) {}
+
+    /// What the last plan did, for planners that optimise.
+    fn report(&self) -> Option<&PlanReport> {
+        None
+    }
+
+    /// The worker threads it plans on.
+    fn threads(&self) -> usize {
+        1
+    }
+
+    /// Whether nothing is left to do on `sim`'s state by this planner's own measure,
+    /// so an episode can end before its last action. Only the project's planner says
+    /// so (on a wall at the target everywhere); the baselines and PI² keep to the
+    /// paper's fixed number of actions.
+    fn finished(&self, _sim: &Simulator) -> bool {
+        false
+    }
+}
 
 /// An action θ = (x_start, y_start, x_goal, y_goal): a straight sweep of the trailing
 /// edge's centre, metres, map frame.

@@ -1,4 +1,5 @@
-//! PLASTR (paper Algorithm 2): receding-horizon PI²/STOMP over simulator rollouts.
+//! The paper's PLASTR (Algorithm 2), [`Pi2`]: receding-horizon PI²/STOMP over
+//! simulator rollouts.
 //!
 //! Each iteration perturbs the N-sweep plan θ into K noisy copies θ + ε_k, rolls each
 //! out from the current state (grid and buffer) on rayon, and moves θ by the
@@ -11,9 +12,10 @@
 //! iteration, k), and rollouts are independent of the worker that runs them, so a plan
 //! is bit-identical for any thread count.
 
-use super::rollout::{Cost, Eval, Rollouts};
+use super::rollout::{non_negative, CostWeights, Eval, Rollouts};
+use super::sampler::{PlanReport, Previous, Sampler, Search};
 use super::{heuristics, Strips, Sweep};
-use crate::error::{at_least, count_within, finite, positive, within, Error, Result};
+use crate::error::{at_least, positive, Error, Result};
 use crate::rng::Rng;
 use crate::sim::Simulator;
 
@@ -51,39 +53,6 @@ impl Init {
     }
 }
 
-/// The worker threads to plan with: `requested`, else the `PLASTR_THREADS` environment
-/// variable, else the number of cores; checked against 1..=[`MAX_THREADS`].
-pub fn threads(requested: Option<usize>) -> Result<usize> {
-    let n = match requested {
-        Some(n) => n,
-        None => match std::env::var("PLASTR_THREADS") {
-            Ok(v) => v.trim().parse::<usize>().map_err(|_| Error::BadEnvironment {
-                name: "PLASTR_THREADS",
-                value: v,
-                expected: "a positive integer",
-            })?,
-            Err(_) => std::thread::available_parallelism().map_or(1, |n| n.get()),
-        },
-    };
-    count_within("threads", n, 1, MAX_THREADS)
-}
-
-/// A planner's pool of `threads` rayon workers, checked against 1..=[`MAX_THREADS`].
-pub(super) fn pool(threads: usize) -> Result<rayon::ThreadPool> {
-    count_within("threads", threads, 1, MAX_THREADS)?;
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .thread_name(|i| format!("plastr-{i}"))
-        .build()
-        // the system refused that many threads: as a bad count, which it is here
-        .map_err(|_| Error::CountOutOfRange {
-            name: "threads",
-            value: threads,
-            min: 1,
-            max: MAX_THREADS,
-        })
-}
-
 /// PLASTR's parameters. Costs are in cm³ (volumes) and metres (lengths), as in the paper.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pi2Config {
@@ -94,10 +63,8 @@ pub struct Pi2Config {
     pub samples: usize,
     /// Exploration noise σ on each coordinate, metres.
     pub sigma: f64,
-    /// Weight of the volume a sweep removes from work area + buffer, per cm³.
-    pub beta_v: f64,
-    /// Weight of a sweep's length, per metre.
-    pub beta_d: f64,
+    /// β_V (per cm³ of plaster lost) and β_d (per metre swept).
+    pub cost: CostWeights,
     /// STOMP's sensitivity (its h) on min–max normalised costs.
     pub sensitivity: f64,
     /// The noiseless cost has converged when its relative change stays below this...
@@ -118,9 +85,6 @@ pub const PRESETS: [(&str, Init, usize); 3] = [
     ("random", Init::Random, 5),
 ];
 
-/// More worker threads than this is a mistake (each holds a scratch simulator).
-pub const MAX_THREADS: usize = 1024;
-
 impl Default for Pi2Config {
     /// PLASTR 'random' of Table II: random init, N = 5, K = 25, σ = 0.1 m, β_V = β_d = 2.
     fn default() -> Self {
@@ -129,8 +93,7 @@ impl Default for Pi2Config {
             horizon: 5,
             samples: 25,
             sigma: 0.1,
-            beta_v: 2.0,
-            beta_d: 2.0,
+            cost: CostWeights::default(),
             sensitivity: 10.0,
             tolerance: 1e-3,
             patience: 3,
@@ -169,41 +132,17 @@ impl Pi2Config {
         }
     }
 
-    /// The cost's weights.
-    pub fn cost(&self) -> Cost {
-        Cost {
-            beta_v: self.beta_v,
-            beta_d: self.beta_d,
-        }
-    }
-
     pub fn validate(&self) -> Result<()> {
         at_least("horizon", self.horizon, 1)?;
         at_least("samples", self.samples, 1)?;
         at_least("max_iterations", self.max_iterations, 1)?;
         at_least("patience", self.patience, 1)?;
-        let non_negative = |name, v: f64| within(name, finite(name, v)?, 0.0, f64::INFINITY);
         non_negative("sigma", self.sigma)?;
-        non_negative("beta_v", self.beta_v)?;
-        non_negative("beta_d", self.beta_d)?;
+        self.cost.validate()?;
         non_negative("tolerance", self.tolerance)?;
         positive("sensitivity", self.sensitivity)?;
         Ok(())
     }
-}
-
-/// What the last plan did, to draw the paper's Fig. 4.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlanReport {
-    /// The optimised horizon (the cheapest plan seen); its first sweep is executed.
-    pub horizon: Vec<Sweep>,
-    /// Iterations run.
-    pub iterations: usize,
-    /// The noiseless cost Q(θ) of the plan each iteration started from.
-    pub costs: Vec<f64>,
-    /// The cost of the returned horizon: the cheapest plan evaluated (the noiseless
-    /// plans and the noisy samples alike), never above any entry of `costs`.
-    pub best_cost: f64,
 }
 
 /// One planning problem: a state to plan from, set up once for all its iterations.
@@ -218,7 +157,7 @@ impl<'p> Optimizer<'p> {
     pub fn new(config: &'p Pi2Config, pool: &'p rayon::ThreadPool, sim: &Simulator) -> Self {
         Self {
             config,
-            rollouts: Rollouts::new(config.cost(), pool, sim),
+            rollouts: Rollouts::new(config.cost, pool, sim),
             replan: sim.sweep_count(),
         }
     }
@@ -351,58 +290,40 @@ fn weights(s: &[f64], sensitivity: f64) -> Vec<f64> {
     w.iter().map(|v| v / total).collect()
 }
 
-/// The PLASTR planner: keeps its thread pool and the previous horizon (the warm start).
-pub struct Plastr {
-    config: Pi2Config,
-    pool: rayon::ThreadPool,
-    /// The last optimised horizon and the sweep count it was planned at.
-    warm: Option<(u64, Vec<Sweep>)>,
-    report: Option<PlanReport>,
-}
+/// The paper's PLASTR planner (Algorithm 2): PI² with a warm start, the previous
+/// horizon, kept for the episode.
+pub type Pi2 = Sampler<Pi2Config>;
 
-impl Plastr {
-    /// `threads` in 1..=[`MAX_THREADS`] rayon workers; results do not depend on it.
-    pub fn new(config: Pi2Config, threads: usize) -> Result<Self> {
-        config.validate()?;
-        let pool = pool(threads)?;
-        Ok(Self {
-            config,
-            pool,
-            warm: None,
-            report: None,
-        })
+/// The old name of [`Pi2`], kept for one release.
+#[deprecated(note = "renamed Pi2: it is the paper's PI² planner (the project's `plastr` planner is Elites)")]
+pub type Plastr = Pi2;
+
+impl Search for Pi2Config {
+    fn validate(&self) -> Result<()> {
+        Pi2Config::validate(self)
     }
 
-    pub fn config(&self) -> &Pi2Config {
-        &self.config
+    /// The Table II name: plastr-greedy (strips init, N = 1), plastr-strips, plastr-random.
+    fn name(&self) -> String {
+        format!("plastr-{}", self.preset_name())
     }
 
-    pub fn threads(&self) -> usize {
-        self.pool.current_num_threads()
-    }
-
-    pub fn report(&self) -> Option<&PlanReport> {
-        self.report.as_ref()
-    }
-
-    /// Forgets the warm start (a new episode).
-    pub fn reset(&mut self) {
-        self.warm = None;
-        self.report = None;
-    }
-
-    /// The next sweep for `sim`'s state. The horizon is warm-started from the previous
-    /// plan when `sim` is one sweep further than it was then (shifted, new last sweep
-    /// initialised) or at the same sweep (the same horizon again); otherwise it starts
-    /// fresh. `stop` is asked between iterations; when it says yes, planning ends and
-    /// `None` is returned.
-    pub fn plan_with(&mut self, sim: &Simulator, stop: &mut dyn FnMut() -> bool) -> Option<Sweep> {
-        let c = &self.config;
+    /// The horizon is warm-started from the previous plan when `sim` is one sweep
+    /// further than it was then (shifted, new last sweep initialised) or at the same
+    /// sweep (the same horizon again); otherwise it starts fresh.
+    fn search(
+        &self,
+        pool: &rayon::ThreadPool,
+        sim: &Simulator,
+        previous: Option<&Previous>,
+        stop: &mut dyn FnMut() -> bool,
+    ) -> Option<PlanReport> {
+        let c = self;
         let replan = sim.sweep_count();
-        let mut opt = Optimizer::new(c, &self.pool, sim);
-        let mut theta = match &self.warm {
-            Some((at, prev)) if *at + 1 == replan && prev.len() == c.horizon => opt.shifted(prev),
-            Some((at, prev)) if *at == replan && prev.len() == c.horizon => prev.clone(),
+        let mut opt = Optimizer::new(c, pool, sim);
+        let mut theta = match previous {
+            Some((at, prev)) if *at + 1 == replan && prev.horizon.len() == c.horizon => opt.shifted(&prev.horizon),
+            Some((at, prev)) if *at == replan && prev.horizon.len() == c.horizon => prev.horizon.clone(),
             _ => opt.initial(),
         };
         let (mut best, mut best_q) = (theta.clone(), f64::INFINITY);
@@ -430,21 +351,12 @@ impl Plastr {
                 break;
             }
         }
-        let area = sim.work_area();
-        let first = best[0].at_least(sim.map().resolution(), area);
-        self.warm = Some((replan, best.clone()));
-        self.report = Some(PlanReport {
+        Some(PlanReport {
             horizon: best,
             iterations: costs.len(),
             costs,
             best_cost: best_q,
-        });
-        Some(first)
-    }
-
-    /// [`Plastr::plan_with`] without interruption.
-    pub fn plan(&mut self, sim: &Simulator) -> Sweep {
-        self.plan_with(sim, &mut || false).expect("never stopped")
+        })
     }
 }
 
@@ -494,8 +406,8 @@ mod tests {
             max_iterations: 4,
             ..Pi2Config::default()
         };
-        let mut a = Plastr::new(cfg.clone(), 1).unwrap();
-        let mut b = Plastr::new(cfg, 3).unwrap();
+        let mut a = Pi2::new(cfg.clone(), 1).unwrap();
+        let mut b = Pi2::new(cfg, 3).unwrap();
         let (pa, pb) = (a.plan(&s), b.plan(&s));
         assert_eq!(pa, pb);
         assert_eq!(a.report(), b.report());
@@ -506,7 +418,7 @@ mod tests {
         let s = sim(5);
         let before = s.clone();
         for preset in ["greedy", "strips", "random"] {
-            let mut p = Plastr::new(
+            let mut p = Pi2::new(
                 Pi2Config {
                     max_iterations: 3,
                     ..Pi2Config::preset(preset).unwrap()
@@ -529,7 +441,7 @@ mod tests {
     #[test]
     fn the_horizon_is_shifted_after_a_sweep() {
         let mut s = sim(6);
-        let mut p = Plastr::new(
+        let mut p = Pi2::new(
             Pi2Config {
                 init: Init::Strips,
                 max_iterations: 2,
@@ -541,7 +453,7 @@ mod tests {
         let first = p.plan(&s);
         let prev = p.report().unwrap().horizon.clone();
         s.sweep(first.start, first.goal).unwrap();
-        let mut opt = Optimizer::new(&p.config, &p.pool, &s);
+        let mut opt = Optimizer::new(p.config(), p.pool(), &s);
         let shifted = opt.shifted(&prev);
         assert_eq!(&shifted[..4], &prev[1..]);
         // the new last sweep is the strips sweep on the state predicted after the others
@@ -561,7 +473,7 @@ mod tests {
         // lengths, whose optimum is zero length; PI² must shrink the horizon towards it
         let map = crate::ElevationMap::new(150, 200, vec![0.004; 150 * 200], 0.005, [0.0, 0.0]).unwrap();
         let s = Simulator::new(&Scene::new(map, None, Trowel::default(), 0.0).unwrap());
-        let mut p = Plastr::new(
+        let mut p = Pi2::new(
             Pi2Config {
                 max_iterations: 40,
                 patience: 40,
@@ -581,7 +493,7 @@ mod tests {
     #[test]
     fn optimising_lowers_the_noiseless_cost() {
         let s = sim(7);
-        let mut p = Plastr::new(
+        let mut p = Pi2::new(
             Pi2Config {
                 horizon: 1,
                 max_iterations: 25,
@@ -613,13 +525,16 @@ mod tests {
                 ..Pi2Config::default()
             },
             Pi2Config {
-                beta_v: f64::NAN,
+                cost: CostWeights {
+                    beta_v: f64::NAN,
+                    beta_d: 2.0,
+                },
                 ..Pi2Config::default()
             },
         ] {
-            assert!(Plastr::new(bad, 1).is_err());
+            assert!(Pi2::new(bad, 1).is_err());
         }
-        assert!(Plastr::new(Pi2Config::default(), 0).is_err());
+        assert!(Pi2::new(Pi2Config::default(), 0).is_err());
         assert!(Pi2Config::preset("fast")
             .unwrap_err()
             .to_string()
@@ -628,9 +543,5 @@ mod tests {
         for (name, _, _) in PRESETS {
             assert_eq!(Pi2Config::preset(name).unwrap().preset_name(), name);
         }
-        assert_eq!(
-            threads(Some(0)).unwrap_err().to_string(),
-            "threads must lie in 1..=1024, got 0"
-        );
     }
 }

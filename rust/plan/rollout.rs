@@ -12,14 +12,40 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 
 use super::Sweep;
+use crate::error::{finite, within, Result};
 use crate::sim::{CellObserver, Simulator};
 
-/// The cost's weights: β_V per cm³ of plaster lost from work area + buffer, β_d per
-/// metre of sweep.
+/// The cost's weights, shared by every sampling planner: β_V per cm³ of plaster lost
+/// from work area + buffer, β_d per metre of sweep.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Cost {
+pub struct CostWeights {
     pub beta_v: f64,
     pub beta_d: f64,
+}
+
+impl Default for CostWeights {
+    /// Table II's β_V = β_d = 2.
+    fn default() -> Self {
+        Self {
+            beta_v: 2.0,
+            beta_d: 2.0,
+        }
+    }
+}
+
+impl CostWeights {
+    /// Both weights finite and ≥ 0 (a negative weight would reward losing plaster or
+    /// sweeping far).
+    pub fn validate(&self) -> Result<()> {
+        non_negative("beta_v", self.beta_v)?;
+        non_negative("beta_d", self.beta_d)?;
+        Ok(())
+    }
+}
+
+/// A finite value ≥ 0 (noise, weights, tolerances).
+pub(super) fn non_negative(name: &'static str, v: f64) -> Result<f64> {
+    within(name, finite(name, v)?, 0.0, f64::INFINITY)
 }
 
 /// Watches a rollout: keeps the undo log and the changes of work-area volume and of
@@ -81,7 +107,7 @@ struct Worker {
 
 /// Rollouts from one state (grid and buffer), set up once for all its batches.
 pub struct Rollouts<'p> {
-    cost: Cost,
+    cost: CostWeights,
     pool: &'p rayon::ThreadPool,
     /// One scratch simulator and undo log per pool thread (by
     /// `current_thread_index`); the locks are never contended, they only let rayon's
@@ -96,7 +122,7 @@ pub struct Rollouts<'p> {
 }
 
 impl<'p> Rollouts<'p> {
-    pub fn new(cost: Cost, pool: &'p rayon::ThreadPool, sim: &Simulator) -> Self {
+    pub fn new(cost: CostWeights, pool: &'p rayon::ThreadPool, sim: &Simulator) -> Self {
         let g = *sim.map().geometry();
         let mut work = vec![false; g.cell_count()];
         let (mut phi0, mut spare0) = (0.0, sim.buffer().iter().sum::<f64>() / g.cell_area());

@@ -27,9 +27,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<plan::PyRandom>()?;
     m.add_class::<plan::PyHighToLow>()?;
     m.add_class::<plan::PyStrips>()?;
-    m.add_class::<plan::PyPlastr>()?;
+    m.add_class::<plan::PySampling>()?;
+    m.add_class::<plan::PyPi2>()?;
     m.add_class::<plan::PyElites>()?;
-    m.add_function(wrap_pyfunction!(plan::elites_off, m)?)?;
+    m.add_class::<plan::PyPlannerName>()?;
+    m.add_function(wrap_pyfunction!(plan::by_name, m)?)?;
+    m.add("PLANNER_NAMES", crate::plan::names())?;
     m.add_function(wrap_pyfunction!(calibration::table_i, m)?)?;
     m.add("TABLE_I_WITHIN", crate::calibration::WITHIN)?;
     m.add_class::<plan::PyPlanReport>()?;

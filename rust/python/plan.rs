@@ -1,13 +1,14 @@
-//! The planners of [`crate::plan`]: `Sweep`, the baselines and `Plastr`, with their
-//! parameters' defaults and checks taken from the core.
+//! The planners of [`crate::plan`]: `Sweep`, the baselines, `Pi2` and `Elites` (on
+//! one base, `SamplingPlanner`) and the registry `by_name`, with their parameters'
+//! defaults and checks taken from the core.
 
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
+use pyo3::types::{PyDict, PyTuple};
 
 use super::convert;
 use super::errors::value_error;
 use super::sim::{self, PySimulator};
-use crate::plan::{self, ElitesConfig, Init, Pi2Config, PlanReport, Sweep};
+use crate::plan::{self, CostWeights, ElitesConfig, Init, Pi2Config, PlanReport, PlannerName, Sweep};
 
 /// A planned sweep: the trailing edge's centre from ``start`` to ``goal`` ((x, y),
 /// metres, map frame).
@@ -93,8 +94,8 @@ impl PyRandom {
     }
 
     #[classattr]
-    fn name() -> &'static str {
-        "random"
+    fn name() -> String {
+        PlannerName::Random.name()
     }
 
     #[getter]
@@ -134,8 +135,8 @@ impl PyHighToLow {
     }
 
     #[classattr]
-    fn name() -> &'static str {
-        "high-to-low"
+    fn name() -> String {
+        PlannerName::HighToLow.name()
     }
 
     #[getter]
@@ -175,8 +176,8 @@ impl PyStrips {
     }
 
     #[classattr]
-    fn name() -> &'static str {
-        "strips"
+    fn name() -> String {
+        PlannerName::Strips.name()
     }
 
     #[getter]
@@ -255,7 +256,79 @@ fn interruptible(
     }
 }
 
-/// PLASTR (Algorithm 2): receding-horizon PI² over simulator rollouts.
+/// What Pi2 and Elites share: planning on worker threads without the GIL, the last
+/// plan's report, the reset between episodes and whether the wall is finished.
+#[pyclass(name = "SamplingPlanner", module = "plastr", subclass)]
+pub struct PySampling {
+    inner: Box<dyn plan::Planner>,
+}
+
+#[pymethods]
+impl PySampling {
+    /// The next sweep for the simulator's state; ``sim`` is not changed. Releases the
+    /// GIL; Ctrl-C stops it between iterations.
+    fn plan(
+        &mut self,
+        py: Python<'_>,
+        #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>,
+    ) -> PyResult<PySweep> {
+        let (planner, core) = (&mut self.inner, sim.core());
+        interruptible(py, |stop| planner.plan_with(core, stop))
+    }
+
+    /// Whether nothing is left to do on the simulator's state, so an episode can end
+    /// early: for ``plastr``, every cell of the work area at the target; Pi2 never
+    /// says so (the paper runs a fixed number of actions).
+    fn finished(&self, #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>) -> bool {
+        self.inner.finished(sim.core())
+    }
+
+    /// Forgets the last plan (Pi2's warm start), as at the start of a new episode.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// The last plan's optimised horizon, iterations and cost history (None before
+    /// the first plan).
+    #[getter]
+    fn last_plan(&self) -> Option<PyPlanReport> {
+        self.inner.report().map(PyPlanReport::from)
+    }
+
+    /// The planner name: ``plastr-greedy``, ``plastr-strips``, ``plastr-random`` (Pi2's
+    /// Table II configurations), ``plastr`` or ``plastr-no-<mechanism>`` (Elites).
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+
+    #[getter]
+    fn threads(&self) -> usize {
+        self.inner.threads()
+    }
+}
+
+/// The base holding `planner`, for a subclass's constructor.
+fn sampling(planner: impl plan::Planner + 'static) -> PySampling {
+    PySampling {
+        inner: Box::new(planner),
+    }
+}
+
+/// `name=value, ...` after the class's own name (a subclass's, for the deprecated alias).
+fn settings_repr(slf: &Bound<'_, PyAny>, settings: &[(&str, String)]) -> PyResult<String> {
+    let class = slf.get_type().name()?.to_string();
+    let body: Vec<String> = settings.iter().map(|(k, v)| format!("{k}={v}")).collect();
+    Ok(format!("{class}({})", body.join(", ")))
+}
+
+/// Names as a Python list's repr: `['refine', 'anneal']`.
+fn py_list(names: &[&str]) -> String {
+    let quoted: Vec<String> = names.iter().map(|n| format!("'{n}'")).collect();
+    format!("[{}]", quoted.join(", "))
+}
+
+/// The paper's PLASTR (Algorithm 2): receding-horizon PI² over simulator rollouts.
 ///
 /// ``preset`` is a Table II configuration ('random', the default; 'greedy'; 'strips')
 /// that sets ``init`` ("random" or "strips") and ``horizon`` N unless they are given;
@@ -265,18 +338,18 @@ fn interruptible(
 /// else the number of cores; the plan is the same for any thread count. The
 /// optimisation stops when the noiseless cost changes by less than ``tolerance``
 /// (relative) ``patience`` times in a row, or after ``max_iterations``. The defaults
-/// are the core's (``repr(Plastr())`` shows them).
-#[pyclass(name = "Plastr", module = "plastr")]
-pub struct PyPlastr {
-    inner: plan::Plastr,
+/// are the core's (``repr(Pi2())`` shows them).
+#[pyclass(name = "Pi2", module = "plastr", extends = PySampling, subclass)]
+pub struct PyPi2 {
+    config: Pi2Config,
 }
 
 #[pymethods]
-impl PyPlastr {
+impl PyPi2 {
     #[new]
     #[pyo3(signature = (init = None, horizon = None, samples = Pi2Config::default().samples,
-                        sigma = Pi2Config::default().sigma, beta_v = Pi2Config::default().beta_v,
-                        beta_d = Pi2Config::default().beta_d, seed = Pi2Config::default().seed, threads = None,
+                        sigma = Pi2Config::default().sigma, beta_v = Pi2Config::default().cost.beta_v,
+                        beta_d = Pi2Config::default().cost.beta_d, seed = Pi2Config::default().seed, threads = None,
                         tolerance = Pi2Config::default().tolerance, patience = Pi2Config::default().patience,
                         max_iterations = Pi2Config::default().max_iterations,
                         sensitivity = Pi2Config::default().sensitivity,
@@ -297,7 +370,7 @@ impl PyPlastr {
         #[pyo3(from_py_with = convert::sensitivity)] sensitivity: f64,
         #[pyo3(from_py_with = convert::sections)] sections: usize,
         #[pyo3(from_py_with = convert::preset)] preset: Option<String>,
-    ) -> PyResult<Self> {
+    ) -> PyResult<PyClassInitializer<Self>> {
         let base = match preset {
             Some(name) => Pi2Config::preset(&name)?,
             None => Pi2Config::default(),
@@ -310,8 +383,7 @@ impl PyPlastr {
             horizon: horizon.unwrap_or(base.horizon),
             samples,
             sigma,
-            beta_v,
-            beta_d,
+            cost: CostWeights { beta_v, beta_d },
             sensitivity,
             tolerance,
             patience,
@@ -319,85 +391,80 @@ impl PyPlastr {
             strips: plan::Strips::new(sections)?,
             seed,
         };
-        Ok(Self {
-            inner: plan::Plastr::new(config, plan::threads(threads)?)?,
-        })
-    }
-
-    /// The next sweep for the simulator's state; ``sim`` is not changed. Releases the
-    /// GIL; Ctrl-C stops it between iterations.
-    fn plan(
-        &mut self,
-        py: Python<'_>,
-        #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>,
-    ) -> PyResult<PySweep> {
-        let (planner, core) = (&mut self.inner, sim.core());
-        interruptible(py, |stop| planner.plan_with(core, stop))
-    }
-
-    /// Forgets the warm start, as at the start of a new episode.
-    fn reset(&mut self) {
-        self.inner.reset();
-    }
-
-    /// The last plan's optimised horizon, iterations and cost history (None before
-    /// the first plan).
-    #[getter]
-    fn last_plan(&self) -> Option<PyPlanReport> {
-        self.inner.report().map(PyPlanReport::from)
-    }
-
-    /// The Table II name: plastr-greedy (strips init, N = 1), plastr-strips, plastr-random.
-    #[getter]
-    fn name(&self) -> String {
-        format!("plastr-{}", self.inner.config().preset_name())
+        let planner = plan::Pi2::new(config.clone(), plan::threads(threads)?)?;
+        Ok(PyClassInitializer::from(sampling(planner)).add_subclass(Self { config }))
     }
 
     #[getter]
     fn init(&self) -> &'static str {
-        self.inner.config().init.name()
+        self.config.init.name()
     }
     #[getter]
     fn horizon(&self) -> usize {
-        self.inner.config().horizon
+        self.config.horizon
     }
     #[getter]
     fn samples(&self) -> usize {
-        self.inner.config().samples
+        self.config.samples
     }
     #[getter]
     fn sigma(&self) -> f64 {
-        self.inner.config().sigma
+        self.config.sigma
     }
     #[getter]
     fn beta_v(&self) -> f64 {
-        self.inner.config().beta_v
+        self.config.cost.beta_v
     }
     #[getter]
     fn beta_d(&self) -> f64 {
-        self.inner.config().beta_d
+        self.config.cost.beta_d
     }
     #[getter]
     fn seed(&self) -> u64 {
-        self.inner.config().seed
+        self.config.seed
     }
     #[getter]
-    fn threads(&self) -> usize {
-        self.inner.threads()
+    fn tolerance(&self) -> f64 {
+        self.config.tolerance
+    }
+    #[getter]
+    fn patience(&self) -> usize {
+        self.config.patience
+    }
+    #[getter]
+    fn max_iterations(&self) -> usize {
+        self.config.max_iterations
+    }
+    #[getter]
+    fn sensitivity(&self) -> f64 {
+        self.config.sensitivity
+    }
+    /// The sections of the Strips initialisation.
+    #[getter]
+    fn sections(&self) -> usize {
+        self.config.strips.sections()
     }
 
-    fn __repr__(&self) -> String {
-        let c = self.inner.config();
-        format!(
-            "Plastr(init={:?}, horizon={}, samples={}, sigma={}, beta_v={}, beta_d={}, seed={}, threads={})",
-            self.init(),
-            c.horizon,
-            c.samples,
-            c.sigma,
-            c.beta_v,
-            c.beta_d,
-            c.seed,
-            self.inner.threads()
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let me = slf.borrow();
+        let (c, threads) = (&me.config, me.as_super().threads());
+        settings_repr(
+            slf.as_any(),
+            &[
+                ("init", format!("'{}'", c.init.name())),
+                ("horizon", c.horizon.to_string()),
+                ("samples", c.samples.to_string()),
+                ("sigma", format!("{:?}", c.sigma)),
+                ("beta_v", format!("{:?}", c.cost.beta_v)),
+                ("beta_d", format!("{:?}", c.cost.beta_d)),
+                ("seed", c.seed.to_string()),
+                ("threads", threads.to_string()),
+                ("tolerance", format!("{:?}", c.tolerance)),
+                ("patience", c.patience.to_string()),
+                ("max_iterations", c.max_iterations.to_string()),
+                ("sensitivity", format!("{:?}", c.sensitivity)),
+                ("sections", c.strips.sections().to_string()),
+            ],
         )
     }
 }
@@ -411,10 +478,11 @@ impl PyPlastr {
 /// (metres) that shrinks by ``anneal`` each iteration, then refines the best by a
 /// pattern search. ``horizon`` sweeps are planned ahead; the first is executed.
 /// ``off`` names mechanisms to switch off for an ablation (``ELITE_MECHANISMS``).
-/// ``threads`` as for :class:`Plastr`; the plan is the same for any thread count.
-#[pyclass(name = "Elites", module = "plastr")]
+/// ``threads`` as for :class:`Pi2`; the plan is the same for any thread count.
+/// ``finished(sim)`` says when the wall is at the target everywhere.
+#[pyclass(name = "Elites", module = "plastr", extends = PySampling)]
 pub struct PyElites {
-    inner: plan::Elites,
+    config: ElitesConfig,
 }
 
 #[pymethods]
@@ -423,8 +491,8 @@ impl PyElites {
     #[pyo3(signature = (horizon = ElitesConfig::default().horizon, samples = ElitesConfig::default().samples,
                         children = ElitesConfig::default().children, elites = ElitesConfig::default().elites,
                         iterations = ElitesConfig::default().iterations, sigma = ElitesConfig::default().sigma,
-                        anneal = ElitesConfig::default().anneal, beta_v = ElitesConfig::default().beta_v,
-                        beta_d = ElitesConfig::default().beta_d, seed = ElitesConfig::default().seed,
+                        anneal = ElitesConfig::default().anneal, beta_v = ElitesConfig::default().cost.beta_v,
+                        beta_d = ElitesConfig::default().cost.beta_d, seed = ElitesConfig::default().seed,
                         threads = None, off = Vec::new()))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -440,7 +508,7 @@ impl PyElites {
         #[pyo3(from_py_with = convert::seed)] seed: u64,
         #[pyo3(from_py_with = convert::threads)] threads: Option<usize>,
         #[pyo3(from_py_with = convert::off)] off: Vec<String>,
-    ) -> PyResult<Self> {
+    ) -> PyResult<PyClassInitializer<Self>> {
         let mut mechanisms = plan::Mechanisms::default();
         for name in &off {
             mechanisms.set(name, false)?;
@@ -453,90 +521,165 @@ impl PyElites {
             iterations,
             sigma,
             anneal,
-            beta_v,
-            beta_d,
+            cost: CostWeights { beta_v, beta_d },
             mechanisms,
             seed,
         };
-        Ok(Self {
-            inner: plan::Elites::new(config, plan::threads(threads)?)?,
-        })
-    }
-
-    /// The next sweep for the simulator's state; ``sim`` is not changed. Releases the
-    /// GIL; Ctrl-C stops it between iterations.
-    fn plan(
-        &mut self,
-        py: Python<'_>,
-        #[pyo3(from_py_with = sim::simulator)] sim: PyRef<'_, PySimulator>,
-    ) -> PyResult<PySweep> {
-        let (planner, core) = (&mut self.inner, sim.core());
-        interruptible(py, |stop| planner.plan_with(core, stop))
-    }
-
-    /// Forgets the last plan's report, as at the start of a new episode.
-    fn reset(&mut self) {
-        self.inner.reset();
-    }
-
-    /// The last plan's best horizon, iterations and best cost after each (None before
-    /// the first plan).
-    #[getter]
-    fn last_plan(&self) -> Option<PyPlanReport> {
-        self.inner.report().map(PyPlanReport::from)
-    }
-
-    /// 'plastr', with the mechanisms switched off after it ('plastr-no-refine').
-    #[getter]
-    fn name(&self) -> String {
-        self.inner.config().mechanisms.planner_name()
+        let planner = plan::Elites::new(config.clone(), plan::threads(threads)?)?;
+        Ok(PyClassInitializer::from(sampling(planner)).add_subclass(Self { config }))
     }
 
     #[getter]
     fn horizon(&self) -> usize {
-        self.inner.config().horizon
+        self.config.horizon
+    }
+    #[getter]
+    fn samples(&self) -> usize {
+        self.config.samples
+    }
+    #[getter]
+    fn children(&self) -> usize {
+        self.config.children
+    }
+    #[getter]
+    fn elites(&self) -> usize {
+        self.config.elites
+    }
+    #[getter]
+    fn iterations(&self) -> usize {
+        self.config.iterations
+    }
+    #[getter]
+    fn sigma(&self) -> f64 {
+        self.config.sigma
+    }
+    #[getter]
+    fn anneal(&self) -> f64 {
+        self.config.anneal
+    }
+    #[getter]
+    fn beta_v(&self) -> f64 {
+        self.config.cost.beta_v
+    }
+    #[getter]
+    fn beta_d(&self) -> f64 {
+        self.config.cost.beta_d
     }
     #[getter]
     fn seed(&self) -> u64 {
-        self.inner.config().seed
-    }
-    #[getter]
-    fn threads(&self) -> usize {
-        self.inner.threads()
+        self.config.seed
     }
     /// The mechanisms switched off.
     #[getter]
     fn off(&self) -> Vec<&'static str> {
-        self.inner.config().mechanisms.off()
+        self.config.mechanisms.off()
     }
 
-    fn __repr__(&self) -> String {
-        let c = self.inner.config();
-        format!(
-            "Elites(horizon={}, samples={}, children={}, elites={}, iterations={}, sigma={}, anneal={}, \
-             beta_v={}, beta_d={}, seed={}, threads={}, off={:?})",
-            c.horizon,
-            c.samples,
-            c.children,
-            c.elites,
-            c.iterations,
-            c.sigma,
-            c.anneal,
-            c.beta_v,
-            c.beta_d,
-            c.seed,
-            self.inner.threads(),
-            c.mechanisms.off()
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        let me = slf.borrow();
+        let (c, threads) = (&me.config, me.as_super().threads());
+        settings_repr(
+            slf.as_any(),
+            &[
+                ("horizon", c.horizon.to_string()),
+                ("samples", c.samples.to_string()),
+                ("children", c.children.to_string()),
+                ("elites", c.elites.to_string()),
+                ("iterations", c.iterations.to_string()),
+                ("sigma", format!("{:?}", c.sigma)),
+                ("anneal", format!("{:?}", c.anneal)),
+                ("beta_v", format!("{:?}", c.cost.beta_v)),
+                ("beta_d", format!("{:?}", c.cost.beta_d)),
+                ("seed", c.seed.to_string()),
+                ("threads", threads.to_string()),
+                ("off", py_list(&c.mechanisms.off())),
+            ],
         )
     }
 }
 
-/// The mechanisms a planner name switches off: ``[]`` for 'plastr', ``["refine"]``
-/// for 'plastr-no-refine'; ``None`` for the names of other planners.
+/// A planner name, parsed by the core: what it names and what it takes.
+#[pyclass(name = "PlannerName", module = "plastr", frozen)]
+pub struct PyPlannerName {
+    inner: PlannerName,
+}
+
+#[pymethods]
+impl PyPlannerName {
+    #[new]
+    fn new(#[pyo3(from_py_with = convert::name)] name: String) -> PyResult<Self> {
+        Ok(Self {
+            inner: PlannerName::parse(&name)?,
+        })
+    }
+
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+    /// A PLASTR planner: the paper's (Pi2) or the project's (Elites).
+    #[getter]
+    fn is_plastr(&self) -> bool {
+        self.inner.is_plastr()
+    }
+    #[getter]
+    fn takes_seed(&self) -> bool {
+        self.inner.takes_seed()
+    }
+    #[getter]
+    fn takes_threads(&self) -> bool {
+        self.inner.takes_threads()
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<Self>().is_ok_and(|o| o.get().inner == self.inner)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("PlannerName({:?})", self.inner.name())
+    }
+}
+
+/// The planner ``name`` names (``plastr.PLANNERS``, or ``plastr-no-<mechanism>``...),
+/// with ``seed`` and ``threads`` where it takes them (None: its default) and
+/// ``settings`` for its constructor.
 #[pyfunction]
-pub fn elites_off(#[pyo3(from_py_with = convert::name)] name: String) -> PyResult<Option<Vec<&'static str>>> {
-    plan::Mechanisms::from_planner_name(&name)
-        .transpose()
-        .map(|m| m.map(|m| m.off()))
-        .map_err(Into::into)
+#[pyo3(signature = (name, seed = None, threads = None, **settings))]
+pub fn by_name<'py>(
+    py: Python<'py>,
+    #[pyo3(from_py_with = convert::name)] name: String,
+    seed: Option<Bound<'py, PyAny>>,
+    threads: Option<Bound<'py, PyAny>>,
+    settings: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let parsed = PlannerName::parse(&name)?;
+    let kwargs = PyDict::new(py);
+    let (class, from_name) = match &parsed {
+        PlannerName::Random => (py.get_type::<PyRandom>(), None),
+        PlannerName::HighToLow => (py.get_type::<PyHighToLow>(), None),
+        PlannerName::Strips => (py.get_type::<PyStrips>(), None),
+        PlannerName::Pi2(p) => (
+            py.get_type::<PyPi2>(),
+            Some(("preset", p.into_pyobject(py)?.into_any())),
+        ),
+        PlannerName::Elites(m) => (py.get_type::<PyElites>(), Some(("off", m.off().into_pyobject(py)?))),
+    };
+    if let Some((key, value)) = from_name {
+        if settings.is_some_and(|s| s.contains(key).unwrap_or(false)) {
+            return Err(value_error(format!(
+                "{key} is set by the planner name '{name}', not by a keyword"
+            )));
+        }
+        kwargs.set_item(key, value)?;
+    }
+    if let Some(s) = settings {
+        kwargs.update(s.as_mapping())?;
+    }
+    if let Some(seed) = seed.filter(|v| !v.is_none() && parsed.takes_seed()) {
+        kwargs.set_item("seed", seed)?;
+    }
+    if let Some(threads) = threads.filter(|v| !v.is_none() && parsed.takes_threads()) {
+        kwargs.set_item("threads", threads)?;
+    }
+    class.call((), Some(&kwargs))
 }
