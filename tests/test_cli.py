@@ -84,3 +84,10 @@ def test_console_script_runs(tmp_path):
         text=True,
     )
     assert r.returncode == 0 and "random" in r.stdout and "strips" in r.stdout
+
+
+def test_demo_help_names_the_planners_it_runs(capsys):
+    with pytest.raises(SystemExit):
+        main(["demo", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "with the planners strips and plastr" in out and "PLASTR" not in out

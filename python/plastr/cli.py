@@ -235,11 +235,11 @@ def _positive(text: str) -> int:
 def main(argv: Optional[List[str]] = None) -> int:
     parser = _Parser(prog="plastr", description="Planning for robotic plaster trowelling.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    d = sub.add_parser(
-        "demo",
-        help=f"trowel a built-in simulated wall with the planners {DEMO_PLANNERS.replace(',', ' and ')}, "
-        "print the metrics and write a small report",
+    demo_help = (
+        f"trowel a built-in simulated wall with the planners {DEMO_PLANNERS.replace(',', ' and ')}, "
+        "print the metrics and write a small report"
     )
+    d = sub.add_parser("demo", help=demo_help, description=demo_help)
     d.add_argument("--scenario", type=int, default=0, help=f"built-in wall, 0..{scenarios.COUNT - 1}")
     d.add_argument(
         "--suite",
