@@ -37,11 +37,7 @@ def main() -> None:
             for i in range(a.count):
                 scene = plastr.scenarios.builtin(i, a.suite)
                 world = plastr.World(scene, surface=a.surface, seed=200 + i)
-                planner = (
-                    plastr.planner(name, seed=i)
-                    if name.startswith("plastr") or name == "random"
-                    else plastr.planner(name)
-                )
+                planner = plastr.planner(name, seed=i)  # the seed goes where it is taken
                 ep = plastr.run_closed_loop(scene, planner, actions=20, world=world, loop=loop)
                 m = world.metrics()
                 rows.append((m.completed_area, m.rmse, m.trowel_distance, m.v_norm, ep.actions_used))

@@ -41,8 +41,8 @@ def variant(spec: str) -> Tuple[str, Dict[str, Any]]:
 
 def episode(spec: str, scenario: str, source: str) -> Tuple[str, List[float]]:
     name, kwargs = variant(spec)
-    if name.split("-")[0] == "plastr":
-        kwargs = {"seed": planner_seed(scenario, 0), "threads": 1, **kwargs}
+    # seed and threads go to the planners that take them (the core's registry)
+    kwargs = {"seed": planner_seed(scenario, 0), "threads": 1, **kwargs}
     ep = plastr.run_episode(load_scene(source), plastr.planner(name, **kwargs), actions=20)
     f = ep.final
     return spec, [f.completed_area, f.v_norm, f.rmse * 1e3, f.trowel_distance, ep.plan_seconds]
