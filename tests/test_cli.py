@@ -84,3 +84,29 @@ def test_console_script_runs(tmp_path):
         text=True,
     )
     assert r.returncode == 0 and "random" in r.stdout and "strips" in r.stdout
+
+
+@pytest.mark.parametrize("flag", ["--version", "-V"])
+def test_version_prints_the_version(flag, capsys):
+    import plastr
+
+    with pytest.raises(SystemExit) as e:
+        main([flag])
+    assert e.value.code == 0
+    assert capsys.readouterr().out == f"plastr {plastr.__version__}\n"
+
+
+def test_demo_checks_its_arguments_before_printing_anything(capsys, tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("not a folder")
+    out = ["--out", str(tmp_path / "x")]
+    for bad in (["--planners", "strips,fast", *out], ["--planners", ",", *out], ["--out", str(afile)]):
+        assert main(["demo", *bad]) == 2
+        got = capsys.readouterr()
+        assert got.out == "" and "plastr demo: error:" in got.err, (bad, got)
+    for bad in (["--actions", "0", *out], ["--scenario", "99", *out], ["--suite", "builtin", *out]):
+        with pytest.raises(SystemExit) as e:
+            main(["demo", *bad])
+        got = capsys.readouterr()
+        assert e.value.code == 2 and got.out == "" and "error:" in got.err, (bad, got)
+    assert afile.read_text() == "not a folder" and not (tmp_path / "x").exists()

@@ -316,3 +316,35 @@ def test_a_namesake_scenario_is_not_taken_for_a_finished_one(tmp_path):
     run_experiment(out, a, planners="strips", actions=1, progress=False, pictures=False)
     with pytest.raises(plastr.ExperimentError, match="holds an episode"):
         run_experiment(out, b, planners="strips", actions=1, progress=False, pictures=False)
+
+
+def test_the_convergence_figure_draws_rmse_0_and_each_planners_whole_distance(small):
+    import copy
+
+    from plastr import report
+
+    strips = [r for r in jsonl(small) if r["planner"] == "strips"]
+    assert len(strips) == 2 and all(len(r["metrics"]) == 4 for r in strips)
+    # "done": its first episode finished the wall (RMSE 0) after two actions and stopped
+    done = copy.deepcopy(strips)
+    for r in done:
+        r["planner"] = "done"
+    done[0]["metrics"] = done[0]["metrics"][:3]
+    done[0]["trowel_distance"] = done[0]["metrics"][-1]["trowel_distance"]
+    done[0]["metrics"][-1]["rmse"] = 0.0
+    done[1]["metrics"][-1]["rmse"] = 0.0
+    fig = report._convergence(strips + done, ["strips", "done"])
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "symlog" and ax.get_ylim()[0] <= 0
+    lines = {line.get_label().split()[0]: line for line in ax.get_lines()}
+    for name, rs in (("strips", strips), ("done", done)):
+        x = lines[name].get_xdata()
+        # the whole distance: to the mean final distance, the short episode held at its end
+        assert len(x) == 4 and x[-1] == pytest.approx(np.mean([r["trowel_distance"] for r in rs]))
+        assert ax.get_xlim()[1] >= x[-1]
+    assert lines["done"].get_ydata()[-1] == 0
+    # 0 is drawn inside the axes, not sent off a log axis
+    px = ax.transData.transform((lines["done"].get_xdata()[-1], 0.0))
+    box = ax.bbox
+    assert np.isfinite(px).all() and box.x0 <= px[0] <= box.x1 and box.y0 - 0.5 <= px[1] <= box.y1
+    assert report.convergence_figure(strips + done)[:8] == PNG

@@ -3,6 +3,7 @@ suite statistics in docs/results.md are what their command prints."""
 
 import pathlib
 import re
+import tempfile
 
 import pytest
 
@@ -14,25 +15,37 @@ def blocks(path=ROOT / "README.md", lang="python"):
     return re.findall(rf"```{lang}\n(.*?)```", path.read_text(), re.S)
 
 
+def run_in_empty_folder(code, folder, monkeypatch):
+    """Runs a README block with the working directory an empty folder, which it must
+    leave empty: the examples write to a temporary folder of their own (under
+    ``folder``/tmp here, so the test leaves nothing behind)."""
+    cwd, tmp = folder / "cwd", folder / "tmp"
+    cwd.mkdir()
+    tmp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp))
+    monkeypatch.chdir(cwd)
+    names = {}
+    exec(compile(code, "README.md", "exec"), names)
+    assert not list(cwd.iterdir()), "a README example wrote into the working directory"
+    return names
+
+
 def test_readme_example_runs(tmp_path, monkeypatch, capsys):
-    monkeypatch.chdir(tmp_path)
-    exec(compile(blocks()[0], "README.md", "exec"), {})
-    assert (tmp_path / "wall.npz").exists()
+    names = run_in_empty_folder(blocks()[0], tmp_path, monkeypatch)
+    assert (names["folder"] / "wall.npz").exists()
     assert "Metrics(" in capsys.readouterr().out
 
 
 def test_readme_robot_example_runs(tmp_path, monkeypatch, capsys):
-    monkeypatch.chdir(tmp_path)
     code = next(b for b in blocks() if "plan_motion" in b)
-    exec(compile(code, "README.md", "exec"), {})
+    names = run_in_empty_folder(code, tmp_path, monkeypatch)
     assert capsys.readouterr().out.split()[:2] == ["True", "True"]
-    assert (tmp_path / "sweep.script").read_text().count("movel(") == 3
+    assert names["script"].read_text().count("movel(") == 3
 
 
 def test_readme_sensing_example_runs(tmp_path, monkeypatch, capsys):
-    monkeypatch.chdir(tmp_path)
     code = next(b for b in blocks() if "run_closed_loop" in b)
-    exec(compile(code, "README.md", "exec"), {})
+    run_in_empty_folder(code, tmp_path, monkeypatch)
     out = capsys.readouterr().out
     assert "of the cells measured" in out and "Metrics(" in out
 

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any, Dict, List, NoReturn, Optional
 
 from . import report, scenarios
+from ._core import __version__
 from .errors import ExperimentError, PlastrError
 from .experiment import DEFAULT_PLANNERS, SETTINGS, run_experiment
 from .planners import PLANNERS, is_planner
@@ -40,11 +41,7 @@ def _print_side_by_side(records: List[Record]) -> None:
 def demo(
     scenario: int, actions: int, names: List[str], out: Path, pictures: bool, suite: str = scenarios.DEFAULT_SUITE
 ) -> int:
-    scene = scenarios.builtin(scenario, suite)
-    print(
-        f"plastr demo: {suite} wall {scenario}, work area {scene.work_area} m, "
-        f"target height {scene.target_height * 1e3:.2f} mm, {actions} actions per planner"
-    )
+    # every argument is checked before the first line is printed
     unknown = [n for n in names if not is_planner(n)]
     if unknown or not names:
         raise ExperimentError(
@@ -52,6 +49,13 @@ def demo(
             if unknown
             else "--planners names no planner"
         )
+    if out.exists() and not out.is_dir():
+        raise ExperimentError(f"--out {out} is a file, not a folder")
+    scene = scenarios.builtin(scenario, suite)
+    print(
+        f"plastr demo: {suite} wall {scenario}, work area {scene.work_area} m, "
+        f"target height {scene.target_height * 1e3:.2f} mm, {actions} actions per planner"
+    )
     # the demo always starts afresh: drop the files of an earlier demo in this folder
     for name in [EPISODES, SETTINGS, report.RESULTS, report.TABLE, report.CONVERGENCE]:
         (out / name).unlink(missing_ok=True)
@@ -234,6 +238,7 @@ def _positive(text: str) -> int:
 
 def main(argv: Optional[List[str]] = None) -> int:
     parser = _Parser(prog="plastr", description="Planning for robotic plaster trowelling.")
+    parser.add_argument("-V", "--version", action="version", version=f"plastr {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     d = sub.add_parser(
         "demo",

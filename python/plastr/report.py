@@ -3,9 +3,10 @@
 - ``results.csv``: one row per episode, final metrics.
 - ``table.md``: mean ± std (population std over the episodes) per planner, in the form
   of the paper's Table III.
-- ``convergence.png``: RMSE against trowelled distance per planner, log scale (Fig. 7).
-  Per action index, the mean trowelled distance of the planner's episodes against
-  their mean RMSE; the band is the 25–75 % range of the RMSE.
+- ``convergence.png``: RMSE against trowelled distance per planner, log scale (Fig. 7),
+  linear below 0.01 mm so a finished wall's RMSE 0 is drawn. Per action index, the
+  mean trowelled distance of the planner's episodes against their mean RMSE (an
+  episode that ended early counts with its last state); the band is the 25–75 % range.
 - ``progress-<planner>.png``: one episode per planner (the first scenario and seed),
   the elevation minus the target over the work area after a few actions, with the
   sweeps drawn (Figs. 4 and 6). The states are replayed in the simulator from the
@@ -129,27 +130,46 @@ def _png(fig: Any) -> bytes:
     return buf.getvalue()
 
 
-def convergence_figure(records: Sequence[Record], planners: Sequence[str] = ()) -> bytes:
-    """The paper's Fig. 7 as PNG bytes."""
+#: mm: the convergence figure's RMSE axis is logarithmic above this and linear below
+#: it, so a wall finished to RMSE 0 is drawn down to 0 instead of falling off the axis
+RMSE_LINEAR_BELOW = 0.01
+
+
+def _ended(rs: Sequence[Record], key: str, scale: float = 1.0) -> Any:
+    """``key`` of every episode's metrics per action index, an episode that ended
+    early (fewer actions) holding its last value, so each curve runs to the end."""
+    n = max(len(r["metrics"]) for r in rs)
+    values = [[m[key] * scale for m in r["metrics"]] for r in rs]
+    return np.array([v + v[-1:] * (n - len(v)) for v in values])
+
+
+def _convergence(records: Sequence[Record], planners: Sequence[str] = ()) -> Any:
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(6.4, 4.2), layout="constrained")
     ax = fig.add_subplot()
     for p, rs in _by_planner(records, planners).items():
-        n = min(len(r["metrics"]) for r in rs)
-        dist = np.array([[m["trowel_distance"] for m in r["metrics"][:n]] for r in rs])
-        rmse = np.array([[m["rmse"] * 1e3 for m in r["metrics"][:n]] for r in rs])
+        dist, rmse = _ended(rs, "trowel_distance"), _ended(rs, "rmse", 1e3)
         x = dist.mean(0)
         ax.plot(x, rmse.mean(0), marker=".", label=f"{p} ({len(rs)})")
         lo, hi = np.percentile(rmse, [25, 75], axis=0)
         ax.fill_between(x, lo, hi, alpha=0.15)
-    ax.set_yscale("log")
+    ax.set_yscale("symlog", linthresh=RMSE_LINEAR_BELOW, linscale=0.5)
+    ax.set_ylim(bottom=0)
+    ax.set_xlim(left=0)
     ax.set_xlabel("trowelled distance [m]")
-    ax.set_ylabel("RMSE [mm]")
+    ax.set_ylabel(f"RMSE [mm] (log; linear below {RMSE_LINEAR_BELOW:g}, so 0 shows)")
     ax.set_title("Convergence: mean RMSE per action (band: 25–75 %)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="small")
-    return _png(fig)
+    return fig
+
+
+def convergence_figure(records: Sequence[Record], planners: Sequence[str] = ()) -> bytes:
+    """The paper's Fig. 7 as PNG bytes: each planner's mean RMSE per action against its
+    mean trowelled distance, over its whole distance (an episode that ended early keeps
+    its last state); the RMSE axis is linear below ``RMSE_LINEAR_BELOW`` mm so 0 shows."""
+    return _png(_convergence(records, planners))
 
 
 def _panels(actions: int) -> List[int]:
