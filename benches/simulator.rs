@@ -14,12 +14,18 @@
 //! that visits every swept cell (`Simulator::use_reference_walk`), whose results the
 //! default walk gives to the last bit: their ratio is the speed-up, measured in one run.
 //!
+//! Before timing it prints the sweep hash: FNV-1a over the bits of every result, grid
+//! and buffer of 200 of these sweeps from each start, both walks, and under a model with
+//! every effect, and in the simulated real world (`World`); a change that keeps the simulator's results keeps it
+//! (`cargo bench --bench simulator -- hash` prints it alone).
+//!
 //!     cargo bench --bench simulator
 
 use std::time::{Duration, Instant};
 
 use _core::scenario::{self, ScenarioSpec};
-use _core::{Rng, Scene, Simulator, Trowel, DEFAULT_NU};
+use _core::world::{World, WorldParams};
+use _core::{Model, Rng, Scene, Simulator, Trowel, DEFAULT_NU};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 const EPISODE: usize = 20;
@@ -54,6 +60,43 @@ fn per_metre(start: &Simulator, sweeps: &[([f64; 2], [f64; 2])], iters: u64) -> 
     elapsed.mul_f64(target / metres)
 }
 
+/// FNV-1a, fed 64-bit words.
+struct Fnv(u64);
+
+impl Fnv {
+    fn add(&mut self, v: u64) {
+        for b in v.to_le_bytes() {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x100_0000_01b3);
+        }
+    }
+}
+
+/// The sweep hash (module docs) of 200 sweeps from `start`, restarted every episode.
+fn hash_sweeps(h: &mut Fnv, start: &Simulator, sweeps: &[([f64; 2], [f64; 2])]) {
+    for episode in sweeps.chunks(EPISODE).take(10) {
+        let mut sim = start.clone();
+        for &(a, b) in episode {
+            let r = sim.sweep(a, b).unwrap();
+            for v in [
+                r.length,
+                r.pitch,
+                r.tau_acc,
+                r.tau_dep,
+                r.scraped,
+                r.deposited,
+                r.spilled,
+            ] {
+                h.add(v.to_bits());
+            }
+            h.add(r.steps);
+            h.add(r.cells as u64);
+        }
+        let data = sim.map().data().iter().chain(sim.buffer());
+        data.for_each(|v| h.add(v.to_bits()));
+        h.add(sim.spilled().to_bits());
+    }
+}
+
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("simulator per trowelled metre");
     let default = scene(&ScenarioSpec::default(), 0xB017_0000);
@@ -68,6 +111,53 @@ fn bench(c: &mut Criterion) {
         sim.use_reference_walk(true);
         sim
     };
+    let large_spec = ScenarioSpec {
+        work_width: 2.7,
+        work_height: 2.2,
+        ..ScenarioSpec::default()
+    };
+    let large = Simulator::new(&scene(&large_spec, 7));
+    let effects = Model {
+        b: Some(0.03),
+        capacity: 0.7,
+        edge_spill: 0.3,
+        deposition: 0.8,
+        residue: 0.2,
+        smear: 0.3,
+    };
+    let modelled = Simulator::with_model(&default, default.map.resolution(), effects).unwrap();
+    let spill = Model {
+        edge_spill: 0.25,
+        ..Model::default()
+    };
+    let spilling = Simulator::with_model(&default, default.map.resolution(), spill).unwrap();
+    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
+    for start in [&fresh, &late, &large, &modelled, &spilling] {
+        hash_sweeps(&mut h, start, &sweeps);
+        hash_sweeps(&mut h, &reference(start), &sweeps);
+    }
+    // the simulated real world: its effects act on the simulator's cells after each sweep
+    for episode in sweeps.chunks(EPISODE).take(10) {
+        let mut world = World::new(
+            &default,
+            WorldParams {
+                seed: 3,
+                ..WorldParams::default()
+            },
+        )
+        .unwrap();
+        for &(a, b) in episode {
+            h.add(world.sweep(a, b).unwrap().scraped.to_bits());
+        }
+        let sim = world.simulator();
+        sim.map()
+            .data()
+            .iter()
+            .chain(sim.buffer())
+            .for_each(|v| h.add(v.to_bits()));
+        h.add(world.lost().to_bits());
+    }
+    println!("sweep hash: {:016x}", h.0);
     for (name, start) in [
         ("default scene 1.3 m x 0.9 m", fresh.clone()),
         ("default scene, reference walk", reference(&fresh)),
@@ -76,12 +166,6 @@ fn bench(c: &mut Criterion) {
     ] {
         g.bench_function(name, |b| b.iter_custom(|n| per_metre(&start, &sweeps, n)));
     }
-    let large_spec = ScenarioSpec {
-        work_width: 2.7,
-        work_height: 2.2,
-        ..ScenarioSpec::default()
-    };
-    let large = Simulator::new(&scene(&large_spec, 7));
     g.bench_function("large wall 3.0 m x 2.5 m", |b| {
         b.iter_custom(|n| per_metre(&large, &sweeps, n))
     });
