@@ -11,7 +11,7 @@
 //! "late in an episode" starts every 20 sweeps from the default scene after 40 other
 //! random sweeps (most of its cells at the target height, the rest mostly hollows the
 //! buffer cannot fill). The "reference walk" cases run the same sweeps through the walk
-//! that visits every swept cell (`Simulator::use_reference_walk`), whose results the
+//! that visits every swept cell (`Walk::Reference`), whose results the
 //! default walk gives to the last bit: their ratio is the speed-up, measured in one run.
 //!
 //! Before timing it prints the sweep hash: FNV-1a over the bits of every result, grid
@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 
 use _core::scenario::{self, ScenarioSpec};
 use _core::world::{World, WorldParams};
-use _core::{Model, Rng, Scene, Simulator, Trowel, DEFAULT_NU};
+use _core::{Model, Rng, Scene, Simulator, Trowel, Walk, DEFAULT_NU};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 const EPISODE: usize = 20;
@@ -108,7 +108,7 @@ fn bench(c: &mut Criterion) {
     }
     let reference = |sim: &Simulator| {
         let mut sim = sim.clone();
-        sim.use_reference_walk(true);
+        sim.set_walk(Walk::Reference);
         sim
     };
     let large_spec = ScenarioSpec {

@@ -10,7 +10,7 @@
 use std::time::Instant;
 
 use _core::scenario::{self, ScenarioSpec};
-use _core::{Rng, Scene, Simulator, Trowel, DEFAULT_NU};
+use _core::{Rng, Scene, Simulator, Trowel, Walk, DEFAULT_NU};
 
 const METRES: f64 = 400.0;
 const REPEATS: usize = 5;
@@ -35,7 +35,7 @@ fn main() {
             while metres < METRES {
                 let mut f = start.clone();
                 let mut r = start.clone();
-                r.use_reference_walk(true);
+                r.set_walk(Walk::Reference);
                 for _ in 0..20 {
                     let (a, b) = sweeps[i % 4000];
                     i += 1;

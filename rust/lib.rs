@@ -24,6 +24,6 @@ mod python;
 pub use error::{Error, Result};
 pub use rng::Rng;
 pub use sim::{
-    smooth, CellRect, ElevationMap, Geometry, Ledger, Metrics, Model, Scene, Simulator, SweepResult, Trowel, WorkArea,
-    COMPLETED_TOLERANCE, DEFAULT_NU, MAX_SWEEP_LENGTH,
+    smooth, CellRect, ElevationMap, Geometry, Ledger, Metrics, Model, Scene, Simulator, SweepResult, Trowel, Walk,
+    WorkArea, COMPLETED_TOLERANCE, DEFAULT_NU, MAX_SWEEP_LENGTH,
 };

@@ -173,55 +173,49 @@ impl World {
         let p = self.params;
         let area = self.sim.map().geometry().cell_area();
         let mut rng = Rng::keyed(&[p.seed, count]);
+        // every effect changes cells through the simulator, which pays for it from the
+        // buffer and keeps track of the cells off the plane
         if p.smear > 0.0 {
             let h = self.sim.target_height();
             let mut changed = vec![false; footprint.len()];
             for &(i, _, _) in &changes.0 {
                 changed[i] = true;
             }
-            let (map, buffer) = self.sim.state_mut();
             for (i, _) in footprint.iter().enumerate().filter(|(i, &f)| f && !changed[*i]) {
-                let held: f64 = buffer.iter().sum();
-                let e = map.data()[i];
-                let v = (p.smear * (h - e) * area).min(held);
-                if v > 0.0 {
-                    crate::sim::simulator::take_from(buffer, held, v);
-                    map.data_mut()[i] = e + v / area;
-                }
+                self.sim.edit_cell(i, |e, held| {
+                    let v = (p.smear * (h - e) * area).min(held);
+                    if v > 0.0 {
+                        (e + v / area, v)
+                    } else {
+                        (e, 0.0)
+                    }
+                })?;
             }
         }
-        let (map, buffer) = self.sim.state_mut();
         for &(i, old, new) in &changes.0 {
             if !footprint[i] {
                 continue;
             }
             if new < old && p.residue > 0.0 {
-                let held: f64 = buffer.iter().sum();
-                let v = (p.residue * (old - new) * area).min(held);
-                if v > 0.0 {
-                    crate::sim::simulator::take_from(buffer, held, v);
-                    map.data_mut()[i] = new + v / area;
-                }
+                self.sim.edit_cell(i, |e, held| {
+                    let v = (p.residue * (old - new) * area).min(held);
+                    if v > 0.0 {
+                        (new + v / area, v)
+                    } else {
+                        (e, 0.0)
+                    }
+                })?;
             }
             if new > old && p.adhesion_failure > 0.0 && rng.uniform() < p.adhesion_failure {
                 self.lost += (new - old) * area;
-                map.data_mut()[i] = old;
+                self.sim.edit_cell(i, |_, _| (old, 0.0))?;
             } else if p.roughness > 0.0 {
                 // a cell left high takes plaster from the buffer, one left low gives it;
                 // no more than the buffer holds, no lower than the bare wall
-                let held: f64 = buffer.iter().sum();
-                let e = map.data()[i];
-                let dz = (p.roughness * rng.normal()).min(held / area).max(-e.max(0.0));
-                let v = dz * area;
-                if held > 0.0 {
-                    crate::sim::simulator::take_from(buffer, held, v);
-                } else {
-                    let n = buffer.len() as f64;
-                    for b in buffer.iter_mut() {
-                        *b -= v / n;
-                    }
-                }
-                map.data_mut()[i] = e + dz;
+                self.sim.edit_cell(i, |e, held| {
+                    let dz = (p.roughness * rng.normal()).min(held / area).max(-e.max(0.0));
+                    (e + dz, dz * area)
+                })?;
             }
         }
         Ok(result)

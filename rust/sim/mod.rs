@@ -2,7 +2,7 @@
 //! traversal ([`grid`]), the trowel (eqs. 1–2, [`trowel`]), the swept-rectangle
 //! rasteriser that orders a sweep's cells ([`raster`]) and the cells off the target
 //! height its default walk visits (`active`), Algorithm 1 with its volume
-//! ledger ([`simulator`]) and the model's effects beyond it ([`model`]), the scene it runs on ([`scene`]) and the paper's metrics
+//! ledger ([`simulator`]: its cell update once for both walks in `update`, the edge spill in `spill`) and the model's effects beyond it ([`model`]), the scene it runs on ([`scene`]) and the paper's metrics
 //! ([`metrics`]). Planners, the simulated world and the bindings use it through the
 //! re-exports below.
 
@@ -15,7 +15,9 @@ pub mod model;
 pub mod raster;
 pub mod scene;
 pub mod simulator;
+mod spill;
 pub mod trowel;
+mod update;
 
 /// The one proptest corpus: failing inputs of every proptest in the core are kept here
 /// and replayed first (a seed is a random-number state, so each test replays them all).
@@ -30,5 +32,5 @@ pub use grid::{CellRect, ElevationMap, Geometry, WorkArea};
 pub use metrics::{Metrics, COMPLETED_TOLERANCE};
 pub use model::Model;
 pub use scene::{Scene, DEFAULT_NU};
-pub use simulator::{smooth, CellObserver, Ledger, Simulator, SweepResult, MAX_SWEEP_LENGTH};
+pub use simulator::{smooth, CellObserver, Ledger, Simulator, SweepResult, Walk, MAX_SWEEP_LENGTH};
 pub use trowel::Trowel;

@@ -1,0 +1,254 @@
+//! Algorithm 1's cell update, written once: [`Update::cell`] is what both walks of a
+//! sweep's cells call (see [`crate::sim::raster`]), with the per-step smoothing of the
+//! buffer that follows each step.
+//!
+//! The walks differ in what they hand over, not in the update: the reference walk
+//! ([`EveryCell`]) gives every swept cell and a bin index, the walk of the cells off
+//! the target height ([`OffPlane`]) only those, under a model whose cell update is
+//! Algorithm 1's, holding the current bin's volume in a register while the cells stay
+//! in that bin. The update is generic over both, so each walk gets its own
+//! monomorphised copy with the branches it cannot take compiled out, and the same
+//! arithmetic in the same order: the walks' results agree to the last bit.
+
+use crate::sim::active::LinesMut;
+use crate::sim::raster::{CellVisitor, Run, RunVisitor};
+use crate::sim::simulator::CellObserver;
+
+/// The deposit floor errs low by 1 nm, so round-off in it never skips a cell that the
+/// exact test would fill.
+const FLOOR_SLACK: f64 = 1e-9;
+
+/// Algorithm 1 applied to the cells of one sweep, and what it moved. Volumes in m³.
+pub(crate) struct Update<'a, O> {
+    pub grid: &'a mut [f64],
+    pub observer: &'a mut O,
+    /// Σ buffer, kept up to date cell by cell (the accumulation test needs it).
+    pub total: f64,
+    pub h: f64,
+    pub cell_area: f64,
+    pub tau_acc: f64,
+    pub tau_dep: f64,
+    /// The model's fraction of a fill that holds, of an excess the blade rides over,
+    /// and of a deficit it smears (read only where the walk applies the model's
+    /// effects).
+    pub deposition: f64,
+    pub residue: f64,
+    pub smear: f64,
+    /// No cell below this elevation can be filled in the current step: even the fullest
+    /// bin cannot pay τ_dep plus its deficit. Skips the bin lookup for most bare cells
+    /// in the walk of every cell.
+    pub deposit_floor: f64,
+    pub scraped: f64,
+    pub deposited: f64,
+    pub spilled: f64,
+}
+
+impl<O: CellObserver> Update<'_, O> {
+    /// The lowest elevation a bin holding `held` can still fill (any, when it smears).
+    #[inline(always)]
+    fn floor_for(&self, held: f64) -> f64 {
+        if self.smear > 0.0 {
+            return f64::NEG_INFINITY;
+        }
+        self.h - (held - self.tau_dep).max(0.0) / self.cell_area - FLOOR_SLACK
+    }
+
+    /// Algorithm 1 on cell `i`, whose bin `bin` gives (asked only when the update needs
+    /// it); returns whether the cell is now at the target height.
+    ///
+    /// `EVERY`: the walk hands every swept cell, so those at the plane and those too low
+    /// for any bin to fill (the deposit floor) are skipped here, and the model's effects
+    /// beyond Algorithm 1 (residue, imperfect deposition, smear) apply; otherwise the
+    /// cell is off the plane and the model's update is Algorithm 1's.
+    #[inline(always)]
+    pub fn cell<'b, const EVERY: bool>(&mut self, i: usize, bin: impl FnOnce() -> &'b mut f64) -> bool {
+        let (h, area) = (self.h, self.cell_area);
+        let e = self.grid[i];
+        if e > h {
+            // the blade may ride over part of the excess (the model's residue)
+            let new = if EVERY && self.residue > 0.0 {
+                h + self.residue * (e - h)
+            } else {
+                h
+            };
+            let v = (e - new) * area;
+            self.grid[i] = new;
+            self.observer.changed(i, e, new);
+            self.scraped += v;
+            if self.total < self.tau_acc {
+                let b = bin();
+                *b += v;
+                self.total += v;
+                if EVERY {
+                    self.deposit_floor = self.deposit_floor.min(self.floor_for(*b));
+                }
+            } else {
+                self.spilled += v;
+            }
+            return new == h;
+        }
+        // off the plane and not above it: below it
+        if EVERY && !(e < h && e >= self.deposit_floor) {
+            return false;
+        }
+        // what a fill takes: −(e − h)·ρ², exactly
+        let need = (h - e) * area;
+        let b = bin();
+        if *b >= self.tau_dep + need {
+            *b -= need;
+            self.total -= need;
+            if EVERY && self.deposition < 1.0 {
+                // the bin pays the whole fill; the part that does not hold is lost
+                let held = self.deposition * need;
+                let new = e + held / area;
+                self.grid[i] = new;
+                self.observer.changed(i, e, new);
+                self.deposited += held;
+                self.spilled += need - held;
+                return false;
+            }
+            self.grid[i] = h;
+            self.observer.changed(i, e, h);
+            self.deposited += need;
+            true
+        } else {
+            if EVERY && self.smear > 0.0 {
+                // gradual deposition: the blade smears some plaster in all the same
+                let v = (self.smear * need).min(*b);
+                if v > 0.0 {
+                    let new = e + v / area;
+                    *b -= v;
+                    self.total -= v;
+                    self.grid[i] = new;
+                    self.observer.changed(i, e, new);
+                    self.deposited += v;
+                }
+            }
+            false
+        }
+    }
+}
+
+/// The reference walk's visitor: every swept cell, with the model's effects.
+pub(crate) struct EveryCell<'a, O> {
+    pub update: Update<'a, O>,
+    pub buffer: &'a mut [f64],
+    /// The kept bits of the cells off the plane, cleared for each cell brought onto it
+    /// (only a model that updates cells as Algorithm 1 keeps them).
+    pub bits: Option<LinesMut<'a>>,
+    pub uniform_after: u64,
+}
+
+impl<O: CellObserver> EveryCell<'_, O> {
+    pub fn update_deposit_floor(&mut self) {
+        let fullest = self.buffer.iter().fold(0.0f64, |m, &v| m.max(v));
+        self.update.deposit_floor = self.update.floor_for(fullest);
+    }
+}
+
+impl<O: CellObserver> RunVisitor for EveryCell<'_, O> {
+    #[inline(always)]
+    fn run(&mut self, run: &Run) {
+        let bins = self.buffer.len();
+        let mut idx = run.first;
+        for i in 0..run.len {
+            let buffer = &mut *self.buffer;
+            if self.update.cell::<true>(idx, || &mut buffer[run.bin(i, bins)]) {
+                if let Some(bits) = &mut self.bits {
+                    bits.clear(run.line, run.j0 + i);
+                }
+            }
+            idx += run.stride;
+        }
+    }
+
+    fn end_steps(&mut self, count: u64) {
+        let (total, fullest) = smooth_steps(self.buffer, count, self.uniform_after);
+        self.update.total = total;
+        self.update.deposit_floor = self.update.floor_for(fullest);
+    }
+}
+
+/// The walk of the cells off the plane's visitor: the same update without the model's
+/// other branches and the deposit floor (a filter only), with the current bin's volume
+/// held in a register while the cells stay in that bin.
+pub(crate) struct OffPlane<'a, O> {
+    pub update: Update<'a, O>,
+    pub buffer: &'a mut [f64],
+    pub uniform_after: u64,
+    /// The bin the last cell fell in and its volume (`buffer[bin]` is stale meanwhile).
+    pub bin: usize,
+    pub held: f64,
+}
+
+impl<O: CellObserver> CellVisitor for OffPlane<'_, O> {
+    #[inline(always)]
+    fn cell(&mut self, i: usize, b: usize) -> bool {
+        if b != self.bin {
+            self.buffer[self.bin] = self.held;
+            self.bin = b;
+            self.held = self.buffer[b];
+        }
+        let held = &mut self.held;
+        self.update.cell::<false>(i, || held)
+    }
+
+    fn end_steps(&mut self, count: u64) {
+        self.buffer[self.bin] = self.held;
+        self.update.total = smooth_steps(self.buffer, count, self.uniform_after).0;
+        self.held = self.buffer[self.bin];
+    }
+}
+
+/// The smoothing after `count` steps; returns the new total and fullest bin.
+#[inline]
+fn smooth_steps(buffer: &mut [f64], count: u64, uniform_after: u64) -> (f64, f64) {
+    if count == 1 {
+        // the common case, once per step: one pass for the smoothing, the total and
+        // the fullest bin
+        return smooth_once(buffer);
+    }
+    smooth(buffer, count, uniform_after);
+    (buffer.iter().sum(), buffer.iter().fold(0.0f64, |m, &v| m.max(v)))
+}
+
+/// Applies the bin smoothing 0.25·[1 2 1] `count` times. The ends reflect (b₋₁ = b₀,
+/// b_n = b_{n−1}), so the total is conserved. Once `count` reaches `uniform_after` the
+/// result is the uniform buffer to 1e-18 relative, which is set directly: a long
+/// stretch off the map costs O(bins), not O(bins · steps).
+pub fn smooth(buffer: &mut [f64], count: u64, uniform_after: u64) {
+    let n = buffer.len();
+    if n < 2 || count == 0 {
+        return;
+    }
+    if count >= uniform_after {
+        let mean = buffer.iter().sum::<f64>() / n as f64;
+        buffer.fill(mean);
+        return;
+    }
+    for _ in 0..count {
+        smooth_once(buffer);
+    }
+}
+
+/// One smoothing step (see [`smooth`]); returns the new total and largest bin.
+#[inline]
+fn smooth_once(buffer: &mut [f64]) -> (f64, f64) {
+    let n = buffer.len();
+    let (mut total, mut fullest) = (0.0, 0.0f64);
+    if n < 2 {
+        // one bin: nothing to smooth (and 0.25·4·b would not round back to b exactly)
+        return (buffer.iter().sum(), buffer.iter().fold(0.0f64, |m, &v| m.max(v)));
+    }
+    let mut prev = buffer[0];
+    for i in 0..n {
+        let cur = buffer[i];
+        let next = if i + 1 < n { buffer[i + 1] } else { cur };
+        let v = 0.25 * (prev + 2.0 * cur + next);
+        buffer[i] = v;
+        total += v;
+        fullest = fullest.max(v);
+        prev = cur;
+    }
+    (total, fullest)
+}
