@@ -35,11 +35,15 @@ def test_the_simulator_lives_in_one_folder_and_the_bindings_mirror_the_core():
         "raster",
         "active",
         "simulator",
+        "update",
+        "spill",
         "scene",
         "metrics",
         "model",
         "fuzz",
     }
+    # the simulator's tests in their own file, beside it
+    assert [p.name for p in (rust / "sim" / "simulator").iterdir()] == ["tests.rs"]
     core_areas = {p.stem for p in rust.glob("*.rs")} | {p.name for p in rust.iterdir() if p.is_dir()}
     bindings = {p.stem for p in (rust / "python").glob("*.rs")} - {"mod", "convert", "errors"}
     assert bindings <= core_areas, bindings - core_areas

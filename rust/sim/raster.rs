@@ -19,7 +19,7 @@
 //! step only if that step's run reaches its next such cell, which it then hands to a
 //! [`CellVisitor`]; so the cells come in the same order, each in the same step and bin.
 
-use crate::sim::active::ActiveCells;
+use crate::sim::active::{ActiveCells, LinesMut};
 use crate::sim::grid::{ceil_i, first_at_or_above, floor_i, Geometry};
 
 /// Below this, a direction component is treated as zero (s constant along a line).
@@ -426,71 +426,54 @@ impl Raster<'_> {
         if flat {
             best[0] = best[0].max(plane);
         }
+        self.trim_to_live_lines();
+        (self.cells > 0).then(|| best.iter().fold(f64::NEG_INFINITY, |m, &v| if v > m { v } else { m }))
+    }
+
+    /// After a scan: the walks look only at the lines from the first to the last that
+    /// still hold cells.
+    fn trim_to_live_lines(&mut self) {
         let live = |s: &Span| s.jb > s.ja;
         let first = self.spans.iter().position(live).unwrap_or(self.spans.len());
         let last = self.spans.iter().rposition(live).map_or(first, |i| i + 1);
         self.live = (self.line0 + first, self.line0 + last);
-        (self.cells > 0).then(|| best.iter().fold(f64::NEG_INFINITY, |m, &v| if v > m { v } else { m }))
     }
 
     /// Hands every cell to `v` once, in step order; see the module docs.
     pub fn walk<V: RunVisitor>(&mut self, v: &mut V) {
-        if self.cells == 0 {
-            v.end_steps(self.rect.n_steps);
-            return;
-        }
+        let (alpha, bin_step) = self.line_steps();
+        let f = self.frame;
         // one loop per kind of line, so the per-line work has no direction branches
-        match self.frame.kind() {
-            ASCENDING => self.walk_lines::<V, ASCENDING>(v),
-            DESCENDING => self.walk_lines::<V, DESCENDING>(v),
-            _ => self.walk_lines::<V, FIXED>(v),
+        match f.kind() {
+            ASCENDING => self.each_step(&mut Runs::<V, ASCENDING> { v, f, alpha, bin_step }),
+            DESCENDING => self.each_step(&mut Runs::<V, DESCENDING> { v, f, alpha, bin_step }),
+            _ => self.each_step(&mut Runs::<V, FIXED> { v, f, alpha, bin_step }),
         }
     }
 
-    fn walk_lines<V: RunVisitor, const KIND: u8>(&mut self, v: &mut V) {
+    /// The steps of both walks: each step's band of lines in turn, then the step's end,
+    /// with the steps off the map in batches; `l` does what a walk does on a line.
+    #[inline(always)]
+    fn each_step<L: LineStep>(&mut self, l: &mut L) {
         let n = self.rect.n_steps;
-        let f = self.frame;
-        let (alpha, bin_step) = self.line_steps();
-        let stride = f.stride();
-        let line0 = self.line0;
-
-        if self.k_lo > 0 {
-            v.end_steps(self.k_lo);
+        if self.cells == 0 {
+            l.end_steps(n);
+            return;
         }
-        for k in self.k_lo..=self.k_hi {
-            let last = k == self.k_hi;
+        let (k_lo, k_hi, line0) = (self.k_lo, self.k_hi, self.line0);
+        if k_lo > 0 {
+            l.end_steps(k_lo);
+        }
+        for k in k_lo..=k_hi {
+            let last = k == k_hi;
             let (a, b) = self.band(k);
             for line in a..b {
-                let s = &mut self.spans[line - line0];
-                let (j0, j1) = match KIND {
-                    ASCENDING => {
-                        let end = s.ascending_end(k, last, alpha);
-                        (std::mem::replace(&mut s.cursor, end), end)
-                    }
-                    DESCENDING => {
-                        let start = s.descending_start(k, last, alpha);
-                        (start, std::mem::replace(&mut s.cursor, start))
-                    }
-                    _ if s.fixed_due(k, last) => (std::mem::replace(&mut s.cursor, s.jb), s.jb),
-                    _ => continue,
-                };
-                if j1 > j0 {
-                    v.run(&Run {
-                        step: k,
-                        line,
-                        j0,
-                        first: f.index(line, j0),
-                        stride,
-                        len: j1 - j0,
-                        bin_origin: s.bin0,
-                        bin_step,
-                    });
-                }
+                l.line(k, last, line, &mut self.spans[line - line0]);
             }
-            v.end_steps(1);
+            l.end_steps(1);
         }
-        if self.k_hi + 1 < n {
-            v.end_steps(n - 1 - self.k_hi);
+        if k_hi + 1 < n {
+            l.end_steps(n - 1 - k_hi);
         }
     }
 
@@ -582,10 +565,7 @@ impl Raster<'_> {
         if flat {
             best0 = best0.max(plane);
         }
-        let live = |s: &Span| s.jb > s.ja;
-        let first = self.spans.iter().position(live).unwrap_or(self.spans.len());
-        let last = self.spans.iter().rposition(live).map_or(first, |i| i + 1);
-        self.live = (self.line0 + first, self.line0 + last);
+        self.trim_to_live_lines();
         (self.cells > 0).then(|| if best1 > best0 { best1 } else { best0 })
     }
 
@@ -593,77 +573,138 @@ impl Raster<'_> {
     /// plane alone, in the same order, and clears in `active` those `v` leaves on the
     /// plane. A line is looked at only in the steps that hold one of its cells off it.
     pub(crate) fn walk_active<V: CellVisitor>(&mut self, active: &mut ActiveCells, v: &mut V) {
-        if self.cells == 0 {
-            v.end_steps(self.rect.n_steps);
-            return;
-        }
+        let lines = active.lines_mut(self.frame.columns);
         match self.frame.kind() {
-            ASCENDING => self.walk_active_lines::<V, ASCENDING>(active, v),
-            DESCENDING => self.walk_active_lines::<V, DESCENDING>(active, v),
-            _ => self.walk_active_lines::<V, FIXED>(active, v),
+            ASCENDING => self.walk_active_lines::<V, ASCENDING>(lines, v),
+            DESCENDING => self.walk_active_lines::<V, DESCENDING>(lines, v),
+            _ => self.walk_active_lines::<V, FIXED>(lines, v),
         }
     }
 
-    fn walk_active_lines<V: CellVisitor, const KIND: u8>(&mut self, active: &mut ActiveCells, v: &mut V) {
-        let n = self.rect.n_steps;
-        let f = self.frame;
-        let bins = self.rect.bins;
+    fn walk_active_lines<V: CellVisitor, const KIND: u8>(&mut self, lines: LinesMut, v: &mut V) {
         let (alpha, bin_step) = self.line_steps();
-        let (k_lo, k_hi) = (self.k_lo, self.k_hi);
-        let mut lines = active.lines_mut(f.columns);
+        let (f, bins) = (self.frame, self.rect.bins);
+        self.each_step(&mut ActiveRuns::<V, KIND> {
+            v,
+            lines,
+            f,
+            alpha,
+            bin_step,
+            bins,
+        });
+    }
+}
 
-        if k_lo > 0 {
-            v.end_steps(k_lo);
-        }
-        for k in k_lo..=k_hi {
-            let last = k == k_hi;
-            let (a, b) = self.band(k);
-            for line in a..b {
-                let s = &mut self.spans[line - self.line0];
-                if s.next == NONE {
-                    continue;
-                }
-                // the run `walk_lines` takes in this step; it reaches the next cell off
-                // the plane or the line waits for a later step
-                let (lo, hi) = match KIND {
-                    ASCENDING => {
-                        let end = s.ascending_end(k, last, alpha);
-                        if end <= s.next {
-                            continue;
-                        }
-                        (s.next, end)
-                    }
-                    DESCENDING => {
-                        let start = s.descending_start(k, last, alpha);
-                        if start > s.next {
-                            continue;
-                        }
-                        (start, s.cursor)
-                    }
-                    _ => {
-                        if !s.fixed_due(k, last) {
-                            continue;
-                        }
-                        (s.next, s.jb)
-                    }
-                };
-                let (base, bin0) = (f.index(line, 0), s.bin0);
-                let cell = |j: usize| v.cell(base + j * f.stride, bin_of(bin0, bin_step, j, bins));
-                let next = if KIND == DESCENDING {
-                    lines.visit(line, lo, hi, hi, cell);
-                    s.cursor = lo;
-                    lines.last_in(line, s.ja, lo)
-                } else {
-                    s.cursor = hi;
-                    lines.visit(line, lo, hi, s.jb, cell)
-                };
-                s.next = next.unwrap_or(NONE);
+/// What a walk does with a line in a step, the one part in which the two walks differ;
+/// [`Raster::each_step`] does the rest for both.
+trait LineStep {
+    /// Step `k` (`last`: the last that holds cells) on `line`, whose span is `s`.
+    fn line(&mut self, k: u64, last: bool, line: usize, s: &mut Span);
+    fn end_steps(&mut self, count: u64);
+}
+
+/// [`Raster::walk`] on lines of kind `KIND`: each step's run of a line to a [`RunVisitor`].
+struct Runs<'v, V, const KIND: u8> {
+    v: &'v mut V,
+    f: Frame,
+    alpha: f64,
+    bin_step: f64,
+}
+
+impl<V: RunVisitor, const KIND: u8> LineStep for Runs<'_, V, KIND> {
+    #[inline(always)]
+    fn line(&mut self, k: u64, last: bool, line: usize, s: &mut Span) {
+        let (j0, j1) = match KIND {
+            ASCENDING => {
+                let end = s.ascending_end(k, last, self.alpha);
+                (std::mem::replace(&mut s.cursor, end), end)
             }
-            v.end_steps(1);
+            DESCENDING => {
+                let start = s.descending_start(k, last, self.alpha);
+                (start, std::mem::replace(&mut s.cursor, start))
+            }
+            _ if s.fixed_due(k, last) => (std::mem::replace(&mut s.cursor, s.jb), s.jb),
+            _ => return,
+        };
+        if j1 > j0 {
+            self.v.run(&Run {
+                step: k,
+                line,
+                j0,
+                first: self.f.index(line, j0),
+                stride: self.f.stride,
+                len: j1 - j0,
+                bin_origin: s.bin0,
+                bin_step: self.bin_step,
+            });
         }
-        if k_hi + 1 < n {
-            v.end_steps(n - 1 - k_hi);
+    }
+
+    #[inline(always)]
+    fn end_steps(&mut self, count: u64) {
+        self.v.end_steps(count);
+    }
+}
+
+/// [`Raster::walk_active`] on lines of kind `KIND`: of each step's run of a line, the
+/// cells off the plane to a [`CellVisitor`].
+struct ActiveRuns<'v, 'a, V, const KIND: u8> {
+    v: &'v mut V,
+    lines: LinesMut<'a>,
+    f: Frame,
+    alpha: f64,
+    bin_step: f64,
+    bins: usize,
+}
+
+impl<V: CellVisitor, const KIND: u8> LineStep for ActiveRuns<'_, '_, V, KIND> {
+    #[inline(always)]
+    fn line(&mut self, k: u64, last: bool, line: usize, s: &mut Span) {
+        if s.next == NONE {
+            return;
         }
+        // the run `Runs` takes in this step; it reaches the next cell off the plane or
+        // the line waits for a later step
+        let (lo, hi) = match KIND {
+            ASCENDING => {
+                let end = s.ascending_end(k, last, self.alpha);
+                if end <= s.next {
+                    return;
+                }
+                (s.next, end)
+            }
+            DESCENDING => {
+                let start = s.descending_start(k, last, self.alpha);
+                if start > s.next {
+                    return;
+                }
+                (start, s.cursor)
+            }
+            _ => {
+                if !s.fixed_due(k, last) {
+                    return;
+                }
+                (s.next, s.jb)
+            }
+        };
+        let (f, bins, bin_step) = (self.f, self.bins, self.bin_step);
+        let (base, bin0) = (f.index(line, 0), s.bin0);
+        let v = &mut *self.v;
+        let cell = |j: usize| v.cell(base + j * f.stride, bin_of(bin0, bin_step, j, bins));
+        let next = if KIND == DESCENDING {
+            self.lines.visit(line, lo, hi, hi, cell);
+            s.cursor = lo;
+            self.lines.last_in(line, s.ja, lo)
+        } else {
+            s.cursor = hi;
+            self.lines.visit(line, lo, hi, s.jb, cell)
+        };
+        s.next = next.unwrap_or(NONE);
+    }
+
+    #[inline(always)]
+    fn end_steps(&mut self, count: u64) {
+        self.v.end_steps(count);
     }
 }
 
