@@ -18,6 +18,8 @@
 //! (kept by [`ActiveCells`]): a line is cut with the same arithmetic, and looked at in a
 //! step only if that step's run reaches its next such cell, which it then hands to a
 //! [`CellVisitor`]; so the cells come in the same order, each in the same step and bin.
+//! The two walks share the steps, bands and lines (`Raster::each_step`) and the cuts
+//! (`Span`); each says only what it does with a line in a step (a `LineStep`).
 
 use crate::sim::active::{ActiveCells, LinesMut};
 use crate::sim::grid::{ceil_i, first_at_or_above, floor_i, Geometry};
