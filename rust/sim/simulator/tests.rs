@@ -662,3 +662,37 @@ mod props {
         }
     }
 }
+
+/// An edit after a sweep is paid from the buffer's bins in proportion, keeps the ledger
+/// when it lays what it takes, keeps the cells off the plane known, and refuses a cell
+/// off the grid or a value that is not finite.
+#[test]
+fn an_edit_is_paid_from_the_buffer_and_kept_in_the_bits() {
+    let scene = scenario_scene(1);
+    let mut sim = Simulator::new(&scene);
+    sim.sweep([0.2, 0.3], [1.0, 0.5]).unwrap();
+    let (total, buffer) = (sim.ledger().total, sim.buffer().to_vec());
+    let held: f64 = buffer.iter().sum();
+    assert!(held > 0.0);
+    let (h, area) = (sim.target_height(), scene.map.geometry().cell_area());
+    let i = (0..sim.map().data().len()).find(|&i| sim.map().data()[i] == h).unwrap();
+    let v = held / 4.0;
+    let new = sim.edit_cell(i, |e, all| (e + v / area, (all / 4.0).min(v))).unwrap();
+    assert_eq!((new, sim.map().data()[i]), (h + v / area, h + v / area));
+    for (now, was) in sim.buffer().iter().zip(&buffer) {
+        assert!(
+            (now - 0.75 * was).abs() <= 1e-15 * was.abs().max(1e-12),
+            "{now} vs {was}"
+        );
+    }
+    assert!((sim.ledger().total - total).abs() < 1e-12 * total);
+    // back to the plane, with its volume lost to the wall: the ledger's total moves
+    sim.edit_cell(i, |_, _| (h, 0.0)).unwrap();
+    assert!((total - v - sim.ledger().total).abs() < 1e-12 * total);
+    sim.sweep([0.3, 0.2], [0.9, 0.6]).unwrap();
+    assert_eq!(sim.active, ActiveCells::of(sim.map().geometry(), sim.map().data(), h));
+    let cells = sim.map().data().len();
+    assert!(sim.edit_cell(cells, |e, _| (e, 0.0)).is_err());
+    assert!(sim.edit_cell(0, |_, _| (f64::NAN, 0.0)).is_err());
+    assert!(sim.edit_cell(0, |e, _| (e, f64::INFINITY)).is_err());
+}
