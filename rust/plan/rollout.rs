@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use super::Sweep;
 use crate::error::{finite, within, Result};
-use crate::sim::{CellObserver, Simulator};
+use crate::sim::{CellObserver, Simulator, Walk};
 
 /// The cost's weights, shared by every sampling planner: β_V per cm³ of plaster lost
 /// from work area + buffer, β_d per metre of sweep.
@@ -142,7 +142,7 @@ impl<'p> Rollouts<'p> {
                     let mut sim = sim.clone();
                     // rollouts undo every change, which would cost the walk of the cells
                     // off the plane more to keep than it saves here (docs/results.md)
-                    sim.use_reference_walk(true);
+                    sim.set_walk(Walk::Reference);
                     Mutex::new(Worker { sim, log: vec![] })
                 })
                 .collect(),

@@ -267,6 +267,7 @@ impl Simulator {
 
     /// `set_walk(Walk::Reference)` when `on`, else `set_walk(Walk::Active)`: the name
     /// of before [`Simulator::set_walk`], kept for one release.
+    #[deprecated(note = "use Simulator::set_walk(Walk::Reference)")]
     pub fn use_reference_walk(&mut self, on: bool) {
         self.set_walk(if on { Walk::Reference } else { Walk::Active });
     }
