@@ -20,6 +20,8 @@ pub enum Value {
     Range([f64; 2]),
     /// A seed or other whole number below 2⁶⁴, unchecked.
     Seed(u64),
+    /// One of the names of a [`Kind::Choice`].
+    Choice(&'static str),
 }
 
 /// A field's type, as the bindings convert and the stub writes it.
@@ -31,6 +33,8 @@ pub enum Kind {
     Flag,
     Range,
     Seed,
+    /// One of these names (an enum such as PLASTR's initialisation).
+    Choice(&'static [&'static str]),
 }
 
 impl Kind {
@@ -42,6 +46,7 @@ impl Kind {
             Kind::Count | Kind::Seed => "int",
             Kind::Flag => "bool",
             Kind::Range => "Tuple[float, float]",
+            Kind::Choice(_) => "str",
         }
     }
 }
@@ -59,6 +64,9 @@ pub enum Check {
     Count { min: usize, max: usize },
     /// A range `[lo, hi]` with 0 ≤ lo ≤ hi ≤ max, both finite.
     Range { max: f64 },
+    /// Finite and ≥ 0 (infinity refused as not finite, unlike `NON_NEGATIVE`): noise,
+    /// cost weights, tolerances.
+    FiniteNonNegative,
 }
 
 impl Check {
@@ -94,6 +102,10 @@ impl Check {
                 }
                 within(name, lo, 0.0, hi).map(drop)
             }
+            (Check::FiniteNonNegative, Value::Real(v) | Value::MaybeReal(Some(v))) => {
+                finite(name, v)?;
+                within(name, v, 0.0, f64::INFINITY).map(drop)
+            }
             (check, value) => unreachable!("check {check:?} declared for a field of value {value:?}"),
         }
     }
@@ -107,6 +119,7 @@ impl Check {
             Check::Within { min, max } => Some((min, max)),
             Check::Count { min, max } => Some((min as f64, max as f64)),
             Check::Range { max } => Some((0.0, max)),
+            Check::FiniteNonNegative => Some((0.0, f64::INFINITY)),
         }
     }
 }
@@ -205,6 +218,9 @@ pub fn check_fields<T: Table>(table: &T) -> Result<()> {
 /// Declares a parameter set: the struct with its documented public fields, its
 /// `Default` (the values after `=`), `validate` (each field's check, then the `also`
 /// function across fields) and its [`Table`]. Errors name a field `prefix` + its name.
+/// The fields in an optional `extra { name: Type = default; }` block after the table are
+/// plain struct fields outside the table (state a binding sets its own way, such as the
+/// elite search's mechanisms); they take part in `Default` and equality only.
 ///
 /// ```ignore
 /// fields! {
@@ -227,16 +243,23 @@ macro_rules! fields {
                 $field:ident: $ty:ty = $default:expr, $check:expr $(, search $search:expr)?;
             )*
         }
+        $(extra {
+            $(
+                $(#[doc = $xdoc:literal])*
+                $xfield:ident: $xty:ty = $xdefault:expr;
+            )*
+        })?
         $(also $also:path;)?
     ) => {
         $(#[$meta])*
         $vis struct $name {
             $($(#[doc = $doc])* pub $field: $ty,)*
+            $($($(#[doc = $xdoc])* pub $xfield: $xty,)*)?
         }
 
         impl Default for $name {
             fn default() -> Self {
-                Self { $($field: $default,)* }
+                Self { $($field: $default,)* $($($xfield: $xdefault,)*)? }
             }
         }
 
@@ -326,17 +349,78 @@ mod tests {
             seed: u64 = 7, Check::Any;
             lo: f64 = 0.0, Check::NON_NEGATIVE;
             hi: f64 = 1.0, Check::NON_NEGATIVE;
+            shape: Shape = Shape::Round, Check::Any;
+            noise: f64 = 0.0, Check::FiniteNonNegative;
+        }
+        extra {
+            /// Outside the table.
+            state: u8 = 9;
         }
         also ordered;
+    }
+
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    enum Shape {
+        Round,
+        Flat,
+    }
+
+    impl FieldType for Shape {
+        const KIND: Kind = Kind::Choice(&["round", "flat"]);
+        fn to_value(self) -> Value {
+            Value::Choice(if self == Shape::Round { "round" } else { "flat" })
+        }
+        fn from_value(value: Value) -> Option<Self> {
+            match value {
+                Value::Choice("round") => Some(Shape::Round),
+                Value::Choice("flat") => Some(Shape::Flat),
+                _ => None,
+            }
+        }
+    }
+
+    #[test]
+    fn choices_and_extra_fields() {
+        let mut d = Demo::default();
+        assert_eq!(d.state, 9);
+        assert_eq!(d.get("shape"), Some(Value::Choice("round")));
+        assert_eq!(d.get("state"), None, "an extra field is not in the table");
+        d.set("shape", Value::Choice("flat")).unwrap();
+        assert_eq!(d.shape, Shape::Flat);
+        assert_eq!(d.set("shape", Value::Choice("square")), Err(true));
+        assert_eq!(Demo::FIELDS[8].kind.python(), "str");
+        let err = Demo {
+            noise: f64::INFINITY,
+            ..Demo::default()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(err.starts_with("demo noise must be finite"), "{err}");
+        let err = Demo {
+            noise: -0.5,
+            ..Demo::default()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(err.starts_with("demo noise must lie in"), "{err}");
     }
 
     #[test]
     fn the_table_lists_every_field_in_order_with_its_kind_and_doc() {
         let names: Vec<_> = Demo::FIELDS.iter().map(|f| f.name).collect();
-        assert_eq!(names, ["length", "maybe", "count", "on", "range", "seed", "lo", "hi"]);
+        assert_eq!(
+            names,
+            ["length", "maybe", "count", "on", "range", "seed", "lo", "hi", "shape", "noise"]
+        );
         let kinds: Vec<_> = Demo::FIELDS.iter().map(|f| f.kind).collect();
         use Kind::*;
-        assert_eq!(kinds, [Real, MaybeReal, Count, Flag, Range, Seed, Real, Real]);
+        let shape = Choice(&["round", "flat"]);
+        assert_eq!(
+            kinds,
+            [Real, MaybeReal, Count, Flag, Range, Seed, Real, Real, shape, Real]
+        );
         assert_eq!(Demo::FIELDS[0].doc, " A length.\n In metres.");
         assert_eq!(Demo::FIELDS[1].doc, "");
         assert_eq!(Demo::FIELDS[0].error_name, "demo length");

@@ -22,6 +22,8 @@ STUB = Path(__file__).resolve().parent.parent / "python" / "plastr" / "_core.pyi
 
 
 def _default(v: Any) -> str:
+    if isinstance(v, str):
+        return f'"{v}"'  # as ruff format writes it
     return repr(tuple(v)) if isinstance(v, (tuple, list)) else repr(v)
 
 
@@ -54,6 +56,21 @@ def _class(table: List[Dict[str, Any]], ret: str) -> List[str]:
     ]
 
 
+def _planner(table: List[Dict[str, Any]], own: List[str], ret: str) -> List[str]:
+    """A sampling planner's constructor (the table's keywords, then ``own``) and the
+    table's attributes; the planner's other methods are hand-written."""
+    return [
+        "    __signature__: ClassVar[inspect.Signature]",
+        "    def __new__(",
+        "        cls,",
+        "        *,",
+        *_params(table, "        "),
+        *(f"        {p}," for p in own),
+        f"    ) -> {ret}: ...",
+        *_properties(table),
+    ]
+
+
 def parts() -> Dict[str, List[str]]:
     """Each generated part of the stub by name, as lines."""
     t = _core.field_tables()
@@ -62,6 +79,8 @@ def parts() -> Dict[str, List[str]]:
         "Model": _class(t["Model"], "Model"),
         "Trowel": _class(t["Trowel"], "Trowel"),
         "Loop": _class(t["Loop"], "Self"),
+        "Pi2": _planner(t["Pi2"], ["threads: Optional[int] = None", "preset: Optional[str] = None"], "Pi2"),
+        "Elites": _planner(t["Elites"], ["threads: Optional[int] = None", "off: Sequence[str] = ()"], "Elites"),
         "World.__new__": [
             "    def __new__(",
             "        cls,",

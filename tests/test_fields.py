@@ -17,11 +17,16 @@ from plastr import InvalidTypeError, InvalidValueError, _core
 TABLES = _core.field_tables()
 #: The tables bound as classes of their own.
 CLASSES = {"Model": plastr.Model, "Trowel": plastr.Trowel, "Loop": plastr.Loop}
+#: The sampling planners' tables, with the planner's own keywords after the table's.
+PLANNERS = {
+    "Pi2": (plastr.Pi2, {"threads": None, "preset": None}),
+    "Elites": (plastr.Elites, {"threads": None, "off": ()}),
+}
 SCENE = plastr.scenarios.builtin(0, "margin")
 
 
 def test_every_table_is_checked_here():
-    assert set(TABLES) == set(CLASSES) | {"WorldParams", "ScenarioSpec", "Family"}
+    assert set(TABLES) == set(CLASSES) | set(PLANNERS) | {"WorldParams", "ScenarioSpec", "Family"}
     for name, table in TABLES.items():
         names = [f["name"] for f in table]
         assert names and len(set(names)) == len(names), name
@@ -41,7 +46,7 @@ def _out_of_range(f):
 
 
 def _wrong_type(f):
-    return {"bool": 1, "int": 1.5, "Tuple[float, float]": "ab"}.get(f["kind"], "x")
+    return {"bool": 1, "int": 1.5, "Tuple[float, float]": "ab", "str": 1}.get(f["kind"], "x")
 
 
 @pytest.mark.parametrize("name", sorted(CLASSES))
@@ -93,6 +98,38 @@ def test_the_class_checks_each_field_as_the_table_says(name):
                 assert {k: v for k, v in changed.as_dict().items() if k != f["name"]} == {
                     k: v for k, v in cls().as_dict().items() if k != f["name"]
                 }
+
+
+@pytest.mark.parametrize("name", sorted(PLANNERS))
+def test_the_planner_takes_and_shows_exactly_its_table(name):
+    (cls, own), table = PLANNERS[name], TABLES[name]
+    names = [f["name"] for f in table]
+    defaults = {f["name"]: f["default"] for f in table}
+    planner = cls(threads=1)
+    # keywords: the table's with its defaults, then the planner's own
+    sig = inspect.signature(cls)
+    assert list(sig.parameters) == names + list(own)
+    assert {k: p.default for k, p in sig.parameters.items()} == {**defaults, **own}
+    for f in table:
+        assert getattr(planner, f["name"]) == f["default"]
+        assert getattr(cls, f["name"]).__doc__ == f["doc"]
+    # repr: every field, then the planner's own settings, evaluating back
+    shown = ", ".join(f"{k}={v!r}" for k, v in defaults.items())
+    assert repr(planner).startswith(f"{name}({shown}, threads=1")
+    again = eval(repr(planner), {name: cls})
+    assert repr(again) == repr(planner)
+    with pytest.raises(InvalidTypeError, match="unexpected keyword argument 'nonsense'"):
+        cls(nonsense=1)
+    for f in table:
+        bad = _out_of_range(f)
+        if bad is not None:
+            with pytest.raises(InvalidValueError, match=re.escape(f["error_name"])):
+                cls(**{f["name"]: bad})
+        with pytest.raises(InvalidTypeError, match=re.escape(f["name"])):
+            cls(**{f["name"]: _wrong_type(f)})
+        if f["kind"] == "str":
+            with pytest.raises(InvalidValueError, match=f"{f['name']} must be '"):
+                cls(**{f["name"]: "nonsense"})
 
 
 def test_model_reads_old_records_and_fit_searches_the_tables_ranges():

@@ -311,8 +311,8 @@ def test_bad_plastr_parameters(make, error, match):
 def test_pi2_and_elites_show_and_expose_every_setting():
     p = plastr.Pi2(threads=1, tolerance=0.01, patience=4, max_iterations=7, sensitivity=5.0, sections=9)
     assert repr(p) == (
-        "Pi2(init='random', horizon=5, samples=25, sigma=0.1, beta_v=2.0, beta_d=2.0, seed=0, threads=1, "
-        "tolerance=0.01, patience=4, max_iterations=7, sensitivity=5.0, sections=9)"
+        "Pi2(init='random', horizon=5, samples=25, sigma=0.1, beta_v=2.0, beta_d=2.0, seed=0, "
+        "tolerance=0.01, patience=4, max_iterations=7, sensitivity=5.0, sections=9, threads=1)"
     )
     assert (p.tolerance, p.patience, p.max_iterations, p.sensitivity, p.sections) == (0.01, 4, 7, 5.0, 9)
     e = plastr.Elites(threads=1, off=["refine"], children=5)

@@ -355,21 +355,24 @@ class SamplingPlanner:
 
 @disjoint_base
 class Pi2(SamplingPlanner):
+    # <fields Pi2>
+    __signature__: ClassVar[inspect.Signature]
     def __new__(
         cls,
-        init: Optional[str] = None,
-        horizon: Optional[int] = None,
-        samples: int = ...,
-        sigma: float = ...,
-        beta_v: float = ...,
-        beta_d: float = ...,
-        seed: int = ...,
+        *,
+        init: str = "random",
+        horizon: int = 5,
+        samples: int = 25,
+        sigma: float = 0.1,
+        beta_v: float = 2.0,
+        beta_d: float = 2.0,
+        seed: int = 0,
+        tolerance: float = 0.001,
+        patience: int = 3,
+        max_iterations: int = 30,
+        sensitivity: float = 10.0,
+        sections: int = 20,
         threads: Optional[int] = None,
-        tolerance: float = ...,
-        patience: int = ...,
-        max_iterations: int = ...,
-        sensitivity: float = ...,
-        sections: int = ...,
         preset: Optional[str] = None,
     ) -> Pi2: ...
     @property
@@ -396,23 +399,27 @@ class Pi2(SamplingPlanner):
     def sensitivity(self) -> float: ...
     @property
     def sections(self) -> int: ...
+    # </fields Pi2>
 
 @final
 class Elites(SamplingPlanner):
+    # <fields Elites>
+    __signature__: ClassVar[inspect.Signature]
     def __new__(
         cls,
-        horizon: int = ...,
-        samples: int = ...,
-        children: int = ...,
-        elites: int = ...,
-        iterations: int = ...,
-        sigma: float = ...,
-        anneal: float = ...,
-        beta_v: float = ...,
-        beta_d: float = ...,
-        seed: int = ...,
+        *,
+        horizon: int = 1,
+        samples: int = 64,
+        children: int = 32,
+        elites: int = 4,
+        iterations: int = 12,
+        sigma: float = 0.05,
+        anneal: float = 0.75,
+        beta_v: float = 2.0,
+        beta_d: float = 2.0,
+        seed: int = 0,
         threads: Optional[int] = None,
-        off: Sequence[str] = ...,
+        off: Sequence[str] = (),
     ) -> Elites: ...
     @property
     def horizon(self) -> int: ...
@@ -434,6 +441,7 @@ class Elites(SamplingPlanner):
     def beta_d(self) -> float: ...
     @property
     def seed(self) -> int: ...
+    # </fields Elites>
     @property
     def off(self) -> list[str]: ...
 

@@ -16,10 +16,11 @@
 //! iteration, k), every ranking breaks ties by the candidate's position, and rollouts
 //! do not depend on the thread, so a plan is bit-identical for any thread count.
 
-use super::rollout::{non_negative, CostWeights, Rollouts};
+use super::rollout::{CostWeights, Rollouts};
 use super::sampler::{PlanReport, Previous, Sampler, Search};
 use super::Sweep;
-use crate::error::{at_least, positive, within, Error, Result};
+use crate::error::{Error, Result};
+use crate::fields::Check;
 use crate::rng::Rng;
 use crate::sim::Simulator;
 
@@ -124,55 +125,44 @@ impl Mechanisms {
     }
 }
 
-/// The elite search's parameters. Costs as PLASTR's: cm³ and metres.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ElitesConfig {
-    /// Sweeps planned ahead; the first is executed.
-    pub horizon: usize,
-    /// Random plans in the first population, beside the suggested ones (at least 1).
-    pub samples: usize,
-    /// Children sampled per iteration, spread over the elites.
-    pub children: usize,
-    /// Elites kept.
-    pub elites: usize,
-    pub iterations: usize,
-    /// Noise σ of the first iteration on each coordinate, metres...
-    pub sigma: f64,
-    /// ...multiplied by this after each iteration.
-    pub anneal: f64,
-    /// β_V and β_d, as PLASTR's.
-    pub cost: CostWeights,
-    pub mechanisms: Mechanisms,
-    pub seed: u64,
-}
-
-impl Default for ElitesConfig {
-    fn default() -> Self {
-        Self {
-            horizon: 1,
-            samples: 64,
-            children: 32,
-            elites: 4,
-            iterations: 12,
-            sigma: 0.05,
-            anneal: 0.75,
-            cost: CostWeights::default(),
-            mechanisms: Mechanisms::default(),
-            seed: 0,
-        }
+crate::fields! {
+    /// The elite search's parameters. Costs as PLASTR's: cm³ and metres.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct ElitesConfig("") {
+        /// Sweeps planned ahead; the first is executed.
+        horizon: usize = 1, Check::Count { min: 1, max: usize::MAX };
+        /// Random plans in the first population, beside the suggested ones (at least 1).
+        samples: usize = 64, Check::Count { min: 1, max: usize::MAX };
+        /// Children sampled per iteration, spread over the elites.
+        children: usize = 32, Check::Count { min: 0, max: usize::MAX };
+        /// Elites kept.
+        elites: usize = 4, Check::Count { min: 1, max: usize::MAX };
+        /// Iterations of sampling children around the elites.
+        iterations: usize = 12, Check::Count { min: 0, max: usize::MAX };
+        /// Noise σ of the first iteration on each coordinate, metres...
+        sigma: f64 = 0.05, Check::FiniteNonNegative;
+        /// ...multiplied by this after each iteration.
+        anneal: f64 = 0.75, Check::Positive { max: 1.0 };
+        /// β_V, as PLASTR's: cost per cm³ of plaster lost.
+        beta_v: f64 = CostWeights::DEFAULT.beta_v, CostWeights::CHECK;
+        /// β_d, as PLASTR's: cost per metre swept.
+        beta_d: f64 = CostWeights::DEFAULT.beta_d, CostWeights::CHECK;
+        /// The planner's random stream.
+        seed: u64 = 0, Check::Any;
+    }
+    extra {
+        /// The mechanisms on (the Python `off` names those that are not).
+        mechanisms: Mechanisms = Mechanisms::default();
     }
 }
 
 impl ElitesConfig {
-    pub fn validate(&self) -> Result<()> {
-        at_least("horizon", self.horizon, 1)?;
-        at_least("samples", self.samples, 1)?;
-        at_least("elites", self.elites, 1)?;
-        non_negative("sigma", self.sigma)?;
-        self.cost.validate()?;
-        positive("anneal", self.anneal)?;
-        within("anneal", self.anneal, 0.0, 1.0)?;
-        Ok(())
+    /// β_V and β_d as the rollouts take them.
+    pub fn cost(&self) -> CostWeights {
+        CostWeights {
+            beta_v: self.beta_v,
+            beta_d: self.beta_d,
+        }
     }
 }
 
@@ -331,7 +321,7 @@ impl Search for ElitesConfig {
         let replan = sim.sweep_count();
         let area = *sim.work_area();
         let rho = sim.map().resolution();
-        let rollouts = Rollouts::new(c.cost, pool, sim);
+        let rollouts = Rollouts::new(c.cost(), pool, sim);
         let mut order = 0;
         let mut evaluate = |plans: Vec<Vec<Sweep>>| -> Vec<Candidate> {
             let evals = rollouts.evaluate(&plans);
@@ -340,7 +330,7 @@ impl Search for ElitesConfig {
                 .zip(evals)
                 .map(|(plan, e)| {
                     order += 1;
-                    let extra = if m.conserve { c.cost.beta_v * e.shortfall } else { 0.0 };
+                    let extra = if m.conserve { c.beta_v * e.shortfall } else { 0.0 };
                     Candidate {
                         plan,
                         cost: e.total() + extra,
@@ -600,10 +590,7 @@ mod tests {
                 ..ElitesConfig::default()
             },
             ElitesConfig {
-                cost: CostWeights {
-                    beta_v: 2.0,
-                    beta_d: -1.0,
-                },
+                beta_d: -1.0,
                 ..ElitesConfig::default()
             },
         ] {

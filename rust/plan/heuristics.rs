@@ -61,11 +61,16 @@ pub struct Strips {
 
 impl Default for Strips {
     fn default() -> Self {
-        Self { sections: 20 }
+        Self {
+            sections: Self::DEFAULT_SECTIONS,
+        }
     }
 }
 
 impl Strips {
+    /// The default number of sections, also that of PLASTR's Strips initialisation.
+    pub const DEFAULT_SECTIONS: usize = 20;
+
     pub fn new(sections: usize) -> Result<Self> {
         Ok(Self {
             sections: at_least("sections", sections, 1)?,

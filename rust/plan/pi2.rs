@@ -12,10 +12,11 @@
 //! iteration, k), and rollouts are independent of the worker that runs them, so a plan
 //! is bit-identical for any thread count.
 
-use super::rollout::{non_negative, CostWeights, Eval, Rollouts};
+use super::rollout::{CostWeights, Eval, Rollouts};
 use super::sampler::{PlanReport, Previous, Sampler, Search};
 use super::{heuristics, Strips, Sweep};
-use crate::error::{at_least, positive, Error, Result};
+use crate::error::{Error, Result};
+use crate::fields::{Check, FieldType, Kind, Value};
 use crate::rng::Rng;
 use crate::sim::Simulator;
 
@@ -33,6 +34,8 @@ pub enum Init {
 
 impl Init {
     pub const ALL: [Init; 2] = [Init::Random, Init::Strips];
+    /// Each one's name, as `ALL`.
+    pub const NAMES: [&'static str; 2] = ["random", "strips"];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -53,28 +56,48 @@ impl Init {
     }
 }
 
-/// PLASTR's parameters. Costs are in cm³ (volumes) and metres (lengths), as in the paper.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Pi2Config {
-    pub init: Init,
-    /// Horizon N: sweeps planned ahead.
-    pub horizon: usize,
-    /// Noisy samples K per iteration.
-    pub samples: usize,
-    /// Exploration noise σ on each coordinate, metres.
-    pub sigma: f64,
-    /// β_V (per cm³ of plaster lost) and β_d (per metre swept).
-    pub cost: CostWeights,
-    /// STOMP's sensitivity (its h) on min–max normalised costs.
-    pub sensitivity: f64,
-    /// The noiseless cost has converged when its relative change stays below this...
-    pub tolerance: f64,
-    /// ...for this many iterations in a row.
-    pub patience: usize,
-    pub max_iterations: usize,
-    /// The Strips heuristic of the Strips initialisation.
-    pub strips: Strips,
-    pub seed: u64,
+crate::fields! {
+    /// PLASTR's parameters. Costs are in cm³ (volumes) and metres (lengths), as in the paper.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Pi2Config("") {
+        /// How the horizon's sweeps are first chosen: 'random' or 'strips' (Table II).
+        init: Init = Init::Random, Check::Any;
+        /// Horizon N: sweeps planned ahead.
+        horizon: usize = 5, Check::Count { min: 1, max: usize::MAX };
+        /// Noisy samples K per iteration.
+        samples: usize = 25, Check::Count { min: 1, max: usize::MAX };
+        /// Exploration noise σ on each coordinate, metres.
+        sigma: f64 = 0.1, Check::FiniteNonNegative;
+        /// β_V: cost per cm³ of plaster lost from work area + buffer.
+        beta_v: f64 = CostWeights::DEFAULT.beta_v, CostWeights::CHECK;
+        /// β_d: cost per metre swept.
+        beta_d: f64 = CostWeights::DEFAULT.beta_d, CostWeights::CHECK;
+        /// The planner's random stream.
+        seed: u64 = 0, Check::Any;
+        /// The noiseless cost has converged when its relative change stays below this...
+        tolerance: f64 = 1e-3, Check::FiniteNonNegative;
+        /// ...for this many iterations in a row.
+        patience: usize = 3, Check::Count { min: 1, max: usize::MAX };
+        /// Iterations at most per plan.
+        max_iterations: usize = 30, Check::Count { min: 1, max: usize::MAX };
+        /// STOMP's sensitivity (its h) on min–max normalised costs.
+        sensitivity: f64 = 10.0, Check::POSITIVE;
+        /// The sections of the Strips initialisation.
+        sections: usize = Strips::DEFAULT_SECTIONS, Check::Count { min: 1, max: usize::MAX };
+    }
+}
+
+impl FieldType for Init {
+    const KIND: Kind = Kind::Choice(&Init::NAMES);
+    fn to_value(self) -> Value {
+        Value::Choice(self.name())
+    }
+    fn from_value(value: Value) -> Option<Self> {
+        match value {
+            Value::Choice(name) => Init::from_name(name).ok(),
+            _ => None,
+        }
+    }
 }
 
 /// Table II's PLASTR configurations by name, in the table's order: (name,
@@ -84,25 +107,6 @@ pub const PRESETS: [(&str, Init, usize); 3] = [
     ("strips", Init::Strips, 5),
     ("random", Init::Random, 5),
 ];
-
-impl Default for Pi2Config {
-    /// PLASTR 'random' of Table II: random init, N = 5, K = 25, σ = 0.1 m, β_V = β_d = 2.
-    fn default() -> Self {
-        Self {
-            init: Init::Random,
-            horizon: 5,
-            samples: 25,
-            sigma: 0.1,
-            cost: CostWeights::default(),
-            sensitivity: 10.0,
-            tolerance: 1e-3,
-            patience: 3,
-            max_iterations: 30,
-            strips: Strips::default(),
-            seed: 0,
-        }
-    }
-}
 
 impl Pi2Config {
     /// The Table II configuration `name` (see [`PRESETS`]).
@@ -132,16 +136,18 @@ impl Pi2Config {
         }
     }
 
-    pub fn validate(&self) -> Result<()> {
-        at_least("horizon", self.horizon, 1)?;
-        at_least("samples", self.samples, 1)?;
-        at_least("max_iterations", self.max_iterations, 1)?;
-        at_least("patience", self.patience, 1)?;
-        non_negative("sigma", self.sigma)?;
-        self.cost.validate()?;
-        non_negative("tolerance", self.tolerance)?;
-        positive("sensitivity", self.sensitivity)?;
-        Ok(())
+    /// β_V and β_d as the rollouts take them.
+    pub fn cost(&self) -> CostWeights {
+        CostWeights {
+            beta_v: self.beta_v,
+            beta_d: self.beta_d,
+        }
+    }
+
+    /// The Strips heuristic of the Strips initialisation (`sections` checked by
+    /// `validate`, which every planner runs).
+    pub fn strips(&self) -> Strips {
+        Strips::new(self.sections).unwrap_or_default()
     }
 }
 
@@ -157,7 +163,7 @@ impl<'p> Optimizer<'p> {
     pub fn new(config: &'p Pi2Config, pool: &'p rayon::ThreadPool, sim: &Simulator) -> Self {
         Self {
             config,
-            rollouts: Rollouts::new(config.cost, pool, sim),
+            rollouts: Rollouts::new(config.cost(), pool, sim),
             replan: sim.sweep_count(),
         }
     }
@@ -173,7 +179,7 @@ impl<'p> Optimizer<'p> {
             // strips on the state predicted after the sweeps before it
             Init::Strips => {
                 let phase = self.replan + index as u64;
-                self.rollouts.predicted(before, |sim| c.strips.plan_phase(sim, phase))
+                self.rollouts.predicted(before, |sim| c.strips().plan_phase(sim, phase))
             }
         }
     }
@@ -525,10 +531,7 @@ mod tests {
                 ..Pi2Config::default()
             },
             Pi2Config {
-                cost: CostWeights {
-                    beta_v: f64::NAN,
-                    beta_d: 2.0,
-                },
+                beta_v: f64::NAN,
                 ..Pi2Config::default()
             },
         ] {

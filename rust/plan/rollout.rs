@@ -12,7 +12,7 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 
 use super::Sweep;
-use crate::error::{finite, within, Result};
+use crate::fields::Check;
 use crate::sim::{CellObserver, Simulator, Walk};
 
 /// The cost's weights, shared by every sampling planner: β_V per cm³ of plaster lost
@@ -24,28 +24,20 @@ pub struct CostWeights {
 }
 
 impl Default for CostWeights {
-    /// Table II's β_V = β_d = 2.
     fn default() -> Self {
-        Self {
-            beta_v: 2.0,
-            beta_d: 2.0,
-        }
+        Self::DEFAULT
     }
 }
 
 impl CostWeights {
-    /// Both weights finite and ≥ 0 (a negative weight would reward losing plaster or
-    /// sweeping far).
-    pub fn validate(&self) -> Result<()> {
-        non_negative("beta_v", self.beta_v)?;
-        non_negative("beta_d", self.beta_d)?;
-        Ok(())
-    }
-}
-
-/// A finite value ≥ 0 (noise, weights, tolerances).
-pub(super) fn non_negative(name: &'static str, v: f64) -> Result<f64> {
-    within(name, finite(name, v)?, 0.0, f64::INFINITY)
+    /// Table II's β_V = β_d = 2: the default of every planner's `beta_v`, `beta_d`.
+    pub const DEFAULT: Self = Self {
+        beta_v: 2.0,
+        beta_d: 2.0,
+    };
+    /// Each weight finite and ≥ 0 (a negative weight would reward losing plaster or
+    /// sweeping far): the check of every planner table's `beta_v`, `beta_d`.
+    pub const CHECK: Check = Check::FiniteNonNegative;
 }
 
 /// Watches a rollout: keeps the undo log and the changes of work-area volume and of

@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyCFunction, PyDict, PyList, PyTuple, PyType};
 
 use super::convert;
-use super::errors::type_error;
+use super::errors::{type_error, value_error};
 use crate::fields::{Field, Kind, Table, Value};
 
 /// A frozen pyclass that is a thin shell over one table.
@@ -28,6 +28,7 @@ pub fn to_py<'py>(py: Python<'py>, value: Value) -> PyResult<Bound<'py, PyAny>> 
         Value::Flag(v) => pyo3::types::PyBool::new(py, v).to_owned().into_any(),
         Value::Range([lo, hi]) => (lo, hi).into_pyobject(py)?.into_any(),
         Value::Seed(v) => v.into_pyobject(py)?.into_any(),
+        Value::Choice(v) => v.into_pyobject(py)?.into_any(),
     })
 }
 
@@ -50,6 +51,25 @@ pub fn from_py(obj: &Bound<'_, PyAny>, field: &Field) -> PyResult<Value> {
         }
         Kind::Range => Value::Range(convert::reals::<2>(obj, name, "a range (lo, hi)")?),
         Kind::Seed => Value::Seed(convert::index(obj, name)?),
+        Kind::Choice(names) => {
+            let Ok(given) = obj.extract::<String>() else {
+                return Err(type_error(format!(
+                    "{name} must be a str, got {}",
+                    convert::type_name(obj)
+                )));
+            };
+            let Some(chosen) = names.iter().find(|n| **n == given) else {
+                let quoted: Vec<String> = names.iter().map(|n| format!("'{n}'")).collect();
+                let (last, rest) = quoted.split_last().expect("a choice has names");
+                let choices = if rest.is_empty() {
+                    last.clone()
+                } else {
+                    format!("{} or {last}", rest.join(", "))
+                };
+                return Err(value_error(format!("{name} must be {choices}, got {given:?}")));
+            };
+            Value::Choice(chosen)
+        }
     })
 }
 
@@ -116,9 +136,23 @@ pub fn as_dict<'py, T: Table>(py: Python<'py>, table: &T) -> PyResult<Bound<'py,
 
 /// `Class(name=value, …)` with every field, each value as Python writes it.
 pub fn repr<T: Table>(py: Python<'_>, class: &str, table: &T) -> PyResult<String> {
+    repr_with(py, class, table, &[])
+}
+
+/// [`repr`] with the class's own keywords after the fields (`threads=4`), each value a
+/// Python object.
+pub fn repr_with<T: Table>(
+    py: Python<'_>,
+    class: &str,
+    table: &T,
+    extra: &[(&str, Bound<'_, PyAny>)],
+) -> PyResult<String> {
     let mut parts = Vec::new();
     for (field, value) in table.values() {
         parts.push(format!("{}={}", field.name, to_py(py, value)?.repr()?));
+    }
+    for (name, value) in extra {
+        parts.push(format!("{name}={}", value.repr()?));
     }
     Ok(format!("{class}({})", parts.join(", ")))
 }
@@ -141,6 +175,7 @@ pub fn hash<T: Table>(table: &T) -> u64 {
                 mix((hi + 0.0).to_bits())
             }
             Value::Seed(s) => mix(s),
+            Value::Choice(name) => name.bytes().for_each(|b| mix(b as u64)),
         }
     }
     h
@@ -228,14 +263,29 @@ pub fn add_properties<T: Table>(cls: &Bound<'_, PyType>, table: fn(&Bound<'_, Py
 /// `(b=None, capacity=1.0, …)` as an `inspect.Signature`, so `help()` and stubtest see
 /// the table's keywords and defaults.
 fn signature<T: Table>(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
+    signature_with::<T>(py, "POSITIONAL_OR_KEYWORD", &[])
+}
+
+/// The table's fields with their defaults, of parameter kind `kind` ("KEYWORD_ONLY"…),
+/// then the class's own keywords `extra` with theirs, as an `inspect.Signature`.
+pub fn signature_with<'py, T: Table>(
+    py: Python<'py>,
+    kind: &str,
+    extra: &[(&str, Bound<'py, PyAny>)],
+) -> PyResult<Bound<'py, PyAny>> {
     let inspect = py.import("inspect")?;
     let parameter = inspect.getattr("Parameter")?;
-    let kind = parameter.getattr("POSITIONAL_OR_KEYWORD")?;
+    let kind = parameter.getattr(kind)?;
     let mut params = Vec::new();
+    let mut all = Vec::new();
     for (field, default) in T::default().values() {
+        all.push((field.name, to_py(py, default)?));
+    }
+    all.extend(extra.iter().map(|(n, v)| (*n, v.clone())));
+    for (name, default) in all {
         let kw = PyDict::new(py);
-        kw.set_item("default", to_py(py, default)?)?;
-        params.push(parameter.call((field.name, &kind), Some(&kw))?);
+        kw.set_item("default", default)?;
+        params.push(parameter.call((name, &kind), Some(&kw))?);
     }
     inspect.getattr("Signature")?.call1((params,))
 }

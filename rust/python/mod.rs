@@ -32,8 +32,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<plan::PyHighToLow>()?;
     m.add_class::<plan::PyStrips>()?;
     m.add_class::<plan::PySampling>()?;
-    m.add_class::<plan::PyPi2>()?;
-    m.add_class::<plan::PyElites>()?;
+    plan::add_sampling(m)?;
     m.add_class::<plan::PyPlannerName>()?;
     m.add_function(wrap_pyfunction!(plan::by_name, m)?)?;
     m.add("PLANNER_NAMES", crate::plan::names())?;
@@ -78,5 +77,7 @@ fn field_tables(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
     d.set_item("ScenarioSpec", fields::table::<crate::scenario::ScenarioSpec>(py)?)?;
     d.set_item("Family", fields::table::<crate::scenario::Family>(py)?)?;
     d.set_item("Loop", fields::table::<crate::closed_loop::LoopSettings>(py)?)?;
+    d.set_item("Pi2", fields::table::<crate::plan::Pi2Config>(py)?)?;
+    d.set_item("Elites", fields::table::<crate::plan::ElitesConfig>(py)?)?;
     Ok(d)
 }

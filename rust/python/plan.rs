@@ -7,8 +7,9 @@ use pyo3::types::{PyDict, PyTuple};
 
 use super::convert;
 use super::errors::value_error;
+use super::fields;
 use super::sim::{self, PySimulator};
-use crate::plan::{self, CostWeights, ElitesConfig, Init, Pi2Config, PlanReport, PlannerName, Sweep};
+use crate::plan::{self, ElitesConfig, Pi2Config, PlanReport, PlannerName, Sweep};
 
 /// A planned sweep: the trailing edge's centre from ``start`` to ``goal`` ((x, y),
 /// metres, map frame).
@@ -315,17 +316,52 @@ fn sampling(planner: impl plan::Planner + 'static) -> PySampling {
     }
 }
 
-/// `name=value, ...` after the class's own name (a subclass's, for the deprecated alias).
-fn settings_repr(slf: &Bound<'_, PyAny>, settings: &[(&str, String)]) -> PyResult<String> {
-    let class = slf.get_type().name()?.to_string();
-    let body: Vec<String> = settings.iter().map(|(k, v)| format!("{k}={v}")).collect();
-    Ok(format!("{class}({})", body.join(", ")))
+/// A copy of the keywords a constructor got (empty for none), for it to take its own
+/// keywords out of before the table's.
+fn keywords<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
+    match kwargs {
+        Some(k) => k.copy(),
+        None => Ok(PyDict::new(py)),
+    }
 }
 
-/// Names as a Python list's repr: `['refine', 'anneal']`.
-fn py_list(names: &[&str]) -> String {
-    let quoted: Vec<String> = names.iter().map(|n| format!("'{n}'")).collect();
-    format!("[{}]", quoted.join(", "))
+/// Takes keyword `key` out of `kwargs`, converted by `convert`; `None`: not given.
+fn take<T>(
+    kwargs: &Bound<'_, PyDict>,
+    key: &str,
+    convert: fn(&Bound<'_, PyAny>) -> PyResult<T>,
+) -> PyResult<Option<T>> {
+    match kwargs.get_item(key)? {
+        Some(v) => {
+            kwargs.del_item(key)?;
+            convert(&v).map(Some)
+        }
+        None => Ok(None),
+    }
+}
+
+/// Adds Pi2 and Elites to `m`, each with one read-only property per field of its
+/// table and a signature of the table's keywords, then its own.
+pub fn add_sampling(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    let none = py.None().into_bound(py);
+    m.add_class::<PyPi2>()?;
+    let cls = py.get_type::<PyPi2>();
+    fields::add_properties::<Pi2Config>(&cls, |obj| Ok(obj.cast::<PyPi2>()?.try_borrow()?.config))?;
+    let own = [("threads", none.clone()), ("preset", none.clone())];
+    cls.setattr(
+        "__signature__",
+        fields::signature_with::<Pi2Config>(py, "KEYWORD_ONLY", &own)?,
+    )?;
+    m.add_class::<PyElites>()?;
+    let cls = py.get_type::<PyElites>();
+    fields::add_properties::<ElitesConfig>(&cls, |obj| Ok(obj.cast::<PyElites>()?.try_borrow()?.config))?;
+    let own = [("threads", none), ("off", PyTuple::empty(py).into_any())];
+    cls.setattr(
+        "__signature__",
+        fields::signature_with::<ElitesConfig>(py, "KEYWORD_ONLY", &own)?,
+    )?;
+    Ok(())
 }
 
 /// The paper's PLASTR (Algorithm 2): receding-horizon PI² over simulator rollouts.
@@ -337,8 +373,9 @@ fn py_list(names: &[&str]) -> String {
 /// initialisation. ``threads`` defaults to the ``PLASTR_THREADS`` environment variable,
 /// else the number of cores; the plan is the same for any thread count. The
 /// optimisation stops when the noiseless cost changes by less than ``tolerance``
-/// (relative) ``patience`` times in a row, or after ``max_iterations``. The defaults
-/// are the core's (``repr(Pi2())`` shows them).
+/// (relative) ``patience`` times in a row, or after ``max_iterations``. Every keyword is
+/// keyword-only; the settings, their defaults and checks are the core's table
+/// (``repr(Pi2())`` shows them all).
 #[pyclass(name = "Pi2", module = "plastr", extends = PySampling, subclass)]
 pub struct PyPi2 {
     config: Pi2Config,
@@ -347,125 +384,30 @@ pub struct PyPi2 {
 #[pymethods]
 impl PyPi2 {
     #[new]
-    #[pyo3(signature = (init = None, horizon = None, samples = Pi2Config::default().samples,
-                        sigma = Pi2Config::default().sigma, beta_v = Pi2Config::default().cost.beta_v,
-                        beta_d = Pi2Config::default().cost.beta_d, seed = Pi2Config::default().seed, threads = None,
-                        tolerance = Pi2Config::default().tolerance, patience = Pi2Config::default().patience,
-                        max_iterations = Pi2Config::default().max_iterations,
-                        sensitivity = Pi2Config::default().sensitivity,
-                        sections = Pi2Config::default().strips.sections(), preset = None))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        #[pyo3(from_py_with = convert::init)] init: Option<String>,
-        #[pyo3(from_py_with = convert::horizon)] horizon: Option<usize>,
-        #[pyo3(from_py_with = convert::samples)] samples: usize,
-        #[pyo3(from_py_with = convert::sigma)] sigma: f64,
-        #[pyo3(from_py_with = convert::beta_v)] beta_v: f64,
-        #[pyo3(from_py_with = convert::beta_d)] beta_d: f64,
-        #[pyo3(from_py_with = convert::seed)] seed: u64,
-        #[pyo3(from_py_with = convert::threads)] threads: Option<usize>,
-        #[pyo3(from_py_with = convert::tolerance)] tolerance: f64,
-        #[pyo3(from_py_with = convert::patience)] patience: usize,
-        #[pyo3(from_py_with = convert::max_iterations)] max_iterations: usize,
-        #[pyo3(from_py_with = convert::sensitivity)] sensitivity: f64,
-        #[pyo3(from_py_with = convert::sections)] sections: usize,
-        #[pyo3(from_py_with = convert::preset)] preset: Option<String>,
-    ) -> PyResult<PyClassInitializer<Self>> {
-        let base = match preset {
+    #[pyo3(signature = (**kwargs))]
+    fn new(py: Python<'_>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<PyClassInitializer<Self>> {
+        let kwargs = keywords(py, kwargs)?;
+        let threads = take(&kwargs, "threads", convert::threads)?.flatten();
+        let base = match take(&kwargs, "preset", convert::preset)?.flatten() {
             Some(name) => Pi2Config::preset(&name)?,
             None => Pi2Config::default(),
         };
-        let config = Pi2Config {
-            init: match init {
-                Some(name) => Init::from_name(&name)?,
-                None => base.init,
-            },
-            horizon: horizon.unwrap_or(base.horizon),
-            samples,
-            sigma,
-            cost: CostWeights { beta_v, beta_d },
-            sensitivity,
-            tolerance,
-            patience,
-            max_iterations,
-            strips: plan::Strips::new(sections)?,
-            seed,
-        };
-        let planner = plan::Pi2::new(config.clone(), plan::threads(threads)?)?;
+        // init=None or horizon=None: the preset's, as before the table
+        for key in ["init", "horizon"] {
+            if kwargs.get_item(key)?.is_some_and(|v| v.is_none()) {
+                kwargs.del_item(key)?;
+            }
+        }
+        let config = fields::with("Pi2", base, &PyTuple::empty(py), Some(&kwargs))?;
+        let planner = plan::Pi2::new(config, plan::threads(threads)?)?;
         Ok(PyClassInitializer::from(sampling(planner)).add_subclass(Self { config }))
     }
 
-    #[getter]
-    fn init(&self) -> &'static str {
-        self.config.init.name()
-    }
-    #[getter]
-    fn horizon(&self) -> usize {
-        self.config.horizon
-    }
-    #[getter]
-    fn samples(&self) -> usize {
-        self.config.samples
-    }
-    #[getter]
-    fn sigma(&self) -> f64 {
-        self.config.sigma
-    }
-    #[getter]
-    fn beta_v(&self) -> f64 {
-        self.config.cost.beta_v
-    }
-    #[getter]
-    fn beta_d(&self) -> f64 {
-        self.config.cost.beta_d
-    }
-    #[getter]
-    fn seed(&self) -> u64 {
-        self.config.seed
-    }
-    #[getter]
-    fn tolerance(&self) -> f64 {
-        self.config.tolerance
-    }
-    #[getter]
-    fn patience(&self) -> usize {
-        self.config.patience
-    }
-    #[getter]
-    fn max_iterations(&self) -> usize {
-        self.config.max_iterations
-    }
-    #[getter]
-    fn sensitivity(&self) -> f64 {
-        self.config.sensitivity
-    }
-    /// The sections of the Strips initialisation.
-    #[getter]
-    fn sections(&self) -> usize {
-        self.config.strips.sections()
-    }
-
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        let me = slf.borrow();
-        let (c, threads) = (&me.config, me.as_super().threads());
-        settings_repr(
-            slf.as_any(),
-            &[
-                ("init", format!("'{}'", c.init.name())),
-                ("horizon", c.horizon.to_string()),
-                ("samples", c.samples.to_string()),
-                ("sigma", format!("{:?}", c.sigma)),
-                ("beta_v", format!("{:?}", c.cost.beta_v)),
-                ("beta_d", format!("{:?}", c.cost.beta_d)),
-                ("seed", c.seed.to_string()),
-                ("threads", threads.to_string()),
-                ("tolerance", format!("{:?}", c.tolerance)),
-                ("patience", c.patience.to_string()),
-                ("max_iterations", c.max_iterations.to_string()),
-                ("sensitivity", format!("{:?}", c.sensitivity)),
-                ("sections", c.strips.sections().to_string()),
-            ],
-        )
+        let (py, me) = (slf.py(), slf.borrow());
+        let class = slf.get_type().name()?.to_string();
+        let threads = me.as_super().threads().into_pyobject(py)?.into_any();
+        fields::repr_with(py, &class, &me.config, &[("threads", threads)])
     }
 }
 
@@ -488,87 +430,23 @@ pub struct PyElites {
 #[pymethods]
 impl PyElites {
     #[new]
-    #[pyo3(signature = (horizon = ElitesConfig::default().horizon, samples = ElitesConfig::default().samples,
-                        children = ElitesConfig::default().children, elites = ElitesConfig::default().elites,
-                        iterations = ElitesConfig::default().iterations, sigma = ElitesConfig::default().sigma,
-                        anneal = ElitesConfig::default().anneal, beta_v = ElitesConfig::default().cost.beta_v,
-                        beta_d = ElitesConfig::default().cost.beta_d, seed = ElitesConfig::default().seed,
-                        threads = None, off = Vec::new()))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        #[pyo3(from_py_with = convert::count_horizon)] horizon: usize,
-        #[pyo3(from_py_with = convert::samples)] samples: usize,
-        #[pyo3(from_py_with = convert::children)] children: usize,
-        #[pyo3(from_py_with = convert::elites)] elites: usize,
-        #[pyo3(from_py_with = convert::iterations)] iterations: usize,
-        #[pyo3(from_py_with = convert::sigma)] sigma: f64,
-        #[pyo3(from_py_with = convert::anneal)] anneal: f64,
-        #[pyo3(from_py_with = convert::beta_v)] beta_v: f64,
-        #[pyo3(from_py_with = convert::beta_d)] beta_d: f64,
-        #[pyo3(from_py_with = convert::seed)] seed: u64,
-        #[pyo3(from_py_with = convert::threads)] threads: Option<usize>,
-        #[pyo3(from_py_with = convert::off)] off: Vec<String>,
-    ) -> PyResult<PyClassInitializer<Self>> {
+    #[pyo3(signature = (**kwargs))]
+    fn new(py: Python<'_>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<PyClassInitializer<Self>> {
+        let kwargs = keywords(py, kwargs)?;
+        let threads = take(&kwargs, "threads", convert::threads)?.flatten();
         let mut mechanisms = plan::Mechanisms::default();
-        for name in &off {
-            mechanisms.set(name, false)?;
+        for name in take(&kwargs, "off", convert::off)?.unwrap_or_default() {
+            mechanisms.set(&name, false)?;
         }
-        let config = ElitesConfig {
-            horizon,
-            samples,
-            children,
-            elites,
-            iterations,
-            sigma,
-            anneal,
-            cost: CostWeights { beta_v, beta_d },
+        let base = ElitesConfig {
             mechanisms,
-            seed,
+            ..ElitesConfig::default()
         };
-        let planner = plan::Elites::new(config.clone(), plan::threads(threads)?)?;
+        let config = fields::with("Elites", base, &PyTuple::empty(py), Some(&kwargs))?;
+        let planner = plan::Elites::new(config, plan::threads(threads)?)?;
         Ok(PyClassInitializer::from(sampling(planner)).add_subclass(Self { config }))
     }
 
-    #[getter]
-    fn horizon(&self) -> usize {
-        self.config.horizon
-    }
-    #[getter]
-    fn samples(&self) -> usize {
-        self.config.samples
-    }
-    #[getter]
-    fn children(&self) -> usize {
-        self.config.children
-    }
-    #[getter]
-    fn elites(&self) -> usize {
-        self.config.elites
-    }
-    #[getter]
-    fn iterations(&self) -> usize {
-        self.config.iterations
-    }
-    #[getter]
-    fn sigma(&self) -> f64 {
-        self.config.sigma
-    }
-    #[getter]
-    fn anneal(&self) -> f64 {
-        self.config.anneal
-    }
-    #[getter]
-    fn beta_v(&self) -> f64 {
-        self.config.cost.beta_v
-    }
-    #[getter]
-    fn beta_d(&self) -> f64 {
-        self.config.cost.beta_d
-    }
-    #[getter]
-    fn seed(&self) -> u64 {
-        self.config.seed
-    }
     /// The mechanisms switched off.
     #[getter]
     fn off(&self) -> Vec<&'static str> {
@@ -576,25 +454,11 @@ impl PyElites {
     }
 
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        let me = slf.borrow();
-        let (c, threads) = (&me.config, me.as_super().threads());
-        settings_repr(
-            slf.as_any(),
-            &[
-                ("horizon", c.horizon.to_string()),
-                ("samples", c.samples.to_string()),
-                ("children", c.children.to_string()),
-                ("elites", c.elites.to_string()),
-                ("iterations", c.iterations.to_string()),
-                ("sigma", format!("{:?}", c.sigma)),
-                ("anneal", format!("{:?}", c.anneal)),
-                ("beta_v", format!("{:?}", c.cost.beta_v)),
-                ("beta_d", format!("{:?}", c.cost.beta_d)),
-                ("seed", c.seed.to_string()),
-                ("threads", threads.to_string()),
-                ("off", py_list(&c.mechanisms.off())),
-            ],
-        )
+        let (py, me) = (slf.py(), slf.borrow());
+        let class = slf.get_type().name()?.to_string();
+        let threads = me.as_super().threads().into_pyobject(py)?.into_any();
+        let off = me.config.mechanisms.off().into_pyobject(py)?.into_any();
+        fields::repr_with(py, &class, &me.config, &[("threads", threads), ("off", off)])
     }
 }
 
