@@ -360,7 +360,7 @@ mod tests {
     }
 
     #[derive(Debug, Clone, Copy, PartialEq)]
-    enum Shape {
+    pub enum Shape {
         Round,
         Flat,
     }
