@@ -4,16 +4,17 @@
 # installs and runs the demo where there is no Rust) and the Python API (pytest against
 # the installed package). .ci/run runs exactly this.
 #
-# Both cores stay busy: the Rust tests (debug profile, target/debug) build and run beside
-# setup.sh's release build of the extension (target/release: cargo locks each profile's
-# folder on its own, so neither waits for the other), whose long tails are one core's
+# Both cores stay busy: the Rust tests (the `ci` profile in Cargo.toml: dev without debug
+# info, into target/ci) build and run beside setup.sh's release build of the extension
+# (target/release: cargo locks each profile's folder on its own, so neither waits for
+# the other), whose long tails are one core's
 # work (the crate itself, codegen-units = 1 and LTO; pip fetching and installing). Their
 # output is printed whole once they end. pytest then runs on every core (pytest-xdist).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo fmt --check  # rustfmt.toml; `cargo fmt` fixes it
 rust_log=$(mktemp)
-cargo test --locked >"$rust_log" 2>&1 &
+cargo test --locked --profile ci >"$rust_log" 2>&1 &
 rust_tests=$!
 # a failed step stops the background tests too (kill fails harmlessly once they ended)
 trap 'kill "$rust_tests" 2>/dev/null || true; rm -f "$rust_log"' EXIT
@@ -23,7 +24,7 @@ bash scripts/setup.sh test,ray,ros
 bash scripts/wheel.sh  # right after setup.sh: the wheel reuses its release build in target/
 rust_status=0
 wait "$rust_tests" || rust_status=$?
-echo "--- cargo test --locked (ran beside the steps above) ---"
+echo "--- cargo test --locked --profile ci (ran beside the steps above) ---"
 cat "$rust_log"
 if [ "$rust_status" -ne 0 ]; then
     echo "test.sh: cargo test failed (exit $rust_status)" >&2
