@@ -207,6 +207,8 @@ class SweepResult:
     def deposited(self) -> float: ...
     @property
     def spilled(self) -> float: ...
+    @property
+    def fell_off(self) -> float: ...
 
 @final
 class Metrics:
@@ -417,6 +419,7 @@ class Elites(SamplingPlanner):
         anneal: float = 0.75,
         beta_v: float = 2.0,
         beta_d: float = 2.0,
+        tolerance: float = 0.0,
         seed: int = 0,
         threads: Optional[int] = None,
         off: Sequence[str] = (),
@@ -439,6 +442,8 @@ class Elites(SamplingPlanner):
     def beta_v(self) -> float: ...
     @property
     def beta_d(self) -> float: ...
+    @property
+    def tolerance(self) -> float: ...
     @property
     def seed(self) -> int: ...
     # </fields Elites>

@@ -16,7 +16,7 @@
 //! iteration, k), every ranking breaks ties by the candidate's position, and rollouts
 //! do not depend on the thread, so a plan is bit-identical for any thread count.
 
-use super::rollout::{CostWeights, Rollouts};
+use super::rollout::{CostWeights, Eval, Rollouts};
 use super::sampler::{PlanReport, Previous, Sampler, Search};
 use super::Sweep;
 use crate::error::{Error, Result};
@@ -45,6 +45,12 @@ pub struct Mechanisms {
     /// if that loss were charged once more: the hole it leaves can never be filled, but
     /// a one-sweep φ cannot see that.
     pub conserve: bool,
+    /// Do not charge β_V for the fill that falls off under a model whose deposition is
+    /// below 1: any plan that fills loses it, whichever cells it fills, so charging it
+    /// only makes filling look dearer than it gains (at β_V = 2 a fill of which less
+    /// than 2/3 holds costs more than it lowers φ; docs/design.md). The spare that
+    /// *conserve* reckons with already counts it.
+    pub free_fill: bool,
 }
 
 impl Default for Mechanisms {
@@ -55,21 +61,23 @@ impl Default for Mechanisms {
             anneal: true,
             refine: true,
             conserve: true,
+            free_fill: true,
         }
     }
 }
 
 impl Mechanisms {
     /// Each mechanism by name, in declaration order.
-    pub const NAMES: [&'static str; 5] = ["suggested", "keep_elites", "anneal", "refine", "conserve"];
+    pub const NAMES: [&'static str; 6] = ["suggested", "keep_elites", "anneal", "refine", "conserve", "free_fill"];
 
-    fn slots(&mut self) -> [&mut bool; 5] {
+    fn slots(&mut self) -> [&mut bool; 6] {
         [
             &mut self.suggested,
             &mut self.keep_elites,
             &mut self.anneal,
             &mut self.refine,
             &mut self.conserve,
+            &mut self.free_fill,
         ]
     }
 
@@ -147,6 +155,9 @@ crate::fields! {
         beta_v: f64 = CostWeights::DEFAULT.beta_v, CostWeights::CHECK;
         /// β_d, as PLASTR's: cost per metre swept.
         beta_d: f64 = CostWeights::DEFAULT.beta_d, CostWeights::CHECK;
+        /// Deviation from the target the terminal cost does not count, metres (0: the
+        /// paper's φ = Σ |G − T|).
+        tolerance: f64 = CostWeights::DEFAULT.tolerance, Check::Within { min: 0.0, max: 0.1 };
         /// The planner's random stream.
         seed: u64 = 0, Check::Any;
     }
@@ -162,7 +173,23 @@ impl ElitesConfig {
         CostWeights {
             beta_v: self.beta_v,
             beta_d: self.beta_d,
+            tolerance: self.tolerance,
         }
+    }
+
+    /// What the search ranks a rollout by: the paper's cost (φ + β_V·lost + β_d·d), less
+    /// the fill that fell off with *free_fill*, plus the shortfall once more with
+    /// *conserve*.
+    fn ranking_cost(&self, e: &Eval) -> f64 {
+        let m = self.mechanisms;
+        let mut cost = e.total();
+        if m.free_fill && e.fell_off > 0.0 {
+            cost -= self.beta_v * e.fell_off;
+        }
+        if m.conserve {
+            cost += self.beta_v * e.shortfall;
+        }
+        cost
     }
 }
 
@@ -330,10 +357,9 @@ impl Search for ElitesConfig {
                 .zip(evals)
                 .map(|(plan, e)| {
                     order += 1;
-                    let extra = if m.conserve { c.beta_v * e.shortfall } else { 0.0 };
                     Candidate {
                         plan,
-                        cost: e.total() + extra,
+                        cost: c.ranking_cost(&e),
                         order,
                     }
                 })

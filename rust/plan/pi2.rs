@@ -141,6 +141,7 @@ impl Pi2Config {
         CostWeights {
             beta_v: self.beta_v,
             beta_d: self.beta_d,
+            tolerance: 0.0,
         }
     }
 
@@ -382,6 +383,7 @@ mod tests {
         Eval {
             phi,
             stage: stage.to_vec(),
+            fell_off: 0.0,
             shortfall: 0.0,
         }
     }

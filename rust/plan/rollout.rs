@@ -21,6 +21,9 @@ use crate::sim::{CellObserver, Simulator, Walk};
 pub struct CostWeights {
     pub beta_v: f64,
     pub beta_d: f64,
+    /// Deviation φ does not count, m: φ = Σ max(|G − T| − tolerance, 0)·ρ² (0: the
+    /// paper's φ).
+    pub tolerance: f64,
 }
 
 impl Default for CostWeights {
@@ -34,31 +37,36 @@ impl CostWeights {
     pub const DEFAULT: Self = Self {
         beta_v: 2.0,
         beta_d: 2.0,
+        tolerance: 0.0,
     };
     /// Each weight finite and ≥ 0 (a negative weight would reward losing plaster or
     /// sweeping far): the check of every planner table's `beta_v`, `beta_d`.
     pub const CHECK: Check = Check::FiniteNonNegative;
 }
 
-/// Watches a rollout: keeps the undo log and the changes of work-area volume and of
-/// the terminal cost φ = Σ |G − T|·ρ² (m³).
+/// Watches a rollout: keeps the undo log and the changes of work-area volume, of its
+/// deficit Σ max(T − G, 0)·ρ² and of the terminal cost φ = Σ |G − T|·ρ² (m³).
 struct Watch<'m> {
     work: &'m [bool],
     target: f64,
+    tolerance: f64,
     cell_area: f64,
     log: Vec<(usize, f64)>,
     work_volume: f64,
+    deficit: f64,
     phi: f64,
 }
 
 impl<'m> Watch<'m> {
-    fn new(work: &'m [bool], sim: &Simulator, log: Vec<(usize, f64)>) -> Self {
+    fn new(work: &'m [bool], sim: &Simulator, tolerance: f64, log: Vec<(usize, f64)>) -> Self {
         Self {
             work,
             target: sim.target_height(),
+            tolerance,
             cell_area: sim.map().geometry().cell_area(),
             log,
             work_volume: 0.0,
+            deficit: 0.0,
             phi: 0.0,
         }
     }
@@ -69,19 +77,24 @@ impl CellObserver for Watch<'_> {
     fn changed(&mut self, index: usize, old: f64, new: f64) {
         self.log.push((index, old));
         if self.work[index] {
+            let (a, b) = (old - self.target, new - self.target);
             self.work_volume += (new - old) * self.cell_area;
-            self.phi += ((new - self.target).abs() - (old - self.target).abs()) * self.cell_area;
+            self.deficit += ((-b).max(0.0) - (-a).max(0.0)) * self.cell_area;
+            let t = self.tolerance;
+            self.phi += ((b.abs() - t).max(0.0) - (a.abs() - t).max(0.0)) * self.cell_area;
         }
     }
 }
 
-/// Costs of one rollout: stage costs q_i and terminal cost φ (cm³), and the
-/// plaster the work area and buffer then lack to fill the work area to the target, cm³
-/// (beyond what they lacked before: lost plaster the wall could not spare).
+/// Costs of one rollout: stage costs q_i and terminal cost φ (cm³); of the plaster lost
+/// (what the stage costs charge β_V for), the fill that fell off, cm³ (a model whose
+/// deposition is below 1); and the plaster the work area and buffer then lack to fill the work area to the
+/// target, cm³ (beyond what they lacked before: lost plaster the wall could not spare).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Eval {
     pub stage: Vec<f64>,
     pub phi: f64,
+    pub fell_off: f64,
     pub shortfall: f64,
 }
 
@@ -108,24 +121,33 @@ pub struct Rollouts<'p> {
     work: Vec<bool>,
     /// φ of the state, m³.
     phi0: f64,
-    /// Plaster in work area and buffer beyond what fills the work area to the target,
-    /// m³ (negative when it lacks plaster).
+    /// Plaster in work area and buffer beyond what fills the work area to the target
+    /// under the model, m³ (negative when it lacks plaster): a fill loses 1 − deposition
+    /// of what it takes from the buffer, so a deficit needs 1/deposition of its volume.
     spare0: f64,
+    /// What filling one m³ of deficit loses under the model, m³ (1/deposition − 1).
+    refill: f64,
 }
+
+/// The least deposition the spare is reckoned with: below it a fill loses more than a
+/// thousand times what holds, and no wall has plaster for that.
+const MIN_DEPOSITION: f64 = 1e-3;
 
 impl<'p> Rollouts<'p> {
     pub fn new(cost: CostWeights, pool: &'p rayon::ThreadPool, sim: &Simulator) -> Self {
         let g = *sim.map().geometry();
         let mut work = vec![false; g.cell_count()];
-        let (mut phi0, mut spare0) = (0.0, sim.buffer().iter().sum::<f64>() / g.cell_area());
+        let (mut phi0, mut spare0, mut deficit0) = (0.0, sim.buffer().iter().sum::<f64>() / g.cell_area(), 0.0);
         for (_, row) in sim.work_area().cells.rows(&g) {
             for i in row {
                 work[i] = true;
                 let e = sim.map().data()[i] - sim.target_height();
-                phi0 += e.abs();
+                phi0 += (e.abs() - cost.tolerance).max(0.0);
                 spare0 += e;
+                deficit0 += (-e).max(0.0);
             }
         }
+        let refill = 1.0 / sim.model().deposition.max(MIN_DEPOSITION) - 1.0;
         Self {
             cost,
             pool,
@@ -140,7 +162,8 @@ impl<'p> Rollouts<'p> {
                 .collect(),
             work,
             phi0: phi0 * g.cell_area(),
-            spare0: spare0 * g.cell_area(),
+            spare0: (spare0 - refill * deficit0) * g.cell_area(),
+            refill,
         }
     }
 
@@ -152,7 +175,7 @@ impl<'p> Rollouts<'p> {
     /// `f` of the state predicted after `before`, which is then undone.
     pub fn predicted<T>(&mut self, before: &[Sweep], f: impl FnOnce(&Simulator) -> T) -> T {
         let Worker { sim, log } = self.workers[0].get_mut().unwrap_or_else(|e| e.into_inner());
-        let mut watch = Watch::new(&self.work, sim, std::mem::take(log));
+        let mut watch = Watch::new(&self.work, sim, self.cost.tolerance, std::mem::take(log));
         watch.log.clear();
         let checkpoint = sim.checkpoint();
         for s in before {
@@ -171,12 +194,14 @@ impl<'p> Rollouts<'p> {
         watch.log.clear();
         let held0 = sim.buffer().iter().sum::<f64>();
         let mut held = held0;
+        let mut fell_off = 0.0;
         let stage = plan
             .iter()
             .map(|s| {
                 let w0 = watch.work_volume;
                 match sim.sweep_observed(s.start, s.goal, watch) {
-                    Ok(_) => {
+                    Ok(r) => {
+                        fell_off += r.fell_off * 1e6;
                         let b0 = std::mem::replace(&mut held, sim.buffer().iter().sum::<f64>());
                         let removed = -((watch.work_volume - w0) + (held - b0));
                         cost.beta_v * removed * 1e6 + cost.beta_d * s.length()
@@ -186,10 +211,15 @@ impl<'p> Rollouts<'p> {
             })
             .collect();
         let phi = (self.phi0 + watch.phi) * 1e6;
-        let spare = self.spare0 + watch.work_volume + (held - held0);
+        let spare = self.spare0 + watch.work_volume + (held - held0) - self.refill * watch.deficit;
         let shortfall = (self.spare0.min(0.0) - spare.min(0.0)).max(0.0) * 1e6;
         sim.restore(&checkpoint, &watch.log);
-        Eval { stage, phi, shortfall }
+        Eval {
+            stage,
+            phi,
+            fell_off,
+            shortfall,
+        }
     }
 
     /// Rolls out every plan, in parallel, in whatever order the pool's threads pick
@@ -204,7 +234,7 @@ impl<'p> Rollouts<'p> {
                     let w = rayon::current_thread_index().unwrap_or(0);
                     let mut worker = workers[w].lock().unwrap_or_else(|e| e.into_inner());
                     let Worker { sim, log } = &mut *worker;
-                    let mut watch = Watch::new(work, sim, std::mem::take(log));
+                    let mut watch = Watch::new(work, sim, self.cost.tolerance, std::mem::take(log));
                     let eval = self.rollout(sim, &mut watch, plan);
                     *log = watch.log;
                     eval

@@ -302,6 +302,7 @@ pub struct PySweepResult {
     scraped: f64,
     deposited: f64,
     spilled: f64,
+    fell_off: f64,
 }
 
 impl From<SweepResult> for PySweepResult {
@@ -318,6 +319,7 @@ impl From<SweepResult> for PySweepResult {
             scraped: r.scraped,
             deposited: r.deposited,
             spilled: r.spilled,
+            fell_off: r.fell_off,
         }
     }
 }

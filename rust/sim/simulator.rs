@@ -81,6 +81,8 @@ pub struct SweepResult {
     /// Volume lost: the part of `scraped` that did not fit in the buffer, and under a
     /// model other than the default, fill that fell off and edge spill off the map.
     pub spilled: f64,
+    /// The part of `spilled` that is fill which fell off (a model's `deposition` < 1).
+    pub fell_off: f64,
 }
 
 /// Where the volume is: grid + buffer + spilled = total, conserved by every sweep.
@@ -478,6 +480,7 @@ impl Simulator {
                 scraped: 0.0,
                 deposited: 0.0,
                 spilled: 0.0,
+                fell_off: 0.0,
             });
         };
         // the cells off the plane are kept for the models whose cell update is
@@ -505,7 +508,7 @@ impl Simulator {
         let mut scraped_cells = std::mem::take(&mut self.scraped);
         scraped_cells.clear();
         let spill = self.model.edge_spill > 0.0;
-        let (scraped, deposited, mut spilled) = if spill {
+        let (scraped, deposited, mut spilled, fell_off) = if spill {
             let mut keeping = KeepScraped {
                 inner: &mut *observer,
                 scraped: &mut scraped_cells,
@@ -543,12 +546,14 @@ impl Simulator {
             scraped,
             deposited,
             spilled,
+            fell_off,
         })
     }
 
     /// Algorithm 1 over the sweep's cells (see [`crate::sim::update`]): through the walk
     /// of the cells off the plane when `fast`, else through every cell, clearing the
-    /// kept bits too when `keep`. Returns the volumes scraped, deposited and spilled.
+    /// kept bits too when `keep`. Returns the volumes scraped, deposited, spilled and
+    /// (of the spilled) fallen off.
     fn walk_cells<O: CellObserver>(
         &mut self,
         raster: &mut Raster,
@@ -556,7 +561,7 @@ impl Simulator {
         keep: bool,
         (tau_acc, tau_dep): (f64, f64),
         observer: &mut O,
-    ) -> (f64, f64, f64) {
+    ) -> (f64, f64, f64, f64) {
         let (h, cell_area) = (self.target_height, self.map.geometry().cell_area());
         let update = Update {
             grid: self.map.data_mut(),
@@ -573,6 +578,7 @@ impl Simulator {
             scraped: 0.0,
             deposited: 0.0,
             spilled: 0.0,
+            fell_off: 0.0,
         };
         let done = if fast {
             let held = self.buffer[0];
@@ -597,6 +603,6 @@ impl Simulator {
             raster.walk(&mut cells);
             cells.update
         };
-        (done.scraped, done.deposited, done.spilled)
+        (done.scraped, done.deposited, done.spilled, done.fell_off)
     }
 }

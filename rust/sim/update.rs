@@ -41,6 +41,8 @@ pub(crate) struct Update<'a, O> {
     pub scraped: f64,
     pub deposited: f64,
     pub spilled: f64,
+    /// The part of `spilled` that is fill which did not hold (imperfect deposition).
+    pub fell_off: f64,
 }
 
 impl<O: CellObserver> Update<'_, O> {
@@ -105,6 +107,7 @@ impl<O: CellObserver> Update<'_, O> {
                 self.observer.changed(i, e, new);
                 self.deposited += held;
                 self.spilled += need - held;
+                self.fell_off += need - held;
                 return false;
             }
             self.grid[i] = h;
