@@ -73,16 +73,56 @@ def demo(
     return 0
 
 
-def _load_model(path: Optional[str]) -> Any:
+#: ``--model closest``: the closest model to the world's effects (WorldSpec.closest_model)
+CLOSEST = "closest"
+
+
+def _load_model(path: Optional[str], spec: Any = None, sources: Any = ()) -> Any:
     if path is None:
         return None
+    if path == CLOSEST:
+        return _closest_model(spec, sources)
     from .calibration import load_model
 
     return load_model(path)
 
 
+def _closest_model(spec: Any, sources: Any) -> Any:
+    """The closest model to ``spec``'s world on the scenes of ``sources``: one model
+    per experiment, so their trowels must agree (the model's b is the world trowel's)."""
+    from .records import load_scene
+
+    if spec is None:
+        raise ExperimentError("--model closest is the real world's closest model: give --world real")
+    models = {spec.closest_model(load_scene(source)) for _, source in sources}
+    if len(models) != 1:
+        raise ExperimentError("--model closest needs scenarios with one trowel (its b is the world trowel's)")
+    return models.pop()
+
+
+def _world_spec(args: argparse.Namespace) -> Any:
+    """The world of ``--surface``, ``--world-spec`` and ``--world-family`` (None in the
+    "sim" world); one of the three at most."""
+    from .world import WorldSpec
+
+    given = [o for o, v in (("--surface", args.surface), ("--world-spec", args.world_spec)) if v is not None]
+    if args.world != "real":
+        if given:
+            raise ExperimentError(f"{given[0]} sets the simulated real world: give --world real")
+        return None
+    if len(given) > 1:
+        raise ExperimentError(f"give {' or '.join(given)}, not both (a world spec names its surface)")
+    if args.world_spec is not None:
+        return WorldSpec.load(args.world_spec)
+    return WorldSpec(args.surface or "vertical")
+
+
 def experiment(args: argparse.Namespace) -> int:
+    from .experiment import resolve_scenarios
+
     source: Any = args.scenarios
+    spec = _world_spec(args)
+    model = _load_model(args.model, spec, resolve_scenarios(source, args.count) if args.model == CLOSEST else ())
     exp = run_experiment(
         args.out,
         source,
@@ -96,8 +136,9 @@ def experiment(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         pictures=not args.no_pictures,
         world=args.world,
-        model=_load_model(args.model),
+        model=model,
         loop=args.loop,
+        world_spec=spec,
     )
     print(exp.table())
     print(
@@ -296,7 +337,24 @@ def main(argv: Optional[List[str]] = None) -> int:
         help="with --world real: the closed loop's parts, 'plain' or some of fusion+calibrate+stop (default all)",
     )
     e.add_argument(
-        "--model", default=None, help="a model JSON from 'plastr calibrate': the planner's simulator runs under it"
+        "--model",
+        default=None,
+        help="a model JSON from 'plastr calibrate': the planner's simulator runs under it; "
+        f"'{CLOSEST}' (with --world real): the closest model to the world's effects, "
+        "Model(b = the world trowel's b, edge_spill, deposition = 1 - adhesion_failure, residue, smear)",
+    )
+    e.add_argument(
+        "--surface",
+        choices=("vertical", "horizontal"),
+        default=None,
+        help="with --world real: the world's surface, whose preset effects it has (default vertical)",
+    )
+    e.add_argument(
+        "--world-spec",
+        default=None,
+        metavar="FILE.json",
+        help="with --world real: the world as a JSON object of plastr.world.WorldSpec's fields "
+        "(surface, its effects, trowel_b_factor, noise, quantum, dropout; left out: the surface's preset)",
     )
     e.add_argument("--no-pictures", action="store_true", help="skip convergence.png and the progress pictures")
     e.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -53,6 +53,7 @@ from .records import (  # WORLDS: kept where it was defined before records.Setti
     source_suite,
 )
 from .scene import Scene
+from .world import WorldSpec
 
 __all__ = [
     "Job",
@@ -142,9 +143,9 @@ def run_job(job: Job, threads: int = 1) -> Record:
     planner = make_planner(job.planner, seed, threads)
     s = job.settings
     if s.world == "real":
-        ep = run_closed_loop(
-            load_scene(job.source), planner, actions=s.actions, seed=seed, model=s.model, loop=Loop.of(job.loop)
-        )
+        scene = load_scene(job.source)
+        world = (s.world_spec or WorldSpec()).world(scene, seed=seed)
+        ep = run_closed_loop(scene, planner, actions=s.actions, world=world, model=s.model, loop=Loop.of(job.loop))
     else:
         ep = run_episode(load_scene(job.source), planner, actions=s.actions, model=s.model)
     return Record.of(ep, job.scenario, job.source, job.planner, job.seed, seed, s, threads)
@@ -391,6 +392,7 @@ def run_experiment(
     model: Optional[Model] = None,
     loop: Optional[str] = None,
     settings: Optional[Settings] = None,
+    world_spec: Optional[WorldSpec] = None,
 ) -> Experiment:
     """Runs every (scenario, planner, seed) episode not yet in ``out`` and writes the
     results (see the module's description). Everything is checked before anything is
@@ -402,15 +404,16 @@ def run_experiment(
     :func:`plastr.calibration.load_model`): the planner's simulator runs under it (in
     the "sim" world the episodes' simulator too). ``loop``: the closed loop's parts in
     the "real" world, "plain" or some of "fusion+calibrate+stop" (:class:`plastr.Loop`;
-    None: the default ``Loop()``'s). ``settings``: those four as one :class:`Settings`
-    instead (then give none of them).
+    None: the default ``Loop()``'s). ``world_spec``: the "real" world's
+    :class:`plastr.world.WorldSpec` (None: the default vertical world). ``settings``:
+    those five as one :class:`Settings` instead (then give none of them).
     ``on_record`` sees each newly finished record."""
     if settings is None:
-        settings = Settings(actions, world, model, loop)  # checks them
+        settings = Settings(actions, world, model, loop, world_spec=world_spec)  # checks them
     elif not isinstance(settings, Settings):
         raise InvalidTypeError(f"settings must be a plastr.experiment.Settings, got {type(settings).__name__}")
-    elif (actions, world, model, loop) != (20, "sim", None, None):
-        raise ExperimentError("give the settings as settings= or as actions/world/model/loop, not both")
+    elif (actions, world, model, loop, world_spec) != (20, "sim", None, None, None):
+        raise ExperimentError("give the settings as settings= or as actions/world/model/loop/world_spec, not both")
     names = [n.strip() for n in planners.split(",")] if isinstance(planners, str) else list(planners)
     names = [n for n in names if n]
     if not names:

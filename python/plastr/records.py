@@ -4,7 +4,9 @@ the scenes and states they replay on. Shared by the experiment driver (which wri
 them) and the reports (which draw them), so neither imports the other.
 
 Both read every file earlier plastr versions wrote: keys added since (``world``,
-``model``, ``loop``, ``actions_used``) take the value those versions ran with.
+``model``, ``loop``, ``actions_used``, ``world_spec``) take the value those versions ran
+with (a "real" world without ``world_spec`` is the default vertical world,
+:class:`plastr.world.WorldSpec` ``()``).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from .episode import MAX_ACTIONS, Episode
 from .errors import ExperimentError, InvalidTypeError, PlastrError
 from .loop import Loop
 from .scene import Scene
+from .world import WorldSpec
 
 __all__ = [
     "EPISODES",
@@ -63,13 +66,34 @@ def _model_of(doc: Any) -> Optional[Model]:
     return Model(**doc) if doc else None
 
 
+def _spec_of(doc: Any) -> Optional[WorldSpec]:
+    # older files left it out: their real world was the default vertical one
+    return WorldSpec.from_json(doc) if doc else None
+
+
+def _world_spec(world: str, spec: Optional[WorldSpec]) -> Optional[WorldSpec]:
+    """The world spec a setting of ``world`` holds: the "real" world's (None: the
+    default :class:`WorldSpec` ``()``), none for "sim" (it has no world of its own)."""
+    if world != "real":
+        if spec is not None:
+            raise ExperimentError("a world spec is for the 'real' world; the 'sim' world is the planner's simulator")
+        return None
+    if spec is None:
+        return WorldSpec()
+    if not isinstance(spec, WorldSpec):
+        raise InvalidTypeError(f"world_spec must be a plastr.WorldSpec, got {type(spec).__name__}")
+    return spec
+
+
 @dataclass(frozen=True)
 class Settings:
     """The settings that decide every episode's results in an experiment, checked once
     here: sweeps per episode (``actions``), the ``world`` ("sim" or "real"), the
-    ``model`` the planner's simulator runs under (None: Algorithm 1) and the closed
+    ``model`` the planner's simulator runs under (None: Algorithm 1), the closed
     loop's parts (``loop``, as :meth:`plastr.Loop.of` reads them; None: the default
-    ``Loop()``'s; always "plain" in the "sim" world, which has no measurements).
+    ``Loop()``'s; always "plain" in the "sim" world, which has no measurements) and in
+    the "real" world the world it is (``world_spec``, a :class:`plastr.world.WorldSpec`;
+    None: the default vertical world).
 
     Resuming an experiment needs equal settings (``==``); ``plastr``, the version that
     wrote them, is kept for people and not compared, so an upgrade resumes a study when
@@ -81,6 +105,7 @@ class Settings:
     model: Optional[Model] = field(default=None, metadata={"says": "the model {}"})
     loop: Optional[str] = field(default=None, metadata={"says": "the loop {}"})
     plastr: str = field(default=__version__, compare=False)
+    world_spec: Optional[WorldSpec] = field(default=None, metadata={"says": "the world {}"})
 
     def __post_init__(self) -> None:
         a = self.actions
@@ -97,18 +122,23 @@ class Settings:
         else:
             loop = "plain"
         object.__setattr__(self, "loop", loop)
+        object.__setattr__(self, "world_spec", _world_spec(self.world, self.world_spec))
         if not isinstance(self.plastr, str):
             raise InvalidTypeError(f"plastr (the version) must be text, got {type(self.plastr).__name__}")
 
     def to_json(self) -> Dict[str, Any]:
-        """The settings as ``experiment.json`` holds them."""
-        return {
+        """The settings as ``experiment.json`` holds them (the "sim" world's as they
+        always were)."""
+        doc = {
             "actions": self.actions,
             "world": self.world,
             "model": _model_json(self.model),
             "loop": self.loop,
             "plastr": self.plastr,
         }
+        if self.world_spec is not None:
+            doc["world_spec"] = self.world_spec.to_json()
+        return doc
 
     @classmethod
     def from_json(cls, doc: Mapping[str, Any]) -> "Settings":
@@ -121,6 +151,7 @@ class Settings:
                 model=_model_of(doc.get("model")),
                 loop=doc.get("loop", "plain"),
                 plastr=doc.get("plastr", "unknown"),
+                world_spec=_spec_of(doc.get("world_spec")),
             )
         except (KeyError, TypeError, AttributeError, PlastrError) as e:
             raise ExperimentError(f"not a plastr experiment's settings ({type(e).__name__}: {e})") from None
@@ -177,10 +208,14 @@ class Record:
     plastr: str
     loop: str = "plain"
     actions_used: int = -1
+    #: the "real" world it ran in (None in the "sim" world)
+    world_spec: Optional[WorldSpec] = None
 
     def __post_init__(self) -> None:
         if self.actions_used < 0:
             object.__setattr__(self, "actions_used", len(self.sweeps))
+        if self.world == "real" and self.world_spec is None:  # older records: the default world
+            object.__setattr__(self, "world_spec", WorldSpec())
 
     @property
     def key(self) -> Key:
@@ -210,7 +245,7 @@ class Record:
     @property
     def settings(self) -> Settings:
         """The experiment's settings the episode ran under (its version: ``plastr``)."""
-        return Settings(self.actions, self.world, self.model, self.loop, self.plastr)
+        return Settings(self.actions, self.world, self.model, self.loop, self.plastr, self.world_spec)
 
     @classmethod
     def of(
@@ -242,12 +277,13 @@ class Record:
             plastr=__version__,
             loop=settings.loop or "plain",
             actions_used=ep.actions_used,
+            world_spec=settings.world_spec,
         )
 
     def to_json(self) -> Dict[str, Any]:
         """The record as its JSON line holds it (the keys in the order plastr always
-        wrote them)."""
-        return {
+        wrote them, then those of the "real" world added since)."""
+        doc = {
             "scenario": self.scenario,
             "source": self.source,
             "planner": self.planner,
@@ -265,6 +301,9 @@ class Record:
             "loop": self.loop,
             "actions_used": self.actions_used,
         }
+        if self.world_spec is not None:
+            doc["world_spec"] = self.world_spec.to_json()
+        return doc
 
     @classmethod
     def from_json(cls, doc: Mapping[str, Any]) -> "Record":
@@ -290,6 +329,7 @@ class Record:
             plastr=str(doc["plastr"]),
             loop=str(doc.get("loop", "plain")),
             actions_used=int(doc.get("actions_used", len(sweeps))),
+            world_spec=_spec_of(doc.get("world_spec")),
         )
 
 
@@ -339,12 +379,11 @@ def episode_record(
 def replay(record: Record, scene: Optional[Scene] = None) -> Any:
     """A fresh state to replay ``record``'s sweeps on (``sweep``, ``metrics``,
     ``elevation``, ``target_height``): the simulator, or for a real-world record the
-    world with its seed, which reproduces the recorded true states exactly."""
+    world it ran in (``record.world_spec``) with its seed, which reproduces the
+    recorded true states exactly."""
     scene = scene or load_scene(record.source)
     if record.world == "real":
-        from .world import World
-
-        return World(scene, seed=record.planner_seed)
+        return (record.world_spec or WorldSpec()).world(scene, seed=record.planner_seed)
     from ._core import Simulator
 
     return Simulator(scene, model=record.model)

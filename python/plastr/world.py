@@ -10,6 +10,10 @@ it sees depth images from a simulated Azure Kinect (NFOV unbinned, about 1 mm of
 noise, millimetre quantisation, dropped pixels) looking at the wall from 0.9 m,
 ingested by :func:`plastr.sensing.depth_to_elevation`.
 
+:class:`WorldSpec` is one such world described whole (surface, effects, the world's
+trowel, the camera's noise), as an experiment's settings and records hold it; the
+worlds of the project's own family (:mod:`plastr.worlds`) are specs too.
+
 The closed loop that senses, plans and executes in it is :mod:`plastr.loop`
 (``Loop``, ``closed_loop`` and ``run_closed_loop`` were here before; the old names
 still work for one release, with a DeprecationWarning).
@@ -17,23 +21,160 @@ still work for one release, with a DeprecationWarning).
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import math
 import warnings
-from typing import Any, Dict, List, Optional, Sequence
+from dataclasses import dataclass
+from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._core import ElevationMap, Ledger, Metrics, SweepResult, Trowel
-from .errors import InvalidTypeError, InvalidValueError
+from ._core import ElevationMap, Ledger, Metrics, Model, SweepResult, Trowel
+from .errors import InvalidTypeError, InvalidValueError, PlastrError
 from .scene import Scene
 from .sensing import CameraModel, depth_to_elevation, looking_at, median_depth
 
-__all__ = ["World", "KINECT_NFOV"]
+__all__ = ["World", "WorldSpec", "KINECT_NFOV", "EFFECTS", "SURFACES"]
 
 #: A nominal Azure Kinect depth camera in NFOV unbinned mode (640 × 576, 75° × 65°),
 #: with mild Brown–Conrady distortion of the size a device's calibration shows.
 KINECT_NFOV = CameraModel(504.0, 504.2, 321.3, 288.9, 640, 576, [0.05, -0.02, 0.0005, -0.0003, 0.001])
+
+#: The world's effects beyond Algorithm 1: the fields of the core's ``WorldParams``
+#: but its seed (``rust/world.rs`` says what each does and checks it).
+EFFECTS = tuple(f["name"] for f in _core.field_tables()["WorldParams"] if f["name"] != "seed")
+#: The surfaces with a preset of the effects (the core's).
+SURFACES = ("vertical", "horizontal")
+#: Largest factor on the scene's trowel ``b`` a world accepts: beyond it the world's
+#: thresholds have nothing to do with the planner's trowel.
+MAX_TROWEL_B_FACTOR = 10.0
+
+
+@functools.lru_cache(maxsize=None)
+def _resolve(surface: str, given: "tuple[tuple[str, float], ...]") -> Dict[str, float]:
+    """The effects of ``surface``'s preset with ``given`` replacing theirs, checked by
+    the core (a world on a one-cell wall costs nothing to make)."""
+    tiny = Scene(ElevationMap(np.zeros((1, 1))))
+    effects: Dict[str, Any] = dict(given)
+    w = _core.World(tiny, surface, **effects)
+    return {k: float(getattr(w, k)) for k in EFFECTS}
+
+
+@dataclass(frozen=True)
+class WorldSpec:
+    """A simulated real world, described whole: what :class:`World` needs beyond the
+    scene and the seed, as an experiment's settings and records hold it. Frozen,
+    compared by value, to and from JSON.
+
+    ``surface`` picks the preset of the effects (``rust/world.rs``); any of
+    :data:`EFFECTS` given (not None) replaces its preset value, so
+    ``WorldSpec("horizontal")`` is the horizontal preset and every field holds a number
+    once made. ``trowel_b_factor``: the world's trowel is the scene's with ``b`` times
+    this (a factor, not a trowel, so one spec fits every scene and suite: scenes carry
+    their own trowel, and the world differs from the planner's trowel by the factor).
+    ``noise``, ``quantum``, ``dropout``: the camera's depth noise (m), quantisation (m)
+    and fraction of dropped pixels. The camera itself is :data:`KINECT_NFOV` at 0.9 m
+    in front of the work area's centre."""
+
+    surface: str = "vertical"
+    edge_spill: Optional[float] = None
+    adhesion_failure: Optional[float] = None
+    residue: Optional[float] = None
+    smear: Optional[float] = None
+    roughness: Optional[float] = None
+    trowel_b_factor: float = 1.5
+    noise: float = 0.00065
+    quantum: float = 0.001
+    dropout: float = 0.005
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.surface, str):
+            raise InvalidTypeError(f"surface must be text, got {type(self.surface).__name__}")
+        given = tuple((k, getattr(self, k)) for k in EFFECTS if getattr(self, k) is not None)
+        for k, v in given:
+            _real(k, v)
+        for k, v in _resolve(self.surface, given).items():  # unknown surfaces, bad effects: the core's message
+            object.__setattr__(self, k, v)
+        f = _real("trowel_b_factor", self.trowel_b_factor)
+        if not 0 < f <= MAX_TROWEL_B_FACTOR:
+            raise InvalidValueError(f"trowel_b_factor must lie in (0, {MAX_TROWEL_B_FACTOR:g}], got {f!r}")
+        for k in ("noise", "quantum", "dropout"):
+            v = _real(k, getattr(self, k))
+            if not math.isfinite(v) or v < 0 or (k == "dropout" and v > 1):
+                bound = "[0, 1]" if k == "dropout" else "[0, inf)"
+                raise InvalidValueError(f"{k} must lie in {bound}, got {v!r}")
+        for k in ("trowel_b_factor", "noise", "quantum", "dropout"):
+            object.__setattr__(self, k, float(getattr(self, k)))
+
+    @property
+    def effects(self) -> Dict[str, float]:
+        """The effects, as :attr:`World.effects` has them."""
+        return {k: float(getattr(self, k)) for k in EFFECTS}
+
+    def trowel(self, scene: Scene) -> Trowel:
+        """The world's own trowel on ``scene``: the scene's with ``b`` × ``trowel_b_factor``."""
+        return scene.trowel.replace(b=scene.trowel.b * self.trowel_b_factor)
+
+    def world(self, scene: Scene, seed: Optional[int] = None) -> "World":
+        """This world on ``scene``, its random effects and camera noise from ``seed``."""
+        return World(scene, spec=self, seed=seed)
+
+    def closest_model(self, scene: Scene) -> Model:
+        """The closest :class:`plastr.Model` to this world's effects on ``scene``:
+        ``Model(b = the world trowel's b, edge_spill, deposition = 1 − adhesion_failure,
+        residue, smear)``. Not the world: its failed adhesion is a per-cell draw, its
+        residue and smear act after the sweep, its roughness has no model field."""
+        e = self.effects
+        return Model(
+            b=self.trowel(scene).b,
+            edge_spill=e["edge_spill"],
+            deposition=1.0 - e["adhesion_failure"],
+            residue=e["residue"],
+            smear=e["smear"],
+        )
+
+    def replace(self, **changes: Any) -> "WorldSpec":
+        """A copy with ``changes``; a new ``surface`` alone brings its preset's effects."""
+        if "surface" in changes:
+            keep = {k: getattr(self, k) for k in ("trowel_b_factor", "noise", "quantum", "dropout")}
+            return WorldSpec(**{**keep, **changes})
+        return dataclasses.replace(self, **changes)
+
+    def to_json(self) -> Dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    @classmethod
+    def from_json(cls, doc: Mapping[str, Any]) -> "WorldSpec":
+        """The spec of a JSON object (keys left out take their defaults); raises
+        InvalidValueError naming an unknown key."""
+        if not isinstance(doc, Mapping):
+            raise InvalidTypeError(f"a world spec is a JSON object, got {type(doc).__name__}")
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(doc) - known)
+        if unknown:
+            raise InvalidValueError(f"unknown world setting {unknown[0]!r}; known: {', '.join(sorted(known))}")
+        return cls(**doc)
+
+    @classmethod
+    def load(cls, path: Any) -> "WorldSpec":
+        """The spec in a JSON file (as :meth:`to_json` writes it)."""
+        import json
+
+        with open(path, encoding="utf-8") as f:
+            try:
+                doc = json.load(f)
+            except ValueError as e:
+                raise InvalidValueError(f"{path}: not a world spec's JSON ({e})") from None
+        return cls.from_json(doc)
+
+
+def _real(name: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise InvalidTypeError(f"{name} must be a number, got {type(v).__name__}")
+    return float(v)
 
 
 class World:
@@ -50,12 +191,14 @@ class World:
     model's threshold would leave it; ``roughness``: standard deviation of the finish a
     worked cell is left with (m). ``trowel``: the world's own trowel (default: the
     scene's with ``b`` × 1.5). ``noise``, ``quantum``, ``dropout``: the camera's depth
-    noise (m), quantisation (m) and fraction of dropped pixels."""
+    noise (m), quantisation (m) and fraction of dropped pixels. ``spec``: all of these
+    as one :class:`WorldSpec` instead (then give none of them); :attr:`spec` is the
+    world's, None where a custom trowel or camera makes one that no spec describes."""
 
     def __init__(
         self,
         scene: Scene,
-        surface: str = "vertical",
+        surface: Optional[str] = None,
         edge_spill: Optional[float] = None,
         adhesion_failure: Optional[float] = None,
         residue: Optional[float] = None,
@@ -64,32 +207,57 @@ class World:
         trowel: Optional[Trowel] = None,
         camera: Optional[_core.CameraModel] = None,
         camera_pose: Optional[npt.ArrayLike] = None,
-        noise: float = 0.00065,
-        quantum: float = 0.001,
-        dropout: float = 0.005,
+        noise: Optional[float] = None,
+        quantum: Optional[float] = None,
+        dropout: Optional[float] = None,
         seed: Optional[int] = None,
+        spec: Optional[WorldSpec] = None,
     ) -> None:
         if not isinstance(scene, _core.Scene):
             raise InvalidTypeError(f"scene must be a plastr.Scene, got {type(scene).__name__}")
         # None: the surface's preset (rust/world.rs), which also checks what is given
-        given = {
+        given: Dict[str, Any] = {
+            "surface": surface,
             "edge_spill": edge_spill,
             "adhesion_failure": adhesion_failure,
             "residue": residue,
             "smear": smear,
             "roughness": roughness,
-            "seed": seed,
+            "noise": noise,
+            "quantum": quantum,
+            "dropout": dropout,
         }
-        effects: Dict[str, Any] = {k: v for k, v in given.items() if v is not None}
-        hidden = trowel or scene.trowel.replace(b=scene.trowel.b * 1.5)
+        if spec is not None:
+            if not isinstance(spec, WorldSpec):
+                raise InvalidTypeError(f"spec must be a plastr.WorldSpec, got {type(spec).__name__}")
+            both = [k for k, v in given.items() if v is not None] + ["trowel"] * (trowel is not None)
+            if both:
+                raise InvalidValueError(f"give the world as spec= or as its settings, not both (got {both[0]} too)")
+        else:
+            spec = WorldSpec(**{k: v for k, v in given.items() if v is not None})
+        if trowel is not None and not isinstance(trowel, _core.Trowel):
+            raise InvalidTypeError(f"trowel must be a plastr.Trowel, got {type(trowel).__name__}")
+        hidden = trowel or spec.trowel(scene)
         self.scene = scene
-        self._world = _core.World(Scene(scene.elevation_map, scene.work_area, hidden, scene.nu), surface, **effects)
+        self.spec: Optional[WorldSpec] = None if camera is not None or camera_pose is not None else spec
+        if trowel is not None:
+            try:  # a trowel that differs from the scene's in b alone is a b factor
+                same = trowel == scene.trowel.replace(b=trowel.b)
+                self.spec = self.spec.replace(trowel_b_factor=trowel.b / scene.trowel.b) if self.spec and same else None
+            except PlastrError:
+                self.spec = None
+        effects: Dict[str, Any] = dict(spec.effects)
+        if seed is not None:
+            effects["seed"] = seed
+        self._world = _core.World(
+            Scene(scene.elevation_map, scene.work_area, hidden, scene.nu), spec.surface, **effects
+        )
         x0, y0, x1, y1 = scene.work_area
         self.camera = camera or KINECT_NFOV
         self.camera_pose = np.asarray(
             camera_pose if camera_pose is not None else looking_at(((x0 + x1) / 2, (y0 + y1) / 2), 0.9), dtype=float
         )
-        self.noise, self.quantum, self.dropout = noise, quantum, dropout
+        self.noise, self.quantum, self.dropout = spec.noise, spec.quantum, spec.dropout
 
     def sweep(self, start: Sequence[float], goal: Sequence[float]) -> SweepResult:
         return self._world.sweep((float(start[0]), float(start[1])), (float(goal[0]), float(goal[1])))

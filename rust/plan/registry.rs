@@ -80,6 +80,14 @@ impl PlannerName {
         self.is_plastr()
     }
 
+    /// Whether it was made for the paper's closed loop (plan on each raw measurement,
+    /// the model fixed, all actions): Table II's planners, the baselines and PLASTR's
+    /// presets. The project's planner was made for its own loop (fusion, online
+    /// calibration, the stop rule), so a study runs each in the loop it was made for.
+    pub fn paper_loop(&self) -> bool {
+        !matches!(self, Self::Elites(_))
+    }
+
     /// The planner with its defaults, `seed` and `threads` where it takes them.
     pub fn build(&self, seed: u64, threads: usize) -> Result<Box<dyn Planner>> {
         Ok(match self {
@@ -140,6 +148,16 @@ mod tests {
             assert_eq!(parsed.is_plastr(), name.starts_with("plastr"));
         }
         assert!(!PlannerName::parse("strips").unwrap().takes_seed());
+        for (name, paper) in [
+            ("strips", true),
+            ("random", true),
+            ("high-to-low", true),
+            ("plastr-random", true),
+        ] {
+            assert_eq!(PlannerName::parse(name).unwrap().paper_loop(), paper, "{name}");
+        }
+        assert!(!PlannerName::parse("plastr").unwrap().paper_loop());
+        assert!(!PlannerName::parse("plastr-no-refine").unwrap().paper_loop());
         assert!(PlannerName::parse("random").unwrap().takes_seed());
     }
 

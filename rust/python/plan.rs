@@ -494,6 +494,12 @@ impl PyPlannerName {
     fn takes_threads(&self) -> bool {
         self.inner.takes_threads()
     }
+    /// Made for the paper's loop (``Loop.plain()``): the baselines and PLASTR's
+    /// presets; the project's planner runs in its own.
+    #[getter]
+    fn paper_loop(&self) -> bool {
+        self.inner.paper_loop()
+    }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
         other.cast::<Self>().is_ok_and(|o| o.get().inner == self.inner)

@@ -1,0 +1,148 @@
+"""The simulated real world described whole (plastr.world.WorldSpec): its presets,
+checks and JSON, the world it builds, and experiments that hold it and replay under it."""
+
+import json
+
+import numpy as np
+import pytest
+
+import plastr
+from plastr.cli import main
+from plastr.records import Record, Settings, load_records, replay
+from plastr.world import EFFECTS, SURFACES, World, WorldSpec
+
+SCENE = plastr.scenarios.builtin(0, "margin")
+
+
+def test_a_spec_resolves_its_surfaces_preset_and_round_trips():
+    v, h = WorldSpec(), WorldSpec("horizontal")
+    assert v == World(SCENE).spec and v.effects == World(SCENE).effects
+    assert h.effects == World(SCENE, surface="horizontal").effects != v.effects
+    assert (h.adhesion_failure, h.residue, h.smear) == (0.45, 0.15, 0.0)
+    given = WorldSpec("horizontal", residue=0.2, noise=0.001)
+    assert given.residue == 0.2 and given.smear == h.smear and given.noise == 0.001
+    for s in (v, h, given):
+        assert WorldSpec.from_json(json.loads(json.dumps(s.to_json()))) == s
+    assert set(v.to_json()) == {"surface", *EFFECTS, "trowel_b_factor", "noise", "quantum", "dropout"}
+    assert set(SURFACES) == {"vertical", "horizontal"}
+    # a new surface brings its preset; the camera and the trowel factor stay
+    assert given.replace(surface="vertical") == WorldSpec(noise=0.001)
+    assert hash(v) == hash(WorldSpec())
+
+
+@pytest.mark.parametrize(
+    "bad, error, says",
+    [
+        (dict(surface="diagonal"), plastr.InvalidValueError, "diagonal"),
+        (dict(edge_spill=1.5), plastr.InvalidValueError, "edge_spill"),
+        (dict(roughness=-0.001), plastr.InvalidValueError, "roughness"),
+        (dict(residue="much"), plastr.InvalidTypeError, "residue"),
+        (dict(trowel_b_factor=0.0), plastr.InvalidValueError, "trowel_b_factor"),
+        (dict(trowel_b_factor=float("nan")), plastr.InvalidValueError, "trowel_b_factor"),
+        (dict(noise=-1e-3), plastr.InvalidValueError, "noise"),
+        (dict(dropout=1.5), plastr.InvalidValueError, "dropout"),
+        (dict(quantum=float("inf")), plastr.InvalidValueError, "quantum"),
+    ],
+)
+def test_bad_specs_are_refused_by_name(bad, error, says):
+    with pytest.raises(error, match=says):
+        WorldSpec(**bad)
+
+
+def test_bad_spec_json_is_refused():
+    with pytest.raises(plastr.InvalidValueError, match="unknown world setting 'wetness'"):
+        WorldSpec.from_json({"wetness": 1.0})
+    with pytest.raises(plastr.InvalidTypeError, match="JSON object"):
+        WorldSpec.from_json([1, 2])
+
+
+def test_the_spec_builds_the_world_it_describes():
+    spec = WorldSpec("horizontal", trowel_b_factor=2.0, noise=0.0005)
+    a = spec.world(SCENE, seed=4)
+    b = World(SCENE, surface="horizontal", trowel=SCENE.trowel.replace(b=SCENE.trowel.b * 2.0), noise=0.0005, seed=4)
+    assert a.spec == b.spec == spec and a.surface == "horizontal" and a.noise == 0.0005
+    for w in (a, b):
+        w.sweep((0.4, 0.2), (0.4, 0.7))
+    assert a.metrics().as_dict() == b.metrics().as_dict()
+    assert np.array_equal(a.measure().data, b.measure().data)
+    # a trowel no factor describes, or another camera: the world has no spec
+    assert World(SCENE, trowel=SCENE.trowel.replace(width=0.2)).spec is None
+    assert World(SCENE, camera_pose=np.eye(4) @ plastr.sensing.looking_at((0.6, 0.4), 1.0)).spec is None
+    with pytest.raises(plastr.InvalidValueError, match="not both"):
+        World(SCENE, spec=spec, residue=0.1)
+    with pytest.raises(plastr.InvalidTypeError, match="spec must be"):
+        World(SCENE, spec={"surface": "vertical"})
+
+
+def test_the_closest_model_is_the_worlds_effects_the_model_can_hold():
+    spec = WorldSpec("horizontal", trowel_b_factor=1.25)
+    m = spec.closest_model(SCENE)
+    assert m.b == pytest.approx(SCENE.trowel.b * 1.25) and m.capacity == 1.0
+    assert (m.edge_spill, m.deposition, m.residue, m.smear) == pytest.approx((0.25, 0.55, 0.15, 0.0))
+
+
+def test_settings_hold_the_real_world_and_old_files_get_the_default():
+    spec = WorldSpec("horizontal")
+    s = Settings(actions=2, world="real", world_spec=spec)
+    assert Settings.from_json(json.loads(json.dumps(s.to_json()))) == s
+    assert Settings(world="real").world_spec == WorldSpec()
+    old = Settings(world="real").to_json()
+    del old["world_spec"]
+    assert Settings.from_json(old) == Settings(world="real"), "an old real-world folder is the default world"
+    assert s != Settings(actions=2, world="real") and "the world" in s.differences(Settings(2, "real"))[0]
+    assert "world_spec" not in Settings().to_json() and Settings().world_spec is None
+    with pytest.raises(plastr.ExperimentError, match="world spec is for the 'real' world"):
+        Settings(world="sim", world_spec=spec)
+    with pytest.raises(plastr.InvalidTypeError, match="world_spec must be"):
+        Settings(world="real", world_spec="horizontal")  # type: ignore[arg-type]
+
+
+def _replays(rec):
+    state = replay(rec)
+    out = [state.metrics().as_dict()]
+    for s in rec.sweeps:
+        state.sweep(s.start, s.goal)
+        out.append(state.metrics().as_dict())
+    return out[: rec.actions_used + 1]
+
+
+def test_a_record_replays_under_the_world_it_ran_in(tmp_path):
+    spec = WorldSpec("horizontal", trowel_b_factor=1.2)
+    common = dict(scenarios="margin", count=1, planners="strips", actions=2, workers=1, progress=False)
+    exp = plastr.run_experiment(tmp_path / "h", world="real", world_spec=spec, pictures=False, **common)
+    rec = exp.records[0]
+    assert rec.world_spec == spec == exp.settings.world_spec
+    assert json.loads((tmp_path / "h" / "experiment.json").read_text())["world_spec"] == spec.to_json()
+    truth = [m.as_dict() for m in rec.metrics[: rec.actions_used + 1]]
+    assert _replays(rec) == truth
+    # the same sweeps in the default world end elsewhere: the world matters to the replay
+    default = Record.from_json({k: v for k, v in rec.to_json().items() if k != "world_spec"})
+    assert default.world_spec == WorldSpec() and _replays(default) != truth
+    # resuming with another world is another experiment
+    with pytest.raises(plastr.ExperimentError, match="holds an experiment with the world"):
+        plastr.run_experiment(tmp_path / "h", world="real", pictures=False, **common)
+    assert load_records(tmp_path / "h")[0] == rec
+
+
+def test_the_cli_takes_the_surface_a_spec_file_and_the_closest_model(tmp_path, capsys):
+    base = ["experiment", "--world", "real", "--scenarios", "margin", "--count", "1", "--planners", "strips"]
+    base += ["--actions", "1", "--workers", "1", "--quiet", "--no-pictures"]
+    assert main(base + ["--surface", "horizontal", "--out", str(tmp_path / "h")]) == 0
+    assert load_records(tmp_path / "h")[0].world_spec == WorldSpec("horizontal")
+    spec = WorldSpec(residue=0.1, trowel_b_factor=1.3)
+    (tmp_path / "w.json").write_text(json.dumps({"residue": 0.1, "trowel_b_factor": 1.3}))
+    assert (
+        main(base + ["--world-spec", str(tmp_path / "w.json"), "--model", "closest", "--out", str(tmp_path / "c")]) == 0
+    )
+    rec = load_records(tmp_path / "c")[0]
+    assert rec.world_spec == spec and rec.model == spec.closest_model(SCENE)
+    capsys.readouterr()
+    assert (
+        main(base + ["--surface", "vertical", "--world-spec", str(tmp_path / "w.json"), "--out", str(tmp_path / "x")])
+        == 2
+    )
+    assert "not both" in capsys.readouterr().err
+    assert main(["experiment", "--surface", "horizontal", "--out", str(tmp_path / "s")]) == 2
+    assert "give --world real" in capsys.readouterr().err
+    assert main(["experiment", "--model", "closest", "--out", str(tmp_path / "s")]) == 2
+    assert "--model closest" in capsys.readouterr().err
