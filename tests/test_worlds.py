@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import plastr
+from plastr import worlds
 from plastr.cli import main
 from plastr.records import Record, Settings, load_records, replay
 from plastr.world import EFFECTS, SURFACES, World, WorldSpec
@@ -146,3 +147,56 @@ def test_the_cli_takes_the_surface_a_spec_file_and_the_closest_model(tmp_path, c
     assert "give --world real" in capsys.readouterr().err
     assert main(["experiment", "--model", "closest", "--out", str(tmp_path / "s")]) == 2
     assert "--model closest" in capsys.readouterr().err
+
+
+def test_the_family_is_deterministic_within_its_ranges_and_apart_from_the_presets():
+    first = [worlds.family(k) for k in range(40)]
+    assert first == [worlds.family(k) for k in range(40)], "the same world every time"
+    assert len(set(first)) == 40
+    assert worlds.family(0).to_json() == {
+        "surface": "vertical",
+        "edge_spill": 0.0537,
+        "adhesion_failure": 0.211,
+        "residue": 0.469,
+        "smear": 0.307,
+        "roughness": 0.00143,
+        "trowel_b_factor": 1.78,
+        "noise": 0.00081,
+        "quantum": 0.001,
+        "dropout": 0.0215,
+    }, "the family is fixed across releases: results on family-0 stay comparable"
+    assert {s.surface for s in first[0::2]} == {"vertical"} and {s.surface for s in first[1::2]} == {"horizontal"}
+    for s in first:
+        for key, (lo, hi) in worlds.RANGES.items():
+            assert lo <= getattr(s, key) <= hi, (s, key)
+        assert s.quantum == 0.001
+        assert min(worlds.distance(s, p) for p in worlds.presets()) >= worlds.MIN_DISTANCE
+        assert WorldSpec.from_json(json.loads(json.dumps(s.to_json()))) == s
+    # the bar is about the presets' own distance from each other
+    assert worlds.distance(*worlds.presets()) == pytest.approx(0.666, abs=0.01)
+    assert worlds.MIN_DISTANCE <= worlds.distance(*worlds.presets())
+    assert worlds.name(3) == "family-3"
+    with pytest.raises(plastr.InvalidValueError, match="index must lie in"):
+        worlds.family(-1)
+    with pytest.raises(plastr.InvalidTypeError, match="must be an int"):
+        worlds.family(1.0)  # type: ignore[arg-type]
+
+
+def test_a_family_world_runs_and_its_closest_model_is_a_model():
+    spec = worlds.family(3)
+    world = spec.world(SCENE, seed=1)
+    ep = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, world=world, loop=plastr.Loop.plain())
+    assert ep.actions_used == 2 and ep.final.completed_area != ep.metrics[0].completed_area
+    assert world.effects == spec.effects and world.noise == spec.noise
+    m = spec.closest_model(SCENE)
+    assert m.deposition == pytest.approx(1 - spec.adhesion_failure)
+
+
+def test_the_cli_runs_a_family_world(tmp_path, capsys):
+    args = ["experiment", "--world", "real", "--scenarios", "margin", "--count", "1", "--planners", "strips"]
+    args += ["--actions", "1", "--workers", "1", "--quiet", "--no-pictures", "--world-family", "2"]
+    assert main(args + ["--out", str(tmp_path / "f")]) == 0
+    assert load_records(tmp_path / "f")[0].world_spec == worlds.family(2)
+    capsys.readouterr()
+    assert main(args + ["--surface", "vertical", "--out", str(tmp_path / "g")]) == 2
+    assert "not both" in capsys.readouterr().err

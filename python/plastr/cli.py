@@ -103,15 +103,19 @@ def _closest_model(spec: Any, sources: Any) -> Any:
 def _world_spec(args: argparse.Namespace) -> Any:
     """The world of ``--surface``, ``--world-spec`` and ``--world-family`` (None in the
     "sim" world); one of the three at most."""
+    from . import worlds
     from .world import WorldSpec
 
-    given = [o for o, v in (("--surface", args.surface), ("--world-spec", args.world_spec)) if v is not None]
+    options = (("--surface", args.surface), ("--world-spec", args.world_spec), ("--world-family", args.world_family))
+    given = [o for o, v in options if v is not None]
     if args.world != "real":
         if given:
             raise ExperimentError(f"{given[0]} sets the simulated real world: give --world real")
         return None
     if len(given) > 1:
         raise ExperimentError(f"give {' or '.join(given)}, not both (a world spec names its surface)")
+    if args.world_family is not None:
+        return worlds.family(args.world_family)
     if args.world_spec is not None:
         return WorldSpec.load(args.world_spec)
     return WorldSpec(args.surface or "vertical")
@@ -355,6 +359,14 @@ def main(argv: Optional[List[str]] = None) -> int:
         metavar="FILE.json",
         help="with --world real: the world as a JSON object of plastr.world.WorldSpec's fields "
         "(surface, its effects, trowel_b_factor, noise, quantum, dropout; left out: the surface's preset)",
+    )
+    e.add_argument(
+        "--world-family",
+        type=int,
+        default=None,
+        metavar="K",
+        help="with --world real: the K-th world of the project's own family (plastr.worlds.family(K), "
+        "well apart from the two presets; even K vertical, odd K horizontal)",
     )
     e.add_argument("--no-pictures", action="store_true", help="skip convergence.png and the progress pictures")
     e.add_argument("--quiet", action="store_true", help="no progress bar")
