@@ -2,7 +2,8 @@
 
 Each folder is one loop setting (its experiment.json says which); rows are planner ×
 loop, beside the paper's real rows (Table III, bottom: its robot, vertical and
-horizontal surfaces, 5 runs each). Optionally writes the convergence picture (Fig. 7)
+horizontal surfaces, 5 runs each; camera measurements, so compare them with the
+measured columns). Optionally writes the convergence picture (Fig. 7)
 of all rows together.
 
     python scripts/real_table_iii.py realP_plain realP_fusion realP_loop \
@@ -42,15 +43,20 @@ def main() -> None:
         for r in load_records(folder):
             rows.append(dataclasses.replace(r, planner=f"{r.planner} [{loop}]"))
     print(
-        "| Method [loop] | Completed area | V_norm | RMSE [mm] | Trowel distance [m] | actions used "
-        "| plan time [s/action] | walls | paper (real): completed, V_norm, RMSE, distance |"
+        "| Method [loop] | Completed area | measured | V_norm | RMSE [mm] | measured [mm] | Trowel distance [m] "
+        "| actions used | plan time [s/action] | walls | paper (real, measured): completed, V_norm, RMSE, distance |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for label, rs in report._by_planner(rows, []).items():
         final = [r.final for r in rs]  # padded with the last state where the loop stopped
         a4 = np.array([[m.completed_area, m.v_norm, m.rmse * 1e3, r.trowel_distance] for m, r in zip(final, rs)])
         mu, sd = a4.mean(0), a4.std(0)
-        cells = " | ".join(f"{mu[j]:.3f} ± {sd[j]:.3f}" for j in range(4))
+        # the measured map's, where the records have it (older ones do not: —)
+        got = [r.measured_final for r in rs if r.measured_final is not None]
+        m2 = np.array([[g.completed_area, g.rmse * 1e3] for g in got]) if got else None
+        seen = ["—", "—"] if m2 is None else [f"{m2[:, j].mean():.3f} ± {m2[:, j].std():.3f}" for j in range(2)]
+        true = [f"{mu[j]:.3f} ± {sd[j]:.3f}" for j in range(4)]
+        cells = " | ".join([true[0], seen[0], true[1], true[2], seen[1], true[3]])
         used = np.mean([r.actions_used for r in rs])
         plan = np.sum([r.plan_seconds for r in rs]) / max(1, np.sum([r.actions_used for r in rs]))
         paper = PAPER_REAL.get(label.split(" [")[0])

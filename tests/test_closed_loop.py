@@ -92,3 +92,44 @@ def test_the_real_world_experiment_records_its_loop(tmp_path):
         plastr.run_experiment(out, world="real", loop="plain", pictures=False, **common)
     with pytest.raises(InvalidValueError, match="loop parts must be"):
         plastr.run_experiment(tmp_path / "x", world="real", loop="nope", pictures=False, **common)
+
+
+def test_the_loop_reports_each_raw_measurement_against_the_target_it_planned_with():
+    ep = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=6, loop=Loop.of("fusion"))
+    got = ep.measured_metrics
+    assert got is not None and len(got) == len(ep.metrics) == 4
+    # the initial one, by hand: the first measurement of the same world is the map planned on
+    first = plastr.World(SCENE, seed=6).measure()
+    gauge = plastr.Simulator(plastr.Scene(first, SCENE.work_area, SCENE.trowel, SCENE.nu))
+    assert got[0].as_dict() == gauge.metrics().as_dict()
+    for m, t in zip(got, ep.metrics):
+        assert m.trowel_distance == pytest.approx(t.trowel_distance)
+    # the camera's noise is in them: they are not the true state
+    assert [m.rmse for m in got] != [m.rmse for m in ep.metrics]
+    assert got[-1].completed_area > got[0].completed_area
+    # a loop that stops at once: the first measurement stands for every action
+    never = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, seed=6, loop=Loop(stop_gain=99.0))
+    assert never.actions_used == 0 and [m.as_dict() for m in never.measured_metrics] == [got[0].as_dict()] * 3
+    assert plastr.run_episode(SCENE, plastr.Strips(), actions=1).measured_metrics is None
+
+
+def test_records_and_tables_carry_the_measured_metrics(tmp_path):
+    from plastr.records import Record, load_records
+
+    common = dict(scenarios="margin", count=1, planners="strips", actions=2, workers=1, progress=False)
+    exp = plastr.run_experiment(tmp_path / "r", world="real", pictures=False, **common)
+    rec = exp.records[0]
+    assert rec.measured_metrics is not None and len(rec.measured_metrics) == 3
+    assert load_records(tmp_path / "r")[0] == rec and rec.measured_final == rec.measured_metrics[-1]
+    head, _, row = (tmp_path / "r" / "table.md").read_text().splitlines()
+    cells = [c.strip() for c in row.split("|")[1:-1]]
+    assert "measured" in head and "Actions used" in head
+    assert cells[2] == f"{rec.measured_final.completed_area:.3f} ± 0.000"
+    assert cells[5] == f"{rec.measured_final.rmse * 1e3:.3f} ± 0.000" and cells[7] == f"{rec.actions_used:.1f}"
+    # an older record has none, and says so by leaving the key out
+    old = rec.to_json()
+    del old["measured_metrics"]
+    assert Record.from_json(old).measured_metrics is None
+    sim = plastr.run_experiment(tmp_path / "s", pictures=False, **common).records[0]
+    assert sim.measured_metrics is None and "measured_metrics" not in sim.to_json()
+    assert "measured" not in (tmp_path / "s" / "table.md").read_text()

@@ -34,6 +34,11 @@ class Episode:
     #: planner said the wall was finished (the metrics then repeat the final state up
     #: to the actions asked for).
     actions_used: int = -1
+    #: In the closed loop: the metrics of each raw camera measurement (the initial one,
+    #: then one after every action; padded as ``metrics``) over the work area against
+    #: the target the loop planned with, as the paper's real rows report them. None in
+    #: simulation, where the planner sees the true wall.
+    measured_metrics: Optional[List[Metrics]] = None
 
     def __post_init__(self) -> None:
         if self.actions_used < 0:

@@ -6,7 +6,9 @@ execute in the world, sense again.
 (:class:`plastr.World`); :class:`Loop` says how it uses its measurements (fusion,
 online calibration with :func:`plastr.calibration.fit`, the stop rule);
 :func:`record` keeps each executed sweep as a :class:`plastr.calibration.Pair`, what
-``plastr record`` writes. Metrics are the world's true state against the true target.
+``plastr record`` writes. Metrics are the world's true state against the true target;
+the episode's ``measured_metrics`` are those of each raw measurement against the target
+the loop planned with.
 
 The loop is the one module that knows both the world and the calibration, so neither of
 those imports the other.
@@ -14,6 +16,7 @@ those imports the other.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, Callable, List, Optional, Sequence
 
 import numpy as np
@@ -127,6 +130,14 @@ def closed_loop(
     fusion = _core.Fusion(measured[0], loop.camera_sigma, loop.model_sigma, loop.drift_sigma) if loop.fusion else None
     pairs: List[calibration.Pair] = []
 
+    def gauge() -> Metrics:
+        # the core's metrics of the raw measurement against the belief's (planned) target
+        g = belief.copy()
+        g.observe(measured[-1])
+        return g.metrics()
+
+    gauged = [gauge()]
+
     def execute(sweep: Sweep) -> SweepResult:
         buffer, before = belief.buffer, belief.elevation_map()
         footprint = belief.footprint(sweep.start, sweep.goal)
@@ -134,6 +145,7 @@ def closed_loop(
         belief.sweep(sweep.start, sweep.goal)  # the buffer (and map) as the model predicts them
         measured.append(world.measure(frames))
         del measured[:-2]
+        gauged.append(gauge())
         if fusion is not None:
             fusion.predict(belief.elevation_map(), footprint)
             fusion.correct(measured[-1])
@@ -159,7 +171,9 @@ def closed_loop(
         resolvable = loop.stop_gain * loop.camera_sigma * cells * planned_on.elevation_map.resolution**2
         return bool(before - trial.deviation() < resolvable)
 
-    return play(planner, belief, actions, execute, world.metrics, progress, stop=stop if loop.stop else None)
+    ep = play(planner, belief, actions, execute, world.metrics, progress, stop=stop if loop.stop else None)
+    gauged += [gauged[-1]] * (len(ep.metrics) - len(gauged))  # stopped: the last measurement stands
+    return dataclasses.replace(ep, measured_metrics=gauged)
 
 
 def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -> List[Pair]:

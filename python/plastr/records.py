@@ -210,6 +210,10 @@ class Record:
     actions_used: int = -1
     #: the "real" world it ran in (None in the "sim" world)
     world_spec: Optional[WorldSpec] = None
+    #: the metrics of each raw camera measurement, as ``metrics`` (the initial one, then
+    #: after every action, padded), against the target the loop planned with; None in
+    #: the "sim" world and in records older than them
+    measured_metrics: Optional[Tuple[StateMetrics, ...]] = None
 
     def __post_init__(self) -> None:
         if self.actions_used < 0:
@@ -278,6 +282,9 @@ class Record:
             loop=settings.loop or "plain",
             actions_used=ep.actions_used,
             world_spec=settings.world_spec,
+            measured_metrics=None
+            if ep.measured_metrics is None
+            else tuple(StateMetrics.of(m) for m in ep.measured_metrics),
         )
 
     def to_json(self) -> Dict[str, Any]:
@@ -303,7 +310,14 @@ class Record:
         }
         if self.world_spec is not None:
             doc["world_spec"] = self.world_spec.to_json()
+        if self.measured_metrics is not None:
+            doc["measured_metrics"] = [m.as_dict() for m in self.measured_metrics]
         return doc
+
+    @property
+    def measured_final(self) -> Optional[StateMetrics]:
+        """The last measurement's metrics (None without measurements)."""
+        return self.measured_metrics[-1] if self.measured_metrics else None
 
     @classmethod
     def from_json(cls, doc: Mapping[str, Any]) -> "Record":
@@ -330,6 +344,9 @@ class Record:
             loop=str(doc.get("loop", "plain")),
             actions_used=int(doc.get("actions_used", len(sweeps))),
             world_spec=_spec_of(doc.get("world_spec")),
+            measured_metrics=None
+            if doc.get("measured_metrics") is None
+            else tuple(StateMetrics.of(m) for m in doc["measured_metrics"]),
         )
 
 

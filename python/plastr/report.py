@@ -2,7 +2,8 @@
 
 - ``results.csv``: one row per episode, final metrics.
 - ``table.md``: mean ± std (population std over the episodes) per planner, in the form
-  of the paper's Table III.
+  of the paper's Table III; in the closed loop with the final measured completed area
+  and RMSE beside the true ones, and the actions used.
 - ``convergence.png``: RMSE against trowelled distance per planner, log scale (Fig. 7),
   linear below 0.01 mm so a finished wall's RMSE 0 is drawn. Per action index, the
   mean trowelled distance of the planner's episodes against their mean RMSE (an
@@ -99,19 +100,37 @@ def _by_planner(records: Sequence[Record], planners: Sequence[str]) -> Dict[str,
 
 def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> str:
     """Mean ± std per planner of the final completed area, V_norm, RMSE (mm) and trowel
-    distance (m), with the episode count and the mean planning time per episode."""
-    lines = [
-        "| Method | Completed area | V_norm | RMSE [mm] | Trowel distance [m] | Episodes | Plan time [s/episode] |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    distance (m), with the episode count and the mean planning time per episode. With
+    the closed loop's records (they hold measurements), also the final *measured*
+    completed area and RMSE beside the true ones (what the paper's real rows report)
+    and the actions used."""
+    measured = any(r.measured_metrics is not None for r in records)
+    if not measured:
+        lines = [
+            "| Method | Completed area | V_norm | RMSE [mm] | Trowel distance [m] | Episodes | Plan time [s/episode] |",
+            "|---|---|---|---|---|---|---|",
+        ]
+    else:
+        lines = [
+            "| Method | Completed area | measured | V_norm | RMSE [mm] | measured [mm] | Trowel distance [m] "
+            "| Actions used | Episodes | Plan time [s/episode] |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
     for p, rs in _by_planner(records, planners).items():
         a = np.array(
             [[_final(r).completed_area, _final(r).v_norm, _final(r).rmse * 1e3, r.trowel_distance] for r in rs]
         )
         mu, sd = a.mean(0), a.std(0)
-        cells = " | ".join(f"{mu[j]:.3f} ± {sd[j]:.3f}" for j in range(4))
+        cells = [f"{mu[j]:.3f} ± {sd[j]:.3f}" for j in range(4)]
         plan = float(np.mean([r.plan_seconds for r in rs]))
-        lines.append(f"| {p} | {cells} | {len(rs)} | {plan:.2f} |")
+        if measured:
+            got = [r.measured_final for r in rs if r.measured_final is not None]
+            m = np.array([[g.completed_area, g.rmse * 1e3] for g in got]) if got else np.full((1, 2), np.nan)
+            mm, ms = m.mean(0), m.std(0)
+            cells.insert(1, f"{mm[0]:.3f} ± {ms[0]:.3f}")
+            cells.insert(4, f"{mm[1]:.3f} ± {ms[1]:.3f}")
+            cells.append(f"{np.mean([r.actions_used for r in rs]):.1f}")
+        lines.append(f"| {p} | {' | '.join(cells)} | {len(rs)} | {plan:.2f} |")
     return "\n".join(lines) + "\n"
 
 
