@@ -1,10 +1,11 @@
 """The real-world half of Table III from `plastr experiment --world real` folders.
 
-Each folder is one loop setting (its experiment.json says which); rows are planner ×
-loop, beside the paper's real rows (Table III, bottom: its robot, vertical and
-horizontal surfaces, 5 runs each; camera measurements, so compare them with the
-measured columns). Optionally writes the convergence picture (Fig. 7)
-of all rows together.
+Rows are planner × the loop it ran in (each record says which: in a folder of this
+release the baselines and PLASTR's presets ran in the paper's loop, ``plastr`` in
+``--loop``; in an older one every planner in the folder's loop), beside the paper's
+real rows (Table III, bottom: its robot, vertical and horizontal surfaces, 5 runs each;
+camera measurements, so compare them with the measured columns). Optionally writes the
+convergence picture (Fig. 7) of all rows together.
 
     python scripts/real_table_iii.py realP_plain realP_fusion realP_loop \
         --figure docs/figures/real-convergence-paper.png
@@ -14,13 +15,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 from pathlib import Path
 
 import numpy as np
 
 from plastr import report
-from plastr.records import Settings, load_records
+from plastr.records import load_records
 
 #: Table III, real world: completed area, V_norm, RMSE [mm], trowel distance [m].
 PAPER_REAL = {
@@ -39,9 +39,8 @@ def main() -> None:
     a = p.parse_args()
     rows = []
     for folder in a.folders:
-        loop = Settings.from_json(json.loads((folder / "experiment.json").read_text())).loop
         for r in load_records(folder):
-            rows.append(dataclasses.replace(r, planner=f"{r.planner} [{loop}]"))
+            rows.append(dataclasses.replace(r, planner=f"{r.planner} [{r.loop}]"))
     print(
         "| Method [loop] | Completed area | measured | V_norm | RMSE [mm] | measured [mm] | Trowel distance [m] "
         "| actions used | plan time [s/action] | walls | paper (real, measured): completed, V_norm, RMSE, distance |"

@@ -85,13 +85,57 @@ def test_online_calibration_moves_the_model_and_is_deterministic():
 
 def test_the_real_world_experiment_records_its_loop(tmp_path):
     out = tmp_path / "real"
-    common = dict(scenarios="margin", count=1, planners="strips", actions=2, workers=1, progress=False)
-    exp = plastr.run_experiment(out, world="real", loop="stop+fusion", pictures=False, **common)
-    assert exp.records[0].loop == "fusion+stop" and exp.records[0].actions_used <= 2
+    common = dict(scenarios="margin", count=1, actions=2, workers=1, progress=False, pictures=False)
+    exp = plastr.run_experiment(out, world="real", loop="stop+fusion", planners="strips", **common)
+    assert exp.records[0].loop == "plain", "strips runs in the loop it was made for, the paper's"
+    assert exp.records[0].actions_used == 2
     with pytest.raises(plastr.ExperimentError, match="holds an experiment with the loop 'fusion\\+stop'"):
-        plastr.run_experiment(out, world="real", loop="plain", pictures=False, **common)
+        plastr.run_experiment(out, world="real", loop="plain", planners="strips", **common)
     with pytest.raises(InvalidValueError, match="loop parts must be"):
-        plastr.run_experiment(tmp_path / "x", world="real", loop="nope", pictures=False, **common)
+        plastr.run_experiment(tmp_path / "x", world="real", loop="nope", planners="strips", **common)
+    with pytest.raises(InvalidValueError, match="loop parts must be"):
+        plastr.run_experiment(tmp_path / "x", world="real", paper_loop="nope", planners="strips", **common)
+
+
+def test_every_planner_runs_in_the_loop_it_was_made_for():
+    from plastr.records import Settings
+
+    s = Settings(world="real")
+    made = {n: s.loop_for(n) for n in plastr.PLANNERS}
+    assert made == {
+        **{n: "plain" for n in ("random", "high-to-low", "strips", "plastr-greedy", "plastr-strips", "plastr-random")},
+        "plastr": "fusion+calibrate+stop",
+    }
+    assert s.loop_for("plastr-no-refine") == "fusion+calibrate+stop"
+    assert Settings(world="real", loop="stop", paper_loop="fusion").loop_for("strips") == "fusion"
+    assert Settings(world="real", loop="stop").loop_for("plastr") == "stop"
+    assert all(Settings().loop_for(n) == "plain" for n in plastr.PLANNERS), "the sim world has no loop"
+    with pytest.raises(InvalidValueError, match="unknown planner"):
+        s.loop_for("nope")
+
+
+def test_an_old_folder_with_one_loop_for_all_resumes_as_it_ran(tmp_path):
+    import json
+
+    from plastr.records import EPISODES, load_records
+
+    out = tmp_path / "old"
+    common = dict(scenarios="margin", count=1, actions=1, workers=1, progress=False, pictures=False, world="real")
+    plastr.run_experiment(out, loop="stop", paper_loop="stop", planners="strips", **common)
+    # as an older plastr wrote it: one loop, no paper_loop, records without the new keys
+    doc = json.loads((out / "experiment.json").read_text())
+    del doc["paper_loop"], doc["world_spec"]
+    (out / "experiment.json").write_text(json.dumps(doc))
+    lines = [json.loads(x) for x in (out / EPISODES).read_text().splitlines()]
+    for line in lines:
+        del line["world_spec"], line["measured_metrics"]
+    (out / EPISODES).write_text("".join(json.dumps(x) + "\n" for x in lines))
+    exp = plastr.run_experiment(out, loop="stop", planners="strips,random", **common)
+    assert exp.ran == 1 and [r.loop for r in exp.records] == ["stop", "stop"], "random joins strips' loop"
+    assert exp.settings.paper_loop == "stop" and len(load_records(out)) == 2
+    # asked for another paper loop, it is another experiment
+    with pytest.raises(plastr.ExperimentError, match="the paper's planners' loop 'stop', not 'plain'"):
+        plastr.run_experiment(out, loop="stop", paper_loop="plain", planners="strips", **common)
 
 
 def test_the_loop_reports_each_raw_measurement_against_the_target_it_planned_with():
@@ -123,7 +167,7 @@ def test_records_and_tables_carry_the_measured_metrics(tmp_path):
     assert load_records(tmp_path / "r")[0] == rec and rec.measured_final == rec.measured_metrics[-1]
     head, _, row = (tmp_path / "r" / "table.md").read_text().splitlines()
     cells = [c.strip() for c in row.split("|")[1:-1]]
-    assert "measured" in head and "Actions used" in head
+    assert "measured" in head and "Actions used" in head and cells[-1] == "plain"
     assert cells[2] == f"{rec.measured_final.completed_area:.3f} ± 0.000"
     assert cells[5] == f"{rec.measured_final.rmse * 1e3:.3f} ± 0.000" and cells[7] == f"{rec.actions_used:.1f}"
     # an older record has none, and says so by leaving the key out

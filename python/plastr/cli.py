@@ -143,6 +143,7 @@ def experiment(args: argparse.Namespace) -> int:
         model=model,
         loop=args.loop,
         world_spec=spec,
+        paper_loop=args.paper_loop,
     )
     print(exp.table())
     print(
@@ -338,7 +339,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     e.add_argument(
         "--loop",
         default=None,
-        help="with --world real: the closed loop's parts, 'plain' or some of fusion+calibrate+stop (default all)",
+        help="with --world real: the closed loop's parts for the project's planner (plastr, plastr-no-...), "
+        "'plain' or some of fusion+calibrate+stop (default all); the baselines and PLASTR's presets run in "
+        "the loop they were made for, the paper's (--paper-loop)",
+    )
+    e.add_argument(
+        "--paper-loop",
+        default=None,
+        help="with --world real: the loop of the planners made for the paper's loop (random, high-to-low, strips, "
+        "plastr-greedy, plastr-strips, plastr-random), as --loop (default plain: the paper's loop)",
     )
     e.add_argument(
         "--model",

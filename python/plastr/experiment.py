@@ -24,6 +24,7 @@ strips) ignore the seed.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -121,7 +122,8 @@ class Job:
 
     @property
     def loop(self) -> str:
-        return self.settings.loop or "plain"
+        """The loop its planner runs in (:meth:`Settings.loop_for`)."""
+        return self.settings.loop_for(self.planner)
 
 
 def planner_seed(scenario: str, seed: int) -> int:
@@ -261,21 +263,28 @@ def parse_seeds(spec: Union[str, int, Iterable[int]]) -> List[int]:
     return seeds
 
 
-def _check_settings(out: Path, settings: Settings) -> None:
+def _check_settings(out: Path, settings: Settings, paper_loop_given: bool = True) -> Settings:
     """Writes ``settings`` into a new experiment folder, or checks that they are the
-    held ones (all that decide results, compared as one; the version is not)."""
+    held ones (all that decide results, compared as one; the version is not), and
+    returns the settings to run under. A folder older than ``paper_loop`` ran every
+    planner in its one loop: asked without a paper loop, it resumes as it ran."""
     path = out / SETTINGS
     if path.exists():
         try:
-            held = Settings.from_json(json.loads(path.read_text()))
+            doc = json.loads(path.read_text())
+            held = Settings.from_json(doc)
         except (ValueError, ExperimentError) as e:
             raise ExperimentError(f"{path} is not a plastr experiment's settings file ({e})") from None
+        older = isinstance(doc, dict) and "paper_loop" not in doc and held.world == "real"
+        if older and not paper_loop_given and dataclasses.replace(held, paper_loop=settings.paper_loop) == settings:
+            return held
         if held != settings:
             raise ExperimentError(
                 f"{out} holds an experiment with {'; '.join(held.differences(settings))}; use another output folder"
             )
     else:
         atomic_write(path, (json.dumps(settings.to_json(), indent=1) + "\n").encode())
+    return settings
 
 
 class _Progress:
@@ -393,6 +402,7 @@ def run_experiment(
     loop: Optional[str] = None,
     settings: Optional[Settings] = None,
     world_spec: Optional[WorldSpec] = None,
+    paper_loop: Optional[str] = None,
 ) -> Experiment:
     """Runs every (scenario, planner, seed) episode not yet in ``out`` and writes the
     results (see the module's description). Everything is checked before anything is
@@ -404,16 +414,19 @@ def run_experiment(
     :func:`plastr.calibration.load_model`): the planner's simulator runs under it (in
     the "sim" world the episodes' simulator too). ``loop``: the closed loop's parts in
     the "real" world, "plain" or some of "fusion+calibrate+stop" (:class:`plastr.Loop`;
-    None: the default ``Loop()``'s). ``world_spec``: the "real" world's
+    None: the default ``Loop()``'s) for the project's planner; ``paper_loop`` those of
+    the planners made for the paper's loop, the baselines and PLASTR's presets (None:
+    "plain", the paper's ``Loop.plain()``). ``world_spec``: the "real" world's
     :class:`plastr.world.WorldSpec` (None: the default vertical world). ``settings``:
-    those five as one :class:`Settings` instead (then give none of them).
+    those six as one :class:`Settings` instead (then give none of them).
     ``on_record`` sees each newly finished record."""
+    paper_loop_given = settings is not None or paper_loop is not None
     if settings is None:
-        settings = Settings(actions, world, model, loop, world_spec=world_spec)  # checks them
+        settings = Settings(actions, world, model, loop, world_spec=world_spec, paper_loop=paper_loop)  # checked
     elif not isinstance(settings, Settings):
         raise InvalidTypeError(f"settings must be a plastr.experiment.Settings, got {type(settings).__name__}")
-    elif (actions, world, model, loop, world_spec) != (20, "sim", None, None, None):
-        raise ExperimentError("give the settings as settings= or as actions/world/model/loop/world_spec, not both")
+    elif (actions, world, model, loop, world_spec, paper_loop) != (20, "sim", None, None, None, None):
+        raise ExperimentError("give the settings as settings= or as actions/world/model/loop/..., not both")
     names = [n.strip() for n in planners.split(",")] if isinstance(planners, str) else list(planners)
     names = [n for n in names if n]
     if not names:
@@ -436,9 +449,9 @@ def run_experiment(
     if out.exists() and not out.is_dir():
         raise ExperimentError(f"output folder {str(out)!r} is a file")
 
-    jobs = [Job(name, source, p, s, settings) for name, source in found for p in names for s in seed_list]
     out.mkdir(parents=True, exist_ok=True)
-    _check_settings(out, settings)
+    settings = _check_settings(out, settings, paper_loop_given)
+    jobs = [Job(name, source, p, s, settings) for name, source in found for p in names for s in seed_list]
     held: Dict[Key, Record] = {}
     for rec in load_records(out):
         held.setdefault(rec.key, rec)
@@ -451,7 +464,7 @@ def run_experiment(
         )
     for j in jobs:  # a held record must be this very episode, not a namesake
         old = held.get(j.key)
-        if old is not None and (old.source != j.source or old.settings != settings):
+        if old is not None and (old.source != j.source or not old.ran_under(settings)):
             raise ExperimentError(
                 f"{out} holds an episode {j.key} of {old.source!r} ({old.actions} actions, "
                 f"{old.world!r} world, loop {old.loop!r}), not of {j.source!r} under these settings; "

@@ -25,6 +25,7 @@ from ._files import atomic_write
 from .episode import MAX_ACTIONS, Episode
 from .errors import ExperimentError, InvalidTypeError, PlastrError
 from .loop import Loop
+from .planners import PlannerName
 from .scene import Scene
 from .world import WorldSpec
 
@@ -95,6 +96,12 @@ class Settings:
     the "real" world the world it is (``world_spec``, a :class:`plastr.world.WorldSpec`;
     None: the default vertical world).
 
+    Each planner runs in the loop it was made for (:meth:`loop_for`): ``loop`` is the
+    project's planner's (``plastr``, ``plastr-no-...``), ``paper_loop`` that of the
+    planners made for the paper's loop (the baselines and PLASTR's Table II presets;
+    None: ``"plain"``, the paper's ``Loop.plain()``). A folder written before
+    ``paper_loop`` ran every planner in ``loop``, and reads so.
+
     Resuming an experiment needs equal settings (``==``); ``plastr``, the version that
     wrote them, is kept for people and not compared, so an upgrade resumes a study when
     nothing that decides its results changed."""
@@ -106,6 +113,7 @@ class Settings:
     loop: Optional[str] = field(default=None, metadata={"says": "the loop {}"})
     plastr: str = field(default=__version__, compare=False)
     world_spec: Optional[WorldSpec] = field(default=None, metadata={"says": "the world {}"})
+    paper_loop: Optional[str] = field(default=None, metadata={"says": "the paper's planners' loop {}"})
 
     def __post_init__(self) -> None:
         a = self.actions
@@ -119,9 +127,11 @@ class Settings:
             raise InvalidTypeError(f"model must be a plastr.Model, got {type(self.model).__name__}")
         if self.world == "real":
             loop = (Loop() if self.loop is None else Loop.of(self.loop)).parts  # checked, in its one spelling
+            paper = Loop.of("plain" if self.paper_loop is None else self.paper_loop).parts
         else:
-            loop = "plain"
+            loop = paper = "plain"
         object.__setattr__(self, "loop", loop)
+        object.__setattr__(self, "paper_loop", paper)
         object.__setattr__(self, "world_spec", _world_spec(self.world, self.world_spec))
         if not isinstance(self.plastr, str):
             raise InvalidTypeError(f"plastr (the version) must be text, got {type(self.plastr).__name__}")
@@ -138,20 +148,30 @@ class Settings:
         }
         if self.world_spec is not None:
             doc["world_spec"] = self.world_spec.to_json()
+        if self.world == "real":
+            doc["paper_loop"] = self.paper_loop
         return doc
+
+    def loop_for(self, planner: str) -> str:
+        """The loop ``planner`` runs in: ``paper_loop`` for the planners made for the
+        paper's loop (the core's registry says which: ``PlannerName.paper_loop``),
+        ``loop`` for the project's planner; "plain" in the "sim" world."""
+        return str(self.paper_loop if PlannerName(planner).paper_loop else self.loop)
 
     @classmethod
     def from_json(cls, doc: Mapping[str, Any]) -> "Settings":
         """The settings of an ``experiment.json`` object; a file older than a setting
         gets the value it ran with. Raises ExperimentError if ``doc`` is not one."""
         try:
+            loop = doc.get("loop", "plain")
             return cls(
                 actions=doc["actions"],
                 world=doc.get("world", "sim"),
                 model=_model_of(doc.get("model")),
-                loop=doc.get("loop", "plain"),
+                loop=loop,
                 plastr=doc.get("plastr", "unknown"),
                 world_spec=_spec_of(doc.get("world_spec")),
+                paper_loop=doc.get("paper_loop", loop),  # older: one loop for all planners
             )
         except (KeyError, TypeError, AttributeError, PlastrError) as e:
             raise ExperimentError(f"not a plastr experiment's settings ({type(e).__name__}: {e})") from None
@@ -206,6 +226,7 @@ class Record:
     threads: int
     #: the plastr version that ran the episode
     plastr: str
+    #: the closed loop's parts it ran in (:meth:`Settings.loop_for` its planner)
     loop: str = "plain"
     actions_used: int = -1
     #: the "real" world it ran in (None in the "sim" world)
@@ -248,8 +269,22 @@ class Record:
 
     @property
     def settings(self) -> Settings:
-        """The experiment's settings the episode ran under (its version: ``plastr``)."""
-        return Settings(self.actions, self.world, self.model, self.loop, self.plastr, self.world_spec)
+        """The experiment's settings the episode ran under as far as the record says
+        (its version: ``plastr``): the loop it ran in as both loops."""
+        return Settings(
+            self.actions, self.world, self.model, self.loop, self.plastr, self.world_spec, paper_loop=self.loop
+        )
+
+    def ran_under(self, settings: Settings) -> bool:
+        """Whether this episode is one of an experiment with ``settings``: its actions,
+        world, model and the loop those settings give its planner."""
+        return (self.actions, self.world, self.model, self.world_spec, self.loop) == (
+            settings.actions,
+            settings.world,
+            settings.model,
+            settings.world_spec,
+            settings.loop_for(self.planner),
+        )
 
     @classmethod
     def of(
@@ -279,7 +314,7 @@ class Record:
             plan_seconds=ep.plan_seconds,
             threads=threads,
             plastr=__version__,
-            loop=settings.loop or "plain",
+            loop=settings.loop_for(planner),
             actions_used=ep.actions_used,
             world_spec=settings.world_spec,
             measured_metrics=None

@@ -3,7 +3,7 @@
 - ``results.csv``: one row per episode, final metrics.
 - ``table.md``: mean ± std (population std over the episodes) per planner, in the form
   of the paper's Table III; in the closed loop with the final measured completed area
-  and RMSE beside the true ones, and the actions used.
+  and RMSE beside the true ones, the actions used and the loop each planner ran in.
 - ``convergence.png``: RMSE against trowelled distance per planner, log scale (Fig. 7),
   linear below 0.01 mm so a finished wall's RMSE 0 is drawn. Per action index, the
   mean trowelled distance of the planner's episodes against their mean RMSE (an
@@ -113,8 +113,8 @@ def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> s
     else:
         lines = [
             "| Method | Completed area | measured | V_norm | RMSE [mm] | measured [mm] | Trowel distance [m] "
-            "| Actions used | Episodes | Plan time [s/episode] |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            "| Actions used | Episodes | Plan time [s/episode] | Loop |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
     for p, rs in _by_planner(records, planners).items():
         a = np.array(
@@ -130,7 +130,8 @@ def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> s
             cells.insert(1, f"{mm[0]:.3f} ± {ms[0]:.3f}")
             cells.insert(4, f"{mm[1]:.3f} ± {ms[1]:.3f}")
             cells.append(f"{np.mean([r.actions_used for r in rs]):.1f}")
-        lines.append(f"| {p} | {' | '.join(cells)} | {len(rs)} | {plan:.2f} |")
+        loops = f" {', '.join(sorted({r.loop for r in rs}))} |" if measured else ""
+        lines.append(f"| {p} | {' | '.join(cells)} | {len(rs)} | {plan:.2f} |{loops}")
     return "\n".join(lines) + "\n"
 
 
