@@ -1,5 +1,5 @@
-"""The ``plastr`` command line: ``plastr demo``, ``plastr experiment``, ``plastr ingest``,
-``plastr record`` and ``plastr calibrate``."""
+"""The ``plastr`` command line: ``plastr demo``, ``plastr experiment``, ``plastr study``,
+``plastr ingest``, ``plastr record`` and ``plastr calibrate``."""
 
 from __future__ import annotations
 
@@ -156,37 +156,45 @@ def experiment(args: argparse.Namespace) -> int:
 def record(args: argparse.Namespace) -> int:
     """Pairs from the simulated real world, one recording folder per wall."""
     from . import calibration
-    from .experiment import make_planner, planner_seed, resolve_scenarios
-    from .loop import belief_scene
-    from .loop import record as record_pairs
-    from .records import load_scene
-    from .world import World
+    from .experiment import resolve_scenarios
+    from .study import record_walls
+    from .world import WorldSpec
 
     if not is_planner(args.planner):
         raise ExperimentError(f"unknown planner {args.planner!r}; known: {', '.join(PLANNERS)}")
     walls = resolve_scenarios(args.scenarios, args.count)
-    args.out.mkdir(parents=True, exist_ok=True)
-    pairs: List[Any] = []
-    scenes: List[Any] = []
-    for i, (name, source) in enumerate(walls):
-        folder = args.out / name
-        if (folder / calibration.SCENE_FILE).exists():  # recorded before: resume
-            got, sc = calibration.load_recordings([folder])
-            scene = sc[0]
-            print(f"[{i + 1}/{len(walls)}] {name}: {len(got)} pairs already recorded", file=sys.stderr)
-        else:
-            seed = planner_seed(name, args.seed)
-            world = World(load_scene(source), surface=args.surface, seed=seed)
-            planner = make_planner(args.planner, seed)
-            got = record_pairs(world, planner, actions=args.actions, frames=args.frames)
-            scene = belief_scene(world, got)
-            calibration.save_recording(got, scene, folder)
-            print(f"[{i + 1}/{len(walls)}] {name}: {len(got)} pairs", file=sys.stderr)
-        pairs += got
-        scenes += [scene] * len(got)
+    spec = WorldSpec(args.surface)
+    pairs, scenes = record_walls(args.out, walls, spec, args.planner, args.actions, args.frames, args.seed)
     print(f"Table I of {len(pairs)} pairs from {len(walls)} walls ({args.surface} world, nominal model):")
     print(calibration.accuracy(pairs, scenes))
     print(f"recordings in {args.out}/")
+    return 0
+
+
+def study(args: argparse.Namespace) -> int:
+    """The real-world table of one suite, world and count (plastr.study)."""
+    from .study import run_study
+
+    args.world = "real"
+    spec = _world_spec(args)
+    got = run_study(
+        args.out,
+        suite=args.suite,
+        count=args.count,
+        spec=spec,
+        actions=args.actions,
+        ceiling=args.ceiling,
+        ceiling_actions=args.ceiling_actions,
+        loop=args.loop,
+        seeds=args.seeds,
+        workers=args.workers,
+        record_actions=args.record_actions,
+        evaluations=args.evaluations,
+        progress=not args.quiet,
+        pictures=not args.no_pictures,
+    )
+    print(got.table())
+    print(f"study in {got.out}/ (table: study.md)")
     return 0
 
 
@@ -408,6 +416,31 @@ def main(argv: Optional[List[str]] = None) -> int:
     r.add_argument("--surface", default="vertical", help="the world's surface: vertical or horizontal")
     r.add_argument("--frames", type=_positive, default=1, help="depth frames per measurement (default 1)")
     r.add_argument("--seed", type=int, default=0, help="seed of the worlds and planners (default 0)")
+    st = sub.add_parser(
+        "study",
+        help="the real-world table of one suite, world and count: the baselines and PLASTR's presets in the "
+        "paper's loop, plastr in its own with the nominal, the calibrated and the closest model (resumable)",
+    )
+    st.add_argument("--out", type=Path, required=True, help="the study's folder; re-running with it resumes")
+    st.add_argument("--suite", choices=scenarios.SUITES, default=scenarios.DEFAULT_SUITE, help="built-in suite")
+    st.add_argument("--count", type=_positive, default=13, help="the first COUNT walls (default 13, at most 40)")
+    st.add_argument("--actions", type=_positive, default=20, help="sweeps per episode (default 20)")
+    st.add_argument("--seeds", default="0", help="planner and world seeds, as plastr experiment's (default 0)")
+    st.add_argument("--surface", choices=("vertical", "horizontal"), default=None, help="the world's surface preset")
+    st.add_argument("--world-spec", default=None, metavar="FILE.json", help="the world as a WorldSpec's JSON")
+    st.add_argument("--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.worlds")
+    st.add_argument("--loop", default=None, help="plastr's loop parts (default fusion+calibrate+stop)")
+    st.add_argument(
+        "--ceiling", action="store_true", help="also run strips, the presets and plastr at --ceiling-actions"
+    )
+    st.add_argument("--ceiling-actions", type=_positive, default=40, help="actions of the ceiling run (default 40)")
+    st.add_argument(
+        "--record-actions", type=_positive, default=10, help="sweeps recorded per calibration wall (default 10)"
+    )
+    st.add_argument("--evaluations", type=_positive, default=200, help="most models the calibration scores")
+    st.add_argument("--workers", type=_positive, default=None, help="local worker processes (default: one per core)")
+    st.add_argument("--no-pictures", action="store_true", help="skip the figures")
+    st.add_argument("--quiet", action="store_true", help="no progress")
     c = sub.add_parser("calibrate", help="fit the simulator's model to recordings; print Table I before and after")
     c.add_argument("pairs", nargs="+", help="recording folders (from 'plastr record', or a robot's)")
     c.add_argument("--out", required=True, help="model JSON to write")
@@ -419,6 +452,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             return record(args)
         if args.command == "calibrate":
             return calibrate(args)
+        if args.command == "study":
+            return study(args)
         if args.command == "ingest":
             if args.bag and not args.topic:
                 g.error("--bag needs --topic")
@@ -436,7 +471,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f"plastr {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        saved = "; finished episodes are saved, run the same command to resume" if args.command == "experiment" else ""
+        resumable = args.command in ("experiment", "study")
+        saved = "; finished episodes are saved, run the same command to resume" if resumable else ""
         print(f"\nplastr {args.command}: interrupted{saved}", file=sys.stderr)
         return 130
 

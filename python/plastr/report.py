@@ -35,6 +35,7 @@ __all__ = [
     "results_csv",
     "table_markdown",
     "convergence_figure",
+    "progress_curve_figure",
     "progress_figure",
     "write_all",
     "RESULTS",
@@ -157,23 +158,29 @@ def _ended(rs: Sequence[Record], key: str, scale: float = 1.0) -> Any:
     return np.array([v + v[-1:] * (n - len(v)) for v in values])
 
 
-def _convergence(records: Sequence[Record], planners: Sequence[str] = ()) -> Any:
+def _convergence(records: Sequence[Record], planners: Sequence[str] = (), metric: str = "rmse") -> Any:
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(6.4, 4.2), layout="constrained")
     ax = fig.add_subplot()
+    scale = 1e3 if metric == "rmse" else 1.0
     for p, rs in _by_planner(records, planners).items():
-        dist, rmse = _ended(rs, "trowel_distance"), _ended(rs, "rmse", 1e3)
+        dist, y = _ended(rs, "trowel_distance"), _ended(rs, metric, scale)
         x = dist.mean(0)
-        ax.plot(x, rmse.mean(0), marker=".", label=f"{p} ({len(rs)})")
-        lo, hi = np.percentile(rmse, [25, 75], axis=0)
+        ax.plot(x, y.mean(0), marker=".", label=f"{p} ({len(rs)})")
+        lo, hi = np.percentile(y, [25, 75], axis=0)
         ax.fill_between(x, lo, hi, alpha=0.15)
-    ax.set_yscale("symlog", linthresh=RMSE_LINEAR_BELOW, linscale=0.5)
-    ax.set_ylim(bottom=0)
+    if metric == "rmse":
+        ax.set_yscale("symlog", linthresh=RMSE_LINEAR_BELOW, linscale=0.5)
+        ax.set_ylim(bottom=0)
+        ax.set_ylabel(f"RMSE [mm] (log; linear below {RMSE_LINEAR_BELOW:g}, so 0 shows)")
+        ax.set_title("Convergence: mean RMSE per action (band: 25–75 %)")
+    else:
+        ax.set_ylim(top=1.0)
+        ax.set_ylabel("completed area (true)")
+        ax.set_title("Completed area per action against trowel distance (band: 25–75 %)")
     ax.set_xlim(left=0)
     ax.set_xlabel("trowelled distance [m]")
-    ax.set_ylabel(f"RMSE [mm] (log; linear below {RMSE_LINEAR_BELOW:g}, so 0 shows)")
-    ax.set_title("Convergence: mean RMSE per action (band: 25–75 %)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="small")
     return fig
@@ -184,6 +191,13 @@ def convergence_figure(records: Sequence[Record], planners: Sequence[str] = ()) 
     mean trowelled distance, over its whole distance (an episode that ended early keeps
     its last state); the RMSE axis is linear below ``RMSE_LINEAR_BELOW`` mm so 0 shows."""
     return _png(_convergence(records, planners))
+
+
+def progress_curve_figure(records: Sequence[Record], planners: Sequence[str] = ()) -> bytes:
+    """As :func:`convergence_figure`, with the mean completed area per action in place
+    of the RMSE: the trade-off of coverage against trowel distance, one curve per
+    planner (the study labels its rows as planners)."""
+    return _png(_convergence(records, planners, "completed_area"))
 
 
 def _panels(actions: int) -> List[int]:
