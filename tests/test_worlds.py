@@ -200,3 +200,16 @@ def test_the_cli_runs_a_family_world(tmp_path, capsys):
     capsys.readouterr()
     assert main(args + ["--surface", "vertical", "--out", str(tmp_path / "g")]) == 2
     assert "not both" in capsys.readouterr().err
+
+
+def test_plastr_record_records_in_the_world_it_is_given(tmp_path, capsys):
+    from plastr import calibration
+
+    args = ["record", "--scenarios", "margin", "--count", "1", "--actions", "1", "--world-family", "1"]
+    assert main(args + ["--out", str(tmp_path / "f")]) == 0
+    assert "horizontal world" in capsys.readouterr().out
+    pairs, _ = calibration.load_recordings([tmp_path / "f" / "margin-00"])
+    # the recording is the family world's: its first measurement is that world's
+    world = worlds.family(1).world(SCENE, seed=plastr.experiment.planner_seed("margin-00", 0))
+    assert np.array_equal(pairs[0].before.data, world.measure().data)
+    assert main(args + ["--surface", "vertical", "--out", str(tmp_path / "g")]) == 2

@@ -158,14 +158,14 @@ def record(args: argparse.Namespace) -> int:
     from . import calibration
     from .experiment import resolve_scenarios
     from .study import record_walls
-    from .world import WorldSpec
 
     if not is_planner(args.planner):
         raise ExperimentError(f"unknown planner {args.planner!r}; known: {', '.join(PLANNERS)}")
     walls = resolve_scenarios(args.scenarios, args.count)
-    spec = WorldSpec(args.surface)
+    args.world = "real"
+    spec = _world_spec(args)
     pairs, scenes = record_walls(args.out, walls, spec, args.planner, args.actions, args.frames, args.seed)
-    print(f"Table I of {len(pairs)} pairs from {len(walls)} walls ({args.surface} world, nominal model):")
+    print(f"Table I of {len(pairs)} pairs from {len(walls)} walls ({spec.surface} world, nominal model):")
     print(calibration.accuracy(pairs, scenes))
     print(f"recordings in {args.out}/")
     return 0
@@ -413,7 +413,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     r.add_argument("--count", type=_positive, default=6, help="the first COUNT walls (default 6)")
     r.add_argument("--planner", default="strips", help="the planner whose sweeps are recorded (default strips)")
     r.add_argument("--actions", type=_positive, default=10, help="sweeps per wall (default 10)")
-    r.add_argument("--surface", default="vertical", help="the world's surface: vertical or horizontal")
+    r.add_argument("--surface", default=None, help="the world's surface: vertical (default) or horizontal")
+    r.add_argument("--world-spec", default=None, metavar="FILE.json", help="the world as a WorldSpec's JSON")
+    r.add_argument("--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.worlds")
     r.add_argument("--frames", type=_positive, default=1, help="depth frames per measurement (default 1)")
     r.add_argument("--seed", type=int, default=0, help="seed of the worlds and planners (default 0)")
     st = sub.add_parser(
