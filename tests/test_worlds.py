@@ -42,7 +42,8 @@ def test_a_spec_resolves_its_surfaces_preset_and_round_trips():
         (dict(trowel_b_factor=float("nan")), plastr.InvalidValueError, "trowel_b_factor"),
         (dict(noise=-1e-3), plastr.InvalidValueError, "noise"),
         (dict(dropout=1.5), plastr.InvalidValueError, "dropout"),
-        (dict(quantum=float("inf")), plastr.InvalidValueError, "quantum"),
+        (dict(quantum=float("inf")), plastr.InvalidValueError, "quantum must be finite"),
+        (dict(noise="x"), plastr.InvalidTypeError, "noise must be a number"),
     ],
 )
 def test_bad_specs_are_refused_by_name(bad, error, says):

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 import warnings
 from dataclasses import dataclass
 from typing import Any, Dict, List, Mapping, Optional, Sequence
@@ -101,11 +100,7 @@ class WorldSpec:
         f = _real("trowel_b_factor", self.trowel_b_factor)
         if not 0 < f <= MAX_TROWEL_B_FACTOR:
             raise InvalidValueError(f"trowel_b_factor must lie in (0, {MAX_TROWEL_B_FACTOR:g}], got {f!r}")
-        for k in ("noise", "quantum", "dropout"):
-            v = _real(k, getattr(self, k))
-            if not math.isfinite(v) or v < 0 or (k == "dropout" and v > 1):
-                bound = "[0, 1]" if k == "dropout" else "[0, inf)"
-                raise InvalidValueError(f"{k} must lie in {bound}, got {v!r}")
+        _check_camera(*(_real(k, getattr(self, k)) for k in ("noise", "quantum", "dropout")))
         for k in ("trowel_b_factor", "noise", "quantum", "dropout"):
             object.__setattr__(self, k, float(getattr(self, k)))
 
@@ -169,6 +164,19 @@ class WorldSpec:
             except ValueError as e:
                 raise InvalidValueError(f"{path}: not a world spec's JSON ({e})") from None
         return cls.from_json(doc)
+
+
+@functools.lru_cache(maxsize=None)
+def _check_camera(noise: float, quantum: float, dropout: float) -> None:
+    """The core's checks of the camera's noise (``sigma`` there), by rendering one
+    pixel with it."""
+    pixel = CameraModel(1.0, 1.0, 0.0, 0.0, 1, 1, [])
+    try:
+        _core.render_depth(
+            pixel, np.eye(4), ElevationMap(np.zeros((1, 1))), sigma=noise, quantum=quantum, dropout=dropout
+        )
+    except InvalidValueError as e:
+        raise InvalidValueError(str(e).replace("sigma", "noise", 1)) from None
 
 
 def _real(name: str, v: Any) -> float:
