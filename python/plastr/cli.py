@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any, List, NoReturn, Optional
 
 from . import report, scenarios
+from . import study as plastr_study
 from ._core import __version__
 from .errors import ExperimentError, PlastrError
 from .experiment import DEFAULT_PLANNERS, SETTINGS, run_experiment
@@ -412,7 +413,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     r.add_argument("--scenarios", default="margin", help="a suite (margin, paper) or a folder of .npz (default margin)")
     r.add_argument("--count", type=_positive, default=6, help="the first COUNT walls (default 6)")
     r.add_argument("--planner", default="strips", help="the planner whose sweeps are recorded (default strips)")
-    r.add_argument("--actions", type=_positive, default=10, help="sweeps per wall (default 10)")
+    r.add_argument(
+        "--actions",
+        type=_positive,
+        default=plastr_study.RECORD_ACTIONS,
+        help=f"sweeps per wall (default {plastr_study.RECORD_ACTIONS})",
+    )
     r.add_argument("--surface", default=None, help="the world's surface: vertical (default) or horizontal")
     r.add_argument("--world-spec", default=None, metavar="FILE.json", help="the world as a WorldSpec's JSON")
     r.add_argument("--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.worlds")
@@ -424,8 +430,19 @@ def main(argv: Optional[List[str]] = None) -> int:
         "paper's loop, plastr in its own with the nominal, the calibrated and the closest model (resumable)",
     )
     st.add_argument("--out", type=Path, required=True, help="the study's folder; re-running with it resumes")
-    st.add_argument("--suite", choices=scenarios.SUITES, default=scenarios.DEFAULT_SUITE, help="built-in suite")
-    st.add_argument("--count", type=_positive, default=13, help="the first COUNT walls (default 13, at most 40)")
+    st.add_argument(
+        "--suite",
+        choices=scenarios.SUITES,
+        default=scenarios.DEFAULT_SUITE,
+        help=f"built-in suite (default {scenarios.DEFAULT_SUITE})",
+    )
+    st.add_argument(
+        "--count",
+        type=_positive,
+        default=plastr_study.COUNT,
+        help=f"the first COUNT walls (default {plastr_study.COUNT}, at most {plastr_study.CALIBRATION_WALLS[0]}: "
+        "the calibration records on the walls after them)",
+    )
     st.add_argument("--actions", type=_positive, default=20, help="sweeps per episode (default 20)")
     st.add_argument("--seeds", default="0", help="planner and world seeds, as plastr experiment's (default 0)")
     st.add_argument("--surface", choices=("vertical", "horizontal"), default=None, help="the world's surface preset")
@@ -435,11 +452,21 @@ def main(argv: Optional[List[str]] = None) -> int:
     st.add_argument(
         "--ceiling", action="store_true", help="also run strips, the presets and plastr at --ceiling-actions"
     )
-    st.add_argument("--ceiling-actions", type=_positive, default=40, help="actions of the ceiling run (default 40)")
     st.add_argument(
-        "--record-actions", type=_positive, default=10, help="sweeps recorded per calibration wall (default 10)"
+        "--ceiling-actions",
+        type=_positive,
+        default=plastr_study.CEILING_ACTIONS,
+        help=f"actions of the ceiling run (default {plastr_study.CEILING_ACTIONS})",
     )
-    st.add_argument("--evaluations", type=_positive, default=200, help="most models the calibration scores")
+    st.add_argument(
+        "--record-actions",
+        type=_positive,
+        default=plastr_study.RECORD_ACTIONS,
+        help=f"sweeps recorded per calibration wall (default {plastr_study.RECORD_ACTIONS})",
+    )
+    st.add_argument(
+        "--evaluations", type=_positive, default=None, help="most models the calibration scores (default: as calibrate)"
+    )
     st.add_argument("--workers", type=_positive, default=None, help="local worker processes (default: one per core)")
     st.add_argument("--no-pictures", action="store_true", help="skip the figures")
     st.add_argument("--quiet", action="store_true", help="no progress")

@@ -24,6 +24,7 @@ is (everything in it is one of :func:`plastr.run_experiment`'s folders or a cach
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import json
 import math
 import sys
@@ -73,6 +74,11 @@ PAPER_ROWS = ("strips", "random", "high-to-low", "plastr-greedy", "plastr-strips
 CEILING_ROWS = ("strips", "plastr-greedy", "plastr-strips", "plastr-random", "plastr")
 #: The project's planner, in its own loop.
 PLASTR = "plastr"
+#: Defaults of a study: the issue's 13 walls, and the ceiling at twice the 20 actions.
+COUNT = 13
+CEILING_ACTIONS = 40
+#: Sweeps recorded per calibration wall, as ``plastr record``'s default.
+RECORD_ACTIONS = 10
 
 
 @dataclass(frozen=True)
@@ -182,17 +188,17 @@ def _check_study(out: Path, doc: Dict[str, Any]) -> None:
 def run_study(
     out: PathLike,
     suite: str = scenarios.DEFAULT_SUITE,
-    count: int = 13,
+    count: int = COUNT,
     spec: Optional[WorldSpec] = None,
     actions: int = 20,
     ceiling: bool = False,
-    ceiling_actions: int = 40,
+    ceiling_actions: int = CEILING_ACTIONS,
     loop: Optional[str] = None,
     seeds: Any = "0",
     workers: Optional[int] = None,
     record_planner: str = "strips",
-    record_actions: int = 10,
-    evaluations: int = 200,
+    record_actions: int = RECORD_ACTIONS,
+    evaluations: Optional[int] = None,
     progress: bool = True,
     pictures: bool = True,
 ) -> Study:
@@ -202,7 +208,8 @@ def run_study(
     ``loop`` (None: ``Loop()``), and with ``ceiling`` the ceiling run at
     ``ceiling_actions``. The calibration records ``record_actions`` sweeps of
     ``record_planner`` on each of the suite's :data:`CALIBRATION_WALLS` and fits at
-    most ``evaluations`` models. Writes ``study.md`` and the figure; returns the records."""
+    most ``evaluations`` models (None: :func:`plastr.calibration.fit`'s default).
+    Writes ``study.md`` and the figures; returns the records."""
     spec = WorldSpec() if spec is None else spec
     if not isinstance(spec, WorldSpec):
         raise InvalidTypeError(f"spec must be a plastr.WorldSpec, got {type(spec).__name__}")
@@ -219,6 +226,8 @@ def run_study(
     if out.exists() and not out.is_dir():
         raise ExperimentError(f"output folder {str(out)!r} is a file")
     out.mkdir(parents=True, exist_ok=True)
+    if evaluations is None:
+        evaluations = int(inspect.signature(calibration.fit).parameters["evaluations"].default)
     _check_study(out, _study_doc(suite, spec, record_planner, record_actions, evaluations))
     first_scene = scenarios.builtin(0, suite)
     closest = spec.closest_model(first_scene)
