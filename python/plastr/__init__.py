@@ -17,7 +17,7 @@ Units are SI throughout: metres, m³, radians. Points are (x, y) in the map fram
 
 from __future__ import annotations
 
-from . import calibration, loop, scenarios, sensing
+from . import calibration, loop, scenarios, sensing, worlds
 from ._core import (
     BUILTIN_COUNT,
     COMPLETED_TOLERANCE,
@@ -52,7 +52,7 @@ from .planners import (
 )
 from .robot import Robot
 from .scene import Scene
-from .world import World
+from .world import World, WorldSpec
 
 __all__ = [
     "__version__",
@@ -70,6 +70,8 @@ __all__ = [
     "Random",
     "Robot",
     "World",
+    "WorldSpec",
+    "worlds",
     "Loop",
     "run_closed_loop",
     "loop",
