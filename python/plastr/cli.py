@@ -1,5 +1,5 @@
-"""The ``plastr`` command line: ``plastr demo``, ``plastr experiment``, ``plastr ingest``,
-``plastr record`` and ``plastr calibrate``."""
+"""The ``plastr`` command line: ``plastr demo``, ``plastr experiment``, ``plastr study``,
+``plastr ingest``, ``plastr record`` and ``plastr calibrate``."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any, List, NoReturn, Optional
 
 from . import report, scenarios
+from . import study as plastr_study
 from ._core import __version__
 from .errors import ExperimentError, PlastrError
 from .experiment import DEFAULT_PLANNERS, SETTINGS, run_experiment
@@ -73,16 +74,60 @@ def demo(
     return 0
 
 
-def _load_model(path: Optional[str]) -> Any:
+#: ``--model closest``: the closest model to the world's effects (WorldSpec.closest_model)
+CLOSEST = "closest"
+
+
+def _load_model(path: Optional[str], spec: Any = None, sources: Any = ()) -> Any:
     if path is None:
         return None
+    if path == CLOSEST:
+        return _closest_model(spec, sources)
     from .calibration import load_model
 
     return load_model(path)
 
 
+def _closest_model(spec: Any, sources: Any) -> Any:
+    """The closest model to ``spec``'s world on the scenes of ``sources``: one model
+    per experiment, so their trowels must agree (the model's b is the world trowel's)."""
+    from .records import load_scene
+
+    if spec is None:
+        raise ExperimentError("--model closest is the real world's closest model: give --world real")
+    models = {spec.closest_model(load_scene(source)) for _, source in sources}
+    if len(models) != 1:
+        raise ExperimentError("--model closest needs scenarios with one trowel (its b is the world trowel's)")
+    return models.pop()
+
+
+def _world_spec(args: argparse.Namespace) -> Any:
+    """The world of ``--surface``, ``--world-spec`` and ``--world-family`` (None in the
+    "sim" world); one of the three at most."""
+    from . import worlds
+    from .world import WorldSpec
+
+    options = (("--surface", args.surface), ("--world-spec", args.world_spec), ("--world-family", args.world_family))
+    given = [o for o, v in options if v is not None]
+    if args.world != "real":
+        if given:
+            raise ExperimentError(f"{given[0]} sets the simulated real world: give --world real")
+        return None
+    if len(given) > 1:
+        raise ExperimentError(f"give {' or '.join(given)}, not both (a world spec names its surface)")
+    if args.world_family is not None:
+        return worlds.family(args.world_family)
+    if args.world_spec is not None:
+        return WorldSpec.load(args.world_spec)
+    return WorldSpec(args.surface or "vertical")
+
+
 def experiment(args: argparse.Namespace) -> int:
+    from .experiment import resolve_scenarios
+
     source: Any = args.scenarios
+    spec = _world_spec(args)
+    model = _load_model(args.model, spec, resolve_scenarios(source, args.count) if args.model == CLOSEST else ())
     exp = run_experiment(
         args.out,
         source,
@@ -96,8 +141,10 @@ def experiment(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         pictures=not args.no_pictures,
         world=args.world,
-        model=_load_model(args.model),
+        model=model,
         loop=args.loop,
+        world_spec=spec,
+        paper_loop=args.paper_loop,
     )
     print(exp.table())
     print(
@@ -110,37 +157,45 @@ def experiment(args: argparse.Namespace) -> int:
 def record(args: argparse.Namespace) -> int:
     """Pairs from the simulated real world, one recording folder per wall."""
     from . import calibration
-    from .experiment import make_planner, planner_seed, resolve_scenarios
-    from .loop import belief_scene
-    from .loop import record as record_pairs
-    from .records import load_scene
-    from .world import World
+    from .experiment import resolve_scenarios
+    from .study import record_walls
 
     if not is_planner(args.planner):
         raise ExperimentError(f"unknown planner {args.planner!r}; known: {', '.join(PLANNERS)}")
     walls = resolve_scenarios(args.scenarios, args.count)
-    args.out.mkdir(parents=True, exist_ok=True)
-    pairs: List[Any] = []
-    scenes: List[Any] = []
-    for i, (name, source) in enumerate(walls):
-        folder = args.out / name
-        if (folder / calibration.SCENE_FILE).exists():  # recorded before: resume
-            got, sc = calibration.load_recordings([folder])
-            scene = sc[0]
-            print(f"[{i + 1}/{len(walls)}] {name}: {len(got)} pairs already recorded", file=sys.stderr)
-        else:
-            seed = planner_seed(name, args.seed)
-            world = World(load_scene(source), surface=args.surface, seed=seed)
-            planner = make_planner(args.planner, seed)
-            got = record_pairs(world, planner, actions=args.actions, frames=args.frames)
-            scene = belief_scene(world, got)
-            calibration.save_recording(got, scene, folder)
-            print(f"[{i + 1}/{len(walls)}] {name}: {len(got)} pairs", file=sys.stderr)
-        pairs += got
-        scenes += [scene] * len(got)
-    print(f"Table I of {len(pairs)} pairs from {len(walls)} walls ({args.surface} world, nominal model):")
+    args.world = "real"
+    spec = _world_spec(args)
+    pairs, scenes = record_walls(args.out, walls, spec, args.planner, args.actions, args.frames, args.seed)
+    print(f"Table I of {len(pairs)} pairs from {len(walls)} walls ({spec.surface} world, nominal model):")
     print(calibration.accuracy(pairs, scenes))
     print(f"recordings in {args.out}/")
+    return 0
+
+
+def study(args: argparse.Namespace) -> int:
+    """The real-world table of one suite, world and count (plastr.study)."""
+    from .study import run_study
+
+    args.world = "real"
+    spec = _world_spec(args)
+    got = run_study(
+        args.out,
+        suite=args.suite,
+        count=args.count,
+        spec=spec,
+        actions=args.actions,
+        ceiling=args.ceiling,
+        ceiling_actions=args.ceiling_actions,
+        loop=args.loop,
+        seeds=args.seeds,
+        workers=args.workers,
+        record_actions=args.record_actions,
+        evaluations=args.evaluations,
+        progress=not args.quiet,
+        pictures=not args.no_pictures,
+    )
+    print(got.table())
+    print(f"study in {got.out}/ (table: study.md)")
     return 0
 
 
@@ -293,10 +348,43 @@ def main(argv: Optional[List[str]] = None) -> int:
     e.add_argument(
         "--loop",
         default=None,
-        help="with --world real: the closed loop's parts, 'plain' or some of fusion+calibrate+stop (default all)",
+        help="with --world real: the closed loop's parts for the project's planner (plastr, plastr-no-...), "
+        "'plain' or some of fusion+calibrate+stop (default all); the baselines and PLASTR's presets run in "
+        "the loop they were made for, the paper's (--paper-loop)",
     )
     e.add_argument(
-        "--model", default=None, help="a model JSON from 'plastr calibrate': the planner's simulator runs under it"
+        "--paper-loop",
+        default=None,
+        help="with --world real: the loop of the planners made for the paper's loop (random, high-to-low, strips, "
+        "plastr-greedy, plastr-strips, plastr-random), as --loop (default plain: the paper's loop)",
+    )
+    e.add_argument(
+        "--model",
+        default=None,
+        help="a model JSON from 'plastr calibrate': the planner's simulator runs under it; "
+        f"'{CLOSEST}' (with --world real): the closest model to the world's effects, "
+        "Model(b = the world trowel's b, edge_spill, deposition = 1 - adhesion_failure, residue, smear)",
+    )
+    e.add_argument(
+        "--surface",
+        choices=("vertical", "horizontal"),
+        default=None,
+        help="with --world real: the world's surface, whose preset effects it has (default vertical)",
+    )
+    e.add_argument(
+        "--world-spec",
+        default=None,
+        metavar="FILE.json",
+        help="with --world real: the world as a JSON object of plastr.world.WorldSpec's fields "
+        "(surface, its effects, trowel_b_factor, noise, quantum, dropout; left out: the surface's preset)",
+    )
+    e.add_argument(
+        "--world-family",
+        type=int,
+        default=None,
+        metavar="K",
+        help="with --world real: the K-th world of the project's own family (plastr.worlds.family(K), "
+        "well apart from the two presets; even K vertical, odd K horizontal)",
     )
     e.add_argument("--no-pictures", action="store_true", help="skip convergence.png and the progress pictures")
     e.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -325,10 +413,63 @@ def main(argv: Optional[List[str]] = None) -> int:
     r.add_argument("--scenarios", default="margin", help="a suite (margin, paper) or a folder of .npz (default margin)")
     r.add_argument("--count", type=_positive, default=6, help="the first COUNT walls (default 6)")
     r.add_argument("--planner", default="strips", help="the planner whose sweeps are recorded (default strips)")
-    r.add_argument("--actions", type=_positive, default=10, help="sweeps per wall (default 10)")
-    r.add_argument("--surface", default="vertical", help="the world's surface: vertical or horizontal")
+    r.add_argument(
+        "--actions",
+        type=_positive,
+        default=plastr_study.RECORD_ACTIONS,
+        help=f"sweeps per wall (default {plastr_study.RECORD_ACTIONS})",
+    )
+    r.add_argument("--surface", default=None, help="the world's surface: vertical (default) or horizontal")
+    r.add_argument("--world-spec", default=None, metavar="FILE.json", help="the world as a WorldSpec's JSON")
+    r.add_argument("--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.worlds")
     r.add_argument("--frames", type=_positive, default=1, help="depth frames per measurement (default 1)")
     r.add_argument("--seed", type=int, default=0, help="seed of the worlds and planners (default 0)")
+    st = sub.add_parser(
+        "study",
+        help="the real-world table of one suite, world and count: the baselines and PLASTR's presets in the "
+        "paper's loop, plastr in its own with the nominal, the calibrated and the closest model (resumable)",
+    )
+    st.add_argument("--out", type=Path, required=True, help="the study's folder; re-running with it resumes")
+    st.add_argument(
+        "--suite",
+        choices=scenarios.SUITES,
+        default=scenarios.DEFAULT_SUITE,
+        help=f"built-in suite (default {scenarios.DEFAULT_SUITE})",
+    )
+    st.add_argument(
+        "--count",
+        type=_positive,
+        default=plastr_study.COUNT,
+        help=f"the first COUNT walls (default {plastr_study.COUNT}, at most {plastr_study.CALIBRATION_WALLS[0]}: "
+        "the calibration records on the walls after them)",
+    )
+    st.add_argument("--actions", type=_positive, default=20, help="sweeps per episode (default 20)")
+    st.add_argument("--seeds", default="0", help="planner and world seeds, as plastr experiment's (default 0)")
+    st.add_argument("--surface", choices=("vertical", "horizontal"), default=None, help="the world's surface preset")
+    st.add_argument("--world-spec", default=None, metavar="FILE.json", help="the world as a WorldSpec's JSON")
+    st.add_argument("--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.worlds")
+    st.add_argument("--loop", default=None, help="plastr's loop parts (default fusion+calibrate+stop)")
+    st.add_argument(
+        "--ceiling", action="store_true", help="also run strips, the presets and plastr at --ceiling-actions"
+    )
+    st.add_argument(
+        "--ceiling-actions",
+        type=_positive,
+        default=plastr_study.CEILING_ACTIONS,
+        help=f"actions of the ceiling run (default {plastr_study.CEILING_ACTIONS})",
+    )
+    st.add_argument(
+        "--record-actions",
+        type=_positive,
+        default=plastr_study.RECORD_ACTIONS,
+        help=f"sweeps recorded per calibration wall (default {plastr_study.RECORD_ACTIONS})",
+    )
+    st.add_argument(
+        "--evaluations", type=_positive, default=None, help="most models the calibration scores (default: as calibrate)"
+    )
+    st.add_argument("--workers", type=_positive, default=None, help="local worker processes (default: one per core)")
+    st.add_argument("--no-pictures", action="store_true", help="skip the figures")
+    st.add_argument("--quiet", action="store_true", help="no progress")
     c = sub.add_parser("calibrate", help="fit the simulator's model to recordings; print Table I before and after")
     c.add_argument("pairs", nargs="+", help="recording folders (from 'plastr record', or a robot's)")
     c.add_argument("--out", required=True, help="model JSON to write")
@@ -340,6 +481,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             return record(args)
         if args.command == "calibrate":
             return calibrate(args)
+        if args.command == "study":
+            return study(args)
         if args.command == "ingest":
             if args.bag and not args.topic:
                 g.error("--bag needs --topic")
@@ -357,7 +500,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f"plastr {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        saved = "; finished episodes are saved, run the same command to resume" if args.command == "experiment" else ""
+        resumable = args.command in ("experiment", "study")
+        saved = "; finished episodes are saved, run the same command to resume" if resumable else ""
         print(f"\nplastr {args.command}: interrupted{saved}", file=sys.stderr)
         return 130
 

@@ -2,7 +2,8 @@
 
 - ``results.csv``: one row per episode, final metrics.
 - ``table.md``: mean ± std (population std over the episodes) per planner, in the form
-  of the paper's Table III.
+  of the paper's Table III; in the closed loop with the final measured completed area
+  and RMSE beside the true ones, the actions used and the loop each planner ran in.
 - ``convergence.png``: RMSE against trowelled distance per planner, log scale (Fig. 7),
   linear below 0.01 mm so a finished wall's RMSE 0 is drawn. Per action index, the
   mean trowelled distance of the planner's episodes against their mean RMSE (an
@@ -34,6 +35,7 @@ __all__ = [
     "results_csv",
     "table_markdown",
     "convergence_figure",
+    "progress_curve_figure",
     "progress_figure",
     "write_all",
     "RESULTS",
@@ -99,19 +101,38 @@ def _by_planner(records: Sequence[Record], planners: Sequence[str]) -> Dict[str,
 
 def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> str:
     """Mean ± std per planner of the final completed area, V_norm, RMSE (mm) and trowel
-    distance (m), with the episode count and the mean planning time per episode."""
-    lines = [
-        "| Method | Completed area | V_norm | RMSE [mm] | Trowel distance [m] | Episodes | Plan time [s/episode] |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    distance (m), with the episode count and the mean planning time per episode. With
+    the closed loop's records (they hold measurements), also the final *measured*
+    completed area and RMSE beside the true ones (what the paper's real rows report)
+    and the actions used."""
+    measured = any(r.measured_metrics is not None for r in records)
+    if not measured:
+        lines = [
+            "| Method | Completed area | V_norm | RMSE [mm] | Trowel distance [m] | Episodes | Plan time [s/episode] |",
+            "|---|---|---|---|---|---|---|",
+        ]
+    else:
+        lines = [
+            "| Method | Completed area | measured | V_norm | RMSE [mm] | measured [mm] | Trowel distance [m] "
+            "| Actions used | Episodes | Plan time [s/episode] | Loop |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
     for p, rs in _by_planner(records, planners).items():
         a = np.array(
             [[_final(r).completed_area, _final(r).v_norm, _final(r).rmse * 1e3, r.trowel_distance] for r in rs]
         )
         mu, sd = a.mean(0), a.std(0)
-        cells = " | ".join(f"{mu[j]:.3f} ± {sd[j]:.3f}" for j in range(4))
+        cells = [f"{mu[j]:.3f} ± {sd[j]:.3f}" for j in range(4)]
         plan = float(np.mean([r.plan_seconds for r in rs]))
-        lines.append(f"| {p} | {cells} | {len(rs)} | {plan:.2f} |")
+        if measured:
+            got = [r.measured_final for r in rs if r.measured_final is not None]
+            m = np.array([[g.completed_area, g.rmse * 1e3] for g in got]) if got else np.full((1, 2), np.nan)
+            mm, ms = m.mean(0), m.std(0)
+            cells.insert(1, f"{mm[0]:.3f} ± {ms[0]:.3f}")
+            cells.insert(4, f"{mm[1]:.3f} ± {ms[1]:.3f}")
+            cells.append(f"{np.mean([r.actions_used for r in rs]):.1f}")
+        loops = f" {', '.join(sorted({r.loop for r in rs}))} |" if measured else ""
+        lines.append(f"| {p} | {' | '.join(cells)} | {len(rs)} | {plan:.2f} |{loops}")
     return "\n".join(lines) + "\n"
 
 
@@ -137,23 +158,29 @@ def _ended(rs: Sequence[Record], key: str, scale: float = 1.0) -> Any:
     return np.array([v + v[-1:] * (n - len(v)) for v in values])
 
 
-def _convergence(records: Sequence[Record], planners: Sequence[str] = ()) -> Any:
+def _convergence(records: Sequence[Record], planners: Sequence[str] = (), metric: str = "rmse") -> Any:
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(6.4, 4.2), layout="constrained")
     ax = fig.add_subplot()
+    scale = 1e3 if metric == "rmse" else 1.0
     for p, rs in _by_planner(records, planners).items():
-        dist, rmse = _ended(rs, "trowel_distance"), _ended(rs, "rmse", 1e3)
+        dist, y = _ended(rs, "trowel_distance"), _ended(rs, metric, scale)
         x = dist.mean(0)
-        ax.plot(x, rmse.mean(0), marker=".", label=f"{p} ({len(rs)})")
-        lo, hi = np.percentile(rmse, [25, 75], axis=0)
+        ax.plot(x, y.mean(0), marker=".", label=f"{p} ({len(rs)})")
+        lo, hi = np.percentile(y, [25, 75], axis=0)
         ax.fill_between(x, lo, hi, alpha=0.15)
-    ax.set_yscale("symlog", linthresh=RMSE_LINEAR_BELOW, linscale=0.5)
-    ax.set_ylim(bottom=0)
+    if metric == "rmse":
+        ax.set_yscale("symlog", linthresh=RMSE_LINEAR_BELOW, linscale=0.5)
+        ax.set_ylim(bottom=0)
+        ax.set_ylabel(f"RMSE [mm] (log; linear below {RMSE_LINEAR_BELOW:g}, so 0 shows)")
+        ax.set_title("Convergence: mean RMSE per action (band: 25–75 %)")
+    else:
+        ax.set_ylim(top=1.0)
+        ax.set_ylabel("completed area (true)")
+        ax.set_title("Completed area per action against trowel distance (band: 25–75 %)")
     ax.set_xlim(left=0)
     ax.set_xlabel("trowelled distance [m]")
-    ax.set_ylabel(f"RMSE [mm] (log; linear below {RMSE_LINEAR_BELOW:g}, so 0 shows)")
-    ax.set_title("Convergence: mean RMSE per action (band: 25–75 %)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="small")
     return fig
@@ -164,6 +191,13 @@ def convergence_figure(records: Sequence[Record], planners: Sequence[str] = ()) 
     mean trowelled distance, over its whole distance (an episode that ended early keeps
     its last state); the RMSE axis is linear below ``RMSE_LINEAR_BELOW`` mm so 0 shows."""
     return _png(_convergence(records, planners))
+
+
+def progress_curve_figure(records: Sequence[Record], planners: Sequence[str] = ()) -> bytes:
+    """As :func:`convergence_figure`, with the mean completed area per action in place
+    of the RMSE: the trade-off of coverage against trowel distance, one curve per
+    planner (the study labels its rows as planners)."""
+    return _png(_convergence(records, planners, "completed_area"))
 
 
 def _panels(actions: int) -> List[int]:
