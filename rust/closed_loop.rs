@@ -21,6 +21,10 @@ crate::fields! {
         /// End the episode when the planned sweep's predicted gain is below what the
         /// camera resolves.
         stop: bool = true, Check::Any;
+        /// The project's planner trowels to the finish asked for: its terminal cost does
+        /// not count deviations within the completed area's tolerance (±2 mm), which a
+        /// rough plaster and a noisy camera would not keep anyway (docs/design.md).
+        finish: bool = true, Check::Any;
         /// The camera's per-cell noise, m (the paper's Table I noise row, 0.78 mm, is the
         /// difference of two measurements, so 0.78/√2).
         camera_sigma: f64 = 0.00055, Check::POSITIVE;
@@ -62,6 +66,7 @@ impl LoopSettings {
             fusion: false,
             calibrate: false,
             stop: false,
+            finish: false,
             ..Self::default()
         }
     }

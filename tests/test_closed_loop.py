@@ -10,7 +10,7 @@ SCENE = plastr.scenarios.builtin(1, "margin")
 
 
 def test_loop_parts_and_checks():
-    assert Loop().parts == "fusion+calibrate+stop" and Loop.plain().parts == "plain"
+    assert Loop().parts == "fusion+calibrate+stop+finish" and Loop.plain().parts == "plain"
     assert Loop.of("stop+fusion") == Loop(calibrate=False) and Loop.of("plain") == Loop.plain()
     for bad in ("", "fusion+dance", "all"):
         with pytest.raises(InvalidValueError, match="loop parts must be"):
@@ -104,9 +104,9 @@ def test_every_planner_runs_in_the_loop_it_was_made_for():
     made = {n: s.loop_for(n) for n in plastr.PLANNERS}
     assert made == {
         **{n: "plain" for n in ("random", "high-to-low", "strips", "plastr-greedy", "plastr-strips", "plastr-random")},
-        "plastr": "fusion+calibrate+stop",
+        "plastr": "fusion+calibrate+stop+finish",
     }
-    assert s.loop_for("plastr-no-refine") == "fusion+calibrate+stop"
+    assert s.loop_for("plastr-no-refine") == "fusion+calibrate+stop+finish"
     assert Settings(world="real", loop="stop", paper_loop="fusion").loop_for("strips") == "fusion"
     assert Settings(world="real", loop="stop").loop_for("plastr") == "stop"
     assert all(Settings().loop_for(n) == "plain" for n in plastr.PLANNERS), "the sim world has no loop"

@@ -419,7 +419,7 @@ class Elites(SamplingPlanner):
         anneal: float = 0.75,
         beta_v: float = 2.0,
         beta_d: float = 2.0,
-        tolerance: float = 0.0,
+        finish_tolerance: float = 0.0,
         seed: int = 0,
         threads: Optional[int] = None,
         off: Sequence[str] = (),
@@ -443,7 +443,7 @@ class Elites(SamplingPlanner):
     @property
     def beta_d(self) -> float: ...
     @property
-    def tolerance(self) -> float: ...
+    def finish_tolerance(self) -> float: ...
     @property
     def seed(self) -> int: ...
     # </fields Elites>
@@ -576,6 +576,7 @@ class Loop:
         fusion: bool = True,
         calibrate: bool = True,
         stop: bool = True,
+        finish: bool = True,
         camera_sigma: float = 0.00055,
         model_sigma: float = 0.002,
         drift_sigma: float = 0.0001,
@@ -590,6 +591,8 @@ class Loop:
     def calibrate(self) -> bool: ...
     @property
     def stop(self) -> bool: ...
+    @property
+    def finish(self) -> bool: ...
     @property
     def camera_sigma(self) -> float: ...
     @property

@@ -349,7 +349,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         "--loop",
         default=None,
         help="with --world real: the closed loop's parts for the project's planner (plastr, plastr-no-...), "
-        "'plain' or some of fusion+calibrate+stop (default all); the baselines and PLASTR's presets run in "
+        "'plain' or some of fusion+calibrate+stop+finish (default all); the baselines and PLASTR's presets run in "
         "the loop they were made for, the paper's (--paper-loop)",
     )
     e.add_argument(
@@ -448,7 +448,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     st.add_argument("--surface", choices=("vertical", "horizontal"), default=None, help="the world's surface preset")
     st.add_argument("--world-spec", default=None, metavar="FILE.json", help="the world as a WorldSpec's JSON")
     st.add_argument("--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.worlds")
-    st.add_argument("--loop", default=None, help="plastr's loop parts (default fusion+calibrate+stop)")
+    st.add_argument("--loop", default=None, help="plastr's loop parts (default fusion+calibrate+stop+finish)")
     st.add_argument(
         "--ceiling", action="store_true", help="also run strips, the presets and plastr at --ceiling-actions"
     )

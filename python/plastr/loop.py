@@ -31,7 +31,7 @@ from .recordings import Pair
 from .scene import Scene
 from .world import World
 
-__all__ = ["Loop", "OnSweep", "closed_loop", "run_closed_loop", "record", "belief_scene"]
+__all__ = ["Loop", "OnSweep", "closed_loop", "finishing", "run_closed_loop", "record", "belief_scene"]
 
 
 class Loop(_core.Loop):
@@ -51,15 +51,20 @@ class Loop(_core.Loop):
       Σ |G − T|·ρ² over the work area) per cell it sweeps is below ``stop_gain`` ×
       ``camera_sigma``: a change the camera sees in a cell only at that signal-to-noise
       ratio is not worth a sweep (docs/results.md has the measured trade-off).
+    - ``finish``: the project's planner (:class:`plastr.Elites`, ``plastr``) plans to
+      the finish asked for: its terminal cost leaves deviations within
+      :data:`plastr.COMPLETED_TOLERANCE` (±2 mm) uncounted (``Elites(finish_tolerance=...)``),
+      so it spends no sweeps polishing cells that are finished (:func:`finishing`). The
+      paper's PI² and the baselines plan as the paper does.
     """
 
     __slots__ = ()
-    PARTS = ("fusion", "calibrate", "stop")
+    PARTS = ("fusion", "calibrate", "stop", "finish")
 
     @classmethod
     def plain(cls) -> "Loop":
         """The paper's loop: plan on each raw measurement, the model fixed, all actions."""
-        return cls(fusion=False, calibrate=False, stop=False)
+        return cls(fusion=False, calibrate=False, stop=False, finish=False)
 
     @classmethod
     def of(cls, parts: str) -> "Loop":
@@ -70,14 +75,26 @@ class Loop(_core.Loop):
         names = [] if parts == "plain" else [p.strip() for p in parts.split("+")]
         unknown = [n for n in names if n not in cls.PARTS]
         if unknown or not names and parts != "plain":
-            raise InvalidValueError(f"loop parts must be 'plain' or of fusion+calibrate+stop, got {parts!r}")
+            raise InvalidValueError(f"loop parts must be 'plain' or of fusion+calibrate+stop+finish, got {parts!r}")
         return cls(**{n: n in names for n in cls.PARTS})
 
     @property
     def parts(self) -> str:
-        """The parts switched on, e.g. "fusion+calibrate+stop" ("plain": none)."""
+        """The parts switched on, e.g. "fusion+calibrate+stop+finish" ("plain": none)."""
         on = [n for n in self.PARTS if getattr(self, n)]
         return "+".join(on) or "plain"
+
+
+def finishing(planner: Planner, loop: Loop) -> Planner:
+    """The planner ``loop`` plans with: with ``loop.finish``, the project's planner
+    (:class:`plastr.Elites`) at its default ``finish_tolerance`` 0 becomes a copy of it
+    with ``finish_tolerance`` :data:`plastr.COMPLETED_TOLERANCE`; any other planner, or
+    a tolerance the caller set, is left as it is."""
+    if not (loop.finish and isinstance(planner, _core.Elites) and planner.finish_tolerance == 0.0):
+        return planner
+    settings = {f["name"]: getattr(planner, f["name"]) for f in _core.field_tables()["Elites"]}
+    settings["finish_tolerance"] = _core.COMPLETED_TOLERANCE
+    return type(planner)(threads=planner.threads, off=planner.off, **settings)
 
 
 def run_closed_loop(
@@ -122,6 +139,7 @@ def closed_loop(
     loop = loop or Loop.plain()
     if not isinstance(loop, Loop):
         raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
+    planner = finishing(planner, loop)
     scene = world.scene
     # the target is fixed by the first measurement, as on the robot
     measured = [world.measure(frames)]  # the last two are used

@@ -157,7 +157,7 @@ crate::fields! {
         beta_d: f64 = CostWeights::DEFAULT.beta_d, CostWeights::CHECK;
         /// Deviation from the target the terminal cost does not count, metres (0: the
         /// paper's φ = Σ |G − T|).
-        tolerance: f64 = CostWeights::DEFAULT.tolerance, Check::Within { min: 0.0, max: 0.1 };
+        finish_tolerance: f64 = CostWeights::DEFAULT.tolerance, Check::Within { min: 0.0, max: 0.1 };
         /// The planner's random stream.
         seed: u64 = 0, Check::Any;
     }
@@ -173,7 +173,7 @@ impl ElitesConfig {
         CostWeights {
             beta_v: self.beta_v,
             beta_d: self.beta_d,
-            tolerance: self.tolerance,
+            tolerance: self.finish_tolerance,
         }
     }
 
