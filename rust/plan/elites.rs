@@ -570,6 +570,72 @@ mod tests {
         assert!(!Pi2::new(Pi2Config::default(), 1).unwrap().finished(&flat));
     }
 
+    /// Paper wall `i` planned on under `model`.
+    fn sim_under(i: usize, model: crate::sim::Model) -> Simulator {
+        let s = scenario::builtin(scenario::Suite::Paper, i).unwrap();
+        let scene = Scene::new(s.map, Some(s.work_area), Trowel::default(), DEFAULT_NU).unwrap();
+        Simulator::with_model(&scene, scene.map.resolution(), model).unwrap()
+    }
+
+    #[test]
+    fn fill_that_falls_off_is_not_charged_and_never_shortens_the_spare() {
+        use crate::plan::rollout::Rollouts;
+        let lossy = crate::sim::Model {
+            deposition: 0.4,
+            ..Default::default()
+        };
+        let (s, nominal) = (sim_under(1, lossy), sim_under(1, Default::default()));
+        let a = Elites::new(quick(), 2).unwrap().plan(&s);
+        assert!(a.length() > 0.3, "{a:?}");
+        // the sweep fills, and loses what did not hold (fell_off); its shortfall does not
+        // count that loss (the spare already reckons each deficit at 1/0.4 of its volume)
+        let pool = crate::plan::pool::pool(1).unwrap();
+        let config = ElitesConfig::default();
+        let plans: Vec<Vec<Sweep>> = vec![vec![a]];
+        let e = Rollouts::new(config.cost(), &pool, &s).evaluate(&plans).remove(0);
+        assert!(e.fell_off > 0.0, "the long sweep fills: {e:?}");
+        assert!(e.shortfall < 1e-6, "{e:?}");
+        // the paper's cost charges it at β_V; free_fill takes exactly that charge off
+        let mut charged = config.clone();
+        charged.mechanisms.set("free_fill", false).unwrap();
+        let gap = charged.ranking_cost(&e) - config.ranking_cost(&e);
+        assert!((gap - config.beta_v * e.fell_off).abs() < 1e-9, "{gap} {e:?}");
+        let e = Rollouts::new(config.cost(), &pool, &nominal).evaluate(&plans).remove(0);
+        assert_eq!(e.fell_off, 0.0, "nothing falls off under Algorithm 1: {e:?}");
+        assert_eq!(charged.ranking_cost(&e), config.ranking_cost(&e), "so nothing changes there");
+    }
+
+    #[test]
+    fn a_finish_tolerance_leaves_deviations_within_it_uncounted() {
+        // 1.5 mm bumps on a flat wall at the target: within a 2 mm tolerance there is
+        // nothing to gain and the search idles; without one it scrapes them
+        let (rows, cols) = (150, 200);
+        let mut data = vec![0.00390625; rows * cols];
+        for r in (40..110).step_by(7) {
+            for c in (40..160).step_by(9) {
+                data[r * cols + c] += 0.0015;
+            }
+        }
+        let map = crate::ElevationMap::new(rows, cols, data, 0.005, [0.0, 0.0]).unwrap();
+        let s = Simulator::new(&Scene::new(map, None, Trowel::default(), 0.0).unwrap());
+        let exact = Elites::new(quick(), 1).unwrap().plan(&s);
+        let finish = ElitesConfig {
+            finish_tolerance: crate::COMPLETED_TOLERANCE,
+            ..quick()
+        };
+        let mut p = Elites::new(finish, 1).unwrap();
+        let idle = p.plan(&s);
+        assert!(exact.length() > 0.1, "{exact:?}");
+        assert!(idle.length() < 0.01, "{idle:?}");
+        let r = p.report().unwrap();
+        assert_eq!(r.best_cost, r.horizon[0].length() * 2.0, "only the distance is charged");
+        let bad = ElitesConfig {
+            finish_tolerance: -1.0,
+            ..quick()
+        };
+        assert!(Elites::new(bad, 1).is_err());
+    }
+
     #[test]
     fn stop_ends_planning_between_iterations() {
         let s = sim(scenario::Suite::Margin, 1);
