@@ -11,7 +11,7 @@ SCENE = plastr.scenarios.builtin(1, "margin")
 
 def test_loop_parts_and_checks():
     assert Loop().parts == "fusion+calibrate+stop+finish" and Loop.plain().parts == "plain"
-    assert Loop.of("stop+fusion") == Loop(calibrate=False) and Loop.of("plain") == Loop.plain()
+    assert Loop.of("stop+fusion") == Loop(calibrate=False, finish=False) and Loop.of("plain") == Loop.plain()
     for bad in ("", "fusion+dance", "all"):
         with pytest.raises(InvalidValueError, match="loop parts must be"):
             Loop.of(bad)
@@ -95,6 +95,22 @@ def test_the_real_world_experiment_records_its_loop(tmp_path):
         plastr.run_experiment(tmp_path / "x", world="real", loop="nope", planners="strips", **common)
     with pytest.raises(InvalidValueError, match="loop parts must be"):
         plastr.run_experiment(tmp_path / "x", world="real", paper_loop="nope", planners="strips", **common)
+
+
+def test_the_finish_part_gives_the_project_planner_the_completed_tolerance_only():
+    from plastr.loop import finishing
+
+    mine = plastr.Elites(seed=5, threads=1, off=["refine"])
+    made = finishing(mine, Loop())
+    assert made is not mine and mine.finish_tolerance == 0.0, "the caller's planner is left as it is"
+    assert made.finish_tolerance == plastr.COMPLETED_TOLERANCE
+    assert (made.seed, made.off, made.samples, made.threads) == (5, ["refine"], mine.samples, 1)
+    assert finishing(mine, Loop.plain()) is mine and finishing(mine, Loop(finish=False)) is mine
+    own = plastr.Elites(finish_tolerance=0.001)
+    assert finishing(own, Loop()) is own, "a tolerance the caller set stands"
+    for other in ("strips", "plastr-greedy"):
+        p = plastr.planner(other)
+        assert finishing(p, Loop()) is p, "the baselines and PI2 plan with the paper's cost"
 
 
 def test_every_planner_runs_in_the_loop_it_was_made_for():
