@@ -602,7 +602,11 @@ mod tests {
         assert!((gap - config.beta_v * e.fell_off).abs() < 1e-9, "{gap} {e:?}");
         let e = Rollouts::new(config.cost(), &pool, &nominal).evaluate(&plans).remove(0);
         assert_eq!(e.fell_off, 0.0, "nothing falls off under Algorithm 1: {e:?}");
-        assert_eq!(charged.ranking_cost(&e), config.ranking_cost(&e), "so nothing changes there");
+        assert_eq!(
+            charged.ranking_cost(&e),
+            config.ranking_cost(&e),
+            "so nothing changes there"
+        );
     }
 
     #[test]
