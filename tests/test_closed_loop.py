@@ -103,7 +103,7 @@ def test_the_finish_part_gives_the_project_planner_the_completed_tolerance_only(
     mine = plastr.Elites(seed=5, threads=1, off=["refine"])
     made = finishing(mine, Loop())
     assert made is not mine and mine.finish_tolerance == 0.0, "the caller's planner is left as it is"
-    assert made.finish_tolerance == plastr.COMPLETED_TOLERANCE
+    assert made.finish_tolerance == plastr.COMPLETED_TOLERANCE and made.finish_sigma == Loop().camera_sigma
     assert (made.seed, made.off, made.samples, made.threads) == (5, ["refine"], mine.samples, 1)
     assert finishing(mine, Loop.plain()) is mine and finishing(mine, Loop(finish=False)) is mine
     own = plastr.Elites(finish_tolerance=0.001)

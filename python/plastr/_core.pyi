@@ -420,6 +420,7 @@ class Elites(SamplingPlanner):
         beta_v: float = 2.0,
         beta_d: float = 2.0,
         finish_tolerance: float = 0.0,
+        finish_sigma: float = 0.0,
         seed: int = 0,
         threads: Optional[int] = None,
         off: Sequence[str] = (),
@@ -444,6 +445,8 @@ class Elites(SamplingPlanner):
     def beta_d(self) -> float: ...
     @property
     def finish_tolerance(self) -> float: ...
+    @property
+    def finish_sigma(self) -> float: ...
     @property
     def seed(self) -> int: ...
     # </fields Elites>

@@ -53,8 +53,9 @@ class Loop(_core.Loop):
       ratio is not worth a sweep (docs/results.md has the measured trade-off).
     - ``finish``: the project's planner (:class:`plastr.Elites`, ``plastr``) plans to
       the finish asked for: its terminal cost leaves deviations within
-      :data:`plastr.COMPLETED_TOLERANCE` (±2 mm) uncounted (``Elites(finish_tolerance=...)``),
-      so it spends no sweeps polishing cells that are finished (:func:`finishing`). The
+      :data:`plastr.COMPLETED_TOLERANCE` (±2 mm) uncounted, as expected under the
+      camera's noise (``Elites(finish_tolerance=..., finish_sigma=...)``), so it spends
+      no sweeps polishing cells that are finished (:func:`finishing`). The
       paper's PI² and the baselines plan as the paper does.
     """
 
@@ -88,12 +89,15 @@ class Loop(_core.Loop):
 def finishing(planner: Planner, loop: Loop) -> Planner:
     """The planner ``loop`` plans with: with ``loop.finish``, the project's planner
     (:class:`plastr.Elites`) at its default ``finish_tolerance`` 0 becomes a copy of it
-    with ``finish_tolerance`` :data:`plastr.COMPLETED_TOLERANCE`; any other planner, or
-    a tolerance the caller set, is left as it is."""
+    with ``finish_tolerance`` :data:`plastr.COMPLETED_TOLERANCE` and ``finish_sigma``
+    the loop's ``camera_sigma`` (its terminal cost is then each cell's expected
+    deviation beyond ±2 mm, given the noise its result is measured with); any other
+    planner, or a tolerance the caller set, is left as it is."""
     if not (loop.finish and isinstance(planner, _core.Elites) and planner.finish_tolerance == 0.0):
         return planner
     settings = {f["name"]: getattr(planner, f["name"]) for f in _core.field_tables()["Elites"]}
     settings["finish_tolerance"] = _core.COMPLETED_TOLERANCE
+    settings["finish_sigma"] = loop.camera_sigma
     return type(planner)(threads=planner.threads, off=planner.off, **settings)
 
 

@@ -16,7 +16,7 @@
 //! iteration, k), every ranking breaks ties by the candidate's position, and rollouts
 //! do not depend on the thread, so a plan is bit-identical for any thread count.
 
-use super::rollout::{CostWeights, Eval, Rollouts};
+use super::rollout::{CostWeights, Eval, Finish, Rollouts};
 use super::sampler::{PlanReport, Previous, Sampler, Search};
 use super::Sweep;
 use crate::error::{Error, Result};
@@ -157,7 +157,11 @@ crate::fields! {
         beta_d: f64 = CostWeights::DEFAULT.beta_d, CostWeights::CHECK;
         /// Deviation from the target the terminal cost does not count, metres (0: the
         /// paper's φ = Σ |G − T|).
-        finish_tolerance: f64 = CostWeights::DEFAULT.tolerance, Check::Within { min: 0.0, max: 0.1 };
+        finish_tolerance: f64 = Finish::EXACT.tolerance, Check::Within { min: 0.0, max: 0.1 };
+        /// The error a cell's result will have, metres: the terminal cost is the
+        /// expected deviation beyond `finish_tolerance` under it (0: none, the deviation
+        /// as predicted).
+        finish_sigma: f64 = Finish::EXACT.sigma, Check::Within { min: 0.0, max: 0.1 };
         /// The planner's random stream.
         seed: u64 = 0, Check::Any;
     }
@@ -173,7 +177,10 @@ impl ElitesConfig {
         CostWeights {
             beta_v: self.beta_v,
             beta_d: self.beta_d,
-            tolerance: self.finish_tolerance,
+            finish: Finish {
+                tolerance: self.finish_tolerance,
+                sigma: self.finish_sigma,
+            },
         }
     }
 

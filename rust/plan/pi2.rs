@@ -12,7 +12,7 @@
 //! iteration, k), and rollouts are independent of the worker that runs them, so a plan
 //! is bit-identical for any thread count.
 
-use super::rollout::{CostWeights, Eval, Rollouts};
+use super::rollout::{CostWeights, Eval, Finish, Rollouts};
 use super::sampler::{PlanReport, Previous, Sampler, Search};
 use super::{heuristics, Strips, Sweep};
 use crate::error::{Error, Result};
@@ -141,7 +141,7 @@ impl Pi2Config {
         CostWeights {
             beta_v: self.beta_v,
             beta_d: self.beta_d,
-            tolerance: 0.0,
+            finish: Finish::EXACT,
         }
     }
 

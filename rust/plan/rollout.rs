@@ -21,9 +21,57 @@ use crate::sim::{CellObserver, Simulator, Walk};
 pub struct CostWeights {
     pub beta_v: f64,
     pub beta_d: f64,
-    /// Deviation φ does not count, m: φ = Σ max(|G − T| − tolerance, 0)·ρ² (0: the
-    /// paper's φ).
+    /// How the terminal cost φ counts a cell's deviation (the default: |G − T|, the
+    /// paper's).
+    pub finish: Finish,
+}
+
+/// The deviation a cell's finish costs: the expected part of |G − T + ε| beyond
+/// `tolerance`, with ε ~ N(0, `sigma`²) the error the result will have; with `sigma`
+/// 0, max(|G − T| − tolerance, 0), and with both 0 the paper's |G − T|.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Finish {
     pub tolerance: f64,
+    pub sigma: f64,
+}
+
+impl Finish {
+    /// The paper's: every deviation counts, exactly.
+    pub const EXACT: Self = Self {
+        tolerance: 0.0,
+        sigma: 0.0,
+    };
+
+    #[inline(always)]
+    pub fn cost(&self, e: f64) -> f64 {
+        if self.sigma == 0.0 {
+            (e.abs() - self.tolerance).max(0.0)
+        } else {
+            // E[(X − t)⁺] + E[(−X − t)⁺] for X ~ N(e, σ²)
+            let above = |m: f64| {
+                let z = m / self.sigma;
+                m * normal_cdf(z) + self.sigma * (-0.5 * z * z).exp() * FRAC_1_SQRT_2PI
+            };
+            above(e - self.tolerance) + above(-e - self.tolerance)
+        }
+    }
+}
+
+const FRAC_1_SQRT_2PI: f64 = 0.398_942_280_401_432_7;
+
+/// Φ(z), the standard normal CDF, from erfc by Abramowitz & Stegun 7.1.26 (absolute
+/// error below 1.5·10⁻⁷, ample for a cost).
+fn normal_cdf(z: f64) -> f64 {
+    let x = z.abs() / std::f64::consts::SQRT_2;
+    let t = 1.0 / (1.0 + 0.327_591_1 * x);
+    let poly =
+        t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let erfc = poly * (-x * x).exp();
+    if z >= 0.0 {
+        1.0 - 0.5 * erfc
+    } else {
+        0.5 * erfc
+    }
 }
 
 impl Default for CostWeights {
@@ -37,7 +85,7 @@ impl CostWeights {
     pub const DEFAULT: Self = Self {
         beta_v: 2.0,
         beta_d: 2.0,
-        tolerance: 0.0,
+        finish: Finish::EXACT,
     };
     /// Each weight finite and ≥ 0 (a negative weight would reward losing plaster or
     /// sweeping far): the check of every planner table's `beta_v`, `beta_d`.
@@ -49,7 +97,7 @@ impl CostWeights {
 struct Watch<'m> {
     work: &'m [bool],
     target: f64,
-    tolerance: f64,
+    finish: Finish,
     cell_area: f64,
     log: Vec<(usize, f64)>,
     work_volume: f64,
@@ -58,11 +106,11 @@ struct Watch<'m> {
 }
 
 impl<'m> Watch<'m> {
-    fn new(work: &'m [bool], sim: &Simulator, tolerance: f64, log: Vec<(usize, f64)>) -> Self {
+    fn new(work: &'m [bool], sim: &Simulator, finish: Finish, log: Vec<(usize, f64)>) -> Self {
         Self {
             work,
             target: sim.target_height(),
-            tolerance,
+            finish,
             cell_area: sim.map().geometry().cell_area(),
             log,
             work_volume: 0.0,
@@ -80,8 +128,7 @@ impl CellObserver for Watch<'_> {
             let (a, b) = (old - self.target, new - self.target);
             self.work_volume += (new - old) * self.cell_area;
             self.deficit += ((-b).max(0.0) - (-a).max(0.0)) * self.cell_area;
-            let t = self.tolerance;
-            self.phi += ((b.abs() - t).max(0.0) - (a.abs() - t).max(0.0)) * self.cell_area;
+            self.phi += (self.finish.cost(b) - self.finish.cost(a)) * self.cell_area;
         }
     }
 }
@@ -142,7 +189,7 @@ impl<'p> Rollouts<'p> {
             for i in row {
                 work[i] = true;
                 let e = sim.map().data()[i] - sim.target_height();
-                phi0 += (e.abs() - cost.tolerance).max(0.0);
+                phi0 += cost.finish.cost(e);
                 spare0 += e;
                 deficit0 += (-e).max(0.0);
             }
@@ -175,7 +222,7 @@ impl<'p> Rollouts<'p> {
     /// `f` of the state predicted after `before`, which is then undone.
     pub fn predicted<T>(&mut self, before: &[Sweep], f: impl FnOnce(&Simulator) -> T) -> T {
         let Worker { sim, log } = self.workers[0].get_mut().unwrap_or_else(|e| e.into_inner());
-        let mut watch = Watch::new(&self.work, sim, self.cost.tolerance, std::mem::take(log));
+        let mut watch = Watch::new(&self.work, sim, self.cost.finish, std::mem::take(log));
         watch.log.clear();
         let checkpoint = sim.checkpoint();
         for s in before {
@@ -234,12 +281,58 @@ impl<'p> Rollouts<'p> {
                     let w = rayon::current_thread_index().unwrap_or(0);
                     let mut worker = workers[w].lock().unwrap_or_else(|e| e.into_inner());
                     let Worker { sim, log } = &mut *worker;
-                    let mut watch = Watch::new(work, sim, self.cost.tolerance, std::mem::take(log));
+                    let mut watch = Watch::new(work, sim, self.cost.finish, std::mem::take(log));
                     let eval = self.rollout(sim, &mut watch, plan);
                     *log = watch.log;
                     eval
                 })
                 .collect()
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_finish_cost_is_the_expected_deviation_beyond_the_tolerance() {
+        // Φ to the approximation's 1.5e-7
+        for (z, p) in [
+            (0.0, 0.5),
+            (1.0, 0.841_344_746),
+            (-1.96, 0.024_997_895),
+            (3.0, 0.998_650_102),
+        ] {
+            assert!((normal_cdf(z) - p).abs() < 2e-7, "{z}: {}", normal_cdf(z));
+        }
+        // σ = 0: the paper's |e| (bit for bit) or the hinge beyond the tolerance
+        for e in [-0.004, -0.001, 0.0, 0.0005, 0.003] {
+            assert_eq!(Finish::EXACT.cost(e), e.abs());
+            let hinge = Finish {
+                tolerance: 0.002,
+                sigma: 0.0,
+            };
+            assert_eq!(hinge.cost(e), (e.abs() - 0.002).max(0.0));
+        }
+        // σ > 0: even in e, above the hinge, towards it far from the target, and never
+        // flat, so a cell within the tolerance is still worth bringing to the target
+        let f = Finish {
+            tolerance: 0.002,
+            sigma: 0.00055,
+        };
+        let hinge = |e: f64| (e.abs() - 0.002).max(0.0);
+        let mut last = f.cost(0.0);
+        for k in 1..100 {
+            let e = k as f64 * 1e-4;
+            assert!((f.cost(e) - f.cost(-e)).abs() < 1e-15);
+            assert!(f.cost(e) >= hinge(e) && f.cost(e) > last, "{e}");
+            last = f.cost(e);
+        }
+        assert!((f.cost(0.01) - hinge(0.01)).abs() < 1e-12);
+        assert!(
+            f.cost(0.0015) - f.cost(0.0) > 1e-5,
+            "1.5 mm is worth less than 0 mm, but worth something"
+        );
     }
 }
