@@ -93,7 +93,8 @@ impl CostWeights {
 }
 
 /// Watches a rollout: keeps the undo log and the changes of work-area volume, of its
-/// deficit Σ max(T − G, 0)·ρ² and of the terminal cost φ = Σ |G − T|·ρ² (m³).
+/// deficit Σ max(T − G, 0)·ρ² and of the terminal cost φ = Σ finish(G − T)·ρ² (m³;
+/// the paper's Σ |G − T|·ρ² under [`Finish::EXACT`]).
 struct Watch<'m> {
     work: &'m [bool],
     target: f64,
@@ -134,9 +135,10 @@ impl CellObserver for Watch<'_> {
 }
 
 /// Costs of one rollout: stage costs q_i and terminal cost φ (cm³); of the plaster lost
-/// (what the stage costs charge β_V for), the fill that fell off, cm³ (a model whose
-/// deposition is below 1); and the plaster the work area and buffer then lack to fill the work area to the
-/// target, cm³ (beyond what they lacked before: lost plaster the wall could not spare).
+/// (what the stage costs charge β_V for), the fill that fell off, cm³ (under a model
+/// whose deposition is below 1); and the plaster the work area and buffer then lack to
+/// fill the work area to the target under the model, cm³ (beyond what they lacked
+/// before: lost plaster the wall could not spare).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Eval {
     pub stage: Vec<f64>,
