@@ -49,12 +49,11 @@ def main() -> None:
     for label, rs in report._by_planner(rows, []).items():
         final = [r.final for r in rs]  # padded with the last state where the loop stopped
         a4 = np.array([[m.completed_area, m.v_norm, m.rmse * 1e3, r.trowel_distance] for m, r in zip(final, rs)])
-        mu, sd = a4.mean(0), a4.std(0)
         # the measured map's, where the records have it (older ones do not: —)
         got = [r.measured_final for r in rs if r.measured_final is not None]
         m2 = np.array([[g.completed_area, g.rmse * 1e3] for g in got]) if got else None
-        seen = ["—", "—"] if m2 is None else [f"{m2[:, j].mean():.3f} ± {m2[:, j].std():.3f}" for j in range(2)]
-        true = [f"{mu[j]:.3f} ± {sd[j]:.3f}" for j in range(4)]
+        seen = ["—", "—"] if m2 is None else [report.mean_sd(m2[:, j]) for j in range(2)]
+        true = [report.mean_sd(a4[:, j]) for j in range(4)]
         cells = " | ".join([true[0], seen[0], true[1], true[2], seen[1], true[3]])
         used = np.mean([r.actions_used for r in rs])
         plan = np.sum([r.plan_seconds for r in rs]) / max(1, np.sum([r.actions_used for r in rs]))

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 from ._files import atomic_write
 from .records import Record, StateMetrics, load_scene, replay
@@ -99,6 +100,13 @@ def _by_planner(records: Sequence[Record], planners: Sequence[str]) -> Dict[str,
     return {p: rs for p, rs in groups.items() if rs}
 
 
+def mean_sd(values: npt.ArrayLike) -> str:
+    """``mean ± std`` of ``values`` (population std), as every table cell of a
+    planner's metrics is written."""
+    a = np.asarray(values, dtype=float)
+    return f"{a.mean():.3f} ± {a.std():.3f}"
+
+
 def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> str:
     """Mean ± std per planner of the final completed area, V_norm, RMSE (mm) and trowel
     distance (m), with the episode count and the mean planning time per episode. With
@@ -121,15 +129,13 @@ def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> s
         a = np.array(
             [[_final(r).completed_area, _final(r).v_norm, _final(r).rmse * 1e3, r.trowel_distance] for r in rs]
         )
-        mu, sd = a.mean(0), a.std(0)
-        cells = [f"{mu[j]:.3f} ± {sd[j]:.3f}" for j in range(4)]
+        cells = [mean_sd(a[:, j]) for j in range(4)]
         plan = float(np.mean([r.plan_seconds for r in rs]))
         if measured:
             got = [r.measured_final for r in rs if r.measured_final is not None]
             m = np.array([[g.completed_area, g.rmse * 1e3] for g in got]) if got else np.full((1, 2), np.nan)
-            mm, ms = m.mean(0), m.std(0)
-            cells.insert(1, f"{mm[0]:.3f} ± {ms[0]:.3f}")
-            cells.insert(4, f"{mm[1]:.3f} ± {ms[1]:.3f}")
+            cells.insert(1, mean_sd(m[:, 0]))
+            cells.insert(4, mean_sd(m[:, 1]))
             cells.append(f"{np.mean([r.actions_used for r in rs]):.1f}")
         loops = f" {', '.join(sorted({r.loop for r in rs}))} |" if measured else ""
         lines.append(f"| {p} | {' | '.join(cells)} | {len(rs)} | {plan:.2f} |{loops}")

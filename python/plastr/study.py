@@ -42,6 +42,7 @@ from .experiment import make_planner, planner_seed, resolve_scenarios, run_exper
 from .loop import belief_scene
 from .loop import record as record_pairs
 from .records import Record, load_scene
+from .report import mean_sd
 from .world import WorldSpec
 
 __all__ = [
@@ -284,11 +285,6 @@ def run_study(
     return study
 
 
-def _mean_sd(values: Sequence[float]) -> str:
-    a = np.asarray(values, dtype=float)
-    return f"{a.mean():.3f} ± {a.std():.3f}"
-
-
 def _paired(a: Sequence[Record], b: Sequence[Record]) -> Tuple[float, float, int]:
     """Mean and standard error of a's final completed area minus b's, over the
     (scenario, seed) both ran; n the pairs (se NaN below 2)."""
@@ -319,15 +315,15 @@ def table(rows: Dict[str, List[Record]], ceiling: Optional[Dict[str, List[Record
         if not rs:
             continue
         measured = [r.measured_final for r in rs if r.measured_final is not None]
-        seen_c = _mean_sd([m.completed_area for m in measured]) if measured else "—"
-        seen_e = _mean_sd([m.rmse * 1e3 for m in measured]) if measured else "—"
+        seen_c = mean_sd([m.completed_area for m in measured]) if measured else "—"
+        seen_e = mean_sd([m.rmse * 1e3 for m in measured]) if measured else "—"
         dist = float(np.mean([r.trowel_distance for r in rs]))
         used = sum(r.actions_used for r in rs)
         plan = sum(r.plan_seconds for r in rs) / max(1, used)
         loops = ", ".join(sorted({r.loop for r in rs}))
         lines.append(
-            f"| {label} | {loops} | {_mean_sd([r.final.completed_area for r in rs])} | {seen_c} "
-            f"| {_mean_sd([r.final.rmse * 1e3 for r in rs])} | {seen_e} | {_mean_sd([r.trowel_distance for r in rs])} "
+            f"| {label} | {loops} | {mean_sd([r.final.completed_area for r in rs])} | {seen_c} "
+            f"| {mean_sd([r.final.rmse * 1e3 for r in rs])} | {seen_e} | {mean_sd([r.trowel_distance for r in rs])} "
             f"| {dist / strips_distance:.0%} | {used / len(rs):.1f} | {plan:.2f} | {len(rs)} |"
         )
     ours = [label for label in rows if label.split(" [")[0] == PLASTR and rows[label]]
@@ -365,11 +361,11 @@ def table(rows: Dict[str, List[Record]], ceiling: Optional[Dict[str, List[Record
             c = float(np.mean([r.final.completed_area for r in rs]))
             best = max(best, (label, c), key=lambda t: t[1])
             measured = [r.measured_final for r in rs if r.measured_final is not None]
-            seen_c = _mean_sd([m.completed_area for m in measured]) if measured else "—"
+            seen_c = mean_sd([m.completed_area for m in measured]) if measured else "—"
             loops = ", ".join(sorted({r.loop for r in rs}))
             lines.append(
-                f"| {label} | {loops} | {_mean_sd([r.final.completed_area for r in rs])} | {seen_c} "
-                f"| {_mean_sd([r.trowel_distance for r in rs])} | {np.mean([r.actions_used for r in rs]):.1f} "
+                f"| {label} | {loops} | {mean_sd([r.final.completed_area for r in rs])} | {seen_c} "
+                f"| {mean_sd([r.trowel_distance for r in rs])} | {np.mean([r.actions_used for r in rs]):.1f} "
                 f"| {len(rs)} |"
             )
         lines += ["", f"Ceiling: {best[1]:.3f} completed ({best[0]}, {actions} actions)."]
