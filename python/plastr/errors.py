@@ -16,6 +16,13 @@ keeps working:
   calibration, point cloud or bag that cannot be used.
 - :class:`MotionError` (``PlastrError``, ``ValueError``): a sweep the arm
   cannot execute (unreachable, limits, speeds).
+- :class:`MissingExtraError` (``PlastrError``, ``ImportError``): an optional device
+  library (ur_rtde, pyrealsense2, pyk4a, pinocchio) that is not installed; the message
+  names what to install. Raised when the device is opened, never at import.
+- :class:`DeviceError` (``PlastrError``, ``RuntimeError``): a robot or camera that
+  failed while plastr used it (a protective stop, a lost connection, no frame, a
+  stroke whose force or deviation left its band). The message says what happened and
+  how to go on.
 - :class:`ExperimentError` (``PlastrError``, ``ValueError``): an experiment that
   cannot run as asked (unknown planner, no scenario files, an unreadable scenario, an
   output folder that holds a different experiment). Raised before anything is written.
@@ -36,6 +43,8 @@ __all__ = [
     "ExperimentError",
     "SensingError",
     "MotionError",
+    "MissingExtraError",
+    "DeviceError",
 ]
 
 
@@ -67,3 +76,12 @@ class SensingError(PlastrError, ValueError):
 class MotionError(PlastrError, ValueError):
     """A sweep the arm cannot execute, or no part of it can (also
     ``plastr.robot.MotionError``)."""
+
+
+class MissingExtraError(PlastrError, ImportError):
+    """An optional device library is not installed; the message names what to install."""
+
+
+class DeviceError(PlastrError, RuntimeError):
+    """A robot or camera failed while plastr used it; the message says what happened
+    and how to go on."""
