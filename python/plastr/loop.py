@@ -31,7 +31,7 @@ from .recordings import Pair
 from .scene import Scene
 from .world import World
 
-__all__ = ["Loop", "OnSweep", "closed_loop", "finishing", "run_closed_loop", "record", "belief_scene"]
+__all__ = ["Loop", "Belief", "Prior", "OnSweep", "closed_loop", "finishing", "run_closed_loop", "record", "belief_scene"]
 
 
 class Loop(_core.Loop):
@@ -127,6 +127,117 @@ def run_closed_loop(
 OnSweep = Callable[[ElevationMap, Sweep, ElevationMap, npt.NDArray[np.float64]], None]
 
 
+class Belief:
+    """What the loop believes of the wall, built from the first measurement and kept up
+    to date after every executed sweep as ``loop`` says: the scene planned on (the first
+    measurement with the work area, trowel and ν of ``template``, so the target height
+    stays the one the first measurement fixed), the planner's simulator ``sim`` (under
+    ``model``, refitted with ``calibrate``), the fused estimate (``fusion``), the window
+    of calibration pairs, and the stop rule. The simulated loop (:func:`closed_loop`)
+    and the robot's (:mod:`plastr.trowel`) both run on it; :meth:`resume` rebuilds it
+    after a crash from what was saved, planning on from a new measurement."""
+
+    def __init__(self, first: ElevationMap, template: Scene, loop: Loop, model: Optional[Model] = None) -> None:
+        if not isinstance(loop, Loop):
+            raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
+        self.loop = loop
+        self.planned_on = Scene(first, template.work_area, template.trowel, template.nu)
+        self.sim = Simulator(self.planned_on, model=model)
+        self.fusion = self._fusion(first)
+        self.pairs: List[calibration.Pair] = []
+        self.measured = first
+
+    def _fusion(self, measured: ElevationMap) -> Optional[_core.Fusion]:
+        lp = self.loop
+        return _core.Fusion(measured, lp.camera_sigma, lp.model_sigma, lp.drift_sigma) if lp.fusion else None
+
+    @classmethod
+    def resume(
+        cls,
+        first: ElevationMap,
+        template: Scene,
+        loop: Loop,
+        model: Optional[Model],
+        pairs: Sequence[calibration.Pair],
+        measured: ElevationMap,
+    ) -> "Belief":
+        """The belief of a loop that stopped (a crash, a fault) and goes on: planned on
+        ``first`` as before, under the ``model`` it had fitted, with its calibration
+        ``pairs``, observing ``measured`` (taken now) as a fresh start of the fusion. The
+        trowel buffer the model predicted is not carried over: the arm was retracted
+        and the blade's load is unknown, so the belief starts it empty."""
+        b = cls(first, template, loop, model)
+        b.pairs = list(pairs)[-loop.calibration_window :]
+        b.fusion = b._fusion(measured)
+        b.sim.observe(measured)
+        b.measured = measured
+        return b
+
+    def gauge(self) -> Metrics:
+        """The core's metrics of the last raw measurement against the planned target."""
+        g = self.sim.copy()
+        g.observe(self.measured)
+        return g.metrics()
+
+    def before(self, sweep: Sweep) -> "Prior":
+        """What the update after ``sweep`` needs from before it: the model's buffer, the
+        map planned on and the sweep's footprint."""
+        return Prior(self.sim.buffer, self.sim.elevation_map(), self.sim.footprint(sweep.start, sweep.goal))
+
+    def update(self, sweep: Sweep, prior: "Prior", measured: ElevationMap) -> Optional[calibration.Pair]:
+        """After ``sweep`` was executed and the wall ``measured``: the model's prediction,
+        fused with the measurement (or the measurement alone), becomes the belief; with
+        ``calibrate`` the model is refitted to the window of pairs. Returns the pair kept
+        for the calibration (None without it)."""
+        self.sim.sweep(sweep.start, sweep.goal)  # the buffer (and map) as the model predicts them
+        self.measured = measured
+        if self.fusion is not None:
+            self.fusion.predict(self.sim.elevation_map(), prior.footprint)
+            self.fusion.correct(measured)
+            self.sim.observe(self.fusion.estimate())
+        else:
+            self.sim.observe(measured)
+        if not self.loop.calibrate:
+            return None
+        # the map planned on (the fused estimate, with fusion) and the raw measurement after
+        pair = calibration.Pair(prior.map, sweep, measured, prior.buffer)
+        self.pairs.append(pair)
+        del self.pairs[: -self.loop.calibration_window]  # only the window is ever fitted
+        if len(self.pairs) >= self.loop.calibration_min_pairs:
+            fit = calibration.fit(
+                self.pairs, self.planned_on, start=self.sim.model, evaluations=self.loop.calibration_evaluations
+            )
+            self.sim.model = fit.model
+        return pair
+
+    def observe(self, measured: ElevationMap) -> None:
+        """A measurement with no sweep before it (after an interrupted sweep): the wall
+        is what the camera sees, the fusion starts afresh from it."""
+        self.measured = measured
+        self.fusion = self._fusion(measured)
+        self.sim.observe(measured)
+
+    def stop(self, sweep: Sweep) -> bool:
+        """The stop rule: whether the planned sweep's predicted gain is below what the
+        camera resolves (``Loop.stop_gain`` × ``camera_sigma`` per swept cell)."""
+        trial = self.sim.copy()
+        before = trial.deviation()
+        cells = int(trial.footprint(sweep.start, sweep.goal).sum())
+        trial.sweep(sweep.start, sweep.goal)
+        resolvable = self.loop.stop_gain * self.loop.camera_sigma * cells * self.planned_on.elevation_map.resolution**2
+        return bool(before - trial.deviation() < resolvable)
+
+
+@dataclasses.dataclass(frozen=True)
+class Prior:
+    """The belief just before a sweep: the model's trowel buffer (m³ per bin), the map
+    planned on, the sweep's footprint."""
+
+    buffer: npt.NDArray[np.float64]
+    map: ElevationMap
+    footprint: npt.NDArray[np.bool_]
+
+
 def closed_loop(
     world: World,
     planner: Planner,
@@ -144,56 +255,21 @@ def closed_loop(
     if not isinstance(loop, Loop):
         raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
     planner = finishing(planner, loop)
-    scene = world.scene
     # the target is fixed by the first measurement, as on the robot
-    measured = [world.measure(frames)]  # the last two are used
-    planned_on = Scene(measured[0], scene.work_area, scene.trowel, scene.nu)
-    belief = Simulator(planned_on, model=model)
-    fusion = _core.Fusion(measured[0], loop.camera_sigma, loop.model_sigma, loop.drift_sigma) if loop.fusion else None
-    pairs: List[calibration.Pair] = []
-
-    def gauge() -> Metrics:
-        # the core's metrics of the raw measurement against the belief's (planned) target
-        g = belief.copy()
-        g.observe(measured[-1])
-        return g.metrics()
-
-    gauged = [gauge()]
+    belief = Belief(world.measure(frames), world.scene, loop, model)
+    gauged = [belief.gauge()]
 
     def execute(sweep: Sweep) -> SweepResult:
-        buffer, before = belief.buffer, belief.elevation_map()
-        footprint = belief.footprint(sweep.start, sweep.goal)
+        prior = belief.before(sweep)
         result = world.sweep(sweep.start, sweep.goal)
-        belief.sweep(sweep.start, sweep.goal)  # the buffer (and map) as the model predicts them
-        measured.append(world.measure(frames))
-        del measured[:-2]
-        gauged.append(gauge())
-        if fusion is not None:
-            fusion.predict(belief.elevation_map(), footprint)
-            fusion.correct(measured[-1])
-            belief.observe(fusion.estimate())
-        else:
-            belief.observe(measured[-1])
+        before = belief.measured
+        belief.update(sweep, prior, world.measure(frames))
+        gauged.append(belief.gauge())
         if on_sweep is not None:
-            on_sweep(measured[-2], sweep, measured[-1], buffer)
-        if loop.calibrate:
-            # the map planned on (the fused estimate, with fusion) and the raw measurement after
-            pairs.append(calibration.Pair(before, sweep, measured[-1], buffer))
-            del pairs[: -loop.calibration_window]  # only the window is ever fitted
-        if loop.calibrate and len(pairs) >= loop.calibration_min_pairs:
-            fit = calibration.fit(pairs, planned_on, start=belief.model, evaluations=loop.calibration_evaluations)
-            belief.model = fit.model
+            on_sweep(before, sweep, belief.measured, prior.buffer)
         return result
 
-    def stop(sweep: Sweep) -> bool:
-        trial = belief.copy()
-        before = trial.deviation()
-        cells = int(trial.footprint(sweep.start, sweep.goal).sum())
-        trial.sweep(sweep.start, sweep.goal)
-        resolvable = loop.stop_gain * loop.camera_sigma * cells * planned_on.elevation_map.resolution**2
-        return bool(before - trial.deviation() < resolvable)
-
-    ep = play(planner, belief, actions, execute, world.metrics, progress, stop=stop if loop.stop else None)
+    ep = play(planner, belief.sim, actions, execute, world.metrics, progress, stop=belief.stop if loop.stop else None)
     gauged += [gauged[-1]] * (len(ep.metrics) - len(gauged))  # stopped: the last measurement stands
     return dataclasses.replace(ep, measured_metrics=gauged)
 
