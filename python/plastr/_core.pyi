@@ -51,6 +51,7 @@ __all__ = [
     "ELITE_MECHANISMS",
     "Elites",
     "rotation_vector",
+    "rotation_matrix",
     "table_i",
     "TABLE_I_WITHIN",
 ]
@@ -470,6 +471,7 @@ class PlannerName:
 
 def by_name(name: str, seed: Optional[int] = None, threads: Optional[int] = None, **settings: Any) -> Any: ...
 def rotation_vector(matrix: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
+def rotation_matrix(vector: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
 
 @disjoint_base
 class Robot:

@@ -31,7 +31,17 @@ from .recordings import Pair
 from .scene import Scene
 from .world import World
 
-__all__ = ["Loop", "Belief", "Prior", "OnSweep", "closed_loop", "finishing", "run_closed_loop", "record", "belief_scene"]
+__all__ = [
+    "Loop",
+    "Belief",
+    "Prior",
+    "OnSweep",
+    "closed_loop",
+    "finishing",
+    "run_closed_loop",
+    "record",
+    "belief_scene",
+]
 
 
 class Loop(_core.Loop):

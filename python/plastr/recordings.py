@@ -162,9 +162,10 @@ def load_recordings(folders: Sequence[PathLike]) -> Tuple[List[Pair], List[Scene
     return pairs, scenes
 
 
-def save_pairs(pairs: Sequence[Pair], folder: PathLike) -> List[Path]:
+def save_pairs(pairs: Sequence[Pair], folder: PathLike, start: int = 0) -> List[Path]:
     """Writes each pair as ``folder/pair-NNNNN.npz`` (format in the module docs), each
-    file whole or not at all; returns the paths."""
+    file whole or not at all, numbered from ``start`` (a loop adds its pairs one at a
+    time); returns the paths."""
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -173,7 +174,7 @@ def save_pairs(pairs: Sequence[Pair], folder: PathLike) -> List[Path]:
             raise InvalidTypeError(f"pairs[{i}] must be a plastr.calibration.Pair, got {type(p).__name__}")
         # no buffer (a robot's pairs): an empty array, which loads as None
         buffer = np.asarray(p.buffer if p.buffer is not None else [], dtype=np.float64)
-        path = out / f"pair-{i:05d}.npz"
+        path = out / f"pair-{start + i:05d}.npz"
         buf = io.BytesIO()
         np.savez(
             buf,

@@ -46,7 +46,7 @@ __all__ = [
 EPISODES = "episodes.jsonl"
 #: "sim": the planner's own simulator; "real": the closed loop against the simulated
 #: real world (:func:`plastr.loop.run_closed_loop`)
-WORLDS = ("sim", "real")
+WORLDS = ("sim", "real", "robot")
 
 PathLike = Union[str, "os.PathLike[str]"]
 #: (scenario, planner, seed): what identifies an episode in an experiment
@@ -75,6 +75,10 @@ def _spec_of(doc: Any) -> Optional[WorldSpec]:
 def _world_spec(world: str, spec: Optional[WorldSpec]) -> Optional[WorldSpec]:
     """The world spec a setting of ``world`` holds: the "real" world's (None: the
     default :class:`WorldSpec` ``()``), none for "sim" (it has no world of its own)."""
+    if world == "robot":  # plastr trowel: the simulated world it ran in, if any
+        if spec is not None and not isinstance(spec, WorldSpec):
+            raise InvalidTypeError(f"world_spec must be a plastr.WorldSpec, got {type(spec).__name__}")
+        return spec
     if world != "real":
         if spec is not None:
             raise ExperimentError("a world spec is for the 'real' world; the 'sim' world is the planner's simulator")
@@ -89,7 +93,7 @@ def _world_spec(world: str, spec: Optional[WorldSpec]) -> Optional[WorldSpec]:
 @dataclass(frozen=True)
 class Settings:
     """The settings that decide every episode's results in an experiment, checked once
-    here: sweeps per episode (``actions``), the ``world`` ("sim" or "real"), the
+    here: sweeps per episode (``actions``), the ``world`` ("sim", "real", or "robot": a ``plastr trowel`` run), the
     ``model`` the planner's simulator runs under (None: Algorithm 1), the closed
     loop's parts (``loop``, as :meth:`plastr.Loop.of` reads them; None: the default
     ``Loop()``'s; always "plain" in the "sim" world, which has no measurements) and in
@@ -125,7 +129,7 @@ class Settings:
             raise ExperimentError(f"world must be one of {', '.join(WORLDS)}, got {self.world!r}")
         if self.model is not None and not isinstance(self.model, Model):
             raise InvalidTypeError(f"model must be a plastr.Model, got {type(self.model).__name__}")
-        if self.world == "real":
+        if self.world in ("real", "robot"):
             loop = (Loop() if self.loop is None else Loop.of(self.loop)).parts  # checked, in its one spelling
             paper = Loop.of("plain" if self.paper_loop is None else self.paper_loop).parts
         else:

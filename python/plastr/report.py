@@ -23,11 +23,12 @@ import csv
 import io
 import math
 from pathlib import Path
-from typing import Any, Dict, List, Sequence
+from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
+from ._core import ElevationMap
 from ._files import atomic_write
 from .records import Record, StateMetrics, load_scene, replay
 
@@ -38,6 +39,7 @@ __all__ = [
     "convergence_figure",
     "progress_curve_figure",
     "progress_figure",
+    "wall_figure",
     "write_all",
     "RESULTS",
     "TABLE",
@@ -210,12 +212,15 @@ def _panels(actions: int) -> List[int]:
     return sorted({0, math.ceil(actions / 4), math.ceil(actions / 2), math.ceil(3 * actions / 4), actions})
 
 
-def progress_figure(record: Record) -> bytes:
-    """Progress pictures of one episode (Figs. 4 and 6) as PNG bytes."""
+def progress_figure(record: Record, states: Optional[Sequence[ElevationMap]] = None) -> bytes:
+    """Progress pictures of one episode (Figs. 4 and 6) as PNG bytes. The states are
+    replayed from the record's sweeps, or with ``states`` (a robot's run: the map
+    measured before each action, then after the last) taken from them, with the
+    measured metrics."""
     from matplotlib.figure import Figure
 
     scene = load_scene(record.source)
-    sim = replay(record, scene)
+    sim: Any = replay(record, scene) if states is None else _Measured(scene, states, record)
     sweeps = record.sweeps
     panels = [a for a in _panels(len(sweeps))]
     x0, y0, x1, y1 = scene.work_area
@@ -271,8 +276,71 @@ def progress_figure(record: Record) -> bytes:
     axes[0].set_ylabel("y [m]", fontsize=8)
     if image is not None:
         fig.colorbar(image, ax=list(axes), shrink=0.8, label="elevation − target [mm]")
-    where = " in the simulated real world" if record.world == "real" else ""
+    where = {"real": " in the simulated real world", "robot": " on the robot (measured)"}.get(record.world, "")
     fig.suptitle(f"{record.planner} on {record.scenario} (seed {record.seed}){where}", fontsize=9)
+    return _png(fig)
+
+
+class _Measured:
+    """A robot run's measured maps standing in for a replay: ``sweep`` steps to the next
+    map, ``metrics`` are the measured ones."""
+
+    def __init__(self, scene: Any, states: Sequence[ElevationMap], record: Record) -> None:
+        from ._core import Simulator
+
+        self.states, self.i = list(states), 0
+        self.metrics_of = record.measured_metrics or record.metrics
+        self.target_height = Simulator(scene).target_height
+
+    def sweep(self, start: Any, goal: Any) -> None:
+        self.i = min(self.i + 1, len(self.states) - 1)
+
+    def metrics(self) -> StateMetrics:
+        return self.metrics_of[min(self.i, len(self.metrics_of) - 1)]
+
+    @property
+    def elevation(self) -> npt.NDArray[np.float64]:
+        out: npt.NDArray[np.float64] = self.states[self.i].data
+        return out
+
+
+def wall_figure(
+    emap: ElevationMap, target_height: float, work_area: Sequence[float], sweeps: Sequence[Any], title: str
+) -> bytes:
+    """The wall as one picture (the map minus the target over the work area, with the
+    sweeps so far, the last ones in colour): what ``plastr trowel`` rewrites after every
+    action for the person beside the robot."""
+    from matplotlib.figure import Figure
+
+    x0, y0, x1, y1 = work_area
+    ex0, ey0, ex1, ey1 = emap.extent
+    fig = Figure(figsize=(7.0, 7.0 * (ey1 - ey0) / max(ex1 - ex0, 1e-9) + 0.8), layout="constrained")
+    ax = fig.subplots()
+    image = ax.imshow(
+        (emap.data - target_height) * 1e3,
+        origin="lower",
+        extent=(ex0, ex1, ey0, ey1),
+        cmap="RdBu_r",
+        vmin=-ERROR_RANGE_MM,
+        vmax=ERROR_RANGE_MM,
+        interpolation="nearest",
+    )
+    ax.add_patch(_rectangle(x0, y0, x1, y1))
+    for i, s in enumerate(sweeps):
+        recent = i >= len(sweeps) - 3
+        ax.annotate(
+            "",
+            xy=s.goal,
+            xytext=s.start,
+            arrowprops=dict(arrowstyle="-|>", lw=1.6 if recent else 0.6, color="magenta" if recent else "0.45"),
+        )
+        if recent:
+            ax.text(s.start[0], s.start[1], str(i + 1), fontsize=8, color="magenta")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title, fontsize=9)
+    fig.colorbar(image, ax=ax, shrink=0.8, label="elevation − target [mm]")
     return _png(fig)
 
 
@@ -282,9 +350,16 @@ def _rectangle(x0: float, y0: float, x1: float, y1: float) -> Any:
     return Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=0.8, ls="--", color="k")
 
 
-def write_all(out: Path, records: Sequence[Record], planners: Sequence[str], pictures: bool = True) -> None:
+def write_all(
+    out: Path,
+    records: Sequence[Record],
+    planners: Sequence[str],
+    pictures: bool = True,
+    states: Optional[Dict[Any, Sequence[ElevationMap]]] = None,
+) -> None:
     """Writes results.csv and table.md, and with ``pictures`` convergence.png and a
-    progress picture per planner (its first record)."""
+    progress picture per planner (its first record; ``states``: the measured maps of a
+    robot's run, by record key, see :func:`progress_figure`)."""
     out = Path(out)
     atomic_write(out / RESULTS, results_csv(records).encode())
     atomic_write(out / TABLE, table_markdown(records, planners).encode())
@@ -292,4 +367,4 @@ def write_all(out: Path, records: Sequence[Record], planners: Sequence[str], pic
         return
     atomic_write(out / CONVERGENCE, convergence_figure(records, planners))
     for p, rs in _by_planner(records, planners).items():
-        atomic_write(out / progress_name(p), progress_figure(rs[0]))
+        atomic_write(out / progress_name(p), progress_figure(rs[0], (states or {}).get(rs[0].key)))

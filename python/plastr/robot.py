@@ -31,7 +31,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from importlib import resources
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -442,13 +442,34 @@ def reachability(
 class Executable:
     """Wraps a planner so that it plans only sweeps the arm can execute: a planned
     sweep whose motion fails is cut to its longest executable stretch (sampled every
-    ``step`` m along it); :class:`MotionError` if none is at least a cell long."""
+    ``step`` m along it); :class:`MotionError` if none is at least a cell long.
+    ``accept(motion)``, if given, names what else stands in the way of a motion (the
+    safety envelope, :mod:`plastr.safety`): its problems count as the motion's own, so
+    a sweep the envelope refuses is shortened the same way and never executed.
+    ``motion``: :func:`plan_motion`'s speeds and approach (a cell's)."""
 
-    def __init__(self, planner: Planner, robot: Robot, surface: npt.ArrayLike, step: float = 0.02) -> None:
+    def __init__(
+        self,
+        planner: Planner,
+        robot: Robot,
+        surface: npt.ArrayLike,
+        step: float = 0.02,
+        accept: Optional[Callable[[Motion], List[str]]] = None,
+        **motion: float,
+    ) -> None:
         if not callable(getattr(planner, "plan", None)):
             raise InvalidTypeError(f"planner must have a plan(sim) method, got {type(planner).__name__}")
+        if accept is not None and not callable(accept):
+            raise InvalidTypeError(f"accept must be callable, got {type(accept).__name__}")
         step = _args.real(step, "step", positive=True)
         self.planner, self.robot, self.surface, self.step = planner, robot, _args.pose(surface, "surface"), step
+        self.accept = accept
+        unknown = sorted(set(motion) - {"stroke_speed", "approach", "approach_speed", "dt"})
+        if unknown:
+            raise InvalidValueError(
+                f"unknown motion setting {unknown[0]!r} (stroke_speed, approach, approach_speed, dt)"
+            )
+        self.motion_settings = motion
         self.name = f"{getattr(planner, 'name', type(planner).__name__)}+executable"
         self.last_motion: Optional[Motion] = None
 
@@ -458,7 +479,10 @@ class Executable:
 
     def motion(self, sim: Simulator, sweep: Sweep) -> Motion:
         pitch = sim.pitch_for(sweep.start, sweep.goal)
-        return plan_motion(self.robot, self.surface, sweep, pitch, sim.target_height)
+        m = plan_motion(self.robot, self.surface, sweep, pitch, sim.target_height, **self.motion_settings)
+        if m.ok and self.accept is not None:
+            m.problems.extend(self.accept(m))
+        return m
 
     def plan(self, sim: Simulator) -> Sweep:
         sweep: Sweep = self.planner.plan(sim)

@@ -168,3 +168,18 @@ pub fn rotation_vector<'py>(py: Python<'py>, matrix: &Bound<'_, PyAny>) -> PyRes
     let v = crate::robot::rotation_vector(&m)?;
     Ok(PyArray1::from_vec(py, vec![v.x, v.y, v.z]))
 }
+
+/// The 3×3 rotation matrix of a rotation vector (axis × angle, rad): the inverse of
+/// [`rotation_vector`], for URScript poses read back from an arm.
+#[pyfunction]
+pub fn rotation_matrix<'py>(py: Python<'py>, vector: &Bound<'_, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let a = convert::vector(vector, "vector")?;
+    if a.len() != 3 {
+        return Err(super::errors::value_error(format!(
+            "vector must be 3 numbers, got {}",
+            a.len()
+        )));
+    }
+    let r = nalgebra::Rotation3::new(nalgebra::Vector3::new(a[0], a[1], a[2]));
+    matrix(py, 3, 3, |i, j| r.matrix()[(i, j)])
+}

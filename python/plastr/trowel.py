@@ -1,0 +1,622 @@
+"""Trowelling a wall with a robot: the sense–plan–execute loop of ``plastr trowel``.
+
+Every action: **sense** (the arm at the cell's posture out of the camera's view, the
+camera's frames recorded), **ingest** (:func:`plastr.sensing.depth_to_elevation` onto
+the cell's grid), **check** the measurement against the prediction (a hand in the
+picture, a fallen blob: more than ``surprise_share`` of the swept cells further than
+``surprise_sigmas`` × the one-step error the loop expects, √(model_sigma² +
+camera_sigma²), stops the run), **fuse** and refit (:class:`plastr.loop.Belief`, the
+closed loop's own code), **plan** (the planner on the belief, the stop rule),
+**check** the sweep's motion (reach, joint limits and speeds, the safety envelope;
+a sweep that fails is shortened or re-planned), **execute** it as a force-controlled
+stroke (:class:`plastr.arms.UrArm`), and **record** the pair.
+
+The run folder (``out``), written as the run goes, each file whole or not at all:
+
+- ``run.json``: what was asked (the cell, robot, camera, planner, seed, actions, loop,
+  model, frames, the fault thresholds); a resume reads it.
+- ``state.json``: the actions so far (each sweep, its status "done" or "interrupted"
+  with how far it got and why, its predicted and measured gain, distance, time), the
+  metrics after each action, the model in use, the run's status ("running",
+  "stopped", "faulted", "finished") and the last fault. Rewritten after every action.
+- ``maps/map-NNNNN.npz``: the measured map before action N+1 (``map-00000`` the first;
+  a scenario file, so ``plastr.Scene.load`` reads it).
+- ``pairs/``: a recording (``scene.npz`` and one ``pair-NNNNN.npz`` per executed sweep,
+  the maps measured before and after it and the buffer the model predicted), what
+  ``plastr calibrate out/pairs`` reads.
+- ``frames/``: every capture (:func:`plastr.cameras.record_frames`), so ``--camera
+  folder:out/frames`` replays the run's measurements.
+- ``motions/motion-NNNNN.json`` (:meth:`plastr.robot.Motion.to_json`) and
+  ``strokes/stroke-NNNNN.json`` (the controller's commands, the deviations and forces
+  read back every period, :class:`plastr.arms.Stroke`).
+- ``episodes.jsonl``, ``results.csv``, ``table.md``, ``convergence.png``,
+  ``progress-<planner>.png``: the report ``plastr experiment`` writes, of this one
+  episode (the metrics measured by the camera; with the simulated world also the true
+  ones), and ``progress.png``, the wall now, rewritten after every action so a person
+  beside the robot can watch it.
+
+A fault (Ctrl-C, a protective stop, a lost connection, a camera without a frame, a
+surprising measurement) stops the arm, saves the state with the fault and raises
+:class:`plastr.errors.DeviceError` (``KeyboardInterrupt`` for Ctrl-C) saying what
+happened and how to go on: ``plastr trowel --resume out/``. A sweep cut off
+mid-stroke is recorded as interrupted, with how far the blade got, and never
+repeated: the resumed run measures the wall again and plans from what the camera sees.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from . import __version__, report
+from ._core import ElevationMap, Metrics, Model, Sweep
+from ._files import atomic_write
+from .arms import Stroke, UrArm
+from .cell import Cell
+from .episode import Episode
+from .errors import DeviceError, InvalidTypeError, InvalidValueError, MotionError, PlastrError
+from .loop import Belief, Loop, finishing
+from .planners import planner as make_planner
+from .recordings import SCENE_FILE, Pair, load_pairs, save_pairs
+from .records import Record, Settings, StateMetrics
+from .robot import Executable, Motion, Robot, plan_motion
+from .sensing import depth_to_elevation, median_depth
+from .world import World
+
+__all__ = ["RUN_FILE", "STATE_FILE", "Trowelling", "trowel", "resume"]
+
+RUN_FILE = "run.json"
+STATE_FILE = "state.json"
+RUN_FORMAT = "plastr-trowel"
+#: A measurement further than this many one-step errors from the prediction ...
+SURPRISE_SIGMAS = 6.0
+#: ... in more than this share of the swept cells stops the run.
+SURPRISE_SHARE = 0.2
+
+
+class _Kicker:
+    """Feeds the controller's watchdog from a thread while plastr plans or senses (the
+    arm stands still then; nothing else talks to the controller)."""
+
+    def __init__(self, arm: UrArm) -> None:
+        self.arm = arm
+        self.period = 0.5 / arm.watchdog
+        self._stop = threading.Event()
+        self._thread: Optional[threading.Thread] = None
+
+    def __enter__(self) -> "_Kicker":
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.period):
+            try:
+                self.arm.kick()
+            except Exception:  # the next command will meet the failure and report it
+                return
+
+    def __exit__(self, *exc: Any) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+
+
+@dataclass
+class _Action:
+    sweep: Sweep
+    status: str
+    fraction: float
+    reason: str
+    predicted_gain: float
+    measured_gain: float
+    seconds: float
+
+    def to_json(self) -> Dict[str, Any]:
+        return {
+            "sweep": list(self.sweep.as_tuple()),
+            "status": self.status,
+            "fraction": self.fraction,
+            "reason": self.reason,
+            "predicted_gain": self.predicted_gain,
+            "measured_gain": self.measured_gain,
+            "seconds": self.seconds,
+        }
+
+    @classmethod
+    def from_json(cls, d: Dict[str, Any]) -> "_Action":
+        s = d["sweep"]
+        return cls(
+            Sweep((s[0], s[1]), (s[2], s[3])),
+            d["status"],
+            d["fraction"],
+            d["reason"],
+            d["predicted_gain"],
+            d["measured_gain"],
+            d["seconds"],
+        )
+
+
+def _map_npz(m: ElevationMap, work_area: Sequence[float]) -> bytes:
+    buf = io.BytesIO()
+    np.savez(
+        buf,
+        elevation=m.data,
+        resolution=np.float64(m.resolution),
+        origin=np.asarray(m.origin, dtype=np.float64),
+        work_area=np.asarray(work_area, dtype=np.float64),
+    )
+    return buf.getvalue()
+
+
+def _load_map(path: Path) -> ElevationMap:
+    with np.load(path, allow_pickle=False) as z:
+        return ElevationMap(np.asarray(z["elevation"]), float(z["resolution"]), tuple(float(v) for v in z["origin"]))
+
+
+class Trowelling:
+    """One ``plastr trowel`` run (see the module): ``arm`` (:class:`plastr.arms.UrArm`),
+    ``camera`` (:mod:`plastr.cameras`), the ``cell``, the planner ``planner_name`` with
+    ``seed``, ``actions`` sweeps at most, the closed ``loop`` (default :class:`Loop`
+    ``()``), the starting ``model`` (None: Algorithm 1), ``frames`` per measurement,
+    into the folder ``out``. ``world``: the simulated world, when the robot and camera
+    are simulated (the records then hold its true metrics as well). ``say`` is told of
+    the progress."""
+
+    def __init__(
+        self,
+        cell: Cell,
+        arm: UrArm,
+        camera: Any,
+        out: Path,
+        run: Dict[str, Any],
+        world: Any = None,
+        robot: Optional[Robot] = None,
+        accept: Optional[Callable[[Motion, ElevationMap], List[str]]] = None,
+        say: Callable[[str], None] = print,
+    ) -> None:
+        self.cell, self.arm, self.camera, self.out, self.run = cell, arm, camera, Path(out), run
+        self.world, self.say = world, say
+        self.robot = robot or Robot.ur10(tool=cell.tool)
+        self.accept = accept
+        self.loop = Loop.of(run["loop"])
+        self.planner = finishing(make_planner(run["planner"], seed=run["seed"], threads=run.get("threads")), self.loop)
+        self.actions: List[_Action] = []
+        self.metrics: List[Metrics] = []
+        self.measured_metrics: List[Metrics] = []
+        self.plan_seconds = 0.0
+        self.captures = 0
+        self.belief: Optional[Belief] = None
+        self.status = "running"
+        self.fault = ""
+
+    # -- sensing ---------------------------------------------------------------------
+    def sense(self) -> ElevationMap:
+        """The arm out of the camera's view, ``frames`` depth images, recorded and
+        ingested onto the cell's grid."""
+        from .cameras import record_frames
+
+        self.arm.move_to(self.cell.sense_q)
+        with _Kicker(self.arm):
+            frames = self.camera.capture(self.run["frames"])
+            record_frames(self.out / "frames", self.captures, frames, self.camera.model)
+            self.captures += 1
+            g = self.cell.grid
+            emap, _ = depth_to_elevation(
+                median_depth(frames), self.camera.model, self.cell.camera_pose, g.resolution, g.origin, g.shape
+            )
+        return emap
+
+    def truth(self, belief: Belief) -> Metrics:
+        return self.world.metrics() if self.world is not None else belief.gauge()
+
+    # -- the run ---------------------------------------------------------------------
+    def start(self) -> Episode:
+        self.out.mkdir(parents=True, exist_ok=True)
+        for d in ("maps", "pairs", "frames", "motions", "strokes"):
+            (self.out / d).mkdir(exist_ok=True)
+        atomic_write(self.out / RUN_FILE, (json.dumps(self.run, indent=1) + "\n").encode())
+        self.arm.start()
+        first = self.sense()
+        scene = self.cell.scene(first)
+        buf = io.BytesIO()
+        scene.save(buf)
+        atomic_write(self.out / "pairs" / SCENE_FILE, buf.getvalue())
+        atomic_write(self.out / "maps" / "map-00000.npz", _map_npz(first, self.cell.work_area))
+        model = Model(**self.run["model"]) if self.run.get("model") else None
+        self.belief = Belief(first, scene, self.loop, model)
+        self.metrics = [self.truth(self.belief)]
+        self.measured_metrics = [self.belief.gauge()]
+        self._save()
+        return self._go()
+
+    def resume(self) -> Episode:
+        """Goes on from the saved state: the wall measured again, planning from it."""
+        state = json.loads((self.out / STATE_FILE).read_text())
+        self.actions = [_Action.from_json(a) for a in state["actions"]]
+        self.metrics = [_metrics(m) for m in state["metrics"]]
+        self.measured_metrics = [_metrics(m) for m in state["measured_metrics"]]
+        self.plan_seconds = state["plan_seconds"]
+        self.captures = state["captures"]
+        model = Model(**state["model"]) if state.get("model") else None
+        first = _load_map(self.out / "maps" / "map-00000.npz")
+        scene = self.cell.scene(first)
+        pairs = load_pairs(self.out / "pairs") if any((self.out / "pairs").glob("pair-*.npz")) else []
+        self.arm.start()
+        measured = self.sense()
+        self.belief = Belief.resume(first, scene, self.loop, model, pairs, measured)
+        self.say(f"resuming after action {len(self.actions)} ({state['status']}: {state.get('fault') or 'no fault'})")
+        self.status, self.fault = "running", ""
+        return self._go()
+
+    def _go(self) -> Episode:
+        try:
+            self._actions()
+        except BaseException as e:  # noqa: B036 - Ctrl-C too: save, then say how to go on
+            self.status = "faulted"
+            self.fault = str(e) or type(e).__name__
+            self.arm.stop()
+            self._save()
+            how = f"the state is saved; after fixing it, go on with: plastr trowel --resume {self.out}"
+            if isinstance(e, KeyboardInterrupt):
+                self.fault = "interrupted (Ctrl-C)"
+                self._save()
+                raise
+            if isinstance(e, PlastrError) and not isinstance(e, (InvalidValueError, InvalidTypeError)):
+                raise DeviceError(f"{e}; {how}") from e
+            raise
+        self._save()
+        self._report()
+        return self.episode()
+
+    def _actions(self) -> None:
+        assert self.belief is not None
+        b = self.belief
+        c = self.cell
+        executable = Executable(
+            self.planner,
+            self.robot,
+            c.surface,
+            accept=self._accept,
+            stroke_speed=c.stroke_speed,
+            approach=c.approach,
+            approach_speed=c.approach_speed,
+        )
+        executable.reset()  # as every episode: the planner's warm start belongs to one run
+        finished = getattr(self.planner, "finished", None)
+        while len(self.actions) < self.run["actions"]:
+            if finished is not None and finished(b.sim):
+                self.status = "finished"
+                return
+            t = time.perf_counter()
+            with _Kicker(self.arm):
+                try:
+                    sweep = executable.plan(b.sim)
+                except MotionError as e:
+                    self.status, self.fault = "stopped", f"no executable sweep: {e}"
+                    return
+            self.plan_seconds += time.perf_counter() - t
+            if self.loop.stop and b.stop(sweep):
+                self.status = "stopped"
+                return
+            motion = executable.last_motion
+            assert motion is not None
+            self._act(sweep, motion)
+        self.status = "finished"
+
+    def _act(self, sweep: Sweep, motion: Motion) -> None:
+        assert self.belief is not None
+        b = self.belief
+        i = len(self.actions)
+        t0 = time.perf_counter()
+        prior = b.before(sweep)
+        predicted = b.sim.copy()
+        dev0 = predicted.deviation()
+        predicted.sweep(sweep.start, sweep.goal)
+        predicted_gain = dev0 - predicted.deviation()
+        atomic_write(self.out / "motions" / f"motion-{i:05d}.json", motion.to_json().encode())
+        top = float(np.max(np.where(prior.footprint, prior.map.data, -np.inf), initial=b.sim.target_height))
+        calls = len(getattr(self.arm.c, "calls", []))
+        before_measured = b.measured
+        try:
+            stroke = self.arm.execute(motion, top)
+        except BaseException as e:  # noqa: B036 - the sweep is recorded as interrupted first
+            stroke = getattr(e, "stroke", None) or Stroke(status="fault", reason=str(e))
+            self._stroke_file(i, stroke, calls)
+            self.actions.append(
+                _Action(sweep, "interrupted", stroke.fraction, stroke.reason or str(e), predicted_gain, 0.0, 0.0)
+            )
+            self.metrics.append(self.metrics[-1])
+            self.measured_metrics.append(self.measured_metrics[-1])
+            raise
+        self._stroke_file(i, stroke, calls)
+        measured = self.sense()
+        surprise = self._surprise(predicted.elevation_map(), measured, prior.footprint)
+        b.update(sweep, prior, measured)
+        g = b.sim.copy()  # the fall of Σ |G − T|·ρ² between the raw measurements
+        g.observe(before_measured)
+        measured_gain = g.deviation()
+        g.observe(measured)
+        measured_gain -= g.deviation()
+        save_pairs([Pair(before_measured, sweep, measured, prior.buffer)], self.out / "pairs", start=self._pairs())
+        atomic_write(self.out / "maps" / f"map-{i + 1:05d}.npz", _map_npz(measured, self.cell.work_area))
+        self.actions.append(_Action(sweep, "done", 1.0, "", predicted_gain, measured_gain, time.perf_counter() - t0))
+        self.metrics.append(self.truth(b))
+        self.measured_metrics.append(b.gauge())
+        self._save()
+        m = self.measured_metrics[-1]
+        cm3 = 1e6
+        self.say(
+            f"action {i + 1}/{self.run['actions']}: sweep {tuple(round(v, 3) for v in sweep.as_tuple())} m, "
+            f"gain predicted {predicted_gain * cm3:.1f} cm³ measured {measured_gain * cm3:.1f} cm³, "
+            f"measured {m.completed_area:.1%} done RMSE {m.rmse * 1e3:.2f} mm, "
+            f"distance {self.metrics[-1].trowel_distance:.2f} m, {time.perf_counter() - t0:.1f} s"
+        )
+        self._picture()
+        if surprise:
+            raise DeviceError(f"after action {i + 1} the measurement is far from the prediction: {surprise}")
+
+    def _surprise(self, predicted: ElevationMap, measured: ElevationMap, footprint: np.ndarray) -> str:
+        lp = self.loop
+        sigma = float(np.hypot(lp.model_sigma, lp.camera_sigma))
+        cells = footprint.astype(bool)
+        if not cells.any():
+            return ""
+        far = np.abs(measured.data - predicted.data)[cells] > self.run["surprise_sigmas"] * sigma
+        share = float(far.mean())
+        if share <= self.run["surprise_share"]:
+            return ""
+        return (
+            f"{share:.0%} of the swept cells are more than {self.run['surprise_sigmas'] * sigma * 1e3:.1f} mm off "
+            f"(at most {self.run['surprise_share']:.0%} may be): something in the picture (a hand, a tool) or plaster "
+            "that fell; look at progress.png and the wall"
+        )
+
+    def _accept(self, motion: Motion) -> List[str]:
+        if self.accept is None:
+            return []
+        assert self.belief is not None
+        return self.accept(motion, self.belief.sim.elevation_map())
+
+    def _pairs(self) -> int:
+        return len(list((self.out / "pairs").glob("pair-*.npz")))
+
+    def _stroke_file(self, i: int, stroke: Stroke, calls_before: int) -> None:
+        calls = getattr(self.arm.c, "calls", [])[calls_before:]
+        doc = {"stroke": stroke.to_json(), "commands": [[n, _plain(a)] for n, a in calls]}
+        atomic_write(self.out / "strokes" / f"stroke-{i:05d}.json", json.dumps(doc).encode())
+
+    # -- state and report ------------------------------------------------------------
+    def _save(self) -> None:
+        assert self.belief is not None
+        state = {
+            "format": RUN_FORMAT,
+            "status": self.status,
+            "fault": self.fault,
+            "actions": [a.to_json() for a in self.actions],
+            "metrics": [StateMetrics.of(m).as_dict() for m in self.metrics],
+            "measured_metrics": [StateMetrics.of(m).as_dict() for m in self.measured_metrics],
+            "plan_seconds": self.plan_seconds,
+            "captures": self.captures,
+            "model": self.belief.sim.model.as_dict(),
+        }
+        if isinstance(self.world, LoggedWorld):  # the simulated world, to rebuild on resume
+            state["world_log"] = self.world.log
+        atomic_write(self.out / STATE_FILE, (json.dumps(state, indent=1) + "\n").encode())
+
+    def episode(self) -> Episode:
+        assert self.belief is not None
+        done = [a for a in self.actions]
+        pad = self.run["actions"] - len(self.metrics) + 1
+        return Episode(
+            planner=self.run["planner"],
+            sweeps=[a.sweep for a in done],
+            results=[],
+            metrics=self.metrics + [self.metrics[-1]] * pad,
+            trowel_distance=self.metrics[-1].trowel_distance,
+            plan_seconds=self.plan_seconds,
+            simulator=self.belief.sim,
+            actions_used=len(done),
+            measured_metrics=self.measured_metrics + [self.measured_metrics[-1]] * pad,
+        )
+
+    def record(self) -> Record:
+        ep = self.episode()
+        spec = getattr(self.world, "spec", None)
+        settings = Settings(self.run["actions"], "robot", None, self.loop.parts, world_spec=spec)
+        name = self.out.name
+        return Record.of(
+            ep,
+            name,
+            str(self.out / "maps" / "map-00000.npz"),
+            self.run["planner"],
+            self.run["seed"],
+            self.run["seed"],
+            settings,
+            self.run.get("threads") or 0,
+        )
+
+    def _picture(self) -> None:
+        assert self.belief is not None
+        png = report.wall_figure(
+            self.belief.measured,
+            self.belief.sim.target_height,
+            self.cell.work_area,
+            [a.sweep for a in self.actions],
+            f"{self.run['planner']} after {len(self.actions)} actions (measured)",
+        )
+        atomic_write(self.out / "progress.png", png)
+
+    def _report(self) -> None:
+        rec = self.record()
+        atomic_write(self.out / "episodes.jsonl", (json.dumps(rec.to_json()) + "\n").encode())
+        maps = [_load_map(p) for p in sorted((self.out / "maps").glob("map-*.npz"))]
+        report.write_all(
+            self.out, [rec], [rec.planner], pictures=self.run.get("pictures", True), states={rec.key: maps}
+        )
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    return v
+
+
+def _metrics(d: Dict[str, float]) -> Any:
+    return StateMetrics(**d)
+
+
+def trowel(
+    cell: Cell,
+    arm: UrArm,
+    camera: Any,
+    out: Path,
+    planner: str = "plastr",
+    actions: int = 20,
+    seed: int = 0,
+    loop: Optional[Loop] = None,
+    model: Optional[Model] = None,
+    frames: int = 1,
+    threads: Optional[int] = None,
+    world: Any = None,
+    accept: Optional[Callable[[Motion, ElevationMap], List[str]]] = None,
+    surprise_sigmas: float = SURPRISE_SIGMAS,
+    surprise_share: float = SURPRISE_SHARE,
+    pictures: bool = True,
+    say: Callable[[str], None] = print,
+    spec: Optional[Dict[str, str]] = None,
+) -> Episode:
+    """A fresh run into ``out`` (which must not hold one): see :class:`Trowelling`."""
+    out = Path(out)
+    if (out / RUN_FILE).exists():
+        raise InvalidValueError(
+            f"{out} holds a trowelling run already: resume it (--resume {out}) or give a new folder"
+        )
+    if isinstance(actions, bool) or not isinstance(actions, int) or actions < 1:
+        raise InvalidValueError(f"actions must be an int >= 1, got {actions!r}")
+    if loop is not None and not isinstance(loop, Loop):
+        raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
+    run = {
+        "format": RUN_FORMAT,
+        "plastr": __version__,
+        "cell": cell.to_json(),
+        "planner": planner,
+        "seed": int(seed),
+        "actions": actions,
+        "loop": (loop or Loop()).parts,
+        "model": model.as_dict() if model is not None else None,
+        "frames": int(frames),
+        "threads": threads,
+        "surprise_sigmas": float(surprise_sigmas),
+        "surprise_share": float(surprise_share),
+        "pictures": bool(pictures),
+        **(spec or {}),
+    }
+    make_planner(planner)  # an unknown planner fails before the arm moves
+    return Trowelling(cell, arm, camera, out, run, world=world, accept=accept, say=say).start()
+
+
+def read_run(out: Path) -> Dict[str, Any]:
+    """The ``run.json`` of a run folder (what :func:`resume` goes on with)."""
+    p = Path(out) / RUN_FILE
+    if not p.exists():
+        raise InvalidValueError(f"{out} holds no trowelling run ({RUN_FILE} missing)")
+    run: Dict[str, Any] = json.loads(p.read_text())
+    if run.get("format") != RUN_FORMAT:
+        raise InvalidValueError(f"{p} is not a plastr trowel run")
+    return run
+
+
+def resume(
+    out: Path,
+    arm: UrArm,
+    camera: Any,
+    world: Any = None,
+    accept: Optional[Callable[[Motion, ElevationMap], List[str]]] = None,
+    say: Callable[[str], None] = print,
+) -> Episode:
+    """Goes on with the run in ``out`` after a crash or a fault (see the module)."""
+    run = read_run(out)
+    cell = Cell.from_json(run["cell"], str(Path(out) / RUN_FILE))
+    return Trowelling(cell, arm, camera, Path(out), run, world=world, accept=accept, say=say).resume()
+
+
+class LoggedWorld(World):
+    """The simulated world of a run, keeping the log of what changed it or drew from its
+    random stream (each sweep, each capture) in order, so a resumed run in a new
+    process rebuilds it exactly (:meth:`replayed`): the simulated robot's resume then
+    meets the wall it left. A :class:`plastr.World` wrapping ``world``: everything but
+    ``sweep`` and ``sense`` is the wrapped world's."""
+
+    def __init__(self, world: World, log: Optional[List[List[Any]]] = None) -> None:  # noqa: B027
+        if not isinstance(world, World):
+            raise InvalidTypeError(f"world must be a plastr.World, got {type(world).__name__}")
+        self.world = world
+        self.log: List[List[Any]] = log if log is not None else []
+
+    def sweep(self, start: Sequence[float], goal: Sequence[float]) -> Any:
+        self.log.append(["sweep", [float(v) for v in start], [float(v) for v in goal]])
+        return self.world.sweep(start, goal)
+
+    def sense(self, frames: int = 1) -> Any:
+        self.log.append(["sense", int(frames)])
+        return self.world.sense(frames)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.world, name)
+
+    @classmethod
+    def replayed(cls, world: Any, log: Sequence[Sequence[Any]]) -> "LoggedWorld":
+        """``world`` (fresh, with the run's seed) brought to where the log left it."""
+        for entry in log:
+            if entry[0] == "sweep":
+                world.sweep(tuple(entry[1]), tuple(entry[2]))
+            else:
+                world.sense(int(entry[1]))
+        return cls(world, [list(e) for e in log])
+
+
+def open_devices(
+    robot: str,
+    camera: str,
+    cell: Cell,
+    world: Any = None,
+    dry_run: bool = False,
+    faults: Sequence[Any] = (),
+) -> "tuple[UrArm, Any]":
+    """The arm and the camera of the command line's specs (:func:`plastr.arms.open_robot`,
+    :func:`plastr.cameras.open_camera`) for ``cell``; ``world`` is the simulated world
+    the ``sim`` robot trowels and the ``world`` camera sees."""
+    from .arms import open_robot
+    from .cameras import open_camera
+
+    tool_robot = Robot.ur10(tool=cell.tool)
+    controller, _ = open_robot(
+        robot, world=world, surface=cell.surface, robot=tool_robot, dry_run=dry_run, faults=faults
+    )
+    arm = UrArm(
+        controller,
+        cell.surface,
+        cell.stroke,
+        cell.tool,
+        (cell.payload_mass, cell.payload_cog),
+        cell.speed_slider,
+        cell.watchdog,
+    )
+    cam = open_camera(camera, world=world)
+    return arm, cam
+
+
+__all__ += ["read_run", "LoggedWorld", "open_devices"]
