@@ -45,7 +45,7 @@ import math
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -57,7 +57,7 @@ from .arms import StrokeSettings
 from .errors import InvalidTypeError, InvalidValueError
 from .robot import UR10_HOME, trowel_tool, wall_pose
 from .scene import Scene
-from .sensing import CameraModel, as_metres, fit_surface_pose, median_depth
+from .sensing import as_metres, fit_surface_pose, median_depth
 
 __all__ = [
     "CELL_FORMAT",

@@ -66,7 +66,7 @@ from .loop import Belief, Loop, finishing
 from .planners import planner as make_planner
 from .recordings import SCENE_FILE, Pair, load_pairs, save_pairs
 from .records import Record, Settings, StateMetrics
-from .robot import Executable, Motion, Robot, plan_motion
+from .robot import Executable, Motion, Robot
 from .sensing import depth_to_elevation, median_depth
 from .world import World
 
