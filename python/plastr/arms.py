@@ -236,6 +236,7 @@ class UrArm:
         self.speed_slider = min(hi, max(lo, _args.real(speed_slider, "speed_slider")))
         self.watchdog = _args.real(watchdog, "watchdog", positive=True)
         self.in_force_mode = False
+        self.halted = True  # stopped (or not moved yet): stop() has nothing to do
         self.normal = self.surface[:3, 2]
 
     # -- session -------------------------------------------------------------------
@@ -262,6 +263,7 @@ class UrArm:
 
     def move_to(self, q: Sequence[float]) -> None:
         self._healthy("moving")
+        self.halted = False
         self._call("moveJ", [float(v) for v in q], self.settings.joint_speed, self.settings.joint_acceleration)
 
     def tcp_pose(self) -> Array:
@@ -301,6 +303,7 @@ class UrArm:
         contact, goal = w["contact"], w["goal"]
         plane_point = contact[:3, 3]  # the edge on the planned plane at the start
         self._healthy("the stroke")
+        self.halted = False
         expect = getattr(self.c, "expect", None)
         if expect is not None:  # the simulated robot without a world: no plaster to meet
             expect(self._height(plane_point), plaster_top)
@@ -403,7 +406,11 @@ class UrArm:
 
     def stop(self) -> None:
         """Stops the arm (``forceModeStop``, ``stopL``) and retracts it along the normal
-        where it still takes commands; never raises (it runs while handling a fault)."""
+        where it still takes commands; never raises (it runs while handling a fault).
+        Once stopped it stays so: a second call sends nothing."""
+        if self.halted:
+            return
+        self.halted = True
         for name, args in (("forceModeStop", ()), ("stopL", (self.settings.acceleration * 4,))):
             if name == "forceModeStop" and not self.in_force_mode:
                 continue
@@ -423,7 +430,10 @@ class UrArm:
 
     # -- helpers -------------------------------------------------------------------
     def _call(self, name: str, *args: Any) -> Any:
-        out = getattr(self.c, name)(*args)
+        try:
+            out = getattr(self.c, name)(*args)
+        except RuntimeError as e:  # what ur_rtde raises: a lost connection, a script that stopped
+            raise DeviceError(f"the robot failed in {name}: {e}") from e
         if out is False and name not in ("moveUntilContact",):
             raise DeviceError(f"the robot refused {name}: check the controller's log and the teach pendant")
         return out

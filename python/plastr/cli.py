@@ -1,18 +1,22 @@
 """The ``plastr`` command line: ``plastr demo``, ``plastr experiment``, ``plastr study``,
-``plastr ingest``, ``plastr record`` and ``plastr calibrate``."""
+``plastr ingest``, ``plastr record``, ``plastr calibrate``, and for a robot ``plastr cell``
+and ``plastr trowel``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
-from typing import Any, List, NoReturn, Optional
+from typing import Any, Dict, List, NoReturn, Optional
+
+import numpy as np
 
 from . import report, scenarios
 from . import study as plastr_study
 from ._core import __version__
 from .errors import ExperimentError, PlastrError
 from .experiment import DEFAULT_PLANNERS, SETTINGS, run_experiment
+from .loop import Loop
 from .planners import PLANNERS, is_planner
 from .records import EPISODES, Record, StateMetrics
 
@@ -215,6 +219,127 @@ def calibrate(args: argparse.Namespace) -> int:
         print(calibration.accuracy(held, held_scenes, f.model))
     calibration.save_model(f.model, args.out, report=f)
     print(f"wrote {args.out}")
+    return 0
+
+
+def _sim_world(sim: Dict[str, Any], log: Optional[List[Any]] = None) -> Any:
+    """The simulated world of a trowel run's ``sim`` settings (suite, scenario, world
+    spec, seed), brought to where ``log`` left it."""
+    from .trowel import LoggedWorld
+    from .world import WorldSpec
+
+    scene = scenarios.builtin(sim["scenario"], sim["suite"])
+    world = WorldSpec.from_json(sim["world_spec"]).world(scene, seed=sim["seed"])
+    return LoggedWorld.replayed(world, log or [])
+
+
+def trowel(args: argparse.Namespace) -> int:
+    """The robot's sense-plan-execute loop (plastr.trowel)."""
+    import json
+
+    from . import trowel as tr
+    from .cell import Cell
+
+    resume = args.resume is not None
+    out = Path(args.resume if resume else args.out)
+    run: Dict[str, Any] = tr.read_run(out) if resume else {}
+    robot = args.robot or run.get("robot") or "sim"
+    camera = args.camera or run.get("camera") or ("world" if robot == "sim" else None)
+    if camera is None:
+        raise ExperimentError("a real robot needs a camera: --camera realsense, k4a, folder:DIR (or world)")
+    sim: Optional[Dict[str, Any]] = run.get("sim")
+    world = None
+    if robot == "sim" or camera == "world":
+        if sim is None:
+            args.world = "real"
+            spec = _world_spec(args)
+            sim = {"suite": args.suite, "scenario": args.scenario, "world_spec": spec.to_json(), "seed": args.seed}
+        state = json.loads((out / tr.STATE_FILE).read_text()) if resume else {}
+        world = _sim_world(sim, state.get("world_log"))
+    if resume:
+        cell = Cell.from_json(run["cell"], str(out / tr.RUN_FILE))
+    elif args.cell:
+        cell = Cell.load(args.cell)
+    elif world is not None:
+        cell = Cell.simulated(world.scene, world.camera_pose)
+    else:
+        raise ExperimentError("a real robot needs its cell: --cell cell.json (from 'plastr cell')")
+    arm, cam = tr.open_devices(robot, camera, cell, world, dry_run=args.dry_run)
+    accept = _envelope(cell)
+    try:
+        if resume:
+            ep = tr.resume(out, arm, cam, world=world, accept=accept)
+        else:
+            model = _load_model(args.model)
+            loop = None if args.loop is None else Loop.of(args.loop)
+            spec = {"robot": robot, "camera": camera, **({"sim": sim} if sim else {})}
+            ep = tr.trowel(
+                cell,
+                arm,
+                cam,
+                out,
+                planner=args.planner,
+                actions=args.actions,
+                seed=args.seed,
+                loop=loop,
+                model=model,
+                frames=args.frames,
+                threads=args.threads,
+                world=world,
+                accept=accept,
+                pictures=not args.no_pictures,
+                spec=spec,
+            )
+    finally:
+        cam.close()
+        arm.close()
+    m = (ep.measured_metrics or ep.metrics)[-1]
+    print(
+        f"{ep.actions_used} sweeps, {ep.trowel_distance:.2f} m trowelled; measured {m.completed_area:.1%} done, "
+        f"RMSE {m.rmse * 1e3:.2f} mm; the run is in {out}/ (table.md, progress.png)"
+    )
+    return 0
+
+
+def _envelope(cell: Any) -> Any:
+    """The safety envelope's check of the cell's motions (plastr.safety)."""
+    from . import safety
+
+    return safety.acceptor(cell)
+
+
+def cell_command(args: argparse.Namespace) -> int:
+    """Sets a cell up by touching points with the arm in freedrive (plastr.cell.setup)."""
+    from .arms import StrokeSettings, UrArm, open_robot
+    from .cameras import open_camera
+    from .cell import setup
+    from .robot import Robot, trowel_tool
+
+    tool = trowel_tool(args.handle)
+    controller, _ = open_robot(args.robot, robot=Robot.ur10(tool=tool), dry_run=args.dry_run)
+    arm = UrArm(controller, np.eye(4), StrokeSettings(contact_force=args.contact_force), tool)
+    cam = open_camera(args.camera)
+
+    def touch(prompt: str) -> Any:
+        answer = input(f"{prompt}: ").strip().lower()
+        return None if answer in ("d", "done") else arm.tcp_pose()
+
+    try:
+        c = setup(
+            arm,
+            cam,
+            touch,
+            frames=args.frames,
+            resolution=args.resolution,
+            tool=tool,
+            payload_mass=args.payload,
+            stroke=StrokeSettings(contact_force=args.contact_force),
+        )
+    finally:
+        cam.close()
+        arm.close()
+    c.save(args.out)
+    print(f"wrote {args.out}: work area {tuple(round(v, 3) for v in c.work_area)} m")
     return 0
 
 
@@ -475,8 +600,58 @@ def main(argv: Optional[List[str]] = None) -> int:
     c.add_argument("--out", required=True, help="model JSON to write")
     c.add_argument("--evaluations", type=_positive, default=200, help="most models to score (default 200)")
     c.add_argument("--check", nargs="+", default=None, help="held-out recordings to report Table I on")
+    t = sub.add_parser(
+        "trowel",
+        help="trowel a wall with a robot and a depth camera: sense, plan, check, execute, record (resumable); "
+        "--robot sim --camera world runs it on a simulated wall",
+    )
+    t.add_argument(
+        "--cell", default=None, help="the cell JSON from 'plastr cell' (default with --robot sim: the simulated cell)"
+    )
+    t.add_argument("--robot", default=None, help="ur://HOST (a UR arm through ur_rtde) or sim (default sim)")
+    t.add_argument(
+        "--camera",
+        default=None,
+        help="realsense, realsense:FILE (.db3/.bag playback), k4a, k4a:FILE.mkv, folder:DIR (a run's frames/), "
+        "or world (the simulated world's; default with --robot sim)",
+    )
+    t.add_argument("--dry-run", action="store_true", help="send nothing to the arm; print every call it would get")
+    t.add_argument("--out", default=None, help="the run's folder (must not hold a run)")
+    t.add_argument("--resume", default=None, metavar="OUT", help="go on with the run in OUT after a crash or fault")
+    t.add_argument("--planner", default="plastr", help="the planner (default plastr)")
+    t.add_argument("--actions", type=_positive, default=20, help="sweeps at most (default 20)")
+    t.add_argument("--seed", type=int, default=0, help="the planner's seed (and the simulated world's)")
+    t.add_argument("--loop", default=None, help="the closed loop's parts (default fusion+calibrate+stop+finish)")
+    t.add_argument("--model", default=None, help="a model JSON from 'plastr calibrate' to start from")
+    t.add_argument("--frames", type=_positive, default=1, help="depth frames per measurement (default 1)")
+    t.add_argument("--threads", type=_positive, default=None, help="planner threads (default: all cores)")
+    t.add_argument("--suite", choices=scenarios.SUITES, default="margin", help="simulated wall's suite (margin)")
+    t.add_argument("--scenario", type=int, default=0, help="simulated wall, 0..99 (default 0)")
+    t.add_argument("--surface", choices=("vertical", "horizontal"), default=None, help="simulated world's surface")
+    t.add_argument("--world-spec", default=None, metavar="FILE.json", help="the simulated world as a WorldSpec's JSON")
+    t.add_argument("--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.worlds")
+    t.add_argument("--no-pictures", action="store_true", help="skip the report's pictures (progress.png stays)")
+    ce = sub.add_parser(
+        "cell",
+        help="set a cell up: touch the bare wall and its marks with the arm in freedrive, scan it; write the cell JSON",
+    )
+    ce.add_argument("--robot", required=True, help="ur://HOST")
+    ce.add_argument("--camera", required=True, help="realsense, k4a (as plastr trowel)")
+    ce.add_argument("--out", required=True, help="the cell JSON to write")
+    ce.add_argument("--dry-run", action="store_true", help="send nothing to the arm")
+    ce.add_argument("--frames", type=_positive, default=10, help="depth frames of the bare-wall scan (default 10)")
+    ce.add_argument("--resolution", type=float, default=0.003, help="the maps' cell size, m (default 0.003)")
+    ce.add_argument("--handle", type=float, default=0.15, help="the trowel's blade from the flange, m (default 0.15)")
+    ce.add_argument("--payload", type=float, default=1.5, help="the trowel's mass with its load, kg (default 1.5)")
+    ce.add_argument("--contact-force", type=float, default=20.0, help="the blade's normal force, N (default 20)")
     args = parser.parse_args(argv)
     try:
+        if args.command == "trowel":
+            if (args.out is None) == (args.resume is None):
+                t.error("give --out OUT for a new run or --resume OUT to go on with one")
+            return trowel(args)
+        if args.command == "cell":
+            return cell_command(args)
         if args.command == "record":
             return record(args)
         if args.command == "calibrate":
@@ -502,6 +677,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     except KeyboardInterrupt:
         resumable = args.command in ("experiment", "study")
         saved = "; finished episodes are saved, run the same command to resume" if resumable else ""
+        if args.command == "trowel":
+            saved = (
+                f"; the arm is stopped and the state saved: go on with plastr trowel --resume {args.resume or args.out}"
+            )
         print(f"\nplastr {args.command}: interrupted{saved}", file=sys.stderr)
         return 130
 

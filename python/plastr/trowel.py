@@ -15,12 +15,14 @@ The run folder (``out``), written as the run goes, each file whole or not at all
 
 - ``run.json``: what was asked (the cell, robot, camera, planner, seed, actions, loop,
   model, frames, the fault thresholds); a resume reads it.
-- ``state.json``: the actions so far (each sweep, its status "done" or "interrupted"
-  with how far it got and why, its predicted and measured gain, distance, time), the
+- ``state.json``: the actions so far (each sweep, its status: "done", "interrupted"
+  with how far it got and why, or "unmeasured": executed, but the measurement after it
+  failed or was rejected; its predicted and measured gain, time), the
   metrics after each action, the model in use, the run's status ("running",
   "stopped", "faulted", "finished") and the last fault. Rewritten after every action.
-- ``maps/map-NNNNN.npz``: the measured map before action N+1 (``map-00000`` the first;
-  a scenario file, so ``plastr.Scene.load`` reads it).
+- ``maps/map-NNNNN.npz``: the map measured after action N (``map-00000`` the first;
+  after an interrupted or unmeasured action, the one a resume took); a scenario file,
+  so ``plastr.Scene.load`` reads it.
 - ``pairs/``: a recording (``scene.npz`` and one ``pair-NNNNN.npz`` per executed sweep,
   the maps measured before and after it and the buffer the model predicted), what
   ``plastr calibrate out/pairs`` reads.
@@ -252,7 +254,11 @@ class Trowelling:
         pairs = load_pairs(self.out / "pairs") if any((self.out / "pairs").glob("pair-*.npz")) else []
         self.arm.start()
         measured = self.sense()
+        after = self.out / "maps" / f"map-{len(self.actions):05d}.npz"
+        if not after.exists():  # the last action was interrupted or not measured: this is its map
+            atomic_write(after, _map_npz(measured, self.cell.work_area))
         self.belief = Belief.resume(first, scene, self.loop, model, pairs, measured)
+        self.measured_metrics[-1] = self.belief.gauge()
         self.say(f"resuming after action {len(self.actions)} ({state['status']}: {state.get('fault') or 'no fault'})")
         self.status, self.fault = "running", ""
         return self._go()
@@ -338,8 +344,18 @@ class Trowelling:
             self.measured_metrics.append(self.measured_metrics[-1])
             raise
         self._stroke_file(i, stroke, calls)
+        # executed: kept at once, so a failure while sensing loses nothing
+        action = _Action(sweep, "unmeasured", 1.0, "", predicted_gain, 0.0, time.perf_counter() - t0)
+        self.actions.append(action)
+        self.metrics.append(self.truth(b) if self.world is not None else self.metrics[-1])
+        self.measured_metrics.append(self.measured_metrics[-1])
+        self._save()
         measured = self.sense()
         surprise = self._surprise(predicted.elevation_map(), measured, prior.footprint)
+        if surprise:  # kept out of the belief and the calibration: a hand is no plaster
+            action.reason = f"measurement rejected: {surprise}"
+            self._save()
+            raise DeviceError(f"after action {i + 1} the measurement is far from the prediction: {surprise}")
         b.update(sweep, prior, measured)
         g = b.sim.copy()  # the fall of Σ |G − T|·ρ² between the raw measurements
         g.observe(before_measured)
@@ -348,9 +364,9 @@ class Trowelling:
         measured_gain -= g.deviation()
         save_pairs([Pair(before_measured, sweep, measured, prior.buffer)], self.out / "pairs", start=self._pairs())
         atomic_write(self.out / "maps" / f"map-{i + 1:05d}.npz", _map_npz(measured, self.cell.work_area))
-        self.actions.append(_Action(sweep, "done", 1.0, "", predicted_gain, measured_gain, time.perf_counter() - t0))
-        self.metrics.append(self.truth(b))
-        self.measured_metrics.append(b.gauge())
+        action.status, action.measured_gain, action.seconds = "done", measured_gain, time.perf_counter() - t0
+        self.metrics[-1] = self.truth(b)
+        self.measured_metrics[-1] = b.gauge()
         self._save()
         m = self.measured_metrics[-1]
         cm3 = 1e6
@@ -361,8 +377,6 @@ class Trowelling:
             f"distance {self.metrics[-1].trowel_distance:.2f} m, {time.perf_counter() - t0:.1f} s"
         )
         self._picture()
-        if surprise:
-            raise DeviceError(f"after action {i + 1} the measurement is far from the prediction: {surprise}")
 
     def _surprise(self, predicted: ElevationMap, measured: ElevationMap, footprint: np.ndarray) -> str:
         lp = self.loop
@@ -458,7 +472,10 @@ class Trowelling:
     def _report(self) -> None:
         rec = self.record()
         atomic_write(self.out / "episodes.jsonl", (json.dumps(rec.to_json()) + "\n").encode())
-        maps = [_load_map(p) for p in sorted((self.out / "maps").glob("map-*.npz"))]
+        maps: List[ElevationMap] = []  # the map after each action (the one before where none was taken)
+        for k in range(len(self.actions) + 1):
+            p = self.out / "maps" / f"map-{k:05d}.npz"
+            maps.append(_load_map(p) if p.exists() else maps[-1])
         report.write_all(
             self.out, [rec], [rec.planner], pictures=self.run.get("pictures", True), states={rec.key: maps}
         )

@@ -1,0 +1,275 @@
+"""plastr trowel: the robot's sense-plan-execute loop, on the simulated robot and world,
+the dry run's recorded calls, and faults injected at every step."""
+
+import json
+
+import numpy as np
+import pytest
+
+import plastr
+from plastr import Loop
+from plastr.arms import COMMANDS, Fault, Recorder, SimController, StrokeSettings, UrArm, open_robot
+from plastr.cell import Cell
+from plastr.errors import DeviceError, InvalidValueError, MissingExtraError
+from plastr.robot import Robot, plan_motion
+from plastr.trowel import STATE_FILE, LoggedWorld, open_devices, read_run, resume, trowel
+from plastr.world import World
+
+SCENE = plastr.scenarios.builtin(1, "margin")
+#: The commands that move the arm (a fault must stop them).
+MOTION = {"moveJ", "moveL", "moveUntilContact", "forceMode"}
+
+
+def _devices(seed=5, faults=(), world=None):
+    w = world or LoggedWorld(World(SCENE, seed=seed))
+    cell = Cell.simulated(SCENE, w.camera_pose)
+    arm, cam = open_devices("sim", "world", cell, world=w, faults=faults)
+    return cell, arm, cam, w
+
+
+def _sweeps(ep):
+    return [s.as_tuple() for s in ep.sweeps]
+
+
+def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
+    ref = plastr.run_closed_loop(
+        SCENE, plastr.planner("plastr", seed=3), actions=3, world=World(SCENE, seed=5), loop=Loop()
+    )
+    cell, arm, cam, w = _devices()
+    ep = trowel(cell, arm, cam, tmp_path / "run", planner="plastr", actions=3, seed=3, world=w, say=lambda s: None)
+    assert _sweeps(ep) == _sweeps(ref)
+    assert [m.rmse for m in ep.metrics] == [m.rmse for m in ref.metrics]
+    assert [m.completed_area for m in ep.measured_metrics] == [m.completed_area for m in ref.measured_metrics]
+    # what the world was trowelled with is what was planned, stroke by stroke
+    trowelled = arm.c.inner.trowelled
+    assert len(trowelled) == 3
+    for (a, b), s in zip(trowelled, ep.sweeps):
+        assert np.allclose(a, s.start, atol=1e-9) and np.allclose(b, s.goal, atol=1e-9)
+    out = tmp_path / "run"
+    state = json.loads((out / STATE_FILE).read_text())
+    assert state["status"] == "finished" and [a["status"] for a in state["actions"]] == ["done"] * 3
+    assert len(list((out / "maps").glob("map-*.npz"))) == 4 and len(list((out / "pairs").glob("pair-*.npz"))) == 3
+    assert len(list((out / "strokes").glob("*.json"))) == 3 and len(list((out / "motions").glob("*.json"))) == 3
+    for f in ("episodes.jsonl", "table.md", "results.csv", "progress.png", "convergence.png", "progress-plastr.png"):
+        assert (out / f).stat().st_size > 0, f
+    # the pairs are a recording plastr calibrate reads
+    pairs, scenes = plastr.calibration.load_recordings([out / "pairs"])
+    assert len(pairs) == 3 and scenes[0].work_area == SCENE.work_area
+    stroke = json.loads((out / "strokes" / "stroke-00000.json").read_text())
+    assert stroke["stroke"]["status"] == "done" and stroke["stroke"]["fraction"] == 1.0
+    f = np.array(stroke["stroke"]["force"])
+    assert len(f) > 100 and abs(f.mean() - cell.stroke.contact_force) < 1.0
+    assert max(abs(d) for d in stroke["stroke"]["deviation"]) < cell.stroke.deviation_limit
+    assert [c[0] for c in stroke["commands"]][:6] == [
+        "moveJ",
+        "zeroFtSensor",
+        "moveL",
+        "moveUntilContact",
+        "forceModeSetDamping",
+        "forceMode",
+    ]
+
+
+def _motion():
+    robot = Robot.ur10()
+    sim = plastr.Simulator(SCENE)
+    cell = Cell.simulated(SCENE, np.eye(4))
+    sweep = plastr.Sweep((0.4, 0.3), (0.8, 0.5))
+    m = plan_motion(robot, cell.surface, sweep, sim.pitch_for(sweep.start, sweep.goal), sim.target_height)
+    return robot, cell, m.check(), sim.target_height
+
+
+def test_the_dry_run_records_the_exact_calls_of_one_stroke():
+    robot, cell, motion, target = _motion()
+    controller, rec = open_robot("ur://192.0.2.1", surface=cell.surface, robot=robot, dry_run=True)
+    arm = UrArm(controller, cell.surface, cell.stroke, cell.tool)
+    arm.start()
+    stroke = arm.execute(motion, target + 0.004)
+    assert stroke.status == "done" and stroke.fraction == 1.0
+    names = [n for n, _ in rec.calls]
+    assert names == [
+        "setTcp",
+        "setPayload",
+        "setSpeedSlider",
+        "setWatchdog",
+        "moveJ",
+        "zeroFtSensor",
+        "moveL",
+        "moveUntilContact",
+        "forceModeSetDamping",
+        "forceMode",
+        "moveL",
+        "forceModeStop",
+        "moveL",
+    ]
+    assert set(names) <= set(COMMANDS) and rec.kicks > 0
+    args = dict((n, a) for n, a in rec.calls)
+    n = cell.surface[:3, 2]
+    xd, direction, _ = args["moveUntilContact"]
+    assert np.allclose(direction[:3], -n) and np.allclose(np.asarray(xd[:3]) / cell.stroke.contact_speed, -n)
+    frame, selection, wrench, kind, limits = args["forceMode"]
+    assert selection == [0, 0, 1, 0, 0, 0] and wrench[2] == -cell.stroke.contact_force and kind == 2
+    assert limits[2] == cell.stroke.compliance_speed and limits[0] == cell.stroke.deviation_limit
+    # the task frame is the surface frame at the contact point
+    assert np.allclose(plastr.arms.pose_matrix(frame)[:3, :3], cell.surface[:3, :3])
+    stroke_move = [a for nm, a in rec.calls if nm == "moveL"][1]
+    assert stroke_move[3] is True and stroke_move[1] == motion.speeds["stroke"]  # asynchronous, at the planned speed
+    assert np.allclose(plastr.arms.pose_matrix(stroke_move[0]), motion.waypoints["goal"])
+    # the search starts the search margin above the plaster expected under the edge
+    search = plastr.arms.pose_matrix([a for nm, a in rec.calls if nm == "moveL"][0][0])
+    height = n @ (search[:3, 3] - cell.surface[:3, 3])
+    assert height == pytest.approx(target + 0.004 + cell.stroke.search, abs=1e-9)
+
+
+def test_a_stroke_whose_force_leaves_its_band_is_stopped():
+    robot, cell, motion, target = _motion()
+    sim = SimController(None, cell.surface, robot, force_noise=0.0)
+    rec = Recorder(sim)
+    arm = UrArm(rec, cell.surface, StrokeSettings(contact_force=20.0, force_band=0.5), cell.tool)
+    real_force = sim.getActualTCPForce
+    calls = {"n": 0}
+
+    def weak():  # the blade loses the wall after a while: the force falls to 2 N
+        calls["n"] += 1
+        f = real_force()
+        return [v / 10 for v in f] if calls["n"] > 150 else f
+
+    sim.getActualTCPForce = weak
+    with pytest.raises(DeviceError, match="normal force .* left its band") as info:
+        arm.execute(motion, target)
+    stroke = info.value.stroke
+    assert stroke.status == "stopped" and 0 < stroke.fraction < 1
+    names = [n for n, _ in rec.calls]
+    assert names[-3:-1] == ["forceModeStop", "stopL"] and names[-1] == "moveL"  # stopped, then retracted
+
+
+def _after(calls, k):
+    return [n for n, _ in calls[k:]]
+
+
+FAULTS = [
+    Fault("protective_stop", "moveL", nth=2, fraction=0.5),  # mid-stroke of the first sweep
+    Fault("exception", "moveUntilContact"),
+    Fault("disconnect", "forceMode"),
+    Fault("interrupt", "zeroFtSensor"),
+    Fault("exception", "moveJ", nth=3),  # moving to the sensing posture after the first sweep
+    Fault("exception", "moveJ", nth=4),  # moving to the second sweep's approach
+    Fault("protective_stop", "moveL", nth=5, fraction=0.9),  # the second sweep, late
+]
+
+
+@pytest.mark.parametrize("fault", FAULTS, ids=lambda f: f"{f.kind}-{f.call}-{f.nth}")
+def test_a_fault_stops_the_arm_saves_the_state_and_the_run_resumes(tmp_path, fault):
+    cell, arm, cam, w = _devices(faults=[fault])
+    out = tmp_path / "run"
+    expected = KeyboardInterrupt if fault.kind == "interrupt" else DeviceError
+    with pytest.raises(expected) as info:
+        trowel(cell, arm, cam, out, planner="strips", actions=3, seed=1, world=w, say=lambda s: None)
+    if expected is DeviceError:
+        assert "plastr trowel --resume" in str(info.value)
+    calls = arm.c.calls
+    fired = [i for i, (n, _) in enumerate(calls) if n == fault.call][fault.nth - 1]
+    after = _after(calls, fired + 1)
+    # after the fault nothing but the stop: forceModeStop, stopL and one retract along the normal
+    assert set(after) <= {"forceModeStop", "stopL", "moveL", "stopScript"} and after.count("moveL") <= 1
+    if fault.kind in ("protective_stop", "disconnect"):
+        assert "moveL" not in after  # a stopped or lost arm takes no retract
+    state = json.loads((out / STATE_FILE).read_text())
+    assert state["status"] == "faulted" and state["fault"]
+    done_before = [a for a in state["actions"] if a["status"] == "done"]
+    interrupted = [a for a in state["actions"] if a["status"] == "interrupted"]
+    unmeasured = [a for a in state["actions"] if a["status"] == "unmeasured"]
+    assert len(interrupted) + len(unmeasured) <= 1 and len(state["actions"]) == len(done_before) + len(
+        interrupted
+    ) + len(unmeasured)
+    assert bool(unmeasured) == (fault == Fault("exception", "moveJ", nth=3))
+    if fault.fraction is not None:
+        assert interrupted and interrupted[0]["fraction"] == pytest.approx(fault.fraction, abs=0.02)
+        # the world was trowelled up to where the blade stopped, no further
+        a, b = [e for e in w.log if e[0] == "sweep"][len(done_before)][1:]
+        s = interrupted[0]["sweep"]
+        assert np.allclose(a, s[:2]) and np.allclose(b, np.add(s[:2], np.subtract(s[2:], s[:2]) * fault.fraction))
+    sweeps_in_world = sum(e[0] == "sweep" for e in w.log)
+    recorded = len(state["actions"])
+    # resume with the arm unlocked: no sweep repeated, none lost
+    _, arm2, cam2, _ = _devices(world=w)
+    ep = resume(out, arm2, cam2, world=w, say=lambda s: None)
+    state = json.loads((out / STATE_FILE).read_text())
+    assert state["status"] == "finished" and len(state["actions"]) == 3 == ep.actions_used
+    assert state["actions"][: len(done_before)] == done_before
+    assert sum(e[0] == "sweep" for e in w.log) == sweeps_in_world + 3 - recorded
+    assert len(list((out / "pairs").glob("pair-*.npz"))) == sum(a["status"] == "done" for a in state["actions"])
+    first_move = next(n for n, _ in arm2.c.calls if n in MOTION)
+    assert first_move == "moveJ"  # the resumed run senses first (the arm out of view), then plans
+
+
+class _Camera:
+    """A camera that fails or shows a hand at one capture."""
+
+    def __init__(self, inner, fail_at=None, hand_at=None):
+        self.inner, self.fail_at, self.hand_at, self.n = inner, fail_at, hand_at, 0
+        self.name, self.model = inner.name, inner.model
+
+    def capture(self, frames):
+        self.n += 1
+        if self.n == self.fail_at:
+            raise DeviceError("the camera returned no frame within 1 s: check its cable")
+        got = self.inner.capture(frames)
+        if self.n == self.hand_at:  # a hand 20 cm in front of the wall over the middle of the picture
+            got = [
+                np.where(np.arange(f.shape[1])[None, :] > f.shape[1] // 4, np.maximum(f, 200) - 200, f).astype(f.dtype)
+                for f in got
+            ]
+        return got
+
+    def close(self):
+        self.inner.close()
+
+
+@pytest.mark.parametrize("what", ["no-frame", "hand"])
+def test_a_camera_fault_or_a_surprising_measurement_stops_the_run(tmp_path, what):
+    cell, arm, cam, w = _devices()
+    cam = _Camera(cam, fail_at=3 if what == "no-frame" else None, hand_at=3 if what == "hand" else None)
+    out = tmp_path / "run"
+    message = "no frame" if what == "no-frame" else "far from the prediction"
+    with pytest.raises(DeviceError, match=message):
+        trowel(cell, arm, cam, out, planner="strips", actions=3, seed=1, world=w, say=lambda s: None)
+    state = json.loads((out / STATE_FILE).read_text())
+    assert state["status"] == "faulted" and message in state["fault"]
+    # the sweep before the failed or rejected measurement was executed: it is kept, unmeasured
+    assert [a["status"] for a in state["actions"]] == ["done", "unmeasured"]
+    assert len(list((out / "pairs").glob("pair-*.npz"))) == 1  # a hand is no pair for the calibration
+    _, arm2, cam2, _ = _devices(world=w)
+    resume(out, arm2, cam2, world=w, say=lambda s: None)
+    assert len(json.loads((out / STATE_FILE).read_text())["actions"]) == 3
+
+
+def test_bad_robot_specs_and_runs_are_refused(tmp_path, monkeypatch):
+    with pytest.raises(InvalidValueError, match="unknown robot 'kuka'"):
+        open_robot("kuka")
+    with pytest.raises(InvalidValueError, match="names no host"):
+        open_robot("ur://")
+    with pytest.raises(InvalidValueError, match="give the world"):
+        open_robot("sim")
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_rtde(name, *a, **k):
+        if name.startswith("rtde_"):
+            raise ImportError(name)
+        return real_import(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", no_rtde)
+    with pytest.raises(MissingExtraError, match=r"pip install 'plastr\[ur\]'"):
+        open_robot("ur://192.0.2.1")
+    monkeypatch.undo()
+    cell, arm, cam, w = _devices()
+    with pytest.raises(InvalidValueError, match="unknown planner|planner"):
+        trowel(cell, arm, cam, tmp_path / "r", planner="nope", actions=1, world=w)
+    with pytest.raises(InvalidValueError, match="holds no trowelling run"):
+        read_run(tmp_path / "nothing")
+    with pytest.raises(InvalidValueError, match="fault kind"):
+        Fault("fire", "moveL")
+    with pytest.raises(InvalidValueError, match="force_band must be"):
+        StrokeSettings(force_band=2.0)
