@@ -250,15 +250,15 @@ class Cell:
         if "payload" in doc:
             args["payload_mass"] = doc["payload"]["mass"]
             args["payload_cog"] = tuple(doc["payload"]["cog"])
-        if "trowel" in doc:
-            args["trowel"] = Trowel(**doc["trowel"])
-        if "stroke" in doc:
-            args["stroke"] = StrokeSettings.from_json(doc["stroke"])
         args["safety"] = dict(doc.get("safety", {}))
         args["fit"] = dict(doc.get("fit", {}))
         try:
+            if "trowel" in doc:
+                args["trowel"] = Trowel(**doc["trowel"])
+            if "stroke" in doc:
+                args["stroke"] = StrokeSettings.from_json(doc["stroke"])
             return cls(**args)
-        except (InvalidValueError, InvalidTypeError) as e:
+        except (InvalidValueError, InvalidTypeError, TypeError) as e:
             raise CellError(f"{where}: {e}") from None
 
     def save(self, path: PathLike) -> Path:
@@ -351,7 +351,10 @@ def find_marks(
     for k in range(1, int(labels.max()) + 1):
         sel = (labels == k).ravel()
         if sel.sum() >= min_points:
-            marks.append((int(sel.sum()), xy[sel].mean(axis=0)))
+            # its top face: a camera off the mark's axis also sees the side towards it,
+            # which would pull the centroid that way
+            top = sel & (z >= lo + 0.7 * (np.nanmax(np.where(sel, z, np.nan)) - lo))
+            marks.append((int(sel.sum()), xy[top].mean(axis=0)))
     marks.sort(key=lambda m: -m[0])
     return np.array([m[1] for m in marks]).reshape(-1, 2)
 
