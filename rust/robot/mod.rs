@@ -6,6 +6,7 @@
 //! to the tip's linear velocity (rows 0–2, m/s) and angular velocity (rows 3–5, rad/s),
 //! both in the base frame, the linear part taken at the tip's origin.
 
+pub mod collision;
 pub mod ur;
 
 use std::collections::HashMap;
@@ -268,6 +269,35 @@ impl Chain {
             }
         }
         t * self.tool
+    }
+
+    /// The chain's frames in the base frame at `q`: the base (identity), the frame after
+    /// each movable joint (its child link's frame, before any fixed joint that follows),
+    /// and the tool (TCP): [`Chain::frame_count`] of them. Collision bodies are fixed in
+    /// these frames ([`collision`]).
+    pub fn frames(&self, q: &[f64]) -> Result<Vec<Isometry3<f64>>> {
+        self.check(q)?;
+        Ok(self.frames_unchecked(q))
+    }
+
+    /// dof + 2: the base, one per movable joint, the tool.
+    pub fn frame_count(&self) -> usize {
+        self.dof() + 2
+    }
+
+    fn frames_unchecked(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
+        let mut t = Isometry3::identity();
+        let mut out = Vec::with_capacity(self.frame_count());
+        out.push(t);
+        for s in &self.segments {
+            t *= s.origin;
+            if let Some(j) = s.joint {
+                t *= self.joints[j].motion(q[j]);
+                out.push(t);
+            }
+        }
+        out.push(t * self.tool);
+        out
     }
 
     /// Each movable joint's axis and origin in the base frame at `q`, and the tool pose.
