@@ -40,6 +40,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("TABLE_I_WITHIN", crate::calibration::WITHIN)?;
     m.add_class::<plan::PyPlanReport>()?;
     m.add_class::<robot::PyRobot>()?;
+    m.add_class::<robot::PyCollisionBodies>()?;
     m.add_class::<sensing::PyCameraModel>()?;
     world::add_world(m)?;
     m.add_class::<world::PyFusion>()?;

@@ -5,6 +5,8 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use super::convert;
+use super::errors::{type_error, value_error};
+use crate::robot::collision::{Body, HalfSpace};
 use crate::robot::{Chain, JointKind};
 
 fn matrix<'py>(
@@ -52,6 +54,62 @@ impl PyRobot {
     fn fk<'py>(&self, py: Python<'py>, q: &Bound<'_, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let q = convert::vector(q, "q")?;
         pose_array(py, &self.chain.fk(&q)?)
+    }
+
+    /// The chain's frames at ``q`` as a (dof + 2, 4, 4) array: the base (identity), the
+    /// frame after each joint, the tool (TCP).
+    fn frames<'py>(&self, py: Python<'py>, q: &Bound<'_, PyAny>) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
+        let q = convert::vector(q, "q")?;
+        let frames = self.chain.frames(&q)?;
+        let flat: Vec<f64> = frames
+            .iter()
+            .flat_map(|t| {
+                let m = t.to_homogeneous();
+                (0..16).map(move |i| m[(i / 4, i % 4)])
+            })
+            .collect();
+        PyArray1::from_vec(py, flat).reshape([frames.len(), 4, 4])
+    }
+
+    /// The signed clearance (m; negative: overlap) of every body to every half-space
+    /// at every sample of the trajectory ``q`` (samples × dof): an (samples, bodies,
+    /// planes) array. ``planes`` is (planes, 4), rows (nx, ny, nz, d) of the solids
+    /// {x : n·x ≤ d} in the base frame.
+    fn clearances<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'_, PyAny>,
+        bodies: &Bound<'_, PyAny>,
+        planes: &Bound<'_, PyAny>,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
+        let bodies = convert::instance::<PyCollisionBodies>(bodies, "bodies", "CollisionBodies")?;
+        let qa = convert::array2(q, "q")?;
+        let dof = self.chain.dof();
+        if qa.shape()[1] != dof {
+            return Err(value_error(format!(
+                "q must have shape (samples, {dof}), got {:?}",
+                qa.shape()
+            )));
+        }
+        let samples = qa.shape()[0];
+        let q: Vec<f64> = qa.as_array().iter().copied().collect();
+        let pa = convert::array2(planes, "planes")?;
+        if pa.shape()[1] != 4 {
+            return Err(value_error(format!(
+                "planes must have shape (planes, 4) with rows (nx, ny, nz, d), got {:?}",
+                pa.shape()
+            )));
+        }
+        let planes = pa
+            .as_array()
+            .rows()
+            .into_iter()
+            .map(|r| HalfSpace::new([r[0], r[1], r[2]], r[3]))
+            .collect::<crate::Result<Vec<_>>>()?;
+        let bodies: &[Body] = &bodies.bodies;
+        let (b, h) = (bodies.len(), planes.len());
+        let out = py.detach(|| self.chain.clearances(&q, bodies, &planes))?;
+        PyArray1::from_vec(py, out).reshape([samples, b, h])
     }
 
     /// The 6×n geometric Jacobian: rows linear (m/s) then angular (rad/s) velocity of
@@ -149,6 +207,99 @@ impl PyRobot {
                 "numerical IK"
             }
         )
+    }
+}
+
+/// Collision bodies for :meth:`Robot.clearances`: each a sphere-swept point set, the
+/// convex hull of ``points`` (k × 3, m) fixed in frame ``frame`` of the chain (0 the
+/// base, i after joint i, dof + 1 the tool), grown by ``radius`` (m). Built from a
+/// sequence of ``(name, frame, points, radius)``.
+#[pyclass(name = "CollisionBodies", module = "plastr", frozen)]
+pub struct PyCollisionBodies {
+    bodies: Vec<Body>,
+}
+
+#[pymethods]
+impl PyCollisionBodies {
+    #[new]
+    fn new(bodies: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let refuse = || {
+            type_error(format!(
+                "bodies must be a sequence of (name, frame, points, radius), got {}",
+                convert::type_name(bodies)
+            ))
+        };
+        if bodies.is_instance_of::<pyo3::types::PyString>() {
+            return Err(refuse());
+        }
+        let mut out = Vec::new();
+        for item in bodies.try_iter().map_err(|_| refuse())? {
+            let item = item?;
+            let len = item
+                .len()
+                .ok()
+                .filter(|_| !item.is_instance_of::<pyo3::types::PyString>());
+            if len != Some(4) {
+                return Err(type_error(format!(
+                    "body {} must be (name, frame, points, radius), got {}",
+                    out.len(),
+                    convert::type_name(&item)
+                )));
+            }
+            let name: String = item.get_item(0)?.extract().map_err(|_| {
+                type_error(format!(
+                    "body {} name must be a str, got {}",
+                    out.len(),
+                    convert::type_name(&item.get_item(0).unwrap_or_else(|_| item.clone()))
+                ))
+            })?;
+            let frame = convert::count(&item.get_item(1)?, &format!("body {name:?} frame"))?;
+            let what = format!("body {name:?} points");
+            let pts = convert::array2(&item.get_item(2)?, &what)?;
+            if pts.shape()[1] != 3 {
+                return Err(value_error(format!(
+                    "{what} must have shape (k, 3), got {:?}",
+                    pts.shape()
+                )));
+            }
+            let points: Vec<[f64; 3]> = pts.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+            let radius = convert::real(&item.get_item(3)?, &format!("body {name:?} radius"))?;
+            out.push(Body::new(name, frame, &points, radius)?);
+        }
+        Ok(Self { bodies: out })
+    }
+
+    #[getter]
+    fn names(&self) -> Vec<String> {
+        self.bodies.iter().map(|b| b.name().to_string()).collect()
+    }
+
+    #[getter]
+    fn frames(&self) -> Vec<usize> {
+        self.bodies.iter().map(|b| b.frame()).collect()
+    }
+
+    #[getter]
+    fn radii(&self) -> Vec<f64> {
+        self.bodies.iter().map(|b| b.radius()).collect()
+    }
+
+    /// Body ``i``'s points (k × 3) in its frame.
+    fn points<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let b = self
+            .bodies
+            .get(i)
+            .ok_or_else(|| value_error(format!("body index {i} is outside 0..{}", self.bodies.len())))?;
+        let p = b.points();
+        matrix(py, p.len(), 3, |r, c| p[r][c])
+    }
+
+    fn __len__(&self) -> usize {
+        self.bodies.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("CollisionBodies({:?})", self.names())
     }
 }
 
