@@ -26,12 +26,13 @@ one) and checks reach, joint limits, joint speeds and jumps.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
 from dataclasses import dataclass, field
 from importlib import resources
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -442,13 +443,30 @@ def reachability(
 class Executable:
     """Wraps a planner so that it plans only sweeps the arm can execute: a planned
     sweep whose motion fails is cut to its longest executable stretch (sampled every
-    ``step`` m along it); :class:`MotionError` if none is at least a cell long."""
+    ``step`` m along it), then halved towards its end that moves well;
+    :class:`MotionError` if none is at least a cell long.
 
-    def __init__(self, planner: Planner, robot: Robot, surface: npt.ArrayLike, step: float = 0.02) -> None:
+    ``accept``, when given, is asked about every motion the arm can execute and returns
+    what else stands in its way (an empty list: none), e.g. the safety envelope's
+    verdict, ``lambda m: plastr.safety.check(m, robot, envelope, surface, height,
+    force)``; a motion it refuses counts as failed, and of a refused sweep's halves the
+    one towards its start is tried first, then the other."""
+
+    def __init__(
+        self,
+        planner: Planner,
+        robot: Robot,
+        surface: npt.ArrayLike,
+        step: float = 0.02,
+        accept: Optional[Callable[[Motion], List[str]]] = None,
+    ) -> None:
         if not callable(getattr(planner, "plan", None)):
             raise InvalidTypeError(f"planner must have a plan(sim) method, got {type(planner).__name__}")
+        if accept is not None and not callable(accept):
+            raise InvalidTypeError(f"accept must be callable, got {type(accept).__name__}")
         step = _args.real(step, "step", positive=True)
         self.planner, self.robot, self.surface, self.step = planner, robot, _args.pose(surface, "surface"), step
+        self.accept = accept
         self.name = f"{getattr(planner, 'name', type(planner).__name__)}+executable"
         self.last_motion: Optional[Motion] = None
 
@@ -457,15 +475,22 @@ class Executable:
             self.planner.reset()
 
     def motion(self, sim: Simulator, sweep: Sweep) -> Motion:
+        """The motion of ``sweep``; one the arm can execute carries ``accept``'s problems."""
         pitch = sim.pitch_for(sweep.start, sweep.goal)
-        return plan_motion(self.robot, self.surface, sweep, pitch, sim.target_height)
+        m = plan_motion(self.robot, self.surface, sweep, pitch, sim.target_height)
+        if m.ok and self.accept is not None:
+            refused = list(self.accept(m))
+            if refused:
+                m = dataclasses.replace(m, problems=refused)
+        return m
 
     def plan(self, sim: Simulator) -> Sweep:
         sweep: Sweep = self.planner.plan(sim)
         m = self.motion(sim, sweep)
         if not m.ok:
-            sweep = self._cut(sim, sweep)
-            m = self.motion(sim, sweep)
+            cut = self._cut(sim, sweep)
+            if cut.as_tuple() != sweep.as_tuple():  # all reachable: the same motion again
+                sweep, m = cut, self.motion(sim, cut)
         for _ in range(12):  # halve towards the end that moves well until it does
             if m.ok:
                 break
@@ -473,10 +498,18 @@ class Executable:
             stroke = [t for t, lab in zip(m.times, m.segments) if lab == "stroke"]
             keep_start = bool(stroke)  # it failed during the stroke: keep its start
             mid = (a + b) / 2
-            sweep = Sweep(tuple(a), tuple(mid)) if keep_start else Sweep(tuple(mid), tuple(b))
+            halves = [Sweep(tuple(a), tuple(mid)), Sweep(tuple(mid), tuple(b))]
+            if not keep_start:
+                halves.reverse()
+            sweep = halves[0]
             if sweep.length < sim.elevation_map().resolution:
                 break
             m = self.motion(sim, sweep)
+            if not m.ok and self.accept is not None:
+                # a refusal says nothing of which end is at fault: try the other half too
+                other = self.motion(sim, halves[1])
+                if other.ok:
+                    sweep, m = halves[1], other
         self.last_motion = m.check()
         return sweep
 
