@@ -284,7 +284,9 @@ def check(
         else:
             problems += _near(motion, name, c[:, b, 0], margin, wall_name)
         for i, h in enumerate(envelope.halfspaces):
-            problems += _near(motion, name, c[:, b, 2 + i], margin, f"half-space {i} {tuple(round(v, 4) for v in h)}")
+            problems += _near(
+                motion, name, c[:, b, 2 + i], margin, f"half-space {i} ({', '.join(f'{v:g}' for v in h)})"
+            )
     return problems
 
 
