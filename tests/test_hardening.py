@@ -14,12 +14,14 @@ import numpy as np
 import pytest
 
 import plastr
+from plastr import safety
 from plastr import sensing as S
 from plastr.robot import Robot, contact_pose, plan_motion, reachability, trowel_tool, wall_pose
 
 SCENE = plastr.scenarios.builtin(0, "margin")
 ROBOT = Robot.ur10()
 CAMERA = S.CameraModel(100.0, 100.0, 31.5, 23.5, 64, 48)
+BODIES = plastr._core.CollisionBodies([("tcp", 7, [[0.0, 0.0, 0.0]], 0.0)])
 READONLY = np.zeros((3, 3))
 READONLY.setflags(write=False)
 
@@ -107,6 +109,19 @@ ENTRY_POINTS = {
     "Robot.jacobian": (ARRAYS, lambda v: ROBOT.jacobian(v)),
     "Robot.ik pose": (POSES, lambda v: ROBOT.ik(v)),
     "Robot.ik q_near": (ARRAYS, lambda v: ROBOT.ik(ROBOT.fk(np.zeros(6)), q_near=v)),
+    "Robot.frames": (ARRAYS, lambda v: ROBOT.frames(v)),
+    "Robot.clearances q": (ARRAYS + [np.full((2, 6), np.nan)], lambda v: ROBOT.clearances(v, BODIES, [[1, 0, 0, 0]])),
+    "Robot.clearances planes": (ARRAYS, lambda v: ROBOT.clearances(np.zeros((2, 6)), BODIES, v)),
+    "CollisionBodies points": (ARRAYS, lambda v: plastr._core.CollisionBodies([("b", 0, v, 0.0)])),
+    "CollisionBodies radius": (REALS, lambda v: plastr._core.CollisionBodies([("b", 0, [[0, 0, 0]], v)])),
+    "CollisionBodies": (
+        ["bodies", None, 3, [None], [("b",)], [(1, 0, [[0, 0, 0]], 0.0)]],
+        plastr._core.CollisionBodies,
+    ),
+    "safety.Envelope margin": (REALS, lambda v: safety.Envelope(margin=v)),
+    "safety.Envelope box_min": (POINTS, lambda v: safety.Envelope(box_min=v)),
+    "safety.Envelope.from_json": ([None, [], {"x": 1}, {"halfspaces": 3}], lambda v: safety.Envelope.from_json(v)),
+    "safety.wall plaster_height": (REALS, lambda v: safety.wall(wall_pose(), v)),
     "trowel_tool": (REALS, lambda v: trowel_tool(handle=v)),
     "contact_pose direction": (POINTS + [(0.0, 0.0)], lambda v: contact_pose(np.eye(4), (0, 0, 0), v, 0.1)),
     "contact_pose pitch": (REALS, lambda v: contact_pose(np.eye(4), (0, 0, 0), (1, 0), v)),
