@@ -242,7 +242,7 @@ def ur10_collision_script():
     return module
 
 
-def test_the_shipped_geometry_is_what_the_script_makes(tmp_path, capsys):
+def test_the_shipped_geometry_is_what_the_script_makes(tmp_path):
     pin_or_skip()
     ur10_collision_script().main(["--out", str(tmp_path / "g.json"), "--samples", "20"])
     made = json.loads((tmp_path / "g.json").read_text())["bodies"]

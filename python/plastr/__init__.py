@@ -17,7 +17,7 @@ Units are SI throughout: metres, m³, radians. Points are (x, y) in the map fram
 
 from __future__ import annotations
 
-from . import calibration, loop, scenarios, sensing, worlds
+from . import calibration, loop, safety, scenarios, sensing, worlds
 from ._core import (
     BUILTIN_COUNT,
     COMPLETED_TOLERANCE,
@@ -77,6 +77,7 @@ __all__ = [
     "loop",
     "sensing",
     "calibration",
+    "safety",
     "Strips",
     "Sweep",
     "planner",
