@@ -56,6 +56,7 @@ from ._files import atomic_write
 from .arms import StrokeSettings
 from .errors import InvalidTypeError, InvalidValueError
 from .robot import UR10_HOME, trowel_tool, wall_pose
+from .safety import Envelope
 from .scene import Scene
 from .sensing import as_metres, fit_surface_pose, median_depth
 
@@ -117,9 +118,9 @@ def _matrix(v: Any, name: str) -> Array:
 
 @dataclass(frozen=True)
 class Cell:
-    """A robot cell (see the module): every field SI. ``safety`` holds the safety
-    envelope's settings (:class:`plastr.safety.Envelope`'s JSON; empty: its
-    defaults); ``fit`` what the set-up measured (residuals, points), for people."""
+    """A robot cell (see the module): every field SI. ``safety`` is the safety
+    envelope every motion is checked against (:class:`plastr.safety.Envelope`);
+    ``fit`` what the set-up measured (residuals, points), for people."""
 
     surface: Array
     work_area: Tuple[float, float, float, float]
@@ -137,7 +138,7 @@ class Cell:
     approach_speed: float = 0.05
     speed_slider: float = 1.0
     watchdog: float = 10.0
-    safety: Dict[str, Any] = field(default_factory=dict)
+    safety: Envelope = field(default_factory=Envelope)
     fit: Dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -163,6 +164,17 @@ class Cell:
         object.__setattr__(
             self, "speed_slider", _args.real(self.speed_slider, "speed_slider", positive=True, maximum=1)
         )
+        if not isinstance(self.safety, Envelope):
+            raise InvalidTypeError(f"safety must be a plastr.safety.Envelope, got {type(self.safety).__name__}")
+        env = self.safety
+        if self.stroke.contact_force > env.max_force:
+            raise CellError(
+                f"the contact force {self.stroke.contact_force:g} N exceeds the envelope's {env.max_force:g} N"
+            )
+        if self.stroke_speed > env.max_stroke_speed:
+            raise CellError(
+                f"the stroke speed {self.stroke_speed:g} m/s exceeds the envelope's {env.max_stroke_speed:g} m/s"
+            )
 
     # -- what the rest reads -----------------------------------------------------------
     def scene(self, first: ElevationMap) -> Scene:
@@ -220,7 +232,7 @@ class Cell:
             "approach_speed": self.approach_speed,
             "speed_slider": self.speed_slider,
             "watchdog": self.watchdog,
-            "safety": dict(self.safety),
+            "safety": self.safety.to_json(),
             "fit": dict(self.fit),
         }
 
@@ -250,9 +262,9 @@ class Cell:
         if "payload" in doc:
             args["payload_mass"] = doc["payload"]["mass"]
             args["payload_cog"] = tuple(doc["payload"]["cog"])
-        args["safety"] = dict(doc.get("safety", {}))
         args["fit"] = dict(doc.get("fit", {}))
         try:
+            args["safety"] = Envelope.from_json(doc.get("safety", {}))
             if "trowel" in doc:
                 args["trowel"] = Trowel(**doc["trowel"])
             if "stroke" in doc:

@@ -265,10 +265,9 @@ def trowel(args: argparse.Namespace) -> int:
     else:
         raise ExperimentError("a real robot needs its cell: --cell cell.json (from 'plastr cell')")
     arm, cam = tr.open_devices(robot, camera, cell, world, dry_run=args.dry_run)
-    accept = _envelope(cell)
     try:
         if resume:
-            ep = tr.resume(out, arm, cam, world=world, accept=accept)
+            ep = tr.resume(out, arm, cam, world=world)
         else:
             model = _load_model(args.model)
             loop = None if args.loop is None else Loop.of(args.loop)
@@ -286,7 +285,6 @@ def trowel(args: argparse.Namespace) -> int:
                 frames=args.frames,
                 threads=args.threads,
                 world=world,
-                accept=accept,
                 pictures=not args.no_pictures,
                 spec=spec,
             )
@@ -299,13 +297,6 @@ def trowel(args: argparse.Namespace) -> int:
         f"RMSE {m.rmse * 1e3:.2f} mm; the run is in {out}/ (table.md, progress.png)"
     )
     return 0
-
-
-def _envelope(cell: Any) -> Any:
-    """The safety envelope's check of the cell's motions (plastr.safety)."""
-    from . import safety
-
-    return safety.acceptor(cell)
 
 
 def cell_command(args: argparse.Namespace) -> int:

@@ -26,6 +26,7 @@ one) and checks reach, joint limits, joint speeds and jumps.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -442,11 +443,15 @@ def reachability(
 class Executable:
     """Wraps a planner so that it plans only sweeps the arm can execute: a planned
     sweep whose motion fails is cut to its longest executable stretch (sampled every
-    ``step`` m along it); :class:`MotionError` if none is at least a cell long.
-    ``accept(motion)``, if given, names what else stands in the way of a motion (the
-    safety envelope, :mod:`plastr.safety`): its problems count as the motion's own, so
-    a sweep the envelope refuses is shortened the same way and never executed.
-    ``motion``: :func:`plan_motion`'s speeds and approach (a cell's)."""
+    ``step`` m along it), then halved towards its end that moves well;
+    :class:`MotionError` if none is at least a cell long.
+
+    ``accept``, when given, is asked about every motion the arm can execute and returns
+    what else stands in its way (an empty list: none), e.g. the safety envelope's
+    verdict, ``lambda m: plastr.safety.check(m, robot, envelope, surface, height,
+    force)``; a motion it refuses counts as failed, and of a refused sweep's halves the
+    one towards its start is tried first, then the other. ``motion``:
+    :func:`plan_motion`'s speeds and approach (a cell's)."""
 
     def __init__(
         self,
@@ -478,18 +483,22 @@ class Executable:
             self.planner.reset()
 
     def motion(self, sim: Simulator, sweep: Sweep) -> Motion:
+        """The motion of ``sweep``; one the arm can execute carries ``accept``'s problems."""
         pitch = sim.pitch_for(sweep.start, sweep.goal)
         m = plan_motion(self.robot, self.surface, sweep, pitch, sim.target_height, **self.motion_settings)
         if m.ok and self.accept is not None:
-            m.problems.extend(self.accept(m))
+            refused = list(self.accept(m))
+            if refused:
+                m = dataclasses.replace(m, problems=refused)
         return m
 
     def plan(self, sim: Simulator) -> Sweep:
         sweep: Sweep = self.planner.plan(sim)
         m = self.motion(sim, sweep)
         if not m.ok:
-            sweep = self._cut(sim, sweep)
-            m = self.motion(sim, sweep)
+            cut = self._cut(sim, sweep)
+            if cut.as_tuple() != sweep.as_tuple():  # all reachable: the same motion again
+                sweep, m = cut, self.motion(sim, cut)
         for _ in range(12):  # halve towards the end that moves well until it does
             if m.ok:
                 break
@@ -497,10 +506,18 @@ class Executable:
             stroke = [t for t, lab in zip(m.times, m.segments) if lab == "stroke"]
             keep_start = bool(stroke)  # it failed during the stroke: keep its start
             mid = (a + b) / 2
-            sweep = Sweep(tuple(a), tuple(mid)) if keep_start else Sweep(tuple(mid), tuple(b))
+            halves = [Sweep(tuple(a), tuple(mid)), Sweep(tuple(mid), tuple(b))]
+            if not keep_start:
+                halves.reverse()
+            sweep = halves[0]
             if sweep.length < sim.elevation_map().resolution:
                 break
             m = self.motion(sim, sweep)
+            if not m.ok and self.accept is not None:
+                # a refusal says nothing of which end is at fault: try the other half too
+                other = self.motion(sim, halves[1])
+                if other.ok:
+                    sweep, m = halves[1], other
         self.last_motion = m.check()
         return sweep
 

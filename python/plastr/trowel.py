@@ -57,7 +57,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from . import __version__, report
+from . import __version__, report, safety
 from ._core import ElevationMap, Metrics, Model, Sweep
 from ._files import atomic_write
 from .arms import Stroke, UrArm
@@ -182,13 +182,12 @@ class Trowelling:
         run: Dict[str, Any],
         world: Any = None,
         robot: Optional[Robot] = None,
-        accept: Optional[Callable[[Motion, ElevationMap], List[str]]] = None,
         say: Callable[[str], None] = print,
     ) -> None:
         self.cell, self.arm, self.camera, self.out, self.run = cell, arm, camera, Path(out), run
         self.world, self.say = world, say
         self.robot = robot or Robot.ur10(tool=cell.tool)
-        self.accept = accept
+        self.collision = safety.CollisionModel.ur10(cell.tool, cell.trowel)
         self.loop = Loop.of(run["loop"])
         self.planner = finishing(make_planner(run["planner"], seed=run["seed"], threads=run.get("threads")), self.loop)
         self.actions: List[_Action] = []
@@ -395,10 +394,12 @@ class Trowelling:
         )
 
     def _accept(self, motion: Motion) -> List[str]:
-        if self.accept is None:
-            return []
+        """The safety envelope's verdict on ``motion``: the wall's plaster as high as the
+        highest the belief holds anywhere on the map."""
         assert self.belief is not None
-        return self.accept(motion, self.belief.sim.elevation_map())
+        top = max(0.0, float(self.belief.sim.elevation_map().data.max()))
+        c = self.cell
+        return safety.check(motion, self.robot, c.safety, c.surface, top, c.stroke.contact_force, self.collision)
 
     def _pairs(self) -> int:
         return len(list((self.out / "pairs").glob("pair-*.npz")))
@@ -508,7 +509,6 @@ def trowel(
     frames: int = 1,
     threads: Optional[int] = None,
     world: Any = None,
-    accept: Optional[Callable[[Motion, ElevationMap], List[str]]] = None,
     surprise_sigmas: float = SURPRISE_SIGMAS,
     surprise_share: float = SURPRISE_SHARE,
     pictures: bool = True,
@@ -542,7 +542,7 @@ def trowel(
         **(spec or {}),
     }
     make_planner(planner)  # an unknown planner fails before the arm moves
-    return Trowelling(cell, arm, camera, out, run, world=world, accept=accept, say=say).start()
+    return Trowelling(cell, arm, camera, out, run, world=world, say=say).start()
 
 
 def read_run(out: Path) -> Dict[str, Any]:
@@ -561,13 +561,12 @@ def resume(
     arm: UrArm,
     camera: Any,
     world: Any = None,
-    accept: Optional[Callable[[Motion, ElevationMap], List[str]]] = None,
     say: Callable[[str], None] = print,
 ) -> Episode:
     """Goes on with the run in ``out`` after a crash or a fault (see the module)."""
     run = read_run(out)
     cell = Cell.from_json(run["cell"], str(Path(out) / RUN_FILE))
-    return Trowelling(cell, arm, camera, Path(out), run, world=world, accept=accept, say=say).resume()
+    return Trowelling(cell, arm, camera, Path(out), run, world=world, say=say).resume()
 
 
 class LoggedWorld(World):
