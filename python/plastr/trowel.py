@@ -121,6 +121,10 @@ class _Action:
     predicted_gain: float
     measured_gain: float
     seconds: float
+    #: planning and checking it (the planner, the motion, the safety envelope), s
+    plan: float = 0.0
+    #: bringing the belief up to date after it (fusion and the refit), s
+    update: float = 0.0
 
     def to_json(self) -> Dict[str, Any]:
         return {
@@ -131,6 +135,8 @@ class _Action:
             "predicted_gain": self.predicted_gain,
             "measured_gain": self.measured_gain,
             "seconds": self.seconds,
+            "plan": self.plan,
+            "update": self.update,
         }
 
     @classmethod
@@ -144,6 +150,8 @@ class _Action:
             d["predicted_gain"],
             d["measured_gain"],
             d["seconds"],
+            d.get("plan", 0.0),
+            d.get("update", 0.0),
         )
 
 
@@ -195,6 +203,7 @@ class Trowelling:
         self.measured_metrics: List[Metrics] = []
         self.plan_seconds = 0.0
         self.captures = 0
+        self._drawing: Optional[threading.Thread] = None
         self.belief: Optional[Belief] = None
         self.status = "running"
         self.fault = ""
@@ -266,6 +275,7 @@ class Trowelling:
         try:
             self._actions()
         except BaseException as e:  # noqa: B036 - Ctrl-C too: save, then say how to go on
+            self._drawn()
             self.status = "faulted"
             self.fault = str(e) or type(e).__name__
             self.arm.stop()
@@ -308,16 +318,17 @@ class Trowelling:
                 except MotionError as e:
                     self.status, self.fault = "stopped", f"no executable sweep: {e}"
                     return
-            self.plan_seconds += time.perf_counter() - t
+            planned = time.perf_counter() - t
+            self.plan_seconds += planned
             if self.loop.stop and b.stop(sweep):
                 self.status = "stopped"
                 return
             motion = executable.last_motion
             assert motion is not None
-            self._act(sweep, motion)
+            self._act(sweep, motion, planned)
         self.status = "finished"
 
-    def _act(self, sweep: Sweep, motion: Motion) -> None:
+    def _act(self, sweep: Sweep, motion: Motion, planned: float) -> None:
         assert self.belief is not None
         b = self.belief
         i = len(self.actions)
@@ -337,14 +348,16 @@ class Trowelling:
             stroke = getattr(e, "stroke", None) or Stroke(status="fault", reason=str(e))
             self._stroke_file(i, stroke, calls)
             self.actions.append(
-                _Action(sweep, "interrupted", stroke.fraction, stroke.reason or str(e), predicted_gain, 0.0, 0.0)
+                _Action(
+                    sweep, "interrupted", stroke.fraction, stroke.reason or str(e), predicted_gain, 0.0, 0.0, planned
+                )
             )
             self.metrics.append(self.metrics[-1])
             self.measured_metrics.append(self.measured_metrics[-1])
             raise
         self._stroke_file(i, stroke, calls)
         # executed: kept at once, so a failure while sensing loses nothing
-        action = _Action(sweep, "unmeasured", 1.0, "", predicted_gain, 0.0, time.perf_counter() - t0)
+        action = _Action(sweep, "unmeasured", 1.0, "", predicted_gain, 0.0, time.perf_counter() - t0, planned)
         self.actions.append(action)
         self.metrics.append(self.truth(b) if self.world is not None else self.metrics[-1])
         self.measured_metrics.append(self.measured_metrics[-1])
@@ -355,7 +368,9 @@ class Trowelling:
             action.reason = f"measurement rejected: {surprise}"
             self._save()
             raise DeviceError(f"after action {i + 1} the measurement is far from the prediction: {surprise}")
+        t1 = time.perf_counter()
         b.update(sweep, prior, measured)
+        action.update = time.perf_counter() - t1
         g = b.sim.copy()  # the fall of Σ |G − T|·ρ² between the raw measurements
         g.observe(before_measured)
         measured_gain = g.deviation()
@@ -460,17 +475,31 @@ class Trowelling:
         )
 
     def _picture(self) -> None:
+        """Redraws progress.png from a thread (half a second of matplotlib the arm need
+        not wait for); the one before is finished first."""
         assert self.belief is not None
-        png = report.wall_figure(
+        self._drawn()
+        args = (
             self.belief.measured,
             self.belief.sim.target_height,
             self.cell.work_area,
             [a.sweep for a in self.actions],
             f"{self.run['planner']} after {len(self.actions)} actions (measured)",
         )
-        atomic_write(self.out / "progress.png", png)
+
+        def draw() -> None:
+            atomic_write(self.out / "progress.png", report.wall_figure(*args))
+
+        self._drawing = threading.Thread(target=draw, daemon=True)
+        self._drawing.start()
+
+    def _drawn(self) -> None:
+        if self._drawing is not None:
+            self._drawing.join()
+            self._drawing = None
 
     def _report(self) -> None:
+        self._drawn()
         rec = self.record()
         atomic_write(self.out / "episodes.jsonl", (json.dumps(rec.to_json()) + "\n").encode())
         maps: List[ElevationMap] = []  # the map after each action (the one before where none was taken)
