@@ -275,10 +275,10 @@ class Trowelling:
         try:
             self._actions()
         except BaseException as e:  # noqa: B036 - Ctrl-C too: save, then say how to go on
-            self._drawn()
+            self.arm.stop()  # first: nothing may delay it
             self.status = "faulted"
             self.fault = str(e) or type(e).__name__
-            self.arm.stop()
+            self._drawn()
             self._save()
             how = f"the state is saved; after fixing it, go on with: plastr trowel --resume {self.out}"
             if isinstance(e, KeyboardInterrupt):
