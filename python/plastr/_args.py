@@ -64,3 +64,16 @@ def path(value: Any, name: str) -> str:
     if not isinstance(value, (str, os.PathLike)):
         raise InvalidTypeError(f"{name} must be a path, got {type(value).__name__}")
     return os.fspath(value)
+
+
+#: The most depth frames one capture takes (a camera's and the simulated world's).
+MAX_FRAMES = 1000
+
+
+def frames(value: Any, name: str = "frames") -> int:
+    """A count of depth frames to take at once: an int in 1..:data:`MAX_FRAMES`."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise InvalidTypeError(f"{name} must be an int, got {type(value).__name__}")
+    if not 1 <= value <= MAX_FRAMES:
+        raise InvalidValueError(f"{name} must lie in 1..{MAX_FRAMES}, got {value}")
+    return int(value)

@@ -25,7 +25,7 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -84,37 +84,84 @@ class CameraModel(_core.CameraModel):
     def K(self) -> Array:  # noqa: N802 - OpenCV's name
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
+    #: The keys of :meth:`to_json`, in its order; the first six are required.
+    JSON_KEYS = ("fx", "fy", "cx", "cy", "width", "height", "distortion", "lens", "codx", "cody", "metric_radius")
+
+    def to_json(self: _core.CameraModel) -> Dict[str, Any]:
+        """Every parameter as a JSON object (:data:`JSON_KEYS`; ``metric_radius`` None
+        where there is no bound); :meth:`from_json` gives back an equal camera, bit for
+        bit (JSON keeps a float's shortest repr)."""
+        radius = self.metric_radius
+        return {
+            "fx": self.fx,
+            "fy": self.fy,
+            "cx": self.cx,
+            "cy": self.cy,
+            "width": self.width,
+            "height": self.height,
+            "distortion": list(self.distortion),
+            "lens": self.lens,
+            "codx": self.codx,
+            "cody": self.cody,
+            "metric_radius": radius if np.isfinite(radius) else None,
+        }
+
+    @classmethod
+    def from_json(cls, doc: Mapping[str, Any]) -> "CameraModel":
+        """The camera of a JSON object as :meth:`to_json` writes it (``distortion``,
+        ``lens``, ``codx``, ``cody`` and ``metric_radius`` may be left out); raises
+        InvalidValueError naming an unknown or missing key, and the constructor's errors
+        for bad values."""
+        if not isinstance(doc, Mapping):
+            raise InvalidTypeError(f"a camera model is a JSON object, got {type(doc).__name__}")
+        unknown = sorted(set(doc) - set(cls.JSON_KEYS))
+        if unknown:
+            raise InvalidValueError(f"unknown camera model key {unknown[0]!r}; known: {', '.join(cls.JSON_KEYS)}")
+        missing = [k for k in cls.JSON_KEYS[:6] if k not in doc]
+        if missing:
+            raise InvalidValueError(f"the camera model has no {missing[0]!r}")
+        fx, fy, cx, cy, width, height = (doc[k] for k in cls.JSON_KEYS[:6])
+        keywords = {k: doc[k] for k in ("lens", "codx", "cody", "metric_radius") if k in doc}
+        return cls(fx, fy, cx, cy, width, height, doc.get("distortion", ()), **keywords)
+
     @classmethod
     def from_k4a_json(cls, path: PathLike, mode: str = "NFOV_UNBINNED") -> "CameraModel":
         """The depth camera of an Azure Kinect raw calibration (the JSON of
-        ``k4a_device_get_raw_calibration``), for depth ``mode`` (see
-        :data:`K4A_DEPTH_MODES`), as the Sensor SDK computes it: lens model Brown–Conrady
-        or Rational 6KT (:data:`K4A_LENS_MODELS`), its centre of distortion (codx, cody)
-        and its ``MetricRadius``, which bounds valid projections. The parameters are
-        stored normalised to the sensor; they are scaled to the mode, shifted by its
-        crop and by half a pixel (pixel centres at integers)."""
+        ``k4a_device_get_raw_calibration``) in a file, as :meth:`from_k4a_raw` reads it."""
+        with open(path, encoding="utf-8") as f:
+            return cls.from_k4a_raw(f.read(), mode, source=str(path))
+
+    @classmethod
+    def from_k4a_raw(cls, raw: str, mode: str = "NFOV_UNBINNED", *, source: str = "raw calibration") -> "CameraModel":
+        """The depth camera of an Azure Kinect raw calibration (the JSON text of
+        ``k4a_device_get_raw_calibration``, pyk4a's ``calibration_raw``), for depth
+        ``mode`` (see :data:`K4A_DEPTH_MODES`), as the Sensor SDK computes it: lens model
+        Brown–Conrady or Rational 6KT (:data:`K4A_LENS_MODELS`), its centre of distortion
+        (codx, cody) and its ``MetricRadius``, which bounds valid projections. The
+        parameters are stored normalised to the sensor; they are scaled to the mode,
+        shifted by its crop and by half a pixel (pixel centres at integers). ``source``
+        names the calibration in error messages."""
         if mode not in K4A_DEPTH_MODES:
             raise SensingError(f"unknown Azure Kinect depth mode {mode!r}; known: {', '.join(K4A_DEPTH_MODES)}")
-        with open(path, encoding="utf-8") as f:
-            try:
-                data = json.load(f)
-            except json.JSONDecodeError as e:
-                raise SensingError(f"{path}: not JSON ({e})") from None
+        try:
+            data = json.loads(raw)
+        except (json.JSONDecodeError, TypeError) as e:
+            raise SensingError(f"{source}: not JSON ({e})") from None
         try:
             cameras = data["CalibrationInformation"]["Cameras"]
             depth = next(c for c in cameras if c.get("Location") == "CALIBRATION_CameraLocationD0")
             p = [float(v) for v in depth["Intrinsics"]["ModelParameters"]]
         except (KeyError, TypeError, ValueError, StopIteration, AttributeError):
             raise SensingError(
-                f"{path}: no depth camera (CALIBRATION_CameraLocationD0) with ModelParameters in "
+                f"{source}: no depth camera (CALIBRATION_CameraLocationD0) with ModelParameters in "
                 "CalibrationInformation.Cameras"
             ) from None
         if len(p) < 14:
-            raise SensingError(f"{path}: the depth camera has {len(p)} model parameters, expected 14")
+            raise SensingError(f"{source}: the depth camera has {len(p)} model parameters, expected 14")
         model = depth["Intrinsics"].get("ModelType", "CALIBRATION_LensDistortionModelBrownConrady")
         if model not in K4A_LENS_MODELS:
             raise SensingError(
-                f"{path}: lens model {model!r} is not supported (the Sensor SDK projects only "
+                f"{source}: lens model {model!r} is not supported (the Sensor SDK projects only "
                 f"{' and '.join(K4A_LENS_MODELS)})"
             )
         radius = depth.get("MetricRadius")
@@ -122,9 +169,9 @@ class CameraModel(_core.CameraModel):
             try:
                 radius = float(radius)
             except (TypeError, ValueError):
-                raise SensingError(f"{path}: MetricRadius must be a number, got {radius!r}") from None
+                raise SensingError(f"{source}: MetricRadius must be a number, got {radius!r}") from None
             if not radius > 0:
-                raise SensingError(f"{path}: MetricRadius must be > 0, got {radius!r}")
+                raise SensingError(f"{source}: MetricRadius must be > 0, got {radius!r}")
         cx, cy, fx, fy, k1, k2, k3, k4, k5, k6, codx, cody, p2, p1 = p[:14]
         (rw, rh), (ox, oy), (w, h) = K4A_DEPTH_MODES[mode]
         return cls(

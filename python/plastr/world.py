@@ -30,7 +30,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence
 import numpy as np
 import numpy.typing as npt
 
-from . import _core
+from . import _args, _core
 from ._core import ElevationMap, Ledger, Metrics, Model, SweepResult, Trowel
 from .errors import InvalidTypeError, InvalidValueError, PlastrError
 from .scene import Scene
@@ -272,12 +272,8 @@ class World:
 
     def sense(self, frames: int = 1) -> List[npt.NDArray[np.uint16]]:
         """``frames`` depth images of the wall as it is now (each with fresh noise)."""
-        if isinstance(frames, bool) or not isinstance(frames, int):
-            raise InvalidTypeError(f"frames must be an int, got {type(frames).__name__}")
-        if not 1 <= frames <= 1000:
-            raise InvalidValueError(f"frames must lie in 1..1000, got {frames}")
         out = []
-        for _ in range(frames):
+        for _ in range(_args.frames(frames)):
             d = self._world.render_depth(
                 self.camera,
                 self.camera_pose,
