@@ -186,15 +186,17 @@ class RealSenseCamera(Camera):
     sensor's ``get_depth_scale()``, so the images are float64 metres (NaN where the
     camera measured nothing). The SDK keeps the units as a float32; the shortest
     decimal that rounds to it (0.001, 0.0001, ...) is taken, as the device was set
-    to, so millimetres become metres exactly."""
+    to, and depth over units per metre is the nearest float to it: millimetres
+    come out as :func:`~plastr.sensing.as_metres` reads them. ``pipeline`` is the pyrealsense2
+    pipeline, for the sensor's own options (presets, laser power)."""
 
     def __init__(self, pipeline: Any, profile: Any, name: str, *, timeout: float = FRAME_TIMEOUT) -> None:
         self._rs = _pyrealsense2()
-        self._pipeline = pipeline
-        self._timeout = _args.real(timeout, "timeout", positive=True)
+        self.pipeline = pipeline
         device = profile.get_device()
         self._playback = device.as_playback() if device.is_playback() else None
-        try:
+        try:  # the pipeline streams already: stop it if this camera is refused
+            self._timeout = _args.real(timeout, "timeout", positive=True)
             stream = profile.get_stream(self._rs.stream.depth).as_video_stream_profile()
             model = _realsense_model(stream.get_intrinsics())
             try:
@@ -213,17 +215,20 @@ class RealSenseCamera(Camera):
     def live(cls, *, timeout: float = FRAME_TIMEOUT) -> "RealSenseCamera":
         """The first RealSense camera connected, streaming z16 depth."""
         rs = _pyrealsense2()
+        check = (
+            "check that it is plugged into a USB 3 port, that this user may open it (librealsense's udev rules, "
+            "99-realsense-libusb.rules) and that rs-enumerate-devices lists it"
+        )
+        context = rs.context()
+        if not len(context.query_devices()):  # else the pipeline waits 15 s for one to appear
+            raise DeviceError(f"no RealSense camera found: {check}")
         config = rs.config()
         config.enable_stream(rs.stream.depth, rs.format.z16)
-        pipeline = rs.pipeline()
+        pipeline = rs.pipeline(context)
         try:
             profile = pipeline.start(config)
         except RuntimeError as e:
-            raise DeviceError(
-                f"no RealSense camera to stream depth from ({e}): check that it is plugged into a USB 3 port, that "
-                "this user may open it (librealsense's udev rules, 99-realsense-libusb.rules) and that "
-                "rs-enumerate-devices lists it"
-            ) from None
+            raise DeviceError(f"the RealSense camera does not stream depth ({e}): {check}") from None
         serial = profile.get_device().get_info(rs.camera_info.serial_number)
         return cls(pipeline, profile, f"realsense {serial}", timeout=timeout)
 
@@ -252,16 +257,16 @@ class RealSenseCamera(Camera):
 
     def _capture(self, frames: int) -> List[Depth]:
         if self._playback is None:
-            while self._pipeline.poll_for_frames():  # frames queued before this call are stale
+            while self.pipeline.poll_for_frames():  # frames queued before this call are stale
                 pass
         return [self._frame(i, frames) for i in range(frames)]
 
     def _frame(self, i: int, frames: int) -> Depth:
         deadline = time.monotonic() + self._timeout
         while True:
-            ok, frameset = self._pipeline.try_wait_for_frames(100)
+            ok, frameset = self.pipeline.try_wait_for_frames(100)
             if not ok and self._playback is not None and self._ended():
-                ok, frameset = True, self._pipeline.poll_for_frames()  # one the reader gave as it stopped
+                ok, frameset = True, self.pipeline.poll_for_frames()  # one the reader gave as it stopped
                 if not frameset:
                     raise DeviceError(
                         f"{self.name}: the recording ended (asked for frame {i + 1} of {frames}); "
@@ -270,7 +275,8 @@ class RealSenseCamera(Camera):
             depth = frameset.get_depth_frame() if ok else None
             if depth:
                 raw = np.asanyarray(depth.get_data())
-                metres: Depth = raw.astype(np.float64) * self.depth_units
+                # over units per metre (1000, 10000, 4000: exact), so mm give as_metres' metres
+                metres: Depth = raw.astype(np.float64) / (1.0 / self.depth_units)
                 metres[raw == 0] = np.nan
                 return metres
             if time.monotonic() > deadline:
@@ -284,7 +290,7 @@ class RealSenseCamera(Camera):
         return bool(status == self._rs.playback_status.stopped)
 
     def _close(self) -> None:
-        self._pipeline.stop()
+        self.pipeline.stop()
 
 
 # ----------------------------------------------------------------------------- Azure Kinect
@@ -308,8 +314,12 @@ class K4ACamera(Camera):
     def __init__(self, device: Any, model: CameraModel, name: str, *, timeout: float = FRAME_TIMEOUT) -> None:
         self._k4a = _pyk4a()
         self._device = device
-        self._timeout = _args.real(timeout, "timeout", positive=True)
         self._recording = isinstance(device, self._k4a.PyK4APlayback)
+        try:
+            self._timeout = _args.real(timeout, "timeout", positive=True)
+        except BaseException:
+            self._close()
+            raise
         super().__init__(name, model)
 
     @staticmethod
