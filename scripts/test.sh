@@ -30,6 +30,7 @@ if [ "$rust_status" -ne 0 ]; then
     echo "test.sh: cargo test failed (exit $rust_status)" >&2
     exit "$rust_status"
 fi
-export PLASTR_REQUIRE_RAY=1 PLASTR_REQUIRE_ROSBAGS=1  # the Ray and bag tests must run, not skip
+# the Ray, bag and RealSense tests must run, not skip (pyrealsense2 needs libusb-1.0: .ci/run installs it)
+export PLASTR_REQUIRE_RAY=1 PLASTR_REQUIRE_ROSBAGS=1 PLASTR_REQUIRE_REALSENSE=1
 # -n auto: one worker per core (pytest-xdist, in the test extra); --durations: where the time goes
 .venv/bin/python -m pytest -n auto --durations=20

@@ -15,6 +15,7 @@ import pytest
 
 import plastr
 from plastr import sensing as S
+from plastr.cameras import open_camera
 from plastr.robot import Robot, contact_pose, plan_motion, reachability, trowel_tool, wall_pose
 
 SCENE = plastr.scenarios.builtin(0, "margin")
@@ -163,6 +164,12 @@ ENTRY_POINTS = {
     "World edge_spill": (REALS, lambda v: plastr.World(SCENE, edge_spill=v)),
     "World seed": (INTS, lambda v: plastr.World(SCENE, seed=v)),
     "World.sense frames": (INTS, lambda v: plastr.World(SCENE).sense(v)),
+    "open_camera": (["", "kinect", "folder:", "folder:/nonexistent", os.devnull, "world", None, 3], open_camera),
+    "Camera.capture frames": (INTS, lambda v: open_camera("world", world=plastr.World(SCENE)).capture(v)),
+    "CameraModel.from_json": (
+        [{}, [], None, "x", {"fx": "a"}, {**CAMERA.to_json(), "width": -1}, {**CAMERA.to_json(), "lens": 3}],
+        lambda v: S.CameraModel.from_json(v),
+    ),
     "Scene.load": (["/nonexistent.npz", "/tmp", os.devnull, None, 3], lambda v: plastr.Scene.load(v)),
     "read_depth": (["/nonexistent.npy", os.devnull, "x.tiff"], lambda v: S.read_depth(v)),
     "read_ply": (["/nonexistent.ply", os.devnull], lambda v: S.read_ply(v)),

@@ -3,7 +3,9 @@
 - :class:`CameraModel`: pinhole + OpenCV distortion (k1, k2, p1, p2[, k3[, k4, k5, k6]]),
   or the Azure Kinect SDK's Brown–Conrady and Rational 6KT about a centre of
   distortion, from explicit values, an Azure Kinect raw calibration JSON
-  (:meth:`from_k4a_json`) or a ROS CameraInfo (:meth:`from_camera_info`).
+  (:meth:`from_k4a_json`, :meth:`from_k4a_raw`) or a ROS CameraInfo
+  (:meth:`from_camera_info`); to and from JSON exactly (:meth:`to_json`,
+  :meth:`from_json`).
 - :func:`depth_to_elevation`: a depth image (uint16 mm with 0 invalid, or float32/64
   metres with NaN invalid) and the camera's pose in the surface frame to an
   :class:`~plastr.ElevationMap` (per cell the median height of its points, holes filled
