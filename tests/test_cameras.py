@@ -8,6 +8,7 @@ import enum
 import json
 import os
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -43,10 +44,10 @@ def plane_and_bump(i, zero_every=7):
     return d
 
 
-def record(rs, path, images, units=0.0001, model="brown_conrady", coeffs=COEFFS):
-    """``images`` (uint16, H × W) recorded as a RealSense depth stream with the SDK's
-    own recorder, from a software device whose depth sensor has ``units`` m per unit
-    and the intrinsics above with distortion ``model``."""
+def software_depth(rs, units=0.0001, model="brown_conrady", coeffs=COEFFS):
+    """A pyrealsense2 ``software_device`` with one depth sensor (``units`` m per unit)
+    and a z16 stream of the intrinsics above with distortion ``model``: (device,
+    sensor, profile)."""
     dev = rs.software_device()
     sensor = dev.add_sensor("Depth")
     intr = rs.intrinsics()
@@ -60,16 +61,27 @@ def record(rs, path, images, units=0.0001, model="brown_conrady", coeffs=COEFFS)
     vs.intrinsics = intr
     profile = sensor.add_video_stream(vs)
     sensor.add_read_only_option(rs.option.depth_units, units)
+    return dev, sensor, profile
+
+
+def inject(rs, sensor, profile, image, i):
+    f = rs.software_video_frame()
+    f.pixels, f.stride, f.bpp = image, W * 2, 2
+    f.timestamp, f.domain, f.frame_number = i * 33.3, rs.timestamp_domain.hardware_clock, i
+    f.profile = profile.as_video_stream_profile()
+    sensor.on_video_frame(f)
+
+
+def record(rs, path, images, **stream):
+    """``images`` (uint16, H × W) recorded with the SDK's own recorder from a
+    :func:`software_depth` device."""
+    dev, sensor, profile = software_depth(rs, **stream)
     recorder = rs.recorder(str(path), dev)
     queue = rs.frame_queue(len(images) + 1)
     sensor.open(profile)
     sensor.start(queue)
     for i, image in enumerate(images):
-        f = rs.software_video_frame()
-        f.pixels, f.stride, f.bpp = image, W * 2, 2
-        f.timestamp, f.domain, f.frame_number = i * 33.3, rs.timestamp_domain.hardware_clock, i
-        f.profile = profile.as_video_stream_profile()
-        sensor.on_video_frame(f)
+        inject(rs, sensor, profile, image, i)
         assert queue.wait_for_frame(2000).get_frame_number() == i
     sensor.stop()
     sensor.close()
@@ -159,14 +171,34 @@ def test_realsense_distortion_models_map_to_a_pinhole_or_are_refused_by_name(tmp
             C.open_camera(f"realsense:{path}")
 
 
-def test_a_realsense_stream_that_stops_sending_is_a_timeout_not_an_end(tmp_path):
+def test_a_live_stream_gives_fresh_frames_and_silence_is_a_timeout():
+    """A software_device is a live device to the backend: frames injected into it
+    reach ``capture`` through the SDK, as a camera's would."""
     rs = realsense_or_skip()
-    path = record(rs, tmp_path / "pause.db3", [plane_and_bump(i) for i in range(3)])
-    with C.RealSenseCamera.playback(path, timeout=0.3) as cam:
-        assert len(cam.capture(1)) == 1
-        cam.pipeline.get_active_profile().get_device().as_playback().pause()
-        with pytest.raises(DeviceError, match=r"no depth frame within 0.3 s \(frame 1 of 2\).*connected"):
-            cam.capture(2)
+    dev, sensor, profile = software_depth(rs)
+    with C.RealSenseCamera(dev, "soft", timeout=0.3) as cam:
+        assert cam.model.fx == float(np.float32(50.1)) and cam.depth_units == 0.0001
+        start = time.monotonic()
+        with pytest.raises(DeviceError, match=r"soft: no depth frame within 0.3 s \(frame 1 of 1\).*connected"):
+            cam.capture(1)
+        assert 0.3 <= time.monotonic() - start < 2
+        for i in range(3):  # queued before the capture: stale, dropped
+            inject(rs, sensor, profile, plane_and_bump(i), i)
+        images = [plane_and_bump(10), plane_and_bump(11)]
+
+        def later():
+            time.sleep(0.1)
+            for i, im in enumerate(images):
+                inject(rs, sensor, profile, im, 10 + i)
+                time.sleep(0.02)
+
+        feeder = threading.Thread(target=later)
+        feeder.start()
+        got = cam.capture(2)
+        feeder.join()
+        np.testing.assert_array_equal(got, [metres(im, 10000) for im in images])
+        with pytest.raises(DeviceError, match=r"frame 1 of 1"):  # nothing since
+            cam.capture(1)
 
 
 def test_realsense_files_that_cannot_play_are_clear_errors(tmp_path):

@@ -45,10 +45,12 @@ The device libraries are imported only when a camera is opened; without them,
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import math
 import os
+import queue
 import re
 import time
 from pathlib import Path
@@ -179,118 +181,145 @@ def _realsense_model(intrinsics: Any) -> CameraModel:
 
 
 class RealSenseCamera(Camera):
-    """A RealSense depth stream through a started pyrealsense2 pipeline (open one with
-    :meth:`live` or :meth:`playback`, or ``open_camera("realsense[:FILE]")``).
+    """The depth sensor of a pyrealsense2 device, live or a playback: open one with
+    :meth:`live` or :meth:`playback` (or ``open_camera("realsense[:FILE]")``), or
+    give any device with a depth sensor (a ``software_device`` too).
 
-    The model is the depth stream's intrinsics; depth units come from the depth
-    sensor's ``get_depth_scale()``, so the images are float64 metres (NaN where the
-    camera measured nothing). The SDK keeps the units as a float32; the shortest
-    decimal that rounds to it (0.001, 0.0001, ...) is taken, as the device was set
-    to, and depth over units per metre is the nearest float to it: millimetres
-    come out as :func:`~plastr.sensing.as_metres` reads them. ``pipeline`` is the pyrealsense2
-    pipeline, for the sensor's own options (presets, laser power)."""
+    The stream is the sensor's default z16 depth profile; the model is its intrinsics.
+    Depth units come from the sensor's ``get_depth_scale()``, so the images are
+    float64 metres (NaN where the camera measured nothing). The SDK keeps the units as
+    a float32; the shortest decimal that rounds to it (0.001, 0.0001, ...) is taken,
+    as the device was set to, and depth over units per metre is the nearest float to
+    it: millimetres come out as :func:`~plastr.sensing.as_metres` reads them.
 
-    def __init__(self, pipeline: Any, profile: Any, name: str, *, timeout: float = FRAME_TIMEOUT) -> None:
-        self._rs = _pyrealsense2()
-        self.pipeline = pipeline
-        device = profile.get_device()
+    Frames arrive through the sensor's callback into a short queue. Live, a full queue
+    drops its oldest frame and ``capture`` first empties it (frames from before the
+    call may show the arm). A playback runs with real time off and its callback waits
+    for room, so the caller gets every frame in order however slowly it asks (the
+    pipeline API drops frames there). ``device`` and ``sensor`` are pyrealsense2's,
+    for the sensor's own options (presets, laser power)."""
+
+    def __init__(self, device: Any, name: str, *, timeout: float = FRAME_TIMEOUT) -> None:
+        self._rs = rs = _pyrealsense2()
+        self._timeout = _args.real(timeout, "timeout", positive=True)
+        self.device = device
         self._playback = device.as_playback() if device.is_playback() else None
-        try:  # the pipeline streams already: stop it if this camera is refused
-            self._timeout = _args.real(timeout, "timeout", positive=True)
-            stream = profile.get_stream(self._rs.stream.depth).as_video_stream_profile()
-            model = _realsense_model(stream.get_intrinsics())
-            try:
-                scale = device.first_depth_sensor().get_depth_scale()
-            except RuntimeError as e:
-                raise SensingError(f"{name}: no depth sensor with depth units ({e})") from None
-            if not (math.isfinite(scale) and scale > 0):
-                raise SensingError(f"{name}: the depth units must be > 0 m, got {scale}")
-            self.depth_units = float(str(np.float32(scale)))
-        except BaseException:
-            pipeline.stop()
-            raise
+        try:
+            self.sensor = device.first_depth_sensor()
+            scale = self.sensor.get_depth_scale()
+        except RuntimeError as e:
+            raise SensingError(f"{name}: no depth sensor with depth units ({e})") from None
+        if not (math.isfinite(scale) and scale > 0):
+            raise SensingError(f"{name}: the depth units must be > 0 m, got {scale}")
+        self.depth_units = float(str(np.float32(scale)))
+        depth = [
+            p
+            for p in self.sensor.get_stream_profiles()
+            if p.stream_type() == rs.stream.depth and p.format() == rs.format.z16
+        ]
+        if not depth:
+            raise SensingError(f"{name}: the depth sensor has no z16 depth stream")
+        profile = next((p for p in depth if p.is_default()), depth[0]).as_video_stream_profile()
+        model = _realsense_model(profile.get_intrinsics())
         super().__init__(name, model)
+        self._frames: "queue.Queue[Depth]" = queue.Queue(maxsize=4)
+        self._played = self._ended = False
+        if self._playback is not None:
+            self._playback.set_status_changed_callback(self._status)
+            self._playback.set_real_time(False)  # before the sensor starts: real time drops frames
+        self.sensor.open(profile)
+        try:
+            self.sensor.start(self._receive)
+        except BaseException:
+            self.sensor.close()
+            raise
 
     @classmethod
     def live(cls, *, timeout: float = FRAME_TIMEOUT) -> "RealSenseCamera":
-        """The first RealSense camera connected, streaming z16 depth."""
+        """The first RealSense camera connected."""
         rs = _pyrealsense2()
-        check = (
-            "check that it is plugged into a USB 3 port, that this user may open it (librealsense's udev rules, "
-            "99-realsense-libusb.rules) and that rs-enumerate-devices lists it"
-        )
-        context = rs.context()
-        if not len(context.query_devices()):  # else the pipeline waits 15 s for one to appear
-            raise DeviceError(f"no RealSense camera found: {check}")
-        config = rs.config()
-        config.enable_stream(rs.stream.depth, rs.format.z16)
-        pipeline = rs.pipeline(context)
-        try:
-            profile = pipeline.start(config)
-        except RuntimeError as e:
-            raise DeviceError(f"the RealSense camera does not stream depth ({e}): {check}") from None
-        serial = profile.get_device().get_info(rs.camera_info.serial_number)
-        return cls(pipeline, profile, f"realsense {serial}", timeout=timeout)
+        devices = rs.context().query_devices()
+        if not len(devices):
+            raise DeviceError(
+                "no RealSense camera found: check that it is plugged into a USB 3 port, that this user may open it "
+                "(librealsense's udev rules, 99-realsense-libusb.rules) and that rs-enumerate-devices lists it"
+            )
+        device = devices[0]
+        return cls(device, f"realsense {device.get_info(rs.camera_info.serial_number)}", timeout=timeout)
 
     @classmethod
     def playback(cls, path: PathLike, *, timeout: float = FRAME_TIMEOUT) -> "RealSenseCamera":
-        """A recording (``.db3``, or ``.bag`` of older SDKs) played back once, every
-        frame in order."""
+        """A recording (``.db3``, or ``.bag`` of older SDKs) played once, every frame
+        in order."""
         rs = _pyrealsense2()
         p = Path(_args.path(path, "path"))
         if not p.is_file():
             raise FileNotFoundError(f"no RealSense recording at {p}")
-        config = rs.config()
-        config.enable_device_from_file(str(p), repeat_playback=False)
-        config.enable_stream(rs.stream.depth)
-        pipeline = rs.pipeline()
         try:
-            profile = pipeline.start(config)
+            device = rs.context().load_device(str(p))
         except RuntimeError as e:
             raise SensingError(
-                f"{p}: not a RealSense recording with a depth stream that this SDK "
-                f"({rs.__version__}) plays ({e}); it plays .db3 (SDK 2.55 and later) and .bag"
+                f"{p}: not a RealSense recording that this SDK ({rs.__version__}) plays ({e}); it plays .db3 "
+                "(SDK 2.55 and later) and .bag"
             ) from None
-        # before any frame is read: real time drops frames the caller is not waiting for
-        profile.get_device().as_playback().set_real_time(False)
-        return cls(pipeline, profile, f"realsense:{p}", timeout=timeout)
+        return cls(device, f"realsense:{p}", timeout=timeout)
+
+    def _status(self, status: Any) -> None:
+        if status == self._rs.playback_status.playing:
+            self._played = True
+        elif status == self._rs.playback_status.stopped and self._played:
+            self._ended = True
+
+    def _receive(self, frame: Any) -> None:
+        """The sensor's callback, on the SDK's thread: a copy of the frame (the SDK
+        reuses its memory), queued."""
+        image = np.array(frame.get_data(), dtype=np.uint16, copy=True)
+        if self._playback is None:
+            try:
+                self._frames.put_nowait(image)
+            except queue.Full:  # live: the oldest frame goes
+                with contextlib.suppress(queue.Empty):
+                    self._frames.get_nowait()
+                with contextlib.suppress(queue.Full):
+                    self._frames.put_nowait(image)
+            return
+        while not self._closed:  # a playback waits for room (close ends the wait)
+            with contextlib.suppress(queue.Full):
+                self._frames.put(image, timeout=0.1)
+                return
 
     def _capture(self, frames: int) -> List[Depth]:
         if self._playback is None:
-            while self.pipeline.poll_for_frames():  # frames queued before this call are stale
-                pass
+            with contextlib.suppress(queue.Empty):
+                while True:
+                    self._frames.get_nowait()
         return [self._frame(i, frames) for i in range(frames)]
 
     def _frame(self, i: int, frames: int) -> Depth:
         deadline = time.monotonic() + self._timeout
         while True:
-            ok, frameset = self.pipeline.try_wait_for_frames(100)
-            if not ok and self._playback is not None and self._ended():
-                ok, frameset = True, self.pipeline.poll_for_frames()  # one the reader gave as it stopped
-                if not frameset:
+            try:
+                raw = self._frames.get(timeout=0.1)
+            except queue.Empty:
+                if self._ended:  # every frame was queued before the playback stopped
                     raise DeviceError(
                         f"{self.name}: the recording ended (asked for frame {i + 1} of {frames}); "
                         "everything in it has been played"
-                    )
-            depth = frameset.get_depth_frame() if ok else None
-            if depth:
-                raw = np.asanyarray(depth.get_data())
-                # over units per metre (1000, 10000, 4000: exact), so mm give as_metres' metres
-                metres: Depth = raw.astype(np.float64) / (1.0 / self.depth_units)
-                metres[raw == 0] = np.nan
-                return metres
-            if time.monotonic() > deadline:
+                    ) from None
+                if time.monotonic() < deadline:
+                    continue
                 raise DeviceError(
                     f"{self.name}: no depth frame within {self._timeout:g} s (frame {i + 1} of {frames}): check "
                     "that the camera is connected (USB 3) and streaming, e.g. in realsense-viewer"
-                )
-
-    def _ended(self) -> bool:
-        status = self._playback.current_status() if self._playback is not None else None
-        return bool(status == self._rs.playback_status.stopped)
+                ) from None
+            # over units per metre (1000, 10000, 4000: exact), so mm give as_metres' metres
+            metres: Depth = raw.astype(np.float64) / (1.0 / self.depth_units)
+            metres[raw == 0] = np.nan
+            return metres
 
     def _close(self) -> None:
-        self.pipeline.stop()
+        self.sensor.stop()
+        self.sensor.close()
 
 
 # ----------------------------------------------------------------------------- Azure Kinect
