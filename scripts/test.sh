@@ -13,6 +13,17 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo fmt --check  # rustfmt.toml; `cargo fmt` fixes it
+# pyrealsense2 (the test extra) loads the system's libusb-1.0, which a fresh machine may
+# lack. grep without -q reads to the end: with -q, ldconfig could die of SIGPIPE and
+# pipefail would take that for "missing".
+if ! ldconfig -p | grep 'libusb-1\.0\.so\.0' >/dev/null; then
+    if [ "$(id -u)" -eq 0 ] && command -v apt-get >/dev/null; then
+        apt-get update -qq && apt-get install -y -qq libusb-1.0-0
+    else
+        echo "test.sh: the RealSense tests need the system's libusb-1.0: sudo apt-get install libusb-1.0-0" >&2
+        exit 1
+    fi
+fi
 rust_log=$(mktemp)
 cargo test --locked --profile ci >"$rust_log" 2>&1 &
 rust_tests=$!
