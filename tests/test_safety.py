@@ -134,6 +134,37 @@ def test_a_wall_of_deep_plaster_is_too_near_the_handle(sim):
     assert handle.endswith("it must keep 10 mm") and not any(p.startswith("blade") for p in problems)
 
 
+def test_the_plaster_as_a_height_field_counts_only_where_the_arm_is(sim):
+    m = motion(sim)  # the stroke from (0.4, 0.3) to (0.9, 0.6)
+    em = sim.elevation_map()
+    flat = plastr.ElevationMap(np.full(em.shape, 0.02), em.resolution, em.origin)
+    # flat plaster: the height field is the plane at its height, value for value
+    assert safety.check(m, ROBOT, ENVELOPE, SURFACE, 0.02, 20.0, plaster=flat) == safety.check(
+        m, ROBOT, ENVELOPE, SURFACE, 0.02, 20.0
+    )
+    field = plastr._core.HeightField(SURFACE, flat)
+    planes = safety.wall(SURFACE, 0.02)[None]
+    assert np.allclose(ROBOT.field_clearances(m.q, MODEL.bodies, field, 0.01), MODEL.clearance(m.q, planes)[:, :, 0])
+    # a 10 cm pile in the far corner fences the arm off everywhere as a plane, not as the plaster it is
+    data = flat.data.copy()
+    r, c = int((0.72 - em.origin[1]) / em.resolution), int((0.2 - em.origin[0]) / em.resolution)
+    data[r - 10 : r, c - 10 : c] = 0.1
+    pile = plastr.ElevationMap(data, em.resolution, em.origin)
+    assert safety.check(m, ROBOT, ENVELOPE, SURFACE, 0.1, 20.0)
+    assert safety.check(m, ROBOT, ENVELOPE, SURFACE, 0.1, 20.0, plaster=pile) == []
+    # the same pile under the stroke's middle stops it: the handle would run into it
+    r, c = int((0.45 - em.origin[1]) / em.resolution), int((0.65 - em.origin[0]) / em.resolution)
+    data[r - 5 : r + 5, c - 5 : c + 5] = 0.1
+    problems = safety.check(
+        m, ROBOT, ENVELOPE, SURFACE, 0.1, 20.0, plaster=plastr.ElevationMap(data, em.resolution, em.origin)
+    )
+    assert any(p.startswith("handle ") and "the plaster under it" in p for p in problems)
+    with pytest.raises(InvalidTypeError, match="plaster must be a plastr.ElevationMap"):
+        safety.check(m, ROBOT, ENVELOPE, SURFACE, 0.1, 20.0, plaster=data)
+    with pytest.raises(InvalidValueError, match="reach must be"):
+        ROBOT.field_clearances(m.q, MODEL.bodies, field, -1.0)
+
+
 def test_the_blade_may_touch_but_not_dig_in(sim):
     # pitched down, the blade's front would cut below the plane its edge runs on
     problems = safety.check(motion(sim, pitch=-0.1), ROBOT, ENVELOPE, SURFACE, highest(sim), 20.0)

@@ -70,6 +70,19 @@ def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
     ]
 
 
+def test_the_default_simulated_cell_refuses_no_sweep(tmp_path):
+    """strips' sweeps run the work area edge to edge: the loop must execute every one as
+    planned (the envelope shortens none), as plastr record does."""
+    for i in range(3):
+        scene = plastr.scenarios.builtin(i, "margin")
+        planned = [p.sweep.as_tuple() for p in plastr.loop.record(World(scene, seed=i), plastr.Strips(), 6)]
+        w = LoggedWorld(World(scene, seed=i))
+        cell = Cell.simulated(scene, w.camera_pose)
+        arm, cam = open_devices("sim", "world", cell, world=w)
+        ep = trowel(cell, arm, cam, tmp_path / f"r{i}", "strips", 6, seed=i, loop=Loop.plain(), world=w, say=print)
+        assert _sweeps(ep) == planned
+
+
 def _motion():
     robot = Robot.ur10()
     sim = plastr.Simulator(SCENE)

@@ -25,6 +25,7 @@ __all__ = [
     "by_name",
     "Robot",
     "CollisionBodies",
+    "HeightField",
     "CameraModel",
     "World",
     "Loop",
@@ -484,6 +485,9 @@ class Robot:
     def clearances(
         self, q: npt.ArrayLike, bodies: CollisionBodies, planes: npt.ArrayLike
     ) -> npt.NDArray[np.float64]: ...
+    def field_clearances(
+        self, q: npt.ArrayLike, bodies: CollisionBodies, field: HeightField, reach: float
+    ) -> npt.NDArray[np.float64]: ...
     def jacobian(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
     def ik(self, pose: npt.ArrayLike, q_near: Optional[npt.ArrayLike] = None) -> list[npt.NDArray[np.float64]]: ...
     @property
@@ -516,6 +520,12 @@ class CollisionBodies:
     def radii(self) -> list[float]: ...
     def points(self, i: int) -> npt.NDArray[np.float64]: ...
     def __len__(self) -> int: ...
+
+@final
+class HeightField:
+    def __new__(
+        cls, surface: npt.ArrayLike, elevation_map: ElevationMap, tile: Optional[int] = None
+    ) -> HeightField: ...
 
 @disjoint_base
 class CameraModel:

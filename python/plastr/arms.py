@@ -291,7 +291,7 @@ class UrArm:
         except BaseException as e:  # noqa: B036 - Ctrl-C too: the arm must stop first
             self.stop()
             if isinstance(e, (DeviceError, KeyboardInterrupt)):
-                e.stroke = stroke  # type: ignore[attr-defined]
+                setattr(e, "stroke", stroke)  # noqa: B010 - the loop reads how far it got
                 raise
             raise _fault(f"the controller failed during the stroke: {e}", stroke) from e
         return stroke

@@ -49,7 +49,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _args, _core
-from ._core import Trowel
+from ._core import ElevationMap, Trowel
 from .errors import InvalidTypeError, InvalidValueError
 from .robot import Motion, Robot, trowel_tool
 
@@ -236,12 +236,17 @@ def check(
     plaster_height: float,
     contact_force: float,
     model: Optional[CollisionModel] = None,
+    plaster: Optional[ElevationMap] = None,
 ) -> List[str]:
     """What keeps ``motion`` (of ``robot``, against the wall at ``surface`` whose highest
     plaster stands ``plaster_height`` m out, pressed with ``contact_force`` N) from being
     sent: ``motion.problems`` and every breach of ``envelope`` (see the module), each
     naming the body, the clearance and the time; empty when it is safe. ``model``
-    defaults to :meth:`CollisionModel.ur10` at ``robot``'s tool."""
+    defaults to :meth:`CollisionModel.ur10` at ``robot``'s tool. With ``plaster`` (the
+    map of the wall as measured, heights in the surface frame) the wall is that height
+    field rather than a plane at the highest plaster: each body must clear the plaster
+    under it (:class:`plastr._core.HeightField`; the bare wall beyond the map), so a pile
+    at one end of the wall does not fence the arm off the other."""
     if not isinstance(motion, Motion):
         raise InvalidTypeError(f"motion must be a plastr.robot.Motion, got {type(motion).__name__}")
     if not isinstance(envelope, Envelope):
@@ -273,6 +278,12 @@ def check(
     planes = np.array([the_wall, edge, *envelope.halfspaces]).reshape(-1, 4)
     c = model.clearance(q, planes)
     margin = envelope.margin
+    if plaster is not None:
+        if not isinstance(plaster, ElevationMap):
+            raise InvalidTypeError(f"plaster must be a plastr.ElevationMap, got {type(plaster).__name__}")
+        field = _core.HeightField(surface, plaster)
+        c[:, :, 0] = model.robot.field_clearances(q, model.bodies, field, margin)
+        wall_name = "the plaster under it"
     for b, name in enumerate(model.names):
         blade = name == model.blade
         if blade:

@@ -169,7 +169,8 @@ def _map_npz(m: ElevationMap, work_area: Sequence[float]) -> bytes:
 
 def _load_map(path: Path) -> ElevationMap:
     with np.load(path, allow_pickle=False) as z:
-        return ElevationMap(np.asarray(z["elevation"]), float(z["resolution"]), tuple(float(v) for v in z["origin"]))
+        x, y = (float(v) for v in z["origin"])
+        return ElevationMap(np.asarray(z["elevation"]), float(z["resolution"]), (x, y))
 
 
 class Trowelling:
@@ -409,12 +410,15 @@ class Trowelling:
         )
 
     def _accept(self, motion: Motion) -> List[str]:
-        """The safety envelope's verdict on ``motion``: the wall's plaster as high as the
-        highest the belief holds anywhere on the map."""
+        """The safety envelope's verdict on ``motion``, against the plaster as the belief
+        holds it (a height field: each body clears the plaster under it)."""
         assert self.belief is not None
-        top = max(0.0, float(self.belief.sim.elevation_map().data.max()))
+        emap = self.belief.sim.elevation_map()
+        top = max(0.0, float(emap.data.max()))
         c = self.cell
-        return safety.check(motion, self.robot, c.safety, c.surface, top, c.stroke.contact_force, self.collision)
+        return safety.check(
+            motion, self.robot, c.safety, c.surface, top, c.stroke.contact_force, self.collision, plaster=emap
+        )
 
     def _pairs(self) -> int:
         return len(list((self.out / "pairs").glob("pair-*.npz")))

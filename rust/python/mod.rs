@@ -41,6 +41,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<plan::PyPlanReport>()?;
     m.add_class::<robot::PyRobot>()?;
     m.add_class::<robot::PyCollisionBodies>()?;
+    m.add_class::<robot::PyHeightField>()?;
     m.add_class::<sensing::PyCameraModel>()?;
     world::add_world(m)?;
     m.add_class::<world::PyFusion>()?;

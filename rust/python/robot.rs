@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 
 use super::convert;
 use super::errors::{type_error, value_error};
+use crate::robot::collision::HeightField;
 use crate::robot::collision::{Body, HalfSpace};
 use crate::robot::{Chain, JointKind};
 
@@ -110,6 +111,38 @@ impl PyRobot {
         let (b, h) = (bodies.len(), planes.len());
         let out = py.detach(|| self.chain.clearances(&q, bodies, &planes))?;
         PyArray1::from_vec(py, out).reshape([samples, b, h])
+    }
+
+    /// The gap (m) of every body to the plaster of ``field`` (a :class:`HeightField`) at
+    /// every sample of ``q`` (samples × dof): (samples, bodies), a lower bound certain
+    /// within ``reach`` m (see ``HeightField``); over flat plaster the exact distance.
+    fn field_clearances<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'_, PyAny>,
+        bodies: &Bound<'_, PyAny>,
+        field: &Bound<'_, PyAny>,
+        reach: f64,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let bodies = convert::instance::<PyCollisionBodies>(bodies, "bodies", "CollisionBodies")?;
+        let field = convert::instance::<PyHeightField>(field, "field", "HeightField")?;
+        let qa = convert::array2(q, "q")?;
+        let dof = self.chain.dof();
+        if qa.shape()[1] != dof {
+            return Err(value_error(format!(
+                "q must have shape (samples, {dof}), got {:?}",
+                qa.shape()
+            )));
+        }
+        if !reach.is_finite() || reach < 0.0 {
+            return Err(value_error(format!("reach must be a finite length >= 0, got {reach}")));
+        }
+        let samples = qa.shape()[0];
+        let q: Vec<f64> = qa.as_array().iter().copied().collect();
+        let list: &[Body] = &bodies.bodies;
+        let field: &HeightField = &field.inner;
+        let out = py.detach(|| self.chain.field_clearances(&q, list, field, reach))?;
+        PyArray1::from_vec(py, out).reshape([samples, list.len()])
     }
 
     /// The 6×n geometric Jacobian: rows linear (m/s) then angular (rad/s) velocity of
@@ -333,4 +366,34 @@ pub fn rotation_matrix<'py>(py: Python<'py>, vector: &Bound<'_, PyAny>) -> PyRes
     }
     let r = nalgebra::Rotation3::new(nalgebra::Vector3::new(a[0], a[1], a[2]));
     matrix(py, 3, 3, |i, j| r.matrix()[(i, j)])
+}
+
+/// A wall's plaster for :meth:`Robot.field_clearances`: the heights of ``elevation_map``
+/// (m along the normal of the surface whose base-from-surface pose is ``surface``), the
+/// bare wall (0) beyond the map, kept as the maxima of tiles of ``tile`` cells (default
+/// 8, 2.4 cm of 3 mm cells).
+#[pyclass(name = "HeightField", module = "plastr", frozen)]
+pub struct PyHeightField {
+    inner: HeightField,
+}
+
+#[pymethods]
+impl PyHeightField {
+    #[new]
+    #[pyo3(signature = (surface, elevation_map, tile = None))]
+    fn new(
+        surface: &Bound<'_, PyAny>,
+        elevation_map: &Bound<'_, PyAny>,
+        tile: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let pose = convert::pose(surface, "surface")?;
+        let map = super::sim::elevation_map(elevation_map)?;
+        let tile = match tile {
+            Some(t) => convert::count(t, "tile")?,
+            None => crate::robot::collision::TILE,
+        };
+        let m = &map.inner;
+        let inner = HeightField::new(&pose, m.data(), [m.rows(), m.cols()], m.resolution(), m.origin(), tile)?;
+        Ok(Self { inner })
+    }
 }

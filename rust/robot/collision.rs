@@ -126,11 +126,135 @@ impl HalfSpace {
     }
 }
 
+/// The default tile of a [`HeightField`], cells: 8 cells of 3 mm, 2.4 cm, a body's
+/// footprint costs a few dozen lookups and counts at most a tile of plaster beside it.
+pub const TILE: usize = 8;
+
+/// A wall's plaster as a height field: heights (m, along the surface's normal) on a grid
+/// of the surface frame, the bare wall (height 0) beyond it, kept as the maxima of square
+/// tiles of `tile` cells so that the highest plaster under any rectangle is a few lookups.
+#[derive(Debug, Clone)]
+pub struct HeightField {
+    /// surface-from-base: base-frame points into the surface frame.
+    into_surface: Isometry3<f64>,
+    origin: [f64; 2],
+    /// the tiles' size, m
+    size: f64,
+    rows: usize,
+    cols: usize,
+    maxima: Vec<f64>,
+}
+
+impl HeightField {
+    /// The plaster of `heights` (row-major, `rows` × `cols`, rows along y, finite) on the
+    /// grid of cell size `resolution` with corner `origin`, on the surface whose pose in
+    /// the base is `surface`; tiles of `tile` ≥ 1 cells.
+    pub fn new(
+        surface: &Isometry3<f64>,
+        heights: &[f64],
+        shape: [usize; 2],
+        resolution: f64,
+        origin: [f64; 2],
+        tile: usize,
+    ) -> Result<Self> {
+        let [rows, cols] = shape;
+        if rows == 0 || cols == 0 || heights.len() != rows * cols {
+            return Err(robot_error(format!(
+                "the height field needs rows x cols = {} heights, got {} for shape {shape:?}",
+                rows * cols,
+                heights.len()
+            )));
+        }
+        if let Some((i, v)) = heights.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(robot_error(format!("height {i} is {v:?}; heights must be finite")));
+        }
+        if !(resolution.is_finite() && resolution > 0.0) || origin.iter().any(|v| !v.is_finite()) || tile == 0 {
+            return Err(robot_error(format!(
+                "the height field needs a finite resolution > 0, a finite origin and tile >= 1, got {resolution:?}, \
+                 {origin:?}, {tile}"
+            )));
+        }
+        let (trows, tcols) = (rows.div_ceil(tile), cols.div_ceil(tile));
+        let mut maxima = vec![f64::NEG_INFINITY; trows * tcols];
+        for r in 0..rows {
+            for c in 0..cols {
+                let m = &mut maxima[(r / tile) * tcols + c / tile];
+                *m = m.max(heights[r * cols + c]);
+            }
+        }
+        Ok(Self {
+            into_surface: surface.inverse(),
+            origin,
+            size: resolution * tile as f64,
+            rows: trows,
+            cols: tcols,
+            maxima,
+        })
+    }
+
+    /// The highest plaster over the rectangle [x0, x1] × [y0, y1] of the surface frame: the
+    /// tiles that meet it, and the bare wall (0) where it leaves the grid.
+    fn highest(&self, x0: f64, y0: f64, x1: f64, y1: f64) -> f64 {
+        let to = |v: f64, o: f64| (v - o) / self.size;
+        let (c0, c1) = (to(x0, self.origin[0]).floor(), to(x1, self.origin[0]).floor());
+        let (r0, r1) = (to(y0, self.origin[1]).floor(), to(y1, self.origin[1]).floor());
+        let (nc, nr) = (self.cols as f64, self.rows as f64);
+        let outside = c0 < 0.0 || r0 < 0.0 || c1 >= nc || r1 >= nr;
+        let mut h = if outside { 0.0 } else { f64::NEG_INFINITY };
+        if c1 < 0.0 || r1 < 0.0 || c0 >= nc || r0 >= nr {
+            return h;
+        }
+        let clamp = |v: f64, n: usize| v.clamp(0.0, (n - 1) as f64) as usize;
+        for r in clamp(r0, self.rows)..=clamp(r1, self.rows) {
+            for c in clamp(c0, self.cols)..=clamp(c1, self.cols) {
+                h = h.max(self.maxima[r * self.cols + c]);
+            }
+        }
+        h
+    }
+
+    /// A lower bound on the gap (m) between `body` at `pose` (base frame) and the plaster,
+    /// certain within `reach`: the lowest point of the body above the highest plaster
+    /// under it, the body's footprint on the wall grown by its radius and `reach`. Any
+    /// plaster within `reach` of the body lies under that footprint, below that height,
+    /// so a gap ≥ `reach` means the body is at least `reach` clear; over a flat plaster
+    /// it is the exact distance to the plane.
+    pub fn clearance(&self, body: &Body, pose: &Isometry3<f64>, reach: f64) -> f64 {
+        let t = self.into_surface * pose;
+        let (mut lo, mut x0, mut y0, mut x1, mut y1) = (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::INFINITY,
+            -f64::INFINITY,
+            -f64::INFINITY,
+        );
+        for p in &body.points {
+            let q = t * p;
+            lo = lo.min(q.z);
+            x0 = x0.min(q.x);
+            x1 = x1.max(q.x);
+            y0 = y0.min(q.y);
+            y1 = y1.max(q.y);
+        }
+        let g = body.radius + reach.max(0.0);
+        lo - body.radius - self.highest(x0 - g, y0 - g, x1 + g, y1 + g)
+    }
+}
+
 impl Chain {
-    /// The signed clearance (m) of every body to every plane (in the base frame) at every
-    /// sample of the joint trajectory `q` (row-major, `dof` values per sample): a flat
-    /// vector indexed `[sample][body][plane]`.
-    pub fn clearances(&self, q: &[f64], bodies: &[Body], planes: &[HalfSpace]) -> Result<Vec<f64>> {
+    /// [`HeightField::clearance`] of every body at every sample of the joint trajectory
+    /// `q` (as [`Chain::clearances`]), certain within `reach`: `[sample][body]`.
+    pub fn field_clearances(&self, q: &[f64], bodies: &[Body], field: &HeightField, reach: f64) -> Result<Vec<f64>> {
+        self.check_trajectory(q, bodies)?;
+        let mut out = Vec::with_capacity(q.len() / self.dof() * bodies.len());
+        for sample in q.chunks_exact(self.dof()) {
+            let frames = self.frames_unchecked(sample);
+            out.extend(bodies.iter().map(|b| field.clearance(b, &frames[b.frame], reach)));
+        }
+        Ok(out)
+    }
+
+    fn check_trajectory(&self, q: &[f64], bodies: &[Body]) -> Result<()> {
         let dof = self.dof();
         if q.len() % dof != 0 {
             return Err(robot_error(format!(
@@ -155,6 +279,15 @@ impl Chain {
                 )));
             }
         }
+        Ok(())
+    }
+
+    /// The signed clearance (m) of every body to every plane (in the base frame) at every
+    /// sample of the joint trajectory `q` (row-major, `dof` values per sample): a flat
+    /// vector indexed `[sample][body][plane]`.
+    pub fn clearances(&self, q: &[f64], bodies: &[Body], planes: &[HalfSpace]) -> Result<Vec<f64>> {
+        self.check_trajectory(q, bodies)?;
+        let dof = self.dof();
         let mut out = Vec::with_capacity(q.len() / dof * bodies.len() * planes.len());
         for sample in q.chunks_exact(dof) {
             let frames = self.frames_unchecked(sample);
@@ -200,6 +333,43 @@ mod tests {
         );
         // the axis turned into -y: both ends at height 1, less the radius
         assert!((cap.clearance(&tilted, &floor) - 0.95).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_height_field_is_the_plane_where_flat_and_sees_the_plaster_under_a_body() {
+        // the surface: the base's xy plane; a 1 m x 1 m grid of 1 cm cells, 2 mm of plaster
+        let surface = Isometry3::identity();
+        let (rows, cols) = (100, 100);
+        let mut heights = vec![0.002; rows * cols];
+        let flat = HeightField::new(&surface, &heights, [rows, cols], 0.01, [0.0, 0.0], 8).unwrap();
+        let b = Body::new("cube", 0, &cube(0.05), 0.01).unwrap();
+        let at = Isometry3::translation(0.5, 0.5, 0.2);
+        let plane = HalfSpace::new([0.0, 0.0, 1.0], 0.002).unwrap();
+        assert!((flat.clearance(&b, &at, 0.01) - b.clearance(&at, &plane)).abs() < 1e-15);
+        // a pile 5 cm high right under the body lowers the gap by its height ...
+        heights[50 * cols + 52] = 0.05;
+        let piled = HeightField::new(&surface, &heights, [rows, cols], 0.01, [0.0, 0.0], 8).unwrap();
+        assert!((piled.clearance(&b, &at, 0.01) - (0.2 - 0.05 - 0.01 - 0.05)).abs() < 1e-12);
+        // ... and one far beyond the body's footprint and reach does not count
+        let far = Isometry3::translation(0.1, 0.1, 0.2);
+        assert!((piled.clearance(&b, &far, 0.01) - flat.clearance(&b, &far, 0.01)).abs() < 1e-15);
+        // off the grid the wall is bare: its plane at 0
+        let off = Isometry3::translation(3.0, 3.0, 0.2);
+        assert!((piled.clearance(&b, &off, 0.01) - (0.2 - 0.05 - 0.01)).abs() < 1e-12);
+        // the chain's trajectories: one value per sample and body
+        let chain = Chain::from_urdf(TWO_LINK, "a", "d").unwrap();
+        let got = chain
+            .field_clearances(&[0.0, 0.0, 0.3, 0.1], &[b.clone()], &flat, 0.01)
+            .unwrap();
+        assert_eq!(got.len(), 2);
+        for bad in [
+            HeightField::new(&surface, &heights[1..], [rows, cols], 0.01, [0.0, 0.0], 8),
+            HeightField::new(&surface, &[f64::NAN], [1, 1], 0.01, [0.0, 0.0], 8),
+            HeightField::new(&surface, &heights, [rows, cols], 0.0, [0.0, 0.0], 8),
+            HeightField::new(&surface, &heights, [rows, cols], 0.01, [0.0, 0.0], 0),
+        ] {
+            assert!(matches!(bad, Err(Error::Robot(_))));
+        }
     }
 
     #[test]
