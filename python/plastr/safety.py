@@ -25,8 +25,9 @@ which every :class:`plastr.robot.Motion` passes before it is sent:
 - the TCP inside the envelope's box at every sample;
 - the contact force and the stroke speed within their limits;
 - every body but the blade at least ``margin`` from the wall at every sample, the wall
-  being the surface's plane moved out by the highest plaster on the map (:func:`wall`),
-  so the arm clears the plaster, not only the bare wall;
+  being the plaster's height field given the map (``plaster=``: each body clears the
+  plaster under it), else the surface's plane moved out by the highest plaster
+  (:func:`wall`), so the arm clears the plaster, not only the bare wall;
 - every body, the blade included, at least ``margin`` from each of the envelope's other
   half-spaces (a floor, a ceiling).
 
