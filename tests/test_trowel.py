@@ -286,3 +286,35 @@ def test_bad_robot_specs_and_runs_are_refused(tmp_path, monkeypatch):
         Fault("fire", "moveL")
     with pytest.raises(InvalidValueError, match="force_band must be"):
         StrokeSettings(force_band=2.0)
+
+
+def test_the_command_line_runs_the_simulated_robot_and_resumes_its_world(tmp_path, capsys):
+    from plastr.cli import _sim_world, main
+
+    out = tmp_path / "run"
+    args = ["trowel", "--robot", "sim", "--camera", "world", "--suite", "margin", "--scenario", "1"]
+    assert main([*args, "--planner", "strips", "--actions", "2", "--seed", "4", "--out", str(out)]) == 0
+    said = capsys.readouterr().out
+    assert "action 1/2: sweep" in said and "action 2/2" in said and "the run is in" in said
+    run = read_run(out)
+    assert run["robot"] == "sim" and run["camera"] == "world" and run["sim"]["seed"] == 4
+    state = json.loads((out / STATE_FILE).read_text())
+    # the world of a run is rebuilt from its log, exactly where the run left it
+    again = _sim_world(run["sim"], state["world_log"])
+    fresh = World(SCENE, seed=4)
+    for s in state["actions"]:
+        fresh.sense(1)
+        fresh.sweep(s["sweep"][:2], s["sweep"][2:])
+    assert np.array_equal(again.elevation, fresh.elevation)
+    # a finished run resumes to its end at once; new and resumed runs are told apart
+    assert main(["trowel", "--resume", str(out)]) == 0
+    assert len(json.loads((out / STATE_FILE).read_text())["actions"]) == 2
+    assert main([*args, "--out", str(out)]) == 2
+    assert "holds a trowelling run already" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["trowel", "--robot", "sim"])
+    assert "give --out OUT" in capsys.readouterr().err
+    assert main(["trowel", "--robot", "ur://192.0.2.1", "--camera", "folder:" + str(tmp_path), "--out", "x"]) == 2
+    assert "needs its cell" in capsys.readouterr().err
+    assert main(["trowel", "--robot", "kuka", "--out", str(tmp_path / "k")]) == 2
+    assert "unknown robot 'kuka'" in capsys.readouterr().err

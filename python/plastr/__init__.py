@@ -17,7 +17,7 @@ Units are SI throughout: metres, m³, radians. Points are (x, y) in the map fram
 
 from __future__ import annotations
 
-from . import calibration, loop, safety, scenarios, sensing, worlds
+from . import arms, calibration, cameras, cell, loop, safety, scenarios, sensing, trowel, worlds
 from ._core import (
     BUILTIN_COUNT,
     COMPLETED_TOLERANCE,
@@ -75,6 +75,10 @@ __all__ = [
     "Loop",
     "run_closed_loop",
     "loop",
+    "arms",
+    "cameras",
+    "cell",
+    "trowel",
     "sensing",
     "calibration",
     "safety",

@@ -72,6 +72,7 @@ __all__ = [
     "Recorder",
     "Fault",
     "open_robot",
+    "robot_host",
     "pose_vector",
     "pose_matrix",
 ]
@@ -865,24 +866,32 @@ def open_robot(
     ``sim`` (the simulated robot, trowelling ``world``), wrapped in a
     :class:`Recorder`. With ``dry_run`` nothing is sent to any arm: the simulated robot
     without a world stands in, and the recorder keeps what would have been sent."""
+    host = robot_host(spec)
+    if host is not None:
+        if dry_run:
+            return _dry(surface, robot, faults)
+        rec = Recorder(UrRtde(host))
+        return rec, rec
+    if dry_run:
+        return _dry(surface, robot, faults)
+    if world is None:
+        raise InvalidValueError("robot 'sim' trowels the simulated world: give the world (camera 'world')")
+    rec = Recorder(SimController(world, surface, robot, faults=faults))
+    return rec, rec
+
+
+def robot_host(spec: str) -> Optional[str]:
+    """The host of a robot spec ``ur://HOST``, None for ``sim``; any other spec is refused."""
     if not isinstance(spec, str):
         raise InvalidTypeError(f"the robot must be given as text, got {type(spec).__name__}")
     if spec.startswith("ur://"):
         host = spec[len("ur://") :].strip("/")
         if not host:
             raise InvalidValueError(f"robot {spec!r} names no host: ur://192.168.1.10, for instance")
-        if dry_run:
-            return _dry(surface, robot, faults)
-        rec = Recorder(UrRtde(host))
-        return rec, rec
-    if spec == "sim":
-        if dry_run:
-            return _dry(surface, robot, faults)
-        if world is None:
-            raise InvalidValueError("robot 'sim' trowels the simulated world: give the world (camera 'world')")
-        rec = Recorder(SimController(world, surface, robot, faults=faults))
-        return rec, rec
-    raise InvalidValueError(f"unknown robot {spec!r}; known: {', '.join(ROBOT_SPECS)}")
+        return host
+    if spec != "sim":
+        raise InvalidValueError(f"unknown robot {spec!r}; known: {', '.join(ROBOT_SPECS)}")
+    return None
 
 
 def _dry(surface: Optional[npt.ArrayLike], robot: Any, faults: Sequence[Fault]) -> Tuple[Any, Recorder]:

@@ -238,12 +238,14 @@ def trowel(args: argparse.Namespace) -> int:
     import json
 
     from . import trowel as tr
+    from .arms import robot_host
     from .cell import Cell
 
     resume = args.resume is not None
     out = Path(args.resume if resume else args.out)
     run: Dict[str, Any] = tr.read_run(out) if resume else {}
     robot = args.robot or run.get("robot") or "sim"
+    robot_host(robot)  # a bad spec is the first thing said
     camera = args.camera or run.get("camera") or ("world" if robot == "sim" else None)
     if camera is None:
         raise ExperimentError("a real robot needs a camera: --camera realsense, k4a, folder:DIR (or world)")
@@ -307,7 +309,7 @@ def cell_command(args: argparse.Namespace) -> int:
     from .robot import Robot, trowel_tool
 
     tool = trowel_tool(args.handle)
-    controller, _ = open_robot(args.robot, robot=Robot.ur10(tool=tool), dry_run=args.dry_run)
+    controller, _ = open_robot(args.robot, robot=Robot.ur10(tool=tool))
     arm = UrArm(controller, np.eye(4), StrokeSettings(contact_force=args.contact_force), tool)
     cam = open_camera(args.camera)
 
@@ -629,7 +631,6 @@ def main(argv: Optional[List[str]] = None) -> int:
     ce.add_argument("--robot", required=True, help="ur://HOST")
     ce.add_argument("--camera", required=True, help="realsense, k4a (as plastr trowel)")
     ce.add_argument("--out", required=True, help="the cell JSON to write")
-    ce.add_argument("--dry-run", action="store_true", help="send nothing to the arm")
     ce.add_argument("--frames", type=_positive, default=10, help="depth frames of the bare-wall scan (default 10)")
     ce.add_argument("--resolution", type=float, default=0.003, help="the maps' cell size, m (default 0.003)")
     ce.add_argument("--handle", type=float, default=0.15, help="the trowel's blade from the flange, m (default 0.15)")

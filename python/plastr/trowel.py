@@ -57,8 +57,8 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from . import __version__, report, safety
-from ._core import ElevationMap, Metrics, Model, Sweep
+from . import report, safety
+from ._core import ElevationMap, Metrics, Model, Sweep, __version__
 from ._files import atomic_write
 from .arms import Stroke, UrArm
 from .cell import Cell
