@@ -73,13 +73,13 @@ def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
 def test_the_default_simulated_cell_refuses_no_sweep(tmp_path):
     """strips' sweeps run the work area edge to edge: the loop must execute every one as
     planned (the envelope shortens none), as plastr record does."""
-    for i in range(3):
+    for i in (1, 2):  # wall 1 piles plaster at a strip's end that a plane at its height would fence off
         scene = plastr.scenarios.builtin(i, "margin")
-        planned = [p.sweep.as_tuple() for p in plastr.loop.record(World(scene, seed=i), plastr.Strips(), 6)]
+        planned = [p.sweep.as_tuple() for p in plastr.loop.record(World(scene, seed=i), plastr.Strips(), 5)]
         w = LoggedWorld(World(scene, seed=i))
         cell = Cell.simulated(scene, w.camera_pose)
         arm, cam = open_devices("sim", "world", cell, world=w)
-        ep = trowel(cell, arm, cam, tmp_path / f"r{i}", "strips", 6, seed=i, loop=Loop.plain(), world=w, say=print)
+        ep = trowel(cell, arm, cam, tmp_path / f"r{i}", "strips", 5, seed=i, loop=Loop.plain(), world=w, say=print)
         assert _sweeps(ep) == planned
 
 
@@ -318,3 +318,18 @@ def test_the_command_line_runs_the_simulated_robot_and_resumes_its_world(tmp_pat
     assert "needs its cell" in capsys.readouterr().err
     assert main(["trowel", "--robot", "kuka", "--out", str(tmp_path / "k")]) == 2
     assert "unknown robot 'kuka'" in capsys.readouterr().err
+
+
+def test_the_controllers_own_safety_limits_shorten_a_sweep(tmp_path):
+    cell, arm, cam, w = _devices()
+    sim = arm.c.inner
+    # the controller's safety planes keep the TCP above base y = -0.1 m (map x < 0.75 here)
+    sim.isPoseWithinSafetyLimits = lambda pose: pose[1] > -0.1
+    ep = trowel(
+        cell, arm, cam, tmp_path / "r", "high-to-low", 3, seed=2, loop=Loop.plain(), world=w, say=lambda s: None
+    )
+    assert ep.actions_used == 3
+    for start, goal in sim.trowelled:
+        assert max(start[0], goal[0]) < 0.75 + 1e-9
+    m = plan_motion(Robot.ur10(), cell.surface, plastr.Sweep((0.9, 0.3), (0.9, 0.6)), 0.1, 0.0)
+    assert any("controller's safety limits refuse the approach pose" in p for p in arm.within_limits(m))

@@ -52,6 +52,7 @@ retracts it along the normal where the controller still takes commands, and rais
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, List, NoReturn, Optional, Sequence, Tuple
 
@@ -237,6 +238,7 @@ class UrArm:
         self.speed_slider = min(hi, max(lo, _args.real(speed_slider, "speed_slider")))
         self.watchdog = _args.real(watchdog, "watchdog", positive=True)
         self.in_force_mode = False
+        self.lock = threading.RLock()
         self.halted = True  # stopped (or not moved yet): stop() has nothing to do
         self.normal = self.surface[:3, 2]
 
@@ -251,8 +253,23 @@ class UrArm:
         self._call("setWatchdog", self.watchdog)
 
     def kick(self) -> None:
-        """Keeps the controller's watchdog fed while plastr plans or senses."""
-        self.c.kickWatchdog()
+        """Keeps the controller's watchdog fed while plastr plans or senses (from a
+        thread: the lock keeps it off the controller while another call is on it)."""
+        with self.lock:
+            self.c.kickWatchdog()
+
+    def within_limits(self, motion: Motion) -> List[str]:
+        """What the controller's own safety limits (its safety planes, TCP orientation
+        limits and reach: ``isPoseWithinSafetyLimits``) refuse of ``motion``'s waypoints;
+        empty when it takes them all."""
+        out = []
+        with self.lock:
+            for name, pose in motion.waypoints.items():
+                if not self.c.isPoseWithinSafetyLimits(pose_vector(pose)):
+                    out.append(
+                        f"the controller's safety limits refuse the {name} pose {np.round(pose[:3, 3], 3).tolist()} m"
+                    )
+        return out
 
     def close(self) -> None:
         try:

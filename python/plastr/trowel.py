@@ -411,14 +411,16 @@ class Trowelling:
 
     def _accept(self, motion: Motion) -> List[str]:
         """The safety envelope's verdict on ``motion``, against the plaster as the belief
-        holds it (a height field: each body clears the plaster under it)."""
+        holds it (a height field: each body clears the plaster under it), then the
+        controller's own safety limits on its waypoints."""
         assert self.belief is not None
         emap = self.belief.sim.elevation_map()
         top = max(0.0, float(emap.data.max()))
         c = self.cell
-        return safety.check(
+        problems = safety.check(
             motion, self.robot, c.safety, c.surface, top, c.stroke.contact_force, self.collision, plaster=emap
         )
+        return problems or self.arm.within_limits(motion)  # and the controller's own limits
 
     def _pairs(self) -> int:
         return len(list((self.out / "pairs").glob("pair-*.npz")))
