@@ -307,41 +307,40 @@ class _Measured:
 def wall_figure(
     emap: ElevationMap, target_height: float, work_area: Sequence[float], sweeps: Sequence[Any], title: str
 ) -> bytes:
-    """The wall as one picture (the map minus the target over the work area, with the
-    sweeps so far, the last ones in colour): what ``plastr trowel`` rewrites after every
-    action for the person beside the robot."""
-    from matplotlib.figure import Figure
+    """The wall as one PNG (the map minus the target, ±``ERROR_RANGE_MM`` in the
+    figures' colours, the work area's outline, the sweeps so far as lines from their
+    start, the last three in magenta and numbered, and ``title``): what ``plastr
+    trowel`` rewrites after every action for the person beside the robot. Drawn with
+    pillow at 2 pixels a cell in a few milliseconds, so the loop never waits on it
+    (matplotlib's figures take half a second)."""
+    from matplotlib import colormaps
+    from PIL import Image, ImageDraw
+
+    scale, pad = 2, 24
+    error = np.flipud((emap.data - target_height) * 1e3)  # rows up the wall, as the figures
+    rgba = colormaps["RdBu_r"]((error + ERROR_RANGE_MM) / (2 * ERROR_RANGE_MM), bytes=True)
+    wall = Image.fromarray(rgba[:, :, :3]).resize((emap.shape[1] * scale, emap.shape[0] * scale), Image.NEAREST)
+    image = Image.new("RGB", (wall.width, wall.height + pad), "white")
+    image.paste(wall, (0, pad))
+    draw = ImageDraw.Draw(image)
+    ox, oy = emap.origin
+
+    def px(x: float, y: float) -> Any:
+        return ((x - ox) / emap.resolution * scale, pad + wall.height - (y - oy) / emap.resolution * scale)
 
     x0, y0, x1, y1 = work_area
-    ex0, ey0, ex1, ey1 = emap.extent
-    fig = Figure(figsize=(7.0, 7.0 * (ey1 - ey0) / max(ex1 - ex0, 1e-9) + 0.8), layout="constrained")
-    ax = fig.subplots()
-    image = ax.imshow(
-        (emap.data - target_height) * 1e3,
-        origin="lower",
-        extent=(ex0, ex1, ey0, ey1),
-        cmap="RdBu_r",
-        vmin=-ERROR_RANGE_MM,
-        vmax=ERROR_RANGE_MM,
-        interpolation="nearest",
-    )
-    ax.add_patch(_rectangle(x0, y0, x1, y1))
+    draw.rectangle([px(x0, y1), px(x1, y0)], outline="black", width=1)
     for i, s in enumerate(sweeps):
         recent = i >= len(sweeps) - 3
-        ax.annotate(
-            "",
-            xy=s.goal,
-            xytext=s.start,
-            arrowprops=dict(arrowstyle="-|>", lw=1.6 if recent else 0.6, color="magenta" if recent else "0.45"),
-        )
+        a, b = px(*s.start), px(*s.goal)
+        draw.line([a, b], fill="magenta" if recent else (110, 110, 110), width=3 if recent else 1)
+        draw.ellipse([b[0] - 3, b[1] - 3, b[0] + 3, b[1] + 3], fill="magenta" if recent else (110, 110, 110))
         if recent:
-            ax.text(s.start[0], s.start[1], str(i + 1), fontsize=8, color="magenta")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title(title, fontsize=9)
-    fig.colorbar(image, ax=ax, shrink=0.8, label="elevation − target [mm]")
-    return _png(fig)
+            draw.text(a, str(i + 1), fill="magenta")
+    draw.text((4, 4), f"{title}   (blue: below the target, red: above; ±{ERROR_RANGE_MM:g} mm)", fill="black")
+    buf = io.BytesIO()
+    image.save(buf, format="PNG")
+    return buf.getvalue()
 
 
 def _rectangle(x0: float, y0: float, x1: float, y1: float) -> Any:

@@ -204,7 +204,6 @@ class Trowelling:
         self.measured_metrics: List[Metrics] = []
         self.plan_seconds = 0.0
         self.captures = 0
-        self._drawing: Optional[threading.Thread] = None
         self.belief: Optional[Belief] = None
         self.status = "running"
         self.fault = ""
@@ -279,7 +278,6 @@ class Trowelling:
             self.arm.stop()  # first: nothing may delay it
             self.status = "faulted"
             self.fault = str(e) or type(e).__name__
-            self._drawn()
             self._save()
             how = f"the state is saved; after fixing it, go on with: plastr trowel --resume {self.out}"
             if isinstance(e, KeyboardInterrupt):
@@ -481,31 +479,18 @@ class Trowelling:
         )
 
     def _picture(self) -> None:
-        """Redraws progress.png from a thread (half a second of matplotlib the arm need
-        not wait for); the one before is finished first."""
+        """Rewrites progress.png: the wall as measured now, the sweeps so far."""
         assert self.belief is not None
-        self._drawn()
-        args = (
+        png = report.wall_figure(
             self.belief.measured,
             self.belief.sim.target_height,
             self.cell.work_area,
             [a.sweep for a in self.actions],
             f"{self.run['planner']} after {len(self.actions)} actions (measured)",
         )
-
-        def draw() -> None:
-            atomic_write(self.out / "progress.png", report.wall_figure(*args))
-
-        self._drawing = threading.Thread(target=draw, daemon=True)
-        self._drawing.start()
-
-    def _drawn(self) -> None:
-        if self._drawing is not None:
-            self._drawing.join()
-            self._drawing = None
+        atomic_write(self.out / "progress.png", png)
 
     def _report(self) -> None:
-        self._drawn()
         rec = self.record()
         atomic_write(self.out / "episodes.jsonl", (json.dumps(rec.to_json()) + "\n").encode())
         maps: List[ElevationMap] = []  # the map after each action (the one before where none was taken)
