@@ -17,13 +17,20 @@ A stroke (:meth:`UrArm.execute`), from a checked :class:`plastr.robot.Motion`:
    ``contact_force`` into the wall, type 2 (the frame as given), limits: the speed
    along the normal ``compliance_speed``, the in-plane and angular deviations
    ``deviation_limit`` and ``angle_limit``;
-5. the blade settles onto the planned plane (the target plane the planner's model puts
-   the edge on) within ``deviation_limit``, then ``moveL`` along the stroke to the goal
-   at the planned speed, asynchronously, while plastr watches every period
-   (``initPeriod``/``waitPeriod``): a protective stop, the normal force leaving its
-   band (``contact_force`` × (1 ± ``force_band``)) or the blade's distance from the
-   planned plane reaching ``deviation_limit`` stops the stroke (``stopL``);
+5. ``moveL`` along the stroke to the goal at the planned speed, asynchronously, while
+   plastr watches every control period (``initPeriod``/``waitPeriod``, the watchdog
+   kicked): a protective stop, or after ``grace`` s the normal force leaving its band
+   (``contact_force`` × (1 ± ``force_band``)) or the blade's edge leaving the planned
+   plane (the target plane the planner's model puts it on) by ``deviation_limit``,
+   stops the stroke (``stopL``);
 6. ``forceModeStop`` and ``moveL`` out to the retract pose.
+
+Every move but ``moveUntilContact`` is sent asynchronously and waited for period by
+period, so the RTDE watchdog (``setWatchdog``, the cell's frequency) is kicked and a
+protective stop seen while the arm moves; ``moveUntilContact`` blocks (ur_rtde has no
+asynchronous form), which is why it starts ``search`` above the plaster the camera
+measured: the contact comes within a fraction of a second, and a blade that meets
+nothing is stopped by the starved watchdog within 1/``watchdog`` s.
 
 Why a deviation limit of 1 mm by default: the planner's model puts the edge on the
 target plane and the finish asked for is ±2 mm (:data:`plastr.COMPLETED_TOLERANCE`);
@@ -51,8 +58,8 @@ retracts it along the normal where the controller still takes commands, and rais
 
 from __future__ import annotations
 
-import math
 import threading
+import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, List, NoReturn, Optional, Sequence, Tuple
 
@@ -129,10 +136,11 @@ class StrokeSettings:
     rad; ``compliance_speed``: the fastest the compliant normal axis may move, m/s;
     ``contact_speed``: the speed of the search for contact, m/s; ``search``: where the
     search starts above the highest plaster under the edge, m; ``damping``: force mode's
-    damping (0..1); ``settle``: the longest the blade may take to settle onto the plane
-    after contact, s; ``grace``: how long after contact the force may be outside its
-    band, s; ``period``: the watch loop's period, s; ``acceleration``: of the linear
-    moves, m/s²; ``joint_speed``, ``joint_acceleration``: of ``moveJ``."""
+    damping (0..1); ``grace``: how long after the stroke starts the force and the
+    deviation may be out of bounds while the blade beds into the plaster, s;
+    ``acceleration``: of the linear moves, m/s²; ``joint_speed``, ``joint_acceleration``:
+    of ``moveJ``. The watch loop runs at the controller's period (``initPeriod`` /
+    ``waitPeriod``: 8 ms on a CB3, 2 ms on an e-Series)."""
 
     contact_force: float = 20.0
     force_band: float = 0.6
@@ -142,9 +150,7 @@ class StrokeSettings:
     contact_speed: float = 0.01
     search: float = 0.005
     damping: float = 0.005
-    settle: float = 1.0
     grace: float = 0.2
-    period: float = 0.008
     acceleration: float = 0.5
     joint_speed: float = 0.5
     joint_acceleration: float = 1.0
@@ -156,13 +162,12 @@ class StrokeSettings:
             "angle_limit",
             "compliance_speed",
             "contact_speed",
-            "period",
             "acceleration",
             "joint_speed",
             "joint_acceleration",
         ):
             object.__setattr__(self, k, _args.real(getattr(self, k), k, positive=True))
-        for k in ("search", "settle", "grace"):
+        for k in ("search", "grace"):
             object.__setattr__(self, k, _args.real(getattr(self, k), k, minimum=0.0))
         object.__setattr__(self, "force_band", _args.real(self.force_band, "force_band", positive=True, maximum=1.0))
         object.__setattr__(self, "damping", _args.real(self.damping, "damping", minimum=0.0, maximum=1.0))
@@ -223,7 +228,7 @@ class UrArm:
         tool: npt.ArrayLike,
         payload: Tuple[float, Sequence[float]] = (1.0, (0.0, 0.0, 0.1)),
         speed_slider: float = 1.0,
-        watchdog: float = 10.0,
+        watchdog: float = 1.0,
     ) -> None:
         if not isinstance(settings, StrokeSettings):
             raise InvalidTypeError(f"settings must be plastr.arms.StrokeSettings, got {type(settings).__name__}")
@@ -282,7 +287,7 @@ class UrArm:
     def move_to(self, q: Sequence[float]) -> None:
         self._healthy("moving")
         self.halted = False
-        self._call("moveJ", [float(v) for v in q], self.settings.joint_speed, self.settings.joint_acceleration)
+        self._move("moveJ", [float(v) for v in q], self.settings.joint_speed, self.settings.joint_acceleration)
 
     def tcp_pose(self) -> Array:
         """The TCP's pose in the robot base, 4×4 (as the controller reports it)."""
@@ -325,13 +330,15 @@ class UrArm:
         expect = getattr(self.c, "expect", None)
         if expect is not None:  # the simulated robot without a world: no plaster to meet
             expect(self._height(plane_point), plaster_top)
-        self._call("moveJ", motion.q[0].tolist(), s.joint_speed, s.joint_acceleration)
+        self._move("moveJ", motion.q[0].tolist(), s.joint_speed, s.joint_acceleration)
         self._call("zeroFtSensor")
         lift = max(0.0, plaster_top - self._height(plane_point)) + s.search
         search = contact.copy()
         search[:3, 3] = plane_point + n * min(lift, float(n @ (w["approach"][:3, 3] - plane_point)))
-        self._call("moveL", pose_vector(search), motion.speeds["approach"], s.acceleration)
+        self._move("moveL", pose_vector(search), motion.speeds["approach"], s.acceleration)
         into = [*(-n * s.contact_speed), 0.0, 0.0, 0.0]
+        # blocks until contact: starting it `search` above the plaster measured under the
+        # edge bounds it to a fraction of a second (and the watchdog, to 1/watchdog s)
         if not self._call("moveUntilContact", into, [*(-n), 0.0, 0.0, 0.0], s.acceleration):
             raise _fault("no contact with the wall along the normal", stroke)
         frame = self.surface.copy()
@@ -341,74 +348,70 @@ class UrArm:
         self._call("forceModeSetDamping", s.damping)
         self._call("forceMode", pose_vector(frame), [0, 0, 1, 0, 0, 0], wrench, 2, limits)
         self.in_force_mode = True
-        t = self._watch(stroke, plane_point, None, s.settle, settling=True)
         self._call("moveL", pose_vector(goal), motion.speeds["stroke"], s.acceleration, True)
-        self._watch(stroke, plane_point, (contact[:3, 3], goal[:3, 3]), math.inf, t0=t)
+        self._watch(stroke, plane_point, contact[:3, 3], goal[:3, 3])
         self._call("forceModeStop")
         self.in_force_mode = False
-        retract = w["retract"]
-        self._call("moveL", pose_vector(retract), motion.speeds["retract"], s.acceleration)
+        self._move("moveL", pose_vector(w["retract"]), motion.speeds["retract"], s.acceleration)
         stroke.status = "done"
 
-    def _watch(
-        self,
-        stroke: Stroke,
-        plane_point: Array,
-        path: Optional[Tuple[Array, Array]],
-        limit: float,
-        settling: bool = False,
-        t0: float = 0.0,
-    ) -> float:
-        """The watch loop: every period, read the TCP and the force, check them. Settling:
-        until the edge is within the deviation limit of the plane (at most ``limit`` s).
-        Stroking (``path`` given): until the asynchronous move ends."""
+    def _move(self, name: str, *args: Any) -> None:
+        """``name`` (moveJ, moveL) asynchronously, then every control period until it
+        ends: the watchdog kicked, a protective stop caught (a blocking move would starve
+        the watchdog and hide the stop until it returned)."""
+        self._call(name, *args, True)
+        while True:
+            tick = self.c.initPeriod()
+            self.c.kickWatchdog()
+            if self.c.isProtectiveStopped():
+                raise DeviceError(f"the arm is protectively stopped during {name}")
+            if not self._moving():
+                return
+            self.c.waitPeriod(tick)
+
+    def _now(self) -> float:
+        clock = getattr(self.c, "clock", None)  # the simulated robot's own time
+        return float(clock) if clock is not None else time.monotonic()
+
+    def _watch(self, stroke: Stroke, plane_point: Array, a: Array, b: Array) -> None:
+        """The stroke's watch loop: every control period until the asynchronous move
+        ends, read the TCP and the force and check them (after ``grace`` s, while the
+        blade beds into the plaster): the edge within ``deviation_limit`` of the planned
+        plane, the normal force within its band; a protective stop ends it too."""
         s = self.settings
         n = self.normal
-        t = t0
+        t0 = self._now()
+        length = float(np.linalg.norm(b - a))
         while True:
             tick = self.c.initPeriod()
             self.c.kickWatchdog()
             if self.c.isProtectiveStopped():
                 raise _fault("the arm is protectively stopped", stroke)
-            pose = self.c.getActualTCPPose()
-            force = self.c.getActualTCPForce()
-            p = np.asarray(pose[:3], dtype=float)
+            p = np.asarray(self.c.getActualTCPPose()[:3], dtype=float)
+            force = np.asarray(self.c.getActualTCPForce()[:3], dtype=float)
+            t = self._now() - t0
             dev = float(n @ (p - plane_point))
-            f_n = float(-(n @ np.asarray(force[:3], dtype=float)))
+            f_n = float(-(n @ force))
             stroke.times.append(t)
             stroke.deviation.append(dev)
             stroke.force.append(f_n)
-            if path is not None:
-                a, b = path
-                length = float(np.linalg.norm(b - a))
-                stroke.fraction = float(np.clip((p - a) @ (b - a) / length**2, 0.0, 1.0)) if length > 0 else 1.0
-            if settling:
-                if abs(dev) < s.deviation_limit:
-                    return t
-                if t >= limit:
-                    return self._stopped(
-                        stroke,
-                        f"the blade stayed {dev * 1e3:.2f} mm off the planned plane {limit:g} s after contact "
-                        f"at {f_n:.1f} N (limit {s.deviation_limit * 1e3:g} mm): the plaster holds it; re-plan or "
-                        "raise the contact force",
-                    )
-            else:
+            stroke.fraction = float(np.clip((p - a) @ (b - a) / length**2, 0.0, 1.0)) if length > 0 else 1.0
+            if t >= s.grace:
                 if abs(dev) >= s.deviation_limit:
-                    return self._stopped(
+                    self._stopped(
                         stroke,
                         f"the blade left the planned plane by {dev * 1e3:.2f} mm at {stroke.fraction:.0%} of the "
-                        f"stroke (limit {s.deviation_limit * 1e3:g} mm)",
+                        f"stroke (limit {s.deviation_limit * 1e3:g} mm, at {f_n:.1f} N)",
                     )
-                if t - t0 >= s.grace and abs(f_n - s.contact_force) > s.force_band * s.contact_force:
-                    return self._stopped(
+                if abs(f_n - s.contact_force) > s.force_band * s.contact_force:
+                    self._stopped(
                         stroke,
                         f"the normal force {f_n:.1f} N left its band {s.contact_force * (1 - s.force_band):.1f}–"
                         f"{s.contact_force * (1 + s.force_band):.1f} N at {stroke.fraction:.0%} of the stroke",
                     )
-                if not self._moving():
-                    return t
+            if not self._moving():
+                return
             self.c.waitPeriod(tick)
-            t += s.period
 
     def _moving(self) -> bool:
         status = self.c.getAsyncOperationProgressEx()

@@ -137,7 +137,7 @@ class Cell:
     approach: float = 0.05
     approach_speed: float = 0.05
     speed_slider: float = 1.0
-    watchdog: float = 10.0
+    watchdog: float = 1.0
     safety: Envelope = field(default_factory=Envelope)
     fit: Dict[str, Any] = field(default_factory=dict)
 
