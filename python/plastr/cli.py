@@ -303,11 +303,16 @@ def trowel(args: argparse.Namespace) -> int:
 
 def cell_command(args: argparse.Namespace) -> int:
     """Sets a cell up by touching points with the arm in freedrive (plastr.cell.setup)."""
-    from .arms import StrokeSettings, UrArm, open_robot
+    from .arms import StrokeSettings, UrArm, open_robot, robot_host
     from .cameras import open_camera
     from .cell import setup
     from .robot import Robot, trowel_tool
 
+    if robot_host(args.robot) is None:
+        raise ExperimentError(
+            "plastr cell sets up a real arm's cell (--robot ur://HOST); the simulated robot has its own built in "
+            "(plastr trowel --robot sim)"
+        )
     tool = trowel_tool(args.handle)
     controller, _ = open_robot(args.robot, robot=Robot.ur10(tool=tool))
     arm = UrArm(controller, np.eye(4), StrokeSettings(contact_force=args.contact_force), tool)
