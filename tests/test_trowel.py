@@ -318,6 +318,8 @@ def test_the_command_line_runs_the_simulated_robot_and_resumes_its_world(tmp_pat
     assert "needs its cell" in capsys.readouterr().err
     assert main(["trowel", "--robot", "kuka", "--out", str(tmp_path / "k")]) == 2
     assert "unknown robot 'kuka'" in capsys.readouterr().err
+    assert main(["cell", "--robot", "sim", "--camera", "world", "--out", str(tmp_path / "c.json")]) == 2
+    assert "sets up a real arm's cell" in capsys.readouterr().err
 
 
 def test_the_controllers_own_safety_limits_shorten_a_sweep(tmp_path):
@@ -333,5 +335,3 @@ def test_the_controllers_own_safety_limits_shorten_a_sweep(tmp_path):
         assert max(start[0], goal[0]) < 0.75 + 1e-9
     m = plan_motion(Robot.ur10(), cell.surface, plastr.Sweep((0.9, 0.3), (0.9, 0.6)), 0.1, 0.0)
     assert any("controller's safety limits refuse the approach pose" in p for p in arm.within_limits(m))
-    assert main(["cell", "--robot", "sim", "--camera", "world", "--out", str(tmp_path / "c.json")]) == 2
-    assert "sets up a real arm's cell" in capsys.readouterr().err
