@@ -319,7 +319,9 @@ def wall_figure(
     scale, pad = 2, 24
     error = np.flipud((emap.data - target_height) * 1e3)  # rows up the wall, as the figures
     rgba = colormaps["RdBu_r"]((error + ERROR_RANGE_MM) / (2 * ERROR_RANGE_MM), bytes=True)
-    wall = Image.fromarray(rgba[:, :, :3]).resize((emap.shape[1] * scale, emap.shape[0] * scale), Image.NEAREST)
+    wall = Image.fromarray(rgba[:, :, :3]).resize(
+        (emap.shape[1] * scale, emap.shape[0] * scale), Image.Resampling.NEAREST
+    )
     image = Image.new("RGB", (wall.width, wall.height + pad), "white")
     image.paste(wall, (0, pad))
     draw = ImageDraw.Draw(image)
