@@ -97,8 +97,8 @@ def test_the_camera_is_registered_from_the_marks_in_any_order():
 
 def test_setup_touches_the_wall_and_the_marks_and_writes_the_cell(tmp_path):
     robot = Robot.ur10()
-    sim = SimController(None, np.eye(4), robot)
-    arm = UrArm(sim, np.eye(4), StrokeSettings(), robot.tool)
+    sim = SimController(None, np.eye(4), robot=robot)
+    arm = UrArm(sim, np.eye(4), StrokeSettings(), robot.tool, (1.5, (0, 0, 0.1)), 1.0, 1.0, (0.05, 0.05))
     truth = _camera_pose()
     depth = _bare_wall_depth(truth)
     corners = _base(np.array([[0.2, 0.15], [1.1, 0.15], [1.1, 0.75], [0.2, 0.75]]))

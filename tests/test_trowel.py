@@ -95,7 +95,7 @@ def _motion():
 def test_the_dry_run_records_the_exact_calls_of_one_stroke():
     robot, cell, motion, target = _motion()
     controller, rec = open_robot("ur://192.0.2.1", surface=cell.surface, robot=robot, dry_run=True)
-    arm = UrArm(controller, cell.surface, cell.stroke, cell.tool)
+    arm = UrArm.of(controller, cell)
     arm.start()
     stroke = arm.execute(motion, target + 0.004)
     assert stroke.status == "done" and stroke.fraction == 1.0
@@ -136,9 +136,9 @@ def test_the_dry_run_records_the_exact_calls_of_one_stroke():
 
 def test_a_stroke_whose_force_leaves_its_band_is_stopped():
     robot, cell, motion, target = _motion()
-    sim = SimController(None, cell.surface, robot, force_noise=0.0)
+    sim = SimController(None, cell.surface, robot=robot, force_noise=0.0)
     rec = Recorder(sim)
-    arm = UrArm(rec, cell.surface, StrokeSettings(contact_force=20.0, force_band=0.5), cell.tool)
+    arm = UrArm.of(rec, cell.replace(stroke=StrokeSettings(contact_force=20.0, force_band=0.5)))
     real_force = sim.getActualTCPForce
     calls = {"n": 0}
 

@@ -211,14 +211,28 @@ class Stroke:
         }
 
 
+#: How long an asynchronous move may take to start before it counts as refused, s.
+START_TIMEOUT = 1.0
+#: How near its target a move must end, m (and rad for a joint move).
+REACHED = 0.002
+
+
 class UrArm:
     """A UR arm holding the trowel, commanded through ``controller`` (any of
     :class:`UrRtde`, :class:`SimController`, :class:`Recorder`) with the cell's
-    ``settings``, ``tool`` (tool0-from-TCP, 4×4), payload (kg, centre of gravity from the
-    flange, m) and speed slider; ``surface`` is the surface pose in the robot base
-    (4×4). :meth:`start` sets the arm up, :meth:`execute` runs one stroke,
-    :meth:`move_to` a posture (the one out of the camera's view while it senses),
-    :meth:`stop` halts and retracts, :meth:`close` ends the session."""
+    ``settings``, ``tool`` (tool0-from-TCP, 4×4), ``payload`` (kg, centre of gravity
+    from the flange, m), speed slider, watchdog (Hz) and ``retract`` (the distance, m,
+    and speed, m/s, the blade backs off the wall after a fault: the cell's approach);
+    ``surface`` is the surface pose in the robot base (4×4). :meth:`of` takes them from a
+    :class:`plastr.cell.Cell`. :meth:`start` sets the arm up and starts feeding the
+    watchdog, :meth:`execute` runs one stroke, :meth:`move_to` a posture (the one out of
+    the camera's view while it senses), :meth:`stop` halts (and backs off the wall if
+    the blade is near it), :meth:`close` ends the session.
+
+    Every controller call goes through one lock: a thread kicks the watchdog from
+    :meth:`start` to :meth:`close` (twice per watchdog period) while nothing else is on
+    the controller; the blocking ``moveUntilContact`` holds the lock, so the watchdog
+    bounds it."""
 
     def __init__(
         self,
@@ -226,9 +240,10 @@ class UrArm:
         surface: npt.ArrayLike,
         settings: StrokeSettings,
         tool: npt.ArrayLike,
-        payload: Tuple[float, Sequence[float]] = (1.0, (0.0, 0.0, 0.1)),
-        speed_slider: float = 1.0,
-        watchdog: float = 1.0,
+        payload: Tuple[float, Sequence[float]],
+        speed_slider: float,
+        watchdog: float,
+        retract: Tuple[float, float],
     ) -> None:
         if not isinstance(settings, StrokeSettings):
             raise InvalidTypeError(f"settings must be plastr.arms.StrokeSettings, got {type(settings).__name__}")
@@ -242,56 +257,101 @@ class UrArm:
         # the controller protectively stops on a slider of 0; clamp as its ROS driver does
         self.speed_slider = min(hi, max(lo, _args.real(speed_slider, "speed_slider")))
         self.watchdog = _args.real(watchdog, "watchdog", positive=True)
+        self.retract = (
+            _args.real(retract[0], "retract distance", positive=True),
+            _args.real(retract[1], "retract speed", positive=True),
+        )
         self.in_force_mode = False
+        self.near_wall = False  # from the search for contact until the blade is back out
+        self.halted = True  # at rest (or stopped): stop() has nothing to halt
         self.lock = threading.RLock()
-        self.halted = True  # stopped (or not moved yet): stop() has nothing to do
         self.normal = self.surface[:3, 2]
+        self._stop_feeding = threading.Event()
+        self._feeder: Optional[threading.Thread] = None
+
+    @classmethod
+    def of(cls, controller: Any, cell: Any) -> "UrArm":
+        """The arm of ``cell`` (a :class:`plastr.cell.Cell`) on ``controller``."""
+        return cls(
+            controller,
+            cell.surface,
+            cell.stroke,
+            cell.tool,
+            (cell.payload_mass, cell.payload_cog),
+            cell.speed_slider,
+            cell.watchdog,
+            (cell.approach, cell.approach_speed),
+        )
 
     # -- session -------------------------------------------------------------------
-    def start(self) -> None:
-        """TCP, payload, speed slider and the RTDE watchdog; refuses a protectively
-        stopped or disconnected arm."""
-        self._healthy("starting")
+    def set_tool(self) -> None:
+        """The trowel's TCP and payload on the controller (so every pose read or sent is
+        the trowel's, not the pendant's TCP)."""
         self._call("setTcp", pose_vector(self.tool))
         self._call("setPayload", self.payload[0], self.payload[1])
+
+    def start(self) -> None:
+        """TCP, payload, speed slider and the RTDE watchdog, then the thread that feeds
+        it; refuses a protectively stopped or disconnected arm."""
+        self._healthy("starting")
+        self.set_tool()
         self._call("setSpeedSlider", self.speed_slider)
         self._call("setWatchdog", self.watchdog)
+        self._stop_feeding.clear()
+        self.kick()
+        self._feeder = threading.Thread(target=self._feed, daemon=True)
+        self._feeder.start()
+
+    def _feed(self) -> None:
+        while not self._stop_feeding.wait(0.5 / self.watchdog):
+            try:
+                self.kick()
+            except DeviceError:  # the next command meets the failure and reports it
+                return
 
     def kick(self) -> None:
-        """Keeps the controller's watchdog fed while plastr plans or senses (from a
-        thread: the lock keeps it off the controller while another call is on it)."""
-        with self.lock:
-            self.c.kickWatchdog()
+        """Feeds the controller's watchdog."""
+        self._call("kickWatchdog")
 
     def within_limits(self, motion: Motion) -> List[str]:
         """What the controller's own safety limits (its safety planes, TCP orientation
         limits and reach: ``isPoseWithinSafetyLimits``) refuse of ``motion``'s waypoints;
         empty when it takes them all."""
         out = []
-        with self.lock:
-            for name, pose in motion.waypoints.items():
-                if not self.c.isPoseWithinSafetyLimits(pose_vector(pose)):
-                    out.append(
-                        f"the controller's safety limits refuse the {name} pose {np.round(pose[:3, 3], 3).tolist()} m"
-                    )
+        for name, pose in motion.waypoints.items():
+            if not self._call("isPoseWithinSafetyLimits", pose_vector(pose)):
+                out.append(
+                    f"the controller's safety limits refuse the {name} pose {np.round(pose[:3, 3], 3).tolist()} m"
+                )
         return out
 
     def close(self) -> None:
-        try:
-            self.c.stopScript()
-        finally:
-            close = getattr(self.c, "disconnect", None)
-            if close is not None:
-                close()
+        """Ends the session: the watchdog's feeder, the script, the connection. Never
+        raises (it runs after a fault too, which must not be masked)."""
+        self._stop_feeding.set()
+        if self._feeder is not None:
+            self._feeder.join(timeout=5.0)
+        for name in ("stopScript", "disconnect"):
+            try:
+                if hasattr(self.c, name):
+                    self._call(name)
+            except (DeviceError, RuntimeError):
+                pass
 
     def move_to(self, q: Sequence[float]) -> None:
+        """A joint move to ``q`` (waited for, the watchdog fed)."""
         self._healthy("moving")
         self.halted = False
         self._move("moveJ", [float(v) for v in q], self.settings.joint_speed, self.settings.joint_acceleration)
+        self.halted = True
 
     def tcp_pose(self) -> Array:
         """The TCP's pose in the robot base, 4×4 (as the controller reports it)."""
-        return pose_matrix(self.c.getActualTCPPose())
+        return pose_matrix(self._call("getActualTCPPose"))
+
+    def joints(self) -> Array:
+        """The arm's joint positions, rad."""
+        return np.asarray(self._call("getActualQ"), dtype=float)
 
     def teach(self, on: bool) -> None:
         """Freedrive (teach mode) on or off: the arm moves by hand, for touching points."""
@@ -302,8 +362,8 @@ class UrArm:
         """Runs ``motion`` as a force-controlled stroke (the module's steps).
         ``plaster_top``: the highest plaster measured under the edge at the start, m
         above the surface frame's origin plane (where the search for contact begins).
-        Returns the :class:`Stroke`; on a failure the arm is stopped and retracted and
-        :class:`DeviceError` raised with ``.stroke``."""
+        Returns the :class:`Stroke`; on a failure the arm is stopped (and backed off the
+        wall) and :class:`DeviceError` raised with ``.stroke``."""
         if not isinstance(motion, Motion):
             raise InvalidTypeError(f"motion must be a plastr.robot.Motion, got {type(motion).__name__}")
         motion.check()
@@ -335,6 +395,7 @@ class UrArm:
         lift = max(0.0, plaster_top - self._height(plane_point)) + s.search
         search = contact.copy()
         search[:3, 3] = plane_point + n * min(lift, float(n @ (w["approach"][:3, 3] - plane_point)))
+        self.near_wall = True
         self._move("moveL", pose_vector(search), motion.speeds["approach"], s.acceleration)
         into = [*(-n * s.contact_speed), 0.0, 0.0, 0.0]
         # blocks until contact: starting it `search` above the plaster measured under the
@@ -342,7 +403,7 @@ class UrArm:
         if not self._call("moveUntilContact", into, [*(-n), 0.0, 0.0, 0.0], s.acceleration):
             raise _fault("no contact with the wall along the normal", stroke)
         frame = self.surface.copy()
-        frame[:3, 3] = self.c.getActualTCPPose()[:3]
+        frame[:3, 3] = self._call("getActualTCPPose")[:3]
         wrench = [0.0, 0.0, -s.contact_force, 0.0, 0.0, 0.0]
         limits = [s.deviation_limit, s.deviation_limit, s.compliance_speed, s.angle_limit, s.angle_limit, s.angle_limit]
         self._call("forceModeSetDamping", s.damping)
@@ -353,21 +414,39 @@ class UrArm:
         self._call("forceModeStop")
         self.in_force_mode = False
         self._move("moveL", pose_vector(w["retract"]), motion.speeds["retract"], s.acceleration)
+        self.near_wall = False
+        self.halted = True
         stroke.status = "done"
 
     def _move(self, name: str, *args: Any) -> None:
-        """``name`` (moveJ, moveL) asynchronously, then every control period until it
-        ends: the watchdog kicked, a protective stop caught (a blocking move would starve
-        the watchdog and hide the stop until it returned)."""
+        """``name`` (moveJ to joints, moveL to a pose) asynchronously, then every control
+        period until it ends: the watchdog kicked, a protective stop caught (a blocking
+        move would starve the watchdog and hide the stop until it returned). It must
+        start within :data:`START_TIMEOUT` and end at its target (:data:`REACHED`)."""
+        target = np.asarray(args[0], dtype=float)
         self._call(name, *args, True)
+
+        def there() -> float:
+            if name == "moveJ":
+                return float(np.abs(self.joints() - target).max())
+            return float(np.linalg.norm(self.tcp_pose()[:3, 3] - target[:3]))
+
+        started, t0 = False, self._now()
         while True:
-            tick = self.c.initPeriod()
-            self.c.kickWatchdog()
-            if self.c.isProtectiveStopped():
+            tick = self._call("initPeriod")
+            self.kick()
+            if self._call("isProtectiveStopped"):
                 raise DeviceError(f"the arm is protectively stopped during {name}")
-            if not self._moving():
-                return
-            self.c.waitPeriod(tick)
+            if self._running():
+                started = True
+            elif started or there() < REACHED:
+                break
+            elif self._now() - t0 > START_TIMEOUT:
+                raise DeviceError(f"the controller did not start {name} within {START_TIMEOUT:g} s")
+            self._call("waitPeriod", tick)
+        off = there()
+        if off >= REACHED:
+            raise DeviceError(f"{name} ended {off * 1e3:.1f} {'mrad' if name == 'moveJ' else 'mm'} short of its target")
 
     def _now(self) -> float:
         clock = getattr(self.c, "clock", None)  # the simulated robot's own time
@@ -377,21 +456,23 @@ class UrArm:
         """The stroke's watch loop: every control period until the asynchronous move
         ends, read the TCP and the force and check them (after ``grace`` s, while the
         blade beds into the plaster): the edge within ``deviation_limit`` of the planned
-        plane, the normal force within its band; a protective stop ends it too."""
+        plane, the normal force (the wall's reaction on the blade, along the normal)
+        within its band; a protective stop ends it too, and it must end at the goal."""
         s = self.settings
         n = self.normal
         t0 = self._now()
         length = float(np.linalg.norm(b - a))
+        started = False
         while True:
-            tick = self.c.initPeriod()
-            self.c.kickWatchdog()
-            if self.c.isProtectiveStopped():
+            tick = self._call("initPeriod")
+            self.kick()
+            if self._call("isProtectiveStopped"):
                 raise _fault("the arm is protectively stopped", stroke)
-            p = np.asarray(self.c.getActualTCPPose()[:3], dtype=float)
-            force = np.asarray(self.c.getActualTCPForce()[:3], dtype=float)
+            p = np.asarray(self._call("getActualTCPPose")[:3], dtype=float)
+            force = np.asarray(self._call("getActualTCPForce")[:3], dtype=float)
             t = self._now() - t0
             dev = float(n @ (p - plane_point))
-            f_n = float(-(n @ force))
+            f_n = float(n @ force)
             stroke.times.append(t)
             stroke.deviation.append(dev)
             stroke.force.append(f_n)
@@ -409,13 +490,18 @@ class UrArm:
                         f"the normal force {f_n:.1f} N left its band {s.contact_force * (1 - s.force_band):.1f}–"
                         f"{s.contact_force * (1 + s.force_band):.1f} N at {stroke.fraction:.0%} of the stroke",
                     )
-            if not self._moving():
-                return
-            self.c.waitPeriod(tick)
+            if self._running():
+                started = True
+            elif started or stroke.fraction >= 1.0 - REACHED / max(length, REACHED):
+                break
+            elif t > START_TIMEOUT:
+                raise _fault(f"the controller did not start the stroke within {START_TIMEOUT:g} s", stroke)
+            self._call("waitPeriod", tick)
+        if length * (1.0 - stroke.fraction) >= REACHED:
+            raise _fault(f"the stroke ended at {stroke.fraction:.0%} of its length", stroke)
 
-    def _moving(self) -> bool:
-        status = self.c.getAsyncOperationProgressEx()
-        return bool(status.isAsyncOperationRunning())
+    def _running(self) -> bool:
+        return bool(self._call("getAsyncOperationProgressEx").isAsyncOperationRunning())
 
     def _stopped(self, stroke: Stroke, reason: str) -> NoReturn:
         stroke.status, stroke.reason = "stopped", reason
@@ -426,9 +512,11 @@ class UrArm:
         return float(self.normal @ (p - self.surface[:3, 3]))
 
     def stop(self) -> None:
-        """Stops the arm (``forceModeStop``, ``stopL``) and retracts it along the normal
-        where it still takes commands; never raises (it runs while handling a fault).
-        Once stopped it stays so: a second call sends nothing."""
+        """Stops the arm (``forceModeStop`` in force mode, ``stopL``) and, if the blade is
+        near the wall, backs it off along the normal by the cell's approach distance
+        (where the controller still takes commands and its safety limits take the pose);
+        never raises (it runs while handling a fault). Once stopped it stays so: a second
+        call sends nothing."""
         if self.halted:
             return
         self.halted = True
@@ -440,29 +528,36 @@ class UrArm:
             except BaseException:  # noqa: B036 - stopping must go on whatever failed
                 pass
         self.in_force_mode = False
+        if not self.near_wall:
+            return
         try:
-            if self.c.isProtectiveStopped() or not self.c.isConnected():
+            if self._call("isProtectiveStopped") or not self._call("isConnected"):
                 return
-            p = pose_matrix(self.c.getActualTCPPose())
-            p[:3, 3] += self.normal * 0.05
-            self._call("moveL", pose_vector(p), 0.05, self.settings.acceleration)
+            p = self.tcp_pose()
+            p[:3, 3] += self.normal * self.retract[0]
+            if self._call("isPoseWithinSafetyLimits", pose_vector(p)):
+                self._move("moveL", pose_vector(p), self.retract[1], self.settings.acceleration)
+                self.near_wall = False
         except BaseException:  # noqa: B036
             pass
 
     # -- helpers -------------------------------------------------------------------
     def _call(self, name: str, *args: Any) -> Any:
-        try:
-            out = getattr(self.c, name)(*args)
-        except RuntimeError as e:  # what ur_rtde raises: a lost connection, a script that stopped
-            raise DeviceError(f"the robot failed in {name}: {e}") from e
-        if out is False and name not in ("moveUntilContact",):
+        """One controller call, under the lock; ur_rtde's RuntimeError (a lost
+        connection, a script that stopped) becomes DeviceError, a refused command too."""
+        with self.lock:
+            try:
+                out = getattr(self.c, name)(*args)
+            except RuntimeError as e:
+                raise DeviceError(f"the robot failed in {name}: {e}") from e
+        if out is False and name in COMMANDS and name != "moveUntilContact":
             raise DeviceError(f"the robot refused {name}: check the controller's log and the teach pendant")
         return out
 
     def _healthy(self, what: str) -> None:
-        if not self.c.isConnected():
+        if not self._call("isConnected"):
             raise DeviceError(f"the robot is not connected ({what}): check the network and that it is on")
-        if self.c.isProtectiveStopped():
+        if self._call("isProtectiveStopped"):
             raise DeviceError(
                 f"the robot is protectively stopped ({what}): find the cause, unlock it on the teach pendant "
                 "(not within 5 s of the stop), then resume"
@@ -810,7 +905,7 @@ class SimController:
         self._enter("getActualTCPForce")
         n = self.surface[:3, 2]
         f = 0.0 if self.force_mode is None else -self.force_mode[2] + self.force_noise * float(self.rng.normal())
-        return [*(-n * f), 0.0, 0.0, 0.0]
+        return [*(n * f), 0.0, 0.0, 0.0]  # the wall's reaction on the blade, out along the normal
 
     def getActualQ(self) -> List[float]:  # noqa: N802
         return list(getattr(self, "q", [0.0] * 6))
@@ -896,7 +991,7 @@ def open_robot(
         return _dry(surface, robot, faults)
     if world is None:
         raise InvalidValueError("robot 'sim' trowels the simulated world: give the world (camera 'world')")
-    rec = Recorder(SimController(world, surface, robot, faults=faults))
+    rec = Recorder(SimController(world, surface, robot=robot, faults=faults))
     return rec, rec
 
 
@@ -915,5 +1010,5 @@ def robot_host(spec: str) -> Optional[str]:
 
 
 def _dry(surface: Optional[npt.ArrayLike], robot: Any, faults: Sequence[Fault]) -> Tuple[Any, Recorder]:
-    rec = Recorder(SimController(None, surface, robot, faults=faults), echo=lambda c: print(f"[dry run] {c}"))
+    rec = Recorder(SimController(None, surface, robot=robot, faults=faults), echo=lambda c: print(f"[dry run] {c}"))
     return rec, rec

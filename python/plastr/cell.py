@@ -55,7 +55,7 @@ from ._core import ElevationMap, Trowel
 from ._files import atomic_write
 from .arms import StrokeSettings
 from .errors import InvalidTypeError, InvalidValueError
-from .robot import UR10_HOME, trowel_tool, wall_pose
+from .robot import UR10_HOME, Robot, contact_pose, trowel_tool, wall_pose
 from .safety import Envelope
 from .scene import Scene
 from .sensing import as_metres, fit_surface_pose, median_depth
@@ -78,6 +78,8 @@ CELL_FORMAT = "plastr-cell"
 CELL_VERSION = 1
 #: Largest RMS distance (m) of the touched points from their plane the wall fit accepts.
 MAX_WALL_RESIDUAL = 0.002
+#: How far out from the wall the simulated cell's arm holds the blade while it senses, m.
+SENSE_STANDOFF = 0.3
 #: Largest RMS error (m) of the camera's in-plane registration accepted.
 MAX_REGISTRATION_ERROR = 0.005
 
@@ -195,14 +197,23 @@ class Cell:
     def simulated(cls, scene: Scene, camera_pose: npt.ArrayLike, **changes: Any) -> "Cell":
         """The default cell of the simulated robot on ``scene``: the wall placed by
         :func:`plastr.robot.wall_pose` in front of a UR10 (the work area's centre
-        straight ahead), the map's grid and ``camera_pose`` (the simulated world's)."""
+        straight ahead), the map's grid, ``camera_pose`` (the simulated world's), and the
+        arm sensing with the blade :data:`SENSE_STANDOFF` out from the work area's centre."""
         em = scene.elevation_map
         x0, y0, x1, y1 = scene.work_area
+        centre = ((x0 + x1) / 2, (y0 + y1) / 2)
+        surface = wall_pose(centre=centre)
+        # senses with the blade SENSE_STANDOFF out from the work area's centre, facing the
+        # wall: the joint moves to and from every sweep stay clear of it (from the
+        # UR10's home they swing the wrist through the wall)
+        robot = Robot.ur10()
+        ready = robot.ik(contact_pose(surface, (*centre, 0.0), (0.0, 1.0), 0.0, lift=SENSE_STANDOFF), robot.start())
         cell = cls(
-            surface=wall_pose(centre=((x0 + x1) / 2, (y0 + y1) / 2)),
+            surface=surface,
             work_area=scene.work_area,
             grid=Grid(em.resolution, em.origin, em.shape),
             camera_pose=np.asarray(camera_pose, dtype=float),
+            sense_q=tuple(float(v) for v in ready[0]),
             trowel=scene.trowel,
             nu=scene.nu,
         )

@@ -450,7 +450,8 @@ class Executable:
     what else stands in its way (an empty list: none), e.g. the safety envelope's
     verdict, ``lambda m: plastr.safety.check(m, robot, envelope, surface, height,
     force)``; a motion it refuses counts as failed, and of a refused sweep's halves the
-    one towards its start is tried first, then the other. ``motion``:
+    one towards its start is tried first, then the other. ``q_start``: the posture the
+    arm moves from (its IK branch is the one nearest it); ``motion``:
     :func:`plan_motion`'s speeds and approach (a cell's)."""
 
     def __init__(
@@ -460,6 +461,7 @@ class Executable:
         surface: npt.ArrayLike,
         step: float = 0.02,
         accept: Optional[Callable[[Motion], List[str]]] = None,
+        q_start: Optional[npt.ArrayLike] = None,
         **motion: float,
     ) -> None:
         if not callable(getattr(planner, "plan", None)):
@@ -475,6 +477,8 @@ class Executable:
                 f"unknown motion setting {unknown[0]!r} (stroke_speed, approach, approach_speed, dt)"
             )
         self.motion_settings = motion
+        # the IK branch nearest the posture the arm starts from (the robot's home if None)
+        self.q_start = None if q_start is None else np.asarray(q_start, dtype=float)
         self.name = f"{getattr(planner, 'name', type(planner).__name__)}+executable"
         self.last_motion: Optional[Motion] = None
 
@@ -485,7 +489,9 @@ class Executable:
     def motion(self, sim: Simulator, sweep: Sweep) -> Motion:
         """The motion of ``sweep``; one the arm can execute carries ``accept``'s problems."""
         pitch = sim.pitch_for(sweep.start, sweep.goal)
-        m = plan_motion(self.robot, self.surface, sweep, pitch, sim.target_height, **self.motion_settings)
+        m = plan_motion(
+            self.robot, self.surface, sweep, pitch, sim.target_height, q_start=self.q_start, **self.motion_settings
+        )
         if m.ok and self.accept is not None:
             refused = list(self.accept(m))
             if refused:

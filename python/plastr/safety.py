@@ -54,7 +54,7 @@ from ._core import ElevationMap, Trowel
 from .errors import InvalidTypeError, InvalidValueError
 from .robot import Motion, Robot, trowel_tool
 
-__all__ = ["MARGIN", "BLADE_DEPTH", "CollisionModel", "Envelope", "wall", "check"]
+__all__ = ["MARGIN", "BLADE_DEPTH", "TRANSIT_STEP", "CollisionModel", "Envelope", "wall", "check", "check_transit"]
 
 Array = npt.NDArray[np.float64]
 
@@ -309,6 +309,70 @@ def _near(motion: Motion, name: str, clearance: Array, margin: float, what: str)
         return []
     where = f"{v * 1e3:.1f} mm from" if v >= 0 else f"{-v * 1e3:.1f} mm into"
     return [f"{name} {where} {what} at {_when(motion, k)}; it must keep {margin * 1e3:.0f} mm"]
+
+
+#: The largest joint step between the samples of a transit that :func:`check_transit`
+#: checks, rad (at 1.3 m from the base, 13 mm of travel).
+TRANSIT_STEP = 0.01
+
+
+def check_transit(
+    q_from: npt.ArrayLike,
+    q_to: npt.ArrayLike,
+    robot: Robot,
+    envelope: Envelope,
+    surface: npt.ArrayLike,
+    plaster: ElevationMap,
+    model: Optional[CollisionModel] = None,
+    what: str = "transit",
+) -> List[str]:
+    """What keeps the joint move from ``q_from`` to ``q_to`` (``moveJ``: a straight line
+    in joint space, sampled every :data:`TRANSIT_STEP`) from being sent: every body at
+    least the margin from the plaster
+    under it (the height field of ``plaster``; the blade, which ends or starts the move at
+    the approach above the plaster it trowels, out of it) and from the other
+    half-spaces, the TCP in the box, the joints within their limits. Named ``what`` in
+    the messages."""
+    if not isinstance(plaster, ElevationMap):
+        raise InvalidTypeError(f"plaster must be a plastr.ElevationMap, got {type(plaster).__name__}")
+    a = _args.array(q_from, "q_from").ravel()
+    b = _args.array(q_to, "q_to").ravel()
+    if a.shape != (robot.dof,) or b.shape != (robot.dof,):
+        raise InvalidValueError(f"q_from and q_to must hold {robot.dof} joint values, got {a.size} and {b.size}")
+    if model is None:
+        model = _ur10_model(np.asarray(robot.tool))
+    steps = max(1, int(np.ceil(np.abs(b - a).max() / TRANSIT_STEP)))
+    q = a + (b - a) * np.linspace(0.0, 1.0, steps + 1)[:, None]
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    problems = [
+        f"{what}: {robot.joint_names[j]} at {v:.3f} rad is beyond its limits"
+        for j, v in enumerate(b)
+        if not lo[j] <= v <= hi[j]
+    ]
+    margin = envelope.margin
+    field = _core.HeightField(surface, plaster)
+    gap = model.robot.field_clearances(q, model.bodies, field, margin)
+    half = np.array(envelope.halfspaces).reshape(-1, 4)
+    other = model.clearance(q, half) if len(half) else np.zeros((len(q), len(model.names), 0))
+    for i, name in enumerate(model.names):
+        k = int(np.argmin(gap[:, i]))
+        # the blade ends (or starts) the move at the approach, above the plaster it will
+        # trowel: it may come near it, not into it; every other body keeps the margin
+        keep = 0.0 if name == model.blade else margin
+        if gap[k, i] < keep:
+            problems.append(
+                f"{what}: {name} {gap[k, i] * 1e3:.1f} mm from the plaster under it at {k / steps:.0%} of the move; "
+                f"it must keep {keep * 1e3:.0f} mm"
+            )
+        for h in range(other.shape[2]):
+            k = int(np.argmin(other[:, i, h]))
+            if other[k, i, h] < margin:
+                problems.append(f"{what}: {name} {other[k, i, h] * 1e3:.1f} mm from half-space {h} at {k / steps:.0%}")
+    tcp = np.array([robot.fk(qi)[:3, 3] for qi in q[:: max(1, len(q) // 50)]] + [robot.fk(q[-1])[:3, 3]])
+    outside = (tcp < np.array(envelope.box_min)) | (tcp > np.array(envelope.box_max))
+    if outside.any():
+        problems.append(f"{what}: the TCP leaves the envelope's box ({envelope.box_min} .. {envelope.box_max} m)")
+    return problems
 
 
 def _box(motion: Motion, robot: Robot, envelope: Envelope, q: Array) -> List[str]:

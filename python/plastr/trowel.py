@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import io
 import json
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -81,35 +80,6 @@ RUN_FORMAT = "plastr-trowel"
 SURPRISE_SIGMAS = 6.0
 #: ... in more than this share of the swept cells stops the run.
 SURPRISE_SHARE = 0.2
-
-
-class _Kicker:
-    """Feeds the controller's watchdog from a thread while plastr plans or senses (the
-    arm stands still then; nothing else talks to the controller)."""
-
-    def __init__(self, arm: UrArm) -> None:
-        self.arm = arm
-        self.period = 0.5 / arm.watchdog
-        self._stop = threading.Event()
-        self._thread: Optional[threading.Thread] = None
-
-    def __enter__(self) -> "_Kicker":
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-        return self
-
-    def _run(self) -> None:
-        while not self._stop.wait(self.period):
-            try:
-                self.arm.kick()
-            except Exception:  # the next command will meet the failure and report it
-                return
-
-    def __exit__(self, *exc: Any) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join()
 
 
 @dataclass
@@ -215,14 +185,13 @@ class Trowelling:
         from .cameras import record_frames
 
         self.arm.move_to(self.cell.sense_q)
-        with _Kicker(self.arm):
-            frames = self.camera.capture(self.run["frames"])
-            record_frames(self.out / "frames", self.captures, frames, self.camera.model)
-            self.captures += 1
-            g = self.cell.grid
-            emap, _ = depth_to_elevation(
-                median_depth(frames), self.camera.model, self.cell.camera_pose, g.resolution, g.origin, g.shape
-            )
+        frames = self.camera.capture(self.run["frames"])
+        record_frames(self.out / "frames", self.captures, frames, self.camera.model)
+        self.captures += 1
+        g = self.cell.grid
+        emap, _ = depth_to_elevation(
+            median_depth(frames), self.camera.model, self.cell.camera_pose, g.resolution, g.origin, g.shape
+        )
         return emap
 
     def truth(self, belief: Belief) -> Metrics:
@@ -303,6 +272,7 @@ class Trowelling:
             stroke_speed=c.stroke_speed,
             approach=c.approach,
             approach_speed=c.approach_speed,
+            q_start=c.sense_q,
         )
         executable.reset()  # as every episode: the planner's warm start belongs to one run
         finished = getattr(self.planner, "finished", None)
@@ -311,12 +281,11 @@ class Trowelling:
                 self.status = "finished"
                 return
             t = time.perf_counter()
-            with _Kicker(self.arm):
-                try:
-                    sweep = executable.plan(b.sim)
-                except MotionError as e:
-                    self.status, self.fault = "stopped", f"no executable sweep: {e}"
-                    return
+            try:
+                sweep = executable.plan(b.sim)
+            except MotionError as e:
+                self.status, self.fault = "stopped", f"no executable sweep: {e}"
+                return
             planned = time.perf_counter() - t
             self.plan_seconds += planned
             if self.loop.stop and b.stop(sweep):
@@ -409,8 +378,9 @@ class Trowelling:
 
     def _accept(self, motion: Motion) -> List[str]:
         """The safety envelope's verdict on ``motion``, against the plaster as the belief
-        holds it (a height field: each body clears the plaster under it), then the
-        controller's own safety limits on its waypoints."""
+        holds it (a height field: each body clears the plaster under it), the joint moves
+        from the sensing posture to the approach and from the retract back to it (every
+        body, the blade too), then the controller's own safety limits on its waypoints."""
         assert self.belief is not None
         emap = self.belief.sim.elevation_map()
         top = max(0.0, float(emap.data.max()))
@@ -418,7 +388,13 @@ class Trowelling:
         problems = safety.check(
             motion, self.robot, c.safety, c.surface, top, c.stroke.contact_force, self.collision, plaster=emap
         )
-        return problems or self.arm.within_limits(motion)  # and the controller's own limits
+        if problems:
+            return problems
+        # the joint moves there from the sensing posture and back, and the controller's limits
+        sense = np.asarray(c.sense_q, dtype=float)
+        for what, a, b in (("to the approach", sense, motion.q[0]), ("back to sensing", motion.q[-1], sense)):
+            problems += safety.check_transit(a, b, self.robot, c.safety, c.surface, emap, self.collision, what)
+        return problems or self.arm.within_limits(motion)
 
     def _pairs(self) -> int:
         return len(list((self.out / "pairs").glob("pair-*.npz")))
@@ -642,15 +618,7 @@ def open_devices(
     controller, _ = open_robot(
         robot, world=world, surface=cell.surface, robot=tool_robot, dry_run=dry_run, faults=faults
     )
-    arm = UrArm(
-        controller,
-        cell.surface,
-        cell.stroke,
-        cell.tool,
-        (cell.payload_mass, cell.payload_cog),
-        cell.speed_slider,
-        cell.watchdog,
-    )
+    arm = UrArm.of(controller, cell)
     cam = open_camera(camera, world=world)
     return arm, cam
 
