@@ -81,6 +81,7 @@ __all__ = [
     "Fault",
     "open_robot",
     "robot_host",
+    "edge_top",
     "pose_vector",
     "pose_matrix",
 ]
@@ -160,13 +161,14 @@ class StrokeSettings:
             "contact_force",
             "deviation_limit",
             "angle_limit",
-            "compliance_speed",
-            "contact_speed",
             "acceleration",
             "joint_speed",
             "joint_acceleration",
         ):
             object.__setattr__(self, k, _args.real(getattr(self, k), k, positive=True))
+        # a search for contact or a compliant axis faster than these is no longer gentle
+        for k, most in (("contact_speed", 0.05), ("compliance_speed", 0.1)):
+            object.__setattr__(self, k, _args.real(getattr(self, k), k, positive=True, maximum=most))
         for k in ("search", "grace"):
             object.__setattr__(self, k, _args.real(getattr(self, k), k, minimum=0.0))
         object.__setattr__(self, "force_band", _args.real(self.force_band, "force_band", positive=True, maximum=1.0))
@@ -574,6 +576,23 @@ def _fault(message: str, stroke: Stroke, status: str = "fault") -> DeviceError:
     return e
 
 
+def edge_top(emap: Any, point: Sequence[float], along: Sequence[float], width: float) -> float:
+    """The highest plaster (m) of the map ``emap`` under a blade edge ``width`` m long,
+    centred on the map point ``point`` and running along ``along`` (x, y): where the
+    search for contact starts, and where the simulated robot finds it. The map's edge
+    cells stand for what lies beyond it."""
+    x, y = _args.reals(point, "point", 2)
+    u = np.asarray(_args.reals(along, "along", 2))
+    norm = float(np.hypot(*u))
+    if not norm > 0:
+        raise InvalidValueError(f"along must be a non-zero direction, got {tuple(u)}")
+    ts = np.linspace(-0.5, 0.5, max(2, int(np.ceil(width / emap.resolution)) + 1)) * width
+    pts = np.array([x, y])[None, :] + ts[:, None] * (u / norm)[None, :]
+    r = np.clip(np.floor((pts[:, 1] - emap.origin[1]) / emap.resolution).astype(int), 0, emap.shape[0] - 1)
+    c = np.clip(np.floor((pts[:, 0] - emap.origin[0]) / emap.resolution).astype(int), 0, emap.shape[1] - 1)
+    return float(emap.data[r, c].max())
+
+
 class UrRtde:
     """A real UR arm at ``host`` through ``ur_rtde`` (``pip install 'plastr[ur]'``):
     its control, receive and IO interfaces behind one object with the calls
@@ -883,13 +902,8 @@ class SimController:
             return self.top
         inv = np.linalg.inv(self.surface)
         local = inv @ [*here, 1.0]
-        x_axis = (inv[:3, :3] @ self.tcp[:3, 0])[:2]
-        em = self.world.elevation_map()
-        ts = np.linspace(-0.5, 0.5, 9) * self.edge
-        pts = local[:2][None, :] + ts[:, None] * x_axis[None, :]
-        r = np.clip(((pts[:, 1] - em.origin[1]) / em.resolution).astype(int), 0, em.shape[0] - 1)
-        c = np.clip(((pts[:, 0] - em.origin[0]) / em.resolution).astype(int), 0, em.shape[1] - 1)
-        return float(max(self.plane, em.data[r, c].max()))
+        along = (inv[:3, :3] @ self.tcp[:3, 0])[:2]
+        return max(self.plane, edge_top(self.world.elevation_map(), local[:2], along, self.edge))
 
     def expect(self, plane: float, top: float) -> None:
         """Without a world: the planned plane and the plaster top the stroke expects, so

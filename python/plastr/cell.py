@@ -43,7 +43,7 @@ import itertools
 import json
 import math
 import os
-from dataclasses import dataclass, field, replace
+from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 
@@ -78,6 +78,8 @@ CELL_FORMAT = "plastr-cell"
 CELL_VERSION = 1
 #: Largest RMS distance (m) of the touched points from their plane the wall fit accepts.
 MAX_WALL_RESIDUAL = 0.002
+#: The RTDE watchdog's frequencies a cell may ask for, Hz.
+WATCHDOG_RANGE = (0.5, 500.0)
 #: How far out from the wall the simulated cell's arm holds the blade while it senses, m.
 SENSE_STANDOFF = 0.3
 #: Largest RMS error (m) of the camera's in-plane registration accepted.
@@ -153,15 +155,19 @@ class Cell:
         object.__setattr__(self, "work_area", (x0, y0, x1, y1))
         if not isinstance(self.grid, Grid):
             raise InvalidTypeError(f"grid must be a plastr.cell.Grid, got {type(self.grid).__name__}")
-        object.__setattr__(self, "sense_q", _args.reals(self.sense_q, "sense_q", len(self.sense_q)))
+        object.__setattr__(self, "sense_q", _args.reals(self.sense_q, "sense_q", len(UR10_HOME)))
         object.__setattr__(self, "payload_mass", _args.real(self.payload_mass, "payload_mass", minimum=0.0))
         object.__setattr__(self, "payload_cog", _args.reals(self.payload_cog, "payload_cog", 3))
         if not isinstance(self.trowel, _core.Trowel):
             raise InvalidTypeError(f"trowel must be a plastr.Trowel, got {type(self.trowel).__name__}")
         if not isinstance(self.stroke, StrokeSettings):
             raise InvalidTypeError(f"stroke must be plastr.arms.StrokeSettings, got {type(self.stroke).__name__}")
-        for k in ("nu", "stroke_speed", "approach_speed", "watchdog"):
+        for k in ("nu", "stroke_speed", "approach_speed"):
             object.__setattr__(self, k, _args.real(getattr(self, k), k, positive=True))
+        lo, hi = WATCHDOG_RANGE  # below it the watchdog no longer bounds the search for contact
+        object.__setattr__(self, "watchdog", _args.real(self.watchdog, "watchdog", minimum=lo, maximum=hi))
+        if not isinstance(self.fit, dict):
+            raise InvalidTypeError(f"fit must be a dict, got {type(self.fit).__name__}")
         object.__setattr__(self, "approach", _args.real(self.approach, "approach", positive=True))
         object.__setattr__(
             self, "speed_slider", _args.real(self.speed_slider, "speed_slider", positive=True, maximum=1)
@@ -177,6 +183,17 @@ class Cell:
             raise CellError(
                 f"the stroke speed {self.stroke_speed:g} m/s exceeds the envelope's {env.max_stroke_speed:g} m/s"
             )
+
+    @classmethod
+    def defaults(cls) -> Dict[str, Any]:
+        """The fields' defaults, by name (those that have one)."""
+        out: Dict[str, Any] = {}
+        for f in fields(cls):
+            if f.default is not MISSING:
+                out[f.name] = f.default
+            elif f.default_factory is not MISSING:
+                out[f.name] = f.default_factory()
+        return out
 
     # -- what the rest reads -----------------------------------------------------------
     def scene(self, first: ElevationMap) -> Scene:
@@ -270,18 +287,18 @@ class Cell:
         for k in ("sense_q", "tool", "nu", "stroke_speed", "approach", "approach_speed", "speed_slider", "watchdog"):
             if k in doc:
                 args[k] = doc[k]
-        if "payload" in doc:
-            args["payload_mass"] = doc["payload"]["mass"]
-            args["payload_cog"] = tuple(doc["payload"]["cog"])
-        args["fit"] = dict(doc.get("fit", {}))
         try:
+            if "payload" in doc:
+                args["payload_mass"] = doc["payload"]["mass"]
+                args["payload_cog"] = tuple(doc["payload"]["cog"])
+            args["fit"] = doc.get("fit", {})
             args["safety"] = Envelope.from_json(doc.get("safety", {}))
             if "trowel" in doc:
                 args["trowel"] = Trowel(**doc["trowel"])
             if "stroke" in doc:
                 args["stroke"] = StrokeSettings.from_json(doc["stroke"])
             return cls(**args)
-        except (InvalidValueError, InvalidTypeError, TypeError) as e:
+        except (InvalidValueError, InvalidTypeError, TypeError, KeyError) as e:
             raise CellError(f"{where}: {e}") from None
 
     def save(self, path: PathLike) -> Path:
@@ -413,15 +430,13 @@ def register_camera(
     wall's depth image ``bare`` (:func:`plastr.sensing.fit_surface_pose`), the in-plane
     offset and rotation from the marks the camera finds on it (:func:`find_marks`)
     matched to the marks the arm ``touched`` (N × 3, base frame; N ≥ 2, the same marks
-    in any order) by the least-squares rigid fit over every assignment. Raises
+    in any order) by the least-squares rigid fit of the best assignment. Raises
     :class:`CellError` when the camera sees fewer marks than were touched or the error
     exceeds ``max_error``."""
     fitted = fit_surface_pose(bare, camera)  # surface'_from_camera: the plane, in-plane pose open
     t = _args.array(touched, "touched")
     if t.ndim != 2 or t.shape[1] != 3 or len(t) < 2:
         raise CellError(f"the registration needs at least 2 touched marks (N x 3), got shape {t.shape}")
-    if len(t) > 7:
-        raise CellError(f"at most 7 marks are matched (every assignment is tried), got {len(t)}")
     max_error = _args.real(max_error, "max_error", positive=True)
     s = _args.pose(surface, "surface")
     arm = (np.linalg.inv(s) @ np.c_[t, np.ones(len(t))].T).T[:, :2]
@@ -431,13 +446,7 @@ def register_camera(
             f"the camera finds {len(seen)} marks on the bare wall, {len(arm)} were touched: check that the marks "
             "stand 3-15 mm proud and are in view"
         )
-    best: Optional[Tuple[float, Array, Array]] = None
-    for perm in itertools.permutations(range(len(seen)), len(arm)):
-        r, off = _rigid2(seen[list(perm)], arm)
-        err = float(np.sqrt(np.mean(np.sum((seen[list(perm)] @ r.T + off - arm) ** 2, axis=1))))
-        if best is None or err < best[0]:
-            best = (err, r, off)
-    assert best is not None
+    best = _match(seen, arm)
     err, r, off = best
     if err > max_error:
         raise CellError(
@@ -448,6 +457,39 @@ def register_camera(
     inplane[:2, :2], inplane[:2, 3] = r, off
     out: Array = inplane @ fitted
     return out, err
+
+
+def _match(seen: Array, arm: Array) -> Tuple[float, Array, Array]:
+    """The in-plane rigid transform taking the camera's marks ``seen`` (K × 2, K ≥ N) onto
+    the arm's ``arm`` (N × 2), the marks in no order: every pair of arm marks against
+    every ordered pair of seen ones as far apart (within 1 cm) fixes a transform; each
+    arm mark then takes the nearest seen one, and the best assignment is refitted by
+    least squares. (RMS error, R, t). O(N² K²), not every permutation."""
+    best: Optional[Tuple[float, Array, Array, float]] = None
+    d_arm = np.linalg.norm(arm[:, None] - arm[None], axis=2)
+    d_seen = np.linalg.norm(seen[:, None] - seen[None], axis=2)
+    for i, j in itertools.combinations(range(len(arm)), 2):
+        for a, b in itertools.permutations(range(len(seen)), 2):
+            if abs(d_arm[i, j] - d_seen[a, b]) > 0.01:
+                continue
+            r, off = _rigid2(seen[[a, b]], arm[[i, j]])
+            moved = seen @ r.T + off
+            pick = np.argmin(np.linalg.norm(moved[None, :] - arm[:, None], axis=2), axis=1)
+            if len(set(pick.tolist())) < len(arm):
+                continue  # two arm marks on one seen mark
+            r, off = _rigid2(seen[pick], arm)
+            err = float(np.sqrt(np.mean(np.sum((seen[pick] @ r.T + off - arm) ** 2, axis=1))))
+            # marks in a symmetric pattern fit two ways as well: the one with the camera's
+            # x nearest the map's (as a camera set up facing the wall has it) wins
+            turn = abs(float(np.arctan2(r[1, 0], r[0, 0])))
+            if best is None or err < best[0] - 1e-4 or (err < best[0] + 1e-4 and turn < best[3]):
+                best = (err, r, off, turn)
+    if best is None:
+        raise CellError(
+            "no two marks the camera sees lie as far apart as two marks the arm touched: check that the touched "
+            "marks are the ones in view"
+        )
+    return best[:3]
 
 
 def _rigid2(a: Array, b: Array) -> Tuple[Array, Array]:

@@ -244,11 +244,20 @@ def trowel(args: argparse.Namespace) -> int:
     resume = args.resume is not None
     out = Path(args.resume if resume else args.out)
     run: Dict[str, Any] = tr.read_run(out) if resume else {}
-    robot = args.robot or run.get("robot") or "sim"
+    if resume:  # a run goes on with the robot, camera and dry run it began with
+        given = {"robot": args.robot, "camera": args.camera, "dry_run": args.dry_run or None}
+        for k, v in given.items():
+            if v is not None and v != run.get(k, False if k == "dry_run" else None):
+                raise ExperimentError(f"{out} ran with {k} {run.get(k)!r}: a resume goes on with it, not {v!r}")
+    robot = run.get("robot") or args.robot or "sim"
+    dry_run = bool(run.get("dry_run", args.dry_run))
     robot_host(robot)  # a bad spec is the first thing said
-    camera = args.camera or run.get("camera") or ("world" if robot == "sim" else None)
+    camera = run.get("camera") or args.camera or ("world" if robot == "sim" else None)
     if camera is None:
         raise ExperimentError("a real robot needs a camera: --camera realsense, k4a, folder:DIR (or world)")
+    real_arm = robot != "sim" and not dry_run
+    if real_arm and camera == "world":
+        raise ExperimentError("a real arm cannot trowel the simulated world: give a real camera, or --dry-run")
     sim: Optional[Dict[str, Any]] = run.get("sim")
     world = None
     if robot == "sim" or camera == "world":
@@ -262,18 +271,18 @@ def trowel(args: argparse.Namespace) -> int:
         cell = Cell.from_json(run["cell"], str(out / tr.RUN_FILE))
     elif args.cell:
         cell = Cell.load(args.cell)
-    elif world is not None:
+    elif world is not None and not real_arm:
         cell = Cell.simulated(world.scene, world.camera_pose)
     else:
         raise ExperimentError("a real robot needs its cell: --cell cell.json (from 'plastr cell')")
-    arm, cam = tr.open_devices(robot, camera, cell, world, dry_run=args.dry_run)
+    arm, cam = tr.open_devices(robot, camera, cell, world, dry_run=dry_run)
     try:
         if resume:
             ep = tr.resume(out, arm, cam, world=world)
         else:
             model = _load_model(args.model)
             loop = None if args.loop is None else Loop.of(args.loop)
-            spec = {"robot": robot, "camera": camera, **({"sim": sim} if sim else {})}
+            spec = {"robot": robot, "camera": camera, "dry_run": dry_run, **({"sim": sim} if sim else {})}
             ep = tr.trowel(
                 cell,
                 arm,
@@ -290,8 +299,11 @@ def trowel(args: argparse.Namespace) -> int:
                 pictures=not args.no_pictures,
                 spec=spec,
             )
-    finally:
-        cam.close()
+    finally:  # neither close may hide the error that ended the run
+        try:
+            cam.close()
+        except (PlastrError, OSError, RuntimeError):
+            pass
         arm.close()
     m = (ep.measured_metrics or ep.metrics)[-1]
     print(
@@ -305,7 +317,7 @@ def cell_command(args: argparse.Namespace) -> int:
     """Sets a cell up by touching points with the arm in freedrive (plastr.cell.setup)."""
     from .arms import StrokeSettings, UrArm, open_robot, robot_host
     from .cameras import open_camera
-    from .cell import setup
+    from .cell import Cell, setup
     from .robot import Robot, trowel_tool
 
     if robot_host(args.robot) is None:
@@ -314,8 +326,20 @@ def cell_command(args: argparse.Namespace) -> int:
             "(plastr trowel --robot sim)"
         )
     tool = trowel_tool(args.handle)
+    stroke = StrokeSettings(contact_force=args.contact_force)
     controller, _ = open_robot(args.robot, robot=Robot.ur10(tool=tool))
-    arm = UrArm(controller, np.eye(4), StrokeSettings(contact_force=args.contact_force), tool)
+    d = Cell.defaults()
+    arm = UrArm(
+        controller,
+        np.eye(4),
+        stroke,
+        tool,
+        (args.payload, d["payload_cog"]),
+        d["speed_slider"],
+        d["watchdog"],
+        (d["approach"], d["approach_speed"]),
+    )
+    arm.set_tool()  # every pose touched is the trowel's TCP, whatever the pendant's is
     cam = open_camera(args.camera)
 
     def touch(prompt: str) -> Any:
@@ -331,10 +355,13 @@ def cell_command(args: argparse.Namespace) -> int:
             resolution=args.resolution,
             tool=tool,
             payload_mass=args.payload,
-            stroke=StrokeSettings(contact_force=args.contact_force),
+            stroke=stroke,
         )
     finally:
-        cam.close()
+        try:
+            cam.close()
+        except (PlastrError, OSError, RuntimeError):
+            pass
         arm.close()
     c.save(args.out)
     print(f"wrote {args.out}: work area {tuple(round(v, 3) for v in c.work_area)} m")

@@ -20,12 +20,13 @@ The run folder (``out``), written as the run goes, each file whole or not at all
   failed or was rejected; its predicted and measured gain, time), the
   metrics after each action, the model in use, the run's status ("running",
   "stopped", "faulted", "finished") and the last fault. Rewritten after every action.
-- ``maps/map-NNNNN.npz``: the map measured after action N (``map-00000`` the first;
-  after an interrupted or unmeasured action, the one a resume took); a scenario file,
-  so ``plastr.Scene.load`` reads it.
-- ``pairs/``: a recording (``scene.npz`` and one ``pair-NNNNN.npz`` per executed sweep,
-  the maps measured before and after it and the buffer the model predicted), what
-  ``plastr calibrate out/pairs`` reads.
+- ``maps/map-NNNNN.npz``: the map measured after action N (``map-00000`` the first,
+  which fixes the target; after an interrupted or unmeasured action, the one a resume
+  took), as a scenario file with the cell's work area (``plastr.Scene.load``).
+- ``pairs/``: a recording (``scene.npz`` and ``pair-NNNNN.npz`` for each measured
+  action N, the raw maps measured before and after it and the buffer the model
+  predicted), what ``plastr calibrate out/pairs`` reads; ``window/``: the pairs the
+  online refit used (the map planned on before the sweep), which a resume refits from.
 - ``frames/``: every capture (:func:`plastr.cameras.record_frames`), so ``--camera
   folder:out/frames`` replays the run's measurements.
 - ``motions/motion-NNNNN.json`` (:meth:`plastr.robot.Motion.to_json`) and
@@ -59,7 +60,7 @@ import numpy as np
 from . import report, safety
 from ._core import ElevationMap, Metrics, Model, Sweep, __version__
 from ._files import atomic_write
-from .arms import Stroke, UrArm
+from .arms import Stroke, UrArm, edge_top
 from .cell import Cell
 from .episode import Episode
 from .errors import DeviceError, InvalidTypeError, InvalidValueError, MotionError, PlastrError
@@ -68,6 +69,7 @@ from .planners import planner as make_planner
 from .recordings import SCENE_FILE, Pair, load_pairs, save_pairs
 from .records import Record, Settings, StateMetrics
 from .robot import Executable, Motion, Robot
+from .scene import Scene
 from .sensing import depth_to_elevation, median_depth
 from .world import World
 
@@ -125,22 +127,10 @@ class _Action:
         )
 
 
-def _map_npz(m: ElevationMap, work_area: Sequence[float]) -> bytes:
+def _scene_bytes(scene: Scene) -> bytes:
     buf = io.BytesIO()
-    np.savez(
-        buf,
-        elevation=m.data,
-        resolution=np.float64(m.resolution),
-        origin=np.asarray(m.origin, dtype=np.float64),
-        work_area=np.asarray(work_area, dtype=np.float64),
-    )
+    scene.save(buf)
     return buf.getvalue()
-
-
-def _load_map(path: Path) -> ElevationMap:
-    with np.load(path, allow_pickle=False) as z:
-        x, y = (float(v) for v in z["origin"])
-        return ElevationMap(np.asarray(z["elevation"]), float(z["resolution"]), (x, y))
 
 
 class Trowelling:
@@ -200,58 +190,71 @@ class Trowelling:
     # -- the run ---------------------------------------------------------------------
     def start(self) -> Episode:
         self.out.mkdir(parents=True, exist_ok=True)
-        for d in ("maps", "pairs", "frames", "motions", "strokes"):
+        for d in ("maps", "pairs", "window", "frames", "motions", "strokes"):
             (self.out / d).mkdir(exist_ok=True)
         atomic_write(self.out / RUN_FILE, (json.dumps(self.run, indent=1) + "\n").encode())
+        return self._go(self._first)
+
+    def _first(self) -> None:
+        """The first measurement: it fixes the target (the scene every sweep is planned
+        on), kept as map-00000 and as the recording's scene."""
         self.arm.start()
         first = self.sense()
         scene = self.cell.scene(first)
-        buf = io.BytesIO()
-        scene.save(buf)
-        atomic_write(self.out / "pairs" / SCENE_FILE, buf.getvalue())
-        atomic_write(self.out / "maps" / "map-00000.npz", _map_npz(first, self.cell.work_area))
+        atomic_write(self.out / "pairs" / SCENE_FILE, _scene_bytes(scene))
+        atomic_write(self._map(0), _scene_bytes(scene))
         model = Model(**self.run["model"]) if self.run.get("model") else None
         self.belief = Belief(first, scene, self.loop, model)
         self.metrics = [self.truth(self.belief)]
         self.measured_metrics = [self.belief.gauge()]
         self._save()
-        return self._go()
+        self._actions()
 
     def resume(self) -> Episode:
-        """Goes on from the saved state: the wall measured again, planning from it."""
+        """Goes on from the saved state: the wall measured again, planning from it (a
+        run that failed before its first measurement starts over)."""
+        if not self._map(0).exists():
+            return self._go(self._first)
         state = json.loads((self.out / STATE_FILE).read_text())
         self.actions = [_Action.from_json(a) for a in state["actions"]]
         self.metrics = [_metrics(m) for m in state["metrics"]]
         self.measured_metrics = [_metrics(m) for m in state["measured_metrics"]]
         self.plan_seconds = state["plan_seconds"]
         self.captures = state["captures"]
-        model = Model(**state["model"]) if state.get("model") else None
-        first = _load_map(self.out / "maps" / "map-00000.npz")
-        scene = self.cell.scene(first)
-        pairs = load_pairs(self.out / "pairs") if any((self.out / "pairs").glob("pair-*.npz")) else []
-        self.arm.start()
-        measured = self.sense()
-        after = self.out / "maps" / f"map-{len(self.actions):05d}.npz"
-        if not after.exists():  # the last action was interrupted or not measured: this is its map
-            atomic_write(after, _map_npz(measured, self.cell.work_area))
-        self.belief = Belief.resume(first, scene, self.loop, model, pairs, measured)
-        self.measured_metrics[-1] = self.belief.gauge()
         self.say(f"resuming after action {len(self.actions)} ({state['status']}: {state.get('fault') or 'no fault'})")
         self.status, self.fault = "running", ""
-        return self._go()
+        model = Model(**state["model"]) if state.get("model") else None
+        return self._go(lambda: self._again(model))
 
-    def _go(self) -> Episode:
+    def _again(self, model: Optional[Model]) -> None:
+        scene = Scene.load(self._map(0))
+        first = scene.elevation_map
+        scene = self.cell.scene(first)
+        window = sorted((self.out / "window").glob("pair-*.npz"))
+        pairs = load_pairs(self.out / "window") if window else []
+        self.arm.start()
+        measured = self.sense()
+        after = self._map(len(self.actions))
+        if not after.exists():  # the last action was interrupted or not measured: this is its map
+            atomic_write(after, _scene_bytes(self.cell.scene(measured)))
+        self.belief = Belief.resume(first, scene, self.loop, model, pairs, measured)
+        self.measured_metrics[-1] = self.belief.gauge()
+        self._save()
+        self._actions()
+
+    def _map(self, k: int) -> Path:
+        return self.out / "maps" / f"map-{k:05d}.npz"
+
+    def _go(self, body: Callable[[], None]) -> Episode:
         try:
-            self._actions()
+            body()
         except BaseException as e:  # noqa: B036 - Ctrl-C too: save, then say how to go on
             self.arm.stop()  # first: nothing may delay it
             self.status = "faulted"
-            self.fault = str(e) or type(e).__name__
+            self.fault = "interrupted (Ctrl-C)" if isinstance(e, KeyboardInterrupt) else str(e) or type(e).__name__
             self._save()
             how = f"the state is saved; after fixing it, go on with: plastr trowel --resume {self.out}"
             if isinstance(e, KeyboardInterrupt):
-                self.fault = "interrupted (Ctrl-C)"
-                self._save()
                 raise
             if isinstance(e, PlastrError) and not isinstance(e, (InvalidValueError, InvalidTypeError)):
                 raise DeviceError(f"{e}; {how}") from e
@@ -307,14 +310,15 @@ class Trowelling:
         predicted.sweep(sweep.start, sweep.goal)
         predicted_gain = dev0 - predicted.deviation()
         atomic_write(self.out / "motions" / f"motion-{i:05d}.json", motion.to_json().encode())
-        top = float(np.max(np.where(prior.footprint, prior.map.data, -np.inf), initial=b.sim.target_height))
+        d = np.subtract(sweep.goal, sweep.start)
+        along = (-d[1], d[0]) if np.hypot(*d) > 0 else (1.0, 0.0)  # the edge: across the stroke
+        top = max(b.sim.target_height, edge_top(prior.map, sweep.start, along, self.cell.trowel.width))
         calls = len(getattr(self.arm.c, "calls", []))
         before_measured = b.measured
         try:
             stroke = self.arm.execute(motion, top)
         except BaseException as e:  # noqa: B036 - the sweep is recorded as interrupted first
             stroke = getattr(e, "stroke", None) or Stroke(status="fault", reason=str(e))
-            self._stroke_file(i, stroke, calls)
             self.actions.append(
                 _Action(
                     sweep, "interrupted", stroke.fraction, stroke.reason or str(e), predicted_gain, 0.0, 0.0, planned
@@ -322,14 +326,15 @@ class Trowelling:
             )
             self.metrics.append(self.metrics[-1])
             self.measured_metrics.append(self.measured_metrics[-1])
+            self._stroke_file(i, stroke, calls)
             raise
-        self._stroke_file(i, stroke, calls)
         # executed: kept at once, so a failure while sensing loses nothing
         action = _Action(sweep, "unmeasured", 1.0, "", predicted_gain, 0.0, time.perf_counter() - t0, planned)
         self.actions.append(action)
         self.metrics.append(self.truth(b) if self.world is not None else self.metrics[-1])
         self.measured_metrics.append(self.measured_metrics[-1])
         self._save()
+        self._stroke_file(i, stroke, calls)
         measured = self.sense()
         surprise = self._surprise(predicted.elevation_map(), measured, prior.footprint)
         if surprise:  # kept out of the belief and the calibration: a hand is no plaster
@@ -337,15 +342,19 @@ class Trowelling:
             self._save()
             raise DeviceError(f"after action {i + 1} the measurement is far from the prediction: {surprise}")
         t1 = time.perf_counter()
-        b.update(sweep, prior, measured)
+        fitted = b.update(sweep, prior, measured)
         action.update = time.perf_counter() - t1
         g = b.sim.copy()  # the fall of Σ |G − T|·ρ² between the raw measurements
         g.observe(before_measured)
         measured_gain = g.deviation()
         g.observe(measured)
         measured_gain -= g.deviation()
-        save_pairs([Pair(before_measured, sweep, measured, prior.buffer)], self.out / "pairs", start=self._pairs())
-        atomic_write(self.out / "maps" / f"map-{i + 1:05d}.npz", _map_npz(measured, self.cell.work_area))
+        # the recording keeps the raw maps (as plastr record); the window, what the refit
+        # used (the map planned on), for a resume to refit as the run would have
+        save_pairs([Pair(before_measured, sweep, measured, prior.buffer)], self.out / "pairs", start=i + 1)
+        if fitted is not None:
+            save_pairs([fitted], self.out / "window", start=i + 1)
+        atomic_write(self._map(i + 1), _scene_bytes(self.cell.scene(measured)))
         action.status, action.measured_gain, action.seconds = "done", measured_gain, time.perf_counter() - t0
         self.metrics[-1] = self.truth(b)
         self.measured_metrics[-1] = b.gauge()
@@ -396,9 +405,6 @@ class Trowelling:
             problems += safety.check_transit(a, b, self.robot, c.safety, c.surface, emap, self.collision, what)
         return problems or self.arm.within_limits(motion)
 
-    def _pairs(self) -> int:
-        return len(list((self.out / "pairs").glob("pair-*.npz")))
-
     def _stroke_file(self, i: int, stroke: Stroke, calls_before: int) -> None:
         calls = getattr(self.arm.c, "calls", [])[calls_before:]
         doc = {"stroke": stroke.to_json(), "commands": [[n, _plain(a)] for n, a in calls]}
@@ -406,7 +412,7 @@ class Trowelling:
 
     # -- state and report ------------------------------------------------------------
     def _save(self) -> None:
-        assert self.belief is not None
+        model = self.belief.sim.model.as_dict() if self.belief is not None else self.run.get("model")
         state = {
             "format": RUN_FORMAT,
             "status": self.status,
@@ -416,7 +422,7 @@ class Trowelling:
             "measured_metrics": [StateMetrics.of(m).as_dict() for m in self.measured_metrics],
             "plan_seconds": self.plan_seconds,
             "captures": self.captures,
-            "model": self.belief.sim.model.as_dict(),
+            "model": model,
         }
         if isinstance(self.world, LoggedWorld):  # the simulated world, to rebuild on resume
             state["world_log"] = self.world.log
@@ -471,8 +477,8 @@ class Trowelling:
         atomic_write(self.out / "episodes.jsonl", (json.dumps(rec.to_json()) + "\n").encode())
         maps: List[ElevationMap] = []  # the map after each action (the one before where none was taken)
         for k in range(len(self.actions) + 1):
-            p = self.out / "maps" / f"map-{k:05d}.npz"
-            maps.append(_load_map(p) if p.exists() else maps[-1])
+            p = self._map(k)
+            maps.append(Scene.load(p).elevation_map if p.exists() else maps[-1])
         report.write_all(
             self.out, [rec], [rec.planner], pictures=self.run.get("pictures", True), states={rec.key: maps}
         )
