@@ -320,6 +320,10 @@ def test_the_command_line_runs_the_simulated_robot_and_resumes_its_world(tmp_pat
     assert "unknown robot 'kuka'" in capsys.readouterr().err
     assert main(["cell", "--robot", "sim", "--camera", "world", "--out", str(tmp_path / "c.json")]) == 2
     assert "sets up a real arm's cell" in capsys.readouterr().err
+    assert main(["trowel", "--robot", "ur://192.0.2.1", "--camera", "world", "--out", str(tmp_path / "w")]) == 2
+    assert "cannot trowel the simulated world" in capsys.readouterr().err
+    assert main(["trowel", "--resume", str(out), "--robot", "ur://192.0.2.1"]) == 2
+    assert "a resume goes on with it" in capsys.readouterr().err
 
 
 def test_the_controllers_own_safety_limits_shorten_a_sweep(tmp_path):
@@ -335,3 +339,46 @@ def test_the_controllers_own_safety_limits_shorten_a_sweep(tmp_path):
         assert max(start[0], goal[0]) < 0.75 + 1e-9
     m = plan_motion(Robot.ur10(), cell.surface, plastr.Sweep((0.9, 0.3), (0.9, 0.6)), 0.1, 0.0)
     assert any("controller's safety limits refuse the approach pose" in p for p in arm.within_limits(m))
+
+
+def test_a_fault_before_the_first_measurement_is_saved_and_resumes(tmp_path):
+    cell, arm, cam, w = _devices()
+    out = tmp_path / "run"
+    with pytest.raises(DeviceError, match="no frame.*plastr trowel --resume"):
+        trowel(cell, arm, _Camera(cam, fail_at=1), out, "strips", 2, seed=1, world=w, say=lambda s: None)
+    state = json.loads((out / STATE_FILE).read_text())
+    assert state["status"] == "faulted" and state["actions"] == [] and not (out / "maps" / "map-00000.npz").exists()
+    _, arm2, cam2, _ = _devices(world=w)
+    ep = resume(out, arm2, cam2, world=w, say=lambda s: None)
+    assert ep.actions_used == 2 and (out / "maps" / "map-00000.npz").exists()
+    assert sorted(p.name for p in (out / "pairs").glob("pair-*.npz")) == ["pair-00001.npz", "pair-00002.npz"]
+
+
+def test_a_move_the_controller_never_starts_is_a_fault():
+    robot, cell, motion, target = _motion()
+    sim = SimController(None, cell.surface, robot=robot)
+    sim.moveL = lambda *a: True  # takes the command, never moves
+    arm = UrArm.of(Recorder(sim), cell)
+    with pytest.raises(DeviceError, match="did not start moveL") as info:
+        arm.execute(motion, target)
+    assert info.value.stroke.status == "fault"
+
+
+def test_a_transit_through_the_wall_is_refused():
+    from plastr import safety
+
+    robot = Robot.ur10()
+    cell = Cell.simulated(SCENE, np.eye(4))
+    emap = SCENE.elevation_map
+    sim = plastr.Simulator(SCENE)
+    sweep = plastr.Sweep((0.4, 0.3), (0.8, 0.5))
+    pitch = sim.pitch_for(sweep.start, sweep.goal)
+    # on the IK branch nearest the sensing posture, as the loop plans it
+    motion = plan_motion(robot, cell.surface, sweep, pitch, sim.target_height, q_start=cell.sense_q).check()
+    good = safety.check_transit(cell.sense_q, motion.q[0], robot, cell.safety, cell.surface, emap)
+    assert good == []
+    # from the UR10's home the joint move swings the wrist through the wall
+    bad = safety.check_transit(plastr.robot.UR10_HOME, motion.q[0], robot, cell.safety, cell.surface, emap, what="in")
+    assert bad and all(p.startswith("in: ") for p in bad) and any("from the plaster under it" in p for p in bad)
+    with pytest.raises(InvalidValueError, match="must hold 6 joint values"):
+        safety.check_transit([0.0] * 5, motion.q[0], robot, cell.safety, cell.surface, emap)
