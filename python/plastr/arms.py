@@ -576,7 +576,7 @@ def _fault(message: str, stroke: Stroke, status: str = "fault") -> DeviceError:
     return e
 
 
-def edge_top(emap: Any, point: Sequence[float], along: Sequence[float], width: float) -> float:
+def edge_top(emap: Any, point: npt.ArrayLike, along: npt.ArrayLike, width: float) -> float:
     """The highest plaster (m) of the map ``emap`` under a blade edge ``width`` m long,
     centred on the map point ``point`` and running along ``along`` (x, y): where the
     search for contact starts, and where the simulated robot finds it. The map's edge

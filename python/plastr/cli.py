@@ -325,16 +325,19 @@ def cell_command(args: argparse.Namespace) -> int:
             "plastr cell sets up a real arm's cell (--robot ur://HOST); the simulated robot has its own built in "
             "(plastr trowel --robot sim)"
         )
-    tool = trowel_tool(args.handle)
-    stroke = StrokeSettings(contact_force=args.contact_force)
-    controller, _ = open_robot(args.robot, robot=Robot.ur10(tool=tool))
+    # what is not given keeps its one default: the trowel's, the stroke's, the cell's, setup's
+    tool = trowel_tool() if args.handle is None else trowel_tool(args.handle)
+    stroke = StrokeSettings() if args.contact_force is None else StrokeSettings(contact_force=args.contact_force)
     d = Cell.defaults()
+    payload = d["payload_mass"] if args.payload is None else args.payload
+    given = {k: v for k, v in (("frames", args.frames), ("resolution", args.resolution)) if v is not None}
+    controller, _ = open_robot(args.robot, robot=Robot.ur10(tool=tool))
     arm = UrArm(
         controller,
         np.eye(4),
         stroke,
         tool,
-        (args.payload, d["payload_cog"]),
+        (payload, d["payload_cog"]),
         d["speed_slider"],
         d["watchdog"],
         (d["approach"], d["approach_speed"]),
@@ -351,11 +354,10 @@ def cell_command(args: argparse.Namespace) -> int:
             arm,
             cam,
             touch,
-            frames=args.frames,
-            resolution=args.resolution,
             tool=tool,
-            payload_mass=args.payload,
+            payload_mass=payload,
             stroke=stroke,
+            **given,
         )
     finally:
         try:
@@ -663,11 +665,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     ce.add_argument("--robot", required=True, help="ur://HOST")
     ce.add_argument("--camera", required=True, help="realsense, k4a (as plastr trowel)")
     ce.add_argument("--out", required=True, help="the cell JSON to write")
-    ce.add_argument("--frames", type=_positive, default=10, help="depth frames of the bare-wall scan (default 10)")
-    ce.add_argument("--resolution", type=float, default=0.003, help="the maps' cell size, m (default 0.003)")
-    ce.add_argument("--handle", type=float, default=0.15, help="the trowel's blade from the flange, m (default 0.15)")
-    ce.add_argument("--payload", type=float, default=1.5, help="the trowel's mass with its load, kg (default 1.5)")
-    ce.add_argument("--contact-force", type=float, default=20.0, help="the blade's normal force, N (default 20)")
+    ce.add_argument("--frames", type=_positive, default=None, help="depth frames of the bare-wall scan (default 10)")
+    ce.add_argument("--resolution", type=float, default=None, help="the maps' cell size, m (default 0.003)")
+    ce.add_argument("--handle", type=float, default=None, help="the trowel's blade from the flange, m (default 0.15)")
+    ce.add_argument("--payload", type=float, default=None, help="the trowel's mass with its load, kg (default 1.5)")
+    ce.add_argument("--contact-force", type=float, default=None, help="the blade's normal force, N (default 20)")
     args = parser.parse_args(argv)
     try:
         if args.command == "trowel":
