@@ -60,8 +60,9 @@ def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
     f = np.array(stroke["stroke"]["force"])
     assert len(f) > 100 and abs(f.mean() - cell.stroke.contact_force) < 1.0
     assert max(abs(d) for d in stroke["stroke"]["deviation"]) < cell.stroke.deviation_limit
-    assert [c[0] for c in stroke["commands"]][:6] == [
+    assert [c[0] for c in stroke["commands"]][:7] == [
         "moveJ",
+        "moveL",  # in from the standoff to the approach
         "zeroFtSensor",
         "moveL",
         "moveUntilContact",
@@ -88,7 +89,8 @@ def _motion():
     sim = plastr.Simulator(SCENE)
     cell = Cell.simulated(SCENE, np.eye(4))
     sweep = plastr.Sweep((0.4, 0.3), (0.8, 0.5))
-    m = plan_motion(robot, cell.surface, sweep, sim.pitch_for(sweep.start, sweep.goal), sim.target_height)
+    pitch = sim.pitch_for(sweep.start, sweep.goal)
+    m = plan_motion(robot, cell.surface, sweep, pitch, sim.target_height, q_start=cell.sense_q, standoff=cell.standoff)
     return robot, cell, m.check(), sim.target_height
 
 
@@ -105,15 +107,17 @@ def test_the_dry_run_records_the_exact_calls_of_one_stroke():
         "setPayload",
         "setSpeedSlider",
         "setWatchdog",
-        "moveJ",
+        "moveJ",  # to the standoff above the start, on the planned IK branch
+        "moveL",  # in along the normal to the approach
         "zeroFtSensor",
-        "moveL",
+        "moveL",  # to the search start
         "moveUntilContact",
         "forceModeSetDamping",
         "forceMode",
-        "moveL",
+        "moveL",  # the stroke
         "forceModeStop",
-        "moveL",
+        "moveL",  # the retract
+        "moveL",  # out to the standoff
     ]
     assert set(names) <= set(COMMANDS) and rec.kicks > 0
     args = dict((n, a) for n, a in rec.calls)
@@ -125,11 +129,11 @@ def test_the_dry_run_records_the_exact_calls_of_one_stroke():
     assert limits[2] == cell.stroke.compliance_speed and limits[0] == cell.stroke.deviation_limit
     # the task frame is the surface frame at the contact point
     assert np.allclose(plastr.arms.pose_matrix(frame)[:3, :3], cell.surface[:3, :3])
-    stroke_move = [a for nm, a in rec.calls if nm == "moveL"][1]
+    stroke_move = [a for nm, a in rec.calls if nm == "moveL"][2]
     assert stroke_move[3] is True and stroke_move[1] == motion.speeds["stroke"]  # asynchronous, at the planned speed
     assert np.allclose(plastr.arms.pose_matrix(stroke_move[0]), motion.waypoints["goal"])
     # the search starts the search margin above the plaster expected under the edge
-    search = plastr.arms.pose_matrix([a for nm, a in rec.calls if nm == "moveL"][0][0])
+    search = plastr.arms.pose_matrix([a for nm, a in rec.calls if nm == "moveL"][1][0])
     height = n @ (search[:3, 3] - cell.surface[:3, 3])
     assert height == pytest.approx(target + 0.004 + cell.stroke.search, abs=1e-9)
 
@@ -161,13 +165,13 @@ def _after(calls, k):
 
 
 FAULTS = [
-    Fault("protective_stop", "moveL", nth=2, fraction=0.5),  # mid-stroke of the first sweep
+    Fault("protective_stop", "moveL", nth=3, fraction=0.5),  # mid-stroke of the first sweep
     Fault("exception", "moveUntilContact"),
     Fault("disconnect", "forceMode"),
     Fault("interrupt", "zeroFtSensor"),
     Fault("exception", "moveJ", nth=3),  # moving to the sensing posture after the first sweep
     Fault("exception", "moveJ", nth=4),  # moving to the second sweep's approach
-    Fault("protective_stop", "moveL", nth=5, fraction=0.9),  # the second sweep, late
+    Fault("protective_stop", "moveL", nth=8, fraction=0.9),  # the second sweep, late
 ]
 
 
@@ -377,8 +381,11 @@ def test_a_transit_through_the_wall_is_refused():
     motion = plan_motion(robot, cell.surface, sweep, pitch, sim.target_height, q_start=cell.sense_q).check()
     good = safety.check_transit(cell.sense_q, motion.q[0], robot, cell.safety, cell.surface, emap)
     assert good == []
-    # from the UR10's home the joint move swings the wrist through the wall
-    bad = safety.check_transit(plastr.robot.UR10_HOME, motion.q[0], robot, cell.safety, cell.surface, emap, what="in")
-    assert bad and all(p.startswith("in: ") for p in bad) and any("from the plaster under it" in p for p in bad)
+    # a posture with the blade 2 cm behind the wall's face: the joint move there goes in
+    inside = plastr.robot.contact_pose(cell.surface, (0.6, 0.45, 0.0), (0.0, 1.0), 0.0, lift=-0.02)
+    q_in = robot.ik(inside, np.asarray(cell.sense_q))[0]
+    bad = safety.check_transit(cell.sense_q, q_in, robot, cell.safety, cell.surface, emap, what="in")
+    assert bad and all(p.startswith("in: ") for p in bad)
+    assert any("blade" in p and "into the bare wall" in p for p in bad)
     with pytest.raises(InvalidValueError, match="must hold 6 joint values"):
         safety.check_transit([0.0] * 5, motion.q[0], robot, cell.safety, cell.surface, emap)

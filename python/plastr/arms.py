@@ -4,8 +4,9 @@ a dry run that records every call it would send.
 
 A stroke (:meth:`UrArm.execute`), from a checked :class:`plastr.robot.Motion`:
 
-1. ``moveJ`` to the approach posture on the motion's IK branch (the blade
-   ``approach`` m out along the surface normal above the start);
+1. ``moveJ`` to the motion's first posture on its IK branch, then (with a standoff)
+   ``moveL`` in along the normal to the approach (the blade ``approach`` m out above
+   the start);
 2. ``zeroFtSensor`` there, away from contact (zeroed under load, the arm would push
    later by the load);
 3. ``moveL`` to the search start, ``search`` m above the highest plaster measured under
@@ -23,7 +24,7 @@ A stroke (:meth:`UrArm.execute`), from a checked :class:`plastr.robot.Motion`:
    (``contact_force`` × (1 ± ``force_band``)) or the blade's edge leaving the planned
    plane (the target plane the planner's model puts it on) by ``deviation_limit``,
    stops the stroke (``stopL``);
-6. ``forceModeStop`` and ``moveL`` out to the retract pose.
+6. ``forceModeStop``, ``moveL`` out to the retract pose (and on to the standoff).
 
 Every move but ``moveUntilContact`` is sent asynchronously and waited for period by
 period, so the RTDE watchdog (``setWatchdog``, the cell's frequency) is kicked and a
@@ -393,6 +394,8 @@ class UrArm:
         if expect is not None:  # the simulated robot without a world: no plaster to meet
             expect(self._height(plane_point), plaster_top)
         self._move("moveJ", motion.q[0].tolist(), s.joint_speed, s.joint_acceleration)
+        if "standoff_in" in w:  # in along the normal from where the joint move ended
+            self._move("moveL", pose_vector(w["approach"]), motion.speeds["standoff_in"], s.acceleration)
         self._call("zeroFtSensor")
         lift = max(0.0, plaster_top - self._height(plane_point)) + s.search
         search = contact.copy()
@@ -417,6 +420,8 @@ class UrArm:
         self.in_force_mode = False
         self._move("moveL", pose_vector(w["retract"]), motion.speeds["retract"], s.acceleration)
         self.near_wall = False
+        if "standoff_out" in w:
+            self._move("moveL", pose_vector(w["standoff_out"]), motion.speeds["standoff_out"], s.acceleration)
         self.halted = True
         stroke.status = "done"
 

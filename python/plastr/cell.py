@@ -80,6 +80,11 @@ CELL_VERSION = 1
 MAX_WALL_RESIDUAL = 0.002
 #: The RTDE watchdog's frequencies a cell may ask for, Hz.
 WATCHDOG_RANGE = (0.5, 500.0)
+#: How far in front of the base the simulated cell's wall stands, m: at wall_pose()'s
+#: 0.75 m the elbow folds to within 5 mm of the plaster piled at the work area's top edge
+#: (the envelope refuses the sweeps there); at 0.85 m every sweep is accepted and every
+#: point of the work area still reached in all 8 stroke directions.
+SIMULATED_WALL_DISTANCE = 0.85
 #: How far out from the wall the simulated cell's arm holds the blade while it senses, m.
 SENSE_STANDOFF = 0.3
 #: Largest RMS error (m) of the camera's in-plane registration accepted.
@@ -122,7 +127,10 @@ def _matrix(v: Any, name: str) -> Array:
 
 @dataclass(frozen=True)
 class Cell:
-    """A robot cell (see the module): every field SI. ``safety`` is the safety
+    """A robot cell (see the module): every field SI. Each sweep's joint move comes to
+    ``standoff`` m out from the plane, the blade goes in along the normal to ``approach``
+    m, searches for contact, strokes at ``stroke_speed``, and backs out the same way
+    (``approach_speed`` near the wall). ``safety`` is the safety
     envelope every motion is checked against (:class:`plastr.safety.Envelope`);
     ``fit`` what the set-up measured (residuals, points), for people."""
 
@@ -140,6 +148,7 @@ class Cell:
     stroke_speed: float = 0.1
     approach: float = 0.05
     approach_speed: float = 0.05
+    standoff: float = 0.25
     speed_slider: float = 1.0
     watchdog: float = 1.0
     safety: Envelope = field(default_factory=Envelope)
@@ -162,7 +171,7 @@ class Cell:
             raise InvalidTypeError(f"trowel must be a plastr.Trowel, got {type(self.trowel).__name__}")
         if not isinstance(self.stroke, StrokeSettings):
             raise InvalidTypeError(f"stroke must be plastr.arms.StrokeSettings, got {type(self.stroke).__name__}")
-        for k in ("nu", "stroke_speed", "approach_speed"):
+        for k in ("nu", "stroke_speed", "approach_speed", "standoff"):
             object.__setattr__(self, k, _args.real(getattr(self, k), k, positive=True))
         lo, hi = WATCHDOG_RANGE  # below it the watchdog no longer bounds the search for contact
         object.__setattr__(self, "watchdog", _args.real(self.watchdog, "watchdog", minimum=lo, maximum=hi))
@@ -213,13 +222,13 @@ class Cell:
     @classmethod
     def simulated(cls, scene: Scene, camera_pose: npt.ArrayLike, **changes: Any) -> "Cell":
         """The default cell of the simulated robot on ``scene``: the wall placed by
-        :func:`plastr.robot.wall_pose` in front of a UR10 (the work area's centre
-        straight ahead), the map's grid, ``camera_pose`` (the simulated world's), and the
+        :func:`plastr.robot.wall_pose` :data:`SIMULATED_WALL_DISTANCE` in front of a UR10
+        (the work area's centre straight ahead), the map's grid, ``camera_pose`` (the simulated world's), and the
         arm sensing with the blade :data:`SENSE_STANDOFF` out from the work area's centre."""
         em = scene.elevation_map
         x0, y0, x1, y1 = scene.work_area
         centre = ((x0 + x1) / 2, (y0 + y1) / 2)
-        surface = wall_pose(centre=centre)
+        surface = wall_pose(distance=SIMULATED_WALL_DISTANCE, centre=centre)
         # senses with the blade SENSE_STANDOFF out from the work area's centre, facing the
         # wall: the joint moves to and from every sweep stay clear of it (from the
         # UR10's home they swing the wrist through the wall)
@@ -258,6 +267,7 @@ class Cell:
             "stroke_speed": self.stroke_speed,
             "approach": self.approach,
             "approach_speed": self.approach_speed,
+            "standoff": self.standoff,
             "speed_slider": self.speed_slider,
             "watchdog": self.watchdog,
             "safety": self.safety.to_json(),
@@ -284,7 +294,17 @@ class Cell:
             }
         except (KeyError, TypeError) as e:
             raise CellError(f"{where}: the cell lacks {e}") from None
-        for k in ("sense_q", "tool", "nu", "stroke_speed", "approach", "approach_speed", "speed_slider", "watchdog"):
+        for k in (
+            "sense_q",
+            "tool",
+            "nu",
+            "stroke_speed",
+            "approach",
+            "approach_speed",
+            "standoff",
+            "speed_slider",
+            "watchdog",
+        ):
             if k in doc:
                 args[k] = doc[k]
         try:

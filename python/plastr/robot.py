@@ -245,10 +245,16 @@ def plan_motion(
     approach: float = 0.05,
     approach_speed: float = 0.05,
     dt: float = 0.02,
+    standoff: float = 0.0,
+    standoff_speed: float = 0.25,
 ) -> Motion:
     """``sweep`` (surface frame) with blade pitch ``pitch`` and the edge at height
     ``target_height`` (the simulator's) as a :class:`Motion` of ``robot``. The first
-    sample takes the IK solution nearest ``q_start`` (default: the robot's home)."""
+    sample takes the IK solution nearest ``q_start`` (default: the robot's home). With a
+    ``standoff`` beyond ``approach`` the motion begins and ends that far out from the
+    plane (waypoints "standoff_in", "standoff_out"), moving straight along the normal at
+    ``standoff_speed`` to the approach and back from the retract: the joint moves to and
+    from it then stay that far from the wall."""
     if not isinstance(sweep, Sweep):
         raise InvalidTypeError(f"sweep must be a plastr.Sweep, got {type(sweep).__name__}")
     # no arm moves a tool faster than this; beyond it the sampling degenerates
@@ -256,6 +262,8 @@ def plan_motion(
     approach_speed = _args.real(approach_speed, "approach_speed", positive=True, maximum=MAX_TCP_SPEED)
     dt = _args.real(dt, "dt", positive=True)
     approach = _args.real(approach, "approach", minimum=0.0)
+    standoff = _args.real(standoff, "standoff", minimum=0.0)
+    standoff_speed = _args.real(standoff_speed, "standoff_speed", positive=True, maximum=MAX_TCP_SPEED)
     target_height = _args.real(target_height, "target_height")
     pitch = _args.real(pitch, "pitch")
     for name, v in (("stroke", sweep.length / stroke_speed), ("approach", approach / approach_speed)):
@@ -282,7 +290,18 @@ def plan_motion(
         ("stroke", waypoints["contact"], waypoints["goal"], stroke_speed),
         ("retract", waypoints["goal"], waypoints["retract"], approach_speed),
     ]
-    times, poses, labels = [0.0], [waypoints["approach"]], ["approach"]
+    speeds = {"approach": approach_speed, "stroke": stroke_speed, "retract": approach_speed}
+    first = "approach"
+    if standoff > approach:
+        waypoints = {"standoff_in": pose(start, standoff), **waypoints, "standoff_out": pose(goal, standoff)}
+        plan = [
+            ("standoff_in", waypoints["standoff_in"], waypoints["approach"], standoff_speed),
+            *plan,
+            ("standoff_out", waypoints["retract"], waypoints["standoff_out"], standoff_speed),
+        ]
+        speeds.update(standoff_in=standoff_speed, standoff_out=standoff_speed)
+        first = "standoff_in"
+    times, poses, labels = [0.0], [waypoints[first]], [first]
     for label, a, b, v in plan:
         length = float(np.linalg.norm(b[:3, 3] - a[:3, 3]))
         steps = max(1, math.ceil(length / (v * dt) - 1e-9))
@@ -315,7 +334,7 @@ def plan_motion(
         joint_names=list(robot.joint_names),
         tool=np.asarray(robot.tool),
         waypoints=waypoints,
-        speeds={"approach": approach_speed, "stroke": stroke_speed, "retract": approach_speed},
+        speeds=speeds,
         times=np.asarray(times[:n]),
         q=np.asarray(qs).reshape(n, robot.dof),
         segments=labels[:n],
@@ -471,7 +490,9 @@ class Executable:
         step = _args.real(step, "step", positive=True)
         self.planner, self.robot, self.surface, self.step = planner, robot, _args.pose(surface, "surface"), step
         self.accept = accept
-        unknown = sorted(set(motion) - {"stroke_speed", "approach", "approach_speed", "dt"})
+        unknown = sorted(
+            set(motion) - {"stroke_speed", "approach", "approach_speed", "dt", "standoff", "standoff_speed"}
+        )
         if unknown:
             raise InvalidValueError(
                 f"unknown motion setting {unknown[0]!r} (stroke_speed, approach, approach_speed, dt)"

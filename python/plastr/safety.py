@@ -329,10 +329,10 @@ def check_transit(
     """What keeps the joint move from ``q_from`` to ``q_to`` (``moveJ``: a straight line
     in joint space, sampled every :data:`TRANSIT_STEP`) from being sent: every body at
     least the margin from the plaster
-    under it (the height field of ``plaster``; the blade, which ends or starts the move at
-    the approach above the plaster it trowels, out of it) and from the other
-    half-spaces, the TCP in the box, the joints within their limits. Named ``what`` in
-    the messages."""
+    under it (the height field of ``plaster``) but the blade, which may touch plaster
+    (the move ends or starts at the approach over the plaster it trowels) but not the
+    bare wall, and from the other half-spaces; the TCP in the box, the joints within
+    their limits. Named ``what`` in the messages."""
     if not isinstance(plaster, ElevationMap):
         raise InvalidTypeError(f"plaster must be a plastr.ElevationMap, got {type(plaster).__name__}")
     a = _args.array(q_from, "q_from").ravel()
@@ -354,15 +354,20 @@ def check_transit(
     gap = model.robot.field_clearances(q, model.bodies, field, margin)
     half = np.array(envelope.halfspaces).reshape(-1, 4)
     other = model.clearance(q, half) if len(half) else np.zeros((len(q), len(model.names), 0))
+    bare = model.clearance(q, wall(surface, 0.0)[None])[:, :, 0]
     for i, name in enumerate(model.names):
+        if name == model.blade:
+            # the one part allowed to touch: the move ends (or starts) at the approach, over
+            # the plaster it trowels, and a pile may stand higher; never into the bare wall
+            k = int(np.argmin(bare[:, i]))
+            if bare[k, i] < 0:
+                problems.append(f"{what}: {name} {-bare[k, i] * 1e3:.1f} mm into the bare wall at {k / steps:.0%}")
+            continue
         k = int(np.argmin(gap[:, i]))
-        # the blade ends (or starts) the move at the approach, above the plaster it will
-        # trowel: it may come near it, not into it; every other body keeps the margin
-        keep = 0.0 if name == model.blade else margin
-        if gap[k, i] < keep:
+        if gap[k, i] < margin:
             problems.append(
                 f"{what}: {name} {gap[k, i] * 1e3:.1f} mm from the plaster under it at {k / steps:.0%} of the move; "
-                f"it must keep {keep * 1e3:.0f} mm"
+                f"it must keep {margin * 1e3:.0f} mm"
             )
         for h in range(other.shape[2]):
             k = int(np.argmin(other[:, i, h]))

@@ -275,6 +275,7 @@ class Trowelling:
             stroke_speed=c.stroke_speed,
             approach=c.approach,
             approach_speed=c.approach_speed,
+            standoff=c.standoff,
             q_start=c.sense_q,
         )
         executable.reset()  # as every episode: the planner's warm start belongs to one run
