@@ -291,7 +291,7 @@ def plan_motion(
         ("retract", waypoints["goal"], waypoints["retract"], approach_speed),
     ]
     speeds = {"approach": approach_speed, "stroke": stroke_speed, "retract": approach_speed}
-    first = "approach"
+    begin = "approach"
     if standoff > approach:
         waypoints = {"standoff_in": pose(start, standoff), **waypoints, "standoff_out": pose(goal, standoff)}
         plan = [
@@ -300,8 +300,8 @@ def plan_motion(
             ("standoff_out", waypoints["retract"], waypoints["standoff_out"], standoff_speed),
         ]
         speeds.update(standoff_in=standoff_speed, standoff_out=standoff_speed)
-        first = "standoff_in"
-    times, poses, labels = [0.0], [waypoints[first]], [first]
+        begin = "standoff_in"
+    times, poses, labels = [0.0], [waypoints[begin]], [begin]
     for label, a, b, v in plan:
         length = float(np.linalg.norm(b[:3, 3] - a[:3, 3]))
         steps = max(1, math.ceil(length / (v * dt) - 1e-9))
