@@ -234,7 +234,8 @@ crate::fields! {
         coverage: [f64; 2] = [0.47, 0.87], UNIT;
         /// Relative thickness variation of the base coat (lumps about 4 cm across).
         lumps: [f64; 2] = [0.2, 0.6], UNIT;
-        /// Number of dollops (thrown blobs, elliptical, peaked).
+        /// Number of dollops (thrown blobs, elliptical, peaked) per [`FAMILY_AREA`] of wall,
+        /// as the other counts: a wall of another size gets them in proportion.
         dollops: [f64; 2] = [14.0, 23.0], COUNT;
         /// Dollop radius.
         dollop_radius: [f64; 2] = [0.052, 0.082], UNIT;
@@ -282,9 +283,15 @@ fn draw(rng: &mut Rng, [lo, hi]: [f64; 2]) -> f64 {
     rng.range(lo, hi)
 }
 
-fn count(rng: &mut Rng, range: [f64; 2]) -> usize {
-    draw(rng, range).round() as usize
+/// A count drawn from `range` (per [`FAMILY_AREA`] of wall), for a wall `per_area` times
+/// that area: element counts scale with the wall, so a 7.5 m² wall gets 12.5 times the
+/// dollops of the paper suite's 0.6 m² (exactly its own counts at that size).
+fn count(rng: &mut Rng, range: [f64; 2], per_area: f64) -> usize {
+    (draw(rng, range) * per_area).round() as usize
 }
+
+/// The wall area a [`Family`]'s counts are per: the paper suite's, m².
+pub const FAMILY_AREA: f64 = PAPER_WIDTH * PAPER_HEIGHT;
 
 fn smoothstep(t: f64) -> f64 {
     let t = t.clamp(0.0, 1.0);
@@ -327,6 +334,7 @@ pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64
     let mut map = ElevationMap::zeros(rows, cols, resolution, [0.0, 0.0])?;
     let g = *map.geometry();
     let stream = |kind: u64| Rng::keyed(&[0x9A9E_5000, seed, kind]);
+    let per_area = width * height / FAMILY_AREA;
     let data = map.data_mut();
 
     // base coat: patches where a 12 cm-scale noise exceeds the quantile that leaves
@@ -361,7 +369,7 @@ pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64
 
     // dollops: elliptical, peaked, centres anywhere on the wall
     let mut rng = stream(1);
-    for _ in 0..count(&mut rng, family.dollops) {
+    for _ in 0..count(&mut rng, family.dollops, per_area) {
         let (cx, cy) = (rng.range(0.0, width), rng.range(0.0, height));
         let rx = draw(&mut rng, family.dollop_radius);
         let ry = rx * rng.range(0.6, 1.5);
@@ -384,7 +392,7 @@ pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64
     // trowel strokes: thick where the loaded trowel set down, thinning along the
     // stroke, ridges along both sides, soft ends
     let mut rng = stream(2);
-    for _ in 0..count(&mut rng, family.strokes) {
+    for _ in 0..count(&mut rng, family.strokes, per_area) {
         let (sx, sy) = (rng.range(0.0, width), rng.range(0.0, height));
         let (length, w, h) = (
             draw(&mut rng, family.stroke_length),
@@ -408,7 +416,7 @@ pub fn generate_family(family: &Family, width: f64, height: f64, resolution: f64
     // sprayed bands: a straight band across the wall, within 20° of horizontal or
     // vertical, Gaussian across (σ = width / 4), uneven along
     let mut rng = stream(3);
-    for _ in 0..count(&mut rng, family.bands) {
+    for _ in 0..count(&mut rng, family.bands, per_area) {
         let (px, py) = (rng.range(0.0, width), rng.range(0.0, height));
         let (w, h) = (draw(&mut rng, family.band_width), draw(&mut rng, family.band_height));
         let tilt = rng.range(-20f64, 20.0).to_radians()

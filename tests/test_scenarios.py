@@ -118,6 +118,22 @@ def test_hand_applied_walls_of_other_kinds():
     mean = big.elevation_map.data.mean()
     assert 0.0036 < mean < 0.0044  # as much plaster as was applied, give or take the roughness
     assert plastr.scenarios.FAMILY["dollops"][0] <= plastr.scenarios.FAMILY["dollops"][1]
+    # counts and ν per area: dollops alone (no base coat, grain or noise), 4 per 0.6 m²,
+    # cover as much of a 3.0 m x 2.5 m wall as of the paper's (had the count not grown
+    # with the wall, 12.5 times less)
+    area = 3.0 * 2.5 / plastr.scenarios.FAMILY_AREA
+    only = dict(dollops=(4, 4), strokes=(0, 0), bands=(0, 0), coverage=(0, 0), grain=(0, 0), noise=(0, 0))
+    only.update(outliers=(0, 0), dollop_radius=(0.06, 0.06), resolution=0.01)
+    wall = plastr.scenarios.hand_applied(5, work_width=3.0, work_height=2.5, **only)
+    small = plastr.scenarios.hand_applied(5, **only)
+    assert small.nu == plastr._core.DEFAULT_NU and wall.nu == pytest.approx(plastr._core.DEFAULT_NU * area)
+    covered = [float((s.elevation_map.data > 1e-4).mean()) for s in (small, wall)]
+    assert 0.5 < covered[1] / covered[0] < 2.0, covered
+    # the paper suite's own walls are unchanged (its size is the reference)
+    assert np.array_equal(
+        plastr.scenarios.hand_applied(plastr.scenarios.seed(3)).elevation_map.data,
+        plastr.scenarios.builtin(3).elevation_map.data,
+    )
     assert set(plastr.scenarios.FAMILY) >= {"thickness", "base", "dollops", "strokes", "bands", "noise"}
 
 

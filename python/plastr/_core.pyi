@@ -12,6 +12,7 @@ __all__ = [
     "BUILTIN_COUNT",
     "COMPLETED_TOLERANCE",
     "DEFAULT_NU",
+    "FAMILY_AREA",
     "ElevationMap",
     "Ledger",
     "MAX_SWEEP_LENGTH",
@@ -67,6 +68,7 @@ ELITE_MECHANISMS: list[str]
 COMPLETED_TOLERANCE: float
 MAX_SWEEP_LENGTH: float
 DEFAULT_NU: float
+FAMILY_AREA: float
 TABLE_I_WITHIN: float
 
 _Point = Tuple[float, float]

@@ -23,7 +23,18 @@ from typing import Any, Dict, Iterator, Optional, Tuple
 from . import _core
 from .scene import Scene
 
-__all__ = ["COUNT", "SUITES", "DEFAULT_SUITE", "FAMILY", "builtin", "generate", "hand_applied", "seed", "suite"]
+__all__ = [
+    "COUNT",
+    "SUITES",
+    "DEFAULT_SUITE",
+    "FAMILY",
+    "FAMILY_AREA",
+    "builtin",
+    "generate",
+    "hand_applied",
+    "seed",
+    "suite",
+]
 
 COUNT: int = _core.BUILTIN_COUNT
 #: The built-in suites; the first is the default.
@@ -32,6 +43,9 @@ DEFAULT_SUITE: str = SUITES[0]
 #: The paper suite's plaster family, ``{range name: (lo, hi)}``: each wall draws its own
 #: value from every range (see :func:`hand_applied`).
 FAMILY: Dict[str, Tuple[float, float]] = dict(_core.paper_family())
+#: The wall area (m²) the family's counts are per, and the default ν is for: the paper
+#: suite's 0.875 m × 0.686 m.
+FAMILY_AREA: float = _core.FAMILY_AREA
 
 
 def builtin(
@@ -58,16 +72,19 @@ def generate(
     return Scene(emap, work_area, trowel, nu)
 
 
-def hand_applied(
-    seed: int, trowel: Optional[_core.Trowel] = None, nu: float = _core.DEFAULT_NU, **options: Any
-) -> Scene:
+def hand_applied(seed: int, trowel: Optional[_core.Trowel] = None, nu: Optional[float] = None, **options: Any) -> Scene:
     """A new wall of the paper suite's kind from ``seed``, whose map is the work area.
     ``options``: ``work_width``, ``work_height``, ``resolution`` (default the paper
     suite's 0.875 m × 0.686 m at 3 mm) and any range of :data:`FAMILY` as ``(lo, hi)``,
     e.g. ``hand_applied(3, dollops=(20, 30), bands=(0, 0))`` for a wall of many dollops
-    and no sprayed bands."""
-    emap, work_area = _core.family_scenario(seed, **options)
-    return Scene(emap, work_area, trowel, nu)
+    and no sprayed bands. The family's counts (dollops, strokes, bands) are per
+    :data:`FAMILY_AREA` (the paper suite's 0.600 m²) and ν (``nu``, None: the default
+    per that area) scales with the wall too, so a 3.0 m × 2.5 m wall gets 12.5 times
+    the paper wall's elements and excess volume."""
+    emap, (x0, y0, x1, y1) = _core.family_scenario(seed, **options)
+    if nu is None:
+        nu = _core.DEFAULT_NU * ((x1 - x0) * (y1 - y0) / FAMILY_AREA)  # exactly the default at its area
+    return Scene(emap, (x0, y0, x1, y1), trowel, nu)
 
 
 def seed(index: int, suite: str = DEFAULT_SUITE) -> int:

@@ -65,6 +65,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("COMPLETED_TOLERANCE", crate::COMPLETED_TOLERANCE)?;
     m.add("MAX_SWEEP_LENGTH", crate::MAX_SWEEP_LENGTH)?;
     m.add("DEFAULT_NU", crate::DEFAULT_NU)?;
+    m.add("FAMILY_AREA", crate::scenario::FAMILY_AREA)?;
     Ok(())
 }
 
