@@ -55,7 +55,7 @@ from ._core import ElevationMap, Trowel
 from ._files import atomic_write
 from .arms import StrokeSettings
 from .errors import InvalidTypeError, InvalidValueError
-from .robot import UR10_HOME, Robot, contact_pose, trowel_tool, wall_pose
+from .robot import APPROACH, APPROACH_SPEED, STROKE_SPEED, UR10_HOME, Robot, contact_pose, trowel_tool, wall_pose
 from .safety import Envelope
 from .scene import Scene
 from .sensing import as_metres, fit_surface_pose, median_depth
@@ -143,11 +143,11 @@ class Cell:
     payload_mass: float = 1.5
     payload_cog: Tuple[float, float, float] = (0.0, 0.0, 0.1)
     trowel: Trowel = field(default_factory=Trowel)
-    nu: float = 100e-6
+    nu: float = _core.DEFAULT_NU
     stroke: StrokeSettings = field(default_factory=StrokeSettings)
-    stroke_speed: float = 0.1
-    approach: float = 0.05
-    approach_speed: float = 0.05
+    stroke_speed: float = STROKE_SPEED
+    approach: float = APPROACH
+    approach_speed: float = APPROACH_SPEED
     standoff: float = 0.25
     speed_slider: float = 1.0
     watchdog: float = 1.0

@@ -67,6 +67,12 @@ Array = npt.NDArray[np.float64]
 UR10_HOME: Tuple[float, ...] = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
 #: Largest joint step (rad) between consecutive samples before it counts as a jump.
 MAX_JUMP = 0.2
+#: A sweep's motion by default (a cell's unless it says otherwise): the stroke's speed
+#: (0.1 m/s, the paper's), m/s; how far out from the plane the blade starts down, m; and
+#: how fast it goes down and back, m/s.
+STROKE_SPEED = 0.1
+APPROACH = 0.05
+APPROACH_SPEED = 0.05
 #: Fastest TCP speed a motion may ask for, m/s.
 MAX_TCP_SPEED = 10.0
 
@@ -241,9 +247,9 @@ def plan_motion(
     pitch: float,
     target_height: float,
     q_start: Optional[npt.ArrayLike] = None,
-    stroke_speed: float = 0.1,
-    approach: float = 0.05,
-    approach_speed: float = 0.05,
+    stroke_speed: float = STROKE_SPEED,
+    approach: float = APPROACH,
+    approach_speed: float = APPROACH_SPEED,
     dt: float = 0.02,
     standoff: float = 0.0,
     standoff_speed: float = 0.25,

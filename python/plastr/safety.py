@@ -44,7 +44,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, fields
 from importlib import resources
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -272,7 +272,11 @@ def check(
     q = np.asarray(motion.q, dtype=float).reshape(-1, robot.dof)
     if not len(q):
         return problems
-    problems += _box(motion, robot, envelope, q)
+
+    def when(k: int) -> str:  # the time and segment of sample k
+        return _when(motion, k)
+
+    problems += _box(robot, envelope, q, when)
     # the plane the blade's edge is planned on: through the contact, parallel to the wall
     contact = np.asarray(motion.waypoints["contact"])[:3, 3]
     edge = np.array([*the_wall[:3], float(the_wall[:3] @ contact)])
@@ -291,24 +295,28 @@ def check(
             k = int(np.argmin(c[:, b, 1]))
             if c[k, b, 1] < -BLADE_DEPTH:
                 problems.append(
-                    f"{name} {-c[k, b, 1] * 1e3:.1f} mm below the plane its edge is planned on at {_when(motion, k)}"
+                    f"{name} {-c[k, b, 1] * 1e3:.1f} mm below the plane its edge is planned on at {when(k)}"
                 )
         else:
-            problems += _near(motion, name, c[:, b, 0], margin, wall_name)
+            problems += _near(name, c[:, b, 0], margin, wall_name, when)
         for i, h in enumerate(envelope.halfspaces):
-            problems += _near(
-                motion, name, c[:, b, 2 + i], margin, f"half-space {i} ({', '.join(f'{v:g}' for v in h)})"
-            )
+            problems += _near(name, c[:, b, 2 + i], margin, _half(i, h), when)
     return problems
 
 
-def _near(motion: Motion, name: str, clearance: Array, margin: float, what: str) -> List[str]:
+def _half(i: int, h: Sequence[float]) -> str:
+    return f"half-space {i} ({', '.join(f'{v:g}' for v in h)})"
+
+
+def _near(name: str, clearance: Array, margin: float, what: str, when: Callable[[int], str]) -> List[str]:
+    """The breach of ``margin`` by body ``name``'s clearances (per sample) to ``what``,
+    named at its deepest sample (``when(k)`` says where that is)."""
     k = int(np.argmin(clearance))
     v = float(clearance[k])
     if v >= margin:
         return []
     where = f"{v * 1e3:.1f} mm from" if v >= 0 else f"{-v * 1e3:.1f} mm into"
-    return [f"{name} {where} {what} at {_when(motion, k)}; it must keep {margin * 1e3:.0f} mm"]
+    return [f"{name} {where} {what} at {when(k)}; it must keep {margin * 1e3:.0f} mm"]
 
 
 #: The largest joint step between the samples of a transit that :func:`check_transit`
@@ -355,32 +363,25 @@ def check_transit(
     half = np.array(envelope.halfspaces).reshape(-1, 4)
     other = model.clearance(q, half) if len(half) else np.zeros((len(q), len(model.names), 0))
     bare = model.clearance(q, wall(surface, 0.0)[None])[:, :, 0]
+
+    def when(k: int) -> str:
+        return f"{k / steps:.0%} of the move"
+
+    found: List[str] = []
     for i, name in enumerate(model.names):
         if name == model.blade:
             # the one part allowed to touch: the move ends (or starts) at the approach, over
             # the plaster it trowels, and a pile may stand higher; never into the bare wall
-            k = int(np.argmin(bare[:, i]))
-            if bare[k, i] < 0:
-                problems.append(f"{what}: {name} {-bare[k, i] * 1e3:.1f} mm into the bare wall at {k / steps:.0%}")
-            continue
-        k = int(np.argmin(gap[:, i]))
-        if gap[k, i] < margin:
-            problems.append(
-                f"{what}: {name} {gap[k, i] * 1e3:.1f} mm from the plaster under it at {k / steps:.0%} of the move; "
-                f"it must keep {margin * 1e3:.0f} mm"
-            )
-        for h in range(other.shape[2]):
-            k = int(np.argmin(other[:, i, h]))
-            if other[k, i, h] < margin:
-                problems.append(f"{what}: {name} {other[k, i, h] * 1e3:.1f} mm from half-space {h} at {k / steps:.0%}")
-    tcp = np.array([robot.fk(qi)[:3, 3] for qi in q[:: max(1, len(q) // 50)]] + [robot.fk(q[-1])[:3, 3]])
-    outside = (tcp < np.array(envelope.box_min)) | (tcp > np.array(envelope.box_max))
-    if outside.any():
-        problems.append(f"{what}: the TCP leaves the envelope's box ({envelope.box_min} .. {envelope.box_max} m)")
-    return problems
+            found += _near(name, bare[:, i], 0.0, "the bare wall", when)
+        else:
+            found += _near(name, gap[:, i], margin, "the plaster under it", when)
+        for h, plane in enumerate(envelope.halfspaces):
+            found += _near(name, other[:, i, h], margin, _half(h, plane), when)
+    found += _box(robot, envelope, q, when)
+    return problems + [f"{what}: {p}" for p in found]
 
 
-def _box(motion: Motion, robot: Robot, envelope: Envelope, q: Array) -> List[str]:
+def _box(robot: Robot, envelope: Envelope, q: Array, when: Callable[[int], str]) -> List[str]:
     """The TCP against the box's faces: a point body at the TCP, each face the outside
     beyond it as a half-space, the same clearance as the bodies'."""
     tcp = _core.CollisionBodies([("TCP", robot.dof + 1, [[0.0, 0.0, 0.0]], 0.0)])
@@ -396,7 +397,5 @@ def _box(motion: Motion, robot: Robot, envelope: Envelope, q: Array) -> List[str
         if c[k, f] < 0:
             side, name = ("min", "max")[f % 2], _FACES[f // 2]
             bound = (envelope.box_min, envelope.box_max)[f % 2][f // 2]
-            out.append(
-                f"TCP {-c[k, f] * 1e3:.1f} mm beyond the box's {name} {side} ({bound:g} m) at {_when(motion, k)}"
-            )
+            out.append(f"TCP {-c[k, f] * 1e3:.1f} mm beyond the box's {name} {side} ({bound:g} m) at {when(k)}")
     return out

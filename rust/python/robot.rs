@@ -32,6 +32,21 @@ pub struct PyRobot {
     chain: Chain,
 }
 
+impl PyRobot {
+    /// A joint trajectory (samples × dof) as (samples, row-major values).
+    fn trajectory(&self, q: &Bound<'_, PyAny>) -> PyResult<(usize, Vec<f64>)> {
+        let qa = convert::array2(q, "q")?;
+        let dof = self.chain.dof();
+        if qa.shape()[1] != dof {
+            return Err(value_error(format!(
+                "q must have shape (samples, {dof}), got {:?}",
+                qa.shape()
+            )));
+        }
+        Ok((qa.shape()[0], qa.as_array().iter().copied().collect()))
+    }
+}
+
 #[pymethods]
 impl PyRobot {
     #[new]
@@ -84,16 +99,7 @@ impl PyRobot {
         planes: &Bound<'_, PyAny>,
     ) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
         let bodies = convert::instance::<PyCollisionBodies>(bodies, "bodies", "CollisionBodies")?;
-        let qa = convert::array2(q, "q")?;
-        let dof = self.chain.dof();
-        if qa.shape()[1] != dof {
-            return Err(value_error(format!(
-                "q must have shape (samples, {dof}), got {:?}",
-                qa.shape()
-            )));
-        }
-        let samples = qa.shape()[0];
-        let q: Vec<f64> = qa.as_array().iter().copied().collect();
+        let (samples, q) = self.trajectory(q)?;
         let pa = convert::array2(planes, "planes")?;
         if pa.shape()[1] != 4 {
             return Err(value_error(format!(
@@ -126,19 +132,10 @@ impl PyRobot {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let bodies = convert::instance::<PyCollisionBodies>(bodies, "bodies", "CollisionBodies")?;
         let field = convert::instance::<PyHeightField>(field, "field", "HeightField")?;
-        let qa = convert::array2(q, "q")?;
-        let dof = self.chain.dof();
-        if qa.shape()[1] != dof {
-            return Err(value_error(format!(
-                "q must have shape (samples, {dof}), got {:?}",
-                qa.shape()
-            )));
-        }
         if !reach.is_finite() || reach < 0.0 {
             return Err(value_error(format!("reach must be a finite length >= 0, got {reach}")));
         }
-        let samples = qa.shape()[0];
-        let q: Vec<f64> = qa.as_array().iter().copied().collect();
+        let (samples, q) = self.trajectory(q)?;
         let list: &[Body] = &bodies.bodies;
         let field: &HeightField = &field.inner;
         let out = py.detach(|| self.chain.field_clearances(&q, list, field, reach))?;
