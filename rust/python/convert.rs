@@ -58,6 +58,20 @@ pub fn bool_grid(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<bool>> {
     Ok(array2(obj, name)?.as_array().iter().map(|&v| v != 0.0).collect())
 }
 
+/// As [`bool_grid`], of exactly `rows` × `cols`.
+pub fn bool_grid_of(obj: &Bound<'_, PyAny>, name: &str, rows: usize, cols: usize) -> PyResult<Vec<bool>> {
+    let shape = match obj.extract::<numpy::PyReadonlyArray2<'_, bool>>() {
+        Ok(a) => a.shape().to_vec(),
+        Err(_) => array2(obj, name)?.shape().to_vec(),
+    };
+    if shape != [rows, cols] {
+        return Err(value_error(format!(
+            "{name} must have the map's shape ({rows}, {cols}), got {shape:?}"
+        )));
+    }
+    bool_grid(obj, name)
+}
+
 /// The rows of an (n, 4) array of sweeps (x_start, y_start, x_goal, y_goal).
 pub fn sweeps(obj: &Bound<'_, PyAny>) -> PyResult<Vec<([f64; 2], [f64; 2])>> {
     let arr = array2(obj, "sweeps")?;

@@ -558,10 +558,18 @@ impl PySimulator {
         self.inner.target_height()
     }
 
+    /// Where the planners plan and the metrics measure, (x0, y0, x1, y1) in the map
+    /// frame: the scene's, or as set (one station's reach on a whole wall: the target
+    /// plane stays the scene's, so the stations' seams meet).
     #[getter]
     fn work_area(&self) -> (f64, f64, f64, f64) {
         let [a, b, c, d] = self.inner.work_area().bounds;
         (a, b, c, d)
+    }
+
+    #[setter(work_area)]
+    fn set_work_area(&mut self, bounds: (f64, f64, f64, f64)) -> PyResult<()> {
+        Ok(self.inner.set_work_area([bounds.0, bounds.1, bounds.2, bounds.3])?)
     }
 
     #[getter]
@@ -608,6 +616,15 @@ impl PySimulator {
     /// Completed area, V_norm, RMSE (metres) and trowel distance, over the work area.
     fn metrics(&self) -> PyMetrics {
         self.inner.metrics().into()
+    }
+
+    /// The metrics over the cells where ``mask`` (a bool array of the map's shape) is
+    /// set, instead of the work area: a seam band, a station's interior; V_norm against
+    /// the scene's map.
+    fn metrics_in(&self, mask: &Bound<'_, PyAny>) -> PyResult<PyMetrics> {
+        let g = self.inner.map().geometry();
+        let flat = convert::bool_grid_of(mask, "mask", g.rows, g.cols)?;
+        Ok(self.inner.metrics_in(&flat)?.into())
     }
 
     /// Volume on the grid, in the buffer and spilled, m³.

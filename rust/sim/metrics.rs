@@ -48,3 +48,29 @@ pub fn evaluate(
         trowel_distance,
     }
 }
+
+/// As [`evaluate`] over the cells of `mask` (row-major, the map's length) against the
+/// initial map `initial`; None when the mask holds no cell.
+pub fn evaluate_mask(
+    map: &ElevationMap,
+    initial: &ElevationMap,
+    mask: &[bool],
+    target: f64,
+    trowel_distance: f64,
+) -> Option<Metrics> {
+    let (mut sq, mut done, mut n, mut volume, mut volume0) = (0.0, 0usize, 0usize, 0.0, 0.0);
+    for ((&g, &g0), _) in map.data().iter().zip(initial.data()).zip(mask).filter(|(_, &m)| m) {
+        let e = g - target;
+        sq += e * e;
+        done += usize::from(e.abs() <= COMPLETED_TOLERANCE);
+        n += 1;
+        volume += g;
+        volume0 += g0;
+    }
+    (n > 0).then(|| Metrics {
+        completed_area: done as f64 / n as f64,
+        v_norm: if volume0 != 0.0 { volume / volume0 } else { f64::NAN },
+        rmse: (sq / n as f64).sqrt(),
+        trowel_distance,
+    })
+}

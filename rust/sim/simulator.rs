@@ -17,6 +17,8 @@
 //! residue, imperfect and gradual deposition, lateral edge spill after the sweep); what falls off the wall or
 //! the map counts as spilled, so the ledger still balances.
 
+use std::sync::Arc;
+
 use crate::error::{count_within, finite, positive, within, Error, Result};
 use crate::sim::active::ActiveCells;
 use crate::sim::grid::{ElevationMap, WorkArea};
@@ -107,6 +109,8 @@ pub struct Simulator {
     step: f64,
     /// Σ G_0 · ρ² over the work area, for V_norm.
     initial_volume: f64,
+    /// The scene's map G_0: V_norm over another work area or region (shared by copies).
+    initial: Arc<ElevationMap>,
     buffer: Vec<f64>,
     spilled: f64,
     distance: f64,
@@ -190,6 +194,7 @@ impl Simulator {
             target_height: scene.target_height(),
             step,
             initial_volume: scene.map.volume_in(&scene.work_area.cells),
+            initial: Arc::new(scene.map.clone()),
             buffer: vec![0.0; bins],
             spilled: 0.0,
             distance: 0.0,
@@ -282,6 +287,16 @@ impl Simulator {
         &self.work
     }
 
+    /// Plans and measures over `bounds` (x0, y0, x1, y1) of the map from now on: one
+    /// station's reach on a whole wall. The target plane stays the scene's (the seams
+    /// between stations meet), and V_norm is over the new area from the scene's map.
+    pub fn set_work_area(&mut self, bounds: [f64; 4]) -> Result<()> {
+        let work = WorkArea::new(self.map.geometry(), bounds)?;
+        self.initial_volume = self.initial.volume_in(&work.cells);
+        self.work = work;
+        Ok(())
+    }
+
     /// The scene's trowel, with the model's b.
     pub fn trowel(&self) -> &Trowel {
         &self.trowel
@@ -361,6 +376,19 @@ impl Simulator {
             self.initial_volume,
             self.distance,
         )
+    }
+
+    /// The metrics over the cells of `mask` (row-major over the map; at least one set)
+    /// instead of the work area: a seam band, a station's interior, the cells no
+    /// station reaches.
+    pub fn metrics_in(&self, mask: &[bool]) -> Result<Metrics> {
+        let cells = self.map.data().len();
+        count_within("mask cells", mask.len(), cells, cells)?;
+        metrics::evaluate_mask(&self.map, &self.initial, mask, self.target_height, self.distance).ok_or(Error::TooFew {
+            name: "cells in the mask",
+            value: 0,
+            min: 1,
+        })
     }
 
     /// Checks a sweep's end points without running it.

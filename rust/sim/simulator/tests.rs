@@ -696,3 +696,47 @@ fn an_edit_is_paid_from_the_buffer_and_kept_in_the_bits() {
     assert!(sim.edit_cell(0, |_, _| (f64::NAN, 0.0)).is_err());
     assert!(sim.edit_cell(0, |e, _| (e, f64::INFINITY)).is_err());
 }
+
+#[test]
+fn a_station_work_area_keeps_the_scenes_target_and_measures_its_own_cells() {
+    let scene = scene_from(
+        120,
+        200,
+        |x, y| 0.004 + 0.003 * (40.0 * x).sin() * (30.0 * y).cos(),
+        DEFAULT_NU,
+    );
+    let mut sim = Simulator::new(&scene);
+    let target = sim.target_height();
+    let whole = sim.metrics();
+    let station = [0.15, 0.06, 0.45, 0.3];
+    sim.set_work_area(station).unwrap();
+    assert_eq!(sim.target_height(), target, "the seams must meet: one target plane");
+    assert_eq!(sim.work_area().bounds, station);
+    sim.sweep([0.2, 0.1], [0.4, 0.12]).unwrap();
+    // the work area's metrics are the mask's of its cells
+    let g = *sim.map().geometry();
+    let mut mask = vec![false; g.cell_count()];
+    for (_, row) in sim.work_area().cells.rows(&g) {
+        mask[row].iter_mut().for_each(|m| *m = true);
+    }
+    let (a, b) = (sim.metrics(), sim.metrics_in(&mask).unwrap());
+    assert_eq!(a.completed_area, b.completed_area);
+    assert!(
+        (a.rmse - b.rmse).abs() < 1e-15 && (a.v_norm - b.v_norm).abs() < 1e-12,
+        "{a:?} {b:?}"
+    );
+    assert!(
+        a.completed_area > whole.completed_area,
+        "the sweep finished part of the station"
+    );
+    // V_norm is against the scene's map: untouched cells keep 1
+    let mut far = vec![false; g.cell_count()];
+    far[g.cell_count() - 1] = true;
+    assert_eq!(sim.metrics_in(&far).unwrap().v_norm, 1.0);
+    // bad areas and masks are refused, the state kept
+    assert!(sim.set_work_area([0.1, 0.1, 0.1, 0.2]).is_err());
+    assert!(sim.set_work_area([0.0, 0.0, 1.0, 0.2]).is_err());
+    assert_eq!(sim.work_area().bounds, station);
+    assert!(sim.metrics_in(&mask[1..]).is_err());
+    assert!(sim.metrics_in(&vec![false; g.cell_count()]).is_err());
+}
