@@ -87,6 +87,9 @@ WATCHDOG_RANGE = (0.5, 500.0)
 SIMULATED_WALL_DISTANCE = 0.85
 #: How far out from the wall the simulated cell's arm holds the blade while it senses, m.
 SENSE_STANDOFF = 0.3
+#: How far out from the wall each sweep's joint moves begin and end, m (the cell's
+#: ``standoff``): from there the blade moves in and out along the normal.
+STANDOFF = 0.25
 #: Largest RMS error (m) of the camera's in-plane registration accepted.
 MAX_REGISTRATION_ERROR = 0.005
 
@@ -148,7 +151,7 @@ class Cell:
     stroke_speed: float = STROKE_SPEED
     approach: float = APPROACH
     approach_speed: float = APPROACH_SPEED
-    standoff: float = 0.25
+    standoff: float = STANDOFF
     speed_slider: float = 1.0
     watchdog: float = 1.0
     safety: Envelope = field(default_factory=Envelope)

@@ -73,6 +73,8 @@ MAX_JUMP = 0.2
 STROKE_SPEED = 0.1
 APPROACH = 0.05
 APPROACH_SPEED = 0.05
+#: Speed of the moves along the normal between the standoff and the approach, m/s.
+STANDOFF_SPEED = 0.25
 #: Fastest TCP speed a motion may ask for, m/s.
 MAX_TCP_SPEED = 10.0
 
@@ -252,7 +254,7 @@ def plan_motion(
     approach_speed: float = APPROACH_SPEED,
     dt: float = 0.02,
     standoff: float = 0.0,
-    standoff_speed: float = 0.25,
+    standoff_speed: float = STANDOFF_SPEED,
 ) -> Motion:
     """``sweep`` (surface frame) with blade pitch ``pitch`` and the edge at height
     ``target_height`` (the simulator's) as a :class:`Motion` of ``robot``. The first

@@ -627,6 +627,14 @@ impl PySimulator {
         Ok(self.inner.metrics_in(&flat)?.into())
     }
 
+    /// Plaster volume on the cells where ``mask`` (a bool array of the map's shape) is
+    /// set, m³.
+    fn volume_in(&self, mask: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let g = self.inner.map().geometry();
+        let flat = convert::bool_grid_of(mask, "mask", g.rows, g.cols)?;
+        Ok(self.inner.volume_in(&flat)?)
+    }
+
     /// Volume on the grid, in the buffer and spilled, m³.
     fn ledger(&self) -> PyLedger {
         self.inner.ledger().into()

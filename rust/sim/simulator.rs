@@ -391,6 +391,22 @@ impl Simulator {
         })
     }
 
+    /// Plaster volume on the cells of `mask` (row-major over the map), m³: where the
+    /// ledger's grid volume lies.
+    pub fn volume_in(&self, mask: &[bool]) -> Result<f64> {
+        let cells = self.map.data().len();
+        count_within("mask cells", mask.len(), cells, cells)?;
+        let sum: f64 = self
+            .map
+            .data()
+            .iter()
+            .zip(mask)
+            .filter(|(_, &m)| m)
+            .map(|(g, _)| g)
+            .sum();
+        Ok(sum * self.map.geometry().cell_area())
+    }
+
     /// Checks a sweep's end points without running it.
     pub fn check_sweep(start: [f64; 2], goal: [f64; 2]) -> Result<()> {
         for (name, p) in [("start", start), ("goal", goal)] {

@@ -737,6 +737,11 @@ fn a_station_work_area_keeps_the_scenes_target_and_measures_its_own_cells() {
     assert!(sim.set_work_area([0.1, 0.1, 0.1, 0.2]).is_err());
     assert!(sim.set_work_area([0.0, 0.0, 1.0, 0.2]).is_err());
     assert_eq!(sim.work_area().bounds, station);
-    assert!(sim.metrics_in(&mask[1..]).is_err());
+    let everywhere = vec![true; g.cell_count()];
+    assert!((sim.volume_in(&everywhere).unwrap() - sim.ledger().grid).abs() < 1e-15);
+    let rest: Vec<bool> = mask.iter().map(|m| !m).collect();
+    let parts = sim.volume_in(&mask).unwrap() + sim.volume_in(&rest).unwrap();
+    assert!((parts - sim.ledger().grid).abs() < 1e-15);
+    assert!(sim.metrics_in(&mask[1..]).is_err() && sim.volume_in(&mask[1..]).is_err());
     assert!(sim.metrics_in(&vec![false; g.cell_count()]).is_err());
 }

@@ -1,0 +1,372 @@
+"""A whole wall, trowelled station by station on one simulator.
+
+The wall is one map and one scene: its target plane is the whole wall's (eq. 3 over
+every cell), so the stations' seams meet. At each station of a
+:class:`plastr.stations.StationPlan` the simulator's work area becomes the station's
+(:attr:`plastr.Simulator.work_area`): the planner plans only sweeps that station can
+execute, and what it pushes over the station's border stays on the wall, in the next
+station's cells. Every planner, baseline or ``plastr``, runs this way with the same
+budget: :data:`ACTIONS_PER_M2` actions per m² of station area, the paper's 20 actions
+per 0.6 m² work area. A station's share is what it may use on its first visit; a
+planner that says its station is finished (``finished(sim)``) before its share is used
+leaves the rest to later visits: after the first pass, the stations it does not call
+finished are revisited (the nearest first), while budget is left.
+
+At each station the base stands where it was placed, not where it was asked to go
+(:class:`plastr.stations.SimulatedBase`); the station is registered again and every
+sweep lands where the registration's residual error puts it
+(:meth:`plastr.stations.Registration.executed`).
+
+The result (:class:`WallRun`) measures the whole wall, the cells some station reaches,
+the stations' interiors and the seam bands (cells two or more stations reach), and
+says where the plaster went (:class:`WallLedger`). :class:`TimeModel` turns the run
+into minutes per m².
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _args, robot
+from ._core import FAMILY_AREA, Metrics, Model, Simulator, Sweep
+from .arms import StrokeSettings
+from .cell import STANDOFF
+from .episode import play
+from .errors import InvalidTypeError, InvalidValueError
+from .experiment import make_planner
+from .scene import Scene
+from .stations import Base, Placement, Registration, SimulatedBase, StationPlan, register_station
+
+__all__ = [
+    "ACTIONS_PER_M2",
+    "MAX_VISITS",
+    "TimeModel",
+    "Region",
+    "WallLedger",
+    "Visit",
+    "WallRun",
+    "regions",
+    "trowel_wall",
+]
+
+#: The action budget per m² of station area: the paper's 20 actions per 0.6 m² work area.
+ACTIONS_PER_M2 = 20 / FAMILY_AREA
+#: A station is visited at most this often (its first visit and revisits).
+MAX_VISITS = 3
+
+
+@dataclass(frozen=True)
+class TimeModel:
+    """How long the robot takes, seconds: per sweep, the joint move from the sensing
+    posture to the standoff (``transit``), in along the normal (``standoff`` at
+    ``standoff_speed``, the last ``approach`` at ``approach_speed``), the search for
+    contact (``search`` at ``contact_speed``), the stroke at ``stroke_speed``, back out
+    the same way and back to sense (``transit``), and a capture (``sense``); per
+    station, the base's move from the last one (along the wall at its ``speed``, up at
+    its ``lift_speed``, one after the other), its ``settle`` and ``register`` time, and
+    a first capture. Planning adds its measured time (it runs between a capture and the
+    next sweep). The motion settings default to the robot cell's
+    (:class:`plastr.cell.Cell`), ``transit`` and ``sense`` are assumptions: a UR10
+    joint move of about a radian at the cell's joint speed, and a median of a few
+    depth frames at 30 fps with the arm settling."""
+
+    stroke_speed: float = robot.STROKE_SPEED
+    approach: float = robot.APPROACH
+    approach_speed: float = robot.APPROACH_SPEED
+    standoff: float = STANDOFF
+    standoff_speed: float = robot.STANDOFF_SPEED
+    search: float = StrokeSettings().search
+    contact_speed: float = StrokeSettings().contact_speed
+    transit: float = 2.0
+    sense: float = 1.5
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            positive = f.name.endswith("speed")
+            object.__setattr__(self, f.name, _args.real(getattr(self, f.name), f.name, positive=positive, minimum=0.0))
+        if self.standoff < self.approach:
+            raise InvalidValueError(f"standoff ({self.standoff} m) must be at least the approach ({self.approach} m)")
+
+    def sweep_seconds(self, length: float) -> float:
+        """One sweep of ``length`` m, from the sensing posture back to it, and its capture."""
+        out = (self.standoff - self.approach) / self.standoff_speed + self.approach / self.approach_speed
+        return 2 * (self.transit + out) + self.search / self.contact_speed + length / self.stroke_speed + self.sense
+
+    def move_seconds(self, base: Base, frm: Optional[Tuple[float, float]], to: Tuple[float, float]) -> float:
+        """The base's move from station position ``frm`` (None: it starts there) to
+        ``to``, its settling and the station's registration and first capture."""
+        if frm is None:
+            travel = 0.0
+        else:
+            travel = _travel(base, frm, to)
+        return travel + base.settle + base.register + self.sense
+
+    def to_json(self) -> Dict[str, float]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Region:
+    """The metrics over one part of the wall and its area (m²)."""
+
+    area: float
+    metrics: Optional[Metrics]
+
+    def to_json(self) -> Dict[str, Any]:
+        return {"area_m2": self.area, **(self.metrics.as_dict() if self.metrics is not None else {})}
+
+
+def regions(sim: Simulator, plan: StationPlan) -> Dict[str, npt.NDArray[np.bool_]]:
+    """The wall's cells as masks: ``"wall"`` (every cell), ``"reachable"`` (in some
+    station's work area), ``"interiors"`` (in exactly one), ``"bands"`` (in two or more:
+    the seams), ``"stranded"`` (in none). The cells of a work area are the simulator's
+    (:attr:`plastr.Simulator.work_cells`); the simulator's work area is put back."""
+    keep = sim.work_area
+    count = np.zeros(sim.elevation.shape, dtype=np.int32)
+    try:
+        for s in plan.stations:
+            sim.work_area = s.work_area
+            count += sim.work_cells
+    finally:
+        sim.work_area = keep
+    return {
+        "wall": np.ones_like(count, dtype=bool),
+        "reachable": count > 0,
+        "interiors": count == 1,
+        "bands": count > 1,
+        "stranded": count == 0,
+    }
+
+
+@dataclass(frozen=True)
+class WallLedger:
+    """Where the plaster went, m³: ``initial`` = ``reached`` (on the wall, in cells some
+    station reaches) + ``stranded`` (on the wall, in cells none reaches) + ``trowel``
+    (on the blade at the end) + ``lost`` (spilled off the blade or off the wall's
+    edges); ``balance`` is what that misses (float rounding)."""
+
+    initial: float
+    reached: float
+    stranded: float
+    trowel: float
+    lost: float
+
+    @property
+    def balance(self) -> float:
+        return self.initial - (self.reached + self.stranded + self.trowel + self.lost)
+
+    @property
+    def stranded_share(self) -> float:
+        return self.stranded / self.initial if self.initial > 0 else 0.0
+
+    def to_json(self) -> Dict[str, float]:
+        return {**{k: v * 1e6 for k, v in asdict(self).items()}, "units": "cm3", "stranded_share": self.stranded_share}  # type: ignore[dict-item]
+
+
+@dataclass(frozen=True)
+class Visit:
+    """One station visit: the station, which visit of it, the actions used and their
+    distance (m), the planner's time (s), the station's area's metrics after it, where
+    the base stood (its placement error) and what registration left of it."""
+
+    station: int
+    visit: int
+    actions: int
+    distance: float
+    plan_seconds: float
+    metrics: Metrics
+    placement: Placement
+    registration: Registration
+    sweeps: List[Tuple[float, float, float, float]] = field(repr=False, default_factory=list)
+
+    def to_json(self) -> Dict[str, Any]:
+        return {
+            "station": self.station,
+            "visit": self.visit,
+            "actions": self.actions,
+            "distance_m": self.distance,
+            "plan_seconds": self.plan_seconds,
+            "metrics": self.metrics.as_dict(),
+            "placement": self.placement.to_json(),
+            "registration": self.registration.to_json(),
+            "sweeps": [list(s) for s in self.sweeps],
+        }
+
+
+@dataclass(frozen=True)
+class WallRun:
+    """A planner's whole wall: its visits, the budget (actions) and what it used, the
+    regions' metrics (see :func:`regions`), the ledger and the time model's breakdown
+    (seconds: ``sweeps``, ``planning``, ``stations``: base moves, settling,
+    registration and first captures)."""
+
+    planner: str
+    budget: int
+    visits: List[Visit]
+    regions: Dict[str, Region]
+    ledger: WallLedger
+    seconds: Dict[str, float]
+    simulator: Simulator = field(repr=False)
+
+    @property
+    def actions(self) -> int:
+        return sum(v.actions for v in self.visits)
+
+    @property
+    def distance(self) -> float:
+        return sum(v.distance for v in self.visits)
+
+    @property
+    def minutes_per_m2(self) -> float:
+        """The time model's total over the reached area."""
+        return sum(self.seconds.values()) / 60 / self.regions["reachable"].area
+
+    def to_json(self) -> Dict[str, Any]:
+        return {
+            "planner": self.planner,
+            "budget": self.budget,
+            "actions": self.actions,
+            "distance_m": self.distance,
+            "minutes_per_m2": self.minutes_per_m2,
+            "seconds": dict(self.seconds),
+            "regions": {k: r.to_json() for k, r in self.regions.items()},
+            "ledger": self.ledger.to_json(),
+            "visits": [v.to_json() for v in self.visits],
+        }
+
+
+def _budget(area: float, actions_per_m2: float) -> int:
+    return max(1, round(actions_per_m2 * area))
+
+
+def trowel_wall(
+    scene: Scene,
+    plan: StationPlan,
+    planner: str = "plastr",
+    seed: int = 0,
+    threads: Optional[int] = None,
+    actions_per_m2: float = ACTIONS_PER_M2,
+    model: Optional[Model] = None,
+    base: Optional[Any] = None,
+    time_model: Optional[TimeModel] = None,
+    progress: Optional[Callable[[Visit], None]] = None,
+) -> WallRun:
+    """``planner`` (a name of :data:`plastr.PLANNERS`) trowels the whole wall
+    ``scene`` station by station as ``plan`` orders them (see the module), in the
+    simulator under ``model`` (None: Algorithm 1). ``base``: what places the base at
+    each station (default :class:`plastr.stations.SimulatedBase` with ``seed``, whose
+    placement errors the stations' re-registration then measures);
+    ``progress(visit)`` is told of every station visit as it ends."""
+    if not isinstance(scene, Scene):
+        raise InvalidTypeError(f"scene must be a plastr.Scene, got {type(scene).__name__}")
+    if not isinstance(plan, StationPlan):
+        raise InvalidTypeError(f"plan must be a plastr.stations.StationPlan, got {type(plan).__name__}")
+    actions_per_m2 = _args.real(actions_per_m2, "actions_per_m2", positive=True)
+    time_model = time_model or TimeModel()
+    base = base if base is not None else SimulatedBase(plan.base, seed)
+    sim = Simulator(scene, model=model)
+    masks = regions(sim, plan)
+    initial = sim.ledger().total
+    agent = make_planner(planner, seed, threads)
+    finished = getattr(agent, "finished", None)
+    shares = [_budget(_area(s.work_area), actions_per_m2) for s in plan.stations]
+    budget = sum(shares)
+    visits: List[Visit] = []
+    seconds = {"sweeps": 0.0, "planning": 0.0, "stations": 0.0}
+    where: Optional[Tuple[float, float]] = None
+    left = budget
+    done = [False] * len(plan.stations)
+
+    def visit(k: int, actions: int) -> None:
+        nonlocal where, left
+        station = plan.stations[k]
+        seconds["stations"] += time_model.move_seconds(plan.base, where, station.position)
+        where = station.position
+        placement = base.move_to(station)
+        registration = register_station(placement, seed=seed * 1_000_003 + k * 31 + len(visits))
+        sim.work_area = station.work_area
+        d0, n0 = sim.trowel_distance, sim.sweep_count
+
+        def execute(s: Sweep) -> Any:
+            a, b = registration.executed(s.start, s.goal)
+            return sim.sweep(a, b)
+
+        ep = play(agent, sim, actions, execute, sim.metrics)
+        used = sim.sweep_count - n0
+        left -= used
+        seconds["planning"] += ep.plan_seconds
+        seconds["sweeps"] += sum(time_model.sweep_seconds(r.length) for r in ep.results)
+        done[k] = bool(finished(sim)) if finished is not None else used >= actions
+        v = Visit(
+            station=k,
+            visit=sum(1 for x in visits if x.station == k) + 1,
+            actions=used,
+            distance=sim.trowel_distance - d0,
+            plan_seconds=ep.plan_seconds,
+            metrics=sim.metrics(),
+            placement=placement,
+            registration=registration,
+            sweeps=[(*r.start, *r.goal) for r in ep.results],
+        )
+        visits.append(v)
+        if progress is not None:
+            progress(v)
+
+    for k in plan.order:
+        visit(k, min(shares[k], left))
+    # revisits: the nearest station its planner does not call finished, while budget lasts
+    while left > 0 and finished is not None:
+        open_ = [k for k in plan.order if not done[k] and sum(v.station == k for v in visits) < MAX_VISITS]
+        for k in plan.order:  # a later neighbour may have undone a finished station's seam
+            if done[k] and k not in open_ and sum(v.station == k for v in visits) < MAX_VISITS:
+                sim.work_area = plan.stations[k].work_area
+                if not finished(sim):
+                    done[k] = False
+                    open_.append(k)
+        if not open_:
+            break
+        here = where or plan.stations[plan.order[0]].position
+        k = min(open_, key=lambda j: _travel(plan.base, here, plan.stations[j].position))
+        visit(k, min(shares[k], left))
+
+    measured = {name: Region(_cells(m) * _cell_area(scene), sim.metrics_in(m) if m.any() else None) for name, m in masks.items()}
+    led = sim.ledger()
+    ledger = WallLedger(
+        initial=initial,
+        reached=sim.volume_in(masks["reachable"]),
+        stranded=sim.volume_in(masks["stranded"]),
+        trowel=led.buffer,
+        lost=led.spilled,
+    )
+    return WallRun(
+        planner=getattr(agent, "name", planner),
+        budget=budget,
+        visits=visits,
+        regions=measured,
+        ledger=ledger,
+        seconds=seconds,
+        simulator=sim,
+    )
+
+
+def _area(r: Sequence[float]) -> float:
+    return (r[2] - r[0]) * (r[3] - r[1])
+
+
+def _cells(mask: npt.NDArray[np.bool_]) -> int:
+    return int(mask.sum())
+
+
+def _cell_area(scene: Scene) -> float:
+    return float(scene.elevation_map.resolution**2)
+
+
+def _travel(base: Base, a: Tuple[float, float], b: Tuple[float, float]) -> float:
+    return abs(b[0] - a[0]) / base.speed + abs(b[1] - a[1]) / base.lift_speed
+
