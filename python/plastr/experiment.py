@@ -291,8 +291,9 @@ class _Progress:
     """Episodes done and time left, on stderr: one redrawn line on a terminal, a line
     every 10 s otherwise."""
 
-    def __init__(self, total: int, done: int, enabled: bool) -> None:
+    def __init__(self, total: int, done: int, enabled: bool, unit: str = "episodes") -> None:
         self.total, self.done, self.start_done = total, done, done
+        self.unit = unit
         self.enabled = enabled
         self.tty = sys.stderr.isatty()
         self.start = self.last = time.monotonic()
@@ -314,7 +315,7 @@ class _Progress:
         width = 30
         fill = width * self.done // max(self.total, 1)
         line = (
-            f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} episodes, "
+            f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} {self.unit}, "
             f"{_hms(elapsed)} elapsed, {left} left"
         )
         end = "\n" if not self.tty or self.done == self.total else ""
@@ -326,11 +327,13 @@ def _hms(seconds: float) -> str:
     return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
 
 
-def _run_local(jobs: List[Job], workers: int) -> Generator[Record, None, None]:
+def _run_local(jobs: Sequence[Any], workers: int, run: Callable[[Any, int], Any] = run_job) -> Generator[Any, None, None]:
+    """``run(job, threads)`` of every job, in this process (``workers`` 1) or in
+    ``workers`` processes, as they finish."""
     cores = os.cpu_count() or 1
     if workers == 1:
         for job in jobs:
-            yield run_job(job, threads=cores)
+            yield run(job, cores)
         return
     import concurrent.futures as cf
     import multiprocessing as mp
@@ -338,7 +341,7 @@ def _run_local(jobs: List[Job], workers: int) -> Generator[Record, None, None]:
     # spawn, not fork: the parent may hold rayon threads, which a forked child would lack
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
     try:
-        futures = [pool.submit(run_job, job, max(1, cores // workers)) for job in jobs]
+        futures = [pool.submit(run, job, max(1, cores // workers)) for job in jobs]
         for f in cf.as_completed(futures):
             yield f.result()
     except BaseException:
@@ -347,14 +350,17 @@ def _run_local(jobs: List[Job], workers: int) -> Generator[Record, None, None]:
     pool.shutdown()
 
 
-def _run_ray(jobs: List[Job], address: Optional[str]) -> Generator[Record, None, None]:
+def _run_ray(
+    jobs: Sequence[Any], address: Optional[str], run: Callable[[Any, int], Any] = run_job
+) -> Generator[Any, None, None]:
+    """As :func:`_run_local` on the Ray cluster at ``address``, one core a job."""
     try:
         import ray  # type: ignore[import-not-found, unused-ignore]
     except ImportError:
         raise ExperimentError("--executor ray needs Ray: pip install 'plastr[ray]'") from None
     if not ray.is_initialized():
         ray.init(address=address, log_to_driver=False)
-    remote: Any = ray.remote(num_cpus=1)(run_job)
+    remote: Any = ray.remote(num_cpus=1)(run)
     pending = [remote.remote(job, 1) for job in jobs]
     try:
         while pending:

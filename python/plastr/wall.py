@@ -26,7 +26,6 @@ into minutes per m².
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
@@ -34,14 +33,16 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _args, robot
-from ._core import FAMILY_AREA, Metrics, Model, Simulator, Sweep
+from ._core import FAMILY_AREA, ElevationMap, Metrics, Model, Simulator, Sweep
 from .arms import StrokeSettings
 from .cell import STANDOFF
 from .episode import play
 from .errors import InvalidTypeError, InvalidValueError
 from .experiment import make_planner
+from .loop import Loop, closed_loop
 from .scene import Scene
 from .stations import Base, Placement, Registration, SimulatedBase, StationPlan, register_station
+from .world import World, WorldSpec
 
 __all__ = [
     "ACTIONS_PER_M2",
@@ -104,7 +105,7 @@ class TimeModel:
         if frm is None:
             travel = 0.0
         else:
-            travel = _travel(base, frm, to)
+            travel = base.travel_seconds(frm, to)
         return travel + base.settle + base.register + self.sense
 
     def to_json(self) -> Dict[str, float]:
@@ -245,6 +246,71 @@ def _budget(area: float, actions_per_m2: float) -> int:
     return max(1, round(actions_per_m2 * area))
 
 
+class _Landed:
+    """A simulated real world whose sweeps land where the station's registration error
+    puts them (the loop plans in the map frame it believes)."""
+
+    def __init__(self, world: World, registration: Registration) -> None:
+        self._world, self._registration = world, registration
+
+    def sweep(self, start: Sequence[float], goal: Sequence[float]) -> Any:
+        a, b = self._registration.executed(start, goal)
+        return self._world.sweep(a, b)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._world, name)
+
+
+class _Truth:
+    """The whole wall the stations trowel: the simulator itself (Algorithm 1, or a
+    model), or with ``world`` a simulated real world per station on the window of the
+    wall the station can touch, its result written back into the whole wall (the
+    simulator then holds the truth, observed). A station's world is planned through
+    the closed loop (:func:`plastr.loop.closed_loop`: the imperfect-world planner, with
+    ``loop``), seeing the wall only through its camera."""
+
+    def __init__(self, scene: Scene, model: Optional[Model], world: Optional[WorldSpec], loop: Optional[Loop]) -> None:
+        self.scene, self.world, self.loop = scene, world, loop or Loop()
+        self.model = model
+        self.sim = Simulator(scene, model=None if world is not None else model)
+        self.lost = 0.0  # the worlds' plaster lost (spilled, fallen off), m³
+        self.trowel = 0.0  # left on the blade at the end of a station visit, m³
+
+    def visit(
+        self, agent: Any, area: Tuple[float, float, float, float], actions: int, registration: Registration, seed: int
+    ) -> Tuple[List[Any], float, Metrics, bool]:
+        """One station visit of at most ``actions`` sweeps: the sweeps' results, the
+        planning time, the station area's true metrics after it, and whether the
+        station is done as far as the planner knows (it said finished, or the loop's
+        stop rule ended it)."""
+        sim = self.sim
+        sim.work_area = area
+        if self.world is None:
+
+            def execute(s: Sweep) -> Any:
+                a, b = registration.executed(s.start, s.goal)
+                return sim.sweep(a, b)
+
+            ep = play(agent, sim, actions, execute, sim.metrics)
+            ended = ep.actions_used < actions
+            return ep.results, ep.plan_seconds, sim.metrics(), ended
+        window = _window(sim, area, self.scene.trowel)
+        w = self.world.world(_scene(sim, window, area), seed=seed)
+        before = w.ledger()
+        ep = closed_loop(_Landed(w, registration), agent, actions, model=self.model, loop=self.loop)  # type: ignore[arg-type]
+        after = w.ledger()
+        self.lost += after.spilled - before.spilled
+        self.trowel += after.buffer
+        _write_back(sim, window, w.elevation)
+        return ep.results, ep.plan_seconds, sim.metrics(), ep.actions_used < actions
+
+    def finished(self, agent: Any, area: Tuple[float, float, float, float]) -> bool:
+        """Whether the planner calls the station finished, on the wall as the truth
+        has it (the world path re-measures it on its next visit anyway)."""
+        self.sim.work_area = area
+        return bool(agent.finished(self.sim))
+
+
 def trowel_wall(
     scene: Scene,
     plan: StationPlan,
@@ -253,26 +319,32 @@ def trowel_wall(
     threads: Optional[int] = None,
     actions_per_m2: float = ACTIONS_PER_M2,
     model: Optional[Model] = None,
+    world: Optional[WorldSpec] = None,
+    loop: Optional[Loop] = None,
     base: Optional[Any] = None,
     time_model: Optional[TimeModel] = None,
     progress: Optional[Callable[[Visit], None]] = None,
 ) -> WallRun:
     """``planner`` (a name of :data:`plastr.PLANNERS`) trowels the whole wall
-    ``scene`` station by station as ``plan`` orders them (see the module), in the
-    simulator under ``model`` (None: Algorithm 1). ``base``: what places the base at
-    each station (default :class:`plastr.stations.SimulatedBase` with ``seed``, whose
-    placement errors the stations' re-registration then measures);
+    ``scene`` station by station as ``plan`` orders them (see the module): in the
+    simulator under ``model`` (None: Algorithm 1), or with ``world`` (a
+    :class:`plastr.world.WorldSpec`) in that simulated real world through the closed
+    loop ``loop`` (None: ``Loop()``), planning under ``model``. ``base``: what places
+    the base at each station (default :class:`plastr.stations.SimulatedBase` with
+    ``seed``, whose placement errors the stations' re-registration then measures);
     ``progress(visit)`` is told of every station visit as it ends."""
     if not isinstance(scene, Scene):
         raise InvalidTypeError(f"scene must be a plastr.Scene, got {type(scene).__name__}")
     if not isinstance(plan, StationPlan):
         raise InvalidTypeError(f"plan must be a plastr.stations.StationPlan, got {type(plan).__name__}")
+    if world is not None and not isinstance(world, WorldSpec):
+        raise InvalidTypeError(f"world must be a plastr.world.WorldSpec, got {type(world).__name__}")
     actions_per_m2 = _args.real(actions_per_m2, "actions_per_m2", positive=True)
     time_model = time_model or TimeModel()
     base = base if base is not None else SimulatedBase(plan.base, seed)
-    sim = Simulator(scene, model=model)
-    masks = regions(sim, plan)
-    initial = sim.ledger().total
+    truth = _Truth(scene, model, world, loop)
+    masks = regions(truth.sim, plan)
+    initial = truth.sim.ledger().total
     agent = make_planner(planner, seed, threads)
     finished = getattr(agent, "finished", None)
     shares = [_budget(_area(s.work_area), actions_per_m2) for s in plan.stations]
@@ -283,66 +355,61 @@ def trowel_wall(
     left = budget
     done = [False] * len(plan.stations)
 
-    def visit(k: int, actions: int) -> None:
+    def visit(k: int) -> None:
         nonlocal where, left
         station = plan.stations[k]
         seconds["stations"] += time_model.move_seconds(plan.base, where, station.position)
         where = station.position
         placement = base.move_to(station)
-        registration = register_station(placement, seed=seed * 1_000_003 + k * 31 + len(visits))
-        sim.work_area = station.work_area
-        d0, n0 = sim.trowel_distance, sim.sweep_count
-
-        def execute(s: Sweep) -> Any:
-            a, b = registration.executed(s.start, s.goal)
-            return sim.sweep(a, b)
-
-        ep = play(agent, sim, actions, execute, sim.metrics)
-        used = sim.sweep_count - n0
-        left -= used
-        seconds["planning"] += ep.plan_seconds
-        seconds["sweeps"] += sum(time_model.sweep_seconds(r.length) for r in ep.results)
-        done[k] = bool(finished(sim)) if finished is not None else used >= actions
+        n = sum(1 for x in visits if x.station == k)
+        registration = register_station(placement, seed=_mix(seed, k, n))
+        actions = min(shares[k], left)
+        results, planning, metrics, ended = truth.visit(
+            agent, station.work_area, actions, registration, _mix(seed, k, n, 1)
+        )
+        left -= len(results)
+        seconds["planning"] += planning
+        seconds["sweeps"] += sum(time_model.sweep_seconds(r.length) for r in results)
+        done[k] = ended or finished is None
         v = Visit(
             station=k,
-            visit=sum(1 for x in visits if x.station == k) + 1,
-            actions=used,
-            distance=sim.trowel_distance - d0,
-            plan_seconds=ep.plan_seconds,
-            metrics=sim.metrics(),
+            visit=n + 1,
+            actions=len(results),
+            distance=math.fsum(r.length for r in results),
+            plan_seconds=planning,
+            metrics=metrics,
             placement=placement,
             registration=registration,
-            sweeps=[(*r.start, *r.goal) for r in ep.results],
+            sweeps=[(*r.start, *r.goal) for r in results],
         )
         visits.append(v)
         if progress is not None:
             progress(v)
 
     for k in plan.order:
-        visit(k, min(shares[k], left))
+        visit(k)
     # revisits: the nearest station its planner does not call finished, while budget lasts
     while left > 0 and finished is not None:
-        open_ = [k for k in plan.order if not done[k] and sum(v.station == k for v in visits) < MAX_VISITS]
-        for k in plan.order:  # a later neighbour may have undone a finished station's seam
-            if done[k] and k not in open_ and sum(v.station == k for v in visits) < MAX_VISITS:
-                sim.work_area = plan.stations[k].work_area
-                if not finished(sim):
-                    done[k] = False
-                    open_.append(k)
-        if not open_:
+        visited = [sum(v.station == k for v in visits) for k in range(len(plan.stations))]
+        if world is None:  # a later neighbour may have undone a finished station's seam
+            done = [d and truth.finished(agent, plan.stations[k].work_area) for k, d in enumerate(done)]
+        todo = [k for k in plan.order if not done[k] and visited[k] < MAX_VISITS]
+        if not todo:
             break
         here = where or plan.stations[plan.order[0]].position
-        k = min(open_, key=lambda j: _travel(plan.base, here, plan.stations[j].position))
-        visit(k, min(shares[k], left))
+        visit(min(todo, key=lambda j: plan.base.travel_seconds(here, plan.stations[j].position)))
 
-    measured = {name: Region(_cells(m) * _cell_area(scene), sim.metrics_in(m) if m.any() else None) for name, m in masks.items()}
+    sim = truth.sim
+    measured = {
+        name: Region(_cells(m) * _cell_area(scene), sim.metrics_in(m) if m.any() else None) for name, m in masks.items()
+    }
     led = sim.ledger()
     ledger = WallLedger(
         initial=initial,
         reached=sim.volume_in(masks["reachable"]),
         stranded=sim.volume_in(masks["stranded"]),
-        trowel=led.buffer,
-        lost=led.spilled,
+        trowel=led.buffer if world is None else truth.trowel,
+        lost=led.spilled if world is None else truth.lost,
     )
     return WallRun(
         planner=getattr(agent, "name", planner),
@@ -355,6 +422,50 @@ def trowel_wall(
     )
 
 
+def _mix(*parts: int) -> int:
+    """A seed for one part of a run (a station's visit, its world), stable across runs."""
+    h = 0
+    for p in parts:
+        h = (h * 1_000_003 + int(p)) % (1 << 63)
+    return h
+
+
+def _window(sim: Simulator, area: Tuple[float, float, float, float], trowel: Any) -> Tuple[slice, slice]:
+    """The rows and columns of the map a station working ``area`` can touch: the area
+    and a blade's length around it (a sweep's ends lie in the area, its blade reaches
+    half a length past them, edge spill a bin further)."""
+    e = sim.elevation_map()
+    x0, y0, x1, y1 = e.extent
+    m = max(trowel.length, trowel.width)
+    keep = sim.work_area
+    try:
+        sim.work_area = (max(x0, area[0] - m), max(y0, area[1] - m), min(x1, area[2] + m), min(y1, area[3] + m))
+        cells = sim.work_cells
+    finally:
+        sim.work_area = keep
+    rows, cols = np.flatnonzero(cells.any(axis=1)), np.flatnonzero(cells.any(axis=0))
+    return slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
+
+
+def _scene(sim: Simulator, window: Tuple[slice, slice], area: Tuple[float, float, float, float]) -> Scene:
+    """The window of the wall as it is now, as a scene whose work area is the station's
+    and whose target plane is the whole wall's (ν chosen so, eq. 3)."""
+    e = sim.elevation_map()
+    r, c = window
+    ox, oy = e.origin
+    sub = ElevationMap(e.data[r, c], e.resolution, (ox + c.start * e.resolution, oy + r.start * e.resolution))
+    flat = Scene(sub, area, sim.scene.trowel, 0.0)  # its target: the area's mean height
+    nu = (flat.target_height - sim.target_height) * flat.work_cells * e.resolution**2
+    return Scene(sub, area, sim.scene.trowel, nu)
+
+
+def _write_back(sim: Simulator, window: Tuple[slice, slice], data: npt.NDArray[np.float64]) -> None:
+    e = sim.elevation_map()
+    whole = e.data
+    whole[window] = data
+    sim.observe(ElevationMap(whole, e.resolution, e.origin))
+
+
 def _area(r: Sequence[float]) -> float:
     return (r[2] - r[0]) * (r[3] - r[1])
 
@@ -365,8 +476,3 @@ def _cells(mask: npt.NDArray[np.bool_]) -> int:
 
 def _cell_area(scene: Scene) -> float:
     return float(scene.elevation_map.resolution**2)
-
-
-def _travel(base: Base, a: Tuple[float, float], b: Tuple[float, float]) -> float:
-    return abs(b[0] - a[0]) / base.speed + abs(b[1] - a[1]) / base.lift_speed
-

@@ -1,0 +1,233 @@
+"""The walls of a building as one resumable study: every (wall, planner) of a folder of
+scenario files trowelled station by station (:func:`plastr.wall.trowel_wall`), in local
+processes or on a Ray cluster, as :func:`plastr.run_experiment` runs single work
+areas.
+
+A study lives in one folder (``plastr wall study --walls DIR --out OUT``):
+
+- ``building.json``: what decides every result (the base, the overlap, the budget per
+  m², the world); a rerun must agree with it.
+- ``walls.jsonl``: one line per finished (wall, planner), appended as each finishes
+  and synced, so an interrupted study resumes where it stopped.
+- ``walls.csv`` and ``walls.md``: the results, per wall and per planner (mean ± std
+  over the walls), with each planner's distance against strips-per-station's on the
+  same walls and stations.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Union
+
+import numpy as np
+
+from . import stations as plastr_stations
+from ._files import atomic_write
+from .errors import ExperimentError, InvalidTypeError
+from .experiment import _Progress, _run_local, _run_ray, planner_seed, resolve_scenarios
+from .planners import PLANNERS, is_planner
+from .records import load_scene
+from .report import mean_sd
+from .wall import ACTIONS_PER_M2, trowel_wall
+
+__all__ = ["BUILDING", "WALLS", "CSV", "TABLE", "WallJob", "Building", "run_building", "table"]
+
+BUILDING = "building.json"
+WALLS = "walls.jsonl"
+CSV = "walls.csv"
+TABLE = "walls.md"
+FORMAT = "plastr-building"
+#: The planners a building study runs by default.
+DEFAULT_PLANNERS = ("strips", "plastr")
+
+
+@dataclass(frozen=True)
+class WallJob:
+    """One wall (its name and scenario source) with one planner, under the study's
+    settings (``building.json``'s document)."""
+
+    wall: str
+    source: str
+    planner: str
+    settings: Dict[str, Any]
+
+    @property
+    def key(self) -> str:
+        return f"{self.wall}\0{self.planner}"
+
+
+def _plan(job: WallJob, scene: Any) -> Any:
+    s = job.settings
+    base = plastr_stations.Base.from_json(s["base"])
+    reach = plastr_stations.default_reach(base, scene.trowel)
+    return plastr_stations.plan_stations(scene.work_area, reach, base, overlap=s["overlap"])
+
+
+def run_wall_job(job: WallJob, threads: int = 1) -> Dict[str, Any]:
+    """Runs one (wall, planner) and returns its record (a line of ``walls.jsonl``)."""
+    scene = load_scene(job.source)
+    plan = _plan(job, scene)
+    seed = planner_seed(job.wall, 0)
+    run = trowel_wall(
+        scene, plan, job.planner, seed=seed, threads=threads, actions_per_m2=job.settings["actions_per_m2"]
+    )
+    return {
+        "wall": job.wall,
+        "source": job.source,
+        "planner": job.planner,
+        "stations": len(plan.stations),
+        "fewest": plan.fewest,
+        **run.to_json(),
+    }
+
+
+@dataclass
+class Building:
+    """A finished study: its folder and the records in (wall, planner) order."""
+
+    out: Path
+    records: List[Dict[str, Any]]
+    ran: int
+
+    def table(self) -> str:
+        return table(self.records)
+
+
+def run_building(
+    out: Union[str, "os.PathLike[str]"],
+    walls: Union[str, "os.PathLike[str]", Sequence[str]],
+    planners: Sequence[str] = DEFAULT_PLANNERS,
+    base: Optional[plastr_stations.Base] = None,
+    overlap: float = plastr_stations.OVERLAP,
+    actions_per_m2: float = ACTIONS_PER_M2,
+    workers: Optional[int] = None,
+    executor: str = "local",
+    address: Optional[str] = None,
+    progress: bool = True,
+) -> Building:
+    """Runs every (wall, planner) of ``walls`` (a folder of scenario files, or a list of
+    scenario sources, as :func:`plastr.experiment.resolve_scenarios` reads them) not yet
+    in ``out``, and writes the results (see the module). ``workers`` local processes
+    (default one per core), or ``executor="ray"`` at ``address``."""
+    names = list(dict.fromkeys(p.strip() for p in planners if p.strip()))
+    if not names:
+        raise ExperimentError("no planners given")
+    for n in names:
+        if not is_planner(n):
+            raise ExperimentError(f"unknown planner {n!r}; known: {', '.join(PLANNERS)}")
+    if executor not in ("local", "ray"):
+        raise ExperimentError(f"executor must be local or ray, got {executor!r}")
+    workers = os.cpu_count() or 1 if workers is None else workers
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ExperimentError(f"workers must be an int of at least 1, got {workers!r}")
+    base = base or plastr_stations.Base()
+    if not isinstance(base, plastr_stations.Base):
+        raise InvalidTypeError(f"base must be a plastr.stations.Base, got {type(base).__name__}")
+    found = resolve_scenarios(walls)
+    settings = {
+        "format": FORMAT,
+        "base": base.to_json(),
+        "overlap": float(overlap),
+        "actions_per_m2": float(actions_per_m2),
+        "world": "sim",
+    }
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ExperimentError(f"output folder {str(out)!r} is a file")
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / BUILDING
+    if path.exists():
+        held_settings = json.loads(path.read_text())
+        if held_settings != settings:
+            raise ExperimentError(f"{out} is a study under other settings ({path}); use another output folder")
+    else:
+        atomic_write(path, (json.dumps(settings, indent=1) + "\n").encode())
+    jobs = [WallJob(name, source, p, settings) for name, source in found for p in names]
+    held: Dict[str, Dict[str, Any]] = {}
+    log_path = out / WALLS
+    if log_path.exists():
+        for line in log_path.read_text().splitlines():
+            if line.strip():
+                rec = json.loads(line)
+                held.setdefault(f"{rec['wall']}\0{rec['planner']}", rec)
+    todo = [j for j in jobs if j.key not in held]
+    bar = _Progress(len(jobs), len(jobs) - len(todo), progress, unit="walls")
+    if todo:
+        stream = (
+            _run_ray(todo, address, run_wall_job)
+            if executor == "ray"
+            else _run_local(todo, min(workers, len(todo)), run_wall_job)
+        )
+        with contextlib.closing(stream), open(log_path, "ab") as log:
+            for rec in stream:
+                log.write((json.dumps(rec) + "\n").encode())
+                log.flush()
+                os.fsync(log.fileno())
+                held[f"{rec['wall']}\0{rec['planner']}"] = rec
+                bar.step()
+    records = [held[j.key] for j in jobs]
+    atomic_write(out / CSV, csv(records).encode())
+    atomic_write(out / TABLE, table(records).encode())
+    return Building(out, records, ran=len(todo))
+
+
+#: The columns of ``walls.csv``: (header, how a record gives it).
+COLUMNS = (
+    ("wall", lambda r: r["wall"]),
+    ("planner", lambda r: r["planner"]),
+    ("stations", lambda r: r["stations"]),
+    ("fewest", lambda r: r["fewest"]),
+    ("actions", lambda r: r["actions"]),
+    ("budget", lambda r: r["budget"]),
+    ("reachable_completed", lambda r: r["regions"]["reachable"]["completed_area"]),
+    ("wall_completed", lambda r: r["regions"]["wall"]["completed_area"]),
+    ("interiors_completed", lambda r: r["regions"]["interiors"]["completed_area"]),
+    ("bands_completed", lambda r: r["regions"]["bands"]["completed_area"]),
+    ("interiors_rmse_mm", lambda r: r["regions"]["interiors"]["rmse"] * 1e3),
+    ("bands_rmse_mm", lambda r: r["regions"]["bands"]["rmse"] * 1e3),
+    ("stranded_share", lambda r: r["ledger"]["stranded_share"]),
+    ("lost_cm3", lambda r: r["ledger"]["lost"]),
+    ("distance_m", lambda r: r["distance_m"]),
+    ("minutes_per_m2", lambda r: r["minutes_per_m2"]),
+    ("plan_s_per_action", lambda r: r["seconds"]["planning"] / max(r["actions"], 1)),
+)
+
+
+def csv(records: Sequence[Dict[str, Any]]) -> str:
+    lines = [",".join(h for h, _ in COLUMNS)]
+    for r in records:
+        lines.append(",".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in (f(r) for _, f in COLUMNS)))
+    return "\n".join(lines) + "\n"
+
+
+def table(records: Sequence[Dict[str, Any]]) -> str:
+    """Per planner, mean ± std over the walls: completed area (reachable cells, whole
+    wall, interiors, seam bands), RMSE (interiors, bands), the plaster stranded,
+    distance and its ratio to strips' on the same walls, minutes per m² and plan
+    seconds per action."""
+    planners = list(dict.fromkeys(r["planner"] for r in records))
+    strips = {r["wall"]: r["distance_m"] for r in records if r["planner"] == "strips"}
+    head = (
+        "| planner | walls | reachable completed | wall completed | interiors completed | bands completed "
+        "| interiors RMSE mm | bands RMSE mm | stranded | distance m | vs strips | min/m² | plan s/action |"
+    )
+    lines = [head, "|" + "---|" * 13]
+    col = dict(COLUMNS)
+    for p in planners:
+        rs = [r for r in records if r["planner"] == p]
+
+        def cell(name: str, scale: float = 1.0) -> str:
+            return mean_sd(np.array([col[name](r) for r in rs], dtype=float) * scale)
+
+        ratio = [r["distance_m"] / strips[r["wall"]] for r in rs if strips.get(r["wall"])]
+        lines.append(
+            f"| {p} | {len(rs)} | {cell('reachable_completed')} | {cell('wall_completed')} | "
+            f"{cell('interiors_completed')} | {cell('bands_completed')} | {cell('interiors_rmse_mm')} | "
+            f"{cell('bands_rmse_mm')} | {cell('stranded_share')} | {cell('distance_m')} | "
+            f"{mean_sd(np.array(ratio)) if ratio else '—'} | {cell('minutes_per_m2')} | {cell('plan_s_per_action')} |"
+        )
+    return "\n".join(lines) + "\n"
