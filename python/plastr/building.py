@@ -220,8 +220,8 @@ def table(records: Sequence[Dict[str, Any]]) -> str:
     for p in planners:
         rs = [r for r in records if r["planner"] == p]
 
-        def cell(name: str, scale: float = 1.0) -> str:
-            return mean_sd(np.array([col[name](r) for r in rs], dtype=float) * scale)
+        def cell(name: str, rs: List[Dict[str, Any]] = rs) -> str:
+            return mean_sd(np.array([col[name](r) for r in rs], dtype=float))
 
         ratio = [r["distance_m"] / strips[r["wall"]] for r in rs if strips.get(r["wall"])]
         lines.append(

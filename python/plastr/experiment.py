@@ -327,7 +327,9 @@ def _hms(seconds: float) -> str:
     return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
 
 
-def _run_local(jobs: Sequence[Any], workers: int, run: Callable[[Any, int], Any] = run_job) -> Generator[Any, None, None]:
+def _run_local(
+    jobs: Sequence[Any], workers: int, run: Callable[[Any, int], Any] = run_job
+) -> Generator[Any, None, None]:
     """``run(job, threads)`` of every job, in this process (``workers`` 1) or in
     ``workers`` processes, as they finish."""
     cores = os.cpu_count() or 1

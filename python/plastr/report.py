@@ -23,7 +23,7 @@ import csv
 import io
 import math
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -305,22 +305,32 @@ class _Measured:
 
 
 def wall_figure(
-    emap: ElevationMap, target_height: float, work_area: Sequence[float], sweeps: Sequence[Any], title: str
+    emap: ElevationMap,
+    target_height: float,
+    work_area: Sequence[float],
+    sweeps: Sequence[Any],
+    title: str,
+    areas: Sequence[Tuple[str, Sequence[float]]] = (),
+    scale: float = 2,
+    path: Sequence[Tuple[float, float]] = (),
 ) -> bytes:
     """The wall as one PNG (the map minus the target, ±``ERROR_RANGE_MM`` in the
     figures' colours, the work area's outline, the sweeps so far as lines from their
     start, the last three in magenta and numbered, and ``title``): what ``plastr
     trowel`` rewrites after every action for the person beside the robot. Drawn with
     pillow at 2 pixels a cell in a few milliseconds, so the loop never waits on it
-    (matplotlib's figures take half a second)."""
+    (matplotlib's figures take half a second). A whole wall's picture adds ``areas``
+    (label, rectangle): the stations' work areas, outlined and labelled, and ``path``:
+    the base's path, in the map frame; ``scale`` is pixels a cell (below 1 for a
+    large wall)."""
     from matplotlib import colormaps
     from PIL import Image, ImageDraw
 
-    scale, pad = 2, 24
+    pad = 24
     error = np.flipud((emap.data - target_height) * 1e3)  # rows up the wall, as the figures
     rgba = colormaps["RdBu_r"]((error + ERROR_RANGE_MM) / (2 * ERROR_RANGE_MM), bytes=True)
     wall = Image.fromarray(rgba[:, :, :3]).resize(
-        (emap.shape[1] * scale, emap.shape[0] * scale), Image.Resampling.NEAREST
+        (max(1, round(emap.shape[1] * scale)), max(1, round(emap.shape[0] * scale))), Image.Resampling.NEAREST
     )
     image = Image.new("RGB", (wall.width, wall.height + pad), "white")
     image.paste(wall, (0, pad))
@@ -330,8 +340,13 @@ def wall_figure(
     def px(x: float, y: float) -> Any:
         return ((x - ox) / emap.resolution * scale, pad + wall.height - (y - oy) / emap.resolution * scale)
 
+    for label, (a0, b0, a1, b1) in areas:
+        draw.rectangle([px(a0, b1), px(a1, b0)], outline=(60, 60, 60), width=1)
+        draw.text((px(a0, b1)[0] + 3, px(a0, b1)[1] + 2), label, fill="black")
+    if len(path) > 1:
+        draw.line([px(*p) for p in path], fill=(0, 150, 0), width=2)
     x0, y0, x1, y1 = work_area
-    draw.rectangle([px(x0, y1), px(x1, y0)], outline="black", width=1)
+    draw.rectangle([px(x0, y1), px(x1, y0)], outline="black", width=2 if areas else 1)
     for i, s in enumerate(sweeps):
         recent = i >= len(sweeps) - 3
         a, b = px(*s.start), px(*s.goal)

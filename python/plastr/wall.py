@@ -25,8 +25,10 @@ into minutes per m².
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -34,6 +36,7 @@ import numpy.typing as npt
 
 from . import _args, robot
 from ._core import FAMILY_AREA, ElevationMap, Metrics, Model, Simulator, Sweep
+from ._files import atomic_write
 from .arms import StrokeSettings
 from .cell import STANDOFF
 from .episode import play
@@ -213,7 +216,10 @@ class WallRun:
     regions: Dict[str, Region]
     ledger: WallLedger
     seconds: Dict[str, float]
+    time_model: TimeModel
     simulator: Simulator = field(repr=False)
+    #: The wall after each visit (with ``snapshots``), for the pictures.
+    states: List[ElevationMap] = field(repr=False, default_factory=list)
 
     @property
     def actions(self) -> int:
@@ -236,6 +242,7 @@ class WallRun:
             "distance_m": self.distance,
             "minutes_per_m2": self.minutes_per_m2,
             "seconds": dict(self.seconds),
+            "time_model": self.time_model.to_json(),
             "regions": {k: r.to_json() for k, r in self.regions.items()},
             "ledger": self.ledger.to_json(),
             "visits": [v.to_json() for v in self.visits],
@@ -324,6 +331,7 @@ def trowel_wall(
     base: Optional[Any] = None,
     time_model: Optional[TimeModel] = None,
     progress: Optional[Callable[[Visit], None]] = None,
+    snapshots: bool = False,
 ) -> WallRun:
     """``planner`` (a name of :data:`plastr.PLANNERS`) trowels the whole wall
     ``scene`` station by station as ``plan`` orders them (see the module): in the
@@ -332,7 +340,8 @@ def trowel_wall(
     loop ``loop`` (None: ``Loop()``), planning under ``model``. ``base``: what places
     the base at each station (default :class:`plastr.stations.SimulatedBase` with
     ``seed``, whose placement errors the stations' re-registration then measures);
-    ``progress(visit)`` is told of every station visit as it ends."""
+    ``progress(visit)`` is told of every station visit as it ends; ``snapshots`` keeps
+    the wall after every visit (:attr:`WallRun.states`)."""
     if not isinstance(scene, Scene):
         raise InvalidTypeError(f"scene must be a plastr.Scene, got {type(scene).__name__}")
     if not isinstance(plan, StationPlan):
@@ -350,6 +359,7 @@ def trowel_wall(
     shares = [_budget(_area(s.work_area), actions_per_m2) for s in plan.stations]
     budget = sum(shares)
     visits: List[Visit] = []
+    states: List[ElevationMap] = []
     seconds = {"sweeps": 0.0, "planning": 0.0, "stations": 0.0}
     where: Optional[Tuple[float, float]] = None
     left = budget
@@ -383,6 +393,8 @@ def trowel_wall(
             sweeps=[(*r.start, *r.goal) for r in results],
         )
         visits.append(v)
+        if snapshots:
+            states.append(truth.sim.elevation_map())
         if progress is not None:
             progress(v)
 
@@ -418,7 +430,9 @@ def trowel_wall(
         regions=measured,
         ledger=ledger,
         seconds=seconds,
+        time_model=time_model,
         simulator=sim,
+        states=states,
     )
 
 
@@ -476,3 +490,92 @@ def _cells(mask: npt.NDArray[np.bool_]) -> int:
 
 def _cell_area(scene: Scene) -> float:
     return float(scene.elevation_map.resolution**2)
+
+
+def table(runs: Sequence[WallRun]) -> str:
+    """The runs side by side (markdown): completed area over the reachable cells, the
+    whole wall, the interiors and the seam bands, their RMSE, where the plaster went,
+    distance, actions, and the time model's minutes per m²."""
+    head = (
+        "| planner | reachable completed | wall completed | interiors / bands completed | interiors / bands RMSE mm "
+        "| stranded | lost cm³ | distance m | actions (budget) | plan s/action | min/m² |"
+    )
+    lines = [head, "|" + "---|" * 11]
+
+    def done(r: WallRun, k: str) -> str:
+        m = r.regions[k].metrics
+        return f"{m.completed_area:.4f}" if m is not None else "—"
+
+    def rmse(r: WallRun, k: str) -> str:
+        m = r.regions[k].metrics
+        return f"{m.rmse * 1e3:.3f}" if m is not None else "—"
+
+    for r in runs:
+        per = r.seconds["planning"] / max(r.actions, 1)
+        lines.append(
+            f"| {r.planner} | {done(r, 'reachable')} | {done(r, 'wall')} | {done(r, 'interiors')} / {done(r, 'bands')} "
+            f"| {rmse(r, 'interiors')} / {rmse(r, 'bands')} | {r.ledger.stranded_share:.2%} | {r.ledger.lost * 1e6:.1f} "
+            f"| {r.distance:.2f} | {r.actions} ({r.budget}) | {per:.3f} | {r.minutes_per_m2:.2f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_report(
+    out: Path, scene: Scene, plan: StationPlan, runs: Sequence[WallRun], pictures: bool = True, title: str = "wall"
+) -> List[str]:
+    """Writes a wall's report into ``out``: ``stations.json`` (the plan),
+    ``wall-<planner>.json`` (each run), ``report.md`` (the table, the plan's counts and
+    the time model), and with ``pictures`` ``stations.png`` (the plan on the wall as
+    it was), ``before.png``, ``after-<planner>.png`` and ``<planner>/station-NN.png``
+    (the wall after each station visit, that station's sweeps drawn). Returns the
+    names written."""
+    from .report import wall_figure
+
+    out.mkdir(parents=True, exist_ok=True)
+    written: List[str] = []
+
+    def put(name: str, data: bytes) -> None:
+        (out / name).parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(out / name, data)
+        written.append(name)
+
+    put("stations.json", (json.dumps(plan.to_json(), indent=1) + "\n").encode())
+    for r in runs:
+        put(f"wall-{_safe(r.planner)}.json", (json.dumps(r.to_json()) + "\n").encode())
+    tm = runs[0].time_model if runs else TimeModel()
+    text = [
+        f"# {title}\n",
+        f"{len(plan.stations)} stations (the fewest that cover the wall: {plan.fewest}, {plan.fewest_how}); "
+        f"base path {plan.path_length:.2f} m; cells no station reaches: {plan.unreachable_area:.3f} m².\n",
+        table(runs),
+        f"Budget: {ACTIONS_PER_M2:.2f} actions per m² of station area (the paper's 20 per 0.6 m²). "
+        f"Time model (s, m/s): {json.dumps(tm.to_json())}; base: {json.dumps(plan.base.to_json())}.\n",
+    ]
+    put("report.md", "\n".join(text).encode())
+    if not pictures:
+        return written
+    areas = [(str(i + 1), plan.stations[k].work_area) for i, k in enumerate(plan.order)]
+    path = [plan.stations[k].position for k in plan.order]
+    em, h = scene.elevation_map, scene.target_height
+    scale = min(1.0, 1200 / max(em.shape))
+    whole = (*em.origin, em.origin[0] + em.shape[1] * em.resolution, em.origin[1] + em.shape[0] * em.resolution)
+    put("stations.png", wall_figure(em, h, whole, [], f"{title}: stations in order, base path", areas, scale, path))
+    put("before.png", wall_figure(em, h, whole, [], f"{title} before", areas, scale))
+    for r in runs:
+        p = _safe(r.planner)
+        put(
+            f"after-{p}.png",
+            wall_figure(r.simulator.elevation_map(), h, whole, [], f"{r.planner}: after", areas, scale),
+        )
+        for i, (v, state) in enumerate(zip(r.visits, r.states)):
+            label = f"{r.planner}: station {v.station + 1}, visit {v.visit} ({v.actions} sweeps)"
+            sweeps = [Sweep(s[:2], s[2:]) for s in v.sweeps]
+            put(
+                f"{p}/station-{i + 1:02d}.png",
+                wall_figure(state, h, plan.stations[v.station].work_area, sweeps, label, areas, scale),
+            )
+    return written
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
