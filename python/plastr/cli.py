@@ -1,6 +1,6 @@
 """The ``plastr`` command line: ``plastr demo``, ``plastr experiment``, ``plastr study``,
-``plastr ingest``, ``plastr record``, ``plastr calibrate``, and for a robot ``plastr cell``
-and ``plastr trowel``."""
+``plastr ingest``, ``plastr record``, ``plastr calibrate``, ``plastr wall`` (a whole wall,
+station by station), and for a robot ``plastr cell`` and ``plastr trowel``."""
 
 from __future__ import annotations
 
@@ -470,6 +470,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     )
     d.add_argument("--out", type=Path, default=Path(DEMO_OUT), help=f"report folder (default {DEMO_OUT})")
     d.add_argument("--no-pictures", action="store_true", help="skip the PNG pictures")
+    d.add_argument(
+        "--wall",
+        action="store_true",
+        help="a whole simulated 3.0 m x 2.5 m wall instead, station by station (--scenario is its seed)",
+    )
 
     e = sub.add_parser(
         "experiment",
@@ -670,6 +675,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     ce.add_argument("--handle", type=float, default=None, help="the trowel's blade from the flange, m (default 0.15)")
     ce.add_argument("--payload", type=float, default=None, help="the trowel's mass with its load, kg (default 1.5)")
     ce.add_argument("--contact-force", type=float, default=None, help="the blade's normal force, N (default 20)")
+    from .wall_cli import add_parsers as add_wall_parsers
+
+    add_wall_parsers(sub)
     args = parser.parse_args(argv)
     try:
         if args.command == "trowel":
@@ -688,6 +696,14 @@ def main(argv: Optional[List[str]] = None) -> int:
             if args.bag and not args.topic:
                 g.error("--bag needs --topic")
             return ingest(args)
+        if args.command == "wall":
+            from . import wall_cli
+
+            return wall_cli.command(args)
+        if args.command == "demo" and args.wall:
+            from . import wall_cli
+
+            return wall_cli.demo(args.out, args.planners, not args.no_pictures, seed=args.scenario)
         if args.command == "demo":
             names = [n.strip() for n in args.planners.split(",") if n.strip()]
             if not 0 <= args.scenario < scenarios.COUNT:

@@ -1,0 +1,181 @@
+"""``plastr wall plan``, ``plastr wall run``, ``plastr wall study`` and ``plastr demo
+--wall``: a whole wall, station by station (:mod:`plastr.wall`, :mod:`plastr.stations`,
+:mod:`plastr.building`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any, List, Optional
+
+from . import scenarios
+from . import stations as plastr_stations
+from .errors import ExperimentError
+from .planners import PLANNERS, is_planner
+from .scene import Scene
+from .wall import ACTIONS_PER_M2, WallRun, table, trowel_wall, write_report
+
+__all__ = ["add_parsers", "command", "demo", "DEMO_WIDTH", "DEMO_HEIGHT", "DEMO_PLANNERS"]
+
+#: ``plastr demo --wall``'s wall, m.
+DEMO_WIDTH, DEMO_HEIGHT = 3.0, 2.5
+DEMO_PLANNERS = "strips,plastr"
+
+
+def _planners(text: str) -> List[str]:
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if not is_planner(n)]
+    if unknown or not names:
+        raise ExperimentError(
+            f"unknown planner {unknown[0]!r}; known: {', '.join(PLANNERS)}"
+            if unknown
+            else "--planners names no planner"
+        )
+    return list(dict.fromkeys(names))
+
+
+def _wall_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scenario", default=None, metavar="FILE.npz", help="the wall as a scenario file (its map)")
+    p.add_argument("--seed", type=int, default=0, help="else a hand-applied wall of this seed (default 0)")
+    p.add_argument("--width", type=float, default=DEMO_WIDTH, help=f"its width, m (default {DEMO_WIDTH})")
+    p.add_argument("--height", type=float, default=DEMO_HEIGHT, help=f"its height, m (default {DEMO_HEIGHT})")
+    p.add_argument("--base", default=None, metavar="FILE.json", help="how the base moves (plastr.stations.Base JSON)")
+    p.add_argument("--overlap", type=float, default=plastr_stations.OVERLAP, help="the seam band between stations, m")
+
+
+def add_parsers(sub: Any) -> None:
+    w = sub.add_parser("wall", help="a whole wall, station by station: plan the stations, trowel it, study many")
+    ws = w.add_subparsers(dest="wall_command", required=True, parser_class=type(w))
+    p = ws.add_parser("plan", help="the stations and their order: stations.json and stations.png")
+    _wall_options(p)
+    p.add_argument("--out", type=Path, required=True, help="folder to write into")
+    r = ws.add_parser("run", help="trowel the wall station by station in simulation; write the report")
+    _wall_options(r)
+    r.add_argument("--stations", default=None, metavar="FILE.json", help="a plan from plastr wall plan (else planned)")
+    r.add_argument("--planners", default=DEMO_PLANNERS, help=f"comma-separated (default {DEMO_PLANNERS})")
+    r.add_argument("--actions-per-m2", type=float, default=ACTIONS_PER_M2, help="budget per m² of station area")
+    r.add_argument("--world", choices=("sim", "real"), default="sim", help="the simulator, or the simulated real world")
+    r.add_argument("--out", type=Path, required=True, help="report folder")
+    r.add_argument("--no-pictures", action="store_true", help="skip the PNG pictures")
+    s = ws.add_parser("study", help="every wall of a folder of scenario files, resumable, local or on Ray")
+    s.add_argument("--walls", required=True, help="folder of scenario .npz files (one wall each)")
+    s.add_argument("--out", type=Path, required=True, help="study folder (rerun to resume)")
+    s.add_argument("--planners", default=DEMO_PLANNERS, help=f"comma-separated (default {DEMO_PLANNERS})")
+    s.add_argument("--base", default=None, metavar="FILE.json", help="how the base moves")
+    s.add_argument("--overlap", type=float, default=plastr_stations.OVERLAP, help="the seam band, m")
+    s.add_argument("--actions-per-m2", type=float, default=ACTIONS_PER_M2, help="budget per m² of station area")
+    s.add_argument("--workers", type=int, default=None, help="local processes (default: one per core)")
+    s.add_argument("--executor", choices=("local", "ray"), default="local")
+    s.add_argument("--address", default=None, help="the Ray cluster's address")
+
+
+def _scene(args: argparse.Namespace) -> Scene:
+    if args.scenario is not None:
+        return Scene.load(args.scenario)
+    return scenarios.hand_applied(args.seed, work_width=args.width, work_height=args.height)
+
+
+def _base(path: Optional[str]) -> plastr_stations.Base:
+    return (
+        plastr_stations.Base() if path is None else plastr_stations.Base.from_json(json.loads(Path(path).read_text()))
+    )
+
+
+def _plan(args: argparse.Namespace, scene: Scene) -> plastr_stations.StationPlan:
+    given = getattr(args, "stations", None)
+    if given is not None:
+        return plastr_stations.StationPlan.from_json(json.loads(Path(given).read_text()))
+    base = _base(args.base)
+    return plastr_stations.plan_stations(
+        scene.work_area, plastr_stations.default_reach(base, scene.trowel), base, overlap=args.overlap
+    )
+
+
+def _say_plan(plan: plastr_stations.StationPlan) -> None:
+    print(
+        f"{len(plan.stations)} stations (the fewest that cover the wall: {plan.fewest}, {plan.fewest_how}), "
+        f"base path {plan.path_length:.2f} m, cells no station reaches: {plan.unreachable_area:.3f} m²"
+    )
+
+
+def _run(scene: Scene, plan: plastr_stations.StationPlan, names: List[str], world: Any, per_m2: float) -> List[WallRun]:
+    runs = []
+    for name in names:
+        print(f"\n{name}:")
+
+        def show(v: Any, name: str = name) -> None:
+            m = v.metrics
+            print(
+                f"  station {v.station + 1:>2} (visit {v.visit}): {v.actions:>3} sweeps, {v.distance:6.2f} m, "
+                f"completed {m.completed_area:.3f}, RMSE {m.rmse * 1e3:.3f} mm, planned in {v.plan_seconds:.1f} s",
+                flush=True,
+            )
+
+        runs.append(trowel_wall(scene, plan, name, world=world, actions_per_m2=per_m2, progress=show, snapshots=True))
+    return runs
+
+
+def _finish(out: Path, scene: Scene, plan: Any, runs: List[WallRun], pictures: bool, title: str) -> int:
+    written = write_report(out, scene, plan, runs, pictures, title)
+    print(f"\n{table(runs)}")
+    for r in runs:
+        print(f"{r.planner}: {r.minutes_per_m2:.2f} min/m² (time model), ledger {json.dumps(r.ledger.to_json())}")
+    print(f"report written to {out}/: {', '.join(n for n in written if '/' not in n)} and the per-station pictures")
+    return 0
+
+
+def command(args: argparse.Namespace) -> int:
+    if args.wall_command == "study":
+        from .building import run_building
+
+        names = _planners(args.planners)
+        b = run_building(
+            args.out,
+            args.walls,
+            names,
+            base=_base(args.base),
+            overlap=args.overlap,
+            actions_per_m2=args.actions_per_m2,
+            workers=args.workers,
+            executor=args.executor,
+            address=args.address,
+        )
+        print(b.table())
+        print(f"{b.ran} wall runs ran now; study in {args.out}/")
+        return 0
+    scene = _scene(args)
+    if args.wall_command == "plan":
+        plan = _plan(args, scene)
+        _say_plan(plan)
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "stations.json").write_text(json.dumps(plan.to_json(), indent=1) + "\n")
+        plan.picture(args.out / "stations.png", scene)
+        print(f"written: {args.out}/stations.json, {args.out}/stations.png")
+        return 0
+    names = _planners(args.planners)
+    world = None
+    if args.world == "real":
+        from .world import WorldSpec
+
+        world = WorldSpec()
+    plan = _plan(args, scene)
+    _say_plan(plan)
+    runs = _run(scene, plan, names, world, args.actions_per_m2)
+    return _finish(args.out, scene, plan, runs, not args.no_pictures, f"wall {scene.work_area}")
+
+
+def demo(out: Path, planners: str, pictures: bool, seed: int = 0) -> int:
+    """``plastr demo --wall``: a simulated 3.0 m × 2.5 m wall of hand-applied plaster,
+    trowelled station by station with strips and ``plastr``."""
+    names = _planners(planners)
+    scene = scenarios.hand_applied(seed, work_width=DEMO_WIDTH, work_height=DEMO_HEIGHT)
+    base = plastr_stations.Base()
+    plan = plastr_stations.plan_stations(scene.work_area, plastr_stations.default_reach(base, scene.trowel), base)
+    print(
+        f"plastr demo --wall: a {DEMO_WIDTH} m x {DEMO_HEIGHT} m hand-applied wall (seed {seed}), "
+        f"target height {scene.target_height * 1e3:.2f} mm"
+    )
+    _say_plan(plan)
+    runs = _run(scene, plan, names, None, ACTIONS_PER_M2)
+    return _finish(out, scene, plan, runs, pictures, f"{DEMO_WIDTH} m x {DEMO_HEIGHT} m wall")
