@@ -515,7 +515,8 @@ def table(runs: Sequence[WallRun]) -> str:
         lines.append(
             f"| {r.planner} | {done(r, 'reachable')} | {done(r, 'wall')} | {done(r, 'interiors')} / {done(r, 'bands')} "
             f"| {rmse(r, 'interiors')} / {rmse(r, 'bands')} | {r.ledger.stranded_share:.2%} "
-            f"| {r.ledger.lost * 1e6:.1f} | {r.distance:.2f} | {r.actions} ({r.budget}) | {per:.3f} | {r.minutes_per_m2:.2f} |"
+            f"| {r.ledger.lost * 1e6:.1f} | {r.distance:.2f} | {r.actions} ({r.budget}) | {per:.3f} "
+            f"| {r.minutes_per_m2:.2f} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -92,28 +92,34 @@ impl CostWeights {
     pub const CHECK: Check = Check::FiniteNonNegative;
 }
 
-/// Watches a rollout: keeps the undo log and the changes of work-area volume, of its
-/// deficit Σ max(T − G, 0)·ρ² and of the terminal cost φ = Σ finish(G − T)·ρ² (m³;
-/// the paper's Σ |G − T|·ρ² under [`Finish::EXACT`]).
+/// Watches a rollout: keeps the undo log and the changes of the wall's volume (what
+/// stays on the wall is not lost: on one work area the wall is that area, on a
+/// station of a whole wall the scene's area), of the work area's deficit
+/// Σ max(T − G, 0)·ρ² and of its terminal cost φ = Σ finish(G − T)·ρ² (m³; the paper's
+/// Σ |G − T|·ρ² under [`Finish::EXACT`]).
 struct Watch<'m> {
     work: &'m [bool],
+    wall: &'m [bool],
     target: f64,
     finish: Finish,
     cell_area: f64,
     log: Vec<(usize, f64)>,
+    wall_volume: f64,
     work_volume: f64,
     deficit: f64,
     phi: f64,
 }
 
 impl<'m> Watch<'m> {
-    fn new(work: &'m [bool], sim: &Simulator, finish: Finish, log: Vec<(usize, f64)>) -> Self {
+    fn new(work: &'m [bool], wall: &'m [bool], sim: &Simulator, finish: Finish, log: Vec<(usize, f64)>) -> Self {
         Self {
             work,
+            wall,
             target: sim.target_height(),
             finish,
             cell_area: sim.map().geometry().cell_area(),
             log,
+            wall_volume: 0.0,
             work_volume: 0.0,
             deficit: 0.0,
             phi: 0.0,
@@ -125,6 +131,9 @@ impl CellObserver for Watch<'_> {
     #[inline(always)]
     fn changed(&mut self, index: usize, old: f64, new: f64) {
         self.log.push((index, old));
+        if self.wall[index] {
+            self.wall_volume += (new - old) * self.cell_area;
+        }
         if self.work[index] {
             let (a, b) = (old - self.target, new - self.target);
             self.work_volume += (new - old) * self.cell_area;
@@ -168,6 +177,9 @@ pub struct Rollouts<'p> {
     /// work stealing hand any rollout to any thread.
     workers: Vec<Mutex<Worker>>,
     work: Vec<bool>,
+    /// The wall's cells ([`Simulator::wall_area`]): `work` itself unless the work area
+    /// is one station's.
+    wall: Option<Vec<bool>>,
     /// φ of the state, m³.
     phi0: f64,
     /// Plaster in work area and buffer beyond what fills the work area to the target
@@ -197,6 +209,13 @@ impl<'p> Rollouts<'p> {
             }
         }
         let refill = 1.0 / sim.model().deposition.max(MIN_DEPOSITION) - 1.0;
+        let wall = (sim.wall_area() != sim.work_area()).then(|| {
+            let mut wall = vec![false; g.cell_count()];
+            for (_, row) in sim.wall_area().cells.rows(&g) {
+                wall[row].iter_mut().for_each(|w| *w = true);
+            }
+            wall
+        });
         Self {
             cost,
             pool,
@@ -210,6 +229,7 @@ impl<'p> Rollouts<'p> {
                 })
                 .collect(),
             work,
+            wall,
             phi0: phi0 * g.cell_area(),
             spare0: (spare0 - refill * deficit0) * g.cell_area(),
             refill,
@@ -224,7 +244,8 @@ impl<'p> Rollouts<'p> {
     /// `f` of the state predicted after `before`, which is then undone.
     pub fn predicted<T>(&mut self, before: &[Sweep], f: impl FnOnce(&Simulator) -> T) -> T {
         let Worker { sim, log } = self.workers[0].get_mut().unwrap_or_else(|e| e.into_inner());
-        let mut watch = Watch::new(&self.work, sim, self.cost.finish, std::mem::take(log));
+        let wall = self.wall.as_deref().unwrap_or(&self.work);
+        let mut watch = Watch::new(&self.work, wall, sim, self.cost.finish, std::mem::take(log));
         watch.log.clear();
         let checkpoint = sim.checkpoint();
         for s in before {
@@ -247,12 +268,12 @@ impl<'p> Rollouts<'p> {
         let stage = plan
             .iter()
             .map(|s| {
-                let w0 = watch.work_volume;
+                let w0 = watch.wall_volume;
                 match sim.sweep_observed(s.start, s.goal, watch) {
                     Ok(r) => {
                         fell_off += r.fell_off * 1e6;
                         let b0 = std::mem::replace(&mut held, sim.buffer().iter().sum::<f64>());
-                        let removed = -((watch.work_volume - w0) + (held - b0));
+                        let removed = -((watch.wall_volume - w0) + (held - b0));
                         cost.beta_v * removed * 1e6 + cost.beta_d * s.length()
                     }
                     Err(_) => f64::INFINITY, // a sweep the simulator refuses is never chosen
@@ -275,6 +296,7 @@ impl<'p> Rollouts<'p> {
     /// them up; a rollout does not depend on the thread, so neither does the result.
     pub fn evaluate(&self, plans: &[Vec<Sweep>]) -> Vec<Eval> {
         let (work, workers) = (&self.work, &self.workers);
+        let wall = self.wall.as_deref().unwrap_or(work);
         self.pool.install(|| {
             plans
                 .par_iter()
@@ -283,7 +305,7 @@ impl<'p> Rollouts<'p> {
                     let w = rayon::current_thread_index().unwrap_or(0);
                     let mut worker = workers[w].lock().unwrap_or_else(|e| e.into_inner());
                     let Worker { sim, log } = &mut *worker;
-                    let mut watch = Watch::new(work, sim, self.cost.finish, std::mem::take(log));
+                    let mut watch = Watch::new(work, wall, sim, self.cost.finish, std::mem::take(log));
                     let eval = self.rollout(sim, &mut watch, plan);
                     *log = watch.log;
                     eval
@@ -336,5 +358,61 @@ mod tests {
             f.cost(0.0015) - f.cost(0.0) > 1e-5,
             "1.5 mm is worth less than 0 mm, but worth something"
         );
+    }
+}
+
+#[cfg(test)]
+mod station_tests {
+    use super::*;
+    use crate::sim::{ElevationMap, Scene, Trowel};
+
+    /// A wall 0.9 m × 0.3 m at its target but for a low mound across it at x 0.1–0.2 m
+    /// and a trough at x 0.25–0.4 m above y = 0.15 m: a station below y = 0.15 m
+    /// sweeping along y = 0.1 m (the blade reaching 0.14 m either side) carries plaster
+    /// from the mound into the trough, out of the station but onto the wall.
+    fn wall() -> Scene {
+        let (rows, cols) = (100, 300);
+        let data = (0..rows * cols)
+            .map(|i| {
+                let (x, y) = ((i % cols) as f64 * 0.003, (i / cols) as f64 * 0.003);
+                let mound = if (0.1..0.2).contains(&x) { 0.0005 } else { 0.0 };
+                let trough = if (0.25..0.4).contains(&x) && y > 0.15 {
+                    -0.0005
+                } else {
+                    0.0
+                };
+                0.004 + mound + trough
+            })
+            .collect();
+        let map = ElevationMap::new(rows, cols, data, 0.003, [0.0, 0.0]).unwrap();
+        Scene::new(map, None, Trowel::default(), 0.0).unwrap()
+    }
+
+    #[test]
+    fn plaster_carried_out_of_a_station_onto_the_wall_is_not_lost() {
+        let pool = crate::plan::pool::pool(1).unwrap();
+        let (a, b) = ([0.05, 0.1], [0.45, 0.1]);
+        let plan = vec![vec![Sweep::new(a, b)]];
+        let cost = CostWeights::DEFAULT;
+        let station = [0.0, 0.0, 0.9, 0.15];
+        // the station on the whole wall: what the sweep lays above y = 0.15 m stays on the wall
+        let mut on_wall = Simulator::new(&wall());
+        on_wall.set_work_area(station).unwrap();
+        let mut probe = on_wall.clone();
+        probe.sweep(a, b).unwrap();
+        assert_eq!(probe.spilled(), 0.0, "nothing spilled off the blade");
+        let wall_cost = Rollouts::new(cost, &pool, &on_wall).evaluate(&plan);
+        // the same area as a scene of its own: there that deposit is lost off the work area
+        // (ν set so that its target plane is the wall's, eq. 3)
+        let flat = Scene::new(wall().map, Some(station), Trowel::default(), 0.0).unwrap();
+        let nu = (flat.target_height() - on_wall.target_height()) * flat.work_area.area(flat.map.geometry());
+        let own_sim = Simulator::new(&Scene { nu, ..flat });
+        assert!((own_sim.target_height() - on_wall.target_height()).abs() < 1e-15);
+        let own = Rollouts::new(cost, &pool, &own_sim).evaluate(&plan);
+        let distance = cost.beta_d * plan[0][0].length();
+        assert!((wall_cost[0].stage[0] - distance).abs() < 1e-9, "{:?}", wall_cost[0]);
+        assert!(own[0].stage[0] > distance + 1e-3, "{:?}", own[0]);
+        // φ is the station's alone either way
+        assert!((own[0].phi - wall_cost[0].phi).abs() < 1e-9);
     }
 }

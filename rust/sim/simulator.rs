@@ -100,6 +100,9 @@ pub struct Ledger {
 pub struct Simulator {
     map: ElevationMap,
     work: WorkArea,
+    /// The scene's work area, where the target plane is defined: the whole wall when
+    /// `work` is one station's.
+    wall: WorkArea,
     /// The scene's trowel with the model's b.
     trowel: Trowel,
     /// The scene trowel's b, for a model without one.
@@ -188,6 +191,7 @@ impl Simulator {
         Ok(Self {
             map: scene.map.clone(),
             work: scene.work_area,
+            wall: scene.work_area,
             trowel,
             scene_b: scene.trowel.b,
             model,
@@ -285,6 +289,13 @@ impl Simulator {
 
     pub fn work_area(&self) -> &WorkArea {
         &self.work
+    }
+
+    /// The scene's work area: the wall the target plane is defined over, which
+    /// [`Simulator::set_work_area`] does not change. Plaster that leaves the work area
+    /// but stays in it is not lost (it lands in the next station's cells).
+    pub fn wall_area(&self) -> &WorkArea {
+        &self.wall
     }
 
     /// Plans and measures over `bounds` (x0, y0, x1, y1) of the map from now on: one
