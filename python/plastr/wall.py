@@ -35,7 +35,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _args, robot
-from ._core import FAMILY_AREA, ElevationMap, Metrics, Model, Simulator, Sweep
+from ._core import FAMILY_AREA, ElevationMap, Metrics, Model, PlannerName, Simulator, Sweep
 from ._files import atomic_write
 from .arms import StrokeSettings
 from .cell import STANDOFF
@@ -306,7 +306,7 @@ class _Truth:
         before = w.ledger()
         ep = closed_loop(_Landed(w, registration), agent, actions, model=self.model, loop=self.loop)  # type: ignore[arg-type]
         after = w.ledger()
-        self.lost += after.spilled - before.spilled
+        self.lost += (after.spilled - before.spilled) + w.lost  # spilled, and fill that fell off
         self.trowel += after.buffer
         _write_back(sim, window, w.elevation)
         return ep.results, ep.plan_seconds, sim.metrics(), ep.actions_used < actions
@@ -332,12 +332,15 @@ def trowel_wall(
     time_model: Optional[TimeModel] = None,
     progress: Optional[Callable[[Visit], None]] = None,
     snapshots: bool = False,
+    flow: bool = False,
 ) -> WallRun:
     """``planner`` (a name of :data:`plastr.PLANNERS`) trowels the whole wall
     ``scene`` station by station as ``plan`` orders them (see the module): in the
     simulator under ``model`` (None: Algorithm 1), or with ``world`` (a
     :class:`plastr.world.WorldSpec`) in that simulated real world through the closed
-    loop ``loop`` (None: ``Loop()``), planning under ``model``. ``base``: what places
+    loop ``loop`` (None: the loop the planner was made for, as in experiments: the
+    paper's ``Loop.plain()`` for the baselines and PLASTR's presets, ``Loop()`` for
+    ``plastr``), planning under ``model``. ``base``: what places
     the base at each station (default :class:`plastr.stations.SimulatedBase` with
     ``seed``, whose placement errors the stations' re-registration then measures);
     ``progress(visit)`` is told of every station visit as it ends; ``snapshots`` keeps
@@ -351,6 +354,8 @@ def trowel_wall(
     actions_per_m2 = _args.real(actions_per_m2, "actions_per_m2", positive=True)
     time_model = time_model or TimeModel()
     base = base if base is not None else SimulatedBase(plan.base, seed)
+    if loop is None:  # each planner in the loop it was made for, as experiments run them
+        loop = Loop.plain() if PlannerName(planner).paper_loop else Loop()
     truth = _Truth(scene, model, world, loop)
     masks = regions(truth.sim, plan)
     initial = truth.sim.ledger().total
@@ -398,8 +403,17 @@ def trowel_wall(
         if progress is not None:
             progress(v)
 
-    for k in plan.order:
-        visit(k)
+    if flow:
+        unvisited = list(plan.order)
+        k = unvisited[0]
+        while unvisited:
+            unvisited.remove(k)
+            visit(k)
+            if unvisited:
+                k = _next_station(truth.sim, plan, k, unvisited)
+    else:
+        for k in plan.order:
+            visit(k)
     # revisits: the nearest station its planner does not call finished, while budget lasts
     while left > 0 and finished is not None:
         visited = [sum(v.station == k for v in visits) for k in range(len(plan.stations))]
@@ -434,6 +448,35 @@ def trowel_wall(
         simulator=sim,
         states=states,
     )
+
+
+def _balance(sim: Simulator, area: Tuple[float, float, float, float]) -> float:
+    """Plaster above the target less plaster missing below it over ``area``, m³."""
+    keep = sim.work_area
+    try:
+        sim.work_area = area
+        m = sim.work_cells
+        return sim.volume_in(m) - sim.target_height * float(m.sum()) * sim.elevation_map().resolution ** 2
+    finally:
+        sim.work_area = keep
+
+
+def _next_station(sim: Simulator, plan: StationPlan, here: int, unvisited: List[int]) -> int:
+    """The plaster's route: from station ``here``, the next station is a neighbour (its
+    area overlaps) not yet visited: while the blade carries plaster the one that lacks
+    most, else the one with most to spare; with no neighbour left, the nearest."""
+    a = plan.stations[here].work_area
+    near = [k for k in unvisited if _overlaps(a, plan.stations[k].work_area)]
+    if not near:
+        p = plan.stations[here].position
+        return min(unvisited, key=lambda k: (plan.base.travel_seconds(p, plan.stations[k].position), k))
+    held = float(sim.buffer.sum())
+    b = {k: _balance(sim, plan.stations[k].work_area) for k in near}
+    return min(near, key=lambda k: (b[k] if held > 0 else -b[k], k))
+
+
+def _overlaps(a: Sequence[float], b: Sequence[float]) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
 
 def _mix(*parts: int) -> int:

@@ -51,6 +51,12 @@ pub struct Mechanisms {
     /// than 2/3 holds costs more than it lowers φ; docs/design.md). The spare that
     /// *conserve* reckons with already counts it.
     pub free_fill: bool,
+    /// On a station of a whole wall, do not charge β_V for plaster lost that neither
+    /// the station nor the wall needs (both hold more than fills them to the target,
+    /// `Eval::spared`): a station that holds more than its share must shed it to be
+    /// finished, and the blade carries only so much to the next one. On one work area
+    /// (the paper's setting) nothing is spared and the cost is the paper's.
+    pub free_surplus: bool,
 }
 
 impl Default for Mechanisms {
@@ -62,15 +68,24 @@ impl Default for Mechanisms {
             refine: true,
             conserve: true,
             free_fill: true,
+            free_surplus: true,
         }
     }
 }
 
 impl Mechanisms {
     /// Each mechanism by name, in declaration order.
-    pub const NAMES: [&'static str; 6] = ["suggested", "keep_elites", "anneal", "refine", "conserve", "free_fill"];
+    pub const NAMES: [&'static str; 7] = [
+        "suggested",
+        "keep_elites",
+        "anneal",
+        "refine",
+        "conserve",
+        "free_fill",
+        "free_surplus",
+    ];
 
-    fn slots(&mut self) -> [&mut bool; 6] {
+    fn slots(&mut self) -> [&mut bool; 7] {
         [
             &mut self.suggested,
             &mut self.keep_elites,
@@ -78,6 +93,7 @@ impl Mechanisms {
             &mut self.refine,
             &mut self.conserve,
             &mut self.free_fill,
+            &mut self.free_surplus,
         ]
     }
 
@@ -185,8 +201,8 @@ impl ElitesConfig {
     }
 
     /// What the search ranks a rollout by: the paper's cost (φ + β_V·lost + β_d·d), less
-    /// the fill that fell off with *free_fill*, plus the shortfall once more with
-    /// *conserve*.
+    /// the fill that fell off with *free_fill* and the spared loss with *free_surplus*,
+    /// plus the shortfall once more with *conserve*.
     fn ranking_cost(&self, e: &Eval) -> f64 {
         let m = self.mechanisms;
         let mut cost = e.total();
@@ -195,6 +211,9 @@ impl ElitesConfig {
         }
         if m.conserve {
             cost += self.beta_v * e.shortfall;
+        }
+        if m.free_surplus {
+            cost -= self.beta_v * e.spared;
         }
         cost
     }

@@ -385,6 +385,7 @@ mod tests {
             stage: stage.to_vec(),
             fell_off: 0.0,
             shortfall: 0.0,
+            spared: 0.0,
         }
     }
 

@@ -154,6 +154,9 @@ pub struct Eval {
     pub phi: f64,
     pub fell_off: f64,
     pub shortfall: f64,
+    /// On a station of a whole wall: the part of the plaster lost that the wall can
+    /// spare (it holds more than fills it to the target), cm³; 0 on one work area.
+    pub spared: f64,
 }
 
 impl Eval {
@@ -186,6 +189,8 @@ pub struct Rollouts<'p> {
     /// under the model, m³ (negative when it lacks plaster): a fill loses 1 − deposition
     /// of what it takes from the buffer, so a deficit needs 1/deposition of its volume.
     spare0: f64,
+    /// The same over the whole wall, m³, on a station of one (else 0).
+    wall_spare0: f64,
     /// What filling one m³ of deficit loses under the model, m³ (1/deposition − 1).
     refill: f64,
 }
@@ -209,11 +214,19 @@ impl<'p> Rollouts<'p> {
             }
         }
         let refill = 1.0 / sim.model().deposition.max(MIN_DEPOSITION) - 1.0;
+        let mut wall_spare0 = 0.0;
         let wall = (sim.wall_area() != sim.work_area()).then(|| {
             let mut wall = vec![false; g.cell_count()];
+            let (mut spare, mut deficit) = (sim.buffer().iter().sum::<f64>() / g.cell_area(), 0.0);
             for (_, row) in sim.wall_area().cells.rows(&g) {
-                wall[row].iter_mut().for_each(|w| *w = true);
+                for i in row {
+                    wall[i] = true;
+                    let e = sim.map().data()[i] - sim.target_height();
+                    spare += e;
+                    deficit += (-e).max(0.0);
+                }
             }
+            wall_spare0 = (spare - refill * deficit) * g.cell_area();
             wall
         });
         Self {
@@ -232,6 +245,7 @@ impl<'p> Rollouts<'p> {
             wall,
             phi0: phi0 * g.cell_area(),
             spare0: (spare0 - refill * deficit0) * g.cell_area(),
+            wall_spare0,
             refill,
         }
     }
@@ -265,6 +279,7 @@ impl<'p> Rollouts<'p> {
         let held0 = sim.buffer().iter().sum::<f64>();
         let mut held = held0;
         let mut fell_off = 0.0;
+        let mut lost = 0.0;
         let stage = plan
             .iter()
             .map(|s| {
@@ -274,6 +289,7 @@ impl<'p> Rollouts<'p> {
                         fell_off += r.fell_off * 1e6;
                         let b0 = std::mem::replace(&mut held, sim.buffer().iter().sum::<f64>());
                         let removed = -((watch.wall_volume - w0) + (held - b0));
+                        lost += removed;
                         cost.beta_v * removed * 1e6 + cost.beta_d * s.length()
                     }
                     Err(_) => f64::INFINITY, // a sweep the simulator refuses is never chosen
@@ -283,12 +299,14 @@ impl<'p> Rollouts<'p> {
         let phi = (self.phi0 + watch.phi) * 1e6;
         let spare = self.spare0 + watch.work_volume + (held - held0) - self.refill * watch.deficit;
         let shortfall = (self.spare0.min(0.0) - spare.min(0.0)).max(0.0) * 1e6;
+        let spared = lost.min(self.wall_spare0).min(self.spare0).max(0.0) * 1e6;
         sim.restore(&checkpoint, &watch.log);
         Eval {
             stage,
             phi,
             fell_off,
             shortfall,
+            spared,
         }
     }
 
@@ -414,5 +432,65 @@ mod station_tests {
         assert!(own[0].stage[0] > distance + 1e-3, "{:?}", own[0]);
         // φ is the station's alone either way
         assert!((own[0].phi - wall_cost[0].phi).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_stations_loss_is_spared_only_where_station_and_wall_hold_more_than_they_need() {
+        let pool = crate::plan::pool::pool(1).unwrap();
+        // a tall mound the blade cannot hold (it spills), on a wall otherwise at the target
+        let (rows, cols) = (100, 300);
+        let scene = |mound: f64, trough: f64, nu: f64| {
+            let data = (0..rows * cols)
+                .map(|i| {
+                    let x = (i % cols) as f64 * 0.003;
+                    0.004
+                        + if (0.1..0.3).contains(&x) {
+                            mound
+                        } else if x > 0.6 {
+                            -trough
+                        } else {
+                            0.0
+                        }
+                })
+                .collect();
+            let map = ElevationMap::new(rows, cols, data, 0.003, [0.0, 0.0]).unwrap();
+            Scene::new(map, None, Trowel::default(), nu).unwrap()
+        };
+        let plan = vec![vec![Sweep::new([0.05, 0.15], [0.4, 0.15])]];
+        let cost = CostWeights::DEFAULT;
+        let station = [0.0, 0.0, 0.45, 0.3];
+        let eval = |s: &Scene, area: Option<[f64; 4]>| {
+            let mut sim = Simulator::new(s);
+            if let Some(a) = area {
+                sim.set_work_area(a).unwrap();
+            }
+            let mut probe = sim.clone();
+            probe.sweep(plan[0][0].start, plan[0][0].goal).unwrap();
+            (
+                Rollouts::new(cost, &pool, &sim).evaluate(&plan).remove(0),
+                probe.spilled() * 1e6,
+            )
+        };
+        // the wall holds ν = 600 cm³ more than fills it (eq. 3), the station far more:
+        // what the blade spills is spared
+        let (e, spilled) = eval(&scene(0.008, 0.0, 600e-6), Some(station));
+        assert!(spilled > 1.0, "the blade spills: {spilled}");
+        assert!((e.spared - spilled).abs() < 1e-6, "{e:?} {spilled}");
+        // ... but no more than the wall's spare
+        let (small, spilled) = eval(&scene(0.008, 0.0, 10e-6), Some(station));
+        assert!(
+            spilled > 10.0 && (small.spared - 10.0).abs() < 1e-6,
+            "{small:?} {spilled}"
+        );
+        // one work area: nothing is spared, the paper's cost
+        let (alone, _) = eval(&scene(0.008, 0.0, 600e-6), None);
+        assert_eq!(alone.spared, 0.0);
+        // a wall that lacks plaster (ν < 0): nothing to spare, however much the station holds
+        let (short, spilled) = eval(&scene(0.008, 0.0, -100e-6), Some(station));
+        assert!(spilled > 1.0);
+        assert_eq!(short.spared, 0.0, "{short:?}");
+        // a station that lacks plaster on a wall that has it to spare: nothing either
+        let (lacking, _) = eval(&scene(0.008, 0.004, 600e-6), Some([0.5, 0.0, 0.9, 0.3]));
+        assert_eq!(lacking.spared, 0.0, "{lacking:?}");
     }
 }
