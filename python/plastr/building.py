@@ -32,7 +32,8 @@ from .experiment import _Progress, _run_local, _run_ray, planner_seed, resolve_s
 from .planners import PLANNERS, is_planner
 from .records import load_scene
 from .report import mean_sd
-from .wall import ACTIONS_PER_M2, trowel_wall
+from .stations import OVERLAP
+from .wall import ACTIONS_PER_M2, station_plan, trowel_wall
 
 __all__ = ["BUILDING", "WALLS", "CSV", "TABLE", "WallJob", "Building", "run_building", "table"]
 
@@ -62,9 +63,7 @@ class WallJob:
 
 def _plan(job: WallJob, scene: Any) -> Any:
     s = job.settings
-    base = plastr_stations.Base.from_json(s["base"])
-    reach = plastr_stations.default_reach(base, scene.trowel)
-    return plastr_stations.plan_stations(scene.work_area, reach, base, overlap=s["overlap"])
+    return station_plan(scene.work_area, plastr_stations.Base.from_json(s["base"]), s["overlap"], scene.trowel)
 
 
 def run_wall_job(job: WallJob, threads: int = 1) -> Dict[str, Any]:
@@ -102,7 +101,7 @@ def run_building(
     walls: Union[str, "os.PathLike[str]", Sequence[str]],
     planners: Sequence[str] = DEFAULT_PLANNERS,
     base: Optional[plastr_stations.Base] = None,
-    overlap: float = plastr_stations.OVERLAP,
+    overlap: float = OVERLAP,
     actions_per_m2: float = ACTIONS_PER_M2,
     workers: Optional[int] = None,
     executor: str = "local",

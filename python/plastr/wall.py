@@ -43,8 +43,20 @@ from .episode import play
 from .errors import InvalidTypeError, InvalidValueError
 from .experiment import make_planner
 from .loop import Loop, closed_loop
+from .robot import Robot, trowel_tool
+from .safety import Envelope
 from .scene import Scene
-from .stations import Base, Placement, Registration, SimulatedBase, StationPlan, register_station
+from .stations import (
+    OVERLAP,
+    Base,
+    Placement,
+    Registration,
+    SimulatedBase,
+    StationPlan,
+    plan_stations,
+    reach,
+    register_station,
+)
 from .world import World, WorldSpec
 
 __all__ = [
@@ -135,7 +147,7 @@ def regions(sim: Simulator, plan: StationPlan) -> Dict[str, npt.NDArray[np.bool_
     count = np.zeros(sim.elevation.shape, dtype=np.int32)
     try:
         for s in plan.stations:
-            sim.work_area = s.work_area
+            sim.work_area = s.area
             count += sim.work_cells
     finally:
         sim.work_area = keep
@@ -249,6 +261,22 @@ class WallRun:
         }
 
 
+def station_plan(
+    wall: Sequence[float],
+    base: Optional[Base] = None,
+    overlap: float = OVERLAP,
+    trowel: Optional[Any] = None,
+    envelope: Optional[Envelope] = None,
+) -> StationPlan:
+    """The stations of the simulated cell's UR10 (its trowel tool, the cell's default)
+    covering ``wall`` ((x0, y0, x1, y1), map) from ``base`` (default
+    :class:`plastr.stations.Base`), with seam bands of ``overlap`` m, within
+    ``envelope``'s limits where given (:func:`plastr.stations.reach`,
+    :func:`plastr.stations.plan_stations`)."""
+    base = base or Base()
+    return plan_stations(wall, reach(Robot.ur10(trowel_tool()), base, trowel, envelope), base, overlap)
+
+
 def _budget(area: float, actions_per_m2: float) -> int:
     return max(1, round(actions_per_m2 * area))
 
@@ -332,7 +360,6 @@ def trowel_wall(
     time_model: Optional[TimeModel] = None,
     progress: Optional[Callable[[Visit], None]] = None,
     snapshots: bool = False,
-    flow: bool = False,
 ) -> WallRun:
     """``planner`` (a name of :data:`plastr.PLANNERS`) trowels the whole wall
     ``scene`` station by station as ``plan`` orders them (see the module): in the
@@ -353,7 +380,7 @@ def trowel_wall(
         raise InvalidTypeError(f"world must be a plastr.world.WorldSpec, got {type(world).__name__}")
     actions_per_m2 = _args.real(actions_per_m2, "actions_per_m2", positive=True)
     time_model = time_model or TimeModel()
-    base = base if base is not None else SimulatedBase(plan.base, seed)
+    base = base if base is not None else SimulatedBase(seed, plan.base.placement_error)
     if loop is None:  # each planner in the loop it was made for, as experiments run them
         loop = Loop.plain() if PlannerName(planner).paper_loop else Loop()
     truth = _Truth(scene, model, world, loop)
@@ -361,7 +388,7 @@ def trowel_wall(
     initial = truth.sim.ledger().total
     agent = make_planner(planner, seed, threads)
     finished = getattr(agent, "finished", None)
-    shares = [_budget(_area(s.work_area), actions_per_m2) for s in plan.stations]
+    shares = [_budget(_area(s.area), actions_per_m2) for s in plan.stations]
     budget = sum(shares)
     visits: List[Visit] = []
     states: List[ElevationMap] = []
@@ -377,11 +404,9 @@ def trowel_wall(
         where = station.position
         placement = base.move_to(station)
         n = sum(1 for x in visits if x.station == k)
-        registration = register_station(placement, seed=_mix(seed, k, n))
+        registration = register_station(placement, station, plan.base, seed=_mix(seed, k, n))
         actions = min(shares[k], left)
-        results, planning, metrics, ended = truth.visit(
-            agent, station.work_area, actions, registration, _mix(seed, k, n, 1)
-        )
+        results, planning, metrics, ended = truth.visit(agent, station.area, actions, registration, _mix(seed, k, n, 1))
         left -= len(results)
         seconds["planning"] += planning
         seconds["sweeps"] += sum(time_model.sweep_seconds(r.length) for r in results)
@@ -403,22 +428,13 @@ def trowel_wall(
         if progress is not None:
             progress(v)
 
-    if flow:
-        unvisited = list(plan.order)
-        k = unvisited[0]
-        while unvisited:
-            unvisited.remove(k)
-            visit(k)
-            if unvisited:
-                k = _next_station(truth.sim, plan, k, unvisited)
-    else:
-        for k in plan.order:
-            visit(k)
+    for k in plan.order:
+        visit(k)
     # revisits: the nearest station its planner does not call finished, while budget lasts
     while left > 0 and finished is not None:
         visited = [sum(v.station == k for v in visits) for k in range(len(plan.stations))]
         if world is None:  # a later neighbour may have undone a finished station's seam
-            done = [d and truth.finished(agent, plan.stations[k].work_area) for k, d in enumerate(done)]
+            done = [d and truth.finished(agent, plan.stations[k].area) for k, d in enumerate(done)]
         todo = [k for k in plan.order if not done[k] and visited[k] < MAX_VISITS]
         if not todo:
             break
@@ -448,35 +464,6 @@ def trowel_wall(
         simulator=sim,
         states=states,
     )
-
-
-def _balance(sim: Simulator, area: Tuple[float, float, float, float]) -> float:
-    """Plaster above the target less plaster missing below it over ``area``, m³."""
-    keep = sim.work_area
-    try:
-        sim.work_area = area
-        m = sim.work_cells
-        return sim.volume_in(m) - sim.target_height * float(m.sum()) * sim.elevation_map().resolution ** 2
-    finally:
-        sim.work_area = keep
-
-
-def _next_station(sim: Simulator, plan: StationPlan, here: int, unvisited: List[int]) -> int:
-    """The plaster's route: from station ``here``, the next station is a neighbour (its
-    area overlaps) not yet visited: while the blade carries plaster the one that lacks
-    most, else the one with most to spare; with no neighbour left, the nearest."""
-    a = plan.stations[here].work_area
-    near = [k for k in unvisited if _overlaps(a, plan.stations[k].work_area)]
-    if not near:
-        p = plan.stations[here].position
-        return min(unvisited, key=lambda k: (plan.base.travel_seconds(p, plan.stations[k].position), k))
-    held = float(sim.buffer.sum())
-    b = {k: _balance(sim, plan.stations[k].work_area) for k in near}
-    return min(near, key=lambda k: (b[k] if held > 0 else -b[k], k))
-
-
-def _overlaps(a: Sequence[float], b: Sequence[float]) -> bool:
-    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
 
 def _mix(*parts: int) -> int:
@@ -598,7 +585,7 @@ def write_report(
     put("report.md", "\n".join(text).encode())
     if not pictures:
         return written
-    areas = [(str(i + 1), plan.stations[k].work_area) for i, k in enumerate(plan.order)]
+    areas = [(str(i + 1), plan.stations[k].area) for i, k in enumerate(plan.order)]
     path = [plan.stations[k].position for k in plan.order]
     em, h = scene.elevation_map, scene.target_height
     scale = min(1.0, 1200 / max(em.shape))
@@ -616,7 +603,7 @@ def write_report(
             sweeps = [Sweep(s[:2], s[2:]) for s in v.sweeps]
             put(
                 f"{p}/station-{i + 1:02d}.png",
-                wall_figure(state, h, plan.stations[v.station].work_area, sweeps, label, areas, scale),
+                wall_figure(state, h, plan.stations[v.station].area, sweeps, label, areas, scale),
             )
     return written
 

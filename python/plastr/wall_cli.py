@@ -14,7 +14,8 @@ from . import stations as plastr_stations
 from .errors import ExperimentError
 from .planners import PLANNERS, is_planner
 from .scene import Scene
-from .wall import ACTIONS_PER_M2, WallRun, table, trowel_wall, write_report
+from .stations import OVERLAP
+from .wall import ACTIONS_PER_M2, WallRun, station_plan, table, trowel_wall, write_report
 
 __all__ = ["add_parsers", "command", "demo", "DEMO_WIDTH", "DEMO_HEIGHT", "DEMO_PLANNERS"]
 
@@ -41,7 +42,7 @@ def _wall_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--width", type=float, default=DEMO_WIDTH, help=f"its width, m (default {DEMO_WIDTH})")
     p.add_argument("--height", type=float, default=DEMO_HEIGHT, help=f"its height, m (default {DEMO_HEIGHT})")
     p.add_argument("--base", default=None, metavar="FILE.json", help="how the base moves (plastr.stations.Base JSON)")
-    p.add_argument("--overlap", type=float, default=plastr_stations.OVERLAP, help="the seam band between stations, m")
+    p.add_argument("--overlap", type=float, default=OVERLAP, help="the seam band between stations, m")
 
 
 def add_parsers(sub: Any) -> None:
@@ -63,7 +64,7 @@ def add_parsers(sub: Any) -> None:
     s.add_argument("--out", type=Path, required=True, help="study folder (rerun to resume)")
     s.add_argument("--planners", default=DEMO_PLANNERS, help=f"comma-separated (default {DEMO_PLANNERS})")
     s.add_argument("--base", default=None, metavar="FILE.json", help="how the base moves")
-    s.add_argument("--overlap", type=float, default=plastr_stations.OVERLAP, help="the seam band, m")
+    s.add_argument("--overlap", type=float, default=OVERLAP, help="the seam band, m")
     s.add_argument("--actions-per-m2", type=float, default=ACTIONS_PER_M2, help="budget per m² of station area")
     s.add_argument("--workers", type=int, default=None, help="local processes (default: one per core)")
     s.add_argument("--executor", choices=("local", "ray"), default="local")
@@ -86,10 +87,7 @@ def _plan(args: argparse.Namespace, scene: Scene) -> plastr_stations.StationPlan
     given = getattr(args, "stations", None)
     if given is not None:
         return plastr_stations.StationPlan.from_json(json.loads(Path(given).read_text()))
-    base = _base(args.base)
-    return plastr_stations.plan_stations(
-        scene.work_area, plastr_stations.default_reach(base, scene.trowel), base, overlap=args.overlap
-    )
+    return station_plan(scene.work_area, _base(args.base), args.overlap, scene.trowel)
 
 
 def _say_plan(plan: plastr_stations.StationPlan) -> None:
@@ -150,7 +148,7 @@ def command(args: argparse.Namespace) -> int:
         _say_plan(plan)
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "stations.json").write_text(json.dumps(plan.to_json(), indent=1) + "\n")
-        plan.picture(args.out / "stations.png", scene)
+        plan.picture(args.out / "stations.png")
         print(f"written: {args.out}/stations.json, {args.out}/stations.png")
         return 0
     names = _planners(args.planners)
@@ -170,8 +168,7 @@ def demo(out: Path, planners: str, pictures: bool, seed: int = 0) -> int:
     trowelled station by station with strips and ``plastr``."""
     names = _planners(planners)
     scene = scenarios.hand_applied(seed, work_width=DEMO_WIDTH, work_height=DEMO_HEIGHT)
-    base = plastr_stations.Base()
-    plan = plastr_stations.plan_stations(scene.work_area, plastr_stations.default_reach(base, scene.trowel), base)
+    plan = station_plan(scene.work_area, trowel=scene.trowel)
     print(
         f"plastr demo --wall: a {DEMO_WIDTH} m x {DEMO_HEIGHT} m hand-applied wall (seed {seed}), "
         f"target height {scene.target_height * 1e3:.2f} mm"
