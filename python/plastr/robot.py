@@ -440,10 +440,12 @@ def reachability(
     target_height: float = 0.0,
     spacing: float = 0.05,
     directions: int = 8,
-    pitch: float = math.radians(10),
+    pitch: Union[float, Sequence[float]] = math.radians(10),
 ) -> Reachability:
     """A reachability map of ``work_area`` (x0, y0, x1, y1) for the arm at the given
-    surface placement, on a grid of ``spacing`` m, for ``directions`` stroke directions."""
+    surface placement, on a grid of ``spacing`` m, for ``directions`` stroke directions.
+    ``pitch``: the blade's pitch (rad), or several, each of which a direction must
+    reach (tried in the order given: put the likeliest to fail first)."""
     x0, y0, x1, y1 = _args.reals(work_area, "work_area", 4)
     spacing = _args.real(spacing, "spacing", positive=True)
     if isinstance(directions, bool) or not isinstance(directions, int) or not 1 <= directions <= 360:
@@ -452,13 +454,21 @@ def reachability(
         raise InvalidValueError(f"spacing {spacing} m gives more than a million points over {work_area}")
     xs = np.linspace(x0, x1, max(2, round((x1 - x0) / spacing) + 1))
     ys = np.linspace(y0, y1, max(2, round((y1 - y0) / spacing) + 1))
+    many = isinstance(pitch, (Sequence, np.ndarray)) and not isinstance(pitch, str)
+    given: Sequence[Any] = pitch if many else [pitch]  # type: ignore[assignment]
+    pitches = [_args.real(p, "pitch") for p in given]
+    if not pitches:
+        raise InvalidValueError("pitch must be a number or a non-empty sequence of them")
     angles = [2 * math.pi * k / directions for k in range(directions)]
     frac = np.zeros((len(ys), len(xs)))
     near = robot.start()
     for r, y in enumerate(ys):
         for c, x in enumerate(xs):
             ok = sum(
-                bool(robot.ik(contact_pose(surface, (x, y, target_height), (math.cos(a), math.sin(a)), pitch), near))
+                all(
+                    robot.ik(contact_pose(surface, (x, y, target_height), (math.cos(a), math.sin(a)), p), near)
+                    for p in pitches
+                )
                 for a in angles
             )
             frac[r, c] = ok / directions
