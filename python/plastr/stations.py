@@ -87,6 +87,11 @@ def _pair(value: Any, name: str, minimum: float = -math.inf) -> Tuple[float, flo
     return lo, hi
 
 
+def _xy(value: Any, name: str) -> Tuple[float, float]:
+    x, y = _args.reals(value, name, 2)
+    return x, y
+
+
 def _bounds(value: Any, name: str) -> Tuple[float, float]:
     lo, hi = _pair(value, name)
     if lo > hi:
@@ -463,7 +468,7 @@ class Station:
                 index=int(d["index"]),
                 row=int(d["row"]),
                 col=int(d["col"]),
-                position=_args.reals(d["position"], "position", 2),  # type: ignore[arg-type]
+                position=_xy(d["position"], "position"),
                 rect=_rect(d["rect"], "rect"),
                 area=_rect(d["area"], "area"),
             )
@@ -483,12 +488,13 @@ class StationPlan:
     path's lengths along the wall and up (the base drives and lifts in turn, never at
     once), ``move_time`` their time at the base's speeds and ``base_time`` that plus
     settling and re-registering at every station; ``serpentine``: "rows" (along the wall,
-    lifting between rows) or "columns". Lower bounds on the count: ``area_bound``
-    (ceil of the reachable area over a work area's) and ``packing_bound`` (see
-    ``fewest_how``), ``fewest`` = the packing bound, the exact fewest translates of the
-    rectangle that cover the reachable part without the band; ``fewest_with_overlap``
-    the exact fewest with every neighbouring pair overlapping by ``overlap``, which the
-    plan attains."""
+    lifting between rows) or "columns". On the count (see :func:`plan_stations`):
+    ``area_bound`` (ceil of the reachable area over the largest work area's) and
+    ``area_bound_with_overlap`` (the same for the areas' cores, the band taken off),
+    lower bounds for any mixture of rectangles; ``packing_bound`` = ``fewest``, the
+    exact fewest translates of one rectangle covering the reachable part without the
+    band, and ``fewest_with_overlap`` with it, each least over the reach's rectangles
+    (``fewest_how`` says how); the plan's count is at most the latter."""
 
     wall: Rect
     base: Base
@@ -502,6 +508,7 @@ class StationPlan:
     packing_bound: int
     fewest: int
     fewest_with_overlap: int
+    area_bound_with_overlap: int
     fewest_how: str
     lateral: float
     lift: float
@@ -560,6 +567,7 @@ class StationPlan:
             "packing_bound": self.packing_bound,
             "fewest": self.fewest,
             "fewest_with_overlap": self.fewest_with_overlap,
+            "area_bound_with_overlap": self.area_bound_with_overlap,
             "fewest_how": self.fewest_how,
             "lateral": self.lateral,
             "lift": self.lift,
@@ -580,7 +588,7 @@ class StationPlan:
             order = tuple(int(i) for i in doc["order"])
             if sorted(order) != list(range(len(stations))):
                 raise InvalidValueError(f"station plan: order {list(order)} is no order of {len(stations)} stations")
-            counts = ("area_bound", "packing_bound", "fewest", "fewest_with_overlap")
+            counts = ("area_bound", "packing_bound", "fewest", "fewest_with_overlap", "area_bound_with_overlap")
             ints: Dict[str, Any] = {k: int(doc[k]) for k in counts}
             reals: Dict[str, Any] = {
                 k: _args.real(doc[k], k, minimum=0.0)
@@ -670,8 +678,8 @@ def _stack(
     best: Optional[List[Tuple[int, float]]] = None
     heap: List[Tuple[int, float, List[Tuple[int, float]]]] = []
     for i, (d0, d1, cost) in enumerate(items):
-        p = max(lo, q0 - d0)
-        if p + d0 <= q0 + _EPS and p <= hi + _EPS:
+        p = min(max(lo, q0 - d0), hi)
+        if p + d0 <= q0 + _EPS:
             heapq.heappush(heap, (cost, -(p + d1), [(i, p)]))
     seen: List[Tuple[int, float]] = []
     while heap:
@@ -813,7 +821,9 @@ def plan_stations(
     core, w − o wide (w − o/2 at the wall's ends), and the same argument on the cores
     gives ceil((W − o)/(w − o)) per axis, which the grid attains:
     ``fewest_with_overlap``, least over the candidates. Mixed rows can go below it,
-    never below the area bound."""
+    never below ``area_bound_with_overlap``: what the areas hold of the reachable part
+    shrunk by half the band all round lies in their cores, so it takes at least
+    ceil((W − o)(H − o) / the largest core's area) of any rectangles, anywhere."""
     wall_r = _rect(wall, "wall")
     if not isinstance(reach, Reach):
         raise InvalidTypeError(f"reach must be a plastr.stations.Reach, got {type(reach).__name__}")
@@ -840,7 +850,7 @@ def plan_stations(
     q = max((box(r) for r in rects), key=size)
     if size(q) <= 0:
         return StationPlan(
-            wall_r, base, overlap, (), (), None, (wall_r,), wall_area, 0, 0, 0, 0,
+            wall_r, base, overlap, (), (), None, (wall_r,), wall_area, 0, 0, 0, 0, 0,
             "no admissible base position reaches the wall", 0.0, 0.0, 0.0, 0.0, "rows",
         )  # fmt: skip
     qx0, qy0, qx1, qy1 = q
@@ -860,6 +870,7 @@ def plan_stations(
     packing = {r: math.ceil(lx / (r[2] - r[0]) - _EPS) * math.ceil(ly / (r[3] - r[1]) - _EPS) for r in alone}
     banded = {r: _count(lx, r[2] - r[0], overlap) * _count(ly, r[3] - r[1], overlap) for r in alone}
     fewest_rect = min(alone, key=lambda r: packing[r])
+    core = max((r[2] - r[0] - overlap) * (r[3] - r[1] - overlap) for r in alone)
     fewest, with_overlap = packing[fewest_rect], min(banded.values())
     fw, fh = fewest_rect[2] - fewest_rect[0], fewest_rect[3] - fewest_rect[1]
     how = (
@@ -885,6 +896,7 @@ def plan_stations(
         packing_bound=fewest,
         fewest=fewest,
         fewest_with_overlap=with_overlap,
+        area_bound_with_overlap=max(1, math.ceil(max(lx - overlap, 0.0) * max(ly - overlap, 0.0) / core - _EPS)),
         fewest_how=how,
         lateral=chosen["lateral"],
         lift=chosen["lift"],
@@ -1054,13 +1066,12 @@ class Registration:
     ) -> "Registration":
         """No registration: the planner takes the base to stand where it was sent."""
         base = Base() if base is None else base
-        ax, ay = _args.reals(at, "at", 2)
-        at2 = (ax, ay)
+        at2 = _xy(at, "at")
         t0 = wall_pose(distance=base.distance, height=_HEIGHT, centre=at2)
         truth = t0 @ np.linalg.inv(placement.matrix(at2))
         camera = t0 @ looking_at(at2, _CAMERA_DISTANCE)
         return cls(
-            at=at2,  # type: ignore[arg-type]
+            at=at2,
             placement=placement,
             estimate=Placement(),
             surface=t0,
@@ -1135,7 +1146,7 @@ def register_station(
     base = Base() if base is None else base
     if not isinstance(base, Base):
         raise InvalidTypeError(f"base must be a plastr.stations.Base, got {type(base).__name__}")
-    at2 = _args.reals(at.position if isinstance(at, Station) else at, "at", 2)
+    at2 = _xy(at.position if isinstance(at, Station) else at, "at")
     noise = _args.real(noise, "noise", minimum=0.0, maximum=0.01)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InvalidValueError(f"seed must be a non-negative int, got {seed!r}")
@@ -1184,7 +1195,7 @@ def register_station(
     )
     camera_pose, camera_error = register_camera(bare, KINECT_NFOV, surface, touched)
     return Registration(
-        at=at2,  # type: ignore[arg-type]
+        at=at2,
         placement=placement,
         estimate=estimate,
         surface=surface,
