@@ -56,7 +56,7 @@ def _reach_of(rects, distance=0.85):
         ys=np.array([-1.0, 0.0, 1.0]),
         reachable=np.ones((3, 3), dtype=bool),
         distance=distance,
-        height=0.2,
+        ahead_height=0.2,
         spacing=0.05,
         directions=8,
         pitches=(0.1,),
@@ -97,7 +97,7 @@ def test_the_reach_is_computed_once_and_its_rectangle_holds_the_point_ahead(ur10
     r = ur10_reach
     dx0, dy0, dx1, dy1 = r.rect
     assert dx0 < 0 < dx1 and dy0 < 0 < dy1
-    assert r.width > 1.0 and r.height_ > 1.0  # the UR10 reaches over a metre square at 0.85 m
+    assert r.width > 1.0 and r.height > 1.0  # the UR10 reaches over a metre square at 0.85 m
     e, a = r.placement_error
     assert r.shrink == pytest.approx(e + a * max(math.hypot(x, y) for x in r.rect[::2] for y in r.rect[1::2]), 0.05)
     assert r.rect in r.candidates and all(c[2] - c[0] > 0 and c[3] - c[1] > 0 for c in r.candidates)
@@ -131,7 +131,8 @@ def test_every_point_of_the_reach_is_reached_from_a_base_placed_off(ur10_reach, 
     p = (x0 + u * (x1 - x0), y0 + v * (y1 - y0))
     e, a = r.placement_error
     off = Placement(e * radius * math.cos(turn), e * radius * math.sin(turn), a * rot)
-    surface = wall_pose(distance=r.distance, height=r.height, centre=(0.0, 0.0)) @ np.linalg.inv(off.matrix((0, 0)))
+    nominal = wall_pose(distance=r.distance, height=r.ahead_height, centre=(0.0, 0.0))
+    surface = nominal @ np.linalg.inv(off.matrix((0, 0)))  # the work stays, the base moved
     for k in range(r.directions):
         d = (math.cos(2 * math.pi * k / r.directions), math.sin(2 * math.pi * k / r.directions))
         for pitch in r.pitches:
@@ -140,17 +141,17 @@ def test_every_point_of_the_reach_is_reached_from_a_base_placed_off(ur10_reach, 
 
 def test_the_envelope_keeps_the_reach_in_its_tcp_box(ur10_reach, enveloped_reach):
     env = Envelope()
-    surface = wall_pose(distance=enveloped_reach.distance, height=enveloped_reach.height, centre=(0.0, 0.0))
+    surface = wall_pose(distance=enveloped_reach.distance, height=enveloped_reach.ahead_height, centre=(0.0, 0.0))
     for x in enveloped_reach.rect[::2]:
         for y in enveloped_reach.rect[1::2]:
             tcp = (surface @ [x, y, 0.0, 1.0])[:3]
             assert all(lo <= t <= hi for lo, t, hi in zip(env.box_min, tcp, env.box_max))
     # the box's floor (0.3 m below the base) cuts the reach below; nothing else changes above
     assert enveloped_reach.rect[1] > ur10_reach.rect[1] + 0.2
-    assert enveloped_reach.rect[1] + enveloped_reach.height - enveloped_reach.shrink >= env.box_min[2] - 1e-9
+    assert enveloped_reach.rect[1] + enveloped_reach.ahead_height - enveloped_reach.shrink >= env.box_min[2] - 1e-9
     floor = Envelope(halfspaces=[(0, 0, 1, -0.1)])  # a floor 0.1 m below the base
     low = reach(ROBOT, Base(), envelope=floor, spacing=0.1)
-    assert low.rect[1] + low.height >= -0.1 + floor.margin - 1e-9
+    assert low.rect[1] + low.ahead_height >= -0.1 + floor.margin - 1e-9
 
 
 def test_reachability_takes_several_pitches():
@@ -436,7 +437,7 @@ def test_re_registration_lands_sweeps_within_the_tolerance(enveloped_reach):
         assert np.linalg.norm(reg.camera_pose[:3, 3] - reg.true_camera_pose[:3, 3]) < 0.003
         start, goal = reg.executed((2.0, 1.0), (2.5, 1.0))
         assert math.dist(start, (2.0, 1.0)) < 0.001 and math.dist(goal, (2.5, 1.0)) < 0.001
-    # measured: worst points 0.23-0.76 mm over 20 seeds (median 0.32 mm); unregistered 15-44 mm
+    # measured: worst points 0.07-0.77 mm over 20 seeds (median 0.33 mm); unregistered 15-44 mm
     assert max(worst) < 0.001 and np.median(worst) < 0.0005
     assert min(nominal) > 0.03
     unregistered = Registration.nominal(OFF, at)

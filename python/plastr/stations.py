@@ -201,7 +201,8 @@ class Reach:
     its length ahead of the goal) beyond it, into the neighbouring station's area.
 
     ``xs``, ``ys``, ``reachable``: the grid (rows along y) and which of its points are
-    reached; ``distance``, ``height``: the wall's placement (:func:`plastr.robot.wall_pose`);
+    reached; ``distance``, ``ahead_height``: the wall's placement (:func:`plastr.robot.wall_pose`:
+    the point straight ahead that high above the base);
     ``spacing``, ``directions``, ``pitches``: the grid's settings; ``seconds``: how long
     the grid took to compute (once per process for each robot and setting)."""
 
@@ -211,7 +212,7 @@ class Reach:
     ys: Array
     reachable: npt.NDArray[np.bool_]
     distance: float
-    height: float
+    ahead_height: float
     spacing: float
     directions: int
     pitches: Tuple[float, ...]
@@ -226,7 +227,7 @@ class Reach:
         return self.rect[2] - self.rect[0]
 
     @property
-    def height_(self) -> float:
+    def height(self) -> float:
         return self.rect[3] - self.rect[1]
 
     def to_json(self) -> Dict[str, Any]:
@@ -239,7 +240,7 @@ class Reach:
             "ys": self.ys.tolist(),
             "reachable": ["".join("1" if v else "0" for v in row) for row in self.reachable],
             "distance": self.distance,
-            "height": self.height,
+            "ahead_height": self.ahead_height,
             "spacing": self.spacing,
             "directions": self.directions,
             "pitches": list(self.pitches),
@@ -271,7 +272,7 @@ class Reach:
                 ys=ys,
                 reachable=mask,
                 distance=_args.real(doc["distance"], "distance", positive=True),
-                height=_args.real(doc["height"], "height"),
+                ahead_height=_args.real(doc["ahead_height"], "ahead_height"),
                 spacing=_args.real(doc["spacing"], "spacing", positive=True),
                 directions=int(doc["directions"]),
                 pitches=tuple(_args.real(p, "pitches") for p in doc["pitches"]),
@@ -424,7 +425,7 @@ def reach(
         ys=ys,
         reachable=ok,
         distance=base.distance,
-        height=_HEIGHT,
+        ahead_height=_HEIGHT,
         spacing=spacing,
         directions=directions,
         pitches=pitches,
@@ -835,7 +836,7 @@ def plan_stations(
     if not rects:
         raise InvalidValueError(
             f"overlap {overlap} m is not less than every reach rectangle's width and height "
-            f"(the largest {reach.width:.3f} x {reach.height_:.3f} m)"
+            f"(the largest {reach.width:.3f} x {reach.height:.3f} m)"
         )
     x0, y0, x1, y1 = wall_r
     (alo, ahi), (llo, lhi) = base.along_bounds, base.lift
