@@ -106,6 +106,7 @@ def test_the_reach_is_computed_once_and_its_rectangle_holds_the_point_ahead(ur10
         for d in r.candidates:
             assert c == d or (c[2] - c[0] > d[2] - d[0]) != (c[3] - c[1] > d[3] - d[1])
     assert not (r.reachable[0].any() or r.reachable[-1].any() or r.reachable[:, 0].any())  # the grid holds it all
+    assert not r.reachable.flags.writeable  # the cache's own
     t0 = time.perf_counter()
     again = reach(ROBOT, Base(lift=(0.0, 3.0), along=(0.0, 5.0)))  # the base's bounds change nothing
     assert time.perf_counter() - t0 < 0.5 and again.rect == r.rect and again.seconds == r.seconds

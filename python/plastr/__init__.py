@@ -17,7 +17,7 @@ Units are SI throughout: metres, m³, radians. Points are (x, y) in the map fram
 
 from __future__ import annotations
 
-from . import arms, calibration, cameras, cell, loop, safety, scenarios, sensing, trowel, worlds
+from . import arms, calibration, cameras, cell, loop, safety, scenarios, sensing, stations, trowel, worlds
 from ._core import (
     BUILTIN_COUNT,
     COMPLETED_TOLERANCE,
@@ -82,6 +82,7 @@ __all__ = [
     "sensing",
     "calibration",
     "safety",
+    "stations",
     "Strips",
     "Sweep",
     "planner",

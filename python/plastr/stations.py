@@ -14,9 +14,9 @@ its lift changes py, and the wall stays ``Base.distance`` m in front of it.
   position on a flat wall (the base and the wall move together), so one computation,
   cached per process, serves every station and plan.
 - :func:`plan_stations`: the positions whose work areas cover the wall with overlap
-  bands between neighbours, fewest first (the count is the exact minimum for the band
-  asked), in serpentine order, with the base path and its time, the wall's cells no
-  base position reaches, and lower bounds on the count.
+  bands between neighbours in the fewest stations it finds (rows or columns, each of
+  its own rectangle of the reach), in serpentine order, with the base path and its
+  time, the wall's cells no base position reaches, and lower bounds on the count.
 - Bases (:class:`BaseDriver`): :class:`SimulatedBase` lands a few centimetres and a
   degree off, as drawn; :class:`ManualBase` tells a person where to move it.
 - :func:`register_station`: the wall registered again at a station with the cell
@@ -27,6 +27,7 @@ its lift changes py, and the wall stays ``Base.distance`` m in front of it.
 
 from __future__ import annotations
 
+import heapq
 import io
 import math
 import os
@@ -80,16 +81,16 @@ REACH_VERSION = 1
 _EPS = 1e-9
 
 
-def _pair(value: Any, name: str, minimum: float = -math.inf) -> Tuple[float, float]:
-    lo, hi = _args.reals(value, name, 2)
-    if lo < minimum or hi < minimum:
-        raise InvalidValueError(f"{name} must be >= {minimum}, got {(lo, hi)}")
-    return lo, hi
-
-
 def _xy(value: Any, name: str) -> Tuple[float, float]:
     x, y = _args.reals(value, name, 2)
     return x, y
+
+
+def _pair(value: Any, name: str, minimum: float = -math.inf) -> Tuple[float, float]:
+    lo, hi = _xy(value, name)
+    if lo < minimum or hi < minimum:
+        raise InvalidValueError(f"{name} must be >= {minimum}, got {(lo, hi)}")
+    return lo, hi
 
 
 def _bounds(value: Any, name: str) -> Tuple[float, float]:
@@ -340,6 +341,8 @@ def _grid(
         if not border or half >= _MAX_EXTENT:
             break
         half += 0.5
+    for v in (m.xs, m.ys, ok):
+        v.setflags(write=False)  # shared by every Reach made from the cache
     out = (m.xs, m.ys, ok, time.perf_counter() - t0)
     _GRIDS[key] = out
     return out
@@ -440,8 +443,9 @@ def reach(
 # -- the station plan ------------------------------------------------------------------
 @dataclass(frozen=True)
 class Station:
-    """One base placement: ``index`` (row-major from the bottom left of the plan's
-    grid: ``row``, ``col``), ``position`` (the map point straight ahead of the base),
+    """One base placement: ``index`` (as the plan laid them out: the bottom row or the
+    left column first), ``row`` and ``col`` (its line's and its place in it, from the
+    bottom left), ``position`` (the map point straight ahead of the base),
     ``rect`` (the reach rectangle it uses, relative to the position) and ``area`` (its
     work area: the rectangle there, clipped to the wall)."""
 
@@ -674,8 +678,6 @@ def _stack(
     sequence (item, position) from q0 up, or None. Search by cost (Dijkstra): each area
     is put as far on as the band allows, so the covered span's end is the state;
     then the slack is spread evenly over the seams (one area: centred)."""
-    import heapq
-
     best: Optional[List[Tuple[int, float]]] = None
     heap: List[Tuple[int, float, List[Tuple[int, float]]]] = []
     for i, (d0, d1, cost) in enumerate(items):
@@ -1066,7 +1068,11 @@ class Registration:
         cls, placement: Placement, at: Sequence[float] = (0.0, 0.0), base: Optional[Base] = None
     ) -> "Registration":
         """No registration: the planner takes the base to stand where it was sent."""
+        if not isinstance(placement, Placement):
+            raise InvalidTypeError(f"placement must be a plastr.stations.Placement, got {type(placement).__name__}")
         base = Base() if base is None else base
+        if not isinstance(base, Base):
+            raise InvalidTypeError(f"base must be a plastr.stations.Base, got {type(base).__name__}")
         at2 = _xy(at, "at")
         t0 = wall_pose(distance=base.distance, height=_HEIGHT, centre=at2)
         truth = t0 @ np.linalg.inv(placement.matrix(at2))
@@ -1142,12 +1148,8 @@ def register_station(
 
     Refused (:class:`plastr.cell.CellError`) where the set-up would refuse: a plane
     residual over 2 mm, a camera registration error over 5 mm, marks out of view."""
-    if not isinstance(placement, Placement):
-        raise InvalidTypeError(f"placement must be a plastr.stations.Placement, got {type(placement).__name__}")
-    base = Base() if base is None else base
-    if not isinstance(base, Base):
-        raise InvalidTypeError(f"base must be a plastr.stations.Base, got {type(base).__name__}")
-    at2 = _xy(at.position if isinstance(at, Station) else at, "at")
+    nominal = Registration.nominal(placement, at.position if isinstance(at, Station) else at, base)
+    at2, truth, t0 = nominal.at, nominal.true_surface, nominal.surface
     noise = _args.real(noise, "noise", minimum=0.0, maximum=0.01)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InvalidValueError(f"seed must be a non-negative int, got {seed!r}")
@@ -1155,8 +1157,6 @@ def register_station(
     wall_map = _offsets(wall_points, "wall_points") + at2
     if len(mark_map) < 2:
         raise InvalidValueError(f"marks must hold at least 2 marks, got {len(mark_map)}")
-    nominal = Registration.nominal(placement, at2, base)
-    truth = nominal.true_surface
     rng = np.random.default_rng([int(seed), 27])
 
     def touch(points: Array, height: float) -> Array:
@@ -1172,11 +1172,9 @@ def register_station(
     inplane = np.eye(4)
     inplane[:2, :2], inplane[:2, 3] = r, off
     surface = plane @ inplane
-    t0 = nominal.surface
     estimate = Placement.of_matrix(np.linalg.inv(surface) @ t0, at2)
     # the camera: fixed on the base, set up looking at the point straight ahead
-    base_from_camera = t0 @ looking_at(at2, _CAMERA_DISTANCE)
-    true_camera = np.linalg.inv(truth) @ base_from_camera
+    true_camera = nominal.true_camera_pose
     spec = WorldSpec()
     res, half = 0.002, (0.75, 0.65)
     shape = (round(2 * half[1] / res), round(2 * half[0] / res))
