@@ -227,7 +227,15 @@ def test_baselines_pickle_and_keep_their_parameters(sim):
 def test_plastr_is_the_elite_search_and_names_its_ablations():
     p = plastr.planner("plastr")
     assert isinstance(p, plastr.Elites) and p.name == "plastr" and p.off == [] and p.horizon == 1
-    assert plastr.ELITE_MECHANISMS == ["suggested", "keep_elites", "anneal", "refine", "conserve", "free_fill", "free_surplus"]
+    assert plastr.ELITE_MECHANISMS == [
+        "suggested",
+        "keep_elites",
+        "anneal",
+        "refine",
+        "conserve",
+        "free_fill",
+        "free_surplus",
+    ]
     q = plastr.planner("plastr-no-keep-elites-no-refine", threads=1)
     assert q.off == ["keep_elites", "refine"] and q.name == "plastr-no-keep-elites-no-refine"
     assert plastr.Elites(off=["refine", "keep_elites"]).name == q.name

@@ -45,7 +45,9 @@ def test_the_stations_cover_the_wall_and_the_regions_partition_it(small):
 def test_a_run_spends_the_budget_per_m2_and_the_ledger_balances(small, strips_run):
     scene, plan = small
     r = strips_run
-    shares = [max(1, round(wall.ACTIONS_PER_M2 * (s.area[2] - s.area[0]) * (s.area[3] - s.area[1]))) for s in plan.stations]
+    shares = [
+        max(1, round(wall.ACTIONS_PER_M2 * (s.area[2] - s.area[0]) * (s.area[3] - s.area[1]))) for s in plan.stations
+    ]
     assert r.budget == sum(shares)
     assert r.actions == r.budget, "strips never says it is finished: it uses every share"
     assert [v.station for v in r.visits] == list(plan.order), "no budget left for revisits"
@@ -80,7 +82,7 @@ def test_the_same_seed_gives_the_same_wall(small):
     a = wall.trowel_wall(scene, plan, "plastr", seed=5, threads=1)
     b = wall.trowel_wall(scene, plan, "plastr", seed=5, threads=2)
     assert [v.sweeps for v in a.visits] == [v.sweeps for v in b.visits]
-    assert a.regions["reachable"].metrics == b.regions["reachable"].metrics
+    assert a.regions["reachable"].metrics.as_dict() == b.regions["reachable"].metrics.as_dict()
     # plastr finishes stations early and spends what is left on the ones it has not finished
     assert a.actions <= a.budget
     assert max(sum(v.station == k for v in a.visits) for k in range(plan.count)) <= wall.MAX_VISITS
@@ -165,7 +167,9 @@ def test_the_report_and_the_command_line(tmp_path, small, strips_run, capsys):
     out = capsys.readouterr().out
     assert "station  1" in out and "min/m²" in out
     run = json.loads((tmp_path / "run" / "wall-strips.json").read_text())
-    assert run["budget"] == sum(max(1, round(5 * (s.area[2] - s.area[0]) * (s.area[3] - s.area[1]))) for s in held.stations)
+    assert run["budget"] == sum(
+        max(1, round(5 * (s.area[2] - s.area[0]) * (s.area[3] - s.area[1]))) for s in held.stations
+    )
     assert main(["wall", "run", "--planners", "nope", "--out", str(tmp_path / "x")]) == 2
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -174,6 +175,13 @@ def run_building(
     return Building(out, records, ran=len(todo))
 
 
+def _region(r: Dict[str, Any], name: str, key: str, scale: float = 1.0) -> float:
+    """A region's metric of a record; NaN where the wall has no such region (one
+    station: no seam bands)."""
+    v = r["regions"][name].get(key)
+    return math.nan if v is None else float(v) * scale
+
+
 #: The columns of ``walls.csv``: (header, how a record gives it).
 COLUMNS = (
     ("wall", lambda r: r["wall"]),
@@ -182,12 +190,12 @@ COLUMNS = (
     ("fewest", lambda r: r["fewest"]),
     ("actions", lambda r: r["actions"]),
     ("budget", lambda r: r["budget"]),
-    ("reachable_completed", lambda r: r["regions"]["reachable"]["completed_area"]),
-    ("wall_completed", lambda r: r["regions"]["wall"]["completed_area"]),
-    ("interiors_completed", lambda r: r["regions"]["interiors"]["completed_area"]),
-    ("bands_completed", lambda r: r["regions"]["bands"]["completed_area"]),
-    ("interiors_rmse_mm", lambda r: r["regions"]["interiors"]["rmse"] * 1e3),
-    ("bands_rmse_mm", lambda r: r["regions"]["bands"]["rmse"] * 1e3),
+    ("reachable_completed", lambda r: _region(r, "reachable", "completed_area")),
+    ("wall_completed", lambda r: _region(r, "wall", "completed_area")),
+    ("interiors_completed", lambda r: _region(r, "interiors", "completed_area")),
+    ("bands_completed", lambda r: _region(r, "bands", "completed_area")),
+    ("interiors_rmse_mm", lambda r: _region(r, "interiors", "rmse", 1e3)),
+    ("bands_rmse_mm", lambda r: _region(r, "bands", "rmse", 1e3)),
     ("stranded_share", lambda r: r["ledger"]["stranded_share"]),
     ("lost_cm3", lambda r: r["ledger"]["lost"]),
     ("distance_m", lambda r: r["distance_m"]),

@@ -57,6 +57,7 @@ __all__ = [
     "StationPlan",
     "plan_stations",
     "STATIONS_FORMAT",
+    "OVERLAP",
     "REACH_FORMAT",
     "Placement",
     "BaseDriver",
@@ -73,6 +74,10 @@ PathLike = Union[str, "os.PathLike[str]"]
 Array = npt.NDArray[np.float64]
 Rect = Tuple[float, float, float, float]
 
+#: The seam band between neighbouring stations' work areas by default, m: a blade's
+#: half width less a little, so the blade of a sweep along one area's border reaches
+#: over its neighbour's and both stations work the seam.
+OVERLAP = 0.10
 STATIONS_FORMAT = "plastr-stations"
 STATIONS_VERSION = 1
 REACH_FORMAT = "plastr-reach"
@@ -160,6 +165,11 @@ class Base:
         if a >= math.pi / 4:  # beyond it "a base placed a little off" no longer describes it
             raise InvalidValueError(f"placement_error's angle must be below pi/4 rad, got {a}")
         set_(self, "placement_error", (e, a))
+
+    def travel_seconds(self, frm: Sequence[float], to: Sequence[float]) -> float:
+        """The base's move between two positions: along the wall at ``speed``, then up or
+        down at ``lift_speed`` (one after the other, never both at once)."""
+        return abs(to[0] - frm[0]) / self.speed + abs(to[1] - frm[1]) / self.lift_speed
 
     @property
     def along_bounds(self) -> Tuple[float, float]:
@@ -768,7 +778,7 @@ def _timed(layout: Dict[str, Any], base: Base, top_down: bool) -> Dict[str, Any]
     pts = [stations[i].position for i in order]
     lateral = sum(abs(b[0] - a[0]) for a, b in zip(pts, pts[1:]))
     lift = sum(abs(b[1] - a[1]) for a, b in zip(pts, pts[1:]))
-    move = lateral / base.speed + lift / base.lift_speed
+    move = sum(base.travel_seconds(a, b) for a, b in zip(pts, pts[1:]))
     return {
         **layout,
         "order": order,
@@ -792,7 +802,7 @@ def _regrid(layout: Dict[str, Any]) -> Optional[Dict[str, Any]]:
 
 
 def plan_stations(
-    wall: Sequence[float], reach: Reach, base: Optional[Base] = None, overlap: float = 0.10, top_down: bool = True
+    wall: Sequence[float], reach: Reach, base: Optional[Base] = None, overlap: float = OVERLAP, top_down: bool = True
 ) -> StationPlan:
     """Base positions whose work areas cover ``wall`` ((x0, y0, x1, y1), map) as far as
     ``base``'s bounds let any reach it, each neighbouring pair overlapping by at least

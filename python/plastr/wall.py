@@ -266,13 +266,13 @@ def station_plan(
     base: Optional[Base] = None,
     overlap: float = OVERLAP,
     trowel: Optional[Any] = None,
-    envelope: Optional[Envelope] = None,
+    envelope: Optional[Envelope] = Envelope(),
 ) -> StationPlan:
     """The stations of the simulated cell's UR10 (its trowel tool, the cell's default)
     covering ``wall`` ((x0, y0, x1, y1), map) from ``base`` (default
-    :class:`plastr.stations.Base`), with seam bands of ``overlap`` m, within
-    ``envelope``'s limits where given (:func:`plastr.stations.reach`,
-    :func:`plastr.stations.plan_stations`)."""
+    :class:`plastr.stations.Base`), with seam bands of ``overlap`` m, within the robot
+    loop's safety ``envelope`` (default: the cell's; None: the arm's reach alone)
+    (:func:`plastr.stations.reach`, :func:`plastr.stations.plan_stations`)."""
     base = base or Base()
     return plan_stations(wall, reach(Robot.ur10(trowel_tool()), base, trowel, envelope), base, overlap)
 
