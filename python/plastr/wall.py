@@ -261,12 +261,16 @@ class WallRun:
         }
 
 
+#: The robot loop's safety envelope as the cell has it by default.
+_CELL_ENVELOPE = Envelope()
+
+
 def station_plan(
     wall: Sequence[float],
     base: Optional[Base] = None,
     overlap: float = OVERLAP,
     trowel: Optional[Any] = None,
-    envelope: Optional[Envelope] = Envelope(),
+    envelope: Optional[Envelope] = _CELL_ENVELOPE,
 ) -> StationPlan:
     """The stations of the simulated cell's UR10 (its trowel tool, the cell's default)
     covering ``wall`` ((x0, y0, x1, y1), map) from ``base`` (default
@@ -313,11 +317,12 @@ class _Truth:
 
     def visit(
         self, agent: Any, area: Tuple[float, float, float, float], actions: int, registration: Registration, seed: int
-    ) -> Tuple[List[Any], float, Metrics, bool]:
+    ) -> Tuple[List[Any], float, Metrics, bool, float]:
         """One station visit of at most ``actions`` sweeps: the sweeps' results, the
-        planning time, the station area's true metrics after it, and whether the
-        station is done as far as the planner knows (it said finished, or the loop's
-        stop rule ended it)."""
+        planning time, the station area's true metrics after it, whether the station
+        is done as far as the planner knows (it said finished, or the loop's stop rule
+        ended it), and the completed area the planner saw after it (in simulation the
+        truth, in the real world its last measurement)."""
         sim = self.sim
         sim.work_area = area
         if self.world is None:
@@ -327,8 +332,8 @@ class _Truth:
                 return sim.sweep(a, b)
 
             ep = play(agent, sim, actions, execute, sim.metrics)
-            ended = ep.actions_used < actions
-            return ep.results, ep.plan_seconds, sim.metrics(), ended
+            after = sim.metrics()
+            return ep.results, ep.plan_seconds, after, ep.actions_used < actions, after.completed_area
         window = _window(sim, area, self.scene.trowel)
         w = self.world.world(_scene(sim, window, area), seed=seed)
         before = w.ledger()
@@ -337,7 +342,8 @@ class _Truth:
         self.lost += (after.spilled - before.spilled) + w.lost  # spilled, and fill that fell off
         self.trowel += after.buffer
         _write_back(sim, window, w.elevation)
-        return ep.results, ep.plan_seconds, sim.metrics(), ep.actions_used < actions
+        seen = ep.measured_metrics[-1].completed_area if ep.measured_metrics else math.nan
+        return ep.results, ep.plan_seconds, sim.metrics(), ep.actions_used < actions, seen
 
     def finished(self, agent: Any, area: Tuple[float, float, float, float]) -> bool:
         """Whether the planner calls the station finished, on the wall as the truth
@@ -396,6 +402,7 @@ def trowel_wall(
     where: Optional[Tuple[float, float]] = None
     left = budget
     done = [False] * len(plan.stations)
+    completed = [-math.inf] * len(plan.stations)  # as the planner saw it after its last visit
 
     def visit(k: int) -> None:
         nonlocal where, left
@@ -406,11 +413,16 @@ def trowel_wall(
         n = sum(1 for x in visits if x.station == k)
         registration = register_station(placement, station, plan.base, seed=_mix(seed, k, n))
         actions = min(shares[k], left)
-        results, planning, metrics, ended = truth.visit(agent, station.area, actions, registration, _mix(seed, k, n, 1))
+        results, planning, metrics, ended, seen = truth.visit(
+            agent, station.area, actions, registration, _mix(seed, k, n, 1)
+        )
         left -= len(results)
         seconds["planning"] += planning
         seconds["sweeps"] += sum(time_model.sweep_seconds(r.length) for r in results)
-        done[k] = ended or finished is None
+        # a revisit that the planner saw gain nothing will not gain on the next either
+        stuck = n > 0 and not seen > completed[k]
+        done[k] = ended or finished is None or stuck
+        completed[k] = seen
         v = Visit(
             station=k,
             visit=n + 1,
@@ -430,7 +442,8 @@ def trowel_wall(
 
     for k in plan.order:
         visit(k)
-    # revisits: the nearest station its planner does not call finished, while budget lasts
+    # revisits, while budget lasts: of the stations its planner does not call finished,
+    # the one with the most area left to finish (then the nearest)
     while left > 0 and finished is not None:
         visited = [sum(v.station == k for v in visits) for k in range(len(plan.stations))]
         if world is None:  # a later neighbour may have undone a finished station's seam
@@ -439,7 +452,14 @@ def trowel_wall(
         if not todo:
             break
         here = where or plan.stations[plan.order[0]].position
-        visit(min(todo, key=lambda j: plan.base.travel_seconds(here, plan.stations[j].position)))
+
+        def rank(j: int) -> Tuple[float, float]:
+            return (
+                -(1 - completed[j]) * _area(plan.stations[j].area),
+                plan.base.travel_seconds(here, plan.stations[j].position),
+            )
+
+        visit(min(todo, key=rank))
 
     sim = truth.sim
     measured = {
