@@ -453,7 +453,7 @@ def trowel_wall(
             break
         here = where or plan.stations[plan.order[0]].position
 
-        def rank(j: int) -> Tuple[float, float]:
+        def rank(j: int, here: Tuple[float, float] = here) -> Tuple[float, float]:
             return (
                 -(1 - completed[j]) * _area(plan.stations[j].area),
                 plan.base.travel_seconds(here, plan.stations[j].position),
