@@ -35,6 +35,7 @@ from .records import load_scene
 from .report import mean_sd
 from .stations import OVERLAP
 from .wall import ACTIONS_PER_M2, station_plan, trowel_wall
+from .world import WorldSpec
 
 __all__ = ["BUILDING", "WALLS", "CSV", "TABLE", "WallJob", "Building", "run_building", "table"]
 
@@ -72,8 +73,10 @@ def run_wall_job(job: WallJob, threads: int = 1) -> Dict[str, Any]:
     scene = load_scene(job.source)
     plan = _plan(job, scene)
     seed = planner_seed(job.wall, 0)
+    w = job.settings["world"]
+    world = None if w == "sim" else WorldSpec.from_json(w)
     run = trowel_wall(
-        scene, plan, job.planner, seed=seed, threads=threads, actions_per_m2=job.settings["actions_per_m2"]
+        scene, plan, job.planner, seed=seed, threads=threads, actions_per_m2=job.settings["actions_per_m2"], world=world
     )
     return {
         "wall": job.wall,
@@ -108,11 +111,14 @@ def run_building(
     executor: str = "local",
     address: Optional[str] = None,
     progress: bool = True,
+    world: Optional[WorldSpec] = None,
 ) -> Building:
     """Runs every (wall, planner) of ``walls`` (a folder of scenario files, or a list of
     scenario sources, as :func:`plastr.experiment.resolve_scenarios` reads them) not yet
     in ``out``, and writes the results (see the module). ``workers`` local processes
-    (default one per core), or ``executor="ray"`` at ``address``."""
+    (default one per core), or ``executor="ray"`` at ``address``. ``world``: trowel
+    each wall in that simulated real world (:class:`plastr.world.WorldSpec`) through
+    the closed loop, instead of in the simulator."""
     names = list(dict.fromkeys(p.strip() for p in planners if p.strip()))
     if not names:
         raise ExperimentError("no planners given")
@@ -133,7 +139,7 @@ def run_building(
         "base": base.to_json(),
         "overlap": float(overlap),
         "actions_per_m2": float(actions_per_m2),
-        "world": "sim",
+        "world": "sim" if world is None else world.to_json(),
     }
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -155,7 +161,7 @@ def run_building(
                 rec = json.loads(line)
                 held.setdefault(f"{rec['wall']}\0{rec['planner']}", rec)
     todo = [j for j in jobs if j.key not in held]
-    bar = _Progress(len(jobs), len(jobs) - len(todo), progress, unit="walls")
+    bar = _Progress(len(jobs), len(jobs) - len(todo), progress, unit="wall runs")
     if todo:
         stream = (
             _run_ray(todo, address, run_wall_job)

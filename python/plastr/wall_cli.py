@@ -69,6 +69,14 @@ def add_parsers(sub: Any) -> None:
     s.add_argument("--workers", type=int, default=None, help="local processes (default: one per core)")
     s.add_argument("--executor", choices=("local", "ray"), default="local")
     s.add_argument("--address", default=None, help="the Ray cluster's address")
+    s.add_argument("--world", choices=("sim", "real"), default="sim", help="the simulator, or the simulated real world")
+
+
+def _world(name: str) -> Any:
+    """The default simulated real world for ``--world real``, None for ``sim``."""
+    from .world import WorldSpec
+
+    return WorldSpec() if name == "real" else None
 
 
 def _scene(args: argparse.Namespace) -> Scene:
@@ -138,6 +146,7 @@ def command(args: argparse.Namespace) -> int:
             workers=args.workers,
             executor=args.executor,
             address=args.address,
+            world=_world(args.world),
         )
         print(b.table())
         print(f"{b.ran} wall runs ran now; study in {args.out}/")
@@ -152,11 +161,7 @@ def command(args: argparse.Namespace) -> int:
         print(f"written: {args.out}/stations.json, {args.out}/stations.png")
         return 0
     names = _planners(args.planners)
-    world = None
-    if args.world == "real":
-        from .world import WorldSpec
-
-        world = WorldSpec()
+    world = _world(args.world)
     plan = _plan(args, scene)
     _say_plan(plan)
     runs = _run(scene, plan, names, world, args.actions_per_m2)
