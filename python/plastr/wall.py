@@ -57,7 +57,8 @@ from .stations import (
     reach,
     register_station,
 )
-from .world import World, WorldSpec
+from .sensing import looking_at
+from .world import KINECT_NFOV, WORLD_CAMERA_DISTANCE, World, WorldSpec
 
 __all__ = [
     "ACTIONS_PER_M2",
@@ -335,7 +336,7 @@ class _Truth:
             after = sim.metrics()
             return ep.results, ep.plan_seconds, after, ep.actions_used < actions, after.completed_area
         window = _window(sim, area, self.scene.trowel)
-        w = self.world.world(_scene(sim, window, area), seed=seed)
+        w = World(_scene(sim, window, area), spec=self.world, seed=seed, camera_pose=_camera(area))
         before = w.ledger()
         ep = closed_loop(_Landed(w, registration), agent, actions, model=self.model, loop=self.loop)  # type: ignore[arg-type]
         after = w.ledger()
@@ -484,6 +485,16 @@ def trowel_wall(
         simulator=sim,
         states=states,
     )
+
+
+def _camera(area: Sequence[float]) -> npt.NDArray[np.float64]:
+    """The station camera's pose in the map: straight out from the area's centre, far
+    enough that the simulated world's camera (:data:`plastr.world.KINECT_NFOV`) sees the
+    whole area with 5 % to spare, and no nearer than the single-area world's 0.9 m."""
+    x0, y0, x1, y1 = area
+    c = KINECT_NFOV
+    need = max((x1 - x0) / 2 * c.fx / (c.width / 2), (y1 - y0) / 2 * c.fy / (c.height / 2))
+    return looking_at(((x0 + x1) / 2, (y0 + y1) / 2), max(WORLD_CAMERA_DISTANCE, 1.05 * need))
 
 
 def _mix(*parts: int) -> int:

@@ -41,6 +41,8 @@ __all__ = ["World", "WorldSpec", "KINECT_NFOV", "EFFECTS", "SURFACES"]
 #: A nominal Azure Kinect depth camera in NFOV unbinned mode (640 × 576, 75° × 65°),
 #: with mild Brown–Conrady distortion of the size a device's calibration shows.
 KINECT_NFOV = CameraModel(504.0, 504.2, 321.3, 288.9, 640, 576, [0.05, -0.02, 0.0005, -0.0003, 0.001])
+#: How far out from a work area's centre the simulated world's camera looks at it, m.
+WORLD_CAMERA_DISTANCE = 0.9
 
 #: The world's effects beyond Algorithm 1: the fields of the core's ``WorldParams``
 #: but its seed (``rust/world.rs`` says what each does and checks it).
@@ -263,7 +265,10 @@ class World:
         x0, y0, x1, y1 = scene.work_area
         self.camera = camera or KINECT_NFOV
         self.camera_pose = np.asarray(
-            camera_pose if camera_pose is not None else looking_at(((x0 + x1) / 2, (y0 + y1) / 2), 0.9), dtype=float
+            camera_pose
+            if camera_pose is not None
+            else looking_at(((x0 + x1) / 2, (y0 + y1) / 2), WORLD_CAMERA_DISTANCE),
+            dtype=float,
         )
         self.noise, self.quantum, self.dropout = spec.noise, spec.quantum, spec.dropout
 
