@@ -46,6 +46,7 @@ from .loop import Loop, closed_loop
 from .robot import Robot, trowel_tool
 from .safety import Envelope
 from .scene import Scene
+from .sensing import looking_at
 from .stations import (
     OVERLAP,
     Base,
@@ -57,7 +58,6 @@ from .stations import (
     reach,
     register_station,
 )
-from .sensing import looking_at
 from .world import KINECT_NFOV, WORLD_CAMERA_DISTANCE, World, WorldSpec
 
 __all__ = [
