@@ -190,3 +190,37 @@ def test_a_building_study_resumes_and_refuses_other_settings(tmp_path):
         building.run_building(out, walls, ["strips"], actions_per_m2=4.0, workers=1, progress=False)
     with pytest.raises(ExperimentError, match="unknown planner"):
         building.run_building(tmp_path / "o", walls, ["nope"], workers=1, progress=False)
+
+
+def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_path, small):
+    from plastr import wall_robot
+
+    scene, plan = small
+    out = tmp_path / "robot"
+    said = []
+
+    def say(line: str) -> None:
+        said.append(line)
+        # the operator's Ctrl-C during the last station's second action
+        if len(said) > 1 and said[-2].startswith(f"station {plan.count}/") and line.startswith("action 1/"):
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        wall_robot.trowel_wall_on_robot(plan, out, "sim", scene=scene, actions_per_m2=3.0, say=say, pictures=False)
+    first = (out / wall_robot.WALL_STATE).exists()
+    rows = wall_robot.summary(out)["stations"]
+    assert all(r["status"] in wall_robot.DONE for r in rows[:-1]), rows
+    assert rows[-1]["status"] not in wall_robot.DONE
+    assert first, "the wall as the finished stations left it is kept"
+    said.clear()
+    eps = wall_robot.trowel_wall_on_robot(
+        plan, out, "sim", scene=scene, actions_per_m2=3.0, say=said.append, pictures=False
+    )
+    assert len(eps) == 1 and any("done before" in s for s in said), said
+    assert all(r["status"] in wall_robot.DONE for r in wall_robot.summary(out)["stations"])
+    # the wall changed where each station worked, and a rerun refuses other settings
+    assert not np.array_equal(np.load(out / wall_robot.WALL_STATE), scene.elevation_map.data)
+    with pytest.raises(ExperimentError, match="another wall run"):
+        wall_robot.trowel_wall_on_robot(plan, out, "sim", scene=scene, actions_per_m2=5.0, say=said.append)
+    with pytest.raises(ExperimentError, match="cell"):
+        wall_robot.trowel_wall_on_robot(plan, tmp_path / "ur", "ur://192.0.2.1", camera="realsense")

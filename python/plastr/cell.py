@@ -174,8 +174,10 @@ class Cell:
             raise InvalidTypeError(f"trowel must be a plastr.Trowel, got {type(self.trowel).__name__}")
         if not isinstance(self.stroke, StrokeSettings):
             raise InvalidTypeError(f"stroke must be plastr.arms.StrokeSettings, got {type(self.stroke).__name__}")
-        for k in ("nu", "stroke_speed", "approach_speed", "standoff"):
+        for k in ("stroke_speed", "approach_speed", "standoff"):
             object.__setattr__(self, k, _args.real(getattr(self, k), k, positive=True))
+        # any sign: a station of a whole wall may hold less than the wall's target asks
+        object.__setattr__(self, "nu", _args.real(self.nu, "nu"))
         lo, hi = WATCHDOG_RANGE  # below it the watchdog no longer bounds the search for contact
         object.__setattr__(self, "watchdog", _args.real(self.watchdog, "watchdog", minimum=lo, maximum=hi))
         if not isinstance(self.fit, dict):

@@ -57,8 +57,16 @@ def add_parsers(sub: Any) -> None:
     r.add_argument("--planners", default=DEMO_PLANNERS, help=f"comma-separated (default {DEMO_PLANNERS})")
     r.add_argument("--actions-per-m2", type=float, default=ACTIONS_PER_M2, help="budget per m² of station area")
     r.add_argument("--world", choices=("sim", "real"), default="sim", help="the simulator, or the simulated real world")
-    r.add_argument("--out", type=Path, required=True, help="report folder")
+    r.add_argument(
+        "--out", type=Path, required=True, help="report folder (on a robot: the wall run's, rerun to resume)"
+    )
     r.add_argument("--no-pictures", action="store_true", help="skip the PNG pictures")
+    r.add_argument(
+        "--robot",
+        default=None,
+        help="trowel through the robot loop, station by station: sim (the simulated robot) or ur://HOST",
+    )
+    r.add_argument("--camera", default=None, help="with --robot ur://HOST: realsense, k4a (as plastr trowel)")
     s = ws.add_parser("study", help="every wall of a folder of scenario files, resumable, local or on Ray")
     s.add_argument("--walls", required=True, help="folder of scenario .npz files (one wall each)")
     s.add_argument("--out", type=Path, required=True, help="study folder (rerun to resume)")
@@ -163,9 +171,50 @@ def command(args: argparse.Namespace) -> int:
     names = _planners(args.planners)
     world = _world(args.world)
     plan = _plan(args, scene)
+    if args.robot is not None:
+        return _on_robot(args, scene, plan, names)
     _say_plan(plan)
     runs = _run(scene, plan, names, world, args.actions_per_m2)
     return _finish(args.out, scene, plan, runs, not args.no_pictures, f"wall {scene.work_area}")
+
+
+def _on_robot(args: argparse.Namespace, scene: Scene, plan: plastr_stations.StationPlan, names: List[str]) -> int:
+    """``plastr wall run --robot``: the robot loop station by station (plastr.wall_robot)."""
+    from . import cli
+    from .cell import Cell
+    from .wall_robot import summary, trowel_wall_on_robot
+
+    if len(names) != 1:
+        raise ExperimentError("a robot trowels with one planner: give --planners NAME")
+    if args.robot != "sim" and args.camera is None:
+        raise ExperimentError("a real robot needs a camera: --camera realsense or k4a")
+
+    def setup(k: int, path: Path) -> Cell:
+        print(f"set the cell up at station {k + 1} (plastr cell): touch its work area's corners, then the marks")
+        ns = argparse.Namespace(
+            robot=args.robot, camera=args.camera, out=str(path), frames=None, resolution=None,
+            handle=None, payload=None, contact_force=None,
+        )  # fmt: skip
+        cli.cell_command(ns)
+        return Cell.load(path)
+
+    _say_plan(plan)
+    trowel_wall_on_robot(
+        plan,
+        args.out,
+        args.robot,
+        args.camera,
+        names[0],
+        args.actions_per_m2,
+        args.seed,
+        scene=scene if args.robot == "sim" else None,
+        world=_world("real") if args.robot == "sim" else None,
+        setup=None if args.robot == "sim" else setup,
+        pictures=not args.no_pictures,
+    )
+    for row in summary(args.out)["stations"]:
+        print(json.dumps(row))
+    return 0
 
 
 def demo(out: Path, planners: str, pictures: bool, seed: int = 0) -> int:
