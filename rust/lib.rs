@@ -4,7 +4,7 @@
 //! rasteriser, Algorithm 1, scene, metrics), the planners ([`plan`]), the built-in
 //! scenarios ([`scenario`]), the UR10 ([`robot`]), the depth camera ([`sensing`]), the
 //! simulated real world ([`world`]), the one-step accuracy of Table I ([`calibration`])
-//! and the closed loop's measurement fusion ([`fusion`]). The Python bindings live in `python/` behind
+//! the closed loop's measurement fusion ([`fusion`]) and the stations' scans merged into one map ([`merge`]). The Python bindings live in `python/` behind
 //! the `python` cargo feature.
 
 pub mod calibration;
@@ -12,6 +12,7 @@ pub mod closed_loop;
 mod error;
 pub mod fields;
 pub mod fusion;
+pub mod merge;
 pub mod plan;
 mod rng;
 pub mod robot;

@@ -341,24 +341,29 @@ pub fn bin_median(points: &[[f64; 3]], grid: &Geometry) -> Result<(Vec<f64>, Vec
         if s.is_empty() {
             continue;
         }
-        let m = s.len() / 2;
-        let (_, hi, _) = s.select_nth_unstable_by(m, f64::total_cmp);
-        let hi = *hi;
-        elevation[i] = if s.len() % 2 == 1 {
-            hi
-        } else {
-            (s[..m].iter().cloned().fold(f64::NEG_INFINITY, f64::max) + hi) / 2.0
-        };
+        elevation[i] = median(s);
         measured[i] = true;
     }
     fill_holes(&mut elevation, &measured, rows, cols);
     Ok((elevation, measured))
 }
 
+/// The median of a non-empty slice (reordered), the mean of the middle two for an even count.
+pub(crate) fn median(s: &mut [f64]) -> f64 {
+    let m = s.len() / 2;
+    let (_, hi, _) = s.select_nth_unstable_by(m, f64::total_cmp);
+    let hi = *hi;
+    if s.len() % 2 == 1 {
+        hi
+    } else {
+        (s[..m].iter().cloned().fold(f64::NEG_INFINITY, f64::max) + hi) / 2.0
+    }
+}
+
 /// Fills the cells not in `known` in layers outwards from the known ones, breadth
 /// first: each layer is the unknown neighbours of the cells filled just before, each
 /// cell the mean of its 8-neighbours known before its layer. Linear in the grid.
-fn fill_holes(values: &mut [f64], known: &[bool], rows: usize, cols: usize) {
+pub(crate) fn fill_holes(values: &mut [f64], known: &[bool], rows: usize, cols: usize) {
     let neighbours = |i: usize| {
         let (r, c) = ((i / cols) as i64, (i % cols) as i64);
         (-1i64..=1)
@@ -426,6 +431,12 @@ impl DepthNoise {
         max_incidence: std::f64::consts::FRAC_PI_2,
         seed: 0,
     };
+
+    /// The variance of one pixel's depth: the Gaussian noise and the quantisation's
+    /// q²/12 (the noise dithers it, so it averages down like noise).
+    pub fn pixel_variance(&self) -> f64 {
+        self.sigma * self.sigma + self.quantum * self.quantum / 12.0
+    }
 
     /// sigma and quantum finite and ≥ 0, dropout in [0, 1], max_incidence in [0, π/2].
     pub fn validate(&self) -> Result<()> {
