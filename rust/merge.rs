@@ -1,7 +1,7 @@
 //! One map of a wall from the scans of several stations (issue 27): each station's depth
 //! camera sees part of the wall, [`ingest`] bins its points onto the whole wall's grid
-//! (per cell the median height, NaN where the scan saw nothing, and the height's
-//! expected standard deviation) and [`fuse`] makes one map of them all.
+//! (per cell the height, NaN where the scan saw nothing, and the height's expected
+//! standard deviation) and [`fuse`] makes one map of them all.
 //!
 //! 1. **Alignment.** Each scan's registration (the station's surface pose, the camera's
 //!    pose) leaves it a small offset and tilt against the others: a plane a + b·x + c·y
@@ -18,15 +18,21 @@
 //!    cell's height is the weighted mean of the rest. The planes are refitted over the
 //!    observations kept, `iterations` rounds.
 //!
+//! A scan's cell is the mean of its pixels within [`PIXEL_TRIM`] σ of their median, not
+//! the median `sensing::bin_median` takes: depth comes in whole millimetres, and the
+//! median of quantised depths is quantised too, an error of up to half a millimetre
+//! that every scan of the cell repeats, while their mean keeps the noise's dither and
+//! averages down.
+//!
 //! The noise model is the project's camera noise ([`DepthNoise`]: σ in depth, the same
-//! at every range, and the depth quantum). A pixel's depth error moves its point along
-//! its ray, which changes the point's height by d_z per unit of depth (d the ray scaled
-//! to unit depth: |d_z| = 1 for a camera square to the wall, otherwise cos(incidence) /
-//! cos(angle off the optical axis)). A cell's height is the median of the n pixels in it,
-//! of variance (π/2)·σ²·d_z²/n (σ²·d_z²/n for n ≤ 2, where the median is the mean). Range
-//! and incidence enter through n: a pixel's footprint on the wall grows with the range
-//! squared and with 1/cos(incidence), so a far or oblique view puts fewer pixels in a
-//! cell and weighs less.
+//! at every range, and the depth quantum, variance σ² + q²/12 a pixel). A pixel's depth
+//! error moves its point along its ray, which changes the point's height by d_z per
+//! unit of depth (d the ray scaled to unit depth: |d_z| = 1 for a camera square to the
+//! wall, otherwise cos(incidence) / cos(angle off the optical axis)). A cell's height,
+//! the mean of n pixels, has variance (σ² + q²/12)·d_z²/n. Range and incidence enter
+//! through n: a pixel's footprint on the wall grows with the range squared and with
+//! 1/cos(incidence), so a far or oblique view puts fewer pixels in a cell and weighs
+//! less.
 
 use std::ops::Range;
 
@@ -40,6 +46,10 @@ use crate::sim::grid::{CellRect, ElevationMap, Geometry};
 /// Grid rows per parallel task. Sums are made per block and added in block order, so
 /// the result is the same on any number of threads.
 const BLOCK_ROWS: usize = 16;
+
+/// Pixels farther than this many of their σ from their cell's median are left out of
+/// the cell's mean (flying pixels at edges and steps).
+pub const PIXEL_TRIM: f64 = 3.0;
 
 /// Most rounds of plane fit and rejection [`MergeParams::iterations`] may ask for.
 pub const MAX_ITERATIONS: usize = 50;
@@ -169,22 +179,44 @@ pub fn ingest(
     let axis = wall_from_camera.rotation * Vector3::z();
     let mut height = vec![f64::NAN; n];
     let mut sigma = vec![f64::NAN; n];
+    // the rim: the first and last cell a scan saw in each row and each column lie on
+    // its image's edge, partly covered, and the part seen is not the cell; the wall's
+    // own edges do not count (the image goes on beyond them), nor do holes inside
+    let hit = |j: usize| start[j + 1] > start[j];
+    let mut rims = vec![false; n];
+    let mut mark = |line: &mut dyn Iterator<Item = usize>, at_edge: &dyn Fn(usize) -> bool| {
+        let seen: Vec<usize> = line.filter(|&j| hit(j)).collect();
+        for &j in [seen.first(), seen.last()].into_iter().flatten() {
+            if !at_edge(j) {
+                rims[j] = true;
+            }
+        }
+    };
+    let (gr, gc) = (|j: usize| r0 + j / wcols, |j: usize| c0 + j % wcols);
+    for lr in 0..r1 - r0 {
+        mark(&mut (lr * wcols..(lr + 1) * wcols), &|j| {
+            gc(j) == 0 || gc(j) + 1 == grid.cols
+        });
+    }
+    for lc in 0..wcols {
+        mark(&mut (lc..n).step_by(wcols), &|j| gr(j) == 0 || gr(j) + 1 == grid.rows);
+    }
     for (j, s) in start.windows(2).enumerate() {
         let cell = &mut z[s[0]..s[1]];
-        if cell.is_empty() {
+        if cell.is_empty() || rims[j] {
             continue;
         }
-        let h = median(cell);
+        let med = median(cell);
         let [x, y] = grid.cell_center(r0 + j / wcols, c0 + j % wcols);
-        let depth = axis.dot(&(Vector3::new(x, y, h) - o));
-        let dz = (h - o.z) / depth;
-        let count = cell.len() as f64;
-        let efficiency = if cell.len() <= 2 {
-            1.0
-        } else {
-            std::f64::consts::FRAC_PI_2
-        };
-        let sd = (pixel_var * dz * dz * efficiency / count).sqrt();
+        let depth = axis.dot(&(Vector3::new(x, y, med) - o));
+        let pixel_sd = pixel_var.sqrt() * ((med - o.z) / depth).abs();
+        let (sum, kept) = cell
+            .iter()
+            .filter(|v| (*v - med).abs() <= PIXEL_TRIM * pixel_sd)
+            .fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+        // the median's two middle values may both lie beyond the trim: it stands alone
+        let (h, kept) = if kept > 0 { (sum / kept as f64, kept) } else { (med, 1) };
+        let sd = pixel_sd / (kept as f64).sqrt();
         if depth > 0.0 && sd.is_finite() && sd > 0.0 {
             (height[j], sigma[j]) = (h, sd);
         }
@@ -206,14 +238,19 @@ pub struct MergeParams {
     pub align: bool,
 }
 
+impl MergeParams {
+    /// k = 3, the planes' mean fixed, 3 rounds, aligned.
+    pub const DEFAULT: Self = Self {
+        k: 3.0,
+        reference: None,
+        iterations: 3,
+        align: true,
+    };
+}
+
 impl Default for MergeParams {
     fn default() -> Self {
-        Self {
-            k: 3.0,
-            reference: None,
-            iterations: 3,
-            align: true,
-        }
+        Self::DEFAULT
     }
 }
 

@@ -35,6 +35,7 @@ __all__ = [
     "depth_to_points",
     "depth_to_elevation",
     "points_to_elevation",
+    "merge_scans",
     "render_depth",
     "Scene",
     "Simulator",
@@ -590,6 +591,26 @@ def points_to_elevation(
     shape: Tuple[int, int],
     surface_from_camera: Optional[npt.ArrayLike] = None,
 ) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]: ...
+def merge_scans(
+    points: Sequence[npt.ArrayLike],
+    poses: Sequence[npt.ArrayLike],
+    resolution: float,
+    origin: _Point,
+    shape: Tuple[int, int],
+    sigma: float,
+    quantum: float,
+    k: float = ...,
+    reference: Optional[int] = None,
+    iterations: int = ...,
+    align: bool = ...,
+) -> Tuple[
+    ElevationMap,
+    npt.NDArray[np.float64],
+    npt.NDArray[np.uint32],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+]: ...
 def render_depth(
     camera: CameraModel,
     surface_from_camera: npt.ArrayLike,

@@ -34,7 +34,14 @@ from . import _args, _core
 from ._core import ElevationMap, Ledger, Metrics, Model, SweepResult, Trowel
 from .errors import InvalidTypeError, InvalidValueError, PlastrError
 from .scene import Scene
-from .sensing import CameraModel, depth_to_elevation, looking_at, median_depth
+from .sensing import (
+    KINECT_DEPTH_NOISE,
+    KINECT_DEPTH_QUANTUM,
+    CameraModel,
+    depth_to_elevation,
+    looking_at,
+    median_depth,
+)
 
 __all__ = ["World", "WorldSpec", "KINECT_NFOV", "EFFECTS", "SURFACES"]
 
@@ -85,8 +92,8 @@ class WorldSpec:
     smear: Optional[float] = None
     roughness: Optional[float] = None
     trowel_b_factor: float = 1.5
-    noise: float = 0.00065
-    quantum: float = 0.001
+    noise: float = KINECT_DEPTH_NOISE
+    quantum: float = KINECT_DEPTH_QUANTUM
     dropout: float = 0.005
 
     def __post_init__(self) -> None:
@@ -270,13 +277,16 @@ class World:
     def sweep(self, start: Sequence[float], goal: Sequence[float]) -> SweepResult:
         return self._world.sweep((float(start[0]), float(start[1])), (float(goal[0]), float(goal[1])))
 
-    def sense(self, frames: int = 1) -> List[npt.NDArray[np.uint16]]:
-        """``frames`` depth images of the wall as it is now (each with fresh noise)."""
+    def sense(self, frames: int = 1, camera_pose: Optional[npt.ArrayLike] = None) -> List[npt.NDArray[np.uint16]]:
+        """``frames`` depth images of the wall as it is now (each with fresh noise), seen
+        by the world's camera from :attr:`camera_pose`, or from ``camera_pose``
+        (surface_from_camera in the map's frame: a station's camera, say)."""
+        pose = self.camera_pose if camera_pose is None else _args.pose(camera_pose, "camera_pose")
         out = []
         for _ in range(_args.frames(frames)):
             d = self._world.render_depth(
                 self.camera,
-                self.camera_pose,
+                pose,
                 sigma=self.noise,
                 quantum=self.quantum,
                 dropout=self.dropout,
@@ -285,12 +295,13 @@ class World:
             out.append(np.where(np.isfinite(d), np.round(d * 1000), 0).astype(np.uint16))
         return out
 
-    def measure(self, frames: int = 1) -> ElevationMap:
-        """The wall as the planner sees it: sensed (median over ``frames``), ingested
-        onto the scene's grid."""
+    def measure(self, frames: int = 1, camera_pose: Optional[npt.ArrayLike] = None) -> ElevationMap:
+        """The wall as the planner sees it: sensed (median over ``frames``, from
+        ``camera_pose`` as :meth:`sense`), ingested onto the scene's grid."""
         em = self.scene.elevation_map
+        pose = self.camera_pose if camera_pose is None else _args.pose(camera_pose, "camera_pose")
         emap, _ = depth_to_elevation(
-            median_depth(self.sense(frames)), self.camera, self.camera_pose, em.resolution, em.origin, em.shape
+            median_depth(self.sense(frames, pose)), self.camera, pose, em.resolution, em.origin, em.shape
         )
         return emap
 

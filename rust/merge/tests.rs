@@ -246,10 +246,10 @@ fn a_flat_wall_seen_by_two_cameras_is_ingested_with_its_noise() {
         scans.push((depth_to_points(&depth, &c, &Isometry3::identity()).unwrap(), *pose));
     }
     let square = ingest(&scans[0].0, &scans[0].1, &g, &noise).unwrap();
-    // square to the wall: |d_z| = 1, so σ² = (π/2)(σ_d² + q²/12)/n, n ≈ 7.7 pixels a cell at 0.9 m
+    // square to the wall: |d_z| = 1, so σ² = (σ_d² + q²/12)/n, n ≈ 7.8 pixels a cell at 0.9 m
     let mid = square.height.len() / 2 + (square.window.c1 - square.window.c0) / 2;
     let n = (0.01f64 * 250.0 / 0.895).powi(2);
-    let expected = (std::f64::consts::FRAC_PI_2 * noise.pixel_variance() / n).sqrt();
+    let expected = (noise.pixel_variance() / n).sqrt();
     assert!(
         (square.sigma[mid] / expected - 1.0).abs() < 0.35,
         "{} vs {expected}",

@@ -361,6 +361,24 @@ args! {
     work_width: f64 = real() as "work_width";
     work_height: f64 = real() as "work_height";
     seed: u64 = index() as "seed";
+    k: f64 = real() as "k";
+    iterations: usize = count() as "iterations";
+    align: bool = boolean() as "align";
+}
+
+/// A bool or numpy bool (not a number standing for one).
+fn boolean(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<bool> {
+    if let Ok(b) = obj.cast::<pyo3::types::PyBool>() {
+        return Ok(b.is_true());
+    }
+    let numpy_bool = obj.py().import("numpy")?.getattr("bool_")?;
+    if obj.is_instance(&numpy_bool)? {
+        return obj.is_truthy();
+    }
+    Err(type_error(format!(
+        "{name} must be True or False, got {}",
+        type_name(obj)
+    )))
 }
 
 /// An instance of a plastr class, borrowed; the classes' own modules name them.

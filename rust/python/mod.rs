@@ -49,6 +49,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sensing::depth_to_elevation, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::render_depth, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::points_to_elevation, m)?)?;
+    m.add_function(wrap_pyfunction!(sensing::merge_scans, m)?)?;
     m.add_function(wrap_pyfunction!(robot::rotation_vector, m)?)?;
     m.add_function(wrap_pyfunction!(robot::rotation_matrix, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::generate_scenario, m)?)?;

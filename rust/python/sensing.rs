@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 use super::convert;
 use super::errors::value_error;
 use super::sim::{self, PyElevationMap};
+use crate::merge::{self, MergeParams};
 use crate::sensing::{self, CameraModel, DepthNoise, Lens};
 use crate::Geometry;
 
@@ -315,4 +316,90 @@ pub fn render_depth<'py>(
     let map = &elevation_map.inner;
     let depth = py.detach(|| sensing::render_depth(cam, &pose, map, &noise))?;
     PyArray1::from_vec(py, depth).reshape([cam.height, cam.width])
+}
+
+/// The stations' scans of one wall merged on its grid (see ``rust/merge.rs``):
+/// ``points`` per scan its (n, 3) points in its camera's frame, ``poses`` per scan the
+/// camera's pose on the wall (4x4 wall_from_camera); ``sigma`` and ``quantum`` the
+/// camera's depth noise. Returns (ElevationMap with the unseen cells filled from their
+/// neighbours, heights with NaN unseen, scans used per cell (uint32), planes (scans, 3)
+/// removed, spread, sigma), the grids of ``shape``.
+#[pyfunction]
+#[pyo3(signature = (points, poses, resolution, origin, shape, sigma, quantum, k = MergeParams::DEFAULT.k,
+                    reference = None, iterations = MergeParams::DEFAULT.iterations, align = MergeParams::DEFAULT.align))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+pub fn merge_scans<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    poses: &Bound<'py, PyAny>,
+    #[pyo3(from_py_with = convert::resolution)] resolution: f64,
+    #[pyo3(from_py_with = convert::origin)] origin: (f64, f64),
+    #[pyo3(from_py_with = convert::shape)] shape: (i64, i64),
+    #[pyo3(from_py_with = convert::sigma)] sigma: f64,
+    #[pyo3(from_py_with = convert::quantum)] quantum: f64,
+    #[pyo3(from_py_with = convert::k)] k: f64,
+    reference: Option<&Bound<'py, PyAny>>,
+    #[pyo3(from_py_with = convert::iterations)] iterations: usize,
+    #[pyo3(from_py_with = convert::align)] align: bool,
+) -> PyResult<(
+    PyElevationMap,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<u32>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+)> {
+    let list = |obj: &Bound<'py, PyAny>, name: &str| -> PyResult<Vec<Bound<'py, PyAny>>> {
+        if obj.is_instance_of::<pyo3::types::PyString>() {
+            return Err(super::errors::type_error(format!("{name} must be a list, got str")));
+        }
+        obj.try_iter()
+            .map_err(|_| super::errors::type_error(format!("{name} must be a list, got {}", convert::type_name(obj))))?
+            .collect()
+    };
+    let (points, poses) = (list(points, "points")?, list(poses, "poses")?);
+    if points.len() != poses.len() {
+        return Err(value_error(format!(
+            "points holds {} scans but poses {}",
+            points.len(),
+            poses.len()
+        )));
+    }
+    let mut scans = Vec::with_capacity(points.len());
+    for (i, (p, pose)) in points.iter().zip(&poses).enumerate() {
+        let a = columns(p, &format!("points[{i}]"), 3)?;
+        let pts: Vec<[f64; 3]> = a.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+        scans.push((pts, convert::pose(pose, &format!("poses[{i}]"))?));
+    }
+    let reference = reference
+        .filter(|r| !r.is_none())
+        .map(|r| convert::count(r, "reference"))
+        .transpose()?;
+    let grid = geometry(resolution, origin, shape)?;
+    let noise = DepthNoise {
+        sigma,
+        quantum,
+        ..DepthNoise::NONE
+    };
+    let params = MergeParams {
+        k,
+        reference,
+        iterations,
+        align,
+    };
+    let (m, map) = py.detach(|| -> crate::Result<_> {
+        let m = merge::merge(&scans, &grid, &noise, &params)?;
+        let map = m.elevation_map(&grid)?;
+        Ok((m, map))
+    })?;
+    let grid2 = |v: Vec<f64>| PyArray1::from_vec(py, v).reshape([grid.rows, grid.cols]);
+    let planes = m.planes.len();
+    Ok((
+        PyElevationMap { inner: map },
+        grid2(m.height)?,
+        PyArray1::from_vec(py, m.count).reshape([grid.rows, grid.cols])?,
+        PyArray1::from_vec(py, m.planes.into_iter().flatten().collect()).reshape([planes, 3])?,
+        grid2(m.spread)?,
+        grid2(m.sigma)?,
+    ))
 }
