@@ -358,7 +358,7 @@ def camera_in_wall(surface: npt.ArrayLike, base_from_camera: npt.ArrayLike) -> A
     station)."""
     s = _args.pose(surface, "surface")
     c = _args.pose(base_from_camera, "base_from_camera")
-    out: Array = np.linalg.solve(s, c)
+    out: Array = np.linalg.solve(s, c).astype(np.float64)
     return out
 
 
@@ -454,8 +454,8 @@ def merge_scans(
             points.append(s.camera_points())
         except PlastrError as e:
             raise type(e)(f"scans[{i}]: {e}") from None
-    given = {"k": k, "reference": reference, "iterations": iterations, "align": align}
-    out = _core.merge_scans(  # type: ignore[call-arg]
+    given: Dict[str, Any] = {"k": k, "reference": reference, "iterations": iterations, "align": align}
+    out = _core.merge_scans(
         points,
         [s.pose for s in scans],
         resolution,

@@ -589,9 +589,9 @@ class LoggedWorld(World):
         self.log.append(["sweep", [float(v) for v in start], [float(v) for v in goal]])
         return self.world.sweep(start, goal)
 
-    def sense(self, frames: int = 1) -> Any:
-        self.log.append(["sense", int(frames)])
-        return self.world.sense(frames)
+    def sense(self, frames: int = 1, camera_pose: Any = None) -> Any:
+        self.log.append(["sense", int(frames)])  # the noise follows the frame count, not the pose
+        return self.world.sense(frames) if camera_pose is None else self.world.sense(frames, camera_pose)
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.world, name)
