@@ -40,7 +40,7 @@ use nalgebra::{DMatrix, DVector, Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 
 use crate::error::{count_within, Error, Result};
-use crate::sensing::{fill_holes, median, DepthNoise};
+use crate::sensing::{fill_holes, median, points_on_rays, CameraModel, DepthNoise};
 use crate::sim::grid::{CellRect, ElevationMap, Geometry};
 
 /// Grid rows per parallel task. Sums are made per block and added in block order, so
@@ -594,22 +594,60 @@ pub fn fuse(grid: &Geometry, scans: &[ScanCells], params: &MergeParams) -> Resul
     })
 }
 
-/// [`ingest`] each scan (points in its camera's frame, the camera's pose on the wall)
-/// and [`fuse`] them; a scan's errors name it by its index.
-pub fn merge(
-    scans: &[(Vec<[f64; 3]>, Isometry3<f64>)],
-    grid: &Geometry,
-    noise: &DepthNoise,
-    params: &MergeParams,
-) -> Result<Merged> {
+/// What one station's camera saw: its points in its frame (OpenCV axes), or a depth
+/// image (metres, NaN invalid, row-major) and the camera.
+#[derive(Debug, Clone)]
+pub enum Seen {
+    Points(Vec<[f64; 3]>),
+    Depth(Vec<f64>, CameraModel),
+}
+
+/// One station's scan: what its camera saw and the camera's pose on the wall.
+#[derive(Debug, Clone)]
+pub struct Scan {
+    pub seen: Seen,
+    pub wall_from_camera: Isometry3<f64>,
+}
+
+/// [`ingest`] each scan and [`fuse`] them; depth images of one camera share its rays. A
+/// scan's errors name it by its index.
+pub fn merge(scans: &[Scan], grid: &Geometry, noise: &DepthNoise, params: &MergeParams) -> Result<Merged> {
+    let named = |i: usize| {
+        move |e: Error| match e {
+            Error::Sensing(m) => sensing_error(format!("scan {i}: {m}")),
+            other => other,
+        }
+    };
+    // each camera's rays once (most of the work of unprojecting), then the scans in parallel
+    let mut rays: Vec<(&CameraModel, Vec<[f64; 2]>)> = Vec::new();
+    let mut whose = vec![0; scans.len()];
+    for (i, scan) in scans.iter().enumerate() {
+        if let Seen::Depth(depth, camera) = &scan.seen {
+            camera.check_image(depth.len(), "depth image").map_err(named(i))?;
+            whose[i] = match rays.iter().position(|(c, _)| *c == camera) {
+                Some(k) => k,
+                None => {
+                    rays.push((camera, camera.rays()));
+                    rays.len() - 1
+                }
+            };
+        }
+    }
     let cells = scans
-        .iter()
+        .par_iter()
         .enumerate()
-        .map(|(i, (points, pose))| {
-            ingest(points, pose, grid, noise).map_err(|e| match e {
-                Error::Sensing(m) => sensing_error(format!("scan {i}: {m}")),
-                other => other,
-            })
+        .map(|(i, scan)| {
+            let at = &scan.wall_from_camera;
+            match &scan.seen {
+                Seen::Points(points) => ingest(points, at, grid, noise),
+                Seen::Depth(depth, _) => ingest(
+                    &points_on_rays(depth, &rays[whose[i]].1, &Isometry3::identity()),
+                    at,
+                    grid,
+                    noise,
+                ),
+            }
+            .map_err(named(i))
         })
         .collect::<Result<Vec<_>>>()?;
     fuse(grid, &cells, params)

@@ -271,7 +271,7 @@ impl CameraModel {
             .collect()
     }
 
-    fn check_image(&self, len: usize, what: &str) -> Result<()> {
+    pub(crate) fn check_image(&self, len: usize, what: &str) -> Result<()> {
         if len != self.width * self.height {
             return Err(sensing_error(format!(
                 "{what} has {len} pixels but the camera is {} x {} ({} pixels)",
@@ -292,8 +292,13 @@ pub fn depth_to_points(
     surface_from_camera: &Isometry3<f64>,
 ) -> Result<Vec<[f64; 3]>> {
     camera.check_image(depth.len(), "depth image")?;
-    let rays = camera.rays();
-    Ok(depth
+    Ok(points_on_rays(depth, &camera.rays(), surface_from_camera))
+}
+
+/// As [`depth_to_points`] with the camera's rays ([`CameraModel::rays`]) given: several
+/// images of one camera share them (finding a ray is most of the work).
+pub(crate) fn points_on_rays(depth: &[f64], rays: &[[f64; 2]], surface_from_camera: &Isometry3<f64>) -> Vec<[f64; 3]> {
+    depth
         .par_iter()
         .zip(rays.par_iter())
         .filter(|(z, r)| z.is_finite() && **z > 0.0 && r[0].is_finite())
@@ -301,7 +306,7 @@ pub fn depth_to_points(
             let p = surface_from_camera * Point3::new(r[0] * z, r[1] * z, z);
             [p.x, p.y, p.z]
         })
-        .collect())
+        .collect()
 }
 
 /// Per cell of `grid` the median height of the points that fall in it, and whether any

@@ -158,6 +158,31 @@ ENTRY_POINTS = {
         lambda v: S.depth_to_elevation(np.ones((48, 64), np.float32), CAMERA, np.eye(4), v, (0, 0), (10, 10)),
     ),
     "points_to_elevation": (ARRAYS + [np.zeros((5, 2))], lambda v: S.points_to_elevation(v, 0.01, (0, 0), (5, 5))),
+    "merge_scans points": (
+        ARRAYS + [np.zeros((5, 2)), np.full((4, 3), np.nan)],
+        lambda v: S.merge_scans([S.Scan(np.eye(4), points=v)], 0.01, (0, 0), (5, 5)),
+    ),
+    "merge_scans pose": (POSES, lambda v: S.merge_scans([S.Scan(v, points=np.ones((4, 3)))], 0.01, (0, 0), (5, 5))),
+    "merge_scans k": (
+        REALS,
+        lambda v: S.merge_scans([S.Scan(np.eye(4), points=np.ones((4, 3)))], 1.0, (0, 0), (5, 5), k=v),
+    ),
+    "merge_scans reference": (
+        INTS,
+        lambda v: S.merge_scans([S.Scan(np.eye(4), points=np.ones((4, 3)))], 1.0, (0, 0), (5, 5), reference=v),
+    ),
+    "merge_scans iterations": (
+        INTS + [10**6],
+        lambda v: S.merge_scans([S.Scan(np.eye(4), points=np.ones((4, 3)))], 1.0, (0, 0), (5, 5), iterations=v),
+    ),
+    "merge_scans sigma": (
+        REALS,
+        lambda v: S.merge_scans([S.Scan(np.eye(4), points=np.ones((4, 3)))], 1.0, (0, 0), (5, 5), sigma=v),
+    ),
+    "merge_scans scans": (
+        [None, 3, "scans", [], [None], [np.eye(4)]],
+        lambda v: S.merge_scans(v, 1.0, (0, 0), (5, 5)),
+    ),
     "median_depth": ([[], [np.zeros((2, 2)), np.zeros((3, 3))], "x", None], lambda v: S.median_depth(v)),
     "render_depth max_incidence": (
         REALS,

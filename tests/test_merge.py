@@ -257,9 +257,9 @@ def test_bad_input_is_refused_by_name(world, grid, twelve):
         S.Scan(pose, depth=d)
     with pytest.raises(InvalidValueError, match="pose"):
         S.Scan(np.eye(3), depth=d, camera=world.camera)
-    with pytest.raises(InvalidValueError, match=r"poses\[0\]"):  # a reflection is no pose
+    with pytest.raises(InvalidValueError, match=r"scans\[0\] pose"):  # a reflection is no pose
         S.merge_scans([S.Scan(np.diag([1.0, 1.0, -1.0, 1.0]), points=np.ones((3, 3)))], *grid)
-    with pytest.raises(InvalidValueError, match=r"points\[0\]"):
+    with pytest.raises(InvalidValueError, match=r"scans\[0\] points"):
         S.merge_scans([S.Scan(pose, points=np.ones((5, 2)))], *grid)
     with pytest.raises(SensingError, match="scan 0: no point"):
         S.merge_scans([S.Scan(S.looking_at((9.0, 9.0), 0.9), depth=d, camera=world.camera)], *grid)

@@ -592,8 +592,7 @@ def points_to_elevation(
     surface_from_camera: Optional[npt.ArrayLike] = None,
 ) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]: ...
 def merge_scans(
-    points: Sequence[npt.ArrayLike],
-    poses: Sequence[npt.ArrayLike],
+    scans: Sequence[Tuple[npt.ArrayLike, Optional[CameraModel], npt.ArrayLike]],
     resolution: float,
     origin: _Point,
     shape: Tuple[int, int],

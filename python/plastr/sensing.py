@@ -362,7 +362,7 @@ def camera_in_wall(surface: npt.ArrayLike, base_from_camera: npt.ArrayLike) -> A
     return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Scan:
     """One station's measurement of the wall: a depth image (uint16 mm or float metres,
     see :func:`as_metres`) with its ``camera``, or ``points`` (n, 3) in the camera's
@@ -386,12 +386,12 @@ class Scan:
     def camera_points(self) -> Array:
         """The scan's points in its camera's frame, (n, 3)."""
         if self.points is not None:
-            return np.asarray(self.points, dtype=float)
+            return _args.array(self.points, "points")
         out: Array = _core.depth_to_points(as_metres(self.depth), self.camera, np.eye(4))  # type: ignore[arg-type]
         return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Merged:
     """Several scans merged on one grid (:func:`merge_scans`). ``elevation_map``: the
     merged map, cells no scan saw filled from their neighbours (as
@@ -431,7 +431,8 @@ def merge_scans(
 ) -> Merged:
     """The stations' ``scans`` of one wall merged into one map of ``shape`` cells of
     ``resolution`` m from ``origin`` (the wall's map frame; every scan is ingested onto
-    this one grid). Not an average: (1) each scan's registration leaves it a small
+    this one grid: per cell the mean of its pixels near their median, the rim of its
+    image left out, NaN where it saw nothing). Not an average: (1) each scan's registration leaves it a small
     offset and tilt, a plane estimated by weighted least squares over the overlaps and
     removed (``align``, default True); overlaps fix the planes only relative to each
     other, so their mean is fixed at zero, or scan ``reference``'s plane; (2) per cell
@@ -448,16 +449,16 @@ def merge_scans(
     for i, s in enumerate(scans):
         if not isinstance(s, Scan):
             raise InvalidTypeError(f"scans[{i}] must be a plastr.sensing.Scan, got {type(s).__name__}")
-    points = []
+    given_scans = []
     for i, s in enumerate(scans):
         try:
-            points.append(s.camera_points())
+            data = as_metres(s.depth) if s.depth is not None else _args.array(s.points, "points")
         except PlastrError as e:
             raise type(e)(f"scans[{i}]: {e}") from None
+        given_scans.append((data, s.camera if s.depth is not None else None, s.pose))
     given: Dict[str, Any] = {"k": k, "reference": reference, "iterations": iterations, "align": align}
     out = _core.merge_scans(
-        points,
-        [s.pose for s in scans],
+        given_scans,
         resolution,
         origin,  # type: ignore[arg-type]
         shape,  # type: ignore[arg-type]

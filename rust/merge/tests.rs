@@ -1,6 +1,6 @@
 use super::*;
 use crate::rng::Rng;
-use crate::sensing::{depth_to_points, render_depth, CameraModel};
+use crate::sensing::{render_depth, CameraModel};
 use nalgebra::{Translation3, UnitQuaternion};
 use proptest::prelude::*;
 
@@ -243,9 +243,16 @@ fn a_flat_wall_seen_by_two_cameras_is_ingested_with_its_noise() {
             },
         )
         .unwrap();
-        scans.push((depth_to_points(&depth, &c, &Isometry3::identity()).unwrap(), *pose));
+        scans.push(Scan {
+            seen: Seen::Depth(depth, c.clone()),
+            wall_from_camera: *pose,
+        });
     }
-    let square = ingest(&scans[0].0, &scans[0].1, &g, &noise).unwrap();
+    let points = |s: &Scan| match &s.seen {
+        Seen::Depth(d, c) => crate::sensing::depth_to_points(d, c, &Isometry3::identity()).unwrap(),
+        Seen::Points(p) => p.clone(),
+    };
+    let square = ingest(&points(&scans[0]), &scans[0].wall_from_camera, &g, &noise).unwrap();
     // square to the wall: |d_z| = 1, so σ² = (σ_d² + q²/12)/n, n ≈ 7.8 pixels a cell at 0.9 m
     let mid = square.height.len() / 2 + (square.window.c1 - square.window.c0) / 2;
     let n = (0.01f64 * 250.0 / 0.895).powi(2);
@@ -257,7 +264,7 @@ fn a_flat_wall_seen_by_two_cameras_is_ingested_with_its_noise() {
     );
     assert!((square.height[mid] - 0.005).abs() < 5.0 * expected);
     // 1.3 m away and tilted 0.2 rad: fewer pixels a cell, σ ∝ range·√(cos incidence / cos off-axis)
-    let far = ingest(&scans[1].0, &scans[1].1, &g, &noise).unwrap();
+    let far = ingest(&points(&scans[1]), &scans[1].wall_from_camera, &g, &noise).unwrap();
     let median_sigma = |s: &ScanCells| {
         let mut v: Vec<f64> = s.sigma.iter().cloned().filter(|v| v.is_finite()).collect();
         median(&mut v)
@@ -303,9 +310,28 @@ fn a_flat_wall_seen_by_two_cameras_is_ingested_with_its_noise() {
     ] {
         assert!(e(merge(&scans, &g, &noise, &p)).starts_with(name), "{name}");
     }
-    let off = Isometry3::translation(5.0, 0.0, 0.9);
-    let bad = vec![scans[0].clone(), (scans[1].0.clone(), off)];
+    let off = Scan {
+        wall_from_camera: Isometry3::translation(5.0, 0.0, 0.9),
+        ..scans[1].clone()
+    };
+    let bad = vec![scans[0].clone(), off];
     assert!(e(merge(&bad, &g, &noise, &MergeParams::default())).starts_with("scan 1: no point"));
+    // points give the same as their depth image
+    let as_points: Vec<Scan> = scans
+        .iter()
+        .map(|s| Scan {
+            seen: Seen::Points(points(s)),
+            ..s.clone()
+        })
+        .collect();
+    let again = merge(&as_points, &g, &noise, &MergeParams::default()).unwrap();
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert!(bits(&again.height) == bits(&m.height) && again.count == m.count && again.planes == m.planes);
+    let short = Scan {
+        seen: Seen::Depth(vec![0.9; 5], c.clone()),
+        ..scans[0].clone()
+    };
+    assert!(e(merge(&[short], &g, &noise, &MergeParams::default())).starts_with("scan 0: depth image has 5 pixels"));
     assert!(e(merge(&scans, &g, &DepthNoise::NONE, &MergeParams::default())).contains("noise"));
     let small = Geometry::new(10, 10, 0.01, [0.0, 0.0]).unwrap();
     assert!(fuse(&small, std::slice::from_ref(&square), &MergeParams::default()).is_err());

@@ -5,9 +5,9 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArray
 use pyo3::prelude::*;
 
 use super::convert;
-use super::errors::value_error;
+use super::errors::{type_error, value_error};
 use super::sim::{self, PyElevationMap};
-use crate::merge::{self, MergeParams};
+use crate::merge::{self, MergeParams, Scan, Seen};
 use crate::sensing::{self, CameraModel, DepthNoise, Lens};
 use crate::Geometry;
 
@@ -318,20 +318,20 @@ pub fn render_depth<'py>(
     PyArray1::from_vec(py, depth).reshape([cam.height, cam.width])
 }
 
-/// The stations' scans of one wall merged on its grid (see ``rust/merge.rs``):
-/// ``points`` per scan its (n, 3) points in its camera's frame, ``poses`` per scan the
-/// camera's pose on the wall (4x4 wall_from_camera); ``sigma`` and ``quantum`` the
-/// camera's depth noise. Returns (ElevationMap with the unseen cells filled from their
-/// neighbours, heights with NaN unseen, scans used per cell (uint32), planes (scans, 3)
-/// removed, spread, sigma), the grids of ``shape``.
+/// The stations' scans of one wall merged on its grid (see ``rust/merge.rs``): each
+/// scan is ``(depth, camera, pose)`` (a float depth image, metres, NaN invalid, with its
+/// CameraModel) or ``(points, None, pose)`` ((n, 3) points in the camera's frame), with
+/// ``pose`` the camera's on the wall (4x4 wall_from_camera); ``sigma`` and ``quantum``
+/// the camera's depth noise. Returns (ElevationMap with the unseen cells filled from
+/// their neighbours, heights with NaN unseen, scans used per cell (uint32), planes
+/// (scans, 3) removed, spread, sigma), the grids of ``shape``.
 #[pyfunction]
-#[pyo3(signature = (points, poses, resolution, origin, shape, sigma, quantum, k = MergeParams::DEFAULT.k,
-                    reference = None, iterations = MergeParams::DEFAULT.iterations, align = MergeParams::DEFAULT.align))]
+#[pyo3(signature = (scans, resolution, origin, shape, sigma, quantum, k = MergeParams::DEFAULT.k, reference = None,
+                    iterations = MergeParams::DEFAULT.iterations, align = MergeParams::DEFAULT.align))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn merge_scans<'py>(
     py: Python<'py>,
-    points: &Bound<'py, PyAny>,
-    poses: &Bound<'py, PyAny>,
+    scans: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = convert::resolution)] resolution: f64,
     #[pyo3(from_py_with = convert::origin)] origin: (f64, f64),
     #[pyo3(from_py_with = convert::shape)] shape: (i64, i64),
@@ -349,27 +349,36 @@ pub fn merge_scans<'py>(
     Bound<'py, PyArray2<f64>>,
     Bound<'py, PyArray2<f64>>,
 )> {
-    let list = |obj: &Bound<'py, PyAny>, name: &str| -> PyResult<Vec<Bound<'py, PyAny>>> {
-        if obj.is_instance_of::<pyo3::types::PyString>() {
-            return Err(super::errors::type_error(format!("{name} must be a list, got str")));
-        }
-        obj.try_iter()
-            .map_err(|_| super::errors::type_error(format!("{name} must be a list, got {}", convert::type_name(obj))))?
-            .collect()
+    let refuse = || {
+        type_error(format!(
+            "scans must be a list of (depth, camera, pose) or (points, None, pose), got {}",
+            convert::type_name(scans)
+        ))
     };
-    let (points, poses) = (list(points, "points")?, list(poses, "poses")?);
-    if points.len() != poses.len() {
-        return Err(value_error(format!(
-            "points holds {} scans but poses {}",
-            points.len(),
-            poses.len()
-        )));
+    if scans.is_instance_of::<pyo3::types::PyString>() {
+        return Err(refuse());
     }
-    let mut scans = Vec::with_capacity(points.len());
-    for (i, (p, pose)) in points.iter().zip(&poses).enumerate() {
-        let a = columns(p, &format!("points[{i}]"), 3)?;
-        let pts: Vec<[f64; 3]> = a.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
-        scans.push((pts, convert::pose(pose, &format!("poses[{i}]"))?));
+    let items: Vec<Bound<'py, PyAny>> = scans.try_iter().map_err(|_| refuse())?.collect::<PyResult<_>>()?;
+    let mut core = Vec::with_capacity(items.len());
+    for (i, item) in items.iter().enumerate() {
+        let (data, cam, pose): (Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>) =
+            item.extract().map_err(|_| {
+                type_error(format!(
+                    "scans[{i}] must be (depth, camera, pose) or (points, None, pose)"
+                ))
+            })?;
+        let seen = if cam.is_none() {
+            let a = columns(&data, &format!("scans[{i}] points"), 3)?;
+            Seen::Points(a.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
+        } else {
+            let cam = camera(&cam)?;
+            let d = depth_array(&data, &cam.inner)?;
+            Seen::Depth(d.as_array().iter().cloned().collect(), cam.inner.clone())
+        };
+        core.push(Scan {
+            seen,
+            wall_from_camera: convert::pose(&pose, &format!("scans[{i}] pose"))?,
+        });
     }
     let reference = reference
         .filter(|r| !r.is_none())
@@ -388,18 +397,18 @@ pub fn merge_scans<'py>(
         align,
     };
     let (m, map) = py.detach(|| -> crate::Result<_> {
-        let m = merge::merge(&scans, &grid, &noise, &params)?;
+        let m = merge::merge(&core, &grid, &noise, &params)?;
         let map = m.elevation_map(&grid)?;
         Ok((m, map))
     })?;
-    let grid2 = |v: Vec<f64>| PyArray1::from_vec(py, v).reshape([grid.rows, grid.cols]);
+    let on_grid = |v: Vec<f64>| PyArray1::from_vec(py, v).reshape([grid.rows, grid.cols]);
     let planes = m.planes.len();
     Ok((
         PyElevationMap { inner: map },
-        grid2(m.height)?,
+        on_grid(m.height)?,
         PyArray1::from_vec(py, m.count).reshape([grid.rows, grid.cols])?,
         PyArray1::from_vec(py, m.planes.into_iter().flatten().collect()).reshape([planes, 3])?,
-        grid2(m.spread)?,
-        grid2(m.sigma)?,
+        on_grid(m.spread)?,
+        on_grid(m.sigma)?,
     ))
 }
