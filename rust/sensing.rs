@@ -271,7 +271,7 @@ impl CameraModel {
             .collect()
     }
 
-    fn check_image(&self, len: usize, what: &str) -> Result<()> {
+    pub(crate) fn check_image(&self, len: usize, what: &str) -> Result<()> {
         if len != self.width * self.height {
             return Err(sensing_error(format!(
                 "{what} has {len} pixels but the camera is {} x {} ({} pixels)",
@@ -292,8 +292,13 @@ pub fn depth_to_points(
     surface_from_camera: &Isometry3<f64>,
 ) -> Result<Vec<[f64; 3]>> {
     camera.check_image(depth.len(), "depth image")?;
-    let rays = camera.rays();
-    Ok(depth
+    Ok(points_on_rays(depth, &camera.rays(), surface_from_camera))
+}
+
+/// As [`depth_to_points`] with the camera's rays ([`CameraModel::rays`]) given: several
+/// images of one camera share them (finding a ray is most of the work).
+pub(crate) fn points_on_rays(depth: &[f64], rays: &[[f64; 2]], surface_from_camera: &Isometry3<f64>) -> Vec<[f64; 3]> {
+    depth
         .par_iter()
         .zip(rays.par_iter())
         .filter(|(z, r)| z.is_finite() && **z > 0.0 && r[0].is_finite())
@@ -301,7 +306,7 @@ pub fn depth_to_points(
             let p = surface_from_camera * Point3::new(r[0] * z, r[1] * z, z);
             [p.x, p.y, p.z]
         })
-        .collect())
+        .collect()
 }
 
 /// Per cell of `grid` the median height of the points that fall in it, and whether any
@@ -341,24 +346,29 @@ pub fn bin_median(points: &[[f64; 3]], grid: &Geometry) -> Result<(Vec<f64>, Vec
         if s.is_empty() {
             continue;
         }
-        let m = s.len() / 2;
-        let (_, hi, _) = s.select_nth_unstable_by(m, f64::total_cmp);
-        let hi = *hi;
-        elevation[i] = if s.len() % 2 == 1 {
-            hi
-        } else {
-            (s[..m].iter().cloned().fold(f64::NEG_INFINITY, f64::max) + hi) / 2.0
-        };
+        elevation[i] = median(s);
         measured[i] = true;
     }
     fill_holes(&mut elevation, &measured, rows, cols);
     Ok((elevation, measured))
 }
 
+/// The median of a non-empty slice (reordered), the mean of the middle two for an even count.
+pub(crate) fn median(s: &mut [f64]) -> f64 {
+    let m = s.len() / 2;
+    let (_, hi, _) = s.select_nth_unstable_by(m, f64::total_cmp);
+    let hi = *hi;
+    if s.len() % 2 == 1 {
+        hi
+    } else {
+        (s[..m].iter().cloned().fold(f64::NEG_INFINITY, f64::max) + hi) / 2.0
+    }
+}
+
 /// Fills the cells not in `known` in layers outwards from the known ones, breadth
 /// first: each layer is the unknown neighbours of the cells filled just before, each
 /// cell the mean of its 8-neighbours known before its layer. Linear in the grid.
-fn fill_holes(values: &mut [f64], known: &[bool], rows: usize, cols: usize) {
+pub(crate) fn fill_holes(values: &mut [f64], known: &[bool], rows: usize, cols: usize) {
     let neighbours = |i: usize| {
         let (r, c) = ((i / cols) as i64, (i % cols) as i64);
         (-1i64..=1)
@@ -426,6 +436,12 @@ impl DepthNoise {
         max_incidence: std::f64::consts::FRAC_PI_2,
         seed: 0,
     };
+
+    /// The variance of one pixel's depth: the Gaussian noise and the quantisation's
+    /// q²/12 (the noise dithers it, so it averages down like noise).
+    pub fn pixel_variance(&self) -> f64 {
+        self.sigma * self.sigma + self.quantum * self.quantum / 12.0
+    }
 
     /// sigma and quantum finite and ≥ 0, dropout in [0, 1], max_incidence in [0, π/2].
     pub fn validate(&self) -> Result<()> {

@@ -5,8 +5,9 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArray
 use pyo3::prelude::*;
 
 use super::convert;
-use super::errors::value_error;
+use super::errors::{type_error, value_error};
 use super::sim::{self, PyElevationMap};
+use crate::merge::{self, MergeParams, Scan, Seen};
 use crate::sensing::{self, CameraModel, DepthNoise, Lens};
 use crate::Geometry;
 
@@ -315,4 +316,99 @@ pub fn render_depth<'py>(
     let map = &elevation_map.inner;
     let depth = py.detach(|| sensing::render_depth(cam, &pose, map, &noise))?;
     PyArray1::from_vec(py, depth).reshape([cam.height, cam.width])
+}
+
+/// The stations' scans of one wall merged on its grid (see ``rust/merge.rs``): each
+/// scan is ``(depth, camera, pose)`` (a float depth image, metres, NaN invalid, with its
+/// CameraModel) or ``(points, None, pose)`` ((n, 3) points in the camera's frame), with
+/// ``pose`` the camera's on the wall (4x4 wall_from_camera); ``sigma`` and ``quantum``
+/// the camera's depth noise. Returns (ElevationMap with the unseen cells filled from
+/// their neighbours, heights with NaN unseen, scans used per cell (uint32), planes
+/// (scans, 3) removed, spread, sigma), the grids of ``shape``.
+#[pyfunction]
+#[pyo3(signature = (scans, resolution, origin, shape, sigma, quantum, k = MergeParams::DEFAULT.k, reference = None,
+                    iterations = MergeParams::DEFAULT.iterations, align = MergeParams::DEFAULT.align))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+pub fn merge_scans<'py>(
+    py: Python<'py>,
+    scans: &Bound<'py, PyAny>,
+    #[pyo3(from_py_with = convert::resolution)] resolution: f64,
+    #[pyo3(from_py_with = convert::origin)] origin: (f64, f64),
+    #[pyo3(from_py_with = convert::shape)] shape: (i64, i64),
+    #[pyo3(from_py_with = convert::sigma)] sigma: f64,
+    #[pyo3(from_py_with = convert::quantum)] quantum: f64,
+    #[pyo3(from_py_with = convert::k)] k: f64,
+    reference: Option<&Bound<'py, PyAny>>,
+    #[pyo3(from_py_with = convert::iterations)] iterations: usize,
+    #[pyo3(from_py_with = convert::align)] align: bool,
+) -> PyResult<(
+    PyElevationMap,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<u32>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+)> {
+    let refuse = || {
+        type_error(format!(
+            "scans must be a list of (depth, camera, pose) or (points, None, pose), got {}",
+            convert::type_name(scans)
+        ))
+    };
+    if scans.is_instance_of::<pyo3::types::PyString>() {
+        return Err(refuse());
+    }
+    let items: Vec<Bound<'py, PyAny>> = scans.try_iter().map_err(|_| refuse())?.collect::<PyResult<_>>()?;
+    let mut core = Vec::with_capacity(items.len());
+    for (i, item) in items.iter().enumerate() {
+        let (data, cam, pose): (Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>) =
+            item.extract().map_err(|_| {
+                type_error(format!(
+                    "scans[{i}] must be (depth, camera, pose) or (points, None, pose)"
+                ))
+            })?;
+        let seen = if cam.is_none() {
+            let a = columns(&data, &format!("scans[{i}] points"), 3)?;
+            Seen::Points(a.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
+        } else {
+            let cam = camera(&cam)?;
+            let d = depth_array(&data, &cam.inner)?;
+            Seen::Depth(d.as_array().iter().cloned().collect(), cam.inner.clone())
+        };
+        core.push(Scan {
+            seen,
+            wall_from_camera: convert::pose(&pose, &format!("scans[{i}] pose"))?,
+        });
+    }
+    let reference = reference
+        .filter(|r| !r.is_none())
+        .map(|r| convert::count(r, "reference"))
+        .transpose()?;
+    let grid = geometry(resolution, origin, shape)?;
+    let noise = DepthNoise {
+        sigma,
+        quantum,
+        ..DepthNoise::NONE
+    };
+    let params = MergeParams {
+        k,
+        reference,
+        iterations,
+        align,
+    };
+    let (m, map) = py.detach(|| -> crate::Result<_> {
+        let m = merge::merge(&core, &grid, &noise, &params)?;
+        let map = m.elevation_map(&grid)?;
+        Ok((m, map))
+    })?;
+    let on_grid = |v: Vec<f64>| PyArray1::from_vec(py, v).reshape([grid.rows, grid.cols]);
+    let planes = m.planes.len();
+    Ok((
+        PyElevationMap { inner: map },
+        on_grid(m.height)?,
+        PyArray1::from_vec(py, m.count).reshape([grid.rows, grid.cols])?,
+        PyArray1::from_vec(py, m.planes.into_iter().flatten().collect()).reshape([planes, 3])?,
+        on_grid(m.spread)?,
+        on_grid(m.sigma)?,
+    ))
 }
