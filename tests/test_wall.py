@@ -146,6 +146,9 @@ def test_the_simulated_real_world_path_trowels_each_station_in_its_window(small)
     assert r.regions["reachable"].metrics.completed_area > plastr.Simulator(scene).metrics().completed_area
     assert r.ledger.lost > 0, "the world's fill falls off"
     assert abs(r.ledger.balance) < 0.02 * r.ledger.initial, r.ledger
+    # the survey: every station's scan merged into one map, whose target the stations plan for
+    assert r.survey["covered"] > 0.99
+    assert r.survey["rmse_mm"] < 1.0 and abs(r.survey["target_error_mm"]) < 0.5, r.survey
 
 
 def test_the_report_and_the_command_line(tmp_path, small, strips_run, capsys):

@@ -22,7 +22,7 @@ from typing import Any, Callable, List, Optional, Sequence
 import numpy as np
 import numpy.typing as npt
 
-from . import _core, calibration
+from . import _args, _core, calibration
 from ._core import ElevationMap, Metrics, Model, Simulator, Sweep, SweepResult
 from .episode import Episode, play
 from .errors import InvalidTypeError, InvalidValueError
@@ -147,11 +147,22 @@ class Belief:
     and the robot's (:mod:`plastr.trowel`) both run on it; :meth:`resume` rebuilds it
     after a crash from what was saved, planning on from a new measurement."""
 
-    def __init__(self, first: ElevationMap, template: Scene, loop: Loop, model: Optional[Model] = None) -> None:
+    def __init__(
+        self,
+        first: ElevationMap,
+        template: Scene,
+        loop: Loop,
+        model: Optional[Model] = None,
+        target: Optional[float] = None,
+    ) -> None:
         if not isinstance(loop, Loop):
             raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
         self.loop = loop
-        self.planned_on = Scene(first, template.work_area, template.trowel, template.nu)
+        nu = template.nu
+        if target is not None:  # a station of a whole wall: the wall's target, not its own (eq. 3)
+            mean = Scene(first, template.work_area, template.trowel, 0.0)
+            nu = (mean.target_height - _args.real(target, "target")) * mean.work_cells * first.resolution**2
+        self.planned_on = Scene(first, template.work_area, template.trowel, nu)
         self.sim = Simulator(self.planned_on, model=model)
         self.fusion = self._fusion(first)
         self.pairs: List[calibration.Pair] = []
@@ -257,16 +268,19 @@ def closed_loop(
     on_sweep: Optional[OnSweep] = None,
     model: Optional[Model] = None,
     loop: Optional[Loop] = None,
+    target: Optional[float] = None,
 ) -> Episode:
     """The loop of :func:`run_closed_loop` on ``world`` (``loop`` None: ``Loop.plain()``);
     ``on_sweep`` is told of every executed sweep (how :func:`record`
-    collects its pairs)."""
+    collects its pairs). ``target``: the target height to plan for (a station of a
+    whole wall: the wall's, from its survey) instead of the one the first measurement
+    and the scene's ν fix."""
     loop = loop or Loop.plain()
     if not isinstance(loop, Loop):
         raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
     planner = finishing(planner, loop)
     # the target is fixed by the first measurement, as on the robot
-    belief = Belief(world.measure(frames), world.scene, loop, model)
+    belief = Belief(world.measure(frames), world.scene, loop, model, target)
     gauged = [belief.gauge()]
 
     def execute(sweep: Sweep) -> SweepResult:

@@ -46,7 +46,7 @@ from .loop import Loop, closed_loop
 from .robot import Robot, trowel_tool
 from .safety import Envelope
 from .scene import Scene
-from .sensing import looking_at
+from .sensing import Scan, looking_at, median_depth, merge_scans
 from .stations import (
     OVERLAP,
     Base,
@@ -231,6 +231,9 @@ class WallRun:
     seconds: Dict[str, float]
     time_model: TimeModel
     simulator: Simulator = field(repr=False)
+    #: In the simulated real world: the survey's target error (mm), its map's RMSE
+    #: against the wall (mm) and the share of the wall it saw.
+    survey: Dict[str, float] = field(default_factory=dict)
     #: The wall after each visit (with ``snapshots``), for the pictures.
     states: List[ElevationMap] = field(repr=False, default_factory=list)
 
@@ -256,6 +259,7 @@ class WallRun:
             "minutes_per_m2": self.minutes_per_m2,
             "seconds": dict(self.seconds),
             "time_model": self.time_model.to_json(),
+            "survey": dict(self.survey),
             "regions": {k: r.to_json() for k, r in self.regions.items()},
             "ledger": self.ledger.to_json(),
             "visits": [v.to_json() for v in self.visits],
@@ -313,6 +317,8 @@ class _Truth:
         self.scene, self.world, self.loop = scene, world, loop or Loop()
         self.model = model
         self.sim = Simulator(scene, model=None if world is not None else model)
+        self.target: Optional[float] = None  # the target the planners plan for (the survey's)
+        self.survey: Dict[str, float] = {}
         self.lost = 0.0  # the worlds' plaster lost (spilled, fallen off), m³
         self.trowel = 0.0  # left on the blade at the end of a station visit, m³
 
@@ -338,13 +344,34 @@ class _Truth:
         window = _window(sim, area, self.scene.trowel)
         w = World(_scene(sim, window, area), spec=self.world, seed=seed, camera_pose=_camera(area))
         before = w.ledger()
-        ep = closed_loop(_Landed(w, registration), agent, actions, model=self.model, loop=self.loop)  # type: ignore[arg-type]
+        ep = closed_loop(_Landed(w, registration), agent, actions, model=self.model, loop=self.loop, target=self.target)  # type: ignore[arg-type]
         after = w.ledger()
         self.lost += (after.spilled - before.spilled) + w.lost  # spilled, and fill that fell off
         self.trowel += after.buffer
         _write_back(sim, window, w.elevation)
         seen = ep.measured_metrics[-1].completed_area if ep.measured_metrics else math.nan
         return ep.results, ep.plan_seconds, sim.metrics(), ep.actions_used < actions, seen
+
+    def survey_wall(self, plan: StationPlan, seed: int) -> None:
+        """Before the first station: every station's camera scans the wall, the scans
+        merged into one map (:func:`plastr.sensing.merge_scans`) whose eq. 3 target
+        every station then plans for, so the seams meet on the wall as measured."""
+        assert self.world is not None
+        w = World(self.scene, spec=self.world, seed=seed)
+        scans = [
+            Scan(pose=_camera(s.area), depth=median_depth(w.sense(1, camera_pose=_camera(s.area))), camera=w.camera)
+            for s in plan.stations
+        ]
+        em = self.scene.elevation_map
+        merged = merge_scans(scans, em.resolution, em.origin, em.shape)
+        self.target = Scene(merged.elevation_map, self.scene.work_area, self.scene.trowel, self.scene.nu).target_height
+        seen = merged.covered
+        error = merged.heights[seen] - em.data[seen]
+        self.survey = {
+            "target_error_mm": (self.target - self.scene.target_height) * 1e3,
+            "rmse_mm": float(np.sqrt(np.mean(error**2))) * 1e3,
+            "covered": float(seen.mean()),
+        }
 
     def finished(self, agent: Any, area: Tuple[float, float, float, float]) -> bool:
         """Whether the planner calls the station finished, on the wall as the truth
@@ -391,6 +418,8 @@ def trowel_wall(
     if loop is None:  # each planner in the loop it was made for, as experiments run them
         loop = Loop.plain() if PlannerName(planner).paper_loop else Loop()
     truth = _Truth(scene, model, world, loop)
+    if world is not None:
+        truth.survey_wall(plan, _mix(seed, 1 << 20))
     masks = regions(truth.sim, plan)
     initial = truth.sim.ledger().total
     agent = make_planner(planner, seed, threads)
@@ -483,6 +512,7 @@ def trowel_wall(
         seconds=seconds,
         time_model=time_model,
         simulator=sim,
+        survey=truth.survey,
         states=states,
     )
 
