@@ -145,7 +145,7 @@ def test_the_simulated_real_world_path_trowels_each_station_in_its_window(small)
     # the window's truth was written back into the whole wall: it changed where the stations worked
     assert r.regions["reachable"].metrics.completed_area > plastr.Simulator(scene).metrics().completed_area
     assert r.ledger.lost > 0, "the world's fill falls off"
-    assert abs(r.ledger.balance) < 0.02 * r.ledger.initial, r.ledger
+    assert abs(r.ledger.balance) < 1e-9 * r.ledger.initial, r.ledger
     # the survey: every station's scan merged into one map, whose target the stations plan for
     assert r.survey["covered"] > 0.99
     assert r.survey["rmse_mm"] < 1.0 and abs(r.survey["target_error_mm"]) < 0.5, r.survey
@@ -222,7 +222,9 @@ def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_p
     assert len(eps) == 1 and any("done before" in s for s in said), said
     assert all(r["status"] in wall_robot.DONE for r in wall_robot.summary(out)["stations"])
     # the wall changed where each station worked, and a rerun refuses other settings
-    assert not np.array_equal(np.load(out / wall_robot.WALL_STATE), scene.elevation_map.data)
+    with np.load(out / wall_robot.WALL_STATE) as saved:
+        assert sorted(saved["stations"].tolist()) == list(range(plan.count))
+        assert not np.array_equal(saved["elevation"], scene.elevation_map.data)
     with pytest.raises(ExperimentError, match="another wall run"):
         wall_robot.trowel_wall_on_robot(plan, out, "sim", scene=scene, actions_per_m2=5.0, say=said.append)
     with pytest.raises(ExperimentError, match="cell"):

@@ -22,7 +22,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -78,13 +78,15 @@ def run_wall_job(job: WallJob, threads: int = 1) -> Dict[str, Any]:
     run = trowel_wall(
         scene, plan, job.planner, seed=seed, threads=threads, actions_per_m2=job.settings["actions_per_m2"], world=world
     )
+    # the job's planner name keys the record (the run's is the planner's own spelling)
     return {
+        **run.to_json(),
         "wall": job.wall,
         "source": job.source,
         "planner": job.planner,
+        "planner_name": run.planner,
         "stations": len(plan.stations),
         "fewest": plan.fewest,
-        **run.to_json(),
     }
 
 
@@ -189,7 +191,7 @@ def _region(r: Dict[str, Any], name: str, key: str, scale: float = 1.0) -> float
 
 
 #: The columns of ``walls.csv``: (header, how a record gives it).
-COLUMNS = (
+COLUMNS: Tuple[Tuple[str, Callable[[Dict[str, Any]], Any]], ...] = (
     ("wall", lambda r: r["wall"]),
     ("planner", lambda r: r["planner"]),
     ("stations", lambda r: r["stations"]),

@@ -19,8 +19,8 @@ from .experiment import DEFAULT_PLANNERS, SETTINGS, run_experiment
 from .loop import Loop
 from .planners import PLANNERS, is_planner
 from .records import EPISODES, Record, StateMetrics
+from .wall_cli import DEMO_PLANNERS
 
-DEMO_PLANNERS = "strips,plastr"
 DEMO_OUT = "plastr-demo"
 
 
@@ -677,7 +677,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     ce.add_argument("--contact-force", type=float, default=None, help="the blade's normal force, N (default 20)")
     from .wall_cli import add_parsers as add_wall_parsers
 
-    add_wall_parsers(sub)
+    add_wall_parsers(sub)  # plastr wall plan / run / study
     args = parser.parse_args(argv)
     try:
         if args.command == "trowel":
@@ -699,7 +699,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         if args.command == "wall":
             from . import wall_cli
 
-            return wall_cli.command(args)
+            return wall_cli.command(args, cell_command)
         if args.command == "demo" and args.wall:
             from . import wall_cli
 

@@ -17,7 +17,7 @@ those imports the other.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Callable, List, Optional, Sequence
+from typing import Any, Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -158,11 +158,12 @@ class Belief:
         if not isinstance(loop, Loop):
             raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
         self.loop = loop
-        nu = template.nu
-        if target is not None:  # a station of a whole wall: the wall's target, not its own (eq. 3)
-            mean = Scene(first, template.work_area, template.trowel, 0.0)
-            nu = (mean.target_height - _args.real(target, "target")) * mean.work_cells * first.resolution**2
-        self.planned_on = Scene(first, template.work_area, template.trowel, nu)
+        if target is None:
+            self.planned_on = Scene(first, template.work_area, template.trowel, template.nu)
+        else:  # a station of a whole wall: the wall's target, not its own
+            self.planned_on = Scene.with_target(
+                first, template.work_area, template.trowel, _args.real(target, "target")
+            )
         self.sim = Simulator(self.planned_on, model=model)
         self.fusion = self._fusion(first)
         self.pairs: List[calibration.Pair] = []
@@ -269,18 +270,23 @@ def closed_loop(
     model: Optional[Model] = None,
     loop: Optional[Loop] = None,
     target: Optional[float] = None,
+    work_area: Optional[Tuple[float, float, float, float]] = None,
 ) -> Episode:
     """The loop of :func:`run_closed_loop` on ``world`` (``loop`` None: ``Loop.plain()``);
     ``on_sweep`` is told of every executed sweep (how :func:`record`
     collects its pairs). ``target``: the target height to plan for (a station of a
     whole wall: the wall's, from its survey) instead of the one the first measurement
-    and the scene's ν fix."""
+    and the scene's ν fix; ``work_area``: where to plan within the scene's (a station's
+    area in a window of the wall: what leaves it but stays in the scene's is not
+    lost)."""
     loop = loop or Loop.plain()
     if not isinstance(loop, Loop):
         raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
     planner = finishing(planner, loop)
     # the target is fixed by the first measurement, as on the robot
     belief = Belief(world.measure(frames), world.scene, loop, model, target)
+    if work_area is not None:
+        belief.sim.work_area = work_area
     gauged = [belief.gauge()]
 
     def execute(sweep: Sweep) -> SweepResult:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import zipfile
-from typing import IO, Optional, Tuple, Union, cast
+from typing import IO, Any, Optional, Tuple, Union, cast
 
 import numpy as np
 
@@ -43,6 +43,17 @@ class Scene(_core.Scene):
     """A wall to trowel: the initial :class:`ElevationMap`, the work area
     ``(x0, y0, x1, y1)`` in metres (the whole map when ``None``), the :class:`Trowel`
     and ν (m³) of eq. 3, which sets ``target_height``."""
+
+    @classmethod
+    def with_target(
+        cls, elevation_map: _core.ElevationMap, work_area: Any, trowel: "_core.Trowel", target: float
+    ) -> "Scene":
+        """The scene of ``elevation_map`` and ``work_area`` whose target height is
+        ``target`` (eq. 3 solved for ν): a station, or a window, of a whole wall that
+        must meet the wall's target plane."""
+        mean = cls(elevation_map, work_area, trowel, 0.0)  # its target: the work area's mean height
+        nu = (mean.target_height - float(target)) * mean.work_cells * elevation_map.resolution**2
+        return cls(elevation_map, work_area, trowel, nu)
 
     @classmethod
     def load(cls, path: PathLike, trowel: "_core.Trowel | None" = None) -> "Scene":

@@ -10,7 +10,9 @@ budget: :data:`ACTIONS_PER_M2` actions per m² of station area, the paper's 20 a
 per 0.6 m² work area. A station's share is what it may use on its first visit; a
 planner that says its station is finished (``finished(sim)``) before its share is used
 leaves the rest to later visits: after the first pass, the stations it does not call
-finished are revisited (the nearest first), while budget is left.
+finished are revisited (the one with the most area left to finish first, then the
+nearest), while budget is left; a revisit the planner saw gain nothing ends that
+station's visits.
 
 At each station the base stands where it was placed, not where it was asked to go
 (:class:`plastr.stations.SimulatedBase`); the station is registered again and every
@@ -140,57 +142,67 @@ class Region:
 
 
 def regions(sim: Simulator, plan: StationPlan) -> Dict[str, npt.NDArray[np.bool_]]:
-    """The wall's cells as masks: ``"wall"`` (every cell), ``"reachable"`` (in some
-    station's work area), ``"interiors"`` (in exactly one), ``"bands"`` (in two or more:
-    the seams), ``"stranded"`` (in none). The cells of a work area are the simulator's
-    (:attr:`plastr.Simulator.work_cells`); the simulator's work area is put back."""
+    """The map's cells as masks: ``"wall"`` (the scene's work area: the wall),
+    ``"reachable"`` (in some station's work area), ``"interiors"`` (in exactly one),
+    ``"bands"`` (in two or more: the seams), ``"stranded"`` (on the wall, in none),
+    ``"outside"`` (on the map beyond the wall). The cells of an area are the
+    simulator's (:attr:`plastr.Simulator.work_cells`); its work area is put back."""
     keep = sim.work_area
     count = np.zeros(sim.elevation.shape, dtype=np.int32)
     try:
+        sim.work_area = sim.scene.work_area
+        wall = sim.work_cells
         for s in plan.stations:
             sim.work_area = s.area
             count += sim.work_cells
     finally:
         sim.work_area = keep
     return {
-        "wall": np.ones_like(count, dtype=bool),
+        "wall": wall,
         "reachable": count > 0,
         "interiors": count == 1,
         "bands": count > 1,
-        "stranded": count == 0,
+        "stranded": wall & (count == 0),
+        "outside": ~wall,
     }
 
 
 @dataclass(frozen=True)
 class WallLedger:
-    """Where the plaster went, m³: ``initial`` = ``reached`` (on the wall, in cells some
-    station reaches) + ``stranded`` (on the wall, in cells none reaches) + ``trowel``
-    (on the blade at the end) + ``lost`` (spilled off the blade or off the wall's
-    edges); ``balance`` is what that misses (float rounding)."""
+    """Where the plaster went, m³: ``initial`` (on the map at the start) = ``reached``
+    (in cells some station reaches) + ``stranded`` (on the wall, in cells none
+    reaches) + ``outside`` (on the map beyond the wall's edges: lost to the wall) +
+    ``trowel`` (on the blade at the end) + ``lost`` (spilled off the blade or off the
+    map; in the simulated real world also the fill that fell off); ``balance`` is what
+    that misses (float rounding)."""
 
     initial: float
     reached: float
     stranded: float
+    outside: float
     trowel: float
     lost: float
 
     @property
     def balance(self) -> float:
-        return self.initial - (self.reached + self.stranded + self.trowel + self.lost)
+        return self.initial - (self.reached + self.stranded + self.outside + self.trowel + self.lost)
 
     @property
     def stranded_share(self) -> float:
         return self.stranded / self.initial if self.initial > 0 else 0.0
 
-    def to_json(self) -> Dict[str, float]:
-        return {**{k: v * 1e6 for k, v in asdict(self).items()}, "units": "cm3", "stranded_share": self.stranded_share}  # type: ignore[dict-item]
+    def to_json(self) -> Dict[str, Any]:
+        out: Dict[str, Any] = {k: v * 1e6 for k, v in asdict(self).items()}
+        return {**out, "units": "cm3", "stranded_share": self.stranded_share}
 
 
 @dataclass(frozen=True)
 class Visit:
     """One station visit: the station, which visit of it, the actions used and their
-    distance (m), the planner's time (s), the station's area's metrics after it, where
-    the base stood (its placement error) and what registration left of it."""
+    distance (m), the planner's time (s), the station's area's true metrics after it
+    (their ``trowel_distance`` is the simulator's, 0 in the simulated real world, where
+    the window's world trowels: ``distance`` is the visit's), where the base stood (its
+    placement error) and what registration left of it."""
 
     station: int
     visit: int
@@ -339,12 +351,13 @@ class _Truth:
                 return sim.sweep(a, b)
 
             ep = play(agent, sim, actions, execute, sim.metrics)
-            after = sim.metrics()
-            return ep.results, ep.plan_seconds, after, ep.actions_used < actions, after.completed_area
+            done = sim.metrics()
+            return ep.results, ep.plan_seconds, done, ep.actions_used < actions, done.completed_area
         window = _window(sim, area, self.scene.trowel)
         w = World(_scene(sim, window, area), spec=self.world, seed=seed, camera_pose=_camera(area))
         before = w.ledger()
-        ep = closed_loop(_Landed(w, registration), agent, actions, model=self.model, loop=self.loop, target=self.target)  # type: ignore[arg-type]
+        landed = _Landed(w, registration)
+        ep = closed_loop(landed, agent, actions, model=self.model, loop=self.loop, target=self.target, work_area=area)  # type: ignore[arg-type]
         after = w.ledger()
         self.lost += (after.spilled - before.spilled) + w.lost  # spilled, and fill that fell off
         self.trowel += after.buffer
@@ -412,6 +425,10 @@ def trowel_wall(
         raise InvalidTypeError(f"plan must be a plastr.stations.StationPlan, got {type(plan).__name__}")
     if world is not None and not isinstance(world, WorldSpec):
         raise InvalidTypeError(f"world must be a plastr.world.WorldSpec, got {type(world).__name__}")
+    if not np.allclose(plan.wall, scene.work_area, rtol=0.0, atol=1e-9):
+        raise InvalidValueError(
+            f"plan is for the wall {plan.wall}, not this scene's wall (work area) {scene.work_area}"
+        )
     actions_per_m2 = _args.real(actions_per_m2, "actions_per_m2", positive=True)
     time_model = time_model or TimeModel()
     base = base if base is not None else SimulatedBase(seed, plan.base.placement_error)
@@ -432,6 +449,7 @@ def trowel_wall(
     where: Optional[Tuple[float, float]] = None
     left = budget
     done = [False] * len(plan.stations)
+    stuck = [False] * len(plan.stations)
     completed = [-math.inf] * len(plan.stations)  # as the planner saw it after its last visit
 
     def visit(k: int) -> None:
@@ -450,8 +468,8 @@ def trowel_wall(
         seconds["planning"] += planning
         seconds["sweeps"] += sum(time_model.sweep_seconds(r.length) for r in results)
         # a revisit that the planner saw gain nothing will not gain on the next either
-        stuck = n > 0 and not seen > completed[k]
-        done[k] = ended or finished is None or stuck
+        stuck[k] = n > 0 and not seen > completed[k]
+        done[k] = ended or finished is None
         completed[k] = seen
         v = Visit(
             station=k,
@@ -478,7 +496,7 @@ def trowel_wall(
         visited = [sum(v.station == k for v in visits) for k in range(len(plan.stations))]
         if world is None:  # a later neighbour may have undone a finished station's seam
             done = [d and truth.finished(agent, plan.stations[k].area) for k, d in enumerate(done)]
-        todo = [k for k in plan.order if not done[k] and visited[k] < MAX_VISITS]
+        todo = [k for k in plan.order if not (done[k] or stuck[k]) and visited[k] < MAX_VISITS]
         if not todo:
             break
         here = where or plan.stations[plan.order[0]].position
@@ -500,6 +518,7 @@ def trowel_wall(
         initial=initial,
         reached=sim.volume_in(masks["reachable"]),
         stranded=sim.volume_in(masks["stranded"]),
+        outside=sim.volume_in(masks["outside"]),
         trowel=led.buffer if world is None else truth.trowel,
         lost=led.spilled if world is None else truth.lost,
     )
@@ -553,15 +572,16 @@ def _window(sim: Simulator, area: Tuple[float, float, float, float], trowel: Any
 
 
 def _scene(sim: Simulator, window: Tuple[slice, slice], area: Tuple[float, float, float, float]) -> Scene:
-    """The window of the wall as it is now, as a scene whose work area is the station's
-    and whose target plane is the whole wall's (ν chosen so, eq. 3)."""
+    """The window of the wall as it is now, as a scene whose work area is the wall's
+    part in it (what a station pushes past its own area but not off the wall stays on
+    the wall) and whose target plane is the whole wall's."""
     e = sim.elevation_map()
     r, c = window
     ox, oy = e.origin
     sub = ElevationMap(e.data[r, c], e.resolution, (ox + c.start * e.resolution, oy + r.start * e.resolution))
-    flat = Scene(sub, area, sim.scene.trowel, 0.0)  # its target: the area's mean height
-    nu = (flat.target_height - sim.target_height) * flat.work_cells * e.resolution**2
-    return Scene(sub, area, sim.scene.trowel, nu)
+    a, w = sub.extent, sim.scene.work_area
+    part = (max(a[0], w[0]), max(a[1], w[1]), min(a[2], w[2]), min(a[3], w[3]))
+    return Scene.with_target(sub, part, sim.scene.trowel, sim.target_height)
 
 
 def _write_back(sim: Simulator, window: Tuple[slice, slice], data: npt.NDArray[np.float64]) -> None:

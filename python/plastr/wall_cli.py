@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any, List, Optional
+from typing import Any, Callable, List, Optional
 
 from . import scenarios
 from . import stations as plastr_stations
@@ -19,9 +19,10 @@ from .wall import ACTIONS_PER_M2, WallRun, station_plan, table, trowel_wall, wri
 
 __all__ = ["add_parsers", "command", "demo", "DEMO_WIDTH", "DEMO_HEIGHT", "DEMO_PLANNERS"]
 
+#: The planners the demos run by default (``plastr demo``, ``plastr demo --wall``).
+DEMO_PLANNERS = "strips,plastr"
 #: ``plastr demo --wall``'s wall, m.
 DEMO_WIDTH, DEMO_HEIGHT = 3.0, 2.5
-DEMO_PLANNERS = "strips,plastr"
 
 
 def _planners(text: str) -> List[str]:
@@ -38,7 +39,9 @@ def _planners(text: str) -> List[str]:
 
 def _wall_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default=None, metavar="FILE.npz", help="the wall as a scenario file (its map)")
-    p.add_argument("--seed", type=int, default=0, help="else a hand-applied wall of this seed (default 0)")
+    p.add_argument(
+        "--seed", type=int, default=0, help="else a hand-applied wall of this seed; the run's seed (default 0)"
+    )
     p.add_argument("--width", type=float, default=DEMO_WIDTH, help=f"its width, m (default {DEMO_WIDTH})")
     p.add_argument("--height", type=float, default=DEMO_HEIGHT, help=f"its height, m (default {DEMO_HEIGHT})")
     p.add_argument("--base", default=None, metavar="FILE.json", help="how the base moves (plastr.stations.Base JSON)")
@@ -113,7 +116,9 @@ def _say_plan(plan: plastr_stations.StationPlan) -> None:
     )
 
 
-def _run(scene: Scene, plan: plastr_stations.StationPlan, names: List[str], world: Any, per_m2: float) -> List[WallRun]:
+def _run(
+    scene: Scene, plan: plastr_stations.StationPlan, names: List[str], world: Any, per_m2: float, seed: int = 0
+) -> List[WallRun]:
     runs = []
     for name in names:
         print(f"\n{name}:")
@@ -126,7 +131,9 @@ def _run(scene: Scene, plan: plastr_stations.StationPlan, names: List[str], worl
                 flush=True,
             )
 
-        runs.append(trowel_wall(scene, plan, name, world=world, actions_per_m2=per_m2, progress=show, snapshots=True))
+        runs.append(
+            trowel_wall(scene, plan, name, seed=seed, world=world, actions_per_m2=per_m2, progress=show, snapshots=True)
+        )
     return runs
 
 
@@ -139,7 +146,9 @@ def _finish(out: Path, scene: Scene, plan: Any, runs: List[WallRun], pictures: b
     return 0
 
 
-def command(args: argparse.Namespace) -> int:
+def command(args: argparse.Namespace, cell_command: Optional[Callable[[argparse.Namespace], int]] = None) -> int:
+    """Runs ``plastr wall ...``; ``cell_command`` is ``plastr cell``'s (a robot's
+    stations are set up with it)."""
     if args.wall_command == "study":
         from .building import run_building
 
@@ -172,15 +181,20 @@ def command(args: argparse.Namespace) -> int:
     world = _world(args.world)
     plan = _plan(args, scene)
     if args.robot is not None:
-        return _on_robot(args, scene, plan, names)
+        return _on_robot(args, scene, plan, names, cell_command)
     _say_plan(plan)
-    runs = _run(scene, plan, names, world, args.actions_per_m2)
+    runs = _run(scene, plan, names, world, args.actions_per_m2, args.seed)
     return _finish(args.out, scene, plan, runs, not args.no_pictures, f"wall {scene.work_area}")
 
 
-def _on_robot(args: argparse.Namespace, scene: Scene, plan: plastr_stations.StationPlan, names: List[str]) -> int:
+def _on_robot(
+    args: argparse.Namespace,
+    scene: Scene,
+    plan: plastr_stations.StationPlan,
+    names: List[str],
+    cell_command: Optional[Callable[[argparse.Namespace], int]],
+) -> int:
     """``plastr wall run --robot``: the robot loop station by station (plastr.wall_robot)."""
-    from . import cli
     from .cell import Cell
     from .wall_robot import summary, trowel_wall_on_robot
 
@@ -195,7 +209,8 @@ def _on_robot(args: argparse.Namespace, scene: Scene, plan: plastr_stations.Stat
             robot=args.robot, camera=args.camera, out=str(path), frames=None, resolution=None,
             handle=None, payload=None, contact_force=None,
         )  # fmt: skip
-        cli.cell_command(ns)
+        assert cell_command is not None
+        cell_command(ns)
         return Cell.load(path)
 
     _say_plan(plan)
@@ -208,7 +223,7 @@ def _on_robot(args: argparse.Namespace, scene: Scene, plan: plastr_stations.Stat
         args.actions_per_m2,
         args.seed,
         scene=scene if args.robot == "sim" else None,
-        world=_world("real") if args.robot == "sim" else None,
+        world=_world("real") if args.robot == "sim" else None,  # the simulated robot's wall is a real world
         setup=None if args.robot == "sim" else setup,
         pictures=not args.no_pictures,
     )
@@ -228,5 +243,5 @@ def demo(out: Path, planners: str, pictures: bool, seed: int = 0) -> int:
         f"target height {scene.target_height * 1e3:.2f} mm"
     )
     _say_plan(plan)
-    runs = _run(scene, plan, names, None, ACTIONS_PER_M2)
+    runs = _run(scene, plan, names, None, ACTIONS_PER_M2, seed)
     return _finish(out, scene, plan, runs, pictures, f"{DEMO_WIDTH} m x {DEMO_HEIGHT} m wall")

@@ -23,12 +23,17 @@ With ``--robot sim`` the same runs on the simulated robot and camera: the wall i
 simulator of the whole wall (:class:`plastr.wall`'s), each station's simulated real
 world is the window of the wall it can touch with the whole wall's target, its cell
 the simulated cell of that window (no placement error: the simulated cell is the
-truth), and its truth is written back into the whole wall (``wall.npy``) after the
-station, so a resumed run meets the wall as it was left.
+truth), and its truth is written back into the whole wall (``wall.npz``, with the stations it holds)
+after the station, so a resumed run meets the wall as it was left. Each station's cell
+plans for the whole wall's target on the simulated robot; on a real arm each cell fixes
+its target from its own first measurement (the cell's ν), there being no survey of the
+whole wall, so the seams meet as closely as the stations' measurements agree.
 """
 
 from __future__ import annotations
 
+import hashlib
+import io
 import json
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional
@@ -43,15 +48,33 @@ from .errors import ExperimentError
 from .scene import Scene
 from .stations import ManualBase, SimulatedBase, StationPlan
 from .trowel import LoggedWorld
-from .wall import ACTIONS_PER_M2, _budget, _camera, _mix, _scene, _window, _write_back
+from .wall import ACTIONS_PER_M2, _area, _budget, _camera, _mix, _scene, _window, _write_back
 from .world import World, WorldSpec
 
 __all__ = ["WALL_RUN", "trowel_wall_on_robot", "summary"]
 
 WALL_RUN = "wall-run.json"
-WALL_STATE = "wall.npy"
+WALL_STATE = "wall.npz"
 #: A station run's statuses that end it (plastr.trowel): the rest are resumed.
 DONE = ("finished", "stopped")
+
+
+def _digest(scene: Scene) -> str:
+    """A fingerprint of a simulated wall: its map, work area, trowel and ν."""
+    h = hashlib.blake2b(digest_size=16)
+    em = scene.elevation_map
+    h.update(np.ascontiguousarray(em.data).tobytes())
+    h.update(
+        json.dumps([em.resolution, list(em.origin), list(scene.work_area), scene.trowel.as_dict(), scene.nu]).encode()
+    )
+    return h.hexdigest()
+
+
+def _save_wall(out: Path, truth: Simulator, stations: List[int]) -> None:
+    """The whole wall as the listed finished stations left it, written whole or not at all."""
+    buf = io.BytesIO()
+    np.savez(buf, elevation=truth.elevation, stations=np.asarray(stations, dtype=np.int64))
+    atomic_write(out / WALL_STATE, buf.getvalue())
 
 
 def _station_dir(out: Path, i: int) -> Path:
@@ -86,7 +109,8 @@ def trowel_wall_on_robot(
     trowel`` takes them (``sim``/``world``: the simulated robot on ``scene``, the whole
     wall, in ``world``, default ``WorldSpec()``). ``setup(i, path)`` sets station
     ``i``'s cell up at the station and saves it at ``path`` (on a real arm the caller's
-    ``plastr cell``); ``base`` places the base (default :class:`ManualBase`)."""
+    ``plastr cell``); ``base`` places the base (default :class:`ManualBase`). Returns
+    the episodes of the stations this call trowelled (not those done before)."""
     out = Path(out)
     sim_robot = robot == "sim"
     if sim_robot and scene is None:
@@ -101,6 +125,9 @@ def trowel_wall_on_robot(
         "robot": robot,
         "camera": camera or "world",
         "seed": seed,
+        # the wall itself: a resume must meet the same one
+        "wall": None if scene is None else _digest(scene),
+        "world": None if not sim_robot else (world or WorldSpec()).to_json(),
     }
     out.mkdir(parents=True, exist_ok=True)
     held = out / WALL_RUN
@@ -110,12 +137,15 @@ def trowel_wall_on_robot(
     else:
         atomic_write(held, (json.dumps(doc, indent=1) + "\n").encode())
     truth: Optional[Simulator] = None
+    written: List[int] = []  # the stations whose result the saved wall holds
     if sim_robot:
         assert scene is not None
         truth = Simulator(scene)
         if (out / WALL_STATE).exists():  # the wall as the last finished station left it
             em = scene.elevation_map
-            truth.observe(ElevationMap(np.load(out / WALL_STATE), em.resolution, em.origin))
+            with np.load(out / WALL_STATE) as saved:
+                truth.observe(ElevationMap(saved["elevation"], em.resolution, em.origin))
+                written = [int(v) for v in saved["stations"]]
     base = base if base is not None else (SimulatedBase(seed) if sim_robot else ManualBase())
     episodes = []
     for n, k in enumerate(plan.order):
@@ -123,10 +153,10 @@ def trowel_wall_on_robot(
         folder = _station_dir(out, n)
         run = folder / "run"
         status = _status(run)
-        if status in DONE:
+        if status in DONE and (truth is None or n in written):
             say(f"station {n + 1}/{plan.count}: done before")
             continue
-        share = _budget((station.area[2] - station.area[0]) * (station.area[3] - station.area[1]), actions_per_m2)
+        share = _budget(_area(station.area), actions_per_m2)
         folder.mkdir(parents=True, exist_ok=True)
         say(f"station {n + 1}/{plan.count}: area {tuple(round(v, 3) for v in station.area)} m, {share} actions")
         if status is None and not (folder / "cell.json").exists():
@@ -138,14 +168,22 @@ def trowel_wall_on_robot(
             sub = _scene(truth, window, station.area)
             spec = world or WorldSpec()
             w = LoggedWorld(World(sub, spec=spec, seed=_mix(seed, k), camera_pose=_camera(station.area)))
-            if status is not None:
+            if status is not None:  # its world as the run left it (a finished one: its result)
                 w = LoggedWorld.replayed(w.world, json.loads((run / tr.STATE_FILE).read_text()).get("world_log"))
-            cell = Cell.simulated(sub, w.camera_pose)
+            # the station's cell plans its area for the wall's target plane
+            nu = Scene.with_target(sub.elevation_map, station.area, sub.trowel, truth.target_height).nu
+            cell = Cell.simulated(sub, w.camera_pose, work_area=station.area, nu=nu)
         elif (folder / "cell.json").exists():
             cell = Cell.load(folder / "cell.json")
         else:
             assert setup is not None
             cell = setup(k, folder / "cell.json")
+        if status in DONE:  # finished, but stopped before the wall was saved: its result only
+            assert truth is not None and window is not None
+            _write_back(truth, window, w.elevation)
+            written.append(n)
+            _save_wall(out, truth, written)
+            continue
         arm, cam = tr.open_devices(robot, camera or "world", cell, world=w)
         try:
             if status is not None:
@@ -160,7 +198,8 @@ def trowel_wall_on_robot(
         episodes.append(ep)
         if truth is not None and window is not None:
             _write_back(truth, window, w.elevation)
-            np.save(out / WALL_STATE, truth.elevation)
+            written.append(n)
+            _save_wall(out, truth, written)
     return episodes
 
 

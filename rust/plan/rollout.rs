@@ -299,7 +299,8 @@ impl<'p> Rollouts<'p> {
         let phi = (self.phi0 + watch.phi) * 1e6;
         let spare = self.spare0 + watch.work_volume + (held - held0) - self.refill * watch.deficit;
         let shortfall = (self.spare0.min(0.0) - spare.min(0.0)).max(0.0) * 1e6;
-        let spared = lost.min(self.wall_spare0).min(self.spare0).max(0.0) * 1e6;
+        // the fill that fell off is free_fill's to refund, not this
+        let spared = (lost - fell_off * 1e-6).min(self.wall_spare0).min(self.spare0).max(0.0) * 1e6;
         sim.restore(&checkpoint, &watch.log);
         Eval {
             stage,
