@@ -17,6 +17,39 @@ pub struct Metrics {
     pub trowel_distance: f64,
 }
 
+/// The sums the metrics are made of, cell by cell: one walk for any set of cells.
+#[derive(Default)]
+struct Sums {
+    squares: f64,
+    done: usize,
+    cells: usize,
+}
+
+impl Sums {
+    #[inline(always)]
+    fn add(&mut self, g: f64, target: f64) {
+        let e = g - target;
+        self.squares += e * e;
+        self.done += usize::from(e.abs() <= COMPLETED_TOLERANCE);
+        self.cells += 1;
+    }
+
+    /// The metrics of the cells added, with V_norm = `volume` / `initial_volume`.
+    fn metrics(&self, volume: f64, initial_volume: f64, trowel_distance: f64) -> Metrics {
+        let n = self.cells as f64;
+        Metrics {
+            completed_area: self.done as f64 / n,
+            v_norm: if initial_volume != 0.0 {
+                volume / initial_volume
+            } else {
+                f64::NAN
+            },
+            rmse: (self.squares / n).sqrt(),
+            trowel_distance,
+        }
+    }
+}
+
 /// Evaluates `map` against the target plane `target`; `initial_volume` is Σ G_0 · ρ².
 pub fn evaluate(
     map: &ElevationMap,
@@ -25,28 +58,12 @@ pub fn evaluate(
     initial_volume: f64,
     trowel_distance: f64,
 ) -> Metrics {
-    let c = &work.cells;
     let data = map.data();
-    let (mut sq, mut done) = (0.0, 0usize);
-    for (_, row) in c.rows(map.geometry()) {
-        for &g in &data[row] {
-            let e = g - target;
-            sq += e * e;
-            done += usize::from(e.abs() <= COMPLETED_TOLERANCE);
-        }
+    let mut sums = Sums::default();
+    for (_, row) in work.cells.rows(map.geometry()) {
+        data[row].iter().for_each(|&g| sums.add(g, target));
     }
-    let n = c.count() as f64;
-    let volume = map.volume_in(c);
-    Metrics {
-        completed_area: done as f64 / n,
-        v_norm: if initial_volume != 0.0 {
-            volume / initial_volume
-        } else {
-            f64::NAN
-        },
-        rmse: (sq / n).sqrt(),
-        trowel_distance,
-    }
+    sums.metrics(map.volume_in(&work.cells), initial_volume, trowel_distance)
 }
 
 /// As [`evaluate`] over the cells of `mask` (row-major, the map's length) against the
@@ -58,19 +75,11 @@ pub fn evaluate_mask(
     target: f64,
     trowel_distance: f64,
 ) -> Option<Metrics> {
-    let (mut sq, mut done, mut n, mut volume, mut volume0) = (0.0, 0usize, 0usize, 0.0, 0.0);
+    let (mut sums, mut volume, mut volume0) = (Sums::default(), 0.0, 0.0);
     for ((&g, &g0), _) in map.data().iter().zip(initial.data()).zip(mask).filter(|(_, &m)| m) {
-        let e = g - target;
-        sq += e * e;
-        done += usize::from(e.abs() <= COMPLETED_TOLERANCE);
-        n += 1;
+        sums.add(g, target);
         volume += g;
         volume0 += g0;
     }
-    (n > 0).then(|| Metrics {
-        completed_area: done as f64 / n as f64,
-        v_norm: if volume0 != 0.0 { volume / volume0 } else { f64::NAN },
-        rmse: (sq / n as f64).sqrt(),
-        trowel_distance,
-    })
+    (sums.cells > 0).then(|| sums.metrics(volume, volume0, trowel_distance))
 }
