@@ -407,14 +407,9 @@ impl Simulator {
     pub fn volume_in(&self, mask: &[bool]) -> Result<f64> {
         let cells = self.map.data().len();
         count_within("mask cells", mask.len(), cells, cells)?;
-        let sum: f64 = self
-            .map
-            .data()
-            .iter()
-            .zip(mask)
-            .filter(|(_, &m)| m)
-            .map(|(g, _)| g)
-            .sum();
+        // a fold from +0: an empty sum of f64 is -0, which prints as "-0 %"
+        let data = self.map.data().iter().zip(mask).filter(|(_, &m)| m);
+        let sum = data.fold(0.0, |a, (g, _)| a + g);
         Ok(sum * self.map.geometry().cell_area())
     }
 
