@@ -983,8 +983,9 @@ def _station(station: Any) -> Station:
 class SimulatedBase:
     """A simulated base that lands off where it is sent: an offset uniform over the
     disc of radius ``placement_error[0]`` m and a rotation uniform in
-    ±``placement_error[1]`` rad (default: :class:`Base`'s), drawn from ``seed`` and the
-    station's index, so a station lands the same way on every run."""
+    ±``placement_error[1]`` rad (default: :class:`Base`'s), drawn from ``seed``, the
+    station's index and how often the base was sent there before: the same on every
+    run, and a new draw each time the base comes back to a station."""
 
     def __init__(self, seed: int = 0, placement_error: Optional[Tuple[float, float]] = None) -> None:
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -998,7 +999,8 @@ class SimulatedBase:
 
     def move_to(self, station: Station) -> Placement:
         s = _station(station)
-        rng = np.random.default_rng([self.seed, s.index])
+        before = sum(1 for t, _ in self.log if t.index == s.index)
+        rng = np.random.default_rng([self.seed, s.index] + ([before] if before else []))
         e, a = self.placement_error
         r, phi = e * math.sqrt(rng.random()), 2 * math.pi * rng.random()
         p = Placement(r * math.cos(phi), r * math.sin(phi), a * (2 * rng.random() - 1))
