@@ -229,3 +229,75 @@ def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_p
         wall_robot.trowel_wall_on_robot(plan, out, "sim", scene=scene, actions_per_m2=5.0, say=said.append)
     with pytest.raises(ExperimentError, match="cell"):
         wall_robot.trowel_wall_on_robot(plan, tmp_path / "ur", "ur://192.0.2.1", camera="realsense")
+
+
+def _plain(records):
+    """A study's records without the timings, which no two runs share."""
+    out = []
+    for r in records:
+        r = json.loads(json.dumps(r))
+        r.pop("seconds"), r.pop("minutes_per_m2")
+        for v in r["visits"]:
+            v.pop("plan_seconds")
+        out.append(r)
+    return sorted(out, key=lambda r: (r["wall"], r["planner"]))
+
+
+def test_a_building_study_on_ray_gives_the_local_results(tmp_path):
+    import os
+
+    if os.environ.get("PLASTR_REQUIRE_RAY") == "1":
+        import ray
+    else:
+        ray = pytest.importorskip("ray")
+    walls = tmp_path / "walls"
+    walls.mkdir()
+    for i in range(2):
+        scenarios.hand_applied(i, work_width=1.6, work_height=1.0, resolution=0.006).save(walls / f"w{i}.npz")
+    local = building.run_building(
+        tmp_path / "local", walls, ["strips", "plastr-no-free_fill"], actions_per_m2=3.0, workers=1, progress=False
+    )
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        on_ray = building.run_building(
+            tmp_path / "ray",
+            walls,
+            ["strips", "plastr-no-free_fill"],
+            actions_per_m2=3.0,
+            executor="ray",
+            progress=False,
+        )
+    finally:
+        ray.shutdown()
+    assert _plain(on_ray.records) == _plain(local.records)
+    # the job's planner name keys the records, however the planner spells its own
+    assert {r["planner"] for r in local.records} == {"strips", "plastr-no-free_fill"}
+    assert (
+        building.run_building(
+            tmp_path / "local", walls, ["strips", "plastr-no-free_fill"], actions_per_m2=3.0, workers=1, progress=False
+        ).ran
+        == 0
+    )
+
+
+def test_the_wall_demo(tmp_path, capsys):
+    assert main(["demo", "--wall", "--out", str(tmp_path / "demo")]) == 0
+    out = capsys.readouterr().out
+    assert "3.0 m x 2.5 m" in out and "| strips |" in out and "| plastr |" in out
+    written = {p.name for p in (tmp_path / "demo").iterdir()}
+    assert {
+        "report.md",
+        "stations.json",
+        "stations.png",
+        "before.png",
+        "after-plastr.png",
+        "after-strips.png",
+    } <= written
+    assert len(list((tmp_path / "demo" / "plastr").glob("station-*.png"))) >= 8
+
+
+def test_a_plan_for_another_wall_is_refused(small):
+    scene, _ = small
+    other = wall.station_plan((0.0, 0.0, 1.2, 1.0))
+    with pytest.raises(InvalidValueError, match="plan is for the wall"):
+        wall.trowel_wall(scene, other)
