@@ -198,7 +198,8 @@ class WallLedger:
 
 @dataclass(frozen=True)
 class Visit:
-    """One station visit: the station, which visit of it, the actions used and their
+    """One station visit: the station (its index in the plan's ``stations``; pictures
+    and printouts number stations in the plan's order), which visit of it, the actions used and their
     distance (m), the planner's time (s), the station's area's true metrics after it
     (their ``trowel_distance`` is the simulator's, 0 in the simulated real world, where
     the window's world trowels: ``distance`` is the visit's), where the base stood (its
@@ -680,7 +681,7 @@ def write_report(
             wall_figure(r.simulator.elevation_map(), h, whole, [], f"{r.planner}: after", areas, scale),
         )
         for i, (v, state) in enumerate(zip(r.visits, r.states)):
-            label = f"{r.planner}: station {v.station + 1}, visit {v.visit} ({v.actions} sweeps)"
+            label = f"{r.planner}: station {plan.order.index(v.station) + 1}, visit {v.visit} ({v.actions} sweeps)"
             sweeps = [Sweep(s[:2], s[2:]) for s in v.sweeps]
             put(
                 f"{p}/station-{i + 1:02d}.png",

@@ -125,8 +125,9 @@ def _run(
 
         def show(v: Any, name: str = name) -> None:
             m = v.metrics
+            n = plan.order.index(v.station) + 1  # numbered in the plan's order, as its picture numbers them
             print(
-                f"  station {v.station + 1:>2} (visit {v.visit}): {v.actions:>3} sweeps, {v.distance:6.2f} m, "
+                f"  station {n:>2} (visit {v.visit}): {v.actions:>3} sweeps, {v.distance:6.2f} m, "
                 f"completed {m.completed_area:.3f}, RMSE {m.rmse * 1e3:.3f} mm, planned in {v.plan_seconds:.1f} s",
                 flush=True,
             )
