@@ -59,7 +59,12 @@ def add_parsers(sub: Any) -> None:
     r.add_argument("--stations", default=None, metavar="FILE.json", help="a plan from plastr wall plan (else planned)")
     r.add_argument("--planners", default=DEMO_PLANNERS, help=f"comma-separated (default {DEMO_PLANNERS})")
     r.add_argument("--actions-per-m2", type=float, default=ACTIONS_PER_M2, help="budget per m² of station area")
-    r.add_argument("--world", choices=("sim", "real"), default="sim", help="the simulator, or the simulated real world")
+    r.add_argument(
+        "--world",
+        choices=("sim", "real"),
+        default="sim",
+        help="the simulator, or the simulated real world (with --robot sim always the latter)",
+    )
     r.add_argument(
         "--out", type=Path, required=True, help="report folder (on a robot: the wall run's, rerun to resume)"
     )
