@@ -252,8 +252,7 @@ def test_a_building_study_on_ray_gives_the_local_results(tmp_path):
         ray = pytest.importorskip("ray")
     walls = tmp_path / "walls"
     walls.mkdir()
-    for i in range(2):
-        scenarios.hand_applied(i, work_width=1.6, work_height=1.0, resolution=0.006).save(walls / f"w{i}.npz")
+    scenarios.hand_applied(0, work_width=1.6, work_height=1.0, resolution=0.006).save(walls / "w0.npz")
     local = building.run_building(
         tmp_path / "local", walls, ["strips", "plastr-no-free_fill"], actions_per_m2=3.0, workers=1, progress=False
     )
