@@ -473,3 +473,10 @@ def test_registration_refuses_bad_input():
         register_station(OFF, seed=-1)
     with pytest.raises(InvalidTypeError, match="rotation must be a real number"):
         Placement(rotation="1")
+
+
+def test_a_sliver_of_reachable_wall_still_counts_one_station():
+    # hypothesis found it: the lift's bounds leave a part 2e-16 m tall, which one station covers
+    r = _reach_of([(0.0, 0.0, 1.0, 1.0)])
+    plan = plan_stations((0.0, 1.0, 1.0, 2.0), r, Base(along=None, lift=(0.0, 2.220446049250313e-16)), 0.0)
+    assert plan.count == plan.fewest == plan.packing_bound == plan.area_bound == 1

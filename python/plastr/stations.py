@@ -880,7 +880,10 @@ def plan_stations(
                 layouts.append(_timed(turned, base, top_down))
     chosen = min(layouts, key=lambda p: (len(p["stations"]), p["base_time"]))
     largest = max(alone, key=lambda r: (r[2] - r[0]) * (r[3] - r[1]))
-    packing = {r: math.ceil(lx / (r[2] - r[0]) - _EPS) * math.ceil(ly / (r[3] - r[1]) - _EPS) for r in alone}
+    # at least one per axis: a part thinner than _EPS (a sliver the bounds leave) still takes a station
+    packing = {
+        r: max(1, math.ceil(lx / (r[2] - r[0]) - _EPS)) * max(1, math.ceil(ly / (r[3] - r[1]) - _EPS)) for r in alone
+    }
     banded = {r: _count(lx, r[2] - r[0], overlap) * _count(ly, r[3] - r[1], overlap) for r in alone}
     fewest_rect = min(alone, key=lambda r: packing[r])
     core = max((r[2] - r[0] - overlap) * (r[3] - r[1] - overlap) for r in alone)
@@ -905,7 +908,7 @@ def plan_stations(
             if r[2] - r[0] > _EPS and r[3] - r[1] > _EPS
         ),
         unreachable_area=max(0.0, wall_area - lx * ly),
-        area_bound=math.ceil(lx * ly / ((largest[2] - largest[0]) * (largest[3] - largest[1])) - _EPS),
+        area_bound=max(1, math.ceil(lx * ly / ((largest[2] - largest[0]) * (largest[3] - largest[1])) - _EPS)),
         packing_bound=fewest,
         fewest=fewest,
         fewest_with_overlap=with_overlap,
