@@ -3,9 +3,10 @@ value (the Rust bindings do the same in rust/python/convert.rs)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
-from typing import Any, Tuple
+from typing import Any, Dict, Mapping, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -77,3 +78,16 @@ def frames(value: Any, name: str = "frames") -> int:
     if not 1 <= value <= MAX_FRAMES:
         raise InvalidValueError(f"{name} must lie in 1..{MAX_FRAMES}, got {value}")
     return int(value)
+
+
+def fields_of(cls: Any, doc: Any, what: str, article: str = "a") -> Dict[str, Any]:
+    """``doc`` as the keyword arguments of dataclass ``cls`` (a JSON object's fields):
+    InvalidTypeError if it is not a mapping, InvalidValueError naming the fields
+    ``cls`` does not have (those left out keep their defaults)."""
+    if not isinstance(doc, Mapping):
+        raise InvalidTypeError(f"{article} {what} must be a dict, got {type(doc).__name__}")
+    known = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(doc) - known)
+    if unknown:
+        raise InvalidValueError(f"unknown {what} fields {unknown}; the fields are {sorted(known)}")
+    return dict(doc)

@@ -29,8 +29,7 @@ import numpy as np
 from . import stations as plastr_stations
 from ._files import atomic_write
 from .errors import ExperimentError, InvalidTypeError
-from .experiment import _Progress, _run_local, _run_ray, planner_seed, resolve_scenarios
-from .planners import PLANNERS, is_planner
+from .experiment import EXECUTORS, _Progress, _run_local, _run_ray, planner_names, planner_seed, resolve_scenarios
 from .records import load_scene
 from .report import mean_sd
 from .stations import OVERLAP
@@ -121,14 +120,9 @@ def run_building(
     (default one per core), or ``executor="ray"`` at ``address``. ``world``: trowel
     each wall in that simulated real world (:class:`plastr.world.WorldSpec`) through
     the closed loop, instead of in the simulator."""
-    names = list(dict.fromkeys(p.strip() for p in planners if p.strip()))
-    if not names:
-        raise ExperimentError("no planners given")
-    for n in names:
-        if not is_planner(n):
-            raise ExperimentError(f"unknown planner {n!r}; known: {', '.join(PLANNERS)}")
-    if executor not in ("local", "ray"):
-        raise ExperimentError(f"executor must be local or ray, got {executor!r}")
+    names = planner_names(planners)
+    if executor not in EXECUTORS:
+        raise ExperimentError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     workers = os.cpu_count() or 1 if workers is None else workers
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ExperimentError(f"workers must be an int of at least 1, got {workers!r}")

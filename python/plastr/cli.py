@@ -15,7 +15,7 @@ from . import report, scenarios
 from . import study as plastr_study
 from ._core import __version__
 from .errors import ExperimentError, PlastrError
-from .experiment import DEFAULT_PLANNERS, SETTINGS, run_experiment
+from .experiment import DEFAULT_PLANNERS, SETTINGS, planner_names, run_experiment
 from .loop import Loop
 from .planners import PLANNERS, is_planner
 from .records import EPISODES, Record, StateMetrics
@@ -47,13 +47,7 @@ def demo(
     scenario: int, actions: int, names: List[str], out: Path, pictures: bool, suite: str = scenarios.DEFAULT_SUITE
 ) -> int:
     # every argument is checked before the first line is printed
-    unknown = [n for n in names if not is_planner(n)]
-    if unknown or not names:
-        raise ExperimentError(
-            f"unknown planner {unknown[0]!r}; known: {', '.join(PLANNERS)}"
-            if unknown
-            else "--planners names no planner"
-        )
+    names = planner_names(names)
     if out.exists() and not out.is_dir():
         raise ExperimentError(f"--out {out} is a file, not a folder")
     scene = scenarios.builtin(scenario, suite)
@@ -705,7 +699,7 @@ def main(argv: Optional[List[str]] = None) -> int:
 
             return wall_cli.demo(args.out, args.planners, not args.no_pictures, seed=args.scenario)
         if args.command == "demo":
-            names = [n.strip() for n in args.planners.split(",") if n.strip()]
+            names = args.planners.split(",")
             if not 0 <= args.scenario < scenarios.COUNT:
                 d.error(f"--scenario {args.scenario} is outside 0..{scenarios.COUNT - 1}")
             return demo(args.scenario, args.actions, names, args.out, not args.no_pictures, args.suite)

@@ -126,6 +126,19 @@ class Job:
         return self.settings.loop_for(self.planner)
 
 
+def planner_names(planners: Union[str, Sequence[str]]) -> List[str]:
+    """The planners of ``planners`` (comma-separated, or a list), stripped, each once, in
+    order; ExperimentError where none is given or one is unknown."""
+    names = [n.strip() for n in planners.split(",")] if isinstance(planners, str) else [n.strip() for n in planners]
+    names = [n for n in names if n]
+    if not names:
+        raise ExperimentError("no planners given")
+    for n in names:
+        if not is_planner(n):
+            raise ExperimentError(f"unknown planner {n!r}; known: {', '.join(PLANNERS)}")
+    return list(dict.fromkeys(names))
+
+
 def planner_seed(scenario: str, seed: int) -> int:
     """The planner seed of an episode: a stable 64-bit hash of (scenario name, seed)."""
     digest = hashlib.blake2b(f"{scenario}\0{seed}".encode(), digest_size=8).digest()
@@ -435,14 +448,7 @@ def run_experiment(
         raise InvalidTypeError(f"settings must be a plastr.experiment.Settings, got {type(settings).__name__}")
     elif (actions, world, model, loop, world_spec, paper_loop) != (20, "sim", None, None, None, None):
         raise ExperimentError("give the settings as settings= or as actions/world/model/loop/..., not both")
-    names = [n.strip() for n in planners.split(",")] if isinstance(planners, str) else list(planners)
-    names = [n for n in names if n]
-    if not names:
-        raise ExperimentError("no planners given")
-    for n in names:
-        if not is_planner(n):
-            raise ExperimentError(f"unknown planner {n!r}; known: {', '.join(PLANNERS)}")
-    names = list(dict.fromkeys(names))
+    names = planner_names(planners)
     if executor not in EXECUTORS:
         raise ExperimentError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     if workers is None:

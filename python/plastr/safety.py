@@ -191,13 +191,7 @@ class Envelope:
     def from_json(cls, d: Mapping[str, Any]) -> "Envelope":
         """The envelope of a :meth:`to_json` dict; fields left out keep their defaults,
         unknown ones are refused."""
-        if not isinstance(d, Mapping):
-            raise InvalidTypeError(f"an envelope must be a dict, got {type(d).__name__}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise InvalidValueError(f"unknown envelope fields {unknown}; the fields are {sorted(known)}")
-        return cls(**d)
+        return cls(**_args.fields_of(cls, d, "envelope", "an"))
 
 
 def _plain(v: Any) -> Any:

@@ -183,13 +183,9 @@ class Base:
     def from_json(cls, d: Mapping[str, Any]) -> "Base":
         """The base of a :meth:`to_json` dict; fields left out keep their defaults,
         unknown ones are refused."""
-        if not isinstance(d, Mapping):
-            raise InvalidTypeError(f"a base must be a dict, got {type(d).__name__}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise InvalidValueError(f"unknown base fields {unknown}; the fields are {sorted(known)}")
-        args: Dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+        args: Dict[str, Any] = {
+            k: tuple(v) if isinstance(v, list) else v for k, v in _args.fields_of(cls, d, "base").items()
+        }
         return cls(**args)
 
 

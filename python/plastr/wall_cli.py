@@ -12,7 +12,7 @@ from typing import Any, Callable, List, Optional
 from . import scenarios
 from . import stations as plastr_stations
 from .errors import ExperimentError
-from .planners import PLANNERS, is_planner
+from .experiment import planner_names
 from .scene import Scene
 from .stations import OVERLAP
 from .wall import ACTIONS_PER_M2, WallRun, station_plan, table, trowel_wall, write_report
@@ -23,18 +23,6 @@ __all__ = ["add_parsers", "command", "demo", "DEMO_WIDTH", "DEMO_HEIGHT", "DEMO_
 DEMO_PLANNERS = "strips,plastr"
 #: ``plastr demo --wall``'s wall, m.
 DEMO_WIDTH, DEMO_HEIGHT = 3.0, 2.5
-
-
-def _planners(text: str) -> List[str]:
-    names = [n.strip() for n in text.split(",") if n.strip()]
-    unknown = [n for n in names if not is_planner(n)]
-    if unknown or not names:
-        raise ExperimentError(
-            f"unknown planner {unknown[0]!r}; known: {', '.join(PLANNERS)}"
-            if unknown
-            else "--planners names no planner"
-        )
-    return list(dict.fromkeys(names))
 
 
 def _wall_options(p: argparse.ArgumentParser) -> None:
@@ -158,7 +146,7 @@ def command(args: argparse.Namespace, cell_command: Optional[Callable[[argparse.
     if args.wall_command == "study":
         from .building import run_building
 
-        names = _planners(args.planners)
+        names = planner_names(args.planners)
         b = run_building(
             args.out,
             args.walls,
@@ -183,7 +171,7 @@ def command(args: argparse.Namespace, cell_command: Optional[Callable[[argparse.
         plan.picture(args.out / "stations.png")
         print(f"written: {args.out}/stations.json, {args.out}/stations.png")
         return 0
-    names = _planners(args.planners)
+    names = planner_names(args.planners)
     world = _world(args.world)
     plan = _plan(args, scene)
     if args.robot is not None:
@@ -241,7 +229,7 @@ def _on_robot(
 def demo(out: Path, planners: str, pictures: bool, seed: int = 0) -> int:
     """``plastr demo --wall``: a simulated 3.0 m × 2.5 m wall of hand-applied plaster,
     trowelled station by station with strips and ``plastr``."""
-    names = _planners(planners)
+    names = planner_names(planners)
     scene = scenarios.hand_applied(seed, work_width=DEMO_WIDTH, work_height=DEMO_HEIGHT)
     plan = station_plan(scene.work_area, trowel=scene.trowel)
     print(
