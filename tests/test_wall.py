@@ -300,3 +300,25 @@ def test_a_plan_for_another_wall_is_refused(small):
     other = wall.station_plan((0.0, 0.0, 1.2, 1.0))
     with pytest.raises(InvalidValueError, match="plan is for the wall"):
         wall.trowel_wall(scene, other)
+
+
+def test_a_building_study_runs_in_the_workers_asked_for(tmp_path, monkeypatch):
+    walls = tmp_path / "walls"
+    walls.mkdir()
+    scenarios.hand_applied(0, work_width=1.2, work_height=1.0, resolution=0.006).save(walls / "w.npz")
+    asked = []
+    real = building._run_local
+
+    def spy(jobs, workers, run):
+        asked.append(workers)
+        return real(jobs, workers, run)
+
+    monkeypatch.setattr(building, "_run_local", spy)
+    building.run_building(
+        tmp_path / "s", walls, ["strips", "high-to-low"], actions_per_m2=2.0, workers=1, progress=False
+    )
+    assert asked == [1], "one worker: in this process"
+    with pytest.raises(ExperimentError, match="workers must be at least 1"):
+        building.run_building(tmp_path / "t", walls, ["strips"], workers=0, progress=False)
+    with pytest.raises(InvalidTypeError, match="workers must be an int"):
+        building.run_building(tmp_path / "t", walls, ["strips"], workers="2", progress=False)

@@ -29,7 +29,16 @@ import numpy as np
 from . import stations as plastr_stations
 from ._files import atomic_write
 from .errors import ExperimentError, InvalidTypeError
-from .experiment import EXECUTORS, _Progress, _run_local, _run_ray, planner_names, planner_seed, resolve_scenarios
+from .experiment import (
+    EXECUTORS,
+    _Progress,
+    _run_local,
+    _run_ray,
+    planner_names,
+    planner_seed,
+    resolve_scenarios,
+    worker_count,
+)
 from .records import load_scene
 from .report import mean_sd
 from .stations import OVERLAP
@@ -123,9 +132,7 @@ def run_building(
     names = planner_names(planners)
     if executor not in EXECUTORS:
         raise ExperimentError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
-    workers = os.cpu_count() or 1 if workers is None else workers
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ExperimentError(f"workers must be an int of at least 1, got {workers!r}")
+    workers = worker_count(workers)
     base = base or plastr_stations.Base()
     if not isinstance(base, plastr_stations.Base):
         raise InvalidTypeError(f"base must be a plastr.stations.Base, got {type(base).__name__}")

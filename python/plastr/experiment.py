@@ -126,6 +126,17 @@ class Job:
         return self.settings.loop_for(self.planner)
 
 
+def worker_count(workers: Optional[int]) -> int:
+    """The local processes to run in: ``workers``, None for one per core."""
+    if workers is None:
+        return os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int):
+        raise InvalidTypeError(f"workers must be an int, got {type(workers).__name__}")
+    if workers < 1:
+        raise ExperimentError(f"workers must be at least 1, got {workers}")
+    return workers
+
+
 def planner_names(planners: Union[str, Sequence[str]]) -> List[str]:
     """The planners of ``planners`` (comma-separated, or a list), stripped, each once, in
     order; ExperimentError where none is given or one is unknown."""
@@ -451,12 +462,7 @@ def run_experiment(
     names = planner_names(planners)
     if executor not in EXECUTORS:
         raise ExperimentError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
-    if workers is None:
-        workers = os.cpu_count() or 1
-    if isinstance(workers, bool) or not isinstance(workers, int):
-        raise InvalidTypeError(f"workers must be an int, got {type(workers).__name__}")
-    if workers < 1:
-        raise ExperimentError(f"workers must be at least 1, got {workers}")
+    workers = worker_count(workers)
     seed_list = parse_seeds(seeds)
     found = resolve_scenarios(scenarios, count)
     out = Path(out)
