@@ -225,6 +225,14 @@ def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_p
     with np.load(out / wall_robot.WALL_STATE) as saved:
         assert sorted(saved["stations"].tolist()) == list(range(plan.count))
         assert not np.array_equal(saved["elevation"], scene.elevation_map.data)
+    # a crash after the stations finished but before the wall was saved: each is rebuilt from its world's log
+    with np.load(out / wall_robot.WALL_STATE) as saved:
+        whole = saved["elevation"].copy()
+    (out / wall_robot.WALL_STATE).unlink()
+    assert wall_robot.trowel_wall_on_robot(plan, out, "sim", scene=scene, actions_per_m2=3.0, say=said.append) == []
+    with np.load(out / wall_robot.WALL_STATE) as saved:
+        np.testing.assert_array_equal(saved["elevation"], whole)
+        assert sorted(saved["stations"].tolist()) == list(range(plan.count))
     with pytest.raises(ExperimentError, match="another wall run"):
         wall_robot.trowel_wall_on_robot(plan, out, "sim", scene=scene, actions_per_m2=5.0, say=said.append)
     with pytest.raises(ExperimentError, match="cell"):
