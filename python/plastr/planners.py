@@ -17,7 +17,7 @@ their defaults and checks; this module names them (Table II) and types them
   missing plaster and sweep downwards to lay it.
 - :class:`Pi2`: the paper's PLASTR (Algorithm 2), receding-horizon PI² over simulator
   rollouts; ``planner("plastr-greedy")``, ``"plastr-strips"`` and ``"plastr-random"`` are
-  its Table II configurations. (:class:`Plastr` is its old name, deprecated.)
+  its Table II configurations.
 - :class:`Elites`: the project's own planner, ``planner("plastr")``, the one to pick:
   an elite search over the same simulator and cost as PLASTR. ``"plastr-no-<mechanism>"``
   names it with a mechanism of :data:`ELITE_MECHANISMS` switched off (hyphens for
@@ -32,7 +32,6 @@ makes the planner a name names.
 from __future__ import annotations
 
 import functools
-import warnings
 from typing import Any, Callable, Dict, Optional, Protocol, cast
 
 from ._core import (
@@ -58,7 +57,6 @@ __all__ = [
     "HighToLow",
     "Strips",
     "Pi2",
-    "Plastr",
     "Elites",
     "SamplingPlanner",
     "PlannerName",
@@ -77,19 +75,6 @@ class Planner(Protocol):
     def name(self) -> str: ...
 
     def plan(self, sim: Simulator) -> Sweep: ...
-
-
-class Plastr(Pi2):
-    """Deprecated name of :class:`Pi2` (the paper's PI² planner; the project's own
-    planner, ``planner("plastr")``, is :class:`Elites`). Kept for one release."""
-
-    def __new__(cls, *args: Any, **kwargs: Any) -> "Plastr":
-        warnings.warn(
-            "plastr.Plastr is renamed plastr.Pi2 (the paper's PI² planner); planner('plastr') is plastr.Elites",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        return cast("Plastr", super().__new__(cls, *args, **kwargs))
 
 
 #: Table II by name, then the project's own planner (the core's ``PLANNER_NAMES``).

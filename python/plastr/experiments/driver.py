@@ -35,13 +35,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Dict, Generator, Iterable, List, Optional, Sequence, Tuple, Union
 
-from . import scenarios
-from ._core import Model
-from ._files import atomic_write
-from .episode import run_episode
-from .errors import ExperimentError, InvalidTypeError, PlastrError
-from .loop import Loop, run_closed_loop
-from .planners import PLANNERS, is_planner, planner
+from .. import scenarios
+from .._core import Model
+from .._files import atomic_write
+from ..episode import run_episode
+from ..errors import ExperimentError, InvalidTypeError, PlastrError
+from ..planners import PLANNERS, is_planner, planner
+from ..real.closed_loop import Loop, run_closed_loop
+from ..real.world import WorldSpec
+from ..scene import Scene
 from .records import (  # WORLDS: kept where it was defined before records.Settings
     EPISODES,
     WORLDS,  # noqa: F401
@@ -53,8 +55,6 @@ from .records import (  # WORLDS: kept where it was defined before records.Setti
     replay,
     source_suite,
 )
-from .scene import Scene
-from .world import WorldSpec
 
 __all__ = [
     "Job",

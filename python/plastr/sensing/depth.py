@@ -1,4 +1,4 @@
-"""Sensing: depth cameras to elevation maps.
+"""Sensing: a depth camera's model and its images to elevation maps.
 
 - :class:`CameraModel`: pinhole + OpenCV distortion (k1, k2, p1, p2[, k3[, k4, k5, k6]]),
   or the Azure Kinect SDK's Brown–Conrady and Rational 6KT about a centre of
@@ -12,14 +12,6 @@
   from their neighbours) and the mask of measured cells. The per-pixel work is Rust.
 - :func:`median_depth` (several frames against sensor noise), :func:`fit_surface_pose`
   (the camera's pose from a scan of the bare surface), :func:`points_to_elevation`.
-- :func:`merge_scans`: the scans of several stations (a :class:`Scan` each: depth or
-  points, and the camera's pose on the wall, :func:`camera_in_wall`) merged into one
-  map of the whole wall (:class:`Merged`): per-scan offset and tilt removed by least
-  squares over the overlaps, then per cell a noise-weighted mean with outliers
-  rejected (``rust/merge.rs``).
-- Readers: :func:`read_depth` (.npy, .npz, 16-bit PNG), :func:`read_ply`,
-  :func:`read_bag` (ROS 1 / ROS 2 bags through ``rosbags``: depth images with their
-  CameraInfo, or PointCloud2).
 
 Frames: the surface frame is the map frame of plastr (x, y on the surface, z the
 height above it, pointing out towards the camera); ``surface_from_camera`` is the 4×4
@@ -30,16 +22,14 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
-from . import _args, _core
-from ._core import ElevationMap
-from .errors import InvalidTypeError, InvalidValueError, PlastrError, SensingError
+from .. import _args, _core
+from .._core import ElevationMap
+from ..errors import InvalidTypeError, InvalidValueError, SensingError
 
 __all__ = [
     "CameraModel",
@@ -51,17 +41,9 @@ __all__ = [
     "depth_to_elevation",
     "points_to_elevation",
     "fit_surface_pose",
-    "read_depth",
-    "read_ply",
-    "read_bag",
-    "BagData",
     "looking_at",
     "KINECT_DEPTH_NOISE",
     "KINECT_DEPTH_QUANTUM",
-    "Scan",
-    "Merged",
-    "camera_in_wall",
-    "merge_scans",
 ]
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -347,306 +329,3 @@ def fit_surface_pose(depth: npt.ArrayLike, camera: _core.CameraModel, trim: floa
     camera_from_surface[:3, 3] = origin
     out = np.linalg.inv(camera_from_surface).astype(np.float64)
     return out
-
-
-def camera_in_wall(surface: npt.ArrayLike, base_from_camera: npt.ArrayLike) -> Array:
-    """The camera's pose on the wall (wall_from_camera, the pose :class:`Scan` takes):
-    ``inv(surface) @ base_from_camera``, where ``surface`` is the wall's map frame in the
-    base at this station (the station's registered surface pose, base-from-surface as
-    :attr:`plastr.cell.Cell.surface`) and ``base_from_camera`` the camera on the base
-    (:attr:`plastr.cell.Cell.base_from_camera`; fixed on the base, so the same at every
-    station)."""
-    s = _args.pose(surface, "surface")
-    c = _args.pose(base_from_camera, "base_from_camera")
-    out: Array = np.linalg.solve(s, c).astype(np.float64)
-    return out
-
-
-@dataclass(frozen=True, eq=False)
-class Scan:
-    """One station's measurement of the wall: a depth image (uint16 mm or float metres,
-    see :func:`as_metres`) with its ``camera``, or ``points`` (n, 3) in the camera's
-    frame (OpenCV axes); and ``pose``, the camera's pose on the wall (4×4
-    wall_from_camera: :func:`camera_in_wall`)."""
-
-    pose: npt.ArrayLike
-    depth: Optional[npt.ArrayLike] = None
-    camera: Optional[_core.CameraModel] = None
-    points: Optional[npt.ArrayLike] = None
-
-    def __post_init__(self) -> None:
-        if (self.depth is None) == (self.points is None):
-            raise InvalidValueError("a Scan holds a depth image (with its camera) or points, one of the two")
-        if self.depth is not None and not isinstance(self.camera, _core.CameraModel):
-            raise InvalidTypeError(
-                f"a depth scan needs its camera, a plastr.sensing.CameraModel; got {type(self.camera).__name__}"
-            )
-        object.__setattr__(self, "pose", _args.pose(self.pose, "pose"))
-
-    def camera_points(self) -> Array:
-        """The scan's points in its camera's frame, (n, 3)."""
-        if self.points is not None:
-            return _args.array(self.points, "points")
-        out: Array = _core.depth_to_points(as_metres(self.depth), self.camera, np.eye(4))  # type: ignore[arg-type]
-        return out
-
-
-@dataclass(frozen=True, eq=False)
-class Merged:
-    """Several scans merged on one grid (:func:`merge_scans`). ``elevation_map``: the
-    merged map, cells no scan saw filled from their neighbours (as
-    :func:`depth_to_elevation` fills its holes); ``heights``: the same with NaN where no
-    scan saw the cell; ``count``: the scans used per cell (after rejection; 0 unseen);
-    ``planes``: per scan (a, b, c), the plane a + b·x + c·y (map frame, m) removed from
-    its heights; ``spread``: per cell the weighted RMS of the used observations about
-    the merged height (0 with one, NaN unseen); ``sigma``: the merged height's expected
-    standard deviation (NaN unseen)."""
-
-    elevation_map: ElevationMap
-    heights: Array
-    count: npt.NDArray[np.uint32]
-    planes: Array
-    spread: Array
-    sigma: Array
-
-    @property
-    def covered(self) -> npt.NDArray[np.bool_]:
-        """Cells at least one scan saw."""
-        out: npt.NDArray[np.bool_] = self.count > 0
-        return out
-
-
-def merge_scans(
-    scans: Sequence[Scan],
-    resolution: float,
-    origin: Sequence[float],
-    shape: Sequence[int],
-    *,
-    sigma: float = KINECT_DEPTH_NOISE,
-    quantum: float = KINECT_DEPTH_QUANTUM,
-    k: Optional[float] = None,
-    reference: Optional[int] = None,
-    iterations: Optional[int] = None,
-    align: Optional[bool] = None,
-) -> Merged:
-    """The stations' ``scans`` of one wall merged into one map of ``shape`` cells of
-    ``resolution`` m from ``origin`` (the wall's map frame; every scan is ingested onto
-    this one grid: per cell the mean of its pixels near their median, the rim of its
-    image left out, NaN where it saw nothing). Not an average: (1) each scan's registration leaves it a small
-    offset and tilt, a plane estimated by weighted least squares over the overlaps and
-    removed (``align``, default True); overlaps fix the planes only relative to each
-    other, so their mean is fixed at zero, or scan ``reference``'s plane; (2) per cell
-    the observations are weighted by their expected noise (the camera's depth noise
-    ``sigma`` and ``quantum``, carried to each cell by the ray's slant and by how many
-    pixels fell in it, which falls with range² and with the incidence), those beyond
-    ``k``·σ of the weighted median rejected (default 3; ``math.inf``: none), and
-    averaged; ``iterations`` rounds of plane fit and rejection (default 3). Defaults
-    left None are the core's (``rust/merge.rs``, which says more). Scans must see the
-    same wall: plaster trowelled between two scans is a difference the merge takes for
-    an error."""
-    if isinstance(scans, (str, bytes)) or not isinstance(scans, Sequence):
-        raise InvalidTypeError(f"scans must be a sequence of plastr.sensing.Scan, got {type(scans).__name__}")
-    for i, s in enumerate(scans):
-        if not isinstance(s, Scan):
-            raise InvalidTypeError(f"scans[{i}] must be a plastr.sensing.Scan, got {type(s).__name__}")
-    given_scans = []
-    for i, s in enumerate(scans):
-        try:
-            data = as_metres(s.depth) if s.depth is not None else _args.array(s.points, "points")
-        except PlastrError as e:
-            raise type(e)(f"scans[{i}]: {e}") from None
-        given_scans.append((data, s.camera if s.depth is not None else None, s.pose))
-    given: Dict[str, Any] = {"k": k, "reference": reference, "iterations": iterations, "align": align}
-    out = _core.merge_scans(
-        given_scans,
-        resolution,
-        origin,  # type: ignore[arg-type]
-        shape,  # type: ignore[arg-type]
-        sigma,
-        quantum,
-        **{name: v for name, v in given.items() if v is not None},
-    )
-    return Merged(*out)
-
-
-def read_depth(path: PathLike, key: Optional[str] = None) -> npt.NDArray[Any]:
-    """A depth image from ``.npy``, ``.npz`` (``key``, else ``depth``, else its only
-    array) or a 16-bit PNG (millimetres, as a Kinect records them)."""
-    p = Path(path)
-    suffix = p.suffix.lower()
-    if suffix == ".npy":
-        return np.asarray(np.load(p, allow_pickle=False))
-    if suffix == ".npz":
-        with np.load(p, allow_pickle=False) as z:
-            names = list(z.keys())
-            name = key or ("depth" if "depth" in names else names[0] if len(names) == 1 else None)
-            if name is None or name not in names:
-                raise SensingError(f"{p}: say which array is the depth (key=...); it holds {names}")
-            return np.asarray(z[name])
-    if suffix == ".png":
-        from PIL import Image
-
-        with Image.open(p) as im:
-            if im.mode not in ("I;16", "I;16B", "I;16L", "I"):
-                raise SensingError(f"{p}: a depth PNG must be 16-bit greyscale, got mode {im.mode}")
-            return np.asarray(im, dtype=np.uint16) if im.mode != "I" else np.asarray(im).astype(np.uint16)
-    raise SensingError(f"{p}: unknown depth format {suffix!r} (.npy, .npz, .png)")
-
-
-_PLY_TYPES = {
-    "char": "i1",
-    "int8": "i1",
-    "uchar": "u1",
-    "uint8": "u1",
-    "short": "i2",
-    "int16": "i2",
-    "ushort": "u2",
-    "uint16": "u2",
-    "int": "i4",
-    "int32": "i4",
-    "uint": "u4",
-    "uint32": "u4",
-    "float": "f4",
-    "float32": "f4",
-    "double": "f8",
-    "float64": "f8",
-}
-
-
-def read_ply(path: PathLike) -> Array:
-    """The vertices' (x, y, z) of a PLY point cloud (ascii or binary, either byte
-    order), as an (n, 3) float64 array."""
-    p = Path(path)
-    with open(p, "rb") as f:
-        if f.readline().strip() != b"ply":
-            raise SensingError(f"{p}: not a PLY file")
-        fmt, count, props, in_vertex, other_before = None, 0, [], False, []
-        while True:
-            line = f.readline()
-            if not line:
-                raise SensingError(f"{p}: the PLY header has no end_header")
-            words = line.decode("ascii", "replace").split()
-            if not words or words[0] in ("comment", "obj_info"):
-                continue
-            if words[0] == "format":
-                fmt = words[1]
-            elif words[0] == "element":
-                in_vertex = words[1] == "vertex"
-                if in_vertex:
-                    count = int(words[2])
-                elif count == 0:
-                    other_before.append(words[1])
-            elif words[0] == "property" and in_vertex:
-                if words[1] == "list":
-                    raise SensingError(f"{p}: list properties on vertices are not supported")
-                if words[1] not in _PLY_TYPES:
-                    raise SensingError(f"{p}: unknown PLY type {words[1]!r}")
-                props.append((words[2], _PLY_TYPES[words[1]]))
-            elif words[0] == "end_header":
-                break
-        if other_before:
-            raise SensingError(f"{p}: elements before the vertices ({other_before}) are not supported")
-        names = [n for n, _ in props]
-        if not {"x", "y", "z"} <= set(names):
-            raise SensingError(f"{p}: the vertices have no x, y, z properties (they have {names})")
-        if fmt == "ascii":
-            rows = [f.readline().split() for _ in range(count)]
-            if any(len(r) < len(props) for r in rows):
-                raise SensingError(f"{p}: truncated ascii vertex data")
-            data = np.array([[float(r[names.index(k)]) for k in "xyz"] for r in rows], dtype=float).reshape(count, 3)
-            return data
-        if fmt not in ("binary_little_endian", "binary_big_endian"):
-            raise SensingError(f"{p}: unknown PLY format {fmt!r}")
-        order = "<" if fmt == "binary_little_endian" else ">"
-        dtype = np.dtype([(n, order + t) for n, t in props])
-        raw = f.read(dtype.itemsize * count)
-        if len(raw) < dtype.itemsize * count:
-            raise SensingError(f"{p}: truncated binary vertex data ({len(raw)} of {dtype.itemsize * count} bytes)")
-        v = np.frombuffer(raw, dtype=dtype, count=count)
-        return np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64)
-
-
-@dataclass
-class BagData:
-    """What :func:`read_bag` found: depth frames (with the camera from their
-    CameraInfo) or point clouds (each (n, 3), in the cloud's own frame)."""
-
-    frames: List[npt.NDArray[Any]]
-    camera: Optional[CameraModel]
-    clouds: List[Array]
-
-
-def _image(msg: Any) -> npt.NDArray[Any]:
-    enc = str(msg.encoding)
-    dtypes = {"16UC1": "u2", "mono16": "u2", "32FC1": "f4", "64FC1": "f8"}
-    if enc not in dtypes:
-        raise SensingError(f"depth image encoding {enc!r} is not supported ({', '.join(dtypes)})")
-    dt = np.dtype(dtypes[enc]).newbyteorder(">" if msg.is_bigendian else "<")
-    data = np.frombuffer(bytes(msg.data), dtype=dt)
-    row = int(msg.step) // dt.itemsize
-    img = data.reshape(int(msg.height), row)[:, : int(msg.width)]
-    return img.astype(dt.newbyteorder("="))
-
-
-def _cloud(msg: Any) -> Array:
-    fields = {f.name: f for f in msg.fields}
-    if not {"x", "y", "z"} <= set(fields):
-        raise SensingError(f"PointCloud2 has no x, y, z fields (it has {sorted(fields)})")
-    kinds = {7: "f4", 8: "f8"}
-    order = ">" if msg.is_bigendian else "<"
-    for k in "xyz":
-        if fields[k].datatype not in kinds:
-            raise SensingError(
-                f"PointCloud2 field {k} has datatype {fields[k].datatype}; float32/float64 are supported"
-            )
-    dtype = np.dtype(
-        {
-            "names": list("xyz"),
-            "formats": [order + kinds[fields[k].datatype] for k in "xyz"],
-            "offsets": [fields[k].offset for k in "xyz"],
-            "itemsize": int(msg.point_step),
-        }
-    )
-    n = int(msg.width) * int(msg.height)
-    v = np.frombuffer(bytes(msg.data), dtype=dtype, count=n)
-    pts = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64)
-    return pts[np.isfinite(pts).all(axis=1)]
-
-
-def read_bag(path: PathLike, topic: str, info_topic: Optional[str] = None) -> BagData:
-    """Messages of ``topic`` in a ROS 1 (``.bag``) or ROS 2 (folder) bag: depth
-    ``sensor_msgs/Image`` (with the camera of the first CameraInfo on ``info_topic``,
-    default ``<topic's namespace>/camera_info``) or ``sensor_msgs/PointCloud2``.
-    Needs ``rosbags`` (``pip install 'plastr[ros]'``)."""
-    try:
-        from rosbags.highlevel import AnyReader
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError:
-        raise PlastrError("reading bags needs rosbags: pip install 'plastr[ros]'") from None
-    p = Path(path)
-    if not p.exists():
-        raise FileNotFoundError(f"no bag at {p}")
-    info_topic = info_topic or topic.rsplit("/", 1)[0] + "/camera_info"
-    frames: List[npt.NDArray[Any]] = []
-    clouds: List[Array] = []
-    camera: Optional[CameraModel] = None
-    with AnyReader([p], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
-        topics = sorted({c.topic for c in reader.connections})
-        conns = [c for c in reader.connections if c.topic == topic]
-        if not conns:
-            raise SensingError(f"{p}: no topic {topic!r}; it has {topics}")
-        kinds = {c.msgtype.split("/")[-1] for c in conns}
-        if not kinds <= {"Image", "PointCloud2"}:
-            raise SensingError(f"{p}: topic {topic!r} carries {sorted(kinds)}, not Image or PointCloud2")
-        for conn, _, raw in reader.messages(connections=conns):
-            msg = reader.deserialize(raw, conn.msgtype)
-            if conn.msgtype.endswith("PointCloud2"):
-                clouds.append(_cloud(msg))
-            else:
-                frames.append(_image(msg))
-        if frames:
-            infos = [c for c in reader.connections if c.topic == info_topic]
-            for conn, _, raw in reader.messages(connections=infos):
-                camera = CameraModel.from_camera_info(reader.deserialize(raw, conn.msgtype))
-                break
-    return BagData(frames, camera, clouds)

@@ -34,10 +34,10 @@ from typing import Any, Dict, List, Optional, Protocol, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-from ._core import ElevationMap, Model, Sweep
-from ._files import atomic_write
-from .errors import InvalidTypeError, InvalidValueError, ScenarioFileError
-from .scene import Scene
+from .._core import ElevationMap, Model, Sweep
+from .._files import atomic_write
+from ..errors import InvalidTypeError, InvalidValueError, ScenarioFileError
+from ..scene import Scene
 
 __all__ = [
     "Pair",

@@ -39,15 +39,15 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Protocol, Seque
 import numpy as np
 import numpy.typing as npt
 
-from . import _args, _core
-from ._core import ElevationMap, Trowel
-from ._files import atomic_write
-from .cell import SIMULATED_WALL_DISTANCE, _rigid2, fit_wall, register_camera
-from .errors import InvalidTypeError, InvalidValueError
-from .robot import Robot, reachability, wall_pose
-from .safety import Envelope
-from .sensing import looking_at
-from .world import KINECT_NFOV, WorldSpec
+from .. import _args, _core
+from .._core import ElevationMap, Trowel
+from .._files import atomic_write
+from ..errors import InvalidTypeError, InvalidValueError
+from ..real.world import KINECT_NFOV, WorldSpec
+from ..robot.cell import SIMULATED_WALL_DISTANCE, _rigid2, fit_wall, register_camera
+from ..robot.kinematics import Robot, reachability, wall_pose
+from ..robot.safety import Envelope
+from ..sensing.depth import looking_at
 
 __all__ = [
     "Base",

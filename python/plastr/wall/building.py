@@ -26,10 +26,9 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from . import stations as plastr_stations
-from ._files import atomic_write
-from .errors import ExperimentError, InvalidTypeError
-from .experiment import (
+from .._files import atomic_write
+from ..errors import ExperimentError, InvalidTypeError
+from ..experiments.driver import (
     EXECUTORS,
     _Progress,
     _run_local,
@@ -39,11 +38,12 @@ from .experiment import (
     resolve_scenarios,
     worker_count,
 )
-from .records import load_scene
-from .report import mean_sd
+from ..experiments.records import load_scene
+from ..experiments.report import mean_sd
+from ..real.world import WorldSpec
+from . import stations as plastr_stations
+from .by_station import ACTIONS_PER_M2, station_plan, trowel_wall
 from .stations import OVERLAP
-from .wall import ACTIONS_PER_M2, station_plan, trowel_wall
-from .world import WorldSpec
 
 __all__ = ["BUILDING", "WALLS", "CSV", "TABLE", "WallJob", "Building", "run_building", "table"]
 

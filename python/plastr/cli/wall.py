@@ -9,13 +9,13 @@ import json
 from pathlib import Path
 from typing import Any, Callable, List, Optional
 
-from . import scenarios
-from . import stations as plastr_stations
-from .errors import ExperimentError
-from .experiment import planner_names
-from .scene import Scene
-from .stations import OVERLAP
-from .wall import ACTIONS_PER_M2, WallRun, station_plan, table, trowel_wall, write_report
+from .. import scenarios
+from ..errors import ExperimentError
+from ..experiments.driver import planner_names
+from ..scene import Scene
+from ..wall import stations as plastr_stations
+from ..wall.by_station import ACTIONS_PER_M2, WallRun, station_plan, table, trowel_wall, write_report
+from ..wall.stations import OVERLAP
 
 __all__ = ["add_parsers", "command", "demo", "DEMO_WIDTH", "DEMO_HEIGHT", "DEMO_PLANNERS"]
 
@@ -78,7 +78,7 @@ def add_parsers(sub: Any) -> None:
 
 def _world(name: str) -> Any:
     """The default simulated real world for ``--world real``, None for ``sim``."""
-    from .world import WorldSpec
+    from ..real.world import WorldSpec
 
     return WorldSpec() if name == "real" else None
 
@@ -144,7 +144,7 @@ def command(args: argparse.Namespace, cell_command: Optional[Callable[[argparse.
     """Runs ``plastr wall ...``; ``cell_command`` is ``plastr cell``'s (a robot's
     stations are set up with it)."""
     if args.wall_command == "study":
-        from .building import run_building
+        from ..wall.building import run_building
 
         names = planner_names(args.planners)
         b = run_building(
@@ -189,8 +189,8 @@ def _on_robot(
     cell_command: Optional[Callable[[argparse.Namespace], int]],
 ) -> int:
     """``plastr wall run --robot``: the robot loop station by station (plastr.wall_robot)."""
-    from .cell import Cell
-    from .wall_robot import summary, trowel_wall_on_robot
+    from ..robot.cell import Cell
+    from ..wall.on_robot import summary, trowel_wall_on_robot
 
     if len(names) != 1:
         raise ExperimentError("a robot trowels with one planner: give --planners NAME")

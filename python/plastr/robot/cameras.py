@@ -59,10 +59,10 @@ from typing import Any, List, Optional, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-from . import _args, _core
-from ._files import atomic_write
-from .errors import DeviceError, InvalidTypeError, InvalidValueError, MissingExtraError, SensingError
-from .sensing import CameraModel
+from .. import _args, _core
+from .._files import atomic_write
+from ..errors import DeviceError, InvalidTypeError, InvalidValueError, MissingExtraError, SensingError
+from ..sensing.depth import CameraModel
 
 __all__ = [
     "Camera",
@@ -567,7 +567,7 @@ class WorldCamera(Camera):
     the world's ``camera_pose``."""
 
     def __init__(self, world: Any) -> None:
-        from .world import World
+        from ..real.world import World
 
         if not isinstance(world, World):
             raise InvalidTypeError(f"world must be a plastr.World, got {type(world).__name__}")

@@ -22,13 +22,14 @@ from typing import Any, Callable, List, Optional, Sequence, Tuple
 import numpy as np
 import numpy.typing as npt
 
-from . import _args, _core, calibration
-from ._core import ElevationMap, Metrics, Model, Simulator, Sweep, SweepResult
-from .episode import Episode, play
-from .errors import InvalidTypeError, InvalidValueError
-from .planners import Planner
+from .. import _args, _core
+from .._core import ElevationMap, Metrics, Model, Simulator, Sweep, SweepResult
+from ..episode import Episode, play
+from ..errors import InvalidTypeError, InvalidValueError
+from ..planners import Planner
+from ..scene import Scene
+from . import calibration
 from .recordings import Pair
-from .scene import Scene
 from .world import World
 
 __all__ = [

@@ -11,15 +11,16 @@ from typing import Any, Dict, List, NoReturn, Optional
 
 import numpy as np
 
-from . import report, scenarios
-from . import study as plastr_study
-from ._core import __version__
-from .errors import ExperimentError, PlastrError
-from .experiment import DEFAULT_PLANNERS, SETTINGS, planner_names, run_experiment
-from .loop import Loop
-from .planners import PLANNERS, is_planner
-from .records import EPISODES, Record, StateMetrics
-from .wall_cli import DEMO_PLANNERS
+from .. import scenarios
+from .._core import __version__
+from ..errors import ExperimentError, PlastrError
+from ..experiments import report
+from ..experiments import study as plastr_study
+from ..experiments.driver import DEFAULT_PLANNERS, SETTINGS, planner_names, run_experiment
+from ..experiments.records import EPISODES, Record, StateMetrics
+from ..planners import PLANNERS, is_planner
+from ..real.closed_loop import Loop
+from .wall import DEMO_PLANNERS
 
 DEMO_OUT = "plastr-demo"
 
@@ -81,7 +82,7 @@ def _load_model(path: Optional[str], spec: Any = None, sources: Any = ()) -> Any
         return None
     if path == CLOSEST:
         return _closest_model(spec, sources)
-    from .calibration import load_model
+    from ..real.calibration import load_model
 
     return load_model(path)
 
@@ -89,7 +90,7 @@ def _load_model(path: Optional[str], spec: Any = None, sources: Any = ()) -> Any
 def _closest_model(spec: Any, sources: Any) -> Any:
     """The closest model to ``spec``'s world on the scenes of ``sources``: one model
     per experiment, so their trowels must agree (the model's b is the world trowel's)."""
-    from .records import load_scene
+    from ..experiments.records import load_scene
 
     if spec is None:
         raise ExperimentError("--model closest is the real world's closest model: give --world real")
@@ -102,8 +103,8 @@ def _closest_model(spec: Any, sources: Any) -> Any:
 def _world_spec(args: argparse.Namespace) -> Any:
     """The world of ``--surface``, ``--world-spec`` and ``--world-family`` (None in the
     "sim" world); one of the three at most."""
-    from . import worlds
-    from .world import WorldSpec
+    from ..real import families as worlds
+    from ..real.world import WorldSpec
 
     options = (("--surface", args.surface), ("--world-spec", args.world_spec), ("--world-family", args.world_family))
     given = [o for o, v in options if v is not None]
@@ -121,7 +122,7 @@ def _world_spec(args: argparse.Namespace) -> Any:
 
 
 def experiment(args: argparse.Namespace) -> int:
-    from .experiment import resolve_scenarios
+    from ..experiments.driver import resolve_scenarios
 
     source: Any = args.scenarios
     spec = _world_spec(args)
@@ -154,9 +155,9 @@ def experiment(args: argparse.Namespace) -> int:
 
 def record(args: argparse.Namespace) -> int:
     """Pairs from the simulated real world, one recording folder per wall."""
-    from . import calibration
-    from .experiment import resolve_scenarios
-    from .study import record_walls
+    from ..experiments.driver import resolve_scenarios
+    from ..experiments.study import record_walls
+    from ..real import calibration
 
     if not is_planner(args.planner):
         raise ExperimentError(f"unknown planner {args.planner!r}; known: {', '.join(PLANNERS)}")
@@ -172,7 +173,7 @@ def record(args: argparse.Namespace) -> int:
 
 def study(args: argparse.Namespace) -> int:
     """The real-world table of one suite, world and count (plastr.study)."""
-    from .study import run_study
+    from ..experiments.study import run_study
 
     args.world = "real"
     spec = _world_spec(args)
@@ -199,7 +200,7 @@ def study(args: argparse.Namespace) -> int:
 
 def calibrate(args: argparse.Namespace) -> int:
     """Fits a model to recordings and writes it as JSON."""
-    from . import calibration
+    from ..real import calibration
 
     pairs, scenes = calibration.load_recordings(args.pairs)
     f = calibration.fit(pairs, scenes, evaluations=args.evaluations)
@@ -219,8 +220,8 @@ def calibrate(args: argparse.Namespace) -> int:
 def _sim_world(sim: Dict[str, Any], log: Optional[List[Any]] = None) -> Any:
     """The simulated world of a trowel run's ``sim`` settings (suite, scenario, world
     spec, seed), brought to where ``log`` left it."""
-    from .trowel import LoggedWorld
-    from .world import WorldSpec
+    from ..real.world import WorldSpec
+    from ..robot.trowel import LoggedWorld
 
     scene = scenarios.builtin(sim["scenario"], sim["suite"])
     world = WorldSpec.from_json(sim["world_spec"]).world(scene, seed=sim["seed"])
@@ -231,9 +232,9 @@ def trowel(args: argparse.Namespace) -> int:
     """The robot's sense-plan-execute loop (plastr.trowel)."""
     import json
 
-    from . import trowel as tr
-    from .arms import robot_host
-    from .cell import Cell
+    from ..robot import trowel as tr
+    from ..robot.arms import robot_host
+    from ..robot.cell import Cell
 
     resume = args.resume is not None
     out = Path(args.resume if resume else args.out)
@@ -309,10 +310,10 @@ def trowel(args: argparse.Namespace) -> int:
 
 def cell_command(args: argparse.Namespace) -> int:
     """Sets a cell up by touching points with the arm in freedrive (plastr.cell.setup)."""
-    from .arms import StrokeSettings, UrArm, open_robot, robot_host
-    from .cameras import open_camera
-    from .cell import Cell, setup
-    from .robot import Robot, trowel_tool
+    from ..robot.arms import StrokeSettings, UrArm, open_robot, robot_host
+    from ..robot.cameras import open_camera
+    from ..robot.cell import Cell, setup
+    from ..robot.kinematics import Robot, trowel_tool
 
     if robot_host(args.robot) is None:
         raise ExperimentError(
@@ -377,8 +378,8 @@ def ingest(args: argparse.Namespace) -> int:
     """Depth (or points) + camera + pose -> a scenario .npz."""
     import numpy as np
 
-    from . import sensing
-    from .scene import Scene
+    from ..scene import Scene
+    from ..sensing import depth as sensing
 
     camera = None
     if args.camera:
@@ -669,7 +670,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     ce.add_argument("--handle", type=float, default=None, help="the trowel's blade from the flange, m (default 0.15)")
     ce.add_argument("--payload", type=float, default=None, help="the trowel's mass with its load, kg (default 1.5)")
     ce.add_argument("--contact-force", type=float, default=None, help="the blade's normal force, N (default 20)")
-    from .wall_cli import add_parsers as add_wall_parsers
+    from .wall import add_parsers as add_wall_parsers
 
     add_wall_parsers(sub)  # plastr wall plan / run / study
     args = parser.parse_args(argv)
@@ -691,11 +692,11 @@ def main(argv: Optional[List[str]] = None) -> int:
                 g.error("--bag needs --topic")
             return ingest(args)
         if args.command == "wall":
-            from . import wall_cli
+            from . import wall as wall_cli
 
             return wall_cli.command(args, cell_command)
         if args.command == "demo" and args.wall:
-            from . import wall_cli
+            from . import wall as wall_cli
 
             return wall_cli.demo(args.out, args.planners, not args.no_pictures, seed=args.scenario)
         if args.command == "demo":

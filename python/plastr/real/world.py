@@ -14,27 +14,24 @@ ingested by :func:`plastr.sensing.depth_to_elevation`.
 trowel, the camera's noise), as an experiment's settings and records hold it; the
 worlds of the project's own family (:mod:`plastr.worlds`) are specs too.
 
-The closed loop that senses, plans and executes in it is :mod:`plastr.loop`
-(``Loop``, ``closed_loop`` and ``run_closed_loop`` were here before; the old names
-still work for one release, with a DeprecationWarning).
+The closed loop that senses, plans and executes in it is :mod:`plastr.real.closed_loop`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import warnings
 from dataclasses import dataclass
 from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
-from . import _args, _core
-from ._core import ElevationMap, Ledger, Metrics, Model, SweepResult, Trowel
-from .errors import InvalidTypeError, InvalidValueError, PlastrError
-from .scene import Scene
-from .sensing import (
+from .. import _args, _core
+from .._core import ElevationMap, Ledger, Metrics, Model, SweepResult, Trowel
+from ..errors import InvalidTypeError, InvalidValueError, PlastrError
+from ..scene import Scene
+from ..sensing.depth import (
     KINECT_DEPTH_NOISE,
     KINECT_DEPTH_QUANTUM,
     CameraModel,
@@ -351,21 +348,3 @@ class World:
     @property
     def sweep_count(self) -> int:
         return int(self._world.sweep_count)
-
-
-#: Names that moved to :mod:`plastr.loop`; they resolve there for one release.
-_MOVED_TO_LOOP = ("Loop", "OnSweep", "closed_loop", "run_closed_loop")
-
-
-def __getattr__(name: str) -> Any:
-    # Imported on first use, not at import time: plastr.loop imports this module.
-    if name in _MOVED_TO_LOOP:
-        warnings.warn(
-            f"plastr.world.{name} moved to plastr.loop.{name}; the old name goes in the next release",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        from . import loop
-
-        return getattr(loop, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -67,9 +67,9 @@ from typing import Any, Callable, Dict, List, NoReturn, Optional, Sequence, Tupl
 import numpy as np
 import numpy.typing as npt
 
-from . import _args, _core
-from .errors import DeviceError, InvalidTypeError, InvalidValueError, MissingExtraError
-from .robot import Motion
+from .. import _args, _core
+from ..errors import DeviceError, InvalidTypeError, InvalidValueError, MissingExtraError
+from .kinematics import Motion
 
 __all__ = [
     "COMMANDS",

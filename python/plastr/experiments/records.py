@@ -14,20 +14,19 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
 
-from . import scenarios
-from ._core import Model, Sweep, __version__
-from ._files import atomic_write
-from .episode import MAX_ACTIONS, Episode
-from .errors import ExperimentError, InvalidTypeError, PlastrError
-from .loop import Loop
-from .planners import PlannerName
-from .scene import Scene
-from .world import WorldSpec
+from .. import scenarios
+from .._core import Model, Sweep, __version__
+from .._files import atomic_write
+from ..episode import MAX_ACTIONS, Episode
+from ..errors import ExperimentError, InvalidTypeError, PlastrError
+from ..planners import PlannerName
+from ..real.closed_loop import Loop
+from ..real.world import WorldSpec
+from ..scene import Scene
 
 __all__ = [
     "EPISODES",
@@ -36,7 +35,6 @@ __all__ = [
     "StateMetrics",
     "Key",
     "WORLDS",
-    "episode_record",
     "load_records",
     "load_scene",
     "replay",
@@ -250,23 +248,6 @@ class Record:
     def key(self) -> Key:
         return (self.scenario, self.planner, self.seed)
 
-    # Records were dicts before they were typed: reading one by key still works for one
-    # release, with the JSON's values.
-    def __getitem__(self, key: str) -> Any:
-        warnings.warn(
-            f"records are typed: read record.{key} instead of record[{key!r}] (goes in the next release)",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        return self.to_json()[key]
-
-    def get(self, key: str, default: Any = None) -> Any:
-        """Deprecated, as ``record[key]``."""
-        warnings.warn(
-            f"records are typed: read record.{key} instead of record.get({key!r})", DeprecationWarning, stacklevel=2
-        )
-        return self.to_json().get(key, default)
-
     @property
     def final(self) -> StateMetrics:
         return self.metrics[-1]
@@ -408,30 +389,6 @@ def load_scene(source: str) -> Scene:
     return Scene.load(source)
 
 
-def episode_record(
-    scenario: str,
-    source: str,
-    planner: str,
-    seed: int,
-    planner_seed: int,
-    actions: int,
-    world: str,
-    ep: Any,
-    threads: int,
-    model: Any = None,
-) -> Record:
-    """Deprecated (goes in the next release): :meth:`Record.of` with the settings as one
-    :class:`Settings`."""
-    warnings.warn(
-        "plastr.records.episode_record is deprecated; use plastr.records.Record.of(ep, ..., settings, threads)",
-        DeprecationWarning,
-        stacklevel=2,
-    )
-    return Record.of(
-        ep, scenario, source, planner, seed, planner_seed, Settings(actions, world, model, "plain"), threads
-    )
-
-
 def replay(record: Record, scene: Optional[Scene] = None) -> Any:
     """A fresh state to replay ``record``'s sweeps on (``sweep``, ``metrics``,
     ``elevation``, ``target_height``): the simulator, or for a real-world record the
@@ -440,7 +397,7 @@ def replay(record: Record, scene: Optional[Scene] = None) -> Any:
     scene = scene or load_scene(record.source)
     if record.world == "real":
         return (record.world_spec or WorldSpec()).world(scene, seed=record.planner_seed)
-    from ._core import Simulator
+    from .._core import Simulator
 
     return Simulator(scene, model=record.model)
 

@@ -50,15 +50,15 @@ from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-from . import _args, _core
-from ._core import ElevationMap, Trowel
-from ._files import atomic_write
+from .. import _args, _core
+from .._core import ElevationMap, Trowel
+from .._files import atomic_write
+from ..errors import InvalidTypeError, InvalidValueError
+from ..scene import Scene
+from ..sensing.depth import as_metres, fit_surface_pose, median_depth
 from .arms import StrokeSettings
-from .errors import InvalidTypeError, InvalidValueError
-from .robot import APPROACH, APPROACH_SPEED, STROKE_SPEED, UR10_HOME, Robot, contact_pose, trowel_tool, wall_pose
+from .kinematics import APPROACH, APPROACH_SPEED, STROKE_SPEED, UR10_HOME, Robot, contact_pose, trowel_tool, wall_pose
 from .safety import Envelope
-from .scene import Scene
-from .sensing import as_metres, fit_surface_pose, median_depth
 
 __all__ = [
     "CELL_FORMAT",

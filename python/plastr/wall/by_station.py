@@ -36,19 +36,21 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 import numpy.typing as npt
 
-from . import _args, robot
-from ._core import FAMILY_AREA, ElevationMap, Metrics, Model, PlannerName, Simulator, Sweep
-from ._files import atomic_write
-from .arms import StrokeSettings
-from .cell import STANDOFF
-from .episode import play
-from .errors import InvalidTypeError, InvalidValueError
-from .experiment import make_planner
-from .loop import Loop, closed_loop
-from .robot import Robot, trowel_tool
-from .safety import Envelope
-from .scene import Scene
-from .sensing import Scan, looking_at, median_depth, merge_scans
+from .. import _args
+from .._core import FAMILY_AREA, ElevationMap, Metrics, Model, PlannerName, Simulator, Sweep
+from .._files import atomic_write
+from ..episode import play
+from ..errors import InvalidTypeError, InvalidValueError
+from ..experiments.driver import make_planner
+from ..real.closed_loop import Loop, closed_loop
+from ..real.world import KINECT_NFOV, WORLD_CAMERA_DISTANCE, World, WorldSpec
+from ..robot import kinematics as robot
+from ..robot.arms import StrokeSettings
+from ..robot.cell import STANDOFF
+from ..robot.kinematics import Robot, trowel_tool
+from ..robot.safety import Envelope
+from ..scene import Scene
+from ..sensing.depth import Scan, looking_at, median_depth, merge_scans
 from .stations import (
     OVERLAP,
     Base,
@@ -60,7 +62,6 @@ from .stations import (
     reach,
     register_station,
 )
-from .world import KINECT_NFOV, WORLD_CAMERA_DISTANCE, World, WorldSpec
 
 __all__ = [
     "ACTIONS_PER_M2",
@@ -642,7 +643,7 @@ def write_report(
     it was), ``before.png``, ``after-<planner>.png`` and ``<planner>/station-NN.png``
     (the wall after each station visit, that station's sweeps drawn). Returns the
     names written."""
-    from .report import wall_figure
+    from ..experiments.report import wall_figure
 
     out.mkdir(parents=True, exist_ok=True)
     written: List[str] = []

@@ -57,21 +57,22 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from . import report, safety
-from ._core import ElevationMap, Metrics, Model, Sweep, __version__
-from ._files import atomic_write
+from .._core import ElevationMap, Metrics, Model, Sweep, __version__
+from .._files import atomic_write
+from ..episode import Episode
+from ..errors import DeviceError, InvalidTypeError, InvalidValueError, MotionError, PlastrError
+from ..experiments import report
+from ..experiments.records import Record, Settings, StateMetrics
+from ..planners import planner as make_planner
+from ..real.closed_loop import Belief, Loop, finishing
+from ..real.recordings import SCENE_FILE, Pair, load_pairs, save_pairs
+from ..real.world import World
+from ..scene import Scene
+from ..sensing.depth import depth_to_elevation, median_depth
+from . import safety
 from .arms import Stroke, UrArm, edge_top
 from .cell import Cell
-from .episode import Episode
-from .errors import DeviceError, InvalidTypeError, InvalidValueError, MotionError, PlastrError
-from .loop import Belief, Loop, finishing
-from .planners import planner as make_planner
-from .recordings import SCENE_FILE, Pair, load_pairs, save_pairs
-from .records import Record, Settings, StateMetrics
-from .robot import Executable, Motion, Robot
-from .scene import Scene
-from .sensing import depth_to_elevation, median_depth
-from .world import World
+from .kinematics import Executable, Motion, Robot
 
 __all__ = ["RUN_FILE", "STATE_FILE", "Trowelling", "trowel", "resume"]
 

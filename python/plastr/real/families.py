@@ -21,7 +21,7 @@ from typing import Any, Dict, List, Tuple
 
 import numpy as np
 
-from .errors import InvalidTypeError, InvalidValueError
+from ..errors import InvalidTypeError, InvalidValueError
 from .world import SURFACES, WorldSpec
 
 __all__ = ["RANGES", "LOG_SCALE", "MIN_DISTANCE", "FAMILY_SEED", "MAX_INDEX", "WorldSpec", "family", "name", "distance"]

@@ -37,10 +37,10 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-from . import _args, _core
-from ._core import Simulator, Sweep
-from .errors import InvalidTypeError, InvalidValueError, MotionError, PlastrError
-from .planners import Planner
+from .. import _args, _core
+from .._core import Simulator, Sweep
+from ..errors import InvalidTypeError, InvalidValueError, MotionError, PlastrError
+from ..planners import Planner
 
 __all__ = [
     "Robot",

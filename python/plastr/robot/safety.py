@@ -49,10 +49,10 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 import numpy.typing as npt
 
-from . import _args, _core
-from ._core import ElevationMap, Trowel
-from .errors import InvalidTypeError, InvalidValueError
-from .robot import Motion, Robot, trowel_tool
+from .. import _args, _core
+from .._core import ElevationMap, Trowel
+from ..errors import InvalidTypeError, InvalidValueError
+from .kinematics import Motion, Robot, trowel_tool
 
 __all__ = ["MARGIN", "BLADE_DEPTH", "TRANSIT_STEP", "CollisionModel", "Envelope", "wall", "check", "check_transit"]
 

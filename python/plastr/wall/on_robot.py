@@ -40,16 +40,16 @@ from typing import Any, Callable, Dict, List, Optional
 
 import numpy as np
 
-from . import trowel as tr
-from ._core import ElevationMap, Simulator
-from ._files import atomic_write
-from .cell import Cell
-from .errors import ExperimentError
-from .scene import Scene
+from .._core import ElevationMap, Simulator
+from .._files import atomic_write
+from ..errors import ExperimentError
+from ..real.world import World, WorldSpec
+from ..robot import trowel as tr
+from ..robot.cell import Cell
+from ..robot.trowel import LoggedWorld
+from ..scene import Scene
+from .by_station import ACTIONS_PER_M2, _area, _budget, _camera, _mix, _scene, _window, _write_back
 from .stations import ManualBase, SimulatedBase, StationPlan
-from .trowel import LoggedWorld
-from .wall import ACTIONS_PER_M2, _area, _budget, _camera, _mix, _scene, _window, _write_back
-from .world import World, WorldSpec
 
 __all__ = ["WALL_RUN", "trowel_wall_on_robot", "summary"]
 

@@ -34,16 +34,17 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from . import calibration, scenarios
-from ._core import Model
-from ._files import atomic_write
-from .errors import ExperimentError, InvalidTypeError
-from .experiment import make_planner, planner_seed, resolve_scenarios, run_experiment
-from .loop import belief_scene
-from .loop import record as record_pairs
+from .. import scenarios
+from .._core import Model
+from .._files import atomic_write
+from ..errors import ExperimentError, InvalidTypeError
+from ..real import calibration
+from ..real.closed_loop import belief_scene
+from ..real.closed_loop import record as record_pairs
+from ..real.world import WorldSpec
+from .driver import make_planner, planner_seed, resolve_scenarios, run_experiment
 from .records import Record, load_scene
 from .report import mean_sd
-from .world import WorldSpec
 
 __all__ = [
     "CALIBRATION_WALLS",

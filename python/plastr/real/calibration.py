@@ -31,13 +31,13 @@ The files (pairs, recordings, model JSON) and :class:`Pair` itself are
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
-from . import _core
-from ._core import Model
-from .errors import InvalidTypeError, InvalidValueError
+from .. import _core
+from .._core import Model
+from ..errors import InvalidTypeError, InvalidValueError
+from ..scene import Scene
 from .recordings import (
     MODEL_FORMAT,
     SCENE_FILE,
@@ -49,7 +49,6 @@ from .recordings import (
     save_pairs,
     save_recording,
 )
-from .scene import Scene
 
 __all__ = [
     "Pair",
@@ -255,22 +254,3 @@ def fit(
         if not moved:
             step /= 2
     return Fit(model=best_model, before=before, after=accuracy(pairs, scenes, best_model), evaluations=count)
-
-
-#: Names that moved to :mod:`plastr.loop` (they run the closed loop, which this module
-#: must not import); they resolve there for one release.
-_MOVED_TO_LOOP = ("record", "belief_scene")
-
-
-def __getattr__(name: str) -> Any:
-    # Imported on first use, not at import time: plastr.loop imports this module.
-    if name in _MOVED_TO_LOOP:
-        warnings.warn(
-            f"plastr.calibration.{name} moved to plastr.loop.{name}; the old name goes in the next release",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        from . import loop
-
-        return getattr(loop, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

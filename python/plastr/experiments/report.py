@@ -28,8 +28,8 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 import numpy.typing as npt
 
-from ._core import ElevationMap
-from ._files import atomic_write
+from .._core import ElevationMap
+from .._files import atomic_write
 from .records import Record, StateMetrics, load_scene, replay
 
 __all__ = [
@@ -286,7 +286,7 @@ class _Measured:
     map, ``metrics`` are the measured ones."""
 
     def __init__(self, scene: Any, states: Sequence[ElevationMap], record: Record) -> None:
-        from ._core import Simulator
+        from .._core import Simulator
 
         self.states, self.i = list(states), 0
         self.metrics_of = record.measured_metrics or record.metrics
