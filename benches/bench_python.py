@@ -10,8 +10,8 @@ import numpy as np
 
 import plastr
 from plastr import sensing
+from plastr.real.world import KINECT_NFOV
 from plastr.robot import Robot, plan_motion, reachability, wall_pose
-from plastr.world import KINECT_NFOV
 
 
 def best(work, repeats: int = 3) -> float:

@@ -13,10 +13,10 @@ import time
 from typing import Any, List
 
 import plastr
-from plastr import calibration
-from plastr import loop as closed
-from plastr.experiment import planner_seed
-from plastr.records import load_scene
+from plastr.experiments.driver import planner_seed
+from plastr.experiments.records import load_scene
+from plastr.real import calibration
+from plastr.real import closed_loop as closed
 
 fits: List[float] = []
 _fit = calibration.fit

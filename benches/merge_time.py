@@ -46,7 +46,7 @@ def main() -> None:
         os.environ["RAYON_NUM_THREADS"] = str(args.threads)
     import plastr  # after RAYON_NUM_THREADS: the pool is made on first use
     from plastr import sensing as S
-    from plastr.world import World
+    from plastr.real.world import World
 
     t = time.perf_counter()
     scene = plastr.scenarios.hand_applied(0, work_width=WIDTH, work_height=HEIGHT)

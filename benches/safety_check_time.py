@@ -1,4 +1,4 @@
-"""Time of the safety check (plastr.safety.check) per sweep's motion, beside the motion
+"""Time of the safety check (plastr.robot.safety.check) per sweep's motion, beside the motion
 planning it follows (plastr.robot.plan_motion), for the sweeps `plastr` plans (issue
 26's target: plan and check per action at most 1 s on 2 threads).
 
@@ -19,8 +19,8 @@ import numpy as np
 
 import plastr
 from plastr import robot as R
-from plastr import safety
-from plastr.experiment import planner_seed
+from plastr.experiments.driver import planner_seed
+from plastr.robot import safety
 
 
 def main() -> None:

@@ -19,9 +19,9 @@ import tempfile
 from pathlib import Path
 
 import plastr
-from plastr.cell import Cell
-from plastr.trowel import STATE_FILE, LoggedWorld, open_devices, trowel
-from plastr.world import World
+from plastr.real.world import World
+from plastr.robot.cell import Cell
+from plastr.robot.trowel import STATE_FILE, LoggedWorld, open_devices, trowel
 
 
 def main() -> None:

@@ -18,8 +18,9 @@ import statistics
 import time
 from typing import Any, List
 
-from plastr import scenarios, wall
-from plastr.experiment import make_planner
+from plastr import scenarios
+from plastr.experiments.driver import make_planner
+from plastr.wall import by_station as wall
 
 
 class Timed:

@@ -40,7 +40,7 @@ import numpy as np
 
 from plastr import scenarios
 from plastr.episode import run_episode
-from plastr.experiment import planner_seed
+from plastr.experiments.driver import planner_seed
 from plastr.planners import planner
 
 ACTIONS = 20

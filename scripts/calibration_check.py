@@ -15,9 +15,9 @@ import argparse
 import time
 
 import plastr
-from plastr import calibration as cal
-from plastr import loop
-from plastr.experiment import planner_seed
+from plastr.experiments.driver import planner_seed
+from plastr.real import calibration as cal
+from plastr.real import closed_loop as loop
 
 #: The far world: b 2.5 × the model's, a 0.09 m blade (the model's 0.12 m), twice the
 #: default edge spill and more failed deposits.

@@ -23,8 +23,8 @@ from typing import Any, Dict, List, Tuple
 import numpy as np
 
 import plastr
-from plastr.experiment import planner_seed, resolve_scenarios
-from plastr.records import load_scene
+from plastr.experiments.driver import planner_seed, resolve_scenarios
+from plastr.experiments.records import load_scene
 
 
 def variant(spec: str) -> Tuple[str, Dict[str, Any]]:

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from plastr import report
-from plastr.records import load_records
+from plastr.experiments import report
+from plastr.experiments.records import load_records
 
 #: Table III, real world: completed area, V_norm, RMSE [mm], trowel distance [m].
 PAPER_REAL = {

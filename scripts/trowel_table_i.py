@@ -17,11 +17,11 @@ import tempfile
 from pathlib import Path
 
 import plastr
-from plastr import calibration
-from plastr.cell import Cell
-from plastr.loop import Loop, belief_scene, record
-from plastr.trowel import LoggedWorld, open_devices, trowel
-from plastr.world import World
+from plastr.real import calibration
+from plastr.real.closed_loop import Loop, belief_scene, record
+from plastr.real.world import World
+from plastr.robot.cell import Cell
+from plastr.robot.trowel import LoggedWorld, open_devices, trowel
 
 
 def main() -> None:

@@ -1,5 +1,5 @@
 """Writes python/plastr/data/ur10_collision.json: the UR10's collision geometry in the
-frames of plastr's own chain, for :mod:`plastr.safety`.
+frames of plastr's own chain, for :mod:`plastr.robot.safety`.
 
 The source is example-robot-data's UR10 (``robots/ur_description/urdf/ur10_robot.urdf``,
 ROS-Industrial's ``ur_description``, BSD), read with pinocchio (PyPI ``pin``, which
@@ -124,7 +124,7 @@ def main(argv=None):
         print(f"{name:16s} frame {j}: {len(mesh):4d} mesh vertices, {len(h):3d} on the hull")
     doc = {
         "about": (
-            "The UR10's collision geometry for plastr.safety: per link, the convex-hull vertices "
+            "The UR10's collision geometry for plastr.robot.safety: per link, the convex-hull vertices "
             "(m) of its collision mesh, in the frame after its joint in plastr.Robot.ur10() "
             "(frame 0: the base, the controller's base frame; i: after joint i)."
         ),

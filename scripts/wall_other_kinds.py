@@ -8,7 +8,8 @@ plastr in simulation (plastr.wall.trowel_wall), side by side.
 
 from __future__ import annotations
 
-from plastr import scenarios, wall
+from plastr import scenarios
+from plastr.wall import by_station as wall
 
 CASES = [
     ("5.0 m x 2.7 m, the family's ranges", dict(work_width=5.0, work_height=2.7), 200),

@@ -1,4 +1,4 @@
-"""plastr.calibration: pairs from the closed loop, their files, and Table I."""
+"""plastr.real.calibration: pairs from the closed loop, their files, and Table I."""
 
 import json
 import pickle
@@ -10,14 +10,14 @@ from hypothesis import strategies as st
 
 import plastr
 from plastr import InvalidTypeError, InvalidValueError, ScenarioFileError
-from plastr import calibration as cal
+from plastr.real import calibration as cal
 
 
 @pytest.fixture(scope="module")
 def recorded():
     scene = plastr.scenarios.builtin(2, "margin")
     world = plastr.World(scene, seed=3)
-    return scene, world, plastr.loop.record(world, plastr.Strips(), actions=4)
+    return scene, world, plastr.real.closed_loop.record(world, plastr.Strips(), actions=4)
 
 
 def test_record_gives_one_pair_per_sweep_with_the_models_buffer(recorded):
@@ -64,7 +64,7 @@ def test_table_i_separates_model_error_from_camera_noise(recorded):
     assert "within ±2 mm" in str(t)
     # a quieter camera: a smaller noise row
     quiet = plastr.World(scene, seed=3, noise=0.0002)
-    q = cal.accuracy(plastr.loop.record(quiet, plastr.Strips(), actions=2), scene)
+    q = cal.accuracy(plastr.real.closed_loop.record(quiet, plastr.Strips(), actions=2), scene)
     assert q.noise.rmse < 0.6 * t.noise.rmse
 
 
@@ -96,7 +96,7 @@ def test_bad_pairs_and_files(recorded, tmp_path):
         cal.accuracy(pairs, [scene])
     assert cal.accuracy(pairs, [scene] * 4) == cal.accuracy(pairs, scene)
     with pytest.raises(InvalidTypeError, match="world must be a plastr.World"):
-        plastr.loop.record(scene, plastr.Strips())
+        plastr.real.closed_loop.record(scene, plastr.Strips())
     with pytest.raises(ScenarioFileError, match="no pair .npz files"):
         cal.load_pairs(tmp_path)
     (tmp_path / "pair-00000.npz").write_bytes(b"not a zip")
@@ -290,11 +290,11 @@ def test_record_and_calibrate_from_the_command_line(tmp_path, capsys):
     exp = tmp_path / "exp"
     base = ["experiment", "--out", str(exp), "--scenarios", "margin", "--count", "1", "--planners", "strips"]
     assert main([*base, "--actions", "2", "--model", str(model), "--quiet", "--no-pictures"]) == 0
-    rec0 = plastr.records.load_records(exp)[0]
+    rec0 = plastr.experiments.records.load_records(exp)[0]
     assert rec0.model == fitted and rec0.settings.model == fitted
     assert json.loads((exp / "episodes.jsonl").read_text().splitlines()[0])["model"] == fitted.as_dict()
     # the replay runs under the model and gives the recorded metrics back
-    sim = plastr.records.replay(rec0)
+    sim = plastr.experiments.records.replay(rec0)
     assert sim.model == fitted
     for s in rec0.sweeps:
         sim.sweep(s.start, s.goal)

@@ -1,4 +1,4 @@
-"""plastr.cameras without hardware: the RealSense backend through pyrealsense2 itself
+"""plastr.robot.cameras without hardware: the RealSense backend through pyrealsense2 itself
 (recordings of a ``software_device`` made with the SDK's recorder and played back by
 ``realsense:FILE``), the folder format's round trip, the simulated world's camera, and
 the clear errors of what cannot run here (pyk4a, which needs the Azure Kinect SDK;
@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 import plastr
-from plastr import cameras as C
 from plastr import sensing as S
 from plastr.errors import DeviceError, InvalidTypeError, InvalidValueError, MissingExtraError, SensingError
+from plastr.robot import cameras as C
 
 K4A_FIXTURE = Path(__file__).parent / "data" / "k4a" / "TestCalibration.json"
 W, H = 64, 48

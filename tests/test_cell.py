@@ -7,11 +7,11 @@ import pytest
 
 import plastr
 from plastr import ElevationMap
-from plastr.arms import SimController, StrokeSettings, UrArm
-from plastr.cell import Cell, CellError, Grid, find_marks, fit_wall, register_camera, setup, work_area_of
+from plastr.real.world import KINECT_NFOV
 from plastr.robot import Robot, wall_pose
+from plastr.robot.arms import SimController, StrokeSettings, UrArm
+from plastr.robot.cell import Cell, CellError, Grid, find_marks, fit_wall, register_camera, setup, work_area_of
 from plastr.sensing import looking_at
-from plastr.world import KINECT_NFOV
 
 SURFACE = wall_pose()
 #: The marks on the bare wall (map x, y), and where the camera looks from.

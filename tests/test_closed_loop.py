@@ -98,7 +98,7 @@ def test_the_real_world_experiment_records_its_loop(tmp_path):
 
 
 def test_the_finish_part_gives_the_project_planner_the_completed_tolerance_only():
-    from plastr.loop import finishing
+    from plastr.real.closed_loop import finishing
 
     mine = plastr.Elites(seed=5, threads=1, off=["refine"])
     made = finishing(mine, Loop())
@@ -114,7 +114,7 @@ def test_the_finish_part_gives_the_project_planner_the_completed_tolerance_only(
 
 
 def test_every_planner_runs_in_the_loop_it_was_made_for():
-    from plastr.records import Settings
+    from plastr.experiments.records import Settings
 
     s = Settings(world="real")
     made = {n: s.loop_for(n) for n in plastr.PLANNERS}
@@ -133,7 +133,7 @@ def test_every_planner_runs_in_the_loop_it_was_made_for():
 def test_an_old_folder_with_one_loop_for_all_resumes_as_it_ran(tmp_path):
     import json
 
-    from plastr.records import EPISODES, load_records
+    from plastr.experiments.records import EPISODES, load_records
 
     out = tmp_path / "old"
     common = dict(scenarios="margin", count=1, actions=1, workers=1, progress=False, pictures=False, world="real")
@@ -174,7 +174,7 @@ def test_the_loop_reports_each_raw_measurement_against_the_target_it_planned_wit
 
 
 def test_records_and_tables_carry_the_measured_metrics(tmp_path):
-    from plastr.records import Record, load_records
+    from plastr.experiments.records import Record, load_records
 
     common = dict(scenarios="margin", count=1, planners="strips", actions=2, workers=1, progress=False)
     exp = plastr.run_experiment(tmp_path / "r", world="real", pictures=False, **common)

@@ -13,8 +13,8 @@ import pytest
 
 import plastr
 from plastr.cli import main
-from plastr.experiment import load_records, load_scene, parse_seeds, resolve_scenarios, run_experiment
-from plastr.records import Record
+from plastr.experiments.driver import load_records, load_scene, parse_seeds, resolve_scenarios, run_experiment
+from plastr.experiments.records import Record
 
 SMALL = ["--count", "2", "--planners", "random,strips,plastr-greedy", "--actions", "3", "--quiet"]
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -341,7 +341,7 @@ def test_a_namesake_scenario_is_not_taken_for_a_finished_one(tmp_path):
 def test_the_convergence_figure_draws_rmse_0_and_each_planners_whole_distance(small):
     import copy
 
-    from plastr import report
+    from plastr.experiments import report
 
     strips = [r for r in jsonl(small) if r["planner"] == "strips"]
     assert len(strips) == 2 and all(len(r["metrics"]) == 4 for r in strips)

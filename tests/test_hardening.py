@@ -14,10 +14,9 @@ import numpy as np
 import pytest
 
 import plastr
-from plastr import safety
 from plastr import sensing as S
-from plastr.cameras import open_camera
-from plastr.robot import Robot, contact_pose, plan_motion, reachability, trowel_tool, wall_pose
+from plastr.robot import Robot, contact_pose, plan_motion, reachability, safety, trowel_tool, wall_pose
+from plastr.robot.cameras import open_camera
 
 SCENE = plastr.scenarios.builtin(0, "margin")
 ROBOT = Robot.ur10()
@@ -195,7 +194,7 @@ ENTRY_POINTS = {
         [np.zeros((48, 64), np.float32), np.pad(np.full((1, 64), 0.9, np.float32), ((0, 47), (0, 0)))],
         lambda v: S.fit_surface_pose(v, CAMERA),
     ),
-    "parse_seeds": (["0-99999999999", "0-2000000", 2**70, "x"], lambda v: plastr.experiment.parse_seeds(v)),
+    "parse_seeds": (["0-99999999999", "0-2000000", 2**70, "x"], lambda v: plastr.experiments.driver.parse_seeds(v)),
     "Executable step": (REALS, lambda v: plastr.robot.Executable(plastr.Strips(), ROBOT, wall_pose(), step=v)),
     "render_depth sigma": (
         REALS,

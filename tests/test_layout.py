@@ -123,17 +123,20 @@ def test_the_package_imports_form_no_cycle():
     graph, shims = import_graph()
     assert len(graph) >= 15 and "plastr.__init__" not in graph and "plastr" not in graph
     # the graph sees what is there: the loop knows the world and the calibration ...
-    assert {"plastr.world", "plastr.calibration"} <= graph["plastr.loop"]
+    assert {"plastr.real.world", "plastr.real.calibration"} <= graph["plastr.real.closed_loop"]
     # ... which know nothing of each other nor of the loop
     for a, b in [("world", "calibration"), ("calibration", "world"), ("world", "loop"), ("calibration", "loop")]:
         assert f"plastr.{b}" not in graph[f"plastr.{a}"], f"plastr.{a} imports plastr.{b}"
-    assert "plastr.experiment" not in graph["plastr.records"] | graph["plastr.report"]
+    assert "plastr.experiments.driver" not in graph["plastr.experiments.records"] | graph["plastr.experiments.report"]
     # the calibration's files apart from its maths, which uses them
-    assert "plastr.recordings" in graph["plastr.calibration"] and "plastr.calibration" not in graph["plastr.recordings"]
+    assert (
+        "plastr.real.recordings" in graph["plastr.real.calibration"]
+        and "plastr.real.calibration" not in graph["plastr.real.recordings"]
+    )
     cycle = find_cycle(graph)
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
     # the shims only point to where the names moved
-    assert shims["plastr.world"] == shims["plastr.calibration"] == {"plastr.loop"}
+    assert shims["plastr.real.world"] == shims["plastr.real.calibration"] == {"plastr.real.closed_loop"}
 
 
 def test_the_cycle_finder_finds_a_cycle_and_a_function_level_import():
@@ -141,7 +144,7 @@ def test_the_cycle_finder_finds_a_cycle_and_a_function_level_import():
     assert find_cycle({"a": {"b"}, "b": set()}) is None
     graph, _ = import_graph()
     # experiment.py imports the report inside a function
-    assert "plastr.report" in graph["plastr.experiment"]
+    assert "plastr.experiments.report" in graph["plastr.experiments.driver"]
 
 
 def test_init_only_reexports_and_shims_only_warn():
@@ -164,23 +167,26 @@ def test_the_rust_error_module_names_nothing_of_the_simulator():
 def test_moved_names_still_resolve_with_a_warning():
     import warnings
 
-    import plastr.calibration
-    import plastr.loop
-    import plastr.world
+    import plastr.real.calibration
+    import plastr.real.closed_loop
+    import plastr.real.world
 
     for module, names in [
-        (plastr.world, plastr.world._MOVED_TO_LOOP),
-        (plastr.calibration, ("record", "belief_scene")),
+        (plastr.real.world, plastr.real.world._MOVED_TO_LOOP),
+        (plastr.real.calibration, ("record", "belief_scene")),
     ]:
         for name in names:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                assert getattr(module, name) is getattr(plastr.loop, name)
+                assert getattr(module, name) is getattr(plastr.real.closed_loop, name)
             assert [w.category for w in caught] == [DeprecationWarning], (module, name)
-            assert f"plastr.loop.{name}" in str(caught[0].message)
+            assert f"plastr.real.closed_loop.{name}" in str(caught[0].message)
     with pytest.raises(AttributeError):
-        plastr.world.no_such_name  # noqa: B018
-    assert plastr.Loop is plastr.loop.Loop and plastr.run_closed_loop is plastr.loop.run_closed_loop
+        plastr.real.world.no_such_name  # noqa: B018
+    assert (
+        plastr.Loop is plastr.real.closed_loop.Loop
+        and plastr.run_closed_loop is plastr.real.closed_loop.run_closed_loop
+    )
 
 
 def test_the_simulator_lives_in_one_folder_and_the_bindings_mirror_the_core():

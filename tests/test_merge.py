@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 import plastr
 from plastr import sensing as S
 from plastr.errors import InvalidTypeError, InvalidValueError, SensingError
-from plastr.world import World
+from plastr.real.world import World
 
 WIDTH, HEIGHT, RES = 3.0, 2.5, 0.01
 DISTANCE = 0.9
@@ -213,7 +213,7 @@ def test_fusing_identical_scans_returns_that_scan(copies, seed, distance):
 
 
 def test_the_camera_on_the_wall_is_the_base_camera_seen_from_the_stations_surface(world):
-    cell = plastr.cell.Cell.simulated(world.scene, world.camera_pose)
+    cell = plastr.robot.cell.Cell.simulated(world.scene, world.camera_pose)
     np.testing.assert_allclose(S.camera_in_wall(cell.surface, cell.base_from_camera), cell.camera_pose, atol=1e-12)
     # the base moved: the wall's pose in it changes, the camera's on the base does not
     moved = cell.surface.copy()

@@ -355,7 +355,7 @@ def test_the_core_parses_planner_names_once():
     with pytest.raises(InvalidValueError, match="unknown planner 'plastr-fast'; known: random, high-to-low"):
         PlannerName("plastr-fast")
     # seed and threads go where they are taken; the experiment driver makes its planners so
-    from plastr.experiment import make_planner
+    from plastr.experiments.driver import make_planner
 
     assert make_planner("strips", 5, 2).name == "strips"
     p = make_planner("plastr-greedy", 5, 2)

@@ -7,8 +7,8 @@ import json
 import pytest
 
 import plastr
-from plastr.experiment import SETTINGS, Job, run_experiment
-from plastr.records import EPISODES, Record, Settings, StateMetrics, load_records
+from plastr.experiments.driver import SETTINGS, Job, run_experiment
+from plastr.experiments.records import EPISODES, Record, Settings, StateMetrics, load_records
 
 ONE = dict(scenarios="margin", count=1, planners="strips", actions=2, workers=1, progress=False, pictures=False)
 #: the keys the first experiment driver wrote; world, model, loop and actions_used came later
@@ -162,5 +162,7 @@ def test_episode_record_still_works_with_a_warning(folder):
     rec = load_records(folder)[0]
     ep = plastr.run_episode(plastr.scenarios.builtin(0, "margin"), plastr.Strips(), actions=2)
     with pytest.warns(DeprecationWarning, match="Record.of"):
-        old = plastr.records.episode_record(rec.scenario, rec.source, "strips", 0, rec.planner_seed, 2, "sim", ep, 1)
+        old = plastr.experiments.records.episode_record(
+            rec.scenario, rec.source, "strips", 0, rec.planner_seed, 2, "sim", ep, 1
+        )
     assert old.metrics == rec.metrics and old.sweeps == rec.sweeps

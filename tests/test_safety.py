@@ -1,4 +1,4 @@
-"""plastr.safety: the collision model against the wall, the envelope, and the check
+"""plastr.robot.safety: the collision model against the wall, the envelope, and the check
 every motion passes before it is sent; the agreement with coal through pinocchio."""
 
 import importlib.util
@@ -12,8 +12,8 @@ import pytest
 
 import plastr
 from plastr import robot as R
-from plastr import safety
 from plastr.errors import InvalidTypeError, InvalidValueError, MotionError
+from plastr.robot import safety
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 ROBOT = plastr.Robot.ur10()

@@ -7,7 +7,7 @@ import plastr
 from conftest import work_mask
 from plastr import InvalidTypeError, InvalidValueError, ScenarioFileError
 from plastr.episode import run_episode
-from plastr.experiment import planner_seed
+from plastr.experiments.driver import planner_seed
 
 # blake2b-64 of every wall's float64 array, in order: a change to either generator
 # (or to the paper family's calibrated ranges) cannot slip in unnoticed. The margin

@@ -12,8 +12,8 @@ import plastr
 from plastr import sensing as S
 from plastr._core import render_depth
 from plastr.cli import main
-from plastr.loop import run_closed_loop
-from plastr.world import World
+from plastr.real.closed_loop import run_closed_loop
+from plastr.real.world import World
 
 RATIONAL = [0.35, 0.12, 0.0008, -0.0006, 0.004, 0.7, 0.2, 0.02]  # k1 k2 p1 p2 k3 k4 k5 k6
 
@@ -333,7 +333,7 @@ def test_experiment_in_the_real_world_replays_exactly(tmp_path):
         out, count=1, planners="strips,plastr-greedy", actions=2, workers=1, world="real", progress=False
     )
     assert all(r.world == "real" for r in exp.records)
-    from plastr.experiment import replay
+    from plastr.experiments.driver import replay
 
     for r in exp.records:
         state = replay(r)

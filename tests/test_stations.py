@@ -13,8 +13,8 @@ from hypothesis import strategies as st
 import plastr
 from plastr.errors import InvalidTypeError, InvalidValueError
 from plastr.robot import Robot, contact_pose, reachability, wall_pose
-from plastr.safety import Envelope
-from plastr.stations import (
+from plastr.robot.safety import Envelope
+from plastr.wall.stations import (
     MARKS,
     STATIONS_FORMAT,
     Base,
@@ -70,7 +70,7 @@ def _reach_of(rects, distance=0.85):
 # -- the base --------------------------------------------------------------------------
 def test_the_base_checks_every_field_and_round_trips():
     b = Base(along=(0, 12), lift=[0.6, 2.0])
-    assert b.along == (0.0, 12.0) and b.lift == (0.6, 2.0) and b.distance == plastr.cell.SIMULATED_WALL_DISTANCE
+    assert b.along == (0.0, 12.0) and b.lift == (0.6, 2.0) and b.distance == plastr.robot.cell.SIMULATED_WALL_DISTANCE
     assert Base.from_json(json.loads(json.dumps(b.to_json()))) == b
     assert Base().along_bounds == (-math.inf, math.inf) and Base.from_json(Base().to_json()) == Base()
     bad = {
@@ -467,7 +467,7 @@ def test_registration_refuses_bad_input():
         register_station(OFF, marks=[(0.0, 0.0)])
     with pytest.raises(InvalidValueError, match="marks must be finite"):
         register_station(OFF, marks=[(0.0, 0.0, 0.0)])
-    with pytest.raises(plastr.cell.CellError, match="the camera finds"):
+    with pytest.raises(plastr.robot.cell.CellError, match="the camera finds"):
         register_station(OFF, marks=[(-0.4, 0.0), (0.4, 0.0), (2.0, 0.0)])  # a mark out of view
     with pytest.raises(InvalidValueError, match="seed must be"):
         register_station(OFF, seed=-1)

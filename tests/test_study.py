@@ -5,10 +5,11 @@ import json
 import pytest
 
 import plastr
-from plastr import study, worlds
 from plastr.cli import main
-from plastr.records import load_records
-from plastr.world import WorldSpec
+from plastr.experiments import study
+from plastr.experiments.records import load_records
+from plastr.real import families as worlds
+from plastr.real.world import WorldSpec
 
 SMALL = dict(suite="margin", count=2, actions=1, record_actions=2, evaluations=6, workers=1, progress=False)
 
@@ -37,7 +38,7 @@ def test_a_study_runs_every_row_in_its_loop_and_world(small):
         spec.closest_model(plastr.scenarios.builtin(0, "margin"))
     }
     assert {r.model for r in got.rows["plastr [calibrated]"]} == {got.calibrated} and not got.calibrated.is_nominal
-    assert plastr.calibration.load_model(out / "calibrated-model.json") == got.calibrated
+    assert plastr.real.calibration.load_model(out / "calibrated-model.json") == got.calibrated
     assert sorted(p.name for p in (out / "recordings").iterdir()) == [f"margin-{i}" for i in study.CALIBRATION_WALLS]
     assert set(got.ceiling) == set(study.CEILING_ROWS) and all(
         r.actions == 2 for rs in got.ceiling.values() for r in rs

@@ -8,12 +8,12 @@ import pytest
 
 import plastr
 from plastr import Loop
-from plastr.arms import COMMANDS, Fault, Recorder, SimController, StrokeSettings, UrArm, open_robot
-from plastr.cell import Cell
 from plastr.errors import DeviceError, InvalidValueError, MissingExtraError
+from plastr.real.world import World
 from plastr.robot import Robot, plan_motion
-from plastr.trowel import STATE_FILE, LoggedWorld, open_devices, read_run, resume, trowel
-from plastr.world import World
+from plastr.robot.arms import COMMANDS, Fault, Recorder, SimController, StrokeSettings, UrArm, open_robot
+from plastr.robot.cell import Cell
+from plastr.robot.trowel import STATE_FILE, LoggedWorld, open_devices, read_run, resume, trowel
 
 SCENE = plastr.scenarios.builtin(1, "margin")
 #: The commands that move the arm (a fault must stop them).
@@ -53,7 +53,7 @@ def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
     for f in ("episodes.jsonl", "table.md", "results.csv", "progress.png", "convergence.png", "progress-plastr.png"):
         assert (out / f).stat().st_size > 0, f
     # the pairs are a recording plastr calibrate reads
-    pairs, scenes = plastr.calibration.load_recordings([out / "pairs"])
+    pairs, scenes = plastr.real.calibration.load_recordings([out / "pairs"])
     assert len(pairs) == 3 and scenes[0].work_area == SCENE.work_area
     stroke = json.loads((out / "strokes" / "stroke-00000.json").read_text())
     assert stroke["stroke"]["status"] == "done" and stroke["stroke"]["fraction"] == 1.0
@@ -76,7 +76,7 @@ def test_the_default_simulated_cell_refuses_no_sweep(tmp_path):
     planned (the envelope shortens none), as plastr record does."""
     for i in (1, 2):  # wall 1 piles plaster at a strip's end that a plane at its height would fence off
         scene = plastr.scenarios.builtin(i, "margin")
-        planned = [p.sweep.as_tuple() for p in plastr.loop.record(World(scene, seed=i), plastr.Strips(), 5)]
+        planned = [p.sweep.as_tuple() for p in plastr.real.closed_loop.record(World(scene, seed=i), plastr.Strips(), 5)]
         w = LoggedWorld(World(scene, seed=i))
         cell = Cell.simulated(scene, w.camera_pose)
         arm, cam = open_devices("sim", "world", cell, world=w)
@@ -128,12 +128,12 @@ def test_the_dry_run_records_the_exact_calls_of_one_stroke():
     assert selection == [0, 0, 1, 0, 0, 0] and wrench[2] == -cell.stroke.contact_force and kind == 2
     assert limits[2] == cell.stroke.compliance_speed and limits[0] == cell.stroke.deviation_limit
     # the task frame is the surface frame at the contact point
-    assert np.allclose(plastr.arms.pose_matrix(frame)[:3, :3], cell.surface[:3, :3])
+    assert np.allclose(plastr.robot.arms.pose_matrix(frame)[:3, :3], cell.surface[:3, :3])
     stroke_move = [a for nm, a in rec.calls if nm == "moveL"][2]
     assert stroke_move[3] is True and stroke_move[1] == motion.speeds["stroke"]  # asynchronous, at the planned speed
-    assert np.allclose(plastr.arms.pose_matrix(stroke_move[0]), motion.waypoints["goal"])
+    assert np.allclose(plastr.robot.arms.pose_matrix(stroke_move[0]), motion.waypoints["goal"])
     # the search starts the search margin above the plaster expected under the edge
-    search = plastr.arms.pose_matrix([a for nm, a in rec.calls if nm == "moveL"][1][0])
+    search = plastr.robot.arms.pose_matrix([a for nm, a in rec.calls if nm == "moveL"][1][0])
     height = n @ (search[:3, 3] - cell.surface[:3, 3])
     assert height == pytest.approx(target + 0.004 + cell.stroke.search, abs=1e-9)
 
@@ -369,7 +369,7 @@ def test_a_move_the_controller_never_starts_is_a_fault():
 
 
 def test_a_transit_through_the_wall_is_refused():
-    from plastr import safety
+    from plastr.robot import safety
 
     robot = Robot.ur10()
     cell = Cell.simulated(SCENE, np.eye(4))

@@ -1,4 +1,4 @@
-"""A whole wall station by station (plastr.wall), the building study (plastr.building)
+"""A whole wall station by station (plastr.wall), the building study (plastr.wall.building)
 and ``plastr wall`` / ``plastr demo --wall``."""
 
 from __future__ import annotations
@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 
 import plastr
-from plastr import building, scenarios, stations, wall
+from plastr import scenarios
 from plastr.cli import main
 from plastr.errors import ExperimentError, InvalidTypeError, InvalidValueError
+from plastr.wall import building, stations
+from plastr.wall import by_station as wall
 
 
 @pytest.fixture(scope="module")
@@ -196,7 +198,7 @@ def test_a_building_study_resumes_and_refuses_other_settings(tmp_path):
 
 
 def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_path, small):
-    from plastr import wall_robot
+    from plastr.wall import on_robot as wall_robot
 
     scene, plan = small
     out = tmp_path / "robot"

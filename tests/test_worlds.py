@@ -1,4 +1,4 @@
-"""The simulated real world described whole (plastr.world.WorldSpec): its presets,
+"""The simulated real world described whole (plastr.real.world.WorldSpec): its presets,
 checks and JSON, the world it builds, and experiments that hold it and replay under it."""
 
 import json
@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 import plastr
-from plastr import worlds
 from plastr.cli import main
-from plastr.records import Record, Settings, load_records, replay
-from plastr.world import EFFECTS, SURFACES, World, WorldSpec
+from plastr.experiments.records import Record, Settings, load_records, replay
+from plastr.real import families as worlds
+from plastr.real.world import EFFECTS, SURFACES, World, WorldSpec
 
 SCENE = plastr.scenarios.builtin(0, "margin")
 
@@ -204,13 +204,13 @@ def test_the_cli_runs_a_family_world(tmp_path, capsys):
 
 
 def test_plastr_record_records_in_the_world_it_is_given(tmp_path, capsys):
-    from plastr import calibration
+    from plastr.real import calibration
 
     args = ["record", "--scenarios", "margin", "--count", "1", "--actions", "1", "--world-family", "1"]
     assert main(args + ["--out", str(tmp_path / "f")]) == 0
     assert "horizontal world" in capsys.readouterr().out
     pairs, _ = calibration.load_recordings([tmp_path / "f" / "margin-00"])
     # the recording is the family world's: its first measurement is that world's
-    world = worlds.family(1).world(SCENE, seed=plastr.experiment.planner_seed("margin-00", 0))
+    world = worlds.family(1).world(SCENE, seed=plastr.experiments.driver.planner_seed("margin-00", 0))
     assert np.array_equal(pairs[0].before.data, world.measure().data)
     assert main(args + ["--surface", "vertical", "--out", str(tmp_path / "g")]) == 2

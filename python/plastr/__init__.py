@@ -13,11 +13,18 @@ planner (Algorithm 2, ``Pi2``) with its baselines, and the project's own planner
     print(episode.final, episode.trowel_distance)
 
 Units are SI throughout: metres, m³, radians. Points are (x, y) in the map frame.
+
+The subpackages show the system: :mod:`plastr.real` (the simulated real world, the
+closed loop, calibration), :mod:`plastr.sensing` (depth frames to maps),
+:mod:`plastr.robot` (the UR10, its devices, the cell, the safety envelope, the
+trowelling loop), :mod:`plastr.wall` (a wall beyond one reach, station by station),
+:mod:`plastr.experiments` (experiments, studies, records, reports) and
+:mod:`plastr.cli` (the command line).
 """
 
 from __future__ import annotations
 
-from . import arms, calibration, cameras, cell, loop, safety, scenarios, sensing, stations, trowel, worlds
+from . import experiments, real, robot, scenarios, sensing, wall
 from ._core import (
     BUILTIN_COUNT,
     COMPLETED_TOLERANCE,
@@ -35,8 +42,7 @@ from ._core import (
 )
 from .episode import Episode, run_episode
 from .errors import ExperimentError, InvalidTypeError, InvalidValueError, PlastrError, ScenarioFileError
-from .experiment import Experiment, run_experiment
-from .loop import Loop, run_closed_loop
+from .experiments.driver import Experiment, run_experiment
 from .planners import (
     ELITE_MECHANISMS,
     PLANNERS,
@@ -44,15 +50,15 @@ from .planners import (
     Elites,
     HighToLow,
     Pi2,
-    Plastr,
     Random,
     Strips,
     is_planner,
     planner,
 )
-from .robot import Robot
+from .real.closed_loop import Loop, run_closed_loop
+from .real.world import World, WorldSpec
+from .robot.kinematics import Robot
 from .scene import Scene
-from .world import World, WorldSpec
 
 __all__ = [
     "__version__",
@@ -66,23 +72,17 @@ __all__ = [
     "HighToLow",
     "PlanReport",
     "Pi2",
-    "Plastr",
     "Random",
     "Robot",
     "World",
     "WorldSpec",
-    "worlds",
     "Loop",
     "run_closed_loop",
-    "loop",
-    "arms",
-    "cameras",
-    "cell",
-    "trowel",
+    "real",
     "sensing",
-    "calibration",
-    "safety",
-    "stations",
+    "robot",
+    "wall",
+    "experiments",
     "Strips",
     "Sweep",
     "planner",

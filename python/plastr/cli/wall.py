@@ -1,13 +1,12 @@
 """``plastr wall plan``, ``plastr wall run``, ``plastr wall study`` and ``plastr demo
---wall``: a whole wall, station by station (:mod:`plastr.wall`, :mod:`plastr.stations`,
-:mod:`plastr.building`)."""
+--wall``: a whole wall, station by station (:mod:`plastr.wall`)."""
 
 from __future__ import annotations
 
 import argparse
 import json
 from pathlib import Path
-from typing import Any, Callable, List, Optional
+from typing import Any, List, Optional
 
 from .. import scenarios
 from ..errors import ExperimentError
@@ -16,8 +15,9 @@ from ..scene import Scene
 from ..wall import stations as plastr_stations
 from ..wall.by_station import ACTIONS_PER_M2, WallRun, station_plan, table, trowel_wall, write_report
 from ..wall.stations import OVERLAP
+from . import cell
 
-__all__ = ["add_parsers", "command", "demo", "DEMO_WIDTH", "DEMO_HEIGHT", "DEMO_PLANNERS"]
+__all__ = ["add_parser", "run", "demo", "DEMO_WIDTH", "DEMO_HEIGHT", "DEMO_PLANNERS"]
 
 #: The planners the demos run by default (``plastr demo``, ``plastr demo --wall``).
 DEMO_PLANNERS = "strips,plastr"
@@ -32,12 +32,14 @@ def _wall_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--width", type=float, default=DEMO_WIDTH, help=f"its width, m (default {DEMO_WIDTH})")
     p.add_argument("--height", type=float, default=DEMO_HEIGHT, help=f"its height, m (default {DEMO_HEIGHT})")
-    p.add_argument("--base", default=None, metavar="FILE.json", help="how the base moves (plastr.stations.Base JSON)")
+    p.add_argument("--base", default=None, metavar="FILE.json", help="how the base moves (plastr.wall.Base JSON)")
     p.add_argument("--overlap", type=float, default=OVERLAP, help="the seam band between stations, m")
 
 
-def add_parsers(sub: Any) -> None:
-    w = sub.add_parser("wall", help="a whole wall, station by station: plan the stations, trowel it, study many")
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    w: argparse.ArgumentParser = sub.add_parser(
+        "wall", help="a whole wall, station by station: plan the stations, trowel it, study many"
+    )
     ws = w.add_subparsers(dest="wall_command", required=True, parser_class=type(w))
     p = ws.add_parser("plan", help="the stations and their order: stations.json and stations.png")
     _wall_options(p)
@@ -74,6 +76,7 @@ def add_parsers(sub: Any) -> None:
     s.add_argument("--executor", choices=("local", "ray"), default="local")
     s.add_argument("--address", default=None, help="the Ray cluster's address")
     s.add_argument("--world", choices=("sim", "real"), default="sim", help="the simulator, or the simulated real world")
+    return w
 
 
 def _world(name: str) -> Any:
@@ -140,9 +143,8 @@ def _finish(out: Path, scene: Scene, plan: Any, runs: List[WallRun], pictures: b
     return 0
 
 
-def command(args: argparse.Namespace, cell_command: Optional[Callable[[argparse.Namespace], int]] = None) -> int:
-    """Runs ``plastr wall ...``; ``cell_command`` is ``plastr cell``'s (a robot's
-    stations are set up with it)."""
+def run(args: argparse.Namespace, parser: Any = None) -> int:
+    """Runs ``plastr wall ...``."""
     if args.wall_command == "study":
         from ..wall.building import run_building
 
@@ -175,7 +177,7 @@ def command(args: argparse.Namespace, cell_command: Optional[Callable[[argparse.
     world = _world(args.world)
     plan = _plan(args, scene)
     if args.robot is not None:
-        return _on_robot(args, scene, plan, names, cell_command)
+        return _on_robot(args, scene, plan, names)
     _say_plan(plan)
     runs = _run(scene, plan, names, world, args.actions_per_m2, args.seed)
     return _finish(args.out, scene, plan, runs, not args.no_pictures, f"wall {scene.work_area}")
@@ -186,9 +188,9 @@ def _on_robot(
     scene: Scene,
     plan: plastr_stations.StationPlan,
     names: List[str],
-    cell_command: Optional[Callable[[argparse.Namespace], int]],
 ) -> int:
-    """``plastr wall run --robot``: the robot loop station by station (plastr.wall_robot)."""
+    """``plastr wall run --robot``: the robot loop station by station (plastr.wall.on_robot);
+    a real arm's station cells are set up as ``plastr cell`` does."""
     from ..robot.cell import Cell
     from ..wall.on_robot import summary, trowel_wall_on_robot
 
@@ -203,8 +205,7 @@ def _on_robot(
             robot=args.robot, camera=args.camera, out=str(path), frames=None, resolution=None,
             handle=None, payload=None, contact_force=None,
         )  # fmt: skip
-        assert cell_command is not None
-        cell_command(ns)
+        cell.run(ns)
         return Cell.load(path)
 
     _say_plan(plan)

@@ -5,12 +5,12 @@ Fig. 7.
 An experiment lives in one output folder:
 
 - ``experiment.json``: the settings every episode shares, those that decide its
-  results (:class:`plastr.records.Settings`: actions, world, model, loop).
+  results (:class:`plastr.experiments.records.Settings`: actions, world, model, loop).
 - ``episodes.jsonl``: one JSON line per finished episode, appended and synced as soon
   as the episode ends, so a crash loses nothing finished. A re-run with the same
   folder skips the episodes it holds and runs the rest.
 - ``results.csv``, ``table.md``, ``convergence.png`` and ``progress-<planner>.png``:
-  derived from ``episodes.jsonl`` once every episode is done (see :mod:`plastr.report`),
+  derived from ``episodes.jsonl`` once every episode is done (see :mod:`plastr.experiments.report`),
   each written to a temporary file and renamed, so none is ever half-written.
 
 An episode depends only on its scenario, planner, seed and settings, never on
@@ -78,7 +78,7 @@ DEFAULT_PLANNERS: Tuple[str, ...] = tuple(PLANNERS)
 EXECUTORS = ("local", "ray")
 #: ``--scenarios builtin`` and ``builtin-07`` name the default suite (the paper's), as
 #: before there were two suites. (A record's *source* ``builtin:7`` is older than the
-#: split and names a margin wall: :data:`plastr.records.LEGACY_SOURCE`.)
+#: split and names a margin wall: :data:`plastr.experiments.records.LEGACY_SOURCE`.)
 DEFAULT_WORD = "builtin"
 #: More seeds than this per experiment is a mistake (a million episodes per planner).
 MAX_SEEDS = 1_000_000
@@ -101,7 +101,9 @@ class Job:
 
     def __post_init__(self) -> None:
         if not isinstance(self.settings, Settings):
-            raise InvalidTypeError(f"settings must be a plastr.experiment.Settings, got {type(self.settings).__name__}")
+            raise InvalidTypeError(
+                f"settings must be a plastr.experiments.driver.Settings, got {type(self.settings).__name__}"
+            )
 
     @property
     def key(self) -> Key:
@@ -441,22 +443,22 @@ def run_experiment(
     written. ``workers`` local processes (default: one per core; 1 runs in this
     process), or ``executor="ray"`` on the Ray cluster at ``address`` (default: the
     one Ray finds, or a local one). ``world="real"`` runs each episode in the closed
-    loop against the simulated real world (:mod:`plastr.loop`) instead of in the
+    loop against the simulated real world (:mod:`plastr.real.closed_loop`) instead of in the
     planner's own simulator. ``model`` (a :class:`plastr.Model`, e.g. from
-    :func:`plastr.calibration.load_model`): the planner's simulator runs under it (in
+    :func:`plastr.real.calibration.load_model`): the planner's simulator runs under it (in
     the "sim" world the episodes' simulator too). ``loop``: the closed loop's parts in
     the "real" world, "plain" or some of "fusion+calibrate+stop+finish" (:class:`plastr.Loop`;
     None: the default ``Loop()``'s) for the project's planner; ``paper_loop`` those of
     the planners made for the paper's loop, the baselines and PLASTR's presets (None:
     "plain", the paper's ``Loop.plain()``). ``world_spec``: the "real" world's
-    :class:`plastr.world.WorldSpec` (None: the default vertical world). ``settings``:
+    :class:`plastr.real.world.WorldSpec` (None: the default vertical world). ``settings``:
     those six as one :class:`Settings` instead (then give none of them).
     ``on_record`` sees each newly finished record."""
     paper_loop_given = settings is not None or paper_loop is not None
     if settings is None:
         settings = Settings(actions, world, model, loop, world_spec=world_spec, paper_loop=paper_loop)  # checked
     elif not isinstance(settings, Settings):
-        raise InvalidTypeError(f"settings must be a plastr.experiment.Settings, got {type(settings).__name__}")
+        raise InvalidTypeError(f"settings must be a plastr.experiments.driver.Settings, got {type(settings).__name__}")
     elif (actions, world, model, loop, world_spec, paper_loop) != (20, "sim", None, None, None, None):
         raise ExperimentError("give the settings as settings= or as actions/world/model/loop/..., not both")
     names = planner_names(planners)

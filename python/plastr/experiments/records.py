@@ -6,7 +6,7 @@ them) and the reports (which draw them), so neither imports the other.
 Both read every file earlier plastr versions wrote: keys added since (``world``,
 ``model``, ``loop``, ``actions_used``, ``world_spec``) take the value those versions ran
 with (a "real" world without ``world_spec`` is the default vertical world,
-:class:`plastr.world.WorldSpec` ``()``).
+:class:`plastr.real.world.WorldSpec` ``()``).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ __all__ = [
 
 EPISODES = "episodes.jsonl"
 #: "sim": the planner's own simulator; "real": the closed loop against the simulated
-#: real world (:func:`plastr.loop.run_closed_loop`)
+#: real world (:func:`plastr.real.closed_loop.run_closed_loop`)
 WORLDS = ("sim", "real", "robot")
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -95,7 +95,7 @@ class Settings:
     ``model`` the planner's simulator runs under (None: Algorithm 1), the closed
     loop's parts (``loop``, as :meth:`plastr.Loop.of` reads them; None: the default
     ``Loop()``'s; always "plain" in the "sim" world, which has no measurements) and in
-    the "real" world the world it is (``world_spec``, a :class:`plastr.world.WorldSpec`;
+    the "real" world the world it is (``world_spec``, a :class:`plastr.real.world.WorldSpec`;
     None: the default vertical world).
 
     Each planner runs in the loop it was made for (:meth:`loop_for`): ``loop`` is the

@@ -13,7 +13,7 @@ is (everything in it is one of :func:`plastr.run_experiment`'s folders or a cach
 - ``recordings/`` and ``calibrated-model.json``: ``plastr record``'s recordings of
   the same world on walls outside the evaluated ones (:data:`CALIBRATION_WALLS`) and
   the model ``plastr calibrate`` fits to them; ``calibrated/``: ``plastr`` under it.
-- ``closest/``: ``plastr`` under :meth:`plastr.world.WorldSpec.closest_model`.
+- ``closest/``: ``plastr`` under :meth:`plastr.real.world.WorldSpec.closest_model`.
 - ``ceiling/`` (``--ceiling``): strips, the presets and ``plastr`` with more actions
   (default 40), to measure the world's ceiling: the most any row reaches.
 - ``study.md`` (the table, see :func:`table`) and ``study-completed.png`` (completed
@@ -210,7 +210,7 @@ def run_study(
     ``loop`` (None: ``Loop()``), and with ``ceiling`` the ceiling run at
     ``ceiling_actions``. The calibration records ``record_actions`` sweeps of
     ``record_planner`` on each of the suite's :data:`CALIBRATION_WALLS` and fits at
-    most ``evaluations`` models (None: :func:`plastr.calibration.fit`'s default).
+    most ``evaluations`` models (None: :func:`plastr.real.calibration.fit`'s default).
     Writes ``study.md`` and the figures; returns the records."""
     spec = WorldSpec() if spec is None else spec
     if not isinstance(spec, WorldSpec):

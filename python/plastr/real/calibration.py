@@ -1,10 +1,10 @@
 """Sim-to-real calibration data and the paper's Table I: how well the planner's
 simulator predicts one sweep on the wall as measured.
 
-A :class:`Pair` (:mod:`plastr.recordings`) is one executed sweep between two
+A :class:`Pair` (:mod:`plastr.real.recordings`) is one executed sweep between two
 measurements of the wall: the measured map before it, the sweep, the measured map after
 it, and (optionally) the trowel buffer the model predicted before it, which no camera
-sees. :func:`plastr.loop.record` collects pairs from the simulated real world
+sees. :func:`plastr.real.closed_loop.record` collects pairs from the simulated real world
 (:class:`plastr.World`) in the closed loop; pairs from a robot (a bag of depth frames
 ingested with ``plastr ingest`` and the sweeps executed) are saved the same way and
 load with :func:`load_pairs`.
@@ -25,7 +25,7 @@ The pairs need the scene they were planned on: its target height (fixed per epis
 by the first measurement, eq. 3), work area and trowel are not in the measurements.
 
 The files (pairs, recordings, model JSON) and :class:`Pair` itself are
-:mod:`plastr.recordings`; their names are here too.
+:mod:`plastr.real.recordings`; their names are here too.
 """
 
 from __future__ import annotations
@@ -124,7 +124,7 @@ def _scenes(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]]) -> List
         if not isinstance(sc, Scene):
             raise InvalidTypeError(f"scene[{i}] must be a plastr.Scene, got {type(sc).__name__}")
         if not isinstance(p, Pair):
-            raise InvalidTypeError(f"pairs[{i}] must be a plastr.calibration.Pair, got {type(p).__name__}")
+            raise InvalidTypeError(f"pairs[{i}] must be a plastr.real.calibration.Pair, got {type(p).__name__}")
     return scenes
 
 
@@ -161,7 +161,7 @@ class Fit:
         return f"{self.model}\nbefore:\n{self.before}\nafter:\n{self.after}"
 
     def report_json(self) -> Dict[str, Any]:
-        """What a model file keeps of the fit (:func:`plastr.recordings.save_model`)."""
+        """What a model file keeps of the fit (:func:`plastr.real.recordings.save_model`)."""
         return {
             "evaluations": self.evaluations,
             **{

@@ -4,8 +4,8 @@ execute in the world, sense again.
 
 :func:`run_closed_loop` runs it against the simulated real world
 (:class:`plastr.World`); :class:`Loop` says how it uses its measurements (fusion,
-online calibration with :func:`plastr.calibration.fit`, the stop rule);
-:func:`record` keeps each executed sweep as a :class:`plastr.calibration.Pair`, what
+online calibration with :func:`plastr.real.calibration.fit`, the stop rule);
+:func:`record` keeps each executed sweep as a :class:`plastr.real.calibration.Pair`, what
 ``plastr record`` writes. Metrics are the world's true state against the true target;
 the episode's ``measured_metrics`` are those of each raw measurement against the target
 the loop planned with.
@@ -55,7 +55,7 @@ class Loop(_core.Loop):
       fusing the model's prediction with each measurement by their variances
       (``camera_sigma``, ``model_sigma``, ``drift_sigma``).
     - ``calibrate``: after each executed sweep, once ``calibration_min_pairs`` pairs
-      are in, the model is refitted (:func:`plastr.calibration.fit`, from the current
+      are in, the model is refitted (:func:`plastr.real.calibration.fit`, from the current
       one) to the last ``calibration_window`` pairs, scoring at most
       ``calibration_evaluations`` models.
     - ``stop``: the episode ends when the planned sweep's predicted gain (the fall of
@@ -125,7 +125,7 @@ def run_closed_loop(
 ) -> Episode:
     """``planner`` trowels the simulated real world of ``scene`` for ``actions``
     sweeps, planning each on the wall as measured after the last one with the simulator
-    under ``model`` (None: Algorithm 1; e.g. one from :func:`plastr.calibration.fit`),
+    under ``model`` (None: Algorithm 1; e.g. one from :func:`plastr.real.calibration.fit`),
     the measurements used as ``loop`` says (default :class:`Loop` ``()``: fusion,
     online calibration and the stop rule). The episode's metrics are the world's true
     ones; its ``simulator`` is the planner's belief."""
@@ -145,7 +145,7 @@ class Belief:
     stays the one the first measurement fixed), the planner's simulator ``sim`` (under
     ``model``, refitted with ``calibrate``), the fused estimate (``fusion``), the window
     of calibration pairs, and the stop rule. The simulated loop (:func:`closed_loop`)
-    and the robot's (:mod:`plastr.trowel`) both run on it; :meth:`resume` rebuilds it
+    and the robot's (:mod:`plastr.robot.trowel`) both run on it; :meth:`resume` rebuilds it
     after a crash from what was saved, planning on from a new measurement."""
 
     def __init__(
@@ -308,7 +308,7 @@ def closed_loop(
 def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -> List[Pair]:
     """``planner`` trowels ``world`` in the paper's closed loop (``Loop.plain()``: each
     sweep planned on the raw measurement) for ``actions`` sweeps; every executed sweep
-    becomes a :class:`plastr.calibration.Pair` of the wall measured before and after it (median of
+    becomes a :class:`plastr.real.calibration.Pair` of the wall measured before and after it (median of
     ``frames`` depth images), with the buffer the model predicted before it."""
     if not isinstance(world, World):
         raise InvalidTypeError(f"world must be a plastr.World, got {type(world).__name__}")

@@ -2,7 +2,7 @@
 generated from a seed as the walls are, well apart from the two surface presets, so
 that a planner is judged on worlds nobody tuned it on.
 
-``family(k)`` is the k-th world (a :class:`plastr.world.WorldSpec`), the same on every
+``family(k)`` is the k-th world (a :class:`plastr.real.world.WorldSpec`), the same on every
 machine and release: its parameters are drawn from :data:`RANGES` by NumPy's PCG64
 seeded with (:data:`FAMILY_SEED`, k), again until the world lies at least
 :data:`MIN_DISTANCE` from both presets in the normalised parameter space (each

@@ -1,5 +1,5 @@
 """Sim-to-real data and its files, apart from the maths over it
-(:mod:`plastr.calibration`): a :class:`Pair` is one executed sweep between two
+(:mod:`plastr.real.calibration`): a :class:`Pair` is one executed sweep between two
 measurements of the wall (the measured map before it, the sweep, the measured map after
 it, and optionally the trowel buffer the model predicted before it, which no camera
 sees); pairs are kept one ``.npz`` each, a recording is a folder of them with the scene
@@ -11,7 +11,7 @@ field left out is its default), and optionally ``"fit"``: the fit's report (pair
 Table I before and after), for people.
 
 A recording (what ``plastr record`` writes, one folder per wall) is a pair folder with
-``scene.npz``, the scene the sweeps were planned on (:func:`plastr.loop.belief_scene`),
+``scene.npz``, the scene the sweeps were planned on (:func:`plastr.real.closed_loop.belief_scene`),
 beside the pairs: :func:`save_recording`, :func:`load_recordings`.
 
 The pair file format (one ``.npz`` per pair, ``pair-00000.npz``, ... in a folder):
@@ -84,7 +84,7 @@ MODEL_FORMAT = "plastr-model"
 
 
 class FitReport(Protocol):
-    """What :func:`save_model` keeps of a fit, for people (:class:`plastr.calibration.Fit`)."""
+    """What :func:`save_model` keeps of a fit, for people (:class:`plastr.real.calibration.Fit`)."""
 
     def report_json(self) -> Dict[str, Any]: ...
 
@@ -171,7 +171,7 @@ def save_pairs(pairs: Sequence[Pair], folder: PathLike, start: int = 0) -> List[
     paths = []
     for i, p in enumerate(pairs):
         if not isinstance(p, Pair):
-            raise InvalidTypeError(f"pairs[{i}] must be a plastr.calibration.Pair, got {type(p).__name__}")
+            raise InvalidTypeError(f"pairs[{i}] must be a plastr.real.calibration.Pair, got {type(p).__name__}")
         # no buffer (a robot's pairs): an empty array, which loads as None
         buffer = np.asarray(p.buffer if p.buffer is not None else [], dtype=np.float64)
         path = out / f"pair-{start + i:05d}.npz"

@@ -12,7 +12,7 @@ ingested by :func:`plastr.sensing.depth_to_elevation`.
 
 :class:`WorldSpec` is one such world described whole (surface, effects, the world's
 trowel, the camera's noise), as an experiment's settings and records hold it; the
-worlds of the project's own family (:mod:`plastr.worlds`) are specs too.
+worlds of the project's own family (:mod:`plastr.real.families`) are specs too.
 
 The closed loop that senses, plans and executes in it is :mod:`plastr.real.closed_loop`.
 """

@@ -227,7 +227,7 @@ class UrArm:
     from the flange, m), speed slider, watchdog (Hz) and ``retract`` (the distance, m,
     and speed, m/s, the blade backs off the wall after a fault: the cell's approach);
     ``surface`` is the surface pose in the robot base (4×4). :meth:`of` takes them from a
-    :class:`plastr.cell.Cell`. :meth:`start` sets the arm up and starts feeding the
+    :class:`plastr.robot.cell.Cell`. :meth:`start` sets the arm up and starts feeding the
     watchdog, :meth:`execute` runs one stroke, :meth:`move_to` a posture (the one out of
     the camera's view while it senses), :meth:`stop` halts (and backs off the wall if
     the blade is near it), :meth:`close` ends the session.
@@ -249,7 +249,7 @@ class UrArm:
         retract: Tuple[float, float],
     ) -> None:
         if not isinstance(settings, StrokeSettings):
-            raise InvalidTypeError(f"settings must be plastr.arms.StrokeSettings, got {type(settings).__name__}")
+            raise InvalidTypeError(f"settings must be plastr.robot.arms.StrokeSettings, got {type(settings).__name__}")
         self.c = controller
         self.surface = _args.pose(surface, "surface")
         self.settings = settings
@@ -274,7 +274,7 @@ class UrArm:
 
     @classmethod
     def of(cls, controller: Any, cell: Any) -> "UrArm":
-        """The arm of ``cell`` (a :class:`plastr.cell.Cell`) on ``controller``."""
+        """The arm of ``cell`` (a :class:`plastr.robot.cell.Cell`) on ``controller``."""
         return cls(
             controller,
             cell.surface,

@@ -6,7 +6,7 @@ the robot), the work area and the grid its maps are made on, where the camera is
 (``camera_pose``, surface_from_camera, OpenCV axes; the camera is fixed beside the arm),
 the arm's posture out of the camera's view while it senses (``sense_q``), the trowel's
 TCP (``tool``, tool0-from-TCP), payload and blade (:class:`plastr.Trowel`), the stroke
-(:class:`plastr.arms.StrokeSettings`: contact force, its band, the deviation limit,
+(:class:`plastr.robot.arms.StrokeSettings`: contact force, its band, the deviation limit,
 ...), the speeds, and the safety limits (``safety``).
 
 Setting one up (``plastr cell``, :func:`setup`):
@@ -134,7 +134,7 @@ class Cell:
     ``standoff`` m out from the plane, the blade goes in along the normal to ``approach``
     m, searches for contact, strokes at ``stroke_speed``, and backs out the same way
     (``approach_speed`` near the wall). ``safety`` is the safety
-    envelope every motion is checked against (:class:`plastr.safety.Envelope`);
+    envelope every motion is checked against (:class:`plastr.robot.safety.Envelope`);
     ``fit`` what the set-up measured (residuals, points), for people."""
 
     surface: Array
@@ -166,14 +166,14 @@ class Cell:
             raise CellError(f"work_area must be (x0, y0, x1, y1) with x1 > x0 and y1 > y0, got {self.work_area}")
         object.__setattr__(self, "work_area", (x0, y0, x1, y1))
         if not isinstance(self.grid, Grid):
-            raise InvalidTypeError(f"grid must be a plastr.cell.Grid, got {type(self.grid).__name__}")
+            raise InvalidTypeError(f"grid must be a plastr.robot.cell.Grid, got {type(self.grid).__name__}")
         object.__setattr__(self, "sense_q", _args.reals(self.sense_q, "sense_q", len(UR10_HOME)))
         object.__setattr__(self, "payload_mass", _args.real(self.payload_mass, "payload_mass", minimum=0.0))
         object.__setattr__(self, "payload_cog", _args.reals(self.payload_cog, "payload_cog", 3))
         if not isinstance(self.trowel, _core.Trowel):
             raise InvalidTypeError(f"trowel must be a plastr.Trowel, got {type(self.trowel).__name__}")
         if not isinstance(self.stroke, StrokeSettings):
-            raise InvalidTypeError(f"stroke must be plastr.arms.StrokeSettings, got {type(self.stroke).__name__}")
+            raise InvalidTypeError(f"stroke must be plastr.robot.arms.StrokeSettings, got {type(self.stroke).__name__}")
         for k in ("stroke_speed", "approach_speed", "standoff"):
             object.__setattr__(self, k, _args.real(getattr(self, k), k, positive=True))
         # any sign: a station of a whole wall may hold less than the wall's target asks
@@ -187,7 +187,7 @@ class Cell:
             self, "speed_slider", _args.real(self.speed_slider, "speed_slider", positive=True, maximum=1)
         )
         if not isinstance(self.safety, Envelope):
-            raise InvalidTypeError(f"safety must be a plastr.safety.Envelope, got {type(self.safety).__name__}")
+            raise InvalidTypeError(f"safety must be a plastr.robot.safety.Envelope, got {type(self.safety).__name__}")
         env = self.safety
         if self.stroke.contact_force > env.max_force:
             raise CellError(
@@ -538,8 +538,8 @@ def setup(
     say: Callable[[str], None] = print,
     **settings: Any,
 ) -> Cell:
-    """Sets a cell up with ``arm`` (:class:`plastr.arms.UrArm`) and ``camera``
-    (:mod:`plastr.cameras`): ``touch(prompt)`` is asked for each touched point in
+    """Sets a cell up with ``arm`` (:class:`plastr.robot.arms.UrArm`) and ``camera``
+    (:mod:`plastr.robot.cameras`): ``touch(prompt)`` is asked for each touched point in
     turn and returns the TCP's pose then (the arm in freedrive; how a person answers:
     the command line reads the pose when they press Enter), or None when there are no
     more. First the wall's points (the work area's corners among them, at least 3),

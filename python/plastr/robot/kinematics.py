@@ -485,7 +485,7 @@ class Executable:
 
     ``accept``, when given, is asked about every motion the arm can execute and returns
     what else stands in its way (an empty list: none), e.g. the safety envelope's
-    verdict, ``lambda m: plastr.safety.check(m, robot, envelope, surface, height,
+    verdict, ``lambda m: plastr.robot.safety.check(m, robot, envelope, surface, height,
     force)``; a motion it refuses counts as failed, and of a refused sweep's halves the
     one towards its start is tried first, then the other. ``q_start``: the posture the
     arm moves from (its IK branch is the one nearest it); ``motion``:

@@ -245,7 +245,7 @@ def check(
     if not isinstance(motion, Motion):
         raise InvalidTypeError(f"motion must be a plastr.robot.Motion, got {type(motion).__name__}")
     if not isinstance(envelope, Envelope):
-        raise InvalidTypeError(f"envelope must be a plastr.safety.Envelope, got {type(envelope).__name__}")
+        raise InvalidTypeError(f"envelope must be a plastr.robot.safety.Envelope, got {type(envelope).__name__}")
     if not isinstance(robot, _core.Robot):
         raise InvalidTypeError(f"robot must be a plastr.Robot, got {type(robot).__name__}")
     force = _args.real(contact_force, "contact_force", minimum=0.0)
@@ -254,7 +254,7 @@ def check(
     if model is None:
         model = _ur10_model(np.asarray(robot.tool))
     elif not isinstance(model, CollisionModel):
-        raise InvalidTypeError(f"model must be a plastr.safety.CollisionModel, got {type(model).__name__}")
+        raise InvalidTypeError(f"model must be a plastr.robot.safety.CollisionModel, got {type(model).__name__}")
     if not model.fits(robot):
         raise InvalidValueError("the collision model is not of this robot (its frames differ at the start posture)")
     problems = list(motion.problems)

@@ -5,11 +5,11 @@ camera's frames recorded), **ingest** (:func:`plastr.sensing.depth_to_elevation`
 the cell's grid), **check** the measurement against the prediction (a hand in the
 picture, a fallen blob: more than ``surprise_share`` of the swept cells further than
 ``surprise_sigmas`` × the one-step error the loop expects, √(model_sigma² +
-camera_sigma²), stops the run), **fuse** and refit (:class:`plastr.loop.Belief`, the
+camera_sigma²), stops the run), **fuse** and refit (:class:`plastr.real.closed_loop.Belief`, the
 closed loop's own code), **plan** (the planner on the belief, the stop rule),
 **check** the sweep's motion (reach, joint limits and speeds, the safety envelope;
 a sweep that fails is shortened or re-planned), **execute** it as a force-controlled
-stroke (:class:`plastr.arms.UrArm`), and **record** the pair.
+stroke (:class:`plastr.robot.arms.UrArm`), and **record** the pair.
 
 The run folder (``out``), written as the run goes, each file whole or not at all:
 
@@ -27,11 +27,11 @@ The run folder (``out``), written as the run goes, each file whole or not at all
   action N, the raw maps measured before and after it and the buffer the model
   predicted), what ``plastr calibrate out/pairs`` reads; ``window/``: the pairs the
   online refit used (the map planned on before the sweep), which a resume refits from.
-- ``frames/``: every capture (:func:`plastr.cameras.record_frames`), so ``--camera
+- ``frames/``: every capture (:func:`plastr.robot.cameras.record_frames`), so ``--camera
   folder:out/frames`` replays the run's measurements.
 - ``motions/motion-NNNNN.json`` (:meth:`plastr.robot.Motion.to_json`) and
   ``strokes/stroke-NNNNN.json`` (the controller's commands, the deviations and forces
-  read back every period, :class:`plastr.arms.Stroke`).
+  read back every period, :class:`plastr.robot.arms.Stroke`).
 - ``episodes.jsonl``, ``results.csv``, ``table.md``, ``convergence.png``,
   ``progress-<planner>.png``: the report ``plastr experiment`` writes, of this one
   episode (the metrics measured by the camera; with the simulated world also the true
@@ -135,8 +135,8 @@ def _scene_bytes(scene: Scene) -> bytes:
 
 
 class Trowelling:
-    """One ``plastr trowel`` run (see the module): ``arm`` (:class:`plastr.arms.UrArm`),
-    ``camera`` (:mod:`plastr.cameras`), the ``cell``, the planner ``planner_name`` with
+    """One ``plastr trowel`` run (see the module): ``arm`` (:class:`plastr.robot.arms.UrArm`),
+    ``camera`` (:mod:`plastr.robot.cameras`), the ``cell``, the planner ``planner_name`` with
     ``seed``, ``actions`` sweeps at most, the closed ``loop`` (default :class:`Loop`
     ``()``), the starting ``model`` (None: Algorithm 1), ``frames`` per measurement,
     into the folder ``out``. ``world``: the simulated world, when the robot and camera
@@ -616,8 +616,8 @@ def open_devices(
     dry_run: bool = False,
     faults: Sequence[Any] = (),
 ) -> "tuple[UrArm, Any]":
-    """The arm and the camera of the command line's specs (:func:`plastr.arms.open_robot`,
-    :func:`plastr.cameras.open_camera`) for ``cell``; ``world`` is the simulated world
+    """The arm and the camera of the command line's specs (:func:`plastr.robot.arms.open_robot`,
+    :func:`plastr.robot.cameras.open_camera`) for ``cell``; ``world`` is the simulated world
     the ``sim`` robot trowels and the ``world`` camera sees."""
     from .arms import open_robot
     from .cameras import open_camera

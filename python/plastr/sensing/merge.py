@@ -34,8 +34,8 @@ def camera_in_wall(surface: npt.ArrayLike, base_from_camera: npt.ArrayLike) -> A
     """The camera's pose on the wall (wall_from_camera, the pose :class:`Scan` takes):
     ``inv(surface) @ base_from_camera``, where ``surface`` is the wall's map frame in the
     base at this station (the station's registered surface pose, base-from-surface as
-    :attr:`plastr.cell.Cell.surface`) and ``base_from_camera`` the camera on the base
-    (:attr:`plastr.cell.Cell.base_from_camera`; fixed on the base, so the same at every
+    :attr:`plastr.robot.cell.Cell.surface`) and ``base_from_camera`` the camera on the base
+    (:attr:`plastr.robot.cell.Cell.base_from_camera`; fixed on the base, so the same at every
     station)."""
     s = _args.pose(surface, "surface")
     c = _args.pose(base_from_camera, "base_from_camera")

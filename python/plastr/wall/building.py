@@ -124,10 +124,10 @@ def run_building(
     world: Optional[WorldSpec] = None,
 ) -> Building:
     """Runs every (wall, planner) of ``walls`` (a folder of scenario files, or a list of
-    scenario sources, as :func:`plastr.experiment.resolve_scenarios` reads them) not yet
+    scenario sources, as :func:`plastr.experiments.driver.resolve_scenarios` reads them) not yet
     in ``out``, and writes the results (see the module). ``workers`` local processes
     (default one per core), or ``executor="ray"`` at ``address``. ``world``: trowel
-    each wall in that simulated real world (:class:`plastr.world.WorldSpec`) through
+    each wall in that simulated real world (:class:`plastr.real.world.WorldSpec`) through
     the closed loop, instead of in the simulator."""
     names = planner_names(planners)
     if executor not in EXECUTORS:
@@ -135,7 +135,7 @@ def run_building(
     workers = worker_count(workers)
     base = base or plastr_stations.Base()
     if not isinstance(base, plastr_stations.Base):
-        raise InvalidTypeError(f"base must be a plastr.stations.Base, got {type(base).__name__}")
+        raise InvalidTypeError(f"base must be a plastr.wall.stations.Base, got {type(base).__name__}")
     found = resolve_scenarios(walls)
     settings = {
         "format": FORMAT,

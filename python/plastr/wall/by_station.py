@@ -2,7 +2,7 @@
 
 The wall is one map and one scene: its target plane is the whole wall's (eq. 3 over
 every cell), so the stations' seams meet. At each station of a
-:class:`plastr.stations.StationPlan` the simulator's work area becomes the station's
+:class:`plastr.wall.stations.StationPlan` the simulator's work area becomes the station's
 (:attr:`plastr.Simulator.work_area`): the planner plans only sweeps that station can
 execute, and what it pushes over the station's border stays on the wall, in the next
 station's cells. Every planner, baseline or ``plastr``, runs this way with the same
@@ -15,9 +15,9 @@ nearest), while budget is left; a revisit the planner saw gain nothing ends that
 station's visits.
 
 At each station the base stands where it was placed, not where it was asked to go
-(:class:`plastr.stations.SimulatedBase`); the station is registered again and every
+(:class:`plastr.wall.stations.SimulatedBase`); the station is registered again and every
 sweep lands where the registration's residual error puts it
-(:meth:`plastr.stations.Registration.executed`).
+(:meth:`plastr.wall.stations.Registration.executed`).
 
 The result (:class:`WallRun`) measures the whole wall, the cells some station reaches,
 the stations' interiors and the seam bands (cells two or more stations reach), and
@@ -50,7 +50,8 @@ from ..robot.cell import STANDOFF
 from ..robot.kinematics import Robot, trowel_tool
 from ..robot.safety import Envelope
 from ..scene import Scene
-from ..sensing.depth import Scan, looking_at, median_depth, merge_scans
+from ..sensing.depth import looking_at, median_depth
+from ..sensing.merge import Scan, merge_scans
 from .stations import (
     OVERLAP,
     Base,
@@ -92,7 +93,7 @@ class TimeModel:
     its ``lift_speed``, one after the other), its ``settle`` and ``register`` time, and
     a first capture. Planning adds its measured time (it runs between a capture and the
     next sweep). The motion settings default to the robot cell's
-    (:class:`plastr.cell.Cell`), ``transit`` and ``sense`` are assumptions: a UR10
+    (:class:`plastr.robot.cell.Cell`), ``transit`` and ``sense`` are assumptions: a UR10
     joint move of about a radian at the cell's joint speed, and a median of a few
     depth frames at 30 fps with the arm settling."""
 
@@ -293,9 +294,9 @@ def station_plan(
 ) -> StationPlan:
     """The stations of the simulated cell's UR10 (its trowel tool, the cell's default)
     covering ``wall`` ((x0, y0, x1, y1), map) from ``base`` (default
-    :class:`plastr.stations.Base`), with seam bands of ``overlap`` m, within the robot
+    :class:`plastr.wall.stations.Base`), with seam bands of ``overlap`` m, within the robot
     loop's safety ``envelope`` (default: the cell's; None: the arm's reach alone)
-    (:func:`plastr.stations.reach`, :func:`plastr.stations.plan_stations`)."""
+    (:func:`plastr.wall.stations.reach`, :func:`plastr.wall.stations.plan_stations`)."""
     base = base or Base()
     return plan_stations(wall, reach(Robot.ur10(trowel_tool()), base, trowel, envelope), base, overlap)
 
@@ -324,7 +325,7 @@ class _Truth:
     model), or with ``world`` a simulated real world per station on the window of the
     wall the station can touch, its result written back into the whole wall (the
     simulator then holds the truth, observed). A station's world is planned through
-    the closed loop (:func:`plastr.loop.closed_loop`: the imperfect-world planner, with
+    the closed loop (:func:`plastr.real.closed_loop.closed_loop`: the imperfect-world planner, with
     ``loop``), seeing the wall only through its camera."""
 
     def __init__(self, scene: Scene, model: Optional[Model], world: Optional[WorldSpec], loop: Optional[Loop]) -> None:
@@ -413,20 +414,20 @@ def trowel_wall(
     """``planner`` (a name of :data:`plastr.PLANNERS`) trowels the whole wall
     ``scene`` station by station as ``plan`` orders them (see the module): in the
     simulator under ``model`` (None: Algorithm 1), or with ``world`` (a
-    :class:`plastr.world.WorldSpec`) in that simulated real world through the closed
+    :class:`plastr.real.world.WorldSpec`) in that simulated real world through the closed
     loop ``loop`` (None: the loop the planner was made for, as in experiments: the
     paper's ``Loop.plain()`` for the baselines and PLASTR's presets, ``Loop()`` for
     ``plastr``), planning under ``model``. ``base``: what places
-    the base at each station (default :class:`plastr.stations.SimulatedBase` with
+    the base at each station (default :class:`plastr.wall.stations.SimulatedBase` with
     ``seed``, whose placement errors the stations' re-registration then measures);
     ``progress(visit)`` is told of every station visit as it ends; ``snapshots`` keeps
     the wall after every visit (:attr:`WallRun.states`)."""
     if not isinstance(scene, Scene):
         raise InvalidTypeError(f"scene must be a plastr.Scene, got {type(scene).__name__}")
     if not isinstance(plan, StationPlan):
-        raise InvalidTypeError(f"plan must be a plastr.stations.StationPlan, got {type(plan).__name__}")
+        raise InvalidTypeError(f"plan must be a plastr.wall.stations.StationPlan, got {type(plan).__name__}")
     if world is not None and not isinstance(world, WorldSpec):
-        raise InvalidTypeError(f"world must be a plastr.world.WorldSpec, got {type(world).__name__}")
+        raise InvalidTypeError(f"world must be a plastr.real.world.WorldSpec, got {type(world).__name__}")
     if not np.allclose(plan.wall, scene.work_area, rtol=0.0, atol=1e-9):
         raise InvalidValueError(
             f"plan is for the wall {plan.wall}, not this scene's wall (work area) {scene.work_area}"
@@ -540,7 +541,7 @@ def trowel_wall(
 
 def _camera(area: Sequence[float]) -> npt.NDArray[np.float64]:
     """The station camera's pose in the map: straight out from the area's centre, far
-    enough that the simulated world's camera (:data:`plastr.world.KINECT_NFOV`) sees the
+    enough that the simulated world's camera (:data:`plastr.real.world.KINECT_NFOV`) sees the
     whole area with 5 % to spare, and no nearer than the single-area world's 0.9 m."""
     x0, y0, x1, y1 = area
     c = KINECT_NFOV

@@ -1,4 +1,4 @@
-"""A whole wall on the robot: the robot loop (:mod:`plastr.trowel`) run station by
+"""A whole wall on the robot: the robot loop (:mod:`plastr.robot.trowel`) run station by
 station, ``plastr wall run --robot ...``.
 
 A wall run lives in one folder: ``wall-run.json`` (the plan, the planner, the budget,
@@ -6,7 +6,7 @@ the devices) and one folder per station in the plan's order, ``station-NN/``, ho
 that station's cell (``cell.json``) and its trowelling run (``run/``, as ``plastr
 trowel`` writes it). At each station:
 
-1. the base is moved there: :class:`plastr.stations.ManualBase` tells the operator
+1. the base is moved there: :class:`plastr.wall.stations.ManualBase` tells the operator
    where to (along the wall, up the lift, from the last station) and waits;
 2. the station's cell is set up again (``plastr cell``: the touched wall points, the
    marks, the camera's scan), so that a base placed a few centimetres and a degree
@@ -55,7 +55,7 @@ __all__ = ["WALL_RUN", "trowel_wall_on_robot", "summary"]
 
 WALL_RUN = "wall-run.json"
 WALL_STATE = "wall.npz"
-#: A station run's statuses that end it (plastr.trowel): the rest are resumed.
+#: A station run's statuses that end it (plastr.robot.trowel): the rest are resumed.
 DONE = ("finished", "stopped")
 
 

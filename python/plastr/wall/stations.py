@@ -20,8 +20,8 @@ its lift changes py, and the wall stays ``Base.distance`` m in front of it.
 - Bases (:class:`BaseDriver`): :class:`SimulatedBase` lands a few centimetres and a
   degree off, as drawn; :class:`ManualBase` tells a person where to move it.
 - :func:`register_station`: the wall registered again at a station with the cell
-  set-up's own fits (touched wall points: :func:`plastr.cell.fit_wall`; touched marks;
-  the camera: :func:`plastr.cell.register_camera`), so that a sweep planned in map
+  set-up's own fits (touched wall points: :func:`plastr.robot.cell.fit_wall`; touched marks;
+  the camera: :func:`plastr.robot.cell.register_camera`), so that a sweep planned in map
   coordinates lands where it was planned (:meth:`Registration.executed`).
 """
 
@@ -119,7 +119,7 @@ class Base:
     coordinates). The defaults and why:
 
     - ``distance`` (m, base to the wall's plane): the simulated cell's
-      :data:`plastr.cell.SIMULATED_WALL_DISTANCE` (0.85 m: the elbow clears plaster
+      :data:`plastr.robot.cell.SIMULATED_WALL_DISTANCE` (0.85 m: the elbow clears plaster
       piled at a work area's top edge, every stroke direction still reached).
     - ``along`` (lo, hi): the base positions' map x bounds; None (the default) lets it
       stand anywhere along the wall (a mobile base on a clear floor; bound it for a
@@ -402,12 +402,12 @@ def reach(
     if not isinstance(robot, _core.Robot):
         raise InvalidTypeError(f"robot must be a plastr.Robot, got {type(robot).__name__}")
     if not isinstance(base, Base):
-        raise InvalidTypeError(f"base must be a plastr.stations.Base, got {type(base).__name__}")
+        raise InvalidTypeError(f"base must be a plastr.wall.stations.Base, got {type(base).__name__}")
     trowel = Trowel() if trowel is None else trowel
     if not isinstance(trowel, Trowel):
         raise InvalidTypeError(f"trowel must be a plastr.Trowel, got {type(trowel).__name__}")
     if envelope is not None and not isinstance(envelope, Envelope):
-        raise InvalidTypeError(f"envelope must be a plastr.safety.Envelope, got {type(envelope).__name__}")
+        raise InvalidTypeError(f"envelope must be a plastr.robot.safety.Envelope, got {type(envelope).__name__}")
     spacing = _args.real(spacing, "spacing", positive=True, maximum=0.5)
     if isinstance(directions, bool) or not isinstance(directions, int) or not 1 <= directions <= 360:
         raise InvalidValueError(f"directions must be an int in 1..360, got {directions!r}")
@@ -835,10 +835,10 @@ def plan_stations(
     ceil((W − o)(H − o) / the largest core's area) of any rectangles, anywhere."""
     wall_r = _rect(wall, "wall")
     if not isinstance(reach, Reach):
-        raise InvalidTypeError(f"reach must be a plastr.stations.Reach, got {type(reach).__name__}")
+        raise InvalidTypeError(f"reach must be a plastr.wall.stations.Reach, got {type(reach).__name__}")
     base = Base(distance=reach.distance) if base is None else base
     if not isinstance(base, Base):
-        raise InvalidTypeError(f"base must be a plastr.stations.Base, got {type(base).__name__}")
+        raise InvalidTypeError(f"base must be a plastr.wall.stations.Base, got {type(base).__name__}")
     overlap = _args.real(overlap, "overlap", minimum=0.0)
     rects = [r for r in reach.candidates if overlap < min(r[2] - r[0], r[3] - r[1])]
     if not rects:
@@ -975,7 +975,7 @@ class BaseDriver(Protocol):
 
 def _station(station: Any) -> Station:
     if not isinstance(station, Station):
-        raise InvalidTypeError(f"station must be a plastr.stations.Station, got {type(station).__name__}")
+        raise InvalidTypeError(f"station must be a plastr.wall.stations.Station, got {type(station).__name__}")
     return station
 
 
@@ -1080,10 +1080,12 @@ class Registration:
     ) -> "Registration":
         """No registration: the planner takes the base to stand where it was sent."""
         if not isinstance(placement, Placement):
-            raise InvalidTypeError(f"placement must be a plastr.stations.Placement, got {type(placement).__name__}")
+            raise InvalidTypeError(
+                f"placement must be a plastr.wall.stations.Placement, got {type(placement).__name__}"
+            )
         base = Base() if base is None else base
         if not isinstance(base, Base):
-            raise InvalidTypeError(f"base must be a plastr.stations.Base, got {type(base).__name__}")
+            raise InvalidTypeError(f"base must be a plastr.wall.stations.Base, got {type(base).__name__}")
         at2 = _xy(at, "at")
         t0 = wall_pose(distance=base.distance, height=_HEIGHT, centre=at2)
         truth = t0 @ np.linalg.inv(placement.matrix(at2))
@@ -1148,16 +1150,16 @@ def register_station(
     N(0, ``noise``²) per axis, drawn from ``seed``):
 
     1. the TCP touches ``wall_points`` of the bare wall (offsets from ``at``) and
-       :func:`plastr.cell.fit_wall` fits their plane (its normal, its distance);
+       :func:`plastr.robot.cell.fit_wall` fits their plane (its normal, its distance);
     2. the TCP touches the ``marks`` (raised dabs at known map positions, offsets from
        ``at``) and the least-squares rigid fit of their map positions onto the touched
        ones laid on that plane (the cell's own) gives the map's offset and rotation in
        the plane: the estimated base-from-map pose;
     3. the camera, fixed on the base, scans the bare wall with the marks (the simulated
-       world's depth noise) and :func:`plastr.cell.register_camera` registers it to that
+       world's depth noise) and :func:`plastr.robot.cell.register_camera` registers it to that
        pose from the marks it sees and the touched ones: its scans' pose.
 
-    Refused (:class:`plastr.cell.CellError`) where the set-up would refuse: a plane
+    Refused (:class:`plastr.robot.cell.CellError`) where the set-up would refuse: a plane
     residual over 2 mm, a camera registration error over 5 mm, marks out of view."""
     nominal = Registration.nominal(placement, at.position if isinstance(at, Station) else at, base)
     at2, truth, t0 = nominal.at, nominal.true_surface, nominal.surface

@@ -1,0 +1,75 @@
+"""What several commands share: the parser class, whole-number arguments, the
+simulated real world's options and ``--model``."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any, NoReturn, Optional
+
+from ..errors import ExperimentError
+
+__all__ = ["Parser", "positive", "world_spec", "load_model", "CLOSEST"]
+
+#: ``--model closest``: the closest model to the world's effects (WorldSpec.closest_model)
+CLOSEST = "closest"
+
+
+class Parser(argparse.ArgumentParser):
+    """Bad arguments give one line, not the usage block."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def positive(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
+    return v
+
+
+def load_model(path: Optional[str], spec: Any = None, sources: Any = ()) -> Any:
+    if path is None:
+        return None
+    if path == CLOSEST:
+        return _closest_model(spec, sources)
+    from ..real.recordings import load_model as load
+
+    return load(path)
+
+
+def _closest_model(spec: Any, sources: Any) -> Any:
+    """The closest model to ``spec``'s world on the scenes of ``sources``: one model
+    per experiment, so their trowels must agree (the model's b is the world trowel's)."""
+    from ..experiments.records import load_scene
+
+    if spec is None:
+        raise ExperimentError("--model closest is the real world's closest model: give --world real")
+    models = {spec.closest_model(load_scene(source)) for _, source in sources}
+    if len(models) != 1:
+        raise ExperimentError("--model closest needs scenarios with one trowel (its b is the world trowel's)")
+    return models.pop()
+
+
+def world_spec(args: argparse.Namespace) -> Any:
+    """The world of ``--surface``, ``--world-spec`` and ``--world-family`` (None in the
+    "sim" world); one of the three at most."""
+    from ..real import families
+    from ..real.world import WorldSpec
+
+    options = (("--surface", args.surface), ("--world-spec", args.world_spec), ("--world-family", args.world_family))
+    given = [o for o, v in options if v is not None]
+    if args.world != "real":
+        if given:
+            raise ExperimentError(f"{given[0]} sets the simulated real world: give --world real")
+        return None
+    if len(given) > 1:
+        raise ExperimentError(f"give {' or '.join(given)}, not both (a world spec names its surface)")
+    if args.world_family is not None:
+        return families.family(args.world_family)
+    if args.world_spec is not None:
+        return WorldSpec.load(args.world_spec)
+    return WorldSpec(args.surface or "vertical")
