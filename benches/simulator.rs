@@ -23,8 +23,8 @@
 
 use std::time::{Duration, Instant};
 
+use _core::real::world::{World, WorldParams};
 use _core::scenario::{self, ScenarioSpec};
-use _core::world::{World, WorldParams};
 use _core::{Model, Rng, Scene, Simulator, Trowel, Walk, DEFAULT_NU};
 use criterion::{criterion_group, criterion_main, Criterion};
 

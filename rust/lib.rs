@@ -2,24 +2,22 @@
 //!
 //! The pure-Rust core: the simulator of the paper's section II ([`sim`]: grid, trowel,
 //! rasteriser, Algorithm 1, scene, metrics), the planners ([`plan`]), the built-in
-//! scenarios ([`scenario`]), the UR10 ([`robot`]), the depth camera ([`sensing`]), the
-//! simulated real world ([`world`]), the one-step accuracy of Table I ([`calibration`])
-//! the closed loop's measurement fusion ([`fusion`]) and the stations' scans merged into one map ([`merge`]). The Python bindings live in `python/` behind
-//! the `python` cargo feature.
+//! scenarios ([`scenario`]), the UR10 ([`robot`]), the depth camera and the stations'
+//! scans merged into one map ([`sensing`]), and the simulated real world with the
+//! closed loop's settings, its measurement fusion and the one-step accuracy of Table I
+//! ([`real`]). The folders mirror the Python package's (`plastr.sim`'s wrappers at the
+//! top, `plastr.real`, `plastr.sensing`, `plastr.robot`). The Python bindings live in
+//! `python/` behind the `python` cargo feature, one file (or folder) per core area.
 
-pub mod calibration;
-pub mod closed_loop;
 mod error;
 pub mod fields;
-pub mod fusion;
-pub mod merge;
 pub mod plan;
+pub mod real;
 mod rng;
 pub mod robot;
 pub mod scenario;
 pub mod sensing;
 pub mod sim;
-pub mod world;
 
 #[cfg(feature = "python")]
 mod python;

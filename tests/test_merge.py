@@ -1,4 +1,4 @@
-"""Merging the stations' scans of one wall (plastr.sensing.merge_scans, rust/merge.rs): a
+"""Merging the stations' scans of one wall (plastr.sensing.merge_scans, rust/sensing/merge.rs): a
 3.0 m x 2.5 m hand-applied wall (at 1 cm, to keep the tests fast) seen by simulated
 station cameras 0.9 m out, each scan given a registration error of about 1 mm and
 0.05 degrees."""

@@ -212,25 +212,6 @@ pub fn suite(obj: &Bound<'_, PyAny>) -> PyResult<crate::scenario::Suite> {
         .ok_or_else(|| value_error(format!("unknown suite '{name}'; the suites are {names}")))
 }
 
-/// A plaster family: the paper's, with the ranges named in `overrides` replaced.
-pub fn family(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<crate::scenario::Family> {
-    let mut family = crate::scenario::Family::default();
-    let fields = crate::scenario::Family::FIELDS;
-    for (key, value) in overrides.into_iter().flatten() {
-        let name: String = key.extract()?;
-        let Some(field) = fields.iter().find(|f| f.name == name) else {
-            let known: Vec<&str> = fields.iter().map(|f| f.name).collect();
-            return Err(value_error(format!(
-                "unknown plaster family range '{name}'; the ranges are {}",
-                known.join(", ")
-            )));
-        };
-        super::fields::set(&mut family, field, &value)?;
-    }
-    family.validate()?;
-    Ok(family)
-}
-
 /// Named argument converters for `#[pyo3(from_py_with = ...)]`, so that a bad argument
 /// raises plastr's InvalidTypeError / InvalidValueError naming it (pyo3's own
 /// extraction raises a bare TypeError).

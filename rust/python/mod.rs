@@ -1,17 +1,15 @@
 //! Python bindings (`plastr._core`), behind the `python` cargo feature: conversions,
 //! error mapping and GIL handling only. All computation lives in the core modules.
 
-mod calibration;
-mod closed_loop;
 mod convert;
 mod errors;
 pub(crate) mod fields;
 mod plan;
+mod real;
 mod robot;
 mod scenario;
 mod sensing;
 mod sim;
-mod world;
 
 use pyo3::prelude::*;
 
@@ -21,7 +19,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     fields::add_class::<sim::PyTrowel>(m)?;
     m.add_class::<sim::PyScene>()?;
     fields::add_class::<sim::PyModel>(m)?;
-    fields::add_class::<closed_loop::PyLoop>(m)?;
+    fields::add_class::<real::closed_loop::PyLoop>(m)?;
     m.add_function(wrap_pyfunction!(field_tables, m)?)?;
     m.add_class::<sim::PySimulator>()?;
     m.add_class::<sim::PySweepResult>()?;
@@ -36,15 +34,15 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<plan::PyPlannerName>()?;
     m.add_function(wrap_pyfunction!(plan::by_name, m)?)?;
     m.add("PLANNER_NAMES", crate::plan::names())?;
-    m.add_function(wrap_pyfunction!(calibration::table_i, m)?)?;
-    m.add("TABLE_I_WITHIN", crate::calibration::WITHIN)?;
+    m.add_function(wrap_pyfunction!(real::calibration::table_i, m)?)?;
+    m.add("TABLE_I_WITHIN", crate::real::calibration::WITHIN)?;
     m.add_class::<plan::PyPlanReport>()?;
     m.add_class::<robot::PyRobot>()?;
     m.add_class::<robot::PyCollisionBodies>()?;
     m.add_class::<robot::PyHeightField>()?;
     m.add_class::<sensing::PyCameraModel>()?;
-    world::add_world(m)?;
-    m.add_class::<world::PyFusion>()?;
+    real::world::add_world(m)?;
+    m.add_class::<real::world::PyFusion>()?;
     m.add_function(wrap_pyfunction!(sensing::depth_to_points, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::depth_to_elevation, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::render_depth, m)?)?;
@@ -78,10 +76,10 @@ fn field_tables(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
     let d = pyo3::types::PyDict::new(py);
     d.set_item("Trowel", fields::table::<crate::Trowel>(py)?)?;
     d.set_item("Model", fields::table::<crate::Model>(py)?)?;
-    d.set_item("WorldParams", fields::table::<crate::world::WorldParams>(py)?)?;
+    d.set_item("WorldParams", fields::table::<crate::real::world::WorldParams>(py)?)?;
     d.set_item("ScenarioSpec", fields::table::<crate::scenario::ScenarioSpec>(py)?)?;
     d.set_item("Family", fields::table::<crate::scenario::Family>(py)?)?;
-    d.set_item("Loop", fields::table::<crate::closed_loop::LoopSettings>(py)?)?;
+    d.set_item("Loop", fields::table::<crate::real::closed_loop::LoopSettings>(py)?)?;
     d.set_item("Pi2", fields::table::<crate::plan::Pi2Config>(py)?)?;
     d.set_item("Elites", fields::table::<crate::plan::ElitesConfig>(py)?)?;
     Ok(d)

@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use super::convert;
+use super::errors::value_error;
 use super::fields;
 use super::sim::PyElevationMap;
 use crate::scenario::{self, ScenarioSpec};
@@ -57,7 +58,7 @@ pub fn family_scenario(
     family: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<ScenarioParts> {
     let seed = convert::index(seed, "seed")?;
-    let family = convert::family(family)?;
+    let family = family_of(family)?;
     Ok(parts(scenario::generate_family(
         &family,
         work_width,
@@ -65,6 +66,25 @@ pub fn family_scenario(
         resolution,
         seed,
     )?))
+}
+
+/// A plaster family: the paper's, with the ranges named in `overrides` replaced.
+fn family_of(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<crate::scenario::Family> {
+    let mut family = crate::scenario::Family::default();
+    let fields = crate::scenario::Family::FIELDS;
+    for (key, value) in overrides.into_iter().flatten() {
+        let name: String = key.extract()?;
+        let Some(field) = fields.iter().find(|f| f.name == name) else {
+            let known: Vec<&str> = fields.iter().map(|f| f.name).collect();
+            return Err(value_error(format!(
+                "unknown plaster family range '{name}'; the ranges are {}",
+                known.join(", ")
+            )));
+        };
+        fields::set(&mut family, field, &value)?;
+    }
+    family.validate()?;
+    Ok(family)
 }
 
 /// The paper suite's family: every range by name, ``{name: (lo, hi)}``.

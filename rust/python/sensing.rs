@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use super::convert;
 use super::errors::{type_error, value_error};
 use super::sim::{self, PyElevationMap};
-use crate::merge::{self, MergeParams, Scan, Seen};
+use crate::sensing::merge::{self, MergeParams, Scan, Seen};
 use crate::sensing::{self, CameraModel, DepthNoise, Lens};
 use crate::Geometry;
 
@@ -318,7 +318,7 @@ pub fn render_depth<'py>(
     PyArray1::from_vec(py, depth).reshape([cam.height, cam.width])
 }
 
-/// The stations' scans of one wall merged on its grid (see ``rust/merge.rs``): each
+/// The stations' scans of one wall merged on its grid (see ``rust/sensing/merge.rs``): each
 /// scan is ``(depth, camera, pose)`` (a float depth image, metres, NaN invalid, with its
 /// CameraModel) or ``(points, None, pose)`` ((n, 3) points in the camera's frame), with
 /// ``pose`` the camera's on the wall (4x4 wall_from_camera); ``sigma`` and ``quantum``

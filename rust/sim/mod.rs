@@ -2,8 +2,10 @@
 //! traversal ([`grid`]), the trowel (eqs. 1–2, [`trowel`]), the swept-rectangle
 //! rasteriser that orders a sweep's cells ([`raster`]) and the cells off the target
 //! height its default walk visits (`active`), Algorithm 1 with its volume
-//! ledger ([`simulator`]: its cell update once for both walks in `update`, the edge spill in `spill`) and the model's effects beyond it ([`model`]), the scene it runs on ([`scene`]) and the paper's metrics
-//! ([`metrics`]). Planners, the simulated world and the bindings use it through the
+//! ledger ([`simulator`]: its cell update once for both walks in `update`, the edge
+//! spill in `spill`, both reporting changed cells to the `observer`) and the model's
+//! effects beyond it ([`model`]), the scene it runs on ([`scene`]) and the paper's
+//! metrics ([`metrics`]). Planners, the simulated world and the bindings use it through the
 //! re-exports below.
 
 mod active;
@@ -12,6 +14,7 @@ mod fuzz;
 pub mod grid;
 pub mod metrics;
 pub mod model;
+mod observer;
 pub mod raster;
 pub mod scene;
 pub mod simulator;
@@ -31,6 +34,7 @@ pub(crate) fn proptest_corpus() -> Option<Box<dyn proptest::test_runner::Failure
 pub use grid::{CellRect, ElevationMap, Geometry, WorkArea};
 pub use metrics::{Metrics, COMPLETED_TOLERANCE};
 pub use model::Model;
+pub use observer::CellObserver;
 pub use scene::{Scene, DEFAULT_NU};
-pub use simulator::{smooth, CellObserver, Ledger, Simulator, SweepResult, Walk, MAX_SWEEP_LENGTH};
+pub use simulator::{smooth, Ledger, Simulator, SweepResult, Walk, MAX_SWEEP_LENGTH};
 pub use trowel::Trowel;

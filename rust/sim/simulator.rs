@@ -24,6 +24,7 @@ use crate::sim::active::ActiveCells;
 use crate::sim::grid::{ElevationMap, WorkArea};
 use crate::sim::metrics::{self, Metrics};
 use crate::sim::model::Model;
+use crate::sim::observer::CellObserver;
 use crate::sim::raster::{Raster, Rasterizer, Run, RunVisitor, SweptRect};
 use crate::sim::scene::Scene;
 use crate::sim::spill::{take_from, EdgeSpill, KeepScraped};
@@ -34,19 +35,6 @@ pub use crate::sim::update::smooth;
 
 #[cfg(test)]
 mod tests;
-
-/// Told of every cell a sweep changes, in order, with its old and new elevation: the
-/// planner keeps undo logs and incremental costs this way instead of copying or
-/// rescanning the grid. (Under the default model a changed cell always ends at the
-/// target height; under others a cell may change twice in one sweep.)
-pub trait CellObserver {
-    fn changed(&mut self, index: usize, old: f64, new: f64);
-}
-
-impl CellObserver for () {
-    #[inline(always)]
-    fn changed(&mut self, _: usize, _: f64, _: f64) {}
-}
 
 /// The small part of the state (everything but the grid), to undo a rollout with.
 #[derive(Debug, Clone, PartialEq)]
@@ -238,7 +226,7 @@ impl Simulator {
     }
 
     /// Changes cell `index` after a sweep, for an effect the simulator does not model
-    /// (the simulated world's, [`crate::world`]). `edit(elevation, held)`, given the
+    /// (the simulated world's, [`crate::real::world`]). `edit(elevation, held)`, given the
     /// cell's elevation and the buffer's total, returns the cell's new elevation and the
     /// volume it takes from the buffer (m³, at most `held`; negative: gives to it),
     /// which every bin pays in proportion (spread evenly when the buffer holds

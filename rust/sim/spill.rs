@@ -4,7 +4,7 @@
 
 use crate::sim::active::ActiveCells;
 use crate::sim::grid::ElevationMap;
-use crate::sim::simulator::CellObserver;
+use crate::sim::observer::CellObserver;
 use crate::sim::trowel::Trowel;
 
 /// Passes changes on and keeps the scraped ones, for the edge spill after the sweep.

@@ -11,8 +11,8 @@
 //! arithmetic in the same order: the walks' results agree to the last bit.
 
 use crate::sim::active::LinesMut;
+use crate::sim::observer::CellObserver;
 use crate::sim::raster::{CellVisitor, Run, RunVisitor};
-use crate::sim::simulator::CellObserver;
 
 /// The deposit floor errs low by 1 nm, so round-off in it never skips a cell that the
 /// exact test would fill.

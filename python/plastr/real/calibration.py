@@ -9,7 +9,7 @@ sees. :func:`plastr.real.closed_loop.record` collects pairs from the simulated r
 ingested with ``plastr ingest`` and the sweeps executed) are saved the same way and
 load with :func:`load_pairs`.
 
-:func:`accuracy` is the paper's Table I protocol (computed in ``rust/calibration.rs``):
+:func:`accuracy` is the paper's Table I protocol (computed in ``rust/real/calibration.rs``):
 the simulator (nominal, or under a :class:`plastr.Model`) is set to the measured map
 before each sweep (and the recorded buffer), predicts the sweep, and is compared with
 the measured map after it. ``swept`` is over the cells of the swept rectangle

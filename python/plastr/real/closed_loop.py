@@ -48,7 +48,7 @@ __all__ = [
 class Loop(_core.Loop):
     """How the closed loop uses its measurements; each part can be switched off for the
     ablation (``Loop.plain()``: the paper's loop, plan on each raw measurement). The
-    settings, their defaults and checks are the core's (``rust/closed_loop.rs``; each
+    settings, their defaults and checks are the core's (``rust/real/closed_loop.rs``; each
     attribute's doc says what it does); frozen, compared and pickled by value.
 
     - ``fusion``: the planner's map is a per-cell estimate (:class:`plastr._core.Fusion`)

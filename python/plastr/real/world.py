@@ -5,7 +5,7 @@ plaster. :class:`World` plays that gap out in simulation: the planner's model is
 Algorithm 1 with the scene's trowel, while the world runs Algorithm 1 with a trowel the
 planner does not know (``b`` 1.5 × larger by default, so other accumulation and
 deposition thresholds), spills plaster sideways at the trowel's edges, and lets some
-deposits fall off (see ``rust/world.rs``). The planner never sees the world's state:
+deposits fall off (see ``rust/real/world.rs``). The planner never sees the world's state:
 it sees depth images from a simulated Azure Kinect (NFOV unbinned, about 1 mm of depth
 noise, millimetre quantisation, dropped pixels) looking at the wall from 0.9 m,
 ingested by :func:`plastr.sensing.depth_to_elevation`.
@@ -49,7 +49,7 @@ KINECT_NFOV = CameraModel(504.0, 504.2, 321.3, 288.9, 640, 576, [0.05, -0.02, 0.
 WORLD_CAMERA_DISTANCE = 0.9
 
 #: The world's effects beyond Algorithm 1: the fields of the core's ``WorldParams``
-#: but its seed (``rust/world.rs`` says what each does and checks it).
+#: but its seed (``rust/real/world.rs`` says what each does and checks it).
 EFFECTS = tuple(f["name"] for f in _core.field_tables()["WorldParams"] if f["name"] != "seed")
 #: The surfaces with a preset of the effects (the core's).
 SURFACES = ("vertical", "horizontal")
@@ -74,7 +74,7 @@ class WorldSpec:
     scene and the seed, as an experiment's settings and records hold it. Frozen,
     compared by value, to and from JSON.
 
-    ``surface`` picks the preset of the effects (``rust/world.rs``); any of
+    ``surface`` picks the preset of the effects (``rust/real/world.rs``); any of
     :data:`EFFECTS` given (not None) replaces its preset value, so
     ``WorldSpec("horizontal")`` is the horizontal preset and every field holds a number
     once made. ``trowel_b_factor``: the world's trowel is the scene's with ``b`` times
@@ -196,7 +196,7 @@ class World:
     a Kinect would (uint16 millimetres, 0 invalid).
 
     ``surface``: "vertical" (default) or "horizontal", which sets the effects below to
-    that surface's preset (``rust/world.rs``; each preset's one-step gap matches its row
+    that surface's preset (``rust/real/world.rs``; each preset's one-step gap matches its row
     of the paper's Table I); any effect given replaces its preset value.
     ``edge_spill``: fraction of the plaster scraped within a bin of the trowel's edges
     that escapes sideways; ``adhesion_failure``: probability that a filled cell does not
@@ -229,7 +229,7 @@ class World:
     ) -> None:
         if not isinstance(scene, _core.Scene):
             raise InvalidTypeError(f"scene must be a plastr.Scene, got {type(scene).__name__}")
-        # None: the surface's preset (rust/world.rs), which also checks what is given
+        # None: the surface's preset (rust/real/world.rs), which also checks what is given
         given: Dict[str, Any] = {
             "surface": surface,
             "edge_spill": edge_spill,

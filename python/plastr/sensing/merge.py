@@ -122,7 +122,7 @@ def merge_scans(
     pixels fell in it, which falls with range² and with the incidence), those beyond
     ``k``·σ of the weighted median rejected (default 3; ``math.inf``: none), and
     averaged; ``iterations`` rounds of plane fit and rejection (default 3). Defaults
-    left None are the core's (``rust/merge.rs``, which says more). Scans must see the
+    left None are the core's (``rust/sensing/merge.rs``, which says more). Scans must see the
     same wall: plaster trowelled between two scans is a difference the merge takes for
     an error."""
     if isinstance(scans, (str, bytes)) or not isinstance(scans, Sequence):

@@ -1,12 +1,12 @@
-//! The one-step accuracy of [`crate::calibration`], for `plastr.calibration`.
+//! The one-step accuracy of [`crate::real::calibration`], for `plastr.calibration`.
 
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
-use super::convert;
-use super::errors::type_error;
-use super::sim::{self, PyElevationMap, PyModel, PyScene};
-use crate::calibration::{self, Errors, Pair};
+use crate::python::convert;
+use crate::python::errors::type_error;
+use crate::python::sim::{self, PyElevationMap, PyModel, PyScene};
+use crate::real::calibration::{self, Errors, Pair};
 use crate::Model;
 
 type Sums = (u64, f64, f64, u64);

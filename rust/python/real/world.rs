@@ -1,16 +1,16 @@
-//! The simulated real world of [`crate::world`].
+//! The simulated real world of [`crate::real::world`].
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use super::convert;
-use super::fields;
-use super::sensing;
-use super::sim::{self, PyElevationMap, PyLedger, PyMetrics, PyScene, PySweepResult};
-use crate::fusion::Estimate;
+use crate::python::convert;
+use crate::python::fields;
+use crate::python::sensing;
+use crate::python::sim::{self, PyElevationMap, PyLedger, PyMetrics, PyScene, PySweepResult};
+use crate::real::fusion::Estimate;
+use crate::real::world::{World, WorldParams};
 use crate::sensing::DepthNoise;
-use crate::world::{World, WorldParams};
 
 /// The simulated real world: the simulator on the scene (with its own trowel) with
 /// lateral spill at the trowel's edges, plus deposits that fail to adhere and a rough
@@ -25,7 +25,7 @@ pub struct PyWorld {
 impl PyWorld {
     /// The effects default to those of ``surface`` ("vertical" or "horizontal"); any
     /// given one (not None) replaces its preset value. The effects are the fields of
-    /// ``WorldParams`` (``rust/world.rs``).
+    /// ``WorldParams`` (``rust/real/world.rs``).
     #[new]
     #[pyo3(signature = (scene, surface = "vertical".to_string(), **effects))]
     fn new(
@@ -140,7 +140,7 @@ pub fn add_world(m: &Bound<'_, PyModule>) -> PyResult<()> {
     })
 }
 
-/// Measurement fusion for the closed loop (see ``rust/fusion.rs``): the planner's map as
+/// Measurement fusion for the closed loop (see ``rust/real/fusion.rs``): the planner's map as
 /// a per-cell estimate with a variance. ``predict`` after each executed sweep (the
 /// model's predicted map and the sweep's footprint), ``correct`` with each measurement.
 #[pyclass(name = "Fusion", module = "plastr")]

@@ -10,7 +10,8 @@
 //! the centre of distortion (codx, cody; zero in OpenCV) as the Azure Kinect SDK's
 //! `transformation_project_internal` does.
 //! `surface_from_camera` poses put camera points in the surface (map) frame, where z
-//! is the height above the surface.
+//! is the height above the surface. The scans of several stations merged into one map
+//! are [`merge`] (Python's `plastr.sensing` mirrors the two).
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
@@ -19,6 +20,8 @@ use crate::error::{finite, within};
 use crate::error::{Error, Result};
 use crate::rng::Rng;
 use crate::sim::grid::{ElevationMap, Geometry};
+
+pub mod merge;
 
 fn sensing_error(msg: impl Into<String>) -> Error {
     Error::Sensing(msg.into())

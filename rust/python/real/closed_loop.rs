@@ -1,12 +1,12 @@
-//! The closed loop's settings of [`crate::closed_loop`], the base of `plastr.Loop`.
+//! The closed loop's settings of [`crate::real::closed_loop`], the base of `plastr.Loop`.
 
 use pyo3::prelude::*;
 
-use super::fields::field_methods;
-use crate::closed_loop::LoopSettings;
+use crate::python::fields::field_methods;
+use crate::real::closed_loop::LoopSettings;
 
 /// How the closed loop uses its measurements (``plastr.Loop`` adds the parts' names);
-/// each field's attribute says what it does (``rust/closed_loop.rs`` declares them).
+/// each field's attribute says what it does (``rust/real/closed_loop.rs`` declares them).
 #[pyclass(name = "Loop", module = "plastr", frozen, subclass)]
 #[derive(Clone)]
 pub struct PyLoop {
