@@ -3,6 +3,7 @@
 import csv
 import json
 import os
+import pathlib
 import signal
 import subprocess
 import sys
@@ -171,6 +172,51 @@ def test_resume_after_sigkill_loses_and_duplicates_nothing(tmp_path):
     order = sorted
     assert order(deterministic(resumed), key=str) == order(deterministic(jsonl(clean)), key=str)
     assert (killed / "results.csv").read_text().count("\n") == 7
+
+
+def _children(pid):
+    """The live processes whose parent is ``pid`` (from /proc; zombies are gone)."""
+    found = []
+    for stat in pathlib.Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _alive(pid):
+    try:
+        state = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads the process table from /proc")
+def test_a_killed_experiment_leaves_no_process_running(tmp_path):
+    # the issue's run: 2 workers, random, strips and PLASTR 'greedy', killed with SIGKILL
+    args = ["experiment", "--count", "20", "--planners", "random,strips,plastr-greedy", "--workers", "2"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "plastr.cli", *args, "--quiet", "--no-pictures", "--out", str(tmp_path / "run")],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 60
+    children = []
+    # both workers and multiprocessing's resource tracker
+    while time.monotonic() < deadline and len(children) < 3 and proc.poll() is None:
+        children = _children(proc.pid)
+        time.sleep(0.05)
+    assert len(children) >= 3 and proc.poll() is None, children
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and any(_alive(c) for c in children):
+        time.sleep(0.05)
+    assert not [c for c in children if _alive(c)], "workers outlived their killed parent"
 
 
 #: a record line as the first experiment driver wrote it (no world, model, loop, actions_used)

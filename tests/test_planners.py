@@ -335,13 +335,6 @@ def test_pi2_and_elites_show_and_expose_every_setting():
     assert isinstance(p, plastr.planners.SamplingPlanner) and isinstance(e, plastr.planners.SamplingPlanner)
 
 
-def test_plastr_is_the_deprecated_name_of_pi2(sim):
-    with pytest.warns(DeprecationWarning, match="renamed plastr.Pi2"):
-        old = plastr.Plastr(seed=2, threads=1, **FAST)
-    assert isinstance(old, plastr.Pi2) and old.name == "plastr-random" and repr(old).startswith("Plastr(init=")
-    assert old.plan(sim) == plastr.Pi2(seed=2, threads=1, **FAST).plan(sim)
-
-
 def test_the_core_parses_planner_names_once():
     PlannerName = plastr.planners.PlannerName
     assert list(plastr.PLANNERS) == plastr._core.PLANNER_NAMES

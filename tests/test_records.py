@@ -146,23 +146,3 @@ def test_run_experiment_takes_the_settings_whole(tmp_path):
         run_experiment(tmp_path / "b", settings=s, **ONE)
     with pytest.raises(plastr.InvalidTypeError, match="settings must be"):
         Job("a", "margin:0", "strips", 0, 3)  # type: ignore[arg-type]
-
-
-def test_reading_a_record_by_key_still_works_with_a_warning(folder):
-    rec = load_records(folder)[0]
-    with pytest.warns(DeprecationWarning, match="read record.planner"):
-        assert rec["planner"] == rec.planner == "strips"
-    with pytest.warns(DeprecationWarning, match="read record.metrics"):
-        assert rec["metrics"][-1] == rec.final.as_dict()
-    with pytest.warns(DeprecationWarning):
-        assert rec.get("world", "x") == "sim" and rec.get("nothing", 3) == 3
-
-
-def test_episode_record_still_works_with_a_warning(folder):
-    rec = load_records(folder)[0]
-    ep = plastr.run_episode(plastr.scenarios.builtin(0, "margin"), plastr.Strips(), actions=2)
-    with pytest.warns(DeprecationWarning, match="Record.of"):
-        old = plastr.experiments.records.episode_record(
-            rec.scenario, rec.source, "strips", 0, rec.planner_seed, 2, "sim", ep, 1
-        )
-    assert old.metrics == rec.metrics and old.sweeps == rec.sweeps

@@ -4,7 +4,7 @@
 //! when the planner is made), so it plans the same sweep for the same state and can
 //! also initialise PLASTR's horizon.
 
-use super::{Planner, PlannerName, Sweep};
+use super::{Planner, Sweep};
 use crate::error::{at_least, length, Result};
 use crate::rng::Rng;
 use crate::sim::Simulator;
@@ -92,12 +92,17 @@ impl Strips {
     }
 }
 
+/// The baselines' names as users type them (parsed by [`super::PlannerName`]).
+pub const RANDOM: &str = "random";
+pub const HIGH_TO_LOW: &str = "high-to-low";
+pub const STRIPS: &str = "strips";
+
 /// The baselines plan in one step, on the calling thread, and keep nothing between plans.
 macro_rules! baseline_planner {
     ($($t:ty => $name:expr),*) => {$(
         impl Planner for $t {
             fn name(&self) -> String {
-                $name.name()
+                $name.to_string()
             }
 
             fn plan_with(&mut self, sim: &Simulator, _stop: &mut dyn FnMut() -> bool) -> Option<Sweep> {
@@ -107,7 +112,7 @@ macro_rules! baseline_planner {
     )*};
 }
 
-baseline_planner!(Random => PlannerName::Random, HighToLow => PlannerName::HighToLow, Strips => PlannerName::Strips);
+baseline_planner!(Random => RANDOM, HighToLow => HIGH_TO_LOW, Strips => STRIPS);
 
 /// Random: start and goal uniform in the work area, drawn from the stream keyed by
 /// `keys` (planners key it by seed and sweep count). Redrawn while shorter than a cell.

@@ -14,8 +14,6 @@ mod sampler;
 
 pub use elites::{Elites, ElitesConfig, Mechanisms};
 pub use heuristics::{HighToLow, Random, Strips};
-#[allow(deprecated)]
-pub use pi2::Plastr;
 pub use pi2::{Init, Iteration, Optimizer, Pi2, Pi2Config, PRESETS};
 pub use pool::{threads, MAX_THREADS};
 pub use registry::{by_name, names, PlannerName};

@@ -301,10 +301,6 @@ fn weights(s: &[f64], sensitivity: f64) -> Vec<f64> {
 /// horizon, kept for the episode.
 pub type Pi2 = Sampler<Pi2Config>;
 
-/// The old name of [`Pi2`], kept for one release.
-#[deprecated(note = "renamed Pi2: it is the paper's PI² planner (the project's `plastr` planner is Elites)")]
-pub type Plastr = Pi2;
-
 impl Search for Pi2Config {
     fn validate(&self) -> Result<()> {
         Pi2Config::validate(self)

@@ -5,6 +5,7 @@
 //! switched off for an ablation). [`by_name`] makes the planner a name names.
 
 use super::elites::NAME as ELITES;
+use super::heuristics::{HIGH_TO_LOW, RANDOM, STRIPS};
 use super::{Elites, ElitesConfig, HighToLow, Mechanisms, Pi2, Pi2Config, Planner, Random, Strips, PRESETS};
 use crate::error::{Error, Result};
 
@@ -41,9 +42,9 @@ impl PlannerName {
             .and_then(|rest| PRESETS.iter().find(|(p, _, _)| *p == rest));
         Ok(match (name, preset) {
             (_, Some((p, _, _))) => Self::Pi2(p),
-            ("random", _) => Self::Random,
-            ("high-to-low", _) => Self::HighToLow,
-            ("strips", _) => Self::Strips,
+            (RANDOM, _) => Self::Random,
+            (HIGH_TO_LOW, _) => Self::HighToLow,
+            (STRIPS, _) => Self::Strips,
             _ => {
                 return Err(Error::Unknown {
                     what: "planner",
@@ -57,9 +58,9 @@ impl PlannerName {
     /// The name as users type it; [`PlannerName::parse`] gives `self` back.
     pub fn name(&self) -> String {
         match self {
-            Self::Random => "random".into(),
-            Self::HighToLow => "high-to-low".into(),
-            Self::Strips => "strips".into(),
+            Self::Random => RANDOM.into(),
+            Self::HighToLow => HIGH_TO_LOW.into(),
+            Self::Strips => STRIPS.into(),
             Self::Pi2(p) => format!("{ELITES}-{p}"),
             Self::Elites(m) => m.planner_name(),
         }

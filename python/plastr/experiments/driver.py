@@ -353,6 +353,39 @@ def _hms(seconds: float) -> str:
     return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
 
 
+#: PR_SET_PDEATHSIG of Linux's prctl(2): the signal a process gets when its parent dies
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent: int) -> None:
+    """A local worker's initializer: the worker ends when the process that started it
+    dies, however it dies. A SIGKILL or the OOM killer runs no cleanup, and the pool's
+    workers would run on, reparented to init, with multiprocessing's resource tracker
+    (which ends with the last of them). On Linux the kernel kills the worker at once
+    (``prctl(PR_SET_PDEATHSIG, SIGKILL)``, even in the middle of a sweep); elsewhere, and
+    as well, a thread watches the parent's pid. Resume is unchanged: an episode is in
+    ``episodes.jsonl`` only once it is whole."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):  # no libc prctl: the watch below still ends the worker
+            pass
+    if os.getppid() != parent:  # the parent died before the signal was set
+        os._exit(1)
+    import threading
+
+    threading.Thread(target=_watch_parent, args=(parent,), name="plastr-parent-watch", daemon=True).start()
+
+
+def _watch_parent(parent: int, every: float = 0.5) -> None:
+    while os.getppid() == parent:
+        time.sleep(every)
+    os._exit(1)
+
+
 def _run_local(
     jobs: Sequence[Any], workers: int, run: Callable[[Any, int], Any] = run_job
 ) -> Generator[Any, None, None]:
@@ -367,7 +400,9 @@ def _run_local(
     import multiprocessing as mp
 
     # spawn, not fork: the parent may hold rayon threads, which a forked child would lack
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+    pool = cf.ProcessPoolExecutor(
+        max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_die_with_parent, initargs=(os.getpid(),)
+    )
     try:
         futures = [pool.submit(run, job, max(1, cores // workers)) for job in jobs]
         for f in cf.as_completed(futures):
