@@ -269,7 +269,7 @@ def test_every_moved_module_is_gone_from_its_old_path_and_at_its_new_one():
         with pytest.raises(ModuleNotFoundError):
             importlib.import_module(old)
         assert importlib.import_module(new).__file__.endswith(new.replace(".", "/") + ".py")
-        assert old.rsplit(".", 1)[1] not in plastr.__dict__ or old == "plastr.wall_cli"
+        assert old.rsplit(".", 1)[1] not in plastr.__dict__
 
 
 def test_the_removed_names_are_gone():
@@ -425,9 +425,7 @@ def test_the_rust_circle_finder_finds_a_circle(tmp_path):
     (tmp_path / "sim").mkdir()
     (tmp_path / "lib.rs").write_text("pub mod sim;\n")
     (tmp_path / "sim" / "mod.rs").write_text("mod simulator;\nmod update;\npub use simulator::CellObserver;\n")
-    (tmp_path / "sim" / "simulator.rs").write_text(
-        "use crate::sim::update::{Update};\npub trait CellObserver {}\n"
-    )
+    (tmp_path / "sim" / "simulator.rs").write_text("use crate::sim::update::{Update};\npub trait CellObserver {}\n")
     (tmp_path / "sim" / "update.rs").write_text(
         "use crate::sim::CellObserver;\n// crate::nothing\n#[cfg(test)]\nmod tests {\n    use crate::sim::lib;\n}\n"
     )

@@ -293,7 +293,8 @@ def test_bad_robot_specs_and_runs_are_refused(tmp_path, monkeypatch):
 
 
 def test_the_command_line_runs_the_simulated_robot_and_resumes_its_world(tmp_path, capsys):
-    from plastr.cli import _sim_world, main
+    from plastr.cli import main
+    from plastr.cli.trowel import _sim_world
 
     out = tmp_path / "run"
     args = ["trowel", "--robot", "sim", "--camera", "world", "--suite", "margin", "--scenario", "1"]
