@@ -43,5 +43,7 @@ if [ "$rust_status" -ne 0 ]; then
 fi
 # the Ray, bag, coal and RealSense tests must run, not skip (pyrealsense2 needs libusb-1.0: .ci/run installs it)
 export PLASTR_REQUIRE_RAY=1 PLASTR_REQUIRE_ROSBAGS=1 PLASTR_REQUIRE_PIN=1 PLASTR_REQUIRE_REALSENSE=1
-# -n auto: one worker per core (pytest-xdist, in the test extra); --durations: where the time goes
-.venv/bin/python -m pytest -n auto --durations=20
+# -n auto: one worker per core (pytest-xdist, in the test extra); --dist loadgroup: the
+# tests of one xdist_group (those sharing an expensive module fixture) on one worker, so
+# the fixture is built once; --durations: where the time goes
+.venv/bin/python -m pytest -n auto --dist loadgroup --durations=20

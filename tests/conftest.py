@@ -14,6 +14,21 @@ if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
 
 
 @pytest.fixture(scope="session")
+def ray_cluster():
+    """One local Ray cluster of 2 CPUs for the worker's Ray tests (starting one takes
+    seconds): the tests that take it are in the xdist_group "ray", so they share it."""
+    import os
+
+    if os.environ.get("PLASTR_REQUIRE_RAY") == "1":
+        import ray
+    else:
+        ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+@pytest.fixture(scope="session")
 def scene0() -> plastr.Scene:
     return plastr.scenarios.builtin(0, "margin")
 

@@ -74,9 +74,10 @@ def test_the_stop_rule_ends_an_episode_and_says_when():
 
 def test_online_calibration_moves_the_model_and_is_deterministic():
     loop = Loop(calibration_min_pairs=2, calibration_evaluations=6, stop=False)
-    a = plastr.run_closed_loop(SCENE, plastr.planner("plastr", seed=1), actions=3, seed=5, loop=loop)
+    quick = dict(samples=16, children=8, iterations=2)  # a short elite search: the loop is under test
+    a = plastr.run_closed_loop(SCENE, plastr.planner("plastr", seed=1, **quick), actions=3, seed=5, loop=loop)
     assert not a.simulator.model.is_nominal
-    b = plastr.run_closed_loop(SCENE, plastr.planner("plastr", seed=1), actions=3, seed=5, loop=loop)
+    b = plastr.run_closed_loop(SCENE, plastr.planner("plastr", seed=1, **quick), actions=3, seed=5, loop=loop)
     assert a.sweeps == b.sweeps and a.simulator.model == b.simulator.model
     assert [m.as_dict() for m in a.metrics] == [m.as_dict() for m in b.metrics]
     fixed = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=5, loop=Loop(calibrate=False, stop=False))

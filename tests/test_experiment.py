@@ -2,7 +2,6 @@
 
 import csv
 import json
-import os
 import pathlib
 import signal
 import subprocess
@@ -257,25 +256,18 @@ def test_results_do_not_depend_on_the_worker_count(small, tmp_path):
     assert (out / "results.csv").read_text().splitlines()[1:] != []
 
 
-def test_ray_executor_gives_the_same_results(small, tmp_path):
-    if os.environ.get("PLASTR_REQUIRE_RAY") == "1":
-        import ray
-    else:
-        ray = pytest.importorskip("ray")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    try:
-        out = tmp_path / "ray"
-        run_experiment(
-            out,
-            count=2,
-            planners="random,strips,plastr-greedy",
-            actions=3,
-            executor="ray",
-            progress=False,
-            pictures=False,
-        )
-    finally:
-        ray.shutdown()
+@pytest.mark.xdist_group("ray")
+def test_ray_executor_gives_the_same_results(small, tmp_path, ray_cluster):
+    out = tmp_path / "ray"
+    run_experiment(
+        out,
+        count=2,
+        planners="random,strips,plastr-greedy",
+        actions=3,
+        executor="ray",
+        progress=False,
+        pictures=False,
+    )
     key = lambda r: (r["scenario"], r["planner"], r["seed"])  # noqa: E731
     assert sorted(deterministic(jsonl(out)), key=key) == sorted(deterministic(jsonl(small)), key=key)
 

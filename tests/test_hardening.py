@@ -350,14 +350,15 @@ def test_ctrl_c_stops_a_long_experiment_quickly_and_keeps_what_is_done(tmp_path)
 
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="needs /proc")
-def test_memory_stays_flat_over_a_1000_episode_experiment(tmp_path):
+def test_memory_stays_flat_over_an_experiment(tmp_path):
+    # 200 episodes; benches/memory.py runs the 1000 of docs/results.md under the same bound
     plastr.run_experiment(
         tmp_path / "warm", count=2, planners="strips", actions=2, workers=1, progress=False, pictures=False
     )
     before = rss_bytes()
     exp = plastr.run_experiment(
         tmp_path / "big",
-        count=50,
+        count=10,
         planners="strips",
         actions=2,
         seeds="0-19",
@@ -366,6 +367,6 @@ def test_memory_stays_flat_over_a_1000_episode_experiment(tmp_path):
         pictures=False,
     )
     grown = rss_bytes() - before
-    assert len(exp.records) == 1000
+    assert len(exp.records) == 200
     # what is kept is the records themselves (a few kB each, for the reports)
-    assert grown < 64 * 2**20, f"resident memory grew by {grown / 2**20:.1f} MiB over 1000 episodes"
+    assert grown < 64 * 2**20, f"resident memory grew by {grown / 2**20:.1f} MiB over 200 episodes"

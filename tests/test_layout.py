@@ -234,7 +234,7 @@ def test_no_two_modules_have_names_one_letter_apart():
 
 def test_the_folders_show_the_system():
     top = {p.name for p in PACKAGE.iterdir() if p.suffix == ".py" or (p.is_dir() and p.name != "__pycache__")}
-    assert {p for p in top if not p.endswith(".py") and p != "data"} == {l.split(".")[1] for l in LAYERS[1:]}
+    assert {p for p in top if not p.endswith(".py") and p != "data"} == {layer.split(".")[1] for layer in LAYERS[1:]}
     # the core's wrappers at the top, and only they
     assert {p for p in top if p.endswith(".py")} == {
         "__init__.py",

@@ -15,6 +15,9 @@ from plastr import sensing as S
 from plastr.errors import InvalidTypeError, InvalidValueError, SensingError
 from plastr.real.world import World
 
+#: the tests sharing this module's fixtures run on one worker (scripts/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("merge")
+
 WIDTH, HEIGHT, RES = 3.0, 2.5, 0.01
 DISTANCE = 0.9
 TILT = math.radians(0.05)

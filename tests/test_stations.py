@@ -31,6 +31,9 @@ from plastr.wall.stations import (
     register_station,
 )
 
+#: the tests sharing this module's fixtures run on one worker (scripts/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("stations")
+
 ROBOT = Robot.ur10()
 TYPICAL = [(3.0, 2.5), (5.0, 2.7), (10.0, 3.0)]
 

@@ -18,7 +18,9 @@ def test_stubtest_passes():
     assert r.returncode == 0, r.stdout + r.stderr
 
 
-def test_package_type_checks(tmp_path):
+def test_the_package_and_code_using_it_pass_mypy_strict(tmp_path):
+    """One mypy run (one cache) checks both: the package itself (``-p plastr``) and a
+    user's code typed against it."""
     if shutil.which("true") is None:
         pytest.skip("no POSIX tools")
     code = tmp_path / "use.py"
@@ -28,11 +30,16 @@ def test_package_type_checks(tmp_path):
         "sim = plastr.Simulator(scene)\n"
         "r: plastr.SweepResult = sim.sweep((0.2, 0.2), (0.8, 0.5))\n"
         "x: float = sim.metrics().rmse + r.length\n"
+        "y: int = sim.metrics().rmse  # the one error this file holds\n"
     )
-    r = subprocess.run([sys.executable, "-m", "mypy", "--strict", str(code)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stdout + r.stderr
-
-
-def test_the_package_itself_passes_mypy_strict():
-    r = subprocess.run([sys.executable, "-m", "mypy", "--strict", "-p", "plastr"], capture_output=True, text=True)
-    assert r.returncode == 0, r.stdout + r.stderr
+    r = subprocess.run(
+        [sys.executable, "-m", "mypy", "--strict", "--cache-dir", "cache", "-p", "plastr", "-m", "use"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    errors = [line for line in r.stdout.splitlines() if ": error:" in line]
+    # the package has no error, and the user's code only the one planted (so mypy did
+    # read the user's code through the package's types)
+    assert len(errors) == 1 and errors[0].startswith("use.py:6: error: Incompatible types"), r.stdout + r.stderr
+    assert r.returncode == 1 and "Found 1 error in 1 file" in r.stdout, r.stdout + r.stderr

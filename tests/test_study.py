@@ -11,7 +11,10 @@ from plastr.experiments.records import load_records
 from plastr.real import families as worlds
 from plastr.real.world import WorldSpec
 
-SMALL = dict(suite="margin", count=2, actions=1, record_actions=2, evaluations=6, workers=1, progress=False)
+#: the tests that share the study fixture run on one worker (scripts/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("study")
+
+SMALL = dict(suite="paper", count=2, actions=1, record_actions=2, evaluations=6, workers=1, progress=False)
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +29,7 @@ def test_a_study_runs_every_row_in_its_loop_and_world(small):
     out, spec, got = small
     assert list(got.rows) == [*study.PAPER_ROWS, "plastr", "plastr [calibrated]", "plastr [closest]"]
     for label, rs in got.rows.items():
-        assert [r.scenario for r in rs] == ["margin-00", "margin-01"], label
+        assert [r.scenario for r in rs] == ["paper-00", "paper-01"], label
         assert {r.loop for r in rs} == (
             {"fusion+calibrate+stop+finish"} if label.startswith("plastr ") or label == "plastr" else {"plain"}
         ), label
@@ -34,12 +37,10 @@ def test_a_study_runs_every_row_in_its_loop_and_world(small):
     assert {r.model for r in got.rows["plastr"]} == {None}
     # the closest model is the world's; the calibrated one was fitted to recordings of
     # the same world on walls no row is evaluated on, and is kept in the study
-    assert {r.model for r in got.rows["plastr [closest]"]} == {
-        spec.closest_model(plastr.scenarios.builtin(0, "margin"))
-    }
+    assert {r.model for r in got.rows["plastr [closest]"]} == {spec.closest_model(plastr.scenarios.builtin(0, "paper"))}
     assert {r.model for r in got.rows["plastr [calibrated]"]} == {got.calibrated} and not got.calibrated.is_nominal
     assert plastr.real.calibration.load_model(out / "calibrated-model.json") == got.calibrated
-    assert sorted(p.name for p in (out / "recordings").iterdir()) == [f"margin-{i}" for i in study.CALIBRATION_WALLS]
+    assert sorted(p.name for p in (out / "recordings").iterdir()) == [f"paper-{i}" for i in study.CALIBRATION_WALLS]
     assert set(got.ceiling) == set(study.CEILING_ROWS) and all(
         r.actions == 2 for rs in got.ceiling.values() for r in rs
     )
@@ -89,7 +90,7 @@ def test_a_study_resumes_and_refuses_another_world(small, capsys):
         "--out",
         str(out),
         "--suite",
-        "margin",
+        "paper",
         "--count",
         "2",
         "--actions",

@@ -16,6 +16,9 @@ from plastr.errors import ExperimentError, InvalidTypeError, InvalidValueError
 from plastr.wall import building, stations
 from plastr.wall import by_station as wall
 
+#: the tests sharing this module's fixtures run on one worker (scripts/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("wall")
+
 
 @pytest.fixture(scope="module")
 def small():
@@ -253,46 +256,32 @@ def _plain(records):
     return sorted(out, key=lambda r: (r["wall"], r["planner"]))
 
 
-def test_a_building_study_on_ray_gives_the_local_results(tmp_path):
-    import os
-
-    if os.environ.get("PLASTR_REQUIRE_RAY") == "1":
-        import ray
-    else:
-        ray = pytest.importorskip("ray")
+@pytest.mark.xdist_group("ray")
+def test_a_building_study_on_ray_gives_the_local_results(tmp_path, ray_cluster):
     walls = tmp_path / "walls"
     walls.mkdir()
-    scenarios.hand_applied(0, work_width=1.6, work_height=1.0, resolution=0.006).save(walls / "w0.npz")
-    local = building.run_building(
-        tmp_path / "local", walls, ["strips", "plastr-no-free_fill"], actions_per_m2=3.0, workers=1, progress=False
-    )
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    try:
-        on_ray = building.run_building(
-            tmp_path / "ray",
-            walls,
-            ["strips", "plastr-no-free_fill"],
-            actions_per_m2=3.0,
-            executor="ray",
-            progress=False,
-        )
-    finally:
-        ray.shutdown()
+    scenarios.hand_applied(0, work_width=1.2, work_height=1.0, resolution=0.006).save(walls / "w0.npz")
+    # one small wall of two stations, two jobs: the executors are under test, not the scale
+    run = dict(actions_per_m2=2.0, progress=False)
+    local = building.run_building(tmp_path / "local", walls, ["strips", "plastr-no-free_fill"], workers=1, **run)
+    on_ray = building.run_building(tmp_path / "ray", walls, ["strips", "plastr-no-free_fill"], executor="ray", **run)
     assert _plain(on_ray.records) == _plain(local.records)
     # the job's planner name keys the records, however the planner spells its own
     assert {r["planner"] for r in local.records} == {"strips", "plastr-no-free_fill"}
     assert (
-        building.run_building(
-            tmp_path / "local", walls, ["strips", "plastr-no-free_fill"], actions_per_m2=3.0, workers=1, progress=False
-        ).ran
-        == 0
+        building.run_building(tmp_path / "local", walls, ["strips", "plastr-no-free_fill"], workers=1, **run).ran == 0
     )
 
 
-def test_the_wall_demo(tmp_path, capsys):
+def test_the_wall_demo(tmp_path, capsys, monkeypatch):
+    # the demo's code on a wall of two stations (scripts/demo.sh runs the 3.0 m x 2.5 m one)
+    from plastr.cli import wall as wall_cli
+
+    monkeypatch.setattr(wall_cli, "DEMO_WIDTH", 1.2)
+    monkeypatch.setattr(wall_cli, "DEMO_HEIGHT", 1.0)
     assert main(["demo", "--wall", "--out", str(tmp_path / "demo")]) == 0
     out = capsys.readouterr().out
-    assert "3.0 m x 2.5 m" in out and "| strips |" in out and "| plastr |" in out
+    assert "1.2 m x 1.0 m" in out and "| strips |" in out and "| plastr |" in out
     written = {p.name for p in (tmp_path / "demo").iterdir()}
     assert {
         "report.md",
@@ -302,7 +291,8 @@ def test_the_wall_demo(tmp_path, capsys):
         "after-plastr.png",
         "after-strips.png",
     } <= written
-    assert len(list((tmp_path / "demo" / "plastr").glob("station-*.png"))) >= 8
+    count = len(json.loads((tmp_path / "demo" / "stations.json").read_text())["stations"])
+    assert count >= 2 and len(list((tmp_path / "demo" / "plastr").glob("station-*.png"))) >= count
 
 
 def test_a_plan_for_another_wall_is_refused(small):

@@ -6,8 +6,9 @@ them and says what went wrong."""
 
 from __future__ import annotations
 
+import argparse
 import sys
-from typing import List, Optional
+from typing import Any, Dict, List, Optional, Protocol
 
 from .._core import __version__
 from ..errors import PlastrError
@@ -16,8 +17,17 @@ from .options import Parser
 
 __all__ = ["main", "COMMANDS"]
 
+
+class Command(Protocol):
+    """What each command's module holds: its parser and its run."""
+
+    def add_parser(self, sub: Any) -> argparse.ArgumentParser: ...
+
+    def run(self, args: argparse.Namespace, parser: argparse.ArgumentParser) -> int: ...
+
+
 #: Every command's module, in the order ``plastr --help`` lists them.
-COMMANDS = {
+COMMANDS: Dict[str, Command] = {
     "demo": demo,
     "experiment": experiment,
     "ingest": ingest,

@@ -48,7 +48,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     d.add_argument(
         "--wall",
         action="store_true",
-        help="a whole simulated 3.0 m x 2.5 m wall instead, station by station (--scenario is its seed)",
+        help=f"a whole simulated {wall.DEMO_WIDTH} m x {wall.DEMO_HEIGHT} m wall instead, station by station "
+        "(--scenario is its seed)",
     )
     return d
 
