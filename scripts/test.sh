@@ -12,6 +12,8 @@
 # output is printed whole once they end. pytest then runs on every core (pytest-xdist).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# where the time goes: each step's end, in seconds since the start
+said() { echo "test.sh: $1 (${SECONDS} s)"; }
 cargo fmt --check  # rustfmt.toml; `cargo fmt` fixes it
 # pyrealsense2 (the test extra) loads the system's libusb-1.0, which a fresh machine may
 # lack. grep without -q reads to the end: with -q, ldconfig could die of SIGPIPE and
@@ -30,9 +32,12 @@ rust_tests=$!
 # a failed step stops the background tests too (kill fails harmlessly once they ended)
 trap 'kill "$rust_tests" 2>/dev/null || true; rm -f "$rust_log"' EXIT
 bash scripts/setup.sh test,ray,ros
+said "set up"
 .venv/bin/ruff check python tests scripts benches  # [tool.ruff] in pyproject.toml; `ruff check --fix` and
 .venv/bin/ruff format --check python tests scripts benches  # `ruff format` fix them
+said "format checked"
 bash scripts/wheel.sh  # right after setup.sh: the wheel reuses its release build in target/
+said "wheel checked"
 rust_status=0
 wait "$rust_tests" || rust_status=$?
 echo "--- cargo test --locked --profile ci (ran beside the steps above) ---"
@@ -41,9 +46,11 @@ if [ "$rust_status" -ne 0 ]; then
     echo "test.sh: cargo test failed (exit $rust_status)" >&2
     exit "$rust_status"
 fi
+said "Rust tests passed"
 # the Ray, bag, coal and RealSense tests must run, not skip (pyrealsense2 needs libusb-1.0: .ci/run installs it)
 export PLASTR_REQUIRE_RAY=1 PLASTR_REQUIRE_ROSBAGS=1 PLASTR_REQUIRE_PIN=1 PLASTR_REQUIRE_REALSENSE=1
 # -n auto: one worker per core (pytest-xdist, in the test extra); --dist loadgroup: the
 # tests of one xdist_group (those sharing an expensive module fixture) on one worker, so
 # the fixture is built once; --durations: where the time goes
 .venv/bin/python -m pytest -n auto --dist loadgroup --durations=20
+said "all passed"

@@ -277,11 +277,11 @@ def test_the_wall_demo(tmp_path, capsys, monkeypatch):
     # the demo's code on a wall of two stations (scripts/demo.sh runs the 3.0 m x 2.5 m one)
     from plastr.cli import wall as wall_cli
 
-    monkeypatch.setattr(wall_cli, "DEMO_WIDTH", 1.2)
+    monkeypatch.setattr(wall_cli, "DEMO_WIDTH", 1.6)
     monkeypatch.setattr(wall_cli, "DEMO_HEIGHT", 1.0)
     assert main(["demo", "--wall", "--out", str(tmp_path / "demo")]) == 0
     out = capsys.readouterr().out
-    assert "1.2 m x 1.0 m" in out and "| strips |" in out and "| plastr |" in out
+    assert "1.6 m x 1.0 m" in out and "| strips |" in out and "| plastr |" in out
     written = {p.name for p in (tmp_path / "demo").iterdir()}
     assert {
         "report.md",
