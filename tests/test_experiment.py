@@ -139,7 +139,7 @@ def test_resume_after_sigkill_loses_and_duplicates_nothing(tmp_path):
         "--planners",
         "plastr-random,strips",
         "--actions",
-        "4",
+        "3",
         "--workers",
         "1",
         "--quiet",

@@ -80,7 +80,19 @@ def test_the_default_simulated_cell_refuses_no_sweep(tmp_path):
         w = LoggedWorld(World(scene, seed=i))
         cell = Cell.simulated(scene, w.camera_pose)
         arm, cam = open_devices("sim", "world", cell, world=w)
-        ep = trowel(cell, arm, cam, tmp_path / f"r{i}", "strips", 5, seed=i, loop=Loop.plain(), world=w, say=print)
+        ep = trowel(
+            cell,
+            arm,
+            cam,
+            tmp_path / f"r{i}",
+            "strips",
+            5,
+            seed=i,
+            loop=Loop.plain(),
+            world=w,
+            say=print,
+            pictures=False,
+        )
         assert _sweeps(ep) == planned
 
 
@@ -181,7 +193,7 @@ def test_a_fault_stops_the_arm_saves_the_state_and_the_run_resumes(tmp_path, fau
     out = tmp_path / "run"
     expected = KeyboardInterrupt if fault.kind == "interrupt" else DeviceError
     with pytest.raises(expected) as info:
-        trowel(cell, arm, cam, out, planner="strips", actions=3, seed=1, world=w, say=lambda s: None)
+        trowel(cell, arm, cam, out, planner="strips", actions=3, seed=1, world=w, say=lambda s: None, pictures=False)
     if expected is DeviceError:
         assert "plastr trowel --resume" in str(info.value)
     calls = arm.c.calls
@@ -250,7 +262,7 @@ def test_a_camera_fault_or_a_surprising_measurement_stops_the_run(tmp_path, what
     out = tmp_path / "run"
     message = "no frame" if what == "no-frame" else "far from the prediction"
     with pytest.raises(DeviceError, match=message):
-        trowel(cell, arm, cam, out, planner="strips", actions=3, seed=1, world=w, say=lambda s: None)
+        trowel(cell, arm, cam, out, planner="strips", actions=3, seed=1, world=w, say=lambda s: None, pictures=False)
     state = json.loads((out / STATE_FILE).read_text())
     assert state["status"] == "faulted" and message in state["fault"]
     # the sweep before the failed or rejected measurement was executed: it is kept, unmeasured
@@ -298,7 +310,9 @@ def test_the_command_line_runs_the_simulated_robot_and_resumes_its_world(tmp_pat
 
     out = tmp_path / "run"
     args = ["trowel", "--robot", "sim", "--camera", "world", "--suite", "margin", "--scenario", "1"]
-    assert main([*args, "--planner", "strips", "--actions", "2", "--seed", "4", "--out", str(out)]) == 0
+    assert (
+        main([*args, "--planner", "strips", "--actions", "2", "--seed", "4", "--no-pictures", "--out", str(out)]) == 0
+    )
     said = capsys.readouterr().out
     assert "action 1/2: sweep" in said and "action 2/2" in said and "the run is in" in said
     run = read_run(out)
@@ -337,8 +351,9 @@ def test_the_controllers_own_safety_limits_shorten_a_sweep(tmp_path):
     # the controller's safety planes keep the TCP above base y = -0.1 m (map x < 0.75 here)
     sim.isPoseWithinSafetyLimits = lambda pose: pose[1] > -0.1
     ep = trowel(
-        cell, arm, cam, tmp_path / "r", "high-to-low", 3, seed=2, loop=Loop.plain(), world=w, say=lambda s: None
-    )
+        cell, arm, cam, tmp_path / "r", "high-to-low", 3, seed=2, loop=Loop.plain(), world=w, say=lambda s: None,
+        pictures=False,
+    )  # fmt: skip
     assert ep.actions_used == 3
     for start, goal in sim.trowelled:
         assert max(start[0], goal[0]) < 0.75 + 1e-9
@@ -350,7 +365,9 @@ def test_a_fault_before_the_first_measurement_is_saved_and_resumes(tmp_path):
     cell, arm, cam, w = _devices()
     out = tmp_path / "run"
     with pytest.raises(DeviceError, match="no frame.*plastr trowel --resume"):
-        trowel(cell, arm, _Camera(cam, fail_at=1), out, "strips", 2, seed=1, world=w, say=lambda s: None)
+        trowel(
+            cell, arm, _Camera(cam, fail_at=1), out, "strips", 2, seed=1, world=w, say=lambda s: None, pictures=False
+        )
     state = json.loads((out / STATE_FILE).read_text())
     assert state["status"] == "faulted" and state["actions"] == [] and not (out / "maps" / "map-00000.npz").exists()
     _, arm2, cam2, _ = _devices(world=w)

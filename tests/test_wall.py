@@ -200,10 +200,13 @@ def test_a_building_study_resumes_and_refuses_other_settings(tmp_path):
         building.run_building(tmp_path / "o", walls, ["nope"], workers=1, progress=False)
 
 
-def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_path, small):
+def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_path):
     from plastr.wall import on_robot as wall_robot
 
-    scene, plan = small
+    # a wall of two stations: the robot loop's seams and resume, not the scale
+    scene = scenarios.hand_applied(4, work_width=1.6, work_height=1.0, resolution=0.006)
+    plan = wall.station_plan(scene.work_area)
+    assert plan.count == 2
     out = tmp_path / "robot"
     said = []
 
@@ -214,7 +217,7 @@ def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_p
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        wall_robot.trowel_wall_on_robot(plan, out, "sim", scene=scene, actions_per_m2=3.0, say=say, pictures=False)
+        wall_robot.trowel_wall_on_robot(plan, out, "sim", scene=scene, actions_per_m2=2.0, say=say, pictures=False)
     first = (out / wall_robot.WALL_STATE).exists()
     rows = wall_robot.summary(out)["stations"]
     assert all(r["status"] in wall_robot.DONE for r in rows[:-1]), rows
@@ -222,7 +225,7 @@ def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_p
     assert first, "the wall as the finished stations left it is kept"
     said.clear()
     eps = wall_robot.trowel_wall_on_robot(
-        plan, out, "sim", scene=scene, actions_per_m2=3.0, say=said.append, pictures=False
+        plan, out, "sim", scene=scene, actions_per_m2=2.0, say=said.append, pictures=False
     )
     assert len(eps) == 1 and any("done before" in s for s in said), said
     assert all(r["status"] in wall_robot.DONE for r in wall_robot.summary(out)["stations"])
@@ -234,7 +237,7 @@ def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_p
     with np.load(out / wall_robot.WALL_STATE) as saved:
         whole = saved["elevation"].copy()
     (out / wall_robot.WALL_STATE).unlink()
-    assert wall_robot.trowel_wall_on_robot(plan, out, "sim", scene=scene, actions_per_m2=3.0, say=said.append) == []
+    assert wall_robot.trowel_wall_on_robot(plan, out, "sim", scene=scene, actions_per_m2=2.0, say=said.append) == []
     with np.load(out / wall_robot.WALL_STATE) as saved:
         np.testing.assert_array_equal(saved["elevation"], whole)
         assert sorted(saved["stations"].tolist()) == list(range(plan.count))

@@ -35,6 +35,7 @@
 //! less.
 
 use std::ops::Range;
+use std::sync::Arc;
 
 use nalgebra::{DMatrix, DVector, Isometry3, Point3, Vector3};
 use rayon::prelude::*;
@@ -619,7 +620,7 @@ pub fn merge(scans: &[Scan], grid: &Geometry, noise: &DepthNoise, params: &Merge
         }
     };
     // each camera's rays once (most of the work of unprojecting), then the scans in parallel
-    let mut rays: Vec<(&CameraModel, Vec<[f64; 2]>)> = Vec::new();
+    let mut rays: Vec<(&CameraModel, Arc<Vec<[f64; 2]>>)> = Vec::new();
     let mut whose = vec![0; scans.len()];
     for (i, scan) in scans.iter().enumerate() {
         if let Seen::Depth(depth, camera) = &scan.seen {

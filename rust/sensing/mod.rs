@@ -13,6 +13,8 @@
 //! is the height above the surface. The scans of several stations merged into one map
 //! are [`merge`] (Python's `plastr.sensing` mirrors the two).
 
+use std::sync::{Arc, Mutex};
+
 use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 
@@ -266,12 +268,49 @@ impl CameraModel {
         (z > 0.0 && x.is_finite()).then(|| Vector3::new(x * z, y * z, z))
     }
 
-    /// The ray of every pixel's centre, row-major.
-    pub fn rays(&self) -> Vec<[f64; 2]> {
-        (0..self.height)
-            .into_par_iter()
-            .flat_map_iter(|v| (0..self.width).map(move |u| self.ray(u as f64, v as f64)))
-            .collect()
+    /// The ray of every pixel's centre, row-major. Under distortion each is a Newton
+    /// solve, most of the work of rendering or reading a depth frame, and a world or a
+    /// station renders and reads many frames with one camera: the rays of the cameras
+    /// used last are kept (the same numbers, computed once).
+    pub fn rays(&self) -> Arc<Vec<[f64; 2]>> {
+        /// How many cameras' rays are kept (a few MB each).
+        const KEPT: usize = 4;
+        type Kept = Vec<(Vec<u64>, Arc<Vec<[f64; 2]>>)>;
+        static RAYS: Mutex<Kept> = Mutex::new(Vec::new());
+        // the camera to the bit (0.0 and -0.0 are two cameras here)
+        let key: Vec<u64> = [self.fx, self.fy, self.cx, self.cy, self.metric_radius]
+            .iter()
+            .chain(&self.distortion)
+            .chain(&self.centre)
+            .map(|v| v.to_bits())
+            .chain([self.width as u64, self.height as u64, self.lens as u64])
+            .collect();
+        let lookup = |kept: &mut Kept| {
+            let i = kept.iter().position(|(k, _)| *k == key)?;
+            let hit = kept.remove(i);
+            let rays = Arc::clone(&hit.1);
+            kept.push(hit); // the last used last
+            Some(rays)
+        };
+        // a poisoned lock only means another thread panicked while holding it: the
+        // list itself is whole (every change to it is one push or remove)
+        if let Some(rays) = lookup(&mut RAYS.lock().unwrap_or_else(|e| e.into_inner())) {
+            return rays;
+        }
+        let rays: Arc<Vec<[f64; 2]>> = Arc::new(
+            (0..self.height)
+                .into_par_iter()
+                .flat_map_iter(|v| (0..self.width).map(move |u| self.ray(u as f64, v as f64)))
+                .collect(),
+        );
+        let mut kept = RAYS.lock().unwrap_or_else(|e| e.into_inner());
+        if lookup(&mut kept).is_none() {
+            if kept.len() == KEPT {
+                kept.remove(0);
+            }
+            kept.push((key.clone(), Arc::clone(&rays)));
+        }
+        rays
     }
 
     pub(crate) fn check_image(&self, len: usize, what: &str) -> Result<()> {
@@ -604,6 +643,28 @@ mod tests {
 
     fn camera(distortion: &[f64]) -> CameraModel {
         CameraModel::new(500.0, 505.0, 319.5, 241.0, 640, 480, distortion).unwrap()
+    }
+
+    #[test]
+    fn a_cameras_rays_are_computed_once_and_are_each_pixels_ray() {
+        let c = camera(&[0.12, -0.25, 0.001, -0.0015, 0.08]);
+        let (a, b) = (c.rays(), c.rays());
+        assert!(Arc::ptr_eq(&a, &b), "kept");
+        assert_eq!(a.len(), 640 * 480);
+        for (i, r) in a.iter().enumerate().step_by(997) {
+            let want = c.ray((i % 640) as f64, (i / 640) as f64);
+            assert_eq!(r.map(f64::to_bits), want.map(f64::to_bits), "pixel {i}");
+        }
+        // another camera (here only -0.0 for 0.0) has rays of its own
+        let mut other = c.clone();
+        other.distortion[5] = -0.0;
+        assert!(!Arc::ptr_eq(&other.rays(), &a));
+        // and the least recently used is dropped, not the ones in use
+        for k in 0..8 {
+            camera(&[0.01 * k as f64]).rays();
+        }
+        assert!(!Arc::ptr_eq(&c.rays(), &a), "dropped after 8 other cameras");
+        assert!(Arc::ptr_eq(&c.rays(), &c.rays()));
     }
 
     #[test]
