@@ -661,7 +661,7 @@ mod tests {
         assert!(!Arc::ptr_eq(&other.rays(), &a));
         // and the least recently used is dropped, not the ones in use
         for k in 0..8 {
-            camera(&[0.01 * k as f64]).rays();
+            camera(&[0.01 * k as f64, 0.0, 0.0, 0.0]).rays();
         }
         assert!(!Arc::ptr_eq(&c.rays(), &a), "dropped after 8 other cameras");
         assert!(Arc::ptr_eq(&c.rays(), &c.rays()));
