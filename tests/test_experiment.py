@@ -130,6 +130,7 @@ def test_rerun_skips_finished_episodes_and_extends(small, tmp_path):
     assert len({tuple(map(tuple, r["sweeps"])) for r in jsonl(out)}) == 3, "seeds give different episodes"
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill_loses_and_duplicates_nothing(tmp_path):
     # PLASTR 'random' episodes take a fraction of a second each: time to kill mid-run
     args = [

@@ -9,6 +9,7 @@ import pytest
 pytest.importorskip("mypy")
 
 
+@pytest.mark.slow
 def test_stubtest_passes():
     r = subprocess.run(
         [sys.executable, "-m", "mypy.stubtest", "plastr._core", "--concise"],
@@ -18,6 +19,7 @@ def test_stubtest_passes():
     assert r.returncode == 0, r.stdout + r.stderr
 
 
+@pytest.mark.slow
 def test_the_package_and_code_using_it_pass_mypy_strict(tmp_path):
     """One mypy run (one cache) checks both: the package itself (``-p plastr``) and a
     user's code typed against it."""

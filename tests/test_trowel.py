@@ -31,6 +31,7 @@ def _sweeps(ep):
     return [s.as_tuple() for s in ep.sweeps]
 
 
+@pytest.mark.slow
 def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
     ref = plastr.run_closed_loop(
         SCENE, plastr.planner("plastr", seed=3), actions=3, world=World(SCENE, seed=5), loop=Loop()
@@ -71,6 +72,7 @@ def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
     ]
 
 
+@pytest.mark.slow
 def test_the_default_simulated_cell_refuses_no_sweep(tmp_path):
     """strips' sweeps run the work area edge to edge: the loop must execute every one as
     planned (the envelope shortens none), as plastr record does."""

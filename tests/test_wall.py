@@ -200,6 +200,7 @@ def test_a_building_study_resumes_and_refuses_other_settings(tmp_path):
         building.run_building(tmp_path / "o", walls, ["nope"], workers=1, progress=False)
 
 
+@pytest.mark.slow
 def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_path):
     from plastr.wall import on_robot as wall_robot
 
