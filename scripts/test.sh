@@ -9,7 +9,8 @@
 # (target/release: cargo locks each profile's folder on its own, so neither waits for
 # the other), whose long tails are one core's
 # work (the crate itself, codegen-units = 1 and LTO; pip fetching and installing). Their
-# output is printed whole once they end. pytest then runs on every core (pytest-xdist).
+# output is printed whole once they end. pytest then runs on every core (pytest-xdist),
+# with the wheel check beside it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # where the time goes: each step's end, in seconds since the start
@@ -27,20 +28,24 @@ if ! ldconfig -p | grep 'libusb-1\.0\.so\.0' >/dev/null; then
     fi
 fi
 rust_log=$(mktemp)
+wheel_log=$(mktemp)
 cargo test --locked --profile ci >"$rust_log" 2>&1 &
 rust_tests=$!
-# a failed step stops the background tests too (kill fails harmlessly once they ended)
-trap 'kill "$rust_tests" 2>/dev/null || true; rm -f "$rust_log"' EXIT
+wheel_check=
+# a failed step stops the background checks too (kill fails harmlessly once they ended)
+trap 'kill "$rust_tests" $wheel_check 2>/dev/null || true; rm -f "$rust_log" "$wheel_log"' EXIT
 bash scripts/setup.sh test,ray,ros
 said "set up"
 .venv/bin/ruff check python tests scripts benches  # [tool.ruff] in pyproject.toml; `ruff check --fix` and
 .venv/bin/ruff format --check python tests scripts benches  # `ruff format` fix them
 said "format checked"
-bash scripts/wheel.sh  # right after setup.sh: the wheel reuses its release build in target/
-said "wheel checked"
+# right after setup.sh, so the wheel reuses its release build in target/; beside the
+# Rust tests and pytest (mostly pip and a 3-action demo in a fresh venv)
+bash scripts/wheel.sh >"$wheel_log" 2>&1 &
+wheel_check=$!
 rust_status=0
 wait "$rust_tests" || rust_status=$?
-echo "--- cargo test --locked --profile ci (ran beside the steps above) ---"
+echo "--- cargo test --locked --profile ci (ran beside the set-up) ---"
 cat "$rust_log"
 if [ "$rust_status" -ne 0 ]; then
     echo "test.sh: cargo test failed (exit $rust_status)" >&2
@@ -53,4 +58,13 @@ export PLASTR_REQUIRE_RAY=1 PLASTR_REQUIRE_ROSBAGS=1 PLASTR_REQUIRE_PIN=1 PLASTR
 # tests of one xdist_group (those sharing an expensive module fixture) on one worker, so
 # the fixture is built once; --durations: where the time goes
 .venv/bin/python -m pytest -n auto --dist loadgroup --durations=20
+said "pytest passed"
+wheel_status=0
+wait "$wheel_check" || wheel_status=$?
+echo "--- scripts/wheel.sh (ran beside the tests) ---"
+cat "$wheel_log"
+if [ "$wheel_status" -ne 0 ]; then
+    echo "test.sh: the wheel check failed (exit $wheel_status)" >&2
+    exit "$wheel_status"
+fi
 said "all passed"

@@ -194,8 +194,8 @@ def test_a_fault_stops_the_arm_saves_the_state_and_the_run_resumes(tmp_path, fau
     cell, arm, cam, w = _devices(faults=[fault])
     out = tmp_path / "run"
     expected = KeyboardInterrupt if fault.kind == "interrupt" else DeviceError
-    with pytest.raises(expected) as info:
-        trowel(cell, arm, cam, out, planner="strips", actions=3, seed=1, world=w, say=lambda s: None, pictures=False)
+    with pytest.raises(expected) as info:  # every fault is in the first two sweeps
+        trowel(cell, arm, cam, out, planner="strips", actions=2, seed=1, world=w, say=lambda s: None, pictures=False)
     if expected is DeviceError:
         assert "plastr trowel --resume" in str(info.value)
     calls = arm.c.calls
@@ -226,9 +226,9 @@ def test_a_fault_stops_the_arm_saves_the_state_and_the_run_resumes(tmp_path, fau
     _, arm2, cam2, _ = _devices(world=w)
     ep = resume(out, arm2, cam2, world=w, say=lambda s: None)
     state = json.loads((out / STATE_FILE).read_text())
-    assert state["status"] == "finished" and len(state["actions"]) == 3 == ep.actions_used
+    assert state["status"] == "finished" and len(state["actions"]) == 2 == ep.actions_used
     assert state["actions"][: len(done_before)] == done_before
-    assert sum(e[0] == "sweep" for e in w.log) == sweeps_in_world + 3 - recorded
+    assert sum(e[0] == "sweep" for e in w.log) == sweeps_in_world + 2 - recorded
     assert len(list((out / "pairs").glob("pair-*.npz"))) == sum(a["status"] == "done" for a in state["actions"])
     first_move = next(n for n, _ in arm2.c.calls if n in MOTION)
     assert first_move == "moveJ"  # the resumed run senses first (the arm out of view), then plans
