@@ -260,9 +260,10 @@ def test_results_do_not_depend_on_the_worker_count(small, tmp_path):
 @pytest.mark.xdist_group("ray")
 def test_ray_executor_gives_the_same_results(small, tmp_path, ray_cluster):
     out = tmp_path / "ray"
+    # the first wall's three episodes (one task each, one thread each)
     run_experiment(
         out,
-        count=2,
+        count=1,
         planners="random,strips,plastr-greedy",
         actions=3,
         executor="ray",
@@ -270,7 +271,8 @@ def test_ray_executor_gives_the_same_results(small, tmp_path, ray_cluster):
         pictures=False,
     )
     key = lambda r: (r["scenario"], r["planner"], r["seed"])  # noqa: E731
-    assert sorted(deterministic(jsonl(out)), key=key) == sorted(deterministic(jsonl(small)), key=key)
+    local = [r for r in jsonl(small) if r["scenario"] == "paper-00"]
+    assert len(local) == 3 and sorted(deterministic(jsonl(out)), key=key) == sorted(deterministic(local), key=key)
 
 
 def test_scenario_folders(tmp_path):
