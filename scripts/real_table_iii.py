@@ -19,17 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from plastr.experiments import report
+from plastr.experiments import protocol, report
 from plastr.experiments.records import load_records
 
-#: Table III, real world: completed area, V_norm, RMSE [mm], trowel distance [m].
-PAPER_REAL = {
-    "random": (0.573, 0.766, 2.626, 8.108),
-    "strips": (0.693, 0.734, 2.148, 10.049),
-    "plastr-greedy": (0.657, 0.792, 1.973, 14.546),
-    "plastr-strips": (0.682, 0.824, 1.997, 10.807),
-    "plastr-random": (0.702, 0.781, 2.008, 11.475),
-}
+#: Table III, real world: completed area, V_norm, RMSE [mm], trowel distance [m] (means)
+PAPER_REAL = {name: tuple(mean for mean, _ in row) for name, row in protocol.PAPER_REAL.items()}
 
 
 def main() -> None:

@@ -1,0 +1,127 @@
+"""The paper's real-world protocol (section IV-D, Table III bottom): each planner
+trowels a wall in the paper's loop, and a run ends when its measured result has
+converged after at least 15 actions; every metric is the camera's. This module holds
+the paper's real rows and the convergence rule, and cuts real-world records
+(``plastr experiment --world real --actions 40``) where the rule ends them.
+
+The paper does not say what "converged" means. :func:`converged_at` is this
+project's rule, applied to every row alike: a run ends at the first action k ≥
+:data:`MIN_ACTIONS` at which the measured completed area gained less than
+:data:`PLATEAU` over the last :data:`WINDOW` actions (a plateau of the paper's main
+metric, as seen by the camera), and at :data:`MAX_ACTIONS` at the latest. Deciding
+after the run on the record's measurements is the same as deciding during it: an
+episode's first k actions do not depend on the ones after them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Dict, List, Sequence, Tuple
+
+import numpy as np
+
+from ..errors import ExperimentError
+from .records import Record, StateMetrics
+
+__all__ = [
+    "PAPER_REAL",
+    "MIN_ACTIONS",
+    "MAX_ACTIONS",
+    "WINDOW",
+    "PLATEAU",
+    "converged_at",
+    "Cut",
+    "cut",
+    "protocol_table",
+]
+
+#: Table III, the paper's real rows (its robot, 5 runs on a vertical and 5 on a
+#: horizontal surface, the Azure Kinect's measurements): (mean, SD) of completed area,
+#: V_norm, RMSE [mm] and trowel distance [m].
+PAPER_REAL: Dict[str, Tuple[Tuple[float, float], ...]] = {
+    "random": ((0.573, 0.108), (0.766, 0.074), (2.626, 0.577), (8.108, 1.73)),
+    "strips": ((0.693, 0.038), (0.734, 0.066), (2.148, 0.113), (10.049, 0.65)),
+    "plastr-greedy": ((0.657, 0.057), (0.792, 0.060), (1.973, 0.176), (14.546, 1.54)),
+    "plastr-strips": ((0.682, 0.066), (0.824, 0.028), (1.997, 0.204), (10.807, 1.17)),
+    "plastr-random": ((0.702, 0.046), (0.781, 0.059), (2.008, 0.234), (11.475, 2.14)),
+}
+#: The paper's minimum: no run ended before 15 actions.
+MIN_ACTIONS = 15
+#: The latest a run ends (the paper gives none; its runs ended well before).
+MAX_ACTIONS = 40
+#: The plateau: less than PLATEAU of measured completed area gained over WINDOW actions.
+WINDOW = 5
+PLATEAU = 0.01
+
+
+def converged_at(measured: Sequence[StateMetrics]) -> int:
+    """The action at which the rule ends a run whose camera measurements are
+    ``measured`` (the initial one, then one after each action): the first k ≥
+    :data:`MIN_ACTIONS` with ``completed[k] - completed[k - WINDOW] < PLATEAU``, else
+    :data:`MAX_ACTIONS`. The run must hold at least MIN_ACTIONS actions; one that
+    holds fewer than MAX_ACTIONS without converging ends at its last."""
+    actions = len(measured) - 1
+    if actions < MIN_ACTIONS:
+        raise ExperimentError(f"the protocol needs at least {MIN_ACTIONS} actions, the run holds {actions}")
+    done = [m.completed_area for m in measured]
+    for k in range(MIN_ACTIONS, min(actions, MAX_ACTIONS) + 1):
+        if done[k] - done[k - WINDOW] < PLATEAU:
+            return k
+    return min(actions, MAX_ACTIONS)
+
+
+@dataclass(frozen=True)
+class Cut:
+    """A real-world record where the protocol ends it: its action and the measured and
+    true metrics there (the trowel distance is the same in both)."""
+
+    record: Record
+    actions: int
+    measured: StateMetrics
+    true: StateMetrics
+
+
+def cut(record: Record) -> Cut:
+    """``record`` cut where :func:`converged_at` ends it; it must be a real-world record
+    (with camera measurements)."""
+    if record.measured_metrics is None:
+        raise ExperimentError(
+            f"{record.scenario} / {record.planner} has no camera measurements: run it in --world real"
+        )
+    k = converged_at(record.measured_metrics)
+    return Cut(record, k, record.measured_metrics[k], record.metrics[k])
+
+
+def _mean_sd(values: Sequence[float]) -> str:
+    """``mean ± SD`` with the sample SD, as the paper gives its rows over 5 runs (the
+    experiment reports' cells use the population std, :func:`report.mean_sd`)."""
+    a = np.asarray(values, dtype=float)
+    return f"{a.mean():.3f} ± {a.std(ddof=1) if len(a) > 1 else 0.0:.3f}"
+
+
+def protocol_table(records: Sequence[Record]) -> str:
+    """Markdown: per planner, the protocol's measured completed area, V_norm and RMSE
+    (mean ± SD over the runs, as the paper's), the true ones, the trowel distance and
+    the actions, beside the paper's real row where it has one."""
+    rows: Dict[str, List[Cut]] = {}
+    for r in records:
+        rows.setdefault(r.planner, []).append(cut(r))
+    lines = [
+        "| planner | runs | actions | measured: completed | V_norm | RMSE [mm] | true: completed | RMSE [mm] "
+        "| distance [m] | paper: completed | V_norm | RMSE [mm] | distance [m] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, cuts in rows.items():
+        paper = PAPER_REAL.get(name)
+        theirs = ["—"] * 4 if paper is None else [f"{m:.3f} ± {sd:.3f}" for m, sd in paper]
+        cells = [
+            _mean_sd([c.actions for c in cuts]),
+            _mean_sd([c.measured.completed_area for c in cuts]),
+            _mean_sd([c.measured.v_norm for c in cuts]),
+            _mean_sd([c.measured.rmse * 1e3 for c in cuts]),
+            _mean_sd([c.true.completed_area for c in cuts]),
+            _mean_sd([c.true.rmse * 1e3 for c in cuts]),
+            _mean_sd([c.true.trowel_distance for c in cuts]),
+        ]
+        lines.append(f"| {name} | {len(cuts)} | " + " | ".join(cells + theirs) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,69 @@
+"""The paper's real-world protocol (plastr.experiments.protocol): the convergence rule
+and the table of records cut where it ends them."""
+
+import dataclasses
+
+import pytest
+
+import plastr
+from plastr.experiments import protocol
+from plastr.experiments.records import Record, StateMetrics
+
+
+def metrics(done):
+    """Metrics whose completed area after action i is ``done[i]`` (RMSE falling with it)."""
+    return tuple(StateMetrics(d, 0.8, 0.004 * (1 - d), 0.5 * i) for i, d in enumerate(done))
+
+
+def record(planner, done, measured):
+    return Record(
+        scenario="paper-00",
+        source="paper:0",
+        planner=planner,
+        seed=0,
+        planner_seed=0,
+        actions=len(done) - 1,
+        world="real",
+        model=None,
+        metrics=metrics(done),
+        sweeps=(),
+        trowel_distance=0.5 * (len(done) - 1),
+        plan_seconds=0.0,
+        threads=1,
+        plastr=plastr.__version__,
+        measured_metrics=None if measured is None else metrics(measured),
+    )
+
+
+def test_a_run_ends_at_the_first_plateau_after_the_minimum():
+    # gains 0.03 an action up to action 20, then nothing
+    rising = [min(0.03 * i, 0.6) for i in range(41)]
+    assert protocol.converged_at(metrics(rising)) == 20 + protocol.WINDOW
+    # flat from the start: the minimum, not before
+    assert protocol.converged_at(metrics([0.5] * 41)) == protocol.MIN_ACTIONS
+    # the plateau is PLATEAU over WINDOW actions, measured: just under it ends the run
+    step = (protocol.PLATEAU - 1e-6) / protocol.WINDOW
+    assert protocol.converged_at(metrics([0.1 + step * i for i in range(41)])) == protocol.MIN_ACTIONS
+    step = (protocol.PLATEAU + 1e-6) / protocol.WINDOW
+    assert protocol.converged_at(metrics([0.1 + step * i for i in range(41)])) == protocol.MAX_ACTIONS
+    # never converging: the cap, or the run's last action where it is shorter
+    assert protocol.converged_at(metrics([0.02 * i for i in range(51)])) == protocol.MAX_ACTIONS
+    assert protocol.converged_at(metrics([0.02 * i for i in range(31)])) == 30
+    with pytest.raises(plastr.ExperimentError, match="at least 15 actions, the run holds 14"):
+        protocol.converged_at(metrics([0.1] * 15))
+
+
+def test_the_table_cuts_each_record_on_its_measurements_and_stands_beside_the_paper():
+    true = [min(0.04 * i, 0.8) for i in range(41)]
+    seen = [min(0.03 * i, 0.6) for i in range(41)]  # the camera sees less done, and its plateau decides
+    a, b = record("strips", true, seen), record("strips", true, [min(0.03 * i, 0.5) for i in range(41)])
+    c = protocol.cut(a)
+    assert (c.actions, c.measured, c.true) == (25, a.measured_metrics[25], a.metrics[25])
+    assert protocol.cut(b).actions == 17 + protocol.WINDOW
+    table = protocol.protocol_table([a, b, dataclasses.replace(a, planner="plastr")])
+    rows = {line.split("|")[1].strip(): [x.strip() for x in line.split("|")[2:-1]] for line in table.splitlines()[2:]}
+    assert rows["strips"][:3] == ["2", "23.500 ± 2.121", "0.550 ± 0.071"]
+    assert rows["strips"][-4:] == ["0.693 ± 0.038", "0.734 ± 0.066", "2.148 ± 0.113", "10.049 ± 0.650"]
+    assert rows["plastr"][-4:] == ["—"] * 4  # the paper has no row of the project's planner
+    with pytest.raises(plastr.ExperimentError, match="no camera measurements"):
+        protocol.cut(record("strips", true, None))
