@@ -23,14 +23,25 @@ def pytest_collection_modifyitems(items):
 @pytest.fixture(scope="session")
 def ray_cluster():
     """One local Ray cluster of 2 CPUs for the worker's Ray tests (starting one takes
-    seconds): the tests that take it are in the xdist_group "ray", so they share it."""
+    seconds): the tests that take it are in the xdist_group "ray", so they share it.
+    Its workers run at the tests' priority: Ray starts them at nice 15
+    (RAY_worker_niceness), and beside the other pytest worker on two cores a task then
+    took 30 times as long (0.6 s -> 18.6 s), most of the test command's spread."""
     import os
 
     if os.environ.get("PLASTR_REQUIRE_RAY") == "1":
         import ray
     else:
         ray = pytest.importorskip("ray")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    before = os.environ.get("RAY_worker_niceness")
+    os.environ["RAY_worker_niceness"] = "0"  # read by the raylet ray.init starts
+    try:
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    finally:
+        if before is None:
+            del os.environ["RAY_worker_niceness"]
+        else:
+            os.environ["RAY_worker_niceness"] = before
     yield ray
     ray.shutdown()
 
