@@ -16,6 +16,9 @@ from plastr.cli import main
 from plastr.experiments.driver import load_records, load_scene, parse_seeds, resolve_scenarios, run_experiment
 from plastr.experiments.records import Record
 
+#: the tests sharing the `small` experiment run on one worker (scripts/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("experiment")
+
 SMALL = ["--count", "2", "--planners", "random,strips,plastr-greedy", "--actions", "3", "--quiet"]
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -258,21 +261,14 @@ def test_results_do_not_depend_on_the_worker_count(small, tmp_path):
 
 
 @pytest.mark.xdist_group("ray")
-def test_ray_executor_gives_the_same_results(small, tmp_path, ray_cluster):
-    out = tmp_path / "ray"
-    # the first wall's three episodes (one task each, one thread each)
-    run_experiment(
-        out,
-        count=1,
-        planners="random,strips,plastr-greedy",
-        actions=3,
-        executor="ray",
-        progress=False,
-        pictures=False,
-    )
+def test_ray_executor_gives_the_same_results(tmp_path, ray_cluster):
+    # the first wall's three episodes, here (all cores) and on Ray (one task each, one thread each)
+    runs = dict(count=1, planners="random,strips,plastr-greedy", actions=3, progress=False, pictures=False)
+    run_experiment(tmp_path / "here", workers=1, **runs)
+    run_experiment(tmp_path / "ray", executor="ray", **runs)
     key = lambda r: (r["scenario"], r["planner"], r["seed"])  # noqa: E731
-    local = [r for r in jsonl(small) if r["scenario"] == "paper-00"]
-    assert len(local) == 3 and sorted(deterministic(jsonl(out)), key=key) == sorted(deterministic(local), key=key)
+    here, on_ray = jsonl(tmp_path / "here"), jsonl(tmp_path / "ray")
+    assert len(here) == 3 and sorted(deterministic(on_ray), key=key) == sorted(deterministic(here), key=key)
 
 
 def test_scenario_folders(tmp_path):
