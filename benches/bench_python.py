@@ -73,3 +73,9 @@ print(
     f"depth_to_elevation of that frame: "
     f"{best(lambda: sensing.depth_to_elevation(depth, KINECT_NFOV, pose, em.resolution, em.origin, em.shape)):.3f} s"
 )
+# a measurement of the simulated real world (render + read back; the camera's rays are
+# computed once per camera, not per frame)
+for suite in ("paper", "margin"):
+    world = plastr.WorldSpec("horizontal").world(plastr.scenarios.builtin(0, suite), seed=0)
+    world.measure()
+    print(f"World.measure() on {suite} wall 0: {best(world.measure, repeats=5):.3f} s")
