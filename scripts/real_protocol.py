@@ -1,6 +1,6 @@
 """The paper's real-world protocol on the simulated real world: each row in the paper's
-loop on the first COUNT paper-suite walls of each surface, 40 actions each, cut where
-the protocol's convergence rule ends the run (plastr.experiments.protocol), the
+loop on the first COUNT paper-suite walls of each surface, each run ended where the
+protocol's convergence rule ends it (40 actions at most) (plastr.experiments.protocol), the
 camera's metrics beside the true ones and the paper's real rows, per surface and
 pooled. Each surface's runs are a resumable experiment folder under OUT.
 
@@ -39,6 +39,7 @@ def main() -> None:
             world="real",
             world_spec=spec,
             pictures=False,
+            end="converged",
         )
         print(f"\n{surface} ({a.count} walls):\n{protocol.protocol_table(exp.records)}")
         records += exp.records

@@ -67,3 +67,38 @@ def test_the_table_cuts_each_record_on_its_measurements_and_stands_beside_the_pa
     assert rows["plastr"][-4:] == ["—"] * 4  # the paper has no row of the project's planner
     with pytest.raises(plastr.ExperimentError, match="no camera measurements"):
         protocol.cut(record("strips", true, None))
+
+
+def test_an_experiment_ended_by_the_rule_is_the_full_run_cut_where_the_rule_ends_it(tmp_path, monkeypatch):
+    # a short protocol, so that a small case shows it: 3 actions at the least, 8 at most
+    monkeypatch.setattr(protocol, "MIN_ACTIONS", 3)
+    monkeypatch.setattr(protocol, "MAX_ACTIONS", 8)
+    monkeypatch.setattr(protocol, "WINDOW", 1)
+    runs = {
+        end: plastr.run_experiment(
+            tmp_path / end,
+            "paper",
+            count=1,
+            planners="strips",
+            actions=8,
+            workers=1,
+            world="real",
+            progress=False,
+            pictures=False,
+            end=end,
+        ).records[0]
+        for end in ("actions", "converged")
+    }
+    full, ended = runs["actions"], runs["converged"]
+    k = protocol.converged_at(full.measured_metrics)
+    assert 3 <= k < 8, "the case ends before the cap"
+    assert protocol.converged(full.measured_metrics[: k + 1]) and not protocol.converged(full.measured_metrics[:k])
+    assert ended.end == "converged" and ended.actions_used == k and ended.sweeps == full.sweeps[:k]
+    assert ended.measured_metrics[: k + 1] == full.measured_metrics[: k + 1]
+    assert set(ended.measured_metrics[k:]) == {full.measured_metrics[k]}  # padded after the end
+    assert protocol.cut(ended) == dataclasses.replace(protocol.cut(full), record=ended)
+    assert Record.from_json(ended.to_json()) == ended and "end" not in full.to_json()
+    with pytest.raises(plastr.ExperimentError, match="end must be one of"):
+        plastr.run_experiment(tmp_path / "x", "paper", count=1, planners="strips", world="real", end="never")
+    with pytest.raises(plastr.ExperimentError, match="needs the 'real' world"):
+        plastr.run_experiment(tmp_path / "x", "paper", count=1, planners="strips", end="converged")

@@ -10,7 +10,7 @@ import plastr
 from plastr.cli import main
 from plastr.experiments.records import Record, Settings, load_records, replay
 from plastr.real import families as worlds
-from plastr.real.world import EFFECTS, SURFACES, World, WorldSpec
+from plastr.real.world import EFFECTS, EFFECTS_0_2, SURFACES, World, WorldSpec
 
 SCENE = plastr.scenarios.builtin(0, "margin")
 
@@ -31,6 +31,19 @@ def test_a_spec_resolves_its_surfaces_preset_and_round_trips():
     assert hash(v) == hash(WorldSpec())
 
 
+def test_a_spec_of_0_2_gets_none_of_the_later_effects_and_a_partial_one_the_presets():
+    old = {k: v for k, v in WorldSpec(edge_failure=0.3, burr=0.001).to_json().items() if k in (*EFFECTS_0_2, "surface")}
+    spec = WorldSpec.from_json(old)
+    assert {k: getattr(spec, k) for k in EFFECTS if k not in EFFECTS_0_2} == {
+        "edge_failure": 0.0,
+        "border_loss": 0.0,
+        "burr": 0.0,
+        "camera_tilt": 0.0,
+    }
+    assert WorldSpec.from_json({"surface": "horizontal"}) == WorldSpec("horizontal")
+    assert WorldSpec.from_json({**old, "burr": 0.002}).burr == 0.002
+
+
 @pytest.mark.parametrize(
     "bad, error, says",
     [
@@ -44,6 +57,10 @@ def test_a_spec_resolves_its_surfaces_preset_and_round_trips():
         (dict(dropout=1.5), plastr.InvalidValueError, "dropout"),
         (dict(quantum=float("inf")), plastr.InvalidValueError, "quantum must be finite"),
         (dict(noise="x"), plastr.InvalidTypeError, "noise must be a number"),
+        (dict(edge_failure=1.5), plastr.InvalidValueError, "edge_failure"),
+        (dict(border_loss=-0.1), plastr.InvalidValueError, "border_loss"),
+        (dict(burr=0.2), plastr.InvalidValueError, "burr"),
+        (dict(camera_tilt=1.0), plastr.InvalidValueError, "camera_tilt"),
     ],
 )
 def test_bad_specs_are_refused_by_name(bad, error, says):
@@ -165,6 +182,11 @@ def test_the_family_is_deterministic_within_its_ranges_and_apart_from_the_preset
         "noise": 0.00081,
         "quantum": 0.001,
         "dropout": 0.0215,
+        # the effects after 0.2.0: none in the family, so its worlds stay what they were
+        "edge_failure": 0.0,
+        "border_loss": 0.0,
+        "burr": 0.0,
+        "camera_tilt": 0.0,
     }, "the family is fixed across releases: results on family-0 stay comparable"
     assert {s.surface for s in first[0::2]} == {"vertical"} and {s.surface for s in first[1::2]} == {"horizontal"}
     for s in first:

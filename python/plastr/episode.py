@@ -57,12 +57,14 @@ def play(
     truth: Callable[[], Metrics],
     progress: Optional[Callable[[int, Metrics], None]] = None,
     stop: Optional[Callable[[Sweep], bool]] = None,
+    until: Optional[Callable[[], bool]] = None,
 ) -> Episode:
     """The loop every episode runs: ``planner`` plans on ``belief``, ``execute`` carries
     the sweep out (and brings ``belief`` up to date), ``truth()`` measures the result;
     ``actions`` times, or until ``stop(sweep)`` says the planned sweep is not worth
     executing, or until the planner's ``finished(belief)`` (where it has one) says there
-    is nothing left to do. Checks the planner and the count, and resets the planner
+    is nothing left to do, or until ``until()`` (an experiment's end rule, asked before
+    each plan) says the episode is over. Checks the planner and the count, and resets the planner
     first (PLASTR's warm start belongs to one episode)."""
     if isinstance(actions, bool) or not isinstance(actions, int):
         raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
@@ -78,6 +80,8 @@ def play(
     planning = 0.0
     finished = getattr(planner, "finished", None)
     for i in range(actions):
+        if until is not None and until():
+            break
         if finished is not None and finished(belief):
             break
         t = time.perf_counter()

@@ -14,6 +14,28 @@
 //!   coming from the buffer (no more than it holds), as trowel marks and plaster that
 //!   tears or drags under the blade.
 //!
+//! And what the paper's real wall did beyond one stroke (sections IV-D and V), which
+//! the one-step gap of Table I cannot show but whole episodes do:
+//!
+//! - **edge failure**: fills fail more near the work area's border ("distributing
+//!   material to the edges of the work area has been observed to be challenging in all
+//!   experiments ... insufficient adhesion"): a fill's failure probability rises by
+//!   `edge_failure` of what adhesion leaves, linearly from [`EDGE_BAND`] inside the
+//!   border to all of it at the border;
+//! - **border loss**: plaster pushed over the border ("partly due to pushing the
+//!   plaster outside the work area"): at the end of a sweep, each bin whose place on
+//!   the trailing edge lies within [`EDGE_BAND`] of the border sheds `border_loss` of
+//!   its load, in the same linear ramp, and it is lost;
+//! - **burrs**: "even in areas that are measured flat ... micro-imperfections like
+//!   burrs can appear": each cell has a fixed offset, `burr`·N(0, 1) drawn once from
+//!   the seed, that every pass working it leaves (from or to the buffer, as the
+//!   finish), so no later pass removes it;
+//! - **camera tilt**: the camera's extrinsic calibration is off: the world renders
+//!   from the camera's pose turned by `camera_tilt` about an axis in its image plane
+//!   (its direction drawn from the seed), while the planner ingests with the nominal
+//!   pose; a systematic error that two frames share, so Table I's noise row (the
+//!   difference of two) does not see it, and no pass can remove it.
+//!
 //! Volume is still accounted for: grid + buffer + spilled + lost is constant.
 
 use crate::error::{Error, Result};
@@ -40,6 +62,18 @@ crate::fields! {
         smear: f64 = 0.25, Check::FRACTION;
         /// Standard deviation of the finish a worked cell is left with, metres.
         roughness: f64 = 0.0009, Check::Within { min: 0.0, max: MAX_ROUGHNESS };
+        /// Extra failure of fills at the work area's border, as a fraction of the fills
+        /// adhesion leaves, falling linearly to none at [`EDGE_BAND`] inside it.
+        edge_failure: f64 = 0.0, Check::FRACTION;
+        /// Fraction of the load lost over the border by a bin that ends a sweep at it
+        /// (falling linearly to none at [`EDGE_BAND`] inside it).
+        border_loss: f64 = 0.0, Check::FRACTION;
+        /// Standard deviation of each cell's fixed offset from the blade's plane that
+        /// every pass leaves (burrs), metres.
+        burr: f64 = 0.0, Check::Within { min: 0.0, max: MAX_ROUGHNESS };
+        /// Angle the camera's true pose is turned from the nominal one the planner
+        /// ingests with, radians.
+        camera_tilt: f64 = 0.0, Check::Within { min: 0.0, max: MAX_CAMERA_TILT };
         /// Seed of the world's random effects and camera noise.
         seed: u64 = 0, Check::Any;
     }
@@ -75,11 +109,34 @@ impl WorldParams {
     }
 }
 
-/// Largest finish roughness accepted, metres: beyond it the "wall" is gravel.
+/// Largest finish roughness (and burr) accepted, metres: beyond it the "wall" is gravel.
 pub const MAX_ROUGHNESS: f64 = 0.05;
+
+/// Largest camera tilt accepted, radians (about 3°: a calibration that far off would
+/// be seen by eye).
+pub const MAX_CAMERA_TILT: f64 = 0.05;
+
+/// How far in from the work area's border the edge effects reach, metres: the
+/// unfilled margins of the paper's Fig. 6 are a few centimetres wide.
+pub const EDGE_BAND: f64 = 0.05;
 
 /// Key of the camera's noise streams, apart from the sweeps' (seed, sweep count).
 const SENSE_STREAM: u64 = u64::MAX;
+/// Keys of the streams the burrs and the camera's tilt are drawn from, once per world.
+const BURR_STREAM: u64 = u64::MAX - 1;
+const TILT_STREAM: u64 = u64::MAX - 2;
+
+/// The edge effects' weight at a point `inside` metres within the border (negative:
+/// outside it): 1 at and beyond the border, falling linearly to 0 at [`EDGE_BAND`].
+fn edge_weight(inside: f64) -> f64 {
+    (1.0 - inside / EDGE_BAND).clamp(0.0, 1.0)
+}
+
+/// How far `p` lies inside `bounds` (x0, y0, x1, y1), metres; negative outside.
+fn inside(bounds: &[f64; 4], p: [f64; 2]) -> f64 {
+    let [x0, y0, x1, y1] = *bounds;
+    (p[0] - x0).min(x1 - p[0]).min(p[1] - y0).min(y1 - p[1])
+}
 
 #[derive(Default)]
 struct Changes(Vec<(usize, f64, f64)>);
@@ -98,6 +155,10 @@ pub struct World {
     lost: f64,
     /// Depth frames rendered so far: each gets its own noise stream.
     frames: u64,
+    /// Each cell's burr, metres (empty without burrs).
+    burrs: Vec<f64>,
+    /// The camera's true pose from the nominal one (identity without tilt).
+    tilt: Option<nalgebra::UnitQuaternion<f64>>,
 }
 
 impl World {
@@ -108,11 +169,25 @@ impl World {
             edge_spill: params.edge_spill,
             ..Model::default()
         };
+        let cells = scene.map.data().len();
+        let burrs = if params.burr > 0.0 {
+            let mut rng = Rng::keyed(&[params.seed, BURR_STREAM]);
+            (0..cells).map(|_| params.burr * rng.normal()).collect()
+        } else {
+            Vec::new()
+        };
+        let tilt = (params.camera_tilt > 0.0).then(|| {
+            let phi = Rng::keyed(&[params.seed, TILT_STREAM]).range(0.0, std::f64::consts::TAU);
+            let axis = nalgebra::Unit::new_normalize(nalgebra::Vector3::new(phi.cos(), phi.sin(), 0.0));
+            nalgebra::UnitQuaternion::from_axis_angle(&axis, params.camera_tilt)
+        });
         Ok(Self {
             sim: Simulator::with_model(scene, scene.map.resolution(), model)?,
             params,
             lost: 0.0,
             frames: 0,
+            burrs,
+            tilt,
         })
     }
 
@@ -131,6 +206,8 @@ impl World {
     /// A depth frame of the wall as it is now (metres, NaN invalid), as
     /// [`sensing::render_depth`] with `noise`, its seed drawn from the stream of
     /// (seed, frame number): every frame has fresh noise, the same for the same seed.
+    /// The frame is seen from `surface_from_camera` turned by the camera's tilt (the
+    /// pose the caller knows is the nominal one).
     pub fn render_depth(
         &mut self,
         camera: &CameraModel,
@@ -138,12 +215,11 @@ impl World {
         noise: DepthNoise,
     ) -> Result<Vec<f64>> {
         let seed = Rng::keyed(&[self.params.seed, SENSE_STREAM, self.frames]).next_u64();
-        let depth = sensing::render_depth(
-            camera,
-            surface_from_camera,
-            self.sim.map(),
-            &DepthNoise { seed, ..noise },
-        )?;
+        let true_pose = match self.tilt {
+            Some(t) => surface_from_camera * Isometry3::from_parts(nalgebra::Translation3::identity(), t),
+            None => *surface_from_camera,
+        };
+        let depth = sensing::render_depth(camera, &true_pose, self.sim.map(), &DepthNoise { seed, ..noise })?;
         self.frames += 1;
         Ok(depth)
     }
@@ -157,6 +233,9 @@ impl World {
         let p = self.params;
         let area = self.sim.map().geometry().cell_area();
         let mut rng = Rng::keyed(&[p.seed, count]);
+        let geometry = *self.sim.map().geometry();
+        // the wall's border (a station's plaster that leaves it for the next one is not lost)
+        let bounds = self.sim.wall_area().bounds;
         // every effect changes cells through the simulator, which pays for it from the
         // buffer and keeps track of the cells off the plane
         if p.smear > 0.0 {
@@ -176,6 +255,15 @@ impl World {
                 })?;
             }
         }
+        let failure = |i: usize| {
+            if p.edge_failure > 0.0 {
+                let w = edge_weight(inside(&bounds, geometry.centre_of(i)));
+                p.adhesion_failure + (1.0 - p.adhesion_failure) * p.edge_failure * w
+            } else {
+                p.adhesion_failure
+            }
+        };
+        let fails = p.adhesion_failure > 0.0 || p.edge_failure > 0.0;
         for &(i, old, new) in &changes.0 {
             if !footprint[i] {
                 continue;
@@ -190,16 +278,43 @@ impl World {
                     }
                 })?;
             }
-            if new > old && p.adhesion_failure > 0.0 && rng.uniform() < p.adhesion_failure {
+            if new > old && fails && rng.uniform() < failure(i) {
                 self.lost += (new - old) * area;
                 self.sim.edit_cell(i, |_, _| (old, 0.0))?;
-            } else if p.roughness > 0.0 {
+            } else if p.roughness > 0.0 || !self.burrs.is_empty() {
                 // a cell left high takes plaster from the buffer, one left low gives it;
                 // no more than the buffer holds, no lower than the bare wall
+                let finish = if p.roughness > 0.0 {
+                    p.roughness * rng.normal()
+                } else {
+                    0.0
+                };
+                let off = if self.burrs.is_empty() {
+                    finish
+                } else {
+                    self.burrs[i] + finish
+                };
                 self.sim.edit_cell(i, |e, held| {
-                    let dz = (p.roughness * rng.normal()).min(held / area).max(-e.max(0.0));
+                    let dz = off.min(held / area).max(-e.max(0.0));
                     (e + dz, dz * area)
                 })?;
+            }
+        }
+        if p.border_loss > 0.0 {
+            // each bin's place on the trailing edge at the goal: offset t across the path
+            let t = self.sim.trowel();
+            let (dx, dy) = (goal[0] - start[0], goal[1] - start[1]);
+            let len = dx.hypot(dy);
+            if len > 0.0 {
+                let n = [-dy / len, dx / len];
+                let fractions: Vec<f64> = (0..t.bins)
+                    .map(|k| {
+                        let off = -t.width / 2.0 + (k as f64 + 0.5) * t.bin_width();
+                        let at = [goal[0] + off * n[0], goal[1] + off * n[1]];
+                        p.border_loss * edge_weight(inside(&bounds, at))
+                    })
+                    .collect();
+                self.lost += self.sim.shed(&fractions)?;
             }
         }
         Ok(result)
@@ -224,6 +339,10 @@ mod tests {
         residue: 0.0,
         smear: 0.0,
         roughness: 0.0,
+        edge_failure: 0.0,
+        border_loss: 0.0,
+        burr: 0.0,
+        camera_tilt: 0.0,
         seed: 0,
     };
 
@@ -259,6 +378,15 @@ mod tests {
                 roughness: 0.001,
                 ..IDEAL
             },
+            WorldParams {
+                edge_failure: 0.5,
+                ..IDEAL
+            },
+            WorldParams {
+                border_loss: 0.5,
+                ..IDEAL
+            },
+            WorldParams { burr: 0.001, ..IDEAL },
         ];
         for params in single.into_iter().chain(surfaces) {
             let mut real = world(params);
@@ -284,6 +412,72 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("surface"));
+    }
+
+    #[test]
+    fn the_edge_effects_lose_plaster_near_the_border_only() {
+        for params in [
+            WorldParams {
+                edge_failure: 1.0,
+                ..IDEAL
+            },
+            WorldParams {
+                border_loss: 1.0,
+                ..IDEAL
+            },
+        ] {
+            let mut w = world(params);
+            // well inside the border (more than EDGE_BAND plus half the blade from it)
+            w.sweep([0.5, 0.45], [0.7, 0.45]).unwrap();
+            assert_eq!(w.lost(), 0.0, "{params:?}");
+            let before = total(&w);
+            sweeps(&mut w);
+            assert!(w.lost() > 0.0, "{params:?}");
+            assert!((total(&w) - before).abs() < 1e-9 * before, "{params:?}");
+        }
+    }
+
+    #[test]
+    fn a_burr_stays_whatever_pass_works_its_cell() {
+        let mut w = world(WorldParams { burr: 0.001, ..IDEAL });
+        let h = w.simulator().target_height();
+        let mut offsets = Vec::new();
+        for y in [0.40, 0.42] {
+            w.sweep([0.3, y], [0.7, y]).unwrap();
+            offsets.push(w.simulator().map().data().to_vec());
+        }
+        // cells both passes worked to the plane keep the same offset, the cell's burr
+        let g = w.simulator().map().geometry();
+        let (row, col) = g.cell_at(0.5, 0.41).unwrap();
+        let i = g.index(row, col);
+        assert!((offsets[0][i] - h - w.burrs[i]).abs() < 1e-12);
+        assert_eq!(offsets[0][i], offsets[1][i]);
+        assert!(w.burrs[i] != 0.0);
+    }
+
+    #[test]
+    fn the_camera_tilt_changes_what_is_seen_not_the_wall() {
+        let camera = CameraModel::new(500.0, 500.0, 80.0, 60.0, 160, 120, &[]).unwrap();
+        let pose = Isometry3::new(
+            nalgebra::Vector3::new(0.5, 0.35, 0.9),
+            nalgebra::Vector3::new(std::f64::consts::PI, 0.0, 0.0),
+        );
+        let noise = DepthNoise::NONE;
+        let mut level = world(IDEAL);
+        let mut tilted = world(WorldParams {
+            camera_tilt: 0.01,
+            ..IDEAL
+        });
+        let (a, b) = (
+            level.render_depth(&camera, &pose, noise).unwrap(),
+            tilted.render_depth(&camera, &pose, noise).unwrap(),
+        );
+        assert_eq!(level.simulator().map(), tilted.simulator().map());
+        let moved = a
+            .iter()
+            .zip(&b)
+            .filter(|(x, y)| x.is_finite() && y.is_finite() && (*x - *y).abs() > 1e-4);
+        assert!(moved.count() > a.len() / 4);
     }
 
     #[test]
@@ -314,6 +508,28 @@ mod tests {
                     ..IDEAL
                 },
                 "roughness",
+            ),
+            (
+                WorldParams {
+                    edge_failure: 1.5,
+                    ..IDEAL
+                },
+                "edge_failure",
+            ),
+            (
+                WorldParams {
+                    border_loss: -0.5,
+                    ..IDEAL
+                },
+                "border_loss",
+            ),
+            (WorldParams { burr: 0.1, ..IDEAL }, "burr"),
+            (
+                WorldParams {
+                    camera_tilt: 0.5,
+                    ..IDEAL
+                },
+                "camera_tilt",
             ),
         ] {
             let msg = World::new(&scene, params).unwrap_err().to_string();

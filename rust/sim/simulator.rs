@@ -254,6 +254,24 @@ impl Simulator {
         Ok(new)
     }
 
+    /// Takes `fractions[k]` of bin k off the blade, for an effect the simulator does not
+    /// model (the world's plaster carried over the work area's border). The volume
+    /// leaves the ledger's total, as in [`Simulator::edit_cell`]; returns it, m³.
+    pub fn shed(&mut self, fractions: &[f64]) -> Result<f64> {
+        let bins = self.buffer.len();
+        count_within("shed fractions", fractions.len(), bins, bins)?;
+        for &f in fractions {
+            within("shed fraction", finite("shed fraction", f)?, 0.0, 1.0)?;
+        }
+        let mut shed = 0.0;
+        for (b, &f) in self.buffer.iter_mut().zip(fractions) {
+            let v = f * *b;
+            *b -= v;
+            shed += v;
+        }
+        Ok(shed)
+    }
+
     /// Which walk every sweep takes from now on; the results are the same to the last
     /// bit either way.
     pub fn set_walk(&mut self, walk: Walk) {

@@ -44,6 +44,7 @@ from ..planners import PLANNERS, is_planner, planner
 from ..real.closed_loop import Loop, run_closed_loop
 from ..real.world import WorldSpec
 from ..scene import Scene
+from . import protocol
 from .records import (  # WORLDS: kept where it was defined before records.Settings
     EPISODES,
     WORLDS,  # noqa: F401
@@ -173,7 +174,10 @@ def run_job(job: Job, threads: int = 1) -> Record:
     if s.world == "real":
         scene = load_scene(job.source)
         world = (s.world_spec or WorldSpec()).world(scene, seed=seed)
-        ep = run_closed_loop(scene, planner, actions=s.actions, world=world, model=s.model, loop=Loop.of(job.loop))
+        until = protocol.converged if s.end == "converged" else None
+        ep = run_closed_loop(
+            scene, planner, actions=s.actions, world=world, model=s.model, loop=Loop.of(job.loop), until=until
+        )
     else:
         ep = run_episode(load_scene(job.source), planner, actions=s.actions, model=s.model)
     return Record.of(ep, job.scenario, job.source, job.planner, job.seed, seed, s, threads)
@@ -472,6 +476,7 @@ def run_experiment(
     settings: Optional[Settings] = None,
     world_spec: Optional[WorldSpec] = None,
     paper_loop: Optional[str] = None,
+    end: str = "actions",
 ) -> Experiment:
     """Runs every (scenario, planner, seed) episode not yet in ``out`` and writes the
     results (see the module's description). Everything is checked before anything is
@@ -486,15 +491,19 @@ def run_experiment(
     None: the default ``Loop()``'s) for the project's planner; ``paper_loop`` those of
     the planners made for the paper's loop, the baselines and PLASTR's presets (None:
     "plain", the paper's ``Loop.plain()``). ``world_spec``: the "real" world's
-    :class:`plastr.real.world.WorldSpec` (None: the default vertical world). ``settings``:
-    those six as one :class:`Settings` instead (then give none of them).
+    :class:`plastr.real.world.WorldSpec` (None: the default vertical world). ``end``:
+    "converged" ends each "real" episode where the paper's real protocol says its
+    measured result converged (:mod:`plastr.experiments.protocol`; ``actions`` the
+    cap), "actions" after all of them. ``settings``: those seven as one
+    :class:`Settings` instead (then give none of them).
     ``on_record`` sees each newly finished record."""
     paper_loop_given = settings is not None or paper_loop is not None
     if settings is None:
-        settings = Settings(actions, world, model, loop, world_spec=world_spec, paper_loop=paper_loop)  # checked
+        # checked
+        settings = Settings(actions, world, model, loop, world_spec=world_spec, paper_loop=paper_loop, end=end)
     elif not isinstance(settings, Settings):
         raise InvalidTypeError(f"settings must be a plastr.experiments.driver.Settings, got {type(settings).__name__}")
-    elif (actions, world, model, loop, world_spec, paper_loop) != (20, "sim", None, None, None, None):
+    elif (actions, world, model, loop, world_spec, paper_loop, end) != (20, "sim", None, None, None, None, "actions"):
         raise ExperimentError("give the settings as settings= or as actions/world/model/loop/..., not both")
     names = planner_names(planners)
     if executor not in EXECUTORS:

@@ -16,7 +16,7 @@ episode's first k actions do not depend on the ones after them.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, List, Sequence, Tuple
+from typing import Dict, List, Protocol, Sequence, Tuple
 
 import numpy as np
 
@@ -29,6 +29,7 @@ __all__ = [
     "MAX_ACTIONS",
     "WINDOW",
     "PLATEAU",
+    "converged",
     "converged_at",
     "Cut",
     "cut",
@@ -54,18 +55,33 @@ WINDOW = 5
 PLATEAU = 0.01
 
 
-def converged_at(measured: Sequence[StateMetrics]) -> int:
+class _Measured(Protocol):
+    completed_area: float
+
+
+def converged(measured: Sequence[_Measured]) -> bool:
+    """Whether the rule ends a run after the last of ``measured`` (its camera's
+    metrics: the initial measurement's, then one after each action, k of them): k ≥
+    :data:`MAX_ACTIONS`, or k ≥ :data:`MIN_ACTIONS` and ``completed[k] -
+    completed[k - WINDOW] < PLATEAU``. An experiment's episodes end by it with
+    ``end="converged"`` (:class:`plastr.experiments.records.Settings`)."""
+    k = len(measured) - 1
+    if k >= MAX_ACTIONS:
+        return True
+    return k >= MIN_ACTIONS and measured[k].completed_area - measured[k - WINDOW].completed_area < PLATEAU
+
+
+def converged_at(measured: Sequence[_Measured]) -> int:
     """The action at which the rule ends a run whose camera measurements are
-    ``measured`` (the initial one, then one after each action): the first k ≥
-    :data:`MIN_ACTIONS` with ``completed[k] - completed[k - WINDOW] < PLATEAU``, else
-    :data:`MAX_ACTIONS`. The run must hold at least MIN_ACTIONS actions; one that
-    holds fewer than MAX_ACTIONS without converging ends at its last."""
+    ``measured`` (the initial one, then one after each action): the first k at which
+    :func:`converged` says so. The run must hold at least MIN_ACTIONS actions; one that
+    holds fewer than MAX_ACTIONS without converging ends at its last (an episode ended
+    by the rule and padded after it ends where the rule ended it)."""
     actions = len(measured) - 1
     if actions < MIN_ACTIONS:
         raise ExperimentError(f"the protocol needs at least {MIN_ACTIONS} actions, the run holds {actions}")
-    done = [m.completed_area for m in measured]
     for k in range(MIN_ACTIONS, min(actions, MAX_ACTIONS) + 1):
-        if done[k] - done[k - WINDOW] < PLATEAU:
+        if converged(measured[: k + 1]):
             return k
     return min(actions, MAX_ACTIONS)
 

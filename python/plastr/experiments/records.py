@@ -45,6 +45,10 @@ EPISODES = "episodes.jsonl"
 #: "sim": the planner's own simulator; "real": the closed loop against the simulated
 #: real world (:func:`plastr.real.closed_loop.run_closed_loop`)
 WORLDS = ("sim", "real", "robot")
+#: How an experiment's episodes end: after all their ``actions`` ("actions"), or, in
+#: the "real" world, when the paper's real protocol says the measured result has
+#: converged, ``actions`` at most ("converged": :func:`plastr.experiments.protocol.converged`).
+ENDS = ("actions", "converged")
 
 PathLike = Union[str, "os.PathLike[str]"]
 #: (scenario, planner, seed): what identifies an episode in an experiment
@@ -116,8 +120,13 @@ class Settings:
     plastr: str = field(default=__version__, compare=False)
     world_spec: Optional[WorldSpec] = field(default=None, metadata={"says": "the world {}"})
     paper_loop: Optional[str] = field(default=None, metadata={"says": "the paper's planners' loop {}"})
+    end: str = field(default="actions", metadata={"says": "episodes that end after {}"})
 
     def __post_init__(self) -> None:
+        if self.end not in ENDS:
+            raise ExperimentError(f"end must be one of {', '.join(ENDS)}, got {self.end!r}")
+        if self.end == "converged" and self.world != "real":
+            raise ExperimentError("end='converged' is the paper's real protocol: it needs the 'real' world's camera")
         a = self.actions
         if isinstance(a, bool) or not isinstance(a, int):
             raise InvalidTypeError(f"actions must be an int, got {type(a).__name__}")
@@ -152,6 +161,8 @@ class Settings:
             doc["world_spec"] = self.world_spec.to_json()
         if self.world == "real":
             doc["paper_loop"] = self.paper_loop
+        if self.end != "actions":
+            doc["end"] = self.end
         return doc
 
     def loop_for(self, planner: str) -> str:
@@ -174,6 +185,7 @@ class Settings:
                 plastr=doc.get("plastr", "unknown"),
                 world_spec=_spec_of(doc.get("world_spec")),
                 paper_loop=doc.get("paper_loop", loop),  # older: one loop for all planners
+                end=doc.get("end", "actions"),
             )
         except (KeyError, TypeError, AttributeError, PlastrError) as e:
             raise ExperimentError(f"not a plastr experiment's settings ({type(e).__name__}: {e})") from None
@@ -237,6 +249,9 @@ class Record:
     #: after every action, padded), against the target the loop planned with; None in
     #: the "sim" world and in records older than them
     measured_metrics: Optional[Tuple[StateMetrics, ...]] = None
+    #: how the episode ended (:data:`ENDS`: "converged", padded after it, where the
+    #: protocol ended it)
+    end: str = "actions"
 
     def __post_init__(self) -> None:
         if self.actions_used < 0:
@@ -257,18 +272,26 @@ class Record:
         """The experiment's settings the episode ran under as far as the record says
         (its version: ``plastr``): the loop it ran in as both loops."""
         return Settings(
-            self.actions, self.world, self.model, self.loop, self.plastr, self.world_spec, paper_loop=self.loop
+            self.actions,
+            self.world,
+            self.model,
+            self.loop,
+            self.plastr,
+            self.world_spec,
+            paper_loop=self.loop,
+            end=self.end,
         )
 
     def ran_under(self, settings: Settings) -> bool:
         """Whether this episode is one of an experiment with ``settings``: its actions,
         world, model and the loop those settings give its planner."""
-        return (self.actions, self.world, self.model, self.world_spec, self.loop) == (
+        return (self.actions, self.world, self.model, self.world_spec, self.loop, self.end) == (
             settings.actions,
             settings.world,
             settings.model,
             settings.world_spec,
             settings.loop_for(self.planner),
+            settings.end,
         )
 
     @classmethod
@@ -305,6 +328,7 @@ class Record:
             measured_metrics=None
             if ep.measured_metrics is None
             else tuple(StateMetrics.of(m) for m in ep.measured_metrics),
+            end=settings.end,
         )
 
     def to_json(self) -> Dict[str, Any]:
@@ -332,6 +356,8 @@ class Record:
             doc["world_spec"] = self.world_spec.to_json()
         if self.measured_metrics is not None:
             doc["measured_metrics"] = [m.as_dict() for m in self.measured_metrics]
+        if self.end != "actions":
+            doc["end"] = self.end
         return doc
 
     @property
@@ -367,6 +393,7 @@ class Record:
             measured_metrics=None
             if doc.get("measured_metrics") is None
             else tuple(StateMetrics.of(m) for m in doc["measured_metrics"]),
+            end=str(doc.get("end", "actions")),
         )
 
 

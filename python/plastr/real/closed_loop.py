@@ -37,6 +37,7 @@ __all__ = [
     "Belief",
     "Prior",
     "OnSweep",
+    "Until",
     "closed_loop",
     "finishing",
     "run_closed_loop",
@@ -112,6 +113,12 @@ def finishing(planner: Planner, loop: Loop) -> Planner:
     return type(planner)(threads=planner.threads, off=planner.off, **settings)
 
 
+#: An experiment's end rule: told the measured metrics so far (the first measurement's,
+#: then one after each action), says whether the episode is over
+#: (:func:`plastr.experiments.protocol.converged`, the paper's real protocol).
+Until = Callable[[Sequence[Metrics]], bool]
+
+
 def run_closed_loop(
     scene: Scene,
     planner: Planner,
@@ -121,16 +128,18 @@ def run_closed_loop(
     progress: Optional[Callable[[int, Metrics], None]] = None,
     model: Optional[Model] = None,
     loop: Optional[Loop] = None,
+    until: Optional[Until] = None,
     **world_args: Any,
 ) -> Episode:
     """``planner`` trowels the simulated real world of ``scene`` for ``actions``
     sweeps, planning each on the wall as measured after the last one with the simulator
     under ``model`` (None: Algorithm 1; e.g. one from :func:`plastr.real.calibration.fit`),
     the measurements used as ``loop`` says (default :class:`Loop` ``()``: fusion,
-    online calibration and the stop rule). The episode's metrics are the world's true
-    ones; its ``simulator`` is the planner's belief."""
+    online calibration and the stop rule). ``until``: as :func:`closed_loop`'s. The
+    episode's metrics are the world's true ones; its ``simulator`` is the planner's
+    belief."""
     w = world or World(scene, **world_args)
-    return closed_loop(w, planner, actions, frames, progress, model=model, loop=loop or Loop())
+    return closed_loop(w, planner, actions, frames, progress, model=model, loop=loop or Loop(), until=until)
 
 
 #: Told of every executed sweep: the measured map before it, the sweep, the measured
@@ -272,6 +281,7 @@ def closed_loop(
     loop: Optional[Loop] = None,
     target: Optional[float] = None,
     work_area: Optional[Tuple[float, float, float, float]] = None,
+    until: Optional[Until] = None,
 ) -> Episode:
     """The loop of :func:`run_closed_loop` on ``world`` (``loop`` None: ``Loop.plain()``);
     ``on_sweep`` is told of every executed sweep (how :func:`record`
@@ -279,7 +289,8 @@ def closed_loop(
     whole wall: the wall's, from its survey) instead of the one the first measurement
     and the scene's ν fix; ``work_area``: where to plan within the scene's (a station's
     area in a window of the wall: what leaves it but stays in the scene's is not
-    lost)."""
+    lost). ``until(measured)``: asked before each plan with the measured metrics so
+    far, ends the episode when it says so (the rest padded as a stopped episode's)."""
     loop = loop or Loop.plain()
     if not isinstance(loop, Loop):
         raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
@@ -300,7 +311,16 @@ def closed_loop(
             on_sweep(before, sweep, belief.measured, prior.buffer)
         return result
 
-    ep = play(planner, belief.sim, actions, execute, world.metrics, progress, stop=belief.stop if loop.stop else None)
+    ep = play(
+        planner,
+        belief.sim,
+        actions,
+        execute,
+        world.metrics,
+        progress,
+        stop=belief.stop if loop.stop else None,
+        until=None if until is None else lambda: until(gauged),
+    )
     gauged += [gauged[-1]] * (len(ep.metrics) - len(gauged))  # stopped: the last measurement stands
     return dataclasses.replace(ep, measured_metrics=gauged)
 

@@ -22,7 +22,7 @@ from typing import Any, Dict, List, Tuple
 import numpy as np
 
 from ..errors import InvalidTypeError, InvalidValueError
-from .world import SURFACES, WorldSpec
+from .world import EFFECTS, EFFECTS_0_2, SURFACES, WorldSpec
 
 __all__ = ["RANGES", "LOG_SCALE", "MIN_DISTANCE", "FAMILY_SEED", "MAX_INDEX", "WorldSpec", "family", "name", "distance"]
 
@@ -52,6 +52,9 @@ MIN_DISTANCE = 0.6
 FAMILY_SEED = 0x504C_5753  # "PLWS"
 #: The largest index: 2**32 worlds are enough for anyone.
 MAX_INDEX = 2**32 - 1
+#: The effects added after 0.2.0 are none in every family world, so that the family
+#: stays what it was (the paper's whole-episode effects are the presets' business).
+_NONE_LATER = {k: 0.0 for k in EFFECTS if k not in EFFECTS_0_2}
 #: Draws tried before giving up (never reached: 5 % of draws are turned away).
 _TRIES = 1000
 
@@ -100,7 +103,7 @@ def family(k: int) -> WorldSpec:
             key: float(f"{lo * (hi / lo) ** x if key in LOG_SCALE else lo + (hi - lo) * x:.3g}")
             for (key, (lo, hi)), x in zip(RANGES.items(), u)
         }
-        spec = WorldSpec(surface, **drawn)
+        spec = WorldSpec(surface, **drawn, **_NONE_LATER)
         if min(distance(spec, p) for p in near) >= MIN_DISTANCE:
             return spec
     raise AssertionError(f"family world {k}: no draw lies {MIN_DISTANCE} from the presets")  # pragma: no cover

@@ -40,7 +40,7 @@ from ..sensing.depth import (
     median_depth,
 )
 
-__all__ = ["World", "WorldSpec", "KINECT_NFOV", "EFFECTS", "SURFACES"]
+__all__ = ["World", "WorldSpec", "KINECT_NFOV", "EFFECTS", "EFFECTS_0_2", "SURFACES"]
 
 #: A nominal Azure Kinect depth camera in NFOV unbinned mode (640 × 576, 75° × 65°),
 #: with mild Brown–Conrady distortion of the size a device's calibration shows.
@@ -51,6 +51,10 @@ WORLD_CAMERA_DISTANCE = 0.9
 #: The world's effects beyond Algorithm 1: the fields of the core's ``WorldParams``
 #: but its seed (``rust/real/world.rs`` says what each does and checks it).
 EFFECTS = tuple(f["name"] for f in _core.field_tables()["WorldParams"] if f["name"] != "seed")
+#: The effects a world had in 0.2.0, before the paper's whole-episode effects
+#: (edge failure, border loss, burrs, camera tilt): a world spec of 0.2.0, as its
+#: records hold it, names all of these and none of the others, which were none then.
+EFFECTS_0_2 = ("edge_spill", "adhesion_failure", "residue", "smear", "roughness")
 #: The surfaces with a preset of the effects (the core's).
 SURFACES = ("vertical", "horizontal")
 #: Largest factor on the scene's trowel ``b`` a world accepts: beyond it the world's
@@ -90,6 +94,10 @@ class WorldSpec:
     residue: Optional[float] = None
     smear: Optional[float] = None
     roughness: Optional[float] = None
+    edge_failure: Optional[float] = None
+    border_loss: Optional[float] = None
+    burr: Optional[float] = None
+    camera_tilt: Optional[float] = None
     trowel_b_factor: float = 1.5
     noise: float = KINECT_DEPTH_NOISE
     quantum: float = KINECT_DEPTH_QUANTUM
@@ -157,6 +165,10 @@ class WorldSpec:
         unknown = sorted(set(doc) - known)
         if unknown:
             raise InvalidValueError(f"unknown world setting {unknown[0]!r}; known: {', '.join(sorted(known))}")
+        later = [k for k in EFFECTS if k not in EFFECTS_0_2]
+        if all(k in doc for k in EFFECTS_0_2) and not any(k in doc for k in later):
+            # a 0.2.0 spec (a record's): the effects it lacks did not exist, so none
+            return cls(**{**doc, **{k: 0.0 for k in later}})
         return cls(**doc)
 
     @classmethod
@@ -203,7 +215,12 @@ class World:
     hold; ``residue``: fraction of a scraped cell's excess the blade rides over and
     leaves; ``smear``: fraction of a swept cell's deficit smeared into it where the
     model's threshold would leave it; ``roughness``: standard deviation of the finish a
-    worked cell is left with (m). ``trowel``: the world's own trowel (default: the
+    worked cell is left with (m); ``edge_failure``: extra failure of fills at the work
+    area's border (a fraction of the fills adhesion leaves, falling to none 5 cm
+    inside); ``border_loss``: fraction of a bin's load lost over the border where the
+    bin ends a sweep at it; ``burr``: standard deviation of each cell's fixed offset
+    that every pass leaves (m); ``camera_tilt``: angle the camera's true pose is turned
+    from the nominal one it is ingested with (rad). ``trowel``: the world's own trowel (default: the
     scene's with ``b`` × 1.5). ``noise``, ``quantum``, ``dropout``: the camera's depth
     noise (m), quantisation (m) and fraction of dropped pixels. ``spec``: all of these
     as one :class:`WorldSpec` instead (then give none of them); :attr:`spec` is the
@@ -218,6 +235,10 @@ class World:
         residue: Optional[float] = None,
         smear: Optional[float] = None,
         roughness: Optional[float] = None,
+        edge_failure: Optional[float] = None,
+        border_loss: Optional[float] = None,
+        burr: Optional[float] = None,
+        camera_tilt: Optional[float] = None,
         trowel: Optional[Trowel] = None,
         camera: Optional[_core.CameraModel] = None,
         camera_pose: Optional[npt.ArrayLike] = None,
@@ -237,6 +258,10 @@ class World:
             "residue": residue,
             "smear": smear,
             "roughness": roughness,
+            "edge_failure": edge_failure,
+            "border_loss": border_loss,
+            "burr": burr,
+            "camera_tilt": camera_tilt,
             "noise": noise,
             "quantum": quantum,
             "dropout": dropout,
