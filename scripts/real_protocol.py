@@ -11,6 +11,7 @@ pooled. Each surface's runs are a resumable experiment folder under OUT.
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import plastr
@@ -23,12 +24,16 @@ def main() -> None:
     p.add_argument("out", type=Path)
     p.add_argument("--count", type=int, default=10, help="paper-suite walls per surface (default 10)")
     p.add_argument("--planners", default=",".join(protocol.PAPER_REAL), help="the rows (default: the paper's five)")
-    p.add_argument("--world-spec", default=None, help="a WorldSpec JSON (its surface is replaced by each one's)")
+    p.add_argument(
+        "--world-spec", default=None, help="a WorldSpec JSON: what it gives replaces each surface preset's settings"
+    )
     p.add_argument("--workers", type=int, default=None)
     a = p.parse_args()
+    # the settings the file gives replace those of each surface's preset
+    given = None if a.world_spec is None else json.loads(Path(a.world_spec).read_text())
     records = []
     for surface in SURFACES:
-        spec = WorldSpec(surface) if a.world_spec is None else WorldSpec.load(a.world_spec).replace(surface=surface)
+        spec = WorldSpec(surface) if given is None else WorldSpec.from_json({**given, "surface": surface})
         exp = plastr.run_experiment(
             a.out / surface,
             "paper",

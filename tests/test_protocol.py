@@ -102,3 +102,17 @@ def test_an_experiment_ended_by_the_rule_is_the_full_run_cut_where_the_rule_ends
         plastr.run_experiment(tmp_path / "x", "paper", count=1, planners="strips", world="real", end="never")
     with pytest.raises(plastr.ExperimentError, match="needs the 'real' world"):
         plastr.run_experiment(tmp_path / "x", "paper", count=1, planners="strips", end="converged")
+
+
+def test_the_misfit_is_each_rows_distance_from_the_papers_in_its_sds():
+    # random and strips as the paper's means, to the third digit, and one the paper has no row of
+    at = {"random": 0.573, "strips": 0.693}
+    records = [record(name, [d] * 16, [d] * 16) for name, d in at.items()] + [record("plastr", [0.9] * 16, [0.9] * 16)]
+    got = protocol.misfit(records)
+    assert set(got) == {f"{n} {m}" for n in at for m in protocol.MATCHED}
+    assert got["random completed area"] == pytest.approx(0.0, abs=1e-9)
+    assert got["strips completed area"] == pytest.approx(0.0, abs=1e-9)
+    # V_norm 0.8 in every record; RMSE 0.004·(1 − done) m
+    assert got["strips V_norm"] == pytest.approx((0.8 - 0.734) / 0.066)
+    assert got["random RMSE"] == pytest.approx((4 * (1 - 0.573) - 2.626) / 0.577)
+    assert protocol.row_means(records)["plastr"][:3] == pytest.approx((0.9, 0.8, 0.4))

@@ -2,6 +2,7 @@
 checks and JSON, the world it builds, and experiments that hold it and replay under it."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ import plastr
 from plastr.cli import main
 from plastr.experiments.records import Record, Settings, load_records, replay
 from plastr.real import families as worlds
-from plastr.real.world import EFFECTS, EFFECTS_0_2, SURFACES, World, WorldSpec
+from plastr.real.world import EFFECTS, EFFECTS_0_2, LEGACY_DEFAULT, SURFACES, World, WorldSpec
 
 SCENE = plastr.scenarios.builtin(0, "margin")
 
@@ -19,7 +20,8 @@ def test_a_spec_resolves_its_surfaces_preset_and_round_trips():
     v, h = WorldSpec(), WorldSpec("horizontal")
     assert v == World(SCENE).spec and v.effects == World(SCENE).effects
     assert h.effects == World(SCENE, surface="horizontal").effects != v.effects
-    assert (h.adhesion_failure, h.residue, h.smear) == (0.45, 0.15, 0.0)
+    old = WorldSpec("horizontal-table-i")
+    assert (old.adhesion_failure, old.residue, old.smear, old.burr) == (0.45, 0.15, 0.0, 0.0)
     given = WorldSpec("horizontal", residue=0.2, noise=0.001)
     assert given.residue == 0.2 and given.smear == h.smear and given.noise == 0.001
     for s in (v, h, given):
@@ -94,7 +96,7 @@ def test_the_spec_builds_the_world_it_describes():
 
 
 def test_the_closest_model_is_the_worlds_effects_the_model_can_hold():
-    spec = WorldSpec("horizontal", trowel_b_factor=1.25)
+    spec = WorldSpec("horizontal-table-i", trowel_b_factor=1.25)
     m = spec.closest_model(SCENE)
     assert m.b == pytest.approx(SCENE.trowel.b * 1.25) and m.capacity == 1.0
     assert (m.edge_spill, m.deposition, m.residue, m.smear) == pytest.approx((0.25, 0.55, 0.15, 0.0))
@@ -107,7 +109,9 @@ def test_settings_hold_the_real_world_and_old_files_get_the_default():
     assert Settings(world="real").world_spec == WorldSpec()
     old = Settings(world="real").to_json()
     del old["world_spec"]
-    assert Settings.from_json(old) == Settings(world="real"), "an old real-world folder is the default world"
+    assert Settings.from_json(old) == Settings(world="real", world_spec=WorldSpec(LEGACY_DEFAULT)), (
+        "an old real-world folder is the default world of its time"
+    )
     assert s != Settings(actions=2, world="real") and "the world" in s.differences(Settings(2, "real"))[0]
     assert "world_spec" not in Settings().to_json() and Settings().world_spec is None
     with pytest.raises(plastr.ExperimentError, match="world spec is for the 'real' world"):
@@ -136,11 +140,24 @@ def test_a_record_replays_under_the_world_it_ran_in(tmp_path):
     assert _replays(rec) == truth
     # the same sweeps in the default world end elsewhere: the world matters to the replay
     default = Record.from_json({k: v for k, v in rec.to_json().items() if k != "world_spec"})
-    assert default.world_spec == WorldSpec() and _replays(default) != truth
+    assert default.world_spec == WorldSpec(LEGACY_DEFAULT) and _replays(default) != truth
     # resuming with another world is another experiment
     with pytest.raises(plastr.ExperimentError, match="holds an experiment with the world"):
         plastr.run_experiment(tmp_path / "h", world="real", pictures=False, **common)
     assert load_records(tmp_path / "h")[0] == rec
+
+
+def test_a_record_of_0_2_replays_under_its_world_to_the_bit():
+    # plastr 0.2.0's own files: `plastr experiment --world real --count 1 --actions 4` (default world)
+    folder = Path(__file__).parent / "data" / "experiment-0.2.0-real"
+    settings = Settings.from_json(json.loads((folder / "experiment.json").read_text()))
+    records = load_records(folder)
+    assert {r.plastr for r in records} == {"0.2.0"} and {r.planner for r in records} == {"strips", "plastr"}
+    for rec in records:
+        # its five effects as 0.2.0 wrote them, none of the later ones: 0.2.0's vertical world
+        assert rec.world_spec == settings.world_spec
+        assert rec.world_spec.effects == WorldSpec(LEGACY_DEFAULT).effects
+        assert _replays(rec) == [m.as_dict() for m in rec.metrics[: rec.actions_used + 1]]
 
 
 def test_the_cli_takes_the_surface_a_spec_file_and_the_closest_model(tmp_path, capsys):

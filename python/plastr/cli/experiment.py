@@ -9,6 +9,7 @@ from typing import Any
 
 from .. import scenarios
 from ..experiments.driver import DEFAULT_PLANNERS, resolve_scenarios, run_experiment
+from ..real.world import PRESETS
 from .options import CLOSEST, load_model, positive, world_spec
 
 __all__ = ["add_parser", "run"]
@@ -63,7 +64,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     e.add_argument(
         "--surface",
-        choices=("vertical", "horizontal"),
+        choices=PRESETS,
         default=None,
         help="with --world real: the world's surface, whose preset effects it has (default vertical)",
     )

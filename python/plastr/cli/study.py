@@ -9,6 +9,7 @@ from typing import Any
 
 from .. import scenarios
 from ..experiments import study
+from ..real.world import PRESETS
 from .options import positive, world_spec
 
 __all__ = ["add_parser", "run"]
@@ -36,7 +37,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     st.add_argument("--actions", type=positive, default=20, help="sweeps per episode (default 20)")
     st.add_argument("--seeds", default="0", help="planner and world seeds, as plastr experiment's (default 0)")
-    st.add_argument("--surface", choices=("vertical", "horizontal"), default=None, help="the world's surface preset")
+    st.add_argument("--surface", choices=PRESETS, default=None, help="the world's surface preset")
     st.add_argument("--world-spec", default=None, metavar="FILE.json", help="the world as a WorldSpec's JSON")
     st.add_argument(
         "--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.real.families"

@@ -11,7 +11,7 @@ from typing import Any, Dict, List, Optional
 from .. import scenarios
 from ..errors import ExperimentError, PlastrError
 from ..real.closed_loop import Loop
-from ..real.world import WorldSpec
+from ..real.world import PRESETS, WorldSpec
 from ..robot import trowel
 from ..robot.arms import robot_host
 from ..robot.cell import Cell
@@ -48,7 +48,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     t.add_argument("--threads", type=positive, default=None, help="planner threads (default: all cores)")
     t.add_argument("--suite", choices=scenarios.SUITES, default="margin", help="simulated wall's suite (margin)")
     t.add_argument("--scenario", type=int, default=0, help="simulated wall, 0..99 (default 0)")
-    t.add_argument("--surface", choices=("vertical", "horizontal"), default=None, help="simulated world's surface")
+    t.add_argument("--surface", choices=PRESETS, default=None, help="simulated world's surface")
     t.add_argument("--world-spec", default=None, metavar="FILE.json", help="the simulated world as a WorldSpec's JSON")
     t.add_argument("--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.real.families")
     t.add_argument("--no-pictures", action="store_true", help="skip the report's pictures (progress.png stays)")

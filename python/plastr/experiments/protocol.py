@@ -29,8 +29,13 @@ __all__ = [
     "MAX_ACTIONS",
     "WINDOW",
     "PLATEAU",
+    "PAPER_TABLE_I",
+    "FITTED",
+    "MATCHED",
     "converged",
     "converged_at",
+    "row_means",
+    "misfit",
     "Cut",
     "cut",
     "protocol_table",
@@ -46,6 +51,17 @@ PAPER_REAL: Dict[str, Tuple[Tuple[float, float], ...]] = {
     "plastr-strips": ((0.682, 0.066), (0.824, 0.028), (1.997, 0.204), (10.807, 1.17)),
     "plastr-random": ((0.702, 0.046), (0.781, 0.059), (2.008, 0.234), (11.475, 2.14)),
 }
+#: Table I, the paper's one-stroke gap per surface and the camera's noise (rows
+#: "Vertical", "Horizontal", "Noise"): the RMSE [mm] and the area within ±2 mm.
+PAPER_TABLE_I: Dict[str, Tuple[float, float]] = {
+    "vertical": (1.95, 0.70),
+    "horizontal": (1.38, 0.84),
+    "noise": (0.78, 0.99),
+}
+#: The fitted rows: the baselines, which have no parameters of their own.
+FITTED = ("random", "strips")
+#: The metrics of PAPER_REAL that a fit matches (the distance follows the rule).
+MATCHED = ("completed area", "V_norm", "RMSE")
 #: The paper's minimum: no run ended before 15 actions.
 MIN_ACTIONS = 15
 #: The latest a run ends (the paper gives none; its runs ended well before).
@@ -106,6 +122,37 @@ def cut(record: Record) -> Cut:
         )
     k = converged_at(record.measured_metrics)
     return Cut(record, k, record.measured_metrics[k], record.metrics[k])
+
+
+def row_means(records: Sequence[Record]) -> Dict[str, Tuple[float, float, float, float]]:
+    """Per planner, the protocol's mean measured completed area, V_norm, RMSE [mm] and
+    the trowel distance [m] over ``records``, each cut where the rule ends it."""
+    rows: Dict[str, List[Cut]] = {}
+    for r in records:
+        rows.setdefault(r.planner, []).append(cut(r))
+    return {
+        name: (
+            float(np.mean([c.measured.completed_area for c in cuts])),
+            float(np.mean([c.measured.v_norm for c in cuts])),
+            float(np.mean([c.measured.rmse * 1e3 for c in cuts])),
+            float(np.mean([c.true.trowel_distance for c in cuts])),
+        )
+        for name, cuts in rows.items()
+    }
+
+
+def misfit(records: Sequence[Record]) -> Dict[str, float]:
+    """How far the rows of ``records`` lie from the paper's real rows, in the paper's
+    SDs: ``{"random completed area": (mean - paper) / SD, ...}``, for each planner of
+    ``records`` with a paper row and each metric of :data:`MATCHED`."""
+    out: Dict[str, float] = {}
+    for name, means in row_means(records).items():
+        paper = PAPER_REAL.get(name)
+        if paper is None:
+            continue
+        for metric, m, (mean, sd) in zip(MATCHED, means, paper):
+            out[f"{name} {metric}"] = (m - mean) / sd
+    return out
 
 
 def _mean_sd(values: Sequence[float]) -> str:

@@ -25,7 +25,7 @@ from ..episode import MAX_ACTIONS, Episode
 from ..errors import ExperimentError, InvalidTypeError, PlastrError
 from ..planners import PlannerName
 from ..real.closed_loop import Loop
-from ..real.world import WorldSpec
+from ..real.world import LEGACY_DEFAULT, WorldSpec
 from ..scene import Scene
 
 __all__ = [
@@ -69,9 +69,11 @@ def _model_of(doc: Any) -> Optional[Model]:
     return Model(**doc) if doc else None
 
 
-def _spec_of(doc: Any) -> Optional[WorldSpec]:
-    # older files left it out: their real world was the default vertical one
-    return WorldSpec.from_json(doc) if doc else None
+def _spec_of(doc: Any, world: str = "sim") -> Optional[WorldSpec]:
+    # older files left it out: their real world was the default of their time, 0.2.0's
+    if not doc:
+        return WorldSpec(LEGACY_DEFAULT) if world == "real" else None
+    return WorldSpec.from_json(doc)
 
 
 def _world_spec(world: str, spec: Optional[WorldSpec]) -> Optional[WorldSpec]:
@@ -183,7 +185,7 @@ class Settings:
                 model=_model_of(doc.get("model")),
                 loop=loop,
                 plastr=doc.get("plastr", "unknown"),
-                world_spec=_spec_of(doc.get("world_spec")),
+                world_spec=_spec_of(doc.get("world_spec"), doc.get("world", "sim")),
                 paper_loop=doc.get("paper_loop", loop),  # older: one loop for all planners
                 end=doc.get("end", "actions"),
             )
@@ -256,8 +258,8 @@ class Record:
     def __post_init__(self) -> None:
         if self.actions_used < 0:
             object.__setattr__(self, "actions_used", len(self.sweeps))
-        if self.world == "real" and self.world_spec is None:  # older records: the default world
-            object.__setattr__(self, "world_spec", WorldSpec())
+        if self.world == "real" and self.world_spec is None:  # older records: the default world then
+            object.__setattr__(self, "world_spec", WorldSpec(LEGACY_DEFAULT))
 
     @property
     def key(self) -> Key:
@@ -389,7 +391,7 @@ class Record:
             plastr=str(doc["plastr"]),
             loop=str(doc.get("loop", "plain")),
             actions_used=int(doc.get("actions_used", len(sweeps))),
-            world_spec=_spec_of(doc.get("world_spec")),
+            world_spec=_spec_of(doc.get("world_spec"), str(doc.get("world", "sim"))),
             measured_metrics=None
             if doc.get("measured_metrics") is None
             else tuple(StateMetrics.of(m) for m in doc["measured_metrics"]),

@@ -73,8 +73,9 @@ def distance(a: WorldSpec, b: WorldSpec) -> float:
 
 
 def presets() -> Tuple[WorldSpec, ...]:
-    """The surface presets the family keeps away from."""
-    return tuple(WorldSpec(s) for s in SURFACES)
+    """The surface presets the family keeps away from: 0.2.0's, fitted to Table I
+    alone, around which the family was drawn (so that it stays what it was)."""
+    return tuple(WorldSpec(f"{s}-table-i") for s in SURFACES)
 
 
 def name(k: int) -> str:

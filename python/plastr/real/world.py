@@ -40,7 +40,7 @@ from ..sensing.depth import (
     median_depth,
 )
 
-__all__ = ["World", "WorldSpec", "KINECT_NFOV", "EFFECTS", "EFFECTS_0_2", "SURFACES"]
+__all__ = ["World", "WorldSpec", "KINECT_NFOV", "EFFECTS", "EFFECTS_0_2", "SURFACES", "PRESETS", "LEGACY_DEFAULT"]
 
 #: A nominal Azure Kinect depth camera in NFOV unbinned mode (640 × 576, 75° × 65°),
 #: with mild Brown–Conrady distortion of the size a device's calibration shows.
@@ -55,8 +55,15 @@ EFFECTS = tuple(f["name"] for f in _core.field_tables()["WorldParams"] if f["nam
 #: (edge failure, border loss, burrs, camera tilt): a world spec of 0.2.0, as its
 #: records hold it, names all of these and none of the others, which were none then.
 EFFECTS_0_2 = ("edge_spill", "adhesion_failure", "residue", "smear", "roughness")
-#: The surfaces with a preset of the effects (the core's).
+#: The surfaces with a preset of the effects (the core's): the default worlds, fitted to
+#: the paper's real Table III with Table I kept (``rust/real/world.rs``).
 SURFACES = ("vertical", "horizontal")
+#: Every preset (the core's): the surfaces' and each surface's preset of 0.2.0, fitted
+#: to Table I alone ("vertical-table-i": the default world of 0.2.0 and before).
+PRESETS = SURFACES + tuple(f"{s}-table-i" for s in SURFACES)
+#: The default world of 0.2.0 and before: what a record or setting that names no world
+#: of its own ran in.
+LEGACY_DEFAULT = "vertical-table-i"
 #: Largest factor on the scene's trowel ``b`` a world accepts: beyond it the world's
 #: thresholds have nothing to do with the planner's trowel.
 MAX_TROWEL_B_FACTOR = 10.0
@@ -78,7 +85,8 @@ class WorldSpec:
     scene and the seed, as an experiment's settings and records hold it. Frozen,
     compared by value, to and from JSON.
 
-    ``surface`` picks the preset of the effects (``rust/real/world.rs``); any of
+    ``surface`` picks the preset of the effects (one of :data:`PRESETS`,
+    ``rust/real/world.rs``); any of
     :data:`EFFECTS` given (not None) replaces its preset value, so
     ``WorldSpec("horizontal")`` is the horizontal preset and every field holds a number
     once made. ``trowel_b_factor``: the world's trowel is the scene's with ``b`` times
@@ -208,8 +216,10 @@ class World:
     a Kinect would (uint16 millimetres, 0 invalid).
 
     ``surface``: "vertical" (default) or "horizontal", which sets the effects below to
-    that surface's preset (``rust/real/world.rs``; each preset's one-step gap matches its row
-    of the paper's Table I); any effect given replaces its preset value.
+    that surface's preset (``rust/real/world.rs``: fitted to the paper's real Table III,
+    each one's one-step gap near its row of the paper's Table I), or one of the 0.2.0
+    presets fitted to Table I alone, "vertical-table-i" and "horizontal-table-i"
+    (:data:`PRESETS`); any effect given replaces its preset value.
     ``edge_spill``: fraction of the plaster scraped within a bin of the trowel's edges
     that escapes sideways; ``adhesion_failure``: probability that a filled cell does not
     hold; ``residue``: fraction of a scraped cell's excess the blade rides over and
