@@ -1,8 +1,8 @@
 """Fits the simulated real world to the paper's real Table III, then tests it.
 
 The fit: CMA-ES (the ``cma`` package, ``pip install plastr[fit]``) searches the world's
-whole-episode effects (burrs, the camera's tilt, failing fills at the edges, plaster
-lost over the border: one value for both surfaces) and, per surface, a scale on the
+whole-episode effects (burrs, the camera's tilt, failing fills at the edges, the load that
+falls where the trowel lifts off: one value for both surfaces) and, per surface, a scale on the
 Table-I preset's transient effects (failed adhesion, residue, smear), so that the
 baselines' rows (random and strips: no parameters of their own) in the paper's real
 protocol (:mod:`plastr.experiments.protocol`: the first FIT_WALLS paper-suite walls of
@@ -55,7 +55,7 @@ PARAMETERS: Tuple[Tuple[str, float, float], ...] = (
     ("burr", 0.0, 0.0025),
     ("camera_tilt", 0.0, 0.01),
     ("edge_failure", 0.0, 1.0),
-    ("border_loss", 0.0, 0.6),
+    ("lift_off", 0.0, 0.8),
     ("transient_vertical", 0.2, 1.2),
     ("transient_horizontal", 0.2, 1.2),
 )
@@ -68,7 +68,7 @@ START = {
     "burr": 0.001,
     "camera_tilt": 0.006,
     "edge_failure": 0.6,
-    "border_loss": 0.15,
+    "lift_off": 0.3,
     "transient_vertical": 0.45,
     "transient_horizontal": 0.45,
 }
@@ -91,7 +91,7 @@ def specs(x: Dict[str, float]) -> Dict[str, WorldSpec]:
         effects = {
             **base.effects,
             **{k: min(1.0, getattr(base, k) * scale) for k in TRANSIENT},
-            **{k: x[k] for k in ("burr", "camera_tilt", "edge_failure", "border_loss")},
+            **{k: x[k] for k in ("burr", "camera_tilt", "edge_failure", "lift_off")},
         }
         out[surface] = WorldSpec(surface, **effects)
     return out
@@ -208,7 +208,7 @@ def main() -> None:
 
 
 #: The effects the fit adds to the Table-I presets, each switched off in turn by the ablation.
-WHOLE_EPISODE = ("burr", "camera_tilt", "edge_failure", "border_loss")
+WHOLE_EPISODE = ("burr", "camera_tilt", "edge_failure", "lift_off")
 
 
 def ablation(a: argparse.Namespace, fitted: Dict[str, WorldSpec]) -> None:

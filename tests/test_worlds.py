@@ -38,7 +38,7 @@ def test_a_spec_of_0_2_gets_none_of_the_later_effects_and_a_partial_one_the_pres
     spec = WorldSpec.from_json(old)
     assert {k: getattr(spec, k) for k in EFFECTS if k not in EFFECTS_0_2} == {
         "edge_failure": 0.0,
-        "border_loss": 0.0,
+        "lift_off": 0.0,
         "burr": 0.0,
         "camera_tilt": 0.0,
     }
@@ -60,7 +60,7 @@ def test_a_spec_of_0_2_gets_none_of_the_later_effects_and_a_partial_one_the_pres
         (dict(quantum=float("inf")), plastr.InvalidValueError, "quantum must be finite"),
         (dict(noise="x"), plastr.InvalidTypeError, "noise must be a number"),
         (dict(edge_failure=1.5), plastr.InvalidValueError, "edge_failure"),
-        (dict(border_loss=-0.1), plastr.InvalidValueError, "border_loss"),
+        (dict(lift_off=-0.1), plastr.InvalidValueError, "lift_off"),
         (dict(burr=0.2), plastr.InvalidValueError, "burr"),
         (dict(camera_tilt=1.0), plastr.InvalidValueError, "camera_tilt"),
     ],
@@ -201,7 +201,7 @@ def test_the_family_is_deterministic_within_its_ranges_and_apart_from_the_preset
         "dropout": 0.0215,
         # the effects after 0.2.0: none in the family, so its worlds stay what they were
         "edge_failure": 0.0,
-        "border_loss": 0.0,
+        "lift_off": 0.0,
         "burr": 0.0,
         "camera_tilt": 0.0,
     }, "the family is fixed across releases: results on family-0 stay comparable"

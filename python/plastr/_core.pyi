@@ -686,7 +686,7 @@ class World:
         smear: Optional[float] = None,
         roughness: Optional[float] = None,
         edge_failure: Optional[float] = None,
-        border_loss: Optional[float] = None,
+        lift_off: Optional[float] = None,
         burr: Optional[float] = None,
         camera_tilt: Optional[float] = None,
         seed: Optional[int] = None,
@@ -727,7 +727,7 @@ class World:
     @property
     def edge_failure(self) -> float: ...
     @property
-    def border_loss(self) -> float: ...
+    def lift_off(self) -> float: ...
     @property
     def burr(self) -> float: ...
     @property

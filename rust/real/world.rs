@@ -22,10 +22,11 @@
 //!   experiments ... insufficient adhesion"): a fill's failure probability rises by
 //!   `edge_failure` of what adhesion leaves, linearly from [`EDGE_BAND`] inside the
 //!   border to all of it at the border;
-//! - **border loss**: plaster pushed over the border ("partly due to pushing the
-//!   plaster outside the work area"): at the end of a sweep, each bin whose place on
-//!   the trailing edge lies within [`EDGE_BAND`] of the border sheds `border_loss` of
-//!   its load, in the same linear ramp, and it is lost;
+//! - **lift-off**: where a sweep ends the trowel lifts off, and `lift_off` of each bin's
+//!   load falls from the blade onto the strip of cells the load sat on (the trowel's `b`
+//!   ahead of the trailing edge, the bin's width): a ridge where the sweep ends on the
+//!   wall, lost where that strip lies off the map ("partly due to pushing the plaster
+//!   outside the work area": a sweep that ends at the border loses it);
 //! - **burrs**: "even in areas that are measured flat ... micro-imperfections like
 //!   burrs can appear": each cell has a fixed offset, `burr`·N(0, 1) drawn once from
 //!   the seed, that every pass working it leaves (from or to the buffer, as the
@@ -66,9 +67,9 @@ crate::fields! {
         /// Extra failure of fills at the work area's border, as a fraction of the fills
         /// adhesion leaves, falling linearly to none at [`EDGE_BAND`] inside it.
         edge_failure: f64 = 0.0, Check::FRACTION;
-        /// Fraction of the load lost over the border by a bin that ends a sweep at it
-        /// (falling linearly to none at [`EDGE_BAND`] inside it).
-        border_loss: f64 = 0.0, Check::FRACTION;
+        /// Fraction of each bin's load that falls off where a sweep ends: onto the wall
+        /// under it, lost where that is off the map.
+        lift_off: f64 = 0.0, Check::FRACTION;
         /// Standard deviation of each cell's fixed offset from the blade's plane that
         /// every pass leaves (burrs), metres.
         burr: f64 = 0.0, Check::Within { min: 0.0, max: MAX_ROUGHNESS };
@@ -317,24 +318,74 @@ impl World {
                 })?;
             }
         }
-        if p.border_loss > 0.0 {
-            // each bin's place on the trailing edge at the goal: offset t across the path
-            let t = self.sim.trowel();
-            let (dx, dy) = (goal[0] - start[0], goal[1] - start[1]);
-            let len = dx.hypot(dy);
-            if len > 0.0 {
-                let n = [-dy / len, dx / len];
-                let fractions: Vec<f64> = (0..t.bins)
-                    .map(|k| {
-                        let off = -t.width / 2.0 + (k as f64 + 0.5) * t.bin_width();
-                        let at = [goal[0] + off * n[0], goal[1] + off * n[1]];
-                        p.border_loss * edge_weight(inside(&bounds, at))
-                    })
-                    .collect();
-                self.lost += self.sim.shed(&fractions)?;
-            }
+        if p.lift_off > 0.0 {
+            self.lift_off(start, goal)?;
         }
         Ok(result)
+    }
+
+    /// `lift_off` of each bin's load falls where the sweep from `start` ends at `goal`:
+    /// evenly onto the cells whose centres lie in the bin's strip of the zone the load
+    /// sat on (`b` ahead of the trailing edge), the part of the strip off the map lost.
+    fn lift_off(&mut self, start: [f64; 2], goal: [f64; 2]) -> Result<()> {
+        let (dx, dy) = (goal[0] - start[0], goal[1] - start[1]);
+        let len = dx.hypot(dy);
+        if len <= 0.0 {
+            return Ok(());
+        }
+        let (u, n) = ([dx / len, dy / len], [-dy / len, dx / len]);
+        let t = *self.sim.trowel();
+        let g = *self.sim.map().geometry();
+        let (half, bw, depth) = (t.width / 2.0, t.bin_width(), t.b);
+        let at = |s: f64, l: f64| [goal[0] + s * u[0] + l * n[0], goal[1] + s * u[1] + l * n[1]];
+        // the cells whose centres lie in each bin's strip of the zone
+        let mut strips = vec![Vec::new(); t.bins];
+        let corners = [at(0.0, -half), at(0.0, half), at(depth, -half), at(depth, half)];
+        let (lo, hi) = corners
+            .iter()
+            .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), c| {
+                ([lo[0].min(c[0]), lo[1].min(c[1])], [hi[0].max(c[0]), hi[1].max(c[1])])
+            });
+        let span = |lo: f64, hi: f64, o: f64, count: usize| {
+            let first = ((lo - o) / g.resolution - 0.5).ceil().max(0.0) as usize;
+            let last = (((hi - o) / g.resolution - 0.5).floor() + 1.0).clamp(0.0, count as f64) as usize;
+            first..last.max(first)
+        };
+        for r in span(lo[1], hi[1], g.origin[1], g.rows) {
+            for c in span(lo[0], hi[0], g.origin[0], g.cols) {
+                let p = g.cell_center(r, c);
+                let d = [p[0] - goal[0], p[1] - goal[1]];
+                let (s, l) = (d[0] * u[0] + d[1] * u[1], d[0] * n[0] + d[1] * n[1]);
+                if (0.0..depth).contains(&s) && (-half..half).contains(&l) {
+                    let k = (((l + half) / bw) as usize).min(t.bins - 1);
+                    strips[k].push(g.index(r, c));
+                }
+            }
+        }
+        // the share of each strip over the map, from a lattice of points in it
+        const LATTICE: usize = 8;
+        let [ex0, ey0, ex1, ey1] = g.extent();
+        let loads: Vec<f64> = self.sim.buffer().iter().map(|b| b * self.params.lift_off).collect();
+        self.sim.shed(&vec![self.params.lift_off; t.bins])?;
+        let area = g.cell_area();
+        for (k, cells) in strips.iter().enumerate() {
+            let on = (0..LATTICE * LATTICE)
+                .filter(|j| {
+                    let s = (j / LATTICE) as f64 + 0.5;
+                    let l = (j % LATTICE) as f64 + 0.5;
+                    let p = at(s / LATTICE as f64 * depth, -half + (k as f64 + l / LATTICE as f64) * bw);
+                    (ex0..ex1).contains(&p[0]) && (ey0..ey1).contains(&p[1])
+                })
+                .count() as f64
+                / (LATTICE * LATTICE) as f64;
+            let kept = if cells.is_empty() { 0.0 } else { loads[k] * on };
+            for &i in cells {
+                let dz = kept / cells.len() as f64 / area;
+                self.sim.edit_cell(i, |e, _| (e + dz, 0.0))?;
+            }
+            self.lost += loads[k] - kept;
+        }
+        Ok(())
     }
 }
 
@@ -357,7 +408,7 @@ mod tests {
         smear: 0.0,
         roughness: 0.0,
         edge_failure: 0.0,
-        border_loss: 0.0,
+        lift_off: 0.0,
         burr: 0.0,
         camera_tilt: 0.0,
         seed: 0,
@@ -399,10 +450,7 @@ mod tests {
                 edge_failure: 0.5,
                 ..IDEAL
             },
-            WorldParams {
-                border_loss: 0.5,
-                ..IDEAL
-            },
+            WorldParams { lift_off: 0.5, ..IDEAL },
             WorldParams { burr: 0.001, ..IDEAL },
         ];
         for params in single.into_iter().chain(surfaces) {
@@ -424,7 +472,10 @@ mod tests {
         });
         sweeps(&mut failing);
         assert!(failing.lost() > 0.0);
-        assert_eq!(WorldParams::default(), WorldParams::for_surface("vertical-table-i").unwrap());
+        assert_eq!(
+            WorldParams::default(),
+            WorldParams::for_surface("vertical-table-i").unwrap()
+        );
         for s in SURFACES {
             assert!(PRESETS.contains(&s) && PRESETS.contains(&format!("{s}-table-i").as_str()));
         }
@@ -435,17 +486,35 @@ mod tests {
     }
 
     #[test]
-    fn the_edge_effects_lose_plaster_near_the_border_only() {
-        for params in [
-            WorldParams {
-                edge_failure: 1.0,
-                ..IDEAL
-            },
-            WorldParams {
-                border_loss: 1.0,
-                ..IDEAL
-            },
-        ] {
+    fn lift_off_leaves_a_ridge_on_the_wall_and_loses_what_falls_off_the_map() {
+        let mut w = world(WorldParams { lift_off: 0.5, ..IDEAL });
+        let g = *w.simulator().map().geometry();
+        // loads the blade, then ends well inside the map (x from 0 to 1.3 m)
+        w.sweep([0.3, 0.45], [0.6, 0.45]).unwrap();
+        let before = w.simulator().map().clone();
+        let load: f64 = w.simulator().buffer().iter().sum();
+        assert!(load > 0.0);
+        w.sweep([0.6, 0.45], [0.8, 0.45]).unwrap();
+        assert_eq!(w.lost(), 0.0, "all of it lands on the map");
+        // the ridge: the cells just ahead of the goal rose, none further on
+        let rise = |x: f64| {
+            let (r, c) = g.cell_at(x, 0.45).unwrap();
+            w.simulator().map().data()[g.index(r, c)] - before.data()[g.index(r, c)]
+        };
+        assert!(rise(0.81) > 0.0 && rise(0.9) == 0.0);
+        // a sweep that ends at the map's edge: its load falls off and is lost
+        let held = total(&w);
+        w.sweep([0.9, 0.45], [g.extent()[2], 0.45]).unwrap();
+        assert!(w.lost() > 0.0);
+        assert!((total(&w) - held).abs() < 1e-9 * held);
+    }
+
+    #[test]
+    fn edge_failure_loses_plaster_near_the_border_only() {
+        for params in [WorldParams {
+            edge_failure: 1.0,
+            ..IDEAL
+        }] {
             let mut w = world(params);
             // well inside the border (more than EDGE_BAND plus half the blade from it)
             w.sweep([0.5, 0.45], [0.7, 0.45]).unwrap();
@@ -538,10 +607,10 @@ mod tests {
             ),
             (
                 WorldParams {
-                    border_loss: -0.5,
+                    lift_off: -0.5,
                     ..IDEAL
                 },
-                "border_loss",
+                "lift_off",
             ),
             (WorldParams { burr: 0.1, ..IDEAL }, "burr"),
             (

@@ -103,7 +103,7 @@ class WorldSpec:
     smear: Optional[float] = None
     roughness: Optional[float] = None
     edge_failure: Optional[float] = None
-    border_loss: Optional[float] = None
+    lift_off: Optional[float] = None
     burr: Optional[float] = None
     camera_tilt: Optional[float] = None
     trowel_b_factor: float = 1.5
@@ -227,8 +227,8 @@ class World:
     model's threshold would leave it; ``roughness``: standard deviation of the finish a
     worked cell is left with (m); ``edge_failure``: extra failure of fills at the work
     area's border (a fraction of the fills adhesion leaves, falling to none 5 cm
-    inside); ``border_loss``: fraction of a bin's load lost over the border where the
-    bin ends a sweep at it; ``burr``: standard deviation of each cell's fixed offset
+    inside); ``lift_off``: fraction of each bin's load that falls off where a sweep ends
+    (onto the wall there, lost where that is off the map); ``burr``: standard deviation of each cell's fixed offset
     that every pass leaves (m); ``camera_tilt``: angle the camera's true pose is turned
     from the nominal one it is ingested with (rad). ``trowel``: the world's own trowel (default: the
     scene's with ``b`` × 1.5). ``noise``, ``quantum``, ``dropout``: the camera's depth
@@ -246,7 +246,7 @@ class World:
         smear: Optional[float] = None,
         roughness: Optional[float] = None,
         edge_failure: Optional[float] = None,
-        border_loss: Optional[float] = None,
+        lift_off: Optional[float] = None,
         burr: Optional[float] = None,
         camera_tilt: Optional[float] = None,
         trowel: Optional[Trowel] = None,
@@ -269,7 +269,7 @@ class World:
             "smear": smear,
             "roughness": roughness,
             "edge_failure": edge_failure,
-            "border_loss": border_loss,
+            "lift_off": lift_off,
             "burr": burr,
             "camera_tilt": camera_tilt,
             "noise": noise,
