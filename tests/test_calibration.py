@@ -62,8 +62,11 @@ def test_table_i_separates_model_error_from_camera_noise(recorded):
     assert t.swept.rmse > 1.5 * t.noise.rmse and 0 < t.swept.within_2mm < t.noise.within_2mm
     assert t.swept.rmse == pytest.approx(np.hypot(t.swept.mean, t.swept.std))
     assert "within ±2 mm" in str(t)
-    # a quieter camera: a smaller noise row
-    quiet = plastr.World(scene, seed=3, noise=0.0002)
+    # a quieter camera: a smaller noise row (both without the default world's camera tilt,
+    # which moves what a 1 mm quantum leaves of the noise)
+    q_spec = dict(seed=3, camera_tilt=0.0)
+    t = cal.accuracy(plastr.real.closed_loop.record(plastr.World(scene, **q_spec), plastr.Strips(), actions=2), scene)
+    quiet = plastr.World(scene, noise=0.0002, **q_spec)
     q = cal.accuracy(plastr.real.closed_loop.record(quiet, plastr.Strips(), actions=2), scene)
     assert q.noise.rmse < 0.6 * t.noise.rmse
 

@@ -5,6 +5,7 @@ import pytest
 
 import plastr
 from plastr import InvalidTypeError, InvalidValueError, Loop
+from plastr.real.world import LEGACY_DEFAULT
 
 SCENE = plastr.scenarios.builtin(1, "margin")
 
@@ -32,7 +33,8 @@ def test_loop_parts_and_checks():
 
 
 def test_fusion_averages_the_noise_of_untouched_cells_down():
-    world = plastr.World(SCENE, seed=4)
+    # the camera's noise, without the default world's tilt (an error no averaging removes)
+    world = plastr.World(SCENE, seed=4, camera_tilt=0.0)
     ep = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=4, world=world, loop=Loop.of("fusion"))
     untouched = ep.simulator.work_cells.copy()
     for s in ep.sweeps:
@@ -137,7 +139,9 @@ def test_an_old_folder_with_one_loop_for_all_resumes_as_it_ran(tmp_path):
     from plastr.experiments.records import EPISODES, load_records
 
     out = tmp_path / "old"
+    # an older plastr's world: the default then, which a folder with no world spec ran in
     common = dict(scenarios="margin", count=1, actions=1, workers=1, progress=False, pictures=False, world="real")
+    common["world_spec"] = plastr.WorldSpec(LEGACY_DEFAULT)
     plastr.run_experiment(out, loop="stop", paper_loop="stop", planners="strips", **common)
     # as an older plastr wrote it: one loop, no paper_loop, records without the new keys
     doc = json.loads((out / "experiment.json").read_text())

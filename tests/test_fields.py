@@ -148,7 +148,8 @@ def test_loop_keeps_its_own_methods_over_the_table():
 def test_the_world_takes_and_exposes_exactly_the_world_table():
     table = TABLES["WorldParams"]
     names = [f["name"] for f in table]
-    world = _core.World(SCENE)
+    # the table's defaults are 0.2.0's vertical preset, which the surfaces' presets build on
+    world = _core.World(SCENE, "vertical-table-i")
     for f in table:
         assert getattr(world, f["name"]) == f["default"]
         bad = _out_of_range(f)

@@ -51,7 +51,9 @@ def plane_of(e):
 @pytest.fixture(scope="module")
 def world():
     scene = plastr.scenarios.hand_applied(0, work_width=WIDTH, work_height=HEIGHT, resolution=RES)
-    return World(scene, seed=1)
+    # a camera whose pose is what it is told: the registration errors are the tests' own
+    # (the default world's camera is tilted, an error common to every scan)
+    return World(scene, seed=1, surface="vertical-table-i")
 
 
 @pytest.fixture(scope="module")

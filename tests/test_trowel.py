@@ -9,7 +9,7 @@ import pytest
 import plastr
 from plastr import Loop
 from plastr.errors import DeviceError, InvalidValueError, MissingExtraError
-from plastr.real.world import World
+from plastr.real.world import LEGACY_DEFAULT, World
 from plastr.robot import Robot, plan_motion
 from plastr.robot.arms import COMMANDS, Fault, Recorder, SimController, StrokeSettings, UrArm, open_robot
 from plastr.robot.cell import Cell
@@ -21,7 +21,10 @@ MOTION = {"moveJ", "moveL", "moveUntilContact", "forceMode"}
 
 
 def _devices(seed=5, faults=(), world=None):
-    w = world or LoggedWorld(World(SCENE, seed=seed))
+    # 0.2.0's world (its camera where it is told): the faults' geometry (which sweeps a hand in
+    # the picture covers) and the runs compared here were laid out in it; the default world is
+    # the command line's (tests/test_cli.py)
+    w = world or LoggedWorld(World(SCENE, seed=seed, surface=LEGACY_DEFAULT))
     cell = Cell.simulated(SCENE, w.camera_pose)
     arm, cam = open_devices("sim", "world", cell, world=w, faults=faults)
     return cell, arm, cam, w
@@ -34,7 +37,11 @@ def _sweeps(ep):
 @pytest.mark.slow
 def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
     ref = plastr.run_closed_loop(
-        SCENE, plastr.planner("plastr", seed=3), actions=3, world=World(SCENE, seed=5), loop=Loop()
+        SCENE,
+        plastr.planner("plastr", seed=3),
+        actions=3,
+        world=World(SCENE, seed=5, surface=LEGACY_DEFAULT),
+        loop=Loop(),
     )
     cell, arm, cam, w = _devices()
     ep = trowel(cell, arm, cam, tmp_path / "run", planner="plastr", actions=3, seed=3, world=w, say=lambda s: None)

@@ -145,7 +145,10 @@ def test_bad_arguments_name_what_is_wrong(small):
 
 def test_the_simulated_real_world_path_trowels_each_station_in_its_window(small):
     scene, plan = small
-    r = wall.trowel_wall(scene, plan, "strips", seed=1, world=plastr.WorldSpec(), actions_per_m2=4.0)
+    # the Table-I world, whose camera is where it is told: its survey is then within 1 mm (the
+    # default world's camera tilt is common to every station's scan, which no overlap shows)
+    world = plastr.WorldSpec("vertical-table-i")
+    r = wall.trowel_wall(scene, plan, "strips", seed=1, world=world, actions_per_m2=4.0)
     assert r.actions == r.budget
     # the window's truth was written back into the whole wall: it changed where the stations worked
     assert r.regions["reachable"].metrics.completed_area > plastr.Simulator(scene).metrics().completed_area

@@ -253,3 +253,13 @@ def test_plastr_record_records_in_the_world_it_is_given(tmp_path, capsys):
     world = worlds.family(1).world(SCENE, seed=plastr.experiments.driver.planner_seed("margin-00", 0))
     assert np.array_equal(pairs[0].before.data, world.measure().data)
     assert main(args + ["--surface", "vertical", "--out", str(tmp_path / "g")]) == 2
+
+
+def test_the_default_worlds_are_the_fitted_ones():
+    # scripts/fit_real_world.py's output, kept in docs/fit/ (docs/results.md, "The paper's real wall, fitted")
+    fitted = Path(__file__).resolve().parent.parent / "docs" / "fit"
+    for surface in SURFACES:
+        spec = WorldSpec.load(fitted / f"world-{surface}.json")
+        assert spec == WorldSpec(surface) and spec.to_json() == WorldSpec(surface).to_json()
+        assert WorldSpec(f"{surface}-table-i").burr == 0.0 < spec.burr
+    assert WorldSpec() == WorldSpec("vertical")

@@ -113,9 +113,30 @@ impl WorldParams {
             roughness: 0.0008,
             ..vertical_table_i
         };
+        // scripts/fit_real_world.py, seed 0, 30 worlds scored (docs/results.md): the
+        // whole-episode effects are one for both surfaces, the transient ones the
+        // Table-I presets' × 0.649 (vertical) and × 0.471 (horizontal)
+        let whole_episode = Self {
+            edge_failure: 0.499,
+            lift_off: 0.529,
+            burr: 0.000626,
+            camera_tilt: 0.00673,
+            ..vertical_table_i
+        };
         match surface {
-            "vertical" => Ok(vertical_table_i),
-            "horizontal" => Ok(horizontal_table_i),
+            "vertical" => Ok(Self {
+                adhesion_failure: 0.22715,
+                residue: 0.22715,
+                smear: 0.16225,
+                ..whole_episode
+            }),
+            "horizontal" => Ok(Self {
+                adhesion_failure: 0.21195,
+                residue: 0.07064999999999999,
+                smear: 0.0,
+                roughness: 0.0008,
+                ..whole_episode
+            }),
             "vertical-table-i" => Ok(vertical_table_i),
             "horizontal-table-i" => Ok(horizontal_table_i),
             _ => Err(Error::Unknown {

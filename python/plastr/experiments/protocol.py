@@ -72,7 +72,8 @@ PLATEAU = 0.01
 
 
 class _Measured(Protocol):
-    completed_area: float
+    @property
+    def completed_area(self) -> float: ...
 
 
 def converged(measured: Sequence[_Measured]) -> bool:
