@@ -75,8 +75,9 @@ START = {
 SIGMA0 = 0.15
 POPSIZE = 6
 TRANSIENT = ("adhesion_failure", "residue", "smear")
-#: The Table-I presets the fit starts from, per surface.
-BASE = {s: s for s in SURFACES}
+#: The Table-I presets the fit starts from, per surface (0.2.0's, by name: the surfaces'
+#: own presets are this fit's result).
+BASE = {s: f"{s}-table-i" for s in SURFACES}
 #: Table I's tolerance (the issue's ±15 %) and the fitted rows' (0.5 SD).
 TABLE_I_TOLERANCE = 0.15
 ROW_TOLERANCE = 0.5
