@@ -122,7 +122,7 @@ class Settings:
     plastr: str = field(default=__version__, compare=False)
     world_spec: Optional[WorldSpec] = field(default=None, metadata={"says": "the world {}"})
     paper_loop: Optional[str] = field(default=None, metadata={"says": "the paper's planners' loop {}"})
-    end: str = field(default="actions", metadata={"says": "episodes that end after {}"})
+    end: str = field(default="actions", metadata={"says": "the end rule {}"})
 
     def __post_init__(self) -> None:
         if self.end not in ENDS:

@@ -52,7 +52,7 @@ WORLD_CAMERA_DISTANCE = 0.9
 #: but its seed (``rust/real/world.rs`` says what each does and checks it).
 EFFECTS = tuple(f["name"] for f in _core.field_tables()["WorldParams"] if f["name"] != "seed")
 #: The effects a world had in 0.2.0, before the paper's whole-episode effects
-#: (edge failure, border loss, burrs, camera tilt): a world spec of 0.2.0, as its
+#: (edge failure, lift-off, burrs, camera tilt): a world spec of 0.2.0, as its
 #: records hold it, names all of these and none of the others, which were none then.
 EFFECTS_0_2 = ("edge_spill", "adhesion_failure", "residue", "smear", "roughness")
 #: The surfaces with a preset of the effects (the core's): the default worlds, fitted to
@@ -143,7 +143,8 @@ class WorldSpec:
         """The closest :class:`plastr.Model` to this world's effects on ``scene``:
         ``Model(b = the world trowel's b, edge_spill, deposition = 1 − adhesion_failure,
         residue, smear)``. Not the world: its failed adhesion is a per-cell draw, its
-        residue and smear act after the sweep, its roughness has no model field."""
+        residue and smear act after the sweep, its roughness and the whole-episode effects
+        (edge failure, lift-off, burrs, camera tilt) have no model field."""
         e = self.effects
         return Model(
             b=self.trowel(scene).b,
@@ -227,12 +228,13 @@ class World:
     model's threshold would leave it; ``roughness``: standard deviation of the finish a
     worked cell is left with (m); ``edge_failure``: extra failure of fills at the work
     area's border (a fraction of the fills adhesion leaves, falling to none 5 cm
-    inside); ``lift_off``: fraction of each bin's load that falls off where a sweep ends
-    (onto the wall there, lost where that is off the map); ``burr``: standard deviation of each cell's fixed offset
-    that every pass leaves (m); ``camera_tilt``: angle the camera's true pose is turned
-    from the nominal one it is ingested with (rad). ``trowel``: the world's own trowel (default: the
-    scene's with ``b`` × 1.5). ``noise``, ``quantum``, ``dropout``: the camera's depth
-    noise (m), quantisation (m) and fraction of dropped pixels. ``spec``: all of these
+    inside); ``lift_off``: fraction of each bin's load that falls off where a sweep
+    ends (onto the wall there, lost where that is off the map); ``burr``: standard
+    deviation of each cell's fixed offset that every pass leaves (m); ``camera_tilt``:
+    angle the camera's true pose is turned from the nominal one it is ingested with
+    (rad). ``trowel``: the world's own trowel (default: the scene's with ``b`` × 1.5).
+    ``noise``, ``quantum``, ``dropout``: the camera's depth noise (m), quantisation (m)
+    and fraction of dropped pixels. ``spec``: all of these
     as one :class:`WorldSpec` instead (then give none of them); :attr:`spec` is the
     world's, None where a custom trowel or camera makes one that no spec describes."""
 
