@@ -293,9 +293,7 @@ def figure(records: Sequence[protocol.Record], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    names = list(dict.fromkeys(r.planner for r in records))
-    for i, name in enumerate(names):
-        cuts = [protocol.cut(r) for r in records if r.planner == name]
+    for i, (name, cuts) in enumerate(protocol.cuts_by_planner(records).items()):
         k = max(c.actions for c in cuts)
         done = np.array(
             [[c.record.measured_metrics[min(j, c.actions)].completed_area for j in range(k + 1)] for c in cuts]

@@ -15,6 +15,17 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 # where the time goes: each step's end, in seconds since the start
 said() { echo "test.sh: $1 (${SECONDS} s)"; }
+# a background step's end: wait for PID, print its LOG under HEADING, stop if it failed
+joined() {
+    local status=0
+    wait "$1" || status=$?
+    echo "--- $3 ---"
+    cat "$2"
+    if [ "$status" -ne 0 ]; then
+        echo "test.sh: $4 failed (exit $status)" >&2
+        exit "$status"
+    fi
+}
 cargo fmt --check  # rustfmt.toml; `cargo fmt` fixes it
 # pyrealsense2 (the test extra) loads the system's libusb-1.0, which a fresh machine may
 # lack. grep without -q reads to the end: with -q, ldconfig could die of SIGPIPE and
@@ -43,14 +54,7 @@ said "format checked"
 # Rust tests and pytest (mostly pip and a 3-action demo in a fresh venv)
 bash scripts/wheel.sh >"$wheel_log" 2>&1 &
 wheel_check=$!
-rust_status=0
-wait "$rust_tests" || rust_status=$?
-echo "--- cargo test --locked --profile ci (ran beside the set-up) ---"
-cat "$rust_log"
-if [ "$rust_status" -ne 0 ]; then
-    echo "test.sh: cargo test failed (exit $rust_status)" >&2
-    exit "$rust_status"
-fi
+joined "$rust_tests" "$rust_log" "cargo test --locked --profile ci (ran beside the set-up)" "cargo test"
 said "Rust tests passed"
 # the Ray, bag, coal and RealSense tests must run, not skip (pyrealsense2 needs libusb-1.0: .ci/run installs it)
 export PLASTR_REQUIRE_RAY=1 PLASTR_REQUIRE_ROSBAGS=1 PLASTR_REQUIRE_PIN=1 PLASTR_REQUIRE_REALSENSE=1
@@ -59,12 +63,5 @@ export PLASTR_REQUIRE_RAY=1 PLASTR_REQUIRE_ROSBAGS=1 PLASTR_REQUIRE_PIN=1 PLASTR
 # the fixture is built once; --durations: where the time goes
 .venv/bin/python -m pytest -n auto --dist loadgroup --durations=20
 said "pytest passed"
-wheel_status=0
-wait "$wheel_check" || wheel_status=$?
-echo "--- scripts/wheel.sh (ran beside the tests) ---"
-cat "$wheel_log"
-if [ "$wheel_status" -ne 0 ]; then
-    echo "test.sh: the wheel check failed (exit $wheel_status)" >&2
-    exit "$wheel_status"
-fi
+joined "$wheel_check" "$wheel_log" "scripts/wheel.sh (ran beside the tests)" "the wheel check"
 said "all passed"

@@ -58,6 +58,8 @@ __all__ = [
     "rotation_matrix",
     "table_i",
     "TABLE_I_WITHIN",
+    "WORLD_SURFACES",
+    "WORLD_PRESETS",
 ]
 
 __version__: str
@@ -71,6 +73,8 @@ MAX_SWEEP_LENGTH: float
 DEFAULT_NU: float
 FAMILY_AREA: float
 TABLE_I_WITHIN: float
+WORLD_SURFACES: list[str]
+WORLD_PRESETS: list[str]
 
 _Point = Tuple[float, float]
 _Area = Tuple[float, float, float, float]

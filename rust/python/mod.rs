@@ -36,6 +36,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PLANNER_NAMES", crate::plan::names())?;
     m.add_function(wrap_pyfunction!(real::calibration::table_i, m)?)?;
     m.add("TABLE_I_WITHIN", crate::real::calibration::WITHIN)?;
+    m.add("WORLD_SURFACES", crate::real::world::SURFACES.to_vec())?;
+    m.add("WORLD_PRESETS", crate::real::world::PRESETS.to_vec())?;
     m.add_class::<plan::PyPlanReport>()?;
     m.add_class::<robot::PyRobot>()?;
     m.add_class::<robot::PyCollisionBodies>()?;

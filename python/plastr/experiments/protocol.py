@@ -34,6 +34,7 @@ __all__ = [
     "MATCHED",
     "converged",
     "converged_at",
+    "cuts_by_planner",
     "row_means",
     "misfit",
     "Cut",
@@ -125,12 +126,17 @@ def cut(record: Record) -> Cut:
     return Cut(record, k, record.measured_metrics[k], record.metrics[k])
 
 
-def row_means(records: Sequence[Record]) -> Dict[str, Tuple[float, float, float, float]]:
-    """Per planner, the protocol's mean measured completed area, V_norm, RMSE [mm] and
-    the trowel distance [m] over ``records``, each cut where the rule ends it."""
+def cuts_by_planner(records: Sequence[Record]) -> Dict[str, List[Cut]]:
+    """Each planner's records of ``records``, in their order, cut where the rule ends them."""
     rows: Dict[str, List[Cut]] = {}
     for r in records:
         rows.setdefault(r.planner, []).append(cut(r))
+    return rows
+
+
+def row_means(records: Sequence[Record]) -> Dict[str, Tuple[float, float, float, float]]:
+    """Per planner, the protocol's mean measured completed area, V_norm, RMSE [mm] and
+    the trowel distance [m] over ``records``, each cut where the rule ends it."""
     return {
         name: (
             float(np.mean([c.measured.completed_area for c in cuts])),
@@ -138,7 +144,7 @@ def row_means(records: Sequence[Record]) -> Dict[str, Tuple[float, float, float,
             float(np.mean([c.measured.rmse * 1e3 for c in cuts])),
             float(np.mean([c.true.trowel_distance for c in cuts])),
         )
-        for name, cuts in rows.items()
+        for name, cuts in cuts_by_planner(records).items()
     }
 
 
@@ -167,15 +173,12 @@ def protocol_table(records: Sequence[Record]) -> str:
     """Markdown: per planner, the protocol's measured completed area, V_norm and RMSE
     (mean ± SD over the runs, as the paper's), the true ones, the trowel distance and
     the actions, beside the paper's real row where it has one."""
-    rows: Dict[str, List[Cut]] = {}
-    for r in records:
-        rows.setdefault(r.planner, []).append(cut(r))
     lines = [
         "| planner | runs | actions | measured: completed | V_norm | RMSE [mm] | true: completed | RMSE [mm] "
         "| distance [m] | paper: completed | V_norm | RMSE [mm] | distance [m] |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, cuts in rows.items():
+    for name, cuts in cuts_by_planner(records).items():
         paper = PAPER_REAL.get(name)
         theirs = ["—"] * 4 if paper is None else [f"{m:.3f} ± {sd:.3f}" for m, sd in paper]
         cells = [

@@ -57,10 +57,10 @@ EFFECTS = tuple(f["name"] for f in _core.field_tables()["WorldParams"] if f["nam
 EFFECTS_0_2 = ("edge_spill", "adhesion_failure", "residue", "smear", "roughness")
 #: The surfaces with a preset of the effects (the core's): the default worlds, fitted to
 #: the paper's real Table III with Table I kept (``rust/real/world.rs``).
-SURFACES = ("vertical", "horizontal")
+SURFACES = tuple(_core.WORLD_SURFACES)
 #: Every preset (the core's): the surfaces' and each surface's preset of 0.2.0, fitted
 #: to Table I alone ("vertical-table-i": the default world of 0.2.0 and before).
-PRESETS = SURFACES + tuple(f"{s}-table-i" for s in SURFACES)
+PRESETS = tuple(_core.WORLD_PRESETS)
 #: The default world of 0.2.0 and before: what a record or setting that names no world
 #: of its own ran in.
 LEGACY_DEFAULT = "vertical-table-i"
@@ -379,8 +379,7 @@ class World:
     @property
     def effects(self) -> Dict[str, float]:
         """The world's effects beyond Algorithm 1, as set."""
-        names = [f["name"] for f in _core.field_tables()["WorldParams"] if f["name"] != "seed"]
-        return {k: float(getattr(self._world, k)) for k in names}
+        return {k: float(getattr(self._world, k)) for k in EFFECTS}
 
     @property
     def sweep_count(self) -> int:
