@@ -1,12 +1,14 @@
 """The closed loop in the simulated real world, part by part.
 
-Runs each planner on the first COUNT walls of a suite in the default world (vertical
-surface), 20 actions, once per loop setting, and prints completed area, RMSE, trowel
-distance, V_norm, the actions the stop rule left used and the planning time per
-action (2 threads here). World seeds are 200 + wall, planner seeds the wall index.
+Runs each planner on the first COUNT walls of a suite in the world of a surface,
+20 actions, once per loop setting and planner's model (``nominal``: Algorithm 1;
+``closest``: the closest ``Model`` to the world's effects), and prints completed area,
+RMSE, trowel distance, V_norm, the actions the stop rule left used, the planning time
+per action (2 threads here) and the camera-measured completed area (the paper's
+measure on its real wall). World seeds are 200 + wall, planner seeds the wall index.
 
     python scripts/closed_loop_ablation.py --planners strips,plastr \
-        --loops plain,fusion,fusion+stop,fusion+calibrate+stop
+        --loops plain,fusion,fusion+stop,fusion+calibrate+stop --models nominal,closest
 """
 
 from __future__ import annotations
@@ -26,30 +28,37 @@ def main() -> None:
     p.add_argument("--count", type=int, default=6)
     p.add_argument("--suite", default="margin")
     p.add_argument("--surface", default="vertical")
+    p.add_argument("--models", default="nominal", help="the planner's models: nominal, closest")
     p.add_argument("--stop-gain", type=float, default=None, help="Loop.stop_gain (default: the Loop's)")
     a = p.parse_args()
+    spec = plastr.WorldSpec(a.surface)
     for name in a.planners.split(","):
         for parts in a.loops.split(","):
             loop = plastr.Loop.of(parts)
             if a.stop_gain is not None:
-                loop = plastr.Loop(loop.fusion, loop.calibrate, loop.stop, stop_gain=a.stop_gain)
-            rows, plan, t = [], 0.0, time.perf_counter()
-            for i in range(a.count):
-                scene = plastr.scenarios.builtin(i, a.suite)
-                world = plastr.World(scene, surface=a.surface, seed=200 + i)
-                planner = plastr.planner(name, seed=i)  # the seed goes where it is taken
-                ep = plastr.run_closed_loop(scene, planner, actions=20, world=world, loop=loop)
-                m = world.metrics()
-                rows.append((m.completed_area, m.rmse, m.trowel_distance, m.v_norm, ep.actions_used))
-                plan += ep.plan_seconds
-            r = np.array(rows)
-            print(
-                f"{name:14s} {loop.parts:22s} completed {r[:, 0].mean():.3f} ± {r[:, 0].std():.3f}  "
-                f"RMSE {r[:, 1].mean() * 1e3:.2f} mm  distance {r[:, 2].mean():5.2f} m  V_norm {r[:, 3].mean():.3f}  "
-                f"actions {r[:, 4].mean():4.1f}  plan {plan / max(r[:, 4].sum(), 1):.2f} s/action "
-                f"({time.perf_counter() - t:.0f} s)",
-                flush=True,
-            )
+                loop = loop.replace(stop_gain=a.stop_gain)
+            for model in a.models.split(","):
+                rows, plan, t = [], 0.0, time.perf_counter()
+                for i in range(a.count):
+                    scene = plastr.scenarios.builtin(i, a.suite)
+                    world = spec.world(scene, seed=200 + i)
+                    planner = plastr.planner(name, seed=i)  # the seed goes where it is taken
+                    m_ = {"nominal": None, "closest": spec.closest_model(scene)}[model]
+                    ep = plastr.run_closed_loop(scene, planner, actions=20, world=world, loop=loop, model=m_)
+                    m, seen = world.metrics(), ep.measured_metrics[-1]
+                    rows.append(
+                        (m.completed_area, m.rmse, m.trowel_distance, m.v_norm, ep.actions_used, seen.completed_area)
+                    )
+                    plan += ep.plan_seconds
+                r = np.array(rows)
+                print(
+                    f"{name:14s} {loop.parts:36s} {model:8s} completed {r[:, 0].mean():.3f} ± {r[:, 0].std():.3f}  "
+                    f"RMSE {r[:, 1].mean() * 1e3:.2f} mm  distance {r[:, 2].mean():5.2f} m  "
+                    f"V_norm {r[:, 3].mean():.3f}  "
+                    f"actions {r[:, 4].mean():4.1f}  plan {plan / max(r[:, 4].sum(), 1):.2f} s/action  "
+                    f"measured completed {r[:, 5].mean():.3f} ± {r[:, 5].std():.3f} ({time.perf_counter() - t:.0f} s)",
+                    flush=True,
+                )
 
 
 if __name__ == "__main__":

@@ -11,8 +11,9 @@ SCENE = plastr.scenarios.builtin(1, "margin")
 
 
 def test_loop_parts_and_checks():
-    assert Loop().parts == "fusion+calibrate+stop+finish" and Loop.plain().parts == "plain"
-    assert Loop.of("stop+fusion") == Loop(calibrate=False, finish=False) and Loop.of("plain") == Loop.plain()
+    assert Loop().parts == "fusion+calibrate+stop+finish+buffer" and Loop.plain().parts == "plain"
+    assert Loop.of("stop+fusion") == Loop(calibrate=False, finish=False, buffer=False)
+    assert Loop.of("plain") == Loop.plain()
     for bad in ("", "fusion+dance", "all"):
         with pytest.raises(InvalidValueError, match="loop parts must be"):
             Loop.of(bad)
@@ -123,9 +124,9 @@ def test_every_planner_runs_in_the_loop_it_was_made_for():
     made = {n: s.loop_for(n) for n in plastr.PLANNERS}
     assert made == {
         **{n: "plain" for n in ("random", "high-to-low", "strips", "plastr-greedy", "plastr-strips", "plastr-random")},
-        "plastr": "fusion+calibrate+stop+finish",
+        "plastr": "fusion+calibrate+stop+finish+buffer",
     }
-    assert s.loop_for("plastr-no-refine") == "fusion+calibrate+stop+finish"
+    assert s.loop_for("plastr-no-refine") == "fusion+calibrate+stop+finish+buffer"
     assert Settings(world="real", loop="stop", paper_loop="fusion").loop_for("strips") == "fusion"
     assert Settings(world="real", loop="stop").loop_for("plastr") == "stop"
     assert all(Settings().loop_for(n) == "plain" for n in plastr.PLANNERS), "the sim world has no loop"
@@ -157,6 +158,42 @@ def test_an_old_folder_with_one_loop_for_all_resumes_as_it_ran(tmp_path):
     # asked for another paper loop, it is another experiment
     with pytest.raises(plastr.ExperimentError, match="the paper's planners' loop 'stop', not 'plain'"):
         plastr.run_experiment(out, loop="stop", paper_loop="plain", planners="strips", **common)
+
+
+def test_the_loop_reads_the_trowels_load_off_the_measured_maps():
+    # strips in the default world (its fills fail, its blade drops load where a sweep
+    # ends): the world's true load after each sweep against the loop's belief of it
+    def run(loop):
+        world = plastr.World(SCENE, seed=3)
+        truth = []
+        sweep = world.sweep
+
+        def counted(start, goal):
+            r = sweep(start, goal)
+            truth.append(world.ledger().buffer)
+            return r
+
+        world.sweep = counted
+        ep = plastr.real.closed_loop.closed_loop(world, plastr.Strips(), 4, loop=loop)
+        return ep, np.array(truth)
+
+    read, truth = run(Loop.of("buffer"))
+    assert Loop().buffer and not Loop.plain().buffer and len(read.loads) == read.actions_used == 4
+    believed = np.array([lo.believed for lo in read.loads])
+    predicted = np.array([lo.predicted for lo in read.loads])
+    assert np.all(believed >= 0.0) and not np.allclose(believed, predicted)
+    # the model alone, from the load it last believed, errs more than the maps' reading
+    assert np.abs(believed - truth).sum() < 0.5 * np.abs(predicted - truth).sum(), (believed, predicted, truth)
+    # without the part the loop plans with the model's open-loop load, as the paper's
+    open_loop, _ = run(Loop.plain())
+    assert all(lo.believed == lo.predicted for lo in open_loop.loads)
+    assert plastr.run_episode(SCENE, plastr.Strips(), actions=1).loads is None
+    sim = plastr.Simulator(SCENE)
+    r = sim.sweep((0.3, 0.3), (0.9, 0.3))
+    with pytest.raises(plastr.InvalidTypeError, match="held"):
+        plastr._core.measured_buffer(sim, r, SCENE.elevation_map, SCENE.elevation_map, SCENE.elevation_map, "x")
+    with pytest.raises(plastr.InvalidTypeError, match="result must be a plastr.SweepResult"):
+        plastr._core.measured_buffer(sim, None, SCENE.elevation_map, SCENE.elevation_map, SCENE.elevation_map, 0.0)
 
 
 def test_the_loop_reports_each_raw_measurement_against_the_target_it_planned_with():

@@ -57,6 +57,7 @@ __all__ = [
     "rotation_vector",
     "rotation_matrix",
     "table_i",
+    "measured_buffer",
     "TABLE_I_WITHIN",
     "WORLD_SURFACES",
     "WORLD_PRESETS",
@@ -639,6 +640,7 @@ class Loop:
         calibrate: bool = True,
         stop: bool = True,
         finish: bool = True,
+        buffer: bool = True,
         camera_sigma: float = 0.00055,
         model_sigma: float = 0.002,
         drift_sigma: float = 0.0001,
@@ -655,6 +657,8 @@ class Loop:
     def stop(self) -> bool: ...
     @property
     def finish(self) -> bool: ...
+    @property
+    def buffer(self) -> bool: ...
     @property
     def camera_sigma(self) -> float: ...
     @property
@@ -748,6 +752,14 @@ def table_i(
     pairs: Sequence[Tuple[Scene, ElevationMap, npt.ArrayLike, npt.ArrayLike, ElevationMap, Optional[npt.ArrayLike]]],
     model: Optional[Model] = None,
 ) -> Tuple[_Sums, _Sums]: ...
+def measured_buffer(
+    sim: Simulator,
+    result: SweepResult,
+    planned: ElevationMap,
+    before: ElevationMap,
+    after: ElevationMap,
+    held: float,
+) -> npt.NDArray[np.float64]: ...
 
 @final
 class Fusion:

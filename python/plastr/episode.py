@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Callable, List, Optional
+from typing import Any, Callable, List, Optional
 
 from ._core import Metrics, Model, Simulator, Sweep, SweepResult
 from .errors import InvalidTypeError, InvalidValueError
@@ -39,6 +39,10 @@ class Episode:
     #: the target the loop planned with, as the paper's real rows report them. None in
     #: simulation, where the planner sees the true wall.
     measured_metrics: Optional[List[Metrics]] = None
+    #: In the closed loop: the trowel's load after each executed sweep
+    #: (:class:`plastr.real.closed_loop.Load`: the model's prediction and what the loop
+    #: planned with). None in simulation, where the planner's buffer is the true one.
+    loads: Optional[List[Any]] = None
 
     def __post_init__(self) -> None:
         if self.actions_used < 0:

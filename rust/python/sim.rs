@@ -26,6 +26,10 @@ pub fn elevation_map<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, PyElev
     convert::instance(obj, "elevation_map", "ElevationMap")
 }
 
+pub fn sweep_result<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, PySweepResult>> {
+    convert::instance(obj, "result", "SweepResult")
+}
+
 pub fn scene<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, PyScene>> {
     convert::instance(obj, "scene", "Scene")
 }
@@ -320,6 +324,26 @@ impl From<SweepResult> for PySweepResult {
             deposited: r.deposited,
             spilled: r.spilled,
             fell_off: r.fell_off,
+        }
+    }
+}
+
+impl PySweepResult {
+    /// The core's result again (what the bindings hand back to the core).
+    pub fn core(&self) -> SweepResult {
+        SweepResult {
+            start: [self.start.0, self.start.1],
+            goal: [self.goal.0, self.goal.1],
+            length: self.length,
+            pitch: self.pitch,
+            tau_acc: self.tau_acc,
+            tau_dep: self.tau_dep,
+            steps: self.steps,
+            cells: self.cells,
+            scraped: self.scraped,
+            deposited: self.deposited,
+            spilled: self.spilled,
+            fell_off: self.fell_off,
         }
     }
 }

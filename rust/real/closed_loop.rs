@@ -1,10 +1,12 @@
 //! The closed loop's settings (`plastr.Loop`): which parts of the loop use the
-//! measurements, and their parameters. The loop itself runs in Python
-//! (`plastr.world.closed_loop`); its settings are declared here so that their defaults
-//! and checks are in one place.
+//! measurements, and their parameters; and what the loop reads off two measurements
+//! that no camera sees directly, the trowel's load ([`measured_buffer`]). The loop
+//! itself runs in Python (`plastr.real.closed_loop`); its settings are declared here so
+//! that their defaults and checks are in one place.
 
 use crate::error::{Error, Result};
 use crate::fields::Check;
+use crate::sim::{ElevationMap, Simulator, SweepResult};
 
 /// The most pairs a calibration window holds or models a refit scores (a typo guard).
 pub const MAX_CALIBRATION: usize = 100_000;
@@ -25,6 +27,10 @@ crate::fields! {
         /// not count deviations within the completed area's tolerance (±2 mm), which a
         /// rough plaster and a noisy camera would not keep anyway (docs/design.md).
         finish: bool = true, Check::Any;
+        /// Keep the planner's trowel buffer to what the measured maps say came off the
+        /// wall ([`measured_buffer`]), not the model's open-loop prediction, which
+        /// drifts from the blade's load with every sweep the world does not follow.
+        buffer: bool = true, Check::Any;
         /// The camera's per-cell noise, m (the paper's Table I noise row, 0.78 mm, is the
         /// difference of two measurements, so 0.78/√2).
         camera_sigma: f64 = 0.00055, Check::POSITIVE;
@@ -67,14 +73,188 @@ impl LoopSettings {
             calibrate: false,
             stop: false,
             finish: false,
+            buffer: false,
             ..Self::default()
         }
     }
 }
 
+/// The trowel's load after a sweep as the measured maps say it (the loop's `buffer`
+/// part). The blade's load cannot be measured, but what left the wall can, and so can
+/// the fill that did not arrive. The blade held `held` (m³) before the sweep. It took
+/// what the wall lost from `before` to `after` over the cells the sweep can have
+/// changed (its footprint and a blade's length around it: what falls off the blade
+/// ahead of the trailing edge, the edge spill beside it). It paid, besides, for the
+/// fill the model predicted (`planned`, the map the model swept, against `sim`'s map
+/// after it) where the maps show less arriving: that plaster fell off, or was never on
+/// the blade, and either way is not on it now. And it lost `result.spilled` (spill,
+/// fill the model lets fall off). The load left is spread over the bins as `sim`'s own
+/// prediction (the model's, after the sweep) spreads it, evenly where the prediction
+/// is empty; it is at least 0 and at most what the blade holds before it spills
+/// (`result.tau_acc`), since camera noise reads either way. A camera's tilt or offset
+/// is common to both maps and drops out of every difference.
+pub fn measured_buffer(
+    sim: &Simulator,
+    result: &SweepResult,
+    planned: &ElevationMap,
+    before: &ElevationMap,
+    after: &ElevationMap,
+    held: f64,
+) -> Result<Vec<f64>> {
+    let g = *sim.map().geometry();
+    for (name, m) in [
+        ("planned on", planned),
+        ("measured before", before),
+        ("measured after", after),
+    ] {
+        if *m.geometry() != g {
+            return Err(Error::Sensing(format!(
+                "the map {name} the sweep is not on the simulator's grid ({} x {} at {} m)",
+                g.rows, g.cols, g.resolution
+            )));
+        }
+    }
+    crate::error::finite("held", held)?;
+    let footprint = sim.footprint(result.start, result.goal)?;
+    let reach = (sim.trowel().length / g.resolution).ceil() as usize + 1;
+    let region = dilate(&footprint, g.rows, g.cols, reach);
+    // what the wall gained around the sweep, and of it, on the cells the model filled,
+    // against what the model filled them with
+    let (mut gained, mut filled, mut arrived) = (0.0, 0.0, 0.0);
+    let cells = sim.map().data().iter().zip(planned.data());
+    for ((r, (p, q)), (a, b)) in region.iter().zip(cells).zip(after.data().iter().zip(before.data())) {
+        if !r {
+            continue;
+        }
+        gained += a - b;
+        if p > q {
+            filled += p - q;
+            arrived += a - b;
+        }
+    }
+    let area = g.cell_area();
+    let missing = (filled - arrived).max(0.0) * area;
+    let load = (held - gained * area - missing - result.spilled).clamp(0.0, result.tau_acc.max(0.0));
+    let predicted = sim.buffer();
+    let total: f64 = predicted.iter().sum();
+    let n = predicted.len() as f64;
+    Ok(predicted
+        .iter()
+        .map(|&b| if total > 0.0 { load * b / total } else { load / n })
+        .collect())
+}
+
+/// `mask` (rows × cols) grown by `r` cells in every direction (a square), in two
+/// passes of running counts: linear in the grid whatever `r`.
+fn dilate(mask: &[bool], rows: usize, cols: usize, r: usize) -> Vec<bool> {
+    let pass = |m: &[bool], along_rows: bool| -> Vec<bool> {
+        let (lines, len) = if along_rows { (rows, cols) } else { (cols, rows) };
+        let at = |line: usize, k: usize| if along_rows { line * cols + k } else { k * cols + line };
+        let mut out = vec![false; m.len()];
+        for line in 0..lines {
+            // ones within [k − r, k + r], kept as the window slides
+            let mut ones = (0..=r.min(len - 1)).filter(|&k| m[at(line, k)]).count();
+            for k in 0..len {
+                out[at(line, k)] = ones > 0;
+                if k + r + 1 < len && m[at(line, k + r + 1)] {
+                    ones += 1;
+                }
+                if k >= r && m[at(line, k - r)] {
+                    ones -= 1;
+                }
+            }
+        }
+        out
+    };
+    pass(&pass(mask, true), false)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::real::world::{World, WorldParams};
+    use crate::scenario;
+    use crate::sim::{Scene, Trowel};
+
+    fn scene() -> Scene {
+        let s = scenario::builtin(scenario::Suite::Margin, 3).unwrap();
+        Scene::new(s.map, Some(s.work_area), Trowel::default(), crate::DEFAULT_NU).unwrap()
+    }
+
+    #[test]
+    fn dilation_grows_a_cell_into_a_square_cut_at_the_edges() {
+        let (rows, cols) = (7, 9);
+        let mut m = vec![false; rows * cols];
+        m[3 * cols + 1] = true;
+        let d = dilate(&m, rows, cols, 2);
+        for r in 0..rows {
+            for c in 0..cols {
+                let want = (1..=5).contains(&r) && c <= 3;
+                assert_eq!(d[r * cols + c], want, "({r}, {c})");
+            }
+        }
+        assert_eq!(dilate(&m, rows, cols, 0), m);
+        assert!(dilate(&m, rows, cols, 20).iter().all(|&x| x));
+    }
+
+    #[test]
+    fn the_maps_of_the_models_own_sweep_give_its_own_buffer() {
+        let mut sim = Simulator::new(&scene());
+        sim.sweep([0.3, 0.2], [0.9, 0.25]).unwrap();
+        let before = sim.map().clone();
+        let held: f64 = sim.buffer().iter().sum();
+        let r = sim.sweep([0.9, 0.35], [0.3, 0.4]).unwrap();
+        let got = measured_buffer(&sim, &r, &before, &before, sim.map(), held).unwrap();
+        for (a, b) in got.iter().zip(sim.buffer()) {
+            assert!((a - b).abs() < 1e-12 * held.max(1e-9), "{a} against {b}");
+        }
+    }
+
+    #[test]
+    fn the_maps_follow_the_blade_where_the_model_does_not() {
+        // a world whose fills fail, whose blade drops half its load where each sweep
+        // ends and leaves a rough finish with burrs; the model knows none of it. What
+        // came off the wall and did not arrive where the model filled is off the blade.
+        let params = WorldParams {
+            edge_spill: 0.0,
+            adhesion_failure: 0.3,
+            residue: 0.0,
+            smear: 0.0,
+            lift_off: 0.5,
+            ..WorldParams::for_surface("vertical").unwrap()
+        };
+        let mut world = World::new(&scene(), params).unwrap();
+        let mut open = Simulator::new(&scene()); // the model's own buffer, never corrected
+        let mut model = Simulator::new(&scene());
+        let mut believed = 0.0;
+        let sweeps = [
+            ([0.3, 0.2], [0.9, 0.25]),
+            ([0.9, 0.35], [0.3, 0.4]),
+            ([0.4, 0.5], [0.8, 0.3]),
+            ([0.2, 0.6], [1.0, 0.6]),
+        ];
+        for (k, (a, b)) in sweeps.into_iter().enumerate() {
+            let before = world.simulator().map().clone();
+            let bins = model.buffer().len();
+            model
+                .observe(&before, Some(&vec![believed / bins as f64; bins]))
+                .unwrap();
+            open.observe(&before, None).unwrap();
+            let r = model.sweep(a, b).unwrap();
+            open.sweep(a, b).unwrap();
+            world.sweep(a, b).unwrap();
+            believed = measured_buffer(&model, &r, &before, &before, world.simulator().map(), believed)
+                .unwrap()
+                .iter()
+                .sum();
+            let truth: f64 = world.simulator().buffer().iter().sum();
+            let predicted: f64 = open.buffer().iter().sum();
+            assert!(
+                (believed - truth).abs() < 0.2 * (predicted - truth).abs() + 1e-7,
+                "sweep {k}: believed {believed}, the blade's {truth}, the model's {predicted}"
+            );
+        }
+    }
 
     #[test]
     fn bad_settings_name_the_field() {

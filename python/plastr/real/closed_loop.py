@@ -36,6 +36,7 @@ __all__ = [
     "Loop",
     "Belief",
     "Prior",
+    "Load",
     "OnSweep",
     "Until",
     "closed_loop",
@@ -72,12 +73,12 @@ class Loop(_core.Loop):
     """
 
     __slots__ = ()
-    PARTS = ("fusion", "calibrate", "stop", "finish")
+    PARTS = ("fusion", "calibrate", "stop", "finish", "buffer")
 
     @classmethod
     def plain(cls) -> "Loop":
         """The paper's loop: plan on each raw measurement, the model fixed, all actions."""
-        return cls(fusion=False, calibrate=False, stop=False, finish=False)
+        return cls(**{n: False for n in cls.PARTS})
 
     @classmethod
     def of(cls, parts: str) -> "Loop":
@@ -88,12 +89,12 @@ class Loop(_core.Loop):
         names = [] if parts == "plain" else [p.strip() for p in parts.split("+")]
         unknown = [n for n in names if n not in cls.PARTS]
         if unknown or not names and parts != "plain":
-            raise InvalidValueError(f"loop parts must be 'plain' or of fusion+calibrate+stop+finish, got {parts!r}")
+            raise InvalidValueError(f"loop parts must be 'plain' or of {'+'.join(cls.PARTS)}, got {parts!r}")
         return cls(**{n: n in names for n in cls.PARTS})
 
     @property
     def parts(self) -> str:
-        """The parts switched on, e.g. "fusion+calibrate+stop+finish" ("plain": none)."""
+        """The parts switched on, e.g. "fusion+calibrate+stop+finish+buffer" ("plain": none)."""
         on = [n for n in self.PARTS if getattr(self, n)]
         return "+".join(on) or "plain"
 
@@ -178,6 +179,9 @@ class Belief:
         self.fusion = self._fusion(first)
         self.pairs: List[calibration.Pair] = []
         self.measured = first
+        #: the trowel's load after each executed sweep: the model's prediction and what
+        #: the loop planned with
+        self.loads: List[Load] = []
 
     def _fusion(self, measured: ElevationMap) -> Optional[_core.Fusion]:
         lp = self.loop
@@ -218,17 +222,25 @@ class Belief:
 
     def update(self, sweep: Sweep, prior: "Prior", measured: ElevationMap) -> Optional[calibration.Pair]:
         """After ``sweep`` was executed and the wall ``measured``: the model's prediction,
-        fused with the measurement (or the measurement alone), becomes the belief; with
-        ``calibrate`` the model is refitted to the window of pairs. Returns the pair kept
-        for the calibration (None without it)."""
-        self.sim.sweep(sweep.start, sweep.goal)  # the buffer (and map) as the model predicts them
+        fused with the measurement (or the measurement alone), becomes the belief, its
+        trowel buffer read off the measurements with ``buffer`` (:func:`_core.measured_buffer`;
+        else the model's prediction); with ``calibrate`` the model is refitted to the
+        window of pairs. Returns the pair kept for the calibration (None without it)."""
+        result = self.sim.sweep(sweep.start, sweep.goal)  # the buffer (and map) as the model predicts them
+        predicted = self.sim.buffer
+        buffer = (
+            _core.measured_buffer(self.sim, result, prior.map, self.measured, measured, float(prior.buffer.sum()))
+            if self.loop.buffer
+            else None
+        )
+        self.loads.append(Load(float(predicted.sum()), float((predicted if buffer is None else buffer).sum())))
         self.measured = measured
         if self.fusion is not None:
             self.fusion.predict(self.sim.elevation_map(), prior.footprint)
             self.fusion.correct(measured)
-            self.sim.observe(self.fusion.estimate())
+            self.sim.observe(self.fusion.estimate(), buffer=buffer)
         else:
-            self.sim.observe(measured)
+            self.sim.observe(measured, buffer=buffer)
         if not self.loop.calibrate:
             return None
         # the map planned on (the fused estimate, with fusion) and the raw measurement after
@@ -258,6 +270,16 @@ class Belief:
         trial.sweep(sweep.start, sweep.goal)
         resolvable = self.loop.stop_gain * self.loop.camera_sigma * cells * self.planned_on.elevation_map.resolution**2
         return bool(before - trial.deviation() < resolvable)
+
+
+@dataclasses.dataclass(frozen=True)
+class Load:
+    """The trowel's load after a sweep, m³: what the model predicted (open loop, from
+    the load planned with before it) and what the loop planned on with (read off the
+    measured maps with ``Loop.buffer``, else the prediction)."""
+
+    predicted: float
+    believed: float
 
 
 @dataclasses.dataclass(frozen=True)
@@ -322,7 +344,7 @@ def closed_loop(
         until=None if until is None else lambda: until(gauged),
     )
     gauged += [gauged[-1]] * (len(ep.metrics) - len(gauged))  # stopped: the last measurement stands
-    return dataclasses.replace(ep, measured_metrics=gauged)
+    return dataclasses.replace(ep, measured_metrics=gauged, loads=list(belief.loads))
 
 
 def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -> List[Pair]:

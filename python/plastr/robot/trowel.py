@@ -98,6 +98,10 @@ class _Action:
     plan: float = 0.0
     #: bringing the belief up to date after it (fusion and the refit), s
     update: float = 0.0
+    #: the trowel's load after it, m³: the model's prediction and what the loop planned
+    #: on with (read off the measured maps with ``Loop.buffer``)
+    load_predicted: float = 0.0
+    load_believed: float = 0.0
 
     def to_json(self) -> Dict[str, Any]:
         return {
@@ -110,6 +114,8 @@ class _Action:
             "seconds": self.seconds,
             "plan": self.plan,
             "update": self.update,
+            "load_predicted": self.load_predicted,
+            "load_believed": self.load_believed,
         }
 
     @classmethod
@@ -125,6 +131,8 @@ class _Action:
             d["seconds"],
             d.get("plan", 0.0),
             d.get("update", 0.0),
+            d.get("load_predicted", 0.0),
+            d.get("load_believed", 0.0),
         )
 
 
@@ -346,6 +354,7 @@ class Trowelling:
         t1 = time.perf_counter()
         fitted = b.update(sweep, prior, measured)
         action.update = time.perf_counter() - t1
+        action.load_predicted, action.load_believed = b.loads[-1].predicted, b.loads[-1].believed
         g = b.sim.copy()  # the fall of Σ |G − T|·ρ² between the raw measurements
         g.observe(before_measured)
         measured_gain = g.deviation()
@@ -366,6 +375,7 @@ class Trowelling:
         self.say(
             f"action {i + 1}/{self.run['actions']}: sweep {tuple(round(v, 3) for v in sweep.as_tuple())} m, "
             f"gain predicted {predicted_gain * cm3:.1f} cm³ measured {measured_gain * cm3:.1f} cm³, "
+            f"trowel load {action.load_believed * cm3:.1f} cm³ (model {action.load_predicted * cm3:.1f}), "
             f"measured {m.completed_area:.1%} done RMSE {m.rmse * 1e3:.2f} mm, "
             f"distance {self.metrics[-1].trowel_distance:.2f} m, {time.perf_counter() - t0:.1f} s"
         )
