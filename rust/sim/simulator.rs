@@ -176,7 +176,7 @@ impl Simulator {
             ..scene.trowel
         };
         trowel.validate()?;
-        Ok(Self {
+        let mut sim = Self {
             map: scene.map.clone(),
             work: scene.work_area,
             wall: scene.work_area,
@@ -196,7 +196,21 @@ impl Simulator {
             scraped: Vec::new(),
             active: ActiveCells::new(scene.map.geometry()),
             walk: Walk::Active,
-        })
+        };
+        sim.refresh_active();
+        Ok(sim)
+    }
+
+    /// The bits of the cells off the plane, computed now where the sweeps keep them
+    /// (the default walk, a model whose cell update is Algorithm 1's), else left for
+    /// the first sweep that needs them: a new state pays for them once, when it is
+    /// set, and a sweep, even the first from a clone of it, pays only for its cells.
+    fn refresh_active(&mut self) {
+        if self.walk == Walk::Active && self.model.updates_cells_as_algorithm_1() {
+            self.active.rebuild(self.map.data(), self.target_height);
+        } else {
+            self.active.mark_stale();
+        }
     }
 
     /// Replaces the grid with a measurement of the same geometry (closing the loop
@@ -218,7 +232,7 @@ impl Simulator {
             )));
         }
         self.map = measured.clone();
-        self.active.mark_stale();
+        self.refresh_active();
         if let Some(b) = buffer {
             self.buffer.copy_from_slice(b);
         }

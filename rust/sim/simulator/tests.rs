@@ -745,3 +745,37 @@ fn a_station_work_area_keeps_the_scenes_target_and_measures_its_own_cells() {
     assert!(sim.metrics_in(&mask[1..]).is_err() && sim.volume_in(&mask[1..]).is_err());
     assert!(sim.metrics_in(&vec![false; g.cell_count()]).is_err());
 }
+
+#[test]
+fn a_new_state_pays_for_its_bits_when_it_is_set_not_at_the_first_sweep() {
+    // the default walk under Algorithm 1 keeps the bits: built by the constructor and
+    // by observe, carried by a clone, so a sweep's cost does not grow with the map
+    let s = scenario::builtin(scenario::Suite::Margin, 2).unwrap();
+    let scene = Scene::new(s.map, Some(s.work_area), Trowel::default(), DEFAULT_NU).unwrap();
+    let mut sim = Simulator::new(&scene);
+    assert!(!sim.active.is_stale());
+    assert_eq!(
+        sim.active,
+        ActiveCells::of(scene.map.geometry(), scene.map.data(), sim.target_height())
+    );
+    let clone = sim.clone();
+    assert!(!clone.active.is_stale());
+    sim.sweep([0.3, 0.3], [1.0, 0.4]).unwrap();
+    sim.observe(&scene.map, None).unwrap();
+    assert!(!sim.active.is_stale() && sim.active == clone.active);
+    // a model whose cell update is not Algorithm 1's never reads them: left for later
+    let lossy = Model {
+        residue: 0.2,
+        ..Model::default()
+    };
+    let mut other = Simulator::with_model(&scene, scene.map.resolution(), lossy).unwrap();
+    assert!(other.active.is_stale());
+    other.set_model(Model::default()).unwrap();
+    let mut reference = Simulator::new(&scene);
+    reference.set_walk(Walk::Reference);
+    for (a, b) in [([0.3, 0.3], [1.0, 0.4]), ([0.9, 0.2], [0.2, 0.6])] {
+        let (x, y) = (other.sweep(a, b).unwrap(), reference.sweep(a, b).unwrap());
+        assert_eq!((x.scraped, x.deposited), (y.scraped, y.deposited));
+    }
+    assert_eq!(other.map().data(), reference.map().data());
+}
