@@ -124,6 +124,7 @@ fn bench(c: &mut Criterion) {
         deposition: 0.8,
         residue: 0.2,
         smear: 0.3,
+        ..Model::default()
     };
     let modelled = Simulator::with_model(&default, default.map.resolution(), effects).unwrap();
     let spill = Model {

@@ -203,6 +203,37 @@ def test_fit_recovers_what_a_model_world_does():
     assert cal.fit(pairs, scene, start=TRUTH).model == TRUTH
 
 
+def test_the_spreads_are_read_off_the_recordings():
+    # a world whose only effects are the model's draws: fills that fail, a rough finish
+    scene = plastr.scenarios.builtin(2, "margin")
+
+    def fitted(adhesion_failure, roughness):
+        spec = plastr.WorldSpec(
+            "vertical-table-i", edge_spill=0.0, residue=0.0, smear=0.0, adhesion_failure=adhesion_failure,
+            roughness=roughness,
+        )  # fmt: skip
+        pairs = plastr.real.closed_loop.record(spec.world(scene, seed=3), plastr.Strips(), actions=8)
+        return cal.spreads(pairs, scene, plastr.Model()), pairs
+
+    m, pairs = fitted(0.3, 0.001)
+    assert m.fill_failure == pytest.approx(0.3, abs=0.04) and m.deposition == 1.0
+    assert m.finish_spread == pytest.approx(0.001, abs=0.0002) and m.is_random
+    # fit() ends with them, its mean kept: the expected fraction that holds
+    f = cal.fit(pairs, scene, evaluations=8)
+    assert f.model.fill_failure > 0.2 and f.model.finish_spread > 0.0005
+    lossy = cal.spreads(pairs, scene, plastr.Model(deposition=0.7))
+    assert lossy.deposition < 1.0 and lossy.deposition * (1 - lossy.fill_failure) == pytest.approx(0.7)
+    # a world without them: next to none (what is left is the model's misfit, the
+    # world's trowel being another)
+    none, _ = fitted(0.0, 0.0)
+    assert none.fill_failure < 0.03 and none.finish_spread < 0.0005
+    # too few cells say nothing: the model as it was (a sweep of no length works none)
+    p = pairs[0]
+    idle = cal.Pair(p.before, plastr.Sweep(p.sweep.start, p.sweep.start), p.after, p.buffer)
+    start = plastr.Model(fill_failure=0.1, finish_spread=0.002)
+    assert cal.spreads([idle], scene, start) == start
+
+
 def test_fit_never_does_worse_than_its_start(recorded):
     scene, _, pairs = recorded
     f = cal.fit(pairs, scene, evaluations=40)

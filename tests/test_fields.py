@@ -136,7 +136,9 @@ def test_model_reads_old_records_and_fit_searches_the_tables_ranges():
     # a record's model dict (all fields, or the fields of an older release)
     assert plastr.Model(**{"b": None, "capacity": 1.0, "edge_spill": 0.0, "deposition": 1.0}) == plastr.Model()
     searched = {f["name"]: f["search"][:2] for f in TABLES["Model"] if f["search"] is not None}
-    assert plastr.real.calibration.FIT_RANGES == searched and set(searched) == set(plastr.Model().as_dict())
+    # every field is searched but the per-cell spreads, which fit() reads off the pairs
+    drawn = {"fill_failure", "finish_spread"}
+    assert plastr.real.calibration.FIT_RANGES == searched and set(searched) == set(plastr.Model().as_dict()) - drawn
 
 
 def test_loop_keeps_its_own_methods_over_the_table():

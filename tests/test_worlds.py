@@ -99,7 +99,11 @@ def test_the_closest_model_is_the_worlds_effects_the_model_can_hold():
     spec = WorldSpec("horizontal-table-i", trowel_b_factor=1.25)
     m = spec.closest_model(SCENE)
     assert m.b == pytest.approx(SCENE.trowel.b * 1.25) and m.capacity == 1.0
-    assert (m.edge_spill, m.deposition, m.residue, m.smear) == pytest.approx((0.25, 0.55, 0.15, 0.0))
+    assert (m.edge_spill, m.deposition, m.residue, m.smear) == pytest.approx((0.25, 1.0, 0.15, 0.0))
+    # the world's per-cell draws as the model's: failed fills, the finish's spread
+    assert (m.fill_failure, m.finish_spread) == pytest.approx((0.45, 0.0008)) and m.is_random
+    burred = WorldSpec("vertical").closest_model(SCENE)
+    assert burred.finish_spread == pytest.approx(np.hypot(0.0009, 0.000626))
 
 
 def test_settings_hold_the_real_world_and_old_files_get_the_default():
@@ -229,7 +233,7 @@ def test_a_family_world_runs_and_its_closest_model_is_a_model():
     assert ep.actions_used == 2 and ep.final.completed_area != ep.metrics[0].completed_area
     assert world.effects == spec.effects and world.noise == spec.noise
     m = spec.closest_model(SCENE)
-    assert m.deposition == pytest.approx(1 - spec.adhesion_failure)
+    assert m.fill_failure == pytest.approx(spec.adhesion_failure) and m.deposition == 1.0
 
 
 def test_the_cli_runs_a_family_world(tmp_path, capsys):

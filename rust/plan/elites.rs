@@ -26,6 +26,10 @@ use crate::sim::Simulator;
 
 /// Key of the initial population's random stream, apart from the iterations'.
 const INIT_STREAM: u64 = u64::MAX;
+/// Key of the stream the rollouts' draws are keyed from, per plan.
+const DRAW_STREAM: u64 = u64::MAX - 1;
+/// The most draws per candidate (a typo guard: each is a rollout).
+pub const MAX_DRAWS: usize = 1024;
 
 /// The planner's name, `plastr.planner("plastr")`.
 pub const NAME: &str = "plastr";
@@ -178,6 +182,12 @@ crate::fields! {
         /// expected deviation beyond `finish_tolerance` under it (0: none, the deviation
         /// as predicted).
         finish_sigma: f64 = Finish::EXACT.sigma, Check::Within { min: 0.0, max: 0.1 };
+        /// Rollouts per candidate under a model with per-cell randomness
+        /// ([`crate::Model::is_random`]), each under its own draws and its cost their
+        /// mean; every candidate of one plan is rolled out under the same draws
+        /// (common random numbers), so they differ by the plan, not the luck. Under a
+        /// model without randomness one rollout, as ever.
+        draws: usize = 4, Check::Count { min: 1, max: MAX_DRAWS };
         /// The planner's random stream.
         seed: u64 = 0, Check::Any;
     }
@@ -374,7 +384,8 @@ impl Search for ElitesConfig {
         let replan = sim.sweep_count();
         let area = *sim.work_area();
         let rho = sim.map().resolution();
-        let rollouts = Rollouts::new(c.cost(), pool, sim);
+        let rollouts = Rollouts::new(c.cost(), pool, sim)
+            .with_draws(c.draws, Rng::keyed(&[c.seed, replan, DRAW_STREAM]).next_u64());
         let mut order = 0;
         let mut evaluate = |plans: Vec<Vec<Sweep>>| -> Vec<Candidate> {
             let evals = rollouts.evaluate(&plans);
@@ -601,6 +612,54 @@ mod tests {
         let s = scenario::builtin(scenario::Suite::Paper, i).unwrap();
         let scene = Scene::new(s.map, Some(s.work_area), Trowel::default(), DEFAULT_NU).unwrap();
         Simulator::with_model(&scene, scene.map.resolution(), model).unwrap()
+    }
+
+    #[test]
+    fn a_random_model_is_rolled_out_under_common_draws_for_every_candidate() {
+        use crate::plan::rollout::Rollouts;
+        let random = crate::sim::Model {
+            fill_failure: 0.35,
+            finish_spread: 0.0009,
+            ..Default::default()
+        };
+        let s = sim_under(2, random);
+        let pool = crate::plan::pool::pool(2).unwrap();
+        let cost = ElitesConfig::default().cost();
+        let a = Sweep::new([0.1, 0.2], [0.8, 0.25]);
+        let b = Sweep::new([0.1, 0.5], [0.8, 0.45]);
+        let plans = vec![vec![a], vec![b], vec![a]];
+        let drawn = |count, key| Rollouts::new(cost, &pool, &s).with_draws(count, key).evaluate(&plans);
+        let e = drawn(4, 7);
+        // the same plan under the same draws costs the same, whatever else is rolled out
+        assert_eq!(e[0], e[2]);
+        assert_eq!(drawn(4, 7), e, "deterministic");
+        assert_eq!(drawn(4, 7)[1], drawn(4, 7)[1]);
+        assert_ne!(drawn(4, 8)[0], e[0], "other draws, another cost");
+        // the mean of the draws, not their expectation (no draws)
+        let mean = Rollouts::new(cost, &pool, &s).evaluate(&plans);
+        assert_ne!(mean[0], e[0]);
+        let one: Vec<Eval> = (0..4)
+            .map(|d| {
+                let mut t = s.clone();
+                t.set_draws(Some(crate::rng::Rng::keyed(&[7, d]).next_u64()));
+                Rollouts::new(cost, &pool, &t).evaluate(&plans[..1]).remove(0)
+            })
+            .collect();
+        let phi = one.iter().map(|x| x.phi).sum::<f64>() / 4.0;
+        assert!((e[0].phi - phi).abs() < 1e-9 * phi, "{} {phi}", e[0].phi);
+        // the planner under the random model: the same plan for any thread count
+        let config = quick();
+        let (pa, pb) = (
+            Elites::new(config.clone(), 1).unwrap().plan(&s),
+            Elites::new(config, 3).unwrap().plan(&s),
+        );
+        assert_eq!(pa, pb);
+        // and under a model without randomness, draws change nothing
+        let nominal = sim_under(2, Default::default());
+        assert_eq!(
+            Rollouts::new(cost, &pool, &nominal).with_draws(4, 7).evaluate(&plans),
+            Rollouts::new(cost, &pool, &nominal).evaluate(&plans)
+        );
     }
 
     #[test]

@@ -13,6 +13,7 @@ use rayon::prelude::*;
 
 use super::Sweep;
 use crate::fields::Check;
+use crate::rng::Rng;
 use crate::sim::{CellObserver, Simulator, Walk};
 
 /// The cost's weights, shared by every sampling planner: β_V per cm³ of plaster lost
@@ -127,6 +128,16 @@ impl<'m> Watch<'m> {
     }
 }
 
+impl Watch<'_> {
+    /// The sums back to none, for the next rollout from the same state.
+    fn reset(&mut self) {
+        self.wall_volume = 0.0;
+        self.work_volume = 0.0;
+        self.deficit = 0.0;
+        self.phi = 0.0;
+    }
+}
+
 impl CellObserver for Watch<'_> {
     #[inline(always)]
     fn changed(&mut self, index: usize, old: f64, new: f64) {
@@ -163,6 +174,19 @@ impl Eval {
     pub fn total(&self) -> f64 {
         self.phi + self.stage.iter().sum::<f64>()
     }
+
+    /// The mean of rollouts of one plan (under different draws), term by term.
+    fn mean(evals: &[Eval]) -> Eval {
+        let n = evals.len() as f64;
+        let avg = |f: &dyn Fn(&Eval) -> f64| evals.iter().map(f).sum::<f64>() / n;
+        Eval {
+            stage: (0..evals[0].stage.len()).map(|k| avg(&|e| e.stage[k])).collect(),
+            phi: avg(&|e| e.phi),
+            fell_off: avg(&|e| e.fell_off),
+            shortfall: avg(&|e| e.shortfall),
+            spared: avg(&|e| e.spared),
+        }
+    }
 }
 
 /// A pool thread's scratch state.
@@ -193,6 +217,9 @@ pub struct Rollouts<'p> {
     wall_spare0: f64,
     /// What filling one m³ of deficit loses under the model, m³ (1/deposition − 1).
     refill: f64,
+    /// Rollouts per plan under the model's draws and the key they are drawn from
+    /// ([`Rollouts::with_draws`]); None: one rollout under the model's expectation.
+    draws: Option<(usize, u64)>,
 }
 
 /// The least deposition the spare is reckoned with: below it a fill loses more than a
@@ -247,7 +274,22 @@ impl<'p> Rollouts<'p> {
             spare0: (spare0 - refill * deficit0) * g.cell_area(),
             wall_spare0,
             refill,
+            draws: None,
         }
+    }
+
+    /// Rolls each plan out `count` times under a model with per-cell randomness, the
+    /// d-th time under the draws of (`key`, d) for every plan (common random numbers),
+    /// and scores it by the mean; under a model without randomness, once, as before.
+    pub fn with_draws(mut self, count: usize, key: u64) -> Self {
+        let random = self.workers[0]
+            .get_mut()
+            .unwrap_or_else(|e| e.into_inner())
+            .sim
+            .model()
+            .is_random();
+        self.draws = (random && count > 0).then_some((count, key));
+        self
     }
 
     /// The state the rollouts start from (a worker's scratch simulator, at rest).
@@ -325,7 +367,22 @@ impl<'p> Rollouts<'p> {
                     let mut worker = workers[w].lock().unwrap_or_else(|e| e.into_inner());
                     let Worker { sim, log } = &mut *worker;
                     let mut watch = Watch::new(work, wall, sim, self.cost.finish, std::mem::take(log));
-                    let eval = self.rollout(sim, &mut watch, plan);
+                    let eval = match self.draws {
+                        None => self.rollout(sim, &mut watch, plan),
+                        Some((count, key)) => {
+                            let evals: Vec<Eval> = (0..count as u64)
+                                .map(|d| {
+                                    sim.set_draws(Some(Rng::keyed(&[key, d]).next_u64()));
+                                    let e = self.rollout(sim, &mut watch, plan);
+                                    // the Watch's sums are the rollout's own: start each afresh
+                                    watch.reset();
+                                    e
+                                })
+                                .collect();
+                            sim.set_draws(None);
+                            Eval::mean(&evals)
+                        }
+                    };
                     *log = watch.log;
                     eval
                 })

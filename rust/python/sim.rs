@@ -154,6 +154,13 @@ field_methods!(PyModel(Model) as "Model" {
     fn is_nominal(&self) -> bool {
         self.inner == Model::default()
     }
+
+    /// True when it draws per cell (``fill_failure``, ``finish_spread``): the
+    /// project's planner then rolls each candidate out under several draws (``draws``).
+    #[getter]
+    fn is_random(&self) -> bool {
+        self.inner.is_random()
+    }
 });
 
 // ---------------------------------------------------------------- Trowel

@@ -56,11 +56,19 @@ impl Errors {
     }
 }
 
-/// Table I of a set of pairs.
+/// Table I of a set of pairs, and what the model's per-cell spreads are fitted from.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TableI {
     pub swept: Errors,
     pub noise: Errors,
+    /// Over the swept cells the model changed (worked), measured − predicted: its
+    /// spread beyond the camera's noise is the finish's.
+    pub worked: Errors,
+    /// Swept cells the model filled from at least [`WITHIN`] below the plane, and of
+    /// them those whose measured rise was less than half their deficit: fills that
+    /// failed, told from noise by a margin of 2 mm against a camera's 0.5–0.8 mm.
+    pub fills: u64,
+    pub failed: u64,
 }
 
 fn one(pair: &Pair<'_>, model: &Model) -> Result<TableI> {
@@ -82,7 +90,8 @@ fn one(pair: &Pair<'_>, model: &Model) -> Result<TableI> {
     }
     let footprint = sim.footprint(pair.start, pair.goal)?;
     sim.sweep(pair.start, pair.goal)?;
-    let (predicted, measured) = (sim.map().data(), pair.after.data());
+    let (predicted, measured, before) = (sim.map().data(), pair.after.data(), pair.before.data());
+    let h = sim.target_height();
     let mut t = TableI::default();
     for (_, row) in sim.work_area().cells.rows(sim.map().geometry()) {
         for i in row {
@@ -92,6 +101,14 @@ fn one(pair: &Pair<'_>, model: &Model) -> Result<TableI> {
             }
             if footprint[i] {
                 t.swept.add(e);
+                if predicted[i] != before[i] {
+                    t.worked.add(-e);
+                }
+                let deficit = h - before[i];
+                if predicted[i] > before[i] && deficit >= WITHIN {
+                    t.fills += 1;
+                    t.failed += u64::from(measured[i] - before[i] < 0.5 * deficit);
+                }
             } else {
                 t.noise.add(e);
             }
@@ -110,6 +127,9 @@ pub fn table_i(pairs: &[Pair<'_>], model: &Model) -> Result<TableI> {
         let t = t?;
         total.swept.merge(&t.swept);
         total.noise.merge(&t.noise);
+        total.worked.merge(&t.worked);
+        total.fills += t.fills;
+        total.failed += t.failed;
     }
     Ok(total)
 }
@@ -135,6 +155,7 @@ mod tests {
             deposition: 0.8,
             residue: 0.2,
             smear: 0.2,
+            ..Model::default()
         };
         let mut world = Simulator::with_model(&scene, scene.map.resolution(), truth).unwrap();
         let mut maps = vec![world.map().clone()];

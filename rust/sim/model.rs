@@ -9,6 +9,9 @@ use crate::fields::{Check, Search};
 /// Largest accumulation-capacity scale accepted: beyond it τ_acc is no limit at all.
 pub const MAX_CAPACITY: f64 = 100.0;
 
+/// Largest finish spread accepted, metres (the world's largest roughness).
+pub const MAX_SPREAD: f64 = 0.05;
+
 crate::fields! {
     /// What the simulator assumes beyond the scene's trowel; the default is Algorithm 1.
     #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,6 +36,18 @@ crate::fields! {
         /// gets this fraction of its deficit from the bin, as far as the bin holds it (0:
         /// the threshold is all-or-nothing).
         smear: f64 = 0.0, Check::FRACTION, search Search::linear(0.0, 0.6);
+        /// Failed fills: a fill does not hold at all at a cell with this probability,
+        /// and falls off (the world's failed adhesion, a per-cell draw, which no
+        /// `deposition` gives). A simulator with draws ([`crate::Simulator::set_draws`],
+        /// a rollout's) draws it per cell; one without takes its expectation, a
+        /// deposition of 1 − `fill_failure` on every fill. Fitted from the recordings'
+        /// fills, not searched.
+        fill_failure: f64 = 0.0, Check::FRACTION;
+        /// Finish spread: a cell the blade worked ends off its plane by this standard
+        /// deviation (metres), the plaster to or from the buffer (the world's roughness).
+        /// Drawn per cell with draws; without, its expectation: none. Fitted from the
+        /// recordings' swept cells, not searched.
+        finish_spread: f64 = 0.0, Check::Within { min: 0.0, max: MAX_SPREAD };
     }
 }
 
@@ -40,7 +55,17 @@ impl Model {
     /// Whether a swept cell is updated as in Algorithm 1 (no residue, deposition that
     /// holds, no smear); b, capacity and edge spill act around that update.
     pub fn updates_cells_as_algorithm_1(&self) -> bool {
-        self.residue == 0.0 && self.deposition == 1.0 && self.smear == 0.0
+        self.residue == 0.0
+            && self.deposition == 1.0
+            && self.smear == 0.0
+            && self.fill_failure == 0.0
+            && self.finish_spread == 0.0
+    }
+
+    /// Whether the model draws per cell ([`Model::fill_failure`], [`Model::finish_spread`]):
+    /// only then do a rollout's draws change anything.
+    pub fn is_random(&self) -> bool {
+        self.fill_failure > 0.0 || self.finish_spread > 0.0
     }
 }
 

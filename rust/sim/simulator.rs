@@ -20,6 +20,7 @@
 use std::sync::Arc;
 
 use crate::error::{count_within, finite, positive, within, Error, Result};
+use crate::rng::Rng;
 use crate::sim::active::ActiveCells;
 use crate::sim::grid::{ElevationMap, WorkArea};
 use crate::sim::metrics::{self, Metrics};
@@ -113,6 +114,9 @@ pub struct Simulator {
     scraped: Vec<(usize, f64, f64)>,
     /// The cells off the target height: the only ones a sweep can change.
     active: ActiveCells,
+    /// The key of the model's per-cell draws ([`Simulator::set_draws`]); None: their
+    /// expectation.
+    draws: Option<u64>,
     /// Which walk a sweep takes (see [`Walk`]).
     walk: Walk,
 }
@@ -196,6 +200,7 @@ impl Simulator {
             scraped: Vec::new(),
             active: ActiveCells::new(scene.map.geometry()),
             walk: Walk::Active,
+            draws: None,
         };
         sim.refresh_active();
         Ok(sim)
@@ -284,6 +289,20 @@ impl Simulator {
             shed += v;
         }
         Ok(shed)
+    }
+
+    /// Draws the model's per-cell randomness ([`Model::fill_failure`],
+    /// [`Model::finish_spread`]) from the streams of `key` from now on, each sweep's keyed
+    /// by (key, sweeps so far) and each cell's by its index: a rollout's draws, the same
+    /// for every plan rolled out from one state with one key (common random numbers).
+    /// None (the default): every sweep takes their expectation. Under a model without
+    /// randomness it changes nothing.
+    pub fn set_draws(&mut self, key: Option<u64>) {
+        self.draws = key;
+    }
+
+    pub fn draws(&self) -> Option<u64> {
+        self.draws
     }
 
     /// Which walk every sweep takes from now on; the results are the same to the last
@@ -633,6 +652,10 @@ impl Simulator {
         observer: &mut O,
     ) -> (f64, f64, f64, f64) {
         let (h, cell_area) = (self.target_height, self.map.geometry().cell_area());
+        let drawn = self
+            .draws
+            .filter(|_| self.model.is_random())
+            .map(|key| Rng::keyed(&[key, self.sweeps]).next_u64());
         let update = Update {
             grid: self.map.data_mut(),
             observer,
@@ -641,9 +664,16 @@ impl Simulator {
             cell_area,
             tau_acc,
             tau_dep,
-            deposition: self.model.deposition,
+            // without draws a fill's failure is its expectation (× 1 exactly for none)
+            deposition: match drawn {
+                Some(_) => self.model.deposition,
+                None => self.model.deposition * (1.0 - self.model.fill_failure),
+            },
             residue: self.model.residue,
             smear: self.model.smear,
+            fill_failure: self.model.fill_failure,
+            finish_spread: self.model.finish_spread,
+            draw_key: drawn.unwrap_or(0),
             deposit_floor: h,
             scraped: 0.0,
             deposited: 0.0,
@@ -663,15 +693,27 @@ impl Simulator {
             cells.update
         } else {
             let bits = (keep && !self.active.is_stale()).then(|| self.active.lines_mut(raster.columns()));
-            let mut cells = EveryCell {
-                update,
-                buffer: &mut self.buffer,
-                bits,
-                uniform_after: self.uniform_after,
-            };
-            cells.update_deposit_floor();
-            raster.walk(&mut cells);
-            cells.update
+            if drawn.is_some() {
+                let mut cells = EveryCell::<_, true> {
+                    update,
+                    buffer: &mut self.buffer,
+                    bits,
+                    uniform_after: self.uniform_after,
+                };
+                cells.update_deposit_floor();
+                raster.walk(&mut cells);
+                cells.update
+            } else {
+                let mut cells = EveryCell::<_, false> {
+                    update,
+                    buffer: &mut self.buffer,
+                    bits,
+                    uniform_after: self.uniform_after,
+                };
+                cells.update_deposit_floor();
+                raster.walk(&mut cells);
+                cells.update
+            }
         };
         (done.scraped, done.deposited, done.spilled, done.fell_off)
     }

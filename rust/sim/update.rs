@@ -10,6 +10,7 @@
 //! monomorphised copy with the branches it cannot take compiled out, and the same
 //! arithmetic in the same order: the walks' results agree to the last bit.
 
+use crate::rng::Rng;
 use crate::sim::active::LinesMut;
 use crate::sim::observer::CellObserver;
 use crate::sim::raster::{CellVisitor, Run, RunVisitor};
@@ -30,10 +31,16 @@ pub(crate) struct Update<'a, O> {
     pub tau_dep: f64,
     /// The model's fraction of a fill that holds, of an excess the blade rides over,
     /// and of a deficit it smears (read only where the walk applies the model's
-    /// effects).
+    /// effects). Without draws `deposition` is the expected fraction, its failed fills'
+    /// included; with them, the fraction of a fill that holds where it does not fail.
     pub deposition: f64,
     pub residue: f64,
     pub smear: f64,
+    /// With draws (`DRAWN`): the probability that a fill fails, the worked cells'
+    /// finish spread (m), and the key of this sweep's per-cell draws.
+    pub fill_failure: f64,
+    pub finish_spread: f64,
+    pub draw_key: u64,
     /// No cell below this elevation can be filled in the current step: even the fullest
     /// bin cannot pay τ_dep plus its deficit. Skips the bin lookup for most bare cells
     /// in the walk of every cell.
@@ -62,10 +69,22 @@ impl<O: CellObserver> Update<'_, O> {
     /// for any bin to fill (the deposit floor) are skipped here, and the model's effects
     /// beyond Algorithm 1 (residue, imperfect deposition, smear) apply; otherwise the
     /// cell is off the plane and the model's update is Algorithm 1's.
+    ///
+    /// `DRAWN` (with `EVERY`): the model's per-cell draws, keyed by (sweep, cell), so any
+    /// walk order and any plan through the cell draw the same: a fill fails outright
+    /// with probability `fill_failure`, and a worked cell ends `finish_spread`·N(0, 1)
+    /// off where the update left it, the plaster from or to its bin (no more than the
+    /// bin holds, no lower than the bare wall). A scraped cell whose bin is not taken
+    /// (the blade is full and spills) is left as it is.
     #[inline(always)]
-    pub fn cell<'b, const EVERY: bool>(&mut self, i: usize, bin: impl FnOnce() -> &'b mut f64) -> bool {
+    pub fn cell<'b, const EVERY: bool, const DRAWN: bool>(
+        &mut self,
+        i: usize,
+        bin: impl FnOnce() -> &'b mut f64,
+    ) -> bool {
         let (h, area) = (self.h, self.cell_area);
         let e = self.grid[i];
+        let mut draw = DRAWN.then(|| Rng::keyed(&[self.draw_key, i as u64]));
         if e > h {
             // the blade may ride over part of the excess (the model's residue)
             let new = if EVERY && self.residue > 0.0 {
@@ -81,6 +100,9 @@ impl<O: CellObserver> Update<'_, O> {
                 let b = bin();
                 *b += v;
                 self.total += v;
+                if let Some(rng) = draw.as_mut() {
+                    self.finish(i, new, b, rng);
+                }
                 if EVERY {
                     self.deposit_floor = self.deposit_floor.min(self.floor_for(*b));
                 }
@@ -99,20 +121,28 @@ impl<O: CellObserver> Update<'_, O> {
         if *b >= self.tau_dep + need {
             *b -= need;
             self.total -= need;
-            if EVERY && self.deposition < 1.0 {
+            let failed = draw.as_mut().is_some_and(|rng| rng.uniform() < self.fill_failure);
+            let holds = if failed { 0.0 } else { self.deposition };
+            if EVERY && holds < 1.0 {
                 // the bin pays the whole fill; the part that does not hold is lost
-                let held = self.deposition * need;
+                let held = holds * need;
                 let new = e + held / area;
                 self.grid[i] = new;
                 self.observer.changed(i, e, new);
                 self.deposited += held;
                 self.spilled += need - held;
                 self.fell_off += need - held;
+                if let (Some(rng), true) = (draw.as_mut(), held > 0.0) {
+                    self.finish(i, new, b, rng);
+                }
                 return false;
             }
             self.grid[i] = h;
             self.observer.changed(i, e, h);
             self.deposited += need;
+            if let Some(rng) = draw.as_mut() {
+                return self.finish(i, h, b, rng) == h;
+            }
             true
         } else {
             if EVERY && self.smear > 0.0 {
@@ -132,8 +162,33 @@ impl<O: CellObserver> Update<'_, O> {
     }
 }
 
-/// The reference walk's visitor: every swept cell, with the model's effects.
-pub(crate) struct EveryCell<'a, O> {
+impl<O: CellObserver> Update<'_, O> {
+    /// A worked cell at `at` ends `finish_spread`·N(0, 1) off it, from or to bin `b`
+    /// (see [`Update::cell`]); returns its elevation.
+    #[inline(always)]
+    fn finish(&mut self, i: usize, at: f64, b: &mut f64, rng: &mut Rng) -> f64 {
+        let dz = (self.finish_spread * rng.normal())
+            .min(*b / self.cell_area)
+            .max(-at.max(0.0));
+        if dz == 0.0 {
+            return at;
+        }
+        let new = at + dz;
+        let v = dz * self.cell_area;
+        *b -= v;
+        self.total -= v;
+        self.deposited += v;
+        self.grid[i] = new;
+        self.observer.changed(i, at, new);
+        // a bin that got plaster back may fill cells its floor skipped
+        self.deposit_floor = self.deposit_floor.min(self.floor_for(*b));
+        new
+    }
+}
+
+/// The reference walk's visitor: every swept cell, with the model's effects (and its
+/// draws, `DRAWN`).
+pub(crate) struct EveryCell<'a, O, const DRAWN: bool> {
     pub update: Update<'a, O>,
     pub buffer: &'a mut [f64],
     /// The kept bits of the cells off the plane, cleared for each cell brought onto it
@@ -142,21 +197,21 @@ pub(crate) struct EveryCell<'a, O> {
     pub uniform_after: u64,
 }
 
-impl<O: CellObserver> EveryCell<'_, O> {
+impl<O: CellObserver, const DRAWN: bool> EveryCell<'_, O, DRAWN> {
     pub fn update_deposit_floor(&mut self) {
         let fullest = self.buffer.iter().fold(0.0f64, |m, &v| m.max(v));
         self.update.deposit_floor = self.update.floor_for(fullest);
     }
 }
 
-impl<O: CellObserver> RunVisitor for EveryCell<'_, O> {
+impl<O: CellObserver, const DRAWN: bool> RunVisitor for EveryCell<'_, O, DRAWN> {
     #[inline(always)]
     fn run(&mut self, run: &Run) {
         let bins = self.buffer.len();
         let mut idx = run.first;
         for i in 0..run.len {
             let buffer = &mut *self.buffer;
-            if self.update.cell::<true>(idx, || &mut buffer[run.bin(i, bins)]) {
+            if self.update.cell::<true, DRAWN>(idx, || &mut buffer[run.bin(i, bins)]) {
                 if let Some(bits) = &mut self.bits {
                     bits.clear(run.line, run.j0 + i);
                 }
@@ -193,7 +248,7 @@ impl<O: CellObserver> CellVisitor for OffPlane<'_, O> {
             self.held = self.buffer[b];
         }
         let held = &mut self.held;
-        self.update.cell::<false>(i, || held)
+        self.update.cell::<false, false>(i, || held)
     }
 
     fn end_steps(&mut self, count: u64) {

@@ -59,6 +59,7 @@ __all__ = [
     "load_pairs",
     "accuracy",
     "fit",
+    "spreads",
     "save_model",
     "load_model",
     "save_recording",
@@ -128,7 +129,8 @@ def _scenes(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]]) -> List
     return scenes
 
 
-_Sums = Tuple[Tuple[int, float, float, int], Tuple[int, float, float, int]]
+_Row = Tuple[int, float, float, int]
+_Sums = Tuple[_Row, _Row, _Row, Tuple[int, int]]
 
 
 def _sums(pairs: Sequence[Pair], scenes: Sequence[Scene], model: Optional[Model]) -> _Sums:
@@ -143,7 +145,7 @@ def accuracy(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]], model:
     the scene ingested from the first measurement), or one scene per pair, to pool
     pairs of several walls. Only measured cells in the work area count."""
     pairs = list(pairs)
-    swept, noise = _sums(pairs, _scenes(pairs, scene), model)
+    swept, noise, _, _ = _sums(pairs, _scenes(pairs, scene), model)
     return TableI(swept=_row(swept), noise=_row(noise))
 
 
@@ -190,8 +192,9 @@ def fit(
     least mean squared one-step error over the work area's measured cells (as
     :func:`accuracy`), found by a pattern search over the parameters of
     :data:`FIT_RANGES` from ``start`` (None: the nominal model), halving its step when
-    no move helps, with at most ``evaluations`` models scored. Deterministic; the
-    pairs are scored in parallel in the core."""
+    no move helps, with at most ``evaluations`` models scored; then its per-cell
+    randomness as the pairs show it (:func:`spreads`). Deterministic; the pairs are
+    scored in parallel in the core."""
     if isinstance(evaluations, bool) or not isinstance(evaluations, int):
         raise InvalidTypeError(f"evaluations must be an int, got {type(evaluations).__name__}")
     if not 1 <= evaluations <= 100_000:
@@ -229,7 +232,7 @@ def fit(
     def score(u: Sequence[float]) -> float:
         nonlocal count
         count += 1
-        swept, noise = _sums(pairs, scenes, to_model(u))
+        swept, noise, _, _ = _sums(pairs, scenes, to_model(u))
         return (swept[2] + noise[2]) / max(swept[0] + noise[0], 1)
 
     before = accuracy(pairs, scenes, start)
@@ -253,4 +256,41 @@ def fit(
                     break
         if not moved:
             step /= 2
+    best_model = spreads(pairs, scenes, best_model)
     return Fit(model=best_model, before=before, after=accuracy(pairs, scenes, best_model), evaluations=count)
+
+
+#: Fewer cells than this say too little to fit a spread or a share of failed fills from.
+MIN_SPREAD_CELLS = 50
+
+
+def spreads(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]], model: Model) -> Model:
+    """``model`` with the per-cell randomness ``pairs`` show (:func:`fit`'s last step;
+    the mean fit cannot see it, since the model predicts its expectation):
+
+    - ``fill_failure``: the share of the cells the model filled from 2 mm or more below
+      the plane whose measured rise was less than half their deficit, and
+      ``deposition`` such that the expected fraction that holds,
+      ``deposition·(1 − fill_failure)``, stays the mean fit's (as far as a deposition of
+      at most 1 allows);
+    - ``finish_spread``: the spread of the worked cells' measurements about the
+      prediction beyond the camera's, whose variance is half that of the unswept
+      cells' differences (two measurements).
+
+    Each is left as ``model`` has it where fewer than :data:`MIN_SPREAD_CELLS` cells
+    show it."""
+    pairs = list(pairs)
+    _, noise, worked, (fills, failed) = _sums(pairs, _scenes(pairs, scene), model)
+    kw = model.as_dict()
+    if fills >= MIN_SPREAD_CELLS:
+        holds = model.deposition * (1.0 - model.fill_failure)
+        kw["fill_failure"] = failed / fills
+        kw["deposition"] = min(holds / (1.0 - kw["fill_failure"]), 1.0) if failed < fills else 1.0
+    if worked[0] >= MIN_SPREAD_CELLS and noise[0] >= MIN_SPREAD_CELLS:
+        spread_sq = _row(worked).std ** 2 - _row(noise).std ** 2 / 2.0
+        kw["finish_spread"] = min(math.sqrt(max(spread_sq, 0.0)), MAX_FINISH_SPREAD)
+    return Model(**kw)
+
+
+#: The largest finish spread a model takes (the core's check).
+MAX_FINISH_SPREAD: float = next(f["max"] for f in _core.field_tables()["Model"] if f["name"] == "finish_spread")

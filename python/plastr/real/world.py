@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from dataclasses import dataclass
 from typing import Any, Dict, List, Mapping, Optional, Sequence
 
@@ -141,17 +142,20 @@ class WorldSpec:
 
     def closest_model(self, scene: Scene) -> Model:
         """The closest :class:`plastr.Model` to this world's effects on ``scene``:
-        ``Model(b = the world trowel's b, edge_spill, deposition = 1 − adhesion_failure,
-        residue, smear)``. Not the world: its failed adhesion is a per-cell draw, its
-        residue and smear act after the sweep, its roughness and the whole-episode effects
-        (edge failure, lift-off, burrs, camera tilt) have no model field."""
+        ``Model(b = the world trowel's b, edge_spill, fill_failure = adhesion_failure,
+        residue, smear, finish_spread = √(roughness² + burr²))``: the world's per-cell
+        draws as the model's (drawn in the planner's rollouts, expected elsewhere). Not
+        the world: its residue and smear act after the sweep, its burrs are fixed per
+        cell where the model draws them afresh, and the rest of the whole-episode effects
+        (edge failure, lift-off, camera tilt) have no model field."""
         e = self.effects
         return Model(
             b=self.trowel(scene).b,
             edge_spill=e["edge_spill"],
-            deposition=1.0 - e["adhesion_failure"],
+            fill_failure=e["adhesion_failure"],
             residue=e["residue"],
             smear=e["smear"],
+            finish_spread=math.hypot(e["roughness"], e["burr"]),
         )
 
     def replace(self, **changes: Any) -> "WorldSpec":

@@ -18,14 +18,17 @@ fn sums(e: Errors) -> Sums {
 /// Table I sums of ``pairs``, each a tuple ``(scene, before, start, goal, after,
 /// buffer)`` (``buffer`` None: empty), under ``model`` (None: Algorithm 1): for the
 /// swept cells and for the rest, each ``(cells, Σ error, Σ error², cells within ±2
-/// mm)``, errors predicted − measured in metres.
+/// mm)``, errors predicted − measured in metres; then the same over the swept cells
+/// the model worked, measured − predicted, and ``(fills, failed)``: the swept cells it
+/// filled from 2 mm or more below the plane and those of them measured to have risen
+/// by less than half their deficit (what the model's spreads are fitted from).
 #[pyfunction]
 #[pyo3(signature = (pairs, model = None))]
 pub fn table_i(
     py: Python<'_>,
     pairs: &Bound<'_, PyAny>,
     #[pyo3(from_py_with = sim::model)] model: Option<PyRef<'_, PyModel>>,
-) -> PyResult<(Sums, Sums)> {
+) -> PyResult<(Sums, Sums, Sums, (u64, u64))> {
     let model = model.map_or_else(Model::default, |m| m.inner);
     type Held<'py> = (
         PyRef<'py, PyScene>,
@@ -65,5 +68,5 @@ pub fn table_i(
         })
         .collect();
     let t = py.detach(|| calibration::table_i(&core, &model))?;
-    Ok((sums(t.swept), sums(t.noise)))
+    Ok((sums(t.swept), sums(t.noise), sums(t.worked), (t.fills, t.failed)))
 }

@@ -434,9 +434,12 @@ fn a_models_sweeps_undo_exactly() {
         deposition: 0.8,
         residue: 0.2,
         smear: 0.3,
+        fill_failure: 0.3,
+        finish_spread: 0.001,
     };
     let scene = scenario_scene(2);
     let mut sim = Simulator::with_model(&scene, scene.map.resolution(), model).unwrap();
+    sim.set_draws(Some(11)); // the draws of a rollout: undone like every other change
     sim.sweep([0.2, 0.2], [0.9, 0.7]).unwrap();
     let (before, cp) = (sim.clone(), sim.checkpoint());
     let mut log = Log::mirroring(sim.map().data());
@@ -612,6 +615,7 @@ mod props {
             nu in -1e-5f64..1e-4,
             sweeps in proptest::collection::vec((-0.5f64..1.0, -0.5f64..1.0, -0.5f64..1.0, -0.5f64..1.0), 1..12),
             capacity in 0.1f64..4.0, edge_spill in 0.0f64..1.0, deposition in 0.0f64..1.0, nominal in any::<bool>(),
+            fill_failure in 0.0f64..1.0, finish_spread in 0.0f64..0.01, draws in proptest::option::of(any::<u64>()),
         ) {
             let mut rng = Rng::new(seed);
             let data: Vec<f64> = (0..rows * cols).map(|_| rng.range(-0.005, 0.04)).collect();
@@ -622,9 +626,13 @@ mod props {
             let model = if nominal {
                 Model::default()
             } else {
-                Model { b: Some(b * 1.5), capacity, edge_spill, deposition, residue: deposition / 3.0, smear: capacity / 8.0 }
+                Model {
+                    b: Some(b * 1.5), capacity, edge_spill, deposition, residue: deposition / 3.0, smear: capacity / 8.0,
+                    fill_failure, finish_spread,
+                }
             };
             let mut sim = Simulator::with_model(&scene, res, model).unwrap();
+            sim.set_draws(draws);
             let l0 = sim.ledger();
             // the volumes in play: the plaster, and what filling or cutting to the plane moves
             let plane = sim.target_height().abs() * (rows * cols) as f64;
@@ -778,4 +786,81 @@ fn a_new_state_pays_for_its_bits_when_it_is_set_not_at_the_first_sweep() {
         assert_eq!((x.scraped, x.deposited), (y.scraped, y.deposited));
     }
     assert_eq!(other.map().data(), reference.map().data());
+}
+
+#[test]
+fn a_models_draws_fail_whole_fills_and_spread_the_finish_and_average_to_its_expectation() {
+    let scene = scenario_scene(3);
+    let model = Model {
+        fill_failure: 0.4,
+        finish_spread: 0.0008,
+        ..Model::default()
+    };
+    let sweeps = [
+        ([0.2, 0.3], [1.1, 0.35]),
+        ([1.1, 0.5], [0.2, 0.45]),
+        ([0.3, 0.6], [1.0, 0.2]),
+    ];
+    let run = |key: Option<u64>| {
+        let mut sim = Simulator::with_model(&scene, scene.map.resolution(), model).unwrap();
+        sim.set_draws(key);
+        let r: Vec<SweepResult> = sweeps.iter().map(|&(a, b)| sim.sweep(a, b).unwrap()).collect();
+        (sim, r)
+    };
+    // without draws: the expectation, a deposition of 0.6 on every fill, no spread
+    let (mean, mr) = run(None);
+    let (expected, er) = {
+        let m = Model {
+            deposition: 0.6,
+            ..Model::default()
+        };
+        let mut sim = Simulator::with_model(&scene, scene.map.resolution(), m).unwrap();
+        let r: Vec<SweepResult> = sweeps.iter().map(|&(a, b)| sim.sweep(a, b).unwrap()).collect();
+        (sim, r)
+    };
+    assert_eq!(mr, er);
+    assert_eq!(mean.map(), expected.map());
+    // with draws: the same key gives the same sweeps, another key others
+    let (a, ra) = run(Some(1));
+    let (a2, ra2) = run(Some(1));
+    assert_eq!((a.map(), &ra), (a2.map(), &ra2));
+    let (b, _) = run(Some(2));
+    assert_ne!(a.map(), b.map());
+    // a failed fill falls off whole: each cell the first sweep filled either reached
+    // the plane (then spread around it) or stayed as it was
+    let mut first = Simulator::with_model(&scene, scene.map.resolution(), model).unwrap();
+    first.set_draws(Some(1));
+    let before = first.map().clone();
+    let r = first.sweep(sweeps[0].0, sweeps[0].1).unwrap();
+    let h = first.target_height();
+    let (mut failed, mut held) = (0, 0);
+    for (e0, e1) in before.data().iter().zip(first.map().data()) {
+        if *e0 < h && e1 != e0 {
+            held += 1;
+            assert!((e1 - h).abs() < 0.006, "a fill ends near the plane: {e0} -> {e1}");
+        } else if *e0 < h {
+            failed += 1;
+        }
+    }
+    assert!(held > 50 && failed > 0 && r.fell_off > 0.0, "{held} {failed} {r:?}");
+    // over many keys the fall-off averages to the expectation's (the same fills paid)
+    let keys = 64;
+    let fell: f64 = (0..keys)
+        .map(|k| {
+            let mut sim = Simulator::with_model(&scene, scene.map.resolution(), model).unwrap();
+            sim.set_draws(Some(100 + k));
+            sim.sweep(sweeps[0].0, sweeps[0].1).unwrap().fell_off
+        })
+        .sum::<f64>()
+        / keys as f64;
+    let expect = mr[0].fell_off;
+    assert!((fell - expect).abs() < 0.15 * expect, "{fell} against {expect}");
+    // a model without randomness ignores draws, bit for bit
+    let mut plain = Simulator::new(&scene);
+    let mut keyed = Simulator::new(&scene);
+    keyed.set_draws(Some(5));
+    for &(a, b) in &sweeps {
+        assert_eq!(plain.sweep(a, b).unwrap(), keyed.sweep(a, b).unwrap());
+    }
+    assert_eq!(plain.map(), keyed.map());
 }
