@@ -2,7 +2,8 @@
 
 Runs each planner on the first COUNT walls of a suite in the world of a surface,
 20 actions, once per loop setting and planner's model (``nominal``: Algorithm 1;
-``closest``: the closest ``Model`` to the world's effects), and prints completed area,
+``closest``: the closest ``Model`` to the world's effects; ``closest-mean``: its
+expectation, no per-cell draws), and prints completed area,
 RMSE, trowel distance, V_norm, the actions the stop rule left used, the planning time
 per action (2 threads here) and the camera-measured completed area (the paper's
 measure on its real wall). World seeds are 200 + wall, planner seeds the wall index.
@@ -30,6 +31,7 @@ def main() -> None:
     p.add_argument("--surface", default="vertical")
     p.add_argument("--models", default="nominal", help="the planner's models: nominal, closest")
     p.add_argument("--stop-gain", type=float, default=None, help="Loop.stop_gain (default: the Loop's)")
+    p.add_argument("--draws", default=None, help="plastr's draws per candidate, comma-separated (default: its own)")
     a = p.parse_args()
     spec = plastr.WorldSpec(a.surface)
     for name in a.planners.split(","):
@@ -37,13 +39,22 @@ def main() -> None:
             loop = plastr.Loop.of(parts)
             if a.stop_gain is not None:
                 loop = loop.replace(stop_gain=a.stop_gain)
-            for model in a.models.split(","):
+            for model, draws in [(m, d) for m in a.models.split(",") for d in (a.draws or "").split(",")]:
                 rows, plan, t = [], 0.0, time.perf_counter()
                 for i in range(a.count):
                     scene = plastr.scenarios.builtin(i, a.suite)
                     world = spec.world(scene, seed=200 + i)
-                    planner = plastr.planner(name, seed=i)  # the seed goes where it is taken
-                    m_ = {"nominal": None, "closest": spec.closest_model(scene)}[model]
+                    extra = {"draws": int(draws)} if draws else {}
+                    planner = plastr.planner(name, seed=i, **extra)  # the seed goes where it is taken
+                    closest = spec.closest_model(scene)
+                    # closest-mean: the same model as its expectation (0.3.0's closest model
+                    # before the random one: failed fills as a deposition, no spread)
+                    mean = {"deposition": 1.0 - closest.fill_failure, "fill_failure": 0.0, "finish_spread": 0.0}
+                    m_ = {
+                        "nominal": None,
+                        "closest": closest,
+                        "closest-mean": plastr.Model(**{**closest.as_dict(), **mean}),
+                    }[model]
                     ep = plastr.run_closed_loop(scene, planner, actions=20, world=world, loop=loop, model=m_)
                     m, seen = world.metrics(), ep.measured_metrics[-1]
                     rows.append(
@@ -52,7 +63,8 @@ def main() -> None:
                     plan += ep.plan_seconds
                 r = np.array(rows)
                 print(
-                    f"{name:14s} {loop.parts:36s} {model:8s} completed {r[:, 0].mean():.3f} ± {r[:, 0].std():.3f}  "
+                    f"{name:14s} {loop.parts:36s} {model:8s} {'draws ' + draws if draws else ''} "
+                    f"completed {r[:, 0].mean():.3f} ± {r[:, 0].std():.3f}  "
                     f"RMSE {r[:, 1].mean() * 1e3:.2f} mm  distance {r[:, 2].mean():5.2f} m  "
                     f"V_norm {r[:, 3].mean():.3f}  "
                     f"actions {r[:, 4].mean():4.1f}  plan {plan / max(r[:, 4].sum(), 1):.2f} s/action  "

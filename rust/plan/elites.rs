@@ -187,7 +187,7 @@ crate::fields! {
         /// mean; every candidate of one plan is rolled out under the same draws
         /// (common random numbers), so they differ by the plan, not the luck. Under a
         /// model without randomness one rollout, as ever.
-        draws: usize = 4, Check::Count { min: 1, max: MAX_DRAWS };
+        draws: usize = 2, Check::Count { min: 1, max: MAX_DRAWS };
         /// The planner's random stream.
         seed: u64 = 0, Check::Any;
     }
