@@ -85,6 +85,11 @@ def test_online_calibration_moves_the_model_and_is_deterministic():
     assert [m.as_dict() for m in a.metrics] == [m.as_dict() for m in b.metrics]
     fixed = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=5, loop=Loop(calibrate=False, stop=False))
     assert fixed.simulator.model.is_nominal
+    # the refit keeps the start's per-cell spreads unless told to read them off too
+    assert not a.simulator.model.is_random and not Loop().calibration_spreads
+    spread = loop.replace(calibration_spreads=True)
+    c = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=5, loop=spread)
+    assert c.simulator.model.is_random and c.simulator.model.finish_spread > 0.0
 
 
 def test_the_real_world_experiment_records_its_loop(tmp_path):

@@ -44,6 +44,11 @@ crate::fields! {
         calibration_evaluations: usize = 24, Check::Count { min: 1, max: MAX_CALIBRATION };
         /// Pairs needed before the first refit (fewer let a fit explain one sweep's noise).
         calibration_min_pairs: usize = 6, Check::Count { min: 1, max: MAX_CALIBRATION };
+        /// The refit reads the model's per-cell spreads (failed fills, the finish) off
+        /// its window too, not only the means; off by default: on 13 vertical paper
+        /// walls a nominal start so refitted stopped 3 actions sooner and completed
+        /// 0.027 less (docs/results.md), and a window of 12 sweeps holds few fills.
+        calibration_spreads: bool = false, Check::Any;
         /// The stop rule's threshold: predicted gain per swept cell, in units of
         /// `camera_sigma`.
         stop_gain: f64 = 0.25, Check::Within { min: 0.0, max: 100.0 };

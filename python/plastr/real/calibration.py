@@ -187,14 +187,15 @@ def fit(
     scene: Union[Scene, Sequence[Scene]],
     start: Optional[Model] = None,
     evaluations: int = 200,
+    fit_spreads: bool = True,
 ) -> Fit:
     """The :class:`plastr.Model` under which the simulator predicts ``pairs`` best: the
     least mean squared one-step error over the work area's measured cells (as
     :func:`accuracy`), found by a pattern search over the parameters of
     :data:`FIT_RANGES` from ``start`` (None: the nominal model), halving its step when
-    no move helps, with at most ``evaluations`` models scored; then its per-cell
-    randomness as the pairs show it (:func:`spreads`). Deterministic; the pairs are
-    scored in parallel in the core."""
+    no move helps, with at most ``evaluations`` models scored; then, with ``fit_spreads``,
+    its per-cell randomness as the pairs show it (:func:`spreads`; without, the start's
+    stays). Deterministic; the pairs are scored in parallel in the core."""
     if isinstance(evaluations, bool) or not isinstance(evaluations, int):
         raise InvalidTypeError(f"evaluations must be an int, got {type(evaluations).__name__}")
     if not 1 <= evaluations <= 100_000:
@@ -256,7 +257,8 @@ def fit(
                     break
         if not moved:
             step /= 2
-    best_model = spreads(pairs, scenes, best_model)
+    if fit_spreads:
+        best_model = spreads(pairs, scenes, best_model)
     return Fit(model=best_model, before=before, after=accuracy(pairs, scenes, best_model), evaluations=count)
 
 

@@ -249,7 +249,11 @@ class Belief:
         del self.pairs[: -self.loop.calibration_window]  # only the window is ever fitted
         if len(self.pairs) >= self.loop.calibration_min_pairs:
             fit = calibration.fit(
-                self.pairs, self.planned_on, start=self.sim.model, evaluations=self.loop.calibration_evaluations
+                self.pairs,
+                self.planned_on,
+                start=self.sim.model,
+                evaluations=self.loop.calibration_evaluations,
+                fit_spreads=self.loop.calibration_spreads,
             )
             self.sim.model = fit.model
         return pair
