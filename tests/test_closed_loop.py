@@ -197,6 +197,9 @@ def test_the_loop_reads_the_trowels_load_off_the_measured_maps():
     r = sim.sweep((0.3, 0.3), (0.9, 0.3))
     with pytest.raises(plastr.InvalidTypeError, match="held"):
         plastr._core.measured_buffer(sim, r, SCENE.elevation_map, SCENE.elevation_map, SCENE.elevation_map, "x")
+    other = plastr.scenarios.builtin(0, "paper").elevation_map
+    with pytest.raises(plastr.sensing.SensingError, match="the map after .* is not on the simulator.s grid"):
+        plastr._core.measured_buffer(sim, r, SCENE.elevation_map, SCENE.elevation_map, other, 0.0)
     with pytest.raises(plastr.InvalidTypeError, match="result must be a plastr.SweepResult"):
         plastr._core.measured_buffer(sim, None, SCENE.elevation_map, SCENE.elevation_map, SCENE.elevation_map, 0.0)
 

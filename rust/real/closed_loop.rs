@@ -107,15 +107,12 @@ pub fn measured_buffer(
     held: f64,
 ) -> Result<Vec<f64>> {
     let g = *sim.map().geometry();
-    for (name, m) in [
-        ("planned on", planned),
-        ("measured before", before),
-        ("measured after", after),
-    ] {
-        if *m.geometry() != g {
+    for (name, m) in [("planned", planned), ("before", before), ("after", after)] {
+        let o = m.geometry();
+        if *o != g {
             return Err(Error::Sensing(format!(
-                "the map {name} the sweep is not on the simulator's grid ({} x {} at {} m)",
-                g.rows, g.cols, g.resolution
+                "the map {name} ({} x {} at {} m) is not on the simulator's grid ({} x {} at {} m)",
+                o.rows, o.cols, o.resolution, g.rows, g.cols, g.resolution
             )));
         }
     }

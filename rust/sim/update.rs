@@ -87,7 +87,7 @@ impl<O: CellObserver> Update<'_, O> {
         let mut draw = DRAWN.then(|| Rng::keyed(&[self.draw_key, i as u64]));
         if e > h {
             // the blade may ride over part of the excess (the model's residue)
-            let new = if EVERY && self.residue > 0.0 {
+            let mut new = if EVERY && self.residue > 0.0 {
                 h + self.residue * (e - h)
             } else {
                 h
@@ -101,7 +101,7 @@ impl<O: CellObserver> Update<'_, O> {
                 *b += v;
                 self.total += v;
                 if let Some(rng) = draw.as_mut() {
-                    self.finish(i, new, b, rng);
+                    new = self.finish(i, new, b, rng);
                 }
                 if EVERY {
                     self.deposit_floor = self.deposit_floor.min(self.floor_for(*b));
