@@ -1,5 +1,6 @@
 """The closed loop of the paper: sense the wall, ingest the measurement, plan on the
-measured map (the trowel buffer is the model's own prediction, it cannot be measured),
+measured map (the trowel buffer cannot be measured: the paper's loop plans with the
+model's prediction of it, ``Loop.buffer`` with what the maps say came off the wall),
 execute in the world, sense again.
 
 :func:`run_closed_loop` runs it against the simulated real world
@@ -70,6 +71,10 @@ class Loop(_core.Loop):
       camera's noise (``Elites(finish_tolerance=..., finish_sigma=...)``), so it spends
       no sweeps polishing cells that are finished (:func:`finishing`). The
       paper's PI² and the baselines plan as the paper does.
+    - ``buffer``: the trowel's load planned with after each sweep is read off the
+      measured maps (:func:`plastr._core.measured_buffer`: what came off the wall, less
+      the predicted fill that did not arrive), not the model's open-loop prediction;
+      :attr:`Belief.loads` keeps both.
     """
 
     __slots__ = ()
