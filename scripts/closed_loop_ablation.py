@@ -3,7 +3,8 @@
 Runs each planner on the first COUNT walls of a suite in the world of a surface,
 20 actions, once per loop setting and planner's model (``nominal``: Algorithm 1;
 ``closest``: the closest ``Model`` to the world's effects; ``closest-mean``: its
-expectation, no per-cell draws), and prints completed area,
+expectation, no per-cell draws; ``closest-fills``, ``closest-spread``: one of its draws
+alone), and prints completed area,
 RMSE, trowel distance, V_norm, the actions the stop rule left used, the planning time
 per action (2 threads here) and the camera-measured completed area (the paper's
 measure on its real wall). World seeds are 200 + wall, planner seeds the wall index.
@@ -50,10 +51,16 @@ def main() -> None:
                     # closest-mean: the same model as its expectation (0.3.0's closest model
                     # before the random one: failed fills as a deposition, no spread)
                     mean = {"deposition": 1.0 - closest.fill_failure, "fill_failure": 0.0, "finish_spread": 0.0}
+                    # closest-fills / closest-spread: one of its two draws alone, the other as
+                    # its expectation
+                    fills = {"finish_spread": 0.0}
+                    spread = {"deposition": 1.0 - closest.fill_failure, "fill_failure": 0.0}
                     m_ = {
                         "nominal": None,
                         "closest": closest,
                         "closest-mean": plastr.Model(**{**closest.as_dict(), **mean}),
+                        "closest-fills": plastr.Model(**{**closest.as_dict(), **fills}),
+                        "closest-spread": plastr.Model(**{**closest.as_dict(), **spread}),
                     }[model]
                     ep = plastr.run_closed_loop(scene, planner, actions=20, world=world, loop=loop, model=m_)
                     m, seen = world.metrics(), ep.measured_metrics[-1]
