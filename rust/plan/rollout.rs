@@ -126,9 +126,7 @@ impl<'m> Watch<'m> {
             phi: 0.0,
         }
     }
-}
 
-impl Watch<'_> {
     /// The sums back to none, for the next rollout from the same state.
     fn reset(&mut self) {
         self.wall_volume = 0.0;

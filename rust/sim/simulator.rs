@@ -693,26 +693,11 @@ impl Simulator {
             cells.update
         } else {
             let bits = (keep && !self.active.is_stale()).then(|| self.active.lines_mut(raster.columns()));
+            let (buffer, uniform_after) = (&mut self.buffer, self.uniform_after);
             if drawn.is_some() {
-                let mut cells = EveryCell::<_, true> {
-                    update,
-                    buffer: &mut self.buffer,
-                    bits,
-                    uniform_after: self.uniform_after,
-                };
-                cells.update_deposit_floor();
-                raster.walk(&mut cells);
-                cells.update
+                EveryCell::<_, true>::walk(update, buffer, bits, uniform_after, raster)
             } else {
-                let mut cells = EveryCell::<_, false> {
-                    update,
-                    buffer: &mut self.buffer,
-                    bits,
-                    uniform_after: self.uniform_after,
-                };
-                cells.update_deposit_floor();
-                raster.walk(&mut cells);
-                cells.update
+                EveryCell::<_, false>::walk(update, buffer, bits, uniform_after, raster)
             }
         };
         (done.scraped, done.deposited, done.spilled, done.fell_off)

@@ -13,7 +13,7 @@
 use crate::rng::Rng;
 use crate::sim::active::LinesMut;
 use crate::sim::observer::CellObserver;
-use crate::sim::raster::{CellVisitor, Run, RunVisitor};
+use crate::sim::raster::{CellVisitor, Raster, Run, RunVisitor};
 
 /// The deposit floor errs low by 1 nm, so round-off in it never skips a cell that the
 /// exact test would fill.
@@ -84,7 +84,9 @@ impl<O: CellObserver> Update<'_, O> {
     ) -> bool {
         let (h, area) = (self.h, self.cell_area);
         let e = self.grid[i];
-        let mut draw = DRAWN.then(|| Rng::keyed(&[self.draw_key, i as u64]));
+        // the cell's draws, made only where the update uses them (a fill, a scrape
+        // into a bin): most swept cells are at the plane or too low to fill
+        let cell_draws = |key: u64| Rng::keyed(&[key, i as u64]);
         if e > h {
             // the blade may ride over part of the excess (the model's residue)
             let mut new = if EVERY && self.residue > 0.0 {
@@ -100,8 +102,8 @@ impl<O: CellObserver> Update<'_, O> {
                 let b = bin();
                 *b += v;
                 self.total += v;
-                if let Some(rng) = draw.as_mut() {
-                    new = self.finish(i, new, b, rng);
+                if DRAWN {
+                    new = self.finish(i, new, b, &mut cell_draws(self.draw_key));
                 }
                 if EVERY {
                     self.deposit_floor = self.deposit_floor.min(self.floor_for(*b));
@@ -121,6 +123,7 @@ impl<O: CellObserver> Update<'_, O> {
         if *b >= self.tau_dep + need {
             *b -= need;
             self.total -= need;
+            let mut draw = DRAWN.then(|| cell_draws(self.draw_key));
             let failed = draw.as_mut().is_some_and(|rng| rng.uniform() < self.fill_failure);
             let holds = if failed { 0.0 } else { self.deposition };
             if EVERY && holds < 1.0 {
@@ -160,9 +163,7 @@ impl<O: CellObserver> Update<'_, O> {
             false
         }
     }
-}
 
-impl<O: CellObserver> Update<'_, O> {
     /// A worked cell at `at` ends `finish_spread`·N(0, 1) off it, from or to bin `b`
     /// (see [`Update::cell`]); returns its elevation.
     #[inline(always)]
@@ -197,7 +198,27 @@ pub(crate) struct EveryCell<'a, O, const DRAWN: bool> {
     pub uniform_after: u64,
 }
 
-impl<O: CellObserver, const DRAWN: bool> EveryCell<'_, O, DRAWN> {
+impl<'a, O: CellObserver, const DRAWN: bool> EveryCell<'a, O, DRAWN> {
+    /// `update` over every cell of `raster`'s sweep (the reference walk); returns it,
+    /// its sums added up.
+    pub fn walk(
+        update: Update<'a, O>,
+        buffer: &'a mut [f64],
+        bits: Option<LinesMut<'a>>,
+        uniform_after: u64,
+        raster: &mut Raster<'_>,
+    ) -> Update<'a, O> {
+        let mut cells = Self {
+            update,
+            buffer,
+            bits,
+            uniform_after,
+        };
+        cells.update_deposit_floor();
+        raster.walk(&mut cells);
+        cells.update
+    }
+
     pub fn update_deposit_floor(&mut self) {
         let fullest = self.buffer.iter().fold(0.0f64, |m, &v| m.max(v));
         self.update.deposit_floor = self.update.floor_for(fullest);
