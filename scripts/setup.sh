@@ -31,7 +31,10 @@ PY
     # wheel for plastr ...") show that it is under way rather than hung.
     .venv/bin/python -m pip wheel --disable-pip-version-check --no-deps --wheel-dir "$wheels" .
     wait "$requirements_installed"
-    .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps "$wheels"/plastr-*.whl
+    # --force-reinstall: a .venv set up before holds a plastr of the same version, which
+    # pip would take for this one (with --no-deps only plastr is reinstalled)
+    .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps --force-reinstall \
+        "$wheels"/plastr-*.whl
     .venv/bin/python -m pip check
 else
     .venv/bin/python -m pip install --disable-pip-version-check ".${extras:+[$extras]}"
