@@ -527,18 +527,63 @@ pub fn points_to_elevation(
 }
 
 /// Height of `map` at (x, y): bilinear between cell centres, edges extended.
+#[inline]
 fn height(map: &ElevationMap, x: f64, y: f64) -> f64 {
     let g = map.geometry();
     let rho = map.resolution();
     let [ox, oy] = map.origin();
     let fx = ((x - ox) / rho - 0.5).clamp(0.0, (g.cols - 1) as f64);
     let fy = ((y - oy) / rho - 0.5).clamp(0.0, (g.rows - 1) as f64);
-    let (c0, r0) = (fx.floor() as usize, fy.floor() as usize);
+    // fx, fy ≥ 0: the cast is floor, without floor's libm call (the baseline x86-64
+    // has no rounding instruction), which took a tenth of a frame's rendering
+    let (c0, r0) = (fx as usize, fy as usize);
     let (c1, r1) = ((c0 + 1).min(g.cols - 1), (r0 + 1).min(g.rows - 1));
     let (tx, ty) = (fx - c0 as f64, fy - r0 as f64);
     let d = map.data();
     let at = |r: usize, c: usize| d[r * g.cols + c];
     (1.0 - ty) * ((1.0 - tx) * at(r0, c0) + tx * at(r0, c1)) + ty * ((1.0 - tx) * at(r1, c0) + tx * at(r1, c1))
+}
+
+/// Where `f` crosses zero in [a, b] (f(a) = fa > 0 ≥ fb = f(b)), to 10 nm along the
+/// ray (far below any depth camera's resolution): regula falsi with the Illinois
+/// rule, which halves the value kept at an end that stays, so both ends close in
+/// (a few evaluations where bisection took twenty), a bisection step wherever the
+/// secant would not land strictly inside.
+fn crossing(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64, mut fb: f64) -> f64 {
+    const TOLERANCE: f64 = 1e-8;
+    let mut kept = 0i8; // +1: a was kept last step, -1: b
+    for _ in 0..100 {
+        if b - a <= TOLERANCE {
+            break;
+        }
+        let mut m = b - fb * (b - a) / (fb - fa);
+        if !(m > a && m < b) {
+            m = 0.5 * (a + b);
+        }
+        let fm = f(m);
+        if fm == 0.0 {
+            return m;
+        }
+        if fm > 0.0 {
+            (a, fa) = (m, fm);
+            if kept == -1 {
+                fb *= 0.5;
+            }
+            kept = -1;
+        } else {
+            (b, fb) = (m, fm);
+            if kept == 1 {
+                fa *= 0.5;
+            }
+            kept = 1;
+        }
+        // a secant step that lands within the tolerance of the root ends it: the
+        // bracket's far end may stay put, but the root is within |f(m)| / |f'|
+        if fm.abs() < 1e-13 {
+            return m;
+        }
+    }
+    0.5 * (a + b)
 }
 
 /// Half-cell steps a ray may take over the map before it counts as grazing.
@@ -597,22 +642,13 @@ pub fn render_depth(
                 let b = (a + dt).min(t1);
                 let fb = f(b);
                 if fb <= 0.0 {
-                    hit = Some((a, b, fa));
+                    hit = Some((a, b, fa, fb));
                     break;
                 }
                 (a, fa) = (b, fb);
             }
-            let Some((mut a, mut b, _)) = hit else { return f64::NAN };
-            while b - a > 1e-8 {
-                // 10 nm along the ray: far below any depth camera's resolution
-                let m = 0.5 * (a + b);
-                if f(m) > 0.0 {
-                    a = m;
-                } else {
-                    b = m;
-                }
-            }
-            let t = 0.5 * (a + b);
+            let Some((a, b, fa, fb)) = hit else { return f64::NAN };
+            let t = crossing(f, a, b, fa, fb);
             let mut rng = Rng::keyed(&[noise.seed, i as u64]);
             // incidence: the ray against the surface normal (from the height gradient)
             let (px, py) = (o.x + t * d.x, o.y + t * d.y);
