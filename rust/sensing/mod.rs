@@ -586,6 +586,59 @@ fn crossing(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64, mut fb:
     0.5 * (a + b)
 }
 
+/// The range of a map's heights over square tiles of cells, each tile's with the row
+/// and column after it (the cells bilinear [`height`] reads there): it bounds where on
+/// its way over the map a ray can meet the surface, so the march starts near the
+/// crossing instead of at the map's highest pile.
+struct Tiles {
+    cols: usize,
+    rows: usize,
+    range: Vec<(f64, f64)>,
+}
+
+impl Tiles {
+    /// Cells per tile side: small enough to bound a ray's stretch tightly, large
+    /// enough that a ray's stretch crosses few tiles.
+    const SIDE: usize = 8;
+
+    fn new(map: &ElevationMap) -> Self {
+        let g = map.geometry();
+        let d = map.data();
+        let (rows, cols) = (g.rows.div_ceil(Self::SIDE), g.cols.div_ceil(Self::SIDE));
+        let mut range = vec![(f64::INFINITY, f64::NEG_INFINITY); rows * cols];
+        for (tr, row) in range.chunks_mut(cols).enumerate() {
+            for (tc, t) in row.iter_mut().enumerate() {
+                for r in tr * Self::SIDE..((tr + 1) * Self::SIDE + 1).min(g.rows) {
+                    for &v in &d[r * g.cols + tc * Self::SIDE..((tc + 1) * Self::SIDE + 1).min(g.cols) + r * g.cols] {
+                        *t = (t.0.min(v), t.1.max(v));
+                    }
+                }
+            }
+        }
+        Self { cols, rows, range }
+    }
+
+    /// The lowest and highest height [`height`] gives anywhere in x0..=x1, y0..=y1.
+    fn over(&self, map: &ElevationMap, [x0, y0, x1, y1]: [f64; 4]) -> (f64, f64) {
+        let g = map.geometry();
+        let rho = map.resolution();
+        let [ox, oy] = map.origin();
+        // the tile of each end's floor cell, as height() finds it
+        let tile = |v: f64, o: f64, n: usize, tiles: usize| {
+            ((((v - o) / rho - 0.5).clamp(0.0, (n - 1) as f64) as usize) / Self::SIDE).min(tiles - 1)
+        };
+        let (c0, c1) = (tile(x0, ox, g.cols, self.cols), tile(x1, ox, g.cols, self.cols));
+        let (r0, r1) = (tile(y0, oy, g.rows, self.rows), tile(y1, oy, g.rows, self.rows));
+        let mut out = (f64::INFINITY, f64::NEG_INFINITY);
+        for r in r0..=r1 {
+            for &(lo, hi) in &self.range[r * self.cols + c0..=r * self.cols + c1] {
+                out = (out.0.min(lo), out.1.max(hi));
+            }
+        }
+        out
+    }
+}
+
 /// Half-cell steps a ray may take over the map before it counts as grazing.
 const MAX_MARCH_STEPS: f64 = 1e5;
 
@@ -607,6 +660,7 @@ pub fn render_depth(
     let o = surface_from_camera.translation.vector;
     let rho = map.resolution();
     let [ex0, ey0, ex1, ey1] = map.geometry().extent();
+    let tiles = Tiles::new(map);
     Ok(rays
         .par_iter()
         .enumerate()
@@ -635,6 +689,14 @@ pub fn render_depth(
             let dt = (0.5 * rho / d.xy().norm().max(1e-12)).min(t1 - t0).max(1e-9);
             if (t1 - t0) / dt > MAX_MARCH_STEPS {
                 return f64::NAN; // a grazing ray: no depth camera measures these either
+            }
+            // the stretch of the ray over the heights beneath it, twice: each pass
+            // narrows the stretch, and with it the tiles it crosses
+            for _ in 0..2 {
+                let (xa, ya, xb, yb) = (o.x + t0 * d.x, o.y + t0 * d.y, o.x + t1 * d.x, o.y + t1 * d.y);
+                let (lo, hi) = tiles.over(map, [xa.min(xb), ya.min(yb), xa.max(xb), ya.max(yb)]);
+                t0 = t0.max((o.z - hi - 1e-6) / -d.z);
+                t1 = t1.min((o.z - lo + 1e-6) / -d.z);
             }
             let (mut a, mut fa) = (t0, f(t0));
             let mut hit = None;

@@ -53,6 +53,7 @@ import os
 import queue
 import re
 import time
+import zipfile
 from pathlib import Path
 from typing import Any, List, Optional, Sequence, Tuple, Union
 
@@ -504,8 +505,12 @@ def record_frames(folder: PathLike, index: int, frames: Sequence[npt.ArrayLike],
             raise InvalidValueError(f"{dir_} holds captures of another camera ({held!r}), not of {camera!r}")
     else:
         atomic_write(dir_ / _CAMERA_FILE, (json.dumps(camera.to_json(), indent=1) + "\n").encode())
+    # np.savez_compressed's format, at zlib's fastest level: a Kinect frame in 7 ms
+    # instead of 44 ms (level 6), 24 % larger; the arm waits on every capture
     buffer = io.BytesIO()
-    np.savez_compressed(buffer, depth=np.stack(images))
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as z:
+        with z.open("depth.npy", "w", force_zip64=True) as f:
+            np.lib.format.write_array(f, np.stack(images), allow_pickle=False)
     path = dir_ / f"frames-{int(index):05d}.npz"
     atomic_write(path, buffer.getvalue())
     return path
