@@ -13,6 +13,7 @@ mod error;
 pub mod fields;
 pub mod plan;
 pub mod real;
+mod recent;
 mod rng;
 pub mod robot;
 pub mod scenario;

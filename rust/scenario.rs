@@ -8,8 +8,11 @@
 //! Everything is drawn from [`crate::rng::Rng`] streams keyed by the seed, so a seed
 //! (and each built-in wall) is the same map on every machine and release.
 
+use std::sync::Mutex;
+
 use crate::error::{positive, within, Error, Result};
 use crate::fields::Check;
+use crate::recent::Recent;
 use crate::rng::Rng;
 use crate::sim::grid::{ElevationMap, Geometry};
 
@@ -151,12 +154,17 @@ pub fn generate(spec: &ScenarioSpec, seed: u64) -> Result<Scenario> {
 }
 
 /// Built-in wall `index` of `suite` (0 ≤ index < 52): the same map on every machine.
+/// The walls made last are kept: an experiment loads its wall for every job, a study
+/// for every row.
 pub fn builtin(suite: Suite, index: usize) -> Result<Scenario> {
+    /// How many walls are kept (a paper wall is 0.5 MB, a margin wall 1 MB).
+    const KEPT: usize = 16;
+    static MADE: Mutex<Recent<(Suite, usize), Scenario>> = Mutex::new(Recent::new(KEPT));
     let seed = suite.seed(index)?;
-    match suite {
+    Recent::get(&MADE, (suite, index), || match suite {
         Suite::Margin => generate(&ScenarioSpec::default(), seed),
         Suite::Paper => generate_family(&Family::default(), PAPER_WIDTH, PAPER_HEIGHT, PAPER_RESOLUTION, seed),
-    }
+    })
 }
 
 // ------------------------------------------------------------------ the suites

@@ -20,6 +20,7 @@ use rayon::prelude::*;
 
 use crate::error::{finite, within};
 use crate::error::{Error, Result};
+use crate::recent::Recent;
 use crate::rng::Rng;
 use crate::sim::grid::{ElevationMap, Geometry};
 
@@ -275,8 +276,7 @@ impl CameraModel {
     pub fn rays(&self) -> Arc<Vec<[f64; 2]>> {
         /// How many cameras' rays are kept (a few MB each).
         const KEPT: usize = 4;
-        type Kept = Vec<(Vec<u64>, Arc<Vec<[f64; 2]>>)>;
-        static RAYS: Mutex<Kept> = Mutex::new(Vec::new());
+        static RAYS: Mutex<Recent<Vec<u64>, Arc<Vec<[f64; 2]>>>> = Mutex::new(Recent::new(KEPT));
         // the camera to the bit (0.0 and -0.0 are two cameras here)
         let key: Vec<u64> = [self.fx, self.fy, self.cx, self.cy, self.metric_radius]
             .iter()
@@ -285,32 +285,15 @@ impl CameraModel {
             .map(|v| v.to_bits())
             .chain([self.width as u64, self.height as u64, self.lens as u64])
             .collect();
-        let lookup = |kept: &mut Kept| {
-            let i = kept.iter().position(|(k, _)| *k == key)?;
-            let hit = kept.remove(i);
-            let rays = Arc::clone(&hit.1);
-            kept.push(hit); // the last used last
-            Some(rays)
-        };
-        // a poisoned lock only means another thread panicked while holding it: the
-        // list itself is whole (every change to it is one push or remove)
-        if let Some(rays) = lookup(&mut RAYS.lock().unwrap_or_else(|e| e.into_inner())) {
-            return rays;
-        }
-        let rays: Arc<Vec<[f64; 2]>> = Arc::new(
-            (0..self.height)
-                .into_par_iter()
-                .flat_map_iter(|v| (0..self.width).map(move |u| self.ray(u as f64, v as f64)))
-                .collect(),
-        );
-        let mut kept = RAYS.lock().unwrap_or_else(|e| e.into_inner());
-        if lookup(&mut kept).is_none() {
-            if kept.len() == KEPT {
-                kept.remove(0);
-            }
-            kept.push((key.clone(), Arc::clone(&rays)));
-        }
-        rays
+        Recent::get(&RAYS, key, || {
+            Ok::<_, std::convert::Infallible>(Arc::new(
+                (0..self.height)
+                    .into_par_iter()
+                    .flat_map_iter(|v| (0..self.width).map(move |u| self.ray(u as f64, v as f64)))
+                    .collect(),
+            ))
+        })
+        .unwrap_or_else(|never| match never {})
     }
 
     pub(crate) fn check_image(&self, len: usize, what: &str) -> Result<()> {
