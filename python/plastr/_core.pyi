@@ -55,6 +55,7 @@ __all__ = [
     "ELITE_MECHANISMS",
     "Elites",
     "rotation_vector",
+    "contact_pose",
     "rotation_matrix",
     "table_i",
     "measured_buffer",
@@ -496,6 +497,13 @@ class PlannerName:
 
 def by_name(name: str, seed: Optional[int] = None, threads: Optional[int] = None, **settings: Any) -> Any: ...
 def rotation_vector(matrix: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
+def contact_pose(
+    surface: npt.ArrayLike,
+    point: Sequence[float],
+    direction: Sequence[float],
+    pitch: float,
+    lift: Optional[float] = None,
+) -> npt.NDArray[np.float64]: ...
 def rotation_matrix(vector: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
 
 @disjoint_base
@@ -513,6 +521,16 @@ class Robot:
     ) -> npt.NDArray[np.float64]: ...
     def jacobian(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
     def ik(self, pose: npt.ArrayLike, q_near: Optional[npt.ArrayLike] = None) -> list[npt.NDArray[np.float64]]: ...
+    def reachability(
+        self,
+        surface: npt.ArrayLike,
+        xs: npt.ArrayLike,
+        ys: npt.ArrayLike,
+        height: float,
+        angles: npt.ArrayLike,
+        pitches: npt.ArrayLike,
+        q_near: Optional[npt.ArrayLike] = None,
+    ) -> npt.NDArray[np.float64]: ...
     @property
     def joint_names(self) -> list[str]: ...
     @property

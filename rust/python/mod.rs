@@ -52,6 +52,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sensing::points_to_elevation, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::merge_scans, m)?)?;
     m.add_function(wrap_pyfunction!(robot::rotation_vector, m)?)?;
+    m.add_function(wrap_pyfunction!(robot::contact_pose, m)?)?;
     m.add_function(wrap_pyfunction!(robot::rotation_matrix, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::generate_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::builtin_scenario, m)?)?;

@@ -165,6 +165,35 @@ impl PyRobot {
         Ok(sols.into_iter().map(|q| PyArray1::from_vec(py, q)).collect())
     }
 
+    /// The reachability map's fractions, (len(ys), len(xs)): at each point (x, y, ``height``)
+    /// of ``surface`` (base-from-surface, 4×4), the fraction of the stroke directions
+    /// ``angles`` (rad) at which :meth:`ik` from ``q_near`` reaches the blade's
+    /// :func:`contact_pose` at every pitch of ``pitches``.
+    #[pyo3(signature = (surface, xs, ys, height, angles, pitches, q_near = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn reachability<'py>(
+        &self,
+        py: Python<'py>,
+        surface: &Bound<'_, PyAny>,
+        xs: &Bound<'_, PyAny>,
+        ys: &Bound<'_, PyAny>,
+        height: &Bound<'_, PyAny>,
+        angles: &Bound<'_, PyAny>,
+        pitches: &Bound<'_, PyAny>,
+        q_near: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let surface = convert::pose(surface, "surface")?;
+        let (xs, ys) = (convert::vector(xs, "xs")?, convert::vector(ys, "ys")?);
+        let height = convert::real(height, "height")?;
+        let (angles, pitches) = (convert::vector(angles, "angles")?, convert::vector(pitches, "pitches")?);
+        let near = q_near.map(|q| convert::vector(q, "q_near")).transpose()?;
+        let frac = py.detach(|| {
+            self.chain
+                .reachability(&surface, &xs, &ys, height, &angles, &pitches, near.as_deref())
+        })?;
+        matrix(py, ys.len(), xs.len(), |r, c| frac[r * xs.len() + c])
+    }
+
     #[getter]
     fn joint_names(&self) -> Vec<String> {
         self.chain.joints().iter().map(|j| j.name.clone()).collect()
@@ -348,6 +377,31 @@ pub fn rotation_vector<'py>(py: Python<'py>, matrix: &Bound<'_, PyAny>) -> PyRes
     let m = nalgebra::Matrix3::from_fn(|r, c| a[(r, c)]);
     let v = crate::robot::rotation_vector(&m)?;
     Ok(PyArray1::from_vec(py, vec![v.x, v.y, v.z]))
+}
+
+/// Base-from-TCP pose (4×4) with the blade's trailing edge's middle at ``point``
+/// (x, y, z in the surface frame), moving along ``direction`` (x, y), the blade pitched
+/// by ``pitch`` rad, ``lift`` m (default 0) further out along the normal; ``surface``
+/// is base-from-surface.
+#[pyfunction]
+#[pyo3(signature = (surface, point, direction, pitch, lift = None))]
+pub fn contact_pose<'py>(
+    py: Python<'py>,
+    surface: &Bound<'_, PyAny>,
+    point: &Bound<'_, PyAny>,
+    direction: &Bound<'_, PyAny>,
+    pitch: &Bound<'_, PyAny>,
+    lift: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let surface = convert::pose(surface, "surface")?;
+    let point = convert::reals::<3>(point, "point", "3 numbers (x, y, z)")?;
+    let direction = convert::reals::<2>(direction, "direction", "2 numbers (x, y)")?;
+    let pitch = convert::real(pitch, "pitch")?;
+    let lift = lift.map(|v| convert::real(v, "lift")).transpose()?.unwrap_or(0.0);
+    pose_array(
+        py,
+        &crate::robot::contact_pose(&surface, point, direction, pitch, lift)?,
+    )
 }
 
 /// The 3×3 rotation matrix of a rotation vector (axis × angle, rad): the inverse of

@@ -450,6 +450,83 @@ impl Chain {
     }
 }
 
+/// Base-from-TCP pose with the blade's trailing edge's middle at `point` (x, y, z in
+/// the frame of `surface`, base-from-surface), moving along `direction` (x, y), the
+/// blade pitched by `pitch` rad, `lift` m further out along the normal: the TCP's y is
+/// the stroke tipped up by the pitch, its z the normal tipped back by it.
+pub fn contact_pose(
+    surface: &Isometry3<f64>,
+    point: [f64; 3],
+    direction: [f64; 2],
+    pitch: f64,
+    lift: f64,
+) -> Result<Isometry3<f64>> {
+    let norm = direction[0].hypot(direction[1]);
+    if !(norm.is_finite() && norm > 0.0) {
+        return Err(robot_error(format!(
+            "direction must be a non-zero finite vector, got ({:?}, {:?})",
+            direction[0], direction[1]
+        )));
+    }
+    crate::error::finite("pitch", pitch)?;
+    crate::error::finite("lift", lift)?;
+    for (v, name) in point.iter().zip(["point x", "point y", "point z"]) {
+        crate::error::finite(name, *v)?;
+    }
+    let u = Vector3::new(direction[0] / norm, direction[1] / norm, 0.0);
+    let n = Vector3::z();
+    let y = pitch.cos() * u + pitch.sin() * n;
+    let z = -pitch.sin() * u + pitch.cos() * n;
+    let r = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[y.cross(&z), y, z]));
+    let local = Isometry3::from_parts(
+        Translation3::new(point[0], point[1], point[2] + lift),
+        UnitQuaternion::from_rotation_matrix(&r),
+    );
+    Ok(surface * local)
+}
+
+impl Chain {
+    /// The reachability map of a grid: for each point (x, y) of `xs` × `ys` (row-major,
+    /// a row per y) at `height` on `surface`, the fraction of the stroke directions
+    /// `angles` (rad) at which the arm has an IK solution for the blade at every pitch
+    /// of `pitches` (tried in their order), each from `near`. Points in parallel.
+    #[allow(clippy::too_many_arguments)]
+    pub fn reachability(
+        &self,
+        surface: &Isometry3<f64>,
+        xs: &[f64],
+        ys: &[f64],
+        height: f64,
+        angles: &[f64],
+        pitches: &[f64],
+        near: Option<&[f64]>,
+    ) -> Result<Vec<f64>> {
+        use rayon::prelude::*;
+        if angles.is_empty() || pitches.is_empty() {
+            return Err(robot_error("reachability needs at least one direction and one pitch"));
+        }
+        (0..xs.len() * ys.len())
+            .into_par_iter()
+            .map(|k| {
+                let point = [xs[k % xs.len()], ys[k / xs.len()], height];
+                let mut reached = 0usize;
+                for &a in angles {
+                    let mut all = true;
+                    for &p in pitches {
+                        let pose = contact_pose(surface, point, [a.cos(), a.sin()], p, 0.0)?;
+                        if self.ik(&pose, near)?.is_empty() {
+                            all = false;
+                            break;
+                        }
+                    }
+                    reached += usize::from(all);
+                }
+                Ok(reached as f64 / angles.len() as f64)
+            })
+            .collect()
+    }
+}
+
 /// Position and rotation (axis × angle) error from `actual` to `target`, base frame.
 fn pose_error(target: &Isometry3<f64>, actual: &Isometry3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     let dp = target.translation.vector - actual.translation.vector;

@@ -160,24 +160,7 @@ def contact_pose(
     """Base-from-TCP pose with the trailing edge's middle at ``point`` (x, y, z in the
     surface frame), moving along ``direction`` (x, y), the blade pitched by ``pitch``
     rad, ``lift`` m further out along the normal."""
-    s = _args.pose(surface, "surface")
-    dx, dy = _args.reals(direction, "direction", 2)
-    u = np.array([dx, dy, 0.0])
-    norm = float(np.hypot(dx, dy))
-    if not (math.isfinite(norm) and norm > 0):
-        raise InvalidValueError(f"direction must be a non-zero finite vector, got {(dx, dy)}")
-    pitch = _args.real(pitch, "pitch")
-    point = _args.reals(point, "point", 3)
-    lift = _args.real(lift, "lift")
-    u /= norm
-    n = np.array([0.0, 0.0, 1.0])
-    y = math.cos(pitch) * u + math.sin(pitch) * n
-    z = -math.sin(pitch) * u + math.cos(pitch) * n
-    local = np.eye(4)
-    local[:3, 0], local[:3, 1], local[:3, 2] = np.cross(y, z), y, z
-    local[:3, 3] = np.asarray(point, dtype=float) + lift * n
-    out: Array = s @ local
-    return out
+    return _core.contact_pose(surface, point, direction, pitch, lift)
 
 
 def _ur_pose(t: Array) -> str:
@@ -462,18 +445,7 @@ def reachability(
     if not pitches:
         raise InvalidValueError("pitch must be a number or a non-empty sequence of them")
     angles = [2 * math.pi * k / directions for k in range(directions)]
-    frac = np.zeros((len(ys), len(xs)))
-    near = robot.start()
-    for r, y in enumerate(ys):
-        for c, x in enumerate(xs):
-            ok = sum(
-                all(
-                    robot.ik(contact_pose(surface, (x, y, target_height), (math.cos(a), math.sin(a)), p), near)
-                    for p in pitches
-                )
-                for a in angles
-            )
-            frac[r, c] = ok / directions
+    frac = robot.reachability(surface, xs, ys, target_height, angles, pitches, robot.start())
     return Reachability(xs, ys, frac)
 
 

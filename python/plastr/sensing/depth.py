@@ -252,9 +252,11 @@ def median_depth(frames: Sequence[npt.ArrayLike]) -> Array:
     images = [as_metres(f) for f in frames]
     if len({im.shape for im in images}) != 1:
         raise SensingError(f"depth frames must share one shape, got {sorted({im.shape for im in images})}")
+    if images[0].ndim != 2:
+        raise SensingError(f"depth frames must be 2-D images of one shape, got {images[0].shape}")
+    if len(images) == 1:  # its own median (as_metres made it a new array, NaN where invalid)
+        return images[0]
     stack = np.stack(images)
-    if stack.ndim != 3:
-        raise SensingError(f"depth frames must be 2-D images of one shape, got {stack.shape[1:]}")
     out = np.full(stack.shape[1:], np.nan)
     valid = np.isfinite(stack).any(axis=0)
     if valid.any():
@@ -311,10 +313,14 @@ def fit_surface_pose(depth: npt.ArrayLike, camera: _core.CameraModel, trim: floa
         if keep.sum() < 3:
             raise SensingError(f"fitting the surface needs at least 3 valid points, got {int(keep.sum())}")
         c = pts[keep].mean(axis=0)
-        _, sv, vt = np.linalg.svd(pts[keep] - c, full_matrices=False)
-        if len(sv) < 2 or sv[1] <= 1e-9 * max(sv[0], 1e-300):
+        # the plane's normal: the scatter matrix's least eigenvector (the SVD of the
+        # centred points' smallest singular vector, from a 3 x 3 matrix instead of
+        # the n x 3 points); eigenvalues ascending, the squared singular values
+        q = pts[keep] - c
+        ev, vecs = np.linalg.eigh(q.T @ q)
+        if ev[1] <= 1e-18 * max(ev[2], 1e-300):
             raise SensingError("the bare-surface points lie on a line (or a point): no plane to fit")
-        n = vt[2]
+        n = vecs[:, 0]
         dist = (pts - c) @ n
         sd = dist[keep].std()
         keep = np.abs(dist) <= trim * max(sd, 1e-12)
