@@ -330,9 +330,13 @@ def test_the_command_line_runs_the_simulated_robot_and_resumes_its_world(tmp_pat
     # the world of a run is rebuilt from its log, exactly where the run left it
     again = _sim_world(run["sim"], state["world_log"])
     fresh = World(SCENE, seed=4)
-    for s in state["actions"]:
+    logged = [e[1:] for e in state["world_log"] if e[0] == "sweep"]
+    assert len(logged) == len(state["actions"])
+    for s, (a, b) in zip(state["actions"], logged):
+        # the blade went where the arm's kinematics put it: the planned sweep to rounding
+        assert np.allclose([*a, *b], s["sweep"], rtol=0, atol=1e-12)
         fresh.sense(1)
-        fresh.sweep(s["sweep"][:2], s["sweep"][2:])
+        fresh.sweep(a, b)
     assert np.array_equal(again.elevation, fresh.elevation)
     # a finished run resumes to its end at once; new and resumed runs are told apart
     assert main(["trowel", "--resume", str(out)]) == 0
