@@ -169,7 +169,8 @@ def _ended(rs: Sequence[Record], key: str, scale: float = 1.0) -> Any:
 def _convergence(records: Sequence[Record], planners: Sequence[str] = (), metric: str = "rmse") -> Any:
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+    fig = Figure(figsize=(6.4, 4.2))
+    fig.subplots_adjust(left=0.12, right=0.97, bottom=0.12, top=0.92)  # by hand, as progress_figure
     ax = fig.add_subplot()
     scale = 1e3 if metric == "rmse" else 1.0
     for p, rs in _by_planner(records, planners).items():
@@ -226,10 +227,24 @@ def progress_figure(record: Record, states: Optional[Sequence[ElevationMap]] = N
     x0, y0, x1, y1 = scene.work_area
     ex0, ey0, ex1, ey1 = scene.elevation_map.extent
     pad = 0.03
-    fig = Figure(
-        figsize=(3.1 * len(panels) + 0.8, 3.1 * (y1 - y0 + 2 * pad) / (x1 - x0 + 2 * pad) + 0.9), layout="constrained"
-    )
-    axes = fig.subplots(1, len(panels), sharey=True, squeeze=False)[0]
+    width, height = 3.1 * len(panels) + 0.8, 3.1 * (y1 - y0 + 2 * pad) / (x1 - x0 + 2 * pad) + 0.9
+    # margins in inches, laid out by hand: matplotlib's constrained layout measures
+    # every tick label and draws the figure twice, most of a picture's time
+    left, right, bottom, top, gap = 0.55, 1.05, 0.45, 0.8, 0.12
+    fig = Figure(figsize=(width, height))
+    axes = fig.subplots(
+        1,
+        len(panels),
+        sharey=True,
+        squeeze=False,
+        gridspec_kw=dict(
+            left=left / width,
+            right=1 - right / width,
+            bottom=bottom / height,
+            top=1 - top / height,
+            wspace=gap * len(panels) / (width - left - right),
+        ),
+    )[0]
     done = 0
     image = None
     for ax, upto in zip(axes, panels):
@@ -275,7 +290,9 @@ def progress_figure(record: Record, states: Optional[Sequence[ElevationMap]] = N
         ax.tick_params(labelsize=7)
     axes[0].set_ylabel("y [m]", fontsize=8)
     if image is not None:
-        fig.colorbar(image, ax=list(axes), shrink=0.8, label="elevation − target [mm]")
+        plot = (height - top - bottom) / height
+        bar = fig.add_axes((1 - (right - 0.15) / width, bottom / height + 0.1 * plot, 0.12 / width, 0.8 * plot))
+        fig.colorbar(image, cax=bar, label="elevation − target [mm]")
     where = {"real": " in the simulated real world", "robot": " on the robot (measured)"}.get(record.world, "")
     fig.suptitle(f"{record.planner} on {record.scenario} (seed {record.seed}){where}", fontsize=9)
     return _png(fig)
