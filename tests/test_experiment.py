@@ -135,15 +135,15 @@ def test_rerun_skips_finished_episodes_and_extends(small, tmp_path):
 
 @pytest.mark.slow
 def test_resume_after_sigkill_loses_and_duplicates_nothing(tmp_path):
-    # PLASTR 'random' episodes take a fraction of a second each: time to kill mid-run
+    # PLASTR 'greedy' episodes take about half a second each: time to kill mid-run
     args = [
         "experiment",
         "--count",
         "3",
         "--planners",
-        "plastr-random,strips",
+        "plastr-greedy,strips",
         "--actions",
-        "3",
+        "2",
         "--workers",
         "1",
         "--quiet",
