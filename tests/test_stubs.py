@@ -1,20 +1,32 @@
 """The hand-written stub python/plastr/_core.pyi matches the compiled module."""
 
+import os
+import pathlib
 import shutil
 import subprocess
 import sys
 
 import pytest
 
+import plastr
+
 pytest.importorskip("mypy")
 
 
 @pytest.mark.slow
-def test_stubtest_passes():
+def test_stubtest_passes(tmp_path):
+    """The stub alone, in a package whose __init__ is empty: it imports nothing of
+    plastr, and mypy would otherwise check the whole package to build it (the next test
+    does that)."""
+    stubs = tmp_path / "plastr"
+    stubs.mkdir()
+    shutil.copy(pathlib.Path(plastr.__file__).parent / "_core.pyi", stubs / "_core.pyi")
+    (stubs / "__init__.pyi").write_text("")
     r = subprocess.run(
         [sys.executable, "-m", "mypy.stubtest", "plastr._core", "--concise"],
         capture_output=True,
         text=True,
+        env={**os.environ, "MYPYPATH": str(tmp_path)},
     )
     assert r.returncode == 0, r.stdout + r.stderr
 
