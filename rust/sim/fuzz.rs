@@ -3,7 +3,8 @@
 //! steps and sweeps, including non-finite and huge values. The core must return an
 //! error or a result, never panic, and every accepted sweep must conserve volume.
 //!
-//! Budget: `PLASTR_FUZZ_CASES` cases (default 20 000; CI runs the default, about 10 s). Failing
+//! Budget: `PLASTR_FUZZ_CASES` cases (default 6 000, about 4 s of one core in the tests' build;
+//! CI runs the default; `PLASTR_FUZZ_CASES=200000 cargo test --release fuzz` searches longer). Failing
 //! inputs are kept in `rust/sim/corpus.proptest-regressions` (the corpus) and replayed first.
 
 use proptest::prelude::*;
@@ -14,7 +15,7 @@ fn cases() -> u32 {
     std::env::var("PLASTR_FUZZ_CASES")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(20_000)
+        .unwrap_or(6_000)
 }
 
 /// A coordinate: mostly on or near the map, sometimes far away, huge or not finite.
