@@ -25,7 +25,9 @@ for extra in filter(None, sys.argv[1].split(",")):
 PY
     wheels=target/setup-wheels
     rm -rf "$wheels"
-    .venv/bin/python -m pip install --quiet --disable-pip-version-check -r "$requirements" &
+    # --no-compile: pip would byte-compile every module of every package (ray's
+    # thousands), a third of the install's time; Python compiles the ones imported
+    .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-compile -r "$requirements" &
     requirements_installed=$!
     # Not --quiet: the Rust build takes minutes the first time, and pip's lines ("Building
     # wheel for plastr ...") show that it is under way rather than hung.
@@ -33,7 +35,7 @@ PY
     wait "$requirements_installed"
     # --force-reinstall: a .venv set up before holds a plastr of the same version, which
     # pip would take for this one (with --no-deps only plastr is reinstalled)
-    .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps --force-reinstall \
+    .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps --force-reinstall --no-compile \
         "$wheels"/plastr-*.whl
     .venv/bin/python -m pip check
 else

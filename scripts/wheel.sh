@@ -50,7 +50,7 @@ for python in "$@"; do
         done
         cd "$work" # away from the source tree: plastr must come from the venv
         # binary packages only: the wheel, and numpy, matplotlib and pillow from PyPI (or pip's cache)
-        python -m pip install --quiet --disable-pip-version-check --only-binary=:all: "$wheel"
+        python -m pip install --quiet --disable-pip-version-check --no-compile --only-binary=:all: "$wheel"
         python - <<'PY'
 import pathlib
 import sys

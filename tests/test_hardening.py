@@ -326,6 +326,8 @@ def test_ctrl_c_stops_a_long_experiment_quickly_and_keeps_what_is_done(tmp_path)
             "52",
             "--planners",
             "plastr-random",
+            "--actions",
+            "3",  # about 2 s an episode: the signal lands mid-episode
             "--workers",
             "1",
             "--quiet",
