@@ -48,14 +48,45 @@ impl Finish {
         if self.sigma == 0.0 {
             (e.abs() - self.tolerance).max(0.0)
         } else {
-            // E[(X − t)⁺] + E[(−X − t)⁺] for X ~ N(e, σ²)
-            let above = |m: f64| {
-                let z = m / self.sigma;
-                m * normal_cdf(z) + self.sigma * (-0.5 * z * z).exp() * FRAC_1_SQRT_2PI
-            };
-            above(e - self.tolerance) + above(-e - self.tolerance)
+            // E[(X − t)⁺] + E[(−X − t)⁺] for X ~ N(e, σ²): σ·g((±e − t)/σ)
+            let s = self.sigma;
+            s * (above((e - self.tolerance) / s) + above((-e - self.tolerance) / s))
         }
     }
+}
+
+/// Where the table of [`above`] ends: beyond ±8, g(z) is 0 or z to 10⁻¹⁶.
+const Z_MAX: f64 = 8.0;
+/// The table's points per unit of z: linear between them errs by at most
+/// (1/256)²/8 · max g'' = 7.6·10⁻⁷ (σ = 1), the size of Φ's own approximation.
+const TABLE_STEPS: f64 = 256.0;
+
+/// g(z) = E[(Z + z)⁺] for Z ~ N(0, 1), that is z·Φ(z) + φ(z), from a table made once:
+/// a rollout's terminal cost asks for it twice per changed cell, and the four
+/// exponentials of the formula were half a plan's time under the loop's finish part.
+#[inline(always)]
+fn above(z: f64) -> f64 {
+    static TABLE: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
+    if z >= Z_MAX {
+        return z;
+    }
+    if !(z > -Z_MAX) {
+        return 0.0;
+    }
+    let table = TABLE.get_or_init(|| {
+        let n = (2.0 * Z_MAX * TABLE_STEPS) as usize;
+        (0..=n)
+            .map(|k| {
+                let z = -Z_MAX + k as f64 / TABLE_STEPS;
+                z * normal_cdf(z) + (-0.5 * z * z).exp() * FRAC_1_SQRT_2PI
+            })
+            .collect()
+    });
+    let x = (z + Z_MAX) * TABLE_STEPS;
+    let k = (x as usize).min(table.len() - 2);
+    let f = x - k as f64;
+    // g ≥ max(z, 0): the interpolation's last bit must not undercut the hinge
+    (table[k] + f * (table[k + 1] - table[k])).max(z).max(0.0)
 }
 
 const FRAC_1_SQRT_2PI: f64 = 0.398_942_280_401_432_7;
@@ -428,6 +459,12 @@ mod tests {
             last = f.cost(e);
         }
         assert!((f.cost(0.01) - hinge(0.01)).abs() < 1e-12);
+        // the table against the formula, everywhere, to its bound (σ = 1)
+        for k in -1000..=1000 {
+            let z = k as f64 * 0.0097;
+            let exact = z * normal_cdf(z) + (-0.5 * z * z).exp() * FRAC_1_SQRT_2PI;
+            assert!((above(z) - exact).abs() < 1e-6, "{z}: {} against {exact}", above(z));
+        }
         assert!(
             f.cost(0.0015) - f.cost(0.0) > 1e-5,
             "1.5 mm is worth less than 0 mm, but worth something"
