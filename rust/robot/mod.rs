@@ -567,6 +567,71 @@ mod tests {
     </robot>"#;
 
     #[test]
+    fn the_contact_pose_puts_the_blade_on_the_point_pitched_along_the_stroke() {
+        let surface = pose([0.8, 0.1, 0.3], [0.2, -0.4, 1.1]);
+        let (point, pitch) = ([0.3, 0.2, 0.004], 0.25);
+        let t = contact_pose(&surface, point, [3.0, 4.0], pitch, 0.01).unwrap();
+        let local = surface.inverse() * t;
+        let p = local.translation.vector;
+        assert!(
+            (p - Vector3::new(0.3, 0.2, 0.014)).norm() < 1e-12,
+            "lifted 1 cm along the normal: {p}"
+        );
+        let (y, z) = (local.rotation * Vector3::y(), local.rotation * Vector3::z());
+        let u = Vector3::new(0.6, 0.8, 0.0);
+        assert!(
+            (y - (pitch.cos() * u + pitch.sin() * Vector3::z())).norm() < 1e-12,
+            "{y}"
+        );
+        assert!(
+            (z - (-pitch.sin() * u + pitch.cos() * Vector3::z())).norm() < 1e-12,
+            "{z}"
+        );
+        for bad in [[0.0, 0.0], [f64::NAN, 1.0], [f64::INFINITY, 0.0]] {
+            let e = contact_pose(&surface, point, bad, pitch, 0.0).unwrap_err().to_string();
+            assert!(e.contains("direction must be a non-zero finite vector"), "{e}");
+        }
+        assert!(contact_pose(&surface, point, [1.0, 0.0], f64::NAN, 0.0).is_err());
+        assert!(contact_pose(&surface, [0.0, f64::INFINITY, 0.0], [1.0, 0.0], 0.0, 0.0).is_err());
+    }
+
+    #[test]
+    fn a_reachability_map_counts_the_directions_each_point_reaches() {
+        let arm = Chain::from_urdf(ur::tests::UR10, "base_link", "tool0").unwrap();
+        // a wall 0.75 m ahead, map x to the robot's right, y up, the normal towards it
+        let surface = Isometry3::from_parts(
+            Translation3::new(0.75, 0.65, -0.25),
+            UnitQuaternion::from_basis_unchecked(&[-Vector3::y(), Vector3::z(), -Vector3::x()]),
+        );
+        let (xs, ys) = ([0.2, 0.65, 3.0], [0.45, 0.6]);
+        let angles: Vec<f64> = (0..4).map(|k| k as f64 * std::f64::consts::FRAC_PI_2).collect();
+        let pitches = [0.17, 0.05];
+        let near = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0];
+        let frac = arm
+            .reachability(&surface, &xs, &ys, 0.0, &angles, &pitches, Some(&near))
+            .unwrap();
+        assert_eq!(frac.len(), 6);
+        for (k, f) in frac.iter().enumerate() {
+            let (x, y) = (xs[k % 3], ys[k / 3]);
+            let reached = angles
+                .iter()
+                .filter(|a| {
+                    pitches.iter().all(|&p| {
+                        let t = contact_pose(&surface, [x, y, 0.0], [a.cos(), a.sin()], p, 0.0).unwrap();
+                        !arm.ik(&t, Some(&near)).unwrap().is_empty()
+                    })
+                })
+                .count();
+            assert_eq!(*f, reached as f64 / 4.0, "point ({x}, {y})");
+        }
+        assert!(
+            frac[1] > 0.0 && frac[2] == 0.0,
+            "ahead reached, 2.4 m aside not: {frac:?}"
+        );
+        assert!(arm.reachability(&surface, &xs, &ys, 0.0, &[], &pitches, None).is_err());
+    }
+
+    #[test]
     fn fk_and_jacobian_of_a_small_chain() {
         let c = Chain::from_urdf(TWO_LINK, "a", "d").unwrap();
         assert_eq!(c.dof(), 2);

@@ -245,7 +245,7 @@ impl UrGeometry {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// The UR10 description shipped with the Python package.

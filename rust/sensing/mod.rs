@@ -727,6 +727,27 @@ mod tests {
     }
 
     #[test]
+    fn the_tiles_bound_every_height_the_map_interpolates_in_a_box() {
+        let mut rng = Rng::new(3);
+        let (rows, cols) = (37, 53); // not whole tiles
+        let data: Vec<f64> = (0..rows * cols).map(|_| rng.range(-0.005, 0.03)).collect();
+        let map = ElevationMap::new(rows, cols, data, 0.003, [0.1, -0.2]).unwrap();
+        let tiles = Tiles::new(&map);
+        let [ex0, ey0, ex1, ey1] = map.geometry().extent();
+        for _ in 0..300 {
+            // boxes on the map, across its edges and beyond them
+            let (xa, xb) = (rng.range(ex0 - 0.02, ex1 + 0.02), rng.range(ex0 - 0.02, ex1 + 0.02));
+            let (ya, yb) = (rng.range(ey0 - 0.02, ey1 + 0.02), rng.range(ey0 - 0.02, ey1 + 0.02));
+            let b = [xa.min(xb), ya.min(yb), xa.max(xb), ya.max(yb)];
+            let (lo, hi) = tiles.over(&map, b);
+            for _ in 0..40 {
+                let v = height(&map, rng.range(b[0], b[2]), rng.range(b[1], b[3]));
+                assert!(lo <= v && v <= hi, "{v} outside [{lo}, {hi}] over {b:?}");
+            }
+        }
+    }
+
+    #[test]
     fn a_cameras_rays_are_computed_once_and_are_each_pixels_ray() {
         let c = camera(&[0.12, -0.25, 0.001, -0.0015, 0.08]);
         let (a, b) = (c.rays(), c.rays());
