@@ -57,9 +57,77 @@ impl Rng {
     }
 }
 
+impl Rng {
+    /// A standard normal from one draw and one table lookup: the quantile at the middle
+    /// of one of [`NORMAL_LEVELS`] equally likely bins, the table scaled to unit variance
+    /// (its tails end at ±3.6). For the model's per-cell draws, one per worked cell of
+    /// every rollout, where [`Rng::normal`]'s logarithm and cosine were a quarter of a
+    /// random model's plan; the world and the camera keep [`Rng::normal`].
+    pub fn quantised_normal(&mut self) -> f64 {
+        static TABLE: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
+        let table = TABLE.get_or_init(|| {
+            let quantile = |p: f64| {
+                // Φ is increasing: bisection to well below the table's spacing
+                let (mut lo, mut hi) = (-10.0, 10.0);
+                for _ in 0..80 {
+                    let m = 0.5 * (lo + hi);
+                    if normal_cdf(m) < p {
+                        lo = m;
+                    } else {
+                        hi = m;
+                    }
+                }
+                0.5 * (lo + hi)
+            };
+            let t: Vec<f64> = (0..NORMAL_LEVELS)
+                .map(|k| quantile((k as f64 + 0.5) / NORMAL_LEVELS as f64))
+                .collect();
+            let sd = (t.iter().map(|x| x * x).sum::<f64>() / NORMAL_LEVELS as f64).sqrt();
+            t.iter().map(|x| x / sd).collect()
+        });
+        table[(self.next_u64() >> (64 - NORMAL_LEVELS.trailing_zeros())) as usize]
+    }
+}
+
+/// The levels of [`Rng::quantised_normal`] (a power of two: a draw's top bits pick one).
+pub const NORMAL_LEVELS: usize = 4096;
+
+/// Φ(z), the standard normal CDF, from erfc by Abramowitz & Stegun 7.1.26 (absolute
+/// error below 1.5·10⁻⁷, ample for a cost or a table of quantiles).
+pub(crate) fn normal_cdf(z: f64) -> f64 {
+    let x = z.abs() / std::f64::consts::SQRT_2;
+    let t = 1.0 / (1.0 + 0.327_591_1 * x);
+    let poly =
+        t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let erfc = poly * (-x * x).exp();
+    if z >= 0.0 {
+        1.0 - 0.5 * erfc
+    } else {
+        0.5 * erfc
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_quantised_normal_has_the_normals_moments_and_shape() {
+        let mut r = Rng::new(9);
+        let n = 400_000;
+        let xs: Vec<f64> = (0..n).map(|_| r.quantised_normal()).collect();
+        let n = n as f64;
+        let mean = xs.iter().sum::<f64>() / n;
+        let var = xs.iter().map(|x| x * x).sum::<f64>() / n;
+        let kurt = xs.iter().map(|x| x.powi(4)).sum::<f64>() / n;
+        assert!(mean.abs() < 0.006 && (var - 1.0).abs() < 0.01, "{mean} {var}");
+        assert!((kurt - 3.0).abs() < 0.06, "kurtosis {kurt}");
+        for (z, p) in [(-1.96, 0.025), (-1.0, 0.158_655), (0.0, 0.5), (1.0, 0.841_345)] {
+            let share = xs.iter().filter(|&&x| x < z).count() as f64 / n;
+            assert!((share - p).abs() < 0.003, "P(X < {z}) = {share}, not {p}");
+        }
+        assert!(xs.iter().all(|x| x.abs() < 3.7));
+    }
 
     #[test]
     fn streams_are_reproducible_and_keyed() {

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use super::Sweep;
 use crate::fields::Check;
-use crate::rng::Rng;
+use crate::rng::{normal_cdf, Rng};
 use crate::sim::{CellObserver, Simulator, Walk};
 
 /// The cost's weights, shared by every sampling planner: β_V per cm³ of plaster lost
@@ -90,21 +90,6 @@ fn above(z: f64) -> f64 {
 }
 
 const FRAC_1_SQRT_2PI: f64 = 0.398_942_280_401_432_7;
-
-/// Φ(z), the standard normal CDF, from erfc by Abramowitz & Stegun 7.1.26 (absolute
-/// error below 1.5·10⁻⁷, ample for a cost).
-fn normal_cdf(z: f64) -> f64 {
-    let x = z.abs() / std::f64::consts::SQRT_2;
-    let t = 1.0 / (1.0 + 0.327_591_1 * x);
-    let poly =
-        t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
-    let erfc = poly * (-x * x).exp();
-    if z >= 0.0 {
-        1.0 - 0.5 * erfc
-    } else {
-        0.5 * erfc
-    }
-}
 
 impl Default for CostWeights {
     fn default() -> Self {

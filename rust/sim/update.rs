@@ -164,11 +164,12 @@ impl<O: CellObserver> Update<'_, O> {
         }
     }
 
-    /// A worked cell at `at` ends `finish_spread`·N(0, 1) off it, from or to bin `b`
+    /// A worked cell at `at` ends `finish_spread`·N(0, 1) off it (the quantised normal,
+    /// [`Rng::quantised_normal`]), from or to bin `b`
     /// (see [`Update::cell`]); returns its elevation.
     #[inline(always)]
     fn finish(&mut self, i: usize, at: f64, b: &mut f64, rng: &mut Rng) -> f64 {
-        let dz = (self.finish_spread * rng.normal())
+        let dz = (self.finish_spread * rng.quantised_normal())
             .min(*b / self.cell_area)
             .max(-at.max(0.0));
         if dz == 0.0 {
