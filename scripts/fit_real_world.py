@@ -1,9 +1,10 @@
 """Fits the simulated real world to the paper's real Table III, then tests it.
 
 The fit: CMA-ES (the ``cma`` package, ``pip install plastr[fit]``) searches the world's
-whole-episode effects (burrs, the camera's tilt, failing fills at the edges, the load that
-falls where the trowel lifts off: one value for both surfaces) and, per surface, a scale on the
-Table-I preset's transient effects (failed adhesion, residue, smear), so that the
+whole-episode effects (burrs, failing fills at the edges, the load that falls where the
+trowel lifts off and the share of it lost: one value for both surfaces; the camera's tilt
+per surface) and, per surface, a scale on the Table-I preset's transient effects (failed
+adhesion, residue, smear), so that the
 baselines' rows (random and strips: no parameters of their own) in the paper's real
 protocol (:mod:`plastr.experiments.protocol`: the first FIT_WALLS paper-suite walls of
 each surface, each run ended by the convergence rule, the camera's metrics, pooled over
@@ -47,32 +48,37 @@ from plastr.experiments.study import record_walls
 from plastr.real import calibration
 from plastr.real.world import SURFACES, WorldSpec
 
-#: The fit's coordinates: (name, low, high). The first four are WorldSpec effects,
-#: shared by both surfaces; ``transient_<surface>`` scales that surface's Table-I
-#: preset's adhesion failure, residue and smear (errors later passes repair, where
-#: burrs and the tilt stay).
+#: The fit's coordinates: (name, low, high). ``camera_tilt_<surface>`` is that
+#: surface's camera tilt (each surface had its own camera set-up, so its own
+#: calibration error); the other WorldSpec effects are shared by both surfaces;
+#: ``transient_<surface>`` scales that surface's Table-I preset's adhesion failure,
+#: residue and smear (errors later passes repair, where burrs and the tilt stay).
 PARAMETERS: Tuple[Tuple[str, float, float], ...] = (
     ("burr", 0.0, 0.0025),
-    ("camera_tilt", 0.0, 0.01),
+    ("camera_tilt_vertical", 0.0, 0.01),
+    ("camera_tilt_horizontal", 0.0, 0.01),
     ("edge_failure", 0.0, 1.0),
     ("lift_off", 0.0, 0.8),
+    ("lift_off_lost", 0.0, 1.0),
     ("transient_vertical", 0.2, 1.2),
     ("transient_horizontal", 0.2, 1.2),
 )
+#: Shared by both surfaces.
+SHARED = ("burr", "edge_failure", "lift_off", "lift_off_lost")
 #: Where the search starts (in the coordinates' units) and its first step (a fraction
-#: of each range).
-#: The start: the paper's real RMSE (2.0-2.6 mm) is above what Table I's one-stroke
-#: error (1.95 and 1.38 mm) leaves once later passes repair the transient errors, so the
-#: persistent ones the camera sees (its tilt) start high and the transient ones low.
+#: of each range): the first fit's world (six coordinates, one tilt for both surfaces,
+#: no lift-off loss; docs/results.md), with a third of what falls at lift-off lost.
 START = {
-    "burr": 0.001,
-    "camera_tilt": 0.006,
-    "edge_failure": 0.6,
-    "lift_off": 0.3,
-    "transient_vertical": 0.45,
-    "transient_horizontal": 0.45,
+    "burr": 0.000626,
+    "camera_tilt_vertical": 0.00673,
+    "camera_tilt_horizontal": 0.00673,
+    "edge_failure": 0.499,
+    "lift_off": 0.529,
+    "lift_off_lost": 0.3,
+    "transient_vertical": 0.649,
+    "transient_horizontal": 0.471,
 }
-SIGMA0 = 0.15
+SIGMA0 = 0.12
 POPSIZE = 6
 TRANSIENT = ("adhesion_failure", "residue", "smear")
 #: The Table-I presets the fit starts from, per surface (0.2.0's, by name: the surfaces'
@@ -92,7 +98,8 @@ def specs(x: Dict[str, float]) -> Dict[str, WorldSpec]:
         effects = {
             **base.effects,
             **{k: min(1.0, getattr(base, k) * scale) for k in TRANSIENT},
-            **{k: x[k] for k in ("burr", "camera_tilt", "edge_failure", "lift_off")},
+            **{k: x[k] for k in SHARED},
+            "camera_tilt": x[f"camera_tilt_{surface}"],
         }
         out[surface] = WorldSpec(surface, **effects)
     return out
@@ -209,7 +216,7 @@ def main() -> None:
 
 
 #: The effects the fit adds to the Table-I presets, each switched off in turn by the ablation.
-WHOLE_EPISODE = ("burr", "camera_tilt", "edge_failure", "lift_off")
+WHOLE_EPISODE = ("burr", "camera_tilt", "edge_failure", "lift_off", "lift_off_lost")
 
 
 def ablation(a: argparse.Namespace, fitted: Dict[str, WorldSpec]) -> None:

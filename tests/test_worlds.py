@@ -39,9 +39,13 @@ def test_a_spec_of_0_2_gets_none_of_the_later_effects_and_a_partial_one_the_pres
     assert {k: getattr(spec, k) for k in EFFECTS if k not in EFFECTS_0_2} == {
         "edge_failure": 0.0,
         "lift_off": 0.0,
+        "lift_off_lost": 0.0,
         "burr": 0.0,
         "camera_tilt": 0.0,
     }
+    # the first fit's spec (nine effects) replays without the effect added after it
+    first = {k: v for k, v in WorldSpec().to_json().items() if k != "lift_off_lost"}
+    assert WorldSpec.from_json(first) == WorldSpec(lift_off_lost=0.0)
     assert WorldSpec.from_json({"surface": "horizontal"}) == WorldSpec("horizontal")
     assert WorldSpec.from_json({**old, "burr": 0.002}).burr == 0.002
 
@@ -61,6 +65,7 @@ def test_a_spec_of_0_2_gets_none_of_the_later_effects_and_a_partial_one_the_pres
         (dict(noise="x"), plastr.InvalidTypeError, "noise must be a number"),
         (dict(edge_failure=1.5), plastr.InvalidValueError, "edge_failure"),
         (dict(lift_off=-0.1), plastr.InvalidValueError, "lift_off"),
+        (dict(lift_off_lost=1.1), plastr.InvalidValueError, "lift_off_lost"),
         (dict(burr=0.2), plastr.InvalidValueError, "burr"),
         (dict(camera_tilt=1.0), plastr.InvalidValueError, "camera_tilt"),
     ],
@@ -206,6 +211,7 @@ def test_the_family_is_deterministic_within_its_ranges_and_apart_from_the_preset
         # the effects after 0.2.0: none in the family, so its worlds stay what they were
         "edge_failure": 0.0,
         "lift_off": 0.0,
+        "lift_off_lost": 0.0,
         "burr": 0.0,
         "camera_tilt": 0.0,
     }, "the family is fixed across releases: results on family-0 stay comparable"

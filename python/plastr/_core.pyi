@@ -727,6 +727,7 @@ class World:
         roughness: Optional[float] = None,
         edge_failure: Optional[float] = None,
         lift_off: Optional[float] = None,
+        lift_off_lost: Optional[float] = None,
         burr: Optional[float] = None,
         camera_tilt: Optional[float] = None,
         seed: Optional[int] = None,
@@ -768,6 +769,8 @@ class World:
     def edge_failure(self) -> float: ...
     @property
     def lift_off(self) -> float: ...
+    @property
+    def lift_off_lost(self) -> float: ...
     @property
     def burr(self) -> float: ...
     @property

@@ -27,6 +27,11 @@
 //!   ahead of the trailing edge, the bin's width): a ridge where the sweep ends on the
 //!   wall, lost where that strip lies off the map ("partly due to pushing the plaster
 //!   outside the work area": a sweep that ends at the border loses it);
+//! - **lift-off loss**: of what falls at lift-off onto the wall, `lift_off_lost` does
+//!   not stick and drops off it, lost ("all methods lose more material ... partly due
+//!   to pushing the plaster outside the work area. Still, it also indicates that the
+//!   accumulation and deposition processes are more complex": the real random row,
+//!   whose sweeps mostly end inside, lost 23 % where the simulator's lost 15 %);
 //! - **burrs**: "even in areas that are measured flat ... micro-imperfections like
 //!   burrs can appear": each cell has a fixed offset, `burr`·N(0, 1) drawn once from
 //!   the seed, that every pass working it leaves (from or to the buffer, as the
@@ -70,6 +75,8 @@ crate::fields! {
         /// Fraction of each bin's load that falls off where a sweep ends: onto the wall
         /// under it, lost where that is off the map.
         lift_off: f64 = 0.0, Check::FRACTION;
+        /// Fraction of what falls at lift-off onto the wall that drops off it, lost.
+        lift_off_lost: f64 = 0.0, Check::FRACTION;
         /// Standard deviation of each cell's fixed offset from the blade's plane that
         /// every pass leaves (burrs), metres.
         burr: f64 = 0.0, Check::Within { min: 0.0, max: MAX_ROUGHNESS };
@@ -399,7 +406,11 @@ impl World {
                 })
                 .count() as f64
                 / (LATTICE * LATTICE) as f64;
-            let kept = if cells.is_empty() { 0.0 } else { loads[k] * on };
+            let kept = if cells.is_empty() {
+                0.0
+            } else {
+                loads[k] * on * (1.0 - self.params.lift_off_lost)
+            };
             for &i in cells {
                 let dz = kept / cells.len() as f64 / area;
                 self.sim.edit_cell(i, |e, _| (e + dz, 0.0))?;
@@ -430,6 +441,7 @@ mod tests {
         roughness: 0.0,
         edge_failure: 0.0,
         lift_off: 0.0,
+        lift_off_lost: 0.0,
         burr: 0.0,
         camera_tilt: 0.0,
         seed: 0,
@@ -472,6 +484,11 @@ mod tests {
                 ..IDEAL
             },
             WorldParams { lift_off: 0.5, ..IDEAL },
+            WorldParams {
+                lift_off: 0.5,
+                lift_off_lost: 0.5,
+                ..IDEAL
+            },
             WorldParams { burr: 0.001, ..IDEAL },
         ];
         for params in single.into_iter().chain(surfaces) {
@@ -528,6 +545,33 @@ mod tests {
         w.sweep([0.9, 0.45], [g.extent()[2], 0.45]).unwrap();
         assert!(w.lost() > 0.0);
         assert!((total(&w) - held).abs() < 1e-9 * held);
+    }
+
+    #[test]
+    fn lift_off_loss_drops_that_share_of_the_ridge_off_the_wall() {
+        let ridge = |lost: f64| {
+            let mut w = world(WorldParams {
+                lift_off: 0.5,
+                lift_off_lost: lost,
+                ..IDEAL
+            });
+            let held = total(&w);
+            // loads the blade, then ends well inside the map
+            w.sweep([0.3, 0.45], [0.6, 0.45]).unwrap();
+            assert!((total(&w) - held).abs() < 1e-9 * held, "the ledger holds");
+            (w.simulator().ledger().grid, w.lost())
+        };
+        let (kept, none) = ridge(0.0);
+        let (half, lost) = ridge(0.4);
+        assert_eq!(none, 0.0);
+        // the sweep scrapes and fills the same in both; only the ridge differs
+        assert!(lost > 0.0);
+        assert!(
+            ((kept - half) - lost).abs() < 1e-12,
+            "what drops is what the wall lacks"
+        );
+        let (_, all) = ridge(1.0);
+        assert!((all - lost / 0.4).abs() < 1e-12 * all.max(1e-12) + 1e-15);
     }
 
     #[test]
@@ -632,6 +676,13 @@ mod tests {
                     ..IDEAL
                 },
                 "lift_off",
+            ),
+            (
+                WorldParams {
+                    lift_off_lost: 1.5,
+                    ..IDEAL
+                },
+                "lift_off_lost",
             ),
             (WorldParams { burr: 0.1, ..IDEAL }, "burr"),
             (

@@ -41,7 +41,17 @@ from ..sensing.depth import (
     median_depth,
 )
 
-__all__ = ["World", "WorldSpec", "KINECT_NFOV", "EFFECTS", "EFFECTS_0_2", "SURFACES", "PRESETS", "LEGACY_DEFAULT"]
+__all__ = [
+    "World",
+    "WorldSpec",
+    "KINECT_NFOV",
+    "EFFECTS",
+    "EFFECTS_0_2",
+    "EARLIER_EFFECTS",
+    "SURFACES",
+    "PRESETS",
+    "LEGACY_DEFAULT",
+]
 
 #: A nominal Azure Kinect depth camera in NFOV unbinned mode (640 × 576, 75° × 65°),
 #: with mild Brown–Conrady distortion of the size a device's calibration shows.
@@ -56,6 +66,10 @@ EFFECTS = tuple(f["name"] for f in _core.field_tables()["WorldParams"] if f["nam
 #: (edge failure, lift-off, burrs, camera tilt): a world spec of 0.2.0, as its
 #: records hold it, names all of these and none of the others, which were none then.
 EFFECTS_0_2 = ("edge_spill", "adhesion_failure", "residue", "smear", "roughness")
+#: The effects of every earlier world, oldest first: 0.2.0's, and the first fit's of the
+#: paper's real Table III (before ``lift_off_lost``). A spec of one of them (a record's)
+#: names all of its effects and none of the later ones, which read as none.
+EARLIER_EFFECTS = (EFFECTS_0_2, (*EFFECTS_0_2, "edge_failure", "lift_off", "burr", "camera_tilt"))
 #: The surfaces with a preset of the effects (the core's): the default worlds, fitted to
 #: the paper's real Table III with Table I kept (``rust/real/world.rs``).
 SURFACES = tuple(_core.WORLD_SURFACES)
@@ -105,6 +119,7 @@ class WorldSpec:
     roughness: Optional[float] = None
     edge_failure: Optional[float] = None
     lift_off: Optional[float] = None
+    lift_off_lost: Optional[float] = None
     burr: Optional[float] = None
     camera_tilt: Optional[float] = None
     trowel_b_factor: float = 1.5
@@ -178,10 +193,11 @@ class WorldSpec:
         unknown = sorted(set(doc) - known)
         if unknown:
             raise InvalidValueError(f"unknown world setting {unknown[0]!r}; known: {', '.join(sorted(known))}")
-        later = [k for k in EFFECTS if k not in EFFECTS_0_2]
-        if all(k in doc for k in EFFECTS_0_2) and not any(k in doc for k in later):
-            # a 0.2.0 spec (a record's): the effects it lacks did not exist, so none
-            return cls(**{**doc, **{k: 0.0 for k in later}})
+        for earlier in EARLIER_EFFECTS:
+            later = [k for k in EFFECTS if k not in earlier]
+            if all(k in doc for k in earlier) and not any(k in doc for k in later):
+                # an earlier world's spec (a record's): the effects it lacks did not exist
+                return cls(**{**doc, **{k: 0.0 for k in later}})
         return cls(**doc)
 
     @classmethod
@@ -233,7 +249,8 @@ class World:
     worked cell is left with (m); ``edge_failure``: extra failure of fills at the work
     area's border (a fraction of the fills adhesion leaves, falling to none 5 cm
     inside); ``lift_off``: fraction of each bin's load that falls off where a sweep
-    ends (onto the wall there, lost where that is off the map); ``burr``: standard
+    ends (onto the wall there, lost where that is off the map); ``lift_off_lost``:
+    fraction of what falls onto the wall there that drops off it, lost; ``burr``: standard
     deviation of each cell's fixed offset that every pass leaves (m); ``camera_tilt``:
     angle the camera's true pose is turned from the nominal one it is ingested with
     (rad). ``trowel``: the world's own trowel (default: the scene's with ``b`` × 1.5).
@@ -253,6 +270,7 @@ class World:
         roughness: Optional[float] = None,
         edge_failure: Optional[float] = None,
         lift_off: Optional[float] = None,
+        lift_off_lost: Optional[float] = None,
         burr: Optional[float] = None,
         camera_tilt: Optional[float] = None,
         trowel: Optional[Trowel] = None,
@@ -276,6 +294,7 @@ class World:
             "roughness": roughness,
             "edge_failure": edge_failure,
             "lift_off": lift_off,
+            "lift_off_lost": lift_off_lost,
             "burr": burr,
             "camera_tilt": camera_tilt,
             "noise": noise,
