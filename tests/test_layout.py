@@ -453,6 +453,7 @@ def test_the_simulator_lives_in_one_folder_and_the_bindings_mirror_the_core():
         "observer",
         "scene",
         "metrics",
+        "material",
         "model",
         "fuzz",
     }

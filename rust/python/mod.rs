@@ -66,6 +66,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PLASTR_PRESETS", crate::plan::PRESETS.map(|(name, _, _)| name).to_vec())?;
     m.add("ELITE_MECHANISMS", crate::plan::Mechanisms::NAMES.to_vec())?;
     m.add("COMPLETED_TOLERANCE", crate::COMPLETED_TOLERANCE)?;
+    m.add("TOP_UP_SPREAD", crate::sim::TOP_UP_SPREAD)?;
     m.add("MAX_SWEEP_LENGTH", crate::MAX_SWEEP_LENGTH)?;
     m.add("DEFAULT_NU", crate::DEFAULT_NU)?;
     m.add("FAMILY_AREA", crate::scenario::FAMILY_AREA)?;

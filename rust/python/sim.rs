@@ -666,6 +666,37 @@ impl PySimulator {
         Ok(self.inner.volume_in(&flat)?)
     }
 
+    /// Plaster below and above the band ``tolerance`` m either side of the target plane
+    /// (default 0: the plane) on the cells where ``mask`` (a bool array of the map's
+    /// shape) is set, m³: what filling the cells under it to its lower edge takes and
+    /// what scraping those over it to its upper edge gives.
+    #[pyo3(signature = (mask, tolerance = 0.0))]
+    fn balance_in(&self, mask: &Bound<'_, PyAny>, tolerance: f64) -> PyResult<(f64, f64)> {
+        let g = self.inner.map().geometry();
+        let flat = convert::bool_grid_of(mask, "mask", g.rows, g.cols)?;
+        let b = self.inner.balance_in(&flat, tolerance)?;
+        Ok((b.below, b.above))
+    }
+
+    /// An operator's top-up: ``volume`` m³ on the cells where ``mask`` is set and the
+    /// grid is below the target, each cell's share its deficit's, off by ``spread``
+    /// (default ``TOP_UP_SPREAD``) as drawn from ``seed``. Returns the volume added;
+    /// the ledger's total rises by it.
+    #[pyo3(signature = (mask, volume, spread = crate::sim::TOP_UP_SPREAD, seed = 0))]
+    fn top_up(&mut self, mask: &Bound<'_, PyAny>, volume: f64, spread: f64, seed: u64) -> PyResult<f64> {
+        let g = *self.inner.map().geometry();
+        let flat = convert::bool_grid_of(mask, "mask", g.rows, g.cols)?;
+        Ok(self
+            .inner
+            .top_up(&flat, volume, spread, &mut crate::rng::Rng::new(seed))?)
+    }
+
+    /// Empties the blade into the bucket: its load, m³, which leaves the ledger
+    /// (recovered for reuse, not lost).
+    fn empty_blade(&mut self) -> f64 {
+        self.inner.empty_blade()
+    }
+
     /// Volume on the grid, in the buffer and spilled, m³.
     fn ledger(&self) -> PyLedger {
         self.inner.ledger().into()

@@ -171,6 +171,8 @@ const SENSE_STREAM: u64 = u64::MAX;
 /// Keys of the streams the burrs and the camera's tilt are drawn from, once per world.
 const BURR_STREAM: u64 = u64::MAX - 1;
 const TILT_STREAM: u64 = u64::MAX - 2;
+/// Key of the operator's top-ups' streams (one per top-up, counted).
+const TOP_UP_STREAM: u64 = u64::MAX - 3;
 
 /// The edge effects' weight at a point `inside` metres within the border (negative:
 /// outside it): 1 at and beyond the border, falling linearly to 0 at [`EDGE_BAND`].
@@ -203,6 +205,8 @@ pub struct World {
     frames: u64,
     /// Each cell's burr, metres (empty without burrs).
     burrs: Vec<f64>,
+    /// Top-ups so far: each draws from its own stream.
+    top_ups: u64,
     /// The camera's true pose from the nominal one (identity without tilt).
     tilt: Option<nalgebra::UnitQuaternion<f64>>,
 }
@@ -233,6 +237,7 @@ impl World {
             lost: 0.0,
             frames: 0,
             burrs,
+            top_ups: 0,
             tilt,
         })
     }
@@ -243,6 +248,21 @@ impl World {
 
     pub fn lost(&self) -> f64 {
         self.lost
+    }
+
+    /// An operator adds `volume` m³ on the cells of `mask` below the target, each cell's
+    /// share off by [`crate::sim::TOP_UP_SPREAD`] (`Simulator::top_up`), as the world
+    /// draws it. Returns the volume added.
+    pub fn top_up(&mut self, mask: &[bool], volume: f64) -> Result<f64> {
+        let mut rng = Rng::keyed(&[self.params.seed, TOP_UP_STREAM, self.top_ups]);
+        let added = self.sim.top_up(mask, volume, crate::sim::TOP_UP_SPREAD, &mut rng)?;
+        self.top_ups += 1;
+        Ok(added)
+    }
+
+    /// Empties the blade into the bucket (`Simulator::empty_blade`): its load, m³.
+    pub fn empty_blade(&mut self) -> f64 {
+        self.sim.empty_blade()
     }
 
     pub fn params(&self) -> &WorldParams {

@@ -12,6 +12,7 @@ mod active;
 #[cfg(test)]
 mod fuzz;
 pub mod grid;
+pub mod material;
 pub mod metrics;
 pub mod model;
 mod observer;
@@ -32,6 +33,7 @@ pub(crate) fn proptest_corpus() -> Option<Box<dyn proptest::test_runner::Failure
 }
 
 pub use grid::{CellRect, ElevationMap, Geometry, WorkArea};
+pub use material::{Balance, TOP_UP_SPREAD};
 pub use metrics::{Metrics, COMPLETED_TOLERANCE};
 pub use model::Model;
 pub use observer::CellObserver;

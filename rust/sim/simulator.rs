@@ -23,6 +23,7 @@ use crate::error::{count_within, finite, positive, within, Error, Result};
 use crate::rng::Rng;
 use crate::sim::active::ActiveCells;
 use crate::sim::grid::{ElevationMap, WorkArea};
+use crate::sim::material::{self, Balance};
 use crate::sim::metrics::{self, Metrics};
 use crate::sim::model::Model;
 use crate::sim::observer::CellObserver;
@@ -450,6 +451,33 @@ impl Simulator {
         let data = self.map.data().iter().zip(mask).filter(|(_, &m)| m);
         let sum = data.fold(0.0, |a, (g, _)| a + g);
         Ok(sum * self.map.geometry().cell_area())
+    }
+
+    /// Plaster below and above the band `tolerance` either side of the target plane
+    /// on the cells of `mask` (row-major over the map), m³ ([`material::balance`]).
+    pub fn balance_in(&self, mask: &[bool], tolerance: f64) -> Result<Balance> {
+        material::balance(&self.map, mask, self.target_height, tolerance)
+    }
+
+    /// An operator's top-up of `volume` m³ on the cells of `mask` below the target
+    /// plane, off by `spread` ([`material::top_up`], drawn from `rng`): the grid gains
+    /// it, so the ledger's total rises by it. Returns the volume added.
+    pub fn top_up(&mut self, mask: &[bool], volume: f64, spread: f64, rng: &mut Rng) -> Result<f64> {
+        let added = material::top_up(&self.map, mask, self.target_height, volume, spread, rng)?;
+        let data = self.map.data_mut();
+        for &(i, h) in &added {
+            data[i] += h;
+        }
+        self.refresh_active();
+        Ok(added.iter().map(|&(_, h)| h).sum::<f64>() * self.map.geometry().cell_area())
+    }
+
+    /// Empties the blade into the bucket: its load, m³, leaves the ledger (recovered,
+    /// not lost: the plaster is reused).
+    pub fn empty_blade(&mut self) -> f64 {
+        let load = self.buffer.iter().sum();
+        self.buffer.iter_mut().for_each(|b| *b = 0.0);
+        load
     }
 
     /// Checks a sweep's end points without running it.

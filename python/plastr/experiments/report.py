@@ -40,6 +40,7 @@ __all__ = [
     "progress_curve_figure",
     "progress_figure",
     "wall_figure",
+    "needs_figure",
     "write_all",
     "RESULTS",
     "TABLE",
@@ -375,6 +376,17 @@ def wall_figure(
     buf = io.BytesIO()
     image.save(buf, format="PNG")
     return buf.getvalue()
+
+
+def needs_figure(sim: Any, needs: Sequence[Any], title: str = "plaster to add") -> bytes:
+    """The wall against its target (:func:`wall_figure`'s colours) with each region of
+    ``needs`` (:class:`plastr.real.material.Need`) that lacks at least
+    :data:`plastr.real.material.MIN_TOP_UP` outlined and labelled with what to add there,
+    cm³: a PNG for the operator."""
+    from ..real.material import asked
+
+    areas = [(f"{n.name}: add {n.missing * 1e6:.0f} cm3", n.rect) for n in asked(needs)]
+    return wall_figure(sim.elevation_map(), sim.target_height, sim.work_area, [], title, areas)
 
 
 def _rectangle(x0: float, y0: float, x1: float, y1: float) -> Any:

@@ -370,6 +370,16 @@ class World:
     def metrics(self) -> Metrics:
         return self._world.metrics()
 
+    def top_up(self, mask: npt.ArrayLike, volume: float) -> float:
+        """An operator adds ``volume`` m³ on the cells of ``mask`` (bool, the map's
+        shape) below the target, each cell's share its deficit's, off by
+        :data:`plastr.TOP_UP_SPREAD`, as the world draws it; returns the volume added."""
+        return float(self._world.top_up(mask, volume))
+
+    def empty_blade(self) -> float:
+        """Empties the blade into the bucket; returns its load, m³ (recovered)."""
+        return float(self._world.empty_blade())
+
     def ledger(self) -> Ledger:
         return self._world.ledger()
 

@@ -19,6 +19,7 @@ from .by_station import (
     WallRun,
     regions,
     station_plan,
+    station_regions,
     trowel_wall,
 )
 from .on_robot import trowel_wall_on_robot
@@ -59,6 +60,7 @@ __all__ = [
     "TimeModel",
     "Region",
     "regions",
+    "station_regions",
     "WallLedger",
     "Visit",
     "WallRun",

@@ -42,6 +42,7 @@ from .._files import atomic_write
 from ..episode import play
 from ..errors import InvalidTypeError, InvalidValueError
 from ..experiments.driver import make_planner
+from ..real import material as _material
 from ..real.closed_loop import Loop, closed_loop
 from ..real.world import KINECT_NFOV, WORLD_CAMERA_DISTANCE, World, WorldSpec
 from ..robot import kinematics as robot
@@ -73,6 +74,7 @@ __all__ = [
     "Visit",
     "WallRun",
     "regions",
+    "station_regions",
     "trowel_wall",
 ]
 
@@ -95,7 +97,10 @@ class TimeModel:
     next sweep). The motion settings default to the robot cell's
     (:class:`plastr.robot.cell.Cell`), ``transit`` and ``sense`` are assumptions: a UR10
     joint move of about a radian at the cell's joint speed, and a median of a few
-    depth frames at 30 fps with the arm settling."""
+    depth frames at 30 fps with the arm settling. ``bucket``: the blade emptied into
+    the bucket beside the base (a transit there, a scrape, a transit back); ``top_up``:
+    an operator adding plaster to one region (fetching it, laying it from a hawk)
+    while the arm waits; both assumptions."""
 
     stroke_speed: float = robot.STROKE_SPEED
     approach: float = robot.APPROACH
@@ -106,6 +111,8 @@ class TimeModel:
     contact_speed: float = StrokeSettings().contact_speed
     transit: float = 2.0
     sense: float = 1.5
+    bucket: float = 10.0
+    top_up: float = 120.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -169,14 +176,38 @@ def regions(sim: Simulator, plan: StationPlan) -> Dict[str, npt.NDArray[np.bool_
     }
 
 
+def station_regions(sim: Simulator, plan: StationPlan) -> Dict[int, npt.NDArray[np.bool_]]:
+    """The wall's reachable cells shared out among the stations (index in the plan's
+    ``stations``: its mask): each cell to the nearest station centre of those that
+    reach it, so a seam band is split down its middle. The regions the plaster's
+    balance is kept over: a blade seldom carries plaster from one station to the next."""
+    keep = sim.work_area
+    em = sim.elevation_map()
+    xs = em.origin[0] + (np.arange(em.shape[1]) + 0.5) * em.resolution
+    ys = em.origin[1] + (np.arange(em.shape[0]) + 0.5) * em.resolution
+    best = np.full(em.shape, np.inf)
+    owner = np.full(em.shape, -1)
+    try:
+        for k, st in enumerate(plan.stations):
+            sim.work_area = st.area
+            cx, cy = (st.area[0] + st.area[2]) / 2, (st.area[1] + st.area[3]) / 2
+            d = np.hypot(xs[None, :] - cx, ys[:, None] - cy)
+            take = sim.work_cells & (d < best)
+            best[take], owner[take] = d[take], k
+    finally:
+        sim.work_area = keep
+    return {k: owner == k for k in range(len(plan.stations)) if (owner == k).any()}
+
+
 @dataclass(frozen=True)
 class WallLedger:
-    """Where the plaster went, m³: ``initial`` (on the map at the start) = ``reached``
-    (in cells some station reaches) + ``stranded`` (on the wall, in cells none
-    reaches) + ``outside`` (on the map beyond the wall's edges: lost to the wall) +
-    ``trowel`` (on the blade at the end) + ``lost`` (spilled off the blade or off the
-    map; in the simulated real world also the fill that fell off); ``balance`` is what
-    that misses (float rounding)."""
+    """Where the plaster went, m³: ``initial`` (on the map at the start) + ``added``
+    (the operator's top-ups) = ``reached`` (in cells some station reaches) +
+    ``stranded`` (on the wall, in cells none reaches) + ``outside`` (on the map beyond
+    the wall's edges: lost to the wall) + ``trowel`` (on the blade at the end) +
+    ``lost`` (spilled off the blade or off the map; in the simulated real world also
+    the fill that fell off) + ``recovered`` (the blade emptied into the bucket, for
+    reuse); ``balance`` is what that misses (float rounding)."""
 
     initial: float
     reached: float
@@ -184,10 +215,16 @@ class WallLedger:
     outside: float
     trowel: float
     lost: float
+    added: float = 0.0
+    recovered: float = 0.0
 
     @property
     def balance(self) -> float:
-        return self.initial - (self.reached + self.stranded + self.outside + self.trowel + self.lost)
+        return (
+            self.initial
+            + self.added
+            - (self.reached + self.stranded + self.outside + self.trowel + self.lost + self.recovered)
+        )
 
     @property
     def stranded_share(self) -> float:
@@ -251,6 +288,12 @@ class WallRun:
     survey: Dict[str, float] = field(default_factory=dict)
     #: The wall after each visit (with ``snapshots``), for the pictures.
     states: List[ElevationMap] = field(repr=False, default_factory=list)
+    #: Each pause for the operator: when (``"start"``, ``"after the first pass"``),
+    #: the regions' needs as measured then (:meth:`plastr.real.material.Need.to_json`) and
+    #: what was added to each (cm³).
+    top_ups: List[Dict[str, Any]] = field(default_factory=list)
+    #: How often the blade was emptied into the bucket.
+    emptied: int = 0
 
     @property
     def actions(self) -> int:
@@ -277,6 +320,8 @@ class WallRun:
             "survey": dict(self.survey),
             "regions": {k: r.to_json() for k, r in self.regions.items()},
             "ledger": self.ledger.to_json(),
+            "top_ups": list(self.top_ups),
+            "emptied": self.emptied,
             "visits": [v.to_json() for v in self.visits],
         }
 
@@ -336,22 +381,60 @@ class _Truth:
         self.survey: Dict[str, float] = {}
         self.lost = 0.0  # the worlds' plaster lost (spilled, fallen off), m³
         self.trowel = 0.0  # left on the blade at the end of a station visit, m³
+        self.recovered = 0.0  # emptied into the bucket, m³
+        self.emptied = 0  # times the blade was emptied
+
+    def _empty(self, empty: Callable[[], float]) -> None:
+        load = empty()
+        if load > 0:
+            self.recovered += load
+            self.emptied += 1
+
+    def needs(self, parts: Dict[str, npt.NDArray[np.bool_]], plan: StationPlan, seed: int) -> List[_material.Need]:
+        """The regions' needs as the run knows the wall: in simulation the wall itself,
+        in the simulated real world a fresh survey (every station's camera, merged)
+        against the survey's target."""
+        if self.world is None:
+            return _material.needs(self.sim, parts)
+        assert self.target is not None, "surveyed first"
+        merged = self._scan(plan, seed)
+        seen = Simulator(Scene.with_target(merged, self.scene.work_area, self.scene.trowel, self.target))
+        return _material.needs(seen, parts)
+
+    def top_up(self, need: _material.Need, seed: int) -> float:
+        """The operator adds what ``need`` lacks on its region's low cells of the wall."""
+        return self.sim.top_up(need.mask, need.missing, seed=seed)
 
     def visit(
-        self, agent: Any, area: Tuple[float, float, float, float], actions: int, registration: Registration, seed: int
+        self,
+        agent: Any,
+        area: Tuple[float, float, float, float],
+        actions: int,
+        registration: Registration,
+        seed: int,
+        region: Optional[Tuple[npt.NDArray[np.bool_], float]] = None,
     ) -> Tuple[List[Any], float, Metrics, bool, float]:
         """One station visit of at most ``actions`` sweeps: the sweeps' results, the
         planning time, the station area's true metrics after it, whether the station
         is done as far as the planner knows (it said finished, or the loop's stop rule
         ended it), and the completed area the planner saw after it (in simulation the
-        truth, in the real world its last measurement)."""
+        truth, in the real world its last measurement). With ``region`` (the station's
+        cells, its share of ν) the blade is emptied into the bucket after a sweep
+        whenever it holds :data:`plastr.real.material.MIN_RECOVERY` or more and the region
+        holds its share without it; in the simulated real world, what the blade holds
+        when the visit ends."""
         sim = self.sim
         sim.work_area = area
         if self.world is None:
 
             def execute(s: Sweep) -> Any:
                 a, b = registration.executed(s.start, s.goal)
-                return sim.sweep(a, b)
+                r = sim.sweep(a, b)
+                if region is not None and sim.ledger().buffer >= _material.MIN_RECOVERY:
+                    below, above = sim.balance_in(region[0])
+                    if above - below >= region[1]:
+                        self._empty(sim.empty_blade)
+                return r
 
             ep = play(agent, sim, actions, execute, sim.metrics)
             done = sim.metrics()
@@ -361,6 +444,8 @@ class _Truth:
         before = w.ledger()
         landed = _Landed(w, registration)
         ep = closed_loop(landed, agent, actions, model=self.model, loop=self.loop, target=self.target, work_area=area)  # type: ignore[arg-type]
+        if region is not None:
+            self._empty(w.empty_blade)
         after = w.ledger()
         self.lost += (after.spilled - before.spilled) + w.lost  # spilled, and fill that fell off
         self.trowel += after.buffer
@@ -372,15 +457,9 @@ class _Truth:
         """Before the first station: every station's camera scans the wall, the scans
         merged into one map (:func:`plastr.sensing.merge_scans`) whose eq. 3 target
         every station then plans for, so the seams meet on the wall as measured."""
-        assert self.world is not None
-        w = World(self.scene, spec=self.world, seed=seed)
-        scans = [
-            Scan(pose=_camera(s.area), depth=median_depth(w.sense(1, camera_pose=_camera(s.area))), camera=w.camera)
-            for s in plan.stations
-        ]
-        em = self.scene.elevation_map
-        merged = merge_scans(scans, em.resolution, em.origin, em.shape)
+        merged = self._merged(plan, seed, self.scene)
         self.target = Scene(merged.elevation_map, self.scene.work_area, self.scene.trowel, self.scene.nu).target_height
+        em = self.scene.elevation_map
         seen = merged.covered
         error = merged.heights[seen] - em.data[seen]
         self.survey = {
@@ -388,6 +467,25 @@ class _Truth:
             "rmse_mm": float(np.sqrt(np.mean(error**2))) * 1e3,
             "covered": float(seen.mean()),
         }
+
+    def _merged(self, plan: StationPlan, seed: int, scene: Scene) -> Any:
+        """Every station's camera scans the wall ``scene`` holds, merged into one map."""
+        assert self.world is not None
+        w = World(scene, spec=self.world, seed=seed)
+        scans = [
+            Scan(pose=_camera(s.area), depth=median_depth(w.sense(1, camera_pose=_camera(s.area))), camera=w.camera)
+            for s in plan.stations
+        ]
+        em = self.scene.elevation_map
+        return merge_scans(scans, em.resolution, em.origin, em.shape)
+
+    def _scan(self, plan: StationPlan, seed: int) -> ElevationMap:
+        """The wall as it is now, as the stations' cameras see it, merged."""
+        now = Scene.with_target(
+            self.sim.elevation_map(), self.scene.work_area, self.scene.trowel, self.sim.target_height
+        )
+        out: ElevationMap = self._merged(plan, seed, now).elevation_map
+        return out
 
     def finished(self, agent: Any, area: Tuple[float, float, float, float]) -> bool:
         """Whether the planner calls the station finished, on the wall as the truth
@@ -410,6 +508,8 @@ def trowel_wall(
     time_model: Optional[TimeModel] = None,
     progress: Optional[Callable[[Visit], None]] = None,
     snapshots: bool = False,
+    top_ups: bool = False,
+    recover: bool = False,
 ) -> WallRun:
     """``planner`` (a name of :data:`plastr.PLANNERS`) trowels the whole wall
     ``scene`` station by station as ``plan`` orders them (see the module): in the
@@ -421,7 +521,19 @@ def trowel_wall(
     the base at each station (default :class:`plastr.wall.stations.SimulatedBase` with
     ``seed``, whose placement errors the stations' re-registration then measures);
     ``progress(visit)`` is told of every station visit as it ends; ``snapshots`` keeps
-    the wall after every visit (:attr:`WallRun.states`)."""
+    the wall after every visit (:attr:`WallRun.states`).
+
+    ``top_ups``: the run pauses for the operator (simulated: :class:`plastr.real.material.SimulatedOperator`
+    on the wall, the core's spread) before the first station and again after the first
+    pass while budget is left; each time every station whose region
+    (:func:`station_regions`) lacks plaster no sweep can bring
+    (:attr:`plastr.real.material.Need.missing`, at least :data:`plastr.real.material.MIN_TOP_UP`), as
+    the run knows the wall (in the simulated real world: a fresh survey), gets it, and
+    a station topped up after the first pass is revisited. ``recover``: the blade is
+    emptied into the bucket whenever the station's region holds its share of ν without
+    its load (in the simulated real world: when each visit ends), recovered, not lost.
+    Both are counted in the ledger and the time model (:attr:`TimeModel.top_up`,
+    :attr:`TimeModel.bucket`)."""
     if not isinstance(scene, Scene):
         raise InvalidTypeError(f"scene must be a plastr.Scene, got {type(scene).__name__}")
     if not isinstance(plan, StationPlan):
@@ -442,13 +554,19 @@ def trowel_wall(
         truth.survey_wall(plan, _mix(seed, 1 << 20))
     masks = regions(truth.sim, plan)
     initial = truth.sim.ledger().total
+    parts = station_regions(truth.sim, plan)
+    named = {f"station {plan.order.index(k) + 1}": m for k, m in parts.items()}
+    station_of = {f"station {plan.order.index(k) + 1}": k for k in parts}
+    shares = {station_of[n.name]: n.share for n in _material.needs(truth.sim, named)} if named else {}
+    pauses: List[Dict[str, Any]] = []
+    added = 0.0
     agent = make_planner(planner, seed, threads)
     finished = getattr(agent, "finished", None)
-    shares = [_budget(_area(s.area), actions_per_m2) for s in plan.stations]
-    budget = sum(shares)
+    budgets = [_budget(_area(s.area), actions_per_m2) for s in plan.stations]
+    budget = sum(budgets)
     visits: List[Visit] = []
     states: List[ElevationMap] = []
-    seconds = {"sweeps": 0.0, "planning": 0.0, "stations": 0.0}
+    seconds = {"sweeps": 0.0, "planning": 0.0, "stations": 0.0, "top_ups": 0.0, "bucket": 0.0}
     where: Optional[Tuple[float, float]] = None
     left = budget
     done = [False] * len(plan.stations)
@@ -463,9 +581,10 @@ def trowel_wall(
         placement = base.move_to(station)
         n = sum(1 for x in visits if x.station == k)
         registration = register_station(placement, station, plan.base, seed=_mix(seed, k, n))
-        actions = min(shares[k], left)
+        actions = min(budgets[k], left)
+        region = (parts[k], shares[k]) if recover and k in parts else None
         results, planning, metrics, ended, seen = truth.visit(
-            agent, station.area, actions, registration, _mix(seed, k, n, 1)
+            agent, station.area, actions, registration, _mix(seed, k, n, 1), region
         )
         left -= len(results)
         seconds["planning"] += planning
@@ -491,8 +610,28 @@ def trowel_wall(
         if progress is not None:
             progress(v)
 
+    def pause(when: str, salt: int) -> List[int]:
+        """The operator tops up every station lacking plaster; the stations topped up."""
+        nonlocal added
+        rows = truth.needs(named, plan, _mix(seed, 1 << 21, salt))
+        ask = _material.asked(rows)
+        got = {}
+        for i, n in enumerate(ask):
+            got[n.name] = truth.top_up(n, _mix(seed, 1 << 22, salt, i))
+        added += sum(got.values())
+        seconds["top_ups"] += time_model.top_up * len(ask)
+        pauses.append(
+            {"when": when, "needs": [n.to_json() for n in rows], "added_cm3": {k: v * 1e6 for k, v in got.items()}}
+        )
+        return [station_of[name] for name, v in got.items() if v > 0]
+
+    if top_ups:
+        pause("start", 0)
     for k in plan.order:
         visit(k)
+    if top_ups and left > 0:
+        for k in pause("after the first pass", 1):
+            done[k] = stuck[k] = False
     # revisits, while budget lasts: of the stations its planner does not call finished,
     # the one with the most area left to finish (then the nearest)
     while left > 0 and finished is not None:
@@ -524,7 +663,10 @@ def trowel_wall(
         outside=sim.volume_in(masks["outside"]),
         trowel=led.buffer if world is None else truth.trowel,
         lost=led.spilled if world is None else truth.lost,
+        added=added,
+        recovered=truth.recovered,
     )
+    seconds["bucket"] = time_model.bucket * truth.emptied
     return WallRun(
         planner=getattr(agent, "name", planner),
         budget=budget,
@@ -536,6 +678,8 @@ def trowel_wall(
         simulator=sim,
         survey=truth.survey,
         states=states,
+        top_ups=pauses,
+        emptied=truth.emptied,
     )
 
 

@@ -110,6 +110,21 @@ impl PyWorld {
         }
     }
 
+    /// An operator adds ``volume`` m³ on the cells where ``mask`` (a bool array of the
+    /// map's shape) is set and the wall is below the target, each cell's share its
+    /// deficit's, off by ``TOP_UP_SPREAD``, as the world draws it. Returns the volume
+    /// added.
+    fn top_up(&mut self, mask: &Bound<'_, PyAny>, volume: f64) -> PyResult<f64> {
+        let g = *self.inner.simulator().map().geometry();
+        let flat = convert::bool_grid_of(mask, "mask", g.rows, g.cols)?;
+        Ok(self.inner.top_up(&flat, volume)?)
+    }
+
+    /// Empties the blade into the bucket: its load, m³ (recovered for reuse).
+    fn empty_blade(&mut self) -> f64 {
+        self.inner.empty_blade()
+    }
+
     /// Volume that fell off the wall (failed adhesion), m³.
     #[getter]
     fn lost(&self) -> f64 {
