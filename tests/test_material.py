@@ -4,14 +4,17 @@ run with both (plastr.wall.by_station.trowel_wall(top_ups=, recover=))."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
 import plastr
 from plastr import scenarios
-from plastr.errors import InvalidTypeError, InvalidValueError
+from plastr.errors import ExperimentError, InvalidTypeError, InvalidValueError
 from plastr.experiments.report import needs_figure
 from plastr.real import material
+from plastr.wall import building
 from plastr.wall import by_station as wall
 
 pytestmark = pytest.mark.xdist_group("wall")
@@ -192,3 +195,34 @@ def test_in_the_simulated_real_world_the_operator_is_told_from_a_survey(small):
     assert r.ledger.recovered > 0 and r.emptied > 0, "each visit's load goes to the bucket"
     assert r.ledger.trowel == 0
     assert abs(r.ledger.balance) < 1e-9 * r.ledger.initial, r.ledger
+
+
+def test_the_command_line_tops_up_and_reports_it(tmp_path, small, capsys):
+    from plastr.cli import main
+
+    scene, _ = small
+    scene.save(tmp_path / "w.npz")
+    code = main(
+        ["wall", "run", "--scenario", str(tmp_path / "w.npz"), "--planners", "strips", "--actions-per-m2", "5"]
+        + ["--top-ups", "--recover", "--out", str(tmp_path / "run")]
+    )
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "operator (start): added" in out and "added cm³" in out
+    run = json.loads((tmp_path / "run" / "wall-strips.json").read_text())
+    assert run["ledger"]["added"] > 0 and run["top_ups"][0]["when"] == "start"
+    report = (tmp_path / "run" / "report.md").read_text()
+    assert "plaster added by the operator (start): station" in report
+    assert (tmp_path / "run" / "top-up-strips-start.png").stat().st_size > 0
+    # a building study names them in its settings, so a study without them is another
+    walls = tmp_path / "walls"
+    walls.mkdir()
+    scene.save(walls / "w.npz")
+    b = building.run_building(tmp_path / "b", walls, ["strips"], actions_per_m2=3.0, workers=1, progress=False,
+                              top_ups=True, recover=True)  # fmt: skip
+    assert b.records[0]["ledger"]["added"] > 0 and "| strips |" in b.table()
+    with pytest.raises(ExperimentError, match="other settings"):
+        building.run_building(tmp_path / "b", walls, ["strips"], actions_per_m2=3.0, workers=1, progress=False)
+    with pytest.raises(SystemExit):
+        main(["demo", "--top-ups", "--out", str(tmp_path / "d")])
+    assert "give --wall too" in capsys.readouterr().err

@@ -51,12 +51,15 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help=f"a whole simulated {wall.DEMO_WIDTH} m x {wall.DEMO_HEIGHT} m wall instead, station by station "
         "(--scenario is its seed)",
     )
+    wall.material_options(d)
     return d
 
 
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.wall:
-        return wall.demo(args.out, args.planners, not args.no_pictures, seed=args.scenario)
+        return wall.demo(args.out, args.planners, not args.no_pictures, args.scenario, args.top_ups, args.recover)
+    if args.top_ups or args.recover:
+        parser.error("--top-ups and --recover are for a whole wall: give --wall too")
     names = args.planners.split(",")
     if not 0 <= args.scenario < scenarios.COUNT:
         parser.error(f"--scenario {args.scenario} is outside 0..{scenarios.COUNT - 1}")

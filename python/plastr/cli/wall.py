@@ -25,6 +25,20 @@ DEMO_PLANNERS = "strips,plastr"
 DEMO_WIDTH, DEMO_HEIGHT = 3.0, 2.5
 
 
+def material_options(p: argparse.ArgumentParser) -> None:
+    """The operator's plaster and the bucket (plastr.real.material), for a run in simulation."""
+    p.add_argument(
+        "--top-ups",
+        action="store_true",
+        help="pause for the (simulated) operator to add plaster where a station lacks what no sweep can bring",
+    )
+    p.add_argument(
+        "--recover",
+        action="store_true",
+        help="empty the blade into the bucket where a station holds more than it needs (recovered, not lost)",
+    )
+
+
 def _wall_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default=None, metavar="FILE.npz", help="the wall as a scenario file (its map)")
     p.add_argument(
@@ -65,6 +79,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="trowel through the robot loop, station by station: sim (the simulated robot) or ur://HOST",
     )
     r.add_argument("--camera", default=None, help="with --robot ur://HOST: realsense, k4a (as plastr trowel)")
+    material_options(r)
     s = ws.add_parser("study", help="every wall of a folder of scenario files, resumable, local or on Ray")
     s.add_argument("--walls", required=True, help="folder of scenario .npz files (one wall each)")
     s.add_argument("--out", type=Path, required=True, help="study folder (rerun to resume)")
@@ -76,6 +91,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     s.add_argument("--executor", choices=("local", "ray"), default="local")
     s.add_argument("--address", default=None, help="the Ray cluster's address")
     s.add_argument("--world", choices=("sim", "real"), default="sim", help="the simulator, or the simulated real world")
+    material_options(s)
     return w
 
 
@@ -113,7 +129,14 @@ def _say_plan(plan: plastr_stations.StationPlan) -> None:
 
 
 def _run(
-    scene: Scene, plan: plastr_stations.StationPlan, names: List[str], world: Any, per_m2: float, seed: int = 0
+    scene: Scene,
+    plan: plastr_stations.StationPlan,
+    names: List[str],
+    world: Any,
+    per_m2: float,
+    seed: int = 0,
+    top_ups: bool = False,
+    recover: bool = False,
 ) -> List[WallRun]:
     runs = []
     for name in names:
@@ -128,9 +151,22 @@ def _run(
                 flush=True,
             )
 
-        runs.append(
-            trowel_wall(scene, plan, name, seed=seed, world=world, actions_per_m2=per_m2, progress=show, snapshots=True)
+        run = trowel_wall(
+            scene,
+            plan,
+            name,
+            seed=seed,
+            world=world,
+            actions_per_m2=per_m2,
+            progress=show,
+            snapshots=True,
+            top_ups=top_ups,
+            recover=recover,
         )
+        for pause in run.top_ups:
+            got = pause["added_cm3"]
+            print(f"  operator ({pause['when']}): added {sum(got.values()):.0f} cm³ to {len(got)} stations")
+        runs.append(run)
     return runs
 
 
@@ -160,6 +196,8 @@ def run(args: argparse.Namespace, parser: Any = None) -> int:
             executor=args.executor,
             address=args.address,
             world=_world(args.world),
+            top_ups=args.top_ups,
+            recover=args.recover,
         )
         print(b.table())
         print(f"{b.ran} wall runs ran now; study in {args.out}/")
@@ -179,7 +217,7 @@ def run(args: argparse.Namespace, parser: Any = None) -> int:
     if args.robot is not None:
         return _on_robot(args, scene, plan, names)
     _say_plan(plan)
-    runs = _run(scene, plan, names, world, args.actions_per_m2, args.seed)
+    runs = _run(scene, plan, names, world, args.actions_per_m2, args.seed, args.top_ups, args.recover)
     return _finish(args.out, scene, plan, runs, not args.no_pictures, f"wall {scene.work_area}")
 
 
@@ -227,9 +265,10 @@ def _on_robot(
     return 0
 
 
-def demo(out: Path, planners: str, pictures: bool, seed: int = 0) -> int:
+def demo(out: Path, planners: str, pictures: bool, seed: int = 0, top_ups: bool = False, recover: bool = False) -> int:
     """``plastr demo --wall``: a simulated 3.0 m × 2.5 m wall of hand-applied plaster,
-    trowelled station by station with strips and ``plastr``."""
+    trowelled station by station with strips and ``plastr`` (with the operator's
+    top-ups and the bucket where asked)."""
     names = planner_names(planners)
     scene = scenarios.hand_applied(seed, work_width=DEMO_WIDTH, work_height=DEMO_HEIGHT)
     plan = station_plan(scene.work_area, trowel=scene.trowel)
@@ -238,5 +277,5 @@ def demo(out: Path, planners: str, pictures: bool, seed: int = 0) -> int:
         f"target height {scene.target_height * 1e3:.2f} mm"
     )
     _say_plan(plan)
-    runs = _run(scene, plan, names, None, ACTIONS_PER_M2, seed)
+    runs = _run(scene, plan, names, None, ACTIONS_PER_M2, seed, top_ups, recover)
     return _finish(out, scene, plan, runs, pictures, f"{DEMO_WIDTH} m x {DEMO_HEIGHT} m wall")

@@ -84,7 +84,15 @@ def run_wall_job(job: WallJob, threads: int = 1) -> Dict[str, Any]:
     w = job.settings["world"]
     world = None if w == "sim" else WorldSpec.from_json(w)
     run = trowel_wall(
-        scene, plan, job.planner, seed=seed, threads=threads, actions_per_m2=job.settings["actions_per_m2"], world=world
+        scene,
+        plan,
+        job.planner,
+        seed=seed,
+        threads=threads,
+        actions_per_m2=job.settings["actions_per_m2"],
+        world=world,
+        top_ups=job.settings.get("top_ups", False),
+        recover=job.settings.get("recover", False),
     )
     # the job's planner name keys the record (the run's is the planner's own spelling)
     return {
@@ -122,13 +130,17 @@ def run_building(
     address: Optional[str] = None,
     progress: bool = True,
     world: Optional[WorldSpec] = None,
+    top_ups: bool = False,
+    recover: bool = False,
 ) -> Building:
     """Runs every (wall, planner) of ``walls`` (a folder of scenario files, or a list of
     scenario sources, as :func:`plastr.experiments.driver.resolve_scenarios` reads them) not yet
     in ``out``, and writes the results (see the module). ``workers`` local processes
     (default one per core), or ``executor="ray"`` at ``address``. ``world``: trowel
     each wall in that simulated real world (:class:`plastr.real.world.WorldSpec`) through
-    the closed loop, instead of in the simulator."""
+    the closed loop, instead of in the simulator. ``top_ups``, ``recover``: as
+    :func:`plastr.wall.by_station.trowel_wall` has them (the settings name them where set,
+    so a study of before them resumes)."""
     names = planner_names(planners)
     if executor not in EXECUTORS:
         raise ExperimentError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
@@ -143,6 +155,8 @@ def run_building(
         "overlap": float(overlap),
         "actions_per_m2": float(actions_per_m2),
         "world": "sim" if world is None else world.to_json(),
+        **({"top_ups": True} if top_ups else {}),
+        **({"recover": True} if recover else {}),
     }
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -207,6 +221,8 @@ COLUMNS: Tuple[Tuple[str, Callable[[Dict[str, Any]], Any]], ...] = (
     ("bands_rmse_mm", lambda r: _region(r, "bands", "rmse", 1e3)),
     ("stranded_share", lambda r: r["ledger"]["stranded_share"]),
     ("lost_cm3", lambda r: r["ledger"]["lost"]),
+    ("added_cm3", lambda r: r["ledger"].get("added", 0.0)),
+    ("recovered_cm3", lambda r: r["ledger"].get("recovered", 0.0)),
     ("distance_m", lambda r: r["distance_m"]),
     ("minutes_per_m2", lambda r: r["minutes_per_m2"]),
     ("plan_s_per_action", lambda r: r["seconds"]["planning"] / max(r["actions"], 1)),
@@ -222,16 +238,17 @@ def csv(records: Sequence[Dict[str, Any]]) -> str:
 
 def table(records: Sequence[Dict[str, Any]]) -> str:
     """Per planner, mean ± std over the walls: completed area (reachable cells, whole
-    wall, interiors, seam bands), RMSE (interiors, bands), the plaster stranded,
-    distance and its ratio to strips' on the same walls, minutes per m² and plan
-    seconds per action."""
+    wall, interiors, seam bands), RMSE (interiors, bands), the plaster stranded, lost,
+    added by the operator and recovered in the bucket, distance and its ratio to
+    strips' on the same walls, minutes per m² and plan seconds per action."""
     planners = list(dict.fromkeys(r["planner"] for r in records))
     strips = {r["wall"]: r["distance_m"] for r in records if r["planner"] == "strips"}
     head = (
         "| planner | walls | reachable completed | wall completed | interiors completed | bands completed "
-        "| interiors RMSE mm | bands RMSE mm | stranded | distance m | vs strips | min/m² | plan s/action |"
+        "| interiors RMSE mm | bands RMSE mm | stranded | lost cm³ | added cm³ | recovered cm³ | distance m "
+        "| vs strips | min/m² | plan s/action |"
     )
-    lines = [head, "|" + "---|" * 13]
+    lines = [head, "|" + "---|" * 16]
     col = dict(COLUMNS)
     for p in planners:
         rs = [r for r in records if r["planner"] == p]
@@ -243,7 +260,8 @@ def table(records: Sequence[Dict[str, Any]]) -> str:
         lines.append(
             f"| {p} | {len(rs)} | {cell('reachable_completed')} | {cell('wall_completed')} | "
             f"{cell('interiors_completed')} | {cell('bands_completed')} | {cell('interiors_rmse_mm')} | "
-            f"{cell('bands_rmse_mm')} | {cell('stranded_share')} | {cell('distance_m')} | "
+            f"{cell('bands_rmse_mm')} | {cell('stranded_share')} | {cell('lost_cm3')} | {cell('added_cm3')} | "
+            f"{cell('recovered_cm3')} | {cell('distance_m')} | "
             f"{mean_sd(np.array(ratio)) if ratio else '—'} | {cell('minutes_per_m2')} | {cell('plan_s_per_action')} |"
         )
     return "\n".join(lines) + "\n"

@@ -42,6 +42,7 @@ from .._files import atomic_write
 from ..episode import play
 from ..errors import InvalidTypeError, InvalidValueError
 from ..experiments.driver import make_planner
+from ..experiments.report import needs_figure
 from ..real import material as _material
 from ..real.closed_loop import Loop, closed_loop
 from ..real.world import KINECT_NFOV, WORLD_CAMERA_DISTANCE, World, WorldSpec
@@ -294,6 +295,9 @@ class WallRun:
     top_ups: List[Dict[str, Any]] = field(default_factory=list)
     #: How often the blade was emptied into the bucket.
     emptied: int = 0
+    #: The operator's picture of each pause that asked for plaster (with ``snapshots``):
+    #: (when, PNG), :func:`plastr.experiments.report.needs_figure`.
+    top_up_pictures: List[Tuple[str, bytes]] = field(repr=False, default_factory=list)
 
     @property
     def actions(self) -> int:
@@ -390,16 +394,21 @@ class _Truth:
             self.recovered += load
             self.emptied += 1
 
-    def needs(self, parts: Dict[str, npt.NDArray[np.bool_]], plan: StationPlan, seed: int) -> List[_material.Need]:
-        """The regions' needs as the run knows the wall: in simulation the wall itself,
-        in the simulated real world a fresh survey (every station's camera, merged)
-        against the survey's target."""
+    def needs(
+        self, parts: Dict[str, npt.NDArray[np.bool_]], plan: StationPlan, seed: int
+    ) -> Tuple[List[_material.Need], Simulator]:
+        """The regions' needs as the run knows the wall, and the wall they were read
+        off (its work area the whole wall's): in simulation the wall itself, in the
+        simulated real world a fresh survey (every station's camera, merged) against
+        the survey's target."""
         if self.world is None:
-            return _material.needs(self.sim, parts)
-        assert self.target is not None, "surveyed first"
-        merged = self._scan(plan, seed)
-        seen = Simulator(Scene.with_target(merged, self.scene.work_area, self.scene.trowel, self.target))
-        return _material.needs(seen, parts)
+            seen = self.sim.copy()
+            seen.work_area = self.scene.work_area
+        else:
+            assert self.target is not None, "surveyed first"
+            merged = self._scan(plan, seed)
+            seen = Simulator(Scene.with_target(merged, self.scene.work_area, self.scene.trowel, self.target))
+        return _material.needs(seen, parts), seen
 
     def top_up(self, need: _material.Need, seed: int) -> float:
         """The operator adds what ``need`` lacks on its region's low cells of the wall."""
@@ -559,6 +568,7 @@ def trowel_wall(
     station_of = {f"station {plan.order.index(k) + 1}": k for k in parts}
     shares = {station_of[n.name]: n.share for n in _material.needs(truth.sim, named)} if named else {}
     pauses: List[Dict[str, Any]] = []
+    pictures: List[Tuple[str, bytes]] = []
     added = 0.0
     agent = make_planner(planner, seed, threads)
     finished = getattr(agent, "finished", None)
@@ -613,8 +623,12 @@ def trowel_wall(
     def pause(when: str, salt: int) -> List[int]:
         """The operator tops up every station lacking plaster; the stations topped up."""
         nonlocal added
-        rows = truth.needs(named, plan, _mix(seed, 1 << 21, salt))
+        rows, seen = truth.needs(named, plan, _mix(seed, 1 << 21, salt))
         ask = _material.asked(rows)
+        if snapshots and ask:
+            pictures.append(
+                (when, needs_figure(seen, rows, f"{getattr(agent, 'name', planner)}: plaster to add, {when}"))
+            )
         got = {}
         for i, n in enumerate(ask):
             got[n.name] = truth.top_up(n, _mix(seed, 1 << 22, salt, i))
@@ -680,6 +694,7 @@ def trowel_wall(
         states=states,
         top_ups=pauses,
         emptied=truth.emptied,
+        top_up_pictures=pictures,
     )
 
 
@@ -752,13 +767,14 @@ def _cell_area(scene: Scene) -> float:
 
 def table(runs: Sequence[WallRun]) -> str:
     """The runs side by side (markdown): completed area over the reachable cells, the
-    whole wall, the interiors and the seam bands, their RMSE, where the plaster went,
+    whole wall, the interiors and the seam bands, their RMSE, where the plaster went
+    (lost, added by the operator, recovered in the bucket),
     distance, actions, and the time model's minutes per m²."""
     head = (
         "| planner | reachable completed | wall completed | interiors / bands completed | interiors / bands RMSE mm "
-        "| stranded | lost cm³ | distance m | actions (budget) | plan s/action | min/m² |"
+        "| stranded | lost cm³ | added cm³ | recovered cm³ | distance m | actions (budget) | plan s/action | min/m² |"
     )
-    lines = [head, "|" + "---|" * 11]
+    lines = [head, "|" + "---|" * 13]
 
     def done(r: WallRun, k: str) -> str:
         m = r.regions[k].metrics
@@ -773,7 +789,8 @@ def table(runs: Sequence[WallRun]) -> str:
         lines.append(
             f"| {r.planner} | {done(r, 'reachable')} | {done(r, 'wall')} | {done(r, 'interiors')} / {done(r, 'bands')} "
             f"| {rmse(r, 'interiors')} / {rmse(r, 'bands')} | {r.ledger.stranded_share:.2%} "
-            f"| {r.ledger.lost * 1e6:.1f} | {r.distance:.2f} | {r.actions} ({r.budget}) | {per:.3f} "
+            f"| {r.ledger.lost * 1e6:.1f} | {r.ledger.added * 1e6:.1f} | {r.ledger.recovered * 1e6:.1f} "
+            f"| {r.distance:.2f} | {r.actions} ({r.budget}) | {per:.3f} "
             f"| {r.minutes_per_m2:.2f} |"
         )
     return "\n".join(lines) + "\n"
@@ -784,8 +801,10 @@ def write_report(
 ) -> List[str]:
     """Writes a wall's report into ``out``: ``stations.json`` (the plan),
     ``wall-<planner>.json`` (each run), ``report.md`` (the table, the plan's counts and
-    the time model), and with ``pictures`` ``stations.png`` (the plan on the wall as
-    it was), ``before.png``, ``after-<planner>.png`` and ``<planner>/station-NN.png``
+    the time model, and each pause for the operator's plaster: what each station lacked
+    and got), and with ``pictures`` ``stations.png`` (the plan on the wall as
+    it was), ``before.png``, ``after-<planner>.png``, ``top-up-<planner>-<when>.png``
+    (where to add how much, at each pause that asked) and ``<planner>/station-NN.png``
     (the wall after each station visit, that station's sweeps drawn). Returns the
     names written."""
     from ..experiments.report import wall_figure
@@ -810,6 +829,16 @@ def write_report(
         f"Budget: {ACTIONS_PER_M2:.2f} actions per m² of station area (the paper's 20 per 0.6 m²). "
         f"Time model (s, m/s): {json.dumps(tm.to_json())}; base: {json.dumps(plan.base.to_json())}.\n",
     ]
+    for r in runs:
+        for pause in r.top_ups:
+            got = pause["added_cm3"]
+            where = ", ".join(f"{k} {v:.0f} cm³" for k, v in got.items()) if got else "no station lacked any"
+            text.append(f"{r.planner}, plaster added by the operator ({pause['when']}): {where}.\n")
+        if r.emptied:
+            text.append(
+                f"{r.planner}: blade emptied into the bucket {r.emptied} times, "
+                f"{r.ledger.recovered * 1e6:.0f} cm³ recovered.\n"
+            )
     put("report.md", "\n".join(text).encode())
     if not pictures:
         return written
@@ -826,6 +855,8 @@ def write_report(
             f"after-{p}.png",
             wall_figure(r.simulator.elevation_map(), h, whole, [], f"{r.planner}: after", areas, scale),
         )
+        for when, png in r.top_up_pictures:
+            put(f"top-up-{p}-{_safe(when)}.png", png)
         for i, (v, state) in enumerate(zip(r.visits, r.states)):
             label = f"{r.planner}: station {plan.order.index(v.station) + 1}, visit {v.visit} ({v.actions} sweeps)"
             sweeps = [Sweep(s[:2], s[2:]) for s in v.sweeps]
