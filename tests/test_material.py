@@ -53,12 +53,14 @@ def test_a_region_lacks_what_its_low_cells_and_its_share_of_nu_need_and_no_more(
         union |= m
     assert np.array_equal(union, sim.work_cells), "and cover the work area"
     rows = material.needs(sim, regions)
-    assert sum(n.share for n in rows) == pytest.approx(scene.nu, rel=1e-9)
+    area = sim.work_cells.sum() * scene.elevation_map.resolution**2
+    assert sum(n.allowance for n in rows) == pytest.approx(material.LOSS_ALLOWANCE * area, rel=1e-9)
+    assert material.LOSS_ALLOWANCE * 0.6 == pytest.approx(1e-4, rel=1e-3), "the paper's nu per its 0.6 m2"
     assert sum(n.spare for n in rows) == pytest.approx(scene.nu, rel=1e-6)
     for n in rows:
         assert 0 <= n.missing <= n.below
-        assert n.missing == 0 or (n.low > 0 and n.spare < n.share)
-        assert n.surplus == 0 or (n.high > 0 and n.spare > n.share)
+        assert n.missing == 0 or (n.low > 0 and n.spare < n.allowance)
+        assert n.surplus == 0 or (n.high > 0 and n.spare > n.allowance)
         assert not (n.missing > 0 and n.surplus > 0)
         doc = n.to_json()
         assert doc["units"] == "cm3" and doc["missing"] == pytest.approx(n.missing * 1e6)

@@ -2,15 +2,17 @@
 than it can use, and the operator who adds it.
 
 A blade only moves plaster. Eq. 3 puts the target plane ν/A below the mean, so a work
-area as a whole holds ν more than its target: what trowelling may lose on the way. A
+area as a whole holds ν more than its target: what trowelling may lose on the way
+(the paper's ν of 100 cm³ per 0.6 m² work area: :data:`LOSS_ALLOWANCE` per m²). A
 *region* of the wall (a station's cells, say: the blade seldom carries plaster from one
-station to the next) needs its own share of it, ν·(its area)/A. A region whose spare
+station to the next; a station's own ν is what it holds over the whole wall's plane,
+which may be less than nothing) needs that allowance for its area. A region whose spare
 (the plaster above the plane less what its low cells lack: ``Simulator.balance_in``)
-falls short of its share, and has cells below the plane by more than the completed
+falls short of its allowance, and has cells below the plane by more than the completed
 tolerance, lacks plaster no sweep can bring: :attr:`Need.missing` (never more than its
 low cells lack, so a top-up fills low cells, not piles), which an operator
 adds (:class:`SimulatedOperator` applies it as one would; :class:`ManualOperator` asks
-a person). A region whose spare exceeds its share and has cells above the tolerance
+a person). A region whose spare exceeds its allowance and has cells above the tolerance
 holds :attr:`Need.surplus`: the blade scrapes it up and is emptied into the bucket
 (``Simulator.empty_blade``), recovered for reuse, not lost. The operator's picture is
 :func:`plastr.experiments.report.needs_figure`.
@@ -29,10 +31,11 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Protocol, Seque
 import numpy as np
 import numpy.typing as npt
 
-from .._core import COMPLETED_TOLERANCE, Simulator
+from .._core import COMPLETED_TOLERANCE, DEFAULT_NU, FAMILY_AREA, Simulator
 from ..errors import InvalidTypeError, InvalidValueError
 
 __all__ = [
+    "LOSS_ALLOWANCE",
     "MIN_TOP_UP",
     "MIN_RECOVERY",
     "Need",
@@ -48,6 +51,9 @@ __all__ = [
 Mask = npt.NDArray[np.bool_]
 Rect = Tuple[float, float, float, float]
 
+#: What trowelling may lose, m³ per m² of wall: eq. 3's ν over the paper's work area
+#: (the default ν, 100 cm³, over 0.6 m²), which its target plane sets aside.
+LOSS_ALLOWANCE = DEFAULT_NU / FAMILY_AREA
 #: The least top-up asked of an operator, m³: about a handful, the least one lays
 #: with a trowel from a hawk (50 cm³; on a 0.9 m² station, 0.06 mm).
 MIN_TOP_UP = 50e-6
@@ -59,17 +65,17 @@ MIN_RECOVERY = 10e-6
 @dataclass(frozen=True)
 class Need:
     """One region's plaster against the target plane, m³: ``below`` (what its low
-    cells lack), ``above`` (what its high ones hold over the plane), ``share`` (its
-    part of eq. 3's ν), ``low`` and ``high`` (the same beyond the completed
-    tolerance: cells that fail). ``rect`` is the region's cells' bounding box (map
-    frame, m) and ``mask`` its cells."""
+    cells lack), ``above`` (what its high ones hold over the plane), ``allowance``
+    (what trowelling it may lose: :data:`LOSS_ALLOWANCE` × its area), ``low`` and
+    ``high`` (the same beyond the completed tolerance: cells that fail). ``rect`` is
+    the region's cells' bounding box (map frame, m) and ``mask`` its cells."""
 
     name: str
     rect: Rect
     area: float
     below: float
     above: float
-    share: float
+    allowance: float
     low: float
     high: float
     mask: Mask = field(repr=False, compare=False)
@@ -81,19 +87,19 @@ class Need:
 
     @property
     def missing(self) -> float:
-        """What the region lacks for its low cells and its share of ν, where some of
-        its cells fail low (else 0), and no more than its low cells lack (``below``): no
+        """What the region lacks for its low cells and its allowance, where some of its
+        cells fail low (else 0), and no more than its low cells lack (``below``): no
         sweep within it can bring that."""
-        return min(self.below, max(0.0, self.share - self.spare)) if self.low > 0 else 0.0
+        return min(self.below, max(0.0, self.allowance - self.spare)) if self.low > 0 else 0.0
 
     @property
     def surplus(self) -> float:
-        """What the region holds beyond its low cells and its share, where some of
+        """What the region holds beyond its low cells and its allowance, where some of
         its cells fail high (else 0): for the bucket."""
-        return max(0.0, self.spare - self.share) if self.high > 0 else 0.0
+        return max(0.0, self.spare - self.allowance) if self.high > 0 else 0.0
 
     def to_json(self) -> Dict[str, Any]:
-        cm3 = {k: getattr(self, k) * 1e6 for k in ("below", "above", "share", "low", "high", "missing", "surplus")}
+        cm3 = {k: getattr(self, k) * 1e6 for k in ("below", "above", "allowance", "low", "high", "missing", "surplus")}
         return {"name": self.name, "rect": list(self.rect), "area_m2": self.area, **cm3, "units": "cm3"}
 
 
@@ -111,19 +117,11 @@ def _rect_of(mask: Mask, origin: Sequence[float], resolution: float) -> Rect:
 def needs(sim: Simulator, regions: Mapping[str, Mask]) -> List[Need]:
     """Each region's :class:`Need` on ``sim``'s grid as it is now (the truth, or a
     measured map ``observe``\\ d into it); ``regions`` maps names to bool masks of the
-    map's shape. A region's share of ν is the scene's ν times its area over the
-    scene's work area's."""
+    map's shape."""
     if not isinstance(sim, Simulator):
         raise InvalidTypeError(f"sim must be a plastr.Simulator, got {type(sim).__name__}")
     em = sim.elevation_map()
     cell = em.resolution**2
-    keep = sim.work_area
-    try:
-        sim.work_area = sim.scene.work_area
-        wall_area = int(sim.work_cells.sum()) * cell
-    finally:
-        sim.work_area = keep
-    nu = float(sim.scene.nu)
     out = []
     for name, mask in regions.items():
         m = np.asarray(mask)
@@ -141,7 +139,7 @@ def needs(sim: Simulator, regions: Mapping[str, Mask]) -> List[Need]:
                 area=area,
                 below=below,
                 above=above,
-                share=nu * area / wall_area if wall_area > 0 else 0.0,
+                allowance=LOSS_ALLOWANCE * area,
                 low=low,
                 high=high,
                 mask=m,
@@ -179,15 +177,15 @@ def tiles(sim: Simulator, size: float = 0.2) -> Dict[str, Mask]:
 
 def table(rows: Sequence[Need]) -> str:
     """The regions' plaster (markdown, cm³): what each lacks and holds beyond the
-    plane, its share of ν, and what is missing (for the operator) and surplus (for the
+    plane, its allowance, and what is missing (for the operator) and surplus (for the
     bucket)."""
     lines = [
-        "| region | area m² | below cm³ | above cm³ | share of ν cm³ | missing cm³ | surplus cm³ |",
+        "| region | area m² | below cm³ | above cm³ | allowance cm³ | missing cm³ | surplus cm³ |",
         "|---|---|---|---|---|---|---|",
     ]
     for n in rows:
         lines.append(
-            f"| {n.name} | {n.area:.3f} | {n.below * 1e6:.0f} | {n.above * 1e6:.0f} | {n.share * 1e6:.0f} "
+            f"| {n.name} | {n.area:.3f} | {n.below * 1e6:.0f} | {n.above * 1e6:.0f} | {n.allowance * 1e6:.0f} "
             f"| {n.missing * 1e6:.0f} | {n.surplus * 1e6:.0f} |"
         )
     return "\n".join(lines) + "\n"

@@ -428,9 +428,9 @@ class _Truth:
         is done as far as the planner knows (it said finished, or the loop's stop rule
         ended it), and the completed area the planner saw after it (in simulation the
         truth, in the real world its last measurement). With ``region`` (the station's
-        cells, its share of ν) the blade is emptied into the bucket after a sweep
+        cells, its loss allowance) the blade is emptied into the bucket after a sweep
         whenever it holds :data:`plastr.real.material.MIN_RECOVERY` or more and the region
-        holds its share without it; in the simulated real world, what the blade holds
+        holds its allowance without it; in the simulated real world, what the blade holds
         when the visit ends."""
         sim = self.sim
         sim.work_area = area
@@ -539,7 +539,8 @@ def trowel_wall(
     (:attr:`plastr.real.material.Need.missing`, at least :data:`plastr.real.material.MIN_TOP_UP`), as
     the run knows the wall (in the simulated real world: a fresh survey), gets it, and
     a station topped up after the first pass is revisited. ``recover``: the blade is
-    emptied into the bucket whenever the station's region holds its share of ν without
+    emptied into the bucket whenever the station's region holds its loss allowance
+    (:data:`plastr.real.material.LOSS_ALLOWANCE`) without
     its load (in the simulated real world: when each visit ends), recovered, not lost.
     Both are counted in the ledger and the time model (:attr:`TimeModel.top_up`,
     :attr:`TimeModel.bucket`)."""
@@ -566,7 +567,7 @@ def trowel_wall(
     parts = station_regions(truth.sim, plan)
     named = {f"station {plan.order.index(k) + 1}": m for k, m in parts.items()}
     station_of = {f"station {plan.order.index(k) + 1}": k for k in parts}
-    shares = {station_of[n.name]: n.share for n in _material.needs(truth.sim, named)} if named else {}
+    allowances = {k: _material.LOSS_ALLOWANCE * int(m.sum()) * _cell_area(scene) for k, m in parts.items()}
     pauses: List[Dict[str, Any]] = []
     pictures: List[Tuple[str, bytes]] = []
     added = 0.0
@@ -592,7 +593,7 @@ def trowel_wall(
         n = sum(1 for x in visits if x.station == k)
         registration = register_station(placement, station, plan.base, seed=_mix(seed, k, n))
         actions = min(budgets[k], left)
-        region = (parts[k], shares[k]) if recover and k in parts else None
+        region = (parts[k], allowances[k]) if recover and k in parts else None
         results, planning, metrics, ended, seen = truth.visit(
             agent, station.area, actions, registration, _mix(seed, k, n, 1), region
         )
