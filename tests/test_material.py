@@ -225,6 +225,10 @@ def test_the_command_line_tops_up_and_reports_it(tmp_path, small, capsys):
     assert b.records[0]["ledger"]["added"] > 0 and "| strips |" in b.table()
     with pytest.raises(ExperimentError, match="other settings"):
         building.run_building(tmp_path / "b", walls, ["strips"], actions_per_m2=3.0, workers=1, progress=False)
+    capsys.readouterr()
+    assert main(["wall", "run", "--scenario", str(tmp_path / "w.npz"), "--planners", "strips", "--robot", "sim"]
+                + ["--recover", "--out", str(tmp_path / "robot")]) == 2  # fmt: skip
+    assert "no bucket motion" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["demo", "--top-ups", "--out", str(tmp_path / "d")])
     assert "give --wall too" in capsys.readouterr().err

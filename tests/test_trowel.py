@@ -420,3 +420,40 @@ def test_a_transit_through_the_wall_is_refused():
     assert any("blade" in p and "into the bare wall" in p for p in bad)
     with pytest.raises(InvalidValueError, match="must hold 6 joint values"):
         safety.check_transit([0.0] * 5, motion.q[0], robot, cell.safety, cell.surface, emap)
+
+
+def test_the_run_pauses_for_the_operators_plaster_and_resumes_its_world(tmp_path):
+    from plastr.real import material
+
+    # a cell whose target plane lies above the plaster's mean (a station short of plaster on a
+    # whole wall): what the work area lacks no sweep can bring
+    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    cell = Cell.simulated(SCENE, w.camera_pose, nu=-2e-4)
+    arm, cam = open_devices("sim", "world", cell, world=w)
+    held = w.ledger().total
+    said = []
+    out = tmp_path / "run"
+    trowel(cell, arm, cam, out, planner="strips", actions=2, seed=1, world=w, say=said.append, pictures=False,
+           top_ups=True)  # fmt: skip
+    state = json.loads((out / STATE_FILE).read_text())
+    first = state["top_ups"][0]
+    assert first["after"] == 0 and first["needs"][0]["name"] == "work area"
+    added = first["added_cm3"]["work area"]
+    assert added >= material.MIN_TOP_UP * 1e6 and added == pytest.approx(first["needs"][0]["missing"])
+    assert any("the operator added" in s for s in said)
+    assert [e[0] for e in w.log].count("top_up") == len(state["top_ups"])
+    assert w.ledger().total + w.lost > held + added * 1e-6 * 0.999, "the world holds the plaster added"
+    assert (out / "top-up.png").exists() and (out / "maps" / "top-up-01.npz").exists()
+    assert len(state["actions"]) == 2 and read_run(out)["top_ups"] is True
+    # the log rebuilds the world, top-ups and all
+    again = LoggedWorld.replayed(World(SCENE, seed=5, surface=LEGACY_DEFAULT), w.log)
+    assert np.array_equal(again.elevation, w.elevation)
+    # a person who says nothing was added: no new measurement, the run goes on
+    w2 = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    arm2, cam2 = open_devices("sim", "world", cell, world=w2)
+    person = material.ManualOperator(ask=lambda q: "skip", tell=lambda s: None)
+    trowel(cell, arm2, cam2, tmp_path / "run2", planner="strips", actions=1, seed=1, world=w2, say=lambda s: None,
+           pictures=False, top_ups=True, operator=person)  # fmt: skip
+    state2 = json.loads((tmp_path / "run2" / STATE_FILE).read_text())
+    assert state2["top_ups"][0]["added_cm3"] == {"work area": 0.0} and "top_up" not in [e[0] for e in w2.log]
+    assert len(state2["actions"]) == 1

@@ -52,6 +52,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     t.add_argument("--world-spec", default=None, metavar="FILE.json", help="the simulated world as a WorldSpec's JSON")
     t.add_argument("--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.real.families")
     t.add_argument("--no-pictures", action="store_true", help="skip the report's pictures (progress.png stays)")
+    t.add_argument(
+        "--top-ups",
+        action="store_true",
+        help="pause for the operator to add plaster where the work area lacks what no sweep can bring "
+        "(the simulated world's operator with --robot sim)",
+    )
     return t
 
 
@@ -124,6 +130,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 world=world,
                 pictures=not args.no_pictures,
                 spec=spec,
+                top_ups=args.top_ups,
             )
     finally:  # neither close may hide the error that ended the run
         try:

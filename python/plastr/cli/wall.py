@@ -236,6 +236,8 @@ def _on_robot(
         raise ExperimentError("a robot trowels with one planner: give --planners NAME")
     if args.robot != "sim" and args.camera is None:
         raise ExperimentError("a real robot needs a camera: --camera realsense or k4a")
+    if args.recover:
+        raise ExperimentError("--recover is for a wall in simulation: the robot loop has no bucket motion yet")
 
     def setup(k: int, path: Path) -> Cell:
         print(f"set the cell up at station {k + 1} (plastr cell): touch its work area's corners, then the marks")
@@ -259,6 +261,7 @@ def _on_robot(
         world=_world("real") if args.robot == "sim" else None,  # the simulated robot's wall is a real world
         setup=None if args.robot == "sim" else setup,
         pictures=not args.no_pictures,
+        top_ups=args.top_ups,
     )
     for row in summary(args.out)["stations"]:
         print(json.dumps(row))

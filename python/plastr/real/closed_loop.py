@@ -214,6 +214,14 @@ class Belief:
         b.measured = measured
         return b
 
+    def restart(self, measured: ElevationMap) -> None:
+        """The wall changed by what no sweep did (an operator's plaster): the fusion
+        starts again from ``measured``, which the planner's simulator observes; the
+        model, its calibration window and the blade's load stay."""
+        self.fusion = self._fusion(measured)
+        self.sim.observe(measured)
+        self.measured = measured
+
     def gauge(self) -> Metrics:
         """The core's metrics of the last raw measurement against the planned target."""
         g = self.sim.copy()

@@ -64,6 +64,7 @@ from ..errors import DeviceError, InvalidTypeError, InvalidValueError, MotionErr
 from ..experiments import report
 from ..experiments.records import Record, Settings, StateMetrics
 from ..planners import planner as make_planner
+from ..real import material
 from ..real.closed_loop import Belief, Loop, finishing
 from ..real.recordings import SCENE_FILE, Pair, load_pairs, save_pairs
 from ..real.world import World
@@ -83,6 +84,12 @@ RUN_FORMAT = "plastr-trowel"
 SURPRISE_SIGMAS = 6.0
 #: ... in more than this share of the swept cells stops the run.
 SURPRISE_SHARE = 0.2
+#: At most this many pauses for the operator's plaster in one run: one that did not
+#: bring the area to its target will not on a fourth try.
+MAX_TOP_UPS = 3
+#: The region an operator is asked to top up in one run: its whole work area (the
+#: blade reaches every cell of it; the picture shows where its low cells are).
+WORK_AREA = "work area"
 
 
 @dataclass
@@ -161,9 +168,18 @@ class Trowelling:
         world: Any = None,
         robot: Optional[Robot] = None,
         say: Callable[[str], None] = print,
+        operator: Optional[material.Operator] = None,
     ) -> None:
         self.cell, self.arm, self.camera, self.out, self.run = cell, arm, camera, Path(out), run
         self.world, self.say = world, say
+        if operator is None and run.get("top_ups"):  # the simulated world's, or a person's
+            operator = (
+                material.SimulatedOperator(world.top_up)
+                if world is not None
+                else material.ManualOperator(tell=say, picture=str(self.out / "top-up.png"))
+            )
+        self.operator = operator
+        self.top_ups: List[Dict[str, Any]] = []
         self.robot = robot or Robot.ur10(tool=cell.tool)
         self.collision = safety.CollisionModel.ur10(cell.tool, cell.trowel)
         self.loop = Loop.of(run["loop"])
@@ -230,6 +246,7 @@ class Trowelling:
         self.measured_metrics = [_metrics(m) for m in state["measured_metrics"]]
         self.plan_seconds = state["plan_seconds"]
         self.captures = state["captures"]
+        self.top_ups = list(state.get("top_ups", []))
         self.say(f"resuming after action {len(self.actions)} ({state['status']}: {state.get('fault') or 'no fault'})")
         self.status, self.fault = "running", ""
         model = Model(**state["model"]) if state.get("model") else None
@@ -289,8 +306,12 @@ class Trowelling:
         )
         executable.reset()  # as every episode: the planner's warm start belongs to one run
         finished = getattr(self.planner, "finished", None)
+        if not self.actions:
+            self._top_up()
         while len(self.actions) < self.run["actions"]:
             if finished is not None and finished(b.sim):
+                if self._top_up():
+                    continue
                 self.status = "finished"
                 return
             t = time.perf_counter()
@@ -302,6 +323,8 @@ class Trowelling:
             planned = time.perf_counter() - t
             self.plan_seconds += planned
             if self.loop.stop and b.stop(sweep):
+                if self._top_up():
+                    continue
                 self.status = "stopped"
                 return
             motion = executable.last_motion
@@ -381,6 +404,46 @@ class Trowelling:
         )
         self._picture()
 
+    def _top_up(self) -> bool:
+        """With ``top_ups``: where the work area, as last measured, lacks plaster no
+        sweep can bring (:attr:`plastr.real.material.Need.missing`, at least
+        :data:`plastr.real.material.MIN_TOP_UP`), the run pauses for the operator (the
+        table, ``top-up.png``), measures the wall again and plans on from it; at most
+        :data:`MAX_TOP_UPS` times, once between two actions. Whether plaster was added."""
+        if self.operator is None or len(self.top_ups) >= MAX_TOP_UPS:
+            return False
+        if self.top_ups and self.top_ups[-1]["after"] == len(self.actions):
+            return False
+        assert self.belief is not None
+        seen = self.belief.sim.copy()
+        seen.observe(self.belief.measured)
+        rows = material.needs(seen, {WORK_AREA: seen.work_cells})
+        ask = material.asked(rows)
+        if not ask:
+            return False
+        atomic_write(self.out / "top-up.png", report.needs_figure(seen, rows, f"after {len(self.actions)} actions"))
+        got = self.operator.top_up(ask)
+        added = sum(got.values())
+        self.top_ups.append(
+            {
+                "after": len(self.actions),
+                "needs": [n.to_json() for n in rows],
+                "added_cm3": {k: v * 1e6 for k, v in got.items()},
+            }
+        )
+        self._save()
+        self.say(f"after action {len(self.actions)}: the operator added {added * 1e6:.0f} cm³ of plaster")
+        if added <= 0:
+            return False
+        measured = self.sense()
+        self.belief.restart(measured)
+        atomic_write(self.out / "maps" / f"top-up-{len(self.top_ups):02d}.npz", _scene_bytes(self.cell.scene(measured)))
+        self.measured_metrics[-1] = self.belief.gauge()
+        if self.world is not None:
+            self.metrics[-1] = self.truth(self.belief)
+        self._save()
+        return True
+
     def _surprise(self, predicted: ElevationMap, measured: ElevationMap, footprint: np.ndarray) -> str:
         lp = self.loop
         sigma = float(np.hypot(lp.model_sigma, lp.camera_sigma))
@@ -435,6 +498,7 @@ class Trowelling:
             "plan_seconds": self.plan_seconds,
             "captures": self.captures,
             "model": model,
+            "top_ups": self.top_ups,
         }
         if isinstance(self.world, LoggedWorld):  # the simulated world, to rebuild on resume
             state["world_log"] = self.world.log
@@ -528,8 +592,13 @@ def trowel(
     pictures: bool = True,
     say: Callable[[str], None] = print,
     spec: Optional[Dict[str, str]] = None,
+    top_ups: bool = False,
+    operator: Optional[material.Operator] = None,
 ) -> Episode:
-    """A fresh run into ``out`` (which must not hold one): see :class:`Trowelling`."""
+    """A fresh run into ``out`` (which must not hold one): see :class:`Trowelling`.
+    ``top_ups``: pause for the operator where the work area lacks plaster
+    (:meth:`Trowelling._top_up`); ``operator`` (default: the simulated world's, or a
+    person asked on the terminal) adds it."""
     out = Path(out)
     if (out / RUN_FILE).exists():
         raise InvalidValueError(
@@ -553,10 +622,11 @@ def trowel(
         "surprise_sigmas": float(surprise_sigmas),
         "surprise_share": float(surprise_share),
         "pictures": bool(pictures),
+        **({"top_ups": True} if top_ups else {}),
         **(spec or {}),
     }
     make_planner(planner)  # an unknown planner fails before the arm moves
-    return Trowelling(cell, arm, camera, out, run, world=world, say=say).start()
+    return Trowelling(cell, arm, camera, out, run, world=world, say=say, operator=operator).start()
 
 
 def read_run(out: Path) -> Dict[str, Any]:
@@ -585,7 +655,7 @@ def resume(
 
 class LoggedWorld(World):
     """The simulated world of a run, keeping the log of what changed it or drew from its
-    random stream (each sweep, each capture) in order, so a resumed run in a new
+    random stream (each sweep, each capture, each top-up: its cells and volume) in order, so a resumed run in a new
     process rebuilds it exactly (:meth:`replayed`): the simulated robot's resume then
     meets the wall it left. A :class:`plastr.World` wrapping ``world``: everything but
     ``sweep`` and ``sense`` is the wrapped world's."""
@@ -604,6 +674,11 @@ class LoggedWorld(World):
         self.log.append(["sense", int(frames)])  # the noise follows the frame count, not the pose
         return self.world.sense(frames) if camera_pose is None else self.world.sense(frames, camera_pose)
 
+    def top_up(self, mask: Any, volume: float) -> float:
+        m = np.asarray(mask, dtype=bool)
+        self.log.append(["top_up", _runs(m), float(volume)])
+        return self.world.top_up(m, volume)
+
     def __getattr__(self, name: str) -> Any:
         return getattr(self.world, name)
 
@@ -613,9 +688,26 @@ class LoggedWorld(World):
         for entry in log:
             if entry[0] == "sweep":
                 world.sweep(tuple(entry[1]), tuple(entry[2]))
+            elif entry[0] == "top_up":
+                mask = np.zeros(world.elevation.shape, dtype=bool)
+                for start, count in entry[1]:
+                    mask.flat[start : start + count] = True
+                world.top_up(mask, float(entry[2]))
             else:
                 world.sense(int(entry[1]))
         return cls(world, [list(e) for e in log])
+
+
+def _runs(mask: np.ndarray) -> List[List[int]]:
+    """A mask's set cells as runs of flat indices, [start, count]: a work area's mask
+    is a few hundred runs, not tens of thousands of indices."""
+    flat = np.flatnonzero(mask.ravel())
+    if flat.size == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(flat) != 1) + 1
+    starts = np.concatenate(([0], breaks))
+    ends = np.concatenate((breaks, [flat.size]))
+    return [[int(flat[a]), int(b - a)] for a, b in zip(starts, ends)]
 
 
 def open_devices(

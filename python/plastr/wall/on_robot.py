@@ -103,14 +103,17 @@ def trowel_wall_on_robot(
     base: Optional[Any] = None,
     say: Callable[[str], None] = print,
     pictures: bool = True,
+    top_ups: bool = False,
 ) -> List[Any]:
     """Trowels ``plan``'s stations in order with the robot loop into ``out`` (see the
     module) and returns each station's episode. ``robot``/``camera``: as ``plastr
     trowel`` takes them (``sim``/``world``: the simulated robot on ``scene``, the whole
     wall, in ``world``, default ``WorldSpec()``). ``setup(i, path)`` sets station
     ``i``'s cell up at the station and saves it at ``path`` (on a real arm the caller's
-    ``plastr cell``); ``base`` places the base (default :class:`ManualBase`). Returns
-    the episodes of the stations this call trowelled (not those done before)."""
+    ``plastr cell``); ``base`` places the base (default :class:`ManualBase`);
+    ``top_ups``: each station's run pauses for the operator's plaster where its area
+    lacks what no sweep can bring (``plastr trowel --top-ups``). Returns the episodes
+    of the stations this call trowelled (not those done before)."""
     out = Path(out)
     sim_robot = robot == "sim"
     if sim_robot and scene is None:
@@ -125,6 +128,7 @@ def trowel_wall_on_robot(
         "robot": robot,
         "camera": camera or "world",
         "seed": seed,
+        **({"top_ups": True} if top_ups else {}),
         # the wall itself: a resume must meet the same one
         "wall": None if scene is None else _digest(scene),
         "world": None if not sim_robot else (world or WorldSpec()).to_json(),
@@ -190,7 +194,17 @@ def trowel_wall_on_robot(
                 ep = tr.resume(run, arm, cam, world=w, say=say)
             else:
                 ep = tr.trowel(
-                    cell, arm, cam, run, planner, actions=share, seed=_mix(seed, k), world=w, say=say, pictures=pictures
+                    cell,
+                    arm,
+                    cam,
+                    run,
+                    planner,
+                    actions=share,
+                    seed=_mix(seed, k),
+                    world=w,
+                    say=say,
+                    pictures=pictures,
+                    top_ups=top_ups,
                 )
         finally:
             cam.close()
