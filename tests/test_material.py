@@ -173,6 +173,9 @@ def test_a_wall_with_top_ups_and_recovery_completes_more_and_the_ledger_balances
     assert done(full) > done(plain)
     doc = full.to_json()
     assert doc["ledger"]["added"] == pytest.approx(full.ledger.added * 1e6) and doc["top_ups"] == full.top_ups
+    # what is left at the end, per station: less missing than without the operator
+    assert len(full.left) == len(plain.left) == plan.count
+    assert sum(n["missing"] for n in full.left) < sum(n["missing"] for n in plain.left)
 
 
 def test_in_the_simulated_real_world_the_operator_is_told_from_a_survey(small):

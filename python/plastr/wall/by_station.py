@@ -295,6 +295,9 @@ class WallRun:
     top_ups: List[Dict[str, Any]] = field(default_factory=list)
     #: How often the blade was emptied into the bucket.
     emptied: int = 0
+    #: Each station's region at the end, as it truly is (:meth:`plastr.real.material.Need.to_json`):
+    #: what is still missing, held over the plane beyond the tolerance (``high``), surplus.
+    left: List[Dict[str, Any]] = field(default_factory=list)
     #: The operator's picture of each pause that asked for plaster (with ``snapshots``):
     #: (when, PNG), :func:`plastr.experiments.report.needs_figure`.
     top_up_pictures: List[Tuple[str, bytes]] = field(repr=False, default_factory=list)
@@ -326,6 +329,7 @@ class WallRun:
             "ledger": self.ledger.to_json(),
             "top_ups": list(self.top_ups),
             "emptied": self.emptied,
+            "left": list(self.left),
             "visits": [v.to_json() for v in self.visits],
         }
 
@@ -682,6 +686,9 @@ def trowel_wall(
         recovered=truth.recovered,
     )
     seconds["bucket"] = time_model.bucket * truth.emptied
+    end = sim.copy()
+    end.work_area = scene.work_area
+    left = [n.to_json() for n in _material.needs(end, named)] if named else []
     return WallRun(
         planner=getattr(agent, "name", planner),
         budget=budget,
@@ -696,6 +703,7 @@ def trowel_wall(
         top_ups=pauses,
         emptied=truth.emptied,
         top_up_pictures=pictures,
+        left=left,
     )
 
 
