@@ -46,6 +46,7 @@ def test_a_spec_of_0_2_gets_none_of_the_later_effects_and_a_partial_one_the_pres
     # the first fit's spec (nine effects) replays without the effect added after it
     first = {k: v for k, v in WorldSpec().to_json().items() if k != "lift_off_lost"}
     assert WorldSpec.from_json(first) == WorldSpec(lift_off_lost=0.0)
+    assert WorldSpec().lift_off_lost > 0.0, "the default loses some of what falls at lift-off"
     assert WorldSpec.from_json({"surface": "horizontal"}) == WorldSpec("horizontal")
     assert WorldSpec.from_json({**old, "burr": 0.002}).burr == 0.002
 
@@ -108,7 +109,7 @@ def test_the_closest_model_is_the_worlds_effects_the_model_can_hold():
     # the world's per-cell draws as the model's: failed fills, the finish's spread
     assert (m.fill_failure, m.finish_spread) == pytest.approx((0.45, 0.0008)) and m.is_random
     burred = WorldSpec("vertical").closest_model(SCENE)
-    assert burred.finish_spread == pytest.approx(np.hypot(0.0009, 0.000626))
+    assert burred.finish_spread == pytest.approx(np.hypot(0.0009, WorldSpec("vertical").burr))
 
 
 def test_settings_hold_the_real_world_and_old_files_get_the_default():

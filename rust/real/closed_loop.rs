@@ -214,16 +214,19 @@ mod tests {
 
     #[test]
     fn the_maps_follow_the_blade_where_the_model_does_not() {
-        // a world whose fills fail, whose blade drops half its load where each sweep
-        // ends and leaves a rough finish with burrs; the model knows none of it. What
-        // came off the wall and did not arrive where the model filled is off the blade.
+        // a world whose fills fail, whose blade drops half its load onto the wall where
+        // each sweep ends and leaves a rough finish with burrs; the model knows none of
+        // it. What came off the wall and did not arrive where the model filled is off
+        // the blade (none of what drops is lost here: lost plaster the maps cannot tell
+        // from a load).
         let params = WorldParams {
             edge_spill: 0.0,
             adhesion_failure: 0.3,
             residue: 0.0,
             smear: 0.0,
             lift_off: 0.5,
-            ..WorldParams::for_surface("vertical").unwrap()
+            burr: 0.0006,
+            ..WorldParams::default()
         };
         let mut world = World::new(&scene(), params).unwrap();
         let mut open = Simulator::new(&scene()); // the model's own buffer, never corrected

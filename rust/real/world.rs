@@ -110,7 +110,9 @@ impl WorldParams {
     /// The surfaces' presets (the defaults): the Table-I presets with the whole-episode
     /// effects and the transient ones rescaled, fitted by `scripts/fit_real_world.py` to
     /// the paper's real random and strips rows, pooled over both surfaces, with each
-    /// surface's Table I kept within 15 % (docs/results.md, "The paper's real wall").
+    /// surface's Table I kept within 15 % (docs/results.md, "The paper's real wall"):
+    /// one value of each whole-episode effect for both surfaces, but the camera's tilt,
+    /// since each surface had its own camera set-up.
     pub fn for_surface(surface: &str) -> Result<Self> {
         let vertical_table_i = Self::default();
         let horizontal_table_i = Self {
@@ -120,28 +122,30 @@ impl WorldParams {
             roughness: 0.0008,
             ..vertical_table_i
         };
-        // scripts/fit_real_world.py, seed 0, 30 worlds scored (docs/results.md): the
-        // whole-episode effects are one for both surfaces, the transient ones the
-        // Table-I presets' × 0.649 (vertical) and × 0.471 (horizontal)
+        // scripts/fit_real_world.py, seed 0, 48 worlds scored (docs/results.md): the
+        // whole-episode effects are one for both surfaces but the camera's tilt, the
+        // transient ones the Table-I presets' × 0.78 (vertical) and × 0.387 (horizontal)
         let whole_episode = Self {
-            edge_failure: 0.499,
-            lift_off: 0.529,
-            burr: 0.000626,
-            camera_tilt: 0.00673,
+            edge_failure: 0.359,
+            lift_off: 0.534,
+            lift_off_lost: 0.459,
+            burr: 0.00116,
             ..vertical_table_i
         };
         match surface {
             "vertical" => Ok(Self {
-                adhesion_failure: 0.22715,
-                residue: 0.22715,
-                smear: 0.16225,
+                adhesion_failure: 0.27299999999999996,
+                residue: 0.27299999999999996,
+                smear: 0.195,
+                camera_tilt: 0.0071,
                 ..whole_episode
             }),
             "horizontal" => Ok(Self {
-                adhesion_failure: 0.21195,
-                residue: 0.07064999999999999,
+                adhesion_failure: 0.17415,
+                residue: 0.05805,
                 smear: 0.0,
                 roughness: 0.0008,
+                camera_tilt: 0.00592,
                 ..whole_episode
             }),
             "vertical-table-i" => Ok(vertical_table_i),
