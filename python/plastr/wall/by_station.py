@@ -688,7 +688,7 @@ def trowel_wall(
     seconds["bucket"] = time_model.bucket * truth.emptied
     end = sim.copy()
     end.work_area = scene.work_area
-    left = [n.to_json() for n in _material.needs(end, named)] if named else []
+    remaining = [n.to_json() for n in _material.needs(end, named)] if named else []
     return WallRun(
         planner=getattr(agent, "name", planner),
         budget=budget,
@@ -703,7 +703,7 @@ def trowel_wall(
         top_ups=pauses,
         emptied=truth.emptied,
         top_up_pictures=pictures,
-        left=left,
+        left=remaining,
     )
 
 
