@@ -228,7 +228,12 @@ def test_the_command_line_tops_up_and_reports_it(tmp_path, small, capsys):
     assert b.records[0]["ledger"]["added"] > 0 and "| strips |" in b.table()
     with pytest.raises(ExperimentError, match="other settings"):
         building.run_building(tmp_path / "b", walls, ["strips"], actions_per_m2=3.0, workers=1, progress=False)
-    capsys.readouterr()
+    # the plan says beforehand what each station lacks
+    assert main(["wall", "plan", "--scenario", str(tmp_path / "w.npz"), "--out", str(tmp_path / "plan")]) == 0
+    said = capsys.readouterr().out
+    assert "plaster the stations lack that no sweep can bring" in said and "| station 1 |" in said
+    assert (tmp_path / "plan" / "needs.png").stat().st_size > 0
+    assert (tmp_path / "plan" / "needs.md").read_text().startswith("| region |")
     assert main(["wall", "run", "--scenario", str(tmp_path / "w.npz"), "--planners", "strips", "--robot", "sim"]
                 + ["--recover", "--out", str(tmp_path / "robot")]) == 2  # fmt: skip
     assert "no bucket motion" in capsys.readouterr().err

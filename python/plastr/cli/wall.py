@@ -9,11 +9,23 @@ from pathlib import Path
 from typing import Any, List, Optional
 
 from .. import scenarios
+from .._core import Simulator
 from ..errors import ExperimentError
 from ..experiments.driver import planner_names
+from ..experiments.report import needs_figure
+from ..real.material import asked, needs
+from ..real.material import table as material_table
 from ..scene import Scene
 from ..wall import stations as plastr_stations
-from ..wall.by_station import ACTIONS_PER_M2, WallRun, station_plan, table, trowel_wall, write_report
+from ..wall.by_station import (
+    ACTIONS_PER_M2,
+    WallRun,
+    station_plan,
+    station_regions,
+    table,
+    trowel_wall,
+    write_report,
+)
 from ..wall.stations import OVERLAP
 from . import cell
 
@@ -55,7 +67,9 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "wall", help="a whole wall, station by station: plan the stations, trowel it, study many"
     )
     ws = w.add_subparsers(dest="wall_command", required=True, parser_class=type(w))
-    p = ws.add_parser("plan", help="the stations and their order: stations.json and stations.png")
+    p = ws.add_parser(
+        "plan", help="the stations and their order (stations.json, stations.png), and the plaster each lacks (needs.*)"
+    )
     _wall_options(p)
     p.add_argument("--out", type=Path, required=True, help="folder to write into")
     r = ws.add_parser("run", help="trowel the wall station by station in simulation; write the report")
@@ -126,6 +140,20 @@ def _say_plan(plan: plastr_stations.StationPlan) -> None:
         f"{len(plan.stations)} stations (the fewest that cover the wall: {plan.fewest}, {plan.fewest_how}), "
         f"base path {plan.path_length:.2f} m, cells no station reaches: {plan.unreachable_area:.3f} m²"
     )
+
+
+def _say_needs(scene: Scene, plan: plastr_stations.StationPlan, out: Path) -> None:
+    """What each station's region lacks or holds beyond the wall's target (plastr.real.material),
+    printed and written as needs.md and needs.png: where an operator adds plaster first."""
+    sim = Simulator(scene)
+    parts = station_regions(sim, plan)
+    named = {f"station {plan.order.index(k) + 1}": parts[k] for k in plan.order if k in parts}
+    rows = needs(sim, named)
+    text = material_table(rows)
+    short = sum(n.missing for n in asked(rows))
+    print(f"plaster the stations lack that no sweep can bring: {short * 1e6:.0f} cm³ in all\n{text}")
+    (out / "needs.md").write_text(text)
+    (out / "needs.png").write_bytes(needs_figure(sim, rows, "plaster to add before trowelling"))
 
 
 def _run(
@@ -209,7 +237,8 @@ def run(args: argparse.Namespace, parser: Any = None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "stations.json").write_text(json.dumps(plan.to_json(), indent=1) + "\n")
         plan.picture(args.out / "stations.png")
-        print(f"written: {args.out}/stations.json, {args.out}/stations.png")
+        _say_needs(scene, plan, args.out)
+        print(f"written: {args.out}/stations.json, {args.out}/stations.png, {args.out}/needs.md, {args.out}/needs.png")
         return 0
     names = planner_names(args.planners)
     world = _world(args.world)
