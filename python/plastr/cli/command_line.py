@@ -1,6 +1,7 @@
 """The ``plastr`` command line: ``plastr demo``, ``plastr experiment``, ``plastr study``,
 ``plastr ingest``, ``plastr record``, ``plastr calibrate``, ``plastr wall`` (a whole wall,
-station by station), and for a robot ``plastr cell`` and ``plastr trowel``. Each
+station by station), and for a robot ``plastr cell``, ``plastr trowel`` and ``plastr
+export`` (a run as a ROS 2 bag). Each
 command is one module of this package (its parser and its run); this one assembles
 them and says what went wrong."""
 
@@ -12,7 +13,7 @@ from typing import Any, Dict, List, Optional, Protocol
 
 from .._core import __version__
 from ..errors import PlastrError
-from . import calibrate, cell, demo, experiment, ingest, record, study, trowel, wall
+from . import calibrate, cell, demo, experiment, export, ingest, record, study, trowel, wall
 from .options import Parser
 
 __all__ = ["main", "COMMANDS"]
@@ -37,6 +38,7 @@ COMMANDS: Dict[str, Command] = {
     "trowel": trowel,
     "cell": cell,
     "wall": wall,
+    "export": export,
 }
 
 

@@ -10,7 +10,7 @@ Mirrors the Rust core's ``rust/robot/``. The kinematics' names are here as well,
 
 from __future__ import annotations
 
-from . import arms, cameras, cell, kinematics, safety, trowel
+from . import arms, bag, cameras, cell, kinematics, safety, trowel
 from .arms import Fault, Recorder, SimController, Stroke, StrokeSettings, UrArm, UrRtde, open_robot
 from .cameras import Camera, FolderCamera, K4ACamera, RealSenseCamera, WorldCamera, open_camera, record_frames
 from .cell import Cell, CellError, Grid
@@ -35,6 +35,7 @@ from .trowel import Trowelling
 
 __all__ = [
     "arms",
+    "bag",
     "cameras",
     "cell",
     "kinematics",

@@ -60,7 +60,7 @@ import numpy as np
 from .._core import ElevationMap, Metrics, Model, Sweep, __version__
 from .._files import atomic_write
 from ..episode import Episode
-from ..errors import DeviceError, InvalidTypeError, InvalidValueError, MotionError, PlastrError
+from ..errors import DeviceError, InvalidTypeError, InvalidValueError, MissingExtraError, MotionError, PlastrError
 from ..experiments import report
 from ..experiments.records import Record, Settings, StateMetrics
 from ..planners import planner as make_planner
@@ -558,6 +558,17 @@ class Trowelling:
         report.write_all(
             self.out, [rec], [rec.planner], pictures=self.run.get("pictures", True), states={rec.key: maps}
         )
+        self._bag()
+
+    def _bag(self) -> None:
+        """The run as a ROS 2 bag (``bag/``, :mod:`plastr.robot.bag`) where ``rosbags`` is
+        installed; without it the run says how to write one later, and goes on."""
+        from . import bag
+
+        try:
+            bag.write_bag(self.out, overwrite=True)
+        except MissingExtraError:
+            self.say(f"no ROS 2 bag written (pip install 'plastr[ros]', then: plastr export {self.out} --bag)")
 
 
 def _plain(v: Any) -> Any:

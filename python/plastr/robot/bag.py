@@ -1,0 +1,425 @@
+"""A trowelling run as a ROS 2 bag: what ``plastr trowel`` did, in the tools robotics
+people use to look at a run (``ros2 bag play``, Foxglove, RViz with the grid_map plugin).
+
+:func:`write_bag` reads a run folder (:mod:`plastr.robot.trowel`) and writes a rosbag2
+in MCAP storage with ``rosbags`` (the ``ros`` extra) into its ``bag/`` folder
+(``metadata.yaml`` and ``bag.mcap``): ``ros2 bag play OUT/bag``. The topics
+(:data:`TOPICS`):
+
+- ``/plastr/map`` (``grid_map_msgs/msg/GridMap``, frame ``wall``): after each action
+  (and the first measurement), layers ``elevation`` (the camera's map), ``belief``
+  (the fused map the next sweep was planned on, where the run kept one; else the
+  measured), ``deviation`` (elevation − target) and ``completed`` (1 within the completed
+  tolerance, 0 outside it, NaN off the work area). grid_map's own layout: index (0, 0)
+  at the map's (+x, +y) corner, column-major.
+- ``/plastr/sweep/planned`` and ``/plastr/sweep/executed``
+  (``visualization_msgs/msg/MarkerArray``, frame ``wall``): each action's sweep as an
+  arrow from its start to its goal on the target plane; the executed one ends where the
+  blade got (an interrupted stroke's fraction).
+- ``/joint_states`` (``sensor_msgs/msg/JointState``): the arm's planned joint path of
+  each stroke (the motion's trajectory), and ``/tf`` (``tf2_msgs/msg/TFMessage``) the
+  flange (``tool0``) and the blade (``tcp``) in ``base_link`` at each; ``/tf_static``:
+  ``base_link`` → ``wall`` (the cell's surface) → ``camera``.
+- ``/camera/depth/image_raw`` (``sensor_msgs/msg/Image``, 16UC1 millimetres) and
+  ``/camera/depth/camera_info`` (``sensor_msgs/msg/CameraInfo``, OpenCV's model as
+  ``rational_polynomial``): every capture.
+- ``/plastr/wrench`` (``geometry_msgs/msg/WrenchStamped``, frame ``tcp``): the contact
+  force read back during each stroke, along the blade's normal (``force.z``).
+- ``/plastr/metrics`` (``diagnostic_msgs/msg/DiagnosticArray``): after each action the
+  measured metrics (and, in the simulated world, the true ones) as key–value pairs.
+
+Time: a run records how long each step took, not when: the bag's clock starts at 0 (the
+first measurement) and runs on by each action's planning and execution times, each
+stroke's joint path and force readback at their own times within it.
+
+The message definitions are ROS 2 Jazzy's (``rosbags``' typestore) and, for the grid
+map, grid_map_msgs 2.0.0's (ANYbotics/grid_map, ROS 2), kept as .msg text in
+``plastr/data/msg/`` and registered from it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .._core import COMPLETED_TOLERANCE
+from ..errors import InvalidValueError, MissingExtraError
+from ..scene import Scene
+from .kinematics import Robot
+
+__all__ = ["BAG", "TOPICS", "FRAMES", "MSG_DIR", "GRID_MAP_TYPES", "typestore", "write_bag"]
+
+#: The bag's folder in a run folder.
+BAG = "bag"
+#: Each topic's message type.
+TOPICS: Dict[str, str] = {
+    "/plastr/map": "grid_map_msgs/msg/GridMap",
+    "/plastr/sweep/planned": "visualization_msgs/msg/MarkerArray",
+    "/plastr/sweep/executed": "visualization_msgs/msg/MarkerArray",
+    "/joint_states": "sensor_msgs/msg/JointState",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/camera/depth/image_raw": "sensor_msgs/msg/Image",
+    "/camera/depth/camera_info": "sensor_msgs/msg/CameraInfo",
+    "/plastr/wrench": "geometry_msgs/msg/WrenchStamped",
+    "/plastr/metrics": "diagnostic_msgs/msg/DiagnosticArray",
+}
+#: The frames: the robot's base, the wall (the map's frame: x along it, y up, z out of
+#: it), the flange, the blade's centre and the camera.
+FRAMES = ("base_link", "wall", "tool0", "tcp", "camera")
+#: The .msg texts of the types ROS 2's typestore lacks.
+MSG_DIR = Path(__file__).resolve().parent.parent / "data" / "msg"
+GRID_MAP_TYPES = ("grid_map_msgs/msg/GridMapInfo", "grid_map_msgs/msg/GridMap")
+_NS = 1_000_000_000
+
+
+def _rosbags() -> Any:
+    try:
+        import rosbags  # noqa: F401
+    except ImportError:
+        raise MissingExtraError("writing ROS 2 bags needs rosbags: pip install 'plastr[ros]'") from None
+    return rosbags
+
+
+def typestore() -> Any:
+    """ROS 2 Jazzy's message types with grid_map_msgs registered from :data:`MSG_DIR`."""
+    _rosbags()
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types: Dict[str, Any] = {}
+    for name in GRID_MAP_TYPES:
+        types.update(get_types_from_msg(_msg_text(name), name))
+    store.register(types)
+    return store
+
+
+def _msg_text(name: str) -> str:
+    pkg, _, msg = name.split("/")
+    return (MSG_DIR / pkg / "msg" / f"{msg}.msg").read_text()
+
+
+class _Messages:
+    """Builds the messages of one typestore."""
+
+    def __init__(self, store: Any) -> None:
+        self.t = store.types
+
+    def time(self, ns: int) -> Any:
+        return self.t["builtin_interfaces/msg/Time"](sec=ns // _NS, nanosec=ns % _NS)
+
+    def header(self, ns: int, frame: str) -> Any:
+        return self.t["std_msgs/msg/Header"](stamp=self.time(ns), frame_id=frame)
+
+    def vector(self, v: Sequence[float]) -> Any:
+        return self.t["geometry_msgs/msg/Vector3"](x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+    def point(self, v: Sequence[float]) -> Any:
+        return self.t["geometry_msgs/msg/Point"](x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+    def quaternion(self, m: np.ndarray) -> Any:
+        w, x, y, z = _quaternion(m[:3, :3])
+        return self.t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w)
+
+    def pose(self, m: np.ndarray) -> Any:
+        return self.t["geometry_msgs/msg/Pose"](position=self.point(m[:3, 3]), orientation=self.quaternion(m))
+
+    def transform(self, ns: int, parent: str, child: str, m: np.ndarray) -> Any:
+        tf = self.t["geometry_msgs/msg/Transform"](translation=self.vector(m[:3, 3]), rotation=self.quaternion(m))
+        return self.t["geometry_msgs/msg/TransformStamped"](
+            header=self.header(ns, parent), child_frame_id=child, transform=tf
+        )
+
+    def tf(self, transforms: List[Any]) -> Any:
+        return self.t["tf2_msgs/msg/TFMessage"](transforms=transforms)
+
+    def grid_map(self, ns: int, layers: Dict[str, np.ndarray], resolution: float, origin: Sequence[float]) -> Any:
+        rows, cols = next(iter(layers.values())).shape
+        centre = np.eye(4)
+        centre[:2, 3] = (origin[0] + cols * resolution / 2, origin[1] + rows * resolution / 2)
+        info = self.t["grid_map_msgs/msg/GridMapInfo"](
+            resolution=float(resolution),
+            length_x=float(cols * resolution),
+            length_y=float(rows * resolution),
+            pose=self.pose(centre),
+        )
+        dim = self.t["std_msgs/msg/MultiArrayDimension"]
+        layout = self.t["std_msgs/msg/MultiArrayLayout"](
+            dim=[
+                dim(label="column_index", size=rows, stride=rows * cols),
+                dim(label="row_index", size=cols, stride=cols),
+            ],
+            data_offset=0,
+        )
+        data = [self.t["std_msgs/msg/Float32MultiArray"](layout=layout, data=grid_map_data(v)) for v in layers.values()]
+        return self.t["grid_map_msgs/msg/GridMap"](
+            header=self.header(ns, "wall"),
+            info=info,
+            layers=list(layers),
+            basic_layers=["elevation"],
+            data=data,
+            outer_start_index=0,
+            inner_start_index=0,
+        )
+
+    def arrows(self, ns: int, name: str, sweeps: Sequence[Tuple[Sequence[float], Sequence[float]]], z: float) -> Any:
+        m = self.t["visualization_msgs/msg/Marker"]
+        colour = (0.9, 0.1, 0.9) if name == "planned" else (0.1, 0.6, 0.1)
+        markers = [
+            m(
+                header=self.header(ns, "wall"),
+                ns=name,
+                id=i,
+                type=m.ARROW,
+                action=m.ADD,
+                pose=self.pose(np.eye(4)),
+                scale=self.vector((0.01, 0.02, 0.03)),
+                color=self.t["std_msgs/msg/ColorRGBA"](r=colour[0], g=colour[1], b=colour[2], a=1.0),
+                lifetime=self.t["builtin_interfaces/msg/Duration"](sec=0, nanosec=0),
+                frame_locked=False,
+                points=[self.point((*a, z)), self.point((*b, z))],
+                colors=[],
+                texture_resource="",
+                texture=self.t["sensor_msgs/msg/CompressedImage"](
+                    header=self.header(ns, "wall"), format="", data=np.zeros(0, dtype=np.uint8)
+                ),
+                uv_coordinates=[],
+                text="",
+                mesh_resource="",
+                mesh_file=self.t["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, dtype=np.uint8)),
+                mesh_use_embedded_materials=False,
+            )
+            for i, (a, b) in enumerate(sweeps)
+        ]
+        return self.t["visualization_msgs/msg/MarkerArray"](markers=markers)
+
+    def joint_state(self, ns: int, names: Sequence[str], q: Sequence[float]) -> Any:
+        return self.t["sensor_msgs/msg/JointState"](
+            header=self.header(ns, "base_link"),
+            name=list(names),
+            position=np.asarray(q, dtype=np.float64),
+            velocity=np.zeros(0),
+            effort=np.zeros(0),
+        )
+
+    def image(self, ns: int, depth: np.ndarray) -> Any:
+        h, w = depth.shape
+        data = np.ascontiguousarray(depth.astype("<u2")).view(np.uint8).ravel()
+        return self.t["sensor_msgs/msg/Image"](
+            header=self.header(ns, "camera"), height=h, width=w, encoding="16UC1", is_bigendian=0, step=2 * w, data=data
+        )
+
+    def camera_info(self, ns: int, cam: Dict[str, Any]) -> Any:
+        fx, fy, cx, cy = (float(cam[k]) for k in ("fx", "fy", "cx", "cy"))
+        d = np.zeros(8)
+        d[: len(cam["distortion"])] = cam["distortion"]
+        roi = self.t["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
+        return self.t["sensor_msgs/msg/CameraInfo"](
+            header=self.header(ns, "camera"),
+            height=int(cam["height"]),
+            width=int(cam["width"]),
+            distortion_model="rational_polynomial",
+            d=d,
+            k=np.array([fx, 0, cx, 0, fy, cy, 0, 0, 1], dtype=np.float64),
+            r=np.eye(3).ravel(),
+            p=np.array([fx, 0, cx, 0, 0, fy, cy, 0, 0, 0, 1, 0], dtype=np.float64),
+            binning_x=0,
+            binning_y=0,
+            roi=roi,
+        )
+
+    def wrench(self, ns: int, force: float) -> Any:
+        w = self.t["geometry_msgs/msg/Wrench"](force=self.vector((0.0, 0.0, force)), torque=self.vector((0, 0, 0)))
+        return self.t["geometry_msgs/msg/WrenchStamped"](header=self.header(ns, "tcp"), wrench=w)
+
+    def metrics(self, ns: int, values: Dict[str, float]) -> Any:
+        kv = self.t["diagnostic_msgs/msg/KeyValue"]
+        status = self.t["diagnostic_msgs/msg/DiagnosticStatus"](
+            level=0,
+            name="plastr/metrics",
+            message="",
+            hardware_id="plastr",
+            values=[kv(key=k, value=repr(float(v))) for k, v in values.items()],
+        )
+        return self.t["diagnostic_msgs/msg/DiagnosticArray"](header=self.header(ns, "wall"), status=[status])
+
+
+def grid_map_data(layer: np.ndarray) -> np.ndarray:
+    """A map layer (rows up the wall, columns along it) as grid_map holds it: index
+    (0, 0) at the (+x, +y) corner, column-major, float32."""
+    return np.ascontiguousarray(np.asarray(layer, dtype=np.float32)[::-1, ::-1]).ravel()
+
+
+def layer_of(data: Sequence[float], rows: int, cols: int) -> np.ndarray:
+    """:func:`grid_map_data`'s inverse: the layer as the run's map holds it."""
+    return np.asarray(data, dtype=np.float32).reshape(rows, cols)[::-1, ::-1]
+
+
+def _quaternion(r: np.ndarray) -> Tuple[float, float, float, float]:
+    """(w, x, y, z) of a rotation matrix (Shepperd's method)."""
+    t = np.trace(r)
+    if t > 0:
+        s = math.sqrt(t + 1.0) * 2
+        return 0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s
+    i = int(np.argmax(np.diag(r)))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    s = math.sqrt(1.0 + r[i, i] - r[j, j] - r[k, k]) * 2
+    q = [0.0, 0.0, 0.0]
+    q[i] = 0.25 * s
+    q[j] = (r[j, i] + r[i, j]) / s
+    q[k] = (r[k, i] + r[i, k]) / s
+    return (r[k, j] - r[j, k]) / s, q[0], q[1], q[2]
+
+
+def _ns(seconds: float) -> int:
+    return int(round(seconds * _NS))
+
+
+def _events(out: Path) -> Iterator[Tuple[str, int, Any]]:
+    """The run folder's records as (kind, time ns, payload), in time order."""
+    run = json.loads((out / "run.json").read_text())
+    state = json.loads((out / "state.json").read_text())
+    cell = run["cell"]
+    first = Scene.load(out / "maps" / "map-00000.npz")
+    target = first.target_height
+    yield "static", 0, {"surface": np.asarray(cell["surface"]), "camera": np.asarray(cell["camera_pose"])}
+    camera = (
+        json.loads((out / "frames" / "camera.json").read_text()) if (out / "frames" / "camera.json").exists() else None
+    )
+    t = 0.0
+    yield from _capture(out, 0, t, camera)
+    yield "map", _ns(t), _map(out, 0, target)
+    yield "metrics", _ns(t), _metrics(state, 0)
+    for i, a in enumerate(state["actions"]):
+        t += a.get("plan", 0.0)
+        start, goal = a["sweep"][:2], a["sweep"][2:]
+        f = a.get("fraction", 1.0)
+        got = (start[0] + f * (goal[0] - start[0]), start[1] + f * (goal[1] - start[1]))
+        yield "planned", _ns(t), (i, start, goal, target)
+        motion = out / "motions" / f"motion-{i:05d}.json"
+        if motion.exists():
+            m = json.loads(motion.read_text())
+            for p in m["trajectory"]:
+                yield "joints", _ns(t + p["t"]), (m["joint_names"], p["q"], m["tool"])
+        stroke = out / "strokes" / f"stroke-{i:05d}.json"
+        if stroke.exists():
+            s = json.loads(stroke.read_text())["stroke"]
+            for ts, force in zip(s["times"], s["force"]):
+                yield "wrench", _ns(t + ts), force
+        t += a.get("seconds", 0.0)
+        yield "executed", _ns(t), (i, start, got, target)
+        if a["status"] == "done":
+            yield from _capture(out, i + 1, t, camera)
+            yield "map", _ns(t), _map(out, i + 1, target)
+            yield "metrics", _ns(t), _metrics(state, i + 1)
+
+
+def _capture(out: Path, k: int, t: float, camera: Optional[Dict[str, Any]]) -> Iterator[Tuple[str, int, Any]]:
+    path = out / "frames" / f"frames-{k:05d}.npz"
+    if camera is None or not path.exists():
+        return
+    with np.load(path) as f:
+        depth = f["depth"]
+    for j, d in enumerate(depth):
+        yield "image", _ns(t) + j, (d, camera)
+
+
+def _map(out: Path, k: int, target: float) -> Dict[str, Any]:
+    measured = Scene.load(out / "maps" / f"map-{k:05d}.npz")
+    em = measured.elevation_map
+    belief = em.data
+    window = out / "window" / f"pair-{k + 1:05d}.npz"
+    if window.exists():
+        with np.load(window) as w:
+            belief = np.asarray(w["before"], dtype=float)
+    from .._core import Simulator
+
+    sim = Simulator(measured)
+    inside = sim.work_cells
+    dev = em.data - target
+    completed = np.where(inside, (np.abs(dev) <= COMPLETED_TOLERANCE).astype(float), np.nan)
+    return {
+        "layers": {"elevation": em.data, "belief": belief, "deviation": dev, "completed": completed},
+        "resolution": em.resolution,
+        "origin": em.origin,
+    }
+
+
+def _metrics(state: Dict[str, Any], k: int) -> Dict[str, float]:
+    out = {f"measured_{n}": v for n, v in state["measured_metrics"][k].items()}
+    if "world_log" in state:  # the simulated world's truth
+        out.update({f"true_{n}": v for n, v in state["metrics"][k].items()})
+    return out
+
+
+def write_bag(out: Any, overwrite: bool = False) -> Path:
+    """Writes the run folder ``out``'s bag into ``out/bag`` (see the module) and returns
+    its folder; ``overwrite`` replaces one written before."""
+    _rosbags()
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    out = Path(out)
+    if not (out / "run.json").exists() or not (out / "state.json").exists():
+        raise InvalidValueError(f"{out} holds no trowelling run (run.json and state.json)")
+    bag = out / BAG
+    if bag.exists():
+        if not overwrite:
+            raise InvalidValueError(f"{bag} exists: pass overwrite=True (--overwrite) to write it again")
+        import shutil
+
+        shutil.rmtree(bag)
+    store = typestore()
+    msgs = _Messages(store)
+    cell = json.loads((out / "run.json").read_text())["cell"]
+    robot = Robot.ur10(tool=np.asarray(cell["tool"], dtype=float))
+    events = sorted(_events(out), key=lambda e: e[1])
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns = {topic: w.add_connection(topic, msgtype, typestore=store) for topic, msgtype in TOPICS.items()}
+
+        def put(topic: str, ns: int, msg: Any) -> None:
+            w.write(conns[topic], ns, store.serialize_cdr(msg, TOPICS[topic]))
+
+        for kind, ns, p in events:
+            if kind == "static":
+                put(
+                    "/tf_static",
+                    ns,
+                    msgs.tf(
+                        [
+                            msgs.transform(ns, "base_link", "wall", p["surface"]),
+                            msgs.transform(ns, "wall", "camera", p["camera"]),
+                        ]
+                    ),
+                )
+            elif kind == "map":
+                put("/plastr/map", ns, msgs.grid_map(ns, p["layers"], p["resolution"], p["origin"]))
+            elif kind == "metrics":
+                put("/plastr/metrics", ns, msgs.metrics(ns, p))
+            elif kind in ("planned", "executed"):
+                i, a, b, z = p
+                put(f"/plastr/sweep/{kind}", ns, msgs.arrows(ns, kind, [(a, b)], z))
+            elif kind == "joints":
+                names, q, _ = p
+                put("/joint_states", ns, msgs.joint_state(ns, names, q))
+                frames = robot.frames(q)
+                put(
+                    "/tf",
+                    ns,
+                    msgs.tf(
+                        [
+                            msgs.transform(ns, "base_link", "tool0", frames[-2]),
+                            msgs.transform(ns, "base_link", "tcp", frames[-1]),
+                        ]
+                    ),
+                )
+            elif kind == "wrench":
+                put("/plastr/wrench", ns, msgs.wrench(ns, float(p)))
+            elif kind == "image":
+                depth, cam = p
+                put("/camera/depth/image_raw", ns, msgs.image(ns, depth))
+                put("/camera/depth/camera_info", ns, msgs.camera_info(ns, cam))
+    return bag

@@ -1,0 +1,127 @@
+"""A trowelling run as a ROS 2 bag (plastr.robot.bag, plastr export RUN --bag), read back
+with rosbags: the topics and types, the message counts, a map's layer and a joint state
+equal to the run's own files, the grid map's definitions equal to the .msg texts kept."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from plastr.cli import main
+from plastr.errors import MissingExtraError
+from plastr.real.world import LEGACY_DEFAULT, World
+from plastr.robot import bag
+from plastr.robot.cell import Cell
+from plastr.robot.trowel import STATE_FILE, LoggedWorld, open_devices, trowel
+from plastr.scenarios import builtin
+from plastr.scene import Scene
+
+rosbags = pytest.importorskip("rosbags")
+SCENE = builtin(1, "margin")
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bag") / "run"
+    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    cell = Cell.simulated(SCENE, w.camera_pose)
+    arm, cam = open_devices("sim", "world", cell, world=w)
+    trowel(cell, arm, cam, out, planner="strips", actions=2, seed=1, world=w, say=lambda s: None, pictures=False)
+    return out
+
+
+def _read(path):
+    from rosbags.highlevel import AnyReader
+
+    store = bag.typestore()
+    with AnyReader([path], default_typestore=store) as r:
+        types = {c.topic: c.msgtype for c in r.connections}
+        msgs = {}
+        for c, t, raw in r.messages():
+            msgs.setdefault(c.topic, []).append((t, r.deserialize(raw, c.msgtype)))
+    return types, msgs
+
+
+def test_every_run_has_a_bag_of_its_maps_sweeps_joints_frames_and_forces(run):
+    path = run / bag.BAG
+    assert (path / "metadata.yaml").exists() and (path / "bag.mcap").exists()
+    types, msgs = _read(path)
+    assert types == bag.TOPICS
+    state = json.loads((run / STATE_FILE).read_text())
+    done = sum(a["status"] == "done" for a in state["actions"])
+    assert len(msgs["/plastr/map"]) == len(msgs["/plastr/metrics"]) == done + 1
+    assert len(msgs["/plastr/sweep/planned"]) == len(msgs["/plastr/sweep/executed"]) == len(state["actions"]) == 2
+    motions = [json.loads((run / "motions" / f"motion-{i:05d}.json").read_text()) for i in range(2)]
+    assert len(msgs["/joint_states"]) == len(msgs["/tf"]) == sum(len(m["trajectory"]) for m in motions)
+    strokes = [json.loads((run / "strokes" / f"stroke-{i:05d}.json").read_text()) for i in range(2)]
+    assert len(msgs["/plastr/wrench"]) == sum(len(s["stroke"]["force"]) for s in strokes)
+    assert len(msgs["/camera/depth/image_raw"]) == len(msgs["/camera/depth/camera_info"]) == state["captures"]
+    assert len(msgs["/tf_static"]) == 1
+    # time runs forward, and the bag's clock starts at the first measurement
+    stamps = [t for topic in msgs.values() for t, _ in topic]
+    assert min(stamps) == 0
+    # the last map's elevation layer is the run's last map, to the bit (grid_map holds float32)
+    last = msgs["/plastr/map"][-1][1]
+    em = Scene.load(run / "maps" / f"map-{done:05d}.npz").elevation_map
+    assert last.layers == ["elevation", "belief", "deviation", "completed"]
+    layer = bag.layer_of(last.data[0].data, *em.shape)
+    assert np.array_equal(layer, em.data.astype(np.float32))
+    assert last.info.resolution == em.resolution and last.header.frame_id == "wall"
+    # the first joint state is the first joint move sent to the arm
+    moves = [a for n, a in strokes[0]["commands"] if n == "moveJ"]
+    first = msgs["/joint_states"][0][1]
+    assert np.array_equal(first.position, np.asarray(moves[0][0])) and list(first.name) == motions[0]["joint_names"]
+    # the planned sweep as the state has it
+    arrow = msgs["/plastr/sweep/planned"][0][1].markers[0]
+    s = state["actions"][0]["sweep"]
+    assert [arrow.points[0].x, arrow.points[0].y, arrow.points[1].x, arrow.points[1].y] == s
+    # a depth capture as the camera gave it
+    with np.load(run / "frames" / "frames-00000.npz") as f:
+        depth = f["depth"][0]
+    image = msgs["/camera/depth/image_raw"][0][1]
+    assert image.encoding == "16UC1" and np.array_equal(np.frombuffer(image.data, "<u2").reshape(depth.shape), depth)
+    values = {kv.key: float(kv.value) for kv in msgs["/plastr/metrics"][-1][1].status[0].values}
+    assert values["measured_completed_area"] == state["measured_metrics"][done]["completed_area"]
+
+
+def test_the_grid_map_definitions_are_the_msg_texts_kept_and_upstreams_fields():
+    from rosbags.typesys import get_types_from_msg
+
+    store = bag.typestore()
+    for name in bag.GRID_MAP_TYPES:
+        pkg, _, msg = name.split("/")
+        text = (bag.MSG_DIR / pkg / "msg" / f"{msg}.msg").read_text()
+        assert get_types_from_msg(text, name)[name] == store.fielddefs[name]
+    # grid_map_msgs 2.0.0 (ANYbotics/grid_map, ROS 2): the fields, in order
+    fields = [f[0] for f in store.fielddefs["grid_map_msgs/msg/GridMap"][1]]
+    assert fields == ["header", "info", "layers", "basic_layers", "data", "outer_start_index", "inner_start_index"]
+    info = [f[0] for f in store.fielddefs["grid_map_msgs/msg/GridMapInfo"][1]]
+    assert info == ["resolution", "length_x", "length_y", "pose"]
+
+
+def test_the_command_line_writes_a_bag_after_the_fact(run, capsys):
+    assert main(["export", str(run), "--bag"]) == 2
+    assert "exists" in capsys.readouterr().err
+    assert main(["export", str(run), "--bag", "--overwrite"]) == 0
+    assert "ros2 bag play" in capsys.readouterr().out
+    assert main(["export", str(run)]) == 2
+    assert main(["export", str(run.parent), "--bag"]) == 2
+    assert "holds no trowelling run" in capsys.readouterr().err
+
+
+def test_without_rosbags_the_extra_is_named(run, monkeypatch):
+    monkeypatch.setitem(sys.modules, "rosbags", None)
+    with pytest.raises(MissingExtraError, match=r"plastr\[ros\]"):
+        bag.write_bag(run, overwrite=True)
+
+
+def test_importing_plastr_imports_no_ros():
+    code = "import sys, plastr, plastr.robot.bag; print('rosbags' in sys.modules)"
+    assert (
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+        == "False"
+    )
