@@ -125,3 +125,27 @@ def test_importing_plastr_imports_no_ros():
         subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
         == "False"
     )
+
+
+def test_a_wall_runs_report_holds_a_bag_of_each_planners_run(tmp_path):
+    from plastr import scenarios
+    from plastr.wall import by_station as wall
+
+    scene = scenarios.hand_applied(4, work_width=1.6, work_height=1.0, resolution=0.006)
+    plan = wall.station_plan(scene.work_area)
+    r = wall.trowel_wall(scene, plan, "strips", seed=3, actions_per_m2=4.0, snapshots=True)
+    names = wall.write_report(tmp_path, scene, plan, [r], pictures=False)
+    assert "bag-strips/" in names
+    types, msgs = _read(tmp_path / "bag-strips")
+    assert set(types) == {"/plastr/map", "/plastr/metrics", "/plastr/sweep/planned", "/plastr/sweep/executed"}
+    assert len(msgs["/plastr/map"]) == len(msgs["/plastr/metrics"]) == len(r.visits) + 1
+    sweeps = [s for v in r.visits for s in v.sweeps]
+    assert len(msgs["/plastr/sweep/planned"]) == len(msgs["/plastr/sweep/executed"]) == len(sweeps) == r.actions
+    # the wall after the last visit, to the bit; the first sweep where the registration landed it
+    em = r.states[-1]
+    layer = bag.layer_of(msgs["/plastr/map"][-1][1].data[0].data, *em.shape)
+    assert np.array_equal(layer, em.data.astype(np.float32))
+    v = r.visits[0]
+    a, b = v.registration.executed(v.sweeps[0][:2], v.sweeps[0][2:])
+    p = msgs["/plastr/sweep/executed"][0][1].markers[0].points
+    assert (p[0].x, p[0].y, p[1].x, p[1].y) == (*a, *b)

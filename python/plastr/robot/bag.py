@@ -42,7 +42,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -51,7 +51,19 @@ from ..errors import InvalidValueError, MissingExtraError
 from ..scene import Scene
 from .kinematics import Robot
 
-__all__ = ["BAG", "TOPICS", "FRAMES", "MSG_DIR", "GRID_MAP_TYPES", "typestore", "write_bag"]
+__all__ = [
+    "BAG",
+    "TOPICS",
+    "FRAMES",
+    "MSG_DIR",
+    "GRID_MAP_TYPES",
+    "typestore",
+    "write_bag",
+    "write_events",
+    "map_event",
+    "grid_map_data",
+    "layer_of",
+]
 
 #: The bag's folder in a run folder.
 BAG = "bag"
@@ -330,20 +342,29 @@ def _capture(out: Path, k: int, t: float, camera: Optional[Dict[str, Any]]) -> I
 
 def _map(out: Path, k: int, target: float) -> Dict[str, Any]:
     measured = Scene.load(out / "maps" / f"map-{k:05d}.npz")
-    em = measured.elevation_map
-    belief = em.data
+    belief = None
     window = out / "window" / f"pair-{k + 1:05d}.npz"
     if window.exists():
         with np.load(window) as w:
             belief = np.asarray(w["before"], dtype=float)
     from .._core import Simulator
 
-    sim = Simulator(measured)
-    inside = sim.work_cells
+    return map_event(measured.elevation_map, target, Simulator(measured).work_cells, belief)
+
+
+def map_event(em: Any, target: float, work: np.ndarray, belief: Optional[np.ndarray] = None) -> Dict[str, Any]:
+    """A ``map`` event's payload: the layers of ``em`` (an ElevationMap) against
+    ``target``, ``completed`` NaN off ``work`` (a bool mask), ``belief`` the map planned
+    on (default: ``em`` itself)."""
     dev = em.data - target
-    completed = np.where(inside, (np.abs(dev) <= COMPLETED_TOLERANCE).astype(float), np.nan)
+    completed = np.where(work, (np.abs(dev) <= COMPLETED_TOLERANCE).astype(float), np.nan)
     return {
-        "layers": {"elevation": em.data, "belief": belief, "deviation": dev, "completed": completed},
+        "layers": {
+            "elevation": em.data,
+            "belief": em.data if belief is None else belief,
+            "deviation": dev,
+            "completed": completed,
+        },
         "resolution": em.resolution,
         "origin": em.origin,
     }
@@ -356,34 +377,48 @@ def _metrics(state: Dict[str, Any], k: int) -> Dict[str, float]:
     return out
 
 
-def write_bag(out: Any, overwrite: bool = False) -> Path:
-    """Writes the run folder ``out``'s bag into ``out/bag`` (see the module) and returns
-    its folder; ``overwrite`` replaces one written before."""
-    _rosbags()
-    from rosbags.rosbag2 import StoragePlugin, Writer
-
-    out = Path(out)
-    if not (out / "run.json").exists() or not (out / "state.json").exists():
-        raise InvalidValueError(f"{out} holds no trowelling run (run.json and state.json)")
-    bag = out / BAG
+def _fresh(bag: Path, overwrite: bool) -> None:
     if bag.exists():
         if not overwrite:
             raise InvalidValueError(f"{bag} exists: pass overwrite=True (--overwrite) to write it again")
         import shutil
 
         shutil.rmtree(bag)
-    store = typestore()
-    msgs = _Messages(store)
+
+
+def write_bag(out: Any, overwrite: bool = False) -> Path:
+    """Writes the run folder ``out``'s bag into ``out/bag`` (see the module) and returns
+    its folder; ``overwrite`` replaces one written before."""
+    _rosbags()
+    out = Path(out)
+    if not (out / "run.json").exists() or not (out / "state.json").exists():
+        raise InvalidValueError(f"{out} holds no trowelling run (run.json and state.json)")
+    bag = out / BAG
+    _fresh(bag, overwrite)
     cell = json.loads((out / "run.json").read_text())["cell"]
     robot = Robot.ur10(tool=np.asarray(cell["tool"], dtype=float))
-    events = sorted(_events(out), key=lambda e: e[1])
+    return write_events(bag, _events(out), robot)
+
+
+def write_events(bag: Path, events: Iterable[Tuple[str, int, Any]], robot: Optional[Robot] = None) -> Path:
+    """Writes ``events`` ((kind, time ns, payload) as :func:`_events` yields them: a run
+    folder's, or a wall run's) as a bag at ``bag`` (which must not exist); a topic is in
+    the bag where some event fills it. ``robot`` gives the TF of joint states."""
+    _rosbags()
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    store = typestore()
+    msgs = _Messages(store)
+    ordered = sorted(events, key=lambda e: e[1])
     with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as w:
-        conns = {topic: w.add_connection(topic, msgtype, typestore=store) for topic, msgtype in TOPICS.items()}
+        conns: Dict[str, Any] = {}
 
         def put(topic: str, ns: int, msg: Any) -> None:
+            if topic not in conns:
+                conns[topic] = w.add_connection(topic, TOPICS[topic], typestore=store)
             w.write(conns[topic], ns, store.serialize_cdr(msg, TOPICS[topic]))
 
-        for kind, ns, p in events:
+        for kind, ns, p in ordered:
             if kind == "static":
                 put(
                     "/tf_static",
@@ -405,17 +440,18 @@ def write_bag(out: Any, overwrite: bool = False) -> Path:
             elif kind == "joints":
                 names, q, _ = p
                 put("/joint_states", ns, msgs.joint_state(ns, names, q))
-                frames = robot.frames(q)
-                put(
-                    "/tf",
-                    ns,
-                    msgs.tf(
-                        [
-                            msgs.transform(ns, "base_link", "tool0", frames[-2]),
-                            msgs.transform(ns, "base_link", "tcp", frames[-1]),
-                        ]
-                    ),
-                )
+                if robot is not None:
+                    frames = robot.frames(q)
+                    put(
+                        "/tf",
+                        ns,
+                        msgs.tf(
+                            [
+                                msgs.transform(ns, "base_link", "tool0", frames[-2]),
+                                msgs.transform(ns, "base_link", "tcp", frames[-1]),
+                            ]
+                        ),
+                    )
             elif kind == "wrench":
                 put("/plastr/wrench", ns, msgs.wrench(ns, float(p)))
             elif kind == "image":

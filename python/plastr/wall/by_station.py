@@ -40,7 +40,7 @@ from .. import _args
 from .._core import FAMILY_AREA, ElevationMap, Metrics, Model, PlannerName, Simulator, Sweep
 from .._files import atomic_write
 from ..episode import play
-from ..errors import InvalidTypeError, InvalidValueError
+from ..errors import InvalidTypeError, InvalidValueError, MissingExtraError
 from ..experiments.driver import make_planner
 from ..experiments.report import needs_figure
 from ..real import material as _material
@@ -814,8 +814,9 @@ def write_report(
     and got), and with ``pictures`` ``stations.png`` (the plan on the wall as
     it was), ``before.png``, ``after-<planner>.png``, ``top-up-<planner>-<when>.png``
     (where to add how much, at each pause that asked) and ``<planner>/station-NN.png``
-    (the wall after each station visit, that station's sweeps drawn). Returns the
-    names written."""
+    (the wall after each station visit, that station's sweeps drawn), and where
+    ``rosbags`` is installed ``bag-<planner>/`` (a ROS 2 bag: :func:`wall_events`).
+    Returns the names written."""
     from ..experiments.report import wall_figure
 
     out.mkdir(parents=True, exist_ok=True)
@@ -849,6 +850,19 @@ def write_report(
                 f"{r.ledger.recovered * 1e6:.0f} cm³ recovered.\n"
             )
     put("report.md", "\n".join(text).encode())
+    from ..robot import bag
+
+    for r in runs:  # each run as a ROS 2 bag, where rosbags is installed
+        folder = out / f"bag-{_safe(r.planner)}"
+        try:
+            if folder.exists():
+                import shutil
+
+                shutil.rmtree(folder)
+            bag.write_events(folder, wall_events(r, scene))
+            written.append(folder.name + "/")
+        except MissingExtraError:
+            break
     if not pictures:
         return written
     areas = [(str(i + 1), plan.stations[k].area) for i, k in enumerate(plan.order)]
@@ -874,6 +888,37 @@ def write_report(
                 wall_figure(state, h, plan.stations[v.station].area, sweeps, label, areas, scale),
             )
     return written
+
+
+def wall_events(run: WallRun, scene: Scene) -> List[Tuple[str, int, Any]]:
+    """A wall run as a bag's events (:func:`plastr.robot.bag.write_events`): each visit's
+    sweeps as planned and as they landed (the station's registration error), the wall
+    after the visit (with ``snapshots``) and the station area's metrics, on the time
+    model's clock (each sweep's seconds; the base's moves are not drawn)."""
+    from ..robot.bag import map_event
+
+    ns = 1_000_000_000
+    target = scene.target_height
+    sim = Simulator(scene)
+    work = sim.work_cells
+    events: List[Tuple[str, int, Any]] = [
+        ("map", 0, map_event(scene.elevation_map, target, work)),
+        ("metrics", 0, {"station": -1.0, **sim.metrics().as_dict()}),
+    ]
+    t = 0.0
+    k = 0
+    for i, v in enumerate(run.visits):
+        for s in v.sweeps:
+            a, b = (s[0], s[1]), (s[2], s[3])
+            events.append(("planned", round(t * ns), (k, a, b, target)))
+            t += run.time_model.sweep_seconds(math.hypot(b[0] - a[0], b[1] - a[1]))
+            got = v.registration.executed(a, b)
+            events.append(("executed", round(t * ns), (k, got[0], got[1], target)))
+            k += 1
+        if i < len(run.states):
+            events.append(("map", round(t * ns), map_event(run.states[i], target, work)))
+        events.append(("metrics", round(t * ns), {"station": float(v.station), **v.metrics.as_dict()}))
+    return events
 
 
 def _safe(name: str) -> str:
