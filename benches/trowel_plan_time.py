@@ -1,7 +1,10 @@
 """Plan and check time per action of `plastr trowel` on 2 threads (issue 26's target: at
 most 1 s per action, so the arm waits on the camera, not on plastr).
 
-    .venv/bin/python benches/trowel_plan_time.py [--actions 12]
+    .venv/bin/python benches/trowel_plan_time.py [--actions 12] [--walls 3] [--view]
+
+``--view`` logs each run to Rerun's 3-D view (a .rrd) as it goes: issue 36's "plan time
+per action within 5 % of the run without it".
 
 Runs the loop with the simulated robot and camera (`--robot sim --camera world`, the
 default simulated cell) on margin walls 0-2 and reads each action's times from the run's
@@ -28,6 +31,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--actions", type=int, default=12)
     ap.add_argument("--walls", type=int, default=3)
+    ap.add_argument("--view", action="store_true", help="log each run to Rerun's view (a .rrd) as it goes")
     args = ap.parse_args()
     plan, update, whole = [], [], []
     for i in range(args.walls):
@@ -37,7 +41,16 @@ def main() -> None:
         arm, cam = open_devices("sim", "world", cell, world=world)
         with tempfile.TemporaryDirectory() as d:
             out = Path(d) / "run"
-            trowel(cell, arm, cam, out, actions=args.actions, seed=i, threads=2, world=world, say=lambda s: None)
+            live = None
+            if args.view:
+                from plastr.robot.view import View
+
+                live = View(Path(d) / "view.rrd", cell, cam.model)
+            trowel(
+                cell, arm, cam, out, actions=args.actions, seed=i, threads=2, world=world, say=lambda s: None, view=live
+            )
+            if live is not None:
+                live.close()
             state = json.loads((out / STATE_FILE).read_text())
         acts = [a for a in state["actions"] if a["status"] == "done"]
         plan += [a["plan"] for a in acts]

@@ -45,7 +45,7 @@ rust_tests=$!
 wheel_check=
 # a failed step stops the background checks too (kill fails harmlessly once they ended)
 trap 'kill "$rust_tests" $wheel_check 2>/dev/null || true; rm -f "$rust_log" "$wheel_log"' EXIT
-bash scripts/setup.sh test,ray,ros
+bash scripts/setup.sh test,ray,ros,view
 said "set up"
 .venv/bin/ruff check python tests scripts benches  # [tool.ruff] in pyproject.toml; `ruff check --fix` and
 .venv/bin/ruff format --check python tests scripts benches  # `ruff format` fix them

@@ -1,7 +1,7 @@
 """The ``plastr`` command line: ``plastr demo``, ``plastr experiment``, ``plastr study``,
 ``plastr ingest``, ``plastr record``, ``plastr calibrate``, ``plastr wall`` (a whole wall,
 station by station), and for a robot ``plastr cell``, ``plastr trowel`` and ``plastr
-export`` (a run as a ROS 2 bag). Each
+export`` (a run as a ROS 2 bag) and ``plastr view`` (a run in Rerun). Each
 command is one module of this package (its parser and its run); this one assembles
 them and says what went wrong."""
 
@@ -13,7 +13,7 @@ from typing import Any, Dict, List, Optional, Protocol
 
 from .._core import __version__
 from ..errors import PlastrError
-from . import calibrate, cell, demo, experiment, export, ingest, record, study, trowel, wall
+from . import calibrate, cell, demo, experiment, export, ingest, record, study, trowel, view, wall
 from .options import Parser
 
 __all__ = ["main", "COMMANDS"]
@@ -39,6 +39,7 @@ COMMANDS: Dict[str, Command] = {
     "cell": cell,
     "wall": wall,
     "export": export,
+    "view": view,
 }
 
 

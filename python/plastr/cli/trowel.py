@@ -53,6 +53,14 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     t.add_argument("--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.real.families")
     t.add_argument("--no-pictures", action="store_true", help="skip the report's pictures (progress.png stays)")
     t.add_argument(
+        "--view",
+        nargs="?",
+        const="live",
+        default=None,
+        metavar="FILE.rrd",
+        help="log the run to Rerun's 3-D view as it goes: a viewer spawned, or saved as FILE.rrd (needs plastr[view])",
+    )
+    t.add_argument(
         "--top-ups",
         action="store_true",
         help="pause for the operator to add plaster where the work area lacks what no sweep can bring "
@@ -108,6 +116,11 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     else:
         raise ExperimentError("a real robot needs its cell: --cell cell.json (from 'plastr cell')")
     arm, cam = trowel.open_devices(robot, camera, cell, world, dry_run=dry_run)
+    live = None
+    if args.view is not None and not resume:
+        from ..robot.view import View
+
+        live = View(None if args.view == "live" else args.view, cell, cam.model)
     try:
         if resume:
             ep = trowel.resume(out, arm, cam, world=world)
@@ -131,6 +144,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 pictures=not args.no_pictures,
                 spec=spec,
                 top_ups=args.top_ups,
+                view=live,
             )
     finally:  # neither close may hide the error that ended the run
         try:
@@ -138,6 +152,8 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         except (PlastrError, OSError, RuntimeError):
             pass
         arm.close()
+        if live is not None:
+            live.close()
     m = (ep.measured_metrics or ep.metrics)[-1]
     print(
         f"{ep.actions_used} sweeps, {ep.trowel_distance:.2f} m trowelled; measured {m.completed_area:.1%} done, "

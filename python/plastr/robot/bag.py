@@ -127,10 +127,10 @@ class _Messages:
     def header(self, ns: int, frame: str) -> Any:
         return self.t["std_msgs/msg/Header"](stamp=self.time(ns), frame_id=frame)
 
-    def vector(self, v: Sequence[float]) -> Any:
+    def vector(self, v: Any) -> Any:
         return self.t["geometry_msgs/msg/Vector3"](x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
-    def point(self, v: Sequence[float]) -> Any:
+    def point(self, v: Any) -> Any:
         return self.t["geometry_msgs/msg/Point"](x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
     def quaternion(self, m: np.ndarray) -> Any:

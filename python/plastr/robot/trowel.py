@@ -169,6 +169,7 @@ class Trowelling:
         robot: Optional[Robot] = None,
         say: Callable[[str], None] = print,
         operator: Optional[material.Operator] = None,
+        view: Any = None,
     ) -> None:
         self.cell, self.arm, self.camera, self.out, self.run = cell, arm, camera, Path(out), run
         self.world, self.say = world, say
@@ -180,6 +181,8 @@ class Trowelling:
             )
         self.operator = operator
         self.top_ups: List[Dict[str, Any]] = []
+        # the live 3-D view (plastr.robot.view.View), on the run's clock as the bag's
+        self.view, self.clock = view, 0.0
         self.robot = robot or Robot.ur10(tool=cell.tool)
         self.collision = safety.CollisionModel.ur10(cell.tool, cell.trowel)
         self.loop = Loop.of(run["loop"])
@@ -233,6 +236,8 @@ class Trowelling:
         self.metrics = [self.truth(self.belief)]
         self.measured_metrics = [self.belief.gauge()]
         self._save()
+        if self.view is not None:
+            self.view.wall(0, first, scene.target_height, self.clock)
         self._actions()
 
     def resume(self) -> Episode:
@@ -348,6 +353,10 @@ class Trowelling:
         top = max(b.sim.target_height, edge_top(prior.map, sweep.start, along, self.cell.trowel.width))
         calls = len(getattr(self.arm.c, "calls", []))
         before_measured = b.measured
+        self.clock += planned
+        if self.view is not None:  # the next sweep, and the arm along it, before it moves
+            self.view.sweep(i, sweep.start, sweep.goal, b.sim.target_height, "planned")
+            self.view.motion(json.loads(motion.to_json())["trajectory"], self.clock)
         try:
             stroke = self.arm.execute(motion, top)
         except BaseException as e:  # noqa: B036 - the sweep is recorded as interrupted first
@@ -403,6 +412,11 @@ class Trowelling:
             f"distance {self.metrics[-1].trowel_distance:.2f} m, {time.perf_counter() - t0:.1f} s"
         )
         self._picture()
+        self.clock += action.seconds
+        if self.view is not None:
+            self.view.sweep(i, sweep.start, sweep.goal, b.sim.target_height, "executed")
+            self.view.wall(i + 1, measured, b.sim.target_height, self.clock)
+            self.view.metrics(i + 1, StateMetrics.of(m).as_dict(), self.clock)
 
     def _top_up(self) -> bool:
         """With ``top_ups``: where the work area, as last measured, lacks plaster no
@@ -605,11 +619,13 @@ def trowel(
     spec: Optional[Dict[str, str]] = None,
     top_ups: bool = False,
     operator: Optional[material.Operator] = None,
+    view: Any = None,
 ) -> Episode:
     """A fresh run into ``out`` (which must not hold one): see :class:`Trowelling`.
     ``top_ups``: pause for the operator where the work area lacks plaster
     (:meth:`Trowelling._top_up`); ``operator`` (default: the simulated world's, or a
-    person asked on the terminal) adds it."""
+    person asked on the terminal) adds it; ``view``: a :class:`plastr.robot.view.View` the
+    run logs to as it goes."""
     out = Path(out)
     if (out / RUN_FILE).exists():
         raise InvalidValueError(
@@ -637,7 +653,7 @@ def trowel(
         **(spec or {}),
     }
     make_planner(planner)  # an unknown planner fails before the arm moves
-    return Trowelling(cell, arm, camera, out, run, world=world, say=say, operator=operator).start()
+    return Trowelling(cell, arm, camera, out, run, world=world, say=say, operator=operator, view=view).start()
 
 
 def read_run(out: Path) -> Dict[str, Any]:

@@ -1,0 +1,100 @@
+"""A run in Rerun's 3-D view (plastr.robot.view, plastr trowel --view, plastr view RUN),
+read back with Rerun's own reader: the entities and the values logged."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from plastr.cli import main
+from plastr.errors import InvalidValueError, MissingExtraError
+from plastr.real.world import LEGACY_DEFAULT, World
+from plastr.robot import view
+from plastr.robot.cell import Cell
+from plastr.robot.trowel import STATE_FILE, LoggedWorld, open_devices, trowel
+from plastr.scenarios import builtin
+
+rr = pytest.importorskip("rerun")
+SCENE = builtin(1, "margin")
+
+
+def _columns(path):
+    """Each entity's rows: {entity: [record batch as a dict of columns, ...]}."""
+    import pyarrow as pa
+    from rerun.chunk import RrdReader
+
+    out = {}
+    for chunk in RrdReader(str(path)).store().stream():
+        rb = chunk.to_record_batch()
+        keep = [f for f in rb.schema if not (pa.types.is_timestamp(f.type) or pa.types.is_duration(f.type))]
+        cols = {f.name: rb.column(f.name).to_pylist() for f in keep}
+        out.setdefault(chunk.entity_path, []).append(cols)
+    return out
+
+
+def _values(cols, entity, column):
+    rows = []
+    for batch in cols[entity]:
+        if column in batch:
+            order = batch.get("action") or [0] * len(batch[column])
+            rows += list(zip(order, batch[column]))
+    return [v for _, v in sorted(rows, key=lambda r: r[0])]
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("view")
+    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    cell = Cell.simulated(SCENE, w.camera_pose)
+    arm, cam = open_devices("sim", "world", cell, world=w)
+    v = view.View(tmp / "live.rrd", cell, cam.model)
+    trowel(cell, arm, cam, tmp / "run", planner="strips", actions=2, seed=1, world=w, say=lambda s: None,
+           pictures=False, view=v)  # fmt: skip
+    v.close()
+    return tmp
+
+
+def test_the_live_view_holds_the_wall_the_sweeps_the_arm_and_the_metrics(live):
+    cols = _columns(live / "live.rrd")
+    assert {"/" + e for e in view.ENTITIES} <= set(cols)
+    state = json.loads((live / "run" / STATE_FILE).read_text())
+    done = _values(cols, "/metrics/completed_area", "Scalars:scalars")
+    assert done[-1] == [state["measured_metrics"][-1]["completed_area"]]
+    vectors = _values(cols, "/world/wall/sweep/planned", "Arrows3D:vectors")
+    s = state["actions"][0]["sweep"]
+    assert np.allclose(vectors[0][0], [s[2] - s[0], s[3] - s[1], 0.0])
+    motion = json.loads((live / "run" / "motions" / "motion-00000.json").read_text())
+    assert sum(len(b["LineStrips3D:strips"]) for b in cols["/world/arm"]) >= len(motion["trajectory"])
+
+
+def test_a_run_folder_replays_into_a_recording(live, capsys):
+    out = live / "replay.rrd"
+    assert main(["view", str(live / "run"), "--out", str(out)]) == 0
+    assert "rerun" in capsys.readouterr().out
+    cols = _columns(out)
+    assert {
+        "/world/wall/height",
+        "/world/wall/sweep/executed",
+        "/world/arm",
+        "/metrics/measured_completed_area",
+    } <= set(cols)
+    assert main(["view", str(live), "--out", str(out)]) == 2
+
+
+def test_a_view_is_saved_as_rrd_and_needs_its_extra(live, monkeypatch):
+    cell = Cell.from_json(json.loads((live / "run" / "run.json").read_text())["cell"], "run.json")
+    with pytest.raises(InvalidValueError, match="FILE.rrd"):
+        view.View(live / "x.png", cell)
+    monkeypatch.setitem(sys.modules, "rerun", None)
+    with pytest.raises(MissingExtraError, match=r"plastr\[view\]"):
+        view.View(live / "x.rrd", cell)
+
+
+def test_importing_plastr_imports_no_rerun():
+    code = "import sys, plastr, plastr.robot.view; print('rerun' in sys.modules)"
+    got = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert got.stdout.strip() == "False"
