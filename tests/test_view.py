@@ -68,7 +68,8 @@ def test_the_live_view_holds_the_wall_the_sweeps_the_arm_and_the_metrics(live):
     s = state["actions"][0]["sweep"]
     assert np.allclose(vectors[0][0], [s[2] - s[0], s[3] - s[1], 0.0])
     motion = json.loads((live / "run" / "motions" / "motion-00000.json").read_text())
-    assert sum(len(b["LineStrips3D:strips"]) for b in cols["/world/arm"]) >= len(motion["trajectory"])
+    poses = sum(len(b["LineStrips3D:strips"]) for b in cols["/world/arm"])
+    assert 2 <= poses <= 2 * (view.ARM_POSES + 1) < 2 * len(motion["trajectory"]), "a stroke's path, thinned"
 
 
 def test_a_run_folder_replays_into_a_recording(live, capsys):

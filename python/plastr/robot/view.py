@@ -29,7 +29,7 @@ import numpy as np
 from ..errors import InvalidValueError, MissingExtraError
 from .kinematics import Robot
 
-__all__ = ["View", "view_run", "ENTITIES"]
+__all__ = ["View", "view_run", "ENTITIES", "ARM_POSES"]
 
 #: The entities a run's view holds.
 ENTITIES = (
@@ -42,6 +42,10 @@ ENTITIES = (
     "world/arm/trowel",
     "world/camera",
 )
+
+
+#: The most poses of the arm logged along one stroke.
+ARM_POSES = 50
 
 
 def _rerun() -> Any:
@@ -146,8 +150,11 @@ class View:
         )
 
     def motion(self, trajectory: Sequence[Dict[str, Any]], start: float) -> None:
-        """A stroke's joint path (a motion's ``trajectory``: t, q) from ``start`` s on."""
-        for p in trajectory:
+        """A stroke's joint path (a motion's ``trajectory``: t, q) from ``start`` s on, at
+        most :data:`ARM_POSES` poses of it (its ends kept): the view shows the arm's path,
+        the bag holds every joint state."""
+        step = max(1, -(-len(trajectory) // ARM_POSES))
+        for p in [*trajectory[:-1:step], trajectory[-1]] if trajectory else []:
             self.arm(p["q"], start + float(p["t"]))
 
     def metrics(self, action: int, values: Dict[str, float], seconds: Optional[float] = None) -> None:
