@@ -99,3 +99,25 @@ def test_importing_plastr_imports_no_rerun():
     code = "import sys, plastr, plastr.robot.view; print('rerun' in sys.modules)"
     got = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert got.stdout.strip() == "False"
+
+
+def test_a_wall_run_in_simulation_is_viewed_one_tree_per_planner(tmp_path, capsys):
+    from plastr import scenarios
+
+    scenarios.hand_applied(4, work_width=1.6, work_height=1.0, resolution=0.006).save(tmp_path / "w.npz")
+    rrd = tmp_path / "wall.rrd"
+    code = main(
+        ["wall", "run", "--scenario", str(tmp_path / "w.npz"), "--planners", "strips", "--actions-per-m2", "3"]
+        + ["--no-pictures", "--view", str(rrd), "--out", str(tmp_path / "run")]
+    )
+    assert code == 0 and "open with: rerun" in capsys.readouterr().out
+    cols = _columns(rrd)
+    assert {
+        "/strips/world/wall/deviation",
+        "/strips/world/wall/sweep/executed",
+        "/strips/metrics/completed_area",
+    } <= set(cols)
+    run = json.loads((tmp_path / "run" / "wall-strips.json").read_text())
+    assert len(_values(cols, "/strips/world/wall/sweep/planned", "Arrows3D:vectors")) == run["actions"]
+    with pytest.raises(SystemExit):
+        main(["demo", "--view", str(rrd)])

@@ -52,14 +52,17 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "(--scenario is its seed)",
     )
     wall.material_options(d)
+    wall.view_option(d)
     return d
 
 
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.wall:
-        return wall.demo(args.out, args.planners, not args.no_pictures, args.scenario, args.top_ups, args.recover)
-    if args.top_ups or args.recover:
-        parser.error("--top-ups and --recover are for a whole wall: give --wall too")
+        return wall.demo(
+            args.out, args.planners, not args.no_pictures, args.scenario, args.top_ups, args.recover, args.view
+        )
+    if args.top_ups or args.recover or args.view:
+        parser.error("--top-ups, --recover and --view are for a whole wall: give --wall too")
     names = args.planners.split(",")
     if not 0 <= args.scenario < scenarios.COUNT:
         parser.error(f"--scenario {args.scenario} is outside 0..{scenarios.COUNT - 1}")

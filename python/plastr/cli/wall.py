@@ -51,6 +51,32 @@ def material_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def view_option(p: argparse.ArgumentParser) -> None:
+    """Rerun's 3-D view of the runs (plastr.robot.view)."""
+    p.add_argument(
+        "--view",
+        nargs="?",
+        const="live",
+        default=None,
+        metavar="FILE.rrd",
+        help="the runs in Rerun's 3-D view, one entity tree per planner: a viewer spawned, or saved as FILE.rrd "
+        "(needs plastr[view])",
+    )
+
+
+def _view(target: Optional[str], scene: Scene, runs: List[WallRun]) -> None:
+    if target is None:
+        return
+    from ..robot.view import View
+    from ..wall.by_station import wall_events
+
+    v = View(None if target == "live" else target)
+    for r in runs:
+        v.replay(wall_events(r, scene), prefix=r.planner)
+    v.close()
+    print(f"the runs in Rerun: {'the viewer' if target == 'live' else target} (open with: rerun {target})")
+
+
 def _wall_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default=None, metavar="FILE.npz", help="the wall as a scenario file (its map)")
     p.add_argument(
@@ -94,6 +120,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     r.add_argument("--camera", default=None, help="with --robot ur://HOST: realsense, k4a (as plastr trowel)")
     material_options(r)
+    view_option(r)
     s = ws.add_parser("study", help="every wall of a folder of scenario files, resumable, local or on Ray")
     s.add_argument("--walls", required=True, help="folder of scenario .npz files (one wall each)")
     s.add_argument("--out", type=Path, required=True, help="study folder (rerun to resume)")
@@ -247,7 +274,9 @@ def run(args: argparse.Namespace, parser: Any = None) -> int:
         return _on_robot(args, scene, plan, names)
     _say_plan(plan)
     runs = _run(scene, plan, names, world, args.actions_per_m2, args.seed, args.top_ups, args.recover)
-    return _finish(args.out, scene, plan, runs, not args.no_pictures, f"wall {scene.work_area}")
+    code = _finish(args.out, scene, plan, runs, not args.no_pictures, f"wall {scene.work_area}")
+    _view(args.view, scene, runs)
+    return code
 
 
 def _on_robot(
@@ -267,6 +296,8 @@ def _on_robot(
         raise ExperimentError("a real robot needs a camera: --camera realsense or k4a")
     if args.recover:
         raise ExperimentError("--recover is for a wall in simulation: the robot loop has no bucket motion yet")
+    if args.view:
+        raise ExperimentError("--view is for a wall in simulation: on a robot, plastr view STATION/run replays one")
 
     def setup(k: int, path: Path) -> Cell:
         print(f"set the cell up at station {k + 1} (plastr cell): touch its work area's corners, then the marks")
@@ -297,10 +328,18 @@ def _on_robot(
     return 0
 
 
-def demo(out: Path, planners: str, pictures: bool, seed: int = 0, top_ups: bool = False, recover: bool = False) -> int:
+def demo(
+    out: Path,
+    planners: str,
+    pictures: bool,
+    seed: int = 0,
+    top_ups: bool = False,
+    recover: bool = False,
+    view: Optional[str] = None,
+) -> int:
     """``plastr demo --wall``: a simulated 3.0 m × 2.5 m wall of hand-applied plaster,
     trowelled station by station with strips and ``plastr`` (with the operator's
-    top-ups and the bucket where asked)."""
+    top-ups and the bucket, and in Rerun's view, where asked)."""
     names = planner_names(planners)
     scene = scenarios.hand_applied(seed, work_width=DEMO_WIDTH, work_height=DEMO_HEIGHT)
     plan = station_plan(scene.work_area, trowel=scene.trowel)
@@ -310,4 +349,6 @@ def demo(out: Path, planners: str, pictures: bool, seed: int = 0, top_ups: bool 
     )
     _say_plan(plan)
     runs = _run(scene, plan, names, None, ACTIONS_PER_M2, seed, top_ups, recover)
-    return _finish(out, scene, plan, runs, pictures, f"{DEMO_WIDTH} m x {DEMO_HEIGHT} m wall")
+    code = _finish(out, scene, plan, runs, pictures, f"{DEMO_WIDTH} m x {DEMO_HEIGHT} m wall")
+    _view(view, scene, runs)
+    return code

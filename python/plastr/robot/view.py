@@ -60,9 +60,12 @@ def _rerun() -> Any:
 
 class View:
     """A run's Rerun recording: into ``target`` (a ``.rrd`` path), or a viewer spawned
-    where ``target`` is None. ``cell``: the run's cell (its surface, camera and tool)."""
+    where ``target`` is None. ``cell``: the run's cell (its surface, camera and tool);
+    None for a wall in simulation, which has no arm (the wall's frame is then the
+    world's). ``prefix`` (settable) goes before every entity's path: one recording of
+    several planners' runs."""
 
-    def __init__(self, target: Optional[Any], cell: Any, camera: Optional[Any] = None) -> None:
+    def __init__(self, target: Optional[Any], cell: Any = None, camera: Optional[Any] = None) -> None:
         rr = _rerun()
         if target is not None and not str(target).endswith(".rrd"):
             raise InvalidValueError(f"a view is saved as FILE.rrd, got {str(target)!r}")
@@ -73,6 +76,9 @@ class View:
         else:
             Path(target).parent.mkdir(parents=True, exist_ok=True)
             self.rec.save(str(target))
+        self.prefix = ""
+        if cell is None:
+            return
         self.robot = Robot.ur10(tool=np.asarray(cell.tool, dtype=float))
         self.trowel = cell.trowel
         surface = np.asarray(cell.surface, dtype=float)
@@ -89,6 +95,9 @@ class View:
                 ),
                 static=True,
             )
+
+    def _log(self, path: str, what: Any, static: bool = False) -> None:
+        self.rec.log(f"{self.prefix}/{path}" if self.prefix else path, what, static=static)
 
     def _transform(self, m: np.ndarray) -> Any:
         return self.rr.Transform3D(translation=m[:3, 3], mat3x3=m[:3, :3])
@@ -114,7 +123,7 @@ class View:
         rows, cols = data.shape
         fmt = self.rr.components.ImageFormat(width=cols, height=rows, color_model="RGB", channel_datatype="U8")
         for name, rgb, z in (("height", height, -0.001), ("deviation", deviation, 0.0)):
-            self.rec.log(
+            self._log(
                 f"world/wall/{name}",
                 self.rr.GridMap(
                     data=np.ascontiguousarray(rgb).tobytes(),
@@ -127,7 +136,7 @@ class View:
     def sweep(self, action: int, start: Sequence[float], goal: Sequence[float], target: float, kind: str) -> None:
         """A sweep (``kind``: ``planned`` or ``executed``) as an arrow on the target plane."""
         colour = [230, 30, 230] if kind == "planned" else [30, 150, 30]
-        self.rec.log(
+        self._log(
             f"world/wall/sweep/{kind}",
             self.rr.Arrows3D(
                 origins=[[start[0], start[1], target]],
@@ -141,10 +150,10 @@ class View:
         """The UR10 at joint values ``q``: its chain through the joints, the blade at the TCP."""
         self.rec.set_time("time", duration=float(seconds))
         frames = self.robot.frames(np.asarray(q, dtype=float))
-        self.rec.log("world/arm", self.rr.LineStrips3D([frames[:, :3, 3]], colors=[[120, 120, 120]]))
+        self._log("world/arm", self.rr.LineStrips3D([frames[:, :3, 3]], colors=[[120, 120, 120]]))
         tcp = frames[-1]
         half = [self.trowel.length / 2, self.trowel.width / 2, 0.002]
-        self.rec.log(
+        self._log(
             "world/arm/trowel",
             self.rr.Boxes3D(centers=[tcp[:3, 3]], half_sizes=[half], quaternions=[_xyzw(tcp[:3, :3])]),
         )
@@ -160,7 +169,31 @@ class View:
     def metrics(self, action: int, values: Dict[str, float], seconds: Optional[float] = None) -> None:
         self._at(action, seconds)
         for k, v in values.items():
-            self.rec.log(f"metrics/{k}", self.rr.Scalars([float(v)]))
+            self._log(f"metrics/{k}", self.rr.Scalars([float(v)]))
+
+    def replay(self, events: Any, prefix: str = "") -> None:
+        """Logs a bag's events ((kind, time ns, payload): :func:`plastr.robot.bag.write_events`'s),
+        under ``prefix``: a run folder's, or a wall run's."""
+        from .._core import ElevationMap
+
+        self.prefix = prefix
+        action = 0
+        for kind, ns, p in sorted(events, key=lambda e: e[1]):
+            t = ns / 1e9
+            if kind == "map":
+                em = ElevationMap(p["layers"]["elevation"], p["resolution"], p["origin"])
+                target = float(np.nanmean(p["layers"]["elevation"] - p["layers"]["deviation"]))
+                self.wall(action, em, target, t)
+            elif kind == "metrics":
+                self.metrics(action, p, t)
+            elif kind in ("planned", "executed"):
+                i, a, b, z = p
+                action = i + 1 if kind == "executed" else i
+                self._at(i, t)
+                self.sweep(i, a, b, z, kind)
+            elif kind == "joints" and hasattr(self, "robot"):
+                self.arm(p[1], t)
+        self.prefix = ""
 
     def close(self) -> None:
         self.rec.flush()
@@ -177,7 +210,7 @@ def view_run(out: Any, target: Optional[Any] = None) -> Optional[Path]:
     """Replays the run folder ``out`` (a ``plastr trowel`` run) from its files into
     ``target`` (FILE.rrd) or a spawned viewer: the events of its bag
     (:mod:`plastr.robot.bag`). Returns the file written, if any."""
-    from .._core import CameraModel, ElevationMap
+    from .._core import CameraModel
     from .bag import _events
     from .cell import Cell
 
@@ -192,21 +225,6 @@ def view_run(out: Any, target: Optional[Any] = None) -> Optional[Path]:
         c = json.loads(cam_file.read_text())
         camera = CameraModel(c["fx"], c["fy"], c["cx"], c["cy"], c["width"], c["height"], c["distortion"][:5])
     view = View(target, cell, camera)
-    action = 0
-    for kind, ns, p in sorted(_events(out), key=lambda e: e[1]):
-        t = ns / 1e9
-        if kind == "map":
-            em = ElevationMap(p["layers"]["elevation"], p["resolution"], p["origin"])
-            target_height = float(np.nanmean(p["layers"]["elevation"] - p["layers"]["deviation"]))
-            view.wall(action, em, target_height, t)
-        elif kind == "metrics":
-            view.metrics(action, p, t)
-        elif kind in ("planned", "executed"):
-            i, a, b, z = p
-            action = i + 1 if kind == "executed" else i
-            view._at(i, t)
-            view.sweep(i, a, b, z, kind)
-        elif kind == "joints":
-            view.arm(p[1], t)
+    view.replay(_events(out))
     view.close()
     return None if target is None else Path(target)
