@@ -149,3 +149,28 @@ def test_a_wall_runs_report_holds_a_bag_of_each_planners_run(tmp_path):
     a, b = v.registration.executed(v.sweeps[0][:2], v.sweeps[0][2:])
     p = msgs["/plastr/sweep/executed"][0][1].markers[0].points
     assert (p[0].x, p[0].y, p[1].x, p[1].y) == (*a, *b)
+
+
+@pytest.mark.parametrize("world", ["sim", "real"])
+def test_an_experiments_episodes_are_bags_of_their_replayed_states(tmp_path, world, capsys):
+    import plastr
+
+    exp = plastr.run_experiment(
+        tmp_path / "exp", "margin", count=1, planners="strips", actions=3, world=world, pictures=False, progress=False
+    )
+    assert main(["export", str(tmp_path / "exp"), "--bag"]) == 0
+    assert "wrote 1 bags" in capsys.readouterr().out
+    (rec,) = exp.records
+    path = next((tmp_path / "exp" / "bags").iterdir())
+    types, msgs = _read(path)
+    assert set(types) == {"/plastr/map", "/plastr/metrics", "/plastr/sweep/planned", "/plastr/sweep/executed"}
+    assert len(msgs["/plastr/map"]) == len(msgs["/plastr/metrics"]) == rec.actions_used + 1
+    # the replayed states are the recorded ones: the completed layer's share is the recorded area
+    for (_, m), recorded in zip(msgs["/plastr/map"], rec.metrics):
+        completed = m.data[m.layers.index("completed")].data
+        assert float(np.nanmean(np.asarray(completed, dtype=float))) == pytest.approx(
+            recorded.completed_area, abs=1e-12
+        )
+    values = {kv.key: float(kv.value) for kv in msgs["/plastr/metrics"][-1][1].status[0].values}
+    assert values["true_rmse"] == rec.metrics[rec.actions_used].rmse
+    assert ("measured_rmse" in values) == (world == "real")

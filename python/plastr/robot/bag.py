@@ -60,6 +60,8 @@ __all__ = [
     "typestore",
     "write_bag",
     "write_events",
+    "record_events",
+    "write_experiment_bags",
     "map_event",
     "grid_map_data",
     "layer_of",
@@ -375,6 +377,63 @@ def _metrics(state: Dict[str, Any], k: int) -> Dict[str, float]:
     if "world_log" in state:  # the simulated world's truth
         out.update({f"true_{n}": v for n, v in state["metrics"][k].items()})
     return out
+
+
+def record_events(record: Any) -> List[Tuple[str, int, Any]]:
+    """An experiment's episode (:class:`plastr.experiments.records.Record`) as a bag's
+    events, its states replayed from its sweeps (:func:`plastr.experiments.records.replay`:
+    the simulator, or the world it ran in with its seed, which reproduces the recorded
+    true states): the wall before and after each sweep, each sweep, the recorded metrics
+    (and the measured ones, where the episode has them), on a clock of each sweep's
+    length at the robot's stroke speed."""
+    from .._core import Simulator
+    from ..experiments.records import replay
+    from .kinematics import STROKE_SPEED
+
+    state = replay(record)
+    target = state.target_height
+    work = Simulator(state.scene).work_cells
+
+    def values(k: int) -> Dict[str, float]:
+        out = {f"true_{n}": v for n, v in record.metrics[k].as_dict().items()}
+        if record.measured_metrics is not None:
+            out.update({f"measured_{n}": v for n, v in record.measured_metrics[k].as_dict().items()})
+        return out
+
+    events: List[Tuple[str, int, Any]] = [
+        ("map", 0, map_event(state.elevation_map(), target, work)),
+        ("metrics", 0, values(0)),
+    ]
+    t = 0.0
+    for k, s in enumerate(record.sweeps[: record.actions_used if record.actions_used >= 0 else None]):
+        a, b = tuple(s.start), tuple(s.goal)
+        events.append(("planned", _ns(t), (k, a, b, target)))
+        state.sweep(a, b)
+        t += math.hypot(b[0] - a[0], b[1] - a[1]) / STROKE_SPEED
+        events.append(("executed", _ns(t), (k, a, b, target)))
+        events.append(("map", _ns(t), map_event(state.elevation_map(), target, work)))
+        events.append(("metrics", _ns(t), values(k + 1)))
+    return events
+
+
+def write_experiment_bags(out: Any, overwrite: bool = False) -> List[Path]:
+    """Each episode of the experiment folder ``out`` as a bag in ``out/bags/<scenario>-<planner>-<seed>/``
+    (:func:`record_events`); returns their folders."""
+    from ..experiments.records import load_records
+
+    _rosbags()
+    out = Path(out)
+    records = load_records(out)
+    if not records:
+        raise InvalidValueError(f"{out} holds no experiment episodes (episodes.jsonl)")
+    written = []
+    for r in records:
+        name = "-".join(str(p) for p in r.key).replace("/", "_")
+        bag = out / "bags" / name
+        _fresh(bag, overwrite)
+        bag.parent.mkdir(parents=True, exist_ok=True)
+        written.append(write_events(bag, record_events(r)))
+    return written
 
 
 def _fresh(bag: Path, overwrite: bool) -> None:
