@@ -583,6 +583,8 @@ class Trowelling:
             bag.write_bag(self.out, overwrite=True)
         except MissingExtraError:
             self.say(f"no ROS 2 bag written (pip install 'plastr[ros]', then: plastr export {self.out} --bag)")
+        except Exception as e:  # noqa: BLE001 - the run is saved: a viewer's file must not fail it
+            self.say(f"the ROS 2 bag could not be written ({e}); the run is saved: plastr export {self.out} --bag")
 
 
 def _plain(v: Any) -> Any:
