@@ -230,7 +230,8 @@ def _finish(out: Path, scene: Scene, plan: Any, runs: List[WallRun], pictures: b
     print(f"\n{table(runs)}")
     for r in runs:
         print(f"{r.planner}: {r.minutes_per_m2:.2f} min/m² (time model), ledger {json.dumps(r.ledger.to_json())}")
-    print(f"report written to {out}/: {', '.join(n for n in written if '/' not in n.rstrip('/'))} and the per-station pictures")
+    top = ", ".join(n for n in written if "/" not in n.rstrip("/"))
+    print(f"report written to {out}/: {top} and the per-station pictures")
     return 0
 
 
