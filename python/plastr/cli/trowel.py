@@ -117,13 +117,13 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         raise ExperimentError("a real robot needs its cell: --cell cell.json (from 'plastr cell')")
     arm, cam = trowel.open_devices(robot, camera, cell, world, dry_run=dry_run)
     live = None
-    if args.view is not None and not resume:
+    if args.view is not None:
         from ..robot.view import View
 
         live = View(None if args.view == "live" else args.view, cell, cam.model)
     try:
         if resume:
-            ep = trowel.resume(out, arm, cam, world=world)
+            ep = trowel.resume(out, arm, cam, world=world, view=live)
         else:
             model = load_model(args.model)
             loop = None if args.loop is None else Loop.of(args.loop)

@@ -675,11 +675,13 @@ def resume(
     camera: Any,
     world: Any = None,
     say: Callable[[str], None] = print,
+    view: Any = None,
 ) -> Episode:
-    """Goes on with the run in ``out`` after a crash or a fault (see the module)."""
+    """Goes on with the run in ``out`` after a crash or a fault (see the module);
+    ``view`` logs the rest of it (:class:`plastr.robot.view.View`)."""
     run = read_run(out)
     cell = Cell.from_json(run["cell"], str(Path(out) / RUN_FILE))
-    return Trowelling(cell, arm, camera, Path(out), run, world=world, say=say).resume()
+    return Trowelling(cell, arm, camera, Path(out), run, world=world, say=say, view=view).resume()
 
 
 class LoggedWorld(World):
