@@ -121,3 +121,22 @@ def test_a_wall_run_in_simulation_is_viewed_one_tree_per_planner(tmp_path, capsy
     assert len(_values(cols, "/strips/world/wall/sweep/planned", "Arrows3D:vectors")) == run["actions"]
     with pytest.raises(SystemExit):
         main(["demo", "--view", str(rrd)])
+
+
+def test_a_resumed_run_logs_the_rest_of_it(tmp_path):
+    from plastr.errors import DeviceError
+    from plastr.robot.arms import Fault
+    from plastr.robot.trowel import resume
+
+    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    cell = Cell.simulated(SCENE, w.camera_pose)
+    arm, cam = open_devices("sim", "world", cell, world=w, faults=[Fault("protective_stop", "forceMode", nth=2)])
+    with pytest.raises(DeviceError):
+        trowel(cell, arm, cam, tmp_path / "run", planner="strips", actions=3, seed=1, world=w, say=lambda s: None,
+               pictures=False)  # fmt: skip
+    arm, cam = open_devices("sim", "world", cell, world=w)  # the fault in action 2: action 3 is left
+    v = view.View(tmp_path / "rest.rrd", cell, cam.model)
+    resume(tmp_path / "run", arm, cam, world=w, say=lambda s: None, view=v)
+    v.close()
+    cols = _columns(tmp_path / "rest.rrd")
+    assert "/world/wall/height" in cols and "/world/wall/sweep/executed" in cols

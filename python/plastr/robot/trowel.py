@@ -271,6 +271,9 @@ class Trowelling:
         self.belief = Belief.resume(first, scene, self.loop, model, pairs, measured)
         self.measured_metrics[-1] = self.belief.gauge()
         self._save()
+        self.clock = sum(a.plan + a.seconds for a in self.actions)  # the run's clock, as the bag's
+        if self.view is not None:
+            self.view.wall(len(self.actions), measured, scene.target_height, self.clock)
         self._actions()
 
     def _map(self, k: int) -> Path:

@@ -196,7 +196,9 @@ class View:
         self.prefix = ""
 
     def close(self) -> None:
+        """Ends the recording: a saved one gets its footer, a viewer what was logged."""
         self.rec.flush()
+        self.rec.disconnect()
 
 
 def _xyzw(r: np.ndarray) -> Any:
