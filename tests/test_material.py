@@ -11,7 +11,7 @@ import pytest
 
 import plastr
 from plastr import scenarios
-from plastr.errors import ExperimentError, InvalidTypeError, InvalidValueError
+from plastr.errors import DeviceError, ExperimentError, InvalidTypeError, InvalidValueError
 from plastr.experiments.report import needs_figure
 from plastr.real import material
 from plastr.wall import building
@@ -148,6 +148,12 @@ def test_a_person_asked_to_top_up(scene):
     assert "need.png" in told[0] and ask[0].name in told[0]
     assert material.ManualOperator(ask=lambda q: "skip", tell=told.append).top_up(ask) == {n.name: 0.0 for n in ask}
     assert isinstance(person, material.Operator)
+
+    def closed(q):
+        raise EOFError
+
+    with pytest.raises(DeviceError, match="no one to ask"):
+        material.ManualOperator(ask=closed, tell=told.append).top_up(ask)
 
 
 @pytest.fixture(scope="module")

@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._core import COMPLETED_TOLERANCE, DEFAULT_NU, FAMILY_AREA, Simulator
-from ..errors import InvalidTypeError, InvalidValueError
+from ..errors import DeviceError, InvalidTypeError, InvalidValueError
 
 __all__ = [
     "LOSS_ALLOWANCE",
@@ -227,7 +227,12 @@ class ManualOperator:
         total = sum(n.missing for n in asked)
         where = f" (picture: {self.picture})" if self.picture else ""
         self._tell(f"plaster to add, {total * 1e6:.0f} cm³ in all{where}:\n" + table(asked))
-        answer = str(self._ask("add it where each region's low cells are, then press Enter ('skip' adds none): "))
+        try:
+            answer = str(self._ask("add it where each region's low cells are, then press Enter ('skip' adds none): "))
+        except EOFError:  # no terminal to ask on: say so rather than fail with the bare EOF
+            raise DeviceError(
+                "plaster is missing, and there is no one to ask: run on a terminal, or without --top-ups"
+            ) from None
         if answer.strip().lower() == "skip":
             return {n.name: 0.0 for n in asked}
         return {n.name: n.missing for n in asked}
