@@ -52,12 +52,13 @@ from ..robot.cell import STANDOFF
 from ..robot.kinematics import Robot, trowel_tool
 from ..robot.safety import Envelope
 from ..scene import Scene
-from ..sensing.depth import looking_at, median_depth
+from ..sensing.depth import depth_to_elevation, looking_at, median_depth
 from ..sensing.merge import Scan, merge_scans
 from .stations import (
     OVERLAP,
     Base,
     Placement,
+    Rect,
     Registration,
     SimulatedBase,
     StationPlan,
@@ -399,20 +400,36 @@ class _Truth:
             self.emptied += 1
 
     def needs(
-        self, parts: Dict[str, npt.NDArray[np.bool_]], plan: StationPlan, seed: int
+        self, parts: Dict[str, npt.NDArray[np.bool_]], areas: Dict[str, Rect], plan: StationPlan, seed: int
     ) -> Tuple[List[_material.Need], Simulator]:
-        """The regions' needs as the run knows the wall, and the wall they were read
-        off (its work area the whole wall's): in simulation the wall itself, in the
-        simulated real world a fresh survey (every station's camera, merged) against
-        the survey's target."""
+        """The regions' needs as the run knows the wall, and a wall to draw them on (its
+        work area the whole wall's): in simulation the wall itself; in the simulated real
+        world each region as its own station's camera sees it now (``areas``: each
+        region's station area), against the survey's target. A camera's calibration
+        error (its tilt) has no mean over the area it looks at, where a map merged from
+        every station's scan carries each scan's edge errors into its neighbours' regions
+        (on the refitted world's walls 10 mm of mean per station: plaster asked where
+        none was lacking). The picture's wall is the merged survey."""
         if self.world is None:
             seen = self.sim.copy()
             seen.work_area = self.scene.work_area
-        else:
-            assert self.target is not None, "surveyed first"
-            merged = self._scan(plan, seed)
-            seen = Simulator(Scene.with_target(merged, self.scene.work_area, self.scene.trowel, self.target))
-        return _material.needs(seen, parts), seen
+            return _material.needs(seen, parts), seen
+        assert self.target is not None, "surveyed first"
+        now = Scene.with_target(self.sim.elevation_map(), self.scene.work_area, self.scene.trowel, self.target)
+        w = World(now, spec=self.world, seed=seed)
+        em = self.scene.elevation_map
+        rows: List[_material.Need] = []
+        for name, mask in parts.items():
+            pose = _camera(areas[name])
+            got, covered = depth_to_elevation(
+                median_depth(w.sense(1, camera_pose=pose)), w.camera, pose, em.resolution, em.origin, em.shape
+            )
+            own = Simulator(Scene.with_target(got, self.scene.work_area, self.scene.trowel, self.target))
+            seen_cells = mask & covered
+            rows += _material.needs(own, {name: seen_cells if seen_cells.any() else mask})
+        merged = self._scan(plan, seed)
+        picture = Simulator(Scene.with_target(merged, self.scene.work_area, self.scene.trowel, self.target))
+        return rows, picture
 
     def top_up(self, need: _material.Need, seed: int) -> float:
         """The operator adds what ``need`` lacks on its region's low cells of the wall."""
@@ -571,6 +588,7 @@ def trowel_wall(
     parts = station_regions(truth.sim, plan)
     named = {f"station {plan.order.index(k) + 1}": m for k, m in parts.items()}
     station_of = {f"station {plan.order.index(k) + 1}": k for k in parts}
+    areas = {name: plan.stations[k].area for name, k in station_of.items()}
     allowances = {k: _material.LOSS_ALLOWANCE * int(m.sum()) * _cell_area(scene) for k, m in parts.items()}
     pauses: List[Dict[str, Any]] = []
     pictures: List[Tuple[str, bytes]] = []
@@ -628,7 +646,7 @@ def trowel_wall(
     def pause(when: str, salt: int) -> List[int]:
         """The operator tops up every station lacking plaster; the stations topped up."""
         nonlocal added
-        rows, seen = truth.needs(named, plan, _mix(seed, 1 << 21, salt))
+        rows, seen = truth.needs(named, areas, plan, _mix(seed, 1 << 21, salt))
         ask = _material.asked(rows)
         if snapshots and ask:
             pictures.append(
