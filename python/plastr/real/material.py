@@ -36,6 +36,7 @@ from ..errors import DeviceError, InvalidTypeError, InvalidValueError
 
 __all__ = [
     "LOSS_ALLOWANCE",
+    "allowance",
     "MIN_TOP_UP",
     "MIN_RECOVERY",
     "Need",
@@ -54,6 +55,13 @@ Rect = Tuple[float, float, float, float]
 #: What trowelling may lose, m³ per m² of wall: eq. 3's ν over the paper's work area
 #: (the default ν, 100 cm³, over 0.6 m²), which its target plane sets aside.
 LOSS_ALLOWANCE = DEFAULT_NU / FAMILY_AREA
+
+
+def allowance(area: float) -> float:
+    """What trowelling ``area`` m² of wall may lose, m³ (:data:`LOSS_ALLOWANCE`)."""
+    return LOSS_ALLOWANCE * area
+
+
 #: The least top-up asked of an operator, m³: about a handful, the least one lays
 #: with a trowel from a hawk (50 cm³; on a 0.9 m² station, 0.06 mm).
 MIN_TOP_UP = 50e-6
@@ -139,7 +147,7 @@ def needs(sim: Simulator, regions: Mapping[str, Mask]) -> List[Need]:
                 area=area,
                 below=below,
                 above=above,
-                allowance=LOSS_ALLOWANCE * area,
+                allowance=allowance(area),
                 low=low,
                 high=high,
                 mask=m,

@@ -23,7 +23,7 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass
-from typing import Any, Dict, List, Mapping, Optional, Sequence
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -360,12 +360,17 @@ class World:
     def measure(self, frames: int = 1, camera_pose: Optional[npt.ArrayLike] = None) -> ElevationMap:
         """The wall as the planner sees it: sensed (median over ``frames``, from
         ``camera_pose`` as :meth:`sense`), ingested onto the scene's grid."""
+        return self.measure_seen(frames, camera_pose)[0]
+
+    def measure_seen(
+        self, frames: int = 1, camera_pose: Optional[npt.ArrayLike] = None
+    ) -> Tuple[ElevationMap, npt.NDArray[np.bool_]]:
+        """:meth:`measure`, and the mask of the grid's cells the camera saw."""
         em = self.scene.elevation_map
         pose = self.camera_pose if camera_pose is None else _args.pose(camera_pose, "camera_pose")
-        emap, _ = depth_to_elevation(
+        return depth_to_elevation(
             median_depth(self.sense(frames, pose)), self.camera, pose, em.resolution, em.origin, em.shape
         )
-        return emap
 
     def metrics(self) -> Metrics:
         return self._world.metrics()

@@ -52,7 +52,7 @@ from ..robot.cell import STANDOFF
 from ..robot.kinematics import Robot, trowel_tool
 from ..robot.safety import Envelope
 from ..scene import Scene
-from ..sensing.depth import depth_to_elevation, looking_at, median_depth
+from ..sensing.depth import looking_at, median_depth
 from ..sensing.merge import Scan, merge_scans
 from .stations import (
     OVERLAP,
@@ -399,37 +399,36 @@ class _Truth:
             self.recovered += load
             self.emptied += 1
 
-    def needs(
-        self, parts: Dict[str, npt.NDArray[np.bool_]], areas: Dict[str, Rect], plan: StationPlan, seed: int
-    ) -> Tuple[List[_material.Need], Simulator]:
-        """The regions' needs as the run knows the wall, and a wall to draw them on (its
-        work area the whole wall's): in simulation the wall itself; in the simulated real
-        world each region as its own station's camera sees it now (``areas``: each
-        region's station area), against the survey's target. A camera's calibration
-        error (its tilt) has no mean over the area it looks at, where a map merged from
-        every station's scan carries each scan's edge errors into its neighbours' regions
-        (on the refitted world's walls 10 mm of mean per station: plaster asked where
-        none was lacking). The picture's wall is the merged survey."""
+    def needs(self, parts: Dict[str, npt.NDArray[np.bool_]], areas: Dict[str, Rect], seed: int) -> List[_material.Need]:
+        """The regions' needs as the run knows the wall: in simulation the wall itself;
+        in the simulated real world each region as its own station's camera sees it now
+        (``areas``: each region's station area), against the survey's target. A
+        camera's calibration error (its tilt) has no mean over the area it looks at,
+        where a map merged from every station's scan carries each scan's edge errors
+        into its neighbours' regions (on the refitted world's walls 10 mm of mean per
+        station: plaster asked where none was lacking)."""
         if self.world is None:
-            seen = self.sim.copy()
-            seen.work_area = self.scene.work_area
-            return _material.needs(seen, parts), seen
+            return _material.needs(self.sim, parts)
         assert self.target is not None, "surveyed first"
-        now = Scene.with_target(self.sim.elevation_map(), self.scene.work_area, self.scene.trowel, self.target)
-        w = World(now, spec=self.world, seed=seed)
-        em = self.scene.elevation_map
+        w = World(self._now(), spec=self.world, seed=seed)
         rows: List[_material.Need] = []
         for name, mask in parts.items():
-            pose = _camera(areas[name])
-            got, covered = depth_to_elevation(
-                median_depth(w.sense(1, camera_pose=pose)), w.camera, pose, em.resolution, em.origin, em.shape
-            )
+            got, covered = w.measure_seen(1, camera_pose=_camera(areas[name]))
             own = Simulator(Scene.with_target(got, self.scene.work_area, self.scene.trowel, self.target))
             seen_cells = mask & covered
             rows += _material.needs(own, {name: seen_cells if seen_cells.any() else mask})
+        return rows
+
+    def picture_wall(self, plan: StationPlan, seed: int) -> Simulator:
+        """The wall to draw the operator's picture on (its work area the whole wall's):
+        in simulation the wall itself, in the simulated real world the merged survey."""
+        if self.world is None:
+            seen = self.sim.copy()
+            seen.work_area = self.scene.work_area
+            return seen
+        assert self.target is not None, "surveyed first"
         merged = self._scan(plan, seed)
-        picture = Simulator(Scene.with_target(merged, self.scene.work_area, self.scene.trowel, self.target))
-        return rows, picture
+        return Simulator(Scene.with_target(merged, self.scene.work_area, self.scene.trowel, self.target))
 
     def top_up(self, need: _material.Need, seed: int) -> float:
         """The operator adds what ``need`` lacks on its region's low cells of the wall."""
@@ -509,12 +508,14 @@ class _Truth:
         em = self.scene.elevation_map
         return merge_scans(scans, em.resolution, em.origin, em.shape)
 
+    def _now(self) -> Scene:
+        """The wall as it is now, with the whole wall's target."""
+        em, target = self.sim.elevation_map(), self.sim.target_height
+        return Scene.with_target(em, self.scene.work_area, self.scene.trowel, target)
+
     def _scan(self, plan: StationPlan, seed: int) -> ElevationMap:
         """The wall as it is now, as the stations' cameras see it, merged."""
-        now = Scene.with_target(
-            self.sim.elevation_map(), self.scene.work_area, self.scene.trowel, self.sim.target_height
-        )
-        out: ElevationMap = self._merged(plan, seed, now).elevation_map
+        out: ElevationMap = self._merged(plan, seed, self._now()).elevation_map
         return out
 
     def finished(self, agent: Any, area: Tuple[float, float, float, float]) -> bool:
@@ -589,7 +590,7 @@ def trowel_wall(
     named = {f"station {plan.order.index(k) + 1}": m for k, m in parts.items()}
     station_of = {f"station {plan.order.index(k) + 1}": k for k in parts}
     areas = {name: plan.stations[k].area for name, k in station_of.items()}
-    allowances = {k: _material.LOSS_ALLOWANCE * int(m.sum()) * _cell_area(scene) for k, m in parts.items()}
+    allowances = {k: _material.allowance(int(m.sum()) * _cell_area(scene)) for k, m in parts.items()}
     pauses: List[Dict[str, Any]] = []
     pictures: List[Tuple[str, bytes]] = []
     added = 0.0
@@ -646,9 +647,10 @@ def trowel_wall(
     def pause(when: str, salt: int) -> List[int]:
         """The operator tops up every station lacking plaster; the stations topped up."""
         nonlocal added
-        rows, seen = truth.needs(named, areas, plan, _mix(seed, 1 << 21, salt))
+        rows = truth.needs(named, areas, _mix(seed, 1 << 21, salt))
         ask = _material.asked(rows)
         if snapshots and ask:
+            seen = truth.picture_wall(plan, _mix(seed, 1 << 21, salt))
             pictures.append(
                 (when, needs_figure(seen, rows, f"{getattr(agent, 'name', planner)}: plaster to add, {when}"))
             )
