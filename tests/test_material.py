@@ -184,7 +184,7 @@ def test_a_wall_with_top_ups_and_recovery_completes_more_and_the_ledger_balances
     assert sum(n["missing"] for n in full.left) < sum(n["missing"] for n in plain.left)
 
 
-def test_in_the_simulated_real_world_the_operator_is_told_from_a_survey(small):
+def test_in_the_simulated_real_world_the_operator_is_told_from_the_stations_cameras(small):
     scene, plan = small
     r = wall.trowel_wall(
         scene, plan, "strips", seed=1, world=plastr.WorldSpec("vertical-table-i"), actions_per_m2=4.0,
@@ -192,7 +192,7 @@ def test_in_the_simulated_real_world_the_operator_is_told_from_a_survey(small):
     )  # fmt: skip
     start = r.top_ups[0]
     assert start["when"] == "start" and sum(start["added_cm3"].values()) > 0
-    # told from the survey's map: what the regions lack as measured, near what they lack
+    # told from each station's own scan: what the regions lack as measured, near what they lack
     sim = plastr.Simulator(scene)
     parts = wall.station_regions(sim, plan)
     truth = {

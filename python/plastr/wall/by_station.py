@@ -559,7 +559,7 @@ def trowel_wall(
     pass while budget is left; each time every station whose region
     (:func:`station_regions`) lacks plaster no sweep can bring
     (:attr:`plastr.real.material.Need.missing`, at least :data:`plastr.real.material.MIN_TOP_UP`), as
-    the run knows the wall (in the simulated real world: a fresh survey), gets it, and
+    the run knows the wall (in the simulated real world: each station's own camera scan), gets it, and
     a station topped up after the first pass is revisited. ``recover``: the blade is
     emptied into the bucket whenever the station's region holds its loss allowance
     (:data:`plastr.real.material.LOSS_ALLOWANCE`) without
