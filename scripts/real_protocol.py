@@ -5,7 +5,14 @@ camera's metrics beside the true ones and the paper's real rows, per surface and
 pooled. Each surface's runs are a resumable experiment folder under OUT.
 
     .venv/bin/python scripts/real_protocol.py OUT [--count 10] [--planners random,strips]
-        [--world-spec FILE.json] [--workers N]
+        [--world-spec FILE.json] [--workers N] [--end actions] [--model closest]
+
+``--end actions`` runs every episode to the 40 actions instead of stopping it where the
+rule ends it (the rows printed are still cut there) and prints the ceiling beside them:
+what each row's camera measures at the 40th action and at its best along the way, the
+issue's "the most any planner reaches there in 40 actions". ``--model closest``: every
+row's planner models each surface's world with its closest ``Model``
+(``WorldSpec.closest_model``), the world's own model.
 """
 
 from __future__ import annotations
@@ -13,6 +20,8 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+
+import numpy as np
 
 import plastr
 from plastr.experiments import protocol
@@ -28,12 +37,16 @@ def main() -> None:
         "--world-spec", default=None, help="a WorldSpec JSON: what it gives replaces each surface preset's settings"
     )
     p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--end", choices=("converged", "actions"), default="converged")
+    p.add_argument("--model", choices=("nominal", "closest"), default="nominal")
     a = p.parse_args()
     # the settings the file gives replace those of each surface's preset
     given = None if a.world_spec is None else json.loads(Path(a.world_spec).read_text())
     records = []
     for surface in SURFACES:
         spec = WorldSpec(surface) if given is None else WorldSpec.from_json({**given, "surface": surface})
+        # the paper suite's walls share one scene's trowel, so one closest model a surface
+        model = None if a.model == "nominal" else spec.closest_model(plastr.scenarios.builtin(0, "paper"))
         exp = plastr.run_experiment(
             a.out / surface,
             "paper",
@@ -44,11 +57,36 @@ def main() -> None:
             world="real",
             world_spec=spec,
             pictures=False,
-            end="converged",
+            end=a.end,
+            model=model,
         )
         print(f"\n{surface} ({a.count} walls):\n{protocol.protocol_table(exp.records)}")
         records += exp.records
     print(f"\nboth surfaces ({2 * a.count} runs a row):\n{protocol.protocol_table(records)}")
+    if a.end == "actions":
+        print(f"\nthe ceiling, both surfaces:\n{ceiling_table(records)}")
+
+
+def ceiling_table(records: list) -> str:
+    """Markdown: per row, the measured (camera's) and the true completed area at the last
+    action and at each run's best along the way, mean ± SE over the runs."""
+    rows: dict = {}
+    for r in records:
+        rows.setdefault(r.planner, []).append(r)
+    lines = [
+        "| row | runs | measured at the end | measured, best along the way | true at the end | true, best |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, rs in rows.items():
+        seen = [[m.completed_area for m in r.measured_metrics] for r in rs]
+        true = [[m.completed_area for m in r.metrics] for r in rs]
+        cells = [[s[-1] for s in seen], [max(s) for s in seen], [t[-1] for t in true], [max(t) for t in true]]
+        lines.append(f"| {name} | {len(rs)} | " + " | ".join(_mean_se(c) for c in cells) + " |")
+    return "\n".join(lines)
+
+
+def _mean_se(xs: list) -> str:
+    return f"{np.mean(xs):.3f} ± {np.std(xs, ddof=1) / np.sqrt(len(xs)):.3f}" if len(xs) > 1 else f"{xs[0]:.3f}"
 
 
 if __name__ == "__main__":

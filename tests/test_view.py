@@ -119,8 +119,62 @@ def test_a_wall_run_in_simulation_is_viewed_one_tree_per_planner(tmp_path, capsy
     } <= set(cols)
     run = json.loads((tmp_path / "run" / "wall-strips.json").read_text())
     assert len(_values(cols, "/strips/world/wall/sweep/planned", "Arrows3D:vectors")) == run["actions"]
-    with pytest.raises(SystemExit):
-        main(["demo", "--view", str(rrd)])
+
+
+def test_the_demo_is_viewed_one_tab_per_planner(tmp_path, capsys):
+    from plastr.experiments.records import load_records
+
+    rrd, out = tmp_path / "demo.rrd", tmp_path / "demo"
+    args = ["demo", "--actions", "2", "--planners", "strips,high-to-low", "--no-pictures", "--out", str(out)]
+    assert main(args + ["--view", str(rrd)]) == 0
+    assert "open with: rerun" in capsys.readouterr().out
+    cols = _columns(rrd)
+    for r in load_records(out):
+        done = _values(cols, f"/{r.planner}/metrics/true_completed_area", "Scalars:scalars")
+        assert done == [[m.completed_area] for m in r.metrics]
+        got = _values(cols, f"/{r.planner}/world/wall/sweep/executed", "Arrows3D:vectors")
+        want = [[s.goal[0] - s.start[0], s.goal[1] - s.start[1]] for s in r.sweeps]
+        assert np.allclose([v[0][:2] for v in got], want, atol=1e-6)  # float32 in the recording
+    with pytest.raises(SystemExit) as e:
+        main(args + ["--view", str(tmp_path / "demo.png")])
+    assert e.value.code == 2 and "demo.png" in capsys.readouterr().err and not (out / "demo.png").exists()
+
+
+def test_the_layout_holds_a_tab_per_prefix_and_a_plot_per_metric(tmp_path):
+    from plastr._core import ElevationMap
+
+    v = view.View(tmp_path / "x.rrd")
+    em = ElevationMap(np.zeros((4, 5)), 0.01, (0.0, 0.0))
+    for prefix in ("strips", "plastr"):
+        v.prefix = prefix
+        v.wall(0, em, 0.0)
+        v.metrics(0, {"measured_rmse": 0.002, "true_rmse": 0.001, "completed_area": 0.5})
+    v.close()
+    walls, plots = v.blueprint().root_container.contents
+    assert [(w.name, w.origin) for w in walls.contents] == [("strips", "/strips/world"), ("plastr", "/plastr/world")]
+    assert [(p.name, p.contents) for p in plots.contents] == [
+        ("rmse", [f"/{p}/metrics/{m}_rmse" for p in ("strips", "plastr") for m in ("measured", "true")]),
+        ("completed_area", ["/strips/metrics/completed_area", "/plastr/metrics/completed_area"]),
+    ]
+
+
+def test_a_bag_and_a_folder_of_bags_replay_into_a_recording(live, tmp_path):
+    import shutil
+
+    pytest.importorskip("rosbags")
+    bag = live / "run" / "bag"
+    state = json.loads((live / "run" / STATE_FILE).read_text())
+    assert main(["view", str(bag), "--out", str(tmp_path / "bag.rrd")]) == 0
+    cols = _columns(tmp_path / "bag.rrd")
+    done = _values(cols, "/metrics/measured_completed_area", "Scalars:scalars")
+    assert done == [[m["completed_area"]] for m in state["measured_metrics"]]
+    shutil.copytree(bag, tmp_path / "report" / "bag-strips")
+    assert main(["view", str(tmp_path / "report"), "--out", str(tmp_path / "report.rrd")]) == 0
+    cols = _columns(tmp_path / "report.rrd")
+    assert _values(cols, "/strips/metrics/measured_completed_area", "Scalars:scalars") == done
+    assert "/strips/world/wall/deviation" in cols
+    with pytest.raises(InvalidValueError, match="no trowelling run"):
+        view.view_run(tmp_path, tmp_path / "none.rrd")
 
 
 def test_a_resumed_run_logs_the_rest_of_it(tmp_path):

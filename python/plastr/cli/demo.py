@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any, List
+from typing import Any, List, Optional
 
 from .. import scenarios
 from ..errors import ExperimentError
@@ -15,7 +15,7 @@ from ..experiments.driver import SETTINGS, planner_names, run_experiment
 from ..experiments.records import EPISODES, Record, StateMetrics
 from ..planners import PLANNERS
 from . import wall
-from .options import positive
+from .options import positive, view_option
 from .wall import DEMO_PLANNERS
 
 __all__ = ["add_parser", "run", "demo", "DEMO_OUT"]
@@ -52,7 +52,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "(--scenario is its seed)",
     )
     wall.material_options(d)
-    wall.view_option(d)
+    view_option(d, "the runs, one entity tree per planner,")
     return d
 
 
@@ -61,12 +61,12 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         return wall.demo(
             args.out, args.planners, not args.no_pictures, args.scenario, args.top_ups, args.recover, args.view
         )
-    if args.top_ups or args.recover or args.view:
-        parser.error("--top-ups, --recover and --view are for a whole wall: give --wall too")
+    if args.top_ups or args.recover:
+        parser.error("--top-ups and --recover are for a whole wall: give --wall too")
     names = args.planners.split(",")
     if not 0 <= args.scenario < scenarios.COUNT:
         parser.error(f"--scenario {args.scenario} is outside 0..{scenarios.COUNT - 1}")
-    return demo(args.scenario, args.actions, names, args.out, not args.no_pictures, args.suite)
+    return demo(args.scenario, args.actions, names, args.out, not args.no_pictures, args.suite, args.view)
 
 
 def _cells(m: StateMetrics) -> str:
@@ -82,7 +82,13 @@ def _print_side_by_side(records: List[Record]) -> None:
 
 
 def demo(
-    scenario: int, actions: int, names: List[str], out: Path, pictures: bool, suite: str = scenarios.DEFAULT_SUITE
+    scenario: int,
+    actions: int,
+    names: List[str],
+    out: Path,
+    pictures: bool,
+    suite: str = scenarios.DEFAULT_SUITE,
+    view: Optional[str] = None,
 ) -> int:
     # every argument is checked before the first line is printed
     names = planner_names(names)
@@ -107,4 +113,5 @@ def demo(
         print(f"{r.planner}: planned in {r.plan_seconds:.2f} s")
     print(f"\n{exp.table()}")
     print(f"report written to {out}/: {', '.join(sorted(p.name for p in out.iterdir() if not p.name.startswith('.')))}")
+    wall.view_folder(view, out)
     return 0

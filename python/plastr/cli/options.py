@@ -1,5 +1,5 @@
 """What several commands share: the parser class, whole-number arguments, the
-simulated real world's options and ``--model``."""
+simulated real world's options, ``--model`` and ``--view``."""
 
 from __future__ import annotations
 
@@ -8,10 +8,14 @@ from typing import Any, NoReturn, Optional
 
 from ..errors import ExperimentError
 
-__all__ = ["Parser", "positive", "world_spec", "load_model", "CLOSEST"]
+__all__ = ["Parser", "positive", "world_spec", "load_model", "view_option", "view_target", "CLOSEST", "LIVE"]
 
 #: ``--model closest``: the closest model to the world's effects (WorldSpec.closest_model)
 CLOSEST = "closest"
+
+
+#: ``--view`` without a file: a Rerun viewer spawned
+LIVE = "live"
 
 
 class Parser(argparse.ArgumentParser):
@@ -29,6 +33,34 @@ def positive(text: str) -> int:
     if v < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
     return v
+
+
+def view_option(p: argparse.ArgumentParser, what: str) -> None:
+    """``--view [FILE.rrd]``: ``what`` in Rerun's 3-D view (plastr.robot.view)."""
+    p.add_argument(
+        "--view",
+        nargs="?",
+        const=LIVE,
+        default=None,
+        metavar="FILE.rrd",
+        type=_rrd,
+        help=f"{what} in Rerun's 3-D view: a viewer spawned, or saved as FILE.rrd (needs plastr[view])",
+    )
+
+
+def _rrd(text: str) -> str:
+    from ..errors import InvalidValueError
+    from ..robot.view import rrd_path
+
+    try:
+        return rrd_path(text)
+    except InvalidValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def view_target(view: Optional[str]) -> Optional[str]:
+    """``--view``'s value as :class:`plastr.robot.view.View`'s target: None for a viewer."""
+    return None if view == LIVE else view
 
 
 def load_model(path: Optional[str], spec: Any = None, sources: Any = ()) -> Any:

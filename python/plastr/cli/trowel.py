@@ -15,7 +15,7 @@ from ..real.world import PRESETS, WorldSpec
 from ..robot import trowel
 from ..robot.arms import robot_host
 from ..robot.cell import Cell
-from .options import load_model, positive, world_spec
+from .options import load_model, positive, view_option, view_target, world_spec
 
 __all__ = ["add_parser", "run"]
 
@@ -52,14 +52,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     t.add_argument("--world-spec", default=None, metavar="FILE.json", help="the simulated world as a WorldSpec's JSON")
     t.add_argument("--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.real.families")
     t.add_argument("--no-pictures", action="store_true", help="skip the report's pictures (progress.png stays)")
-    t.add_argument(
-        "--view",
-        nargs="?",
-        const="live",
-        default=None,
-        metavar="FILE.rrd",
-        help="log the run to Rerun's 3-D view as it goes: a viewer spawned, or saved as FILE.rrd (needs plastr[view])",
-    )
+    view_option(t, "the run, logged as it goes,")
     t.add_argument(
         "--top-ups",
         action="store_true",
@@ -120,7 +113,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.view is not None:
         from ..robot.view import View
 
-        live = View(None if args.view == "live" else args.view, cell, cam.model)
+        live = View(view_target(args.view), cell, cam.model)
     try:
         if resume:
             ep = trowel.resume(out, arm, cam, world=world, view=live)

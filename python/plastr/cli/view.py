@@ -1,5 +1,5 @@
-"""``plastr view RUN``: a trowel run folder replayed in Rerun's 3-D view, or saved as a
-``.rrd`` (:mod:`plastr.robot.view`)."""
+"""``plastr view RUN``: a trowel run folder, an experiment, a bag or a wall report's bags
+replayed in Rerun's 3-D view, or saved as a ``.rrd`` (:mod:`plastr.robot.view`)."""
 
 from __future__ import annotations
 
@@ -13,9 +13,13 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
     v: argparse.ArgumentParser = sub.add_parser(
-        "view", help="a trowel run in Rerun's 3-D view (the wall, the sweeps, the arm, the metrics); needs plastr[view]"
+        "view", help="a run in Rerun's 3-D view (the wall, the sweeps, the arm, the metrics); needs plastr[view]"
     )
-    v.add_argument("run", help="a plastr trowel run folder")
+    v.add_argument(
+        "run",
+        help="a plastr trowel run folder, an experiment folder (plastr experiment, plastr demo), a bag plastr "
+        "wrote, or a folder of bags (a wall report's bag-<planner>/; these two need plastr[ros] too)",
+    )
     v.add_argument("--out", default=None, metavar="FILE.rrd", help="save the recording instead (open: rerun FILE.rrd)")
     return v
 

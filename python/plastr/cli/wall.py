@@ -28,6 +28,7 @@ from ..wall.by_station import (
 )
 from ..wall.stations import OVERLAP
 from . import cell
+from .options import LIVE, view_option, view_target
 
 __all__ = ["add_parser", "run", "demo", "DEMO_WIDTH", "DEMO_HEIGHT", "DEMO_PLANNERS"]
 
@@ -51,30 +52,31 @@ def material_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def view_option(p: argparse.ArgumentParser) -> None:
-    """Rerun's 3-D view of the runs (plastr.robot.view)."""
-    p.add_argument(
-        "--view",
-        nargs="?",
-        const="live",
-        default=None,
-        metavar="FILE.rrd",
-        help="the runs in Rerun's 3-D view, one entity tree per planner: a viewer spawned, or saved as FILE.rrd "
-        "(needs plastr[view])",
-    )
-
-
 def _view(target: Optional[str], scene: Scene, runs: List[WallRun]) -> None:
     if target is None:
         return
     from ..robot.view import View
     from ..wall.by_station import wall_events
 
-    v = View(None if target == "live" else target)
+    v = View(view_target(target))
     for r in runs:
         v.replay(wall_events(r, scene), prefix=r.planner)
     v.close()
-    print(f"the runs in Rerun: {'the viewer' if target == 'live' else target} (open with: rerun {target})")
+    viewed(target)
+
+
+def viewed(target: str) -> None:
+    print(f"the runs in Rerun: {'the viewer' if target == LIVE else f'{target} (open with: rerun {target})'}")
+
+
+def view_folder(target: Optional[str], out: Path) -> None:
+    """The experiment folder ``out``'s episodes in Rerun (``--view``; plastr.robot.view.view_run)."""
+    if target is None:
+        return
+    from ..robot.view import view_run
+
+    view_run(out, view_target(target))
+    viewed(target)
 
 
 def _wall_options(p: argparse.ArgumentParser) -> None:
@@ -120,7 +122,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     r.add_argument("--camera", default=None, help="with --robot ur://HOST: realsense, k4a (as plastr trowel)")
     material_options(r)
-    view_option(r)
+    view_option(r, "the runs, one entity tree per planner,")
     s = ws.add_parser("study", help="every wall of a folder of scenario files, resumable, local or on Ray")
     s.add_argument("--walls", required=True, help="folder of scenario .npz files (one wall each)")
     s.add_argument("--out", type=Path, required=True, help="study folder (rerun to resume)")

@@ -62,6 +62,8 @@ __all__ = [
     "write_events",
     "record_events",
     "write_experiment_bags",
+    "bag_events",
+    "is_bag",
     "map_event",
     "grid_map_data",
     "layer_of",
@@ -457,6 +459,48 @@ def write_bag(out: Any, overwrite: bool = False) -> Path:
     cell = json.loads((out / "run.json").read_text())["cell"]
     robot = Robot.ur10(tool=np.asarray(cell["tool"], dtype=float))
     return write_events(bag, _events(out), robot)
+
+
+def is_bag(folder: Any) -> bool:
+    """Whether ``folder`` holds a rosbag2 (its ``metadata.yaml``)."""
+    return (Path(folder) / "metadata.yaml").is_file()
+
+
+def bag_events(bag: Any) -> List[Tuple[str, int, Any]]:
+    """:func:`write_events`' inverse: the events of a bag plastr wrote (a run's, an
+    experiment episode's, a wall run's), read back with ``rosbags``, for
+    :meth:`plastr.robot.view.View.replay`: the maps (their layers), the sweeps, the joint
+    states and the metrics; the camera's images, the force and the TF are left out (the
+    view draws the arm from the joints)."""
+    _rosbags()
+    from rosbags.highlevel import AnyReader
+
+    bag = Path(bag)
+    if not is_bag(bag):
+        raise InvalidValueError(f"{bag} holds no bag (metadata.yaml)")
+    events: List[Tuple[str, int, Any]] = []
+    count = {"planned": 0, "executed": 0}
+    with AnyReader([bag], default_typestore=typestore()) as r:
+        for c, ns, raw in r.messages():
+            msg: Any = r.deserialize(raw, c.msgtype)  # a message class rosbags builds from its definition
+            if c.topic == "/plastr/map":
+                info = msg.info
+                rows, cols = round(info.length_y / info.resolution), round(info.length_x / info.resolution)
+                centre = info.pose.position
+                layers = {k: layer_of(d.data, rows, cols).astype(float) for k, d in zip(msg.layers, msg.data)}
+                origin = (centre.x - info.length_x / 2, centre.y - info.length_y / 2)
+                events.append(("map", ns, {"layers": layers, "resolution": info.resolution, "origin": origin}))
+            elif c.topic in ("/plastr/sweep/planned", "/plastr/sweep/executed"):
+                kind = c.topic.rsplit("/", 1)[1]
+                for m in msg.markers:
+                    a, b = m.points[0], m.points[1]
+                    events.append((kind, ns, (count[kind], (a.x, a.y), (b.x, b.y), a.z)))
+                    count[kind] += 1
+            elif c.topic == "/joint_states":
+                events.append(("joints", ns, (list(msg.name), np.asarray(msg.position, dtype=float), None)))
+            elif c.topic == "/plastr/metrics":
+                events.append(("metrics", ns, {kv.key: float(kv.value) for kv in msg.status[0].values}))
+    return events
 
 
 def write_events(bag: Path, events: Iterable[Tuple[str, int, Any]], robot: Optional[Robot] = None) -> Path:

@@ -15,6 +15,11 @@ the deviation from the target, ±``ERROR_RANGE_MM``), ``sweep/planned`` and
 the URDF as a line through the joints, ``world/arm/trowel`` the blade at the TCP);
 ``world/camera`` (its pose and pinhole: the frustum); ``metrics/<name>`` (scalars). The
 timelines: ``action`` (the action count) and ``time`` (the run's clock, as the bag's).
+
+The recording carries its layout (a blueprint): the 3-D view of ``world`` (one tab per
+prefix: each planner of a wall report) beside a column of the metrics, one plot a
+metric with a line per prefix, so a recording opens on the wall and the arm rather
+than on Rerun's guess at a grid of views.
 """
 
 from __future__ import annotations
@@ -22,14 +27,14 @@ from __future__ import annotations
 import json
 import uuid
 from pathlib import Path
-from typing import Any, Dict, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from ..errors import InvalidValueError, MissingExtraError
 from .kinematics import Robot
 
-__all__ = ["View", "view_run", "ENTITIES", "ARM_POSES"]
+__all__ = ["View", "view_run", "rrd_path", "ENTITIES", "ARM_POSES"]
 
 #: The entities a run's view holds.
 ENTITIES = (
@@ -46,6 +51,13 @@ ENTITIES = (
 
 #: The most poses of the arm logged along one stroke.
 ARM_POSES = 50
+
+
+def rrd_path(target: Any) -> str:
+    """``target`` as a recording's file name; raises InvalidValueError unless it ends in ``.rrd``."""
+    if not str(target).endswith(".rrd"):
+        raise InvalidValueError(f"a view is saved as FILE.rrd, got {str(target)!r}")
+    return str(target)
 
 
 def _rerun() -> Any:
@@ -66,9 +78,9 @@ class View:
     several planners' runs."""
 
     def __init__(self, target: Optional[Any], cell: Any = None, camera: Optional[Any] = None) -> None:
+        if target is not None:
+            rrd_path(target)
         rr = _rerun()
-        if target is not None and not str(target).endswith(".rrd"):
-            raise InvalidValueError(f"a view is saved as FILE.rrd, got {str(target)!r}")
         self.rr = rr
         self.rec = rr.RecordingStream("plastr", recording_id=str(uuid.uuid4()))
         if target is None:
@@ -77,11 +89,18 @@ class View:
             Path(target).parent.mkdir(parents=True, exist_ok=True)
             self.rec.save(str(target))
         self.prefix = ""
+        # what the layout shows so far: the prefixes with a wall, the metrics' names
+        self._walls: List[str] = []
+        self._metrics: List[str] = []
+        # the cell's view point (None: Rerun's own, as for a wall in simulation)
+        self._eye: Optional[Any] = None
+        self._surface: Optional[np.ndarray] = None
         if cell is None:
             return
         self.robot = Robot.ur10(tool=np.asarray(cell.tool, dtype=float))
         self.trowel = cell.trowel
         surface = np.asarray(cell.surface, dtype=float)
+        self._surface = surface
         self.rec.log("world/wall", self._transform(surface), static=True)
         pose = surface @ np.asarray(cell.camera_pose, dtype=float)
         self.rec.log("world/camera", self._transform(pose), static=True)
@@ -99,6 +118,70 @@ class View:
     def _log(self, path: str, what: Any, static: bool = False) -> None:
         self.rec.log(f"{self.prefix}/{path}" if self.prefix else path, what, static=static)
 
+    def _layout(self, prefix: Optional[str] = None, metric: Optional[str] = None) -> None:
+        """Sends the layout again when a prefix's wall or a metric is new (the last
+        blueprint sent is the one a viewer opens with)."""
+        if (prefix is None or prefix in self._walls) and (metric is None or metric in self._metrics):
+            return
+        if prefix is not None and prefix not in self._walls:
+            self._walls.append(prefix)
+        if metric is not None and metric not in self._metrics:
+            self._metrics.append(metric)
+        self.rec.send_blueprint(self.blueprint(), make_active=True)
+
+    def blueprint(self, time_panel: Optional[Any] = None, tooltips: bool = True) -> Any:
+        """The layout of what was logged so far: the 3-D view of each prefix's ``world``
+        (tabs), a column of plots, one a metric (``measured_`` and ``true_`` of a name in
+        one); ``time_panel`` (a
+        ``rerun.blueprint.TimePanel``) replaces the default one (the run's clock, played
+        at its own speed); ``tooltips`` off: none drawn where the pointer rests (a
+        picture's)."""
+        rrb = self.rr.blueprint
+        walls = [
+            rrb.Spatial3DView(
+                origin=f"/{p}/world" if p else "/world", name=p or "wall", eye_controls=self._eye, tooltips=tooltips
+            )
+            for p in self._walls
+        ]
+        # one plot a metric: its measured and true series (a replay's) and every prefix's together
+        groups: Dict[str, List[str]] = {}
+        for m in self._metrics:
+            groups.setdefault(m.removeprefix("measured_").removeprefix("true_"), []).append(m)
+        plots = [
+            rrb.TimeSeriesView(
+                name=name,
+                origin="/",
+                contents=[f"/{p}/metrics/{m}" if p else f"/metrics/{m}" for p in self._walls for m in series],
+            )
+            for name, series in groups.items()
+        ]
+        main = walls[0] if len(walls) == 1 else rrb.Tabs(*walls)
+        layout = rrb.Horizontal(main, rrb.Vertical(*plots), column_shares=[3, 1]) if plots else main
+        return rrb.Blueprint(
+            layout,
+            rrb.BlueprintPanel(state="collapsed"),
+            rrb.SelectionPanel(state="collapsed"),
+            time_panel or rrb.TimePanel(timeline="time"),
+        )
+
+    def _eye_on(self, em: Any, shape: Tuple[int, int]) -> Any:
+        """A view point on the cell: behind the arm's shoulder and above it, looking at
+        the middle between the robot's base and the wall's centre, so both are in view."""
+        assert self._surface is not None
+        rows, cols = shape
+        centre = self._surface @ [
+            em.origin[0] + cols * em.resolution / 2,
+            em.origin[1] + rows * em.resolution / 2,
+            0,
+            1,
+        ]
+        c = centre[:3]
+        d = float(np.linalg.norm(c))
+        normal = self._surface[:3, 2] if self._surface[:3, 2] @ c < 0 else -self._surface[:3, 2]
+        look = c / 2
+        position = look + d * (1.3 * normal + 0.8 * self._surface[:3, 0] + 0.6 * np.array([0.0, 0.0, 1.0]))
+        return self.rr.blueprint.EyeControls3D(position=position, look_target=look, eye_up=[0.0, 0.0, 1.0])
+
     def _transform(self, m: np.ndarray) -> Any:
         return self.rr.Transform3D(translation=m[:3, 3], mat3x3=m[:3, :3])
 
@@ -114,8 +197,11 @@ class View:
 
         from ..experiments.report import ERROR_RANGE_MM
 
-        self._at(action, seconds)
         data = np.asarray(em.data, dtype=float)
+        if self._eye is None and self._surface is not None:
+            self._eye = self._eye_on(em, data.shape)
+        self._layout(prefix=self.prefix)
+        self._at(action, seconds)
         dev = (data - target) * 1e3
         lo, hi = float(np.nanmin(data)), float(np.nanmax(data))
         height = colormaps["viridis"]((data - lo) / max(hi - lo, 1e-9), bytes=True)[:, :, :3]
@@ -169,6 +255,7 @@ class View:
     def metrics(self, action: int, values: Dict[str, float], seconds: Optional[float] = None) -> None:
         self._at(action, seconds)
         for k, v in values.items():
+            self._layout(prefix=self.prefix, metric=k)
             self._log(f"metrics/{k}", self.rr.Scalars([float(v)]))
 
     def replay(self, events: Any, prefix: str = "") -> None:
@@ -195,6 +282,27 @@ class View:
                 self.arm(p[1], t)
         self.prefix = ""
 
+    @classmethod
+    def of_run(cls, out: Any, target: Optional[Any] = None) -> "View":
+        """A recording of the ``plastr trowel`` run folder ``out``, replayed from its files
+        (the events of its bag, :mod:`plastr.robot.bag`) with its cell's arm and camera;
+        still open (:meth:`close` it)."""
+        from .._core import CameraModel
+        from .bag import _events
+        from .cell import Cell
+
+        out = Path(out)
+        run = json.loads((out / "run.json").read_text())
+        cell = Cell.from_json(run["cell"], str(out / "run.json"))
+        cam_file = out / "frames" / "camera.json"
+        camera = None
+        if cam_file.exists():
+            c = json.loads(cam_file.read_text())
+            camera = CameraModel(c["fx"], c["fy"], c["cx"], c["cy"], c["width"], c["height"], c["distortion"][:5])
+        view = cls(target, cell, camera)
+        view.replay(_events(out))
+        return view
+
     def close(self) -> None:
         """Ends the recording: a saved one gets its footer, a viewer what was logged."""
         self.rec.flush()
@@ -209,24 +317,40 @@ def _xyzw(r: np.ndarray) -> Any:
 
 
 def view_run(out: Any, target: Optional[Any] = None) -> Optional[Path]:
-    """Replays the run folder ``out`` (a ``plastr trowel`` run) from its files into
-    ``target`` (FILE.rrd) or a spawned viewer: the events of its bag
-    (:mod:`plastr.robot.bag`). Returns the file written, if any."""
-    from .._core import CameraModel
-    from .bag import _events
-    from .cell import Cell
+    """Replays ``out`` from its files into ``target`` (FILE.rrd) or a spawned viewer:
+    a ``plastr trowel`` run folder (the events of its bag, :mod:`plastr.robot.bag`, the
+    arm included); an experiment folder (each episode replayed from its sweeps,
+    :func:`plastr.robot.bag.record_events`, under its planner's name, or its key where
+    a planner ran several episodes); a bag plastr wrote; or a folder of such bags (a wall
+    report's ``bag-<planner>/``, an experiment's ``bags/``), each under its name (the
+    last two need the ``ros`` extra). Returns the file written, if any."""
+    from .bag import bag_events, is_bag, record_events
 
     out = Path(out)
-    if not (out / "run.json").exists():
-        raise InvalidValueError(f"{out} holds no trowelling run (run.json)")
-    run = json.loads((out / "run.json").read_text())
-    cell = Cell.from_json(run["cell"], str(out / "run.json"))
-    cam_file = out / "frames" / "camera.json"
-    camera = None
-    if cam_file.exists():
-        c = json.loads(cam_file.read_text())
-        camera = CameraModel(c["fx"], c["fy"], c["cx"], c["cy"], c["width"], c["height"], c["distortion"][:5])
-    view = View(target, cell, camera)
-    view.replay(_events(out))
+    bags = sorted(p for p in out.iterdir() if is_bag(p)) if out.is_dir() else []
+    if (out / "run.json").exists():
+        view = View.of_run(out, target)
+    elif (out / "episodes.jsonl").exists():
+        from ..experiments.records import load_records
+
+        records = load_records(out)
+        if not records:
+            raise InvalidValueError(f"{out} holds no experiment episodes (episodes.jsonl is empty)")
+        planners = [r.planner for r in records]
+        view = View(target)
+        for r in records:
+            key = r.planner if planners.count(r.planner) == 1 else "-".join(str(p) for p in r.key)
+            view.replay(record_events(r), prefix=key.replace("/", "_"))
+    elif is_bag(out):
+        view = View(target)
+        view.replay(bag_events(out))
+    elif bags:
+        view = View(target)
+        for b in bags:
+            view.replay(bag_events(b), prefix=b.name.removeprefix("bag-"))
+    else:
+        raise InvalidValueError(
+            f"{out} holds no trowelling run (run.json), experiment (episodes.jsonl) or bag (metadata.yaml)"
+        )
     view.close()
     return None if target is None else Path(target)
