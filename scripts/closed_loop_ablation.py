@@ -4,7 +4,9 @@ Runs each planner on the first COUNT walls of a suite in the world of a surface,
 20 actions, once per loop setting and planner's model (``nominal``: Algorithm 1;
 ``closest``: the closest ``Model`` to the world's effects; ``closest-mean``: its
 expectation, no per-cell draws; ``closest-fills``, ``closest-spread``: one of its draws
-alone), and prints completed area,
+alone; ``calibrated``: the model ``calibration.fit`` fits to strips' recordings of the
+same world on the suite's walls 40–45, as ``plastr study`` makes it, never evaluated),
+and prints completed area,
 RMSE, trowel distance, V_norm, the actions the stop rule left used, the planning time
 per action (2 threads here) and the camera-measured completed area (the paper's
 measure on its real wall). World seeds are 200 + wall, planner seeds the wall index.
@@ -16,6 +18,7 @@ measure on its real wall). World seeds are 200 + wall, planner seeds the wall in
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
 
 import numpy as np
@@ -30,11 +33,12 @@ def main() -> None:
     p.add_argument("--count", type=int, default=6)
     p.add_argument("--suite", default="margin")
     p.add_argument("--surface", default="vertical")
-    p.add_argument("--models", default="nominal", help="the planner's models: nominal, closest")
+    p.add_argument("--models", default="nominal", help="the planner's models: nominal, closest, calibrated, ...")
     p.add_argument("--stop-gain", type=float, default=None, help="Loop.stop_gain (default: the Loop's)")
     p.add_argument("--draws", default=None, help="plastr's draws per candidate, comma-separated (default: its own)")
     a = p.parse_args()
     spec = plastr.WorldSpec(a.surface)
+    calibrated = calibrate(spec, a.suite) if "calibrated" in a.models.split(",") else None
     for name in a.planners.split(","):
         for parts in a.loops.split(","):
             loop = plastr.Loop.of(parts)
@@ -61,6 +65,7 @@ def main() -> None:
                         "closest-mean": plastr.Model(**{**closest.as_dict(), **mean}),
                         "closest-fills": plastr.Model(**{**closest.as_dict(), **fills}),
                         "closest-spread": plastr.Model(**{**closest.as_dict(), **spread}),
+                        "calibrated": calibrated,
                     }[model]
                     ep = plastr.run_closed_loop(scene, planner, actions=20, world=world, loop=loop, model=m_)
                     m, seen = world.metrics(), ep.measured_metrics[-1]
@@ -78,6 +83,21 @@ def main() -> None:
                     f"measured completed {r[:, 5].mean():.3f} ± {r[:, 5].std():.3f} ({time.perf_counter() - t:.0f} s)",
                     flush=True,
                 )
+
+
+def calibrate(spec: plastr.WorldSpec, suite: str) -> plastr.Model:
+    """What ``plastr study`` plans with as its calibrated model: strips recorded on the
+    suite's walls 40–45 in ``spec``'s world, 10 sweeps each, and ``calibration.fit``."""
+    from plastr.experiments import study
+    from plastr.experiments.driver import resolve_scenarios
+    from plastr.real import calibration
+
+    walls = resolve_scenarios([f"{suite}-{i:02d}" for i in study.CALIBRATION_WALLS])
+    with tempfile.TemporaryDirectory() as tmp:
+        pairs, scenes = study.record_walls(tmp, walls, spec, log=False)
+    fit = calibration.fit(pairs, scenes)
+    print(f"calibrated on {suite} walls {study.CALIBRATION_WALLS[0]}–{study.CALIBRATION_WALLS[-1]}:\n{fit}", flush=True)
+    return fit.model
 
 
 if __name__ == "__main__":

@@ -154,6 +154,13 @@ def test_a_person_asked_to_top_up(scene):
 
     with pytest.raises(DeviceError, match="no one to ask"):
         material.ManualOperator(ask=closed, tell=told.append).top_up(ask)
+    # the blade scraped into the bucket: what the run believes it held, or nothing if left on
+    assert person.empty_blade(20e-6) == 20e-6 and "20 cm³" in told[-1]
+    assert material.ManualOperator(ask=lambda q: "skip", tell=told.append).empty_blade(20e-6) == 0.0
+    with pytest.raises(DeviceError, match="without --recover"):
+        material.ManualOperator(ask=closed, tell=told.append).empty_blade(20e-6)
+    with pytest.raises(InvalidValueError, match="no blade to empty"):
+        material.SimulatedOperator(lambda m, v: v).empty_blade(20e-6)
 
 
 @pytest.fixture(scope="module")
@@ -240,9 +247,13 @@ def test_the_command_line_tops_up_and_reports_it(tmp_path, small, capsys):
     assert "plaster the stations lack that no sweep can bring" in said and "| station 1 |" in said
     assert (tmp_path / "plan" / "needs.png").stat().st_size > 0
     assert (tmp_path / "plan" / "needs.md").read_text().startswith("| region |")
-    assert main(["wall", "run", "--scenario", str(tmp_path / "w.npz"), "--planners", "strips", "--robot", "sim"]
-                + ["--recover", "--out", str(tmp_path / "robot")]) == 2  # fmt: skip
-    assert "no bucket motion" in capsys.readouterr().err
+    # on the robot, each station's run pauses for the blade to be emptied (plastr trowel --recover)
+    robot = ["wall", "run", "--scenario", str(tmp_path / "w.npz"), "--planners", "strips", "--robot", "sim"]
+    assert main(robot + ["--recover", "--actions-per-m2", "1", "--no-pictures", "--out", str(tmp_path / "robot")]) == 0
+    from plastr.robot.trowel import read_run
+
+    stations = sorted((tmp_path / "robot").glob("station-*/run"))
+    assert stations and all(read_run(s)["recover"] is True for s in stations)
     with pytest.raises(SystemExit):
         main(["demo", "--top-ups", "--out", str(tmp_path / "d")])
     assert "give --wall too" in capsys.readouterr().err

@@ -457,3 +457,37 @@ def test_the_run_pauses_for_the_operators_plaster_and_resumes_its_world(tmp_path
     state2 = json.loads((tmp_path / "run2" / STATE_FILE).read_text())
     assert state2["top_ups"][0]["added_cm3"] == {"work area": 0.0} and "top_up" not in [e[0] for e in w2.log]
     assert len(state2["actions"]) == 1
+
+
+def test_the_run_pauses_for_the_blade_to_be_emptied_where_the_area_holds_more_than_it_needs(tmp_path):
+    from plastr.real import material
+
+    # a cell whose target plane lies well below the plaster's mean: the area holds more
+    # than it needs, so what the blade gathers is for the bucket
+    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    cell = Cell.simulated(SCENE, w.camera_pose, nu=6e-4)
+    arm, cam = open_devices("sim", "world", cell, world=w)
+    held = w.ledger().total + w.lost
+    said = []
+    out = tmp_path / "run"
+    trowel(cell, arm, cam, out, planner="strips", actions=3, seed=1, world=w, say=said.append, pictures=False,
+           recover=True)  # fmt: skip
+    state = json.loads((out / STATE_FILE).read_text())
+    assert state["emptied"] and read_run(out)["recover"] is True
+    got = sum(e["recovered_cm3"] for e in state["emptied"]) * 1e-6
+    assert all(e["load_cm3"] >= material.MIN_RECOVERY * 1e6 for e in state["emptied"])
+    assert got > 0 and any("emptied into the bucket" in s for s in said)
+    assert [e[0] for e in w.log].count("empty_blade") == len(state["emptied"])
+    assert w.ledger().total + w.lost + got == pytest.approx(held, rel=1e-9), "recovered, not lost"
+    again = LoggedWorld.replayed(World(SCENE, seed=5, surface=LEGACY_DEFAULT), w.log)
+    assert np.array_equal(again.elevation, w.elevation) and again.ledger().buffer == w.ledger().buffer
+    # a person who leaves it on: nothing recovered, nothing taken from the world's blade
+    w2 = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    arm2, cam2 = open_devices("sim", "world", cell, world=w2)
+    told = []
+    person = material.ManualOperator(ask=lambda q: "skip", tell=told.append)
+    trowel(cell, arm2, cam2, tmp_path / "run2", planner="strips", actions=3, seed=1, world=w2, say=lambda s: None,
+           pictures=False, recover=True, operator=person)  # fmt: skip
+    assert any("the blade holds about" in t for t in told), "asked"
+    assert json.loads((tmp_path / "run2" / STATE_FILE).read_text())["emptied"] == []
+    assert "empty_blade" not in [e[0] for e in w2.log]

@@ -59,6 +59,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="pause for the operator to add plaster where the work area lacks what no sweep can bring "
         "(the simulated world's operator with --robot sim)",
     )
+    t.add_argument(
+        "--recover",
+        action="store_true",
+        help="pause for the operator to scrape the blade into the bucket where the work area holds more than it "
+        "needs (recovered, not lost; the simulated world's operator with --robot sim)",
+    )
     return t
 
 
@@ -137,6 +143,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 pictures=not args.no_pictures,
                 spec=spec,
                 top_ups=args.top_ups,
+                recover=args.recover,
                 view=live,
             )
     finally:  # neither close may hide the error that ended the run

@@ -297,8 +297,6 @@ def _on_robot(
         raise ExperimentError("a robot trowels with one planner: give --planners NAME")
     if args.robot != "sim" and args.camera is None:
         raise ExperimentError("a real robot needs a camera: --camera realsense or k4a")
-    if args.recover:
-        raise ExperimentError("--recover is for a wall in simulation: the robot loop has no bucket motion yet")
     if args.view:
         raise ExperimentError("--view is for a wall in simulation: on a robot, plastr view STATION/run replays one")
 
@@ -325,6 +323,7 @@ def _on_robot(
         setup=None if args.robot == "sim" else setup,
         pictures=not args.no_pictures,
         top_ups=args.top_ups,
+        recover=args.recover,
     )
     for row in summary(args.out)["stations"]:
         print(json.dumps(row))

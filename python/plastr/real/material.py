@@ -202,23 +202,34 @@ def table(rows: Sequence[Need]) -> str:
 @runtime_checkable
 class Operator(Protocol):
     """The person beside the robot who adds plaster where it is asked:
-    ``top_up(asked)`` returns the volume added to each region (its name: m³)."""
+    ``top_up(asked)`` returns the volume added to each region (its name: m³);
+    ``empty_blade(load)`` scrapes the blade into the bucket (``load``: what the run
+    believes it holds, m³) and returns what was recovered, m³."""
 
     def top_up(self, asked: Sequence[Need]) -> Dict[str, float]: ...
+
+    def empty_blade(self, load: float) -> float: ...
 
 
 class SimulatedOperator:
     """Adds what each region asked lacks (:attr:`Need.missing`) through ``apply(mask,
     volume)``, a world's or a simulator's ``top_up``, as an operator would: on the
-    region's low cells, with the core's spread."""
+    region's low cells, with the core's spread; empties the blade through ``empty()``
+    (a world's ``empty_blade``: what its blade really held)."""
 
-    def __init__(self, apply: Callable[[Mask, float], float]) -> None:
-        if not callable(apply):
-            raise InvalidTypeError(f"apply must be callable, got {type(apply).__name__}")
-        self._apply = apply
+    def __init__(self, apply: Callable[[Mask, float], float], empty: Optional[Callable[[], float]] = None) -> None:
+        for name, f in (("apply", apply), ("empty", empty)):
+            if f is not None and not callable(f):
+                raise InvalidTypeError(f"{name} must be callable, got {type(f).__name__}")
+        self._apply, self._empty = apply, empty
 
     def top_up(self, asked: Sequence[Need]) -> Dict[str, float]:
         return {n.name: float(self._apply(n.mask, n.missing)) for n in asked}
+
+    def empty_blade(self, load: float) -> float:
+        if self._empty is None:
+            raise InvalidValueError("this operator has no blade to empty: give SimulatedOperator(apply, empty)")
+        return float(self._empty())
 
 
 class ManualOperator:
@@ -244,6 +255,18 @@ class ManualOperator:
         if answer.strip().lower() == "skip":
             return {n.name: 0.0 for n in asked}
         return {n.name: n.missing for n in asked}
+
+    def empty_blade(self, load: float) -> float:
+        """Asks for the blade to be scraped into the bucket; what it held is the run's
+        belief (``load``), as no one weighs it."""
+        self._tell(f"the blade holds about {load * 1e6:.0f} cm³ the wall does not need (as read off the maps)")
+        try:
+            answer = str(self._ask("scrape it into the bucket, then press Enter ('skip' leaves it on): "))
+        except EOFError:
+            raise DeviceError(
+                "the blade is to be emptied, and there is no one to ask: run on a terminal, or without --recover"
+            ) from None
+        return 0.0 if answer.strip().lower() == "skip" else float(load)
 
 
 def asked(rows: Sequence[Need]) -> List[Need]:

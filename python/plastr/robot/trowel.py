@@ -173,14 +173,15 @@ class Trowelling:
     ) -> None:
         self.cell, self.arm, self.camera, self.out, self.run = cell, arm, camera, Path(out), run
         self.world, self.say = world, say
-        if operator is None and run.get("top_ups"):  # the simulated world's, or a person's
+        if operator is None and (run.get("top_ups") or run.get("recover")):  # the simulated world's, or a person's
             operator = (
-                material.SimulatedOperator(world.top_up)
+                material.SimulatedOperator(world.top_up, world.empty_blade)
                 if world is not None
                 else material.ManualOperator(tell=say, picture=str(self.out / "top-up.png"))
             )
         self.operator = operator
         self.top_ups: List[Dict[str, Any]] = []
+        self.emptied: List[Dict[str, Any]] = []  # each time the blade went into the bucket
         # the live 3-D view (plastr.robot.view.View), on the run's clock as the bag's
         self.view, self.clock = view, 0.0
         self.robot = robot or Robot.ur10(tool=cell.tool)
@@ -252,6 +253,7 @@ class Trowelling:
         self.plan_seconds = state["plan_seconds"]
         self.captures = state["captures"]
         self.top_ups = list(state.get("top_ups", []))
+        self.emptied = list(state.get("emptied", []))
         self.say(f"resuming after action {len(self.actions)} ({state['status']}: {state.get('fault') or 'no fault'})")
         self.status, self.fault = "running", ""
         model = Model(**state["model"]) if state.get("model") else None
@@ -338,6 +340,7 @@ class Trowelling:
             motion = executable.last_motion
             assert motion is not None
             self._act(sweep, motion, planned)
+            self._recover()
         self.status = "finished"
 
     def _act(self, sweep: Sweep, motion: Motion, planned: float) -> None:
@@ -420,6 +423,34 @@ class Trowelling:
             self.view.sweep(i, sweep.start, sweep.goal, b.sim.target_height, "executed")
             self.view.wall(i + 1, measured, b.sim.target_height, self.clock)
             self.view.metrics(i + 1, StateMetrics.of(m).as_dict(), self.clock)
+
+    def _recover(self) -> None:
+        """With ``recover``: where the work area, as last measured, holds its loss
+        allowance over what its low cells lack without the blade's load (what the loop
+        believes the blade holds, at least :data:`plastr.real.material.MIN_RECOVERY`),
+        the run pauses at the sensing posture for the operator to scrape the blade into
+        the bucket: recovered, not lost (as :func:`plastr.wall.by_station.trowel_wall`
+        does it in simulation). The arm has no motion to a bucket: it waits, still,
+        where it measures from."""
+        if not self.run.get("recover") or self.operator is None:
+            return
+        assert self.belief is not None
+        b = self.belief
+        load = b.sim.ledger().buffer
+        if load < material.MIN_RECOVERY:
+            return
+        seen = b.sim.copy()
+        seen.observe(b.measured)
+        (need,) = material.needs(seen, {WORK_AREA: seen.work_cells})
+        if need.spare < need.allowance:
+            return
+        got = self.operator.empty_blade(load)
+        if got <= 0:
+            return
+        b.sim.empty_blade()  # the belief's blade is empty too
+        self.emptied.append({"after": len(self.actions), "load_cm3": load * 1e6, "recovered_cm3": got * 1e6})
+        self._save()
+        self.say(f"after action {len(self.actions)}: the blade was emptied into the bucket, {got * 1e6:.0f} cm³")
 
     def _top_up(self) -> bool:
         """With ``top_ups``: where the work area, as last measured, lacks plaster no
@@ -516,6 +547,7 @@ class Trowelling:
             "captures": self.captures,
             "model": model,
             "top_ups": self.top_ups,
+            "emptied": self.emptied,
         }
         if isinstance(self.world, LoggedWorld):  # the simulated world, to rebuild on resume
             state["world_log"] = self.world.log
@@ -625,11 +657,14 @@ def trowel(
     top_ups: bool = False,
     operator: Optional[material.Operator] = None,
     view: Any = None,
+    recover: bool = False,
 ) -> Episode:
     """A fresh run into ``out`` (which must not hold one): see :class:`Trowelling`.
     ``top_ups``: pause for the operator where the work area lacks plaster
-    (:meth:`Trowelling._top_up`); ``operator`` (default: the simulated world's, or a
-    person asked on the terminal) adds it; ``view``: a :class:`plastr.robot.view.View` the
+    (:meth:`Trowelling._top_up`); ``recover``: pause for the operator to empty the
+    blade into the bucket where the area holds more than it needs
+    (:meth:`Trowelling._recover`); ``operator`` (default: the simulated world's, or a
+    person asked on the terminal) does both; ``view``: a :class:`plastr.robot.view.View` the
     run logs to as it goes."""
     out = Path(out)
     if (out / RUN_FILE).exists():
@@ -655,6 +690,7 @@ def trowel(
         "surprise_share": float(surprise_share),
         "pictures": bool(pictures),
         **({"top_ups": True} if top_ups else {}),
+        **({"recover": True} if recover else {}),
         **(spec or {}),
     }
     make_planner(planner)  # an unknown planner fails before the arm moves
@@ -689,7 +725,8 @@ def resume(
 
 class LoggedWorld(World):
     """The simulated world of a run, keeping the log of what changed it or drew from its
-    random stream (each sweep, each capture, each top-up: its cells and volume) in order, so a resumed run in a new
+    random stream (each sweep, each capture, each top-up: its cells and volume, each
+    emptied blade) in order, so a resumed run in a new
     process rebuilds it exactly (:meth:`replayed`): the simulated robot's resume then
     meets the wall it left. A :class:`plastr.World` wrapping ``world``: everything but
     ``sweep`` and ``sense`` is the wrapped world's."""
@@ -713,6 +750,10 @@ class LoggedWorld(World):
         self.log.append(["top_up", _runs(m), float(volume)])
         return self.world.top_up(m, volume)
 
+    def empty_blade(self) -> float:
+        self.log.append(["empty_blade"])
+        return float(self.world.empty_blade())
+
     def __getattr__(self, name: str) -> Any:
         return getattr(self.world, name)
 
@@ -727,6 +768,8 @@ class LoggedWorld(World):
                 for start, count in entry[1]:
                     mask.flat[start : start + count] = True
                 world.top_up(mask, float(entry[2]))
+            elif entry[0] == "empty_blade":
+                world.empty_blade()
             else:
                 world.sense(int(entry[1]))
         return cls(world, [list(e) for e in log])

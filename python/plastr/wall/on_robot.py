@@ -104,6 +104,7 @@ def trowel_wall_on_robot(
     say: Callable[[str], None] = print,
     pictures: bool = True,
     top_ups: bool = False,
+    recover: bool = False,
 ) -> List[Any]:
     """Trowels ``plan``'s stations in order with the robot loop into ``out`` (see the
     module) and returns each station's episode. ``robot``/``camera``: as ``plastr
@@ -112,7 +113,8 @@ def trowel_wall_on_robot(
     ``i``'s cell up at the station and saves it at ``path`` (on a real arm the caller's
     ``plastr cell``); ``base`` places the base (default :class:`ManualBase`);
     ``top_ups``: each station's run pauses for the operator's plaster where its area
-    lacks what no sweep can bring (``plastr trowel --top-ups``). Returns the episodes
+    lacks what no sweep can bring (``plastr trowel --top-ups``); ``recover``: for the
+    operator to empty the blade where it holds more than it needs (``--recover``). Returns the episodes
     of the stations this call trowelled (not those done before)."""
     out = Path(out)
     sim_robot = robot == "sim"
@@ -129,6 +131,7 @@ def trowel_wall_on_robot(
         "camera": camera or "world",
         "seed": seed,
         **({"top_ups": True} if top_ups else {}),
+        **({"recover": True} if recover else {}),
         # the wall itself: a resume must meet the same one
         "wall": None if scene is None else _digest(scene),
         "world": None if not sim_robot else (world or WorldSpec()).to_json(),
@@ -205,6 +208,7 @@ def trowel_wall_on_robot(
                     say=say,
                     pictures=pictures,
                     top_ups=top_ups,
+                    recover=recover,
                 )
         finally:
             cam.close()
