@@ -132,10 +132,9 @@ class View:
     def blueprint(self, time_panel: Optional[Any] = None, tooltips: bool = True) -> Any:
         """The layout of what was logged so far: the 3-D view of each prefix's ``world``
         (tabs), a column of plots, one a metric (``measured_`` and ``true_`` of a name in
-        one); ``time_panel`` (a
-        ``rerun.blueprint.TimePanel``) replaces the default one (the run's clock, played
-        at its own speed); ``tooltips`` off: none drawn where the pointer rests (a
-        picture's)."""
+        one). ``time_panel`` (a ``rerun.blueprint.TimePanel``) replaces the default one
+        (the run's clock, played at its own speed); ``tooltips`` off: none drawn where
+        the pointer rests (for a picture)."""
         rrb = self.rr.blueprint
         walls = [
             rrb.Spatial3DView(
