@@ -149,6 +149,12 @@ def test_a_wall_runs_report_holds_a_bag_of_each_planners_run(tmp_path):
     a, b = v.registration.executed(v.sweeps[0][:2], v.sweeps[0][2:])
     p = msgs["/plastr/sweep/executed"][0][1].markers[0].points
     assert (p[0].x, p[0].y, p[1].x, p[1].y) == (*a, *b)
+    # export after the fact points at the bags the report holds, or says why it has none
+    assert main(["export", str(tmp_path), "--bag"]) == 0
+    import shutil
+
+    shutil.rmtree(tmp_path / "bag-strips")
+    assert main(["export", str(tmp_path), "--bag"]) == 2
 
 
 @pytest.mark.parametrize("world", ["sim", "real"])

@@ -641,7 +641,8 @@ mod tests {
         let one: Vec<Eval> = (0..4)
             .map(|d| {
                 let mut t = s.clone();
-                t.set_draws(Some(crate::rng::Rng::keyed(&[7, d]).next_u64()));
+                t.set_draws(Some(crate::rng::Rng::keyed(&[7, d / 2]).next_u64()));
+                t.set_mirrored(d % 2 == 1);
                 Rollouts::new(cost, &pool, &t).evaluate(&plans[..1]).remove(0)
             })
             .collect();

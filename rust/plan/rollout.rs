@@ -293,8 +293,9 @@ impl<'p> Rollouts<'p> {
     }
 
     /// Rolls each plan out `count` times under a model with per-cell randomness, the
-    /// d-th time under the draws of (`key`, d) for every plan (common random numbers),
-    /// and scores it by the mean; under a model without randomness, once, as before.
+    /// d-th time under the draws of (`key`, ⌊d/2⌋) for every plan (common random
+    /// numbers), mirrored for odd d (antithetic pairs: [`Simulator::set_mirrored`]), and
+    /// scores it by the mean; under a model without randomness, once, as before.
     pub fn with_draws(mut self, count: usize, key: u64) -> Self {
         let random = self.workers[0]
             .get_mut()
@@ -386,7 +387,8 @@ impl<'p> Rollouts<'p> {
                         Some((count, key)) => {
                             let evals: Vec<Eval> = (0..count as u64)
                                 .map(|d| {
-                                    sim.set_draws(Some(Rng::keyed(&[key, d]).next_u64()));
+                                    sim.set_draws(Some(Rng::keyed(&[key, d / 2]).next_u64()));
+                                    sim.set_mirrored(d % 2 == 1);
                                     let e = self.rollout(sim, &mut watch, plan);
                                     // the Watch's sums are the rollout's own: start each afresh
                                     watch.reset();
@@ -394,6 +396,7 @@ impl<'p> Rollouts<'p> {
                                 })
                                 .collect();
                             sim.set_draws(None);
+                            sim.set_mirrored(false);
                             Eval::mean(&evals)
                         }
                     };

@@ -118,6 +118,8 @@ pub struct Simulator {
     /// The key of the model's per-cell draws ([`Simulator::set_draws`]); None: their
     /// expectation.
     draws: Option<u64>,
+    /// Whether the draws are mirrored ([`Simulator::set_mirrored`]).
+    mirrored: bool,
     /// Which walk a sweep takes (see [`Walk`]).
     walk: Walk,
 }
@@ -202,6 +204,7 @@ impl Simulator {
             active: ActiveCells::new(scene.map.geometry()),
             walk: Walk::Active,
             draws: None,
+            mirrored: false,
         };
         sim.refresh_active();
         Ok(sim)
@@ -304,6 +307,15 @@ impl Simulator {
 
     pub fn draws(&self) -> Option<u64> {
         self.draws
+    }
+
+    /// Mirrors the draws of the key ([`Simulator::set_draws`]): each uniform u read as
+    /// 1 − u and each normal z as −z, the antithetic twin of the same key's draws. A
+    /// pair of rollouts under one key, plain and mirrored, has every cell's finish
+    /// offsets cancel and its failed fills at the expected rate in the mean, so a plan
+    /// is not ranked by the luck of the cells it crosses.
+    pub fn set_mirrored(&mut self, on: bool) {
+        self.mirrored = on;
     }
 
     /// Which walk every sweep takes from now on; the results are the same to the last
@@ -702,6 +714,7 @@ impl Simulator {
             fill_failure: self.model.fill_failure,
             finish_spread: self.model.finish_spread,
             draw_key: drawn.unwrap_or(0),
+            mirrored: self.mirrored,
             deposit_floor: h,
             scraped: 0.0,
             deposited: 0.0,

@@ -41,6 +41,8 @@ pub(crate) struct Update<'a, O> {
     pub fill_failure: f64,
     pub finish_spread: f64,
     pub draw_key: u64,
+    /// The draws read mirrored: 1 − u for a uniform u, −z for a normal z.
+    pub mirrored: bool,
     /// No cell below this elevation can be filled in the current step: even the fullest
     /// bin cannot pay τ_dep plus its deficit. Skips the bin lookup for most bare cells
     /// in the walk of every cell.
@@ -124,7 +126,11 @@ impl<O: CellObserver> Update<'_, O> {
             *b -= need;
             self.total -= need;
             let mut draw = DRAWN.then(|| cell_draws(self.draw_key));
-            let failed = draw.as_mut().is_some_and(|rng| rng.uniform() < self.fill_failure);
+            let mirrored = self.mirrored;
+            let failed = draw.as_mut().is_some_and(|rng| {
+                let u = rng.uniform();
+                (if mirrored { 1.0 - u } else { u }) < self.fill_failure
+            });
             let holds = if failed { 0.0 } else { self.deposition };
             if EVERY && holds < 1.0 {
                 // the bin pays the whole fill; the part that does not hold is lost
@@ -169,7 +175,8 @@ impl<O: CellObserver> Update<'_, O> {
     /// (see [`Update::cell`]); returns its elevation.
     #[inline(always)]
     fn finish(&mut self, i: usize, at: f64, b: &mut f64, rng: &mut Rng) -> f64 {
-        let dz = (self.finish_spread * rng.quantised_normal())
+        let z = rng.quantised_normal();
+        let dz = (self.finish_spread * if self.mirrored { -z } else { z })
             .min(*b / self.cell_area)
             .max(-at.max(0.0));
         if dz == 0.0 {

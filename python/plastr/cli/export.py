@@ -34,7 +34,19 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """Writes the run's bag."""
     if not args.bag:
         raise ExperimentError("say what to export: --bag")
-    if (Path(args.run) / "run.json").exists() or not (Path(args.run) / "episodes.jsonl").exists():
+    folder = Path(args.run)
+    if not (folder / "run.json").exists() and any(folder.glob("wall-*.json")):
+        # a wall report in simulation: its bags are written as it runs, from the states it
+        # holds then; the report keeps no map of each visit to write them from afterwards
+        bags = sorted(p.name for p in folder.glob("bag-*") if bag.is_bag(p))
+        if not bags:
+            raise ExperimentError(
+                f"{folder} is a wall report without bags: a wall in simulation writes bag-<planner>/ as it runs "
+                "where plastr[ros] is installed; a robot's wall has a run folder per station to export"
+            )
+        print(f"{folder} holds its bags already: {', '.join(bags)} (play one with: ros2 bag play {folder / bags[0]})")
+        return 0
+    if (folder / "run.json").exists() or not (folder / "episodes.jsonl").exists():
         path = bag.write_bag(args.run, overwrite=args.overwrite)
         print(f"wrote {path}/ (play it with: ros2 bag play {path})")
         return 0

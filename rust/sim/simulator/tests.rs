@@ -864,3 +864,69 @@ fn a_models_draws_fail_whole_fills_and_spread_the_finish_and_average_to_its_expe
     }
     assert_eq!(plain.map(), keyed.map());
 }
+
+#[test]
+fn mirrored_draws_are_the_antithetic_twin_of_the_same_keys() {
+    let scene = scenario_scene(3);
+    let (a, b) = ([0.2, 0.3], [1.1, 0.35]);
+    let first = |model: Model, mirrored: bool| {
+        let mut sim = Simulator::with_model(&scene, scene.map.resolution(), model).unwrap();
+        sim.set_draws(Some(1));
+        sim.set_mirrored(mirrored);
+        let before = sim.map().clone();
+        let r = sim.sweep(a, b).unwrap();
+        (before, sim, r)
+    };
+    // at a failure probability of one half a cell's fill fails in exactly one of the twins:
+    // where the first sweep of both fills the same cells, their failed cells part them
+    let halves = Model {
+        fill_failure: 0.5,
+        ..Model::default()
+    };
+    let (before, plain, _) = first(halves, false);
+    let (_, twin, _) = first(halves, true);
+    let h = plain.target_height();
+    let (mut both, mut one) = (0, 0);
+    for ((e0, p), t) in before.data().iter().zip(plain.map().data()).zip(twin.map().data()) {
+        if *e0 < h {
+            match (p != e0, t != e0) {
+                (true, true) => both += 1,
+                (false, false) => {}
+                _ => one += 1,
+            }
+        }
+    }
+    // no low cell's fill holds in both (u and 1 − u are not both at least one half)
+    assert!(both == 0 && one > 1000, "{one} {both}");
+    // a finish spread alone: the twins' offsets are opposite, so where neither is cut
+    // short by its bin or the bare wall the mean of the pair is the spread-free finish
+    let spread = Model {
+        finish_spread: 0.0005,
+        ..Model::default()
+    };
+    let (_, p, _) = first(spread, false);
+    let (_, t, _) = first(spread, true);
+    let flat = {
+        let mut sim = Simulator::with_model(&scene, scene.map.resolution(), Model::default()).unwrap();
+        sim.sweep(a, b).unwrap();
+        sim
+    };
+    let worked: Vec<f64> = p
+        .map()
+        .data()
+        .iter()
+        .zip(t.map().data())
+        .zip(flat.map().data())
+        .filter(|((x, y), _)| (**x - h).abs() > 1e-12 && (**y - h).abs() > 1e-12)
+        .map(|((x, y), f)| 0.5 * (x + y) - f)
+        .collect();
+    let centred = worked.iter().filter(|d| d.abs() < 1e-9).count();
+    assert!(
+        worked.len() > 50 && centred * 2 > worked.len(),
+        "{centred} of {}",
+        worked.len()
+    );
+    // not mirrored: the plain draws, as before
+    let (_, again, _) = first(halves, false);
+    assert_eq!(again.map(), plain.map());
+}
