@@ -4,12 +4,13 @@ Runs each planner on the first COUNT walls of a suite in the world of a surface,
 20 actions, once per loop setting and planner's model (``nominal``: Algorithm 1;
 ``closest``: the closest ``Model`` to the world's effects; ``closest-mean``: its
 expectation, no per-cell draws; ``closest-fills``, ``closest-spread``: one of its draws
-alone; ``calibrated``: the model ``calibration.fit`` fits to strips' recordings of the
-same world on the suite's walls 40–45, as ``plastr study`` makes it, never evaluated),
-and prints completed area,
-RMSE, trowel distance, V_norm, the actions the stop rule left used, the planning time
-per action (2 threads here) and the camera-measured completed area (the paper's
-measure on its real wall). World seeds are 200 + wall, planner seeds the wall index.
+alone; ``closest-roughness``: its finish spread the world's roughness alone, the burrs
+(an offset fixed per cell, which no pass changes) left out; ``calibrated``: the model
+``calibration.fit`` fits to strips' recordings of the same world on the suite's walls
+40–45, as ``plastr study`` makes it, never evaluated), and prints completed area, RMSE,
+trowel distance, V_norm, the actions the stop rule left used, the planning time per
+action (2 threads here) and the camera-measured completed area (the paper's measure on
+its real wall). World seeds are 200 + wall, planner seeds the wall index.
 
     python scripts/closed_loop_ablation.py --planners strips,plastr \
         --loops plain,fusion,fusion+stop,fusion+calibrate+stop --models nominal,closest
@@ -65,6 +66,9 @@ def main() -> None:
                         "closest-mean": plastr.Model(**{**closest.as_dict(), **mean}),
                         "closest-fills": plastr.Model(**{**closest.as_dict(), **fills}),
                         "closest-spread": plastr.Model(**{**closest.as_dict(), **spread}),
+                        "closest-roughness": plastr.Model(
+                            **{**closest.as_dict(), "finish_spread": spec.effects["roughness"]}
+                        ),
                         "calibrated": calibrated,
                     }[model]
                     ep = plastr.run_closed_loop(scene, planner, actions=20, world=world, loop=loop, model=m_)
