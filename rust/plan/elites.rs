@@ -185,9 +185,12 @@ crate::fields! {
         /// Rollouts per candidate under a model with per-cell randomness
         /// ([`crate::Model::is_random`]), each under its own draws and its cost their
         /// mean; every candidate of one plan is rolled out under the same draws
-        /// (common random numbers), so they differ by the plan, not the luck. Under a
-        /// model without randomness one rollout, as ever.
-        draws: usize = 2, Check::Count { min: 1, max: MAX_DRAWS };
+        /// (common random numbers, in antithetic pairs), so they differ by the plan,
+        /// not the luck. 0 (the default): one rollout under the model's expectation,
+        /// which trowelled better in every world measured than 2 or 4 draws
+        /// (docs/results.md, "A model that draws what the world draws"). Under a model
+        /// without randomness one rollout, as ever.
+        draws: usize = 0, Check::Count { min: 0, max: MAX_DRAWS };
         /// The planner's random stream.
         seed: u64 = 0, Check::Any;
     }
@@ -648,8 +651,8 @@ mod tests {
             .collect();
         let phi = one.iter().map(|x| x.phi).sum::<f64>() / 4.0;
         assert!((e[0].phi - phi).abs() < 1e-9 * phi, "{} {phi}", e[0].phi);
-        // the planner under the random model: the same plan for any thread count
-        let config = quick();
+        // the planner drawing under the random model: the same plan for any thread count
+        let config = ElitesConfig { draws: 2, ..quick() };
         let (pa, pb) = (
             Elites::new(config.clone(), 1).unwrap().plan(&s),
             Elites::new(config, 3).unwrap().plan(&s),

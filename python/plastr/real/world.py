@@ -159,7 +159,8 @@ class WorldSpec:
         """The closest :class:`plastr.Model` to this world's effects on ``scene``:
         ``Model(b = the world trowel's b, edge_spill, fill_failure = adhesion_failure,
         residue, smear, finish_spread = √(roughness² + burr²))``: the world's per-cell
-        draws as the model's (drawn in the planner's rollouts, expected elsewhere). Not
+        draws as the model's (drawn in the rollouts of a planner given ``draws``,
+        expected elsewhere). Not
         the world: its residue and smear act after the sweep, its burrs are fixed per
         cell where the model draws them afresh, and the rest of the whole-episode effects
         (edge failure, lift-off, camera tilt) have no model field."""
