@@ -326,7 +326,7 @@ def test_pi2_and_elites_show_and_expose_every_setting():
     e = plastr.Elites(threads=1, off=["refine"], children=5)
     assert repr(e) == (
         "Elites(horizon=1, samples=64, children=5, elites=4, iterations=12, sigma=0.05, anneal=0.75, "
-        "beta_v=2.0, beta_d=2.0, finish_tolerance=0.0, finish_sigma=0.0, draws=0, seed=0, threads=1, off=['refine'])"
+        "beta_v=2.0, beta_d=2.0, finish_tolerance=0.0, finish_sigma=0.0, draws=2, seed=0, threads=1, off=['refine'])"
     )
     assert (e.samples, e.children, e.elites, e.iterations, e.sigma, e.anneal) == (64, 5, 4, 12, 0.05, 0.75)
     # the repr is the constructor call that makes the same planner

@@ -450,7 +450,7 @@ class Elites(SamplingPlanner):
         beta_d: float = 2.0,
         finish_tolerance: float = 0.0,
         finish_sigma: float = 0.0,
-        draws: int = 0,
+        draws: int = 2,
         seed: int = 0,
         threads: Optional[int] = None,
         off: Sequence[str] = (),

@@ -186,11 +186,10 @@ crate::fields! {
         /// ([`crate::Model::is_random`]), each under its own draws and its cost their
         /// mean; every candidate of one plan is rolled out under the same draws
         /// (common random numbers, in antithetic pairs), so they differ by the plan,
-        /// not the luck. 0 (the default): one rollout under the model's expectation,
-        /// which trowelled better in every world measured than 2 or 4 draws
-        /// (docs/results.md, "A model that draws what the world draws"). Under a model
-        /// without randomness one rollout, as ever.
-        draws: usize = 0, Check::Count { min: 0, max: MAX_DRAWS };
+        /// not the luck. 0: one rollout under the model's expectation (better with the
+        /// closest model, worse with some calibrated ones: docs/design.md, "Draws or
+        /// the expectation"). Under a model without randomness one rollout, as ever.
+        draws: usize = 2, Check::Count { min: 0, max: MAX_DRAWS };
         /// The planner's random stream.
         seed: u64 = 0, Check::Any;
     }
