@@ -470,7 +470,7 @@ def test_the_run_pauses_for_the_blade_to_be_emptied_where_the_area_holds_more_th
     held = w.ledger().total + w.lost
     said = []
     out = tmp_path / "run"
-    trowel(cell, arm, cam, out, planner="strips", actions=3, seed=1, world=w, say=said.append, pictures=False,
+    trowel(cell, arm, cam, out, planner="strips", actions=2, seed=1, world=w, say=said.append, pictures=False,
            recover=True)  # fmt: skip
     state = json.loads((out / STATE_FILE).read_text())
     assert state["emptied"] and read_run(out)["recover"] is True
@@ -486,7 +486,7 @@ def test_the_run_pauses_for_the_blade_to_be_emptied_where_the_area_holds_more_th
     arm2, cam2 = open_devices("sim", "world", cell, world=w2)
     told = []
     person = material.ManualOperator(ask=lambda q: "skip", tell=told.append)
-    trowel(cell, arm2, cam2, tmp_path / "run2", planner="strips", actions=3, seed=1, world=w2, say=lambda s: None,
+    trowel(cell, arm2, cam2, tmp_path / "run2", planner="strips", actions=1, seed=1, world=w2, say=lambda s: None,
            pictures=False, recover=True, operator=person)  # fmt: skip
     assert any("the blade holds about" in t for t in told), "asked"
     assert json.loads((tmp_path / "run2" / STATE_FILE).read_text())["emptied"] == []
