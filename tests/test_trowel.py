@@ -474,6 +474,7 @@ def test_the_run_pauses_for_the_blade_to_be_emptied_where_the_area_holds_more_th
            recover=True)  # fmt: skip
     state = json.loads((out / STATE_FILE).read_text())
     assert state["emptied"] and read_run(out)["recover"] is True
+    assert all(e["recovered_cm3"] > 0 for e in state["emptied"])
     got = sum(e["recovered_cm3"] for e in state["emptied"]) * 1e-6
     assert all(e["load_cm3"] >= material.MIN_RECOVERY * 1e6 for e in state["emptied"])
     assert got > 0 and any("emptied into the bucket" in s for s in said)
@@ -481,13 +482,15 @@ def test_the_run_pauses_for_the_blade_to_be_emptied_where_the_area_holds_more_th
     assert w.ledger().total + w.lost + got == pytest.approx(held, rel=1e-9), "recovered, not lost"
     again = LoggedWorld.replayed(World(SCENE, seed=5, surface=LEGACY_DEFAULT), w.log)
     assert np.array_equal(again.elevation, w.elevation) and again.ledger().buffer == w.ledger().buffer
-    # a person who leaves it on: nothing recovered, nothing taken from the world's blade
+    # a person who leaves it on: nothing recovered, nothing taken from the world's blade,
+    # and not asked again in the run
     w2 = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
     arm2, cam2 = open_devices("sim", "world", cell, world=w2)
     told = []
     person = material.ManualOperator(ask=lambda q: "skip", tell=told.append)
-    trowel(cell, arm2, cam2, tmp_path / "run2", planner="strips", actions=1, seed=1, world=w2, say=lambda s: None,
+    trowel(cell, arm2, cam2, tmp_path / "run2", planner="strips", actions=2, seed=1, world=w2, say=lambda s: None,
            pictures=False, recover=True, operator=person)  # fmt: skip
-    assert any("the blade holds about" in t for t in told), "asked"
-    assert json.loads((tmp_path / "run2" / STATE_FILE).read_text())["emptied"] == []
+    assert sum("the blade holds about" in t for t in told) == 1, told
+    left = json.loads((tmp_path / "run2" / STATE_FILE).read_text())["emptied"]
+    assert len(left) == 1 and left[0]["recovered_cm3"] == 0 and left[0]["load_cm3"] > 0
     assert "empty_blade" not in [e[0] for e in w2.log]

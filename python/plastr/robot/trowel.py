@@ -431,8 +431,11 @@ class Trowelling:
         the run pauses at the sensing posture for the operator to scrape the blade into
         the bucket: recovered, not lost (as :func:`plastr.wall.by_station.trowel_wall`
         does it in simulation). The arm has no motion to a bucket: it waits, still,
-        where it measures from."""
+        where it measures from. An operator who leaves the load on is not asked again
+        in this run."""
         if not self.run.get("recover") or self.operator is None:
+            return
+        if any(e["recovered_cm3"] <= 0 for e in self.emptied):
             return
         assert self.belief is not None
         b = self.belief
@@ -445,11 +448,11 @@ class Trowelling:
         if need.spare < need.allowance:
             return
         got = self.operator.empty_blade(load)
+        self.emptied.append({"after": len(self.actions), "load_cm3": load * 1e6, "recovered_cm3": got * 1e6})
+        self._save()
         if got <= 0:
             return
         b.sim.empty_blade()  # the belief's blade is empty too
-        self.emptied.append({"after": len(self.actions), "load_cm3": load * 1e6, "recovered_cm3": got * 1e6})
-        self._save()
         self.say(f"after action {len(self.actions)}: the blade was emptied into the bucket, {got * 1e6:.0f} cm³")
 
     def _top_up(self) -> bool:
