@@ -53,11 +53,11 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional, Sequence
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .._core import ElevationMap, Metrics, Model, Sweep, __version__
+from .._core import ElevationMap, Metrics, Model, Simulator, Sweep, __version__
 from .._files import atomic_write
 from ..episode import Episode
 from ..errors import DeviceError, InvalidTypeError, InvalidValueError, MissingExtraError, MotionError, PlastrError
@@ -424,6 +424,15 @@ class Trowelling:
             self.view.wall(i + 1, measured, b.sim.target_height, self.clock)
             self.view.metrics(i + 1, StateMetrics.of(m).as_dict(), self.clock)
 
+    def _work_area(self) -> Tuple[Simulator, material.Need]:
+        """The belief's simulator on the wall as last measured, and its work area's
+        plaster against the target (what a top-up and the bucket are decided on)."""
+        assert self.belief is not None
+        seen = self.belief.sim.copy()
+        seen.observe(self.belief.measured)
+        (need,) = material.needs(seen, {WORK_AREA: seen.work_cells})
+        return seen, need
+
     def _recover(self) -> None:
         """With ``recover``: where the work area, as last measured, holds its loss
         allowance over what its low cells lack without the blade's load (what the loop
@@ -442,9 +451,7 @@ class Trowelling:
         load = b.sim.ledger().buffer
         if load < material.MIN_RECOVERY:
             return
-        seen = b.sim.copy()
-        seen.observe(b.measured)
-        (need,) = material.needs(seen, {WORK_AREA: seen.work_cells})
+        _, need = self._work_area()
         if need.spare < need.allowance:
             return
         got = self.operator.empty_blade(load)
@@ -466,9 +473,8 @@ class Trowelling:
         if self.top_ups and self.top_ups[-1]["after"] == len(self.actions):
             return False
         assert self.belief is not None
-        seen = self.belief.sim.copy()
-        seen.observe(self.belief.measured)
-        rows = material.needs(seen, {WORK_AREA: seen.work_cells})
+        seen, need = self._work_area()
+        rows = [need]
         ask = material.asked(rows)
         if not ask:
             return False
