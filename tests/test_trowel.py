@@ -494,3 +494,35 @@ def test_the_run_pauses_for_the_blade_to_be_emptied_where_the_area_holds_more_th
     left = json.loads((tmp_path / "run2" / STATE_FILE).read_text())["emptied"]
     assert len(left) == 1 and left[0]["recovered_cm3"] == 0 and left[0]["load_cm3"] > 0
     assert "empty_blade" not in [e[0] for e in w2.log]
+
+
+def test_ctrl_c_at_the_bucket_stops_the_arm_and_the_run_resumes_without_a_sweep_repeated(tmp_path):
+    from plastr.real import material
+
+    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    cell = Cell.simulated(SCENE, w.camera_pose, nu=6e-4)  # more plaster than the area needs, as above
+    arm, cam = open_devices("sim", "world", cell, world=w)
+
+    def interrupted(q):
+        raise KeyboardInterrupt
+
+    person = material.ManualOperator(ask=interrupted, tell=lambda s: None)
+    out = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        trowel(cell, arm, cam, out, planner="strips", actions=2, seed=1, world=w, say=lambda s: None,
+               pictures=False, recover=True, operator=person)  # fmt: skip
+    # the arm was stopped, and nothing moved after the sensing posture it waited at
+    calls = [n for n, _ in arm.c.calls]
+    assert arm.halted and set(_after(calls, len(calls) - calls[::-1].index("moveJ"))) <= {"stopL", "stopScript"}
+    state = json.loads((out / STATE_FILE).read_text())
+    assert state["status"] == "faulted" and state["emptied"] == [] and "empty_blade" not in [e[0] for e in w.log]
+    done = len(state["actions"])
+    sweeps = sum(e[0] == "sweep" for e in w.log)
+    # resumed (the simulated world's operator, should the blade be emptied): no sweep repeated, none lost
+    arm2, cam2 = open_devices("sim", "world", cell, world=w)
+    ep = resume(out, arm2, cam2, world=w, say=lambda s: None)
+    state = json.loads((out / STATE_FILE).read_text())
+    assert state["status"] == "finished" and ep.actions_used == 2
+    assert sum(e[0] == "sweep" for e in w.log) == sweeps + 2 - done
+    # the world's blade emptied as often as the run says it was
+    assert [e[0] for e in w.log].count("empty_blade") == sum(e["recovered_cm3"] > 0 for e in state["emptied"])
