@@ -20,6 +20,7 @@ Pictures use matplotlib's Agg canvas directly: no pyplot, no global backend chan
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 from pathlib import Path
@@ -41,6 +42,9 @@ __all__ = [
     "progress_figure",
     "wall_figure",
     "needs_figure",
+    "low_cells",
+    "LOW_COLOUR",
+    "NEEDS_PICTURE_PX",
     "write_all",
     "RESULTS",
     "TABLE",
@@ -340,16 +344,19 @@ def wall_figure(
     (matplotlib's figures take half a second). A whole wall's picture adds ``areas``
     (label, rectangle): the stations' work areas, outlined and labelled, and ``path``:
     the base's path, in the map frame; ``scale`` is pixels a cell (below 1 for a
-    large wall)."""
+    large wall). The title and the areas' labels are in type sized to the picture's
+    height (2.2 % and 3 %), so they read when it is viewed whole."""
     from matplotlib import colormaps
     from PIL import Image, ImageDraw
 
-    pad = 24
     error = np.flipud((emap.data - target_height) * 1e3)  # rows up the wall, as the figures
     rgba = colormaps["RdBu_r"]((error + ERROR_RANGE_MM) / (2 * ERROR_RANGE_MM), bytes=True)
     wall = Image.fromarray(rgba[:, :, :3]).resize(
         (max(1, round(emap.shape[1] * scale)), max(1, round(emap.shape[0] * scale))), Image.Resampling.NEAREST
     )
+    # type that reads when the picture is viewed whole
+    title_font, label_font = _font(_type_size(wall.height, 0.022, 11)), _font(_type_size(wall.height, 0.03, 11))
+    pad = title_font.size + 10
     image = Image.new("RGB", (wall.width, wall.height + pad), "white")
     image.paste(wall, (0, pad))
     draw = ImageDraw.Draw(image)
@@ -358,9 +365,13 @@ def wall_figure(
     def px(x: float, y: float) -> Any:
         return ((x - ox) / emap.resolution * scale, pad + wall.height - (y - oy) / emap.resolution * scale)
 
-    for label, (a0, b0, a1, b1) in areas:
+    for _, (a0, b0, a1, b1) in areas:
         draw.rectangle([px(a0, b1), px(a1, b0)], outline=(60, 60, 60), width=1)
-        draw.text((px(a0, b1)[0] + 3, px(a0, b1)[1] + 2), label, fill="black")
+    for label, (a0, _, _, b1) in areas:  # over every outline
+        x, y = px(a0, b1)[0] + 3, px(a0, b1)[1] + 3
+        box = draw.textbbox((x, y), label, font=label_font)
+        draw.rectangle([box[0] - 3, box[1] - 3, box[2] + 3, box[3] + 3], fill="white", outline=(60, 60, 60))
+        draw.text((x, y), label, fill="black", font=label_font)
     if len(path) > 1:
         draw.line([px(*p) for p in path], fill=(0, 150, 0), width=2)
     x0, y0, x1, y1 = work_area
@@ -372,21 +383,199 @@ def wall_figure(
         draw.ellipse([b[0] - 3, b[1] - 3, b[0] + 3, b[1] + 3], fill="magenta" if recent else (110, 110, 110))
         if recent:
             draw.text(a, str(i + 1), fill="magenta")
-    draw.text((4, 4), f"{title}   (blue: below the target, red: above; ±{ERROR_RANGE_MM:g} mm)", fill="black")
+    draw.text(
+        (5, 5), f"{title}   (blue: below the target, red: above; ±{ERROR_RANGE_MM:g} mm)", fill="black", font=title_font
+    )
     buf = io.BytesIO()
     image.save(buf, format="PNG")
     return buf.getvalue()
 
 
-def needs_figure(sim: Any, needs: Sequence[Any], title: str = "plaster to add") -> bytes:
-    """The wall against its target (:func:`wall_figure`'s colours) with each region of
+#: The operator's pictures (:func:`needs_figure`): the colour of the cells to add
+#: plaster to, and the longest side a picture of a whole wall is drawn at, px.
+LOW_COLOUR = (255, 120, 0)
+NEEDS_PICTURE_PX = 1200
+
+
+@functools.lru_cache(maxsize=16)
+def _font(size: int) -> Any:
+    """A bold sans of ``size`` px (matplotlib's DejaVu, which it always ships; else
+    pillow's own)."""
+    from PIL import ImageFont
+
+    try:
+        import matplotlib
+
+        return ImageFont.truetype(str(Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans-Bold.ttf"), size)
+    except OSError:
+        return ImageFont.load_default(size)
+
+
+def _type_size(height: int, share: float, least: int = 12) -> int:
+    """Type ``share`` of a picture ``height`` px tall, at least ``least`` px: what reads
+    when the picture is viewed whole."""
+    return max(least, round(share * height))
+
+
+def _pixels(cells: npt.NDArray[Any], scale: float) -> npt.NDArray[Any]:
+    """A map-shaped array (rows up the wall) as the picture's pixels, rows down, each
+    pixel its cell's value (nearest, ``scale`` pixels a cell)."""
+    h, w = cells.shape[:2]
+    rows = np.minimum(((np.arange(max(1, round(h * scale))) + 0.5) / scale).astype(int), h - 1)
+    cols = np.minimum(((np.arange(max(1, round(w * scale))) + 0.5) / scale).astype(int), w - 1)
+    return np.flipud(cells)[rows][:, cols]
+
+
+def _edge(mask: npt.NDArray[np.bool_], width: int) -> npt.NDArray[np.bool_]:
+    """The pixels of ``mask`` within ``width`` px of its outside (the picture's border
+    counts as outside): its outline, drawn inward so neighbours' outlines do not cross."""
+    inner = mask.copy()
+    for _ in range(max(1, width)):
+        shrunk = inner.copy()
+        shrunk[1:, :] &= inner[:-1, :]
+        shrunk[:-1, :] &= inner[1:, :]
+        shrunk[:, 1:] &= inner[:, :-1]
+        shrunk[:, :-1] &= inner[:, 1:]
+        shrunk[0, :] = shrunk[-1, :] = False
+        shrunk[:, 0] = shrunk[:, -1] = False
+        inner = shrunk
+    return mask & ~inner
+
+
+def _error_rgb(emap: ElevationMap, target_height: float) -> npt.NDArray[np.uint8]:
+    """The map minus the target in the figures' colours (±``ERROR_RANGE_MM``), rows up."""
+    from matplotlib import colormaps
+
+    error = (emap.data - target_height) * 1e3
+    return colormaps["RdBu_r"]((error + ERROR_RANGE_MM) / (2 * ERROR_RANGE_MM), bytes=True)[:, :, :3]
+
+
+def low_cells(emap: ElevationMap, target_height: float, need: Any) -> npt.NDArray[np.bool_]:
+    """The cells of ``need``'s region (a :class:`plastr.real.material.Need`) that fail
+    low on ``emap``: more than the completed tolerance below ``target_height``. Where
+    the operator's plaster goes, and what :func:`needs_figure` marks."""
+    from .._core import COMPLETED_TOLERANCE
+
+    return np.asarray(need.mask, dtype=bool) & (emap.data < target_height - COMPLETED_TOLERANCE)
+
+
+def needs_figure(sim: Any, needs: Sequence[Any], title: str = "plaster to add", scale: Optional[float] = None) -> bytes:
+    """The operator's picture, a PNG: where to add plaster and how much. Over the wall
+    against its target, muted (:func:`wall_figure`'s colours, paled), each region of
     ``needs`` (:class:`plastr.real.material.Need`) that lacks at least
-    :data:`plastr.real.material.MIN_TOP_UP` outlined and labelled with what to add there,
-    cm³: a PNG for the operator."""
+    :data:`plastr.real.material.MIN_TOP_UP` has its cells that fail low
+    (:func:`low_cells`) hatched in :data:`LOW_COLOUR`, its cells outlined (the
+    region's own outline, not its bounding box) and one label, "station 1" over "add
+    790 cm³", white-boxed at the centre of its low cells in type 3.2 % of the
+    picture's height (moved off another label, it points at that centre); the other
+    regions are outlined thin and grey. The title says what is asked in all.
+    ``scale``: pixels a cell (default: 2, or less so that the longer side is
+    :data:`NEEDS_PICTURE_PX`); the PNG is drawn in a palette of 64 colours."""
+    from PIL import Image, ImageDraw
+
     from ..real.material import asked
 
-    areas = [(f"{n.name}: add {n.missing * 1e6:.0f} cm3", n.rect) for n in asked(needs)]
-    return wall_figure(sim.elevation_map(), sim.target_height, sim.work_area, [], title, areas)
+    emap, target = sim.elevation_map(), sim.target_height
+    if scale is None:
+        scale = min(2.0, NEEDS_PICTURE_PX / max(emap.shape))
+    muted = (0.35 * _error_rgb(emap, target) + 0.65 * 235.0).astype(np.uint8)
+    wall = _pixels(muted, scale).copy()
+    height, width = wall.shape[:2]
+    ask = asked(needs)
+    asked_ids = {id(n) for n in ask}
+    line = max(2, round(max(height, width) / 400))
+    hatch = max(3, line * 2)
+    yy, xx = np.indices((height, width))
+    stripes = ((yy + xx) // hatch) % 2 == 0
+    for n in needs:
+        if id(n) not in asked_ids:
+            wall[_edge(_pixels(np.asarray(n.mask, dtype=bool), scale), 1)] = (150, 150, 150)
+    marks = []
+    for n in ask:
+        low = _pixels(low_cells(emap, target, n), scale)
+        region = _pixels(np.asarray(n.mask, dtype=bool), scale)
+        wall[low & ~stripes] = (0.5 * wall[low & ~stripes] + 0.5 * np.array(LOW_COLOUR)).astype(np.uint8)
+        wall[low & stripes] = LOW_COLOUR
+        wall[_edge(region, line)] = (25, 25, 25)
+        at = low if low.any() else region
+        ys, xs = np.nonzero(at)
+        marks.append((f"{n.name}\nadd {n.missing * 1e6:.0f} cm³", float(xs.mean()), float(ys.mean())))
+
+    head_font, key_font = _font(_type_size(height, 0.03, 14)), _font(_type_size(height, 0.02, 11))
+    gap = max(4, round(height * 0.008))
+    head = gap + head_font.size + gap + key_font.size + gap
+    image = Image.new("RGB", (width, height + head), "white")
+    image.paste(Image.fromarray(wall), (0, head))
+    draw = ImageDraw.Draw(image)
+    total = sum(n.missing for n in ask) * 1e6
+    says = f"{total:.0f} cm³ in all, in {len(ask)} region{'s' * (len(ask) != 1)}" if ask else "nothing to add"
+    draw.text((gap, gap), f"{title} — {says}", fill="black", font=head_font)
+    key_y = gap + head_font.size + gap
+    swatch = key_font.size
+    draw.rectangle([gap, key_y, gap + swatch, key_y + swatch], fill=LOW_COLOUR, outline=(25, 25, 25))
+    draw.text(
+        (gap + swatch + gap, key_y),
+        f"add plaster here: more than {_tolerance_mm():g} mm below the target. "
+        f"Wall: blue below, red above (±{ERROR_RANGE_MM:g} mm)",
+        fill="black",
+        font=key_font,
+    )
+    label_font = _font(_type_size(height, 0.032, 15))
+    placed: List[Tuple[float, float, float, float]] = []
+    for text, cx, cy in marks:
+        box = _label_box(draw, text, label_font, cx, head + cy, (width, height + head), head, placed)
+        if not (box[0] <= cx <= box[2] and box[1] <= head + cy <= box[3]):  # moved off its cells: point at them
+            near = (min(max(cx, box[0]), box[2]), min(max(head + cy, box[1]), box[3]))
+            draw.line([near, (cx, head + cy)], fill=(25, 25, 25), width=line)
+            r = 2 * line
+            draw.ellipse([cx - r, head + cy - r, cx + r, head + cy + r], fill=(25, 25, 25))
+        draw.rectangle(box, fill="white", outline=(25, 25, 25), width=line)
+        pad = label_font.size * 0.3
+        draw.multiline_text(
+            ((box[0] + box[2]) / 2, box[1] + pad), text, fill="black", font=label_font, anchor="ma", align="center"
+        )
+        placed.append(box)
+    buf = io.BytesIO()
+    # a palette of 64 colours: the hatching over a noisy map makes a full-colour PNG 4 times the size
+    image.quantize(64, method=Image.Quantize.FASTOCTREE).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def _tolerance_mm() -> float:
+    from .._core import COMPLETED_TOLERANCE
+
+    return round(COMPLETED_TOLERANCE * 1e3, 3)
+
+
+def _label_box(
+    draw: Any,
+    text: str,
+    font: Any,
+    cx: float,
+    cy: float,
+    size: Tuple[int, int],
+    top: float,
+    placed: Sequence[Tuple[float, float, float, float]],
+) -> Tuple[float, float, float, float]:
+    """A label's white box centred on (``cx``, ``cy``), kept inside the picture (below
+    ``top``) and moved down, then up, off the boxes already ``placed``."""
+    x0, y0, x1, y1 = draw.multiline_textbbox((0, 0), text, font=font, align="center")
+    pad = font.size * 0.3
+    w, h = x1 + 2 * pad, y1 + 2 * pad
+    left = min(max(0.0, cx - w / 2), size[0] - w)
+
+    def at(y: float) -> Tuple[float, float, float, float]:
+        y = min(max(top, y), size[1] - h)
+        return (left, y, left + w, y + h)
+
+    def free(b: Tuple[float, float, float, float]) -> bool:
+        return all(b[2] <= p[0] or p[2] <= b[0] or b[3] <= p[1] or p[3] <= b[1] for p in placed)
+
+    for k in range(0, 40):
+        for y in (cy - h / 2 + k * h * 0.5, cy - h / 2 - k * h * 0.5):
+            if free(at(y)):
+                return at(y)
+    return at(cy - h / 2)
 
 
 def _rectangle(x0: float, y0: float, x1: float, y1: float) -> Any:

@@ -825,17 +825,67 @@ def table(runs: Sequence[WallRun]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _summary(scene: Scene, plan: StationPlan, runs: Sequence[WallRun]) -> List[str]:
+    """A wall report's opening (markdown): what was done (the planners, the stations,
+    the operator's pauses) and how well, a line per run: the share of the reachable
+    cells completed (against the wall's before) and their RMSE, the actions and the
+    distance, the time model's minutes per m², the plaster added and recovered."""
+    from .._core import COMPLETED_TOLERANCE
+
+    if not runs:
+        return [f"No planner ran; the plan has {len(plan.stations)} stations.\n"]
+    names = [r.planner for r in runs]
+    who = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+    sim = Simulator(scene)
+    reach = regions(sim, plan)["reachable"]
+    was = f" ({sim.metrics_in(reach).completed_area:.1%} before)" if reach.any() else ""
+    paused = " with the operator's top-ups" if any(r.top_ups for r in runs) else ""
+    lines = [
+        f"{who}{' each' * (len(runs) > 1)} trowelled the wall at {len(plan.stations)} stations{paused} "
+        f"(base path {plan.path_length:.2f} m). "
+        f"Completed: the share of the {runs[0].regions['reachable'].area:.2f} m² the stations reach that is within "
+        f"{COMPLETED_TOLERANCE * 1e3:g} mm of the target{was}.\n"
+    ]
+    for r in runs:
+        m = r.regions["reachable"].metrics
+        done = f"{m.completed_area:.1%} completed, RMSE {m.rmse * 1e3:.2f} mm" if m is not None else "nothing reached"
+        plaster = ""
+        if r.ledger.added > 0:
+            plaster += f"; the operator added {r.ledger.added * 1e6:.0f} cm³"
+        if r.ledger.recovered > 0:
+            plaster += f"; {r.ledger.recovered * 1e6:.0f} cm³ recovered in the bucket"
+        lines.append(
+            f"- **{r.planner}**: {done}; {r.actions} actions of {r.budget}, {r.distance:.1f} m trowelled, "
+            f"{r.minutes_per_m2:.2f} min/m²{plaster}."
+        )
+    lines[-1] += "\n"
+    return lines
+
+
+def _counted(plan: StationPlan) -> List[str]:
+    """The reasoning behind the plan's station count (markdown), for after the results."""
+    how = plan.fewest_how.rstrip()
+    how += "" if how.endswith(".") else "."  # a plan of before says it in one clause
+    return [
+        "## How the stations were counted\n",
+        f"The plan has {len(plan.stations)} stations, with a {plan.overlap:g} m seam band between neighbours. "
+        f"No fewer than {plan.fewest} can cover the wall: {how} "
+        f"Cells no station reaches: {plan.unreachable_area:.3f} m².\n",
+    ]
+
+
 def write_report(
     out: Path, scene: Scene, plan: StationPlan, runs: Sequence[WallRun], pictures: bool = True, title: str = "wall"
 ) -> List[str]:
     """Writes a wall's report into ``out``: ``stations.json`` (the plan),
-    ``wall-<planner>.json`` (each run), ``report.md`` (the table, the plan's counts and
-    the time model, and each pause for the operator's plaster: what each station lacked
-    and got), and with ``pictures`` ``stations.png`` (the plan on the wall as
-    it was), ``before.png``, ``after-<planner>.png``, ``top-up-<planner>-<when>.png``
-    (where to add how much, at each pause that asked) and ``<planner>/station-NN.png``
-    (the wall after each station visit, that station's sweeps drawn), and where
-    ``rosbags`` is installed ``bag-<planner>/`` (a ROS 2 bag: :func:`wall_events`).
+    ``wall-<planner>.json`` (each run), ``report.md`` (first what was done and how well,
+    a line per run; then the table, how the stations were counted, the time model, and
+    each pause for the operator's plaster: what each station got), and with
+    ``pictures`` ``stations.png`` (the plan on the wall as it was), ``before.png``,
+    ``after-<planner>.png``, ``top-up-<planner>-<when>.png`` (where to add how much, at
+    each pause that asked) and ``<planner>/station-NN.png`` (the wall after each
+    station visit, that station's sweeps drawn), and where ``rosbags`` is installed
+    ``bag-<planner>/`` (a ROS 2 bag: :func:`wall_events`).
     Returns the names written."""
     from ..experiments.report import wall_figure
 
@@ -851,14 +901,11 @@ def write_report(
     for r in runs:
         put(f"wall-{_safe(r.planner)}.json", (json.dumps(r.to_json()) + "\n").encode())
     tm = runs[0].time_model if runs else TimeModel()
-    text = [
-        f"# {title}\n",
-        f"{len(plan.stations)} stations (the fewest that cover the wall: {plan.fewest}, {plan.fewest_how}); "
-        f"base path {plan.path_length:.2f} m; cells no station reaches: {plan.unreachable_area:.3f} m².\n",
-        table(runs),
+    text = [f"# {title}\n", *_summary(scene, plan, runs), table(runs), *_counted(plan)]
+    text.append(
         f"Budget: {ACTIONS_PER_M2:.2f} actions per m² of station area (the paper's 20 per 0.6 m²). "
-        f"Time model (s, m/s): {json.dumps(tm.to_json())}; base: {json.dumps(plan.base.to_json())}.\n",
-    ]
+        f"Time model (s, m/s): {json.dumps(tm.to_json())}; base: {json.dumps(plan.base.to_json())}.\n"
+    )
     for r in runs:
         for pause in r.top_ups:
             got = pause["added_cm3"]

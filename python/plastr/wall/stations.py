@@ -886,10 +886,10 @@ def plan_stations(
     fewest, with_overlap = packing[fewest_rect], min(banded.values())
     fw, fh = fewest_rect[2] - fewest_rect[0], fewest_rect[3] - fewest_rect[1]
     how = (
-        f"packing bound, least over the reach's {len(alone)} rectangles that reach the whole {lx:.3f} x {ly:.3f} m "
-        f"part: for the {fw:.3f} x {fh:.3f} m one, points spaced just over its width and height apart, "
-        f"ceil(W/w)*ceil(H/h) = {fewest} of them, no translate covers two, and that many cover it "
-        f"({with_overlap} with the {overlap:g} m band: ceil((W-o)/(w-o)) per axis)"
+        f"the packing bound. {len(alone)} of the reach's rectangles reach the whole {lx:.3f} x {ly:.3f} m part; "
+        f"the {fw:.3f} x {fh:.3f} m one needs the fewest. Points spaced just over its width and height apart, "
+        f"ceil(W/w)*ceil(H/h) = {fewest} of them, need one translate each, and {fewest} translates cover the part. "
+        f"With the {overlap:g} m seam band the best single rectangle needs {with_overlap} (ceil((W-o)/(w-o)) per axis)."
     )
     return StationPlan(
         wall=wall_r,
