@@ -119,6 +119,27 @@ def test_the_blade_empties_into_the_bucket(scene):
     assert sim.ledger().buffer == 0 and sim.empty_blade() == 0
 
 
+def test_the_blade_is_due_for_the_bucket_only_with_a_load_worth_it_where_the_area_can_spare_it(scene):
+    """The one rule the robot loop and the wall's simulation share (Simulator.empties_blade)."""
+    x0, y0, x1, y1 = scene.work_area
+    rows = {}
+    for nu in (6e-4, 1e-5):  # a target far below the plaster's mean, and one just under it
+        sim = plastr.Simulator(plastr.Scene(scene.elevation_map, scene.work_area, scene.trowel, nu))
+        assert not sim.empties_blade(sim.work_cells), "an empty blade is not worth a trip"
+        sim.sweep((x0 + 0.05, (y0 + y1) / 2), (x1 - 0.05, (y0 + y1) / 2))
+        assert sim.ledger().buffer >= material.MIN_RECOVERY
+        (need,) = material.needs(sim, {"area": sim.work_cells})
+        rows[nu] = (sim.empties_blade(sim.work_cells), need)
+    (due, rich), (kept, poor) = rows[6e-4], rows[1e-5]
+    assert due and rich.spare >= rich.allowance, "spare beyond the allowance without the load: emptied"
+    assert not kept and poor.spare < poor.allowance, "an area that needs what it holds keeps the load"
+    assert material.allowance(plastr.scenarios.FAMILY_AREA) == pytest.approx(plastr._core.DEFAULT_NU, rel=1e-12)
+    with pytest.raises(ValueError, match="mask"):
+        sim.empties_blade(np.ones((2, 2), bool))
+    with pytest.raises(ValueError, match="area"):
+        material.allowance(-1.0)
+
+
 def test_the_world_tops_up_and_empties_as_its_operator_would(scene):
     w = plastr.World(scene, seed=3)
     sim = plastr.Simulator(scene)

@@ -12,6 +12,8 @@ __all__ = [
     "BUILTIN_COUNT",
     "COMPLETED_TOLERANCE",
     "TOP_UP_SPREAD",
+    "LOSS_ALLOWANCE",
+    "MIN_RECOVERY",
     "DEFAULT_NU",
     "FAMILY_AREA",
     "ElevationMap",
@@ -32,6 +34,7 @@ __all__ = [
     "World",
     "Loop",
     "field_tables",
+    "loss_allowance",
     "Fusion",
     "depth_to_points",
     "depth_to_elevation",
@@ -73,6 +76,8 @@ PLANNER_NAMES: list[str]
 ELITE_MECHANISMS: list[str]
 COMPLETED_TOLERANCE: float
 TOP_UP_SPREAD: float
+LOSS_ALLOWANCE: float
+MIN_RECOVERY: float
 MAX_SWEEP_LENGTH: float
 DEFAULT_NU: float
 FAMILY_AREA: float
@@ -296,6 +301,7 @@ class Simulator:
     def volume_in(self, mask: npt.ArrayLike) -> float: ...
     def balance_in(self, mask: npt.ArrayLike, tolerance: float = ...) -> Tuple[float, float]: ...
     def top_up(self, mask: npt.ArrayLike, volume: float, spread: float = ..., seed: int = ...) -> float: ...
+    def empties_blade(self, mask: npt.ArrayLike) -> bool: ...
     def empty_blade(self) -> float: ...
     def ledger(self) -> Ledger: ...
     def copy(self) -> Simulator: ...
@@ -319,6 +325,7 @@ def family_scenario(
 ) -> Tuple[ElevationMap, _Area]: ...
 def paper_family() -> Dict[str, Tuple[float, float]]: ...
 def field_tables() -> Dict[str, list[Dict[str, Any]]]: ...
+def loss_allowance(area: float) -> float: ...
 
 @final
 class Sweep:

@@ -21,6 +21,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     fields::add_class::<sim::PyModel>(m)?;
     fields::add_class::<real::closed_loop::PyLoop>(m)?;
     m.add_function(wrap_pyfunction!(field_tables, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::loss_allowance, m)?)?;
     m.add_class::<sim::PySimulator>()?;
     m.add_class::<sim::PySweepResult>()?;
     m.add_class::<sim::PyMetrics>()?;
@@ -67,6 +68,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ELITE_MECHANISMS", crate::plan::Mechanisms::NAMES.to_vec())?;
     m.add("COMPLETED_TOLERANCE", crate::COMPLETED_TOLERANCE)?;
     m.add("TOP_UP_SPREAD", crate::sim::TOP_UP_SPREAD)?;
+    m.add("LOSS_ALLOWANCE", crate::sim::LOSS_ALLOWANCE)?;
+    m.add("MIN_RECOVERY", crate::sim::MIN_RECOVERY)?;
     m.add("MAX_SWEEP_LENGTH", crate::MAX_SWEEP_LENGTH)?;
     m.add("DEFAULT_NU", crate::DEFAULT_NU)?;
     m.add("FAMILY_AREA", crate::scenario::FAMILY_AREA)?;

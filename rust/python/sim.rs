@@ -691,6 +691,16 @@ impl PySimulator {
             .top_up(&flat, volume, spread, &mut crate::rng::Rng::new(seed))?)
     }
 
+    /// Whether the blade is due for the bucket, the one rule the robot loop and the
+    /// wall's simulation share: it holds ``MIN_RECOVERY`` or more, and the cells where
+    /// ``mask`` (a bool array of the map's shape) is set hold their loss allowance
+    /// (``LOSS_ALLOWANCE`` × their area) over what their low cells lack without it.
+    fn empties_blade(&self, mask: &Bound<'_, PyAny>) -> PyResult<bool> {
+        let g = self.inner.map().geometry();
+        let flat = convert::bool_grid_of(mask, "mask", g.rows, g.cols)?;
+        Ok(self.inner.empties_blade(&flat)?)
+    }
+
     /// Empties the blade into the bucket: its load, m³, which leaves the ledger
     /// (recovered for reuse, not lost).
     fn empty_blade(&mut self) -> f64 {
@@ -726,4 +736,11 @@ impl PySimulator {
             fmt4(self.inner.work_area().bounds)
         )
     }
+}
+
+/// What trowelling ``area`` m² of wall may lose, m³: ``LOSS_ALLOWANCE`` × the area (a
+/// region's share of eq. 3's ν, which its target plane sets aside).
+#[pyfunction]
+pub fn loss_allowance(area: f64) -> PyResult<f64> {
+    Ok(crate::sim::loss_allowance(area)?)
 }

@@ -6,7 +6,31 @@
 
 use crate::error::{count_within, finite, within, Error, Result};
 use crate::rng::Rng;
+use crate::scenario::FAMILY_AREA;
 use crate::sim::grid::{ElevationMap, MAX_ELEVATION};
+use crate::sim::scene::DEFAULT_NU;
+
+/// What trowelling may lose, m³ per m² of wall: eq. 3's ν over the paper's work area
+/// (the default ν, 100 cm³, over 0.6 m²), which its target plane sets aside.
+pub const LOSS_ALLOWANCE: f64 = DEFAULT_NU / FAMILY_AREA;
+
+/// The least load worth a trip to the bucket, m³ (10 cm³: a few seconds of the arm's
+/// time against plaster a sweep could still place).
+pub const MIN_RECOVERY: f64 = 10e-6;
+
+/// What trowelling `area` m² of wall may lose, m³ ([`LOSS_ALLOWANCE`] × the area).
+pub fn loss_allowance(area: f64) -> Result<f64> {
+    Ok(LOSS_ALLOWANCE * within("area", finite("area", area)?, 0.0, f64::MAX)?)
+}
+
+/// The one rule for emptying the blade into the bucket, on the robot and in the wall's
+/// simulation alike: the blade holds `load` ≥ [`MIN_RECOVERY`], and the region whose
+/// [`Balance`] is `balance` (against the plane) still holds its loss allowance over what
+/// its low cells lack without the load (`spare ≥ allowance`). Below that, the load is
+/// plaster the region may yet need.
+pub fn empties_blade(load: f64, balance: Balance, allowance: f64) -> bool {
+    load >= MIN_RECOVERY && balance.spare() >= allowance
+}
 
 /// How far an operator's top-up lands from the share asked of each cell, as a fraction
 /// of it (each cell's share × max(0, 1 + spread·N(0, 1)), then scaled so the volume is
@@ -160,6 +184,26 @@ mod tests {
         assert!((t.below - 8e-3 * 1e-4).abs() < 1e-15 && (t.above - 8e-3 * 1e-4).abs() < 1e-15);
         assert!(balance(&m, &[true; 3], 0.0, 0.0).is_err(), "a mask of the wrong size");
         assert!(balance(&m, &all, 0.0, -1e-3).is_err(), "a negative band");
+    }
+
+    #[test]
+    fn the_blade_is_emptied_only_with_a_load_worth_it_where_the_region_can_spare_it() {
+        let b = Balance {
+            below: 1e-6,
+            above: 31e-6,
+        };
+        // spare 30 cm³ against an allowance of 20: a 10 cm³ load goes, a smaller one not
+        assert!(empties_blade(MIN_RECOVERY, b, 20e-6));
+        assert!(!empties_blade(MIN_RECOVERY * 0.999, b, 20e-6));
+        // a region that needs what it holds keeps the load, at the edge it is emptied
+        assert!(!empties_blade(1.0, b, 30.001e-6));
+        assert!(empties_blade(1.0, b, b.spare()));
+        assert!(!empties_blade(f64::NAN, b, 0.0), "no load that is not a number");
+        // the paper's work area: its 0.6 m² may lose the default ν
+        assert!((loss_allowance(FAMILY_AREA).unwrap() - DEFAULT_NU).abs() < 1e-18);
+        for bad in [-1.0, f64::NAN, f64::INFINITY] {
+            assert!(loss_allowance(bad).is_err(), "{bad}");
+        }
     }
 
     #[test]

@@ -33,7 +33,7 @@ pub(crate) fn proptest_corpus() -> Option<Box<dyn proptest::test_runner::Failure
 }
 
 pub use grid::{CellRect, ElevationMap, Geometry, WorkArea};
-pub use material::{Balance, TOP_UP_SPREAD};
+pub use material::{loss_allowance, Balance, LOSS_ALLOWANCE, MIN_RECOVERY, TOP_UP_SPREAD};
 pub use metrics::{Metrics, COMPLETED_TOLERANCE};
 pub use model::Model;
 pub use observer::CellObserver;

@@ -484,6 +484,16 @@ impl Simulator {
         Ok(added.iter().map(|&(_, h)| h).sum::<f64>() * self.map.geometry().cell_area())
     }
 
+    /// Whether the blade is due for the bucket ([`material::empties_blade`]): it holds
+    /// [`material::MIN_RECOVERY`] or more, and the cells of `mask` (row-major over the
+    /// map) hold their loss allowance over what their low cells lack without it.
+    pub fn empties_blade(&self, mask: &[bool]) -> Result<bool> {
+        let balance = self.balance_in(mask, 0.0)?;
+        let cells = mask.iter().filter(|&&m| m).count();
+        let allowance = material::loss_allowance(cells as f64 * self.map.geometry().cell_area())?;
+        Ok(material::empties_blade(self.buffer.iter().sum(), balance, allowance))
+    }
+
     /// Empties the blade into the bucket: its load, m³, leaves the ledger (recovered,
     /// not lost: the plaster is reused).
     pub fn empty_blade(&mut self) -> f64 {

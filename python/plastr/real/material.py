@@ -31,7 +31,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Protocol, Seque
 import numpy as np
 import numpy.typing as npt
 
-from .._core import COMPLETED_TOLERANCE, DEFAULT_NU, FAMILY_AREA, Simulator
+from .._core import COMPLETED_TOLERANCE, LOSS_ALLOWANCE, MIN_RECOVERY, Simulator, loss_allowance
 from ..errors import DeviceError, InvalidTypeError, InvalidValueError
 
 __all__ = [
@@ -52,22 +52,19 @@ __all__ = [
 Mask = npt.NDArray[np.bool_]
 Rect = Tuple[float, float, float, float]
 
-#: What trowelling may lose, m³ per m² of wall: eq. 3's ν over the paper's work area
-#: (the default ν, 100 cm³, over 0.6 m²), which its target plane sets aside.
-LOSS_ALLOWANCE = DEFAULT_NU / FAMILY_AREA
+# LOSS_ALLOWANCE (m³ per m² of wall: eq. 3's ν over the paper's work area, the default
+# 100 cm³ over 0.6 m²) and MIN_RECOVERY (the least load worth a trip to the bucket,
+# 10 cm³) are the core's, as is the rule that empties the blade (Simulator.empties_blade).
 
 
 def allowance(area: float) -> float:
-    """What trowelling ``area`` m² of wall may lose, m³ (:data:`LOSS_ALLOWANCE`)."""
-    return LOSS_ALLOWANCE * area
+    """What trowelling ``area`` m² of wall may lose, m³ (:data:`LOSS_ALLOWANCE` × the area)."""
+    return loss_allowance(area)
 
 
 #: The least top-up asked of an operator, m³: about a handful, the least one lays
 #: with a trowel from a hawk (50 cm³; on a 0.9 m² station, 0.06 mm).
 MIN_TOP_UP = 50e-6
-#: The least load worth a trip to the bucket, m³ (10 cm³: a few seconds of the arm's
-#: time against plaster a sweep could still place).
-MIN_RECOVERY = 10e-6
 
 
 @dataclass(frozen=True)

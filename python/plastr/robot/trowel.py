@@ -434,9 +434,10 @@ class Trowelling:
         return seen, need
 
     def _recover(self) -> None:
-        """With ``recover``: where the work area, as last measured, holds its loss
-        allowance over what its low cells lack without the blade's load (what the loop
-        believes the blade holds, at least :data:`plastr.real.material.MIN_RECOVERY`),
+        """With ``recover``: where the core's rule (``Simulator.empties_blade``) says
+        the blade is due for the bucket, on the work area as last measured and the load
+        the loop believes the blade holds (at least :data:`plastr.real.material.MIN_RECOVERY`,
+        with the area's loss allowance held over what its low cells lack without it),
         the run pauses at the sensing posture for the operator to scrape the blade into
         the bucket: recovered, not lost (as :func:`plastr.wall.by_station.trowel_wall`
         does it in simulation). The arm has no motion to a bucket: it waits, still,
@@ -448,12 +449,10 @@ class Trowelling:
             return
         assert self.belief is not None
         b = self.belief
+        seen, _ = self._work_area()
+        if not seen.empties_blade(seen.work_cells):  # the core's rule, the wall simulation's too
+            return
         load = b.sim.ledger().buffer
-        if load < material.MIN_RECOVERY:
-            return
-        _, need = self._work_area()
-        if need.spare < need.allowance:
-            return
         got = self.operator.empty_blade(load)
         self.emptied.append({"after": len(self.actions), "load_cm3": load * 1e6, "recovered_cm3": got * 1e6})
         self._save()

@@ -441,17 +441,16 @@ class _Truth:
         actions: int,
         registration: Registration,
         seed: int,
-        region: Optional[Tuple[npt.NDArray[np.bool_], float]] = None,
+        region: Optional[npt.NDArray[np.bool_]] = None,
     ) -> Tuple[List[Any], float, Metrics, bool, float]:
         """One station visit of at most ``actions`` sweeps: the sweeps' results, the
         planning time, the station area's true metrics after it, whether the station
         is done as far as the planner knows (it said finished, or the loop's stop rule
         ended it), and the completed area the planner saw after it (in simulation the
         truth, in the real world its last measurement). With ``region`` (the station's
-        cells, its loss allowance) the blade is emptied into the bucket after a sweep
-        whenever it holds :data:`plastr.real.material.MIN_RECOVERY` or more and the region
-        holds its allowance without it; in the simulated real world, what the blade holds
-        when the visit ends."""
+        cells) the blade is emptied into the bucket after a sweep whenever the core's
+        rule says so (``Simulator.empties_blade``: the robot loop's too); in the
+        simulated real world, what the blade holds when the visit ends."""
         sim = self.sim
         sim.work_area = area
         if self.world is None:
@@ -459,10 +458,8 @@ class _Truth:
             def execute(s: Sweep) -> Any:
                 a, b = registration.executed(s.start, s.goal)
                 r = sim.sweep(a, b)
-                if region is not None and sim.ledger().buffer >= _material.MIN_RECOVERY:
-                    below, above = sim.balance_in(region[0])
-                    if above - below >= region[1]:
-                        self._empty(sim.empty_blade)
+                if region is not None and sim.empties_blade(region):
+                    self._empty(sim.empty_blade)
                 return r
 
             ep = play(agent, sim, actions, execute, sim.metrics)
@@ -590,7 +587,6 @@ def trowel_wall(
     named = {f"station {plan.order.index(k) + 1}": m for k, m in parts.items()}
     station_of = {f"station {plan.order.index(k) + 1}": k for k in parts}
     areas = {name: plan.stations[k].area for name, k in station_of.items()}
-    allowances = {k: _material.allowance(int(m.sum()) * _cell_area(scene)) for k, m in parts.items()}
     pauses: List[Dict[str, Any]] = []
     pictures: List[Tuple[str, bytes]] = []
     added = 0.0
@@ -616,7 +612,7 @@ def trowel_wall(
         n = sum(1 for x in visits if x.station == k)
         registration = register_station(placement, station, plan.base, seed=_mix(seed, k, n))
         actions = min(budgets[k], left)
-        region = (parts[k], allowances[k]) if recover and k in parts else None
+        region = parts[k] if recover and k in parts else None
         results, planning, metrics, ended, seen = truth.visit(
             agent, station.area, actions, registration, _mix(seed, k, n, 1), region
         )
