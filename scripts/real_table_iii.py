@@ -36,8 +36,9 @@ def main() -> None:
         for r in load_records(folder):
             rows.append(dataclasses.replace(r, planner=f"{r.planner} [{r.loop}]"))
     print(
-        "| Method [loop] | Completed area | measured | V_norm | RMSE [mm] | measured [mm] | Trowel distance [m] "
-        "| actions used | plan time [s/action] | walls | paper (real, measured): completed, V_norm, RMSE, distance |"
+        "| Method [loop] | true completed area | measured completed area | true V_norm | true RMSE [mm] "
+        "| measured RMSE [mm] | Trowel distance [m] | actions used | plan time [s/action] | walls "
+        "| paper (real, measured): completed, V_norm, RMSE, distance |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for label, rs in report._by_planner(rows, []).items():

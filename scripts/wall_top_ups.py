@@ -23,6 +23,13 @@ SEEDS = (*range(100, 110), 0)
 PLANNERS = ("strips", "plastr")
 
 
+def _done(r: dict) -> float:
+    """The reachable cells' true completed area of a study's line (one written before the
+    metrics' names said which: ``completed_area``)."""
+    region = r["regions"]["reachable"]
+    return float(region.get("true_completed_area", region.get("completed_area")))
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("out", type=Path)
@@ -50,12 +57,12 @@ def main() -> None:
         q = studies["plain"][(wall, planner)]
         high = [max(n["high"] for n in x["left"]) for x in (q, r)]
         print(
-            f"| {wall} | {planner} | {q['regions']['reachable']['completed_area']:.4f} "
-            f"| {r['regions']['reachable']['completed_area']:.4f} | {r['ledger']['added']:.0f} "
+            f"| {wall} | {planner} | {_done(q):.4f} "
+            f"| {_done(r):.4f} | {r['ledger']['added']:.0f} "
             f"| {r['ledger']['recovered']:.0f} | {r['emptied']} | {high[0]:.1f} / {high[1]:.1f} "
             f"| {q['distance_m']:.1f} / {r['distance_m']:.1f} |"
         )
-    done = [r["regions"]["reachable"]["completed_area"] for (w, p), r in studies["top-ups"].items() if p == "plastr"]
+    done = [_done(r) for (w, p), r in studies["top-ups"].items() if p == "plastr"]
     met = sum(d >= 0.995 for d in done)
     print(f"\nplastr with top-ups: {met} of {len(done)} walls at >= 0.995, least {min(done):.4f}")
 

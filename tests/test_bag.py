@@ -88,6 +88,30 @@ def test_every_run_has_a_bag_of_its_maps_sweeps_joints_frames_and_forces(run):
     assert values["measured_completed_area"] == state["measured_metrics"][done]["completed_area"]
 
 
+def test_a_state_written_before_the_names_said_which_replays_and_resumes_alike(run, tmp_path):
+    import shutil
+
+    from plastr.robot.trowel import resume
+
+    state = json.loads((run / STATE_FILE).read_text())
+    assert "metrics" not in state and len(state["true_metrics"]) == len(state["measured_metrics"])
+    old = tmp_path / "old"
+    shutil.copytree(run, old, ignore=shutil.ignore_patterns("bag"))
+    was = {("metrics" if k == "true_metrics" else k): v for k, v in state.items()}  # as plastr wrote it before
+    (old / STATE_FILE).write_text(json.dumps(was))
+    metrics = lambda out: [p for kind, _, p in bag._events(out) if kind == "metrics"]  # noqa: E731
+    assert metrics(old) == metrics(run) and {"true_rmse", "measured_rmse"} <= set(metrics(run)[-1])
+    # without a simulated world's log an old state's "metrics" were the measured, repeated: no truth
+    assert list(bag.run_metrics({k: v for k, v in was.items() if k != "world_log"})) == ["measured"]
+    # and a finished run of then resumes to its end, its state written under the new names
+    w = LoggedWorld.replayed(World(SCENE, seed=5, surface=LEGACY_DEFAULT), was["world_log"])
+    arm, cam = open_devices("sim", "world", Cell.simulated(SCENE, w.camera_pose), world=w)
+    ep = resume(old, arm, cam, world=w, say=lambda s: None)
+    again = json.loads((old / STATE_FILE).read_text())
+    assert "metrics" not in again and again["true_metrics"][0] == was["metrics"][0]
+    assert ep.metrics[0].as_dict() == was["metrics"][0]
+
+
 def test_the_grid_map_definitions_are_the_msg_texts_kept_and_upstreams_fields():
     from rosbags.typesys import get_types_from_msg
 

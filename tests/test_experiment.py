@@ -59,33 +59,35 @@ def test_cli_writes_every_file(small, capsys):
         (s, p) for s in ("paper-00", "paper-01") for p in ("random", "strips", "plastr-greedy")
     }
     for r in recs:
-        assert len(r["metrics"]) == 4 and len(r["sweeps"]) == 3 and r["seed"] == 0
-        assert r["metrics"][-1]["trowel_distance"] == pytest.approx(r["trowel_distance"])
+        assert len(r["true_metrics"]) == 4 and len(r["sweeps"]) == 3 and r["seed"] == 0
+        assert r["true_metrics"][-1]["trowel_distance"] == pytest.approx(r["trowel_distance"])
 
 
 def test_table_and_csv_agree_with_the_episodes(small):
     recs = jsonl(small)
     with open(small / "results.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert set(rows[0]) >= {
+    # the sim world's episodes have no measurements: their columns are the true metrics', named so
+    assert list(rows[0]) == [
         "scenario",
         "planner",
         "seed",
-        "completed_area",
-        "v_norm",
-        "rmse_mm",
-        "trowel_distance_m",
+        "actions",
+        "true_completed_area",
+        "true_v_norm",
+        "true_rmse_mm",
+        "true_trowel_distance_m",
         "plan_seconds",
-    }
+    ]
     by_key = {(r["scenario"], r["planner"], r["seed"]): r for r in recs}
     assert len(rows) == len(by_key) == 6
     for row in rows:
         r = by_key[(row["scenario"], row["planner"], int(row["seed"]))]
-        final = r["metrics"][-1]
-        assert float(row["completed_area"]) == final["completed_area"]
-        assert float(row["v_norm"]) == final["v_norm"]
-        assert float(row["rmse_mm"]) == pytest.approx(final["rmse"] * 1e3, rel=1e-15)
-        assert float(row["trowel_distance_m"]) == r["trowel_distance"]
+        final = r["true_metrics"][-1]
+        assert float(row["true_completed_area"]) == final["completed_area"]
+        assert float(row["true_v_norm"]) == final["v_norm"]
+        assert float(row["true_rmse_mm"]) == pytest.approx(final["rmse"] * 1e3, rel=1e-15)
+        assert float(row["true_trowel_distance_m"]) == r["trowel_distance"]
     table = {
         line.split("|")[1].strip(): line.split("|")[2:-1] for line in (small / "table.md").read_text().splitlines()[2:]
     }
@@ -94,9 +96,9 @@ def test_table_and_csv_agree_with_the_episodes(small):
         finals = np.array(
             [
                 [
-                    r["metrics"][-1]["completed_area"],
-                    r["metrics"][-1]["v_norm"],
-                    r["metrics"][-1]["rmse"] * 1e3,
+                    r["true_metrics"][-1]["completed_area"],
+                    r["true_metrics"][-1]["v_norm"],
+                    r["true_metrics"][-1]["rmse"] * 1e3,
                     r["trowel_distance"],
                 ]
                 for r in recs
@@ -113,8 +115,8 @@ def test_table_and_csv_agree_with_the_episodes(small):
 def test_a_record_replays_exactly_in_the_simulator(small):
     for r in jsonl(small):
         sim = plastr.Simulator(plastr.scenarios.builtin(int(r["scenario"].split("-")[1]), "paper"))
-        assert sim.metrics().as_dict() == r["metrics"][0]
-        for s, m in zip(r["sweeps"], r["metrics"][1:]):
+        assert sim.metrics().as_dict() == r["true_metrics"][0]
+        for s, m in zip(r["sweeps"], r["true_metrics"][1:]):
             sim.sweep(s[:2], s[2:])
             assert sim.metrics().as_dict() == m
 
@@ -381,15 +383,15 @@ def test_the_convergence_figure_draws_rmse_0_and_each_planners_whole_distance(sm
     from plastr.experiments import report
 
     strips = [r for r in jsonl(small) if r["planner"] == "strips"]
-    assert len(strips) == 2 and all(len(r["metrics"]) == 4 for r in strips)
+    assert len(strips) == 2 and all(len(r["true_metrics"]) == 4 for r in strips)
     # "done": its first episode finished the wall (RMSE 0) after two actions and stopped
     done = copy.deepcopy(strips)
     for r in done:
         r["planner"] = "done"
-    done[0]["metrics"] = done[0]["metrics"][:3]
-    done[0]["trowel_distance"] = done[0]["metrics"][-1]["trowel_distance"]
-    done[0]["metrics"][-1]["rmse"] = 0.0
-    done[1]["metrics"][-1]["rmse"] = 0.0
+    done[0]["true_metrics"] = done[0]["true_metrics"][:3]
+    done[0]["trowel_distance"] = done[0]["true_metrics"][-1]["trowel_distance"]
+    done[0]["true_metrics"][-1]["rmse"] = 0.0
+    done[1]["true_metrics"][-1]["rmse"] = 0.0
     typed = [Record.from_json(r) for r in strips + done]
     fig = report._convergence(typed, ["strips", "done"])
     ax = fig.axes[0]

@@ -1,17 +1,22 @@
 """Typed experiment settings and episode records: JSON round trips, files of older
 versions, and what a resume compares."""
 
+import csv
 import dataclasses
+import io
 import json
+from pathlib import Path
 
 import pytest
 
 import plastr
+from plastr.experiments import records, report
 from plastr.experiments.driver import SETTINGS, Job, run_experiment
 from plastr.experiments.records import EPISODES, Record, Settings, StateMetrics, load_records
 
 ONE = dict(scenarios="margin", count=1, planners="strips", actions=2, workers=1, progress=False, pictures=False)
-#: the keys the first experiment driver wrote; world, model, loop and actions_used came later
+#: the keys the first experiment driver wrote (the true metrics as "metrics"); world,
+#: model, loop and actions_used came later
 FIRST_KEYS = (
     "scenario",
     "source",
@@ -94,11 +99,58 @@ def test_state_metrics_are_the_metrics_of_the_simulator():
     assert list(StateMetrics.of(m).as_dict()) == list(m.as_dict())
 
 
+def test_each_metric_is_named_by_where_it_comes_from():
+    m = StateMetrics(0.5, 0.9, 0.002, 1.5)
+    assert records.named("true", m) == {
+        "true_completed_area": 0.5,
+        "true_v_norm": 0.9,
+        "true_rmse": 0.002,
+        "true_trowel_distance": 1.5,
+    }
+    both = records.named_all({"measured": m, "true": m})
+    assert list(both)[:4] == list(records.named("true", m)) and list(both)[4:] == list(records.named("measured", m))
+    assert records.named_all({"true": None, "measured": m}) == records.named("measured", m)
+    assert {records.metric_of(k) for k in both} == set(m.as_dict()) and records.metric_of("station") == "station"
+    assert [records.series_key(s) for s in records.SOURCES] == ["true_metrics", "measured_metrics"]
+    with pytest.raises(plastr.InvalidValueError, match="source"):
+        records.named("seen", m)
+
+
+def test_a_line_says_which_metrics_are_true_and_lines_from_before_still_load(folder):
+    raw = lines(folder)[0]
+    assert "true_metrics" in raw and "metrics" not in raw
+    old = {("metrics" if k == "true_metrics" else k): v for k, v in raw.items()}
+    assert Record.from_json(old) == Record.from_json(raw)
+    assert Record.from_json(old).to_json() == raw, "an old line is written again under the new names"
+    with pytest.raises(KeyError, match="true_metrics"):
+        Record.from_json({k: v for k, v in raw.items() if k != "true_metrics"})
+
+
+def test_the_csv_and_the_table_of_measured_episodes_say_which_is_which():
+    # plastr 0.2.0's own closed-loop records: "metrics" (true) and "measured_metrics"
+    old = load_records(Path(__file__).parent / "data" / "experiment-0.2.0-real")
+    assert old and all(r.measured_metrics is not None for r in old)
+    assert all({"true_metrics", "measured_metrics"} <= set(r.to_json()) - {"metrics"} for r in old)
+    assert not any("metrics" in r.to_json() for r in old)
+    rows = list(csv.DictReader(io.StringIO(report.results_csv(old))))
+    assert tuple(rows[0]) == report.CSV_COLUMNS + report.MEASURED_CSV_COLUMNS
+    assert all(c.startswith(("true_", "measured_")) for c in report.CSV_COLUMNS[4:-1] + report.MEASURED_CSV_COLUMNS)
+    for row, r in zip(rows, old):
+        assert float(row["true_completed_area"]) == r.final.completed_area
+        assert float(row["measured_completed_area"]) == r.measured_final.completed_area
+        assert float(row["measured_rmse_mm"]) == r.measured_final.rmse * 1e3
+        assert row["true_completed_area"] != row["measured_completed_area"]
+    head = report.table_markdown(old).splitlines()[0]
+    assert (
+        "| true completed area | measured completed area | true V_norm | true RMSE [mm] | measured RMSE [mm] |" in head
+    )
+
+
 def test_records_and_settings_of_the_first_format_load_and_resume(folder, tmp_path):
     old = tmp_path / "old"
     old.mkdir()
     (old / SETTINGS).write_text(json.dumps({"actions": 2, "plastr": "0.0.1"}))
-    first = [{k: d[k] for k in FIRST_KEYS} for d in lines(folder)]
+    first = [{k: d["true_metrics" if k == "metrics" else k] for k in FIRST_KEYS} for d in lines(folder)]
     (old / EPISODES).write_text("".join(json.dumps(d) + "\n" for d in first))
     (rec,) = load_records(old)
     assert (rec.world, rec.model, rec.loop, rec.actions_used) == ("sim", None, "plain", len(rec.sweeps))

@@ -62,7 +62,7 @@ def test_the_live_view_holds_the_wall_the_sweeps_the_arm_and_the_metrics(live):
     cols = _columns(live / "live.rrd")
     assert {"/" + e for e in view.ENTITIES} <= set(cols)
     state = json.loads((live / "run" / STATE_FILE).read_text())
-    done = _values(cols, "/metrics/completed_area", "Scalars:scalars")
+    done = _values(cols, "/metrics/measured_completed_area", "Scalars:scalars")
     assert done[-1] == [state["measured_metrics"][-1]["completed_area"]]
     vectors = _values(cols, "/world/wall/sweep/planned", "Arrows3D:vectors")
     s = state["actions"][0]["sweep"]
@@ -84,6 +84,23 @@ def test_a_run_folder_replays_into_a_recording(live, capsys):
         "/metrics/measured_completed_area",
     } <= set(cols)
     assert main(["view", str(live), "--out", str(out)]) == 2
+
+
+def test_the_live_view_and_the_replay_log_each_metric_under_one_name(live):
+    out = live / "names.rrd"
+    assert main(["view", str(live / "run"), "--out", str(out)]) == 0
+    logged, replayed = _columns(live / "live.rrd"), _columns(out)
+    names = {
+        f"/metrics/{s}_{m}"
+        for s in ("true", "measured")
+        for m in ("completed_area", "v_norm", "rmse", "trowel_distance")
+    }
+    assert {e for e in logged if e.startswith("/metrics/")} == names  # the simulated world: both, named so
+    assert {e for e in replayed if e.startswith("/metrics/")} == names
+    for e in names:  # the same values, the first state's included
+        assert _values(logged, e, "Scalars:scalars") == _values(replayed, e, "Scalars:scalars"), e
+    state = json.loads((live / "run" / STATE_FILE).read_text())
+    assert _values(logged, "/metrics/true_rmse", "Scalars:scalars") == [[m["rmse"]] for m in state["true_metrics"]]
 
 
 def test_a_view_is_saved_as_rrd_and_needs_its_extra(live, monkeypatch):
@@ -115,7 +132,7 @@ def test_a_wall_run_in_simulation_is_viewed_one_tree_per_planner(tmp_path, capsy
     assert {
         "/strips/world/wall/deviation",
         "/strips/world/wall/sweep/executed",
-        "/strips/metrics/completed_area",
+        "/strips/metrics/true_completed_area",
     } <= set(cols)
     run = json.loads((tmp_path / "run" / "wall-strips.json").read_text())
     assert len(_values(cols, "/strips/world/wall/sweep/planned", "Arrows3D:vectors")) == run["actions"]

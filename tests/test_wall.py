@@ -195,6 +195,14 @@ def test_a_building_study_resumes_and_refuses_other_settings(tmp_path):
     assert (out / building.TABLE).read_text().count("| strips |") == 1
     lines = (out / building.WALLS).read_text().splitlines()
     assert len(lines) == 2
+    # a region's metrics are the true ones, named so; a study's lines from before (bare names) give the same
+    header = (out / building.CSV).read_text().splitlines()[0].split(",")
+    assert "reachable_true_completed_area" in header and "interiors_true_rmse_mm" in header
+    old = [json.loads(x) for x in lines]
+    for rec in old:
+        assert "true_completed_area" in rec["regions"]["reachable"] and "true_metrics" in rec["visits"][0]
+        rec["regions"] = {k: {n.removeprefix("true_"): v for n, v in r.items()} for k, r in rec["regions"].items()}
+    assert building.csv(old) == (out / building.CSV).read_text()
     again = building.run_building(out, walls, ["strips"], actions_per_m2=3.0, workers=1, progress=False)
     assert again.ran == 0 and again.records == b.records
     with pytest.raises(ExperimentError, match="other settings"):
@@ -225,6 +233,7 @@ def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_p
     first = (out / wall_robot.WALL_STATE).exists()
     rows = wall_robot.summary(out)["stations"]
     assert all(r["status"] in wall_robot.DONE for r in rows[:-1]), rows
+    assert {"measured_completed_area", "true_completed_area"} <= set(rows[0]), "the simulated robot's: both, named so"
     assert rows[-1]["status"] not in wall_robot.DONE
     assert first, "the wall as the finished stations left it is kept"
     said.clear()

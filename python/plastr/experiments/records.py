@@ -6,7 +6,11 @@ them) and the reports (which draw them), so neither imports the other.
 Both read every file earlier plastr versions wrote: keys added since (``world``,
 ``model``, ``loop``, ``actions_used``, ``world_spec``) take the value those versions ran
 with (a "real" world without ``world_spec`` is the default vertical world,
-:class:`plastr.real.world.WorldSpec` ``()``).
+:class:`plastr.real.world.WorldSpec` ``()``), and the true metrics of a line written
+before the names said which (:data:`SOURCES`) are its ``metrics``.
+
+Every output a person reads names a metric by where its value comes from
+(:data:`SOURCES`, :func:`named`): ``true_rmse`` beside ``measured_rmse``.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from .. import scenarios
 from .._core import Model, Sweep, __version__
 from .._files import atomic_write
 from ..episode import MAX_ACTIONS, Episode
-from ..errors import ExperimentError, InvalidTypeError, PlastrError
+from ..errors import ExperimentError, InvalidTypeError, InvalidValueError, PlastrError
 from ..planners import PlannerName
 from ..real.closed_loop import Loop
 from ..real.world import LEGACY_DEFAULT, WorldSpec
@@ -33,6 +37,13 @@ __all__ = [
     "Settings",
     "Record",
     "StateMetrics",
+    "SOURCES",
+    "metric_name",
+    "named",
+    "named_all",
+    "metric_of",
+    "series_key",
+    "series_of",
     "Key",
     "WORLDS",
     "load_records",
@@ -221,11 +232,81 @@ class StateMetrics:
         return cls(**{f.name: float(d[f.name]) for f in dataclasses.fields(cls)})
 
 
+#: Where a metric's value comes from, the prefix of its name in every output a person
+#: reads (the live view, a replay, the bags, a run's ``state.json``, the records, the
+#: reports and their CSV): ``true_<metric>`` is the wall as it really is (the simulated
+#: world's state; in the "sim" world the planner's simulator), ``measured_<metric>``
+#: what the camera's map gives; ``<metric>`` one of :class:`StateMetrics`' fields. A new
+#: source is one more word here. docs/design.md, "Metric names".
+SOURCES = ("true", "measured")
+#: The key a source's metrics had in files written before the names said which: the
+#: truth was ``metrics``.
+_OLD_KEYS = {"true": "metrics"}
+
+
+def _source(source: str) -> str:
+    if source not in SOURCES:
+        raise InvalidValueError(f"a metric's source is one of {', '.join(SOURCES)}, got {source!r}")
+    return source
+
+
+def metric_name(source: str, metric: str) -> str:
+    """The name of ``metric`` from ``source`` (:data:`SOURCES`): ``true_rmse``."""
+    return f"{_source(source)}_{metric}"
+
+
+def named(source: str, metrics: Any) -> Dict[str, float]:
+    """``metrics`` (:class:`StateMetrics`, :class:`plastr.Metrics`, or a dict of values by
+    metric name, as a CSV's in its units) under their names from ``source``
+    (:data:`SOURCES`): ``{"true_completed_area": ..., "true_rmse": ...}``."""
+    d = metrics if isinstance(metrics, Mapping) else StateMetrics.of(metrics).as_dict()
+    return {metric_name(source, k): float(v) for k, v in d.items()}
+
+
+def named_all(by_source: Mapping[str, Any]) -> Dict[str, float]:
+    """Each source's metrics (``{"measured": m, "true": t}``; None: none) under their
+    names (:func:`named`), in :data:`SOURCES`' order: what a view and a bag log."""
+    for s in by_source:
+        _source(s)
+    out: Dict[str, float] = {}
+    for s in SOURCES:
+        if by_source.get(s) is not None:
+            out.update(named(s, by_source[s]))
+    return out
+
+
+def metric_of(name: str) -> str:
+    """The metric a name is of, its source dropped: ``rmse`` of ``true_rmse`` (a name
+    without a source as it is)."""
+    for s in SOURCES:
+        if name.startswith(f"{s}_"):
+            return name[len(s) + 1 :]
+    return name
+
+
+def series_key(source: str) -> str:
+    """The key of a source's metrics, one a state, in a record's line and a run's
+    ``state.json``: ``true_metrics``, ``measured_metrics``."""
+    return f"{_source(source)}_metrics"
+
+
+def series_of(doc: Mapping[str, Any], source: str) -> Optional[Any]:
+    """A source's metrics in a record's line or a run's ``state.json`` (:func:`series_key`;
+    a file written before the names said which held the truth as ``metrics``), None
+    where it holds none."""
+    got = doc.get(series_key(source))
+    if got is None and source in _OLD_KEYS:
+        got = doc.get(_OLD_KEYS[source])
+    return got
+
+
 @dataclass(frozen=True)
 class Record:
     """One finished episode, what a line of ``episodes.jsonl`` holds: ``metrics[0]`` is
     the initial state and ``metrics[i]`` the state after action i (repeating the final
-    state after a stop rule ended the episode at ``actions_used`` sweeps)."""
+    state after a stop rule ended the episode at ``actions_used`` sweeps); the true
+    metrics, the line's ``true_metrics`` (:data:`SOURCES`; ``metrics`` in lines written
+    before)."""
 
     scenario: str
     source: str
@@ -335,7 +416,8 @@ class Record:
 
     def to_json(self) -> Dict[str, Any]:
         """The record as its JSON line holds it (the keys in the order plastr always
-        wrote them, then those of the "real" world added since)."""
+        wrote them, then those of the "real" world added since; each source's metrics
+        under :func:`series_key`)."""
         doc = {
             "scenario": self.scenario,
             "source": self.source,
@@ -345,7 +427,7 @@ class Record:
             "actions": self.actions,
             "world": self.world,
             "model": _model_json(self.model),
-            "metrics": [m.as_dict() for m in self.metrics],
+            series_key("true"): [m.as_dict() for m in self.metrics],
             "sweeps": [list(s.as_tuple()) for s in self.sweeps],
             "trowel_distance": self.trowel_distance,
             "plan_seconds": self.plan_seconds,
@@ -357,7 +439,7 @@ class Record:
         if self.world_spec is not None:
             doc["world_spec"] = self.world_spec.to_json()
         if self.measured_metrics is not None:
-            doc["measured_metrics"] = [m.as_dict() for m in self.measured_metrics]
+            doc[series_key("measured")] = [m.as_dict() for m in self.measured_metrics]
         if self.end != "actions":
             doc["end"] = self.end
         return doc
@@ -374,6 +456,9 @@ class Record:
         if not isinstance(doc, Mapping):
             raise TypeError(f"a record is a JSON object, got {type(doc).__name__}")
         sweeps = tuple(Sweep((s[0], s[1]), (s[2], s[3])) for s in doc["sweeps"])
+        true, measured = series_of(doc, "true"), series_of(doc, "measured")
+        if true is None:
+            raise KeyError(series_key("true"))
         return cls(
             scenario=str(doc["scenario"]),
             source=str(doc["source"]),
@@ -383,7 +468,7 @@ class Record:
             actions=int(doc["actions"]),
             world=str(doc.get("world", "sim")),
             model=_model_of(doc.get("model")),
-            metrics=tuple(StateMetrics.of(m) for m in doc["metrics"]),
+            metrics=tuple(StateMetrics.of(m) for m in true),
             sweeps=sweeps,
             trowel_distance=float(doc["trowel_distance"]),
             plan_seconds=float(doc["plan_seconds"]),
@@ -392,9 +477,7 @@ class Record:
             loop=str(doc.get("loop", "plain")),
             actions_used=int(doc.get("actions_used", len(sweeps))),
             world_spec=_spec_of(doc.get("world_spec"), str(doc.get("world", "sim"))),
-            measured_metrics=None
-            if doc.get("measured_metrics") is None
-            else tuple(StateMetrics.of(m) for m in doc["measured_metrics"]),
+            measured_metrics=None if measured is None else tuple(StateMetrics.of(m) for m in measured),
             end=str(doc.get("end", "actions")),
         )
 

@@ -1,9 +1,13 @@
 """Reports of an experiment, all derived from its episode records (``episodes.jsonl``):
 
-- ``results.csv``: one row per episode, final metrics.
+- ``results.csv``: one row per episode, final metrics, named by where they come from
+  (:data:`plastr.experiments.records.SOURCES`): ``true_completed_area``, ...
+  (:data:`CSV_COLUMNS`), and where the episodes were measured ``measured_completed_area``,
+  ... after them (:data:`MEASURED_CSV_COLUMNS`).
 - ``table.md``: mean ± std (population std over the episodes) per planner, in the form
   of the paper's Table III; in the closed loop with the final measured completed area
-  and RMSE beside the true ones, the actions used and the loop each planner ran in.
+  and RMSE beside the true ones, headed so, the actions used and the loop each planner
+  ran in.
 - ``convergence.png``: RMSE against trowelled distance per planner, log scale (Fig. 7),
   linear below 0.01 mm so a finished wall's RMSE 0 is drawn. Per action index, the
   mean trowelled distance of the planner's episodes against their mean RMSE (an
@@ -31,10 +35,11 @@ import numpy.typing as npt
 
 from .._core import ElevationMap
 from .._files import atomic_write
-from .records import Record, StateMetrics, load_scene, replay
+from .records import Record, StateMetrics, load_scene, metric_name, named, replay
 
 __all__ = [
     "CSV_COLUMNS",
+    "MEASURED_CSV_COLUMNS",
     "results_csv",
     "table_markdown",
     "convergence_figure",
@@ -55,17 +60,20 @@ __all__ = [
 RESULTS = "results.csv"
 TABLE = "table.md"
 CONVERGENCE = "convergence.png"
+#: A state's metrics as results.csv's columns name them after their source's prefix,
+#: each in the unit its name says.
+_CSV_METRICS = ("completed_area", "v_norm", "rmse_mm", "trowel_distance_m")
 CSV_COLUMNS = (
     "scenario",
     "planner",
     "seed",
     "actions",
-    "completed_area",
-    "v_norm",
-    "rmse_mm",
-    "trowel_distance_m",
+    *(metric_name("true", c) for c in _CSV_METRICS),
     "plan_seconds",
 )
+#: The columns after :data:`CSV_COLUMNS` where the episodes were measured (the closed
+#: loop's, a robot's): the final measurement's metrics (empty for an episode without).
+MEASURED_CSV_COLUMNS = tuple(metric_name("measured", c) for c in _CSV_METRICS)
 #: colour limits of the progress pictures, mm from the target
 ERROR_RANGE_MM = 5.0
 
@@ -78,25 +86,31 @@ def _final(rec: Record) -> StateMetrics:
     return rec.metrics[-1]
 
 
+def _csv_metrics(source: str, m: StateMetrics, distance: Optional[float] = None) -> List[str]:
+    """``m`` as results.csv's columns of ``source`` hold it (their names: :func:`named`)."""
+    values = {
+        "completed_area": m.completed_area,
+        "v_norm": m.v_norm,
+        "rmse_mm": m.rmse * 1e3,
+        "trowel_distance_m": m.trowel_distance if distance is None else distance,
+    }
+    return [repr(v) for v in named(source, values).values()]
+
+
 def results_csv(records: Sequence[Record]) -> str:
+    """One row per episode: its final true metrics (:data:`CSV_COLUMNS`), and where any
+    episode was measured, its final measurement's (:data:`MEASURED_CSV_COLUMNS`)."""
+    measured = any(r.measured_final is not None for r in records)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_COLUMNS)
+    w.writerow(CSV_COLUMNS + (MEASURED_CSV_COLUMNS if measured else ()))
     for r in records:
-        m = _final(r)
-        w.writerow(
-            [
-                r.scenario,
-                r.planner,
-                r.seed,
-                r.actions,
-                repr(m.completed_area),
-                repr(m.v_norm),
-                repr(m.rmse * 1e3),
-                repr(r.trowel_distance),
-                f"{r.plan_seconds:.4f}",
-            ]
-        )
+        true = _csv_metrics("true", _final(r), r.trowel_distance)
+        row = [r.scenario, r.planner, r.seed, r.actions, *true, f"{r.plan_seconds:.4f}"]
+        if measured:
+            seen = r.measured_final
+            row += _csv_metrics("measured", seen) if seen is not None else [""] * len(MEASURED_CSV_COLUMNS)
+        w.writerow(row)
     return buf.getvalue()
 
 
@@ -128,8 +142,8 @@ def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> s
         ]
     else:
         lines = [
-            "| Method | Completed area | measured | V_norm | RMSE [mm] | measured [mm] | Trowel distance [m] "
-            "| Actions used | Episodes | Plan time [s/episode] | Loop |",
+            "| Method | true completed area | measured completed area | true V_norm | true RMSE [mm] "
+            "| measured RMSE [mm] | Trowel distance [m] | Actions used | Episodes | Plan time [s/episode] | Loop |",
             "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
     for p, rs in _by_planner(records, planners).items():

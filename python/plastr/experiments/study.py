@@ -308,8 +308,8 @@ def table(rows: Dict[str, List[Record]], ceiling: Optional[Dict[str, List[Record
     strips = rows.get("strips", [])
     strips_distance = float(np.mean([r.trowel_distance for r in strips])) if strips else math.nan
     lines = [
-        "| Row | Loop | Completed area | measured | RMSE [mm] | measured [mm] | Trowel distance [m] "
-        "| / strips' | Actions used | Plan time [s/action] | Walls |",
+        "| Row | Loop | true completed area | measured completed area | true RMSE [mm] | measured RMSE [mm] "
+        "| Trowel distance [m] | / strips' | Actions used | Plan time [s/action] | Walls |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for label, rs in rows.items():
@@ -332,7 +332,7 @@ def table(rows: Dict[str, List[Record]], ceiling: Optional[Dict[str, List[Record
     if ours:
         lines += [
             "",
-            "Paired difference of completed area, row − column (mean ± standard error over the same walls):",
+            "Paired difference of true completed area, row − column (mean ± standard error over the same walls):",
             "",
             "| Row | " + " | ".join(others) + " |",
             "|---|" + "---|" * len(others),
@@ -352,7 +352,8 @@ def table(rows: Dict[str, List[Record]], ceiling: Optional[Dict[str, List[Record
             "",
             f"The world's ceiling: the same walls, {actions} actions:",
             "",
-            "| Row | Loop | Completed area | measured | Trowel distance [m] | Actions used | Walls |",
+            "| Row | Loop | true completed area | measured completed area | Trowel distance [m] "
+            "| Actions used | Walls |",
             "|---|---|---|---|---|---|---|",
         ]
         best = ("", -math.inf)

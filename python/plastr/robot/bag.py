@@ -26,7 +26,9 @@ in MCAP storage with ``rosbags`` (the ``ros`` extra) into its ``bag/`` folder
 - ``/plastr/wrench`` (``geometry_msgs/msg/WrenchStamped``, frame ``tcp``): the contact
   force read back during each stroke, along the blade's normal (``force.z``).
 - ``/plastr/metrics`` (``diagnostic_msgs/msg/DiagnosticArray``): after each action the
-  measured metrics (and, in the simulated world, the true ones) as key–value pairs.
+  measured metrics (and, in the simulated world, the true ones) as key–value pairs,
+  named as everywhere (:func:`plastr.experiments.records.named`: ``measured_rmse``,
+  ``true_rmse``).
 
 Time: a run records how long each step took, not when: the bag's clock starts at 0 (the
 first measurement) and runs on by each action's planning and execution times, each
@@ -67,6 +69,7 @@ __all__ = [
     "map_event",
     "grid_map_data",
     "layer_of",
+    "run_metrics",
 ]
 
 #: The bag's folder in a run folder.
@@ -375,10 +378,24 @@ def map_event(em: Any, target: float, work: np.ndarray, belief: Optional[np.ndar
 
 
 def _metrics(state: Dict[str, Any], k: int) -> Dict[str, float]:
-    out = {f"measured_{n}": v for n, v in state["measured_metrics"][k].items()}
-    if "world_log" in state:  # the simulated world's truth
-        out.update({f"true_{n}": v for n, v in state["metrics"][k].items()})
-    return out
+    from ..experiments.records import named_all
+
+    return named_all({s: ms[k] for s, ms in run_metrics(state).items()})
+
+
+def run_metrics(state: Dict[str, Any]) -> Dict[str, List[Dict[str, float]]]:
+    """A run's metrics by source (``{"true": [...], "measured": [...]}``) as its
+    ``state.json`` holds them (:func:`plastr.experiments.records.series_key`): the
+    measured, and the true where the run had a simulated world. A state written before
+    the names said which held the truth as ``metrics``, the world's only where it kept
+    the world's log (else the measured, repeated)."""
+    from ..experiments import records
+
+    out = {"measured": state.get(records.series_key("measured"), [])}
+    true = state.get(records.series_key("true"))
+    if true is None and "world_log" in state:
+        true = state.get("metrics")
+    return {"true": true, **out} if true is not None else out
 
 
 def record_events(record: Any) -> List[Tuple[str, int, Any]]:
@@ -389,7 +406,7 @@ def record_events(record: Any) -> List[Tuple[str, int, Any]]:
     (and the measured ones, where the episode has them), on a clock of each sweep's
     length at the robot's stroke speed."""
     from .._core import Simulator
-    from ..experiments.records import replay
+    from ..experiments.records import named_all, replay
     from .kinematics import STROKE_SPEED
 
     state = replay(record)
@@ -397,10 +414,8 @@ def record_events(record: Any) -> List[Tuple[str, int, Any]]:
     work = Simulator(state.scene).work_cells
 
     def values(k: int) -> Dict[str, float]:
-        out = {f"true_{n}": v for n, v in record.metrics[k].as_dict().items()}
-        if record.measured_metrics is not None:
-            out.update({f"measured_{n}": v for n, v in record.measured_metrics[k].as_dict().items()})
-        return out
+        measured = record.measured_metrics
+        return named_all({"true": record.metrics[k], "measured": None if measured is None else measured[k]})
 
     events: List[Tuple[str, int, Any]] = [
         ("map", 0, map_event(state.elevation_map(), target, work)),

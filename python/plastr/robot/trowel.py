@@ -18,8 +18,10 @@ The run folder (``out``), written as the run goes, each file whole or not at all
 - ``state.json``: the actions so far (each sweep, its status: "done", "interrupted"
   with how far it got and why, or "unmeasured": executed, but the measurement after it
   failed or was rejected; its predicted and measured gain, time), the
-  metrics after each action, the model in use, the run's status ("running",
-  "stopped", "faulted", "finished") and the last fault. Rewritten after every action.
+  metrics after each action (``measured_metrics``, the camera's; with a simulated
+  world also ``true_metrics``: :func:`plastr.robot.bag.run_metrics` reads them), the
+  model in use, the run's status ("running", "stopped", "faulted", "finished") and the
+  last fault. Rewritten after every action.
 - ``maps/map-NNNNN.npz``: the map measured after action N (``map-00000`` the first,
   which fixes the target; after an interrupted or unmeasured action, the one a resume
   took), as a scenario file with the cell's work area (``plastr.Scene.load``).
@@ -62,7 +64,7 @@ from .._files import atomic_write
 from ..episode import Episode
 from ..errors import DeviceError, InvalidTypeError, InvalidValueError, MissingExtraError, MotionError, PlastrError
 from ..experiments import report
-from ..experiments.records import Record, Settings, StateMetrics
+from ..experiments.records import Record, Settings, StateMetrics, named_all, series_key, series_of
 from ..planners import planner as make_planner
 from ..real import material
 from ..real.closed_loop import Belief, Loop, finishing
@@ -239,6 +241,7 @@ class Trowelling:
         self._save()
         if self.view is not None:
             self.view.wall(0, first, scene.target_height, self.clock)
+            self.view.metrics(0, self._named(), self.clock)
         self._actions()
 
     def resume(self) -> Episode:
@@ -248,8 +251,9 @@ class Trowelling:
             return self._go(self._first)
         state = json.loads((self.out / STATE_FILE).read_text())
         self.actions = [_Action.from_json(a) for a in state["actions"]]
-        self.metrics = [_metrics(m) for m in state["metrics"]]
         self.measured_metrics = [_metrics(m) for m in state["measured_metrics"]]
+        # without a simulated world the run knows no truth: its metrics are the measured
+        self.metrics = [_metrics(m) for m in series_of(state, "true") or state["measured_metrics"]]
         self.plan_seconds = state["plan_seconds"]
         self.captures = state["captures"]
         self.top_ups = list(state.get("top_ups", []))
@@ -422,7 +426,18 @@ class Trowelling:
         if self.view is not None:
             self.view.sweep(i, sweep.start, sweep.goal, b.sim.target_height, "executed")
             self.view.wall(i + 1, measured, b.sim.target_height, self.clock)
-            self.view.metrics(i + 1, StateMetrics.of(m).as_dict(), self.clock)
+            self.view.metrics(i + 1, self._named(), self.clock)
+
+    def _named(self) -> Dict[str, float]:
+        """The last state's metrics under their names (:data:`plastr.experiments.records.SOURCES`),
+        as the view logs them and the bag holds them: measured, and true with a simulated world."""
+        return named_all({s: ms[-1] for s, ms in self._series().items()})
+
+    def _series(self) -> Dict[str, List[Metrics]]:
+        """The run's metrics by source: the measured, and the true where there is a
+        simulated world (without one, nothing knows the truth)."""
+        series = {"true": self.metrics} if self.world is not None else {}
+        return {**series, "measured": self.measured_metrics}
 
     def _work_area(self) -> Tuple[Simulator, material.Need]:
         """The belief's simulator on the wall as last measured, and its work area's
@@ -549,8 +564,7 @@ class Trowelling:
             "status": self.status,
             "fault": self.fault,
             "actions": [a.to_json() for a in self.actions],
-            "metrics": [StateMetrics.of(m).as_dict() for m in self.metrics],
-            "measured_metrics": [StateMetrics.of(m).as_dict() for m in self.measured_metrics],
+            **{series_key(s): [StateMetrics.of(m).as_dict() for m in ms] for s, ms in self._series().items()},
             "plan_seconds": self.plan_seconds,
             "captures": self.captures,
             "model": model,

@@ -142,10 +142,12 @@ class View:
             )
             for p in self._walls
         ]
-        # one plot a metric: its measured and true series (a replay's) and every prefix's together
+        from ..experiments.records import metric_of
+
+        # one plot a metric: each source's series (measured_, true_) and every prefix's together
         groups: Dict[str, List[str]] = {}
         for m in self._metrics:
-            groups.setdefault(m.removeprefix("measured_").removeprefix("true_"), []).append(m)
+            groups.setdefault(metric_of(m), []).append(m)
         plots = [
             rrb.TimeSeriesView(
                 name=name,

@@ -38,7 +38,7 @@ from ..experiments.driver import (
     resolve_scenarios,
     worker_count,
 )
-from ..experiments.records import load_scene
+from ..experiments.records import load_scene, metric_name
 from ..experiments.report import mean_sd
 from ..real.world import WorldSpec
 from . import stations as plastr_stations
@@ -199,13 +199,16 @@ def run_building(
 
 
 def _region(r: Dict[str, Any], name: str, key: str, scale: float = 1.0) -> float:
-    """A region's metric of a record; NaN where the wall has no such region (one
+    """A region's true metric ``key`` of a record (``true_<key>``; a line written before
+    the names said which: ``<key>``); NaN where the wall has no such region (one
     station: no seam bands)."""
-    v = r["regions"][name].get(key)
+    region = r["regions"][name]
+    v = region.get(metric_name("true", key), region.get(key))
     return math.nan if v is None else float(v) * scale
 
 
-#: The columns of ``walls.csv``: (header, how a record gives it).
+#: The columns of ``walls.csv``: (header, how a record gives it); a region's metrics are
+#: the true ones, named so (docs/design.md, "Metric names").
 COLUMNS: Tuple[Tuple[str, Callable[[Dict[str, Any]], Any]], ...] = (
     ("wall", lambda r: r["wall"]),
     ("planner", lambda r: r["planner"]),
@@ -213,12 +216,12 @@ COLUMNS: Tuple[Tuple[str, Callable[[Dict[str, Any]], Any]], ...] = (
     ("fewest", lambda r: r["fewest"]),
     ("actions", lambda r: r["actions"]),
     ("budget", lambda r: r["budget"]),
-    ("reachable_completed", lambda r: _region(r, "reachable", "completed_area")),
-    ("wall_completed", lambda r: _region(r, "wall", "completed_area")),
-    ("interiors_completed", lambda r: _region(r, "interiors", "completed_area")),
-    ("bands_completed", lambda r: _region(r, "bands", "completed_area")),
-    ("interiors_rmse_mm", lambda r: _region(r, "interiors", "rmse", 1e3)),
-    ("bands_rmse_mm", lambda r: _region(r, "bands", "rmse", 1e3)),
+    ("reachable_true_completed_area", lambda r: _region(r, "reachable", "completed_area")),
+    ("wall_true_completed_area", lambda r: _region(r, "wall", "completed_area")),
+    ("interiors_true_completed_area", lambda r: _region(r, "interiors", "completed_area")),
+    ("bands_true_completed_area", lambda r: _region(r, "bands", "completed_area")),
+    ("interiors_true_rmse_mm", lambda r: _region(r, "interiors", "rmse", 1e3)),
+    ("bands_true_rmse_mm", lambda r: _region(r, "bands", "rmse", 1e3)),
     ("stranded_share", lambda r: r["ledger"]["stranded_share"]),
     ("lost_cm3", lambda r: r["ledger"]["lost"]),
     ("added_cm3", lambda r: r["ledger"].get("added", 0.0)),
@@ -258,9 +261,10 @@ def table(records: Sequence[Dict[str, Any]]) -> str:
 
         ratio = [r["distance_m"] / strips[r["wall"]] for r in rs if strips.get(r["wall"])]
         lines.append(
-            f"| {p} | {len(rs)} | {cell('reachable_completed')} | {cell('wall_completed')} | "
-            f"{cell('interiors_completed')} | {cell('bands_completed')} | {cell('interiors_rmse_mm')} | "
-            f"{cell('bands_rmse_mm')} | {cell('stranded_share')} | {cell('lost_cm3')} | {cell('added_cm3')} | "
+            f"| {p} | {len(rs)} | {cell('reachable_true_completed_area')} | {cell('wall_true_completed_area')} | "
+            f"{cell('interiors_true_completed_area')} | {cell('bands_true_completed_area')} | "
+            f"{cell('interiors_true_rmse_mm')} | {cell('bands_true_rmse_mm')} | {cell('stranded_share')} | "
+            f"{cell('lost_cm3')} | {cell('added_cm3')} | "
             f"{cell('recovered_cm3')} | {cell('distance_m')} | "
             f"{mean_sd(np.array(ratio)) if ratio else '—'} | {cell('minutes_per_m2')} | {cell('plan_s_per_action')} |"
         )

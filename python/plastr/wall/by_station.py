@@ -42,6 +42,7 @@ from .._files import atomic_write
 from ..episode import play
 from ..errors import InvalidTypeError, InvalidValueError, MissingExtraError
 from ..experiments.driver import make_planner
+from ..experiments.records import named, series_key
 from ..experiments.report import needs_figure
 from ..real import material as _material
 from ..real.closed_loop import Loop, closed_loop
@@ -149,7 +150,8 @@ class Region:
     metrics: Optional[Metrics]
 
     def to_json(self) -> Dict[str, Any]:
-        return {"area_m2": self.area, **(self.metrics.as_dict() if self.metrics is not None else {})}
+        """The area and the true metrics (:func:`plastr.experiments.records.named`: ``true_rmse``)."""
+        return {"area_m2": self.area, **(named("true", self.metrics) if self.metrics is not None else {})}
 
 
 def regions(sim: Simulator, plan: StationPlan) -> Dict[str, npt.NDArray[np.bool_]]:
@@ -263,7 +265,7 @@ class Visit:
             "actions": self.actions,
             "distance_m": self.distance,
             "plan_seconds": self.plan_seconds,
-            "metrics": self.metrics.as_dict(),
+            series_key("true"): self.metrics.as_dict(),
             "placement": self.placement.to_json(),
             "registration": self.registration.to_json(),
             "sweeps": [list(s) for s in self.sweeps],
@@ -956,8 +958,9 @@ def write_report(
 def wall_events(run: WallRun, scene: Scene) -> List[Tuple[str, int, Any]]:
     """A wall run as a bag's events (:func:`plastr.robot.bag.write_events`): each visit's
     sweeps as planned and as they landed (the station's registration error), the wall
-    after the visit (with ``snapshots``) and the station area's metrics, on the time
-    model's clock (each sweep's seconds; the base's moves are not drawn)."""
+    after the visit (with ``snapshots``) and the station area's true metrics (named as
+    everywhere: ``true_rmse``), on the time model's clock (each sweep's seconds; the
+    base's moves are not drawn)."""
     from ..robot.bag import map_event
 
     ns = 1_000_000_000
@@ -966,7 +969,7 @@ def wall_events(run: WallRun, scene: Scene) -> List[Tuple[str, int, Any]]:
     work = sim.work_cells
     events: List[Tuple[str, int, Any]] = [
         ("map", 0, map_event(scene.elevation_map, target, work)),
-        ("metrics", 0, {"station": -1.0, **sim.metrics().as_dict()}),
+        ("metrics", 0, {"station": -1.0, **named("true", sim.metrics())}),
     ]
     t = 0.0
     k = 0
@@ -980,7 +983,7 @@ def wall_events(run: WallRun, scene: Scene) -> List[Tuple[str, int, Any]]:
             k += 1
         if i < len(run.states):
             events.append(("map", round(t * ns), map_event(run.states[i], target, work)))
-        events.append(("metrics", round(t * ns), {"station": float(v.station), **v.metrics.as_dict()}))
+        events.append(("metrics", round(t * ns), {"station": float(v.station), **named("true", v.metrics)}))
     return events
 
 

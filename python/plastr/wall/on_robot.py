@@ -43,8 +43,10 @@ import numpy as np
 from .._core import ElevationMap, Simulator
 from .._files import atomic_write
 from ..errors import ExperimentError
+from ..experiments.records import named_all
 from ..real.world import World, WorldSpec
 from ..robot import trowel as tr
+from ..robot.bag import run_metrics
 from ..robot.cell import Cell
 from ..robot.trowel import LoggedWorld
 from ..scene import Scene
@@ -222,8 +224,9 @@ def trowel_wall_on_robot(
 
 
 def summary(out: Path) -> Dict[str, Any]:
-    """Each station's run, as its state says: status, actions and the last measured
-    completed area and RMSE."""
+    """Each station's run, as its state says: status, actions and its last metrics,
+    named as everywhere (:func:`plastr.experiments.records.named`): the measured, and
+    the true with a simulated world."""
     plan = StationPlan.from_json(json.loads((Path(out) / WALL_RUN).read_text())["plan"])
     rows = []
     for n in range(plan.count):
@@ -232,6 +235,6 @@ def summary(out: Path) -> Dict[str, Any]:
             rows.append({"station": n + 1, "status": "not begun"})
             continue
         s = json.loads(state.read_text())
-        m = (s.get("measured_metrics") or s.get("metrics") or [{}])[-1]
-        rows.append({"station": n + 1, "status": s.get("status"), "actions": len(s.get("actions", [])), **m})
+        last = named_all({k: v[-1] for k, v in run_metrics(s).items() if v})
+        rows.append({"station": n + 1, "status": s.get("status"), "actions": len(s.get("actions", [])), **last})
     return {"stations": rows}
