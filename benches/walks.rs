@@ -16,6 +16,11 @@ const METRES: f64 = 400.0;
 const REPEATS: usize = 5;
 
 fn main() {
+    // `cargo bench` passes --bench; `cargo test --benches` (the test command's check that
+    // every target builds and runs) does not, and then one short run still compares the
+    // walks, as criterion runs each benchmark once in its test mode
+    let bench = std::env::args().any(|a| a == "--bench");
+    let (length, repeats) = if bench { (METRES, REPEATS) } else { (2.0, 1) };
     let s = scenario::generate(&ScenarioSpec::default(), 0xB017_0000).unwrap();
     let scene = Scene::new(s.map, Some(s.work_area), Trowel::default(), DEFAULT_NU).unwrap();
     let mut rng = Rng::new(2024);
@@ -30,9 +35,9 @@ fn main() {
     for (name, start) in [("default scene", &fresh), ("late in an episode", &late)] {
         let mut ratios = vec![];
         let mut line = String::new();
-        for _ in 0..REPEATS {
+        for _ in 0..repeats {
             let (mut metres, mut i, mut fast, mut reference) = (0.0, 0, 0.0, 0.0);
-            while metres < METRES {
+            while metres < length {
                 let mut f = start.clone();
                 let mut r = start.clone();
                 r.set_walk(Walk::Reference);
@@ -58,10 +63,10 @@ fn main() {
         }
         ratios.sort_by(f64::total_cmp);
         println!(
-            "{name}: {line} (last run); reference / default over {REPEATS} runs: median {:.2}, range {:.2}-{:.2}",
-            ratios[REPEATS / 2],
+            "{name}: {line} (last run); reference / default over {repeats} runs: median {:.2}, range {:.2}-{:.2}",
+            ratios[repeats / 2],
             ratios[0],
-            ratios[REPEATS - 1]
+            ratios[repeats - 1]
         );
     }
 }

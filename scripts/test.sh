@@ -40,7 +40,12 @@ if ! ldconfig -p | grep 'libusb-1\.0\.so\.0' >/dev/null; then
 fi
 rust_log=$(mktemp)
 wheel_log=$(mktemp)
-cargo test --locked --profile ci >"$rust_log" 2>&1 &
+# --workspace --all-targets: every target of the workspace builds, the benchmarks' crate
+# (benches/) and any example included, and runs: criterion runs each benchmark once in
+# its test mode (benches/walks.rs a short run), so a benchmark that no longer compiles
+# or panics fails the test command (cargo's doc tests are left out: the core has no
+# doc test that runs)
+cargo test --locked --profile ci --workspace --all-targets >"$rust_log" 2>&1 &
 rust_tests=$!
 wheel_check=
 # a failed step stops the background checks too (kill fails harmlessly once they ended)
@@ -54,7 +59,7 @@ said "format checked"
 # Rust tests and pytest (mostly pip and a 3-action demo in a fresh venv)
 bash scripts/wheel.sh >"$wheel_log" 2>&1 &
 wheel_check=$!
-joined "$rust_tests" "$rust_log" "cargo test --locked --profile ci (ran beside the set-up)" "cargo test"
+joined "$rust_tests" "$rust_log" "cargo test --locked --profile ci --workspace --all-targets (ran beside the set-up)" "cargo test"
 said "Rust tests passed"
 # the Ray, bag, coal and RealSense tests must run, not skip (pyrealsense2 needs libusb-1.0: .ci/run installs it)
 export PLASTR_REQUIRE_RAY=1 PLASTR_REQUIRE_ROSBAGS=1 PLASTR_REQUIRE_PIN=1 PLASTR_REQUIRE_REALSENSE=1
