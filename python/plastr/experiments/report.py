@@ -437,7 +437,8 @@ def _pixels(cells: npt.NDArray[Any], scale: float) -> npt.NDArray[Any]:
     h, w = cells.shape[:2]
     rows = np.minimum(((np.arange(max(1, round(h * scale))) + 0.5) / scale).astype(int), h - 1)
     cols = np.minimum(((np.arange(max(1, round(w * scale))) + 0.5) / scale).astype(int), w - 1)
-    return np.flipud(cells)[rows][:, cols]
+    out: npt.NDArray[Any] = np.flipud(cells)[rows][:, cols]
+    return out
 
 
 def _edge(mask: npt.NDArray[np.bool_], width: int) -> npt.NDArray[np.bool_]:
@@ -470,7 +471,8 @@ def low_cells(emap: ElevationMap, target_height: float, need: Any) -> npt.NDArra
     the operator's plaster goes, and what :func:`needs_figure` marks."""
     from .._core import COMPLETED_TOLERANCE
 
-    return np.asarray(need.mask, dtype=bool) & (emap.data < target_height - COMPLETED_TOLERANCE)
+    low: npt.NDArray[np.bool_] = np.asarray(need.mask, dtype=bool) & (emap.data < target_height - COMPLETED_TOLERANCE)
+    return low
 
 
 def needs_figure(sim: Any, needs: Sequence[Any], title: str = "plaster to add", scale: Optional[float] = None) -> bytes:
