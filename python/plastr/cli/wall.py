@@ -166,9 +166,10 @@ def _plan(args: argparse.Namespace, scene: Scene) -> plastr_stations.StationPlan
 
 def _say_plan(plan: plastr_stations.StationPlan) -> None:
     print(
-        f"{len(plan.stations)} stations (the fewest that cover the wall: {plan.fewest}, {plan.fewest_how}), "
+        f"{len(plan.stations)} stations (the fewest that cover the wall: {plan.fewest}), "
         f"base path {plan.path_length:.2f} m, cells no station reaches: {plan.unreachable_area:.3f} m²"
     )
+    print(f"  the fewest is {plan.fewest_how}")
 
 
 def _say_needs(scene: Scene, plan: plastr_stations.StationPlan, out: Path) -> None:
