@@ -1,7 +1,9 @@
 """The README's picture of the 3-D view: the robot demo on the simulated cell
 (``plastr trowel --robot sim --camera world --actions 8``) replayed into a recording
 (plastr.robot.view, the layout it opens with), and Rerun's own viewer drawing it into a
-PNG (``rerun --screenshot-to``), the recording played to its end.
+PNG (``rerun --screenshot-to``), the recording played to its end. The arm is drawn from
+its URDF's meshes where example-robot-data is installed (the ``test`` extra, or
+``PLASTR_UR10_URDF``: see plastr.robot.view), else as a line through its joints.
 
 The viewer needs a display and a Vulkan driver; on a machine without either, a virtual
 one (Xvfb) and Mesa's software renderer (lavapipe) do:
@@ -14,6 +16,7 @@ one (Xvfb) and Mesa's software renderer (lavapipe) do:
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import subprocess
 import sys
@@ -44,7 +47,11 @@ def main() -> None:
     played = rrb.TimePanel(state="collapsed", timeline="time", playback_speed=1e4, loop_mode="off")
     view.blueprint(played, tooltips=False).save("plastr", str(rbl))
     rerun = Path(sys.executable).parent / "rerun"
-    subprocess.run([str(rerun), str(rrd), str(rbl), "--window-size", a.size, "--screenshot-to", str(a.png)], check=True)
+    # the viewer's warnings on example-robot-data's COLLADA files (duplicate ids) would
+    # show as notices over the picture
+    env = {**os.environ, "RUST_LOG": "warn,re_renderer::importer::dae=error"}
+    cmd = [str(rerun), str(rrd), str(rbl), "--window-size", a.size, "--screenshot-to", str(a.png)]
+    subprocess.run(cmd, check=True, env=env)
     # the viewer draws at twice the logical size (its pixels per point); the README's
     # picture is kept at the logical one
     w, h = (int(v) for v in a.size.split("x"))

@@ -20,6 +20,9 @@ from plastr.scenarios import builtin
 
 rr = pytest.importorskip("rerun")
 SCENE = builtin(1, "margin")
+# where no UR10 meshes are installed the arm is its skeleton and the view says so: the
+# tests of the rest of the view go on (the notice's own test is below)
+pytestmark = pytest.mark.filterwarnings("ignore:the 3-D view draws the UR10:UserWarning")
 
 
 def _columns(path):
@@ -68,7 +71,7 @@ def test_the_live_view_holds_the_wall_the_sweeps_the_arm_and_the_metrics(live):
     s = state["actions"][0]["sweep"]
     assert np.allclose(vectors[0][0], [s[2] - s[0], s[3] - s[1], 0.0])
     motion = json.loads((live / "run" / "motions" / "motion-00000.json").read_text())
-    poses = sum(len(b["LineStrips3D:strips"]) for b in cols["/world/arm"])
+    poses = sum(len(b["Boxes3D:centers"]) for b in cols["/world/arm/trowel"] if "Boxes3D:centers" in b)
     assert 2 <= poses <= 2 * (view.ARM_POSES + 1) < 2 * len(motion["trajectory"]), "a stroke's path, thinned"
 
 
@@ -80,7 +83,7 @@ def test_a_run_folder_replays_into_a_recording(live, capsys):
     assert {
         "/world/wall/height",
         "/world/wall/sweep/executed",
-        "/world/arm",
+        "/world/arm/trowel",
         "/metrics/measured_completed_area",
     } <= set(cols)
     assert main(["view", str(live), "--out", str(out)]) == 2
@@ -211,3 +214,114 @@ def test_a_resumed_run_logs_the_rest_of_it(tmp_path):
     v.close()
     cols = _columns(tmp_path / "rest.rrd")
     assert "/world/wall/height" in cols and "/world/wall/sweep/executed" in cols
+
+
+# -- the arm: its URDF's meshes, or the skeleton -------------------------------------------
+
+Q = [[0.1, -1.0, 1.5, -2.0, -1.5, 0.3], [0.4, -1.3, 1.9, -2.4, -1.2, -0.6]]
+LINKS = ("base_link", "shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link")
+
+
+def _arm_recording(path, **kw):
+    """The arm at the poses Q, at 1 s and 2 s, in a recording of its own."""
+    cell = Cell.simulated(SCENE, np.eye(4))
+    v = view.View(path, cell, **kw)
+    for t, q in enumerate(Q, 1):
+        v.arm(q, float(t))
+    v.close()
+    return _columns(path)
+
+
+def _matrix(batch, i):
+    m = np.eye(4)
+    m[:3, 3] = batch["Transform3D:translation"][i][0]
+    if "Transform3D:mat3x3" in batch:
+        m[:3, :3] = np.reshape(batch["Transform3D:mat3x3"][i][0], (3, 3)).T  # column-major
+    else:
+        x, y, z, w = np.asarray(batch["Transform3D:quaternion"][i][0], dtype=float)
+        m[:3, :3] = [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    return m
+
+
+def _edges(path, seconds):
+    """The recording's frame graph at ``seconds`` on the time line: child frame → (parent
+    frame, parent-from-child), from its static transforms and each entity's latest one."""
+    import pyarrow as pa
+    from rerun.chunk import RrdReader
+
+    edges, at = {}, {}
+    for chunk in RrdReader(str(path)).store().stream():
+        rb = chunk.to_record_batch()
+        if "Transform3D:child_frame" not in rb.schema.names:
+            continue
+        times = rb.column("time").cast(pa.int64()).to_pylist() if "time" in rb.schema.names else [None] * rb.num_rows
+        cols = {n: rb.column(n).to_pylist() for n in rb.schema.names if n.startswith("Transform3D:")}
+        for i, t in enumerate(times):
+            if t is not None and t > seconds * 1e9:
+                continue
+            child = cols["Transform3D:child_frame"][i][0]
+            if t is None or t >= at.get(child, -1):
+                at[child] = -1 if t is None else t
+                edges[child] = (cols["Transform3D:parent_frame"][i][0], _matrix(cols, i))
+    return edges
+
+
+def _in_world(edges, frame):
+    m = np.eye(4)
+    while frame != "tf#/world":
+        frame, parent_from_child = edges[frame]
+        m = parent_from_child @ m
+    return m
+
+
+def test_the_arm_is_drawn_from_its_urdf_meshes_where_posed_by_its_joints(tmp_path, recwarn):
+    from plastr.robot.kinematics import Robot
+
+    if view.ur10_urdf(None)[0] is None:
+        pytest.skip("no UR10 URDF with meshes (example-robot-data) here")
+    cols = _arm_recording(tmp_path / "arm.rrd")
+    for link in LINKS:
+        batches = cols[f"/world/arm/ur10/visual_geometries/{link}/visual_0"]
+        assert any(b.get("Asset3D:blob") for b in batches), f"{link}'s mesh"
+        assert [[f"ur10/{link}"]] in [b["CoordinateFrame:frame"] for b in batches if "CoordinateFrame:frame" in b]
+    assert "/world/arm" not in cols and not any("collision" in e for e in cols), "no skeleton, no collision meshes"
+    frames = [f for b in cols["/world/arm/trowel"] for f in b.get("CoordinateFrame:frame", [])]
+    assert frames == [["tf#/world"]] * len(Q), "the blade in world's frame, by name"
+    assert sum(len(b.get("Transform3D:child_frame", [])) for b in cols["/world/arm/ur10/joints/elbow_joint"]) == 2
+    flange = Robot.ur10(tool=np.eye(4))
+    for seconds, q in ((1, Q[0]), (2, Q[1])):
+        tool0 = _in_world(_edges(tmp_path / "arm.rrd", seconds), "ur10/tool0")
+        assert np.allclose(tool0, flange.fk(q), atol=1e-6), "the mesh arm's flange is plastr's, in world"
+    assert not [w for w in recwarn if "3-D view" in str(w.message)]
+
+
+def test_a_urdf_that_is_not_plastrs_ur10_is_not_drawn(tmp_path):
+    path = view.ur10_urdf(None)[0]
+    if path is None:
+        pytest.skip("no UR10 URDF with meshes (example-robot-data) here")
+    with pytest.warns(UserWarning, match="tool0 is not plastr's UR10's"):
+        cols = _arm_recording(tmp_path / "ur5.rrd", urdf=path.parent / "ur5_robot.urdf")
+    assert "/world/arm" in cols and not any(e.startswith("/world/arm/ur5") for e in cols)
+
+
+def test_without_meshes_the_arm_is_its_skeleton_and_the_view_says_so_once(tmp_path, monkeypatch):
+    monkeypatch.setenv(view.URDF_ENV, str(tmp_path / "nowhere" / "ur10.urdf"))
+    with pytest.warns(UserWarning) as told:
+        cols = _arm_recording(tmp_path / "bare.rrd")
+    assert [str(w.message) for w in told if "3-D view" in str(w.message)] == [
+        f"the 3-D view draws the UR10 as a line through its joints: {tmp_path / 'nowhere' / 'ur10.urdf'} is no "
+        f"file; for its meshes, pip install example-robot-data, or set {view.URDF_ENV} to a UR10 URDF with meshes"
+    ]
+    assert sum(len(b["LineStrips3D:strips"]) for b in cols["/world/arm"]) == len(Q)
+    assert not any(e.startswith("/world/arm/ur10") for e in cols)
+    monkeypatch.setenv(view.URDF_ENV, "")  # told none: the skeleton, without a word
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        cols = _arm_recording(tmp_path / "none.rrd")
+    assert "/world/arm" in cols

@@ -11,10 +11,39 @@ run folder from its files (the events the bag is made of, :mod:`plastr.robot.bag
 Entities, in the robot's base frame (``world``): ``world/wall`` (the cell's surface
 pose) with ``height`` and ``deviation`` (grid maps of the wall, coloured by height and by
 the deviation from the target, ±``ERROR_RANGE_MM``), ``sweep/planned`` and
-``sweep/executed`` (arrows on the target plane); ``world/arm`` (the chain's frames from
-the URDF as a line through the joints, ``world/arm/trowel`` the blade at the TCP);
-``world/camera`` (its pose and pinhole: the frustum); ``metrics/<name>`` (scalars). The
-timelines: ``action`` (the action count) and ``time`` (the run's clock, as the bag's).
+``sweep/executed`` (arrows on the target plane); the arm (below), ``world/arm/trowel``
+the blade at the TCP; ``world/camera`` (its pose and pinhole: the frustum);
+``metrics/<name>`` (scalars). The timelines: ``action`` (the action count) and ``time``
+(the run's clock, as the bag's).
+
+The arm is the UR10's own model, from a URDF's visual meshes, as RViz, Foxglove and Rerun
+users know it: Rerun reads the URDF (:class:`rerun.urdf.UrdfTree`) and logs its meshes
+once, static, under ``world/arm/<robot>/visual_geometries/<link>`` (``<robot>`` the
+URDF's name, ``ur10``), and each pose of the arm is a transform per joint, from the
+joint's angle, under ``world/arm/<robot>/joints/<joint>`` (the URDF's frames, named
+``ur10/<link>``; the URDF's root hung off ``world`` so that its link ``base``, the
+controller's base frame, is ``world``: the mesh arm stands where plastr's own chain,
+:meth:`plastr.robot.Robot.ur10`, puts it). The URDF is, in this order:
+
+1. the ``urdf`` argument of :class:`View`, else the environment variable
+   ``PLASTR_UR10_URDF`` (:data:`URDF_ENV`), when set: a URDF file of a UR10 with visual
+   meshes (``package://`` paths found as ROS finds them, through ``ROS_PACKAGE_PATH``
+   and ``AMENT_PREFIX_PATH``), e.g. ROS 2's ``ur_description`` expanded by
+   ``xacro ur.urdf.xacro ur_type:=ur10 name:=ur10``; empty: none (the skeleton, without
+   a word);
+2. example-robot-data's UR10 (``robots/ur_description/urdf/ur10_robot.urdf``, ROS-Industrial's
+   ``ur_description``), from its pip wheel (``pip install example-robot-data``, a
+   400 MB package of many robots) or the ``share/example-robot-data`` of a conda, ROS or
+   robotpkg install (``sys.prefix``, ``AMENT_PREFIX_PATH``, ``ROS_PACKAGE_PATH``).
+
+Only these: example-robot-data ships a UR10 URDF with its meshes that Rerun reads as it
+is (and the collision model, :mod:`plastr.robot.safety`, is made from it), while
+``ur_description`` itself ships xacro, which needs ROS's xacro to become a URDF. A URDF
+is used only if its joints are the UR10's (by name), its meshes are all found, and its
+``base`` to ``tool0`` is plastr's UR10 to 1e-6 at a few joint vectors: a mesh arm where
+the planned one is not would mislead. Where none is had, the arm is drawn as before:
+``world/arm`` the chain's frames as a line through the joints, and the view says so
+once (a warning, naming what to install).
 
 The recording carries its layout (a blueprint): the 3-D view of ``world`` (one tab per
 prefix: each planner of a wall report) beside a column of the metrics, one plot a
@@ -25,28 +54,41 @@ than on Rerun's guess at a grid of views.
 from __future__ import annotations
 
 import json
+import os
+import sys
+import tempfile
 import uuid
+import warnings
+import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from ..errors import InvalidValueError, MissingExtraError
 from .kinematics import Robot
 
-__all__ = ["View", "view_run", "rrd_path", "ENTITIES", "ARM_POSES"]
+__all__ = ["View", "view_run", "rrd_path", "ur10_urdf", "ENTITIES", "ARM_POSES", "URDF_ENV"]
 
-#: The entities a run's view holds.
+#: The entities a run's view holds, whichever way the arm is drawn (its meshes under
+#: ``world/arm/ur10``, or the skeleton ``world/arm``).
 ENTITIES = (
     "world/wall",
     "world/wall/height",
     "world/wall/deviation",
     "world/wall/sweep/planned",
     "world/wall/sweep/executed",
-    "world/arm",
     "world/arm/trowel",
     "world/camera",
 )
+
+#: The environment variable naming the UR10 URDF with meshes the arm is drawn from
+#: (empty: none, the skeleton).
+URDF_ENV = "PLASTR_UR10_URDF"
+
+# example-robot-data's UR10, in its share folder
+_ERD = "example-robot-data"
+_ERD_UR10 = "robots/ur_description/urdf/ur10_robot.urdf"
 
 
 #: The most poses of the arm logged along one stroke.
@@ -70,14 +112,165 @@ def _rerun() -> Any:
     return rr
 
 
+def _package_dirs(name: str) -> Iterator[Path]:
+    """Where the ROS package ``name`` may be installed: example-robot-data's pip wheel
+    (cmeel's prefix), then as ROS finds a package (``ROS_PACKAGE_PATH``, the
+    ``share/`` of each ``AMENT_PREFIX_PATH``), then this Python's ``share/`` (conda)."""
+    if name == _ERD:
+        from importlib import metadata
+
+        try:
+            yield Path(str(metadata.distribution(_ERD).locate_file(f"cmeel.prefix/share/{_ERD}")))
+        except metadata.PackageNotFoundError:
+            pass
+    for root in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep):
+        if root:
+            yield Path(root) / name
+    for root in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if root:
+            yield Path(root) / "share" / name
+    yield Path(sys.prefix) / "share" / name
+
+
+def _package_dir(name: str) -> Optional[Path]:
+    return next((d for d in _package_dirs(name) if d.is_dir()), None)
+
+
+def ur10_urdf(urdf: Optional[Any] = None) -> Tuple[Optional[Path], str]:
+    """The UR10 URDF with meshes the view draws the arm from (see the module), and where
+    it was looked for: ``urdf``, else ``$PLASTR_UR10_URDF``, else example-robot-data's.
+    (None, "") where it is told none; (None, what was missing) where none is found."""
+    if urdf is None:
+        urdf = os.environ.get(URDF_ENV)
+    if urdf is not None:
+        if str(urdf) == "":
+            return None, ""
+        path = Path(urdf).expanduser()
+        return (path, "") if path.is_file() else (None, f"{path} is no file")
+    for d in _package_dirs(_ERD):
+        if (d / _ERD_UR10).is_file():
+            return d / _ERD_UR10, ""
+    return None, "example-robot-data is not installed"
+
+
+def _mesh_file(name: str, urdf: Path) -> Optional[Path]:
+    """A URDF's mesh ``filename`` as a file: ``package://`` found as ROS does, ``file://``
+    and plain paths from the URDF's folder; None where it is not there."""
+    if name.startswith("package://"):
+        package, _, rest = name[len("package://") :].partition("/")
+        found = _package_dir(package)
+        path = None if found is None else found / rest
+    else:
+        path = urdf.parent / (name[len("file://") :] if name.startswith("file://") else name)
+    return path if path is not None and path.is_file() else None
+
+
+def _origin(xyz: Sequence[float], rpy: Sequence[float]) -> np.ndarray:
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    t = np.eye(4)
+    t[:3, :3] = [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
+    t[:3, 3] = xyz
+    return t
+
+
+def _about(axis: Sequence[float], angle: float) -> np.ndarray:
+    k = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    t = np.eye(4)
+    t[:3, :3] = np.eye(3) + np.sin(angle) * kx + (1 - np.cos(angle)) * kx @ kx
+    return t
+
+
+class _Meshes:
+    """A UR10 URDF with meshes read by Rerun for one prefix of a recording: its meshes
+    (static chunks, the collision geometry left out), its fixed joints, its moving ones
+    in :class:`plastr.robot.Robot`'s order and its root's pose in ``world`` (its link
+    ``base`` at ``world``). Raises ValueError, saying why, for a URDF that is not the
+    UR10 plastr plans for or whose meshes are not all there."""
+
+    def __init__(self, urdf: Path, robot: Robot, prefix: str) -> None:
+        from rerun.urdf import UrdfTree
+
+        try:
+            doc = ET.parse(urdf).getroot()
+        except (OSError, ET.ParseError) as e:
+            raise ValueError(f"{urdf} is no URDF ({e})") from None
+        meshes = 0
+        for link in doc.iter("link"):
+            for collision in link.findall("collision"):
+                link.remove(collision)
+            for mesh in link.iter("mesh"):
+                name = mesh.get("filename", "")
+                found = _mesh_file(name, urdf)
+                if found is None:
+                    raise ValueError(f"{urdf}'s mesh {name} is not there")
+                mesh.set("filename", str(found.resolve()))
+                meshes += 1
+        if not meshes:
+            raise ValueError(f"{urdf} has no meshes")
+        base = f"{prefix}/world/arm" if prefix else "world/arm"
+        # the frame of this prefix's world: the implicit one of its entity
+        self.world = f"tf#/{prefix}/world" if prefix else "tf#/world"
+        with tempfile.TemporaryDirectory() as tmp:
+            resolved = Path(tmp) / urdf.name
+            ET.ElementTree(doc).write(resolved, encoding="unicode")
+            self.tree = UrdfTree.from_file_path(
+                resolved,
+                base,
+                frame_prefix=f"{prefix}/{doc.get('name', 'ur10')}/" if prefix else f"{doc.get('name', 'ur10')}/",
+            )
+            self.chunks = self.tree.stream(include_joint_transforms=False).to_chunks()
+        self.path = f"world/arm/{self.tree.name}"
+        joints = {j.name: j for j in self.tree.joints()}
+        missing = [n for n in robot.joint_names if n not in joints or joints[n].num_values != 1]
+        if missing or self.tree.get_link_by_name("base") is None or self.tree.get_link_by_name("tool0") is None:
+            raise ValueError(f"{urdf} is no UR10 (joints {', '.join(missing) or 'there'}; links base and tool0)")
+        self.moving = [joints[n] for n in robot.joint_names]
+        self.fixed = [j for j in joints.values() if j.joint_type == "fixed"]
+        self._parent = {j.child_link: j for j in joints.values()}
+        self.root = self.tree.root_link().name
+        self.frame_prefix = self.tree.frame_prefix or ""
+        # its base, the controller's base frame, is plastr's robot base: world
+        self.world_from_root = np.linalg.inv(self.pose("base", [0.0] * len(self.moving)))
+        flange = Robot.ur10(tool=np.eye(4))
+        for q in ([0.0] * 6, [0.3, -1.2, 1.9, -2.2, -1.57, 0.4], [-2.1, -0.4, -1.0, 0.7, 2.5, -3.0]):
+            tool0 = np.linalg.inv(self.pose("base", q)) @ self.pose("tool0", q)
+            off = float(np.abs(tool0 - flange.fk(q)).max())
+            if off > 1e-6:
+                raise ValueError(f"{urdf}'s tool0 is not plastr's UR10's (off by {off:.3g} at q = {q})")
+
+    def pose(self, link: str, q: Sequence[float]) -> np.ndarray:
+        """``link``'s pose in the URDF's root at joint values ``q`` (float64, from the
+        URDF's joints as Rerun read them)."""
+        values = {j.name: v for j, v in zip(self.moving, q)}
+        t = np.eye(4)
+        while link in self._parent:
+            j = self._parent[link]
+            m = _origin(j.origin_xyz, j.origin_rpy)
+            if j.name in values:
+                m = m @ _about(j.axis, values[j.name])
+            t = m @ t
+            link = j.parent_link
+        return t
+
+
 class View:
     """A run's Rerun recording: into ``target`` (a ``.rrd`` path), or a viewer spawned
     where ``target`` is None. ``cell``: the run's cell (its surface, camera and tool);
     None for a wall in simulation, which has no arm (the wall's frame is then the
     world's). ``prefix`` (settable) goes before every entity's path: one recording of
-    several planners' runs."""
+    several planners' runs. ``urdf``: the UR10 URDF with meshes to draw the arm from
+    (None: ``$PLASTR_UR10_URDF``, else example-robot-data's; "": none, the skeleton;
+    see the module)."""
 
-    def __init__(self, target: Optional[Any], cell: Any = None, camera: Optional[Any] = None) -> None:
+    def __init__(
+        self, target: Optional[Any], cell: Any = None, camera: Optional[Any] = None, urdf: Optional[Any] = None
+    ) -> None:
         if target is not None:
             rrd_path(target)
         rr = _rerun()
@@ -95,6 +288,10 @@ class View:
         # the cell's view point (None: Rerun's own, as for a wall in simulation)
         self._eye: Optional[Any] = None
         self._surface: Optional[np.ndarray] = None
+        # the arm's meshes, read at its first pose under each prefix (None: the skeleton)
+        self._urdf = urdf
+        self._meshes: Dict[str, Optional[_Meshes]] = {}
+        self._told = False
         if cell is None:
             return
         self.robot = Robot.ur10(tool=np.asarray(cell.tool, dtype=float))
@@ -166,8 +363,9 @@ class View:
         )
 
     def _eye_on(self, em: Any, shape: Tuple[int, int]) -> Any:
-        """A view point on the cell: behind the arm's shoulder and above it, looking at
-        the middle between the robot's base and the wall's centre, so both are in view."""
+        """A view point on the cell: behind the arm's shoulder and well above it, looking
+        at the middle between the robot's base and the wall's centre, so both are in view
+        and the arm's meshes, below the eye, hide neither the wall nor the blade."""
         assert self._surface is not None
         rows, cols = shape
         centre = self._surface @ [
@@ -180,7 +378,7 @@ class View:
         d = float(np.linalg.norm(c))
         normal = self._surface[:3, 2] if self._surface[:3, 2] @ c < 0 else -self._surface[:3, 2]
         look = c / 2
-        position = look + d * (1.3 * normal + 0.8 * self._surface[:3, 0] + 0.6 * np.array([0.0, 0.0, 1.0]))
+        position = look + d * (1.3 * normal + 0.8 * self._surface[:3, 0] + 1.2 * np.array([0.0, 0.0, 1.0]))
         return self.rr.blueprint.EyeControls3D(position=position, look_target=look, eye_up=[0.0, 0.0, 1.0])
 
     def _transform(self, m: np.ndarray) -> Any:
@@ -234,16 +432,68 @@ class View:
         )
 
     def arm(self, q: Sequence[float], seconds: float) -> None:
-        """The UR10 at joint values ``q``: its chain through the joints, the blade at the TCP."""
+        """The UR10 at joint values ``q``: its meshes moved by a transform a joint (or its
+        chain as a line through the joints where it has no meshes), the blade at the TCP."""
         self.rec.set_time("time", duration=float(seconds))
-        frames = self.robot.frames(np.asarray(q, dtype=float))
-        self._log("world/arm", self.rr.LineStrips3D([frames[:, :3, 3]], colors=[[120, 120, 120]]))
+        angles = np.asarray(q, dtype=float)
+        frames = self.robot.frames(angles)
+        meshes = self._arm_meshes()
+        if meshes is None:
+            self._log("world/arm", self.rr.LineStrips3D([frames[:, :3, 3]], colors=[[120, 120, 120]]))
+        else:
+            for joint, value in zip(meshes.moving, angles):
+                self._log(f"{meshes.path}/joints/{joint.name}", joint.compute_transform(value, clamp=False))
         tcp = frames[-1]
         half = [self.trowel.length / 2, self.trowel.width / 2, 0.002]
         self._log(
             "world/arm/trowel",
             self.rr.Boxes3D(centers=[tcp[:3, 3]], half_sizes=[half], quaternions=[_xyzw(tcp[:3, :3])]),
         )
+        if meshes is not None:
+            # the blade in world's frame by name, at each pose: beside the URDF's named
+            # frames Rerun 0.47's viewer would at times find no path from its implicit frame
+            # (through world/arm, which holds nothing then) and draw no blade; a static
+            # CoordinateFrame did not keep it from that
+            self._log("world/arm/trowel", self.rr.CoordinateFrame(meshes.world))
+
+    def _arm_meshes(self) -> Optional[_Meshes]:
+        """The arm's meshes under this prefix, logged (static) the first time: the meshes,
+        the URDF's root hung off ``world`` and its fixed joints; None where there are
+        none, said once a view."""
+        if self.prefix in self._meshes:
+            return self._meshes[self.prefix]
+        meshes = None
+        urdf, why = ur10_urdf(self._urdf)
+        if urdf is not None:
+            try:
+                meshes = _Meshes(urdf, self.robot, self.prefix)
+            except Exception as e:  # noqa: BLE001 - a model it cannot draw must not fail the run: the skeleton
+                why = str(e)
+        self._meshes[self.prefix] = meshes
+        if meshes is None:
+            if why and not self._told:
+                self._told = True
+                warnings.warn(
+                    f"the 3-D view draws the UR10 as a line through its joints: {why}; for its meshes, "
+                    f"pip install example-robot-data, or set {URDF_ENV} to a UR10 URDF with meshes",
+                    stacklevel=3,
+                )
+            return None
+        self.rec.send_chunks(meshes.chunks)
+        m = meshes.world_from_root
+        self._log(
+            f"{meshes.path}/mount",
+            self.rr.Transform3D(
+                translation=m[:3, 3],
+                mat3x3=m[:3, :3],
+                parent_frame=meshes.world,
+                child_frame=meshes.frame_prefix + meshes.root,
+            ),
+            static=True,
+        )
+        for joint in meshes.fixed:
+            self._log(f"{meshes.path}/joints/{joint.name}", joint.compute_transform([], clamp=False), static=True)
+        return meshes
 
     def motion(self, trajectory: Sequence[Dict[str, Any]], start: float) -> None:
         """A stroke's joint path (a motion's ``trajectory``: t, q) from ``start`` s on, at
