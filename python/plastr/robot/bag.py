@@ -105,7 +105,8 @@ def _rosbags() -> Any:
 
 
 def typestore() -> Any:
-    """ROS 2 Jazzy's message types with grid_map_msgs registered from :data:`MSG_DIR`."""
+    """ROS 2 Jazzy's message types with grid_map_msgs registered from :data:`MSG_DIR`: a
+    new store of the caller's own (plastr's writers and readers share one, built once)."""
     _rosbags()
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -115,6 +116,20 @@ def typestore() -> Any:
         types.update(get_types_from_msg(_msg_text(name), name))
     store.register(types)
     return store
+
+
+_STORE: List[Any] = []
+
+
+def _store() -> Any:
+    """The typestore plastr's bags are written and read with, built once a process: a
+    store compiles each type's (de)serializer on its first use, which cost every bag
+    0.3 s of its 1 s (building the store, then compiling its ten types) where each had
+    one of its own."""
+    _rosbags()
+    if not _STORE:
+        _STORE.append(typestore())
+    return _STORE[0]
 
 
 def _msg_text(name: str) -> str:
@@ -279,19 +294,23 @@ def layer_of(data: Sequence[float], rows: int, cols: int) -> np.ndarray:
 
 
 def _quaternion(r: np.ndarray) -> Tuple[float, float, float, float]:
-    """(w, x, y, z) of a rotation matrix (Shepperd's method)."""
-    t = np.trace(r)
+    """(w, x, y, z) of a rotation matrix (Shepperd's method), in Python's floats: a bag
+    holds two for each joint state (its TF), and numpy's per-element indexing cost 20
+    times as much for the same float64 arithmetic."""
+    m = np.asarray(r, dtype=float)[:3, :3].tolist()
+    t = m[0][0] + m[1][1] + m[2][2]
     if t > 0:
         s = math.sqrt(t + 1.0) * 2
-        return 0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s
-    i = int(np.argmax(np.diag(r)))
+        return 0.25 * s, (m[2][1] - m[1][2]) / s, (m[0][2] - m[2][0]) / s, (m[1][0] - m[0][1]) / s
+    d = [m[0][0], m[1][1], m[2][2]]
+    i = d.index(max(d))  # the first of equal ones, as numpy's argmax
     j, k = (i + 1) % 3, (i + 2) % 3
-    s = math.sqrt(1.0 + r[i, i] - r[j, j] - r[k, k]) * 2
+    s = math.sqrt(1.0 + m[i][i] - m[j][j] - m[k][k]) * 2
     q = [0.0, 0.0, 0.0]
     q[i] = 0.25 * s
-    q[j] = (r[j, i] + r[i, j]) / s
-    q[k] = (r[k, i] + r[i, k]) / s
-    return (r[k, j] - r[j, k]) / s, q[0], q[1], q[2]
+    q[j] = (m[j][i] + m[i][j]) / s
+    q[k] = (m[k][i] + m[i][k]) / s
+    return (m[k][j] - m[j][k]) / s, q[0], q[1], q[2]
 
 
 def _ns(seconds: float) -> int:
@@ -495,7 +514,7 @@ def bag_events(bag: Any) -> List[Tuple[str, int, Any]]:
         raise InvalidValueError(f"{bag} holds no bag (metadata.yaml)")
     events: List[Tuple[str, int, Any]] = []
     count = {"planned": 0, "executed": 0}
-    with AnyReader([bag], default_typestore=typestore()) as r:
+    with AnyReader([bag], default_typestore=_store()) as r:
         for c, ns, raw in r.messages():
             msg: Any = r.deserialize(raw, c.msgtype)  # a message class rosbags builds from its definition
             if c.topic == "/plastr/map":
@@ -525,7 +544,7 @@ def write_events(bag: Path, events: Iterable[Tuple[str, int, Any]], robot: Optio
     _rosbags()
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    store = typestore()
+    store = _store()
     msgs = _Messages(store)
     ordered = sorted(events, key=lambda e: e[1])
     with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as w:
