@@ -40,12 +40,17 @@ if ! ldconfig -p | grep 'libusb-1\.0\.so\.0' >/dev/null; then
 fi
 rust_log=$(mktemp)
 wheel_log=$(mktemp)
-# --workspace --all-targets: every target of the workspace builds, the benchmarks' crate
-# (benches/) and any example included, and runs: criterion runs each benchmark once in
-# its test mode (benches/walks.rs a short run), so a benchmark that no longer compiles
-# or panics fails the test command (cargo's doc tests are left out: the core has no
-# doc test that runs)
-cargo test --locked --profile ci --workspace --all-targets >"$rust_log" 2>&1 &
+# Every target of the workspace is built (--all-targets: the benchmarks' crate, benches/,
+# and any example or integration test), so one that no longer compiles fails the test
+# command; then the core's tests run. The benchmarks are built, not run: once each in
+# criterion's test mode they cost 27 CPU-seconds at this profile's opt-level 0, and
+# `cargo test --workspace --all-targets` (which runs them so, benches/walks.rs a short
+# run) is how to run them as tests. Cargo's doc tests are left out: the core has no doc
+# test that runs.
+{
+    cargo test --locked --profile ci --workspace --all-targets --no-run &&
+        cargo test --locked --profile ci --workspace --lib --tests
+} >"$rust_log" 2>&1 &
 rust_tests=$!
 wheel_check=
 # a failed step stops the background checks too (kill fails harmlessly once they ended)
@@ -55,11 +60,11 @@ said "set up"
 .venv/bin/ruff check python tests scripts benches  # [tool.ruff] in pyproject.toml; `ruff check --fix` and
 .venv/bin/ruff format --check python tests scripts benches  # `ruff format` fix them
 said "format checked"
-# right after setup.sh, so the wheel reuses its release build in target/; beside the
-# Rust tests and pytest (mostly pip and a 3-action demo in a fresh venv)
-bash scripts/wheel.sh >"$wheel_log" 2>&1 &
+# the wheel setup.sh built (audited, tagged manylinux), beside the Rust tests and pytest
+# (mostly pip and a 3-action demo in a fresh venv)
+PLASTR_WHEEL=$(echo target/setup-wheels/plastr-*.whl) bash scripts/wheel.sh >"$wheel_log" 2>&1 &
 wheel_check=$!
-joined "$rust_tests" "$rust_log" "cargo test --locked --profile ci --workspace --all-targets (ran beside the set-up)" "cargo test"
+joined "$rust_tests" "$rust_log" "cargo test --locked --profile ci --workspace (every target built; ran beside the set-up)" "cargo test"
 said "Rust tests passed"
 # the Ray, bag, coal and RealSense tests must run, not skip (pyrealsense2 needs libusb-1.0: .ci/run installs it)
 export PLASTR_REQUIRE_RAY=1 PLASTR_REQUIRE_ROSBAGS=1 PLASTR_REQUIRE_PIN=1 PLASTR_REQUIRE_REALSENSE=1

@@ -4,6 +4,8 @@
 # demo from it. scripts/test.sh runs it after setup.sh, so the wheel build finds the
 # release build of `pip install .` in target/ and only packs it again.
 # Usage: scripts/wheel.sh [python ...]   the interpreters to install it for (default python3)
+# PLASTR_WHEEL=FILE.whl checks that wheel instead of building one (scripts/test.sh passes
+# the one setup.sh built, with the same flags as here).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ $# -gt 0 ] || set -- python3
@@ -14,10 +16,15 @@ trap 'rm -rf "$work"' EXIT
 # same target/); pip fetches maturin into an isolated build environment. The backend
 # tags wheels plain `linux` unless told otherwise; `--compatibility pypi` makes maturin
 # audit the extension and give the manylinux tag `maturin build --release` gives.
-builder=python3
-[ -x .venv/bin/python ] && builder=.venv/bin/python
-"$builder" -m pip wheel --quiet --no-deps --wheel-dir "$work/dist" \
-    --config-settings=build-args="--compatibility pypi" .
+mkdir "$work/dist"
+if [ -n "${PLASTR_WHEEL:-}" ]; then
+    cp "$PLASTR_WHEEL" "$work/dist/"
+else
+    builder=python3
+    [ -x .venv/bin/python ] && builder=.venv/bin/python
+    "$builder" -m pip wheel --quiet --no-deps --wheel-dir "$work/dist" \
+        --config-settings=build-args="--compatibility pypi" .
+fi
 wheels=("$work"/dist/*.whl)
 if [ "${#wheels[@]}" -ne 1 ]; then
     echo "wheel.sh: expected one wheel, got: ${wheels[*]##*/}" >&2
