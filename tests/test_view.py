@@ -3,9 +3,12 @@ read back with Rerun's own reader: the entities and the values logged."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import subprocess
 import sys
+from collections.abc import Mapping
 
 import numpy as np
 import pytest
@@ -23,19 +26,44 @@ SCENE = builtin(1, "margin")
 # where no UR10 meshes are installed the arm is its skeleton and the view says so: the
 # tests of the rest of the view go on (the notice's own test is below)
 pytestmark = pytest.mark.filterwarnings("ignore:the 3-D view draws the UR10:UserWarning")
+#: the tests that read the module's one live run (its fixture built once, on one worker)
+LIVE = pytest.mark.xdist_group("view-live")
+
+
+class _Batch(Mapping):
+    """A record batch's columns by name, each made a list when read: most are never read,
+    and the meshes' and the maps' blobs cost seconds as lists."""
+
+    def __init__(self, rb, names):
+        self.rb, self.names, self.lists = rb, names, {}
+
+    def __getitem__(self, name):
+        if name not in self.names:
+            raise KeyError(name)
+        if name not in self.lists:
+            self.lists[name] = self.rb.column(name).to_pylist()
+        return self.lists[name]
+
+    def __contains__(self, name):
+        return name in self.names
+
+    def __iter__(self):
+        return iter(self.names)
+
+    def __len__(self):
+        return len(self.names)
 
 
 def _columns(path):
-    """Each entity's rows: {entity: [record batch as a dict of columns, ...]}."""
+    """Each entity's rows: {entity: [record batch as a mapping of columns, ...]}."""
     import pyarrow as pa
     from rerun.chunk import RrdReader
 
     out = {}
     for chunk in RrdReader(str(path)).store().stream():
         rb = chunk.to_record_batch()
-        keep = [f for f in rb.schema if not (pa.types.is_timestamp(f.type) or pa.types.is_duration(f.type))]
-        cols = {f.name: rb.column(f.name).to_pylist() for f in keep}
-        out.setdefault(chunk.entity_path, []).append(cols)
+        keep = [f.name for f in rb.schema if not (pa.types.is_timestamp(f.type) or pa.types.is_duration(f.type))]
+        out.setdefault(chunk.entity_path, []).append(_Batch(rb, keep))
     return out
 
 
@@ -61,6 +89,17 @@ def live(tmp_path_factory):
     return tmp
 
 
+@pytest.fixture(scope="module")
+def replayed(live):
+    """The live run's folder replayed by ``plastr view RUN --out``: (exit code, what it
+    printed, the recording)."""
+    out, said = live / "replay.rrd", io.StringIO()
+    with contextlib.redirect_stdout(said):
+        code = main(["view", str(live / "run"), "--out", str(out)])
+    return code, said.getvalue(), out
+
+
+@LIVE
 def test_the_live_view_holds_the_wall_the_sweeps_the_arm_and_the_metrics(live):
     cols = _columns(live / "live.rrd")
     assert {"/" + e for e in view.ENTITIES} <= set(cols)
@@ -75,10 +114,10 @@ def test_the_live_view_holds_the_wall_the_sweeps_the_arm_and_the_metrics(live):
     assert 2 <= poses <= 2 * (view.ARM_POSES + 1) < 2 * len(motion["trajectory"]), "a stroke's path, thinned"
 
 
-def test_a_run_folder_replays_into_a_recording(live, capsys):
-    out = live / "replay.rrd"
-    assert main(["view", str(live / "run"), "--out", str(out)]) == 0
-    assert "rerun" in capsys.readouterr().out
+@LIVE
+def test_a_run_folder_replays_into_a_recording(live, replayed):
+    code, said, out = replayed
+    assert code == 0 and "rerun" in said
     cols = _columns(out)
     assert {
         "/world/wall/height",
@@ -86,12 +125,13 @@ def test_a_run_folder_replays_into_a_recording(live, capsys):
         "/world/arm/trowel",
         "/metrics/measured_completed_area",
     } <= set(cols)
-    assert main(["view", str(live), "--out", str(out)]) == 2
+    assert main(["view", str(live), "--out", str(live / "not-a-run.rrd")]) == 2
 
 
-def test_the_live_view_and_the_replay_log_each_metric_under_one_name(live):
-    out = live / "names.rrd"
-    assert main(["view", str(live / "run"), "--out", str(out)]) == 0
+@LIVE
+def test_the_live_view_and_the_replay_log_each_metric_under_one_name(live, replayed):
+    code, _, out = replayed
+    assert code == 0
     logged, replayed = _columns(live / "live.rrd"), _columns(out)
     names = {
         f"/metrics/{s}_{m}"
@@ -106,6 +146,7 @@ def test_the_live_view_and_the_replay_log_each_metric_under_one_name(live):
     assert _values(logged, "/metrics/true_rmse", "Scalars:scalars") == [[m["rmse"]] for m in state["true_metrics"]]
 
 
+@LIVE
 def test_a_view_is_saved_as_rrd_and_needs_its_extra(live, monkeypatch):
     cell = Cell.from_json(json.loads((live / "run" / "run.json").read_text())["cell"], "run.json")
     with pytest.raises(InvalidValueError, match="FILE.rrd"):
@@ -178,6 +219,7 @@ def test_the_layout_holds_a_tab_per_prefix_and_a_plot_per_metric(tmp_path):
     ]
 
 
+@LIVE
 def test_a_bag_and_a_folder_of_bags_replay_into_a_recording(live, tmp_path):
     import shutil
 
@@ -204,11 +246,11 @@ def test_a_resumed_run_logs_the_rest_of_it(tmp_path):
 
     w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
     cell = Cell.simulated(SCENE, w.camera_pose)
-    arm, cam = open_devices("sim", "world", cell, world=w, faults=[Fault("protective_stop", "forceMode", nth=2)])
+    arm, cam = open_devices("sim", "world", cell, world=w, faults=[Fault("protective_stop", "forceMode")])
     with pytest.raises(DeviceError):
-        trowel(cell, arm, cam, tmp_path / "run", planner="strips", actions=3, seed=1, world=w, say=lambda s: None,
+        trowel(cell, arm, cam, tmp_path / "run", planner="strips", actions=2, seed=1, world=w, say=lambda s: None,
                pictures=False)  # fmt: skip
-    arm, cam = open_devices("sim", "world", cell, world=w)  # the fault in action 2: action 3 is left
+    arm, cam = open_devices("sim", "world", cell, world=w)  # the fault in action 1: action 2 is left
     v = view.View(tmp_path / "rest.rrd", cell, cam.model)
     resume(tmp_path / "run", arm, cam, world=w, say=lambda s: None, view=v)
     v.close()
