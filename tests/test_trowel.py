@@ -1,6 +1,7 @@
 """plastr trowel: the robot's sense-plan-execute loop, on the simulated robot and world,
 the dry run's recorded calls, and faults injected at every step."""
 
+import importlib.util
 import json
 
 import numpy as np
@@ -39,30 +40,32 @@ def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
     ref = plastr.run_closed_loop(
         SCENE,
         plastr.planner("plastr", seed=3),
-        actions=3,
+        actions=2,
         world=World(SCENE, seed=5, surface=LEGACY_DEFAULT),
         loop=Loop(),
     )
     cell, arm, cam, w = _devices()
-    ep = trowel(cell, arm, cam, tmp_path / "run", planner="plastr", actions=3, seed=3, world=w, say=lambda s: None)
+    ep = trowel(cell, arm, cam, tmp_path / "run", planner="plastr", actions=2, seed=3, world=w, say=lambda s: None)
     assert _sweeps(ep) == _sweeps(ref)
     assert [m.rmse for m in ep.metrics] == [m.rmse for m in ref.metrics]
     assert [m.completed_area for m in ep.measured_metrics] == [m.completed_area for m in ref.measured_metrics]
     # what the world was trowelled with is what was planned, stroke by stroke
     trowelled = arm.c.inner.trowelled
-    assert len(trowelled) == 3
+    assert len(trowelled) == 2
     for (a, b), s in zip(trowelled, ep.sweeps):
         assert np.allclose(a, s.start, atol=1e-9) and np.allclose(b, s.goal, atol=1e-9)
     out = tmp_path / "run"
     state = json.loads((out / STATE_FILE).read_text())
-    assert state["status"] == "finished" and [a["status"] for a in state["actions"]] == ["done"] * 3
-    assert len(list((out / "maps").glob("map-*.npz"))) == 4 and len(list((out / "pairs").glob("pair-*.npz"))) == 3
-    assert len(list((out / "strokes").glob("*.json"))) == 3 and len(list((out / "motions").glob("*.json"))) == 3
+    assert state["status"] == "finished" and [a["status"] for a in state["actions"]] == ["done"] * 2
+    assert len(list((out / "maps").glob("map-*.npz"))) == 3 and len(list((out / "pairs").glob("pair-*.npz"))) == 2
+    assert len(list((out / "strokes").glob("*.json"))) == 2 and len(list((out / "motions").glob("*.json"))) == 2
     for f in ("episodes.jsonl", "table.md", "results.csv", "progress.png", "convergence.png", "progress-plastr.png"):
         assert (out / f).stat().st_size > 0, f
+    # and, by default, its ROS 2 bag (tests/test_bag.py reads one) where rosbags is installed
+    assert (out / "bag" / "metadata.yaml").exists() == (importlib.util.find_spec("rosbags") is not None)
     # the pairs are a recording plastr calibrate reads
     pairs, scenes = plastr.real.calibration.load_recordings([out / "pairs"])
-    assert len(pairs) == 3 and scenes[0].work_area == SCENE.work_area
+    assert len(pairs) == 2 and scenes[0].work_area == SCENE.work_area
     stroke = json.loads((out / "strokes" / "stroke-00000.json").read_text())
     assert stroke["stroke"]["status"] == "done" and stroke["stroke"]["fraction"] == 1.0
     f = np.array(stroke["stroke"]["force"])
@@ -101,6 +104,7 @@ def test_the_default_simulated_cell_refuses_no_sweep(tmp_path):
             world=w,
             say=print,
             pictures=False,
+            bag=False,
         )
         assert _sweeps(ep) == planned
 
@@ -202,7 +206,19 @@ def test_a_fault_stops_the_arm_saves_the_state_and_the_run_resumes(tmp_path, fau
     out = tmp_path / "run"
     expected = KeyboardInterrupt if fault.kind == "interrupt" else DeviceError
     with pytest.raises(expected) as info:  # every fault is in the first two sweeps
-        trowel(cell, arm, cam, out, planner="strips", actions=2, seed=1, world=w, say=lambda s: None, pictures=False)
+        trowel(
+            cell,
+            arm,
+            cam,
+            out,
+            planner="strips",
+            actions=2,
+            seed=1,
+            world=w,
+            say=lambda s: None,
+            pictures=False,
+            bag=False,
+        )
     if expected is DeviceError:
         assert "plastr trowel --resume" in str(info.value)
     calls = arm.c.calls
@@ -271,7 +287,19 @@ def test_a_camera_fault_or_a_surprising_measurement_stops_the_run(tmp_path, what
     out = tmp_path / "run"
     message = "no frame" if what == "no-frame" else "far from the prediction"
     with pytest.raises(DeviceError, match=message):
-        trowel(cell, arm, cam, out, planner="strips", actions=3, seed=1, world=w, say=lambda s: None, pictures=False)
+        trowel(
+            cell,
+            arm,
+            cam,
+            out,
+            planner="strips",
+            actions=3,
+            seed=1,
+            world=w,
+            say=lambda s: None,
+            pictures=False,
+            bag=False,
+        )
     state = json.loads((out / STATE_FILE).read_text())
     assert state["status"] == "faulted" and message in state["fault"]
     # the sweep before the failed or rejected measurement was executed: it is kept, unmeasured
@@ -319,13 +347,13 @@ def test_the_command_line_runs_the_simulated_robot_and_resumes_its_world(tmp_pat
 
     out = tmp_path / "run"
     args = ["trowel", "--robot", "sim", "--camera", "world", "--suite", "margin", "--scenario", "1"]
-    assert (
-        main([*args, "--planner", "strips", "--actions", "2", "--seed", "4", "--no-pictures", "--out", str(out)]) == 0
-    )
+    quick = ["--planner", "strips", "--actions", "2", "--seed", "4", "--no-pictures", "--no-bag"]
+    assert main([*args, *quick, "--out", str(out)]) == 0
     said = capsys.readouterr().out
     assert "action 1/2: sweep" in said and "action 2/2" in said and "the run is in" in said
     run = read_run(out)
     assert run["robot"] == "sim" and run["camera"] == "world" and run["sim"]["seed"] == 4
+    assert run["bag"] is False and not (out / "bag").exists(), "--no-bag: plastr export OUT --bag writes it later"
     state = json.loads((out / STATE_FILE).read_text())
     # the world of a run is rebuilt from its log, exactly where the run left it
     again = _sim_world(run["sim"], state["world_log"])
@@ -338,9 +366,9 @@ def test_the_command_line_runs_the_simulated_robot_and_resumes_its_world(tmp_pat
         fresh.sense(1)
         fresh.sweep(a, b)
     assert np.array_equal(again.elevation, fresh.elevation)
-    # a finished run resumes to its end at once; new and resumed runs are told apart
+    # a finished run resumes to its end at once (without a bag, as it began); new and resumed runs are told apart
     assert main(["trowel", "--resume", str(out)]) == 0
-    assert len(json.loads((out / STATE_FILE).read_text())["actions"]) == 2
+    assert len(json.loads((out / STATE_FILE).read_text())["actions"]) == 2 and not (out / "bag").exists()
     assert main([*args, "--out", str(out)]) == 2
     assert "holds a trowelling run already" in capsys.readouterr().err
     with pytest.raises(SystemExit):
@@ -365,7 +393,7 @@ def test_the_controllers_own_safety_limits_shorten_a_sweep(tmp_path):
     sim.isPoseWithinSafetyLimits = lambda pose: pose[1] > -0.1
     ep = trowel(
         cell, arm, cam, tmp_path / "r", "high-to-low", 3, seed=2, loop=Loop.plain(), world=w, say=lambda s: None,
-        pictures=False,
+        pictures=False, bag=False,
     )  # fmt: skip
     assert ep.actions_used == 3
     for start, goal in sim.trowelled:
@@ -379,7 +407,17 @@ def test_a_fault_before_the_first_measurement_is_saved_and_resumes(tmp_path):
     out = tmp_path / "run"
     with pytest.raises(DeviceError, match="no frame.*plastr trowel --resume"):
         trowel(
-            cell, arm, _Camera(cam, fail_at=1), out, "strips", 2, seed=1, world=w, say=lambda s: None, pictures=False
+            cell,
+            arm,
+            _Camera(cam, fail_at=1),
+            out,
+            "strips",
+            2,
+            seed=1,
+            world=w,
+            say=lambda s: None,
+            pictures=False,
+            bag=False,
         )
     state = json.loads((out / STATE_FILE).read_text())
     assert state["status"] == "faulted" and state["actions"] == [] and not (out / "maps" / "map-00000.npz").exists()
@@ -434,7 +472,7 @@ def test_the_run_pauses_for_the_operators_plaster_and_resumes_its_world(tmp_path
     said = []
     out = tmp_path / "run"
     trowel(cell, arm, cam, out, planner="strips", actions=2, seed=1, world=w, say=said.append, pictures=False,
-           top_ups=True)  # fmt: skip
+           bag=False, top_ups=True)  # fmt: skip
     state = json.loads((out / STATE_FILE).read_text())
     first = state["top_ups"][0]
     assert first["after"] == 0 and first["needs"][0]["name"] == "work area"
@@ -453,7 +491,7 @@ def test_the_run_pauses_for_the_operators_plaster_and_resumes_its_world(tmp_path
     arm2, cam2 = open_devices("sim", "world", cell, world=w2)
     person = material.ManualOperator(ask=lambda q: "skip", tell=lambda s: None)
     trowel(cell, arm2, cam2, tmp_path / "run2", planner="strips", actions=1, seed=1, world=w2, say=lambda s: None,
-           pictures=False, top_ups=True, operator=person)  # fmt: skip
+           pictures=False, bag=False, top_ups=True, operator=person)  # fmt: skip
     state2 = json.loads((tmp_path / "run2" / STATE_FILE).read_text())
     assert state2["top_ups"][0]["added_cm3"] == {"work area": 0.0} and "top_up" not in [e[0] for e in w2.log]
     assert len(state2["actions"]) == 1
@@ -471,7 +509,7 @@ def test_the_run_pauses_for_the_blade_to_be_emptied_where_the_area_holds_more_th
     said = []
     out = tmp_path / "run"
     trowel(cell, arm, cam, out, planner="strips", actions=2, seed=1, world=w, say=said.append, pictures=False,
-           recover=True)  # fmt: skip
+           bag=False, recover=True)  # fmt: skip
     state = json.loads((out / STATE_FILE).read_text())
     assert state["emptied"] and read_run(out)["recover"] is True
     assert all(e["recovered_cm3"] > 0 for e in state["emptied"])
@@ -489,7 +527,7 @@ def test_the_run_pauses_for_the_blade_to_be_emptied_where_the_area_holds_more_th
     told = []
     person = material.ManualOperator(ask=lambda q: "skip", tell=told.append)
     trowel(cell, arm2, cam2, tmp_path / "run2", planner="strips", actions=2, seed=1, world=w2, say=lambda s: None,
-           pictures=False, recover=True, operator=person)  # fmt: skip
+           pictures=False, bag=False, recover=True, operator=person)  # fmt: skip
     assert sum("the blade holds about" in t for t in told) == 1, told
     left = json.loads((tmp_path / "run2" / STATE_FILE).read_text())["emptied"]
     assert len(left) == 1 and left[0]["recovered_cm3"] == 0 and left[0]["load_cm3"] > 0
@@ -510,7 +548,7 @@ def test_ctrl_c_at_the_bucket_stops_the_arm_and_the_run_resumes_without_a_sweep_
     out = tmp_path / "run"
     with pytest.raises(KeyboardInterrupt):
         trowel(cell, arm, cam, out, planner="strips", actions=2, seed=1, world=w, say=lambda s: None,
-               pictures=False, recover=True, operator=person)  # fmt: skip
+               pictures=False, bag=False, recover=True, operator=person)  # fmt: skip
     # the arm was stopped, and nothing moved after the sensing posture it waited at
     calls = [n for n, _ in arm.c.calls]
     assert arm.halted and set(_after(calls, len(calls) - calls[::-1].index("moveJ"))) <= {"stopL", "stopScript"}

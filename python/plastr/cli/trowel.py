@@ -52,6 +52,11 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     t.add_argument("--world-spec", default=None, metavar="FILE.json", help="the simulated world as a WorldSpec's JSON")
     t.add_argument("--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.real.families")
     t.add_argument("--no-pictures", action="store_true", help="skip the report's pictures (progress.png stays)")
+    t.add_argument(
+        "--no-bag",
+        action="store_true",
+        help="write no ROS 2 bag at the run's end (nor at a resume's): 'plastr export OUT --bag' writes it later",
+    )
     view_option(t, "the run, logged as it goes,")
     t.add_argument(
         "--top-ups",
@@ -141,6 +146,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 threads=args.threads,
                 world=world,
                 pictures=not args.no_pictures,
+                bag=not args.no_bag,
                 spec=spec,
                 top_ups=args.top_ups,
                 recover=args.recover,

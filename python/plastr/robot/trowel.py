@@ -39,6 +39,9 @@ The run folder (``out``), written as the run goes, each file whole or not at all
   episode (the metrics measured by the camera; with the simulated world also the true
   ones), and ``progress.png``, the wall now, rewritten after every action so a person
   beside the robot can watch it.
+- ``bag/``: the run as a ROS 2 bag (:mod:`plastr.robot.bag`), written at its end where
+  ``rosbags`` is installed, unless the run was started with ``bag=False``
+  (``--no-bag``): ``plastr export out/ --bag`` writes the same bag from the folder later.
 
 A fault (Ctrl-C, a protective stop, a lost connection, a camera without a frame, a
 surprising measurement) stops the arm, saves the state with the fault and raises
@@ -629,7 +632,8 @@ class Trowelling:
         report.write_all(
             self.out, [rec], [rec.planner], pictures=self.run.get("pictures", True), states={rec.key: maps}
         )
-        self._bag()
+        if self.run.get("bag", True):
+            self._bag()
 
     def _bag(self) -> None:
         """The run as a ROS 2 bag (``bag/``, :mod:`plastr.robot.bag`) where ``rosbags`` is
@@ -680,6 +684,7 @@ def trowel(
     operator: Optional[material.Operator] = None,
     view: Any = None,
     recover: bool = False,
+    bag: bool = True,
 ) -> Episode:
     """A fresh run into ``out`` (which must not hold one): see :class:`Trowelling`.
     ``top_ups``: pause for the operator where the work area lacks plaster
@@ -687,7 +692,9 @@ def trowel(
     blade into the bucket where the area holds more than it needs
     (:meth:`Trowelling._recover`); ``operator`` (default: the simulated world's, or a
     person asked on the terminal) does both; ``view``: a :class:`plastr.robot.view.View` the
-    run logs to as it goes."""
+    run logs to as it goes; ``bag``: write the run's ROS 2 bag at its end (and at a
+    resume's), False to leave it to ``plastr export OUT --bag``: a bag holds every joint
+    state and depth image (8 actions of the simulated cell: 27 MB, 1.1 s to write)."""
     out = Path(out)
     if (out / RUN_FILE).exists():
         raise InvalidValueError(
@@ -713,6 +720,7 @@ def trowel(
         "pictures": bool(pictures),
         **({"top_ups": True} if top_ups else {}),
         **({"recover": True} if recover else {}),
+        **({} if bag else {"bag": False}),
         **(spec or {}),
     }
     make_planner(planner)  # an unknown planner fails before the arm moves
