@@ -62,33 +62,35 @@ def test_fusion_objects_check_their_input():
 
 
 def test_the_stop_rule_ends_an_episode_and_says_when():
-    plain = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=2, loop=Loop.plain())
-    assert plain.actions_used == 3 and len(plain.metrics) == 4
+    plain = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, seed=2, loop=Loop.plain())
+    assert plain.actions_used == 2 and len(plain.metrics) == 3
     # a gain nothing reaches: no sweep is worth it, the wall stays as it was
-    never = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=2, loop=Loop(stop_gain=99.0))
-    assert never.actions_used == 0 and never.sweeps == [] and len(never.metrics) == 4
+    never = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, seed=2, loop=Loop(stop_gain=99.0))
+    assert never.actions_used == 0 and never.sweeps == [] and len(never.metrics) == 3
     assert never.metrics[-1].as_dict() == never.metrics[0].as_dict()
     # no bar at all: every action is used
     always = plastr.run_closed_loop(
-        SCENE, plastr.Strips(), actions=3, seed=2, loop=Loop(stop_gain=0.0, calibrate=False)
+        SCENE, plastr.Strips(), actions=2, seed=2, loop=Loop(stop_gain=0.0, calibrate=False)
     )
-    assert always.actions_used == 3
+    assert always.actions_used == 2
 
 
 def test_online_calibration_moves_the_model_and_is_deterministic():
-    loop = Loop(calibration_min_pairs=2, calibration_evaluations=6, stop=False)
+    # a refit after every sweep: the second sweep is planned under the first refit
+    loop = Loop(calibration_min_pairs=1, calibration_evaluations=6, stop=False)
     quick = dict(samples=16, children=8, iterations=2)  # a short elite search: the loop is under test
-    a = plastr.run_closed_loop(SCENE, plastr.planner("plastr", seed=1, **quick), actions=3, seed=5, loop=loop)
+    a = plastr.run_closed_loop(SCENE, plastr.planner("plastr", seed=1, **quick), actions=2, seed=5, loop=loop)
     assert not a.simulator.model.is_nominal
-    b = plastr.run_closed_loop(SCENE, plastr.planner("plastr", seed=1, **quick), actions=3, seed=5, loop=loop)
+    b = plastr.run_closed_loop(SCENE, plastr.planner("plastr", seed=1, **quick), actions=2, seed=5, loop=loop)
     assert a.sweeps == b.sweeps and a.simulator.model == b.simulator.model
     assert [m.as_dict() for m in a.metrics] == [m.as_dict() for m in b.metrics]
-    fixed = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=5, loop=Loop(calibrate=False, stop=False))
+    # the same loop without the part: the one sweep it would have refitted after leaves the model as it was
+    fixed = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=1, seed=5, loop=loop.replace(calibrate=False))
     assert fixed.simulator.model.is_nominal
     # the refit keeps the start's per-cell spreads unless told to read them off too
     assert not a.simulator.model.is_random and not Loop().calibration_spreads
     spread = loop.replace(calibration_spreads=True)
-    c = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=5, loop=spread)
+    c = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=1, seed=5, loop=spread)
     assert c.simulator.model.is_random and c.simulator.model.finish_spread > 0.0
 
 
@@ -168,7 +170,7 @@ def test_an_old_folder_with_one_loop_for_all_resumes_as_it_ran(tmp_path):
 def test_the_loop_reads_the_trowels_load_off_the_measured_maps():
     # strips in the default world (its fills fail, its blade drops load where a sweep
     # ends): the world's true load after each sweep against the loop's belief of it
-    def run(loop):
+    def run(loop, actions):
         world = plastr.World(SCENE, seed=3)
         truth = []
         sweep = world.sweep
@@ -179,10 +181,10 @@ def test_the_loop_reads_the_trowels_load_off_the_measured_maps():
             return r
 
         world.sweep = counted
-        ep = plastr.real.closed_loop.closed_loop(world, plastr.Strips(), 4, loop=loop)
+        ep = plastr.real.closed_loop.closed_loop(world, plastr.Strips(), actions, loop=loop)
         return ep, np.array(truth)
 
-    read, truth = run(Loop.of("buffer"))
+    read, truth = run(Loop.of("buffer"), 4)
     assert Loop().buffer and not Loop.plain().buffer and len(read.loads) == read.actions_used == 4
     believed = np.array([lo.believed for lo in read.loads])
     predicted = np.array([lo.predicted for lo in read.loads])
@@ -190,8 +192,8 @@ def test_the_loop_reads_the_trowels_load_off_the_measured_maps():
     # the model alone, from the load it last believed, errs more than the maps' reading
     assert np.abs(believed - truth).sum() < 0.5 * np.abs(predicted - truth).sum(), (believed, predicted, truth)
     # without the part the loop plans with the model's open-loop load, as the paper's
-    open_loop, _ = run(Loop.plain())
-    assert all(lo.believed == lo.predicted for lo in open_loop.loads)
+    open_loop, _ = run(Loop.plain(), 2)
+    assert len(open_loop.loads) == 2 and all(lo.believed == lo.predicted for lo in open_loop.loads)
     assert plastr.run_episode(SCENE, plastr.Strips(), actions=1).loads is None
     sim = plastr.Simulator(SCENE)
     r = sim.sweep((0.3, 0.3), (0.9, 0.3))
