@@ -249,7 +249,7 @@ def test_a_resumed_run_logs_the_rest_of_it(tmp_path):
     arm, cam = open_devices("sim", "world", cell, world=w, faults=[Fault("protective_stop", "forceMode")])
     with pytest.raises(DeviceError):
         trowel(cell, arm, cam, tmp_path / "run", planner="strips", actions=2, seed=1, world=w, say=lambda s: None,
-               pictures=False)  # fmt: skip
+               pictures=False, bag=False)  # fmt: skip
     arm, cam = open_devices("sim", "world", cell, world=w)  # the fault in action 1: action 2 is left
     v = view.View(tmp_path / "rest.rrd", cell, cam.model)
     resume(tmp_path / "run", arm, cam, world=w, say=lambda s: None, view=v)
