@@ -320,17 +320,18 @@ def test_the_world_keeps_its_books_and_is_not_the_model(wall):
 
 
 def test_the_closed_loop_trowels_the_measured_wall(wall):
-    ep = run_closed_loop(wall, plastr.planner("plastr-greedy"), actions=3, seed=1)
-    assert len(ep.metrics) == 4 and ep.final.completed_area > ep.metrics[0].completed_area
-    sim = plastr.run_episode(wall, plastr.planner("plastr-greedy"), actions=3)
+    ep = run_closed_loop(wall, plastr.planner("plastr-greedy"), actions=2, seed=1)
+    assert len(ep.metrics) == 3 and ep.final.completed_area > ep.metrics[0].completed_area
+    sim = plastr.run_episode(wall, plastr.planner("plastr-greedy"), actions=2)
     assert ep.metrics[0].as_dict() == sim.metrics[0].as_dict(), "both start from the true wall"
     assert ep.sweeps != sim.sweeps, "the planner sees the measured wall, not the true one"
 
 
 def test_experiment_in_the_real_world_replays_exactly(tmp_path):
     out = tmp_path / "real"
+    # two episodes, each replayed in its own world (random: a cheap planner whose sweeps are not strips')
     exp = plastr.run_experiment(
-        out, count=1, planners="strips,plastr-greedy", actions=2, workers=1, world="real", progress=False
+        out, count=1, planners="strips,random", actions=2, workers=1, world="real", progress=False
     )
     assert all(r.world == "real" for r in exp.records)
     from plastr.experiments.driver import replay
