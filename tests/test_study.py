@@ -6,7 +6,7 @@ import pytest
 
 import plastr
 from plastr.cli import main
-from plastr.experiments import study
+from plastr.experiments import report, study
 from plastr.experiments.records import load_records
 from plastr.real import families as worlds
 from plastr.real.world import WorldSpec
@@ -19,9 +19,17 @@ SMALL = dict(suite="paper", count=2, actions=1, record_actions=2, evaluations=6,
 
 @pytest.fixture(scope="module")
 def small(tmp_path_factory):
+    """A study of two walls at one action, the ceiling run at one action too (that the
+    ceiling runs at ``ceiling_actions``, not ``actions``, its folder's refusal of 2 shows:
+    test_a_study_resumes_and_refuses_another_world). The study's own table and figures are
+    under test; its four experiments' pictures (a convergence and a progress picture per
+    planner, tests/test_experiment.py's) are not drawn: they were a sixth of its time."""
     out = tmp_path_factory.mktemp("study")
     spec = WorldSpec("horizontal")
-    return out, spec, study.run_study(out, spec=spec, ceiling=True, ceiling_actions=2, **SMALL)
+    write_all = report.write_all
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(report, "write_all", lambda *a, **k: write_all(*a, **{**k, "pictures": False}))
+        return out, spec, study.run_study(out, spec=spec, ceiling=True, ceiling_actions=1, **SMALL)
 
 
 @pytest.mark.slow
@@ -41,9 +49,10 @@ def test_a_study_runs_every_row_in_its_loop_and_world(small):
     assert {r.model for r in got.rows["plastr [calibrated]"]} == {got.calibrated} and not got.calibrated.is_nominal
     assert plastr.real.calibration.load_model(out / "calibrated-model.json") == got.calibrated
     assert sorted(p.name for p in (out / "recordings").iterdir()) == [f"paper-{i}" for i in study.CALIBRATION_WALLS]
-    assert set(got.ceiling) == set(study.CEILING_ROWS) and all(
-        r.actions == 2 for rs in got.ceiling.values() for r in rs
-    )
+    assert set(got.ceiling) == set(study.CEILING_ROWS)
+    for label, rs in got.ceiling.items():
+        assert [r.scenario for r in rs] == ["paper-00", "paper-01"], label
+        assert all(r.actions == 1 and r.world_spec == spec for r in rs), label
     for name in (study.TABLE, study.FIGURE, study.CEILING_FIGURE, study.STUDY):
         assert (out / name).stat().st_size > 0
 
@@ -110,6 +119,10 @@ def test_a_study_resumes_and_refuses_another_world(small, capsys):
     assert {p: (out / p / "episodes.jsonl").read_bytes() for p in before} == before
     assert "plastr [calibrated]" in capsys.readouterr().out
     assert len(load_records(out / "ceiling")) == 2 * len(study.CEILING_ROWS), "the ceiling run is still reported"
+    # the ceiling runs at ceiling_actions: its folder, run at 1, refuses 2 (before anything runs)
+    with pytest.raises(plastr.ExperimentError, match=r"ceiling holds an experiment with 1 actions per episode, not 2"):
+        study.run_study(out, spec=spec, ceiling=True, ceiling_actions=2, pictures=False, **SMALL)
+    assert {p: (out / p / "episodes.jsonl").read_bytes() for p in before} == before
     with pytest.raises(plastr.ExperimentError, match="holds a study with another world_spec"):
         study.run_study(out, spec=worlds.family(1), **SMALL)
     assert json.loads((out / study.STUDY).read_text())["world_spec"] == spec.to_json()
