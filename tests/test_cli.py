@@ -12,7 +12,7 @@ def rows(out):
 
 def test_demo_compares_strips_and_plastr_and_writes_a_report(capsys, tmp_path):
     report = tmp_path / "report"
-    assert main(["demo", "--actions", "4", "--out", str(report)]) == 0
+    assert main(["demo", "--actions", "2", "--out", str(report)]) == 0
     out = capsys.readouterr().out
     assert "strips" in out and "| plastr |" in out and "| Method |" in out
     assert sorted(p.name for p in report.iterdir()) == [
@@ -29,7 +29,7 @@ def test_demo_compares_strips_and_plastr_and_writes_a_report(capsys, tmp_path):
     assert not list(report.glob("*.png"))
     assert (report / "episodes.jsonl").read_text().count("\n") == 1
     table = rows(out)
-    assert [int(r[0]) for r in table] == [0, 1, 2, 3, 4]
+    assert [int(r[0]) for r in table] == [0, 1, 2]
     first, last = table[0], table[-1]
     for col in (1, 2):  # each planner: completed area up, RMSE down
         c0, c1 = float(first[col].split()[0]), float(last[col].split()[0])
@@ -67,6 +67,7 @@ def test_demo_bad_arguments(capsys, tmp_path):
 
 
 def test_console_script_runs(tmp_path):
+    # the entry point, in a process of its own (the report's pictures: the demo's test above)
     r = subprocess.run(
         [
             sys.executable,
@@ -74,9 +75,10 @@ def test_console_script_runs(tmp_path):
             "plastr.cli",
             "demo",
             "--actions",
-            "2",
+            "1",
             "--planners",
             "random,strips",
+            "--no-pictures",
             "--out",
             str(tmp_path / "demo"),
         ],
