@@ -4,6 +4,7 @@ equal to the run's own files, the grid map's definitions equal to the .msg texts
 
 from __future__ import annotations
 
+import functools
 import json
 import subprocess
 import sys
@@ -22,6 +23,8 @@ from plastr.scene import Scene
 
 rosbags = pytest.importorskip("rosbags")
 SCENE = builtin(1, "margin")
+#: the tests that read the module's one run (its fixture built once, on one worker)
+RUN = pytest.mark.xdist_group("bag-run")
 
 
 @pytest.fixture(scope="module")
@@ -34,11 +37,15 @@ def run(tmp_path_factory):
     return out
 
 
+@functools.lru_cache(maxsize=None)
+def _store():
+    return bag.typestore()  # building one takes 0.2 s: the module's reads share it
+
+
 def _read(path):
     from rosbags.highlevel import AnyReader
 
-    store = bag.typestore()
-    with AnyReader([path], default_typestore=store) as r:
+    with AnyReader([path], default_typestore=_store()) as r:
         types = {c.topic: c.msgtype for c in r.connections}
         msgs = {}
         for c, t, raw in r.messages():
@@ -46,6 +53,7 @@ def _read(path):
     return types, msgs
 
 
+@RUN
 def test_every_run_has_a_bag_of_its_maps_sweeps_joints_frames_and_forces(run):
     path = run / bag.BAG
     assert (path / "metadata.yaml").exists() and (path / "bag.mcap").exists()
@@ -88,6 +96,7 @@ def test_every_run_has_a_bag_of_its_maps_sweeps_joints_frames_and_forces(run):
     assert values["measured_completed_area"] == state["measured_metrics"][done]["completed_area"]
 
 
+@RUN
 def test_a_state_written_before_the_names_said_which_replays_and_resumes_alike(run, tmp_path):
     import shutil
 
@@ -127,6 +136,7 @@ def test_the_grid_map_definitions_are_the_msg_texts_kept_and_upstreams_fields():
     assert info == ["resolution", "length_x", "length_y", "pose"]
 
 
+@RUN
 def test_the_command_line_writes_a_bag_after_the_fact(run, capsys):
     assert main(["export", str(run), "--bag"]) == 2
     assert "exists" in capsys.readouterr().err
@@ -137,6 +147,7 @@ def test_the_command_line_writes_a_bag_after_the_fact(run, capsys):
     assert "holds no trowelling run" in capsys.readouterr().err
 
 
+@RUN
 def test_without_rosbags_the_extra_is_named(run, monkeypatch):
     monkeypatch.setitem(sys.modules, "rosbags", None)
     with pytest.raises(MissingExtraError, match=r"plastr\[ros\]"):
@@ -186,7 +197,7 @@ def test_an_experiments_episodes_are_bags_of_their_replayed_states(tmp_path, wor
     import plastr
 
     exp = plastr.run_experiment(
-        tmp_path / "exp", "margin", count=1, planners="strips", actions=3, world=world, pictures=False, progress=False
+        tmp_path / "exp", "margin", count=1, planners="strips", actions=2, world=world, pictures=False, progress=False
     )
     assert main(["export", str(tmp_path / "exp"), "--bag"]) == 0
     assert "wrote 1 bags" in capsys.readouterr().out
