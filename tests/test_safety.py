@@ -285,11 +285,21 @@ def test_the_shipped_geometry_is_what_the_script_makes(tmp_path):
 
 def coal_model(pin, coal):
     """The UR10 of example-robot-data in pinocchio, its collision meshes as coal loads
-    them, the trowel as coal shapes (a capsule, the blade's convex hull) on tool0, and
-    the wall as a coal.Halfspace on the universe (parentJoint 0); every body paired
-    with the wall but the blade."""
+    them, each as its convex hull (coal's, from the mesh), the trowel as coal shapes (a
+    capsule, the blade's convex hull) on tool0, and the wall as a coal.Halfspace on the
+    universe (parentJoint 0); every body paired with the wall but the blade.
+
+    The wall is a plane: a body's distance to it is its hull's, the nearest point a
+    vertex of both, and coal gives the same number to the bit, 200 times as fast (1 200
+    configurations: 2.9 s for the meshes, 0.012 s for their hulls). Only inside the wall
+    do the two differ (a mesh's depth is its deepest triangle's, a hull's its own), where
+    the agreement reads nothing but that the distance is <= 0."""
     _, urdf, package = ur10_collision_script().example_robot_data()
     model, geom, _ = pin.buildModelsFromUrdf(str(urdf), package_dirs=[str(package)])
+    for body in geom.geometryObjects:
+        if isinstance(body.geometry, coal.BVHModelBase):
+            body.geometry.buildConvexHull(False, "")
+            body.geometry = body.geometry.convex
     tool0 = model.frames[model.getFrameId("tool0")]
     joint_from_tcp = tool0.placement.homogeneous @ ROBOT.tool
     b = MODEL.bodies
