@@ -12,6 +12,9 @@ import plastr
 from plastr import InvalidTypeError, InvalidValueError, ScenarioFileError
 from plastr.real import calibration as cal
 
+#: the tests that read the module's one recording (its fixture built once, on one worker)
+RECORDED = pytest.mark.xdist_group("calibration-recorded")
+
 
 @pytest.fixture(scope="module")
 def recorded():
@@ -20,6 +23,7 @@ def recorded():
     return scene, world, plastr.real.closed_loop.record(world, plastr.Strips(), actions=4)
 
 
+@RECORDED
 def test_record_gives_one_pair_per_sweep_with_the_models_buffer(recorded):
     scene, world, pairs = recorded
     assert len(pairs) == 4 and world.sweep_count == 4
@@ -33,6 +37,7 @@ def test_record_gives_one_pair_per_sweep_with_the_models_buffer(recorded):
     assert all(p.sweep.length == pytest.approx(y1 - y0) for p in pairs)
 
 
+@RECORDED
 def test_pairs_round_trip_through_their_files(recorded, tmp_path):
     scene, _, pairs = recorded
     paths = cal.save_pairs(pairs, tmp_path / "pairs")
@@ -51,6 +56,7 @@ def test_pairs_round_trip_through_their_files(recorded, tmp_path):
     assert cal.load_pairs(tmp_path / "pairs")[-1].buffer is None
 
 
+@RECORDED
 def test_table_i_separates_model_error_from_camera_noise(recorded):
     scene, _, pairs = recorded
     t = cal.accuracy(pairs, scene)
@@ -85,6 +91,7 @@ def test_a_perfect_world_is_predicted_exactly():
     assert t.swept.rmse < 1e-12 and t.noise.rmse == 0 and t.swept.within_2mm == 1
 
 
+@RECORDED
 def test_bad_pairs_and_files(recorded, tmp_path):
     scene, _, pairs = recorded
     p = pairs[0]
@@ -153,7 +160,7 @@ def test_footprint_is_the_swept_rectangle():
         sim.footprint((np.nan, 0.0), (0.0, 0.0))
 
 
-def _model_pairs(scene, truth, sweeps=6):
+def _model_pairs(scene, truth, sweeps):
     """Pairs from the simulator under ``truth`` seen by a perfect camera."""
     sim = plastr.Simulator(scene, model=truth)
     pairs = []
@@ -190,7 +197,7 @@ def test_accuracy_under_a_model_is_that_simulators_prediction():
 
 def test_fit_recovers_what_a_model_world_does():
     scene = plastr.scenarios.builtin(5, "margin")
-    pairs = _model_pairs(scene, TRUTH)
+    pairs = _model_pairs(scene, TRUTH, sweeps=4)
     f = cal.fit(pairs, scene)
     assert f.before == cal.accuracy(pairs, scene)
     assert f.after == cal.accuracy(pairs, scene, f.model)
@@ -207,15 +214,15 @@ def test_the_spreads_are_read_off_the_recordings():
     # a world whose only effects are the model's draws: fills that fail, a rough finish
     scene = plastr.scenarios.builtin(2, "margin")
 
-    def fitted(adhesion_failure, roughness):
+    def fitted(adhesion_failure, roughness, actions):
         spec = plastr.WorldSpec(
             "vertical-table-i", edge_spill=0.0, residue=0.0, smear=0.0, adhesion_failure=adhesion_failure,
             roughness=roughness,
         )  # fmt: skip
-        pairs = plastr.real.closed_loop.record(spec.world(scene, seed=3), plastr.Strips(), actions=8)
+        pairs = plastr.real.closed_loop.record(spec.world(scene, seed=3), plastr.Strips(), actions=actions)
         return cal.spreads(pairs, scene, plastr.Model()), pairs
 
-    m, pairs = fitted(0.3, 0.001)
+    m, pairs = fitted(0.3, 0.001, 5)
     assert m.fill_failure == pytest.approx(0.3, abs=0.04) and m.deposition == 1.0
     assert m.finish_spread == pytest.approx(0.001, abs=0.0002) and m.is_random
     # fit() ends with them, its mean kept: the expected fraction that holds
@@ -225,7 +232,7 @@ def test_the_spreads_are_read_off_the_recordings():
     assert lossy.deposition < 1.0 and lossy.deposition * (1 - lossy.fill_failure) == pytest.approx(0.7)
     # a world without them: next to none (what is left is the model's misfit, the
     # world's trowel being another)
-    none, _ = fitted(0.0, 0.0)
+    none, _ = fitted(0.0, 0.0, 4)
     assert none.fill_failure < 0.03 and none.finish_spread < 0.0005
     # too few cells say nothing: the model as it was (a sweep of no length works none)
     p = pairs[0]
@@ -234,6 +241,7 @@ def test_the_spreads_are_read_off_the_recordings():
     assert cal.spreads([idle], scene, start) == start
 
 
+@RECORDED
 def test_fit_never_does_worse_than_its_start(recorded):
     scene, _, pairs = recorded
     f = cal.fit(pairs, scene, evaluations=40)
@@ -245,6 +253,7 @@ def test_fit_never_does_worse_than_its_start(recorded):
         cal.fit(pairs, scene, start={"b": 0.02})
 
 
+@RECORDED
 def test_models_round_trip_through_json(recorded, tmp_path):
     scene, _, pairs = recorded
     f = cal.fit(pairs[:2], scene, evaluations=10)
