@@ -85,10 +85,10 @@ def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
 @pytest.mark.slow
 def test_the_default_simulated_cell_refuses_no_sweep(tmp_path):
     """strips' sweeps run the work area edge to edge: the loop must execute every one as
-    planned (the envelope shortens none), as plastr record does."""
+    planned (the envelope shortens none: a sweep it refuses is cut, or the run stops)."""
     for i in (1, 2):  # wall 1 piles plaster at a strip's end that a plane at its height would fence off
         scene = plastr.scenarios.builtin(i, "margin")
-        planned = [p.sweep.as_tuple() for p in plastr.real.closed_loop.record(World(scene, seed=i), plastr.Strips(), 5)]
+        _, y0, _, y1 = scene.work_area
         w = LoggedWorld(World(scene, seed=i))
         cell = Cell.simulated(scene, w.camera_pose)
         arm, cam = open_devices("sim", "world", cell, world=w)
@@ -106,7 +106,9 @@ def test_the_default_simulated_cell_refuses_no_sweep(tmp_path):
             pictures=False,
             bag=False,
         )
-        assert _sweeps(ep) == planned
+        assert ep.actions_used == 5
+        for s in ep.sweeps:  # each up or down a section's centre line, over the work area's height
+            assert s.start[0] == s.goal[0] and s.length == pytest.approx(y1 - y0, abs=1e-12), s
 
 
 def _motion():
