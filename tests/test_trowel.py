@@ -10,22 +10,31 @@ import pytest
 import plastr
 from plastr import Loop
 from plastr.errors import DeviceError, InvalidValueError, MissingExtraError
-from plastr.real.world import LEGACY_DEFAULT, World
+from plastr.real.world import KINECT_NFOV, LEGACY_DEFAULT, World
 from plastr.robot import Robot, plan_motion
 from plastr.robot.arms import COMMANDS, Fault, Recorder, SimController, StrokeSettings, UrArm, open_robot
 from plastr.robot.cell import Cell
 from plastr.robot.trowel import STATE_FILE, LoggedWorld, open_devices, read_run, resume, trowel
 
 SCENE = plastr.scenarios.builtin(1, "margin")
+#: the worlds' camera in the Azure Kinect's binned narrow mode (NFOV_2X2BINNED, 320 x 288:
+#: the default KINECT_NFOV at half the pixels each way, a third of the time to render and
+#: ingest) where the test is the loop's faults, resumes and pauses, which do not hang on
+#: the camera's resolution; the closed loop's episode, strips' full sweeps and the command
+#: line's runs are in the default camera's world
+K = KINECT_NFOV
+BINNED = plastr.sensing.CameraModel(
+    K.fx / 2, K.fy / 2, (K.cx + 0.5) / 2 - 0.5, (K.cy + 0.5) / 2 - 0.5, K.width // 2, K.height // 2, K.distortion
+)
 #: The commands that move the arm (a fault must stop them).
 MOTION = {"moveJ", "moveL", "moveUntilContact", "forceMode"}
 
 
-def _devices(seed=5, faults=(), world=None):
+def _devices(seed=5, faults=(), world=None, camera=BINNED):
     # 0.2.0's world (its camera where it is told): the faults' geometry (which sweeps a hand in
     # the picture covers) and the runs compared here were laid out in it; the default world is
     # the command line's (tests/test_cli.py)
-    w = world or LoggedWorld(World(SCENE, seed=seed, surface=LEGACY_DEFAULT))
+    w = world or LoggedWorld(World(SCENE, seed=seed, surface=LEGACY_DEFAULT, camera=camera))
     cell = Cell.simulated(SCENE, w.camera_pose)
     arm, cam = open_devices("sim", "world", cell, world=w, faults=faults)
     return cell, arm, cam, w
@@ -44,7 +53,7 @@ def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
         world=World(SCENE, seed=5, surface=LEGACY_DEFAULT),
         loop=Loop(),
     )
-    cell, arm, cam, w = _devices()
+    cell, arm, cam, w = _devices(camera=None)
     ep = trowel(cell, arm, cam, tmp_path / "run", planner="plastr", actions=2, seed=3, world=w, say=lambda s: None)
     assert _sweeps(ep) == _sweeps(ref)
     assert [m.rmse for m in ep.metrics] == [m.rmse for m in ref.metrics]
@@ -467,7 +476,7 @@ def test_the_run_pauses_for_the_operators_plaster_and_resumes_its_world(tmp_path
 
     # a cell whose target plane lies above the plaster's mean (a station short of plaster on a
     # whole wall): what the work area lacks no sweep can bring
-    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED))
     cell = Cell.simulated(SCENE, w.camera_pose, nu=-2e-4)
     arm, cam = open_devices("sim", "world", cell, world=w)
     held = w.ledger().total
@@ -486,10 +495,10 @@ def test_the_run_pauses_for_the_operators_plaster_and_resumes_its_world(tmp_path
     assert (out / "top-up.png").exists() and (out / "maps" / "top-up-01.npz").exists()
     assert len(state["actions"]) == 2 and read_run(out)["top_ups"] is True
     # the log rebuilds the world, top-ups and all
-    again = LoggedWorld.replayed(World(SCENE, seed=5, surface=LEGACY_DEFAULT), w.log)
+    again = LoggedWorld.replayed(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED), w.log)
     assert np.array_equal(again.elevation, w.elevation)
     # a person who says nothing was added: no new measurement, the run goes on
-    w2 = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    w2 = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED))
     arm2, cam2 = open_devices("sim", "world", cell, world=w2)
     person = material.ManualOperator(ask=lambda q: "skip", tell=lambda s: None)
     trowel(cell, arm2, cam2, tmp_path / "run2", planner="strips", actions=1, seed=1, world=w2, say=lambda s: None,
@@ -504,7 +513,7 @@ def test_the_run_pauses_for_the_blade_to_be_emptied_where_the_area_holds_more_th
 
     # a cell whose target plane lies well below the plaster's mean: the area holds more
     # than it needs, so what the blade gathers is for the bucket
-    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED))
     cell = Cell.simulated(SCENE, w.camera_pose, nu=6e-4)
     arm, cam = open_devices("sim", "world", cell, world=w)
     held = w.ledger().total + w.lost
@@ -520,11 +529,11 @@ def test_the_run_pauses_for_the_blade_to_be_emptied_where_the_area_holds_more_th
     assert got > 0 and any("emptied into the bucket" in s for s in said)
     assert [e[0] for e in w.log].count("empty_blade") == len(state["emptied"])
     assert w.ledger().total + w.lost + got == pytest.approx(held, rel=1e-9), "recovered, not lost"
-    again = LoggedWorld.replayed(World(SCENE, seed=5, surface=LEGACY_DEFAULT), w.log)
+    again = LoggedWorld.replayed(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED), w.log)
     assert np.array_equal(again.elevation, w.elevation) and again.ledger().buffer == w.ledger().buffer
     # a person who leaves it on: nothing recovered, nothing taken from the world's blade,
     # and not asked again in the run
-    w2 = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    w2 = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED))
     arm2, cam2 = open_devices("sim", "world", cell, world=w2)
     told = []
     person = material.ManualOperator(ask=lambda q: "skip", tell=told.append)
@@ -539,7 +548,7 @@ def test_the_run_pauses_for_the_blade_to_be_emptied_where_the_area_holds_more_th
 def test_ctrl_c_at_the_bucket_stops_the_arm_and_the_run_resumes_without_a_sweep_repeated(tmp_path):
     from plastr.real import material
 
-    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED))
     cell = Cell.simulated(SCENE, w.camera_pose, nu=6e-4)  # more plaster than the area needs, as above
     arm, cam = open_devices("sim", "world", cell, world=w)
 
