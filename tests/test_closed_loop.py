@@ -5,9 +5,16 @@ import pytest
 
 import plastr
 from plastr import InvalidTypeError, InvalidValueError, Loop
-from plastr.real.world import LEGACY_DEFAULT
+from plastr.real.world import KINECT_NFOV, LEGACY_DEFAULT
 
 SCENE = plastr.scenarios.builtin(1, "margin")
+#: the world's camera in the Azure Kinect's binned narrow mode (NFOV_2X2BINNED, 320 x 288:
+#: the default KINECT_NFOV at half the pixels each way, a third of the time to render and
+#: ingest), for the tests of the loop's rules, which do not hang on the camera's resolution
+K = KINECT_NFOV
+BINNED = plastr.sensing.CameraModel(
+    K.fx / 2, K.fy / 2, (K.cx + 0.5) / 2 - 0.5, (K.cy + 0.5) / 2 - 0.5, K.width // 2, K.height // 2, K.distortion
+)
 
 
 def test_loop_parts_and_checks():
@@ -62,15 +69,15 @@ def test_fusion_objects_check_their_input():
 
 
 def test_the_stop_rule_ends_an_episode_and_says_when():
-    plain = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, seed=2, loop=Loop.plain())
+    plain = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, seed=2, camera=BINNED, loop=Loop.plain())
     assert plain.actions_used == 2 and len(plain.metrics) == 3
     # a gain nothing reaches: no sweep is worth it, the wall stays as it was
-    never = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, seed=2, loop=Loop(stop_gain=99.0))
+    never = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, seed=2, camera=BINNED, loop=Loop(stop_gain=99.0))
     assert never.actions_used == 0 and never.sweeps == [] and len(never.metrics) == 3
     assert never.metrics[-1].as_dict() == never.metrics[0].as_dict()
     # no bar at all: every action is used
     always = plastr.run_closed_loop(
-        SCENE, plastr.Strips(), actions=2, seed=2, loop=Loop(stop_gain=0.0, calibrate=False)
+        SCENE, plastr.Strips(), actions=2, seed=2, camera=BINNED, loop=Loop(stop_gain=0.0, calibrate=False)
     )
     assert always.actions_used == 2
 
@@ -79,18 +86,24 @@ def test_online_calibration_moves_the_model_and_is_deterministic():
     # a refit after every sweep: the second sweep is planned under the first refit
     loop = Loop(calibration_min_pairs=1, calibration_evaluations=6, stop=False)
     quick = dict(samples=16, children=8, iterations=2)  # a short elite search: the loop is under test
-    a = plastr.run_closed_loop(SCENE, plastr.planner("plastr", seed=1, **quick), actions=2, seed=5, loop=loop)
+    a = plastr.run_closed_loop(
+        SCENE, plastr.planner("plastr", seed=1, **quick), actions=2, seed=5, camera=BINNED, loop=loop
+    )
     assert not a.simulator.model.is_nominal
-    b = plastr.run_closed_loop(SCENE, plastr.planner("plastr", seed=1, **quick), actions=2, seed=5, loop=loop)
+    b = plastr.run_closed_loop(
+        SCENE, plastr.planner("plastr", seed=1, **quick), actions=2, seed=5, camera=BINNED, loop=loop
+    )
     assert a.sweeps == b.sweeps and a.simulator.model == b.simulator.model
     assert [m.as_dict() for m in a.metrics] == [m.as_dict() for m in b.metrics]
     # the same loop without the part: the one sweep it would have refitted after leaves the model as it was
-    fixed = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=1, seed=5, loop=loop.replace(calibrate=False))
+    fixed = plastr.run_closed_loop(
+        SCENE, plastr.Strips(), actions=1, seed=5, camera=BINNED, loop=loop.replace(calibrate=False)
+    )
     assert fixed.simulator.model.is_nominal
     # the refit keeps the start's per-cell spreads unless told to read them off too
     assert not a.simulator.model.is_random and not Loop().calibration_spreads
     spread = loop.replace(calibration_spreads=True)
-    c = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=1, seed=5, loop=spread)
+    c = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=1, seed=5, camera=BINNED, loop=spread)
     assert c.simulator.model.is_random and c.simulator.model.finish_spread > 0.0
 
 
