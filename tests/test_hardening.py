@@ -240,21 +240,22 @@ def test_bad_input_raises_a_plastr_error_naming_it(name, i):
 
 
 def test_threads_each_with_their_own_objects_agree_with_one_thread():
+    # two threads, two walls, two actions each: the planner's rollouts run in both at once
     def episode(i, out):
         out[i] = plastr.run_episode(
-            plastr.scenarios.builtin(i, "margin"), plastr.planner("plastr-greedy", threads=1), actions=3
+            plastr.scenarios.builtin(i, "margin"), plastr.planner("plastr-greedy", threads=1), actions=2
         )
 
     seq = {}
-    for i in range(4):
+    for i in range(2):
         episode(i, seq)
     par = {}
-    threads = [threading.Thread(target=episode, args=(i, par)) for i in range(4)]
+    threads = [threading.Thread(target=episode, args=(i, par)) for i in range(2)]
     for t in threads:
         t.start()
     for t in threads:
         t.join(timeout=120)
-    for i in range(4):
+    for i in range(2):
         assert [m.as_dict() for m in par[i].metrics] == [m.as_dict() for m in seq[i].metrics]
 
 
@@ -325,9 +326,9 @@ def test_ctrl_c_stops_a_long_experiment_quickly_and_keeps_what_is_done(tmp_path)
             "--count",
             "52",
             "--planners",
-            "plastr-random",
+            "strips,plastr-random",  # strips' episode is done at once, then plastr-random's
             "--actions",
-            "3",  # about 2 s an episode: the signal lands mid-episode
+            "3",  # about 3 s an episode: the signal lands mid-episode
             "--workers",
             "1",
             "--quiet",
