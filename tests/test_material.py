@@ -196,12 +196,15 @@ def test_a_wall_with_top_ups_and_recovery_completes_more_and_the_ledger_balances
     assert sorted(parts) == list(range(plan.count))
     union = sum(m.astype(int) for m in parts.values())
     assert union.max() == 1, "a cell belongs to one station's region"
-    plain = wall.trowel_wall(scene, plan, "plastr", seed=3, threads=1)
+    # strips at 10 actions/m² (the planner and the scale are not the point): its loads are
+    # worth a trip to the bucket, so the recovery runs too
+    plain = wall.trowel_wall(scene, plan, "strips", seed=3, actions_per_m2=10.0)
     assert plain.ledger.added == 0 and plain.ledger.recovered == 0 and plain.top_ups == []
-    full = wall.trowel_wall(scene, plan, "plastr", seed=3, threads=1, top_ups=True, recover=True)
+    full = wall.trowel_wall(scene, plan, "strips", seed=3, actions_per_m2=10.0, top_ups=True, recover=True)
     assert full.top_ups[0]["when"] == "start" and full.ledger.added > 0
     assert full.ledger.added * 1e6 == pytest.approx(sum(sum(p["added_cm3"].values()) for p in full.top_ups))
     assert abs(full.ledger.balance) < 1e-9 * full.ledger.initial, full.ledger
+    assert full.emptied > 0 and full.ledger.recovered > 0
     assert full.seconds["top_ups"] > 0 and full.seconds["bucket"] == full.time_model.bucket * full.emptied
     done = lambda r: r.regions["reachable"].metrics.completed_area  # noqa: E731
     assert done(full) > done(plain)
@@ -215,7 +218,7 @@ def test_a_wall_with_top_ups_and_recovery_completes_more_and_the_ledger_balances
 def test_in_the_simulated_real_world_the_operator_is_told_from_the_stations_cameras(small):
     scene, plan = small
     r = wall.trowel_wall(
-        scene, plan, "strips", seed=1, world=plastr.WorldSpec("vertical-table-i"), actions_per_m2=4.0,
+        scene, plan, "strips", seed=1, world=plastr.WorldSpec("vertical-table-i"), actions_per_m2=2.0,
         top_ups=True, recover=True,
     )  # fmt: skip
     start = r.top_ups[0]
@@ -242,7 +245,7 @@ def test_the_command_line_tops_up_and_reports_it(tmp_path, small, capsys):
     scene, _ = small
     scene.save(tmp_path / "w.npz")
     code = main(
-        ["wall", "run", "--scenario", str(tmp_path / "w.npz"), "--planners", "strips", "--actions-per-m2", "5"]
+        ["wall", "run", "--scenario", str(tmp_path / "w.npz"), "--planners", "strips", "--actions-per-m2", "2"]
         + ["--top-ups", "--recover", "--out", str(tmp_path / "run")]
     )
     assert code == 0
