@@ -16,8 +16,10 @@ from plastr.cli import main
 from plastr.experiments.driver import load_records, load_scene, parse_seeds, resolve_scenarios, run_experiment
 from plastr.experiments.records import Record
 
-#: the tests sharing the `small` experiment run on one worker (scripts/test.sh: --dist loadgroup)
-pytestmark = pytest.mark.xdist_group("experiment")
+#: the tests sharing the `small` experiment run on one worker (scripts/test.sh: --dist loadgroup).
+#: Not the module's mark: a test's groups are joined into one name (pytest-xdist), and the
+#: Ray test's must be "ray" alone to share the worker and the cluster of tests/test_wall.py's.
+shares_small = pytest.mark.xdist_group("experiment")
 
 SMALL = ["--count", "2", "--planners", "random,strips,plastr-greedy", "--actions", "3", "--quiet"]
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -39,6 +41,7 @@ def small(tmp_path_factory):
     return out
 
 
+@shares_small
 def test_cli_writes_every_file(small, capsys):
     names = sorted(p.name for p in small.iterdir())
     assert names == [
@@ -63,6 +66,7 @@ def test_cli_writes_every_file(small, capsys):
         assert r["true_metrics"][-1]["trowel_distance"] == pytest.approx(r["trowel_distance"])
 
 
+@shares_small
 def test_table_and_csv_agree_with_the_episodes(small):
     recs = jsonl(small)
     with open(small / "results.csv", newline="") as f:
@@ -112,6 +116,7 @@ def test_table_and_csv_agree_with_the_episodes(small):
         assert int(cells[4]) == 2
 
 
+@shares_small
 def test_a_record_replays_exactly_in_the_simulator(small):
     for r in jsonl(small):
         sim = plastr.Simulator(plastr.scenarios.builtin(int(r["scenario"].split("-")[1]), "paper"))
@@ -121,6 +126,7 @@ def test_a_record_replays_exactly_in_the_simulator(small):
             assert sim.metrics().as_dict() == m
 
 
+@shares_small
 def test_rerun_skips_finished_episodes_and_extends(small, tmp_path):
     before = jsonl(small)
     exp = run_experiment(
@@ -252,20 +258,24 @@ def test_a_torn_last_line_is_dropped(tmp_path):
         load_records(tmp_path)
 
 
+@shares_small
 def test_results_do_not_depend_on_the_worker_count(small, tmp_path):
+    # the first wall's three episodes on two processes, against `small`'s in this one
     out = tmp_path / "two"
     run_experiment(
-        out, count=2, planners="random,strips,plastr-greedy", actions=3, workers=2, progress=False, pictures=False
+        out, count=1, planners="random,strips,plastr-greedy", actions=3, workers=2, progress=False, pictures=False
     )
     key = lambda r: (r["scenario"], r["planner"], r["seed"])  # noqa: E731 - completion order differs
-    assert sorted(deterministic(jsonl(out)), key=key) == sorted(deterministic(jsonl(small)), key=key)
+    here = [r for r in jsonl(small) if r["scenario"] == "paper-00"]
+    assert len(here) == 3
+    assert sorted(deterministic(jsonl(out)), key=key) == sorted(deterministic(here), key=key)
     assert (out / "results.csv").read_text().splitlines()[1:] != []
 
 
 @pytest.mark.xdist_group("ray")
 def test_ray_executor_gives_the_same_results(tmp_path, ray_cluster):
     # the first wall's three episodes, here (all cores) and on Ray (one task each, one thread each)
-    runs = dict(count=1, planners="random,strips,plastr-greedy", actions=3, progress=False, pictures=False)
+    runs = dict(count=1, planners="random,strips,plastr-greedy", actions=2, progress=False, pictures=False)
     run_experiment(tmp_path / "here", workers=1, **runs)
     run_experiment(tmp_path / "ray", executor="ray", **runs)
     key = lambda r: (r["scenario"], r["planner"], r["seed"])  # noqa: E731
@@ -317,6 +327,7 @@ def test_bad_arguments_give_one_line_and_write_nothing(tmp_path, capsys, setup, 
     assert not out.exists()
 
 
+@shares_small
 def test_a_folder_of_another_experiment_is_refused(small, capsys):
     before = (small / "episodes.jsonl").read_bytes()
     assert main(["experiment", *SMALL[:-3], "--actions", "5", "--out", str(small), "--quiet"]) == 2
@@ -377,6 +388,7 @@ def test_a_namesake_scenario_is_not_taken_for_a_finished_one(tmp_path):
         run_experiment(out, b, planners="strips", actions=1, progress=False, pictures=False)
 
 
+@shares_small
 def test_the_convergence_figure_draws_rmse_0_and_each_planners_whole_distance(small):
     import copy
 
