@@ -16,8 +16,10 @@ from plastr.errors import ExperimentError, InvalidTypeError, InvalidValueError
 from plastr.wall import building, stations
 from plastr.wall import by_station as wall
 
-#: the tests sharing this module's fixtures run on one worker (scripts/test.sh: --dist loadgroup)
-pytestmark = pytest.mark.xdist_group("wall")
+#: the tests sharing this module's fixtures run on one worker (scripts/test.sh: --dist loadgroup).
+#: Not the module's mark: a test's groups are joined into one name (pytest-xdist), and the
+#: Ray test's must be "ray" alone to share the worker and the cluster of tests/test_experiment.py's.
+shares_small = pytest.mark.xdist_group("wall")
 
 
 @pytest.fixture(scope="module")
@@ -33,6 +35,13 @@ def strips_run(small):
     return wall.trowel_wall(scene, plan, "strips", seed=3, snapshots=True)
 
 
+@pytest.fixture(scope="module")
+def plastr_run(small):
+    scene, plan = small
+    return wall.trowel_wall(scene, plan, "plastr", seed=5, threads=1)
+
+
+@shares_small
 def test_the_stations_cover_the_wall_and_the_regions_partition_it(small):
     scene, plan = small
     assert plan.count >= 2, "a wall wider than one reach takes several stations"
@@ -47,6 +56,7 @@ def test_the_stations_cover_the_wall_and_the_regions_partition_it(small):
     assert m["stranded"].sum() <= 0.01 * m["wall"].size
 
 
+@shares_small
 def test_a_run_spends_the_budget_per_m2_and_the_ledger_balances(small, strips_run):
     scene, plan = small
     r = strips_run
@@ -71,6 +81,7 @@ def test_a_run_spends_the_budget_per_m2_and_the_ledger_balances(small, strips_ru
     assert json.loads(json.dumps(doc)) == doc
 
 
+@shares_small
 def test_every_sweep_is_planned_in_its_station_and_lands_within_the_registration_error(small, strips_run):
     scene, plan = small
     tol = 0.005  # the re-registration leaves far less (tests/test_stations.py)
@@ -82,9 +93,10 @@ def test_every_sweep_is_planned_in_its_station_and_lands_within_the_registration
         assert v.registration.registered
 
 
-def test_the_same_seed_gives_the_same_wall(small):
+@shares_small
+def test_the_same_seed_gives_the_same_wall(small, plastr_run):
     scene, plan = small
-    a = wall.trowel_wall(scene, plan, "plastr", seed=5, threads=1)
+    a = plastr_run
     b = wall.trowel_wall(scene, plan, "plastr", seed=5, threads=2)
     assert [v.sweeps for v in a.visits] == [v.sweeps for v in b.visits]
     assert a.regions["reachable"].metrics.as_dict() == b.regions["reachable"].metrics.as_dict()
@@ -93,9 +105,9 @@ def test_the_same_seed_gives_the_same_wall(small):
     assert max(sum(v.station == k for v in a.visits) for k in range(plan.count)) <= wall.MAX_VISITS
 
 
-def test_plastr_travels_far_less_than_strips_for_as_much_of_the_wall(small, strips_run):
-    scene, plan = small
-    p = wall.trowel_wall(scene, plan, "plastr", seed=3)
+@shares_small
+def test_plastr_travels_far_less_than_strips_for_as_much_of_the_wall(strips_run, plastr_run):
+    p = plastr_run
     done = lambda r: r.regions["reachable"].metrics.completed_area  # noqa: E731
     assert done(p) >= done(strips_run) - 0.01
     assert p.distance <= 0.6 * strips_run.distance
@@ -121,6 +133,7 @@ def test_the_time_model():
         wall.TimeModel(standoff=0.01)
 
 
+@shares_small
 def test_minutes_per_m2_add_up(strips_run):
     r = strips_run
     tm = r.time_model
@@ -129,6 +142,7 @@ def test_minutes_per_m2_add_up(strips_run):
     assert r.minutes_per_m2 == pytest.approx(sum(r.seconds.values()) / 60 / r.regions["reachable"].area)
 
 
+@shares_small
 def test_bad_arguments_name_what_is_wrong(small):
     scene, plan = small
     with pytest.raises(InvalidTypeError, match="scene"):
@@ -143,12 +157,13 @@ def test_bad_arguments_name_what_is_wrong(small):
         wall.trowel_wall(scene, plan, "no-such-planner")
 
 
+@shares_small
 def test_the_simulated_real_world_path_trowels_each_station_in_its_window(small):
     scene, plan = small
     # the Table-I world, whose camera is where it is told: its survey is then within 1 mm (the
     # default world's camera tilt is common to every station's scan, which no overlap shows)
     world = plastr.WorldSpec("vertical-table-i")
-    r = wall.trowel_wall(scene, plan, "strips", seed=1, world=world, actions_per_m2=4.0)
+    r = wall.trowel_wall(scene, plan, "strips", seed=1, world=world, actions_per_m2=2.0)
     assert r.actions == r.budget
     # the window's truth was written back into the whole wall: it changed where the stations worked
     assert r.regions["reachable"].metrics.completed_area > plastr.Simulator(scene).metrics().completed_area
@@ -159,6 +174,7 @@ def test_the_simulated_real_world_path_trowels_each_station_in_its_window(small)
     assert r.survey["rmse_mm"] < 1.0 and abs(r.survey["target_error_mm"]) < 0.5, r.survey
 
 
+@shares_small
 def test_the_report_and_the_command_line(tmp_path, small, strips_run, capsys):
     scene, plan = small
     names = wall.write_report(tmp_path / "r", scene, plan, [strips_run], pictures=True)
@@ -215,10 +231,12 @@ def test_a_building_study_resumes_and_refuses_other_settings(tmp_path):
 def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_path):
     from plastr.wall import on_robot as wall_robot
 
-    # a wall of two stations: the robot loop's seams and resume, not the scale
+    # a wall of two stations, two actions each, with strips (the robot loop, Loop(), is the same
+    # for every planner): the robot loop's seams and resume, not the scale or the planner
     scene = scenarios.hand_applied(4, work_width=1.6, work_height=1.0, resolution=0.006)
     plan = wall.station_plan(scene.work_area)
     assert plan.count == 2
+    run = dict(scene=scene, planner="strips", actions_per_m2=1.5)
     out = tmp_path / "robot"
     said = []
 
@@ -229,7 +247,7 @@ def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_p
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        wall_robot.trowel_wall_on_robot(plan, out, "sim", scene=scene, actions_per_m2=2.0, say=say, pictures=False)
+        wall_robot.trowel_wall_on_robot(plan, out, "sim", **run, say=say, pictures=False)
     first = (out / wall_robot.WALL_STATE).exists()
     rows = wall_robot.summary(out)["stations"]
     assert all(r["status"] in wall_robot.DONE for r in rows[:-1]), rows
@@ -237,9 +255,7 @@ def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_p
     assert rows[-1]["status"] not in wall_robot.DONE
     assert first, "the wall as the finished stations left it is kept"
     said.clear()
-    eps = wall_robot.trowel_wall_on_robot(
-        plan, out, "sim", scene=scene, actions_per_m2=2.0, say=said.append, pictures=False
-    )
+    eps = wall_robot.trowel_wall_on_robot(plan, out, "sim", **run, say=said.append, pictures=False)
     assert len(eps) == 1 and any("done before" in s for s in said), said
     assert all(r["status"] in wall_robot.DONE for r in wall_robot.summary(out)["stations"])
     # the wall changed where each station worked, and a rerun refuses other settings
@@ -250,12 +266,12 @@ def test_a_wall_on_the_simulated_robot_goes_station_by_station_and_resumes(tmp_p
     with np.load(out / wall_robot.WALL_STATE) as saved:
         whole = saved["elevation"].copy()
     (out / wall_robot.WALL_STATE).unlink()
-    assert wall_robot.trowel_wall_on_robot(plan, out, "sim", scene=scene, actions_per_m2=2.0, say=said.append) == []
+    assert wall_robot.trowel_wall_on_robot(plan, out, "sim", **run, say=said.append, pictures=False) == []
     with np.load(out / wall_robot.WALL_STATE) as saved:
         np.testing.assert_array_equal(saved["elevation"], whole)
         assert sorted(saved["stations"].tolist()) == list(range(plan.count))
     with pytest.raises(ExperimentError, match="another wall run"):
-        wall_robot.trowel_wall_on_robot(plan, out, "sim", scene=scene, actions_per_m2=5.0, say=said.append)
+        wall_robot.trowel_wall_on_robot(plan, out, "sim", **{**run, "actions_per_m2": 5.0}, say=said.append)
     with pytest.raises(ExperimentError, match="cell"):
         wall_robot.trowel_wall_on_robot(plan, tmp_path / "ur", "ur://192.0.2.1", camera="realsense")
 
@@ -277,7 +293,7 @@ def test_a_building_study_on_ray_gives_the_local_results(tmp_path, ray_cluster):
     walls = tmp_path / "walls"
     walls.mkdir()
     scenarios.hand_applied(0, work_width=1.2, work_height=1.0, resolution=0.006).save(walls / "w0.npz")
-    # one small wall of two stations, two jobs: the executors are under test, not the scale
+    # one small wall (one station), two jobs: the executors are under test, not the scale
     run = dict(actions_per_m2=2.0, progress=False)
     local = building.run_building(tmp_path / "local", walls, ["strips", "plastr-no-free_fill"], workers=1, **run)
     on_ray = building.run_building(tmp_path / "ray", walls, ["strips", "plastr-no-free_fill"], executor="ray", **run)
@@ -294,10 +310,10 @@ def test_the_wall_demo(tmp_path, capsys, monkeypatch):
     from plastr.cli import wall as wall_cli
 
     monkeypatch.setattr(wall_cli, "DEMO_WIDTH", 1.6)
-    monkeypatch.setattr(wall_cli, "DEMO_HEIGHT", 1.0)
+    monkeypatch.setattr(wall_cli, "DEMO_HEIGHT", 0.6)
     assert main(["demo", "--wall", "--out", str(tmp_path / "demo")]) == 0
     out = capsys.readouterr().out
-    assert "1.6 m x 1.0 m" in out and "| strips |" in out and "| plastr |" in out
+    assert "1.6 m x 0.6 m" in out and "| strips |" in out and "| plastr |" in out
     written = {p.name for p in (tmp_path / "demo").iterdir()}
     assert {
         "report.md",
@@ -311,6 +327,7 @@ def test_the_wall_demo(tmp_path, capsys, monkeypatch):
     assert count >= 2 and len(list((tmp_path / "demo" / "plastr").glob("station-*.png"))) >= count
 
 
+@shares_small
 def test_a_plan_for_another_wall_is_refused(small):
     scene, _ = small
     other = wall.station_plan((0.0, 0.0, 1.2, 1.0))
