@@ -83,7 +83,9 @@ def live(tmp_path_factory):
     cell = Cell.simulated(SCENE, w.camera_pose)
     arm, cam = open_devices("sim", "world", cell, world=w)
     v = view.View(tmp / "live.rrd", cell, cam.model)
-    trowel(cell, arm, cam, tmp / "run", planner="strips", actions=2, seed=1, world=w, say=lambda s: None,
+    # one action: the wall before and after it, its sweep planned and executed, the arm's
+    # stroke and the metrics (each replay logs every joint state of it, a second of it a stroke)
+    trowel(cell, arm, cam, tmp / "run", planner="strips", actions=1, seed=1, world=w, say=lambda s: None,
            pictures=False, view=v)  # fmt: skip
     v.close()
     return tmp
@@ -111,7 +113,7 @@ def test_the_live_view_holds_the_wall_the_sweeps_the_arm_and_the_metrics(live):
     assert np.allclose(vectors[0][0], [s[2] - s[0], s[3] - s[1], 0.0])
     motion = json.loads((live / "run" / "motions" / "motion-00000.json").read_text())
     poses = sum(len(b["Boxes3D:centers"]) for b in cols["/world/arm/trowel"] if "Boxes3D:centers" in b)
-    assert 2 <= poses <= 2 * (view.ARM_POSES + 1) < 2 * len(motion["trajectory"]), "a stroke's path, thinned"
+    assert 2 <= poses <= view.ARM_POSES + 1 < len(motion["trajectory"]), "a stroke's path, thinned"
 
 
 @LIVE
