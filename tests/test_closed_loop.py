@@ -10,7 +10,9 @@ from plastr.real.world import KINECT_NFOV, LEGACY_DEFAULT
 SCENE = plastr.scenarios.builtin(1, "margin")
 #: the world's camera in the Azure Kinect's binned narrow mode (NFOV_2X2BINNED, 320 x 288:
 #: the default KINECT_NFOV at half the pixels each way, a third of the time to render and
-#: ingest), for the tests of the loop's rules, which do not hang on the camera's resolution
+#: ingest), for the tests of the loop's rules and readings, which do not hang on the
+#: camera's resolution (the maps' load against the model's: 0.087 of its error binned, 0.11
+#: with the default camera); the fusion's averaging of the noise keeps the default camera
 K = KINECT_NFOV
 BINNED = plastr.sensing.CameraModel(
     K.fx / 2, K.fy / 2, (K.cx + 0.5) / 2 - 0.5, (K.cy + 0.5) / 2 - 0.5, K.width // 2, K.height // 2, K.distortion
@@ -184,7 +186,7 @@ def test_the_loop_reads_the_trowels_load_off_the_measured_maps():
     # strips in the default world (its fills fail, its blade drops load where a sweep
     # ends): the world's true load after each sweep against the loop's belief of it
     def run(loop, actions):
-        world = plastr.World(SCENE, seed=3)
+        world = plastr.World(SCENE, seed=3, camera=BINNED)
         truth = []
         sweep = world.sweep
 
@@ -220,11 +222,11 @@ def test_the_loop_reads_the_trowels_load_off_the_measured_maps():
 
 
 def test_the_loop_reports_each_raw_measurement_against_the_target_it_planned_with():
-    ep = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=6, loop=Loop.of("fusion"))
+    ep = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=6, camera=BINNED, loop=Loop.of("fusion"))
     got = ep.measured_metrics
     assert got is not None and len(got) == len(ep.metrics) == 4
     # the initial one, by hand: the first measurement of the same world is the map planned on
-    first = plastr.World(SCENE, seed=6).measure()
+    first = plastr.World(SCENE, seed=6, camera=BINNED).measure()
     gauge = plastr.Simulator(plastr.Scene(first, SCENE.work_area, SCENE.trowel, SCENE.nu))
     assert got[0].as_dict() == gauge.metrics().as_dict()
     for m, t in zip(got, ep.metrics):
@@ -233,7 +235,7 @@ def test_the_loop_reports_each_raw_measurement_against_the_target_it_planned_wit
     assert [m.rmse for m in got] != [m.rmse for m in ep.metrics]
     assert got[-1].completed_area > got[0].completed_area
     # a loop that stops at once: the first measurement stands for every action
-    never = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, seed=6, loop=Loop(stop_gain=99.0))
+    never = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, seed=6, camera=BINNED, loop=Loop(stop_gain=99.0))
     assert never.actions_used == 0 and [m.as_dict() for m in never.measured_metrics] == [got[0].as_dict()] * 3
     assert plastr.run_episode(SCENE, plastr.Strips(), actions=1).measured_metrics is None
 
