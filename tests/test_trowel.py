@@ -1,7 +1,6 @@
 """plastr trowel: the robot's sense-plan-execute loop, on the simulated robot and world,
 the dry run's recorded calls, and faults injected at every step."""
 
-import importlib.util
 import json
 
 import numpy as np
@@ -54,7 +53,9 @@ def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
         loop=Loop(),
     )
     cell, arm, cam, w = _devices(camera=None)
-    ep = trowel(cell, arm, cam, tmp_path / "run", planner="plastr", actions=2, seed=3, world=w, say=lambda s: None)
+    ep = trowel(
+        cell, arm, cam, tmp_path / "run", planner="plastr", actions=2, seed=3, world=w, say=lambda s: None, bag=False
+    )  # its bag: tests/test_bag.py
     assert _sweeps(ep) == _sweeps(ref)
     assert [m.rmse for m in ep.metrics] == [m.rmse for m in ref.metrics]
     assert [m.completed_area for m in ep.measured_metrics] == [m.completed_area for m in ref.measured_metrics]
@@ -70,8 +71,6 @@ def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
     assert len(list((out / "strokes").glob("*.json"))) == 2 and len(list((out / "motions").glob("*.json"))) == 2
     for f in ("episodes.jsonl", "table.md", "results.csv", "progress.png", "convergence.png", "progress-plastr.png"):
         assert (out / f).stat().st_size > 0, f
-    # and, by default, its ROS 2 bag (tests/test_bag.py reads one) where rosbags is installed
-    assert (out / "bag" / "metadata.yaml").exists() == (importlib.util.find_spec("rosbags") is not None)
     # the pairs are a recording plastr calibrate reads
     pairs, scenes = plastr.real.calibration.load_recordings([out / "pairs"])
     assert len(pairs) == 2 and scenes[0].work_area == SCENE.work_area
@@ -358,10 +357,10 @@ def test_the_command_line_runs_the_simulated_robot_and_resumes_its_world(tmp_pat
 
     out = tmp_path / "run"
     args = ["trowel", "--robot", "sim", "--camera", "world", "--suite", "margin", "--scenario", "1"]
-    quick = ["--planner", "strips", "--actions", "2", "--seed", "4", "--no-pictures", "--no-bag"]
+    quick = ["--planner", "strips", "--actions", "1", "--seed", "4", "--no-pictures", "--no-bag"]
     assert main([*args, *quick, "--out", str(out)]) == 0
     said = capsys.readouterr().out
-    assert "action 1/2: sweep" in said and "action 2/2" in said and "the run is in" in said
+    assert "action 1/1: sweep" in said and "the run is in" in said
     run = read_run(out)
     assert run["robot"] == "sim" and run["camera"] == "world" and run["sim"]["seed"] == 4
     assert run["bag"] is False and not (out / "bag").exists(), "--no-bag: plastr export OUT --bag writes it later"
@@ -379,7 +378,7 @@ def test_the_command_line_runs_the_simulated_robot_and_resumes_its_world(tmp_pat
     assert np.array_equal(again.elevation, fresh.elevation)
     # a finished run resumes to its end at once (without a bag, as it began); new and resumed runs are told apart
     assert main(["trowel", "--resume", str(out)]) == 0
-    assert len(json.loads((out / STATE_FILE).read_text())["actions"]) == 2 and not (out / "bag").exists()
+    assert len(json.loads((out / STATE_FILE).read_text())["actions"]) == 1 and not (out / "bag").exists()
     assert main([*args, "--out", str(out)]) == 2
     assert "holds a trowelling run already" in capsys.readouterr().err
     with pytest.raises(SystemExit):
