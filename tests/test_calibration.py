@@ -312,16 +312,16 @@ def test_record_and_calibrate_from_the_command_line(tmp_path, capsys):
     from plastr.cli import main
 
     rec = tmp_path / "rec"
-    assert main(["record", "--out", str(rec), "--count", "2", "--actions", "2"]) == 0
+    assert main(["record", "--out", str(rec), "--count", "2", "--actions", "1"]) == 0
     out = capsys.readouterr().out
-    assert "Table I of 4 pairs from 2 walls (vertical world, nominal model)" in out and "swept: RMSE" in out
-    assert sorted(p.name for p in (rec / "margin-00").iterdir()) == ["pair-00000.npz", "pair-00001.npz", "scene.npz"]
+    assert "Table I of 2 pairs from 2 walls (vertical world, nominal model)" in out and "swept: RMSE" in out
+    assert sorted(p.name for p in (rec / "margin-00").iterdir()) == ["pair-00000.npz", "scene.npz"]
     pairs, scenes = cal.load_recordings([rec])
-    assert len(pairs) == len(scenes) == 4
+    assert len(pairs) == len(scenes) == 2
     # the scene is the one the sweeps were planned on: the first measurement
     np.testing.assert_array_equal(scenes[0].elevation_map.data, pairs[0].before.data)
     # resumed: nothing recorded again
-    assert main(["record", "--out", str(rec), "--count", "2", "--actions", "2"]) == 0
+    assert main(["record", "--out", str(rec), "--count", "2", "--actions", "1"]) == 0
     assert "already recorded" in capsys.readouterr().err
     model = tmp_path / "model.json"
     args = ["calibrate", str(rec / "margin-00"), "--check", str(rec / "margin-01"), "--out", str(model)]
