@@ -17,7 +17,7 @@ from plastr.experiments import report
 from plastr.real import material
 from plastr.wall import by_station as wall
 
-pytestmark = pytest.mark.xdist_group("wall")
+pytestmark = pytest.mark.xdist_group("operator-pictures")
 
 
 @pytest.fixture(scope="module")
