@@ -18,9 +18,9 @@ from plastr.robot.trowel import STATE_FILE, LoggedWorld, open_devices, read_run,
 SCENE = plastr.scenarios.builtin(1, "margin")
 #: the worlds' camera in the Azure Kinect's binned narrow mode (NFOV_2X2BINNED, 320 x 288:
 #: the default KINECT_NFOV at half the pixels each way, a third of the time to render and
-#: ingest) where the test is the loop's faults, resumes and pauses, which do not hang on
-#: the camera's resolution; the closed loop's episode, strips' full sweeps and the command
-#: line's runs are in the default camera's world
+#: ingest) where the test is the loop's faults, resumes, pauses and envelope, which do not
+#: hang on the camera's resolution; the closed loop's episode and the command line's run
+#: are in the default camera's world
 K = KINECT_NFOV
 BINNED = plastr.sensing.CameraModel(
     K.fx / 2, K.fy / 2, (K.cx + 0.5) / 2 - 0.5, (K.cy + 0.5) / 2 - 0.5, K.width // 2, K.height // 2, K.distortion
@@ -93,11 +93,12 @@ def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
 @pytest.mark.slow
 def test_the_default_simulated_cell_refuses_no_sweep(tmp_path):
     """strips' sweeps run the work area edge to edge: the loop must execute every one as
-    planned (the envelope shortens none: a sweep it refuses is cut, or the run stops)."""
+    planned (the envelope shortens none: a sweep it refuses is cut, or the run stops),
+    checked against the plaster as the binned camera measures it."""
     for i in (1, 2):  # wall 1 piles plaster at a strip's end that a plane at its height would fence off
         scene = plastr.scenarios.builtin(i, "margin")
         _, y0, _, y1 = scene.work_area
-        w = LoggedWorld(World(scene, seed=i))
+        w = LoggedWorld(World(scene, seed=i, camera=BINNED))
         cell = Cell.simulated(scene, w.camera_pose)
         arm, cam = open_devices("sim", "world", cell, world=w)
         ep = trowel(
