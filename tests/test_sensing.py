@@ -320,9 +320,10 @@ def test_the_world_keeps_its_books_and_is_not_the_model(wall):
 
 
 def test_the_closed_loop_trowels_the_measured_wall(wall):
-    ep = run_closed_loop(wall, plastr.planner("plastr-greedy"), actions=2, seed=1)
+    # high-to-low: a planner that reads the map (its highest and lowest cells), in one step
+    ep = run_closed_loop(wall, plastr.planner("high-to-low"), actions=2, seed=1)
     assert len(ep.metrics) == 3 and ep.final.completed_area > ep.metrics[0].completed_area
-    sim = plastr.run_episode(wall, plastr.planner("plastr-greedy"), actions=2)
+    sim = plastr.run_episode(wall, plastr.planner("high-to-low"), actions=2)
     assert ep.metrics[0].as_dict() == sim.metrics[0].as_dict(), "both start from the true wall"
     assert ep.sweeps != sim.sweeps, "the planner sees the measured wall, not the true one"
 
