@@ -514,8 +514,10 @@ def bag_events(bag: Any) -> List[Tuple[str, int, Any]]:
         raise InvalidValueError(f"{bag} holds no bag (metadata.yaml)")
     events: List[Tuple[str, int, Any]] = []
     count = {"planned": 0, "executed": 0}
+    read = ("/plastr/map", "/plastr/sweep/planned", "/plastr/sweep/executed", "/joint_states", "/plastr/metrics")
     with AnyReader([bag], default_typestore=_store()) as r:
-        for c, ns, raw in r.messages():
+        # only the topics read back are decoded: a run's TF, forces and images were half the time
+        for c, ns, raw in r.messages(connections=[c for c in r.connections if c.topic in read]):
             msg: Any = r.deserialize(raw, c.msgtype)  # a message class rosbags builds from its definition
             if c.topic == "/plastr/map":
                 info = msg.info
