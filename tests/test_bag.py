@@ -14,15 +14,23 @@ import pytest
 
 from plastr.cli import main
 from plastr.errors import MissingExtraError
-from plastr.real.world import LEGACY_DEFAULT, World
+from plastr.real.world import KINECT_NFOV, LEGACY_DEFAULT, World
 from plastr.robot import bag
 from plastr.robot.cell import Cell
 from plastr.robot.trowel import STATE_FILE, LoggedWorld, open_devices, trowel
 from plastr.scenarios import builtin
 from plastr.scene import Scene
+from plastr.sensing import CameraModel
 
 rosbags = pytest.importorskip("rosbags")
 SCENE = builtin(1, "margin")
+#: the worlds' camera in the Azure Kinect's binned narrow mode (NFOV_2X2BINNED, 320 x 288:
+#: the default KINECT_NFOV at half the pixels each way, a third of the time to render and
+#: ingest): what is tested here does not hang on the camera's resolution
+K = KINECT_NFOV
+BINNED = CameraModel(
+    K.fx / 2, K.fy / 2, (K.cx + 0.5) / 2 - 0.5, (K.cy + 0.5) / 2 - 0.5, K.width // 2, K.height // 2, K.distortion
+)
 #: the tests that read the module's one run (its fixture built once, on one worker)
 RUN = pytest.mark.xdist_group("bag-run")
 
@@ -30,7 +38,7 @@ RUN = pytest.mark.xdist_group("bag-run")
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("bag") / "run"
-    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED))
     cell = Cell.simulated(SCENE, w.camera_pose)
     arm, cam = open_devices("sim", "world", cell, world=w)
     trowel(cell, arm, cam, out, planner="strips", actions=2, seed=1, world=w, say=lambda s: None, pictures=False)
@@ -113,7 +121,7 @@ def test_a_state_written_before_the_names_said_which_replays_and_resumes_alike(r
     # without a simulated world's log an old state's "metrics" were the measured, repeated: no truth
     assert list(bag.run_metrics({k: v for k, v in was.items() if k != "world_log"})) == ["measured"]
     # and a finished run of then resumes to its end, its state written under the new names
-    w = LoggedWorld.replayed(World(SCENE, seed=5, surface=LEGACY_DEFAULT), was["world_log"])
+    w = LoggedWorld.replayed(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED), was["world_log"])
     arm, cam = open_devices("sim", "world", Cell.simulated(SCENE, w.camera_pose), world=w)
     ep = resume(old, arm, cam, world=w, say=lambda s: None)
     again = json.loads((old / STATE_FILE).read_text())

@@ -15,14 +15,22 @@ import pytest
 
 from plastr.cli import main
 from plastr.errors import InvalidValueError, MissingExtraError
-from plastr.real.world import LEGACY_DEFAULT, World
+from plastr.real.world import KINECT_NFOV, LEGACY_DEFAULT, World
 from plastr.robot import view
 from plastr.robot.cell import Cell
 from plastr.robot.trowel import STATE_FILE, LoggedWorld, open_devices, trowel
 from plastr.scenarios import builtin
+from plastr.sensing import CameraModel
 
 rr = pytest.importorskip("rerun")
 SCENE = builtin(1, "margin")
+#: the worlds' camera in the Azure Kinect's binned narrow mode (NFOV_2X2BINNED, 320 x 288:
+#: the default KINECT_NFOV at half the pixels each way, a third of the time to render and
+#: ingest): what is tested here does not hang on the camera's resolution
+K = KINECT_NFOV
+BINNED = CameraModel(
+    K.fx / 2, K.fy / 2, (K.cx + 0.5) / 2 - 0.5, (K.cy + 0.5) / 2 - 0.5, K.width // 2, K.height // 2, K.distortion
+)
 # where no UR10 meshes are installed the arm is its skeleton and the view says so: the
 # tests of the rest of the view go on (the notice's own test is below)
 pytestmark = pytest.mark.filterwarnings("ignore:the 3-D view draws the UR10:UserWarning")
@@ -79,7 +87,7 @@ def _values(cols, entity, column):
 @pytest.fixture(scope="module")
 def live(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("view")
-    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED))
     cell = Cell.simulated(SCENE, w.camera_pose)
     arm, cam = open_devices("sim", "world", cell, world=w)
     v = view.View(tmp / "live.rrd", cell, cam.model)
@@ -246,7 +254,7 @@ def test_a_resumed_run_logs_the_rest_of_it(tmp_path):
     from plastr.robot.arms import Fault
     from plastr.robot.trowel import resume
 
-    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT))
+    w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED))
     cell = Cell.simulated(SCENE, w.camera_pose)
     arm, cam = open_devices("sim", "world", cell, world=w, faults=[Fault("protective_stop", "forceMode")])
     with pytest.raises(DeviceError):
