@@ -13,6 +13,11 @@
 # with the wheel check beside it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Python writes the bytecode of what it imports (into .venv and the ignored __pycache__
+# folders), so that each pytest worker and each `plastr` subprocess does not compile
+# numpy, matplotlib and plastr from source again: an environment that sets
+# PYTHONDONTWRITEBYTECODE (this machine's does) cost 2-3 CPU-seconds a process
+unset PYTHONDONTWRITEBYTECODE
 # where the time goes: each step's end, in seconds since the start
 said() { echo "test.sh: $1 (${SECONDS} s)"; }
 # a background step's end: wait for PID, print its LOG under HEADING, stop if it failed
