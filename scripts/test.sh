@@ -4,13 +4,13 @@
 # installs and runs the demo where there is no Rust) and the Python API (pytest against
 # the installed package). .ci/run runs exactly this.
 #
-# Both cores stay busy: the Rust tests (the `ci` profile in Cargo.toml: dev without debug
-# info, into target/ci) build and run beside setup.sh's release build of the extension
-# (target/release: cargo locks each profile's folder on its own, so neither waits for
-# the other), whose long tails are one core's
-# work (the crate itself, codegen-units = 1 and LTO; pip fetching and installing). Their
-# output is printed whole once they end. pytest then runs on every core (pytest-xdist),
-# with the wheel check beside it.
+# Both cores stay busy, and nothing waits that need not: the Rust tests (the `ci` profile
+# in Cargo.toml: dev without debug info, into target/ci) build and run beside setup.sh's
+# release build of the extension (target/release: cargo locks each profile's folder on
+# its own, so neither waits for the other), whose long tail is one core's work (the
+# crate itself, codegen-units = 1 and LTO), and go on beside pytest, which starts as
+# soon as the extension is installed and runs on every core (pytest-xdist), with the
+# wheel check beside it. Their output is printed whole once they end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # Python writes the bytecode of what it imports (into .venv and the ignored __pycache__
@@ -51,10 +51,11 @@ wheel_log=$(mktemp)
 # criterion's test mode they cost 27 CPU-seconds at this profile's opt-level 0, and
 # `cargo test --workspace --all-targets` (which runs them so, benches/walks.rs a short
 # run) is how to run them as tests. Cargo's doc tests are left out: the core has no doc
-# test that runs.
+# test that runs. At a lower priority (nice): the release build ahead of it is what
+# pytest waits for, and what is left of it runs beside pytest, filling its gaps.
 {
-    cargo test --locked --profile ci --workspace --all-targets --no-run &&
-        cargo test --locked --profile ci --workspace --lib --tests
+    nice -n 10 cargo test --locked --profile ci --workspace --all-targets --no-run &&
+        nice -n 10 cargo test --locked --profile ci --workspace --lib --tests
 } >"$rust_log" 2>&1 &
 rust_tests=$!
 wheel_check=
@@ -66,11 +67,9 @@ said "set up"
 .venv/bin/ruff format --check python tests scripts benches  # `ruff format` fix them
 said "format checked"
 # the wheel setup.sh built (audited, tagged manylinux), beside the Rust tests and pytest
-# (mostly pip and a 3-action demo in a fresh venv)
+# (mostly pip and a 1-action demo in a fresh venv)
 PLASTR_WHEEL=$(echo target/setup-wheels/plastr-*.whl) bash scripts/wheel.sh >"$wheel_log" 2>&1 &
 wheel_check=$!
-joined "$rust_tests" "$rust_log" "cargo test --locked --profile ci --workspace (every target built; ran beside the set-up)" "cargo test"
-said "Rust tests passed"
 # the Ray, bag, coal and RealSense tests must run, not skip (pyrealsense2 needs libusb-1.0: .ci/run installs it)
 export PLASTR_REQUIRE_RAY=1 PLASTR_REQUIRE_ROSBAGS=1 PLASTR_REQUIRE_PIN=1 PLASTR_REQUIRE_REALSENSE=1
 # -n auto: one worker per core (pytest-xdist, in the test extra); --dist loadgroup: the
@@ -78,5 +77,7 @@ export PLASTR_REQUIRE_RAY=1 PLASTR_REQUIRE_ROSBAGS=1 PLASTR_REQUIRE_PIN=1 PLASTR
 # the fixture is built once; --durations: where the time goes
 .venv/bin/python -m pytest -n auto --dist loadgroup --durations=20
 said "pytest passed"
+joined "$rust_tests" "$rust_log" "cargo test --locked --profile ci --workspace (every target built; ran beside the set-up and pytest)" "cargo test"
+said "Rust tests passed"
 joined "$wheel_check" "$wheel_log" "scripts/wheel.sh (ran beside the tests)" "the wheel check"
 said "all passed"

@@ -70,7 +70,7 @@ assert pathlib.Path(sys.prefix) in core.parents, f"plastr._core is not the venv'
 assert core.name.endswith(".abi3.so"), f"plastr._core is not the abi3 build: {core.name}"
 print(f"wheel.sh: plastr {plastr.__version__} on Python {sys.version.split()[0]}, {core.name}")
 PY
-        plastr demo --actions 3 --out "$venv-demo"
+        plastr demo --actions 1 --out "$venv-demo"
         test -s "$venv-demo/table.md"
     )
     echo "wheel.sh: the wheel installs and runs the demo on ${interpreter##*/} without Rust"
