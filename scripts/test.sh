@@ -54,8 +54,8 @@ wheel_log=$(mktemp)
 # test that runs. At a lower priority (nice): the release build ahead of it is what
 # pytest waits for, and what is left of it runs beside pytest, filling its gaps.
 {
-    nice -n 5 cargo test --locked --profile ci --workspace --all-targets --no-run &&
-        nice -n 5 cargo test --locked --profile ci --workspace --lib --tests
+    nice -n 10 cargo test --locked --profile ci --workspace --all-targets --no-run &&
+        nice -n 10 cargo test --locked --profile ci --workspace --lib --tests
 } >"$rust_log" 2>&1 &
 rust_tests=$!
 wheel_check=
