@@ -442,12 +442,17 @@ class Trowelling:
         series = {"true": self.metrics} if self.world is not None else {}
         return {**series, "measured": self.measured_metrics}
 
-    def _work_area(self) -> Tuple[Simulator, material.Need]:
-        """The belief's simulator on the wall as last measured, and its work area's
-        plaster against the target (what a top-up and the bucket are decided on)."""
+    def _seen(self) -> Simulator:
+        """The belief's simulator on the wall as last measured (its blade the belief's):
+        what a top-up and the bucket are decided on."""
         assert self.belief is not None
         seen = self.belief.sim.copy()
         seen.observe(self.belief.measured)
+        return seen
+
+    def _work_area(self) -> Tuple[Simulator, material.Need]:
+        """:meth:`_seen`, and its work area's plaster against the target."""
+        seen = self._seen()
         (need,) = material.needs(seen, {WORK_AREA: seen.work_cells})
         return seen, need
 
@@ -467,7 +472,7 @@ class Trowelling:
             return
         assert self.belief is not None
         b = self.belief
-        seen, _ = self._work_area()
+        seen = self._seen()
         if not seen.empties_blade(seen.work_cells):  # the core's rule, the wall simulation's too
             return
         load = b.sim.ledger().buffer
