@@ -137,7 +137,11 @@ fn bench(c: &mut Criterion) {
         hash_sweeps(&mut h, start, &sweeps);
         hash_sweeps(&mut h, &reference(start), &sweeps);
     }
-    // the simulated real world: its effects act on the simulator's cells after each sweep
+    // the simulator alone: Algorithm 1 and the models around it, unchanged since the
+    // paper's Table III was simulated
+    println!("sweep hash: {:016x}", h.0);
+    // the simulated real world: the simulator under its model, with draws
+    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
     for episode in sweeps.chunks(EPISODE).take(10) {
         let mut world = World::new(
             &default,
@@ -158,7 +162,7 @@ fn bench(c: &mut Criterion) {
             .for_each(|v| h.add(v.to_bits()));
         h.add(world.lost().to_bits());
     }
-    println!("sweep hash: {:016x}", h.0);
+    println!("world hash: {:016x}", h.0);
     for (name, start) in [
         ("default scene 1.3 m x 0.9 m", fresh.clone()),
         ("default scene, reference walk", reference(&fresh)),

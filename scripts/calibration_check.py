@@ -21,7 +21,7 @@ from plastr.real import closed_loop as loop
 
 #: The far world: b 2.5 × the model's, a 0.09 m blade (the model's 0.12 m), twice the
 #: default edge spill and more failed deposits.
-FAR = {"b": 2.5, "length": 0.09, "edge_spill": 0.5, "adhesion_failure": 0.6}
+FAR = {"b": 2.5, "length": 0.09, "edge_spill": 0.5, "fill_failure": 0.6}
 
 
 def far_world(scene: plastr.Scene, surface: str, seed: int) -> plastr.World:
@@ -40,7 +40,7 @@ def far_world(scene: plastr.Scene, surface: str, seed: int) -> plastr.World:
         surface=surface,
         trowel=trowel,
         edge_spill=FAR["edge_spill"],
-        adhesion_failure=FAR["adhesion_failure"],
+        fill_failure=FAR["fill_failure"],
         seed=seed,
     )
 

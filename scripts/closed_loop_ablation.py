@@ -2,10 +2,10 @@
 
 Runs each planner on the first COUNT walls of a suite in the world of a surface,
 20 actions, once per loop setting and planner's model (``nominal``: Algorithm 1;
-``closest``: the closest ``Model`` to the world's effects; ``closest-mean``: its
-expectation, no per-cell draws; ``closest-fills``, ``closest-spread``: one of its draws
-alone; ``closest-roughness``: its finish spread the world's roughness alone, the burrs
-(an offset fixed per cell, which no pass changes) left out; ``calibrated``: the model
+``world``: the world's own ``Model``, ``WorldSpec.model``; ``world-mean``: its failed
+fills and finish as their expectation, no per-cell draws of them; ``world-fills``,
+``world-spread``: one of those two draws alone; ``world-no-burr``: its burrs (an offset
+fixed per cell, which no pass changes) left out; ``calibrated``: the model
 ``calibration.fit`` fits to strips' recordings of the same world on the suite's walls
 40–45, as ``plastr study`` makes it, never evaluated), and prints completed area, RMSE,
 trowel distance, V_norm, the actions the stop rule left used, the planning time per
@@ -13,7 +13,7 @@ action (2 threads here) and the camera-measured completed area (the paper's meas
 its real wall). World seeds are 200 + wall, planner seeds the wall index.
 
     python scripts/closed_loop_ablation.py --planners strips,plastr \
-        --loops plain,fusion,fusion+stop,fusion+calibrate+stop --models nominal,closest
+        --loops plain,fusion,fusion+stop,fusion+calibrate+stop --models nominal,world
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ def main() -> None:
     p.add_argument("--count", type=int, default=6)
     p.add_argument("--suite", default="margin")
     p.add_argument("--surface", default="vertical")
-    p.add_argument("--models", default="nominal", help="the planner's models: nominal, closest, calibrated, ...")
+    p.add_argument("--models", default="nominal", help="the planner's models: nominal, world, calibrated, ...")
     p.add_argument("--stop-gain", type=float, default=None, help="Loop.stop_gain (default: the Loop's)")
     p.add_argument("--draws", default=None, help="plastr's draws per candidate, comma-separated (default: its own)")
     a = p.parse_args()
@@ -52,23 +52,20 @@ def main() -> None:
                     world = spec.world(scene, seed=200 + i)
                     extra = {"draws": int(draws)} if draws else {}
                     planner = plastr.planner(name, seed=i, **extra)  # the seed goes where it is taken
-                    closest = spec.closest_model(scene)
-                    # closest-mean: the same model as its expectation (0.3.0's closest model
-                    # before the random one: failed fills as a deposition, no spread)
-                    mean = {"deposition": 1.0 - closest.fill_failure, "fill_failure": 0.0, "finish_spread": 0.0}
-                    # closest-fills / closest-spread: one of its two draws alone, the other as
+                    own = spec.model(scene)
+                    # world-mean: failed fills as a deposition, no spread
+                    mean = {"deposition": 1.0 - own.fill_failure, "fill_failure": 0.0, "finish_spread": 0.0}
+                    # world-fills / world-spread: one of the two draws alone, the other as
                     # its expectation
                     fills = {"finish_spread": 0.0}
-                    spread = {"deposition": 1.0 - closest.fill_failure, "fill_failure": 0.0}
+                    spread = {"deposition": 1.0 - own.fill_failure, "fill_failure": 0.0}
                     m_ = {
                         "nominal": None,
-                        "closest": closest,
-                        "closest-mean": plastr.Model(**{**closest.as_dict(), **mean}),
-                        "closest-fills": plastr.Model(**{**closest.as_dict(), **fills}),
-                        "closest-spread": plastr.Model(**{**closest.as_dict(), **spread}),
-                        "closest-roughness": plastr.Model(
-                            **{**closest.as_dict(), "finish_spread": spec.effects["roughness"]}
-                        ),
+                        "world": own,
+                        "world-mean": own.replace(**mean),
+                        "world-fills": own.replace(**fills),
+                        "world-spread": own.replace(**spread),
+                        "world-no-burr": own.replace(burr=0.0),
                         "calibrated": calibrated,
                     }[model]
                     ep = plastr.run_closed_loop(scene, planner, actions=20, world=world, loop=loop, model=m_)

@@ -51,7 +51,7 @@ from plastr.real.world import SURFACES, WorldSpec
 #: The fit's coordinates: (name, low, high). ``camera_tilt_<surface>`` is that
 #: surface's camera tilt (each surface had its own camera set-up, so its own
 #: calibration error); the other WorldSpec effects are shared by both surfaces;
-#: ``transient_<surface>`` scales that surface's Table-I preset's adhesion failure,
+#: ``transient_<surface>`` scales that surface's Table-I preset's fill failure,
 #: residue and smear (errors later passes repair, where burrs and the tilt stay).
 PARAMETERS: Tuple[Tuple[str, float, float], ...] = (
     ("burr", 0.0, 0.0025),
@@ -66,21 +66,22 @@ PARAMETERS: Tuple[Tuple[str, float, float], ...] = (
 #: Shared by both surfaces.
 SHARED = ("burr", "edge_failure", "lift_off", "lift_off_lost")
 #: Where the search starts (in the coordinates' units) and its first step (a fraction
-#: of each range): the first fit's world (six coordinates, one tilt for both surfaces,
-#: no lift-off loss; docs/results.md), with a third of what falls at lift-off lost.
+#: of each range): 0.3.0's fit (docs/results.md, "The paper's real wall"), whose world
+#: played its residue, smear and finish out after each sweep, from the whole blade;
+#: since 0.4.0 they are the model's, in the cell update, from the cell's bin.
 START = {
-    "burr": 0.000626,
-    "camera_tilt_vertical": 0.00673,
-    "camera_tilt_horizontal": 0.00673,
-    "edge_failure": 0.499,
-    "lift_off": 0.529,
-    "lift_off_lost": 0.3,
-    "transient_vertical": 0.649,
-    "transient_horizontal": 0.471,
+    "burr": 0.00116,
+    "camera_tilt_vertical": 0.0071,
+    "camera_tilt_horizontal": 0.00592,
+    "edge_failure": 0.359,
+    "lift_off": 0.534,
+    "lift_off_lost": 0.459,
+    "transient_vertical": 0.78,
+    "transient_horizontal": 0.387,
 }
 SIGMA0 = 0.12
 POPSIZE = 6
-TRANSIENT = ("adhesion_failure", "residue", "smear")
+TRANSIENT = ("fill_failure", "residue", "smear")
 #: The Table-I presets the fit starts from, per surface (0.2.0's, by name: the surfaces'
 #: own presets are this fit's result).
 BASE = {s: f"{s}-table-i" for s in SURFACES}

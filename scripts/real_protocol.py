@@ -10,9 +10,9 @@ pooled. Each surface's runs are a resumable experiment folder under OUT.
 ``--end actions`` runs every episode to the 40 actions instead of stopping it where the
 rule ends it (the rows printed are still cut there) and prints the ceiling beside them:
 what each row's camera measures at the 40th action and at its best along the way, the
-issue's "the most any planner reaches there in 40 actions". ``--model closest``: every
-row's planner models each surface's world with its closest ``Model``
-(``WorldSpec.closest_model``), the world's own model.
+issue's "the most any planner reaches there in 40 actions". ``--model world``: every
+row's planner models each surface's world with its own ``Model``
+(``WorldSpec.model``), the world's own model.
 """
 
 from __future__ import annotations
@@ -38,15 +38,15 @@ def main() -> None:
     )
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--end", choices=("converged", "actions"), default="converged")
-    p.add_argument("--model", choices=("nominal", "closest"), default="nominal")
+    p.add_argument("--model", choices=("nominal", "world"), default="nominal")
     a = p.parse_args()
     # the settings the file gives replace those of each surface's preset
     given = None if a.world_spec is None else json.loads(Path(a.world_spec).read_text())
     records = []
     for surface in SURFACES:
         spec = WorldSpec(surface) if given is None else WorldSpec.from_json({**given, "surface": surface})
-        # the paper suite's walls share one scene's trowel, so one closest model a surface
-        model = None if a.model == "nominal" else spec.closest_model(plastr.scenarios.builtin(0, "paper"))
+        # the paper suite's walls share one scene's trowel, so one world model a surface
+        model = None if a.model == "nominal" else spec.model(plastr.scenarios.builtin(0, "paper"))
         exp = plastr.run_experiment(
             a.out / surface,
             "paper",

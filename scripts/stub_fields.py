@@ -74,7 +74,10 @@ def _planner(table: List[Dict[str, Any]], own: List[str], ret: str) -> List[str]
 def parts() -> Dict[str, List[str]]:
     """Each generated part of the stub by name, as lines."""
     t = _core.field_tables()
-    world = t["WorldParams"]
+    # the world's settings: its model's processes (b is its trowel's), its camera's
+    # errors and its seed; its attributes: every field of its model and camera
+    processes = [f for f in t["Model"] if f["name"] != "b"]
+    seed = {"name": "seed", "kind": "int"}
     return {
         "Model": _class(t["Model"], "Model"),
         "Trowel": _class(t["Trowel"], "Trowel"),
@@ -87,10 +90,10 @@ def parts() -> Dict[str, List[str]]:
             "        scene: Scene,",
             "        surface: str = ...,",
             "        *,",
-            *_params(world, "        ", optional=True),
+            *_params([*processes, *t["CameraErrors"], seed], "        ", optional=True),
             "    ) -> World: ...",
         ],
-        "World.effects": _properties(world),
+        "World.effects": _properties([*t["Model"], *t["CameraErrors"]]),
         "generate_scenario": [
             "def generate_scenario(",
             "    seed: int,",

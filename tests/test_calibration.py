@@ -214,10 +214,10 @@ def test_the_spreads_are_read_off_the_recordings():
     # a world whose only effects are the model's draws: fills that fail, a rough finish
     scene = plastr.scenarios.builtin(2, "margin")
 
-    def fitted(adhesion_failure, roughness, actions):
+    def fitted(fill_failure, finish_spread, actions):
         spec = plastr.WorldSpec(
-            "vertical-table-i", edge_spill=0.0, residue=0.0, smear=0.0, adhesion_failure=adhesion_failure,
-            roughness=roughness,
+            "vertical-table-i", edge_spill=0.0, residue=0.0, smear=0.0, fill_failure=fill_failure,
+            finish_spread=finish_spread,
         )  # fmt: skip
         pairs = plastr.real.closed_loop.record(spec.world(scene, seed=3), plastr.Strips(), actions=actions)
         return cal.spreads(pairs, scene, plastr.Model()), pairs

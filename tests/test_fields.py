@@ -26,7 +26,7 @@ SCENE = plastr.scenarios.builtin(0, "margin")
 
 
 def test_every_table_is_checked_here():
-    assert set(TABLES) == set(CLASSES) | set(PLANNERS) | {"WorldParams", "ScenarioSpec", "Family"}
+    assert set(TABLES) == set(CLASSES) | set(PLANNERS) | {"CameraErrors", "ScenarioSpec", "Family"}
     for name, table in TABLES.items():
         names = [f["name"] for f in table]
         assert names and len(set(names)) == len(names), name
@@ -136,8 +136,9 @@ def test_model_reads_old_records_and_fit_searches_the_tables_ranges():
     # a record's model dict (all fields, or the fields of an older release)
     assert plastr.Model(**{"b": None, "capacity": 1.0, "edge_spill": 0.0, "deposition": 1.0}) == plastr.Model()
     searched = {f["name"]: f["search"][:2] for f in TABLES["Model"] if f["search"] is not None}
-    # every field is searched but the per-cell spreads, which fit() reads off the pairs
-    drawn = {"fill_failure", "finish_spread"}
+    # every field is searched but the per-cell spreads, which fit() reads off the pairs,
+    # and the whole-episode processes, which one-step pairs do not show
+    drawn = {"fill_failure", "finish_spread", "edge_failure", "lift_off", "lift_off_lost", "burr"}
     assert plastr.real.calibration.FIT_RANGES == searched and set(searched) == set(plastr.Model().as_dict()) - drawn
 
 
@@ -147,26 +148,30 @@ def test_loop_keeps_its_own_methods_over_the_table():
     assert type(plastr.Loop().replace(stop=False)) is plastr.Loop
 
 
-def test_the_world_takes_and_exposes_exactly_the_world_table():
-    table = TABLES["WorldParams"]
+def test_the_world_takes_and_exposes_exactly_its_model_and_camera_tables():
+    # the world's settings: its model's processes (b is its trowel's), its camera's errors
+    table = [f for f in TABLES["Model"] if f["name"] != "b"] + TABLES["CameraErrors"]
     names = [f["name"] for f in table]
-    # the table's defaults are 0.2.0's vertical preset, which the surfaces' presets build on
     world = _core.World(SCENE, "vertical-table-i")
-    for f in table:
-        assert getattr(world, f["name"]) == f["default"]
-        bad = _out_of_range(f)
+    preset = plastr.WorldSpec("vertical-table-i").effects
+    assert [n for n in names if getattr(world, n) == preset[n]] == names
+    assert world.camera_tilt == TABLES["CameraErrors"][0]["default"] == 0.0
+    for f in [*table, {"name": "seed", "kind": "int"}]:
+        bad = _out_of_range(f) if "max" in f else None
         if bad is not None:
             with pytest.raises(InvalidValueError, match=re.escape(f["error_name"])):
                 _core.World(SCENE, **{f["name"]: bad})
         with pytest.raises(InvalidTypeError, match=re.escape(f["name"])):
             _core.World(SCENE, **{f["name"]: "x"})
-    with pytest.raises(InvalidTypeError, match="unexpected keyword argument 'nonsense'"):
-        _core.World(SCENE, nonsense=1)
-    # plastr.World spells the effects out for its users; they are the table's
+    for nonsense in ("nonsense", "b"):
+        with pytest.raises(InvalidTypeError, match=f"unexpected keyword argument '{nonsense}'"):
+            _core.World(SCENE, **{nonsense: 1})
+    assert _core.World(SCENE, seed=7).seed == 7
+    # plastr.World spells the effects out for its users; they are the tables'
     keywords = inspect.signature(plastr.World).parameters
     assert [k for k in keywords if k in names] == names
     assert all(keywords[k].default is None for k in names)
-    assert list(plastr.World(SCENE).effects) == [n for n in names if n != "seed"]
+    assert list(plastr.World(SCENE).effects) == names
 
 
 def test_the_scenario_spec_and_family_are_their_tables():

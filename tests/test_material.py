@@ -144,9 +144,9 @@ def test_the_world_tops_up_and_empties_as_its_operator_would(scene):
     w = plastr.World(scene, seed=3)
     sim = plastr.Simulator(scene)
     n = max(material.needs(sim, material.tiles(sim, 0.2)), key=lambda n: n.missing)
-    held = w.ledger().total + w.lost
+    held = w.ledger().total
     assert w.top_up(n.mask, n.missing) == pytest.approx(n.missing, rel=1e-9)
-    assert w.ledger().total + w.lost == pytest.approx(held + n.missing, rel=1e-12)
+    assert w.ledger().total == pytest.approx(held + n.missing, rel=1e-12)
     x0, y0, x1, y1 = scene.work_area
     w.sweep((x0 + 0.05, (y0 + y1) / 2), (x1 - 0.05, (y0 + y1) / 2))
     load = w.ledger().buffer

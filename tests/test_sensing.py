@@ -306,7 +306,7 @@ def test_the_world_keeps_its_books_and_is_not_the_model(wall):
     for s in [((0.3, 0.2), (0.3, 0.7)), ((0.5, 0.7), (0.5, 0.2)), ((0.2, 0.4), (1.0, 0.45)), ((0.8, 0.2), (0.8, 0.7))]:
         w.sweep(*s)
         sim.sweep(*s)
-    assert w.ledger().total + w.lost == pytest.approx(total, rel=1e-9)
+    assert w.ledger().total == pytest.approx(total, rel=1e-9)
     assert w.lost > 0 and not np.array_equal(w.elevation, sim.elevation)
     again = World(wall, seed=3)
     for s in [((0.3, 0.2), (0.3, 0.7)), ((0.5, 0.7), (0.5, 0.2)), ((0.2, 0.4), (1.0, 0.45)), ((0.8, 0.2), (0.8, 0.7))]:

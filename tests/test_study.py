@@ -35,7 +35,7 @@ def small(tmp_path_factory):
 @pytest.mark.slow
 def test_a_study_runs_every_row_in_its_loop_and_world(small):
     out, spec, got = small
-    assert list(got.rows) == [*study.PAPER_ROWS, "plastr", "plastr [calibrated]", "plastr [closest]"]
+    assert list(got.rows) == [*study.PAPER_ROWS, "plastr", "plastr [calibrated]", "plastr [world model]"]
     for label, rs in got.rows.items():
         assert [r.scenario for r in rs] == ["paper-00", "paper-01"], label
         assert {r.loop for r in rs} == (
@@ -43,9 +43,9 @@ def test_a_study_runs_every_row_in_its_loop_and_world(small):
         ), label
         assert all(r.world_spec == spec and r.actions == 1 and r.measured_metrics for r in rs), label
     assert {r.model for r in got.rows["plastr"]} == {None}
-    # the closest model is the world's; the calibrated one was fitted to recordings of
+    # the world model is the world's; the calibrated one was fitted to recordings of
     # the same world on walls no row is evaluated on, and is kept in the study
-    assert {r.model for r in got.rows["plastr [closest]"]} == {spec.closest_model(plastr.scenarios.builtin(0, "paper"))}
+    assert {r.model for r in got.rows["plastr [world model]"]} == {spec.model(plastr.scenarios.builtin(0, "paper"))}
     assert {r.model for r in got.rows["plastr [calibrated]"]} == {got.calibrated} and not got.calibrated.is_nominal
     assert plastr.real.calibration.load_model(out / "calibrated-model.json") == got.calibrated
     assert sorted(p.name for p in (out / "recordings").iterdir()) == [f"paper-{i}" for i in study.CALIBRATION_WALLS]
@@ -67,8 +67,8 @@ def test_the_study_table_says_what_the_records_say(small):
         for c in (line.split("|") for line in text.splitlines())
         if len(c) > 12 and c[1].strip() in got.rows
     }
-    strips, ours = got.rows["strips"], got.rows["plastr [closest]"]
-    cells = rows["plastr [closest]"]
+    strips, ours = got.rows["strips"], got.rows["plastr [world model]"]
+    cells = rows["plastr [world model]"]
     mean = sum(r.final.completed_area for r in ours) / 2
     seen = sum(r.measured_final.completed_area for r in ours) / 2
     assert cells[0] == "fusion+calibrate+stop+finish+buffer" and cells[1].startswith(f"{mean:.3f} ±")
@@ -83,7 +83,7 @@ def test_the_study_table_says_what_the_records_say(small):
     paired = next(
         line
         for line in text.splitlines()
-        if line.startswith("| plastr [closest] |") and "±" in line and line.count("|") == len(got.rows) + 2
+        if line.startswith("| plastr [world model] |") and "±" in line and line.count("|") == len(got.rows) + 2
     )
     assert paired.split("|")[2].strip() == f"{m:+.3f} ± {se:.3f}"
     best = max(sum(r.final.completed_area for r in rs) / 2 for rs in got.ceiling.values())
@@ -93,7 +93,7 @@ def test_the_study_table_says_what_the_records_say(small):
 @pytest.mark.slow
 def test_a_study_resumes_and_refuses_another_world(small, capsys):
     out, spec, got = small
-    before = {p: (out / p / "episodes.jsonl").read_bytes() for p in ("nominal", "calibrated", "closest", "ceiling")}
+    before = {p: (out / p / "episodes.jsonl").read_bytes() for p in ("nominal", "calibrated", "world-model", "ceiling")}
     argv = [
         "study",
         "--out",

@@ -491,7 +491,7 @@ def test_the_run_pauses_for_the_operators_plaster_and_resumes_its_world(tmp_path
     assert added >= material.MIN_TOP_UP * 1e6 and added == pytest.approx(first["needs"][0]["missing"])
     assert any("the operator added" in s for s in said)
     assert [e[0] for e in w.log].count("top_up") == len(state["top_ups"])
-    assert w.ledger().total + w.lost > held + added * 1e-6 * 0.999, "the world holds the plaster added"
+    assert w.ledger().total > held + added * 1e-6 * 0.999, "the world holds the plaster added"
     assert (out / "top-up.png").exists() and (out / "maps" / "top-up-01.npz").exists()
     assert len(state["actions"]) == 2 and read_run(out)["top_ups"] is True
     # the log rebuilds the world, top-ups and all
@@ -516,7 +516,7 @@ def test_the_run_pauses_for_the_blade_to_be_emptied_where_the_area_holds_more_th
     w = LoggedWorld(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED))
     cell = Cell.simulated(SCENE, w.camera_pose, nu=6e-4)
     arm, cam = open_devices("sim", "world", cell, world=w)
-    held = w.ledger().total + w.lost
+    held = w.ledger().total
     said = []
     out = tmp_path / "run"
     trowel(cell, arm, cam, out, planner="strips", actions=2, seed=1, world=w, say=said.append, pictures=False,
@@ -528,7 +528,7 @@ def test_the_run_pauses_for_the_blade_to_be_emptied_where_the_area_holds_more_th
     assert all(e["load_cm3"] >= material.MIN_RECOVERY * 1e6 for e in state["emptied"])
     assert got > 0 and any("emptied into the bucket" in s for s in said)
     assert [e[0] for e in w.log].count("empty_blade") == len(state["emptied"])
-    assert w.ledger().total + w.lost + got == pytest.approx(held, rel=1e-9), "recovered, not lost"
+    assert w.ledger().total + got == pytest.approx(held, rel=1e-9), "recovered, not lost"
     again = LoggedWorld.replayed(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED), w.log)
     assert np.array_equal(again.elevation, w.elevation) and again.ledger().buffer == w.ledger().buffer
     # a person who leaves it on: nothing recovered, nothing taken from the world's blade,

@@ -11,7 +11,7 @@ import plastr
 from plastr.cli import main
 from plastr.experiments.records import Record, Settings, load_records, replay
 from plastr.real import families as worlds
-from plastr.real.world import EFFECTS, EFFECTS_0_2, LEGACY_DEFAULT, SURFACES, World, WorldSpec
+from plastr.real.world import CAMERA_KEYS, EFFECTS, LEGACY_DEFAULT, NONE, PROCESSES, SURFACES, World, WorldSpec
 
 SCENE = plastr.scenarios.builtin(0, "margin")
 
@@ -21,34 +21,39 @@ def test_a_spec_resolves_its_surfaces_preset_and_round_trips():
     assert v == World(SCENE).spec and v.effects == World(SCENE).effects
     assert h.effects == World(SCENE, surface="horizontal").effects != v.effects
     old = WorldSpec("horizontal-table-i")
-    assert (old.adhesion_failure, old.residue, old.smear, old.burr) == (0.45, 0.15, 0.0, 0.0)
+    assert (old.fill_failure, old.residue, old.smear, old.burr) == (0.45, 0.15, 0.0, 0.0)
     given = WorldSpec("horizontal", residue=0.2, noise=0.001)
     assert given.residue == 0.2 and given.smear == h.smear and given.noise == 0.001
     for s in (v, h, given):
         assert WorldSpec.from_json(json.loads(json.dumps(s.to_json()))) == s
-    assert set(v.to_json()) == {"surface", *EFFECTS, "trowel_b_factor", "noise", "quantum", "dropout"}
+    # a spec names its model and its camera
+    doc = v.to_json()
+    assert list(doc) == ["surface", "model", "camera"] and doc["model"]["trowel_b_factor"] == 1.5
+    assert list(doc["model"]) == [*PROCESSES, "trowel_b_factor"] and tuple(doc["camera"]) == CAMERA_KEYS
+    assert set(EFFECTS) == {*PROCESSES, "camera_tilt"}
     assert set(SURFACES) == {"vertical", "horizontal"}
     # a new surface brings its preset; the camera and the trowel factor stay
     assert given.replace(surface="vertical") == WorldSpec(noise=0.001)
     assert hash(v) == hash(WorldSpec())
 
 
-def test_a_spec_of_0_2_gets_none_of_the_later_effects_and_a_partial_one_the_presets():
-    old = {k: v for k, v in WorldSpec(edge_failure=0.3, burr=0.001).to_json().items() if k in (*EFFECTS_0_2, "surface")}
-    spec = WorldSpec.from_json(old)
-    assert {k: getattr(spec, k) for k in EFFECTS if k not in EFFECTS_0_2} == {
-        "edge_failure": 0.0,
-        "lift_off": 0.0,
-        "lift_off_lost": 0.0,
-        "burr": 0.0,
-        "camera_tilt": 0.0,
-    }
-    # the first fit's spec (nine effects) replays without the effect added after it
-    first = {k: v for k, v in WorldSpec().to_json().items() if k != "lift_off_lost"}
-    assert WorldSpec.from_json(first) == WorldSpec(lift_off_lost=0.0)
-    assert WorldSpec().lift_off_lost > 0.0, "the default loses some of what falls at lift-off"
+def test_flat_specs_of_0_3_and_before_read_as_the_worlds_they_named():
+    # 0.2.0's spec: its five effects, under their names then; none of the later ones
+    flat = {"edge_spill": 0.25, "adhesion_failure": 0.35, "residue": 0.35, "smear": 0.25, "roughness": 0.0009}
+    spec = WorldSpec.from_json({"surface": "vertical", **flat, "trowel_b_factor": 1.5})
+    assert spec.effects == WorldSpec(LEGACY_DEFAULT).effects
+    assert (spec.fill_failure, spec.finish_spread, spec.capacity, spec.burr) == (0.35, 0.0009, 1.0, 0.0)
+    # the first fit's (nine effects, before lift_off_lost) and 0.3.0's (ten)
+    first = {**flat, "edge_failure": 0.3, "lift_off": 0.5, "burr": 0.001, "camera_tilt": 0.007}
+    assert WorldSpec.from_json(first).lift_off_lost == NONE["lift_off_lost"] == 0.0
+    assert WorldSpec.from_json({**first, "lift_off_lost": 0.4}).lift_off_lost == 0.4
+    # a flat spec with today's names, or a partial nested one, takes the preset's values
     assert WorldSpec.from_json({"surface": "horizontal"}) == WorldSpec("horizontal")
-    assert WorldSpec.from_json({**old, "burr": 0.002}).burr == 0.002
+    assert WorldSpec.from_json({"surface": "horizontal", "burr": 0.002}) == WorldSpec("horizontal", burr=0.002)
+    assert WorldSpec.from_json({"model": {"burr": 0.002}, "camera": {"noise": 0.001}}) == WorldSpec(
+        burr=0.002, noise=0.001
+    )
+    assert WorldSpec().lift_off_lost > 0.0, "the default loses some of what falls at lift-off"
 
 
 @pytest.mark.parametrize(
@@ -56,7 +61,8 @@ def test_a_spec_of_0_2_gets_none_of_the_later_effects_and_a_partial_one_the_pres
     [
         (dict(surface="diagonal"), plastr.InvalidValueError, "diagonal"),
         (dict(edge_spill=1.5), plastr.InvalidValueError, "edge_spill"),
-        (dict(roughness=-0.001), plastr.InvalidValueError, "roughness"),
+        (dict(finish_spread=-0.001), plastr.InvalidValueError, "finish_spread"),
+        (dict(capacity=0.0), plastr.InvalidValueError, "capacity"),
         (dict(residue="much"), plastr.InvalidTypeError, "residue"),
         (dict(trowel_b_factor=0.0), plastr.InvalidValueError, "trowel_b_factor"),
         (dict(trowel_b_factor=float("nan")), plastr.InvalidValueError, "trowel_b_factor"),
@@ -79,6 +85,12 @@ def test_bad_specs_are_refused_by_name(bad, error, says):
 def test_bad_spec_json_is_refused():
     with pytest.raises(plastr.InvalidValueError, match="unknown world setting 'wetness'"):
         WorldSpec.from_json({"wetness": 1.0})
+    with pytest.raises(plastr.InvalidValueError, match="unknown model setting 'wetness'"):
+        WorldSpec.from_json({"model": {"wetness": 1.0}})
+    with pytest.raises(plastr.InvalidValueError, match="unknown camera setting 'residue'"):
+        WorldSpec.from_json({"camera": {"residue": 1.0}})
+    with pytest.raises(plastr.InvalidTypeError, match="'camera' is a JSON object"):
+        WorldSpec.from_json({"camera": 0.001})
     with pytest.raises(plastr.InvalidTypeError, match="JSON object"):
         WorldSpec.from_json([1, 2])
 
@@ -101,15 +113,19 @@ def test_the_spec_builds_the_world_it_describes():
         World(SCENE, spec={"surface": "vertical"})
 
 
-def test_the_closest_model_is_the_worlds_effects_the_model_can_hold():
-    spec = WorldSpec("horizontal-table-i", trowel_b_factor=1.25)
-    m = spec.closest_model(SCENE)
-    assert m.b == pytest.approx(SCENE.trowel.b * 1.25) and m.capacity == 1.0
-    assert (m.edge_spill, m.deposition, m.residue, m.smear) == pytest.approx((0.25, 1.0, 0.15, 0.0))
-    # the world's per-cell draws as the model's: failed fills, the finish's spread
-    assert (m.fill_failure, m.finish_spread) == pytest.approx((0.45, 0.0008)) and m.is_random
-    burred = WorldSpec("vertical").closest_model(SCENE)
-    assert burred.finish_spread == pytest.approx(np.hypot(0.0009, WorldSpec("vertical").burr))
+def test_the_worlds_model_is_the_world():
+    spec = WorldSpec("horizontal", trowel_b_factor=1.25)
+    m = spec.model(SCENE)
+    assert m.b == pytest.approx(SCENE.trowel.b * 1.25) and m.is_random
+    assert {k: getattr(m, k) for k in PROCESSES} == {k: getattr(spec, k) for k in PROCESSES}
+    # the world is the simulator under that model, with the world seed's draws
+    world = spec.world(SCENE, seed=3)
+    sim = plastr.Simulator(SCENE, model=m)
+    sim.draws = 3
+    for start, goal in [((0.2, 0.3), (0.9, 0.35)), ((0.9, 0.5), (0.3, 0.45)), ((0.5, 0.1), (0.5, 0.8))]:
+        world.sweep(start, goal)
+        sim.sweep(start, goal)
+    assert np.array_equal(world.elevation, sim.elevation) and world.lost > 0
 
 
 def test_settings_hold_the_real_world_and_old_files_get_the_default():
@@ -157,20 +173,33 @@ def test_a_record_replays_under_the_world_it_ran_in(tmp_path):
     assert load_records(tmp_path / "h")[0] == rec
 
 
-def test_a_record_of_0_2_replays_under_its_world_to_the_bit():
-    # plastr 0.2.0's own files: `plastr experiment --world real --count 1 --actions 4` (default world)
-    folder = Path(__file__).parent / "data" / "experiment-0.2.0-real"
+@pytest.mark.parametrize("version", ["0.2.0", "0.3.0"])
+def test_a_record_of_0_3_or_before_replays_under_the_world_it_names(version):
+    # each release's own files: `plastr experiment --world real --count 1 --actions 4`
+    # (its default world; 0.3.0's with --planners strips,plastr)
+    folder = Path(__file__).parent / "data" / f"experiment-{version}-real"
     settings = Settings.from_json(json.loads((folder / "experiment.json").read_text()))
     records = load_records(folder)
-    assert {r.plastr for r in records} == {"0.2.0"} and {r.planner for r in records} == {"strips", "plastr"}
+    assert {r.plastr for r in records} == {version} and {r.planner for r in records} == {"strips", "plastr"}
+    named = WorldSpec(LEGACY_DEFAULT) if version == "0.2.0" else WorldSpec("vertical")
+    ideal = WorldSpec(LEGACY_DEFAULT, **{k: v for k, v in NONE.items() if k != "camera_tilt"})
     for rec in records:
-        # its five effects as 0.2.0 wrote them, none of the later ones: 0.2.0's vertical world
-        assert rec.world_spec == settings.world_spec
-        assert rec.world_spec.effects == WorldSpec(LEGACY_DEFAULT).effects
-        assert _replays(rec) == [m.as_dict() for m in rec.metrics[: rec.actions_used + 1]]
+        # the processes as its release wrote them (flat, failed fills as adhesion_failure
+        # and the finish as roughness), none of the later ones: its default world
+        assert rec.world_spec == settings.world_spec and rec.world_spec.effects == named.effects
+        # its world's processes are played out by the simulator's update since 0.4.0, its
+        # draws keyed by cell: the replay is that world afresh, not to the bit; it ends
+        # near what was recorded, far from the same sweeps on Algorithm 1's wall
+        recorded = rec.metrics[rec.actions_used]
+        again = _replays(rec)[-1]
+        plain = _replays(Record.from_json({**rec.to_json(), "world_spec": ideal.to_json()}))[-1]
+        off = abs(again["completed_area"] - recorded.completed_area)
+        assert off < 0.3 * abs(plain["completed_area"] - recorded.completed_area), (again, recorded, plain)
+        assert again["rmse"] == pytest.approx(recorded.rmse, rel=0.05)
+        assert again["trowel_distance"] == recorded.trowel_distance
 
 
-def test_the_cli_takes_the_surface_a_spec_file_and_the_closest_model(tmp_path, capsys):
+def test_the_cli_takes_the_surface_a_spec_file_and_the_worlds_model(tmp_path, capsys):
     base = ["experiment", "--world", "real", "--scenarios", "margin", "--count", "1", "--planners", "strips"]
     base += ["--actions", "1", "--workers", "1", "--quiet", "--no-pictures"]
     assert main(base + ["--surface", "horizontal", "--out", str(tmp_path / "h")]) == 0
@@ -178,10 +207,10 @@ def test_the_cli_takes_the_surface_a_spec_file_and_the_closest_model(tmp_path, c
     spec = WorldSpec(residue=0.1, trowel_b_factor=1.3)
     (tmp_path / "w.json").write_text(json.dumps({"residue": 0.1, "trowel_b_factor": 1.3}))
     assert (
-        main(base + ["--world-spec", str(tmp_path / "w.json"), "--model", "closest", "--out", str(tmp_path / "c")]) == 0
+        main(base + ["--world-spec", str(tmp_path / "w.json"), "--model", "world", "--out", str(tmp_path / "c")]) == 0
     )
     rec = load_records(tmp_path / "c")[0]
-    assert rec.world_spec == spec and rec.model == spec.closest_model(SCENE)
+    assert rec.world_spec == spec and rec.model == spec.model(SCENE)
     capsys.readouterr()
     assert (
         main(base + ["--surface", "vertical", "--world-spec", str(tmp_path / "w.json"), "--out", str(tmp_path / "x")])
@@ -190,32 +219,34 @@ def test_the_cli_takes_the_surface_a_spec_file_and_the_closest_model(tmp_path, c
     assert "not both" in capsys.readouterr().err
     assert main(["experiment", "--surface", "horizontal", "--out", str(tmp_path / "s")]) == 2
     assert "give --world real" in capsys.readouterr().err
-    assert main(["experiment", "--model", "closest", "--out", str(tmp_path / "s")]) == 2
-    assert "--model closest" in capsys.readouterr().err
+    assert main(["experiment", "--model", "world", "--out", str(tmp_path / "s")]) == 2
+    assert "--model world" in capsys.readouterr().err
 
 
 def test_the_family_is_deterministic_within_its_ranges_and_apart_from_the_presets():
     first = [worlds.family(k) for k in range(40)]
     assert first == [worlds.family(k) for k in range(40)], "the same world every time"
     assert len(set(first)) == 40
-    assert worlds.family(0).to_json() == {
-        "surface": "vertical",
-        "edge_spill": 0.0537,
-        "adhesion_failure": 0.211,
-        "residue": 0.469,
-        "smear": 0.307,
-        "roughness": 0.00143,
-        "trowel_b_factor": 1.78,
-        "noise": 0.00081,
-        "quantum": 0.001,
-        "dropout": 0.0215,
-        # the effects after 0.2.0: none in the family, so its worlds stay what they were
-        "edge_failure": 0.0,
-        "lift_off": 0.0,
-        "lift_off_lost": 0.0,
-        "burr": 0.0,
-        "camera_tilt": 0.0,
-    }, "the family is fixed across releases: results on family-0 stay comparable"
+    assert worlds.family(0) == WorldSpec(
+        "vertical",
+        edge_spill=0.0537,
+        fill_failure=0.211,
+        residue=0.469,
+        smear=0.307,
+        finish_spread=0.00143,
+        trowel_b_factor=1.78,
+        noise=0.00081,
+        quantum=0.001,
+        dropout=0.0215,
+        # the effects a 0.2.0 world lacked: none in the family, so its worlds stay what they were
+        capacity=1.0,
+        deposition=1.0,
+        edge_failure=0.0,
+        lift_off=0.0,
+        lift_off_lost=0.0,
+        burr=0.0,
+        camera_tilt=0.0,
+    ), "the family is fixed across releases: results on family-0 stay comparable"
     assert {s.surface for s in first[0::2]} == {"vertical"} and {s.surface for s in first[1::2]} == {"horizontal"}
     for s in first:
         for key, (lo, hi) in worlds.RANGES.items():
@@ -233,14 +264,14 @@ def test_the_family_is_deterministic_within_its_ranges_and_apart_from_the_preset
         worlds.family(1.0)  # type: ignore[arg-type]
 
 
-def test_a_family_world_runs_and_its_closest_model_is_a_model():
+def test_a_family_world_runs_and_its_model_is_a_model():
     spec = worlds.family(3)
     world = spec.world(SCENE, seed=1)
     ep = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, world=world, loop=plastr.Loop.plain())
     assert ep.actions_used == 2 and ep.final.completed_area != ep.metrics[0].completed_area
     assert world.effects == spec.effects and world.noise == spec.noise
-    m = spec.closest_model(SCENE)
-    assert m.fill_failure == pytest.approx(spec.adhesion_failure) and m.deposition == 1.0
+    m = spec.model(SCENE)
+    assert m.fill_failure == spec.fill_failure and m.deposition == 1.0
 
 
 def test_the_cli_runs_a_family_world(tmp_path, capsys):

@@ -84,7 +84,7 @@ fn field_tables(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
     let d = pyo3::types::PyDict::new(py);
     d.set_item("Trowel", fields::table::<crate::Trowel>(py)?)?;
     d.set_item("Model", fields::table::<crate::Model>(py)?)?;
-    d.set_item("WorldParams", fields::table::<crate::real::world::WorldParams>(py)?)?;
+    d.set_item("CameraErrors", fields::table::<crate::real::world::CameraErrors>(py)?)?;
     d.set_item("ScenarioSpec", fields::table::<crate::scenario::ScenarioSpec>(py)?)?;
     d.set_item("Family", fields::table::<crate::scenario::Family>(py)?)?;
     d.set_item("Loop", fields::table::<crate::real::closed_loop::LoopSettings>(py)?)?;

@@ -155,8 +155,9 @@ field_methods!(PyModel(Model) as "Model" {
         self.inner == Model::default()
     }
 
-    /// True when it draws per cell (``fill_failure``, ``finish_spread``): the
-    /// project's planner then rolls each candidate out under several draws (``draws``).
+    /// True when it draws per cell (``fill_failure``, ``edge_failure``,
+    /// ``finish_spread``, ``burr``): the project's planner then rolls each candidate out
+    /// under several draws (``draws``), and the world plays them out.
     #[getter]
     fn is_random(&self) -> bool {
         self.inner.is_random()
@@ -314,6 +315,7 @@ pub struct PySweepResult {
     deposited: f64,
     spilled: f64,
     fell_off: f64,
+    lifted_off: f64,
 }
 
 impl From<SweepResult> for PySweepResult {
@@ -331,6 +333,7 @@ impl From<SweepResult> for PySweepResult {
             deposited: r.deposited,
             spilled: r.spilled,
             fell_off: r.fell_off,
+            lifted_off: r.lifted_off,
         }
     }
 }
@@ -351,6 +354,7 @@ impl PySweepResult {
             deposited: self.deposited,
             spilled: self.spilled,
             fell_off: self.fell_off,
+            lifted_off: self.lifted_off,
         }
     }
 }
@@ -621,6 +625,26 @@ impl PySimulator {
     fn set_model(&mut self, #[pyo3(from_py_with = self::model)] model: Option<PyRef<'_, PyModel>>) -> PyResult<()> {
         let model = model.map_or_else(Model::default, |m| m.inner);
         Ok(self.inner.set_model(model)?)
+    }
+
+    /// The key of the model's per-cell draws (a whole number), or None (the default):
+    /// each sweep takes their expectation. With a key the sweeps draw from its streams,
+    /// each sweep's keyed by (key, sweeps so far) and each cell's by its index, as the
+    /// simulated world with that seed does.
+    #[getter]
+    fn draws(&self) -> Option<u64> {
+        self.inner.draws()
+    }
+
+    #[setter(draws)]
+    fn set_draws(&mut self, key: &Bound<'_, PyAny>) -> PyResult<()> {
+        let key = if key.is_none() {
+            None
+        } else {
+            Some(convert::index(key, "draws")?)
+        };
+        self.inner.set_draws(key);
+        Ok(())
     }
 
     /// The paper's terminal cost φ = Σ |G − T|·ρ² over the work area, m³.

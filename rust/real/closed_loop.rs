@@ -220,12 +220,13 @@ mod tests {
         // the blade (none of what drops is lost here: lost plaster the maps cannot tell
         // from a load).
         let params = WorldParams {
-            edge_spill: 0.0,
-            adhesion_failure: 0.3,
-            residue: 0.0,
-            smear: 0.0,
-            lift_off: 0.5,
-            burr: 0.0006,
+            model: crate::sim::Model {
+                fill_failure: 0.3,
+                finish_spread: 0.0009,
+                lift_off: 0.5,
+                burr: 0.0006,
+                ..Default::default()
+            },
             ..WorldParams::default()
         };
         let mut world = World::new(&scene(), params).unwrap();

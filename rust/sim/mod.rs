@@ -3,7 +3,7 @@
 //! rasteriser that orders a sweep's cells ([`raster`]) and the cells off the target
 //! height its default walk visits (`active`), Algorithm 1 with its volume
 //! ledger ([`simulator`]: its cell update once for both walks in `update`, the edge
-//! spill in `spill`, both reporting changed cells to the `observer`) and the model's
+//! spill in `spill` and the lift-off in `lift_off`, all reporting changed cells to the `observer`) and the model's
 //! effects beyond it ([`model`]), the scene it runs on ([`scene`]) and the paper's
 //! metrics ([`metrics`]). Planners, the simulated world and the bindings use it through the
 //! re-exports below.
@@ -12,6 +12,7 @@ mod active;
 #[cfg(test)]
 mod fuzz;
 pub mod grid;
+mod lift_off;
 pub mod material;
 pub mod metrics;
 pub mod model;

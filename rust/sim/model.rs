@@ -9,8 +9,12 @@ use crate::fields::{Check, Search};
 /// Largest accumulation-capacity scale accepted: beyond it τ_acc is no limit at all.
 pub const MAX_CAPACITY: f64 = 100.0;
 
-/// Largest finish spread accepted, metres (the world's largest roughness).
+/// Largest finish spread (and burr) accepted, metres: beyond it the "wall" is gravel.
 pub const MAX_SPREAD: f64 = 0.05;
+
+/// How far in from the wall's border [`Model::edge_failure`] reaches, metres: the
+/// unfilled margins of the paper's Fig. 6 are a few centimetres wide.
+pub const EDGE_BAND: f64 = 0.05;
 
 crate::fields! {
     /// What the simulator assumes beyond the scene's trowel; the default is Algorithm 1.
@@ -44,10 +48,32 @@ crate::fields! {
         /// fills, not searched.
         fill_failure: f64 = 0.0, Check::FRACTION;
         /// Finish spread: a cell the blade worked ends off its plane by this standard
-        /// deviation (metres), the plaster to or from the buffer (the world's roughness).
-        /// Drawn per cell with draws; without, its expectation: none. Fitted from the
-        /// recordings' swept cells, not searched.
+        /// deviation (metres), the plaster to or from the buffer (trowel marks, plaster
+        /// that tears or drags under the blade). Drawn per cell with draws; without, its
+        /// expectation: none. Fitted from the recordings' swept cells, not searched.
         finish_spread: f64 = 0.0, Check::Within { min: 0.0, max: MAX_SPREAD };
+        /// Edge failure: fills fail more near the wall's border (the paper, IV-D:
+        /// "distributing material to the edges of the work area has been observed to be
+        /// challenging ... insufficient adhesion"): a fill's failure probability rises by
+        /// this fraction of what `fill_failure` leaves, linearly from [`EDGE_BAND`] inside
+        /// the border to all of it at the border. Drawn with the failed fills; without
+        /// draws, its expectation.
+        edge_failure: f64 = 0.0, Check::FRACTION;
+        /// Lift-off: where a sweep ends the trowel lifts off, and this fraction of each
+        /// bin's load falls from the blade onto the strip of cells it sat on (the
+        /// trowel's b ahead of the trailing edge, the bin's width): a ridge where the
+        /// sweep ends on the wall, lost where that strip lies off the map (the paper, V:
+        /// "partly due to pushing the plaster outside the work area"). No draw.
+        lift_off: f64 = 0.0, Check::FRACTION;
+        /// Lift-off loss: of what falls at lift-off onto the wall, this fraction does not
+        /// stick and drops off it, lost. No draw.
+        lift_off_lost: f64 = 0.0, Check::FRACTION;
+        /// Burrs: each cell has a fixed offset from the blade's plane, this standard
+        /// deviation (metres) times a normal drawn once per cell from the draws' key,
+        /// that every pass working the cell leaves (to or from the buffer, as the
+        /// finish), so that no later pass removes it (the paper, V: "micro-imperfections
+        /// like burrs"). With draws only; without, its expectation: none.
+        burr: f64 = 0.0, Check::Within { min: 0.0, max: MAX_SPREAD };
     }
 }
 
@@ -60,12 +86,15 @@ impl Model {
             && self.smear == 0.0
             && self.fill_failure == 0.0
             && self.finish_spread == 0.0
+            && self.edge_failure == 0.0
+            && self.burr == 0.0
     }
 
-    /// Whether the model draws per cell ([`Model::fill_failure`], [`Model::finish_spread`]):
-    /// only then do a rollout's draws change anything.
+    /// Whether the model draws per cell ([`Model::fill_failure`] and
+    /// [`Model::edge_failure`], [`Model::finish_spread`], [`Model::burr`]): only then do a
+    /// rollout's draws change anything.
     pub fn is_random(&self) -> bool {
-        self.fill_failure > 0.0 || self.finish_spread > 0.0
+        self.fill_failure > 0.0 || self.finish_spread > 0.0 || self.edge_failure > 0.0 || self.burr > 0.0
     }
 }
 
@@ -124,6 +153,34 @@ mod tests {
                     ..Model::default()
                 },
                 "model smear",
+            ),
+            (
+                Model {
+                    edge_failure: 1.5,
+                    ..Model::default()
+                },
+                "model edge_failure",
+            ),
+            (
+                Model {
+                    lift_off: -0.5,
+                    ..Model::default()
+                },
+                "model lift_off",
+            ),
+            (
+                Model {
+                    lift_off_lost: f64::NAN,
+                    ..Model::default()
+                },
+                "model lift_off_lost",
+            ),
+            (
+                Model {
+                    burr: 0.1,
+                    ..Model::default()
+                },
+                "model burr",
             ),
         ];
         for (m, name) in bad {

@@ -14,8 +14,10 @@
 //! conserves volume. Grid + buffer + spilled volume is therefore constant.
 //!
 //! A [`Model`] other than the default adds the effects of its fields (a scale on τ_acc,
-//! residue, imperfect and gradual deposition, lateral edge spill after the sweep); what falls off the wall or
-//! the map counts as spilled, so the ledger still balances.
+//! residue, imperfect and gradual deposition, failed fills, more of them near the
+//! border, a finish and burrs in the cell update; lateral edge spill and lift-off after
+//! the sweep); what falls off the wall or the map counts as spilled, so the ledger
+//! still balances.
 
 use std::sync::Arc;
 
@@ -23,6 +25,7 @@ use crate::error::{count_within, finite, positive, within, Error, Result};
 use crate::rng::Rng;
 use crate::sim::active::ActiveCells;
 use crate::sim::grid::{ElevationMap, WorkArea};
+use crate::sim::lift_off;
 use crate::sim::material::{self, Balance};
 use crate::sim::metrics::{self, Metrics};
 use crate::sim::model::Model;
@@ -31,7 +34,7 @@ use crate::sim::raster::{Raster, Rasterizer, Run, RunVisitor, SweptRect};
 use crate::sim::scene::Scene;
 use crate::sim::spill::{take_from, EdgeSpill, KeepScraped};
 use crate::sim::trowel::Trowel;
-use crate::sim::update::{EveryCell, OffPlane, Update};
+use crate::sim::update::{EdgeBand, EveryCell, OffPlane, Update};
 
 pub use crate::sim::update::smooth;
 
@@ -73,8 +76,11 @@ pub struct SweepResult {
     /// Volume lost: the part of `scraped` that did not fit in the buffer, and under a
     /// model other than the default, fill that fell off and edge spill off the map.
     pub spilled: f64,
-    /// The part of `spilled` that is fill which fell off (a model's `deposition` < 1).
+    /// The part of `spilled` that is fill which fell off (a model's `deposition` < 1,
+    /// its failed fills).
     pub fell_off: f64,
+    /// The part of `spilled` lost where the trowel lifted off (a model's `lift_off`).
+    pub lifted_off: f64,
 }
 
 /// Where the volume is: grid + buffer + spilled = total, conserved by every sweep.
@@ -140,6 +146,9 @@ pub enum Walk {
     /// against.
     Reference,
 }
+
+/// The key of the burrs' stream, apart from the sweeps' (key, sweep count).
+const BURR_STREAM: u64 = u64::MAX - 1;
 
 /// A sweep that touches fewer than this share of its cells off the plane goes through
 /// the walk of those cells ([`Raster::walk_active`]); denser ones through the walk of
@@ -620,6 +629,7 @@ impl Simulator {
                 deposited: 0.0,
                 spilled: 0.0,
                 fell_off: 0.0,
+                lifted_off: 0.0,
             });
         };
         // the cells off the plane are kept for the models whose cell update is
@@ -670,6 +680,23 @@ impl Simulator {
             );
         }
         self.scraped = scraped_cells;
+        let m = self.model;
+        let lifted_off = if m.lift_off > 0.0 {
+            lift_off::apply(
+                start,
+                goal,
+                &self.trowel,
+                (m.lift_off, m.lift_off_lost),
+                &mut self.map,
+                &mut self.active,
+                &mut self.buffer,
+                h,
+                observer,
+            )
+        } else {
+            0.0
+        };
+        spilled += lifted_off;
         self.spilled += spilled;
         self.distance += rect.length();
         self.sweeps += 1;
@@ -686,6 +713,7 @@ impl Simulator {
             deposited,
             spilled,
             fell_off,
+            lifted_off,
         })
     }
 
@@ -701,29 +729,38 @@ impl Simulator {
         (tau_acc, tau_dep): (f64, f64),
         observer: &mut O,
     ) -> (f64, f64, f64, f64) {
-        let (h, cell_area) = (self.target_height, self.map.geometry().cell_area());
+        let (h, geometry) = (self.target_height, *self.map.geometry());
+        let m = self.model;
         let drawn = self
             .draws
-            .filter(|_| self.model.is_random())
+            .filter(|_| m.is_random())
             .map(|key| Rng::keyed(&[key, self.sweeps]).next_u64());
+        // the burrs: one draw per cell for the whole run under one key
+        let burr_key = match (self.draws, m.burr > 0.0) {
+            (Some(key), true) => Rng::keyed(&[key, BURR_STREAM]).next_u64(),
+            _ => 0,
+        };
         let update = Update {
             grid: self.map.data_mut(),
             observer,
             total: self.buffer.iter().sum(),
             h,
-            cell_area,
+            cell_area: geometry.cell_area(),
             tau_acc,
             tau_dep,
-            // without draws a fill's failure is its expectation (× 1 exactly for none)
-            deposition: match drawn {
-                Some(_) => self.model.deposition,
-                None => self.model.deposition * (1.0 - self.model.fill_failure),
-            },
-            residue: self.model.residue,
-            smear: self.model.smear,
-            fill_failure: self.model.fill_failure,
-            finish_spread: self.model.finish_spread,
+            deposition: m.deposition,
+            residue: m.residue,
+            smear: m.smear,
+            fill_failure: m.fill_failure,
+            edge: (m.edge_failure > 0.0).then_some(EdgeBand {
+                failure: m.edge_failure,
+                bounds: self.wall.bounds,
+                geometry,
+            }),
+            finish_spread: m.finish_spread,
+            burr: m.burr,
             draw_key: drawn.unwrap_or(0),
+            burr_key,
             mirrored: self.mirrored,
             deposit_floor: h,
             scraped: 0.0,

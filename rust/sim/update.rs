@@ -12,6 +12,8 @@
 
 use crate::rng::Rng;
 use crate::sim::active::LinesMut;
+use crate::sim::grid::Geometry;
+use crate::sim::model::EDGE_BAND;
 use crate::sim::observer::CellObserver;
 use crate::sim::raster::{CellVisitor, Raster, Run, RunVisitor};
 
@@ -29,18 +31,23 @@ pub(crate) struct Update<'a, O> {
     pub cell_area: f64,
     pub tau_acc: f64,
     pub tau_dep: f64,
-    /// The model's fraction of a fill that holds, of an excess the blade rides over,
-    /// and of a deficit it smears (read only where the walk applies the model's
-    /// effects). Without draws `deposition` is the expected fraction, its failed fills'
-    /// included; with them, the fraction of a fill that holds where it does not fail.
+    /// The model's fraction of a fill that holds where it does not fail, of an excess
+    /// the blade rides over, and of a deficit it smears (read only where the walk
+    /// applies the model's effects).
     pub deposition: f64,
     pub residue: f64,
     pub smear: f64,
-    /// With draws (`DRAWN`): the probability that a fill fails, the worked cells'
-    /// finish spread (m), and the key of this sweep's per-cell draws.
+    /// The probability that a fill fails, raised near the wall's border by `edge`:
+    /// drawn per cell with draws (`DRAWN`), else its expectation taken off
+    /// `deposition`.
     pub fill_failure: f64,
+    pub edge: Option<EdgeBand>,
+    /// With draws: the worked cells' finish spread and burr (m), the key of this
+    /// sweep's per-cell draws and that of the burrs (one per cell for every sweep).
     pub finish_spread: f64,
+    pub burr: f64,
     pub draw_key: u64,
+    pub burr_key: u64,
     /// The draws read mirrored: 1 − u for a uniform u, −z for a normal z.
     pub mirrored: bool,
     /// No cell below this elevation can be filled in the current step: even the fullest
@@ -74,10 +81,11 @@ impl<O: CellObserver> Update<'_, O> {
     ///
     /// `DRAWN` (with `EVERY`): the model's per-cell draws, keyed by (sweep, cell), so any
     /// walk order and any plan through the cell draw the same: a fill fails outright
-    /// with probability `fill_failure`, and a worked cell ends `finish_spread`·N(0, 1)
-    /// off where the update left it, the plaster from or to its bin (no more than the
-    /// bin holds, no lower than the bare wall). A scraped cell whose bin is not taken
-    /// (the blade is full and spills) is left as it is.
+    /// with probability `fill_failure` (more near the border, `edge`), and a worked cell
+    /// ends `finish_spread`·N(0, 1) plus its burr (keyed by the cell alone) off where
+    /// the update left it, the plaster from or to its bin (no more than the
+    /// bin holds, no lower than the bare wall), also where the scraped plaster spills
+    /// (the blade is full).
     #[inline(always)]
     pub fn cell<'b, const EVERY: bool, const DRAWN: bool>(
         &mut self,
@@ -112,6 +120,10 @@ impl<O: CellObserver> Update<'_, O> {
                 }
             } else {
                 self.spilled += v;
+                if DRAWN {
+                    // the blade still works the cell: its finish and burr stay
+                    new = self.finish(i, new, bin(), &mut cell_draws(self.draw_key));
+                }
             }
             return new == h;
         }
@@ -127,11 +139,17 @@ impl<O: CellObserver> Update<'_, O> {
             self.total -= need;
             let mut draw = DRAWN.then(|| cell_draws(self.draw_key));
             let mirrored = self.mirrored;
+            let failure = if EVERY { self.failure(i) } else { 0.0 };
             let failed = draw.as_mut().is_some_and(|rng| {
                 let u = rng.uniform();
-                (if mirrored { 1.0 - u } else { u }) < self.fill_failure
+                (if mirrored { 1.0 - u } else { u }) < failure
             });
-            let holds = if failed { 0.0 } else { self.deposition };
+            // without draws a fill's failure is its expectation (× 1 exactly for none)
+            let holds = match (failed, DRAWN) {
+                (true, _) => 0.0,
+                (false, true) => self.deposition,
+                (false, false) => self.deposition * (1.0 - failure),
+            };
             if EVERY && holds < 1.0 {
                 // the bin pays the whole fill; the part that does not hold is lost
                 let held = holds * need;
@@ -170,15 +188,28 @@ impl<O: CellObserver> Update<'_, O> {
         }
     }
 
-    /// A worked cell at `at` ends `finish_spread`·N(0, 1) off it (the quantised normal,
+    /// The probability that a fill at cell `i` fails: `fill_failure`, raised near the
+    /// wall's border by the model's edge failure.
+    #[inline(always)]
+    fn failure(&self, i: usize) -> f64 {
+        match &self.edge {
+            None => self.fill_failure,
+            Some(e) => self.fill_failure + (1.0 - self.fill_failure) * e.failure * e.weight(i),
+        }
+    }
+
+    /// A worked cell at `at` ends `finish_spread`·N(0, 1) plus its burr off it (the quantised normal,
     /// [`Rng::quantised_normal`]), from or to bin `b`
     /// (see [`Update::cell`]); returns its elevation.
     #[inline(always)]
     fn finish(&mut self, i: usize, at: f64, b: &mut f64, rng: &mut Rng) -> f64 {
-        let z = rng.quantised_normal();
-        let dz = (self.finish_spread * if self.mirrored { -z } else { z })
-            .min(*b / self.cell_area)
-            .max(-at.max(0.0));
+        let sign = if self.mirrored { -1.0 } else { 1.0 };
+        let mut off = self.finish_spread * sign * rng.quantised_normal();
+        if self.burr > 0.0 {
+            // the cell's own burr: the same draw whichever pass works it
+            off += self.burr * sign * Rng::keyed(&[self.burr_key, i as u64]).normal();
+        }
+        let dz = off.min(*b / self.cell_area).max(-at.max(0.0));
         if dz == 0.0 {
             return at;
         }
@@ -192,6 +223,29 @@ impl<O: CellObserver> Update<'_, O> {
         // a bin that got plaster back may fill cells its floor skipped
         self.deposit_floor = self.deposit_floor.min(self.floor_for(*b));
         new
+    }
+}
+
+/// Where fills fail more: within [`EDGE_BAND`] of the wall's border (the model's
+/// `edge_failure`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct EdgeBand {
+    /// The fraction of the fills `fill_failure` leaves that fail at the border.
+    pub failure: f64,
+    /// The wall's border (x0, y0, x1, y1), and the grid's geometry to place cells in it.
+    pub bounds: [f64; 4],
+    pub geometry: Geometry,
+}
+
+impl EdgeBand {
+    /// The edge's weight at cell `i`: 1 at and beyond the border, falling linearly to 0
+    /// at [`EDGE_BAND`] inside it.
+    #[inline]
+    pub fn weight(&self, i: usize) -> f64 {
+        let [x, y] = self.geometry.centre_of(i);
+        let [x0, y0, x1, y1] = self.bounds;
+        let inside = (x - x0).min(x1 - x).min(y - y0).min(y1 - y);
+        (1.0 - inside / EDGE_BAND).clamp(0.0, 1.0)
     }
 }
 

@@ -10,7 +10,7 @@ from typing import Any
 from .. import scenarios
 from ..experiments.driver import DEFAULT_PLANNERS, resolve_scenarios, run_experiment
 from ..real.world import PRESETS
-from .options import CLOSEST, load_model, positive, world_spec
+from .options import WORLD_MODEL, load_model, positive, world_spec
 
 __all__ = ["add_parser", "run"]
 
@@ -59,8 +59,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--model",
         default=None,
         help="a model JSON from 'plastr calibrate': the planner's simulator runs under it; "
-        f"'{CLOSEST}' (with --world real): the closest model to the world's effects, "
-        "Model(b = the world trowel's b, edge_spill, deposition = 1 - adhesion_failure, residue, smear)",
+        f"'{WORLD_MODEL}' (with --world real): the world's own model (WorldSpec.model), every process it plays out",
     )
     e.add_argument(
         "--surface",
@@ -91,7 +90,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     source: Any = args.scenarios
     spec = world_spec(args)
-    model = load_model(args.model, spec, resolve_scenarios(source, args.count) if args.model == CLOSEST else ())
+    model = load_model(args.model, spec, resolve_scenarios(source, args.count) if args.model == WORLD_MODEL else ())
     exp = run_experiment(
         args.out,
         source,

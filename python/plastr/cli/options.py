@@ -8,10 +8,12 @@ from typing import Any, NoReturn, Optional
 
 from ..errors import ExperimentError
 
-__all__ = ["Parser", "positive", "world_spec", "load_model", "view_option", "view_target", "CLOSEST", "LIVE"]
+__all__ = ["Parser", "positive", "world_spec", "load_model", "view_option", "view_target", "WORLD_MODEL", "LIVE"]
 
-#: ``--model closest``: the closest model to the world's effects (WorldSpec.closest_model)
-CLOSEST = "closest"
+#: ``--model world``: the world's own model (WorldSpec.model); ``closest``, its name
+#: when it was an approximation (0.3.0 and before), still reads as it
+WORLD_MODEL = "world"
+_WORLD_MODEL_NAMES = (WORLD_MODEL, "closest")
 
 
 #: ``--view`` without a file: a Rerun viewer spawned
@@ -66,23 +68,23 @@ def view_target(view: Optional[str]) -> Optional[str]:
 def load_model(path: Optional[str], spec: Any = None, sources: Any = ()) -> Any:
     if path is None:
         return None
-    if path == CLOSEST:
-        return _closest_model(spec, sources)
+    if path in _WORLD_MODEL_NAMES:
+        return _world_model(spec, sources)
     from ..real.recordings import load_model as load
 
     return load(path)
 
 
-def _closest_model(spec: Any, sources: Any) -> Any:
-    """The closest model to ``spec``'s world on the scenes of ``sources``: one model
-    per experiment, so their trowels must agree (the model's b is the world trowel's)."""
+def _world_model(spec: Any, sources: Any) -> Any:
+    """``spec``'s world's own model on the scenes of ``sources``: one model per
+    experiment, so their trowels must agree (the model's b is the world trowel's)."""
     from ..experiments.records import load_scene
 
     if spec is None:
-        raise ExperimentError("--model closest is the real world's closest model: give --world real")
-    models = {spec.closest_model(load_scene(source)) for _, source in sources}
+        raise ExperimentError(f"--model {WORLD_MODEL} is the real world's own model: give --world real")
+    models = {spec.model(load_scene(source)) for _, source in sources}
     if len(models) != 1:
-        raise ExperimentError("--model closest needs scenarios with one trowel (its b is the world trowel's)")
+        raise ExperimentError(f"--model {WORLD_MODEL} needs scenarios with one trowel (its b is the world trowel's)")
     return models.pop()
 
 

@@ -19,7 +19,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     st: argparse.ArgumentParser = sub.add_parser(
         "study",
         help="the real-world table of one suite, world and count: the baselines and PLASTR's presets in the "
-        "paper's loop, plastr in its own with the nominal, the calibrated and the closest model (resumable)",
+        "paper's loop, plastr in its own with the nominal, the calibrated and the world's own model (resumable)",
     )
     st.add_argument("--out", type=Path, required=True, help="the study's folder; re-running with it resumes")
     st.add_argument(

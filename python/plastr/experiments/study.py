@@ -1,7 +1,7 @@
 """A rerunnable study of the simulated real world: the real-world table of one suite,
 world and count, each planner in the loop it was made for, ``plastr`` with the nominal
 model, with the model ``plastr calibrate`` fits to recordings of the same world on
-other walls, and with the closest model to the world's effects.
+other walls, and with the world's own model.
 
 A study lives in one folder (``plastr study --out DIR``), resumable as an experiment
 is (everything in it is one of :func:`plastr.run_experiment`'s folders or a cache):
@@ -13,7 +13,7 @@ is (everything in it is one of :func:`plastr.run_experiment`'s folders or a cach
 - ``recordings/`` and ``calibrated-model.json``: ``plastr record``'s recordings of
   the same world on walls outside the evaluated ones (:data:`CALIBRATION_WALLS`) and
   the model ``plastr calibrate`` fits to them; ``calibrated/``: ``plastr`` under it.
-- ``closest/``: ``plastr`` under :meth:`plastr.real.world.WorldSpec.closest_model`.
+- ``world-model/``: ``plastr`` under the world's own model, :meth:`plastr.real.world.WorldSpec.model`.
 - ``ceiling/`` (``--ceiling``): strips, the presets and ``plastr`` with more actions
   (default 40), to measure the world's ceiling: the most any row reaches.
 - ``study.md`` (the table, see :func:`table`) and ``study-completed.png`` (completed
@@ -86,7 +86,7 @@ RECORD_ACTIONS = 10
 @dataclass(frozen=True)
 class StudyRow:
     """One row of the table: ``planner`` under the model ``model`` ("nominal",
-    "calibrated", "closest"), its episodes in the sub-folder ``folder``."""
+    "calibrated", "world"), its episodes in the sub-folder ``folder``."""
 
     label: str
     planner: str
@@ -98,7 +98,7 @@ def _rows() -> List[StudyRow]:
     rows = [StudyRow(p, p, "nominal", "nominal") for p in PAPER_ROWS]
     rows.append(StudyRow(PLASTR, PLASTR, "nominal", "nominal"))
     rows.append(StudyRow(f"{PLASTR} [calibrated]", PLASTR, "calibrated", "calibrated"))
-    rows.append(StudyRow(f"{PLASTR} [closest]", PLASTR, "closest", "closest"))
+    rows.append(StudyRow(f"{PLASTR} [world model]", PLASTR, "world", "world-model"))
     return rows
 
 
@@ -149,7 +149,7 @@ class Study:
     rows: Dict[str, List[Record]]
     ceiling: Dict[str, List[Record]]
     calibrated: Model
-    closest: Model
+    world_model: Model
 
     def table(self) -> str:
         return table(self.rows, self.ceiling)
@@ -232,7 +232,7 @@ def run_study(
         evaluations = int(inspect.signature(calibration.fit).parameters["evaluations"].default)
     _check_study(out, _study_doc(suite, spec, record_planner, record_actions, evaluations))
     first_scene = scenarios.builtin(0, suite)
-    closest = spec.closest_model(first_scene)
+    world_model = spec.model(first_scene)
 
     common: Dict[str, Any] = dict(
         scenarios=suite, count=count, seeds=seeds, workers=workers, progress=progress, pictures=pictures
@@ -257,9 +257,9 @@ def run_study(
         fitted = fit.model
     say(f"plastr, calibrated model {fitted}")
     calibrated = run_experiment(out / "calibrated", planners=[PLASTR], actions=actions, model=fitted, **common, **real)
-    say(f"plastr, the closest model {closest}")
-    near = run_experiment(out / "closest", planners=[PLASTR], actions=actions, model=closest, **common, **real)
-    by_folder = {"nominal": nominal, "calibrated": calibrated.records, "closest": near.records}
+    say(f"plastr, the world's own model {world_model}")
+    own = run_experiment(out / "world-model", planners=[PLASTR], actions=actions, model=world_model, **common, **real)
+    by_folder = {"nominal": nominal, "calibrated": calibrated.records, "world-model": own.records}
     rows = {r.label: [x for x in by_folder[r.folder] if x.planner == r.planner] for r in _rows()}
     top: Dict[str, List[Record]] = {}
     if ceiling:
@@ -273,7 +273,7 @@ def run_study(
 
         held = load_records(out / "ceiling")
         top = {p: [x for x in held if x.planner == p] for p in CEILING_ROWS if any(x.planner == p for x in held)}
-    study = Study(out, rows, top, fitted, closest)
+    study = Study(out, rows, top, fitted, world_model)
     header = f"Study: {suite} suite, walls 0–{count - 1}, {actions} actions, world {spec}\n\n"
     atomic_write(out / TABLE, (header + study.table()).encode())
     if pictures:

@@ -22,7 +22,7 @@ from typing import Any, Dict, List, Tuple
 import numpy as np
 
 from ..errors import InvalidTypeError, InvalidValueError
-from .world import EFFECTS, EFFECTS_0_2, SURFACES, WorldSpec
+from .world import EFFECTS_0_2, NONE, SURFACES, WorldSpec
 
 __all__ = ["RANGES", "LOG_SCALE", "MIN_DISTANCE", "FAMILY_SEED", "MAX_INDEX", "WorldSpec", "family", "name", "distance"]
 
@@ -35,10 +35,10 @@ __all__ = ["RANGES", "LOG_SCALE", "MIN_DISTANCE", "FAMILY_SEED", "MAX_INDEX", "W
 RANGES: Dict[str, Tuple[float, float]] = {
     "trowel_b_factor": (0.6, 2.5),
     "edge_spill": (0.0, 0.5),
-    "adhesion_failure": (0.05, 0.65),
+    "fill_failure": (0.05, 0.65),
     "residue": (0.0, 0.5),
     "smear": (0.0, 0.5),
-    "roughness": (0.0003, 0.0016),
+    "finish_spread": (0.0003, 0.0016),
     "noise": (0.00035, 0.0012),
     "dropout": (0.002, 0.03),
 }
@@ -52,9 +52,9 @@ MIN_DISTANCE = 0.6
 FAMILY_SEED = 0x504C_5753  # "PLWS"
 #: The largest index: 2**32 worlds are enough for anyone.
 MAX_INDEX = 2**32 - 1
-#: The effects added after 0.2.0 are none in every family world, so that the family
-#: stays what it was (the paper's whole-episode effects are the presets' business).
-_NONE_LATER = {k: 0.0 for k in EFFECTS if k not in EFFECTS_0_2}
+#: The effects a 0.2.0 world did not have are none in every family world, so that the
+#: family stays what it was (the paper's whole-episode effects are the presets' business).
+_NONE_LATER = {k: v for k, v in NONE.items() if k not in EFFECTS_0_2}
 #: Draws tried before giving up (never reached: 5 % of draws are turned away).
 _TRIES = 1000
 

@@ -2,16 +2,18 @@
 
 The paper's real-world runs lose performance to the gap between its simulator and the
 plaster. :class:`World` plays that gap out in simulation: the planner's model is
-Algorithm 1 with the scene's trowel, while the world runs Algorithm 1 with a trowel the
-planner does not know (``b`` 1.5 × larger by default, so other accumulation and
-deposition thresholds), spills plaster sideways at the trowel's edges, and lets some
-deposits fall off (see ``rust/real/world.rs``). The planner never sees the world's state:
+Algorithm 1 with the scene's trowel, while the world is the same simulator under a
+model the planner does not know (a trowel with ``b`` 1.5 × larger by default, so other
+accumulation and deposition thresholds; edge spill, residue, smear, failed fills, a
+rough finish, and the paper's whole-episode effects: lift-off, fills failing near the
+border, burrs), with its draws on (``rust/sim/model.rs``, ``rust/real/world.rs``);
+:meth:`WorldSpec.model` is that model, exactly. The planner never sees the world's state:
 it sees depth images from a simulated Azure Kinect (NFOV unbinned, about 1 mm of depth
 noise, millimetre quantisation, dropped pixels) looking at the wall from 0.9 m,
 ingested by :func:`plastr.sensing.depth_to_elevation`.
 
-:class:`WorldSpec` is one such world described whole (surface, effects, the world's
-trowel, the camera's noise), as an experiment's settings and records hold it; the
+:class:`WorldSpec` is one such world described whole (surface, the world's model, its
+camera's errors), as an experiment's settings and records hold it; the
 worlds of the project's own family (:mod:`plastr.real.families`) are specs too.
 
 The closed loop that senses, plans and executes in it is :mod:`plastr.real.closed_loop`.
@@ -21,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 from dataclasses import dataclass
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
@@ -46,8 +47,12 @@ __all__ = [
     "WorldSpec",
     "KINECT_NFOV",
     "EFFECTS",
+    "PROCESSES",
+    "CAMERA_ERRORS",
+    "CAMERA_KEYS",
+    "NONE",
     "EFFECTS_0_2",
-    "EARLIER_EFFECTS",
+    "RENAMED",
     "SURFACES",
     "PRESETS",
     "LEGACY_DEFAULT",
@@ -59,17 +64,28 @@ KINECT_NFOV = CameraModel(504.0, 504.2, 321.3, 288.9, 640, 576, [0.05, -0.02, 0.
 #: How far out from a work area's centre the simulated world's camera looks at it, m.
 WORLD_CAMERA_DISTANCE = 0.9
 
-#: The world's effects beyond Algorithm 1: the fields of the core's ``WorldParams``
-#: but its seed (``rust/real/world.rs`` says what each does and checks it).
-EFFECTS = tuple(f["name"] for f in _core.field_tables()["WorldParams"] if f["name"] != "seed")
-#: The effects a world had in 0.2.0, before the paper's whole-episode effects
-#: (edge failure, lift-off, burrs, camera tilt): a world spec of 0.2.0, as its
-#: records hold it, names all of these and none of the others, which were none then.
-EFFECTS_0_2 = ("edge_spill", "adhesion_failure", "residue", "smear", "roughness")
-#: The effects of every earlier world, oldest first: 0.2.0's, and the first fit's of the
-#: paper's real Table III (before ``lift_off_lost``). A spec of one of them (a record's)
-#: names all of its effects and none of the later ones, which read as none.
-EARLIER_EFFECTS = (EFFECTS_0_2, (*EFFECTS_0_2, "edge_failure", "lift_off", "burr", "camera_tilt"))
+_TABLES = _core.field_tables()
+#: The world's settings beyond the scene: the fields of its own :class:`plastr.Model`
+#: but ``b`` (the world's trowel carries it: ``trowel_b_factor``), each a process of
+#: the plaster the world plays out with draws (``rust/sim/model.rs`` says what each
+#: does and checks it), then the camera's errors of the core's ``CameraErrors``
+#: (``rust/real/world.rs``).
+PROCESSES = tuple(f["name"] for f in _TABLES["Model"] if f["name"] != "b")
+CAMERA_ERRORS = tuple(f["name"] for f in _TABLES["CameraErrors"])
+EFFECTS = PROCESSES + CAMERA_ERRORS
+#: Each effect's value where it does nothing (the core's defaults: Algorithm 1, a
+#: camera without errors).
+NONE: Dict[str, float] = {
+    f["name"]: float(f["default"]) for t in ("Model", "CameraErrors") for f in _TABLES[t] if f["name"] in EFFECTS
+}
+#: The processes a world had in 0.2.0, before the paper's whole-episode ones (edge
+#: failure, lift-off, burrs, camera tilt): the family's (:mod:`plastr.real.families`).
+EFFECTS_0_2 = ("edge_spill", "fill_failure", "residue", "smear", "finish_spread")
+#: The names of 0.3.0 and before, where a world's failed fills and finish had their
+#: own names beside the model's: a flat spec with one of them is one of those.
+RENAMED = {"adhesion_failure": "fill_failure", "roughness": "finish_spread"}
+#: The keys of a spec's ``camera`` section: its errors, then its noise.
+CAMERA_KEYS = (*CAMERA_ERRORS, "noise", "quantum", "dropout")
 #: The surfaces with a preset of the effects (the core's): the default worlds, fitted to
 #: the paper's real Table III with Table I kept (``rust/real/world.rs``).
 SURFACES = tuple(_core.WORLD_SURFACES)
@@ -100,23 +116,25 @@ class WorldSpec:
     scene and the seed, as an experiment's settings and records hold it. Frozen,
     compared by value, to and from JSON.
 
-    ``surface`` picks the preset of the effects (one of :data:`PRESETS`,
-    ``rust/real/world.rs``); any of
-    :data:`EFFECTS` given (not None) replaces its preset value, so
+    ``surface`` picks the preset (one of :data:`PRESETS`, ``rust/real/world.rs``); any
+    of :data:`EFFECTS` given (not None) replaces its preset value, so
     ``WorldSpec("horizontal")`` is the horizontal preset and every field holds a number
-    once made. ``trowel_b_factor``: the world's trowel is the scene's with ``b`` times
-    this (a factor, not a trowel, so one spec fits every scene and suite: scenes carry
-    their own trowel, and the world differs from the planner's trowel by the factor).
-    ``noise``, ``quantum``, ``dropout``: the camera's depth noise (m), quantisation (m)
-    and fraction of dropped pixels. The camera itself is :data:`KINECT_NFOV` at 0.9 m
-    in front of the work area's centre."""
+    once made. The processes (:data:`PROCESSES`) and ``trowel_b_factor`` are the
+    world's own model (:meth:`model`): its trowel is the scene's with ``b`` times the
+    factor (a factor, so one spec fits every scene and suite). The camera
+    (:data:`CAMERA_KEYS`): its tilt (rad), depth noise (m), quantisation (m) and
+    fraction of dropped pixels; it is :data:`KINECT_NFOV` at 0.9 m in front of the work
+    area's centre. JSON names the two: ``{"surface", "model": {...}, "camera": {...}}``;
+    a flat spec of 0.3.0 or before still reads as the world it named."""
 
     surface: str = "vertical"
+    capacity: Optional[float] = None
     edge_spill: Optional[float] = None
-    adhesion_failure: Optional[float] = None
+    deposition: Optional[float] = None
     residue: Optional[float] = None
     smear: Optional[float] = None
-    roughness: Optional[float] = None
+    fill_failure: Optional[float] = None
+    finish_spread: Optional[float] = None
     edge_failure: Optional[float] = None
     lift_off: Optional[float] = None
     lift_off_lost: Optional[float] = None
@@ -144,7 +162,7 @@ class WorldSpec:
 
     @property
     def effects(self) -> Dict[str, float]:
-        """The effects, as :attr:`World.effects` has them."""
+        """The processes and the camera's errors, as :attr:`World.effects` has them."""
         return {k: float(getattr(self, k)) for k in EFFECTS}
 
     def trowel(self, scene: Scene) -> Trowel:
@@ -155,24 +173,12 @@ class WorldSpec:
         """This world on ``scene``, its random effects and camera noise from ``seed``."""
         return World(scene, spec=self, seed=seed)
 
-    def closest_model(self, scene: Scene) -> Model:
-        """The closest :class:`plastr.Model` to this world's effects on ``scene``:
-        ``Model(b = the world trowel's b, edge_spill, fill_failure = adhesion_failure,
-        residue, smear, finish_spread = √(roughness² + burr²))``: the world's per-cell
-        draws as the model's (drawn in the rollouts of a planner given ``draws``,
-        expected elsewhere). Not
-        the world: its residue and smear act after the sweep, its burrs are fixed per
-        cell where the model draws them afresh, and the rest of the whole-episode effects
-        (edge failure, lift-off, camera tilt) have no model field."""
-        e = self.effects
-        return Model(
-            b=self.trowel(scene).b,
-            edge_spill=e["edge_spill"],
-            fill_failure=e["adhesion_failure"],
-            residue=e["residue"],
-            smear=e["smear"],
-            finish_spread=math.hypot(e["roughness"], e["burr"]),
-        )
+    def model(self, scene: Scene) -> Model:
+        """The world's own :class:`plastr.Model` on ``scene``, exactly: the world is the
+        simulator on ``scene`` under it, with draws (a planner given ``draws`` draws
+        its own in the rollouts; elsewhere each process takes its expectation). The
+        camera's errors are not the plaster's: they are not in it."""
+        return Model(b=self.trowel(scene).b, **{k: getattr(self, k) for k in PROCESSES})
 
     def replace(self, **changes: Any) -> "WorldSpec":
         """A copy with ``changes``; a new ``surface`` alone brings its preset's effects."""
@@ -182,24 +188,46 @@ class WorldSpec:
         return dataclasses.replace(self, **changes)
 
     def to_json(self) -> Dict[str, Any]:
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        """``{"surface", "model": {its processes, "trowel_b_factor"}, "camera": {...}}``."""
+        return {
+            "surface": self.surface,
+            "model": {k: getattr(self, k) for k in (*PROCESSES, "trowel_b_factor")},
+            "camera": {k: getattr(self, k) for k in CAMERA_KEYS},
+        }
 
     @classmethod
     def from_json(cls, doc: Mapping[str, Any]) -> "WorldSpec":
-        """The spec of a JSON object (keys left out take their defaults); raises
+        """The spec of a JSON object as :meth:`to_json` writes it (keys left out take
+        their preset's values), or a flat one of 0.3.0 and before (every field at the
+        top, failed fills and the finish as ``adhesion_failure`` and ``roughness``;
+        the processes it does not name did not exist then, and read as none). Raises
         InvalidValueError naming an unknown key."""
         if not isinstance(doc, Mapping):
             raise InvalidTypeError(f"a world spec is a JSON object, got {type(doc).__name__}")
         known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(doc) - known)
-        if unknown:
-            raise InvalidValueError(f"unknown world setting {unknown[0]!r}; known: {', '.join(sorted(known))}")
-        for earlier in EARLIER_EFFECTS:
-            later = [k for k in EFFECTS if k not in earlier]
-            if all(k in doc for k in earlier) and not any(k in doc for k in later):
-                # an earlier world's spec (a record's): the effects it lacks did not exist
-                return cls(**{**doc, **{k: 0.0 for k in later}})
-        return cls(**doc)
+        flat: Dict[str, Any] = {}
+        sections = {"model": (*PROCESSES, "trowel_b_factor"), "camera": CAMERA_KEYS}
+        for key, value in doc.items():
+            if key in sections:
+                if not isinstance(value, Mapping):
+                    raise InvalidTypeError(f"a world spec's {key!r} is a JSON object, got {type(value).__name__}")
+                for k in value:
+                    if k not in sections[key]:
+                        raise InvalidValueError(
+                            f"unknown {key} setting {k!r} of a world spec; known: {', '.join(sections[key])}"
+                        )
+                flat.update(value)
+            elif key in known or key in RENAMED:
+                flat[key] = value
+            else:
+                raise InvalidValueError(
+                    f"unknown world setting {key!r}; known: {', '.join(sorted({'surface', *sections}))}"
+                )
+        if any(k in flat for k in RENAMED):
+            # a spec of 0.3.0 or before: it named every process its world had
+            flat = {RENAMED.get(k, k): v for k, v in flat.items()}
+            flat = {**{k: v for k, v in NONE.items() if k not in flat}, **flat}
+        return cls(**flat)
 
     @classmethod
     def load(cls, path: Any) -> "WorldSpec":
@@ -237,38 +265,33 @@ class World:
     """The real wall, simulated: ``sweep`` executes, ``sense`` returns depth frames as
     a Kinect would (uint16 millimetres, 0 invalid).
 
-    ``surface``: "vertical" (default) or "horizontal", which sets the effects below to
-    that surface's preset (``rust/real/world.rs``: fitted to the paper's real Table III,
-    each one's one-step gap near its row of the paper's Table I), or one of the 0.2.0
-    presets fitted to Table I alone, "vertical-table-i" and "horizontal-table-i"
-    (:data:`PRESETS`); any effect given replaces its preset value.
-    ``edge_spill``: fraction of the plaster scraped within a bin of the trowel's edges
-    that escapes sideways; ``adhesion_failure``: probability that a filled cell does not
-    hold; ``residue``: fraction of a scraped cell's excess the blade rides over and
-    leaves; ``smear``: fraction of a swept cell's deficit smeared into it where the
-    model's threshold would leave it; ``roughness``: standard deviation of the finish a
-    worked cell is left with (m); ``edge_failure``: extra failure of fills at the work
-    area's border (a fraction of the fills adhesion leaves, falling to none 5 cm
-    inside); ``lift_off``: fraction of each bin's load that falls off where a sweep
-    ends (onto the wall there, lost where that is off the map); ``lift_off_lost``:
-    fraction of what falls onto the wall there that drops off it, lost; ``burr``: standard
-    deviation of each cell's fixed offset that every pass leaves (m); ``camera_tilt``:
-    angle the camera's true pose is turned from the nominal one it is ingested with
-    (rad). ``trowel``: the world's own trowel (default: the scene's with ``b`` × 1.5).
-    ``noise``, ``quantum``, ``dropout``: the camera's depth noise (m), quantisation (m)
-    and fraction of dropped pixels. ``spec``: all of these
-    as one :class:`WorldSpec` instead (then give none of them); :attr:`spec` is the
-    world's, None where a custom trowel or camera makes one that no spec describes."""
+    ``surface``: "vertical" (default) or "horizontal", that surface's preset
+    (``rust/real/world.rs``: fitted to the paper's real Table III, each one's one-step
+    gap near its row of the paper's Table I), or one of the 0.2.0 presets fitted to
+    Table I alone, "vertical-table-i" and "horizontal-table-i" (:data:`PRESETS`). The
+    world is the simulator under its own :class:`plastr.Model` with draws from
+    ``seed`` (:meth:`WorldSpec.model`): each process (:data:`PROCESSES`: ``capacity``,
+    ``edge_spill``, ``deposition``, ``residue``, ``smear``, ``fill_failure``,
+    ``finish_spread``, ``edge_failure``, ``lift_off``, ``lift_off_lost``, ``burr``; the
+    Model's docs say what each does) given replaces its preset value, and so does
+    ``camera_tilt``, the angle the camera's true pose is turned from the nominal one it
+    is ingested with (rad). ``trowel``: the world's own trowel (default: the scene's
+    with ``b`` × 1.5). ``noise``, ``quantum``, ``dropout``: the camera's depth noise
+    (m), quantisation (m) and fraction of dropped pixels. ``spec``: all of these as one
+    :class:`WorldSpec` instead (then give none of them); :attr:`spec` is the world's,
+    None where a custom trowel or camera makes one that no spec describes."""
 
     def __init__(
         self,
         scene: Scene,
         surface: Optional[str] = None,
+        capacity: Optional[float] = None,
         edge_spill: Optional[float] = None,
-        adhesion_failure: Optional[float] = None,
+        deposition: Optional[float] = None,
         residue: Optional[float] = None,
         smear: Optional[float] = None,
-        roughness: Optional[float] = None,
+        fill_failure: Optional[float] = None,
+        finish_spread: Optional[float] = None,
         edge_failure: Optional[float] = None,
         lift_off: Optional[float] = None,
         lift_off_lost: Optional[float] = None,
@@ -288,11 +311,13 @@ class World:
         # None: the surface's preset (rust/real/world.rs), which also checks what is given
         given: Dict[str, Any] = {
             "surface": surface,
+            "capacity": capacity,
             "edge_spill": edge_spill,
-            "adhesion_failure": adhesion_failure,
+            "deposition": deposition,
             "residue": residue,
             "smear": smear,
-            "roughness": roughness,
+            "fill_failure": fill_failure,
+            "finish_spread": finish_spread,
             "edge_failure": edge_failure,
             "lift_off": lift_off,
             "lift_off_lost": lift_off_lost,
@@ -404,7 +429,8 @@ class World:
 
     @property
     def lost(self) -> float:
-        """Plaster that fell off the wall (failed adhesion), m³."""
+        """Of the ledger's spilled plaster, what fell off the wall (fills that did not
+        hold, what dropped at lift-off), m³."""
         return float(self._world.lost)
 
     @property
@@ -417,7 +443,7 @@ class World:
 
     @property
     def effects(self) -> Dict[str, float]:
-        """The world's effects beyond Algorithm 1, as set."""
+        """The world's processes and camera errors, as set."""
         return {k: float(getattr(self._world, k)) for k in EFFECTS}
 
     @property

@@ -475,7 +475,7 @@ class _Truth:
         if region is not None:
             self._empty(w.empty_blade)
         after = w.ledger()
-        self.lost += (after.spilled - before.spilled) + w.lost  # spilled, and fill that fell off
+        self.lost += after.spilled - before.spilled  # spilled, fill that fell off included
         self.trowel += after.buffer
         _write_back(sim, window, w.elevation)
         seen = ep.measured_metrics[-1].completed_area if ep.measured_metrics else math.nan

@@ -4,17 +4,18 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
+use crate::fields::Table;
 use crate::python::convert;
 use crate::python::fields;
 use crate::python::sensing;
 use crate::python::sim::{self, PyElevationMap, PyLedger, PyMetrics, PyScene, PySweepResult};
 use crate::real::fusion::Estimate;
-use crate::real::world::{World, WorldParams};
+use crate::real::world::{CameraErrors, World, WorldParams};
 use crate::sensing::DepthNoise;
+use crate::sim::Model;
 
-/// The simulated real world: the simulator on the scene (with its own trowel) with
-/// lateral spill at the trowel's edges, plus deposits that fail to adhere and a rough
-/// finish.
+/// The simulated real world: the simulator on the scene (with its own trowel) under the
+/// world's own model, its draws keyed by the seed, seen by a camera with its own errors.
 #[pyclass(name = "World", module = "plastr", subclass)]
 pub struct PyWorld {
     inner: World,
@@ -23,30 +24,50 @@ pub struct PyWorld {
 
 #[pymethods]
 impl PyWorld {
-    /// The effects default to those of ``surface`` ("vertical" or "horizontal"); any
-    /// given one (not None) replaces its preset value. The effects are the fields of
-    /// ``WorldParams`` (``rust/real/world.rs``).
+    /// The world defaults to the preset ``surface`` (one of ``WORLD_PRESETS``); any
+    /// setting given (not None) replaces its preset value: a field of ``Model`` but
+    /// ``b`` (the scene's trowel is the world's), ``camera_tilt`` (``CameraErrors``,
+    /// ``rust/real/world.rs``) or ``seed``.
     #[new]
-    #[pyo3(signature = (scene, surface = "vertical".to_string(), **effects))]
+    #[pyo3(signature = (scene, surface = "vertical".to_string(), **settings))]
     fn new(
         #[pyo3(from_py_with = sim::scene)] scene: PyRef<'_, PyScene>,
         #[pyo3(from_py_with = convert::surface)] surface: String,
-        effects: Option<&Bound<'_, PyDict>>,
+        settings: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let py = scene.py();
         // None: the preset's value
-        let given = PyDict::new(py);
-        for (key, value) in effects.into_iter().flatten() {
-            if !value.is_none() {
-                given.set_item(key, value)?;
+        let (model, camera) = (PyDict::new(py), PyDict::new(py));
+        let mut params = WorldParams::for_surface(&surface)?;
+        for (key, value) in settings.into_iter().flatten() {
+            if value.is_none() {
+                continue;
+            }
+            let name: String = key.extract()?;
+            if name == "seed" {
+                params.seed = convert::index(&value, "seed")?;
+            } else if CameraErrors::fields().iter().any(|f| f.name == name) {
+                camera.set_item(key, value)?;
+            } else if name != "b" && Model::fields().iter().any(|f| f.name == name) {
+                model.set_item(key, value)?;
+            } else {
+                return Err(crate::python::errors::type_error(format!(
+                    "World() got an unexpected keyword argument '{name}'; its settings are the fields of Model but b, camera_tilt and seed"
+                )));
             }
         }
-        let preset = WorldParams::for_surface(&surface)?;
-        let params = fields::with("World", preset, &PyTuple::empty(py), Some(&given))?;
+        let none = PyTuple::empty(py);
+        params.model = fields::with("World", params.model, &none, Some(&model))?;
+        params.camera = fields::with("World", params.camera, &none, Some(&camera))?;
         Ok(Self {
             inner: World::new(&scene.inner, params)?,
             surface,
         })
+    }
+
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.inner.params().seed
     }
 
     #[getter]
@@ -125,7 +146,8 @@ impl PyWorld {
         self.inner.empty_blade()
     }
 
-    /// Volume that fell off the wall (failed adhesion), m³.
+    /// Of the spilled volume, what fell off the wall (fills that did not hold, what
+    /// dropped at lift-off), m³.
     #[getter]
     fn lost(&self) -> f64 {
         self.inner.lost()
@@ -147,11 +169,15 @@ impl PyWorld {
     }
 }
 
-/// Adds `World` with one attribute per field of `WorldParams`.
+/// Adds `World` with one attribute per field of its model and of `CameraErrors`.
 pub fn add_world(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyWorld>()?;
-    fields::add_properties::<WorldParams>(&m.py().get_type::<PyWorld>(), |obj| {
-        Ok(*obj.cast::<PyWorld>()?.try_borrow()?.inner.params())
+    let cls = m.py().get_type::<PyWorld>();
+    fields::add_properties::<Model>(&cls, |obj| {
+        Ok(obj.cast::<PyWorld>()?.try_borrow()?.inner.params().model)
+    })?;
+    fields::add_properties::<CameraErrors>(&cls, |obj| {
+        Ok(obj.cast::<PyWorld>()?.try_borrow()?.inner.params().camera)
     })
 }
 

@@ -436,6 +436,10 @@ fn a_models_sweeps_undo_exactly() {
         smear: 0.3,
         fill_failure: 0.3,
         finish_spread: 0.001,
+        edge_failure: 0.4,
+        lift_off: 0.3,
+        lift_off_lost: 0.3,
+        burr: 0.0005,
     };
     let scene = scenario_scene(2);
     let mut sim = Simulator::with_model(&scene, scene.map.resolution(), model).unwrap();
@@ -628,7 +632,8 @@ mod props {
             } else {
                 Model {
                     b: Some(b * 1.5), capacity, edge_spill, deposition, residue: deposition / 3.0, smear: capacity / 8.0,
-                    fill_failure, finish_spread,
+                    fill_failure, finish_spread, edge_failure: 1.0 - deposition, lift_off: edge_spill / 2.0,
+                    lift_off_lost: deposition, burr: finish_spread / 2.0,
                 }
             };
             let mut sim = Simulator::with_model(&scene, res, model).unwrap();
