@@ -450,6 +450,7 @@ def test_the_simulator_lives_in_one_folder_and_the_bindings_mirror_the_core():
         "simulator",
         "update",
         "spill",
+        "lift_off",
         "observer",
         "scene",
         "metrics",
