@@ -148,7 +148,7 @@ pub fn measured_buffer(
 
 /// `mask` (rows × cols) grown by `r` cells in every direction (a square), in two
 /// passes of running counts: linear in the grid whatever `r`.
-fn dilate(mask: &[bool], rows: usize, cols: usize, r: usize) -> Vec<bool> {
+pub(crate) fn dilate(mask: &[bool], rows: usize, cols: usize, r: usize) -> Vec<bool> {
     let pass = |m: &[bool], along_rows: bool| -> Vec<bool> {
         let (lines, len) = if along_rows { (rows, cols) } else { (cols, rows) };
         let at = |line: usize, k: usize| if along_rows { line * cols + k } else { k * cols + line };

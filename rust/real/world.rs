@@ -294,6 +294,26 @@ impl World {
         Ok(depth)
     }
 
+    /// The error the camera's tilt puts on every map ingested with the nominal pose
+    /// `surface_from_camera`: measured minus true, exactly a plane. A point P of the wall
+    /// is seen at C + R (P − C), C the camera's centre and R the nominal rotation times
+    /// the tilt's inverse times the nominal's inverse, so the bare wall (z = 0) is seen as
+    /// the plane through C − R C with normal R e_z (on plaster a few mm thick the offset
+    /// differs by under a nanometre). Known exactly: zero covariance. It does not depend
+    /// on the camera's intrinsics: the frames are rendered and ingested with the same.
+    pub fn camera_error(&self, surface_from_camera: &Isometry3<f64>) -> Result<sensing::camera_error::CameraPlane> {
+        let Some(t) = self.tilt else {
+            return Ok(sensing::camera_error::CameraPlane::ZERO);
+        };
+        let q = surface_from_camera.rotation;
+        let r = q * t.inverse() * q.inverse();
+        let c = surface_from_camera.translation.vector;
+        let at = c - r * c;
+        let n = r * nalgebra::Vector3::z();
+        let (sx, sy) = (-n.x / n.z, -n.y / n.z);
+        sensing::camera_error::CameraPlane::new(at.z - sx * at.x - sy * at.y, sx, sy, [[0.0; 3]; 3])
+    }
+
     pub fn sweep(&mut self, start: [f64; 2], goal: [f64; 2]) -> Result<SweepResult> {
         // the blade's cells: the edge spill lands outside them
         let footprint = self.sim.footprint(start, goal)?;

@@ -24,6 +24,7 @@ use crate::recent::Recent;
 use crate::rng::Rng;
 use crate::sim::grid::{ElevationMap, Geometry};
 
+pub mod camera_error;
 pub mod merge;
 
 fn sensing_error(msg: impl Into<String>) -> Error {
