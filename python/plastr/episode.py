@@ -34,15 +34,25 @@ class Episode:
     #: planner said the wall was finished (the metrics then repeat the final state up
     #: to the actions asked for).
     actions_used: int = -1
-    #: In the closed loop: the metrics of each raw camera measurement (the initial one,
-    #: then one after every action; padded as ``metrics``) over the work area against
-    #: the target the loop planned with, as the paper's real rows report them. None in
-    #: simulation, where the planner sees the true wall.
+    #: In the closed loop: the metrics of each camera measurement as the loop reads it
+    #: (corrected by its estimate of the camera's error, with ``Loop.camera``; the raw
+    #: map without) (the initial one, then one after every action; padded as
+    #: ``metrics``) over the work area against the target the loop planned with, as the
+    #: paper's real rows report them. None in simulation, where the planner sees the
+    #: true wall.
     measured_metrics: Optional[List[Metrics]] = None
     #: In the closed loop: the trowel's load after each executed sweep
     #: (:class:`plastr.real.closed_loop.Load`: the model's prediction and what the loop
     #: planned with). None in simulation, where the planner's buffer is the true one.
     loads: Optional[List[Any]] = None
+    #: In the closed loop: the metrics of each raw camera map, as ``measured_metrics``
+    #: (the same where the loop corrects nothing). None in simulation.
+    raw_metrics: Optional[List[Metrics]] = None
+    #: In the closed loop with ``Loop.camera``: its estimate of the camera's systematic
+    #: error (:class:`plastr.sensing.CameraPlane`, measured minus true) after each
+    #: measurement, as ``measured_metrics`` (None where it had no evidence enough yet).
+    #: None in simulation and without ``Loop.camera``.
+    camera_errors: Optional[List[Any]] = None
 
     def __post_init__(self) -> None:
         if self.actions_used < 0:
@@ -51,6 +61,11 @@ class Episode:
     @property
     def final(self) -> Metrics:
         return self.metrics[-1]
+
+    @property
+    def camera_error(self) -> Optional[Any]:
+        """The loop's last estimate of the camera's error (``camera_errors[-1]``)."""
+        return self.camera_errors[-1] if self.camera_errors else None
 
 
 def play(

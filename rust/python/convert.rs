@@ -359,6 +359,11 @@ args! {
     k: f64 = real() as "k";
     iterations: usize = count() as "iterations";
     align: bool = boolean() as "align";
+    offset: f64 = real() as "offset";
+    slope_x: f64 = real() as "slope_x";
+    slope_y: f64 = real() as "slope_y";
+    x: f64 = real() as "x";
+    y: f64 = real() as "y";
 }
 
 /// A bool or numpy bool (not a number standing for one).

@@ -31,6 +31,11 @@ crate::fields! {
         /// wall ([`measured_buffer`]), not the model's open-loop prediction, which
         /// drifts from the blade's load with every sweep the world does not follow.
         buffer: bool = true, Check::Any;
+        /// Estimate the camera's systematic error (a plane, measured minus true) from the
+        /// cells each sweep's blade set and from bare wall no sweep reached
+        /// (`crate::sensing::camera_error`), and correct every map by it before the rest
+        /// of the loop reads it.
+        camera: bool = true, Check::Any;
         /// The camera's per-cell noise, m (the paper's Table I noise row, 0.78 mm, is the
         /// difference of two measurements, so 0.78/√2).
         camera_sigma: f64 = 0.00055, Check::POSITIVE;
@@ -79,6 +84,7 @@ impl LoopSettings {
             stop: false,
             finish: false,
             buffer: false,
+            camera: false,
             ..Self::default()
         }
     }

@@ -113,6 +113,14 @@ impl Estimate {
         Ok(())
     }
 
+    /// The estimate seen through a camera whose error estimate grew by `by` (a plane,
+    /// measured minus true): every cell less it, the variances as they were. The loop
+    /// corrects each map by its latest estimate, so what it fused before is moved to
+    /// the same frame before the next map is fused.
+    pub fn shift(&mut self, by: &crate::sensing::camera_error::CameraPlane) {
+        self.map = by.correct(&self.map);
+    }
+
     /// Fuses a measurement (NaN: an unmeasured cell, skipped) by the variances.
     pub fn correct(&mut self, measured: &ElevationMap) -> Result<()> {
         self.check(measured, "measured")?;

@@ -8,8 +8,10 @@ execute in the world, sense again.
 online calibration with :func:`plastr.real.calibration.fit`, the stop rule);
 :func:`record` keeps each executed sweep as a :class:`plastr.real.calibration.Pair`, what
 ``plastr record`` writes. Metrics are the world's true state against the true target;
-the episode's ``measured_metrics`` are those of each raw measurement against the target
-the loop planned with.
+the episode's ``measured_metrics`` are those of each measurement as the loop reads it
+(corrected by its estimate of the camera's error, ``Loop.camera``) against the target
+the loop planned with, its ``raw_metrics`` those of the camera's raw maps, and its
+``camera_error`` the loop's last estimate of that error.
 
 The loop is the one module that knows both the world and the calibration, so neither of
 those imports the other.
@@ -24,7 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _args, _core
-from .._core import ElevationMap, Metrics, Model, Simulator, Sweep, SweepResult
+from .._core import CameraError, CameraPlane, ElevationMap, Metrics, Model, Simulator, Sweep, SweepResult
 from ..episode import Episode, play
 from ..errors import InvalidTypeError, InvalidValueError
 from ..planners import Planner
@@ -75,10 +77,15 @@ class Loop(_core.Loop):
       measured maps (:func:`plastr._core.measured_buffer`: what came off the wall, less
       the predicted fill that did not arrive), not the model's open-loop prediction;
       :attr:`Belief.loads` keeps both.
+    - ``camera``: the camera's systematic error (a plane, measured minus true:
+      :class:`plastr.sensing.CameraPlane`) is estimated from the cells each sweep's
+      blade set and from bare wall no sweep reached (:class:`plastr.sensing.CameraError`),
+      and every map is corrected by the latest estimate before the rest of the loop
+      reads it (:attr:`Belief.camera_error`).
     """
 
     __slots__ = ()
-    PARTS = ("fusion", "calibrate", "stop", "finish", "buffer")
+    PARTS = ("fusion", "calibrate", "stop", "finish", "buffer", "camera")
 
     @classmethod
     def plain(cls) -> "Loop":
@@ -159,9 +166,14 @@ class Belief:
     measurement with the work area, trowel and ν of ``template``, so the target height
     stays the one the first measurement fixed), the planner's simulator ``sim`` (under
     ``model``, refitted with ``calibrate``), the fused estimate (``fusion``), the window
-    of calibration pairs, and the stop rule. The simulated loop (:func:`closed_loop`)
-    and the robot's (:mod:`plastr.robot.trowel`) both run on it; :meth:`resume` rebuilds it
-    after a crash from what was saved, planning on from a new measurement."""
+    of calibration pairs, the stop rule, and with ``camera`` the estimate of the camera's
+    error (``camera``, :class:`plastr.sensing.CameraError`: from ``prior``, the bare
+    cells ``bare`` where the map has some, and the blade's cells of every sweep), by
+    which every map is corrected before anything else reads it. The simulated loop
+    (:func:`closed_loop`) and the robot's (:mod:`plastr.robot.trowel`) both run on it;
+    :meth:`resume` rebuilds it after a crash from what was saved, planning on from a new
+    measurement. ``raw`` is the last map as the camera gave it, ``measured`` the same
+    corrected."""
 
     def __init__(
         self,
@@ -170,20 +182,29 @@ class Belief:
         loop: Loop,
         model: Optional[Model] = None,
         target: Optional[float] = None,
+        bare: Optional[npt.ArrayLike] = None,
+        prior: Optional[CameraPlane] = None,
     ) -> None:
         if not isinstance(loop, Loop):
             raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
         self.loop = loop
+        self.camera = CameraError(first, bare, prior) if loop.camera else None
+        self.plane = CameraPlane()  # what the maps the belief holds were corrected by
+        if self.camera is not None:
+            self.camera.observe(first)
+            self.plane = self.camera.estimate() or self.plane
+        self.raw = first
+        corrected = self.plane.correct(first)
         if target is None:
-            self.planned_on = Scene(first, template.work_area, template.trowel, template.nu)
-        else:  # a station of a whole wall: the wall's target, not its own
+            self.planned_on = Scene(corrected, template.work_area, template.trowel, template.nu)
+        else:  # a station of a whole wall, or a resumed run: the target it had
             self.planned_on = Scene.with_target(
-                first, template.work_area, template.trowel, _args.real(target, "target")
+                corrected, template.work_area, template.trowel, _args.real(target, "target")
             )
         self.sim = Simulator(self.planned_on, model=model)
-        self.fusion = self._fusion(first)
+        self.fusion = self._fusion(corrected)
         self.pairs: List[calibration.Pair] = []
-        self.measured = first
+        self.measured = corrected
         #: the trowel's load after each executed sweep: the model's prediction and what
         #: the loop planned with
         self.loads: List[Load] = []
@@ -191,6 +212,25 @@ class Belief:
     def _fusion(self, measured: ElevationMap) -> Optional[_core.Fusion]:
         lp = self.loop
         return _core.Fusion(measured, lp.camera_sigma, lp.model_sigma, lp.drift_sigma) if lp.fusion else None
+
+    @property
+    def camera_error(self) -> Optional[CameraPlane]:
+        """The loop's estimate of the camera's error (None without ``Loop.camera``, or
+        while it has neither a prior nor evidence enough)."""
+        return None if self.camera is None else self.camera.estimate()
+
+    def _read(self, raw: ElevationMap) -> ElevationMap:
+        """A raw map taken in: its bare cells are evidence, the estimate is brought up to
+        date (what the belief holds moved to it), and the map comes back corrected."""
+        self.raw = raw
+        if self.camera is None:
+            return raw
+        self.camera.observe(raw)
+        new = self.camera.estimate() or CameraPlane()
+        if self.fusion is not None and new != self.plane:  # what it fused, seen as the next map is
+            self.fusion.shift(_change(self.plane, new))
+        self.plane = new  # the planner's simulator observes the next map, corrected so
+        return new.correct(raw)
 
     @classmethod
     def resume(
@@ -201,31 +241,45 @@ class Belief:
         model: Optional[Model],
         pairs: Sequence[calibration.Pair],
         measured: ElevationMap,
+        target: Optional[float] = None,
+        bare: Optional[npt.ArrayLike] = None,
+        camera_error: Optional[CameraPlane] = None,
     ) -> "Belief":
         """The belief of a loop that stopped (a crash, a fault) and goes on: planned on
-        ``first`` as before, under the ``model`` it had fitted, with its calibration
-        ``pairs``, observing ``measured`` (taken now) as a fresh start of the fusion. The
-        trowel buffer the model predicted is not carried over: the arm was retracted
-        and the blade's load is unknown, so the belief starts it empty."""
-        b = cls(first, template, loop, model)
+        ``first`` as before (at ``target``, the run's target height; None: the one
+        ``first`` fixes), under the ``model`` it had fitted, with its calibration
+        ``pairs``, observing ``measured`` (taken now, raw) as a fresh start of the fusion;
+        the camera's error starts from the estimate the run had (``camera_error``, a
+        prior; None: from ``bare`` alone). The trowel buffer the model predicted is not
+        carried over: the arm was retracted and the blade's load is unknown, so the
+        belief starts it empty."""
+        b = cls(first, template, loop, model, target, bare, camera_error)
         b.pairs = list(pairs)[-loop.calibration_window :]
-        b.fusion = b._fusion(measured)
-        b.sim.observe(measured)
-        b.measured = measured
+        if b.camera is not None:  # the estimate already holds what the first map said
+            b.camera = CameraError(first, bare, camera_error)
+        b.observe(measured)
         return b
 
     def restart(self, measured: ElevationMap) -> None:
         """The wall changed by what no sweep did (an operator's plaster): the fusion
-        starts again from ``measured``, which the planner's simulator observes; the
-        model, its calibration window and the blade's load stay."""
-        self.fusion = self._fusion(measured)
-        self.sim.observe(measured)
-        self.measured = measured
+        starts again from ``measured`` (raw), which the planner's simulator observes; the
+        model, its calibration window, the blade's load and the camera's error stay."""
+        corrected = self._read(measured)
+        self.fusion = self._fusion(corrected)
+        self.sim.observe(corrected)
+        self.measured = corrected
 
     def gauge(self) -> Metrics:
-        """The core's metrics of the last raw measurement against the planned target."""
+        """The core's metrics of the last measurement, corrected, against the planned target."""
+        return self._gauge(self.measured)
+
+    def gauge_raw(self) -> Metrics:
+        """The core's metrics of the last measurement as the camera gave it."""
+        return self._gauge(self.raw)
+
+    def _gauge(self, m: ElevationMap) -> Metrics:
         g = self.sim.copy()
-        g.observe(self.measured)
+        g.observe(m)
         return g.metrics()
 
     def before(self, sweep: Sweep) -> "Prior":
@@ -234,30 +288,40 @@ class Belief:
         return Prior(self.sim.buffer, self.sim.elevation_map(), self.sim.footprint(sweep.start, sweep.goal))
 
     def update(self, sweep: Sweep, prior: "Prior", measured: ElevationMap) -> Optional[calibration.Pair]:
-        """After ``sweep`` was executed and the wall ``measured``: the model's prediction,
-        fused with the measurement (or the measurement alone), becomes the belief, its
-        trowel buffer read off the measurements with ``buffer`` (:func:`_core.measured_buffer`;
-        else the model's prediction); with ``calibrate`` the model is refitted to the
-        window of pairs. Returns the pair kept for the calibration (None without it)."""
+        """After ``sweep`` was executed and the wall ``measured`` (raw): with ``camera``
+        the cells the model says the blade set bring the camera's error up to date and
+        the map is corrected by it; the model's prediction, fused with the measurement
+        (or the measurement alone), becomes the belief, its trowel buffer read off the
+        measurements with ``buffer`` (:func:`_core.measured_buffer`; else the model's
+        prediction); with ``calibrate`` the model is refitted to the window of pairs.
+        Returns the pair kept for the calibration (None without it)."""
         result = self.sim.sweep(sweep.start, sweep.goal)  # the buffer (and map) as the model predicts them
         predicted = self.sim.buffer
+        last = self.raw
+        was = self.plane
+        if self.camera is not None:
+            self.camera.sweep(self.sim, result, prior.map, measured)
+        corrected = self._read(measured)
+        # the maps before and after, and the map planned on, seen through one correction
+        before = self.plane.correct(last)
+        planned = prior.map if self.plane == was else _change(was, self.plane).correct(prior.map)
         buffer = (
-            _core.measured_buffer(self.sim, result, prior.map, self.measured, measured, float(prior.buffer.sum()))
+            _core.measured_buffer(self.sim, result, prior.map, before, corrected, float(prior.buffer.sum()))
             if self.loop.buffer
             else None
         )
         self.loads.append(Load(float(predicted.sum()), float((predicted if buffer is None else buffer).sum())))
-        self.measured = measured
+        self.measured = corrected
         if self.fusion is not None:
             self.fusion.predict(self.sim.elevation_map(), prior.footprint)
-            self.fusion.correct(measured)
+            self.fusion.correct(corrected)
             self.sim.observe(self.fusion.estimate(), buffer=buffer)
         else:
-            self.sim.observe(measured, buffer=buffer)
+            self.sim.observe(corrected, buffer=buffer)
         if not self.loop.calibrate:
             return None
-        # the map planned on (the fused estimate, with fusion) and the raw measurement after
-        pair = calibration.Pair(prior.map, sweep, measured, prior.buffer)
+        # the map planned on (the fused estimate, with fusion) and the measurement after
+        pair = calibration.Pair(planned, sweep, corrected, prior.buffer)
         self.pairs.append(pair)
         del self.pairs[: -self.loop.calibration_window]  # only the window is ever fitted
         if len(self.pairs) >= self.loop.calibration_min_pairs:
@@ -272,11 +336,12 @@ class Belief:
         return pair
 
     def observe(self, measured: ElevationMap) -> None:
-        """A measurement with no sweep before it (after an interrupted sweep): the wall
-        is what the camera sees, the fusion starts afresh from it."""
-        self.measured = measured
-        self.fusion = self._fusion(measured)
-        self.sim.observe(measured)
+        """A measurement (raw) with no sweep before it (after an interrupted sweep): the
+        wall is what the camera sees, corrected, the fusion starts afresh from it."""
+        corrected = self._read(measured)
+        self.measured = corrected
+        self.fusion = self._fusion(corrected)
+        self.sim.observe(corrected)
 
     def stop(self, sweep: Sweep) -> bool:
         """The stop rule: whether the planned sweep's predicted gain is below what the
@@ -287,6 +352,12 @@ class Belief:
         trial.sweep(sweep.start, sweep.goal)
         resolvable = self.loop.stop_gain * self.loop.camera_sigma * cells * self.planned_on.elevation_map.resolution**2
         return bool(before - trial.deviation() < resolvable)
+
+
+def _change(old: CameraPlane, new: CameraPlane) -> CameraPlane:
+    """The plane by which ``new`` exceeds ``old``: what moves a map corrected by ``old``
+    to one corrected by ``new``."""
+    return CameraPlane(new.offset - old.offset, new.slope_x - old.slope_x, new.slope_y - old.slope_y)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -321,6 +392,7 @@ def closed_loop(
     target: Optional[float] = None,
     work_area: Optional[Tuple[float, float, float, float]] = None,
     until: Optional[Until] = None,
+    bare: Optional[npt.ArrayLike] = None,
 ) -> Episode:
     """The loop of :func:`run_closed_loop` on ``world`` (``loop`` None: ``Loop.plain()``);
     ``on_sweep`` is told of every executed sweep (how :func:`record`
@@ -329,16 +401,21 @@ def closed_loop(
     and the scene's ν fix; ``work_area``: where to plan within the scene's (a station's
     area in a window of the wall: what leaves it but stays in the scene's is not
     lost). ``until(measured)``: asked before each plan with the measured metrics so
-    far, ends the episode when it says so (the rest padded as a stopped episode's)."""
+    far, ends the episode when it says so (the rest padded as a stopped episode's).
+    ``bare``: the cells known bare (a bool array of the map's shape, the substrate at 0:
+    a margin the plaster was kept off), evidence of the camera's error with
+    ``Loop.camera``; None: none."""
     loop = loop or Loop.plain()
     if not isinstance(loop, Loop):
         raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
     planner = finishing(planner, loop)
     # the target is fixed by the first measurement, as on the robot
-    belief = Belief(world.measure(frames), world.scene, loop, model, target)
+    belief = Belief(world.measure(frames), world.scene, loop, model, target, bare)
     if work_area is not None:
         belief.sim.work_area = work_area
     gauged = [belief.gauge()]
+    raw = [belief.gauge_raw()]
+    planes = [belief.camera_error]
 
     def execute(sweep: Sweep) -> SweepResult:
         prior = belief.before(sweep)
@@ -346,6 +423,8 @@ def closed_loop(
         before = belief.measured
         belief.update(sweep, prior, world.measure(frames))
         gauged.append(belief.gauge())
+        raw.append(belief.gauge_raw())
+        planes.append(belief.camera_error)
         if on_sweep is not None:
             on_sweep(before, sweep, belief.measured, prior.buffer)
         return result
@@ -361,7 +440,15 @@ def closed_loop(
         until=None if until is None else lambda: until(gauged),
     )
     gauged += [gauged[-1]] * (len(ep.metrics) - len(gauged))  # stopped: the last measurement stands
-    return dataclasses.replace(ep, measured_metrics=gauged, loads=list(belief.loads))
+    raw += [raw[-1]] * (len(ep.metrics) - len(raw))
+    planes += [planes[-1]] * (len(ep.metrics) - len(planes))
+    return dataclasses.replace(
+        ep,
+        measured_metrics=gauged,
+        raw_metrics=raw,
+        loads=list(belief.loads),
+        camera_errors=planes if loop.camera else None,
+    )
 
 
 def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -> List[Pair]:

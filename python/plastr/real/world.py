@@ -423,3 +423,10 @@ class World:
     @property
     def sweep_count(self) -> int:
         return int(self._world.sweep_count)
+
+    @property
+    def camera_error(self) -> _core.CameraPlane:
+        """The error the camera's tilt puts on every map :meth:`measure` makes: a plane over
+        the map's frame, measured minus true (:class:`plastr.sensing.CameraPlane`, known
+        exactly), from the tilt and the nominal :attr:`camera_pose` it renders from."""
+        return self._world.camera_error(self.camera_pose)

@@ -1,13 +1,16 @@
 """Depth sensing, independent of any camera's SDK: the camera's model and a depth
 frame's elevation map (:mod:`.depth`), reading frames from files and bags
-(:mod:`.readers`) and merging scans from several poses (:mod:`.merge`). The cameras as
-devices are :mod:`plastr.robot.cameras`.
+(:mod:`.readers`), merging scans from several poses (:mod:`.merge`) and the camera's
+systematic error, found from what the blade leaves (:class:`CameraPlane`, the plane of
+measured minus true; :class:`CameraError`, its estimator in the closed loop,
+``rust/sensing/camera_error.rs``). The cameras as devices are :mod:`plastr.robot.cameras`.
 
 Mirrors the Rust core's ``rust/sensing/``.
 """
 
 from __future__ import annotations
 
+from .._core import CameraError, CameraPlane
 from . import depth, merge, readers
 from .depth import (
     K4A_DEPTH_MODES,
@@ -31,6 +34,8 @@ __all__ = [
     "merge",
     "readers",
     "CameraModel",
+    "CameraPlane",
+    "CameraError",
     "SensingError",
     "K4A_DEPTH_MODES",
     "K4A_LENS_MODELS",

@@ -4,6 +4,7 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
+use crate::python::camera_error::PyCameraPlane;
 use crate::python::convert;
 use crate::python::fields;
 use crate::python::sensing;
@@ -83,6 +84,13 @@ impl PyWorld {
         PyArray1::from_vec(py, depth).reshape([cam.height, cam.width])
     }
 
+    /// The error the camera's tilt puts on every map ingested with the nominal pose
+    /// ``surface_from_camera`` (4 x 4): a plane, measured minus true, known exactly.
+    fn camera_error(&self, surface_from_camera: &Bound<'_, PyAny>) -> PyResult<PyCameraPlane> {
+        let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
+        Ok(self.inner.camera_error(&pose)?.into())
+    }
+
     /// Executes a sweep in the world.
     fn sweep(
         &mut self,
@@ -155,6 +163,10 @@ pub fn add_world(m: &Bound<'_, PyModule>) -> PyResult<()> {
     })
 }
 
+fn camera_plane<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, PyCameraPlane>> {
+    convert::instance(obj, "by", "sensing.CameraPlane")
+}
+
 /// Measurement fusion for the closed loop (see ``rust/real/fusion.rs``): the planner's map as
 /// a per-cell estimate with a variance. ``predict`` after each executed sweep (the
 /// model's predicted map and the sweep's footprint), ``correct`` with each measurement.
@@ -192,6 +204,12 @@ impl PyFusion {
         #[pyo3(from_py_with = sim::elevation_map)] measured: PyRef<'_, PyElevationMap>,
     ) -> PyResult<()> {
         Ok(self.inner.correct(&measured.inner)?)
+    }
+
+    /// Moves the estimate to maps corrected by ``by`` more (a ``CameraPlane``, measured
+    /// minus true): every cell less it.
+    fn shift(&mut self, #[pyo3(from_py_with = camera_plane)] by: PyRef<'_, PyCameraPlane>) {
+        self.inner.shift(&by.inner);
     }
 
     /// The estimated map.
