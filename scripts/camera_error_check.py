@@ -6,7 +6,10 @@ On the default world of each surface (its camera tilted: ``WorldSpec(surface).ca
 Per wall it prints the world's plane (``World.camera_error``) and the loop's estimate
 after ACTION actions and at the end: slope magnitude (mm/m) and its error, direction
 and its error; and a fresh measurement of the final wall, raw and corrected by the
-final estimate, as RMS off the true wall over the work area. Per surface: the worst
+final estimate (its frames ingested again with ``CameraPlane.corrected_pose``; and the
+raw map corrected as the loop corrects its maps, ``CameraPlane.correct`` with the
+camera's height: the plane and the sideways shift of the same turn, resampled), as RMS
+off the true wall over the work area. Per surface: the worst
 slope and direction errors after ACTION actions, the mean and worst RMS.
 
     python scripts/camera_error_check.py --count 13 --surfaces vertical,horizontal
@@ -21,6 +24,7 @@ import time
 import numpy as np
 
 import plastr
+from plastr.sensing import depth_to_elevation, median_depth
 
 
 def main() -> None:
@@ -44,19 +48,29 @@ def main() -> None:
             ep = plastr.run_closed_loop(scene, plastr.planner("plastr", seed=i), a.actions, world=world, loop=loop)
             at = ep.camera_errors[min(a.at, len(ep.camera_errors) - 1)] if ep.camera_errors else None
             final = ep.camera_error
-            fresh = world.measure()
+            frames = world.sense()
+            em = scene.elevation_map
+            fresh, _ = depth_to_elevation(
+                median_depth(frames), world.camera, world.camera_pose, em.resolution, em.origin, em.shape
+            )
             cells = plastr.Simulator(scene).work_cells
             true = world.elevation
             raw_rms = _rms(fresh.data - true, cells)
-            fixed_rms = _rms((final.correct(fresh) if final else fresh).data - true, cells)
+            height = float(world.camera_pose[2, 3])
+            resampled = _rms((final.correct(fresh, height) if final else fresh).data - true, cells)
+            pose = final.corrected_pose(world.camera_pose) if final else world.camera_pose
+            again, _ = depth_to_elevation(median_depth(frames), world.camera, pose, em.resolution, em.origin, em.shape)
+            fixed_rms = _rms(again.data - true, cells)
             slope_err, turn = _against(at, truth)
-            rows.append((slope_err, turn, raw_rms, fixed_rms))
+            rows.append((slope_err, turn, raw_rms, fixed_rms, resampled))
             print(
-                f"{surface:10s} paper:{i:02d} world {truth.slope * 1e3:5.2f} mm/m at {math.degrees(truth.direction):7.1f}°"
+                f"{surface:10s} paper:{i:02d} world {_slope(truth)}"
                 f" | after {a.at}: {_slope(at)} ({slope_err:+.1%}, {turn:+.1f}°) | final {_slope(final)}"
                 f" | fresh map off the wall: raw {raw_rms * 1e3:.2f} mm, corrected {fixed_rms * 1e3:.2f} mm"
-                f" | completed true {ep.final.completed_area:.3f} measured {ep.measured_metrics[-1].completed_area:.3f}"
-                f" raw {ep.raw_metrics[-1].completed_area:.3f}, {ep.actions_used} actions, {time.perf_counter() - t:.0f} s",
+                f" (the map resampled {resampled * 1e3:.2f} mm)"
+                f" | completed true {ep.final.completed_area:.3f}"
+                f" measured {ep.measured_metrics[-1].completed_area:.3f} raw {ep.raw_metrics[-1].completed_area:.3f}"
+                f", {ep.actions_used} actions, {time.perf_counter() - t:.0f} s",
                 flush=True,
             )
         r = np.array(rows)
@@ -64,7 +78,8 @@ def main() -> None:
             f"{surface}: {len(rows)} walls; after {a.at} actions slope error worst {np.abs(r[:, 0]).max():.1%} "
             f"(mean {r[:, 0].mean():+.1%}), direction worst {np.abs(r[:, 1]).max():.1f}°; fresh map off the wall "
             f"raw {r[:, 2].mean() * 1e3:.2f} mm (worst {r[:, 2].max() * 1e3:.2f}), corrected "
-            f"{r[:, 3].mean() * 1e3:.2f} mm (worst {r[:, 3].max() * 1e3:.2f})",
+            f"{r[:, 3].mean() * 1e3:.2f} mm (worst {r[:, 3].max() * 1e3:.2f}); the corrected map resampled "
+            f"{r[:, 4].mean() * 1e3:.2f} mm (worst {r[:, 4].max() * 1e3:.2f})",
             flush=True,
         )
 

@@ -117,11 +117,32 @@ impl PyCameraPlane {
         self.inner.at(x, y)
     }
 
-    /// ``map`` with the error taken out: each cell less the plane at its centre.
-    fn correct(&self, #[pyo3(from_py_with = sim::elevation_map)] map: PyRef<'_, PyElevationMap>) -> PyElevationMap {
-        PyElevationMap {
-            inner: self.inner.correct(&map.inner),
-        }
+    /// ``map`` with the error taken out, as a camera turned about its centre
+    /// ``camera_height`` m above the map's plane makes it: the plane, and the sideways
+    /// shift of ``camera_height`` × the slope the same turn gives what it sees (each cell
+    /// takes the map where it was seen, bilinear, held at the border). 0: the plane alone.
+    #[pyo3(signature = (map, camera_height = 0.0))]
+    fn correct(
+        &self,
+        #[pyo3(from_py_with = sim::elevation_map)] map: PyRef<'_, PyElevationMap>,
+        #[pyo3(from_py_with = convert::camera_height)] camera_height: f64,
+    ) -> PyResult<PyElevationMap> {
+        Ok(PyElevationMap {
+            inner: self.inner.correct(&map.inner, camera_height)?,
+        })
+    }
+
+    /// The pose (4 x 4, surface_from_camera) that undoes this error when a depth frame
+    /// of the camera at ``surface_from_camera`` (its nominal pose) is ingested with it:
+    /// the turn about the camera's centre that tilts the wall by the plane, undone (and
+    /// what of the offset the turn does not explain, as a shift along the normal).
+    fn corrected_pose<'py>(
+        &self,
+        py: Python<'py>,
+        surface_from_camera: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
+        super::robot::pose_array(py, &self.inner.corrected_pose(&pose))
     }
 
     /// The plane as JSON holds it (the constructor's keywords).

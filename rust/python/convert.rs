@@ -364,6 +364,7 @@ args! {
     slope_y: f64 = real() as "slope_y";
     x: f64 = real() as "x";
     y: f64 = real() as "y";
+    camera_height: f64 = real() as "camera_height";
 }
 
 /// A bool or numpy bool (not a number standing for one).

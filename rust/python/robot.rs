@@ -20,7 +20,7 @@ fn matrix<'py>(
     PyArray1::from_vec(py, flat).reshape([rows, cols])
 }
 
-fn pose_array<'py>(py: Python<'py>, t: &Isometry3<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+pub(crate) fn pose_array<'py>(py: Python<'py>, t: &Isometry3<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let m = t.to_homogeneous();
     matrix(py, 4, 4, |r, c| m[(r, c)])
 }

@@ -114,11 +114,13 @@ impl Estimate {
     }
 
     /// The estimate seen through a camera whose error estimate grew by `by` (a plane,
-    /// measured minus true): every cell less it, the variances as they were. The loop
-    /// corrects each map by its latest estimate, so what it fused before is moved to
-    /// the same frame before the next map is fused.
-    pub fn shift(&mut self, by: &crate::sensing::camera_error::CameraPlane) {
-        self.map = by.correct(&self.map);
+    /// measured minus true, of a camera `camera_height` m above the map:
+    /// `CameraPlane::correct`), the variances as they were. The loop corrects each map by
+    /// its latest estimate, so what it fused before is moved to the same frame before
+    /// the next map is fused.
+    pub fn shift(&mut self, by: &crate::sensing::camera_error::CameraPlane, camera_height: f64) -> Result<()> {
+        self.map = by.correct(&self.map, camera_height)?;
+        Ok(())
     }
 
     /// Fuses a measurement (NaN: an unmeasured cell, skipped) by the variances.

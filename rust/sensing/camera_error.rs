@@ -6,7 +6,7 @@
 //! the cell's most accurate straight edge: wherever a sweep scraped, it left the wall at
 //! the blade's plane, give or take the finish. So after each sweep the cells the model
 //! predicts the blade set (the sweep's footprint, eroded by [`ERODE_CELLS`], where the
-//! model changed the cell onto a height within [`BAND`] of the blade's plane from one
+//! model scraped the cell from at most [`EXCESS`] above the blade's plane onto a height
 //! within [`BAND`] of it) say, measured minus predicted, what the camera adds there; and
 //! bare wall that no sweep reached says it against the substrate's known height, 0.
 //!
@@ -17,7 +17,8 @@
 //! [`CLUSTER_SIZE`] blocks of the wall (neighbouring cells share burrs, plaster and the
 //! camera's lateral shift, so cells are not independent). A prior (the cell's bare-wall
 //! registration, or a resumed run's estimate) is combined with the data's fit by their
-//! precisions. [`CameraPlane::correct`] subtracts the estimate from a map.
+//! precisions. [`CameraPlane::correct`] takes the estimate out of a map: the plane, and
+//! the sideways shift the same turn of the camera gives what it sees.
 
 use crate::error::{Error, Result};
 use crate::sim::{ElevationMap, Geometry, Simulator, SweepResult};
@@ -27,10 +28,16 @@ use nalgebra::{Matrix3, Vector3};
 /// camera's tilt shifts what it sees sideways (0.5° at 1 m: 9 mm), so a footprint's edge
 /// cells may show the plaster beside it.
 pub const ERODE_CELLS: usize = 3;
-/// How far from the blade's plane a cell may lie, before the sweep and as the model
-/// predicts it after, to be the blade's (m): the completed area's tolerance. Further,
-/// the blade rides over thick plaster (residue) and fills fail, biasing what is left.
+/// How far from the blade's plane the model may predict a cell it scraped, to be the
+/// blade's (m): the completed area's tolerance (a model with residue leaves some).
 pub const BAND: f64 = crate::COMPLETED_TOLERANCE;
+/// How far above the blade's plane a cell may have been before the sweep, to be the
+/// blade's (m): the blade rides up on thick plaster (residue), leaving a share of the
+/// excess, so only cells near the plane already say where the plane is. Filled cells
+/// are never the blade's: fills fail (more near the border), leaving cells low, which
+/// biased the plane by -0.3 mm and its slope by 0.3-0.6 mm/m on an untilted camera
+/// (paper walls 0-1, 10 actions; scraped cells within 1 mm: +0.1-0.3 mm, 0.1-0.4 mm/m).
+pub const EXCESS: f64 = 0.001;
 /// Side of the blocks of the wall whose cells the covariance treats as one cluster, m.
 pub const CLUSTER_SIZE: f64 = 0.1;
 /// Clusters needed for a fit: fewer cannot say how far the plane may be off.
@@ -126,15 +133,61 @@ impl CameraPlane {
         self.slope_y.atan2(self.slope_x)
     }
 
-    /// `map` with this error taken out: each cell less the plane at its centre.
-    pub fn correct(&self, map: &ElevationMap) -> ElevationMap {
+    /// `map` with this error taken out, as a camera turned about its centre
+    /// `camera_height` m above the map's plane makes it: the turn that tilts what it sees
+    /// by the plane's slope also moves it sideways by `camera_height` × (slope_x,
+    /// slope_y) (a point P is seen at C + R (P − C): to first order in the turn ω its
+    /// height gains ω × (P − C)'s z, the plane, and it moves by (−h ω_y, h ω_x), h times
+    /// the slope), so each cell takes the map's value where the cell was seen (bilinear,
+    /// held at the border) less the plane there. 0: the plane alone.
+    pub fn correct(&self, map: &ElevationMap, camera_height: f64) -> Result<ElevationMap> {
+        crate::error::finite("camera_height", camera_height)?;
         let g = *map.geometry();
+        let (dx, dy) = (camera_height * self.slope_x, camera_height * self.slope_y);
+        let data = map.data();
+        let sample = |x: f64, y: f64| -> f64 {
+            // fractional cell coordinates, held within the grid's centres
+            let fc = ((x - g.origin[0]) / g.resolution - 0.5).clamp(0.0, (g.cols - 1) as f64);
+            let fr = ((y - g.origin[1]) / g.resolution - 0.5).clamp(0.0, (g.rows - 1) as f64);
+            let (c0, r0) = (fc.floor() as usize, fr.floor() as usize);
+            let (c1, r1) = ((c0 + 1).min(g.cols - 1), (r0 + 1).min(g.rows - 1));
+            let (tc, tr) = (fc - c0 as f64, fr - r0 as f64);
+            let at = |r: usize, c: usize| data[g.index(r, c)];
+            (at(r0, c0) * (1.0 - tc) + at(r0, c1) * tc) * (1.0 - tr) + (at(r1, c0) * (1.0 - tc) + at(r1, c1) * tc) * tr
+        };
         let mut out = map.clone();
         for (i, v) in out.data_mut().iter_mut().enumerate() {
             let [x, y] = g.centre_of(i);
-            *v -= self.at(x, y);
+            let (sx, sy) = (x + dx, y + dy);
+            *v = if dx == 0.0 && dy == 0.0 {
+                data[i]
+            } else {
+                sample(sx, sy)
+            } - self.at(sx, sy);
         }
-        out
+        Ok(out)
+    }
+
+    /// The pose that undoes this error when a depth frame is ingested with it, for a
+    /// camera whose nominal pose is `surface_from_camera` and whose error is a turn
+    /// about its centre (and a shift along the wall's normal for what of the offset the
+    /// turn does not explain): the turn is the one taking the wall's normal to the plane's
+    /// (about an axis in the wall, as a tilt of the extrinsics is), undone. Re-ingesting
+    /// the frames with it corrects each point where it was seen, not a binned map: the
+    /// map [`Self::correct`] gives, resampled by a fraction of a cell, blurs the cells'
+    /// finish into their neighbours.
+    pub fn corrected_pose(&self, surface_from_camera: &nalgebra::Isometry3<f64>) -> nalgebra::Isometry3<f64> {
+        let normal = Vector3::new(-self.slope_x, -self.slope_y, 1.0).normalize();
+        let turn = nalgebra::UnitQuaternion::rotation_between(&Vector3::z(), &normal)
+            .unwrap_or_else(nalgebra::UnitQuaternion::identity);
+        let c = surface_from_camera.translation.vector;
+        let at = c - turn * c; // the bare wall's point under the frame's origin, seen turned
+        let explained = at.z - self.slope_x * at.x - self.slope_y * at.y;
+        let lift = self.offset - explained;
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::from(c - lift * Vector3::z()),
+            turn.inverse() * surface_from_camera.rotation,
+        )
     }
 
     fn params(&self) -> Vector3<f64> {
@@ -412,7 +465,8 @@ impl CameraError {
         let mut added = 0;
         for i in 0..footprint.len() {
             let (p, q, z) = (predicted.data()[i], before.data()[i], measured.data()[i]);
-            if footprint[i] && !inner[i] && p != q && (p - plane).abs() <= BAND && (q - plane).abs() <= BAND {
+            // scraped (the model lowered it) from at most EXCESS above the plane, onto it
+            if footprint[i] && !inner[i] && p < q && q - plane <= EXCESS && (p - plane).abs() <= BAND {
                 let [x, y] = g.centre_of(i);
                 self.blade.push(Observation { x, y, residual: z - p });
                 added += 1;
@@ -565,12 +619,40 @@ mod tests {
         let got = fit_plane(&obs).unwrap();
         assert!((got.offset - truth.offset).abs() < 1e-12 && (got.slope_x - truth.slope_x).abs() < 1e-12);
         let map = ElevationMap::new(4, 5, vec![0.005; 20], 0.01, [0.3, 0.2]).unwrap();
-        let fixed = truth.correct(&map);
+        let fixed = truth.correct(&map, 0.0).unwrap();
         let g = *map.geometry();
         for (i, v) in fixed.data().iter().enumerate() {
             let [x, y] = g.centre_of(i);
             assert!((v - (0.005 - truth.at(x, y))).abs() < 1e-15);
         }
+        // seen from 0.5 m: a ramp along x moves back by 0.5 × slope_x (1.5 mm, half a cell)
+        let ramp = ElevationMap::new(
+            4,
+            5,
+            (0..20).map(|i| 0.001 * (i % 5) as f64).collect(),
+            0.003,
+            [0.0, 0.0],
+        )
+        .unwrap();
+        let flat = CameraPlane {
+            offset: 0.0,
+            slope_x: 0.003,
+            slope_y: 0.0,
+            ..CameraPlane::ZERO
+        };
+        let moved = flat.correct(&ramp, 0.5).unwrap();
+        let at = |m: &ElevationMap, r: usize, c: usize| m.data()[r * 5 + c];
+        let (x, y) = (0.0045 + 0.0015, 0.0015);
+        assert!(
+            (at(&moved, 0, 1) - (0.0015 - flat.at(x, y))).abs() < 1e-15,
+            "{}",
+            at(&moved, 0, 1)
+        );
+        assert!(
+            (at(&moved, 0, 4) - (0.004 - flat.at(0.0135 + 0.0015, y))).abs() < 1e-15,
+            "held at the border"
+        );
+        assert!(flat.correct(&ramp, f64::NAN).is_err());
         assert!((truth.slope() - 0.003f64.hypot(0.002)).abs() < 1e-15);
         assert!((truth.direction() - 0.002f64.atan2(-0.003)).abs() < 1e-15);
     }
@@ -694,6 +776,7 @@ mod tests {
         let (rows, cols) = (150, 220);
         let map = ElevationMap::new(rows, cols, vec![0.006; rows * cols], 0.004, [0.0, 0.0]).unwrap();
         let scene = Scene::new(map, None, Trowel::default(), 0.0).unwrap();
+        let g0 = *scene.map.geometry();
         let camera = CameraModel::new(320.0, 320.0, 160.0, 120.0, 320, 240, &[0.05, -0.02, 0.0, 0.0, 0.001]).unwrap();
         let pose = Isometry3::from_parts(
             Translation3::new(0.44, 0.3, 0.9),
@@ -710,6 +793,25 @@ mod tests {
             let depth = world.render_depth(&camera, &pose, DepthNoise::NONE).unwrap();
             let points = sensing::depth_to_points(&depth, &camera, &pose).unwrap();
             let (seen, measured) = sensing::points_to_elevation(&points, None, scene.map.geometry()).unwrap();
+            // the frame ingested with the corrected pose: flat, where it was
+            let fixed = sensing::depth_to_points(&depth, &camera, &want.corrected_pose(&pose)).unwrap();
+            let (flat, _) = sensing::points_to_elevation(&fixed, None, scene.map.geometry()).unwrap();
+            let off = (0..flat.data().len())
+                .filter(|&i| measured[i])
+                .map(|i| (flat.data()[i] - 0.006).abs())
+                .fold(0.0, f64::max);
+            assert!(off < 1e-6, "{off}");
+            // a flat wall seen tilted and put back: flat again
+            let back = want.correct(&seen, 0.9).unwrap();
+            let inner = |i: usize| {
+                let (r, c) = g0.cell_of(i);
+                measured[i] && (10..rows - 10).contains(&r) && (10..cols - 10).contains(&c)
+            };
+            let worst = (0..back.data().len())
+                .filter(|&i| inner(i))
+                .map(|i| (back.data()[i] - 0.006).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 3e-5, "{worst}"); // the bins' medians of a plane tilted across each cell
             let g = *seen.geometry();
             let obs: Vec<Observation> = (0..seen.data().len())
                 .filter(|&i| measured[i])

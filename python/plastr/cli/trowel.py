@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
@@ -161,8 +162,13 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         if live is not None:
             live.close()
     m = (ep.measured_metrics or ep.metrics)[-1]
+    raw = f" (raw {ep.raw_metrics[-1].completed_area:.1%})" if ep.raw_metrics and ep.camera_error is not None else ""
+    camera = ""
+    if ep.camera_error is not None:
+        p = ep.camera_error
+        camera = f"; the camera's error {p.slope * 1e3:.2f} mm/m at {math.degrees(p.direction):.0f}°"
     print(
-        f"{ep.actions_used} sweeps, {ep.trowel_distance:.2f} m trowelled; measured {m.completed_area:.1%} done, "
-        f"RMSE {m.rmse * 1e3:.2f} mm; the run is in {out}/ (table.md, progress.png)"
+        f"{ep.actions_used} sweeps, {ep.trowel_distance:.2f} m trowelled; measured {m.completed_area:.1%} done{raw}, "
+        f"RMSE {m.rmse * 1e3:.2f} mm{camera}; the run is in {out}/ (table.md, progress.png)"
     )
     return 0

@@ -4,9 +4,10 @@ the scenes and states they replay on. Shared by the experiment driver (which wri
 them) and the reports (which draw them), so neither imports the other.
 
 Both read every file earlier plastr versions wrote: keys added since (``world``,
-``model``, ``loop``, ``actions_used``, ``world_spec``) take the value those versions ran
-with (a "real" world without ``world_spec`` is the default vertical world,
-:class:`plastr.real.world.WorldSpec` ``()``), and the true metrics of a line written
+``model``, ``loop``, ``actions_used``, ``world_spec``, ``raw_metrics``, ``camera_error``)
+take the value those versions ran with (a "real" world without ``world_spec`` is the
+default vertical world, :class:`plastr.real.world.WorldSpec` ``()``; no raw metrics and
+no estimate of the camera's error: its maps were not corrected), and the true metrics of a line written
 before the names said which (:data:`SOURCES`) are its ``metrics``.
 
 Every output a person reads names a metric by where its value comes from
@@ -23,7 +24,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
 
 from .. import scenarios
-from .._core import Model, Sweep, __version__
+from .._core import CameraPlane, Model, Sweep, __version__
 from .._files import atomic_write
 from ..episode import MAX_ACTIONS, Episode
 from ..errors import ExperimentError, InvalidTypeError, InvalidValueError, PlastrError
@@ -236,9 +237,11 @@ class StateMetrics:
 #: reads (the live view, a replay, the bags, a run's ``state.json``, the records, the
 #: reports and their CSV): ``true_<metric>`` is the wall as it really is (the simulated
 #: world's state; in the "sim" world the planner's simulator), ``measured_<metric>``
-#: what the camera's map gives; ``<metric>`` one of :class:`StateMetrics`' fields. A new
-#: source is one more word here. docs/design.md, "Metric names".
-SOURCES = ("true", "measured")
+#: what the camera's map gives as the loop reads it (corrected by its estimate of the
+#: camera's error, ``Loop.camera``), ``raw_<metric>`` what the camera's raw map gives;
+#: ``<metric>`` one of :class:`StateMetrics`' fields. A new source is one more word
+#: here. docs/design.md, "Metric names".
+SOURCES = ("true", "measured", "raw")
 #: The key a source's metrics had in files written before the names said which: the
 #: truth was ``metrics``.
 _OLD_KEYS = {"true": "metrics"}
@@ -335,6 +338,12 @@ class Record:
     #: how the episode ended (:data:`ENDS`: "converged", padded after it, where the
     #: protocol ended it)
     end: str = "actions"
+    #: the metrics of each raw camera map, as ``measured_metrics``; None in the "sim"
+    #: world and in records older than the loop's correction of the camera's error
+    raw_metrics: Optional[Tuple[StateMetrics, ...]] = None
+    #: the loop's last estimate of the camera's error (:class:`plastr.sensing.CameraPlane`),
+    #: None where it made none (and in older records)
+    camera_error: Optional[Any] = field(default=None, hash=False)
 
     def __post_init__(self) -> None:
         if self.actions_used < 0:
@@ -412,6 +421,8 @@ class Record:
             if ep.measured_metrics is None
             else tuple(StateMetrics.of(m) for m in ep.measured_metrics),
             end=settings.end,
+            raw_metrics=None if ep.raw_metrics is None else tuple(StateMetrics.of(m) for m in ep.raw_metrics),
+            camera_error=ep.camera_error,
         )
 
     def to_json(self) -> Dict[str, Any]:
@@ -442,7 +453,16 @@ class Record:
             doc[series_key("measured")] = [m.as_dict() for m in self.measured_metrics]
         if self.end != "actions":
             doc["end"] = self.end
+        if self.raw_metrics is not None:
+            doc[series_key("raw")] = [m.as_dict() for m in self.raw_metrics]
+        if self.camera_error is not None:
+            doc["camera_error"] = dict(self.camera_error.as_dict())
         return doc
+
+    @property
+    def raw_final(self) -> Optional[StateMetrics]:
+        """The last raw map's metrics (None without them)."""
+        return self.raw_metrics[-1] if self.raw_metrics else None
 
     @property
     def measured_final(self) -> Optional[StateMetrics]:
@@ -456,7 +476,8 @@ class Record:
         if not isinstance(doc, Mapping):
             raise TypeError(f"a record is a JSON object, got {type(doc).__name__}")
         sweeps = tuple(Sweep((s[0], s[1]), (s[2], s[3])) for s in doc["sweeps"])
-        true, measured = series_of(doc, "true"), series_of(doc, "measured")
+        true, measured, raw = series_of(doc, "true"), series_of(doc, "measured"), series_of(doc, "raw")
+        plane = doc.get("camera_error")
         if true is None:
             raise KeyError(series_key("true"))
         return cls(
@@ -479,6 +500,8 @@ class Record:
             world_spec=_spec_of(doc.get("world_spec"), str(doc.get("world", "sim"))),
             measured_metrics=None if measured is None else tuple(StateMetrics.of(m) for m in measured),
             end=str(doc.get("end", "actions")),
+            raw_metrics=None if raw is None else tuple(StateMetrics.of(m) for m in raw),
+            camera_error=None if plane is None else CameraPlane(**plane),
         )
 
 

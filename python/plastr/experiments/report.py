@@ -74,6 +74,9 @@ CSV_COLUMNS = (
 #: The columns after :data:`CSV_COLUMNS` where the episodes were measured (the closed
 #: loop's, a robot's): the final measurement's metrics (empty for an episode without).
 MEASURED_CSV_COLUMNS = tuple(metric_name("measured", c) for c in _CSV_METRICS)
+#: The columns after those where the loop corrected the camera's error: the final raw
+#: map's metrics (empty for an episode without).
+RAW_CSV_COLUMNS = tuple(metric_name("raw", c) for c in _CSV_METRICS)
 #: colour limits of the progress pictures, mm from the target
 ERROR_RANGE_MM = 5.0
 
@@ -98,18 +101,24 @@ def _csv_metrics(source: str, m: StateMetrics, distance: Optional[float] = None)
 
 
 def results_csv(records: Sequence[Record]) -> str:
-    """One row per episode: its final true metrics (:data:`CSV_COLUMNS`), and where any
-    episode was measured, its final measurement's (:data:`MEASURED_CSV_COLUMNS`)."""
+    """One row per episode: its final true metrics (:data:`CSV_COLUMNS`), where any
+    episode was measured, its final measurement's (:data:`MEASURED_CSV_COLUMNS`), and
+    where any has raw metrics (the loop corrected the camera's error), its final raw
+    map's (:data:`RAW_CSV_COLUMNS`)."""
     measured = any(r.measured_final is not None for r in records)
+    raw = any(r.raw_final is not None for r in records)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_COLUMNS + (MEASURED_CSV_COLUMNS if measured else ()))
+    w.writerow(CSV_COLUMNS + (MEASURED_CSV_COLUMNS if measured else ()) + (RAW_CSV_COLUMNS if raw else ()))
     for r in records:
         true = _csv_metrics("true", _final(r), r.trowel_distance)
         row = [r.scenario, r.planner, r.seed, r.actions, *true, f"{r.plan_seconds:.4f}"]
         if measured:
             seen = r.measured_final
             row += _csv_metrics("measured", seen) if seen is not None else [""] * len(MEASURED_CSV_COLUMNS)
+        if raw:
+            got = r.raw_final
+            row += _csv_metrics("raw", got) if got is not None else [""] * len(RAW_CSV_COLUMNS)
         w.writerow(row)
     return buf.getvalue()
 
@@ -133,8 +142,9 @@ def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> s
     distance (m), with the episode count and the mean planning time per episode. With
     the closed loop's records (they hold measurements), also the final *measured*
     completed area and RMSE beside the true ones (what the paper's real rows report)
-    and the actions used."""
+    and the actions used; where any corrected the camera's error, the raw maps' too."""
     measured = any(r.measured_metrics is not None for r in records)
+    raw = any(r.raw_metrics is not None for r in records)
     if not measured:
         lines = [
             "| Method | Completed area | V_norm | RMSE [mm] | Trowel distance [m] | Episodes | Plan time [s/episode] |",
@@ -146,6 +156,13 @@ def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> s
             "| measured RMSE [mm] | Trowel distance [m] | Actions used | Episodes | Plan time [s/episode] | Loop |",
             "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
+        if raw:
+            lines = [
+                lines[0]
+                .replace("| true V_norm |", "| raw completed area | true V_norm |")
+                .replace("| Trowel distance", "| raw RMSE [mm] | Trowel distance"),
+                lines[1] + "---|---|",
+            ]
     for p, rs in _by_planner(records, planners).items():
         a = np.array(
             [[_final(r).completed_area, _final(r).v_norm, _final(r).rmse * 1e3, r.trowel_distance] for r in rs]
@@ -157,6 +174,11 @@ def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> s
             m = np.array([[g.completed_area, g.rmse * 1e3] for g in got]) if got else np.full((1, 2), np.nan)
             cells.insert(1, mean_sd(m[:, 0]))
             cells.insert(4, mean_sd(m[:, 1]))
+            if raw:  # an episode without raw metrics read its maps as the camera gave them
+                seen = [r.raw_final or r.measured_final for r in rs if (r.raw_final or r.measured_final) is not None]
+                q = np.array([[g.completed_area, g.rmse * 1e3] for g in seen]) if seen else np.full((1, 2), np.nan)
+                cells.insert(2, mean_sd(q[:, 0]))
+                cells.insert(6, mean_sd(q[:, 1]))
             cells.append(f"{np.mean([r.actions_used for r in rs]):.1f}")
         loops = f" {', '.join(sorted({r.loop for r in rs}))} |" if measured else ""
         lines.append(f"| {p} | {' | '.join(cells)} | {len(rs)} | {plan:.2f} |{loops}")

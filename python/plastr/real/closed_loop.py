@@ -169,7 +169,8 @@ class Belief:
     of calibration pairs, the stop rule, and with ``camera`` the estimate of the camera's
     error (``camera``, :class:`plastr.sensing.CameraError`: from ``prior``, the bare
     cells ``bare`` where the map has some, and the blade's cells of every sweep), by
-    which every map is corrected before anything else reads it. The simulated loop
+    which every map is corrected before anything else reads it (as a camera
+    ``camera_height`` m above the wall sees it: :meth:`plastr.sensing.CameraPlane.correct`). The simulated loop
     (:func:`closed_loop`) and the robot's (:mod:`plastr.robot.trowel`) both run on it;
     :meth:`resume` rebuilds it after a crash from what was saved, planning on from a new
     measurement. ``raw`` is the last map as the camera gave it, ``measured`` the same
@@ -184,17 +185,19 @@ class Belief:
         target: Optional[float] = None,
         bare: Optional[npt.ArrayLike] = None,
         prior: Optional[CameraPlane] = None,
+        camera_height: float = 0.0,
     ) -> None:
         if not isinstance(loop, Loop):
             raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
         self.loop = loop
+        self.camera_height = _args.real(camera_height, "camera_height")
         self.camera = CameraError(first, bare, prior) if loop.camera else None
         self.plane = CameraPlane()  # what the maps the belief holds were corrected by
         if self.camera is not None:
             self.camera.observe(first)
             self.plane = self.camera.estimate() or self.plane
         self.raw = first
-        corrected = self.plane.correct(first)
+        corrected = self._correct(self.plane, first)
         if target is None:
             self.planned_on = Scene(corrected, template.work_area, template.trowel, template.nu)
         else:  # a station of a whole wall, or a resumed run: the target it had
@@ -228,9 +231,12 @@ class Belief:
         self.camera.observe(raw)
         new = self.camera.estimate() or CameraPlane()
         if self.fusion is not None and new != self.plane:  # what it fused, seen as the next map is
-            self.fusion.shift(_change(self.plane, new))
+            self.fusion.shift(_change(self.plane, new), self.camera_height)
         self.plane = new  # the planner's simulator observes the next map, corrected so
-        return new.correct(raw)
+        return self._correct(new, raw)
+
+    def _correct(self, plane: CameraPlane, m: ElevationMap) -> ElevationMap:
+        return m if plane == CameraPlane() else plane.correct(m, self.camera_height)
 
     @classmethod
     def resume(
@@ -244,6 +250,7 @@ class Belief:
         target: Optional[float] = None,
         bare: Optional[npt.ArrayLike] = None,
         camera_error: Optional[CameraPlane] = None,
+        camera_height: float = 0.0,
     ) -> "Belief":
         """The belief of a loop that stopped (a crash, a fault) and goes on: planned on
         ``first`` as before (at ``target``, the run's target height; None: the one
@@ -253,7 +260,7 @@ class Belief:
         prior; None: from ``bare`` alone). The trowel buffer the model predicted is not
         carried over: the arm was retracted and the blade's load is unknown, so the
         belief starts it empty."""
-        b = cls(first, template, loop, model, target, bare, camera_error)
+        b = cls(first, template, loop, model, target, bare, camera_error, camera_height)
         b.pairs = list(pairs)[-loop.calibration_window :]
         if b.camera is not None:  # the estimate already holds what the first map said
             b.camera = CameraError(first, bare, camera_error)
@@ -303,8 +310,8 @@ class Belief:
             self.camera.sweep(self.sim, result, prior.map, measured)
         corrected = self._read(measured)
         # the maps before and after, and the map planned on, seen through one correction
-        before = self.plane.correct(last)
-        planned = prior.map if self.plane == was else _change(was, self.plane).correct(prior.map)
+        before = self._correct(self.plane, last)
+        planned = self._correct(_change(was, self.plane), prior.map)
         buffer = (
             _core.measured_buffer(self.sim, result, prior.map, before, corrected, float(prior.buffer.sum()))
             if self.loop.buffer
@@ -410,7 +417,8 @@ def closed_loop(
         raise InvalidTypeError(f"loop must be a plastr.Loop, got {type(loop).__name__}")
     planner = finishing(planner, loop)
     # the target is fixed by the first measurement, as on the robot
-    belief = Belief(world.measure(frames), world.scene, loop, model, target, bare)
+    height = float(world.camera_pose[2, 3])  # the camera's centre above the wall
+    belief = Belief(world.measure(frames), world.scene, loop, model, target, bare, camera_height=height)
     if work_area is not None:
         belief.sim.work_area = work_area
     gauged = [belief.gauge()]

@@ -403,14 +403,18 @@ def _metrics(state: Dict[str, Any], k: int) -> Dict[str, float]:
 
 
 def run_metrics(state: Dict[str, Any]) -> Dict[str, List[Dict[str, float]]]:
-    """A run's metrics by source (``{"true": [...], "measured": [...]}``) as its
-    ``state.json`` holds them (:func:`plastr.experiments.records.series_key`): the
-    measured, and the true where the run had a simulated world. A state written before
-    the names said which held the truth as ``metrics``, the world's only where it kept
-    the world's log (else the measured, repeated)."""
+    """A run's metrics by source (``{"true": [...], "measured": [...], "raw": [...]}``) as
+    its ``state.json`` holds them (:func:`plastr.experiments.records.series_key`): the
+    measured (corrected by the loop's estimate of the camera's error), the raw where the
+    run corrected it, and the true where the run had a simulated world. A state written
+    before the names said which held the truth as ``metrics``, the world's only where it
+    kept the world's log (else the measured, repeated)."""
     from ..experiments import records
 
     out = {"measured": state.get(records.series_key("measured"), [])}
+    raw = state.get(records.series_key("raw"))
+    if raw is not None:
+        out["raw"] = raw
     true = state.get(records.series_key("true"))
     if true is None and "world_log" in state:
         true = state.get("metrics")
@@ -433,8 +437,14 @@ def record_events(record: Any) -> List[Tuple[str, int, Any]]:
     work = Simulator(state.scene).work_cells
 
     def values(k: int) -> Dict[str, float]:
-        measured = record.measured_metrics
-        return named_all({"true": record.metrics[k], "measured": None if measured is None else measured[k]})
+        measured, raw = record.measured_metrics, record.raw_metrics
+        return named_all(
+            {
+                "true": record.metrics[k],
+                "measured": None if measured is None else measured[k],
+                "raw": None if raw is None else raw[k],
+            }
+        )
 
     events: List[Tuple[str, int, Any]] = [
         ("map", 0, map_event(state.elevation_map(), target, work)),

@@ -18,13 +18,24 @@ The run folder (``out``), written as the run goes, each file whole or not at all
 - ``state.json``: the actions so far (each sweep, its status: "done", "interrupted"
   with how far it got and why, or "unmeasured": executed, but the measurement after it
   failed or was rejected; its predicted and measured gain, time), the
-  metrics after each action (``measured_metrics``, the camera's; with a simulated
-  world also ``true_metrics``: :func:`plastr.robot.bag.run_metrics` reads them), the
-  model in use, the run's status ("running", "stopped", "faulted", "finished") and the
-  last fault. Rewritten after every action.
-- ``maps/map-NNNNN.npz``: the map measured after action N (``map-00000`` the first,
-  which fixes the target; after an interrupted or unmeasured action, the one a resume
-  took), as a scenario file with the cell's work area (``plastr.Scene.load``).
+  metrics after each action (``measured_metrics``, the camera's as the loop reads it,
+  corrected by its estimate of the camera's error; with ``Loop.camera`` also
+  ``raw_metrics``, the camera's raw maps'; with a simulated world also ``true_metrics``:
+  :func:`plastr.robot.bag.run_metrics` reads them), the model in use, the loop's
+  estimate of the camera's error after each measurement (``camera_errors``, a resume
+  starts from the last), the target height the first map fixed, the run's status
+  ("running", "stopped", "faulted", "finished") and the last fault. Rewritten after
+  every action.
+- ``maps/map-NNNNN.npz``: the map measured after action N, as the camera gave it
+  (``map-00000`` the first, which fixes the target; after an interrupted or unmeasured
+  action, the one a resume took), as a scenario file with the cell's work area
+  (``plastr.Scene.load``).
+
+The camera's error (``Loop.camera``) is estimated as in the simulated loop
+(:class:`plastr.real.closed_loop.Belief`), starting from the cell's bare-wall
+registration (:func:`camera_prior`: the camera's plane was fitted to the bare wall the
+arm touched, so its error starts at none, as uncertain as the touched points' plane),
+with the cell's margin outside the work area as bare wall.
 - ``pairs/``: a recording (``scene.npz`` and ``pair-NNNNN.npz`` for each measured
   action N, the raw maps measured before and after it and the buffer the model
   predicted), what ``plastr calibrate out/pairs`` reads; ``window/``: the pairs the
@@ -62,7 +73,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .._core import ElevationMap, Metrics, Model, Simulator, Sweep, __version__
+from .._core import CameraPlane, ElevationMap, Metrics, Model, Simulator, Sweep, __version__
 from .._files import atomic_write
 from ..episode import Episode
 from ..errors import DeviceError, InvalidTypeError, InvalidValueError, MissingExtraError, MotionError, PlastrError
@@ -80,7 +91,7 @@ from .arms import Stroke, UrArm, edge_top
 from .cell import Cell
 from .kinematics import Executable, Motion, Robot
 
-__all__ = ["RUN_FILE", "STATE_FILE", "Trowelling", "trowel", "resume"]
+__all__ = ["RUN_FILE", "STATE_FILE", "Trowelling", "trowel", "resume", "camera_prior"]
 
 RUN_FILE = "run.json"
 STATE_FILE = "state.json"
@@ -196,6 +207,10 @@ class Trowelling:
         self.actions: List[_Action] = []
         self.metrics: List[Metrics] = []
         self.measured_metrics: List[Metrics] = []
+        self.raw_metrics: List[Metrics] = []
+        #: the loop's estimate of the camera's error after each measurement (dicts)
+        self.camera_errors: List[Optional[Dict[str, Any]]] = []
+        self.target_height: Optional[float] = None
         self.plan_seconds = 0.0
         self.captures = 0
         self.belief: Optional[Belief] = None
@@ -238,9 +253,19 @@ class Trowelling:
         atomic_write(self.out / "pairs" / SCENE_FILE, _scene_bytes(scene))
         atomic_write(self._map(0), _scene_bytes(scene))
         model = Model(**self.run["model"]) if self.run.get("model") else None
-        self.belief = Belief(first, scene, self.loop, model)
+        self.belief = Belief(
+            first,
+            scene,
+            self.loop,
+            model,
+            bare=self._bare(),
+            prior=camera_prior(self.cell),
+            camera_height=float(self.cell.camera_pose[2, 3]),
+        )
+        self.target_height = self.belief.sim.target_height
         self.metrics = [self.truth(self.belief)]
-        self.measured_metrics = [self.belief.gauge()]
+        self.measured_metrics, self.raw_metrics, self.camera_errors = [], [], []
+        self._gauged()
         self._save()
         if self.view is not None:
             self.view.wall(0, first, scene.target_height, self.clock)
@@ -255,6 +280,10 @@ class Trowelling:
         state = json.loads((self.out / STATE_FILE).read_text())
         self.actions = [_Action.from_json(a) for a in state["actions"]]
         self.measured_metrics = [_metrics(m) for m in state["measured_metrics"]]
+        # a run before the loop corrected the camera's error read its raw maps
+        self.raw_metrics = [_metrics(m) for m in series_of(state, "raw") or state["measured_metrics"]]
+        self.camera_errors = list(state.get("camera_errors") or [None] * len(self.measured_metrics))
+        self.target_height = state.get("target_height")
         # without a simulated world the run knows no truth: its metrics are the measured
         self.metrics = [_metrics(m) for m in series_of(state, "true") or state["measured_metrics"]]
         self.plan_seconds = state["plan_seconds"]
@@ -277,8 +306,20 @@ class Trowelling:
         after = self._map(len(self.actions))
         if not after.exists():  # the last action was interrupted or not measured: this is its map
             atomic_write(after, _scene_bytes(self.cell.scene(measured)))
-        self.belief = Belief.resume(first, scene, self.loop, model, pairs, measured)
-        self.measured_metrics[-1] = self.belief.gauge()
+        last = self.camera_errors[-1] if self.camera_errors else None
+        self.belief = Belief.resume(
+            first,
+            scene,
+            self.loop,
+            model,
+            pairs,
+            measured,
+            target=self.target_height,
+            bare=self._bare(),
+            camera_error=CameraPlane(**last) if last else camera_prior(self.cell),
+            camera_height=float(self.cell.camera_pose[2, 3]),
+        )
+        self._gauged()
         self._save()
         self.clock = sum(a.plan + a.seconds for a in self.actions)  # the run's clock, as the bag's
         if self.view is not None:
@@ -380,14 +421,14 @@ class Trowelling:
                 )
             )
             self.metrics.append(self.metrics[-1])
-            self.measured_metrics.append(self.measured_metrics[-1])
+            self._repeat()
             self._stroke_file(i, stroke, calls)
             raise
         # executed: kept at once, so a failure while sensing loses nothing
         action = _Action(sweep, "unmeasured", 1.0, "", predicted_gain, 0.0, time.perf_counter() - t0, planned)
         self.actions.append(action)
         self.metrics.append(self.truth(b) if self.world is not None else self.metrics[-1])
-        self.measured_metrics.append(self.measured_metrics[-1])
+        self._repeat()
         self._save()
         self._stroke_file(i, stroke, calls)
         measured = self.sense()
@@ -413,7 +454,7 @@ class Trowelling:
         atomic_write(self._map(i + 1), _scene_bytes(self.cell.scene(measured)))
         action.status, action.measured_gain, action.seconds = "done", measured_gain, time.perf_counter() - t0
         self.metrics[-1] = self.truth(b)
-        self.measured_metrics[-1] = b.gauge()
+        self._gauged()
         self._save()
         m = self.measured_metrics[-1]
         cm3 = 1e6
@@ -440,7 +481,38 @@ class Trowelling:
         """The run's metrics by source: the measured, and the true where there is a
         simulated world (without one, nothing knows the truth)."""
         series = {"true": self.metrics} if self.world is not None else {}
-        return {**series, "measured": self.measured_metrics}
+        raw = {"raw": self.raw_metrics} if self.loop.camera else {}
+        return {**series, "measured": self.measured_metrics, **raw}
+
+    def _gauged(self) -> None:
+        """The last measurement's metrics (corrected and raw) and the camera's error then,
+        as the state's last (the first measurement's: the first state)."""
+        assert self.belief is not None
+        b = self.belief
+        plane = b.camera_error
+        got = (b.gauge(), b.gauge_raw(), None if plane is None else dict(plane.as_dict()))
+        if not self.measured_metrics:
+            self.measured_metrics, self.raw_metrics, self.camera_errors = [got[0]], [got[1]], [got[2]]
+        else:
+            self.measured_metrics[-1], self.raw_metrics[-1], self.camera_errors[-1] = got
+
+    def _repeat(self) -> None:
+        """An action with no measurement after it: the last one's stand."""
+        self.measured_metrics.append(self.measured_metrics[-1])
+        self.raw_metrics.append(self.raw_metrics[-1])
+        self.camera_errors.append(self.camera_errors[-1])
+
+    def _bare(self) -> np.ndarray:
+        """The cell's bare wall: its grid's cells outside the work area (the grid covers
+        the area with a bare margin, :meth:`Cell.scene`)."""
+        g = self.cell.grid
+        rows, cols = g.shape
+        x = g.origin[0] + (np.arange(cols) + 0.5) * g.resolution
+        y = g.origin[1] + (np.arange(rows) + 0.5) * g.resolution
+        x0, y0, x1, y1 = self.cell.work_area
+        inside = ((x >= x0) & (x <= x1))[None, :] & ((y >= y0) & (y <= y1))[:, None]
+        out: np.ndarray = ~inside
+        return out
 
     def _seen(self) -> Simulator:
         """The belief's simulator on the wall as last measured (its blade the belief's):
@@ -517,7 +589,7 @@ class Trowelling:
         measured = self.sense()
         self.belief.restart(measured)
         atomic_write(self.out / "maps" / f"top-up-{len(self.top_ups):02d}.npz", _scene_bytes(self.cell.scene(measured)))
-        self.measured_metrics[-1] = self.belief.gauge()
+        self._gauged()
         if self.world is not None:
             self.metrics[-1] = self.truth(self.belief)
         self._save()
@@ -578,6 +650,8 @@ class Trowelling:
             "model": model,
             "top_ups": self.top_ups,
             "emptied": self.emptied,
+            "camera_errors": self.camera_errors,
+            "target_height": self.target_height,
         }
         if isinstance(self.world, LoggedWorld):  # the simulated world, to rebuild on resume
             state["world_log"] = self.world.log
@@ -587,6 +661,7 @@ class Trowelling:
         assert self.belief is not None
         done = [a for a in self.actions]
         pad = self.run["actions"] - len(self.metrics) + 1
+        planes = self.camera_errors[-1:] * pad
         return Episode(
             planner=self.run["planner"],
             sweeps=[a.sweep for a in done],
@@ -597,6 +672,10 @@ class Trowelling:
             simulator=self.belief.sim,
             actions_used=len(done),
             measured_metrics=self.measured_metrics + [self.measured_metrics[-1]] * pad,
+            raw_metrics=self.raw_metrics + [self.raw_metrics[-1]] * pad,
+            camera_errors=[None if p is None else CameraPlane(**p) for p in self.camera_errors + planes]
+            if self.loop.camera
+            else None,
         )
 
     def record(self) -> Record:
@@ -651,6 +730,32 @@ class Trowelling:
             self.say(f"no ROS 2 bag written (pip install 'plastr[ros]', then: plastr export {self.out} --bag)")
         except Exception as e:  # noqa: BLE001 - the run is saved: a viewer's file must not fail it
             self.say(f"the ROS 2 bag could not be written ({e}); the run is saved: plastr export {self.out} --bag")
+
+
+#: The least error of a point the TCP touches on the bare wall, m: three touched points
+#: fit their plane exactly, which says nothing of how well they were touched.
+TOUCH_ERROR = 0.0005
+
+
+def camera_prior(cell: Cell) -> Optional[CameraPlane]:
+    """What the cell's bare-wall registration says of the camera's error: the camera's
+    plane was fitted to the bare wall (:func:`plastr.robot.cell.register_camera`), so in
+    the plane the arm touched the error starts at none, as uncertain as that plane: the
+    least-squares covariance of the touched points' plane (``fit["wall_points"]``), their
+    RMS residual (``fit["wall_residual"]``, at least :data:`TOUCH_ERROR`) each point's
+    error. None for a cell set up without touching the wall (the simulated one)."""
+    points = cell.fit.get("wall_points")
+    if not points or len(points) < 3:
+        return None
+    p = np.asarray(points, dtype=float)
+    local = (np.linalg.inv(cell.surface) @ np.c_[p, np.ones(len(p))].T).T[:, :2]
+    a = np.c_[np.ones(len(p)), local]
+    sigma = max(float(cell.fit.get("wall_residual", 0.0)), TOUCH_ERROR)
+    try:
+        cov = sigma**2 * np.linalg.inv(a.T @ a)
+    except np.linalg.LinAlgError:
+        return None  # points on a line: fit_wall refuses them, a hand-made cell may not
+    return CameraPlane(0.0, 0.0, 0.0, (cov + cov.T) / 2)
 
 
 def _plain(v: Any) -> Any:

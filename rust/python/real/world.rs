@@ -207,9 +207,14 @@ impl PyFusion {
     }
 
     /// Moves the estimate to maps corrected by ``by`` more (a ``CameraPlane``, measured
-    /// minus true): every cell less it.
-    fn shift(&mut self, #[pyo3(from_py_with = camera_plane)] by: PyRef<'_, PyCameraPlane>) {
-        self.inner.shift(&by.inner);
+    /// minus true, of a camera ``camera_height`` m above the map: ``CameraPlane.correct``).
+    #[pyo3(signature = (by, camera_height = 0.0))]
+    fn shift(
+        &mut self,
+        #[pyo3(from_py_with = camera_plane)] by: PyRef<'_, PyCameraPlane>,
+        #[pyo3(from_py_with = convert::camera_height)] camera_height: f64,
+    ) -> PyResult<()> {
+        Ok(self.inner.shift(&by.inner, camera_height)?)
     }
 
     /// The estimated map.
