@@ -20,8 +20,8 @@ BINNED = plastr.sensing.CameraModel(
 
 
 def test_loop_parts_and_checks():
-    assert Loop().parts == "fusion+calibrate+stop+finish+buffer" and Loop.plain().parts == "plain"
-    assert Loop.of("stop+fusion") == Loop(calibrate=False, finish=False, buffer=False)
+    assert Loop().parts == "fusion+calibrate+stop+finish+buffer+camera" and Loop.plain().parts == "plain"
+    assert Loop.of("stop+fusion") == Loop(calibrate=False, finish=False, buffer=False, camera=False)
     assert Loop.of("plain") == Loop.plain()
     for bad in ("", "fusion+dance", "all"):
         with pytest.raises(InvalidValueError, match="loop parts must be"):
@@ -146,9 +146,9 @@ def test_every_planner_runs_in_the_loop_it_was_made_for():
     made = {n: s.loop_for(n) for n in plastr.PLANNERS}
     assert made == {
         **{n: "plain" for n in ("random", "high-to-low", "strips", "plastr-greedy", "plastr-strips", "plastr-random")},
-        "plastr": "fusion+calibrate+stop+finish+buffer",
+        "plastr": "fusion+calibrate+stop+finish+buffer+camera",
     }
-    assert s.loop_for("plastr-no-refine") == "fusion+calibrate+stop+finish+buffer"
+    assert s.loop_for("plastr-no-refine") == "fusion+calibrate+stop+finish+buffer+camera"
     assert Settings(world="real", loop="stop", paper_loop="fusion").loop_for("strips") == "fusion"
     assert Settings(world="real", loop="stop").loop_for("plastr") == "stop"
     assert all(Settings().loop_for(n) == "plain" for n in plastr.PLANNERS), "the sim world has no loop"

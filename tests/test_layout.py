@@ -461,7 +461,7 @@ def test_the_simulator_lives_in_one_folder_and_the_bindings_mirror_the_core():
     assert [p.name for p in (rust / "sim" / "simulator").iterdir()] == ["tests.rs"]
     # the Python package's concerns, on both sides
     assert {p.stem for p in (rust / "real").glob("*.rs")} == {"mod", "world", "closed_loop", "fusion", "calibration"}
-    assert {p.stem for p in (rust / "sensing").glob("*.rs")} == {"mod", "merge"}
+    assert {p.stem for p in (rust / "sensing").glob("*.rs")} == {"mod", "merge", "camera_error"}
     for area in ("real", "sensing", "robot"):
         assert (PACKAGE / area / "__init__.py").exists()
     # each binding file binds a core file or folder of the same name

@@ -48,7 +48,7 @@ def test_settings_check_once_and_round_trip():
     s = Settings(actions=3, world="real", model=plastr.Model(capacity=0.5), loop="stop+fusion")
     assert s.loop == "fusion+stop", "the loop is kept in its one spelling"
     assert Settings.from_json(json.loads(json.dumps(s.to_json()))) == s
-    assert Settings(world="real").loop == "fusion+calibrate+stop+finish+buffer"
+    assert Settings(world="real").loop == "fusion+calibrate+stop+finish+buffer+camera"
     assert Settings(loop="fusion").loop == "plain"
     assert Settings().to_json() == {
         "actions": 20,
@@ -111,7 +111,7 @@ def test_each_metric_is_named_by_where_it_comes_from():
     assert list(both)[:4] == list(records.named("true", m)) and list(both)[4:] == list(records.named("measured", m))
     assert records.named_all({"true": None, "measured": m}) == records.named("measured", m)
     assert {records.metric_of(k) for k in both} == set(m.as_dict()) and records.metric_of("station") == "station"
-    assert [records.series_key(s) for s in records.SOURCES] == ["true_metrics", "measured_metrics"]
+    assert [records.series_key(s) for s in records.SOURCES] == ["true_metrics", "measured_metrics", "raw_metrics"]
     with pytest.raises(plastr.InvalidValueError, match="source"):
         records.named("seen", m)
 

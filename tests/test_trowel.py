@@ -9,6 +9,7 @@ import pytest
 import plastr
 from plastr import Loop
 from plastr.errors import DeviceError, InvalidValueError, MissingExtraError
+from plastr.real.closed_loop import margin
 from plastr.real.world import KINECT_NFOV, LEGACY_DEFAULT, World
 from plastr.robot import Robot, plan_motion
 from plastr.robot.arms import COMMANDS, Fault, Recorder, SimController, StrokeSettings, UrArm, open_robot
@@ -51,6 +52,7 @@ def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
         actions=2,
         world=World(SCENE, seed=5, surface=LEGACY_DEFAULT),
         loop=Loop(),
+        bare=margin(SCENE),  # the robot's cell holds the margin bare
     )
     cell, arm, cam, w = _devices(camera=None)
     ep = trowel(

@@ -31,6 +31,8 @@ __all__ = [
     "CollisionBodies",
     "HeightField",
     "CameraModel",
+    "CameraPlane",
+    "CameraError",
     "World",
     "Loop",
     "field_tables",
@@ -682,6 +684,7 @@ class Loop:
         stop: bool = True,
         finish: bool = True,
         buffer: bool = True,
+        camera: bool = True,
         camera_sigma: float = 0.00055,
         model_sigma: float = 0.002,
         drift_sigma: float = 0.0001,
@@ -701,6 +704,8 @@ class Loop:
     def finish(self) -> bool: ...
     @property
     def buffer(self) -> bool: ...
+    @property
+    def camera(self) -> bool: ...
     @property
     def camera_sigma(self) -> float: ...
     @property

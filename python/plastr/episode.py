@@ -45,8 +45,8 @@ class Episode:
     #: (:class:`plastr.real.closed_loop.Load`: the model's prediction and what the loop
     #: planned with). None in simulation, where the planner's buffer is the true one.
     loads: Optional[List[Any]] = None
-    #: In the closed loop: the metrics of each raw camera map, as ``measured_metrics``
-    #: (the same where the loop corrects nothing). None in simulation.
+    #: In the closed loop with ``Loop.camera``: the metrics of each raw camera map, as
+    #: ``measured_metrics`` (without it those are the raw maps'). None in simulation.
     raw_metrics: Optional[List[Metrics]] = None
     #: In the closed loop with ``Loop.camera``: its estimate of the camera's systematic
     #: error (:class:`plastr.sensing.CameraPlane`, measured minus true) after each

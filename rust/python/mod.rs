@@ -1,7 +1,6 @@
 //! Python bindings (`plastr._core`), behind the `python` cargo feature: conversions,
 //! error mapping and GIL handling only. All computation lives in the core modules.
 
-pub(crate) mod camera_error;
 mod convert;
 mod errors;
 pub(crate) mod fields;
@@ -9,7 +8,7 @@ mod plan;
 mod real;
 mod robot;
 mod scenario;
-mod sensing;
+pub(crate) mod sensing;
 mod sim;
 
 use pyo3::prelude::*;
@@ -46,8 +45,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<robot::PyCollisionBodies>()?;
     m.add_class::<robot::PyHeightField>()?;
     m.add_class::<sensing::PyCameraModel>()?;
-    m.add_class::<camera_error::PyCameraPlane>()?;
-    m.add_class::<camera_error::PyCameraError>()?;
+    m.add_class::<sensing::camera_error::PyCameraPlane>()?;
+    m.add_class::<sensing::camera_error::PyCameraError>()?;
     real::world::add_world(m)?;
     m.add_class::<real::world::PyFusion>()?;
     m.add_function(wrap_pyfunction!(sensing::depth_to_points, m)?)?;

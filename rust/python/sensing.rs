@@ -1,6 +1,8 @@
 //! The depth camera of [`crate::sensing`]: the camera model, depth ↔ points ↔ elevation,
 //! and depth rendering.
 
+pub(crate) mod camera_error;
+
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 

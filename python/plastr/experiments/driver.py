@@ -487,7 +487,7 @@ def run_experiment(
     planner's own simulator. ``model`` (a :class:`plastr.Model`, e.g. from
     :func:`plastr.real.calibration.load_model`): the planner's simulator runs under it (in
     the "sim" world the episodes' simulator too). ``loop``: the closed loop's parts in
-    the "real" world, "plain" or some of "fusion+calibrate+stop+finish+buffer" (:class:`plastr.Loop`;
+    the "real" world, "plain" or some of "fusion+calibrate+stop+finish+buffer+camera" (:class:`plastr.Loop`;
     None: the default ``Loop()``'s) for the project's planner; ``paper_loop`` those of
     the planners made for the paper's loop, the baselines and PLASTR's presets (None:
     "plain", the paper's ``Loop.plain()``). ``world_spec``: the "real" world's

@@ -47,6 +47,7 @@ __all__ = [
     "run_closed_loop",
     "record",
     "belief_scene",
+    "margin",
 ]
 
 
@@ -106,7 +107,7 @@ class Loop(_core.Loop):
 
     @property
     def parts(self) -> str:
-        """The parts switched on, e.g. "fusion+calibrate+stop+finish+buffer" ("plain": none)."""
+        """The parts switched on, e.g. "fusion+calibrate+stop+finish+buffer+camera" ("plain": none)."""
         on = [n for n in self.PARTS if getattr(self, n)]
         return "+".join(on) or "plain"
 
@@ -142,17 +143,26 @@ def run_closed_loop(
     model: Optional[Model] = None,
     loop: Optional[Loop] = None,
     until: Optional[Until] = None,
+    bare: Optional[npt.ArrayLike] = None,
     **world_args: Any,
 ) -> Episode:
     """``planner`` trowels the simulated real world of ``scene`` for ``actions``
     sweeps, planning each on the wall as measured after the last one with the simulator
     under ``model`` (None: Algorithm 1; e.g. one from :func:`plastr.real.calibration.fit`),
     the measurements used as ``loop`` says (default :class:`Loop` ``()``: fusion,
-    online calibration and the stop rule). ``until``: as :func:`closed_loop`'s. The
-    episode's metrics are the world's true ones; its ``simulator`` is the planner's
+    online calibration and the stop rule). ``until``, ``bare``: as :func:`closed_loop`'s.
+    The episode's metrics are the world's true ones; its ``simulator`` is the planner's
     belief."""
     w = world or World(scene, **world_args)
-    return closed_loop(w, planner, actions, frames, progress, model=model, loop=loop or Loop(), until=until)
+    return closed_loop(w, planner, actions, frames, progress, model=model, loop=loop or Loop(), until=until, bare=bare)
+
+
+def margin(scene: Scene) -> npt.NDArray[np.bool_]:
+    """The cells of ``scene``'s map outside its work area: bare wall where the plaster
+    was kept to the work area (the 'margin' suite, a robot cell's grid, :mod:`plastr.robot.cell`),
+    what ``bare`` says to the loop's estimate of the camera's error."""
+    out: npt.NDArray[np.bool_] = ~Simulator(scene).work_cells
+    return out
 
 
 #: Told of every executed sweep: the measured map before it, the sweep, the measured
@@ -453,7 +463,7 @@ def closed_loop(
     return dataclasses.replace(
         ep,
         measured_metrics=gauged,
-        raw_metrics=raw,
+        raw_metrics=raw if loop.camera else None,  # without, the maps read are the raw ones
         loads=list(belief.loads),
         camera_errors=planes if loop.camera else None,
     )

@@ -81,7 +81,7 @@ from ..experiments import report
 from ..experiments.records import Record, Settings, StateMetrics, named_all, series_key, series_of
 from ..planners import planner as make_planner
 from ..real import material
-from ..real.closed_loop import Belief, Loop, finishing
+from ..real.closed_loop import Belief, Loop, finishing, margin
 from ..real.recordings import SCENE_FILE, Pair, load_pairs, save_pairs
 from ..real.world import World
 from ..scene import Scene
@@ -506,13 +506,7 @@ class Trowelling:
         """The cell's bare wall: its grid's cells outside the work area (the grid covers
         the area with a bare margin, :meth:`Cell.scene`)."""
         g = self.cell.grid
-        rows, cols = g.shape
-        x = g.origin[0] + (np.arange(cols) + 0.5) * g.resolution
-        y = g.origin[1] + (np.arange(rows) + 0.5) * g.resolution
-        x0, y0, x1, y1 = self.cell.work_area
-        inside = ((x >= x0) & (x <= x1))[None, :] & ((y >= y0) & (y <= y1))[:, None]
-        out: np.ndarray = ~inside
-        return out
+        return margin(self.cell.scene(ElevationMap(np.zeros(g.shape), g.resolution, g.origin)))
 
     def _seen(self) -> Simulator:
         """The belief's simulator on the wall as last measured (its blade the belief's):
@@ -672,7 +666,7 @@ class Trowelling:
             simulator=self.belief.sim,
             actions_used=len(done),
             measured_metrics=self.measured_metrics + [self.measured_metrics[-1]] * pad,
-            raw_metrics=self.raw_metrics + [self.raw_metrics[-1]] * pad,
+            raw_metrics=self.raw_metrics + [self.raw_metrics[-1]] * pad if self.loop.camera else None,
             camera_errors=[None if p is None else CameraPlane(**p) for p in self.camera_errors + planes]
             if self.loop.camera
             else None,

@@ -4,10 +4,10 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use crate::python::camera_error::PyCameraPlane;
 use crate::python::convert;
 use crate::python::fields;
 use crate::python::sensing;
+use crate::python::sensing::camera_error::PyCameraPlane;
 use crate::python::sim::{self, PyElevationMap, PyLedger, PyMetrics, PyScene, PySweepResult};
 use crate::real::fusion::Estimate;
 use crate::real::world::{World, WorldParams};

@@ -5,9 +5,9 @@ use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use super::convert;
-use super::errors::value_error;
-use super::sim::{self, PyElevationMap, PySimulator, PySweepResult};
+use crate::python::convert;
+use crate::python::errors::value_error;
+use crate::python::sim::{self, PyElevationMap, PySimulator, PySweepResult};
 use crate::sensing::camera_error::{CameraError, CameraPlane};
 
 /// `from_py_with` converter for a camera plane, naming the argument.
@@ -142,7 +142,7 @@ impl PyCameraPlane {
         surface_from_camera: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let pose = convert::pose(surface_from_camera, "surface_from_camera")?;
-        super::robot::pose_array(py, &self.inner.corrected_pose(&pose))
+        crate::python::robot::pose_array(py, &self.inner.corrected_pose(&pose))
     }
 
     /// The plane as JSON holds it (the constructor's keywords).
