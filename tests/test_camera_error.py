@@ -153,3 +153,26 @@ def test_an_estimator_refuses_maps_of_another_grid():
     assert e.estimate() is None and e.cells == (0, 0)
     with pytest.raises(ValueError, match="grid"):
         e.observe(plastr.ElevationMap(np.zeros((3, 3))))
+
+
+def test_a_robot_run_saves_its_estimate_and_a_resume_starts_from_it(tmp_path):
+    from plastr.robot.trowel import STATE_FILE, LoggedWorld, open_devices, trowel
+
+    world = LoggedWorld(World(SCENE, surface="vertical", camera_tilt=0.012, camera=BINNED, seed=200))
+    cell = Cell.simulated(SCENE, world.camera_pose)
+    arm, cam = open_devices("sim", "world", cell, world=world)
+    out = tmp_path / "run"
+    ep = trowel(cell, arm, cam, out, planner="high-to-low", actions=3, world=world, say=lambda s: None, bag=False)
+    state = json.loads((out / STATE_FILE).read_text())
+    assert len(state["raw_metrics"]) == len(state["measured_metrics"]) == 4
+    assert state["camera_errors"][0] is None and CameraPlane(**state["camera_errors"][-1]) == ep.camera_error
+    assert state["target_height"] == pytest.approx(ep.simulator.target_height)
+    slope, turn = _slope_and_turn(ep.camera_error, world.camera_error)
+    assert abs(slope) < 0.25 and abs(turn) < 20, (ep.camera_error, world.camera_error)
+    assert ep.raw_metrics[-1].rmse != ep.measured_metrics[-1].rmse
+    # a resume's belief starts from the saved estimate (no bare wall here: it alone)
+    saved = CameraPlane(**state["camera_errors"][-1])
+    first = plastr.Scene.load(out / "maps" / "map-00000.npz").elevation_map
+    target = state["target_height"]
+    b = Belief.resume(first, SCENE, Loop(), None, [], world.measure(), target=target, camera_error=saved)
+    assert b.camera_error == saved and b.sim.target_height == pytest.approx(state["target_height"])
