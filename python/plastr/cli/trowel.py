@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
@@ -42,7 +43,9 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     t.add_argument("--planner", default="plastr", help="the planner (default plastr)")
     t.add_argument("--actions", type=positive, default=20, help="sweeps at most (default 20)")
     t.add_argument("--seed", type=int, default=0, help="the planner's seed (and the simulated world's)")
-    t.add_argument("--loop", default=None, help="the closed loop's parts (default fusion+calibrate+stop+finish+buffer)")
+    t.add_argument(
+        "--loop", default=None, help="the closed loop's parts (default fusion+calibrate+stop+finish+buffer+camera)"
+    )
     t.add_argument("--model", default=None, help="a model JSON from 'plastr calibrate' to start from")
     t.add_argument("--frames", type=positive, default=1, help="depth frames per measurement (default 1)")
     t.add_argument("--threads", type=positive, default=None, help="planner threads (default: all cores)")
@@ -161,8 +164,13 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         if live is not None:
             live.close()
     m = (ep.measured_metrics or ep.metrics)[-1]
+    raw = f" (raw {ep.raw_metrics[-1].completed_area:.1%})" if ep.raw_metrics and ep.camera_error is not None else ""
+    camera = ""
+    if ep.camera_error is not None:
+        p = ep.camera_error
+        camera = f"; the camera's error {p.slope * 1e3:.2f} mm/m at {math.degrees(p.direction):.0f}°"
     print(
-        f"{ep.actions_used} sweeps, {ep.trowel_distance:.2f} m trowelled; measured {m.completed_area:.1%} done, "
-        f"RMSE {m.rmse * 1e3:.2f} mm; the run is in {out}/ (table.md, progress.png)"
+        f"{ep.actions_used} sweeps, {ep.trowel_distance:.2f} m trowelled; measured {m.completed_area:.1%} done{raw}, "
+        f"RMSE {m.rmse * 1e3:.2f} mm{camera}; the run is in {out}/ (table.md, progress.png)"
     )
     return 0
