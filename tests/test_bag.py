@@ -118,8 +118,9 @@ def test_a_state_written_before_the_names_said_which_replays_and_resumes_alike(r
     (old / STATE_FILE).write_text(json.dumps(was))
     metrics = lambda out: [p for kind, _, p in bag._events(out) if kind == "metrics"]  # noqa: E731
     assert metrics(old) == metrics(run) and {"true_rmse", "measured_rmse"} <= set(metrics(run)[-1])
-    # without a simulated world's log an old state's "metrics" were the measured, repeated: no truth
-    assert list(bag.run_metrics({k: v for k, v in was.items() if k != "world_log"})) == ["measured"]
+    # without a simulated world's log an old state's "metrics" were the measured, repeated: no
+    # truth (the camera's raw metrics beside the corrected ones)
+    assert list(bag.run_metrics({k: v for k, v in was.items() if k != "world_log"})) == ["measured", "raw"]
     # and a finished run of then resumes to its end, its state written under the new names
     w = LoggedWorld.replayed(World(SCENE, seed=5, surface=LEGACY_DEFAULT, camera=BINNED), was["world_log"])
     arm, cam = open_devices("sim", "world", Cell.simulated(SCENE, w.camera_pose), world=w)

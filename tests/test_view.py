@@ -145,10 +145,11 @@ def test_the_live_view_and_the_replay_log_each_metric_under_one_name(live, repla
     logged, replayed = _columns(live / "live.rrd"), _columns(out)
     names = {
         f"/metrics/{s}_{m}"
-        for s in ("true", "measured")
+        for s in ("true", "measured", "raw")
         for m in ("completed_area", "v_norm", "rmse", "trowel_distance")
     }
-    assert {e for e in logged if e.startswith("/metrics/")} == names  # the simulated world: both, named so
+    # the simulated world: the truth, the corrected and the camera's raw measurements, named so
+    assert {e for e in logged if e.startswith("/metrics/")} == names
     assert {e for e in replayed if e.startswith("/metrics/")} == names
     for e in names:  # the same values, the first state's included
         assert _values(logged, e, "Scalars:scalars") == _values(replayed, e, "Scalars:scalars"), e
