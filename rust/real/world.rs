@@ -107,14 +107,16 @@ impl WorldParams {
             },
             ..vertical_table_i
         };
-        // scripts/fit_real_world.py, seed 0, 48 worlds scored (docs/results.md): the
-        // whole-episode processes are one for both surfaces but the camera's tilt, the
-        // transient ones the Table-I presets' × 0.78 (vertical) and × 0.387 (horizontal)
+        // scripts/fit_real_world.py, seed 0, 16 worlds scored from 0.3.0's fit (0.4.0,
+        // after the processes moved into the model; docs/results.md): the whole-episode
+        // processes are one for both surfaces but the camera's tilt (which the fit found
+        // the same), the transient ones the Table-I presets' × 0.989 (vertical) and
+        // × 0.44 (horizontal)
         let whole_episode = Model {
-            edge_failure: 0.359,
-            lift_off: 0.534,
-            lift_off_lost: 0.459,
-            burr: 0.00116,
+            edge_failure: 0.333,
+            lift_off: 0.447,
+            lift_off_lost: 0.546,
+            burr: 0.000651,
             ..v
         };
         let tilted = |camera_tilt: f64, model: Model| Self {
@@ -124,19 +126,19 @@ impl WorldParams {
         };
         match surface {
             "vertical" => Ok(tilted(
-                0.0071,
+                0.00611,
                 Model {
-                    fill_failure: 0.27299999999999996,
-                    residue: 0.27299999999999996,
-                    smear: 0.195,
+                    fill_failure: 0.34614999999999996,
+                    residue: 0.34614999999999996,
+                    smear: 0.24725,
                     ..whole_episode
                 },
             )),
             "horizontal" => Ok(tilted(
-                0.00592,
+                0.00611,
                 Model {
-                    fill_failure: 0.17415,
-                    residue: 0.05805,
+                    fill_failure: 0.198,
+                    residue: 0.066,
                     smear: 0.0,
                     finish_spread: 0.0008,
                     ..whole_episode
