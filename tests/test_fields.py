@@ -136,10 +136,10 @@ def test_model_reads_old_records_and_fit_searches_the_tables_ranges():
     # a record's model dict (all fields, or the fields of an older release)
     assert plastr.Model(**{"b": None, "capacity": 1.0, "edge_spill": 0.0, "deposition": 1.0}) == plastr.Model()
     searched = {f["name"]: f["search"][:2] for f in TABLES["Model"] if f["search"] is not None}
-    # every field is searched but the per-cell spreads, which fit() reads off the pairs,
-    # and the whole-episode processes, which one-step pairs do not show
-    drawn = {"fill_failure", "finish_spread", "edge_failure", "lift_off", "lift_off_lost", "burr"}
-    assert plastr.real.calibration.FIT_RANGES == searched and set(searched) == set(plastr.Model().as_dict()) - drawn
+    # every field is fitted, within its range, each by one of fit()'s methods
+    assert plastr.real.calibration.FIT_RANGES == searched and set(searched) == set(plastr.Model().as_dict())
+    methods = plastr.real.calibration.METHODS
+    assert sorted(f for fields in methods.values() for f in fields) == sorted(searched)
 
 
 def test_loop_keeps_its_own_methods_over_the_table():

@@ -36,6 +36,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan::by_name, m)?)?;
     m.add("PLANNER_NAMES", crate::plan::names())?;
     m.add_function(wrap_pyfunction!(real::calibration::table_i, m)?)?;
+    m.add_function(wrap_pyfunction!(real::calibration::fit_data, m)?)?;
     m.add_function(wrap_pyfunction!(real::closed_loop::measured_buffer, m)?)?;
     m.add("TABLE_I_WITHIN", crate::real::calibration::WITHIN)?;
     m.add("WORLD_SURFACES", crate::real::world::SURFACES.to_vec())?;

@@ -11,6 +11,8 @@
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::sim::lift_off;
+use crate::sim::update::EdgeBand;
 use crate::sim::{ElevationMap, Model, Scene, Simulator};
 
 /// A cell's prediction is "within" when it lies within ±2 mm of the measurement, as in
@@ -56,80 +58,213 @@ impl Errors {
     }
 }
 
-/// Table I of a set of pairs, and what the model's per-cell spreads are fitted from.
+/// Table I of a set of pairs.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TableI {
     pub swept: Errors,
     pub noise: Errors,
-    /// Over the swept cells the model changed (worked), measured − predicted: its
-    /// spread beyond the camera's noise is the finish's.
+    /// Over the swept cells the model changed (worked), measured − predicted.
     pub worked: Errors,
-    /// Swept cells the model filled from at least [`WITHIN`] below the plane, and of
-    /// them those whose measured rise was less than half their deficit: fills that
-    /// failed, told from noise by a margin of 2 mm against a camera's 0.5–0.8 mm.
-    pub fills: u64,
-    pub failed: u64,
 }
 
-fn one(pair: &Pair<'_>, model: &Model) -> Result<TableI> {
-    let scene = pair.scene;
-    let mut sim = Simulator::with_model(scene, scene.map.resolution(), *model)?;
-    let zeros;
-    let buffer = match pair.buffer {
-        Some(b) => b,
-        None => {
-            zeros = vec![0.0; scene.trowel.bins];
-            &zeros[..]
-        }
-    };
-    sim.observe(pair.before, Some(buffer))?;
-    if pair.after.geometry() != pair.before.geometry() {
-        return Err(Error::Sensing(
-            "a pair's after map must share its before map's grid".into(),
-        ));
+impl TableI {
+    fn merge(&mut self, o: &TableI) {
+        self.swept.merge(&o.swept);
+        self.noise.merge(&o.noise);
+        self.worked.merge(&o.worked);
     }
+}
+
+/// Cells a pair worked that an earlier pair of the same scene worked too: the sums of
+/// their residuals (measured − predicted) then and now and of their products, whose
+/// covariance is what survives passes (the model's burrs), measured − predicted.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Twice {
+    pub cells: u64,
+    pub sum_then: f64,
+    pub sum_now: f64,
+    pub sum_product: f64,
+}
+
+/// What a calibration reads off one pair under a model (the model's expectation: no
+/// draws), beyond Table I: each statistic one field of the model is identified by.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PairData {
+    pub table: TableI,
+    /// Σ error / √cells (predicted − measured) over each block of `block` × `block`
+    /// cells of the grid holding measured work-area cells, in the grid's order: the
+    /// residuals a least-squares fit of the model's means takes (each one's variance
+    /// the cells', whatever the block's count).
+    pub blocks: Vec<f64>,
+    /// The swept cells the model filled from its bin from at least [`WITHIN`] below
+    /// the plane: (deficit, measured rise, edge weight of the model's edge failure
+    /// there, 0 inside the band): what the failed fills, their rise near the border and
+    /// the deposition of the fills that hold are fitted from.
+    pub fills: Vec<[f64; 3]>,
+    /// Measured − predicted over the swept cells from at least [`WITHIN`] above the
+    /// plane that the model scraped: their spread beyond the camera's is the finish's
+    /// (and the burrs').
+    pub scraped: Errors,
+    pub twice: Twice,
+    /// The share of the zone the sweep's lift-off drops onto that lies on the map
+    /// (0: what falls at lift-off leaves the map, and no map shows its loss).
+    pub lands: f64,
+}
+
+/// Whether pair `b` carries on from pair `a`: same scene, its before map `a`'s after
+/// map, so the model's buffer after `a` is its buffer before `b`.
+fn continues(a: &Pair<'_>, b: &Pair<'_>) -> bool {
+    std::ptr::eq(a.scene, b.scene) && a.after.geometry() == b.before.geometry() && a.after.data() == b.before.data()
+}
+
+/// One chain of pairs, each carrying on from the one before: one simulator under
+/// `model`, set to each before map; the first pair's buffer is its recorded one (or
+/// empty), every later one's the model's own prediction, since no camera sees the
+/// load. Returns each pair's data and its worked cells' residuals.
+fn chain(pairs: &[Pair<'_>], model: &Model, block: usize) -> Result<Vec<(PairData, Vec<(usize, f64)>)>> {
+    let scene = pairs[0].scene;
+    let mut sim = Simulator::with_model(scene, scene.map.resolution(), *model)?;
+    let zeros = vec![0.0; scene.trowel.bins];
+    let mut out = Vec::with_capacity(pairs.len());
+    for (k, pair) in pairs.iter().enumerate() {
+        let buffer = if k == 0 {
+            Some(pair.buffer.unwrap_or(&zeros))
+        } else {
+            None
+        };
+        sim.observe(pair.before, buffer)?;
+        if pair.after.geometry() != pair.before.geometry() {
+            return Err(Error::Sensing(
+                "a pair's after map must share its before map's grid".into(),
+            ));
+        }
+        out.push(one(&mut sim, pair, model, block)?);
+    }
+    Ok(out)
+}
+
+fn one(sim: &mut Simulator, pair: &Pair<'_>, model: &Model, block: usize) -> Result<(PairData, Vec<(usize, f64)>)> {
     let footprint = sim.footprint(pair.start, pair.goal)?;
+    let g = *sim.map().geometry();
+    let lands = lift_off::share_on_map(pair.start, pair.goal, sim.trowel(), &g);
     sim.sweep(pair.start, pair.goal)?;
     let (predicted, measured, before) = (sim.map().data(), pair.after.data(), pair.before.data());
     let h = sim.target_height();
-    let mut t = TableI::default();
-    for (_, row) in sim.work_area().cells.rows(sim.map().geometry()) {
+    let edge = EdgeBand {
+        failure: model.edge_failure,
+        bounds: sim.work_area().bounds,
+        geometry: g,
+    };
+    let block_cols = g.cols.div_ceil(block);
+    let mut sums = vec![(0.0, 0u32); g.rows.div_ceil(block) * block_cols];
+    let mut d = PairData {
+        lands,
+        ..PairData::default()
+    };
+    let mut worked = Vec::new();
+    for (r, row) in sim.work_area().cells.rows(&g) {
         for i in row {
             let e = predicted[i] - measured[i];
             if !e.is_finite() {
                 continue; // an unmeasured cell (NaN in an ingested map)
             }
-            if footprint[i] {
-                t.swept.add(e);
-                if predicted[i] != before[i] {
-                    t.worked.add(-e);
+            let s = &mut sums[(r / block) * block_cols + (i % g.cols) / block];
+            s.0 += e;
+            s.1 += 1;
+            if !footprint[i] {
+                d.table.noise.add(e);
+                continue;
+            }
+            d.table.swept.add(e);
+            if predicted[i] == before[i] {
+                continue;
+            }
+            d.table.worked.add(-e);
+            worked.push((i, -e));
+            let deficit = h - before[i];
+            let rise = predicted[i] - before[i];
+            if rise > 0.0 && deficit >= WITHIN {
+                // a fill from the bin rises by the expected hold of its deficit exactly
+                // (a smear, by what the bin could spare)
+                let w = edge.weight(i);
+                let failure = model.fill_failure + (1.0 - model.fill_failure) * model.edge_failure * w;
+                let hold = model.deposition * (1.0 - failure);
+                if (rise - hold * deficit).abs() <= 1e-9 * deficit {
+                    d.fills.push([deficit, measured[i] - before[i], w]);
                 }
-                let deficit = h - before[i];
-                if predicted[i] > before[i] && deficit >= WITHIN {
-                    t.fills += 1;
-                    t.failed += u64::from(measured[i] - before[i] < 0.5 * deficit);
-                }
-            } else {
-                t.noise.add(e);
+            } else if -deficit >= WITHIN {
+                d.scraped.add(-e);
             }
         }
     }
-    Ok(t)
+    d.blocks = sums
+        .iter()
+        .filter(|s| s.1 > 0)
+        .map(|&(sum, n)| sum / f64::from(n).sqrt())
+        .collect();
+    Ok((d, worked))
 }
 
-/// Table I of `pairs` under `model`: the pairs run in parallel, the sums are added in
-/// the pairs' order, so the result does not depend on the thread count.
-pub fn table_i(pairs: &[Pair<'_>], model: &Model) -> Result<TableI> {
+/// [`PairData`] of each of `pairs` under `model`, residuals over blocks of `block`
+/// cells a side. Consecutive pairs that carry on from each other (same scene, before
+/// map the last after map: a recording) form a chain the model's buffer is carried
+/// along; the chains run in parallel, and the results do not depend on the thread
+/// count.
+pub fn fit_data(pairs: &[Pair<'_>], model: &Model, block: usize) -> Result<Vec<PairData>> {
     model.validate()?;
-    let each: Vec<Result<TableI>> = pairs.par_iter().with_max_len(1).map(|p| one(p, model)).collect();
+    if block == 0 {
+        return Err(Error::Sensing("a calibration block must hold at least one cell".into()));
+    }
+    let mut starts = vec![0];
+    starts.extend((1..pairs.len()).filter(|&k| !continues(&pairs[k - 1], &pairs[k])));
+    starts.push(pairs.len());
+    let chains: Vec<&[Pair<'_>]> = starts
+        .windows(2)
+        .filter(|w| w[0] < w[1])
+        .map(|w| &pairs[w[0]..w[1]])
+        .collect();
+    let each: Vec<_> = chains
+        .par_iter()
+        .with_max_len(1)
+        .map(|c| chain(c, model, block))
+        .collect();
+    let mut out = Vec::with_capacity(pairs.len());
+    // a cell worked by an earlier pair of the scene: the residual it had then
+    let mut last: Vec<(*const Scene, Vec<f64>)> = vec![];
+    let mut k = 0;
+    for c in each {
+        for (mut d, worked) in c? {
+            let scene: *const Scene = pairs[k].scene;
+            let slot = match last.iter().position(|(s, _)| *s == scene) {
+                Some(j) => j,
+                None => {
+                    last.push((scene, vec![f64::NAN; pairs[k].before.data().len()]));
+                    last.len() - 1
+                }
+            };
+            let then = &mut last[slot].1;
+            for (i, r) in worked {
+                if then[i].is_finite() {
+                    let t = &mut d.twice;
+                    t.cells += 1;
+                    t.sum_then += then[i];
+                    t.sum_now += r;
+                    t.sum_product += then[i] * r;
+                }
+                then[i] = r;
+            }
+            out.push(d);
+            k += 1;
+        }
+    }
+    Ok(out)
+}
+
+/// Table I of `pairs` under `model` ([`fit_data`]'s, summed in the pairs' order).
+pub fn table_i(pairs: &[Pair<'_>], model: &Model) -> Result<TableI> {
     let mut total = TableI::default();
-    for t in each {
-        let t = t?;
-        total.swept.merge(&t.swept);
-        total.noise.merge(&t.noise);
-        total.worked.merge(&t.worked);
-        total.fills += t.fills;
-        total.failed += t.failed;
+    for d in fit_data(pairs, model, 1)? {
+        total.merge(&d.table);
     }
     Ok(total)
 }

@@ -98,3 +98,28 @@ pub(crate) fn apply<O: CellObserver>(
     }
     gone
 }
+
+/// The share of the zone a sweep from `start` to `goal` drops its lift-off onto (the
+/// trowel's `b` ahead of the trailing edge, its width) that lies over the map of
+/// `geometry`, by the lattice [`apply`] measures each bin's strip with: 0 where all of
+/// it falls off the map, so that no map shows what the lift-off loses on the wall.
+pub fn share_on_map(start: [f64; 2], goal: [f64; 2], trowel: &Trowel, geometry: &crate::sim::Geometry) -> f64 {
+    let (dx, dy) = (goal[0] - start[0], goal[1] - start[1]);
+    let len = dx.hypot(dy);
+    if len <= 0.0 {
+        return 0.0;
+    }
+    let (u, n) = ([dx / len, dy / len], [-dy / len, dx / len]);
+    let (half, depth) = (trowel.width / 2.0, trowel.b);
+    let [ex0, ey0, ex1, ey1] = geometry.extent();
+    let side = LATTICE * trowel.bins;
+    let on = (0..LATTICE * side)
+        .filter(|j| {
+            let s = ((j / side) as f64 + 0.5) / LATTICE as f64 * depth;
+            let l = -half + ((j % side) as f64 + 0.5) / side as f64 * trowel.width;
+            let p = [goal[0] + s * u[0] + l * n[0], goal[1] + s * u[1] + l * n[1]];
+            (ex0..ex1).contains(&p[0]) && (ey0..ey1).contains(&p[1])
+        })
+        .count();
+    on as f64 / (LATTICE * side) as f64
+}

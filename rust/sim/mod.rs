@@ -12,7 +12,7 @@ mod active;
 #[cfg(test)]
 mod fuzz;
 pub mod grid;
-mod lift_off;
+pub(crate) mod lift_off;
 pub mod material;
 pub mod metrics;
 pub mod model;
@@ -22,7 +22,7 @@ pub mod scene;
 pub mod simulator;
 mod spill;
 pub mod trowel;
-mod update;
+pub(crate) mod update;
 
 /// The one proptest corpus: failing inputs of every proptest in the core are kept here
 /// and replayed first (a seed is a random-number state, so each test replays them all).

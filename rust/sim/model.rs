@@ -1,6 +1,6 @@
 //! What the simulator assumes about trowel and plaster beyond the scene's trowel: the
-//! parameters a calibration fits (`plastr.calibration.fit`, in the range each field's
-//! `search` names). The default is Algorithm 1 exactly; each parameter adds one effect
+//! parameters a calibration fits (`plastr.real.calibration.fit`, every field within the
+//! range its `search` names). The default is Algorithm 1 exactly; each parameter adds one effect
 //! the paper names as future work.
 
 use super::trowel::MAX_SIZE;
@@ -44,36 +44,37 @@ crate::fields! {
         /// and falls off (the world's failed adhesion, a per-cell draw, which no
         /// `deposition` gives). A simulator with draws ([`crate::Simulator::set_draws`],
         /// a rollout's) draws it per cell; one without takes its expectation, a
-        /// deposition of 1 − `fill_failure` on every fill. Fitted from the recordings'
-        /// fills, not searched.
-        fill_failure: f64 = 0.0, Check::FRACTION;
+        /// deposition of 1 − `fill_failure` on every fill. Fitted from the likelihood of
+        /// the recordings' fills, within its `search` range.
+        fill_failure: f64 = 0.0, Check::FRACTION, search Search::linear(0.0, 0.9);
         /// Finish spread: a cell the blade worked ends off its plane by this standard
         /// deviation (metres), the plaster to or from the buffer (trowel marks, plaster
         /// that tears or drags under the blade). Drawn per cell with draws; without, its
-        /// expectation: none. Fitted from the recordings' swept cells, not searched.
-        finish_spread: f64 = 0.0, Check::Within { min: 0.0, max: MAX_SPREAD };
+        /// expectation: none. Fitted from the spread of the recordings' scraped cells, within its
+        /// `search` range.
+        finish_spread: f64 = 0.0, Check::Within { min: 0.0, max: MAX_SPREAD }, search Search::linear(0.0, 0.005);
         /// Edge failure: fills fail more near the wall's border (the paper, IV-D:
         /// "distributing material to the edges of the work area has been observed to be
         /// challenging ... insufficient adhesion"): a fill's failure probability rises by
         /// this fraction of what `fill_failure` leaves, linearly from [`EDGE_BAND`] inside
         /// the border to all of it at the border. Drawn with the failed fills; without
         /// draws, its expectation.
-        edge_failure: f64 = 0.0, Check::FRACTION;
+        edge_failure: f64 = 0.0, Check::FRACTION, search Search::linear(0.0, 1.0);
         /// Lift-off: where a sweep ends the trowel lifts off, and this fraction of each
         /// bin's load falls from the blade onto the strip of cells it sat on (the
         /// trowel's b ahead of the trailing edge, the bin's width): a ridge where the
         /// sweep ends on the wall, lost where that strip lies off the map (the paper, V:
         /// "partly due to pushing the plaster outside the work area"). No draw.
-        lift_off: f64 = 0.0, Check::FRACTION;
+        lift_off: f64 = 0.0, Check::FRACTION, search Search::linear(0.0, 1.0);
         /// Lift-off loss: of what falls at lift-off onto the wall, this fraction does not
         /// stick and drops off it, lost. No draw.
-        lift_off_lost: f64 = 0.0, Check::FRACTION;
+        lift_off_lost: f64 = 0.0, Check::FRACTION, search Search::linear(0.0, 1.0);
         /// Burrs: each cell has a fixed offset from the blade's plane, this standard
         /// deviation (metres) times a normal drawn once per cell from the draws' key,
         /// that every pass working the cell leaves (to or from the buffer, as the
         /// finish), so that no later pass removes it (the paper, V: "micro-imperfections
         /// like burrs"). With draws only; without, its expectation: none.
-        burr: f64 = 0.0, Check::Within { min: 0.0, max: MAX_SPREAD };
+        burr: f64 = 0.0, Check::Within { min: 0.0, max: MAX_SPREAD }, search Search::linear(0.0, 0.005);
     }
 }
 
