@@ -203,6 +203,8 @@ def test_fit_recovers_what_a_model_world_does():
     assert f.after == cal.accuracy(pairs, scene, f.model)
     assert f.after.swept.rmse < 0.3 * f.before.swept.rmse
     assert 1 <= f.evaluations <= 200 and "before:" in str(f) and "after:" in str(f)
+    # every field reported, each with its error
+    assert list(f.estimates) == list(cal.FIT_RANGES) and f.estimates["b"].std_error > 0
     # deterministic, and a bound on the work
     assert cal.fit(pairs, scene) == f
     assert cal.fit(pairs, scene, evaluations=5).evaluations == 5
@@ -210,35 +212,113 @@ def test_fit_recovers_what_a_model_world_does():
     assert cal.fit(pairs, scene, start=TRUTH).model == TRUTH
 
 
-def test_the_spreads_are_read_off_the_recordings():
-    # a world whose only effects are the model's draws: fills that fail, a rough finish
+def _drawn_pairs(scene, truth, sweeps, seed=3, planner=None):
+    """Pairs from the simulator under ``truth`` with its draws on (a world of only those
+    processes), seen by a perfect camera."""
+    sim = plastr.Simulator(scene, model=truth)
+    sim.draws = seed
+    pairs = []
+    for _ in range(sweeps):
+        s = (planner or plastr.Strips()).plan(sim)
+        before, buffer = sim.elevation_map(), sim.buffer
+        sim.sweep(s.start, s.goal)
+        pairs.append(cal.Pair(before, s, sim.elevation_map(), buffer))
+    return pairs
+
+
+def test_fit_recovers_lift_off_where_sweeps_end_on_the_wall():
+    # margin walls: strips end inside the map, so the lift-off's ridge lands on the wall
     scene = plastr.scenarios.builtin(2, "margin")
+    truth = plastr.Model(lift_off=0.5)
+    pairs = _model_pairs(scene, truth, sweeps=4)
+    f = cal.fit(pairs, scene, evaluations=250, fit_spreads=False)
+    assert f.model.lift_off == pytest.approx(0.5, abs=0.05)
+    assert f.after.swept.rmse < 0.2 * f.before.swept.rmse
+    e = f.estimates["lift_off"]
+    assert e.identified and e.method == "means" and 0 < e.std_error < 0.05
+    # the draws were not fitted, and the report says so
+    assert not f.estimates["burr"].identified and "fit_spreads=False" in f.estimates["burr"].why
 
-    def fitted(fill_failure, finish_spread, actions):
-        spec = plastr.WorldSpec(
-            "vertical-table-i", edge_spill=0.0, residue=0.0, smear=0.0, fill_failure=fill_failure,
-            finish_spread=finish_spread,
-        )  # fmt: skip
-        pairs = plastr.real.closed_loop.record(spec.world(scene, seed=3), plastr.Strips(), actions=actions)
-        return cal.spreads(pairs, scene, plastr.Model()), pairs
 
-    m, pairs = fitted(0.3, 0.001, 5)
-    assert m.fill_failure == pytest.approx(0.3, abs=0.04) and m.deposition == 1.0
-    assert m.finish_spread == pytest.approx(0.001, abs=0.0002) and m.is_random
-    # fit() ends with them, its mean kept: the expected fraction that holds
-    f = cal.fit(pairs, scene, evaluations=8)
-    assert f.model.fill_failure > 0.2 and f.model.finish_spread > 0.0005
-    lossy = cal.spreads(pairs, scene, plastr.Model(deposition=0.7))
-    assert lossy.deposition < 1.0 and lossy.deposition * (1 - lossy.fill_failure) == pytest.approx(0.7)
-    # a world without them: next to none (what is left is the model's misfit, the
-    # world's trowel being another)
-    none, _ = fitted(0.0, 0.0, 4)
-    assert none.fill_failure < 0.03 and none.finish_spread < 0.0005
+def test_the_report_names_what_the_recordings_cannot_identify():
+    # paper walls: the map is the work area, every strip ends at its border, so what the
+    # lift-off drops lands off the map and its loss on the wall shows nowhere
+    scene = plastr.scenarios.builtin(0, "paper")
+    f = cal.fit(_model_pairs(scene, plastr.Model(lift_off=0.4), sweeps=3), scene, evaluations=12)
+    lost = f.estimates["lift_off_lost"]
+    assert not lost.identified and "lands on the map" in lost.why and lost.std_error == float("inf")
+    assert "lift_off_lost" in f.unidentified and "not identified" in str(f)
+    doc = f.report_json()["fields"]
+    assert doc["lift_off_lost"]["identified"] is False and doc["lift_off_lost"]["std_error"] is None
+    # one pass per cell: no burr can show (a burr is what survives passes)
+    one = cal.fit(_drawn_pairs(scene, plastr.Model(burr=0.001), sweeps=1), scene, evaluations=4)
+    assert not one.estimates["burr"].identified and "two sweeps" in one.estimates["burr"].why
+
+
+def test_the_draws_are_read_off_the_recordings():
+    # a world whose only processes are draws: failed fills, a rough finish, burrs
+    scene = plastr.scenarios.builtin(2, "margin")
+    truth = plastr.Model(fill_failure=0.3, finish_spread=0.001, burr=0.001)
+    pairs = _drawn_pairs(scene, truth, sweeps=6)
+    # from the mean hold the means see, deposition × (1 − fill_failure) = 0.7, kept
+    m = cal.spreads(pairs, scene, plastr.Model(deposition=0.7))
+    assert m.deposition * (1 - m.fill_failure) == pytest.approx(0.7)
+    assert m.fill_failure == pytest.approx(0.3, abs=0.08) and m.deposition > 0.9
+    assert m.finish_spread == pytest.approx(0.001, rel=0.25) and m.burr == pytest.approx(0.001, rel=0.25)
+    # a hold of 1 leaves no fill to fail
+    assert cal.spreads(pairs, scene, plastr.Model()).fill_failure == 0
+    # a camera that keeps half of each cell's variance: the spreads are that much larger
+    half = cal.spreads(pairs, scene, plastr.Model(deposition=0.7), cell_variance_kept=0.5)
+    assert half.burr == pytest.approx(m.burr * np.sqrt(2), rel=1e-6)
+    # a world without draws: none
+    none = cal.spreads(_drawn_pairs(scene, plastr.Model(), sweeps=4), scene, plastr.Model())
+    assert none.fill_failure == 0 and none.finish_spread == 0 and none.burr == 0
     # too few cells say nothing: the model as it was (a sweep of no length works none)
     p = pairs[0]
     idle = cal.Pair(p.before, plastr.Sweep(p.sweep.start, p.sweep.start), p.after, p.buffer)
     start = plastr.Model(fill_failure=0.1, finish_spread=0.002)
     assert cal.spreads([idle], scene, start) == start
+    with pytest.raises(InvalidValueError, match="cell_variance_kept must lie in"):
+        cal.spreads(pairs, scene, start, cell_variance_kept=0.0)
+
+
+def test_the_camera_plane_comes_off_every_map_exactly():
+    scene = plastr.scenarios.builtin(4, "margin")
+    pairs = _model_pairs(scene, TRUTH, sweeps=2)
+    plane = (0.002, -0.003, 0.004)
+    fixed, scenes = cal.corrected(pairs, plane, scene)
+    em = pairs[0].before
+    rows, cols = em.shape
+    x = em.origin[0] + (np.arange(cols) + 0.5) * em.resolution
+    y = em.origin[1] + (np.arange(rows) + 0.5) * em.resolution
+    at = 0.002 - 0.003 * x[None, :] + 0.004 * y[:, None]
+    for p, q in zip(pairs, fixed):
+        np.testing.assert_allclose(p.before.data - q.before.data, at, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(p.after.data - q.after.data, at, rtol=0, atol=1e-15)
+        assert q.sweep == p.sweep and q.buffer is p.buffer
+    # a recording stays one chain, its pairs one scene, whose target moves by the plane
+    np.testing.assert_array_equal(fixed[0].after.data, fixed[1].before.data)
+    assert scenes[0] is scenes[1]
+    mean = at[plastr.Simulator(scene).work_cells].mean()
+    assert scenes[0].target_height == pytest.approx(scene.target_height - mean, abs=1e-12)
+    # an object with the plane's fields does as well, one per pair too; the fit takes it
+    # out first, so a plane added to a model world's maps and taken out again costs nothing
+    Plane = type("Plane", (), {"offset": 0.002, "slope_x": -0.003, "slope_y": 0.004})
+    again, _ = cal.corrected(pairs, [Plane(), plane])
+    np.testing.assert_array_equal(again[1].after.data, fixed[1].after.data)
+    tilted = [cal.Pair(*(plastr.ElevationMap(m.data + at, m.resolution, m.origin) for m in (p.before,)), p.sweep,
+                       plastr.ElevationMap(p.after.data + at, em.resolution, em.origin), p.buffer) for p in pairs]  # fmt: skip
+    t_scene = plastr.Scene(plastr.ElevationMap(scene.elevation_map.data + at, em.resolution, em.origin),
+                           scene.work_area, scene.trowel, scene.nu)  # fmt: skip
+    f = cal.fit(tilted, t_scene, start=TRUTH, evaluations=3, camera_plane=plane, uncertainty=False)
+    assert f.after.swept.rmse < 1e-9 and f.camera_plane == (plane, plane)
+    for bad, err, match in (
+        ("plane", InvalidTypeError, "camera_plane must have offset, slope_x and slope_y"),
+        ((0.0, float("nan"), 0.0), InvalidValueError, "camera_plane slope_x must be finite, got nan"),
+        ((0.0, "a", 0.0), InvalidTypeError, "camera_plane slope_x must be a number, got str"),
+    ):
+        with pytest.raises(err, match=match):
+            cal.corrected(pairs, bad)
 
 
 @RECORDED
@@ -251,6 +331,8 @@ def test_fit_never_does_worse_than_its_start(recorded):
         cal.fit(pairs, scene, evaluations=0)
     with pytest.raises(InvalidTypeError, match="start must be a plastr.Model"):
         cal.fit(pairs, scene, start={"b": 0.02})
+    with pytest.raises(InvalidTypeError, match="cell_variance_kept must be a number, got str"):
+        cal.fit(pairs, scene, cell_variance_kept="all")
 
 
 @RECORDED

@@ -1,5 +1,7 @@
-"""``plastr calibrate``: fit the simulator's model to recordings and print Table I
-before and after (:mod:`plastr.real.calibration`)."""
+"""``plastr calibrate``: fit every field of the simulator's model to recordings, print
+each with its standard error and the fields the recordings cannot identify (and why),
+and Table I before and after (:mod:`plastr.real.calibration`); the model JSON keeps the
+same report under ``fit``."""
 
 from __future__ import annotations
 
@@ -18,7 +20,20 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     c.add_argument("pairs", nargs="+", help="recording folders (from 'plastr record', or a robot's)")
     c.add_argument("--out", required=True, help="model JSON to write")
-    c.add_argument("--evaluations", type=positive, default=200, help="most models to score (default 200)")
+    c.add_argument("--evaluations", type=positive, default=300, help="most models to score (default 300)")
+    c.add_argument(
+        "--camera-plane",
+        nargs=3,
+        type=float,
+        metavar=("OFFSET", "SLOPE_X", "SLOPE_Y"),
+        help="the camera's estimated error (m, m/m: measured minus true over the map's frame), taken out first",
+    )
+    c.add_argument(
+        "--cell-variance-kept",
+        type=float,
+        default=1.0,
+        help="share of a per-cell variance the camera's maps keep (default 1: it resolves each cell)",
+    )
     c.add_argument("--check", nargs="+", default=None, help="held-out recordings to report Table I on")
     return c
 
@@ -26,11 +41,25 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """Fits a model to recordings and writes it as JSON."""
     pairs, scenes = recordings.load_recordings(args.pairs)
-    f = calibration.fit(pairs, scenes, evaluations=args.evaluations)
+    f = calibration.fit(
+        pairs,
+        scenes,
+        evaluations=args.evaluations,
+        camera_plane=args.camera_plane,
+        cell_variance_kept=args.cell_variance_kept,
+    )
     print(f"fitted on {len(pairs)} pairs ({f.evaluations} models scored): {f.model}")
+    print("each field, ± its standard error (method):")
+    for name, e in f.estimates.items():
+        print(f"  {name}: {e}")
+    if f.unidentified:
+        print(f"these recordings cannot identify: {', '.join(f.unidentified)}")
     print(f"Table I, nominal model:\n{f.before}\nTable I, fitted model:\n{f.after}")
     if args.check:
         held, held_scenes = recordings.load_recordings(args.check)
+        if args.camera_plane is not None:
+            held, fixed = calibration.corrected(held, args.camera_plane, held_scenes)
+            held_scenes = fixed or held_scenes
         print(f"Table I of the {len(held)} held-out pairs, nominal model:")
         print(calibration.accuracy(held, held_scenes))
         print("held-out, fitted model:")

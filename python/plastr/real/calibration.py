@@ -288,6 +288,10 @@ BLOCK = 4
 #: range: the simulator's thresholds make its prediction piecewise, so a step must
 #: move many cells' outcomes, not one.
 DIFF_STEP = 0.05
+#: A spread below this (m) is the round-off of exact maps, not a spread.
+ROUND_OFF = 1e-9
+#: The share of a means step's budget its least-squares stage may take (the rest: Powell).
+LEAST_SQUARES_SHARE = 0.4
 #: A field whose standard error exceeds this share of its range is not identified.
 MAX_RELATIVE_ERROR = 0.25
 #: Two fields whose estimates correlate beyond this cannot be told apart.
@@ -407,31 +411,71 @@ def _with(model: Model, **kw: Any) -> Model:
 
 def _means(obj: _Objective, model: Model, names: Sequence[str], budget: int) -> Model:
     """The means' step: ``names`` of ``model`` that minimise the block residuals' sum
-    of squares within their ranges, by scipy's bounded Powell search (derivative-free:
+    of squares within their ranges, at most ``budget`` models scored, the best seen
+    kept: scipy's bounded trust-region least squares first (each step moves every
+    field, from the residuals' Jacobian), with at most :data:`LEAST_SQUARES_SHARE` of
+    the budget, then scipy's bounded Powell search from the best seen (derivative-free:
     the simulator's thresholds make its prediction piecewise in the fields, which
-    trips a Gauss–Newton step's model of it), at most ``budget`` models scored, the
-    best seen kept."""
-    from scipy.optimize import minimize
+    stalls a Gauss–Newton step's model of it short of the optimum)."""
+    from scipy.optimize import least_squares, minimize
 
     x0 = np.array([obj.to_unit(k, getattr(model, k)) for k in names])
     best: List[Any] = [math.inf, x0]
     spend = [budget]
 
-    def cost(u: npt.NDArray[np.float64]) -> float:
+    last: Dict[bytes, npt.NDArray[np.float64]] = {}
+
+    def residuals(u: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        u = np.clip(u, 0.0, 1.0)
+        if u.tobytes() in last:  # the Jacobian's base point: scored just before
+            return last[u.tobytes()]
         if spend[0] <= 0:
             raise _Spent
         spend[0] -= 1
-        r = obj.data(_with(model, **dict(zip(names, map(obj.from_unit, names, np.clip(u, 0.0, 1.0))))))["blocks"]
+        r: npt.NDArray[np.float64] = obj.data(_with(model, **dict(zip(names, map(obj.from_unit, names, u)))))["blocks"]
+        last.clear()
+        last[u.tobytes()] = r
         c = float(r @ r)
         if c < best[0]:
-            best[0], best[1] = c, np.clip(u, 0.0, 1.0)
-        return c
+            best[0], best[1] = c, u
+        return r
 
+    def jacobian(u: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        # forward differences, stepping inward at a bound (scipy's own finite
+        # differences gave a field starting on its bound no column)
+        u = np.clip(u, 0.0, 1.0)
+        r0 = residuals(u)
+        out = np.empty((len(r0), len(u)))
+        for j in range(len(u)):
+            step = DIFF_STEP if u[j] + DIFF_STEP <= 1.0 else -DIFF_STEP
+            v = u.copy()
+            v[j] += step
+            out[:, j] = (residuals(v) - r0) / step
+        return out
+
+    stop = budget - int(LEAST_SQUARES_SHARE * budget)
     try:
-        minimize(cost, x0, method="Powell", bounds=[(0.0, 1.0)] * len(names), options={"xtol": 1e-3, "ftol": 1e-6})
+        residuals(x0)  # the start itself, so the step never ends worse than it
+        # the least-squares stage may start on the bounds (0: a process off); scipy
+        # moves such a start just inside
+        spend[0] = budget - stop
+        least_squares(residuals, x0, jac=jacobian, bounds=(0.0, 1.0), method="trf", x_scale="jac")
     except _Spent:
         pass
-    return _with(model, **dict(zip(names, map(obj.from_unit, names, best[1]))))
+    spend[0] += stop
+    try:
+        minimize(
+            lambda u: float((lambda r: r @ r)(residuals(u))),
+            best[1],
+            method="Powell",
+            bounds=[(0.0, 1.0)] * len(names),
+            options={"xtol": 1e-2, "ftol": 1e-6},
+        )
+    except _Spent:
+        pass
+    # a field the search left where it was keeps its value exactly (no round trip)
+    moved = {k: obj.from_unit(k, u) for k, u, u0 in zip(names, best[1], x0) if u != u0}
+    return _with(model, **moved)
 
 
 def _inverse(a: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -499,7 +543,7 @@ def _moments(
     hold = model.deposition * (1.0 - model.fill_failure)
     why: Dict[str, str] = {}
 
-    def estimate(rows: npt.NDArray[np.int64]) -> Tuple[float, float, float]:
+    def estimate(rows: npt.NDArray[np.int64]) -> Tuple[float, ...]:
         t, s, n, f = (a[rows].sum(axis=0) for a in (twice, scraped, noise, per_pair))
         camera = (n[2] / n[0] - (n[1] / n[0]) ** 2) / 2 if n[0] > 0 else 0.0
         burr_sq = max(t[3] / t[0] - (t[1] / t[0]) * (t[2] / t[0]), 0.0) / kept if t[0] > 0 else 0.0
@@ -514,7 +558,8 @@ def _moments(
                 finish_r = kept * (1 - failure) * (finish_sq + burr_sq) * inv_sq
                 odds = max(var - noise_r - finish_r, 0.0) / (kept * hold**2)
                 failure = min(odds / (1 + odds), FIT_RANGES["fill_failure"][1], 1 - hold)
-        return math.sqrt(burr_sq), math.sqrt(finish_sq), failure
+        # a spread of round-off (a model world seen exactly) is none
+        return tuple(0.0 if v < ROUND_OFF else v for v in (math.sqrt(burr_sq), math.sqrt(finish_sq))) + (failure,)
 
     every = np.arange(count)
     burr, finish, failure = estimate(every)

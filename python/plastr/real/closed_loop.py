@@ -183,6 +183,10 @@ class Belief:
         self.sim = Simulator(self.planned_on, model=model)
         self.fusion = self._fusion(first)
         self.pairs: List[calibration.Pair] = []
+        #: the camera's estimated error (offset, slope_x, slope_y, measured minus true;
+        #: :func:`plastr.real.calibration.corrected`) the refit takes out of its window's
+        #: maps; None: none (maps the loop has corrected already)
+        self.camera_plane: Optional[Any] = None
         self.measured = first
         #: the trowel's load after each executed sweep: the model's prediction and what
         #: the loop planned with
@@ -267,6 +271,8 @@ class Belief:
                 start=self.sim.model,
                 evaluations=self.loop.calibration_evaluations,
                 fit_spreads=self.loop.calibration_spreads,
+                camera_plane=self.camera_plane,
+                uncertainty=False,  # the loop plans with the model, reports no errors
             )
             self.sim.model = fit.model
         return pair
