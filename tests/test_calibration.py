@@ -306,10 +306,12 @@ def test_the_camera_plane_comes_off_every_map_exactly():
     Plane = type("Plane", (), {"offset": 0.002, "slope_x": -0.003, "slope_y": 0.004})
     again, _ = cal.corrected(pairs, [Plane(), plane])
     np.testing.assert_array_equal(again[1].after.data, fixed[1].after.data)
-    tilted = [cal.Pair(*(plastr.ElevationMap(m.data + at, m.resolution, m.origin) for m in (p.before,)), p.sweep,
-                       plastr.ElevationMap(p.after.data + at, em.resolution, em.origin), p.buffer) for p in pairs]  # fmt: skip
-    t_scene = plastr.Scene(plastr.ElevationMap(scene.elevation_map.data + at, em.resolution, em.origin),
-                           scene.work_area, scene.trowel, scene.nu)  # fmt: skip
+
+    def tilt(m):
+        return plastr.ElevationMap(m.data + at, m.resolution, m.origin)
+
+    tilted = [cal.Pair(tilt(p.before), p.sweep, tilt(p.after), p.buffer) for p in pairs]
+    t_scene = plastr.Scene(tilt(scene.elevation_map), scene.work_area, scene.trowel, scene.nu)
     f = cal.fit(tilted, t_scene, start=TRUTH, evaluations=3, camera_plane=plane, uncertainty=False)
     assert f.after.swept.rmse < 1e-9 and f.camera_plane == (plane, plane)
     for bad, err, match in (

@@ -62,6 +62,7 @@ __all__ = [
     "contact_pose",
     "rotation_matrix",
     "table_i",
+    "fit_data",
     "measured_buffer",
     "TABLE_I_WITHIN",
     "WORLD_SURFACES",
@@ -826,7 +827,12 @@ _Sums = Tuple[int, float, float, int]
 def table_i(
     pairs: Sequence[Tuple[Scene, ElevationMap, npt.ArrayLike, npt.ArrayLike, ElevationMap, Optional[npt.ArrayLike]]],
     model: Optional[Model] = None,
-) -> Tuple[_Sums, _Sums, _Sums, Tuple[int, int]]: ...
+) -> Tuple[_Sums, _Sums, _Sums]: ...
+def fit_data(
+    pairs: Sequence[Tuple[Scene, ElevationMap, npt.ArrayLike, npt.ArrayLike, ElevationMap, Optional[npt.ArrayLike]]],
+    model: Optional[Model],
+    block: int,
+) -> Dict[str, npt.NDArray[np.float64]]: ...
 def measured_buffer(
     sim: Simulator,
     result: SweepResult,

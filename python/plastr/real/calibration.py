@@ -14,8 +14,8 @@ the simulator (nominal, or under a :class:`plastr.Model`) is set to the measured
 before each sweep and the blade's load (the recorded buffer where a recording starts or
 breaks; along a recording, the one the model itself predicts, since no camera sees the
 load), predicts the sweep, and is compared with the measured map after it. ``swept``
-is over the cells of the swept rectangle (``Simulator.footprint``), ``noise`` over the cells no sweep of the pair touched,
-where the difference is the camera's (and whatever the world did beyond the blade).
+is over the cells of the swept rectangle (``Simulator.footprint``), ``noise`` over the
+cells no sweep of the pair touched, where the difference is the camera's (and whatever the world did beyond the blade).
 
 :func:`fit` finds the :class:`plastr.Model` that predicts a set of pairs best, every
 field by the method that sees it (:data:`METHODS`: scipy's bounded least squares for
@@ -288,6 +288,8 @@ BLOCK = 4
 #: range: the simulator's thresholds make its prediction piecewise, so a step must
 #: move many cells' outcomes, not one.
 DIFF_STEP = 0.05
+#: A field this close to a bound of its unit range is on it.
+SNAP = 1e-6
 #: A spread below this (m) is the round-off of exact maps, not a spread.
 ROUND_OFF = 1e-9
 #: The share of a means step's budget its least-squares stage may take (the rest: Powell).
@@ -426,7 +428,9 @@ def _means(obj: _Objective, model: Model, names: Sequence[str], budget: int) -> 
     last: Dict[bytes, npt.NDArray[np.float64]] = {}
 
     def residuals(u: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        u = np.clip(u, 0.0, 1.0)
+        # on the bounds exactly where scipy's interior start leaves a field a hair off
+        # them: a process off stays off, and the simulator's fast walk stays open
+        u = np.where(u < SNAP, 0.0, np.where(u > 1.0 - SNAP, 1.0, u))
         if u.tobytes() in last:  # the Jacobian's base point: scored just before
             return last[u.tobytes()]
         if spend[0] <= 0:
@@ -646,8 +650,9 @@ def fit(
     """The :class:`plastr.Model` under which the simulator predicts ``pairs`` best,
     every field fitted within its range (:data:`FIT_RANGES`) by the method of
     :data:`METHODS` that sees it, from ``start`` (None: the nominal model), alternating
-    the least-squares fit of the means with the draws' moments (``fit_spreads``; without, ``start``'s stay), as long as the ``evaluations``
-    (models scored on all pairs) last. ``camera_plane``: the camera's estimated error
+    the least-squares fit of the means with the draws' moments (``fit_spreads``;
+    without, ``start``'s stay), as long as the ``evaluations`` (models scored on all
+    pairs) last. ``camera_plane``: the camera's estimated error
     (:func:`corrected`), taken out of every measured map first. With ``uncertainty``,
     each field's :class:`Estimate` (its standard error, and whether and why not the
     recordings identify it), at ``len(METHODS["means"]) + 1`` models beyond
