@@ -319,6 +319,21 @@ mod tests {
         assert!(exact.swept.cells > 0 && exact.noise.cells > 0);
         assert_eq!(exact.swept.within, exact.swept.cells);
         assert!(exact.swept.sum_sq < 1e-24 && exact.noise.sum_sq < 1e-24);
+        // along a recording the model carries its own buffer: the recorded ones after
+        // the first are not needed (and a broken chain would start empty, and miss)
+        let unbuffered: Vec<Pair> = pairs
+            .iter()
+            .enumerate()
+            .map(|(i, p)| Pair {
+                buffer: if i == 0 { p.buffer } else { None },
+                ..*p
+            })
+            .collect();
+        assert_eq!(table_i(&unbuffered, &truth).unwrap(), exact);
+        let data = fit_data(&unbuffered, &truth, 4).unwrap();
+        assert!(data.iter().all(|d| d.blocks.iter().all(|&b| b.abs() < 1e-12)));
+        // the last sweep ends on the map, and a cell the first two both worked shows
+        assert!(data[1].twice.cells > 0 && data[2].lands > 0.0);
         let nominal = table_i(&pairs, &Model::default()).unwrap();
         assert_eq!(nominal.swept.cells, exact.swept.cells);
         assert!(nominal.swept.sum_sq > 1e-9 && nominal.noise.sum_sq > 0.0); // the spill lands outside
