@@ -181,7 +181,10 @@ def test_a_record_of_0_3_or_before_replays_under_the_world_it_names(version):
     settings = Settings.from_json(json.loads((folder / "experiment.json").read_text()))
     records = load_records(folder)
     assert {r.plastr for r in records} == {version} and {r.planner for r in records} == {"strips", "plastr"}
-    named = WorldSpec(LEGACY_DEFAULT) if version == "0.2.0" else WorldSpec("vertical")
+    # 0.3.0's default world: its fitted vertical preset
+    fitted = dict(fill_failure=0.27299999999999996, residue=0.27299999999999996, smear=0.195, edge_failure=0.359)
+    fitted.update(lift_off=0.534, lift_off_lost=0.459, burr=0.00116, camera_tilt=0.0071)
+    named = WorldSpec(LEGACY_DEFAULT) if version == "0.2.0" else WorldSpec(LEGACY_DEFAULT, **fitted)
     ideal = WorldSpec(LEGACY_DEFAULT, **{k: v for k, v in NONE.items() if k != "camera_tilt"})
     for rec in records:
         # the processes as its release wrote them (flat, failed fills as adhesion_failure

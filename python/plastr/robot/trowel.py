@@ -502,9 +502,12 @@ class Trowelling:
         self.raw_metrics.append(self.raw_metrics[-1])
         self.camera_errors.append(self.camera_errors[-1])
 
-    def _bare(self) -> np.ndarray:
+    def _bare(self) -> Optional[np.ndarray]:
         """The cell's bare wall: its grid's cells outside the work area (the grid covers
-        the area with a bare margin, :meth:`Cell.scene`)."""
+        the area with a bare margin, :meth:`Cell.scene`); None where the run says the
+        margin is not bare (``bare_margin``: a station of a whole wall)."""
+        if not self.run.get("bare_margin", True):
+            return None
         g = self.cell.grid
         return margin(self.cell.scene(ElevationMap(np.zeros(g.shape), g.resolution, g.origin)))
 
@@ -789,6 +792,7 @@ def trowel(
     view: Any = None,
     recover: bool = False,
     bag: bool = True,
+    bare_margin: bool = True,
 ) -> Episode:
     """A fresh run into ``out`` (which must not hold one): see :class:`Trowelling`.
     ``top_ups``: pause for the operator where the work area lacks plaster
@@ -798,7 +802,10 @@ def trowel(
     person asked on the terminal) does both; ``view``: a :class:`plastr.robot.view.View` the
     run logs to as it goes; ``bag``: write the run's ROS 2 bag at its end (and at a
     resume's), False to leave it to ``plastr export OUT --bag``: a bag holds every joint
-    state and depth image (8 actions of the simulated cell: 27 MB, 1.1 s to write)."""
+    state and depth image (8 actions of the simulated cell: 27 MB, 1.1 s to write).
+    ``bare_margin``: the grid's margin around the work area is bare wall, evidence of
+    the camera's error; False where it is not (a station of a whole wall, whose margin
+    holds its neighbours' plaster)."""
     out = Path(out)
     if (out / RUN_FILE).exists():
         raise InvalidValueError(
@@ -825,6 +832,7 @@ def trowel(
         **({"top_ups": True} if top_ups else {}),
         **({"recover": True} if recover else {}),
         **({} if bag else {"bag": False}),
+        **({} if bare_margin else {"bare_margin": False}),
         **(spec or {}),
     }
     make_planner(planner)  # an unknown planner fails before the arm moves

@@ -211,6 +211,7 @@ def trowel_wall_on_robot(
                     pictures=pictures,
                     top_ups=top_ups,
                     recover=recover,
+                    bare_margin=False,  # its margin is its neighbours' plaster
                 )
         finally:
             cam.close()
