@@ -26,7 +26,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         nargs=3,
         type=float,
         metavar=("OFFSET", "SLOPE_X", "SLOPE_Y"),
-        help="the camera's estimated error (m, m/m: measured minus true over the map's frame), taken out first",
+        help="the camera's error (m, m/m: measured minus true over the map's frame), taken out first "
+        "(default: estimated from each recording, as the closed loop does: calibration.camera_planes)",
+    )
+    c.add_argument(
+        "--camera-as-is",
+        action="store_true",
+        help="fit the maps as the camera gave them, its error left in",
     )
     c.add_argument(
         "--cell-variance-kept",
@@ -41,11 +47,16 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """Fits a model to recordings and writes it as JSON."""
     pairs, scenes = recordings.load_recordings(args.pairs)
+    plane = args.camera_plane
+    if plane is None and not args.camera_as_is:
+        plane = calibration.camera_planes(pairs, scenes)
+        slopes = sorted({round(1e3 * q.slope, 2) for q in plane})
+        print(f"the camera's error, estimated from the recordings: slopes {', '.join(map(str, slopes))} mm/m")
     f = calibration.fit(
         pairs,
         scenes,
         evaluations=args.evaluations,
-        camera_plane=args.camera_plane,
+        camera_plane=plane,
         cell_variance_kept=args.cell_variance_kept,
     )
     print(f"fitted on {len(pairs)} pairs ({f.evaluations} models scored): {f.model}")
@@ -57,8 +68,11 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     print(f"Table I, nominal model:\n{f.before}\nTable I, fitted model:\n{f.after}")
     if args.check:
         held, held_scenes = recordings.load_recordings(args.check)
-        if args.camera_plane is not None:
-            held, fixed = calibration.corrected(held, args.camera_plane, held_scenes)
+        held_plane = args.camera_plane
+        if held_plane is None and not args.camera_as_is:
+            held_plane = calibration.camera_planes(held, held_scenes)
+        if held_plane is not None:
+            held, fixed = calibration.corrected(held, held_plane, held_scenes)
             held_scenes = fixed or held_scenes
         print(f"Table I of the {len(held)} held-out pairs, nominal model:")
         print(calibration.accuracy(held, held_scenes))

@@ -58,6 +58,7 @@ from .recordings import (
 )
 
 __all__ = [
+    "camera_planes",
     "Pair",
     "Row",
     "TableI",
@@ -198,6 +199,46 @@ def _minus_plane(m: _core.ElevationMap, plane: Tuple[float, float, float]) -> _c
     return _core.ElevationMap(m.data - at, m.resolution, m.origin)
 
 
+def camera_planes(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]], bare: bool = True) -> List[Any]:
+    """The camera's error each of ``pairs`` was measured with, estimated from the
+    recordings themselves as the closed loop estimates it (:class:`plastr.sensing.CameraError`):
+    per recording (a chain of pairs, each after map the next before map, on one scene),
+    from its first map's bare wall (``bare``: the cells outside the scene's work area, as
+    the margin suite and a robot cell keep them) and the cells the nominal model says
+    each sweep's blade set. One plane per pair, its recording's last estimate
+    (``CameraPlane()``, none, where the recording carries too little); what
+    :func:`corrected` takes out."""
+    from ..sensing import CameraError, CameraPlane
+
+    pairs = list(pairs)
+    scenes = _scenes(pairs, scene)
+    planes: List[Any] = []
+    start = 0
+    while start < len(pairs):
+        end = start + 1
+        while end < len(pairs) and pairs[end].before is pairs[end - 1].after and scenes[end] is scenes[start]:
+            end += 1
+        sc = scenes[start]
+        first = pairs[start].before
+        error = CameraError(first, _margin(sc) if bare else None)
+        error.observe(first)
+        for p in pairs[start:end]:
+            sim = _core.Simulator(sc)
+            sim.observe(p.before, p.buffer)
+            result = sim.sweep(p.sweep.start, p.sweep.goal)
+            error.sweep(sim, result, p.before, p.after)
+            error.observe(p.after)
+        planes += [error.estimate() or CameraPlane()] * (end - start)
+        start = end
+    return planes
+
+
+def _margin(scene: Scene) -> npt.NDArray[np.bool_]:
+    """The cells of ``scene``'s map outside its work area."""
+    out: npt.NDArray[np.bool_] = ~_core.Simulator(scene).work_cells
+    return out
+
+
 def corrected(
     pairs: Sequence[Pair],
     plane: Any,
@@ -312,13 +353,15 @@ class Estimate:
     """One fitted field: its ``value``, ``std_error`` (same units; inf where the
     recordings say nothing of it), the ``method`` of :data:`METHODS` that fitted it,
     and whether the recordings ``identified`` it, with ``why`` not where they did not
-    (empty otherwise)."""
+    (empty otherwise); ``flat``: no map of the recordings changes with it, so
+    :func:`fit` keeps its starting value."""
 
     value: float
     std_error: float
     method: str
     identified: bool
     why: str = ""
+    flat: bool = False
 
     def __str__(self) -> str:
         se = "?" if not math.isfinite(self.std_error) else f"{self.std_error:.3g}"
@@ -701,6 +744,15 @@ def fit(
     estimates: Dict[str, Estimate] = {}
     if uncertainty:
         estimates = _judge(obj, model, moments, moments_why, fit_spreads)
+        # what no map changes with, the search left anywhere: it keeps its start (a
+        # lift-off the recordings never saw is not one that drops the whole load)
+        flat = {k: getattr(start, k) for k, e in estimates.items() if e.flat}
+        if flat:
+            model = model.replace(**flat)
+            for k, v in flat.items():
+                e = estimates[k]
+                v = obj.b0 if v is None else float(v)
+                estimates[k] = Estimate(v, e.std_error, e.method, e.identified, e.why, e.flat)
     return Fit(
         model=model,
         before=before,
@@ -770,7 +822,8 @@ def _judge(
         lo, hi = FIT_RANGES[k]
         span = abs(obj.from_unit(k, 1.0) - obj.from_unit(k, 0.0))
         why = ""
-        if norms[j] <= 1e-9 * max(top, 1e-300) or flat_reason.get(k):
+        flat = bool(norms[j] <= 1e-9 * max(top, 1e-300) or flat_reason.get(k))
+        if flat:
             why = flat_reason.get(k) or "flat objective: no map of these recordings changes with it"
         else:
             others = [(means[i], corr[j, i]) for i in range(len(means)) if i != j and abs(corr[j, i]) > MAX_CORRELATION]
@@ -779,7 +832,7 @@ def _judge(
                 why = f"cannot be told apart from {o} (correlation {rho:+.3f})"
             elif not errors[k] <= MAX_RELATIVE_ERROR * span:
                 why = f"weakly determined: its standard error is {errors[k] / span:.0%} of its range"
-        out[k] = Estimate(v, errors[k] if not why.startswith("no sweep") else math.inf, "means", not why, why)
+        out[k] = Estimate(v, errors[k] if not why.startswith("no sweep") else math.inf, "means", not why, why, flat)
     for k in METHODS["moments"]:
         v = float(getattr(model, k))
         if not fit_spreads:
