@@ -175,7 +175,8 @@ def table_markdown(records: Sequence[Record], planners: Sequence[str] = ()) -> s
             cells.insert(1, mean_sd(m[:, 0]))
             cells.insert(4, mean_sd(m[:, 1]))
             if raw:  # an episode without raw metrics read its maps as the camera gave them
-                seen = [r.raw_final or r.measured_final for r in rs if (r.raw_final or r.measured_final) is not None]
+                either = [r.raw_final or r.measured_final for r in rs]
+                seen = [g for g in either if g is not None]
                 q = np.array([[g.completed_area, g.rmse * 1e3] for g in seen]) if seen else np.full((1, 2), np.nan)
                 cells.insert(2, mean_sd(q[:, 0]))
                 cells.insert(6, mean_sd(q[:, 1]))

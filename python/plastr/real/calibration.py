@@ -396,7 +396,10 @@ class Fit:
 
     def report_json(self) -> Dict[str, Any]:
         """What a model file keeps of the fit (:func:`plastr.real.recordings.save_model`)."""
-        finite = lambda v: v if math.isfinite(v) else None  # noqa: E731 (JSON has no inf)
+
+        def finite(v: float) -> Optional[float]:  # JSON has no inf
+            return v if math.isfinite(v) else None
+
         return {
             "evaluations": self.evaluations,
             **{
@@ -462,7 +465,7 @@ def _means(obj: _Objective, model: Model, names: Sequence[str], budget: int) -> 
     the budget, then scipy's bounded Powell search from the best seen (derivative-free:
     the simulator's thresholds make its prediction piecewise in the fields, which
     stalls a Gauss–Newton step's model of it short of the optimum)."""
-    from scipy.optimize import least_squares, minimize
+    from scipy.optimize import least_squares, minimize  # type: ignore[import-untyped]
 
     x0 = np.array([obj.to_unit(k, getattr(model, k)) for k in names])
     best: List[Any] = [math.inf, x0]
