@@ -233,6 +233,31 @@ fn median_of(values: &mut [f64]) -> f64 {
     crate::sensing::median(values)
 }
 
+/// The [`CLUSTER_SIZE`] block a cell lies in.
+fn block(o: &Observation) -> (i64, i64) {
+    ((o.x / CLUSTER_SIZE).floor() as i64, (o.y / CLUSTER_SIZE).floor() as i64)
+}
+
+/// The cells' centroid, and their spread across the thinnest way (m): the square root
+/// of the smaller eigenvalue of their scatter. `obs` is not empty.
+fn spread(obs: &[Observation]) -> ([f64; 2], f64) {
+    let n = obs.len() as f64;
+    let (cx, cy) = (
+        obs.iter().map(|o| o.x).sum::<f64>() / n,
+        obs.iter().map(|o| o.y).sum::<f64>() / n,
+    );
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for o in obs {
+        let (dx, dy) = (o.x - cx, o.y - cy);
+        sxx += dx * dx;
+        sxy += dx * dy;
+        syy += dy * dy;
+    }
+    let (sxx, sxy, syy) = (sxx / n, sxy / n, syy / n);
+    let least = 0.5 * (sxx + syy) - (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt();
+    ([cx, cy], least.max(0.0).sqrt())
+}
+
 /// The robust plane through `obs` (see the module): Huber IRLS from the median, the
 /// scale the residuals' median absolute deviation, the covariance clustered on
 /// [`CLUSTER_SIZE`] blocks. Errors on degenerate input: fewer than 3 cells, a
@@ -255,26 +280,11 @@ pub fn fit_plane(obs: &[Observation]) -> Result<CameraPlane> {
         )));
     }
     // centred coordinates keep the normal equations well conditioned far from the origin
-    let n = obs.len() as f64;
-    let (cx, cy) = (
-        obs.iter().map(|o| o.x).sum::<f64>() / n,
-        obs.iter().map(|o| o.y).sum::<f64>() / n,
-    );
-    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
-    for o in obs {
-        let (dx, dy) = (o.x - cx, o.y - cy);
-        sxx += dx * dx;
-        sxy += dx * dy;
-        syy += dy * dy;
-    }
-    let (sxx, sxy, syy) = (sxx / n, sxy / n, syy / n);
-    // the smaller eigenvalue of the cells' scatter: their spread across the thinnest way
-    let least = 0.5 * (sxx + syy) - (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt();
-    if least.max(0.0).sqrt() < MIN_SPREAD {
+    let ([cx, cy], across) = spread(obs);
+    if across < MIN_SPREAD {
         return Err(Error::Sensing(format!(
-            "a camera plane's {} cells lie on a line (they spread {:.2e} m across it, at least {MIN_SPREAD:?} is needed)",
+            "a camera plane's {} cells lie on a line (they spread {across:.2e} m across it, at least {MIN_SPREAD:?} is needed)",
             obs.len(),
-            least.max(0.0).sqrt()
         )));
     }
     let row = |o: &Observation| Vector3::new(1.0, o.x - cx, o.y - cy);
@@ -282,11 +292,8 @@ pub fn fit_plane(obs: &[Observation]) -> Result<CameraPlane> {
         .iter()
         .enumerate()
         .map(|(i, o)| {
-            (
-                (o.x / CLUSTER_SIZE).floor() as i64,
-                (o.y / CLUSTER_SIZE).floor() as i64,
-                i,
-            )
+            let (bx, by) = block(o);
+            (bx, by, i)
         })
         .collect();
     clusters.sort_unstable();
@@ -533,28 +540,10 @@ impl CameraError {
     /// Whether `obs` is enough for a fit: spread across and over enough blocks (the
     /// other failures of [`fit_plane`] are errors, not too little evidence).
     fn enough(&self, obs: &[Observation]) -> bool {
-        let mut blocks: Vec<(i64, i64)> = obs
-            .iter()
-            .map(|o| ((o.x / CLUSTER_SIZE).floor() as i64, (o.y / CLUSTER_SIZE).floor() as i64))
-            .collect();
+        let mut blocks: Vec<(i64, i64)> = obs.iter().map(block).collect();
         blocks.sort_unstable();
         blocks.dedup();
-        if blocks.len() < MIN_CLUSTERS {
-            return false;
-        }
-        let n = obs.len() as f64;
-        let (cx, cy) = (
-            obs.iter().map(|o| o.x).sum::<f64>() / n,
-            obs.iter().map(|o| o.y).sum::<f64>() / n,
-        );
-        let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
-        for o in obs {
-            sxx += (o.x - cx).powi(2) / n;
-            sxy += (o.x - cx) * (o.y - cy) / n;
-            syy += (o.y - cy).powi(2) / n;
-        }
-        let least = 0.5 * (sxx + syy) - (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt();
-        least.max(0.0).sqrt() >= MIN_SPREAD
+        blocks.len() >= MIN_CLUSTERS && spread(obs).1 >= MIN_SPREAD
     }
 }
 

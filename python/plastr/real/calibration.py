@@ -209,6 +209,7 @@ def camera_planes(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]], b
     (``CameraPlane()``, none, where the recording carries too little); what
     :func:`corrected` takes out."""
     from ..sensing import CameraError, CameraPlane
+    from .closed_loop import margin  # the loop imports this module
 
     pairs = list(pairs)
     scenes = _scenes(pairs, scene)
@@ -220,7 +221,7 @@ def camera_planes(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]], b
             end += 1
         sc = scenes[start]
         first = pairs[start].before
-        error = CameraError(first, _margin(sc) if bare else None)
+        error = CameraError(first, margin(sc) if bare else None)
         error.observe(first)
         for p in pairs[start:end]:
             sim = _core.Simulator(sc)
@@ -231,12 +232,6 @@ def camera_planes(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]], b
         planes += [error.estimate() or CameraPlane()] * (end - start)
         start = end
     return planes
-
-
-def _margin(scene: Scene) -> npt.NDArray[np.bool_]:
-    """The cells of ``scene``'s map outside its work area."""
-    out: npt.NDArray[np.bool_] = ~_core.Simulator(scene).work_cells
-    return out
 
 
 def corrected(
