@@ -247,6 +247,11 @@ def test_the_report_names_what_the_recordings_cannot_identify():
     f = cal.fit(_model_pairs(scene, plastr.Model(lift_off=0.4), sweeps=3), scene, evaluations=12)
     lost = f.estimates["lift_off_lost"]
     assert not lost.identified and "lands on the map" in lost.why and lost.std_error == float("inf")
+    # what no map changes with keeps where the fit started (none), wherever the search left it
+    assert lost.flat and f.model.lift_off_lost == plastr.Model().lift_off_lost == lost.value
+    start = plastr.Model(lift_off_lost=0.3)
+    again = cal.fit(_model_pairs(scene, plastr.Model(lift_off=0.4), sweeps=3), scene, start=start, evaluations=12)
+    assert again.model.lift_off_lost == 0.3
     assert "lift_off_lost" in f.unidentified and "not identified" in str(f)
     doc = f.report_json()["fields"]
     assert doc["lift_off_lost"]["identified"] is False and doc["lift_off_lost"]["std_error"] is None
