@@ -444,11 +444,13 @@ def test_the_cameras_error_is_estimated_from_the_recordings_themselves():
     scene = plastr.scenarios.builtin(2, "margin")
     world = plastr.WorldSpec("vertical").world(scene, seed=3)
     pairs = plastr.real.closed_loop.record(world, plastr.Strips(), actions=4)
-    planes = cal.camera_planes(pairs, plastr.real.closed_loop.belief_scene(world, pairs))
+    planes = plastr.real.closed_loop.camera_planes(pairs, plastr.real.closed_loop.belief_scene(world, pairs))
     truth = world.camera_error
     assert len(planes) == 4 and len({(q.offset, q.slope_x, q.slope_y) for q in planes}) == 1, "one per recording"
     assert planes[0].slope == pytest.approx(truth.slope, rel=0.2)
     # an untilted camera: next to none
     level = plastr.WorldSpec("vertical", camera_tilt=0.0).world(scene, seed=3)
-    flat = cal.camera_planes(plastr.real.closed_loop.record(level, plastr.Strips(), actions=4), scene)
+    flat = plastr.real.closed_loop.camera_planes(
+        plastr.real.closed_loop.record(level, plastr.Strips(), actions=4), scene
+    )
     assert flat[0].slope < 0.2 * truth.slope

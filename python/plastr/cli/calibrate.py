@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..real import calibration, recordings
+from ..real import calibration, closed_loop, recordings
 from .options import positive
 
 __all__ = ["add_parser", "run"]
@@ -27,7 +27,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         type=float,
         metavar=("OFFSET", "SLOPE_X", "SLOPE_Y"),
         help="the camera's error (m, m/m: measured minus true over the map's frame), taken out first "
-        "(default: estimated from each recording, as the closed loop does: calibration.camera_planes)",
+        "(default: estimated from each recording, as the closed loop does: closed_loop.camera_planes)",
     )
     c.add_argument(
         "--camera-as-is",
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     pairs, scenes = recordings.load_recordings(args.pairs)
     plane = args.camera_plane
     if plane is None and not args.camera_as_is:
-        plane = calibration.camera_planes(pairs, scenes)
+        plane = closed_loop.camera_planes(pairs, scenes)
         slopes = sorted({round(1e3 * q.slope, 2) for q in plane})
         print(f"the camera's error, estimated from the recordings: slopes {', '.join(map(str, slopes))} mm/m")
     f = calibration.fit(
@@ -70,7 +70,7 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         held, held_scenes = recordings.load_recordings(args.check)
         held_plane = args.camera_plane
         if held_plane is None and not args.camera_as_is:
-            held_plane = calibration.camera_planes(held, held_scenes)
+            held_plane = closed_loop.camera_planes(held, held_scenes)
         if held_plane is not None:
             held, fixed = calibration.corrected(held, held_plane, held_scenes)
             held_scenes = fixed or held_scenes

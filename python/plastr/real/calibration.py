@@ -58,7 +58,6 @@ from .recordings import (
 )
 
 __all__ = [
-    "camera_planes",
     "Pair",
     "Row",
     "TableI",
@@ -197,41 +196,6 @@ def _minus_plane(m: _core.ElevationMap, plane: Tuple[float, float, float]) -> _c
     y = m.origin[1] + (np.arange(rows) + 0.5) * m.resolution
     at = plane[0] + plane[1] * x[None, :] + plane[2] * y[:, None]
     return _core.ElevationMap(m.data - at, m.resolution, m.origin)
-
-
-def camera_planes(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]], bare: bool = True) -> List[Any]:
-    """The camera's error each of ``pairs`` was measured with, estimated from the
-    recordings themselves as the closed loop estimates it (:class:`plastr.sensing.CameraError`):
-    per recording (a chain of pairs, each after map the next before map, on one scene),
-    from its first map's bare wall (``bare``: the cells outside the scene's work area, as
-    the margin suite and a robot cell keep them) and the cells the nominal model says
-    each sweep's blade set. One plane per pair, its recording's last estimate
-    (``CameraPlane()``, none, where the recording carries too little); what
-    :func:`corrected` takes out."""
-    from ..sensing import CameraError, CameraPlane
-    from .closed_loop import margin  # the loop imports this module
-
-    pairs = list(pairs)
-    scenes = _scenes(pairs, scene)
-    planes: List[Any] = []
-    start = 0
-    while start < len(pairs):
-        end = start + 1
-        while end < len(pairs) and pairs[end].before is pairs[end - 1].after and scenes[end] is scenes[start]:
-            end += 1
-        sc = scenes[start]
-        first = pairs[start].before
-        error = CameraError(first, margin(sc) if bare else None)
-        error.observe(first)
-        for p in pairs[start:end]:
-            sim = _core.Simulator(sc)
-            sim.observe(p.before, p.buffer)
-            result = sim.sweep(p.sweep.start, p.sweep.goal)
-            error.sweep(sim, result, p.before, p.after)
-            error.observe(p.after)
-        planes += [error.estimate() or CameraPlane()] * (end - start)
-        start = end
-    return planes
 
 
 def corrected(

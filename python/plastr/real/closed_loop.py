@@ -20,7 +20,7 @@ those imports the other.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Callable, List, Optional, Sequence, Tuple
+from typing import Any, Callable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -48,6 +48,7 @@ __all__ = [
     "record",
     "belief_scene",
     "margin",
+    "camera_planes",
 ]
 
 
@@ -489,6 +490,38 @@ def record(world: World, planner: Planner, actions: int = 20, frames: int = 1) -
 
     closed_loop(world, planner, actions, frames, on_sweep=keep, loop=Loop.plain())
     return pairs
+
+
+def camera_planes(pairs: Sequence[Pair], scene: Union[Scene, Sequence[Scene]], bare: bool = True) -> List[CameraPlane]:
+    """The camera's error each of ``pairs`` was measured with, estimated from the
+    recordings themselves as the closed loop estimates it (:class:`plastr.sensing.CameraError`):
+    per recording (a chain of pairs, each after map the next before map, on one scene),
+    from its first map's bare wall (``bare``: the cells outside the scene's work area, as
+    the margin suite and a robot cell keep them) and the cells the nominal model says
+    each sweep's blade set. One plane per pair, its recording's last estimate
+    (``CameraPlane()``, none, where the recording carries too little); what
+    :func:`plastr.real.calibration.corrected` takes out."""
+    pairs = list(pairs)
+    scenes = calibration._scenes(pairs, scene)
+    planes: List[CameraPlane] = []
+    start = 0
+    while start < len(pairs):
+        end = start + 1
+        while end < len(pairs) and pairs[end].before is pairs[end - 1].after and scenes[end] is scenes[start]:
+            end += 1
+        sc = scenes[start]
+        first = pairs[start].before
+        error = CameraError(first, margin(sc) if bare else None)
+        error.observe(first)
+        for p in pairs[start:end]:
+            sim = Simulator(sc)
+            sim.observe(p.before, p.buffer)
+            result = sim.sweep(p.sweep.start, p.sweep.goal)
+            error.sweep(sim, result, p.before, p.after)
+            error.observe(p.after)
+        planes += [error.estimate() or CameraPlane()] * (end - start)
+        start = end
+    return planes
 
 
 def belief_scene(world: World, pairs: Sequence[Pair]) -> Scene:
