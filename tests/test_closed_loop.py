@@ -73,10 +73,12 @@ def test_fusion_objects_check_their_input():
 def test_the_stop_rule_ends_an_episode_and_says_when():
     plain = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, seed=2, camera=BINNED, loop=Loop.plain())
     assert plain.actions_used == 2 and len(plain.metrics) == 3
-    # a gain nothing reaches: no sweep is worth it, the wall stays as it was
-    never = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, seed=2, camera=BINNED, loop=Loop(stop_gain=99.0))
-    assert never.actions_used == 0 and never.sweeps == [] and len(never.metrics) == 3
-    assert never.metrics[-1].as_dict() == never.metrics[0].as_dict()
+    # the bar as high as it goes: the second sweep, at the efficiency the first
+    # realised, is not worth it, and the episode says why; the wall stays as it was
+    never = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=2, camera=BINNED, loop=Loop(stop_gain=100.0))
+    assert plain.ended == "actions" and never.ended.startswith("stop rule: the planned sweep's expected gain")
+    assert never.actions_used == 1 and len(never.sweeps) == 1 and len(never.metrics) == 4
+    assert never.metrics[-1].as_dict() == never.metrics[1].as_dict()
     # no bar at all: every action is used
     always = plastr.run_closed_loop(
         SCENE, plastr.Strips(), actions=2, seed=2, camera=BINNED, loop=Loop(stop_gain=0.0, calibrate=False)
@@ -235,9 +237,11 @@ def test_the_loop_reports_each_raw_measurement_against_the_target_it_planned_wit
     # the camera's noise is in them: they are not the true state
     assert [m.rmse for m in got] != [m.rmse for m in ep.metrics]
     assert got[-1].completed_area > got[0].completed_area
-    # a loop that stops at once: the first measurement stands for every action
-    never = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, seed=6, camera=BINNED, loop=Loop(stop_gain=99.0))
-    assert never.actions_used == 0 and [m.as_dict() for m in never.measured_metrics] == [got[0].as_dict()] * 3
+    # a loop that stops after one sweep: its measurement stands for every action after
+    once = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=6, camera=BINNED, loop=Loop(stop_gain=100.0))
+    assert once.actions_used == 1 and once.measured_metrics is not None
+    assert [m.as_dict() for m in once.measured_metrics[1:]] == [once.measured_metrics[1].as_dict()] * 3
+    assert once.measured_metrics[0].as_dict() == got[0].as_dict()
     assert plastr.run_episode(SCENE, plastr.Strips(), actions=1).measured_metrics is None
 
 
@@ -261,3 +265,27 @@ def test_records_and_tables_carry_the_measured_metrics(tmp_path):
     sim = plastr.run_experiment(tmp_path / "s", pictures=False, **common).records[0]
     assert sim.measured_metrics is None and "measured_metrics" not in sim.to_json()
     assert "measured" not in (tmp_path / "s" / "table.md").read_text()
+
+
+def test_the_stop_rule_weighs_the_model_s_promise_by_what_the_last_sweeps_realised():
+    from plastr.real.closed_loop import Belief, Gain
+
+    world = plastr.World(SCENE, seed=3, camera=BINNED)
+    b = Belief(world.measure(), SCENE, Loop(calibrate=False))
+    assert b.efficiency == 1.0 and b.stopped is None
+    sweep = plastr.Strips().plan(b.sim)
+    gain, cells = b.expected_gain(sweep)
+    assert gain > 0 and cells == int(b.sim.footprint(sweep.start, sweep.goal).sum())
+    prior = b.before(sweep)
+    world.sweep(sweep.start, sweep.goal)
+    b.update(sweep, prior, world.measure())
+    (g,) = b.gains
+    assert g.predicted == pytest.approx(gain) and g.realized != g.predicted
+    assert b.efficiency == pytest.approx(min(max(g.realized / g.predicted, 0.0), 1.0))
+    # a window of sweeps that realised half their promise, then none of it
+    b.gains = [Gain(2.0, 1.0), Gain(2.0, 1.0)]
+    assert b.efficiency == pytest.approx(0.5)
+    b.gains = [Gain(1.0, -1.0)] * 3
+    assert b.efficiency == 0.0
+    why = b.stop(plastr.Strips().plan(b.sim))
+    assert why is not None and why == b.stopped and "0.00 of the" in why

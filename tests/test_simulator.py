@@ -193,3 +193,17 @@ def test_the_pitch_is_known_before_the_sweep(scene0):
         assert pitch == sim.copy().sweep(a, b).pitch
     with pytest.raises(plastr.InvalidValueError, match="sweep start"):
         sim.pitch_for((float("nan"), 0.0), (0.1, 0.1))
+
+
+def test_the_finish_cost_is_the_expected_deviation_beyond_the_tolerance():
+    sim = plastr.Simulator(mound_scene())
+    assert sim.finish_cost(0.0) == pytest.approx(sim.deviation(), rel=1e-12)
+    e = sim.elevation_map().data[sim.work_cells] - sim.target_height
+    area = sim.elevation_map().resolution ** 2
+    hinge = np.maximum(np.abs(e) - 0.002, 0.0).sum() * area
+    assert sim.finish_cost(0.002) == pytest.approx(hinge, rel=1e-12)
+    # under an error, more than the hinge (a cell within the tolerance may read beyond it)
+    assert hinge < sim.finish_cost(0.002, 0.0005) < sim.finish_cost(0.0)
+    for bad in (dict(tolerance=-0.001), dict(tolerance=0.002, sigma=float("nan")), dict(tolerance=0.5)):
+        with pytest.raises(plastr.InvalidValueError, match="must lie in 0..0.1 m"):
+            sim.finish_cost(**bad)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, List, Optional
+from typing import Any, Callable, List, Optional, Union
 
 from ._core import Metrics, Model, Simulator, Sweep, SweepResult
 from .errors import InvalidTypeError, InvalidValueError
@@ -53,6 +53,10 @@ class Episode:
     #: measurement, as ``measured_metrics`` (None where it had no evidence enough yet).
     #: None in simulation and without ``Loop.camera``.
     camera_errors: Optional[List[Any]] = None
+    #: Why the episode ended: ``"actions"`` (every action asked for was used),
+    #: ``"finished"`` (the planner said nothing is left to do), ``"until"`` (the
+    #: experiment's end rule), or the stop rule's own words (``"stop rule: ..."``).
+    ended: str = "actions"
 
     def __post_init__(self) -> None:
         if self.actions_used < 0:
@@ -75,13 +79,13 @@ def play(
     execute: Callable[[Sweep], SweepResult],
     truth: Callable[[], Metrics],
     progress: Optional[Callable[[int, Metrics], None]] = None,
-    stop: Optional[Callable[[Sweep], bool]] = None,
+    stop: Optional[Callable[[Sweep], Union[bool, Optional[str]]]] = None,
     until: Optional[Callable[[], bool]] = None,
 ) -> Episode:
     """The loop every episode runs: ``planner`` plans on ``belief``, ``execute`` carries
     the sweep out (and brings ``belief`` up to date), ``truth()`` measures the result;
     ``actions`` times, or until ``stop(sweep)`` says the planned sweep is not worth
-    executing, or until the planner's ``finished(belief)`` (where it has one) says there
+    executing (true, or the reason why: the episode's ``ended``), or until the planner's ``finished(belief)`` (where it has one) says there
     is nothing left to do, or until ``until()`` (an experiment's end rule, asked before
     each plan) says the episode is over. Checks the planner and the count, and resets the planner
     first (PLASTR's warm start belongs to one episode)."""
@@ -98,15 +102,20 @@ def play(
     results: List[SweepResult] = []
     planning = 0.0
     finished = getattr(planner, "finished", None)
+    ended = "actions"
     for i in range(actions):
         if until is not None and until():
+            ended = "until"
             break
         if finished is not None and finished(belief):
+            ended = "finished"
             break
         t = time.perf_counter()
         sweep = planner.plan(belief)
         planning += time.perf_counter() - t
-        if stop is not None and stop(sweep):
+        why = None if stop is None else stop(sweep)
+        if why:
+            ended = why if isinstance(why, str) else "stop rule"
             break
         results.append(execute(sweep))
         sweeps.append(sweep)
@@ -124,6 +133,7 @@ def play(
         plan_seconds=planning,
         simulator=belief,
         actions_used=used,
+        ended=ended,
     )
 
 

@@ -17,7 +17,7 @@ pub use heuristics::{HighToLow, Random, Strips};
 pub use pi2::{Init, Iteration, Optimizer, Pi2, Pi2Config, PRESETS};
 pub use pool::{threads, MAX_THREADS};
 pub use registry::{by_name, names, PlannerName};
-pub use rollout::CostWeights;
+pub use rollout::{CostWeights, Finish};
 pub use sampler::{PlanReport, Previous, Sampler, Search};
 
 use crate::sim::grid::WorkArea;

@@ -224,12 +224,14 @@ pub struct Rollouts<'p> {
     /// φ of the state, m³.
     phi0: f64,
     /// Plaster in work area and buffer beyond what fills the work area to the target
-    /// under the model, m³ (negative when it lacks plaster): a fill loses 1 − deposition
-    /// of what it takes from the buffer, so a deficit needs 1/deposition of its volume.
+    /// under the model, m³ (negative when it lacks plaster): a fill keeps deposition ×
+    /// (1 − fill_failure) of what it takes from the buffer (the rest falls off, or the
+    /// fill fails outright), so a deficit needs 1/that of its volume.
     spare0: f64,
     /// The same over the whole wall, m³, on a station of one (else 0).
     wall_spare0: f64,
-    /// What filling one m³ of deficit loses under the model, m³ (1/deposition − 1).
+    /// What filling one m³ of deficit loses under the model, m³
+    /// (1/(deposition·(1 − fill_failure)) − 1).
     refill: f64,
     /// Rollouts per plan under the model's draws and the key they are drawn from
     /// ([`Rollouts::with_draws`]); None: one rollout under the model's expectation.
@@ -254,7 +256,8 @@ impl<'p> Rollouts<'p> {
                 deficit0 += (-e).max(0.0);
             }
         }
-        let refill = 1.0 / sim.model().deposition.max(MIN_DEPOSITION) - 1.0;
+        let m = sim.model();
+        let refill = 1.0 / (m.deposition * (1.0 - m.fill_failure)).max(MIN_DEPOSITION) - 1.0;
         let mut wall_spare0 = 0.0;
         let wall = (sim.wall_area() != sim.work_area()).then(|| {
             let mut wall = vec![false; g.cell_count()];
@@ -336,6 +339,7 @@ impl<'p> Rollouts<'p> {
         let held0 = sim.buffer().iter().sum::<f64>();
         let mut held = held0;
         let mut fell_off = 0.0;
+        let mut lifted_off = 0.0;
         let mut lost = 0.0;
         let stage = plan
             .iter()
@@ -344,6 +348,7 @@ impl<'p> Rollouts<'p> {
                 match sim.sweep_observed(s.start, s.goal, watch) {
                     Ok(r) => {
                         fell_off += r.fell_off * 1e6;
+                        lifted_off += r.lifted_off;
                         let b0 = std::mem::replace(&mut held, sim.buffer().iter().sum::<f64>());
                         let removed = -((watch.wall_volume - w0) + (held - b0));
                         lost += removed;
@@ -354,7 +359,10 @@ impl<'p> Rollouts<'p> {
             })
             .collect();
         let phi = (self.phi0 + watch.phi) * 1e6;
-        let spare = self.spare0 + watch.work_volume + (held - held0) - self.refill * watch.deficit;
+        // the shortfall is the plaster a plan chose to lose (a pile spilled off a full
+        // blade): the ridge any sweep that ends on the wall lifts off is charged β_V
+        // once, in the stage, not once more (the fill that does not hold, in `refill`)
+        let spare = self.spare0 + watch.work_volume + (held - held0) + lifted_off - self.refill * watch.deficit;
         let shortfall = (self.spare0.min(0.0) - spare.min(0.0)).max(0.0) * 1e6;
         // the fill that fell off is free_fill's to refund, not this
         let spared = (lost - fell_off * 1e-6).min(self.wall_spare0).min(self.spare0).max(0.0) * 1e6;

@@ -652,6 +652,19 @@ impl PySimulator {
         self.inner.deviation()
     }
 
+    /// The project's terminal cost over the work area, m³: Σ of each cell's expected
+    /// deviation beyond ``tolerance`` (m) under an error N(0, ``sigma``²) (m) · ρ²
+    /// (``Elites``' ``finish_tolerance``, ``finish_sigma``; both 0: :meth:`deviation`).
+    #[pyo3(signature = (tolerance, sigma = 0.0))]
+    fn finish_cost(&self, tolerance: f64, sigma: f64) -> PyResult<f64> {
+        for (name, v) in [("tolerance", tolerance), ("sigma", sigma)] {
+            if !(0.0..=0.1).contains(&v) {
+                return Err(value_error(format!("{name} must lie in 0..0.1 m, got {v}")));
+            }
+        }
+        Ok(self.inner.finish_cost(crate::plan::Finish { tolerance, sigma }))
+    }
+
     #[getter]
     fn step(&self) -> f64 {
         self.inner.step()

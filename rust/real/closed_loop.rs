@@ -54,9 +54,14 @@ crate::fields! {
         /// walls a nominal start so refitted stopped 3 actions sooner and completed
         /// 0.027 less (docs/results.md), and a window of 12 sweeps holds few fills.
         calibration_spreads: bool = false, Check::Any;
-        /// The stop rule's threshold: predicted gain per swept cell, in units of
-        /// `camera_sigma`.
-        stop_gain: f64 = 0.25, Check::Within { min: 0.0, max: 100.0 };
+        /// The stop rule's threshold, in standard deviations of what the camera reads
+        /// of a sweep's change: `camera_sigma`·ρ²·√(cells swept). The planned sweep's
+        /// expected gain (the fall of the finish cost, at the efficiency the last
+        /// sweeps realised) must exceed it.
+        stop_gain: f64 = 2.0, Check::Within { min: 0.0, max: 100.0 };
+        /// Executed sweeps whose realised gain (measured) over their predicted one
+        /// is the stop rule's efficiency.
+        stop_window: usize = 3, Check::Count { min: 1, max: MAX_CALIBRATION };
     }
     also window_holds_min_pairs;
 }

@@ -40,6 +40,7 @@ __all__ = [
     "Belief",
     "Prior",
     "Load",
+    "Gain",
     "OnSweep",
     "Until",
     "closed_loop",
@@ -65,10 +66,17 @@ class Loop(_core.Loop):
       are in, the model is refitted (:func:`plastr.real.calibration.fit`, from the current
       one) to the last ``calibration_window`` pairs, scoring at most
       ``calibration_evaluations`` models.
-    - ``stop``: the episode ends when the planned sweep's predicted gain (the fall of
-      Σ |G − T|·ρ² over the work area) per cell it sweeps is below ``stop_gain`` ×
-      ``camera_sigma``: a change the camera sees in a cell only at that signal-to-noise
-      ratio is not worth a sweep (docs/results.md has the measured trade-off).
+    - ``stop``: the episode ends when the planned sweep's expected gain is below what
+      the camera resolves (:meth:`Belief.stop`, which says why): the gain is the fall
+      of the finish cost (each cell's expected deviation beyond
+      :data:`plastr.COMPLETED_TOLERANCE` under the camera's noise,
+      :meth:`plastr.Simulator.finish_cost`) the model predicts for the sweep, averaged
+      over the model's own draws where it has spreads, times the efficiency the last
+      ``stop_window`` sweeps realised (their measured gain over their predicted one, at
+      most 1: a model that promises more than the wall gives is taken at its word's
+      worth); what the camera resolves is ``stop_gain`` standard deviations of its
+      reading of that fall, ``camera_sigma``·ρ²·√(cells swept) (docs/results.md has
+      the measured trade-off).
     - ``finish``: the project's planner (:class:`plastr.Elites`, ``plastr``) plans to
       the finish asked for: its terminal cost leaves deviations within
       :data:`plastr.COMPLETED_TOLERANCE` (±2 mm) uncounted, as expected under the
@@ -226,6 +234,11 @@ class Belief:
         #: the trowel's load after each executed sweep: the model's prediction and what
         #: the loop planned with
         self.loads: List[Load] = []
+        #: each executed sweep's gain (the fall of the finish cost, m³): as the model
+        #: predicted it and as the measurements before and after it realised it
+        self.gains: List[Gain] = []
+        #: why the stop rule last said stop (None: it has not)
+        self.stopped: Optional[str] = None
 
     def _fusion(self, measured: ElevationMap) -> Optional[_core.Fusion]:
         lp = self.loop
@@ -317,7 +330,9 @@ class Belief:
         measurements with ``buffer`` (:func:`_core.measured_buffer`; else the model's
         prediction); with ``calibrate`` the model is refitted to the window of pairs.
         Returns the pair kept for the calibration (None without it)."""
+        phi = self._finish_cost(self.sim)
         result = self.sim.sweep(sweep.start, sweep.goal)  # the buffer (and map) as the model predicts them
+        predicted_gain = phi - self._finish_cost(self.sim)
         predicted = self.sim.buffer
         last = self.raw
         was = self.plane
@@ -333,6 +348,7 @@ class Belief:
             else None
         )
         self.loads.append(Load(float(predicted.sum()), float((predicted if buffer is None else buffer).sum())))
+        self.gains.append(Gain(predicted_gain, self._measured_cost(before) - self._measured_cost(corrected)))
         self.measured = corrected
         if self.fusion is not None:
             self.fusion.predict(self.sim.elevation_map(), prior.footprint)
@@ -367,15 +383,61 @@ class Belief:
         self.fusion = self._fusion(corrected)
         self.sim.observe(corrected)
 
-    def stop(self, sweep: Sweep) -> bool:
-        """The stop rule: whether the planned sweep's predicted gain is below what the
-        camera resolves (``Loop.stop_gain`` × ``camera_sigma`` per swept cell)."""
-        trial = self.sim.copy()
-        before = trial.deviation()
-        cells = int(trial.footprint(sweep.start, sweep.goal).sum())
-        trial.sweep(sweep.start, sweep.goal)
-        resolvable = self.loop.stop_gain * self.loop.camera_sigma * cells * self.planned_on.elevation_map.resolution**2
-        return bool(before - trial.deviation() < resolvable)
+    def _finish_cost(self, sim: Simulator) -> float:
+        """The finish cost the stop rule weighs gains by (m³): each work cell's expected
+        deviation beyond the completed area's tolerance under the camera's noise."""
+        return float(sim.finish_cost(_core.COMPLETED_TOLERANCE, self.loop.camera_sigma))
+
+    def _measured_cost(self, m: ElevationMap) -> float:
+        g = self.sim.copy()
+        g.observe(m)
+        return self._finish_cost(g)
+
+    @property
+    def efficiency(self) -> float:
+        """What the last ``Loop.stop_window`` executed sweeps realised of the gain the
+        model predicted for them, in [0, 1] (1 before any sweep, or where they
+        predicted none)."""
+        window = self.gains[-self.loop.stop_window :]
+        predicted = sum(g.predicted for g in window)
+        if predicted <= 0.0:
+            return 1.0
+        return min(max(sum(g.realized for g in window) / predicted, 0.0), 1.0)
+
+    def expected_gain(self, sweep: Sweep) -> Tuple[float, int]:
+        """The fall of the finish cost (m³) the model predicts for ``sweep`` (the mean
+        over :data:`STOP_DRAWS` of its draws where it has per-cell spreads, so a pass
+        that scatters finished cells counts against itself), and the cells it sweeps."""
+        before = self._finish_cost(self.sim)
+        keys: Sequence[Optional[int]] = (
+            [self.sim.sweep_count * STOP_DRAWS + k for k in range(STOP_DRAWS)] if self.sim.model.is_random else [None]
+        )
+        gains = []
+        for key in keys:
+            trial = self.sim.copy()
+            trial.draws = key
+            trial.sweep(sweep.start, sweep.goal)
+            gains.append(before - self._finish_cost(trial))
+        return float(np.mean(gains)), int(self.sim.footprint(sweep.start, sweep.goal).sum())
+
+    def stop(self, sweep: Sweep) -> Optional[str]:
+        """The stop rule: why the planned ``sweep`` is not worth executing (None: it
+        is), as :class:`Loop` says: its expected gain, at the efficiency the last sweeps
+        realised, below ``Loop.stop_gain`` standard deviations of the camera's reading
+        of it."""
+        gain, cells = self.expected_gain(sweep)
+        eta = self.efficiency
+        resolvable = (
+            self.loop.stop_gain * self.loop.camera_sigma * self.planned_on.elevation_map.resolution**2 * np.sqrt(cells)
+        )
+        if eta * gain >= resolvable:
+            return None
+        self.stopped = (
+            f"stop rule: the planned sweep's expected gain {eta * gain * 1e6:.4f} cm³ "
+            f"({eta:.2f} of the {gain * 1e6:.4f} cm³ the model predicts) is below what the camera "
+            f"resolves over its {cells} cells ({resolvable * 1e6:.4f} cm³)"
+        )
+        return self.stopped
 
 
 def _change(old: CameraPlane, new: CameraPlane) -> CameraPlane:
@@ -392,6 +454,21 @@ class Load:
 
     predicted: float
     believed: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Gain:
+    """An executed sweep's gain, the fall of the finish cost (m³, :meth:`Belief.stop`):
+    as the model predicted it, and as the corrected measurements before and after it
+    realised it."""
+
+    predicted: float
+    realized: float
+
+
+#: The model's draws the stop rule averages a sweep's gain over (under a model with
+#: per-cell spreads): two, as the planner's own rollouts (``Elites.draws``).
+STOP_DRAWS = 2
 
 
 @dataclasses.dataclass(frozen=True)
