@@ -62,7 +62,8 @@ impl Rng {
     /// of one of [`NORMAL_LEVELS`] equally likely bins, the table scaled to unit variance
     /// (its tails end at ±3.6). For the model's per-cell draws, one per worked cell of
     /// every rollout, where [`Rng::normal`]'s logarithm and cosine were a quarter of a
-    /// random model's plan; the world and the camera keep [`Rng::normal`].
+    /// random model's plan (the world, the simulator under its own model, draws its
+    /// finish and burrs so too); the camera and the walls' making keep [`Rng::normal`].
     pub fn quantised_normal(&mut self) -> f64 {
         static TABLE: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
         let table = TABLE.get_or_init(|| {

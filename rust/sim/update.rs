@@ -206,8 +206,10 @@ impl<O: CellObserver> Update<'_, O> {
         let sign = if self.mirrored { -1.0 } else { 1.0 };
         let mut off = self.finish_spread * sign * rng.quantised_normal();
         if self.burr > 0.0 {
-            // the cell's own burr: the same draw whichever pass works it
-            off += self.burr * sign * Rng::keyed(&[self.burr_key, i as u64]).normal();
+            // the cell's own burr: the same draw whichever pass works it (the quantised
+            // normal, as the finish: Box–Muller's logarithm and cosine for every worked
+            // cell of every rollout are what a plan under the world's model pays for)
+            off += self.burr * sign * Rng::keyed(&[self.burr_key, i as u64]).quantised_normal();
         }
         let dz = off.min(*b / self.cell_area).max(-at.max(0.0));
         if dz == 0.0 {
