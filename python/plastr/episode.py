@@ -85,9 +85,10 @@ def play(
     """The loop every episode runs: ``planner`` plans on ``belief``, ``execute`` carries
     the sweep out (and brings ``belief`` up to date), ``truth()`` measures the result;
     ``actions`` times, or until ``stop(sweep)`` says the planned sweep is not worth
-    executing (true, or the reason why: the episode's ``ended``), or until the planner's ``finished(belief)`` (where it has one) says there
-    is nothing left to do, or until ``until()`` (an experiment's end rule, asked before
-    each plan) says the episode is over. Checks the planner and the count, and resets the planner
+    executing (true, or the reason why: the episode's ``ended``), or until the
+    planner's ``finished(belief)`` (where it has one) says there is nothing left to
+    do, or until ``until()`` (an experiment's end rule, asked before each plan) says
+    the episode is over. Checks the planner and the count, and resets the planner
     first (PLASTR's warm start belongs to one episode)."""
     if isinstance(actions, bool) or not isinstance(actions, int):
         raise InvalidTypeError(f"actions must be an int, got {type(actions).__name__}")
