@@ -19,8 +19,18 @@ BINNED = plastr.sensing.CameraModel(
 )
 
 
+
+class Idle:
+    """A planner whose every sweep misses the work area (a corner of the map)."""
+
+    name = "idle"
+
+    def plan(self, sim):
+        return plastr.Sweep((0.0, 0.0), (0.003, 0.0))
+
+
 def test_loop_parts_and_checks():
-    assert Loop().parts == "fusion+calibrate+stop+finish+buffer+camera" and Loop.plain().parts == "plain"
+    assert Loop().parts == "fusion+calibrate+stop+finish+camera" and Loop.plain().parts == "plain"
     assert Loop.of("stop+fusion") == Loop(calibrate=False, finish=False, buffer=False, camera=False)
     assert Loop.of("plain") == Loop.plain()
     for bad in ("", "fusion+dance", "all"):
@@ -73,12 +83,12 @@ def test_fusion_objects_check_their_input():
 def test_the_stop_rule_ends_an_episode_and_says_when():
     plain = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=2, seed=2, camera=BINNED, loop=Loop.plain())
     assert plain.actions_used == 2 and len(plain.metrics) == 3
-    # the bar as high as it goes: the second sweep, at the efficiency the first
-    # realised, is not worth it, and the episode says why; the wall stays as it was
-    never = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=2, camera=BINNED, loop=Loop(stop_gain=100.0))
+    # a sweep that gains nothing (it misses the work area) is never worth it: the
+    # episode ends before it and says why; the wall stays as it was
+    never = plastr.run_closed_loop(SCENE, Idle(), actions=2, seed=2, camera=BINNED, loop=Loop())
     assert plain.ended == "actions" and never.ended.startswith("stop rule: the planned sweep's expected gain")
-    assert never.actions_used == 1 and len(never.sweeps) == 1 and len(never.metrics) == 4
-    assert never.metrics[-1].as_dict() == never.metrics[1].as_dict()
+    assert never.actions_used == 0 and never.sweeps == [] and len(never.metrics) == 3
+    assert never.metrics[-1].as_dict() == never.metrics[0].as_dict()
     # no bar at all: every action is used
     always = plastr.run_closed_loop(
         SCENE, plastr.Strips(), actions=2, seed=2, camera=BINNED, loop=Loop(stop_gain=0.0, calibrate=False)
@@ -148,9 +158,9 @@ def test_every_planner_runs_in_the_loop_it_was_made_for():
     made = {n: s.loop_for(n) for n in plastr.PLANNERS}
     assert made == {
         **{n: "plain" for n in ("random", "high-to-low", "strips", "plastr-greedy", "plastr-strips", "plastr-random")},
-        "plastr": "fusion+calibrate+stop+finish+buffer+camera",
+        "plastr": "fusion+calibrate+stop+finish+camera",
     }
-    assert s.loop_for("plastr-no-refine") == "fusion+calibrate+stop+finish+buffer+camera"
+    assert s.loop_for("plastr-no-refine") == "fusion+calibrate+stop+finish+camera"
     assert Settings(world="real", loop="stop", paper_loop="fusion").loop_for("strips") == "fusion"
     assert Settings(world="real", loop="stop").loop_for("plastr") == "stop"
     assert all(Settings().loop_for(n) == "plain" for n in plastr.PLANNERS), "the sim world has no loop"
@@ -202,7 +212,8 @@ def test_the_loop_reads_the_trowels_load_off_the_measured_maps():
         return ep, np.array(truth)
 
     read, truth = run(Loop.of("buffer"), 4)
-    assert Loop().buffer and not Loop.plain().buffer and len(read.loads) == read.actions_used == 4
+    # off by default since issue 46 (it cost completed area with the stop rule on)
+    assert not Loop().buffer and not Loop.plain().buffer and len(read.loads) == read.actions_used == 4
     believed = np.array([lo.believed for lo in read.loads])
     predicted = np.array([lo.predicted for lo in read.loads])
     assert np.all(believed >= 0.0) and not np.allclose(believed, predicted)
@@ -237,11 +248,9 @@ def test_the_loop_reports_each_raw_measurement_against_the_target_it_planned_wit
     # the camera's noise is in them: they are not the true state
     assert [m.rmse for m in got] != [m.rmse for m in ep.metrics]
     assert got[-1].completed_area > got[0].completed_area
-    # a loop that stops after one sweep: its measurement stands for every action after
-    once = plastr.run_closed_loop(SCENE, plastr.Strips(), actions=3, seed=6, camera=BINNED, loop=Loop(stop_gain=100.0))
-    assert once.actions_used == 1 and once.measured_metrics is not None
-    assert [m.as_dict() for m in once.measured_metrics[1:]] == [once.measured_metrics[1].as_dict()] * 3
-    assert once.measured_metrics[0].as_dict() == got[0].as_dict()
+    # a loop that stops at once: the first measurement stands for every action
+    never = plastr.run_closed_loop(SCENE, Idle(), actions=2, seed=6, camera=BINNED, loop=Loop())
+    assert never.actions_used == 0 and [m.as_dict() for m in never.measured_metrics] == [got[0].as_dict()] * 3
     assert plastr.run_episode(SCENE, plastr.Strips(), actions=1).measured_metrics is None
 
 

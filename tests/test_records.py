@@ -48,7 +48,7 @@ def test_settings_check_once_and_round_trip():
     s = Settings(actions=3, world="real", model=plastr.Model(capacity=0.5), loop="stop+fusion")
     assert s.loop == "fusion+stop", "the loop is kept in its one spelling"
     assert Settings.from_json(json.loads(json.dumps(s.to_json()))) == s
-    assert Settings(world="real").loop == "fusion+calibrate+stop+finish+buffer+camera"
+    assert Settings(world="real").loop == "fusion+calibrate+stop+finish+camera"
     assert Settings(loop="fusion").loop == "plain"
     assert Settings().to_json() == {
         "actions": 20,

@@ -39,7 +39,7 @@ def test_a_study_runs_every_row_in_its_loop_and_world(small):
     for label, rs in got.rows.items():
         assert [r.scenario for r in rs] == ["paper-00", "paper-01"], label
         own = label.startswith("plastr ") or label == "plastr"
-        assert {r.loop for r in rs} == ({"fusion+calibrate+stop+finish+buffer+camera"} if own else {"plain"}), label
+        assert {r.loop for r in rs} == ({"fusion+calibrate+stop+finish+camera"} if own else {"plain"}), label
         assert all(r.world_spec == spec and r.actions == 1 and r.measured_metrics for r in rs), label
     assert {r.model for r in got.rows["plastr"]} == {None}
     # the world model is the world's; the calibrated one was fitted to recordings of
@@ -70,7 +70,7 @@ def test_the_study_table_says_what_the_records_say(small):
     cells = rows["plastr [world model]"]
     mean = sum(r.final.completed_area for r in ours) / 2
     seen = sum(r.measured_final.completed_area for r in ours) / 2
-    assert cells[0] == "fusion+calibrate+stop+finish+buffer+camera" and cells[1].startswith(f"{mean:.3f} ±")
+    assert cells[0] == "fusion+calibrate+stop+finish+camera" and cells[1].startswith(f"{mean:.3f} ±")
     assert cells[2].startswith(f"{seen:.3f} ±")
     ratio = sum(r.trowel_distance for r in ours) / sum(r.trowel_distance for r in strips)
     assert cells[6] == f"{ratio:.0%}" and rows["strips"][6] == "100%"

@@ -253,6 +253,8 @@ class SweepResult:
     def fell_off(self) -> float: ...
     @property
     def lifted_off(self) -> float: ...
+    @property
+    def edge_spilled(self) -> float: ...
 
 @final
 class Metrics:
@@ -703,7 +705,7 @@ class Loop:
         calibrate: bool = True,
         stop: bool = True,
         finish: bool = True,
-        buffer: bool = True,
+        buffer: bool = False,
         camera: bool = True,
         camera_sigma: float = 0.00055,
         model_sigma: float = 0.002,

@@ -339,7 +339,8 @@ impl<'p> Rollouts<'p> {
         let held0 = sim.buffer().iter().sum::<f64>();
         let mut held = held0;
         let mut fell_off = 0.0;
-        let mut lifted_off = 0.0;
+        // what any sweep loses under the model whichever plan it is (see `spare`)
+        let mut unchosen = 0.0;
         let mut lost = 0.0;
         let stage = plan
             .iter()
@@ -348,7 +349,7 @@ impl<'p> Rollouts<'p> {
                 match sim.sweep_observed(s.start, s.goal, watch) {
                     Ok(r) => {
                         fell_off += r.fell_off * 1e6;
-                        lifted_off += r.lifted_off;
+                        unchosen += r.lifted_off + r.edge_spilled;
                         let b0 = std::mem::replace(&mut held, sim.buffer().iter().sum::<f64>());
                         let removed = -((watch.wall_volume - w0) + (held - b0));
                         lost += removed;
@@ -359,10 +360,11 @@ impl<'p> Rollouts<'p> {
             })
             .collect();
         let phi = (self.phi0 + watch.phi) * 1e6;
-        // the shortfall is the plaster a plan chose to lose (a pile spilled off a full
-        // blade): the ridge any sweep that ends on the wall lifts off is charged β_V
-        // once, in the stage, not once more (the fill that does not hold, in `refill`)
-        let spare = self.spare0 + watch.work_volume + (held - held0) + lifted_off - self.refill * watch.deficit;
+        // the shortfall is the plaster a plan chose to lose, a pile spilled off a full
+        // blade: the ridge a sweep that ends on the wall lifts off and what its edges
+        // spill are charged β_V once, in the stage, not once more (the fill that does
+        // not hold, in `refill`); under Algorithm 1 there is neither
+        let spare = self.spare0 + watch.work_volume + (held - held0) + unchosen - self.refill * watch.deficit;
         let shortfall = (self.spare0.min(0.0) - spare.min(0.0)).max(0.0) * 1e6;
         // the fill that fell off is free_fill's to refund, not this
         let spared = (lost - fell_off * 1e-6).min(self.wall_spare0).min(self.spare0).max(0.0) * 1e6;

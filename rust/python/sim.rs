@@ -316,6 +316,7 @@ pub struct PySweepResult {
     spilled: f64,
     fell_off: f64,
     lifted_off: f64,
+    edge_spilled: f64,
 }
 
 impl From<SweepResult> for PySweepResult {
@@ -334,6 +335,7 @@ impl From<SweepResult> for PySweepResult {
             spilled: r.spilled,
             fell_off: r.fell_off,
             lifted_off: r.lifted_off,
+            edge_spilled: r.edge_spilled,
         }
     }
 }
@@ -355,6 +357,7 @@ impl PySweepResult {
             spilled: self.spilled,
             fell_off: self.fell_off,
             lifted_off: self.lifted_off,
+            edge_spilled: self.edge_spilled,
         }
     }
 }

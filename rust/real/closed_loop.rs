@@ -30,7 +30,10 @@ crate::fields! {
         /// Keep the planner's trowel buffer to what the measured maps say came off the
         /// wall ([`measured_buffer`]), not the model's open-loop prediction, which
         /// drifts from the blade's load with every sweep the world does not follow.
-        buffer: bool = true, Check::Any;
+        /// Off by default since issue 46: with the stop rule on it cost 0.04 of
+        /// completed area in the default world and in 0.2.0's (docs/results.md,
+        /// "Knowing when it is done").
+        buffer: bool = false, Check::Any;
         /// Estimate the camera's systematic error (a plane, measured minus true) from the
         /// cells each sweep's blade set and from bare wall no sweep reached
         /// (`crate::sensing::camera_error`), and correct every map by it before the rest

@@ -81,6 +81,9 @@ pub struct SweepResult {
     pub fell_off: f64,
     /// The part of `spilled` lost where the trowel lifted off (a model's `lift_off`).
     pub lifted_off: f64,
+    /// The part of `spilled` the blade's edges spilled off the map (a model's
+    /// `edge_spill`); what is left of `spilled` overflowed the full blade.
+    pub edge_spilled: f64,
 }
 
 /// Where the volume is: grid + buffer + spilled = total, conserved by every sweep.
@@ -645,6 +648,7 @@ impl Simulator {
                 spilled: 0.0,
                 fell_off: 0.0,
                 lifted_off: 0.0,
+                edge_spilled: 0.0,
             });
         };
         // the cells off the plane are kept for the models whose cell update is
@@ -683,9 +687,10 @@ impl Simulator {
         };
         let cells = raster.cell_count();
         self.raster = rasterizer;
+        let mut edge_spilled = 0.0;
         if spill {
             let edges = EdgeSpill::new(start, goal, rect.length(), &self.trowel, self.model.edge_spill);
-            spilled += edges.apply(
+            edge_spilled = edges.apply(
                 &scraped_cells,
                 &mut self.map,
                 &mut self.active,
@@ -693,6 +698,7 @@ impl Simulator {
                 h,
                 observer,
             );
+            spilled += edge_spilled;
         }
         self.scraped = scraped_cells;
         let m = self.model;
@@ -729,6 +735,7 @@ impl Simulator {
             spilled,
             fell_off,
             lifted_off,
+            edge_spilled,
         })
     }
 

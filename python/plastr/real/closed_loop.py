@@ -86,7 +86,9 @@ class Loop(_core.Loop):
     - ``buffer``: the trowel's load planned with after each sweep is read off the
       measured maps (:func:`plastr._core.measured_buffer`: what came off the wall, less
       the predicted fill that did not arrive), not the model's open-loop prediction;
-      :attr:`Belief.loads` keeps both.
+      :attr:`Belief.loads` keeps both. Off by default (``Loop(buffer=True)`` or
+      ``Loop.of("...+buffer")``): with the stop rule it cost completed area in every
+      world it was measured in (docs/results.md, "Knowing when it is done").
     - ``camera``: the camera's systematic error (a plane, measured minus true:
       :class:`plastr.sensing.CameraPlane`) is estimated from the cells each sweep's
       blade set and from bare wall no sweep reached (:class:`plastr.sensing.CameraError`),
@@ -116,7 +118,7 @@ class Loop(_core.Loop):
 
     @property
     def parts(self) -> str:
-        """The parts switched on, e.g. "fusion+calibrate+stop+finish+buffer+camera" ("plain": none)."""
+        """The parts switched on, e.g. "fusion+calibrate+stop+finish+camera" ("plain": none)."""
         on = [n for n in self.PARTS if getattr(self, n)]
         return "+".join(on) or "plain"
 
@@ -430,8 +432,8 @@ class Belief:
         resolvable = (
             self.loop.stop_gain * self.loop.camera_sigma * self.planned_on.elevation_map.resolution**2 * np.sqrt(cells)
         )
-        if eta * gain >= resolvable:
-            return None
+        if eta * gain > 0.0 and eta * gain >= resolvable:
+            return None  # (a sweep that gains nothing is never worth it, however few its cells)
         self.stopped = (
             f"stop rule: the planned sweep's expected gain {eta * gain * 1e6:.4f} cm³ "
             f"({eta:.2f} of the {gain * 1e6:.4f} cm³ the model predicts) is below what the camera "
