@@ -19,7 +19,6 @@ BINNED = plastr.sensing.CameraModel(
 )
 
 
-
 class Idle:
     """A planner whose every sweep misses the work area (a corner of the map)."""
 

@@ -46,8 +46,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--loop",
         default=None,
         help="with --world real: the closed loop's parts for the project's planner (plastr, plastr-no-...), "
-        "'plain' or some of fusion+calibrate+stop+finish+buffer+camera (default all but buffer); the baselines and PLASTR's "
-        "presets run in the loop they were made for, the paper's (--paper-loop)",
+        "'plain' or some of fusion+calibrate+stop+finish+buffer+camera (default all but buffer); the baselines "
+        "and PLASTR's presets run in the loop they were made for, the paper's (--paper-loop)",
     )
     e.add_argument(
         "--paper-loop",

@@ -42,9 +42,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     st.add_argument(
         "--world-family", type=int, default=None, metavar="K", help="the K-th world of plastr.real.families"
     )
-    st.add_argument(
-        "--loop", default=None, help="plastr's loop parts (default fusion+calibrate+stop+finish+camera)"
-    )
+    st.add_argument("--loop", default=None, help="plastr's loop parts (default fusion+calibrate+stop+finish+camera)")
     st.add_argument(
         "--ceiling", action="store_true", help="also run strips, the presets and plastr at --ceiling-actions"
     )

@@ -43,9 +43,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     t.add_argument("--planner", default="plastr", help="the planner (default plastr)")
     t.add_argument("--actions", type=positive, default=20, help="sweeps at most (default 20)")
     t.add_argument("--seed", type=int, default=0, help="the planner's seed (and the simulated world's)")
-    t.add_argument(
-        "--loop", default=None, help="the closed loop's parts (default fusion+calibrate+stop+finish+camera)"
-    )
+    t.add_argument("--loop", default=None, help="the closed loop's parts (default fusion+calibrate+stop+finish+camera)")
     t.add_argument("--model", default=None, help="a model JSON from 'plastr calibrate' to start from")
     t.add_argument("--frames", type=positive, default=1, help="depth frames per measurement (default 1)")
     t.add_argument("--threads", type=positive, default=None, help="planner threads (default: all cores)")
