@@ -47,7 +47,7 @@ pub struct Mechanisms {
     pub refine: bool,
     /// Rank plans that lose plaster the wall cannot spare (see `Eval::shortfall`) as
     /// if that loss were charged once more: the hole it leaves can never be filled, but
-    /// a one-sweep φ cannot see that.
+    /// a one-sweep φ cannot see that. Under the paper's φ only (`finish_tolerance` 0).
     pub conserve: bool,
     /// Do not charge β_V for the fill that falls off under a model whose deposition is
     /// below 1: any plan that fills loses it, whichever cells it fills, so charging it
@@ -221,7 +221,11 @@ impl ElitesConfig {
         if m.free_fill && e.fell_off > 0.0 {
             cost -= self.beta_v * e.fell_off;
         }
-        if m.conserve {
+        // the shortfall's hole adds its volume to the paper's φ = Σ |G − T|, not to a
+        // finish cost with a tolerance, where a lack spread over cells within it costs
+        // next to nothing: charged there, it kept a plaster-short wall's high cells
+        // unscraped (docs/design.md)
+        if m.conserve && self.finish_tolerance == 0.0 {
             cost += self.beta_v * e.shortfall;
         }
         if m.free_surplus {

@@ -332,9 +332,8 @@ class Belief:
         measurements with ``buffer`` (:func:`_core.measured_buffer`; else the model's
         prediction); with ``calibrate`` the model is refitted to the window of pairs.
         Returns the pair kept for the calibration (None without it)."""
-        phi = self._finish_cost(self.sim)
+        predicted_gain, _ = self.expected_gain(sweep)  # what the stop rule weighed it by
         result = self.sim.sweep(sweep.start, sweep.goal)  # the buffer (and map) as the model predicts them
-        predicted_gain = phi - self._finish_cost(self.sim)
         predicted = self.sim.buffer
         last = self.raw
         was = self.plane
