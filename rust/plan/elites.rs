@@ -702,6 +702,54 @@ mod tests {
     }
 
     #[test]
+    fn conserve_charges_what_overflowed_the_blade_and_only_under_the_papers_phi() {
+        use crate::plan::rollout::Rollouts;
+        // a world that loses plaster at every sweep's end and edges, and where fills fail
+        let lossy = crate::sim::Model {
+            lift_off: 0.5,
+            lift_off_lost: 1.0,
+            edge_spill: 0.5,
+            fill_failure: 0.3,
+            ..Default::default()
+        };
+        let s = sim_under(1, lossy);
+        // a lane along the wall's border: it scrapes, fills, spills off its edge and
+        // ends on the wall
+        let [x0, y0, x1, _] = s.map().geometry().extent();
+        let edge = y0 + s.trowel().width / 2.0 + 0.0005; // the blade's side edge just inside
+        let a = Sweep::new([x0 + 0.1, edge], [x1 - 0.1, edge]);
+        let pool = crate::plan::pool::pool(1).unwrap();
+        let config = ElitesConfig::default();
+        let plans: Vec<Vec<Sweep>> = vec![vec![a]];
+        let e = Rollouts::new(config.cost(), &pool, &s).evaluate(&plans).remove(0);
+        let mut t = s.clone();
+        let r = t.sweep(a.start, a.goal).unwrap();
+        assert!(r.lifted_off > 0.0 && r.edge_spilled > 0.0, "{r:?}");
+        let overflow = r.spilled - r.fell_off - r.lifted_off - r.edge_spilled;
+        assert!(overflow >= -1e-15, "{r:?}");
+        // the ridge and the edge spill are charged β_V once, in the stage: the
+        // shortfall is at most what overflowed the full blade
+        assert!(e.shortfall <= overflow * 1e6 + 1e-9, "{e:?} {r:?}");
+        let stage_lost = (e.stage[0] - config.beta_d * a.length()) / config.beta_v;
+        assert!(
+            stage_lost > (r.lifted_off + r.edge_spilled) * 1e6 * 0.99,
+            "{stage_lost} {r:?}"
+        );
+        // under a finish tolerance conserve charges nothing more, under φ it does
+        let finish = ElitesConfig {
+            finish_tolerance: crate::COMPLETED_TOLERANCE,
+            ..config
+        };
+        let shortfall = Eval {
+            shortfall: 1.0,
+            ..e.clone()
+        };
+        let more = config.ranking_cost(&shortfall) - config.ranking_cost(&e);
+        assert!((more - config.beta_v * (1.0 - e.shortfall)).abs() < 1e-9, "{more}");
+        assert_eq!(finish.ranking_cost(&shortfall), finish.ranking_cost(&e));
+    }
+
+    #[test]
     fn a_finish_tolerance_leaves_deviations_within_it_uncounted() {
         // 1.5 mm bumps on a flat wall at the target: within a 2 mm tolerance there is
         // nothing to gain and the search idles; without one it scrapes them
