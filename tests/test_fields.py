@@ -144,7 +144,7 @@ def test_model_reads_old_records_and_fit_searches_the_tables_ranges():
 
 def test_loop_keeps_its_own_methods_over_the_table():
     assert isinstance(plastr.Loop(), _core.Loop) and plastr.Loop.plain() == plastr.Loop.of("plain")
-    assert plastr.Loop().replace(stop=False).parts == "fusion+calibrate+finish+buffer+camera"
+    assert plastr.Loop().replace(stop=False).parts == "fusion+calibrate+finish+camera"
     assert type(plastr.Loop().replace(stop=False)) is plastr.Loop
 
 

@@ -43,6 +43,20 @@ impl Finish {
         sigma: 0.0,
     };
 
+    /// The terminal cost over `sim`'s work area, Σ cost(G − T)·ρ² (m³): what the
+    /// planner ranks a state by, and the loop's stop rule weighs a sweep's gain by
+    /// (under [`Finish::EXACT`] the paper's φ, [`Simulator::deviation`]).
+    pub fn over(&self, sim: &Simulator) -> f64 {
+        let g = sim.map().geometry();
+        let h = sim.target_height();
+        let data = sim.map().data();
+        let mut sum = 0.0;
+        for (_, row) in sim.work_area().cells.rows(g) {
+            sum += data[row].iter().map(|e| self.cost(e - h)).sum::<f64>();
+        }
+        sum * g.cell_area()
+    }
+
     #[inline(always)]
     pub fn cost(&self, e: f64) -> f64 {
         if self.sigma == 0.0 {

@@ -665,7 +665,7 @@ impl PySimulator {
                 return Err(value_error(format!("{name} must lie in 0..0.1 m, got {v}")));
             }
         }
-        Ok(self.inner.finish_cost(crate::plan::Finish { tolerance, sigma }))
+        Ok(crate::plan::Finish { tolerance, sigma }.over(&self.inner))
     }
 
     #[getter]

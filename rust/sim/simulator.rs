@@ -406,21 +406,6 @@ impl Simulator {
         sum * g.cell_area()
     }
 
-    /// The terminal cost the project's planner ranks by, Σ finish(G − T)·ρ² over the
-    /// work area (m³): the expected deviation beyond `finish`'s tolerance
-    /// ([`crate::plan::Finish`]); under [`crate::plan::Finish::EXACT`] the paper's φ,
-    /// [`Simulator::deviation`]. What the loop's stop rule weighs a sweep's gain by.
-    pub fn finish_cost(&self, finish: crate::plan::Finish) -> f64 {
-        let g = self.map.geometry();
-        let h = self.target_height;
-        let data = self.map.data();
-        let mut sum = 0.0;
-        for (_, row) in self.work.cells.rows(g) {
-            sum += data[row].iter().map(|e| finish.cost(e - h)).sum::<f64>();
-        }
-        sum * g.cell_area()
-    }
-
     /// The target plane the trowel edge moves in, metres.
     pub fn target_height(&self) -> f64 {
         self.target_height
