@@ -93,6 +93,25 @@ def test_the_simulated_robot_gives_the_closed_loops_episode(tmp_path):
 
 
 @pytest.mark.slow
+def test_a_run_the_stop_rule_ends_says_why(tmp_path, monkeypatch):
+    from plastr.real.closed_loop import Belief
+
+    calls = []
+
+    def stop(self, sweep):  # the rule says stop at the second plan
+        calls.append(sweep)
+        return "stop rule: nothing the camera resolves" if len(calls) == 2 else None
+
+    monkeypatch.setattr(Belief, "stop", stop)
+    cell, arm, cam, w = _devices(camera=None)
+    out = tmp_path / "run"
+    ep = trowel(cell, arm, cam, out, planner="strips", actions=3, seed=3, world=w, say=lambda s: None, bag=False,
+                pictures=False)  # fmt: skip
+    state = json.loads((out / STATE_FILE).read_text())
+    assert ep.actions_used == 1 and ep.ended == "stop rule: nothing the camera resolves"
+    assert state["status"] == "stopped" and state["fault"] == ep.ended
+
+
 def test_the_default_simulated_cell_refuses_no_sweep(tmp_path):
     """strips' sweeps run the work area edge to edge: the loop must execute every one as
     planned (the envelope shortens none: a sweep it refuses is cut, or the run stops),

@@ -171,4 +171,6 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         f"{ep.actions_used} sweeps, {ep.trowel_distance:.2f} m trowelled; measured {m.completed_area:.1%} done{raw}, "
         f"RMSE {m.rmse * 1e3:.2f} mm{camera}; the run is in {out}/ (table.md, progress.png)"
     )
+    if ep.ended != "actions":
+        print(f"ended: {ep.ended}")
     return 0

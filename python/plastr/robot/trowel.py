@@ -380,10 +380,11 @@ class Trowelling:
                 return
             planned = time.perf_counter() - t
             self.plan_seconds += planned
-            if self.loop.stop and b.stop(sweep):
+            why = b.stop(sweep) if self.loop.stop else None
+            if why:
                 if self._top_up():
                     continue
-                self.status = "stopped"
+                self.status, self.fault = "stopped", why  # the stop rule's words, in state.json
                 return
             motion = executable.last_motion
             assert motion is not None
@@ -668,6 +669,7 @@ class Trowelling:
             plan_seconds=self.plan_seconds,
             simulator=self.belief.sim,
             actions_used=len(done),
+            ended=self.fault if self.status == "stopped" and self.fault else "actions",
             measured_metrics=self.measured_metrics + [self.measured_metrics[-1]] * pad,
             raw_metrics=self.raw_metrics + [self.raw_metrics[-1]] * pad if self.loop.camera else None,
             camera_errors=[None if p is None else CameraPlane(**p) for p in self.camera_errors + planes]
