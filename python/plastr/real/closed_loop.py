@@ -410,6 +410,8 @@ class Belief:
         over :data:`STOP_DRAWS` of its draws where it has per-cell spreads, so a pass
         that scatters finished cells counts against itself), and the cells it sweeps."""
         before = self._finish_cost(self.sim)
+        # draws of their own for every plan (the simulator keys each sweep's by its
+        # sweep count too)
         keys: Sequence[Optional[int]] = (
             [self.sim.sweep_count * STOP_DRAWS + k for k in range(STOP_DRAWS)] if self.sim.model.is_random else [None]
         )
