@@ -207,8 +207,8 @@ impl<O: CellObserver> Update<'_, O> {
         let mut off = self.finish_spread * sign * rng.quantised_normal();
         if self.burr > 0.0 {
             // the cell's own burr: the same draw whichever pass works it (the quantised
-            // normal, as the finish: Box–Muller's logarithm and cosine for every worked
-            // cell of every rollout are what a plan under the world's model pays for)
+            // normal, as the finish: Box–Muller for every worked cell of every rollout
+            // made a plan under the world's model 10–20 % slower, docs/results.md)
             off += self.burr * sign * Rng::keyed(&[self.burr_key, i as u64]).quantised_normal();
         }
         let dz = off.min(*b / self.cell_area).max(-at.max(0.0));
