@@ -47,14 +47,7 @@ impl Finish {
     /// planner ranks a state by, and the loop's stop rule weighs a sweep's gain by
     /// (under [`Finish::EXACT`] the paper's φ, [`Simulator::deviation`]).
     pub fn over(&self, sim: &Simulator) -> f64 {
-        let g = sim.map().geometry();
-        let h = sim.target_height();
-        let data = sim.map().data();
-        let mut sum = 0.0;
-        for (_, row) in sim.work_area().cells.rows(g) {
-            sum += data[row].iter().map(|e| self.cost(e - h)).sum::<f64>();
-        }
-        sum * g.cell_area()
+        sim.work_sum(|e| self.cost(e))
     }
 
     #[inline(always)]

@@ -7,6 +7,7 @@
 use crate::sim::active::ActiveCells;
 use crate::sim::grid::ElevationMap;
 use crate::sim::observer::CellObserver;
+use crate::sim::spill::lay;
 use crate::sim::trowel::Trowel;
 
 /// Points per side of the lattice that measures the share of a bin's strip over the map.
@@ -88,11 +89,7 @@ pub(crate) fn apply<O: CellObserver>(
         };
         let dz = kept / cells.len().max(1) as f64 / area;
         for &i in cells.iter().filter(|_| dz > 0.0) {
-            let before = map.data()[i];
-            let after = before + dz;
-            map.data_mut()[i] = after;
-            active.set(i, after != plane);
-            observer.changed(i, before, after);
+            lay(i, dz, map, active, plane, observer);
         }
         gone += load - kept;
     }

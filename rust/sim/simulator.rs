@@ -396,12 +396,19 @@ impl Simulator {
 
     /// The paper's terminal cost φ: Σ |G − T|·ρ² over the work area, m³.
     pub fn deviation(&self) -> f64 {
+        self.work_sum(f64::abs)
+    }
+
+    /// Σ f(G − T)·ρ² over the work area (m³ for a deviation f): the paper's φ with
+    /// |·| ([`Simulator::deviation`]), a planner's finish cost with its own
+    /// (`crate::plan::Finish::over`).
+    pub fn work_sum(&self, f: impl Fn(f64) -> f64) -> f64 {
         let g = self.map.geometry();
         let h = self.target_height;
         let data = self.map.data();
         let mut sum = 0.0;
         for (_, row) in self.work.cells.rows(g) {
-            sum += data[row].iter().map(|e| (e - h).abs()).sum::<f64>();
+            sum += data[row].iter().map(|e| f(e - h)).sum::<f64>();
         }
         sum * g.cell_area()
     }

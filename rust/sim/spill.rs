@@ -86,19 +86,31 @@ impl EdgeSpill {
             // just outside the edge: move sideways to one cell beyond it
             let out = s.signum() * (half + g.resolution) - s;
             match g.cell_at(x - uy * out, y + ux * out) {
-                Some((r, c)) => {
-                    let j = g.index(r, c);
-                    let before = map.data()[j];
-                    let after = before + take / area;
-                    map.data_mut()[j] = after;
-                    active.set(j, after != plane);
-                    observer.changed(j, before, after);
-                }
+                Some((r, c)) => lay(g.index(r, c), take / area, map, active, plane, observer),
                 None => off_map += take,
             }
         }
         off_map
     }
+}
+
+/// Lays `dz` (m) of plaster that left the blade outside the walk (edge spill, lift-off)
+/// on cell `i` of `map`, keeping it in `active` against the target height `plane` and
+/// telling `observer`.
+#[inline]
+pub(crate) fn lay<O: CellObserver>(
+    i: usize,
+    dz: f64,
+    map: &mut ElevationMap,
+    active: &mut ActiveCells,
+    plane: f64,
+    observer: &mut O,
+) {
+    let before = map.data()[i];
+    let after = before + dz;
+    map.data_mut()[i] = after;
+    active.set(i, after != plane);
+    observer.changed(i, before, after);
 }
 
 /// Takes `v` (m³, at most `held`; negative: gives) from the bins holding `held` in all,
